@@ -1,0 +1,46 @@
+cmake_minimum_required(VERSION 3.22)
+project(mskstab VERSION 0.1.0 LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+option(MSKSTAB_BUILD_TESTS "Build the GoogleTest suite" ON)
+option(MSKSTAB_BUILD_BENCHMARKS "Build the Google Benchmark target 'bench'" ON)
+option(MSKSTAB_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+
+if(MSKSTAB_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(Boost 1.74 REQUIRED)            # Boost.Odeint is header-only
+find_package(fmt REQUIRED)
+find_package(nlohmann_json 3.10 REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(Threads REQUIRED)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(TOMLPP REQUIRED IMPORTED_TARGET tomlplusplus)
+
+# Where the figure scripts live and which Python draws them (Debian's own, which
+# python3-matplotlib installs into). Both can be overridden at run time with
+# MSKSTAB_PLOT_DIR and MSKSTAB_PYTHON.
+set(MSKSTAB_PYTHON "/usr/bin/python3" CACHE FILEPATH "Python interpreter with matplotlib")
+set(MSKSTAB_PLOT_DIR "${CMAKE_CURRENT_SOURCE_DIR}/scripts" CACHE PATH "Directory of the plotting scripts")
+set(MSKSTAB_CONFIG_DIR "${CMAKE_CURRENT_SOURCE_DIR}/configs" CACHE PATH "Directory of the shipped configurations")
+
+add_subdirectory(src)
+add_subdirectory(apps)
+
+if(MSKSTAB_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+if(MSKSTAB_BUILD_BENCHMARKS)
+  add_subdirectory(bench)
+endif()
