@@ -1,0 +1,56 @@
+#include <iostream>
+#include <memory>
+
+#include "common.hpp"
+#include "mskstab/error.hpp"
+#include "mskstab/io/inspect.hpp"
+#include "mskstab/io/output.hpp"
+
+namespace mskstab::app {
+
+namespace {
+
+Vec2 parse_pair(const std::string& text, const char* option, const char* unit) {
+  double a = 0, b = 0;
+  char comma = 0, extra = 0;
+  const int n = std::sscanf(text.c_str(), "%lf %c %lf %c", &a, &comma, &b, &extra);
+  require(n == 3 && comma == ',' && std::isfinite(a) && std::isfinite(b),
+          "Invalid option: {} {}; it must be two finite numbers a,b ({}).", option, text, unit);
+  return {a, b};
+}
+
+}  // namespace
+
+void add_inspect(CLI::App& app) {
+  struct Opts {
+    ConfigOptions config;
+    std::string theta, x, out;
+  };
+  auto o = std::make_shared<Opts>();
+  CLI::App* cmd = app.add_subcommand("inspect", "Print the model at the configured target (or at --theta / --x) as JSON");
+  o->config.add_to(*cmd);
+  auto* th = cmd->add_option("--theta", o->theta, "Joint angles theta1,theta2 [rad] to inspect instead of the target");
+  cmd->add_option("--x", o->x, "End point x,y [m] to inspect instead of the target (configured branch)")->excludes(th);
+  cmd->add_option("--out", o->out, "Also write the JSON to this file");
+  cmd->callback([o] {
+    const io::Config c = o->config.load();
+    const model::ArmModel m = io::build_model(c);
+    const control::Gains& g = c.controller.gains_of(control::has_feedforward(c.controller.kind)
+                                                        ? c.controller.kind : control::ControllerKind::FbFf);
+    nlohmann::json j;
+    if (!o->theta.empty() || !o->x.empty()) {
+      const Vec2 theta = !o->theta.empty() ? parse_pair(o->theta, "--theta", "rad")
+                                           : model::inverse_kinematics(c.arm, parse_pair(o->x, "--x", "m"),
+                                                                       c.scenario.branch, "--x");
+      j = io::inspect_json(m, theta, g.feedforward_vector());
+    } else {
+      const control::Controller ctrl = control::make_controller(m, c.controller, c.scenario.x_d, c.scenario.branch);
+      j = io::inspect_json(m, ctrl.theta_d, g.feedforward_vector());
+    }
+    j["gains"] = {{"controller", control::to_string(c.controller.kind)}, {"gamma", g.gamma}};
+    if (!o->out.empty()) io::write_json(o->out, j);
+    std::cout << j.dump(2) << "\n";
+  });
+}
+
+}  // namespace mskstab::app

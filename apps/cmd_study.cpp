@@ -1,0 +1,4 @@
+#include "common.hpp"
+namespace mskstab::app {
+void add_study(CLI::App&) {}
+}

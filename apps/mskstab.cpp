@@ -1,0 +1,34 @@
+// mskstab: stability analysis and gain design of a musculoskeletal arm under delayed feedback.
+// Thin front end: parse, call the library, write. Bad input -> message on stderr, exit status 2.
+#include <cstdio>
+#include <exception>
+
+#include <fmt/format.h>
+
+#include "common.hpp"
+#include "mskstab/error.hpp"
+#include "mskstab/io/output.hpp"
+
+int main(int argc, char** argv) {
+  CLI::App app{"mskstab " + mskstab::io::version() +
+               ": stability analysis and gain design of a two-link six-muscle arm under delayed visual feedback "
+               "(Matsutani et al.)."};
+  app.require_subcommand(1);
+  app.set_version_flag("--version", mskstab::io::version());
+  mskstab::app::add_inspect(app);
+  mskstab::app::add_simulate(app);
+  mskstab::app::add_study(app);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    const int rc = app.exit(e);
+    return rc == 0 ? 0 : 2;
+  } catch (const mskstab::InputError& e) {
+    fmt::print(stderr, "error: {}\n", e.what());
+    return 2;
+  } catch (const std::exception& e) {
+    fmt::print(stderr, "error: {}\n", e.what());
+    return 1;
+  }
+  return 0;
+}

@@ -1,0 +1,24 @@
+add_library(mskstab
+  mskstab/error.cpp
+  mskstab/model/arm.cpp
+  mskstab/model/muscles.cpp
+  mskstab/model/arm_model.cpp
+  mskstab/control/controller.cpp
+  mskstab/simulation/closed_loop.cpp
+  mskstab/simulation/simulator.cpp
+  mskstab/io/config.cpp
+  mskstab/io/output.cpp
+  mskstab/io/inspect.cpp
+  mskstab/io/simulation_output.cpp
+)
+add_library(mskstab::mskstab ALIAS mskstab)
+target_include_directories(mskstab PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_compile_options(mskstab PRIVATE -Wall -Wextra -Wpedantic)
+target_compile_definitions(mskstab PRIVATE
+  MSKSTAB_CONFIG_DIR="${MSKSTAB_CONFIG_DIR}"
+  MSKSTAB_PLOT_DIR="${MSKSTAB_PLOT_DIR}"
+  MSKSTAB_PYTHON="${MSKSTAB_PYTHON}"
+  MSKSTAB_VERSION="${PROJECT_VERSION}")
+target_link_libraries(mskstab
+  PUBLIC Eigen3::Eigen Boost::headers fmt::fmt nlohmann_json::nlohmann_json Threads::Threads
+  PRIVATE PkgConfig::TOMLPP)

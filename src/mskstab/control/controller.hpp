@@ -1,0 +1,93 @@
+#pragma once
+// The paper's controller (11)-(16): alpha = u_f + u_b, with the feedforward internal force
+// u_f = v_d (12)-(13) and the delayed task-space PD visual feedback u_b (16), then the tension
+// clamp of the spec (muscles only pull).
+#include <limits>
+#include <optional>
+#include <string>
+
+#include "mskstab/model/arm_model.hpp"
+
+namespace mskstab::control {
+
+// The three controllers compared in the paper (Table IV).
+enum class ControllerKind { FbFf, Ff, Fb };
+ControllerKind parse_controller(const std::string& name, const std::string& field = "controller.type");
+std::string to_string(ControllerKind kind);  // "fbff" | "ff" | "fb"
+inline bool has_feedforward(ControllerKind k) { return k != ControllerKind::Fb; }
+inline bool has_feedback(ControllerKind k) { return k != ControllerKind::Ff; }
+
+// One controller's gains. Kp and Kv are diagonal (16); k_e, when given, replaces gamma [1..1] (13).
+struct Gains {
+  Vec2 kp = Vec2::Zero();   // diagonal of Kp [N/m], > 0 where feedback is used
+  Vec2 kv = Vec2::Zero();   // diagonal of Kv [N s/m], > 0 where feedback is used
+  double gamma = 0.0;       // feedforward gain (13) [N], > 0 where feedforward is used
+  std::optional<Vec6> k_e;  // arbitrary vector of (12) [N]; overrides gamma
+
+  Vec6 feedforward_vector() const { return k_e ? *k_e : model::uniform_k_e(gamma); }
+};
+
+struct ControllerOptions {
+  ControllerKind kind = ControllerKind::FbFf;  // which gains below are used
+  Gains fbff{Vec2(12, 12), Vec2(2.5, 2.5), 200.0, std::nullopt};  // Table IV, FB+FF
+  Gains ff{Vec2::Zero(), Vec2::Zero(), 350.0, std::nullopt};       // Table IV, FF
+  Gains fb{Vec2(80, 80), Vec2(10, 10), 0.0, std::nullopt};         // Table IV, FB
+  double delay = 0.3;        // T, delay of the camera signal [s], >= 0
+  bool clamp = true;         // clamp tensions to [0, tension_max] (spec, departure 3)
+  double tension_max = std::numeric_limits<double>::infinity();  // upper clamp [N], > 0
+  double camera_rate = 0.0;  // frame rate [Hz]; 0 = ideal (continuous) camera, else > 0
+
+  const Gains& gains() const { return gains_of(kind); }
+  Gains& gains() { return const_cast<Gains&>(gains_of(kind)); }
+  const Gains& gains_of(ControllerKind k) const;
+  void validate() const;  // throws InputError naming the field
+};
+
+// A controller resolved for one target: everything the closed loop needs, nothing more.
+struct Controller {
+  ControllerKind kind = ControllerKind::FbFf;
+  Vec2 x_d = Vec2::Zero();      // desired end point [m]
+  Vec2 theta_d = Vec2::Zero();  // desired joint angles [rad]
+  Vec6 v_d = Vec6::Zero();      // u_f = v_d (12) [N]; zero without feedforward
+  Vec2 kp = Vec2::Zero();       // zero without feedback
+  Vec2 kv = Vec2::Zero();
+  double delay = 0.3;
+  bool clamp = true;
+  double tension_max = std::numeric_limits<double>::infinity();
+  double camera_rate = 0.0;
+
+  bool feedback() const { return has_feedback(kind); }
+};
+
+// Resolves the options at target x_d on the given branch. Throws InputError when the target is
+// unreachable, when W loses rank there, or when a feedforward v_d is not positive.
+Controller make_controller(const model::ArmModel& model, const ControllerOptions& options, const Vec2& x_d,
+                           model::Branch branch);
+
+// Task-space PD force of (16) from the (delayed) end point and velocity: Kp (x - x_d) + Kv xdot.
+inline Vec2 feedback_force(const Controller& c, const Vec2& x, const Vec2& xdot) {
+  return c.kp.cwiseProduct(x - c.x_d) + c.kv.cwiseProduct(xdot);
+}
+
+// u_b = -Jhat(theta) f (16), with Jhat = W^T (W W^T)^-1 J^T (10) evaluated at the delayed theta.
+inline Vec6 feedback_tension(const Mat26& W, const Mat2& J, const Vec2& f) {
+  const Mat2 WWt = W * W.transpose();
+  const Vec2 tau = J.transpose() * f;
+  const double det = WWt(0, 0) * WWt(1, 1) - WWt(0, 1) * WWt(1, 0);
+  const Vec2 y((WWt(1, 1) * tau[0] - WWt(0, 1) * tau[1]) / det, (WWt(0, 0) * tau[1] - WWt(1, 0) * tau[0]) / det);
+  return -(W.transpose() * y);
+}
+
+// The tension applied to the arm: alpha clamped to [0, tension_max] when the clamp is on.
+// Returns true when any component was cut.
+inline bool apply_clamp(const Controller& c, Vec6& alpha) {
+  if (!c.clamp) return false;
+  bool cut = false;
+  for (int i = 0; i < 6; ++i) {
+    if (alpha[i] < 0) { alpha[i] = 0; cut = true; }
+    else if (alpha[i] > c.tension_max) { alpha[i] = c.tension_max; cut = true; }
+  }
+  return cut;
+}
+
+}  // namespace mskstab::control

@@ -1,0 +1,64 @@
+#pragma once
+// Writing results: whole files or nothing (write to a temporary, then rename), JSON without NaN
+// (non-finite numbers become null), tidy CSV with units in the header, and figures drawn by the
+// plotting scripts with Debian's matplotlib.
+#include <filesystem>
+#include <initializer_list>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "mskstab/types.hpp"
+
+namespace mskstab::io {
+
+// Creates `dir` (and parents); throws InputError naming --out when that fails.
+void ensure_directory(const std::filesystem::path& dir);
+// Writes the file atomically: a reader sees the old file or the whole new one, never a part.
+void write_text(const std::filesystem::path& file, const std::string& text);
+void write_json(const std::filesystem::path& file, const nlohmann::json& j);
+
+// A number for JSON: null when not finite.
+nlohmann::json number(double v);
+// Matrices as arrays of rows, vectors as arrays.
+template <class Derived>
+nlohmann::json matrix(const Eigen::MatrixBase<Derived>& m) {
+  nlohmann::json rows = nlohmann::json::array();
+  if (m.cols() == 1) {
+    for (Eigen::Index i = 0; i < m.rows(); ++i) rows.push_back(number(m(i, 0)));
+    return rows;
+  }
+  for (Eigen::Index i = 0; i < m.rows(); ++i) {
+    nlohmann::json r = nlohmann::json::array();
+    for (Eigen::Index j = 0; j < m.cols(); ++j) r.push_back(number(m(i, j)));
+    rows.push_back(r);
+  }
+  return rows;
+}
+
+// Builds a CSV in memory; `write` stores it atomically. Non-finite values are written as empty
+// fields, never as "nan".
+class Csv {
+ public:
+  explicit Csv(std::vector<std::string> header);  // e.g. "t [s]"
+  Csv& row(std::initializer_list<double> values);
+  Csv& row(const std::vector<double>& values);
+  void write(const std::filesystem::path& file) const;
+  std::size_t rows() const { return rows_; }
+
+ private:
+  std::size_t columns_;
+  std::size_t rows_ = 0;
+  std::string text_;
+};
+
+// Runs scripts/plots.py <command> <args...> with the configured Python. Returns false (after a
+// warning on stderr) when Python or matplotlib is missing or the script fails: figures are an
+// extra, the numbers are in the CSV and JSON files.
+bool plot(const std::string& command, const std::vector<std::string>& args);
+
+// Version string, for the record written next to results.
+std::string version();
+
+}  // namespace mskstab::io

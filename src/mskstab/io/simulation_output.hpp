@@ -1,0 +1,22 @@
+#pragma once
+// Files of one simulation: trajectory.csv, summary.json and the figures.
+#include <filesystem>
+
+#include <nlohmann/json.hpp>
+
+#include "mskstab/io/config.hpp"
+#include "mskstab/io/output.hpp"
+#include "mskstab/simulation/simulator.hpp"
+
+namespace mskstab::io {
+
+nlohmann::json outcome_json(const simulation::Outcome& outcome);
+// t, x, y, theta, dtheta and the applied alpha at the samples, with units in the header.
+Csv trajectory_csv(const std::vector<simulation::Sample>& samples);
+// Writes trajectory.csv (sampled every config.solver.sample) and summary.json into dir; draws the
+// figures when `figures` is set. Returns the summary.
+nlohmann::json write_simulation(const std::filesystem::path& dir, const Config& config,
+                                const simulation::Scenario& scenario, const simulation::Simulator& sim,
+                                const simulation::Outcome& outcome, bool figures = true);
+
+}  // namespace mskstab::io

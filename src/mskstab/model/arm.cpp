@@ -1,0 +1,112 @@
+#include "mskstab/model/arm.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <Eigen/LU>
+
+#include "mskstab/error.hpp"
+
+namespace mskstab::model {
+
+void ArmParameters::validate() const {
+  auto positive = [](double v, const char* name, const char* unit) {
+    require(std::isfinite(v) && v > 0, "Invalid arm: arm.{} = {} {}; it must be > 0.", name, v, unit);
+  };
+  positive(m1, "m1", "kg");
+  positive(m2, "m2", "kg");
+  positive(L1, "L1", "m");
+  positive(L2, "L2", "m");
+  positive(I1, "I1", "kg m^2");
+  positive(I2, "I2", "kg m^2");
+  require(std::isfinite(D1) && D1 >= 0, "Invalid arm: arm.D1 = {} N m s/rad; it must be >= 0.", D1);
+  require(std::isfinite(D2) && D2 >= 0, "Invalid arm: arm.D2 = {} N m s/rad; it must be >= 0.", D2);
+  require(std::isfinite(lc1) && lc1 >= 0 && lc1 <= L1,
+          "Invalid arm: arm.lc1 = {} m; it must lie in [0, L1 = {}].", lc1, L1);
+  require(std::isfinite(lc2) && lc2 >= 0 && lc2 <= L2,
+          "Invalid arm: arm.lc2 = {} m; it must lie in [0, L2 = {}].", lc2, L2);
+}
+
+Branch parse_branch(const std::string& name) {
+  if (name == "up") return Branch::Up;
+  if (name == "down") return Branch::Down;
+  throw InputError(fmt::format("Invalid scenario: scenario.branch = \"{}\"; it must be \"up\" or \"down\".", name));
+}
+
+std::string to_string(Branch branch) { return branch == Branch::Up ? "up" : "down"; }
+
+Trig::Trig(const Vec2& theta)
+    : s1(std::sin(theta[0])), c1(std::cos(theta[0])), s2(std::sin(theta[1])), c2(std::cos(theta[1])) {
+  s12 = s1 * c2 + c1 * s2;
+  c12 = c1 * c2 - s1 * s2;
+}
+
+Vec2 end_point(const ArmParameters& a, const Trig& t) {
+  return {a.L1 * t.c1 + a.L2 * t.c12, a.L1 * t.s1 + a.L2 * t.s12};  // (1)
+}
+
+Mat2 jacobian(const ArmParameters& a, const Trig& t) {
+  Mat2 J;  // (2)
+  J << -a.L1 * t.s1 - a.L2 * t.s12, -a.L2 * t.s12,
+        a.L1 * t.c1 + a.L2 * t.c12,  a.L2 * t.c12;
+  return J;
+}
+
+Vec2 jacobian_dot_times_thetadot(const ArmParameters& a, const Trig& t, const Vec2& w) {
+  const double w12 = w[0] + w[1];
+  return {-a.L1 * t.c1 * w[0] * w[0] - a.L2 * t.c12 * w12 * w12,
+          -a.L1 * t.s1 * w[0] * w[0] - a.L2 * t.s12 * w12 * w12};
+}
+
+Vec2 inverse_kinematics(const ArmParameters& a, const Vec2& x, Branch branch, const std::string& field) {
+  const double r = x.norm();
+  const double rmin = std::abs(a.L1 - a.L2), rmax = a.L1 + a.L2;
+  require(std::isfinite(r) && r > rmin && r < rmax,
+          "Unreachable target: {} = ({}, {}) m has |x| = {:.6g} m; it must lie in the annulus {:.6g} < |x| < {:.6g} m.",
+          field, x[0], x[1], r, rmin, rmax);
+  const double c2 = std::clamp((r * r - a.L1 * a.L1 - a.L2 * a.L2) / (2 * a.L1 * a.L2), -1.0, 1.0);
+  const double theta2 = (branch == Branch::Up ? 1.0 : -1.0) * std::acos(c2);
+  const double theta1 = std::atan2(x[1], x[0]) - std::atan2(a.L2 * std::sin(theta2), a.L1 + a.L2 * std::cos(theta2));
+  return {std::remainder(theta1, 2 * M_PI), theta2};
+}
+
+Mat2 mass_matrix(const ArmParameters& a, const Trig& t) {
+  const double k = a.m2 * a.L1 * a.lc2;
+  const double m22 = a.I2 + a.m2 * a.lc2 * a.lc2;
+  const double m12 = m22 + k * t.c2;
+  const double m11 = a.I1 + a.m1 * a.lc1 * a.lc1 + a.I2 + a.m2 * (a.L1 * a.L1 + a.lc2 * a.lc2) + 2 * k * t.c2;
+  Mat2 M;
+  M << m11, m12, m12, m22;
+  return M;
+}
+
+Mat2 coriolis_matrix(const ArmParameters& a, const Trig& t, const Vec2& w) {
+  const double h = a.m2 * a.L1 * a.lc2 * t.s2;
+  Mat2 C;  // Christoffel form, so that dM/dt - 2C is skew-symmetric
+  C << -h * w[1], -h * (w[0] + w[1]),
+        h * w[0], 0.0;
+  return C;
+}
+
+Vec2 coriolis_term(const ArmParameters& a, const Trig& t, const Vec2& w) {
+  const double h = a.m2 * a.L1 * a.lc2 * t.s2;
+  return {-h * (2 * w[0] * w[1] + w[1] * w[1]), h * w[0] * w[0]};
+}
+
+Mat2 damping_matrix(const ArmParameters& a) { return Vec2(a.D1, a.D2).asDiagonal(); }
+
+double kinetic_energy(const ArmParameters& a, const Vec2& theta, const Vec2& w) {
+  return 0.5 * w.dot(mass_matrix(a, Trig(theta)) * w);
+}
+
+Mat2 task_mass_matrix(const ArmParameters& a, const Vec2& theta) {
+  const Trig t(theta);
+  const Mat2 Jinv = jacobian(a, t).inverse();
+  return Jinv.transpose() * mass_matrix(a, t) * Jinv;  // (19)
+}
+
+Mat2 task_damping_matrix(const ArmParameters& a, const Vec2& theta) {
+  const Mat2 Jinv = jacobian(a, Trig(theta)).inverse();
+  return Jinv.transpose() * damping_matrix(a) * Jinv;  // (19)
+}
+
+}  // namespace mskstab::model

@@ -1,0 +1,62 @@
+#pragma once
+// The two-link planar arm: parameters (Table I), kinematics (1)-(2) and rigid-body dynamics (17).
+#include <string>
+
+#include "mskstab/types.hpp"
+
+namespace mskstab::model {
+
+// Physical parameters of the arm. Defaults are the paper's Table I; the centres of mass are at
+// mid-link (spec, departure 2). Inertias are about the centre of mass.
+struct ArmParameters {
+  double m1 = 1.68;    // link 1 mass [kg], > 0
+  double m2 = 0.950;   // link 2 mass [kg], > 0
+  double L1 = 0.315;   // link 1 length [m], > 0
+  double L2 = 0.234;   // link 2 length [m], > 0
+  double I1 = 0.011;   // link 1 inertia about its centre of mass [kg m^2], > 0
+  double I2 = 0.004;   // link 2 inertia about its centre of mass [kg m^2], > 0
+  double D1 = 1.00;    // joint 1 viscosity [N m s/rad], >= 0
+  double D2 = 1.00;    // joint 2 viscosity [N m s/rad], >= 0
+  double lc1 = 0.1575; // joint 1 to link 1 centre of mass [m], in [0, L1]
+  double lc2 = 0.117;  // joint 2 to link 2 centre of mass [m], in [0, L2]
+
+  // Throws InputError naming the first field that breaks its rule.
+  void validate() const;
+};
+
+// Elbow branch of the inverse kinematics: theta2 in (0, pi) ("up", the default) or (-pi, 0).
+enum class Branch { Up, Down };
+Branch parse_branch(const std::string& name);  // "up" | "down"
+std::string to_string(Branch branch);
+
+// Sines and cosines of theta1, theta2 and theta1 + theta2, computed once per configuration.
+struct Trig {
+  double s1, c1, s2, c2, s12, c12;
+  explicit Trig(const Vec2& theta);
+};
+
+Vec2 end_point(const ArmParameters& arm, const Trig& tr);                        // (1)
+inline Vec2 end_point(const ArmParameters& arm, const Vec2& theta) { return end_point(arm, Trig(theta)); }
+Mat2 jacobian(const ArmParameters& arm, const Trig& tr);                         // (2): xdot = J thetadot
+inline Mat2 jacobian(const ArmParameters& arm, const Vec2& theta) { return jacobian(arm, Trig(theta)); }
+// dJ/dt * thetadot (18).
+Vec2 jacobian_dot_times_thetadot(const ArmParameters& arm, const Trig& tr, const Vec2& thetadot);
+
+// Joint angles reaching x on the given branch. Throws InputError (naming `field`) when x lies
+// outside the open annulus |L1 - L2| < |x| < L1 + L2.
+Vec2 inverse_kinematics(const ArmParameters& arm, const Vec2& x, Branch branch,
+                        const std::string& field = "x");
+
+// (17): M(theta) thetaddot + C(theta, thetadot) thetadot + D thetadot = tau.
+Mat2 mass_matrix(const ArmParameters& arm, const Trig& tr);
+inline Mat2 mass_matrix(const ArmParameters& arm, const Vec2& theta) { return mass_matrix(arm, Trig(theta)); }
+Mat2 coriolis_matrix(const ArmParameters& arm, const Trig& tr, const Vec2& thetadot);  // C(theta, thetadot)
+Vec2 coriolis_term(const ArmParameters& arm, const Trig& tr, const Vec2& thetadot);    // C thetadot
+Mat2 damping_matrix(const ArmParameters& arm);                                         // D = diag(D1, D2)
+double kinetic_energy(const ArmParameters& arm, const Vec2& theta, const Vec2& thetadot);
+
+// (19): task-space inertia and viscosity, Mx = J^-T M J^-1 and Dx = J^-T D J^-1.
+Mat2 task_mass_matrix(const ArmParameters& arm, const Vec2& theta);
+Mat2 task_damping_matrix(const ArmParameters& arm, const Vec2& theta);
+
+}  // namespace mskstab::model

@@ -1,0 +1,81 @@
+#pragma once
+// Muscle arrangements (Table II and the spec's attachment table), lengths q (4) and the muscle
+// Jacobian W = -(dq/dtheta)^T (5), with the second derivatives of q for the potential's Hessian.
+#include <array>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "mskstab/model/arm.hpp"
+#include "mskstab/types.hpp"
+
+namespace mskstab::model {
+
+enum class Body { Base = 0, Link1 = 1, Link2 = 2 };
+Body parse_body(const std::string& name, const std::string& field);  // "base" | "link1" | "link2"
+std::string to_string(Body body);
+
+// A straight, massless muscle from a point on one body to a point on another (spec, "Muscles").
+// Points are in the frame of their body: the base frame, or a link frame whose x axis runs along
+// the link from its proximal joint.
+struct MuscleAttachment {
+  Body origin_body = Body::Base;
+  Vec2 origin = Vec2::Zero();     // [m]
+  Body insertion_body = Body::Link1;
+  Vec2 insertion = Vec2::Zero();  // [m]
+};
+
+// Canonical form of a muscle's line vector, shared by every arrangement:
+//   r(theta) = c + sum_k (a_k cos(phi_k) + b_k sin(phi_k)),   phi = (theta1, theta2, theta1 + theta2),
+// and q = |r|. Any attachment-point muscle has this form (written in the frame of the lower of its
+// two bodies), and so has every printed expression of eq. (4).
+struct MuscleLine {
+  Vec2 c = Vec2::Zero();
+  Eigen::Matrix<double, 2, 3> a = Eigen::Matrix<double, 2, 3>::Zero();
+  Eigen::Matrix<double, 2, 3> b = Eigen::Matrix<double, 2, 3>::Zero();
+};
+
+// Table II parameters, per j = 1..4, in metres (the paper prints mm).
+struct MuscleTable {
+  std::array<double, 4> h{0.020, 0.020, 0.020, 0.020};
+  std::array<double, 4> d{0.002, 0.002, 0.002, 0.002};
+  std::array<double, 4> s{0.004, 0.004, 0.004, 0.004};
+  std::array<double, 4> t{0.157, 0.157, 0.157, 0.157};
+  std::array<double, 4> u{0.028, 0.028, 0.028, 0.028};
+  std::array<double, 4> b{0.003, 0.003, 0.003, 0.003};
+  void validate() const;
+};
+
+struct MuscleArrangement {
+  std::string name;
+  std::array<MuscleLine, 6> lines;
+  // The attachment points, where the arrangement is made of them (not for "paper-printed").
+  std::optional<std::array<MuscleAttachment, 6>> attachments;
+};
+
+// The spec's attachment table built from Table II (muscle 5 with the corrected sign of L1 C1).
+std::array<MuscleAttachment, 6> default_attachments(const ArmParameters& arm, const MuscleTable& table = {});
+MuscleArrangement default_arrangement(const ArmParameters& arm, const MuscleTable& table = {});
+// Eq. (4) exactly as printed, including the printed -L1 C1 in q5 (spec, departure 1).
+MuscleArrangement paper_printed_arrangement(const ArmParameters& arm, const MuscleTable& table = {});
+// Any six straight muscles. Throws InputError when a muscle joins a body to itself.
+MuscleArrangement arrangement_from_attachments(const std::string& name, const ArmParameters& arm,
+                                               const std::array<MuscleAttachment, 6>& attachments);
+MuscleLine line_from_attachment(const ArmParameters& arm, const MuscleAttachment& m, int index);
+
+// q (4).
+Vec6 muscle_lengths(const MuscleArrangement& muscles, const Trig& tr);
+inline Vec6 muscle_lengths(const MuscleArrangement& m, const Vec2& theta) { return muscle_lengths(m, Trig(theta)); }
+// W = -(dq/dtheta)^T (5), so that qdot = -W^T thetadot and tau = W alpha (6).
+Mat26 muscle_jacobian(const MuscleArrangement& muscles, const Trig& tr);
+inline Mat26 muscle_jacobian(const MuscleArrangement& m, const Vec2& theta) { return muscle_jacobian(m, Trig(theta)); }
+
+// q, W and the Hessians d^2 q_i / dtheta^2 at one configuration.
+struct MuscleKinematics {
+  Vec6 q;
+  Mat26 W;
+  std::array<Mat2, 6> q_hessian;
+};
+MuscleKinematics muscle_kinematics(const MuscleArrangement& muscles, const Vec2& theta);
+
+}  // namespace mskstab::model

@@ -1,0 +1,80 @@
+#pragma once
+// The delay history: every accepted step (t, y, f = y'), interpolated by cubic Hermite polynomials
+// (never linearly: a linear interpolant would add an O(h^2) error that no step control sees).
+// Before the first point the solution is the constant initial history y0 (the arm at rest).
+#include <algorithm>
+#include <array>
+#include <cstddef>
+#include <vector>
+
+namespace mskstab::simulation {
+
+template <std::size_t N>
+using State = std::array<double, N>;
+
+template <std::size_t N>
+struct HistoryPoint {
+  double t;
+  State<N> y;
+  State<N> f;
+};
+
+template <std::size_t N>
+class History {
+ public:
+  // Starts a new solution: constant y0 for t <= t0. Keeps the buffer's capacity (no allocation on
+  // reuse for a run no longer than the longest so far).
+  void reset(double t0, const State<N>& y0) {
+    points_.clear();
+    t0_ = t0;
+    y0_ = y0;
+    cursor_ = 0;
+  }
+  void reserve(std::size_t n) { points_.reserve(n); }
+  void push(double t, const State<N>& y, const State<N>& f) { points_.push_back({t, y, f}); }
+
+  const std::vector<HistoryPoint<N>>& points() const { return points_; }
+  std::size_t size() const { return points_.size(); }
+  double t0() const { return t0_; }
+  const State<N>& initial() const { return y0_; }
+
+  // y(t) from the cubic Hermite interpolant of the stored points; y0 for t <= t0; the last point for
+  // t beyond it (queries there arise only from rounding of t - T).
+  void eval(double t, State<N>& y) const {
+    const std::size_t n = points_.size();
+    if (t <= t0_ || n == 0) { y = y0_; return; }
+    if (t >= points_[n - 1].t) { y = points_[n - 1].y; return; }
+    std::size_t k = locate(t);
+    hermite(points_[k], points_[k + 1], t, y);
+  }
+
+  // Index k with points[k].t <= t < points[k+1].t (requires points.front().t <= t < points.back().t).
+  // Amortised O(1) for the near-monotone queries of an integration.
+  std::size_t locate(double t) const {
+    const std::size_t n = points_.size();
+    std::size_t k = std::min(cursor_, n - 2);
+    if (points_[k].t <= t && t < points_[k + 1].t) return k;
+    if (k + 2 < n && points_[k + 1].t <= t && t < points_[k + 2].t) return cursor_ = k + 1;
+    auto it = std::upper_bound(points_.begin(), points_.end(), t,
+                               [](double v, const HistoryPoint<N>& p) { return v < p.t; });
+    k = static_cast<std::size_t>(it - points_.begin()) - 1;
+    return cursor_ = k;
+  }
+
+  static void hermite(const HistoryPoint<N>& a, const HistoryPoint<N>& b, double t, State<N>& y) {
+    const double h = b.t - a.t;
+    const double s = (t - a.t) / h;
+    const double s2 = s * s, s3 = s2 * s;
+    const double h00 = 2 * s3 - 3 * s2 + 1, h10 = (s3 - 2 * s2 + s) * h;
+    const double h01 = -2 * s3 + 3 * s2, h11 = (s3 - s2) * h;
+    for (std::size_t i = 0; i < N; ++i) y[i] = h00 * a.y[i] + h10 * a.f[i] + h01 * b.y[i] + h11 * b.f[i];
+  }
+
+ private:
+  std::vector<HistoryPoint<N>> points_;
+  double t0_ = 0.0;
+  State<N> y0_{};
+  mutable std::size_t cursor_ = 0;
+};
+
+}  // namespace mskstab::simulation

@@ -1,0 +1,188 @@
+#include "mskstab/simulation/simulator.hpp"
+
+#include <cmath>
+#include <limits>
+
+#include "mskstab/error.hpp"
+
+namespace mskstab::simulation {
+
+Method parse_method(const std::string& name) {
+  if (name == "rk4") return Method::Rk4;
+  if (name == "dopri5") return Method::Dopri5;
+  throw InputError(fmt::format("Invalid solver: solver.method = \"{}\"; it must be \"rk4\" or \"dopri5\".", name));
+}
+
+std::string to_string(Method m) { return m == Method::Rk4 ? "rk4" : "dopri5"; }
+
+std::string to_string(Status s) {
+  switch (s) {
+    case Status::Settled: return "settled";
+    case Status::NotSettled: return "not_settled";
+    case Status::Diverged: return "diverged";
+  }
+  return "?";
+}
+
+void SimulationOptions::validate(double delay) const {
+  const DdeOptions& d = dde;
+  require(std::isfinite(d.step) && d.step > 0, "Invalid solver: solver.step = {} s; it must be > 0.", d.step);
+  require(delay == 0 || d.step <= delay,
+          "Invalid solver: solver.step = {} s; it must not exceed the delay controller.delay = {} s.", d.step, delay);
+  require(std::isfinite(d.abs_tol) && d.abs_tol >= 1e-15 && d.abs_tol <= 1e-2,
+          "Invalid solver: solver.abs_tol = {}; it must lie in [1e-15, 1e-2].", d.abs_tol);
+  require(std::isfinite(d.rel_tol) && d.rel_tol >= 1e-15 && d.rel_tol <= 1e-2,
+          "Invalid solver: solver.rel_tol = {}; it must lie in [1e-15, 1e-2].", d.rel_tol);
+  require(std::isfinite(d.initial_step) && d.initial_step > 0,
+          "Invalid solver: solver.initial_step = {} s; it must be > 0.", d.initial_step);
+  require(d.max_steps >= 1, "Invalid solver: solver.max_steps = {}; it must be >= 1.", d.max_steps);
+  require(std::isfinite(max_joint_speed) && max_joint_speed > 0,
+          "Invalid solver: solver.max_joint_speed = {} rad/s; it must be > 0.", max_joint_speed);
+  require(std::isfinite(settle_eps) && settle_eps > 0, "Invalid scenario: scenario.settle_eps = {} m; it must be > 0.",
+          settle_eps);
+  require(std::isfinite(sample) && sample > 0, "Invalid solver: solver.sample = {} s; it must be > 0.", sample);
+}
+
+namespace {
+
+double error_at(const model::ArmParameters& arm, const ArmState& y, const Vec2& x_d) {
+  return (model::end_point(arm, Vec2(y[0], y[1])) - x_d).norm();
+}
+
+}  // namespace
+
+std::optional<double> settling_time(const model::ArmParameters& arm, const History<4>& history, const Vec2& x_d,
+                                    double eps) {
+  const auto& p = history.points();
+  const std::size_t n = p.size();
+  if (n == 0 || error_at(arm, p[n - 1].y, x_d) > eps) return std::nullopt;
+  auto err = [&](std::size_t k, double t) {
+    ArmState y;
+    History<4>::hermite(p[k], p[k + 1], t, y);
+    return error_at(arm, y, x_d);
+  };
+  // Scan back for the last interval holding a point outside the band (its start or its midpoint).
+  for (std::size_t k = n - 1; k-- > 0;) {
+    if (p[k + 1].t == p[k].t) continue;  // a breakpoint stored twice
+    const double mid = 0.5 * (p[k].t + p[k + 1].t);
+    const bool start_out = error_at(arm, p[k].y, x_d) > eps;
+    const bool mid_out = err(k, mid) > eps;
+    if (!start_out && !mid_out) continue;
+    double lo = mid_out ? mid : p[k].t, hi = mid_out ? p[k + 1].t : mid;  // err(lo) > eps >= err(hi)
+    for (int it = 0; it < 60 && hi - lo > 1e-15 * std::max(1.0, hi); ++it) {
+      const double m = 0.5 * (lo + hi);
+      (err(k, m) > eps ? lo : hi) = m;
+    }
+    return hi;
+  }
+  return history.t0();
+}
+
+Outcome Simulator::run(const Scenario& s) {
+  const control::Controller& c = s.controller;
+  ClosedLoop loop(s.model, c, history_);
+
+  // Camera frames arrive at j / f_cam + T: the held feedback changes there.
+  frames_.clear();
+  if (c.feedback() && c.camera_rate > 0)
+    for (int j = 0;; ++j) {
+      const double b = j / c.camera_rate + c.delay;
+      if (b >= s.t_final) break;
+      frames_.push_back(b);
+    }
+  make_breakpoints(0.0, s.t_final, c.delay, frames_, breakpoints_);
+  aux_.clear();
+
+  Outcome out;
+  const double max_speed = s.options.max_joint_speed;
+  LoopOutputs lo;
+  auto observer = [&](double t, const ArmState& y, const ArmState&) {
+    for (double v : y)
+      if (!std::isfinite(v)) { out.reason = fmt::format("non-finite state at t = {:.6g} s", t); return false; }
+    if (std::abs(y[2]) > max_speed || std::abs(y[3]) > max_speed) {
+      out.reason = fmt::format("joint speed {:.4g} rad/s exceeds solver.max_joint_speed = {} rad/s at t = {:.6g} s",
+                               std::max(std::abs(y[2]), std::abs(y[3])), max_speed, t);
+      return false;
+    }
+    ArmState dydt;
+    loop.evaluate(y, dydt, t, &lo);
+    aux_.push_back({lo.applied.maxCoeff(), lo.applied.minCoeff(), lo.demanded.minCoeff(), lo.clamped});
+    return true;
+  };
+  ArmState y0{s.theta0[0], s.theta0[1], 0.0, 0.0};
+  out.stats = integrate_dde<4>(loop, history_, 0.0, y0, breakpoints_, s.options.dde, observer);
+  out.t_end = out.stats.t_end;
+
+  // Outcome measures over the stored points.
+  const auto& p = history_.points();
+  const Vec2 x_d = c.x_d;
+  const Vec2 dir = (x_d - s.x0).norm() > 0 ? Vec2((x_d - s.x0).normalized()) : Vec2::Zero();
+  out.peak_tension = -std::numeric_limits<double>::infinity();
+  out.min_tension = out.min_demanded_tension = std::numeric_limits<double>::infinity();
+  double clamped_time = 0;
+  Vec2 x_prev = s.x0;
+  const std::size_t m = std::min(p.size(), aux_.size());
+  for (std::size_t k = 0; k < m; ++k) {
+    const Vec2 x = model::end_point(s.model.arm, Vec2(p[k].y[0], p[k].y[1]));
+    out.peak_tension = std::max(out.peak_tension, aux_[k].alpha_max);
+    out.min_tension = std::min(out.min_tension, aux_[k].alpha_min);
+    out.min_demanded_tension = std::min(out.min_demanded_tension, aux_[k].demand_min);
+    if (aux_[k].clamped && k + 1 < m) clamped_time += p[k + 1].t - p[k].t;
+    out.overshoot = std::max(out.overshoot, (x - x_d).dot(dir));
+    out.path_length += (x - x_prev).norm();
+    if (p[k].t >= out.t_end - 0.5) out.max_error_last_half_second = std::max(out.max_error_last_half_second, (x - x_d).norm());
+    x_prev = x;
+  }
+  out.clamp_active_fraction = clamped_time / s.t_final;
+
+  if (out.stats.stop != DdeStop::Completed) {
+    out.status = Status::Diverged;
+    if (out.reason.empty())
+      out.reason = out.stats.stop == DdeStop::StepTooSmall ? "step size fell below solver.min_step"
+                                                           : "solver.max_steps reached";
+    out.final_error = std::isfinite(p.back().y[0]) ? error_at(s.model.arm, p.back().y, x_d)
+                                                   : std::numeric_limits<double>::infinity();
+    return out;
+  }
+  out.final_error = error_at(s.model.arm, p.back().y, x_d);
+  out.settling_time_1mm = settling_time(s.model.arm, history_, x_d, 1e-3);
+  out.settling_time_5mm = settling_time(s.model.arm, history_, x_d, 5e-3);
+  out.settling_time = s.options.settle_eps == 1e-3 ? out.settling_time_1mm
+                    : s.options.settle_eps == 5e-3 ? out.settling_time_5mm
+                                                   : settling_time(s.model.arm, history_, x_d, s.options.settle_eps);
+  out.status = out.settling_time ? Status::Settled : Status::NotSettled;
+  return out;
+}
+
+std::vector<Sample> Simulator::sample(const Scenario& s, double dt) const {
+  std::vector<Sample> out;
+  const auto& p = history_.points();
+  if (p.empty()) return out;
+  const double t_end = p.back().t;
+  ClosedLoop loop(s.model, s.controller, history_);
+  LoopOutputs lo;
+  const auto n = static_cast<std::size_t>(std::floor(t_end / dt * (1 + 1e-12)));
+  out.reserve(n + 1);
+  for (std::size_t k = 0; k <= n; ++k) {
+    const double t = static_cast<double>(k) * dt;
+    Sample smp;
+    smp.t = t;
+    if (k == 0) smp.y = p.front().y;
+    else history_.eval(t, smp.y);
+    loop.begin_segment(t);
+    ArmState dydt;
+    loop.evaluate(smp.y, dydt, t, &lo);
+    smp.alpha = lo.applied;
+    smp.x = model::end_point(s.model.arm, Vec2(smp.y[0], smp.y[1]));
+    out.push_back(smp);
+  }
+  return out;
+}
+
+Outcome simulate(const Scenario& scenario) {
+  scenario.options.validate(scenario.controller.delay);
+  Simulator sim;
+  return sim.run(scenario);
+}
+
+}  // namespace mskstab::simulation

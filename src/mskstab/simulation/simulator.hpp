@@ -1,0 +1,93 @@
+#pragma once
+// The delayed closed-loop simulator and its outcome measures (spec, "Outcome measures").
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "mskstab/control/controller.hpp"
+#include "mskstab/model/arm_model.hpp"
+#include "mskstab/simulation/closed_loop.hpp"
+#include "mskstab/simulation/dde_solver.hpp"
+
+namespace mskstab::simulation {
+
+Method parse_method(const std::string& name);  // "rk4" | "dopri5"
+std::string to_string(Method method);
+
+struct SimulationOptions {
+  DdeOptions dde;                // stepper, step or tolerances
+  double max_joint_speed = 50;   // a joint speed above this ends the run as "diverged" [rad/s], > 0
+  double settle_eps = 1e-3;      // error band of the status "settled" [m], > 0
+  double sample = 0.01;          // output sampling interval of trajectory.csv [s], > 0
+  void validate(double delay) const;  // throws InputError naming the field
+};
+
+// Everything one simulation needs (configuration -> Scenario -> trajectory -> numbers).
+struct Scenario {
+  model::ArmModel model;
+  control::Controller controller;
+  Vec2 x0 = Vec2::Zero();      // start end point [m]
+  Vec2 theta0 = Vec2::Zero();  // start joint angles [rad]
+  double t_final = 2.5;        // [s], > 0
+  SimulationOptions options;
+};
+
+enum class Status { Settled, NotSettled, Diverged };
+std::string to_string(Status status);  // "settled" | "not_settled" | "diverged"
+
+struct Outcome {
+  Status status = Status::NotSettled;
+  std::string reason;                       // why a run diverged, empty otherwise
+  std::optional<double> settling_time_1mm;  // t_s(1 mm) [s]; empty when not settled
+  std::optional<double> settling_time_5mm;  // t_s(5 mm) [s]
+  std::optional<double> settling_time;      // t_s(options.settle_eps) [s]
+  double peak_tension = 0;          // max_i,t applied alpha_i [N]
+  double min_tension = 0;           // min_i,t applied alpha_i [N]
+  double min_demanded_tension = 0;  // min_i,t alpha_i before the clamp [N]
+  double clamp_active_fraction = 0; // share of [0, t_f] with any clamp active
+  double final_error = 0;           // |x(t_end) - x_d| [m]
+  double max_error_last_half_second = 0;  // max |x - x_d| over [t_end - 0.5, t_end] [m]
+  double overshoot = 0;             // furthest travel past x_d along the start-target line [m]
+  double path_length = 0;           // length of the end-point path [m]
+  double t_end = 0;                 // where the run ended (t_f unless diverged) [s]
+  DdeStats stats;
+};
+
+// One sampled instant of a trajectory (from the dense solution).
+struct Sample {
+  double t;
+  Vec2 x;
+  ArmState y;
+  Vec6 alpha;  // applied tensions [N]
+};
+
+// Settling time t_s(eps): the earliest t with |x(tau) - x_d| <= eps on all of [t, t_end], located
+// between the stored points on the Hermite interpolant (bisection). Empty when the last point is
+// outside the band.
+std::optional<double> settling_time(const model::ArmParameters& arm, const History<4>& history, const Vec2& x_d,
+                                    double eps);
+
+// The simulator owns its workspace (history, breakpoints), so repeated runs allocate nothing once
+// warmed up. One Simulator per thread.
+class Simulator {
+ public:
+  Outcome run(const Scenario& scenario);
+  const History<4>& history() const { return history_; }
+  // The last run sampled at multiples of dt, from the dense solution.
+  std::vector<Sample> sample(const Scenario& scenario, double dt) const;
+
+ private:
+  struct Aux {
+    double alpha_max, alpha_min, demand_min;
+    bool clamped;
+  };
+  History<4> history_;
+  std::vector<Aux> aux_;
+  std::vector<double> breakpoints_;
+  std::vector<double> frames_;
+};
+
+// Convenience: validates and runs one scenario.
+Outcome simulate(const Scenario& scenario);
+
+}  // namespace mskstab::simulation

@@ -1,0 +1,15 @@
+#pragma once
+// Fixed-size Eigen types for the fixed-size objects of the paper (2 joints, 6 muscles).
+#include <Eigen/Core>
+
+namespace mskstab {
+
+using Vec2 = Eigen::Vector2d;
+using Vec4 = Eigen::Vector4d;
+using Vec6 = Eigen::Matrix<double, 6, 1>;
+using Mat2 = Eigen::Matrix2d;
+using Mat26 = Eigen::Matrix<double, 2, 6>;  // W: muscle space -> joint space (6)
+using Mat62 = Eigen::Matrix<double, 6, 2>;  // W+, Jhat
+using Mat6 = Eigen::Matrix<double, 6, 6>;
+
+}  // namespace mskstab
