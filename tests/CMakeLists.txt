@@ -1,1 +1,19 @@
+find_package(GTest REQUIRED)
+include(GoogleTest)
 
+# One test executable per source module, mirroring src/mskstab/<module>/.
+function(mskstab_add_test name)
+  add_executable(${name} ${ARGN})
+  target_link_libraries(${name} PRIVATE mskstab::mskstab GTest::gtest GTest::gtest_main)
+  target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+  target_compile_definitions(${name} PRIVATE MSKSTAB_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES ENVIRONMENT "MSKSTAB_CONFIG_DIR=${PROJECT_SOURCE_DIR}/configs")
+endfunction()
+
+mskstab_add_test(test_model model/test_arm.cpp model/test_muscles.cpp model/test_arm_model.cpp)
+mskstab_add_test(test_control control/test_controller.cpp)
+mskstab_add_test(test_simulation simulation/test_dde_solver.cpp simulation/test_simulator.cpp)
+mskstab_add_test(test_io io/test_config.cpp io/test_output.cpp)
+
+add_test(NAME cli.bad_input_and_outputs
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_cli.sh $<TARGET_FILE:mskstab_cli> ${PROJECT_SOURCE_DIR})

@@ -114,21 +114,38 @@ DdeStats integrate_dde(System& system, History<N>& history, double t0, const Sta
         double h = last ? segment_end - t : dt;
         double t_try = t;
         const auto result = dopri.try_step(rhs, y, dydt, t_try, y_new, dydt_new, h);
-        if (result == odeint::success) {
-          y = y_new;
-          dydt = dydt_new;
-          t = last ? segment_end : t_try;
-          history.push(t, y, dydt);
-          ++stats.accepted;
-          if (!last) dt = h;  // the controller's suggestion for the next step
-          else dt = std::max(dt, h);
-          if (!observer(t, y, dydt)) { stats.stop = DdeStop::ObserverStopped; stats.t_end = t; return stats; }
-          if (stats.accepted >= opt.max_steps) { stats.stop = DdeStop::TooManySteps; stats.t_end = t; return stats; }
-        } else {
+        if (result != odeint::success) {
           ++stats.rejected;
           dt = h;  // reduced by the controller
           if (!(dt >= opt.min_step)) { stats.stop = DdeStop::StepTooSmall; stats.t_end = t; return stats; }
+          continue;
         }
+        // The step's error estimate does not see the error of the history interpolant (for a
+        // delayed term it may even vanish), so the cubic Hermite interpolant is checked at mid-step
+        // against the stepper's own 4th-order dense output, with the same error weights.
+        const double t_new = last ? segment_end : t_try;
+        const double t_mid = 0.5 * (t + t_new);
+        S y_dense{}, y_herm{};
+        dopri.stepper().calc_state(t_mid, y_dense, y, dydt, t, y_new, dydt_new, t_new);
+        History<N>::hermite({t, y, dydt}, {t_new, y_new, dydt_new}, t_mid, y_herm);
+        double err = 0;
+        for (std::size_t i = 0; i < N; ++i)
+          err = std::max(err, std::abs(y_herm[i] - y_dense[i]) /
+                                  (opt.abs_tol + opt.rel_tol * (std::abs(y_dense[i]) + 0.5 * (t_new - t) * std::abs(dydt[i]))));
+        if (err > 1.0) {
+          ++stats.rejected;
+          dt = (t_new - t) * std::max(0.2, 0.9 * std::pow(err, -0.25));
+          if (!(dt >= opt.min_step)) { stats.stop = DdeStop::StepTooSmall; stats.t_end = t; return stats; }
+          continue;
+        }
+        y = y_new;
+        dydt = dydt_new;
+        t = t_new;
+        history.push(t, y, dydt);
+        ++stats.accepted;
+        dt = last ? std::max(dt, h) : h;  // the controller's suggestion for the next step
+        if (!observer(t, y, dydt)) { stats.stop = DdeStop::ObserverStopped; stats.t_end = t; return stats; }
+        if (stats.accepted >= opt.max_steps) { stats.stop = DdeStop::TooManySteps; stats.t_end = t; return stats; }
       }
     }
     if (segment_end == breakpoints.back()) break;

@@ -1,0 +1,107 @@
+#include "mskstab/control/controller.hpp"
+
+#include "helpers.hpp"
+
+namespace mskstab::control {
+namespace {
+
+const model::ArmModel kModel = model::paper_model();
+const Vec2 kTarget(-0.2, 0.2);
+
+TEST(Controller, TableFourDefaults) {
+  const ControllerOptions o;
+  EXPECT_EQ(o.kind, ControllerKind::FbFf);
+  EXPECT_EQ(o.fbff.kp, Vec2(12, 12));
+  EXPECT_EQ(o.fbff.kv, Vec2(2.5, 2.5));
+  EXPECT_EQ(o.fbff.gamma, 200);
+  EXPECT_EQ(o.ff.gamma, 350);
+  EXPECT_EQ(o.fb.kp, Vec2(80, 80));
+  EXPECT_EQ(o.fb.kv, Vec2(10, 10));
+  EXPECT_EQ(o.delay, 0.3);
+}
+
+TEST(Controller, ResolvedControllerCarriesOnlyItsOwnTerms) {
+  ControllerOptions o;
+  const Controller fbff = make_controller(kModel, o, kTarget, model::Branch::Up);
+  EXPECT_GT(fbff.v_d.minCoeff(), 0.0);
+  EXPECT_EQ(fbff.kp, Vec2(12, 12));
+  o.kind = ControllerKind::Ff;
+  const Controller ff = make_controller(kModel, o, kTarget, model::Branch::Up);
+  EXPECT_EQ(ff.kp, Vec2::Zero());
+  EXPECT_TRUE(test::MatricesNear(ff.v_d, Vec6(fbff.v_d * 350.0 / 200.0), 1e-12));  // gamma scales v_d
+  o.kind = ControllerKind::Fb;
+  const Controller fb = make_controller(kModel, o, kTarget, model::Branch::Up);
+  EXPECT_EQ(fb.v_d, Vec6::Zero());
+}
+
+TEST(Controller, FeedbackTensionIsJhatTimesForce) {
+  const Vec2 th(0.3, 1.4);
+  const Mat26 W = model::muscle_jacobian(kModel.muscles, th);
+  const Mat2 J = model::jacobian(kModel.arm, th);
+  const Vec2 f(1.5, -2.0);
+  EXPECT_TRUE(test::MatricesNear(feedback_tension(W, J, f), Vec6(-model::jhat(W, J) * f), 1e-12));  // (16)
+}
+
+TEST(Controller, ClampCutsPushesAndTheUpperLimit) {
+  Controller c;
+  c.tension_max = 100;
+  Vec6 a;
+  a << -1, 0, 50, 150, 100, 3;
+  EXPECT_TRUE(apply_clamp(c, a));
+  Vec6 expect;
+  expect << 0, 0, 50, 100, 100, 3;
+  EXPECT_EQ(a, expect);
+  c.clamp = false;
+  a << -1, 0, 50, 150, 100, 3;
+  EXPECT_FALSE(apply_clamp(c, a));
+  EXPECT_EQ(a[0], -1);
+}
+
+TEST(Controller, GainsThatAreNotPositiveDefiniteAreRejected) {
+  ControllerOptions o;
+  o.fbff.kp = Vec2(12, -1);
+  test::ExpectInputError([&] { o.validate(); }, {"controller.fbff.Kp[2]", "-1", "positive definite"});
+  o = {};
+  o.fb.kv = Vec2(0, 10);
+  test::ExpectInputError([&] { o.validate(); }, {"controller.fb.Kv[1]", "positive definite"});
+  o = {};
+  o.ff.gamma = 0;
+  test::ExpectInputError([&] { o.validate(); }, {"controller.ff.gamma", "> 0"});
+}
+
+TEST(Controller, NegativeDelayIsRejected) {
+  ControllerOptions o;
+  o.delay = -0.1;
+  test::ExpectInputError([&] { o.validate(); }, {"controller.delay", "-0.1", ">= 0"});
+}
+
+TEST(Controller, NonPositiveInternalForceIsRejected) {
+  ControllerOptions o;
+  Vec6 k = Vec6::Zero();
+  k[0] = 200;
+  o.fbff.k_e = k;
+  const Vec6 v = model::internal_force(model::muscle_jacobian(kModel.muscles,
+                                       model::inverse_kinematics(kModel.arm, kTarget, model::Branch::Up)), k);
+  ASSERT_LE(v.minCoeff(), 0.0);  // the premise of the test
+  test::ExpectInputError([&] { make_controller(kModel, o, kTarget, model::Branch::Up); },
+                         {"controller.fbff.k_e", "v_d[", "must be > 0"});
+}
+
+TEST(Controller, RankDeficientArrangementIsRejected) {
+  // Six muscles across joint 1 only: W has a zero second row.
+  std::array<model::MuscleAttachment, 6> att;
+  for (int i = 0; i < 6; ++i)
+    att[i] = {model::Body::Base, Vec2(0.01 * (i + 1), 0.002 * (i % 2 ? 1 : -1)), model::Body::Link1, Vec2(0.15, 0.004)};
+  model::ArmModel m = kModel;
+  m.muscles = model::arrangement_from_attachments("custom", m.arm, att);
+  test::ExpectInputError([&] { make_controller(m, ControllerOptions{}, kTarget, model::Branch::Up); },
+                         {"rank < 2", "custom"});
+}
+
+TEST(Controller, UnreachableTargetIsRejected) {
+  test::ExpectInputError([&] { make_controller(kModel, ControllerOptions{}, Vec2(1.0, 1.0), model::Branch::Up); },
+                         {"scenario.x_d", "annulus"});
+}
+
+}  // namespace
+}  // namespace mskstab::control

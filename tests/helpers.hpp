@@ -1,0 +1,51 @@
+#pragma once
+// Shared test helpers: seeded random configurations and matrix comparison that prints both sides.
+#include <random>
+#include <string>
+
+#include <Eigen/Core>
+#include <gtest/gtest.h>
+
+#include "mskstab/error.hpp"
+#include "mskstab/types.hpp"
+
+namespace mskstab::test {
+
+// Joint angles away from the singular configurations: theta1 in [-pi, pi], |sin theta2| >= 0.1.
+inline std::vector<Vec2> random_configurations(int n, unsigned seed = 12345) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<double> t1(-M_PI, M_PI), t2(0.1, M_PI - 0.1), sign(-1, 1);
+  std::vector<Vec2> out;
+  for (int i = 0; i < n; ++i) out.emplace_back(t1(rng), (sign(rng) < 0 ? -1 : 1) * t2(rng));
+  return out;
+}
+
+template <class A, class B>
+::testing::AssertionResult MatricesNear(const Eigen::MatrixBase<A>& a, const Eigen::MatrixBase<B>& b, double tol) {
+  if (a.rows() != b.rows() || a.cols() != b.cols()) return ::testing::AssertionFailure() << "shape mismatch";
+  const double err = (a - b).cwiseAbs().maxCoeff();
+  if (err <= tol) return ::testing::AssertionSuccess();
+  Eigen::IOFormat f(Eigen::FullPrecision);
+  return ::testing::AssertionFailure() << "max abs difference " << err << " > " << tol << "\nA =\n"
+                                       << a.format(f) << "\nB =\n" << b.format(f);
+}
+
+// Relative error of a against b, max-norm, with floor `scale` on the denominator.
+template <class A, class B>
+double relative_error(const Eigen::MatrixBase<A>& a, const Eigen::MatrixBase<B>& b, double scale = 1e-12) {
+  return (a - b).cwiseAbs().maxCoeff() / std::max(b.cwiseAbs().maxCoeff(), scale);
+}
+
+// Expects `f` to throw InputError whose message contains every fragment.
+template <class F>
+void ExpectInputError(F&& f, std::initializer_list<std::string> fragments) {
+  try {
+    f();
+    ADD_FAILURE() << "expected InputError";
+  } catch (const InputError& e) {
+    const std::string msg = e.what();
+    for (const auto& frag : fragments) EXPECT_NE(msg.find(frag), std::string::npos) << "message: " << msg << "\nmissing: " << frag;
+  }
+}
+
+}  // namespace mskstab::test

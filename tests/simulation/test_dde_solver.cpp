@@ -1,0 +1,116 @@
+#include "mskstab/simulation/dde_solver.hpp"
+
+#include <cmath>
+#include <vector>
+
+#include "helpers.hpp"
+
+namespace mskstab::simulation {
+namespace {
+
+// x'(t) = -x(t - 1), x = 1 for t <= 0.
+struct ScalarDde {
+  const History<1>* history;
+  void operator()(const State<1>&, State<1>& dydt, double t) const {
+    State<1> yd;
+    history->eval(t - 1.0, yd);
+    dydt[0] = -yd[0];
+  }
+  void begin_segment(double) {}
+};
+
+// Exact solution by the method of steps: on [k, k+1], x = p_k(t - k) with p_k(tau) =
+// p_{k-1}(1) - int_0^tau p_{k-1}, p_{-1} = 1. Polynomials as coefficient vectors.
+double exact(double t) {
+  std::vector<double> p{1.0};  // p_{-1}
+  const int k_end = static_cast<int>(std::floor(t));
+  for (int k = 0; k <= k_end; ++k) {
+    double at1 = 0;
+    for (double c : p) at1 += c;
+    std::vector<double> q(p.size() + 1, 0.0);
+    q[0] = (k == 0) ? 1.0 : at1;
+    for (std::size_t i = 0; i < p.size(); ++i) q[i + 1] = -p[i] / static_cast<double>(i + 1);
+    p = q;
+  }
+  const double tau = t - k_end;
+  double v = 0, pw = 1;
+  for (double c : p) { v += c * pw; pw *= tau; }
+  return v;
+}
+
+double solve(const DdeOptions& opt, double tf = 5.0) {
+  History<1> h;
+  ScalarDde sys{&h};
+  std::vector<double> bp;
+  make_breakpoints(0.0, tf, 1.0, {}, bp);
+  const auto stats = integrate_dde<1>(sys, h, 0.0, State<1>{1.0}, bp, opt, [](double, const State<1>&, const State<1>&) { return true; });
+  EXPECT_EQ(stats.stop, DdeStop::Completed);
+  return h.points().back().y[0];
+}
+
+TEST(DdeSolver, ExactSolutionByMethodOfSteps) {
+  EXPECT_DOUBLE_EQ(exact(0.5), 0.5);               // 1 - t
+  EXPECT_NEAR(exact(1.5), -0.375, 1e-15);          // -tau + tau^2 / 2 at tau = 0.5
+  EXPECT_NEAR(exact(1.0), 0.0, 1e-15);
+  EXPECT_NEAR(exact(2.0), -0.5, 1e-15);            // x(2) = -int_1^2 (2 - t) dt = -1/2
+}
+
+TEST(DdeSolver, FixedStepRk4ConvergesAtFourthOrder) {
+  DdeOptions opt;
+  opt.method = Method::Rk4;
+  const double ref = exact(5.0);
+  std::vector<double> err;
+  for (double h : {0.1, 0.05, 0.025, 0.0125}) {
+    opt.step = h;
+    err.push_back(std::abs(solve(opt) - ref));
+  }
+  for (std::size_t i = 1; i < err.size(); ++i) {
+    const double order = std::log2(err[i - 1] / err[i]);
+    EXPECT_NEAR(order, 4.0, 0.3) << "h = " << 0.1 / (1 << (i - 1)) << " -> " << 0.1 / (1 << i) << ", errors " << err[i - 1]
+                                 << " -> " << err[i];
+  }
+  EXPECT_LT(err.back(), 1e-8);
+}
+
+TEST(DdeSolver, AdaptiveDopri5MeetsItsTolerance) {
+  DdeOptions opt;
+  opt.method = Method::Dopri5;
+  const double ref = exact(5.0);
+  for (double tol : {1e-6, 1e-8, 1e-10}) {
+    opt.abs_tol = opt.rel_tol = tol;
+    EXPECT_LE(std::abs(solve(opt) - ref), tol) << "tol " << tol;
+  }
+}
+
+TEST(DdeSolver, BreakpointsIncludeDelayMultiplesAndEnd) {
+  std::vector<double> bp;
+  const std::vector<double> extra{0.45, 0.6, 3.0};
+  make_breakpoints(0.0, 1.0, 0.3, extra, bp);
+  ASSERT_EQ(bp.size(), 5u);
+  EXPECT_DOUBLE_EQ(bp[0], 0.3);
+  EXPECT_DOUBLE_EQ(bp[1], 0.45);
+  EXPECT_DOUBLE_EQ(bp[2], 0.6);
+  EXPECT_NEAR(bp[3], 0.9, 1e-15);
+  EXPECT_DOUBLE_EQ(bp[4], 1.0);
+  make_breakpoints(0.0, 2.5, 0.0, {}, bp);
+  ASSERT_EQ(bp.size(), 1u);
+}
+
+TEST(History, HermiteInterpolationIsExactForCubics) {
+  History<1> h;
+  h.reset(0.0, {1.0});
+  auto f = [](double t) { return 1 + t - 2 * t * t + 0.5 * t * t * t; };
+  auto df = [](double t) { return 1 - 4 * t + 1.5 * t * t; };
+  for (double t : {0.0, 0.3, 0.7, 1.0}) h.push(t, {f(t)}, {df(t)});
+  for (double t = 0.0; t <= 1.0; t += 0.01) {
+    State<1> y;
+    h.eval(t, y);
+    EXPECT_NEAR(y[0], f(t), 1e-14);
+  }
+  State<1> y;
+  h.eval(-0.5, y);
+  EXPECT_EQ(y[0], 1.0);  // initial history
+}
+
+}  // namespace
+}  // namespace mskstab::simulation
