@@ -10,6 +10,7 @@ add_library(mskstab
   mskstab/io/output.cpp
   mskstab/io/inspect.cpp
   mskstab/io/simulation_output.cpp
+  mskstab/io/paper_study.cpp
 )
 add_library(mskstab::mskstab ALIAS mskstab)
 target_include_directories(mskstab PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})

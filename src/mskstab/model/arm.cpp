@@ -34,8 +34,9 @@ Branch parse_branch(const std::string& name) {
 
 std::string to_string(Branch branch) { return branch == Branch::Up ? "up" : "down"; }
 
-Trig::Trig(const Vec2& theta)
-    : s1(std::sin(theta[0])), c1(std::cos(theta[0])), s2(std::sin(theta[1])), c2(std::cos(theta[1])) {
+Trig::Trig(const Vec2& theta) {
+  ::sincos(theta[0], &s1, &c1);  // glibc: one call for both
+  ::sincos(theta[1], &s2, &c2);
   s12 = s1 * c2 + c1 * s2;
   c12 = c1 * c2 - s1 * s2;
 }

@@ -47,12 +47,29 @@ inline LineEval eval_line(const MuscleLine& m, const Trig& t) {
   const Eigen::Vector3d cs(t.c1, t.c2, t.c12), sn(t.s1, t.s2, t.s12);
   LineEval e;
   e.r.noalias() = m.c + m.a * cs + m.b * sn;
-  const Vec2 d1 = -m.a.col(kPhi1) * t.s1 + m.b.col(kPhi1) * t.c1;
-  const Vec2 d2 = -m.a.col(kPhi2) * t.s2 + m.b.col(kPhi2) * t.c2;
   const Vec2 d12 = -m.a.col(kPhi12) * t.s12 + m.b.col(kPhi12) * t.c12;
-  e.r1 = d1 + d12;
-  e.r2 = d2 + d12;
+  e.r1 = -m.a.col(kPhi1) * t.s1 + m.b.col(kPhi1) * t.c1 + d12;
+  e.r2 = -m.a.col(kPhi2) * t.s2 + m.b.col(kPhi2) * t.c2 + d12;
   return e;
+}
+
+inline Vec2 perp(const Vec2& v) { return {-v[1], v[0]}; }
+
+// q^2 and its gradient for all six muscles from the packed form.
+struct PackedEval {
+  alignas(32) double q2[6], g1[6], g2[6];  // q^2, d(q^2)/dtheta1, d(q^2)/dtheta2
+};
+
+inline void eval_packed(const PackedLines& p, const Trig& t, PackedEval& e) {
+  for (int i = 0; i < 6; ++i) {
+    const double u1 = p.B[0][i] * t.c1 + p.C[0][i] * t.s1, u2 = p.B[1][i] * t.c2 + p.C[1][i] * t.s2;
+    const double u12 = p.B[2][i] * t.c12 + p.C[2][i] * t.s12;
+    const double d1 = p.C[0][i] * t.c1 - p.B[0][i] * t.s1, d2 = p.C[1][i] * t.c2 - p.B[1][i] * t.s2;
+    const double d12 = p.C[2][i] * t.c12 - p.B[2][i] * t.s12;
+    e.q2[i] = p.A[i] + u1 + u2 + u12;
+    e.g1[i] = d1 + d12;
+    e.g2[i] = d2 + d12;
+  }
 }
 
 }  // namespace
@@ -118,11 +135,9 @@ MuscleLine line_from_attachment(const ArmParameters& arm, const MuscleAttachment
 
 MuscleArrangement arrangement_from_attachments(const std::string& name, const ArmParameters& arm,
                                                const std::array<MuscleAttachment, 6>& attachments) {
-  MuscleArrangement out;
-  out.name = name;
-  for (int i = 0; i < 6; ++i) out.lines[i] = line_from_attachment(arm, attachments[i], i);
-  out.attachments = attachments;
-  return out;
+  std::array<MuscleLine, 6> lines;
+  for (int i = 0; i < 6; ++i) lines[i] = line_from_attachment(arm, attachments[i], i);
+  return MuscleArrangement(name, lines, attachments);
 }
 
 MuscleArrangement default_arrangement(const ArmParameters& arm, const MuscleTable& table) {
@@ -140,24 +155,84 @@ MuscleArrangement paper_printed_arrangement(const ArmParameters& arm, const Musc
   q5.b.col(kPhi1) = Vec2(0.0, -arm.L1);
   q5.a.col(kPhi12) = Vec2(T.u[2], -T.b[2]);
   q5.b.col(kPhi12) = Vec2(-T.b[2], -T.u[2]);
-  out.lines[4] = q5;
+  std::array<MuscleLine, 6> lines = out.lines();
+  lines[4] = q5;
+  out.set_lines(lines);
   return out;
 }
 
+void MuscleArrangement::set_lines(const std::array<MuscleLine, 6>& lines) {
+  lines_ = lines;
+  packed_ = PackedLines{};
+  for (int i = 0; i < 6; ++i) {
+    const MuscleLine& m = lines[i];
+    // Rotation form: b_k = perp(a_k), and never theta1 and theta2 together (their cross term would
+    // bring in theta2 - theta1).
+    bool rotation = true;
+    bool used[3];
+    for (int k = 0; k < 3; ++k) {
+      used[k] = !m.a.col(k).isZero(0) || !m.b.col(k).isZero(0);
+      rotation = rotation && (m.b.col(k) - perp(m.a.col(k))).cwiseAbs().maxCoeff() <= 1e-15 * (1 + m.a.col(k).norm());
+    }
+    if (!rotation || (used[kPhi1] && used[kPhi2])) {
+      packed_.general[i] = packed_.any_general = true;
+      continue;
+    }
+    // x . R(phi) y = cos(phi) x.y + sin(phi) x.perp(y)
+    double A = m.c.squaredNorm(), B[3] = {0, 0, 0}, C[3] = {0, 0, 0};
+    for (int k = 0; k < 3; ++k) {
+      const Vec2 ak = m.a.col(k);
+      A += ak.squaredNorm();
+      B[k] += 2 * m.c.dot(ak);
+      C[k] += 2 * m.c.dot(perp(ak));
+    }
+    // R(theta1) a1 . R(theta1 + theta2) a12 = a1 . R(theta2) a12; likewise R(theta2) a2 . R(theta12) a12.
+    const Vec2 a12 = m.a.col(kPhi12);
+    B[kPhi2] += 2 * m.a.col(kPhi1).dot(a12);
+    C[kPhi2] += 2 * m.a.col(kPhi1).dot(perp(a12));
+    B[kPhi1] += 2 * m.a.col(kPhi2).dot(a12);
+    C[kPhi1] += 2 * m.a.col(kPhi2).dot(perp(a12));
+    packed_.A[i] = A;
+    for (int k = 0; k < 3; ++k) {
+      packed_.B[k][i] = B[k];
+      packed_.C[k][i] = C[k];
+    }
+  }
+}
+
 Vec6 muscle_lengths(const MuscleArrangement& muscles, const Trig& t) {
+  PackedEval e;
+  eval_packed(muscles.packed(), t, e);
   Vec6 q;
-  for (int i = 0; i < 6; ++i) q[i] = eval_line(muscles.lines[i], t).r.norm();  // (4)
+  for (int i = 0; i < 6; ++i) q[i] = std::sqrt(e.q2[i]);  // (4)
+  if (muscles.packed().any_general)
+    for (int i = 0; i < 6; ++i)
+      if (muscles.packed().general[i]) q[i] = eval_line(muscles.lines()[i], t).r.norm();
   return q;
 }
 
 Mat26 muscle_jacobian(const MuscleArrangement& muscles, const Trig& t) {
+  PackedEval e;
+  eval_packed(muscles.packed(), t, e);
+  alignas(32) double w1[6], w2[6];
+  for (int i = 0; i < 6; ++i) {
+    const double s = -0.5 / std::sqrt(e.q2[i]);  // (5): W = -(dq/dtheta)^T, dq = d(q^2) / (2 q)
+    w1[i] = e.g1[i] * s;
+    w2[i] = e.g2[i] * s;
+  }
   Mat26 W;
   for (int i = 0; i < 6; ++i) {
-    const LineEval e = eval_line(muscles.lines[i], t);
-    const double inv_q = 1.0 / e.r.norm();
-    W(0, i) = -e.r.dot(e.r1) * inv_q;  // (5): W = -(dq/dtheta)^T
-    W(1, i) = -e.r.dot(e.r2) * inv_q;
+    W(0, i) = w1[i];
+    W(1, i) = w2[i];
   }
+  if (muscles.packed().any_general)
+    for (int i = 0; i < 6; ++i)
+      if (muscles.packed().general[i]) {
+        const LineEval l = eval_line(muscles.lines()[i], t);
+        const double inv_q = 1.0 / l.r.norm();
+        W(0, i) = -l.r.dot(l.r1) * inv_q;
+        W(1, i) = -l.r.dot(l.r2) * inv_q;
+      }
   return W;
 }
 
@@ -165,7 +240,7 @@ MuscleKinematics muscle_kinematics(const MuscleArrangement& muscles, const Vec2&
   const Trig t(theta);
   MuscleKinematics k;
   for (int i = 0; i < 6; ++i) {
-    const MuscleLine& m = muscles.lines[i];
+    const MuscleLine& m = muscles.lines()[i];
     const LineEval e = eval_line(m, t);
     const double q = e.r.norm();
     // Second derivatives of r: d/dphi of (-a sin + b cos) is -(a cos + b sin).

@@ -35,6 +35,19 @@ struct MuscleLine {
   Eigen::Matrix<double, 2, 3> b = Eigen::Matrix<double, 2, 3>::Zero();
 };
 
+// Fast form of the lengths, derived from MuscleArrangement::lines: for a line made of rotated
+// vectors, r = c + sum_k R(phi_k) a_k, its squared length is exactly
+//   q^2 = A + sum_k (B_k cos(phi_k) + C_k sin(phi_k)),
+// so q and W cost a few flops per muscle (vectorised across the six). Lines without that form (the
+// printed q5, which has a reflection) are flagged and take the general path.
+struct PackedLines {
+  alignas(32) double A[6];
+  alignas(32) double B[3][6];  // [phi][muscle]
+  alignas(32) double C[3][6];
+  bool general[6];             // true: evaluate this muscle from its MuscleLine
+  bool any_general = false;
+};
+
 // Table II parameters, per j = 1..4, in metres (the paper prints mm).
 struct MuscleTable {
   std::array<double, 4> h{0.020, 0.020, 0.020, 0.020};
@@ -46,11 +59,26 @@ struct MuscleTable {
   void validate() const;
 };
 
-struct MuscleArrangement {
+class MuscleArrangement {
+ public:
+  MuscleArrangement() { set_lines({}); }
+  MuscleArrangement(std::string name, const std::array<MuscleLine, 6>& lines,
+                    std::optional<std::array<MuscleAttachment, 6>> attachments = std::nullopt)
+      : name(std::move(name)), attachments(std::move(attachments)) {
+    set_lines(lines);
+  }
+
   std::string name;
-  std::array<MuscleLine, 6> lines;
   // The attachment points, where the arrangement is made of them (not for "paper-printed").
   std::optional<std::array<MuscleAttachment, 6>> attachments;
+
+  const std::array<MuscleLine, 6>& lines() const { return lines_; }
+  const PackedLines& packed() const { return packed_; }
+  void set_lines(const std::array<MuscleLine, 6>& lines);
+
+ private:
+  std::array<MuscleLine, 6> lines_;
+  PackedLines packed_;
 };
 
 // The spec's attachment table built from Table II (muscle 5 with the corrected sign of L1 C1).

@@ -34,9 +34,16 @@ void ClosedLoop::begin_segment(double t) {
 Vec6 ClosedLoop::feedback(double t, const ArmState& y) const {
   if (c_->camera_rate > 0) return held_u_b_;
   if (c_->delay == 0) return feedback_from_state(*model_, *c_, Vec2(y[0], y[1]), Vec2(y[2], y[3]));
+  const double td = t - c_->delay;
+  for (int i = 0; i < 2; ++i)
+    if (std::abs(td - memo_t_[i]) <= 1e-13 * std::max(1.0, std::abs(td))) return memo_u_[i];
   ArmState yd;
-  history_->eval(t - c_->delay, yd);
-  return feedback_from_state(*model_, *c_, Vec2(yd[0], yd[1]), Vec2(yd[2], yd[3]));
+  history_->eval(td, yd);
+  const int slot = memo_next_;
+  memo_next_ ^= 1;
+  memo_t_[slot] = td;
+  memo_u_[slot] = feedback_from_state(*model_, *c_, Vec2(yd[0], yd[1]), Vec2(yd[2], yd[3]));
+  return memo_u_[slot];
 }
 
 void ClosedLoop::evaluate(const ArmState& y, ArmState& dydt, double t, LoopOutputs* out) const {

@@ -28,6 +28,9 @@ class ClosedLoop {
   }
 
   void operator()(const ArmState& y, ArmState& dydt, double t) const { evaluate(y, dydt, t, nullptr); }
+  // At an accepted point: also records what the loop applies there (see last_outputs()).
+  void at_point(const ArmState& y, ArmState& dydt, double t) const { evaluate(y, dydt, t, &last_); }
+  const LoopOutputs& last_outputs() const { return last_; }
 
   // Camera model: at each breakpoint, hold the feedback of the newest delayed frame.
   void begin_segment(double t);
@@ -43,6 +46,12 @@ class ClosedLoop {
   const History<4>* history_;
   Vec2 D_;
   Vec6 held_u_b_ = Vec6::Zero();  // camera model: u_b of the current frame
+  mutable LoopOutputs last_;
+  // u_b at the two most recent delayed times: RK4's two mid-step stages, and a step's last stage
+  // and the next step's first, ask for the same delayed instant.
+  mutable double memo_t_[2] = {std::nan(""), std::nan("")};
+  mutable Vec6 memo_u_[2];
+  mutable int memo_next_ = 0;
 };
 
 }  // namespace mskstab::simulation

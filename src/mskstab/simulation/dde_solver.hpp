@@ -9,6 +9,10 @@
 // The System concept:
 //   void operator()(const State<N>& y, State<N>& dydt, double t) const;   // reads the history it holds
 //   void begin_segment(double t);                                         // called at each breakpoint
+// and optionally
+//   void at_point(const State<N>& y, State<N>& dydt, double t) const;     // y' at an accepted point
+// which the solver calls (instead of operator()) at every accepted point, so that the system can
+// record what it applies there.
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -81,11 +85,21 @@ DdeStats integrate_dde(System& system, History<N>& history, double t0, const Sta
     system(y, dydt, t);
   };
 
+  // y' at an accepted point, through at_point where the system has it.
+  auto point_rhs = [&](const S& y, S& dydt, double t) {
+    if constexpr (requires { system.at_point(y, dydt, t); }) {
+      ++stats.rhs_calls;
+      system.at_point(y, dydt, t);
+    } else {
+      rhs(y, dydt, t);
+    }
+  };
+
   history.reset(t0, y0);
   S y = y0, dydt{}, y_new{}, dydt_new{};
   double t = t0;
   system.begin_segment(t);
-  rhs(y, dydt, t);
+  point_rhs(y, dydt, t);
   history.push(t, y, dydt);
   if (!observer(t, y, dydt)) { stats.stop = DdeStop::ObserverStopped; stats.t_end = t; return stats; }
 
@@ -102,7 +116,7 @@ DdeStats integrate_dde(System& system, History<N>& history, double t0, const Sta
       for (std::size_t j = 1; j <= n; ++j) {
         rk4.do_step(rhs, y, dydt, t, h);
         t = (j == n) ? segment_end : t_start + static_cast<double>(j) * h;
-        rhs(y, dydt, t);
+        point_rhs(y, dydt, t);
         history.push(t, y, dydt);
         ++stats.accepted;
         if (!observer(t, y, dydt)) { stats.stop = DdeStop::ObserverStopped; stats.t_end = t; return stats; }
@@ -134,16 +148,20 @@ DdeStats integrate_dde(System& system, History<N>& history, double t0, const Sta
                                   (opt.abs_tol + opt.rel_tol * (std::abs(y_dense[i]) + 0.5 * (t_new - t) * std::abs(dydt[i]))));
         if (err > 1.0) {
           ++stats.rejected;
-          dt = (t_new - t) * std::max(0.2, 0.9 * std::pow(err, -0.25));
+          dt = (t_new - t) * std::max(0.2, 0.9 * (1.0 / std::sqrt(std::sqrt(err))));
           if (!(dt >= opt.min_step)) { stats.stop = DdeStop::StepTooSmall; stats.t_end = t; return stats; }
           continue;
         }
+        const double t_prev = t;
         y = y_new;
-        dydt = dydt_new;
         t = t_new;
+        if constexpr (requires { system.at_point(y, dydt, t); }) point_rhs(y, dydt, t);  // same value as FSAL's
+        else dydt = dydt_new;
         history.push(t, y, dydt);
         ++stats.accepted;
         dt = last ? std::max(dt, h) : h;  // the controller's suggestion for the next step
+        // ... no larger than the interpolation error allows (the same 4th-order rule).
+        dt = std::min(dt, (t_new - t_prev) * std::min(5.0, 0.9 * (1.0 / std::sqrt(std::sqrt(std::max(err, 1e-10))))));
         if (!observer(t, y, dydt)) { stats.stop = DdeStop::ObserverStopped; stats.t_end = t; return stats; }
         if (stats.accepted >= opt.max_steps) { stats.stop = DdeStop::TooManySteps; stats.t_end = t; return stats; }
       }
@@ -152,7 +170,7 @@ DdeStats integrate_dde(System& system, History<N>& history, double t0, const Sta
     // A breakpoint: the system may change its held inputs, so y' is evaluated afresh from the right;
     // where it jumps, the point is stored twice (left and right derivative) for the interpolant.
     system.begin_segment(t);
-    rhs(y, dydt, t);
+    point_rhs(y, dydt, t);
     if (dydt != history.points().back().f) history.push(t, y, dydt);
   }
   stats.t_end = t;

@@ -95,7 +95,6 @@ Outcome Simulator::run(const Scenario& s) {
 
   Outcome out;
   const double max_speed = s.options.max_joint_speed;
-  LoopOutputs lo;
   auto observer = [&](double t, const ArmState& y, const ArmState&) {
     for (double v : y)
       if (!std::isfinite(v)) { out.reason = fmt::format("non-finite state at t = {:.6g} s", t); return false; }
@@ -104,8 +103,7 @@ Outcome Simulator::run(const Scenario& s) {
                                std::max(std::abs(y[2]), std::abs(y[3])), max_speed, t);
       return false;
     }
-    ArmState dydt;
-    loop.evaluate(y, dydt, t, &lo);
+    const LoopOutputs& lo = loop.last_outputs();  // recorded by at_point at this point
     aux_.push_back({lo.applied.maxCoeff(), lo.applied.minCoeff(), lo.demanded.minCoeff(), lo.clamped});
     return true;
   };

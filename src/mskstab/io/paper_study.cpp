@@ -1,0 +1,155 @@
+#include "mskstab/io/paper_study.hpp"
+
+#include <chrono>
+#include <optional>
+#include <vector>
+
+#include <fmt/format.h>
+
+#include "mskstab/io/output.hpp"
+#include "mskstab/io/simulation_output.hpp"
+
+namespace mskstab::io {
+
+namespace {
+
+struct Run {
+  std::string name;   // sub-directory
+  std::string label;  // as in the paper
+  std::string gains;  // for the report
+  std::vector<std::string> overrides;
+  simulation::Outcome outcome;
+};
+
+std::string seconds(const std::optional<double>& t) { return t ? fmt::format("{:.3f}", *t) : "not settled"; }
+
+std::string verdict(bool ok) { return ok ? "reproduced" : "**not reproduced**"; }
+
+Config with(const Config& base, const std::vector<std::string>& overrides) {
+  // Re-read the base through TOML so that overrides apply exactly as on the command line.
+  return config_from_toml_string(to_toml_string(base), overrides, "study");
+}
+
+}  // namespace
+
+void run_paper_study(const Config& base, const std::filesystem::path& dir, const StudyOptions& options) {
+  ensure_directory(dir);
+  const auto report = [&](const std::string& line) { if (options.progress) options.progress(line); };
+  const auto& g = base.controller;
+  std::vector<Run> runs = {
+      {"fbff", "FB+FF", fmt::format("Kp = {} I, Kv = {} I, gamma = {}", g.fbff.kp[0], g.fbff.kv[0], g.fbff.gamma),
+       {"controller.type=fbff"}, {}},
+      {"ff", "FF", fmt::format("gamma = {}", g.ff.gamma), {"controller.type=ff"}, {}},
+      {"fb", "FB", fmt::format("Kp = {} I, Kv = {} I", g.fb.kp[0], g.fb.kv[0]), {"controller.type=fb"}, {}},
+      // Table V is illegible beyond "Kp = 100 I"; the spec's reconstruction.
+      {"fbff_high", "FB+FF high gain", "Kp = 100 I, Kv = 10 I, gamma = 200 (Table V, reconstructed)",
+       {"controller.type=fbff", "controller.fbff.Kp=100", "controller.fbff.Kv=10", "controller.fbff.gamma=200"}, {}},
+      {"fb_high", "FB high gain", "Kp = 100 I, Kv = 10 I (Table V, reconstructed)",
+       {"controller.type=fb", "controller.fb.Kp=100", "controller.fb.Kv=10"}, {}},
+  };
+
+  nlohmann::json summary;
+  simulation::Simulator sim;
+  for (std::size_t i = 0; i < runs.size(); ++i) {
+    Run& r = runs[i];
+    const auto start = std::chrono::steady_clock::now();
+    const Config c = with(base, r.overrides);
+    const simulation::Scenario s = build_scenario(c);
+    r.outcome = sim.run(s);
+    write_simulation(dir / r.name, c, s, sim, r.outcome, options.figures);
+    summary["runs"][r.name] = outcome_json(r.outcome);
+    summary["runs"][r.name]["gains"] = r.gains;
+    const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
+    report(fmt::format("[{}/{}] {:<16} {:<12} t_s(1 mm) = {:<12} peak {:.1f} N  ({:.0f} ms)", i + 1, runs.size(), r.label,
+                       simulation::to_string(r.outcome.status), seconds(r.outcome.settling_time_1mm),
+                       r.outcome.peak_tension, ms));
+  }
+  // outcomes.csv: one row per run.
+  {
+    std::string text = "run,controller,status,settling_time_1mm [s],settling_time_5mm [s],peak_tension [N],"
+                       "min_tension [N],clamp_active_fraction [1],final_error [m],max_error_last_0_5s [m],"
+                       "overshoot [m],path_length [m]\n";
+    auto num = [](const std::optional<double>& v) { return v ? fmt::format("{:.6g}", *v) : std::string(); };
+    for (const Run& r : runs) {
+      const auto& o = r.outcome;
+      text += fmt::format("{},{},{},{},{},{:.6g},{:.6g},{:.6g},{:.6g},{:.6g},{:.6g},{:.6g}\n", r.name, r.label,
+                          simulation::to_string(o.status), num(o.settling_time_1mm), num(o.settling_time_5mm),
+                          o.peak_tension, o.min_tension, o.clamp_active_fraction, o.final_error,
+                          o.max_error_last_half_second, o.overshoot, o.path_length);
+    }
+    write_text(dir / "outcomes.csv", text);
+  }
+  summary["version"] = version();
+  summary["config"] = to_json(base);
+  write_json(dir / "summary.json", summary);
+
+  bool figures = false;
+  if (options.figures) {
+    std::vector<std::string> args{dir.string()};
+    for (const Run& r : runs) args.push_back(r.label + "=" + r.name);
+    figures = plot("study", args);
+  }
+
+  // report.md
+  const auto& fbff = runs[0].outcome;
+  const auto& ff = runs[1].outcome;
+  const auto& fb = runs[2].outcome;
+  std::string md;
+  md += "# The paper's scenario, reproduced\n\n";
+  md += fmt::format("mskstab {}; configuration: the paper's (Tables I-IV) with the spec's corrections{}. "
+                    "Start x0 = ({}, {}) m, target x_d = ({}, {}) m, delay T = {} s, t_f = {} s, solver {} "
+                    "(step {} s / tolerances {:g}). Files: `outcomes.csv`, `summary.json`, one folder per run.\n\n",
+                    version(), " (muscle 5 sign corrected, centres of mass at mid-link, tension clamp on)",
+                    base.scenario.x0[0], base.scenario.x0[1], base.scenario.x_d[0], base.scenario.x_d[1],
+                    base.controller.delay, base.scenario.t_final, simulation::to_string(base.solver.dde.method),
+                    base.solver.dde.step, base.solver.dde.rel_tol);
+  md += "## Outcome measures\n\n";
+  md += "| run | gains | status | t_s(1 mm) [s] | t_s(5 mm) [s] | peak tension [N] | min tension [N] | clamp active | "
+        "final error [mm] | max error, last 0.5 s [mm] |\n|---|---|---|---|---|---|---|---|---|---|\n";
+  for (const Run& r : runs) {
+    const auto& o = r.outcome;
+    md += fmt::format("| {} | {} | {} | {} | {} | {:.1f} | {:.1f} | {:.1f} % | {:.3f} | {:.3f} |\n", r.label, r.gains,
+                      simulation::to_string(o.status), seconds(o.settling_time_1mm), seconds(o.settling_time_5mm),
+                      o.peak_tension, o.min_tension, 100 * o.clamp_active_fraction, 1e3 * o.final_error,
+                      1e3 * o.max_error_last_half_second);
+  }
+  md += "\nt_s(eps) is the earliest time after which the end point stays within eps of the target until t_f, "
+        "located on the dense solution. Tensions are those applied to the arm, after the clamp to [0, inf).\n\n";
+  if (figures) {
+    md += "## Figures\n\n";
+    md += "![End-point position](fig3_position.png)\n\n![End-point loci](fig4_locus.png)\n\n"
+          "![Muscle tensions](fig5_tensions.png)\n\n![High gains](fig6_high_gain.png)\n\n";
+  }
+  md += "## Against the paper's claims\n\n| claim (Section IV) | here | verdict |\n|---|---|---|\n";
+  const bool converge = fbff.settling_time_5mm && ff.settling_time_5mm && *fbff.settling_time_5mm < 1.6 &&
+                        *ff.settling_time_5mm < 1.6;
+  md += fmt::format("| FB+FF and FF converge within about 1.5 s | t_s(5 mm) = {} s (FB+FF), {} s (FF); "
+                    "t_s(1 mm) = {} s, {} s | {} |\n",
+                    seconds(fbff.settling_time_5mm), seconds(ff.settling_time_5mm), seconds(fbff.settling_time_1mm),
+                    seconds(ff.settling_time_1mm), verdict(converge));
+  md += fmt::format("| FB becomes unstable with the delay T = 0.3 s | {}; error over the last 0.5 s up to {:.1f} mm | {} |\n",
+                    simulation::to_string(fb.status), 1e3 * fb.max_error_last_half_second,
+                    verdict(fb.status != simulation::Status::Settled));
+  const double ratio = ff.peak_tension / fbff.peak_tension;
+  md += fmt::format("| FF needs almost twice the tension of FB+FF | peak {:.1f} N vs {:.1f} N: ratio {:.2f} | {} |\n",
+                    ff.peak_tension, fbff.peak_tension, ratio,
+                    ratio >= 1.3 && ratio <= 2.5 ? (ratio >= 1.8 ? "reproduced" : "reproduced in direction (ratio below 2)")
+                                                 : "**not reproduced**");
+  md += fmt::format("| FB+FF never needs a push (alpha > 0) | least demanded tension {:.1f} N, clamp active {:.1f} % | {} |\n",
+                    fbff.min_demanded_tension, 100 * fbff.clamp_active_fraction, verdict(fbff.clamp_active_fraction == 0));
+  const auto& fbff_h = runs[3].outcome;
+  const auto& fb_h = runs[4].outcome;
+  md += fmt::format("| High gains: FB diverges, FB+FF converges with some oscillation | FB: {}; FB+FF: {} "
+                    "(error over the last 0.5 s up to {:.1f} mm) | see note |\n\n",
+                    simulation::to_string(fb_h.status), simulation::to_string(fbff_h.status),
+                    1e3 * fbff_h.max_error_last_half_second);
+  md += "Notes. The paper's gains were hand-tuned on its own simulation, whose muscle-5 length has a sign error "
+        "(spec, departure 1); with the corrected geometry the FF/FB+FF tension ratio comes out below the paper's "
+        "\"almost twice\". Table V is illegible beyond Kp = 100 I; with the spec's reconstruction "
+        "(Kv = 10 I, gamma = 200) the linearisation at the target has roots in the right half plane for FB+FF as "
+        "well as FB, so the high-gain claim is not asserted for these gains (spec, \"Scenario of the paper\").\n";
+  write_text(dir / "report.md", md);
+  report(fmt::format("wrote {}", (dir / "report.md").string()));
+}
+
+}  // namespace mskstab::io
