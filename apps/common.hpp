@@ -29,5 +29,6 @@ struct ConfigOptions {
 void add_inspect(CLI::App& app);
 void add_simulate(CLI::App& app);
 void add_study(CLI::App& app);
+void add_analyses(CLI::App& app);
 
 }  // namespace mskstab::app

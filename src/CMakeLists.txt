@@ -6,11 +6,18 @@ add_library(mskstab
   mskstab/control/controller.cpp
   mskstab/simulation/closed_loop.cpp
   mskstab/simulation/simulator.cpp
+  mskstab/sweep/sweep.cpp
+  mskstab/stability/linearization.cpp
+  mskstab/stability/lk_conditions.cpp
+  mskstab/stability/roots.cpp
+  mskstab/stability/potential_scan.cpp
+  mskstab/stability/maps.cpp
   mskstab/io/config.cpp
   mskstab/io/output.cpp
   mskstab/io/inspect.cpp
   mskstab/io/simulation_output.cpp
   mskstab/io/paper_study.cpp
+  mskstab/io/stability_output.cpp
 )
 add_library(mskstab::mskstab ALIAS mskstab)
 target_include_directories(mskstab PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})

@@ -46,7 +46,8 @@ class Reader {
       else throw InputError(fmt::format("Invalid configuration: {} = {}; it must be a number ({}).", key(k), describe(*n), unit));
     }
   }
-  void integer(const std::string& k, std::size_t& out) {
+  template <class Int>
+  void integer(const std::string& k, Int& out) {
     if (const toml::node* n = find(k)) {
       auto v = n->value<int64_t>();
       if (!n->is_integer() || !v || *v < 1)
@@ -219,6 +220,28 @@ void read(const toml::table& root, Config& c) {
     s.number("sample", so.sample, "s");
     s.finish();
   }
+  if (const toml::table* t = r.table("analysis")) {
+    Reader a(*t, "analysis");
+    auto& o = c.analysis;
+    a.number("grid_spacing", o.grid_spacing, "m");
+    a.number("singular_band", o.singular_band, "1");
+    a.number("b1_radius", o.b1_radius, "rad");
+    a.integer("collocation_points", o.roots.collocation_points);
+    a.integer("root_count", o.roots.count);
+    a.number("margin_t_max", o.margin_t_max, "s");
+    std::array<double, 2> range;
+    if (a.numbers<2>("kp_range", range, "N/m")) std::tie(o.kp_min, o.kp_max) = std::pair(range[0], range[1]);
+    if (a.numbers<2>("kv_range", range, "N s/m")) std::tie(o.kv_min, o.kv_max) = std::pair(range[0], range[1]);
+    if (a.numbers<2>("delay_range", range, "s")) std::tie(o.t_min, o.t_max) = std::pair(range[0], range[1]);
+    a.integer("chart_points", o.chart_points);
+    a.number("target_grid_spacing", o.target_grid_spacing, "m");
+    if (a.numbers<2>("potential_grid", range, "nodes")) {
+      o.potential.grid_theta1 = static_cast<int>(range[0]);
+      o.potential.grid_theta2 = static_cast<int>(range[1]);
+    }
+    a.number("potential_edge", o.potential.edge, "rad");
+    a.finish();
+  }
   r.finish();
 }
 
@@ -314,8 +337,22 @@ toml::table to_table(const Config& c) {
                      {"rel_tol", d.rel_tol}, {"initial_step", d.initial_step},
                      {"max_steps", static_cast<int64_t>(d.max_steps)}, {"max_joint_speed", c.solver.max_joint_speed},
                      {"sample", c.solver.sample}};
-  return toml::table{{"arm", arm}, {"muscles", muscles}, {"controller", controller}, {"scenario", scenario},
-                     {"solver", solver}};
+  const auto& an = c.analysis;
+  toml::table analysis{{"grid_spacing", an.grid_spacing},
+                       {"singular_band", an.singular_band},
+                       {"b1_radius", an.b1_radius},
+                       {"collocation_points", an.roots.collocation_points},
+                       {"root_count", an.roots.count},
+                       {"margin_t_max", an.margin_t_max},
+                       {"kp_range", toml::array{an.kp_min, an.kp_max}},
+                       {"kv_range", toml::array{an.kv_min, an.kv_max}},
+                       {"delay_range", toml::array{an.t_min, an.t_max}},
+                       {"chart_points", an.chart_points},
+                       {"target_grid_spacing", an.target_grid_spacing},
+                       {"potential_grid", toml::array{an.potential.grid_theta1, an.potential.grid_theta2}},
+                       {"potential_edge", an.potential.edge}};
+  return toml::table{{"arm", arm},       {"muscles", muscles}, {"controller", controller},
+                     {"scenario", scenario}, {"solver", solver}, {"analysis", analysis}};
 }
 
 }  // namespace
@@ -336,6 +373,7 @@ void Config::validate() const {
     require(std::isfinite(scenario.x_d[i]), "Invalid scenario: scenario.x_d[{}] = {} m; it must be finite.", i + 1, scenario.x_d[i]);
   }
   solver.validate(controller.delay);
+  analysis.validate();
 }
 
 Config paper_config() { return Config{}; }

@@ -11,6 +11,7 @@
 #include "mskstab/control/controller.hpp"
 #include "mskstab/model/arm_model.hpp"
 #include "mskstab/simulation/simulator.hpp"
+#include "mskstab/stability/maps.hpp"
 
 
 namespace mskstab::io {
@@ -34,6 +35,7 @@ struct Config {
   control::ControllerOptions controller;
   ScenarioConfig scenario;
   simulation::SimulationOptions solver;
+  stability::AnalysisOptions analysis;
 
   void validate() const;  // every rule, each message naming its key
 };

@@ -1,0 +1,105 @@
+#include "mskstab/stability/maps.hpp"
+
+#include <cmath>
+
+#include "mskstab/error.hpp"
+
+namespace mskstab::stability {
+
+void AnalysisOptions::validate() const {
+  require(std::isfinite(grid_spacing) && grid_spacing > 0, "Invalid analysis: analysis.grid_spacing = {} m; it must be > 0.", grid_spacing);
+  require(singular_band > 0 && singular_band < 1, "Invalid analysis: analysis.singular_band = {}; it must lie in (0, 1).", singular_band);
+  require(std::isfinite(b1_radius) && b1_radius >= 0, "Invalid analysis: analysis.b1_radius = {} rad; it must be >= 0.", b1_radius);
+  roots.validate();
+  require(std::isfinite(margin_t_max) && margin_t_max > 0, "Invalid analysis: analysis.margin_t_max = {} s; it must be > 0.", margin_t_max);
+  require(kp_min > 0 && kp_max > kp_min, "Invalid analysis: analysis.kp_range = [{}, {}] N/m; it must satisfy 0 < min < max.", kp_min, kp_max);
+  require(kv_min > 0 && kv_max > kv_min, "Invalid analysis: analysis.kv_range = [{}, {}] N s/m; it must satisfy 0 < min < max.", kv_min, kv_max);
+  require(t_min > 0 && t_max > t_min, "Invalid analysis: analysis.delay_range = [{}, {}] s; it must satisfy 0 < min < max.", t_min, t_max);
+  require(chart_points >= 2 && chart_points <= 2001, "Invalid analysis: analysis.chart_points = {}; it must lie in [2, 2001].", chart_points);
+  require(std::isfinite(target_grid_spacing) && target_grid_spacing > 0,
+          "Invalid analysis: analysis.target_grid_spacing = {} m; it must be > 0.", target_grid_spacing);
+  potential.validate();
+}
+
+std::vector<WorkspacePoint> workspace_grid(const model::ArmParameters& arm, double h, double band, model::Branch branch) {
+  std::vector<WorkspacePoint> out;
+  const double rmax = arm.L1 + arm.L2, rmin = std::abs(arm.L1 - arm.L2);
+  const int n = static_cast<int>(std::floor(rmax / h));
+  for (int j = -n; j <= n; ++j)
+    for (int i = -n; i <= n; ++i) {
+      const Vec2 x(i * h, j * h);
+      const double r = x.norm();
+      if (!(r > rmin && r < rmax)) continue;
+      const Vec2 th = model::inverse_kinematics(arm, x, branch);
+      if (std::abs(std::sin(th[1])) < band) continue;
+      out.push_back({x, th});
+    }
+  return out;
+}
+
+std::vector<LkResult> lk_map(const model::ArmModel& m, const std::vector<WorkspacePoint>& grid, const LkGains& g,
+                             double T, double radius, const sweep::SweepOptions& s) {
+  return sweep::map<LkResult>(grid.size(), [&](std::size_t i, unsigned) {
+    return radius > 0 ? lk_conditions_worst_case(m, grid[i].theta, radius, g, T) : lk_conditions(lk_point(m, grid[i].theta), g, T);
+  }, s);
+}
+
+std::vector<double> linspace(double a, double b, int n) {
+  std::vector<double> v(n);
+  for (int i = 0; i < n; ++i) v[i] = n == 1 ? a : a + (b - a) * i / (n - 1);
+  return v;
+}
+
+namespace {
+
+bool lk_holds(const LkPoint& p, const LkGains& g, double T) {
+  const LkResult r = lk_conditions(p, g, T);
+  return r.c26 > 0 && r.c27 > 0;
+}
+
+}  // namespace
+
+Chart gain_chart(const LinearDelaySystem& base, const Mat2& J, const LkPoint& target, const std::vector<LkPoint>& ws,
+                 const AnalysisOptions& o, double T, const sweep::SweepOptions& s) {
+  Chart c;
+  c.xs = linspace(o.kp_min, o.kp_max, o.chart_points);
+  c.ys = linspace(o.kv_min, o.kv_max, o.chart_points);
+  const std::size_t nx = c.xs.size(), n = nx * c.ys.size();
+  c.spectral_abscissa.resize(n);
+  c.lk_target.resize(n);
+  c.lk_workspace.resize(n);
+  sweep::for_each(n, [&](std::size_t k, unsigned) {
+    const Vec2 kp = Vec2::Constant(c.xs[k % nx]), kv = Vec2::Constant(c.ys[k / nx]);
+    LinearDelaySystem y = with_gains(base, J, kp, kv);
+    y.T = T;
+    c.spectral_abscissa[k] = characteristic_roots(y, o.roots).spectral_abscissa;
+    const LkGains g{kp, kv};
+    c.lk_target[k] = lk_holds(target, g, T);
+    bool all = !ws.empty();
+    for (const LkPoint& p : ws)
+      if (!lk_holds(p, g, T)) { all = false; break; }
+    c.lk_workspace[k] = all;
+  }, s);
+  return c;
+}
+
+Chart delay_chart(const LinearDelaySystem& base, const Mat2& J, const LkPoint& target, double kv,
+                  const AnalysisOptions& o, const sweep::SweepOptions& s) {
+  Chart c;
+  c.xs = linspace(o.t_min, o.t_max, o.chart_points);
+  c.ys = linspace(o.kp_min, o.kp_max, o.chart_points);
+  const std::size_t nx = c.xs.size(), n = nx * c.ys.size();
+  c.spectral_abscissa.resize(n);
+  c.lk_target.resize(n);
+  sweep::for_each(n, [&](std::size_t k, unsigned) {
+    const double T = c.xs[k % nx];
+    const Vec2 kp = Vec2::Constant(c.ys[k / nx]), kvv = Vec2::Constant(kv);
+    LinearDelaySystem y = with_gains(base, J, kp, kvv);
+    y.T = T;
+    c.spectral_abscissa[k] = characteristic_roots(y, o.roots).spectral_abscissa;
+    c.lk_target[k] = lk_holds(target, LkGains{kp, kvv}, T);
+  }, s);
+  return c;
+}
+
+}  // namespace mskstab::stability

@@ -1,0 +1,63 @@
+#pragma once
+// Maps over the workspace and over gain planes, all evaluated with the sweep engine.
+#include <vector>
+
+#include "mskstab/control/controller.hpp"
+#include "mskstab/stability/linearization.hpp"
+#include "mskstab/stability/lk_conditions.hpp"
+#include "mskstab/stability/potential_scan.hpp"
+#include "mskstab/stability/roots.hpp"
+#include "mskstab/sweep/sweep.hpp"
+
+namespace mskstab::stability {
+
+// Options of the analyses ([analysis] in the configuration).
+struct AnalysisOptions {
+  double grid_spacing = 0.005;   // Cartesian workspace grid [m], > 0
+  double singular_band = 0.05;   // skip points with |sin theta2| below this, in (0, 1)
+  double b1_radius = 0.0;        // joint-space radius of delayed configurations for B1 [rad]; 0: B1 = I
+  RootOptions roots;             // collocation size and number of roots
+  double margin_t_max = 3.0;     // delays scanned for stability switches [s], > 0
+  // Gain-plane charts (Kp = kp I, Kv = kv I) and delay charts.
+  double kp_min = 1.0, kp_max = 200.0;   // [N/m], 0 < kp_min < kp_max
+  double kv_min = 0.5, kv_max = 40.0;    // [N s/m], 0 < kv_min < kv_max
+  double t_min = 0.01, t_max = 1.0;      // [s], 0 < t_min < t_max
+  int chart_points = 101;                // points per chart axis, >= 2
+  double target_grid_spacing = 0.02;     // grid of targets of the potential uniqueness map [m], > 0
+  PotentialScanOptions potential;        // Newton starts and box of the potential scan
+  void validate() const;
+};
+
+struct WorkspacePoint {
+  Vec2 x, theta;
+};
+
+// The Cartesian grid over the reachable annulus on one branch, without the singular band.
+std::vector<WorkspacePoint> workspace_grid(const model::ArmParameters& arm, double spacing, double singular_band,
+                                           model::Branch branch);
+
+// LK conditions at every point of the grid.
+std::vector<LkResult> lk_map(const model::ArmModel& model, const std::vector<WorkspacePoint>& grid, const LkGains& gains,
+                             double T, double b1_radius, const sweep::SweepOptions& sweep = {});
+
+// A chart: values on an nx x ny grid, x fastest. For gain planes x = kp, y = kv; for delay charts
+// x = T, y = kp.
+struct Chart {
+  std::vector<double> xs, ys;
+  std::vector<double> spectral_abscissa;  // exact, from the characteristic roots [1/s]
+  std::vector<unsigned char> lk_target;     // (26) and (27) hold at the target
+  std::vector<unsigned char> lk_workspace;  // ... at every point of the workspace grid
+  double at(std::size_t i, std::size_t j) const { return spectral_abscissa[j * xs.size() + i]; }
+};
+
+std::vector<double> linspace(double a, double b, int n);
+
+// Spectral abscissa over (kp, kv) at delay T, for the linearisation `base` at target theta_d.
+// `lk` supplies the LK ingredients at the target and over the workspace (may be empty).
+Chart gain_chart(const LinearDelaySystem& base, const Mat2& J, const LkPoint& target, const std::vector<LkPoint>& workspace,
+                 const AnalysisOptions& o, double T, const sweep::SweepOptions& sweep = {});
+// Spectral abscissa over (T, kp) at fixed kv.
+Chart delay_chart(const LinearDelaySystem& base, const Mat2& J, const LkPoint& target, double kv,
+                  const AnalysisOptions& o, const sweep::SweepOptions& sweep = {});
+
+}  // namespace mskstab::stability

@@ -1,0 +1,41 @@
+#pragma once
+// All stationary points of the feedforward potential P (14) in the joint box, by Newton's method on
+// grad P = -W v_d = 0 from every node of a grid, each classified by its Hessian (spec,
+// "Feedforward potential"); and the uniqueness of the minimum at the target.
+#include <string>
+#include <vector>
+
+#include "mskstab/model/arm_model.hpp"
+
+namespace mskstab::stability {
+
+struct PotentialScanOptions {
+  int grid_theta1 = 48;      // Newton starts along theta1 in [-pi, pi) (periodic), >= 4
+  int grid_theta2 = 24;      // Newton starts along theta2 in the box, >= 2
+  double edge = 0.05;        // the box is theta2 in [edge, pi - edge] (branch "up"; mirrored for "down") [rad]
+  void validate() const;
+};
+
+enum class StationaryType { Minimum, Saddle, Maximum, Degenerate };
+std::string to_string(StationaryType t);
+
+struct StationaryPoint {
+  Vec2 theta;
+  Vec2 x;
+  StationaryType type;
+  double P;
+  Vec2 hessian_eigenvalues;
+};
+
+struct PotentialScan {
+  std::vector<StationaryPoint> stationary;  // interior points, by increasing P
+  std::vector<StationaryPoint> boundary_minima;  // minima of P over the box lying on a theta2 edge
+  bool v_d_positive = false;
+  bool hessian_pd_at_target = false;
+  bool unique_minimum_at_target = false;  // exactly one minimum in the box, at theta_d, PD Hessian
+};
+
+PotentialScan scan_potential(const model::ArmModel& model, const Vec2& theta_d, const Vec6& k_e, model::Branch branch,
+                             const PotentialScanOptions& options = {});
+
+}  // namespace mskstab::stability
