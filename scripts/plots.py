@@ -3,6 +3,7 @@
 
 Usage: plots.py simulation DIR                 trajectory figures of one run in DIR
        plots.py study DIR LABEL=SUBDIR ...      overlays like the paper's Figs. 3-6
+       plots.py lk_map|charts|potential|potential_map DIR
 Run with Debian's /usr/bin/python3 (python3-matplotlib).
 """
 import csv
@@ -120,6 +121,161 @@ def study(d, pairs):
         save(fig, os.path.join(d, "fig6_high_gain.png"))
 
 
+def grid_image(xs, ys, vals):
+    """Scattered values on a regular grid -> (X edges, Y edges, 2-D array with NaN gaps)."""
+    import numpy as np
+
+    ux, uy = np.unique(np.round(xs, 9)), np.unique(np.round(ys, 9))
+    img = np.full((len(uy), len(ux)), np.nan)
+    ix = np.searchsorted(ux, np.round(xs, 9))
+    iy = np.searchsorted(uy, np.round(ys, 9))
+    img[iy, ix] = vals
+    return ux, uy, img
+
+
+def mark_ends(ax, s):
+    ax.plot(*s["x0"], "ko", ms=7, label="start $x_0$")
+    ax.plot(*s["x_d"], "w*", ms=14, mec="k", label="target $x_d$")
+
+
+def lk_map(d):
+    import numpy as np
+
+    t = read_csv(os.path.join(d, "lk_map.csv"))
+    with open(os.path.join(d, "summary.json")) as f:
+        s = json.load(f)
+    x, y = np.array(t["x"]), np.array(t["y"])
+    for key, title, fname, log in (("c26", "condition (26): $c_{26}$ [N/m]", "lk_c26.png", False),
+                                   ("eta_over_delta", r"ultimate-bound ratio $\eta/\delta$ (where $\delta > 0$)", "lk_eta_over_delta.png", True),
+                                   ("max_delay", "largest admissible delay by (26)-(27) [s]", "lk_max_delay.png", False)):
+        v = np.array(t[key])
+        ux, uy, img = grid_image(x, y, v)
+        fig, ax = plt.subplots(figsize=(6.4, 5.4))
+        data = np.log10(img) if log else img
+        if key == "c26":
+            lim = np.nanmax(np.abs(img))
+            m = ax.pcolormesh(ux, uy, img, shading="nearest", cmap="RdBu", vmin=-lim, vmax=lim)
+        else:
+            m = ax.pcolormesh(ux, uy, data, shading="nearest", cmap="viridis")
+        cb = fig.colorbar(m, ax=ax)
+        if log:
+            cb.set_label("log10")
+        if key in ("c26",):
+            ax.contour(ux, uy, img, levels=[0], colors="k", linewidths=1.2)
+        if key == "max_delay":
+            ax.contour(ux, uy, img, levels=[s["delay"]], colors="r", linewidths=1.2)
+        mark_ends(ax, s)
+        ax.set_aspect("equal")
+        ax.set_xlabel("x [m]")
+        ax.set_ylabel("y [m]")
+        g = s["gains"]
+        ax.set_title(f"{title}\nKp = {g['Kp'][0]:g} I, Kv = {g['Kv'][0]:g} I, T = {s['delay']:g} s", fontsize=9)
+        ax.legend(fontsize=7, loc="lower left")
+        save(fig, os.path.join(d, fname))
+    g = read_csv(os.path.join(d, "lk_gains.csv"))
+    ux, uy, target = grid_image(np.array(g["kp"]), np.array(g["kv"]), np.array(g["lk_target"]) + np.array(g["lk_workspace"]))
+    fig, ax = plt.subplots(figsize=(6, 4.8))
+    ax.pcolormesh(ux, uy, target, shading="nearest", cmap="Greens", vmin=0, vmax=2)
+    ax.contour(ux, uy, target, levels=[0.5, 1.5], colors=["g", "k"], linewidths=1.2)
+    ax.plot(s["gains"]["Kp"][0], s["gains"]["Kv"][0], "r*", ms=12, label="configured gains")
+    ax.set_xlabel("kp [N/m]  (Kp = kp I)")
+    ax.set_ylabel("kv [N s/m]  (Kv = kv I)")
+    ax.set_title(f"LK-admissible gains at T = {s['delay']:g} s: light = at the target, dark = whole workspace", fontsize=9)
+    ax.legend(fontsize=8)
+    save(fig, os.path.join(d, "lk_gains.png"))
+
+
+def charts(d):
+    import numpy as np
+
+    with open(os.path.join(d, "summary.json")) as f:
+        s = json.load(f)
+    for kind, label in (("fbff", "FB+FF"), ("fb", "FB")):
+        info = s[kind]
+        for chart, xl, yl in (("gains", "kp [N/m]", "kv [N s/m]"), ("delay", "T [s]", "kp [N/m]")):
+            t = read_csv(os.path.join(d, f"chart_{chart}_{kind}.csv"))
+            keys = list(t.keys())
+            xs, ys = np.array(t[keys[0]]), np.array(t[keys[1]])
+            ux, uy, sa = grid_image(xs, ys, np.array(t["spectral_abscissa"]))
+            _, _, lk = grid_image(xs, ys, np.array(t["lk_target"]))
+            fig, ax = plt.subplots(figsize=(6.4, 5))
+            lim = np.nanmax(np.abs(np.clip(sa, -10, 10)))
+            m = ax.pcolormesh(ux, uy, np.clip(sa, -lim, lim), shading="nearest", cmap="RdBu_r", vmin=-lim, vmax=lim)
+            fig.colorbar(m, ax=ax, label="spectral abscissa [1/s]")
+            ax.contour(ux, uy, sa, levels=[0], colors="k", linewidths=1.6)
+            if np.nanmax(lk) > 0 and np.nanmin(lk) < 1:
+                ax.contour(ux, uy, lk, levels=[0.5], colors="g", linestyles="--", linewidths=1.4)
+            ax.plot([], [], "k-", label="exact boundary")
+            ax.plot([], [], "g--", label="LK (26)-(27) boundary at target")
+            cg = info["configured_gains"]
+            if chart == "gains":
+                ax.plot(cg["kp"], cg["kv"], "y*", ms=13, mec="k", label="Table IV gains")
+                title = f"{label}: T = {info['delay']:g} s"
+            else:
+                ax.plot(info["delay"], cg["kp"], "y*", ms=13, mec="k", label="Table IV")
+                title = f"{label}: kv = {info['kv_of_delay_chart']:g} N s/m"
+            ax.set_xlabel(xl)
+            ax.set_ylabel(yl)
+            ax.set_title(title + " (blue: stable, red: unstable)", fontsize=9)
+            ax.legend(fontsize=7, loc="upper right")
+            save(fig, os.path.join(d, f"chart_{chart}_{kind}.png"))
+
+
+def potential(d):
+    import numpy as np
+
+    t = read_csv(os.path.join(d, "potential_grid.csv"))
+    with open(os.path.join(d, "potential.json")) as f:
+        s = json.load(f)
+    ux, uy, img = grid_image(np.array(t["theta1"]), np.array(t["theta2"]), np.array(t["P"]))
+    fig, ax = plt.subplots(figsize=(7, 4.6))
+    m = ax.contourf(ux, uy, img, levels=30, cmap="viridis")
+    ax.contour(ux, uy, img, levels=30, colors="k", linewidths=0.3)
+    fig.colorbar(m, ax=ax, label="P [J]")
+    style = {"minimum": ("w*", "minimum"), "saddle": ("rx", "saddle"), "maximum": ("r^", "maximum"), "degenerate": ("m.", "degenerate")}
+    seen = set()
+    for p in s["stationary_points"]:
+        mk, lab = style[p["type"]]
+        ax.plot(p["theta"][0], p["theta"][1], mk, ms=12, mec="k", label=None if lab in seen else lab)
+        seen.add(lab)
+    for p in s["boundary_minima"]:
+        ax.plot(p["theta"][0], p["theta"][1], "co", ms=8, mec="k", label=None if "edge" in seen else "minimum on an edge")
+        seen.add("edge")
+    ax.plot(*s["theta_d"], "ko", mfc="none", ms=16, label="target")
+    ax.set_xlabel(r"$\theta_1$ [rad]")
+    ax.set_ylabel(r"$\theta_2$ [rad]")
+    verdict = "unique minimum at the target" if s["unique_minimum_at_target"] else "NOT a unique minimum at the target"
+    ax.set_title(f"Feedforward potential, arrangement '{s['arrangement']}': {verdict}", fontsize=9)
+    ax.legend(fontsize=7, loc="lower left")
+    save(fig, os.path.join(d, "potential.png"))
+
+
+def potential_map(d):
+    import numpy as np
+    from matplotlib.colors import ListedColormap
+
+    with open(os.path.join(d, "summary.json")) as f:
+        s = json.load(f)
+    names = [n for n in ("default", "paper-printed") if n in s]
+    fig, axes = plt.subplots(1, len(names), figsize=(6 * len(names), 5.2))
+    cmap = ListedColormap(["#d62728", "#ff9896", "#9edae5", "#2ca02c"])
+    for ax, n in zip(np.atleast_1d(axes), names):
+        t = read_csv(os.path.join(d, f"potential_map_{n}.csv"))
+        code = np.array(t["v_d_positive"]) * (1 + np.array(t["hessian_pd"]) + np.array(t["unique_minimum"]))
+        ux, uy, img = grid_image(np.array(t["x"]), np.array(t["y"]), code)
+        ax.pcolormesh(ux, uy, img, shading="nearest", cmap=cmap, vmin=-0.5, vmax=3.5)
+        mark_ends(ax, s)
+        ax.set_aspect("equal")
+        ax.set_xlabel("x [m]")
+        ax.set_ylabel("y [m]")
+        f = s[n]
+        ax.set_title(f"'{n}': unique minimum at {100 * f['fraction_v_d_positive_and_unique']:.1f} % of targets", fontsize=9)
+    for c, lab in zip(cmap.colors, ["v_d not > 0", "v_d > 0, Hessian not PD", "PD, not unique", "unique minimum"]):
+        np.atleast_1d(axes)[-1].plot([], [], "s", color=c, label=lab)
+    np.atleast_1d(axes)[-1].legend(fontsize=7, loc="lower left")
+    save(fig, os.path.join(d, "potential_map.png"))
+
+
 def main(argv):
     if len(argv) < 2:
         print(__doc__)
@@ -129,6 +285,8 @@ def main(argv):
         simulation(args[0])
     elif cmd == "study":
         study(args[0], args[1:])
+    elif cmd in ("lk_map", "charts", "potential", "potential_map"):
+        globals()[cmd](args[0])
     else:
         print(f"unknown figure command {cmd}", file=sys.stderr)
         return 2
