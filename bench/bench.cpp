@@ -93,4 +93,64 @@ void BM_MuscleJacobian(benchmark::State& state) {
 }
 BENCHMARK(BM_MuscleJacobian);
 }  // namespace
+
+#include "mskstab/stability/lk_conditions.hpp"
+#include "mskstab/stability/maps.hpp"
+#include "mskstab/stability/potential_scan.hpp"
+#include "mskstab/stability/roots.hpp"
+
+namespace {
+
+// LK conditions over the default 5 mm workspace grid (~37,000 points), all cores.
+void BM_LkMapWorkspace(benchmark::State& state) {
+  const auto m = model::paper_model();
+  const auto grid = stability::workspace_grid(m.arm, 0.005, 0.05, model::Branch::Up);
+  sweep::SweepOptions so;
+  so.threads = static_cast<unsigned>(state.range(0));
+  for (auto _ : state) {
+    const auto r = stability::lk_map(m, grid, {Vec2(12, 12), Vec2(2.5, 2.5)}, 0.3, 0.0, so);
+    benchmark::DoNotOptimize(r.data());
+  }
+  state.counters["points"] = static_cast<double>(grid.size());
+}
+BENCHMARK(BM_LkMapWorkspace)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond);
+
+// Rightmost characteristic roots at one gain point (FB+FF, Table IV), polished to 1e-10.
+void BM_CharacteristicRoots(benchmark::State& state) {
+  const auto s = paper();
+  const auto lin = stability::linearize(s.model, s.controller);
+  stability::RootOptions o;
+  o.collocation_points = static_cast<int>(state.range(0));
+  for (auto _ : state) {
+    const auto r = stability::characteristic_roots(lin, o);
+    benchmark::DoNotOptimize(r.spectral_abscissa);
+  }
+}
+BENCHMARK(BM_CharacteristicRoots)->Arg(8)->Arg(12)->Arg(16)->Unit(benchmark::kMicrosecond);
+
+// An exact (kp, kv) chart of 101 x 101 points on both cores.
+void BM_GainChart101(benchmark::State& state) {
+  const auto s = paper();
+  const auto lin = stability::linearize(s.model, s.controller);
+  const Mat2 J = model::jacobian(s.model.arm, s.controller.theta_d);
+  const auto target = stability::lk_point(s.model, s.controller.theta_d);
+  stability::AnalysisOptions o;
+  for (auto _ : state) {
+    const auto c = stability::gain_chart(lin, J, target, {target}, o, 0.3, {.threads = 2});
+    benchmark::DoNotOptimize(c.spectral_abscissa.data());
+  }
+}
+BENCHMARK(BM_GainChart101)->Unit(benchmark::kMillisecond)->Iterations(2);
+
+// Potential scan at one target (default 48 x 24 Newton starts).
+void BM_PotentialScan(benchmark::State& state) {
+  const auto s = paper();
+  for (auto _ : state) {
+    const auto r = stability::scan_potential(s.model, s.controller.theta_d, model::uniform_k_e(200), model::Branch::Up);
+    benchmark::DoNotOptimize(r.stationary.data());
+  }
+}
+BENCHMARK(BM_PotentialScan)->Unit(benchmark::kMillisecond);
+
+}  // namespace
 BENCHMARK_MAIN();

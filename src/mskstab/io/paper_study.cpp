@@ -8,6 +8,7 @@
 
 #include "mskstab/io/output.hpp"
 #include "mskstab/io/simulation_output.hpp"
+#include "mskstab/io/stability_output.hpp"
 
 namespace mskstab::io {
 
@@ -148,6 +149,88 @@ void run_paper_study(const Config& base, const std::filesystem::path& dir, const
         "\"almost twice\". Table V is illegible beyond Kp = 100 I; with the spec's reconstruction "
         "(Kv = 10 I, gamma = 200) the linearisation at the target has roots in the right half plane for FB+FF as "
         "well as FB, so the high-gain claim is not asserted for these gains (spec, \"Scenario of the paper\").\n";
+
+  // Stability: LK conditions, exact roots, charts, the potential.
+  md += "\n## Stability\n\n";
+  AnalysisRun run;
+  run.figures = options.figures;
+  run.sweep.progress = static_cast<bool>(options.progress);
+  auto sub = [&](const std::string& name) { run.dir = dir / "stability" / name; return run; };
+  nlohmann::json lk[2], roots[3];
+  const char* kinds[3] = {"fbff", "ff", "fb"};
+  for (int k = 0; k < 3; ++k) {
+    const Config ck = with(base, {std::string("controller.type=") + kinds[k]});
+    roots[k] = write_roots(ck, sub(std::string("roots_") + kinds[k]));
+    if (k != 1) lk[k == 0 ? 0 : 1] = write_lk_map(ck, sub(std::string("lk_map_") + kinds[k]));
+  }
+  report("stability: LK maps and roots done");
+  const nlohmann::json charts = write_charts(base, sub("charts"));
+  report("stability: charts done");
+  const nlohmann::json pot[2] = {write_potential(with(base, {"muscles.arrangement=default"}), sub("potential_default")),
+                                 write_potential(with(base, {"muscles.arrangement=paper-printed"}), sub("potential_paper_printed"))};
+  const nlohmann::json pmap = write_potential_map(base, sub("potential_map"));
+  report("stability: potential done");
+  summary["stability"] = {{"lk_fbff", lk[0]}, {"lk_fb", lk[1]}, {"roots_fbff", roots[0]}, {"roots_ff", roots[1]},
+                          {"roots_fb", roots[2]}, {"charts", charts}, {"potential_map", pmap}};
+  write_json(dir / "summary.json", summary);
+
+  auto fmtnum = [](const nlohmann::json& v, const char* f = "{:.4g}") {
+    return v.is_null() ? std::string("n/a") : fmt::format(fmt::runtime(f), v.get<double>());
+  };
+  md += "### Lyapunov-Krasovskii conditions (26)-(27), evaluated literally (B1 = I)\n\n";
+  md += "| gains | where | c26 [N/m] | c27 [N/m] | delta | eta | eta/delta | largest T by (26)-(27) [s] |\n|---|---|---|---|---|---|---|---|\n";
+  for (int k = 0; k < 2; ++k)
+    for (const char* where : {"at_target", "at_start"}) {
+      const auto& r = lk[k][where];
+      md += fmt::format("| {} (Kp = {} I, Kv = {} I) | {} | {} | {} | {} | {} | {} | {} |\n", k == 0 ? "FB+FF" : "FB",
+                        lk[k]["gains"]["Kp"][0].get<double>(), lk[k]["gains"]["Kv"][0].get<double>(),
+                        std::string(where) == "at_target" ? "target" : "start", fmtnum(r["c26"]), fmtnum(r["c27"]),
+                        fmtnum(r["delta"]), fmtnum(r["eta"]), fmtnum(r["eta_over_delta"]), fmtnum(r["max_delay"]));
+    }
+  md += fmt::format("\nOver the workspace (5 mm grid, {} points), (26) holds at {:.1f} % of the points for the FB+FF "
+                    "gains and {:.1f} % for the FB gains; eta/delta has median {} (FB+FF). With equal diagonal gains, "
+                    "(27) is T < 1 s, as the paper states.\n\n",
+                    lk[0]["points"].get<std::size_t>(), 100 * lk[0]["fraction_both_positive"].get<double>(),
+                    100 * lk[1]["fraction_both_positive"].get<double>(),
+                    lk[0]["eta_over_delta"].is_null() ? std::string("n/a") : fmtnum(lk[0]["eta_over_delta"]["median"]));
+  md += "### Exact characteristic roots of the linearisation at the target\n\n";
+  md += "| controller | spectral abscissa [1/s] | rightmost roots [1/s] | roots in Re s > 0 | exact delay margin [s] |\n|---|---|---|---|---|\n";
+  for (int k = 0; k < 3; ++k) {
+    std::string rs;
+    for (std::size_t i = 0; i < std::min<std::size_t>(4, roots[k]["roots"].size()); ++i) {
+      const auto& z = roots[k]["roots"][i];
+      rs += fmt::format("{}{:.4f}{:+.4f}i", i ? ", " : "", z[0].get<double>(), z[1].get<double>());
+    }
+    const auto& dm = roots[k]["delay_margin"];
+    md += fmt::format("| {} | {:.4f} | {} | {} | {} |\n", runs[k].label, roots[k]["spectral_abscissa"].get<double>(), rs,
+                      roots[k]["unstable_count"].get<int>(),
+                      dm.is_null() ? std::string("none: stable for every delay") : fmt::format("{:.4f}", dm.get<double>()));
+  }
+  md += fmt::format("\nThe LK conditions allow T < {} s at the target for the FB gains, the exact spectrum only T < {}; "
+                    "for FB+FF, LK allows T < {} s while the exact linearisation is stable for every delay. Over the "
+                    "(kp, kv) chart at T = {} s, {} FB+FF gain pairs satisfy (26)-(27) at the target although the "
+                    "linearisation is unstable there: as printed, (26)-(27) do not imply local stability (the B1 term of (26) grows with Kv), and the paper claims only ultimate boundedness from them.\n\n",
+                    fmtnum(lk[1]["at_target"]["max_delay"]),
+                    roots[2]["delay_margin"].is_null() ? std::string("inf") : fmtnum(roots[2]["delay_margin"]),
+                    fmtnum(lk[0]["at_target"]["max_delay"]), base.controller.delay,
+                    charts["fbff"]["lk_points_not_exactly_stable"].get<std::size_t>());
+  md += "### Feedforward potential\n\n";
+  md += fmt::format("At the paper's target, arrangement \"default\": {} ({} interior stationary points); \"paper-printed\": {} "
+                    "({} stationary points, the target a saddle). Over a {} m grid of targets, P has its unique minimum "
+                    "at the target with v_d > 0 for {:.1f} % of targets (default) and {:.1f} % (paper-printed).\n\n",
+                    pot[0]["unique_minimum_at_target"].get<bool>() ? "unique minimum at the target" : "NOT a unique minimum",
+                    pot[0]["stationary_points"].size(),
+                    pot[1]["unique_minimum_at_target"].get<bool>() ? "unique minimum" : "not a unique minimum",
+                    pot[1]["stationary_points"].size(), base.analysis.target_grid_spacing,
+                    100 * pmap["default"]["fraction_v_d_positive_and_unique"].get<double>(),
+                    100 * pmap["paper-printed"]["fraction_v_d_positive_and_unique"].get<double>());
+  if (options.figures) {
+    md += "![Exact chart FB+FF](stability/charts/chart_gains_fbff.png) ![Exact chart FB](stability/charts/chart_gains_fb.png)\n\n"
+          "![Delay chart FB+FF](stability/charts/chart_delay_fbff.png) ![Delay chart FB](stability/charts/chart_delay_fb.png)\n\n"
+          "![c26 over the workspace](stability/lk_map_fbff/lk_c26.png) ![eta/delta](stability/lk_map_fbff/lk_eta_over_delta.png)\n\n"
+          "![Potential, default](stability/potential_default/potential.png) ![Potential, printed](stability/potential_paper_printed/potential.png)\n\n"
+          "![Uniqueness map](stability/potential_map/potential_map.png)\n";
+  }
   write_text(dir / "report.md", md);
   report(fmt::format("wrote {}", (dir / "report.md").string()));
 }
