@@ -26,6 +26,8 @@ find_package(CLI11 REQUIRED)
 find_package(Threads REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(TOMLPP REQUIRED IMPORTED_TARGET tomlplusplus)
+pkg_check_modules(IPOPT REQUIRED IMPORTED_TARGET ipopt)
+find_package(NLopt REQUIRED)
 
 # Where the figure scripts live and which Python draws them (Debian's own, which
 # python3-matplotlib installs into). Both can be overridden at run time with

@@ -30,5 +30,6 @@ void add_inspect(CLI::App& app);
 void add_simulate(CLI::App& app);
 void add_study(CLI::App& app);
 void add_analyses(CLI::App& app);
+void add_designs(CLI::App& app);
 
 }  // namespace mskstab::app

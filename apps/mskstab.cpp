@@ -19,6 +19,7 @@ int main(int argc, char** argv) {
   mskstab::app::add_simulate(app);
   mskstab::app::add_study(app);
   mskstab::app::add_analyses(app);
+  mskstab::app::add_designs(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -3,7 +3,7 @@
 
 Usage: plots.py simulation DIR                 trajectory figures of one run in DIR
        plots.py study DIR LABEL=SUBDIR ...      overlays like the paper's Figs. 3-6
-       plots.py lk_map|charts|potential|potential_map DIR
+       plots.py lk_map|charts|potential|potential_map|convergence|pareto DIR
 Run with Debian's /usr/bin/python3 (python3-matplotlib).
 """
 import csv
@@ -276,6 +276,46 @@ def potential_map(d):
     save(fig, os.path.join(d, "potential_map.png"))
 
 
+def convergence(d):
+    t = read_csv(os.path.join(d, "history.csv"))
+    with open(os.path.join(d, "best.json")) as f:
+        s = json.load(f)
+    feas = [v <= 1e-6 for v in t["max_violation"]]
+    best, cur = [], float("inf")
+    for f_, ok in zip(t["objective"], feas):
+        if ok:
+            cur = min(cur, f_)
+        best.append(cur)
+    fig, ax = plt.subplots(figsize=(6.4, 4))
+    ax.plot(t["evaluation"], t["objective"], ".", ms=2, color="0.6", label="evaluations")
+    ax.plot(t["evaluation"], best, "r-", label="best feasible")
+    ax.set_yscale("log")
+    ax.set_xlabel("evaluation")
+    ax.set_ylabel("objective")
+    ax.set_title(f"{s['solver']} ({s['algorithm']}): {s['status']}", fontsize=9)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    save(fig, os.path.join(d, "convergence.png"))
+
+
+def pareto(d):
+    with open(os.path.join(d, "pareto.json")) as f:
+        s = json.load(f)
+    pts = [p for p in s["points"] if p["feasible"] and p["settling_time_1mm"] is not None]
+    fig, ax = plt.subplots(figsize=(6.4, 4.6))
+    ax.plot([p["peak_tension"] for p in pts], [p["settling_time_1mm"] for p in pts], "o-", color="tab:purple", label="tuned front (kp, kv, gamma)")
+    for key, mk, lab in (("paper_fbff", "r*", "paper FB+FF (Table IV)"), ("paper_ff", "bs", "paper FF (Table IV)")):
+        q = s[key]
+        if q["settling_time_1mm"] is not None:
+            ax.plot(q["peak_tension"], q["settling_time_1mm"], mk, ms=12, mec="k", label=lab)
+    ax.set_xlabel("peak tension [N]")
+    ax.set_ylabel("settling time to 1 mm [s]")
+    ax.set_title("Settling time against peak tension (epsilon-constraint)", fontsize=9)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    save(fig, os.path.join(d, "pareto.png"))
+
+
 def main(argv):
     if len(argv) < 2:
         print(__doc__)
@@ -285,7 +325,7 @@ def main(argv):
         simulation(args[0])
     elif cmd == "study":
         study(args[0], args[1:])
-    elif cmd in ("lk_map", "charts", "potential", "potential_map"):
+    elif cmd in ("lk_map", "charts", "potential", "potential_map", "convergence", "pareto"):
         globals()[cmd](args[0])
     else:
         print(f"unknown figure command {cmd}", file=sys.stderr)

@@ -12,12 +12,16 @@ add_library(mskstab
   mskstab/stability/roots.cpp
   mskstab/stability/potential_scan.cpp
   mskstab/stability/maps.cpp
+  mskstab/design/nlopt_backend.cpp
+  mskstab/design/ipopt_backend.cpp
+  mskstab/design/tuning.cpp
   mskstab/io/config.cpp
   mskstab/io/output.cpp
   mskstab/io/inspect.cpp
   mskstab/io/simulation_output.cpp
   mskstab/io/paper_study.cpp
   mskstab/io/stability_output.cpp
+  mskstab/io/design_output.cpp
 )
 add_library(mskstab::mskstab ALIAS mskstab)
 target_include_directories(mskstab PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
@@ -29,4 +33,4 @@ target_compile_definitions(mskstab PRIVATE
   MSKSTAB_VERSION="${PROJECT_VERSION}")
 target_link_libraries(mskstab
   PUBLIC Eigen3::Eigen Boost::headers fmt::fmt nlohmann_json::nlohmann_json Threads::Threads
-  PRIVATE PkgConfig::TOMLPP)
+  PRIVATE PkgConfig::TOMLPP PkgConfig::IPOPT NLopt::nlopt)

@@ -242,6 +242,86 @@ void read(const toml::table& root, Config& c) {
     a.number("potential_edge", o.potential.edge, "rad");
     a.finish();
   }
+  if (const toml::table* t = r.table("design")) {
+    Reader d(*t, "design");
+    auto& o = c.design;
+    std::string text;
+    if (d.string("variables", text)) {
+      require(text == "uniform" || text == "diagonal" || text == "force",
+              "Invalid design: design.variables = \"{}\"; it must be \"uniform\", \"diagonal\" or \"force\".", text);
+      o.variables = text == "uniform" ? design::Variables::Uniform : text == "diagonal" ? design::Variables::Diagonal : design::Variables::Force;
+    }
+    std::array<double, 2> range;
+    if (d.numbers<2>("kp_bounds", range, "N/m")) std::tie(o.kp_min, o.kp_max) = std::pair(range[0], range[1]);
+    if (d.numbers<2>("kv_bounds", range, "N s/m")) std::tie(o.kv_min, o.kv_max) = std::pair(range[0], range[1]);
+    if (d.numbers<2>("gamma_bounds", range, "N")) std::tie(o.gamma_min, o.gamma_max) = std::pair(range[0], range[1]);
+    if (d.numbers<2>("k_e_bounds", range, "N")) std::tie(o.k_e_min, o.k_e_max) = std::pair(range[0], range[1]);
+    if (d.string("criterion", text)) {
+      require(text == "settling" || text == "peak" || text == "weighted",
+              "Invalid design: design.criterion = \"{}\"; it must be \"settling\", \"peak\" or \"weighted\".", text);
+      o.criterion = text == "settling" ? design::Criterion::Settling : text == "peak" ? design::Criterion::Peak : design::Criterion::Weighted;
+    }
+    d.number("settle_eps", o.settle_eps, "m");
+    d.number("settle_margin", o.settle_margin, "1");
+    d.number("peak_max", o.peak_max, "N");
+    d.number("settling_max", o.settling_max, "s");
+    if (d.numbers<2>("weights", range, "1")) std::tie(o.weight_time, o.weight_peak) = std::pair(range[0], range[1]);
+    d.boolean("no_clamp", o.no_clamp);
+    d.number("clamp_margin", o.clamp_margin, "N");
+    d.boolean("stability", o.stability);
+    d.number("decay_margin", o.decay_margin, "1/s");
+    d.boolean("lk_at_target", o.lk_at_target);
+    if (d.string("aggregate", text)) {
+      require(text == "worst" || text == "mean", "Invalid design: design.aggregate = \"{}\"; it must be \"worst\" or \"mean\".", text);
+      o.worst_case = text == "worst";
+    }
+    if (const toml::node* n = d.find("scenario")) {
+      const toml::array* arr = n->as_array();
+      require(arr && arr->is_array_of_tables(), "Invalid configuration: design.scenario = {}; it must be [[design.scenario]] tables.", describe(*n));
+      o.scenarios.clear();
+      for (std::size_t i = 0; i < arr->size(); ++i) {
+        Reader e(*arr->get(i)->as_table(), fmt::format("design.scenario[{}]", i + 1));
+        design::DesignScenario sc{c.scenario.x0, c.scenario.x_d, c.controller.delay};
+        e.numbers<2>("x0", sc.x0, "m");
+        e.numbers<2>("x_d", sc.x_d, "m");
+        e.number("delay", sc.delay, "s");
+        e.finish();
+        o.scenarios.push_back(sc);
+      }
+    }
+    if (d.string("method", text)) o.method = simulation::parse_method(text);
+    d.number("step", o.step, "s");
+    d.string("solver", o.solver);
+    d.string("algorithm", o.nlopt.algorithm);
+    d.string("local_algorithm", o.nlopt.local_algorithm);
+    d.integer("max_evaluations", o.nlopt.max_evaluations);
+    d.integer("local_evaluations", o.nlopt.local_evaluations);
+    d.integer("seed", o.nlopt.seed);
+    d.integer("ipopt_iterations", o.ipopt.max_iterations);
+    d.integer("pareto_points", o.pareto_points);
+    if (d.numbers<2>("pareto_peak_range", range, "N")) std::tie(o.pareto_peak_min, o.pareto_peak_max) = std::pair(range[0], range[1]);
+    if (const toml::table* f = d.table("force")) {
+      Reader e(*f, "design.force");
+      auto& fo = c.force;
+      e.number("v_min", fo.v_min, "N");
+      e.number("kappa", fo.kappa, "N m/rad");
+      e.number("k_bound", fo.k_bound, "N");
+      e.string("solver", fo.solver);
+      if (const toml::node* n = e.find("targets")) {
+        const toml::array* arr = n->as_array();
+        require(arr != nullptr, "Invalid configuration: design.force.targets = {}; it must be an array of [x, y] pairs (m).", describe(*n));
+        fo.targets.clear();
+        for (std::size_t i = 0; i < arr->size(); ++i) {
+          const toml::array* pt = arr->get(i)->as_array();
+          require(pt && pt->size() == 2 && pt->get(0)->is_number() && pt->get(1)->is_number(),
+                  "Invalid configuration: design.force.targets[{}]; it must be [x, y] in m.", i + 1);
+          fo.targets.emplace_back(*pt->get(0)->value<double>(), *pt->get(1)->value<double>());
+        }
+      }
+      e.finish();
+    }
+    d.finish();
+  }
   r.finish();
 }
 
@@ -351,8 +431,36 @@ toml::table to_table(const Config& c) {
                        {"target_grid_spacing", an.target_grid_spacing},
                        {"potential_grid", toml::array{an.potential.grid_theta1, an.potential.grid_theta2}},
                        {"potential_edge", an.potential.edge}};
-  return toml::table{{"arm", arm},       {"muscles", muscles}, {"controller", controller},
-                     {"scenario", scenario}, {"solver", solver}, {"analysis", analysis}};
+  const auto& dz = c.design;
+  toml::table design{
+      {"variables", dz.variables == design::Variables::Uniform ? "uniform" : dz.variables == design::Variables::Diagonal ? "diagonal" : "force"},
+      {"kp_bounds", toml::array{dz.kp_min, dz.kp_max}}, {"kv_bounds", toml::array{dz.kv_min, dz.kv_max}},
+      {"gamma_bounds", toml::array{dz.gamma_min, dz.gamma_max}}, {"k_e_bounds", toml::array{dz.k_e_min, dz.k_e_max}},
+      {"criterion", dz.criterion == design::Criterion::Settling ? "settling" : dz.criterion == design::Criterion::Peak ? "peak" : "weighted"},
+      {"settle_eps", dz.settle_eps}, {"settle_margin", dz.settle_margin}, {"weights", toml::array{dz.weight_time, dz.weight_peak}}, {"no_clamp", dz.no_clamp}, {"clamp_margin", dz.clamp_margin},
+      {"stability", dz.stability}, {"decay_margin", dz.decay_margin}, {"lk_at_target", dz.lk_at_target},
+      {"aggregate", dz.worst_case ? "worst" : "mean"}, {"method", simulation::to_string(dz.method)}, {"step", dz.step},
+      {"solver", dz.solver}, {"algorithm", dz.nlopt.algorithm}, {"local_algorithm", dz.nlopt.local_algorithm},
+      {"max_evaluations", dz.nlopt.max_evaluations}, {"local_evaluations", dz.nlopt.local_evaluations},
+      {"seed", static_cast<int64_t>(dz.nlopt.seed)}, {"ipopt_iterations", dz.ipopt.max_iterations},
+      {"pareto_points", dz.pareto_points}, {"pareto_peak_range", toml::array{dz.pareto_peak_min, dz.pareto_peak_max}}};
+  if (std::isfinite(dz.peak_max)) design.insert("peak_max", dz.peak_max);  // absent = no bound
+  if (std::isfinite(dz.settling_max)) design.insert("settling_max", dz.settling_max);
+  if (!dz.scenarios.empty()) {
+    toml::array list;
+    for (const auto& sc : dz.scenarios)
+      list.push_back(toml::table{{"x0", arr(sc.x0, 2)}, {"x_d", arr(sc.x_d, 2)}, {"delay", sc.delay}});
+    design.insert("scenario", list);
+  }
+  toml::table force{{"v_min", c.force.v_min}, {"kappa", c.force.kappa}, {"k_bound", c.force.k_bound}, {"solver", c.force.solver}};
+  if (!c.force.targets.empty()) {
+    toml::array list;
+    for (const auto& t : c.force.targets) list.push_back(arr(t, 2));
+    force.insert("targets", list);
+  }
+  design.insert("force", force);
+  return toml::table{{"arm", arm},           {"muscles", muscles}, {"controller", controller}, {"scenario", scenario},
+                     {"solver", solver},     {"analysis", analysis}, {"design", design}};
 }
 
 }  // namespace
@@ -374,6 +482,8 @@ void Config::validate() const {
   }
   solver.validate(controller.delay);
   analysis.validate();
+  design.validate();
+  force.validate();
 }
 
 Config paper_config() { return Config{}; }

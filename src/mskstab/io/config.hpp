@@ -12,6 +12,7 @@
 #include "mskstab/model/arm_model.hpp"
 #include "mskstab/simulation/simulator.hpp"
 #include "mskstab/stability/maps.hpp"
+#include "mskstab/design/options.hpp"
 
 
 namespace mskstab::io {
@@ -36,6 +37,8 @@ struct Config {
   ScenarioConfig scenario;
   simulation::SimulationOptions solver;
   stability::AnalysisOptions analysis;
+  design::TuningOptions design;
+  design::ForceDesignOptions force;
 
   void validate() const;  // every rule, each message naming its key
 };

@@ -1,0 +1,77 @@
+#pragma once
+// A bound-constrained nonlinear program with inequality constraints, and the solver summary
+// (after Ceres: options, problem, summary; a solver's failure is data, not an exception).
+//   minimise f(x)  subject to  lower <= x <= upper,  g_i(x) <= 0.
+// Gradients are exact where the problem supplies them, else central finite differences.
+#include <functional>
+#include <string>
+#include <vector>
+
+namespace mskstab::design {
+
+using Vector = std::vector<double>;
+
+struct Problem {
+  std::vector<std::string> names;  // one per variable
+  Vector lower, upper, start;
+  std::function<double(const Vector&)> objective;
+  std::vector<std::string> constraint_names;
+  std::function<void(const Vector&, Vector&)> constraints;  // g(x), size constraint_names.size()
+  // Optional exact derivatives (Ipopt uses them; otherwise finite differences).
+  std::function<void(const Vector&, Vector&)> objective_gradient;
+  std::function<void(const Vector&, std::vector<Vector>&)> constraint_jacobian;  // rows: d g_i / dx
+  // Optional exact Hessian of the Lagrangian sigma f + sum lambda_i g_i (dense, row-major n x n).
+  std::function<void(const Vector&, double sigma, const Vector& lambda, Vector& hessian)> lagrangian_hessian;
+
+  std::size_t n() const { return lower.size(); }
+  std::size_t m() const { return constraint_names.size(); }
+};
+
+struct Evaluation {
+  Vector x;
+  double objective;
+  double max_violation;  // max_i max(0, g_i)
+};
+
+struct SolverSummary {
+  Vector x;
+  double objective = 0;
+  double max_violation = 0;
+  bool feasible = false;      // max violation within the tolerance
+  std::string status;         // "optimal", "feasible", "infeasible", "failed"
+  std::string termination;    // the solver's own termination code, e.g. "NLOPT_XTOL_REACHED", "Solve_Succeeded"
+  std::string message;        // one line for a person
+  std::size_t evaluations = 0;
+  std::vector<Evaluation> history;  // every objective evaluation, in order
+  Vector multipliers;         // constraint multipliers where the solver reports them (Ipopt)
+};
+
+struct NloptOptions {
+  std::string algorithm = "GN_DIRECT_L";     // global stage, by NLopt name; "" for none (deterministic default)
+  std::string local_algorithm = "LN_COBYLA"; // local polish; "" for none
+  int max_evaluations = 1500;                // global stage
+  int local_evaluations = 300;
+  double xtol_rel = 1e-6;
+  double constraint_tol = 1e-6;
+  double penalty = 1e3;                      // for algorithms without constraints: f + penalty * sum max(0, g)^2
+  unsigned seed = 1;
+  int population = 0;                        // stochastic global algorithms; 0 = NLopt's default
+};
+
+struct IpoptOptions {
+  int max_iterations = 200;
+  double tol = 1e-8;
+  double constraint_tol = 1e-6;
+  double fd_step = 1e-6;      // relative central-difference step where derivatives are not supplied
+  int print_level = 0;
+  bool exact_hessian = false; // use Problem::lagrangian_hessian (else limited-memory quasi-Newton)
+};
+
+SolverSummary solve_nlopt(const Problem& problem, const NloptOptions& options);
+SolverSummary solve_ipopt(const Problem& problem, const IpoptOptions& options);
+
+// Central-difference gradient of f at x, within the bounds.
+void finite_difference_gradient(const std::function<double(const Vector&)>& f, const Vector& x, const Vector& lower,
+                                const Vector& upper, double rel_step, Vector& grad);
+
+}  // namespace mskstab::design
