@@ -9,6 +9,7 @@
 #include "mskstab/io/output.hpp"
 #include "mskstab/io/simulation_output.hpp"
 #include "mskstab/io/stability_output.hpp"
+#include "mskstab/io/design_output.hpp"
 
 namespace mskstab::io {
 
@@ -231,6 +232,56 @@ void run_paper_study(const Config& base, const std::filesystem::path& dir, const
           "![Potential, default](stability/potential_default/potential.png) ![Potential, printed](stability/potential_paper_printed/potential.png)\n\n"
           "![Uniqueness map](stability/potential_map/potential_map.png)\n";
   }
+
+  // Gain design: tuned gains against the paper's, the Pareto front, the internal-force design.
+  md += "\n## Gain design\n\n";
+  DesignRun drun;
+  drun.figures = options.figures;
+  drun.progress = options.progress;
+  // Epsilon constraint 2 % below the paper's own FB+FF peak tension: settle sooner with less tension.
+  const double peak_bound = 0.98 * fbff.peak_tension;
+  drun.dir = dir / "design" / "tune";
+  const nlohmann::json tuned = write_tune(with(base, {fmt::format("design.peak_max={:.6f}", peak_bound)}), drun);
+  report("design: tune done");
+  drun.dir = dir / "design" / "tune_ipopt";
+  const nlohmann::json tuned_ip = write_tune(with(base, {fmt::format("design.peak_max={:.6f}", peak_bound), "design.solver=ipopt"}), drun);
+  drun.dir = dir / "design" / "pareto";
+  const nlohmann::json front = write_pareto(base, drun);
+  report("design: pareto done");
+  drun.dir = dir / "design" / "force";
+  const nlohmann::json force = write_design_force(base, drun);
+  summary["design"] = {{"tune", tuned}, {"tune_ipopt", tuned_ip}, {"pareto", front}, {"force", force}};
+  for (auto* j : {&summary["design"]["tune"], &summary["design"]["tune_ipopt"]}) j->erase("config");
+  write_json(dir / "summary.json", summary);
+  auto ts = [](const nlohmann::json& v) { return v.is_null() ? std::string("not settled") : fmt::format("{:.4f}", v.get<double>()); };
+  md += "Tuning minimises the settling time to 1 mm subject to peak tension <= 98 % of the paper's FB+FF peak, no clamp "
+        "activity and a spectral abscissa <= -0.5 1/s; every figure below is from a re-simulation of the gains in the "
+        "adaptive mode (dopri5, tolerance 1e-10).\n\n";
+  md += "| gains | kp [N/m] | kv [N s/m] | gamma [N] | t_s(1 mm) [s] | t_s(5 mm) [s] | peak tension [N] | solver |\n|---|---|---|---|---|---|---|---|\n";
+  md += fmt::format("| paper FB+FF (Table IV) | {} | {} | {} | {} | {} | {:.2f} | hand-tuned |\n", base.controller.fbff.kp[0],
+                    base.controller.fbff.kv[0], base.controller.fbff.gamma, ts(tuned["paper_fbff"]["settling_time_1mm"]),
+                    ts(tuned["paper_fbff"]["settling_time_5mm"]), tuned["paper_fbff"]["peak_tension"].get<double>());
+  for (const auto* t : {&tuned, &tuned_ip})
+    md += fmt::format("| tuned ({}) | {:.3f} | {:.3f} | {:.2f} | {} | {} | {:.2f} | {}, {} simulations, {:.1f} s |\n",
+                      (*t)["solver"].get<std::string>(), (*t)["gains"]["kp"].get<double>(), (*t)["gains"]["kv"].get<double>(),
+                      (*t)["gains"]["gamma"].get<double>(), ts((*t)["settling_time_1mm"]), ts((*t)["settling_time_5mm"]),
+                      (*t)["peak_tension"].get<double>(), (*t)["algorithm"].get<std::string>(),
+                      (*t)["simulations"].get<std::size_t>(), (*t)["wall_time"].get<double>());
+  md += fmt::format("\nNLopt's gains beat the paper's on both criteria at once: {}. Ipopt optimises a smooth stand-in "
+                    "(time-weighted squared error, p-norm peak), so its gains are not expected to minimise t_s itself.\n\n",
+                    tuned["beats_paper_on_both"].get<bool>() ? "yes" : "**no**");
+  md += fmt::format("The Pareto front (minimum t_s(1 mm) for peak tension <= P_max, {} points, {} simulations, {:.0f} s) "
+                    "passes at or below the paper's FB+FF point: {}.\n\n",
+                    front["points"].size(), front["simulations"].get<std::size_t>(), front["wall_time"].get<double>(),
+                    front["front_at_or_below_paper_fbff"].get<bool>() ? "yes" : "**no**");
+  if (options.figures) md += "![Pareto front](design/pareto/pareto.png) ![Convergence](design/tune/convergence.png)\n\n";
+  md += fmt::format("Internal-force design (Ipopt, exact derivatives): with v_d >= {} N and K_ff >= {} I N m/rad at the "
+                    "target, the least total internal force is {:.1f} N against {:.1f} N for k_e = gamma [1..1] "
+                    "(gamma = {:.1f}), {:.0f} % less; v_d = [{}] N.\n",
+                    force["v_min"].get<double>(), force["kappa"].get<double>(), force["total_force"].get<double>(),
+                    force["uniform"]["total_force"].get<double>(), force["uniform"]["gamma"].get<double>(),
+                    100 * force["reduction"].get<double>(),
+                    [&] { std::string v; for (const auto& x : force["targets"][0]["v_d"]) v += fmt::format("{}{:.1f}", v.empty() ? "" : ", ", x.get<double>()); return v; }());
   write_text(dir / "report.md", md);
   report(fmt::format("wrote {}", (dir / "report.md").string()));
 }
