@@ -29,7 +29,6 @@ struct ConfigOptions {
 void add_inspect(CLI::App& app);
 void add_simulate(CLI::App& app);
 void add_study(CLI::App& app);
-void add_analyses(CLI::App& app);
-void add_designs(CLI::App& app);
+void add_runs(CLI::App& app);  // analysis and design commands
 
 }  // namespace mskstab::app

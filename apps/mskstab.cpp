@@ -18,8 +18,7 @@ int main(int argc, char** argv) {
   mskstab::app::add_inspect(app);
   mskstab::app::add_simulate(app);
   mskstab::app::add_study(app);
-  mskstab::app::add_analyses(app);
-  mskstab::app::add_designs(app);
+  mskstab::app::add_runs(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -26,6 +26,15 @@ expect_bad "solver.abs_tol"    simulate --set solver.abs_tol=0.5
 expect_bad "--controller"      simulate --controller pid
 expect_bad "cannot be read"    simulate --config /nonexistent.toml
 expect_bad "rank < 2"          inspect --config "$src/tests/cli/rank_deficient.toml"
+expect_bad "need T > 0"        lk-map --set controller.delay=0
+expect_bad "--controller"      roots --controller pid
+expect_bad "annulus"           chart --set scenario.x_d=[0.9,0.1]
+expect_bad "analysis.collocation_points" roots --set analysis.collocation_points=2
+expect_bad "design.solver"     tune --solver cplex
+expect_bad "design.algorithm"  tune --algorithm GN_NOPE --set design.max_evaluations=5
+expect_bad "design.kp_bounds"  pareto --set design.kp_bounds=[5,1]
+expect_bad "design.force.kappa" design-force --set design.force.kappa=0
+expect_bad "annulus"           potential --set scenario.x_d=[0.01,0.0]
 
 # Good input: inspect prints JSON with the documented keys; simulate writes its files.
 "$bin" inspect --out "$tmp/inspect.json" >"$tmp/inspect_stdout" || { echo "FAIL: inspect"; fail=1; }
@@ -36,5 +45,10 @@ done
 for f in trajectory.csv summary.json; do [ -s "$tmp/sim/$f" ] || { echo "FAIL: simulate did not write $f"; fail=1; }; done
 head -1 "$tmp/sim/trajectory.csv" | grep -q "t \[s\],x \[m\]" || { echo "FAIL: trajectory header"; fail=1; }
 if grep -qi nan "$tmp/sim/trajectory.csv" "$tmp/sim/summary.json"; then echo "FAIL: NaN in output"; fail=1; fi
+"$bin" roots --controller fb --out "$tmp/roots" >/dev/null || { echo "FAIL: roots"; fail=1; }
+grep -q '"unstable_count": 2' "$tmp/roots/roots.json" || { echo "FAIL: roots of FB"; fail=1; }
+"$bin" design-force --out "$tmp/force" >/dev/null || { echo "FAIL: design-force"; fail=1; }
+grep -q '"status": "optimal"' "$tmp/force/design_force.json" || { echo "FAIL: design-force status"; fail=1; }
+if grep -rqi nan "$tmp/roots" "$tmp/force"; then echo "FAIL: NaN in output"; fail=1; fi
 [ $fail -eq 0 ] && echo "cli: all checks passed"
 exit $fail

@@ -91,7 +91,7 @@ io::Config small_budget(std::vector<std::string> more = {}) {
 
 TEST(Design, TunedResultReportsWhatAFreshSimulationOfItsGainsGives) {
   const auto dir = std::filesystem::temp_directory_path() / "mskstab_test_tune";
-  io::DesignRun run{dir, false, nullptr};
+  io::RunOptions run{dir, false, {}, nullptr};
   const io::Config c = small_budget({"design.peak_max=235"});
   const nlohmann::json j = io::write_tune(c, run);
   std::ifstream in(dir / "best.json");

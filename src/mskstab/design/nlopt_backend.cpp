@@ -116,7 +116,13 @@ std::string run_stage(const Problem& p, nlopt::algorithm alg, int max_eval, cons
 
 }  // namespace
 
+void NloptOptions::validate() const {
+  if (!algorithm.empty()) parse(algorithm, "design.algorithm");
+  if (!local_algorithm.empty()) parse(local_algorithm, "design.local_algorithm");
+}
+
 SolverSummary solve_nlopt(const Problem& p, const NloptOptions& o) {
+  o.validate();
   SolverSummary s;
   nlopt::srand(o.seed);
   Vector x = p.start;

@@ -56,6 +56,7 @@ struct NloptOptions {
   double penalty = 1e3;                      // for algorithms without constraints: f + penalty * sum max(0, g)^2
   unsigned seed = 1;
   int population = 0;                        // stochastic global algorithms; 0 = NLopt's default
+  void validate() const;                     // algorithm names known to NLopt
 };
 
 struct IpoptOptions {

@@ -36,6 +36,7 @@ void TuningOptions::validate() const {
   require(nlopt.max_evaluations >= 1 && nlopt.local_evaluations >= 0,
           "Invalid design: design.max_evaluations = {}, design.local_evaluations = {}; they must be >= 1 and >= 0.",
           nlopt.max_evaluations, nlopt.local_evaluations);
+  nlopt.validate();
   require(pareto_points >= 2, "Invalid design: design.pareto_points = {}; it must be >= 2.", pareto_points);
   require(pareto_peak_min > 0 && pareto_peak_max > pareto_peak_min,
           "Invalid design: design.pareto_peak_range = [{}, {}] N; it must satisfy 0 < min < max.", pareto_peak_min, pareto_peak_max);

@@ -38,10 +38,11 @@ simulation::Outcome resimulate(const Config& base, const control::Gains& g) {
 
 }  // namespace
 
-nlohmann::json write_tune(const Config& c, const DesignRun& run) {
+nlohmann::json write_tune(const Config& c, const RunOptions& run) {
+  build_scenario(c);  // the scenario itself must be valid (reachable ends, v_d > 0 at the paper's gains)
+  design::Tuner tuner(c, c.design);
   ensure_directory(run.dir);
   const auto t0 = Clock::now();
-  design::Tuner tuner(c, c.design);
   if (run.progress)
     tuner.progress = [&](std::size_t n) { run.progress(fmt::format("{} simulations, {:.1f} s", n, seconds_since(t0))); };
   const design::SolverSummary s = tuner.solve();
@@ -95,7 +96,9 @@ nlohmann::json write_tune(const Config& c, const DesignRun& run) {
   return j;
 }
 
-nlohmann::json write_pareto(const Config& c, const DesignRun& run) {
+nlohmann::json write_pareto(const Config& c, const RunOptions& run) {
+  build_scenario(c);
+  c.design.validate();
   ensure_directory(run.dir);
   const auto t0 = Clock::now();
   const auto& o = c.design;
@@ -152,13 +155,14 @@ nlohmann::json write_pareto(const Config& c, const DesignRun& run) {
   return j;
 }
 
-nlohmann::json write_design_force(const Config& c, const DesignRun& run) {
-  ensure_directory(run.dir);
+nlohmann::json write_design_force(const Config& c, const RunOptions& run) {
   const model::ArmModel m = build_model(c);
   std::vector<Vec2> targets = c.force.targets.empty() ? std::vector<Vec2>{c.scenario.x_d} : c.force.targets;
   std::vector<Vec2> thetas;
   for (std::size_t i = 0; i < targets.size(); ++i)
     thetas.push_back(model::inverse_kinematics(m.arm, targets[i], c.scenario.branch, fmt::format("design.force.targets[{}]", i + 1)));
+  c.force.validate();
+  ensure_directory(run.dir);
   const auto t0 = Clock::now();
   const design::ForceDesign d = design::design_force(m, thetas, c.force);
   nlohmann::json per = nlohmann::json::array();

@@ -3,15 +3,25 @@
 // (non-finite numbers become null), tidy CSV with units in the header, and figures drawn by the
 // plotting scripts with Debian's matplotlib.
 #include <filesystem>
+#include <functional>
 #include <initializer_list>
 #include <string>
 #include <vector>
 
 #include <nlohmann/json.hpp>
 
+#include "mskstab/sweep/sweep.hpp"
 #include "mskstab/types.hpp"
 
 namespace mskstab::io {
+
+// Where and how a command writes its results.
+struct RunOptions {
+  std::filesystem::path dir;                         // output directory
+  bool figures = true;                               // draw the PNG figures
+  sweep::SweepOptions sweep;                         // threads and progress of sweeps
+  std::function<void(const std::string&)> progress;  // one line at a time, for long work
+};
 
 // Creates `dir` (and parents); throws InputError naming --out when that fails.
 void ensure_directory(const std::filesystem::path& dir);

@@ -153,7 +153,7 @@ void run_paper_study(const Config& base, const std::filesystem::path& dir, const
 
   // Stability: LK conditions, exact roots, charts, the potential.
   md += "\n## Stability\n\n";
-  AnalysisRun run;
+  RunOptions run;
   run.figures = options.figures;
   run.sweep.progress = static_cast<bool>(options.progress);
   auto sub = [&](const std::string& name) { run.dir = dir / "stability" / name; return run; };
@@ -235,7 +235,7 @@ void run_paper_study(const Config& base, const std::filesystem::path& dir, const
 
   // Gain design: tuned gains against the paper's, the Pareto front, the internal-force design.
   md += "\n## Gain design\n\n";
-  DesignRun drun;
+  RunOptions drun;
   drun.figures = options.figures;
   drun.progress = options.progress;
   // Epsilon constraint 2 % below the paper's own FB+FF peak tension: settle sooner with less tension.

@@ -38,7 +38,7 @@ const control::Gains& feedback_gains(const Config& c) {
   return control::has_feedback(c.controller.kind) ? c.controller.gains() : c.controller.fbff;
 }
 
-void finish(const AnalysisRun& run, const std::string& figure, nlohmann::json& summary) {
+void finish(const RunOptions& run, const std::string& figure, nlohmann::json& summary) {
   summary["version"] = version();
   write_json(run.dir / "summary.json", summary);
   if (run.figures) plot(figure, {run.dir.string()});
@@ -46,14 +46,16 @@ void finish(const AnalysisRun& run, const std::string& figure, nlohmann::json& s
 
 }  // namespace
 
-nlohmann::json write_lk_map(const Config& c, const AnalysisRun& run) {
-  ensure_directory(run.dir);
+nlohmann::json write_lk_map(const Config& c, const RunOptions& run) {
   const model::ArmModel m = build_model(c);
   const auto& an = c.analysis;
   const control::Gains& g = feedback_gains(c);
   const LkGains gains{g.kp, g.kv};
   const double T = c.controller.delay;
   require(T > 0, "Invalid controller: controller.delay = {} s; the LK conditions (26)-(27) need T > 0.", T);
+  model::inverse_kinematics(m.arm, c.scenario.x_d, c.scenario.branch, "scenario.x_d");
+  model::inverse_kinematics(m.arm, c.scenario.x0, c.scenario.branch, "scenario.x0");
+  ensure_directory(run.dir);
   const auto grid = workspace_grid(m.arm, an.grid_spacing, an.singular_band, c.scenario.branch);
   sweep::SweepOptions so = run.sweep;
   so.label = "lk-map";
@@ -124,9 +126,9 @@ nlohmann::json write_lk_map(const Config& c, const AnalysisRun& run) {
   return s;
 }
 
-nlohmann::json write_roots(const Config& c, const AnalysisRun& run) {
-  ensure_directory(run.dir);
+nlohmann::json write_roots(const Config& c, const RunOptions& run) {
   const simulation::Scenario sc = build_scenario(c);
+  ensure_directory(run.dir);
   const LinearDelaySystem lin = linearize(sc.model, sc.controller);
   const Roots r = characteristic_roots(lin, c.analysis.roots);
   const DelayMargins dm = delay_margins(lin, c.analysis.margin_t_max, c.analysis.roots);
@@ -156,7 +158,9 @@ nlohmann::json write_roots(const Config& c, const AnalysisRun& run) {
   return j;
 }
 
-nlohmann::json write_charts(const Config& c, const AnalysisRun& run) {
+nlohmann::json write_charts(const Config& c, const RunOptions& run) {
+  for (const char* kind : {"fbff", "fb"})  // validate both controllers before writing anything
+    build_scenario(config_from_toml_string(to_toml_string(c), {std::string("controller.type=") + kind}, "chart"));
   ensure_directory(run.dir);
   const auto& an = c.analysis;
   nlohmann::json s;
@@ -223,10 +227,10 @@ nlohmann::json point_json(const StationaryPoint& p) {
 
 }  // namespace
 
-nlohmann::json write_potential(const Config& c, const AnalysisRun& run) {
-  ensure_directory(run.dir);
+nlohmann::json write_potential(const Config& c, const RunOptions& run) {
   const model::ArmModel m = build_model(c);
   const Vec2 theta_d = model::inverse_kinematics(m.arm, c.scenario.x_d, c.scenario.branch, "scenario.x_d");
+  ensure_directory(run.dir);
   const control::Gains& g = control::has_feedforward(c.controller.kind) ? c.controller.gains() : c.controller.fbff;
   const Vec6 k_e = g.feedforward_vector();
   const PotentialScan scan = scan_potential(m, theta_d, k_e, c.scenario.branch, c.analysis.potential);
@@ -262,7 +266,8 @@ nlohmann::json write_potential(const Config& c, const AnalysisRun& run) {
   return j;
 }
 
-nlohmann::json write_potential_map(const Config& c, const AnalysisRun& run) {
+nlohmann::json write_potential_map(const Config& c, const RunOptions& run) {
+  model::inverse_kinematics(c.arm, c.scenario.x_d, c.scenario.branch, "scenario.x_d");
   ensure_directory(run.dir);
   nlohmann::json s;
   for (const char* arrangement : {"default", "paper-printed"}) {
