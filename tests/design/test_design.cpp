@@ -129,6 +129,28 @@ TEST(Design, DivergedSimulationIsAVeryBadFiniteObjective) {
   EXPECT_GT(f, p.objective(p.start));
 }
 
+TEST(Design, RobustCriterionIsTheWorstOrTheMeanOverScenarios) {
+  const io::Config c = small_budget();
+  const Vector x{12, 2.5, 200};  // the paper's FB+FF gains
+  std::vector<DesignPoint> single;
+  for (double T : {0.2, 0.4}) {
+    TuningOptions o = c.design;
+    o.scenarios = {{c.scenario.x0, c.scenario.x_d, T}};
+    single.push_back(Tuner(c, o).evaluate(x));
+  }
+  TuningOptions o = c.design;
+  o.scenarios = {{c.scenario.x0, c.scenario.x_d, 0.2}, {c.scenario.x0, c.scenario.x_d, 0.4}};
+  const DesignPoint worst = Tuner(c, o).evaluate(x);
+  EXPECT_DOUBLE_EQ(worst.settling_time, std::max(single[0].settling_time, single[1].settling_time));
+  EXPECT_DOUBLE_EQ(worst.peak_tension, std::max(single[0].peak_tension, single[1].peak_tension));
+  EXPECT_DOUBLE_EQ(worst.spectral_abscissa, std::max(single[0].spectral_abscissa, single[1].spectral_abscissa));
+  EXPECT_NE(single[0].settling_time, single[1].settling_time);  // the delay matters
+  o.worst_case = false;
+  const DesignPoint mean = Tuner(c, o).evaluate(x);
+  EXPECT_NEAR(mean.settling_time, 0.5 * (single[0].settling_time + single[1].settling_time), 1e-12);
+  EXPECT_NEAR(mean.peak_tension, 0.5 * (single[0].peak_tension + single[1].peak_tension), 1e-9);
+}
+
 TEST(Design, BadOptionsAreNamed) {
   test::ExpectInputError([] { io::load_config(std::nullopt, {"design.solver=cplex"}); }, {"design.solver", "cplex"});
   test::ExpectInputError([] { io::load_config(std::nullopt, {"design.kp_bounds=[5, 1]"}); }, {"design.kp_bounds"});
