@@ -23,6 +23,7 @@ namespace {
 nlohmann::json lk_json(const LkResult& r) {
   return {{"c26", number(r.c26)}, {"c27", number(r.c27)}, {"delta", number(r.delta)}, {"eta", number(r.eta)},
           {"eta_over_delta", number(r.eta_over_delta)}, {"max_delay", number(r.max_delay)},
+          {"lmin_Mx", number(r.lmin_Mx)}, {"lmax_Mx", number(r.lmax_Mx)}, {"lmin_Dx", number(r.lmin_Dx)},
           {"abs_lmin_B1", number(r.lmin_B1)}, {"abs_lmin_B1Kv", number(r.lmin_B1Kv)}, {"abs_lmin_B1Kp", number(r.lmin_B1Kp)}};
 }
 
@@ -62,13 +63,15 @@ nlohmann::json write_lk_map(const Config& c, const RunOptions& run) {
   const auto lk = lk_map(m, grid, gains, T, an.b1_radius, so);
 
   Csv csv({"x [m]", "y [m]", "theta1 [rad]", "theta2 [rad]", "c26 [N/m]", "c27 [N/m]", "delta [N/m]", "eta [N/m]",
-           "eta_over_delta [1]", "max_delay [s]"});
+           "eta_over_delta [1]", "max_delay [s]", "lmin_Mx [kg]", "lmax_Mx [kg]", "lmin_Dx [N s/m]", "abs_lmin_B1 [1]",
+           "abs_lmin_B1Kv [N s/m]", "abs_lmin_B1Kp [N/m]"});
   std::size_t c26_pos = 0, both = 0;
   std::vector<double> ratio;
   for (std::size_t i = 0; i < grid.size(); ++i) {
     const auto& p = grid[i];
     const auto& r = lk[i];
-    csv.row({p.x[0], p.x[1], p.theta[0], p.theta[1], r.c26, r.c27, r.delta, r.eta, r.eta_over_delta, r.max_delay});
+    csv.row({p.x[0], p.x[1], p.theta[0], p.theta[1], r.c26, r.c27, r.delta, r.eta, r.eta_over_delta, r.max_delay,
+             r.lmin_Mx, r.lmax_Mx, r.lmin_Dx, r.lmin_B1, r.lmin_B1Kv, r.lmin_B1Kp});
     c26_pos += r.c26 > 0;
     both += r.c26 > 0 && r.c27 > 0;
     if (r.delta > 0) ratio.push_back(r.eta_over_delta);

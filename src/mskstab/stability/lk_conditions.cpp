@@ -21,6 +21,9 @@ LkResult evaluate(const LkPoint& p, double abs_B1, double abs_B1Kv, double abs_B
   const double kp_min = g.kp.minCoeff(), kp_max = g.kp.maxCoeff();
   const double kvkp_min = (g.kv + g.kp).minCoeff();  // Kv + Kp diagonal
   LkResult r;
+  r.lmin_Mx = p.lmin_Mx;
+  r.lmax_Mx = p.lmax_Mx;
+  r.lmin_Dx = p.lmin_Dx;
   r.lmin_B1 = abs_B1;
   r.lmin_B1Kv = abs_B1Kv;
   r.lmin_B1Kp = abs_B1Kp;

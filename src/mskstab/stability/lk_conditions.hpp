@@ -27,7 +27,9 @@ struct LkGains {
 struct LkResult {
   double c26, c27, delta, eta, eta_over_delta;  // eta/delta is NaN where delta <= 0
   double max_delay;                             // largest T with c26 > 0 and c27 > 0 [s]; inf if none binds
-  // The eigenvalues used (for B1 and its products: the one of least real part, by modulus).
+  // The eigenvalues used: of Mx and Dx, and for B1 and its products the modulus of the one of
+  // least real part.
+  double lmin_Mx, lmax_Mx, lmin_Dx;
   double lmin_B1, lmin_B1Kv, lmin_B1Kp;
 };
 
