@@ -35,6 +35,7 @@ expect_bad "design.algorithm"  tune --algorithm GN_NOPE --set design.max_evaluat
 expect_bad "design.kp_bounds"  pareto --set design.kp_bounds=[5,1]
 expect_bad "design.force.kappa" design-force --set design.force.kappa=0
 expect_bad "annulus"           potential --set scenario.x_d=[0.01,0.0]
+expect_bad "annulus"           study --no-figures --set scenario.x_d=[0.9,0.1]
 
 # Good input: inspect prints JSON with the documented keys; simulate writes its files.
 "$bin" inspect --out "$tmp/inspect.json" >"$tmp/inspect_stdout" || { echo "FAIL: inspect"; fail=1; }

@@ -35,6 +35,8 @@ Config with(const Config& base, const std::vector<std::string>& overrides) {
 }  // namespace
 
 void run_paper_study(const Config& base, const std::filesystem::path& dir, const StudyOptions& options) {
+  for (const char* kind : {"fbff", "ff", "fb"})  // every run's scenario is valid before anything is written
+    build_scenario(with(base, {std::string("controller.type=") + kind}));
   ensure_directory(dir);
   const auto report = [&](const std::string& line) { if (options.progress) options.progress(line); };
   const auto& g = base.controller;
