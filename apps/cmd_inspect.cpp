@@ -35,8 +35,7 @@ void add_inspect(CLI::App& app) {
   cmd->callback([o] {
     const io::Config c = o->config.load();
     const model::ArmModel m = io::build_model(c);
-    const control::Gains& g = c.controller.gains_of(control::has_feedforward(c.controller.kind)
-                                                        ? c.controller.kind : control::ControllerKind::FbFf);
+    const control::Gains& g = c.controller.feedforward_gains();
     nlohmann::json j;
     if (!o->theta.empty() || !o->x.empty()) {
       const Vec2 theta = !o->theta.empty() ? parse_pair(o->theta, "--theta", "rad")

@@ -40,6 +40,10 @@ struct ControllerOptions {
   const Gains& gains() const { return gains_of(kind); }
   Gains& gains() { return const_cast<Gains&>(gains_of(kind)); }
   const Gains& gains_of(ControllerKind k) const;
+  // The gains whose feedforward (feedback) term the analyses use: the configured controller's when
+  // it has that term, else FB+FF's.
+  const Gains& feedforward_gains() const { return has_feedforward(kind) ? gains() : fbff; }
+  const Gains& feedback_gains() const { return has_feedback(kind) ? gains() : fbff; }
   void validate() const;  // throws InputError naming the field
 };
 

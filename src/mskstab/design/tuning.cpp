@@ -159,7 +159,7 @@ DesignPoint Tuner::evaluate(const Vector& x) {
       // Conservative smooth bounds: the p-norm of the sum bounds the maximum from above (by at most
       // a factor count^(1/p), 1.8 % here), the soft minimum of the sum bounds the minimum from below.
       const double p = 400, beta = 0.5;
-      double acc_max = 0, acc_min = 0, total = 0;  // NOLINT
+      double acc_max = 0, acc_min = 0;
       for (std::size_t k = 1; k < pts.size(); ++k) {
         const double dt = pts[k].t - pts[k - 1].t;
         if (dt <= 0) continue;
@@ -174,7 +174,6 @@ DesignPoint Tuner::evaluate(const Vector& x) {
           acc_max += std::pow(std::max(smp.alpha[i], 0.0) / top, p);  // scaled by the maximum: no overflow
           acc_min += std::exp(-beta * (smp.alpha[i] - bottom));
         }
-      (void)total;
       pmax = top * std::pow(acc_max, 1 / p);
       smin = bottom - std::log(acc_min) / beta;
       if (out.status == simulation::Status::Diverged) itse = 1e3;

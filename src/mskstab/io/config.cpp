@@ -511,6 +511,11 @@ Config load_config(const std::optional<std::filesystem::path>& file, const std::
   return config_from_toml_string(ss.str(), overrides, file->string());
 }
 
+Config with_overrides(const Config& c, const std::vector<std::string>& overrides) {
+  toml::table root = to_table(c);
+  return from_table(root, overrides);
+}
+
 std::string to_toml_string(const Config& c) {
   std::ostringstream os;
   os << to_table(c);

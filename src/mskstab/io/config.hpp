@@ -52,6 +52,9 @@ Config load_config(const std::optional<std::filesystem::path>& file, const std::
 Config config_from_toml_string(const std::string& text, const std::vector<std::string>& overrides = {},
                                const std::string& source = "<string>");
 
+// `config` with `key=value` overrides applied exactly as on the command line (through TOML), validated.
+Config with_overrides(const Config& config, const std::vector<std::string>& overrides);
+
 // The resolved configuration as TOML text and as JSON (for summaries).
 std::string to_toml_string(const Config& config);
 nlohmann::json to_json(const Config& config);

@@ -27,16 +27,11 @@ std::string seconds(const std::optional<double>& t) { return t ? fmt::format("{:
 
 std::string verdict(bool ok) { return ok ? "reproduced" : "**not reproduced**"; }
 
-Config with(const Config& base, const std::vector<std::string>& overrides) {
-  // Re-read the base through TOML so that overrides apply exactly as on the command line.
-  return config_from_toml_string(to_toml_string(base), overrides, "study");
-}
-
 }  // namespace
 
 void run_paper_study(const Config& base, const std::filesystem::path& dir, const StudyOptions& options) {
   for (const char* kind : {"fbff", "ff", "fb"})  // every run's scenario is valid before anything is written
-    build_scenario(with(base, {std::string("controller.type=") + kind}));
+    build_scenario(with_overrides(base, {std::string("controller.type=") + kind}));
   ensure_directory(dir);
   const auto report = [&](const std::string& line) { if (options.progress) options.progress(line); };
   const auto& g = base.controller;
@@ -57,7 +52,7 @@ void run_paper_study(const Config& base, const std::filesystem::path& dir, const
   for (std::size_t i = 0; i < runs.size(); ++i) {
     Run& r = runs[i];
     const auto start = std::chrono::steady_clock::now();
-    const Config c = with(base, r.overrides);
+    const Config c = with_overrides(base, r.overrides);
     const simulation::Scenario s = build_scenario(c);
     r.outcome = sim.run(s);
     write_simulation(dir / r.name, c, s, sim, r.outcome, options.figures);
@@ -162,15 +157,15 @@ void run_paper_study(const Config& base, const std::filesystem::path& dir, const
   nlohmann::json lk[2], roots[3];
   const char* kinds[3] = {"fbff", "ff", "fb"};
   for (int k = 0; k < 3; ++k) {
-    const Config ck = with(base, {std::string("controller.type=") + kinds[k]});
+    const Config ck = with_overrides(base, {std::string("controller.type=") + kinds[k]});
     roots[k] = write_roots(ck, sub(std::string("roots_") + kinds[k]));
     if (k != 1) lk[k == 0 ? 0 : 1] = write_lk_map(ck, sub(std::string("lk_map_") + kinds[k]));
   }
   report("stability: LK maps and roots done");
   const nlohmann::json charts = write_charts(base, sub("charts"));
   report("stability: charts done");
-  const nlohmann::json pot[2] = {write_potential(with(base, {"muscles.arrangement=default"}), sub("potential_default")),
-                                 write_potential(with(base, {"muscles.arrangement=paper-printed"}), sub("potential_paper_printed"))};
+  const nlohmann::json pot[2] = {write_potential(with_overrides(base, {"muscles.arrangement=default"}), sub("potential_default")),
+                                 write_potential(with_overrides(base, {"muscles.arrangement=paper-printed"}), sub("potential_paper_printed"))};
   const nlohmann::json pmap = write_potential_map(base, sub("potential_map"));
   report("stability: potential done");
   summary["stability"] = {{"lk_fbff", lk[0]}, {"lk_fb", lk[1]}, {"roots_fbff", roots[0]}, {"roots_ff", roots[1]},
@@ -243,10 +238,10 @@ void run_paper_study(const Config& base, const std::filesystem::path& dir, const
   // Epsilon constraint 2 % below the paper's own FB+FF peak tension: settle sooner with less tension.
   const double peak_bound = 0.98 * fbff.peak_tension;
   drun.dir = dir / "design" / "tune";
-  const nlohmann::json tuned = write_tune(with(base, {fmt::format("design.peak_max={:.6f}", peak_bound)}), drun);
+  const nlohmann::json tuned = write_tune(with_overrides(base, {fmt::format("design.peak_max={:.6f}", peak_bound)}), drun);
   report("design: tune done");
   drun.dir = dir / "design" / "tune_ipopt";
-  const nlohmann::json tuned_ip = write_tune(with(base, {fmt::format("design.peak_max={:.6f}", peak_bound), "design.solver=ipopt"}), drun);
+  const nlohmann::json tuned_ip = write_tune(with_overrides(base, {fmt::format("design.peak_max={:.6f}", peak_bound), "design.solver=ipopt"}), drun);
   drun.dir = dir / "design" / "pareto";
   const nlohmann::json front = write_pareto(base, drun);
   report("design: pareto done");

@@ -33,12 +33,6 @@ nlohmann::json complex_list(const std::vector<Complex>& v) {
   return a;
 }
 
-// The feedback gains used by the LK analyses: those of the configured controller, or FB+FF's when
-// it has no feedback (FF).
-const control::Gains& feedback_gains(const Config& c) {
-  return control::has_feedback(c.controller.kind) ? c.controller.gains() : c.controller.fbff;
-}
-
 void finish(const RunOptions& run, const std::string& figure, nlohmann::json& summary) {
   summary["version"] = version();
   write_json(run.dir / "summary.json", summary);
@@ -50,7 +44,7 @@ void finish(const RunOptions& run, const std::string& figure, nlohmann::json& su
 nlohmann::json write_lk_map(const Config& c, const RunOptions& run) {
   const model::ArmModel m = build_model(c);
   const auto& an = c.analysis;
-  const control::Gains& g = feedback_gains(c);
+  const control::Gains& g = c.controller.feedback_gains();
   const LkGains gains{g.kp, g.kv};
   const double T = c.controller.delay;
   require(T > 0, "Invalid controller: controller.delay = {} s; the LK conditions (26)-(27) need T > 0.", T);
@@ -100,13 +94,7 @@ nlohmann::json write_lk_map(const Config& c, const RunOptions& run) {
 
   // Admissible gains by the LK conditions (Kp = kp I, Kv = kv I, B1 = I) at this delay.
   {
-    std::vector<LkPoint> pts;
-    pts.reserve(grid.size());
-    for (const auto& p : grid) pts.push_back(lk_point(m, p.theta));
-    // With B1 = I, (26) over the workspace is decided at the point of least lmin[Dx] + lmin[Mx]/(2T).
-    const auto worst = std::min_element(pts.begin(), pts.end(), [T](const LkPoint& a, const LkPoint& b) {
-      return a.lmin_Dx + a.lmin_Mx / (2 * T) < b.lmin_Dx + b.lmin_Mx / (2 * T);
-    });
+    const std::optional<LkPoint> worst = worst_lk_point(m, grid, T);
     const LkPoint target = lk_point(m, model::inverse_kinematics(m.arm, c.scenario.x_d, c.scenario.branch));
     const auto kps = linspace(an.kp_min, an.kp_max, an.chart_points), kvs = linspace(an.kv_min, an.kv_max, an.chart_points);
     Csv gcsv({"kp [N/m]", "kv [N s/m]", "lk_target [1]", "lk_workspace [1]"});
@@ -114,8 +102,13 @@ nlohmann::json write_lk_map(const Config& c, const RunOptions& run) {
     for (double kv : kvs)
       for (double kp : kps) {
         const LkGains gg{Vec2::Constant(kp), Vec2::Constant(kv)};
-        const LkResult rt = lk_conditions(target, gg, T), rw = lk_conditions(*worst, gg, T);
-        const bool t_ok = rt.c26 > 0 && rt.c27 > 0, w_ok = !pts.empty() && rw.c26 > 0 && rw.c27 > 0;
+        const LkResult rt = lk_conditions(target, gg, T);
+        const bool t_ok = rt.c26 > 0 && rt.c27 > 0;
+        bool w_ok = false;
+        if (worst) {
+          const LkResult rw = lk_conditions(*worst, gg, T);
+          w_ok = rw.c26 > 0 && rw.c27 > 0;
+        }
         n_target += t_ok;
         n_ws += w_ok;
         gcsv.row({kp, kv, double(t_ok), double(w_ok)});
@@ -163,29 +156,24 @@ nlohmann::json write_roots(const Config& c, const RunOptions& run) {
 
 nlohmann::json write_charts(const Config& c, const RunOptions& run) {
   for (const char* kind : {"fbff", "fb"})  // validate both controllers before writing anything
-    build_scenario(config_from_toml_string(to_toml_string(c), {std::string("controller.type=") + kind}, "chart"));
+    build_scenario(with_overrides(c, {std::string("controller.type=") + kind}));
   ensure_directory(run.dir);
   const auto& an = c.analysis;
+  // The LK workspace flag, decided at the worst grid point (B1 = I); the same for both controllers.
+  const model::ArmModel arm_model = build_model(c);
+  const auto grid = workspace_grid(arm_model.arm, an.grid_spacing, an.singular_band, c.scenario.branch);
+  const std::optional<LkPoint> worst = worst_lk_point(arm_model, grid, c.controller.delay);
   nlohmann::json s;
   for (const char* kind : {"fbff", "fb"}) {
     // FB+FF with its configured gamma; FB is gamma = 0 (K_ff = 0).
-    const Config ck = config_from_toml_string(to_toml_string(c), {std::string("controller.type=") + kind}, "chart");
+    const Config ck = with_overrides(c, {std::string("controller.type=") + kind});
     const simulation::Scenario sc = build_scenario(ck);
     const LinearDelaySystem lin = linearize(sc.model, sc.controller);
     const Mat2 J = model::jacobian(sc.model.arm, sc.controller.theta_d);
     const LkPoint target = lk_point(sc.model, sc.controller.theta_d);
-    // The LK workspace flag is decided at the worst point (B1 = I): least lmin[Dx] + lmin[Mx]/(2T).
-    const auto grid = workspace_grid(sc.model.arm, an.grid_spacing, an.singular_band, c.scenario.branch);
-    LkPoint worst = target;
-    double worst_a = std::numeric_limits<double>::infinity();
-    for (const auto& p : grid) {
-      const LkPoint q = lk_point(sc.model, p.theta);
-      const double a = q.lmin_Dx + q.lmin_Mx / (2 * lin.T);
-      if (a < worst_a) { worst_a = a; worst = q; }
-    }
     sweep::SweepOptions so = run.sweep;
     so.label = fmt::format("chart {} (kp, kv)", kind);
-    const Chart gc = gain_chart(lin, J, target, {worst}, an, lin.T, so);
+    const Chart gc = gain_chart(lin, J, target, worst ? std::vector<LkPoint>{*worst} : std::vector<LkPoint>{}, an, lin.T, so);
     const double kv = sc.controller.kv[0];
     so.label = fmt::format("chart {} (T, kp)", kind);
     const Chart dc = delay_chart(lin, J, target, kv, an, so);
@@ -234,7 +222,7 @@ nlohmann::json write_potential(const Config& c, const RunOptions& run) {
   const model::ArmModel m = build_model(c);
   const Vec2 theta_d = model::inverse_kinematics(m.arm, c.scenario.x_d, c.scenario.branch, "scenario.x_d");
   ensure_directory(run.dir);
-  const control::Gains& g = control::has_feedforward(c.controller.kind) ? c.controller.gains() : c.controller.fbff;
+  const control::Gains& g = c.controller.feedforward_gains();
   const Vec6 k_e = g.feedforward_vector();
   const PotentialScan scan = scan_potential(m, theta_d, k_e, c.scenario.branch, c.analysis.potential);
   nlohmann::json j;
@@ -274,9 +262,9 @@ nlohmann::json write_potential_map(const Config& c, const RunOptions& run) {
   ensure_directory(run.dir);
   nlohmann::json s;
   for (const char* arrangement : {"default", "paper-printed"}) {
-    const Config ca = config_from_toml_string(to_toml_string(c), {std::string("muscles.arrangement=") + arrangement}, "map");
+    const Config ca = with_overrides(c, {std::string("muscles.arrangement=") + arrangement});
     const model::ArmModel m = build_model(ca);
-    const control::Gains& g = control::has_feedforward(c.controller.kind) ? c.controller.gains() : c.controller.fbff;
+    const control::Gains& g = c.controller.feedforward_gains();
     const Vec6 k_e = g.feedforward_vector();
     const auto targets = workspace_grid(m.arm, c.analysis.target_grid_spacing, c.analysis.singular_band, c.scenario.branch);
     struct Cell { bool v_pos, pd, unique; };

@@ -1,6 +1,7 @@
 #include "mskstab/stability/maps.hpp"
 
 #include <cmath>
+#include <limits>
 
 #include "mskstab/error.hpp"
 
@@ -42,6 +43,20 @@ std::vector<LkResult> lk_map(const model::ArmModel& m, const std::vector<Workspa
   return sweep::map<LkResult>(grid.size(), [&](std::size_t i, unsigned) {
     return radius > 0 ? lk_conditions_worst_case(m, grid[i].theta, radius, g, T) : lk_conditions(lk_point(m, grid[i].theta), g, T);
   }, s);
+}
+
+std::optional<LkPoint> worst_lk_point(const model::ArmModel& m, const std::vector<WorkspacePoint>& grid, double T) {
+  std::optional<LkPoint> worst;
+  double worst_a = std::numeric_limits<double>::infinity();
+  for (const auto& p : grid) {
+    const LkPoint q = lk_point(m, p.theta);
+    const double a = q.lmin_Dx + q.lmin_Mx / (2 * T);
+    if (a < worst_a) {
+      worst_a = a;
+      worst = q;
+    }
+  }
+  return worst;
 }
 
 std::vector<double> linspace(double a, double b, int n) {

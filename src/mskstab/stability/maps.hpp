@@ -1,5 +1,6 @@
 #pragma once
 // Maps over the workspace and over gain planes, all evaluated with the sweep engine.
+#include <optional>
 #include <vector>
 
 #include "mskstab/control/controller.hpp"
@@ -35,6 +36,10 @@ struct WorkspacePoint {
 // The Cartesian grid over the reachable annulus on one branch, without the singular band.
 std::vector<WorkspacePoint> workspace_grid(const model::ArmParameters& arm, double spacing, double singular_band,
                                            model::Branch branch);
+
+// With B1 = I and Kp = kp I, Kv = kv I, (26) holds over the whole grid iff it holds at the point of
+// least lmin[Dx] + lmin[Mx] / (2T) ((27) does not depend on the point). Empty for an empty grid.
+std::optional<LkPoint> worst_lk_point(const model::ArmModel& model, const std::vector<WorkspacePoint>& grid, double T);
 
 // LK conditions at every point of the grid.
 std::vector<LkResult> lk_map(const model::ArmModel& model, const std::vector<WorkspacePoint>& grid, const LkGains& gains,
