@@ -25,7 +25,10 @@ add_library(mskstab
 )
 add_library(mskstab::mskstab ALIAS mskstab)
 target_include_directories(mskstab PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_compile_options(mskstab PRIVATE -Wall -Wextra -Wpedantic -fno-math-errno)
+target_compile_options(mskstab PRIVATE -Wall -Wextra -Wpedantic)
+# The hot kinematics are inline in the headers; -fno-math-errno lets sqrt vectorise there, in every
+# target that includes them.
+target_compile_options(mskstab PUBLIC -fno-math-errno)
 target_compile_definitions(mskstab PRIVATE
   MSKSTAB_CONFIG_DIR="${MSKSTAB_CONFIG_DIR}"
   MSKSTAB_PLOT_DIR="${MSKSTAB_PLOT_DIR}"

@@ -10,7 +10,7 @@ function(mskstab_add_test name)
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES ENVIRONMENT "MSKSTAB_CONFIG_DIR=${PROJECT_SOURCE_DIR}/configs")
 endfunction()
 
-mskstab_add_test(test_model model/test_arm.cpp model/test_muscles.cpp model/test_arm_model.cpp)
+mskstab_add_test(test_model model/test_arm.cpp model/test_sincos.cpp model/test_muscles.cpp model/test_arm_model.cpp)
 mskstab_add_test(test_control control/test_controller.cpp)
 mskstab_add_test(test_simulation simulation/test_dde_solver.cpp simulation/test_simulator.cpp)
 mskstab_add_test(test_io io/test_config.cpp io/test_output.cpp)

@@ -34,30 +34,6 @@ Branch parse_branch(const std::string& name) {
 
 std::string to_string(Branch branch) { return branch == Branch::Up ? "up" : "down"; }
 
-Trig::Trig(const Vec2& theta) {
-  ::sincos(theta[0], &s1, &c1);  // glibc: one call for both
-  ::sincos(theta[1], &s2, &c2);
-  s12 = s1 * c2 + c1 * s2;
-  c12 = c1 * c2 - s1 * s2;
-}
-
-Vec2 end_point(const ArmParameters& a, const Trig& t) {
-  return {a.L1 * t.c1 + a.L2 * t.c12, a.L1 * t.s1 + a.L2 * t.s12};  // (1)
-}
-
-Mat2 jacobian(const ArmParameters& a, const Trig& t) {
-  Mat2 J;  // (2)
-  J << -a.L1 * t.s1 - a.L2 * t.s12, -a.L2 * t.s12,
-        a.L1 * t.c1 + a.L2 * t.c12,  a.L2 * t.c12;
-  return J;
-}
-
-Vec2 jacobian_dot_times_thetadot(const ArmParameters& a, const Trig& t, const Vec2& w) {
-  const double w12 = w[0] + w[1];
-  return {-a.L1 * t.c1 * w[0] * w[0] - a.L2 * t.c12 * w12 * w12,
-          -a.L1 * t.s1 * w[0] * w[0] - a.L2 * t.s12 * w12 * w12};
-}
-
 Vec2 inverse_kinematics(const ArmParameters& a, const Vec2& x, Branch branch, const std::string& field) {
   const double r = x.norm();
   const double rmin = std::abs(a.L1 - a.L2), rmax = a.L1 + a.L2;
@@ -68,29 +44,6 @@ Vec2 inverse_kinematics(const ArmParameters& a, const Vec2& x, Branch branch, co
   const double theta2 = (branch == Branch::Up ? 1.0 : -1.0) * std::acos(c2);
   const double theta1 = std::atan2(x[1], x[0]) - std::atan2(a.L2 * std::sin(theta2), a.L1 + a.L2 * std::cos(theta2));
   return {std::remainder(theta1, 2 * M_PI), theta2};
-}
-
-Mat2 mass_matrix(const ArmParameters& a, const Trig& t) {
-  const double k = a.m2 * a.L1 * a.lc2;
-  const double m22 = a.I2 + a.m2 * a.lc2 * a.lc2;
-  const double m12 = m22 + k * t.c2;
-  const double m11 = a.I1 + a.m1 * a.lc1 * a.lc1 + a.I2 + a.m2 * (a.L1 * a.L1 + a.lc2 * a.lc2) + 2 * k * t.c2;
-  Mat2 M;
-  M << m11, m12, m12, m22;
-  return M;
-}
-
-Mat2 coriolis_matrix(const ArmParameters& a, const Trig& t, const Vec2& w) {
-  const double h = a.m2 * a.L1 * a.lc2 * t.s2;
-  Mat2 C;  // Christoffel form, so that dM/dt - 2C is skew-symmetric
-  C << -h * w[1], -h * (w[0] + w[1]),
-        h * w[0], 0.0;
-  return C;
-}
-
-Vec2 coriolis_term(const ArmParameters& a, const Trig& t, const Vec2& w) {
-  const double h = a.m2 * a.L1 * a.lc2 * t.s2;
-  return {-h * (2 * w[0] * w[1] + w[1] * w[1]), h * w[0] * w[0]};
 }
 
 Mat2 damping_matrix(const ArmParameters& a) { return Vec2(a.D1, a.D2).asDiagonal(); }

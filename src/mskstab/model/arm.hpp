@@ -2,6 +2,7 @@
 // The two-link planar arm: parameters (Table I), kinematics (1)-(2) and rigid-body dynamics (17).
 #include <string>
 
+#include "mskstab/model/sincos.hpp"
 #include "mskstab/types.hpp"
 
 namespace mskstab::model {
@@ -32,15 +33,33 @@ std::string to_string(Branch branch);
 // Sines and cosines of theta1, theta2 and theta1 + theta2, computed once per configuration.
 struct Trig {
   double s1, c1, s2, c2, s12, c12;
-  explicit Trig(const Vec2& theta);
+  explicit Trig(const Vec2& theta) {
+    const double th[2] = {theta[0], theta[1]};
+    double s[2], c[2];
+    sincos2(th, s, c);  // both angles in one SIMD pass, below one ulp
+    s1 = s[0], c1 = c[0], s2 = s[1], c2 = c[1];
+    s12 = s1 * c2 + c1 * s2;
+    c12 = c1 * c2 - s1 * s2;
+  }
 };
 
-Vec2 end_point(const ArmParameters& arm, const Trig& tr);                        // (1)
+inline Vec2 end_point(const ArmParameters& a, const Trig& t) {  // (1)
+  return {a.L1 * t.c1 + a.L2 * t.c12, a.L1 * t.s1 + a.L2 * t.s12};
+}
 inline Vec2 end_point(const ArmParameters& arm, const Vec2& theta) { return end_point(arm, Trig(theta)); }
-Mat2 jacobian(const ArmParameters& arm, const Trig& tr);                         // (2): xdot = J thetadot
+inline Mat2 jacobian(const ArmParameters& a, const Trig& t) {  // (2): xdot = J thetadot
+  Mat2 J;
+  J << -a.L1 * t.s1 - a.L2 * t.s12, -a.L2 * t.s12,
+        a.L1 * t.c1 + a.L2 * t.c12,  a.L2 * t.c12;
+  return J;
+}
 inline Mat2 jacobian(const ArmParameters& arm, const Vec2& theta) { return jacobian(arm, Trig(theta)); }
 // dJ/dt * thetadot (18).
-Vec2 jacobian_dot_times_thetadot(const ArmParameters& arm, const Trig& tr, const Vec2& thetadot);
+inline Vec2 jacobian_dot_times_thetadot(const ArmParameters& a, const Trig& t, const Vec2& w) {
+  const double w12 = w[0] + w[1];
+  return {-a.L1 * t.c1 * w[0] * w[0] - a.L2 * t.c12 * w12 * w12,
+          -a.L1 * t.s1 * w[0] * w[0] - a.L2 * t.s12 * w12 * w12};
+}
 
 // Joint angles reaching x on the given branch. Throws InputError (naming `field`) when x lies
 // outside the open annulus |L1 - L2| < |x| < L1 + L2.
@@ -48,11 +67,29 @@ Vec2 inverse_kinematics(const ArmParameters& arm, const Vec2& x, Branch branch,
                         const std::string& field = "x");
 
 // (17): M(theta) thetaddot + C(theta, thetadot) thetadot + D thetadot = tau.
-Mat2 mass_matrix(const ArmParameters& arm, const Trig& tr);
+inline Mat2 mass_matrix(const ArmParameters& a, const Trig& t) {
+  const double k = a.m2 * a.L1 * a.lc2;
+  const double m22 = a.I2 + a.m2 * a.lc2 * a.lc2;
+  const double m12 = m22 + k * t.c2;
+  const double m11 = a.I1 + a.m1 * a.lc1 * a.lc1 + a.I2 + a.m2 * (a.L1 * a.L1 + a.lc2 * a.lc2) + 2 * k * t.c2;
+  Mat2 M;
+  M << m11, m12, m12, m22;
+  return M;
+}
 inline Mat2 mass_matrix(const ArmParameters& arm, const Vec2& theta) { return mass_matrix(arm, Trig(theta)); }
-Mat2 coriolis_matrix(const ArmParameters& arm, const Trig& tr, const Vec2& thetadot);  // C(theta, thetadot)
-Vec2 coriolis_term(const ArmParameters& arm, const Trig& tr, const Vec2& thetadot);    // C thetadot
-Mat2 damping_matrix(const ArmParameters& arm);                                         // D = diag(D1, D2)
+// C(theta, thetadot), in Christoffel form, so that dM/dt - 2C is skew-symmetric.
+inline Mat2 coriolis_matrix(const ArmParameters& a, const Trig& t, const Vec2& w) {
+  const double h = a.m2 * a.L1 * a.lc2 * t.s2;
+  Mat2 C;
+  C << -h * w[1], -h * (w[0] + w[1]),
+        h * w[0], 0.0;
+  return C;
+}
+inline Vec2 coriolis_term(const ArmParameters& a, const Trig& t, const Vec2& w) {  // C thetadot
+  const double h = a.m2 * a.L1 * a.lc2 * t.s2;
+  return {-h * (2 * w[0] * w[1] + w[1] * w[1]), h * w[0] * w[0]};
+}
+Mat2 damping_matrix(const ArmParameters& arm);  // D = diag(D1, D2)
 double kinetic_energy(const ArmParameters& arm, const Vec2& theta, const Vec2& thetadot);
 
 // (19): task-space inertia and viscosity, Mx = J^-T M J^-1 and Dx = J^-T D J^-1.

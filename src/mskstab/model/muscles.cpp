@@ -55,23 +55,6 @@ inline LineEval eval_line(const MuscleLine& m, const Trig& t) {
 
 inline Vec2 perp(const Vec2& v) { return {-v[1], v[0]}; }
 
-// q^2 and its gradient for all six muscles from the packed form.
-struct PackedEval {
-  alignas(32) double q2[6], g1[6], g2[6];  // q^2, d(q^2)/dtheta1, d(q^2)/dtheta2
-};
-
-inline void eval_packed(const PackedLines& p, const Trig& t, PackedEval& e) {
-  for (int i = 0; i < 6; ++i) {
-    const double u1 = p.B[0][i] * t.c1 + p.C[0][i] * t.s1, u2 = p.B[1][i] * t.c2 + p.C[1][i] * t.s2;
-    const double u12 = p.B[2][i] * t.c12 + p.C[2][i] * t.s12;
-    const double d1 = p.C[0][i] * t.c1 - p.B[0][i] * t.s1, d2 = p.C[1][i] * t.c2 - p.B[1][i] * t.s2;
-    const double d12 = p.C[2][i] * t.c12 - p.B[2][i] * t.s12;
-    e.q2[i] = p.A[i] + u1 + u2 + u12;
-    e.g1[i] = d1 + d12;
-    e.g2[i] = d2 + d12;
-  }
-}
-
 }  // namespace
 
 Body parse_body(const std::string& name, const std::string& field) {
@@ -201,8 +184,8 @@ void MuscleArrangement::set_lines(const std::array<MuscleLine, 6>& lines) {
 }
 
 Vec6 muscle_lengths(const MuscleArrangement& muscles, const Trig& t) {
-  PackedEval e;
-  eval_packed(muscles.packed(), t, e);
+  detail::PackedEval e;
+  detail::eval_packed(muscles.packed(), t, e);
   Vec6 q;
   for (int i = 0; i < 6; ++i) q[i] = std::sqrt(e.q2[i]);  // (4)
   if (muscles.packed().any_general)
@@ -211,29 +194,14 @@ Vec6 muscle_lengths(const MuscleArrangement& muscles, const Trig& t) {
   return q;
 }
 
-Mat26 muscle_jacobian(const MuscleArrangement& muscles, const Trig& t) {
-  PackedEval e;
-  eval_packed(muscles.packed(), t, e);
-  alignas(32) double w1[6], w2[6];
-  for (int i = 0; i < 6; ++i) {
-    const double s = -0.5 / std::sqrt(e.q2[i]);  // (5): W = -(dq/dtheta)^T, dq = d(q^2) / (2 q)
-    w1[i] = e.g1[i] * s;
-    w2[i] = e.g2[i] * s;
-  }
-  Mat26 W;
-  for (int i = 0; i < 6; ++i) {
-    W(0, i) = w1[i];
-    W(1, i) = w2[i];
-  }
-  if (muscles.packed().any_general)
-    for (int i = 0; i < 6; ++i)
-      if (muscles.packed().general[i]) {
-        const LineEval l = eval_line(muscles.lines()[i], t);
-        const double inv_q = 1.0 / l.r.norm();
-        W(0, i) = -l.r.dot(l.r1) * inv_q;
-        W(1, i) = -l.r.dot(l.r2) * inv_q;
-      }
-  return W;
+void detail::general_jacobian_columns(const MuscleArrangement& muscles, const Trig& t, Mat26& W) {
+  for (int i = 0; i < 6; ++i)
+    if (muscles.packed().general[i]) {
+      const LineEval l = eval_line(muscles.lines()[i], t);
+      const double inv_q = 1.0 / l.r.norm();
+      W(0, i) = -l.r.dot(l.r1) * inv_q;  // (5)
+      W(1, i) = -l.r.dot(l.r2) * inv_q;
+    }
 }
 
 MuscleKinematics muscle_kinematics(const MuscleArrangement& muscles, const Vec2& theta) {

@@ -2,6 +2,7 @@
 // Muscle arrangements (Table II and the spec's attachment table), lengths q (4) and the muscle
 // Jacobian W = -(dq/dtheta)^T (5), with the second derivatives of q for the potential's Hessian.
 #include <array>
+#include <cmath>
 #include <optional>
 #include <string>
 #include <vector>
@@ -94,8 +95,49 @@ MuscleLine line_from_attachment(const ArmParameters& arm, const MuscleAttachment
 // q (4).
 Vec6 muscle_lengths(const MuscleArrangement& muscles, const Trig& tr);
 inline Vec6 muscle_lengths(const MuscleArrangement& m, const Vec2& theta) { return muscle_lengths(m, Trig(theta)); }
-// W = -(dq/dtheta)^T (5), so that qdot = -W^T thetadot and tau = W alpha (6).
-Mat26 muscle_jacobian(const MuscleArrangement& muscles, const Trig& tr);
+namespace detail {
+
+// q^2 and its gradient for all six muscles from the packed form.
+struct PackedEval {
+  alignas(32) double q2[6], g1[6], g2[6];  // q^2, d(q^2)/dtheta1, d(q^2)/dtheta2
+};
+
+inline void eval_packed(const PackedLines& p, const Trig& t, PackedEval& e) {
+  for (int i = 0; i < 6; ++i) {
+    const double u1 = p.B[0][i] * t.c1 + p.C[0][i] * t.s1, u2 = p.B[1][i] * t.c2 + p.C[1][i] * t.s2;
+    const double u12 = p.B[2][i] * t.c12 + p.C[2][i] * t.s12;
+    const double d1 = p.C[0][i] * t.c1 - p.B[0][i] * t.s1, d2 = p.C[1][i] * t.c2 - p.B[1][i] * t.s2;
+    const double d12 = p.C[2][i] * t.c12 - p.B[2][i] * t.s12;
+    e.q2[i] = p.A[i] + u1 + u2 + u12;
+    e.g1[i] = d1 + d12;
+    e.g2[i] = d2 + d12;
+  }
+}
+
+// The columns of W for the muscles flagged general, from their MuscleLine.
+void general_jacobian_columns(const MuscleArrangement& muscles, const Trig& t, Mat26& W);
+
+}  // namespace detail
+
+// W = -(dq/dtheta)^T (5), so that qdot = -W^T thetadot and tau = W alpha (6). Inline: the
+// right-hand side calls it twice.
+inline Mat26 muscle_jacobian(const MuscleArrangement& muscles, const Trig& t) {
+  detail::PackedEval e;
+  detail::eval_packed(muscles.packed(), t, e);
+  alignas(32) double w1[6], w2[6];
+  for (int i = 0; i < 6; ++i) {
+    const double s = -0.5 / std::sqrt(e.q2[i]);  // (5): W = -(dq/dtheta)^T, dq = d(q^2) / (2 q)
+    w1[i] = e.g1[i] * s;
+    w2[i] = e.g2[i] * s;
+  }
+  Mat26 W;
+  for (int i = 0; i < 6; ++i) {
+    W(0, i) = w1[i];
+    W(1, i) = w2[i];
+  }
+  if (muscles.packed().any_general) detail::general_jacobian_columns(muscles, t, W);
+  return W;
+}
 inline Mat26 muscle_jacobian(const MuscleArrangement& m, const Vec2& theta) { return muscle_jacobian(m, Trig(theta)); }
 
 // q, W and the Hessians d^2 q_i / dtheta^2 at one configuration.
