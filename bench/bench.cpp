@@ -6,6 +6,10 @@
 
 #include "mskstab/io/config.hpp"
 #include "mskstab/simulation/simulator.hpp"
+#include "mskstab/stability/lk_conditions.hpp"
+#include "mskstab/stability/maps.hpp"
+#include "mskstab/stability/potential_scan.hpp"
+#include "mskstab/stability/roots.hpp"
 
 namespace {
 
@@ -15,7 +19,8 @@ simulation::Scenario paper(const std::vector<std::string>& overrides = {}) {
   return io::build_scenario(io::load_config(std::nullopt, overrides));
 }
 
-// One right-hand-side evaluation of the FB+FF closed loop, mid-run (delayed state interpolated).
+// One right-hand-side evaluation of the FB+FF closed loop, mid-run (delayed state interpolated, the
+// delayed feedback recomputed every time: the memo never hits).
 void BM_RightHandSide(benchmark::State& state) {
   const simulation::Scenario s = paper({"solver.step=0.005"});
   simulation::Simulator sim;
@@ -31,6 +36,22 @@ void BM_RightHandSide(benchmark::State& state) {
   }
 }
 BENCHMARK(BM_RightHandSide);
+
+// The same with the delayed feedback memoised (as at RK4's second mid-stage): the current-state part alone.
+void BM_RightHandSideMemoHit(benchmark::State& state) {
+  const simulation::Scenario s = paper({"solver.step=0.005"});
+  simulation::Simulator sim;
+  sim.run(s);
+  const simulation::ClosedLoop loop(s.model, s.controller, sim.history());
+  simulation::ArmState y{}, dydt{};
+  sim.history().eval(1.0, y);
+  for (auto _ : state) {
+    benchmark::DoNotOptimize(y);
+    loop(y, dydt, 1.0);
+    benchmark::DoNotOptimize(dydt);
+  }
+}
+BENCHMARK(BM_RightHandSideMemoHit);
 
 // Baseline for the right-hand side: the undelayed arm dynamics alone (M, C, W, tau).
 void BM_ArmDynamicsOnly(benchmark::State& state) {
@@ -67,11 +88,8 @@ BENCHMARK_CAPTURE(simulate, fbff_dopri5_1e-5,
     ->Unit(benchmark::kMicrosecond);
 BENCHMARK_CAPTURE(simulate, fbff_dopri5_1e-10, std::vector<std::string>{"solver.method=dopri5"})->Unit(benchmark::kMicrosecond);
 
-}  // namespace
-
-
-
-namespace {
+// The kinematics on the right-hand side's path, each with what it replaced as its baseline.
+// sin and cos of two angles: the library's fdlibm kernel on two SIMD lanes ...
 void BM_Trig(benchmark::State& state) {
   Vec2 th(0.5, 1.2);
   for (auto _ : state) {
@@ -81,10 +99,25 @@ void BM_Trig(benchmark::State& state) {
   }
 }
 BENCHMARK(BM_Trig);
+
+// ... and, as the baseline, glibc's scalar sincos twice (what Trig called before).
+void BM_TrigLibm(benchmark::State& state) {
+  Vec2 th(0.5, 1.2);
+  for (auto _ : state) {
+    benchmark::DoNotOptimize(th);
+    double s[2], c[2];
+    ::sincos(th[0], &s[0], &c[0]);
+    ::sincos(th[1], &s[1], &c[1]);
+    benchmark::DoNotOptimize(s);
+    benchmark::DoNotOptimize(c);
+  }
+}
+BENCHMARK(BM_TrigLibm);
+
+// W of the six muscles (default arrangement, packed closed form).
 void BM_MuscleJacobian(benchmark::State& state) {
   const auto m = model::paper_model();
-  Vec2 th(0.5, 1.2);
-  const model::Trig tr(th);
+  const model::Trig tr(Vec2(0.5, 1.2));
   for (auto _ : state) {
     benchmark::DoNotOptimize(tr);
     const Mat26 W = model::muscle_jacobian(m.muscles, tr);
@@ -92,12 +125,8 @@ void BM_MuscleJacobian(benchmark::State& state) {
   }
 }
 BENCHMARK(BM_MuscleJacobian);
-}  // namespace
 
-#include "mskstab/stability/lk_conditions.hpp"
-#include "mskstab/stability/maps.hpp"
-#include "mskstab/stability/potential_scan.hpp"
-#include "mskstab/stability/roots.hpp"
+}  // namespace
 
 namespace {
 

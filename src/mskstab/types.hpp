@@ -8,7 +8,8 @@ using Vec2 = Eigen::Vector2d;
 using Vec4 = Eigen::Vector4d;
 using Vec6 = Eigen::Matrix<double, 6, 1>;
 using Mat2 = Eigen::Matrix2d;
-using Mat26 = Eigen::Matrix<double, 2, 6>;  // W: muscle space -> joint space (6)
+// W: muscle space -> joint space (6). Row-major: the hot path works on its two rows as 6-vectors.
+using Mat26 = Eigen::Matrix<double, 2, 6, Eigen::RowMajor>;
 using Mat62 = Eigen::Matrix<double, 6, 2>;  // W+, Jhat
 using Mat6 = Eigen::Matrix<double, 6, 6>;
 

@@ -74,21 +74,13 @@ inline Vec2 feedback_force(const Controller& c, const Vec2& x, const Vec2& xdot)
 }
 
 // u_b = -Jhat(theta) f (16), with Jhat = W^T (W W^T)^-1 J^T (10) evaluated at the delayed theta.
-// Written out on W's storage (column i = (W(0, i), W(1, i))): this is on the right-hand side's path.
+// Written out on W's two rows: this is on the right-hand side's path.
 inline Vec6 feedback_tension(const Mat26& W, const Mat2& J, const Vec2& f) {
-  const double* w = W.data();
-  double a = 0, b = 0, c = 0;  // W W^T = [a b; b c]
-  for (int i = 0; i < 6; ++i) {
-    a += w[2 * i] * w[2 * i];
-    b += w[2 * i] * w[2 * i + 1];
-    c += w[2 * i + 1] * w[2 * i + 1];
-  }
-  const double tau0 = J(0, 0) * f[0] + J(1, 0) * f[1], tau1 = J(0, 1) * f[0] + J(1, 1) * f[1];  // J^T f
+  const double a = W.row(0).squaredNorm(), b = W.row(0).dot(W.row(1)), c = W.row(1).squaredNorm();  // W W^T
+  const Vec2 tau = J.transpose() * f;
   const double inv_det = 1.0 / (a * c - b * b);
-  const double y0 = (c * tau0 - b * tau1) * inv_det, y1 = (a * tau1 - b * tau0) * inv_det;  // (W W^T)^-1 J^T f
-  Vec6 u;
-  for (int i = 0; i < 6; ++i) u[i] = -(w[2 * i] * y0 + w[2 * i + 1] * y1);
-  return u;
+  const double y0 = (c * tau[0] - b * tau[1]) * inv_det, y1 = (a * tau[1] - b * tau[0]) * inv_det;  // (W W^T)^-1 J^T f
+  return -(W.row(0) * y0 + W.row(1) * y1).transpose();
 }
 
 // The tension applied to the arm: alpha clamped to [0, tension_max] when the clamp is on.

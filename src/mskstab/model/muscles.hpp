@@ -124,16 +124,13 @@ void general_jacobian_columns(const MuscleArrangement& muscles, const Trig& t, M
 inline Mat26 muscle_jacobian(const MuscleArrangement& muscles, const Trig& t) {
   detail::PackedEval e;
   detail::eval_packed(muscles.packed(), t, e);
-  alignas(32) double w1[6], w2[6];
+  Mat26 W;
+  double* w1 = W.data();  // row-major: row 0, then row 1
+  double* w2 = W.data() + 6;
   for (int i = 0; i < 6; ++i) {
     const double s = -0.5 / std::sqrt(e.q2[i]);  // (5): W = -(dq/dtheta)^T, dq = d(q^2) / (2 q)
     w1[i] = e.g1[i] * s;
     w2[i] = e.g2[i] * s;
-  }
-  Mat26 W;
-  for (int i = 0; i < 6; ++i) {
-    W(0, i) = w1[i];
-    W(1, i) = w2[i];
   }
   if (muscles.packed().any_general) detail::general_jacobian_columns(muscles, t, W);
   return W;
