@@ -105,6 +105,26 @@ TEST(Simulator, SettlingTimeIsLocatedBetweenSteps) {
   EXPECT_NEAR(*coarse.settling_time_5mm, *tight.settling_time_5mm, 1e-4);
 }
 
+// Overshoot and path length are properties of the dense solution, not of the step grid.
+TEST(Simulator, OvershootAndPathLengthMatchTheDenseSolution) {
+  for (const char* c : {"fbff", "ff"}) {
+    Simulator sim;
+    const Scenario s = paper({"solver.step=0.005", std::string("controller.type=") + c});
+    const Outcome o = sim.run(s);
+    const auto dense = sim.sample(s, 2e-5);  // the same run's Hermite solution, 250 points per step
+    const Vec2 dir = (s.controller.x_d - s.x0).normalized();
+    double past = 0, length = 0;
+    for (std::size_t i = 0; i < dense.size(); ++i) {
+      past = std::max(past, (dense[i].x - s.controller.x_d).dot(dir));
+      if (i > 0) length += (dense[i].x - dense[i - 1].x).norm();
+    }
+    EXPECT_GT(o.overshoot, 1e-5) << c << ": the paper scenario overshoots";
+    EXPECT_NEAR(o.overshoot, past, 1e-9) << c;
+    EXPECT_GE(o.overshoot, past - 1e-15) << c << ": the located maximum is not below any sample";
+    EXPECT_NEAR(o.path_length / length, 1.0, 1e-8) << c;  // chords of the steps: 1.1e-5
+  }
+}
+
 // The paper's claims (Section IV), each its own test, at the adaptive mode's accuracy.
 TEST(PaperClaims, FbFfAndFfSettleWithin5mmBefore1p6s) {
   for (const char* c : {"fbff", "ff"}) {

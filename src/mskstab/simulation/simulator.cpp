@@ -49,6 +49,18 @@ double error_at(const model::ArmParameters& arm, const ArmState& y, const Vec2& 
   return (model::end_point(arm, Vec2(y[0], y[1])) - x_d).norm();
 }
 
+// max of f on [a, b] for a unimodal f, to within tol in t.
+template <class F>
+double golden_section_max(F f, double a, double b, double tol) {
+  constexpr double r = 0.6180339887498949;  // (sqrt 5 - 1) / 2
+  double c = b - r * (b - a), d = a + r * (b - a), fc = f(c), fd = f(d);
+  while (b - a > tol * std::max(1.0, std::abs(b))) {
+    if (fc >= fd) { b = d; d = c; fd = fc; c = b - r * (b - a); fc = f(c); }
+    else { a = c; c = d; fc = fd; d = a + r * (b - a); fd = f(d); }
+  }
+  return std::max(fc, fd);
+}
+
 }  // namespace
 
 std::optional<double> settling_time(const model::ArmParameters& arm, const History<4>& history, const Vec2& x_d,
@@ -119,19 +131,41 @@ Outcome Simulator::run(const Scenario& s) {
   out.min_tension = out.min_demanded_tension = std::numeric_limits<double>::infinity();
   double clamped_time = 0;
   Vec2 x_prev = s.x0;
+  std::size_t k_over = 0;  // the stored point furthest past the target
   const std::size_t m = std::min(p.size(), aux_.size());
+  Vec2 xdot_prev = Vec2::Zero();
   for (std::size_t k = 0; k < m; ++k) {
-    const Vec2 x = model::end_point(s.model.arm, Vec2(p[k].y[0], p[k].y[1]));
+    const model::Trig tr(Vec2(p[k].y[0], p[k].y[1]));
+    const Vec2 x = model::end_point(s.model.arm, tr);
+    const Vec2 xdot = model::jacobian(s.model.arm, tr) * Vec2(p[k].y[2], p[k].y[3]);
     out.peak_tension = std::max(out.peak_tension, aux_[k].alpha_max);
     out.min_tension = std::min(out.min_tension, aux_[k].alpha_min);
     out.min_demanded_tension = std::min(out.min_demanded_tension, aux_[k].demand_min);
     if (aux_[k].clamped && k + 1 < m) clamped_time += p[k + 1].t - p[k].t;
-    out.overshoot = std::max(out.overshoot, (x - x_d).dot(dir));
-    out.path_length += (x - x_prev).norm();
+    if ((x - x_d).dot(dir) > out.overshoot) { out.overshoot = (x - x_d).dot(dir); k_over = k; }
+    if (k > 0 && p[k].t > p[k - 1].t) {
+      // Simpson's rule for the integral of |xdot| over the step, with the midpoint velocity of the
+      // cubic Hermite through (x, xdot) at both ends: O(h^4), where chords are O(h^2).
+      const double h = p[k].t - p[k - 1].t;
+      const Vec2 v_mid = 1.5 * (x - x_prev) / h - 0.25 * (xdot_prev + xdot);
+      out.path_length += h / 6 * (xdot_prev.norm() + 4 * v_mid.norm() + xdot.norm());
+    }
     if (p[k].t >= out.t_end - 0.5) out.max_error_last_half_second = std::max(out.max_error_last_half_second, (x - x_d).norm());
     x_prev = x;
+    xdot_prev = xdot;
   }
   out.clamp_active_fraction = clamped_time / s.t_final;
+  if (out.overshoot > 0 && m >= 2) {
+    // The furthest point lies between the stored neighbours of k_over: locate it on the dense
+    // (Hermite) solution by golden-section search.
+    const double a = p[k_over == 0 ? 0 : k_over - 1].t, b = p[std::min(k_over + 1, m - 1)].t;
+    auto past = [&](double t) {
+      ArmState y;
+      history_.eval(t, y);
+      return (model::end_point(s.model.arm, Vec2(y[0], y[1])) - x_d).dot(dir);
+    };
+    out.overshoot = std::max(out.overshoot, golden_section_max(past, a, b, 1e-12));
+  }
 
   if (out.stats.stop != DdeStop::Completed) {
     out.status = Status::Diverged;
