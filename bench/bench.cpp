@@ -19,9 +19,11 @@ simulation::Scenario paper(const std::vector<std::string>& overrides = {}) {
   return io::build_scenario(io::load_config(std::nullopt, overrides));
 }
 
-// One right-hand-side evaluation of the FB+FF closed loop, mid-run (delayed state interpolated, the
-// delayed feedback recomputed every time: the memo never hits).
-void BM_RightHandSide(benchmark::State& state) {
+// One right-hand-side evaluation of the FB+FF closed loop at t = 1 s, mid-run (delayed state
+// interpolated). `advance` moves t by 1 ns each call, so that the delayed feedback is recomputed
+// every time (the memo never hits); with 0 the memo always hits, as at RK4's second mid-stage, and
+// what remains is the current-state part.
+void right_hand_side(benchmark::State& state, double advance) {
   const simulation::Scenario s = paper({"solver.step=0.005"});
   simulation::Simulator sim;
   sim.run(s);
@@ -32,26 +34,11 @@ void BM_RightHandSide(benchmark::State& state) {
   for (auto _ : state) {
     loop(y, dydt, t);
     benchmark::DoNotOptimize(dydt);
-    t += 1e-9;
+    t += advance;
   }
 }
-BENCHMARK(BM_RightHandSide);
-
-// The same with the delayed feedback memoised (as at RK4's second mid-stage): the current-state part alone.
-void BM_RightHandSideMemoHit(benchmark::State& state) {
-  const simulation::Scenario s = paper({"solver.step=0.005"});
-  simulation::Simulator sim;
-  sim.run(s);
-  const simulation::ClosedLoop loop(s.model, s.controller, sim.history());
-  simulation::ArmState y{}, dydt{};
-  sim.history().eval(1.0, y);
-  for (auto _ : state) {
-    benchmark::DoNotOptimize(y);
-    loop(y, dydt, 1.0);
-    benchmark::DoNotOptimize(dydt);
-  }
-}
-BENCHMARK(BM_RightHandSideMemoHit);
+BENCHMARK_CAPTURE(right_hand_side, full, 1e-9);
+BENCHMARK_CAPTURE(right_hand_side, memo_hit, 0.0);
 
 // Baseline for the right-hand side: the undelayed arm dynamics alone (M, C, W, tau).
 void BM_ArmDynamicsOnly(benchmark::State& state) {
