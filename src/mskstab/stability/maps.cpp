@@ -74,47 +74,58 @@ bool lk_holds(const LkPoint& p, const LkGains& g, double T) {
 
 }  // namespace
 
-Chart gain_chart(const LinearDelaySystem& base, const Mat2& J, const LkPoint& target, const std::vector<LkPoint>& ws,
-                 const AnalysisOptions& o, double T, const sweep::SweepOptions& s) {
+namespace {
+
+// The gains and delay of one chart cell (x, y).
+struct CellPoint {
+  Vec2 kp, kv;
+  double T;
+};
+
+// Spectral abscissa and the LK conditions at the target (and, when `workspace` is not null, over
+// the workspace) on the grid xs x ys; `cell` maps a grid point to its gains and delay.
+template <class Cell>
+Chart chart_over(std::vector<double> xs, std::vector<double> ys, const LinearDelaySystem& base, const Mat2& J,
+                 const LkPoint& target, const std::vector<LkPoint>* workspace, const AnalysisOptions& o,
+                 const sweep::SweepOptions& s, Cell cell) {
   Chart c;
-  c.xs = linspace(o.kp_min, o.kp_max, o.chart_points);
-  c.ys = linspace(o.kv_min, o.kv_max, o.chart_points);
+  c.xs = std::move(xs);
+  c.ys = std::move(ys);
   const std::size_t nx = c.xs.size(), n = nx * c.ys.size();
   c.spectral_abscissa.resize(n);
   c.lk_target.resize(n);
-  c.lk_workspace.resize(n);
+  if (workspace) c.lk_workspace.resize(n);
   sweep::for_each(n, [&](std::size_t k, unsigned) {
-    const Vec2 kp = Vec2::Constant(c.xs[k % nx]), kv = Vec2::Constant(c.ys[k / nx]);
-    LinearDelaySystem y = with_gains(base, J, kp, kv);
-    y.T = T;
+    const CellPoint p = cell(c.xs[k % nx], c.ys[k / nx]);
+    LinearDelaySystem y = with_gains(base, J, p.kp, p.kv);
+    y.T = p.T;
     c.spectral_abscissa[k] = characteristic_roots(y, o.roots).spectral_abscissa;
-    const LkGains g{kp, kv};
-    c.lk_target[k] = lk_holds(target, g, T);
-    bool all = !ws.empty();
-    for (const LkPoint& p : ws)
-      if (!lk_holds(p, g, T)) { all = false; break; }
-    c.lk_workspace[k] = all;
+    const LkGains g{p.kp, p.kv};
+    c.lk_target[k] = lk_holds(target, g, p.T);
+    if (workspace) {
+      bool all = !workspace->empty();
+      for (const LkPoint& q : *workspace)
+        if (!lk_holds(q, g, p.T)) { all = false; break; }
+      c.lk_workspace[k] = all;
+    }
   }, s);
   return c;
 }
 
+}  // namespace
+
+Chart gain_chart(const LinearDelaySystem& base, const Mat2& J, const LkPoint& target, const std::vector<LkPoint>& ws,
+                 const AnalysisOptions& o, double T, const sweep::SweepOptions& s) {
+  return chart_over(linspace(o.kp_min, o.kp_max, o.chart_points), linspace(o.kv_min, o.kv_max, o.chart_points), base,
+                    J, target, &ws, o, s,
+                    [T](double kp, double kv) { return CellPoint{Vec2::Constant(kp), Vec2::Constant(kv), T}; });
+}
+
 Chart delay_chart(const LinearDelaySystem& base, const Mat2& J, const LkPoint& target, double kv,
                   const AnalysisOptions& o, const sweep::SweepOptions& s) {
-  Chart c;
-  c.xs = linspace(o.t_min, o.t_max, o.chart_points);
-  c.ys = linspace(o.kp_min, o.kp_max, o.chart_points);
-  const std::size_t nx = c.xs.size(), n = nx * c.ys.size();
-  c.spectral_abscissa.resize(n);
-  c.lk_target.resize(n);
-  sweep::for_each(n, [&](std::size_t k, unsigned) {
-    const double T = c.xs[k % nx];
-    const Vec2 kp = Vec2::Constant(c.ys[k / nx]), kvv = Vec2::Constant(kv);
-    LinearDelaySystem y = with_gains(base, J, kp, kvv);
-    y.T = T;
-    c.spectral_abscissa[k] = characteristic_roots(y, o.roots).spectral_abscissa;
-    c.lk_target[k] = lk_holds(target, LkGains{kp, kvv}, T);
-  }, s);
-  return c;
+  return chart_over(linspace(o.t_min, o.t_max, o.chart_points), linspace(o.kp_min, o.kp_max, o.chart_points), base,
+                    J, target, nullptr, o, s,
+                    [kv](double T, double kp) { return CellPoint{Vec2::Constant(kp), Vec2::Constant(kv), T}; });
 }
 
 }  // namespace mskstab::stability
