@@ -4,6 +4,7 @@
 #include <limits>
 
 #include "mskstab/error.hpp"
+#include "mskstab/golden_section.hpp"
 
 namespace mskstab::simulation {
 
@@ -47,18 +48,6 @@ namespace {
 
 double error_at(const model::ArmParameters& arm, const ArmState& y, const Vec2& x_d) {
   return (model::end_point(arm, Vec2(y[0], y[1])) - x_d).norm();
-}
-
-// max of f on [a, b] for a unimodal f, to within tol in t.
-template <class F>
-double golden_section_max(F f, double a, double b, double tol) {
-  constexpr double r = 0.6180339887498949;  // (sqrt 5 - 1) / 2
-  double c = b - r * (b - a), d = a + r * (b - a), fc = f(c), fd = f(d);
-  while (b - a > tol * std::max(1.0, std::abs(b))) {
-    if (fc >= fd) { b = d; d = c; fd = fc; c = b - r * (b - a); fc = f(c); }
-    else { a = c; c = d; fc = fd; d = a + r * (b - a); fd = f(d); }
-  }
-  return std::max(fc, fd);
 }
 
 }  // namespace
@@ -164,7 +153,8 @@ Outcome Simulator::run(const Scenario& s) {
       history_.eval(t, y);
       return (model::end_point(s.model.arm, Vec2(y[0], y[1])) - x_d).dot(dir);
     };
-    out.overshoot = std::max(out.overshoot, golden_section_max(past, a, b, 1e-12));
+    const LineMinimum m = golden_section_minimize([&](double t) { return -past(t); }, a, b, 1e-12);
+    out.overshoot = std::max(out.overshoot, -m.f);
   }
 
   if (out.stats.stop != DdeStop::Completed) {

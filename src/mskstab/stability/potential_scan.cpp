@@ -6,6 +6,7 @@
 #include <Eigen/Eigenvalues>
 
 #include "mskstab/error.hpp"
+#include "mskstab/golden_section.hpp"
 
 namespace mskstab::stability {
 
@@ -90,12 +91,7 @@ PotentialScan scan_potential(const model::ArmModel& m, const Vec2& theta_d, cons
     for (int k = 0; k < n; ++k) {
       const double t = -M_PI + 2 * M_PI * k / n, h = 2 * M_PI / n;
       if (!(f(t) < f(t - h) && f(t) <= f(t + h))) continue;
-      double a = t - h, b = t + h;  // golden-section refinement
-      for (int it = 0; it < 60; ++it) {
-        const double c = b - 0.618033988749895 * (b - a), d = a + 0.618033988749895 * (b - a);
-        (f(c) < f(d) ? b : a) = (f(c) < f(d) ? d : c);
-      }
-      const Vec2 th(wrap(0.5 * (a + b)), edge2);
+      const Vec2 th(wrap(golden_section_minimize(f, t - h, t + h, 1e-13).x), edge2);
       if (inward * P.gradient(th)[1] > 0) add(out.boundary_minima, make_point(th));
     }
   }
