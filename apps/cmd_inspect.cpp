@@ -35,18 +35,20 @@ void add_inspect(CLI::App& app) {
   cmd->callback([o] {
     const io::Config c = o->config.load();
     const model::ArmModel m = io::build_model(c);
-    const control::Gains& g = c.controller.feedforward_gains();
+    // FB has no feedforward: v_d = 0 and K_ff = 0, as in its linearisation (roots.json).
+    const bool ff = control::has_feedforward(c.controller.kind);
+    const Vec6 k_e = ff ? c.controller.gains().feedforward_vector() : Vec6::Zero();
     nlohmann::json j;
     if (!o->theta.empty() || !o->x.empty()) {
       const Vec2 theta = !o->theta.empty() ? parse_pair(o->theta, "--theta", "rad")
                                            : model::inverse_kinematics(c.arm, parse_pair(o->x, "--x", "m"),
                                                                        c.scenario.branch, "--x");
-      j = io::inspect_json(m, theta, g.feedforward_vector());
+      j = io::inspect_json(m, theta, k_e);
     } else {
       const control::Controller ctrl = control::make_controller(m, c.controller, c.scenario.x_d, c.scenario.branch);
-      j = io::inspect_json(m, ctrl.theta_d, g.feedforward_vector());
+      j = io::inspect_json(m, ctrl.theta_d, k_e);
     }
-    j["gains"] = {{"controller", control::to_string(c.controller.kind)}, {"gamma", g.gamma}};
+    j["gains"] = {{"controller", control::to_string(c.controller.kind)}, {"gamma", ff ? c.controller.gains().gamma : 0.0}};
     if (!o->out.empty()) io::write_json(o->out, j);
     std::cout << j.dump(2) << "\n";
   });

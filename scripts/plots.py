@@ -203,6 +203,12 @@ def charts(d):
             m = ax.pcolormesh(ux, uy, np.clip(sa, -lim, lim), shading="nearest", cmap="RdBu_r", vmin=-lim, vmax=lim)
             fig.colorbar(m, ax=ax, label="spectral abscissa [1/s]")
             ax.contour(ux, uy, sa, levels=[0], colors="k", linewidths=1.6)
+            if "stable" in t:
+                _, _, st = grid_image(xs, ys, np.array(t["stable"]))
+                undecided = np.isnan(st)
+                if undecided.any():  # the certified search could not decide: grey
+                    ax.pcolormesh(ux, uy, np.where(undecided, 1.0, np.nan), shading="nearest", cmap="Greys", vmin=0, vmax=2)
+                    ax.plot([], [], "s", color="0.5", label="undecided (certificate incomplete)")
             if np.nanmax(lk) > 0 and np.nanmin(lk) < 1:
                 ax.contour(ux, uy, lk, levels=[0.5], colors="g", linestyles="--", linewidths=1.4)
             ax.plot([], [], "k-", label="exact boundary")

@@ -9,6 +9,8 @@ add_library(mskstab
   mskstab/sweep/sweep.cpp
   mskstab/stability/linearization.cpp
   mskstab/stability/lk_conditions.cpp
+  mskstab/stability/characteristic.cpp
+  mskstab/stability/root_count.cpp
   mskstab/stability/roots.cpp
   mskstab/stability/potential_scan.cpp
   mskstab/stability/maps.cpp

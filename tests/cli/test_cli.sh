@@ -48,6 +48,13 @@ head -1 "$tmp/sim/trajectory.csv" | grep -q "t \[s\],x \[m\]" || { echo "FAIL: t
 if grep -qi nan "$tmp/sim/trajectory.csv" "$tmp/sim/summary.json"; then echo "FAIL: NaN in output"; fail=1; fi
 "$bin" roots --controller fb --out "$tmp/roots" >/dev/null || { echo "FAIL: roots"; fail=1; }
 grep -q '"unstable_count": 2' "$tmp/roots/roots.json" || { echo "FAIL: roots of FB"; fail=1; }
+for key in '"verdict": "unstable"' '"complete": true' '"count_in_region"' '"collocation_points_used"' '"region"'; do
+  grep -qF "$key" "$tmp/roots/roots.json" || { echo "FAIL: roots.json lacks $key"; fail=1; }
+done
+# FB has no feedforward: inspect shows K_ff = 0, as the linearisation in roots.json does.
+"$bin" inspect --set controller.type=fb --out "$tmp/inspect_fb.json" >/dev/null || { echo "FAIL: inspect fb"; fail=1; }
+/usr/bin/python3 -c "import json,sys; j=json.load(open(sys.argv[1])); sys.exit(0 if j['K_ff']==[[0,0],[0,0]] and max(j['v_d'])==0 else 1)" \
+  "$tmp/inspect_fb.json" || { echo "FAIL: inspect fb shows a feedforward stiffness"; fail=1; }
 "$bin" design-force --out "$tmp/force" >/dev/null || { echo "FAIL: design-force"; fail=1; }
 grep -q '"status": "optimal"' "$tmp/force/design_force.json" || { echo "FAIL: design-force status"; fail=1; }
 if grep -rqi nan "$tmp/roots" "$tmp/force"; then echo "FAIL: NaN in output"; fail=1; fi

@@ -4,6 +4,7 @@
 
 #include "helpers.hpp"
 #include "mskstab/io/config.hpp"
+#include "reference_spectra.hpp"
 #include "mskstab/simulation/simulator.hpp"
 #include "mskstab/stability/linearization.hpp"
 
@@ -56,6 +57,8 @@ TEST(Roots, DoubleRootsOfSSquaredPlusExpMinusS) {
     EXPECT_LE(std::abs(r.roots[i] * r.roots[i] + std::exp(-r.roots[i])), 1e-12);
   }
   EXPECT_EQ(r.unstable_count, 4);  // two double roots
+  EXPECT_TRUE(r.complete);
+  EXPECT_EQ(r.verdict, Verdict::Unstable);
 }
 
 TEST(Roots, RightmostRootsDoNotDependOnTheDiscretisationSize) {
@@ -75,6 +78,9 @@ TEST(Roots, FbIsUnstableAndFbFfStableAtThePaperDelay) {
   EXPECT_GE(fb.unstable_count, 2);
   EXPECT_LT(fbff.spectral_abscissa, 0.0);
   EXPECT_EQ(fbff.unstable_count, 0);
+  EXPECT_EQ(fb.verdict, Verdict::Unstable);
+  EXPECT_EQ(fbff.verdict, Verdict::Stable);
+  EXPECT_TRUE(fb.complete && fbff.complete);
 }
 
 TEST(Roots, HighGainReconstructionIsUnstableForBoth) {  // the spec's warning about Table V
@@ -144,6 +150,217 @@ TEST(Roots, NonlinearSimulationAgreesOnBothSidesOfTheExactBoundary) {
     } else {
       EXPECT_GT(rate, 0);
       EXPECT_GT(o.max_error_last_half_second, 3e-3) << "kp = " << kp << ", rate " << rate;
+    }
+  }
+}
+
+
+// ---- certified completeness ----------------------------------------------------------------
+
+// (s + 5)(s + e^{-s}) and (s + 3)(s + 2 e^{-s}) on the diagonal: the roots are -5, -3 and the
+// Lambert values W_k(-1), W_k(-2) (x' = -x(t - 1) and x' = -2 x(t - 1)).
+TEST(CertifiedRoots, LambertSpectrumIsFoundCompletely) {
+  LinearDelaySystem y;
+  y.M = Mat2::Identity();
+  y.D = Mat2(Vec2(5, 3).asDiagonal());
+  y.Bv = Mat2(Vec2(1, 2).asDiagonal());
+  y.Bp = Mat2(Vec2(5, 6).asDiagonal());
+  y.T = 1;
+  RootOptions o;
+  o.count = 1000;
+  const Roots r = characteristic_roots(y, o);
+  ASSERT_TRUE(r.complete);
+  EXPECT_EQ(r.verdict, Verdict::Unstable);  // a = 2 > pi / 2
+  std::vector<Complex> expected;
+  for (double a : {1.0, 2.0})
+    for (int k = -40; k <= 40; ++k) {
+      const Complex w = test::lambert_w(Complex(-a, 0), k);
+      ASSERT_LT(std::abs(w * std::exp(w) + a), 1e-12 * a);
+      if (w.real() >= r.region.sigma) expected.push_back(w);
+    }
+  for (double x : {-5.0, -3.0})
+    if (x >= r.region.sigma) expected.emplace_back(x, 0);
+  EXPECT_EQ(static_cast<int>(expected.size()), r.count_in_region);
+  for (const Complex& w : expected) {
+    double best = 1e300;
+    for (const Complex& s : r.roots) best = std::min(best, std::abs(s - w));
+    EXPECT_LT(best, 1e-10 * (1 + std::abs(w))) << "missing W = " << w;
+  }
+  EXPECT_NEAR(r.spectral_abscissa, test::lambert_w(Complex(-2, 0), 0).real(), 1e-12);
+  EXPECT_EQ(r.unstable_count, 2);
+}
+
+TEST(CertifiedRoots, OrdinaryDifferentialEquationCase) {
+  LinearDelaySystem y = paper("ff");  // no delayed term: the four eigenvalues, whatever T is
+  const Roots r = characteristic_roots(y);
+  ASSERT_TRUE(r.complete);
+  EXPECT_EQ(r.verdict, Verdict::Stable);
+  EXPECT_EQ(r.roots.size(), 4u);
+  y.T = 0;
+  const Roots r0 = characteristic_roots(y);
+  for (std::size_t i = 0; i < 4; ++i) EXPECT_LT(std::abs(r.roots[i] - r0.roots[i]), 1e-10 * (1 + std::abs(r0.roots[i])));
+}
+
+TEST(CertifiedRoots, ARootOnTheImaginaryAxisIsUndecided) {
+  LinearDelaySystem y;  // s (s + e^{-s}) twice: a double root at s = 0
+  y.Bv = Mat2::Identity();
+  y.T = 1;
+  const Roots r = characteristic_roots(y);
+  EXPECT_EQ(r.verdict, Verdict::Undecided);
+  EXPECT_FALSE(r.stable());
+  EXPECT_FALSE(unstable_root_count(y).has_value());
+}
+
+// The three reproducers of issue 9, with default settings.
+TEST(CertifiedRoots, IssueReproducersGetTheRightCountAndVerdict) {
+  {
+    const Roots r = characteristic_roots(paper("fbff", {"controller.delay=0.49925", "scenario.x_d=[0.3353,0.0336]",
+                                                        "controller.fbff.Kp=113.3597", "controller.fbff.Kv=24.9351",
+                                                        "controller.fbff.gamma=336.121"}));
+    ASSERT_TRUE(r.complete);
+    EXPECT_EQ(r.unstable_count, 10);
+    EXPECT_EQ(r.verdict, Verdict::Unstable);
+    RootOptions all;
+    all.count = 100;
+    const Roots a = characteristic_roots(paper("fbff", {"controller.delay=0.49925", "scenario.x_d=[0.3353,0.0336]",
+                                                        "controller.fbff.Kp=113.3597", "controller.fbff.Kv=24.9351",
+                                                        "controller.fbff.gamma=336.121"}), all);
+    const Complex missed(0.176333, 42.445);  // the pair the uncertified search left out
+    EXPECT_TRUE(std::any_of(a.roots.begin(), a.roots.end(), [&](Complex s) { return std::abs(s - missed) < 1e-3; }));
+  }
+  const std::vector<std::string> second{"controller.delay=0.91137", "scenario.x_d=[-0.0189,0.1015]",
+                                        "controller.fbff.Kp=56.3839", "controller.fbff.Kv=21.0187",
+                                        "controller.fbff.gamma=383.6947"};
+  {
+    const Roots r = characteristic_roots(paper("fbff", second));
+    ASSERT_TRUE(r.complete);
+    EXPECT_EQ(r.verdict, Verdict::Unstable);
+    EXPECT_FALSE(r.stable());
+    EXPECT_NEAR(r.spectral_abscissa, 0.0204, 1e-4);
+    EXPECT_EQ(r.unstable_count, 4);
+    EXPECT_NEAR(std::abs(r.roots[0].imag()), 30.93, 0.01);
+    EXPECT_NEAR(r.roots[2].real(), 0.0130, 1e-4);
+    EXPECT_NEAR(std::abs(r.roots[2].imag()), 37.66, 0.01);
+    // The interval [0.848, 3.0] said to be stable is unstable throughout.
+    const DelayMargins dm = delay_margins(paper("fbff", second), 3.0);
+    for (const auto& [a, b] : dm.stable_intervals) EXPECT_LT(b, 0.848);
+    for (double T : {0.85, 1.2, 2.0, 2.9}) {
+      LinearDelaySystem at = paper("fbff", second);
+      at.T = T;
+      EXPECT_EQ(characteristic_roots(at).verdict, Verdict::Unstable) << "T = " << T;
+    }
+  }
+  {
+    std::vector<std::string> third = second;
+    third[3] = "controller.fbff.Kv=22.0187";
+    const Roots r = characteristic_roots(paper("fbff", third));
+    ASSERT_TRUE(r.complete);
+    EXPECT_EQ(r.verdict, Verdict::Unstable);
+    ASSERT_TRUE(r.unstable_count.has_value());
+    EXPECT_GT(*r.unstable_count, 0);  // consistent with "not stable"
+    EXPECT_GT(r.spectral_abscissa, 0);
+  }
+}
+
+// Seeded random linearisations of the arm over the issue's ranges: the certified result is
+// complete; its region holds exactly the roots an independent winding count finds there; no root
+// of an independent search (the full generator at N = 64) in the region is left out; and the
+// verdict, the unstable count and the abscissa agree with each other and with an independent count
+// of the roots in Re s >= 0.
+TEST(CertifiedRoots, NoRootInTheRegionIsLeftOutOnRandomArmCases) {
+  RootOptions o;
+  o.count = 10000;
+  int complete = 0, n = 0, unstable = 0, searched = 0;
+  for (const auto& c : test::random_arm_cases(300, 20261214)) {
+    ++n;
+    const Roots r = characteristic_roots(c.sys, o);
+    if (!r.complete) {
+      EXPECT_NE(r.verdict, Verdict::Stable);
+      continue;
+    }
+    ++complete;
+    const double H = 1.25 * r.region.radius + 1.0;
+    const auto ref = test::count_in_rectangle(c.sys, r.region.sigma, H);
+    ASSERT_TRUE(ref.has_value()) << "case " << n;
+    EXPECT_EQ(*ref, r.count_in_region) << "case " << n;
+    ASSERT_TRUE(r.unstable_count.has_value());
+    const double H0 = 1.25 * root_modulus_bound(c.sys, 0.0) + 1.0;
+    const auto ref0 = test::count_in_rectangle(c.sys, 0.0, H0);
+    ASSERT_TRUE(ref0.has_value());
+    EXPECT_EQ(*ref0, *r.unstable_count) << "case " << n;
+    EXPECT_EQ(r.verdict == Verdict::Stable, *r.unstable_count == 0 && r.spectral_abscissa < 0) << "case " << n;
+    EXPECT_EQ(r.verdict == Verdict::Unstable, *r.unstable_count > 0 && r.spectral_abscissa > 0) << "case " << n;
+    unstable += r.verdict == Verdict::Unstable;
+    if (n % 5 == 0) {  // the expensive independent search on a fifth of the cases
+      ++searched;
+      for (const Complex& s : test::full_generator_roots(c.sys, 64)) {
+        if (s.real() < r.region.sigma + 1e-9) continue;
+        double best = 1e300;
+        for (const Complex& q : r.roots) best = std::min(best, std::abs(q - s));
+        EXPECT_LT(best, 1e-6 * (1 + std::abs(s))) << "case " << n << ": root " << s << " left out";
+      }
+    }
+  }
+  EXPECT_GE(complete, n - 3);  // undecided is allowed, but must stay rare over these ranges
+  EXPECT_GT(unstable, 30);
+  EXPECT_GT(searched, 50);
+  RecordProperty("complete", complete);
+  RecordProperty("unstable", unstable);
+}
+
+TEST(DelayMargins, CrossingFrequenciesMatchAnIndependentScanAndTheBound) {
+  auto scan = [](const LinearDelaySystem& y, double wmax) {
+    // Sign changes of |z| - 1 for both roots z of det(P(w) + z Q(w)) on a fine grid.
+    std::vector<double> found;
+    auto g = [&](double w, int k) {
+      const Complex iw(0, w);
+      const Eigen::Matrix2cd P = (-w * w) * y.M.cast<Complex>() + iw * y.D.cast<Complex>() + y.K.cast<Complex>();
+      const Eigen::Matrix2cd Q = iw * y.Bv.cast<Complex>() + y.Bp.cast<Complex>();
+      const Complex a0 = P.determinant(), a2 = Q.determinant();
+      const Complex a1 = P(0, 0) * Q(1, 1) + Q(0, 0) * P(1, 1) - P(0, 1) * Q(1, 0) - Q(0, 1) * P(1, 0);
+      const Complex d = std::sqrt(a1 * a1 - 4.0 * a2 * a0);
+      Complex z1 = (-a1 + d) / (2.0 * a2), z2 = (-a1 - d) / (2.0 * a2);
+      if (std::abs(z1) > std::abs(z2)) std::swap(z1, z2);
+      return std::abs(k == 0 ? z1 : z2) - 1.0;
+    };
+    const int n = 200000;
+    for (int k = 0; k < 2; ++k)
+      for (int i = 1; i < n; ++i) {
+        const double a = wmax * i / n, b = wmax * (i + 1) / n;
+        if ((g(a, k) < 0) != (g(b, k) < 0)) found.push_back(0.5 * (a + b));
+      }
+    std::sort(found.begin(), found.end());
+    return found;
+  };
+  std::vector<LinearDelaySystem> systems{paper("fb"), paper("fbff", {"controller.fbff.Kp=150", "controller.fbff.Kv=30"})};
+  for (const auto& c : test::random_arm_cases(10, 5)) systems.push_back(c.sys);
+  for (const auto& y : systems) {
+    const DelayMargins dm = delay_margins(y, 3.0);
+    for (double w : dm.crossing_frequencies) EXPECT_LE(w, dm.omega_bound);
+    const auto ref = scan(y, 1.5 * dm.omega_bound);
+    ASSERT_EQ(ref.size(), dm.crossing_frequencies.size());
+    for (std::size_t i = 0; i < ref.size(); ++i)
+      EXPECT_NEAR(dm.crossing_frequencies[i], ref[i], 1e-4 * dm.omega_bound);
+    for (const Crossing& c : dm.crossings) {
+      LinearDelaySystem at = y;
+      at.T = c.delay;
+      EXPECT_LE(relative_residual(at, Complex(0, c.omega)), 1e-10);
+    }
+  }
+}
+
+TEST(DelayMargins, EveryIntervalVerdictAgreesWithTheCertifiedRootsAtSampleDelays) {
+  for (const auto& c : test::random_arm_cases(12, 77)) {
+    const DelayMargins dm = delay_margins(c.sys, 2.0);
+    const std::size_t stride = std::max<std::size_t>(1, dm.intervals.size() / 6);  // about six per case
+    for (std::size_t k = 0; k < dm.intervals.size(); k += stride) {
+      const DelayInterval& iv = dm.intervals[k];
+      if (iv.to - iv.from < 1e-6) continue;
+      LinearDelaySystem at = c.sys;
+      at.T = iv.from + 0.37 * (iv.to - iv.from);
+      const Roots r = characteristic_roots(at);
+      if (r.verdict == Verdict::Undecided) continue;
+      EXPECT_EQ(r.verdict, iv.verdict) << "T = " << at.T;
     }
   }
 }

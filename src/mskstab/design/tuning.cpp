@@ -179,7 +179,9 @@ DesignPoint Tuner::evaluate(const Vector& x) {
       if (out.status == simulation::Status::Diverged) itse = 1e3;
     }
     const stability::LinearDelaySystem lin = stability::linearize(s.model, s.controller);
-    const double sa = stability::characteristic_roots(lin, base_.analysis.roots).spectral_abscissa;
+    // Certified: a search that cannot prove its abscissa counts as violating any decay margin.
+    constexpr double kUnprovenAbscissa = 10;  // [1/s], as for rejected gains
+    const double sa = std::min(stability::characteristic_roots(lin, base_.analysis.roots).abscissa_upper_bound(), kUnprovenAbscissa);
     const stability::LkResult lk = stability::lk_conditions(stability::lk_point(s.model, s.controller.theta_d),
                                                             {d.gains.kp, d.gains.kv}, std::max(sc.delay, 1e-9));
     const int rank = out.status == simulation::Status::Settled ? 0 : out.status == simulation::Status::NotSettled ? 1 : 2;

@@ -227,6 +227,7 @@ void read(const toml::table& root, Config& c) {
     a.number("singular_band", o.singular_band, "1");
     a.number("b1_radius", o.b1_radius, "rad");
     a.integer("collocation_points", o.roots.collocation_points);
+    a.integer("max_collocation_points", o.roots.max_collocation_points);
     a.integer("root_count", o.roots.count);
     a.number("margin_t_max", o.margin_t_max, "s");
     std::array<double, 2> range;
@@ -422,6 +423,7 @@ toml::table to_table(const Config& c) {
                        {"singular_band", an.singular_band},
                        {"b1_radius", an.b1_radius},
                        {"collocation_points", an.roots.collocation_points},
+                       {"max_collocation_points", an.roots.max_collocation_points},
                        {"root_count", an.roots.count},
                        {"margin_t_max", an.margin_t_max},
                        {"kp_range", toml::array{an.kp_min, an.kp_max}},

@@ -192,7 +192,7 @@ void run_paper_study(const Config& base, const std::filesystem::path& dir, const
                     100 * lk[1]["fraction_both_positive"].get<double>(),
                     lk[0]["eta_over_delta"].is_null() ? std::string("n/a") : fmtnum(lk[0]["eta_over_delta"]["median"]));
   md += "### Exact characteristic roots of the linearisation at the target\n\n";
-  md += "| controller | spectral abscissa [1/s] | rightmost roots [1/s] | roots in Re s > 0 | exact delay margin [s] |\n|---|---|---|---|---|\n";
+  md += "| controller | verdict | spectral abscissa [1/s] | rightmost roots [1/s] | roots in Re s > 0 | certified region: sigma, radius [1/s], roots, N | exact delay margin [s] |\n|---|---|---|---|---|---|---|\n";
   for (int k = 0; k < 3; ++k) {
     std::string rs;
     for (std::size_t i = 0; i < std::min<std::size_t>(4, roots[k]["roots"].size()); ++i) {
@@ -200,8 +200,13 @@ void run_paper_study(const Config& base, const std::filesystem::path& dir, const
       rs += fmt::format("{}{:.4f}{:+.4f}i", i ? ", " : "", z[0].get<double>(), z[1].get<double>());
     }
     const auto& dm = roots[k]["delay_margin"];
-    md += fmt::format("| {} | {:.4f} | {} | {} | {} |\n", runs[k].label, roots[k]["spectral_abscissa"].get<double>(), rs,
-                      roots[k]["unstable_count"].get<int>(),
+    const auto& rk = roots[k];
+    md += fmt::format("| {} | {} | {} | {} | {} | {:.3f}, {:.1f}, {}, {} | {} |\n", runs[k].label, rk["verdict"].get<std::string>(),
+                      fmtnum(rk["spectral_abscissa"], "{:.4f}"), rs,
+                      rk["unstable_count"].is_null() ? std::string("n/a (incomplete)") : std::to_string(rk["unstable_count"].get<int>()),
+                      rk["region"]["sigma"].get<double>(), rk["region"]["radius"].get<double>(),
+                      rk["count_in_region"].is_null() ? std::string("count failed") : std::to_string(rk["count_in_region"].get<int>()),
+                      rk["collocation_points_used"].get<int>(),
                       dm.is_null() ? std::string("none: stable for every delay") : fmt::format("{:.4f}", dm.get<double>()));
   }
   md += fmt::format("\nThe LK conditions allow T < {} s at the target for the FB gains, the exact spectrum only T < {}; "

@@ -27,6 +27,9 @@ nlohmann::json lk_json(const LkResult& r) {
           {"abs_lmin_B1", number(r.lmin_B1)}, {"abs_lmin_B1Kv", number(r.lmin_B1Kv)}, {"abs_lmin_B1Kp", number(r.lmin_B1Kp)}};
 }
 
+// 1 stable, 0 unstable, empty (NaN) undecided.
+double verdict_value(Verdict v) { return v == Verdict::Stable ? 1.0 : v == Verdict::Unstable ? 0.0 : std::nan(""); }
+
 nlohmann::json complex_list(const std::vector<Complex>& v) {
   nlohmann::json a = nlohmann::json::array();
   for (const Complex& z : v) a.push_back({number(z.real()), number(z.imag())});
@@ -131,24 +134,39 @@ nlohmann::json write_roots(const Config& c, const RunOptions& run) {
   nlohmann::json j;
   j["controller"] = control::to_string(sc.controller.kind);
   j["delay"] = lin.T;
+  j["verdict"] = to_string(r.verdict);
+  j["stable"] = r.stable();  // only when complete and every root in the region has Re s < 0
+  j["complete"] = r.complete;
   j["spectral_abscissa"] = number(r.spectral_abscissa);
+  j["unstable_count"] = r.unstable_count ? nlohmann::json(*r.unstable_count) : nlohmann::json(nullptr);
+  j["region"] = {{"sigma", r.region.sigma}, {"radius", r.region.radius}};
+  j["count_in_region"] = r.count_in_region >= 0 ? nlohmann::json(r.count_in_region) : nlohmann::json(nullptr);
+  j["found_in_region"] = r.found_in_region;
+  j["collocation_points_used"] = r.collocation_points_used;
+  j["contour_evaluations"] = r.contour_evaluations;
   j["roots"] = complex_list(r.roots);
   j["relative_residuals"] = r.residuals;
-  j["unstable_count"] = r.unstable_count;
-  j["stable"] = r.spectral_abscissa < 0;
-  // null when stable for every delay; 0 when unstable without delay.
+  // null when stable for every delay up to delay_scan_max; 0 when unstable without delay.
   j["delay_margin"] = dm.delay_margin ? number(*dm.delay_margin) : nlohmann::json(nullptr);
+  j["delay_margin_certified"] = dm.margin_certified;
   j["delay_independent"] = dm.delay_independent;
   j["stable_at_zero_delay"] = dm.stable_at_zero;
-  nlohmann::json iv = nlohmann::json::array(), cr = nlohmann::json::array();
+  j["crossing_omega_bound"] = dm.omega_bound;
+  j["crossing_frequencies"] = dm.crossing_frequencies;
+  nlohmann::json iv = nlohmann::json::array(), cr = nlohmann::json::array(), all = nlohmann::json::array();
   for (const auto& [a, b] : dm.stable_intervals) iv.push_back({a, b});
   for (const auto& x : dm.crossings) cr.push_back({{"delay", x.delay}, {"omega", x.omega}});
+  for (const auto& x : dm.intervals)
+    all.push_back({{"from", x.from}, {"to", x.to}, {"verdict", to_string(x.verdict)},
+                   {"unstable_count", x.unstable_count >= 0 ? nlohmann::json(x.unstable_count) : nlohmann::json(nullptr)}});
   j["stable_delay_intervals"] = iv;
+  j["delay_intervals"] = all;
   j["crossings"] = cr;
   j["delay_scan_max"] = c.analysis.margin_t_max;
   j["collocation_points"] = c.analysis.roots.collocation_points;
+  j["max_collocation_points"] = c.analysis.roots.max_collocation_points;
   j["linearization"] = {{"M", matrix(lin.M)}, {"D", matrix(lin.D)}, {"K_ff", matrix(lin.K)}, {"Bv", matrix(lin.Bv)}, {"Bp", matrix(lin.Bp)}};
-  j["units"] = {{"roots", "1/s"}, {"delay_margin", "s"}, {"omega", "rad/s"}};
+  j["units"] = {{"roots", "1/s"}, {"delay_margin", "s"}, {"omega", "rad/s"}, {"region", "1/s"}};
   j["version"] = version();
   write_json(run.dir / "roots.json", j);
   return j;
@@ -178,19 +196,29 @@ nlohmann::json write_charts(const Config& c, const RunOptions& run) {
     so.label = fmt::format("chart {} (T, kp)", kind);
     const Chart dc = delay_chart(lin, J, target, kv, an, so);
 
-    Csv g({"kp [N/m]", "kv [N s/m]", "spectral_abscissa [1/s]", "lk_target [1]", "lk_workspace [1]"});
-    std::size_t stable = 0, lk = 0, lk_unstable = 0;
+    Csv g({"kp [N/m]", "kv [N s/m]", "spectral_abscissa [1/s]", "stable [1]", "lk_target [1]", "lk_workspace [1]",
+           "collocation_points [1]"});
+    std::size_t stable = 0, lk = 0, lk_unstable = 0, undecided = 0;
+    int n_max = 0;
     for (std::size_t k = 0; k < gc.spectral_abscissa.size(); ++k) {
       const double sa = gc.spectral_abscissa[k];
-      g.row({gc.xs[k % gc.xs.size()], gc.ys[k / gc.xs.size()], sa, double(gc.lk_target[k]), double(gc.lk_workspace[k])});
-      stable += sa < 0;
+      g.row({gc.xs[k % gc.xs.size()], gc.ys[k / gc.xs.size()], sa, verdict_value(gc.verdict[k]), double(gc.lk_target[k]),
+             double(gc.lk_workspace[k]), double(gc.collocation_points[k])});
+      stable += gc.verdict[k] == Verdict::Stable;
+      undecided += gc.verdict[k] == Verdict::Undecided;
       lk += gc.lk_target[k];
-      lk_unstable += gc.lk_target[k] && !(sa < 0);
+      lk_unstable += gc.lk_target[k] && gc.verdict[k] != Verdict::Stable;
+      n_max = std::max(n_max, gc.collocation_points[k]);
     }
     g.write(run.dir / fmt::format("chart_gains_{}.csv", kind));
-    Csv d({"T [s]", "kp [N/m]", "spectral_abscissa [1/s]", "lk_target [1]"});
-    for (std::size_t k = 0; k < dc.spectral_abscissa.size(); ++k)
-      d.row({dc.xs[k % dc.xs.size()], dc.ys[k / dc.xs.size()], dc.spectral_abscissa[k], double(dc.lk_target[k])});
+    Csv d({"T [s]", "kp [N/m]", "spectral_abscissa [1/s]", "stable [1]", "lk_target [1]", "collocation_points [1]"});
+    std::size_t undecided_delay = 0;
+    for (std::size_t k = 0; k < dc.spectral_abscissa.size(); ++k) {
+      d.row({dc.xs[k % dc.xs.size()], dc.ys[k / dc.xs.size()], dc.spectral_abscissa[k], verdict_value(dc.verdict[k]),
+             double(dc.lk_target[k]), double(dc.collocation_points[k])});
+      undecided_delay += dc.verdict[k] == Verdict::Undecided;
+      n_max = std::max(n_max, dc.collocation_points[k]);
+    }
     d.write(run.dir / fmt::format("chart_delay_{}.csv", kind));
     const double n = static_cast<double>(gc.spectral_abscissa.size());
     s[kind] = {{"delay", lin.T},
@@ -199,6 +227,8 @@ nlohmann::json write_charts(const Config& c, const RunOptions& run) {
                {"fraction_exactly_stable", stable / n},
                {"fraction_lk_at_target", lk / n},
                {"lk_points_not_exactly_stable", lk_unstable},
+               {"undecided_cells", undecided + undecided_delay},
+               {"max_collocation_points_used", n_max},
                {"configured_gains", {{"kp", sc.controller.kp[0]}, {"kv", sc.controller.kv[0]}}}};
   }
   s["kp_range"] = {an.kp_min, an.kp_max};

@@ -93,13 +93,18 @@ Chart chart_over(std::vector<double> xs, std::vector<double> ys, const LinearDel
   c.ys = std::move(ys);
   const std::size_t nx = c.xs.size(), n = nx * c.ys.size();
   c.spectral_abscissa.resize(n);
+  c.verdict.resize(n);
+  c.collocation_points.resize(n);
   c.lk_target.resize(n);
   if (workspace) c.lk_workspace.resize(n);
   sweep::for_each(n, [&](std::size_t k, unsigned) {
     const CellPoint p = cell(c.xs[k % nx], c.ys[k / nx]);
     LinearDelaySystem y = with_gains(base, J, p.kp, p.kv);
     y.T = p.T;
-    c.spectral_abscissa[k] = characteristic_roots(y, o.roots).spectral_abscissa;
+    const Roots r = characteristic_roots(y, o.roots);
+    c.spectral_abscissa[k] = r.complete ? r.spectral_abscissa : std::nan("");
+    c.verdict[k] = r.verdict;
+    c.collocation_points[k] = r.collocation_points_used;
     const LkGains g{p.kp, p.kv};
     c.lk_target[k] = lk_holds(target, g, p.T);
     if (workspace) {

@@ -49,7 +49,9 @@ std::vector<LkResult> lk_map(const model::ArmModel& model, const std::vector<Wor
 // x = T, y = kp.
 struct Chart {
   std::vector<double> xs, ys;
-  std::vector<double> spectral_abscissa;  // exact, from the characteristic roots [1/s]
+  std::vector<double> spectral_abscissa;  // exact, from the certified characteristic roots; NaN where not complete [1/s]
+  std::vector<Verdict> verdict;           // certified stability of the linearisation
+  std::vector<int> collocation_points;    // N the certificate needed
   std::vector<unsigned char> lk_target;     // (26) and (27) hold at the target
   std::vector<unsigned char> lk_workspace;  // ... at every point of the workspace grid
   double at(std::size_t i, std::size_t j) const { return spectral_abscissa[j * xs.size() + i]; }

@@ -2,8 +2,12 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdlib>
+#include <limits>
 
 #include <Eigen/Eigenvalues>
+#include <Eigen/LU>
+#include <unsupported/Eigen/KroneckerProduct>
 
 #include "mskstab/error.hpp"
 
@@ -11,39 +15,23 @@ namespace mskstab::stability {
 
 namespace {
 
-using CMat2 = Eigen::Matrix2cd;
+// A polished candidate is a root when |det Delta| is below this, relative to the scale of its terms.
+constexpr double kResidualTol = 1e-10;
+// Two polished roots closer than this (relative to 1 + |s|) are one root; Newton reaches a double
+// root to about sqrt(machine epsilon), so this must be well above 1e-8.
+constexpr double kClusterTol = 1e-7;
+// A root with |Re s| below this (relative to 1 + |s|) lies on the imaginary axis as far as double
+// precision can tell: neither stable nor unstable.
+constexpr double kMarginalTol = 1e-9;
 
-CMat2 delta(const LinearDelaySystem& y, Complex s, int derivative) {
-  const Complex e = std::exp(-s * y.T);
-  switch (derivative) {
-    case 0: return s * s * y.M.cast<Complex>() + s * y.D.cast<Complex>() + y.K.cast<Complex>() +
-                   e * (s * y.Bv.cast<Complex>() + y.Bp.cast<Complex>());
-    case 1: return 2.0 * s * y.M.cast<Complex>() + y.D.cast<Complex>() +
-                   e * (y.Bv.cast<Complex>() - y.T * (s * y.Bv.cast<Complex>() + y.Bp.cast<Complex>()));
-    default: return 2.0 * y.M.cast<Complex>() +
-                    e * (-2.0 * y.T * y.Bv.cast<Complex>() + y.T * y.T * (s * y.Bv.cast<Complex>() + y.Bp.cast<Complex>()));
-  }
-}
-
-// f = det Delta and its first two derivatives (2x2: f = a d - b c).
-void det_derivatives(const LinearDelaySystem& y, Complex s, Complex& f, Complex& f1, Complex& f2) {
-  const CMat2 A = delta(y, s, 0), A1 = delta(y, s, 1), A2 = delta(y, s, 2);
-  auto det2 = [](const CMat2& X, const CMat2& Y) {  // bilinear form: d/dt det at (X, Y)
-    return X(0, 0) * Y(1, 1) + Y(0, 0) * X(1, 1) - X(0, 1) * Y(1, 0) - Y(0, 1) * X(1, 0);
-  };
-  f = A.determinant();
-  f1 = det2(A1, A);
-  f2 = det2(A2, A) + 2.0 * (A1(0, 0) * A1(1, 1) - A1(0, 1) * A1(1, 0));
-}
-
-Complex polish(const LinearDelaySystem& y, Complex s, int iterations) {
+Complex polish(const CharacteristicFunction& f, Complex s, int iterations) {
   for (int k = 0; k < iterations; ++k) {
-    Complex f, f1, f2;
-    det_derivatives(y, s, f, f1, f2);
-    if (f == 0.0) break;
-    const Complex den = f1 * f1 - f * f2;
+    Complex f0, f1, f2;
+    f.derivatives(s, f0, f1, f2);
+    if (f0 == 0.0) break;
+    const Complex den = f1 * f1 - f0 * f2;
     if (den == 0.0) break;
-    const Complex step = f * f1 / den;
+    const Complex step = f0 * f1 / den;
     s -= step;
     if (std::abs(step) <= 1e-15 * (1 + std::abs(s))) break;
   }
@@ -51,8 +39,8 @@ Complex polish(const LinearDelaySystem& y, Complex s, int iterations) {
 }
 
 // Trefethen's Chebyshev differentiation matrix on x_j = cos(j pi / N).
-Eigen::MatrixXd cheb(int N, Eigen::VectorXd& x) {
-  x.resize(N + 1);
+Eigen::MatrixXd cheb(int N) {
+  Eigen::VectorXd x(N + 1);
   for (int j = 0; j <= N; ++j) x[j] = std::cos(M_PI * j / N);
   Eigen::MatrixXd D(N + 1, N + 1);
   auto c = [N](int j) { return (j == 0 || j == N ? 2.0 : 1.0) * ((j % 2) ? -1.0 : 1.0); };
@@ -78,15 +66,15 @@ void first_order(const LinearDelaySystem& y, Eigen::Matrix4d& A0, Eigen::Matrix4
   A1.block<2, 2>(2, 2) = -Mi * y.Bv;
 }
 
+// The roots themselves for T = 0 (4 x 4), else a Chebyshev collocation on N + 1 nodes.
 std::vector<Complex> generator_eigenvalues(const LinearDelaySystem& y, int N) {
   Eigen::Matrix4d A0, A1;
   first_order(y, A0, A1);
   Eigen::VectorXcd ev;
   if (y.T == 0) {
     ev = Eigen::EigenSolver<Eigen::Matrix4d>(A0 + A1, false).eigenvalues();
-  } else {
-    Eigen::VectorXd x;
-    const Eigen::MatrixXd D = cheb(N, x) * (2.0 / y.T);  // theta = T (x - 1) / 2 in [-T, 0]
+  } else if (std::getenv("MSKSTAB_FULL_GENERATOR")) {
+    const Eigen::MatrixXd D = cheb(N) * (2.0 / y.T);  // theta = T (x - 1) / 2 in [-T, 0]
     const int n = 4, size = n * (N + 1);
     Eigen::MatrixXd A = Eigen::MatrixXd::Zero(size, size);
     A.block<4, 4>(0, 0) = A0;                // node 0 is theta = 0: the DDE itself
@@ -94,6 +82,25 @@ std::vector<Complex> generator_eigenvalues(const LinearDelaySystem& y, int N) {
     for (int i = 1; i <= N; ++i)             // other nodes: d/dtheta of the history
       for (int j = 0; j <= N; ++j)
         for (int k = 0; k < n; ++k) A(n * i + k, n * j + k) = D(i, j);
+    ev = Eigen::EigenSolver<Eigen::MatrixXd>(A, false).eigenvalues();
+  } else {
+    // The history of e alone (its derivative, e' at theta = -T included, is that of its
+    // interpolant) and the velocity v0 = e'(0): unknowns (e_0, ..., e_N, v0), size 2N + 4.
+    //   lambda e_0 = v0;  lambda e_i = sum_j D_ij e_j (i >= 1);
+    //   lambda v0 = -M^-1 (K e_0 + D v0 + Bp e_N + Bv sum_j D_Nj e_j).
+    const Eigen::MatrixXd D = cheb(N) * (2.0 / y.T);
+    const Mat2 Mi = y.M.inverse();
+    const int size = 2 * (N + 1) + 2, v = 2 * (N + 1);
+    Eigen::MatrixXd A = Eigen::MatrixXd::Zero(size, size);
+    A.block<2, 2>(0, v).setIdentity();
+    for (int i = 1; i <= N; ++i)
+      for (int j = 0; j <= N; ++j)
+        for (int k = 0; k < 2; ++k) A(2 * i + k, 2 * j + k) = D(i, j);
+    A.block<2, 2>(v, 0) = -Mi * y.K;
+    A.block<2, 2>(v, v) = -Mi * y.D;
+    A.block<2, 2>(v, 2 * N) += -Mi * y.Bp;
+    const Mat2 MiBv = -Mi * y.Bv;
+    for (int j = 0; j <= N; ++j) A.block<2, 2>(v, 2 * j) += D(N, j) * MiBv;
     ev = Eigen::EigenSolver<Eigen::MatrixXd>(A, false).eigenvalues();
   }
   return std::vector<Complex>(ev.data(), ev.data() + ev.size());
@@ -104,168 +111,340 @@ bool rightmost_first(Complex a, Complex b) {
   return a.imag() > b.imag();
 }
 
-}  // namespace
+bool is_real(Complex s) { return s.imag() == 0.0; }
+bool marginal(Complex s) { return std::abs(s.real()) <= kMarginalTol * (1 + std::abs(s)); }
 
-void RootOptions::validate() const {
-  require(collocation_points >= 4 && collocation_points <= 200,
-          "Invalid analysis: analysis.collocation_points = {}; it must lie in [4, 200].", collocation_points);
-  require(count >= 1, "Invalid analysis: analysis.root_count = {}; it must be >= 1.", count);
+// The distinct roots in Im s >= 0 that the candidates polish to (a root within kMarginalTol of the
+// real axis is taken as real).
+std::vector<Complex> distinct_roots(const CharacteristicFunction& f, const std::vector<Complex>& candidates,
+                                    int iterations) {
+  std::vector<Complex> out;
+  for (const Complex& e : candidates) {
+    if (e.imag() < -kClusterTol * (1 + std::abs(e))) continue;  // the conjugate is a candidate too
+    Complex s = polish(f, e, iterations);
+    // Newton wandered off, or a spurious eigenvalue; |f| within its rounding also counts (at a root
+    // where every term of f vanishes, such as s = 0 with K = Bp = 0, the relative residual is 0/0).
+    if (!(f.relative_residual(s) <= kResidualTol || std::abs(f(s)) <= 64 * f.rounding_bound(s))) continue;
+    s = std::abs(s.imag()) <= kClusterTol * (1 + std::abs(s)) ? Complex(s.real(), 0.0) : Complex(s.real(), std::abs(s.imag()));
+    const bool known = std::any_of(out.begin(), out.end(), [&](Complex r) { return std::abs(r - s) <= kClusterTol * (1 + std::abs(s)); });
+    if (!known) out.push_back(s);
+  }
+  std::sort(out.begin(), out.end(), rightmost_first);
+  return out;
 }
 
-Complex characteristic_function(const LinearDelaySystem& y, Complex s) { return delta(y, s, 0).determinant(); }
+// One attempt at a certificate for the distinct roots found.
+struct Certificate {
+  RootRegion region;
+  RootCount count;
+  std::vector<int> multiplicity;  // per distinct root; 0 outside the region or when its square failed
+  int found = 0;                  // in the region, with multiplicity and conjugates
+  bool squares_ok = true;
+  std::size_t evaluations = 0;
+  bool complete() const { return count.ok && squares_ok && found == count.count; }
+};
 
-double relative_residual(const LinearDelaySystem& y, Complex s) {
-  const double as = std::abs(s), ae = std::abs(std::exp(-s * y.T));
-  const Mat2 scale = as * as * y.M.cwiseAbs() + as * y.D.cwiseAbs() + y.K.cwiseAbs() + ae * (as * y.Bv.cwiseAbs() + y.Bp.cwiseAbs());
-  const double n = scale.norm();
-  return std::abs(characteristic_function(y, s)) / (n * n);
+// sigma a little left of 0 and of the rightmost root: base - delta, moved within
+// [base - 1.5 delta, base - 0.5 delta] to the line farthest from the real parts of the roots found
+// (a line through a root could not be counted on; one close to a root only costs evaluations).
+double region_edge(const std::vector<Complex>& roots) {
+  const double base = roots.empty() ? 0.0 : std::min(0.0, roots.front().real());
+  const double delta = 0.1 * (1 + std::abs(base));
+  auto clearance = [&](double sigma) {
+    double d = std::numeric_limits<double>::infinity();
+    for (const Complex& r : roots) d = std::min(d, std::abs(r.real() - sigma));
+    return d;
+  };
+  double best = base - delta, best_clearance = clearance(best);
+  for (int k = 0; k <= 16 && best_clearance < 0.05 * delta; ++k) {
+    const double sigma = base - delta * (0.5 + k / 16.0);
+    if (const double c = clearance(sigma); c > best_clearance) { best = sigma; best_clearance = c; }
+  }
+  return best;
 }
 
-Roots characteristic_roots(const LinearDelaySystem& y, const RootOptions& o) {
-  o.validate();
-  std::vector<Complex> ev = generator_eigenvalues(y, o.collocation_points);
-  std::sort(ev.begin(), ev.end(), rightmost_first);
-  // Polish the upper half-plane representatives of the rightmost ones, then add conjugates.
+Certificate certify(const CharacteristicFunction& f, const std::vector<Complex>& roots, const RootOptions& o) {
+  Certificate c;
+  double sigma = region_edge(roots);
+  for (int attempt = 0; attempt < 3; ++attempt) {  // a root found by no one may sit on the line
+    c.region = root_region(f.system(), sigma);
+    c.count = count_roots(f, c.region, o.max_contour_evaluations);
+    c.evaluations += c.count.evaluations;
+    if (c.count.ok) break;
+    sigma -= 0.0371 * (1 + std::abs(sigma));
+  }
+  c.multiplicity.assign(roots.size(), 0);
+  for (std::size_t i = 0; i < roots.size(); ++i) {
+    const Complex r = roots[i];
+    if (r.real() < c.region.sigma) continue;
+    // A square around r small enough to hold no other root found (nor the conjugate), to stay in
+    // the region and on one side of the imaginary axis.
+    double nearest = is_real(r) ? std::numeric_limits<double>::infinity() : 2 * r.imag();
+    for (std::size_t j = 0; j < roots.size(); ++j)
+      if (j != i) nearest = std::min({nearest, std::abs(roots[j] - r), std::abs(std::conj(roots[j]) - r)});
+    double h = std::min({0.3 * nearest, 1e-3 * (1 + std::abs(r)), 0.5 * (r.real() - c.region.sigma)});
+    if (!marginal(r)) h = std::min(h, 0.5 * std::abs(r.real()));
+    RootCount box;
+    for (int attempt = 0; attempt < 3 && !box.ok; ++attempt, h *= 0.61) {
+      box = count_roots_in_square(f, r, h, o.max_contour_evaluations);
+      c.evaluations += box.evaluations;
+    }
+    if (!box.ok) { c.squares_ok = false; continue; }
+    c.multiplicity[i] = box.count;
+    c.found += box.count * (is_real(r) ? 1 : 2);
+  }
+  return c;
+}
+
+Roots summarise(const CharacteristicFunction& f, const std::vector<Complex>& roots, const Certificate& c,
+                const RootOptions& o) {
   Roots r;
-  std::vector<Complex> found;
-  const double tiny = 1e-9;
-  for (const Complex& e : ev) {
-    if (static_cast<int>(found.size()) >= o.count) break;
-    if (e.imag() < -tiny * (1 + std::abs(e))) continue;
-    const Complex s = polish(y, e, o.newton_iterations);
-    // Not a root: Newton wandered off, or a spurious eigenvalue of the discretisation (for FF,
-    // say, whose characteristic function has no delay term and only four roots).
-    if (!(std::abs(s - e) <= 0.1 * (1 + std::abs(e))) || !(relative_residual(y, s) <= 1e-10)) continue;
-    if (std::abs(s.imag()) <= tiny * (1 + std::abs(s))) {
-      found.emplace_back(s.real(), 0.0);
-    } else {
-      found.push_back(Complex(s.real(), std::abs(s.imag())));
-      found.push_back(std::conj(found.back()));
+  r.region = c.region;
+  r.count_in_region = c.count.ok ? c.count.count : -1;
+  r.found_in_region = c.found;
+  r.complete = c.complete();
+  r.contour_evaluations = c.evaluations;
+  std::vector<Complex> all;
+  int unstable = 0;
+  bool any_marginal = false, proven_unstable = false;
+  for (std::size_t i = 0; i < roots.size(); ++i) {
+    const Complex s = roots[i];
+    const int m = s.real() >= c.region.sigma ? c.multiplicity[i] : 1;  // outside the region: as found
+    for (int k = 0; k < m; ++k) {
+      all.push_back(s);
+      if (!is_real(s)) all.push_back(std::conj(s));
+    }
+    if (s.real() < c.region.sigma || c.multiplicity[i] == 0) continue;
+    any_marginal = any_marginal || marginal(s);
+    if (s.real() > 0 && !marginal(s)) {
+      unstable += m * (is_real(s) ? 1 : 2);
+      proven_unstable = true;
     }
   }
-  std::sort(found.begin(), found.end(), rightmost_first);
-  if (static_cast<int>(found.size()) > o.count) found.resize(o.count);
-  r.roots = found;
-  for (const Complex& s : found) r.residuals.push_back(relative_residual(y, s));
-  r.spectral_abscissa = found.empty() ? -std::numeric_limits<double>::infinity() : found.front().real();
-  // Unstable roots with multiplicity: every generator eigenvalue in the right half plane, polished.
-  for (const Complex& e : ev) {
-    if (e.real() <= -0.5) break;
-    const Complex s = polish(y, e, o.newton_iterations);
-    if (s.real() > 0 && relative_residual(y, s) <= 1e-10) ++r.unstable_count;
+  std::sort(all.begin(), all.end(), rightmost_first);
+  r.spectral_abscissa = all.empty() ? -std::numeric_limits<double>::infinity() : all.front().real();
+  if (static_cast<int>(all.size()) > o.count) all.resize(o.count);
+  r.roots = all;
+  for (const Complex& s : r.roots) r.residuals.push_back(f.relative_residual(s));
+  if (r.complete) {
+    r.unstable_count = unstable;
+    r.verdict = any_marginal ? Verdict::Undecided : unstable > 0 ? Verdict::Unstable : Verdict::Stable;
+  } else {
+    r.verdict = proven_unstable ? Verdict::Unstable : Verdict::Undecided;
   }
   return r;
 }
 
+}  // namespace
+
+void RootOptions::validate() const {
+  require(collocation_points >= 4 && collocation_points <= 400,
+          "Invalid analysis: analysis.collocation_points = {}; it must lie in [4, 400].", collocation_points);
+  require(max_collocation_points >= collocation_points && max_collocation_points <= 400,
+          "Invalid analysis: analysis.max_collocation_points = {}; it must lie in [analysis.collocation_points = {}, 400].",
+          max_collocation_points, collocation_points);
+  require(count >= 1, "Invalid analysis: analysis.root_count = {}; it must be >= 1.", count);
+  require(newton_iterations >= 1, "Invalid analysis: newton_iterations = {}; it must be >= 1.", newton_iterations);
+  require(max_contour_evaluations >= 100, "Invalid analysis: max_contour_evaluations = {}; it must be >= 100.",
+          max_contour_evaluations);
+}
+
+std::string to_string(Verdict v) {
+  switch (v) {
+    case Verdict::Stable: return "stable";
+    case Verdict::Unstable: return "unstable";
+    case Verdict::Undecided: return "undecided";
+  }
+  return "?";
+}
+
+Complex characteristic_function(const LinearDelaySystem& y, Complex s) { return CharacteristicFunction(y)(s); }
+
+double relative_residual(const LinearDelaySystem& y, Complex s) { return CharacteristicFunction(y).relative_residual(s); }
+
+Roots characteristic_roots(const LinearDelaySystem& y, const RootOptions& o) {
+  o.validate();
+  const CharacteristicFunction f(y);
+  std::vector<Complex> roots;
+  Certificate c;
+  int N = o.collocation_points;
+  for (;;) {
+    roots = distinct_roots(f, generator_eigenvalues(y, N), o.newton_iterations);
+    c = certify(f, roots, o);
+    if (c.complete() || y.T == 0 || N >= o.max_collocation_points) break;
+    N = std::min(2 * N, o.max_collocation_points);
+  }
+  Roots r = summarise(f, roots, c, o);
+  r.collocation_points_used = y.T == 0 ? 0 : N;
+  return r;
+}
+
+std::optional<int> unstable_root_count(const LinearDelaySystem& y, const RootOptions& o) {
+  const CharacteristicFunction f(y);
+  const RootCount c = count_roots(f, root_region(y, 0.0), o.max_contour_evaluations);
+  if (!c.ok) return std::nullopt;
+  return c.count;
+}
+
+// ---- delay margins ----------------------------------------------------------------------------
+
+namespace {
+
+using CMat2 = Eigen::Matrix2cd;
+using CMat4 = Eigen::Matrix4cd;
+
+// det(P + z Q) = a0 + a1 z + a2 z^2 with P = -w^2 M + i w D + K, Q = i w Bv + Bp.
+struct Quadratic {
+  Complex a0, a1, a2;
+};
+
+Quadratic crossing_quadratic(const LinearDelaySystem& y, double w) {
+  const Complex iw(0, w);
+  const CMat2 P = (-w * w) * y.M.cast<Complex>() + iw * y.D.cast<Complex>() + y.K.cast<Complex>();
+  const CMat2 Q = iw * y.Bv.cast<Complex>() + y.Bp.cast<Complex>();
+  return {P.determinant(), P(0, 0) * Q(1, 1) + Q(0, 0) * P(1, 1) - P(0, 1) * Q(1, 0) - Q(0, 1) * P(1, 0), Q.determinant()};
+}
+
+// The root z of the quadratic nearest the unit circle (empty when there is no z at all).
+std::optional<Complex> unit_root(const Quadratic& q) {
+  const double scale = std::abs(q.a0) + std::abs(q.a1) + std::abs(q.a2);
+  std::vector<Complex> z;
+  if (std::abs(q.a2) > 1e-14 * scale) {
+    const Complex d = std::sqrt(q.a1 * q.a1 - 4.0 * q.a2 * q.a0);
+    z = {(-q.a1 + d) / (2.0 * q.a2), (-q.a1 - d) / (2.0 * q.a2)};
+  } else if (std::abs(q.a1) > 1e-14 * scale) {
+    z = {-q.a0 / q.a1};
+  }
+  if (z.empty()) return std::nullopt;
+  return *std::min_element(z.begin(), z.end(), [](Complex a, Complex b) { return std::abs(std::abs(a) - 1) < std::abs(std::abs(b) - 1); });
+}
+
+// F(w, T) = det Delta(i w) at delay T, with dF/dw and dF/dT.
+void crossing_residual(const LinearDelaySystem& y, double w, double T, Complex& F, Complex& Fw, Complex& FT) {
+  LinearDelaySystem yt = y;
+  yt.T = T;
+  const Complex s(0, w), e = std::exp(-s * T);
+  Complex f1, f2;
+  CharacteristicFunction(yt).derivatives(s, F, f1, f2);
+  Fw = Complex(0, 1) * f1;
+  auto delta = [&](int i, int j) { return s * s * y.M(i, j) + s * y.D(i, j) + y.K(i, j) + e * (s * y.Bv(i, j) + y.Bp(i, j)); };
+  auto dT = [&](int i, int j) { return -s * e * (s * y.Bv(i, j) + y.Bp(i, j)); };
+  FT = dT(0, 0) * delta(1, 1) + delta(0, 0) * dT(1, 1) - dT(0, 1) * delta(1, 0) - delta(0, 1) * dT(1, 0);
+}
+
+// Newton's method on F(w, T) = 0 (two real unknowns, one complex equation).
+bool polish_crossing(const LinearDelaySystem& y, double& w, double& T) {
+  for (int it = 0; it < 50; ++it) {
+    Complex F, Fw, FT;
+    crossing_residual(y, w, T, F, Fw, FT);
+    Mat2 J;
+    J << Fw.real(), FT.real(), Fw.imag(), FT.imag();
+    const Vec2 step = J.fullPivLu().solve(Vec2(F.real(), F.imag()));
+    if (!step.allFinite()) return false;
+    w -= step[0];
+    T -= step[1];
+    if (std::abs(step[0]) <= 1e-15 * std::abs(w) && std::abs(step[1]) <= 1e-15 * std::max(1.0, std::abs(T))) break;
+  }
+  LinearDelaySystem yt = y;
+  yt.T = T;
+  return w > 0 && std::isfinite(T) && CharacteristicFunction(yt).relative_residual(Complex(0, w)) <= kResidualTol;
+}
+
+// All w > 0 at which det(P(w) + z Q(w)) = 0 for some |z| = 1: the positive real eigenvalues of the
+// companion matrix of Lambda(w) = P (x) conj P - Q (x) conj Q, a 4 x 4 matrix polynomial of degree 4
+// in w with leading coefficient M (x) M, in the scaled variable u = w / rho.
+std::vector<double> crossing_frequencies(const LinearDelaySystem& y, double rho) {
+  if (y.Bv.isZero(0) && y.Bp.isZero(0)) return {};  // no delayed term: nothing crosses
+  const Complex i(0, 1);
+  const CMat2 P[3] = {y.K.cast<Complex>(), i * rho * y.D.cast<Complex>(), -rho * rho * y.M.cast<Complex>()};
+  const CMat2 Q[2] = {y.Bp.cast<Complex>(), i * rho * y.Bv.cast<Complex>()};
+  CMat4 L[5];
+  for (auto& l : L) l.setZero();
+  for (int a = 0; a < 3; ++a)
+    for (int b = 0; b < 3; ++b) L[a + b] += Eigen::kroneckerProduct(P[a], P[b].conjugate()).eval();
+  for (int a = 0; a < 2; ++a)
+    for (int b = 0; b < 2; ++b) L[a + b] -= Eigen::kroneckerProduct(Q[a], Q[b].conjugate()).eval();
+  const CMat4 L4inv = L[4].inverse();
+  Eigen::Matrix<Complex, 16, 16> C = Eigen::Matrix<Complex, 16, 16>::Zero();
+  for (int k = 0; k < 3; ++k) C.block<4, 4>(4 * k, 4 * (k + 1)).setIdentity();
+  for (int k = 0; k < 4; ++k) C.block<4, 4>(12, 4 * k) = -L4inv * L[k];
+  const Eigen::Matrix<Complex, 16, 1> u = Eigen::ComplexEigenSolver<Eigen::Matrix<Complex, 16, 16>>(C, false).eigenvalues();
+  std::vector<double> out;
+  for (int k = 0; k < 16; ++k) {
+    // Real up to the accuracy of a (possibly double, tangential) eigenvalue; Newton decides.
+    if (!(u[k].real() > 0) || std::abs(u[k].imag()) > 1e-4 * std::max(1.0, std::abs(u[k]))) continue;
+    double w = rho * u[k].real();
+    const std::optional<Complex> z = unit_root(crossing_quadratic(y, w));
+    if (!z || std::abs(std::abs(*z) - 1) > 1e-3) continue;  // Lambda is singular, but for no |z| = 1
+    double T = std::fmod(-std::arg(*z), 2 * M_PI);
+    if (T < 0) T += 2 * M_PI;
+    T /= w;
+    if (!polish_crossing(y, w, T)) continue;
+    const bool known = std::any_of(out.begin(), out.end(), [&](double v) { return std::abs(v - w) <= 1e-9 * w; });
+    if (!known) out.push_back(w);
+  }
+  std::sort(out.begin(), out.end());
+  return out;
+}
+
+Verdict verdict_of(const std::optional<int>& unstable) {
+  return !unstable ? Verdict::Undecided : *unstable == 0 ? Verdict::Stable : Verdict::Unstable;
+}
+
+}  // namespace
+
 DelayMargins delay_margins(const LinearDelaySystem& y0, double t_max, const RootOptions& o) {
+  o.validate();
   DelayMargins out;
   LinearDelaySystem y = y0;
   y.T = 0;
-  out.stable_at_zero = characteristic_roots(y, o).spectral_abscissa < 0;
-
-  // det(P + z Q) = a0 + a1 z + a2 z^2 with P = -w^2 M + i w D + K, Q = i w Bv + Bp.
-  auto moduli = [&](double w, Complex z[2]) -> int {
-    const Complex iw(0, w);
-    const CMat2 P = (-w * w) * y.M.cast<Complex>() + iw * y.D.cast<Complex>() + y.K.cast<Complex>();
-    const CMat2 Q = iw * y.Bv.cast<Complex>() + y.Bp.cast<Complex>();
-    const Complex a0 = P.determinant(), a2 = Q.determinant();
-    const Complex a1 = P(0, 0) * Q(1, 1) + Q(0, 0) * P(1, 1) - P(0, 1) * Q(1, 0) - Q(0, 1) * P(1, 0);
-    const double scale = std::abs(a0) + std::abs(a1) + std::abs(a2);
-    if (std::abs(a2) > 1e-14 * scale) {
-      const Complex d = std::sqrt(a1 * a1 - 4.0 * a2 * a0);
-      z[0] = (-a1 + d) / (2.0 * a2);
-      z[1] = (-a1 - d) / (2.0 * a2);
-      if (std::abs(z[0]) > std::abs(z[1])) std::swap(z[0], z[1]);
-      return 2;
-    }
-    if (std::abs(a1) > 1e-14 * scale) {
-      z[0] = -a0 / a1;
-      return 1;
-    }
-    return 0;  // no delay term: no crossing
-  };
-  // Beyond w_max, |z| > 1 for both roots: s^2 M dominates.
-  const double mmin = Eigen::SelfAdjointEigenSolver<Mat2>(y.M).eigenvalues().minCoeff();
-  const double w_max = 4 * (y.Bv.norm() + y.D.norm()) / mmin + 4 * std::sqrt((y.K.norm() + y.Bp.norm()) / mmin) + 1.0;
-  const int samples = 20000;
-  std::vector<Crossing> crossings;
-  for (int branch = 0; branch < 2; ++branch) {
-    auto g = [&](double w, Complex* zc) {
-      Complex z[2];
-      const int n = moduli(w, z);
-      if (branch >= n) return std::nan("");
-      if (zc) *zc = z[branch];
-      return std::abs(z[branch]) - 1.0;
-    };
-    double w_prev = w_max * 1e-6, g_prev = g(w_prev, nullptr);
-    for (int k = 1; k <= samples; ++k) {
-      const double w = w_max * (1e-6 + (1 - 1e-6) * k / samples);
-      const double gw = g(w, nullptr);
-      if (std::isfinite(g_prev) && std::isfinite(gw) && (g_prev < 0) != (gw < 0)) {
-        double lo = w_prev, hi = w, glo = g_prev;
-        for (int it = 0; it < 100 && hi - lo > 1e-15 * hi; ++it) {
-          const double mid = 0.5 * (lo + hi), gm = g(mid, nullptr);
-          if ((gm < 0) == (glo < 0)) { lo = mid; glo = gm; } else hi = mid;
-        }
-        const double wc = 0.5 * (lo + hi);
-        Complex zc;
-        g(wc, &zc);
-        // e^{-i w T} = z  =>  T = (-arg z mod 2 pi + 2 pi k) / w
-        double base = std::fmod(-std::arg(zc), 2 * M_PI);
-        if (base < 0) base += 2 * M_PI;
-        for (int m = 0;; ++m) {
-          const double T = (base + 2 * M_PI * m) / wc;
-          if (T > t_max) break;
-          if (T > 0) crossings.push_back({T, wc});
-        }
-      }
-      w_prev = w;
-      g_prev = gw;
+  out.at_zero = verdict_of(unstable_root_count(y, o));
+  out.stable_at_zero = out.at_zero == Verdict::Stable;
+  out.omega_bound = root_modulus_bound(y, 0.0);  // e^{-0 T} = 1: the same bound for every delay
+  out.crossing_frequencies = crossing_frequencies(y, std::max(1.0, out.omega_bound));
+  out.delay_independent = out.crossing_frequencies.empty();
+  for (const double w : out.crossing_frequencies) {
+    // At w the crossing delays are T0 + 2 pi m / w, T0 = the phase of the unit root z over w.
+    const Complex z = *unit_root(crossing_quadratic(y, w));
+    double T0 = std::fmod(-std::arg(z), 2 * M_PI);
+    if (T0 < 0) T0 += 2 * M_PI;
+    T0 /= w;
+    for (int m = 0;; ++m) {
+      const double T = T0 + 2 * M_PI * m / w;
+      if (T > t_max) break;
+      if (T > 0) out.crossings.push_back({T, w});
     }
   }
-  std::sort(crossings.begin(), crossings.end(), [](const Crossing& a, const Crossing& b) { return a.delay < b.delay; });
-  out.crossings = crossings;
-  // Any crossing at all (for some delay) exists iff some |z| = 1; t_max = inf is not needed for that.
-  {
-    bool any = !crossings.empty();
-    if (!any) {
-      // Look again without the delay bound: a crossing frequency alone decides.
-      for (int branch = 0; branch < 2 && !any; ++branch) {
-        double g_prev = std::nan("");
-        for (int k = 0; k <= samples && !any; ++k) {
-          const double w = w_max * (1e-6 + (1 - 1e-6) * k / samples);
-          Complex z[2];
-          const int n = moduli(w, z);
-          const double gw = branch < n ? std::abs(z[branch]) - 1.0 : std::nan("");
-          if (std::isfinite(g_prev) && std::isfinite(gw) && (g_prev < 0) != (gw < 0)) any = true;
-          g_prev = gw;
-        }
-      }
-    }
-    out.delay_independent = !any;
-  }
-  // Stability on each interval between consecutive crossings, from the roots at its midpoint.
+  std::sort(out.crossings.begin(), out.crossings.end(), [](const Crossing& a, const Crossing& b) { return a.delay < b.delay; });
+  // Stability on each open interval between consecutive crossings, counted at its midpoint.
   std::vector<double> cuts{0.0};
-  for (const Crossing& c : crossings) cuts.push_back(c.delay);
+  for (const Crossing& c : out.crossings) cuts.push_back(c.delay);
   cuts.push_back(t_max);
-  bool stable_prev = out.stable_at_zero;
-  double start = 0.0;
-  bool open = out.stable_at_zero;
   for (std::size_t i = 0; i + 1 < cuts.size(); ++i) {
-    if (cuts[i + 1] - cuts[i] <= 0) continue;
+    if (!(cuts[i + 1] - cuts[i] > 1e-12 * std::max(1.0, cuts[i + 1]))) continue;
     LinearDelaySystem yi = y0;
     yi.T = 0.5 * (cuts[i] + cuts[i + 1]);
-    const bool stable = characteristic_roots(yi, o).spectral_abscissa < 0;
-    if (stable && !open) { start = cuts[i]; open = true; }
-    if (!stable && open) {
-      out.stable_intervals.emplace_back(start, cuts[i]);
-      if (!out.delay_margin && stable_prev) out.delay_margin = cuts[i];
-      open = false;
-    }
-    stable_prev = stable;
+    const std::optional<int> n = unstable_root_count(yi, o);
+    out.intervals.push_back({cuts[i], cuts[i + 1], verdict_of(n), n ? *n : -1});
   }
-  if (open) out.stable_intervals.emplace_back(start, t_max);
-  if (!out.stable_at_zero) out.delay_margin = 0.0;
+  // Stable intervals, merged across crossings that do not change stability.
+  for (const DelayInterval& iv : out.intervals) {
+    if (iv.verdict != Verdict::Stable) continue;
+    if (!out.stable_intervals.empty() && out.stable_intervals.back().second == iv.from) out.stable_intervals.back().second = iv.to;
+    else out.stable_intervals.emplace_back(iv.from, iv.to);
+  }
+  if (out.at_zero == Verdict::Unstable) {
+    out.delay_margin = 0.0;
+  } else if (out.at_zero == Verdict::Undecided) {
+    out.margin_certified = false;
+  } else {
+    for (const DelayInterval& iv : out.intervals)
+      if (iv.verdict != Verdict::Stable) {
+        out.delay_margin = iv.from;  // stable on [0, from); lost there, or not provably kept
+        out.margin_certified = iv.verdict == Verdict::Unstable;
+        break;
+      }
+  }
   return out;
 }
 

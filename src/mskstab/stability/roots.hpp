@@ -1,32 +1,67 @@
 #pragma once
 // Exact local stability of the linearised delay system (spec, "Local exact stability"):
-//   det Delta(s) = 0,  Delta(s) = s^2 M + s D + K + e^{-sT} (s Bv + Bp).
-// Rightmost roots: eigenvalues of a Chebyshev collocation of the infinitesimal generator of the
-// delay system (Breda, Maset, Vermiglio), each polished by Newton's method on det Delta(s) in
+//   det Delta(s) = 0,  Delta(s) = s^2 M + s D + K + e^{-sT} (s Bv + Bp),
+// with a certificate of completeness (after DDE-BIFTOOL's dde_stst_eig_cheb, which doubles the
+// Chebyshev nodes until the roots meet a residual target, and QPmR's argument-principle check).
+//
+// Candidates: eigenvalues of a Chebyshev collocation of the infinitesimal generator of the delay
+// system (Breda, Maset, Vermiglio) on N + 1 nodes, each polished by Newton's method on det Delta in
 // Schroeder's form s <- s - f f' / (f'^2 - f f''), which converges fast for double roots too.
-// Delay margins: imaginary-axis crossings s = i w, from det(P(w) + z Q(w)) = 0 with |z| = 1.
+// Certificate: the region {Re s >= sigma, |s| <= R(sigma)}, sigma a little left of both 0 and the
+// rightmost root found, holds every root with Re s >= sigma (root_count.hpp); the argument principle
+// counts them; the multiplicity of each root found is counted on a small square around it. When the
+// roots found in the region fall short of the count, N doubles, up to max_collocation_points; if the
+// two never agree the result is incomplete and its verdict "undecided" (or "unstable" when a root
+// with Re s > 0 was found, which proves instability on its own).
+//
+// Delay margins: the imaginary-axis crossings s = i w, |w| <= R(0), are the real w at which
+// P(w) (x) conj P(w) - Q(w) (x) conj Q(w) is singular (P = -w^2 M + i w D + K, Q = i w Bv + Bp;
+// Chen, Gu and Nett 1995): the real eigenvalues of a 16 x 16 companion matrix, each polished by
+// Newton's method on det Delta(i w; T) = 0 in (w, T). The stability between consecutive crossing
+// delays is the argument-principle count of roots in Re s >= 0 at the interval's midpoint.
 #include <complex>
+#include <limits>
 #include <optional>
+#include <string>
 #include <vector>
 
+#include "mskstab/stability/characteristic.hpp"
 #include "mskstab/stability/linearization.hpp"
+#include "mskstab/stability/root_count.hpp"
 
 namespace mskstab::stability {
 
-using Complex = std::complex<double>;
-
 struct RootOptions {
-  int collocation_points = 12;  // N: Chebyshev nodes on [-T, 0] (the generator has size 4(N+1)), >= 4
-  int count = 8;                // rightmost roots to report (with multiplicity), >= 1
-  int newton_iterations = 40;   // per root
+  int collocation_points = 12;      // N of the first attempt: Chebyshev nodes on [-T, 0] (generator of size 4(N+1)), >= 4
+  int max_collocation_points = 192; // N doubles up to this before the result is "undecided", >= collocation_points
+  int count = 8;                    // rightmost roots to report (with multiplicity), >= 1
+  int newton_iterations = 40;       // per root
+  std::size_t max_contour_evaluations = 1'000'000;  // det Delta evaluations per argument-principle count
   void validate() const;
 };
 
+enum class Verdict { Stable, Unstable, Undecided };
+std::string to_string(Verdict v);  // "stable" | "unstable" | "undecided"
+
 struct Roots {
-  std::vector<Complex> roots;      // rightmost first (conjugates both listed)
+  std::vector<Complex> roots;      // rightmost first (conjugates both listed, multiple roots repeated)
   std::vector<double> residuals;   // relative residual |det Delta(s)| / |Delta|_scale^2 of each
-  double spectral_abscissa = 0.0;  // max Re s over the roots found [1/s]
-  int unstable_count = 0;          // roots with Re s > 0, with multiplicity
+  double spectral_abscissa = 0.0;  // max Re s over the roots found [1/s]; exact when complete
+  Verdict verdict = Verdict::Undecided;
+  bool complete = false;           // every root in `region` was found (count_in_region of them)
+  std::optional<int> unstable_count;  // roots with Re s > 0, with multiplicity; known when complete
+  RootRegion region;               // sigma and radius of the certified region
+  int count_in_region = -1;        // argument principle; -1 when the count failed
+  int found_in_region = 0;         // roots found there, with multiplicity
+  int collocation_points_used = 0; // N of the last attempt
+  std::size_t contour_evaluations = 0;  // det Delta evaluations spent on the counts
+  bool stable() const { return verdict == Verdict::Stable; }
+  // What is proven about the spectral abscissa from above: itself when complete, sigma when the
+  // region is empty (every root lies left of it), +inf when the search is incomplete.
+  double abscissa_upper_bound() const {
+    if (!complete) return std::numeric_limits<double>::infinity();
+    return count_in_region > 0 ? spectral_abscissa : region.sigma;
+  }
 };
 
 Roots characteristic_roots(const LinearDelaySystem& sys, const RootOptions& options = {});
@@ -35,22 +70,37 @@ Roots characteristic_roots(const LinearDelaySystem& sys, const RootOptions& opti
 Complex characteristic_function(const LinearDelaySystem& sys, Complex s);
 double relative_residual(const LinearDelaySystem& sys, Complex s);
 
+// The number of roots in Re s >= 0 (with multiplicity), by the argument principle alone; empty
+// when a root lies on or too near the imaginary axis.
+std::optional<int> unstable_root_count(const LinearDelaySystem& sys, const RootOptions& options = {});
+
 // An imaginary-axis crossing: roots +-i omega at delay T.
 struct Crossing {
   double delay;  // [s]
   double omega;  // [rad/s]
 };
 
+// Stability on an open interval of delays between consecutive crossings.
+struct DelayInterval {
+  double from, to;  // [s]
+  Verdict verdict;  // from the argument-principle count at the midpoint
+  int unstable_count = -1;  // roots with Re s > 0 at the midpoint; -1 when undecided
+};
+
 struct DelayMargins {
-  bool stable_at_zero = false;          // every root of the undelayed system in Re s < 0
+  bool stable_at_zero = false;          // every root of the undelayed system in Re s < 0 (certified)
+  Verdict at_zero = Verdict::Undecided;
+  double omega_bound = 0;               // R(0): no crossing has |omega| above it [rad/s]
+  std::vector<double> crossing_frequencies;  // every omega > 0 at which a root crosses for some T
   std::vector<Crossing> crossings;      // every crossing with delay in (0, t_max], sorted by delay
-  // Closed intervals of T in [0, t_max] on which the linearisation is stable.
+  std::vector<DelayInterval> intervals; // [0, t_max] cut at the crossings, each with its verdict
+  // Closed intervals of T in [0, t_max] on which the linearisation is (certified) stable.
   std::vector<std::pair<double, double>> stable_intervals;
   std::optional<double> delay_margin;   // first T at which stability is lost; empty if never (any T)
+  bool margin_certified = true;         // false when an undecided interval leaves the margin open
   bool delay_independent = false;       // no crossing for any delay at all
 };
 
-// Crossings by the quadratic in z = e^{-i w T}; stability between them from the roots.
 DelayMargins delay_margins(const LinearDelaySystem& sys, double t_max, const RootOptions& options = {});
 
 }  // namespace mskstab::stability
