@@ -131,18 +131,49 @@ void BM_LkMapWorkspace(benchmark::State& state) {
 }
 BENCHMARK(BM_LkMapWorkspace)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond);
 
-// Rightmost characteristic roots at one gain point (FB+FF, Table IV), polished to 1e-10.
+// The linearisations of the root benchmarks: the paper's FB+FF point and the three high-frequency
+// cases of issue 9 (roots up to |Im s| T ~ 35 that N = 12 alone missed).
+stability::LinearDelaySystem root_case(int which) {
+  static const std::vector<std::vector<std::string>> cases = {
+      {},
+      {"controller.delay=0.49925", "scenario.x_d=[0.3353,0.0336]", "controller.fbff.Kp=113.3597",
+       "controller.fbff.Kv=24.9351", "controller.fbff.gamma=336.121"},
+      {"controller.delay=0.91137", "scenario.x_d=[-0.0189,0.1015]", "controller.fbff.Kp=56.3839",
+       "controller.fbff.Kv=21.0187", "controller.fbff.gamma=383.6947"},
+      {"controller.delay=0.91137", "scenario.x_d=[-0.0189,0.1015]", "controller.fbff.Kp=56.3839",
+       "controller.fbff.Kv=22.0187", "controller.fbff.gamma=383.6947"}};
+  const auto s = paper(cases[which]);
+  return stability::linearize(s.model, s.controller);
+}
+
+// Certified characteristic roots (collocation from N = 12, argument-principle certificate).
 void BM_CharacteristicRoots(benchmark::State& state) {
-  const auto s = paper();
-  const auto lin = stability::linearize(s.model, s.controller);
+  const auto lin = root_case(static_cast<int>(state.range(0)));
   stability::RootOptions o;
-  o.collocation_points = static_cast<int>(state.range(0));
+  int n_used = 0;
   for (auto _ : state) {
     const auto r = stability::characteristic_roots(lin, o);
     benchmark::DoNotOptimize(r.spectral_abscissa);
+    n_used = r.collocation_points_used;
   }
+  state.counters["N"] = n_used;
 }
-BENCHMARK(BM_CharacteristicRoots)->Arg(8)->Arg(12)->Arg(16)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_CharacteristicRoots)->DenseRange(0, 3)->Unit(benchmark::kMicrosecond);
+
+// Delay margins with certified intervals up to 3 s (FB at Table IV, and the second case of issue 9).
+void BM_DelayMargins(benchmark::State& state) {
+  const auto lin = state.range(0) == 0 ? stability::linearize(paper({"controller.type=fb"}).model,
+                                                               paper({"controller.type=fb"}).controller)
+                                       : root_case(2);
+  std::size_t crossings = 0;
+  for (auto _ : state) {
+    const auto d = stability::delay_margins(lin, 3.0);
+    crossings = d.crossings.size();
+    benchmark::DoNotOptimize(d.delay_margin);
+  }
+  state.counters["crossings"] = static_cast<double>(crossings);
+}
+BENCHMARK(BM_DelayMargins)->Arg(0)->Arg(2)->Unit(benchmark::kMicrosecond);
 
 // An exact (kp, kv) chart of 101 x 101 points on both cores.
 void BM_GainChart101(benchmark::State& state) {

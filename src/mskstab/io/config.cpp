@@ -228,6 +228,8 @@ void read(const toml::table& root, Config& c) {
     a.number("b1_radius", o.b1_radius, "rad");
     a.integer("collocation_points", o.roots.collocation_points);
     a.integer("max_collocation_points", o.roots.max_collocation_points);
+    a.integer("max_contour_evaluations", o.roots.max_contour_evaluations);
+    a.integer("max_crossings", o.roots.max_crossings);
     a.integer("root_count", o.roots.count);
     a.number("margin_t_max", o.margin_t_max, "s");
     std::array<double, 2> range;
@@ -424,6 +426,8 @@ toml::table to_table(const Config& c) {
                        {"b1_radius", an.b1_radius},
                        {"collocation_points", an.roots.collocation_points},
                        {"max_collocation_points", an.roots.max_collocation_points},
+                       {"max_contour_evaluations", static_cast<int64_t>(an.roots.max_contour_evaluations)},
+                       {"max_crossings", an.roots.max_crossings},
                        {"root_count", an.roots.count},
                        {"margin_t_max", an.margin_t_max},
                        {"kp_range", toml::array{an.kp_min, an.kp_max}},

@@ -149,6 +149,8 @@ nlohmann::json write_roots(const Config& c, const RunOptions& run) {
   // null when stable for every delay up to delay_scan_max; 0 when unstable without delay.
   j["delay_margin"] = dm.delay_margin ? number(*dm.delay_margin) : nlohmann::json(nullptr);
   j["delay_margin_certified"] = dm.margin_certified;
+  j["delay_scan_certified_up_to"] = dm.certified_up_to;
+  j["delay_scan_limited_by"] = dm.limited_by.empty() ? nlohmann::json(nullptr) : nlohmann::json(dm.limited_by);
   j["delay_independent"] = dm.delay_independent;
   j["stable_at_zero_delay"] = dm.stable_at_zero;
   j["crossing_omega_bound"] = dm.omega_bound;

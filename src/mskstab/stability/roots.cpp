@@ -2,7 +2,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <cstdlib>
 #include <limits>
 
 #include <Eigen/Eigenvalues>
@@ -54,42 +53,22 @@ Eigen::MatrixXd cheb(int N) {
   return D;
 }
 
-// First-order form z' = A0 z + A1 z(t - T), z = (e, e').
-void first_order(const LinearDelaySystem& y, Eigen::Matrix4d& A0, Eigen::Matrix4d& A1) {
-  const Mat2 Mi = y.M.inverse();
-  A0.setZero();
-  A1.setZero();
-  A0.block<2, 2>(0, 2).setIdentity();
-  A0.block<2, 2>(2, 0) = -Mi * y.K;
-  A0.block<2, 2>(2, 2) = -Mi * y.D;
-  A1.block<2, 2>(2, 0) = -Mi * y.Bp;
-  A1.block<2, 2>(2, 2) = -Mi * y.Bv;
-}
-
 // The roots themselves for T = 0 (4 x 4), else a Chebyshev collocation on N + 1 nodes.
 std::vector<Complex> generator_eigenvalues(const LinearDelaySystem& y, int N) {
-  Eigen::Matrix4d A0, A1;
-  first_order(y, A0, A1);
+  const Mat2 Mi = y.M.inverse();
   Eigen::VectorXcd ev;
-  if (y.T == 0) {
-    ev = Eigen::EigenSolver<Eigen::Matrix4d>(A0 + A1, false).eigenvalues();
-  } else if (std::getenv("MSKSTAB_FULL_GENERATOR")) {
-    const Eigen::MatrixXd D = cheb(N) * (2.0 / y.T);  // theta = T (x - 1) / 2 in [-T, 0]
-    const int n = 4, size = n * (N + 1);
-    Eigen::MatrixXd A = Eigen::MatrixXd::Zero(size, size);
-    A.block<4, 4>(0, 0) = A0;                // node 0 is theta = 0: the DDE itself
-    A.block<4, 4>(0, n * N) += A1;           // node N is theta = -T
-    for (int i = 1; i <= N; ++i)             // other nodes: d/dtheta of the history
-      for (int j = 0; j <= N; ++j)
-        for (int k = 0; k < n; ++k) A(n * i + k, n * j + k) = D(i, j);
-    ev = Eigen::EigenSolver<Eigen::MatrixXd>(A, false).eigenvalues();
+  if (y.T == 0) {  // M e'' + (D + Bv) e' + (K + Bp) e = 0 in first-order form
+    Eigen::Matrix4d A = Eigen::Matrix4d::Zero();
+    A.block<2, 2>(0, 2).setIdentity();
+    A.block<2, 2>(2, 0) = -Mi * (y.K + y.Bp);
+    A.block<2, 2>(2, 2) = -Mi * (y.D + y.Bv);
+    ev = Eigen::EigenSolver<Eigen::Matrix4d>(A, false).eigenvalues();
   } else {
     // The history of e alone (its derivative, e' at theta = -T included, is that of its
     // interpolant) and the velocity v0 = e'(0): unknowns (e_0, ..., e_N, v0), size 2N + 4.
     //   lambda e_0 = v0;  lambda e_i = sum_j D_ij e_j (i >= 1);
     //   lambda v0 = -M^-1 (K e_0 + D v0 + Bp e_N + Bv sum_j D_Nj e_j).
-    const Eigen::MatrixXd D = cheb(N) * (2.0 / y.T);
-    const Mat2 Mi = y.M.inverse();
+    const Eigen::MatrixXd D = cheb(N) * (2.0 / y.T);  // theta = T (x - 1) / 2 in [-T, 0]
     const int size = 2 * (N + 1) + 2, v = 2 * (N + 1);
     Eigen::MatrixXd A = Eigen::MatrixXd::Zero(size, size);
     A.block<2, 2>(0, v).setIdentity();
@@ -247,6 +226,7 @@ void RootOptions::validate() const {
   require(newton_iterations >= 1, "Invalid analysis: newton_iterations = {}; it must be >= 1.", newton_iterations);
   require(max_contour_evaluations >= 100, "Invalid analysis: max_contour_evaluations = {}; it must be >= 100.",
           max_contour_evaluations);
+  require(max_crossings >= 1, "Invalid analysis: analysis.max_crossings = {}; it must be >= 1.", max_crossings);
 }
 
 std::string to_string(Verdict v) {
@@ -395,23 +375,54 @@ Verdict verdict_of(const std::optional<int>& unstable) {
 
 DelayMargins delay_margins(const LinearDelaySystem& y0, double t_max, const RootOptions& o) {
   o.validate();
+  // The scan's whole budget of det Delta evaluations, in units of one count's.
+  constexpr std::size_t kMarginEvaluationFactor = 20;
+  std::size_t budget = kMarginEvaluationFactor * o.max_contour_evaluations;
+  auto count_unstable = [&](const LinearDelaySystem& y) -> std::optional<int> {
+    if (budget == 0) return std::nullopt;
+    const RootCount c = count_roots(CharacteristicFunction(y), root_region(y, 0.0), std::min(budget, o.max_contour_evaluations));
+    budget -= std::min(budget, c.evaluations);
+    if (!c.ok) return std::nullopt;
+    return c.count;
+  };
   DelayMargins out;
+  out.certified_up_to = t_max;
   LinearDelaySystem y = y0;
   y.T = 0;
-  out.at_zero = verdict_of(unstable_root_count(y, o));
+  out.at_zero = verdict_of(count_unstable(y));
   out.stable_at_zero = out.at_zero == Verdict::Stable;
   out.omega_bound = root_modulus_bound(y, 0.0);  // e^{-0 T} = 1: the same bound for every delay
   out.crossing_frequencies = crossing_frequencies(y, std::max(1.0, out.omega_bound));
   out.delay_independent = out.crossing_frequencies.empty();
+  // At w the crossing delays are T0 + 2 pi m / w, T0 = the phase of the unit root z over w.
+  std::vector<double> first;
   for (const double w : out.crossing_frequencies) {
-    // At w the crossing delays are T0 + 2 pi m / w, T0 = the phase of the unit root z over w.
     const Complex z = *unit_root(crossing_quadratic(y, w));
     double T0 = std::fmod(-std::arg(z), 2 * M_PI);
     if (T0 < 0) T0 += 2 * M_PI;
-    T0 /= w;
+    first.push_back(T0 / w);
+  }
+  auto crossings_below = [&](double t) {  // number of crossing delays in (0, t]
+    double n = 0;
+    for (std::size_t k = 0; k < first.size(); ++k)
+      if (t >= first[k]) n += std::floor((t - first[k]) * out.crossing_frequencies[k] / (2 * M_PI)) + (first[k] > 0 ? 1 : 0);
+    return n;
+  };
+  double t_scan = t_max;
+  if (crossings_below(t_max) > o.max_crossings) {  // the delay at which the crossing budget ends
+    double lo = 0, hi = t_max;
+    for (int it = 0; it < 100; ++it) {
+      const double m = 0.5 * (lo + hi);
+      (crossings_below(m) > o.max_crossings ? hi : lo) = m;
+    }
+    t_scan = lo;
+    out.limited_by = "analysis.max_crossings";
+  }
+  for (std::size_t k = 0; k < first.size(); ++k) {
+    const double w = out.crossing_frequencies[k];
     for (int m = 0;; ++m) {
-      const double T = T0 + 2 * M_PI * m / w;
-      if (T > t_max) break;
+      const double T = first[k] + 2 * M_PI * m / w;
+      if (T > t_scan) break;
       if (T > 0) out.crossings.push_back({T, w});
     }
   }
@@ -419,13 +430,19 @@ DelayMargins delay_margins(const LinearDelaySystem& y0, double t_max, const Root
   // Stability on each open interval between consecutive crossings, counted at its midpoint.
   std::vector<double> cuts{0.0};
   for (const Crossing& c : out.crossings) cuts.push_back(c.delay);
-  cuts.push_back(t_max);
+  cuts.push_back(t_scan);
   for (std::size_t i = 0; i + 1 < cuts.size(); ++i) {
     if (!(cuts[i + 1] - cuts[i] > 1e-12 * std::max(1.0, cuts[i + 1]))) continue;
     LinearDelaySystem yi = y0;
     yi.T = 0.5 * (cuts[i] + cuts[i + 1]);
-    const std::optional<int> n = unstable_root_count(yi, o);
+    const std::optional<int> n = count_unstable(yi);
+    if (!n && budget == 0 && out.limited_by.empty()) out.limited_by = "analysis.max_contour_evaluations";
+    if (!n && out.certified_up_to == t_max) out.certified_up_to = cuts[i];
     out.intervals.push_back({cuts[i], cuts[i + 1], verdict_of(n), n ? *n : -1});
+  }
+  if (t_scan < t_max) {
+    out.intervals.push_back({t_scan, t_max, Verdict::Undecided, -1});
+    out.certified_up_to = std::min(out.certified_up_to, t_scan);
   }
   // Stable intervals, merged across crossings that do not change stability.
   for (const DelayInterval& iv : out.intervals) {

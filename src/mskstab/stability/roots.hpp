@@ -14,6 +14,10 @@
 // two never agree the result is incomplete and its verdict "undecided" (or "unstable" when a root
 // with Re s > 0 was found, which proves instability on its own).
 //
+// Budgets: each count stops after max_contour_evaluations evaluations (then "undecided"); the delay
+// scan examines at most max_crossings crossing delays and spends at most
+// kMarginEvaluationFactor * max_contour_evaluations evaluations in all, and reports where it stopped.
+//
 // Delay margins: the imaginary-axis crossings s = i w, |w| <= R(0), are the real w at which
 // P(w) (x) conj P(w) - Q(w) (x) conj Q(w) is singular (P = -w^2 M + i w D + K, Q = i w Bv + Bp;
 // Chen, Gu and Nett 1995): the real eigenvalues of a 16 x 16 companion matrix, each polished by
@@ -37,6 +41,7 @@ struct RootOptions {
   int count = 8;                    // rightmost roots to report (with multiplicity), >= 1
   int newton_iterations = 40;       // per root
   std::size_t max_contour_evaluations = 1'000'000;  // det Delta evaluations per argument-principle count
+  int max_crossings = 10'000;       // delay margins: crossing delays examined; beyond, the scan is "undecided"
   void validate() const;
 };
 
@@ -99,6 +104,9 @@ struct DelayMargins {
   std::optional<double> delay_margin;   // first T at which stability is lost; empty if never (any T)
   bool margin_certified = true;         // false when an undecided interval leaves the margin open
   bool delay_independent = false;       // no crossing for any delay at all
+  // Every interval below this delay got its verdict from a count; t_max unless a budget ran out.
+  double certified_up_to = 0;
+  std::string limited_by;               // "" or the option whose budget cut the scan
 };
 
 DelayMargins delay_margins(const LinearDelaySystem& sys, double t_max, const RootOptions& options = {});
