@@ -5,6 +5,7 @@
 #include "mskstab/error.hpp"
 #include "mskstab/io/inspect.hpp"
 #include "mskstab/io/output.hpp"
+#include "mskstab/scenario/setup.hpp"
 
 namespace mskstab::app {
 
@@ -33,8 +34,9 @@ void add_inspect(CLI::App& app) {
   cmd->add_option("--x", o->x, "End point x,y [m] to inspect instead of the target (configured branch)")->excludes(th);
   cmd->add_option("--out", o->out, "Also write the JSON to this file");
   cmd->callback([o] {
-    const io::Config c = o->config.load();
-    const model::ArmModel m = io::build_model(c);
+    const io::Config cfg = o->config.load();
+    const scenario::Setup& c = cfg.setup;
+    const model::ArmModel m = scenario::build_model(c);
     // FB has no feedforward: v_d = 0 and K_ff = 0, as in its linearisation (roots.json).
     const bool ff = control::has_feedforward(c.controller.kind);
     const Vec6 k_e = ff ? c.controller.gains().feedforward_vector() : Vec6::Zero();
@@ -42,13 +44,13 @@ void add_inspect(CLI::App& app) {
     if (!o->theta.empty() || !o->x.empty()) {
       const Vec2 theta = !o->theta.empty() ? parse_pair(o->theta, "--theta", "rad")
                                            : model::inverse_kinematics(c.arm, parse_pair(o->x, "--x", "m"),
-                                                                       c.scenario.branch, "--x");
+                                                                       c.task.branch, "--x");
       j = io::inspect_json(m, theta, k_e);
     } else {
-      const control::Controller ctrl = control::make_controller(m, c.controller, c.scenario.x_d, c.scenario.branch);
+      const control::Controller ctrl = control::make_controller(m, c.controller, c.task.x_d, c.task.branch);
       j = io::inspect_json(m, ctrl.theta_d, k_e);
     }
-    j["gains"] = {{"controller", control::to_string(c.controller.kind)}, {"gamma", ff ? c.controller.gains().gamma : 0.0}};
+    j["gains"] = {{"controller", mskstab::to_string(c.controller.kind)}, {"gamma", ff ? c.controller.gains().gamma : 0.0}};
     if (!o->out.empty()) io::write_json(o->out, j);
     std::cout << j.dump(2) << "\n";
   });

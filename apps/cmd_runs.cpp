@@ -1,5 +1,5 @@
-// The analysis and design subcommands: each loads the configuration, calls one library writer
-// and reports where it wrote.
+// The analysis and design subcommands: each loads the configuration, calls one library analysis,
+// has io write its result, and reports where it wrote.
 #include <memory>
 
 #include <fmt/format.h>
@@ -12,10 +12,44 @@ namespace mskstab::app {
 
 namespace {
 
-using Writer = nlohmann::json (*)(const io::Config&, const io::RunOptions&);
+// Runs the analysis of `config` and writes it; returns the summary written.
+using Command = nlohmann::json (*)(const io::Config& config, const RunOptions& run);
 enum Extra : unsigned { kNone = 0, kThreads = 1, kController = 2, kSolver = 4 };
 
-void add_run(CLI::App& app, const std::string& name, const std::string& help, Writer writer, unsigned extra) {
+nlohmann::json lk_map(const io::Config& c, const RunOptions& r) {
+  return io::write_lk_map(r.dir, stability::lk_map_analysis(c.setup, c.analysis, r.sweep), r.figures);
+}
+nlohmann::json roots(const io::Config& c, const RunOptions& r) {
+  return io::write_roots(r.dir, stability::roots_analysis(c.setup, c.analysis));
+}
+nlohmann::json chart(const io::Config& c, const RunOptions& r) {
+  return io::write_charts(r.dir, stability::charts_analysis(c.setup, c.analysis, r.sweep), r.figures);
+}
+nlohmann::json potential(const io::Config& c, const RunOptions& r) {
+  return io::write_potential(r.dir, stability::potential_analysis(c.setup, c.analysis), r.figures);
+}
+nlohmann::json potential_map(const io::Config& c, const RunOptions& r) {
+  return io::write_potential_map(r.dir, stability::potential_map_analysis(c.setup, c.analysis, r.sweep), r.figures);
+}
+nlohmann::json tune(const io::Config& c, const RunOptions& r) {
+  const auto result = design::tune(c.setup, c.design, c.analysis.roots, [&](std::size_t n, double s) {
+    r.progress(fmt::format("{} simulations, {:.1f} s", n, s));
+  });
+  return io::write_tune(r.dir, result, c, r.figures);
+}
+nlohmann::json pareto(const io::Config& c, const RunOptions& r) {
+  const auto front = design::pareto_front(c.setup, c.design, c.analysis.roots, [&](std::size_t i, const design::ParetoPoint& p, double s) {
+    r.progress(fmt::format("[{}/{}] P_max = {:.1f} N: t_s(1 mm) = {} s, peak {:.1f} N ({:.1f} s)", i + 1, c.design.pareto_points,
+                           p.peak_max, p.outcome.settling_time_1mm ? fmt::format("{:.4f}", *p.outcome.settling_time_1mm) : "-",
+                           p.outcome.peak_tension, s));
+  });
+  return io::write_pareto(r.dir, front, r.figures);
+}
+nlohmann::json design_force(const io::Config& c, const RunOptions& r) {
+  return io::write_design_force(r.dir, design::force_design_analysis(c.setup, c.force));
+}
+
+void add_run(CLI::App& app, const std::string& name, const std::string& help, Command command, unsigned extra) {
   struct Opts {
     ConfigOptions config;
     std::string out, controller, solver, algorithm;
@@ -34,22 +68,25 @@ void add_run(CLI::App& app, const std::string& name, const std::string& help, Wr
     cmd->add_option("--solver", o->solver, "nlopt | ipopt (default: design.solver)");
     cmd->add_option("--algorithm", o->algorithm, "NLopt global algorithm by name, e.g. GN_DIRECT_L, GN_ISRES, GN_CRS2_LM");
   }
-  cmd->callback([o, writer, name] {
-    auto overrides = o->config.overrides;
+  cmd->callback([o, command, name] {
+    std::vector<std::string> extra;
     if (!o->controller.empty()) {
-      control::parse_controller(o->controller, "--controller");
-      overrides.push_back("controller.type=\"" + o->controller + "\"");
+      parse_enum<control::ControllerKind>(o->controller, "--controller");
+      extra.push_back("controller.type=\"" + o->controller + "\"");
     }
-    if (!o->solver.empty()) overrides.push_back("design.solver=\"" + o->solver + "\"");
-    if (!o->algorithm.empty()) overrides.push_back("design.algorithm=\"" + o->algorithm + "\"");
-    const io::Config c = ConfigOptions{o->config.file, overrides}.load();
-    io::RunOptions run;
+    if (!o->solver.empty()) {
+      parse_enum<design::Solver>(o->solver, "--solver");
+      extra.push_back("design.solver=\"" + o->solver + "\"");
+    }
+    if (!o->algorithm.empty()) extra.push_back("design.algorithm=\"" + o->algorithm + "\"");
+    const io::Config c = o->config.load(extra);
+    RunOptions run;
     run.dir = o->out;
     run.figures = !o->no_figures;
     run.sweep.threads = o->threads;
     run.sweep.progress = true;
     run.progress = [name](const std::string& line) { fmt::print(stderr, "{}: {}\n", name, line); };
-    const nlohmann::json j = writer(c, run);
+    const nlohmann::json j = command(c, run);
     fmt::print("{}: {}wrote {}\n", name, j.contains("message") ? j["message"].get<std::string>() + "; " : "", o->out);
   });
 }
@@ -58,20 +95,17 @@ void add_run(CLI::App& app, const std::string& name, const std::string& help, Wr
 
 void add_runs(CLI::App& app) {
   add_run(app, "lk-map", "LK conditions (26)-(27), eta/delta and admissible delay over the workspace; admissible gains",
-          io::write_lk_map, kThreads);
-  add_run(app, "roots", "Rightmost characteristic roots of the linearised delay system and its delay margins",
-          io::write_roots, kController);
-  add_run(app, "chart", "Exact stability charts over (kp, kv) and (T, kp) for FB+FF and FB, with the LK boundary",
-          io::write_charts, kThreads);
-  add_run(app, "potential", "Stationary points of the feedforward potential P in the joint box", io::write_potential, kNone);
-  add_run(app, "potential-map", "Uniqueness of P's minimum over a grid of targets, both arrangements",
-          io::write_potential_map, kThreads);
-  add_run(app, "tune", "Tune Kp, Kv, gamma against simulated settling time and peak tension (NLopt or Ipopt)",
-          io::write_tune, kSolver);
-  add_run(app, "pareto", "Front of settling time against peak tension by the epsilon-constraint method",
-          io::write_pareto, kNone);
+          lk_map, kThreads);
+  add_run(app, "roots", "Certified characteristic roots of the linearised delay system and its delay margins", roots,
+          kController);
+  add_run(app, "chart", "Certified stability charts over (kp, kv) and (T, kp) for FB+FF and FB, with the LK boundary", chart,
+          kThreads);
+  add_run(app, "potential", "Stationary points of the feedforward potential P in the joint box", potential, kNone);
+  add_run(app, "potential-map", "Uniqueness of P's minimum over a grid of targets, both arrangements", potential_map, kThreads);
+  add_run(app, "tune", "Tune Kp, Kv, gamma against simulated settling time and peak tension (NLopt or Ipopt)", tune, kSolver);
+  add_run(app, "pareto", "Front of settling time against peak tension by the epsilon-constraint method", pareto, kNone);
   add_run(app, "design-force", "Internal-force design k_e with Ipopt: least total force for v_d >= v_min, K_ff >= kappa I",
-          io::write_design_force, kNone);
+          design_force, kNone);
 }
 
 }  // namespace mskstab::app

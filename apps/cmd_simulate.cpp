@@ -3,8 +3,8 @@
 #include <fmt/format.h>
 
 #include "common.hpp"
-#include "mskstab/io/output.hpp"
 #include "mskstab/io/simulation_output.hpp"
+#include "mskstab/scenario/setup.hpp"
 
 namespace mskstab::app {
 
@@ -23,18 +23,19 @@ void add_simulate(CLI::App& app) {
   cmd->add_option("--sample", o->sample, "Sampling interval of trajectory.csv [s] (default: solver.sample = 0.01)");
   cmd->add_flag("--no-figures", o->no_figures, "Skip the PNG figures");
   cmd->callback([o] {
-    auto overrides = o->config.overrides;
-    if (!o->controller.empty()) control::parse_controller(o->controller, "--controller");
-    if (!o->controller.empty()) overrides.push_back("controller.type=\"" + o->controller + "\"");
-    if (o->sample != 0) overrides.push_back(fmt::format("solver.sample={}", o->sample));
-    ConfigOptions resolved{o->config.file, overrides};
-    const io::Config c = resolved.load();
-    const simulation::Scenario s = io::build_scenario(c);
-    simulation::Simulator sim;
-    const simulation::Outcome out = sim.run(s);
-    io::write_simulation(o->out, c, s, sim, out, !o->no_figures);
+    std::vector<std::string> extra;
+    if (!o->controller.empty()) {
+      parse_enum<control::ControllerKind>(o->controller, "--controller");
+      extra.push_back("controller.type=\"" + o->controller + "\"");
+    }
+    if (o->sample != 0) extra.push_back(fmt::format("solver.sample={}", o->sample));
+    const io::Config c = o->config.load(extra);
+    const simulation::Scenario s = scenario::build_scenario(c.setup);
+    const simulation::SimulationResult r = simulation::simulate_sampled(s);
+    io::write_simulation(o->out, c, s, r, !o->no_figures);
+    const simulation::Outcome& out = r.outcome;
     fmt::print("{}: {}; t_s(1 mm) = {}, t_s(5 mm) = {}, peak tension {:.4g} N, final error {:.3g} m -> {}\n",
-               control::to_string(s.controller.kind), simulation::to_string(out.status),
+               mskstab::to_string(s.controller.kind), mskstab::to_string(out.status),
                out.settling_time_1mm ? fmt::format("{:.4f} s", *out.settling_time_1mm) : "not settled",
                out.settling_time_5mm ? fmt::format("{:.4f} s", *out.settling_time_5mm) : "not settled",
                out.peak_tension, out.final_error, o->out);

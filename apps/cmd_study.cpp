@@ -4,7 +4,7 @@
 #include <fmt/format.h>
 
 #include "common.hpp"
-#include "mskstab/io/paper_study.hpp"
+#include "mskstab/io/study_output.hpp"
 
 namespace mskstab::app {
 
@@ -13,22 +13,35 @@ void add_study(CLI::App& app) {
     ConfigOptions config;
     std::string out = "notebooks_out/paper";
     bool no_figures = false;
+    unsigned threads = 0;
   };
   auto o = std::make_shared<Opts>();
   CLI::App* cmd = app.add_subcommand("study", "The main study: the paper's scenario end to end, with report.md");
   o->config.add_to(*cmd);
   cmd->add_option("--out", o->out, "Output directory")->capture_default_str();
   cmd->add_flag("--no-figures", o->no_figures, "Skip the PNG figures");
+  cmd->add_option("--threads", o->threads, "Worker threads of the sweeps (0 = all cores)")->capture_default_str();
   cmd->callback([o] {
     const io::Config c = o->config.load();
     const auto start = std::chrono::steady_clock::now();
-    io::StudyOptions opts;
-    opts.figures = !o->no_figures;
+    study::StudyOptions opts;
+    opts.sweep.threads = o->threads;
+    opts.sweep.progress = true;
     opts.progress = [](const std::string& line) { fmt::print(stderr, "study: {}\n", line); };
-    io::run_paper_study(c, o->out, opts);
-    fmt::print(stderr, "study: done in {:.1f} s\n",
+    const study::PaperStudy st = study::run_paper_study(c, opts);
+    io::write_paper_study(o->out, st, !o->no_figures);
+    fmt::print(stderr, "study: wrote {} in {:.1f} s\n", (std::filesystem::path(o->out) / "report.md").string(),
                std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
   });
+}
+
+// `mskstab config`: the resolved configuration as documented TOML (configs/paper.toml is its output
+// without --config and --set).
+void add_config(CLI::App& app) {
+  auto o = std::make_shared<ConfigOptions>();
+  CLI::App* cmd = app.add_subcommand("config", "Print the resolved configuration as TOML, every key documented with unit and rule");
+  o->add_to(*cmd);
+  cmd->callback([o] { fmt::print("{}", io::documented_toml(o->load())); });
 }
 
 }  // namespace mskstab::app

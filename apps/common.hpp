@@ -1,6 +1,8 @@
 #pragma once
-// Options every subcommand shares: --config FILE and repeatable --set key=value.
+// What every subcommand shares: --config FILE and repeatable --set key=value, an output directory,
+// figures, threads and progress.
 #include <filesystem>
+#include <functional>
 #include <optional>
 #include <string>
 #include <vector>
@@ -8,6 +10,7 @@
 #include <CLI/CLI.hpp>
 
 #include "mskstab/io/config.hpp"
+#include "mskstab/sweep/sweep.hpp"
 
 namespace mskstab::app {
 
@@ -21,14 +24,26 @@ struct ConfigOptions {
         ->take_all()
         ->allow_extra_args(false);
   }
-  io::Config load() const {
-    return io::load_config(file.empty() ? std::nullopt : std::optional<std::filesystem::path>(file), overrides);
+  // The configuration with extra overrides (from command options) applied after --set.
+  io::Config load(const std::vector<std::string>& extra = {}) const {
+    std::vector<std::string> all = overrides;
+    all.insert(all.end(), extra.begin(), extra.end());
+    return io::load_config(file.empty() ? std::nullopt : std::optional<std::filesystem::path>(file), all);
   }
+};
+
+// Where and how a command writes its results.
+struct RunOptions {
+  std::filesystem::path dir;                         // output directory
+  bool figures = true;                               // draw the PNG figures
+  sweep::SweepOptions sweep;                         // threads and progress of sweeps
+  std::function<void(const std::string&)> progress;  // one line at a time, for long work
 };
 
 void add_inspect(CLI::App& app);
 void add_simulate(CLI::App& app);
 void add_study(CLI::App& app);
+void add_config(CLI::App& app);
 void add_runs(CLI::App& app);  // analysis and design commands
 
 }  // namespace mskstab::app

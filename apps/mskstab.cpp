@@ -18,6 +18,7 @@ int main(int argc, char** argv) {
   mskstab::app::add_inspect(app);
   mskstab::app::add_simulate(app);
   mskstab::app::add_study(app);
+  mskstab::app::add_config(app);
   mskstab::app::add_runs(app);
   try {
     app.parse(argc, argv);

@@ -2,9 +2,11 @@
 // Figures reported in the issues come from here, as ratios against baselines run alongside.
 #include <benchmark/benchmark.h>
 
+#include <functional>
+
 #include <Eigen/LU>
 
-#include "mskstab/io/config.hpp"
+#include "mskstab/scenario/setup.hpp"
 #include "mskstab/simulation/simulator.hpp"
 #include "mskstab/stability/lk_conditions.hpp"
 #include "mskstab/stability/maps.hpp"
@@ -15,8 +17,21 @@ namespace {
 
 using namespace mskstab;
 
-simulation::Scenario paper(const std::vector<std::string>& overrides = {}) {
-  return io::build_scenario(io::load_config(std::nullopt, overrides));
+using Change = std::function<void(scenario::Setup&)>;
+using control::ControllerKind;
+
+// The paper's scenario, changed through the typed setup.
+simulation::Scenario paper(const Change& change = {}) {
+  scenario::Setup s = scenario::paper_setup();
+  if (change) change(s);
+  return scenario::build_scenario(s);
+}
+Change rk4(double step) { return [step](scenario::Setup& s) { s.solver.dde.step = step; }; }
+Change dopri5(double tol) {
+  return [tol](scenario::Setup& s) {
+    s.solver.dde.method = simulation::Method::Dopri5;
+    s.solver.dde.abs_tol = s.solver.dde.rel_tol = tol;
+  };
 }
 
 // One right-hand-side evaluation of the FB+FF closed loop at t = 1 s, mid-run (delayed state
@@ -24,7 +39,7 @@ simulation::Scenario paper(const std::vector<std::string>& overrides = {}) {
 // every time (the memo never hits); with 0 the memo always hits, as at RK4's second mid-stage, and
 // what remains is the current-state part.
 void right_hand_side(benchmark::State& state, double advance) {
-  const simulation::Scenario s = paper({"solver.step=0.005"});
+  const simulation::Scenario s = paper(rk4(0.005));
   simulation::Simulator sim;
   sim.run(s);
   const simulation::ClosedLoop loop(s.model, s.controller, sim.history());
@@ -54,8 +69,8 @@ void BM_ArmDynamicsOnly(benchmark::State& state) {
 BENCHMARK(BM_ArmDynamicsOnly);
 
 // One paper-scenario FB+FF simulation (t_f = 2.5 s), warm workspace.
-void simulate(benchmark::State& state, const std::vector<std::string>& overrides) {
-  const simulation::Scenario s = paper(overrides);
+void simulate(benchmark::State& state, const Change& solver) {
+  const simulation::Scenario s = paper(solver);
   simulation::Simulator sim;
   std::size_t rhs = 0;
   for (auto _ : state) {
@@ -65,15 +80,11 @@ void simulate(benchmark::State& state, const std::vector<std::string>& overrides
   }
   state.counters["rhs_calls"] = static_cast<double>(rhs);
 }
-BENCHMARK_CAPTURE(simulate, fbff_rk4_5ms, std::vector<std::string>{"solver.step=0.005"})->Unit(benchmark::kMicrosecond);
-BENCHMARK_CAPTURE(simulate, fbff_rk4_1ms, std::vector<std::string>{"solver.step=0.001"})->Unit(benchmark::kMicrosecond);
-BENCHMARK_CAPTURE(simulate, fbff_dopri5_1e-6,
-                  std::vector<std::string>{"solver.method=dopri5", "solver.abs_tol=1e-6", "solver.rel_tol=1e-6"})
-    ->Unit(benchmark::kMicrosecond);
-BENCHMARK_CAPTURE(simulate, fbff_dopri5_1e-5,
-                  std::vector<std::string>{"solver.method=dopri5", "solver.abs_tol=1e-5", "solver.rel_tol=1e-5"})
-    ->Unit(benchmark::kMicrosecond);
-BENCHMARK_CAPTURE(simulate, fbff_dopri5_1e-10, std::vector<std::string>{"solver.method=dopri5"})->Unit(benchmark::kMicrosecond);
+BENCHMARK_CAPTURE(simulate, fbff_rk4_5ms, rk4(0.005))->Unit(benchmark::kMicrosecond);
+BENCHMARK_CAPTURE(simulate, fbff_rk4_1ms, rk4(0.001))->Unit(benchmark::kMicrosecond);
+BENCHMARK_CAPTURE(simulate, fbff_dopri5_1e-6, dopri5(1e-6))->Unit(benchmark::kMicrosecond);
+BENCHMARK_CAPTURE(simulate, fbff_dopri5_1e-5, dopri5(1e-5))->Unit(benchmark::kMicrosecond);
+BENCHMARK_CAPTURE(simulate, fbff_dopri5_1e-10, dopri5(1e-10))->Unit(benchmark::kMicrosecond);
 
 // The kinematics on the right-hand side's path, each with what it replaced as its baseline.
 // sin and cos of two angles: the library's fdlibm kernel on two SIMD lanes ...
@@ -134,15 +145,16 @@ BENCHMARK(BM_LkMapWorkspace)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond);
 // The linearisations of the root benchmarks: the paper's FB+FF point and the three high-frequency
 // cases of issue 9 (roots up to |Im s| T ~ 35 that N = 12 alone missed).
 stability::LinearDelaySystem root_case(int which) {
-  static const std::vector<std::vector<std::string>> cases = {
-      {},
-      {"controller.delay=0.49925", "scenario.x_d=[0.3353,0.0336]", "controller.fbff.Kp=113.3597",
-       "controller.fbff.Kv=24.9351", "controller.fbff.gamma=336.121"},
-      {"controller.delay=0.91137", "scenario.x_d=[-0.0189,0.1015]", "controller.fbff.Kp=56.3839",
-       "controller.fbff.Kv=21.0187", "controller.fbff.gamma=383.6947"},
-      {"controller.delay=0.91137", "scenario.x_d=[-0.0189,0.1015]", "controller.fbff.Kp=56.3839",
-       "controller.fbff.Kv=22.0187", "controller.fbff.gamma=383.6947"}};
-  const auto s = paper(cases[which]);
+  struct Case {
+    double T, x, y, kp, kv, gamma;
+  };
+  static const Case cases[] = {{0.49925, 0.3353, 0.0336, 113.3597, 24.9351, 336.121},
+                               {0.91137, -0.0189, 0.1015, 56.3839, 21.0187, 383.6947},
+                               {0.91137, -0.0189, 0.1015, 56.3839, 22.0187, 383.6947}};
+  const auto s = which == 0 ? paper() : paper([c = cases[which - 1]](scenario::Setup& st) {
+    st.set_delay(c.T).set_target(Vec2(c.x, c.y));
+    st.controller.fbff = {Vec2::Constant(c.kp), Vec2::Constant(c.kv), c.gamma, std::nullopt};
+  });
   return stability::linearize(s.model, s.controller);
 }
 
@@ -162,9 +174,8 @@ BENCHMARK(BM_CharacteristicRoots)->DenseRange(0, 3)->Unit(benchmark::kMicrosecon
 
 // Delay margins with certified intervals up to 3 s (FB at Table IV, and the second case of issue 9).
 void BM_DelayMargins(benchmark::State& state) {
-  const auto lin = state.range(0) == 0 ? stability::linearize(paper({"controller.type=fb"}).model,
-                                                               paper({"controller.type=fb"}).controller)
-                                       : root_case(2);
+  const auto fb = paper([](scenario::Setup& st) { st.set_controller(ControllerKind::Fb); });
+  const auto lin = state.range(0) == 0 ? stability::linearize(fb.model, fb.controller) : root_case(2);
   std::size_t crossings = 0;
   for (auto _ : state) {
     const auto d = stability::delay_margins(lin, 3.0);

@@ -7,6 +7,7 @@ add_library(mskstab
   mskstab/simulation/closed_loop.cpp
   mskstab/simulation/simulator.cpp
   mskstab/sweep/sweep.cpp
+  mskstab/scenario/setup.cpp
   mskstab/stability/linearization.cpp
   mskstab/stability/lk_conditions.cpp
   mskstab/stability/characteristic.cpp
@@ -14,14 +15,19 @@ add_library(mskstab
   mskstab/stability/roots.cpp
   mskstab/stability/potential_scan.cpp
   mskstab/stability/maps.cpp
+  mskstab/stability/analyses.cpp
   mskstab/design/nlopt_backend.cpp
   mskstab/design/ipopt_backend.cpp
   mskstab/design/tuning.cpp
+  mskstab/design/pareto.cpp
+  mskstab/design/force_design.cpp
+  mskstab/study/config.cpp
+  mskstab/study/paper_study.cpp
   mskstab/io/config.cpp
   mskstab/io/output.cpp
   mskstab/io/inspect.cpp
   mskstab/io/simulation_output.cpp
-  mskstab/io/paper_study.cpp
+  mskstab/io/study_output.cpp
   mskstab/io/stability_output.cpp
   mskstab/io/design_output.cpp
 )

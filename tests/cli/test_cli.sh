@@ -30,7 +30,7 @@ expect_bad "need T > 0"        lk-map --set controller.delay=0
 expect_bad "--controller"      roots --controller pid
 expect_bad "annulus"           chart --set scenario.x_d=[0.9,0.1]
 expect_bad "analysis.collocation_points" roots --set analysis.collocation_points=2
-expect_bad "design.solver"     tune --solver cplex
+expect_bad "--solver"          tune --solver cplex
 expect_bad "design.algorithm"  tune --algorithm GN_NOPE --set design.max_evaluations=5
 expect_bad "design.kp_bounds"  pareto --set design.kp_bounds=[5,1]
 expect_bad "design.force.kappa" design-force --set design.force.kappa=0

@@ -1,5 +1,8 @@
 #include "mskstab/io/config.hpp"
 
+#include <fstream>
+#include <sstream>
+
 #include <nlohmann/json.hpp>
 
 #include "helpers.hpp"
@@ -9,42 +12,56 @@ namespace {
 
 const std::filesystem::path kPaperToml = std::filesystem::path(MSKSTAB_SOURCE_DIR) / "configs" / "paper.toml";
 
-TEST(Config, ShippedPaperFileEqualsBuiltInDefault) {
+std::string read(const std::filesystem::path& p) {
+  std::ifstream in(p);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+// The shipped file is the documented default, generated from the option descriptions: every key
+// with its value, meaning, unit and rule (regenerate with `mskstab config > configs/paper.toml`).
+TEST(Config, ShippedPaperFileIsTheDocumentedDefault) {
+  EXPECT_EQ(read(kPaperToml), documented_toml(paper_config()));
   const Config shipped = load_config(kPaperToml);
   EXPECT_EQ(to_json(shipped), to_json(paper_config()));
   EXPECT_EQ(to_toml_string(shipped), to_toml_string(paper_config()));
 }
 
-TEST(Config, RoundTripThroughToml) {
+TEST(Config, DocumentedTomlReadsBackToTheSameConfiguration) {
   Config c = paper_config();
-  c.controller.fbff.k_e = Vec6::Constant(150);
-  c.controller.tension_max = 400;
-  c.muscles.arrangement = "custom";
-  c.muscles.custom = model::default_attachments(c.arm);
-  const Config back = config_from_toml_string(to_toml_string(c));
-  EXPECT_EQ(to_json(back), to_json(c));
+  c.setup.controller.fbff.k_e = Vec6::Constant(150);
+  c.setup.controller.tension_max = 400;
+  c.setup.muscles.arrangement = scenario::Arrangement::Custom;
+  const auto att = model::default_attachments(c.setup.arm);
+  c.setup.muscles.custom.assign(att.begin(), att.end());
+  c.design.scenarios = {{Vec2(0.1, 0.4), std::nullopt, 0.25}};
+  c.force.targets = {Vec2(-0.2, 0.2), Vec2(-0.1, 0.3)};
+  EXPECT_EQ(to_json(config_from_toml_string(documented_toml(c))), to_json(c));
+  EXPECT_EQ(to_json(config_from_toml_string(to_toml_string(c))), to_json(c));
 }
 
 TEST(Config, OverridesApplyInOrder) {
   const Config c = load_config(std::nullopt, {"controller.delay=0.2", "controller.fbff.Kp=[20, 30]",
                                               "controller.type=fb", "controller.fb.Kv=7", "scenario.branch=down",
                                               "controller.delay=0.25"});
-  EXPECT_DOUBLE_EQ(c.controller.delay, 0.25);
-  EXPECT_EQ(c.controller.fbff.kp, Vec2(20, 30));
-  EXPECT_EQ(c.controller.kind, control::ControllerKind::Fb);
-  EXPECT_EQ(c.controller.fb.kv, Vec2(7, 7));
-  EXPECT_EQ(c.scenario.branch, model::Branch::Down);
+  EXPECT_DOUBLE_EQ(c.setup.controller.delay, 0.25);
+  EXPECT_EQ(c.setup.controller.fbff.kp, Vec2(20, 30));
+  EXPECT_EQ(c.setup.controller.kind, control::ControllerKind::Fb);
+  EXPECT_EQ(c.setup.controller.fb.kv, Vec2(7, 7));
+  EXPECT_EQ(c.setup.task.branch, model::Branch::Down);
 }
 
 TEST(Config, ChangedLinkLengthMovesDefaultCentreOfMass) {
-  const Config c = load_config(std::nullopt, {"arm.L2=0.3"});
-  EXPECT_DOUBLE_EQ(c.arm.lc2, 0.15);
+  EXPECT_DOUBLE_EQ(load_config(std::nullopt, {"arm.L2=0.3"}).setup.arm.lc2, 0.15);
+  EXPECT_DOUBLE_EQ(load_config(std::nullopt, {"arm.L2=0.3", "arm.lc2=0.1"}).setup.arm.lc2, 0.1);
 }
 
 TEST(Config, UnknownKeyIsNamed) {
   test::ExpectInputError([] { config_from_toml_string("[arm]\nmass1 = 2\n"); }, {"unknown key arm.mass1"});
   test::ExpectInputError([] { config_from_toml_string("[controler]\n"); }, {"unknown key controler"});
   test::ExpectInputError([] { load_config(std::nullopt, {"controller.fbff.kp=3"}); }, {"unknown key controller.fbff.kp"});
+  test::ExpectInputError([] { load_config(std::nullopt, {"controller.fb.gamma=3"}); }, {"unknown key controller.fb.gamma"});
 }
 
 TEST(Config, WrongTypeIsNamed) {
@@ -52,6 +69,8 @@ TEST(Config, WrongTypeIsNamed) {
   test::ExpectInputError([] { config_from_toml_string("[controller]\nclamp = 1\n"); }, {"controller.clamp", "true or false"});
   test::ExpectInputError([] { config_from_toml_string("[scenario]\nx0 = [1, 2, 3]\n"); }, {"scenario.x0", "array of 2"});
   test::ExpectInputError([] { config_from_toml_string("arm = 3\n"); }, {"arm", "table"});
+  test::ExpectInputError([] { load_config(std::nullopt, {"analysis.chart_points=10.5"}); }, {"analysis.chart_points", "whole number"});
+  test::ExpectInputError([] { load_config(std::nullopt, {"analysis.potential_grid=[4.9, 2.9]"}); }, {"analysis.potential_grid", "whole numbers"});
 }
 
 TEST(Config, BadValuesAreNamedWithTheRule) {
@@ -61,25 +80,50 @@ TEST(Config, BadValuesAreNamedWithTheRule) {
   test::ExpectInputError([] { load_config(std::nullopt, {"scenario.t_final=0"}); }, {"scenario.t_final", "> 0"});
   test::ExpectInputError([] { load_config(std::nullopt, {"solver.step=0.5"}); }, {"solver.step", "delay"});
   test::ExpectInputError([] { load_config(std::nullopt, {"solver.step=-1"}); }, {"solver.step", "> 0"});
-  test::ExpectInputError([] { load_config(std::nullopt, {"solver.rel_tol=1"}); }, {"solver.rel_tol", "[1e-15, 1e-2]"});
+  test::ExpectInputError([] { load_config(std::nullopt, {"solver.rel_tol=1"}); }, {"solver.rel_tol", "[1e-15, 0.01]"});
   test::ExpectInputError([] { load_config(std::nullopt, {"controller.type=pid"}); }, {"controller.type", "\"pid\""});
   test::ExpectInputError([] { load_config(std::nullopt, {"solver.method=euler"}); }, {"solver.method", "rk4"});
   test::ExpectInputError([] { load_config(std::nullopt, {"muscles.arrangement=crossed"}); }, {"muscles.arrangement"});
+  test::ExpectInputError([] { load_config(std::nullopt, {"muscles.arrangement=custom"}); }, {"muscles.custom", "six"});
   test::ExpectInputError([] { load_config(std::nullopt, {"novalue"}); }, {"key=value"});
+  test::ExpectInputError([] { load_config(std::nullopt, {"design.clamp_margin=nan"}); }, {"design.clamp_margin", "nan"});
+  test::ExpectInputError([] { load_config(std::nullopt, {"analysis.kp_range=[1, inf]"}); }, {"analysis.kp_range"});
+  test::ExpectInputError([] { load_config(std::nullopt, {"design.solver=cplex"}); }, {"design.solver", "cplex"});
+  test::ExpectInputError([] { load_config(std::nullopt, {"design.kp_bounds=[5, 1]"}); }, {"design.kp_bounds"});
+  test::ExpectInputError([] { load_config(std::nullopt, {"design.criterion=fast"}); }, {"design.criterion"});
+  test::ExpectInputError([] { load_config(std::nullopt, {"design.scenario=[{delay=-1}]"}); }, {"design.scenario[1].delay"});
+}
+
+// The reader, the validation and the descriptions agree on every integer range.
+TEST(Config, IntegersAreCheckedAgainstTheirRangeBeforeNarrowing) {
+  test::ExpectInputError([] { load_config(std::nullopt, {"analysis.chart_points=4294967298"}); }, {"analysis.chart_points = 4294967298"});
+  test::ExpectInputError([] { load_config(std::nullopt, {"design.ipopt_iterations=9223372036854775807"}); },
+                         {"design.ipopt_iterations"});
+  test::ExpectInputError([] { load_config(std::nullopt, {"design.max_evaluations=0"}); }, {"design.max_evaluations = 0"});
+  EXPECT_EQ(load_config(std::nullopt, {"design.local_evaluations=0"}).design.nlopt.local_evaluations, 0);
+}
+
+TEST(Config, InfinityMeansNoLimitWhereTheRuleSaysSo) {
+  EXPECT_TRUE(std::isinf(load_config(std::nullopt, {"controller.tension_max=inf"}).setup.controller.tension_max));
+  EXPECT_FALSE(to_json(paper_config())["controller"].contains("tension_max"));  // absent: no limit
+  test::ExpectInputError([] { load_config(std::nullopt, {"controller.delay=inf"}); }, {"controller.delay"});
 }
 
 TEST(Config, UnreachableTargetAndStartAreNamed) {
-  test::ExpectInputError([] { build_scenario(load_config(std::nullopt, {"scenario.x_d=[0.6, 0.0]"})); }, {"scenario.x_d", "annulus"});
-  test::ExpectInputError([] { build_scenario(load_config(std::nullopt, {"scenario.x0=[0.0, 0.0]"})); }, {"scenario.x0", "annulus"});
+  test::ExpectInputError([] { scenario::build_scenario(load_config(std::nullopt, {"scenario.x_d=[0.6, 0.0]"}).setup); },
+                         {"scenario.x_d", "annulus"});
+  test::ExpectInputError([] { scenario::build_scenario(load_config(std::nullopt, {"scenario.x0=[0.0, 0.0]"}).setup); },
+                         {"scenario.x0", "annulus"});
 }
 
-TEST(Config, MissingFileAndSyntaxErrors) {
+TEST(Config, MissingFileDirectoryAndSyntaxErrors) {
   test::ExpectInputError([] { load_config(std::filesystem::path("/nonexistent/x.toml")); }, {"cannot be read"});
+  test::ExpectInputError([] { load_config(std::filesystem::temp_directory_path()); }, {"not a regular file"});
   test::ExpectInputError([] { config_from_toml_string("[arm\n"); }, {"line 1"});
 }
 
 TEST(Config, ScenarioOfThePaper) {
-  const simulation::Scenario s = build_scenario(paper_config());
+  const simulation::Scenario s = scenario::build_scenario(paper_config().setup);
   EXPECT_EQ(s.x0, Vec2(0.2, 0.4));
   EXPECT_EQ(s.controller.x_d, Vec2(-0.2, 0.2));
   EXPECT_GT(s.controller.theta_d[1], 0.0);  // elbow up

@@ -8,7 +8,7 @@
 #include <Eigen/LU>
 
 #include "helpers.hpp"
-#include "mskstab/io/config.hpp"
+#include "setups.hpp"
 
 // Counts heap allocations, to check that a warmed-up simulator allocates nothing.
 static std::atomic<long> g_allocations{0};
@@ -23,9 +23,9 @@ void operator delete(void* p, std::size_t) noexcept { std::free(p); }
 namespace mskstab::simulation {
 namespace {
 
-Scenario paper(const std::vector<std::string>& overrides = {}) {
-  return io::build_scenario(io::load_config(std::nullopt, overrides));
-}
+using test::ControllerKind;
+
+Scenario paper(std::initializer_list<test::Change> changes = {}) { return test::scenario_of(changes); }
 
 double max_position_difference(const std::vector<Sample>& a, const std::vector<Sample>& b) {
   EXPECT_EQ(a.size(), b.size());
@@ -41,12 +41,10 @@ std::vector<Sample> run_and_sample(const Scenario& s, double dt = 0.005) {
   return sim.sample(s, dt);
 }
 
-const std::vector<std::string> kTight{"solver.method=dopri5", "solver.abs_tol=1e-12", "solver.rel_tol=1e-12"};
+const test::Change kTight = test::dopri5(1e-12);
 
 TEST(Simulator, ZeroDelayEqualsThePlainUndelayedOde) {
-  std::vector<std::string> ov = kTight;
-  ov.push_back("controller.delay=0");
-  const Scenario s = paper(ov);
+  const Scenario s = paper({kTight, test::delay(0)});
   const auto traj = run_and_sample(s, 0.05);
 
   // Independent undelayed closed loop, written out from the paper's equations.
@@ -80,10 +78,10 @@ TEST(Simulator, ZeroDelayEqualsThePlainUndelayedOde) {
 }
 
 TEST(Simulator, FixedStepAndAdaptiveAgreeOnThePaperScenario) {
-  const auto tight = run_and_sample(paper(kTight));
-  const auto rk4 = run_and_sample(paper({"solver.step=0.001"}));
-  const auto rk4_half = run_and_sample(paper({"solver.step=0.0005"}));
-  const auto dopri = run_and_sample(paper({"solver.method=dopri5"}));
+  const auto tight = run_and_sample(paper({kTight}));
+  const auto rk4 = run_and_sample(paper({test::rk4_step(0.001)}));
+  const auto rk4_half = run_and_sample(paper({test::rk4_step(0.0005)}));
+  const auto dopri = run_and_sample(paper({test::dopri5()}));
   EXPECT_LT(max_position_difference(rk4, tight), 1e-6);
   EXPECT_LT(max_position_difference(dopri, tight), 1e-6);
   EXPECT_LT(max_position_difference(rk4, rk4_half), 1e-6);
@@ -91,7 +89,7 @@ TEST(Simulator, FixedStepAndAdaptiveAgreeOnThePaperScenario) {
 
 TEST(Simulator, SettlingTimeIsLocatedBetweenSteps) {
   Simulator sim;
-  const Scenario s = paper(kTight);
+  const Scenario s = paper({kTight});
   const Outcome tight = sim.run(s);
   ASSERT_TRUE(tight.settling_time_1mm && tight.settling_time_5mm);
   // The error on the dense solution is exactly eps at t_s.
@@ -99,7 +97,7 @@ TEST(Simulator, SettlingTimeIsLocatedBetweenSteps) {
   sim.history().eval(*tight.settling_time_5mm, y);
   EXPECT_NEAR((model::end_point(s.model.arm, Vec2(y[0], y[1])) - s.controller.x_d).norm(), 5e-3, 1e-9);
   // A coarse fixed step finds the same instant, far below its step size of 5 ms.
-  const Outcome coarse = simulate(paper({"solver.step=0.005"}));
+  const Outcome coarse = simulate(paper({test::rk4_step(0.005)}));
   ASSERT_TRUE(coarse.settling_time_1mm);
   EXPECT_NEAR(*coarse.settling_time_1mm, *tight.settling_time_1mm, 1e-4);
   EXPECT_NEAR(*coarse.settling_time_5mm, *tight.settling_time_5mm, 1e-4);
@@ -107,9 +105,9 @@ TEST(Simulator, SettlingTimeIsLocatedBetweenSteps) {
 
 // Overshoot and path length are properties of the dense solution, not of the step grid.
 TEST(Simulator, OvershootAndPathLengthMatchTheDenseSolution) {
-  for (const char* c : {"fbff", "ff"}) {
+  for (ControllerKind c : {ControllerKind::FbFf, ControllerKind::Ff}) {
     Simulator sim;
-    const Scenario s = paper({"solver.step=0.005", std::string("controller.type=") + c});
+    const Scenario s = paper({test::rk4_step(0.005), test::controller(c)});
     const Outcome o = sim.run(s);
     const auto dense = sim.sample(s, 2e-5);  // the same run's Hermite solution, 250 points per step
     const Vec2 dir = (s.controller.x_d - s.x0).normalized();
@@ -118,52 +116,52 @@ TEST(Simulator, OvershootAndPathLengthMatchTheDenseSolution) {
       past = std::max(past, (dense[i].x - s.controller.x_d).dot(dir));
       if (i > 0) length += (dense[i].x - dense[i - 1].x).norm();
     }
-    EXPECT_GT(o.overshoot, 1e-5) << c << ": the paper scenario overshoots";
-    EXPECT_NEAR(o.overshoot, past, 1e-9) << c;
-    EXPECT_GE(o.overshoot, past - 1e-15) << c << ": the located maximum is not below any sample";
-    EXPECT_NEAR(o.path_length / length, 1.0, 1e-8) << c;  // chords of the steps: 1.1e-5
+    EXPECT_GT(o.overshoot, 1e-5) << to_string(c) << ": the paper scenario overshoots";
+    EXPECT_NEAR(o.overshoot, past, 1e-9) << to_string(c);
+    EXPECT_GE(o.overshoot, past - 1e-15) << to_string(c) << ": the located maximum is not below any sample";
+    EXPECT_NEAR(o.path_length / length, 1.0, 1e-8) << to_string(c);  // chords of the steps: 1.1e-5
   }
 }
 
 // The paper's claims (Section IV), each its own test, at the adaptive mode's accuracy.
 TEST(PaperClaims, FbFfAndFfSettleWithin5mmBefore1p6s) {
-  for (const char* c : {"fbff", "ff"}) {
-    const Outcome o = simulate(paper({std::string("controller.type=") + c, "solver.method=dopri5"}));
-    ASSERT_TRUE(o.settling_time_5mm) << c;
-    EXPECT_LT(*o.settling_time_5mm, 1.6) << c;
+  for (ControllerKind c : {ControllerKind::FbFf, ControllerKind::Ff}) {
+    const Outcome o = simulate(paper({test::controller(c), test::dopri5()}));
+    ASSERT_TRUE(o.settling_time_5mm) << to_string(c);
+    EXPECT_LT(*o.settling_time_5mm, 1.6) << to_string(c);
   }
 }
 
 TEST(PaperClaims, FbAtTableFourGainsDoesNotSettle) {
-  const Outcome o = simulate(paper({"controller.type=fb", "solver.method=dopri5"}));
+  const Outcome o = simulate(paper({test::controller(ControllerKind::Fb), test::dopri5()}));
   EXPECT_NE(o.status, Status::Settled);
   EXPECT_FALSE(o.settling_time_5mm);
   EXPECT_GT(o.max_error_last_half_second, 5e-3);
 }
 
 TEST(PaperClaims, FfNeedsMorePeakTensionThanFbFf) {
-  const Outcome fbff = simulate(paper({"solver.method=dopri5"}));
-  const Outcome ff = simulate(paper({"controller.type=ff", "solver.method=dopri5"}));
+  const Outcome fbff = simulate(paper({test::dopri5()}));
+  const Outcome ff = simulate(paper({test::controller(ControllerKind::Ff), test::dopri5()}));
   const double ratio = ff.peak_tension / fbff.peak_tension;
   EXPECT_GT(ratio, 1.3);
   EXPECT_LT(ratio, 2.5);
 }
 
 TEST(PaperClaims, ClampNeverActiveForFbFfAtThePaperGains) {
-  const Outcome o = simulate(paper({"solver.method=dopri5"}));
+  const Outcome o = simulate(paper({test::dopri5()}));
   EXPECT_EQ(o.clamp_active_fraction, 0.0);
   EXPECT_GT(o.min_demanded_tension, 0.0);
 }
 
 TEST(Simulator, ClampingOffChangesNothingWhenTheClampIsInactive) {
   const auto on = run_and_sample(paper());
-  const auto off = run_and_sample(paper({"controller.clamp=false"}));
+  const auto off = run_and_sample(paper({test::clamp(false)}));
   EXPECT_EQ(max_position_difference(on, off), 0.0);
 }
 
 TEST(Simulator, UnstableLoopIsAResultNotAnError) {
   Simulator sim;
-  const Scenario s = paper({"controller.type=fb", "controller.fb.Kp=3000", "controller.fb.Kv=300", "controller.clamp=false"});
+  const Scenario s = paper({test::controller(ControllerKind::Fb), test::gains(ControllerKind::Fb, 3000, 300), test::clamp(false)});
   const Outcome o = sim.run(s);
   EXPECT_EQ(o.status, Status::Diverged);
   EXPECT_NE(o.reason.find("max_joint_speed"), std::string::npos) << o.reason;
@@ -174,8 +172,8 @@ TEST(Simulator, UnstableLoopIsAResultNotAnError) {
 
 TEST(Simulator, CameraModelApproachesTheIdealCameraAtHighFrameRate) {
   const auto ideal = run_and_sample(paper());
-  const auto fast = run_and_sample(paper({"controller.camera_rate=2000"}));
-  const auto video = run_and_sample(paper({"controller.camera_rate=30"}));
+  const auto fast = run_and_sample(paper({test::camera_rate(2000)}));
+  const auto video = run_and_sample(paper({test::camera_rate(30)}));
   const double d_fast = max_position_difference(ideal, fast), d_video = max_position_difference(ideal, video);
   EXPECT_LT(d_fast, 1e-3);
   EXPECT_GT(d_video, d_fast);
@@ -192,7 +190,7 @@ TEST(Simulator, WarmSimulatorAllocatesNothing) {
 }
 
 TEST(Simulator, RhsCallsAreFourPerRk4Step) {
-  const Outcome o = simulate(paper({"solver.step=0.005"}));
+  const Outcome o = simulate(paper({test::rk4_step(0.005)}));
   EXPECT_EQ(o.stats.accepted, 500u);
   EXPECT_LE(o.stats.rhs_calls, 4 * o.stats.accepted + 2 * 10);
 }

@@ -3,7 +3,7 @@
 #include <Eigen/Eigenvalues>
 
 #include "helpers.hpp"
-#include "mskstab/io/config.hpp"
+#include "setups.hpp"
 #include "mskstab/stability/maps.hpp"
 
 namespace mskstab::stability {
@@ -36,8 +36,7 @@ TEST(LkConditions, B1IsIdentityWhenTheDelayedConfigurationIsTheCurrentOne) {
 TEST(LkConditions, DoNotDependOnGamma) {
   // (26)-(27) hold the gains Kp, Kv, the arm and B1; the internal force does not enter.
   for (double gamma : {50.0, 200.0, 900.0}) {
-    io::Config c = io::load_config(std::nullopt, {"controller.fbff.gamma=" + std::to_string(gamma)});
-    const simulation::Scenario s = io::build_scenario(c);
+    const simulation::Scenario s = test::scenario_of({test::gamma(test::ControllerKind::FbFf, gamma)});
     const LkResult r = lk_conditions(lk_point(s.model, s.controller.theta_d), {s.controller.kp, s.controller.kv}, 0.3);
     const LkResult ref = lk_conditions(lk_point(kModel, kTarget), {Vec2(12, 12), Vec2(2.5, 2.5)}, 0.3);
     EXPECT_DOUBLE_EQ(r.c26, ref.c26);

@@ -3,7 +3,7 @@
 #include <Eigen/Eigenvalues>
 
 #include "helpers.hpp"
-#include "mskstab/io/config.hpp"
+#include "setups.hpp"
 #include "reference_spectra.hpp"
 #include "mskstab/simulation/simulator.hpp"
 #include "mskstab/stability/linearization.hpp"
@@ -11,24 +11,32 @@
 namespace mskstab::stability {
 namespace {
 
-LinearDelaySystem paper(const std::string& controller, const std::vector<std::string>& more = {}) {
-  std::vector<std::string> ov{"controller.type=" + controller};
-  ov.insert(ov.end(), more.begin(), more.end());
-  const simulation::Scenario s = io::build_scenario(io::load_config(std::nullopt, ov));
-  return linearize(s.model, s.controller);
+using test::ControllerKind;
+constexpr ControllerKind kFbFf = ControllerKind::FbFf, kFf = ControllerKind::Ff, kFb = ControllerKind::Fb;
+
+LinearDelaySystem paper(ControllerKind controller, std::initializer_list<test::Change> more = {}) {
+  scenario::Setup s = test::setup_of(more);
+  s.set_controller(controller);
+  const simulation::Scenario sc = scenario::build_scenario(s);
+  return linearize(sc.model, sc.controller);
+}
+
+// The FB+FF cases of issue 9: delay, target and (kp, kv, gamma).
+LinearDelaySystem issue_case(double T, Vec2 x_d, double kp, double kv, double gamma) {
+  return paper(kFbFf, {test::delay(T), test::target(x_d), test::gains(kFbFf, kp, kv, gamma)});
 }
 
 TEST(Roots, EveryReportedRootSatisfiesTheCharacteristicEquation) {
-  for (const char* c : {"fbff", "ff", "fb"}) {
+  for (ControllerKind c : {kFbFf, kFf, kFb}) {
     const Roots r = characteristic_roots(paper(c));
-    ASSERT_FALSE(r.roots.empty()) << c;
-    for (std::size_t i = 0; i < r.roots.size(); ++i) EXPECT_LE(r.residuals[i], 1e-10) << c << " root " << r.roots[i];
+    ASSERT_FALSE(r.roots.empty()) << to_string(c);
+    for (std::size_t i = 0; i < r.roots.size(); ++i) EXPECT_LE(r.residuals[i], 1e-10) << to_string(c) << " root " << r.roots[i];
     for (std::size_t i = 1; i < r.roots.size(); ++i) EXPECT_GE(r.roots[i - 1].real(), r.roots[i].real());
   }
 }
 
 TEST(Roots, AtZeroDelayTheyAreTheEigenvaluesOfTheUndelayedSystem) {
-  LinearDelaySystem y = paper("fbff");
+  LinearDelaySystem y = paper(kFbFf);
   y.T = 0;
   const Roots r = characteristic_roots(y);
   Eigen::Matrix4d A = Eigen::Matrix4d::Zero();
@@ -62,18 +70,18 @@ TEST(Roots, DoubleRootsOfSSquaredPlusExpMinusS) {
 }
 
 TEST(Roots, RightmostRootsDoNotDependOnTheDiscretisationSize) {
-  for (const char* c : {"fbff", "fb"}) {
+  for (ControllerKind c : {kFbFf, kFb}) {
     RootOptions a, b;
     a.collocation_points = 12;
     b.collocation_points = 24;
     const Roots ra = characteristic_roots(paper(c), a), rb = characteristic_roots(paper(c), b);
-    for (int i = 0; i < 4; ++i) EXPECT_LT(std::abs(ra.roots[i] - rb.roots[i]), 1e-9) << c << " " << ra.roots[i] << " " << rb.roots[i];
+    for (int i = 0; i < 4; ++i) EXPECT_LT(std::abs(ra.roots[i] - rb.roots[i]), 1e-9) << to_string(c) << " " << ra.roots[i] << " " << rb.roots[i];
   }
 }
 
 TEST(Roots, FbIsUnstableAndFbFfStableAtThePaperDelay) {
-  const Roots fb = characteristic_roots(paper("fb"));
-  const Roots fbff = characteristic_roots(paper("fbff"));
+  const Roots fb = characteristic_roots(paper(kFb));
+  const Roots fbff = characteristic_roots(paper(kFbFf));
   EXPECT_GT(fb.spectral_abscissa, 0.0);
   EXPECT_GE(fb.unstable_count, 2);
   EXPECT_LT(fbff.spectral_abscissa, 0.0);
@@ -84,12 +92,12 @@ TEST(Roots, FbIsUnstableAndFbFfStableAtThePaperDelay) {
 }
 
 TEST(Roots, HighGainReconstructionIsUnstableForBoth) {  // the spec's warning about Table V
-  EXPECT_GT(characteristic_roots(paper("fbff", {"controller.fbff.Kp=100", "controller.fbff.Kv=10"})).spectral_abscissa, 0.0);
-  EXPECT_GT(characteristic_roots(paper("fb", {"controller.fb.Kp=100", "controller.fb.Kv=10"})).spectral_abscissa, 0.0);
+  EXPECT_GT(characteristic_roots(paper(kFbFf, {test::gains(kFbFf, 100, 10)})).spectral_abscissa, 0.0);
+  EXPECT_GT(characteristic_roots(paper(kFb, {test::gains(kFb, 100, 10)})).spectral_abscissa, 0.0);
 }
 
 TEST(DelayMargins, FbLosesStabilityAtARootOnTheImaginaryAxis) {
-  const LinearDelaySystem y = paper("fb");
+  const LinearDelaySystem y = paper(kFb);
   const DelayMargins dm = delay_margins(y, 2.0);
   ASSERT_TRUE(dm.stable_at_zero);
   ASSERT_TRUE(dm.delay_margin.has_value());
@@ -107,7 +115,7 @@ TEST(DelayMargins, FbLosesStabilityAtARootOnTheImaginaryAxis) {
 }
 
 TEST(DelayMargins, FeedforwardOnlyIsDelayIndependent) {
-  const DelayMargins dm = delay_margins(paper("ff"), 2.0);
+  const DelayMargins dm = delay_margins(paper(kFf), 2.0);
   EXPECT_TRUE(dm.delay_independent);
   EXPECT_FALSE(dm.delay_margin.has_value());
   ASSERT_EQ(dm.stable_intervals.size(), 1u);
@@ -116,7 +124,7 @@ TEST(DelayMargins, FeedforwardOnlyIsDelayIndependent) {
 TEST(DelayMargins, StabilitySwitchesAreReportedAsIntervals) {
   // A system that is stable, loses stability and regains it as T grows cannot come from every
   // gain; but the intervals must agree with the roots at sample delays in any case.
-  const LinearDelaySystem y = paper("fb", {"controller.fb.Kp=20", "controller.fb.Kv=4"});
+  const LinearDelaySystem y = paper(kFb, {test::gains(kFb, 20, 4)});
   const DelayMargins dm = delay_margins(y, 2.0);
   for (double T = 0.02; T < 2.0; T += 0.0731) {
     LinearDelaySystem at = y;
@@ -130,7 +138,7 @@ TEST(DelayMargins, StabilitySwitchesAreReportedAsIntervals) {
 // The nonlinear simulator, started 1 mm from the target, decays on the stable side of the exact
 // boundary and grows on the unstable side.
 TEST(Roots, NonlinearSimulationAgreesOnBothSidesOfTheExactBoundary) {
-  auto sa = [](double kp) { return characteristic_roots(paper("fbff", {"controller.fbff.Kp=" + std::to_string(kp)})).spectral_abscissa; };
+  auto sa = [](double kp) { return characteristic_roots(paper(kFbFf, {test::gains(kFbFf, kp, 2.5)})).spectral_abscissa; };
   double lo = 12, hi = 150;  // stable at 12, unstable at 150 (kv = 2.5)
   ASSERT_LT(sa(lo), 0);
   ASSERT_GT(sa(hi), 0);
@@ -139,10 +147,9 @@ TEST(Roots, NonlinearSimulationAgreesOnBothSidesOfTheExactBoundary) {
   for (double factor : {0.9, 1.1}) {
     const double kp = kp_star * factor;
     const double rate = sa(kp);
-    const io::Config c = io::load_config(std::nullopt, {"controller.fbff.Kp=" + std::to_string(kp), "scenario.x0=[-0.2, 0.201]",
-                                                        "scenario.t_final=15", "solver.step=0.005"});
     simulation::Simulator sim;
-    const simulation::Scenario s = io::build_scenario(c);
+    const simulation::Scenario s = test::scenario_of({test::gains(kFbFf, kp, 2.5), test::start(Vec2(-0.2, 0.201)),
+                                                      test::t_final(15), test::rk4_step(0.005)});
     const simulation::Outcome o = sim.run(s);
     if (factor < 1) {
       EXPECT_LT(rate, 0);
@@ -191,7 +198,7 @@ TEST(CertifiedRoots, LambertSpectrumIsFoundCompletely) {
 }
 
 TEST(CertifiedRoots, OrdinaryDifferentialEquationCase) {
-  LinearDelaySystem y = paper("ff");  // no delayed term: the four eigenvalues, whatever T is
+  LinearDelaySystem y = paper(kFf);  // no delayed term: the four eigenvalues, whatever T is
   const Roots r = characteristic_roots(y);
   ASSERT_TRUE(r.complete);
   EXPECT_EQ(r.verdict, Verdict::Stable);
@@ -214,25 +221,20 @@ TEST(CertifiedRoots, ARootOnTheImaginaryAxisIsUndecided) {
 // The three reproducers of issue 9, with default settings.
 TEST(CertifiedRoots, IssueReproducersGetTheRightCountAndVerdict) {
   {
-    const Roots r = characteristic_roots(paper("fbff", {"controller.delay=0.49925", "scenario.x_d=[0.3353,0.0336]",
-                                                        "controller.fbff.Kp=113.3597", "controller.fbff.Kv=24.9351",
-                                                        "controller.fbff.gamma=336.121"}));
+    const LinearDelaySystem first = issue_case(0.49925, Vec2(0.3353, 0.0336), 113.3597, 24.9351, 336.121);
+    const Roots r = characteristic_roots(first);
     ASSERT_TRUE(r.complete);
     EXPECT_EQ(r.unstable_count, 10);
     EXPECT_EQ(r.verdict, Verdict::Unstable);
     RootOptions all;
     all.count = 100;
-    const Roots a = characteristic_roots(paper("fbff", {"controller.delay=0.49925", "scenario.x_d=[0.3353,0.0336]",
-                                                        "controller.fbff.Kp=113.3597", "controller.fbff.Kv=24.9351",
-                                                        "controller.fbff.gamma=336.121"}), all);
+    const Roots a = characteristic_roots(first, all);
     const Complex missed(0.176333, 42.445);  // the pair the uncertified search left out
     EXPECT_TRUE(std::any_of(a.roots.begin(), a.roots.end(), [&](Complex s) { return std::abs(s - missed) < 1e-3; }));
   }
-  const std::vector<std::string> second{"controller.delay=0.91137", "scenario.x_d=[-0.0189,0.1015]",
-                                        "controller.fbff.Kp=56.3839", "controller.fbff.Kv=21.0187",
-                                        "controller.fbff.gamma=383.6947"};
+  const LinearDelaySystem second = issue_case(0.91137, Vec2(-0.0189, 0.1015), 56.3839, 21.0187, 383.6947);
   {
-    const Roots r = characteristic_roots(paper("fbff", second));
+    const Roots r = characteristic_roots(second);
     ASSERT_TRUE(r.complete);
     EXPECT_EQ(r.verdict, Verdict::Unstable);
     EXPECT_FALSE(r.stable());
@@ -242,18 +244,16 @@ TEST(CertifiedRoots, IssueReproducersGetTheRightCountAndVerdict) {
     EXPECT_NEAR(r.roots[2].real(), 0.0130, 1e-4);
     EXPECT_NEAR(std::abs(r.roots[2].imag()), 37.66, 0.01);
     // The interval [0.848, 3.0] said to be stable is unstable throughout.
-    const DelayMargins dm = delay_margins(paper("fbff", second), 3.0);
+    const DelayMargins dm = delay_margins(second, 3.0);
     for (const auto& [a, b] : dm.stable_intervals) EXPECT_LT(b, 0.848);
     for (double T : {0.85, 1.2, 2.0, 2.9}) {
-      LinearDelaySystem at = paper("fbff", second);
+      LinearDelaySystem at = second;
       at.T = T;
       EXPECT_EQ(characteristic_roots(at).verdict, Verdict::Unstable) << "T = " << T;
     }
   }
   {
-    std::vector<std::string> third = second;
-    third[3] = "controller.fbff.Kv=22.0187";
-    const Roots r = characteristic_roots(paper("fbff", third));
+    const Roots r = characteristic_roots(issue_case(0.91137, Vec2(-0.0189, 0.1015), 56.3839, 22.0187, 383.6947));
     ASSERT_TRUE(r.complete);
     EXPECT_EQ(r.verdict, Verdict::Unstable);
     ASSERT_TRUE(r.unstable_count.has_value());
@@ -332,7 +332,7 @@ TEST(DelayMargins, CrossingFrequenciesMatchAnIndependentScanAndTheBound) {
     std::sort(found.begin(), found.end());
     return found;
   };
-  std::vector<LinearDelaySystem> systems{paper("fb"), paper("fbff", {"controller.fbff.Kp=150", "controller.fbff.Kv=30"})};
+  std::vector<LinearDelaySystem> systems{paper(kFb), paper(kFbFf, {test::gains(kFbFf, 150, 30)})};
   for (const auto& c : test::random_arm_cases(10, 5)) systems.push_back(c.sys);
   for (const auto& y : systems) {
     const DelayMargins dm = delay_margins(y, 3.0);

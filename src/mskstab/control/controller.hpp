@@ -6,14 +6,14 @@
 #include <optional>
 #include <string>
 
+#include "mskstab/enum_names.hpp"
+#include "mskstab/fields.hpp"
 #include "mskstab/model/arm_model.hpp"
 
 namespace mskstab::control {
 
 // The three controllers compared in the paper (Table IV).
 enum class ControllerKind { FbFf, Ff, Fb };
-ControllerKind parse_controller(const std::string& name, const std::string& field = "controller.type");
-std::string to_string(ControllerKind kind);  // "fbff" | "ff" | "fb"
 inline bool has_feedforward(ControllerKind k) { return k != ControllerKind::Fb; }
 inline bool has_feedback(ControllerKind k) { return k != ControllerKind::Ff; }
 
@@ -25,6 +25,19 @@ struct Gains {
   std::optional<Vec6> k_e;  // arbitrary vector of (12) [N]; overrides gamma
 
   Vec6 feedforward_vector() const { return k_e ? *k_e : model::uniform_k_e(gamma); }
+  // The fields the controller `kind` uses: Kp, Kv with feedback; gamma, k_e with feedforward.
+  template <class A>
+  void describe(A& a, ControllerKind kind) {
+    if (has_feedback(kind)) {
+      a.numbers("Kp", kp, Doc("N/m", positive().with_note("Kp positive definite"), "diagonal of Kp").one_number_sets_all());
+      a.numbers("Kv", kv, Doc("N s/m", positive().with_note("Kv positive definite"), "diagonal of Kv").one_number_sets_all());
+    }
+    if (has_feedforward(kind)) {
+      a.number("gamma", gamma, {"N", positive(), "feedforward gain of k_e = gamma [1..1] (13)"});
+      a.optional_numbers("k_e", k_e,
+                         Doc("N", finite(), "any vector of (12); replaces gamma").with_example("[200, 200, 200, 200, 200, 200]"));
+    }
+  }
 };
 
 struct ControllerOptions {
@@ -45,6 +58,18 @@ struct ControllerOptions {
   const Gains& feedforward_gains() const { return has_feedforward(kind) ? gains() : fbff; }
   const Gains& feedback_gains() const { return has_feedback(kind) ? gains() : fbff; }
   void validate() const;  // throws InputError naming the field
+  template <class A>
+  void describe(A& a) {
+    a.choice("type", kind, {"", {}, "\"fbff\" (FB+FF), \"ff\" (feedforward only) or \"fb\" (feedback only)"});
+    a.number("delay", delay, {"s", non_negative(), "T, camera delay; solver.step must not exceed it"});
+    a.boolean("clamp", clamp, {"", {}, "clamp tensions to [0, tension_max] (muscles only pull)"});
+    a.number("tension_max", tension_max,
+             Doc("N", positive().or_infinite("no upper limit"), "upper tension limit of the clamp").with_example("500.0"));
+    a.number("camera_rate", camera_rate, {"Hz", non_negative(), "camera frame rate; 0 = ideal camera, else sample-and-hold frames"});
+    a.table("fbff", "Table IV, FB+FF", [&](auto& t) { fbff.describe(t, ControllerKind::FbFf); });
+    a.table("ff", "Table IV, FF", [&](auto& t) { ff.describe(t, ControllerKind::Ff); });
+    a.table("fb", "Table IV, FB", [&](auto& t) { fb.describe(t, ControllerKind::Fb); });
+  }
 };
 
 // A controller resolved for one target: everything the closed loop needs, nothing more.
@@ -96,3 +121,6 @@ inline bool apply_clamp(const Controller& c, Vec6& alpha) {
 }
 
 }  // namespace mskstab::control
+
+MSKSTAB_ENUM_NAMES(mskstab::control::ControllerKind, {mskstab::control::ControllerKind::FbFf, "fbff"},
+                   {mskstab::control::ControllerKind::Ff, "ff"}, {mskstab::control::ControllerKind::Fb, "fb"});

@@ -136,7 +136,7 @@ SolverSummary solve_ipopt(const Problem& p, const IpoptOptions& o) {
   app->Options()->SetStringValue("hessian_approximation", o.exact_hessian && p.lagrangian_hessian ? "exact" : "limited-memory");
   Ipopt::ApplicationReturnStatus rc = app->Initialize();
   if (rc != Ipopt::Solve_Succeeded) {
-    s.status = "failed";
+    s.status = SolverStatus::Failed;
     s.termination = "Ipopt initialisation failed";
     s.message = s.termination;
     return s;
@@ -160,7 +160,7 @@ SolverSummary solve_ipopt(const Problem& p, const IpoptOptions& o) {
   if (s.x.empty()) s.x = p.start;
   s.feasible = s.max_violation <= o.constraint_tol * 10 && rc != Ipopt::Infeasible_Problem_Detected;
   const bool solved = rc == Ipopt::Solve_Succeeded || rc == Ipopt::Solved_To_Acceptable_Level;
-  s.status = !s.feasible ? "infeasible" : solved ? "optimal" : "feasible";
+  s.status = !s.feasible ? SolverStatus::Infeasible : solved ? SolverStatus::Optimal : SolverStatus::Feasible;
   s.message = s.feasible ? fmt::format("objective {:.6g} after {} evaluations ({})", s.objective, s.evaluations, s.termination)
                          : fmt::format("no feasible point: constraint violation {:.4g} ({})", s.max_violation, s.termination);
   return s;

@@ -158,7 +158,7 @@ SolverSummary solve_nlopt(const Problem& p, const NloptOptions& o) {
   s.evaluations = s.history.size();
   s.termination = term;
   const bool failed = term.find("FAILURE") != std::string::npos;
-  s.status = !s.feasible ? "infeasible" : failed ? "failed" : "optimal";
+  s.status = !s.feasible ? SolverStatus::Infeasible : failed ? SolverStatus::Failed : SolverStatus::Optimal;
   s.message = s.feasible ? fmt::format("best feasible objective {:.6g} after {} evaluations ({})", s.objective,
                                        s.evaluations, term)
                          : fmt::format("no feasible point found in {} evaluations: least constraint violation {:.4g} ({})",

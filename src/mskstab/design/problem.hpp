@@ -7,6 +7,8 @@
 #include <string>
 #include <vector>
 
+#include "mskstab/enum_names.hpp"
+
 namespace mskstab::design {
 
 using Vector = std::vector<double>;
@@ -33,12 +35,16 @@ struct Evaluation {
   double max_violation;  // max_i max(0, g_i)
 };
 
+// How a solve ended: the best point meets every constraint and the solver converged ("optimal"),
+// meets them without convergence ("feasible"), violates some ("infeasible"), or the solver failed.
+enum class SolverStatus { Optimal, Feasible, Infeasible, Failed };
+
 struct SolverSummary {
   Vector x;
   double objective = 0;
   double max_violation = 0;
   bool feasible = false;      // max violation within the tolerance
-  std::string status;         // "optimal", "feasible", "infeasible", "failed"
+  SolverStatus status = SolverStatus::Failed;
   std::string termination;    // the solver's own termination code, e.g. "NLOPT_XTOL_REACHED", "Solve_Succeeded"
   std::string message;        // one line for a person
   std::size_t evaluations = 0;
@@ -76,3 +82,8 @@ void finite_difference_gradient(const std::function<double(const Vector&)>& f, c
                                 const Vector& upper, double rel_step, Vector& grad);
 
 }  // namespace mskstab::design
+
+MSKSTAB_ENUM_NAMES(mskstab::design::SolverStatus, {mskstab::design::SolverStatus::Optimal, "optimal"},
+                   {mskstab::design::SolverStatus::Feasible, "feasible"},
+                   {mskstab::design::SolverStatus::Infeasible, "infeasible"},
+                   {mskstab::design::SolverStatus::Failed, "failed"});

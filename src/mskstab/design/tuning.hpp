@@ -1,15 +1,16 @@
 #pragma once
 // Gain tuning against simulated outcomes (settling time, peak tension), with constraints on clamp
-// activity, local exact stability and optionally the paper's LK conditions; robust over scenarios.
+// activity, certified local stability and optionally the paper's LK conditions; robust over
+// scenarios.
 #include <functional>
-#include <limits>
 #include <optional>
 #include <string>
 #include <vector>
 
 #include "mskstab/design/options.hpp"
 #include "mskstab/design/problem.hpp"
-#include "mskstab/io/config.hpp"
+#include "mskstab/scenario/setup.hpp"
+#include "mskstab/stability/roots.hpp"
 
 namespace mskstab::design {
 
@@ -23,18 +24,20 @@ struct DesignPoint {
   bool valid = true;            // false when the gains are rejected (e.g. v_d not positive)
   std::string reason;
   double settling_time = 0;     // t_s(settle_eps), penalised when not settled [s]
-  std::optional<double> settling_time_1mm, settling_time_5mm;
-  double peak_tension = 0, min_demanded_tension = 0;
-  double spectral_abscissa = 0;
-  double c26 = 0, c27 = 0;
+  std::optional<double> settling_time_1mm, settling_time_5mm;  // of the first scenario [s]
+  double peak_tension = 0, min_demanded_tension = 0;  // [N]
+  double spectral_abscissa = 0; // certified upper bound [1/s]
+  double c26 = 0, c27 = 0;      // (26), (27) at the target [N/m]
   double itse = 0;              // integral of t |x - x_d|^2 [m^2 s^2]
   double smooth_peak = 0, smooth_min = 0;  // smooth max / min of the tensions [N]
-  std::string status;           // worst status over the scenarios
+  simulation::Status worst_status = simulation::Status::Settled;  // over the scenarios (valid points)
 };
 
 class Tuner {
  public:
-  Tuner(const io::Config& base, TuningOptions options);
+  // `base` gives the arm, the scenario and the solver's options; the tuner varies the FB+FF gains
+  // and simulates with o.method and o.step. `roots` are the options of the stability constraint.
+  Tuner(const scenario::Setup& base, TuningOptions options, stability::RootOptions roots = {});
   DesignPoint evaluate(const Vector& x);         // cached on x
   Problem problem();                             // the NLP for the configured solver
   SolverSummary solve();                         // problem() with the configured back end
@@ -44,29 +47,42 @@ class Tuner {
   std::function<void(std::size_t)> progress;
 
  private:
-  io::Config base_;
+  struct Resolved {  // one design scenario, resolved against the base setup
+    Vec2 x0, x_d;
+    double delay;
+  };
+  std::optional<double> evaluate_scenario(const Resolved& sc, DesignPoint& d, bool first);
+
+  scenario::Setup base_;
+  model::ArmModel model_;  // built once: the tuner never changes the arm or the muscles
   TuningOptions o_;
-  std::vector<DesignScenario> scenarios_;
+  stability::RootOptions roots_;
+  std::vector<Resolved> scenarios_;
   std::vector<std::pair<Vector, DesignPoint>> cache_;
   std::size_t simulations_ = 0;
   simulation::Simulator sim_;
   double last_report_ = 0;
 };
 
-// The start vector for the paper's FB+FF gains (clamped into the bounds).
-Vector paper_start(const TuningOptions& o, const io::Config& c);
+// The start vector for the configured FB+FF gains (clamped into the bounds by problem()).
+Vector paper_start(const TuningOptions& o, const control::Gains& fbff);
 
-struct ForceDesign {
-  Vec6 k_e;
-  std::vector<Vec6> v_d;               // per target
-  std::vector<Vec2> stiffness_eigenvalues;  // per target
-  double total_force = 0;              // sum over targets of sum_i v_d,i [N]
-  double uniform_gamma = 0;            // least gamma of k_e = gamma [1..1] meeting the same constraints
-  double uniform_total_force = 0;
+// FB+FF gains on the setup's scenario in the adaptive mode (dopri5, tolerance 1e-10): what the
+// tuning results report.
+simulation::Outcome resimulate(const scenario::Setup& base, const control::Gains& gains);
+
+struct TuneResult {
+  TuningOptions options;
   SolverSummary summary;
+  DesignPoint best;                  // the best point, in the tuner's own simulator
+  simulation::Outcome resimulated;   // the best gains re-simulated (resimulate); default when invalid
+  control::Gains paper_gains;        // the configured FB+FF gains ...
+  simulation::Outcome paper;         // ... re-simulated the same way
+  std::size_t simulations = 0;
+  double wall_time = 0;              // [s]
+  bool beats_paper_on_both = false;  // sooner t_s(1 mm) and a lower peak tension than the paper's gains
 };
-
-Problem force_problem(const model::ArmModel& model, const std::vector<Vec2>& thetas, const ForceDesignOptions& o);
-ForceDesign design_force(const model::ArmModel& model, const std::vector<Vec2>& thetas, const ForceDesignOptions& o);
+TuneResult tune(const scenario::Setup& setup, const TuningOptions& o, const stability::RootOptions& roots,
+                const std::function<void(std::size_t simulations, double seconds)>& progress = {});
 
 }  // namespace mskstab::design

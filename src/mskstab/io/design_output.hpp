@@ -1,23 +1,24 @@
 #pragma once
-// Files of the design commands: tune, pareto, design-force.
+// Files of the design commands (tune, pareto, design-force): each writer serialises one typed
+// result and returns the summary it wrote.
 #include <filesystem>
-#include <functional>
-#include <string>
 
 #include <nlohmann/json.hpp>
 
+#include "mskstab/design/force_design.hpp"
+#include "mskstab/design/pareto.hpp"
+#include "mskstab/design/tuning.hpp"
 #include "mskstab/io/config.hpp"
 #include "mskstab/io/output.hpp"
 
 namespace mskstab::io {
 
-// best.json, history.csv, convergence.png. The tuned gains are re-simulated in the adaptive mode
-// (dopri5, tolerance 1e-10) for the figures reported.
-nlohmann::json write_tune(const Config& config, const RunOptions& run);
-// pareto.csv, pareto.png: minimum settling time subject to peak tension <= P_max over a range of
-// P_max, with the paper's FB+FF and FF points.
-nlohmann::json write_pareto(const Config& config, const RunOptions& run);
-// design_force.json: the internal-force design against gamma [1..1].
-nlohmann::json write_design_force(const Config& config, const RunOptions& run);
+// best.json (with `config` for the record), history.csv, convergence.png.
+nlohmann::json tune_json(const design::TuneResult& r);
+nlohmann::json write_tune(const std::filesystem::path& dir, const design::TuneResult& r, const Config& config, bool figures);
+// pareto.csv, pareto.json, pareto.png.
+nlohmann::json write_pareto(const std::filesystem::path& dir, const design::ParetoFront& f, bool figures);
+// design_force.json.
+nlohmann::json write_design_force(const std::filesystem::path& dir, const design::ForceDesignResult& r);
 
 }  // namespace mskstab::io

@@ -65,6 +65,23 @@ Csv& Csv::row(const std::vector<double>& values) {
 
 Csv& Csv::row(std::initializer_list<double> values) { return row(std::vector<double>(values)); }
 
+Csv& Csv::row(const std::vector<CsvCell>& cells) {
+  MSKSTAB_DEMAND(cells.size() == columns_);
+  for (std::size_t i = 0; i < cells.size(); ++i) {
+    if (i) text_ += ',';
+    if (const double* v = std::get_if<double>(&cells[i])) {
+      if (std::isfinite(*v)) text_ += fmt::format("{:.12g}", *v);
+    } else {
+      const std::string& s = std::get<std::string>(cells[i]);
+      MSKSTAB_DEMAND(s.find_first_of(",\"\n\r") == std::string::npos);
+      text_ += s;
+    }
+  }
+  text_ += '\n';
+  ++rows_;
+  return *this;
+}
+
 void Csv::write(const fs::path& file) const { write_text(file, text_); }
 
 namespace {

@@ -6,22 +6,14 @@
 #include <functional>
 #include <initializer_list>
 #include <string>
+#include <variant>
 #include <vector>
 
 #include <nlohmann/json.hpp>
 
-#include "mskstab/sweep/sweep.hpp"
 #include "mskstab/types.hpp"
 
 namespace mskstab::io {
-
-// Where and how a command writes its results.
-struct RunOptions {
-  std::filesystem::path dir;                         // output directory
-  bool figures = true;                               // draw the PNG figures
-  sweep::SweepOptions sweep;                         // threads and progress of sweeps
-  std::function<void(const std::string&)> progress;  // one line at a time, for long work
-};
 
 // Creates `dir` (and parents); throws InputError naming --out when that fails.
 void ensure_directory(const std::filesystem::path& dir);
@@ -48,12 +40,15 @@ nlohmann::json matrix(const Eigen::MatrixBase<Derived>& m) {
 }
 
 // Builds a CSV in memory; `write` stores it atomically. Non-finite values are written as empty
-// fields, never as "nan".
+// fields, never as "nan"; numbers with 12 significant digits; text cells must not hold a comma,
+// a quote or a line break (they are names: run, controller, status).
+using CsvCell = std::variant<double, std::string>;
 class Csv {
  public:
   explicit Csv(std::vector<std::string> header);  // e.g. "t [s]"
   Csv& row(std::initializer_list<double> values);
   Csv& row(const std::vector<double>& values);
+  Csv& row(const std::vector<CsvCell>& cells);
   void write(const std::filesystem::path& file) const;
   std::size_t rows() const { return rows_; }
 

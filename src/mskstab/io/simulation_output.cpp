@@ -12,7 +12,7 @@ nlohmann::json optional_number(const std::optional<double>& v) { return v ? numb
 
 nlohmann::json outcome_json(const simulation::Outcome& o) {
   nlohmann::json j;
-  j["status"] = simulation::to_string(o.status);
+  j["status"] = mskstab::to_string(o.status);
   if (!o.reason.empty()) j["reason"] = o.reason;
   j["settling_time_1mm"] = optional_number(o.settling_time_1mm);
   j["settling_time_5mm"] = optional_number(o.settling_time_5mm);
@@ -41,13 +41,12 @@ Csv trajectory_csv(const std::vector<simulation::Sample>& samples) {
   return csv;
 }
 
-nlohmann::json write_simulation(const std::filesystem::path& dir, const Config& config,
-                                const simulation::Scenario& scenario, const simulation::Simulator& sim,
-                                const simulation::Outcome& outcome, bool figures) {
+nlohmann::json write_simulation(const std::filesystem::path& dir, const Config& config, const simulation::Scenario& scenario,
+                                const simulation::SimulationResult& result, bool figures) {
   ensure_directory(dir);
-  trajectory_csv(sim.sample(scenario, config.solver.sample)).write(dir / "trajectory.csv");
-  nlohmann::json summary = outcome_json(outcome);
-  summary["controller"] = control::to_string(scenario.controller.kind);
+  trajectory_csv(result.trajectory).write(dir / "trajectory.csv");
+  nlohmann::json summary = outcome_json(result.outcome);
+  summary["controller"] = mskstab::to_string(scenario.controller.kind);
   summary["x0"] = matrix(scenario.x0);
   summary["x_d"] = matrix(scenario.controller.x_d);
   summary["v_d"] = matrix(scenario.controller.v_d);

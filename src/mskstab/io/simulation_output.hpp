@@ -13,10 +13,9 @@ namespace mskstab::io {
 nlohmann::json outcome_json(const simulation::Outcome& outcome);
 // t, x, y, theta, dtheta and the applied alpha at the samples, with units in the header.
 Csv trajectory_csv(const std::vector<simulation::Sample>& samples);
-// Writes trajectory.csv (sampled every config.solver.sample) and summary.json into dir; draws the
-// figures when `figures` is set. Returns the summary.
-nlohmann::json write_simulation(const std::filesystem::path& dir, const Config& config,
-                                const simulation::Scenario& scenario, const simulation::Simulator& sim,
-                                const simulation::Outcome& outcome, bool figures = true);
+// trajectory.csv and summary.json (the outcome, the run's ends and v_d, and `config` for the
+// record) into dir, and the figures when `figures` is set. Returns the summary.
+nlohmann::json write_simulation(const std::filesystem::path& dir, const Config& config, const simulation::Scenario& scenario,
+                                const simulation::SimulationResult& result, bool figures);
 
 }  // namespace mskstab::io

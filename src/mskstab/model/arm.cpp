@@ -9,30 +9,10 @@
 namespace mskstab::model {
 
 void ArmParameters::validate() const {
-  auto positive = [](double v, const char* name, const char* unit) {
-    require(std::isfinite(v) && v > 0, "Invalid arm: arm.{} = {} {}; it must be > 0.", name, v, unit);
-  };
-  positive(m1, "m1", "kg");
-  positive(m2, "m2", "kg");
-  positive(L1, "L1", "m");
-  positive(L2, "L2", "m");
-  positive(I1, "I1", "kg m^2");
-  positive(I2, "I2", "kg m^2");
-  require(std::isfinite(D1) && D1 >= 0, "Invalid arm: arm.D1 = {} N m s/rad; it must be >= 0.", D1);
-  require(std::isfinite(D2) && D2 >= 0, "Invalid arm: arm.D2 = {} N m s/rad; it must be >= 0.", D2);
-  require(std::isfinite(lc1) && lc1 >= 0 && lc1 <= L1,
-          "Invalid arm: arm.lc1 = {} m; it must lie in [0, L1 = {}].", lc1, L1);
-  require(std::isfinite(lc2) && lc2 >= 0 && lc2 <= L2,
-          "Invalid arm: arm.lc2 = {} m; it must lie in [0, L2 = {}].", lc2, L2);
+  validate_fields(*this, "arm");
+  require(lc1 <= L1, "Invalid arm: arm.lc1 = {} m; it must lie in [0, L1 = {}].", lc1, L1);
+  require(lc2 <= L2, "Invalid arm: arm.lc2 = {} m; it must lie in [0, L2 = {}].", lc2, L2);
 }
-
-Branch parse_branch(const std::string& name) {
-  if (name == "up") return Branch::Up;
-  if (name == "down") return Branch::Down;
-  throw InputError(fmt::format("Invalid scenario: scenario.branch = \"{}\"; it must be \"up\" or \"down\".", name));
-}
-
-std::string to_string(Branch branch) { return branch == Branch::Up ? "up" : "down"; }
 
 Vec2 inverse_kinematics(const ArmParameters& a, const Vec2& x, Branch branch, const std::string& field) {
   const double r = x.norm();

@@ -2,6 +2,8 @@
 // The two-link planar arm: parameters (Table I), kinematics (1)-(2) and rigid-body dynamics (17).
 #include <string>
 
+#include "mskstab/enum_names.hpp"
+#include "mskstab/fields.hpp"
 #include "mskstab/model/sincos.hpp"
 #include "mskstab/types.hpp"
 
@@ -23,12 +25,23 @@ struct ArmParameters {
 
   // Throws InputError naming the first field that breaks its rule.
   void validate() const;
+  template <class A>
+  void describe(A& a) {
+    a.number("m1", m1, {"kg", positive(), "link 1 mass"});
+    a.number("m2", m2, {"kg", positive(), "link 2 mass"});
+    a.number("L1", L1, {"m", positive(), "link 1 length"});
+    a.number("L2", L2, {"m", positive(), "link 2 length"});
+    a.number("I1", I1, {"kg m^2", positive(), "link 1 inertia about its centre of mass"});
+    a.number("I2", I2, {"kg m^2", positive(), "link 2 inertia about its centre of mass"});
+    a.number("D1", D1, {"N m s/rad", non_negative(), "joint 1 viscosity"});
+    a.number("D2", D2, {"N m s/rad", non_negative(), "joint 2 viscosity"});
+    a.number("lc1", lc1, {"m", non_negative().with_note("and <= L1"), "joint 1 to link 1 centre of mass; default L1/2 (not in the paper)"});
+    a.number("lc2", lc2, {"m", non_negative().with_note("and <= L2"), "joint 2 to link 2 centre of mass; default L2/2"});
+  }
 };
 
 // Elbow branch of the inverse kinematics: theta2 in (0, pi) ("up", the default) or (-pi, 0).
 enum class Branch { Up, Down };
-Branch parse_branch(const std::string& name);  // "up" | "down"
-std::string to_string(Branch branch);
 
 // Sines and cosines of theta1, theta2 and theta1 + theta2, computed once per configuration.
 struct Trig {
@@ -97,3 +110,5 @@ Mat2 task_mass_matrix(const ArmParameters& arm, const Vec2& theta);
 Mat2 task_damping_matrix(const ArmParameters& arm, const Vec2& theta);
 
 }  // namespace mskstab::model
+
+MSKSTAB_ENUM_NAMES(mskstab::model::Branch, {mskstab::model::Branch::Up, "up"}, {mskstab::model::Branch::Down, "down"});

@@ -57,37 +57,7 @@ inline Vec2 perp(const Vec2& v) { return {-v[1], v[0]}; }
 
 }  // namespace
 
-Body parse_body(const std::string& name, const std::string& field) {
-  if (name == "base") return Body::Base;
-  if (name == "link1") return Body::Link1;
-  if (name == "link2") return Body::Link2;
-  throw InputError(fmt::format("Invalid muscles: {} = \"{}\"; it must be \"base\", \"link1\" or \"link2\".", field, name));
-}
-
-std::string to_string(Body body) {
-  switch (body) {
-    case Body::Base: return "base";
-    case Body::Link1: return "link1";
-    case Body::Link2: return "link2";
-  }
-  return "?";
-}
-
-void MuscleTable::validate() const {
-  auto check = [](const std::array<double, 4>& v, const char* name, bool strictly_positive) {
-    for (int j = 0; j < 4; ++j) {
-      const bool ok = std::isfinite(v[j]) && (strictly_positive ? v[j] > 0 : v[j] >= 0);
-      require(ok, "Invalid muscles: muscles.{}[{}] = {} m; it must be {} 0.", name, j + 1, v[j],
-              strictly_positive ? ">" : ">=");
-    }
-  };
-  check(h, "h", false);
-  check(d, "d", false);
-  check(s, "s", false);
-  check(t, "t", true);
-  check(u, "u", false);
-  check(b, "b", false);
-}
+void MuscleTable::validate() const { validate_fields(*this, "muscles"); }
 
 std::array<MuscleAttachment, 6> default_attachments(const ArmParameters& arm, const MuscleTable& T) {
   const double L1 = arm.L1;
@@ -105,7 +75,7 @@ std::array<MuscleAttachment, 6> default_attachments(const ArmParameters& arm, co
 MuscleLine line_from_attachment(const ArmParameters& arm, const MuscleAttachment& m, int index) {
   require(m.origin_body != m.insertion_body,
           "Invalid muscles: muscle {} has origin_body = insertion_body = \"{}\"; a muscle must join two different bodies.",
-          index + 1, to_string(m.origin_body));
+          index + 1, mskstab::to_string(m.origin_body));
   const Body frame = std::min(m.origin_body, m.insertion_body) == Body::Base ? Body::Base : Body::Link1;
   const MuscleLine o = point_in_frame(arm, m.origin_body, m.origin, frame);
   const MuscleLine i = point_in_frame(arm, m.insertion_body, m.insertion, frame);

@@ -7,14 +7,14 @@
 #include <string>
 #include <vector>
 
+#include "mskstab/enum_names.hpp"
+#include "mskstab/fields.hpp"
 #include "mskstab/model/arm.hpp"
 #include "mskstab/types.hpp"
 
 namespace mskstab::model {
 
 enum class Body { Base = 0, Link1 = 1, Link2 = 2 };
-Body parse_body(const std::string& name, const std::string& field);  // "base" | "link1" | "link2"
-std::string to_string(Body body);
 
 // A straight, massless muscle from a point on one body to a point on another (spec, "Muscles").
 // Points are in the frame of their body: the base frame, or a link frame whose x axis runs along
@@ -24,6 +24,13 @@ struct MuscleAttachment {
   Vec2 origin = Vec2::Zero();     // [m]
   Body insertion_body = Body::Link1;
   Vec2 insertion = Vec2::Zero();  // [m]
+  template <class A>
+  void describe(A& a) {
+    a.choice("origin_body", origin_body, {"", {}, "body of the origin point"});
+    a.numbers("origin", origin, Doc("m", finite(), "origin point in that body's frame").is_required());
+    a.choice("insertion_body", insertion_body, {"", {}, "body of the insertion point"});
+    a.numbers("insertion", insertion, Doc("m", finite(), "insertion point in that body's frame").is_required());
+  }
 };
 
 // Canonical form of a muscle's line vector, shared by every arrangement:
@@ -58,6 +65,16 @@ struct MuscleTable {
   std::array<double, 4> u{0.028, 0.028, 0.028, 0.028};
   std::array<double, 4> b{0.003, 0.003, 0.003, 0.003};
   void validate() const;
+  template <class A>
+  void describe(A& a) {
+    const Rule nn = non_negative();
+    a.numbers("h", h, Doc("m", nn, "Table II h_j").one_number_sets_all());
+    a.numbers("d", d, Doc("m", nn, "Table II d_j").one_number_sets_all());
+    a.numbers("s", s, Doc("m", nn, "Table II s_j").one_number_sets_all());
+    a.numbers("t", t, Doc("m", positive(), "Table II t_j").one_number_sets_all());
+    a.numbers("u", u, Doc("m", nn, "Table II u_j").one_number_sets_all());
+    a.numbers("b", b, Doc("m", nn, "Table II b_j").one_number_sets_all());
+  }
 };
 
 class MuscleArrangement {
@@ -146,3 +163,6 @@ struct MuscleKinematics {
 MuscleKinematics muscle_kinematics(const MuscleArrangement& muscles, const Vec2& theta);
 
 }  // namespace mskstab::model
+
+MSKSTAB_ENUM_NAMES(mskstab::model::Body, {mskstab::model::Body::Base, "base"}, {mskstab::model::Body::Link1, "link1"},
+                   {mskstab::model::Body::Link2, "link2"});

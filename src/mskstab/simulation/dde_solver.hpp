@@ -24,6 +24,7 @@
 #include <boost/numeric/odeint/stepper/runge_kutta_dopri5.hpp>
 #include <boost/numeric/odeint/stepper/generation.hpp>
 
+#include "mskstab/enum_names.hpp"
 #include "mskstab/simulation/history.hpp"
 
 namespace mskstab::simulation {
@@ -178,3 +179,6 @@ DdeStats integrate_dde(System& system, History<N>& history, double t0, const Sta
 }
 
 }  // namespace mskstab::simulation
+
+MSKSTAB_ENUM_NAMES(mskstab::simulation::Method, {mskstab::simulation::Method::Rk4, "rk4"},
+                   {mskstab::simulation::Method::Dopri5, "dopri5"});

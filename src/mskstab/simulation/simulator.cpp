@@ -8,40 +8,12 @@
 
 namespace mskstab::simulation {
 
-Method parse_method(const std::string& name) {
-  if (name == "rk4") return Method::Rk4;
-  if (name == "dopri5") return Method::Dopri5;
-  throw InputError(fmt::format("Invalid solver: solver.method = \"{}\"; it must be \"rk4\" or \"dopri5\".", name));
-}
-
-std::string to_string(Method m) { return m == Method::Rk4 ? "rk4" : "dopri5"; }
-
-std::string to_string(Status s) {
-  switch (s) {
-    case Status::Settled: return "settled";
-    case Status::NotSettled: return "not_settled";
-    case Status::Diverged: return "diverged";
-  }
-  return "?";
-}
-
 void SimulationOptions::validate(double delay) const {
-  const DdeOptions& d = dde;
-  require(std::isfinite(d.step) && d.step > 0, "Invalid solver: solver.step = {} s; it must be > 0.", d.step);
-  require(delay == 0 || d.step <= delay,
-          "Invalid solver: solver.step = {} s; it must not exceed the delay controller.delay = {} s.", d.step, delay);
-  require(std::isfinite(d.abs_tol) && d.abs_tol >= 1e-15 && d.abs_tol <= 1e-2,
-          "Invalid solver: solver.abs_tol = {}; it must lie in [1e-15, 1e-2].", d.abs_tol);
-  require(std::isfinite(d.rel_tol) && d.rel_tol >= 1e-15 && d.rel_tol <= 1e-2,
-          "Invalid solver: solver.rel_tol = {}; it must lie in [1e-15, 1e-2].", d.rel_tol);
-  require(std::isfinite(d.initial_step) && d.initial_step > 0,
-          "Invalid solver: solver.initial_step = {} s; it must be > 0.", d.initial_step);
-  require(d.max_steps >= 1, "Invalid solver: solver.max_steps = {}; it must be >= 1.", d.max_steps);
-  require(std::isfinite(max_joint_speed) && max_joint_speed > 0,
-          "Invalid solver: solver.max_joint_speed = {} rad/s; it must be > 0.", max_joint_speed);
+  validate_fields(*this, "solver");
   require(std::isfinite(settle_eps) && settle_eps > 0, "Invalid scenario: scenario.settle_eps = {} m; it must be > 0.",
           settle_eps);
-  require(std::isfinite(sample) && sample > 0, "Invalid solver: solver.sample = {} s; it must be > 0.", sample);
+  require(delay == 0 || dde.step <= delay,
+          "Invalid solver: solver.step = {} s; it must not exceed the delay controller.delay = {} s.", dde.step, delay);
 }
 
 namespace {
@@ -205,6 +177,15 @@ Outcome simulate(const Scenario& scenario) {
   scenario.options.validate(scenario.controller.delay);
   Simulator sim;
   return sim.run(scenario);
+}
+
+SimulationResult simulate_sampled(const Scenario& scenario) {
+  scenario.options.validate(scenario.controller.delay);
+  Simulator sim;
+  SimulationResult r;
+  r.outcome = sim.run(scenario);
+  r.trajectory = sim.sample(scenario, scenario.options.sample);
+  return r;
 }
 
 }  // namespace mskstab::simulation

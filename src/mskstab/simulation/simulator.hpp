@@ -11,15 +11,24 @@
 
 namespace mskstab::simulation {
 
-Method parse_method(const std::string& name);  // "rk4" | "dopri5"
-std::string to_string(Method method);
-
 struct SimulationOptions {
   DdeOptions dde;                // stepper, step or tolerances
   double max_joint_speed = 50;   // a joint speed above this ends the run as "diverged" [rad/s], > 0
   double settle_eps = 1e-3;      // error band of the status "settled" [m], > 0
   double sample = 0.01;          // output sampling interval of trajectory.csv [s], > 0
   void validate(double delay) const;  // throws InputError naming the field
+  // The [solver] keys (settle_eps is read with [scenario]).
+  template <class A>
+  void describe(A& a) {
+    a.choice("method", dde.method, {"", {}, "\"rk4\" (fixed step, for sweeps) or \"dopri5\" (adaptive, error control)"});
+    a.number("step", dde.step, {"s", positive().with_note("and <= controller.delay"), "rk4 step; shortened to divide each delay interval"});
+    a.number("abs_tol", dde.abs_tol, {"", closed(1e-15, 1e-2), "dopri5 absolute tolerance"});
+    a.number("rel_tol", dde.rel_tol, {"", closed(1e-15, 1e-2), "dopri5 relative tolerance"});
+    a.number("initial_step", dde.initial_step, {"s", positive(), "dopri5 first trial step"});
+    a.integer("max_steps", dde.max_steps, {"", closed(1, 1e9), "accepted steps before a run is stopped as diverged"});
+    a.number("max_joint_speed", max_joint_speed, {"rad/s", positive(), "a joint speed above this stops the run as diverged"});
+    a.number("sample", sample, {"s", positive(), "sampling interval of trajectory.csv"});
+  }
 };
 
 // Everything one simulation needs (configuration -> Scenario -> trajectory -> numbers).
@@ -33,7 +42,6 @@ struct Scenario {
 };
 
 enum class Status { Settled, NotSettled, Diverged };
-std::string to_string(Status status);  // "settled" | "not_settled" | "diverged"
 
 struct Outcome {
   Status status = Status::NotSettled;
@@ -90,4 +98,15 @@ class Simulator {
 // Convenience: validates and runs one scenario.
 Outcome simulate(const Scenario& scenario);
 
+// A run with its trajectory sampled every scenario.options.sample (from the dense solution).
+struct SimulationResult {
+  Outcome outcome;
+  std::vector<Sample> trajectory;
+};
+SimulationResult simulate_sampled(const Scenario& scenario);
+
 }  // namespace mskstab::simulation
+
+MSKSTAB_ENUM_NAMES(mskstab::simulation::Status, {mskstab::simulation::Status::Settled, "settled"},
+                   {mskstab::simulation::Status::NotSettled, "not_settled"},
+                   {mskstab::simulation::Status::Diverged, "diverged"});

@@ -8,17 +8,8 @@
 namespace mskstab::stability {
 
 void AnalysisOptions::validate() const {
-  require(std::isfinite(grid_spacing) && grid_spacing > 0, "Invalid analysis: analysis.grid_spacing = {} m; it must be > 0.", grid_spacing);
-  require(singular_band > 0 && singular_band < 1, "Invalid analysis: analysis.singular_band = {}; it must lie in (0, 1).", singular_band);
-  require(std::isfinite(b1_radius) && b1_radius >= 0, "Invalid analysis: analysis.b1_radius = {} rad; it must be >= 0.", b1_radius);
+  validate_fields(*this, "analysis");
   roots.validate();
-  require(std::isfinite(margin_t_max) && margin_t_max > 0, "Invalid analysis: analysis.margin_t_max = {} s; it must be > 0.", margin_t_max);
-  require(kp_min > 0 && kp_max > kp_min, "Invalid analysis: analysis.kp_range = [{}, {}] N/m; it must satisfy 0 < min < max.", kp_min, kp_max);
-  require(kv_min > 0 && kv_max > kv_min, "Invalid analysis: analysis.kv_range = [{}, {}] N s/m; it must satisfy 0 < min < max.", kv_min, kv_max);
-  require(t_min > 0 && t_max > t_min, "Invalid analysis: analysis.delay_range = [{}, {}] s; it must satisfy 0 < min < max.", t_min, t_max);
-  require(chart_points >= 2 && chart_points <= 2001, "Invalid analysis: analysis.chart_points = {}; it must lie in [2, 2001].", chart_points);
-  require(std::isfinite(target_grid_spacing) && target_grid_spacing > 0,
-          "Invalid analysis: analysis.target_grid_spacing = {} m; it must be > 0.", target_grid_spacing);
   potential.validate();
 }
 
@@ -65,14 +56,32 @@ std::vector<double> linspace(double a, double b, int n) {
   return v;
 }
 
-namespace {
-
-bool lk_holds(const LkPoint& p, const LkGains& g, double T) {
+bool lk_admissible(const LkPoint& p, const LkGains& g, double T) {
   const LkResult r = lk_conditions(p, g, T);
   return r.c26 > 0 && r.c27 > 0;
 }
 
-}  // namespace
+LkGainGrid lk_gain_grid(const LkPoint& target, const std::optional<LkPoint>& worst, const AnalysisOptions& o, double T) {
+  LkGainGrid g;
+  g.kp_range = {o.kp_min, o.kp_max};
+  g.kv_range = {o.kv_min, o.kv_max};
+  g.kps = linspace(o.kp_min, o.kp_max, o.chart_points);
+  g.kvs = linspace(o.kv_min, o.kv_max, o.chart_points);
+  std::size_t n_target = 0, n_ws = 0;
+  for (double kv : g.kvs)
+    for (double kp : g.kps) {
+      const LkGains gg{Vec2::Constant(kp), Vec2::Constant(kv)};
+      const bool t_ok = lk_admissible(target, gg, T), w_ok = worst && lk_admissible(*worst, gg, T);
+      g.at_target.push_back(t_ok);
+      g.workspace.push_back(w_ok);
+      n_target += t_ok;
+      n_ws += w_ok;
+    }
+  const double n = static_cast<double>(g.kps.size() * g.kvs.size());
+  g.fraction_at_target = n_target / n;
+  g.fraction_workspace = n_ws / n;
+  return g;
+}
 
 namespace {
 
@@ -106,11 +115,11 @@ Chart chart_over(std::vector<double> xs, std::vector<double> ys, const LinearDel
     c.verdict[k] = r.verdict;
     c.collocation_points[k] = r.collocation_points_used;
     const LkGains g{p.kp, p.kv};
-    c.lk_target[k] = lk_holds(target, g, p.T);
+    c.lk_target[k] = lk_admissible(target, g, p.T);
     if (workspace) {
       bool all = !workspace->empty();
       for (const LkPoint& q : *workspace)
-        if (!lk_holds(q, g, p.T)) { all = false; break; }
+        if (!lk_admissible(q, g, p.T)) { all = false; break; }
       c.lk_workspace[k] = all;
     }
   }, s);

@@ -1,9 +1,11 @@
 #pragma once
 // Maps over the workspace and over gain planes, all evaluated with the sweep engine.
+#include <array>
 #include <optional>
 #include <vector>
 
 #include "mskstab/control/controller.hpp"
+#include "mskstab/fields.hpp"
 #include "mskstab/stability/linearization.hpp"
 #include "mskstab/stability/lk_conditions.hpp"
 #include "mskstab/stability/potential_scan.hpp"
@@ -27,6 +29,28 @@ struct AnalysisOptions {
   double target_grid_spacing = 0.02;     // grid of targets of the potential uniqueness map [m], > 0
   PotentialScanOptions potential;        // Newton starts and box of the potential scan
   void validate() const;
+  template <class A>
+  void describe(A& a) {
+    a.number("grid_spacing", grid_spacing, {"m", positive(), "Cartesian workspace grid of the LK map"});
+    a.number("singular_band", singular_band, {"", open(0, 1), "skip workspace points with |sin theta2| below this"});
+    a.number("b1_radius", b1_radius, {"rad", non_negative(), "B1 of (21) at delayed configurations within this joint distance; 0 = B1 = I"});
+    a.integer("collocation_points", roots.collocation_points, {"", closed(4, 400), "Chebyshev nodes N of the first collocation"});
+    a.integer("max_collocation_points", roots.max_collocation_points,
+              {"", closed(4, 400), "N doubles up to this until the roots match the argument-principle count; then \"undecided\""});
+    a.integer("max_contour_evaluations", roots.max_contour_evaluations,
+              {"", closed(100, 1e9), "det Delta evaluations per argument-principle count (x 20 for a whole delay scan)"});
+    a.integer("max_crossings", roots.max_crossings, {"", closed(1, 1e7), "crossing delays examined by the delay-margin scan; beyond, \"undecided\""});
+    a.integer("root_count", roots.count, {"", closed(1, 1e6), "rightmost characteristic roots reported"});
+    a.number("margin_t_max", margin_t_max, {"s", positive(), "delays scanned for stability switches"});
+    a.range("kp_range", kp_min, kp_max, {"N/m", positive(), "kp axis of the gain charts, Kp = kp I"});
+    a.range("kv_range", kv_min, kv_max, {"N s/m", positive(), "kv axis of the gain charts, Kv = kv I"});
+    a.range("delay_range", t_min, t_max, {"s", positive(), "T axis of the delay charts"});
+    a.integer("chart_points", chart_points, {"", closed(2, 2001), "points per chart axis"});
+    a.number("target_grid_spacing", target_grid_spacing, {"m", positive(), "grid of targets of the potential uniqueness map"});
+    a.pair("potential_grid", potential.grid_theta1, potential.grid_theta2,
+           {"", closed(2, 10000).with_note("theta1 needs >= 4"), "Newton starts of the potential scan along theta1, theta2"});
+    a.number("potential_edge", potential.edge, {"rad", open(0, 0.5), "joint box theta2 in [edge, pi - edge] (mirrored for branch \"down\")"});
+  }
 };
 
 struct WorkspacePoint {
@@ -58,6 +82,20 @@ struct Chart {
 };
 
 std::vector<double> linspace(double a, double b, int n);
+
+// (26) and (27) both hold at the point.
+bool lk_admissible(const LkPoint& p, const LkGains& g, double T);
+
+// LK-admissible diagonal gains Kp = kp I, Kv = kv I (B1 = I) on the chart grid of the options,
+// kp fastest: at the target, and over the workspace through its worst point (worst_lk_point).
+struct LkGainGrid {
+  std::array<double, 2> kp_range, kv_range;  // [N/m], [N s/m]
+  std::vector<double> kps, kvs;
+  std::vector<unsigned char> at_target;   // (26) and (27) hold at the target
+  std::vector<unsigned char> workspace;   // ... at every point of the workspace grid
+  double fraction_at_target = 0, fraction_workspace = 0;
+};
+LkGainGrid lk_gain_grid(const LkPoint& target, const std::optional<LkPoint>& worst, const AnalysisOptions& o, double T);
 
 // Spectral abscissa over (kp, kv) at delay T, for the linearisation `base` at target theta_d.
 // `lk` supplies the LK ingredients at the target and over the workspace (may be empty).

@@ -16,16 +16,6 @@ void PotentialScanOptions::validate() const {
   require(edge > 0 && edge < 0.5, "Invalid analysis: analysis.potential_edge = {} rad; it must lie in (0, 0.5).", edge);
 }
 
-std::string to_string(StationaryType t) {
-  switch (t) {
-    case StationaryType::Minimum: return "minimum";
-    case StationaryType::Saddle: return "saddle";
-    case StationaryType::Maximum: return "maximum";
-    case StationaryType::Degenerate: return "degenerate";
-  }
-  return "?";
-}
-
 namespace {
 
 double wrap(double a) { return std::remainder(a, 2 * M_PI); }

@@ -5,6 +5,7 @@
 #include <string>
 #include <vector>
 
+#include "mskstab/enum_names.hpp"
 #include "mskstab/model/arm_model.hpp"
 
 namespace mskstab::stability {
@@ -17,7 +18,6 @@ struct PotentialScanOptions {
 };
 
 enum class StationaryType { Minimum, Saddle, Maximum, Degenerate };
-std::string to_string(StationaryType t);
 
 struct StationaryPoint {
   Vec2 theta;
@@ -39,3 +39,8 @@ PotentialScan scan_potential(const model::ArmModel& model, const Vec2& theta_d, 
                              const PotentialScanOptions& options = {});
 
 }  // namespace mskstab::stability
+
+MSKSTAB_ENUM_NAMES(mskstab::stability::StationaryType, {mskstab::stability::StationaryType::Minimum, "minimum"},
+                   {mskstab::stability::StationaryType::Saddle, "saddle"},
+                   {mskstab::stability::StationaryType::Maximum, "maximum"},
+                   {mskstab::stability::StationaryType::Degenerate, "degenerate"});

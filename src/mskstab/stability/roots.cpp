@@ -229,15 +229,6 @@ void RootOptions::validate() const {
   require(max_crossings >= 1, "Invalid analysis: analysis.max_crossings = {}; it must be >= 1.", max_crossings);
 }
 
-std::string to_string(Verdict v) {
-  switch (v) {
-    case Verdict::Stable: return "stable";
-    case Verdict::Unstable: return "unstable";
-    case Verdict::Undecided: return "undecided";
-  }
-  return "?";
-}
-
 Complex characteristic_function(const LinearDelaySystem& y, Complex s) { return CharacteristicFunction(y)(s); }
 
 double relative_residual(const LinearDelaySystem& y, Complex s) { return CharacteristicFunction(y).relative_residual(s); }

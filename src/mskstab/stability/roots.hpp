@@ -29,6 +29,7 @@
 #include <string>
 #include <vector>
 
+#include "mskstab/enum_names.hpp"
 #include "mskstab/stability/characteristic.hpp"
 #include "mskstab/stability/linearization.hpp"
 #include "mskstab/stability/root_count.hpp"
@@ -46,7 +47,6 @@ struct RootOptions {
 };
 
 enum class Verdict { Stable, Unstable, Undecided };
-std::string to_string(Verdict v);  // "stable" | "unstable" | "undecided"
 
 struct Roots {
   std::vector<Complex> roots;      // rightmost first (conjugates both listed, multiple roots repeated)
@@ -112,3 +112,6 @@ struct DelayMargins {
 DelayMargins delay_margins(const LinearDelaySystem& sys, double t_max, const RootOptions& options = {});
 
 }  // namespace mskstab::stability
+
+MSKSTAB_ENUM_NAMES(mskstab::stability::Verdict, {mskstab::stability::Verdict::Stable, "stable"},
+                   {mskstab::stability::Verdict::Unstable, "unstable"}, {mskstab::stability::Verdict::Undecided, "undecided"});

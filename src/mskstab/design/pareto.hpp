@@ -1,0 +1,34 @@
+#pragma once
+// The front of settling time against peak tension by the epsilon-constraint method: minimum
+// t_s(settle_eps) subject to peak tension <= P_max, for P_max over a range, each point warm-started
+// from the previous feasible one; with the configured FB+FF and FF points for comparison.
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "mskstab/design/tuning.hpp"
+
+namespace mskstab::design {
+
+struct ParetoPoint {
+  double peak_max = 0;            // the bound P_max [N]
+  Vector x;                       // (kp, kv, gamma)
+  control::Gains gains;
+  bool feasible = false;
+  std::string termination;        // the solver's own code
+  simulation::Outcome outcome;    // the gains re-simulated (resimulate)
+};
+
+struct ParetoFront {
+  std::vector<ParetoPoint> points;
+  simulation::Outcome paper_fbff;  // the configured FB+FF gains, re-simulated
+  simulation::Outcome paper_ff;    // FF at its configured gamma, dopri5 at the configured tolerances
+  std::size_t simulations = 0;
+  double wall_time = 0;            // [s]
+  bool at_or_below_paper = false;  // some feasible point has peak <= the FB+FF peak and t_s(1 mm) no later
+};
+
+ParetoFront pareto_front(const scenario::Setup& setup, const TuningOptions& o, const stability::RootOptions& roots,
+                         const std::function<void(std::size_t index, const ParetoPoint& point, double seconds)>& progress = {});
+
+}  // namespace mskstab::design

@@ -1,0 +1,100 @@
+#pragma once
+// The scenario layer: one validated, typed description of the arm, its muscles, the controller, the
+// reaching task and the solver (the [arm], [muscles], [controller], [scenario] and [solver] sections
+// of a configuration file), and the typed inputs the analyses take, built from it: the arm model
+// and the simulator's Scenario (from which stability::linearize gives the linearisation). Sweeps and
+// tuners vary it through plain setters; files and `--set` strings are io's business.
+#include <vector>
+
+#include "mskstab/control/controller.hpp"
+#include "mskstab/enum_names.hpp"
+#include "mskstab/fields.hpp"
+#include "mskstab/model/arm_model.hpp"
+#include "mskstab/simulation/simulator.hpp"
+
+namespace mskstab::scenario {
+
+// Which muscles: the spec's attachment table (q5 corrected), eq. (4) exactly as printed, or six
+// attachment points of the user's.
+enum class Arrangement { Default, PaperPrinted, Custom };
+
+struct MuscleOptions {
+  Arrangement arrangement = Arrangement::Default;
+  model::MuscleTable table;                     // Table II [m] (default and paper-printed)
+  std::vector<model::MuscleAttachment> custom;  // exactly six for Arrangement::Custom
+  template <class A>
+  void describe(A& a) {
+    a.choice("arrangement", arrangement, {"", {}, "\"default\" (spec's attachment table, q5 corrected), "
+                                                  "\"paper-printed\" (eq. (4) as printed) or \"custom\" (six [[muscles.custom]])"});
+    table.describe(a);
+    a.tables("custom", custom, "a straight muscle from a point on one body to a point on another "
+                               "(\"base\", \"link1\", \"link2\"; points in that body's frame [m])",
+             [](auto& t, model::MuscleAttachment& m) { m.describe(t); });
+  }
+};
+
+// The reaching task (Table III).
+struct Task {
+  Vec2 x0{0.2, 0.4};     // start end point [m]
+  Vec2 x_d{-0.2, 0.2};   // target end point [m]
+  double t_final = 2.5;  // simulated time [s], > 0
+  model::Branch branch = model::Branch::Up;  // elbow branch of both ends
+  template <class A>
+  void describe(A& a) {
+    a.numbers("x0", x0, {"m", finite().with_note("and reachable"), "start end point"});
+    a.numbers("x_d", x_d, {"m", finite().with_note("and reachable"), "target end point"});
+    a.number("t_final", t_final, {"s", positive(), "simulated time"});
+    a.choice("branch", branch, {"", {}, "elbow branch: \"up\" (theta2 in (0, pi)) or \"down\""});
+  }
+};
+
+struct Setup {
+  model::ArmParameters arm;               // Table I
+  MuscleOptions muscles;                  // Table II
+  control::ControllerOptions controller;  // Table IV
+  Task task;                              // Table III
+  simulation::SimulationOptions solver;
+
+  // Every rule of every field, each message naming its configuration key.
+  void validate() const;
+
+  template <class A>
+  void describe(A& a) {
+    a.table("arm", "Table I", [&](auto& t) { arm.describe(t); });
+    a.table("muscles", "Table II, per j = 1..4 [m]; a single number sets all four", [&](auto& t) { muscles.describe(t); });
+    a.table("controller", "eq. (11)-(16)", [&](auto& t) { controller.describe(t); });
+    a.table("scenario", "Table III", [&](auto& t) {
+      task.describe(t);
+      t.number("settle_eps", solver.settle_eps,
+               {"m", positive(), "error band for the status \"settled\" (1 mm and 5 mm are always reported)"});
+    });
+    a.table("solver", "the delay-differential solver", [&](auto& t) { solver.describe(t); });
+  }
+
+  // What sweeps and tuners vary. Each returns *this; nothing is validated until a build_* call.
+  Setup& set_controller(control::ControllerKind kind) { controller.kind = kind; return *this; }
+  Setup& set_gains(control::ControllerKind kind, const control::Gains& g) { gains(kind) = g; return *this; }
+  Setup& set_delay(double T) { controller.delay = T; return *this; }
+  Setup& set_target(const Vec2& x_d) { task.x_d = x_d; return *this; }
+  Setup& set_start(const Vec2& x0) { task.x0 = x0; return *this; }
+  Setup& set_arrangement(Arrangement a) { muscles.arrangement = a; return *this; }
+  control::Gains& gains(control::ControllerKind kind) { return const_cast<control::Gains&>(controller.gains_of(kind)); }
+};
+
+// The paper's setup: Tables I-IV with the spec's corrections (a default-constructed Setup).
+Setup paper_setup();
+
+// The arm model of the setup (validated).
+model::ArmModel build_model(const Setup& setup);
+// Model, controller resolved at the target, start configuration and solver options (validated).
+// Throws InputError for an unreachable start or target, a rank-deficient W or a non-positive v_d.
+simulation::Scenario build_scenario(const Setup& setup);
+// The same with an arm model already built from the setup's arm and muscles (a tuner's or a
+// sweep's, which change gains, delays and ends, not the arm).
+simulation::Scenario build_scenario(const Setup& setup, const model::ArmModel& model);
+
+}  // namespace mskstab::scenario
+
+MSKSTAB_ENUM_NAMES(mskstab::scenario::Arrangement, {mskstab::scenario::Arrangement::Default, "default"},
+                   {mskstab::scenario::Arrangement::PaperPrinted, "paper-printed"},
+                   {mskstab::scenario::Arrangement::Custom, "custom"});

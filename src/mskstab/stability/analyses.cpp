@@ -1,0 +1,180 @@
+#include "mskstab/stability/analyses.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+#include <fmt/format.h>
+
+#include "mskstab/error.hpp"
+
+namespace mskstab::stability {
+
+namespace {
+
+sweep::SweepOptions labelled(const sweep::SweepOptions& s, std::string label) {
+  sweep::SweepOptions o = s;
+  o.label = std::move(label);
+  return o;
+}
+
+LkResult lk_at(const model::ArmModel& m, const Vec2& theta, const LkGains& g, double T, double b1_radius) {
+  return b1_radius > 0 ? lk_conditions_worst_case(m, theta, b1_radius, g, T) : lk_conditions(lk_point(m, theta), g, T);
+}
+
+double fraction(std::size_t count, std::size_t n) { return n ? static_cast<double>(count) / static_cast<double>(n) : 0.0; }
+
+}  // namespace
+
+LkMapAnalysis lk_map_analysis(const scenario::Setup& setup, const AnalysisOptions& o, const sweep::SweepOptions& s) {
+  setup.validate();
+  o.validate();
+  const model::ArmModel m = scenario::build_model(setup);
+  const control::Gains& g = setup.controller.feedback_gains();
+  const double T = setup.controller.delay;
+  require(T > 0, "Invalid controller: controller.delay = {} s; the LK conditions (26)-(27) need T > 0.", T);
+  const model::Branch branch = setup.task.branch;
+  const Vec2 theta_d = model::inverse_kinematics(m.arm, setup.task.x_d, branch, "scenario.x_d");
+  const Vec2 theta_0 = model::inverse_kinematics(m.arm, setup.task.x0, branch, "scenario.x0");
+
+  LkMapAnalysis a;
+  a.gains = {g.kp, g.kv};
+  a.delay = T;
+  a.b1_radius = o.b1_radius;
+  a.grid_spacing = o.grid_spacing;
+  a.x0 = setup.task.x0;
+  a.x_d = setup.task.x_d;
+  a.grid = workspace_grid(m.arm, o.grid_spacing, o.singular_band, branch);
+  a.points = lk_map(m, a.grid, a.gains, T, o.b1_radius, labelled(s, "lk-map"));
+  std::size_t c26 = 0, both = 0;
+  std::vector<double> ratio;
+  for (const LkResult& r : a.points) {
+    c26 += r.c26 > 0;
+    both += r.c26 > 0 && r.c27 > 0;
+    if (r.delta > 0) ratio.push_back(r.eta_over_delta);
+  }
+  a.fraction_c26_positive = fraction(c26, a.points.size());
+  a.fraction_both_positive = fraction(both, a.points.size());
+  if (!ratio.empty()) {
+    std::sort(ratio.begin(), ratio.end());
+    a.eta_over_delta = Spread{ratio.front(), ratio[ratio.size() / 2], ratio.back()};
+  }
+  a.at_target = lk_at(m, theta_d, a.gains, T, o.b1_radius);
+  a.at_start = lk_at(m, theta_0, a.gains, T, o.b1_radius);
+  a.admissible = lk_gain_grid(lk_point(m, theta_d), worst_lk_point(m, a.grid, T), o, T);
+  return a;
+}
+
+RootsAnalysis roots_analysis(const scenario::Setup& setup, const AnalysisOptions& o) {
+  o.validate();
+  const simulation::Scenario sc = scenario::build_scenario(setup);
+  RootsAnalysis a{sc.controller.kind, linearize(sc.model, sc.controller), {}, {}, o.margin_t_max, o.roots};
+  a.roots = characteristic_roots(a.linearization, o.roots);
+  a.margins = delay_margins(a.linearization, o.margin_t_max, o.roots);
+  return a;
+}
+
+ChartsAnalysis charts_analysis(const scenario::Setup& setup, const AnalysisOptions& o, const sweep::SweepOptions& s) {
+  o.validate();
+  using control::ControllerKind;
+  const auto variant = [&](ControllerKind kind) { return scenario::Setup(setup).set_controller(kind); };
+  const simulation::Scenario scenarios[2] = {scenario::build_scenario(variant(ControllerKind::FbFf)),
+                                             scenario::build_scenario(variant(ControllerKind::Fb))};
+  // The LK workspace flag, decided at the worst grid point (B1 = I); the same for both controllers.
+  const model::ArmModel& m = scenarios[0].model;
+  const auto grid = workspace_grid(m.arm, o.grid_spacing, o.singular_band, setup.task.branch);
+  const std::optional<LkPoint> worst = worst_lk_point(m, grid, setup.controller.delay);
+  ChartsAnalysis a;
+  a.options = o;
+  a.x0 = setup.task.x0;
+  for (int k = 0; k < 2; ++k) {
+    const simulation::Scenario& sc = scenarios[k];
+    ControllerCharts& c = k == 0 ? a.fbff : a.fb;
+    const std::string name = mskstab::to_string(sc.controller.kind);
+    const LinearDelaySystem lin = linearize(sc.model, sc.controller);
+    const Mat2 J = model::jacobian(sc.model.arm, sc.controller.theta_d);
+    const LkPoint target = lk_point(sc.model, sc.controller.theta_d);
+    c.kind = sc.controller.kind;
+    c.delay = lin.T;
+    c.kv_of_delay_chart = sc.controller.kv[0];
+    c.gamma = control::has_feedforward(c.kind) ? setup.controller.gains_of(c.kind).gamma : 0.0;
+    c.configured_gains = Vec2(sc.controller.kp[0], sc.controller.kv[0]);
+    c.gains = gain_chart(lin, J, target, worst ? std::vector<LkPoint>{*worst} : std::vector<LkPoint>{}, o, lin.T,
+                         labelled(s, fmt::format("chart {} (kp, kv)", name)));
+    c.delays = delay_chart(lin, J, target, c.kv_of_delay_chart, o, labelled(s, fmt::format("chart {} (T, kp)", name)));
+    std::size_t stable = 0, lk = 0;
+    for (std::size_t i = 0; i < c.gains.verdict.size(); ++i) {
+      stable += c.gains.verdict[i] == Verdict::Stable;
+      lk += c.gains.lk_target[i];
+      c.lk_not_stable += c.gains.lk_target[i] && c.gains.verdict[i] != Verdict::Stable;
+    }
+    for (const Chart* ch : {&c.gains, &c.delays}) {
+      c.undecided += std::count(ch->verdict.begin(), ch->verdict.end(), Verdict::Undecided);
+      for (int n : ch->collocation_points) c.max_collocation_points = std::max(c.max_collocation_points, n);
+    }
+    c.fraction_stable = fraction(stable, c.gains.verdict.size());
+    c.fraction_lk_at_target = fraction(lk, c.gains.verdict.size());
+  }
+  return a;
+}
+
+PotentialAnalysis potential_analysis(const scenario::Setup& setup, const AnalysisOptions& o) {
+  setup.validate();
+  o.validate();
+  const model::ArmModel m = scenario::build_model(setup);
+  const model::Branch branch = setup.task.branch;
+  PotentialAnalysis a;
+  a.arrangement = m.muscles.name;
+  a.x_d = setup.task.x_d;
+  a.theta_d = model::inverse_kinematics(m.arm, a.x_d, branch, "scenario.x_d");
+  a.k_e = setup.controller.feedforward_gains().feedforward_vector();
+  a.v_d = model::internal_force(model::muscle_jacobian(m.muscles, a.theta_d), a.k_e);
+  a.scan = scan_potential(m, a.theta_d, a.k_e, branch, o.potential);
+  const double sign = branch == model::Branch::Up ? 1 : -1, e = o.potential.edge;
+  a.theta2_box = {sign * e, sign * (M_PI - e)};
+  // P over the box, for the contour plot.
+  constexpr int kTheta1 = 181, kTheta2 = 91;  // 2 degrees along theta1, the box in 90 steps along theta2
+  const model::Potential P = model::feedforward_potential(m, a.theta_d, a.k_e);
+  for (int i = 0; i < kTheta1; ++i) a.theta1.push_back(-M_PI + 2 * M_PI * i / (kTheta1 - 1));
+  for (int j = 0; j < kTheta2; ++j) a.theta2.push_back(sign * (e + (M_PI - 2 * e) * j / (kTheta2 - 1)));
+  for (double t2 : a.theta2)
+    for (double t1 : a.theta1) a.P.push_back(P.value(Vec2(t1, t2)));
+  return a;
+}
+
+PotentialMapAnalysis potential_map_analysis(const scenario::Setup& setup, const AnalysisOptions& o,
+                                            const sweep::SweepOptions& s) {
+  setup.validate();
+  o.validate();
+  model::inverse_kinematics(setup.arm, setup.task.x_d, setup.task.branch, "scenario.x_d");
+  PotentialMapAnalysis a;
+  a.target_grid_spacing = o.target_grid_spacing;
+  a.x0 = setup.task.x0;
+  a.x_d = setup.task.x_d;
+  const Vec6 k_e = setup.controller.feedforward_gains().feedforward_vector();
+  const scenario::Arrangement arrangements[2] = {scenario::Arrangement::Default, scenario::Arrangement::PaperPrinted};
+  for (int k = 0; k < 2; ++k) {
+    PotentialMap& p = a.maps[k];
+    const model::ArmModel m = scenario::build_model(scenario::Setup(setup).set_arrangement(arrangements[k]));
+    p.arrangement = mskstab::to_string(arrangements[k]);
+    p.targets = workspace_grid(m.arm, o.target_grid_spacing, o.singular_band, setup.task.branch);
+    p.cells = sweep::map<PotentialMapCell>(p.targets.size(), [&](std::size_t i, unsigned) {
+      const PotentialScan scan = scan_potential(m, p.targets[i].theta, k_e, setup.task.branch, o.potential);
+      return PotentialMapCell{scan.v_d_positive, scan.hessian_pd_at_target, scan.unique_minimum_at_target};
+    }, labelled(s, fmt::format("potential map ({})", p.arrangement)));
+    std::size_t nv = 0, nh = 0, nu = 0, all = 0;
+    for (const PotentialMapCell& c : p.cells) {
+      nv += c.v_d_positive;
+      nh += c.hessian_pd;
+      nu += c.unique_minimum;
+      all += c.v_d_positive && c.unique_minimum;
+    }
+    const std::size_t n = std::max<std::size_t>(p.targets.size(), 1);
+    p.fraction_v_d_positive = fraction(nv, n);
+    p.fraction_hessian_pd = fraction(nh, n);
+    p.fraction_unique = fraction(nu, n);
+    p.fraction_positive_and_unique = fraction(all, n);
+  }
+  return a;
+}
+
+}  // namespace mskstab::stability

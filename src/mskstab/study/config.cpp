@@ -1,0 +1,12 @@
+#include "mskstab/study/config.hpp"
+
+namespace mskstab::study {
+
+void Config::validate() const {
+  setup.validate();
+  analysis.validate();
+  design.validate();
+  force.validate();
+}
+
+}  // namespace mskstab::study

@@ -1,0 +1,50 @@
+#pragma once
+// The main study: the paper's scenario end to end (Tables I-V), as typed results; io writes them
+// (io/study_output.hpp) and renders the report from them.
+#include <array>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "mskstab/design/force_design.hpp"
+#include "mskstab/design/pareto.hpp"
+#include "mskstab/design/tuning.hpp"
+#include "mskstab/stability/analyses.hpp"
+#include "mskstab/study/config.hpp"
+#include "mskstab/sweep/sweep.hpp"
+
+namespace mskstab::study {
+
+// One simulation of the study.
+struct StudyRun {
+  std::string name;   // its folder
+  std::string label;  // as in the paper
+  std::string gains;  // for the report
+  Config config;      // the study's configuration with this run's controller and gains
+  simulation::Scenario scenario;
+  simulation::SimulationResult result;
+};
+
+struct PaperStudy {
+  Config config;
+  std::vector<StudyRun> runs;  // FB+FF, FF, FB (Table IV), FB+FF and FB high gain (Table V, reconstructed)
+  stability::LkMapAnalysis lk_fbff, lk_fb;
+  std::array<stability::RootsAnalysis, 3> roots;  // FB+FF, FF, FB
+  stability::ChartsAnalysis charts;
+  stability::PotentialAnalysis potential_default, potential_printed;
+  stability::PotentialMapAnalysis potential_map;
+  double peak_bound = 0;  // the tuning's epsilon constraint: 98 % of the FB+FF run's peak tension [N]
+  design::TuneResult tune_nlopt, tune_ipopt;
+  design::ParetoFront pareto;
+  design::ForceDesignResult force;
+};
+
+struct StudyOptions {
+  sweep::SweepOptions sweep;                         // threads and progress of the sweeps
+  std::function<void(const std::string&)> progress;  // one line per finished piece of work
+};
+
+// Everything of the study, validated before the first computation.
+PaperStudy run_paper_study(const Config& config, const StudyOptions& options = {});
+
+}  // namespace mskstab::study

@@ -1,0 +1,117 @@
+#include "mskstab/design/tuning.hpp"
+
+#include "helpers.hpp"
+#include "mskstab/design/pareto.hpp"
+#include "setups.hpp"
+
+namespace mskstab::design {
+namespace {
+
+TuningOptions small_budget() {
+  TuningOptions o;
+  o.nlopt.max_evaluations = 150;
+  o.nlopt.local_evaluations = 40;
+  return o;
+}
+
+TEST(Design, TunedResultReportsWhatAFreshSimulationOfItsGainsGives) {
+  TuningOptions o = small_budget();
+  o.peak_max = 235;
+  const scenario::Setup base = scenario::paper_setup();
+  const TuneResult r = tune(base, o, {});
+  ASSERT_TRUE(r.best.valid);
+  scenario::Setup f = base;
+  f.set_gains(control::ControllerKind::FbFf, r.best.gains);
+  f.solver.dde.method = simulation::Method::Dopri5;
+  const simulation::Outcome out = simulation::simulate(scenario::build_scenario(f));
+  ASSERT_TRUE(out.settling_time_1mm && r.resimulated.settling_time_1mm);
+  EXPECT_NEAR(*r.resimulated.settling_time_1mm, *out.settling_time_1mm, 1e-9);
+  EXPECT_NEAR(r.resimulated.peak_tension, out.peak_tension, 1e-9);
+  // And the tuner's own (RK4, 5 ms) figures agree with the adaptive run to far below the band.
+  EXPECT_NEAR(r.best.peak_tension, out.peak_tension, 1e-3);
+  EXPECT_LE(r.resimulated.peak_tension, 235 * (1 + 1e-6));
+  EXPECT_EQ(r.summary.status, SolverStatus::Optimal);
+  EXPECT_GT(r.simulations, 0u);
+}
+
+TEST(Design, InfeasibleProblemEndsWithAnInfeasibleStatusAndAClearMessage) {
+  TuningOptions o = small_budget();
+  o.peak_max = 1.0;
+  Tuner t(scenario::paper_setup(), o);
+  const SolverSummary s = t.solve();
+  EXPECT_EQ(s.status, SolverStatus::Infeasible);
+  EXPECT_FALSE(s.feasible);
+  EXPECT_NE(s.message.find("no feasible point"), std::string::npos) << s.message;
+  EXPECT_GT(s.max_violation, 0.5);  // peaks far above 1 N
+}
+
+TEST(Design, DivergedSimulationIsAVeryBadFiniteObjective) {
+  Tuner t(scenario::paper_setup(), small_budget());
+  const Problem p = t.problem();
+  const double f = p.objective({100, 0.5, 20});  // gains far into the unstable region
+  EXPECT_TRUE(std::isfinite(f));
+  EXPECT_GT(f, p.objective(p.start));
+}
+
+TEST(Design, RobustCriterionIsTheWorstOrTheMeanOverScenarios) {
+  const scenario::Setup base = scenario::paper_setup();
+  const Vector x{12, 2.5, 200};  // the paper's FB+FF gains
+  std::vector<DesignPoint> single;
+  for (double T : {0.2, 0.4}) {
+    TuningOptions o = small_budget();
+    o.scenarios = {{std::nullopt, std::nullopt, T}};
+    single.push_back(Tuner(base, o).evaluate(x));
+  }
+  TuningOptions o = small_budget();
+  o.scenarios = {{std::nullopt, std::nullopt, 0.2}, {base.task.x0, base.task.x_d, 0.4}};
+  const DesignPoint worst = Tuner(base, o).evaluate(x);
+  EXPECT_DOUBLE_EQ(worst.settling_time, std::max(single[0].settling_time, single[1].settling_time));
+  EXPECT_DOUBLE_EQ(worst.peak_tension, std::max(single[0].peak_tension, single[1].peak_tension));
+  EXPECT_DOUBLE_EQ(worst.spectral_abscissa, std::max(single[0].spectral_abscissa, single[1].spectral_abscissa));
+  EXPECT_NE(single[0].settling_time, single[1].settling_time);  // the delay matters
+  o.aggregate = Aggregate::Mean;
+  const DesignPoint mean = Tuner(base, o).evaluate(x);
+  EXPECT_NEAR(mean.settling_time, 0.5 * (single[0].settling_time + single[1].settling_time), 1e-12);
+  EXPECT_NEAR(mean.peak_tension, 0.5 * (single[0].peak_tension + single[1].peak_tension), 1e-9);
+}
+
+TEST(Design, RejectedGainsAreAnInvalidPointWithTheReason) {
+  TuningOptions o = small_budget();
+  o.variables = Variables::Force;
+  Tuner t(scenario::paper_setup(), o);
+  const DesignPoint d = t.evaluate({12, 2.5, 200, 0, 0, 0, 0, 0});  // v_d not positive
+  EXPECT_FALSE(d.valid);
+  EXPECT_NE(d.reason.find("controller.fbff"), std::string::npos) << d.reason;
+  EXPECT_TRUE(std::isfinite(t.problem().objective({12, 2.5, 200, 0, 0, 0, 0, 0})));
+}
+
+TEST(Design, ParetoFrontPointsRespectTheirPeakBound) {
+  TuningOptions o = small_budget();
+  o.pareto_points = 2;
+  o.pareto_peak_min = 230;
+  o.pareto_peak_max = 300;
+  const ParetoFront f = pareto_front(scenario::paper_setup(), o, {});
+  ASSERT_EQ(f.points.size(), 2u);
+  EXPECT_DOUBLE_EQ(f.points[0].peak_max, 230);
+  EXPECT_DOUBLE_EQ(f.points[1].peak_max, 300);
+  for (const ParetoPoint& p : f.points) {
+    ASSERT_TRUE(p.feasible);
+    EXPECT_LE(p.outcome.peak_tension, p.peak_max * (1 + 1e-3));
+  }
+  ASSERT_TRUE(f.points[0].outcome.settling_time_1mm && f.points[1].outcome.settling_time_1mm);
+  EXPECT_GE(*f.points[0].outcome.settling_time_1mm, *f.points[1].outcome.settling_time_1mm - 1e-3);  // a looser bound settles no later
+  EXPECT_GT(f.simulations, 0u);
+}
+
+TEST(Design, BadOptionsAreNamed) {
+  TuningOptions o;
+  o.kp_min = 5;
+  o.kp_max = 1;
+  test::ExpectInputError([&] { o.validate(); }, {"design.kp_bounds"});
+  TuningOptions w;
+  w.weights = {0, 0};
+  test::ExpectInputError([&] { w.validate(); }, {"design.weights"});
+}
+
+}  // namespace
+}  // namespace mskstab::design
