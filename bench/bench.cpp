@@ -11,6 +11,7 @@
 #include "mskstab/stability/lk_conditions.hpp"
 #include "mskstab/stability/maps.hpp"
 #include "mskstab/stability/potential_scan.hpp"
+#include "mskstab/stability/delay_margins.hpp"
 #include "mskstab/stability/roots.hpp"
 
 namespace {

@@ -13,6 +13,7 @@ add_library(mskstab
   mskstab/stability/characteristic.cpp
   mskstab/stability/root_count.cpp
   mskstab/stability/roots.cpp
+  mskstab/stability/delay_margins.cpp
   mskstab/stability/potential_scan.cpp
   mskstab/stability/maps.cpp
   mskstab/stability/analyses.cpp

@@ -17,6 +17,6 @@ mskstab_add_test(test_io io/test_config.cpp io/test_output.cpp)
 
 add_test(NAME cli.bad_input_and_outputs
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_cli.sh $<TARGET_FILE:mskstab_cli> ${PROJECT_SOURCE_DIR})
-mskstab_add_test(test_stability stability/test_lk_conditions.cpp stability/test_characteristic.cpp stability/test_root_count.cpp stability/test_roots.cpp stability/test_potential_scan.cpp)
+mskstab_add_test(test_stability stability/test_lk_conditions.cpp stability/test_characteristic.cpp stability/test_root_count.cpp stability/test_roots.cpp stability/test_delay_margins.cpp stability/test_potential_scan.cpp)
 mskstab_add_test(test_sweep sweep/test_sweep.cpp)
 mskstab_add_test(test_design design/test_backends.cpp design/test_force_design.cpp design/test_tuning.cpp)

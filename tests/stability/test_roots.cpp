@@ -1,5 +1,7 @@
 #include "mskstab/stability/roots.hpp"
 
+#include "mskstab/stability/delay_margins.hpp"
+
 #include <Eigen/Eigenvalues>
 
 #include "helpers.hpp"
@@ -94,45 +96,6 @@ TEST(Roots, FbIsUnstableAndFbFfStableAtThePaperDelay) {
 TEST(Roots, HighGainReconstructionIsUnstableForBoth) {  // the spec's warning about Table V
   EXPECT_GT(characteristic_roots(paper(kFbFf, {test::gains(kFbFf, 100, 10)})).spectral_abscissa, 0.0);
   EXPECT_GT(characteristic_roots(paper(kFb, {test::gains(kFb, 100, 10)})).spectral_abscissa, 0.0);
-}
-
-TEST(DelayMargins, FbLosesStabilityAtARootOnTheImaginaryAxis) {
-  const LinearDelaySystem y = paper(kFb);
-  const DelayMargins dm = delay_margins(y, 2.0);
-  ASSERT_TRUE(dm.stable_at_zero);
-  ASSERT_TRUE(dm.delay_margin.has_value());
-  EXPECT_GT(*dm.delay_margin, 0.0);
-  EXPECT_LT(*dm.delay_margin, 0.3);
-  ASSERT_FALSE(dm.crossings.empty());
-  const Crossing& c = dm.crossings.front();
-  LinearDelaySystem at = y;
-  at.T = c.delay;
-  EXPECT_LE(relative_residual(at, Complex(0, c.omega)), 1e-10);
-  at.T = *dm.delay_margin - 1e-4;
-  EXPECT_LT(characteristic_roots(at).spectral_abscissa, 0.0);
-  at.T = *dm.delay_margin + 1e-4;
-  EXPECT_GT(characteristic_roots(at).spectral_abscissa, 0.0);
-}
-
-TEST(DelayMargins, FeedforwardOnlyIsDelayIndependent) {
-  const DelayMargins dm = delay_margins(paper(kFf), 2.0);
-  EXPECT_TRUE(dm.delay_independent);
-  EXPECT_FALSE(dm.delay_margin.has_value());
-  ASSERT_EQ(dm.stable_intervals.size(), 1u);
-}
-
-TEST(DelayMargins, StabilitySwitchesAreReportedAsIntervals) {
-  // A system that is stable, loses stability and regains it as T grows cannot come from every
-  // gain; but the intervals must agree with the roots at sample delays in any case.
-  const LinearDelaySystem y = paper(kFb, {test::gains(kFb, 20, 4)});
-  const DelayMargins dm = delay_margins(y, 2.0);
-  for (double T = 0.02; T < 2.0; T += 0.0731) {
-    LinearDelaySystem at = y;
-    at.T = T;
-    bool in = false;
-    for (const auto& [a, b] : dm.stable_intervals) in = in || (T > a && T < b);
-    EXPECT_EQ(in, characteristic_roots(at).spectral_abscissa < 0) << "T = " << T;
-  }
 }
 
 // The nonlinear simulator, started 1 mm from the target, decays on the stable side of the exact
@@ -306,63 +269,6 @@ TEST(CertifiedRoots, NoRootInTheRegionIsLeftOutOnRandomArmCases) {
   EXPECT_GT(searched, 50);
   RecordProperty("complete", complete);
   RecordProperty("unstable", unstable);
-}
-
-TEST(DelayMargins, CrossingFrequenciesMatchAnIndependentScanAndTheBound) {
-  auto scan = [](const LinearDelaySystem& y, double wmax) {
-    // Sign changes of |z| - 1 for both roots z of det(P(w) + z Q(w)) on a fine grid.
-    std::vector<double> found;
-    auto g = [&](double w, int k) {
-      const Complex iw(0, w);
-      const Eigen::Matrix2cd P = (-w * w) * y.M.cast<Complex>() + iw * y.D.cast<Complex>() + y.K.cast<Complex>();
-      const Eigen::Matrix2cd Q = iw * y.Bv.cast<Complex>() + y.Bp.cast<Complex>();
-      const Complex a0 = P.determinant(), a2 = Q.determinant();
-      const Complex a1 = P(0, 0) * Q(1, 1) + Q(0, 0) * P(1, 1) - P(0, 1) * Q(1, 0) - Q(0, 1) * P(1, 0);
-      const Complex d = std::sqrt(a1 * a1 - 4.0 * a2 * a0);
-      Complex z1 = (-a1 + d) / (2.0 * a2), z2 = (-a1 - d) / (2.0 * a2);
-      if (std::abs(z1) > std::abs(z2)) std::swap(z1, z2);
-      return std::abs(k == 0 ? z1 : z2) - 1.0;
-    };
-    const int n = 200000;
-    for (int k = 0; k < 2; ++k)
-      for (int i = 1; i < n; ++i) {
-        const double a = wmax * i / n, b = wmax * (i + 1) / n;
-        if ((g(a, k) < 0) != (g(b, k) < 0)) found.push_back(0.5 * (a + b));
-      }
-    std::sort(found.begin(), found.end());
-    return found;
-  };
-  std::vector<LinearDelaySystem> systems{paper(kFb), paper(kFbFf, {test::gains(kFbFf, 150, 30)})};
-  for (const auto& c : test::random_arm_cases(10, 5)) systems.push_back(c.sys);
-  for (const auto& y : systems) {
-    const DelayMargins dm = delay_margins(y, 3.0);
-    for (double w : dm.crossing_frequencies) EXPECT_LE(w, dm.omega_bound);
-    const auto ref = scan(y, 1.5 * dm.omega_bound);
-    ASSERT_EQ(ref.size(), dm.crossing_frequencies.size());
-    for (std::size_t i = 0; i < ref.size(); ++i)
-      EXPECT_NEAR(dm.crossing_frequencies[i], ref[i], 1e-4 * dm.omega_bound);
-    for (const Crossing& c : dm.crossings) {
-      LinearDelaySystem at = y;
-      at.T = c.delay;
-      EXPECT_LE(relative_residual(at, Complex(0, c.omega)), 1e-10);
-    }
-  }
-}
-
-TEST(DelayMargins, EveryIntervalVerdictAgreesWithTheCertifiedRootsAtSampleDelays) {
-  for (const auto& c : test::random_arm_cases(12, 77)) {
-    const DelayMargins dm = delay_margins(c.sys, 2.0);
-    const std::size_t stride = std::max<std::size_t>(1, dm.intervals.size() / 6);  // about six per case
-    for (std::size_t k = 0; k < dm.intervals.size(); k += stride) {
-      const DelayInterval& iv = dm.intervals[k];
-      if (iv.to - iv.from < 1e-6) continue;
-      LinearDelaySystem at = c.sys;
-      at.T = iv.from + 0.37 * (iv.to - iv.from);
-      const Roots r = characteristic_roots(at);
-      if (r.verdict == Verdict::Undecided) continue;
-      EXPECT_EQ(r.verdict, iv.verdict) << "T = " << at.T;
-    }
-  }
 }
 
 }  // namespace

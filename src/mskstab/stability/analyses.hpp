@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "mskstab/scenario/setup.hpp"
+#include "mskstab/stability/delay_margins.hpp"
 #include "mskstab/stability/linearization.hpp"
 #include "mskstab/stability/lk_conditions.hpp"
 #include "mskstab/stability/maps.hpp"

@@ -14,15 +14,8 @@
 // two never agree the result is incomplete and its verdict "undecided" (or "unstable" when a root
 // with Re s > 0 was found, which proves instability on its own).
 //
-// Budgets: each count stops after max_contour_evaluations evaluations (then "undecided"); the delay
-// scan examines at most max_crossings crossing delays and spends at most
-// kMarginEvaluationFactor * max_contour_evaluations evaluations in all, and reports where it stopped.
-//
-// Delay margins: the imaginary-axis crossings s = i w, |w| <= R(0), are the real w at which
-// P(w) (x) conj P(w) - Q(w) (x) conj Q(w) is singular (P = -w^2 M + i w D + K, Q = i w Bv + Bp;
-// Chen, Gu and Nett 1995): the real eigenvalues of a 16 x 16 companion matrix, each polished by
-// Newton's method on det Delta(i w; T) = 0 in (w, T). The stability between consecutive crossing
-// delays is the argument-principle count of roots in Re s >= 0 at the interval's midpoint.
+// Each count stops after max_contour_evaluations evaluations (then "undecided"). Delay margins:
+// delay_margins.hpp.
 #include <complex>
 #include <limits>
 #include <optional>
@@ -78,38 +71,6 @@ double relative_residual(const LinearDelaySystem& sys, Complex s);
 // The number of roots in Re s >= 0 (with multiplicity), by the argument principle alone; empty
 // when a root lies on or too near the imaginary axis.
 std::optional<int> unstable_root_count(const LinearDelaySystem& sys, const RootOptions& options = {});
-
-// An imaginary-axis crossing: roots +-i omega at delay T.
-struct Crossing {
-  double delay;  // [s]
-  double omega;  // [rad/s]
-};
-
-// Stability on an open interval of delays between consecutive crossings.
-struct DelayInterval {
-  double from, to;  // [s]
-  Verdict verdict;  // from the argument-principle count at the midpoint
-  int unstable_count = -1;  // roots with Re s > 0 at the midpoint; -1 when undecided
-};
-
-struct DelayMargins {
-  bool stable_at_zero = false;          // every root of the undelayed system in Re s < 0 (certified)
-  Verdict at_zero = Verdict::Undecided;
-  double omega_bound = 0;               // R(0): no crossing has |omega| above it [rad/s]
-  std::vector<double> crossing_frequencies;  // every omega > 0 at which a root crosses for some T
-  std::vector<Crossing> crossings;      // every crossing with delay in (0, t_max], sorted by delay
-  std::vector<DelayInterval> intervals; // [0, t_max] cut at the crossings, each with its verdict
-  // Closed intervals of T in [0, t_max] on which the linearisation is (certified) stable.
-  std::vector<std::pair<double, double>> stable_intervals;
-  std::optional<double> delay_margin;   // first T at which stability is lost; empty if never (any T)
-  bool margin_certified = true;         // false when an undecided interval leaves the margin open
-  bool delay_independent = false;       // no crossing for any delay at all
-  // Every interval below this delay got its verdict from a count; t_max unless a budget ran out.
-  double certified_up_to = 0;
-  std::string limited_by;               // "" or the option whose budget cut the scan
-};
-
-DelayMargins delay_margins(const LinearDelaySystem& sys, double t_max, const RootOptions& options = {});
 
 }  // namespace mskstab::stability
 

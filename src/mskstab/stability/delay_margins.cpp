@@ -1,0 +1,401 @@
+#include "mskstab/stability/delay_margins.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include <Eigen/LU>
+
+#include "mskstab/stability/root_count.hpp"
+
+namespace mskstab::stability {
+
+namespace {
+
+constexpr double kEps = std::numeric_limits<double>::epsilon();
+// A polished crossing is accepted when |det Delta(i w; T)| is below this, relative to its terms.
+constexpr double kResidualTol = 1e-10;
+// A root z of det(P + z Q) counts as on the unit circle within this; generous on purpose: a cut at
+// a candidate that is no crossing costs one count, a missed crossing would cost a wrong verdict.
+constexpr double kUnitTolerance = 1e-3;
+// Rounding of the resultant's coefficients and of their evaluation, in units of the majorant with
+// absolute coefficients (a few hundred operations deep; generous).
+constexpr double kResultantRounding = 512 * kEps;
+// Evaluations of the resultant before the isolation gives up.
+constexpr std::size_t kIsolationBudget = 200'000;
+// An interval of frequencies (relative to the largest) that still cannot be resolved at this width
+// (a multiple zero of S, or one that rounding hides) becomes one candidate; around the crossing
+// delays it gives, a window of this relative width stays undecided (a second crossing hidden in the
+// same interval would lie inside it).
+constexpr double kClusterWidth = 1e-10;
+constexpr double kClusterWindow = 1e-8;
+// The scan's whole budget of det Delta evaluations, in units of one count's.
+constexpr std::size_t kMarginEvaluationFactor = 20;
+
+// ---- the resultant S(u), u = w / rho -----------------------------------------------------------------
+
+using Poly = std::vector<Complex>;  // ascending coefficients
+
+Poly mul(const Poly& a, const Poly& b) {
+  Poly c(a.size() + b.size() - 1, 0.0);
+  for (std::size_t i = 0; i < a.size(); ++i)
+    for (std::size_t j = 0; j < b.size(); ++j) c[i + j] += a[i] * b[j];
+  return c;
+}
+Poly combine(const Poly& a, const Poly& b, double sign) {
+  Poly c(std::max(a.size(), b.size()), 0.0);
+  for (std::size_t i = 0; i < a.size(); ++i) c[i] += a[i];
+  for (std::size_t i = 0; i < b.size(); ++i) c[i] += sign * b[i];
+  return c;
+}
+Poly conj(Poly a) {
+  for (Complex& c : a) c = std::conj(c);
+  return a;
+}
+
+// A real polynomial in u whose real zeros include every crossing frequency, with its majorant (the
+// same expression with absolute coefficients and every sign +), which bounds every term of the
+// computation and so its rounding.
+struct Factor {
+  std::vector<double> s, sa;
+};
+
+// The factors of S(u), u = w / rho. In general S itself; when P and Q are real for real w (D = 0 and
+// Bv = 0) S = (a2 - a0)^2 ((a2 + a0)^2 - a1^2), whose squared factor would hide its zeros in
+// rounding, so the two factors are isolated separately (a complex pair on the circle has
+// z1 z2 = a0 / a2 = 1; a real root there is z = +-1).
+std::vector<Factor> resultant_factors(const LinearDelaySystem& y, double rho) {
+  const bool real_pq = y.D.isZero(0) && y.Bv.isZero(0);
+  auto build = [&](bool majorant) {
+    const double sub = majorant ? 1.0 : -1.0;
+    auto c = [&](Complex v) { return majorant ? Complex(std::abs(v)) : v; };
+    auto P = [&](int i, int j) { return Poly{c(y.K(i, j)), c(Complex(0, rho * y.D(i, j))), c(-rho * rho * y.M(i, j))}; };
+    auto Q = [&](int i, int j) { return Poly{c(y.Bp(i, j)), c(Complex(0, rho * y.Bv(i, j)))}; };
+    const Poly a0 = combine(mul(P(0, 0), P(1, 1)), mul(P(0, 1), P(1, 0)), sub);  // det P
+    const Poly a2 = combine(mul(Q(0, 0), Q(1, 1)), mul(Q(0, 1), Q(1, 0)), sub);  // det Q
+    const Poly a1 = combine(combine(mul(P(0, 0), Q(1, 1)), mul(Q(0, 0), P(1, 1)), 1.0),
+                            combine(mul(P(0, 1), Q(1, 0)), mul(Q(0, 1), P(1, 0)), 1.0), sub);
+    std::vector<Poly> out;
+    if (real_pq) {
+      const Poly sum = combine(a2, a0, 1.0);
+      out = {combine(a2, a0, sub), combine(mul(sum, sum), mul(a1, a1), sub)};
+    } else {
+      const Poly u = combine(mul(a2, conj(a2)), mul(a0, conj(a0)), sub);
+      const Poly v = combine(mul(a2, conj(a1)), mul(a1, conj(a0)), sub);
+      out = {combine(mul(u, u), mul(v, conj(v)), sub)};
+    }
+    std::vector<std::vector<double>> real(out.size());
+    for (std::size_t f = 0; f < out.size(); ++f)
+      for (const Complex& k : out[f]) real[f].push_back(k.real());  // real on the real axis
+    return real;
+  };
+  const auto s = build(false), sa = build(true);
+  std::vector<Factor> factors;
+  for (std::size_t f = 0; f < s.size(); ++f) factors.push_back({s[f], sa[f]});
+  return factors;
+}
+
+double horner(const std::vector<double>& c, double x) {
+  double v = 0;
+  for (std::size_t k = c.size(); k-- > 0;) v = v * x + c[k];
+  return v;
+}
+
+// The Taylor coefficients S^(j)(x) / j! of the polynomial at x (repeated synthetic division).
+std::vector<double> taylor_at(std::vector<double> c, double x) {
+  const std::size_t n = c.size();
+  for (std::size_t j = 0; j < n; ++j)
+    for (std::size_t k = n - 1; k > j; --k) c[k - 1] += x * c[k];
+  return c;
+}
+
+// Bounds at the midpoint m of [m - h, m + h] from the exact Taylor expansion of the polynomial (it
+// is finite), with the rounding of each computed coefficient bounded by the majorant's:
+//   value: |S(m)| - rounding;   change: max over the interval of |S(w) - S(m)|;
+//   slope: |S'(m)| - rounding;  slope_change: max of |S'(w) - S'(m)|.
+struct LocalBounds {
+  double value, change, slope, slope_change;
+};
+
+LocalBounds local_bounds(const std::vector<double>& s, const std::vector<double>& sa, double m, double h, double rounding) {
+  const std::vector<double> t = taylor_at(s, m), ta = taylor_at(sa, m);
+  LocalBounds b{std::abs(t[0]) - rounding * ta[0], 0, t.size() > 1 ? std::abs(t[1]) - rounding * ta[1] : 0, 0};
+  double hj = 1;
+  for (std::size_t j = 1; j < t.size(); ++j) {
+    hj *= h;
+    b.change += (std::abs(t[j]) + rounding * ta[j]) * hj;
+    if (j + 1 < t.size()) b.slope_change += (j + 1) * (std::abs(t[j + 1]) + rounding * ta[j + 1]) * hj;
+  }
+  return b;
+}
+
+// ---- crossings ------------------------------------------------------------------------------------
+
+// det(P + z Q) = a0 + a1 z + a2 z^2 at w.
+struct Quadratic {
+  Complex a0, a1, a2;
+};
+
+Quadratic crossing_quadratic(const LinearDelaySystem& y, double w) {
+  using CMat2 = Eigen::Matrix2cd;
+  const Complex iw(0, w);
+  const CMat2 P = (-w * w) * y.M.cast<Complex>() + iw * y.D.cast<Complex>() + y.K.cast<Complex>();
+  const CMat2 Q = iw * y.Bv.cast<Complex>() + y.Bp.cast<Complex>();
+  return {P.determinant(), P(0, 0) * Q(1, 1) + Q(0, 0) * P(1, 1) - P(0, 1) * Q(1, 0) - Q(0, 1) * P(1, 0), Q.determinant()};
+}
+
+// Both roots z (one when a2 vanishes), by the formula without cancellation.
+std::vector<Complex> roots_of(const Quadratic& q) {
+  const double scale = std::abs(q.a0) + std::abs(q.a1) + std::abs(q.a2);
+  if (std::abs(q.a2) > 1e-14 * scale) {
+    const Complex d = std::sqrt(q.a1 * q.a1 - 4.0 * q.a2 * q.a0);
+    const Complex t = -0.5 * (q.a1 + (std::real(std::conj(q.a1) * d) >= 0 ? d : -d));
+    std::vector<Complex> z{t / q.a2};
+    if (t != 0.0) z.push_back(q.a0 / t);
+    return z;
+  }
+  if (std::abs(q.a1) > 1e-14 * scale) return {-q.a0 / q.a1};
+  return {};
+}
+
+// F(w, T) = det Delta(i w) at delay T, with dF/dw and dF/dT.
+void crossing_residual(const LinearDelaySystem& y, double w, double T, Complex& F, Complex& Fw, Complex& FT) {
+  LinearDelaySystem yt = y;
+  yt.T = T;
+  const Complex s(0, w), e = std::exp(-s * T);
+  Complex f1, f2;
+  CharacteristicFunction(yt).derivatives(s, F, f1, f2);
+  Fw = Complex(0, 1) * f1;
+  auto delta = [&](int i, int j) { return s * s * y.M(i, j) + s * y.D(i, j) + y.K(i, j) + e * (s * y.Bv(i, j) + y.Bp(i, j)); };
+  auto dT = [&](int i, int j) { return -s * e * (s * y.Bv(i, j) + y.Bp(i, j)); };
+  FT = dT(0, 0) * delta(1, 1) + delta(0, 0) * dT(1, 1) - dT(0, 1) * delta(1, 0) - delta(0, 1) * dT(1, 0);
+}
+
+// Newton's method on F(w, T) = 0 (two real unknowns, one complex equation).
+bool polish_crossing(const LinearDelaySystem& y, double& w, double& T) {
+  for (int it = 0; it < 50; ++it) {
+    Complex F, Fw, FT;
+    crossing_residual(y, w, T, F, Fw, FT);
+    Mat2 J;
+    J << Fw.real(), FT.real(), Fw.imag(), FT.imag();
+    const Vec2 step = J.fullPivLu().solve(Vec2(F.real(), F.imag()));
+    if (!step.allFinite()) return false;
+    w -= step[0];
+    T -= step[1];
+    if (std::abs(step[0]) <= 1e-15 * std::abs(w) && std::abs(step[1]) <= 1e-15 * std::max(1.0, std::abs(T))) break;
+  }
+  LinearDelaySystem yt = y;
+  yt.T = T;
+  return w > 0 && std::isfinite(T) && CharacteristicFunction(yt).relative_residual(Complex(0, w)) <= kResidualTol;
+}
+
+// A crossing frequency with the first of its crossing delays, T0 + 2 pi m / w (m >= 0).
+struct CrossingPhase {
+  double omega, first_delay;
+  bool isolated;  // from a simple zero of S; else a window around each delay stays undecided
+};
+
+// Every (w, T0) at the candidate frequency: one per root z on the unit circle.
+std::vector<CrossingPhase> crossing_phases(const LinearDelaySystem& y, double w, bool isolated) {
+  std::vector<CrossingPhase> out;
+  for (const Complex& z : roots_of(crossing_quadratic(y, w))) {
+    if (!(std::abs(std::abs(z) - 1) <= kUnitTolerance)) continue;
+    double T0 = std::fmod(-std::arg(z), 2 * M_PI);
+    if (T0 < 0) T0 += 2 * M_PI;
+    double wp = w, Tp = T0 / w;
+    if (polish_crossing(y, wp, Tp)) {  // keep the polished delay, reduced to its first period
+      const double period = 2 * M_PI / wp;
+      Tp = std::fmod(Tp, period);
+      if (Tp < 0) Tp += period;
+      out.push_back({wp, Tp, isolated});
+    } else {
+      out.push_back({w, T0 / w, isolated});  // not provably a crossing: a cut that costs one count
+    }
+  }
+  return out;
+}
+
+Verdict verdict_of(const std::optional<int>& unstable) {
+  return !unstable ? Verdict::Undecided : *unstable == 0 ? Verdict::Stable : Verdict::Unstable;
+}
+
+}  // namespace
+
+namespace {
+
+// The real zeros of one factor on [0, u_max], by the validated bisection; false when out of budget.
+bool isolate_zeros(const Factor& r, double u_max, std::size_t& evaluations, std::vector<CandidateFrequency>& zeros) {
+  auto rounding = [&](double u) { return kResultantRounding * horner(r.sa, u); };
+  struct Interval {
+    double a, b;
+  };
+  std::vector<Interval> stack{{0.0, u_max}};
+  while (!stack.empty()) {
+    const Interval iv = stack.back();
+    stack.pop_back();
+    if (++evaluations > kIsolationBudget) return false;
+    const double m = 0.5 * (iv.a + iv.b), h = 0.5 * (iv.b - iv.a);
+    const LocalBounds lb = local_bounds(r.s, r.sa, m, h, kResultantRounding);
+    if (lb.value > lb.change) continue;  // no zero on [a, b]
+    if (lb.slope > lb.slope_change) {    // the slope keeps its sign: at most one zero
+      const double Sa = horner(r.s, iv.a), Sb = horner(r.s, iv.b);
+      if (std::abs(Sa) > rounding(iv.a) && std::abs(Sb) > rounding(iv.b)) {
+        if ((Sa > 0) == (Sb > 0)) continue;  // monotone without a sign change: none
+        double lo = iv.a, hi = iv.b;           // exactly one: bisect it down
+        const bool rising = Sb > 0;
+        for (int it = 0; it < 200 && hi - lo > 4 * kEps * hi; ++it) {
+          const double c = 0.5 * (lo + hi);
+          ((horner(r.s, c) > 0) == rising ? hi : lo) = c;
+        }
+        zeros.push_back({0.5 * (lo + hi), true});
+        continue;
+      }
+    }
+    if (h <= kClusterWidth * u_max) {  // unresolved (a multiple zero, or rounding): a candidate
+      zeros.push_back({m, false});
+      continue;
+    }
+    stack.push_back({m, iv.b});
+    stack.push_back({iv.a, m});
+  }
+  return true;
+}
+
+}  // namespace
+
+std::optional<std::vector<CandidateFrequency>> crossing_frequencies(const LinearDelaySystem& y, double omega_max) {
+  if (y.Bv.isZero(0) && y.Bp.isZero(0)) return std::vector<CandidateFrequency>{};  // no delayed term: nothing crosses
+  const double rho = std::max(1.0, omega_max);
+  const double u_max = omega_max / rho * (1 + 1e-9);
+  std::vector<CandidateFrequency> zeros;  // in u
+  std::size_t evaluations = 0;
+  for (const Factor& f : resultant_factors(y, rho))
+    if (!isolate_zeros(f, u_max, evaluations, zeros)) return std::nullopt;
+  std::sort(zeros.begin(), zeros.end(), [](const CandidateFrequency& a, const CandidateFrequency& b) { return a.omega < b.omega; });
+  std::vector<CandidateFrequency> out;
+  for (const CandidateFrequency& z : zeros) {
+    const double w = rho * z.omega;
+    if (!(w > 1e-14 * rho)) continue;  // w = 0: a root at s = 0 whatever T is, no crossing
+    if (out.empty() || w - out.back().omega > 1e-12 * w) out.push_back({w, z.isolated});
+    else out.back().isolated = out.back().isolated && z.isolated;
+  }
+  return out;
+}
+
+DelayMargins delay_margins(const LinearDelaySystem& y0, double t_max, const RootOptions& o) {
+  o.validate();
+  std::size_t budget = kMarginEvaluationFactor * o.max_contour_evaluations;
+  auto count_unstable = [&](const LinearDelaySystem& y) -> std::optional<int> {
+    if (budget == 0) return std::nullopt;
+    const RootCount c = count_roots(CharacteristicFunction(y), root_region(y, 0.0), std::min(budget, o.max_contour_evaluations));
+    budget -= std::min(budget, c.evaluations);
+    if (!c.ok) return std::nullopt;
+    return c.count;
+  };
+  DelayMargins out;
+  out.certified_up_to = t_max;
+  LinearDelaySystem y = y0;
+  y.T = 0;
+  out.at_zero = verdict_of(count_unstable(y));
+  out.stable_at_zero = out.at_zero == Verdict::Stable;
+  out.omega_bound = root_modulus_bound(y, 0.0);  // e^{-0 T} = 1: the same bound for every delay
+
+  // 1. Crossing frequencies and phases.
+  std::vector<CrossingPhase> phases;
+  if (const auto w = crossing_frequencies(y, out.omega_bound)) {
+    for (const CandidateFrequency& wk : *w) {
+      for (const CrossingPhase& p : crossing_phases(y, wk.omega, wk.isolated)) {
+        const double period = 2 * M_PI / p.omega;
+        const bool known = std::any_of(phases.begin(), phases.end(), [&](const CrossingPhase& q) {
+          return std::abs(q.omega - p.omega) <= 1e-9 * p.omega && std::abs(q.first_delay - p.first_delay) <= 1e-9 * period;
+        });
+        if (!known) phases.push_back(p);
+      }
+    }
+    for (const CrossingPhase& p : phases) out.crossing_frequencies.push_back(p.omega);
+    std::sort(out.crossing_frequencies.begin(), out.crossing_frequencies.end());
+    out.crossing_frequencies.erase(std::unique(out.crossing_frequencies.begin(), out.crossing_frequencies.end()),
+                                   out.crossing_frequencies.end());
+  } else {
+    out.frequencies_complete = false;
+    out.limited_by = "crossing-frequency isolation (ill-conditioned system)";
+  }
+  out.delay_independent = out.frequencies_complete && phases.empty();
+
+  // 2. Crossing delays up to t_max, or up to where the crossing budget ends.
+  auto crossings_below = [&](double t) {  // crossing delays in (0, t]
+    double n = 0;
+    for (const CrossingPhase& p : phases)
+      if (t >= p.first_delay)
+        n += std::floor((t - p.first_delay) * p.omega / (2 * M_PI)) + (p.first_delay > 0 ? 1 : 0);
+    return n;
+  };
+  double t_scan = out.frequencies_complete ? t_max : 0.0;
+  if (crossings_below(t_scan) > o.max_crossings) {
+    double lo = 0, hi = t_scan;
+    for (int it = 0; it < 100; ++it) {
+      const double m = 0.5 * (lo + hi);
+      (crossings_below(m) > o.max_crossings ? hi : lo) = m;
+    }
+    t_scan = lo;
+    out.limited_by = "analysis.max_crossings";
+  }
+  std::vector<std::pair<double, double>> windows;  // undecided around crossings of unresolved candidates
+  for (const CrossingPhase& p : phases)
+    for (int m = 0;; ++m) {
+      const double T = p.first_delay + 2 * M_PI * m / p.omega;
+      if (T > t_scan) break;
+      if (T > 0) out.crossings.push_back({T, p.omega});
+      if (T > 0 && !p.isolated) windows.emplace_back(T - kClusterWindow * (1 + T), T + kClusterWindow * (1 + T));
+    }
+  std::sort(out.crossings.begin(), out.crossings.end(), [](const Crossing& a, const Crossing& b) { return a.delay < b.delay; });
+
+  // 3. Stability on each open interval between consecutive cuts, counted at its midpoint.
+  std::vector<double> cuts{0.0, t_scan};
+  for (const Crossing& c : out.crossings) cuts.push_back(c.delay);
+  for (const auto& [a, b] : windows) {
+    if (a > 0 && a < t_scan) cuts.push_back(a);
+    if (b > 0 && b < t_scan) cuts.push_back(b);
+  }
+  std::sort(cuts.begin(), cuts.end());
+  auto in_window = [&](double T) {
+    return std::any_of(windows.begin(), windows.end(), [&](const auto& w) { return w.first < T && T < w.second; });
+  };
+  for (std::size_t i = 0; i + 1 < cuts.size(); ++i) {
+    const double length = cuts[i + 1] - cuts[i];
+    if (!(length > 0)) continue;  // two cuts at the same delay
+    const double mid = 0.5 * (cuts[i] + cuts[i + 1]);
+    std::optional<int> n;
+    if (length > 1e-12 * std::max(1.0, cuts[i + 1]) && !in_window(mid)) {  // a shorter sliver is not resolved: undecided
+      LinearDelaySystem yi = y0;
+      yi.T = mid;
+      n = count_unstable(yi);
+      if (!n && budget == 0 && out.limited_by.empty()) out.limited_by = "analysis.max_contour_evaluations";
+    }
+    if (!n && out.certified_up_to == t_max) out.certified_up_to = cuts[i];
+    out.intervals.push_back({cuts[i], cuts[i + 1], verdict_of(n), n ? *n : -1});
+  }
+  if (t_scan < t_max) {
+    out.intervals.push_back({t_scan, t_max, Verdict::Undecided, -1});
+    out.certified_up_to = std::min(out.certified_up_to, t_scan);
+  }
+  for (const DelayInterval& iv : out.intervals)
+    if (iv.verdict == Verdict::Stable) out.stable_intervals.emplace_back(iv.from, iv.to);
+
+  // 4. The margin: the first delay at which stability is lost, or not provably kept.
+  if (out.at_zero == Verdict::Unstable) {
+    out.delay_margin = 0.0;
+  } else if (out.at_zero == Verdict::Undecided) {
+    out.margin_certified = false;
+  } else {
+    for (const DelayInterval& iv : out.intervals)
+      if (iv.verdict != Verdict::Stable) {
+        out.delay_margin = iv.from;  // stable on [0, from)
+        out.margin_certified = iv.verdict == Verdict::Unstable;
+        break;
+      }
+  }
+  return out;
+}
+
+}  // namespace mskstab::stability

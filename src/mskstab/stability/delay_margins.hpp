@@ -1,0 +1,79 @@
+#pragma once
+// Delay margins and stable delay intervals of the linearised system, certified.
+//
+// Crossings. A root crosses the imaginary axis at s = i w for some delay iff
+// det(P(w) + z Q(w)) = a0(w) + a1(w) z + a2(w) z^2 has a root z = e^{-i w T} on the unit circle
+// (P = -w^2 M + i w D + K, Q = i w Bv + Bp); then p and its reciprocal p*(z) = z^2 conj p(1/conj z)
+// share that root, so their resultant
+//   S(w) = (|a2|^2 - |a0|^2)^2 - |a2 conj(a1) - a1 conj(a0)|^2,
+// a real polynomial of degree <= 16, vanishes (the Kronecker condition of Chen, Gu and Nett 1995 in
+// scalar form). No crossing has w > R(0) (root_count.hpp; at sigma = 0 the bound does not depend
+// on T). The real zeros of S on [0, R(0)] are isolated by bisection with a validated test: an
+// interval [m - h, m + h] is dropped only when |S(m)| exceeds sum_j>=1 |S^(j)(m)| h^j / j! (the
+// polynomial's own, finite Taylor expansion) plus the rounding bounds of the computed coefficients
+// and of their evaluation, bounded by the polynomial with absolute coefficients; a simple zero is
+// isolated when S' provably keeps its sign (the same test on S') and S changes sign; an interval that cannot be resolved at a relative width of 1e-10 is kept as a candidate,
+// and a window of relative width 1e-8 around each of its crossing delays stays undecided (an extra
+// cut is harmless, a missed one would not be). At each candidate every z with |z| = 1 (to a tolerance) gives the
+// crossing delays T0 + 2 pi m / w, T0 from the phase of z, each pair (w, T0) polished by Newton's
+// method on det Delta(i w; T) = 0.
+//
+// Intervals. [0, t_max] is cut at every crossing delay; the stability of each open interval is the
+// argument-principle count of roots in Re s >= 0 at its midpoint (root_count.hpp), so a cut that is
+// not a stability switch costs one count and changes nothing.
+//
+// Budgets: at most max_crossings crossing delays are examined and 20 max_contour_evaluations
+// evaluations spent on the counts; an isolation that cannot finish leaves the whole scan undecided.
+#include <optional>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "mskstab/stability/roots.hpp"
+
+namespace mskstab::stability {
+
+// An imaginary-axis crossing: roots +-i omega at delay T.
+struct Crossing {
+  double delay;  // [s]
+  double omega;  // [rad/s]
+};
+
+// Stability on an open interval of delays between consecutive crossings.
+struct DelayInterval {
+  double from, to;  // [s]
+  Verdict verdict;  // from the argument-principle count at the midpoint
+  int unstable_count = -1;  // roots with Re s > 0 at the midpoint; -1 when undecided
+};
+
+struct DelayMargins {
+  bool stable_at_zero = false;          // every root of the undelayed system in Re s < 0 (certified)
+  Verdict at_zero = Verdict::Undecided;
+  double omega_bound = 0;               // R(0): no crossing has |omega| above it [rad/s]
+  std::vector<double> crossing_frequencies;  // every omega > 0 at which a root crosses for some T (polished)
+  bool frequencies_complete = true;     // false: the isolation of the crossing frequencies ran out
+  std::vector<Crossing> crossings;      // every crossing with delay in (0, t_max], sorted by delay
+  std::vector<DelayInterval> intervals; // [0, t_max] cut at the crossings, each with its verdict
+  // The stable intervals of `intervals` (open; from = 0 belongs to it when stable at zero).
+  std::vector<std::pair<double, double>> stable_intervals;
+  std::optional<double> delay_margin;   // first T at which stability is lost; empty if never up to t_max
+  bool margin_certified = true;         // false when an undecided interval leaves the margin open
+  bool delay_independent = false;       // no crossing for any delay at all
+  // Every interval below this delay got its verdict from a count; t_max unless a budget ran out.
+  double certified_up_to = 0;
+  std::string limited_by;               // "" or the option (or step) whose budget cut the scan
+};
+
+DelayMargins delay_margins(const LinearDelaySystem& sys, double t_max, const RootOptions& options = {});
+
+// A candidate crossing frequency: an isolated simple zero of S, or an interval of relative width
+// 1e-10 that could not be resolved further (a multiple zero, or one hidden by rounding).
+struct CandidateFrequency {
+  double omega;   // [rad/s]
+  bool isolated;
+};
+// The candidate crossing frequencies in (0, omega_max], by the validated isolation of the real zeros
+// of S (above); empty optional when the isolation ran out of its budget.
+std::optional<std::vector<CandidateFrequency>> crossing_frequencies(const LinearDelaySystem& sys, double omega_max);
+
+}  // namespace mskstab::stability
