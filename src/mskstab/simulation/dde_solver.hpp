@@ -17,6 +17,7 @@
 #include <cmath>
 #include <limits>
 #include <span>
+#include <type_traits>
 #include <vector>
 
 #include <boost/numeric/odeint/stepper/controlled_runge_kutta.hpp>
@@ -72,110 +73,168 @@ inline void make_breakpoints(double t0, double tf, double delay, std::span<const
   out.back() = tf;
 }
 
+namespace detail {
+
+// The 4th-order step-size rule shared by the controller's rejections and the interpolation check:
+// the factor 0.9 err^(-1/4) by which a step of error `err` (in units of the tolerance) should change.
+inline double step_factor(double err) { return 0.9 * (1.0 / std::sqrt(std::sqrt(err))); }
+
+// One integration: the state, the steppers and the statistics, and the steps of the loop as members.
+template <std::size_t N, class System, class Observer>
+class DdeIntegrator {
+ public:
+  using S = State<N>;
+  DdeIntegrator(System& system, History<N>& history, const DdeOptions& opt, Observer& observer)
+      : system_(system), history_(history), opt_(opt), observer_(observer),
+        dopri_(boost::numeric::odeint::make_controlled(opt.abs_tol, opt.rel_tol, boost::numeric::odeint::runge_kutta_dopri5<S>())),
+        dt_(opt.initial_step) {}
+
+  DdeStats run(double t0, const S& y0, std::span<const double> breakpoints) {
+    history_.reset(t0, y0);
+    y_ = y0;
+    t_ = t0;
+    system_.begin_segment(t_);
+    point_rhs(y_, dydt_, t_);
+    history_.push(t_, y_, dydt_);
+    if (!observe()) return finish();
+    for (double segment_end : breakpoints) {
+      if (!(opt_.method == Method::Rk4 ? rk4_segment(segment_end) : dopri_segment(segment_end))) return finish();
+      if (segment_end == breakpoints.back()) break;
+      // A breakpoint: the system may change its held inputs, so y' is evaluated afresh from the
+      // right; where it jumps, the point is stored twice (left and right derivative) for the
+      // interpolant.
+      system_.begin_segment(t_);
+      point_rhs(y_, dydt_, t_);
+      if (dydt_ != history_.points().back().f) history_.push(t_, y_, dydt_);
+    }
+    return finish();
+  }
+
+ private:
+  void rhs(const S& y, S& dydt, double t) {
+    ++stats_.rhs_calls;
+    system_(y, dydt, t);
+  }
+  // y' at an accepted point, through at_point where the system has it.
+  void point_rhs(const S& y, S& dydt, double t) {
+    if constexpr (requires { system_.at_point(y, dydt, t); }) {
+      ++stats_.rhs_calls;
+      system_.at_point(y, dydt, t);
+    } else {
+      rhs(y, dydt, t);
+    }
+  }
+  DdeStats finish() {
+    stats_.t_end = t_;
+    return stats_;
+  }
+  // The observer's verdict on the point just stored; false (with the reason) ends the run.
+  bool observe() {
+    if (!observer_(t_, y_, dydt_)) { stats_.stop = DdeStop::ObserverStopped; return false; }
+    return true;
+  }
+  // An accepted step to (t_, y_, dydt_): store it, count it, observe it.
+  bool accept() {
+    history_.push(t_, y_, dydt_);
+    ++stats_.accepted;
+    if (!observe()) return false;
+    if (stats_.accepted >= opt_.max_steps) { stats_.stop = DdeStop::TooManySteps; return false; }
+    return true;
+  }
+  // A rejected step: retry with dt; false when that falls below the least step.
+  bool reject(double dt) {
+    ++stats_.rejected;
+    dt_ = dt;
+    if (!(dt_ >= opt_.min_step)) { stats_.stop = DdeStop::StepTooSmall; return false; }
+    return true;
+  }
+
+  // Equal RK4 steps no longer than opt.step up to the breakpoint.
+  bool rk4_segment(double segment_end) {
+    const double length = segment_end - t_;
+    const auto n = static_cast<std::size_t>(std::ceil(length / opt_.step * (1 - 1e-12)));
+    const double h = length / static_cast<double>(std::max<std::size_t>(n, 1));
+    const double t_start = t_;
+    auto f = [this](const S& y, S& dydt, double t) { rhs(y, dydt, t); };
+    for (std::size_t j = 1; j <= n; ++j) {
+      rk4_.do_step(f, y_, dydt_, t_, h);
+      t_ = (j == n) ? segment_end : t_start + static_cast<double>(j) * h;
+      point_rhs(y_, dydt_, t_);
+      if (!accept()) return false;
+    }
+    return true;
+  }
+
+  // The cubic Hermite interpolant against the stepper's own 4th-order dense output at mid-step,
+  // with the step's error weights (in units of the tolerance).
+  double interpolation_error(const S& y_new, const S& dydt_new, double t_new) {
+    const double t_mid = 0.5 * (t_ + t_new);
+    S y_dense{}, y_herm{};
+    dopri_.stepper().calc_state(t_mid, y_dense, y_, dydt_, t_, y_new, dydt_new, t_new);
+    History<N>::hermite({t_, y_, dydt_}, {t_new, y_new, dydt_new}, t_mid, y_herm);
+    double err = 0;
+    for (std::size_t i = 0; i < N; ++i)
+      err = std::max(err, std::abs(y_herm[i] - y_dense[i]) /
+                              (opt_.abs_tol + opt_.rel_tol * (std::abs(y_dense[i]) + 0.5 * (t_new - t_) * std::abs(dydt_[i]))));
+    return err;
+  }
+
+  // Dormand-Prince steps with error control up to the breakpoint.
+  bool dopri_segment(double segment_end) {
+    namespace odeint = boost::numeric::odeint;
+    auto f = [this](const S& y, S& dydt, double t) { rhs(y, dydt, t); };
+    S y_new{}, dydt_new{};
+    while (t_ < segment_end) {
+      const bool last = dt_ >= segment_end - t_;
+      double h = last ? segment_end - t_ : dt_;
+      double t_try = t_;
+      if (dopri_.try_step(f, y_, dydt_, t_try, y_new, dydt_new, h) != odeint::success) {
+        if (!reject(h)) return false;  // h reduced by the controller
+        continue;
+      }
+      // The step's error estimate does not see the error of the history interpolant (for a
+      // delayed term it may even vanish), so the interpolant is checked as well.
+      const double t_new = last ? segment_end : t_try;
+      const double err = interpolation_error(y_new, dydt_new, t_new);
+      if (err > 1.0) {
+        if (!reject((t_new - t_) * std::max(0.2, step_factor(err)))) return false;
+        continue;
+      }
+      const double t_prev = t_;
+      y_ = y_new;
+      t_ = t_new;
+      if constexpr (requires { system_.at_point(y_, dydt_, t_); }) point_rhs(y_, dydt_, t_);  // same value as FSAL's
+      else dydt_ = dydt_new;
+      // The controller's suggestion for the next step, no larger than the interpolation error allows.
+      dt_ = last ? std::max(dt_, h) : h;
+      dt_ = std::min(dt_, (t_new - t_prev) * std::min(5.0, step_factor(std::max(err, 1e-10))));
+      if (!accept()) return false;
+    }
+    return true;
+  }
+
+  System& system_;
+  History<N>& history_;
+  const DdeOptions& opt_;
+  Observer& observer_;
+  boost::numeric::odeint::runge_kutta4<S> rk4_;
+  decltype(boost::numeric::odeint::make_controlled(0.0, 0.0, boost::numeric::odeint::runge_kutta_dopri5<S>())) dopri_;
+  DdeStats stats_;
+  S y_{}, dydt_{};
+  double t_ = 0;
+  double dt_;
+};
+
+}  // namespace detail
+
 // Integrates from (t0, y0) to tf, pushing every accepted point (including t0) into `history`.
 // `observer(t, y, f)` runs after each accepted step and returns false to stop the run.
 // `breakpoints` must come from make_breakpoints.
 template <std::size_t N, class System, class Observer>
 DdeStats integrate_dde(System& system, History<N>& history, double t0, const State<N>& y0,
                        std::span<const double> breakpoints, const DdeOptions& opt, Observer&& observer) {
-  namespace odeint = boost::numeric::odeint;
-  using S = State<N>;
-  DdeStats stats;
-  auto rhs = [&](const S& y, S& dydt, double t) {
-    ++stats.rhs_calls;
-    system(y, dydt, t);
-  };
-
-  // y' at an accepted point, through at_point where the system has it.
-  auto point_rhs = [&](const S& y, S& dydt, double t) {
-    if constexpr (requires { system.at_point(y, dydt, t); }) {
-      ++stats.rhs_calls;
-      system.at_point(y, dydt, t);
-    } else {
-      rhs(y, dydt, t);
-    }
-  };
-
-  history.reset(t0, y0);
-  S y = y0, dydt{}, y_new{}, dydt_new{};
-  double t = t0;
-  system.begin_segment(t);
-  point_rhs(y, dydt, t);
-  history.push(t, y, dydt);
-  if (!observer(t, y, dydt)) { stats.stop = DdeStop::ObserverStopped; stats.t_end = t; return stats; }
-
-  odeint::runge_kutta4<S> rk4;
-  auto dopri = odeint::make_controlled(opt.abs_tol, opt.rel_tol, odeint::runge_kutta_dopri5<S>());
-  double dt = opt.initial_step;
-
-  for (double segment_end : breakpoints) {
-    if (opt.method == Method::Rk4) {
-      const double length = segment_end - t;
-      const auto n = static_cast<std::size_t>(std::ceil(length / opt.step * (1 - 1e-12)));
-      const double h = length / static_cast<double>(std::max<std::size_t>(n, 1));
-      const double t_start = t;
-      for (std::size_t j = 1; j <= n; ++j) {
-        rk4.do_step(rhs, y, dydt, t, h);
-        t = (j == n) ? segment_end : t_start + static_cast<double>(j) * h;
-        point_rhs(y, dydt, t);
-        history.push(t, y, dydt);
-        ++stats.accepted;
-        if (!observer(t, y, dydt)) { stats.stop = DdeStop::ObserverStopped; stats.t_end = t; return stats; }
-        if (stats.accepted >= opt.max_steps) { stats.stop = DdeStop::TooManySteps; stats.t_end = t; return stats; }
-      }
-    } else {
-      while (t < segment_end) {
-        const bool last = dt >= segment_end - t;
-        double h = last ? segment_end - t : dt;
-        double t_try = t;
-        const auto result = dopri.try_step(rhs, y, dydt, t_try, y_new, dydt_new, h);
-        if (result != odeint::success) {
-          ++stats.rejected;
-          dt = h;  // reduced by the controller
-          if (!(dt >= opt.min_step)) { stats.stop = DdeStop::StepTooSmall; stats.t_end = t; return stats; }
-          continue;
-        }
-        // The step's error estimate does not see the error of the history interpolant (for a
-        // delayed term it may even vanish), so the cubic Hermite interpolant is checked at mid-step
-        // against the stepper's own 4th-order dense output, with the same error weights.
-        const double t_new = last ? segment_end : t_try;
-        const double t_mid = 0.5 * (t + t_new);
-        S y_dense{}, y_herm{};
-        dopri.stepper().calc_state(t_mid, y_dense, y, dydt, t, y_new, dydt_new, t_new);
-        History<N>::hermite({t, y, dydt}, {t_new, y_new, dydt_new}, t_mid, y_herm);
-        double err = 0;
-        for (std::size_t i = 0; i < N; ++i)
-          err = std::max(err, std::abs(y_herm[i] - y_dense[i]) /
-                                  (opt.abs_tol + opt.rel_tol * (std::abs(y_dense[i]) + 0.5 * (t_new - t) * std::abs(dydt[i]))));
-        if (err > 1.0) {
-          ++stats.rejected;
-          dt = (t_new - t) * std::max(0.2, 0.9 * (1.0 / std::sqrt(std::sqrt(err))));
-          if (!(dt >= opt.min_step)) { stats.stop = DdeStop::StepTooSmall; stats.t_end = t; return stats; }
-          continue;
-        }
-        const double t_prev = t;
-        y = y_new;
-        t = t_new;
-        if constexpr (requires { system.at_point(y, dydt, t); }) point_rhs(y, dydt, t);  // same value as FSAL's
-        else dydt = dydt_new;
-        history.push(t, y, dydt);
-        ++stats.accepted;
-        dt = last ? std::max(dt, h) : h;  // the controller's suggestion for the next step
-        // ... no larger than the interpolation error allows (the same 4th-order rule).
-        dt = std::min(dt, (t_new - t_prev) * std::min(5.0, 0.9 * (1.0 / std::sqrt(std::sqrt(std::max(err, 1e-10))))));
-        if (!observer(t, y, dydt)) { stats.stop = DdeStop::ObserverStopped; stats.t_end = t; return stats; }
-        if (stats.accepted >= opt.max_steps) { stats.stop = DdeStop::TooManySteps; stats.t_end = t; return stats; }
-      }
-    }
-    if (segment_end == breakpoints.back()) break;
-    // A breakpoint: the system may change its held inputs, so y' is evaluated afresh from the right;
-    // where it jumps, the point is stored twice (left and right derivative) for the interpolant.
-    system.begin_segment(t);
-    point_rhs(y, dydt, t);
-    if (dydt != history.points().back().f) history.push(t, y, dydt);
-  }
-  stats.t_end = t;
-  return stats;
+  detail::DdeIntegrator<N, System, std::remove_reference_t<Observer>> integrator(system, history, opt, observer);
+  return integrator.run(t0, y0, breakpoints);
 }
 
 }  // namespace mskstab::simulation
