@@ -12,11 +12,17 @@ endfunction()
 
 mskstab_add_test(test_model model/test_arm.cpp model/test_sincos.cpp model/test_muscles.cpp model/test_arm_model.cpp)
 mskstab_add_test(test_control control/test_controller.cpp)
-mskstab_add_test(test_simulation simulation/test_dde_solver.cpp simulation/test_simulator.cpp)
-mskstab_add_test(test_io io/test_config.cpp io/test_output.cpp)
+mskstab_add_test(test_simulation simulation/test_history.cpp simulation/test_dde_solver.cpp simulation/test_closed_loop.cpp
+                 simulation/test_simulator.cpp)
+mskstab_add_test(test_io io/test_config.cpp io/test_output.cpp io/test_inspect.cpp io/test_simulation_output.cpp
+                 io/test_stability_output.cpp io/test_design_output.cpp io/test_study_output.cpp)
 
 add_test(NAME cli.bad_input_and_outputs
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_cli.sh $<TARGET_FILE:mskstab_cli> ${PROJECT_SOURCE_DIR})
-mskstab_add_test(test_stability stability/test_lk_conditions.cpp stability/test_characteristic.cpp stability/test_root_count.cpp stability/test_roots.cpp stability/test_delay_margins.cpp stability/test_potential_scan.cpp)
+mskstab_add_test(test_stability stability/test_linearization.cpp stability/test_lk_conditions.cpp stability/test_maps.cpp stability/test_analyses.cpp
+                 stability/test_characteristic.cpp stability/test_root_count.cpp stability/test_roots.cpp stability/test_delay_margins.cpp stability/test_potential_scan.cpp)
 mskstab_add_test(test_sweep sweep/test_sweep.cpp)
-mskstab_add_test(test_design design/test_backends.cpp design/test_force_design.cpp design/test_tuning.cpp)
+mskstab_add_test(test_scenario scenario/test_setup.cpp)
+mskstab_add_test(test_study study/test_config.cpp study/test_paper_study.cpp)
+mskstab_add_test(test_design design/test_nlopt_backend.cpp design/test_ipopt_backend.cpp design/test_force_design.cpp
+                 design/test_tuning.cpp design/test_pareto.cpp)

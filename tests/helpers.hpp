@@ -1,7 +1,13 @@
 #pragma once
 // Shared test helpers: seeded random configurations and matrix comparison that prints both sides.
+#include <filesystem>
+#include <fstream>
+#include <map>
 #include <random>
+#include <stdexcept>
+#include <sstream>
 #include <string>
+#include <vector>
 
 #include <Eigen/Core>
 #include <gtest/gtest.h>
@@ -34,6 +40,47 @@ template <class A, class B>
 template <class A, class B>
 double relative_error(const Eigen::MatrixBase<A>& a, const Eigen::MatrixBase<B>& b, double scale = 1e-12) {
   return (a - b).cwiseAbs().maxCoeff() / std::max(b.cwiseAbs().maxCoeff(), scale);
+}
+
+inline std::string read_file(const std::filesystem::path& p) {
+  std::ifstream in(p);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+// A CSV as columns by header (units stripped: "t [s]" -> "t"); empty fields are NaN.
+inline std::map<std::string, std::vector<double>> read_csv(const std::filesystem::path& p) {
+  std::map<std::string, std::vector<double>> cols;
+  std::vector<std::string> header;
+  std::istringstream in(read_file(p));
+  std::string line;
+  for (bool first = true; std::getline(in, line); first = false) {
+    std::vector<std::string> cells;
+    std::string cell;
+    std::istringstream ls(line);
+    while (std::getline(ls, cell, ',')) cells.push_back(cell);
+    if (!line.empty() && line.back() == ',') cells.push_back("");
+    if (first) {
+      for (const auto& h : cells) header.push_back(h.substr(0, h.find(" [")));
+      continue;
+    }
+    for (std::size_t i = 0; i < header.size(); ++i) {
+      double v = std::nan("");  // empty or text: NaN
+      if (i < cells.size() && !cells[i].empty()) {
+        try { v = std::stod(cells[i]); } catch (const std::invalid_argument&) {}
+      }
+      cols[header[i]].push_back(v);
+    }
+  }
+  return cols;
+}
+
+// A fresh, empty temporary directory for one test.
+inline std::filesystem::path fresh_dir(const std::string& name) {
+  const auto dir = std::filesystem::temp_directory_path() / ("mskstab_test_" + name);
+  std::filesystem::remove_all(dir);
+  return dir;
 }
 
 // Expects `f` to throw InputError whose message contains every fragment.

@@ -1,7 +1,6 @@
 #include "mskstab/design/tuning.hpp"
 
 #include "helpers.hpp"
-#include "mskstab/design/pareto.hpp"
 #include "setups.hpp"
 
 namespace mskstab::design {
@@ -83,24 +82,6 @@ TEST(Design, RejectedGainsAreAnInvalidPointWithTheReason) {
   EXPECT_FALSE(d.valid);
   EXPECT_NE(d.reason.find("controller.fbff"), std::string::npos) << d.reason;
   EXPECT_TRUE(std::isfinite(t.problem().objective({12, 2.5, 200, 0, 0, 0, 0, 0})));
-}
-
-TEST(Design, ParetoFrontPointsRespectTheirPeakBound) {
-  TuningOptions o = small_budget();
-  o.pareto_points = 2;
-  o.pareto_peak_min = 230;
-  o.pareto_peak_max = 300;
-  const ParetoFront f = pareto_front(scenario::paper_setup(), o, {});
-  ASSERT_EQ(f.points.size(), 2u);
-  EXPECT_DOUBLE_EQ(f.points[0].peak_max, 230);
-  EXPECT_DOUBLE_EQ(f.points[1].peak_max, 300);
-  for (const ParetoPoint& p : f.points) {
-    ASSERT_TRUE(p.feasible);
-    EXPECT_LE(p.outcome.peak_tension, p.peak_max * (1 + 1e-3));
-  }
-  ASSERT_TRUE(f.points[0].outcome.settling_time_1mm && f.points[1].outcome.settling_time_1mm);
-  EXPECT_GE(*f.points[0].outcome.settling_time_1mm, *f.points[1].outcome.settling_time_1mm - 1e-3);  // a looser bound settles no later
-  EXPECT_GT(f.simulations, 0u);
 }
 
 TEST(Design, BadOptionsAreNamed) {

@@ -96,21 +96,5 @@ TEST(DdeSolver, BreakpointsIncludeDelayMultiplesAndEnd) {
   ASSERT_EQ(bp.size(), 1u);
 }
 
-TEST(History, HermiteInterpolationIsExactForCubics) {
-  History<1> h;
-  h.reset(0.0, {1.0});
-  auto f = [](double t) { return 1 + t - 2 * t * t + 0.5 * t * t * t; };
-  auto df = [](double t) { return 1 - 4 * t + 1.5 * t * t; };
-  for (double t : {0.0, 0.3, 0.7, 1.0}) h.push(t, {f(t)}, {df(t)});
-  for (double t = 0.0; t <= 1.0; t += 0.01) {
-    State<1> y;
-    h.eval(t, y);
-    EXPECT_NEAR(y[0], f(t), 1e-14);
-  }
-  State<1> y;
-  h.eval(-0.5, y);
-  EXPECT_EQ(y[0], 1.0);  // initial history
-}
-
 }  // namespace
 }  // namespace mskstab::simulation

@@ -4,7 +4,6 @@
 
 #include "helpers.hpp"
 #include "setups.hpp"
-#include "mskstab/stability/maps.hpp"
 
 namespace mskstab::stability {
 namespace {
@@ -80,17 +79,6 @@ TEST(LkConditions, WorstCaseOverDelayedConfigurationsIsNoBetter) {
   EXPECT_LE(worst.c26, plain.c26);
   EXPECT_GE(worst.eta, plain.eta);
   EXPECT_DOUBLE_EQ(lk_conditions_worst_case(kModel, kTarget, 0.0, g, 0.3).c26, plain.c26);
-}
-
-TEST(Maps, WorkspaceGridCoversTheAnnulusOnTheBranch) {
-  const auto grid = workspace_grid(kModel.arm, 0.005, 0.05, model::Branch::Up);
-  EXPECT_GT(grid.size(), 35000u);
-  EXPECT_LT(grid.size(), 39000u);
-  for (const auto& p : grid) {
-    EXPECT_GT(p.theta[1], 0.0);
-    EXPECT_GE(std::abs(std::sin(p.theta[1])), 0.05);
-    EXPECT_TRUE(test::MatricesNear(model::end_point(kModel.arm, p.theta), p.x, 1e-12));
-  }
 }
 
 }  // namespace

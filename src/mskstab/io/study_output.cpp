@@ -172,7 +172,7 @@ std::string design_section(const study::PaperStudy& st, bool figures) {
                     "(gamma = {}), {} % less; v_d = [{}] N.\n",
                     st.force.options.v_min, st.force.options.kappa, num(f.total_force, "{:.1f}"),
                     num(f.uniform_total_force, "{:.1f}"), num(f.uniform_gamma, "{:.1f}"),
-                    num(100 * (1 - f.total_force / f.uniform_total_force), "{:.0f}"), v);
+                    num(std::isfinite(f.uniform_total_force) ? 100 * (1 - f.total_force / f.uniform_total_force) : std::nan(""), "{:.0f}"), v);
   return md;
 }
 

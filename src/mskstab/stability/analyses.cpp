@@ -25,13 +25,18 @@ double fraction(std::size_t count, std::size_t n) { return n ? static_cast<doubl
 
 }  // namespace
 
+void require_lk_delay(const scenario::Setup& setup) {
+  require(setup.controller.delay > 0, "Invalid controller: controller.delay = {} s; the LK conditions (26)-(27) need T > 0.",
+          setup.controller.delay);
+}
+
 LkMapAnalysis lk_map_analysis(const scenario::Setup& setup, const AnalysisOptions& o, const sweep::SweepOptions& s) {
   setup.validate();
   o.validate();
+  require_lk_delay(setup);
   const model::ArmModel m = scenario::build_model(setup);
   const control::Gains& g = setup.controller.feedback_gains();
   const double T = setup.controller.delay;
-  require(T > 0, "Invalid controller: controller.delay = {} s; the LK conditions (26)-(27) need T > 0.", T);
   const model::Branch branch = setup.task.branch;
   const Vec2 theta_d = model::inverse_kinematics(m.arm, setup.task.x_d, branch, "scenario.x_d");
   const Vec2 theta_0 = model::inverse_kinematics(m.arm, setup.task.x0, branch, "scenario.x0");

@@ -40,10 +40,12 @@ struct LkMapAnalysis {
 };
 LkMapAnalysis lk_map_analysis(const scenario::Setup& setup, const AnalysisOptions& options,
                               const sweep::SweepOptions& sweep = {});
+// Throws InputError unless the LK conditions can be evaluated for the setup (T > 0).
+void require_lk_delay(const scenario::Setup& setup);
 
 // Certified roots and delay margins of the linearisation at the target.
 struct RootsAnalysis {
-  control::ControllerKind kind;
+  control::ControllerKind kind = control::ControllerKind::FbFf;
   LinearDelaySystem linearization;
   Roots roots;
   DelayMargins margins;
@@ -55,7 +57,7 @@ RootsAnalysis roots_analysis(const scenario::Setup& setup, const AnalysisOptions
 // Gain and delay charts of one controller: spectral abscissa over (kp, kv) at the configured
 // delay and over (T, kp) at the configured kv, with the LK boundary.
 struct ControllerCharts {
-  control::ControllerKind kind;
+  control::ControllerKind kind = control::ControllerKind::FbFf;
   double delay = 0;              // of the gain chart [s]
   double kv_of_delay_chart = 0;  // [N s/m]
   double gamma = 0;              // feedforward gain (0 for FB) [N]

@@ -47,6 +47,7 @@ PaperStudy run_paper_study(const Config& base, const StudyOptions& options) {
       {"fb_high", "FB high gain", "Kp = 100 I, Kv = 10 I (Table V, reconstructed)", high_gain(ControllerKind::Fb), {}, {}},
   };
   for (StudyRun& r : st.runs) r.scenario = scenario::build_scenario(r.config.setup);  // all valid before any work
+  stability::require_lk_delay(base.setup);
   for (std::size_t i = 0; i < st.runs.size(); ++i) {
     StudyRun& r = st.runs[i];
     const auto start = std::chrono::steady_clock::now();

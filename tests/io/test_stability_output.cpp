@@ -1,0 +1,84 @@
+#include "mskstab/io/stability_output.hpp"
+
+#include "helpers.hpp"
+#include "setups.hpp"
+
+namespace mskstab::io {
+namespace {
+
+using stability::Verdict;
+
+stability::AnalysisOptions coarse() {
+  stability::AnalysisOptions o;
+  o.grid_spacing = 0.04;
+  o.chart_points = 4;
+  o.target_grid_spacing = 0.12;
+  o.margin_t_max = 1.0;
+  return o;
+}
+
+TEST(StabilityOutput, RootsJsonCarriesTheCertificateAndIsConsistent) {
+  const stability::RootsAnalysis a = stability::roots_analysis(test::setup_of({test::controller(test::ControllerKind::Fb)}), coarse());
+  const auto dir = test::fresh_dir("roots_output");
+  const nlohmann::json j = write_roots(dir, a);
+  EXPECT_EQ(nlohmann::json::parse(test::read_file(dir / "roots.json")), j);
+  EXPECT_EQ(j["verdict"], "unstable");
+  EXPECT_EQ(j["stable"], false);
+  EXPECT_EQ(j["complete"], true);
+  EXPECT_EQ(j["unstable_count"], *a.roots.unstable_count);
+  EXPECT_EQ(j["count_in_region"], a.roots.count_in_region);
+  EXPECT_DOUBLE_EQ(j["region"]["radius"].get<double>(), a.roots.region.radius);
+  ASSERT_EQ(j["roots"].size(), a.roots.roots.size());
+  EXPECT_DOUBLE_EQ(j["roots"][0][0].get<double>(), a.roots.roots[0].real());
+  EXPECT_DOUBLE_EQ(j["delay_margin"].get<double>(), *a.margins.delay_margin);
+  EXPECT_EQ(j["delay_intervals"].size(), a.margins.intervals.size());
+  // An incomplete search: no unstable count, not stable, whatever the abscissa says.
+  stability::RootsAnalysis b = a;
+  b.roots.complete = false;
+  b.roots.unstable_count.reset();
+  b.roots.verdict = Verdict::Undecided;
+  b.roots.spectral_abscissa = -std::numeric_limits<double>::infinity();
+  const nlohmann::json k = roots_json(b);
+  EXPECT_TRUE(k["unstable_count"].is_null());
+  EXPECT_EQ(k["stable"], false);
+  EXPECT_TRUE(k["spectral_abscissa"].is_null());
+}
+
+TEST(StabilityOutput, ChartCsvsHoldEveryCellOfTheCharts) {
+  const stability::ChartsAnalysis a = stability::charts_analysis(scenario::paper_setup(), coarse(), {.threads = 2});
+  const auto dir = test::fresh_dir("charts_output");
+  const nlohmann::json s = write_charts(dir, a, false);
+  const auto g = test::read_csv(dir / "chart_gains_fbff.csv");
+  ASSERT_EQ(g.at("kp").size(), 16u);
+  for (std::size_t k = 0; k < 16; ++k) {
+    EXPECT_NEAR(g.at("spectral_abscissa")[k], a.fbff.gains.spectral_abscissa[k], 1e-11 * (1 + std::abs(a.fbff.gains.spectral_abscissa[k])));
+    EXPECT_EQ(g.at("stable")[k], a.fbff.gains.verdict[k] == Verdict::Stable ? 1.0 : 0.0);
+    EXPECT_EQ(g.at("lk_target")[k], double(a.fbff.gains.lk_target[k]));
+  }
+  EXPECT_EQ(test::read_csv(dir / "chart_delay_fb.csv").at("T").size(), 16u);
+  EXPECT_EQ(s["fb"]["gamma"], 0.0);
+  EXPECT_EQ(nlohmann::json::parse(test::read_file(dir / "summary.json")), s);
+}
+
+TEST(StabilityOutput, LkMapPotentialAndPotentialMapRoundTrip) {
+  const auto dir = test::fresh_dir("lk_output");
+  const stability::LkMapAnalysis lk = stability::lk_map_analysis(scenario::paper_setup(), coarse(), {.threads = 2});
+  const nlohmann::json s = write_lk_map(dir / "lk", lk, false);
+  const auto csv = test::read_csv(dir / "lk" / "lk_map.csv");
+  ASSERT_EQ(csv.at("c26").size(), lk.points.size());
+  EXPECT_NEAR(csv.at("c26")[3], lk.points[3].c26, 1e-11 * std::abs(lk.points[3].c26));
+  for (double v : csv.at("eta_over_delta")) EXPECT_TRUE(std::isnan(v) || v > 0);  // empty where delta <= 0
+  EXPECT_EQ(s["points"], lk.grid.size());
+  EXPECT_EQ(test::read_csv(dir / "lk" / "lk_gains.csv").at("kp").size(), 16u);
+  const stability::PotentialAnalysis p = stability::potential_analysis(scenario::paper_setup(), coarse());
+  const nlohmann::json pj = write_potential(dir / "p", p, false);
+  EXPECT_EQ(pj["stationary_points"].size(), p.scan.stationary.size());
+  EXPECT_EQ(test::read_csv(dir / "p" / "potential_grid.csv").at("P").size(), p.P.size());
+  const stability::PotentialMapAnalysis m = stability::potential_map_analysis(scenario::paper_setup(), coarse(), {.threads = 2});
+  const nlohmann::json mj = write_potential_map(dir / "m", m, false);
+  EXPECT_EQ(mj["default"]["targets"], m.maps[0].targets.size());
+  EXPECT_EQ(test::read_csv(dir / "m" / "potential_map_paper-printed.csv").at("x").size(), m.maps[1].targets.size());
+}
+
+}  // namespace
+}  // namespace mskstab::io

@@ -1,0 +1,96 @@
+#include "mskstab/io/study_output.hpp"
+
+#include <nlohmann/json.hpp>
+
+#include "mskstab/io/config.hpp"
+
+#include "helpers.hpp"
+#include "setups.hpp"
+
+namespace mskstab::io {
+namespace {
+
+using stability::Verdict;
+
+// A small typed study, filled by hand (no study run): what the report must render from it.
+study::PaperStudy small_study() {
+  study::PaperStudy st;
+  st.config = paper_config();
+  const char* names[5] = {"fbff", "ff", "fb", "fbff_high", "fb_high"};
+  const char* labels[5] = {"FB+FF", "FF", "FB", "FB+FF high gain", "FB high gain"};
+  for (int i = 0; i < 5; ++i) {
+    study::StudyRun r;
+    r.name = names[i];
+    r.label = labels[i];
+    r.gains = "g";
+    r.config = st.config;
+    r.scenario = scenario::build_scenario(st.config.setup);
+    r.result.outcome.status = i < 2 ? simulation::Status::Settled : simulation::Status::NotSettled;
+    if (i < 2) r.result.outcome.settling_time_1mm = r.result.outcome.settling_time_5mm = 1.2345 + i;
+    r.result.outcome.peak_tension = 200 + 100 * i;
+    st.runs.push_back(r);
+  }
+  for (int k = 0; k < 3; ++k) {
+    stability::RootsAnalysis& a = st.roots[k];
+    a.kind = k == 0 ? control::ControllerKind::FbFf : k == 1 ? control::ControllerKind::Ff : control::ControllerKind::Fb;
+    a.roots.roots = {{-1.5, 2.0}, {-1.5, -2.0}};
+    a.roots.spectral_abscissa = -1.5;
+    a.roots.region = {-1.65, 30.0};
+    a.roots.count_in_region = 2;
+    a.roots.collocation_points_used = 12;
+    a.roots.complete = k != 2;
+    a.roots.verdict = k != 2 ? Verdict::Stable : Verdict::Undecided;
+    if (k != 2) a.roots.unstable_count = 0;
+  }
+  st.roots[2].margins.delay_margin = 0.25;
+  st.lk_fbff.gains = st.lk_fb.gains = {Vec2(12, 12), Vec2(2.5, 2.5)};
+  st.lk_fbff.at_target.c26 = 6.97;
+  st.lk_fbff.at_target.eta_over_delta = std::nan("");
+  st.charts.fbff.lk_not_stable = 17;
+  st.charts.fb.kind = control::ControllerKind::Fb;
+  st.potential_default.scan.unique_minimum_at_target = true;
+  st.potential_map.maps[0].fraction_positive_and_unique = 0.5;
+  st.tune_nlopt.paper_gains = st.tune_ipopt.paper_gains = st.config.setup.controller.fbff;
+  st.tune_nlopt.best.gains = {Vec2(15, 15), Vec2(3, 3), 180, std::nullopt};
+  st.tune_nlopt.beats_paper_on_both = true;
+  st.tune_ipopt.options.solver = design::Solver::Ipopt;
+  st.force.design.v_d = {Vec6::Constant(50)};
+  st.force.design.total_force = 300;
+  st.force.design.uniform_gamma = st.force.design.uniform_total_force = std::numeric_limits<double>::infinity();
+  return st;
+}
+
+TEST(StudyOutput, ReportIsRenderedFromTheTypedResults) {
+  const std::string md = study_report(small_study(), false);
+  EXPECT_NE(md.find("| FB+FF | g | settled | 1.234 | 1.234 | 200.0 |"), std::string::npos) << md;
+  EXPECT_NE(md.find("| FB | undecided | -1.5000 |"), std::string::npos);
+  EXPECT_NE(md.find("n/a (incomplete)"), std::string::npos);  // no unstable count without completeness
+  EXPECT_NE(md.find("| 0.2500 |"), std::string::npos);        // FB's delay margin
+  EXPECT_NE(md.find("none: stable for every delay"), std::string::npos);
+  EXPECT_NE(md.find("17 FB+FF gain pairs"), std::string::npos);
+  EXPECT_NE(md.find("beat the paper's on both criteria at once: yes"), std::string::npos);
+  EXPECT_NE(md.find("(gamma = n/a), n/a % less"), std::string::npos);  // no uniform k_e meets the constraints
+  EXPECT_EQ(md.find("nan"), std::string::npos);
+  EXPECT_EQ(md.find("= inf"), std::string::npos);
+  EXPECT_EQ(md.find("!["), std::string::npos);  // no figures linked when none were drawn
+  EXPECT_NE(study_report(small_study(), true).find("![End-point position](fig3_position.png)"), std::string::npos);
+}
+
+TEST(StudyOutput, WritesEveryFileOfTheStudy) {
+  const auto dir = test::fresh_dir("study_output");
+  write_paper_study(dir, small_study(), false);
+  for (const char* f : {"report.md", "summary.json", "outcomes.csv", "fbff/trajectory.csv", "fb_high/summary.json",
+                        "stability/roots_fb/roots.json", "stability/charts/summary.json", "design/force/design_force.json",
+                        "design/tune/best.json", "design/pareto/pareto.json"})
+    EXPECT_TRUE(std::filesystem::exists(dir / f)) << f;
+  const auto outcomes = test::read_csv(dir / "outcomes.csv");
+  EXPECT_EQ(outcomes.at("peak_tension").size(), 5u);
+  EXPECT_TRUE(std::isnan(outcomes.at("settling_time_1mm")[2]));
+  const nlohmann::json s = nlohmann::json::parse(test::read_file(dir / "summary.json"));
+  EXPECT_EQ(s["runs"]["fb"]["status"], "not_settled");
+  EXPECT_FALSE(s["design"]["tune"].contains("config"));
+  EXPECT_EQ(test::read_file(dir / "report.md"), study_report(small_study(), false));
+}
+
+}  // namespace
+}  // namespace mskstab::io

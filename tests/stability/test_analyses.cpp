@@ -1,0 +1,74 @@
+#include "mskstab/stability/analyses.hpp"
+
+#include "helpers.hpp"
+#include "setups.hpp"
+
+namespace mskstab::stability {
+namespace {
+
+using test::ControllerKind;
+
+AnalysisOptions coarse() {
+  AnalysisOptions o;
+  o.grid_spacing = 0.03;
+  o.chart_points = 5;
+  o.target_grid_spacing = 0.1;
+  o.margin_t_max = 1.0;
+  return o;
+}
+
+TEST(Analyses, RootsAnalysisIsTheCertifiedRootsOfTheLinearisation) {
+  const scenario::Setup s = test::setup_of({test::controller(ControllerKind::Fb)});
+  const RootsAnalysis a = roots_analysis(s, coarse());
+  const simulation::Scenario sc = scenario::build_scenario(s);
+  const LinearDelaySystem lin = linearize(sc.model, sc.controller);
+  EXPECT_EQ(a.kind, ControllerKind::Fb);
+  EXPECT_EQ(a.linearization.Bp, lin.Bp);
+  EXPECT_EQ(a.roots.roots, characteristic_roots(lin, coarse().roots).roots);
+  EXPECT_EQ(a.roots.verdict, Verdict::Unstable);
+  ASSERT_TRUE(a.margins.delay_margin.has_value());
+  EXPECT_NEAR(*a.margins.delay_margin, 0.26357, 1e-5);
+}
+
+TEST(Analyses, LkMapSummariesFollowFromItsPoints) {
+  const LkMapAnalysis a = lk_map_analysis(scenario::paper_setup(), coarse(), {.threads = 2});
+  ASSERT_EQ(a.points.size(), a.grid.size());
+  ASSERT_GT(a.grid.size(), 50u);
+  std::size_t both = 0;
+  for (const LkResult& r : a.points) both += r.c26 > 0 && r.c27 > 0;
+  EXPECT_DOUBLE_EQ(a.fraction_both_positive, static_cast<double>(both) / a.grid.size());
+  ASSERT_TRUE(a.eta_over_delta.has_value());
+  EXPECT_LE(a.eta_over_delta->min, a.eta_over_delta->median);
+  EXPECT_LE(a.eta_over_delta->median, a.eta_over_delta->max);
+  const simulation::Scenario sc = scenario::build_scenario(scenario::paper_setup());
+  EXPECT_EQ(a.at_target.c26, lk_conditions(lk_point(sc.model, sc.controller.theta_d), a.gains, 0.3).c26);
+  EXPECT_EQ(a.admissible.at_target.size(), 25u);
+  test::ExpectInputError([] { lk_map_analysis(test::setup_of({test::delay(0)}), coarse()); }, {"controller.delay", "T > 0"});
+}
+
+TEST(Analyses, ChartsCoverBothControllersFbWithoutFeedforward) {
+  const ChartsAnalysis a = charts_analysis(scenario::paper_setup(), coarse(), {.threads = 2});
+  EXPECT_EQ(a.fbff.kind, ControllerKind::FbFf);
+  EXPECT_EQ(a.fb.kind, ControllerKind::Fb);
+  EXPECT_EQ(a.fbff.gamma, 200.0);
+  EXPECT_EQ(a.fb.gamma, 0.0);
+  EXPECT_EQ(a.fb.configured_gains, Vec2(80, 10));
+  EXPECT_EQ(a.fbff.gains.spectral_abscissa.size(), 25u);
+  EXPECT_EQ(a.fbff.undecided, 0u);
+  EXPECT_GE(a.fbff.fraction_stable, a.fb.fraction_stable);  // the feedforward stiffness does not hurt
+}
+
+TEST(Analyses, PotentialAtThePaperTargetAndItsMap) {
+  const PotentialAnalysis p = potential_analysis(scenario::paper_setup(), coarse());
+  EXPECT_TRUE(p.scan.unique_minimum_at_target);
+  EXPECT_EQ(p.P.size(), p.theta1.size() * p.theta2.size());
+  EXPECT_EQ(p.arrangement, "default");
+  const PotentialMapAnalysis m = potential_map_analysis(scenario::paper_setup(), coarse(), {.threads = 2});
+  EXPECT_EQ(m.maps[0].arrangement, "default");
+  EXPECT_EQ(m.maps[1].arrangement, "paper-printed");
+  EXPECT_GT(m.maps[0].fraction_positive_and_unique, m.maps[1].fraction_positive_and_unique);
+  for (const PotentialMap& map : m.maps) EXPECT_EQ(map.cells.size(), map.targets.size());
+}
+
+}  // namespace
+}  // namespace mskstab::stability

@@ -1,0 +1,50 @@
+#include "mskstab/study/paper_study.hpp"
+
+#include "helpers.hpp"
+
+namespace mskstab::study {
+namespace {
+
+// The study on coarse grids and small budgets: every piece is there and agrees with its parts.
+TEST(PaperStudy, SmallStudyComposesTheAnalyses) {
+  Config c = paper_config();
+  c.analysis.grid_spacing = 0.05;
+  c.analysis.chart_points = 3;
+  c.analysis.target_grid_spacing = 0.15;
+  c.analysis.margin_t_max = 1.0;
+  c.design.nlopt.max_evaluations = 12;
+  c.design.nlopt.local_evaluations = 4;
+  c.design.ipopt.max_iterations = 2;
+  c.design.pareto_points = 2;
+  c.setup.solver.dde.step = 0.005;
+  std::vector<std::string> progress;
+  const PaperStudy st = run_paper_study(c, {{.threads = 2}, [&](const std::string& l) { progress.push_back(l); }});
+  ASSERT_EQ(st.runs.size(), 5u);
+  EXPECT_EQ(st.runs[0].name, "fbff");
+  EXPECT_EQ(st.runs[4].config.setup.controller.fb.kp, Vec2(100, 100));
+  EXPECT_EQ(st.runs[0].result.outcome.status, simulation::Status::Settled);
+  EXPECT_EQ(st.runs[2].result.outcome.status, simulation::Status::NotSettled);
+  EXPECT_EQ(st.roots[2].kind, control::ControllerKind::Fb);
+  EXPECT_EQ(st.roots[2].roots.verdict, stability::Verdict::Unstable);
+  EXPECT_EQ(st.roots[0].roots.verdict, stability::Verdict::Stable);
+  EXPECT_DOUBLE_EQ(st.peak_bound, 0.98 * st.runs[0].result.outcome.peak_tension);
+  EXPECT_DOUBLE_EQ(st.tune_nlopt.options.peak_max, st.peak_bound);
+  EXPECT_EQ(st.tune_ipopt.options.solver, design::Solver::Ipopt);
+  EXPECT_EQ(st.pareto.points.size(), 2u);
+  EXPECT_EQ(st.force.design.summary.status, design::SolverStatus::Optimal);
+  EXPECT_TRUE(st.potential_default.scan.unique_minimum_at_target);
+  EXPECT_FALSE(st.potential_printed.scan.unique_minimum_at_target);
+  EXPECT_GE(progress.size(), 9u);
+}
+
+TEST(PaperStudy, InvalidInputIsRejectedBeforeAnyWork) {
+  Config c = paper_config();
+  c.setup.task.x_d = Vec2(0.9, 0.1);
+  test::ExpectInputError([&] { run_paper_study(c); }, {"scenario.x_d", "annulus"});
+  Config d = paper_config();
+  d.setup.controller.delay = 0;  // LK conditions need T > 0
+  test::ExpectInputError([&] { run_paper_study(d); }, {"controller.delay"});
+}
+
+}  // namespace
+}  // namespace mskstab::study
