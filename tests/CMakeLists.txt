@@ -26,3 +26,13 @@ mskstab_add_test(test_scenario scenario/test_setup.cpp)
 mskstab_add_test(test_study study/test_config.cpp study/test_paper_study.cpp)
 mskstab_add_test(test_design design/test_nlopt_backend.cpp design/test_ipopt_backend.cpp design/test_force_design.cpp
                  design/test_tuning.cpp design/test_pareto.cpp)
+
+# The README's "Library API" program, compiled and run (tests/examples/readme_examples.cmake checks
+# that the README shows this very file).
+add_executable(example_library_api examples/library_api.cpp)
+target_link_libraries(example_library_api PRIVATE mskstab::mskstab)
+add_test(NAME example.library_api COMMAND example_library_api)
+set_tests_properties(example.library_api PROPERTIES PASS_REGULAR_EXPRESSION "^settled: t_s\\(1 mm\\) = [0-9.]+ s, peak tension [0-9.]+ N; linearisation stable")
+add_test(NAME example.readme_shows_the_examples
+         COMMAND ${CMAKE_COMMAND} -DREADME=${PROJECT_SOURCE_DIR}/README.md -DEXAMPLES=${CMAKE_CURRENT_SOURCE_DIR}/examples
+                 -P ${CMAKE_CURRENT_SOURCE_DIR}/examples/readme_examples.cmake)

@@ -38,18 +38,24 @@ void finish(const fs::path& dir, const std::string& figure, nlohmann::json& summ
 
 }  // namespace
 
-nlohmann::json write_lk_map(const fs::path& dir, const LkMapAnalysis& a, bool figures) {
-  ensure_directory(dir);
+Csv lk_map_csv(const LkMapAnalysis& a, double spacing) {
   Csv csv({"x [m]", "y [m]", "theta1 [rad]", "theta2 [rad]", "c26 [N/m]", "c27 [N/m]", "delta [N/m]", "eta [N/m]",
            "eta_over_delta [1]", "max_delay [s]", "lmin_Mx [kg]", "lmax_Mx [kg]", "lmin_Dx [N s/m]", "abs_lmin_B1 [1]",
            "abs_lmin_B1Kv [N s/m]", "abs_lmin_B1Kp [N/m]"});
+  auto on_grid = [&](double v) { return std::abs(v / spacing - std::round(v / spacing)) < 1e-6; };
   for (std::size_t i = 0; i < a.grid.size(); ++i) {
     const auto& p = a.grid[i];
     const auto& r = a.points[i];
+    if (!on_grid(p.x[0]) || !on_grid(p.x[1])) continue;
     csv.row({p.x[0], p.x[1], p.theta[0], p.theta[1], r.c26, r.c27, r.delta, r.eta, r.eta_over_delta, r.max_delay,
              r.lmin_Mx, r.lmax_Mx, r.lmin_Dx, r.lmin_B1, r.lmin_B1Kv, r.lmin_B1Kp});
   }
-  csv.write(dir / "lk_map.csv");
+  return csv;
+}
+
+nlohmann::json write_lk_map(const fs::path& dir, const LkMapAnalysis& a, bool figures) {
+  ensure_directory(dir);
+  lk_map_csv(a, a.grid_spacing).write(dir / "lk_map.csv");
   Csv gains({"kp [N/m]", "kv [N s/m]", "lk_target [1]", "lk_workspace [1]"});
   const LkGainGrid& g = a.admissible;
   for (std::size_t k = 0; k < g.at_target.size(); ++k)

@@ -12,6 +12,8 @@ namespace mskstab::io {
 
 // lk_map.csv, lk_gains.csv, summary.json, heat maps.
 nlohmann::json write_lk_map(const std::filesystem::path& dir, const stability::LkMapAnalysis& a, bool figures);
+// The LK map's points whose coordinates are multiples of `spacing` (a coarser grid of the same map).
+Csv lk_map_csv(const stability::LkMapAnalysis& a, double spacing);
 // roots.json.
 nlohmann::json roots_json(const stability::RootsAnalysis& a);
 nlohmann::json write_roots(const std::filesystem::path& dir, const stability::RootsAnalysis& a);

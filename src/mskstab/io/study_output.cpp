@@ -84,6 +84,9 @@ std::string outcomes_section(const study::PaperStudy& st, bool figures) {
 
 std::string stability_section(const study::PaperStudy& st, bool figures) {
   std::string md = "\n## Stability\n\n";
+  md += "Full-resolution tables (`stability/lk_map_*/lk_map.csv` on the 5 mm grid, `stability/potential_*/potential_grid.csv`) "
+        "are written by `make demo` (`mskstab study`) and not kept in the repository; `lk_map_20mm.csv` beside them holds "
+        "every fourth point of the same map.\n\n";
   md += "### Lyapunov-Krasovskii conditions (26)-(27), evaluated literally (B1 = I)\n\n";
   md += "| gains | where | c26 [N/m] | c27 [N/m] | delta | eta | eta/delta | largest T by (26)-(27) [s] |\n|---|---|---|---|---|---|---|---|\n";
   for (const auto* lk : {&st.lk_fbff, &st.lk_fb})
@@ -215,6 +218,10 @@ void write_paper_study(const fs::path& dir, const study::PaperStudy& st, bool fi
                           {"roots_fb", write_roots(s / "roots_fb", st.roots[2])},
                           {"charts", write_charts(s / "charts", st.charts, figures)},
                           {"potential_map", write_potential_map(s / "potential_map", st.potential_map, figures)}};
+  // Coarse copies of the full-resolution LK maps, small enough to keep in the repository.
+  constexpr double kCoarseSpacing = 0.02;  // [m]
+  lk_map_csv(st.lk_fbff, kCoarseSpacing).write(s / "lk_map_fbff" / "lk_map_20mm.csv");
+  lk_map_csv(st.lk_fb, kCoarseSpacing).write(s / "lk_map_fb" / "lk_map_20mm.csv");
   write_potential(s / "potential_default", st.potential_default, figures);
   write_potential(s / "potential_paper_printed", st.potential_printed, figures);
   Config bounded = st.config;
