@@ -28,7 +28,8 @@ void add_inspect(CLI::App& app) {
     std::string theta, x, out;
   };
   auto o = std::make_shared<Opts>();
-  CLI::App* cmd = app.add_subcommand("inspect", "Print the model at the configured target (or at --theta / --x) as JSON");
+  CLI::App* cmd =
+      app.add_subcommand("inspect", "Print the model at the configured target (or at --theta / --x) as JSON");
   o->config.add_to(*cmd);
   auto* th = cmd->add_option("--theta", o->theta, "Joint angles theta1,theta2 [rad] to inspect instead of the target");
   cmd->add_option("--x", o->x, "End point x,y [m] to inspect instead of the target (configured branch)")->excludes(th);
@@ -42,15 +43,16 @@ void add_inspect(CLI::App& app) {
     const Vec6 k_e = ff ? c.controller.gains().feedforward_vector() : Vec6::Zero();
     nlohmann::json j;
     if (!o->theta.empty() || !o->x.empty()) {
-      const Vec2 theta = !o->theta.empty() ? parse_pair(o->theta, "--theta", "rad")
-                                           : model::inverse_kinematics(c.arm, parse_pair(o->x, "--x", "m"),
-                                                                       c.task.branch, "--x");
+      const Vec2 theta = !o->theta.empty()
+                             ? parse_pair(o->theta, "--theta", "rad")
+                             : model::inverse_kinematics(c.arm, parse_pair(o->x, "--x", "m"), c.task.branch, "--x");
       j = io::inspect_json(m, theta, k_e);
     } else {
       const control::Controller ctrl = control::make_controller(m, c.controller, c.task.x_d, c.task.branch);
       j = io::inspect_json(m, ctrl.theta_d, k_e);
     }
-    j["gains"] = {{"controller", mskstab::to_string(c.controller.kind)}, {"gamma", ff ? c.controller.gains().gamma : 0.0}};
+    j["gains"] = {{"controller", mskstab::to_string(c.controller.kind)},
+                  {"gamma", ff ? c.controller.gains().gamma : 0.0}};
     if (!o->out.empty()) io::write_json(o->out, j);
     std::cout << j.dump(2) << "\n";
   });

@@ -38,11 +38,13 @@ nlohmann::json tune(const io::Config& c, const RunOptions& r) {
   return io::write_tune(r.dir, result, c, r.figures);
 }
 nlohmann::json pareto(const io::Config& c, const RunOptions& r) {
-  const auto front = design::pareto_front(c.setup, c.design, c.analysis.roots, [&](std::size_t i, const design::ParetoPoint& p, double s) {
-    r.progress(fmt::format("[{}/{}] P_max = {:.1f} N: t_s(1 mm) = {} s, peak {:.1f} N ({:.1f} s)", i + 1, c.design.pareto_points,
-                           p.peak_max, p.outcome.settling_time_1mm ? fmt::format("{:.4f}", *p.outcome.settling_time_1mm) : "-",
-                           p.outcome.peak_tension, s));
-  });
+  const auto front = design::pareto_front(
+      c.setup, c.design, c.analysis.roots, [&](std::size_t i, const design::ParetoPoint& p, double s) {
+        r.progress(fmt::format("[{}/{}] P_max = {:.1f} N: t_s(1 mm) = {} s, peak {:.1f} N ({:.1f} s)", i + 1,
+                               c.design.pareto_points, p.peak_max,
+                               p.outcome.settling_time_1mm ? fmt::format("{:.4f}", *p.outcome.settling_time_1mm) : "-",
+                               p.outcome.peak_tension, s));
+      });
   return io::write_pareto(r.dir, front, r.figures);
 }
 nlohmann::json design_force(const io::Config& c, const RunOptions& r) {
@@ -62,11 +64,13 @@ void add_run(CLI::App& app, const std::string& name, const std::string& help, Co
   o->config.add_to(*cmd);
   cmd->add_option("--out", o->out, "Output directory")->capture_default_str();
   cmd->add_flag("--no-figures", o->no_figures, "Skip the PNG figures");
-  if (extra & kThreads) cmd->add_option("--threads", o->threads, "Worker threads (0 = all cores)")->capture_default_str();
+  if (extra & kThreads)
+    cmd->add_option("--threads", o->threads, "Worker threads (0 = all cores)")->capture_default_str();
   if (extra & kController) cmd->add_option("--controller", o->controller, "fbff | ff | fb (default: controller.type)");
   if (extra & kSolver) {
     cmd->add_option("--solver", o->solver, "nlopt | ipopt (default: design.solver)");
-    cmd->add_option("--algorithm", o->algorithm, "NLopt global algorithm by name, e.g. GN_DIRECT_L, GN_ISRES, GN_CRS2_LM");
+    cmd->add_option("--algorithm", o->algorithm,
+                    "NLopt global algorithm by name, e.g. GN_DIRECT_L, GN_ISRES, GN_CRS2_LM");
   }
   cmd->callback([o, command, name] {
     std::vector<std::string> extra;
@@ -98,14 +102,17 @@ void add_runs(CLI::App& app) {
           lk_map, kThreads);
   add_run(app, "roots", "Certified characteristic roots of the linearised delay system and its delay margins", roots,
           kController);
-  add_run(app, "chart", "Certified stability charts over (kp, kv) and (T, kp) for FB+FF and FB, with the LK boundary", chart,
-          kThreads);
+  add_run(app, "chart", "Certified stability charts over (kp, kv) and (T, kp) for FB+FF and FB, with the LK boundary",
+          chart, kThreads);
   add_run(app, "potential", "Stationary points of the feedforward potential P in the joint box", potential, kNone);
-  add_run(app, "potential-map", "Uniqueness of P's minimum over a grid of targets, both arrangements", potential_map, kThreads);
-  add_run(app, "tune", "Tune Kp, Kv, gamma against simulated settling time and peak tension (NLopt or Ipopt)", tune, kSolver);
+  add_run(app, "potential-map", "Uniqueness of P's minimum over a grid of targets, both arrangements", potential_map,
+          kThreads);
+  add_run(app, "tune", "Tune Kp, Kv, gamma against simulated settling time and peak tension (NLopt or Ipopt)", tune,
+          kSolver);
   add_run(app, "pareto", "Front of settling time against peak tension by the epsilon-constraint method", pareto, kNone);
-  add_run(app, "design-force", "Internal-force design k_e with Ipopt: least total force for v_d >= v_min, K_ff >= kappa I",
-          design_force, kNone);
+  add_run(app, "design-force",
+          "Internal-force design k_e with Ipopt: least total force for v_d >= v_min, K_ff >= kappa I", design_force,
+          kNone);
 }
 
 }  // namespace mskstab::app

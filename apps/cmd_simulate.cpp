@@ -16,7 +16,8 @@ void add_simulate(CLI::App& app) {
     bool no_figures = false;
   };
   auto o = std::make_shared<Opts>();
-  CLI::App* cmd = app.add_subcommand("simulate", "Simulate the delayed closed loop; write trajectory.csv, summary.json, figures");
+  CLI::App* cmd =
+      app.add_subcommand("simulate", "Simulate the delayed closed loop; write trajectory.csv, summary.json, figures");
   o->config.add_to(*cmd);
   cmd->add_option("--controller", o->controller, "fbff | ff | fb (default: controller.type)");
   cmd->add_option("--out", o->out, "Output directory")->capture_default_str();

@@ -39,7 +39,8 @@ void add_study(CLI::App& app) {
 // without --config and --set).
 void add_config(CLI::App& app) {
   auto o = std::make_shared<ConfigOptions>();
-  CLI::App* cmd = app.add_subcommand("config", "Print the resolved configuration as TOML, every key documented with unit and rule");
+  CLI::App* cmd =
+      app.add_subcommand("config", "Print the resolved configuration as TOML, every key documented with unit and rule");
   o->add_to(*cmd);
   cmd->callback([o] { fmt::print("{}", io::documented_toml(o->load())); });
 }

@@ -8,10 +8,10 @@
 
 #include "mskstab/scenario/setup.hpp"
 #include "mskstab/simulation/simulator.hpp"
+#include "mskstab/stability/delay_margins.hpp"
 #include "mskstab/stability/lk_conditions.hpp"
 #include "mskstab/stability/maps.hpp"
 #include "mskstab/stability/potential_scan.hpp"
-#include "mskstab/stability/delay_margins.hpp"
 #include "mskstab/stability/roots.hpp"
 
 namespace {
@@ -27,7 +27,9 @@ simulation::Scenario paper(const Change& change = {}) {
   if (change) change(s);
   return scenario::build_scenario(s);
 }
-Change rk4(double step) { return [step](scenario::Setup& s) { s.solver.dde.step = step; }; }
+Change rk4(double step) {
+  return [step](scenario::Setup& s) { s.solver.dde.step = step; };
+}
 Change dopri5(double tol) {
   return [tol](scenario::Setup& s) {
     s.solver.dde.method = simulation::Method::Dopri5;
@@ -83,9 +85,9 @@ void simulate(benchmark::State& state, const Change& solver) {
 }
 BENCHMARK_CAPTURE(simulate, fbff_rk4_5ms, rk4(0.005))->Unit(benchmark::kMicrosecond);
 BENCHMARK_CAPTURE(simulate, fbff_rk4_1ms, rk4(0.001))->Unit(benchmark::kMicrosecond);
-BENCHMARK_CAPTURE(simulate, fbff_dopri5_1e-6, dopri5(1e-6))->Unit(benchmark::kMicrosecond);
-BENCHMARK_CAPTURE(simulate, fbff_dopri5_1e-5, dopri5(1e-5))->Unit(benchmark::kMicrosecond);
-BENCHMARK_CAPTURE(simulate, fbff_dopri5_1e-10, dopri5(1e-10))->Unit(benchmark::kMicrosecond);
+BENCHMARK_CAPTURE(simulate, fbff_dopri5_1e - 6, dopri5(1e-6))->Unit(benchmark::kMicrosecond);
+BENCHMARK_CAPTURE(simulate, fbff_dopri5_1e - 5, dopri5(1e-5))->Unit(benchmark::kMicrosecond);
+BENCHMARK_CAPTURE(simulate, fbff_dopri5_1e - 10, dopri5(1e-10))->Unit(benchmark::kMicrosecond);
 
 // The kinematics on the right-hand side's path, each with what it replaced as its baseline.
 // sin and cos of two angles: the library's fdlibm kernel on two SIMD lanes ...

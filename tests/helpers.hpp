@@ -4,13 +4,13 @@
 #include <fstream>
 #include <map>
 #include <random>
-#include <stdexcept>
 #include <sstream>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
-#include <Eigen/Core>
 #include <gtest/gtest.h>
+#include <Eigen/Core>
 
 #include "mskstab/error.hpp"
 #include "mskstab/types.hpp"
@@ -33,7 +33,8 @@ template <class A, class B>
   if (err <= tol) return ::testing::AssertionSuccess();
   Eigen::IOFormat f(Eigen::FullPrecision);
   return ::testing::AssertionFailure() << "max abs difference " << err << " > " << tol << "\nA =\n"
-                                       << a.format(f) << "\nB =\n" << b.format(f);
+                                       << a.format(f) << "\nB =\n"
+                                       << b.format(f);
 }
 
 // Relative error of a against b, max-norm, with floor `scale` on the denominator.
@@ -68,7 +69,9 @@ inline std::map<std::string, std::vector<double>> read_csv(const std::filesystem
     for (std::size_t i = 0; i < header.size(); ++i) {
       double v = std::nan("");  // empty or text: NaN
       if (i < cells.size() && !cells[i].empty()) {
-        try { v = std::stod(cells[i]); } catch (const std::invalid_argument&) {}
+        try {
+          v = std::stod(cells[i]);
+        } catch (const std::invalid_argument&) {}
       }
       cols[header[i]].push_back(v);
     }
@@ -91,7 +94,8 @@ void ExpectInputError(F&& f, std::initializer_list<std::string> fragments) {
     ADD_FAILURE() << "expected InputError";
   } catch (const InputError& e) {
     const std::string msg = e.what();
-    for (const auto& frag : fragments) EXPECT_NE(msg.find(frag), std::string::npos) << "message: " << msg << "\nmissing: " << frag;
+    for (const auto& frag : fragments)
+      EXPECT_NE(msg.find(frag), std::string::npos) << "message: " << msg << "\nmissing: " << frag;
   }
 }
 

@@ -27,14 +27,30 @@ inline stability::LinearDelaySystem linearization_of(std::initializer_list<Chang
   return stability::linearize(s.model, s.controller);
 }
 
-inline Change controller(ControllerKind k) { return [k](scenario::Setup& s) { s.set_controller(k); }; }
-inline Change delay(double T) { return [T](scenario::Setup& s) { s.set_delay(T); }; }
-inline Change target(Vec2 x) { return [x](scenario::Setup& s) { s.set_target(x); }; }
-inline Change start(Vec2 x) { return [x](scenario::Setup& s) { s.set_start(x); }; }
-inline Change t_final(double t) { return [t](scenario::Setup& s) { s.task.t_final = t; }; }
-inline Change clamp(bool on) { return [on](scenario::Setup& s) { s.controller.clamp = on; }; }
-inline Change camera_rate(double f) { return [f](scenario::Setup& s) { s.controller.camera_rate = f; }; }
-inline Change rk4_step(double h) { return [h](scenario::Setup& s) { s.solver.dde.step = h; }; }
+inline Change controller(ControllerKind k) {
+  return [k](scenario::Setup& s) { s.set_controller(k); };
+}
+inline Change delay(double T) {
+  return [T](scenario::Setup& s) { s.set_delay(T); };
+}
+inline Change target(Vec2 x) {
+  return [x](scenario::Setup& s) { s.set_target(x); };
+}
+inline Change start(Vec2 x) {
+  return [x](scenario::Setup& s) { s.set_start(x); };
+}
+inline Change t_final(double t) {
+  return [t](scenario::Setup& s) { s.task.t_final = t; };
+}
+inline Change clamp(bool on) {
+  return [on](scenario::Setup& s) { s.controller.clamp = on; };
+}
+inline Change camera_rate(double f) {
+  return [f](scenario::Setup& s) { s.controller.camera_rate = f; };
+}
+inline Change rk4_step(double h) {
+  return [h](scenario::Setup& s) { s.solver.dde.step = h; };
+}
 // dopri5, at the configured tolerance (1e-10) unless one is given.
 inline Change dopri5(double tol = 0) {
   return [tol](scenario::Setup& s) {
@@ -51,6 +67,8 @@ inline Change gains(ControllerKind k, double kp, double kv, double gamma = std::
     if (!std::isnan(gamma)) g.gamma = gamma;
   };
 }
-inline Change gamma(ControllerKind k, double value) { return [=](scenario::Setup& s) { s.gains(k).gamma = value; }; }
+inline Change gamma(ControllerKind k, double value) {
+  return [=](scenario::Setup& s) { s.gains(k).gamma = value; };
+}
 
 }  // namespace mskstab::test

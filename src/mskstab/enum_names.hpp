@@ -19,7 +19,9 @@ template <class E>
 struct EnumNames;
 
 template <class E>
-concept NamedEnum = requires { EnumNames<E>::table; };
+concept NamedEnum = requires {
+  EnumNames<E>::table;
+};
 
 template <NamedEnum E>
 std::string to_string(E value) {
@@ -55,8 +57,8 @@ template <NamedEnum E>
 E parse_enum(std::string_view name, std::string_view key) {
   if (const auto v = enum_from_name<E>(name)) return *v;
   const std::string_view section = key.substr(0, key.find('.'));
-  throw InputError(fmt::format("Invalid {}: {} = \"{}\"; it must be {}.", section.starts_with("--") ? "option" : section,
-                               key, name, enum_choices<E>()));
+  throw InputError(fmt::format("Invalid {}: {} = \"{}\"; it must be {}.",
+                               section.starts_with("--") ? "option" : section, key, name, enum_choices<E>()));
 }
 
 }  // namespace mskstab

@@ -25,5 +25,7 @@ void require(bool condition, fmt::format_string<Args...> format, Args&&... args)
 
 }  // namespace mskstab
 
-#define MSKSTAB_DEMAND(condition) \
-  do { if (!(condition)) ::mskstab::demand_failed(#condition, __FILE__, __LINE__); } while (0)
+#define MSKSTAB_DEMAND(condition)                                               \
+  do {                                                                          \
+    if (!(condition)) ::mskstab::demand_failed(#condition, __FILE__, __LINE__); \
+  } while (0)

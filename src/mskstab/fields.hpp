@@ -19,10 +19,10 @@
 #include <cmath>
 #include <limits>
 #include <optional>
-#include <utility>
-#include <vector>
 #include <string>
 #include <string_view>
+#include <utility>
+#include <vector>
 
 #include <fmt/format.h>
 
@@ -48,16 +48,28 @@ struct Rule {
   std::string text() const {
     std::string t;
     const bool has_lo = std::isfinite(lo), has_hi = std::isfinite(hi);
-    if (has_lo && has_hi) t = fmt::format("in {}{}, {}{}", lo_open ? '(' : '[', lo, hi, hi_open ? ')' : ']');
-    else if (has_lo) t = fmt::format("{} {}", lo_open ? ">" : ">=", lo);
-    else if (has_hi) t = fmt::format("{} {}", hi_open ? "<" : "<=", hi);
-    else t = "finite";
+    if (has_lo && has_hi)
+      t = fmt::format("in {}{}, {}{}", lo_open ? '(' : '[', lo, hi, hi_open ? ')' : ']');
+    else if (has_lo)
+      t = fmt::format("{} {}", lo_open ? ">" : ">=", lo);
+    else if (has_hi)
+      t = fmt::format("{} {}", hi_open ? "<" : "<=", hi);
+    else
+      t = "finite";
     if (!infinite.empty()) t += fmt::format(" (inf = {})", infinite);
     if (!note.empty()) t += fmt::format(" ({})", note);
     return t;
   }
-  Rule with_note(std::string_view n) const { Rule r = *this; r.note = n; return r; }
-  Rule or_infinite(std::string_view meaning) const { Rule r = *this; r.infinite = meaning; return r; }
+  Rule with_note(std::string_view n) const {
+    Rule r = *this;
+    r.note = n;
+    return r;
+  }
+  Rule or_infinite(std::string_view meaning) const {
+    Rule r = *this;
+    r.infinite = meaning;
+    return r;
+  }
 };
 
 inline Rule positive() { return {0.0, std::numeric_limits<double>::infinity(), true, false, {}, {}}; }
@@ -81,9 +93,18 @@ struct Doc {
 
   Doc() = default;
   Doc(std::string_view unit_, Rule rule_, std::string_view meaning_) : unit(unit_), rule(rule_), meaning(meaning_) {}
-  Doc& one_number_sets_all() { scalar_sets_all = true; return *this; }
-  Doc& is_required() { required = true; return *this; }
-  Doc& with_example(std::string_view e) { example = e; return *this; }
+  Doc& one_number_sets_all() {
+    scalar_sets_all = true;
+    return *this;
+  }
+  Doc& is_required() {
+    required = true;
+    return *this;
+  }
+  Doc& with_example(std::string_view e) {
+    example = e;
+    return *this;
+  }
 };
 
 // "arm.m1", "controller.fbff.Kp[2]".
@@ -107,7 +128,9 @@ class FieldValidator {
 
   void number(std::string_view k, const double& v, const Doc& d) { check(join_key(prefix_, k), v, d); }
   template <class Int>
-  void integer(std::string_view k, const Int& v, const Doc& d) { check(join_key(prefix_, k), static_cast<double>(v), d); }
+  void integer(std::string_view k, const Int& v, const Doc& d) {
+    check(join_key(prefix_, k), static_cast<double>(v), d);
+  }
   void boolean(std::string_view, const bool&, const Doc&) {}
   void text(std::string_view, const std::string&, const Doc&) {}
   template <class E>
@@ -127,8 +150,8 @@ class FieldValidator {
   void range(std::string_view k, const double& lo, const double& hi, const Doc& d) {
     const std::string key = join_key(prefix_, k);
     if (!d.rule.holds(lo) || !d.rule.holds(hi) || !(lo < hi))
-      throw InputError(fmt::format("Invalid {}: {} = [{}, {}]{}{}; both ends must be {} and min < max.", section_of(key), key,
-                                   lo, hi, d.unit.empty() ? "" : " ", d.unit, d.rule.text()));
+      throw InputError(fmt::format("Invalid {}: {} = [{}, {}]{}{}; both ends must be {} and min < max.",
+                                   section_of(key), key, lo, hi, d.unit.empty() ? "" : " ", d.unit, d.rule.text()));
   }
   void pair(std::string_view k, const int& a, const int& b, const Doc& d) {
     const std::string key = join_key(prefix_, k);

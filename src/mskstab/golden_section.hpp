@@ -18,8 +18,19 @@ LineMinimum golden_section_minimize(F f, double a, double b, double tol) {
   constexpr double r = 0.6180339887498949;  // (sqrt 5 - 1) / 2
   double c = b - r * (b - a), d = a + r * (b - a), fc = f(c), fd = f(d);
   while (b - a > tol * std::max(1.0, std::abs(b))) {
-    if (fc <= fd) { b = d; d = c; fd = fc; c = b - r * (b - a); fc = f(c); }
-    else { a = c; c = d; fc = fd; d = a + r * (b - a); fd = f(d); }
+    if (fc <= fd) {
+      b = d;
+      d = c;
+      fd = fc;
+      c = b - r * (b - a);
+      fc = f(c);
+    } else {
+      a = c;
+      c = d;
+      fc = fd;
+      d = a + r * (b - a);
+      fd = f(d);
+    }
   }
   return fc <= fd ? LineMinimum{c, fc} : LineMinimum{d, fd};
 }

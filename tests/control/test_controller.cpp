@@ -80,8 +80,8 @@ TEST(Controller, NonPositiveInternalForceIsRejected) {
   Vec6 k = Vec6::Zero();
   k[0] = 200;
   o.fbff.k_e = k;
-  const Vec6 v = model::internal_force(model::muscle_jacobian(kModel.muscles,
-                                       model::inverse_kinematics(kModel.arm, kTarget, model::Branch::Up)), k);
+  const Vec6 v = model::internal_force(
+      model::muscle_jacobian(kModel.muscles, model::inverse_kinematics(kModel.arm, kTarget, model::Branch::Up)), k);
   ASSERT_LE(v.minCoeff(), 0.0);  // the premise of the test
   test::ExpectInputError([&] { make_controller(kModel, o, kTarget, model::Branch::Up); },
                          {"controller.fbff.k_e", "v_d[", "must be > 0"});

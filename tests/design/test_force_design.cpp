@@ -53,7 +53,8 @@ TEST(Design, ForceDesignAnalysisUsesTheScenarioTargetByDefault) {
   EXPECT_EQ(r.design.summary.status, SolverStatus::Optimal);
   ForceDesignOptions bad;
   bad.targets = {Vec2(0.9, 0.0)};
-  test::ExpectInputError([&] { force_design_analysis(scenario::paper_setup(), bad); }, {"design.force.targets[1]", "annulus"});
+  test::ExpectInputError([&] { force_design_analysis(scenario::paper_setup(), bad); },
+                         {"design.force.targets[1]", "annulus"});
 }
 
 }  // namespace

@@ -40,11 +40,13 @@ TEST(NloptBackend, FiniteDifferenceGradientMatchesTheAnalyticOne) {
 }
 
 TEST(NloptBackend, UnknownAlgorithmIsNamed) {
-  ::mskstab::test::ExpectInputError([] {
-    NloptOptions o;
-    o.algorithm = "GN_NOPE";
-    solve_nlopt(test::quadratic(), o);
-  }, {"design.algorithm", "GN_NOPE"});
+  ::mskstab::test::ExpectInputError(
+      [] {
+        NloptOptions o;
+        o.algorithm = "GN_NOPE";
+        solve_nlopt(test::quadratic(), o);
+      },
+      {"design.algorithm", "GN_NOPE"});
 }
 
 }  // namespace

@@ -26,7 +26,8 @@ TEST(Pareto, FrontPointsRespectTheirPeakBound) {
     EXPECT_LE(p.outcome.peak_tension, p.peak_max * (1 + 1e-3));
   }
   ASSERT_TRUE(f.points[0].outcome.settling_time_1mm && f.points[1].outcome.settling_time_1mm);
-  EXPECT_GE(*f.points[0].outcome.settling_time_1mm, *f.points[1].outcome.settling_time_1mm - 1e-3);  // a looser bound settles no later
+  EXPECT_GE(*f.points[0].outcome.settling_time_1mm,
+            *f.points[1].outcome.settling_time_1mm - 1e-3);  // a looser bound settles no later
   EXPECT_GT(f.simulations, 0u);
 }
 

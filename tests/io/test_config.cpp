@@ -42,9 +42,9 @@ TEST(Config, DocumentedTomlReadsBackToTheSameConfiguration) {
 }
 
 TEST(Config, OverridesApplyInOrder) {
-  const Config c = load_config(std::nullopt, {"controller.delay=0.2", "controller.fbff.Kp=[20, 30]",
-                                              "controller.type=fb", "controller.fb.Kv=7", "scenario.branch=down",
-                                              "controller.delay=0.25"});
+  const Config c =
+      load_config(std::nullopt, {"controller.delay=0.2", "controller.fbff.Kp=[20, 30]", "controller.type=fb",
+                                 "controller.fb.Kv=7", "scenario.branch=down", "controller.delay=0.25"});
   EXPECT_DOUBLE_EQ(c.setup.controller.delay, 0.25);
   EXPECT_EQ(c.setup.controller.fbff.kp, Vec2(20, 30));
   EXPECT_EQ(c.setup.controller.kind, control::ControllerKind::Fb);
@@ -60,23 +60,30 @@ TEST(Config, ChangedLinkLengthMovesDefaultCentreOfMass) {
 TEST(Config, UnknownKeyIsNamed) {
   test::ExpectInputError([] { config_from_toml_string("[arm]\nmass1 = 2\n"); }, {"unknown key arm.mass1"});
   test::ExpectInputError([] { config_from_toml_string("[controler]\n"); }, {"unknown key controler"});
-  test::ExpectInputError([] { load_config(std::nullopt, {"controller.fbff.kp=3"}); }, {"unknown key controller.fbff.kp"});
-  test::ExpectInputError([] { load_config(std::nullopt, {"controller.fb.gamma=3"}); }, {"unknown key controller.fb.gamma"});
+  test::ExpectInputError([] { load_config(std::nullopt, {"controller.fbff.kp=3"}); },
+                         {"unknown key controller.fbff.kp"});
+  test::ExpectInputError([] { load_config(std::nullopt, {"controller.fb.gamma=3"}); },
+                         {"unknown key controller.fb.gamma"});
 }
 
 TEST(Config, WrongTypeIsNamed) {
   test::ExpectInputError([] { config_from_toml_string("[arm]\nm1 = \"heavy\"\n"); }, {"arm.m1", "\"heavy\"", "number"});
-  test::ExpectInputError([] { config_from_toml_string("[controller]\nclamp = 1\n"); }, {"controller.clamp", "true or false"});
-  test::ExpectInputError([] { config_from_toml_string("[scenario]\nx0 = [1, 2, 3]\n"); }, {"scenario.x0", "array of 2"});
+  test::ExpectInputError([] { config_from_toml_string("[controller]\nclamp = 1\n"); },
+                         {"controller.clamp", "true or false"});
+  test::ExpectInputError([] { config_from_toml_string("[scenario]\nx0 = [1, 2, 3]\n"); },
+                         {"scenario.x0", "array of 2"});
   test::ExpectInputError([] { config_from_toml_string("arm = 3\n"); }, {"arm", "table"});
-  test::ExpectInputError([] { load_config(std::nullopt, {"analysis.chart_points=10.5"}); }, {"analysis.chart_points", "whole number"});
-  test::ExpectInputError([] { load_config(std::nullopt, {"analysis.potential_grid=[4.9, 2.9]"}); }, {"analysis.potential_grid", "whole numbers"});
+  test::ExpectInputError([] { load_config(std::nullopt, {"analysis.chart_points=10.5"}); },
+                         {"analysis.chart_points", "whole number"});
+  test::ExpectInputError([] { load_config(std::nullopt, {"analysis.potential_grid=[4.9, 2.9]"}); },
+                         {"analysis.potential_grid", "whole numbers"});
 }
 
 TEST(Config, BadValuesAreNamedWithTheRule) {
   test::ExpectInputError([] { load_config(std::nullopt, {"arm.m2=-1"}); }, {"arm.m2 = -1", "> 0"});
   test::ExpectInputError([] { load_config(std::nullopt, {"controller.delay=-0.3"}); }, {"controller.delay", ">= 0"});
-  test::ExpectInputError([] { load_config(std::nullopt, {"controller.fbff.Kv=[1, -2]"}); }, {"Kv[2]", "positive definite"});
+  test::ExpectInputError([] { load_config(std::nullopt, {"controller.fbff.Kv=[1, -2]"}); },
+                         {"Kv[2]", "positive definite"});
   test::ExpectInputError([] { load_config(std::nullopt, {"scenario.t_final=0"}); }, {"scenario.t_final", "> 0"});
   test::ExpectInputError([] { load_config(std::nullopt, {"solver.step=0.5"}); }, {"solver.step", "delay"});
   test::ExpectInputError([] { load_config(std::nullopt, {"solver.step=-1"}); }, {"solver.step", "> 0"});
@@ -86,20 +93,24 @@ TEST(Config, BadValuesAreNamedWithTheRule) {
   test::ExpectInputError([] { load_config(std::nullopt, {"muscles.arrangement=crossed"}); }, {"muscles.arrangement"});
   test::ExpectInputError([] { load_config(std::nullopt, {"muscles.arrangement=custom"}); }, {"muscles.custom", "six"});
   test::ExpectInputError([] { load_config(std::nullopt, {"novalue"}); }, {"key=value"});
-  test::ExpectInputError([] { load_config(std::nullopt, {"design.clamp_margin=nan"}); }, {"design.clamp_margin", "nan"});
+  test::ExpectInputError([] { load_config(std::nullopt, {"design.clamp_margin=nan"}); },
+                         {"design.clamp_margin", "nan"});
   test::ExpectInputError([] { load_config(std::nullopt, {"analysis.kp_range=[1, inf]"}); }, {"analysis.kp_range"});
   test::ExpectInputError([] { load_config(std::nullopt, {"design.solver=cplex"}); }, {"design.solver", "cplex"});
   test::ExpectInputError([] { load_config(std::nullopt, {"design.kp_bounds=[5, 1]"}); }, {"design.kp_bounds"});
   test::ExpectInputError([] { load_config(std::nullopt, {"design.criterion=fast"}); }, {"design.criterion"});
-  test::ExpectInputError([] { load_config(std::nullopt, {"design.scenario=[{delay=-1}]"}); }, {"design.scenario[1].delay"});
+  test::ExpectInputError([] { load_config(std::nullopt, {"design.scenario=[{delay=-1}]"}); },
+                         {"design.scenario[1].delay"});
 }
 
 // The reader, the validation and the descriptions agree on every integer range.
 TEST(Config, IntegersAreCheckedAgainstTheirRangeBeforeNarrowing) {
-  test::ExpectInputError([] { load_config(std::nullopt, {"analysis.chart_points=4294967298"}); }, {"analysis.chart_points = 4294967298"});
+  test::ExpectInputError([] { load_config(std::nullopt, {"analysis.chart_points=4294967298"}); },
+                         {"analysis.chart_points = 4294967298"});
   test::ExpectInputError([] { load_config(std::nullopt, {"design.ipopt_iterations=9223372036854775807"}); },
                          {"design.ipopt_iterations"});
-  test::ExpectInputError([] { load_config(std::nullopt, {"design.max_evaluations=0"}); }, {"design.max_evaluations = 0"});
+  test::ExpectInputError([] { load_config(std::nullopt, {"design.max_evaluations=0"}); },
+                         {"design.max_evaluations = 0"});
   EXPECT_EQ(load_config(std::nullopt, {"design.local_evaluations=0"}).design.nlopt.local_evaluations, 0);
 }
 

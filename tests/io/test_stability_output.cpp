@@ -18,7 +18,8 @@ stability::AnalysisOptions coarse() {
 }
 
 TEST(StabilityOutput, RootsJsonCarriesTheCertificateAndIsConsistent) {
-  const stability::RootsAnalysis a = stability::roots_analysis(test::setup_of({test::controller(test::ControllerKind::Fb)}), coarse());
+  const stability::RootsAnalysis a =
+      stability::roots_analysis(test::setup_of({test::controller(test::ControllerKind::Fb)}), coarse());
   const auto dir = test::fresh_dir("roots_output");
   const nlohmann::json j = write_roots(dir, a);
   EXPECT_EQ(nlohmann::json::parse(test::read_file(dir / "roots.json")), j);
@@ -51,7 +52,8 @@ TEST(StabilityOutput, ChartCsvsHoldEveryCellOfTheCharts) {
   const auto g = test::read_csv(dir / "chart_gains_fbff.csv");
   ASSERT_EQ(g.at("kp").size(), 16u);
   for (std::size_t k = 0; k < 16; ++k) {
-    EXPECT_NEAR(g.at("spectral_abscissa")[k], a.fbff.gains.spectral_abscissa[k], 1e-11 * (1 + std::abs(a.fbff.gains.spectral_abscissa[k])));
+    EXPECT_NEAR(g.at("spectral_abscissa")[k], a.fbff.gains.spectral_abscissa[k],
+                1e-11 * (1 + std::abs(a.fbff.gains.spectral_abscissa[k])));
     EXPECT_EQ(g.at("stable")[k], a.fbff.gains.verdict[k] == Verdict::Stable ? 1.0 : 0.0);
     EXPECT_EQ(g.at("lk_target")[k], double(a.fbff.gains.lk_target[k]));
   }
@@ -74,7 +76,8 @@ TEST(StabilityOutput, LkMapPotentialAndPotentialMapRoundTrip) {
   const nlohmann::json pj = write_potential(dir / "p", p, false);
   EXPECT_EQ(pj["stationary_points"].size(), p.scan.stationary.size());
   EXPECT_EQ(test::read_csv(dir / "p" / "potential_grid.csv").at("P").size(), p.P.size());
-  const stability::PotentialMapAnalysis m = stability::potential_map_analysis(scenario::paper_setup(), coarse(), {.threads = 2});
+  const stability::PotentialMapAnalysis m =
+      stability::potential_map_analysis(scenario::paper_setup(), coarse(), {.threads = 2});
   const nlohmann::json mj = write_potential_map(dir / "m", m, false);
   EXPECT_EQ(mj["default"]["targets"], m.maps[0].targets.size());
   EXPECT_EQ(test::read_csv(dir / "m" / "potential_map_paper-printed.csv").at("x").size(), m.maps[1].targets.size());

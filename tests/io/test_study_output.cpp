@@ -32,7 +32,9 @@ study::PaperStudy small_study() {
   }
   for (int k = 0; k < 3; ++k) {
     stability::RootsAnalysis& a = st.roots[k];
-    a.kind = k == 0 ? control::ControllerKind::FbFf : k == 1 ? control::ControllerKind::Ff : control::ControllerKind::Fb;
+    a.kind = k == 0   ? control::ControllerKind::FbFf
+             : k == 1 ? control::ControllerKind::Ff
+                      : control::ControllerKind::Fb;
     a.roots.roots = {{-1.5, 2.0}, {-1.5, -2.0}};
     a.roots.spectral_abscissa = -1.5;
     a.roots.region = {-1.65, 30.0};
@@ -80,8 +82,8 @@ TEST(StudyOutput, WritesEveryFileOfTheStudy) {
   const auto dir = test::fresh_dir("study_output");
   write_paper_study(dir, small_study(), false);
   for (const char* f : {"report.md", "summary.json", "outcomes.csv", "fbff/trajectory.csv", "fb_high/summary.json",
-                        "stability/roots_fb/roots.json", "stability/charts/summary.json", "design/force/design_force.json",
-                        "design/tune/best.json", "design/pareto/pareto.json"})
+                        "stability/roots_fb/roots.json", "stability/charts/summary.json",
+                        "design/force/design_force.json", "design/tune/best.json", "design/pareto/pareto.json"})
     EXPECT_TRUE(std::filesystem::exists(dir / f)) << f;
   const auto outcomes = test::read_csv(dir / "outcomes.csv");
   EXPECT_EQ(outcomes.at("peak_tension").size(), 5u);

@@ -1,8 +1,8 @@
 #include "mskstab/model/arm.hpp"
 
-#include <boost/numeric/odeint.hpp>
-#include <Eigen/LU>
 #include <Eigen/Eigenvalues>
+#include <Eigen/LU>
+#include <boost/numeric/odeint.hpp>
 
 #include "helpers.hpp"
 
@@ -105,7 +105,8 @@ TEST(Arm, KineticEnergyOfFreeUndampedArmIsConserved) {
   S y{0.3, 1.2, 2.0, -3.0};
   const double e0 = kinetic_energy(a, Vec2(y[0], y[1]), Vec2(y[2], y[3]));
   namespace odeint = boost::numeric::odeint;
-  odeint::integrate_adaptive(odeint::make_controlled(1e-13, 1e-13, odeint::runge_kutta_dopri5<S>()), rhs, y, 0.0, 10.0, 1e-3);
+  odeint::integrate_adaptive(odeint::make_controlled(1e-13, 1e-13, odeint::runge_kutta_dopri5<S>()), rhs, y, 0.0, 10.0,
+                             1e-3);
   const double e1 = kinetic_energy(a, Vec2(y[0], y[1]), Vec2(y[2], y[3]));
   EXPECT_LE(std::abs(e1 - e0) / e0, 1e-8) << "E0 = " << e0 << ", E(10 s) = " << e1;
 }

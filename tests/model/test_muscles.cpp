@@ -14,8 +14,12 @@ const MuscleTable kT{};
 Vec6 printed_eq4(const Vec2& th) {
   const double C1 = std::cos(th[0]), S1 = std::sin(th[0]), C2 = std::cos(th[1]), S2 = std::sin(th[1]);
   const double C12 = std::cos(th[0] + th[1]), S12 = std::sin(th[0] + th[1]), L1 = kArm.L1;
-  const auto& h = kT.h; const auto& d = kT.d; const auto& s = kT.s; const auto& t = kT.t;
-  const auto& u = kT.u; const auto& b = kT.b;
+  const auto& h = kT.h;
+  const auto& d = kT.d;
+  const auto& s = kT.s;
+  const auto& t = kT.t;
+  const auto& u = kT.u;
+  const auto& b = kT.b;
   Vec6 q;
   q[0] = std::hypot(h[0] + t[0] * C1 - s[0] * S1, d[0] - t[0] * S1 - s[0] * C1);
   q[1] = std::hypot(h[1] - t[1] * C1 - s[1] * S1, d[1] - t[1] * S1 + s[1] * C1);
@@ -30,7 +34,8 @@ Vec6 printed_eq4(const Vec2& th) {
 double corrected_q5(const Vec2& th) {
   const double C1 = std::cos(th[0]), S1 = std::sin(th[0]);
   const double C12 = std::cos(th[0] + th[1]), S12 = std::sin(th[0] + th[1]), L1 = kArm.L1;
-  return std::hypot(kT.u[0] + kT.u[2] * C12 - kT.b[2] * S12 + L1 * C1, kT.b[0] - kT.u[2] * S12 - kT.b[2] * C12 - L1 * S1);
+  return std::hypot(kT.u[0] + kT.u[2] * C12 - kT.b[2] * S12 + L1 * C1,
+                    kT.b[0] - kT.u[2] * S12 - kT.b[2] * C12 - L1 * S1);
 }
 
 Mat26 fd_W(const MuscleArrangement& m, const Vec2& th, double h = 1e-6) {
@@ -113,7 +118,8 @@ TEST(Muscles, CustomArrangementFromAttachmentsIsAnyStraightMuscle) {
 TEST(Muscles, MuscleOnOneBodyIsRejected) {
   std::array<MuscleAttachment, 6> att = default_attachments(kArm);
   att[3].insertion_body = att[3].origin_body;
-  test::ExpectInputError([&] { arrangement_from_attachments("custom", kArm, att); }, {"muscle 4", "two different bodies"});
+  test::ExpectInputError([&] { arrangement_from_attachments("custom", kArm, att); },
+                         {"muscle 4", "two different bodies"});
 }
 
 TEST(Muscles, TableValidation) {

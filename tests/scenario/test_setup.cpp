@@ -21,7 +21,8 @@ TEST(Setup, PaperSetupIsTablesOneToFour) {
 TEST(Setup, SettersChangeWhatTheySayAndChain) {
   scenario::Setup s = paper_setup();
   s.set_controller(ControllerKind::Fb).set_delay(0.2).set_target(Vec2(-0.1, 0.3)).set_start(Vec2(0.1, 0.4));
-  s.set_gains(ControllerKind::Fb, {Vec2(30, 40), Vec2(5, 6), 0, std::nullopt}).set_arrangement(Arrangement::PaperPrinted);
+  s.set_gains(ControllerKind::Fb, {Vec2(30, 40), Vec2(5, 6), 0, std::nullopt})
+      .set_arrangement(Arrangement::PaperPrinted);
   EXPECT_EQ(s.controller.kind, ControllerKind::Fb);
   EXPECT_EQ(s.controller.delay, 0.2);
   EXPECT_EQ(s.task.x_d, Vec2(-0.1, 0.3));
@@ -48,16 +49,33 @@ TEST(Setup, ABuiltModelCanBeReusedForVariants) {
 }
 
 TEST(Setup, BadInputIsNamedByItsConfigurationKey) {
-  test::ExpectInputError([] { scenario::Setup s = paper_setup(); s.arm.m1 = -2; s.validate(); }, {"arm.m1 = -2 kg", "> 0"});
-  test::ExpectInputError([] { build_scenario(scenario::Setup(paper_setup()).set_target(Vec2(0.9, 0.1))); }, {"scenario.x_d", "annulus"});
-  test::ExpectInputError([] { build_scenario(scenario::Setup(paper_setup()).set_delay(-1)); }, {"controller.delay", ">= 0"});
-  test::ExpectInputError([] { scenario::Setup s = paper_setup(); s.solver.dde.step = 0.5; s.validate(); }, {"solver.step", "delay"});
-  test::ExpectInputError([] { build_model(scenario::Setup(paper_setup()).set_arrangement(Arrangement::Custom)); }, {"muscles.custom", "six"});
-  test::ExpectInputError([] {
-    scenario::Setup s = paper_setup();
-    s.controller.fbff.k_e = Vec6(200, 0, 0, 0, 0, 0);
-    build_scenario(s);
-  }, {"v_d["});
+  test::ExpectInputError(
+      [] {
+        scenario::Setup s = paper_setup();
+        s.arm.m1 = -2;
+        s.validate();
+      },
+      {"arm.m1 = -2 kg", "> 0"});
+  test::ExpectInputError([] { build_scenario(scenario::Setup(paper_setup()).set_target(Vec2(0.9, 0.1))); },
+                         {"scenario.x_d", "annulus"});
+  test::ExpectInputError([] { build_scenario(scenario::Setup(paper_setup()).set_delay(-1)); },
+                         {"controller.delay", ">= 0"});
+  test::ExpectInputError(
+      [] {
+        scenario::Setup s = paper_setup();
+        s.solver.dde.step = 0.5;
+        s.validate();
+      },
+      {"solver.step", "delay"});
+  test::ExpectInputError([] { build_model(scenario::Setup(paper_setup()).set_arrangement(Arrangement::Custom)); },
+                         {"muscles.custom", "six"});
+  test::ExpectInputError(
+      [] {
+        scenario::Setup s = paper_setup();
+        s.controller.fbff.k_e = Vec6(200, 0, 0, 0, 0, 0);
+        build_scenario(s);
+      },
+      {"v_d["});
 }
 
 TEST(Setup, CustomArrangementFromTheDefaultAttachmentsIsTheDefault) {
@@ -67,7 +85,8 @@ TEST(Setup, CustomArrangementFromTheDefaultAttachmentsIsTheDefault) {
   s.set_arrangement(Arrangement::Custom);
   const model::ArmModel custom = build_model(s), def = build_model(paper_setup());
   const Vec2 th(0.4, 1.3);
-  EXPECT_TRUE(test::MatricesNear(model::muscle_jacobian(custom.muscles, th), model::muscle_jacobian(def.muscles, th), 1e-14));
+  EXPECT_TRUE(
+      test::MatricesNear(model::muscle_jacobian(custom.muscles, th), model::muscle_jacobian(def.muscles, th), 1e-14));
 }
 
 }  // namespace

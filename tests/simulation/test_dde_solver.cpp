@@ -34,7 +34,10 @@ double exact(double t) {
   }
   const double tau = t - k_end;
   double v = 0, pw = 1;
-  for (double c : p) { v += c * pw; pw *= tau; }
+  for (double c : p) {
+    v += c * pw;
+    pw *= tau;
+  }
   return v;
 }
 
@@ -43,16 +46,17 @@ double solve(const DdeOptions& opt, double tf = 5.0) {
   ScalarDde sys{&h};
   std::vector<double> bp;
   make_breakpoints(0.0, tf, 1.0, {}, bp);
-  const auto stats = integrate_dde<1>(sys, h, 0.0, State<1>{1.0}, bp, opt, [](double, const State<1>&, const State<1>&) { return true; });
+  const auto stats = integrate_dde<1>(sys, h, 0.0, State<1>{1.0}, bp, opt,
+                                      [](double, const State<1>&, const State<1>&) { return true; });
   EXPECT_EQ(stats.stop, DdeStop::Completed);
   return h.points().back().y[0];
 }
 
 TEST(DdeSolver, ExactSolutionByMethodOfSteps) {
-  EXPECT_DOUBLE_EQ(exact(0.5), 0.5);               // 1 - t
-  EXPECT_NEAR(exact(1.5), -0.375, 1e-15);          // -tau + tau^2 / 2 at tau = 0.5
+  EXPECT_DOUBLE_EQ(exact(0.5), 0.5);       // 1 - t
+  EXPECT_NEAR(exact(1.5), -0.375, 1e-15);  // -tau + tau^2 / 2 at tau = 0.5
   EXPECT_NEAR(exact(1.0), 0.0, 1e-15);
-  EXPECT_NEAR(exact(2.0), -0.5, 1e-15);            // x(2) = -int_1^2 (2 - t) dt = -1/2
+  EXPECT_NEAR(exact(2.0), -0.5, 1e-15);  // x(2) = -int_1^2 (2 - t) dt = -1/2
 }
 
 TEST(DdeSolver, FixedStepRk4ConvergesAtFourthOrder) {
@@ -66,8 +70,8 @@ TEST(DdeSolver, FixedStepRk4ConvergesAtFourthOrder) {
   }
   for (std::size_t i = 1; i < err.size(); ++i) {
     const double order = std::log2(err[i - 1] / err[i]);
-    EXPECT_NEAR(order, 4.0, 0.3) << "h = " << 0.1 / (1 << (i - 1)) << " -> " << 0.1 / (1 << i) << ", errors " << err[i - 1]
-                                 << " -> " << err[i];
+    EXPECT_NEAR(order, 4.0, 0.3) << "h = " << 0.1 / (1 << (i - 1)) << " -> " << 0.1 / (1 << i) << ", errors "
+                                 << err[i - 1] << " -> " << err[i];
   }
   EXPECT_LT(err.back(), 1e-8);
 }

@@ -4,8 +4,8 @@
 #include <cstdlib>
 #include <new>
 
-#include <boost/numeric/odeint.hpp>
 #include <Eigen/LU>
+#include <boost/numeric/odeint.hpp>
 
 #include "helpers.hpp"
 #include "setups.hpp"
@@ -161,7 +161,8 @@ TEST(Simulator, ClampingOffChangesNothingWhenTheClampIsInactive) {
 
 TEST(Simulator, UnstableLoopIsAResultNotAnError) {
   Simulator sim;
-  const Scenario s = paper({test::controller(ControllerKind::Fb), test::gains(ControllerKind::Fb, 3000, 300), test::clamp(false)});
+  const Scenario s =
+      paper({test::controller(ControllerKind::Fb), test::gains(ControllerKind::Fb, 3000, 300), test::clamp(false)});
   const Outcome o = sim.run(s);
   EXPECT_EQ(o.status, Status::Diverged);
   EXPECT_NE(o.reason.find("max_joint_speed"), std::string::npos) << o.reason;

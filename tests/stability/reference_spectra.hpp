@@ -67,10 +67,17 @@ inline Complex det_delta(const LinearDelaySystem& y, Complex s) {
 inline std::optional<int> winding_count(const LinearDelaySystem& y, const std::vector<Complex>& corners, int n = 256) {
   double total = 0;
   bool ok = true;
-  std::function<void(Complex, Complex, Complex, Complex, int)> step = [&](Complex a, Complex b, Complex fa, Complex fb, int depth) {
+  std::function<void(Complex, Complex, Complex, Complex, int)> step = [&](Complex a, Complex b, Complex fa, Complex fb,
+                                                                          int depth) {
     const double d = std::arg(fb / fa);
-    if (std::abs(d) <= 0.25) { total += d; return; }
-    if (depth > 40) { ok = false; return; }
+    if (std::abs(d) <= 0.25) {
+      total += d;
+      return;
+    }
+    if (depth > 40) {
+      ok = false;
+      return;
+    }
     const Complex m = 0.5 * (a + b), fm = det_delta(y, m);
     step(a, m, fa, fm, depth + 1);
     step(m, b, fm, fb, depth + 1);
@@ -154,7 +161,8 @@ inline std::vector<Complex> full_generator_roots(const LinearDelaySystem& y, int
 // Complex Lambert W on branch k: w e^w = z, by Halley's iteration from the asymptotic series.
 inline Complex lambert_w(Complex z, int k) {
   const Complex L1 = std::log(z) + Complex(0, 2 * M_PI * k), L2 = std::log(L1);
-  Complex w = (k == 0 && std::abs(z) < 1) ? Complex(0.5 * std::abs(z)) * std::exp(Complex(0, std::arg(z))) : L1 - L2 + L2 / L1;
+  Complex w =
+      (k == 0 && std::abs(z) < 1) ? Complex(0.5 * std::abs(z)) * std::exp(Complex(0, std::arg(z))) : L1 - L2 + L2 / L1;
   for (int it = 0; it < 100; ++it) {
     const Complex ew = std::exp(w), f = w * ew - z;
     const Complex d = f / (ew * (w + 1.0) - (w + 2.0) * f / (2.0 * w + 2.0));

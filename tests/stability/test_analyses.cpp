@@ -43,7 +43,8 @@ TEST(Analyses, LkMapSummariesFollowFromItsPoints) {
   const simulation::Scenario sc = scenario::build_scenario(scenario::paper_setup());
   EXPECT_EQ(a.at_target.c26, lk_conditions(lk_point(sc.model, sc.controller.theta_d), a.gains, 0.3).c26);
   EXPECT_EQ(a.admissible.at_target.size(), 25u);
-  test::ExpectInputError([] { lk_map_analysis(test::setup_of({test::delay(0)}), coarse()); }, {"controller.delay", "T > 0"});
+  test::ExpectInputError([] { lk_map_analysis(test::setup_of({test::delay(0)}), coarse()); },
+                         {"controller.delay", "T > 0"});
 }
 
 TEST(Analyses, ChartsCoverBothControllersFbWithoutFeedforward) {

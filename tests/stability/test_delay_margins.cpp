@@ -104,8 +104,7 @@ TEST(DelayMargins, CrossingFrequenciesMatchAnIndependentScanAndTheBound) {
     for (double w : dm.crossing_frequencies) EXPECT_LE(w, dm.omega_bound);
     const auto ref = scan(y, 1.5 * dm.omega_bound);
     ASSERT_EQ(ref.size(), dm.crossing_frequencies.size());
-    for (std::size_t i = 0; i < ref.size(); ++i)
-      EXPECT_NEAR(dm.crossing_frequencies[i], ref[i], 1e-4 * dm.omega_bound);
+    for (std::size_t i = 0; i < ref.size(); ++i) EXPECT_NEAR(dm.crossing_frequencies[i], ref[i], 1e-4 * dm.omega_bound);
     for (const Crossing& c : dm.crossings) {
       LinearDelaySystem at = y;
       at.T = c.delay;
@@ -146,7 +145,9 @@ TEST(DelayMargins, BothUnitRootsAtOneFrequencyGiveCrossings) {
     const DelayMargins dm = delay_margins(y, 6.0);
     ASSERT_TRUE(dm.frequencies_complete);
     std::size_t phases = 0;
-    for (double w : dm.crossing_frequencies) phases += std::count_if(dm.crossings.begin(), dm.crossings.end(), [&](const Crossing& c) { return c.omega == w; }) > 0;
+    for (double w : dm.crossing_frequencies)
+      phases +=
+          std::count_if(dm.crossings.begin(), dm.crossings.end(), [&](const Crossing& c) { return c.omega == w; }) > 0;
     with_two += dm.crossings.size() > phases;
     expect_intervals_agree_with_roots(y, dm, 2);
   }

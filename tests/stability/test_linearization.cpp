@@ -44,8 +44,10 @@ TEST(Linearization, MatchesTheFiniteDifferenceJacobianOfTheClosedLoop) {
 
 TEST(Linearization, GainsEnterLinearly) {
   const LinearDelaySystem base = test::linearization_of();
-  const Mat2 J = model::jacobian(model::paper_model().arm, scenario::build_scenario(scenario::paper_setup()).controller.theta_d);
-  const LinearDelaySystem a = with_gains(base, J, Vec2(10, 20), Vec2(1, 3)), b = with_gains(base, J, Vec2(20, 40), Vec2(2, 6));
+  const Mat2 J =
+      model::jacobian(model::paper_model().arm, scenario::build_scenario(scenario::paper_setup()).controller.theta_d);
+  const LinearDelaySystem a = with_gains(base, J, Vec2(10, 20), Vec2(1, 3)),
+                          b = with_gains(base, J, Vec2(20, 40), Vec2(2, 6));
   EXPECT_TRUE(test::MatricesNear(b.Bp, 2 * a.Bp, 1e-12));
   EXPECT_TRUE(test::MatricesNear(b.Bv, 2 * a.Bv, 1e-12));
   EXPECT_TRUE(test::MatricesNear(a.Bp, J.transpose() * Vec2(10, 20).asDiagonal() * J, 1e-12));

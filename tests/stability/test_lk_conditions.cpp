@@ -63,11 +63,20 @@ TEST(LkConditions, ClosedFormAdmissibleDelayMatchesBisection) {
     const LkPoint p = lk_point(kModel, th);
     const LkGains g{Vec2(kp(rng), kp(rng)), Vec2(kv(rng), kv(rng))};
     const double T_star = lk_conditions(p, g, 0.3).max_delay;
-    auto holds = [&](double T) { const LkResult r = lk_conditions(p, g, T); return r.c26 > 0 && r.c27 > 0; };
+    auto holds = [&](double T) {
+      const LkResult r = lk_conditions(p, g, T);
+      return r.c26 > 0 && r.c27 > 0;
+    };
     double lo = 1e-6, hi = 100;
     ASSERT_TRUE(holds(lo));
-    if (holds(hi)) { EXPECT_GE(T_star, hi); continue; }
-    for (int i = 0; i < 200; ++i) { const double m = 0.5 * (lo + hi); (holds(m) ? lo : hi) = m; }
+    if (holds(hi)) {
+      EXPECT_GE(T_star, hi);
+      continue;
+    }
+    for (int i = 0; i < 200; ++i) {
+      const double m = 0.5 * (lo + hi);
+      (holds(m) ? lo : hi) = m;
+    }
     EXPECT_NEAR(T_star, lo, 1e-9 * (1 + lo));
   }
 }

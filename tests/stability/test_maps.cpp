@@ -62,7 +62,8 @@ TEST(Maps, ChartCellsEqualDirectRootsAndLkCalls) {
       const double T = delays.xs[k % 7], kp = delays.ys[k / 7];
       LinearDelaySystem y = with_gains(base, J, Vec2::Constant(kp), Vec2::Constant(2.5));
       y.T = T;
-      EXPECT_EQ(delays.spectral_abscissa[k], characteristic_roots(y, o.roots).spectral_abscissa) << "T " << T << ", kp " << kp;
+      EXPECT_EQ(delays.spectral_abscissa[k], characteristic_roots(y, o.roots).spectral_abscissa)
+          << "T " << T << ", kp " << kp;
     }
   }
 }

@@ -12,8 +12,15 @@ namespace {
 // symmetric, Bv and Bp symmetric positive semidefinite (the structure of the arm's linearisation).
 LinearDelaySystem random_system(std::mt19937& rng) {
   std::uniform_real_distribution<double> u(-1, 1), T(0.05, 1.5), scale(0.01, 30);
-  auto rnd = [&] { Mat2 A; A << u(rng), u(rng), u(rng), u(rng); return A; };
-  auto psd = [&](double s) { const Mat2 A = rnd(); return Mat2(s * A * A.transpose()); };
+  auto rnd = [&] {
+    Mat2 A;
+    A << u(rng), u(rng), u(rng), u(rng);
+    return A;
+  };
+  auto psd = [&](double s) {
+    const Mat2 A = rnd();
+    return Mat2(s * A * A.transpose());
+  };
   LinearDelaySystem y;
   y.M = psd(0.1) + 0.005 * Mat2::Identity();
   y.D = psd(scale(rng) * 0.1);

@@ -5,10 +5,10 @@
 #include <Eigen/Eigenvalues>
 
 #include "helpers.hpp"
-#include "setups.hpp"
-#include "reference_spectra.hpp"
 #include "mskstab/simulation/simulator.hpp"
 #include "mskstab/stability/linearization.hpp"
+#include "reference_spectra.hpp"
+#include "setups.hpp"
 
 namespace mskstab::stability {
 namespace {
@@ -32,7 +32,8 @@ TEST(Roots, EveryReportedRootSatisfiesTheCharacteristicEquation) {
   for (ControllerKind c : {kFbFf, kFf, kFb}) {
     const Roots r = characteristic_roots(paper(c));
     ASSERT_FALSE(r.roots.empty()) << to_string(c);
-    for (std::size_t i = 0; i < r.roots.size(); ++i) EXPECT_LE(r.residuals[i], 1e-10) << to_string(c) << " root " << r.roots[i];
+    for (std::size_t i = 0; i < r.roots.size(); ++i)
+      EXPECT_LE(r.residuals[i], 1e-10) << to_string(c) << " root " << r.roots[i];
     for (std::size_t i = 1; i < r.roots.size(); ++i) EXPECT_GE(r.roots[i - 1].real(), r.roots[i].real());
   }
 }
@@ -77,7 +78,8 @@ TEST(Roots, RightmostRootsDoNotDependOnTheDiscretisationSize) {
     a.collocation_points = 12;
     b.collocation_points = 24;
     const Roots ra = characteristic_roots(paper(c), a), rb = characteristic_roots(paper(c), b);
-    for (int i = 0; i < 4; ++i) EXPECT_LT(std::abs(ra.roots[i] - rb.roots[i]), 1e-9) << to_string(c) << " " << ra.roots[i] << " " << rb.roots[i];
+    for (int i = 0; i < 4; ++i)
+      EXPECT_LT(std::abs(ra.roots[i] - rb.roots[i]), 1e-9) << to_string(c) << " " << ra.roots[i] << " " << rb.roots[i];
   }
 }
 
@@ -101,18 +103,23 @@ TEST(Roots, HighGainReconstructionIsUnstableForBoth) {  // the spec's warning ab
 // The nonlinear simulator, started 1 mm from the target, decays on the stable side of the exact
 // boundary and grows on the unstable side.
 TEST(Roots, NonlinearSimulationAgreesOnBothSidesOfTheExactBoundary) {
-  auto sa = [](double kp) { return characteristic_roots(paper(kFbFf, {test::gains(kFbFf, kp, 2.5)})).spectral_abscissa; };
+  auto sa = [](double kp) {
+    return characteristic_roots(paper(kFbFf, {test::gains(kFbFf, kp, 2.5)})).spectral_abscissa;
+  };
   double lo = 12, hi = 150;  // stable at 12, unstable at 150 (kv = 2.5)
   ASSERT_LT(sa(lo), 0);
   ASSERT_GT(sa(hi), 0);
-  for (int i = 0; i < 60; ++i) { const double m = 0.5 * (lo + hi); (sa(m) < 0 ? lo : hi) = m; }
+  for (int i = 0; i < 60; ++i) {
+    const double m = 0.5 * (lo + hi);
+    (sa(m) < 0 ? lo : hi) = m;
+  }
   const double kp_star = lo;
   for (double factor : {0.9, 1.1}) {
     const double kp = kp_star * factor;
     const double rate = sa(kp);
     simulation::Simulator sim;
-    const simulation::Scenario s = test::scenario_of({test::gains(kFbFf, kp, 2.5), test::start(Vec2(-0.2, 0.201)),
-                                                      test::t_final(15), test::rk4_step(0.005)});
+    const simulation::Scenario s = test::scenario_of(
+        {test::gains(kFbFf, kp, 2.5), test::start(Vec2(-0.2, 0.201)), test::t_final(15), test::rk4_step(0.005)});
     const simulation::Outcome o = sim.run(s);
     if (factor < 1) {
       EXPECT_LT(rate, 0);
@@ -123,7 +130,6 @@ TEST(Roots, NonlinearSimulationAgreesOnBothSidesOfTheExactBoundary) {
     }
   }
 }
-
 
 // ---- certified completeness ----------------------------------------------------------------
 
@@ -168,7 +174,8 @@ TEST(CertifiedRoots, OrdinaryDifferentialEquationCase) {
   EXPECT_EQ(r.roots.size(), 4u);
   y.T = 0;
   const Roots r0 = characteristic_roots(y);
-  for (std::size_t i = 0; i < 4; ++i) EXPECT_LT(std::abs(r.roots[i] - r0.roots[i]), 1e-10 * (1 + std::abs(r0.roots[i])));
+  for (std::size_t i = 0; i < 4; ++i)
+    EXPECT_LT(std::abs(r.roots[i] - r0.roots[i]), 1e-10 * (1 + std::abs(r0.roots[i])));
 }
 
 TEST(CertifiedRoots, ARootOnTheImaginaryAxisIsUndecided) {

@@ -15,22 +15,57 @@ struct KeyCollector {
     keys->push_back(join_key(prefix, k));
     EXPECT_FALSE(d.meaning.empty()) << join_key(prefix, k);
   }
-  template <class T> void number(std::string_view k, T&, const Doc& d) { add(k, d); }
-  template <class T> void optional_number(std::string_view k, T&, const Doc& d) { add(k, d); }
-  template <class T> void integer(std::string_view k, T&, const Doc& d) { add(k, d); }
-  template <class T> void boolean(std::string_view k, T&, const Doc& d) { add(k, d); }
-  template <class T> void text(std::string_view k, T&, const Doc& d) { add(k, d); }
-  template <class T> void choice(std::string_view k, T&, const Doc& d) { add(k, d); }
-  template <class T> void numbers(std::string_view k, T&, const Doc& d) { add(k, d); }
-  template <class T> void optional_numbers(std::string_view k, T&, const Doc& d) { add(k, d); }
-  template <class T> void range(std::string_view k, T&, T&, const Doc& d) { add(k, d); }
-  template <class T> void pair(std::string_view k, T&, T&, const Doc& d) { add(k, d); }
-  template <class T> void points(std::string_view k, T&, const Doc& d) { add(k, d); }
-  template <class F> void table(std::string_view k, std::string_view, F&& f) {
+  template <class T>
+  void number(std::string_view k, T&, const Doc& d) {
+    add(k, d);
+  }
+  template <class T>
+  void optional_number(std::string_view k, T&, const Doc& d) {
+    add(k, d);
+  }
+  template <class T>
+  void integer(std::string_view k, T&, const Doc& d) {
+    add(k, d);
+  }
+  template <class T>
+  void boolean(std::string_view k, T&, const Doc& d) {
+    add(k, d);
+  }
+  template <class T>
+  void text(std::string_view k, T&, const Doc& d) {
+    add(k, d);
+  }
+  template <class T>
+  void choice(std::string_view k, T&, const Doc& d) {
+    add(k, d);
+  }
+  template <class T>
+  void numbers(std::string_view k, T&, const Doc& d) {
+    add(k, d);
+  }
+  template <class T>
+  void optional_numbers(std::string_view k, T&, const Doc& d) {
+    add(k, d);
+  }
+  template <class T>
+  void range(std::string_view k, T&, T&, const Doc& d) {
+    add(k, d);
+  }
+  template <class T>
+  void pair(std::string_view k, T&, T&, const Doc& d) {
+    add(k, d);
+  }
+  template <class T>
+  void points(std::string_view k, T&, const Doc& d) {
+    add(k, d);
+  }
+  template <class F>
+  void table(std::string_view k, std::string_view, F&& f) {
     KeyCollector sub{join_key(prefix, k), keys};
     f(sub);
   }
-  template <class T, class F> void tables(std::string_view k, std::vector<T>&, std::string_view, F&& f) {
+  template <class T, class F>
+  void tables(std::string_view k, std::vector<T>&, std::string_view, F&& f) {
     KeyCollector sub{join_key(prefix, k) + "[]", keys};
     T element{};
     f(sub, element);
@@ -45,8 +80,9 @@ TEST(StudyConfig, EveryKeyIsDescribedOnceWithItsMeaning) {
   const std::set<std::string> unique(keys.begin(), keys.end());
   EXPECT_EQ(unique.size(), keys.size());
   EXPECT_GT(keys.size(), 90u);
-  for (const char* key : {"arm.m1", "controller.fbff.Kp", "scenario.settle_eps", "solver.max_steps", "analysis.max_crossings",
-                          "design.force.kappa", "design.scenario[].delay", "muscles.custom[].origin"})
+  for (const char* key :
+       {"arm.m1", "controller.fbff.Kp", "scenario.settle_eps", "solver.max_steps", "analysis.max_crossings",
+        "design.force.kappa", "design.scenario[].delay", "muscles.custom[].origin"})
     EXPECT_TRUE(unique.count(key)) << key;
 }
 

@@ -27,12 +27,21 @@ TEST(Sweep, SharesPartitionTheRange) {
     EXPECT_EQ(covered, n);
   }
   std::atomic<int> calls{0};
-  for_each(100, [&](std::size_t i, unsigned) { EXPECT_GE(i, 50u); ++calls; }, {.rank = 1, .ranks = 2});
+  for_each(100,
+           [&](std::size_t i, unsigned) {
+             EXPECT_GE(i, 50u);
+             ++calls;
+           },
+           {.rank = 1, .ranks = 2});
   EXPECT_EQ(calls.load(), 50);
 }
 
 TEST(Sweep, ExceptionsReachTheCaller) {
-  EXPECT_THROW(for_each(1000, [](std::size_t i, unsigned) { if (i == 500) throw std::runtime_error("x"); }, {.threads = 2}),
+  EXPECT_THROW(for_each(1000,
+                        [](std::size_t i, unsigned) {
+                          if (i == 500) throw std::runtime_error("x");
+                        },
+                        {.threads = 2}),
                std::runtime_error);
   test::ExpectInputError([] { for_each(10, [](std::size_t, unsigned) {}, {.rank = 2, .ranks = 2}); }, {"rank"});
 }

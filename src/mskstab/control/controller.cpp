@@ -10,9 +10,12 @@ namespace mskstab::control {
 
 const Gains& ControllerOptions::gains_of(ControllerKind k) const {
   switch (k) {
-    case ControllerKind::FbFf: return fbff;
-    case ControllerKind::Ff: return ff;
-    case ControllerKind::Fb: return fb;
+    case ControllerKind::FbFf:
+      return fbff;
+    case ControllerKind::Ff:
+      return ff;
+    case ControllerKind::Fb:
+      return fb;
   }
   return fbff;
 }

@@ -29,24 +29,27 @@ struct Gains {
   template <class A>
   void describe(A& a, ControllerKind kind) {
     if (has_feedback(kind)) {
-      a.numbers("Kp", kp, Doc("N/m", positive().with_note("Kp positive definite"), "diagonal of Kp").one_number_sets_all());
-      a.numbers("Kv", kv, Doc("N s/m", positive().with_note("Kv positive definite"), "diagonal of Kv").one_number_sets_all());
+      a.numbers("Kp", kp,
+                Doc("N/m", positive().with_note("Kp positive definite"), "diagonal of Kp").one_number_sets_all());
+      a.numbers("Kv", kv,
+                Doc("N s/m", positive().with_note("Kv positive definite"), "diagonal of Kv").one_number_sets_all());
     }
     if (has_feedforward(kind)) {
       a.number("gamma", gamma, {"N", positive(), "feedforward gain of k_e = gamma [1..1] (13)"});
-      a.optional_numbers("k_e", k_e,
-                         Doc("N", finite(), "any vector of (12); replaces gamma").with_example("[200, 200, 200, 200, 200, 200]"));
+      a.optional_numbers(
+          "k_e", k_e,
+          Doc("N", finite(), "any vector of (12); replaces gamma").with_example("[200, 200, 200, 200, 200, 200]"));
     }
   }
 };
 
 struct ControllerOptions {
-  ControllerKind kind = ControllerKind::FbFf;  // which gains below are used
+  ControllerKind kind = ControllerKind::FbFf;                     // which gains below are used
   Gains fbff{Vec2(12, 12), Vec2(2.5, 2.5), 200.0, std::nullopt};  // Table IV, FB+FF
-  Gains ff{Vec2::Zero(), Vec2::Zero(), 350.0, std::nullopt};       // Table IV, FF
-  Gains fb{Vec2(80, 80), Vec2(10, 10), 0.0, std::nullopt};         // Table IV, FB
-  double delay = 0.3;        // T, delay of the camera signal [s], >= 0
-  bool clamp = true;         // clamp tensions to [0, tension_max] (spec, departure 3)
+  Gains ff{Vec2::Zero(), Vec2::Zero(), 350.0, std::nullopt};      // Table IV, FF
+  Gains fb{Vec2(80, 80), Vec2(10, 10), 0.0, std::nullopt};        // Table IV, FB
+  double delay = 0.3;                                             // T, delay of the camera signal [s], >= 0
+  bool clamp = true;  // clamp tensions to [0, tension_max] (spec, departure 3)
   double tension_max = std::numeric_limits<double>::infinity();  // upper clamp [N], > 0
   double camera_rate = 0.0;  // frame rate [Hz]; 0 = ideal (continuous) camera, else > 0
 
@@ -63,9 +66,11 @@ struct ControllerOptions {
     a.choice("type", kind, {"", {}, "\"fbff\" (FB+FF), \"ff\" (feedforward only) or \"fb\" (feedback only)"});
     a.number("delay", delay, {"s", non_negative(), "T, camera delay; solver.step must not exceed it"});
     a.boolean("clamp", clamp, {"", {}, "clamp tensions to [0, tension_max] (muscles only pull)"});
-    a.number("tension_max", tension_max,
-             Doc("N", positive().or_infinite("no upper limit"), "upper tension limit of the clamp").with_example("500.0"));
-    a.number("camera_rate", camera_rate, {"Hz", non_negative(), "camera frame rate; 0 = ideal camera, else sample-and-hold frames"});
+    a.number(
+        "tension_max", tension_max,
+        Doc("N", positive().or_infinite("no upper limit"), "upper tension limit of the clamp").with_example("500.0"));
+    a.number("camera_rate", camera_rate,
+             {"Hz", non_negative(), "camera frame rate; 0 = ideal camera, else sample-and-hold frames"});
     a.table("fbff", "Table IV, FB+FF", [&](auto& t) { fbff.describe(t, ControllerKind::FbFf); });
     a.table("ff", "Table IV, FF", [&](auto& t) { ff.describe(t, ControllerKind::Ff); });
     a.table("fb", "Table IV, FB", [&](auto& t) { fb.describe(t, ControllerKind::Fb); });
@@ -114,8 +119,13 @@ inline bool apply_clamp(const Controller& c, Vec6& alpha) {
   if (!c.clamp) return false;
   bool cut = false;
   for (int i = 0; i < 6; ++i) {
-    if (alpha[i] < 0) { alpha[i] = 0; cut = true; }
-    else if (alpha[i] > c.tension_max) { alpha[i] = c.tension_max; cut = true; }
+    if (alpha[i] < 0) {
+      alpha[i] = 0;
+      cut = true;
+    } else if (alpha[i] > c.tension_max) {
+      alpha[i] = c.tension_max;
+      cut = true;
+    }
   }
   return cut;
 }

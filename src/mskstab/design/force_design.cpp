@@ -3,8 +3,8 @@
 #include <chrono>
 #include <memory>
 
-#include <Eigen/Eigenvalues>
 #include <fmt/format.h>
+#include <Eigen/Eigenvalues>
 
 #include "mskstab/error.hpp"
 
@@ -13,8 +13,8 @@ namespace mskstab::design {
 namespace {
 
 struct ForceTarget {
-  Mat6 N;                    // I - W+ W at the target
-  std::array<Mat2, 6> G;     // K_ff = sum_j k_j G_j (K_ff is linear in k_e)
+  Mat6 N;                 // I - W+ W at the target
+  std::array<Mat2, 6> G;  // K_ff = sum_j k_j G_j (K_ff is linear in k_e)
 };
 
 double det2(const Mat2& a, const Mat2& b) {  // bilinear: det(a + b) - det(a) - det(b)
@@ -42,7 +42,11 @@ Mat2 stiffness(const ForceTarget& t, const Vec6& k) {
   return K;
 }
 
-Vec6 to_vec6(const Vector& x) { Vec6 v; for (int i = 0; i < 6; ++i) v[i] = x[i]; return v; }
+Vec6 to_vec6(const Vector& x) {
+  Vec6 v;
+  for (int i = 0; i < 6; ++i) v[i] = x[i];
+  return v;
+}
 
 }  // namespace
 
@@ -141,7 +145,8 @@ ForceDesign design_force(const model::ArmModel& m, const std::vector<Vec2>& thet
     d.stiffness_eigenvalues.push_back(Eigen::SelfAdjointEigenSolver<Mat2>(stiffness(t, d.k_e)).eigenvalues());
     const Vec6 v1 = t.N * Vec6::Ones();
     const double lmin = Eigen::SelfAdjointEigenSolver<Mat2>(stiffness(t, Vec6::Ones())).eigenvalues()[0];
-    gamma = std::max({gamma, v1.minCoeff() > 0 ? o.v_min / v1.minCoeff() : INFINITY, lmin > 0 ? o.kappa / lmin : INFINITY});
+    gamma =
+        std::max({gamma, v1.minCoeff() > 0 ? o.v_min / v1.minCoeff() : INFINITY, lmin > 0 ? o.kappa / lmin : INFINITY});
     uniform_sum += v1.sum();
   }
   d.uniform_gamma = gamma;
@@ -158,7 +163,8 @@ ForceDesignResult force_design_analysis(const scenario::Setup& setup, const Forc
   r.options = o;
   r.targets = o.targets.empty() ? std::vector<Vec2>{setup.task.x_d} : o.targets;
   for (std::size_t i = 0; i < r.targets.size(); ++i)
-    r.thetas.push_back(model::inverse_kinematics(m.arm, r.targets[i], setup.task.branch, fmt::format("design.force.targets[{}]", i + 1)));
+    r.thetas.push_back(model::inverse_kinematics(m.arm, r.targets[i], setup.task.branch,
+                                                 fmt::format("design.force.targets[{}]", i + 1)));
   r.design = design_force(m, r.thetas, o);
   r.wall_time = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return r;

@@ -15,8 +15,8 @@ struct ForceDesign {
   Vec6 k_e;
   std::vector<Vec6> v_d;                    // per target
   std::vector<Vec2> stiffness_eigenvalues;  // per target
-  double total_force = 0;              // sum over targets of sum_i v_d,i [N]
-  double uniform_gamma = 0;            // least gamma of k_e = gamma [1..1] meeting the same constraints
+  double total_force = 0;                   // sum over targets of sum_i v_d,i [N]
+  double uniform_gamma = 0;                 // least gamma of k_e = gamma [1..1] meeting the same constraints
   double uniform_total_force = 0;
   SolverSummary summary;
 };

@@ -1,11 +1,11 @@
 #include <algorithm>
 #include <cmath>
-#include <map>
 #include <limits>
+#include <map>
 
+#include <fmt/format.h>
 #include <IpIpoptApplication.hpp>
 #include <IpTNLP.hpp>
-#include <fmt/format.h>
 
 #include "mskstab/design/problem.hpp"
 
@@ -30,8 +30,14 @@ class Nlp : public Ipopt::TNLP {
     return true;
   }
   bool get_bounds_info(Index n, Number* xl, Number* xu, Index m, Number* gl, Number* gu) override {
-    for (Index i = 0; i < n; ++i) { xl[i] = p_.lower[i]; xu[i] = p_.upper[i]; }
-    for (Index j = 0; j < m; ++j) { gl[j] = -1e20; gu[j] = 0.0; }
+    for (Index i = 0; i < n; ++i) {
+      xl[i] = p_.lower[i];
+      xu[i] = p_.upper[i];
+    }
+    for (Index j = 0; j < m; ++j) {
+      gl[j] = -1e20;
+      gu[j] = 0.0;
+    }
     return true;
   }
   bool get_starting_point(Index n, bool, Number* x, bool, Number*, Number*, Index, bool, Number*) override {
@@ -55,8 +61,10 @@ class Nlp : public Ipopt::TNLP {
   bool eval_grad_f(Index n, const Number* x, bool, Number* grad) override {
     const Vector v(x, x + n);
     Vector g;
-    if (p_.objective_gradient) p_.objective_gradient(v, g);
-    else finite_difference_gradient(p_.objective, v, p_.lower, p_.upper, o_.fd_step, g);
+    if (p_.objective_gradient)
+      p_.objective_gradient(v, g);
+    else
+      finite_difference_gradient(p_.objective, v, p_.lower, p_.upper, o_.fd_step, g);
     for (Index i = 0; i < n; ++i) grad[i] = g[i];
     return std::all_of(g.begin(), g.end(), [](double d) { return std::isfinite(d); });
   }
@@ -70,7 +78,10 @@ class Nlp : public Ipopt::TNLP {
   bool eval_jac_g(Index n, const Number* x, bool, Index m, Index, Index* iRow, Index* jCol, Number* values) override {
     if (!values) {
       for (Index j = 0, k = 0; j < m; ++j)
-        for (Index i = 0; i < n; ++i, ++k) { iRow[k] = j; jCol[k] = i; }
+        for (Index i = 0; i < n; ++i, ++k) {
+          iRow[k] = j;
+          jCol[k] = i;
+        }
       return true;
     }
     const Vector v(x, x + n);
@@ -81,8 +92,13 @@ class Nlp : public Ipopt::TNLP {
       J.assign(m, Vector(n));
       for (Index j = 0; j < m; ++j) {
         Vector row;
-        finite_difference_gradient([&](const Vector& y) { Vector g(m); p_.constraints(y, g); return g[j]; }, v, p_.lower,
-                                   p_.upper, o_.fd_step, row);
+        finite_difference_gradient(
+            [&](const Vector& y) {
+              Vector g(m);
+              p_.constraints(y, g);
+              return g[j];
+            },
+            v, p_.lower, p_.upper, o_.fd_step, row);
         J[j] = row;
       }
     }
@@ -90,12 +106,15 @@ class Nlp : public Ipopt::TNLP {
       for (Index i = 0; i < n; ++i, ++k) values[k] = J[j][i];
     return true;
   }
-  bool eval_h(Index n, const Number* x, bool, Number sigma, Index m, const Number* lambda, bool, Index,
-              Index* iRow, Index* jCol, Number* values) override {
+  bool eval_h(Index n, const Number* x, bool, Number sigma, Index m, const Number* lambda, bool, Index, Index* iRow,
+              Index* jCol, Number* values) override {
     if (!p_.lagrangian_hessian) return false;
     if (!values) {
       for (Index r = 0, k = 0; r < n; ++r)
-        for (Index c = 0; c <= r; ++c, ++k) { iRow[k] = r; jCol[k] = c; }
+        for (Index c = 0; c <= r; ++c, ++k) {
+          iRow[k] = r;
+          jCol[k] = c;
+        }
       return true;
     }
     Vector H;
@@ -133,7 +152,8 @@ SolverSummary solve_ipopt(const Problem& p, const IpoptOptions& o) {
   app->Options()->SetIntegerValue("max_iter", o.max_iterations);
   app->Options()->SetNumericValue("tol", o.tol);
   app->Options()->SetNumericValue("constr_viol_tol", o.constraint_tol);
-  app->Options()->SetStringValue("hessian_approximation", o.exact_hessian && p.lagrangian_hessian ? "exact" : "limited-memory");
+  app->Options()->SetStringValue("hessian_approximation",
+                                 o.exact_hessian && p.lagrangian_hessian ? "exact" : "limited-memory");
   Ipopt::ApplicationReturnStatus rc = app->Initialize();
   if (rc != Ipopt::Solve_Succeeded) {
     s.status = SolverStatus::Failed;
@@ -143,16 +163,20 @@ SolverSummary solve_ipopt(const Problem& p, const IpoptOptions& o) {
   }
   rc = app->OptimizeTNLP(Ipopt::SmartPtr<Ipopt::TNLP>(GetRawPtr(nlp)));
   static const std::map<int, const char*> names = {
-      {Ipopt::Solve_Succeeded, "Solve_Succeeded"}, {Ipopt::Solved_To_Acceptable_Level, "Solved_To_Acceptable_Level"},
+      {Ipopt::Solve_Succeeded, "Solve_Succeeded"},
+      {Ipopt::Solved_To_Acceptable_Level, "Solved_To_Acceptable_Level"},
       {Ipopt::Infeasible_Problem_Detected, "Infeasible_Problem_Detected"},
       {Ipopt::Search_Direction_Becomes_Too_Small, "Search_Direction_Becomes_Too_Small"},
-      {Ipopt::Diverging_Iterates, "Diverging_Iterates"}, {Ipopt::User_Requested_Stop, "User_Requested_Stop"},
+      {Ipopt::Diverging_Iterates, "Diverging_Iterates"},
+      {Ipopt::User_Requested_Stop, "User_Requested_Stop"},
       {Ipopt::Feasible_Point_Found, "Feasible_Point_Found"},
       {Ipopt::Maximum_Iterations_Exceeded, "Maximum_Iterations_Exceeded"},
-      {Ipopt::Restoration_Failed, "Restoration_Failed"}, {Ipopt::Error_In_Step_Computation, "Error_In_Step_Computation"},
+      {Ipopt::Restoration_Failed, "Restoration_Failed"},
+      {Ipopt::Error_In_Step_Computation, "Error_In_Step_Computation"},
       {Ipopt::Maximum_CpuTime_Exceeded, "Maximum_CpuTime_Exceeded"},
       {Ipopt::Not_Enough_Degrees_Of_Freedom, "Not_Enough_Degrees_Of_Freedom"},
-      {Ipopt::Invalid_Problem_Definition, "Invalid_Problem_Definition"}, {Ipopt::Invalid_Option, "Invalid_Option"},
+      {Ipopt::Invalid_Problem_Definition, "Invalid_Problem_Definition"},
+      {Ipopt::Invalid_Option, "Invalid_Option"},
       {Ipopt::Invalid_Number_Detected, "Invalid_Number_Detected"}};
   const auto it = names.find(static_cast<int>(rc));
   s.termination = it != names.end() ? it->second : fmt::format("Ipopt status {}", static_cast<int>(rc));
@@ -161,8 +185,9 @@ SolverSummary solve_ipopt(const Problem& p, const IpoptOptions& o) {
   s.feasible = s.max_violation <= o.constraint_tol * 10 && rc != Ipopt::Infeasible_Problem_Detected;
   const bool solved = rc == Ipopt::Solve_Succeeded || rc == Ipopt::Solved_To_Acceptable_Level;
   s.status = !s.feasible ? SolverStatus::Infeasible : solved ? SolverStatus::Optimal : SolverStatus::Feasible;
-  s.message = s.feasible ? fmt::format("objective {:.6g} after {} evaluations ({})", s.objective, s.evaluations, s.termination)
-                         : fmt::format("no feasible point: constraint violation {:.4g} ({})", s.max_violation, s.termination);
+  s.message = s.feasible
+                  ? fmt::format("objective {:.6g} after {} evaluations ({})", s.objective, s.evaluations, s.termination)
+                  : fmt::format("no feasible point: constraint violation {:.4g} ({})", s.max_violation, s.termination);
   return s;
 }
 

@@ -34,8 +34,10 @@ double objective(unsigned n, const double* x, double* grad, void* data) {
   const Vector v(x, x + n);
   if (grad) {  // gradient-based algorithms (LD_*): exact where supplied, else central differences
     Vector g;
-    if (c->p->objective_gradient) c->p->objective_gradient(v, g);
-    else finite_difference_gradient(c->p->objective, v, c->p->lower, c->p->upper, 1e-6, g);
+    if (c->p->objective_gradient)
+      c->p->objective_gradient(v, g);
+    else
+      finite_difference_gradient(c->p->objective, v, c->p->lower, c->p->upper, 1e-6, g);
     std::copy(g.begin(), g.end(), grad);
   }
   double f = c->p->objective(v);
@@ -65,8 +67,13 @@ double constraint(unsigned n, const double* x, double* grad, void* data) {
       p.constraint_jacobian(v, J);
       row = J[d->i];
     } else {
-      finite_difference_gradient([&](const Vector& y) { Vector gy; violation(p, y, gy); return gy[d->i]; }, v, p.lower,
-                                 p.upper, 1e-6, row);
+      finite_difference_gradient(
+          [&](const Vector& y) {
+            Vector gy;
+            violation(p, y, gy);
+            return gy[d->i];
+          },
+          v, p.lower, p.upper, 1e-6, row);
     }
     std::copy(row.begin(), row.end(), grad);
   }
@@ -75,8 +82,10 @@ double constraint(unsigned n, const double* x, double* grad, void* data) {
 
 nlopt::algorithm parse(const std::string& name, const char* field) {
   const nlopt_algorithm a = nlopt_algorithm_from_string(name.c_str());
-  require(static_cast<int>(a) >= 0, "Invalid design: {} = \"{}\"; it must be an NLopt algorithm name such as GN_ISRES, "
-                                    "GN_DIRECT_L, GN_CRS2_LM, LN_COBYLA, LN_BOBYQA or LD_SLSQP.", field, name);
+  require(static_cast<int>(a) >= 0,
+          "Invalid design: {} = \"{}\"; it must be an NLopt algorithm name such as GN_ISRES, "
+          "GN_DIRECT_L, GN_CRS2_LM, LN_COBYLA, LN_BOBYQA or LD_SLSQP.",
+          field, name);
   return static_cast<nlopt::algorithm>(a);
 }
 
@@ -105,13 +114,9 @@ std::string run_stage(const Problem& p, nlopt::algorithm alg, int max_eval, cons
   try {
     const nlopt::result r = opt.optimize(x, f);
     return nlopt_result_to_string(static_cast<nlopt_result>(r));
-  } catch (const nlopt::roundoff_limited&) {
-    return "NLOPT_ROUNDOFF_LIMITED";
-  } catch (const nlopt::forced_stop&) {
+  } catch (const nlopt::roundoff_limited&) { return "NLOPT_ROUNDOFF_LIMITED"; } catch (const nlopt::forced_stop&) {
     return "NLOPT_FORCED_STOP";
-  } catch (const std::exception& e) {
-    return std::string("NLOPT_FAILURE: ") + e.what();
-  }
+  } catch (const std::exception& e) { return std::string("NLOPT_FAILURE: ") + e.what(); }
 }
 
 }  // namespace
@@ -139,14 +144,16 @@ SolverSummary solve_nlopt(const Problem& p, const NloptOptions& o) {
     const Evaluation* b = nullptr;
     for (const auto& e : s.history) {
       const bool feas = e.max_violation <= o.constraint_tol, bfeas = b && b->max_violation <= o.constraint_tol;
-      if (!b || (feas && !bfeas) || (feas == bfeas && (feas ? e.objective < b->objective : e.max_violation < b->max_violation)))
+      if (!b || (feas && !bfeas) ||
+          (feas == bfeas && (feas ? e.objective < b->objective : e.max_violation < b->max_violation)))
         b = &e;
     }
     return b;
   };
   if (const Evaluation* b = best()) x = b->x;
   if (!o.local_algorithm.empty()) {
-    const std::string t = run_stage(p, parse(o.local_algorithm, "design.local_algorithm"), o.local_evaluations, o, x, s);
+    const std::string t =
+        run_stage(p, parse(o.local_algorithm, "design.local_algorithm"), o.local_evaluations, o, x, s);
     term = term.empty() ? t : term + " + " + t;
   }
   const Evaluation* b = best();
@@ -159,10 +166,11 @@ SolverSummary solve_nlopt(const Problem& p, const NloptOptions& o) {
   s.termination = term;
   const bool failed = term.find("FAILURE") != std::string::npos;
   s.status = !s.feasible ? SolverStatus::Infeasible : failed ? SolverStatus::Failed : SolverStatus::Optimal;
-  s.message = s.feasible ? fmt::format("best feasible objective {:.6g} after {} evaluations ({})", s.objective,
-                                       s.evaluations, term)
-                         : fmt::format("no feasible point found in {} evaluations: least constraint violation {:.4g} ({})",
-                                       s.evaluations, s.max_violation, term);
+  s.message =
+      s.feasible
+          ? fmt::format("best feasible objective {:.6g} after {} evaluations ({})", s.objective, s.evaluations, term)
+          : fmt::format("no feasible point found in {} evaluations: least constraint violation {:.4g} ({})",
+                        s.evaluations, s.max_violation, term);
   return s;
 }
 

@@ -20,8 +20,8 @@ enum class Solver { Nlopt, Ipopt };
 
 // One start / target / delay the tuner simulates; an empty field is the configured scenario's.
 struct DesignScenario {
-  std::optional<Vec2> x0, x_d;   // [m]
-  std::optional<double> delay;   // [s]
+  std::optional<Vec2> x0, x_d;  // [m]
+  std::optional<double> delay;  // [s]
   template <class A>
   void describe(A& a) {
     a.optional_numbers("x0", x0, Doc("m", finite(), "start end point").with_example("[0.2, 0.4]"));
@@ -32,67 +32,77 @@ struct DesignScenario {
 
 struct TuningOptions {
   Variables variables = Variables::Uniform;
-  double kp_min = 1, kp_max = 100;       // [N/m]
-  double kv_min = 0.5, kv_max = 30;      // [N s/m]
+  double kp_min = 1, kp_max = 100;         // [N/m]
+  double kv_min = 0.5, kv_max = 30;        // [N s/m]
   double gamma_min = 20, gamma_max = 400;  // [N]
-  double k_e_min = 0, k_e_max = 500;     // [N], each entry (variables = "force")
+  double k_e_min = 0, k_e_max = 500;       // [N], each entry (variables = "force")
   Criterion criterion = Criterion::Settling;
-  double settle_eps = 1e-3;   // settling band of the criterion [m]: 1 mm or 5 mm
+  double settle_eps = 1e-3;     // settling band of the criterion [m]: 1 mm or 5 mm
   double settle_margin = 0.01;  // the tuner demands the band shrunk by this fraction, so that a
                                 // trajectory grazing the band edge (where t_s jumps) is not chosen
                                 // on the strength of the tuner's integration error, in [0, 0.5)
   double peak_max = std::numeric_limits<double>::infinity();      // criterion "settling": peak <= this [N]
   double settling_max = std::numeric_limits<double>::infinity();  // criterion "peak": t_s <= this [s]
-  std::array<double, 2> weights{1.0, 1.0};  // "weighted": w_t t_s / t_f + w_p peak / 100 N
-  bool no_clamp = true;       // constraint: demanded tension >= clamp_margin throughout
-  double clamp_margin = 0.0;  // [N]
-  bool stability = true;      // constraint: spectral abscissa of the linearisation <= -decay_margin
-  double decay_margin = 0.5;  // sigma [1/s]
-  bool lk_at_target = false;  // constraint: (26) and (27) at the target
+  std::array<double, 2> weights{1.0, 1.0};                        // "weighted": w_t t_s / t_f + w_p peak / 100 N
+  bool no_clamp = true;                    // constraint: demanded tension >= clamp_margin throughout
+  double clamp_margin = 0.0;               // [N]
+  bool stability = true;                   // constraint: spectral abscissa of the linearisation <= -decay_margin
+  double decay_margin = 0.5;               // sigma [1/s]
+  bool lk_at_target = false;               // constraint: (26) and (27) at the target
   Aggregate aggregate = Aggregate::Worst;  // robust criterion over scenarios
   std::vector<DesignScenario> scenarios;   // empty: the configured scenario
   simulation::Method method = simulation::Method::Rk4;  // simulator used inside the tuner
-  double step = 0.005;        // its RK4 step [s] (4.3e-7 m from a 1e-13 run on the paper scenario)
+  double step = 0.005;  // its RK4 step [s] (4.3e-7 m from a 1e-13 run on the paper scenario)
   Solver solver = Solver::Nlopt;
   NloptOptions nlopt;
   IpoptOptions ipopt;
-  int pareto_points = 11;     // epsilon-constraint points of `mskstab pareto`
+  int pareto_points = 11;                               // epsilon-constraint points of `mskstab pareto`
   double pareto_peak_min = 180, pareto_peak_max = 380;  // range of peak_max [N]
   void validate() const;
 
   template <class A>
   void describe(A& a) {
-    a.choice("variables", variables, {"", {}, "\"uniform\" (kp, kv, gamma), \"diagonal\" (kp1, kp2, kv1, kv2, gamma), \"force\" (kp, kv, k_e[6])"});
+    a.choice(
+        "variables", variables,
+        {"", {}, "\"uniform\" (kp, kv, gamma), \"diagonal\" (kp1, kp2, kv1, kv2, gamma), \"force\" (kp, kv, k_e[6])"});
     a.range("kp_bounds", kp_min, kp_max, {"N/m", positive(), "bounds of kp"});
     a.range("kv_bounds", kv_min, kv_max, {"N s/m", positive(), "bounds of kv"});
     a.range("gamma_bounds", gamma_min, gamma_max, {"N", positive(), "bounds of gamma"});
     a.range("k_e_bounds", k_e_min, k_e_max, {"N", finite(), "bounds of each entry of k_e with variables = \"force\""});
-    a.choice("criterion", criterion, {"", {}, "\"settling\" (t_s), \"peak\" (peak tension) or \"weighted\" (w_t t_s/t_f + w_p peak/100 N)"});
+    a.choice("criterion", criterion,
+             {"", {}, "\"settling\" (t_s), \"peak\" (peak tension) or \"weighted\" (w_t t_s/t_f + w_p peak/100 N)"});
     a.number("settle_eps", settle_eps, {"m", positive(), "band of the settling criterion (0.001 or 0.005)"});
-    a.number("settle_margin", settle_margin, {"", half_open(0, 0.5), "the tuner demands the band shrunk by this fraction (robust to t_s jumps)"});
+    a.number("settle_margin", settle_margin,
+             {"", half_open(0, 0.5), "the tuner demands the band shrunk by this fraction (robust to t_s jumps)"});
     a.number("peak_max", peak_max,
-             Doc("N", positive().or_infinite("no bound"), "criterion \"settling\": peak tension <= this (epsilon constraint)")
+             Doc("N", positive().or_infinite("no bound"),
+                 "criterion \"settling\": peak tension <= this (epsilon constraint)")
                  .with_example("235.0"));
     a.number("settling_max", settling_max,
              Doc("s", positive().or_infinite("no bound"), "criterion \"peak\": t_s <= this").with_example("1.6"));
     a.numbers("weights", weights, {"", non_negative().with_note("not both 0"), "criterion \"weighted\": w_t, w_p"});
-    a.boolean("no_clamp", no_clamp, {"", {}, "constraint: demanded tension >= clamp_margin throughout (the clamp never acts)"});
+    a.boolean("no_clamp", no_clamp,
+              {"", {}, "constraint: demanded tension >= clamp_margin throughout (the clamp never acts)"});
     a.number("clamp_margin", clamp_margin, {"N", finite(), "margin of the no-clamp constraint"});
-    a.boolean("stability", stability, {"", {}, "constraint: certified spectral abscissa of the linearisation <= -decay_margin"});
+    a.boolean("stability", stability,
+              {"", {}, "constraint: certified spectral abscissa of the linearisation <= -decay_margin"});
     a.number("decay_margin", decay_margin, {"1/s", non_negative(), "least decay rate of the stability constraint"});
     a.boolean("lk_at_target", lk_at_target, {"", {}, "constraint: the paper's (26) and (27) at the target"});
     a.choice("aggregate", aggregate, {"", {}, "over [[design.scenario]]: \"worst\" or \"mean\""});
     a.choice("method", method, {"", {}, "simulator inside the tuner: \"rk4\" or \"dopri5\""});
     a.number("step", step, {"s", positive(), "its RK4 step (best.json re-simulates the result with dopri5 at 1e-10)"});
     a.choice("solver", solver, {"", {}, "\"nlopt\" (global + local polish) or \"ipopt\" (smooth reformulation)"});
-    a.text("algorithm", nlopt.algorithm, {"", {}, "NLopt global stage by name (GN_DIRECT_L, GN_CRS2_LM, GN_ISRES, ...); \"\" for none"});
-    a.text("local_algorithm", nlopt.local_algorithm, {"", {}, "NLopt local polish (LN_COBYLA, LN_BOBYQA, LD_SLSQP, ...); \"\" for none"});
+    a.text("algorithm", nlopt.algorithm,
+           {"", {}, "NLopt global stage by name (GN_DIRECT_L, GN_CRS2_LM, GN_ISRES, ...); \"\" for none"});
+    a.text("local_algorithm", nlopt.local_algorithm,
+           {"", {}, "NLopt local polish (LN_COBYLA, LN_BOBYQA, LD_SLSQP, ...); \"\" for none"});
     a.integer("max_evaluations", nlopt.max_evaluations, {"", closed(1, 1e7), "global stage budget"});
     a.integer("local_evaluations", nlopt.local_evaluations, {"", closed(0, 1e7), "local stage budget"});
     a.integer("seed", nlopt.seed, {"", closed(0, 4294967295.0), "NLopt's random seed (stochastic algorithms)"});
     a.integer("ipopt_iterations", ipopt.max_iterations, {"", closed(1, 1e6), "Ipopt iteration limit"});
     a.integer("pareto_points", pareto_points, {"", closed(2, 1000), "epsilon-constraint points of mskstab pareto"});
-    a.range("pareto_peak_range", pareto_peak_min, pareto_peak_max, {"N", positive(), "range of the peak-tension bound P_max"});
+    a.range("pareto_peak_range", pareto_peak_min, pareto_peak_max,
+            {"N", positive(), "range of the peak-tension bound P_max"});
     a.tables("scenario", scenarios, "robust tuning: any number of start/target/delay triples (default: [scenario])",
              [](auto& t, DesignScenario& s) { s.describe(t); });
   }
@@ -101,9 +111,9 @@ struct TuningOptions {
 // The internal-force design (Ipopt b): minimise sum_t 1^T v_t, v_t = (I - W+ W)(theta_t) k_e, subject
 // to v_t >= v_min and K_ff,t - kappa I positive semidefinite at every target t.
 struct ForceDesignOptions {
-  double v_min = 10.0;   // [N], >= 0
-  double kappa = 1.0;    // least feedforward stiffness [N m/rad], > 0
-  double k_bound = 5000; // |k_e,i| <= this [N]
+  double v_min = 10.0;        // [N], >= 0
+  double kappa = 1.0;         // least feedforward stiffness [N m/rad], > 0
+  double k_bound = 5000;      // |k_e,i| <= this [N]
   std::vector<Vec2> targets;  // empty: the configured target
   Solver solver = Solver::Ipopt;
   void validate() const;
@@ -111,11 +121,13 @@ struct ForceDesignOptions {
   template <class A>
   void describe(A& a) {
     a.number("v_min", v_min, {"N", non_negative(), "least internal force v_d in every muscle"});
-    a.number("kappa", kappa, {"N m/rad", positive(), "least feedforward stiffness: K_ff - kappa I positive semidefinite"});
+    a.number("kappa", kappa,
+             {"N m/rad", positive(), "least feedforward stiffness: K_ff - kappa I positive semidefinite"});
     a.number("k_bound", k_bound, {"N", positive(), "|k_e,i| <= this"});
     a.choice("solver", solver, {"", {}, "\"ipopt\" (exact derivatives and Hessian) or \"nlopt\" (LD_SLSQP)"});
-    a.points("targets", targets,
-             Doc("m", finite(), "targets of the design; absent = scenario.x_d").with_example("[[-0.2, 0.2], [-0.1, 0.3]]"));
+    a.points(
+        "targets", targets,
+        Doc("m", finite(), "targets of the design; absent = scenario.x_d").with_example("[[-0.2, 0.2], [-0.1, 0.3]]"));
   }
 };
 

@@ -36,10 +36,10 @@ ParetoFront pareto_front(const scenario::Setup& setup, const TuningOptions& o, c
   f.paper_ff = simulation::simulate(scenario::build_scenario(ff));
   f.wall_time = elapsed();
   for (const ParetoPoint& p : f.points)
-    f.at_or_below_paper = f.at_or_below_paper ||
-                          (p.feasible && p.outcome.settling_time_1mm && f.paper_fbff.settling_time_1mm &&
-                           p.outcome.peak_tension <= f.paper_fbff.peak_tension + 1e-9 &&
-                           *p.outcome.settling_time_1mm <= *f.paper_fbff.settling_time_1mm);
+    f.at_or_below_paper =
+        f.at_or_below_paper || (p.feasible && p.outcome.settling_time_1mm && f.paper_fbff.settling_time_1mm &&
+                                p.outcome.peak_tension <= f.paper_fbff.peak_tension + 1e-9 &&
+                                *p.outcome.settling_time_1mm <= *f.paper_fbff.settling_time_1mm);
   return f;
 }
 

@@ -11,12 +11,12 @@
 namespace mskstab::design {
 
 struct ParetoPoint {
-  double peak_max = 0;            // the bound P_max [N]
-  Vector x;                       // (kp, kv, gamma)
+  double peak_max = 0;  // the bound P_max [N]
+  Vector x;             // (kp, kv, gamma)
   control::Gains gains;
   bool feasible = false;
-  std::string termination;        // the solver's own code
-  simulation::Outcome outcome;    // the gains re-simulated (resimulate)
+  std::string termination;      // the solver's own code
+  simulation::Outcome outcome;  // the gains re-simulated (resimulate)
 };
 
 struct ParetoFront {
@@ -28,7 +28,8 @@ struct ParetoFront {
   bool at_or_below_paper = false;  // some feasible point has peak <= the FB+FF peak and t_s(1 mm) no later
 };
 
-ParetoFront pareto_front(const scenario::Setup& setup, const TuningOptions& o, const stability::RootOptions& roots,
-                         const std::function<void(std::size_t index, const ParetoPoint& point, double seconds)>& progress = {});
+ParetoFront pareto_front(
+    const scenario::Setup& setup, const TuningOptions& o, const stability::RootOptions& roots,
+    const std::function<void(std::size_t index, const ParetoPoint& point, double seconds)>& progress = {});
 
 }  // namespace mskstab::design

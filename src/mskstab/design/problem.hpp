@@ -43,35 +43,35 @@ struct SolverSummary {
   Vector x;
   double objective = 0;
   double max_violation = 0;
-  bool feasible = false;      // max violation within the tolerance
+  bool feasible = false;  // max violation within the tolerance
   SolverStatus status = SolverStatus::Failed;
-  std::string termination;    // the solver's own termination code, e.g. "NLOPT_XTOL_REACHED", "Solve_Succeeded"
-  std::string message;        // one line for a person
+  std::string termination;  // the solver's own termination code, e.g. "NLOPT_XTOL_REACHED", "Solve_Succeeded"
+  std::string message;      // one line for a person
   std::size_t evaluations = 0;
   std::vector<Evaluation> history;  // every objective evaluation, in order
-  Vector multipliers;         // constraint multipliers where the solver reports them (Ipopt)
+  Vector multipliers;               // constraint multipliers where the solver reports them (Ipopt)
 };
 
 struct NloptOptions {
-  std::string algorithm = "GN_DIRECT_L";     // global stage, by NLopt name; "" for none (deterministic default)
-  std::string local_algorithm = "LN_COBYLA"; // local polish; "" for none
-  int max_evaluations = 1500;                // global stage
+  std::string algorithm = "GN_DIRECT_L";      // global stage, by NLopt name; "" for none (deterministic default)
+  std::string local_algorithm = "LN_COBYLA";  // local polish; "" for none
+  int max_evaluations = 1500;                 // global stage
   int local_evaluations = 300;
   double xtol_rel = 1e-6;
   double constraint_tol = 1e-6;
-  double penalty = 1e3;                      // for algorithms without constraints: f + penalty * sum max(0, g)^2
+  double penalty = 1e3;  // for algorithms without constraints: f + penalty * sum max(0, g)^2
   unsigned seed = 1;
-  int population = 0;                        // stochastic global algorithms; 0 = NLopt's default
-  void validate() const;                     // algorithm names known to NLopt
+  int population = 0;     // stochastic global algorithms; 0 = NLopt's default
+  void validate() const;  // algorithm names known to NLopt
 };
 
 struct IpoptOptions {
   int max_iterations = 200;
   double tol = 1e-8;
   double constraint_tol = 1e-6;
-  double fd_step = 1e-6;      // relative central-difference step where derivatives are not supplied
+  double fd_step = 1e-6;  // relative central-difference step where derivatives are not supplied
   int print_level = 0;
-  bool exact_hessian = false; // use Problem::lagrangian_hessian (else limited-memory quasi-Newton)
+  bool exact_hessian = false;  // use Problem::lagrangian_hessian (else limited-memory quasi-Newton)
 };
 
 SolverSummary solve_nlopt(const Problem& problem, const NloptOptions& options);

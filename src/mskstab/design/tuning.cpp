@@ -2,24 +2,24 @@
 
 #include <algorithm>
 #include <chrono>
-#include <optional>
 #include <cmath>
+#include <optional>
 
-#include <Eigen/Eigenvalues>
 #include <fmt/format.h>
+#include <Eigen/Eigenvalues>
 
 #include "mskstab/error.hpp"
+#include "mskstab/simulation/simulator.hpp"
 #include "mskstab/stability/linearization.hpp"
 #include "mskstab/stability/lk_conditions.hpp"
 #include "mskstab/stability/roots.hpp"
-#include "mskstab/simulation/simulator.hpp"
 
 namespace mskstab::design {
 
 void TuningOptions::validate() const {
   validate_fields(*this, "design");
-  require(weights[0] + weights[1] > 0, "Invalid design: design.weights = [{}, {}]; they must be >= 0, not both 0.", weights[0],
-          weights[1]);
+  require(weights[0] + weights[1] > 0, "Invalid design: design.weights = [{}, {}]; they must be >= 0, not both 0.",
+          weights[0], weights[1]);
   nlopt.validate();
 }
 
@@ -27,9 +27,12 @@ void ForceDesignOptions::validate() const { validate_fields(*this, "design.force
 
 std::vector<std::string> variable_names(const TuningOptions& o) {
   switch (o.variables) {
-    case Variables::Uniform: return {"kp", "kv", "gamma"};
-    case Variables::Diagonal: return {"kp1", "kp2", "kv1", "kv2", "gamma"};
-    case Variables::Force: return {"kp", "kv", "k_e1", "k_e2", "k_e3", "k_e4", "k_e5", "k_e6"};
+    case Variables::Uniform:
+      return {"kp", "kv", "gamma"};
+    case Variables::Diagonal:
+      return {"kp1", "kp2", "kv1", "kv2", "gamma"};
+    case Variables::Force:
+      return {"kp", "kv", "k_e1", "k_e2", "k_e3", "k_e4", "k_e5", "k_e6"};
   }
   return {};
 }
@@ -63,8 +66,12 @@ control::Gains decode(const TuningOptions& o, const Vector& x) {
 Vector paper_start(const TuningOptions& o, const control::Gains& g) {
   Vector x;
   switch (o.variables) {
-    case Variables::Uniform: x = {g.kp[0], g.kv[0], g.gamma}; break;
-    case Variables::Diagonal: x = {g.kp[0], g.kp[1], g.kv[0], g.kv[1], g.gamma}; break;
+    case Variables::Uniform:
+      x = {g.kp[0], g.kv[0], g.gamma};
+      break;
+    case Variables::Diagonal:
+      x = {g.kp[0], g.kp[1], g.kv[0], g.kv[1], g.gamma};
+      break;
     case Variables::Force: {
       x = {g.kp[0], g.kv[0]};
       const Vec6 k = g.feedforward_vector();
@@ -78,23 +85,27 @@ Vector paper_start(const TuningOptions& o, const control::Gains& g) {
 namespace {
 
 // Penalties and smoothing constants of the tuner's criteria (in units of the criteria).
-constexpr double kInvalidSettlingFactor = 3;    // rejected or diverged gains: t_s = 3 t_f
-constexpr double kInvalidPeak = 1e4;            // rejected gains: peak tension [N]
-constexpr double kInvalidMinTension = -1e3;     // rejected gains: least demanded tension [N]
-constexpr double kUnprovenAbscissa = 10;        // rejected gains, or a stability search that cannot prove its abscissa [1/s]
-constexpr double kResidualPercentCap = 100;     // not settled: t_f (1 + min(residual / band, 100) / 100), a slope for the optimiser
-constexpr double kDivergedItse = 1e3;           // [m^2 s^2]
-constexpr double kSmoothSample = 0.01;          // tensions of the smooth criteria sampled every 10 ms [s]
+constexpr double kInvalidSettlingFactor = 3;  // rejected or diverged gains: t_s = 3 t_f
+constexpr double kInvalidPeak = 1e4;          // rejected gains: peak tension [N]
+constexpr double kInvalidMinTension = -1e3;   // rejected gains: least demanded tension [N]
+constexpr double kUnprovenAbscissa = 10;  // rejected gains, or a stability search that cannot prove its abscissa [1/s]
+constexpr double kResidualPercentCap =
+    100;  // not settled: t_f (1 + min(residual / band, 100) / 100), a slope for the optimiser
+constexpr double kDivergedItse = 1e3;   // [m^2 s^2]
+constexpr double kSmoothSample = 0.01;  // tensions of the smooth criteria sampled every 10 ms [s]
 // The p-norm of the samples bounds their maximum from above (by at most count^(1/p), 1.8 % here),
 // the soft minimum exp(-beta alpha) bounds the minimum from below.
 constexpr double kPNorm = 400;
-constexpr double kSoftMinBeta = 0.5;            // [1/N]
+constexpr double kSoftMinBeta = 0.5;  // [1/N]
 
 // Worst-case (or mean) aggregation of one criterion over the scenarios.
 void aggregate(double& acc, double v, bool larger_is_worse, bool first, Aggregate how) {
-  if (first) acc = v;
-  else if (how == Aggregate::Worst) acc = larger_is_worse ? std::max(acc, v) : std::min(acc, v);
-  else acc += v;
+  if (first)
+    acc = v;
+  else if (how == Aggregate::Worst)
+    acc = larger_is_worse ? std::max(acc, v) : std::min(acc, v);
+  else
+    acc += v;
 }
 
 int severity(simulation::Status s) {
@@ -111,7 +122,8 @@ Tuner::Tuner(const scenario::Setup& base, TuningOptions options, stability::Root
   base_.solver.dde.method = o_.method;
   base_.solver.dde.step = std::min(o_.step, base_.controller.delay > 0 ? base_.controller.delay : o_.step);
   for (const DesignScenario& s : o_.scenarios)
-    scenarios_.push_back({s.x0.value_or(base.task.x0), s.x_d.value_or(base.task.x_d), s.delay.value_or(base.controller.delay)});
+    scenarios_.push_back(
+        {s.x0.value_or(base.task.x0), s.x_d.value_or(base.task.x_d), s.delay.value_or(base.controller.delay)});
   if (scenarios_.empty()) scenarios_.push_back({base.task.x0, base.task.x_d, base.controller.delay});
 }
 
@@ -134,7 +146,10 @@ std::optional<double> Tuner::evaluate_scenario(const Resolved& sc, DesignPoint& 
   const simulation::Outcome out = sim_.run(s);
   if (progress) {
     const double now = std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
-    if (now - last_report_ > 1.0) { last_report_ = now; progress(simulations_); }
+    if (now - last_report_ > 1.0) {
+      last_report_ = now;
+      progress(simulations_);
+    }
   }
   const bool diverged = out.status == simulation::Status::Diverged;
   // Penalised settling time: t_f plus the residual error for a run that does not settle (so the
@@ -156,7 +171,10 @@ std::optional<double> Tuner::evaluate_scenario(const Resolved& sc, DesignPoint& 
   if (diverged) itse = kDivergedItse;
   const auto samples = sim_.sample(s, kSmoothSample);
   double top = 1e-9, bottom = 1e300, acc_max = 0, acc_min = 0;
-  for (const auto& smp : samples) { top = std::max(top, smp.alpha.maxCoeff()); bottom = std::min(bottom, smp.alpha.minCoeff()); }
+  for (const auto& smp : samples) {
+    top = std::max(top, smp.alpha.maxCoeff());
+    bottom = std::min(bottom, smp.alpha.minCoeff());
+  }
   for (const auto& smp : samples)
     for (int i = 0; i < 6; ++i) {
       acc_max += std::pow(std::max(smp.alpha[i], 0.0) / top, kPNorm);  // scaled by the maximum: no overflow
@@ -178,7 +196,10 @@ std::optional<double> Tuner::evaluate_scenario(const Resolved& sc, DesignPoint& 
   aggregate(d.smooth_min, smin, false, first, how);
   aggregate(d.c26, lk.c26, false, first, how);
   aggregate(d.c27, lk.c27, false, first, how);
-  if (first) { d.settling_time_1mm = out.settling_time_1mm; d.settling_time_5mm = out.settling_time_5mm; }
+  if (first) {
+    d.settling_time_1mm = out.settling_time_1mm;
+    d.settling_time_5mm = out.settling_time_5mm;
+  }
   return t;
 }
 
@@ -228,7 +249,10 @@ Problem Tuner::problem() {
     case Variables::Force:
       p.lower = {o_.kp_min, o_.kv_min};
       p.upper = {o_.kp_max, o_.kv_max};
-      for (int i = 0; i < 6; ++i) { p.lower.push_back(o_.k_e_min); p.upper.push_back(o_.k_e_max); }
+      for (int i = 0; i < 6; ++i) {
+        p.lower.push_back(o_.k_e_min);
+        p.upper.push_back(o_.k_e_max);
+      }
       break;
   }
   p.start = paper_start(o_, base_.controller.fbff);
@@ -241,16 +265,21 @@ Problem Tuner::problem() {
     const double time = smooth ? d.itse / 1e-3 : d.settling_time / tf;
     const double peak = (smooth ? d.smooth_peak : d.peak_tension) / 100.0;
     switch (o_.criterion) {
-      case Criterion::Settling: return time;
-      case Criterion::Peak: return peak;
-      case Criterion::Weighted: return o_.weights[0] * time + o_.weights[1] * peak;
+      case Criterion::Settling:
+        return time;
+      case Criterion::Peak:
+        return peak;
+      case Criterion::Weighted:
+        return o_.weights[0] * time + o_.weights[1] * peak;
     }
     return time;
   };
   std::vector<std::function<double(const DesignPoint&)>> g;
   if (o_.criterion == Criterion::Settling && std::isfinite(o_.peak_max)) {
     p.constraint_names.push_back("peak_tension <= peak_max");
-    g.push_back([this, smooth](const DesignPoint& d) { return ((smooth ? d.smooth_peak : d.peak_tension) - o_.peak_max) / o_.peak_max; });
+    g.push_back([this, smooth](const DesignPoint& d) {
+      return ((smooth ? d.smooth_peak : d.peak_tension) - o_.peak_max) / o_.peak_max;
+    });
   }
   if (o_.criterion == Criterion::Peak && std::isfinite(o_.settling_max)) {
     p.constraint_names.push_back("settling_time <= settling_max");
@@ -258,7 +287,9 @@ Problem Tuner::problem() {
   }
   if (o_.no_clamp) {
     p.constraint_names.push_back("demanded tension >= clamp_margin");
-    g.push_back([this, smooth](const DesignPoint& d) { return (o_.clamp_margin - (smooth ? d.smooth_min : d.min_demanded_tension)) / 100.0; });
+    g.push_back([this, smooth](const DesignPoint& d) {
+      return (o_.clamp_margin - (smooth ? d.smooth_min : d.min_demanded_tension)) / 100.0;
+    });
   }
   if (o_.stability) {
     p.constraint_names.push_back("spectral_abscissa <= -decay_margin");
@@ -295,7 +326,8 @@ TuneResult tune(const scenario::Setup& setup, const TuningOptions& o, const stab
                 const std::function<void(std::size_t, double)>& progress) {
   const auto t0 = std::chrono::steady_clock::now();
   auto elapsed = [&] { return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(); };
-  scenario::build_scenario(setup);  // the scenario itself must be valid (reachable ends, v_d > 0 at the configured gains)
+  scenario::build_scenario(
+      setup);  // the scenario itself must be valid (reachable ends, v_d > 0 at the configured gains)
   Tuner tuner(setup, o, roots);
   if (progress) tuner.progress = [&](std::size_t n) { progress(n, elapsed()); };
   TuneResult r;

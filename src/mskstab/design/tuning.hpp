@@ -21,15 +21,15 @@ std::vector<std::string> variable_names(const TuningOptions& o);
 // What one decision vector does, aggregated over the scenarios.
 struct DesignPoint {
   control::Gains gains;
-  bool valid = true;            // false when the gains are rejected (e.g. v_d not positive)
+  bool valid = true;  // false when the gains are rejected (e.g. v_d not positive)
   std::string reason;
-  double settling_time = 0;     // t_s(settle_eps), penalised when not settled [s]
-  std::optional<double> settling_time_1mm, settling_time_5mm;  // of the first scenario [s]
-  double peak_tension = 0, min_demanded_tension = 0;  // [N]
-  double spectral_abscissa = 0; // certified upper bound [1/s]
-  double c26 = 0, c27 = 0;      // (26), (27) at the target [N/m]
-  double itse = 0;              // integral of t |x - x_d|^2 [m^2 s^2]
-  double smooth_peak = 0, smooth_min = 0;  // smooth max / min of the tensions [N]
+  double settling_time = 0;                                       // t_s(settle_eps), penalised when not settled [s]
+  std::optional<double> settling_time_1mm, settling_time_5mm;     // of the first scenario [s]
+  double peak_tension = 0, min_demanded_tension = 0;              // [N]
+  double spectral_abscissa = 0;                                   // certified upper bound [1/s]
+  double c26 = 0, c27 = 0;                                        // (26), (27) at the target [N/m]
+  double itse = 0;                                                // integral of t |x - x_d|^2 [m^2 s^2]
+  double smooth_peak = 0, smooth_min = 0;                         // smooth max / min of the tensions [N]
   simulation::Status worst_status = simulation::Status::Settled;  // over the scenarios (valid points)
 };
 
@@ -38,9 +38,9 @@ class Tuner {
   // `base` gives the arm, the scenario and the solver's options; the tuner varies the FB+FF gains
   // and simulates with o.method and o.step. `roots` are the options of the stability constraint.
   Tuner(const scenario::Setup& base, TuningOptions options, stability::RootOptions roots = {});
-  DesignPoint evaluate(const Vector& x);         // cached on x
-  Problem problem();                             // the NLP for the configured solver
-  SolverSummary solve();                         // problem() with the configured back end
+  DesignPoint evaluate(const Vector& x);  // cached on x
+  Problem problem();                      // the NLP for the configured solver
+  SolverSummary solve();                  // problem() with the configured back end
   const TuningOptions& options() const { return o_; }
   std::size_t simulations() const { return simulations_; }
   // Called about once a second during evaluate(), with the number of simulations so far.
@@ -74,10 +74,10 @@ simulation::Outcome resimulate(const scenario::Setup& base, const control::Gains
 struct TuneResult {
   TuningOptions options;
   SolverSummary summary;
-  DesignPoint best;                  // the best point, in the tuner's own simulator
-  simulation::Outcome resimulated;   // the best gains re-simulated (resimulate); default when invalid
-  control::Gains paper_gains;        // the configured FB+FF gains ...
-  simulation::Outcome paper;         // ... re-simulated the same way
+  DesignPoint best;                 // the best point, in the tuner's own simulator
+  simulation::Outcome resimulated;  // the best gains re-simulated (resimulate); default when invalid
+  control::Gains paper_gains;       // the configured FB+FF gains ...
+  simulation::Outcome paper;        // ... re-simulated the same way
   std::size_t simulations = 0;
   double wall_time = 0;              // [s]
   bool beats_paper_on_both = false;  // sooner t_s(1 mm) and a lower peak tension than the paper's gains

@@ -7,8 +7,8 @@
 #include <set>
 #include <sstream>
 
-#include <nlohmann/json.hpp>
 #include <toml++/toml.h>
+#include <nlohmann/json.hpp>
 
 #include "mskstab/error.hpp"
 
@@ -22,9 +22,12 @@ namespace {
 
 std::string describe(const toml::node& n) {
   std::ostringstream os;
-  if (n.is_string()) os << '"' << *n.value<std::string>() << '"';
-  else if (n.is_table()) os << "a table";
-  else n.visit([&](auto&& v) { os << v; });
+  if (n.is_string())
+    os << '"' << *n.value<std::string>() << '"';
+  else if (n.is_table())
+    os << "a table";
+  else
+    n.visit([&](auto&& v) { os << v; });
   return os.str();
 }
 
@@ -52,17 +55,21 @@ class TomlReader {
     const toml::node* n = find(k, d);
     if (!n) return;
     const std::optional<int64_t> v = n->is_integer() ? n->value<int64_t>() : std::nullopt;
-    if (!v) throw InputError(fmt::format("Invalid configuration: {} = {}; it must be a whole number {}.", key(k), describe(*n), d.rule.text()));
+    if (!v)
+      throw InputError(fmt::format("Invalid configuration: {} = {}; it must be a whole number {}.", key(k),
+                                   describe(*n), d.rule.text()));
     const bool representable = *v >= static_cast<int64_t>(std::numeric_limits<Int>::min()) &&
                                static_cast<uint64_t>(*v) <= static_cast<uint64_t>(std::numeric_limits<Int>::max());
     if (!representable || !d.rule.holds(static_cast<double>(*v)))
-      throw InputError(fmt::format("Invalid {}: {} = {}; it must be a whole number {}.", section_of(key(k)), key(k), *v, d.rule.text()));
+      throw InputError(fmt::format("Invalid {}: {} = {}; it must be a whole number {}.", section_of(key(k)), key(k), *v,
+                                   d.rule.text()));
     out = static_cast<Int>(*v);
   }
   void boolean(std::string_view k, bool& out, const Doc& d) {
     if (const toml::node* n = find(k, d)) {
       if (!n->is_boolean())
-        throw InputError(fmt::format("Invalid configuration: {} = {}; it must be true or false.", key(k), describe(*n)));
+        throw InputError(
+            fmt::format("Invalid configuration: {} = {}; it must be true or false.", key(k), describe(*n)));
       out = *n->value<bool>();
     }
   }
@@ -98,12 +105,14 @@ class TomlReader {
     if (!n) return;
     const toml::array* arr = n->as_array();
     if (!arr || arr->size() != 2 || !arr->get(0)->is_integer() || !arr->get(1)->is_integer())
-      throw InputError(fmt::format("Invalid configuration: {} = {}; it must be an array of 2 whole numbers.", key(k), describe(*n)));
+      throw InputError(
+          fmt::format("Invalid configuration: {} = {}; it must be an array of 2 whole numbers.", key(k), describe(*n)));
     int* out[2] = {&a, &b};
     for (int i = 0; i < 2; ++i) {
       const int64_t v = *arr->get(i)->value<int64_t>();
       if (!d.rule.holds(static_cast<double>(v)))
-        throw InputError(fmt::format("Invalid {}: {}[{}] = {}; it must be a whole number {}.", section_of(key(k)), key(k), i + 1, v, d.rule.text()));
+        throw InputError(fmt::format("Invalid {}: {}[{}] = {}; it must be a whole number {}.", section_of(key(k)),
+                                     key(k), i + 1, v, d.rule.text()));
       *out[i] = static_cast<int>(v);
     }
   }
@@ -112,7 +121,9 @@ class TomlReader {
     const toml::node* n = find(k, d);
     if (!n) return;
     const toml::array* arr = n->as_array();
-    if (!arr) throw InputError(fmt::format("Invalid configuration: {} = {}; it must be an array of [x, y] pairs{}.", key(k), describe(*n), unit_note(d)));
+    if (!arr)
+      throw InputError(fmt::format("Invalid configuration: {} = {}; it must be an array of [x, y] pairs{}.", key(k),
+                                   describe(*n), unit_note(d)));
     out.clear();
     for (std::size_t i = 0; i < arr->size(); ++i) {
       P p{};
@@ -124,7 +135,8 @@ class TomlReader {
   void table(std::string_view k, std::string_view, F&& describe_fn) {
     const toml::node* n = find(k, Doc{});
     if (!n) return;
-    if (!n->is_table()) throw InputError(fmt::format("Invalid configuration: {} = {}; it must be a table.", key(k), describe(*n)));
+    if (!n->is_table())
+      throw InputError(fmt::format("Invalid configuration: {} = {}; it must be a table.", key(k), describe(*n)));
     TomlReader sub(*n->as_table(), key(k), present_);
     describe_fn(sub);
     sub.finish();
@@ -135,7 +147,8 @@ class TomlReader {
     if (!n) return;
     const toml::array* arr = n->as_array();
     if (!arr || !arr->is_array_of_tables())
-      throw InputError(fmt::format("Invalid configuration: {} = {}; it must be [[{}]] tables.", key(k), describe(*n), key(k)));
+      throw InputError(
+          fmt::format("Invalid configuration: {} = {}; it must be [[{}]] tables.", key(k), describe(*n), key(k)));
     list.clear();
     for (std::size_t i = 0; i < arr->size(); ++i) {
       T element{};
@@ -150,8 +163,9 @@ class TomlReader {
     for (auto&& [k, v] : t_) {
       const std::string name(k.str());
       if (!used_.count(name))
-        throw InputError(fmt::format("Invalid configuration: unknown key {} (= {}); see configs/paper.toml for the keys.",
-                                     key(name), describe(v)));
+        throw InputError(
+            fmt::format("Invalid configuration: unknown key {} (= {}); see configs/paper.toml for the keys.", key(name),
+                        describe(v)));
     }
   }
 
@@ -161,13 +175,16 @@ class TomlReader {
   const toml::node* find(std::string_view k, const Doc& d) {
     used_.insert(std::string(k));
     const toml::node* n = t_.get(k);
-    if (n) present_.insert(key(k));
-    else if (d.required) throw InputError(fmt::format("Invalid configuration: {} is missing; it is required ({}).", key(k), d.meaning));
+    if (n)
+      present_.insert(key(k));
+    else if (d.required)
+      throw InputError(fmt::format("Invalid configuration: {} is missing; it is required ({}).", key(k), d.meaning));
     return n;
   }
   static double as_number(const toml::node& n, const std::string& key, const Doc& d) {
     if (is_number(n)) return *n.value<double>();
-    throw InputError(fmt::format("Invalid configuration: {} = {}; it must be a number{}.", key, describe(n), unit_note(d)));
+    throw InputError(
+        fmt::format("Invalid configuration: {} = {}; it must be a number{}.", key, describe(n), unit_note(d)));
   }
   static std::string as_string(const toml::node& n, const std::string& key) {
     if (n.is_string()) return *n.value<std::string>();
@@ -182,12 +199,13 @@ class TomlReader {
     }
     const toml::array* a = n.as_array();
     if (!a || a->size() != N)
-      throw InputError(fmt::format("Invalid configuration: {} = {}; it must be an array of {} numbers{}{}.", key, describe(n), N,
-                                   unit_note(d), d.scalar_sets_all ? " or one number" : ""));
+      throw InputError(fmt::format("Invalid configuration: {} = {}; it must be an array of {} numbers{}{}.", key,
+                                   describe(n), N, unit_note(d), d.scalar_sets_all ? " or one number" : ""));
     for (std::size_t i = 0; i < N; ++i) {
       const toml::node& e = *a->get(i);
       if (!is_number(e))
-        throw InputError(fmt::format("Invalid configuration: {}[{}] = {}; it must be a number{}.", key, i + 1, describe(e), unit_note(d)));
+        throw InputError(fmt::format("Invalid configuration: {}[{}] = {}; it must be a number{}.", key, i + 1,
+                                     describe(e), unit_note(d)));
       out[i] = *e.value<double>();
     }
   }
@@ -212,13 +230,19 @@ class TomlWriter {
     if (v) number(k, *v, d);
   }
   template <class Int>
-  void integer(std::string_view k, const Int& v, const Doc&) { t_.insert(k, static_cast<int64_t>(v)); }
+  void integer(std::string_view k, const Int& v, const Doc&) {
+    t_.insert(k, static_cast<int64_t>(v));
+  }
   void boolean(std::string_view k, const bool& v, const Doc&) { t_.insert(k, v); }
   void text(std::string_view k, const std::string& v, const Doc&) { t_.insert(k, v); }
   template <class E>
-  void choice(std::string_view k, const E& v, const Doc&) { t_.insert(k, mskstab::to_string(v)); }
+  void choice(std::string_view k, const E& v, const Doc&) {
+    t_.insert(k, mskstab::to_string(v));
+  }
   template <class V>
-  void numbers(std::string_view k, const V& v, const Doc&) { t_.insert(k, array(v)); }
+  void numbers(std::string_view k, const V& v, const Doc&) {
+    t_.insert(k, array(v));
+  }
   template <class V>
   void optional_numbers(std::string_view k, const std::optional<V>& v, const Doc&) {
     if (v) t_.insert(k, array(*v));
@@ -273,13 +297,19 @@ class JsonWriter {
     if (v) number(k, *v, d);
   }
   template <class Int>
-  void integer(std::string_view k, const Int& v, const Doc&) { j_[std::string(k)] = static_cast<int64_t>(v); }
+  void integer(std::string_view k, const Int& v, const Doc&) {
+    j_[std::string(k)] = static_cast<int64_t>(v);
+  }
   void boolean(std::string_view k, const bool& v, const Doc&) { j_[std::string(k)] = v; }
   void text(std::string_view k, const std::string& v, const Doc&) { j_[std::string(k)] = v; }
   template <class E>
-  void choice(std::string_view k, const E& v, const Doc&) { j_[std::string(k)] = mskstab::to_string(v); }
+  void choice(std::string_view k, const E& v, const Doc&) {
+    j_[std::string(k)] = mskstab::to_string(v);
+  }
   template <class V>
-  void numbers(std::string_view k, const V& v, const Doc&) { j_[std::string(k)] = array(v); }
+  void numbers(std::string_view k, const V& v, const Doc&) {
+    j_[std::string(k)] = array(v);
+  }
   template <class V>
   void optional_numbers(std::string_view k, const std::optional<V>& v, const Doc&) {
     if (v) j_[std::string(k)] = array(*v);
@@ -352,33 +382,48 @@ std::string toml_numbers(const V& v) {
 // are written as commented examples.
 class DocWriter {
  public:
-  DocWriter(std::string& out, std::string path, bool commented = false) : out_(out), path_(std::move(path)), commented_(commented) {}
+  DocWriter(std::string& out, std::string path, bool commented = false)
+      : out_(out), path_(std::move(path)), commented_(commented) {}
 
   void number(std::string_view k, const double& v, const Doc& d) {
-    if (std::isfinite(v)) line(k, toml_double(v), d, false);
-    else line(k, std::string(d.example), d, true);
+    if (std::isfinite(v))
+      line(k, toml_double(v), d, false);
+    else
+      line(k, std::string(d.example), d, true);
   }
   void optional_number(std::string_view k, const std::optional<double>& v, const Doc& d) {
-    if (v) number(k, *v, d);
-    else line(k, std::string(d.example), d, true);
+    if (v)
+      number(k, *v, d);
+    else
+      line(k, std::string(d.example), d, true);
   }
   template <class Int>
-  void integer(std::string_view k, const Int& v, const Doc& d) { line(k, fmt::format("{}", v), d, false); }
+  void integer(std::string_view k, const Int& v, const Doc& d) {
+    line(k, fmt::format("{}", v), d, false);
+  }
   void boolean(std::string_view k, const bool& v, const Doc& d) { line(k, v ? "true" : "false", d, false); }
   void text(std::string_view k, const std::string& v, const Doc& d) { line(k, toml_string(v), d, false); }
   template <class E>
-  void choice(std::string_view k, const E& v, const Doc& d) { line(k, toml_string(mskstab::to_string(v)), d, false); }
+  void choice(std::string_view k, const E& v, const Doc& d) {
+    line(k, toml_string(mskstab::to_string(v)), d, false);
+  }
   template <class V>
-  void numbers(std::string_view k, const V& v, const Doc& d) { line(k, toml_numbers(v), d, false); }
+  void numbers(std::string_view k, const V& v, const Doc& d) {
+    line(k, toml_numbers(v), d, false);
+  }
   template <class V>
   void optional_numbers(std::string_view k, const std::optional<V>& v, const Doc& d) {
-    if (v) numbers(k, *v, d);
-    else line(k, std::string(d.example), d, true);
+    if (v)
+      numbers(k, *v, d);
+    else
+      line(k, std::string(d.example), d, true);
   }
   void range(std::string_view k, const double& lo, const double& hi, const Doc& d) {
     line(k, toml_numbers(std::array<double, 2>{lo, hi}), d, false);
   }
-  void pair(std::string_view k, const int& a, const int& b, const Doc& d) { line(k, fmt::format("[{}, {}]", a, b), d, false); }
+  void pair(std::string_view k, const int& a, const int& b, const Doc& d) {
+    line(k, fmt::format("[{}, {}]", a, b), d, false);
+  }
   template <class P>
   void points(std::string_view k, const std::vector<P>& v, const Doc& d) {
     if (v.empty()) return line(k, std::string(d.example), d, true);
@@ -420,7 +465,8 @@ class DocWriter {
     const std::string rule = d.rule.text();
     if (rule != "finite" || std::isfinite(d.rule.lo) || std::isfinite(d.rule.hi)) comment += ", " + rule;
     if (absent) comment += "; absent by default";
-    out_ += fmt::format("{}{:<26}  # {}\n", commented_ || absent ? "# " : "", fmt::format("{} = {}", k, value), comment);
+    out_ +=
+        fmt::format("{}{:<26}  # {}\n", commented_ || absent ? "# " : "", fmt::format("{} = {}", k, value), comment);
   }
   std::string& out_;
   std::string path_;
@@ -433,7 +479,8 @@ class DocWriter {
 void apply_override(toml::table& root, const std::string& assignment) {
   const auto eq = assignment.find('=');
   require(eq != std::string::npos && eq > 0,
-          "Invalid override: --set {}; it must have the form key=value (for example controller.delay=0.2).", assignment);
+          "Invalid override: --set {}; it must have the form key=value (for example controller.delay=0.2).",
+          assignment);
   std::string key = assignment.substr(0, eq), text = assignment.substr(eq + 1);
   auto trim = [](std::string& s) {
     s.erase(0, s.find_first_not_of(" \t"));
@@ -489,7 +536,8 @@ Config config_from_toml_string(const std::string& text, const std::vector<std::s
   try {
     root = toml::parse(text, source);
   } catch (const toml::parse_error& e) {
-    throw InputError(fmt::format("Invalid configuration: {} line {}: {}", source, e.source().begin.line, e.description()));
+    throw InputError(
+        fmt::format("Invalid configuration: {} line {}: {}", source, e.source().begin.line, e.description()));
   }
   return from_table(root, overrides);
 }
@@ -500,8 +548,8 @@ Config load_config(const std::optional<std::filesystem::path>& file, const std::
     return from_table(root, overrides);
   }
   std::error_code ec;
-  require(std::filesystem::is_regular_file(*file, ec), "Invalid configuration: --config {}; the file cannot be read (not a regular file).",
-          file->string());
+  require(std::filesystem::is_regular_file(*file, ec),
+          "Invalid configuration: --config {}; the file cannot be read (not a regular file).", file->string());
   std::ifstream in(*file);
   require(in.good(), "Invalid configuration: --config {}; the file cannot be read.", file->string());
   std::stringstream ss;

@@ -16,8 +16,10 @@ double opt_nan(const std::optional<double>& v) { return v ? *v : std::nan(""); }
 nlohmann::json gains_json(const control::Gains& g, design::Variables v) {
   if (v == design::Variables::Uniform) return {{"kp", g.kp[0]}, {"kv", g.kv[0]}, {"gamma", g.gamma}};
   nlohmann::json j{{"Kp", matrix(g.kp)}, {"Kv", matrix(g.kv)}};
-  if (g.k_e) j["k_e"] = matrix(*g.k_e);
-  else j["gamma"] = g.gamma;
+  if (g.k_e)
+    j["k_e"] = matrix(*g.k_e);
+  else
+    j["gamma"] = g.gamma;
   return j;
 }
 
@@ -47,10 +49,14 @@ nlohmann::json tune_json(const design::TuneResult& r) {
   j["message"] = r.summary.message;
   j["objective"] = number(r.summary.objective);
   j["max_constraint_violation"] = number(r.summary.max_violation);
-  j["in_tuner"] = {{"settling_time", d.settling_time}, {"peak_tension", d.peak_tension}, {"method", mskstab::to_string(o.method)},
-                   {"step", o.step}, {"settling_time_1mm", opt(d.settling_time_1mm)}};
+  j["in_tuner"] = {{"settling_time", d.settling_time},
+                   {"peak_tension", d.peak_tension},
+                   {"method", mskstab::to_string(o.method)},
+                   {"step", o.step},
+                   {"settling_time_1mm", opt(d.settling_time_1mm)}};
   j["paper_fbff"] = {{"gains", gains_json(r.paper_gains, design::Variables::Uniform)},
-                     {"settling_time_1mm", opt(r.paper.settling_time_1mm)}, {"settling_time_5mm", opt(r.paper.settling_time_5mm)},
+                     {"settling_time_1mm", opt(r.paper.settling_time_1mm)},
+                     {"settling_time_5mm", opt(r.paper.settling_time_5mm)},
                      {"peak_tension", number(r.paper.peak_tension)}};
   j["beats_paper_on_both"] = r.beats_paper_on_both;
   j["units"] = {{"settling_time_1mm", "s"}, {"peak_tension", "N"}, {"spectral_abscissa", "1/s"}, {"wall_time", "s"}};
@@ -58,7 +64,8 @@ nlohmann::json tune_json(const design::TuneResult& r) {
   return j;
 }
 
-nlohmann::json write_tune(const std::filesystem::path& dir, const design::TuneResult& r, const Config& config, bool figures) {
+nlohmann::json write_tune(const std::filesystem::path& dir, const design::TuneResult& r, const Config& config,
+                          bool figures) {
   ensure_directory(dir);
   nlohmann::json j = tune_json(r);
   j["config"] = to_json(config);
@@ -86,18 +93,24 @@ nlohmann::json write_pareto(const std::filesystem::path& dir, const design::Pare
     const simulation::Outcome& re = p.outcome;
     csv.row({p.peak_max, p.x[0], p.x[1], p.x[2], opt_nan(re.settling_time_1mm), opt_nan(re.settling_time_5mm),
              re.peak_tension, double(p.feasible)});
-    pts.push_back({{"peak_max", p.peak_max}, {"gains", gains_json(p.gains, design::Variables::Uniform)},
-                   {"settling_time_1mm", opt(re.settling_time_1mm)}, {"peak_tension", number(re.peak_tension)},
-                   {"feasible", p.feasible}, {"termination", p.termination}});
+    pts.push_back({{"peak_max", p.peak_max},
+                   {"gains", gains_json(p.gains, design::Variables::Uniform)},
+                   {"settling_time_1mm", opt(re.settling_time_1mm)},
+                   {"peak_tension", number(re.peak_tension)},
+                   {"feasible", p.feasible},
+                   {"termination", p.termination}});
   }
   csv.write(dir / "pareto.csv");
-  nlohmann::json j{{"points", pts},
-                   {"paper_fbff", {{"settling_time_1mm", opt(f.paper_fbff.settling_time_1mm)}, {"peak_tension", f.paper_fbff.peak_tension}}},
-                   {"paper_ff", {{"settling_time_1mm", opt(f.paper_ff.settling_time_1mm)}, {"peak_tension", f.paper_ff.peak_tension}}},
-                   {"simulations", f.simulations},
-                   {"wall_time", f.wall_time},
-                   {"front_at_or_below_paper_fbff", f.at_or_below_paper},
-                   {"version", version()}};
+  nlohmann::json j{
+      {"points", pts},
+      {"paper_fbff",
+       {{"settling_time_1mm", opt(f.paper_fbff.settling_time_1mm)}, {"peak_tension", f.paper_fbff.peak_tension}}},
+      {"paper_ff",
+       {{"settling_time_1mm", opt(f.paper_ff.settling_time_1mm)}, {"peak_tension", f.paper_ff.peak_tension}}},
+      {"simulations", f.simulations},
+      {"wall_time", f.wall_time},
+      {"front_at_or_below_paper_fbff", f.at_or_below_paper},
+      {"version", version()}};
   write_json(dir / "pareto.json", j);
   if (figures) plot("pareto", {dir.string()});
   return j;
@@ -108,23 +121,27 @@ nlohmann::json write_design_force(const std::filesystem::path& dir, const design
   const design::ForceDesign& d = r.design;
   nlohmann::json per = nlohmann::json::array();
   for (std::size_t i = 0; i < r.targets.size(); ++i)
-    per.push_back({{"x_d", matrix(r.targets[i])}, {"theta_d", matrix(r.thetas[i])}, {"v_d", matrix(d.v_d[i])},
+    per.push_back({{"x_d", matrix(r.targets[i])},
+                   {"theta_d", matrix(r.thetas[i])},
+                   {"v_d", matrix(d.v_d[i])},
                    {"K_ff_eigenvalues", matrix(d.stiffness_eigenvalues[i])}});
-  nlohmann::json j{{"k_e", matrix(d.k_e)},
-                   {"targets", per},
-                   {"total_force", number(d.total_force)},
-                   {"uniform", {{"gamma", number(d.uniform_gamma)}, {"total_force", number(d.uniform_total_force)}}},
-                   {"reduction", std::isfinite(d.uniform_total_force) ? number(1 - d.total_force / d.uniform_total_force) : nlohmann::json(nullptr)},
-                   {"v_min", r.options.v_min},
-                   {"kappa", r.options.kappa},
-                   {"status", mskstab::to_string(d.summary.status)},
-                   {"termination", d.summary.termination},
-                   {"message", d.summary.message},
-                   {"solver", mskstab::to_string(r.options.solver)},
-                   {"evaluations", d.summary.evaluations},
-                   {"wall_time", r.wall_time},
-                   {"units", {{"k_e", "N"}, {"v_d", "N"}, {"total_force", "N"}, {"K_ff_eigenvalues", "N m/rad"}}},
-                   {"version", version()}};
+  nlohmann::json j{
+      {"k_e", matrix(d.k_e)},
+      {"targets", per},
+      {"total_force", number(d.total_force)},
+      {"uniform", {{"gamma", number(d.uniform_gamma)}, {"total_force", number(d.uniform_total_force)}}},
+      {"reduction", std::isfinite(d.uniform_total_force) ? number(1 - d.total_force / d.uniform_total_force)
+                                                         : nlohmann::json(nullptr)},
+      {"v_min", r.options.v_min},
+      {"kappa", r.options.kappa},
+      {"status", mskstab::to_string(d.summary.status)},
+      {"termination", d.summary.termination},
+      {"message", d.summary.message},
+      {"solver", mskstab::to_string(r.options.solver)},
+      {"evaluations", d.summary.evaluations},
+      {"wall_time", r.wall_time},
+      {"units", {{"k_e", "N"}, {"v_d", "N"}, {"total_force", "N"}, {"K_ff_eigenvalues", "N m/rad"}}},
+      {"version", version()}};
   write_json(dir / "design_force.json", j);
   return j;
 }

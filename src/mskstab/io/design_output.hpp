@@ -15,7 +15,8 @@ namespace mskstab::io {
 
 // best.json (with `config` for the record), history.csv, convergence.png.
 nlohmann::json tune_json(const design::TuneResult& r);
-nlohmann::json write_tune(const std::filesystem::path& dir, const design::TuneResult& r, const Config& config, bool figures);
+nlohmann::json write_tune(const std::filesystem::path& dir, const design::TuneResult& r, const Config& config,
+                          bool figures);
 // pareto.csv, pareto.json, pareto.png.
 nlohmann::json write_pareto(const std::filesystem::path& dir, const design::ParetoFront& f, bool figures);
 // design_force.json.

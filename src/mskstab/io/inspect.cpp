@@ -28,8 +28,8 @@ nlohmann::json inspect_json(const model::ArmModel& m, const Vec2& theta, const V
   j["K_ff"] = matrix(K);
   j["K_ff_eigenvalues"] = matrix(eig.eigenvalues());
   j["W_singular_value_ratio"] = model::muscle_jacobian_conditioning(W);
-  j["units"] = {{"theta_d", "rad"}, {"x_d", "m"}, {"J", "m"}, {"W", "m"}, {"Jhat", "1"}, {"q_d", "m"},
-                {"v_d", "N"}, {"M", "kg m^2"}, {"K_ff", "N m/rad"}};
+  j["units"] = {{"theta_d", "rad"}, {"x_d", "m"}, {"J", "m"},      {"W", "m"},         {"Jhat", "1"},
+                {"q_d", "m"},       {"v_d", "N"}, {"M", "kg m^2"}, {"K_ff", "N m/rad"}};
   return j;
 }
 

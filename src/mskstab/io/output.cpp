@@ -89,8 +89,10 @@ namespace {
 std::string quote(const std::string& s) {
   std::string out(1, '\'');
   for (char c : s) {
-    if (c == '\'') out.append("'\\''");
-    else out.push_back(c);
+    if (c == '\'')
+      out.append("'\\''");
+    else
+      out.push_back(c);
   }
   out.push_back('\'');
   return out;
@@ -101,8 +103,8 @@ std::string quote(const std::string& s) {
 bool plot(const std::string& command, const std::vector<std::string>& args) {
   const char* py = std::getenv("MSKSTAB_PYTHON");
   const char* dir = std::getenv("MSKSTAB_PLOT_DIR");
-  std::vector<std::string> words{py ? py : MSKSTAB_PYTHON, (fs::path(dir ? dir : MSKSTAB_PLOT_DIR) / "plots.py").string(),
-                                 command};
+  std::vector<std::string> words{py ? py : MSKSTAB_PYTHON,
+                                 (fs::path(dir ? dir : MSKSTAB_PLOT_DIR) / "plots.py").string(), command};
   words.insert(words.end(), args.begin(), args.end());
   std::string cmd;
   for (const auto& w : words) cmd.append(quote(w)).append(" ");

@@ -26,9 +26,17 @@ nlohmann::json outcome_json(const simulation::Outcome& o) {
   j["path_length"] = number(o.path_length);
   j["t_end"] = number(o.t_end);
   j["steps"] = {{"accepted", o.stats.accepted}, {"rejected", o.stats.rejected}, {"rhs_calls", o.stats.rhs_calls}};
-  j["units"] = {{"settling_time_1mm", "s"}, {"settling_time_5mm", "s"}, {"peak_tension", "N"}, {"min_tension", "N"},
-                {"min_demanded_tension", "N"}, {"clamp_active_fraction", "1"}, {"final_error", "m"},
-                {"max_error_last_0_5s", "m"}, {"overshoot", "m"}, {"path_length", "m"}, {"t_end", "s"}};
+  j["units"] = {{"settling_time_1mm", "s"},
+                {"settling_time_5mm", "s"},
+                {"peak_tension", "N"},
+                {"min_tension", "N"},
+                {"min_demanded_tension", "N"},
+                {"clamp_active_fraction", "1"},
+                {"final_error", "m"},
+                {"max_error_last_0_5s", "m"},
+                {"overshoot", "m"},
+                {"path_length", "m"},
+                {"t_end", "s"}};
   return j;
 }
 
@@ -41,8 +49,9 @@ Csv trajectory_csv(const std::vector<simulation::Sample>& samples) {
   return csv;
 }
 
-nlohmann::json write_simulation(const std::filesystem::path& dir, const Config& config, const simulation::Scenario& scenario,
-                                const simulation::SimulationResult& result, bool figures) {
+nlohmann::json write_simulation(const std::filesystem::path& dir, const Config& config,
+                                const simulation::Scenario& scenario, const simulation::SimulationResult& result,
+                                bool figures) {
   ensure_directory(dir);
   trajectory_csv(result.trajectory).write(dir / "trajectory.csv");
   nlohmann::json summary = outcome_json(result.outcome);

@@ -15,7 +15,8 @@ nlohmann::json outcome_json(const simulation::Outcome& outcome);
 Csv trajectory_csv(const std::vector<simulation::Sample>& samples);
 // trajectory.csv and summary.json (the outcome, the run's ends and v_d, and `config` for the
 // record) into dir, and the figures when `figures` is set. Returns the summary.
-nlohmann::json write_simulation(const std::filesystem::path& dir, const Config& config, const simulation::Scenario& scenario,
-                                const simulation::SimulationResult& result, bool figures);
+nlohmann::json write_simulation(const std::filesystem::path& dir, const Config& config,
+                                const simulation::Scenario& scenario, const simulation::SimulationResult& result,
+                                bool figures);
 
 }  // namespace mskstab::io

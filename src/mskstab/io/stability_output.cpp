@@ -12,10 +12,18 @@ using namespace stability;
 namespace {
 
 nlohmann::json lk_json(const LkResult& r) {
-  return {{"c26", number(r.c26)}, {"c27", number(r.c27)}, {"delta", number(r.delta)}, {"eta", number(r.eta)},
-          {"eta_over_delta", number(r.eta_over_delta)}, {"max_delay", number(r.max_delay)},
-          {"lmin_Mx", number(r.lmin_Mx)}, {"lmax_Mx", number(r.lmax_Mx)}, {"lmin_Dx", number(r.lmin_Dx)},
-          {"abs_lmin_B1", number(r.lmin_B1)}, {"abs_lmin_B1Kv", number(r.lmin_B1Kv)}, {"abs_lmin_B1Kp", number(r.lmin_B1Kp)}};
+  return {{"c26", number(r.c26)},
+          {"c27", number(r.c27)},
+          {"delta", number(r.delta)},
+          {"eta", number(r.eta)},
+          {"eta_over_delta", number(r.eta_over_delta)},
+          {"max_delay", number(r.max_delay)},
+          {"lmin_Mx", number(r.lmin_Mx)},
+          {"lmax_Mx", number(r.lmax_Mx)},
+          {"lmin_Dx", number(r.lmin_Dx)},
+          {"abs_lmin_B1", number(r.lmin_B1)},
+          {"abs_lmin_B1Kv", number(r.lmin_B1Kv)},
+          {"abs_lmin_B1Kp", number(r.lmin_B1Kp)}};
 }
 
 nlohmann::json complex_list(const std::vector<Complex>& v) {
@@ -28,7 +36,9 @@ nlohmann::json complex_list(const std::vector<Complex>& v) {
 double verdict_value(Verdict v) { return v == Verdict::Stable ? 1.0 : v == Verdict::Unstable ? 0.0 : std::nan(""); }
 
 template <class T>
-nlohmann::json optional_json(const std::optional<T>& v) { return v ? nlohmann::json(*v) : nlohmann::json(nullptr); }
+nlohmann::json optional_json(const std::optional<T>& v) {
+  return v ? nlohmann::json(*v) : nlohmann::json(nullptr);
+}
 
 void finish(const fs::path& dir, const std::string& figure, nlohmann::json& summary, bool figures) {
   summary["version"] = version();
@@ -70,15 +80,18 @@ nlohmann::json write_lk_map(const fs::path& dir, const LkMapAnalysis& a, bool fi
   s["grid_spacing"] = a.grid_spacing;
   s["fraction_c26_positive"] = a.fraction_c26_positive;
   s["fraction_both_positive"] = a.fraction_both_positive;
-  s["eta_over_delta"] = a.eta_over_delta ? nlohmann::json{{"min", a.eta_over_delta->min}, {"median", a.eta_over_delta->median},
+  s["eta_over_delta"] = a.eta_over_delta ? nlohmann::json{{"min", a.eta_over_delta->min},
+                                                          {"median", a.eta_over_delta->median},
                                                           {"max", a.eta_over_delta->max}}
                                          : nlohmann::json(nullptr);
   s["at_target"] = lk_json(a.at_target);
   s["at_start"] = lk_json(a.at_start);
   s["x0"] = matrix(a.x0);
   s["x_d"] = matrix(a.x_d);
-  s["admissible_gains"] = {{"fraction_at_target", g.fraction_at_target}, {"fraction_workspace", g.fraction_workspace},
-                           {"kp_range", g.kp_range}, {"kv_range", g.kv_range}};
+  s["admissible_gains"] = {{"fraction_at_target", g.fraction_at_target},
+                           {"fraction_workspace", g.fraction_workspace},
+                           {"kp_range", g.kp_range},
+                           {"kv_range", g.kv_range}};
   finish(dir, "lk_map", s, figures);
   return s;
 }
@@ -115,15 +128,22 @@ nlohmann::json roots_json(const RootsAnalysis& a) {
   for (const auto& [from, to] : dm.stable_intervals) iv.push_back({from, to});
   for (const auto& x : dm.crossings) cr.push_back({{"delay", x.delay}, {"omega", x.omega}});
   for (const auto& x : dm.intervals)
-    all.push_back({{"from", x.from}, {"to", x.to}, {"verdict", mskstab::to_string(x.verdict)},
-                   {"unstable_count", x.unstable_count >= 0 ? nlohmann::json(x.unstable_count) : nlohmann::json(nullptr)}});
+    all.push_back(
+        {{"from", x.from},
+         {"to", x.to},
+         {"verdict", mskstab::to_string(x.verdict)},
+         {"unstable_count", x.unstable_count >= 0 ? nlohmann::json(x.unstable_count) : nlohmann::json(nullptr)}});
   j["stable_delay_intervals"] = iv;
   j["delay_intervals"] = all;
   j["crossings"] = cr;
   j["delay_scan_max"] = a.delay_scan_max;
   j["collocation_points"] = a.options.collocation_points;
   j["max_collocation_points"] = a.options.max_collocation_points;
-  j["linearization"] = {{"M", matrix(lin.M)}, {"D", matrix(lin.D)}, {"K_ff", matrix(lin.K)}, {"Bv", matrix(lin.Bv)}, {"Bp", matrix(lin.Bp)}};
+  j["linearization"] = {{"M", matrix(lin.M)},
+                        {"D", matrix(lin.D)},
+                        {"K_ff", matrix(lin.K)},
+                        {"Bv", matrix(lin.Bv)},
+                        {"Bp", matrix(lin.Bp)}};
   j["units"] = {{"roots", "1/s"}, {"delay_margin", "s"}, {"omega", "rad/s"}, {"region", "1/s"}};
   j["version"] = version();
   return j;
@@ -176,7 +196,10 @@ nlohmann::json write_charts(const fs::path& dir, const ChartsAnalysis& a, bool f
 namespace {
 
 nlohmann::json point_json(const StationaryPoint& p) {
-  return {{"theta", matrix(p.theta)}, {"x", matrix(p.x)}, {"type", mskstab::to_string(p.type)}, {"P", number(p.P)},
+  return {{"theta", matrix(p.theta)},
+          {"x", matrix(p.x)},
+          {"type", mskstab::to_string(p.type)},
+          {"P", number(p.P)},
           {"hessian_eigenvalues", matrix(p.hessian_eigenvalues)}};
 }
 
@@ -203,7 +226,8 @@ nlohmann::json write_potential(const fs::path& dir, const PotentialAnalysis& a, 
   write_json(dir / "potential.json", j);
   Csv grid({"theta1 [rad]", "theta2 [rad]", "P [J]"});
   for (std::size_t b = 0; b < a.theta2.size(); ++b)
-    for (std::size_t i = 0; i < a.theta1.size(); ++i) grid.row({a.theta1[i], a.theta2[b], a.P[b * a.theta1.size() + i]});
+    for (std::size_t i = 0; i < a.theta1.size(); ++i)
+      grid.row({a.theta1[i], a.theta2[b], a.P[b * a.theta1.size() + i]});
   grid.write(dir / "potential_grid.csv");
   if (figures) plot("potential", {dir.string()});
   return j;
@@ -213,15 +237,19 @@ nlohmann::json write_potential_map(const fs::path& dir, const PotentialMapAnalys
   ensure_directory(dir);
   nlohmann::json s;
   for (const PotentialMap& m : a.maps) {
-    Csv csv({"x [m]", "y [m]", "theta1 [rad]", "theta2 [rad]", "v_d_positive [1]", "hessian_pd [1]", "unique_minimum [1]"});
+    Csv csv(
+        {"x [m]", "y [m]", "theta1 [rad]", "theta2 [rad]", "v_d_positive [1]", "hessian_pd [1]", "unique_minimum [1]"});
     for (std::size_t i = 0; i < m.targets.size(); ++i) {
       const auto& t = m.targets[i];
       const auto& k = m.cells[i];
-      csv.row({t.x[0], t.x[1], t.theta[0], t.theta[1], double(k.v_d_positive), double(k.hessian_pd), double(k.unique_minimum)});
+      csv.row({t.x[0], t.x[1], t.theta[0], t.theta[1], double(k.v_d_positive), double(k.hessian_pd),
+               double(k.unique_minimum)});
     }
     csv.write(dir / ("potential_map_" + m.arrangement + ".csv"));
-    s[m.arrangement] = {{"targets", m.targets.size()}, {"fraction_v_d_positive", m.fraction_v_d_positive},
-                        {"fraction_hessian_pd", m.fraction_hessian_pd}, {"fraction_unique_minimum", m.fraction_unique},
+    s[m.arrangement] = {{"targets", m.targets.size()},
+                        {"fraction_v_d_positive", m.fraction_v_d_positive},
+                        {"fraction_hessian_pd", m.fraction_hessian_pd},
+                        {"fraction_unique_minimum", m.fraction_unique},
                         {"fraction_v_d_positive_and_unique", m.fraction_positive_and_unique}};
   }
   s["gamma_or_k_e"] = "as configured (k_e = gamma [1..1] scales P without changing its shape)";

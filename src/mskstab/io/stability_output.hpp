@@ -22,6 +22,7 @@ nlohmann::json write_charts(const std::filesystem::path& dir, const stability::C
 // potential.json, potential_grid.csv and the contour plot.
 nlohmann::json write_potential(const std::filesystem::path& dir, const stability::PotentialAnalysis& a, bool figures);
 // potential_map_<arrangement>.csv, PNG, summary.json.
-nlohmann::json write_potential_map(const std::filesystem::path& dir, const stability::PotentialMapAnalysis& a, bool figures);
+nlohmann::json write_potential_map(const std::filesystem::path& dir, const stability::PotentialMapAnalysis& a,
+                                   bool figures);
 
 }  // namespace mskstab::io

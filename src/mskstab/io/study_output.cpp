@@ -20,21 +20,25 @@ std::string seconds4(const std::optional<double>& t) { return t ? fmt::format("{
 std::string verdict(bool ok) { return ok ? "reproduced" : "**not reproduced**"; }
 std::string yes_no(bool ok) { return ok ? "yes" : "**no**"; }
 // A number for the report: "n/a" when not finite.
-std::string num(double v, const char* f) { return std::isfinite(v) ? fmt::format(fmt::runtime(f), v) : std::string("n/a"); }
+std::string num(double v, const char* f) {
+  return std::isfinite(v) ? fmt::format(fmt::runtime(f), v) : std::string("n/a");
+}
 std::string g4(double v) { return num(v, "{:.4g}"); }
 
 std::string outcomes_section(const study::PaperStudy& st, bool figures) {
   const auto& c = st.config.setup;
   std::string md = "# The paper's scenario, reproduced\n\n";
-  md += fmt::format("mskstab {}; configuration: the paper's (Tables I-IV) with the spec's corrections{}. "
-                    "Start x0 = ({}, {}) m, target x_d = ({}, {}) m, delay T = {} s, t_f = {} s, solver {} "
-                    "(step {} s / tolerances {:g}). Files: `outcomes.csv`, `summary.json`, one folder per run.\n\n",
-                    version(), " (muscle 5 sign corrected, centres of mass at mid-link, tension clamp on)", c.task.x0[0],
-                    c.task.x0[1], c.task.x_d[0], c.task.x_d[1], c.controller.delay, c.task.t_final,
-                    mskstab::to_string(c.solver.dde.method), c.solver.dde.step, c.solver.dde.rel_tol);
+  md += fmt::format(
+      "mskstab {}; configuration: the paper's (Tables I-IV) with the spec's corrections{}. "
+      "Start x0 = ({}, {}) m, target x_d = ({}, {}) m, delay T = {} s, t_f = {} s, solver {} "
+      "(step {} s / tolerances {:g}). Files: `outcomes.csv`, `summary.json`, one folder per run.\n\n",
+      version(), " (muscle 5 sign corrected, centres of mass at mid-link, tension clamp on)", c.task.x0[0],
+      c.task.x0[1], c.task.x_d[0], c.task.x_d[1], c.controller.delay, c.task.t_final,
+      mskstab::to_string(c.solver.dde.method), c.solver.dde.step, c.solver.dde.rel_tol);
   md += "## Outcome measures\n\n";
-  md += "| run | gains | status | t_s(1 mm) [s] | t_s(5 mm) [s] | peak tension [N] | min tension [N] | clamp active | "
-        "final error [mm] | max error, last 0.5 s [mm] |\n|---|---|---|---|---|---|---|---|---|---|\n";
+  md +=
+      "| run | gains | status | t_s(1 mm) [s] | t_s(5 mm) [s] | peak tension [N] | min tension [N] | clamp active | "
+      "final error [mm] | max error, last 0.5 s [mm] |\n|---|---|---|---|---|---|---|---|---|---|\n";
   for (const study::StudyRun& r : st.runs) {
     const auto& o = r.result.outcome;
     md += fmt::format("| {} | {} | {} | {} | {} | {:.1f} | {:.1f} | {:.1f} % | {:.3f} | {:.3f} |\n", r.label, r.gains,
@@ -42,66 +46,83 @@ std::string outcomes_section(const study::PaperStudy& st, bool figures) {
                       o.peak_tension, o.min_tension, 100 * o.clamp_active_fraction, 1e3 * o.final_error,
                       1e3 * o.max_error_last_half_second);
   }
-  md += "\nt_s(eps) is the earliest time after which the end point stays within eps of the target until t_f, "
-        "located on the dense solution. Tensions are those applied to the arm, after the clamp to [0, inf).\n\n";
+  md +=
+      "\nt_s(eps) is the earliest time after which the end point stays within eps of the target until t_f, "
+      "located on the dense solution. Tensions are those applied to the arm, after the clamp to [0, inf).\n\n";
   if (figures) {
     md += "## Figures\n\n";
-    md += "![End-point position](fig3_position.png)\n\n![End-point loci](fig4_locus.png)\n\n"
-          "![Muscle tensions](fig5_tensions.png)\n\n![High gains](fig6_high_gain.png)\n\n";
+    md +=
+        "![End-point position](fig3_position.png)\n\n![End-point loci](fig4_locus.png)\n\n"
+        "![Muscle tensions](fig5_tensions.png)\n\n![High gains](fig6_high_gain.png)\n\n";
   }
   const auto& fbff = st.runs[0].result.outcome;
   const auto& ff = st.runs[1].result.outcome;
   const auto& fb = st.runs[2].result.outcome;
   md += "## Against the paper's claims\n\n| claim (Section IV) | here | verdict |\n|---|---|---|\n";
-  const bool converge = fbff.settling_time_5mm && ff.settling_time_5mm && *fbff.settling_time_5mm < 1.6 &&
-                        *ff.settling_time_5mm < 1.6;
-  md += fmt::format("| FB+FF and FF converge within about 1.5 s | t_s(5 mm) = {} s (FB+FF), {} s (FF); "
-                    "t_s(1 mm) = {} s, {} s | {} |\n",
-                    seconds(fbff.settling_time_5mm), seconds(ff.settling_time_5mm), seconds(fbff.settling_time_1mm),
-                    seconds(ff.settling_time_1mm), verdict(converge));
-  md += fmt::format("| FB becomes unstable with the delay T = 0.3 s | {}; error over the last 0.5 s up to {:.1f} mm | {} |\n",
-                    mskstab::to_string(fb.status), 1e3 * fb.max_error_last_half_second,
-                    verdict(fb.status != simulation::Status::Settled));
+  const bool converge =
+      fbff.settling_time_5mm && ff.settling_time_5mm && *fbff.settling_time_5mm < 1.6 && *ff.settling_time_5mm < 1.6;
+  md += fmt::format(
+      "| FB+FF and FF converge within about 1.5 s | t_s(5 mm) = {} s (FB+FF), {} s (FF); "
+      "t_s(1 mm) = {} s, {} s | {} |\n",
+      seconds(fbff.settling_time_5mm), seconds(ff.settling_time_5mm), seconds(fbff.settling_time_1mm),
+      seconds(ff.settling_time_1mm), verdict(converge));
+  md += fmt::format(
+      "| FB becomes unstable with the delay T = 0.3 s | {}; error over the last 0.5 s up to {:.1f} mm | {} |\n",
+      mskstab::to_string(fb.status), 1e3 * fb.max_error_last_half_second,
+      verdict(fb.status != simulation::Status::Settled));
   const double ratio = ff.peak_tension / fbff.peak_tension;
   md += fmt::format("| FF needs almost twice the tension of FB+FF | peak {:.1f} N vs {:.1f} N: ratio {:.2f} | {} |\n",
                     ff.peak_tension, fbff.peak_tension, ratio,
-                    ratio >= 1.3 && ratio <= 2.5 ? (ratio >= 1.8 ? "reproduced" : "reproduced in direction (ratio below 2)")
-                                                 : "**not reproduced**");
-  md += fmt::format("| FB+FF never needs a push (alpha > 0) | least demanded tension {:.1f} N, clamp active {:.1f} % | {} |\n",
-                    fbff.min_demanded_tension, 100 * fbff.clamp_active_fraction, verdict(fbff.clamp_active_fraction == 0));
+                    ratio >= 1.3 && ratio <= 2.5
+                        ? (ratio >= 1.8 ? "reproduced" : "reproduced in direction (ratio below 2)")
+                        : "**not reproduced**");
+  md += fmt::format(
+      "| FB+FF never needs a push (alpha > 0) | least demanded tension {:.1f} N, clamp active {:.1f} % | {} |\n",
+      fbff.min_demanded_tension, 100 * fbff.clamp_active_fraction, verdict(fbff.clamp_active_fraction == 0));
   const auto& fbff_h = st.runs[3].result.outcome;
   const auto& fb_h = st.runs[4].result.outcome;
-  md += fmt::format("| High gains: FB diverges, FB+FF converges with some oscillation | FB: {}; FB+FF: {} "
-                    "(error over the last 0.5 s up to {:.1f} mm) | see note |\n\n",
-                    mskstab::to_string(fb_h.status), mskstab::to_string(fbff_h.status), 1e3 * fbff_h.max_error_last_half_second);
-  md += "Notes. The paper's gains were hand-tuned on its own simulation, whose muscle-5 length has a sign error "
-        "(spec, departure 1); with the corrected geometry the FF/FB+FF tension ratio comes out below the paper's "
-        "\"almost twice\". Table V is illegible beyond Kp = 100 I; with the spec's reconstruction "
-        "(Kv = 10 I, gamma = 200) the linearisation at the target has roots in the right half plane for FB+FF as "
-        "well as FB, so the high-gain claim is not asserted for these gains (spec, \"Scenario of the paper\").\n";
+  md += fmt::format(
+      "| High gains: FB diverges, FB+FF converges with some oscillation | FB: {}; FB+FF: {} "
+      "(error over the last 0.5 s up to {:.1f} mm) | see note |\n\n",
+      mskstab::to_string(fb_h.status), mskstab::to_string(fbff_h.status), 1e3 * fbff_h.max_error_last_half_second);
+  md +=
+      "Notes. The paper's gains were hand-tuned on its own simulation, whose muscle-5 length has a sign error "
+      "(spec, departure 1); with the corrected geometry the FF/FB+FF tension ratio comes out below the paper's "
+      "\"almost twice\". Table V is illegible beyond Kp = 100 I; with the spec's reconstruction "
+      "(Kv = 10 I, gamma = 200) the linearisation at the target has roots in the right half plane for FB+FF as "
+      "well as FB, so the high-gain claim is not asserted for these gains (spec, \"Scenario of the paper\").\n";
   return md;
 }
 
 std::string stability_section(const study::PaperStudy& st, bool figures) {
   std::string md = "\n## Stability\n\n";
-  md += "Full-resolution tables (`stability/lk_map_*/lk_map.csv` on the 5 mm grid, `stability/potential_*/potential_grid.csv`) "
-        "are written by `make demo` (`mskstab study`) and not kept in the repository; `lk_map_20mm.csv` beside them holds "
-        "every fourth point of the same map.\n\n";
+  md +=
+      "Full-resolution tables (`stability/lk_map_*/lk_map.csv` on the 5 mm grid, "
+      "`stability/potential_*/potential_grid.csv`) "
+      "are written by `make demo` (`mskstab study`) and not kept in the repository; `lk_map_20mm.csv` beside them "
+      "holds "
+      "every fourth point of the same map.\n\n";
   md += "### Lyapunov-Krasovskii conditions (26)-(27), evaluated literally (B1 = I)\n\n";
-  md += "| gains | where | c26 [N/m] | c27 [N/m] | delta | eta | eta/delta | largest T by (26)-(27) [s] |\n|---|---|---|---|---|---|---|---|\n";
+  md +=
+      "| gains | where | c26 [N/m] | c27 [N/m] | delta | eta | eta/delta | largest T by (26)-(27) [s] "
+      "|\n|---|---|---|---|---|---|---|---|\n";
   for (const auto* lk : {&st.lk_fbff, &st.lk_fb})
     for (const auto* r : {&lk->at_target, &lk->at_start})
-      md += fmt::format("| {} (Kp = {} I, Kv = {} I) | {} | {} | {} | {} | {} | {} | {} |\n", lk == &st.lk_fbff ? "FB+FF" : "FB",
-                        lk->gains.kp[0], lk->gains.kv[0], r == &lk->at_target ? "target" : "start", g4(r->c26), g4(r->c27),
-                        g4(r->delta), g4(r->eta), g4(r->eta_over_delta), g4(r->max_delay));
-  md += fmt::format("\nOver the workspace (5 mm grid, {} points), (26) holds at {:.1f} % of the points for the FB+FF "
-                    "gains and {:.1f} % for the FB gains; eta/delta has median {} (FB+FF). With equal diagonal gains, "
-                    "(27) is T < 1 s, as the paper states.\n\n",
-                    st.lk_fbff.grid.size(), 100 * st.lk_fbff.fraction_both_positive, 100 * st.lk_fb.fraction_both_positive,
-                    st.lk_fbff.eta_over_delta ? g4(st.lk_fbff.eta_over_delta->median) : std::string("n/a"));
+      md += fmt::format("| {} (Kp = {} I, Kv = {} I) | {} | {} | {} | {} | {} | {} | {} |\n",
+                        lk == &st.lk_fbff ? "FB+FF" : "FB", lk->gains.kp[0], lk->gains.kv[0],
+                        r == &lk->at_target ? "target" : "start", g4(r->c26), g4(r->c27), g4(r->delta), g4(r->eta),
+                        g4(r->eta_over_delta), g4(r->max_delay));
+  md += fmt::format(
+      "\nOver the workspace (5 mm grid, {} points), (26) holds at {:.1f} % of the points for the FB+FF "
+      "gains and {:.1f} % for the FB gains; eta/delta has median {} (FB+FF). With equal diagonal gains, "
+      "(27) is T < 1 s, as the paper states.\n\n",
+      st.lk_fbff.grid.size(), 100 * st.lk_fbff.fraction_both_positive, 100 * st.lk_fb.fraction_both_positive,
+      st.lk_fbff.eta_over_delta ? g4(st.lk_fbff.eta_over_delta->median) : std::string("n/a"));
   md += "### Exact characteristic roots of the linearisation at the target\n\n";
-  md += "| controller | verdict | spectral abscissa [1/s] | rightmost roots [1/s] | roots in Re s > 0 | certified region: sigma, "
-        "radius [1/s], roots, N | exact delay margin [s] |\n|---|---|---|---|---|---|---|\n";
+  md +=
+      "| controller | verdict | spectral abscissa [1/s] | rightmost roots [1/s] | roots in Re s > 0 | certified "
+      "region: sigma, "
+      "radius [1/s], roots, N | exact delay margin [s] |\n|---|---|---|---|---|---|---|\n";
   for (int k = 0; k < 3; ++k) {
     const stability::RootsAnalysis& a = st.roots[k];
     const stability::Roots& r = a.roots;
@@ -109,73 +130,89 @@ std::string stability_section(const study::PaperStudy& st, bool figures) {
     for (std::size_t i = 0; i < std::min<std::size_t>(4, r.roots.size()); ++i)
       rs += fmt::format("{}{:.4f}{:+.4f}i", i ? ", " : "", r.roots[i].real(), r.roots[i].imag());
     const auto& dm = a.margins.delay_margin;
-    md += fmt::format("| {} | {} | {} | {} | {} | {:.3f}, {:.1f}, {}, {} | {} |\n", st.runs[k].label, mskstab::to_string(r.verdict),
-                      num(r.spectral_abscissa, "{:.4f}"), rs,
-                      r.unstable_count ? std::to_string(*r.unstable_count) : std::string("n/a (incomplete)"), r.region.sigma,
-                      r.region.radius, r.count_in_region >= 0 ? std::to_string(r.count_in_region) : std::string("count failed"),
-                      r.collocation_points_used,
-                      dm ? num(*dm, "{:.4f}") : std::string("none: stable for every delay"));
+    md += fmt::format("| {} | {} | {} | {} | {} | {:.3f}, {:.1f}, {}, {} | {} |\n", st.runs[k].label,
+                      mskstab::to_string(r.verdict), num(r.spectral_abscissa, "{:.4f}"), rs,
+                      r.unstable_count ? std::to_string(*r.unstable_count) : std::string("n/a (incomplete)"),
+                      r.region.sigma, r.region.radius,
+                      r.count_in_region >= 0 ? std::to_string(r.count_in_region) : std::string("count failed"),
+                      r.collocation_points_used, dm ? num(*dm, "{:.4f}") : std::string("none: stable for every delay"));
   }
   const auto& fb_margin = st.roots[2].margins.delay_margin;
-  md += fmt::format("\nThe LK conditions allow T < {} s at the target for the FB gains, the exact spectrum only T < {}; "
-                    "for FB+FF, LK allows T < {} s while the exact linearisation is stable for every delay. Over the "
-                    "(kp, kv) chart at T = {} s, {} FB+FF gain pairs satisfy (26)-(27) at the target although the "
-                    "linearisation is unstable there: as printed, (26)-(27) do not imply local stability (the B1 term of (26) "
-                    "grows with Kv), and the paper claims only ultimate boundedness from them.\n\n",
-                    g4(st.lk_fb.at_target.max_delay), fb_margin ? g4(*fb_margin) : std::string("inf"),
-                    g4(st.lk_fbff.at_target.max_delay), st.config.setup.controller.delay, st.charts.fbff.lk_not_stable);
+  md += fmt::format(
+      "\nThe LK conditions allow T < {} s at the target for the FB gains, the exact spectrum only T < {}; "
+      "for FB+FF, LK allows T < {} s while the exact linearisation is stable for every delay. Over the "
+      "(kp, kv) chart at T = {} s, {} FB+FF gain pairs satisfy (26)-(27) at the target although the "
+      "linearisation is unstable there: as printed, (26)-(27) do not imply local stability (the B1 term of (26) "
+      "grows with Kv), and the paper claims only ultimate boundedness from them.\n\n",
+      g4(st.lk_fb.at_target.max_delay), fb_margin ? g4(*fb_margin) : std::string("inf"),
+      g4(st.lk_fbff.at_target.max_delay), st.config.setup.controller.delay, st.charts.fbff.lk_not_stable);
   const auto& pd = st.potential_default.scan;
   const auto& pp = st.potential_printed.scan;
   md += "### Feedforward potential\n\n";
-  md += fmt::format("At the paper's target, arrangement \"default\": {} ({} interior stationary points); \"paper-printed\": {} "
-                    "({} stationary points, the target a saddle). Over a {} m grid of targets, P has its unique minimum "
-                    "at the target with v_d > 0 for {:.1f} % of targets (default) and {:.1f} % (paper-printed).\n\n",
-                    pd.unique_minimum_at_target ? "unique minimum at the target" : "NOT a unique minimum", pd.stationary.size(),
-                    pp.unique_minimum_at_target ? "unique minimum" : "not a unique minimum", pp.stationary.size(),
-                    st.potential_map.target_grid_spacing, 100 * st.potential_map.maps[0].fraction_positive_and_unique,
-                    100 * st.potential_map.maps[1].fraction_positive_and_unique);
+  md += fmt::format(
+      "At the paper's target, arrangement \"default\": {} ({} interior stationary points); \"paper-printed\": {} "
+      "({} stationary points, the target a saddle). Over a {} m grid of targets, P has its unique minimum "
+      "at the target with v_d > 0 for {:.1f} % of targets (default) and {:.1f} % (paper-printed).\n\n",
+      pd.unique_minimum_at_target ? "unique minimum at the target" : "NOT a unique minimum", pd.stationary.size(),
+      pp.unique_minimum_at_target ? "unique minimum" : "not a unique minimum", pp.stationary.size(),
+      st.potential_map.target_grid_spacing, 100 * st.potential_map.maps[0].fraction_positive_and_unique,
+      100 * st.potential_map.maps[1].fraction_positive_and_unique);
   if (figures)
-    md += "![Exact chart FB+FF](stability/charts/chart_gains_fbff.png) ![Exact chart FB](stability/charts/chart_gains_fb.png)\n\n"
-          "![Delay chart FB+FF](stability/charts/chart_delay_fbff.png) ![Delay chart FB](stability/charts/chart_delay_fb.png)\n\n"
-          "![c26 over the workspace](stability/lk_map_fbff/lk_c26.png) ![eta/delta](stability/lk_map_fbff/lk_eta_over_delta.png)\n\n"
-          "![Potential, default](stability/potential_default/potential.png) ![Potential, printed](stability/potential_paper_printed/potential.png)\n\n"
-          "![Uniqueness map](stability/potential_map/potential_map.png)\n";
+    md +=
+        "![Exact chart FB+FF](stability/charts/chart_gains_fbff.png) ![Exact chart "
+        "FB](stability/charts/chart_gains_fb.png)\n\n"
+        "![Delay chart FB+FF](stability/charts/chart_delay_fbff.png) ![Delay chart "
+        "FB](stability/charts/chart_delay_fb.png)\n\n"
+        "![c26 over the workspace](stability/lk_map_fbff/lk_c26.png) "
+        "![eta/delta](stability/lk_map_fbff/lk_eta_over_delta.png)\n\n"
+        "![Potential, default](stability/potential_default/potential.png) ![Potential, "
+        "printed](stability/potential_paper_printed/potential.png)\n\n"
+        "![Uniqueness map](stability/potential_map/potential_map.png)\n";
   return md;
 }
 
 std::string design_section(const study::PaperStudy& st, bool figures) {
   std::string md = "\n## Gain design\n\n";
-  md += "Tuning minimises the settling time to 1 mm subject to peak tension <= 98 % of the paper's FB+FF peak, no clamp "
-        "activity and a spectral abscissa <= -0.5 1/s; every figure below is from a re-simulation of the gains in the "
-        "adaptive mode (dopri5, tolerance 1e-10).\n\n";
-  md += "| gains | kp [N/m] | kv [N s/m] | gamma [N] | t_s(1 mm) [s] | t_s(5 mm) [s] | peak tension [N] | solver |\n|---|---|---|---|---|---|---|---|\n";
+  md +=
+      "Tuning minimises the settling time to 1 mm subject to peak tension <= 98 % of the paper's FB+FF peak, no clamp "
+      "activity and a spectral abscissa <= -0.5 1/s; every figure below is from a re-simulation of the gains in the "
+      "adaptive mode (dopri5, tolerance 1e-10).\n\n";
+  md +=
+      "| gains | kp [N/m] | kv [N s/m] | gamma [N] | t_s(1 mm) [s] | t_s(5 mm) [s] | peak tension [N] | solver "
+      "|\n|---|---|---|---|---|---|---|---|\n";
   const control::Gains& paper = st.tune_nlopt.paper_gains;
-  md += fmt::format("| paper FB+FF (Table IV) | {} | {} | {} | {} | {} | {:.2f} | hand-tuned |\n", paper.kp[0], paper.kv[0],
-                    paper.gamma, seconds4(st.tune_nlopt.paper.settling_time_1mm), seconds4(st.tune_nlopt.paper.settling_time_5mm),
-                    st.tune_nlopt.paper.peak_tension);
+  md += fmt::format("| paper FB+FF (Table IV) | {} | {} | {} | {} | {} | {:.2f} | hand-tuned |\n", paper.kp[0],
+                    paper.kv[0], paper.gamma, seconds4(st.tune_nlopt.paper.settling_time_1mm),
+                    seconds4(st.tune_nlopt.paper.settling_time_5mm), st.tune_nlopt.paper.peak_tension);
   for (const design::TuneResult* t : {&st.tune_nlopt, &st.tune_ipopt}) {
     const nlohmann::json j = tune_json(*t);
     md += fmt::format("| tuned ({}) | {:.3f} | {:.3f} | {:.2f} | {} | {} | {:.2f} | {}, {} simulations, {:.1f} s |\n",
-                      mskstab::to_string(t->options.solver), t->best.gains.kp[0], t->best.gains.kv[0], t->best.gains.gamma,
-                      seconds4(t->resimulated.settling_time_1mm), seconds4(t->resimulated.settling_time_5mm),
-                      t->resimulated.peak_tension, j["algorithm"].get<std::string>(), t->simulations, t->wall_time);
+                      mskstab::to_string(t->options.solver), t->best.gains.kp[0], t->best.gains.kv[0],
+                      t->best.gains.gamma, seconds4(t->resimulated.settling_time_1mm),
+                      seconds4(t->resimulated.settling_time_5mm), t->resimulated.peak_tension,
+                      j["algorithm"].get<std::string>(), t->simulations, t->wall_time);
   }
-  md += fmt::format("\nNLopt's gains beat the paper's on both criteria at once: {}. Ipopt optimises a smooth stand-in "
-                    "(time-weighted squared error, p-norm peak), so its gains are not expected to minimise t_s itself.\n\n",
-                    yes_no(st.tune_nlopt.beats_paper_on_both));
-  md += fmt::format("The Pareto front (minimum t_s(1 mm) for peak tension <= P_max, {} points, {} simulations, {:.0f} s) "
-                    "passes at or below the paper's FB+FF point: {}.\n\n",
-                    st.pareto.points.size(), st.pareto.simulations, st.pareto.wall_time, yes_no(st.pareto.at_or_below_paper));
+  md += fmt::format(
+      "\nNLopt's gains beat the paper's on both criteria at once: {}. Ipopt optimises a smooth stand-in "
+      "(time-weighted squared error, p-norm peak), so its gains are not expected to minimise t_s itself.\n\n",
+      yes_no(st.tune_nlopt.beats_paper_on_both));
+  md += fmt::format(
+      "The Pareto front (minimum t_s(1 mm) for peak tension <= P_max, {} points, {} simulations, {:.0f} s) "
+      "passes at or below the paper's FB+FF point: {}.\n\n",
+      st.pareto.points.size(), st.pareto.simulations, st.pareto.wall_time, yes_no(st.pareto.at_or_below_paper));
   if (figures) md += "![Pareto front](design/pareto/pareto.png) ![Convergence](design/tune/convergence.png)\n\n";
   const design::ForceDesign& f = st.force.design;
   std::string v;
   for (int i = 0; i < 6; ++i) v += fmt::format("{}{:.1f}", i ? ", " : "", f.v_d.at(0)[i]);
-  md += fmt::format("Internal-force design (Ipopt, exact derivatives): with v_d >= {} N and K_ff >= {} I N m/rad at the "
-                    "target, the least total internal force is {} N against {} N for k_e = gamma [1..1] "
-                    "(gamma = {}), {} % less; v_d = [{}] N.\n",
-                    st.force.options.v_min, st.force.options.kappa, num(f.total_force, "{:.1f}"),
-                    num(f.uniform_total_force, "{:.1f}"), num(f.uniform_gamma, "{:.1f}"),
-                    num(std::isfinite(f.uniform_total_force) ? 100 * (1 - f.total_force / f.uniform_total_force) : std::nan(""), "{:.0f}"), v);
+  md += fmt::format(
+      "Internal-force design (Ipopt, exact derivatives): with v_d >= {} N and K_ff >= {} I N m/rad at the "
+      "target, the least total internal force is {} N against {} N for k_e = gamma [1..1] "
+      "(gamma = {}), {} % less; v_d = [{}] N.\n",
+      st.force.options.v_min, st.force.options.kappa, num(f.total_force, "{:.1f}"),
+      num(f.uniform_total_force, "{:.1f}"), num(f.uniform_gamma, "{:.1f}"),
+      num(std::isfinite(f.uniform_total_force) ? 100 * (1 - f.total_force / f.uniform_total_force) : std::nan(""),
+          "{:.0f}"),
+      v);
   return md;
 }
 
@@ -189,17 +226,17 @@ void write_paper_study(const fs::path& dir, const study::PaperStudy& st, bool fi
   ensure_directory(dir);
   nlohmann::json summary;
   Csv outcomes({"run", "controller", "status", "settling_time_1mm [s]", "settling_time_5mm [s]", "peak_tension [N]",
-                "min_tension [N]", "clamp_active_fraction [1]", "final_error [m]", "max_error_last_0_5s [m]", "overshoot [m]",
-                "path_length [m]"});
+                "min_tension [N]", "clamp_active_fraction [1]", "final_error [m]", "max_error_last_0_5s [m]",
+                "overshoot [m]", "path_length [m]"});
   for (const study::StudyRun& r : st.runs) {
     write_simulation(dir / r.name, r.config, r.scenario, r.result, figures);
     const simulation::Outcome& o = r.result.outcome;
     summary["runs"][r.name] = outcome_json(o);
     summary["runs"][r.name]["gains"] = r.gains;
     auto t = [](const std::optional<double>& v) { return v ? *v : std::nan(""); };
-    outcomes.row(std::vector<CsvCell>{r.name, r.label, mskstab::to_string(o.status), t(o.settling_time_1mm), t(o.settling_time_5mm),
-                                      o.peak_tension, o.min_tension, o.clamp_active_fraction, o.final_error,
-                                      o.max_error_last_half_second, o.overshoot, o.path_length});
+    outcomes.row(std::vector<CsvCell>{r.name, r.label, mskstab::to_string(o.status), t(o.settling_time_1mm),
+                                      t(o.settling_time_5mm), o.peak_tension, o.min_tension, o.clamp_active_fraction,
+                                      o.final_error, o.max_error_last_half_second, o.overshoot, o.path_length});
   }
   outcomes.write(dir / "outcomes.csv");
   summary["version"] = version();
@@ -232,7 +269,9 @@ void write_paper_study(const fs::path& dir, const study::PaperStudy& st, bool fi
   nlohmann::json tune_ipopt = write_tune(d / "tune_ipopt", st.tune_ipopt, bounded_ipopt, figures);
   tune.erase("config");
   tune_ipopt.erase("config");
-  summary["design"] = {{"tune", tune}, {"tune_ipopt", tune_ipopt}, {"pareto", write_pareto(d / "pareto", st.pareto, figures)},
+  summary["design"] = {{"tune", tune},
+                       {"tune_ipopt", tune_ipopt},
+                       {"pareto", write_pareto(d / "pareto", st.pareto, figures)},
                        {"force", write_design_force(d / "force", st.force)}};
   write_json(dir / "summary.json", summary);
   write_text(dir / "report.md", study_report(st, figures && drawn));

@@ -1,8 +1,8 @@
 #include "mskstab/model/arm.hpp"
 
+#include <Eigen/LU>
 #include <algorithm>
 #include <cmath>
-#include <Eigen/LU>
 
 #include "mskstab/error.hpp"
 

@@ -12,16 +12,16 @@ namespace mskstab::model {
 // Physical parameters of the arm. Defaults are the paper's Table I; the centres of mass are at
 // mid-link (spec, departure 2). Inertias are about the centre of mass.
 struct ArmParameters {
-  double m1 = 1.68;    // link 1 mass [kg], > 0
-  double m2 = 0.950;   // link 2 mass [kg], > 0
-  double L1 = 0.315;   // link 1 length [m], > 0
-  double L2 = 0.234;   // link 2 length [m], > 0
-  double I1 = 0.011;   // link 1 inertia about its centre of mass [kg m^2], > 0
-  double I2 = 0.004;   // link 2 inertia about its centre of mass [kg m^2], > 0
-  double D1 = 1.00;    // joint 1 viscosity [N m s/rad], >= 0
-  double D2 = 1.00;    // joint 2 viscosity [N m s/rad], >= 0
-  double lc1 = 0.1575; // joint 1 to link 1 centre of mass [m], in [0, L1]
-  double lc2 = 0.117;  // joint 2 to link 2 centre of mass [m], in [0, L2]
+  double m1 = 1.68;     // link 1 mass [kg], > 0
+  double m2 = 0.950;    // link 2 mass [kg], > 0
+  double L1 = 0.315;    // link 1 length [m], > 0
+  double L2 = 0.234;    // link 2 length [m], > 0
+  double I1 = 0.011;    // link 1 inertia about its centre of mass [kg m^2], > 0
+  double I2 = 0.004;    // link 2 inertia about its centre of mass [kg m^2], > 0
+  double D1 = 1.00;     // joint 1 viscosity [N m s/rad], >= 0
+  double D2 = 1.00;     // joint 2 viscosity [N m s/rad], >= 0
+  double lc1 = 0.1575;  // joint 1 to link 1 centre of mass [m], in [0, L1]
+  double lc2 = 0.117;   // joint 2 to link 2 centre of mass [m], in [0, L2]
 
   // Throws InputError naming the first field that breaks its rule.
   void validate() const;
@@ -35,8 +35,11 @@ struct ArmParameters {
     a.number("I2", I2, {"kg m^2", positive(), "link 2 inertia about its centre of mass"});
     a.number("D1", D1, {"N m s/rad", non_negative(), "joint 1 viscosity"});
     a.number("D2", D2, {"N m s/rad", non_negative(), "joint 2 viscosity"});
-    a.number("lc1", lc1, {"m", non_negative().with_note("and <= L1"), "joint 1 to link 1 centre of mass; default L1/2 (not in the paper)"});
-    a.number("lc2", lc2, {"m", non_negative().with_note("and <= L2"), "joint 2 to link 2 centre of mass; default L2/2"});
+    a.number("lc1", lc1,
+             {"m", non_negative().with_note("and <= L1"),
+              "joint 1 to link 1 centre of mass; default L1/2 (not in the paper)"});
+    a.number("lc2", lc2,
+             {"m", non_negative().with_note("and <= L2"), "joint 2 to link 2 centre of mass; default L2/2"});
   }
 };
 
@@ -62,22 +65,22 @@ inline Vec2 end_point(const ArmParameters& a, const Trig& t) {  // (1)
 inline Vec2 end_point(const ArmParameters& arm, const Vec2& theta) { return end_point(arm, Trig(theta)); }
 inline Mat2 jacobian(const ArmParameters& a, const Trig& t) {  // (2): xdot = J thetadot
   Mat2 J;
+  // clang-format off
   J << -a.L1 * t.s1 - a.L2 * t.s12, -a.L2 * t.s12,
         a.L1 * t.c1 + a.L2 * t.c12,  a.L2 * t.c12;
+  // clang-format on
   return J;
 }
 inline Mat2 jacobian(const ArmParameters& arm, const Vec2& theta) { return jacobian(arm, Trig(theta)); }
 // dJ/dt * thetadot (18).
 inline Vec2 jacobian_dot_times_thetadot(const ArmParameters& a, const Trig& t, const Vec2& w) {
   const double w12 = w[0] + w[1];
-  return {-a.L1 * t.c1 * w[0] * w[0] - a.L2 * t.c12 * w12 * w12,
-          -a.L1 * t.s1 * w[0] * w[0] - a.L2 * t.s12 * w12 * w12};
+  return {-a.L1 * t.c1 * w[0] * w[0] - a.L2 * t.c12 * w12 * w12, -a.L1 * t.s1 * w[0] * w[0] - a.L2 * t.s12 * w12 * w12};
 }
 
 // Joint angles reaching x on the given branch. Throws InputError (naming `field`) when x lies
 // outside the open annulus |L1 - L2| < |x| < L1 + L2.
-Vec2 inverse_kinematics(const ArmParameters& arm, const Vec2& x, Branch branch,
-                        const std::string& field = "x");
+Vec2 inverse_kinematics(const ArmParameters& arm, const Vec2& x, Branch branch, const std::string& field = "x");
 
 // (17): M(theta) thetaddot + C(theta, thetadot) thetadot + D thetadot = tau.
 inline Mat2 mass_matrix(const ArmParameters& a, const Trig& t) {
@@ -94,8 +97,10 @@ inline Mat2 mass_matrix(const ArmParameters& arm, const Vec2& theta) { return ma
 inline Mat2 coriolis_matrix(const ArmParameters& a, const Trig& t, const Vec2& w) {
   const double h = a.m2 * a.L1 * a.lc2 * t.s2;
   Mat2 C;
+  // clang-format off
   C << -h * w[1], -h * (w[0] + w[1]),
         h * w[0], 0.0;
+  // clang-format on
   return C;
 }
 inline Vec2 coriolis_term(const ArmParameters& a, const Trig& t, const Vec2& w) {  // C thetadot

@@ -18,8 +18,13 @@ MuscleLine point_in_frame(const ArmParameters& arm, Body body, const Vec2& p, Bo
   const Vec2 perp(-p[1], p[0]);  // R(phi) p = cos(phi) p + sin(phi) perp
   if (frame == Body::Base) {
     switch (body) {
-      case Body::Base: r.c = p; break;
-      case Body::Link1: r.a.col(kPhi1) = p; r.b.col(kPhi1) = perp; break;
+      case Body::Base:
+        r.c = p;
+        break;
+      case Body::Link1:
+        r.a.col(kPhi1) = p;
+        r.b.col(kPhi1) = perp;
+        break;
       case Body::Link2:
         r.a.col(kPhi1) = Vec2(arm.L1, 0.0);
         r.b.col(kPhi1) = Vec2(0.0, arm.L1);
@@ -73,9 +78,10 @@ std::array<MuscleAttachment, 6> default_attachments(const ArmParameters& arm, co
 }
 
 MuscleLine line_from_attachment(const ArmParameters& arm, const MuscleAttachment& m, int index) {
-  require(m.origin_body != m.insertion_body,
-          "Invalid muscles: muscle {} has origin_body = insertion_body = \"{}\"; a muscle must join two different bodies.",
-          index + 1, mskstab::to_string(m.origin_body));
+  require(
+      m.origin_body != m.insertion_body,
+      "Invalid muscles: muscle {} has origin_body = insertion_body = \"{}\"; a muscle must join two different bodies.",
+      index + 1, mskstab::to_string(m.origin_body));
   const Body frame = std::min(m.origin_body, m.insertion_body) == Body::Base ? Body::Base : Body::Link1;
   const MuscleLine o = point_in_frame(arm, m.origin_body, m.origin, frame);
   const MuscleLine i = point_in_frame(arm, m.insertion_body, m.insertion, frame);

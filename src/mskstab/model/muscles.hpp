@@ -21,7 +21,7 @@ enum class Body { Base = 0, Link1 = 1, Link2 = 2 };
 // the link from its proximal joint.
 struct MuscleAttachment {
   Body origin_body = Body::Base;
-  Vec2 origin = Vec2::Zero();     // [m]
+  Vec2 origin = Vec2::Zero();  // [m]
   Body insertion_body = Body::Link1;
   Vec2 insertion = Vec2::Zero();  // [m]
   template <class A>
@@ -52,7 +52,7 @@ struct PackedLines {
   alignas(32) double A[6];
   alignas(32) double B[3][6];  // [phi][muscle]
   alignas(32) double C[3][6];
-  bool general[6];             // true: evaluate this muscle from its MuscleLine
+  bool general[6];  // true: evaluate this muscle from its MuscleLine
   bool any_general = false;
 };
 

@@ -22,8 +22,12 @@ model::ArmModel build_model(const Setup& s) {
   model::ArmModel m;
   m.arm = s.arm;
   switch (s.muscles.arrangement) {
-    case Arrangement::Default: m.muscles = model::default_arrangement(s.arm, s.muscles.table); break;
-    case Arrangement::PaperPrinted: m.muscles = model::paper_printed_arrangement(s.arm, s.muscles.table); break;
+    case Arrangement::Default:
+      m.muscles = model::default_arrangement(s.arm, s.muscles.table);
+      break;
+    case Arrangement::PaperPrinted:
+      m.muscles = model::paper_printed_arrangement(s.arm, s.muscles.table);
+      break;
     case Arrangement::Custom: {
       std::array<model::MuscleAttachment, 6> att;
       std::copy(s.muscles.custom.begin(), s.muscles.custom.end(), att.begin());

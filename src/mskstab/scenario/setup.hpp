@@ -24,20 +24,24 @@ struct MuscleOptions {
   std::vector<model::MuscleAttachment> custom;  // exactly six for Arrangement::Custom
   template <class A>
   void describe(A& a) {
-    a.choice("arrangement", arrangement, {"", {}, "\"default\" (spec's attachment table, q5 corrected), "
-                                                  "\"paper-printed\" (eq. (4) as printed) or \"custom\" (six [[muscles.custom]])"});
+    a.choice("arrangement", arrangement,
+             {"",
+              {},
+              "\"default\" (spec's attachment table, q5 corrected), "
+              "\"paper-printed\" (eq. (4) as printed) or \"custom\" (six [[muscles.custom]])"});
     table.describe(a);
-    a.tables("custom", custom, "a straight muscle from a point on one body to a point on another "
-                               "(\"base\", \"link1\", \"link2\"; points in that body's frame [m])",
+    a.tables("custom", custom,
+             "a straight muscle from a point on one body to a point on another "
+             "(\"base\", \"link1\", \"link2\"; points in that body's frame [m])",
              [](auto& t, model::MuscleAttachment& m) { m.describe(t); });
   }
 };
 
 // The reaching task (Table III).
 struct Task {
-  Vec2 x0{0.2, 0.4};     // start end point [m]
-  Vec2 x_d{-0.2, 0.2};   // target end point [m]
-  double t_final = 2.5;  // simulated time [s], > 0
+  Vec2 x0{0.2, 0.4};                         // start end point [m]
+  Vec2 x_d{-0.2, 0.2};                       // target end point [m]
+  double t_final = 2.5;                      // simulated time [s], > 0
   model::Branch branch = model::Branch::Up;  // elbow branch of both ends
   template <class A>
   void describe(A& a) {
@@ -61,7 +65,8 @@ struct Setup {
   template <class A>
   void describe(A& a) {
     a.table("arm", "Table I", [&](auto& t) { arm.describe(t); });
-    a.table("muscles", "Table II, per j = 1..4 [m]; a single number sets all four", [&](auto& t) { muscles.describe(t); });
+    a.table("muscles", "Table II, per j = 1..4 [m]; a single number sets all four",
+            [&](auto& t) { muscles.describe(t); });
     a.table("controller", "eq. (11)-(16)", [&](auto& t) { controller.describe(t); });
     a.table("scenario", "Table III", [&](auto& t) {
       task.describe(t);
@@ -72,12 +77,30 @@ struct Setup {
   }
 
   // What sweeps and tuners vary. Each returns *this; nothing is validated until a build_* call.
-  Setup& set_controller(control::ControllerKind kind) { controller.kind = kind; return *this; }
-  Setup& set_gains(control::ControllerKind kind, const control::Gains& g) { gains(kind) = g; return *this; }
-  Setup& set_delay(double T) { controller.delay = T; return *this; }
-  Setup& set_target(const Vec2& x_d) { task.x_d = x_d; return *this; }
-  Setup& set_start(const Vec2& x0) { task.x0 = x0; return *this; }
-  Setup& set_arrangement(Arrangement a) { muscles.arrangement = a; return *this; }
+  Setup& set_controller(control::ControllerKind kind) {
+    controller.kind = kind;
+    return *this;
+  }
+  Setup& set_gains(control::ControllerKind kind, const control::Gains& g) {
+    gains(kind) = g;
+    return *this;
+  }
+  Setup& set_delay(double T) {
+    controller.delay = T;
+    return *this;
+  }
+  Setup& set_target(const Vec2& x_d) {
+    task.x_d = x_d;
+    return *this;
+  }
+  Setup& set_start(const Vec2& x0) {
+    task.x0 = x0;
+    return *this;
+  }
+  Setup& set_arrangement(Arrangement a) {
+    muscles.arrangement = a;
+    return *this;
+  }
   control::Gains& gains(control::ControllerKind kind) { return const_cast<control::Gains&>(controller.gains_of(kind)); }
 };
 

@@ -53,8 +53,11 @@ void ClosedLoop::evaluate(const ArmState& y, ArmState& dydt, double t, LoopOutpu
   if (c_->feedback()) alpha += feedback(t, y);  // + u_b (16), (11)
   if (out) out->demanded = alpha;
   const bool clamped = control::apply_clamp(*c_, alpha);
-  if (out) { out->applied = alpha; out->clamped = clamped; }
-  const Vec2 tau = model::muscle_jacobian(model_->muscles, tr) * alpha;  // (6)
+  if (out) {
+    out->applied = alpha;
+    out->clamped = clamped;
+  }
+  const Vec2 tau = model::muscle_jacobian(model_->muscles, tr) * alpha;                  // (6)
   const Vec2 rhs = tau - model::coriolis_term(model_->arm, tr, w) - D_.cwiseProduct(w);  // (17)
   const Mat2 M = model::mass_matrix(model_->arm, tr);
   const double det = M(0, 0) * M(1, 1) - M(0, 1) * M(1, 0);

@@ -21,9 +21,9 @@
 #include <vector>
 
 #include <boost/numeric/odeint/stepper/controlled_runge_kutta.hpp>
+#include <boost/numeric/odeint/stepper/generation.hpp>
 #include <boost/numeric/odeint/stepper/runge_kutta4.hpp>
 #include <boost/numeric/odeint/stepper/runge_kutta_dopri5.hpp>
-#include <boost/numeric/odeint/stepper/generation.hpp>
 
 #include "mskstab/enum_names.hpp"
 #include "mskstab/simulation/history.hpp"
@@ -34,11 +34,11 @@ enum class Method { Rk4, Dopri5 };
 
 struct DdeOptions {
   Method method = Method::Rk4;
-  double step = 1e-3;         // RK4: largest step [s]; each segment takes equal steps no longer than this
-  double abs_tol = 1e-10;     // Dopri5: absolute error tolerance per step
-  double rel_tol = 1e-10;     // Dopri5: relative error tolerance per step
-  double initial_step = 1e-3; // Dopri5: first trial step [s]
-  double min_step = 1e-12;    // Dopri5: a step below this ends the run as failed [s]
+  double step = 1e-3;                 // RK4: largest step [s]; each segment takes equal steps no longer than this
+  double abs_tol = 1e-10;             // Dopri5: absolute error tolerance per step
+  double rel_tol = 1e-10;             // Dopri5: relative error tolerance per step
+  double initial_step = 1e-3;         // Dopri5: first trial step [s]
+  double min_step = 1e-12;            // Dopri5: a step below this ends the run as failed [s]
   std::size_t max_steps = 5'000'000;  // accepted steps before the run ends as failed
 };
 
@@ -85,8 +85,12 @@ class DdeIntegrator {
  public:
   using S = State<N>;
   DdeIntegrator(System& system, History<N>& history, const DdeOptions& opt, Observer& observer)
-      : system_(system), history_(history), opt_(opt), observer_(observer),
-        dopri_(boost::numeric::odeint::make_controlled(opt.abs_tol, opt.rel_tol, boost::numeric::odeint::runge_kutta_dopri5<S>())),
+      : system_(system),
+        history_(history),
+        opt_(opt),
+        observer_(observer),
+        dopri_(boost::numeric::odeint::make_controlled(opt.abs_tol, opt.rel_tol,
+                                                       boost::numeric::odeint::runge_kutta_dopri5<S>())),
         dt_(opt.initial_step) {}
 
   DdeStats run(double t0, const S& y0, std::span<const double> breakpoints) {
@@ -130,7 +134,10 @@ class DdeIntegrator {
   }
   // The observer's verdict on the point just stored; false (with the reason) ends the run.
   bool observe() {
-    if (!observer_(t_, y_, dydt_)) { stats_.stop = DdeStop::ObserverStopped; return false; }
+    if (!observer_(t_, y_, dydt_)) {
+      stats_.stop = DdeStop::ObserverStopped;
+      return false;
+    }
     return true;
   }
   // An accepted step to (t_, y_, dydt_): store it, count it, observe it.
@@ -138,14 +145,20 @@ class DdeIntegrator {
     history_.push(t_, y_, dydt_);
     ++stats_.accepted;
     if (!observe()) return false;
-    if (stats_.accepted >= opt_.max_steps) { stats_.stop = DdeStop::TooManySteps; return false; }
+    if (stats_.accepted >= opt_.max_steps) {
+      stats_.stop = DdeStop::TooManySteps;
+      return false;
+    }
     return true;
   }
   // A rejected step: retry with dt; false when that falls below the least step.
   bool reject(double dt) {
     ++stats_.rejected;
     dt_ = dt;
-    if (!(dt_ >= opt_.min_step)) { stats_.stop = DdeStop::StepTooSmall; return false; }
+    if (!(dt_ >= opt_.min_step)) {
+      stats_.stop = DdeStop::StepTooSmall;
+      return false;
+    }
     return true;
   }
 
@@ -174,8 +187,9 @@ class DdeIntegrator {
     History<N>::hermite({t_, y_, dydt_}, {t_new, y_new, dydt_new}, t_mid, y_herm);
     double err = 0;
     for (std::size_t i = 0; i < N; ++i)
-      err = std::max(err, std::abs(y_herm[i] - y_dense[i]) /
-                              (opt_.abs_tol + opt_.rel_tol * (std::abs(y_dense[i]) + 0.5 * (t_new - t_) * std::abs(dydt_[i]))));
+      err = std::max(
+          err, std::abs(y_herm[i] - y_dense[i]) /
+                   (opt_.abs_tol + opt_.rel_tol * (std::abs(y_dense[i]) + 0.5 * (t_new - t_) * std::abs(dydt_[i]))));
     return err;
   }
 
@@ -203,8 +217,10 @@ class DdeIntegrator {
       const double t_prev = t_;
       y_ = y_new;
       t_ = t_new;
-      if constexpr (requires { system_.at_point(y_, dydt_, t_); }) point_rhs(y_, dydt_, t_);  // same value as FSAL's
-      else dydt_ = dydt_new;
+      if constexpr (requires { system_.at_point(y_, dydt_, t_); })
+        point_rhs(y_, dydt_, t_);  // same value as FSAL's
+      else
+        dydt_ = dydt_new;
       // The controller's suggestion for the next step, no larger than the interpolation error allows.
       dt_ = last ? std::max(dt_, h) : h;
       dt_ = std::min(dt_, (t_new - t_prev) * std::min(5.0, step_factor(std::max(err, 1e-10))));

@@ -42,8 +42,14 @@ class History {
   // t beyond it (queries there arise only from rounding of t - T).
   void eval(double t, State<N>& y) const {
     const std::size_t n = points_.size();
-    if (t <= t0_ || n == 0) { y = y0_; return; }
-    if (t >= points_[n - 1].t) { y = points_[n - 1].y; return; }
+    if (t <= t0_ || n == 0) {
+      y = y0_;
+      return;
+    }
+    if (t >= points_[n - 1].t) {
+      y = points_[n - 1].y;
+      return;
+    }
     std::size_t k = locate(t);
     hermite(points_[k], points_[k + 1], t, y);
   }
@@ -55,8 +61,8 @@ class History {
     std::size_t k = std::min(cursor_, n - 2);
     if (points_[k].t <= t && t < points_[k + 1].t) return k;
     if (k + 2 < n && points_[k + 1].t <= t && t < points_[k + 2].t) return cursor_ = k + 1;
-    auto it = std::upper_bound(points_.begin(), points_.end(), t,
-                               [](double v, const HistoryPoint<N>& p) { return v < p.t; });
+    auto it =
+        std::upper_bound(points_.begin(), points_.end(), t, [](double v, const HistoryPoint<N>& p) { return v < p.t; });
     k = static_cast<std::size_t>(it - points_.begin()) - 1;
     return cursor_ = k;
   }

@@ -70,7 +70,10 @@ Outcome Simulator::run(const Scenario& s) {
   const double max_speed = s.options.max_joint_speed;
   auto observer = [&](double t, const ArmState& y, const ArmState&) {
     for (double v : y)
-      if (!std::isfinite(v)) { out.reason = fmt::format("non-finite state at t = {:.6g} s", t); return false; }
+      if (!std::isfinite(v)) {
+        out.reason = fmt::format("non-finite state at t = {:.6g} s", t);
+        return false;
+      }
     if (std::abs(y[2]) > max_speed || std::abs(y[3]) > max_speed) {
       out.reason = fmt::format("joint speed {:.4g} rad/s exceeds solver.max_joint_speed = {} rad/s at t = {:.6g} s",
                                std::max(std::abs(y[2]), std::abs(y[3])), max_speed, t);
@@ -103,7 +106,10 @@ Outcome Simulator::run(const Scenario& s) {
     out.min_tension = std::min(out.min_tension, aux_[k].alpha_min);
     out.min_demanded_tension = std::min(out.min_demanded_tension, aux_[k].demand_min);
     if (aux_[k].clamped && k + 1 < m) clamped_time += p[k + 1].t - p[k].t;
-    if ((x - x_d).dot(dir) > out.overshoot) { out.overshoot = (x - x_d).dot(dir); k_over = k; }
+    if ((x - x_d).dot(dir) > out.overshoot) {
+      out.overshoot = (x - x_d).dot(dir);
+      k_over = k;
+    }
     if (k > 0 && p[k].t > p[k - 1].t) {
       // Simpson's rule for the integral of |xdot| over the step, with the midpoint velocity of the
       // cubic Hermite through (x, xdot) at both ends: O(h^4), where chords are O(h^2).
@@ -111,7 +117,8 @@ Outcome Simulator::run(const Scenario& s) {
       const Vec2 v_mid = 1.5 * (x - x_prev) / h - 0.25 * (xdot_prev + xdot);
       out.path_length += h / 6 * (xdot_prev.norm() + 4 * v_mid.norm() + xdot.norm());
     }
-    if (p[k].t >= out.t_end - 0.5) out.max_error_last_half_second = std::max(out.max_error_last_half_second, (x - x_d).norm());
+    if (p[k].t >= out.t_end - 0.5)
+      out.max_error_last_half_second = std::max(out.max_error_last_half_second, (x - x_d).norm());
     x_prev = x;
     xdot_prev = xdot;
   }
@@ -132,18 +139,18 @@ Outcome Simulator::run(const Scenario& s) {
   if (out.stats.stop != DdeStop::Completed) {
     out.status = Status::Diverged;
     if (out.reason.empty())
-      out.reason = out.stats.stop == DdeStop::StepTooSmall ? "step size fell below solver.min_step"
-                                                           : "solver.max_steps reached";
-    out.final_error = std::isfinite(p.back().y[0]) ? error_at(s.model.arm, p.back().y, x_d)
-                                                   : std::numeric_limits<double>::infinity();
+      out.reason =
+          out.stats.stop == DdeStop::StepTooSmall ? "step size fell below solver.min_step" : "solver.max_steps reached";
+    out.final_error =
+        std::isfinite(p.back().y[0]) ? error_at(s.model.arm, p.back().y, x_d) : std::numeric_limits<double>::infinity();
     return out;
   }
   out.final_error = error_at(s.model.arm, p.back().y, x_d);
   out.settling_time_1mm = settling_time(s.model.arm, history_, x_d, 1e-3);
   out.settling_time_5mm = settling_time(s.model.arm, history_, x_d, 5e-3);
-  out.settling_time = s.options.settle_eps == 1e-3 ? out.settling_time_1mm
-                    : s.options.settle_eps == 5e-3 ? out.settling_time_5mm
-                                                   : settling_time(s.model.arm, history_, x_d, s.options.settle_eps);
+  out.settling_time = s.options.settle_eps == 1e-3   ? out.settling_time_1mm
+                      : s.options.settle_eps == 5e-3 ? out.settling_time_5mm
+                                                     : settling_time(s.model.arm, history_, x_d, s.options.settle_eps);
   out.status = out.settling_time ? Status::Settled : Status::NotSettled;
   return out;
 }
@@ -161,8 +168,10 @@ std::vector<Sample> Simulator::sample(const Scenario& s, double dt) const {
     const double t = static_cast<double>(k) * dt;
     Sample smp;
     smp.t = t;
-    if (k == 0) smp.y = p.front().y;
-    else history_.eval(t, smp.y);
+    if (k == 0)
+      smp.y = p.front().y;
+    else
+      history_.eval(t, smp.y);
     loop.begin_segment(t);
     ArmState dydt;
     loop.evaluate(smp.y, dydt, t, &lo);

@@ -12,21 +12,25 @@
 namespace mskstab::simulation {
 
 struct SimulationOptions {
-  DdeOptions dde;                // stepper, step or tolerances
-  double max_joint_speed = 50;   // a joint speed above this ends the run as "diverged" [rad/s], > 0
-  double settle_eps = 1e-3;      // error band of the status "settled" [m], > 0
-  double sample = 0.01;          // output sampling interval of trajectory.csv [s], > 0
+  DdeOptions dde;                     // stepper, step or tolerances
+  double max_joint_speed = 50;        // a joint speed above this ends the run as "diverged" [rad/s], > 0
+  double settle_eps = 1e-3;           // error band of the status "settled" [m], > 0
+  double sample = 0.01;               // output sampling interval of trajectory.csv [s], > 0
   void validate(double delay) const;  // throws InputError naming the field
   // The [solver] keys (settle_eps is read with [scenario]).
   template <class A>
   void describe(A& a) {
-    a.choice("method", dde.method, {"", {}, "\"rk4\" (fixed step, for sweeps) or \"dopri5\" (adaptive, error control)"});
-    a.number("step", dde.step, {"s", positive().with_note("and <= controller.delay"), "rk4 step; shortened to divide each delay interval"});
+    a.choice("method", dde.method,
+             {"", {}, "\"rk4\" (fixed step, for sweeps) or \"dopri5\" (adaptive, error control)"});
+    a.number(
+        "step", dde.step,
+        {"s", positive().with_note("and <= controller.delay"), "rk4 step; shortened to divide each delay interval"});
     a.number("abs_tol", dde.abs_tol, {"", closed(1e-15, 1e-2), "dopri5 absolute tolerance"});
     a.number("rel_tol", dde.rel_tol, {"", closed(1e-15, 1e-2), "dopri5 relative tolerance"});
     a.number("initial_step", dde.initial_step, {"s", positive(), "dopri5 first trial step"});
     a.integer("max_steps", dde.max_steps, {"", closed(1, 1e9), "accepted steps before a run is stopped as diverged"});
-    a.number("max_joint_speed", max_joint_speed, {"rad/s", positive(), "a joint speed above this stops the run as diverged"});
+    a.number("max_joint_speed", max_joint_speed,
+             {"rad/s", positive(), "a joint speed above this stops the run as diverged"});
     a.number("sample", sample, {"s", positive(), "sampling interval of trajectory.csv"});
   }
 };
@@ -49,15 +53,15 @@ struct Outcome {
   std::optional<double> settling_time_1mm;  // t_s(1 mm) [s]; empty when not settled
   std::optional<double> settling_time_5mm;  // t_s(5 mm) [s]
   std::optional<double> settling_time;      // t_s(options.settle_eps) [s]
-  double peak_tension = 0;          // max_i,t applied alpha_i [N]
-  double min_tension = 0;           // min_i,t applied alpha_i [N]
-  double min_demanded_tension = 0;  // min_i,t alpha_i before the clamp [N]
-  double clamp_active_fraction = 0; // share of [0, t_f] with any clamp active
-  double final_error = 0;           // |x(t_end) - x_d| [m]
-  double max_error_last_half_second = 0;  // max |x - x_d| over [t_end - 0.5, t_end] [m]
-  double overshoot = 0;             // furthest travel past x_d along the start-target line [m]
-  double path_length = 0;           // length of the end-point path [m]
-  double t_end = 0;                 // where the run ended (t_f unless diverged) [s]
+  double peak_tension = 0;                  // max_i,t applied alpha_i [N]
+  double min_tension = 0;                   // min_i,t applied alpha_i [N]
+  double min_demanded_tension = 0;          // min_i,t alpha_i before the clamp [N]
+  double clamp_active_fraction = 0;         // share of [0, t_f] with any clamp active
+  double final_error = 0;                   // |x(t_end) - x_d| [m]
+  double max_error_last_half_second = 0;    // max |x - x_d| over [t_end - 0.5, t_end] [m]
+  double overshoot = 0;                     // furthest travel past x_d along the start-target line [m]
+  double path_length = 0;                   // length of the end-point path [m]
+  double t_end = 0;                         // where the run ended (t_f unless diverged) [s]
   DdeStats stats;
 };
 

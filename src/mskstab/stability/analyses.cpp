@@ -21,12 +21,15 @@ LkResult lk_at(const model::ArmModel& m, const Vec2& theta, const LkGains& g, do
   return b1_radius > 0 ? lk_conditions_worst_case(m, theta, b1_radius, g, T) : lk_conditions(lk_point(m, theta), g, T);
 }
 
-double fraction(std::size_t count, std::size_t n) { return n ? static_cast<double>(count) / static_cast<double>(n) : 0.0; }
+double fraction(std::size_t count, std::size_t n) {
+  return n ? static_cast<double>(count) / static_cast<double>(n) : 0.0;
+}
 
 }  // namespace
 
 void require_lk_delay(const scenario::Setup& setup) {
-  require(setup.controller.delay > 0, "Invalid controller: controller.delay = {} s; the LK conditions (26)-(27) need T > 0.",
+  require(setup.controller.delay > 0,
+          "Invalid controller: controller.delay = {} s; the LK conditions (26)-(27) need T > 0.",
           setup.controller.delay);
 }
 
@@ -162,10 +165,13 @@ PotentialMapAnalysis potential_map_analysis(const scenario::Setup& setup, const 
     const model::ArmModel m = scenario::build_model(scenario::Setup(setup).set_arrangement(arrangements[k]));
     p.arrangement = mskstab::to_string(arrangements[k]);
     p.targets = workspace_grid(m.arm, o.target_grid_spacing, o.singular_band, setup.task.branch);
-    p.cells = sweep::map<PotentialMapCell>(p.targets.size(), [&](std::size_t i, unsigned) {
-      const PotentialScan scan = scan_potential(m, p.targets[i].theta, k_e, setup.task.branch, o.potential);
-      return PotentialMapCell{scan.v_d_positive, scan.hessian_pd_at_target, scan.unique_minimum_at_target};
-    }, labelled(s, fmt::format("potential map ({})", p.arrangement)));
+    p.cells = sweep::map<PotentialMapCell>(
+        p.targets.size(),
+        [&](std::size_t i, unsigned) {
+          const PotentialScan scan = scan_potential(m, p.targets[i].theta, k_e, setup.task.branch, o.potential);
+          return PotentialMapCell{scan.v_d_positive, scan.hessian_pd_at_target, scan.unique_minimum_at_target};
+        },
+        labelled(s, fmt::format("potential map ({})", p.arrangement)));
     std::size_t nv = 0, nh = 0, nu = 0, all = 0;
     for (const PotentialMapCell& c : p.cells) {
       nv += c.v_d_positive;

@@ -82,9 +82,9 @@ struct PotentialAnalysis {
   Vec2 theta_d, x_d;
   Vec6 k_e, v_d;
   PotentialScan scan;
-  std::array<double, 2> theta2_box;  // theta2 range of the box [rad] (theta1 in [-pi, pi])
-  std::vector<double> theta1, theta2; // grid axes [rad]
-  std::vector<double> P;              // on the grid, theta1 fastest [J]
+  std::array<double, 2> theta2_box;    // theta2 range of the box [rad] (theta1 in [-pi, pi])
+  std::vector<double> theta1, theta2;  // grid axes [rad]
+  std::vector<double> P;               // on the grid, theta1 fastest [J]
 };
 PotentialAnalysis potential_analysis(const scenario::Setup& setup, const AnalysisOptions& options);
 

@@ -22,9 +22,9 @@ struct Entry {
 
 inline Entry entry(const LinearDelaySystem& y, int i, int j, Complex s, Complex e) {
   const double m = y.M(i, j), d = y.D(i, j), k = y.K(i, j), bv = y.Bv(i, j), bp = y.Bp(i, j), T = y.T;
-  const Complex delayed = s * bv + bp;  // s Bv + Bp
-  return {s * s * m + s * d + k + e * delayed,              // Delta
-          2.0 * s * m + d + e * (bv - T * delayed),         // Delta'
+  const Complex delayed = s * bv + bp;                       // s Bv + Bp
+  return {s * s * m + s * d + k + e * delayed,               // Delta
+          2.0 * s * m + d + e * (bv - T * delayed),          // Delta'
           2.0 * m + e * (-2.0 * T * bv + T * T * delayed)};  // Delta''
 }
 
@@ -33,7 +33,9 @@ inline Entry entry(const LinearDelaySystem& y, int i, int j, Complex s, Complex 
 Complex CharacteristicFunction::operator()(Complex s) const {
   const LinearDelaySystem& y = sys_;
   const Complex e = std::exp(-s * y.T);
-  auto at = [&](int i, int j) { return s * s * y.M(i, j) + s * y.D(i, j) + y.K(i, j) + e * (s * y.Bv(i, j) + y.Bp(i, j)); };
+  auto at = [&](int i, int j) {
+    return s * s * y.M(i, j) + s * y.D(i, j) + y.K(i, j) + e * (s * y.Bv(i, j) + y.Bp(i, j));
+  };
   return at(0, 0) * at(1, 1) - at(0, 1) * at(1, 0);
 }
 

@@ -45,8 +45,8 @@ class CharacteristicFunction {
  private:
   // Entrywise moduli bound of Delta at |s| = r with |e^{-sT}| = e.
   Eigen::Array22d entry_bound(double r, double e) const;
-  Eigen::Array22d slope_bound(double r, double e) const;   // of |Delta_ij'|
-  Eigen::Array22d curve_bound(double r, double e) const;   // of |Delta_ij''|
+  Eigen::Array22d slope_bound(double r, double e) const;  // of |Delta_ij'|
+  Eigen::Array22d curve_bound(double r, double e) const;  // of |Delta_ij''|
 
   LinearDelaySystem sys_;
   Eigen::Array22d aM_, aD_, aK_, aBv_, aBp_;  // entrywise moduli

@@ -69,7 +69,9 @@ std::vector<Factor> resultant_factors(const LinearDelaySystem& y, double rho) {
   auto build = [&](bool majorant) {
     const double sub = majorant ? 1.0 : -1.0;
     auto c = [&](Complex v) { return majorant ? Complex(std::abs(v)) : v; };
-    auto P = [&](int i, int j) { return Poly{c(y.K(i, j)), c(Complex(0, rho * y.D(i, j))), c(-rho * rho * y.M(i, j))}; };
+    auto P = [&](int i, int j) {
+      return Poly{c(y.K(i, j)), c(Complex(0, rho * y.D(i, j))), c(-rho * rho * y.M(i, j))};
+    };
     auto Q = [&](int i, int j) { return Poly{c(y.Bp(i, j)), c(Complex(0, rho * y.Bv(i, j)))}; };
     const Poly a0 = combine(mul(P(0, 0), P(1, 1)), mul(P(0, 1), P(1, 0)), sub);  // det P
     const Poly a2 = combine(mul(Q(0, 0), Q(1, 1)), mul(Q(0, 1), Q(1, 0)), sub);  // det Q
@@ -117,7 +119,8 @@ struct LocalBounds {
   double value, change, slope, slope_change;
 };
 
-LocalBounds local_bounds(const std::vector<double>& s, const std::vector<double>& sa, double m, double h, double rounding) {
+LocalBounds local_bounds(const std::vector<double>& s, const std::vector<double>& sa, double m, double h,
+                         double rounding) {
   const std::vector<double> t = taylor_at(s, m), ta = taylor_at(sa, m);
   LocalBounds b{std::abs(t[0]) - rounding * ta[0], 0, t.size() > 1 ? std::abs(t[1]) - rounding * ta[1] : 0, 0};
   double hj = 1;
@@ -141,7 +144,8 @@ Quadratic crossing_quadratic(const LinearDelaySystem& y, double w) {
   const Complex iw(0, w);
   const CMat2 P = (-w * w) * y.M.cast<Complex>() + iw * y.D.cast<Complex>() + y.K.cast<Complex>();
   const CMat2 Q = iw * y.Bv.cast<Complex>() + y.Bp.cast<Complex>();
-  return {P.determinant(), P(0, 0) * Q(1, 1) + Q(0, 0) * P(1, 1) - P(0, 1) * Q(1, 0) - Q(0, 1) * P(1, 0), Q.determinant()};
+  return {P.determinant(), P(0, 0) * Q(1, 1) + Q(0, 0) * P(1, 1) - P(0, 1) * Q(1, 0) - Q(0, 1) * P(1, 0),
+          Q.determinant()};
 }
 
 // Both roots z (one when a2 vanishes), by the formula without cancellation.
@@ -166,7 +170,9 @@ void crossing_residual(const LinearDelaySystem& y, double w, double T, Complex& 
   Complex f1, f2;
   CharacteristicFunction(yt).derivatives(s, F, f1, f2);
   Fw = Complex(0, 1) * f1;
-  auto delta = [&](int i, int j) { return s * s * y.M(i, j) + s * y.D(i, j) + y.K(i, j) + e * (s * y.Bv(i, j) + y.Bp(i, j)); };
+  auto delta = [&](int i, int j) {
+    return s * s * y.M(i, j) + s * y.D(i, j) + y.K(i, j) + e * (s * y.Bv(i, j) + y.Bp(i, j));
+  };
   auto dT = [&](int i, int j) { return -s * e * (s * y.Bv(i, j) + y.Bp(i, j)); };
   FT = dT(0, 0) * delta(1, 1) + delta(0, 0) * dT(1, 1) - dT(0, 1) * delta(1, 0) - delta(0, 1) * dT(1, 0);
 }
@@ -241,7 +247,7 @@ bool isolate_zeros(const Factor& r, double u_max, std::size_t& evaluations, std:
       const double Sa = horner(r.s, iv.a), Sb = horner(r.s, iv.b);
       if (std::abs(Sa) > rounding(iv.a) && std::abs(Sb) > rounding(iv.b)) {
         if ((Sa > 0) == (Sb > 0)) continue;  // monotone without a sign change: none
-        double lo = iv.a, hi = iv.b;           // exactly one: bisect it down
+        double lo = iv.a, hi = iv.b;         // exactly one: bisect it down
         const bool rising = Sb > 0;
         for (int it = 0; it < 200 && hi - lo > 4 * kEps * hi; ++it) {
           const double c = 0.5 * (lo + hi);
@@ -271,13 +277,16 @@ std::optional<std::vector<CandidateFrequency>> crossing_frequencies(const Linear
   std::size_t evaluations = 0;
   for (const Factor& f : resultant_factors(y, rho))
     if (!isolate_zeros(f, u_max, evaluations, zeros)) return std::nullopt;
-  std::sort(zeros.begin(), zeros.end(), [](const CandidateFrequency& a, const CandidateFrequency& b) { return a.omega < b.omega; });
+  std::sort(zeros.begin(), zeros.end(),
+            [](const CandidateFrequency& a, const CandidateFrequency& b) { return a.omega < b.omega; });
   std::vector<CandidateFrequency> out;
   for (const CandidateFrequency& z : zeros) {
     const double w = rho * z.omega;
     if (!(w > 1e-14 * rho)) continue;  // w = 0: a root at s = 0 whatever T is, no crossing
-    if (out.empty() || w - out.back().omega > 1e-12 * w) out.push_back({w, z.isolated});
-    else out.back().isolated = out.back().isolated && z.isolated;
+    if (out.empty() || w - out.back().omega > 1e-12 * w)
+      out.push_back({w, z.isolated});
+    else
+      out.back().isolated = out.back().isolated && z.isolated;
   }
   return out;
 }
@@ -287,7 +296,8 @@ DelayMargins delay_margins(const LinearDelaySystem& y0, double t_max, const Root
   std::size_t budget = kMarginEvaluationFactor * o.max_contour_evaluations;
   auto count_unstable = [&](const LinearDelaySystem& y) -> std::optional<int> {
     if (budget == 0) return std::nullopt;
-    const RootCount c = count_roots(CharacteristicFunction(y), root_region(y, 0.0), std::min(budget, o.max_contour_evaluations));
+    const RootCount c =
+        count_roots(CharacteristicFunction(y), root_region(y, 0.0), std::min(budget, o.max_contour_evaluations));
     budget -= std::min(budget, c.evaluations);
     if (!c.ok) return std::nullopt;
     return c.count;
@@ -307,7 +317,8 @@ DelayMargins delay_margins(const LinearDelaySystem& y0, double t_max, const Root
       for (const CrossingPhase& p : crossing_phases(y, wk.omega, wk.isolated)) {
         const double period = 2 * M_PI / p.omega;
         const bool known = std::any_of(phases.begin(), phases.end(), [&](const CrossingPhase& q) {
-          return std::abs(q.omega - p.omega) <= 1e-9 * p.omega && std::abs(q.first_delay - p.first_delay) <= 1e-9 * period;
+          return std::abs(q.omega - p.omega) <= 1e-9 * p.omega &&
+                 std::abs(q.first_delay - p.first_delay) <= 1e-9 * period;
         });
         if (!known) phases.push_back(p);
       }
@@ -326,8 +337,7 @@ DelayMargins delay_margins(const LinearDelaySystem& y0, double t_max, const Root
   auto crossings_below = [&](double t) {  // crossing delays in (0, t]
     double n = 0;
     for (const CrossingPhase& p : phases)
-      if (t >= p.first_delay)
-        n += std::floor((t - p.first_delay) * p.omega / (2 * M_PI)) + (p.first_delay > 0 ? 1 : 0);
+      if (t >= p.first_delay) n += std::floor((t - p.first_delay) * p.omega / (2 * M_PI)) + (p.first_delay > 0 ? 1 : 0);
     return n;
   };
   double t_scan = out.frequencies_complete ? t_max : 0.0;
@@ -348,7 +358,8 @@ DelayMargins delay_margins(const LinearDelaySystem& y0, double t_max, const Root
       if (T > 0) out.crossings.push_back({T, p.omega});
       if (T > 0 && !p.isolated) windows.emplace_back(T - kClusterWindow * (1 + T), T + kClusterWindow * (1 + T));
     }
-  std::sort(out.crossings.begin(), out.crossings.end(), [](const Crossing& a, const Crossing& b) { return a.delay < b.delay; });
+  std::sort(out.crossings.begin(), out.crossings.end(),
+            [](const Crossing& a, const Crossing& b) { return a.delay < b.delay; });
 
   // 3. Stability on each open interval between consecutive cuts, counted at its midpoint.
   std::vector<double> cuts{0.0, t_scan};
@@ -366,7 +377,8 @@ DelayMargins delay_margins(const LinearDelaySystem& y0, double t_max, const Root
     if (!(length > 0)) continue;  // two cuts at the same delay
     const double mid = 0.5 * (cuts[i] + cuts[i + 1]);
     std::optional<int> n;
-    if (length > 1e-12 * std::max(1.0, cuts[i + 1]) && !in_window(mid)) {  // a shorter sliver is not resolved: undecided
+    if (length > 1e-12 * std::max(1.0, cuts[i + 1]) &&
+        !in_window(mid)) {  // a shorter sliver is not resolved: undecided
       LinearDelaySystem yi = y0;
       yi.T = mid;
       n = count_unstable(yi);

@@ -41,27 +41,27 @@ struct Crossing {
 
 // Stability on an open interval of delays between consecutive crossings.
 struct DelayInterval {
-  double from, to;  // [s]
-  Verdict verdict;  // from the argument-principle count at the midpoint
+  double from, to;          // [s]
+  Verdict verdict;          // from the argument-principle count at the midpoint
   int unstable_count = -1;  // roots with Re s > 0 at the midpoint; -1 when undecided
 };
 
 struct DelayMargins {
-  bool stable_at_zero = false;          // every root of the undelayed system in Re s < 0 (certified)
+  bool stable_at_zero = false;  // every root of the undelayed system in Re s < 0 (certified)
   Verdict at_zero = Verdict::Undecided;
-  double omega_bound = 0;               // R(0): no crossing has |omega| above it [rad/s]
+  double omega_bound = 0;                    // R(0): no crossing has |omega| above it [rad/s]
   std::vector<double> crossing_frequencies;  // every omega > 0 at which a root crosses for some T (polished)
-  bool frequencies_complete = true;     // false: the isolation of the crossing frequencies ran out
-  std::vector<Crossing> crossings;      // every crossing with delay in (0, t_max], sorted by delay
-  std::vector<DelayInterval> intervals; // [0, t_max] cut at the crossings, each with its verdict
+  bool frequencies_complete = true;          // false: the isolation of the crossing frequencies ran out
+  std::vector<Crossing> crossings;           // every crossing with delay in (0, t_max], sorted by delay
+  std::vector<DelayInterval> intervals;      // [0, t_max] cut at the crossings, each with its verdict
   // The stable intervals of `intervals` (open; from = 0 belongs to it when stable at zero).
   std::vector<std::pair<double, double>> stable_intervals;
-  std::optional<double> delay_margin;   // first T at which stability is lost; empty if never up to t_max
-  bool margin_certified = true;         // false when an undecided interval leaves the margin open
-  bool delay_independent = false;       // no crossing for any delay at all
+  std::optional<double> delay_margin;  // first T at which stability is lost; empty if never up to t_max
+  bool margin_certified = true;        // false when an undecided interval leaves the margin open
+  bool delay_independent = false;      // no crossing for any delay at all
   // Every interval below this delay got its verdict from a count; t_max unless a budget ran out.
   double certified_up_to = 0;
-  std::string limited_by;               // "" or the option (or step) whose budget cut the scan
+  std::string limited_by;  // "" or the option (or step) whose budget cut the scan
 };
 
 DelayMargins delay_margins(const LinearDelaySystem& sys, double t_max, const RootOptions& options = {});
@@ -69,7 +69,7 @@ DelayMargins delay_margins(const LinearDelaySystem& sys, double t_max, const Roo
 // A candidate crossing frequency: an isolated simple zero of S, or an interval of relative width
 // 1e-10 that could not be resolved further (a multiple zero, or one hidden by rounding).
 struct CandidateFrequency {
-  double omega;   // [rad/s]
+  double omega;  // [rad/s]
   bool isolated;
 };
 // The candidate crossing frequencies in (0, omega_max], by the validated isolation of the real zeros

@@ -13,7 +13,8 @@ void AnalysisOptions::validate() const {
   potential.validate();
 }
 
-std::vector<WorkspacePoint> workspace_grid(const model::ArmParameters& arm, double h, double band, model::Branch branch) {
+std::vector<WorkspacePoint> workspace_grid(const model::ArmParameters& arm, double h, double band,
+                                           model::Branch branch) {
   std::vector<WorkspacePoint> out;
   const double rmax = arm.L1 + arm.L2, rmin = std::abs(arm.L1 - arm.L2);
   const int n = static_cast<int>(std::floor(rmax / h));
@@ -31,9 +32,13 @@ std::vector<WorkspacePoint> workspace_grid(const model::ArmParameters& arm, doub
 
 std::vector<LkResult> lk_map(const model::ArmModel& m, const std::vector<WorkspacePoint>& grid, const LkGains& g,
                              double T, double radius, const sweep::SweepOptions& s) {
-  return sweep::map<LkResult>(grid.size(), [&](std::size_t i, unsigned) {
-    return radius > 0 ? lk_conditions_worst_case(m, grid[i].theta, radius, g, T) : lk_conditions(lk_point(m, grid[i].theta), g, T);
-  }, s);
+  return sweep::map<LkResult>(
+      grid.size(),
+      [&](std::size_t i, unsigned) {
+        return radius > 0 ? lk_conditions_worst_case(m, grid[i].theta, radius, g, T)
+                          : lk_conditions(lk_point(m, grid[i].theta), g, T);
+      },
+      s);
 }
 
 std::optional<LkPoint> worst_lk_point(const model::ArmModel& m, const std::vector<WorkspacePoint>& grid, double T) {
@@ -61,7 +66,8 @@ bool lk_admissible(const LkPoint& p, const LkGains& g, double T) {
   return r.c26 > 0 && r.c27 > 0;
 }
 
-LkGainGrid lk_gain_grid(const LkPoint& target, const std::optional<LkPoint>& worst, const AnalysisOptions& o, double T) {
+LkGainGrid lk_gain_grid(const LkPoint& target, const std::optional<LkPoint>& worst, const AnalysisOptions& o,
+                        double T) {
   LkGainGrid g;
   g.kp_range = {o.kp_min, o.kp_max};
   g.kv_range = {o.kv_min, o.kv_max};
@@ -106,23 +112,29 @@ Chart chart_over(std::vector<double> xs, std::vector<double> ys, const LinearDel
   c.collocation_points.resize(n);
   c.lk_target.resize(n);
   if (workspace) c.lk_workspace.resize(n);
-  sweep::for_each(n, [&](std::size_t k, unsigned) {
-    const CellPoint p = cell(c.xs[k % nx], c.ys[k / nx]);
-    LinearDelaySystem y = with_gains(base, J, p.kp, p.kv);
-    y.T = p.T;
-    const Roots r = characteristic_roots(y, o.roots);
-    c.spectral_abscissa[k] = r.complete ? r.spectral_abscissa : std::nan("");
-    c.verdict[k] = r.verdict;
-    c.collocation_points[k] = r.collocation_points_used;
-    const LkGains g{p.kp, p.kv};
-    c.lk_target[k] = lk_admissible(target, g, p.T);
-    if (workspace) {
-      bool all = !workspace->empty();
-      for (const LkPoint& q : *workspace)
-        if (!lk_admissible(q, g, p.T)) { all = false; break; }
-      c.lk_workspace[k] = all;
-    }
-  }, s);
+  sweep::for_each(
+      n,
+      [&](std::size_t k, unsigned) {
+        const CellPoint p = cell(c.xs[k % nx], c.ys[k / nx]);
+        LinearDelaySystem y = with_gains(base, J, p.kp, p.kv);
+        y.T = p.T;
+        const Roots r = characteristic_roots(y, o.roots);
+        c.spectral_abscissa[k] = r.complete ? r.spectral_abscissa : std::nan("");
+        c.verdict[k] = r.verdict;
+        c.collocation_points[k] = r.collocation_points_used;
+        const LkGains g{p.kp, p.kv};
+        c.lk_target[k] = lk_admissible(target, g, p.T);
+        if (workspace) {
+          bool all = !workspace->empty();
+          for (const LkPoint& q : *workspace)
+            if (!lk_admissible(q, g, p.T)) {
+              all = false;
+              break;
+            }
+          c.lk_workspace[k] = all;
+        }
+      },
+      s);
   return c;
 }
 
@@ -130,16 +142,18 @@ Chart chart_over(std::vector<double> xs, std::vector<double> ys, const LinearDel
 
 Chart gain_chart(const LinearDelaySystem& base, const Mat2& J, const LkPoint& target, const std::vector<LkPoint>& ws,
                  const AnalysisOptions& o, double T, const sweep::SweepOptions& s) {
-  return chart_over(linspace(o.kp_min, o.kp_max, o.chart_points), linspace(o.kv_min, o.kv_max, o.chart_points), base,
-                    J, target, &ws, o, s,
-                    [T](double kp, double kv) { return CellPoint{Vec2::Constant(kp), Vec2::Constant(kv), T}; });
+  return chart_over(linspace(o.kp_min, o.kp_max, o.chart_points), linspace(o.kv_min, o.kv_max, o.chart_points), base, J,
+                    target, &ws, o, s, [T](double kp, double kv) {
+                      return CellPoint{Vec2::Constant(kp), Vec2::Constant(kv), T};
+                    });
 }
 
 Chart delay_chart(const LinearDelaySystem& base, const Mat2& J, const LkPoint& target, double kv,
                   const AnalysisOptions& o, const sweep::SweepOptions& s) {
-  return chart_over(linspace(o.t_min, o.t_max, o.chart_points), linspace(o.kp_min, o.kp_max, o.chart_points), base,
-                    J, target, nullptr, o, s,
-                    [kv](double T, double kp) { return CellPoint{Vec2::Constant(kp), Vec2::Constant(kv), T}; });
+  return chart_over(linspace(o.t_min, o.t_max, o.chart_points), linspace(o.kp_min, o.kp_max, o.chart_points), base, J,
+                    target, nullptr, o, s, [kv](double T, double kp) {
+                      return CellPoint{Vec2::Constant(kp), Vec2::Constant(kv), T};
+                    });
 }
 
 }  // namespace mskstab::stability

@@ -16,40 +16,48 @@ namespace mskstab::stability {
 
 // Options of the analyses ([analysis] in the configuration).
 struct AnalysisOptions {
-  double grid_spacing = 0.005;   // Cartesian workspace grid [m], > 0
-  double singular_band = 0.05;   // skip points with |sin theta2| below this, in (0, 1)
-  double b1_radius = 0.0;        // joint-space radius of delayed configurations for B1 [rad]; 0: B1 = I
-  RootOptions roots;             // collocation size and number of roots
-  double margin_t_max = 3.0;     // delays scanned for stability switches [s], > 0
+  double grid_spacing = 0.005;  // Cartesian workspace grid [m], > 0
+  double singular_band = 0.05;  // skip points with |sin theta2| below this, in (0, 1)
+  double b1_radius = 0.0;       // joint-space radius of delayed configurations for B1 [rad]; 0: B1 = I
+  RootOptions roots;            // collocation size and number of roots
+  double margin_t_max = 3.0;    // delays scanned for stability switches [s], > 0
   // Gain-plane charts (Kp = kp I, Kv = kv I) and delay charts.
-  double kp_min = 1.0, kp_max = 200.0;   // [N/m], 0 < kp_min < kp_max
-  double kv_min = 0.5, kv_max = 40.0;    // [N s/m], 0 < kv_min < kv_max
-  double t_min = 0.01, t_max = 1.0;      // [s], 0 < t_min < t_max
-  int chart_points = 101;                // points per chart axis, >= 2
-  double target_grid_spacing = 0.02;     // grid of targets of the potential uniqueness map [m], > 0
-  PotentialScanOptions potential;        // Newton starts and box of the potential scan
+  double kp_min = 1.0, kp_max = 200.0;  // [N/m], 0 < kp_min < kp_max
+  double kv_min = 0.5, kv_max = 40.0;   // [N s/m], 0 < kv_min < kv_max
+  double t_min = 0.01, t_max = 1.0;     // [s], 0 < t_min < t_max
+  int chart_points = 101;               // points per chart axis, >= 2
+  double target_grid_spacing = 0.02;    // grid of targets of the potential uniqueness map [m], > 0
+  PotentialScanOptions potential;       // Newton starts and box of the potential scan
   void validate() const;
   template <class A>
   void describe(A& a) {
     a.number("grid_spacing", grid_spacing, {"m", positive(), "Cartesian workspace grid of the LK map"});
     a.number("singular_band", singular_band, {"", open(0, 1), "skip workspace points with |sin theta2| below this"});
-    a.number("b1_radius", b1_radius, {"rad", non_negative(), "B1 of (21) at delayed configurations within this joint distance; 0 = B1 = I"});
-    a.integer("collocation_points", roots.collocation_points, {"", closed(4, 400), "Chebyshev nodes N of the first collocation"});
+    a.number("b1_radius", b1_radius,
+             {"rad", non_negative(), "B1 of (21) at delayed configurations within this joint distance; 0 = B1 = I"});
+    a.integer("collocation_points", roots.collocation_points,
+              {"", closed(4, 400), "Chebyshev nodes N of the first collocation"});
     a.integer("max_collocation_points", roots.max_collocation_points,
-              {"", closed(4, 400), "N doubles up to this until the roots match the argument-principle count; then \"undecided\""});
-    a.integer("max_contour_evaluations", roots.max_contour_evaluations,
-              {"", closed(100, 1e9), "det Delta evaluations per argument-principle count (x 20 for a whole delay scan)"});
-    a.integer("max_crossings", roots.max_crossings, {"", closed(1, 1e7), "crossing delays examined by the delay-margin scan; beyond, \"undecided\""});
+              {"", closed(4, 400),
+               "N doubles up to this until the roots match the argument-principle count; then \"undecided\""});
+    a.integer(
+        "max_contour_evaluations", roots.max_contour_evaluations,
+        {"", closed(100, 1e9), "det Delta evaluations per argument-principle count (x 20 for a whole delay scan)"});
+    a.integer("max_crossings", roots.max_crossings,
+              {"", closed(1, 1e7), "crossing delays examined by the delay-margin scan; beyond, \"undecided\""});
     a.integer("root_count", roots.count, {"", closed(1, 1e6), "rightmost characteristic roots reported"});
     a.number("margin_t_max", margin_t_max, {"s", positive(), "delays scanned for stability switches"});
     a.range("kp_range", kp_min, kp_max, {"N/m", positive(), "kp axis of the gain charts, Kp = kp I"});
     a.range("kv_range", kv_min, kv_max, {"N s/m", positive(), "kv axis of the gain charts, Kv = kv I"});
     a.range("delay_range", t_min, t_max, {"s", positive(), "T axis of the delay charts"});
     a.integer("chart_points", chart_points, {"", closed(2, 2001), "points per chart axis"});
-    a.number("target_grid_spacing", target_grid_spacing, {"m", positive(), "grid of targets of the potential uniqueness map"});
+    a.number("target_grid_spacing", target_grid_spacing,
+             {"m", positive(), "grid of targets of the potential uniqueness map"});
     a.pair("potential_grid", potential.grid_theta1, potential.grid_theta2,
-           {"", closed(2, 10000).with_note("theta1 needs >= 4"), "Newton starts of the potential scan along theta1, theta2"});
-    a.number("potential_edge", potential.edge, {"rad", open(0, 0.5), "joint box theta2 in [edge, pi - edge] (mirrored for branch \"down\")"});
+           {"", closed(2, 10000).with_note("theta1 needs >= 4"),
+            "Newton starts of the potential scan along theta1, theta2"});
+    a.number("potential_edge", potential.edge,
+             {"rad", open(0, 0.5), "joint box theta2 in [edge, pi - edge] (mirrored for branch \"down\")"});
   }
 };
 
@@ -66,17 +74,18 @@ std::vector<WorkspacePoint> workspace_grid(const model::ArmParameters& arm, doub
 std::optional<LkPoint> worst_lk_point(const model::ArmModel& model, const std::vector<WorkspacePoint>& grid, double T);
 
 // LK conditions at every point of the grid.
-std::vector<LkResult> lk_map(const model::ArmModel& model, const std::vector<WorkspacePoint>& grid, const LkGains& gains,
-                             double T, double b1_radius, const sweep::SweepOptions& sweep = {});
+std::vector<LkResult> lk_map(const model::ArmModel& model, const std::vector<WorkspacePoint>& grid,
+                             const LkGains& gains, double T, double b1_radius, const sweep::SweepOptions& sweep = {});
 
 // A chart: values on an nx x ny grid, x fastest. For gain planes x = kp, y = kv; for delay charts
 // x = T, y = kp.
 struct Chart {
   std::vector<double> xs, ys;
-  std::vector<double> spectral_abscissa;  // exact, from the certified characteristic roots; NaN where not complete [1/s]
-  std::vector<Verdict> verdict;           // certified stability of the linearisation
-  std::vector<int> collocation_points;    // N the certificate needed
-  std::vector<unsigned char> lk_target;     // (26) and (27) hold at the target
+  std::vector<double>
+      spectral_abscissa;                 // exact, from the certified characteristic roots; NaN where not complete [1/s]
+  std::vector<Verdict> verdict;          // certified stability of the linearisation
+  std::vector<int> collocation_points;   // N the certificate needed
+  std::vector<unsigned char> lk_target;  // (26) and (27) hold at the target
   std::vector<unsigned char> lk_workspace;  // ... at every point of the workspace grid
   double at(std::size_t i, std::size_t j) const { return spectral_abscissa[j * xs.size() + i]; }
 };
@@ -91,16 +100,17 @@ bool lk_admissible(const LkPoint& p, const LkGains& g, double T);
 struct LkGainGrid {
   std::array<double, 2> kp_range, kv_range;  // [N/m], [N s/m]
   std::vector<double> kps, kvs;
-  std::vector<unsigned char> at_target;   // (26) and (27) hold at the target
-  std::vector<unsigned char> workspace;   // ... at every point of the workspace grid
+  std::vector<unsigned char> at_target;  // (26) and (27) hold at the target
+  std::vector<unsigned char> workspace;  // ... at every point of the workspace grid
   double fraction_at_target = 0, fraction_workspace = 0;
 };
 LkGainGrid lk_gain_grid(const LkPoint& target, const std::optional<LkPoint>& worst, const AnalysisOptions& o, double T);
 
 // Spectral abscissa over (kp, kv) at delay T, for the linearisation `base` at target theta_d.
 // `lk` supplies the LK ingredients at the target and over the workspace (may be empty).
-Chart gain_chart(const LinearDelaySystem& base, const Mat2& J, const LkPoint& target, const std::vector<LkPoint>& workspace,
-                 const AnalysisOptions& o, double T, const sweep::SweepOptions& sweep = {});
+Chart gain_chart(const LinearDelaySystem& base, const Mat2& J, const LkPoint& target,
+                 const std::vector<LkPoint>& workspace, const AnalysisOptions& o, double T,
+                 const sweep::SweepOptions& sweep = {});
 // Spectral abscissa over (T, kp) at fixed kv.
 Chart delay_chart(const LinearDelaySystem& base, const Mat2& J, const LkPoint& target, double kv,
                   const AnalysisOptions& o, const sweep::SweepOptions& sweep = {});

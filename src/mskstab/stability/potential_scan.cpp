@@ -11,8 +11,10 @@
 namespace mskstab::stability {
 
 void PotentialScanOptions::validate() const {
-  require(grid_theta1 >= 4, "Invalid analysis: analysis.potential_grid = [{}, ...]; theta1 needs >= 4 nodes.", grid_theta1);
-  require(grid_theta2 >= 2, "Invalid analysis: analysis.potential_grid = [..., {}]; theta2 needs >= 2 nodes.", grid_theta2);
+  require(grid_theta1 >= 4, "Invalid analysis: analysis.potential_grid = [{}, ...]; theta1 needs >= 4 nodes.",
+          grid_theta1);
+  require(grid_theta2 >= 2, "Invalid analysis: analysis.potential_grid = [..., {}]; theta2 needs >= 2 nodes.",
+          grid_theta2);
   require(edge > 0 && edge < 0.5, "Invalid analysis: analysis.potential_edge = {} rad; it must lie in (0, 0.5).", edge);
 }
 
@@ -58,7 +60,10 @@ PotentialScan scan_potential(const model::ArmModel& m, const Vec2& theta_d, cons
       bool converged = false;
       for (int it = 0; it < 50; ++it) {
         const Vec2 g = P.gradient(th);
-        if (g.norm() <= 1e-12 * scale) { converged = true; break; }
+        if (g.norm() <= 1e-12 * scale) {
+          converged = true;
+          break;
+        }
         const Mat2 H = P.hessian(th);
         Vec2 step = -H.fullPivLu().solve(g);
         if (!step.allFinite()) break;
@@ -67,7 +72,10 @@ PotentialScan scan_potential(const model::ArmModel& m, const Vec2& theta_d, cons
         th += step;
         th[0] = wrap(th[0]);
         if (!inside(th) && std::abs(sign * th[1] - 0.5 * (lo + hi)) > 0.5 * (hi - lo) + 0.3) break;
-        if (step.norm() <= 1e-14) { converged = P.gradient(th).norm() <= 1e-9 * scale; break; }
+        if (step.norm() <= 1e-14) {
+          converged = P.gradient(th).norm() <= 1e-9 * scale;
+          break;
+        }
       }
       if (converged && inside(th)) add(out.stationary, make_point(th));
     }
@@ -93,7 +101,8 @@ PotentialScan scan_potential(const model::ArmModel& m, const Vec2& theta_d, cons
   for (const auto& p : out.stationary)
     if (p.type == StationaryType::Minimum) {
       ++minima;
-      at_target = at_target || (std::abs(wrap(p.theta[0] - theta_d[0])) < 1e-6 && std::abs(p.theta[1] - theta_d[1]) < 1e-6);
+      at_target =
+          at_target || (std::abs(wrap(p.theta[0] - theta_d[0])) < 1e-6 && std::abs(p.theta[1] - theta_d[1]) < 1e-6);
     }
   out.unique_minimum_at_target = minima == 1 && at_target && out.hessian_pd_at_target && out.boundary_minima.empty();
   return out;

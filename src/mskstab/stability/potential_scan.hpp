@@ -11,9 +11,9 @@
 namespace mskstab::stability {
 
 struct PotentialScanOptions {
-  int grid_theta1 = 48;      // Newton starts along theta1 in [-pi, pi) (periodic), >= 4
-  int grid_theta2 = 24;      // Newton starts along theta2 in the box, >= 2
-  double edge = 0.05;        // the box is theta2 in [edge, pi - edge] (branch "up"; mirrored for "down") [rad]
+  int grid_theta1 = 48;  // Newton starts along theta1 in [-pi, pi) (periodic), >= 4
+  int grid_theta2 = 24;  // Newton starts along theta2 in the box, >= 2
+  double edge = 0.05;    // the box is theta2 in [edge, pi - edge] (branch "up"; mirrored for "down") [rad]
   void validate() const;
 };
 
@@ -28,7 +28,7 @@ struct StationaryPoint {
 };
 
 struct PotentialScan {
-  std::vector<StationaryPoint> stationary;  // interior points, by increasing P
+  std::vector<StationaryPoint> stationary;       // interior points, by increasing P
   std::vector<StationaryPoint> boundary_minima;  // minima of P over the box lying on a theta2 edge
   bool v_d_positive = false;
   bool hessian_pd_at_target = false;

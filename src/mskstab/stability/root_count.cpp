@@ -25,7 +25,8 @@ double quadratic_bound(double a1, double a0) { return 0.5 * (a1 + std::sqrt(a1 *
 }  // namespace
 
 double root_modulus_bound(const LinearDelaySystem& y, double sigma) {
-  require(std::isfinite(sigma) && y.T >= 0 && std::isfinite(y.T), "Invalid root region: sigma = {}, T = {}.", sigma, y.T);
+  require(std::isfinite(sigma) && y.T >= 0 && std::isfinite(y.T), "Invalid root region: sigma = {}, T = {}.", sigma,
+          y.T);
   const double e = std::exp(-sigma * y.T);  // >= |e^{-sT}| for Re s >= sigma
   const Eigen::LLT<Mat2> llt(y.M);
   const bool spd = llt.info() == Eigen::Success && (y.M - y.M.transpose()).cwiseAbs().maxCoeff() <= 1e-14 * y.M.norm();
@@ -106,7 +107,8 @@ Winding winding(const CharacteristicFunction& f, const std::vector<Complex>& ver
       const Point m{sm, fm, f.rounding_bound(sm)};
       // Taylor at m with the exact slope and a bound on f'' over the piece:
       // |f(s) - f(m)| <= |f'(m)| |s - m| + max|f''| |s - m|^2 / 2, plus the rounding of each term.
-      const double L2 = f.second_derivative_bound(std::max(std::abs(p.a.s), std::abs(p.b.s)), std::min(p.a.s.real(), p.b.s.real()));
+      const double L2 =
+          f.second_derivative_bound(std::max(std::abs(p.a.s), std::abs(p.b.s)), std::min(p.a.s.real(), p.b.s.real()));
       const double margin = (std::abs(f1m) + f.slope_rounding_bound(sm)) * half + L2 * half * half / 2 + m.rounding +
                             std::max(p.a.rounding, p.b.rounding);
       if (std::abs(m.f) > margin) {

@@ -43,15 +43,14 @@ inline RootRegion root_region(const LinearDelaySystem& sys, double sigma) {
 }
 
 struct RootCount {
-  int count = 0;              // roots inside, with multiplicity (valid when ok)
-  bool ok = false;            // false: a root on or near the contour, or the budget spent
+  int count = 0;    // roots inside, with multiplicity (valid when ok)
+  bool ok = false;  // false: a root on or near the contour, or the budget spent
   std::size_t evaluations = 0;
 };
 
 // Roots in the region (a rectangle around it, by the conjugate symmetry of f only its upper half).
 RootCount count_roots(const CharacteristicFunction& f, const RootRegion& region, std::size_t max_evaluations);
 // Roots in the open square |Re(s - centre)| < h, |Im(s - centre)| < h.
-RootCount count_roots_in_square(const CharacteristicFunction& f, Complex centre, double h,
-                                std::size_t max_evaluations);
+RootCount count_roots_in_square(const CharacteristicFunction& f, Complex centre, double h, std::size_t max_evaluations);
 
 }  // namespace mskstab::stability

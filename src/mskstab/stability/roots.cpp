@@ -104,8 +104,10 @@ std::vector<Complex> distinct_roots(const CharacteristicFunction& f, const std::
     // Newton wandered off, or a spurious eigenvalue; |f| within its rounding also counts (at a root
     // where every term of f vanishes, such as s = 0 with K = Bp = 0, the relative residual is 0/0).
     if (!(f.relative_residual(s) <= kResidualTol || std::abs(f(s)) <= 64 * f.rounding_bound(s))) continue;
-    s = std::abs(s.imag()) <= kClusterTol * (1 + std::abs(s)) ? Complex(s.real(), 0.0) : Complex(s.real(), std::abs(s.imag()));
-    const bool known = std::any_of(out.begin(), out.end(), [&](Complex r) { return std::abs(r - s) <= kClusterTol * (1 + std::abs(s)); });
+    s = std::abs(s.imag()) <= kClusterTol * (1 + std::abs(s)) ? Complex(s.real(), 0.0)
+                                                              : Complex(s.real(), std::abs(s.imag()));
+    const bool known = std::any_of(out.begin(), out.end(),
+                                   [&](Complex r) { return std::abs(r - s) <= kClusterTol * (1 + std::abs(s)); });
     if (!known) out.push_back(s);
   }
   std::sort(out.begin(), out.end(), rightmost_first);
@@ -137,7 +139,10 @@ double region_edge(const std::vector<Complex>& roots) {
   double best = base - delta, best_clearance = clearance(best);
   for (int k = 0; k <= 16 && best_clearance < 0.05 * delta; ++k) {
     const double sigma = base - delta * (0.5 + k / 16.0);
-    if (const double c = clearance(sigma); c > best_clearance) { best = sigma; best_clearance = c; }
+    if (const double c = clearance(sigma); c > best_clearance) {
+      best = sigma;
+      best_clearance = c;
+    }
   }
   return best;
 }
@@ -168,7 +173,10 @@ Certificate certify(const CharacteristicFunction& f, const std::vector<Complex>&
       box = count_roots_in_square(f, r, h, o.max_contour_evaluations);
       c.evaluations += box.evaluations;
     }
-    if (!box.ok) { c.squares_ok = false; continue; }
+    if (!box.ok) {
+      c.squares_ok = false;
+      continue;
+    }
     c.multiplicity[i] = box.count;
     c.found += box.count * (is_real(r) ? 1 : 2);
   }
@@ -219,9 +227,10 @@ Roots summarise(const CharacteristicFunction& f, const std::vector<Complex>& roo
 void RootOptions::validate() const {
   require(collocation_points >= 4 && collocation_points <= 400,
           "Invalid analysis: analysis.collocation_points = {}; it must lie in [4, 400].", collocation_points);
-  require(max_collocation_points >= collocation_points && max_collocation_points <= 400,
-          "Invalid analysis: analysis.max_collocation_points = {}; it must lie in [analysis.collocation_points = {}, 400].",
-          max_collocation_points, collocation_points);
+  require(
+      max_collocation_points >= collocation_points && max_collocation_points <= 400,
+      "Invalid analysis: analysis.max_collocation_points = {}; it must lie in [analysis.collocation_points = {}, 400].",
+      max_collocation_points, collocation_points);
   require(count >= 1, "Invalid analysis: analysis.root_count = {}; it must be >= 1.", count);
   require(newton_iterations >= 1, "Invalid analysis: newton_iterations = {}; it must be >= 1.", newton_iterations);
   require(max_contour_evaluations >= 100, "Invalid analysis: max_contour_evaluations = {}; it must be >= 100.",
@@ -231,7 +240,9 @@ void RootOptions::validate() const {
 
 Complex characteristic_function(const LinearDelaySystem& y, Complex s) { return CharacteristicFunction(y)(s); }
 
-double relative_residual(const LinearDelaySystem& y, Complex s) { return CharacteristicFunction(y).relative_residual(s); }
+double relative_residual(const LinearDelaySystem& y, Complex s) {
+  return CharacteristicFunction(y).relative_residual(s);
+}
 
 Roots characteristic_roots(const LinearDelaySystem& y, const RootOptions& o) {
   o.validate();

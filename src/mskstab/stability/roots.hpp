@@ -30,12 +30,12 @@
 namespace mskstab::stability {
 
 struct RootOptions {
-  int collocation_points = 12;      // N of the first attempt: Chebyshev nodes on [-T, 0] (generator of size 4(N+1)), >= 4
-  int max_collocation_points = 192; // N doubles up to this before the result is "undecided", >= collocation_points
-  int count = 8;                    // rightmost roots to report (with multiplicity), >= 1
-  int newton_iterations = 40;       // per root
+  int collocation_points = 12;  // N of the first attempt: Chebyshev nodes on [-T, 0] (generator of size 4(N+1)), >= 4
+  int max_collocation_points = 192;  // N doubles up to this before the result is "undecided", >= collocation_points
+  int count = 8;                     // rightmost roots to report (with multiplicity), >= 1
+  int newton_iterations = 40;        // per root
   std::size_t max_contour_evaluations = 1'000'000;  // det Delta evaluations per argument-principle count
-  int max_crossings = 10'000;       // delay margins: crossing delays examined; beyond, the scan is "undecided"
+  int max_crossings = 10'000;  // delay margins: crossing delays examined; beyond, the scan is "undecided"
   void validate() const;
 };
 
@@ -46,12 +46,12 @@ struct Roots {
   std::vector<double> residuals;   // relative residual |det Delta(s)| / |Delta|_scale^2 of each
   double spectral_abscissa = 0.0;  // max Re s over the roots found [1/s]; exact when complete
   Verdict verdict = Verdict::Undecided;
-  bool complete = false;           // every root in `region` was found (count_in_region of them)
-  std::optional<int> unstable_count;  // roots with Re s > 0, with multiplicity; known when complete
-  RootRegion region;               // sigma and radius of the certified region
-  int count_in_region = -1;        // argument principle; -1 when the count failed
-  int found_in_region = 0;         // roots found there, with multiplicity
-  int collocation_points_used = 0; // N of the last attempt
+  bool complete = false;                // every root in `region` was found (count_in_region of them)
+  std::optional<int> unstable_count;    // roots with Re s > 0, with multiplicity; known when complete
+  RootRegion region;                    // sigma and radius of the certified region
+  int count_in_region = -1;             // argument principle; -1 when the count failed
+  int found_in_region = 0;              // roots found there, with multiplicity
+  int collocation_points_used = 0;      // N of the last attempt
   std::size_t contour_evaluations = 0;  // det Delta evaluations spent on the counts
   bool stable() const { return verdict == Verdict::Stable; }
   // What is proven about the spectral abscissa from above: itself when complete, sigma when the
@@ -75,4 +75,5 @@ std::optional<int> unstable_root_count(const LinearDelaySystem& sys, const RootO
 }  // namespace mskstab::stability
 
 MSKSTAB_ENUM_NAMES(mskstab::stability::Verdict, {mskstab::stability::Verdict::Stable, "stable"},
-                   {mskstab::stability::Verdict::Unstable, "unstable"}, {mskstab::stability::Verdict::Undecided, "undecided"});
+                   {mskstab::stability::Verdict::Unstable, "unstable"},
+                   {mskstab::stability::Verdict::Undecided, "undecided"});

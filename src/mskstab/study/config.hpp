@@ -20,11 +20,14 @@ struct Config {
   template <class A>
   void describe(A& a) {
     setup.describe(a);
-    a.table("analysis", "stability maps, characteristic roots, charts, potential scan", [&](auto& t) { analysis.describe(t); });
-    a.table("design", "gain tuning (mskstab tune, pareto); FB+FF, Kp = kp I, Kv = kv I, k_e = gamma [1..1]", [&](auto& t) {
-      design.describe(t);
-      t.table("force", "internal-force design (mskstab design-force): least sum of v_d", [&](auto& f) { force.describe(f); });
-    });
+    a.table("analysis", "stability maps, characteristic roots, charts, potential scan",
+            [&](auto& t) { analysis.describe(t); });
+    a.table("design", "gain tuning (mskstab tune, pareto); FB+FF, Kp = kp I, Kv = kv I, k_e = gamma [1..1]",
+            [&](auto& t) {
+              design.describe(t);
+              t.table("force", "internal-force design (mskstab design-force): least sum of v_d",
+                      [&](auto& f) { force.describe(f); });
+            });
   }
 };
 

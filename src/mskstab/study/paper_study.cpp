@@ -20,7 +20,9 @@ constexpr double kPeakBoundFraction = 0.98;
 
 PaperStudy run_paper_study(const Config& base, const StudyOptions& options) {
   base.validate();
-  const auto report = [&](const std::string& line) { if (options.progress) options.progress(line); };
+  const auto report = [&](const std::string& line) {
+    if (options.progress) options.progress(line);
+  };
   auto variant = [&](ControllerKind kind) {
     Config c = base;
     c.setup.set_controller(kind);
@@ -38,13 +40,26 @@ PaperStudy run_paper_study(const Config& base, const StudyOptions& options) {
   PaperStudy st;
   st.config = base;
   st.runs = {
-      {"fbff", "FB+FF", fmt::format("Kp = {} I, Kv = {} I, gamma = {}", g.fbff.kp[0], g.fbff.kv[0], g.fbff.gamma),
-       variant(ControllerKind::FbFf), {}, {}},
+      {"fbff",
+       "FB+FF",
+       fmt::format("Kp = {} I, Kv = {} I, gamma = {}", g.fbff.kp[0], g.fbff.kv[0], g.fbff.gamma),
+       variant(ControllerKind::FbFf),
+       {},
+       {}},
       {"ff", "FF", fmt::format("gamma = {}", g.ff.gamma), variant(ControllerKind::Ff), {}, {}},
       {"fb", "FB", fmt::format("Kp = {} I, Kv = {} I", g.fb.kp[0], g.fb.kv[0]), variant(ControllerKind::Fb), {}, {}},
-      {"fbff_high", "FB+FF high gain", "Kp = 100 I, Kv = 10 I, gamma = 200 (Table V, reconstructed)",
-       high_gain(ControllerKind::FbFf), {}, {}},
-      {"fb_high", "FB high gain", "Kp = 100 I, Kv = 10 I (Table V, reconstructed)", high_gain(ControllerKind::Fb), {}, {}},
+      {"fbff_high",
+       "FB+FF high gain",
+       "Kp = 100 I, Kv = 10 I, gamma = 200 (Table V, reconstructed)",
+       high_gain(ControllerKind::FbFf),
+       {},
+       {}},
+      {"fb_high",
+       "FB high gain",
+       "Kp = 100 I, Kv = 10 I (Table V, reconstructed)",
+       high_gain(ControllerKind::Fb),
+       {},
+       {}},
   };
   for (StudyRun& r : st.runs) r.scenario = scenario::build_scenario(r.config.setup);  // all valid before any work
   stability::require_lk_delay(base.setup);
@@ -53,9 +68,9 @@ PaperStudy run_paper_study(const Config& base, const StudyOptions& options) {
     const auto start = std::chrono::steady_clock::now();
     r.result = simulation::simulate_sampled(r.scenario);
     const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
-    report(fmt::format("[{}/{}] {:<16} {:<12} t_s(1 mm) = {:<12} peak {:.1f} N  ({:.0f} ms)", i + 1, st.runs.size(), r.label,
-                       mskstab::to_string(r.result.outcome.status), seconds(r.result.outcome.settling_time_1mm),
-                       r.result.outcome.peak_tension, ms));
+    report(fmt::format("[{}/{}] {:<16} {:<12} t_s(1 mm) = {:<12} peak {:.1f} N  ({:.0f} ms)", i + 1, st.runs.size(),
+                       r.label, mskstab::to_string(r.result.outcome.status),
+                       seconds(r.result.outcome.settling_time_1mm), r.result.outcome.peak_tension, ms));
   }
 
   // Stability: LK conditions, certified roots, charts, the potential.
@@ -66,10 +81,10 @@ PaperStudy run_paper_study(const Config& base, const StudyOptions& options) {
   report("stability: LK maps and roots done");
   st.charts = stability::charts_analysis(base.setup, base.analysis, options.sweep);
   report("stability: charts done");
-  st.potential_default =
-      stability::potential_analysis(scenario::Setup(base.setup).set_arrangement(scenario::Arrangement::Default), base.analysis);
-  st.potential_printed =
-      stability::potential_analysis(scenario::Setup(base.setup).set_arrangement(scenario::Arrangement::PaperPrinted), base.analysis);
+  st.potential_default = stability::potential_analysis(
+      scenario::Setup(base.setup).set_arrangement(scenario::Arrangement::Default), base.analysis);
+  st.potential_printed = stability::potential_analysis(
+      scenario::Setup(base.setup).set_arrangement(scenario::Arrangement::PaperPrinted), base.analysis);
   st.potential_map = stability::potential_map_analysis(base.setup, base.analysis, options.sweep);
   report("stability: potential done");
 
@@ -82,13 +97,13 @@ PaperStudy run_paper_study(const Config& base, const StudyOptions& options) {
   report("design: tune done");
   bounded.solver = design::Solver::Ipopt;
   st.tune_ipopt = design::tune(base.setup, bounded, base.analysis.roots, tune_progress);
-  st.pareto = design::pareto_front(base.setup, base.design, base.analysis.roots,
-                                   [&](std::size_t i, const design::ParetoPoint& p, double s) {
-                                     report(fmt::format("[{}/{}] P_max = {:.1f} N: t_s(1 mm) = {} s, peak {:.1f} N ({:.1f} s)", i + 1,
-                                                        base.design.pareto_points, p.peak_max,
-                                                        p.outcome.settling_time_1mm ? fmt::format("{:.4f}", *p.outcome.settling_time_1mm) : "-",
-                                                        p.outcome.peak_tension, s));
-                                   });
+  st.pareto = design::pareto_front(
+      base.setup, base.design, base.analysis.roots, [&](std::size_t i, const design::ParetoPoint& p, double s) {
+        report(fmt::format("[{}/{}] P_max = {:.1f} N: t_s(1 mm) = {} s, peak {:.1f} N ({:.1f} s)", i + 1,
+                           base.design.pareto_points, p.peak_max,
+                           p.outcome.settling_time_1mm ? fmt::format("{:.4f}", *p.outcome.settling_time_1mm) : "-",
+                           p.outcome.peak_tension, s));
+      });
   report("design: pareto done");
   st.force = design::force_design_analysis(base.setup, base.force);
   return st;

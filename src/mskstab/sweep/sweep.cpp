@@ -14,12 +14,11 @@
 namespace mskstab::sweep {
 
 void SweepOptions::validate() const {
-  require(ranks >= 1 && rank < ranks, "Invalid sweep: rank = {} of ranks = {}; it must satisfy 0 <= rank < ranks.", rank, ranks);
+  require(ranks >= 1 && rank < ranks, "Invalid sweep: rank = {} of ranks = {}; it must satisfy 0 <= rank < ranks.",
+          rank, ranks);
 }
 
-Share share(std::size_t n, std::size_t rank, std::size_t ranks) {
-  return {n * rank / ranks, n * (rank + 1) / ranks};
-}
+Share share(std::size_t n, std::size_t rank, std::size_t ranks) { return {n * rank / ranks, n * (rank + 1) / ranks}; }
 
 unsigned thread_count(const SweepOptions& o) {
   const unsigned hw = std::max(1u, std::thread::hardware_concurrency());

@@ -12,10 +12,10 @@
 namespace mskstab::sweep {
 
 struct SweepOptions {
-  unsigned threads = 0;            // 0 = all hardware threads
-  std::size_t rank = 0, ranks = 1; // this process's share of the index range
-  std::string label;               // shown with the progress
-  bool progress = false;           // report progress on stderr (about every second)
+  unsigned threads = 0;             // 0 = all hardware threads
+  std::size_t rank = 0, ranks = 1;  // this process's share of the index range
+  std::string label;                // shown with the progress
+  bool progress = false;            // report progress on stderr (about every second)
   void validate() const;
 };
 
@@ -36,7 +36,8 @@ unsigned thread_count(const SweepOptions& options);
 template <class R, class F>
 std::vector<R> map(std::size_t n, F&& f, const SweepOptions& options = {}) {
   std::vector<R> out(n);
-  for_each(n, [&](std::size_t i, unsigned w) { out[i] = f(i, w); }, options);
+  for_each(
+      n, [&](std::size_t i, unsigned w) { out[i] = f(i, w); }, options);
   return out;
 }
 
