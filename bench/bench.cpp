@@ -83,11 +83,13 @@ void simulate(benchmark::State& state, const Change& solver) {
   }
   state.counters["rhs_calls"] = static_cast<double>(rhs);
 }
+// clang-format off
 BENCHMARK_CAPTURE(simulate, fbff_rk4_5ms, rk4(0.005))->Unit(benchmark::kMicrosecond);
 BENCHMARK_CAPTURE(simulate, fbff_rk4_1ms, rk4(0.001))->Unit(benchmark::kMicrosecond);
-BENCHMARK_CAPTURE(simulate, fbff_dopri5_1e - 6, dopri5(1e-6))->Unit(benchmark::kMicrosecond);
-BENCHMARK_CAPTURE(simulate, fbff_dopri5_1e - 5, dopri5(1e-5))->Unit(benchmark::kMicrosecond);
-BENCHMARK_CAPTURE(simulate, fbff_dopri5_1e - 10, dopri5(1e-10))->Unit(benchmark::kMicrosecond);
+BENCHMARK_CAPTURE(simulate, fbff_dopri5_1e-6, dopri5(1e-6))->Unit(benchmark::kMicrosecond);
+BENCHMARK_CAPTURE(simulate, fbff_dopri5_1e-5, dopri5(1e-5))->Unit(benchmark::kMicrosecond);
+BENCHMARK_CAPTURE(simulate, fbff_dopri5_1e-10, dopri5(1e-10))->Unit(benchmark::kMicrosecond);
+// clang-format on
 
 // The kinematics on the right-hand side's path, each with what it replaced as its baseline.
 // sin and cos of two angles: the library's fdlibm kernel on two SIMD lanes ...
