@@ -32,19 +32,15 @@ nlohmann::json potential_map(const io::Config& c, const RunOptions& r) {
   return io::write_potential_map(r.dir, stability::potential_map_analysis(c.setup, c.analysis, r.sweep), r.figures);
 }
 nlohmann::json tune(const io::Config& c, const RunOptions& r) {
-  const auto result = design::tune(c.setup, c.design, c.analysis.roots, [&](std::size_t n, double s) {
-    r.progress(fmt::format("{} simulations, {:.1f} s", n, s));
-  });
+  const auto result = design::tune(c.setup, c.design, c.analysis.roots,
+                                   [&](std::size_t n, double s) { r.progress(design::tuning_progress(n, s)); });
   return io::write_tune(r.dir, result, c, r.figures);
 }
 nlohmann::json pareto(const io::Config& c, const RunOptions& r) {
-  const auto front = design::pareto_front(
-      c.setup, c.design, c.analysis.roots, [&](std::size_t i, const design::ParetoPoint& p, double s) {
-        r.progress(fmt::format("[{}/{}] P_max = {:.1f} N: t_s(1 mm) = {} s, peak {:.1f} N ({:.1f} s)", i + 1,
-                               c.design.pareto_points, p.peak_max,
-                               p.outcome.settling_time_1mm ? fmt::format("{:.4f}", *p.outcome.settling_time_1mm) : "-",
-                               p.outcome.peak_tension, s));
-      });
+  const auto front = design::pareto_front(c.setup, c.design, c.analysis.roots,
+                                          [&](std::size_t i, const design::ParetoPoint& p, double s) {
+                                            r.progress(design::progress_line(p, i, c.design.pareto_points, s));
+                                          });
   return io::write_pareto(r.dir, front, r.figures);
 }
 nlohmann::json design_force(const io::Config& c, const RunOptions& r) {
@@ -73,17 +69,12 @@ void add_run(CLI::App& app, const std::string& name, const std::string& help, Co
                     "NLopt global algorithm by name, e.g. GN_DIRECT_L, GN_ISRES, GN_CRS2_LM");
   }
   cmd->callback([o, command, name] {
-    std::vector<std::string> extra;
-    if (!o->controller.empty()) {
-      parse_enum<control::ControllerKind>(o->controller, "--controller");
-      extra.push_back("controller.type=\"" + o->controller + "\"");
-    }
-    if (!o->solver.empty()) {
-      parse_enum<design::Solver>(o->solver, "--solver");
-      extra.push_back("design.solver=\"" + o->solver + "\"");
-    }
-    if (!o->algorithm.empty()) extra.push_back("design.algorithm=\"" + o->algorithm + "\"");
-    const io::Config c = o->config.load(extra);
+    // Command options set typed fields of the loaded configuration, which is then checked again.
+    io::Config c = o->config.load();
+    if (!o->controller.empty()) c.setup.controller.kind = parse_enum<control::ControllerKind>(o->controller, "--controller");
+    if (!o->solver.empty()) c.design.solver = parse_enum<design::Solver>(o->solver, "--solver");
+    if (!o->algorithm.empty()) c.design.nlopt.algorithm = o->algorithm;
+    c.validate();
     RunOptions run;
     run.dir = o->out;
     run.figures = !o->no_figures;

@@ -24,21 +24,18 @@ void add_simulate(CLI::App& app) {
   cmd->add_option("--sample", o->sample, "Sampling interval of trajectory.csv [s] (default: solver.sample = 0.01)");
   cmd->add_flag("--no-figures", o->no_figures, "Skip the PNG figures");
   cmd->callback([o] {
-    std::vector<std::string> extra;
-    if (!o->controller.empty()) {
-      parse_enum<control::ControllerKind>(o->controller, "--controller");
-      extra.push_back("controller.type=\"" + o->controller + "\"");
-    }
-    if (o->sample != 0) extra.push_back(fmt::format("solver.sample={}", o->sample));
-    const io::Config c = o->config.load(extra);
+    io::Config c = o->config.load();
+    if (!o->controller.empty()) c.setup.controller.kind = parse_enum<control::ControllerKind>(o->controller, "--controller");
+    if (o->sample != 0) c.setup.solver.sample = o->sample;
+    c.validate();
     const simulation::Scenario s = scenario::build_scenario(c.setup);
     const simulation::SimulationResult r = simulation::simulate_sampled(s);
     io::write_simulation(o->out, c, s, r, !o->no_figures);
     const simulation::Outcome& out = r.outcome;
     fmt::print("{}: {}; t_s(1 mm) = {}, t_s(5 mm) = {}, peak tension {:.4g} N, final error {:.3g} m -> {}\n",
                mskstab::to_string(s.controller.kind), mskstab::to_string(out.status),
-               out.settling_time_1mm ? fmt::format("{:.4f} s", *out.settling_time_1mm) : "not settled",
-               out.settling_time_5mm ? fmt::format("{:.4f} s", *out.settling_time_5mm) : "not settled",
+               simulation::format_seconds(out.settling_time_1mm, 4) + (out.settling_time_1mm ? " s" : ""),
+               simulation::format_seconds(out.settling_time_5mm, 4) + (out.settling_time_5mm ? " s" : ""),
                out.peak_tension, out.final_error, o->out);
   });
 }

@@ -24,11 +24,8 @@ struct ConfigOptions {
         ->take_all()
         ->allow_extra_args(false);
   }
-  // The configuration with extra overrides (from command options) applied after --set.
-  io::Config load(const std::vector<std::string>& extra = {}) const {
-    std::vector<std::string> all = overrides;
-    all.insert(all.end(), extra.begin(), extra.end());
-    return io::load_config(file.empty() ? std::nullopt : std::optional<std::filesystem::path>(file), all);
+  io::Config load() const {
+    return io::load_config(file.empty() ? std::nullopt : std::optional<std::filesystem::path>(file), overrides);
   }
 };
 

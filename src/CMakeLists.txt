@@ -1,5 +1,6 @@
 add_library(mskstab
   mskstab/error.cpp
+  mskstab/cancel.cpp
   mskstab/model/arm.cpp
   mskstab/model/muscles.cpp
   mskstab/model/arm_model.cpp

@@ -121,24 +121,22 @@ inline std::string_view section_of(std::string_view key) { return key.substr(0, 
                                doc.unit.empty() ? "" : " ", doc.unit, doc.rule.text()));
 }
 
-// The validation archive: checks every numeric field against its rule.
+// The validation archive: checks every numeric field against its rule. Keys are only put together
+// for a message (it runs inside the tuner's loop).
 class FieldValidator {
  public:
   explicit FieldValidator(std::string prefix = {}) : prefix_(std::move(prefix)) {}
 
-  void number(std::string_view k, const double& v, const Doc& d) { check(join_key(prefix_, k), v, d); }
+  void number(std::string_view k, const double& v, const Doc& d) { check(k, -1, v, d); }
   template <class Int>
-  void integer(std::string_view k, const Int& v, const Doc& d) {
-    check(join_key(prefix_, k), static_cast<double>(v), d);
-  }
+  void integer(std::string_view k, const Int& v, const Doc& d) { check(k, -1, static_cast<double>(v), d); }
   void boolean(std::string_view, const bool&, const Doc&) {}
   void text(std::string_view, const std::string&, const Doc&) {}
   template <class E>
   void choice(std::string_view, const E&, const Doc&) {}
   template <class V>
   void numbers(std::string_view k, const V& v, const Doc& d) {
-    for (int i = 0; i < static_cast<int>(v.size()); ++i)
-      check(fmt::format("{}[{}]", join_key(prefix_, k), i + 1), v[i], d);
+    for (int i = 0; i < static_cast<int>(v.size()); ++i) check(k, i, v[i], d);
   }
   template <class V>
   void optional_numbers(std::string_view k, const std::optional<V>& v, const Doc& d) {
@@ -148,20 +146,20 @@ class FieldValidator {
     if (v) number(k, *v, d);
   }
   void range(std::string_view k, const double& lo, const double& hi, const Doc& d) {
+    if (d.rule.holds(lo) && d.rule.holds(hi) && lo < hi) return;
     const std::string key = join_key(prefix_, k);
-    if (!d.rule.holds(lo) || !d.rule.holds(hi) || !(lo < hi))
-      throw InputError(fmt::format("Invalid {}: {} = [{}, {}]{}{}; both ends must be {} and min < max.",
-                                   section_of(key), key, lo, hi, d.unit.empty() ? "" : " ", d.unit, d.rule.text()));
+    throw InputError(fmt::format("Invalid {}: {} = [{}, {}]{}{}; both ends must be {} and min < max.", section_of(key), key,
+                                 lo, hi, d.unit.empty() ? "" : " ", d.unit, d.rule.text()));
   }
   void pair(std::string_view k, const int& a, const int& b, const Doc& d) {
-    const std::string key = join_key(prefix_, k);
-    check(key + "[1]", a, d);
-    check(key + "[2]", b, d);
+    check(k, 0, a, d);
+    check(k, 1, b, d);
   }
   template <class P>
   void points(std::string_view k, const std::vector<P>& v, const Doc& d) {
     for (std::size_t i = 0; i < v.size(); ++i)
-      for (int j = 0; j < 2; ++j) check(fmt::format("{}[{}][{}]", join_key(prefix_, k), i + 1, j + 1), v[i][j], d);
+      for (int j = 0; j < 2; ++j)
+        if (!d.rule.holds(v[i][j])) rule_broken(fmt::format("{}[{}][{}]", join_key(prefix_, k), i + 1, j + 1), v[i][j], d);
   }
   template <class F>
   void table(std::string_view k, std::string_view, F&& describe) {
@@ -177,8 +175,11 @@ class FieldValidator {
   }
 
  private:
-  static void check(const std::string& key, double v, const Doc& d) {
-    if (!d.rule.holds(v)) rule_broken(key, v, d);
+  // index >= 0: the entry index of a vector (printed 1-based).
+  void check(std::string_view k, int index, double v, const Doc& d) const {
+    if (d.rule.holds(v)) return;
+    const std::string key = join_key(prefix_, k);
+    rule_broken(index < 0 ? key : fmt::format("{}[{}]", key, index + 1), v, d);
   }
   std::string prefix_;
 };

@@ -17,7 +17,7 @@ TEST(Pareto, FrontPointsRespectTheirPeakBound) {
   o.pareto_points = 2;
   o.pareto_peak_min = 230;
   o.pareto_peak_max = 300;
-  const ParetoFront f = pareto_front(scenario::paper_setup(), o, {});
+  const ParetoFront f = pareto_front(scenario::paper_setup(), o, stability::RootOptions{});
   ASSERT_EQ(f.points.size(), 2u);
   EXPECT_DOUBLE_EQ(f.points[0].peak_max, 230);
   EXPECT_DOUBLE_EQ(f.points[1].peak_max, 300);

@@ -6,6 +6,8 @@
 namespace mskstab::design {
 namespace {
 
+const stability::RootOptions kRoots;  // the configured (default) options of the stability constraint
+
 TuningOptions small_budget() {
   TuningOptions o;
   o.nlopt.max_evaluations = 150;
@@ -17,7 +19,7 @@ TEST(Design, TunedResultReportsWhatAFreshSimulationOfItsGainsGives) {
   TuningOptions o = small_budget();
   o.peak_max = 235;
   const scenario::Setup base = scenario::paper_setup();
-  const TuneResult r = tune(base, o, {});
+  const TuneResult r = tune(base, o, kRoots);
   ASSERT_TRUE(r.best.valid);
   scenario::Setup f = base;
   f.set_gains(control::ControllerKind::FbFf, r.best.gains);
@@ -36,7 +38,7 @@ TEST(Design, TunedResultReportsWhatAFreshSimulationOfItsGainsGives) {
 TEST(Design, InfeasibleProblemEndsWithAnInfeasibleStatusAndAClearMessage) {
   TuningOptions o = small_budget();
   o.peak_max = 1.0;
-  Tuner t(scenario::paper_setup(), o);
+  Tuner t(scenario::paper_setup(), o, kRoots);
   const SolverSummary s = t.solve();
   EXPECT_EQ(s.status, SolverStatus::Infeasible);
   EXPECT_FALSE(s.feasible);
@@ -45,7 +47,7 @@ TEST(Design, InfeasibleProblemEndsWithAnInfeasibleStatusAndAClearMessage) {
 }
 
 TEST(Design, DivergedSimulationIsAVeryBadFiniteObjective) {
-  Tuner t(scenario::paper_setup(), small_budget());
+  Tuner t(scenario::paper_setup(), small_budget(), kRoots);
   const Problem p = t.problem();
   const double f = p.objective({100, 0.5, 20});  // gains far into the unstable region
   EXPECT_TRUE(std::isfinite(f));
@@ -59,17 +61,17 @@ TEST(Design, RobustCriterionIsTheWorstOrTheMeanOverScenarios) {
   for (double T : {0.2, 0.4}) {
     TuningOptions o = small_budget();
     o.scenarios = {{std::nullopt, std::nullopt, T}};
-    single.push_back(Tuner(base, o).evaluate(x));
+    single.push_back(Tuner(base, o, kRoots).evaluate(x));
   }
   TuningOptions o = small_budget();
   o.scenarios = {{std::nullopt, std::nullopt, 0.2}, {base.task.x0, base.task.x_d, 0.4}};
-  const DesignPoint worst = Tuner(base, o).evaluate(x);
+  const DesignPoint worst = Tuner(base, o, kRoots).evaluate(x);
   EXPECT_DOUBLE_EQ(worst.settling_time, std::max(single[0].settling_time, single[1].settling_time));
   EXPECT_DOUBLE_EQ(worst.peak_tension, std::max(single[0].peak_tension, single[1].peak_tension));
   EXPECT_DOUBLE_EQ(worst.spectral_abscissa, std::max(single[0].spectral_abscissa, single[1].spectral_abscissa));
   EXPECT_NE(single[0].settling_time, single[1].settling_time);  // the delay matters
   o.aggregate = Aggregate::Mean;
-  const DesignPoint mean = Tuner(base, o).evaluate(x);
+  const DesignPoint mean = Tuner(base, o, kRoots).evaluate(x);
   EXPECT_NEAR(mean.settling_time, 0.5 * (single[0].settling_time + single[1].settling_time), 1e-12);
   EXPECT_NEAR(mean.peak_tension, 0.5 * (single[0].peak_tension + single[1].peak_tension), 1e-9);
 }
@@ -77,7 +79,7 @@ TEST(Design, RobustCriterionIsTheWorstOrTheMeanOverScenarios) {
 TEST(Design, RejectedGainsAreAnInvalidPointWithTheReason) {
   TuningOptions o = small_budget();
   o.variables = Variables::Force;
-  Tuner t(scenario::paper_setup(), o);
+  Tuner t(scenario::paper_setup(), o, kRoots);
   const DesignPoint d = t.evaluate({12, 2.5, 200, 0, 0, 0, 0, 0});  // v_d not positive
   EXPECT_FALSE(d.valid);
   EXPECT_NE(d.reason.find("controller.fbff"), std::string::npos) << d.reason;

@@ -22,7 +22,6 @@ study::PaperStudy small_study() {
     study::StudyRun r;
     r.name = names[i];
     r.label = labels[i];
-    r.gains = "g";
     r.config = st.config;
     r.scenario = scenario::build_scenario(st.config.setup);
     r.result.outcome.status = i < 2 ? simulation::Status::Settled : simulation::Status::NotSettled;
@@ -64,7 +63,7 @@ study::PaperStudy small_study() {
 
 TEST(StudyOutput, ReportIsRenderedFromTheTypedResults) {
   const std::string md = study_report(small_study(), false);
-  EXPECT_NE(md.find("| FB+FF | g | settled | 1.234 | 1.234 | 200.0 |"), std::string::npos) << md;
+  EXPECT_NE(md.find("| FB+FF | Kp = 12 I, Kv = 2.5 I, gamma = 200 | settled | 1.234 | 1.234 | 200.0 |"), std::string::npos) << md;
   EXPECT_NE(md.find("| FB | undecided | -1.5000 |"), std::string::npos);
   EXPECT_NE(md.find("n/a (incomplete)"), std::string::npos);  // no unstable count without completeness
   EXPECT_NE(md.find("| 0.2500 |"), std::string::npos);        // FB's delay margin

@@ -63,10 +63,10 @@ TEST(Analyses, PotentialAtThePaperTargetAndItsMap) {
   const PotentialAnalysis p = potential_analysis(scenario::paper_setup(), coarse());
   EXPECT_TRUE(p.scan.unique_minimum_at_target);
   EXPECT_EQ(p.P.size(), p.theta1.size() * p.theta2.size());
-  EXPECT_EQ(p.arrangement, "default");
+  EXPECT_EQ(p.arrangement, scenario::Arrangement::Default);
   const PotentialMapAnalysis m = potential_map_analysis(scenario::paper_setup(), coarse(), {.threads = 2});
-  EXPECT_EQ(m.maps[0].arrangement, "default");
-  EXPECT_EQ(m.maps[1].arrangement, "paper-printed");
+  EXPECT_EQ(m.maps[0].arrangement, scenario::Arrangement::Default);
+  EXPECT_EQ(m.maps[1].arrangement, scenario::Arrangement::PaperPrinted);
   EXPECT_GT(m.maps[0].fraction_positive_and_unique, m.maps[1].fraction_positive_and_unique);
   for (const PotentialMap& map : m.maps) EXPECT_EQ(map.cells.size(), map.targets.size());
 }

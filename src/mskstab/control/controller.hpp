@@ -35,7 +35,8 @@ struct Gains {
                 Doc("N s/m", positive().with_note("Kv positive definite"), "diagonal of Kv").one_number_sets_all());
     }
     if (has_feedforward(kind)) {
-      a.number("gamma", gamma, {"N", positive(), "feedforward gain of k_e = gamma [1..1] (13)"});
+      // With k_e given gamma is unused (k_e replaces it), so any finite value is accepted.
+      a.number("gamma", gamma, {"N", k_e ? finite() : positive(), "feedforward gain of k_e = gamma [1..1] (13)"});
       a.optional_numbers(
           "k_e", k_e,
           Doc("N", finite(), "any vector of (12); replaces gamma").with_example("[200, 200, 200, 200, 200, 200]"));

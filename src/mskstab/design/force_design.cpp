@@ -154,6 +154,15 @@ ForceDesign design_force(const model::ArmModel& m, const std::vector<Vec2>& thet
   return d;
 }
 
+std::vector<Vec2> force_design_thetas(const scenario::Setup& setup, const ForceDesignOptions& o) {
+  if (o.targets.empty()) return {model::inverse_kinematics(setup.arm, setup.task.x_d, setup.task.branch, "scenario.x_d")};
+  std::vector<Vec2> thetas;
+  for (std::size_t i = 0; i < o.targets.size(); ++i)
+    thetas.push_back(model::inverse_kinematics(setup.arm, o.targets[i], setup.task.branch,
+                                               fmt::format("design.force.targets[{}]", i + 1)));
+  return thetas;
+}
+
 ForceDesignResult force_design_analysis(const scenario::Setup& setup, const ForceDesignOptions& o) {
   const auto t0 = std::chrono::steady_clock::now();
   setup.validate();
@@ -162,9 +171,7 @@ ForceDesignResult force_design_analysis(const scenario::Setup& setup, const Forc
   ForceDesignResult r;
   r.options = o;
   r.targets = o.targets.empty() ? std::vector<Vec2>{setup.task.x_d} : o.targets;
-  for (std::size_t i = 0; i < r.targets.size(); ++i)
-    r.thetas.push_back(model::inverse_kinematics(m.arm, r.targets[i], setup.task.branch,
-                                                 fmt::format("design.force.targets[{}]", i + 1)));
+  r.thetas = force_design_thetas(setup, o);
   r.design = design_force(m, r.thetas, o);
   r.wall_time = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return r;

@@ -3,6 +3,7 @@
 // v_min and the feedforward stiffness K_ff >= kappa I at every target, with Ipopt on exact
 // derivatives (v_d and K_ff are linear in k_e; det(K_ff - kappa I) is quadratic), against the
 // uniform k_e = gamma [1..1] of (13).
+#include <cmath>
 #include <vector>
 
 #include "mskstab/design/options.hpp"
@@ -19,6 +20,10 @@ struct ForceDesign {
   double uniform_gamma = 0;                 // least gamma of k_e = gamma [1..1] meeting the same constraints
   double uniform_total_force = 0;
   SolverSummary summary;
+  // The share of total force saved against the uniform k_e; NaN when no uniform k_e meets the constraints.
+  double reduction() const {
+    return std::isfinite(uniform_total_force) ? 1 - total_force / uniform_total_force : std::nan("");
+  }
 };
 
 Problem force_problem(const model::ArmModel& model, const std::vector<Vec2>& thetas, const ForceDesignOptions& o);
@@ -32,5 +37,8 @@ struct ForceDesignResult {
   double wall_time = 0;  // [s]
 };
 ForceDesignResult force_design_analysis(const scenario::Setup& setup, const ForceDesignOptions& o);
+// The joint angles of the design's targets; InputError naming design.force.targets[i] when one is
+// unreachable.
+std::vector<Vec2> force_design_thetas(const scenario::Setup& setup, const ForceDesignOptions& o);
 
 }  // namespace mskstab::design

@@ -2,7 +2,15 @@
 
 #include <chrono>
 
+#include <fmt/format.h>
+
 namespace mskstab::design {
+
+std::string progress_line(const ParetoPoint& p, std::size_t index, std::size_t count, double seconds) {
+  return fmt::format("[{}/{}] P_max = {:.1f} N: t_s(1 mm) = {} s, peak {:.1f} N ({:.1f} s)", index + 1, count, p.peak_max,
+                     p.outcome.settling_time_1mm ? fmt::format("{:.4f}", *p.outcome.settling_time_1mm) : "-",
+                     p.outcome.peak_tension, seconds);
+}
 
 ParetoFront pareto_front(const scenario::Setup& setup, const TuningOptions& o, const stability::RootOptions& roots,
                          const std::function<void(std::size_t, const ParetoPoint&, double)>& progress) {

@@ -19,6 +19,9 @@ struct ParetoPoint {
   simulation::Outcome outcome;  // the gains re-simulated (resimulate)
 };
 
+// "[i/n] P_max = ... N: t_s(1 mm) = ... s, peak ... N (... s)": one progress line.
+std::string progress_line(const ParetoPoint& p, std::size_t index, std::size_t count, double seconds);
+
 struct ParetoFront {
   std::vector<ParetoPoint> points;
   simulation::Outcome paper_fbff;  // the configured FB+FF gains, re-simulated

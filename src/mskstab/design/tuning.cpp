@@ -63,6 +63,27 @@ control::Gains decode(const TuningOptions& o, const Vector& x) {
   return g;
 }
 
+std::vector<ResolvedScenario> design_scenarios(const scenario::Setup& base, const TuningOptions& o) {
+  std::vector<ResolvedScenario> out;
+  for (std::size_t i = 0; i < o.scenarios.size(); ++i) {
+    const DesignScenario& s = o.scenarios[i];
+    out.push_back({s.x0.value_or(base.task.x0), s.x_d.value_or(base.task.x_d), s.delay.value_or(base.controller.delay)});
+    model::inverse_kinematics(base.arm, out.back().x0, base.task.branch, fmt::format("design.scenario[{}].x0", i + 1));
+    model::inverse_kinematics(base.arm, out.back().x_d, base.task.branch, fmt::format("design.scenario[{}].x_d", i + 1));
+  }
+  if (out.empty()) out.push_back({base.task.x0, base.task.x_d, base.controller.delay});
+  return out;
+}
+
+std::string algorithm_name(const TuningOptions& o) {
+  return o.solver == Solver::Nlopt ? o.nlopt.algorithm + " + " + o.nlopt.local_algorithm
+                                   : "ipopt (smooth reformulation, finite differences)";
+}
+
+std::string tuning_progress(std::size_t simulations, double seconds) {
+  return fmt::format("{} simulations, {:.1f} s", simulations, seconds);
+}
+
 Vector paper_start(const TuningOptions& o, const control::Gains& g) {
   Vector x;
   switch (o.variables) {
@@ -108,10 +129,6 @@ void aggregate(double& acc, double v, bool larger_is_worse, bool first, Aggregat
     acc += v;
 }
 
-int severity(simulation::Status s) {
-  return s == simulation::Status::Settled ? 0 : s == simulation::Status::NotSettled ? 1 : 2;
-}
-
 }  // namespace
 
 Tuner::Tuner(const scenario::Setup& base, TuningOptions options, stability::RootOptions roots)
@@ -121,15 +138,15 @@ Tuner::Tuner(const scenario::Setup& base, TuningOptions options, stability::Root
   base_.controller.kind = control::ControllerKind::FbFf;
   base_.solver.dde.method = o_.method;
   base_.solver.dde.step = std::min(o_.step, base_.controller.delay > 0 ? base_.controller.delay : o_.step);
-  for (const DesignScenario& s : o_.scenarios)
-    scenarios_.push_back(
-        {s.x0.value_or(base.task.x0), s.x_d.value_or(base.task.x_d), s.delay.value_or(base.controller.delay)});
-  if (scenarios_.empty()) scenarios_.push_back({base.task.x0, base.task.x_d, base.controller.delay});
+  require(base.task.t_final / kSmoothSample <= simulation::kMaxSamples,
+          "Invalid design: scenario.t_final = {} s is too long for the tuner's {} s sampling of the tensions; at most {:g} s.",
+          base.task.t_final, kSmoothSample, simulation::kMaxSamples * kSmoothSample);
+  scenarios_ = design_scenarios(base, o_);
 }
 
 // One scenario's simulation and linearisation, aggregated into d; returns the scenario's penalised
 // settling time, or nothing when the gains are rejected there (d.valid is then false).
-std::optional<double> Tuner::evaluate_scenario(const Resolved& sc, DesignPoint& d, bool first) {
+std::optional<double> Tuner::evaluate_scenario(const ResolvedScenario& sc, DesignPoint& d, bool first) {
   const double tf = base_.task.t_final;
   scenario::Setup c = base_;
   c.set_gains(control::ControllerKind::FbFf, d.gains).set_delay(sc.delay).set_start(sc.x0).set_target(sc.x_d);
@@ -186,7 +203,6 @@ std::optional<double> Tuner::evaluate_scenario(const Resolved& sc, DesignPoint& 
   const double sa = std::min(stability::characteristic_roots(lin, roots_).abscissa_upper_bound(), kUnprovenAbscissa);
   const stability::LkResult lk = stability::lk_conditions(stability::lk_point(s.model, s.controller.theta_d),
                                                           {d.gains.kp, d.gains.kv}, std::max(sc.delay, 1e-9));
-  if (first || severity(out.status) > severity(d.worst_status)) d.worst_status = out.status;
   const Aggregate how = o_.aggregate;
   aggregate(d.peak_tension, out.peak_tension, true, first, how);
   aggregate(d.min_demanded_tension, out.min_demanded_tension, false, first, how);

@@ -30,14 +30,21 @@ struct DesignPoint {
   double c26 = 0, c27 = 0;                                        // (26), (27) at the target [N/m]
   double itse = 0;                                                // integral of t |x - x_d|^2 [m^2 s^2]
   double smooth_peak = 0, smooth_min = 0;                         // smooth max / min of the tensions [N]
-  simulation::Status worst_status = simulation::Status::Settled;  // over the scenarios (valid points)
 };
+
+// The design scenarios resolved against the setup (an empty field is the setup's) and checked:
+// InputError naming design.scenario[i].x0 or .x_d when an end is unreachable.
+struct ResolvedScenario {
+  Vec2 x0, x_d;
+  double delay;
+};
+std::vector<ResolvedScenario> design_scenarios(const scenario::Setup& setup, const TuningOptions& o);
 
 class Tuner {
  public:
   // `base` gives the arm, the scenario and the solver's options; the tuner varies the FB+FF gains
   // and simulates with o.method and o.step. `roots` are the options of the stability constraint.
-  Tuner(const scenario::Setup& base, TuningOptions options, stability::RootOptions roots = {});
+  Tuner(const scenario::Setup& base, TuningOptions options, stability::RootOptions roots);
   DesignPoint evaluate(const Vector& x);  // cached on x
   Problem problem();                      // the NLP for the configured solver
   SolverSummary solve();                  // problem() with the configured back end
@@ -47,22 +54,23 @@ class Tuner {
   std::function<void(std::size_t)> progress;
 
  private:
-  struct Resolved {  // one design scenario, resolved against the base setup
-    Vec2 x0, x_d;
-    double delay;
-  };
-  std::optional<double> evaluate_scenario(const Resolved& sc, DesignPoint& d, bool first);
+  std::optional<double> evaluate_scenario(const ResolvedScenario& sc, DesignPoint& d, bool first);
 
   scenario::Setup base_;
   model::ArmModel model_;  // built once: the tuner never changes the arm or the muscles
   TuningOptions o_;
   stability::RootOptions roots_;
-  std::vector<Resolved> scenarios_;
+  std::vector<ResolvedScenario> scenarios_;
   std::vector<std::pair<Vector, DesignPoint>> cache_;
   std::size_t simulations_ = 0;
   simulation::Simulator sim_;
   double last_report_ = 0;
 };
+
+// "GN_DIRECT_L + LN_COBYLA", or Ipopt's smooth reformulation: what solved the problem.
+std::string algorithm_name(const TuningOptions& o);
+// One progress line of a tuning: "<n> simulations, <s> s".
+std::string tuning_progress(std::size_t simulations, double seconds);
 
 // The start vector for the configured FB+FF gains (clamped into the bounds by problem()).
 Vector paper_start(const TuningOptions& o, const control::Gains& fbff);

@@ -6,6 +6,7 @@
 #include <limits>
 #include <set>
 #include <sstream>
+#include <utility>
 
 #include <toml++/toml.h>
 #include <nlohmann/json.hpp>
@@ -58,9 +59,7 @@ class TomlReader {
     if (!v)
       throw InputError(fmt::format("Invalid configuration: {} = {}; it must be a whole number {}.", key(k),
                                    describe(*n), d.rule.text()));
-    const bool representable = *v >= static_cast<int64_t>(std::numeric_limits<Int>::min()) &&
-                               static_cast<uint64_t>(*v) <= static_cast<uint64_t>(std::numeric_limits<Int>::max());
-    if (!representable || !d.rule.holds(static_cast<double>(*v)))
+    if (!std::in_range<Int>(*v) || !d.rule.holds(static_cast<double>(*v)))
       throw InputError(fmt::format("Invalid {}: {} = {}; it must be a whole number {}.", section_of(key(k)), key(k), *v,
                                    d.rule.text()));
     out = static_cast<Int>(*v);
@@ -110,7 +109,7 @@ class TomlReader {
     int* out[2] = {&a, &b};
     for (int i = 0; i < 2; ++i) {
       const int64_t v = *arr->get(i)->value<int64_t>();
-      if (!d.rule.holds(static_cast<double>(v)))
+      if (!std::in_range<int>(v) || !d.rule.holds(static_cast<double>(v)))
         throw InputError(fmt::format("Invalid {}: {}[{}] = {}; it must be a whole number {}.", section_of(key(k)),
                                      key(k), i + 1, v, d.rule.text()));
       *out[i] = static_cast<int>(v);
@@ -146,7 +145,7 @@ class TomlReader {
     const toml::node* n = find(k, Doc{});
     if (!n) return;
     const toml::array* arr = n->as_array();
-    if (!arr || !arr->is_array_of_tables())
+    if (!arr || (!arr->empty() && !arr->is_array_of_tables()))  // [] is an empty list
       throw InputError(
           fmt::format("Invalid configuration: {} = {}; it must be [[{}]] tables.", key(k), describe(*n), key(k)));
     list.clear();
@@ -218,13 +217,16 @@ class TomlReader {
 
 // ---- writing -----------------------------------------------------------------------------------
 
-// Writes every field into a TOML table. A non-finite number (only an infinite "no limit" passes
-// validation) is left out: absent means that limit.
+// +inf where the rule gives it a meaning ("no upper limit") is written by leaving the key out.
+bool means_absent(double v, const Doc& d) { return std::isinf(v) && v > 0 && !d.rule.infinite.empty(); }
+nlohmann::json number_or_null(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr); }
+
+// Writes every field into a TOML table; an infinite "no limit" is left out (absent means that limit).
 class TomlWriter {
  public:
   explicit TomlWriter(toml::table& t) : t_(t) {}
-  void number(std::string_view k, const double& v, const Doc&) {
-    if (std::isfinite(v)) t_.insert(k, v);
+  void number(std::string_view k, const double& v, const Doc& d) {
+    if (!means_absent(v, d)) t_.insert(k, v);  // a NaN is written as nan (and refused when read back)
   }
   void optional_number(std::string_view k, const std::optional<double>& v, const Doc& d) {
     if (v) number(k, *v, d);
@@ -290,8 +292,8 @@ class TomlWriter {
 class JsonWriter {
  public:
   explicit JsonWriter(nlohmann::json& j) : j_(j) { j_ = nlohmann::json::object(); }
-  void number(std::string_view k, const double& v, const Doc&) {
-    if (std::isfinite(v)) j_[std::string(k)] = v;
+  void number(std::string_view k, const double& v, const Doc& d) {
+    if (!means_absent(v, d)) j_[std::string(k)] = number_or_null(v);
   }
   void optional_number(std::string_view k, const std::optional<double>& v, const Doc& d) {
     if (v) number(k, *v, d);
@@ -465,6 +467,8 @@ class DocWriter {
     const std::string rule = d.rule.text();
     if (rule != "finite" || std::isfinite(d.rule.lo) || std::isfinite(d.rule.hi)) comment += ", " + rule;
     if (absent) comment += "; absent by default";
+    if (d.required) comment += "; required";
+    MSKSTAB_DEMAND(!absent || !value.empty());  // an optional field's description gives an example
     out_ +=
         fmt::format("{}{:<26}  # {}\n", commented_ || absent ? "# " : "", fmt::format("{} = {}", k, value), comment);
   }

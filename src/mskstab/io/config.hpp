@@ -23,7 +23,8 @@ Config load_config(const std::optional<std::filesystem::path>& file, const std::
 Config config_from_toml_string(const std::string& text, const std::vector<std::string>& overrides = {},
                                const std::string& source = "<string>");
 
-// The configuration as TOML (every key) and as JSON (non-finite numbers as null).
+// The configuration as TOML (every key) and as JSON (other non-finite numbers as null); a key whose
+// +inf means "no limit" is left out of both.
 std::string to_toml_string(const Config& config);
 nlohmann::json to_json(const Config& config);
 // The configuration as TOML with every key documented: meaning, unit and rule.

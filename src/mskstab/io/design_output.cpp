@@ -43,8 +43,7 @@ nlohmann::json tune_json(const design::TuneResult& r) {
   j["wall_time"] = r.wall_time;
   j["time_per_simulation"] = r.simulations ? r.wall_time / static_cast<double>(r.simulations) : 0.0;
   j["solver"] = mskstab::to_string(o.solver);
-  j["algorithm"] = o.solver == design::Solver::Nlopt ? o.nlopt.algorithm + " + " + o.nlopt.local_algorithm
-                                                     : "ipopt (smooth reformulation, finite differences)";
+  j["algorithm"] = design::algorithm_name(o);
   j["termination"] = r.summary.termination;
   j["message"] = r.summary.message;
   j["objective"] = number(r.summary.objective);
@@ -68,7 +67,9 @@ nlohmann::json write_tune(const std::filesystem::path& dir, const design::TuneRe
                           bool figures) {
   ensure_directory(dir);
   nlohmann::json j = tune_json(r);
-  j["config"] = to_json(config);
+  Config record = config;  // the configuration of this tuning: its own options
+  record.design = r.options;
+  j["config"] = to_json(record);
   write_json(dir / "best.json", j);
   std::vector<std::string> header{"evaluation", "objective [1]", "max_violation [1]"};
   for (const auto& n : design::variable_names(r.options)) header.push_back(n);
@@ -130,8 +131,7 @@ nlohmann::json write_design_force(const std::filesystem::path& dir, const design
       {"targets", per},
       {"total_force", number(d.total_force)},
       {"uniform", {{"gamma", number(d.uniform_gamma)}, {"total_force", number(d.uniform_total_force)}}},
-      {"reduction", std::isfinite(d.uniform_total_force) ? number(1 - d.total_force / d.uniform_total_force)
-                                                         : nlohmann::json(nullptr)},
+      {"reduction", number(d.reduction())},
       {"v_min", r.options.v_min},
       {"kappa", r.options.kappa},
       {"status", mskstab::to_string(d.summary.status)},

@@ -13,7 +13,8 @@
 
 namespace mskstab::io {
 
-// best.json (with `config` for the record), history.csv, convergence.png.
+// best.json (with the configuration for the record: `config` with the tuning's own options),
+// history.csv, convergence.png.
 nlohmann::json tune_json(const design::TuneResult& r);
 nlohmann::json write_tune(const std::filesystem::path& dir, const design::TuneResult& r, const Config& config,
                           bool figures);

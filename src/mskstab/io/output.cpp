@@ -1,10 +1,17 @@
 #include "mskstab/io/output.hpp"
 
+#include <atomic>
+#include <cerrno>
 #include <cmath>
+#include <cstring>
 #include <cstdio>
 #include <cstdlib>
 #include <fstream>
 #include <sstream>
+
+#include <fcntl.h>
+#include <stdio.h>
+#include <unistd.h>
 
 #include <fmt/format.h>
 
@@ -31,16 +38,82 @@ void ensure_directory(const fs::path& dir) {
           ec.message());
 }
 
+namespace {
+
+// A name no other process and no other call of this one uses: <base>.<tag>-<pid>-<n>.
+fs::path unique_sibling(const fs::path& base, const char* tag) {
+  static std::atomic<unsigned long> counter{0};
+  return fs::path(fmt::format("{}.{}-{}-{}", base.string(), tag, static_cast<long>(::getpid()), counter++));
+}
+
+}  // namespace
+
 void write_text(const fs::path& file, const std::string& text) {
-  const fs::path tmp = file.string() + ".tmp";
+  std::error_code ec;
+  require(!fs::is_directory(file, ec), "Invalid output: {} is a directory; a file is written there.", file.string());
+  const fs::path tmp = unique_sibling(file, "tmp");
+  bool ok;
   {
     std::ofstream out(tmp, std::ios::binary);
-    require(out.good(), "Invalid output: {} cannot be written.", file.string());
-    out << text;
-    out.close();
-    require(out.good(), "Invalid output: writing {} failed.", file.string());
+    ok = out.good();
+    if (ok) {
+      out << text;
+      out.close();
+      ok = out.good();
+    }
   }
-  fs::rename(tmp, file);
+  const int err = errno;
+  if (ok) fs::rename(tmp, file, ec);
+  if (!ok || ec) {
+    fs::remove(tmp, ec);
+    throw InputError(fmt::format("Invalid output: {} cannot be written ({}).", file.string(), std::strerror(err)));
+  }
+}
+
+void check_output_target(const fs::path& target) {
+  std::error_code ec;
+  if (!fs::exists(target, ec)) return;
+  require(fs::is_directory(target, ec), "Invalid output: --out {} is a file; it must be a directory (new, empty or an earlier "
+                                        "mskstab output).", target.string());
+  const bool empty = fs::is_empty(target, ec);
+  require(empty || fs::exists(target / OutputDirectory::kMarker, ec),
+          "Invalid output: --out {} holds files that mskstab did not write (no {}); choose a new or empty directory, since "
+          "the output directory is replaced as a whole.", target.string(), OutputDirectory::kMarker);
+}
+
+OutputDirectory::OutputDirectory(fs::path target) : target_(std::move(target)) {
+  check_output_target(target_);
+  std::error_code ec;
+  if (target_.has_parent_path()) fs::create_directories(target_.parent_path(), ec);
+  staging_ = unique_sibling(target_.has_filename() ? target_ : target_.parent_path(), "staging");
+  ensure_directory(staging_);
+  write_text(staging_ / kMarker, fmt::format("mskstab {}: this directory is one run's output; the next run into it "
+                                             "replaces it as a whole.\n", version()));
+}
+
+OutputDirectory::~OutputDirectory() {
+  if (committed_) return;
+  std::error_code ec;
+  fs::remove_all(staging_, ec);
+}
+
+void OutputDirectory::commit() {
+  MSKSTAB_DEMAND(!committed_);
+  for (int attempt = 0; attempt < 8; ++attempt) {
+    if (::rename(staging_.c_str(), target_.c_str()) == 0) {  // no target yet (or an empty one)
+      committed_ = true;
+      return;
+    }
+    if (errno != EEXIST && errno != ENOTEMPTY) break;
+    if (::renameat2(AT_FDCWD, staging_.c_str(), AT_FDCWD, target_.c_str(), RENAME_EXCHANGE) == 0) {
+      committed_ = true;
+      std::error_code ec;
+      fs::remove_all(staging_, ec);  // the previous contents, now under the staging name
+      return;
+    }
+    if (errno != ENOENT) break;  // the target vanished between the two calls (a concurrent commit): retry
+  }
+  throw InputError(fmt::format("Invalid output: --out {} cannot be replaced ({}).", target_.string(), std::strerror(errno)));
 }
 
 void write_json(const fs::path& file, const nlohmann::json& j) { write_text(file, j.dump(2) + "\n"); }

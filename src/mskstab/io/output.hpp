@@ -17,8 +17,36 @@ namespace mskstab::io {
 
 // Creates `dir` (and parents); throws InputError naming --out when that fails.
 void ensure_directory(const std::filesystem::path& dir);
-// Writes the file atomically: a reader sees the old file or the whole new one, never a part.
+// Writes the file atomically: a reader sees the old file or the whole new one, never a part (a
+// temporary file with a name of this process's own beside it, renamed over it; removed on failure).
 void write_text(const std::filesystem::path& file, const std::string& text);
+
+// A command's output directory, replaced as a whole. Every file is written into a staging directory
+// beside it (<dir>.staging-<pid>-<n>), which commit() moves into place atomically: rename(2) when
+// <dir> does not exist, else renameat2(RENAME_EXCHANGE), so that a reader, or a concurrent run into
+// the same directory, sees the old set of files or the new one, never a mix (of two concurrent
+// runs the last to commit wins, whole). The previous contents are then deleted. A staging directory
+// that is never committed (an error, a cancellation on SIGINT or SIGTERM) is removed by the
+// destructor. The target must be absent, empty, or an earlier mskstab output (it holds the marker
+// file .mskstab-output): any other directory, or a file, is refused, so that nobody's own files
+// are replaced.
+class OutputDirectory {
+ public:
+  explicit OutputDirectory(std::filesystem::path target);
+  OutputDirectory(const OutputDirectory&) = delete;
+  OutputDirectory& operator=(const OutputDirectory&) = delete;
+  ~OutputDirectory();
+  const std::filesystem::path& path() const { return staging_; }  // where to write
+  void commit();
+
+  static constexpr const char* kMarker = ".mskstab-output";
+
+ private:
+  std::filesystem::path target_, staging_;
+  bool committed_ = false;
+};
+// Throws InputError naming --out unless `target` may be replaced by an output directory.
+void check_output_target(const std::filesystem::path& target);
 void write_json(const std::filesystem::path& file, const nlohmann::json& j);
 
 // A number for JSON: null when not finite.

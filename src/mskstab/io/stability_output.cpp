@@ -119,7 +119,8 @@ nlohmann::json roots_json(const RootsAnalysis& a) {
   j["delay_margin"] = dm.delay_margin ? number(*dm.delay_margin) : nlohmann::json(nullptr);
   j["delay_margin_certified"] = dm.margin_certified;
   j["delay_scan_certified_up_to"] = dm.certified_up_to;
-  j["delay_scan_limited_by"] = dm.limited_by.empty() ? nlohmann::json(nullptr) : nlohmann::json(dm.limited_by);
+  j["delay_scan_limited_by"] =
+      dm.limited_by == ScanLimit::None ? nlohmann::json(nullptr) : nlohmann::json(mskstab::to_string(dm.limited_by));
   j["delay_independent"] = dm.delay_independent;
   j["stable_at_zero_delay"] = dm.stable_at_zero;
   j["crossing_omega_bound"] = dm.omega_bound;
@@ -208,7 +209,7 @@ nlohmann::json point_json(const StationaryPoint& p) {
 nlohmann::json write_potential(const fs::path& dir, const PotentialAnalysis& a, bool figures) {
   ensure_directory(dir);
   nlohmann::json j;
-  j["arrangement"] = a.arrangement;
+  j["arrangement"] = mskstab::to_string(a.arrangement);
   j["theta_d"] = matrix(a.theta_d);
   j["x_d"] = matrix(a.x_d);
   j["k_e"] = matrix(a.k_e);
@@ -245,8 +246,9 @@ nlohmann::json write_potential_map(const fs::path& dir, const PotentialMapAnalys
       csv.row({t.x[0], t.x[1], t.theta[0], t.theta[1], double(k.v_d_positive), double(k.hessian_pd),
                double(k.unique_minimum)});
     }
-    csv.write(dir / ("potential_map_" + m.arrangement + ".csv"));
-    s[m.arrangement] = {{"targets", m.targets.size()},
+    const std::string name = mskstab::to_string(m.arrangement);
+    csv.write(dir / ("potential_map_" + name + ".csv"));
+    s[name] = {{"targets", m.targets.size()},
                         {"fraction_v_d_positive", m.fraction_v_d_positive},
                         {"fraction_hessian_pd", m.fraction_hessian_pd},
                         {"fraction_unique_minimum", m.fraction_unique},

@@ -15,8 +15,24 @@ namespace fs = std::filesystem;
 
 namespace {
 
-std::string seconds(const std::optional<double>& t) { return t ? fmt::format("{:.3f}", *t) : "not settled"; }
-std::string seconds4(const std::optional<double>& t) { return t ? fmt::format("{:.4f}", *t) : "not settled"; }
+// The committed coarse copy of an LK map keeps every fourth grid line.
+constexpr double kCoarseFactor = 4;
+
+std::string seconds(const std::optional<double>& t) { return simulation::format_seconds(t, 3); }
+std::string seconds4(const std::optional<double>& t) { return simulation::format_seconds(t, 4); }
+
+// The run's gains as the report and summary.json print them.
+std::string gains_text(const study::StudyRun& r) {
+  const control::ControllerOptions& c = r.config.setup.controller;
+  const control::Gains& g = c.gains();
+  std::string t;
+  switch (c.kind) {
+    case control::ControllerKind::FbFf: t = fmt::format("Kp = {} I, Kv = {} I, gamma = {}", g.kp[0], g.kv[0], g.gamma); break;
+    case control::ControllerKind::Ff: t = fmt::format("gamma = {}", g.gamma); break;
+    case control::ControllerKind::Fb: t = fmt::format("Kp = {} I, Kv = {} I", g.kp[0], g.kv[0]); break;
+  }
+  return r.reconstructed ? t + " (Table V, reconstructed)" : t;
+}
 std::string verdict(bool ok) { return ok ? "reproduced" : "**not reproduced**"; }
 std::string yes_no(bool ok) { return ok ? "yes" : "**no**"; }
 // A number for the report: "n/a" when not finite.
@@ -41,7 +57,7 @@ std::string outcomes_section(const study::PaperStudy& st, bool figures) {
       "final error [mm] | max error, last 0.5 s [mm] |\n|---|---|---|---|---|---|---|---|---|---|\n";
   for (const study::StudyRun& r : st.runs) {
     const auto& o = r.result.outcome;
-    md += fmt::format("| {} | {} | {} | {} | {} | {:.1f} | {:.1f} | {:.1f} % | {:.3f} | {:.3f} |\n", r.label, r.gains,
+    md += fmt::format("| {} | {} | {} | {} | {} | {:.1f} | {:.1f} | {:.1f} % | {:.3f} | {:.3f} |\n", r.label, gains_text(r),
                       mskstab::to_string(o.status), seconds(o.settling_time_1mm), seconds(o.settling_time_5mm),
                       o.peak_tension, o.min_tension, 100 * o.clamp_active_fraction, 1e3 * o.final_error,
                       1e3 * o.max_error_last_half_second);
@@ -96,12 +112,10 @@ std::string outcomes_section(const study::PaperStudy& st, bool figures) {
 
 std::string stability_section(const study::PaperStudy& st, bool figures) {
   std::string md = "\n## Stability\n\n";
-  md +=
-      "Full-resolution tables (`stability/lk_map_*/lk_map.csv` on the 5 mm grid, "
-      "`stability/potential_*/potential_grid.csv`) "
-      "are written by `make demo` (`mskstab study`) and not kept in the repository; `lk_map_20mm.csv` beside them "
-      "holds "
-      "every fourth point of the same map.\n\n";
+  md += fmt::format("Full-resolution tables (`stability/lk_map_*/lk_map.csv` on the {:g} mm grid, "
+                    "`stability/potential_*/potential_grid.csv`) are written by `make demo` (`mskstab study`) and not kept "
+                    "in the repository; `lk_map_coarse.csv` beside them holds the same map on the {:g} mm grid.\n\n",
+                    1e3 * st.lk_fbff.grid_spacing, 1e3 * kCoarseFactor * st.lk_fbff.grid_spacing);
   md += "### Lyapunov-Krasovskii conditions (26)-(27), evaluated literally (B1 = I)\n\n";
   md +=
       "| gains | where | c26 [N/m] | c27 [N/m] | delta | eta | eta/delta | largest T by (26)-(27) [s] "
@@ -113,10 +127,10 @@ std::string stability_section(const study::PaperStudy& st, bool figures) {
                         r == &lk->at_target ? "target" : "start", g4(r->c26), g4(r->c27), g4(r->delta), g4(r->eta),
                         g4(r->eta_over_delta), g4(r->max_delay));
   md += fmt::format(
-      "\nOver the workspace (5 mm grid, {} points), (26) holds at {:.1f} % of the points for the FB+FF "
+      "\nOver the workspace ({:g} mm grid, {} points), (26) holds at {:.1f} % of the points for the FB+FF "
       "gains and {:.1f} % for the FB gains; eta/delta has median {} (FB+FF). With equal diagonal gains, "
       "(27) is T < 1 s, as the paper states.\n\n",
-      st.lk_fbff.grid.size(), 100 * st.lk_fbff.fraction_both_positive, 100 * st.lk_fb.fraction_both_positive,
+      1e3 * st.lk_fbff.grid_spacing, st.lk_fbff.grid.size(), 100 * st.lk_fbff.fraction_both_positive, 100 * st.lk_fb.fraction_both_positive,
       st.lk_fbff.eta_over_delta ? g4(st.lk_fbff.eta_over_delta->median) : std::string("n/a"));
   md += "### Exact characteristic roots of the linearisation at the target\n\n";
   md +=
@@ -185,12 +199,11 @@ std::string design_section(const study::PaperStudy& st, bool figures) {
                     paper.kv[0], paper.gamma, seconds4(st.tune_nlopt.paper.settling_time_1mm),
                     seconds4(st.tune_nlopt.paper.settling_time_5mm), st.tune_nlopt.paper.peak_tension);
   for (const design::TuneResult* t : {&st.tune_nlopt, &st.tune_ipopt}) {
-    const nlohmann::json j = tune_json(*t);
     md += fmt::format("| tuned ({}) | {:.3f} | {:.3f} | {:.2f} | {} | {} | {:.2f} | {}, {} simulations, {:.1f} s |\n",
                       mskstab::to_string(t->options.solver), t->best.gains.kp[0], t->best.gains.kv[0],
                       t->best.gains.gamma, seconds4(t->resimulated.settling_time_1mm),
                       seconds4(t->resimulated.settling_time_5mm), t->resimulated.peak_tension,
-                      j["algorithm"].get<std::string>(), t->simulations, t->wall_time);
+                      design::algorithm_name(t->options), t->simulations, t->wall_time);
   }
   md += fmt::format(
       "\nNLopt's gains beat the paper's on both criteria at once: {}. Ipopt optimises a smooth stand-in "
@@ -210,9 +223,7 @@ std::string design_section(const study::PaperStudy& st, bool figures) {
       "(gamma = {}), {} % less; v_d = [{}] N.\n",
       st.force.options.v_min, st.force.options.kappa, num(f.total_force, "{:.1f}"),
       num(f.uniform_total_force, "{:.1f}"), num(f.uniform_gamma, "{:.1f}"),
-      num(std::isfinite(f.uniform_total_force) ? 100 * (1 - f.total_force / f.uniform_total_force) : std::nan(""),
-          "{:.0f}"),
-      v);
+      num(100 * f.reduction(), "{:.0f}"), v);
   return md;
 }
 
@@ -232,7 +243,7 @@ void write_paper_study(const fs::path& dir, const study::PaperStudy& st, bool fi
     write_simulation(dir / r.name, r.config, r.scenario, r.result, figures);
     const simulation::Outcome& o = r.result.outcome;
     summary["runs"][r.name] = outcome_json(o);
-    summary["runs"][r.name]["gains"] = r.gains;
+    summary["runs"][r.name]["gains"] = gains_text(r);
     auto t = [](const std::optional<double>& v) { return v ? *v : std::nan(""); };
     outcomes.row(std::vector<CsvCell>{r.name, r.label, mskstab::to_string(o.status), t(o.settling_time_1mm),
                                       t(o.settling_time_5mm), o.peak_tension, o.min_tension, o.clamp_active_fraction,
@@ -255,18 +266,14 @@ void write_paper_study(const fs::path& dir, const study::PaperStudy& st, bool fi
                           {"roots_fb", write_roots(s / "roots_fb", st.roots[2])},
                           {"charts", write_charts(s / "charts", st.charts, figures)},
                           {"potential_map", write_potential_map(s / "potential_map", st.potential_map, figures)}};
-  // Coarse copies of the full-resolution LK maps, small enough to keep in the repository.
-  constexpr double kCoarseSpacing = 0.02;  // [m]
-  lk_map_csv(st.lk_fbff, kCoarseSpacing).write(s / "lk_map_fbff" / "lk_map_20mm.csv");
-  lk_map_csv(st.lk_fb, kCoarseSpacing).write(s / "lk_map_fb" / "lk_map_20mm.csv");
+  // Coarse copies of the full-resolution LK maps (every fourth grid line), small enough to keep in
+  // the repository.
+  lk_map_csv(st.lk_fbff, kCoarseFactor * st.lk_fbff.grid_spacing).write(s / "lk_map_fbff" / "lk_map_coarse.csv");
+  lk_map_csv(st.lk_fb, kCoarseFactor * st.lk_fb.grid_spacing).write(s / "lk_map_fb" / "lk_map_coarse.csv");
   write_potential(s / "potential_default", st.potential_default, figures);
   write_potential(s / "potential_paper_printed", st.potential_printed, figures);
-  Config bounded = st.config;
-  bounded.design.peak_max = st.peak_bound;
-  Config bounded_ipopt = bounded;
-  bounded_ipopt.design.solver = design::Solver::Ipopt;
-  nlohmann::json tune = write_tune(d / "tune", st.tune_nlopt, bounded, figures);
-  nlohmann::json tune_ipopt = write_tune(d / "tune_ipopt", st.tune_ipopt, bounded_ipopt, figures);
+  nlohmann::json tune = write_tune(d / "tune", st.tune_nlopt, st.config, figures);
+  nlohmann::json tune_ipopt = write_tune(d / "tune_ipopt", st.tune_ipopt, st.config, figures);
   tune.erase("config");
   tune_ipopt.erase("config");
   summary["design"] = {{"tune", tune},

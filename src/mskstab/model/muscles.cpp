@@ -62,8 +62,6 @@ inline Vec2 perp(const Vec2& v) { return {-v[1], v[0]}; }
 
 }  // namespace
 
-void MuscleTable::validate() const { validate_fields(*this, "muscles"); }
-
 std::array<MuscleAttachment, 6> default_attachments(const ArmParameters& arm, const MuscleTable& T) {
   const double L1 = arm.L1;
   // Spec, "Muscles (eq. 4-6), as attachment points".

@@ -64,7 +64,6 @@ struct MuscleTable {
   std::array<double, 4> t{0.157, 0.157, 0.157, 0.157};
   std::array<double, 4> u{0.028, 0.028, 0.028, 0.028};
   std::array<double, 4> b{0.003, 0.003, 0.003, 0.003};
-  void validate() const;
   template <class A>
   void describe(A& a) {
     const Rule nn = non_negative();

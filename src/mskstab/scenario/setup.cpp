@@ -6,6 +6,35 @@
 
 namespace mskstab::scenario {
 
+namespace {
+
+// The cost of one simulation, bounded before it starts: a value that would make a count overflow or
+// exhaust memory is rejected with the key to change.
+void require_bounded_run(const Setup& s) {
+  const double tf = s.task.t_final, T = s.controller.delay;
+  const auto& d = s.solver.dde;
+  const double breakpoints = (T > 0 ? tf / T : 0) + (s.controller.camera_rate > 0 ? tf * s.controller.camera_rate : 0);
+  require(T == 0 || tf / T <= simulation::kMaxBreakpoints,
+          "Invalid controller: controller.delay = {} s makes {:.3g} delay intervals over scenario.t_final = {} s; at most "
+          "{:g}: raise controller.delay or lower scenario.t_final.", T, tf / T, tf, simulation::kMaxBreakpoints);
+  require(tf * s.controller.camera_rate <= simulation::kMaxBreakpoints,
+          "Invalid controller: controller.camera_rate = {} Hz makes {:.3g} camera frames over scenario.t_final = {} s; at "
+          "most {:g}: lower controller.camera_rate or scenario.t_final.", s.controller.camera_rate,
+          tf * s.controller.camera_rate, tf, simulation::kMaxBreakpoints);
+  if (d.method == simulation::Method::Rk4) {
+    const double steps = tf / d.step + breakpoints;
+    require(steps <= static_cast<double>(d.max_steps),
+            "Invalid solver: solver.step = {} s makes {:.3g} RK4 steps over scenario.t_final = {} s, above "
+            "solver.max_steps = {}: raise solver.step (or solver.max_steps, at most {:g}).", d.step, steps, tf, d.max_steps,
+            simulation::kMaxStepsBound);
+  }
+  require(tf / s.solver.sample <= simulation::kMaxSamples,
+          "Invalid solver: solver.sample = {} s makes {:.3g} samples of the trajectory over scenario.t_final = {} s; at most "
+          "{:g}: raise solver.sample.", s.solver.sample, tf / s.solver.sample, tf, simulation::kMaxSamples);
+}
+
+}  // namespace
+
 void Setup::validate() const {
   validate_fields(*this, "");
   arm.validate();
@@ -13,6 +42,7 @@ void Setup::validate() const {
           "Invalid muscles: muscles.arrangement = \"custom\" needs exactly six [[muscles.custom]] entries (found {}).",
           muscles.custom.size());
   solver.validate(controller.delay);
+  require_bounded_run(*this);
 }
 
 Setup paper_setup() { return Setup{}; }

@@ -3,6 +3,7 @@
 #include <cmath>
 #include <limits>
 
+#include "mskstab/cancel.hpp"
 #include "mskstab/error.hpp"
 #include "mskstab/golden_section.hpp"
 
@@ -69,6 +70,7 @@ Outcome Simulator::run(const Scenario& s) {
   Outcome out;
   const double max_speed = s.options.max_joint_speed;
   auto observer = [&](double t, const ArmState& y, const ArmState&) {
+    if ((aux_.size() & 4095) == 4095) throw_if_cancelled();  // a long run stays interruptible
     for (double v : y)
       if (!std::isfinite(v)) {
         out.reason = fmt::format("non-finite state at t = {:.6g} s", t);
@@ -186,6 +188,10 @@ Outcome simulate(const Scenario& scenario) {
   scenario.options.validate(scenario.controller.delay);
   Simulator sim;
   return sim.run(scenario);
+}
+
+std::string format_seconds(const std::optional<double>& t, int decimals) {
+  return t ? fmt::format("{:.{}f}", *t, decimals) : std::string("not settled");
 }
 
 SimulationResult simulate_sampled(const Scenario& scenario) {

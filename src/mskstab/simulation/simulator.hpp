@@ -11,6 +11,13 @@
 
 namespace mskstab::simulation {
 
+// What one simulation may cost at most, checked before it starts (scenario::Setup::validate names
+// the keys): accepted steps (its history holds about 100 bytes per step), samples of the output
+// trajectory, and breakpoints (multiples of the delay and camera frames).
+inline constexpr double kMaxStepsBound = 4e7;
+inline constexpr double kMaxSamples = 1e7;
+inline constexpr double kMaxBreakpoints = 1e7;
+
 struct SimulationOptions {
   DdeOptions dde;                     // stepper, step or tolerances
   double max_joint_speed = 50;        // a joint speed above this ends the run as "diverged" [rad/s], > 0
@@ -28,7 +35,9 @@ struct SimulationOptions {
     a.number("abs_tol", dde.abs_tol, {"", closed(1e-15, 1e-2), "dopri5 absolute tolerance"});
     a.number("rel_tol", dde.rel_tol, {"", closed(1e-15, 1e-2), "dopri5 relative tolerance"});
     a.number("initial_step", dde.initial_step, {"s", positive(), "dopri5 first trial step"});
-    a.integer("max_steps", dde.max_steps, {"", closed(1, 1e9), "accepted steps before a run is stopped as diverged"});
+    a.integer("max_steps", dde.max_steps,
+              {"", closed(1, kMaxStepsBound).with_note("about 100 bytes of history each"),
+               "accepted steps before a run is stopped as diverged"});
     a.number("max_joint_speed", max_joint_speed,
              {"rad/s", positive(), "a joint speed above this stops the run as diverged"});
     a.number("sample", sample, {"s", positive(), "sampling interval of trajectory.csv"});
@@ -101,6 +110,9 @@ class Simulator {
 
 // Convenience: validates and runs one scenario.
 Outcome simulate(const Scenario& scenario);
+
+// A settling time as "1.744" (`decimals` digits), or "not settled".
+std::string format_seconds(const std::optional<double>& t, int decimals = 3);
 
 // A run with its trajectory sampled every scenario.options.sample (from the dense solution).
 struct SimulationResult {

@@ -17,9 +17,6 @@ sweep::SweepOptions labelled(const sweep::SweepOptions& s, std::string label) {
   return o;
 }
 
-LkResult lk_at(const model::ArmModel& m, const Vec2& theta, const LkGains& g, double T, double b1_radius) {
-  return b1_radius > 0 ? lk_conditions_worst_case(m, theta, b1_radius, g, T) : lk_conditions(lk_point(m, theta), g, T);
-}
 
 double fraction(std::size_t count, std::size_t n) {
   return n ? static_cast<double>(count) / static_cast<double>(n) : 0.0;
@@ -37,6 +34,7 @@ LkMapAnalysis lk_map_analysis(const scenario::Setup& setup, const AnalysisOption
   setup.validate();
   o.validate();
   require_lk_delay(setup);
+  require_grid(setup.arm, o.grid_spacing, "analysis.grid_spacing");
   const model::ArmModel m = scenario::build_model(setup);
   const control::Gains& g = setup.controller.feedback_gains();
   const double T = setup.controller.delay;
@@ -66,8 +64,8 @@ LkMapAnalysis lk_map_analysis(const scenario::Setup& setup, const AnalysisOption
     std::sort(ratio.begin(), ratio.end());
     a.eta_over_delta = Spread{ratio.front(), ratio[ratio.size() / 2], ratio.back()};
   }
-  a.at_target = lk_at(m, theta_d, a.gains, T, o.b1_radius);
-  a.at_start = lk_at(m, theta_0, a.gains, T, o.b1_radius);
+  a.at_target = lk_conditions_worst_case(m, theta_d, o.b1_radius, a.gains, T);
+  a.at_start = lk_conditions_worst_case(m, theta_0, o.b1_radius, a.gains, T);
   a.admissible = lk_gain_grid(lk_point(m, theta_d), worst_lk_point(m, a.grid, T), o, T);
   return a;
 }
@@ -83,6 +81,7 @@ RootsAnalysis roots_analysis(const scenario::Setup& setup, const AnalysisOptions
 
 ChartsAnalysis charts_analysis(const scenario::Setup& setup, const AnalysisOptions& o, const sweep::SweepOptions& s) {
   o.validate();
+  require_grid(setup.arm, o.grid_spacing, "analysis.grid_spacing");
   using control::ControllerKind;
   const auto variant = [&](ControllerKind kind) { return scenario::Setup(setup).set_controller(kind); };
   const simulation::Scenario scenarios[2] = {scenario::build_scenario(variant(ControllerKind::FbFf)),
@@ -131,7 +130,7 @@ PotentialAnalysis potential_analysis(const scenario::Setup& setup, const Analysi
   const model::ArmModel m = scenario::build_model(setup);
   const model::Branch branch = setup.task.branch;
   PotentialAnalysis a;
-  a.arrangement = m.muscles.name;
+  a.arrangement = setup.muscles.arrangement;
   a.x_d = setup.task.x_d;
   a.theta_d = model::inverse_kinematics(m.arm, a.x_d, branch, "scenario.x_d");
   a.k_e = setup.controller.feedforward_gains().feedforward_vector();
@@ -154,6 +153,7 @@ PotentialMapAnalysis potential_map_analysis(const scenario::Setup& setup, const 
   setup.validate();
   o.validate();
   model::inverse_kinematics(setup.arm, setup.task.x_d, setup.task.branch, "scenario.x_d");
+  require_grid(setup.arm, o.target_grid_spacing, "analysis.target_grid_spacing");
   PotentialMapAnalysis a;
   a.target_grid_spacing = o.target_grid_spacing;
   a.x0 = setup.task.x0;
@@ -163,7 +163,7 @@ PotentialMapAnalysis potential_map_analysis(const scenario::Setup& setup, const 
   for (int k = 0; k < 2; ++k) {
     PotentialMap& p = a.maps[k];
     const model::ArmModel m = scenario::build_model(scenario::Setup(setup).set_arrangement(arrangements[k]));
-    p.arrangement = mskstab::to_string(arrangements[k]);
+    p.arrangement = arrangements[k];
     p.targets = workspace_grid(m.arm, o.target_grid_spacing, o.singular_band, setup.task.branch);
     p.cells = sweep::map<PotentialMapCell>(
         p.targets.size(),
@@ -171,7 +171,7 @@ PotentialMapAnalysis potential_map_analysis(const scenario::Setup& setup, const 
           const PotentialScan scan = scan_potential(m, p.targets[i].theta, k_e, setup.task.branch, o.potential);
           return PotentialMapCell{scan.v_d_positive, scan.hessian_pd_at_target, scan.unique_minimum_at_target};
         },
-        labelled(s, fmt::format("potential map ({})", p.arrangement)));
+        labelled(s, fmt::format("potential map ({})", mskstab::to_string(p.arrangement))));
     std::size_t nv = 0, nh = 0, nu = 0, all = 0;
     for (const PotentialMapCell& c : p.cells) {
       nv += c.v_d_positive;

@@ -78,7 +78,7 @@ ChartsAnalysis charts_analysis(const scenario::Setup& setup, const AnalysisOptio
 
 // Every stationary point of P at the target, and P on a grid of the joint box for the contour plot.
 struct PotentialAnalysis {
-  std::string arrangement;
+  scenario::Arrangement arrangement = scenario::Arrangement::Default;
   Vec2 theta_d, x_d;
   Vec6 k_e, v_d;
   PotentialScan scan;
@@ -93,7 +93,7 @@ struct PotentialMapCell {
   bool v_d_positive, hessian_pd, unique_minimum;
 };
 struct PotentialMap {
-  std::string arrangement;
+  scenario::Arrangement arrangement = scenario::Arrangement::Default;
   std::vector<WorkspacePoint> targets;
   std::vector<PotentialMapCell> cells;
   double fraction_v_d_positive = 0, fraction_hessian_pd = 0, fraction_unique = 0, fraction_positive_and_unique = 0;

@@ -329,7 +329,7 @@ DelayMargins delay_margins(const LinearDelaySystem& y0, double t_max, const Root
                                    out.crossing_frequencies.end());
   } else {
     out.frequencies_complete = false;
-    out.limited_by = "crossing-frequency isolation (ill-conditioned system)";
+    out.limited_by = ScanLimit::IllConditioned;
   }
   out.delay_independent = out.frequencies_complete && phases.empty();
 
@@ -348,7 +348,7 @@ DelayMargins delay_margins(const LinearDelaySystem& y0, double t_max, const Root
       (crossings_below(m) > o.max_crossings ? hi : lo) = m;
     }
     t_scan = lo;
-    out.limited_by = "analysis.max_crossings";
+    out.limited_by = ScanLimit::MaxCrossings;
   }
   std::vector<std::pair<double, double>> windows;  // undecided around crossings of unresolved candidates
   for (const CrossingPhase& p : phases)
@@ -382,7 +382,7 @@ DelayMargins delay_margins(const LinearDelaySystem& y0, double t_max, const Root
       LinearDelaySystem yi = y0;
       yi.T = mid;
       n = count_unstable(yi);
-      if (!n && budget == 0 && out.limited_by.empty()) out.limited_by = "analysis.max_contour_evaluations";
+      if (!n && budget == 0 && out.limited_by == ScanLimit::None) out.limited_by = ScanLimit::MaxContourEvaluations;
     }
     if (!n && out.certified_up_to == t_max) out.certified_up_to = cuts[i];
     out.intervals.push_back({cuts[i], cuts[i + 1], verdict_of(n), n ? *n : -1});

@@ -33,6 +33,11 @@
 
 namespace mskstab::stability {
 
+// What cut a delay scan short: nothing, the crossing budget (analysis.max_crossings), the evaluation
+// budget of the counts (analysis.max_contour_evaluations), or crossing frequencies that could not be
+// isolated (an ill-conditioned system).
+enum class ScanLimit { None, MaxCrossings, MaxContourEvaluations, IllConditioned };
+
 // An imaginary-axis crossing: roots +-i omega at delay T.
 struct Crossing {
   double delay;  // [s]
@@ -61,7 +66,7 @@ struct DelayMargins {
   bool delay_independent = false;      // no crossing for any delay at all
   // Every interval below this delay got its verdict from a count; t_max unless a budget ran out.
   double certified_up_to = 0;
-  std::string limited_by;  // "" or the option (or step) whose budget cut the scan
+  ScanLimit limited_by = ScanLimit::None;
 };
 
 DelayMargins delay_margins(const LinearDelaySystem& sys, double t_max, const RootOptions& options = {});
@@ -77,3 +82,8 @@ struct CandidateFrequency {
 std::optional<std::vector<CandidateFrequency>> crossing_frequencies(const LinearDelaySystem& sys, double omega_max);
 
 }  // namespace mskstab::stability
+
+MSKSTAB_ENUM_NAMES(mskstab::stability::ScanLimit, {mskstab::stability::ScanLimit::None, "none"},
+                   {mskstab::stability::ScanLimit::MaxCrossings, "analysis.max_crossings"},
+                   {mskstab::stability::ScanLimit::MaxContourEvaluations, "analysis.max_contour_evaluations"},
+                   {mskstab::stability::ScanLimit::IllConditioned, "crossing frequencies not isolated (ill-conditioned)"});

@@ -13,8 +13,24 @@ void AnalysisOptions::validate() const {
   potential.validate();
 }
 
+namespace {
+
+double grid_cells(const model::ArmParameters& arm, double h) {
+  const double n = 2 * std::floor((arm.L1 + arm.L2) / h) + 1;
+  return n * n;
+}
+
+}  // namespace
+
+void require_grid(const model::ArmParameters& arm, double spacing, std::string_view key) {
+  const double cells = grid_cells(arm, spacing);
+  require(cells <= kMaxGridCells, "Invalid analysis: {} = {} m makes a grid of {:.3g} cells; at most {:g}: raise {}.", key,
+          spacing, cells, kMaxGridCells, key);
+}
+
 std::vector<WorkspacePoint> workspace_grid(const model::ArmParameters& arm, double h, double band,
                                            model::Branch branch) {
+  require_grid(arm, h, "the grid spacing");
   std::vector<WorkspacePoint> out;
   const double rmax = arm.L1 + arm.L2, rmin = std::abs(arm.L1 - arm.L2);
   const int n = static_cast<int>(std::floor(rmax / h));
@@ -35,8 +51,7 @@ std::vector<LkResult> lk_map(const model::ArmModel& m, const std::vector<Workspa
   return sweep::map<LkResult>(
       grid.size(),
       [&](std::size_t i, unsigned) {
-        return radius > 0 ? lk_conditions_worst_case(m, grid[i].theta, radius, g, T)
-                          : lk_conditions(lk_point(m, grid[i].theta), g, T);
+        return lk_conditions_worst_case(m, grid[i].theta, radius, g, T);  // radius 0: B1 = I
       },
       s);
 }

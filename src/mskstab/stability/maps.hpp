@@ -35,17 +35,7 @@ struct AnalysisOptions {
     a.number("singular_band", singular_band, {"", open(0, 1), "skip workspace points with |sin theta2| below this"});
     a.number("b1_radius", b1_radius,
              {"rad", non_negative(), "B1 of (21) at delayed configurations within this joint distance; 0 = B1 = I"});
-    a.integer("collocation_points", roots.collocation_points,
-              {"", closed(4, 400), "Chebyshev nodes N of the first collocation"});
-    a.integer("max_collocation_points", roots.max_collocation_points,
-              {"", closed(4, 400),
-               "N doubles up to this until the roots match the argument-principle count; then \"undecided\""});
-    a.integer(
-        "max_contour_evaluations", roots.max_contour_evaluations,
-        {"", closed(100, 1e9), "det Delta evaluations per argument-principle count (x 20 for a whole delay scan)"});
-    a.integer("max_crossings", roots.max_crossings,
-              {"", closed(1, 1e7), "crossing delays examined by the delay-margin scan; beyond, \"undecided\""});
-    a.integer("root_count", roots.count, {"", closed(1, 1e6), "rightmost characteristic roots reported"});
+    roots.describe(a);
     a.number("margin_t_max", margin_t_max, {"s", positive(), "delays scanned for stability switches"});
     a.range("kp_range", kp_min, kp_max, {"N/m", positive(), "kp axis of the gain charts, Kp = kp I"});
     a.range("kv_range", kv_min, kv_max, {"N s/m", positive(), "kv axis of the gain charts, Kv = kv I"});
@@ -53,11 +43,7 @@ struct AnalysisOptions {
     a.integer("chart_points", chart_points, {"", closed(2, 2001), "points per chart axis"});
     a.number("target_grid_spacing", target_grid_spacing,
              {"m", positive(), "grid of targets of the potential uniqueness map"});
-    a.pair("potential_grid", potential.grid_theta1, potential.grid_theta2,
-           {"", closed(2, 10000).with_note("theta1 needs >= 4"),
-            "Newton starts of the potential scan along theta1, theta2"});
-    a.number("potential_edge", potential.edge,
-             {"rad", open(0, 0.5), "joint box theta2 in [edge, pi - edge] (mirrored for branch \"down\")"});
+    potential.describe(a);
   }
 };
 
@@ -68,6 +54,10 @@ struct WorkspacePoint {
 // The Cartesian grid over the reachable annulus on one branch, without the singular band.
 std::vector<WorkspacePoint> workspace_grid(const model::ArmParameters& arm, double spacing, double singular_band,
                                            model::Branch branch);
+// A grid of at most this many cells (of the square around the reachable disc) is built.
+inline constexpr double kMaxGridCells = 1e8;
+// Throws InputError naming `key` when `spacing` would give a larger grid.
+void require_grid(const model::ArmParameters& arm, double spacing, std::string_view key);
 
 // With B1 = I and Kp = kp I, Kv = kv I, (26) holds over the whole grid iff it holds at the point of
 // least lmin[Dx] + lmin[Mx] / (2T) ((27) does not depend on the point). Empty for an empty grid.

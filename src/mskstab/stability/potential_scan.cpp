@@ -11,11 +11,13 @@
 namespace mskstab::stability {
 
 void PotentialScanOptions::validate() const {
-  require(grid_theta1 >= 4, "Invalid analysis: analysis.potential_grid = [{}, ...]; theta1 needs >= 4 nodes.",
-          grid_theta1);
-  require(grid_theta2 >= 2, "Invalid analysis: analysis.potential_grid = [..., {}]; theta2 needs >= 2 nodes.",
+  validate_fields(*this, "analysis");
+  require(grid_theta1 >= 4, "Invalid analysis: analysis.potential_grid = [{}, {}]; theta1 needs >= 4 nodes.", grid_theta1,
           grid_theta2);
-  require(edge > 0 && edge < 0.5, "Invalid analysis: analysis.potential_edge = {} rad; it must lie in (0, 0.5).", edge);
+  constexpr double kMaxStarts = 1e6;  // Newton starts of one scan (a potential map runs one per target)
+  require(static_cast<double>(grid_theta1) * grid_theta2 <= kMaxStarts,
+          "Invalid analysis: analysis.potential_grid = [{}, {}] is {:g} Newton starts; at most {:g}.", grid_theta1,
+          grid_theta2, static_cast<double>(grid_theta1) * grid_theta2, kMaxStarts);
 }
 
 namespace {

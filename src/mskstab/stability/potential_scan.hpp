@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "mskstab/enum_names.hpp"
+#include "mskstab/fields.hpp"
 #include "mskstab/model/arm_model.hpp"
 
 namespace mskstab::stability {
@@ -15,6 +16,14 @@ struct PotentialScanOptions {
   int grid_theta2 = 24;  // Newton starts along theta2 in the box, >= 2
   double edge = 0.05;    // the box is theta2 in [edge, pi - edge] (branch "up"; mirrored for "down") [rad]
   void validate() const;
+  // The keys of [analysis].
+  template <class A>
+  void describe(A& a) {
+    a.pair("potential_grid", grid_theta1, grid_theta2,
+           {"", closed(2, 10000).with_note("theta1 needs >= 4"), "Newton starts of the potential scan along theta1, theta2"});
+    a.number("potential_edge", edge,
+             {"rad", open(0, 0.5), "joint box theta2 in [edge, pi - edge] (mirrored for branch \"down\")"});
+  }
 };
 
 enum class StationaryType { Minimum, Saddle, Maximum, Degenerate };

@@ -225,17 +225,11 @@ Roots summarise(const CharacteristicFunction& f, const std::vector<Complex>& roo
 }  // namespace
 
 void RootOptions::validate() const {
-  require(collocation_points >= 4 && collocation_points <= 400,
-          "Invalid analysis: analysis.collocation_points = {}; it must lie in [4, 400].", collocation_points);
-  require(
-      max_collocation_points >= collocation_points && max_collocation_points <= 400,
-      "Invalid analysis: analysis.max_collocation_points = {}; it must lie in [analysis.collocation_points = {}, 400].",
-      max_collocation_points, collocation_points);
-  require(count >= 1, "Invalid analysis: analysis.root_count = {}; it must be >= 1.", count);
-  require(newton_iterations >= 1, "Invalid analysis: newton_iterations = {}; it must be >= 1.", newton_iterations);
-  require(max_contour_evaluations >= 100, "Invalid analysis: max_contour_evaluations = {}; it must be >= 100.",
-          max_contour_evaluations);
-  require(max_crossings >= 1, "Invalid analysis: analysis.max_crossings = {}; it must be >= 1.", max_crossings);
+  validate_fields(*this, "analysis");
+  require(max_collocation_points >= collocation_points,
+          "Invalid analysis: analysis.max_collocation_points = {}; it must be >= analysis.collocation_points = {}.",
+          max_collocation_points, collocation_points);
+  MSKSTAB_DEMAND(newton_iterations >= 1);
 }
 
 Complex characteristic_function(const LinearDelaySystem& y, Complex s) { return CharacteristicFunction(y)(s); }

@@ -23,6 +23,7 @@
 #include <vector>
 
 #include "mskstab/enum_names.hpp"
+#include "mskstab/fields.hpp"
 #include "mskstab/stability/characteristic.hpp"
 #include "mskstab/stability/linearization.hpp"
 #include "mskstab/stability/root_count.hpp"
@@ -37,6 +38,19 @@ struct RootOptions {
   std::size_t max_contour_evaluations = 1'000'000;  // det Delta evaluations per argument-principle count
   int max_crossings = 10'000;  // delay margins: crossing delays examined; beyond, the scan is "undecided"
   void validate() const;
+  // The keys of [analysis] (newton_iterations is not configurable).
+  template <class A>
+  void describe(A& a) {
+    a.integer("collocation_points", collocation_points, {"", closed(4, 400), "Chebyshev nodes N of the first collocation"});
+    a.integer("max_collocation_points", max_collocation_points,
+              {"", closed(4, 400).with_note("and >= collocation_points"),
+               "N doubles up to this until the roots match the argument-principle count; then \"undecided\""});
+    a.integer("max_contour_evaluations", max_contour_evaluations,
+              {"", closed(100, 1e9), "det Delta evaluations per argument-principle count (x 20 for a whole delay scan)"});
+    a.integer("max_crossings", max_crossings,
+              {"", closed(1, 1e7), "crossing delays examined by the delay-margin scan; beyond, \"undecided\""});
+    a.integer("root_count", count, {"", closed(1, 1e6), "rightmost characteristic roots reported"});
+  }
 };
 
 enum class Verdict { Stable, Unstable, Undecided };

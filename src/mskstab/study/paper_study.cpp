@@ -10,8 +10,6 @@ namespace {
 
 using control::ControllerKind;
 
-std::string seconds(const std::optional<double>& t) { return t ? fmt::format("{:.3f}", *t) : "not settled"; }
-
 // The tuning of the study bounds the peak tension 2 % below the paper's own FB+FF peak: settle
 // sooner with less tension.
 constexpr double kPeakBoundFraction = 0.98;
@@ -36,33 +34,26 @@ PaperStudy run_paper_study(const Config& base, const StudyOptions& options) {
     if (kind == ControllerKind::FbFf) g.gamma = 200;
     return c;
   };
-  const auto& g = base.setup.controller;
   PaperStudy st;
   st.config = base;
-  st.runs = {
-      {"fbff",
-       "FB+FF",
-       fmt::format("Kp = {} I, Kv = {} I, gamma = {}", g.fbff.kp[0], g.fbff.kv[0], g.fbff.gamma),
-       variant(ControllerKind::FbFf),
-       {},
-       {}},
-      {"ff", "FF", fmt::format("gamma = {}", g.ff.gamma), variant(ControllerKind::Ff), {}, {}},
-      {"fb", "FB", fmt::format("Kp = {} I, Kv = {} I", g.fb.kp[0], g.fb.kv[0]), variant(ControllerKind::Fb), {}, {}},
-      {"fbff_high",
-       "FB+FF high gain",
-       "Kp = 100 I, Kv = 10 I, gamma = 200 (Table V, reconstructed)",
-       high_gain(ControllerKind::FbFf),
-       {},
-       {}},
-      {"fb_high",
-       "FB high gain",
-       "Kp = 100 I, Kv = 10 I (Table V, reconstructed)",
-       high_gain(ControllerKind::Fb),
-       {},
-       {}},
+  auto run = [](std::string name, std::string label, Config c, bool reconstructed) {
+    StudyRun r;
+    r.name = std::move(name);
+    r.label = std::move(label);
+    r.config = std::move(c);
+    r.reconstructed = reconstructed;
+    return r;
   };
-  for (StudyRun& r : st.runs) r.scenario = scenario::build_scenario(r.config.setup);  // all valid before any work
+  st.runs = {run("fbff", "FB+FF", variant(ControllerKind::FbFf), false),
+             run("ff", "FF", variant(ControllerKind::Ff), false),
+             run("fb", "FB", variant(ControllerKind::Fb), false),
+             run("fbff_high", "FB+FF high gain", high_gain(ControllerKind::FbFf), true),
+             run("fb_high", "FB high gain", high_gain(ControllerKind::Fb), true)};
+  // Everything that can be checked is checked before any work.
+  for (StudyRun& r : st.runs) r.scenario = scenario::build_scenario(r.config.setup);
   stability::require_lk_delay(base.setup);
+  design::design_scenarios(base.setup, base.design);
+  design::force_design_thetas(base.setup, base.force);
   for (std::size_t i = 0; i < st.runs.size(); ++i) {
     StudyRun& r = st.runs[i];
     const auto start = std::chrono::steady_clock::now();
@@ -70,7 +61,7 @@ PaperStudy run_paper_study(const Config& base, const StudyOptions& options) {
     const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
     report(fmt::format("[{}/{}] {:<16} {:<12} t_s(1 mm) = {:<12} peak {:.1f} N  ({:.0f} ms)", i + 1, st.runs.size(),
                        r.label, mskstab::to_string(r.result.outcome.status),
-                       seconds(r.result.outcome.settling_time_1mm), r.result.outcome.peak_tension, ms));
+                       simulation::format_seconds(r.result.outcome.settling_time_1mm), r.result.outcome.peak_tension, ms));
   }
 
   // Stability: LK conditions, certified roots, charts, the potential.
@@ -92,18 +83,15 @@ PaperStudy run_paper_study(const Config& base, const StudyOptions& options) {
   st.peak_bound = kPeakBoundFraction * st.runs[0].result.outcome.peak_tension;
   design::TuningOptions bounded = base.design;
   bounded.peak_max = st.peak_bound;
-  auto tune_progress = [&](std::size_t n, double s) { report(fmt::format("{} simulations, {:.1f} s", n, s)); };
+  auto tune_progress = [&](std::size_t n, double s) { report(design::tuning_progress(n, s)); };
   st.tune_nlopt = design::tune(base.setup, bounded, base.analysis.roots, tune_progress);
   report("design: tune done");
   bounded.solver = design::Solver::Ipopt;
   st.tune_ipopt = design::tune(base.setup, bounded, base.analysis.roots, tune_progress);
-  st.pareto = design::pareto_front(
-      base.setup, base.design, base.analysis.roots, [&](std::size_t i, const design::ParetoPoint& p, double s) {
-        report(fmt::format("[{}/{}] P_max = {:.1f} N: t_s(1 mm) = {} s, peak {:.1f} N ({:.1f} s)", i + 1,
-                           base.design.pareto_points, p.peak_max,
-                           p.outcome.settling_time_1mm ? fmt::format("{:.4f}", *p.outcome.settling_time_1mm) : "-",
-                           p.outcome.peak_tension, s));
-      });
+  st.pareto = design::pareto_front(base.setup, base.design, base.analysis.roots,
+                                   [&](std::size_t i, const design::ParetoPoint& p, double s) {
+                                     report(design::progress_line(p, i, base.design.pareto_points, s));
+                                   });
   report("design: pareto done");
   st.force = design::force_design_analysis(base.setup, base.force);
   return st;

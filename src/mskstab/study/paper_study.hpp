@@ -17,10 +17,10 @@ namespace mskstab::study {
 
 // One simulation of the study.
 struct StudyRun {
-  std::string name;   // its folder
-  std::string label;  // as in the paper
-  std::string gains;  // for the report
-  Config config;      // the study's configuration with this run's controller and gains
+  std::string name;            // its folder
+  std::string label;           // its name in the paper
+  Config config;               // the study's configuration with this run's controller and gains
+  bool reconstructed = false;  // Table V (high gains), illegible in the source: the spec's reconstruction
   simulation::Scenario scenario;
   simulation::SimulationResult result;
 };

@@ -5,10 +5,13 @@
 #include <chrono>
 #include <exception>
 #include <mutex>
+#include <stdexcept>
+#include <system_error>
 #include <thread>
 
 #include <fmt/format.h>
 
+#include "mskstab/cancel.hpp"
 #include "mskstab/error.hpp"
 
 namespace mskstab::sweep {
@@ -16,6 +19,8 @@ namespace mskstab::sweep {
 void SweepOptions::validate() const {
   require(ranks >= 1 && rank < ranks, "Invalid sweep: rank = {} of ranks = {}; it must satisfy 0 <= rank < ranks.",
           rank, ranks);
+  require(threads <= SweepOptions::kMaxThreads, "Invalid option: --threads = {}; it must lie in [0, {}] (0 = all cores).", threads,
+          SweepOptions::kMaxThreads);
 }
 
 Share share(std::size_t n, std::size_t rank, std::size_t ranks) { return {n * rank / ranks, n * (rank + 1) / ranks}; }
@@ -47,6 +52,7 @@ void for_each(std::size_t n, const std::function<void(std::size_t, unsigned)>& f
       if (b >= s.end) return;
       const std::size_t e = std::min(s.end, b + chunk);
       try {
+        throw_if_cancelled();
         for (std::size_t i = b; i < e; ++i) f(i, worker);
       } catch (...) {
         std::lock_guard<std::mutex> lock(error_mutex);
@@ -72,7 +78,13 @@ void for_each(std::size_t n, const std::function<void(std::size_t, unsigned)>& f
     work(0);
   } else {
     std::vector<std::thread> pool;
-    for (unsigned w = 0; w < threads; ++w) pool.emplace_back(work, w);
+    try {
+      for (unsigned w = 0; w < threads; ++w) pool.emplace_back(work, w);
+    } catch (const std::system_error& e) {  // the system refused a thread: stop the others, report it
+      failed = true;
+      for (auto& t : pool) t.join();
+      throw std::runtime_error(fmt::format("cannot start {} worker threads ({}); use fewer (--threads)", threads, e.what()));
+    }
     for (auto& t : pool) t.join();
   }
   if (error) std::rethrow_exception(error);

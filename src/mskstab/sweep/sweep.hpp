@@ -12,7 +12,8 @@
 namespace mskstab::sweep {
 
 struct SweepOptions {
-  unsigned threads = 0;             // 0 = all hardware threads
+  static constexpr unsigned kMaxThreads = 1024;
+  unsigned threads = 0;             // 0 = all hardware threads, at most kMaxThreads
   std::size_t rank = 0, ranks = 1;  // this process's share of the index range
   std::string label;                // shown with the progress
   bool progress = false;            // report progress on stderr (about every second)
@@ -26,7 +27,9 @@ struct Share {
 Share share(std::size_t n, std::size_t rank, std::size_t ranks);
 
 // Calls f(i, worker) for every i of this process's share; `worker` in [0, threads) identifies the
-// calling thread, for per-thread workspaces. Exceptions in f are rethrown (the first one).
+// calling thread, for per-thread workspaces. Exceptions in f are rethrown (the first one);
+// cancellation (mskstab/cancel.hpp) is polled between chunks and throws Cancelled.
+// cancellation (mskstab/cancel.hpp) is polled between chunks and throws Cancelled.
 void for_each(std::size_t n, const std::function<void(std::size_t i, unsigned worker)>& f,
               const SweepOptions& options = {});
 
