@@ -6,6 +6,7 @@
 
 #include "common.hpp"
 #include "mskstab/io/design_output.hpp"
+#include "mskstab/io/output.hpp"
 #include "mskstab/io/stability_output.hpp"
 
 namespace mskstab::app {
@@ -75,13 +76,15 @@ void add_run(CLI::App& app, const std::string& name, const std::string& help, Co
     if (!o->solver.empty()) c.design.solver = parse_enum<design::Solver>(o->solver, "--solver");
     if (!o->algorithm.empty()) c.design.nlopt.algorithm = o->algorithm;
     c.validate();
+    io::OutputDirectory out(o->out);  // staged; replaces --out whole on commit, removed on failure
     RunOptions run;
-    run.dir = o->out;
+    run.dir = out.path();
     run.figures = !o->no_figures;
     run.sweep.threads = o->threads;
     run.sweep.progress = true;
     run.progress = [name](const std::string& line) { fmt::print(stderr, "{}: {}\n", name, line); };
     const nlohmann::json j = command(c, run);
+    out.commit();
     fmt::print("{}: {}wrote {}\n", name, j.contains("message") ? j["message"].get<std::string>() + "; " : "", o->out);
   });
 }

@@ -29,8 +29,10 @@ void add_simulate(CLI::App& app) {
     if (o->sample != 0) c.setup.solver.sample = o->sample;
     c.validate();
     const simulation::Scenario s = scenario::build_scenario(c.setup);
+    io::OutputDirectory dir(o->out);
     const simulation::SimulationResult r = simulation::simulate_sampled(s);
-    io::write_simulation(o->out, c, s, r, !o->no_figures);
+    io::write_simulation(dir.path(), c, s, r, !o->no_figures);
+    dir.commit();
     const simulation::Outcome& out = r.outcome;
     fmt::print("{}: {}; t_s(1 mm) = {}, t_s(5 mm) = {}, peak tension {:.4g} N, final error {:.3g} m -> {}\n",
                mskstab::to_string(s.controller.kind), mskstab::to_string(out.status),

@@ -4,6 +4,7 @@
 #include <fmt/format.h>
 
 #include "common.hpp"
+#include "mskstab/io/output.hpp"
 #include "mskstab/io/study_output.hpp"
 
 namespace mskstab::app {
@@ -23,13 +24,16 @@ void add_study(CLI::App& app) {
   cmd->add_option("--threads", o->threads, "Worker threads of the sweeps (0 = all cores)")->capture_default_str();
   cmd->callback([o] {
     const io::Config c = o->config.load();
+    io::check_output_target(o->out);
     const auto start = std::chrono::steady_clock::now();
     study::StudyOptions opts;
     opts.sweep.threads = o->threads;
     opts.sweep.progress = true;
     opts.progress = [](const std::string& line) { fmt::print(stderr, "study: {}\n", line); };
     const study::PaperStudy st = study::run_paper_study(c, opts);
-    io::write_paper_study(o->out, st, !o->no_figures);
+    io::OutputDirectory dir(o->out);
+    io::write_paper_study(dir.path(), st, !o->no_figures);
+    dir.commit();
     fmt::print(stderr, "study: wrote {} in {:.1f} s\n", (std::filesystem::path(o->out) / "report.md").string(),
                std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
   });

@@ -1,15 +1,34 @@
 // mskstab: stability analysis and gain design of a musculoskeletal arm under delayed feedback.
 // Thin front end: parse, call the library, write. Bad input -> message on stderr, exit status 2.
+#include <csignal>
 #include <cstdio>
 #include <exception>
 
 #include <fmt/format.h>
 
 #include "common.hpp"
+#include "mskstab/cancel.hpp"
 #include "mskstab/error.hpp"
 #include "mskstab/io/output.hpp"
 
+namespace {
+
+volatile std::sig_atomic_t g_signal = 0;
+
+// SIGINT, SIGTERM: the computation stops at its next safe point and the staged output is removed;
+// a second signal ends the process at once.
+extern "C" void on_signal(int sig) {
+  g_signal = sig;
+  mskstab::request_cancel();
+  std::signal(sig, SIG_DFL);
+}
+
+}  // namespace
+
 int main(int argc, char** argv) {
+  std::signal(SIGINT, on_signal);
+  std::signal(SIGTERM, on_signal);
+  std::signal(SIGXFSZ, SIG_IGN);  // a file-size limit makes the write fail (reported), not the process die
   CLI::App app{"mskstab " + mskstab::io::version() +
                ": stability analysis and gain design of a two-link six-muscle arm under delayed visual feedback "
                "(Matsutani et al.)."};
@@ -25,6 +44,9 @@ int main(int argc, char** argv) {
   } catch (const CLI::ParseError& e) {
     const int rc = app.exit(e);
     return rc == 0 ? 0 : 2;
+  } catch (const mskstab::Cancelled&) {
+    fmt::print(stderr, "mskstab: interrupted by signal {}; nothing was written\n", static_cast<int>(g_signal));
+    return 128 + (g_signal ? g_signal : SIGINT);
   } catch (const mskstab::InputError& e) {
     fmt::print(stderr, "error: {}\n", e.what());
     return 2;

@@ -2,28 +2,43 @@
 
 #include <fstream>
 #include <limits>
+#include <set>
 #include <sstream>
+#include <thread>
+
+#include <fmt/format.h>
+#include <unistd.h>
 
 #include "helpers.hpp"
 
 namespace mskstab::io {
 namespace {
 
-std::string read(const std::filesystem::path& p) {
-  std::ifstream in(p);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
+using test::read_file;
+
+namespace fs = std::filesystem;
+
+std::set<std::string> names(const fs::path& dir) {
+  std::set<std::string> out;
+  for (const auto& e : fs::directory_iterator(dir)) out.insert(e.path().filename().string());
+  return out;
+}
+
+// A fresh scratch directory per test.
+fs::path scratch(const std::string& name) {
+  const fs::path dir = fs::temp_directory_path() / ("mskstab_test_output_" + name + "_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  return dir;
 }
 
 TEST(Output, CsvNeverWritesNaN) {
-  const auto dir = std::filesystem::temp_directory_path() / "mskstab_test_output";
-  ensure_directory(dir);
+  const auto dir = scratch("csv");
   Csv csv({"t [s]", "x [m]"});
   csv.row({0.0, std::numeric_limits<double>::quiet_NaN()}).row({1.0, 2.5});
   csv.write(dir / "a.csv");
-  EXPECT_EQ(read(dir / "a.csv"), "t [s],x [m]\n0,\n1,2.5\n");
-  EXPECT_FALSE(std::filesystem::exists(dir / "a.csv.tmp"));
+  EXPECT_EQ(read_file(dir / "a.csv"), "t [s],x [m]\n0,\n1,2.5\n");
+  EXPECT_EQ(names(dir), (std::set<std::string>{"a.csv"}));  // no temporary left beside it
 }
 
 TEST(Output, JsonNonFiniteIsNull) {
@@ -31,6 +46,91 @@ TEST(Output, JsonNonFiniteIsNull) {
   EXPECT_TRUE(number(std::nan("")).is_null());
   EXPECT_EQ(number(2.0), nlohmann::json(2.0));
   EXPECT_EQ(matrix(Mat2::Identity()).dump(), "[[1.0,0.0],[0.0,1.0]]");
+}
+
+TEST(Output, WriteTextLeavesNoTemporaryWhenItFails) {
+  const auto dir = scratch("fail");
+  EXPECT_THROW(write_text(dir / "missing" / "a.txt", "x"), InputError);
+  fs::create_directory(dir / "sub");
+  EXPECT_THROW(write_text(dir / "sub", "x"), InputError);  // a directory is not overwritten
+  EXPECT_EQ(names(dir), (std::set<std::string>{"sub"}));
+  EXPECT_TRUE(fs::is_empty(dir / "sub"));
+}
+
+TEST(OutputDirectory, NothingAppearsUntilCommitAndEverythingAtOnce) {
+  const auto root = scratch("commit");
+  const fs::path target = root / "run";
+  {
+    OutputDirectory out(target);
+    write_text(out.path() / "a.csv", "1\n");
+    EXPECT_FALSE(fs::exists(target));
+    out.commit();
+  }
+  EXPECT_EQ(names(target), (std::set<std::string>{OutputDirectory::kMarker, "a.csv"}));
+  EXPECT_EQ(names(root), (std::set<std::string>{"run"}));  // the staging directory is gone
+}
+
+TEST(OutputDirectory, ARerunReplacesTheEarlierFilesWhole) {
+  const auto root = scratch("rerun");
+  const fs::path target = root / "run";
+  for (const char* file : {"first.csv", "second.csv"}) {
+    OutputDirectory out(target);
+    write_text(out.path() / file, "x\n");
+    out.commit();
+  }
+  EXPECT_EQ(names(target), (std::set<std::string>{OutputDirectory::kMarker, "second.csv"}));
+  EXPECT_EQ(names(root), (std::set<std::string>{"run"}));
+}
+
+TEST(OutputDirectory, AFailedRunLeavesTheEarlierOutputAndNoTrace) {
+  const auto root = scratch("failed");
+  const fs::path target = root / "run";
+  {
+    OutputDirectory out(target);
+    write_text(out.path() / "old.csv", "x\n");
+    out.commit();
+  }
+  try {
+    OutputDirectory out(target);
+    write_text(out.path() / "new.csv", "x\n");
+    throw InputError("the run fails after writing a file");
+  } catch (const InputError&) {
+  }
+  EXPECT_EQ(names(target), (std::set<std::string>{OutputDirectory::kMarker, "old.csv"}));
+  EXPECT_EQ(names(root), (std::set<std::string>{"run"}));
+}
+
+TEST(OutputDirectory, RefusesFilesItDidNotWrite) {
+  const auto root = scratch("foreign");
+  fs::create_directory(root / "theirs");
+  write_text(root / "theirs" / "notes.txt", "mine\n");
+  EXPECT_THROW(OutputDirectory{root / "theirs"}, InputError);
+  EXPECT_THROW(OutputDirectory{root / "theirs" / "notes.txt"}, InputError);
+  EXPECT_EQ(names(root / "theirs"), (std::set<std::string>{"notes.txt"}));
+  fs::create_directory(root / "empty");  // an empty directory is fine, also written as "empty/"
+  OutputDirectory out((root / "empty").string() + "/");
+  out.commit();
+  EXPECT_TRUE(fs::exists(root / "empty" / OutputDirectory::kMarker));
+  EXPECT_EQ(names(root), (std::set<std::string>{"empty", "theirs"}));
+}
+
+TEST(OutputDirectory, ConcurrentRunsIntoOneDirectoryNeverMix) {
+  const auto root = scratch("concurrent");
+  const fs::path target = root / "run";
+  constexpr int kRuns = 8;
+  std::vector<std::thread> runs;
+  for (int i = 0; i < kRuns; ++i) {
+    runs.emplace_back([&, i] {
+      OutputDirectory out(target);
+      for (int f = 0; f < 5; ++f) write_text(out.path() / fmt::format("part{}.csv", f), fmt::format("{}\n", i));
+      out.commit();
+    });
+  }
+  for (auto& t : runs) t.join();
+  ASSERT_EQ(names(target).size(), 6u);
+  const std::string winner = read_file(target / "part0.csv");
+  for (int f = 1; f < 5; ++f) EXPECT_EQ(read_file(target / fmt::format("part{}.csv", f)), winner);
+  EXPECT_EQ(names(root), (std::set<std::string>{"run"}));
 }
 
 }  // namespace

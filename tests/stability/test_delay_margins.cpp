@@ -1,6 +1,7 @@
 #include "mskstab/stability/delay_margins.hpp"
 
 #include <random>
+#include <tuple>
 
 #include "helpers.hpp"
 #include "reference_spectra.hpp"
@@ -70,6 +71,31 @@ TEST(DelayMargins, StabilitySwitchesAreReportedAsIntervals) {
     bool in = false;
     for (const auto& [a, b] : dm.stable_intervals) in = in || (T > a && T < b);
     EXPECT_EQ(in, characteristic_roots(at).spectral_abscissa < 0) << "T = " << T;
+  }
+}
+
+// When a budget ends the scan, what follows is one undecided interval, the limit that ended it is
+// named, and what was certified before it still agrees with the roots.
+TEST(DelayMargins, ABudgetEndsTheScanWithOneUndecidedTailAndNamesTheLimit) {
+  const LinearDelaySystem y = paper(kFb, {test::gains(kFb, 200, 30)});
+  for (const auto& [crossings, evaluations, limit] :
+       {std::tuple{std::size_t{5}, std::size_t{20000}, ScanLimit::MaxCrossings},
+        std::tuple{std::size_t{10000}, std::size_t{100}, ScanLimit::MaxContourEvaluations}}) {
+    RootOptions o;
+    o.max_crossings = crossings;
+    o.max_contour_evaluations = evaluations;
+    const DelayMargins dm = delay_margins(y, 3.0, o);
+    EXPECT_EQ(dm.limited_by, limit);
+    EXPECT_LT(dm.certified_up_to, 3.0);
+    ASSERT_FALSE(dm.intervals.empty());
+    EXPECT_EQ(dm.intervals.back().verdict, Verdict::Undecided);
+    EXPECT_EQ(dm.intervals.back().to, 3.0);
+    for (std::size_t i = 0; i + 1 < dm.intervals.size(); ++i) {
+      EXPECT_EQ(dm.intervals[i].to, dm.intervals[i + 1].from);
+      EXPECT_FALSE(dm.intervals[i].verdict == Verdict::Undecided && dm.intervals[i + 1].verdict == Verdict::Undecided)
+          << "two neighbouring undecided intervals at " << dm.intervals[i].to;
+    }
+    expect_intervals_agree_with_roots(y, dm, 2);
   }
 }
 

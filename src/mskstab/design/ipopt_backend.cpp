@@ -7,6 +7,7 @@
 #include <IpIpoptApplication.hpp>
 #include <IpTNLP.hpp>
 
+#include "mskstab/cancel.hpp"
 #include "mskstab/design/problem.hpp"
 
 namespace mskstab::design {
@@ -162,6 +163,7 @@ SolverSummary solve_ipopt(const Problem& p, const IpoptOptions& o) {
     return s;
   }
   rc = app->OptimizeTNLP(Ipopt::SmartPtr<Ipopt::TNLP>(GetRawPtr(nlp)));
+  throw_if_cancelled();  // Ipopt catches a Cancelled thrown by a callback (NonIpopt_Exception_Thrown): raise it again
   static const std::map<int, const char*> names = {
       {Ipopt::Solve_Succeeded, "Solve_Succeeded"},
       {Ipopt::Solved_To_Acceptable_Level, "Solved_To_Acceptable_Level"},

@@ -5,6 +5,7 @@
 #include <fmt/format.h>
 #include <nlopt.hpp>
 
+#include "mskstab/cancel.hpp"
 #include "mskstab/design/problem.hpp"
 #include "mskstab/error.hpp"
 
@@ -111,12 +112,18 @@ std::string run_stage(const Problem& p, nlopt::algorithm alg, int max_eval, cons
   opt.set_min_objective(objective, &ctx);
   double f = 0;
   for (std::size_t i = 0; i < x.size(); ++i) x[i] = std::clamp(x[i], p.lower[i], p.upper[i]);
+  std::string term;
   try {
-    const nlopt::result r = opt.optimize(x, f);
-    return nlopt_result_to_string(static_cast<nlopt_result>(r));
-  } catch (const nlopt::roundoff_limited&) { return "NLOPT_ROUNDOFF_LIMITED"; } catch (const nlopt::forced_stop&) {
-    return "NLOPT_FORCED_STOP";
-  } catch (const std::exception& e) { return std::string("NLOPT_FAILURE: ") + e.what(); }
+    term = nlopt_result_to_string(static_cast<nlopt_result>(opt.optimize(x, f)));
+  } catch (const nlopt::roundoff_limited&) {
+    term = "NLOPT_ROUNDOFF_LIMITED";
+  } catch (const nlopt::forced_stop&) {
+    term = "NLOPT_FORCED_STOP";
+  } catch (const std::exception& e) {
+    term = std::string("NLOPT_FAILURE: ") + e.what();
+  }
+  throw_if_cancelled();  // NLopt turns a Cancelled thrown by the objective into a failure: raise it again
+  return term;
 }
 
 }  // namespace

@@ -8,6 +8,7 @@
 #include <fmt/format.h>
 #include <Eigen/Eigenvalues>
 
+#include "mskstab/cancel.hpp"
 #include "mskstab/error.hpp"
 #include "mskstab/simulation/simulator.hpp"
 #include "mskstab/stability/linearization.hpp"
@@ -220,6 +221,7 @@ std::optional<double> Tuner::evaluate_scenario(const ResolvedScenario& sc, Desig
 }
 
 DesignPoint Tuner::evaluate(const Vector& x) {
+  throw_if_cancelled();  // between evaluations: NLopt and Ipopt hand the exception back (see the back ends)
   for (const auto& [cx, p] : cache_)
     if (cx == x) return p;
   DesignPoint d;

@@ -81,11 +81,12 @@ void check_output_target(const fs::path& target) {
           "the output directory is replaced as a whole.", target.string(), OutputDirectory::kMarker);
 }
 
-OutputDirectory::OutputDirectory(fs::path target) : target_(std::move(target)) {
+OutputDirectory::OutputDirectory(fs::path target) : target_(target.lexically_normal()) {
+  if (target_.filename().empty()) target_ = target_.parent_path();  // "out/" is "out"
   check_output_target(target_);
   std::error_code ec;
   if (target_.has_parent_path()) fs::create_directories(target_.parent_path(), ec);
-  staging_ = unique_sibling(target_.has_filename() ? target_ : target_.parent_path(), "staging");
+  staging_ = unique_sibling(target_, "staging");
   ensure_directory(staging_);
   write_text(staging_ / kMarker, fmt::format("mskstab {}: this directory is one run's output; the next run into it "
                                              "replaces it as a whole.\n", version()));

@@ -6,6 +6,7 @@
 
 #include <Eigen/LU>
 
+#include "mskstab/cancel.hpp"
 #include "mskstab/stability/root_count.hpp"
 
 namespace mskstab::stability {
@@ -291,14 +292,33 @@ std::optional<std::vector<CandidateFrequency>> crossing_frequencies(const Linear
   return out;
 }
 
+namespace {
+
+// Appends an interval; neighbouring undecided intervals are one (nothing is known that would tell them
+// apart), proven ones are kept apart even with equal counts (a crossing lies between them).
+void push_interval(std::vector<DelayInterval>& intervals, const DelayInterval& iv) {
+  if (iv.verdict == Verdict::Undecided && !intervals.empty() && intervals.back().verdict == Verdict::Undecided &&
+      intervals.back().to == iv.from) {
+    intervals.back().to = iv.to;
+    return;
+  }
+  intervals.push_back(iv);
+}
+
+}  // namespace
+
 DelayMargins delay_margins(const LinearDelaySystem& y0, double t_max, const RootOptions& o) {
   o.validate();
   std::size_t budget = kMarginEvaluationFactor * o.max_contour_evaluations;
+  bool out_of_evaluations = false;  // the last count failed for want of evaluations
   auto count_unstable = [&](const LinearDelaySystem& y) -> std::optional<int> {
+    throw_if_cancelled();
+    out_of_evaluations = budget == 0;
     if (budget == 0) return std::nullopt;
-    const RootCount c =
-        count_roots(CharacteristicFunction(y), root_region(y, 0.0), std::min(budget, o.max_contour_evaluations));
+    const std::size_t allowed = std::min(budget, o.max_contour_evaluations);
+    const RootCount c = count_roots(CharacteristicFunction(y), root_region(y, 0.0), allowed);
     budget -= std::min(budget, c.evaluations);
+    out_of_evaluations = !c.ok && c.evaluations >= allowed;
     if (!c.ok) return std::nullopt;
     return c.count;
   };
@@ -377,18 +397,21 @@ DelayMargins delay_margins(const LinearDelaySystem& y0, double t_max, const Root
     if (!(length > 0)) continue;  // two cuts at the same delay
     const double mid = 0.5 * (cuts[i] + cuts[i + 1]);
     std::optional<int> n;
+    out_of_evaluations = false;
     if (length > 1e-12 * std::max(1.0, cuts[i + 1]) &&
         !in_window(mid)) {  // a shorter sliver is not resolved: undecided
       LinearDelaySystem yi = y0;
       yi.T = mid;
       n = count_unstable(yi);
-      if (!n && budget == 0 && out.limited_by == ScanLimit::None) out.limited_by = ScanLimit::MaxContourEvaluations;
     }
-    if (!n && out.certified_up_to == t_max) out.certified_up_to = cuts[i];
-    out.intervals.push_back({cuts[i], cuts[i + 1], verdict_of(n), n ? *n : -1});
+    if (!n && out.certified_up_to == t_max) {  // the scan is certified up to here; say what stopped it
+      out.certified_up_to = cuts[i];
+      if (out_of_evaluations) out.limited_by = ScanLimit::MaxContourEvaluations;
+    }
+    push_interval(out.intervals, {cuts[i], cuts[i + 1], verdict_of(n), n ? *n : -1});
   }
   if (t_scan < t_max) {
-    out.intervals.push_back({t_scan, t_max, Verdict::Undecided, -1});
+    push_interval(out.intervals, {t_scan, t_max, Verdict::Undecided, -1});
     out.certified_up_to = std::min(out.certified_up_to, t_scan);
   }
   for (const DelayInterval& iv : out.intervals)

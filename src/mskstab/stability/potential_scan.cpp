@@ -5,6 +5,7 @@
 
 #include <Eigen/Eigenvalues>
 
+#include "mskstab/cancel.hpp"
 #include "mskstab/error.hpp"
 #include "mskstab/golden_section.hpp"
 
@@ -58,6 +59,7 @@ PotentialScan scan_potential(const model::ArmModel& m, const Vec2& theta_d, cons
 
   for (int i = 0; i < o.grid_theta1; ++i)
     for (int j = 0; j < o.grid_theta2; ++j) {
+      if (j == 0) throw_if_cancelled();
       Vec2 th(-M_PI + 2 * M_PI * (i + 0.5) / o.grid_theta1, sign * (lo + (hi - lo) * (j + 0.5) / o.grid_theta2));
       bool converged = false;
       for (int it = 0; it < 50; ++it) {

@@ -9,6 +9,7 @@
 #include <Eigen/Eigenvalues>
 #include <Eigen/LU>
 
+#include "mskstab/cancel.hpp"
 #include "mskstab/error.hpp"
 
 namespace mskstab::stability {
@@ -103,7 +104,7 @@ Winding winding(const CharacteristicFunction& f, const std::vector<Complex>& ver
       const Complex sm = 0.5 * (p.a.s + p.b.s);
       Complex fm, f1m;
       f.value_and_slope(sm, fm, f1m);
-      ++w.evaluations;
+      if ((++w.evaluations & 1023) == 0) throw_if_cancelled();
       const Point m{sm, fm, f.rounding_bound(sm)};
       // Taylor at m with the exact slope and a bound on f'' over the piece:
       // |f(s) - f(m)| <= |f'(m)| |s - m| + max|f''| |s - m|^2 / 2, plus the rounding of each term.

@@ -8,6 +8,7 @@
 #include <Eigen/LU>
 #include <unsupported/Eigen/KroneckerProduct>
 
+#include "mskstab/cancel.hpp"
 #include "mskstab/error.hpp"
 
 namespace mskstab::stability {
@@ -245,6 +246,7 @@ Roots characteristic_roots(const LinearDelaySystem& y, const RootOptions& o) {
   Certificate c;
   int N = o.collocation_points;
   for (;;) {
+    throw_if_cancelled();
     roots = distinct_roots(f, generator_eigenvalues(y, N), o.newton_iterations);
     c = certify(f, roots, o);
     if (c.complete() || y.T == 0 || N >= o.max_collocation_points) break;

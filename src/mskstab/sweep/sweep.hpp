@@ -29,7 +29,6 @@ Share share(std::size_t n, std::size_t rank, std::size_t ranks);
 // Calls f(i, worker) for every i of this process's share; `worker` in [0, threads) identifies the
 // calling thread, for per-thread workspaces. Exceptions in f are rethrown (the first one);
 // cancellation (mskstab/cancel.hpp) is polled between chunks and throws Cancelled.
-// cancellation (mskstab/cancel.hpp) is polled between chunks and throws Cancelled.
 void for_each(std::size_t n, const std::function<void(std::size_t i, unsigned worker)>& f,
               const SweepOptions& options = {});
 
