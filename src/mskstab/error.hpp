@@ -5,6 +5,7 @@
 //  - MSKSTAB_DEMAND: our own invariants; a failure is a bug in mskstab.
 #include <stdexcept>
 #include <string>
+#include <string_view>
 
 #include <fmt/format.h>
 
@@ -20,6 +21,10 @@ template <typename... Args>
 void require(bool condition, fmt::format_string<Args...> format, Args&&... args) {
   if (!condition) throw InputError(fmt::format(format, std::forward<Args>(args)...));
 }
+
+// Text from the input as a message shows it: on one line (control characters escaped), at most
+// `max` characters and then the length.
+std::string printable(std::string_view text, std::size_t max = 60);
 
 [[noreturn]] void demand_failed(const char* condition, const char* file, int line);
 

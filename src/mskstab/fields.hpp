@@ -78,6 +78,7 @@ inline Rule at_least(double lo) { return {lo, std::numeric_limits<double>::infin
 inline Rule closed(double lo, double hi) { return {lo, hi, false, false, {}, {}}; }
 inline Rule open(double lo, double hi) { return {lo, hi, true, true, {}, {}}; }
 inline Rule half_open(double lo, double hi) { return {lo, hi, false, true, {}, {}}; }  // [lo, hi)
+inline Rule open_closed(double lo, double hi) { return {lo, hi, true, false, {}, {}}; }  // (lo, hi]
 inline Rule finite() { return {}; }
 
 // What a person needs to know about a field: its unit ("" for none), rule and meaning; for the

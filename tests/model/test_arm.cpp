@@ -31,7 +31,7 @@ TEST(Arm, ValidationNamesFieldValueAndRule) {
   test::ExpectInputError([&] { a.validate(); }, {"arm.m2", "-1", "> 0"});
   a = {};
   a.L1 = 0;
-  test::ExpectInputError([&] { a.validate(); }, {"arm.L1", "0", "> 0"});
+  test::ExpectInputError([&] { a.validate(); }, {"arm.L1", "0", "(0, 10]"});
   a = {};
   a.lc2 = 1.0;
   test::ExpectInputError([&] { a.validate(); }, {"arm.lc2", "[0, L2"});

@@ -38,7 +38,8 @@ Controller make_controller(const model::ArmModel& model, const ControllerOptions
   const double cond = model::muscle_jacobian_conditioning(Wd);
   require(cond > 1e-8,
           "Invalid muscles: arrangement \"{}\" has W of rank < 2 at the target theta_d = ({:.6g}, {:.6g}) rad "
-          "(singular-value ratio {:.3g}); W must have full row rank.",
+          "(singular-value ratio {:.3g}); W must have full row rank: change the muscles (muscles.arrangement or its "
+          "geometry) or scenario.x_d.",
           model.muscles.name, c.theta_d[0], c.theta_d[1], cond);
   if (has_feedback(o.kind)) {
     c.kp = g.kp;

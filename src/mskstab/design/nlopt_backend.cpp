@@ -86,7 +86,7 @@ nlopt::algorithm parse(const std::string& name, const char* field) {
   require(static_cast<int>(a) >= 0,
           "Invalid design: {} = \"{}\"; it must be an NLopt algorithm name such as GN_ISRES, "
           "GN_DIRECT_L, GN_CRS2_LM, LN_COBYLA, LN_BOBYQA or LD_SLSQP.",
-          field, name);
+          field, printable(name));
   return static_cast<nlopt::algorithm>(a);
 }
 

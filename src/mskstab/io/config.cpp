@@ -21,15 +21,22 @@ namespace mskstab::io {
 
 namespace {
 
+// A value as the message shows it: on one line, numbers in their shortest exact form (4.9, 1e-19,
+// nan), strings quoted and cut, arrays up to 8 elements.
 std::string describe(const toml::node& n) {
-  std::ostringstream os;
-  if (n.is_string())
-    os << '"' << *n.value<std::string>() << '"';
-  else if (n.is_table())
-    os << "a table";
-  else
-    n.visit([&](auto&& v) { os << v; });
-  return os.str();
+  if (const auto* v = n.as_string()) return '"' + printable(v->get()) + '"';
+  if (const auto* v = n.as_floating_point()) return fmt::format("{}", v->get());
+  if (const auto* v = n.as_integer()) return fmt::format("{}", v->get());
+  if (const auto* v = n.as_boolean()) return v->get() ? "true" : "false";
+  if (n.is_table()) return "a table";
+  if (const auto* a = n.as_array()) {
+    std::string out = "[";
+    for (std::size_t i = 0; i < a->size() && i < 8; ++i) out += (i ? ", " : "") + describe(*a->get(i));
+    return out + (a->size() > 8 ? ", ...]" : "]");
+  }
+  std::ostringstream os;  // dates and times
+  n.visit([&](auto&& v) { os << v; });
+  return printable(os.str());
 }
 
 std::string unit_note(const Doc& d) { return d.unit.empty() ? std::string() : fmt::format(" ({})", d.unit); }
@@ -163,8 +170,8 @@ class TomlReader {
       const std::string name(k.str());
       if (!used_.count(name))
         throw InputError(
-            fmt::format("Invalid configuration: unknown key {} (= {}); see configs/paper.toml for the keys.", key(name),
-                        describe(v)));
+            fmt::format("Invalid configuration: unknown key {} (= {}); see configs/paper.toml for the keys.",
+                        printable(key(name), 80), describe(v)));
     }
   }
 
@@ -484,7 +491,7 @@ void apply_override(toml::table& root, const std::string& assignment) {
   const auto eq = assignment.find('=');
   require(eq != std::string::npos && eq > 0,
           "Invalid override: --set {}; it must have the form key=value (for example controller.delay=0.2).",
-          assignment);
+          printable(assignment, 80));
   std::string key = assignment.substr(0, eq), text = assignment.substr(eq + 1);
   auto trim = [](std::string& s) {
     s.erase(0, s.find_first_not_of(" \t"));
@@ -503,14 +510,15 @@ void apply_override(toml::table& root, const std::string& assignment) {
   for (;;) {
     const auto dot = key.find('.', start);
     const std::string part = key.substr(start, dot == std::string::npos ? std::string::npos : dot - start);
-    require(!part.empty(), "Invalid override: --set {}; the key has an empty part.", assignment);
+    require(!part.empty(), "Invalid override: --set {}; the key has an empty part.", printable(assignment, 80));
     if (dot == std::string::npos) {
       t->insert_or_assign(part, *parsed.get("v"));
       return;
     }
     toml::node* next = t->get(part);
     if (!next) next = &t->insert(part, toml::table{}).first->second;
-    require(next->is_table(), "Invalid override: --set {}; {} is not a table.", assignment, key.substr(0, dot));
+    require(next->is_table(), "Invalid override: --set {}; {} is not a table.", printable(assignment, 80),
+            printable(key.substr(0, dot), 80));
     t = next->as_table();
     start = dot + 1;
   }
@@ -541,7 +549,7 @@ Config config_from_toml_string(const std::string& text, const std::vector<std::s
     root = toml::parse(text, source);
   } catch (const toml::parse_error& e) {
     throw InputError(
-        fmt::format("Invalid configuration: {} line {}: {}", source, e.source().begin.line, e.description()));
+        fmt::format("Invalid configuration: {} line {}: {}", source, e.source().begin.line, printable(e.description(), 200)));
   }
   return from_table(root, overrides);
 }

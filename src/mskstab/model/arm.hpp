@@ -11,6 +11,10 @@ namespace mskstab::model {
 
 // Physical parameters of the arm. Defaults are the paper's Table I; the centres of mass are at
 // mid-link (spec, departure 2). Inertias are about the centre of mass.
+// Every length of the geometry (links, muscle attachments) is at most this: beyond it the input is
+// not an arm, and products of lengths would overflow into a muscle Jacobian of NaN.
+inline constexpr double kMaxLength = 10.0;  // [m]
+
 struct ArmParameters {
   double m1 = 1.68;     // link 1 mass [kg], > 0
   double m2 = 0.950;    // link 2 mass [kg], > 0
@@ -29,8 +33,8 @@ struct ArmParameters {
   void describe(A& a) {
     a.number("m1", m1, {"kg", positive(), "link 1 mass"});
     a.number("m2", m2, {"kg", positive(), "link 2 mass"});
-    a.number("L1", L1, {"m", positive(), "link 1 length"});
-    a.number("L2", L2, {"m", positive(), "link 2 length"});
+    a.number("L1", L1, {"m", open_closed(0, kMaxLength), "link 1 length"});
+    a.number("L2", L2, {"m", open_closed(0, kMaxLength), "link 2 length"});
     a.number("I1", I1, {"kg m^2", positive(), "link 1 inertia about its centre of mass"});
     a.number("I2", I2, {"kg m^2", positive(), "link 2 inertia about its centre of mass"});
     a.number("D1", D1, {"N m s/rad", non_negative(), "joint 1 viscosity"});

@@ -27,9 +27,10 @@ struct MuscleAttachment {
   template <class A>
   void describe(A& a) {
     a.choice("origin_body", origin_body, {"", {}, "body of the origin point"});
-    a.numbers("origin", origin, Doc("m", finite(), "origin point in that body's frame").is_required());
+    a.numbers("origin", origin, Doc("m", closed(-kMaxLength, kMaxLength), "origin point in that body's frame").is_required());
     a.choice("insertion_body", insertion_body, {"", {}, "body of the insertion point"});
-    a.numbers("insertion", insertion, Doc("m", finite(), "insertion point in that body's frame").is_required());
+    a.numbers("insertion", insertion,
+              Doc("m", closed(-kMaxLength, kMaxLength), "insertion point in that body's frame").is_required());
   }
 };
 
@@ -66,11 +67,11 @@ struct MuscleTable {
   std::array<double, 4> b{0.003, 0.003, 0.003, 0.003};
   template <class A>
   void describe(A& a) {
-    const Rule nn = non_negative();
+    const Rule nn = closed(0, kMaxLength);
     a.numbers("h", h, Doc("m", nn, "Table II h_j").one_number_sets_all());
     a.numbers("d", d, Doc("m", nn, "Table II d_j").one_number_sets_all());
     a.numbers("s", s, Doc("m", nn, "Table II s_j").one_number_sets_all());
-    a.numbers("t", t, Doc("m", positive(), "Table II t_j").one_number_sets_all());
+    a.numbers("t", t, Doc("m", open_closed(0, kMaxLength), "Table II t_j").one_number_sets_all());
     a.numbers("u", u, Doc("m", nn, "Table II u_j").one_number_sets_all());
     a.numbers("b", b, Doc("m", nn, "Table II b_j").one_number_sets_all());
   }
