@@ -14,8 +14,10 @@ option(MSKSTAB_BUILD_BENCHMARKS "Build the Google Benchmark target 'bench'" ON)
 option(MSKSTAB_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 
 if(MSKSTAB_SANITIZE)
-  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
-  add_link_options(-fsanitize=address,undefined)
+  # float-cast-overflow is not part of "undefined"; -O1 keeps the suite fast enough for CI.
+  add_compile_options(-O1 -fsanitize=address,undefined,float-cast-overflow -fno-omit-frame-pointer
+                      -fno-sanitize-recover=all)
+  add_link_options(-fsanitize=address,undefined,float-cast-overflow)
 endif()
 
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)

@@ -1,11 +1,11 @@
 # Thin wrapper around CMake presets. The two commands of the README:
 #   make demo   install what is missing, build, run the paper study into notebooks_out/paper
-#   make test   install what is missing, build, run the whole test suite
+#   make test   install what is missing, build, run the whole test suite (release, then ASan + UBSan)
 PRESET ?= release
 BUILD  := build/$(PRESET)
 JOBS   ?= $(shell nproc)
 
-.PHONY: all deps configure build demo test bench asan clean
+.PHONY: all deps configure build demo test check bench asan clean
 
 all: build
 
@@ -21,14 +21,20 @@ build: configure
 demo: build
 	$(BUILD)/apps/mskstab study --out notebooks_out/paper
 
-test: build
+# The test command: the suite in the release build, then again under ASan + UBSan.
+test:
+	@$(MAKE) --no-print-directory check PRESET=release
+	@$(MAKE) --no-print-directory check PRESET=asan
+
+# One preset's suite (make check PRESET=asan).
+check: build
 	ctest --test-dir $(BUILD) --output-on-failure -j $(JOBS)
 
 bench: build
 	$(BUILD)/bench/bench
 
 asan:
-	$(MAKE) test PRESET=asan
+	@$(MAKE) --no-print-directory check PRESET=asan
 
 clean:
 	rm -rf build

@@ -42,8 +42,11 @@ int main(int argc, char** argv) {
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
-    const int rc = app.exit(e);
-    return rc == 0 ? 0 : 2;
+    if (e.get_exit_code() == 0) return app.exit(e);  // --help, --version
+    // One line, like every other refusal: what CLI11 found, and where the usage is.
+    const auto used = app.get_subcommands();
+    fmt::print(stderr, "error: {} (see mskstab {}--help)\n", e.what(), used.empty() ? "" : used.front()->get_name() + " ");
+    return 2;
   } catch (const mskstab::Cancelled&) {
     fmt::print(stderr, "mskstab: interrupted by signal {}; nothing was written\n", static_cast<int>(g_signal));
     return 128 + (g_signal ? g_signal : SIGINT);

@@ -19,6 +19,13 @@ mskstab_add_test(test_io io/test_config.cpp io/test_config_fuzz.cpp io/test_outp
 
 add_test(NAME cli.bad_input_and_outputs
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_cli.sh $<TARGET_FILE:mskstab_cli> ${PROJECT_SOURCE_DIR})
+# Seeded trial of every command with generated inputs (issue 11); MSKSTAB_CLI_FUZZ_INPUTS and
+# MSKSTAB_CLI_FUZZ_SEED change its size and seed.
+set(MSKSTAB_CLI_FUZZ_INPUTS 600 CACHE STRING "Generated inputs of the CLI fuzz test")
+add_test(NAME cli.fuzz
+         COMMAND ${MSKSTAB_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/cli/fuzz_cli.py $<TARGET_FILE:mskstab_cli>
+                 --inputs ${MSKSTAB_CLI_FUZZ_INPUTS})
+set_tests_properties(cli.fuzz PROPERTIES TIMEOUT 900)
 mskstab_add_test(test_stability stability/test_linearization.cpp stability/test_lk_conditions.cpp stability/test_maps.cpp stability/test_analyses.cpp
                  stability/test_characteristic.cpp stability/test_root_count.cpp stability/test_roots.cpp stability/test_delay_margins.cpp stability/test_potential_scan.cpp)
 mskstab_add_test(test_sweep sweep/test_sweep.cpp)

@@ -36,6 +36,51 @@ expect_bad "design.kp_bounds"  pareto --set design.kp_bounds=[5,1]
 expect_bad "design.force.kappa" design-force --set design.force.kappa=0
 expect_bad "annulus"           potential --set scenario.x_d=[0.01,0.0]
 expect_bad "annulus"           study --no-figures --set scenario.x_d=[0.9,0.1]
+# The reproducers of issue 11, one per defect class.
+mkdir -p "$tmp/adir" && touch "$tmp/afile"
+expect_bad "--threads"         lk-map --threads 40000
+expect_bad "design.clamp_margin" simulate --set design.clamp_margin=nan
+expect_bad "solver.step"       simulate --set controller.delay=0 --set solver.step=1e-19
+expect_bad "analysis.grid_spacing" lk-map --set analysis.grid_spacing=1e-300
+expect_bad "analysis.chart_points = 4294967298" chart --set analysis.chart_points=4294967298
+expect_bad "design.ipopt_iterations" tune --set design.ipopt_iterations=9223372036854775807
+expect_bad "controller.delay"  study --no-figures --set controller.delay=0
+expect_bad "design.force.v_min" design-force --set design.force.v_min=inf
+expect_bad "not a regular file" simulate --config "$tmp/adir"
+expect_bad "scenario.t_final"  simulate --set scenario.t_final=1e9
+expect_bad "controller.camera_rate" simulate --set controller.camera_rate=1e12
+expect_bad "10000000000"       potential --set 'analysis.potential_grid=[1e10,24]'
+expect_bad "analysis.potential_grid" potential --set 'analysis.potential_grid=[4.9,2.9]'
+expect_bad "not expected"      roots --threads 2
+"$bin" inspect --out "$tmp/adir" >/dev/null 2>"$tmp/stderr"; rc=$?
+[ $rc -eq 2 ] && [ -z "$(ls -A "$tmp/adir")" ] || { echo "FAIL: inspect --out DIR -> exit $rc, left $(ls -A "$tmp/adir")"; fail=1; }
+"$bin" simulate --no-figures --out "$tmp/afile" >/dev/null 2>"$tmp/stderr"; rc=$?
+[ $rc -eq 2 ] && [ -f "$tmp/afile" ] || { echo "FAIL: simulate --out FILE -> exit $rc"; fail=1; }
+echo keep > "$tmp/adir/mine.txt"
+"$bin" simulate --no-figures --out "$tmp/adir" >/dev/null 2>"$tmp/stderr"; rc=$?
+[ $rc -eq 2 ] && [ -f "$tmp/adir/mine.txt" ] || { echo "FAIL: simulate into a foreign directory -> exit $rc"; fail=1; }
+# paper-printed arrangement: K_ff is not positive definite, the force design's gamma is null; the study completes.
+"$bin" study --no-figures --set muscles.arrangement=paper-printed --set design.max_evaluations=3 \
+  --set design.local_evaluations=0 --set design.pareto_points=2 --set analysis.chart_points=4 \
+  --set analysis.grid_spacing=0.06 --set analysis.target_grid_spacing=0.2 --set 'analysis.potential_grid=[8,4]' \
+  --threads 2 --out "$tmp/printed" >/dev/null 2>"$tmp/stderr" && [ -s "$tmp/printed/report.md" ] ||
+  { echo "FAIL: study with the paper-printed arrangement"; tail -3 "$tmp/stderr"; fail=1; }
+# A rerun replaces the directory whole: no file of the earlier command is left.
+"$bin" roots --no-figures --out "$tmp/rerun" >/dev/null 2>&1
+"$bin" simulate --no-figures --set solver.step=0.005 --out "$tmp/rerun" >/dev/null 2>&1
+[ ! -e "$tmp/rerun/roots.json" ] && [ -s "$tmp/rerun/summary.json" ] || { echo "FAIL: rerun mixed outputs"; fail=1; }
+# Two concurrent runs into one directory: one wins, whole (its trajectory ends at its own t_final).
+"$bin" simulate --no-figures --set scenario.t_final=1 --out "$tmp/race" >/dev/null 2>&1 &
+"$bin" simulate --no-figures --set scenario.t_final=2 --out "$tmp/race" >/dev/null 2>&1 &
+wait
+/usr/bin/python3 - "$tmp/race" <<'PY' || { echo "FAIL: concurrent runs mixed their files"; fail=1; }
+import csv, json, sys
+d = sys.argv[1]
+t_last = float(list(csv.reader(open(f"{d}/trajectory.csv")))[-1][0])
+t_final = json.load(open(f"{d}/summary.json"))["config"]["scenario"]["t_final"]
+sys.exit(0 if abs(t_last - t_final) < 1e-9 else 1)
+PY
+ls -d "$tmp"/*.staging-* >/dev/null 2>&1 && { echo "FAIL: staging directories left: $(ls -d "$tmp"/*.staging-*)"; fail=1; }
 
 # Good input: inspect prints JSON with the documented keys; simulate writes its files.
 "$bin" inspect --out "$tmp/inspect.json" >"$tmp/inspect_stdout" || { echo "FAIL: inspect"; fail=1; }
@@ -58,5 +103,20 @@ done
 "$bin" design-force --out "$tmp/force" >/dev/null || { echo "FAIL: design-force"; fail=1; }
 grep -q '"status": "optimal"' "$tmp/force/design_force.json" || { echo "FAIL: design-force status"; fail=1; }
 if grep -rqi nan "$tmp/roots" "$tmp/force"; then echo "FAIL: NaN in output"; fail=1; fi
+# A file-size limit (ulimit -f, like a full disk): the write fails with a message, exit 2, nothing left.
+( ulimit -f 100; "$bin" simulate --no-figures --set scenario.t_final=100 --set solver.sample=0.001 \
+    --out "$tmp/big" >/dev/null 2>"$tmp/stderr" ); rc=$?
+[ $rc -eq 2 ] && grep -q "File too large" "$tmp/stderr" || { echo "FAIL: ulimit -f -> exit $rc"; cat "$tmp/stderr"; fail=1; }
+ls -d "$tmp"/big* >/dev/null 2>&1 && { echo "FAIL: ulimit -f left $(ls -d "$tmp"/big*)"; fail=1; }
+# SIGTERM and SIGINT during a long run: exit 128+signal, nothing left, an earlier output kept whole.
+"$bin" roots --no-figures --out "$tmp/keep" >/dev/null 2>&1
+for sig in TERM INT; do
+  "$bin" study --no-figures --out "$tmp/keep" >/dev/null 2>"$tmp/stderr" &
+  pid=$!; sleep 1.5; kill -$sig $pid; wait $pid; rc=$?
+  want=$((128 + $(kill -l $sig)))
+  [ $rc -eq $want ] || { echo "FAIL: SIG$sig during study -> exit $rc (want $want)"; cat "$tmp/stderr"; fail=1; }
+  [ -s "$tmp/keep/roots.json" ] && [ ! -e "$tmp/keep/report.md" ] || { echo "FAIL: SIG$sig changed the earlier output"; fail=1; }
+  ls -d "$tmp"/keep.staging-* >/dev/null 2>&1 && { echo "FAIL: SIG$sig left a staging directory"; fail=1; }
+done
 [ $fail -eq 0 ] && echo "cli: all checks passed"
 exit $fail

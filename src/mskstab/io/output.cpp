@@ -15,6 +15,7 @@
 
 #include <fmt/format.h>
 
+#include "mskstab/cancel.hpp"
 #include "mskstab/error.hpp"
 
 #ifndef MSKSTAB_PLOT_DIR
@@ -100,6 +101,7 @@ OutputDirectory::~OutputDirectory() {
 
 void OutputDirectory::commit() {
   MSKSTAB_DEMAND(!committed_);
+  throw_if_cancelled();  // a signal before this point leaves nothing behind
   for (int attempt = 0; attempt < 8; ++attempt) {
     if (::rename(staging_.c_str(), target_.c_str()) == 0) {  // no target yet (or an empty one)
       committed_ = true;
@@ -192,6 +194,7 @@ bool plot(const std::string& command, const std::vector<std::string>& args) {
   char buf[512];
   while (fgets(buf, sizeof buf, pipe)) output += buf;
   const int rc = pclose(pipe);
+  throw_if_cancelled();  // SIGINT or SIGTERM while the figure was drawn
   if (rc != 0) {
     fmt::print(stderr, "warning: figures skipped ({} failed):\n{}\n", command, output);
     return false;
