@@ -7,6 +7,7 @@
 #include "common.hpp"
 #include "mskstab/io/design_output.hpp"
 #include "mskstab/io/output.hpp"
+#include "mskstab/io/region_output.hpp"
 #include "mskstab/io/stability_output.hpp"
 
 namespace mskstab::app {
@@ -15,7 +16,7 @@ namespace {
 
 // Runs the analysis of `config` and writes it; returns the summary written.
 using Command = nlohmann::json (*)(const io::Config& config, const RunOptions& run);
-enum Extra : unsigned { kNone = 0, kThreads = 1, kController = 2, kSolver = 4 };
+enum Extra : unsigned { kNone = 0, kThreads = 1, kController = 2, kSolver = 4, kOver = 8 };
 
 nlohmann::json lk_map(const io::Config& c, const RunOptions& r) {
   return io::write_lk_map(r.dir, stability::lk_map_analysis(c.setup, c.analysis, r.sweep), r.figures);
@@ -44,6 +45,9 @@ nlohmann::json pareto(const io::Config& c, const RunOptions& r) {
                                           });
   return io::write_pareto(r.dir, front, r.figures);
 }
+nlohmann::json basin(const io::Config& c, const RunOptions& r) {
+  return io::write_basin(r.dir, region::basin_analysis(c.setup, c.basin, r.sweep), r.figures);
+}
 nlohmann::json design_force(const io::Config& c, const RunOptions& r) {
   return io::write_design_force(r.dir, design::force_design_analysis(c.setup, c.force));
 }
@@ -51,7 +55,7 @@ nlohmann::json design_force(const io::Config& c, const RunOptions& r) {
 void add_run(CLI::App& app, const std::string& name, const std::string& help, Command command, unsigned extra) {
   struct Opts {
     ConfigOptions config;
-    std::string out, controller, solver, algorithm;
+    std::string out, controller, solver, algorithm, over;
     unsigned threads = 0;
     bool no_figures = false;
   };
@@ -64,6 +68,7 @@ void add_run(CLI::App& app, const std::string& name, const std::string& help, Co
   if (extra & kThreads)
     cmd->add_option("--threads", o->threads, "Worker threads (0 = all cores)")->capture_default_str();
   if (extra & kController) cmd->add_option("--controller", o->controller, "fbff | ff | fb (default: controller.type)");
+  if (extra & kOver) cmd->add_option("--over", o->over, "starts | targets (default: basin.over)");
   if (extra & kSolver) {
     cmd->add_option("--solver", o->solver, "nlopt | ipopt (default: design.solver)");
     cmd->add_option("--algorithm", o->algorithm,
@@ -75,6 +80,7 @@ void add_run(CLI::App& app, const std::string& name, const std::string& help, Co
     if (!o->controller.empty()) c.setup.controller.kind = parse_enum<control::ControllerKind>(o->controller, "--controller");
     if (!o->solver.empty()) c.design.solver = parse_enum<design::Solver>(o->solver, "--solver");
     if (!o->algorithm.empty()) c.design.nlopt.algorithm = o->algorithm;
+    if (!o->over.empty()) c.basin.over = parse_enum<region::Over>(o->over, "--over");
     c.validate();
     io::OutputDirectory out(o->out);  // staged; replaces --out whole on commit, removed on failure
     RunOptions run;
@@ -104,6 +110,9 @@ void add_runs(CLI::App& app) {
   add_run(app, "tune", "Tune Kp, Kv, gamma against simulated settling time and peak tension (NLopt or Ipopt)", tune,
           kSolver);
   add_run(app, "pareto", "Front of settling time against peak tension by the epsilon-constraint method", pareto, kNone);
+  add_run(app, "basin",
+          "Convergence regions of the nonlinear delayed arm by simulation: starts (or targets) that settle, over delays",
+          basin, kThreads | kController | kOver);
   add_run(app, "design-force",
           "Internal-force design k_e with Ipopt: least total force for v_d >= v_min, K_ff >= kappa I", design_force,
           kNone);

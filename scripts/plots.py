@@ -3,7 +3,7 @@
 
 Usage: plots.py simulation DIR                 trajectory figures of one run in DIR
        plots.py study DIR LABEL=SUBDIR ...      overlays like the paper's Figs. 3-6
-       plots.py lk_map|charts|potential|potential_map|convergence|pareto DIR
+       plots.py lk_map|charts|potential|potential_map|convergence|pareto|basin DIR
 Run with Debian's /usr/bin/python3 (python3-matplotlib).
 """
 import csv
@@ -19,6 +19,16 @@ import matplotlib.pyplot as plt  # noqa: E402
 COLORS = {"FB+FF": "tab:red", "FF": "tab:blue", "FB": "tab:green"}
 
 
+def number(v):
+    """A CSV cell: a float (empty = NaN) or, for text columns such as status, the text."""
+    if v == "":
+        return float("nan")
+    try:
+        return float(v)
+    except ValueError:
+        return v
+
+
 def read_csv(path):
     with open(path, newline="") as f:
         rows = list(csv.reader(f))
@@ -26,7 +36,7 @@ def read_csv(path):
     cols = {h: [] for h in header}
     for r in rows[1:]:
         for h, v in zip(header, r):
-            cols[h].append(float(v) if v != "" else float("nan"))
+            cols[h].append(number(v))
     return cols
 
 
@@ -322,6 +332,86 @@ def pareto(d):
     save(fig, os.path.join(d, "pareto.png"))
 
 
+def basin(d):
+    """Convergence maps: status regions, settling time as colour, the LK region and the fixed end;
+    and, over a delay sweep, the settled fraction and the all-settled radius against T."""
+    import numpy as np
+    from matplotlib.colors import ListedColormap
+
+    t = read_csv(os.path.join(d, "basin.csv"))
+    status = t["status"]
+    with open(os.path.join(d, "summary.json")) as f:
+        s = json.load(f)
+    delay = np.array(t["delay"])
+    code = np.array([{"settled": 0, "not_settled": 1, "diverged": 2}[v] for v in status], dtype=float)
+    delays = sorted(set(delay))
+    shown = delays if len(delays) <= 4 else [delays[i] for i in np.linspace(0, len(delays) - 1, 4).round().astype(int)]
+    fig, axes = plt.subplots(1, len(shown), figsize=(4.6 * len(shown), 4.4), squeeze=False)
+    over = s["over"]
+    fixed = s["x_d"] if over == "starts" else s["x0"]
+    import matplotlib.tri as mtri
+
+    simulated = np.array(t["simulated"]) > 0
+    for ax, T in zip(axes[0], shown):
+        sel = delay == T
+        x, y = np.array(t["x"])[sel], np.array(t["y"])[sel]
+        ux, uy, st = grid_image(x, y, code[sel])
+        # Status of every cell (run or inferred from a uniform cell of the refinement) ...
+        ax.pcolormesh(ux, uy, st, shading="nearest", cmap=ListedColormap(["#e5f5e0", "#9e9e9e", "#d62728"]),
+                      vmin=-0.5, vmax=2.5)
+        # ... and t_s(1 mm) of the runs that settled, interpolated between them inside the settled region.
+        ok = sel & simulated & (code == 0) & np.isfinite(np.array(t["t_s_1mm"]))
+        px, py, pt = np.array(t["x"])[ok], np.array(t["y"])[ok], np.array(t["t_s_1mm"])[ok]
+        m = None
+        if len(px) >= 3:
+            tri = mtri.Triangulation(px, py)
+            edge = 1.5 * np.sqrt(2) * s["grid_spacing"]
+            xt, yt = px[tri.triangles], py[tri.triangles]
+            longest = np.max(np.hypot(xt - np.roll(xt, 1, axis=1), yt - np.roll(yt, 1, axis=1)), axis=1)
+            tri.set_mask(longest > edge)
+            m = ax.tricontourf(tri, pt, levels=np.linspace(0, s["t_final"], 21), cmap="viridis")
+        lk = np.array(t["lk"])[sel]
+        if np.isfinite(lk).any() and lk[np.isfinite(lk)].max() > 0:
+            _, _, lki = grid_image(x, y, lk)
+            ax.contour(ux, uy, np.nan_to_num(lki), levels=[0.5], colors="k", linewidths=1.0, linestyles="--")
+        ax.plot(*fixed, "w*", ms=14, mec="k")
+        ax.set_aspect("equal")
+        ax.set_xlabel("x [m]")
+        ax.set_ylabel("y [m]")
+        mp = next(mm for mm in s["maps"] if abs(mm["delay"] - T) < 1e-12)
+        radius = mp["all_settled_radius"]
+        if radius is not None:
+            ax.add_patch(plt.Circle(fixed, radius, fill=False, color="w", lw=1.5))
+        ax.set_title(f"T = {T:.3g} s: {100 * mp['fractions']['settled']:.1f} % settle"
+                     + (f", all within {1000 * radius:.0f} mm" if radius is not None else "")
+                     + "\ngrey: not settled by t_f, red: diverged; dashed: LK (26)-(27) hold", fontsize=8)
+    if m is not None:
+        fig.colorbar(m, ax=axes[0].tolist(), label="t_s(1 mm) [s]", shrink=0.8)
+    what = "start points to the target" if over == "starts" else "targets from the start"
+    g = s["gains"]
+    fig.suptitle(f"{s['controller']}: {what} (Kp = {g['Kp'][0]:g} I, Kv = {g['Kv'][0]:g} I, gamma = {g['gamma']:g} N)",
+                 fontsize=10)
+    fig.savefig(os.path.join(d, "basin.png"), dpi=130, bbox_inches="tight")
+    plt.close(fig)
+    if len(delays) > 1:
+        dl = read_csv(os.path.join(d, "delays.csv"))
+        fig, ax = plt.subplots(figsize=(6.4, 4))
+        ax.plot(dl["delay"], np.array(dl["fraction_settled"]) * 100, "o-", label="starts that settle [%]")
+        ax.set_xlabel("delay T [s]")
+        ax.set_ylabel("settled [%]")
+        ax2 = ax.twinx()
+        ax2.plot(dl["delay"], np.array(dl["all_settled_radius"]) * 1000, "s--", color="tab:orange",
+                 label="all-settled radius [mm]")
+        ax2.set_ylabel("all-settled radius [mm]")
+        rm = s["regional_delay_margin"]
+        if rm["value"] is not None:
+            ax.axvline(rm["value"], color="k", lw=1, ls=":", label=f"regional delay margin {rm['value']:.3f} s")
+        ax.legend(loc="lower left", fontsize=8)
+        ax2.legend(loc="upper right", fontsize=8)
+        ax.grid(alpha=0.3)
+        save(fig, os.path.join(d, "delays.png"))
+
+
 def main(argv):
     if len(argv) < 2:
         print(__doc__)
@@ -331,7 +421,7 @@ def main(argv):
         simulation(args[0])
     elif cmd == "study":
         study(args[0], args[1:])
-    elif cmd in ("lk_map", "charts", "potential", "potential_map", "convergence", "pareto"):
+    elif cmd in ("lk_map", "charts", "potential", "potential_map", "convergence", "pareto", "basin"):
         globals()[cmd](args[0])
     else:
         print(f"unknown figure command {cmd}", file=sys.stderr)

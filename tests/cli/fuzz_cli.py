@@ -270,7 +270,9 @@ def run_one(binary, keys, case, bound):
         problems = []
         if cancelled and rc != 0:  # (exit 0: it committed before the signal; checked as accepted)
             outcome = "cancelled"
-            if rc != 128 + sig:
+            # -sig: the signal came before main() installed its handlers (process start-up); then
+            # nothing may have been written either.
+            if rc not in (128 + sig, -sig):
                 problems.append(f"exit {rc} after signal {sig} (want {128 + sig})")
             if os.path.exists(out):
                 problems.append("the signal left the output")

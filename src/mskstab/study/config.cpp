@@ -7,6 +7,7 @@ void Config::validate() const {
   analysis.validate();
   design.validate();
   force.validate();
+  basin.validate();
 }
 
 }  // namespace mskstab::study

@@ -4,6 +4,7 @@
 // (configs/paper.toml is the documented form of paper_config(), and a test checks that).
 #include "mskstab/design/options.hpp"
 #include "mskstab/fields.hpp"
+#include "mskstab/region/convergence.hpp"
 #include "mskstab/scenario/setup.hpp"
 #include "mskstab/stability/maps.hpp"
 
@@ -14,6 +15,7 @@ struct Config {
   stability::AnalysisOptions analysis;  // [analysis]
   design::TuningOptions design;         // [design]
   design::ForceDesignOptions force;     // [design.force]
+  region::RegionOptions basin;          // [basin]
 
   void validate() const;  // every rule, each message naming its key
 
@@ -28,6 +30,8 @@ struct Config {
               t.table("force", "internal-force design (mskstab design-force): least sum of v_d",
                       [&](auto& f) { force.describe(f); });
             });
+    a.table("basin", "convergence regions of the nonlinear delayed arm by simulation (mskstab basin)",
+            [&](auto& t) { basin.describe(t); });
   }
 };
 

@@ -1,0 +1,17 @@
+#pragma once
+// Files of `mskstab basin`: basin.csv (every cell of every map), delays.csv (one row per delay),
+// summary.json, and the maps as PNG.
+#include <filesystem>
+
+#include <nlohmann/json.hpp>
+
+#include "mskstab/io/output.hpp"
+#include "mskstab/region/convergence.hpp"
+
+namespace mskstab::io {
+
+Csv basin_csv(const std::vector<region::Map>& maps);
+nlohmann::json basin_summary(const region::BasinAnalysis& a);
+nlohmann::json write_basin(const std::filesystem::path& dir, const region::BasinAnalysis& a, bool figures);
+
+}  // namespace mskstab::io
