@@ -46,7 +46,7 @@ nlohmann::json pareto(const io::Config& c, const RunOptions& r) {
   return io::write_pareto(r.dir, front, r.figures);
 }
 nlohmann::json basin(const io::Config& c, const RunOptions& r) {
-  return io::write_basin(r.dir, region::basin_analysis(c.setup, c.basin, r.sweep), r.figures);
+  return io::write_basin(r.dir, region::basin_analysis(c.setup, c.basin, c.analysis.roots, r.sweep), r.figures);
 }
 nlohmann::json design_force(const io::Config& c, const RunOptions& r) {
   return io::write_design_force(r.dir, design::force_design_analysis(c.setup, c.force));

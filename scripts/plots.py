@@ -410,6 +410,29 @@ def basin(d):
         ax2.legend(loc="upper right", fontsize=8)
         ax.grid(alpha=0.3)
         save(fig, os.path.join(d, "delays.png"))
+    if os.path.exists(os.path.join(d, "gains.csv")):
+        g = read_csv(os.path.join(d, "gains.csv"))
+        second = "kv" if "kv" in g else "gamma"
+        ux, uy, frac = grid_image(np.array(g["kp"]), np.array(g[second]), np.array(g["fraction_settled"]) * 100)
+        _, _, lin = grid_image(np.array(g["kp"]), np.array(g[second]), np.array(g["linear_stable"]))
+        _, _, lk = grid_image(np.array(g["kp"]), np.array(g[second]), np.array(g["lk_target"]))
+        fig, ax = plt.subplots(figsize=(6.4, 5))
+        m = ax.pcolormesh(ux, uy, frac, shading="nearest", cmap="magma", vmin=0, vmax=100)
+        fig.colorbar(m, ax=ax, label="starts that settle [%]")
+        if np.nanmax(lin) > 0 and np.nanmin(lin) < 1:
+            ax.contour(ux, uy, np.nan_to_num(lin), levels=[0.5], colors="c", linewidths=1.5)
+        if np.nanmax(lk) > 0 and np.nanmin(lk) < 1:
+            ax.contour(ux, uy, np.nan_to_num(lk), levels=[0.5], colors="w", linewidths=1.2, linestyles="--")
+        gs = s["gains"]
+        ax.plot(gs["Kp"][0], gs["Kv"][0] if second == "kv" else gs["gamma"], "c*", ms=13, mec="k", label="configured")
+        ax.plot([], [], "c-", label="linearisation stable (certified) inside")
+        ax.plot([], [], "w--", label="LK (26)-(27) at the target inside")
+        ax.set_xlabel("kp [N/m]  (Kp = kp I)")
+        ax.set_ylabel("kv [N s/m]  (Kv = kv I)" if second == "kv" else "gamma [N]")
+        ax.set_title(f"{s['controller']}, T = {s['gain_map']['delay']:g} s: share of starts that settle by "
+                     f"t_f = {s['t_final']:g} s\n({s['gain_map']['grid_spacing'] * 1000:g} mm start grid)", fontsize=9)
+        ax.legend(fontsize=7, loc="upper right", facecolor="0.8")
+        save(fig, os.path.join(d, "gains.png"))
 
 
 def main(argv):

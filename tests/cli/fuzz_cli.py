@@ -34,7 +34,9 @@ import tempfile
 import tomllib
 
 COMMANDS = ["inspect", "simulate", "roots", "lk-map", "chart", "potential", "potential-map", "tune",
-            "pareto", "design-force", "study", "config"]
+            "pareto", "design-force", "basin", "study", "config"]
+BASIN_CHEAP = {"basin.grid_spacing": "0.1", "basin.min_spacing": "0.05", "basin.delay_points": "3",
+               "basin.margin_resolution": "0.05"}
 # Cheap settings per command, so that a few hundred runs take minutes; a mutation of the same key wins.
 CHEAP = {
     "simulate": {"solver.step": "0.005", "scenario.t_final": "1.5"},
@@ -45,13 +47,14 @@ CHEAP = {
     "tune": {"design.max_evaluations": "4", "design.local_evaluations": "0", "scenario.t_final": "1.5"},
     "pareto": {"design.max_evaluations": "3", "design.local_evaluations": "0", "design.pareto_points": "2",
                "scenario.t_final": "1.5"},
+    "basin": BASIN_CHEAP,
     "study": {"design.max_evaluations": "3", "design.local_evaluations": "0", "design.pareto_points": "2",
               "analysis.chart_points": "4", "analysis.grid_spacing": "0.06",
-              "analysis.target_grid_spacing": "0.2", "analysis.potential_grid": "[8, 4]"},
+              "analysis.target_grid_spacing": "0.2", "analysis.potential_grid": "[8, 4]", **BASIN_CHEAP},
 }
 WITH_FIGURES = {"simulate", "roots", "lk-map", "chart", "potential", "potential-map", "tune", "pareto",
-                "design-force", "study"}
-WITH_THREADS = {"lk-map", "chart", "potential-map", "study"}
+                "design-force", "basin", "study"}
+WITH_THREADS = {"lk-map", "chart", "potential-map", "basin", "study"}
 NONFINITE = re.compile(r"^[+-]?(nan|inf|infinity)$", re.IGNORECASE)
 
 
@@ -183,7 +186,8 @@ def generate(rng, keys, index):
         kind = "option"
         option = rng.choice([
             ["--threads", rng.choice(["40000", "-1", "1e3", "x", "99999999999999999999", "1", "3"])],
-            ["--controller", rng.choice(["pid", "", "fb", "ff"])], ["--solver", rng.choice(["cplex", "ipopt"])],
+            ["--controller", rng.choice(["pid", "", "fb", "ff"])], ["--over", rng.choice(["targets", "gains", ""])],
+            ["--solver", rng.choice(["cplex", "ipopt"])],
             ["--algorithm", rng.choice(["GN_NOPE", "GN_ISRES", "LD_SLSQP", ""])],
             ["--sample", rng.choice(["0", "-1", "nan", "1e-12", "0.5"])],
             ["--theta", rng.choice(["1,1", "nan,1", "1", "a,b", "1e308,0"])], ["--x", rng.choice(["0.2,0.3", "5,5"])],

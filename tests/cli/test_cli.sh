@@ -52,6 +52,14 @@ expect_bad "controller.camera_rate" simulate --set controller.camera_rate=1e12
 expect_bad "10000000000"       potential --set 'analysis.potential_grid=[1e10,24]'
 expect_bad "analysis.potential_grid" potential --set 'analysis.potential_grid=[4.9,2.9]'
 expect_bad "not expected"      roots --threads 2
+# basin (issue 12): a grid with no point, spacings that do not nest, a target outside the workspace.
+expect_bad "basin.grid_spacing" basin --set basin.grid_spacing=2 --set basin.min_spacing=2
+expect_bad "basin.min_spacing"  basin --set basin.min_spacing=0.04
+expect_bad "power of 2"         basin --set basin.min_spacing=0.007
+expect_bad "annulus"            basin --set scenario.x_d=[0.9,0.1]
+expect_bad "basin.delay_range"  basin --set basin.delay_range=[0.5,0.2]
+expect_bad "kp-gamma"           basin --controller fb --set basin.gain_points=3 --set basin.gain_axes=\"kp-gamma\"
+expect_bad "--over"             basin --over gains
 "$bin" inspect --out "$tmp/adir" >/dev/null 2>"$tmp/stderr"; rc=$?
 [ $rc -eq 2 ] && [ -z "$(ls -A "$tmp/adir")" ] || { echo "FAIL: inspect --out DIR -> exit $rc, left $(ls -A "$tmp/adir")"; fail=1; }
 "$bin" simulate --no-figures --out "$tmp/afile" >/dev/null 2>"$tmp/stderr"; rc=$?
@@ -63,6 +71,7 @@ echo keep > "$tmp/adir/mine.txt"
 "$bin" study --no-figures --set muscles.arrangement=paper-printed --set design.max_evaluations=3 \
   --set design.local_evaluations=0 --set design.pareto_points=2 --set analysis.chart_points=4 \
   --set analysis.grid_spacing=0.06 --set analysis.target_grid_spacing=0.2 --set 'analysis.potential_grid=[8,4]' \
+  --set basin.grid_spacing=0.1 --set basin.min_spacing=0.05 --set basin.delay_points=3 \
   --threads 2 --out "$tmp/printed" >/dev/null 2>"$tmp/stderr" && [ -s "$tmp/printed/report.md" ] ||
   { echo "FAIL: study with the paper-printed arrangement"; tail -3 "$tmp/stderr"; fail=1; }
 # A rerun replaces the directory whole: no file of the earlier command is left.

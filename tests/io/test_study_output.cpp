@@ -58,6 +58,26 @@ study::PaperStudy small_study() {
   st.force.design.v_d = {Vec6::Constant(50)};
   st.force.design.total_force = 300;
   st.force.design.uniform_gamma = st.force.design.uniform_total_force = std::numeric_limits<double>::infinity();
+  for (region::BasinAnalysis* b : {&st.basin_fbff, &st.basin_fb}) {
+    b->options = st.config.basin;
+    b->settle_eps = 1e-3;
+    b->gains = {Vec2(12, 12), Vec2(2.5, 2.5), 200, std::nullopt};
+    b->gamma = 200;
+    for (double T : {0.3, 0.6}) {
+      region::Map m;
+      m.delay = T;
+      m.cells.resize(4);
+      m.counts.settled = T < 0.5 ? 4 : 3;
+      m.counts.not_settled = 4 - m.counts.settled;
+      if (T > 0.5) {
+        m.all_settled_radius = 0.05;
+        m.cells[3] = {Vec2(0.05, 0.2), simulation::Status::NotSettled, true, {}, {}, 200, 0.1, 0.1, 0.1, false};
+      }
+      b->sweep.maps.push_back(m);
+    }
+    b->sweep.regional_delay_margin = 0.45;
+    b->simulations = 7;
+  }
   return st;
 }
 
@@ -71,6 +91,10 @@ TEST(StudyOutput, ReportIsRenderedFromTheTypedResults) {
   EXPECT_NE(md.find("17 FB+FF gain pairs"), std::string::npos);
   EXPECT_NE(md.find("beat the paper's on both criteria at once: yes"), std::string::npos);
   EXPECT_NE(md.find("(gamma = n/a), n/a % less"), std::string::npos);  // no uniform k_e meets the constraints
+  EXPECT_NE(md.find("## Nonlinear convergence regions"), std::string::npos);
+  EXPECT_NE(md.find("| none: stable for every delay | 0.450 | 100.0 % (T = 0.3 s) | 7 |"), std::string::npos) << md;
+  EXPECT_NE(md.find("| 0.600 | 75.0 % | 50 | 75.0 % | 50 |"), std::string::npos);
+  EXPECT_NE(md.find("1 came to rest away from the target"), std::string::npos);
   EXPECT_EQ(md.find("nan"), std::string::npos);
   EXPECT_EQ(md.find("= inf"), std::string::npos);
   EXPECT_EQ(md.find("!["), std::string::npos);  // no figures linked when none were drawn
@@ -82,7 +106,8 @@ TEST(StudyOutput, WritesEveryFileOfTheStudy) {
   write_paper_study(dir, small_study(), false);
   for (const char* f : {"report.md", "summary.json", "outcomes.csv", "fbff/trajectory.csv", "fb_high/summary.json",
                         "stability/roots_fb/roots.json", "stability/charts/summary.json",
-                        "design/force/design_force.json", "design/tune/best.json", "design/pareto/pareto.json"})
+                        "design/force/design_force.json", "design/tune/best.json", "design/pareto/pareto.json",
+                        "regions/fbff/basin.csv", "regions/fb/delays.csv", "regions/fb/summary.json"})
     EXPECT_TRUE(std::filesystem::exists(dir / f)) << f;
   const auto outcomes = test::read_csv(dir / "outcomes.csv");
   EXPECT_EQ(outcomes.at("peak_tension").size(), 5u);

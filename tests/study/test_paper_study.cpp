@@ -17,6 +17,10 @@ TEST(PaperStudy, SmallStudyComposesTheAnalyses) {
   c.design.ipopt.max_iterations = 2;
   c.design.pareto_points = 2;
   c.setup.solver.dde.step = 0.005;
+  c.basin.grid_spacing = 0.1;
+  c.basin.min_spacing = 0.05;
+  c.basin.delay_points = 3;
+  c.basin.margin_resolution = 0.05;
   std::vector<std::string> progress;
   const PaperStudy st = run_paper_study(c, {{.threads = 2}, [&](const std::string& l) { progress.push_back(l); }});
   ASSERT_EQ(st.runs.size(), 5u);
@@ -34,7 +38,10 @@ TEST(PaperStudy, SmallStudyComposesTheAnalyses) {
   EXPECT_EQ(st.force.design.summary.status, design::SolverStatus::Optimal);
   EXPECT_TRUE(st.potential_default.scan.unique_minimum_at_target);
   EXPECT_FALSE(st.potential_printed.scan.unique_minimum_at_target);
-  EXPECT_GE(progress.size(), 9u);
+  EXPECT_EQ(st.basin_fbff.sweep.maps.size(), 3u);
+  EXPECT_EQ(st.basin_fb.kind, control::ControllerKind::Fb);
+  EXPECT_GT(st.basin_fb.simulations, 0u);
+  EXPECT_GE(progress.size(), 10u);
 }
 
 TEST(PaperStudy, InvalidInputIsRejectedBeforeAnyWork) {

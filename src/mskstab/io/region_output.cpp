@@ -76,6 +76,26 @@ nlohmann::json basin_summary(const region::BasinAnalysis& a) {
       {"region", d.region_radius > 0 ? "disc around the fixed end" : "whole grid"},
       {"bisection_simulations", d.bisection_simulations},
       {"swept", d.maps.size() > 1}};
+  if (a.gains_map) {
+    const region::GainMap& g = *a.gains_map;
+    std::size_t all = 0, linear_stable = 0, lk = 0, all_but_not_lk = 0;
+    for (const region::GainCell& c : g.cells) {
+      const bool every = c.controller_exists && c.counts.total() > 0 && c.counts.settled == c.counts.total();
+      all += every;
+      linear_stable += c.linear == stability::Verdict::Stable;
+      lk += c.lk_target;
+      all_but_not_lk += every && !c.lk_target;
+    }
+    s["gain_map"] = {{"axes", mskstab::to_string(g.axes)},
+                     {"delay", g.delay},
+                     {"points", g.cells.size()},
+                     {"grid_spacing", g.grid_spacing},
+                     {"simulations", g.simulations},
+                     {"all_settle", all},
+                     {"linear_stable", linear_stable},
+                     {"lk_at_target", lk},
+                     {"all_settle_where_lk_fails", all_but_not_lk}};
+  }
   s["simulations"] = a.simulations;
   s["wall_time"] = a.wall_time;
   s["simulations_per_second"] = a.wall_time > 0 ? double(a.simulations) / a.wall_time : 0.0;
@@ -92,6 +112,24 @@ nlohmann::json write_basin(const fs::path& dir, const region::BasinAnalysis& a, 
                 double(m.counts.not_settled), double(m.counts.diverged), fraction(m.counts.settled, m.counts.total()),
                 value_or_nan(m.all_settled_radius)});
   delays.write(dir / "delays.csv");
+  if (a.gains_map) {
+    const region::GainMap& g = *a.gains_map;
+    const bool kv = g.axes == region::GainAxes::KpKv;
+    Csv gains({"kp [N/m]", kv ? "kv [N s/m]" : "gamma [N]", "points", "settled", "not_settled", "diverged",
+               "fraction_settled [1]", "all_settled_radius [m]", "simulations", "linear_stable [1]",
+               "spectral_abscissa [1/s]", "lk_target [1]", "controller_exists [1]"});
+    for (const region::GainCell& c : g.cells) {
+      const double verdict = c.linear == stability::Verdict::Stable     ? 1.0
+                             : c.linear == stability::Verdict::Unstable ? 0.0
+                                                                        : std::nan("");
+      gains.row({c.kp, c.second, double(c.counts.total()), double(c.counts.settled), double(c.counts.not_settled),
+                 double(c.counts.diverged), fraction(c.counts.settled, c.counts.total()),
+                 value_or_nan(c.all_settled_radius), double(c.simulations),
+                 c.controller_exists ? verdict : std::nan(""), c.spectral_abscissa, double(c.lk_target),
+                 double(c.controller_exists)});
+    }
+    gains.write(dir / "gains.csv");
+  }
   nlohmann::json s = basin_summary(a);
   s["version"] = version();
   write_json(dir / "summary.json", s);

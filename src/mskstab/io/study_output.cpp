@@ -6,6 +6,7 @@
 
 #include "mskstab/io/design_output.hpp"
 #include "mskstab/io/output.hpp"
+#include "mskstab/io/region_output.hpp"
 #include "mskstab/io/simulation_output.hpp"
 #include "mskstab/io/stability_output.hpp"
 
@@ -185,6 +186,98 @@ std::string stability_section(const study::PaperStudy& st, bool figures) {
   return md;
 }
 
+// The first map of the sweep at which some start does not settle (nullptr: none).
+const region::Map* first_failing(const region::BasinAnalysis& b) {
+  for (const region::Map& m : b.sweep.maps)
+    if (!m.all_settle_within(b.options.region_radius)) return &m;
+  return nullptr;
+}
+
+const region::Map& nearest_delay(const region::BasinAnalysis& b, double T) {
+  const region::Map* best = &b.sweep.maps.front();
+  for (const region::Map& m : b.sweep.maps)
+    if (std::abs(m.delay - T) < std::abs(best->delay - T)) best = &m;
+  return *best;
+}
+
+std::string margin_text(const region::DelaySweep& d) {
+  if (!d.regional_delay_margin) return fmt::format("below {:g} (the smallest delay swept)", d.maps.front().delay);
+  return fmt::format("{}{:.3f}", d.margin_is_lower_bound ? ">= " : "", *d.regional_delay_margin);
+}
+
+std::string regions_section(const study::PaperStudy& st, bool figures) {
+  if (st.basin_fbff.sweep.maps.empty() || st.basin_fb.sweep.maps.empty()) return {};
+  const region::BasinAnalysis* b[2] = {&st.basin_fbff, &st.basin_fb};
+  const region::RegionOptions& o = st.basin_fbff.options;
+  const double T = st.config.setup.controller.delay;
+  std::string md = "\n## Nonlinear convergence regions\n\n";
+  md += fmt::format(
+      "Where does the delayed, clamped, nonlinear arm really reach the target? From every start point of the "
+      "workspace (at rest, branch \"{}\", the LK map's grid outside the singular band), simulated with dopri5 at "
+      "tolerance {:g} for t_f = {:g} s; \"settled\" means within {:g} mm of the target at t_f. The {:g} mm grid is "
+      "refined to {:g} mm where neighbouring starts disagree, so every map has {} points. Delays: {} values in "
+      "[{:g}, {:g}] s; the regional delay margin (the largest T at which every start settles) is bisected to "
+      "{:g} s.\n\n",
+      mskstab::to_string(st.config.setup.task.branch), o.tolerance, o.t_final, 1e3 * st.basin_fbff.settle_eps,
+      1e3 * o.grid_spacing, 1e3 * o.min_spacing, st.basin_fbff.sweep.maps.front().cells.size(),
+      st.basin_fbff.sweep.maps.size(), o.delay_min, o.delay_max, o.margin_resolution);
+  md += "| controller (paper's gains) | LK bound on T at the target, (26)-(27) [s] | exact local delay margin [s] | "
+        "regional delay margin, every start settles [s] | starts settled at T = " +
+        fmt::format("{:g}", T) + " s | simulations |\n|---|---|---|---|---|---|\n";
+  const stability::RootsAnalysis* roots[2] = {&st.roots[0], &st.roots[2]};
+  const stability::LkMapAnalysis* lk[2] = {&st.lk_fbff, &st.lk_fb};
+  const char* names[2] = {"FB+FF", "FB"};
+  for (int k = 0; k < 2; ++k) {
+    const auto& dm = roots[k]->margins.delay_margin;
+    const region::Map& at_T = nearest_delay(*b[k], T);
+    md += fmt::format("| {} (Kp = {:g} I, Kv = {:g} I{}) | {} | {} | {} | {:.1f} % (T = {:g} s) | {} |\n", names[k],
+                      b[k]->gains.kp[0], b[k]->gains.kv[0], k == 0 ? fmt::format(", gamma = {:g} N", b[k]->gamma) : "",
+                      g4(lk[k]->at_target.max_delay), dm ? num(*dm, "{:.4f}") : std::string("none: stable for every delay"),
+                      margin_text(b[k]->sweep), 100.0 * double(at_T.counts.settled) / double(at_T.counts.total()),
+                      at_T.delay, b[k]->simulations);
+  }
+  md += "\n| T [s] | FB+FF: settled | FB+FF: all settle within [mm] | FB: settled | FB: all settle within [mm] |\n"
+        "|---|---|---|---|---|\n";
+  auto radius = [](const region::Map& m) {
+    return m.all_settled_radius ? fmt::format("{:.0f}", 1e3 * *m.all_settled_radius) : std::string("everywhere");
+  };
+  for (std::size_t i = 0; i < st.basin_fbff.sweep.maps.size() && i < st.basin_fb.sweep.maps.size(); ++i) {
+    const region::Map &a = st.basin_fbff.sweep.maps[i], &c = st.basin_fb.sweep.maps[i];
+    md += fmt::format("| {:.3f} | {:.1f} % | {} | {:.1f} % | {} |\n", a.delay,
+                      100.0 * double(a.counts.settled) / double(a.counts.total()), radius(a),
+                      100.0 * double(c.counts.settled) / double(c.counts.total()), radius(c));
+  }
+  md += "\n";
+  for (int k = 0; k < 2; ++k) {
+    const region::Map* f = first_failing(*b[k]);
+    const auto& dm = roots[k]->margins.delay_margin;
+    if (!f) {
+      md += fmt::format("{}: every start settles at every delay swept, up to {:g} s.\n\n", names[k],
+                        b[k]->sweep.maps.back().delay);
+      continue;
+    }
+    const region::FailureCauses c = region::failure_causes(*f, b[k]->settle_eps);
+    md += fmt::format(
+        "{}: {}. At T = {:.3f} s, the first delay swept at which some start fails, {:.1f} % of the starts settle; "
+        "of the {} runs that did not (the others were inferred), {} diverged, {} came to rest away from the target "
+        "(another equilibrium), {} were still moving at t_f (oscillating, or slower than t_f), and {} had the tension "
+        "clamp active at some time. The nearest failing start is {:.0f} mm from the target.\n\n",
+        names[k],
+        dm ? fmt::format("the linearisation loses stability at T = {:.4f} s and the nonlinear arm converges from "
+                         "every start only up to T = {} s",
+                         *dm, margin_text(b[k]->sweep))
+           : fmt::format("the linearisation is stable for every delay, yet the nonlinear arm converges from every "
+                         "start only up to T = {} s",
+                         margin_text(b[k]->sweep)),
+        f->delay, 100.0 * double(f->counts.settled) / double(f->counts.total()), c.runs, c.diverged,
+        c.at_rest_elsewhere, c.still_moving, c.clamp_active, 1e3 * f->all_settled_radius.value_or(0));
+  }
+  if (figures)
+    md += "![Convergence regions FB+FF](regions/fbff/basin.png)\n\n![Over delays FB+FF](regions/fbff/delays.png) "
+          "![Over delays FB](regions/fb/delays.png)\n\n![Convergence regions FB](regions/fb/basin.png)\n";
+  return md;
+}
+
 std::string design_section(const study::PaperStudy& st, bool figures) {
   std::string md = "\n## Gain design\n\n";
   md +=
@@ -230,7 +323,8 @@ std::string design_section(const study::PaperStudy& st, bool figures) {
 }  // namespace
 
 std::string study_report(const study::PaperStudy& st, bool figures) {
-  return outcomes_section(st, figures) + stability_section(st, figures) + design_section(st, figures);
+  return outcomes_section(st, figures) + stability_section(st, figures) + regions_section(st, figures) +
+         design_section(st, figures);
 }
 
 void write_paper_study(const fs::path& dir, const study::PaperStudy& st, bool figures) {
@@ -270,6 +364,8 @@ void write_paper_study(const fs::path& dir, const study::PaperStudy& st, bool fi
   // the repository.
   lk_map_csv(st.lk_fbff, kCoarseFactor * st.lk_fbff.grid_spacing).write(s / "lk_map_fbff" / "lk_map_coarse.csv");
   lk_map_csv(st.lk_fb, kCoarseFactor * st.lk_fb.grid_spacing).write(s / "lk_map_fb" / "lk_map_coarse.csv");
+  summary["regions"] = {{"fbff", write_basin(dir / "regions" / "fbff", st.basin_fbff, figures)},
+                        {"fb", write_basin(dir / "regions" / "fb", st.basin_fb, figures)}};
   write_potential(s / "potential_default", st.potential_default, figures);
   write_potential(s / "potential_paper_printed", st.potential_printed, figures);
   nlohmann::json tune = write_tune(d / "tune", st.tune_nlopt, st.config, figures);

@@ -6,6 +6,7 @@
 #include <limits>
 
 #include "mskstab/error.hpp"
+#include "mskstab/stability/linearization.hpp"
 #include "mskstab/stability/lk_conditions.hpp"
 #include "mskstab/stability/maps.hpp"
 
@@ -56,6 +57,7 @@ Cell to_cell(const Vec2& x, const simulation::Outcome& out) {
   c.peak_tension = out.peak_tension;
   c.clamp_active_fraction = out.clamp_active_fraction;
   c.final_error = out.final_error;
+  c.max_error_last_half_second = out.max_error_last_half_second;
   return c;
 }
 
@@ -319,10 +321,81 @@ DelaySweep delay_sweep(const scenario::Setup& setup, const RegionOptions& o, con
   return d;
 }
 
-BasinAnalysis basin_analysis(const scenario::Setup& setup, const RegionOptions& o, const sweep::SweepOptions& sweep) {
+namespace {
+
+void require_gain_map(const scenario::Setup& setup, const RegionOptions& o) {
+  const control::ControllerKind kind = setup.controller.kind;
+  require(control::has_feedback(kind),
+          "Invalid basin: basin.gain_points = {} asks for a gain map, which needs a feedback controller; "
+          "controller.type = {}.",
+          o.gain_points, mskstab::to_string(kind));
+  require(o.gain_axes == GainAxes::KpKv || control::has_feedforward(kind),
+          "Invalid basin: basin.gain_axes = kp-gamma needs a feedforward; controller.type = {}.", mskstab::to_string(kind));
+}
+
+}  // namespace
+
+GainMap gain_map(const scenario::Setup& setup, const RegionOptions& o, const stability::RootOptions& roots,
+                 const sweep::SweepOptions& sweep) {
+  setup.validate();
+  o.validate();
+  roots.validate();
+  require_gain_map(setup, o);
+  const control::ControllerKind kind = setup.controller.kind;
+  GainMap g;
+  g.axes = o.gain_axes;
+  g.delay = setup.controller.delay;
+  g.grid_spacing = o.gain_grid_spacing;
+  g.kps = stability::linspace(o.kp_min, o.kp_max, std::max(o.gain_points, 2));
+  g.seconds = o.gain_axes == GainAxes::KpKv ? stability::linspace(o.kv_min, o.kv_max, std::max(o.gain_points, 2))
+                                            : stability::linspace(o.gamma_min, o.gamma_max, std::max(o.gain_points, 2));
+  RegionOptions each = o;
+  each.over = Over::Starts;
+  each.grid_spacing = each.min_spacing = o.gain_grid_spacing;
+  const model::ArmModel model = scenario::build_model(setup);
+  const Vec2 theta_d = model::inverse_kinematics(model.arm, setup.task.x_d, setup.task.branch, "scenario.x_d");
+  for (double second : g.seconds)
+    for (double kp : g.kps) {
+      scenario::Setup s = setup;
+      control::Gains& gains = s.gains(kind);
+      gains.kp = Vec2::Constant(kp);
+      if (o.gain_axes == GainAxes::KpKv)
+        gains.kv = Vec2::Constant(second);
+      else {
+        gains.gamma = second;
+        gains.k_e.reset();
+      }
+      GainCell c;
+      c.kp = kp;
+      c.second = second;
+      const auto lk = stability::lk_conditions_worst_case(model, theta_d, 0, {gains.kp, gains.kv}, g.delay);
+      c.lk_target = g.delay > 0 && lk.c26 > 0 && lk.c27 > 0;
+      try {
+        const simulation::Scenario sc = scenario::build_scenario(s, model);
+        const stability::Roots r = stability::characteristic_roots(stability::linearize(model, sc.controller), roots);
+        c.linear = r.verdict;
+        c.spectral_abscissa = r.complete ? r.spectral_abscissa : std::nan("");
+      } catch (const InputError&) {  // v_d <= 0 at the target with this gamma: no controller (12)-(13)
+        c.controller_exists = false;
+        g.cells.push_back(c);
+        continue;
+      }
+      const Map m = convergence_map(s, each, sweep);
+      c.counts = m.counts;
+      c.all_settled_radius = m.all_settled_radius;
+      c.simulations = m.simulations;
+      g.simulations += m.simulations;
+      g.cells.push_back(c);
+    }
+  return g;
+}
+
+BasinAnalysis basin_analysis(const scenario::Setup& setup, const RegionOptions& o, const stability::RootOptions& roots,
+                             const sweep::SweepOptions& sweep) {
   const auto t0 = std::chrono::steady_clock::now();
   setup.validate();
   o.validate();
+  if (o.gain_points > 0) require_gain_map(setup, o);  // before the delay sweep's work
   BasinAnalysis a;
   a.kind = setup.controller.kind;
   a.gains = setup.controller.feedback_gains();
@@ -332,13 +405,32 @@ BasinAnalysis basin_analysis(const scenario::Setup& setup, const RegionOptions& 
   a.t_final = o.t_final;
   a.settle_eps = setup.solver.settle_eps;
   a.options = o;
-  sweep::SweepOptions s = sweep;
-  if (s.label.empty()) s.label = "basin";
+  sweep::SweepOptions s = sweep.label.empty() ? sweep::labelled(sweep, "basin") : sweep;
   a.sweep = delay_sweep(setup, o, s);
   a.simulations = a.sweep.bisection_simulations;
   for (const Map& m : a.sweep.maps) a.simulations += m.simulations;
+  if (o.gain_points > 0) {
+    a.gains_map = gain_map(setup, o, roots, sweep::labelled(s, s.label + " gains"));
+    a.simulations += a.gains_map->simulations;
+  }
   a.wall_time = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return a;
+}
+
+FailureCauses failure_causes(const Map& map, double eps) {
+  FailureCauses f;
+  for (const Cell& c : map.cells) {
+    if (!c.simulated || c.status == Status::Settled) continue;
+    ++f.runs;
+    f.clamp_active += c.clamp_active_fraction > 0;
+    if (c.status == Status::Diverged)
+      ++f.diverged;
+    else if (c.final_error > 10 * eps && c.max_error_last_half_second - c.final_error < eps)
+      ++f.at_rest_elsewhere;
+    else
+      ++f.still_moving;
+  }
+  return f;
 }
 
 double refinement_saving(const Map& map) {

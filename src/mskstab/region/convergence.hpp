@@ -20,11 +20,13 @@
 #include "mskstab/fields.hpp"
 #include "mskstab/scenario/setup.hpp"
 #include "mskstab/simulation/simulator.hpp"
+#include "mskstab/stability/roots.hpp"
 #include "mskstab/sweep/sweep.hpp"
 
 namespace mskstab::region {
 
 enum class Over { Starts, Targets };
+enum class GainAxes { KpKv, KpGamma };
 
 // The [basin] keys.
 struct RegionOptions {
@@ -34,10 +36,17 @@ struct RegionOptions {
   double singular_band = 0.05;   // skip points with |sin theta2| below this (as analysis.singular_band)
   double tolerance = 1e-5;       // dopri5 absolute and relative tolerance of every run of a map
   double t_final = 5.0;          // simulated time of every run of a map [s]
-  double delay_min = 0.05, delay_max = 1.2;  // delays of the sweep [s]
-  int delay_points = 0;          // delays in [delay_min, delay_max]; 0 = only controller.delay
+  double delay_min = 0.1, delay_max = 1.2;  // delays of the sweep [s]
+  int delay_points = 12;         // delays in [delay_min, delay_max]; 0 = only controller.delay
   double margin_resolution = 0.005;  // bisection resolution of the regional delay margin [s]
   double region_radius = 0;      // region of the regional margin: disc around the target; 0 = whole grid [m]
+  // The gain map (the nonlinear counterpart of `chart`): a start-point map at every gain pair.
+  int gain_points = 0;           // points per gain axis; 0 = no gain map
+  GainAxes gain_axes = GainAxes::KpKv;
+  double gain_grid_spacing = 0.04;  // start grid of each map of the gain map (not refined) [m]
+  double kp_min = 2, kp_max = 100;      // [N/m]
+  double kv_min = 0.5, kv_max = 20;     // [N s/m]
+  double gamma_min = 20, gamma_max = 400;  // [N]
 
   void validate() const;  // messages name the basin.* key
   int levels() const;     // k with grid_spacing = 2^k min_spacing
@@ -62,6 +71,14 @@ struct RegionOptions {
              {"s", positive(), "bisection resolution of the regional delay margin"});
     a.number("region_radius", region_radius,
              {"m", non_negative(), "the regional margin's region: disc of this radius around the target; 0 = all"});
+    a.integer("gain_points", gain_points,
+              {"", closed(0, 101), "points per axis of the gain map (fraction of starts that settle); 0 = none"});
+    a.choice("gain_axes", gain_axes,
+             {"", {}, "\"kp-kv\" (Kp = kp I, Kv = kv I) or \"kp-gamma\" (kv as configured; FB+FF only)"});
+    a.number("gain_grid_spacing", gain_grid_spacing, {"m", positive(), "start grid of each map of the gain map"});
+    a.range("kp_range", kp_min, kp_max, {"N/m", positive(), "kp axis of the gain map"});
+    a.range("kv_range", kv_min, kv_max, {"N s/m", positive(), "kv axis of the gain map (gain_axes = \"kp-kv\")"});
+    a.range("gamma_range", gamma_min, gamma_max, {"N", positive(), "gamma axis of the gain map (\"kp-gamma\")"});
   }
 };
 
@@ -72,6 +89,7 @@ struct Cell {
   bool simulated = false;  // false: inferred from the corners of a uniform cell (no times then)
   std::optional<double> settling_time_1mm, settling_time_5mm;  // [s]
   double peak_tension = 0, clamp_active_fraction = 0, final_error = 0;  // [N], [1], [m]
+  double max_error_last_half_second = 0;  // max |x - x_d| over [t_f - 0.5, t_f] [m]
   bool lk = false;  // (26) and (27) hold at this configuration (B1 = I) with the map's gains and delay
 };
 
@@ -123,8 +141,41 @@ struct DelaySweep {
 DelaySweep delay_sweep(const scenario::Setup& setup, const RegionOptions& options,
                        const sweep::SweepOptions& sweep = {});
 
+// Why the runs of a map that did not settle did not: they diverged (joint speed or step limit),
+// came to rest away from the target (final error above 10 settle_eps and moving less than
+// settle_eps over the last 0.5 s: another equilibrium, e.g. a minimum of P or the clamp holding
+// the arm), or were still moving at t_f (oscillation, or convergence slower than t_f); and how many
+// of them had the tension clamp active at some time.
+struct FailureCauses {
+  std::size_t runs = 0, diverged = 0, at_rest_elsewhere = 0, still_moving = 0, clamp_active = 0;
+};
+FailureCauses failure_causes(const Map& map, double settle_eps);
+
 // Simulations the refinement saved: (fine-grid nodes - runs) / fine-grid nodes.
 double refinement_saving(const Map& map);
+
+// A start-point map at every gain pair of a (kp, kv) or (kp, gamma) grid at the configured delay,
+// beside the certified verdict of the linearisation at the target and the LK conditions there.
+struct GainCell {
+  double kp = 0, second = 0;  // kp [N/m] and kv [N s/m] or gamma [N]
+  StatusCounts counts;
+  std::optional<double> all_settled_radius;  // [m]
+  std::size_t simulations = 0;
+  stability::Verdict linear = stability::Verdict::Undecided;
+  double spectral_abscissa = 0;  // [1/s]; NaN when undecided
+  bool lk_target = false;        // (26) and (27) at the target
+  bool controller_exists = true; // false: v_d <= 0 at the target with this gamma (no runs)
+};
+struct GainMap {
+  GainAxes axes = GainAxes::KpKv;
+  double delay = 0;
+  double grid_spacing = 0;
+  std::vector<double> kps, seconds;  // axes; cells kp fastest
+  std::vector<GainCell> cells;
+  std::size_t simulations = 0;
+};
+GainMap gain_map(const scenario::Setup& setup, const RegionOptions& options, const stability::RootOptions& roots,
+                 const sweep::SweepOptions& sweep = {});
 
 // The whole analysis of `mskstab basin`: the delay sweep of the configured controller, with what it
 // was run with.
@@ -136,13 +187,16 @@ struct BasinAnalysis {
   double t_final = 0, settle_eps = 0;
   RegionOptions options;
   DelaySweep sweep;
-  std::size_t simulations = 0;  // all runs, the bisection's included
+  std::optional<GainMap> gains_map;  // when options.gain_points > 0
+  std::size_t simulations = 0;  // all runs, the bisection's and the gain map's included
   double wall_time = 0;         // [s]
 };
 BasinAnalysis basin_analysis(const scenario::Setup& setup, const RegionOptions& options,
-                             const sweep::SweepOptions& sweep = {});
+                             const stability::RootOptions& roots, const sweep::SweepOptions& sweep = {});
 
 }  // namespace mskstab::region
 
 MSKSTAB_ENUM_NAMES(mskstab::region::Over, {mskstab::region::Over::Starts, "starts"},
                    {mskstab::region::Over::Targets, "targets"});
+MSKSTAB_ENUM_NAMES(mskstab::region::GainAxes, {mskstab::region::GainAxes::KpKv, "kp-kv"},
+                   {mskstab::region::GainAxes::KpGamma, "kp-gamma"});

@@ -11,13 +11,6 @@ namespace mskstab::stability {
 
 namespace {
 
-sweep::SweepOptions labelled(const sweep::SweepOptions& s, std::string label) {
-  sweep::SweepOptions o = s;
-  o.label = std::move(label);
-  return o;
-}
-
-
 double fraction(std::size_t count, std::size_t n) {
   return n ? static_cast<double>(count) / static_cast<double>(n) : 0.0;
 }
@@ -50,7 +43,7 @@ LkMapAnalysis lk_map_analysis(const scenario::Setup& setup, const AnalysisOption
   a.x0 = setup.task.x0;
   a.x_d = setup.task.x_d;
   a.grid = workspace_grid(m.arm, o.grid_spacing, o.singular_band, branch);
-  a.points = lk_map(m, a.grid, a.gains, T, o.b1_radius, labelled(s, "lk-map"));
+  a.points = lk_map(m, a.grid, a.gains, T, o.b1_radius, sweep::labelled(s, "lk-map"));
   std::size_t c26 = 0, both = 0;
   std::vector<double> ratio;
   for (const LkResult& r : a.points) {
@@ -106,8 +99,8 @@ ChartsAnalysis charts_analysis(const scenario::Setup& setup, const AnalysisOptio
     c.gamma = control::has_feedforward(c.kind) ? setup.controller.gains_of(c.kind).gamma : 0.0;
     c.configured_gains = Vec2(sc.controller.kp[0], sc.controller.kv[0]);
     c.gains = gain_chart(lin, J, target, worst ? std::vector<LkPoint>{*worst} : std::vector<LkPoint>{}, o, lin.T,
-                         labelled(s, fmt::format("chart {} (kp, kv)", name)));
-    c.delays = delay_chart(lin, J, target, c.kv_of_delay_chart, o, labelled(s, fmt::format("chart {} (T, kp)", name)));
+                         sweep::labelled(s, fmt::format("chart {} (kp, kv)", name)));
+    c.delays = delay_chart(lin, J, target, c.kv_of_delay_chart, o, sweep::labelled(s, fmt::format("chart {} (T, kp)", name)));
     std::size_t stable = 0, lk = 0;
     for (std::size_t i = 0; i < c.gains.verdict.size(); ++i) {
       stable += c.gains.verdict[i] == Verdict::Stable;
@@ -171,7 +164,7 @@ PotentialMapAnalysis potential_map_analysis(const scenario::Setup& setup, const 
           const PotentialScan scan = scan_potential(m, p.targets[i].theta, k_e, setup.task.branch, o.potential);
           return PotentialMapCell{scan.v_d_positive, scan.hessian_pd_at_target, scan.unique_minimum_at_target};
         },
-        labelled(s, fmt::format("potential map ({})", mskstab::to_string(p.arrangement))));
+        sweep::labelled(s, fmt::format("potential map ({})", mskstab::to_string(p.arrangement))));
     std::size_t nv = 0, nh = 0, nu = 0, all = 0;
     for (const PotentialMapCell& c : p.cells) {
       nv += c.v_d_positive;

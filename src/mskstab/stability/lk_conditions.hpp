@@ -25,12 +25,12 @@ struct LkGains {
 };
 
 struct LkResult {
-  double c26, c27, delta, eta, eta_over_delta;  // eta/delta is NaN where delta <= 0
-  double max_delay;                             // largest T with c26 > 0 and c27 > 0 [s]; inf if none binds
+  double c26 = 0, c27 = 0, delta = 0, eta = 0, eta_over_delta = 0;  // eta/delta is NaN where delta <= 0
+  double max_delay = 0;  // largest T with c26 > 0 and c27 > 0 [s]; inf if none binds
   // The eigenvalues used: of Mx and Dx, and for B1 and its products the modulus of the one of
   // least real part.
-  double lmin_Mx, lmax_Mx, lmin_Dx;
-  double lmin_B1, lmin_B1Kv, lmin_B1Kp;
+  double lmin_Mx = 0, lmax_Mx = 0, lmin_Dx = 0;
+  double lmin_B1 = 0, lmin_B1Kv = 0, lmin_B1Kp = 0;
 };
 
 // (26), (27), delta and eta of (28), and the closed-form admissible delay: both conditions are

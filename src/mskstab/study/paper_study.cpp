@@ -78,6 +78,13 @@ PaperStudy run_paper_study(const Config& base, const StudyOptions& options) {
       scenario::Setup(base.setup).set_arrangement(scenario::Arrangement::PaperPrinted), base.analysis);
   st.potential_map = stability::potential_map_analysis(base.setup, base.analysis, options.sweep);
   report("stability: potential done");
+  // Nonlinear convergence regions: where the delayed, clamped arm really settles, over delays.
+  st.basin_fbff = region::basin_analysis(variant(ControllerKind::FbFf).setup, base.basin, base.analysis.roots,
+                                         sweep::labelled(options.sweep, "regions FB+FF"));
+  st.basin_fb = region::basin_analysis(variant(ControllerKind::Fb).setup, base.basin, base.analysis.roots,
+                                       sweep::labelled(options.sweep, "regions FB"));
+  report(fmt::format("regions: {} simulations in {:.1f} s", st.basin_fbff.simulations + st.basin_fb.simulations,
+                     st.basin_fbff.wall_time + st.basin_fb.wall_time));
 
   // Gain design: tuned gains against the paper's, the Pareto front, the internal-force design.
   st.peak_bound = kPeakBoundFraction * st.runs[0].result.outcome.peak_tension;

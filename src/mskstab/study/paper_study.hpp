@@ -9,6 +9,7 @@
 #include "mskstab/design/force_design.hpp"
 #include "mskstab/design/pareto.hpp"
 #include "mskstab/design/tuning.hpp"
+#include "mskstab/region/convergence.hpp"
 #include "mskstab/stability/analyses.hpp"
 #include "mskstab/study/config.hpp"
 #include "mskstab/sweep/sweep.hpp"
@@ -33,6 +34,7 @@ struct PaperStudy {
   stability::ChartsAnalysis charts;
   stability::PotentialAnalysis potential_default, potential_printed;
   stability::PotentialMapAnalysis potential_map;
+  region::BasinAnalysis basin_fbff, basin_fb;  // start-point maps over the delay sweep at the paper's gains
   double peak_bound = 0;  // the tuning's epsilon constraint: 98 % of the FB+FF run's peak tension [N]
   design::TuneResult tune_nlopt, tune_ipopt;
   design::ParetoFront pareto;

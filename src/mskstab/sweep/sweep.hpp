@@ -34,6 +34,12 @@ void for_each(std::size_t n, const std::function<void(std::size_t i, unsigned wo
 
 unsigned thread_count(const SweepOptions& options);
 
+// The same options with another progress label.
+inline SweepOptions labelled(SweepOptions options, std::string label) {
+  options.label = std::move(label);
+  return options;
+}
+
 // Evaluates f at every index into a vector of results, in index order.
 template <class R, class F>
 std::vector<R> map(std::size_t n, F&& f, const SweepOptions& options = {}) {
