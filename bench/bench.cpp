@@ -6,6 +6,7 @@
 
 #include <Eigen/LU>
 
+#include "mskstab/region/convergence.hpp"
 #include "mskstab/scenario/setup.hpp"
 #include "mskstab/simulation/simulator.hpp"
 #include "mskstab/stability/delay_margins.hpp"
@@ -216,4 +217,41 @@ void BM_PotentialScan(benchmark::State& state) {
 BENCHMARK(BM_PotentialScan)->Unit(benchmark::kMillisecond);
 
 }  // namespace
+// Convergence maps (issue 12): the paper's FB+FF start-point map on the 5 mm grid (36,980 starts,
+// dopri5 1e-5, t_f = 5 s) on 2 threads, uniform and refined from 20 mm; against the same runs one by
+// one on one thread (every 16th start, through simulate(cell_scenario)), per simulation.
+region::RegionOptions map_options(double grid) {
+  region::RegionOptions o;
+  o.grid_spacing = grid;
+  o.min_spacing = 0.005;
+  return o;
+}
+void BM_ConvergenceMap(benchmark::State& state, double grid) {
+  const scenario::Setup setup = scenario::paper_setup();
+  std::size_t sims = 0, cells = 0;
+  for (auto _ : state) {
+    const region::Map m = region::convergence_map(setup, map_options(grid), {.threads = 2});
+    sims += m.simulations;
+    cells = m.cells.size();
+  }
+  state.counters["simulations/s"] = benchmark::Counter(double(sims), benchmark::Counter::kIsRate);
+  state.counters["cells"] = double(cells);
+}
+BENCHMARK_CAPTURE(BM_ConvergenceMap, uniform_5mm_2threads, 0.005)->Unit(benchmark::kMillisecond)->Iterations(2)->UseRealTime();
+BENCHMARK_CAPTURE(BM_ConvergenceMap, refined_20_to_5mm_2threads, 0.02)->Unit(benchmark::kMillisecond)->Iterations(2)->UseRealTime();
+
+void BM_ConvergenceOneByOne(benchmark::State& state) {
+  const scenario::Setup setup = scenario::paper_setup();
+  const region::RegionOptions o = map_options(0.005);
+  const auto grid = stability::workspace_grid(setup.arm, 0.005, o.singular_band, setup.task.branch);
+  std::size_t sims = 0;
+  for (auto _ : state)
+    for (std::size_t i = 0; i < grid.size(); i += 16) {
+      benchmark::DoNotOptimize(simulation::simulate(region::cell_scenario(setup, o, grid[i].x)));
+      ++sims;
+    }
+  state.counters["simulations/s"] = benchmark::Counter(double(sims), benchmark::Counter::kIsRate);
+}
+BENCHMARK(BM_ConvergenceOneByOne)->Unit(benchmark::kMillisecond)->Iterations(1)->UseRealTime();
+
 BENCHMARK_MAIN();

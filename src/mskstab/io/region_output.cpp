@@ -71,6 +71,8 @@ nlohmann::json basin_summary(const region::BasinAnalysis& a) {
   s["regional_delay_margin"] = {
       {"value", d.regional_delay_margin ? number(*d.regional_delay_margin) : nlohmann::json(nullptr)},
       {"lower_bound_only", d.margin_is_lower_bound},
+      {"non_monotone", d.non_monotone},
+      {"ended_by_delay", d.first_failure_above ? nlohmann::json(d.maps[*d.first_failure_above].delay) : nlohmann::json(nullptr)},
       {"resolution", d.margin_resolution},
       {"region_radius", d.region_radius},
       {"region", d.region_radius > 0 ? "disc around the fixed end" : "whole grid"},

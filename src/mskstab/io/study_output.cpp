@@ -186,10 +186,12 @@ std::string stability_section(const study::PaperStudy& st, bool figures) {
   return md;
 }
 
-// The first map of the sweep at which some start does not settle (nullptr: none).
-const region::Map* first_failing(const region::BasinAnalysis& b) {
-  for (const region::Map& m : b.sweep.maps)
-    if (!m.all_settle_within(b.options.region_radius)) return &m;
+// The map that ends the regional margin: the delay of the sweep after the margin, or, when no delay
+// has every start settle, the first one (nullptr: every delay has every start settle).
+const region::Map* ending_map(const region::BasinAnalysis& b) {
+  const region::DelaySweep& d = b.sweep;
+  if (d.first_failure_above) return &d.maps[*d.first_failure_above];
+  if (!d.regional_delay_margin) return &d.maps.front();
   return nullptr;
 }
 
@@ -201,8 +203,14 @@ const region::Map& nearest_delay(const region::BasinAnalysis& b, double T) {
 }
 
 std::string margin_text(const region::DelaySweep& d) {
-  if (!d.regional_delay_margin) return fmt::format("below {:g} (the smallest delay swept)", d.maps.front().delay);
-  return fmt::format("{}{:.3f}", d.margin_is_lower_bound ? ">= " : "", *d.regional_delay_margin);
+  if (!d.regional_delay_margin) return "none in the sweep";
+  return fmt::format("{}{:.3f}{}", d.margin_is_lower_bound ? ">= " : "", *d.regional_delay_margin,
+                     d.non_monotone ? " (some starts fail at a smaller delay too)" : "");
+}
+
+std::string settled_text(const region::Map& m) {
+  if (m.counts.settled == m.counts.total()) return "100 %";
+  return fmt::format("{:.2f} %", 100.0 * double(m.counts.settled) / double(m.counts.total()));
 }
 
 std::string regions_section(const study::PaperStudy& st, bool figures) {
@@ -230,11 +238,10 @@ std::string regions_section(const study::PaperStudy& st, bool figures) {
   for (int k = 0; k < 2; ++k) {
     const auto& dm = roots[k]->margins.delay_margin;
     const region::Map& at_T = nearest_delay(*b[k], T);
-    md += fmt::format("| {} (Kp = {:g} I, Kv = {:g} I{}) | {} | {} | {} | {:.1f} % (T = {:g} s) | {} |\n", names[k],
+    md += fmt::format("| {} (Kp = {:g} I, Kv = {:g} I{}) | {} | {} | {} | {} (T = {:g} s) | {} |\n", names[k],
                       b[k]->gains.kp[0], b[k]->gains.kv[0], k == 0 ? fmt::format(", gamma = {:g} N", b[k]->gamma) : "",
                       g4(lk[k]->at_target.max_delay), dm ? num(*dm, "{:.4f}") : std::string("none: stable for every delay"),
-                      margin_text(b[k]->sweep), 100.0 * double(at_T.counts.settled) / double(at_T.counts.total()),
-                      at_T.delay, b[k]->simulations);
+                      margin_text(b[k]->sweep), settled_text(at_T), at_T.delay, b[k]->simulations);
   }
   md += "\n| T [s] | FB+FF: settled | FB+FF: all settle within [mm] | FB: settled | FB: all settle within [mm] |\n"
         "|---|---|---|---|---|\n";
@@ -243,34 +250,32 @@ std::string regions_section(const study::PaperStudy& st, bool figures) {
   };
   for (std::size_t i = 0; i < st.basin_fbff.sweep.maps.size() && i < st.basin_fb.sweep.maps.size(); ++i) {
     const region::Map &a = st.basin_fbff.sweep.maps[i], &c = st.basin_fb.sweep.maps[i];
-    md += fmt::format("| {:.3f} | {:.1f} % | {} | {:.1f} % | {} |\n", a.delay,
-                      100.0 * double(a.counts.settled) / double(a.counts.total()), radius(a),
-                      100.0 * double(c.counts.settled) / double(c.counts.total()), radius(c));
+    md += fmt::format("| {:.3f} | {} | {} | {} | {} |\n", a.delay, settled_text(a), radius(a), settled_text(c),
+                      radius(c));
   }
   md += "\n";
   for (int k = 0; k < 2; ++k) {
-    const region::Map* f = first_failing(*b[k]);
+    const region::Map* f = ending_map(*b[k]);
     const auto& dm = roots[k]->margins.delay_margin;
+    const std::string linear = dm ? fmt::format("the linearisation loses stability at T = {:.4f} s", *dm)
+                                  : std::string("the linearisation is stable for every delay");
     if (!f) {
-      md += fmt::format("{}: every start settles at every delay swept, up to {:g} s.\n\n", names[k],
+      md += fmt::format("{}: {}; every start settles at every delay swept, up to {:g} s.\n\n", names[k], linear,
                         b[k]->sweep.maps.back().delay);
       continue;
     }
     const region::FailureCauses c = region::failure_causes(*f, b[k]->settle_eps);
+    const auto& margin = b[k]->sweep.regional_delay_margin;
     md += fmt::format(
-        "{}: {}. At T = {:.3f} s, the first delay swept at which some start fails, {:.1f} % of the starts settle; "
-        "of the {} runs that did not (the others were inferred), {} diverged, {} came to rest away from the target "
-        "(another equilibrium), {} were still moving at t_f (oscillating, or slower than t_f), and {} had the tension "
-        "clamp active at some time. The nearest failing start is {:.0f} mm from the target.\n\n",
-        names[k],
-        dm ? fmt::format("the linearisation loses stability at T = {:.4f} s and the nonlinear arm converges from "
-                         "every start only up to T = {} s",
-                         *dm, margin_text(b[k]->sweep))
-           : fmt::format("the linearisation is stable for every delay, yet the nonlinear arm converges from every "
-                         "start only up to T = {} s",
-                         margin_text(b[k]->sweep)),
-        f->delay, 100.0 * double(f->counts.settled) / double(f->counts.total()), c.runs, c.diverged,
-        c.at_rest_elsewhere, c.still_moving, c.clamp_active, 1e3 * f->all_settled_radius.value_or(0));
+        "{}: {}; {}. At T = {:.3f} s, {} of the starts settle; of the {} runs that did not (the other cells were "
+        "inferred from them), {} diverged, {} came to rest away from the target (another equilibrium), {} were still "
+        "moving at t_f (oscillating, or slower than t_f), and {} had the tension clamp active at some time. The "
+        "nearest failing start is {:.0f} mm from the target.\n\n",
+        names[k], linear,
+        margin ? fmt::format("the nonlinear arm settles from every start up to T = {} s", margin_text(b[k]->sweep))
+               : std::string("at no delay of the sweep does the nonlinear arm settle from every start"),
+        f->delay, settled_text(*f), c.runs, c.diverged, c.at_rest_elsewhere, c.still_moving, c.clamp_active,
+        1e3 * f->all_settled_radius.value_or(0));
   }
   if (figures)
     md += "![Convergence regions FB+FF](regions/fbff/basin.png)\n\n![Over delays FB+FF](regions/fbff/delays.png) "

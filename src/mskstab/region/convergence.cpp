@@ -303,21 +303,25 @@ DelaySweep delay_sweep(const scenario::Setup& setup, const RegionOptions& o, con
   const std::vector<double> delays = o.delays(setup.controller.delay);
   auto map_at = [&](double T) { return convergence_map(scenario::Setup(setup).set_delay(T), o, sweep); };
   for (double T : delays) d.maps.push_back(map_at(T));
-  std::size_t f = 0;
-  while (f < d.maps.size() && d.maps[f].all_settle_within(o.region_radius)) ++f;
-  if (f == d.maps.size()) {
+  std::optional<std::size_t> lo;  // the largest delay of the sweep at which every cell settles
+  for (std::size_t i = 0; i < d.maps.size(); ++i)
+    if (d.maps[i].all_settle_within(o.region_radius)) lo = i;
+  if (!lo) return d;
+  for (std::size_t i = 0; i < *lo; ++i) d.non_monotone = d.non_monotone || !d.maps[i].all_settle_within(o.region_radius);
+  if (*lo + 1 == d.maps.size()) {
     d.regional_delay_margin = delays.back();
     d.margin_is_lower_bound = true;
-  } else if (f > 0) {
-    double lo = delays[f - 1], hi = delays[f];
-    while (hi - lo > o.margin_resolution) {
-      const double mid = 0.5 * (lo + hi);
-      const Map m = map_at(mid);
-      d.bisection_simulations += m.simulations;
-      (m.all_settle_within(o.region_radius) ? lo : hi) = mid;
-    }
-    d.regional_delay_margin = lo;
+    return d;
   }
+  d.first_failure_above = *lo + 1;
+  double a = delays[*lo], b = delays[*lo + 1];
+  while (b - a > o.margin_resolution) {
+    const double mid = 0.5 * (a + b);
+    const Map m = map_at(mid);
+    d.bisection_simulations += m.simulations;
+    (m.all_settle_within(o.region_radius) ? a : b) = mid;
+  }
+  d.regional_delay_margin = a;
   return d;
 }
 

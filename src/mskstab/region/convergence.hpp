@@ -130,11 +130,14 @@ simulation::Scenario cell_scenario(const scenario::Setup& setup, const RegionOpt
 struct DelaySweep {
   std::vector<Map> maps;          // by increasing delay
   double region_radius = 0;       // 0: the whole grid [m]
-  // The largest T at which every cell of the region settles, between the largest delay of the
-  // sweep at which (and below which) all settle and the next one, to margin_resolution. Empty when
-  // even the smallest delay fails; lower bound only (`margin_is_lower_bound`) when none failed.
+  // The largest T at which every cell of the region settles: bisected, to margin_resolution,
+  // between the largest delay of the sweep at which all settle and the next delay of the sweep.
+  // Empty when no delay of the sweep has all settle; a lower bound only (`margin_is_lower_bound`)
+  // when the largest does. `non_monotone`: some smaller delay of the sweep has a cell that fails.
   std::optional<double> regional_delay_margin;
   bool margin_is_lower_bound = false;
+  bool non_monotone = false;
+  std::optional<std::size_t> first_failure_above;  // index in maps of the delay that ends the margin
   double margin_resolution = 0;
   std::size_t bisection_simulations = 0;
 };
