@@ -382,15 +382,20 @@ def basin(d):
         radius = mp["all_settled_radius"]
         if radius is not None:
             ax.add_patch(plt.Circle(fixed, radius, fill=False, color="w", lw=1.5))
-        ax.set_title(f"T = {T:.3g} s: {100 * mp['fractions']['settled']:.1f} % settle"
-                     + (f", all within {1000 * radius:.0f} mm" if radius is not None else "")
-                     + "\ngrey: not settled by t_f, red: diverged; dashed: LK (26)-(27) hold", fontsize=8)
+        r = 1.02 * max(np.abs(x).max(), np.abs(y).max())
+        ax.set_xlim(-r, r)
+        ax.set_ylim(-r, r)
+        share = "100" if mp["all_settled"] else f"{100 * mp['fractions']['settled']:.2f}"
+        ax.set_title(f"T = {T:.3g} s: {share} % settle"
+                     + (f",\nall within {1000 * radius:.0f} mm (white circle)" if radius is not None else "\n"),
+                     fontsize=8)
     if m is not None:
         fig.colorbar(m, ax=axes[0].tolist(), label="t_s(1 mm) [s]", shrink=0.8)
     what = "start points to the target" if over == "starts" else "targets from the start"
     g = s["gains"]
-    fig.suptitle(f"{s['controller']}: {what} (Kp = {g['Kp'][0]:g} I, Kv = {g['Kv'][0]:g} I, gamma = {g['gamma']:g} N)",
-                 fontsize=10)
+    fig.suptitle(f"{s['controller']}: {what} (Kp = {g['Kp'][0]:g} I, Kv = {g['Kv'][0]:g} I, gamma = {g['gamma']:g} N)\n"
+                 f"colour: t_s(1 mm); grey: not settled by t_f = {s['t_final']:g} s; red: diverged; "
+                 "dashed: LK (26)-(27) hold there", fontsize=9)
     fig.savefig(os.path.join(d, "basin.png"), dpi=130, bbox_inches="tight")
     plt.close(fig)
     if len(delays) > 1:

@@ -93,7 +93,7 @@ TEST(StudyOutput, ReportIsRenderedFromTheTypedResults) {
   EXPECT_NE(md.find("beat the paper's on both criteria at once: yes"), std::string::npos);
   EXPECT_NE(md.find("(gamma = n/a), n/a % less"), std::string::npos);  // no uniform k_e meets the constraints
   EXPECT_NE(md.find("## Nonlinear convergence regions"), std::string::npos);
-  EXPECT_NE(md.find("| none: stable for every delay | 0.450 | 100 % (T = 0.3 s) | 7 |"), std::string::npos) << md;
+  EXPECT_NE(md.find("| none: stable for every delay | 0.450 s | 100 % (T = 0.3 s) | 7 |"), std::string::npos) << md;
   EXPECT_NE(md.find("| 0.600 | 75.00 % | 50 | 75.00 % | 50 |"), std::string::npos);
   EXPECT_NE(md.find("1 came to rest away from the target"), std::string::npos);
   EXPECT_EQ(md.find("nan"), std::string::npos);

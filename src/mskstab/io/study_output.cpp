@@ -204,7 +204,7 @@ const region::Map& nearest_delay(const region::BasinAnalysis& b, double T) {
 
 std::string margin_text(const region::DelaySweep& d) {
   if (!d.regional_delay_margin) return "none in the sweep";
-  return fmt::format("{}{:.3f}{}", d.margin_is_lower_bound ? ">= " : "", *d.regional_delay_margin,
+  return fmt::format("{}{:.3f} s{}", d.margin_is_lower_bound ? ">= " : "", *d.regional_delay_margin,
                      d.non_monotone ? " (some starts fail at a smaller delay too)" : "");
 }
 
@@ -225,12 +225,13 @@ std::string regions_section(const study::PaperStudy& st, bool figures) {
       "tolerance {:g} for t_f = {:g} s; \"settled\" means within {:g} mm of the target at t_f. The {:g} mm grid is "
       "refined to {:g} mm where neighbouring starts disagree, so every map has {} points. Delays: {} values in "
       "[{:g}, {:g}] s; the regional delay margin (the largest T at which every start settles) is bisected to "
-      "{:g} s.\n\n",
+      "{:g} s. Tables: `regions/*/delays.csv` and `summary.json`; `regions/*/basin.csv` (every cell at every delay) "
+      "is written by `make demo` and not kept in the repository.\n\n",
       mskstab::to_string(st.config.setup.task.branch), o.tolerance, o.t_final, 1e3 * st.basin_fbff.settle_eps,
       1e3 * o.grid_spacing, 1e3 * o.min_spacing, st.basin_fbff.sweep.maps.front().cells.size(),
       st.basin_fbff.sweep.maps.size(), o.delay_min, o.delay_max, o.margin_resolution);
   md += "| controller (paper's gains) | LK bound on T at the target, (26)-(27) [s] | exact local delay margin [s] | "
-        "regional delay margin, every start settles [s] | starts settled at T = " +
+        "regional delay margin, every start settles | starts settled at T = " +
         fmt::format("{:g}", T) + " s | simulations |\n|---|---|---|---|---|---|\n";
   const stability::RootsAnalysis* roots[2] = {&st.roots[0], &st.roots[2]};
   const stability::LkMapAnalysis* lk[2] = {&st.lk_fbff, &st.lk_fb};
@@ -272,7 +273,7 @@ std::string regions_section(const study::PaperStudy& st, bool figures) {
         "moving at t_f (oscillating, or slower than t_f), and {} had the tension clamp active at some time. The "
         "nearest failing start is {:.0f} mm from the target.\n\n",
         names[k], linear,
-        margin ? fmt::format("the nonlinear arm settles from every start up to T = {} s", margin_text(b[k]->sweep))
+        margin ? fmt::format("the nonlinear arm settles from every start up to T = {}", margin_text(b[k]->sweep))
                : std::string("at no delay of the sweep does the nonlinear arm settle from every start"),
         f->delay, settled_text(*f), c.runs, c.diverged, c.at_rest_elsewhere, c.still_moving, c.clamp_active,
         1e3 * f->all_settled_radius.value_or(0));
