@@ -298,7 +298,7 @@ def run_one(binary, keys, case, bound):
             elif len(lines[-1]) > 600:
                 problems.append("message longer than 600 characters")
             elif not (any(k in lines[-1] for k in keys) or re.search(r"(^|\s)--[a-z]", lines[-1])
-                      or re.search(r"\b(arm|muscles|controller|scenario|solver|analysis|design)\b", lines[-1])
+                      or any(re.search(rf"\b{t}\b", lines[-1]) for t in {k.split(".")[0] for k in keys})
                       or re.search(r"\.toml line \d+: |unknown key ", lines[-1])):
                 problems.append("message names no key, option or file line")
             errors = [l for l in lines if l.startswith("error:")]
