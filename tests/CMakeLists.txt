@@ -15,7 +15,7 @@ mskstab_add_test(test_control control/test_controller.cpp)
 mskstab_add_test(test_simulation simulation/test_history.cpp simulation/test_dde_solver.cpp simulation/test_closed_loop.cpp
                  simulation/test_simulator.cpp)
 mskstab_add_test(test_io io/test_config.cpp io/test_config_fuzz.cpp io/test_output.cpp io/test_inspect.cpp io/test_simulation_output.cpp
-                 io/test_stability_output.cpp io/test_design_output.cpp io/test_study_output.cpp)
+                 io/test_stability_output.cpp io/test_design_output.cpp io/test_study_output.cpp io/test_region_output.cpp)
 
 add_test(NAME cli.bad_input_and_outputs
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_cli.sh $<TARGET_FILE:mskstab_cli> ${PROJECT_SOURCE_DIR})
