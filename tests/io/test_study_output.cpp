@@ -102,6 +102,22 @@ TEST(StudyOutput, ReportIsRenderedFromTheTypedResults) {
   EXPECT_NE(study_report(small_study(), true).find("![End-point position](fig3_position.png)"), std::string::npos);
 }
 
+// A sweep whose largest delay settles everywhere while a smaller one does not: the report names the
+// failing delay instead of claiming every delay settles.
+TEST(StudyOutput, ANonMonotoneSweepIsReportedAtItsFailingDelay) {
+  study::PaperStudy st = small_study();
+  region::DelaySweep& d = st.basin_fb.sweep;
+  std::swap(d.maps[0], d.maps[1]);  // fails at the first delay, settles at the last
+  std::swap(d.maps[0].delay, d.maps[1].delay);
+  d.first_failure_above.reset();
+  d.margin_is_lower_bound = d.non_monotone = true;
+  d.regional_delay_margin = d.maps.back().delay;
+  const std::string md = study_report(st, false);
+  EXPECT_EQ(md.find("every start settles at every delay swept"), std::string::npos) << md;
+  EXPECT_NE(md.find(">= 0.600 s (some starts fail at a smaller delay too). At T = 0.300 s, 75.00 %"), std::string::npos)
+      << md;
+}
+
 TEST(StudyOutput, WritesEveryFileOfTheStudy) {
   const auto dir = test::fresh_dir("study_output");
   write_paper_study(dir, small_study(), false);

@@ -186,12 +186,14 @@ std::string stability_section(const study::PaperStudy& st, bool figures) {
   return md;
 }
 
-// The map that ends the regional margin: the delay of the sweep after the margin, or, when no delay
-// has every start settle, the first one (nullptr: every delay has every start settle).
+// The map that ends the regional margin: the delay of the sweep after the margin; else (no delay
+// with every start settling, or a non-monotone sweep whose largest delay settles) the first delay
+// at which some start fails (nullptr: every start settles at every delay).
 const region::Map* ending_map(const region::BasinAnalysis& b) {
   const region::DelaySweep& d = b.sweep;
   if (d.first_failure_above) return &d.maps[*d.first_failure_above];
-  if (!d.regional_delay_margin) return &d.maps.front();
+  for (const region::Map& m : d.maps)
+    if (!m.all_settle_within(b.options.region_radius)) return &m;
   return nullptr;
 }
 

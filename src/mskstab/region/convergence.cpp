@@ -81,10 +81,18 @@ struct Lattice {
 
 enum class Node : unsigned char { Outside, Unknown, Simulated, Inferred };
 
+// A map is computed whole in one process (its refinement needs every run of a level): a share of
+// ranks is for sweeps over maps.
+sweep::SweepOptions whole(sweep::SweepOptions s) {
+  s.rank = 0;
+  s.ranks = 1;
+  return s;
+}
+
 class MapBuilder {
  public:
   MapBuilder(const scenario::Setup& setup, const RegionOptions& o, const sweep::SweepOptions& sweep)
-      : setup_(map_setup(setup, o)), o_(o), sweep_(sweep), model_(scenario::build_model(setup_)),
+      : setup_(map_setup(setup, o)), o_(o), sweep_(whole(sweep)), model_(scenario::build_model(setup_)),
         base_(scenario::build_scenario(setup_, model_)) {
     const auto& arm = setup_.arm;
     stability::require_grid(arm, o.min_spacing, "basin.min_spacing");
@@ -374,16 +382,17 @@ GainMap gain_map(const scenario::Setup& setup, const RegionOptions& o, const sta
       c.second = second;
       const auto lk = stability::lk_conditions_worst_case(model, theta_d, 0, {gains.kp, gains.kv}, g.delay);
       c.lk_target = g.delay > 0 && lk.c26 > 0 && lk.c27 > 0;
+      std::optional<simulation::Scenario> sc;
       try {
-        const simulation::Scenario sc = scenario::build_scenario(s, model);
-        const stability::Roots r = stability::characteristic_roots(stability::linearize(model, sc.controller), roots);
-        c.linear = r.verdict;
-        c.spectral_abscissa = r.complete ? r.spectral_abscissa : std::nan("");
+        sc = scenario::build_scenario(s, model);
       } catch (const InputError&) {  // v_d <= 0 at the target with this gamma: no controller (12)-(13)
         c.controller_exists = false;
         g.cells.push_back(c);
         continue;
       }
+      const stability::Roots r = stability::characteristic_roots(stability::linearize(model, sc->controller), roots);
+      c.linear = r.verdict;
+      c.spectral_abscissa = r.complete ? r.spectral_abscissa : std::nan("");
       const Map m = convergence_map(s, each, sweep);
       c.counts = m.counts;
       c.all_settled_radius = m.all_settled_radius;
