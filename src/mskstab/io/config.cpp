@@ -488,10 +488,10 @@ class DocWriter {
 
 // Applies "a.b.c=value" to the table; the value is TOML (a bare word is taken as a string).
 void apply_override(toml::table& root, const std::string& assignment) {
+  const std::string shown = printable(assignment, 80);  // as the messages show it
   const auto eq = assignment.find('=');
   require(eq != std::string::npos && eq > 0,
-          "Invalid override: --set {}; it must have the form key=value (for example controller.delay=0.2).",
-          printable(assignment, 80));
+          "Invalid override: --set {}; it must have the form key=value (for example controller.delay=0.2).", shown);
   std::string key = assignment.substr(0, eq), text = assignment.substr(eq + 1);
   auto trim = [](std::string& s) {
     s.erase(0, s.find_first_not_of(" \t"));
@@ -510,14 +510,14 @@ void apply_override(toml::table& root, const std::string& assignment) {
   for (;;) {
     const auto dot = key.find('.', start);
     const std::string part = key.substr(start, dot == std::string::npos ? std::string::npos : dot - start);
-    require(!part.empty(), "Invalid override: --set {}; the key has an empty part.", printable(assignment, 80));
+    require(!part.empty(), "Invalid override: --set {}; the key has an empty part.", shown);
     if (dot == std::string::npos) {
       t->insert_or_assign(part, *parsed.get("v"));
       return;
     }
     toml::node* next = t->get(part);
     if (!next) next = &t->insert(part, toml::table{}).first->second;
-    require(next->is_table(), "Invalid override: --set {}; {} is not a table.", printable(assignment, 80),
+    require(next->is_table(), "Invalid override: --set {}; {} is not a table.", shown,
             printable(key.substr(0, dot), 80));
     t = next->as_table();
     start = dot + 1;

@@ -9,12 +9,12 @@
 
 namespace mskstab::model {
 
-// Physical parameters of the arm. Defaults are the paper's Table I; the centres of mass are at
-// mid-link (spec, departure 2). Inertias are about the centre of mass.
 // Every length of the geometry (links, muscle attachments) is at most this: beyond it the input is
 // not an arm, and products of lengths would overflow into a muscle Jacobian of NaN.
 inline constexpr double kMaxLength = 10.0;  // [m]
 
+// Physical parameters of the arm. Defaults are the paper's Table I; the centres of mass are at
+// mid-link (spec, departure 2). Inertias are about the centre of mass.
 struct ArmParameters {
   double m1 = 1.68;     // link 1 mass [kg], > 0
   double m2 = 0.950;    // link 2 mass [kg], > 0

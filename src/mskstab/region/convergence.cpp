@@ -101,22 +101,18 @@ class MapBuilder {
     node_.assign(size, Node::Outside);
     theta_.assign(size, Vec2::Zero());
     cells_.assign(size, Cell{});
-    const double rmax = arm.L1 + arm.L2, rmin = std::abs(arm.L1 - arm.L2);
-    for (int j = -lattice_.n; j <= lattice_.n; ++j)
-      for (int i = -lattice_.n; i <= lattice_.n; ++i) {
-        const Vec2 x = lattice_.x(i, j);
-        const double r = x.norm();
-        if (!(r > rmin && r < rmax)) continue;
-        const Vec2 th = model::inverse_kinematics(arm, x, setup_.task.branch);
-        if (std::abs(std::sin(th[1])) < o.singular_band) continue;
-        const std::size_t k = lattice_.index(i, j);
-        if (o.over == Over::Targets && !controller_exists(x)) {
-          ++excluded_;
-          continue;
-        }
-        node_[k] = Node::Unknown;
-        theta_[k] = th;
+    // The nodes in the workspace: the lk-map grid of the finest spacing.
+    for (const stability::WorkspacePoint& p : stability::workspace_grid(arm, o.min_spacing, o.singular_band,
+                                                                        setup_.task.branch)) {
+      if (o.over == Over::Targets && !controller_exists(p.x)) {
+        ++excluded_;
+        continue;
       }
+      const std::size_t k = lattice_.index(static_cast<int>(std::lround(p.x[0] / o.min_spacing)),
+                                           static_cast<int>(std::lround(p.x[1] / o.min_spacing)));
+      node_[k] = Node::Unknown;
+      theta_[k] = p.theta;
+    }
   }
 
   Map build() {
