@@ -51,14 +51,14 @@ TEST(ClosedLoop, FeedbackMemoEqualsRecomputation) {
   EXPECT_EQ(first, fresh.feedback(1.0, y));
 }
 
-TEST(ClosedLoop, AtPointRecordsTheDemandedAndAppliedTensions) {
+TEST(ClosedLoop, EachEvaluationRecordsTheDemandedAndAppliedTensions) {
   const Scenario s = test::scenario_of({test::controller(test::ControllerKind::Fb)});  // FB: the clamp acts
   Simulator sim;
   sim.run(s);
   const ClosedLoop loop(s.model, s.controller, sim.history());
   ArmState y, f;
   sim.history().eval(0.5, y);
-  loop.at_point(y, f, 0.5);
+  loop(y, f, 0.5);
   const LoopOutputs& o = loop.last_outputs();
   EXPECT_EQ(o.applied, o.demanded.cwiseMax(0.0));
   EXPECT_EQ(o.clamped, (o.demanded.array() < 0).any());

@@ -86,6 +86,38 @@ TEST(DdeSolver, AdaptiveDopri5MeetsItsTolerance) {
   }
 }
 
+// The System concept's promise: the last evaluation before the observer sees an accepted point is
+// at that point (state bitwise, time within rounding of the step), for both methods.
+TEST(DdeSolver, LastEvaluationBeforeEachObservedPointIsAtThatPoint) {
+  struct Recording : ScalarDde {
+    mutable double t_last = NAN;
+    mutable State<1> y_last{NAN};
+    void operator()(const State<1>& y, State<1>& dydt, double t) const {
+      ScalarDde::operator()(y, dydt, t);
+      t_last = t;
+      y_last = y;
+    }
+  };
+  for (Method method : {Method::Rk4, Method::Dopri5}) {
+    DdeOptions opt;
+    opt.method = method;
+    opt.step = 0.01;
+    opt.abs_tol = opt.rel_tol = 1e-8;
+    History<1> h;
+    Recording sys{{&h}};
+    std::vector<double> bp;
+    make_breakpoints(0.0, 3.0, 1.0, std::vector<double>{0.37}, bp);
+    std::size_t observed = 0;
+    integrate_dde<1>(sys, h, 0.0, State<1>{1.0}, bp, opt, [&](double t, const State<1>& y, const State<1>&) {
+      EXPECT_EQ(sys.y_last[0], y[0]) << to_string(method) << " t = " << t;
+      EXPECT_NEAR(sys.t_last, t, 1e-14) << to_string(method);
+      ++observed;
+      return true;
+    });
+    EXPECT_GT(observed, 5u);
+  }
+}
+
 TEST(DdeSolver, BreakpointsIncludeDelayMultiplesAndEnd) {
   std::vector<double> bp;
   const std::vector<double> extra{0.45, 0.6, 3.0};

@@ -27,9 +27,9 @@ class ClosedLoop {
     D_ = Vec2(model.arm.D1, model.arm.D2);
   }
 
-  void operator()(const ArmState& y, ArmState& dydt, double t) const { evaluate(y, dydt, t, nullptr); }
-  // At an accepted point: also records what the loop applies there (see last_outputs()).
-  void at_point(const ArmState& y, ArmState& dydt, double t) const { evaluate(y, dydt, t, &last_); }
+  // y' = f(t, y, y(t - T)); records what the loop applies (see last_outputs()).
+  void operator()(const ArmState& y, ArmState& dydt, double t) const { evaluate(y, dydt, t, &last_); }
+  // What the last evaluation applied: at an accepted point, the point's own (see integrate_dde).
   const LoopOutputs& last_outputs() const { return last_; }
 
   // Camera model: at each breakpoint, hold the feedback of the newest delayed frame.

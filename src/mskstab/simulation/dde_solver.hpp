@@ -9,10 +9,9 @@
 // The System concept:
 //   void operator()(const State<N>& y, State<N>& dydt, double t) const;   // reads the history it holds
 //   void begin_segment(double t);                                         // called at each breakpoint
-// and optionally
-//   void at_point(const State<N>& y, State<N>& dydt, double t) const;     // y' at an accepted point
-// which the solver calls (instead of operator()) at every accepted point, so that the system can
-// record what it applies there.
+// The system's last evaluation before the observer sees an accepted point is at that point (RK4
+// evaluates it after the step, Dormand-Prince's last stage is there, first-same-as-last), so a
+// system that records what it applies in each evaluation holds the accepted point's values then.
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -98,7 +97,7 @@ class DdeIntegrator {
     y_ = y0;
     t_ = t0;
     system_.begin_segment(t_);
-    point_rhs(y_, dydt_, t_);
+    rhs(y_, dydt_, t_);
     history_.push(t_, y_, dydt_);
     if (!observe()) return finish();
     for (double segment_end : breakpoints) {
@@ -108,7 +107,7 @@ class DdeIntegrator {
       // right; where it jumps, the point is stored twice (left and right derivative) for the
       // interpolant.
       system_.begin_segment(t_);
-      point_rhs(y_, dydt_, t_);
+      rhs(y_, dydt_, t_);
       if (dydt_ != history_.points().back().f) history_.push(t_, y_, dydt_);
     }
     return finish();
@@ -118,15 +117,6 @@ class DdeIntegrator {
   void rhs(const S& y, S& dydt, double t) {
     ++stats_.rhs_calls;
     system_(y, dydt, t);
-  }
-  // y' at an accepted point, through at_point where the system has it.
-  void point_rhs(const S& y, S& dydt, double t) {
-    if constexpr (requires { system_.at_point(y, dydt, t); }) {
-      ++stats_.rhs_calls;
-      system_.at_point(y, dydt, t);
-    } else {
-      rhs(y, dydt, t);
-    }
   }
   DdeStats finish() {
     stats_.t_end = t_;
@@ -172,7 +162,7 @@ class DdeIntegrator {
     for (std::size_t j = 1; j <= n; ++j) {
       rk4_.do_step(f, y_, dydt_, t_, h);
       t_ = (j == n) ? segment_end : t_start + static_cast<double>(j) * h;
-      point_rhs(y_, dydt_, t_);
+      rhs(y_, dydt_, t_);
       if (!accept()) return false;
     }
     return true;
@@ -216,11 +206,8 @@ class DdeIntegrator {
       }
       const double t_prev = t_;
       y_ = y_new;
+      dydt_ = dydt_new;  // FSAL: the last stage, the system's last evaluation
       t_ = t_new;
-      if constexpr (requires { system_.at_point(y_, dydt_, t_); })
-        point_rhs(y_, dydt_, t_);  // same value as FSAL's
-      else
-        dydt_ = dydt_new;
       // The controller's suggestion for the next step, no larger than the interpolation error allows.
       dt_ = last ? std::max(dt_, h) : h;
       dt_ = std::min(dt_, (t_new - t_prev) * std::min(5.0, step_factor(std::max(err, 1e-10))));

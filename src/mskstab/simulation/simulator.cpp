@@ -81,7 +81,7 @@ Outcome Simulator::run(const Scenario& s) {
                                std::max(std::abs(y[2]), std::abs(y[3])), max_speed, t);
       return false;
     }
-    const LoopOutputs& lo = loop.last_outputs();  // recorded by at_point at this point
+    const LoopOutputs& lo = loop.last_outputs();  // the last evaluation's: at this point
     aux_.push_back({lo.applied.maxCoeff(), lo.applied.minCoeff(), lo.demanded.minCoeff(), lo.clamped});
     return true;
   };
