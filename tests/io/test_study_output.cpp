@@ -77,6 +77,8 @@ study::PaperStudy small_study() {
     }
     b->sweep.regional_delay_margin = 0.45;
     b->sweep.first_failure_above = 1;
+    b->causes = region::FailureCauses{.delay = 0.6, .runs = 1, .at_rest_elsewhere = 1, .longer_t_final = 20,
+                                      .settle_later = 1};
     b->simulations = 7;
   }
   return st;
@@ -96,6 +98,9 @@ TEST(StudyOutput, ReportIsRenderedFromTheTypedResults) {
   EXPECT_NE(md.find("| none: stable for every delay | 0.450 s | 100 % (T = 0.3 s) | 7 |"), std::string::npos) << md;
   EXPECT_NE(md.find("| 0.600 | 75.00 % | 50 | 75.00 % | 50 |"), std::string::npos);
   EXPECT_NE(md.find("1 came to rest away from the target"), std::string::npos);
+  EXPECT_NE(md.find("Run again for 20 s, 1 of the 1 that did not diverge settle (the horizon t_f, not the dynamics, "
+                    "failed them)."),
+            std::string::npos);
   EXPECT_EQ(md.find("nan"), std::string::npos);
   EXPECT_EQ(md.find("= inf"), std::string::npos);
   EXPECT_EQ(md.find("!["), std::string::npos);  // no figures linked when none were drawn

@@ -139,6 +139,42 @@ TEST(DelaySweep, TheRegionalMarginSeparatesAllSettledFromNot) {
   }
 }
 
+// The causes count every run that did not settle once, and a longer run of each that did not
+// diverge decides "settle later" as a direct simulation for kLongerHorizon t_f does.
+TEST(FailureCauses, ClassifyEveryFailedRunAndRerunThemLonger) {
+  scenario::Setup setup = scenario::paper_setup();
+  RegionOptions o = coarse(0.08, 0.04);
+  o.delay_min = 0.5;
+  o.delay_max = 0.8;
+  o.delay_points = 2;
+  o.margin_resolution = 0.1;
+  const DelaySweep d = delay_sweep(setup, o, {.threads = 2});
+  const Map* ending = d.ending_map();
+  ASSERT_NE(ending, nullptr);
+  EXPECT_FALSE(ending->all_settle_within(0));
+  const FailureCauses f = failure_causes(*ending, setup, o, {.threads = 2});
+  std::size_t failed = 0;
+  for (const Cell& c : ending->cells) failed += c.simulated && c.status != Status::Settled;
+  EXPECT_EQ(f.runs, failed);
+  EXPECT_EQ(f.diverged + f.at_rest_elsewhere + f.still_moving, f.runs);
+  EXPECT_LE(f.settle_later, f.runs - f.diverged);
+  EXPECT_DOUBLE_EQ(f.longer_t_final, kLongerHorizon * o.t_final);
+  RegionOptions longer = o;
+  longer.t_final = f.longer_t_final;
+  std::size_t later = 0;
+  for (const Cell& c : ending->cells)
+    if (c.simulated && c.status == Status::NotSettled)
+      later += simulation::simulate(cell_scenario(setup.set_delay(ending->delay), longer, c.x)).status ==
+               Status::Settled;
+  EXPECT_EQ(f.settle_later, later);
+  // Every map settling everywhere: no ending map.
+  DelaySweep all = d;
+  all.first_failure_above.reset();
+  all.maps = {convergence_map(setup.set_delay(0.3), o, {.threads = 2})};
+  ASSERT_TRUE(all.maps[0].all_settle_within(0));
+  EXPECT_EQ(all.ending_map(), nullptr);
+}
+
 TEST(RegionOptions, BadInputNamesTheKey) {
   const scenario::Setup setup = scenario::paper_setup();
   test::ExpectInputError([&] { convergence_map(setup, coarse(0.01, 0.02)); }, {"basin.min_spacing", "must not exceed"});

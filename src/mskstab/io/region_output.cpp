@@ -78,6 +78,17 @@ nlohmann::json basin_summary(const region::BasinAnalysis& a) {
       {"region", d.region_radius > 0 ? "disc around the fixed end" : "whole grid"},
       {"bisection_simulations", d.bisection_simulations},
       {"swept", d.maps.size() > 1}};
+  if (a.causes) {
+    const region::FailureCauses& c = *a.causes;
+    s["failure_causes"] = {{"delay", c.delay},
+                           {"runs", c.runs},
+                           {"diverged", c.diverged},
+                           {"at_rest_elsewhere", c.at_rest_elsewhere},
+                           {"still_moving", c.still_moving},
+                           {"clamp_active", c.clamp_active},
+                           {"longer_t_final", c.longer_t_final},
+                           {"settle_later", c.settle_later}};
+  }
   if (a.gains_map) {
     const region::GainMap& g = *a.gains_map;
     std::size_t all = 0, linear_stable = 0, lk = 0, all_but_not_lk = 0;

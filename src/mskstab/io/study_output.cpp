@@ -189,14 +189,6 @@ std::string stability_section(const study::PaperStudy& st, bool figures) {
 // The map that ends the regional margin: the delay of the sweep after the margin; else (no delay
 // with every start settling, or a non-monotone sweep whose largest delay settles) the first delay
 // at which some start fails (nullptr: every start settles at every delay).
-const region::Map* ending_map(const region::BasinAnalysis& b) {
-  const region::DelaySweep& d = b.sweep;
-  if (d.first_failure_above) return &d.maps[*d.first_failure_above];
-  for (const region::Map& m : d.maps)
-    if (!m.all_settle_within(b.options.region_radius)) return &m;
-  return nullptr;
-}
-
 const region::Map& nearest_delay(const region::BasinAnalysis& b, double T) {
   const region::Map* best = &b.sweep.maps.front();
   for (const region::Map& m : b.sweep.maps)
@@ -258,7 +250,7 @@ std::string regions_section(const study::PaperStudy& st, bool figures) {
   }
   md += "\n";
   for (int k = 0; k < 2; ++k) {
-    const region::Map* f = ending_map(*b[k]);
+    const region::Map* f = b[k]->sweep.ending_map();
     const auto& dm = roots[k]->margins.delay_margin;
     const std::string linear = dm ? fmt::format("the linearisation loses stability at T = {:.4f} s", *dm)
                                   : std::string("the linearisation is stable for every delay");
@@ -267,17 +259,24 @@ std::string regions_section(const study::PaperStudy& st, bool figures) {
                         b[k]->sweep.maps.back().delay);
       continue;
     }
-    const region::FailureCauses c = region::failure_causes(*f, b[k]->settle_eps);
+    const region::FailureCauses& c = b[k]->causes.value();  // basin_analysis sets it with the ending map
     const auto& margin = b[k]->sweep.regional_delay_margin;
+    const std::size_t undiverged = c.runs - c.diverged;
     md += fmt::format(
         "{}: {}; {}. At T = {:.3f} s, {} of the starts settle; of the {} runs that did not (the other cells were "
         "inferred from them), {} diverged, {} came to rest away from the target (another equilibrium), {} were still "
-        "moving at t_f (oscillating, or slower than t_f), and {} had the tension clamp active at some time. The "
+        "moving at t_f (oscillating, or slower than t_f), and {} had the tension clamp active at some time. {}The "
         "nearest failing start is {:.0f} mm from the target.\n\n",
         names[k], linear,
         margin ? fmt::format("the nonlinear arm settles from every start up to T = {}", margin_text(b[k]->sweep))
                : std::string("at no delay of the sweep does the nonlinear arm settle from every start"),
         f->delay, settled_text(*f), c.runs, c.diverged, c.at_rest_elsewhere, c.still_moving, c.clamp_active,
+        undiverged == 0 ? std::string()
+                        : fmt::format("Run again for {:g} s, {} of the {} that did not diverge settle{}. ",
+                                      c.longer_t_final, c.settle_later, undiverged,
+                                      c.settle_later == undiverged ? " (the horizon t_f, not the dynamics, failed them)"
+                                      : c.settle_later == 0       ? " (none: they do not converge)"
+                                                                  : ""),
         1e3 * f->all_settled_radius.value_or(0));
   }
   if (figures)

@@ -141,9 +141,9 @@ class MapBuilder {
       for (const auto& [a, b] : cells) {
         if (!any_valid(a, b, s)) continue;
         const std::array<std::array<int, 2>, 4> corners{{{a, b}, {a + s, b}, {a, b + s}, {a + s, b + s}}};
-        bool agree = true;
+        bool agree = all_valid(a, b, s);  // a cell cut by the edge of the workspace or the band is refined
         for (const auto& [i, j] : corners)
-          agree = agree && valid(i, j) && cells_[lattice_.index(i, j)].status == cells_[lattice_.index(a, b)].status &&
+          agree = agree && cells_[lattice_.index(i, j)].status == cells_[lattice_.index(a, b)].status &&
                   !marginal(cells_[lattice_.index(i, j)]);
         if (agree) {
           uniform.push_back({a, b, s, cells_[lattice_.index(a, b)].status});
@@ -185,6 +185,12 @@ class MapBuilder {
       for (int i = a; i <= a + s; ++i)
         if (valid(i, j)) return true;
     return false;
+  }
+  bool all_valid(int a, int b, int s) const {
+    for (int j = b; j <= b + s; ++j)
+      for (int i = a; i <= a + s; ++i)
+        if (!valid(i, j)) return false;
+    return true;
   }
 
   // Runs the nodes' simulations (each into its own slot: the map does not depend on the threads).
@@ -255,7 +261,11 @@ class MapBuilder {
         case Status::Diverged: ++map.counts.diverged; break;
       }
       if (c.status != Status::Settled) nearest = std::min(nearest, (c.x - map.fixed_end).norm());
-      if (c.simulated && c.status == Status::Settled) {
+      // Quantiles over the first grid's nodes: an even sample of the region, where the refined
+      // nodes crowd its boundary.
+      const int side = lattice_.side(), S = 1 << o_.levels();
+      const bool coarse = (int(k % side) - lattice_.n) % S == 0 && (int(k / side) - lattice_.n) % S == 0;
+      if (coarse && c.simulated && c.status == Status::Settled) {
         if (c.settling_time_1mm) ts.push_back(*c.settling_time_1mm);
         peaks.push_back(c.peak_tension);
       }
@@ -418,6 +428,10 @@ BasinAnalysis basin_analysis(const scenario::Setup& setup, const RegionOptions& 
   a.sweep = delay_sweep(setup, o, s);
   a.simulations = a.sweep.bisection_simulations;
   for (const Map& m : a.sweep.maps) a.simulations += m.simulations;
+  if (const Map* ending = a.sweep.ending_map()) {
+    a.causes = failure_causes(*ending, setup, o, s);
+    a.simulations += a.causes->runs - a.causes->diverged;
+  }
   if (o.gain_points > 0) {
     a.gains_map = gain_map(setup, o, roots, sweep::labelled(s, s.label + " gains"));
     a.simulations += a.gains_map->simulations;
@@ -426,19 +440,45 @@ BasinAnalysis basin_analysis(const scenario::Setup& setup, const RegionOptions& 
   return a;
 }
 
-FailureCauses failure_causes(const Map& map, double eps) {
+const Map* DelaySweep::ending_map() const {
+  if (first_failure_above) return &maps[*first_failure_above];
+  for (const Map& m : maps)
+    if (!m.all_settle_within(region_radius)) return &m;
+  return nullptr;
+}
+
+FailureCauses failure_causes(const Map& map, const scenario::Setup& setup, const RegionOptions& o,
+                             const sweep::SweepOptions& sweep) {
+  const double eps = setup.solver.settle_eps;
   FailureCauses f;
+  f.delay = map.delay;
+  f.longer_t_final = kLongerHorizon * o.t_final;
+  std::vector<Vec2> again;  // the runs that neither settled nor diverged
   for (const Cell& c : map.cells) {
     if (!c.simulated || c.status == Status::Settled) continue;
     ++f.runs;
     f.clamp_active += c.clamp_active_fraction > 0;
-    if (c.status == Status::Diverged)
+    if (c.status == Status::Diverged) {
       ++f.diverged;
-    else if (c.final_error > 10 * eps && c.max_error_last_half_second - c.final_error < eps)
+      continue;
+    }
+    again.push_back(c.x);
+    if (c.final_error > 10 * eps && c.max_error_last_half_second - c.final_error < eps)
       ++f.at_rest_elsewhere;
     else
       ++f.still_moving;
   }
+  RegionOptions longer = o;
+  longer.t_final = f.longer_t_final;
+  const scenario::Setup at_delay = scenario::Setup(setup).set_delay(map.delay);
+  std::vector<unsigned char> settled(again.size(), 0);
+  sweep::for_each(
+      again.size(),
+      [&](std::size_t i, unsigned) {
+        settled[i] = simulation::simulate(cell_scenario(at_delay, longer, again[i])).status == Status::Settled;
+      },
+      whole(sweep));
+  for (unsigned char s : settled) f.settle_later += s;
   return f;
 }
 

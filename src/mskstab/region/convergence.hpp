@@ -114,7 +114,7 @@ struct Map {
   std::size_t simulations = 0;  // runs done (cells with simulated = true)
   std::size_t excluded_targets = 0;  // over targets: grid points without a controller (v_d <= 0 there)
   std::optional<double> all_settled_radius;  // distance from the fixed end to the nearest cell that did not settle; empty: all settled [m]
-  std::optional<Quantiles> settling_time_1mm, peak_tension;  // over the simulated settled cells
+  std::optional<Quantiles> settling_time_1mm, peak_tension;  // over the settled nodes of the first (grid_spacing) grid
   bool all_settle_within(double radius) const;  // every cell with |x - fixed_end| <= radius (0: all) settled
 };
 
@@ -140,6 +140,9 @@ struct DelaySweep {
   std::optional<std::size_t> first_failure_above;  // index in maps of the delay that ends the margin
   double margin_resolution = 0;
   std::size_t bisection_simulations = 0;
+  // The map that ends the margin (maps[first_failure_above]), or without a margin the first map
+  // with a cell of the region that does not settle; null when every map has all settle.
+  const Map* ending_map() const;
 };
 DelaySweep delay_sweep(const scenario::Setup& setup, const RegionOptions& options,
                        const sweep::SweepOptions& sweep = {});
@@ -147,12 +150,19 @@ DelaySweep delay_sweep(const scenario::Setup& setup, const RegionOptions& option
 // Why the runs of a map that did not settle did not: they diverged (joint speed or step limit),
 // came to rest away from the target (final error above 10 settle_eps and moving less than
 // settle_eps over the last 0.5 s: another equilibrium, e.g. a minimum of P or the clamp holding
-// the arm), or were still moving at t_f (oscillation, or convergence slower than t_f); and how many
-// of them had the tension clamp active at some time.
+// the arm), or were still moving at t_f (oscillation, or convergence slower than t_f); how many
+// of them had the tension clamp active at some time; and how many of those that did not diverge
+// do settle when run again for kLongerHorizon t_f (the horizon, not the dynamics, failed them).
+inline constexpr double kLongerHorizon = 4;
 struct FailureCauses {
+  double delay = 0;  // of the map [s]
   std::size_t runs = 0, diverged = 0, at_rest_elsewhere = 0, still_moving = 0, clamp_active = 0;
+  double longer_t_final = 0;     // kLongerHorizon t_final [s]
+  std::size_t settle_later = 0;  // settled by longer_t_final
 };
-FailureCauses failure_causes(const Map& map, double settle_eps);
+// `setup` and `options` are the map's (its delay is the map's own).
+FailureCauses failure_causes(const Map& map, const scenario::Setup& setup, const RegionOptions& options,
+                             const sweep::SweepOptions& sweep = {});
 
 // Simulations the refinement saved: (fine-grid nodes - runs) / fine-grid nodes.
 double refinement_saving(const Map& map);
@@ -190,6 +200,7 @@ struct BasinAnalysis {
   double t_final = 0, settle_eps = 0;
   RegionOptions options;
   DelaySweep sweep;
+  std::optional<FailureCauses> causes;  // of the sweep's ending_map(), when there is one
   std::optional<GainMap> gains_map;  // when options.gain_points > 0
   std::size_t simulations = 0;  // all runs, the bisection's and the gain map's included
   double wall_time = 0;         // [s]
