@@ -104,6 +104,26 @@ TEST(StudyOutput, ReportIsRenderedFromTheTypedResults) {
   EXPECT_EQ(md.find("nan"), std::string::npos);
   EXPECT_EQ(md.find("= inf"), std::string::npos);
   EXPECT_EQ(md.find("!["), std::string::npos);  // no figures linked when none were drawn
+  EXPECT_EQ(md.find("Across gains"), std::string::npos);  // no gain map in this study
+  study::PaperStudy with_gains = small_study();
+  region::GainMap g;
+  g.delay = 0.3;
+  g.grid_spacing = 0.04;
+  g.kps = {2, 50};
+  g.seconds = {0.5, 10};
+  g.cells.resize(4);
+  for (region::GainCell& c : g.cells) c.counts.settled = 5;
+  g.cells[3].counts.not_settled = 1;
+  g.cells[3].linear = stability::Verdict::Stable;
+  g.simulations = 21;
+  with_gains.basin_fbff.gains_map = g;
+  EXPECT_NE(study_report(with_gains, false)
+                .find("on a 2 x 2 grid, kp in [2, 50] N/m, kv in [0.5, 10] N s/m; each point a start-point map on a "
+                      "40 mm grid, 21 simulations; `regions/fbff/gains.csv`): every start settles at 3 of 4 gain "
+                      "pairs. The linearisation is certified stable at 1, and at 1 of those some start does not "
+                      "settle"),
+            std::string::npos)
+      << study_report(with_gains, false);
   EXPECT_NE(study_report(small_study(), true).find("![End-point position](fig3_position.png)"), std::string::npos);
 }
 

@@ -175,6 +175,29 @@ TEST(FailureCauses, ClassifyEveryFailedRunAndRerunThemLonger) {
   EXPECT_EQ(all.ending_map(), nullptr);
 }
 
+TEST(GainMap, TallyCountsTheThreeAnswersAndTheirDisagreements) {
+  GainMap g;
+  auto cell = [](std::size_t settled, std::size_t failed, stability::Verdict v, bool lk, bool exists = true) {
+    GainCell c;
+    c.counts.settled = settled;
+    c.counts.not_settled = failed;
+    c.linear = v;
+    c.lk_target = lk;
+    c.controller_exists = exists;
+    return c;
+  };
+  g.cells = {cell(10, 0, stability::Verdict::Stable, true), cell(10, 0, stability::Verdict::Stable, false),
+             cell(7, 3, stability::Verdict::Stable, false), cell(0, 10, stability::Verdict::Unstable, false),
+             cell(0, 0, stability::Verdict::Undecided, false, false)};
+  const GainTally t = tally(g);
+  EXPECT_EQ(t.with_controller, 4u);
+  EXPECT_EQ(t.all_settle, 2u);
+  EXPECT_EQ(t.linear_stable, 3u);
+  EXPECT_EQ(t.lk_target, 1u);
+  EXPECT_EQ(t.all_settle_where_lk_fails, 1u);
+  EXPECT_EQ(t.stable_where_some_fail, 1u);
+}
+
 TEST(RegionOptions, BadInputNamesTheKey) {
   const scenario::Setup setup = scenario::paper_setup();
   test::ExpectInputError([&] { convergence_map(setup, coarse(0.01, 0.02)); }, {"basin.min_spacing", "must not exceed"});

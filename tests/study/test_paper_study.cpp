@@ -21,6 +21,8 @@ TEST(PaperStudy, SmallStudyComposesTheAnalyses) {
   c.basin.min_spacing = 0.05;
   c.basin.delay_points = 3;
   c.basin.margin_resolution = 0.05;
+  c.basin.gain_points = 2;
+  c.basin.gain_grid_spacing = 0.1;
   std::vector<std::string> progress;
   const PaperStudy st = run_paper_study(c, {{.threads = 2}, [&](const std::string& l) { progress.push_back(l); }});
   ASSERT_EQ(st.runs.size(), 5u);
@@ -40,6 +42,9 @@ TEST(PaperStudy, SmallStudyComposesTheAnalyses) {
   EXPECT_FALSE(st.potential_printed.scan.unique_minimum_at_target);
   EXPECT_EQ(st.basin_fbff.sweep.maps.size(), 3u);
   EXPECT_EQ(st.basin_fb.kind, control::ControllerKind::Fb);
+  ASSERT_TRUE(st.basin_fbff.gains_map);  // FB+FF's gain map, at basin.gain_points per axis
+  EXPECT_EQ(st.basin_fbff.gains_map->cells.size(), 4u);
+  EXPECT_FALSE(st.basin_fb.gains_map);
   EXPECT_GT(st.basin_fb.simulations, 0u);
   EXPECT_GE(progress.size(), 10u);
 }

@@ -91,23 +91,18 @@ nlohmann::json basin_summary(const region::BasinAnalysis& a) {
   }
   if (a.gains_map) {
     const region::GainMap& g = *a.gains_map;
-    std::size_t all = 0, linear_stable = 0, lk = 0, all_but_not_lk = 0;
-    for (const region::GainCell& c : g.cells) {
-      const bool every = c.controller_exists && c.counts.total() > 0 && c.counts.settled == c.counts.total();
-      all += every;
-      linear_stable += c.linear == stability::Verdict::Stable;
-      lk += c.lk_target;
-      all_but_not_lk += every && !c.lk_target;
-    }
+    const region::GainTally t = region::tally(g);
     s["gain_map"] = {{"axes", mskstab::to_string(g.axes)},
                      {"delay", g.delay},
                      {"points", g.cells.size()},
+                     {"with_controller", t.with_controller},
                      {"grid_spacing", g.grid_spacing},
                      {"simulations", g.simulations},
-                     {"all_settle", all},
-                     {"linear_stable", linear_stable},
-                     {"lk_at_target", lk},
-                     {"all_settle_where_lk_fails", all_but_not_lk}};
+                     {"all_settle", t.all_settle},
+                     {"linear_stable", t.linear_stable},
+                     {"lk_at_target", t.lk_target},
+                     {"all_settle_where_lk_fails", t.all_settle_where_lk_fails},
+                     {"linear_stable_where_some_fail", t.stable_where_some_fail}};
   }
   s["simulations"] = a.simulations;
   s["wall_time"] = a.wall_time;

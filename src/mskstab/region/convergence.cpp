@@ -409,6 +409,21 @@ GainMap gain_map(const scenario::Setup& setup, const RegionOptions& o, const sta
   return g;
 }
 
+GainTally tally(const GainMap& map) {
+  GainTally t;
+  for (const GainCell& c : map.cells) {
+    const bool all = c.controller_exists && c.counts.total() > 0 && c.counts.settled == c.counts.total();
+    const bool stable = c.linear == stability::Verdict::Stable;
+    t.with_controller += c.controller_exists;
+    t.all_settle += all;
+    t.linear_stable += stable;
+    t.lk_target += c.lk_target;
+    t.all_settle_where_lk_fails += all && !c.lk_target;
+    t.stable_where_some_fail += stable && !all;
+  }
+  return t;
+}
+
 BasinAnalysis basin_analysis(const scenario::Setup& setup, const RegionOptions& o, const stability::RootOptions& roots,
                              const sweep::SweepOptions& sweep) {
   const auto t0 = std::chrono::steady_clock::now();

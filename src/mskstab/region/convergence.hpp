@@ -190,6 +190,15 @@ struct GainMap {
 GainMap gain_map(const scenario::Setup& setup, const RegionOptions& options, const stability::RootOptions& roots,
                  const sweep::SweepOptions& sweep = {});
 
+// How the gain map's three answers compare: gain pairs with a controller, where every start
+// settles, where the linearisation is certified stable, where (26)-(27) hold at the target, and the
+// two disagreements (all settle where LK fails; certified stable where some start fails).
+struct GainTally {
+  std::size_t with_controller = 0, all_settle = 0, linear_stable = 0, lk_target = 0;
+  std::size_t all_settle_where_lk_fails = 0, stable_where_some_fail = 0;
+};
+GainTally tally(const GainMap& map);
+
 // The whole analysis of `mskstab basin`: the delay sweep of the configured controller, with what it
 // was run with.
 struct BasinAnalysis {

@@ -79,9 +79,14 @@ PaperStudy run_paper_study(const Config& base, const StudyOptions& options) {
   st.potential_map = stability::potential_map_analysis(base.setup, base.analysis, options.sweep);
   report("stability: potential done");
   // Nonlinear convergence regions: where the delayed, clamped arm really settles, over delays.
-  st.basin_fbff = region::basin_analysis(variant(ControllerKind::FbFf).setup, base.basin, base.analysis.roots,
+  region::RegionOptions with_gains = base.basin;
+  if (with_gains.gain_points == 0) with_gains.gain_points = kStudyGainPoints;
+  with_gains.gain_axes = region::GainAxes::KpKv;
+  st.basin_fbff = region::basin_analysis(variant(ControllerKind::FbFf).setup, with_gains, base.analysis.roots,
                                          sweep::labelled(options.sweep, "regions FB+FF"));
-  st.basin_fb = region::basin_analysis(variant(ControllerKind::Fb).setup, base.basin, base.analysis.roots,
+  region::RegionOptions no_gains = base.basin;
+  no_gains.gain_points = 0;
+  st.basin_fb = region::basin_analysis(variant(ControllerKind::Fb).setup, no_gains, base.analysis.roots,
                                        sweep::labelled(options.sweep, "regions FB"));
   report(fmt::format("regions: {} simulations in {:.1f} s", st.basin_fbff.simulations + st.basin_fb.simulations,
                      st.basin_fbff.wall_time + st.basin_fb.wall_time));

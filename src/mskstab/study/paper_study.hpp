@@ -26,6 +26,8 @@ struct StudyRun {
   simulation::SimulationResult result;
 };
 
+inline constexpr int kStudyGainPoints = 9;
+
 struct PaperStudy {
   Config config;
   std::vector<StudyRun> runs;  // FB+FF, FF, FB (Table IV), FB+FF and FB high gain (Table V, reconstructed)
@@ -34,7 +36,9 @@ struct PaperStudy {
   stability::ChartsAnalysis charts;
   stability::PotentialAnalysis potential_default, potential_printed;
   stability::PotentialMapAnalysis potential_map;
-  region::BasinAnalysis basin_fbff, basin_fb;  // start-point maps over the delay sweep at the paper's gains
+  // Start-point maps over the delay sweep at the paper's gains; FB+FF's with a (kp, kv) gain map at
+  // controller.delay (basin.gain_points per axis, kStudyGainPoints when that is 0); FB's without.
+  region::BasinAnalysis basin_fbff, basin_fb;
   double peak_bound = 0;  // the tuning's epsilon constraint: 98 % of the FB+FF run's peak tension [N]
   design::TuneResult tune_nlopt, tune_ipopt;
   design::ParetoFront pareto;
