@@ -61,6 +61,7 @@ study::PaperStudy small_study() {
   for (region::BasinAnalysis* b : {&st.basin_fbff, &st.basin_fb}) {
     b->options = st.config.basin;
     b->settle_eps = 1e-3;
+    b->t_final = 5;
     b->gains = {Vec2(12, 12), Vec2(2.5, 2.5), 200, std::nullopt};
     b->gamma = 200;
     for (double T : {0.3, 0.6}) {
@@ -119,8 +120,8 @@ TEST(StudyOutput, ReportIsRenderedFromTheTypedResults) {
   with_gains.basin_fbff.gains_map = g;
   EXPECT_NE(study_report(with_gains, false)
                 .find("on a 2 x 2 grid, kp in [2, 50] N/m, kv in [0.5, 10] N s/m; each point a start-point map on a "
-                      "40 mm grid, 21 simulations; `regions/fbff/gains.csv`): every start settles at 3 of 4 gain "
-                      "pairs. The linearisation is certified stable at 1, and at 1 of those some start does not "
+                      "40 mm grid, 21 simulations; `regions/fbff/gains.csv`): every start settles by t_f = 5 s at 3 of "
+                      "4 gain pairs. The linearisation is certified stable at 1, and at 1 of those some start does not "
                       "settle"),
             std::string::npos)
       << study_report(with_gains, false);

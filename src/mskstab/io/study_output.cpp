@@ -287,12 +287,13 @@ std::string regions_section(const study::PaperStudy& st, bool figures) {
     md += fmt::format(
         "\nAcross gains (FB+FF, gamma = {:g} N, T = {:g} s; Kp = kp I, Kv = kv I on a {} x {} grid, kp in [{:g}, {:g}] "
         "N/m, kv in [{:g}, {:g}] N s/m; each point a start-point map on a {:g} mm grid, {} simulations; "
-        "`regions/fbff/gains.csv`): every start settles at {} of {} gain pairs. The linearisation is certified stable "
-        "at {}, and at {} of those some start does not settle: local stability does not give the region. (26)-(27) "
-        "hold at the target at {}; every start settles at {} pairs where they fail: LK is sufficient, and "
-        "conservative.\n",
+        "`regions/fbff/gains.csv`): every start settles by t_f = {:g} s at {} of {} gain pairs. The linearisation is "
+        "certified stable at {}, and at {} of those some start does not settle: local stability does not give the "
+        "region. (26)-(27) hold at the target at {}; at {} of the pairs where they fail every start settles all "
+        "the same.\n",
         st.basin_fbff.gamma, g->delay, g->kps.size(), g->seconds.size(), g->kps.front(), g->kps.back(),
-        g->seconds.front(), g->seconds.back(), 1e3 * g->grid_spacing, g->simulations, t.all_settle,
+        g->seconds.front(), g->seconds.back(), 1e3 * g->grid_spacing, g->simulations, st.basin_fbff.t_final,
+        t.all_settle,
         t.with_controller, t.linear_stable, t.stable_where_some_fail, t.lk_target, t.all_settle_where_lk_fails);
     if (figures) md += "\n![Gain map FB+FF](regions/fbff/gains.png)\n";
   }
