@@ -37,22 +37,10 @@ void add_inspect(CLI::App& app) {
   cmd->callback([o] {
     const io::Config cfg = o->config.load();
     const scenario::Setup& c = cfg.setup;
-    const model::ArmModel m = scenario::build_model(c);
-    // FB has no feedforward: v_d = 0 and K_ff = 0, as in its linearisation (roots.json).
-    const bool ff = control::has_feedforward(c.controller.kind);
-    const Vec6 k_e = ff ? c.controller.gains().feedforward_vector() : Vec6::Zero();
-    nlohmann::json j;
-    if (!o->theta.empty() || !o->x.empty()) {
-      const Vec2 theta = !o->theta.empty()
-                             ? parse_pair(o->theta, "--theta", "rad")
-                             : model::inverse_kinematics(c.arm, parse_pair(o->x, "--x", "m"), c.task.branch, "--x");
-      j = io::inspect_json(m, theta, k_e);
-    } else {
-      const control::Controller ctrl = control::make_controller(m, c.controller, c.task.x_d, c.task.branch);
-      j = io::inspect_json(m, ctrl.theta_d, k_e);
-    }
-    j["gains"] = {{"controller", mskstab::to_string(c.controller.kind)},
-                  {"gamma", ff ? c.controller.gains().gamma : 0.0}};
+    std::optional<Vec2> theta;
+    if (!o->theta.empty()) theta = parse_pair(o->theta, "--theta", "rad");
+    if (!o->x.empty()) theta = model::inverse_kinematics(c.arm, parse_pair(o->x, "--x", "m"), c.task.branch, "--x");
+    const nlohmann::json j = io::inspect_json(c, theta);
     if (!o->out.empty()) io::write_json(o->out, j);
     std::cout << j.dump(2) << "\n";
   });

@@ -85,15 +85,10 @@ nlohmann::json write_tune(const std::filesystem::path& dir, const design::TuneRe
   return j;
 }
 
-nlohmann::json write_pareto(const std::filesystem::path& dir, const design::ParetoFront& f, bool figures) {
-  ensure_directory(dir);
-  Csv csv({"peak_max [N]", "kp [N/m]", "kv [N s/m]", "gamma [N]", "settling_time_1mm [s]", "settling_time_5mm [s]",
-           "peak_tension [N]", "feasible [1]"});
+nlohmann::json pareto_json(const design::ParetoFront& f) {
   nlohmann::json pts = nlohmann::json::array();
   for (const design::ParetoPoint& p : f.points) {
     const simulation::Outcome& re = p.outcome;
-    csv.row({p.peak_max, p.x[0], p.x[1], p.x[2], opt_nan(re.settling_time_1mm), opt_nan(re.settling_time_5mm),
-             re.peak_tension, double(p.feasible)});
     pts.push_back({{"peak_max", p.peak_max},
                    {"gains", gains_json(p.gains, design::Variables::Uniform)},
                    {"settling_time_1mm", opt(re.settling_time_1mm)},
@@ -101,8 +96,7 @@ nlohmann::json write_pareto(const std::filesystem::path& dir, const design::Pare
                    {"feasible", p.feasible},
                    {"termination", p.termination}});
   }
-  csv.write(dir / "pareto.csv");
-  nlohmann::json j{
+  return nlohmann::json{
       {"points", pts},
       {"paper_fbff",
        {{"settling_time_1mm", opt(f.paper_fbff.settling_time_1mm)}, {"peak_tension", f.paper_fbff.peak_tension}}},
@@ -112,13 +106,25 @@ nlohmann::json write_pareto(const std::filesystem::path& dir, const design::Pare
       {"wall_time", f.wall_time},
       {"front_at_or_below_paper_fbff", f.at_or_below_paper},
       {"version", version()}};
+}
+
+nlohmann::json write_pareto(const std::filesystem::path& dir, const design::ParetoFront& f, bool figures) {
+  ensure_directory(dir);
+  Csv csv({"peak_max [N]", "kp [N/m]", "kv [N s/m]", "gamma [N]", "settling_time_1mm [s]", "settling_time_5mm [s]",
+           "peak_tension [N]", "feasible [1]"});
+  for (const design::ParetoPoint& p : f.points) {
+    const simulation::Outcome& re = p.outcome;
+    csv.row({p.peak_max, p.x[0], p.x[1], p.x[2], opt_nan(re.settling_time_1mm), opt_nan(re.settling_time_5mm),
+             re.peak_tension, double(p.feasible)});
+  }
+  csv.write(dir / "pareto.csv");
+  const nlohmann::json j = pareto_json(f);
   write_json(dir / "pareto.json", j);
   if (figures) plot("pareto", {dir.string()});
   return j;
 }
 
-nlohmann::json write_design_force(const std::filesystem::path& dir, const design::ForceDesignResult& r) {
-  ensure_directory(dir);
+nlohmann::json design_force_json(const design::ForceDesignResult& r) {
   const design::ForceDesign& d = r.design;
   nlohmann::json per = nlohmann::json::array();
   for (std::size_t i = 0; i < r.targets.size(); ++i)
@@ -142,6 +148,12 @@ nlohmann::json write_design_force(const std::filesystem::path& dir, const design
       {"wall_time", r.wall_time},
       {"units", {{"k_e", "N"}, {"v_d", "N"}, {"total_force", "N"}, {"K_ff_eigenvalues", "N m/rad"}}},
       {"version", version()}};
+  return j;
+}
+
+nlohmann::json write_design_force(const std::filesystem::path& dir, const design::ForceDesignResult& r) {
+  ensure_directory(dir);
+  const nlohmann::json j = design_force_json(r);
   write_json(dir / "design_force.json", j);
   return j;
 }

@@ -33,4 +33,15 @@ nlohmann::json inspect_json(const model::ArmModel& m, const Vec2& theta, const V
   return j;
 }
 
+nlohmann::json inspect_json(const scenario::Setup& c, const std::optional<Vec2>& theta) {
+  const model::ArmModel m = scenario::build_model(c);
+  const bool ff = control::has_feedforward(c.controller.kind);
+  const Vec6 k_e = ff ? c.controller.gains().feedforward_vector() : Vec6::Zero();
+  nlohmann::json j =
+      theta ? inspect_json(m, *theta, k_e)
+            : inspect_json(m, control::make_controller(m, c.controller, c.task.x_d, c.task.branch).theta_d, k_e);
+  j["gains"] = {{"controller", mskstab::to_string(c.controller.kind)}, {"gamma", ff ? c.controller.gains().gamma : 0.0}};
+  return j;
+}
+
 }  // namespace mskstab::io

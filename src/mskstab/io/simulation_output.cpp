@@ -49,18 +49,24 @@ Csv trajectory_csv(const std::vector<simulation::Sample>& samples) {
   return csv;
 }
 
-nlohmann::json write_simulation(const std::filesystem::path& dir, const Config& config,
-                                const simulation::Scenario& scenario, const simulation::SimulationResult& result,
-                                bool figures) {
-  ensure_directory(dir);
-  trajectory_csv(result.trajectory).write(dir / "trajectory.csv");
-  nlohmann::json summary = outcome_json(result.outcome);
+nlohmann::json simulation_summary(const Config& config, const simulation::Scenario& scenario,
+                                  const simulation::Outcome& outcome) {
+  nlohmann::json summary = outcome_json(outcome);
   summary["controller"] = mskstab::to_string(scenario.controller.kind);
   summary["x0"] = matrix(scenario.x0);
   summary["x_d"] = matrix(scenario.controller.x_d);
   summary["v_d"] = matrix(scenario.controller.v_d);
   summary["version"] = version();
   summary["config"] = to_json(config);
+  return summary;
+}
+
+nlohmann::json write_simulation(const std::filesystem::path& dir, const Config& config,
+                                const simulation::Scenario& scenario, const simulation::SimulationResult& result,
+                                bool figures) {
+  ensure_directory(dir);
+  trajectory_csv(result.trajectory).write(dir / "trajectory.csv");
+  const nlohmann::json summary = simulation_summary(config, scenario, result.outcome);
   write_json(dir / "summary.json", summary);
   if (figures) plot("simulation", {dir.string()});
   return summary;

@@ -13,6 +13,9 @@ namespace mskstab::io {
 nlohmann::json outcome_json(const simulation::Outcome& outcome);
 // t, x, y, theta, dtheta and the applied alpha at the samples, with units in the header.
 Csv trajectory_csv(const std::vector<simulation::Sample>& samples);
+// summary.json as built in memory: the outcome, the run's ends and v_d, and `config` for the record.
+nlohmann::json simulation_summary(const Config& config, const simulation::Scenario& scenario,
+                                  const simulation::Outcome& outcome);
 // trajectory.csv and summary.json (the outcome, the run's ends and v_d, and `config` for the
 // record) into dir, and the figures when `figures` is set. Returns the summary.
 nlohmann::json write_simulation(const std::filesystem::path& dir, const Config& config,

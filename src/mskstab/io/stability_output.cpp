@@ -63,15 +63,8 @@ Csv lk_map_csv(const LkMapAnalysis& a, double spacing) {
   return csv;
 }
 
-nlohmann::json write_lk_map(const fs::path& dir, const LkMapAnalysis& a, bool figures) {
-  ensure_directory(dir);
-  lk_map_csv(a, a.grid_spacing).write(dir / "lk_map.csv");
-  Csv gains({"kp [N/m]", "kv [N s/m]", "lk_target [1]", "lk_workspace [1]"});
+nlohmann::json lk_map_summary(const LkMapAnalysis& a) {
   const LkGainGrid& g = a.admissible;
-  for (std::size_t k = 0; k < g.at_target.size(); ++k)
-    gains.row({g.kps[k % g.kps.size()], g.kvs[k / g.kps.size()], double(g.at_target[k]), double(g.workspace[k])});
-  gains.write(dir / "lk_gains.csv");
-
   nlohmann::json s;
   s["gains"] = {{"Kp", matrix(a.gains.kp)}, {"Kv", matrix(a.gains.kv)}};
   s["delay"] = a.delay;
@@ -92,6 +85,18 @@ nlohmann::json write_lk_map(const fs::path& dir, const LkMapAnalysis& a, bool fi
                            {"fraction_workspace", g.fraction_workspace},
                            {"kp_range", g.kp_range},
                            {"kv_range", g.kv_range}};
+  return s;
+}
+
+nlohmann::json write_lk_map(const fs::path& dir, const LkMapAnalysis& a, bool figures) {
+  ensure_directory(dir);
+  lk_map_csv(a, a.grid_spacing).write(dir / "lk_map.csv");
+  Csv gains({"kp [N/m]", "kv [N s/m]", "lk_target [1]", "lk_workspace [1]"});
+  const LkGainGrid& g = a.admissible;
+  for (std::size_t k = 0; k < g.at_target.size(); ++k)
+    gains.row({g.kps[k % g.kps.size()], g.kvs[k / g.kps.size()], double(g.at_target[k]), double(g.workspace[k])});
+  gains.write(dir / "lk_gains.csv");
+  nlohmann::json s = lk_map_summary(a);
   finish(dir, "lk_map", s, figures);
   return s;
 }
@@ -157,9 +162,28 @@ nlohmann::json write_roots(const fs::path& dir, const RootsAnalysis& a) {
   return j;
 }
 
+nlohmann::json charts_summary(const ChartsAnalysis& a) {
+  nlohmann::json s;
+  for (const ControllerCharts* c : {&a.fbff, &a.fb})
+    s[mskstab::to_string(c->kind)] = {{"delay", c->delay},
+                                      {"kv_of_delay_chart", c->kv_of_delay_chart},
+                                      {"gamma", c->gamma},
+                                      {"fraction_exactly_stable", c->fraction_stable},
+                                      {"fraction_lk_at_target", c->fraction_lk_at_target},
+                                      {"lk_points_not_exactly_stable", c->lk_not_stable},
+                                      {"undecided_cells", c->undecided},
+                                      {"max_collocation_points_used", c->max_collocation_points},
+                                      {"configured_gains", {{"kp", c->configured_gains[0]}, {"kv", c->configured_gains[1]}}}};
+  const AnalysisOptions& o = a.options;
+  s["kp_range"] = {o.kp_min, o.kp_max};
+  s["kv_range"] = {o.kv_min, o.kv_max};
+  s["delay_range"] = {o.t_min, o.t_max};
+  s["x0"] = matrix(a.x0);
+  return s;
+}
+
 nlohmann::json write_charts(const fs::path& dir, const ChartsAnalysis& a, bool figures) {
   ensure_directory(dir);
-  nlohmann::json s;
   for (const ControllerCharts* c : {&a.fbff, &a.fb}) {
     const std::string kind = mskstab::to_string(c->kind);
     const Chart& gc = c->gains;
@@ -175,21 +199,8 @@ nlohmann::json write_charts(const fs::path& dir, const ChartsAnalysis& a, bool f
       d.row({dc.xs[k % dc.xs.size()], dc.ys[k / dc.xs.size()], dc.spectral_abscissa[k], verdict_value(dc.verdict[k]),
              double(dc.lk_target[k]), double(dc.collocation_points[k])});
     d.write(dir / fmt::format("chart_delay_{}.csv", kind));
-    s[kind] = {{"delay", c->delay},
-               {"kv_of_delay_chart", c->kv_of_delay_chart},
-               {"gamma", c->gamma},
-               {"fraction_exactly_stable", c->fraction_stable},
-               {"fraction_lk_at_target", c->fraction_lk_at_target},
-               {"lk_points_not_exactly_stable", c->lk_not_stable},
-               {"undecided_cells", c->undecided},
-               {"max_collocation_points_used", c->max_collocation_points},
-               {"configured_gains", {{"kp", c->configured_gains[0]}, {"kv", c->configured_gains[1]}}}};
   }
-  const AnalysisOptions& o = a.options;
-  s["kp_range"] = {o.kp_min, o.kp_max};
-  s["kv_range"] = {o.kv_min, o.kv_max};
-  s["delay_range"] = {o.t_min, o.t_max};
-  s["x0"] = matrix(a.x0);
+  nlohmann::json s = charts_summary(a);
   finish(dir, "charts", s, figures);
   return s;
 }
@@ -206,8 +217,7 @@ nlohmann::json point_json(const StationaryPoint& p) {
 
 }  // namespace
 
-nlohmann::json write_potential(const fs::path& dir, const PotentialAnalysis& a, bool figures) {
-  ensure_directory(dir);
+nlohmann::json potential_json(const PotentialAnalysis& a) {
   nlohmann::json j;
   j["arrangement"] = mskstab::to_string(a.arrangement);
   j["theta_d"] = matrix(a.theta_d);
@@ -223,6 +233,12 @@ nlohmann::json write_potential(const fs::path& dir, const PotentialAnalysis& a, 
   for (const auto& p : a.scan.boundary_minima) j["boundary_minima"].push_back(point_json(p));
   j["box"] = {{"theta1", {-M_PI, M_PI}}, {"theta2", {a.theta2_box[0], a.theta2_box[1]}}};
   j["units"] = {{"theta", "rad"}, {"x", "m"}, {"P", "J"}, {"hessian_eigenvalues", "N m/rad"}};
+  return j;
+}
+
+nlohmann::json write_potential(const fs::path& dir, const PotentialAnalysis& a, bool figures) {
+  ensure_directory(dir);
+  nlohmann::json j = potential_json(a);
   j["version"] = version();
   write_json(dir / "potential.json", j);
   Csv grid({"theta1 [rad]", "theta2 [rad]", "P [J]"});
@@ -234,9 +250,23 @@ nlohmann::json write_potential(const fs::path& dir, const PotentialAnalysis& a, 
   return j;
 }
 
+nlohmann::json potential_map_summary(const PotentialMapAnalysis& a) {
+  nlohmann::json s;
+  for (const PotentialMap& m : a.maps)
+    s[mskstab::to_string(m.arrangement)] = {{"targets", m.targets.size()},
+                                            {"fraction_v_d_positive", m.fraction_v_d_positive},
+                                            {"fraction_hessian_pd", m.fraction_hessian_pd},
+                                            {"fraction_unique_minimum", m.fraction_unique},
+                                            {"fraction_v_d_positive_and_unique", m.fraction_positive_and_unique}};
+  s["gamma_or_k_e"] = "as configured (k_e = gamma [1..1] scales P without changing its shape)";
+  s["target_grid_spacing"] = a.target_grid_spacing;
+  s["x0"] = matrix(a.x0);
+  s["x_d"] = matrix(a.x_d);
+  return s;
+}
+
 nlohmann::json write_potential_map(const fs::path& dir, const PotentialMapAnalysis& a, bool figures) {
   ensure_directory(dir);
-  nlohmann::json s;
   for (const PotentialMap& m : a.maps) {
     Csv csv(
         {"x [m]", "y [m]", "theta1 [rad]", "theta2 [rad]", "v_d_positive [1]", "hessian_pd [1]", "unique_minimum [1]"});
@@ -248,16 +278,8 @@ nlohmann::json write_potential_map(const fs::path& dir, const PotentialMapAnalys
     }
     const std::string name = mskstab::to_string(m.arrangement);
     csv.write(dir / ("potential_map_" + name + ".csv"));
-    s[name] = {{"targets", m.targets.size()},
-                        {"fraction_v_d_positive", m.fraction_v_d_positive},
-                        {"fraction_hessian_pd", m.fraction_hessian_pd},
-                        {"fraction_unique_minimum", m.fraction_unique},
-                        {"fraction_v_d_positive_and_unique", m.fraction_positive_and_unique}};
   }
-  s["gamma_or_k_e"] = "as configured (k_e = gamma [1..1] scales P without changing its shape)";
-  s["target_grid_spacing"] = a.target_grid_spacing;
-  s["x0"] = matrix(a.x0);
-  s["x_d"] = matrix(a.x_d);
+  nlohmann::json s = potential_map_summary(a);
   finish(dir, "potential_map", s, figures);
   return s;
 }
