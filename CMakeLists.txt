@@ -12,6 +12,9 @@ endif()
 option(MSKSTAB_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(MSKSTAB_BUILD_BENCHMARKS "Build the Google Benchmark target 'bench'" ON)
 option(MSKSTAB_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+# The Python module needs position-independent code in the library; a sanitized module cannot be
+# loaded into an unsanitized interpreter, so the asan preset turns it off.
+option(MSKSTAB_BUILD_PYTHON "Build the Python module mskstab (pybind11)" ON)
 
 if(MSKSTAB_SANITIZE)
   # float-cast-overflow is not part of "undefined"; -O1 keeps the suite fast enough for CI.
@@ -38,8 +41,13 @@ set(MSKSTAB_PYTHON "/usr/bin/python3" CACHE FILEPATH "Python interpreter with ma
 set(MSKSTAB_PLOT_DIR "${CMAKE_CURRENT_SOURCE_DIR}/scripts" CACHE PATH "Directory of the plotting scripts")
 set(MSKSTAB_CONFIG_DIR "${CMAKE_CURRENT_SOURCE_DIR}/configs" CACHE PATH "Directory of the shipped configurations")
 
+include(GNUInstallDirs)
 add_subdirectory(src)
 add_subdirectory(apps)
+if(MSKSTAB_BUILD_PYTHON)
+  set_target_properties(mskstab PROPERTIES POSITION_INDEPENDENT_CODE ON)  # linked into the module
+  add_subdirectory(python)
+endif()
 
 if(MSKSTAB_BUILD_TESTS)
   enable_testing()

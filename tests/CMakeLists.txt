@@ -45,3 +45,15 @@ set_tests_properties(example.library_api PROPERTIES PASS_REGULAR_EXPRESSION "^se
 add_test(NAME example.readme_shows_the_examples
          COMMAND ${CMAKE_COMMAND} -DREADME=${PROJECT_SOURCE_DIR}/README.md -DEXAMPLES=${CMAKE_CURRENT_SOURCE_DIR}/examples
                  -P ${CMAKE_CURRENT_SOURCE_DIR}/examples/readme_examples.cmake)
+
+# The Python module's pytest suite (python/tests), one ctest per file; the timing test runs alone.
+if(MSKSTAB_BUILD_PYTHON)
+  foreach(suite cli_equality errors api threads)
+    add_test(NAME python.${suite}
+             COMMAND ${MSKSTAB_PYTHON} -m pytest -q -p no:cacheprovider ${PROJECT_SOURCE_DIR}/python/tests/test_${suite}.py)
+    set_tests_properties(python.${suite} PROPERTIES TIMEOUT 300 ENVIRONMENT
+                         "PYTHONPATH=${MSKSTAB_PYTHON_DIR};MSKSTAB_CLI=$<TARGET_FILE:mskstab_cli>;MSKSTAB_CONFIG_DIR=${PROJECT_SOURCE_DIR}/configs")
+  endforeach()
+  set_tests_properties(python.threads PROPERTIES RUN_SERIAL ON)
+endif()
+

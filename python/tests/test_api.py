@@ -1,0 +1,81 @@
+"""Shapes, units in the docstrings, configurations."""
+import inspect as pyinspect
+
+import numpy as np
+import pytest
+
+import mskstab
+
+
+def test_simulation_arrays_have_the_documented_shapes():
+    run = mskstab.simulate(overrides=["scenario.t_final=1.0"], sample=0.005)
+    n = 201
+    assert run.t.shape == (n,) and run.t[0] == 0 and run.t[-1] == pytest.approx(1.0)
+    assert run.x.shape == (n, 2) and run.theta.shape == (n, 2) and run.thetadot.shape == (n, 2)
+    assert run.alpha.shape == (n, 6)
+    assert run.x_d.shape == (2,) and run.v_d.shape == (6,)
+    np.testing.assert_allclose(run.x[0], run.config.to_dict()["scenario"]["x0"])
+    assert (run.alpha >= 0).all()  # tensions after the clamp [N]
+    assert run.controller == "fbff"
+    assert isinstance(run.outcome.peak_tension, float)
+
+
+def test_inspect_arrays():
+    m = mskstab.inspect()
+    shapes = {"theta_d": (2,), "x_d": (2,), "J": (2, 2), "W": (2, 6), "Jhat": (6, 2), "q_d": (6,), "v_d": (6,),
+              "k_e": (6,), "M": (2, 2), "K_ff": (2, 2), "K_ff_eigenvalues": (2,)}
+    for k, shape in shapes.items():
+        assert m[k].shape == shape, k
+    np.testing.assert_allclose(m["x_d"], [-0.2, 0.2])
+    assert m["units"]["K_ff"] == "N m/rad"
+    fb = mskstab.inspect(overrides=["controller.type=fb"])
+    assert not fb["v_d"].any()
+
+
+def test_charts_and_maps_shapes():
+    c = mskstab.chart(overrides=["analysis.chart_points=3", "analysis.grid_spacing=0.05"], threads=1)
+    for kind in (c.fbff, c.fb):
+        assert kind["gains"]["spectral_abscissa"].shape == (3, 3)
+        assert kind["gains"]["kp"].shape == (3,) and kind["delays"]["T"].shape == (3,)
+        assert kind["gains"]["lk_target"].dtype == bool
+    pm = mskstab.potential_map(overrides=["analysis.target_grid_spacing=0.1"])
+    d = pm.maps["default"]
+    assert d["x"].shape == (len(d["unique_minimum"]), 2)
+
+
+def test_every_function_and_field_has_a_docstring_with_units():
+    doc = mskstab.simulate.__doc__
+    for unit in ["[s]", "[m]", "[rad]", "[N]", "(n, 6)", "controller", "InputError", "KeyboardInterrupt"]:
+        assert unit in doc, unit
+    for name, obj in vars(mskstab).items():
+        if name.startswith("_"):
+            continue
+        if callable(obj):
+            assert obj.__doc__ and len(obj.__doc__) > 20, name
+        if pyinspect.isclass(obj) and not issubclass(obj, BaseException):
+            for attr, member in vars(obj).items():
+                if attr.startswith("_"):
+                    continue
+                assert member.__doc__ and len(member.__doc__.strip()) > 3, f"{name}.{attr}"
+
+
+def test_config_round_trips():
+    c = mskstab.Config({"controller": {"delay": 0.25}, "scenario.t_final": 3})
+    assert c.to_dict()["controller"]["delay"] == 0.25
+    assert c.to_dict()["scenario"]["t_final"] == 3.0
+    assert mskstab.Config.from_toml(c.to_toml()) == c
+    assert mskstab.Config.from_dict(c.to_dict()) == c
+    assert c.with_overrides(["controller.delay=0.3"]).to_dict()["controller"]["delay"] == 0.3
+    assert mskstab.Config() == mskstab.paper_config() != c
+    assert "delay" in mskstab.Config().documented_toml()
+    # a Config and overrides, a dict with numpy values, and a path all work
+    assert mskstab.simulate(c, ["scenario.t_final=0.5"]).t[-1] == pytest.approx(0.5)
+    assert mskstab.Config({"scenario": {"x_d": np.array([-0.2, 0.25])}}).to_dict()["scenario"]["x_d"] == [-0.2, 0.25]
+
+
+def test_design_calls():
+    f = mskstab.design_force()
+    assert f.k_e.shape == (6,) and f.summary["status"]
+    t = mskstab.tune(overrides=["design.max_evaluations=12", "design.local_evaluations=0"])
+    assert t.history_x.shape == (len(t.history_objective), len(t.variables))
+    assert set(t.summary["gains"]) == {"kp", "kv", "gamma"}

@@ -1,0 +1,84 @@
+"""Bad input raises mskstab.InputError (a ValueError) with the command line's message."""
+import pytest
+
+import mskstab
+from conftest import run_cli
+
+
+def cli_error(cli, *args):
+    r = run_cli(cli, *args, check=False)
+    assert r.returncode == 2, r.stderr
+    line = r.stderr.strip()
+    assert line.startswith("error: "), line
+    return line[len("error: "):]
+
+
+def test_input_error_is_a_value_error():
+    assert issubclass(mskstab.InputError, ValueError)
+
+
+@pytest.mark.parametrize("assignment", ["controller.delay=-1", "controller.dealy=0.2", "arm.m1=nan",
+                                        "scenario.x_d=[2.0, 2.0]", "solver.max_steps=4294967298",
+                                        "controller.type=pid", "analysis=3"])
+def test_override_messages_equal_cli(cli, assignment):
+    message = cli_error(cli, "simulate", "--no-figures", "--out", "/nonexistent/never", "--set", assignment)
+    with pytest.raises(mskstab.InputError) as e:
+        mskstab.simulate(overrides=[assignment])
+    assert str(e.value) == message
+    if "x_d" in assignment:
+        return  # a reachable target is a rule of the scenario (build_scenario), not of the configuration
+    with pytest.raises(mskstab.InputError) as e:
+        mskstab.Config(overrides=[assignment])
+    assert str(e.value) == message
+
+
+def test_dict_messages_equal_cli(cli):
+    cases = [({"controller": {"delay": -1}}, "controller.delay=-1"),
+             ({"controller.delay": -1}, "controller.delay=-1"),
+             ({"controller": {"dealy": 0.2}}, "controller.dealy=0.2"),
+             ({"scenario": {"x_d": [2.0, 2.0]}}, "scenario.x_d=[2.0, 2.0]")]
+    for d, assignment in cases:
+        message = cli_error(cli, "roots", "--out", "/nonexistent/never", "--set", assignment)
+        with pytest.raises(mskstab.InputError) as e:
+            mskstab.roots(d)
+        assert str(e.value) == message, d
+
+
+def test_file_and_toml_errors(cli, tmp_path):
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[controller]\ndelay = = 1\n")
+    message = cli_error(cli, "config", "--config", str(bad))
+    with pytest.raises(mskstab.InputError) as e:
+        mskstab.Config(str(bad))
+    assert str(e.value) == message
+    with pytest.raises(mskstab.InputError, match="line 2"):
+        mskstab.Config.from_toml("[controller]\ndelay = = 1\n")
+    with pytest.raises(mskstab.InputError, match="cannot be read"):
+        mskstab.Config.from_file(tmp_path / "missing.toml")
+
+
+def test_other_bad_input():
+    with pytest.raises(mskstab.InputError, match="controller"):
+        mskstab.simulate(controller="pid")
+    with pytest.raises(mskstab.InputError, match="controller.delay"):
+        mskstab.simulate({"controller": {"delay": object()}})
+    with pytest.raises(mskstab.InputError):
+        mskstab.lk_map(threads=5000)
+    with pytest.raises(mskstab.InputError, match="theta or x"):
+        mskstab.inspect(theta=(0.1, 1.0), x=(0.1, 0.3))
+    with pytest.raises(mskstab.InputError, match="reach"):
+        mskstab.inspect(x=(3.0, 3.0))
+    with pytest.raises(TypeError):
+        mskstab.simulate(42)
+
+
+def test_save_refuses_a_foreign_directory(tmp_path):
+    (tmp_path / "mine.txt").write_text("my own file")
+    with pytest.raises(mskstab.InputError, match="--out"):
+        mskstab.roots().save(tmp_path)
+    assert (tmp_path / "mine.txt").read_text() == "my own file"
+
+
+def test_unstable_run_is_a_result():
+    run = mskstab.simulate(overrides=["controller.delay=1.2"], controller="fb")
+    assert run.outcome.status in ("diverged", "not_settled")

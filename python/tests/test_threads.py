@@ -1,0 +1,67 @@
+"""Heavy calls release the GIL, and Ctrl-C interrupts them (KeyboardInterrupt) without harm."""
+import os
+import signal
+import threading
+import time
+
+import pytest
+
+import mskstab
+
+# One simulation of about a quarter of a second on this machine: 100 s of simulated time.
+LONG = ["scenario.t_final=100", "solver.sample=0.1"]
+# A convergence map that takes tens of seconds uninterrupted.
+BASIN = ["basin.delay_points=12", "basin.grid_spacing=0.02", "basin.min_spacing=0.005", "basin.t_final=5"]
+
+
+def timed(f):
+    t0 = time.perf_counter()
+    f()
+    return time.perf_counter() - t0
+
+
+def test_python_runs_while_a_simulation_runs():
+    done = threading.Event()
+    worker = threading.Thread(target=lambda: (mskstab.simulate(overrides=LONG), done.set()))
+    counter = 0
+    worker.start()
+    while not done.is_set():
+        counter += 1
+    worker.join()
+    # With the GIL held for the whole call the loop would barely move; released, it spins freely.
+    assert counter > 10_000, counter
+
+
+def test_two_threads_simulate_faster_than_one_after_the_other():
+    if (os.cpu_count() or 1) < 2:
+        pytest.skip("needs two cores")
+    ratios = []
+    for _ in range(5):  # the machine is shared: the best of a few attempts
+        serial = timed(lambda: (mskstab.simulate(overrides=LONG), mskstab.simulate(overrides=LONG)))
+        threads = [threading.Thread(target=mskstab.simulate, kwargs={"overrides": LONG}) for _ in range(2)]
+
+        def parallel():
+            for t in threads:
+                t.start()
+            for t in threads:
+                t.join()
+
+        ratios.append(timed(parallel) / serial)
+        if ratios[-1] < 0.8:
+            break
+    assert min(ratios) < 0.8, ratios
+
+
+def test_ctrl_c_interrupts_a_long_call_and_the_next_call_works():
+    timer = threading.Timer(0.5, os.kill, (os.getpid(), signal.SIGINT))
+    timer.start()
+    t0 = time.perf_counter()
+    with pytest.raises(KeyboardInterrupt):
+        mskstab.basin(overrides=BASIN, threads=2)
+    elapsed = time.perf_counter() - t0
+    timer.join()
+    assert elapsed < 5, elapsed  # stopped at a safe point, not run to the end
+    run = mskstab.simulate()
+    assert run.outcome.status == "settled"
+    lk = mskstab.lk_map(overrides=["analysis.grid_spacing=0.05"], threads=2)
+    assert len(lk.c26) > 0
