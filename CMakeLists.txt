@@ -49,6 +49,23 @@ if(MSKSTAB_BUILD_PYTHON)
   add_subdirectory(python)
 endif()
 
+# cmake --install <build> --prefix P: the library, its headers, the CMake package mskstab
+# (find_package(mskstab) -> mskstab::mskstab) and the shipped data under share/mskstab.
+include(CMakePackageConfigHelpers)
+set(MSKSTAB_CMAKE_DIR "${CMAKE_INSTALL_LIBDIR}/cmake/mskstab")
+install(TARGETS mskstab EXPORT mskstabTargets ARCHIVE DESTINATION "${CMAKE_INSTALL_LIBDIR}"
+        INCLUDES DESTINATION "${CMAKE_INSTALL_INCLUDEDIR}")
+install(DIRECTORY src/mskstab DESTINATION "${CMAKE_INSTALL_INCLUDEDIR}" FILES_MATCHING PATTERN "*.hpp")
+install(FILES configs/paper.toml DESTINATION "${CMAKE_INSTALL_DATADIR}/mskstab/configs")
+install(FILES scripts/plots.py DESTINATION "${CMAKE_INSTALL_DATADIR}/mskstab/scripts")
+install(EXPORT mskstabTargets NAMESPACE mskstab:: DESTINATION "${MSKSTAB_CMAKE_DIR}")
+configure_package_config_file(cmake/mskstabConfig.cmake.in "${CMAKE_CURRENT_BINARY_DIR}/mskstabConfig.cmake"
+                              INSTALL_DESTINATION "${MSKSTAB_CMAKE_DIR}" PATH_VARS CMAKE_INSTALL_DATADIR)
+write_basic_package_version_file("${CMAKE_CURRENT_BINARY_DIR}/mskstabConfigVersion.cmake"
+                                 COMPATIBILITY SameMinorVersion)
+install(FILES "${CMAKE_CURRENT_BINARY_DIR}/mskstabConfig.cmake" "${CMAKE_CURRENT_BINARY_DIR}/mskstabConfigVersion.cmake"
+        DESTINATION "${MSKSTAB_CMAKE_DIR}")
+
 if(MSKSTAB_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)

@@ -36,7 +36,8 @@ add_library(mskstab
   mskstab/io/region_output.cpp
 )
 add_library(mskstab::mskstab ALIAS mskstab)
-target_include_directories(mskstab PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_include_directories(mskstab PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}>
+                                          $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 target_compile_options(mskstab PRIVATE -Wall -Wextra -Wpedantic)
 # The hot kinematics are inline in the headers; -fno-math-errno lets sqrt vectorise there, in every
 # target that includes them.

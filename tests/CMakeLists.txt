@@ -46,6 +46,14 @@ add_test(NAME example.readme_shows_the_examples
          COMMAND ${CMAKE_COMMAND} -DREADME=${PROJECT_SOURCE_DIR}/README.md -DEXAMPLES=${CMAKE_CURRENT_SOURCE_DIR}/examples
                  -P ${CMAKE_CURRENT_SOURCE_DIR}/examples/readme_examples.cmake)
 
+# The installable package (issue 14): an install into a temporary prefix, and a consumer project
+# built against it with find_package(mskstab).
+add_test(NAME package.find_package_consumer
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/package/package_test.sh ${PROJECT_BINARY_DIR}
+                 ${CMAKE_CURRENT_SOURCE_DIR}/package/consumer)
+set_tests_properties(package.find_package_consumer PROPERTIES TIMEOUT 300
+                     PASS_REGULAR_EXPRESSION "^settled, peak tension [0-9.]+ N; linearisation stable, [0-9]+ stable delay interval")
+
 # The Python module's pytest suite (python/tests), one ctest per file; the timing test runs alone.
 if(MSKSTAB_BUILD_PYTHON)
   foreach(suite cli_equality errors api threads)
