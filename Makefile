@@ -1,11 +1,12 @@
 # Thin wrapper around CMake presets. The two commands of the README:
-#   make demo   install what is missing, build, run the paper study into notebooks_out/paper
+#   make demo   install what is missing, build, run the paper study into notebooks_out/paper and
+#               execute the notebooks into notebooks_out/notebooks
 #   make test   install what is missing, build, run the whole test suite (release, then ASan + UBSan)
 PRESET ?= release
 BUILD  := build/$(PRESET)
 JOBS   ?= $(shell nproc)
 
-.PHONY: all deps configure build demo test check bench asan clean
+.PHONY: all deps configure build demo notebooks test check bench asan clean
 
 all: build
 
@@ -20,6 +21,11 @@ build: configure
 
 demo: build
 	$(BUILD)/apps/mskstab study --out notebooks_out/paper
+	bash scripts/run_notebooks.sh $(BUILD)/python notebooks_out/notebooks
+
+# Only the notebooks (executed with the built Python module).
+notebooks: build
+	bash scripts/run_notebooks.sh $(BUILD)/python notebooks_out/notebooks
 
 # The test command: the suite in the release build, then again under ASan + UBSan.
 test:
