@@ -44,15 +44,19 @@ add_test(NAME example.library_api COMMAND example_library_api)
 set_tests_properties(example.library_api PROPERTIES PASS_REGULAR_EXPRESSION "^settled: t_s\\(1 mm\\) = [0-9.]+ s, peak tension [0-9.]+ N; linearisation stable")
 add_test(NAME example.readme_shows_the_examples
          COMMAND ${CMAKE_COMMAND} -DREADME=${PROJECT_SOURCE_DIR}/README.md -DEXAMPLES=${CMAKE_CURRENT_SOURCE_DIR}/examples
+                 "-DEXTRA=${CMAKE_CURRENT_SOURCE_DIR}/package/consumer/CMakeLists.txt,${CMAKE_CURRENT_SOURCE_DIR}/package/consumer/main.cpp"
                  -P ${CMAKE_CURRENT_SOURCE_DIR}/examples/readme_examples.cmake)
 
 # The installable package (issue 14): an install into a temporary prefix, and a consumer project
-# built against it with find_package(mskstab).
-add_test(NAME package.find_package_consumer
-         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/package/package_test.sh ${PROJECT_BINARY_DIR}
-                 ${CMAKE_CURRENT_SOURCE_DIR}/package/consumer)
-set_tests_properties(package.find_package_consumer PROPERTIES TIMEOUT 300
-                     PASS_REGULAR_EXPRESSION "^settled, peak tension [0-9.]+ N; linearisation stable, [0-9]+ stable delay interval")
+# built against it with find_package(mskstab). Not under the sanitizers: the consumer would need
+# their link options, which the package does not carry.
+if(NOT MSKSTAB_SANITIZE)
+  add_test(NAME package.find_package_consumer
+           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/package/package_test.sh ${PROJECT_BINARY_DIR}
+                   ${CMAKE_CURRENT_SOURCE_DIR}/package/consumer)
+  set_tests_properties(package.find_package_consumer PROPERTIES TIMEOUT 300
+                       PASS_REGULAR_EXPRESSION "^settled, peak tension [0-9.]+ N; linearisation stable, [0-9]+ stable delay interval")
+endif()
 
 # The Python module's pytest suite (python/tests), one ctest per file; the timing test runs alone.
 if(MSKSTAB_BUILD_PYTHON)
@@ -63,5 +67,18 @@ if(MSKSTAB_BUILD_PYTHON)
                          "PYTHONPATH=${MSKSTAB_PYTHON_DIR};MSKSTAB_CLI=$<TARGET_FILE:mskstab_cli>;MSKSTAB_CONFIG_DIR=${PROJECT_SOURCE_DIR}/configs")
   endforeach()
   set_tests_properties(python.threads PROPERTIES RUN_SERIAL ON)
+  # The README's "From Python" example, run in a directory of its own.
+  file(MAKE_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR}/readme_python)
+  add_test(NAME example.readme_python COMMAND ${MSKSTAB_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/examples/readme_python.py
+           WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR}/readme_python)
+  set_tests_properties(example.readme_python PROPERTIES ENVIRONMENT "PYTHONPATH=${MSKSTAB_PYTHON_DIR};MPLBACKEND=Agg"
+                       PASS_REGULAR_EXPRESSION "mskstab.Outcome\\(settled.*linearisation stable.*Invalid controller: controller.delay = -1 s")
 endif()
 
+# The notebooks (issue 14) run without error, with coarse grids (MSKSTAB_NOTEBOOK_QUICK=1); make demo
+# runs them in full into notebooks_out/notebooks.
+if(MSKSTAB_BUILD_PYTHON)
+  add_test(NAME notebooks.execute
+           COMMAND bash ${PROJECT_SOURCE_DIR}/scripts/run_notebooks.sh ${MSKSTAB_PYTHON_DIR} ${CMAKE_CURRENT_BINARY_DIR}/notebooks)
+  set_tests_properties(notebooks.execute PROPERTIES TIMEOUT 600 ENVIRONMENT "MSKSTAB_NOTEBOOK_QUICK=1")
+endif()
