@@ -192,7 +192,10 @@ void push_value(toml::array& out, py::handle v, const std::string& key) {
   if (py::isinstance<py::int_>(v)) {
     try {
       return void(out.push_back(v.cast<std::int64_t>()));
-    } catch (const py::cast_error&) {
+    } catch (const py::cast_error&) {  // beyond TOML's 64-bit integers: the number it is, if a double holds it
+      const double d = PyFloat_AsDouble(v.ptr());
+      if (!(d == -1.0 && PyErr_Occurred())) return void(out.push_back(d));
+      PyErr_Clear();
     }
   }
   throw InputError(fmt::format(

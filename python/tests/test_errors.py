@@ -82,3 +82,44 @@ def test_save_refuses_a_foreign_directory(tmp_path):
 def test_unstable_run_is_a_result():
     run = mskstab.simulate(overrides=["controller.delay=1.2"], controller="fb")
     assert run.outcome.status in ("diverged", "not_settled")
+
+
+def test_huge_numbers_are_refused_with_the_key():
+    with pytest.raises(mskstab.InputError, match=r"solver.max_steps = 1e\+30; it must be a whole number"):
+        mskstab.Config({"solver": {"max_steps": 10**30}})
+    with pytest.raises(mskstab.InputError, match="controller.delay"):
+        mskstab.Config({"controller": {"delay": 10**400}})
+
+
+def test_generated_dicts_never_crash():
+    """Seeded generated configurations: each gives a Config or raises InputError, nothing else."""
+    import math
+    import random
+
+    import numpy as np
+
+    rng = random.Random(14)
+    paper = mskstab.Config().to_dict()
+    keys = [(s, k) for s, table in paper.items() if isinstance(table, dict) for k in table]
+    values = [0, -1, 1, 2**63, 10**20, 0.5, -1e-300, math.nan, math.inf, -math.inf, True, "", "fb", "x" * 500,
+              "\x00\n", [], [1], [1.0, 2.0], [[0.1, 0.2]], [{}], {}, {"a": 1}, None, np.float64(0.3), np.arange(2),
+              np.int64(3), (0.1, 0.2), [0.2, "a"]]
+    outcomes = {"ok": 0, "refused": 0}
+    for _ in range(400):
+        d = {}
+        for _ in range(rng.randint(1, 4)):
+            section, key = rng.choice(keys)
+            value = rng.choice(values)
+            if rng.random() < 0.1:
+                d[section] = value  # a whole section replaced
+            else:
+                d.setdefault(section, {}) if isinstance(d.get(section, {}), dict) else None
+                if isinstance(d.get(section), dict):
+                    d[section][key if rng.random() < 0.9 else key + "_"] = value
+        try:
+            mskstab.Config(d)
+            outcomes["ok"] += 1
+        except mskstab.InputError as e:
+            assert str(e) and "\n" not in str(e)
+            outcomes["refused"] += 1
+    assert outcomes["ok"] > 0 and outcomes["refused"] > 0, outcomes
