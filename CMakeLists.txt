@@ -12,6 +12,9 @@ endif()
 option(MSKSTAB_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(MSKSTAB_BUILD_BENCHMARKS "Build the Google Benchmark target 'bench'" ON)
 option(MSKSTAB_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+# The Python module needs position-independent code in the library; a sanitized module cannot be
+# loaded into an unsanitized interpreter, so the asan preset turns it off.
+option(MSKSTAB_BUILD_PYTHON "Build the Python module mskstab (pybind11)" ON)
 
 if(MSKSTAB_SANITIZE)
   # float-cast-overflow is not part of "undefined"; -O1 keeps the suite fast enough for CI.
@@ -38,8 +41,30 @@ set(MSKSTAB_PYTHON "/usr/bin/python3" CACHE FILEPATH "Python interpreter with ma
 set(MSKSTAB_PLOT_DIR "${CMAKE_CURRENT_SOURCE_DIR}/scripts" CACHE PATH "Directory of the plotting scripts")
 set(MSKSTAB_CONFIG_DIR "${CMAKE_CURRENT_SOURCE_DIR}/configs" CACHE PATH "Directory of the shipped configurations")
 
+include(GNUInstallDirs)
 add_subdirectory(src)
 add_subdirectory(apps)
+if(MSKSTAB_BUILD_PYTHON)
+  set_target_properties(mskstab PROPERTIES POSITION_INDEPENDENT_CODE ON)  # linked into the module
+  add_subdirectory(python)
+endif()
+
+# cmake --install <build> --prefix P: the library, its headers, the CMake package mskstab
+# (find_package(mskstab) -> mskstab::mskstab) and the shipped data under share/mskstab.
+include(CMakePackageConfigHelpers)
+set(MSKSTAB_CMAKE_DIR "${CMAKE_INSTALL_LIBDIR}/cmake/mskstab")
+install(TARGETS mskstab EXPORT mskstabTargets ARCHIVE DESTINATION "${CMAKE_INSTALL_LIBDIR}"
+        INCLUDES DESTINATION "${CMAKE_INSTALL_INCLUDEDIR}")
+install(DIRECTORY src/mskstab DESTINATION "${CMAKE_INSTALL_INCLUDEDIR}" FILES_MATCHING PATTERN "*.hpp")
+install(FILES configs/paper.toml DESTINATION "${CMAKE_INSTALL_DATADIR}/mskstab/configs")
+install(FILES scripts/plots.py DESTINATION "${CMAKE_INSTALL_DATADIR}/mskstab/scripts")
+install(EXPORT mskstabTargets NAMESPACE mskstab:: DESTINATION "${MSKSTAB_CMAKE_DIR}")
+configure_package_config_file(cmake/mskstabConfig.cmake.in "${CMAKE_CURRENT_BINARY_DIR}/mskstabConfig.cmake"
+                              INSTALL_DESTINATION "${MSKSTAB_CMAKE_DIR}" PATH_VARS CMAKE_INSTALL_DATADIR)
+write_basic_package_version_file("${CMAKE_CURRENT_BINARY_DIR}/mskstabConfigVersion.cmake"
+                                 COMPATIBILITY SameMinorVersion)
+install(FILES "${CMAKE_CURRENT_BINARY_DIR}/mskstabConfig.cmake" "${CMAKE_CURRENT_BINARY_DIR}/mskstabConfigVersion.cmake"
+        DESTINATION "${MSKSTAB_CMAKE_DIR}")
 
 if(MSKSTAB_BUILD_TESTS)
   enable_testing()
