@@ -33,6 +33,7 @@ find_package(PkgConfig REQUIRED)
 pkg_check_modules(TOMLPP REQUIRED IMPORTED_TARGET tomlplusplus)
 pkg_check_modules(IPOPT REQUIRED IMPORTED_TARGET ipopt)
 find_package(NLopt REQUIRED)
+find_package(MPI REQUIRED COMPONENTS CXX)  # Open MPI: sweeps shared between processes (sweep/mpi.hpp)
 
 # Where the figure scripts live and which Python draws them (Debian's own, which
 # python3-matplotlib installs into). Both can be overridden at run time with

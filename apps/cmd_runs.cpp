@@ -88,7 +88,9 @@ void add_run(CLI::App& app, const std::string& name, const std::string& help, Co
     run.figures = !o->no_figures;
     run.sweep.threads = o->threads;
     run.sweep.progress = true;
-    run.progress = [name](const std::string& line) { fmt::print(stderr, "{}: {}\n", name, line); };
+    run.progress = [name](const std::string& line) {
+      if (sweep::is_root()) fmt::print(stderr, "{}: {}\n", name, line);
+    };
     const nlohmann::json j = command(c, run);
     out.commit();
     fmt::print("{}: {}wrote {}\n", name, j.contains("message") ? j["message"].get<std::string>() + "; " : "", o->out);

@@ -29,7 +29,9 @@ void add_study(CLI::App& app) {
     study::StudyOptions opts;
     opts.sweep.threads = o->threads;
     opts.sweep.progress = true;
-    opts.progress = [](const std::string& line) { fmt::print(stderr, "study: {}\n", line); };
+    opts.progress = [](const std::string& line) {
+      if (sweep::is_root()) fmt::print(stderr, "study: {}\n", line);
+    };
     const study::PaperStudy st = study::run_paper_study(c, opts);
     io::OutputDirectory dir(o->out);
     io::write_paper_study(dir.path(), st, !o->no_figures);

@@ -10,6 +10,8 @@
 #include "mskstab/cancel.hpp"
 #include "mskstab/error.hpp"
 #include "mskstab/io/output.hpp"
+#include "mskstab/sweep/mpi.hpp"
+#include "mskstab/sweep/sweep.hpp"
 
 namespace {
 
@@ -26,6 +28,12 @@ extern "C" void on_signal(int sig) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  // Under mpirun every process runs the command; the sweeps are shared and process 0 alone writes
+  // the output and the messages (the others' stdout is discarded; their errors, when theirs alone,
+  // are printed with their rank).
+  const mskstab::sweep::MpiSession mpi(argc, argv);
+  const bool root = mskstab::sweep::is_root();
+  if (!root && !std::freopen("/dev/null", "w", stdout)) return 1;
   std::signal(SIGINT, on_signal);
   std::signal(SIGTERM, on_signal);
   std::signal(SIGXFSZ, SIG_IGN);  // a file-size limit makes the write fail (reported), not the process die
@@ -45,16 +53,23 @@ int main(int argc, char** argv) {
     if (e.get_exit_code() == 0) return app.exit(e);  // --help, --version
     // One line, like every other refusal: what CLI11 found, and where the usage is.
     const auto used = app.get_subcommands();
-    fmt::print(stderr, "error: {} (see mskstab {}--help)\n", e.what(), used.empty() ? "" : used.front()->get_name() + " ");
+    if (root)
+      fmt::print(stderr, "error: {} (see mskstab {}--help)\n", e.what(), used.empty() ? "" : used.front()->get_name() + " ");
     return 2;
   } catch (const mskstab::Cancelled&) {
-    fmt::print(stderr, "mskstab: interrupted by signal {}; nothing was written\n", static_cast<int>(g_signal));
+    if (root) fmt::print(stderr, "mskstab: interrupted by signal {}; nothing was written\n", static_cast<int>(g_signal));
     return 128 + (g_signal ? g_signal : SIGINT);
   } catch (const mskstab::InputError& e) {
-    fmt::print(stderr, "error: {}\n", e.what());
+    if (root) fmt::print(stderr, "error: {}\n", e.what());  // every process refuses the same input
     return 2;
+  } catch (const mskstab::sweep::GroupFailure& e) {
+    if (root) fmt::print(stderr, "error: {}; nothing was written\n", e.what());
+    return 1;
   } catch (const std::exception& e) {
-    fmt::print(stderr, "error: {}\n", e.what());
+    if (mpi.active())
+      fmt::print(stderr, "error: process {} of {}: {}\n", mpi.rank(), mpi.size(), e.what());
+    else
+      fmt::print(stderr, "error: {}\n", e.what());
     return 1;
   }
   return 0;

@@ -5,7 +5,8 @@ pkgs=(g++ cmake ninja-build pkg-config
       libeigen3-dev libboost-dev libnlopt-cxx-dev coinor-libipopt-dev
       libgtest-dev libbenchmark-dev libtomlplusplus-dev nlohmann-json3-dev
       libcli11-dev libfmt-dev python3-matplotlib
-      pybind11-dev python3-dev python3-numpy python3-pytest jupyter-nbconvert python3-ipykernel)
+      pybind11-dev python3-dev python3-numpy python3-pytest jupyter-nbconvert python3-ipykernel
+      libopenmpi-dev openmpi-bin)
 missing=()
 for p in "${pkgs[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")

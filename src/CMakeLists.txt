@@ -8,6 +8,7 @@ add_library(mskstab
   mskstab/simulation/closed_loop.cpp
   mskstab/simulation/simulator.cpp
   mskstab/sweep/sweep.cpp
+  mskstab/sweep/mpi.cpp
   mskstab/scenario/setup.cpp
   mskstab/stability/linearization.cpp
   mskstab/stability/lk_conditions.cpp
@@ -49,4 +50,5 @@ target_compile_definitions(mskstab PRIVATE
   MSKSTAB_VERSION="${PROJECT_VERSION}")
 target_link_libraries(mskstab
   PUBLIC Eigen3::Eigen Boost::headers fmt::fmt nlohmann_json::nlohmann_json Threads::Threads
-  PRIVATE PkgConfig::TOMLPP PkgConfig::IPOPT NLopt::nlopt)
+  # MPI first: Ipopt's sequential MUMPS carries a stub MPI (rank 0 of 1) that must not shadow Open MPI.
+  PRIVATE MPI::MPI_CXX PkgConfig::TOMLPP PkgConfig::IPOPT NLopt::nlopt)

@@ -47,6 +47,15 @@ add_test(NAME example.readme_shows_the_examples
                  "-DEXTRA=${CMAKE_CURRENT_SOURCE_DIR}/package/consumer/CMakeLists.txt,${CMAKE_CURRENT_SOURCE_DIR}/package/consumer/main.cpp"
                  -P ${CMAKE_CURRENT_SOURCE_DIR}/examples/readme_examples.cmake)
 
+# Sweeps shared between MPI processes (issue 13): mpirun -np 2 and 3 against threads, bad input,
+# a failing process. Not under the sanitizers (Open MPI's own allocations would be reported).
+if(NOT MSKSTAB_SANITIZE)
+  add_test(NAME mpi.shared_sweeps
+           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/mpi/test_mpi.sh $<TARGET_FILE:mskstab_cli> ${PROJECT_SOURCE_DIR}
+                   ${MPIEXEC_EXECUTABLE})
+  set_tests_properties(mpi.shared_sweeps PROPERTIES TIMEOUT 600 ENVIRONMENT "MSKSTAB_PYTHON=${MSKSTAB_PYTHON}")
+endif()
+
 # The installable package (issue 14): an install into a temporary prefix, and a consumer project
 # built against it with find_package(mskstab). Not under the sanitizers: the consumer would need
 # their link options, which the package does not carry.

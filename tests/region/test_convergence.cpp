@@ -61,9 +61,6 @@ TEST(ConvergenceMap, DoesNotDependOnTheNumberOfThreads) {
   const scenario::Setup setup = scenario::paper_setup();
   const RegionOptions o = coarse(0.04, 0.02);
   expect_same_cells(convergence_map(setup, o, {.threads = 1}), convergence_map(setup, o, {.threads = 3}));
-  // A map is computed whole whatever share of ranks the options name.
-  expect_same_cells(convergence_map(setup, o, {.threads = 2}),
-                    convergence_map(setup, o, {.threads = 2, .rank = 1, .ranks = 2}));
 }
 
 // The refined map agrees with the uniform fine grid wherever it infers a status, with far fewer runs.

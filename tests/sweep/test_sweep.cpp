@@ -15,25 +15,38 @@ TEST(Sweep, ResultsDoNotDependOnTheNumberOfThreads) {
   EXPECT_EQ(one, many);
 }
 
-TEST(Sweep, SharesPartitionTheRange) {
-  for (std::size_t n : {0u, 1u, 10u, 1001u}) {
-    std::size_t covered = 0, expect_begin = 0;
-    for (std::size_t r = 0; r < 3; ++r) {
-      const Share s = share(n, r, 3);
-      EXPECT_EQ(s.begin, expect_begin);
-      covered += s.end - s.begin;
-      expect_begin = s.end;
+// The deal gives every index to exactly one process, in chunks dealt round the processes.
+TEST(Sweep, TheDealGivesEveryIndexToOneProcess) {
+  struct Fake : Group {
+    std::size_t r, p;
+    Fake(std::size_t r, std::size_t p) : r(r), p(p) {}
+    std::size_t rank() const override { return r; }
+    std::size_t size() const override { return p; }
+    std::vector<std::byte> all_gather(std::span<const std::byte> m) const override { return {m.begin(), m.end()}; }
+  };
+  for (std::size_t n : {0u, 1u, 10u, 1001u, 100000u})
+    for (std::size_t p : {1u, 2u, 3u, 7u}) {
+      std::vector<int> owner(n, -1);
+      for (std::size_t r = 0; r < p; ++r) {
+        const detail::Deal d = detail::deal(n, Fake(r, p));
+        ASSERT_EQ(d.ranks, p);
+        for (std::size_t c = r; c < d.chunks(); c += p)
+          for (std::size_t i = c * d.chunk; i < std::min(n, (c + 1) * d.chunk); ++i) {
+            EXPECT_EQ(owner[i], -1);
+            owner[i] = int(r);
+          }
+      }
+      for (std::size_t i = 0; i < n; ++i) ASSERT_NE(owner[i], -1) << n << " " << p;
+      if (n >= 1000 && p > 1) EXPECT_GE(detail::deal(n, Fake(0, p)).chunks(), 32 * p);  // small chunks: balance
     }
-    EXPECT_EQ(covered, n);
-  }
-  std::atomic<int> calls{0};
-  for_each(100,
-           [&](std::size_t i, unsigned) {
-             EXPECT_GE(i, 50u);
-             ++calls;
-           },
-           {.rank = 1, .ranks = 2});
-  EXPECT_EQ(calls.load(), 50);
+}
+
+// Alone (no MPI run), map gives every result in index order.
+TEST(Sweep, AloneTheGroupIsThisProcess) {
+  EXPECT_EQ(group().size(), 1u);
+  EXPECT_TRUE(is_root());
+  const auto v = map<int>(1000, [](std::size_t i, unsigned) { return int(i * i % 97); }, {.threads = 3});
+  for (std::size_t i = 0; i < v.size(); ++i) ASSERT_EQ(v[i], int(i * i % 97));
 }
 
 TEST(Sweep, ExceptionsReachTheCaller) {
@@ -43,7 +56,7 @@ TEST(Sweep, ExceptionsReachTheCaller) {
                         },
                         {.threads = 2}),
                std::runtime_error);
-  test::ExpectInputError([] { for_each(10, [](std::size_t, unsigned) {}, {.rank = 2, .ranks = 2}); }, {"rank"});
+  test::ExpectInputError([] { for_each(10, [](std::size_t, unsigned) {}, {.threads = 5000}); }, {"--threads"});
 }
 
 }  // namespace

@@ -17,6 +17,7 @@
 
 #include "mskstab/cancel.hpp"
 #include "mskstab/error.hpp"
+#include "mskstab/sweep/sweep.hpp"
 
 #ifndef MSKSTAB_PLOT_DIR
 #define MSKSTAB_PLOT_DIR "scripts"
@@ -86,6 +87,14 @@ OutputDirectory::OutputDirectory(fs::path target) : target_(target.lexically_nor
   if (target_.filename().empty()) target_ = target_.parent_path();  // "out/" is "out"
   check_output_target(target_);
   std::error_code ec;
+  if (!sweep::is_root()) {
+    // Another process of an MPI run: it computes what process 0 writes, and writes nowhere that lasts.
+    discard_ = true;
+    staging_ = unique_sibling(fs::temp_directory_path() / "mskstab-output",
+                              fmt::format("process{}", sweep::group().rank()).c_str());
+    ensure_directory(staging_);
+    return;
+  }
   if (target_.has_parent_path()) fs::create_directories(target_.parent_path(), ec);
   staging_ = unique_sibling(target_, "staging");
   ensure_directory(staging_);
@@ -102,6 +111,12 @@ OutputDirectory::~OutputDirectory() {
 void OutputDirectory::commit() {
   MSKSTAB_DEMAND(!committed_);
   throw_if_cancelled();  // a signal before this point leaves nothing behind
+  if (discard_) {
+    committed_ = true;
+    std::error_code ec;
+    fs::remove_all(staging_, ec);
+    return;
+  }
   for (int attempt = 0; attempt < 8; ++attempt) {
     if (::rename(staging_.c_str(), target_.c_str()) == 0) {  // no target yet (or an empty one)
       committed_ = true;
@@ -177,6 +192,7 @@ std::string quote(const std::string& s) {
 }  // namespace
 
 bool plot(const std::string& command, const std::vector<std::string>& args) {
+  if (!sweep::is_root()) return true;  // the other processes of an MPI run write nothing that lasts
   const char* py = std::getenv("MSKSTAB_PYTHON");
   const char* dir = std::getenv("MSKSTAB_PLOT_DIR");
   std::vector<std::string> words{py ? py : MSKSTAB_PYTHON,

@@ -29,7 +29,8 @@ void write_text(const std::filesystem::path& file, const std::string& text);
 // that is never committed (an error, a cancellation on SIGINT or SIGTERM) is removed by the
 // destructor. The target must be absent, empty, or an earlier mskstab output (it holds the marker
 // file .mskstab-output): any other directory, or a file, is refused, so that nobody's own files
-// are replaced.
+// are replaced. In an MPI run only process 0 writes <dir>: the others stage into a private
+// temporary directory that commit() removes.
 class OutputDirectory {
  public:
   explicit OutputDirectory(std::filesystem::path target);
@@ -44,6 +45,7 @@ class OutputDirectory {
  private:
   std::filesystem::path target_, staging_;
   bool committed_ = false;
+  bool discard_ = false;  // not process 0 of an MPI run: commit() removes the staging directory
 };
 // Throws InputError naming --out unless `target` may be replaced by an output directory.
 void check_output_target(const std::filesystem::path& target);

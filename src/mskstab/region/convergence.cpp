@@ -81,18 +81,10 @@ struct Lattice {
 
 enum class Node : unsigned char { Outside, Unknown, Simulated, Inferred };
 
-// A map is computed whole in one process (its refinement needs every run of a level): a share of
-// ranks is for sweeps over maps.
-sweep::SweepOptions whole(sweep::SweepOptions s) {
-  s.rank = 0;
-  s.ranks = 1;
-  return s;
-}
-
 class MapBuilder {
  public:
   MapBuilder(const scenario::Setup& setup, const RegionOptions& o, const sweep::SweepOptions& sweep)
-      : setup_(map_setup(setup, o)), o_(o), sweep_(whole(sweep)), model_(scenario::build_model(setup_)),
+      : setup_(map_setup(setup, o)), o_(o), sweep_(sweep), model_(scenario::build_model(setup_)),
         base_(scenario::build_scenario(setup_, model_)) {
     const auto& arm = setup_.arm;
     stability::require_grid(arm, o.min_spacing, "basin.min_spacing");
@@ -199,16 +191,19 @@ class MapBuilder {
     nodes.erase(std::unique(nodes.begin(), nodes.end()), nodes.end());
     if (nodes.empty()) return;
     std::vector<simulation::Simulator> sims(sweep::thread_count(sweep_));
-    sweep::for_each(
+    const std::vector<Cell> runs = sweep::map<Cell>(
         nodes.size(),
         [&](std::size_t q, unsigned w) {
           const std::size_t k = nodes[q];
           const int side = lattice_.side();
           const Vec2 x = lattice_.x(int(k % side) - lattice_.n, int(k / side) - lattice_.n);
-          cells_[k] = to_cell(x, sims[w].run(scenario_of(x, theta_[k])));
+          return to_cell(x, sims[w].run(scenario_of(x, theta_[k])));
         },
         sweep_);
-    for (std::size_t k : nodes) node_[k] = Node::Simulated;
+    for (std::size_t q = 0; q < nodes.size(); ++q) {
+      cells_[nodes[q]] = runs[q];
+      node_[nodes[q]] = Node::Simulated;
+    }
     simulations_ += nodes.size();
   }
 
@@ -486,13 +481,12 @@ FailureCauses failure_causes(const Map& map, const scenario::Setup& setup, const
   RegionOptions longer = o;
   longer.t_final = f.longer_t_final;
   const scenario::Setup at_delay = scenario::Setup(setup).set_delay(map.delay);
-  std::vector<unsigned char> settled(again.size(), 0);
-  sweep::for_each(
+  const std::vector<unsigned char> settled = sweep::map<unsigned char>(
       again.size(),
       [&](std::size_t i, unsigned) {
-        settled[i] = simulation::simulate(cell_scenario(at_delay, longer, again[i])).status == Status::Settled;
+        return simulation::simulate(cell_scenario(at_delay, longer, again[i])).status == Status::Settled;
       },
-      whole(sweep));
+      sweep);
   for (unsigned char s : settled) f.settle_later += s;
   return f;
 }

@@ -122,23 +122,23 @@ Chart chart_over(std::vector<double> xs, std::vector<double> ys, const LinearDel
   c.xs = std::move(xs);
   c.ys = std::move(ys);
   const std::size_t nx = c.xs.size(), n = nx * c.ys.size();
-  c.spectral_abscissa.resize(n);
-  c.verdict.resize(n);
-  c.collocation_points.resize(n);
-  c.lk_target.resize(n);
-  if (workspace) c.lk_workspace.resize(n);
-  sweep::for_each(
+  // One cell's answers, computed where the sweep deals it and gathered (sweep::map).
+  struct Answers {
+    double spectral_abscissa;
+    Verdict verdict;
+    int collocation_points;
+    bool lk_target, lk_workspace;
+  };
+  const std::vector<Answers> a = sweep::map<Answers>(
       n,
       [&](std::size_t k, unsigned) {
         const CellPoint p = cell(c.xs[k % nx], c.ys[k / nx]);
         LinearDelaySystem y = with_gains(base, J, p.kp, p.kv);
         y.T = p.T;
         const Roots r = characteristic_roots(y, o.roots);
-        c.spectral_abscissa[k] = r.complete ? r.spectral_abscissa : std::nan("");
-        c.verdict[k] = r.verdict;
-        c.collocation_points[k] = r.collocation_points_used;
+        Answers ans{r.complete ? r.spectral_abscissa : std::nan(""), r.verdict, r.collocation_points_used, false, false};
         const LkGains g{p.kp, p.kv};
-        c.lk_target[k] = lk_admissible(target, g, p.T);
+        ans.lk_target = lk_admissible(target, g, p.T);
         if (workspace) {
           bool all = !workspace->empty();
           for (const LkPoint& q : *workspace)
@@ -146,10 +146,18 @@ Chart chart_over(std::vector<double> xs, std::vector<double> ys, const LinearDel
               all = false;
               break;
             }
-          c.lk_workspace[k] = all;
+          ans.lk_workspace = all;
         }
+        return ans;
       },
       s);
+  for (const Answers& x : a) {
+    c.spectral_abscissa.push_back(x.spectral_abscissa);
+    c.verdict.push_back(x.verdict);
+    c.collocation_points.push_back(x.collocation_points);
+    c.lk_target.push_back(x.lk_target);
+    if (workspace) c.lk_workspace.push_back(x.lk_workspace);
+  }
   return c;
 }
 

@@ -3,7 +3,12 @@
 #include <algorithm>
 #include <atomic>
 #include <chrono>
+#include <cstdint>
+#include <cstdlib>
+#include <cstring>
 #include <exception>
+#include <limits>
+#include <optional>
 #include <mutex>
 #include <stdexcept>
 #include <system_error>
@@ -16,41 +21,58 @@
 
 namespace mskstab::sweep {
 
-void SweepOptions::validate() const {
-  require(ranks >= 1 && rank < ranks, "Invalid sweep: rank = {} of ranks = {}; it must satisfy 0 <= rank < ranks.",
-          rank, ranks);
-  require(threads <= SweepOptions::kMaxThreads, "Invalid option: --threads = {}; it must lie in [0, {}] (0 = all cores).", threads,
-          SweepOptions::kMaxThreads);
-}
+using detail::Deal;
 
-Share share(std::size_t n, std::size_t rank, std::size_t ranks) { return {n * rank / ranks, n * (rank + 1) / ranks}; }
+namespace {
 
-unsigned thread_count(const SweepOptions& o) {
-  const unsigned hw = std::max(1u, std::thread::hardware_concurrency());
-  return o.threads == 0 ? hw : o.threads;
-}
+class Alone final : public Group {
+ public:
+  std::size_t rank() const override { return 0; }
+  std::size_t size() const override { return 1; }
+  std::vector<std::byte> all_gather(std::span<const std::byte> mine) const override {
+    return {mine.begin(), mine.end()};
+  }
+};
+const Alone kAlone;
+const Group* g_group = &kAlone;
 
-void for_each(std::size_t n, const std::function<void(std::size_t, unsigned)>& f, const SweepOptions& o) {
+// Set in the threads that run a sweep's chunks: a sweep started from inside one runs in this
+// process alone (the other processes are not in it, and only the main thread talks to them).
+thread_local bool t_in_sweep = false;
+
+struct InSweep {
+  bool was = t_in_sweep;
+  InSweep() { t_in_sweep = true; }
+  ~InSweep() { t_in_sweep = was; }
+};
+
+// Runs f on the chunks of d that belong to d.rank, on the threads of o.
+void run_chunks(const Deal& d, const std::function<void(std::size_t, unsigned)>& f, const SweepOptions& o) {
   o.validate();
-  const Share s = share(n, o.rank, o.ranks);
-  const std::size_t count = s.end - s.begin;
-  if (count == 0) return;
-  const unsigned threads = static_cast<unsigned>(std::min<std::size_t>(thread_count(o), count));
-  const std::size_t chunk = std::max<std::size_t>(1, count / (threads * 16));
-  std::atomic<std::size_t> next{s.begin}, done{0};
+  const std::size_t mine = d.chunks() > d.rank ? (d.chunks() - d.rank + d.ranks - 1) / d.ranks : 0;
+  if (mine == 0) return;
+  std::size_t count = 0;  // indices of this process
+  for (std::size_t k = 0; k < mine; ++k) {
+    const std::size_t b = (d.rank + k * d.ranks) * d.chunk;
+    count += std::min(d.n, b + d.chunk) - b;
+  }
+  const unsigned threads = static_cast<unsigned>(std::min<std::size_t>(thread_count(o), mine));
+  std::atomic<std::size_t> next{0}, done{0};
   std::exception_ptr error;
   std::mutex error_mutex;
   std::atomic<bool> failed{false};
   const auto start = std::chrono::steady_clock::now();
   auto last_report = start;
   std::mutex report_mutex;
+  const bool progress = o.progress && is_root();
 
   auto work = [&](unsigned worker) {
+    const InSweep in_sweep;
     for (;;) {
       if (failed.load(std::memory_order_relaxed)) return;
-      const std::size_t b = next.fetch_add(chunk);
-      if (b >= s.end) return;
-      const std::size_t e = std::min(s.end, b + chunk);
+      const std::size_t k = next.fetch_add(1);
+      if (k >= mine) return;
+      const std::size_t b = (d.rank + k * d.ranks) * d.chunk, e = std::min(d.n, b + d.chunk);
       try {
         throw_if_cancelled();
         for (std::size_t i = b; i < e; ++i) f(i, worker);
@@ -60,16 +82,16 @@ void for_each(std::size_t n, const std::function<void(std::size_t, unsigned)>& f
         failed = true;
         return;
       }
-      const std::size_t d = done.fetch_add(e - b) + (e - b);
-      if (o.progress) {
+      const std::size_t dn = done.fetch_add(e - b) + (e - b);
+      if (progress) {
         const auto now = std::chrono::steady_clock::now();
         std::unique_lock<std::mutex> lock(report_mutex, std::try_to_lock);
-        if (lock.owns_lock() && now - last_report > std::chrono::seconds(1) && d < count) {
+        if (lock.owns_lock() && now - last_report > std::chrono::seconds(1) && dn < count) {
           last_report = now;
           const double el = std::chrono::duration<double>(now - start).count();
-          fmt::print(stderr, "\r{}: {}/{} ({:.0f} %), {:.1f} s elapsed, ~{:.1f} s left   ", o.label, d, count,
-                     100.0 * static_cast<double>(d) / static_cast<double>(count), el,
-                     el * static_cast<double>(count - d) / static_cast<double>(std::max<std::size_t>(d, 1)));
+          fmt::print(stderr, "\r{}: {}/{} ({:.0f} %), {:.1f} s elapsed, ~{:.1f} s left   ", o.label, dn, count,
+                     100.0 * static_cast<double>(dn) / static_cast<double>(count), el,
+                     el * static_cast<double>(count - dn) / static_cast<double>(std::max<std::size_t>(dn, 1)));
         }
       }
     }
@@ -88,9 +110,135 @@ void for_each(std::size_t n, const std::function<void(std::size_t, unsigned)>& f
     for (auto& t : pool) t.join();
   }
   if (error) std::rethrow_exception(error);
-  if (o.progress)
+  if (progress)
     fmt::print(stderr, "\r{}: {}/{} done in {:.2f} s{:20}\n", o.label, count, count,
                std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(), "");
 }
+
+// MSKSTAB_FAIL_RANK = r makes process r fail in every shared sweep (fault injection for tests).
+void injected_failure(const Group& g) {
+  static const char* v = std::getenv("MSKSTAB_FAIL_RANK");
+  if (v && std::to_string(g.rank()) == v)
+    throw std::runtime_error(fmt::format("simulated failure (MSKSTAB_FAIL_RANK = {})", v));
+}
+
+// How one process's share ended: sent to every process before the results.
+enum class Ended : std::int32_t { Ok = 0, Cancelled = 1, InputError = 2, Failed = 3 };
+struct Header {
+  Ended ended;
+  std::uint32_t message_size;
+  double busy;  // seconds of work in this process
+};
+
+}  // namespace
+
+void SweepOptions::validate() const {
+  require(threads <= SweepOptions::kMaxThreads, "Invalid option: --threads = {}; it must lie in [0, {}] (0 = all cores).", threads,
+          SweepOptions::kMaxThreads);
+}
+
+const Group& group() { return *g_group; }
+void set_group(const Group* g) { g_group = g ? g : &kAlone; }
+
+unsigned thread_count(const SweepOptions& o) {
+  const unsigned hw = std::max(1u, std::thread::hardware_concurrency());
+  return o.threads == 0 ? hw : o.threads;
+}
+
+void for_each(std::size_t n, const std::function<void(std::size_t, unsigned)>& f, const SweepOptions& o) {
+  o.validate();
+  run_chunks({n, std::max<std::size_t>(1, n / (thread_count(o) * 16)), 0, 1}, f, o);
+}
+
+namespace detail {
+
+Deal deal(std::size_t n, const Group& g) {
+  if (t_in_sweep || g.size() == 1) return {n, std::max<std::size_t>(1, n), 0, 1};  // for_each chunks it for threads
+  return {n, std::max<std::size_t>(1, n / (g.size() * 64)), g.rank(), g.size()};
+}
+
+void run_dealt(const Deal& dealt, const std::function<void(std::size_t, unsigned)>& f, void* slots, std::size_t size,
+               const SweepOptions& o) {
+  if (dealt.ranks == 1) {
+    for_each(dealt.n, f, o);
+    return;
+  }
+  const Group& g = group();
+  o.validate();
+  // This process's share; a failure here is told to the others instead of leaving them waiting.
+  Header h{Ended::Ok, 0, 0};
+  std::string message;
+  const auto start = std::chrono::steady_clock::now();
+  try {
+    injected_failure(g);
+    run_chunks(dealt, f, o);
+  } catch (const Cancelled&) {
+    h.ended = Ended::Cancelled;
+  } catch (const InputError& e) {
+    h.ended = Ended::InputError;
+    message = e.what();
+  } catch (const std::exception& e) {
+    h.ended = Ended::Failed;
+    message = e.what();
+  }
+  h.busy = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  h.message_size = static_cast<std::uint32_t>(message.size());
+  std::vector<std::byte> status(sizeof(Header) + message.size());
+  std::memcpy(status.data(), &h, sizeof(Header));
+  std::memcpy(status.data() + sizeof(Header), message.data(), message.size());
+  const std::vector<std::byte> all = g.all_gather(status);
+
+  // Every process reads the same statuses and ends the same way.
+  double busy_sum = 0, busy_max = 0, busy_min = std::numeric_limits<double>::infinity();
+  std::size_t at = 0;
+  std::optional<std::pair<std::size_t, Header>> first_failure;
+  std::string failure_message;
+  bool cancelled = false;
+  for (std::size_t r = 0; r < g.size(); ++r) {
+    Header hr;
+    std::memcpy(&hr, all.data() + at, sizeof(Header));
+    const std::string m(reinterpret_cast<const char*>(all.data() + at + sizeof(Header)), hr.message_size);
+    at += sizeof(Header) + hr.message_size;
+    busy_sum += hr.busy;
+    busy_max = std::max(busy_max, hr.busy);
+    busy_min = std::min(busy_min, hr.busy);
+    cancelled = cancelled || hr.ended == Ended::Cancelled;
+    if (hr.ended != Ended::Ok && hr.ended != Ended::Cancelled && !first_failure) {
+      first_failure = {r, hr};
+      failure_message = m;
+    }
+  }
+  if (first_failure) {
+    if (first_failure->second.ended == Ended::InputError) throw InputError(failure_message);
+    throw GroupFailure(first_failure->first,
+                       fmt::format("process {} of {} failed: {}", first_failure->first, g.size(), failure_message));
+  }
+  if (cancelled) throw Cancelled();
+
+  // The results: each process's chunks, in its order, from every process to every process.
+  std::vector<std::byte> mine;
+  auto own_chunks = [&](std::size_t r, auto&& visit) {
+    for (std::size_t c = r; c < dealt.chunks(); c += dealt.ranks) {
+      const std::size_t b = c * dealt.chunk, e = std::min(dealt.n, b + dealt.chunk);
+      visit(b, e);
+    }
+  };
+  auto* bytes = static_cast<std::byte*>(slots);
+  own_chunks(dealt.rank, [&](std::size_t b, std::size_t e) {
+    mine.insert(mine.end(), bytes + b * size, bytes + e * size);
+  });
+  const std::vector<std::byte> results = g.all_gather(mine);
+  at = 0;
+  for (std::size_t r = 0; r < g.size(); ++r)
+    own_chunks(r, [&](std::size_t b, std::size_t e) {
+      if (r != dealt.rank) std::memcpy(bytes + b * size, results.data() + at, (e - b) * size);
+      at += (e - b) * size;
+    });
+  if (o.progress && is_root() && busy_max > 0)
+    fmt::print(stderr, "{}: {} processes, work {:.2f} s to {:.2f} s each, parallel efficiency {:.0f} %\n", o.label,
+               g.size(), busy_min, busy_max, 100.0 * busy_sum / (double(g.size()) * busy_max));
+}
+
+}  // namespace detail
 
 }  // namespace mskstab::sweep

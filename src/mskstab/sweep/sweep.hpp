@@ -1,32 +1,55 @@
 #pragma once
 // The sweep engine every map, chart and batch tuner runs on: evaluate f(i) for i in [0, n) on all
 // cores, each result written to its own slot, so the table is the same whatever the number of
-// threads. Work is split into a share per process (`rank` of `ranks`), so that the same sweep can
-// be spread over machines (an MPI executor would run its share and gather the tables at rank 0);
-// in one process rank = 0, ranks = 1 and the share is everything.
+// threads.
+//
+// Across processes (MPI ranks, sweep/mpi.hpp): every process runs the same program. `map` deals
+// the indices out in chunks, chunk c to process c mod P (neighbouring cells cost alike, so a
+// cyclic deal spreads an expensive region over every process), runs this process's chunks on its
+// threads, and then every process receives every result (all-gather). The program therefore goes
+// on identically everywhere, a refinement or bisection included, and its result does not depend
+// on the number of processes or threads; only process 0 writes files. A failure or cancellation on
+// any process ends the sweep on every process, with the failing process named.
 #include <cstddef>
 #include <functional>
+#include <span>
+#include <stdexcept>
 #include <string>
+#include <type_traits>
 #include <vector>
 
 namespace mskstab::sweep {
 
 struct SweepOptions {
   static constexpr unsigned kMaxThreads = 1024;
-  unsigned threads = 0;             // 0 = all hardware threads, at most kMaxThreads
-  std::size_t rank = 0, ranks = 1;  // this process's share of the index range
-  std::string label;                // shown with the progress
-  bool progress = false;            // report progress on stderr (about every second)
+  unsigned threads = 0;   // 0 = all hardware threads, at most kMaxThreads
+  std::string label;      // shown with the progress
+  bool progress = false;  // report progress on stderr (about every second; process 0 only)
   void validate() const;
 };
 
-// The half-open index range [begin, end) of `rank` among `ranks` (contiguous, balanced).
-struct Share {
-  std::size_t begin, end;
+// The processes that share the sweeps. The default is this process alone.
+class Group {
+ public:
+  virtual ~Group() = default;
+  virtual std::size_t rank() const = 0;
+  virtual std::size_t size() const = 0;
+  // Every process passes its bytes; each receives all of them, concatenated in rank order.
+  virtual std::vector<std::byte> all_gather(std::span<const std::byte> mine) const = 0;
 };
-Share share(std::size_t n, std::size_t rank, std::size_t ranks);
+// A sweep failed in another process (or in this one): thrown on every process of the group, so
+// that all of them stop; `origin` is the rank that failed.
+class GroupFailure : public std::runtime_error {
+ public:
+  GroupFailure(std::size_t origin, const std::string& message) : std::runtime_error(message), origin(origin) {}
+  std::size_t origin;
+};
+// The process-wide group (set once, by the program's entry point, before any sweep).
+const Group& group();
+void set_group(const Group* g);  // null: this process alone
+inline bool is_root() { return group().rank() == 0; }
 
-// Calls f(i, worker) for every i of this process's share; `worker` in [0, threads) identifies the
+// Calls f(i, worker) for every i in [0, n) in this process; `worker` in [0, threads) identifies the
 // calling thread, for per-thread workspaces. Exceptions in f are rethrown (the first one);
 // cancellation (mskstab/cancel.hpp) is polled between chunks and throws Cancelled.
 void for_each(std::size_t n, const std::function<void(std::size_t i, unsigned worker)>& f,
@@ -40,12 +63,32 @@ inline SweepOptions labelled(SweepOptions options, std::string label) {
   return options;
 }
 
-// Evaluates f at every index into a vector of results, in index order.
+namespace detail {
+// The chunks of [0, n) that process `rank` of `ranks` evaluates: chunk c = [c k, min(n, (c+1) k))
+// for c = rank, rank + ranks, ...
+struct Deal {
+  std::size_t n = 0, chunk = 1, rank = 0, ranks = 1;
+  std::size_t chunks() const { return (n + chunk - 1) / chunk; }
+};
+Deal deal(std::size_t n, const Group& g);
+// Runs f on this process's chunks (on its threads); then, across the group, agrees on success
+// (rethrowing a failure of any process on every process) and gathers every process's slots of
+// `slots` (n slots of `size` bytes) into every process.
+void run_dealt(const Deal& d, const std::function<void(std::size_t i, unsigned worker)>& f, void* slots,
+               std::size_t size, const SweepOptions& options);
+}  // namespace detail
+
+// Evaluates f at every index into a vector of results, in index order, shared between the
+// processes of group(). R is sent between processes as bytes: a plain value (numbers, enums,
+// std::optional of them, fixed-size Eigen types), no pointers or containers.
 template <class R, class F>
 std::vector<R> map(std::size_t n, F&& f, const SweepOptions& options = {}) {
+  static_assert(std::is_trivially_destructible_v<R> && std::is_standard_layout_v<R> && !std::is_pointer_v<R>,
+                "sweep::map results are sent between processes as bytes");
   std::vector<R> out(n);
-  for_each(
-      n, [&](std::size_t i, unsigned w) { out[i] = f(i, w); }, options);
+  detail::run_dealt(
+      detail::deal(n, group()), [&](std::size_t i, unsigned w) { out[i] = f(i, w); }, out.data(), sizeof(R),
+      options);
   return out;
 }
 

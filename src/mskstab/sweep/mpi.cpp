@@ -1,0 +1,98 @@
+#include "mskstab/sweep/mpi.hpp"
+
+#include <climits>
+#include <cstdlib>
+#include <memory>
+#include <string>
+#include <utility>
+#include <stdexcept>
+
+#include <fmt/format.h>
+#include <mpi.h>
+
+#include "mskstab/sweep/sweep.hpp"
+
+namespace mskstab::sweep {
+
+namespace {
+
+// MPI_COMM_WORLD as a sweep group. Collectives run on the thread that initialised MPI (the main
+// thread: sweeps started from worker threads run locally, see sweep.cpp).
+class WorldGroup final : public Group {
+ public:
+  WorldGroup() {
+    int r = 0, s = 1;
+    MPI_Comm_rank(MPI_COMM_WORLD, &r);
+    MPI_Comm_size(MPI_COMM_WORLD, &s);
+    rank_ = static_cast<std::size_t>(r);
+    size_ = static_cast<std::size_t>(s);
+  }
+  std::size_t rank() const override { return rank_; }
+  std::size_t size() const override { return size_; }
+  std::vector<std::byte> all_gather(std::span<const std::byte> mine) const override {
+    if (mine.size() > static_cast<std::size_t>(INT_MAX))
+      throw std::runtime_error(fmt::format("a sweep's share of {} bytes exceeds MPI's 2 GiB message; use more processes",
+                                           mine.size()));
+    const int n = static_cast<int>(mine.size());
+    std::vector<int> sizes(size_), offsets(size_);
+    MPI_Allgather(&n, 1, MPI_INT, sizes.data(), 1, MPI_INT, MPI_COMM_WORLD);
+    long long total = 0;
+    for (std::size_t r = 0; r < size_; ++r) {
+      if (total > INT_MAX) throw std::runtime_error("a sweep's results exceed MPI's 2 GiB message");
+      offsets[r] = static_cast<int>(total);
+      total += sizes[r];
+    }
+    if (total > INT_MAX) throw std::runtime_error("a sweep's results exceed MPI's 2 GiB message");
+    std::vector<std::byte> all(static_cast<std::size_t>(total));
+    MPI_Allgatherv(mine.data(), n, MPI_BYTE, all.data(), sizes.data(), offsets.data(), MPI_BYTE, MPI_COMM_WORLD);
+    return all;
+  }
+
+ private:
+  std::size_t rank_ = 0, size_ = 1;
+};
+
+std::unique_ptr<WorldGroup> g_world;
+
+}  // namespace
+
+bool launched_by_mpi() {
+  for (const char* v : {"OMPI_COMM_WORLD_SIZE", "PMIX_RANK", "PMI_SIZE"})
+    if (std::getenv(v)) return true;
+  return false;
+}
+
+MpiSession::MpiSession(int& argc, char**& argv) {
+  if (!launched_by_mpi()) return;
+  int provided = 0;
+  MPI_Init_thread(&argc, &argv, MPI_THREAD_FUNNELED, &provided);
+  // Errors come back as codes and end the job through MPI_Abort in the callers' messages, not
+  // silently: the default handler (abort) is kept.
+  g_world = std::make_unique<WorldGroup>();
+  // The launcher's rank and size must be MPI's: a stub MPI linked ahead of the real one (as
+  // sequential MUMPS carries) would make every process rank 0 and compute the whole sweep alone.
+  for (const auto& [rank_var, size_var] : {std::pair{"OMPI_COMM_WORLD_RANK", "OMPI_COMM_WORLD_SIZE"},
+                                           std::pair{"PMI_RANK", "PMI_SIZE"}}) {
+    const char* r = std::getenv(rank_var);
+    const char* n = std::getenv(size_var);
+    if (r && n && (std::to_string(g_world->rank()) != r || std::to_string(g_world->size()) != n)) {
+      fmt::print(stderr, "error: MPI reports rank {} of {}, the launcher {} of {}: the program is linked to a stub "
+                         "MPI ahead of Open MPI\n", g_world->rank(), g_world->size(), r, n);
+      MPI_Abort(MPI_COMM_WORLD, 1);
+    }
+  }
+  set_group(g_world.get());
+  active_ = true;
+}
+
+MpiSession::~MpiSession() {
+  if (!active_) return;
+  set_group(nullptr);
+  g_world.reset();
+  MPI_Finalize();
+}
+
+std::size_t MpiSession::rank() const { return group().rank(); }
+std::size_t MpiSession::size() const { return group().size(); }
+
+}  // namespace mskstab::sweep

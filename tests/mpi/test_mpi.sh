@@ -1,0 +1,58 @@
+#!/usr/bin/env bash
+# Sweeps shared between MPI processes (issue 13): mpirun -np 2 and -np 3 give the same files as one
+# process with threads (CSV byte for byte, JSON value for value but for the wall-clock timings);
+# bad input is refused once, with exit 2 and nothing written; a failing process fails the job with
+# its rank named and leaves no result.
+set -u
+bin="$1"; src="$2"; mpirun="$3"
+py=${MSKSTAB_PYTHON:-/usr/bin/python3}
+tmp=$(mktemp -d); trap 'rm -rf "$tmp"' EXIT
+fail=0
+run_mpi() { "$mpirun" --allow-run-as-root --oversubscribe --quiet "$@"; }
+
+same() {  # same DIR_A DIR_B: identical CSV bytes and file lists, JSON equal but for timings
+  local a="$1" b="$2"
+  if ! diff <(cd "$a" && find . -type f | sort) <(cd "$b" && find . -type f | sort) >/dev/null; then
+    echo "FAIL: $a and $b hold different files"; fail=1; return
+  fi
+  for f in $(cd "$a" && find . -name '*.csv'); do
+    cmp -s "$a/$f" "$b/$f" || { echo "FAIL: $b/$f differs from $a/$f"; fail=1; }
+  done
+  "$py" "$src/scripts/compare_outputs.py" "$a" "$b" --ignore simulations_per_second >"$tmp/compare" ||
+    { echo "FAIL: $a vs $b:"; cat "$tmp/compare"; fail=1; }
+}
+
+check() {  # check NAME COMMAND ARGS...: threads vs 2 and 3 processes
+  local name="$1"; shift
+  "$bin" "$@" --no-figures --threads 2 --out "$tmp/$name.threads" >/dev/null 2>"$tmp/stderr" ||
+    { echo "FAIL: $name with threads"; cat "$tmp/stderr"; fail=1; return; }
+  for np in 2 3; do
+    run_mpi -np $np "$bin" "$@" --no-figures --threads 1 --out "$tmp/$name.np$np" >"$tmp/stdout" 2>"$tmp/stderr" ||
+      { echo "FAIL: $name with -np $np"; cat "$tmp/stderr"; fail=1; continue; }
+    grep -q "$np processes" "$tmp/stderr" || { echo "FAIL: $name -np $np did not share its sweeps"; cat "$tmp/stderr"; fail=1; }
+    [ "$(grep -c wrote "$tmp/stdout")" -eq 1 ] || { echo "FAIL: $name -np $np: not one 'wrote' line"; cat "$tmp/stdout"; fail=1; }
+    same "$tmp/$name.threads" "$tmp/$name.np$np"
+  done
+}
+
+check lk-map lk-map --set analysis.grid_spacing=0.02
+check chart chart --set analysis.chart_points=7
+check potential-map potential-map --set analysis.target_grid_spacing=0.1 --set 'analysis.potential_grid=[12,6]'
+check basin basin --set basin.grid_spacing=0.08 --set basin.min_spacing=0.02 --set basin.delay_points=3 \
+  --set basin.margin_resolution=0.05 --set basin.gain_points=2 --set basin.gain_grid_spacing=0.1
+
+# Bad input: refused by every process, reported once, exit 2, nothing written.
+run_mpi -np 2 "$bin" basin --set basin.min_spacing=0.007 --out "$tmp/bad" >"$tmp/stdout" 2>"$tmp/stderr"; rc=$?
+[ $rc -eq 2 ] || { echo "FAIL: bad input under mpirun -> exit $rc (want 2)"; cat "$tmp/stderr"; fail=1; }
+[ "$(grep -c '^error: .*basin.min_spacing' "$tmp/stderr")" -eq 1 ] || { echo "FAIL: bad input not reported once"; cat "$tmp/stderr"; fail=1; }
+[ -e "$tmp/bad" ] && { echo "FAIL: bad input wrote $tmp/bad"; fail=1; }
+
+# A failing process: the job fails naming it, and no result (nor staging) is left.
+run_mpi -np 2 -x MSKSTAB_FAIL_RANK=1 "$bin" basin --set basin.grid_spacing=0.08 --set basin.min_spacing=0.04 \
+  --set basin.delay_points=0 --no-figures --out "$tmp/failed" >"$tmp/stdout" 2>"$tmp/stderr"; rc=$?
+[ $rc -ne 0 ] || { echo "FAIL: a failing process did not fail the job"; fail=1; }
+grep -q "process 1 of 2 failed: simulated failure" "$tmp/stderr" || { echo "FAIL: the failing process is not named"; cat "$tmp/stderr"; fail=1; }
+ls -d "$tmp"/failed* >/dev/null 2>&1 && { echo "FAIL: a failed job left $(ls -d "$tmp"/failed*)"; fail=1; }
+
+[ $fail -eq 0 ] && echo "mpi: all checks passed"
+exit $fail
