@@ -18,6 +18,16 @@ RegionOptions coarse(double grid, double min) {
   return o;
 }
 
+// The coarse 80/40 mm map over `points` delays in [lo, hi], margin bisected to `resolution`.
+RegionOptions swept(double lo, double hi, int points, double resolution) {
+  RegionOptions o = coarse(0.08, 0.04);
+  o.delay_min = lo;
+  o.delay_max = hi;
+  o.delay_points = points;
+  o.margin_resolution = resolution;
+  return o;
+}
+
 void expect_same_cells(const Map& a, const Map& b) {
   ASSERT_EQ(a.cells.size(), b.cells.size());
   for (std::size_t k = 0; k < a.cells.size(); ++k) {
@@ -120,11 +130,7 @@ TEST(ConvergenceMap, StatusAndSettlingTimeHoldAgainstATightRun) {
 
 TEST(DelaySweep, TheRegionalMarginSeparatesAllSettledFromNot) {
   scenario::Setup setup = scenario::paper_setup();
-  RegionOptions o = coarse(0.08, 0.04);
-  o.delay_min = 0.1;
-  o.delay_max = 1.3;
-  o.delay_points = 4;
-  o.margin_resolution = 0.02;
+  const RegionOptions o = swept(0.1, 1.3, 4, 0.02);
   const DelaySweep d = delay_sweep(setup, o, {.threads = 2});
   ASSERT_EQ(d.maps.size(), 4u);
   EXPECT_DOUBLE_EQ(d.maps[0].delay, 0.1);
@@ -140,11 +146,7 @@ TEST(DelaySweep, TheRegionalMarginSeparatesAllSettledFromNot) {
 // diverge decides "settle later" as a direct simulation for kLongerHorizon t_f does.
 TEST(FailureCauses, ClassifyEveryFailedRunAndRerunThemLonger) {
   scenario::Setup setup = scenario::paper_setup();
-  RegionOptions o = coarse(0.08, 0.04);
-  o.delay_min = 0.5;
-  o.delay_max = 0.8;
-  o.delay_points = 2;
-  o.margin_resolution = 0.1;
+  const RegionOptions o = swept(0.5, 0.8, 2, 0.1);
   const DelaySweep d = delay_sweep(setup, o, {.threads = 2});
   const Map* ending = d.ending_map();
   ASSERT_NE(ending, nullptr);
