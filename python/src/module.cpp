@@ -9,11 +9,14 @@
 // next safe point (mskstab::request_cancel), waits for it, and raises KeyboardInterrupt.
 #include <chrono>
 #include <complex>
+#include <condition_variable>
 #include <filesystem>
 #include <future>
+#include <mutex>
 #include <optional>
 #include <sstream>
 #include <string>
+#include <tuple>
 #include <vector>
 
 #include <pybind11/eigen.h>
@@ -48,9 +51,30 @@ namespace {
 
 // ---- running heavy calls ----------------------------------------------------------------------
 
+// Heavy calls in flight, across Python threads. Cancellation is process-wide (mskstab/cancel.hpp):
+// a Ctrl-C cancels every call in flight, and the flag is cleared when the last of them has ended,
+// so that none is left running uncancelled and the next call starts clean.
+std::mutex g_calls_mutex;
+std::condition_variable g_calls_done;
+int g_calls = 0;
+struct InFlight {
+  InFlight() {
+    std::lock_guard<std::mutex> lock(g_calls_mutex);
+    ++g_calls;
+  }
+  ~InFlight() {
+    std::lock_guard<std::mutex> lock(g_calls_mutex);
+    if (--g_calls == 0) {
+      reset_cancel();
+      g_calls_done.notify_all();
+    }
+  }
+};
+
 // Runs f() on a worker thread without the GIL; Ctrl-C in the calling thread cancels it.
 template <class F>
 auto run_released(F&& f) -> decltype(f()) {
+  const InFlight in_flight;
   auto done = std::async(std::launch::async, std::forward<F>(f));
   for (;;) {
     {
@@ -63,12 +87,25 @@ auto run_released(F&& f) -> decltype(f()) {
         py::gil_scoped_release release;
         done.wait();  // the work stops at its next safe point; its result or Cancelled is dropped
       }
-      reset_cancel();
       throw py::error_already_set();
     }
   }
   return done.get();
 }
+
+// At interpreter exit: cancel the calls still in flight (daemon threads) and wait for them, so that
+// no worker outlives the interpreter.
+void cancel_calls_at_exit() {
+  py::gil_scoped_release release;
+  std::unique_lock<std::mutex> lock(g_calls_mutex);
+  if (g_calls == 0) return;
+  request_cancel();
+  g_calls_done.wait_for(lock, std::chrono::seconds(10), [] { return g_calls == 0; });
+}
+
+// Appends the TOML value of a Python value nested at most this deep (a self-containing list or
+// dict would recurse without end).
+constexpr int kMaxDepth = 64;
 
 // ---- JSON -> Python -----------------------------------------------------------------------------
 
@@ -173,20 +210,22 @@ double verdict_value(stability::Verdict v) {
 // Appends the TOML value of a Python value to `out` (for a configuration given as a dict): dicts
 // are tables, lists and tuples arrays, bool, int, float and str their TOML kinds; numpy arrays and
 // scalars through tolist(). Keys with dots are paths ({"controller.delay": 0.2}).
-void fill_table(toml::table& t, const py::dict& d, const std::string& prefix);
-void push_value(toml::array& out, py::handle v, const std::string& key) {
+void fill_table(toml::table& t, const py::dict& d, const std::string& prefix, int depth = 0);
+void push_value(toml::array& out, py::handle v, const std::string& key, int depth, bool listed = false) {
+  require(depth <= kMaxDepth, "Invalid configuration: {}; the value is nested deeper than {} levels.", printable(key),
+          kMaxDepth);
   if (py::isinstance<py::bool_>(v)) return void(out.push_back(v.cast<bool>()));
   if (py::isinstance<py::dict>(v)) {
     toml::table t;
-    fill_table(t, py::reinterpret_borrow<py::dict>(v), key);
+    fill_table(t, py::reinterpret_borrow<py::dict>(v), key, depth + 1);
     return void(out.push_back(std::move(t)));
   }
   if (py::isinstance<py::str>(v)) return void(out.push_back(v.cast<std::string>()));
   if (py::isinstance<py::float_>(v)) return void(out.push_back(v.cast<double>()));
-  if (py::hasattr(v, "tolist")) return push_value(out, v.attr("tolist")(), key);  // numpy
+  if (!listed && py::hasattr(v, "tolist")) return push_value(out, v.attr("tolist")(), key, depth, true);  // numpy
   if (py::isinstance<py::list>(v) || py::isinstance<py::tuple>(v)) {
     toml::array a;
-    for (py::handle e : v) push_value(a, e, key);
+    for (py::handle e : v) push_value(a, e, key, depth + 1);
     return void(out.push_back(std::move(a)));
   }
   if (py::isinstance<py::int_>(v)) {
@@ -202,7 +241,7 @@ void push_value(toml::array& out, py::handle v, const std::string& key) {
       "Invalid configuration: {} = {}; it must be a number, a string, true or false, a list or a dict.", key,
       printable(py::str(py::repr(v)).cast<std::string>())));
 }
-void fill_table(toml::table& t, const py::dict& d, const std::string& prefix) {
+void fill_table(toml::table& t, const py::dict& d, const std::string& prefix, int depth) {
   for (auto [k, v] : d) {
     if (!py::isinstance<py::str>(k))
       throw InputError(fmt::format("Invalid configuration: key {} in {}; keys must be strings.",
@@ -221,7 +260,7 @@ void fill_table(toml::table& t, const py::dict& d, const std::string& prefix) {
       at = next->as_table();
     }
     toml::array one;
-    push_value(one, v, join_key(prefix, name));
+    push_value(one, v, join_key(prefix, name), depth);
     at->insert_or_assign(name.substr(start), *one.get(0));
   }
 }
@@ -307,9 +346,12 @@ struct ForceDesignResult {
   design::ForceDesignResult r;
 };
 
-sweep::SweepOptions sweep_options(unsigned threads, bool progress) {
+sweep::SweepOptions sweep_options(long long threads, bool progress) {
+  require(threads >= 0 && threads <= sweep::SweepOptions::kMaxThreads,
+          "Invalid option: threads = {}; it must lie in [0, {}] (0 = all cores).", threads,
+          sweep::SweepOptions::kMaxThreads);
   sweep::SweepOptions s;
-  s.threads = threads;
+  s.threads = static_cast<unsigned>(threads);
   s.progress = progress;
   s.validate();
   return s;
@@ -366,10 +408,11 @@ SI units throughout: m, rad, s, N, kg.
 
     import mskstab
     run = mskstab.simulate(overrides=["controller.delay=0.2"])
-    run.outcome.status, run.outcome.settling_time_1mm   # ('settled', 1.84...)
+    run.outcome.status, run.outcome.settling_time_1mm   # ('settled', 1.937...)
     run.t, run.x                                        # [s] (n,), [m] (n, 2)
 )";
   m.attr("__version__") = io::version();
+  py::module_::import("atexit").attr("register")(py::cpp_function(&cancel_calls_at_exit));
 
   auto input_error = py::register_exception<InputError>(m, "InputError", PyExc_ValueError);
   input_error.attr("__doc__") =
@@ -378,8 +421,7 @@ SI units throughout: m, rad, s, N, kg.
   py::register_exception_translator([](std::exception_ptr p) {
     try {
       if (p) std::rethrow_exception(p);
-    } catch (const Cancelled&) {  // cancelled by another thread's Ctrl-C
-      reset_cancel();
+    } catch (const Cancelled&) {  // cancelled by a Ctrl-C (the flag is cleared when the last call ends)
       PyErr_SetNone(PyExc_KeyboardInterrupt);
     }
   });
@@ -426,7 +468,17 @@ configs/paper.toml documents every key with its meaning, unit and rule (Config()
       .def(
           "to_dict", [](const io::Config& c) { return to_python(io::to_json(c), false); },
           "Every key as a dict of sections (plain lists; what summary.json records as 'config').")
-      .def("__eq__", [](const io::Config& a, const io::Config& b) { return io::to_toml_string(a) == io::to_toml_string(b); })
+      .def(
+          "__eq__",
+          [](const io::Config& a, const py::object& b) -> py::object {
+            if (!py::isinstance<io::Config>(b)) return py::reinterpret_borrow<py::object>(Py_NotImplemented);
+            return py::bool_(io::to_toml_string(a) == io::to_toml_string(b.cast<const io::Config&>()));
+          },
+          py::is_operator(), "Equal when every key is equal.")
+      .def(py::pickle([](const io::Config& c) { return io::to_toml_string(c); },
+                      [](const std::string& text) { return io::config_from_toml_string(text, {}, "<pickle>"); }))
+      .def("__copy__", [](const io::Config& c) { return c; })
+      .def("__deepcopy__", [](const io::Config& c, const py::object&) { return c; }, py::arg("memo"))
       .def("__repr__", [](const io::Config& c) {
         return fmt::format("mskstab.Config(controller={}, delay={} s, x0={}, x_d={})", to_string(c.setup.controller.kind),
                            c.setup.controller.delay, io::matrix(c.setup.task.x0).dump(),
@@ -444,6 +496,9 @@ configs/paper.toml documents every key with its meaning, unit and rule (Config()
          std::optional<Vec2> x) {
         const io::Config c = make_config(config, overrides);
         if (theta && x) throw InputError("Invalid option: give theta or x, not both.");
+        for (const auto& [name, v, unit] : {std::tuple{"theta", theta, "rad"}, std::tuple{"x", x, "m"}})
+          require(!v || v->allFinite(), "Invalid option: {} = [{}, {}]; it must be two finite numbers ({}).", name,
+                  v ? (*v)[0] : 0.0, v ? (*v)[1] : 0.0, unit);
         if (x) theta = model::inverse_kinematics(c.setup.arm, *x, c.setup.task.branch, "x");
         return to_python(io::inspect_json(c.setup, theta));
       },
@@ -707,13 +762,13 @@ Gains: kp (nkp,) [N/m], kv (nkv,) [N s/m], lk_target, lk_workspace (nkv, nkp) bo
     progress: report progress on stderr.)";
   m.def(
       "lk_map",
-      [](const py::object& config, const std::vector<std::string>& overrides, unsigned threads, bool progress) {
+      [](const py::object& config, const std::vector<std::string>& overrides, long long threads, bool progress) {
         const io::Config c = make_config(config, overrides);
         const sweep::SweepOptions sw = sweep_options(threads, progress);
         return run_released([c, sw] { return LkMapResult{c, stability::lk_map_analysis(c.setup, c.analysis, sw)}; });
       },
       py::arg("config") = py::none(), py::arg("overrides") = std::vector<std::string>{}, py::kw_only(),
-      py::arg("threads") = 0u, py::arg("progress") = false,
+      py::arg("threads") = 0, py::arg("progress") = false,
       (std::string("LK conditions (26)-(27), delta, eta and the admissible delay over the workspace grid, and the\n"
                    "LK-admissible (kp, kv) (mskstab lk-map). Returns a mskstab.LkMap.\n") +
        sweep_args + kConfigArgs)
@@ -752,13 +807,13 @@ over T (nx,) [s] x kp (ny,) [N/m] at the configured kv; arrays of shape (ny, nx)
           "Writes chart_{gains,delay}_{fbff,fb}.csv, summary.json (and PNGs) into `out`, as `mskstab chart`.");
   m.def(
       "chart",
-      [](const py::object& config, const std::vector<std::string>& overrides, unsigned threads, bool progress) {
+      [](const py::object& config, const std::vector<std::string>& overrides, long long threads, bool progress) {
         const io::Config c = make_config(config, overrides);
         const sweep::SweepOptions sw = sweep_options(threads, progress);
         return run_released([c, sw] { return ChartsResult{c, stability::charts_analysis(c.setup, c.analysis, sw)}; });
       },
       py::arg("config") = py::none(), py::arg("overrides") = std::vector<std::string>{}, py::kw_only(),
-      py::arg("threads") = 0u, py::arg("progress") = false,
+      py::arg("threads") = 0, py::arg("progress") = false,
       (std::string("Certified spectral abscissa over (kp, kv) and (T, kp) for FB+FF and FB, with the LK boundary\n"
                    "(mskstab chart); analysis.chart_points per axis. Returns a mskstab.Charts.\n") +
        chart_doc + "\n" + sweep_args + kConfigArgs)
@@ -828,14 +883,14 @@ over T (nx,) [s] x kp (ny,) [N/m] at the configured kv; arrays of shape (ny, nx)
           py::arg("out"), py::arg("figures") = false, "Writes the files of `mskstab potential-map` into `out`.");
   m.def(
       "potential_map",
-      [](const py::object& config, const std::vector<std::string>& overrides, unsigned threads, bool progress) {
+      [](const py::object& config, const std::vector<std::string>& overrides, long long threads, bool progress) {
         const io::Config c = make_config(config, overrides);
         const sweep::SweepOptions sw = sweep_options(threads, progress);
         return run_released(
             [c, sw] { return PotentialMapResult{c, stability::potential_map_analysis(c.setup, c.analysis, sw)}; });
       },
       py::arg("config") = py::none(), py::arg("overrides") = std::vector<std::string>{}, py::kw_only(),
-      py::arg("threads") = 0u, py::arg("progress") = false,
+      py::arg("threads") = 0, py::arg("progress") = false,
       (std::string("Uniqueness of P's minimum for every target of a grid (analysis.target_grid_spacing [m]), for the\n"
                    "default and the paper-printed arrangements. Returns a mskstab.PotentialMap.\n") +
        sweep_args + kConfigArgs)
@@ -871,7 +926,7 @@ peak_tension (n,) [N], final_error (n,) [m], lk (n,) bool, all_settled_radius [m
   m.def(
       "basin",
       [](const py::object& config, const std::vector<std::string>& overrides,
-         const std::optional<std::string>& controller, const std::optional<std::string>& over, unsigned threads,
+         const std::optional<std::string>& controller, const std::optional<std::string>& over, long long threads,
          bool progress) {
         io::Config c = make_config(config, overrides);
         set_enum(c.setup.controller.kind, controller, "controller");
@@ -882,7 +937,7 @@ peak_tension (n,) [N], final_error (n,) [m], lk (n,) bool, all_settled_radius [m
             [c, sw] { return BasinResult{c, region::basin_analysis(c.setup, c.basin, c.analysis.roots, sw)}; });
       },
       py::arg("config") = py::none(), py::arg("overrides") = std::vector<std::string>{}, py::kw_only(),
-      py::arg("controller") = py::none(), py::arg("over") = py::none(), py::arg("threads") = 0u,
+      py::arg("controller") = py::none(), py::arg("over") = py::none(), py::arg("threads") = 0,
       py::arg("progress") = false,
       (std::string(R"(Convergence regions by simulation over a sweep of delays ([basin] keys), with the regional delay
 margin and the optional gain map. Returns a mskstab.Basin.

@@ -123,3 +123,42 @@ def test_generated_dicts_never_crash():
             assert str(e) and "\n" not in str(e)
             outcomes["refused"] += 1
     assert outcomes["ok"] > 0 and outcomes["refused"] > 0, outcomes
+
+
+def test_values_nested_without_end_are_refused():
+    looped = []
+    looped.append(looped)
+    table = {}
+    table["a"] = table
+    for d in ({"scenario": {"x_d": looped}}, {"controller": table}):
+        with pytest.raises(mskstab.InputError, match="nested deeper than 64 levels"):
+            mskstab.Config(d)
+
+    class Loops:  # tolist() returning itself: read once, then refused
+        def tolist(self):
+            return self
+    with pytest.raises(mskstab.InputError, match="scenario.x_d"):
+        mskstab.Config({"scenario": {"x_d": Loops()}})
+
+
+def test_inspect_refuses_non_finite_angles_and_points():
+    with pytest.raises(mskstab.InputError, match="theta = .*two finite numbers"):
+        mskstab.inspect(theta=[float("nan"), 0.0])
+    with pytest.raises(mskstab.InputError, match="x = .*two finite numbers"):
+        mskstab.inspect(x=[float("inf"), 0.2])
+
+
+def test_threads_out_of_range_name_the_rule():
+    for bad in (-1, 5000):
+        with pytest.raises(mskstab.InputError, match=r"threads = .*it must lie in \[0, 1024\]"):
+            mskstab.lk_map(overrides=["analysis.grid_spacing=0.1"], threads=bad)
+
+
+def test_a_config_compares_with_anything_and_copies():
+    import copy
+    import pickle
+    c = mskstab.Config(overrides=["controller.delay=0.2"])
+    assert (c == None) is False  # noqa: E711
+    assert c in [None, c]
+    assert copy.deepcopy(c) == c and copy.copy(c) == c
+    assert pickle.loads(pickle.dumps(c)) == c

@@ -69,3 +69,29 @@ def test_ctrl_c_interrupts_a_long_call_and_the_next_call_works():
     assert run.outcome.status == "settled"
     lk = mskstab.lk_map(overrides=["analysis.grid_spacing=0.05"], threads=2)
     assert len(lk.c26) > 0
+
+
+def test_two_threads_may_run_ipopt_at_once():
+    # Ipopt's sequential MUMPS keeps process-wide state: the library runs one solve at a time.
+    results = []
+
+    def work():
+        for _ in range(3):
+            results.append(mskstab.design_force().summary["total_force"])
+
+    threads = [threading.Thread(target=work) for _ in range(2)]
+    [t.start() for t in threads]
+    [t.join() for t in threads]
+    assert len(results) == 6 and len(set(results)) == 1
+
+
+def test_the_interpreter_exits_cleanly_while_a_daemon_thread_is_in_a_call():
+    import subprocess
+    import sys
+    code = ("import threading, time, mskstab\n"
+            "threading.Thread(target=lambda: mskstab.potential_map(threads=2), daemon=True).start()\n"
+            "time.sleep(0.5)\n")
+    for _ in range(3):
+        r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120,
+                           env=dict(os.environ))
+        assert r.returncode == 0, r.stderr

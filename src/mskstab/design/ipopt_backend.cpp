@@ -2,6 +2,7 @@
 #include <cmath>
 #include <limits>
 #include <map>
+#include <mutex>
 
 #include <fmt/format.h>
 #include <IpIpoptApplication.hpp>
@@ -145,6 +146,10 @@ class Nlp : public Ipopt::TNLP {
 }  // namespace
 
 SolverSummary solve_ipopt(const Problem& p, const IpoptOptions& o) {
+  // Ipopt's linear solver (sequential MUMPS) keeps process-wide state: one solve at a time, whatever
+  // the threads that call (Python threads, say).
+  static std::mutex one_at_a_time;
+  const std::lock_guard<std::mutex> lock(one_at_a_time);
   SolverSummary s;
   Ipopt::SmartPtr<Nlp> nlp = new Nlp(p, o, s);
   Ipopt::SmartPtr<Ipopt::IpoptApplication> app = IpoptApplicationFactory();
