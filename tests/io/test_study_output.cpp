@@ -106,6 +106,11 @@ TEST(StudyOutput, ReportIsRenderedFromTheTypedResults) {
   EXPECT_EQ(md.find("= inf"), std::string::npos);
   EXPECT_EQ(md.find("!["), std::string::npos);  // no figures linked when none were drawn
   EXPECT_EQ(md.find("Across gains"), std::string::npos);  // no gain map in this study
+  // FB's maps count starts as settled past its exact margin (0.25 s): the report says what that means.
+  EXPECT_NE(md.find("Beyond the exact local delay margin (0.2500 s) the target is an unstable equilibrium, yet at "
+                    "T = 0.300 s 100 % of the starts are within the band at t_f = 5 s"),
+            std::string::npos)
+      << md;
   study::PaperStudy with_gains = small_study();
   region::GainMap g;
   g.delay = 0.3;

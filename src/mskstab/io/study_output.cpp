@@ -278,6 +278,18 @@ std::string regions_section(const study::PaperStudy& st, bool figures) {
                                       : c.settle_later == 0       ? " (none: they do not converge)"
                                                                   : ""),
         1e3 * f->all_settled_radius.value_or(0));
+    // Past the exact local margin the equilibrium is unstable, yet a slowly growing oscillation may
+    // still be inside the band at t_f: say so where the maps count such starts as settled.
+    if (dm)
+      for (const region::Map& m : b[k]->sweep.maps)
+        if (m.delay > *dm && m.counts.settled > 0) {
+          md += fmt::format(
+              "Beyond the exact local delay margin ({:.4f} s) the target is an unstable equilibrium, yet at T = "
+              "{:.3f} s {} of the starts are within the band at t_f = {:g} s: an instability this slow does not "
+              "leave the band by t_f, so \"settled\" there is not convergence.\n\n",
+              *dm, m.delay, settled_text(m), b[k]->t_final);
+          break;
+        }
   }
   if (figures)
     md += "![Convergence regions FB+FF](regions/fbff/basin.png)\n\n![Over delays FB+FF](regions/fbff/delays.png) "
