@@ -30,11 +30,14 @@ TEST(Sweep, TheDealGivesEveryIndexToOneProcess) {
       for (std::size_t r = 0; r < p; ++r) {
         const detail::Deal d = detail::deal(n, Fake(r, p));
         ASSERT_EQ(d.ranks, p);
-        for (std::size_t c = r; c < d.chunks(); c += p)
-          for (std::size_t i = c * d.chunk; i < std::min(n, (c + 1) * d.chunk); ++i) {
+        for (std::size_t k = 0; k < d.chunks_of(r); ++k) {
+          const auto [b, e] = d.chunk_of(r, k);
+          EXPECT_EQ(b, (r + k * p) * d.chunk);  // chunk c goes to process c mod p
+          for (std::size_t i = b; i < e; ++i) {
             EXPECT_EQ(owner[i], -1);
             owner[i] = int(r);
           }
+        }
       }
       for (std::size_t i = 0; i < n; ++i) ASSERT_NE(owner[i], -1) << n << " " << p;
       if (n >= 1000 && p > 1) EXPECT_GE(detail::deal(n, Fake(0, p)).chunks(), 32 * p);  // small chunks: balance

@@ -241,6 +241,7 @@ class MapBuilder {
       lk_gains = stability::LkGains{g.kp, g.kv};
     }
     std::vector<double> ts, peaks;
+    const int side = lattice_.side(), S = 1 << o_.levels();  // the first grid: every S-th node
     double nearest = std::numeric_limits<double>::infinity();
     for (std::size_t k = 0; k < node_.size(); ++k) {
       if (node_[k] != Node::Simulated && node_[k] != Node::Inferred) continue;
@@ -258,7 +259,6 @@ class MapBuilder {
       if (c.status != Status::Settled) nearest = std::min(nearest, (c.x - map.fixed_end).norm());
       // Quantiles over the first grid's nodes: an even sample of the region, where the refined
       // nodes crowd its boundary.
-      const int side = lattice_.side(), S = 1 << o_.levels();
       const bool coarse = (int(k % side) - lattice_.n) % S == 0 && (int(k / side) - lattice_.n) % S == 0;
       if (coarse && c.simulated && c.status == Status::Settled) {
         if (c.settling_time_1mm) ts.push_back(*c.settling_time_1mm);

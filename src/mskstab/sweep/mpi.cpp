@@ -37,12 +37,9 @@ class WorldGroup final : public Group {
     std::vector<int> sizes(size_), offsets(size_);
     MPI_Allgather(&n, 1, MPI_INT, sizes.data(), 1, MPI_INT, MPI_COMM_WORLD);
     long long total = 0;
-    for (std::size_t r = 0; r < size_; ++r) {
-      if (total > INT_MAX) throw std::runtime_error("a sweep's results exceed MPI's 2 GiB message");
-      offsets[r] = static_cast<int>(total);
-      total += sizes[r];
-    }
+    for (int n_r : sizes) total += n_r;
     if (total > INT_MAX) throw std::runtime_error("a sweep's results exceed MPI's 2 GiB message");
+    for (std::size_t r = 1; r < size_; ++r) offsets[r] = offsets[r - 1] + sizes[r - 1];  // all <= total
     std::vector<std::byte> all(static_cast<std::size_t>(total));
     MPI_Allgatherv(mine.data(), n, MPI_BYTE, all.data(), sizes.data(), offsets.data(), MPI_BYTE, MPI_COMM_WORLD);
     return all;
@@ -66,8 +63,7 @@ MpiSession::MpiSession(int& argc, char**& argv) {
   if (!launched_by_mpi()) return;
   int provided = 0;
   MPI_Init_thread(&argc, &argv, MPI_THREAD_FUNNELED, &provided);
-  // Errors come back as codes and end the job through MPI_Abort in the callers' messages, not
-  // silently: the default handler (abort) is kept.
+  // MPI's default error handler is kept: an MPI error ends the whole job.
   g_world = std::make_unique<WorldGroup>();
   // The launcher's rank and size must be MPI's: a stub MPI linked ahead of the real one (as
   // sequential MUMPS carries) would make every process rank 0 and compute the whole sweep alone.

@@ -49,12 +49,12 @@ struct InSweep {
 // Runs f on the chunks of d that belong to d.rank, on the threads of o.
 void run_chunks(const Deal& d, const std::function<void(std::size_t, unsigned)>& f, const SweepOptions& o) {
   o.validate();
-  const std::size_t mine = d.chunks() > d.rank ? (d.chunks() - d.rank + d.ranks - 1) / d.ranks : 0;
+  const std::size_t mine = d.chunks_of(d.rank);
   if (mine == 0) return;
   std::size_t count = 0;  // indices of this process
   for (std::size_t k = 0; k < mine; ++k) {
-    const std::size_t b = (d.rank + k * d.ranks) * d.chunk;
-    count += std::min(d.n, b + d.chunk) - b;
+    const auto [b, e] = d.chunk_of(d.rank, k);
+    count += e - b;
   }
   const unsigned threads = static_cast<unsigned>(std::min<std::size_t>(thread_count(o), mine));
   std::atomic<std::size_t> next{0}, done{0};
@@ -72,7 +72,7 @@ void run_chunks(const Deal& d, const std::function<void(std::size_t, unsigned)>&
       if (failed.load(std::memory_order_relaxed)) return;
       const std::size_t k = next.fetch_add(1);
       if (k >= mine) return;
-      const std::size_t b = (d.rank + k * d.ranks) * d.chunk, e = std::min(d.n, b + d.chunk);
+      const auto [b, e] = d.chunk_of(d.rank, k);
       try {
         throw_if_cancelled();
         for (std::size_t i = b; i < e; ++i) f(i, worker);
@@ -146,7 +146,6 @@ unsigned thread_count(const SweepOptions& o) {
 }
 
 void for_each(std::size_t n, const std::function<void(std::size_t, unsigned)>& f, const SweepOptions& o) {
-  o.validate();
   run_chunks({n, std::max<std::size_t>(1, n / (thread_count(o) * 16)), 0, 1}, f, o);
 }
 
@@ -164,7 +163,6 @@ void run_dealt(const Deal& dealt, const std::function<void(std::size_t, unsigned
     return;
   }
   const Group& g = group();
-  o.validate();
   // This process's share; a failure here is told to the others instead of leaving them waiting.
   Header h{Ended::Ok, 0, 0};
   std::string message;
@@ -216,24 +214,20 @@ void run_dealt(const Deal& dealt, const std::function<void(std::size_t, unsigned
   if (cancelled) throw Cancelled();
 
   // The results: each process's chunks, in its order, from every process to every process.
-  std::vector<std::byte> mine;
-  auto own_chunks = [&](std::size_t r, auto&& visit) {
-    for (std::size_t c = r; c < dealt.chunks(); c += dealt.ranks) {
-      const std::size_t b = c * dealt.chunk, e = std::min(dealt.n, b + dealt.chunk);
-      visit(b, e);
-    }
-  };
   auto* bytes = static_cast<std::byte*>(slots);
-  own_chunks(dealt.rank, [&](std::size_t b, std::size_t e) {
+  std::vector<std::byte> mine;
+  for (std::size_t k = 0; k < dealt.chunks_of(dealt.rank); ++k) {
+    const auto [b, e] = dealt.chunk_of(dealt.rank, k);
     mine.insert(mine.end(), bytes + b * size, bytes + e * size);
-  });
+  }
   const std::vector<std::byte> results = g.all_gather(mine);
   at = 0;
   for (std::size_t r = 0; r < g.size(); ++r)
-    own_chunks(r, [&](std::size_t b, std::size_t e) {
+    for (std::size_t k = 0; k < dealt.chunks_of(r); ++k) {
+      const auto [b, e] = dealt.chunk_of(r, k);
       if (r != dealt.rank) std::memcpy(bytes + b * size, results.data() + at, (e - b) * size);
       at += (e - b) * size;
-    });
+    }
   if (o.progress && is_root() && busy_max > 0)
     fmt::print(stderr, "{}: {} processes, work {:.2f} s to {:.2f} s each, parallel efficiency {:.0f} %\n", o.label,
                g.size(), busy_min, busy_max, 100.0 * busy_sum / (double(g.size()) * busy_max));

@@ -10,12 +10,14 @@
 // on identically everywhere, a refinement or bisection included, and its result does not depend
 // on the number of processes or threads; only process 0 writes files. A failure or cancellation on
 // any process ends the sweep on every process, with the failing process named.
+#include <algorithm>
 #include <cstddef>
 #include <functional>
 #include <span>
 #include <stdexcept>
 #include <string>
 #include <type_traits>
+#include <utility>
 #include <vector>
 
 namespace mskstab::sweep {
@@ -69,6 +71,12 @@ namespace detail {
 struct Deal {
   std::size_t n = 0, chunk = 1, rank = 0, ranks = 1;
   std::size_t chunks() const { return (n + chunk - 1) / chunk; }
+  std::size_t chunks_of(std::size_t r) const { return chunks() > r ? (chunks() - r + ranks - 1) / ranks : 0; }
+  // The k-th chunk of process r, as the index range [first, second).
+  std::pair<std::size_t, std::size_t> chunk_of(std::size_t r, std::size_t k) const {
+    const std::size_t b = (r + k * ranks) * chunk;
+    return {b, std::min(n, b + chunk)};
+  }
 };
 Deal deal(std::size_t n, const Group& g);
 // Runs f on this process's chunks (on its threads); then, across the group, agrees on success
