@@ -16,7 +16,8 @@ namespace {
 
 // Runs the analysis of `config` and writes it; returns the summary written.
 using Command = nlohmann::json (*)(const io::Config& config, const RunOptions& run);
-enum Extra : unsigned { kNone = 0, kThreads = 1, kController = 2, kSolver = 4, kOver = 8 };
+// kSweeps: the command runs sweeps (--threads, and a checkpoint with --resume).
+enum Extra : unsigned { kNone = 0, kSweeps = 1, kController = 2, kSolver = 4, kOver = 8 };
 
 nlohmann::json lk_map(const io::Config& c, const RunOptions& r) {
   return io::write_lk_map(r.dir, stability::lk_map_analysis(c.setup, c.analysis, r.sweep), r.figures);
@@ -55,6 +56,7 @@ nlohmann::json design_force(const io::Config& c, const RunOptions& r) {
 void add_run(CLI::App& app, const std::string& name, const std::string& help, Command command, unsigned extra) {
   struct Opts {
     ConfigOptions config;
+    ResumeOptions resume;
     std::string out, controller, solver, algorithm, over;
     unsigned threads = 0;
     bool no_figures = false;
@@ -65,8 +67,10 @@ void add_run(CLI::App& app, const std::string& name, const std::string& help, Co
   o->config.add_to(*cmd);
   cmd->add_option("--out", o->out, "Output directory")->capture_default_str();
   cmd->add_flag("--no-figures", o->no_figures, "Skip the PNG figures");
-  if (extra & kThreads)
+  if (extra & kSweeps) {
     cmd->add_option("--threads", o->threads, "Worker threads (0 = all cores)")->capture_default_str();
+    o->resume.add_to(*cmd);
+  }
   if (extra & kController) cmd->add_option("--controller", o->controller, "fbff | ff | fb (default: controller.type)");
   if (extra & kOver) cmd->add_option("--over", o->over, "starts | targets (default: basin.over)");
   if (extra & kSolver) {
@@ -74,7 +78,7 @@ void add_run(CLI::App& app, const std::string& name, const std::string& help, Co
     cmd->add_option("--algorithm", o->algorithm,
                     "NLopt global algorithm by name, e.g. GN_DIRECT_L, GN_ISRES, GN_CRS2_LM");
   }
-  cmd->callback([o, command, name] {
+  cmd->callback([o, command, name, extra] {
     // Command options set typed fields of the loaded configuration, which is then checked again.
     io::Config c = o->config.load();
     if (!o->controller.empty()) c.setup.controller.kind = parse_enum<control::ControllerKind>(o->controller, "--controller");
@@ -82,18 +86,24 @@ void add_run(CLI::App& app, const std::string& name, const std::string& help, Co
     if (!o->algorithm.empty()) c.design.nlopt.algorithm = o->algorithm;
     if (!o->over.empty()) c.basin.over = parse_enum<region::Over>(o->over, "--over");
     c.validate();
-    io::OutputDirectory out(o->out);  // staged; replaces --out whole on commit, removed on failure
-    RunOptions run;
-    run.dir = out.path();
-    run.figures = !o->no_figures;
-    run.sweep.threads = o->threads;
-    run.sweep.progress = true;
-    run.progress = [name](const std::string& line) {
-      if (sweep::is_root()) fmt::print(stderr, "{}: {}\n", name, line);
+    const auto compute = [&] {
+      io::OutputDirectory out(o->out);  // staged; replaces --out whole on commit, removed on failure
+      RunOptions run;
+      run.dir = out.path();
+      run.figures = !o->no_figures;
+      run.sweep.threads = o->threads;
+      run.sweep.progress = true;
+      run.progress = [name](const std::string& line) {
+        if (sweep::is_root()) fmt::print(stderr, "{}: {}\n", name, line);
+      };
+      const nlohmann::json j = command(c, run);
+      out.commit();
+      fmt::print("{}: {}wrote {}\n", name, j.contains("message") ? j["message"].get<std::string>() + "; " : "", o->out);
     };
-    const nlohmann::json j = command(c, run);
-    out.commit();
-    fmt::print("{}: {}wrote {}\n", name, j.contains("message") ? j["message"].get<std::string>() + "; " : "", o->out);
+    if (extra & kSweeps)
+      o->resume.run(name, c, o->out, compute);
+    else
+      compute();
   });
 }
 
@@ -101,20 +111,20 @@ void add_run(CLI::App& app, const std::string& name, const std::string& help, Co
 
 void add_runs(CLI::App& app) {
   add_run(app, "lk-map", "LK conditions (26)-(27), eta/delta and admissible delay over the workspace; admissible gains",
-          lk_map, kThreads);
+          lk_map, kSweeps);
   add_run(app, "roots", "Certified characteristic roots of the linearised delay system and its delay margins", roots,
           kController);
   add_run(app, "chart", "Certified stability charts over (kp, kv) and (T, kp) for FB+FF and FB, with the LK boundary",
-          chart, kThreads);
+          chart, kSweeps);
   add_run(app, "potential", "Stationary points of the feedforward potential P in the joint box", potential, kNone);
   add_run(app, "potential-map", "Uniqueness of P's minimum over a grid of targets, both arrangements", potential_map,
-          kThreads);
+          kSweeps);
   add_run(app, "tune", "Tune Kp, Kv, gamma against simulated settling time and peak tension (NLopt or Ipopt)", tune,
           kSolver);
   add_run(app, "pareto", "Front of settling time against peak tension by the epsilon-constraint method", pareto, kNone);
   add_run(app, "basin",
           "Convergence regions of the nonlinear delayed arm by simulation: starts (or targets) that settle, over delays",
-          basin, kThreads | kController | kOver);
+          basin, kSweeps | kController | kOver);
   add_run(app, "design-force",
           "Internal-force design k_e with Ipopt: least total force for v_d >= v_min, K_ff >= kappa I", design_force,
           kNone);

@@ -12,6 +12,7 @@ namespace mskstab::app {
 void add_study(CLI::App& app) {
   struct Opts {
     ConfigOptions config;
+    ResumeOptions resume;
     std::string out = "notebooks_out/paper";
     bool no_figures = false;
     unsigned threads = 0;
@@ -22,6 +23,7 @@ void add_study(CLI::App& app) {
   cmd->add_option("--out", o->out, "Output directory")->capture_default_str();
   cmd->add_flag("--no-figures", o->no_figures, "Skip the PNG figures");
   cmd->add_option("--threads", o->threads, "Worker threads of the sweeps (0 = all cores)")->capture_default_str();
+  o->resume.add_to(*cmd);
   cmd->callback([o] {
     const io::Config c = o->config.load();
     io::check_output_target(o->out);
@@ -32,10 +34,12 @@ void add_study(CLI::App& app) {
     opts.progress = [](const std::string& line) {
       if (sweep::is_root()) fmt::print(stderr, "study: {}\n", line);
     };
-    const study::PaperStudy st = study::run_paper_study(c, opts);
-    io::OutputDirectory dir(o->out);
-    io::write_paper_study(dir.path(), st, !o->no_figures);
-    dir.commit();
+    o->resume.run("study", c, o->out, [&] {
+      const study::PaperStudy st = study::run_paper_study(c, opts);
+      io::OutputDirectory dir(o->out);
+      io::write_paper_study(dir.path(), st, !o->no_figures);
+      dir.commit();
+    });
     fmt::print(stderr, "study: wrote {} in {:.1f} s\n", (std::filesystem::path(o->out) / "report.md").string(),
                std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
   });

@@ -8,8 +8,11 @@
 #include <vector>
 
 #include <CLI/CLI.hpp>
+#include <fmt/format.h>
 
 #include "mskstab/io/config.hpp"
+#include "mskstab/io/output.hpp"
+#include "mskstab/sweep/checkpoint.hpp"
 #include "mskstab/sweep/sweep.hpp"
 
 namespace mskstab::app {
@@ -26,6 +29,46 @@ struct ConfigOptions {
   }
   io::Config load() const {
     return io::load_config(file.empty() ? std::nullopt : std::optional<std::filesystem::path>(file), overrides);
+  }
+};
+
+// A long command's sweeps are checkpointed beside its output directory (<out>.checkpoint): the
+// finished chunks are written about every --checkpoint-every seconds and when the run is stopped
+// (SIGTERM, SIGINT); --resume continues from them. The checkpoint is deleted once the output is
+// committed.
+struct ResumeOptions {
+  bool resume = false;
+  double every = 60;
+
+  void add_to(CLI::App& cmd) {
+    cmd.add_flag("--resume", resume,
+                 "Continue a stopped or killed run from <out>.checkpoint (the same command and configuration); "
+                 "without a checkpoint, start from the beginning");
+    cmd.add_option("--checkpoint-every", every, "Seconds between checkpoint writes of finished work (0 = every chunk)")
+        ->capture_default_str();
+  }
+  // Runs `body` (which computes, writes and commits into `out`) with the run's checkpoint active.
+  void run(const std::string& command, const io::Config& c, std::filesystem::path out,
+           const std::function<void()>& body) const {
+    out = out.lexically_normal();
+    if (out.filename().empty()) out = out.parent_path();
+    sweep::CheckpointOptions o;
+    o.dir = out.string() + ".checkpoint";
+    o.identity = fmt::format("mskstab {}\ncommand: {}\n{}", io::version(), command, io::to_toml_string(c));
+    o.interval = every;
+    o.resume = resume;
+    sweep::Checkpoint cp(o);
+    const sweep::CheckpointScope scope(&cp);
+    try {
+      body();
+    } catch (...) {
+      cp.write_pending();
+      if (sweep::is_root() && cp.on_disk())
+        fmt::print(stderr, "{}: the finished work is kept in {}; run the same command with --resume to continue\n",
+                   command, o.dir.string());
+      throw;
+    }
+    cp.finished();
   }
 };
 

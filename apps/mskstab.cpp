@@ -57,13 +57,13 @@ int main(int argc, char** argv) {
       fmt::print(stderr, "error: {} (see mskstab {}--help)\n", e.what(), used.empty() ? "" : used.front()->get_name() + " ");
     return 2;
   } catch (const mskstab::Cancelled&) {
-    if (root) fmt::print(stderr, "mskstab: interrupted by signal {}; nothing was written\n", static_cast<int>(g_signal));
+    if (root) fmt::print(stderr, "mskstab: interrupted by signal {}; no output was written\n", static_cast<int>(g_signal));
     return 128 + (g_signal ? g_signal : SIGINT);
   } catch (const mskstab::InputError& e) {
     if (root) fmt::print(stderr, "error: {}\n", e.what());  // every process refuses the same input
     return 2;
   } catch (const mskstab::sweep::GroupFailure& e) {
-    if (root) fmt::print(stderr, "error: {}; nothing was written\n", e.what());
+    if (root) fmt::print(stderr, "error: {}; no output was written\n", e.what());
     return 1;
   } catch (const std::exception& e) {
     if (mpi.active())

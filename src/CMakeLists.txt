@@ -9,6 +9,7 @@ add_library(mskstab
   mskstab/simulation/simulator.cpp
   mskstab/sweep/sweep.cpp
   mskstab/sweep/mpi.cpp
+  mskstab/sweep/checkpoint.cpp
   mskstab/scenario/setup.cpp
   mskstab/stability/linearization.cpp
   mskstab/stability/lk_conditions.cpp

@@ -127,6 +127,11 @@ for sig in TERM INT; do
   [ $rc -eq $want ] || { echo "FAIL: SIG$sig during study -> exit $rc (want $want)"; cat "$tmp/stderr"; fail=1; }
   [ -s "$tmp/keep/roots.json" ] && [ ! -e "$tmp/keep/report.md" ] || { echo "FAIL: SIG$sig changed the earlier output"; fail=1; }
   ls -d "$tmp"/keep.staging-* >/dev/null 2>&1 && { echo "FAIL: SIG$sig left a staging directory"; fail=1; }
+  # The finished chunks of its sweeps, if any, are kept for --resume, and the message says where.
+  if [ -e "$tmp/keep.checkpoint" ]; then
+    grep -q "finished work is kept in $tmp/keep.checkpoint" "$tmp/stderr" || { echo "FAIL: SIG$sig: checkpoint not told"; fail=1; }
+    rm -rf "$tmp/keep.checkpoint"
+  fi
 done
 [ $fail -eq 0 ] && echo "cli: all checks passed"
 exit $fail

@@ -2,7 +2,7 @@
 # Sweeps shared between MPI processes (issue 13): mpirun -np 2 and -np 3 give the same files as one
 # process with threads (CSV byte for byte, JSON value for value but for the wall-clock timings);
 # bad input is refused once, with exit 2 and nothing written; a failing process fails the job with
-# its rank named and leaves no result.
+# its rank named and leaves no result; a killed or stopped run resumes to the same files.
 set -u
 bin="$1"; src="$2"; mpirun="$3"
 py=${MSKSTAB_PYTHON:-/usr/bin/python3}
@@ -47,12 +47,54 @@ run_mpi -np 2 "$bin" basin --set basin.min_spacing=0.007 --out "$tmp/bad" >"$tmp
 [ "$(grep -c '^error: .*basin.min_spacing' "$tmp/stderr")" -eq 1 ] || { echo "FAIL: bad input not reported once"; cat "$tmp/stderr"; fail=1; }
 [ -e "$tmp/bad" ] && { echo "FAIL: bad input wrote $tmp/bad"; fail=1; }
 
-# A failing process: the job fails naming it, and no result (nor staging) is left.
+# A failing process: the job fails naming it, and no result (nor staging) is left, only the
+# checkpoint of the work that finished.
 run_mpi -np 2 -x MSKSTAB_FAIL_RANK=1 "$bin" basin --set basin.grid_spacing=0.08 --set basin.min_spacing=0.04 \
   --set basin.delay_points=0 --no-figures --out "$tmp/failed" >"$tmp/stdout" 2>"$tmp/stderr"; rc=$?
 [ $rc -ne 0 ] || { echo "FAIL: a failing process did not fail the job"; fail=1; }
 grep -q "process 1 of 2 failed: simulated failure" "$tmp/stderr" || { echo "FAIL: the failing process is not named"; cat "$tmp/stderr"; fail=1; }
-ls -d "$tmp"/failed* >/dev/null 2>&1 && { echo "FAIL: a failed job left $(ls -d "$tmp"/failed*)"; fail=1; }
+left=$(cd "$tmp" && ls -d failed* 2>/dev/null | tr '\n' ' ')
+[ "$left" = "failed.checkpoint " ] || { echo "FAIL: a failed job left '$left' (want only failed.checkpoint)"; fail=1; }
+grep -q "finished work is kept in $tmp/failed.checkpoint" "$tmp/stderr" || { echo "FAIL: the kept checkpoint is not told"; cat "$tmp/stderr"; fail=1; }
+
+# Checkpoint and resume: a run killed mid-way (SIGKILL, as a lost node: MSKSTAB_CHECKPOINT_KILL=n
+# kills a process once it has written n records) or stopped (SIGTERM, as a scheduler does) and then
+# resumed, with another number of processes or threads, gives the uninterrupted run's files.
+ck=(basin --no-figures --set basin.grid_spacing=0.04 --set basin.min_spacing=0.01 --set basin.delay_points=3
+    --set basin.margin_resolution=0.05)
+"$bin" "${ck[@]}" --threads 2 --out "$tmp/ck.ref" >/dev/null 2>&1 || { echo "FAIL: checkpoint reference run"; fail=1; }
+resumed() {  # resumed NAME: the killed run NAME has a checkpoint and no output; resume it and compare
+  local name="$1"; shift
+  [ -d "$tmp/$name.checkpoint" ] && [ ! -e "$tmp/$name" ] || { echo "FAIL: $name: no checkpoint, or an output"; fail=1; return; }
+  "$@" "$bin" "${ck[@]}" --resume --out "$tmp/$name" >/dev/null 2>"$tmp/stderr" ||
+    { echo "FAIL: resume of $name"; cat "$tmp/stderr"; fail=1; return; }
+  grep -q "resuming from $tmp/$name.checkpoint" "$tmp/stderr" || { echo "FAIL: $name did not resume"; fail=1; }
+  [ ! -e "$tmp/$name.checkpoint" ] || { echo "FAIL: $name: the checkpoint outlived the output"; fail=1; }
+  ls -d "$tmp/$name".staging-* >/dev/null 2>&1 && { echo "FAIL: $name: a killed run's staging was left"; fail=1; }
+  same "$tmp/ck.ref" "$tmp/$name"
+}
+( MSKSTAB_CHECKPOINT_KILL=25 exec "$bin" "${ck[@]}" --threads 2 --checkpoint-every 0 --out "$tmp/ck1" >/dev/null 2>&1 ) 2>/dev/null; rc=$?
+[ $rc -eq 137 ] || { echo "FAIL: the injected kill -> exit $rc (want 137)"; fail=1; }
+# The last record cut short, as by a kill during a write: it is ignored.
+last=$(ls "$tmp"/ck1.checkpoint/*.bin | tail -1); truncate -s -9 "$last"
+# Refused: a fresh run over the checkpoint, and a resume with another configuration (exit 2, kept).
+"$bin" "${ck[@]}" --out "$tmp/ck1" >/dev/null 2>"$tmp/stderr"; rc=$?
+[ $rc -eq 2 ] && grep -q "continue it with --resume" "$tmp/stderr" || { echo "FAIL: a fresh run over a checkpoint -> $rc"; cat "$tmp/stderr"; fail=1; }
+"$bin" "${ck[@]}" --set controller.delay=0.2 --resume --out "$tmp/ck1" >/dev/null 2>"$tmp/stderr"; rc=$?
+[ $rc -eq 2 ] && grep -q "written by a different run (in \[controller\]" "$tmp/stderr" ||
+  { echo "FAIL: a resume with another configuration -> $rc"; cat "$tmp/stderr"; fail=1; }
+resumed ck1 run_mpi -np 3
+# Killed under mpirun -np 2, resumed with threads.
+run_mpi -np 2 -x MSKSTAB_CHECKPOINT_KILL=20 "$bin" "${ck[@]}" --threads 1 --checkpoint-every 0 --out "$tmp/ck2" >/dev/null 2>&1
+resumed ck2 env
+# SIGTERM: exit 143, the finished chunks written at once (whatever the interval), then resumed.
+"$bin" "${ck[@]}" --threads 1 --set basin.grid_spacing=0.01 --set basin.min_spacing=0.005 --out "$tmp/ck3" >/dev/null 2>"$tmp/stderr" &
+pid=$!; sleep 2; kill -TERM $pid; wait $pid; rc=$?
+[ $rc -eq 143 ] || { echo "FAIL: SIGTERM -> exit $rc (want 143)"; fail=1; }
+grep -q "finished work is kept" "$tmp/stderr" || { echo "FAIL: SIGTERM kept no checkpoint"; cat "$tmp/stderr"; fail=1; }
+ck=("${ck[@]}" --set basin.grid_spacing=0.01 --set basin.min_spacing=0.005)
+"$bin" "${ck[@]}" --threads 2 --out "$tmp/ck.ref" >/dev/null 2>&1
+resumed ck3 env
 
 [ $fail -eq 0 ] && echo "mpi: all checks passed"
 exit $fail

@@ -10,6 +10,7 @@
 #include <sstream>
 
 #include <fcntl.h>
+#include <signal.h>
 #include <stdio.h>
 #include <unistd.h>
 
@@ -46,6 +47,29 @@ namespace {
 fs::path unique_sibling(const fs::path& base, const char* tag) {
   static std::atomic<unsigned long> counter{0};
   return fs::path(fmt::format("{}.{}-{}-{}", base.string(), tag, static_cast<long>(::getpid()), counter++));
+}
+
+std::string host_name() {
+  char h[256] = {};
+  if (::gethostname(h, sizeof h - 1) != 0 || h[0] == 0) return "host";
+  std::string s(h);
+  for (char& c : s)
+    if (c == '/' || c == '-') c = '_';
+  return s;
+}
+
+// Staging directories <dir>.staging-<this host>-<pid>-<n> of processes that no longer run (killed
+// by SIGKILL, which leaves no chance to clean up) are removed; another host's are left alone.
+void remove_stale_staging(const fs::path& target) {
+  std::error_code ec;
+  const fs::path parent = target.has_parent_path() ? target.parent_path() : fs::path(".");
+  const std::string prefix = target.filename().string() + ".staging-" + host_name() + "-";
+  for (const auto& entry : fs::directory_iterator(parent, ec)) {
+    const std::string name = entry.path().filename().string();
+    if (name.rfind(prefix, 0) != 0) continue;
+    const long pid = std::strtol(name.c_str() + prefix.size(), nullptr, 10);
+    if (pid > 0 && ::kill(static_cast<pid_t>(pid), 0) != 0 && errno == ESRCH) fs::remove_all(entry.path(), ec);
+  }
 }
 
 }  // namespace
@@ -96,7 +120,8 @@ OutputDirectory::OutputDirectory(fs::path target) : target_(target.lexically_nor
     return;
   }
   if (target_.has_parent_path()) fs::create_directories(target_.parent_path(), ec);
-  staging_ = unique_sibling(target_, "staging");
+  remove_stale_staging(target_);
+  staging_ = unique_sibling(target_, ("staging-" + host_name()).c_str());
   ensure_directory(staging_);
   write_text(staging_ / kMarker, fmt::format("mskstab {}: this directory is one run's output; the next run into it "
                                              "replaces it as a whole.\n", version()));

@@ -22,12 +22,13 @@ void ensure_directory(const std::filesystem::path& dir);
 void write_text(const std::filesystem::path& file, const std::string& text);
 
 // A command's output directory, replaced as a whole. Every file is written into a staging directory
-// beside it (<dir>.staging-<pid>-<n>), which commit() moves into place atomically: rename(2) when
+// beside it (<dir>.staging-<host>-<pid>-<n>), which commit() moves into place atomically: rename(2) when
 // <dir> does not exist, else renameat2(RENAME_EXCHANGE), so that a reader, or a concurrent run into
 // the same directory, sees the old set of files or the new one, never a mix (of two concurrent
 // runs the last to commit wins, whole). The previous contents are then deleted. A staging directory
 // that is never committed (an error, a cancellation on SIGINT or SIGTERM) is removed by the
-// destructor. The target must be absent, empty, or an earlier mskstab output (it holds the marker
+// destructor; one left by a killed process (SIGKILL) is removed by the next run into <dir> on that
+// host. The target must be absent, empty, or an earlier mskstab output (it holds the marker
 // file .mskstab-output): any other directory, or a file, is refused, so that nobody's own files
 // are replaced. In an MPI run only process 0 writes <dir>: the others stage into a private
 // temporary directory that commit() removes.

@@ -18,6 +18,7 @@
 
 #include "mskstab/cancel.hpp"
 #include "mskstab/error.hpp"
+#include "mskstab/sweep/checkpoint.hpp"
 
 namespace mskstab::sweep {
 
@@ -46,8 +47,12 @@ struct InSweep {
   ~InSweep() { t_in_sweep = was; }
 };
 
+// Called with each chunk [b, e) that this process finished (from the thread that ran it).
+using ChunkDone = std::function<void(std::size_t b, std::size_t e)>;
+
 // Runs f on the chunks of d that belong to d.rank, on the threads of o.
-void run_chunks(const Deal& d, const std::function<void(std::size_t, unsigned)>& f, const SweepOptions& o) {
+void run_chunks(const Deal& d, const std::function<void(std::size_t, unsigned)>& f, const SweepOptions& o,
+                const ChunkDone& chunk_done = {}) {
   o.validate();
   const std::size_t mine = d.chunks_of(d.rank);
   if (mine == 0) return;
@@ -76,6 +81,7 @@ void run_chunks(const Deal& d, const std::function<void(std::size_t, unsigned)>&
       try {
         throw_if_cancelled();
         for (std::size_t i = b; i < e; ++i) f(i, worker);
+        if (chunk_done) chunk_done(b, e);
       } catch (...) {
         std::lock_guard<std::mutex> lock(error_mutex);
         if (!error) error = std::current_exception();
@@ -145,8 +151,11 @@ unsigned thread_count(const SweepOptions& o) {
   return o.threads == 0 ? hw : o.threads;
 }
 
+// The chunks of a sweep in this process alone: about 16 per thread.
+Deal local_deal(std::size_t n, const SweepOptions& o) { return {n, std::max<std::size_t>(1, n / (thread_count(o) * 16)), 0, 1}; }
+
 void for_each(std::size_t n, const std::function<void(std::size_t, unsigned)>& f, const SweepOptions& o) {
-  run_chunks({n, std::max<std::size_t>(1, n / (thread_count(o) * 16)), 0, 1}, f, o);
+  run_chunks(local_deal(n, o), f, o);
 }
 
 namespace detail {
@@ -156,10 +165,43 @@ Deal deal(std::size_t n, const Group& g) {
   return {n, std::max<std::size_t>(1, n / (g.size() * 64)), g.rank(), g.size()};
 }
 
-void run_dealt(const Deal& dealt, const std::function<void(std::size_t, unsigned)>& f, void* slots, std::size_t size,
+void run_dealt(const Deal& shared, const std::function<void(std::size_t, unsigned)>& f, void* slots, std::size_t size,
                const SweepOptions& o) {
+  // A sweep of the run (not one nested in a cell) is checkpointed: its restored results are not
+  // computed again, and its finished chunks are recorded.
+  Checkpoint* const cp = t_in_sweep ? nullptr : checkpoint();
+  if (shared.ranks == 1 && !cp) {
+    for_each(shared.n, f, o);
+    return;
+  }
+  const Deal dealt = shared.ranks == 1 ? local_deal(shared.n, o) : shared;
+  auto* bytes = static_cast<std::byte*>(slots);
+  std::vector<char> done;  // restored from the checkpoint
+  const std::size_t sweep_id = cp ? cp->begin_sweep(dealt.n, size, bytes, done) : 0;
+  const auto todo = [&](std::size_t i, unsigned w) {
+    if (done.empty() || !done[i]) f(i, w);
+  };
+  ChunkDone chunk_done;
+  if (cp)
+    chunk_done = [&](std::size_t b, std::size_t e) {
+      if (std::find(done.begin() + std::ptrdiff_t(b), done.begin() + std::ptrdiff_t(e), 0) != done.begin() + std::ptrdiff_t(e))
+        cp->completed(sweep_id, dealt.n, size, b, e, bytes);
+    };
+  // A sweep that fails or is cancelled keeps its finished chunks.
+  const auto keep_finished = [&] {
+    try {
+      if (cp) cp->write_pending();
+    } catch (const std::exception& e) {
+      fmt::print(stderr, "warning: {}\n", e.what());
+    }
+  };
   if (dealt.ranks == 1) {
-    for_each(dealt.n, f, o);
+    try {
+      run_chunks(dealt, todo, o, chunk_done);
+    } catch (...) {
+      keep_finished();
+      throw;
+    }
     return;
   }
   const Group& g = group();
@@ -169,7 +211,7 @@ void run_dealt(const Deal& dealt, const std::function<void(std::size_t, unsigned
   const auto start = std::chrono::steady_clock::now();
   try {
     injected_failure(g);
-    run_chunks(dealt, f, o);
+    run_chunks(dealt, todo, o, chunk_done);
   } catch (const Cancelled&) {
     h.ended = Ended::Cancelled;
   } catch (const InputError& e) {
@@ -206,6 +248,7 @@ void run_dealt(const Deal& dealt, const std::function<void(std::size_t, unsigned
       failure_message = m;
     }
   }
+  if (first_failure || cancelled) keep_finished();
   if (first_failure) {
     if (first_failure->second.ended == Ended::InputError) throw InputError(failure_message);
     throw GroupFailure(first_failure->first,
@@ -214,7 +257,6 @@ void run_dealt(const Deal& dealt, const std::function<void(std::size_t, unsigned
   if (cancelled) throw Cancelled();
 
   // The results: each process's chunks, in its order, from every process to every process.
-  auto* bytes = static_cast<std::byte*>(slots);
   std::vector<std::byte> mine;
   for (std::size_t k = 0; k < dealt.chunks_of(dealt.rank); ++k) {
     const auto [b, e] = dealt.chunk_of(dealt.rank, k);

@@ -1,0 +1,267 @@
+#include "mskstab/sweep/checkpoint.hpp"
+
+#include <fcntl.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cerrno>
+#include <chrono>
+#include <csignal>
+#include <cstdint>
+#include <cstdlib>
+#include <cstring>
+#include <fstream>
+#include <map>
+#include <sstream>
+#include <stdexcept>
+#include <system_error>
+
+#include <fmt/format.h>
+
+#include "mskstab/error.hpp"
+#include "mskstab/sweep/sweep.hpp"
+
+namespace mskstab::sweep {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+constexpr char kMagic[8] = {'M', 'S', 'K', 'C', 'K', 'P', 'T', '1'};
+constexpr const char* kManifest = "manifest.txt";
+
+struct DiskHeader {
+  char magic[8];
+  std::uint64_t sweep, n, size, begin, end, checksum;
+};
+
+// FNV-1a, 64 bits: enough to tell a torn or damaged record from a whole one.
+std::uint64_t fnv1a(const std::byte* p, std::size_t n) {
+  std::uint64_t h = 1469598103934665603ull;
+  for (std::size_t i = 0; i < n; ++i) h = (h ^ static_cast<std::uint64_t>(p[i])) * 1099511628211ull;
+  return h;
+}
+
+double seconds_since(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+const auto kStart = std::chrono::steady_clock::now();
+
+std::string read_file(const fs::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  std::ostringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+// The first line where two identities differ, with the TOML table it is in.
+std::string first_difference(const std::string& theirs, const std::string& ours) {
+  std::istringstream a(theirs), b(ours);
+  std::string la, lb, table;
+  for (;;) {
+    const bool ga = static_cast<bool>(std::getline(a, la)), gb = static_cast<bool>(std::getline(b, lb));
+    if (!ga && !gb) return "none";
+    if (!ga) la = "(nothing)";
+    if (!gb) lb = "(nothing)";
+    if (la != lb || !ga || !gb)
+      return fmt::format("{}the checkpoint has '{}', this run '{}'", table.empty() ? "" : "in " + table + ", ", la, lb);
+    if (!la.empty() && la.front() == '[') table = la.substr(0, la.find(']') + 1);
+  }
+}
+
+void write_all(int fd, const std::byte* p, std::size_t n, const fs::path& file) {
+  while (n > 0) {
+    const ssize_t w = ::write(fd, p, n);
+    if (w < 0 && errno == EINTR) continue;
+    if (w <= 0) throw std::runtime_error(fmt::format("cannot write the checkpoint {}: {}", file.string(), std::strerror(errno)));
+    p += w;
+    n -= static_cast<std::size_t>(w);
+  }
+}
+
+// MSKSTAB_CHECKPOINT_KILL = n: the process kills itself (SIGKILL, as a lost node) once it has
+// written n records (fault injection for tests).
+void injected_kill(std::size_t written) {
+  static const char* v = std::getenv("MSKSTAB_CHECKPOINT_KILL");
+  if (v && written >= std::strtoull(v, nullptr, 10)) ::kill(::getpid(), SIGKILL);
+}
+
+Checkpoint* g_checkpoint = nullptr;
+
+}  // namespace
+
+void CheckpointOptions::validate() const {
+  require(interval >= 0 && interval <= kMaxInterval,
+          "Invalid option: --checkpoint-every = {}; it must lie in [0, {}] seconds (0 = after every chunk).", interval,
+          kMaxInterval);
+  MSKSTAB_DEMAND(!dir.empty());
+}
+
+Checkpoint::Checkpoint(CheckpointOptions options) : options_(std::move(options)) {
+  options_.validate();
+  // Every process judges the directory as it is before any of them writes (the all-gather below
+  // holds every process until all have judged), so they all take the same decision.
+  std::string refusal;
+  std::error_code ec;
+  try {
+    if (fs::exists(options_.dir, ec)) {
+      const fs::path manifest = options_.dir / kManifest;
+      if (!options_.resume)
+        refusal = fmt::format("Invalid output: {} holds the finished part of an interrupted run; continue it with "
+                              "--resume, or delete that directory to start over.", options_.dir.string());
+      else if (!fs::exists(manifest, ec))
+        refusal = fmt::format("Invalid resume: {} is not a mskstab checkpoint (no {}); delete it to start over.",
+                              options_.dir.string(), kManifest);
+      else if (const std::string theirs = read_file(manifest); theirs != options_.identity)
+        refusal = fmt::format("Invalid resume: the checkpoint {} was written by a different run ({}); run the same "
+                              "command and configuration, or delete it to start over.", options_.dir.string(),
+                              first_difference(theirs, options_.identity));
+      else
+        scan();
+    }
+  } catch (const std::exception& e) {
+    refusal = fmt::format("Invalid resume: cannot read the checkpoint {} ({}).", options_.dir.string(), e.what());
+  }
+  const std::byte mine{refusal.empty() ? std::uint8_t{0} : std::uint8_t{1}};
+  const std::vector<std::byte> all = group().all_gather(std::span<const std::byte>(&mine, 1));
+  if (!refusal.empty()) throw InputError(refusal);
+  for (std::size_t r = 0; r < all.size(); ++r)
+    if (all[r] != std::byte{0}) throw InputError(fmt::format("Invalid resume: process {} refused the checkpoint {}.", r,
+                                                             options_.dir.string()));
+  if (options_.resume && !records_.empty() && is_root())
+    fmt::print(stderr, "resuming from {}: {} records of finished work\n", options_.dir.string(), records_.size());
+}
+
+Checkpoint::~Checkpoint() {
+  try {
+    write_pending();
+  } catch (const std::exception& e) {
+    fmt::print(stderr, "warning: {}\n", e.what());
+  }
+  if (fd_ >= 0) ::close(fd_);
+}
+
+void Checkpoint::scan() {
+  std::vector<fs::path> files;
+  for (const auto& entry : fs::directory_iterator(options_.dir))
+    if (entry.is_regular_file() && entry.path().extension() == ".bin") files.push_back(entry.path());
+  std::sort(files.begin(), files.end());
+  for (const fs::path& f : files) {
+    std::ifstream in(f, std::ios::binary);
+    const std::size_t file_size = fs::file_size(f);
+    std::size_t at = 0;
+    DiskHeader h;
+    // A record cut short (the process was killed while writing it) ends the file's records.
+    while (at + sizeof h <= file_size && in.read(reinterpret_cast<char*>(&h), sizeof h)) {
+      if (std::memcmp(h.magic, kMagic, sizeof kMagic) != 0 || h.size == 0 || h.begin >= h.end || h.end > h.n) break;
+      const std::size_t bytes = (h.end - h.begin) * h.size;
+      if (at + sizeof h + bytes > file_size) break;
+      records_.push_back({h.sweep, h.n, h.size, h.begin, h.end, f, at + sizeof h, h.checksum});
+      at += sizeof h + bytes;
+      in.seekg(static_cast<std::streamoff>(at));
+    }
+  }
+}
+
+std::size_t Checkpoint::begin_sweep(std::size_t n, std::size_t size, std::byte* slots, std::vector<char>& done) {
+  const std::size_t k = sweeps_++;
+  done.assign(n, 0);
+  std::map<fs::path, std::ifstream> open;
+  std::vector<std::byte> buffer;
+  for (const Record& r : records_) {
+    if (r.sweep != k) continue;
+    if (r.n != n || r.size != size)
+      throw InputError(fmt::format("Invalid resume: the checkpoint {} does not match this run at its sweep {} ({} results "
+                                   "of {} bytes there, {} of {} here); delete it to start over.",
+                                   options_.dir.string(), k, r.n, r.size, n, size));
+    auto [it, fresh] = open.try_emplace(r.file);
+    if (fresh) it->second.open(r.file, std::ios::binary);
+    buffer.resize((r.end - r.begin) * size);
+    it->second.seekg(static_cast<std::streamoff>(r.offset));
+    if (!it->second.read(reinterpret_cast<char*>(buffer.data()), static_cast<std::streamsize>(buffer.size())) ||
+        fnv1a(buffer.data(), buffer.size()) != r.checksum) {
+      it->second.clear();
+      continue;  // damaged: these results are computed again
+    }
+    std::memcpy(slots + r.begin * size, buffer.data(), buffer.size());
+    for (std::size_t i = r.begin; i < r.end; ++i) {
+      restored_ += done[i] == 0;
+      done[i] = 1;
+    }
+  }
+  return k;
+}
+
+void Checkpoint::completed(std::size_t k, std::size_t n, std::size_t size, std::size_t b, std::size_t e,
+                           const std::byte* slots) {
+  const std::size_t bytes = (e - b) * size;
+  DiskHeader h{};
+  std::memcpy(h.magic, kMagic, sizeof kMagic);
+  h.sweep = k;
+  h.n = n;
+  h.size = size;
+  h.begin = b;
+  h.end = e;
+  h.checksum = fnv1a(slots + b * size, bytes);
+  const std::lock_guard<std::mutex> lock(mutex_);
+  const auto* hb = reinterpret_cast<const std::byte*>(&h);
+  pending_.insert(pending_.end(), hb, hb + sizeof h);
+  pending_.insert(pending_.end(), slots + b * size, slots + b * size + bytes);
+  ++pending_records_;
+  if (seconds_since(kStart) - last_write_ >= options_.interval) write_locked();
+}
+
+void Checkpoint::write_pending() {
+  const std::lock_guard<std::mutex> lock(mutex_);
+  write_locked();
+}
+
+void Checkpoint::write_locked() {
+  if (pending_.empty() || finished_) return;
+  if (fd_ < 0) {
+    fs::create_directories(options_.dir);
+    const fs::path manifest = options_.dir / kManifest;
+    if (!fs::exists(manifest)) {  // written whole (a temporary renamed), the same text by every process
+      const fs::path tmp = options_.dir / fmt::format(".manifest-{}-{}", group().rank(), ::getpid());
+      std::ofstream(tmp, std::ios::binary) << options_.identity;
+      fs::rename(tmp, manifest);
+    }
+    // A new file per process and start: a resumed run never appends behind a torn record.
+    file_ = options_.dir / fmt::format("p{:05}-{}-{}.bin", group().rank(), ::getpid(),
+                                       std::chrono::system_clock::now().time_since_epoch().count());
+    fd_ = ::open(file_.c_str(), O_WRONLY | O_CREAT | O_APPEND | O_CLOEXEC, 0644);
+    if (fd_ < 0)
+      throw std::runtime_error(fmt::format("cannot write the checkpoint {}: {}", file_.string(), std::strerror(errno)));
+  }
+  write_all(fd_, pending_.data(), pending_.size(), file_);
+  ::fdatasync(fd_);  // on disk before the work is counted as kept (a lost node keeps it too)
+  pending_.clear();
+  written_records_ += pending_records_;
+  pending_records_ = 0;
+  last_write_ = seconds_since(kStart);
+  injected_kill(written_records_);
+}
+
+bool Checkpoint::on_disk() const {
+  std::error_code ec;
+  return fs::exists(options_.dir, ec);
+}
+
+void Checkpoint::finished() {
+  const std::lock_guard<std::mutex> lock(mutex_);
+  finished_ = true;
+  pending_.clear();
+  pending_records_ = 0;
+  if (fd_ >= 0) ::close(fd_);
+  fd_ = -1;
+  if (is_root()) {
+    std::error_code ec;
+    fs::remove_all(options_.dir, ec);
+  }
+}
+
+Checkpoint* checkpoint() { return g_checkpoint; }
+CheckpointScope::CheckpointScope(Checkpoint* c) : previous_(g_checkpoint) { g_checkpoint = c; }
+CheckpointScope::~CheckpointScope() { g_checkpoint = previous_; }
+
+}  // namespace mskstab::sweep

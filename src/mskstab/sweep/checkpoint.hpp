@@ -1,0 +1,91 @@
+#pragma once
+// Checkpoint and resume for the sweep engine. A long run (a command, the study) is a fixed sequence
+// of sweeps: the program is deterministic, so the k-th sweep of a run and the k-th sweep of the same
+// run started again compute the same n results of the same size. While a Checkpoint is active,
+// every process appends the chunks it finished to its own file in the checkpoint directory (about
+// every `interval` seconds, and at once when the run is cancelled, e.g. by a scheduler's SIGTERM);
+// a run started again with resume = true reads every process's files, restores those results into
+// their slots and computes only the rest. The outputs are therefore byte-identical to an
+// uninterrupted run, for any number of processes and threads before and after.
+//
+// The directory holds manifest.txt (what the run computes: its identity, i.e. the command and its
+// resolved configuration, compared line by line on resume) and one file of records per process and
+// start, each record a header (sweep, n, size, index range, checksum) and the results' bytes. A
+// record cut short by a kill is detected by its length or checksum and ignored, so a process killed
+// at any moment (SIGKILL, a lost node) loses at most the work since its last write.
+#include <cstddef>
+#include <filesystem>
+#include <mutex>
+#include <string>
+#include <vector>
+
+namespace mskstab::sweep {
+
+struct CheckpointOptions {
+  static constexpr double kMaxInterval = 86400;
+  std::filesystem::path dir;  // the checkpoint directory (the commands use <out>.checkpoint)
+  std::string identity;       // what the run computes; a resume must present the same text
+  double interval = 60;       // seconds between writes of finished chunks, in [0, kMaxInterval]; 0 = every chunk
+  bool resume = false;        // continue from `dir` if it exists (else start from the beginning)
+  void validate() const;
+};
+
+class Checkpoint {
+ public:
+  // Without resume, an existing checkpoint directory is refused (InputError: resume it or delete
+  // it), so that a finished part of a long run is never thrown away by accident. With resume, a
+  // directory whose manifest differs from `identity` is refused, naming the first difference.
+  explicit Checkpoint(CheckpointOptions options);
+  ~Checkpoint();  // writes what is pending (a run ending by an error keeps its finished chunks)
+  Checkpoint(const Checkpoint&) = delete;
+  Checkpoint& operator=(const Checkpoint&) = delete;
+
+  const std::filesystem::path& dir() const { return options_.dir; }
+  std::size_t restored() const { return restored_; }  // results restored so far
+
+  // For the sweep engine. begin_sweep numbers the next sweep of the run and copies its restored
+  // results into `slots` (n slots of `size` bytes), marking them in `done`.
+  std::size_t begin_sweep(std::size_t n, std::size_t size, std::byte* slots, std::vector<char>& done);
+  // The results [b, e) of sweep k are final (thread-safe); written now if the interval has passed.
+  void completed(std::size_t k, std::size_t n, std::size_t size, std::size_t b, std::size_t e, const std::byte* slots);
+  void write_pending();  // writes every finished chunk not yet on disk (thread-safe)
+  bool on_disk() const;  // the directory exists (it holds finished work)
+  // The run's output is committed: the checkpoint is no longer needed (process 0 deletes it).
+  void finished();
+
+ private:
+  struct Record {
+    std::size_t sweep, n, size, begin, end;
+    std::filesystem::path file;
+    std::size_t offset;  // of the payload
+    std::size_t checksum;
+  };
+  void scan();
+  void write_locked();
+
+  CheckpointOptions options_;
+  std::vector<Record> records_;  // read on resume
+  std::size_t sweeps_ = 0, restored_ = 0;
+  std::mutex mutex_;
+  std::vector<std::byte> pending_;  // finished records not yet written, serialised
+  std::size_t pending_records_ = 0, written_records_ = 0;
+  double last_write_ = 0;  // seconds since construction
+  bool finished_ = false;
+  int fd_ = -1;
+  std::filesystem::path file_;
+};
+
+// The checkpoint of this process's sweeps (set for the duration of a run by the commands); null: none.
+Checkpoint* checkpoint();
+class CheckpointScope {
+ public:
+  explicit CheckpointScope(Checkpoint* c);
+  ~CheckpointScope();
+  CheckpointScope(const CheckpointScope&) = delete;
+  CheckpointScope& operator=(const CheckpointScope&) = delete;
+
+ private:
+  Checkpoint* previous_;
+};
+
+}  // namespace mskstab::sweep

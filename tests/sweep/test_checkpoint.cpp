@@ -1,0 +1,134 @@
+#include "mskstab/sweep/checkpoint.hpp"
+
+#include <atomic>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <stdexcept>
+
+#include "helpers.hpp"
+#include "mskstab/sweep/sweep.hpp"
+
+namespace mskstab::sweep {
+namespace {
+
+namespace fs = std::filesystem;
+
+struct Result {
+  double value;
+  int index;
+};
+Result f(std::size_t i) { return {std::sin(0.01 * double(i)), int(i)}; }
+
+// A run of two sweeps (n1 and n2 results); `fail_at` makes the second sweep fail there, as a
+// killed run stops. Counts the evaluations.
+struct TwoSweeps {
+  std::size_t n1 = 5000, n2 = 3001;
+  std::atomic<std::size_t> calls{0};
+  std::vector<Result> a, b;
+  void operator()(std::size_t fail_at = SIZE_MAX) {
+    const SweepOptions o{.threads = 2};
+    a = map<Result>(n1, [&](std::size_t i, unsigned) { ++calls; return f(i); }, o);
+    b = map<Result>(n2, [&](std::size_t i, unsigned) {
+          if (i == fail_at) throw std::runtime_error("stopped");
+          ++calls;
+          return f(i + n1);
+        }, o);
+  }
+};
+
+class CheckpointTest : public ::testing::Test {
+ protected:
+  fs::path dir = fs::temp_directory_path() / fmt::format("mskstab-test-checkpoint-{}", ::getpid());
+  void TearDown() override { fs::remove_all(dir); }
+  CheckpointOptions options(bool resume, std::string identity = "run A\n[x]\nk = 1\n") const {
+    return {.dir = dir, .identity = identity, .interval = 0, .resume = resume};
+  }
+};
+
+void expect_results(const TwoSweeps& r) {
+  for (std::size_t i = 0; i < r.n1; ++i) ASSERT_EQ(r.a[i].value, f(i).value);
+  for (std::size_t i = 0; i < r.n2; ++i) ASSERT_EQ(r.b[i].value, f(i + r.n1).value);
+}
+
+TEST_F(CheckpointTest, AResumedRunComputesOnlyWhatWasNotFinishedAndGivesTheSameResults) {
+  {
+    Checkpoint cp(options(false));
+    const CheckpointScope scope(&cp);
+    TwoSweeps r;
+    EXPECT_THROW(r(2000), std::runtime_error);  // the first sweep finished, the second in part
+  }
+  ASSERT_TRUE(fs::exists(dir / "manifest.txt"));
+  Checkpoint cp(options(true));
+  const CheckpointScope scope(&cp);
+  TwoSweeps r;
+  r();
+  expect_results(r);
+  // The first sweep and the second's chunks finished before the failure are not computed again.
+  EXPECT_GT(cp.restored(), r.n1);
+  EXPECT_EQ(r.calls.load() + cp.restored(), r.n1 + r.n2);
+  cp.finished();
+  EXPECT_FALSE(fs::exists(dir));  // the run is done: the checkpoint goes
+}
+
+TEST_F(CheckpointTest, ATornLastRecordIsIgnored) {
+  {
+    Checkpoint cp(options(false));
+    const CheckpointScope scope(&cp);
+    TwoSweeps r;
+    EXPECT_THROW(r(2000), std::runtime_error);
+  }
+  for (const auto& e : fs::directory_iterator(dir))
+    if (e.path().extension() == ".bin") fs::resize_file(e.path(), fs::file_size(e.path()) - 7);  // cut by a kill
+  Checkpoint cp(options(true));
+  const CheckpointScope scope(&cp);
+  TwoSweeps r;
+  r();
+  expect_results(r);
+  EXPECT_GT(cp.restored(), 0u);
+}
+
+TEST_F(CheckpointTest, AnotherRunsCheckpointIsRefused) {
+  {
+    Checkpoint cp(options(false));
+    const CheckpointScope scope(&cp);
+    TwoSweeps r;
+    EXPECT_THROW(r(10), std::runtime_error);
+  }
+  // Without --resume an existing checkpoint is not overwritten.
+  test::ExpectInputError([&] { Checkpoint cp(options(false)); }, {"--resume", dir.string()});
+  // Another identity: the first differing line is named, with its table.
+  test::ExpectInputError([&] { Checkpoint cp(options(true, "run A\n[x]\nk = 2\n")); },
+                         {"different run", "in [x]", "'k = 1'", "'k = 2'"});
+  // The same identity but a sweep of another size (another program): refused at that sweep.
+  Checkpoint cp(options(true));
+  const CheckpointScope scope(&cp);
+  test::ExpectInputError([] { map<Result>(17, [](std::size_t i, unsigned) { return f(i); }); }, {"sweep 0", "17"});
+  EXPECT_TRUE(fs::exists(dir));
+}
+
+TEST_F(CheckpointTest, ResumeWithoutACheckpointStartsFromTheBeginning) {
+  Checkpoint cp(options(true));
+  const CheckpointScope scope(&cp);
+  TwoSweeps r;
+  r();
+  expect_results(r);
+  EXPECT_EQ(cp.restored(), 0u);
+  EXPECT_EQ(r.calls.load(), r.n1 + r.n2);
+  test::ExpectInputError([&] { Checkpoint c(CheckpointOptions{.dir = dir, .identity = "", .interval = -1}); },
+                         {"--checkpoint-every", "-1"});
+}
+
+// Nothing is written before the interval has passed, unless the run stops.
+TEST_F(CheckpointTest, WritesWaitForTheInterval) {
+  Checkpoint cp({.dir = dir, .identity = "x", .interval = 3600, .resume = false});
+  const CheckpointScope scope(&cp);
+  TwoSweeps r;
+  r();
+  EXPECT_FALSE(fs::exists(dir));
+  EXPECT_THROW(r(100), std::runtime_error);
+  EXPECT_TRUE(fs::exists(dir));  // the stop wrote the finished chunks
+}
+
+}  // namespace
+}  // namespace mskstab::sweep
