@@ -43,7 +43,8 @@ nlohmann::json pareto(const io::Config& c, const RunOptions& r) {
   const auto front = design::pareto_front(c.setup, c.design, c.analysis.roots,
                                           [&](std::size_t i, const design::ParetoPoint& p, double s) {
                                             r.progress(design::progress_line(p, i, c.design.pareto_points, s));
-                                          });
+                                          },
+                                          r.sweep);
   return io::write_pareto(r.dir, front, r.figures);
 }
 nlohmann::json basin(const io::Config& c, const RunOptions& r) {
@@ -121,7 +122,7 @@ void add_runs(CLI::App& app) {
           kSweeps);
   add_run(app, "tune", "Tune Kp, Kv, gamma against simulated settling time and peak tension (NLopt or Ipopt)", tune,
           kSolver);
-  add_run(app, "pareto", "Front of settling time against peak tension by the epsilon-constraint method", pareto, kNone);
+  add_run(app, "pareto", "Front of settling time against peak tension by the epsilon-constraint method", pareto, kSweeps);
   add_run(app, "basin",
           "Convergence regions of the nonlinear delayed arm by simulation: starts (or targets) that settle, over delays",
           basin, kSweeps | kController | kOver);

@@ -1055,20 +1055,22 @@ settled), peak_tension [N], feasible (bool).)")
           "Writes pareto.csv, pareto.json (and pareto.png) into `out`, as `mskstab pareto`.");
   m.def(
       "pareto",
-      [](const py::object& config, const std::vector<std::string>& overrides, bool progress) {
+      [](const py::object& config, const std::vector<std::string>& overrides, long long threads, bool progress) {
         const io::Config c = make_config(config, overrides);
-        return run_released([c, progress] {
+        const sweep::SweepOptions sw = sweep_options(threads, progress);
+        return run_released([c, sw, progress] {
           auto report = [&](std::size_t i, const design::ParetoPoint& p, double s) {
             if (progress) fmt::print(stderr, "pareto: {}\n", design::progress_line(p, i, c.design.pareto_points, s));
           };
-          return ParetoResult{c, design::pareto_front(c.setup, c.design, c.analysis.roots, report)};
+          return ParetoResult{c, design::pareto_front(c.setup, c.design, c.analysis.roots, report, sw)};
         });
       },
       py::arg("config") = py::none(), py::arg("overrides") = std::vector<std::string>{}, py::kw_only(),
-      py::arg("progress") = false,
+      py::arg("threads") = 0, py::arg("progress") = false,
       (std::string("Front of settling time against peak tension by the epsilon-constraint method, with the paper's\n"
-                   "FB+FF and FF points (design.pareto_points points). Returns a mskstab.Pareto.\n") +
-       kConfigArgs)
+                   "FB+FF and FF points (design.pareto_points points). With design.pareto_warm_start = false the\n"
+                   "points are solved independently, on `threads` threads. Returns a mskstab.Pareto.\n") +
+       sweep_args + kConfigArgs)
           .c_str());
 
   py::class_<ForceDesignResult>(m, "ForceDesign", "An internal-force design (mskstab design-force).")

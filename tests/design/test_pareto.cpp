@@ -31,5 +31,30 @@ TEST(Pareto, FrontPointsRespectTheirPeakBound) {
   EXPECT_GT(f.simulations, 0u);
 }
 
+// Independent points (no warm start) are a sweep over the points: the front does not depend on the
+// threads, and each point is the tuning of its bound from the configured gains, as a chain's first
+// point is.
+TEST(Pareto, IndependentPointsDoNotDependOnTheThreadsAndStartFromTheConfiguredGains) {
+  TuningOptions o = small_budget();
+  o.pareto_points = 3;
+  o.pareto_peak_min = 230;
+  o.pareto_peak_max = 300;
+  const ParetoFront chain = pareto_front(scenario::paper_setup(), o, stability::RootOptions{});
+  o.pareto_warm_start = false;
+  const ParetoFront one = pareto_front(scenario::paper_setup(), o, stability::RootOptions{}, {}, {.threads = 1});
+  const ParetoFront three = pareto_front(scenario::paper_setup(), o, stability::RootOptions{}, {}, {.threads = 3});
+  ASSERT_EQ(one.points.size(), 3u);
+  ASSERT_EQ(three.points.size(), 3u);
+  EXPECT_EQ(one.simulations, three.simulations);
+  for (std::size_t i = 0; i < 3; ++i) {
+    EXPECT_EQ(one.points[i].x, three.points[i].x);
+    EXPECT_EQ(one.points[i].termination, three.points[i].termination);
+    EXPECT_EQ(one.points[i].outcome.peak_tension, three.points[i].outcome.peak_tension);
+    EXPECT_EQ(one.points[i].outcome.settling_time_1mm, three.points[i].outcome.settling_time_1mm);
+  }
+  EXPECT_EQ(one.points[0].x, chain.points[0].x);  // the chain's first point has no predecessor either
+  EXPECT_EQ(one.points[0].outcome.peak_tension, chain.points[0].outcome.peak_tension);
+}
+
 }  // namespace
 }  // namespace mskstab::design

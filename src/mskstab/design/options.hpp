@@ -58,6 +58,7 @@ struct TuningOptions {
   IpoptOptions ipopt;
   int pareto_points = 11;                               // epsilon-constraint points of `mskstab pareto`
   double pareto_peak_min = 180, pareto_peak_max = 380;  // range of peak_max [N]
+  bool pareto_warm_start = true;  // each point from the previous feasible one; false: independent points
   void validate() const;
 
   template <class A>
@@ -103,6 +104,9 @@ struct TuningOptions {
     a.integer("pareto_points", pareto_points, {"", closed(2, 1000), "epsilon-constraint points of mskstab pareto"});
     a.range("pareto_peak_range", pareto_peak_min, pareto_peak_max,
             {"N", positive(), "range of the peak-tension bound P_max"});
+    a.boolean("pareto_warm_start", pareto_warm_start,
+              {"", {}, "start each point from the previous feasible one (a chain); false: every point from the "
+                       "configured gains, solved independently on every core and MPI process"});
     a.tables("scenario", scenarios, "robust tuning: any number of start/target/delay triples (default: [scenario])",
              [](auto& t, DesignScenario& s) { s.describe(t); });
   }

@@ -1,12 +1,15 @@
 #pragma once
 // The front of settling time against peak tension by the epsilon-constraint method: minimum
 // t_s(settle_eps) subject to peak tension <= P_max, for P_max over a range, each point warm-started
-// from the previous feasible one; with the configured FB+FF and FF points for comparison.
+// from the previous feasible one (pareto_warm_start, a chain that runs in one thread) or every point
+// from the configured gains (independent: a sweep over the points, shared between threads and MPI
+// processes); with the configured FB+FF and FF points for comparison.
 #include <functional>
 #include <string>
 #include <vector>
 
 #include "mskstab/design/tuning.hpp"
+#include "mskstab/sweep/sweep.hpp"
 
 namespace mskstab::design {
 
@@ -33,6 +36,7 @@ struct ParetoFront {
 
 ParetoFront pareto_front(
     const scenario::Setup& setup, const TuningOptions& o, const stability::RootOptions& roots,
-    const std::function<void(std::size_t index, const ParetoPoint& point, double seconds)>& progress = {});
+    const std::function<void(std::size_t index, const ParetoPoint& point, double seconds)>& progress = {},
+    const sweep::SweepOptions& sweep = {});
 
 }  // namespace mskstab::design

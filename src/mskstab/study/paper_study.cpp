@@ -103,7 +103,8 @@ PaperStudy run_paper_study(const Config& base, const StudyOptions& options) {
   st.pareto = design::pareto_front(base.setup, base.design, base.analysis.roots,
                                    [&](std::size_t i, const design::ParetoPoint& p, double s) {
                                      report(design::progress_line(p, i, base.design.pareto_points, s));
-                                   });
+                                   },
+                                   options.sweep);
   report("design: pareto done");
   st.force = design::force_design_analysis(base.setup, base.force);
   return st;
