@@ -2,6 +2,7 @@
 // Figures reported in the issues come from here, as ratios against baselines run alongside.
 #include <benchmark/benchmark.h>
 
+#include <filesystem>
 #include <functional>
 
 #include <Eigen/LU>
@@ -14,6 +15,7 @@
 #include "mskstab/stability/maps.hpp"
 #include "mskstab/stability/potential_scan.hpp"
 #include "mskstab/stability/roots.hpp"
+#include "mskstab/sweep/checkpoint.hpp"
 
 namespace {
 
@@ -253,5 +255,20 @@ void BM_ConvergenceOneByOne(benchmark::State& state) {
   state.counters["simulations/s"] = benchmark::Counter(double(sims), benchmark::Counter::kIsRate);
 }
 BENCHMARK(BM_ConvergenceOneByOne)->Unit(benchmark::kMillisecond)->Iterations(1)->UseRealTime();
+
+// Checkpointing (issue 13): the refined map with every finished chunk written (and fdatasync'd) to
+// a checkpoint, against BM_ConvergenceMap/refined_20_to_5mm_2threads without one.
+void BM_ConvergenceMapCheckpointEveryChunk(benchmark::State& state) {
+  const scenario::Setup setup = scenario::paper_setup();
+  const std::filesystem::path dir = std::filesystem::temp_directory_path() / "mskstab-bench-checkpoint";
+  for (auto _ : state) {
+    std::filesystem::remove_all(dir);
+    sweep::Checkpoint cp({.dir = dir, .identity = "bench", .interval = 0, .resume = false});
+    const sweep::CheckpointScope scope(&cp);
+    benchmark::DoNotOptimize(region::convergence_map(setup, map_options(0.02), {.threads = 2}));
+    cp.finished();
+  }
+}
+BENCHMARK(BM_ConvergenceMapCheckpointEveryChunk)->Unit(benchmark::kMillisecond)->Iterations(2)->UseRealTime();
 
 BENCHMARK_MAIN();
