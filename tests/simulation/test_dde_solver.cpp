@@ -1,6 +1,7 @@
 #include "mskstab/simulation/dde_solver.hpp"
 
 #include <cmath>
+#include <limits>
 #include <vector>
 
 #include "helpers.hpp"
@@ -41,14 +42,16 @@ double exact(double t) {
   return v;
 }
 
-double solve(const DdeOptions& opt, double tf = 5.0) {
+double solve(const DdeOptions& opt, double tf = 5.0, int multiples = std::numeric_limits<int>::max(),
+             DdeStats* out = nullptr) {
   History<1> h;
   ScalarDde sys{&h};
   std::vector<double> bp;
-  make_breakpoints(0.0, tf, 1.0, {}, bp);
+  make_breakpoints(0.0, tf, 1.0, {}, bp, multiples);
   const auto stats = integrate_dde<1>(sys, h, 0.0, State<1>{1.0}, bp, opt,
                                       [](double, const State<1>&, const State<1>&) { return true; });
   EXPECT_EQ(stats.stop, DdeStop::Completed);
+  if (out) *out = stats;
   return h.points().back().y[0];
 }
 
@@ -84,6 +87,35 @@ TEST(DdeSolver, AdaptiveDopri5MeetsItsTolerance) {
     opt.abs_tol = opt.rel_tol = tol;
     EXPECT_LE(std::abs(solve(opt) - ref), tol) << "tol " << tol;
   }
+}
+
+// Breakpoints past kDopri5Multiples (where y^(k+1), k > 5, jumps) are not needed by dopri5: over 12
+// delays the solution still meets the tolerance against the method of steps, with fewer steps; the
+// step never exceeds max_step (the delay), so every stage's delayed time is in the history.
+TEST(DdeSolver, Dopri5NeedsNoBreakpointsPastTheSixthDerivative) {
+  DdeOptions opt;
+  opt.method = Method::Dopri5;
+  opt.max_step = 1.0;
+  const double ref = exact(12.0);
+  for (double tol : {1e-6, 1e-8, 1e-10}) {
+    opt.abs_tol = opt.rel_tol = tol;
+    DdeStats all, pruned;
+    const double e_all = std::abs(solve(opt, 12.0, std::numeric_limits<int>::max(), &all) - ref);
+    const double e_pruned = std::abs(solve(opt, 12.0, kDopri5Multiples, &pruned) - ref);
+    EXPECT_LE(e_pruned, tol) << "tol " << tol;
+    EXPECT_LE(e_pruned, 10 * e_all + 1e-15) << "tol " << tol;
+    EXPECT_LT(pruned.rhs_calls, all.rhs_calls) << "tol " << tol;
+  }
+  // Without any breakpoint past t = 0 the long steps are still bounded by the delay.
+  opt.abs_tol = opt.rel_tol = 1e-3;
+  opt.max_step = 0.25;
+  History<1> h;
+  ScalarDde sys{&h};
+  std::vector<double> bp;
+  make_breakpoints(0.0, 12.0, 1.0, {}, bp, 0);
+  ASSERT_EQ(bp.size(), 1u);
+  integrate_dde<1>(sys, h, 0.0, State<1>{1.0}, bp, opt, [](double, const State<1>&, const State<1>&) { return true; });
+  for (std::size_t i = 1; i < h.size(); ++i) ASSERT_LE(h.points()[i].t - h.points()[i - 1].t, 0.25 + 1e-12);
 }
 
 // The System concept's promise: the last evaluation before the observer sees an accepted point is
@@ -130,6 +162,10 @@ TEST(DdeSolver, BreakpointsIncludeDelayMultiplesAndEnd) {
   EXPECT_DOUBLE_EQ(bp[4], 1.0);
   make_breakpoints(0.0, 2.5, 0.0, {}, bp);
   ASSERT_EQ(bp.size(), 1u);
+  make_breakpoints(0.0, 1.0, 0.3, extra, bp, 2);  // the multiples up to 2T only
+  ASSERT_EQ(bp.size(), 4u);
+  EXPECT_DOUBLE_EQ(bp[2], 0.6);
+  EXPECT_DOUBLE_EQ(bp[3], 1.0);
 }
 
 }  // namespace

@@ -2,9 +2,14 @@
 // Integration of a retarded delay-differential system y'(t) = f(t, y(t), y(t - T)) with Boost.Odeint
 // steppers and our own history (odeint has no delays).
 //
-// The constant initial history makes y' jump at t = 0, and that kink travels to t = T, 2T, ...;
-// these breakpoints (and any the system adds, e.g. camera frames) are step boundaries, never stepped
-// across. Every step is at most T long, so each stage's delayed time lies in the stored history.
+// The constant initial history makes y' jump at t = 0, and that kink travels to t = T, 2T, ...,
+// smoothed by one order each time: at kT the derivative y^(k+1) jumps. These breakpoints (and any
+// the system adds, e.g. camera frames) are step boundaries, never stepped across, as far as they
+// matter to the method: RK4 (fixed steps per segment) stops at every kT, dopri5 at kT for
+// k <= kDopri5Multiples, where y^(6) jumps; beyond, the jump is of an order that a 5th-order method
+// does not see (Shampine & Thompson, dde23: discontinuities above the method's order are not
+// tracked). Every step is at most T long (DdeOptions::max_step), so each stage's delayed time lies
+// in the stored history.
 //
 // The System concept:
 //   void operator()(const State<N>& y, State<N>& dydt, double t) const;   // reads the history it holds
@@ -39,7 +44,12 @@ struct DdeOptions {
   double initial_step = 1e-3;         // Dopri5: first trial step [s]
   double min_step = 1e-12;            // Dopri5: a step below this ends the run as failed [s]
   std::size_t max_steps = 5'000'000;  // accepted steps before the run ends as failed
+  // Longest step [s], set by the caller to the delay (not a configuration key).
+  double max_step = std::numeric_limits<double>::infinity();
 };
+
+// The multiples kT at which dopri5 stops (see above): y^(k+1) jumps there, up to y^(6).
+inline constexpr int kDopri5Multiples = 5;
 
 enum class DdeStop { Completed, ObserverStopped, StepTooSmall, TooManySteps };
 
@@ -51,13 +61,13 @@ struct DdeStats {
   std::size_t rhs_calls = 0;
 };
 
-// Merges breakpoints into a sorted list within (t0, tf], always ending at tf: multiples of T and
-// the `extra` ones the system supplies.
+// Merges breakpoints into a sorted list within (t0, tf], always ending at tf: the multiples kT,
+// k <= multiples, and the `extra` ones the system supplies.
 inline void make_breakpoints(double t0, double tf, double delay, std::span<const double> extra,
-                             std::vector<double>& out) {
+                             std::vector<double>& out, int multiples = std::numeric_limits<int>::max()) {
   out.clear();
   if (delay > 0) {
-    for (int k = 1;; ++k) {
+    for (int k = 1; k <= multiples; ++k) {
       const double b = t0 + k * delay;
       if (b >= tf) break;
       out.push_back(b);
@@ -189,6 +199,7 @@ class DdeIntegrator {
     auto f = [this](const S& y, S& dydt, double t) { rhs(y, dydt, t); };
     S y_new{}, dydt_new{};
     while (t_ < segment_end) {
+      dt_ = std::min(dt_, opt_.max_step);
       const bool last = dt_ >= segment_end - t_;
       double h = last ? segment_end - t_ : dt_;
       double t_try = t_;

@@ -64,7 +64,10 @@ Outcome Simulator::run(const Scenario& s) {
       if (b >= s.t_final) break;
       frames_.push_back(b);
     }
-  make_breakpoints(0.0, s.t_final, c.delay, frames_, breakpoints_);
+  DdeOptions dde = s.options.dde;
+  if (c.delay > 0) dde.max_step = c.delay;
+  make_breakpoints(0.0, s.t_final, c.delay, frames_, breakpoints_,
+                   dde.method == Method::Dopri5 ? kDopri5Multiples : std::numeric_limits<int>::max());
   aux_.clear();
 
   Outcome out;
@@ -86,7 +89,7 @@ Outcome Simulator::run(const Scenario& s) {
     return true;
   };
   ArmState y0{s.theta0[0], s.theta0[1], 0.0, 0.0};
-  out.stats = integrate_dde<4>(loop, history_, 0.0, y0, breakpoints_, s.options.dde, observer);
+  out.stats = integrate_dde<4>(loop, history_, 0.0, y0, breakpoints_, dde, observer);
   out.t_end = out.stats.t_end;
 
   // Outcome measures over the stored points.
