@@ -62,7 +62,11 @@ struct ResumeOptions {
     try {
       body();
     } catch (...) {
-      cp.write_pending();
+      try {
+        cp.write_pending();
+      } catch (const std::exception& e) {  // the run's own error is the one to report
+        fmt::print(stderr, "warning: {}\n", e.what());
+      }
       if (sweep::is_root() && cp.on_disk())
         fmt::print(stderr, "{}: the finished work is kept in {}; run the same command with --resume to continue\n",
                    command, o.dir.string());

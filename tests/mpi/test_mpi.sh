@@ -72,7 +72,7 @@ resumed() {  # resumed NAME: the killed run NAME has a checkpoint and no output;
     { echo "FAIL: resume of $name"; cat "$tmp/stderr"; fail=1; return; }
   grep -q "resuming from $tmp/$name.checkpoint" "$tmp/stderr" || { echo "FAIL: $name did not resume"; fail=1; }
   [ ! -e "$tmp/$name.checkpoint" ] || { echo "FAIL: $name: the checkpoint outlived the output"; fail=1; }
-  ls -d "$tmp/$name".staging-* >/dev/null 2>&1 && { echo "FAIL: $name: a killed run's staging was left"; fail=1; }
+  ls -d "$tmp/$name".staging-* >/dev/null 2>&1 && { echo "FAIL: $name: a killed run's staging was left: $(ls -d "$tmp/$name".staging-*)"; fail=1; }
   same "$tmp/ck.ref" "$tmp/$name"
 }
 ( MSKSTAB_CHECKPOINT_KILL=25 exec "$bin" "${ck[@]}" --threads 2 --checkpoint-every 0 --out "$tmp/ck1" >/dev/null 2>&1 ) 2>/dev/null; rc=$?
@@ -86,8 +86,14 @@ last=$(ls "$tmp"/ck1.checkpoint/*.bin | tail -1); truncate -s -9 "$last"
 [ $rc -eq 2 ] && grep -q "written by a different run (in \[controller\]" "$tmp/stderr" ||
   { echo "FAIL: a resume with another configuration -> $rc"; cat "$tmp/stderr"; fail=1; }
 resumed ck1 run_mpi -np 3
-# Killed under mpirun -np 2, resumed with threads.
+# Killed under mpirun -np 2, resumed with threads, once mpirun's other process has ended (mpirun
+# may return while it still ends it; the killed process may be left a zombie, which the resumed run
+# counts as gone when it removes the killed run's staging directory).
 run_mpi -np 2 -x MSKSTAB_CHECKPOINT_KILL=20 "$bin" "${ck[@]}" --threads 1 --checkpoint-every 0 --out "$tmp/ck2" >/dev/null 2>&1
+for _ in $(seq 100); do
+  grep -lsa -- "$tmp/[c]k2" /proc/[0-9]*/cmdline >/dev/null || break  # [c]: not this grep itself
+  sleep 0.1
+done
 resumed ck2 env
 # SIGTERM: exit 143, the finished chunks written at once (whatever the interval), then resumed.
 "$bin" "${ck[@]}" --threads 1 --set basin.grid_spacing=0.01 --set basin.min_spacing=0.005 --out "$tmp/ck3" >/dev/null 2>"$tmp/stderr" &

@@ -3,6 +3,7 @@
 #include <atomic>
 #include <cmath>
 #include <filesystem>
+#include <cstdint>
 #include <fstream>
 #include <stdexcept>
 
@@ -117,6 +118,63 @@ TEST_F(CheckpointTest, ResumeWithoutACheckpointStartsFromTheBeginning) {
   EXPECT_EQ(r.calls.load(), r.n1 + r.n2);
   test::ExpectInputError([&] { Checkpoint c(CheckpointOptions{.dir = dir, .identity = "", .interval = -1}); },
                          {"--checkpoint-every", "-1"});
+}
+
+// A record whose header is damaged (here its sweep number) fails its checksum and is computed again,
+// and records of another run (another identity) in the same directory are not used.
+TEST_F(CheckpointTest, DamagedHeadersAndOtherRunsRecordsAreNotUsed) {
+  {
+    Checkpoint cp(options(false));
+    const CheckpointScope scope(&cp);
+    TwoSweeps r;
+    EXPECT_THROW(r(2000), std::runtime_error);
+  }
+  {  // another run writes into the same directory (as a concurrent run with another configuration)
+    CheckpointOptions other = options(true, "run B\n");
+    other.resume = false;
+    fs::rename(dir, dir.string() + ".keep");
+    Checkpoint cp(other);
+    const CheckpointScope scope(&cp);
+    EXPECT_THROW(map<Result>(5000, [](std::size_t i, unsigned) {
+                   if (i == 4000) throw std::runtime_error("stopped");
+                   return Result{-1.0, -1};  // wrong for run A
+                 }, {.threads = 1}),
+                 std::runtime_error);
+  }
+  for (const auto& e : fs::directory_iterator(dir))
+    if (e.path().extension() == ".bin") fs::rename(e.path(), dir.string() + ".keep/" + e.path().filename().string());
+  fs::remove_all(dir);
+  fs::rename(dir.string() + ".keep", dir);
+  // Flip the sweep number of the first record: 0 -> 1.
+  fs::path first;
+  for (const auto& e : fs::directory_iterator(dir))
+    if (e.path().extension() == ".bin" && e.path().filename().string().rfind("p", 0) == 0 &&
+        (first.empty() || e.path() < first))
+      first = e.path();
+  {
+    std::fstream f(first, std::ios::in | std::ios::out | std::ios::binary);
+    f.seekp(8 + 8);  // magic, run, then sweep
+    const std::uint64_t one = 1;
+    f.write(reinterpret_cast<const char*>(&one), sizeof one);
+  }
+  Checkpoint cp(options(true));
+  const CheckpointScope scope(&cp);
+  TwoSweeps r;
+  r();
+  expect_results(r);
+  EXPECT_GT(cp.restored(), 0u);
+}
+
+// A checkpoint that cannot be written stops checkpointing, not the run.
+TEST_F(CheckpointTest, AnUnwritableCheckpointDoesNotStopTheRun) {
+  fs::create_directories(dir.parent_path());
+  std::ofstream(dir.string() + ".blocker") << "x";
+  Checkpoint cp({.dir = fs::path(dir.string() + ".blocker") / "inside", .identity = "x", .interval = 0, .resume = false});
+  const CheckpointScope scope(&cp);
+  TwoSweeps r;
+  r();
+  expect_results(r);
+  fs::remove(dir.string() + ".blocker");
 }
 
 // Nothing is written before the interval has passed, unless the run stops.

@@ -58,6 +58,17 @@ std::string host_name() {
   return s;
 }
 
+// Process `pid` runs on this host: it exists and is not a zombie (a killed process whose parent,
+// e.g. an mpirun that has already returned, has not reaped it yet).
+bool running(long pid) {
+  if (::kill(static_cast<pid_t>(pid), 0) != 0 && errno == ESRCH) return false;
+  std::ifstream stat(fmt::format("/proc/{}/stat", pid));
+  std::string line;
+  if (!std::getline(stat, line)) return true;  // no /proc: kill's answer stands
+  const auto paren = line.rfind(')');            // "pid (comm) S ...": the state follows the name
+  return paren == std::string::npos || paren + 2 >= line.size() || (line[paren + 2] != 'Z' && line[paren + 2] != 'X');
+}
+
 // Staging directories <dir>.staging-<this host>-<pid>-<n> of processes that no longer run (killed
 // by SIGKILL, which leaves no chance to clean up) are removed; another host's are left alone.
 void remove_stale_staging(const fs::path& target) {
@@ -68,7 +79,7 @@ void remove_stale_staging(const fs::path& target) {
     const std::string name = entry.path().filename().string();
     if (name.rfind(prefix, 0) != 0) continue;
     const long pid = std::strtol(name.c_str() + prefix.size(), nullptr, 10);
-    if (pid > 0 && ::kill(static_cast<pid_t>(pid), 0) != 0 && errno == ESRCH) fs::remove_all(entry.path(), ec);
+    if (pid > 0 && !running(pid)) fs::remove_all(entry.path(), ec);
   }
 }
 
@@ -114,8 +125,9 @@ OutputDirectory::OutputDirectory(fs::path target) : target_(target.lexically_nor
   if (!sweep::is_root()) {
     // Another process of an MPI run: it computes what process 0 writes, and writes nowhere that lasts.
     discard_ = true;
-    staging_ = unique_sibling(fs::temp_directory_path() / "mskstab-output",
-                              fmt::format("process{}", sweep::group().rank()).c_str());
+    const fs::path base = fs::temp_directory_path() / "mskstab-output";
+    remove_stale_staging(base);
+    staging_ = unique_sibling(base, ("staging-" + host_name()).c_str());
     ensure_directory(staging_);
     return;
   }

@@ -7,6 +7,7 @@
 #include <cerrno>
 #include <chrono>
 #include <csignal>
+#include <cstddef>
 #include <cstdint>
 #include <cstdlib>
 #include <cstring>
@@ -30,16 +31,17 @@ namespace {
 constexpr char kMagic[8] = {'M', 'S', 'K', 'C', 'K', 'P', 'T', '1'};
 constexpr const char* kManifest = "manifest.txt";
 
-struct DiskHeader {
-  char magic[8];
-  std::uint64_t sweep, n, size, begin, end, checksum;
-};
+using DiskHeader = Checkpoint::Header;
 
 // FNV-1a, 64 bits: enough to tell a torn or damaged record from a whole one.
-std::uint64_t fnv1a(const std::byte* p, std::size_t n) {
-  std::uint64_t h = 1469598103934665603ull;
+std::uint64_t fnv1a(const std::byte* p, std::size_t n, std::uint64_t h = 1469598103934665603ull) {
   for (std::size_t i = 0; i < n; ++i) h = (h ^ static_cast<std::uint64_t>(p[i])) * 1099511628211ull;
   return h;
+}
+std::uint64_t fnv1a(const std::string& s) { return fnv1a(reinterpret_cast<const std::byte*>(s.data()), s.size()); }
+// The checksum of a record: its header's fields (all but the checksum) and its results.
+std::uint64_t record_checksum(const DiskHeader& h, const std::byte* payload, std::size_t bytes) {
+  return fnv1a(payload, bytes, fnv1a(reinterpret_cast<const std::byte*>(&h), offsetof(DiskHeader, checksum)));
 }
 
 double seconds_since(std::chrono::steady_clock::time_point t0) {
@@ -97,7 +99,7 @@ void CheckpointOptions::validate() const {
   MSKSTAB_DEMAND(!dir.empty());
 }
 
-Checkpoint::Checkpoint(CheckpointOptions options) : options_(std::move(options)) {
+Checkpoint::Checkpoint(CheckpointOptions options) : options_(std::move(options)), run_(fnv1a(options_.identity)) {
   options_.validate();
   // Every process judges the directory as it is before any of them writes (the all-gather below
   // holds every process until all have judged), so they all take the same decision.
@@ -106,7 +108,10 @@ Checkpoint::Checkpoint(CheckpointOptions options) : options_(std::move(options))
   try {
     if (fs::exists(options_.dir, ec)) {
       const fs::path manifest = options_.dir / kManifest;
-      if (!options_.resume)
+      if (!fs::is_directory(options_.dir, ec))
+        refusal = fmt::format("Invalid output: {}, the place of the run's checkpoint, is a file; move or delete it.",
+                              options_.dir.string());
+      else if (!options_.resume)
         refusal = fmt::format("Invalid output: {} holds the finished part of an interrupted run; continue it with "
                               "--resume, or delete that directory to start over.", options_.dir.string());
       else if (!fs::exists(manifest, ec))
@@ -152,11 +157,12 @@ void Checkpoint::scan() {
     std::size_t at = 0;
     DiskHeader h;
     // A record cut short (the process was killed while writing it) ends the file's records.
+    const std::uint64_t run = fnv1a(options_.identity);
     while (at + sizeof h <= file_size && in.read(reinterpret_cast<char*>(&h), sizeof h)) {
       if (std::memcmp(h.magic, kMagic, sizeof kMagic) != 0 || h.size == 0 || h.begin >= h.end || h.end > h.n) break;
       const std::size_t bytes = (h.end - h.begin) * h.size;
-      if (at + sizeof h + bytes > file_size) break;
-      records_.push_back({h.sweep, h.n, h.size, h.begin, h.end, f, at + sizeof h, h.checksum});
+      if (bytes / h.size != h.end - h.begin || at + sizeof h + bytes > file_size) break;
+      if (h.run == run) records_.push_back({h, f, at + sizeof h});
       at += sizeof h + bytes;
       in.seekg(static_cast<std::streamoff>(at));
     }
@@ -169,22 +175,23 @@ std::size_t Checkpoint::begin_sweep(std::size_t n, std::size_t size, std::byte* 
   std::map<fs::path, std::ifstream> open;
   std::vector<std::byte> buffer;
   for (const Record& r : records_) {
-    if (r.sweep != k) continue;
-    if (r.n != n || r.size != size)
-      throw InputError(fmt::format("Invalid resume: the checkpoint {} does not match this run at its sweep {} ({} results "
-                                   "of {} bytes there, {} of {} here); delete it to start over.",
-                                   options_.dir.string(), k, r.n, r.size, n, size));
+    const DiskHeader& h = r.header;
+    if (h.sweep != k) continue;
     auto [it, fresh] = open.try_emplace(r.file);
     if (fresh) it->second.open(r.file, std::ios::binary);
-    buffer.resize((r.end - r.begin) * size);
+    buffer.resize((h.end - h.begin) * h.size);
     it->second.seekg(static_cast<std::streamoff>(r.offset));
     if (!it->second.read(reinterpret_cast<char*>(buffer.data()), static_cast<std::streamsize>(buffer.size())) ||
-        fnv1a(buffer.data(), buffer.size()) != r.checksum) {
+        record_checksum(h, buffer.data(), buffer.size()) != h.checksum) {
       it->second.clear();
-      continue;  // damaged: these results are computed again
+      continue;  // damaged (header or results): these results are computed again
     }
-    std::memcpy(slots + r.begin * size, buffer.data(), buffer.size());
-    for (std::size_t i = r.begin; i < r.end; ++i) {
+    if (h.n != n || h.size != size)
+      throw InputError(fmt::format("Invalid resume: the checkpoint {} does not match this run at its sweep {} ({} results "
+                                   "of {} bytes there, {} of {} here); delete it to start over.",
+                                   options_.dir.string(), k, h.n, h.size, n, size));
+    std::memcpy(slots + h.begin * size, buffer.data(), buffer.size());
+    for (std::size_t i = h.begin; i < h.end; ++i) {
       restored_ += done[i] == 0;
       done[i] = 1;
     }
@@ -197,12 +204,13 @@ void Checkpoint::completed(std::size_t k, std::size_t n, std::size_t size, std::
   const std::size_t bytes = (e - b) * size;
   DiskHeader h{};
   std::memcpy(h.magic, kMagic, sizeof kMagic);
+  h.run = run_;
   h.sweep = k;
   h.n = n;
   h.size = size;
   h.begin = b;
   h.end = e;
-  h.checksum = fnv1a(slots + b * size, bytes);
+  h.checksum = record_checksum(h, slots + b * size, bytes);
   const std::lock_guard<std::mutex> lock(mutex_);
   const auto* hb = reinterpret_cast<const std::byte*>(&h);
   pending_.insert(pending_.end(), hb, hb + sizeof h);
@@ -217,13 +225,28 @@ void Checkpoint::write_pending() {
 }
 
 void Checkpoint::write_locked() {
-  if (pending_.empty() || finished_) return;
+  if (pending_.empty() || finished_ || broken_) return;
+  try {
+    write_to_disk();
+  } catch (const std::exception& e) {
+    // The run goes on without a checkpoint: losing the means to resume must not lose the run.
+    broken_ = true;
+    pending_.clear();
+    pending_records_ = 0;
+    fmt::print(stderr, "warning: {}; the run goes on without checkpointing\n", e.what());
+  }
+}
+
+void Checkpoint::write_to_disk() {
   if (fd_ < 0) {
     fs::create_directories(options_.dir);
     const fs::path manifest = options_.dir / kManifest;
     if (!fs::exists(manifest)) {  // written whole (a temporary renamed), the same text by every process
       const fs::path tmp = options_.dir / fmt::format(".manifest-{}-{}", group().rank(), ::getpid());
-      std::ofstream(tmp, std::ios::binary) << options_.identity;
+      std::ofstream out(tmp, std::ios::binary);
+      out << options_.identity;
+      out.close();
+      if (!out) throw std::runtime_error(fmt::format("cannot write the checkpoint {}", manifest.string()));
       fs::rename(tmp, manifest);
     }
     // A new file per process and start: a resumed run never appends behind a torn record.
@@ -234,7 +257,8 @@ void Checkpoint::write_locked() {
       throw std::runtime_error(fmt::format("cannot write the checkpoint {}: {}", file_.string(), std::strerror(errno)));
   }
   write_all(fd_, pending_.data(), pending_.size(), file_);
-  ::fdatasync(fd_);  // on disk before the work is counted as kept (a lost node keeps it too)
+  if (::fdatasync(fd_) != 0)
+    throw std::runtime_error(fmt::format("cannot write the checkpoint {}: {}", file_.string(), std::strerror(errno)));  // on disk before the work is counted as kept (a lost node keeps it too)
   pending_.clear();
   written_records_ += pending_records_;
   pending_records_ = 0;
@@ -257,6 +281,8 @@ void Checkpoint::finished() {
   if (is_root()) {
     std::error_code ec;
     fs::remove_all(options_.dir, ec);
+    if (ec) fmt::print(stderr, "warning: the checkpoint {} of the finished run cannot be deleted ({}); delete it\n",
+                       options_.dir.string(), ec.message());
   }
 }
 

@@ -14,6 +14,7 @@
 // record cut short by a kill is detected by its length or checksum and ignored, so a process killed
 // at any moment (SIGKILL, a lost node) loses at most the work since its last write.
 #include <cstddef>
+#include <cstdint>
 #include <filesystem>
 #include <mutex>
 #include <string>
@@ -53,24 +54,33 @@ class Checkpoint {
   // The run's output is committed: the checkpoint is no longer needed (process 0 deletes it).
   void finished();
 
+  // A record's header on disk. `run` identifies the run that wrote it (a hash of its identity): a
+  // run into the same directory with another configuration, at the same time, writes records that
+  // are not this run's. The checksum covers the other fields and the results.
+  struct Header {
+    char magic[8];
+    std::uint64_t run, sweep, n, size, begin, end, checksum;
+  };
+
  private:
   struct Record {
-    std::size_t sweep, n, size, begin, end;
+    Header header;
     std::filesystem::path file;
-    std::size_t offset;  // of the payload
-    std::size_t checksum;
+    std::size_t offset;  // of the results
   };
   void scan();
   void write_locked();
+  void write_to_disk();  // throws when the disk refuses
 
   CheckpointOptions options_;
-  std::vector<Record> records_;  // read on resume
+  std::uint64_t run_;            // hash of the identity, in every record
+  std::vector<Record> records_;  // this run's, read on resume  // read on resume
   std::size_t sweeps_ = 0, restored_ = 0;
   std::mutex mutex_;
   std::vector<std::byte> pending_;  // finished records not yet written, serialised
   std::size_t pending_records_ = 0, written_records_ = 0;
   double last_write_ = 0;  // seconds since construction
-  bool finished_ = false;
+  bool finished_ = false, broken_ = false;
   int fd_ = -1;
   std::filesystem::path file_;
 };
