@@ -48,12 +48,10 @@ struct ResumeOptions {
         ->capture_default_str();
   }
   // Runs `body` (which computes, writes and commits into `out`) with the run's checkpoint active.
-  void run(const std::string& command, const io::Config& c, std::filesystem::path out,
+  void run(const std::string& command, const io::Config& c, const std::filesystem::path& out,
            const std::function<void()>& body) const {
-    out = out.lexically_normal();
-    if (out.filename().empty()) out = out.parent_path();
     sweep::CheckpointOptions o;
-    o.dir = out.string() + ".checkpoint";
+    o.dir = io::output_path(out).string() + ".checkpoint";
     o.identity = fmt::format("mskstab {}\ncommand: {}\n{}", io::version(), command, io::to_toml_string(c));
     o.interval = every;
     o.resume = resume;
@@ -62,11 +60,7 @@ struct ResumeOptions {
     try {
       body();
     } catch (...) {
-      try {
-        cp.write_pending();
-      } catch (const std::exception& e) {  // the run's own error is the one to report
-        fmt::print(stderr, "warning: {}\n", e.what());
-      }
+      cp.write_pending();
       if (sweep::is_root() && cp.on_disk())
         fmt::print(stderr, "{}: the finished work is kept in {}; run the same command with --resume to continue\n",
                    command, o.dir.string());

@@ -3,6 +3,7 @@
 #include <atomic>
 #include <cmath>
 #include <filesystem>
+#include <cstddef>
 #include <cstdint>
 #include <fstream>
 #include <stdexcept>
@@ -45,6 +46,15 @@ class CheckpointTest : public ::testing::Test {
   CheckpointOptions options(bool resume, std::string identity = "run A\n[x]\nk = 1\n") const {
     return {.dir = dir, .identity = identity, .interval = 0, .resume = resume};
   }
+  // A run that stops in its second sweep at `fail_at`, leaving its checkpoint.
+  void interrupted_run(std::size_t fail_at) const {
+    Checkpoint cp(options(false));
+    const CheckpointScope scope(&cp);
+    TwoSweeps r;
+    EXPECT_THROW(r(fail_at), std::runtime_error);
+  }
+  // The same run resumed to the end: its results checked, the number restored returned.
+  std::size_t resumed_run() const;
 };
 
 void expect_results(const TwoSweeps& r) {
@@ -52,13 +62,17 @@ void expect_results(const TwoSweeps& r) {
   for (std::size_t i = 0; i < r.n2; ++i) ASSERT_EQ(r.b[i].value, f(i + r.n1).value);
 }
 
+std::size_t CheckpointTest::resumed_run() const {
+  Checkpoint cp(options(true));
+  const CheckpointScope scope(&cp);
+  TwoSweeps r;
+  r();
+  expect_results(r);
+  return cp.restored();
+}
+
 TEST_F(CheckpointTest, AResumedRunComputesOnlyWhatWasNotFinishedAndGivesTheSameResults) {
-  {
-    Checkpoint cp(options(false));
-    const CheckpointScope scope(&cp);
-    TwoSweeps r;
-    EXPECT_THROW(r(2000), std::runtime_error);  // the first sweep finished, the second in part
-  }
+  interrupted_run(2000);  // the first sweep finished, the second in part
   ASSERT_TRUE(fs::exists(dir / "manifest.txt"));
   Checkpoint cp(options(true));
   const CheckpointScope scope(&cp);
@@ -73,29 +87,14 @@ TEST_F(CheckpointTest, AResumedRunComputesOnlyWhatWasNotFinishedAndGivesTheSameR
 }
 
 TEST_F(CheckpointTest, ATornLastRecordIsIgnored) {
-  {
-    Checkpoint cp(options(false));
-    const CheckpointScope scope(&cp);
-    TwoSweeps r;
-    EXPECT_THROW(r(2000), std::runtime_error);
-  }
+  interrupted_run(2000);
   for (const auto& e : fs::directory_iterator(dir))
     if (e.path().extension() == ".bin") fs::resize_file(e.path(), fs::file_size(e.path()) - 7);  // cut by a kill
-  Checkpoint cp(options(true));
-  const CheckpointScope scope(&cp);
-  TwoSweeps r;
-  r();
-  expect_results(r);
-  EXPECT_GT(cp.restored(), 0u);
+  EXPECT_GT(resumed_run(), 0u);
 }
 
 TEST_F(CheckpointTest, AnotherRunsCheckpointIsRefused) {
-  {
-    Checkpoint cp(options(false));
-    const CheckpointScope scope(&cp);
-    TwoSweeps r;
-    EXPECT_THROW(r(10), std::runtime_error);
-  }
+  interrupted_run(10);
   // Without --resume an existing checkpoint is not overwritten.
   test::ExpectInputError([&] { Checkpoint cp(options(false)); }, {"--resume", dir.string()});
   // Another identity: the first differing line is named, with its table.
@@ -123,12 +122,7 @@ TEST_F(CheckpointTest, ResumeWithoutACheckpointStartsFromTheBeginning) {
 // A record whose header is damaged (here its sweep number) fails its checksum and is computed again,
 // and records of another run (another identity) in the same directory are not used.
 TEST_F(CheckpointTest, DamagedHeadersAndOtherRunsRecordsAreNotUsed) {
-  {
-    Checkpoint cp(options(false));
-    const CheckpointScope scope(&cp);
-    TwoSweeps r;
-    EXPECT_THROW(r(2000), std::runtime_error);
-  }
+  interrupted_run(2000);
   {  // another run writes into the same directory (as a concurrent run with another configuration)
     CheckpointOptions other = options(true, "run B\n");
     other.resume = false;
@@ -153,16 +147,11 @@ TEST_F(CheckpointTest, DamagedHeadersAndOtherRunsRecordsAreNotUsed) {
       first = e.path();
   {
     std::fstream f(first, std::ios::in | std::ios::out | std::ios::binary);
-    f.seekp(8 + 8);  // magic, run, then sweep
+    f.seekp(offsetof(Checkpoint::Header, sweep));
     const std::uint64_t one = 1;
     f.write(reinterpret_cast<const char*>(&one), sizeof one);
   }
-  Checkpoint cp(options(true));
-  const CheckpointScope scope(&cp);
-  TwoSweeps r;
-  r();
-  expect_results(r);
-  EXPECT_GT(cp.restored(), 0u);
+  EXPECT_GT(resumed_run(), 0u);
 }
 
 // A checkpoint that cannot be written stops checkpointing, not the run.

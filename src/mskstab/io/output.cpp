@@ -118,8 +118,12 @@ void check_output_target(const fs::path& target) {
           "the output directory is replaced as a whole.", target.string(), OutputDirectory::kMarker);
 }
 
-OutputDirectory::OutputDirectory(fs::path target) : target_(target.lexically_normal()) {
-  if (target_.filename().empty()) target_ = target_.parent_path();  // "out/" is "out"
+fs::path output_path(const fs::path& out) {
+  const fs::path p = out.lexically_normal();
+  return p.filename().empty() ? p.parent_path() : p;
+}
+
+OutputDirectory::OutputDirectory(fs::path target) : target_(output_path(target)) {
   check_output_target(target_);
   std::error_code ec;
   if (!sweep::is_root()) {

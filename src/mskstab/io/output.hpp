@@ -48,6 +48,8 @@ class OutputDirectory {
   bool committed_ = false;
   bool discard_ = false;  // not process 0 of an MPI run: commit() removes the staging directory
 };
+// The directory that --out names: lexically normal, without a trailing slash ("out/" is "out").
+std::filesystem::path output_path(const std::filesystem::path& out);
 // Throws InputError naming --out unless `target` may be replaced by an output directory.
 void check_output_target(const std::filesystem::path& target);
 void write_json(const std::filesystem::path& file, const nlohmann::json& j);

@@ -157,12 +157,11 @@ void Checkpoint::scan() {
     std::size_t at = 0;
     DiskHeader h;
     // A record cut short (the process was killed while writing it) ends the file's records.
-    const std::uint64_t run = fnv1a(options_.identity);
     while (at + sizeof h <= file_size && in.read(reinterpret_cast<char*>(&h), sizeof h)) {
       if (std::memcmp(h.magic, kMagic, sizeof kMagic) != 0 || h.size == 0 || h.begin >= h.end || h.end > h.n) break;
       const std::size_t bytes = (h.end - h.begin) * h.size;
       if (bytes / h.size != h.end - h.begin || at + sizeof h + bytes > file_size) break;
-      if (h.run == run) records_.push_back({h, f, at + sizeof h});
+      if (h.run == run_) records_.push_back({h, f, at + sizeof h});
       at += sizeof h + bytes;
       in.seekg(static_cast<std::streamoff>(at));
     }

@@ -49,7 +49,9 @@ class Checkpoint {
   std::size_t begin_sweep(std::size_t n, std::size_t size, std::byte* slots, std::vector<char>& done);
   // The results [b, e) of sweep k are final (thread-safe); written now if the interval has passed.
   void completed(std::size_t k, std::size_t n, std::size_t size, std::size_t b, std::size_t e, const std::byte* slots);
-  void write_pending();  // writes every finished chunk not yet on disk (thread-safe)
+  // Writes every finished chunk not yet on disk (thread-safe). A disk that refuses is not an error
+  // of the run: it gives one warning, and checkpointing stops.
+  void write_pending();
   bool on_disk() const;  // the directory exists (it holds finished work)
   // The run's output is committed: the checkpoint is no longer needed (process 0 deletes it).
   void finished();

@@ -189,11 +189,7 @@ void run_dealt(const Deal& shared, const std::function<void(std::size_t, unsigne
     };
   // A sweep that fails or is cancelled keeps its finished chunks.
   const auto keep_finished = [&] {
-    try {
-      if (cp) cp->write_pending();
-    } catch (const std::exception& e) {
-      fmt::print(stderr, "warning: {}\n", e.what());
-    }
+    if (cp) cp->write_pending();
   };
   if (dealt.ranks == 1) {
     try {
