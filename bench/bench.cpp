@@ -40,15 +40,14 @@ Change dopri5(double tol) {
   };
 }
 
-// One right-hand-side evaluation of the FB+FF closed loop at t = 1 s, mid-run (delayed state
-// interpolated). `advance` moves t by 1 ns each call, so that the delayed feedback is recomputed
-// every time (the memo never hits); with 0 the memo always hits, as at RK4's second mid-stage, and
-// what remains is the current-state part.
+// One right-hand-side evaluation of the FB+FF closed loop at t = 1 s, mid-run; `advance` moves t
+// by 1 ns each call. The delayed feedback is interpolated from the stored u_b (16) and its rate.
 void right_hand_side(benchmark::State& state, double advance) {
   const simulation::Scenario s = paper(rk4(0.005));
   simulation::Simulator sim;
   sim.run(s);
-  const simulation::ClosedLoop loop(s.model, s.controller, sim.history());
+  simulation::FeedbackHistory feedback = sim.feedback_history();
+  const simulation::ClosedLoop loop(s.model, s.controller, sim.history(), feedback);
   simulation::ArmState y{}, dydt{};
   sim.history().eval(1.0, y);
   double t = 1.0;
@@ -59,7 +58,29 @@ void right_hand_side(benchmark::State& state, double advance) {
   }
 }
 BENCHMARK_CAPTURE(right_hand_side, full, 1e-9);
-BENCHMARK_CAPTURE(right_hand_side, memo_hit, 0.0);
+
+// What each stored point adds: u_b (16) of the state with its rate (store_point), against u_b alone,
+// which is what every stage cost when the feedback was recomputed from the interpolated state.
+void feedback_point(benchmark::State& state, bool with_rate) {
+  const simulation::Scenario s = paper(rk4(0.005));
+  simulation::Simulator sim;
+  sim.run(s);
+  simulation::ArmState y{}, dydt{};
+  sim.history().eval(1.0, y);
+  Vec6 u, udot;
+  for (auto _ : state) {
+    if (with_rate)
+      simulation::feedback_of_state_and_rate(s.model, s.controller, y, dydt, u, udot);
+    else
+      u = simulation::feedback_of_state(s.model, s.controller, y);
+    benchmark::DoNotOptimize(u);
+    benchmark::DoNotOptimize(udot);
+    benchmark::ClobberMemory();
+    y[0] += 1e-12;
+  }
+}
+BENCHMARK_CAPTURE(feedback_point, u_b, false);
+BENCHMARK_CAPTURE(feedback_point, u_b_and_rate, true);
 
 // Baseline for the right-hand side: the undelayed arm dynamics alone (M, C, W, tau).
 void BM_ArmDynamicsOnly(benchmark::State& state) {

@@ -42,6 +42,24 @@ TEST(Controller, FeedbackTensionIsJhatTimesForce) {
   EXPECT_TRUE(test::MatricesNear(feedback_tension(W, J, f), Vec6(-model::jhat(W, J) * f), 1e-12));  // (16)
 }
 
+// The rate of u_b (16) against central differences of feedback_tension along W, J, f moving at
+// the given rates; u_b itself is feedback_tension's, bit for bit.
+TEST(Controller, FeedbackTensionRateMatchesFiniteDifferences) {
+  const model::ArmModel m = model::paper_model();
+  const Vec2 th(0.5, 1.4), w(0.9, -1.3);
+  Mat26 W, Wdot;
+  model::muscle_jacobian_and_rate(m.muscles, model::Trig(th), w, W, Wdot);
+  const Mat2 J = model::jacobian(m.arm, th), Jdot = model::jacobian_rate(m.arm, model::Trig(th), w);
+  const Vec2 f(3.0, -7.0), fdot(-40.0, 25.0);
+  Vec6 u, udot;
+  control::feedback_tension_and_rate(W, Wdot, J, Jdot, f, fdot, u, udot);
+  EXPECT_EQ(u, control::feedback_tension(W, J, f));
+  const double h = 1e-6;
+  const Vec6 fd = (control::feedback_tension(W + h * Wdot, J + h * Jdot, f + h * fdot) -
+                   control::feedback_tension(W - h * Wdot, J - h * Jdot, f - h * fdot)) / (2 * h);
+  EXPECT_LT((udot - fd).norm(), 1e-7 * (1 + fd.norm()));
+}
+
 TEST(Controller, ClampCutsPushesAndTheUpperLimit) {
   Controller c;
   c.tension_max = 100;

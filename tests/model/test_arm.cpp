@@ -54,6 +54,16 @@ TEST(Arm, JacobianMatchesFiniteDifferences) {
   }
 }
 
+TEST(Arm, JacobianRateMatchesFiniteDifferencesAlongTheVelocity) {
+  const ArmParameters a;
+  const Vec2 th(0.4, 1.3), w(-0.8, 2.1);
+  const double h = 1e-6;
+  const Mat2 fd = (jacobian(a, Vec2(th + h * w)) - jacobian(a, Vec2(th - h * w))) / (2 * h);
+  const Mat2 Jdot = jacobian_rate(a, Trig(th), w);
+  EXPECT_TRUE(test::MatricesNear(Jdot, fd, 1e-8));
+  EXPECT_TRUE(test::MatricesNear(Jdot * w, jacobian_dot_times_thetadot(a, Trig(th), w), 1e-14));
+}
+
 TEST(Arm, InverseKinematicsRoundTripOnBothBranches) {
   for (const Vec2& th : test::random_configurations(200, 7)) {
     const Vec2 x = end_point(kArm, th);

@@ -105,6 +105,21 @@ TEST_P(MuscleDerivatives, HessianOfQMatchesCentralDifferencesOfW) {
 
 INSTANTIATE_TEST_SUITE_P(Arrangements, MuscleDerivatives, ::testing::Values("default", "paper-printed"));
 
+// dW/dt along thetadot = w against central differences of W along w, for the packed form (the
+// default arrangement) and for the general path (the printed q5).
+TEST(Muscles, JacobianRateMatchesFiniteDifferencesAlongTheVelocity) {
+  for (const MuscleArrangement& m : {default_arrangement(kArm), paper_printed_arrangement(kArm)})
+    for (const Vec2& th : {Vec2(0.3, 1.2), Vec2(-0.4, 0.6), Vec2(1.1, 2.3)}) {
+      const Vec2 w(0.7, -1.9);
+      Mat26 W, Wdot;
+      muscle_jacobian_and_rate(m, Trig(th), w, W, Wdot);
+      const double h = 1e-6;
+      const Mat26 fd = (muscle_jacobian(m, Vec2(th + h * w)) - muscle_jacobian(m, Vec2(th - h * w))) / (2 * h);
+      EXPECT_TRUE(test::MatricesNear(W, muscle_jacobian(m, th), 1e-15)) << m.name;
+      EXPECT_TRUE(test::MatricesNear(Wdot, fd, 1e-8)) << m.name << " at " << th.transpose();
+    }
+}
+
 TEST(Muscles, CustomArrangementFromAttachmentsIsAnyStraightMuscle) {
   // A muscle from link 2 back to link 1, written with its bodies swapped, has the same length.
   std::array<MuscleAttachment, 6> att = default_attachments(kArm);

@@ -14,7 +14,8 @@ TEST(ClosedLoop, RightHandSideIsTheArmDrivenByTheDelayedFeedback) {
   const Scenario s = test::scenario_of({test::rk4_step(0.005)});
   Simulator sim;
   sim.run(s);
-  const ClosedLoop loop(s.model, s.controller, sim.history());
+  FeedbackHistory feedback = sim.feedback_history();
+  const ClosedLoop loop(s.model, s.controller, sim.history(), feedback);
   const auto& m = s.model;
   const auto& c = s.controller;
   for (double t : {0.1, 0.7, 1.3, 2.2}) {
@@ -37,25 +38,52 @@ TEST(ClosedLoop, RightHandSideIsTheArmDrivenByTheDelayedFeedback) {
   }
 }
 
-// The memo of the delayed feedback returns what a fresh evaluation gives.
-TEST(ClosedLoop, FeedbackMemoEqualsRecomputation) {
+// The stored u_b and its rate: at a stored point they are g(y) and Dg(y) y' (the rate against
+// central differences of g along y'); between points the interpolated feedback agrees with g of
+// the interpolated state to the interpolants' own order.
+TEST(ClosedLoop, DelayedFeedbackIsInterpolatedFromTheStoredTensionAndItsRate) {
   const Scenario s = test::scenario_of();
   Simulator sim;
   sim.run(s);
-  const ClosedLoop loop(s.model, s.controller, sim.history());
-  ArmState y;
-  sim.history().eval(1.0, y);
-  const Vec6 first = loop.feedback(1.0, y), again = loop.feedback(1.0, y);
-  const ClosedLoop fresh(s.model, s.controller, sim.history());
-  EXPECT_EQ(first, again);
-  EXPECT_EQ(first, fresh.feedback(1.0, y));
+  const auto& p = sim.history().points();
+  const auto& g = sim.feedback_history().points();
+  ASSERT_EQ(g.size(), p.size());
+  FeedbackHistory feedback = sim.feedback_history();
+  const ClosedLoop loop(s.model, s.controller, sim.history(), feedback);
+  const double T = s.controller.delay;
+  double worst_rate = 0, worst_between = 0;
+  for (std::size_t k = 1; k + 1 < p.size(); k += 7) {
+    EXPECT_EQ(g[k].t, p[k].t);
+    const Vec6 u = feedback_of_state(s.model, s.controller, p[k].y);
+    EXPECT_EQ(Eigen::Map<const Vec6>(g[k].y.data()), u);
+    const double eps = 1e-6;
+    ArmState yp = p[k].y, ym = p[k].y;
+    for (int i = 0; i < 4; ++i) {
+      yp[i] += eps * p[k].f[i];
+      ym[i] -= eps * p[k].f[i];
+    }
+    const Vec6 fd = (feedback_of_state(s.model, s.controller, yp) - feedback_of_state(s.model, s.controller, ym)) / (2 * eps);
+    worst_rate = std::max(worst_rate, (Eigen::Map<const Vec6>(g[k].f.data()) - fd).norm() / (1 + fd.norm()));
+    // Mid-interval: the interpolated u_b against g of the Hermite state there.
+    const double t_mid = 0.5 * (p[k].t + p[k + 1].t);
+    ArmState y_mid;
+    sim.history().eval(t_mid, y_mid);
+    const Vec6 exact = feedback_of_state(s.model, s.controller, y_mid);
+    worst_between = std::max(worst_between, (loop.feedback(t_mid + T, y_mid) - exact).norm() / (1 + exact.norm()));
+  }
+  EXPECT_LT(worst_rate, 1e-7);
+  EXPECT_LT(worst_between, 1e-5);
+  RecordProperty("worst_rate", std::to_string(worst_rate));
+  RecordProperty("worst_between", std::to_string(worst_between));
+  std::printf("rate vs central differences %.3g, interpolated vs g(Hermite state) %.3g\n", worst_rate, worst_between);
 }
 
 TEST(ClosedLoop, EachEvaluationRecordsTheDemandedAndAppliedTensions) {
   const Scenario s = test::scenario_of({test::controller(test::ControllerKind::Fb)});  // FB: the clamp acts
   Simulator sim;
   sim.run(s);
-  const ClosedLoop loop(s.model, s.controller, sim.history());
+  FeedbackHistory feedback = sim.feedback_history();
+  const ClosedLoop loop(s.model, s.controller, sim.history(), feedback);
   ArmState y, f;
   sim.history().eval(0.5, y);
   loop(y, f, 0.5);

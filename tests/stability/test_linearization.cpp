@@ -18,7 +18,8 @@ TEST(Linearization, MatchesTheFiniteDifferenceJacobianOfTheClosedLoop) {
     const simulation::Scenario s = test::scenario_of({test::controller(kind), test::delay(0)});
     const LinearDelaySystem lin = linearize(s.model, s.controller);
     simulation::History<4> history;
-    const simulation::ClosedLoop loop(s.model, s.controller, history);
+    simulation::FeedbackHistory feedback;
+    const simulation::ClosedLoop loop(s.model, s.controller, history, feedback);
     const simulation::ArmState eq{s.controller.theta_d[0], s.controller.theta_d[1], 0, 0};
     Eigen::Matrix4d A;
     for (int j = 0; j < 4; ++j) {

@@ -114,6 +114,25 @@ inline Vec6 feedback_tension(const Mat26& W, const Mat2& J, const Vec2& f) {
   return -(W.row(0) * y0 + W.row(1) * y1).transpose();
 }
 
+// u_b (16) as above and its time derivative along a trajectory, from the rates dW/dt, dJ/dt and
+// df/dt: with A = W W^T and y = A^-1 J^T f, u_b = -W^T y and
+//   du_b/dt = -(dW/dt)^T y - W^T A^-1 (dJ/dt^T f + J^T df/dt - dA/dt y),  dA/dt = dW W^T + W dW^T.
+// u_b is computed exactly as feedback_tension does.
+inline void feedback_tension_and_rate(const Mat26& W, const Mat26& Wdot, const Mat2& J, const Mat2& Jdot,
+                                      const Vec2& f, const Vec2& fdot, Vec6& u, Vec6& udot) {
+  const double a = W.row(0).squaredNorm(), b = W.row(0).dot(W.row(1)), c = W.row(1).squaredNorm();
+  const Vec2 tau = J.transpose() * f;
+  const double inv_det = 1.0 / (a * c - b * b);
+  const double y0 = (c * tau[0] - b * tau[1]) * inv_det, y1 = (a * tau[1] - b * tau[0]) * inv_det;
+  u = -(W.row(0) * y0 + W.row(1) * y1).transpose();
+  const double adot = 2 * W.row(0).dot(Wdot.row(0)), cdot = 2 * W.row(1).dot(Wdot.row(1));
+  const double bdot = Wdot.row(0).dot(W.row(1)) + W.row(0).dot(Wdot.row(1));
+  const Vec2 r = Jdot.transpose() * f + J.transpose() * fdot -
+                 Vec2(adot * y0 + bdot * y1, bdot * y0 + cdot * y1);  // d/dt (A y) - dA/dt y = A dy/dt
+  const double y0dot = (c * r[0] - b * r[1]) * inv_det, y1dot = (a * r[1] - b * r[0]) * inv_det;
+  udot = -(Wdot.row(0) * y0 + Wdot.row(1) * y1 + W.row(0) * y0dot + W.row(1) * y1dot).transpose();
+}
+
 // The tension applied to the arm: alpha clamped to [0, tension_max] when the clamp is on.
 // Returns true when any component was cut.
 inline bool apply_clamp(const Controller& c, Vec6& alpha) {

@@ -76,6 +76,16 @@ inline Mat2 jacobian(const ArmParameters& a, const Trig& t) {  // (2): xdot = J 
   return J;
 }
 inline Mat2 jacobian(const ArmParameters& arm, const Vec2& theta) { return jacobian(arm, Trig(theta)); }
+// dJ/dt along thetadot = w.
+inline Mat2 jacobian_rate(const ArmParameters& a, const Trig& t, const Vec2& w) {
+  const double w12 = w[0] + w[1];
+  Mat2 Jdot;
+  // clang-format off
+  Jdot << -a.L1 * t.c1 * w[0] - a.L2 * t.c12 * w12, -a.L2 * t.c12 * w12,
+          -a.L1 * t.s1 * w[0] - a.L2 * t.s12 * w12, -a.L2 * t.s12 * w12;
+  // clang-format on
+  return Jdot;
+}
 // dJ/dt * thetadot (18).
 inline Vec2 jacobian_dot_times_thetadot(const ArmParameters& a, const Trig& t, const Vec2& w) {
   const double w12 = w[0] + w[1];

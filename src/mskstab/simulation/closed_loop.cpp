@@ -2,20 +2,32 @@
 
 namespace mskstab::simulation {
 
-namespace {
-
-// u_b (16) from a delayed configuration and its velocity: -Jhat(theta) {Kp (x - x_d) + Kv xdot}.
-Vec6 feedback_from_state(const model::ArmModel& m, const control::Controller& c, const Vec2& theta,
-                         const Vec2& thetadot) {
-  const model::Trig tr(theta);
+Vec6 feedback_of_state(const model::ArmModel& m, const control::Controller& c, const ArmState& y) {
+  const model::Trig tr(Vec2(y[0], y[1]));
   const Mat2 J = model::jacobian(m.arm, tr);
-  const Vec2 f = control::feedback_force(c, model::end_point(m.arm, tr), J * thetadot);
+  const Vec2 f = control::feedback_force(c, model::end_point(m.arm, tr), J * Vec2(y[2], y[3]));
   return control::feedback_tension(model::muscle_jacobian(m.muscles, tr), J, f);
 }
 
-}  // namespace
+void feedback_of_state_and_rate(const model::ArmModel& m, const control::Controller& c, const ArmState& y,
+                                const ArmState& dydt, Vec6& u, Vec6& udot) {
+  const model::Trig tr(Vec2(y[0], y[1]));
+  const Vec2 w(y[2], y[3]), wdot(dydt[2], dydt[3]);
+  const Mat2 J = model::jacobian(m.arm, tr), Jdot = model::jacobian_rate(m.arm, tr, w);
+  const Vec2 xdot = J * w, xddot = J * wdot + Jdot * w;
+  const Vec2 f = control::feedback_force(c, model::end_point(m.arm, tr), xdot);
+  const Vec2 fdot = c.kp.cwiseProduct(xdot) + c.kv.cwiseProduct(xddot);  // d/dt of (16)'s Kp (x - x_d) + Kv xdot
+  Mat26 W, Wdot;
+  model::muscle_jacobian_and_rate(m.muscles, tr, w, W, Wdot);
+  control::feedback_tension_and_rate(W, Wdot, J, Jdot, f, fdot, u, udot);
+}
 
 void ClosedLoop::begin_segment(double t) {
+  if (history_->size() == 0 && interpolated_feedback()) {  // a run starts: u_b before t0 is the rest state's
+    State<6> g0;
+    Eigen::Map<Vec6>(g0.data()) = feedback_of_state(*model_, *c_, history_->initial());
+    feedback_history_->reset(history_->t0(), g0);
+  }
   if (!c_->feedback() || c_->camera_rate <= 0) return;
   // Frame j is taken at s_j = j / f_cam and arrives at s_j + T; the newest one arrived by t.
   const double f = c_->camera_rate;
@@ -31,19 +43,22 @@ void ClosedLoop::begin_segment(double t) {
   held_u_b_ = control::feedback_tension(model::muscle_jacobian(model_->muscles, tr), J, force);
 }
 
+void ClosedLoop::store_point(double t, const ArmState& y, const ArmState& dydt) {
+  if (!interpolated_feedback()) return;
+  Vec6 u, udot;
+  feedback_of_state_and_rate(*model_, *c_, y, dydt, u, udot);
+  State<6> g, gdot;
+  Eigen::Map<Vec6>(g.data()) = u;
+  Eigen::Map<Vec6>(gdot.data()) = udot;
+  feedback_history_->push(t, g, gdot);
+}
+
 Vec6 ClosedLoop::feedback(double t, const ArmState& y) const {
   if (c_->camera_rate > 0) return held_u_b_;
-  if (c_->delay == 0) return feedback_from_state(*model_, *c_, Vec2(y[0], y[1]), Vec2(y[2], y[3]));
-  const double td = t - c_->delay;
-  for (int i = 0; i < 2; ++i)
-    if (std::abs(td - memo_t_[i]) <= 1e-13 * std::max(1.0, std::abs(td))) return memo_u_[i];
-  ArmState yd;
-  history_->eval(td, yd);
-  const int slot = memo_next_;
-  memo_next_ ^= 1;
-  memo_t_[slot] = td;
-  memo_u_[slot] = feedback_from_state(*model_, *c_, Vec2(yd[0], yd[1]), Vec2(yd[2], yd[3]));
-  return memo_u_[slot];
+  if (c_->delay == 0) return feedback_of_state(*model_, *c_, y);
+  State<6> u;
+  feedback_history_->eval(t - c_->delay, u);
+  return Eigen::Map<const Vec6>(u.data());
 }
 
 void ClosedLoop::evaluate(const ArmState& y, ArmState& dydt, double t, LoopOutputs* out) const {

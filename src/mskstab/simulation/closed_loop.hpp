@@ -11,6 +11,8 @@
 namespace mskstab::simulation {
 
 using ArmState = State<4>;
+// u_b (16) of every stored state and its rate: what the delayed loop applies T later.
+using FeedbackHistory = History<6>;
 
 // What the loop applies at one instant, for outcome measures and output files.
 struct LoopOutputs {
@@ -19,11 +21,19 @@ struct LoopOutputs {
   bool clamped = false;
 };
 
-// An odeint System. Holds references; cheap to copy. Allocates nothing.
+// An odeint System. Holds references; cheap to copy. Allocates nothing once the histories are
+// warmed up.
+//
+// The delayed feedback u_b(t) = g(y(t - T)) (16), with g the map from a state to its feedback
+// tension, is not recomputed from the interpolated state at every stage: the loop stores g and its
+// rate dg/dt = Dg(y) y' at every point of the state history (store_point, the integrator's hook)
+// and interpolates them by the same cubic Hermite rule, O(h^4) like the state's own interpolant.
+// A stage then costs one interpolation instead of kinematics, W and Jhat at the delayed state.
 class ClosedLoop {
  public:
-  ClosedLoop(const model::ArmModel& model, const control::Controller& controller, const History<4>& history)
-      : model_(&model), c_(&controller), history_(&history) {
+  ClosedLoop(const model::ArmModel& model, const control::Controller& controller, const History<4>& history,
+             FeedbackHistory& feedback_history)
+      : model_(&model), c_(&controller), history_(&history), feedback_history_(&feedback_history) {
     D_ = Vec2(model.arm.D1, model.arm.D2);
   }
 
@@ -32,8 +42,13 @@ class ClosedLoop {
   // What the last evaluation applied: at an accepted point, the point's own (see integrate_dde).
   const LoopOutputs& last_outputs() const { return last_; }
 
-  // Camera model: at each breakpoint, hold the feedback of the newest delayed frame.
+  // At the start of a run (the state history still empty) and at each breakpoint. At the start the
+  // feedback history gets its constant part, u_b of the initial history; with a camera, the loop
+  // holds the feedback of the newest delayed frame.
   void begin_segment(double t);
+  // The integrator's hook after each point (t, y, y') it stores: appends g(y) and its rate to the
+  // feedback history. Only for a delayed feedback with the ideal camera.
+  void store_point(double t, const ArmState& y, const ArmState& dydt);
 
   void evaluate(const ArmState& y, ArmState& dydt, double t, LoopOutputs* out) const;
 
@@ -41,17 +56,21 @@ class ClosedLoop {
   Vec6 feedback(double t, const ArmState& y) const;
 
  private:
+  bool interpolated_feedback() const { return c_->feedback() && c_->delay > 0 && c_->camera_rate <= 0; }
+
   const model::ArmModel* model_;
   const control::Controller* c_;
   const History<4>* history_;
+  FeedbackHistory* feedback_history_;
   Vec2 D_;
   Vec6 held_u_b_ = Vec6::Zero();  // camera model: u_b of the current frame
   mutable LoopOutputs last_;
-  // u_b at the two most recent delayed times: RK4's two mid-step stages, and a step's last stage
-  // and the next step's first, ask for the same delayed instant.
-  mutable double memo_t_[2] = {std::nan(""), std::nan("")};
-  mutable Vec6 memo_u_[2];
-  mutable int memo_next_ = 0;
 };
+
+// u_b (16) of a state: -Jhat(theta) {Kp (x - x_d) + Kv xdot}; and the same with its rate along
+// y' = dydt (from the rates of W, J, x and xdot).
+Vec6 feedback_of_state(const model::ArmModel& model, const control::Controller& c, const ArmState& y);
+void feedback_of_state_and_rate(const model::ArmModel& model, const control::Controller& c, const ArmState& y,
+                                const ArmState& dydt, Vec6& u, Vec6& udot);
 
 }  // namespace mskstab::simulation

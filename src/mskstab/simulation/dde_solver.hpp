@@ -13,7 +13,8 @@
 //
 // The System concept:
 //   void operator()(const State<N>& y, State<N>& dydt, double t) const;   // reads the history it holds
-//   void begin_segment(double t);                                         // called at each breakpoint
+//   void begin_segment(double t);                                         // at t0 and each breakpoint
+//   void store_point(double t, const State<N>& y, const State<N>& f);     // optional: after each stored point
 // The system's last evaluation before the observer sees an accepted point is at that point (RK4
 // evaluates it after the step, Dormand-Prince's last stage is there, first-same-as-last), so a
 // system that records what it applies in each evaluation holds the accepted point's values then.
@@ -108,7 +109,7 @@ class DdeIntegrator {
     t_ = t0;
     system_.begin_segment(t_);
     rhs(y_, dydt_, t_);
-    history_.push(t_, y_, dydt_);
+    store();
     if (!observe()) return finish();
     for (double segment_end : breakpoints) {
       if (!(opt_.method == Method::Rk4 ? rk4_segment(segment_end) : dopri_segment(segment_end))) return finish();
@@ -118,7 +119,7 @@ class DdeIntegrator {
       // interpolant.
       system_.begin_segment(t_);
       rhs(y_, dydt_, t_);
-      if (dydt_ != history_.points().back().f) history_.push(t_, y_, dydt_);
+      if (dydt_ != history_.points().back().f) store();
     }
     return finish();
   }
@@ -127,6 +128,11 @@ class DdeIntegrator {
   void rhs(const S& y, S& dydt, double t) {
     ++stats_.rhs_calls;
     system_(y, dydt, t);
+  }
+  // The point (t_, y_, dydt_) into the history, and to the system's hook.
+  void store() {
+    history_.push(t_, y_, dydt_);
+    if constexpr (requires { system_.store_point(t_, y_, dydt_); }) system_.store_point(t_, y_, dydt_);
   }
   DdeStats finish() {
     stats_.t_end = t_;
@@ -142,7 +148,7 @@ class DdeIntegrator {
   }
   // An accepted step to (t_, y_, dydt_): store it, count it, observe it.
   bool accept() {
-    history_.push(t_, y_, dydt_);
+    store();
     ++stats_.accepted;
     if (!observe()) return false;
     if (stats_.accepted >= opt_.max_steps) {

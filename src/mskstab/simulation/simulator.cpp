@@ -25,36 +25,88 @@ double error_at(const model::ArmParameters& arm, const ArmState& y, const Vec2& 
 
 }  // namespace
 
+namespace {
+
+// The settling times of several bands over one history, sharing the errors at the stored points
+// and at the interval midpoints (computed when first needed).
+class SettlingScan {
+ public:
+  // `point` and `mid` are the caller's buffers for the errors (reused: no allocation once warm).
+  SettlingScan(const model::ArmParameters& arm, const History<4>& history, const Vec2& x_d,
+               std::vector<double>& point, std::vector<double>& mid)
+      : arm_(arm), p_(history.points()), t0_(history.t0()), x_d_(x_d), point_(point), mid_(mid) {
+    point_.assign(p_.size(), kUnknown);
+    mid_.assign(p_.size(), kUnknown);
+  }
+
+  // t_s(eps): scans back for the last interval holding a point outside the band (its start or its
+  // midpoint), then locates the exit in it by the Illinois variant of false position, bracketing
+  // err(lo) > eps >= err(hi) down to 1e-15 relative.
+  std::optional<double> operator()(double eps) {
+    const std::size_t n = p_.size();
+    if (n == 0 || point(n - 1) > eps) return std::nullopt;
+    for (std::size_t k = n - 1; k-- > 0;) {
+      if (p_[k + 1].t == p_[k].t) continue;  // a breakpoint stored twice
+      const double t_mid = 0.5 * (p_[k].t + p_[k + 1].t);
+      const bool mid_out = mid(k) > eps;
+      if (!mid_out && !(point(k) > eps)) continue;
+      double lo = mid_out ? t_mid : p_[k].t, hi = mid_out ? p_[k + 1].t : t_mid;
+      double f_lo = (mid_out ? mid(k) : point(k)) - eps, f_hi = (mid_out ? point(k + 1) : mid(k)) - eps;
+      int side = 0;  // the end kept on the last two iterations (Illinois: halve its value)
+      for (int it = 0; it < 100 && hi - lo > 1e-15 * std::max(1.0, hi); ++it) {
+        double m = (f_hi == f_lo) ? 0.5 * (lo + hi) : hi - f_hi * (hi - lo) / (f_hi - f_lo);
+        if (!(m > lo && m < hi)) m = 0.5 * (lo + hi);
+        const double f_m = error(k, m) - eps;
+        if (f_m > 0) {
+          lo = m, f_lo = f_m;
+          if (side == -1) f_hi *= 0.5;
+          side = -1;
+        } else {
+          hi = m, f_hi = f_m;
+          if (side == 1) f_lo *= 0.5;
+          side = 1;
+        }
+      }
+      return hi;
+    }
+    return t0_;
+  }
+
+ private:
+  static constexpr double kUnknown = -1.0;
+  double error(std::size_t k, double t) const {
+    ArmState y;
+    History<4>::hermite(p_[k], p_[k + 1], t, y);
+    return error_at(arm_, y, x_d_);
+  }
+  double point(std::size_t k) {
+    if (point_[k] == kUnknown) point_[k] = error_at(arm_, p_[k].y, x_d_);
+    return point_[k];
+  }
+  double mid(std::size_t k) {
+    if (mid_[k] == kUnknown) mid_[k] = error(k, 0.5 * (p_[k].t + p_[k + 1].t));
+    return mid_[k];
+  }
+
+  const model::ArmParameters& arm_;
+  const std::vector<HistoryPoint<4>>& p_;
+  double t0_;
+  Vec2 x_d_;
+  std::vector<double>& point_;
+  std::vector<double>& mid_;
+};
+
+}  // namespace
+
 std::optional<double> settling_time(const model::ArmParameters& arm, const History<4>& history, const Vec2& x_d,
                                     double eps) {
-  const auto& p = history.points();
-  const std::size_t n = p.size();
-  if (n == 0 || error_at(arm, p[n - 1].y, x_d) > eps) return std::nullopt;
-  auto err = [&](std::size_t k, double t) {
-    ArmState y;
-    History<4>::hermite(p[k], p[k + 1], t, y);
-    return error_at(arm, y, x_d);
-  };
-  // Scan back for the last interval holding a point outside the band (its start or its midpoint).
-  for (std::size_t k = n - 1; k-- > 0;) {
-    if (p[k + 1].t == p[k].t) continue;  // a breakpoint stored twice
-    const double mid = 0.5 * (p[k].t + p[k + 1].t);
-    const bool start_out = error_at(arm, p[k].y, x_d) > eps;
-    const bool mid_out = err(k, mid) > eps;
-    if (!start_out && !mid_out) continue;
-    double lo = mid_out ? mid : p[k].t, hi = mid_out ? p[k + 1].t : mid;  // err(lo) > eps >= err(hi)
-    for (int it = 0; it < 60 && hi - lo > 1e-15 * std::max(1.0, hi); ++it) {
-      const double m = 0.5 * (lo + hi);
-      (err(k, m) > eps ? lo : hi) = m;
-    }
-    return hi;
-  }
-  return history.t0();
+  std::vector<double> point, mid;
+  return SettlingScan(arm, history, x_d, point, mid)(eps);
 }
 
 Outcome Simulator::run(const Scenario& s) {
   const control::Controller& c = s.controller;
-  ClosedLoop loop(s.model, c, history_);
+  ClosedLoop loop(s.model, c, history_, feedback_history_);
 
   // Camera frames arrive at j / f_cam + T: the held feedback changes there.
   frames_.clear();
@@ -151,21 +203,22 @@ Outcome Simulator::run(const Scenario& s) {
     return out;
   }
   out.final_error = error_at(s.model.arm, p.back().y, x_d);
-  out.settling_time_1mm = settling_time(s.model.arm, history_, x_d, 1e-3);
-  out.settling_time_5mm = settling_time(s.model.arm, history_, x_d, 5e-3);
+  SettlingScan settling(s.model.arm, history_, x_d, point_error_, mid_error_);
+  out.settling_time_1mm = settling(1e-3);
+  out.settling_time_5mm = settling(5e-3);
   out.settling_time = s.options.settle_eps == 1e-3   ? out.settling_time_1mm
                       : s.options.settle_eps == 5e-3 ? out.settling_time_5mm
-                                                     : settling_time(s.model.arm, history_, x_d, s.options.settle_eps);
+                                                     : settling(s.options.settle_eps);
   out.status = out.settling_time ? Status::Settled : Status::NotSettled;
   return out;
 }
 
-std::vector<Sample> Simulator::sample(const Scenario& s, double dt) const {
+std::vector<Sample> Simulator::sample(const Scenario& s, double dt) {
   std::vector<Sample> out;
   const auto& p = history_.points();
   if (p.empty()) return out;
   const double t_end = p.back().t;
-  ClosedLoop loop(s.model, s.controller, history_);
+  ClosedLoop loop(s.model, s.controller, history_, feedback_history_);
   LoopOutputs lo;
   const auto n = static_cast<std::size_t>(std::floor(t_end / dt * (1 + 1e-12)));
   out.reserve(n + 1);

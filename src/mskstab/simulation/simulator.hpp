@@ -83,7 +83,7 @@ struct Sample {
 };
 
 // Settling time t_s(eps): the earliest t with |x(tau) - x_d| <= eps on all of [t, t_end], located
-// between the stored points on the Hermite interpolant (bisection). Empty when the last point is
+// between the stored points on the Hermite interpolant (false position, Illinois). Empty when the last point is
 // outside the band.
 std::optional<double> settling_time(const model::ArmParameters& arm, const History<4>& history, const Vec2& x_d,
                                     double eps);
@@ -94,8 +94,10 @@ class Simulator {
  public:
   Outcome run(const Scenario& scenario);
   const History<4>& history() const { return history_; }
+  // u_b (16) with its rate at the same points (empty without a delayed, continuous feedback).
+  const FeedbackHistory& feedback_history() const { return feedback_history_; }
   // The last run sampled at multiples of dt, from the dense solution.
-  std::vector<Sample> sample(const Scenario& scenario, double dt) const;
+  std::vector<Sample> sample(const Scenario& scenario, double dt);
 
  private:
   struct Aux {
@@ -103,9 +105,11 @@ class Simulator {
     bool clamped;
   };
   History<4> history_;
+  FeedbackHistory feedback_history_;
   std::vector<Aux> aux_;
   std::vector<double> breakpoints_;
   std::vector<double> frames_;
+  std::vector<double> point_error_, mid_error_;  // settling-time scan
 };
 
 // Convenience: validates and runs one scenario.
