@@ -59,28 +59,30 @@ void right_hand_side(benchmark::State& state, double advance) {
 }
 BENCHMARK_CAPTURE(right_hand_side, full, 1e-9);
 
-// What each stored point adds: u_b (16) of the state with its rate (store_point), against u_b alone,
-// which is what every stage cost when the feedback was recomputed from the interpolated state.
-void feedback_point(benchmark::State& state, bool with_rate) {
+// What each stored point adds: the feedback history's entry (a, B and their rates), against u_b
+// alone, which is what every stage cost when the feedback was recomputed from the delayed state.
+void feedback_point(benchmark::State& state, bool entry) {
   const simulation::Scenario s = paper(rk4(0.005));
   simulation::Simulator sim;
   sim.run(s);
-  simulation::ArmState y{}, dydt{};
+  simulation::ArmState y{};
   sim.history().eval(1.0, y);
-  Vec6 u, udot;
+  Vec6 u;
+  simulation::State<simulation::kFeedbackHistoryWidth> value, rate;
   for (auto _ : state) {
-    if (with_rate)
-      simulation::feedback_of_state_and_rate(s.model, s.controller, y, dydt, u, udot);
+    if (entry)
+      simulation::feedback_history_entry(s.model, s.controller, y, value, rate);
     else
       u = simulation::feedback_of_state(s.model, s.controller, y);
     benchmark::DoNotOptimize(u);
-    benchmark::DoNotOptimize(udot);
+    benchmark::DoNotOptimize(value);
+    benchmark::DoNotOptimize(rate);
     benchmark::ClobberMemory();
     y[0] += 1e-12;
   }
 }
 BENCHMARK_CAPTURE(feedback_point, u_b, false);
-BENCHMARK_CAPTURE(feedback_point, u_b_and_rate, true);
+BENCHMARK_CAPTURE(feedback_point, history_entry, true);
 
 // Baseline for the right-hand side: the undelayed arm dynamics alone (M, C, W, tau).
 void BM_ArmDynamicsOnly(benchmark::State& state) {

@@ -42,22 +42,29 @@ TEST(Controller, FeedbackTensionIsJhatTimesForce) {
   EXPECT_TRUE(test::MatricesNear(feedback_tension(W, J, f), Vec6(-model::jhat(W, J) * f), 1e-12));  // (16)
 }
 
-// The rate of u_b (16) against central differences of feedback_tension along W, J, f moving at
-// the given rates; u_b itself is feedback_tension's, bit for bit.
-TEST(Controller, FeedbackTensionRateMatchesFiniteDifferences) {
+// u_b (16) split as a + B thetadot: the sum is feedback_tension's u_b, and the rates of a and B
+// match central differences along thetadot.
+TEST(Controller, FeedbackSplitSumsToTheTensionAndItsRatesMatchFiniteDifferences) {
   const model::ArmModel m = model::paper_model();
-  const Vec2 th(0.5, 1.4), w(0.9, -1.3);
-  Mat26 W, Wdot;
-  model::muscle_jacobian_and_rate(m.muscles, model::Trig(th), w, W, Wdot);
-  const Mat2 J = model::jacobian(m.arm, th), Jdot = model::jacobian_rate(m.arm, model::Trig(th), w);
-  const Vec2 f(3.0, -7.0), fdot(-40.0, 25.0);
-  Vec6 u, udot;
-  control::feedback_tension_and_rate(W, Wdot, J, Jdot, f, fdot, u, udot);
-  EXPECT_EQ(u, control::feedback_tension(W, J, f));
+  const Vec2 th(0.5, 1.4), w(0.9, -1.3), x_d(-0.2, 0.25), kp(12, 20), kv(2.5, 4);
+  auto split = [&](const Vec2& theta) {
+    const model::Trig tr(theta);
+    Mat26 W, Wdot;
+    model::muscle_jacobian_and_rate(m.muscles, tr, w, W, Wdot);
+    const Mat2 J = model::jacobian(m.arm, tr), Jdot = model::jacobian_rate(m.arm, tr, w);
+    return control::feedback_split(W, Wdot, J, Jdot, model::end_point(m.arm, tr) - x_d, J * w, kp, kv);
+  };
+  const control::FeedbackSplit s = split(th);
+  const Mat2 J = model::jacobian(m.arm, th);
+  const Vec6 u = control::feedback_tension(model::muscle_jacobian(m.muscles, th), J,
+                                           kp.cwiseProduct(model::end_point(m.arm, th) - x_d) + kv.cwiseProduct(J * w));
+  EXPECT_LT((s.a + s.B * w - u).norm(), 1e-12 * u.norm());
   const double h = 1e-6;
-  const Vec6 fd = (control::feedback_tension(W + h * Wdot, J + h * Jdot, f + h * fdot) -
-                   control::feedback_tension(W - h * Wdot, J - h * Jdot, f - h * fdot)) / (2 * h);
-  EXPECT_LT((udot - fd).norm(), 1e-7 * (1 + fd.norm()));
+  const control::FeedbackSplit p = split(th + h * w), n = split(th - h * w);
+  const Vec6 a_fd = (p.a - n.a) / (2 * h);
+  const Mat62 B_fd = (p.B - n.B) / (2 * h);
+  EXPECT_LT((s.a_rate - a_fd).norm(), 1e-7 * (1 + a_fd.norm()));
+  EXPECT_LT((s.B_rate - B_fd).norm(), 1e-7 * (1 + B_fd.norm()));
 }
 
 TEST(Controller, ClampCutsPushesAndTheUpperLimit) {

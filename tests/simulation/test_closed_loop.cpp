@@ -38,11 +38,11 @@ TEST(ClosedLoop, RightHandSideIsTheArmDrivenByTheDelayedFeedback) {
   }
 }
 
-// The stored u_b and its rate: at a stored point they are g(y) and Dg(y) y' (the rate against
-// central differences of g along y'); between points the interpolated feedback agrees with g of
-// the interpolated state to the interpolants' own order.
-TEST(ClosedLoop, DelayedFeedbackIsInterpolatedFromTheStoredTensionAndItsRate) {
-  const Scenario s = test::scenario_of();
+// The feedback history: at a stored point its a + B thetadot is u_b of that state; its rates match
+// central differences of the entry along thetadot; between points the interpolated feedback
+// agrees with u_b of the interpolated state to the interpolants' own order.
+TEST(ClosedLoop, DelayedFeedbackIsInterpolatedFromTheStoredFactorsAndTheirRates) {
+  const Scenario s = test::scenario_of({test::dopri5(1e-5)});
   Simulator sim;
   sim.run(s);
   const auto& p = sim.history().points();
@@ -51,31 +51,34 @@ TEST(ClosedLoop, DelayedFeedbackIsInterpolatedFromTheStoredTensionAndItsRate) {
   FeedbackHistory feedback = sim.feedback_history();
   const ClosedLoop loop(s.model, s.controller, sim.history(), feedback);
   const double T = s.controller.delay;
-  double worst_rate = 0, worst_between = 0;
-  for (std::size_t k = 1; k + 1 < p.size(); k += 7) {
+  double worst_point = 0, worst_rate = 0, worst_between = 0;
+  for (std::size_t k = 1; k + 1 < p.size(); ++k) {
+    if (p[k + 1].t == p[k].t) continue;
     EXPECT_EQ(g[k].t, p[k].t);
     const Vec6 u = feedback_of_state(s.model, s.controller, p[k].y);
-    EXPECT_EQ(Eigen::Map<const Vec6>(g[k].y.data()), u);
+    worst_point = std::max(worst_point, (loop.feedback(p[k].t + T, p[k].y) - u).norm() / u.norm());
     const double eps = 1e-6;
     ArmState yp = p[k].y, ym = p[k].y;
-    for (int i = 0; i < 4; ++i) {
-      yp[i] += eps * p[k].f[i];
-      ym[i] -= eps * p[k].f[i];
+    for (int i = 0; i < 2; ++i) {
+      yp[i] += eps * p[k].y[2 + i];
+      ym[i] -= eps * p[k].y[2 + i];
     }
-    const Vec6 fd = (feedback_of_state(s.model, s.controller, yp) - feedback_of_state(s.model, s.controller, ym)) / (2 * eps);
-    worst_rate = std::max(worst_rate, (Eigen::Map<const Vec6>(g[k].f.data()) - fd).norm() / (1 + fd.norm()));
-    // Mid-interval: the interpolated u_b against g of the Hermite state there.
+    State<kFeedbackHistoryWidth> vp, vm, rp, rm;
+    feedback_history_entry(s.model, s.controller, yp, vp, rp);
+    feedback_history_entry(s.model, s.controller, ym, vm, rm);
+    for (std::size_t i = 0; i < kFeedbackHistoryWidth; ++i)
+      worst_rate = std::max(worst_rate, std::abs(g[k].f[i] - (vp[i] - vm[i]) / (2 * eps)) / (1 + std::abs(g[k].f[i])));
     const double t_mid = 0.5 * (p[k].t + p[k + 1].t);
     ArmState y_mid;
     sim.history().eval(t_mid, y_mid);
     const Vec6 exact = feedback_of_state(s.model, s.controller, y_mid);
-    worst_between = std::max(worst_between, (loop.feedback(t_mid + T, y_mid) - exact).norm() / (1 + exact.norm()));
+    worst_between = std::max(worst_between, (loop.feedback(t_mid + T, y_mid) - exact).norm() / exact.norm());
   }
+  EXPECT_LT(worst_point, 1e-13);
   EXPECT_LT(worst_rate, 1e-7);
-  EXPECT_LT(worst_between, 1e-5);
-  RecordProperty("worst_rate", std::to_string(worst_rate));
-  RecordProperty("worst_between", std::to_string(worst_between));
-  std::printf("rate vs central differences %.3g, interpolated vs g(Hermite state) %.3g\n", worst_rate, worst_between);
+  EXPECT_LT(worst_between, 1e-4);
+  std::printf("at points %.3g, rates against central differences %.3g, mid-interval against u_b of the Hermite state %.3g\n",
+              worst_point, worst_rate, worst_between);
 }
 
 TEST(ClosedLoop, EachEvaluationRecordsTheDemandedAndAppliedTensions) {

@@ -114,23 +114,33 @@ inline Vec6 feedback_tension(const Mat26& W, const Mat2& J, const Vec2& f) {
   return -(W.row(0) * y0 + W.row(1) * y1).transpose();
 }
 
-// u_b (16) as above and its time derivative along a trajectory, from the rates dW/dt, dJ/dt and
-// df/dt: with A = W W^T and y = A^-1 J^T f, u_b = -W^T y and
-//   du_b/dt = -(dW/dt)^T y - W^T A^-1 (dJ/dt^T f + J^T df/dt - dA/dt y),  dA/dt = dW W^T + W dW^T.
-// u_b is computed exactly as feedback_tension does.
-inline void feedback_tension_and_rate(const Mat26& W, const Mat26& Wdot, const Mat2& J, const Mat2& Jdot,
-                                      const Vec2& f, const Vec2& fdot, Vec6& u, Vec6& udot) {
-  const double a = W.row(0).squaredNorm(), b = W.row(0).dot(W.row(1)), c = W.row(1).squaredNorm();
-  const Vec2 tau = J.transpose() * f;
-  const double inv_det = 1.0 / (a * c - b * b);
-  const double y0 = (c * tau[0] - b * tau[1]) * inv_det, y1 = (a * tau[1] - b * tau[0]) * inv_det;
-  u = -(W.row(0) * y0 + W.row(1) * y1).transpose();
-  const double adot = 2 * W.row(0).dot(Wdot.row(0)), cdot = 2 * W.row(1).dot(Wdot.row(1));
-  const double bdot = Wdot.row(0).dot(W.row(1)) + W.row(0).dot(Wdot.row(1));
-  const Vec2 r = Jdot.transpose() * f + J.transpose() * fdot -
-                 Vec2(adot * y0 + bdot * y1, bdot * y0 + cdot * y1);  // d/dt (A y) - dA/dt y = A dy/dt
-  const double y0dot = (c * r[0] - b * r[1]) * inv_det, y1dot = (a * r[1] - b * r[0]) * inv_det;
-  udot = -(Wdot.row(0) * y0 + Wdot.row(1) * y1 + W.row(0) * y0dot + W.row(1) * y1dot).transpose();
+// u_b (16) split by the delayed velocity: u_b = a + B thetadot with a = -Jhat Kp (x - x_d) and
+// B = -Jhat Kv J, which depend on theta alone, so that the feedback history can interpolate them
+// and take thetadot from the state's own (checked) interpolant. With their rates along
+// thetadot = w, from dJhat/dt = (dW^T - W^T A^-1 dA) A^-1 J^T + W^T A^-1 dJ^T, A = W W^T,
+// dA = dW W^T + W dW^T, and xdot = J w.
+struct FeedbackSplit {
+  Vec6 a, a_rate;
+  Mat62 B, B_rate;
+};
+inline FeedbackSplit feedback_split(const Mat26& W, const Mat26& Wdot, const Mat2& J, const Mat2& Jdot,
+                                    const Vec2& x_error, const Vec2& xdot, const Vec2& kp, const Vec2& kv) {
+  const Mat2 A = W * W.transpose();
+  const Mat2 Adot = Wdot * W.transpose() + W * Wdot.transpose();
+  const double inv_det = 1.0 / (A(0, 0) * A(1, 1) - A(0, 1) * A(1, 0));
+  Mat2 Ainv;
+  Ainv << A(1, 1) * inv_det, -A(0, 1) * inv_det, -A(1, 0) * inv_det, A(0, 0) * inv_det;
+  const Mat62 Jhat = W.transpose() * (Ainv * J.transpose());
+  const Mat62 Jhat_rate =
+      (Wdot.transpose() - W.transpose() * (Ainv * Adot)) * (Ainv * J.transpose()) + W.transpose() * (Ainv * Jdot.transpose());
+  FeedbackSplit s;
+  const Vec2 p = kp.cwiseProduct(x_error);
+  s.a = -Jhat * p;
+  s.a_rate = -Jhat_rate * p - Jhat * kp.cwiseProduct(xdot);
+  const Mat2 KvJ = kv.asDiagonal() * J, KvJdot = kv.asDiagonal() * Jdot;
+  s.B = -Jhat * KvJ;
+  s.B_rate = -Jhat_rate * KvJ - Jhat * KvJdot;
+  return s;
 }
 
 // The tension applied to the arm: alpha clamped to [0, tension_max] when the clamp is on.

@@ -9,24 +9,26 @@ Vec6 feedback_of_state(const model::ArmModel& m, const control::Controller& c, c
   return control::feedback_tension(model::muscle_jacobian(m.muscles, tr), J, f);
 }
 
-void feedback_of_state_and_rate(const model::ArmModel& m, const control::Controller& c, const ArmState& y,
-                                const ArmState& dydt, Vec6& u, Vec6& udot) {
+void feedback_history_entry(const model::ArmModel& m, const control::Controller& c, const ArmState& y,
+                            State<kFeedbackHistoryWidth>& value, State<kFeedbackHistoryWidth>& rate) {
   const model::Trig tr(Vec2(y[0], y[1]));
-  const Vec2 w(y[2], y[3]), wdot(dydt[2], dydt[3]);
+  const Vec2 w(y[2], y[3]);
   const Mat2 J = model::jacobian(m.arm, tr), Jdot = model::jacobian_rate(m.arm, tr, w);
-  const Vec2 xdot = J * w, xddot = J * wdot + Jdot * w;
-  const Vec2 f = control::feedback_force(c, model::end_point(m.arm, tr), xdot);
-  const Vec2 fdot = c.kp.cwiseProduct(xdot) + c.kv.cwiseProduct(xddot);  // d/dt of (16)'s Kp (x - x_d) + Kv xdot
   Mat26 W, Wdot;
   model::muscle_jacobian_and_rate(m.muscles, tr, w, W, Wdot);
-  control::feedback_tension_and_rate(W, Wdot, J, Jdot, f, fdot, u, udot);
+  const control::FeedbackSplit f =
+      control::feedback_split(W, Wdot, J, Jdot, model::end_point(m.arm, tr) - c.x_d, J * w, c.kp, c.kv);
+  Eigen::Map<Vec6>(value.data()) = f.a;
+  Eigen::Map<Mat62>(value.data() + 6) = f.B;
+  Eigen::Map<Vec6>(rate.data()) = f.a_rate;
+  Eigen::Map<Mat62>(rate.data() + 6) = f.B_rate;
 }
 
 void ClosedLoop::begin_segment(double t) {
-  if (history_->size() == 0 && interpolated_feedback()) {  // a run starts: u_b before t0 is the rest state's
-    State<6> g0;
-    Eigen::Map<Vec6>(g0.data()) = feedback_of_state(*model_, *c_, history_->initial());
-    feedback_history_->reset(history_->t0(), g0);
+  if (history_->size() == 0 && interpolated_feedback()) {  // a run starts: before t0, the initial history's
+    State<kFeedbackHistoryWidth> value, rate;
+    feedback_history_entry(*model_, *c_, history_->initial(), value, rate);
+    feedback_history_->reset(history_->t0(), value);
   }
   if (!c_->feedback() || c_->camera_rate <= 0) return;
   // Frame j is taken at s_j = j / f_cam and arrives at s_j + T; the newest one arrived by t.
@@ -43,22 +45,48 @@ void ClosedLoop::begin_segment(double t) {
   held_u_b_ = control::feedback_tension(model::muscle_jacobian(model_->muscles, tr), J, force);
 }
 
-void ClosedLoop::store_point(double t, const ArmState& y, const ArmState& dydt) {
+void ClosedLoop::store_point(double t, const ArmState& y, const ArmState&) {
   if (!interpolated_feedback()) return;
-  Vec6 u, udot;
-  feedback_of_state_and_rate(*model_, *c_, y, dydt, u, udot);
-  State<6> g, gdot;
-  Eigen::Map<Vec6>(g.data()) = u;
-  Eigen::Map<Vec6>(gdot.data()) = udot;
-  feedback_history_->push(t, g, gdot);
+  FeedbackPoint point{t, {}, {}};
+  feedback_history_entry(*model_, *c_, y, point.y, point.f);
+  const auto& p = history_->points();
+  const std::size_t n = p.size();
+  if (std::isfinite(rel_tol_) && n >= 2 && p[n - 2].t < t && feedback_history_->size() > 0) {
+    const FeedbackPoint last = feedback_history_->points().back();  // a copy: refine() appends
+    refine(p[n - 2], p[n - 1], last, point, 0);
+  }
+  feedback_history_->push(t, point.y, point.f);
+}
+
+void ClosedLoop::refine(const HistoryPoint<4>& ya, const HistoryPoint<4>& yb, const FeedbackPoint& a,
+                        const FeedbackPoint& b, int depth) {
+  constexpr int kMaxDepth = 8;  // 256 pieces per step at most
+  const double t_mid = 0.5 * (a.t + b.t);
+  ArmState y;
+  History<4>::hermite(ya, yb, t_mid, y);
+  State<kFeedbackHistoryWidth> f;
+  FeedbackHistory::hermite(a, b, t_mid, f);
+  const Vec6 exact = feedback_of_state(*model_, *c_, y);
+  const Vec6 interpolated =
+      Eigen::Map<const Vec6>(f.data()) + Eigen::Map<const Mat62>(f.data() + 6) * Vec2(y[2], y[3]);
+  if (depth >= kMaxDepth || (interpolated - exact).cwiseAbs().maxCoeff() <= abs_tol_ + rel_tol_ * exact.cwiseAbs().maxCoeff())
+    return;
+  FeedbackPoint mid{t_mid, {}, {}};
+  feedback_history_entry(*model_, *c_, y, mid.y, mid.f);
+  refine(ya, yb, a, mid, depth + 1);
+  feedback_history_->push(mid.t, mid.y, mid.f);
+  refine(ya, yb, mid, b, depth + 1);
 }
 
 Vec6 ClosedLoop::feedback(double t, const ArmState& y) const {
   if (c_->camera_rate > 0) return held_u_b_;
   if (c_->delay == 0) return feedback_of_state(*model_, *c_, y);
-  State<6> u;
-  feedback_history_->eval(t - c_->delay, u);
-  return Eigen::Map<const Vec6>(u.data());
+  const double td = t - c_->delay;
+  ArmState yd;
+  State<kFeedbackHistoryWidth> f;
+  history_->eval(td, yd);
+  feedback_history_->eval(td, f);
+  return Eigen::Map<const Vec6>(f.data()) + Eigen::Map<const Mat62>(f.data() + 6) * Vec2(yd[2], yd[3]);
 }
 
 void ClosedLoop::evaluate(const ArmState& y, ArmState& dydt, double t, LoopOutputs* out) const {

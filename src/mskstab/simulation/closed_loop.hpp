@@ -3,6 +3,7 @@
 // and the delayed visual feedback u_b (16), through the tension clamp, tau = W(theta) alpha (6).
 // State y = (theta1, theta2, thetadot1, thetadot2).
 #include <cmath>
+#include <limits>
 
 #include "mskstab/control/controller.hpp"
 #include "mskstab/model/arm_model.hpp"
@@ -11,8 +12,10 @@
 namespace mskstab::simulation {
 
 using ArmState = State<4>;
-// u_b (16) of every stored state and its rate: what the delayed loop applies T later.
-using FeedbackHistory = History<6>;
+// The feedback history: at every stored point, the two theta-dependent factors of u_b (16),
+// a (6) and B (6 x 2, column-major) of u_b = a + B thetadot, and their rates.
+inline constexpr std::size_t kFeedbackHistoryWidth = 18;
+using FeedbackHistory = History<kFeedbackHistoryWidth>;
 
 // What the loop applies at one instant, for outcome measures and output files.
 struct LoopOutputs {
@@ -24,11 +27,18 @@ struct LoopOutputs {
 // An odeint System. Holds references; cheap to copy. Allocates nothing once the histories are
 // warmed up.
 //
-// The delayed feedback u_b(t) = g(y(t - T)) (16), with g the map from a state to its feedback
-// tension, is not recomputed from the interpolated state at every stage: the loop stores g and its
-// rate dg/dt = Dg(y) y' at every point of the state history (store_point, the integrator's hook)
-// and interpolates them by the same cubic Hermite rule, O(h^4) like the state's own interpolant.
-// A stage then costs one interpolation instead of kinematics, W and Jhat at the delayed state.
+// The delayed feedback u_b(t) = a(theta_d) + B(theta_d) thetadot_d (16), (theta_d, thetadot_d) =
+// y(t - T), with a = -Jhat Kp (x - x_d) and B = -Jhat Kv J, is not recomputed from the interpolated
+// state at every stage: the loop stores a and B with their rates at every point of the state
+// history (store_point, the integrator's hook) and interpolates them by the same cubic Hermite
+// rule; the delayed velocity comes from the state's own interpolant, which the integrator checks.
+// The factors' interpolant is checked too (check_feedback_interpolant): at the midpoint of each new
+// interval, u_b from it against u_b of the state's interpolant there; where they differ by more
+// than the tolerance the interval is halved (the history of a and B gets points of its own), so
+// the delayed feedback is as accurate as if it were recomputed from the interpolated state.
+// Unchecked, u_b moved by up to 0.18 N where the arm swings fast through a steep Jhat, and runs of
+// the paper's map by up to 1.7e-5 m from tight runs. A stage costs two interpolations instead of
+// kinematics, W and Jhat at the delayed state.
 class ClosedLoop {
  public:
   ClosedLoop(const model::ArmModel& model, const control::Controller& controller, const History<4>& history,
@@ -46,9 +56,15 @@ class ClosedLoop {
   // feedback history gets its constant part, u_b of the initial history; with a camera, the loop
   // holds the feedback of the newest delayed frame.
   void begin_segment(double t);
-  // The integrator's hook after each point (t, y, y') it stores: appends g(y) and its rate to the
-  // feedback history. Only for a delayed feedback with the ideal camera.
+  // The integrator's hook after each point (t, y, y') it stores: appends a, B and their rates to
+  // the feedback history. Only for a delayed feedback with the ideal camera.
   void store_point(double t, const ArmState& y, const ArmState& dydt);
+  // Checks each new interval of the feedback history to |du_b|_inf <= abs_tol + rel_tol |u_b|_inf
+  // [N] (dopri5's tolerances; unchecked by default, as for RK4's fixed steps).
+  void check_feedback_interpolant(double abs_tol, double rel_tol) {
+    abs_tol_ = abs_tol;
+    rel_tol_ = rel_tol;
+  }
 
   void evaluate(const ArmState& y, ArmState& dydt, double t, LoopOutputs* out) const;
 
@@ -57,6 +73,11 @@ class ClosedLoop {
 
  private:
   bool interpolated_feedback() const { return c_->feedback() && c_->delay > 0 && c_->camera_rate <= 0; }
+  using FeedbackPoint = HistoryPoint<kFeedbackHistoryWidth>;
+  // Checks the feedback interpolant on (a.t, b.t), inside the state's interval (ya, yb), at its
+  // midpoint; stores the midpoint and recurses on both halves where it fails.
+  void refine(const HistoryPoint<4>& ya, const HistoryPoint<4>& yb, const FeedbackPoint& a, const FeedbackPoint& b,
+              int depth);
 
   const model::ArmModel* model_;
   const control::Controller* c_;
@@ -64,13 +85,14 @@ class ClosedLoop {
   FeedbackHistory* feedback_history_;
   Vec2 D_;
   Vec6 held_u_b_ = Vec6::Zero();  // camera model: u_b of the current frame
+  double abs_tol_ = 0, rel_tol_ = std::numeric_limits<double>::infinity();
   mutable LoopOutputs last_;
 };
 
-// u_b (16) of a state: -Jhat(theta) {Kp (x - x_d) + Kv xdot}; and the same with its rate along
-// y' = dydt (from the rates of W, J, x and xdot).
+// u_b (16) of a state: -Jhat(theta) {Kp (x - x_d) + Kv xdot}.
 Vec6 feedback_of_state(const model::ArmModel& model, const control::Controller& c, const ArmState& y);
-void feedback_of_state_and_rate(const model::ArmModel& model, const control::Controller& c, const ArmState& y,
-                                const ArmState& dydt, Vec6& u, Vec6& udot);
+// The feedback history's entry for a state: a, B and their rates along thetadot (see above).
+void feedback_history_entry(const model::ArmModel& model, const control::Controller& c, const ArmState& y,
+                            State<kFeedbackHistoryWidth>& value, State<kFeedbackHistoryWidth>& rate);
 
 }  // namespace mskstab::simulation
