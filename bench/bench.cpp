@@ -41,7 +41,7 @@ Change dopri5(double tol) {
 }
 
 // One right-hand-side evaluation of the FB+FF closed loop at t = 1 s, mid-run; `advance` moves t
-// by 1 ns each call. The delayed feedback is interpolated from the stored u_b (16) and its rate.
+// by 1 ns each call. The delayed feedback is interpolated from the feedback history (a, B of u_b (16)).
 void right_hand_side(benchmark::State& state, double advance) {
   const simulation::Scenario s = paper(rk4(0.005));
   simulation::Simulator sim;

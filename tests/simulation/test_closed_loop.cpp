@@ -81,6 +81,34 @@ TEST(ClosedLoop, DelayedFeedbackIsInterpolatedFromTheStoredFactorsAndTheirRates)
               worst_point, worst_rate, worst_between);
 }
 
+// Where the arm swings fast through a steep Jhat (this start of the paper's 5 mm map, theta1 near
+// -pi at 3 rad/s), the cubic through the stored points alone is not accurate enough: the check
+// halves those intervals, and then every interval of the feedback history meets the tolerance at
+// its midpoint against u_b of the state's interpolant.
+TEST(ClosedLoop, TheFeedbackInterpolantIsRefinedWhereItFailsItsCheck) {
+  const double tol = 1e-5;
+  const Scenario s = test::scenario_of({test::dopri5(tol), test::start(Vec2(-0.05, -0.265)), test::t_final(1.0)});
+  Simulator sim;
+  sim.run(s);
+  const auto& g = sim.feedback_history().points();
+  EXPECT_GT(g.size(), sim.history().size());  // refined
+  FeedbackHistory feedback = sim.feedback_history();
+  const ClosedLoop loop(s.model, s.controller, sim.history(), feedback);
+  double worst = 0;  // in units of the tolerance
+  for (std::size_t k = 0; k + 1 < g.size(); ++k) {
+    if (g[k + 1].t == g[k].t) continue;
+    const double t_mid = 0.5 * (g[k].t + g[k + 1].t);
+    ArmState y;
+    sim.history().eval(t_mid, y);
+    const Vec6 exact = feedback_of_state(s.model, s.controller, y);
+    const double err = (loop.feedback(t_mid + s.controller.delay, y) - exact).cwiseAbs().maxCoeff();
+    worst = std::max(worst, err / (tol + tol * exact.cwiseAbs().maxCoeff()));
+  }
+  EXPECT_LE(worst, 1.0);
+  std::printf("%zu feedback points for %zu state points; worst midpoint error %.3g of the tolerance\n", g.size(),
+              sim.history().size(), worst);
+}
+
 TEST(ClosedLoop, EachEvaluationRecordsTheDemandedAndAppliedTensions) {
   const Scenario s = test::scenario_of({test::controller(test::ControllerKind::Fb)});  // FB: the clamp acts
   Simulator sim;

@@ -154,8 +154,9 @@ inline Mat26 muscle_jacobian(const MuscleArrangement& muscles, const Trig& t) {
 }
 inline Mat26 muscle_jacobian(const MuscleArrangement& m, const Vec2& theta) { return muscle_jacobian(m, Trig(theta)); }
 
-// W (5) and its rate dW/dt = -(d/dt dq/dtheta)^T along thetadot = w, in one pass: the delayed
-// feedback stores u_b (16) with its rate at every history point. On the packed form, with
+// W (5) and its rate dW/dt = -(d/dt dq/dtheta)^T along thetadot = w, in one pass: the feedback
+// history stores the factors of u_b (16) with their rates at every point. On the packed form
+// (the formulas of detail::eval_packed, with the second derivatives it does not need), with
 // Q = q^2 and s = -1/(2q), W_r = s Q_r and dW_r/dt = s (dQ_r/dt - Q_r dQ/dt / (2Q)), where the
 // second derivatives of Q are Q_11 = -(u1 + u12), Q_22 = -(u2 + u12), Q_12 = -u12.
 void muscle_jacobian_and_rate(const MuscleArrangement& muscles, const Trig& t, const Vec2& w, Mat26& W, Mat26& Wdot);
