@@ -103,11 +103,16 @@ TEST(Simulator, SettlingTimeIsLocatedBetweenSteps) {
   EXPECT_NEAR(*coarse.settling_time_5mm, *tight.settling_time_5mm, 1e-4);
 }
 
-// Overshoot and path length are properties of the dense solution, not of the step grid.
+// Overshoot and path length are properties of the dense solution, not of the step grid. With a
+// camera, every frame stores its breakpoint twice (y' jumps there): the measures still cover every
+// point, up to the end (a run stopped at 0.6 s, while the arm moves).
 TEST(Simulator, OvershootAndPathLengthMatchTheDenseSolution) {
-  for (ControllerKind c : {ControllerKind::FbFf, ControllerKind::Ff}) {
+  const std::pair<std::string, Scenario> cases[] = {
+      {"fbff", paper({test::rk4_step(0.005)})},
+      {"ff", paper({test::rk4_step(0.005), test::controller(ControllerKind::Ff)})},
+      {"fbff, 30 Hz camera, 0.6 s", paper({test::rk4_step(0.005), test::camera_rate(30), test::t_final(0.6)})}};
+  for (const auto& [c, s] : cases) {
     Simulator sim;
-    const Scenario s = paper({test::rk4_step(0.005), test::controller(c)});
     const Outcome o = sim.run(s);
     const auto dense = sim.sample(s, 2e-5);  // the same run's Hermite solution, 250 points per step
     const Vec2 dir = (s.controller.x_d - s.x0).normalized();
@@ -116,10 +121,10 @@ TEST(Simulator, OvershootAndPathLengthMatchTheDenseSolution) {
       past = std::max(past, (dense[i].x - s.controller.x_d).dot(dir));
       if (i > 0) length += (dense[i].x - dense[i - 1].x).norm();
     }
-    EXPECT_GT(o.overshoot, 1e-5) << to_string(c) << ": the paper scenario overshoots";
-    EXPECT_NEAR(o.overshoot, past, 1e-9) << to_string(c);
-    EXPECT_GE(o.overshoot, past - 1e-15) << to_string(c) << ": the located maximum is not below any sample";
-    EXPECT_NEAR(o.path_length / length, 1.0, 1e-8) << to_string(c);  // chords of the steps: 1.1e-5
+    if (s.t_final > 1) EXPECT_GT(o.overshoot, 1e-5) << c << ": the paper scenario overshoots";
+    EXPECT_NEAR(o.overshoot, past, 1e-9) << c;
+    EXPECT_GE(o.overshoot, past - 1e-15) << c << ": the located maximum is not below any sample";
+    EXPECT_NEAR(o.path_length / length, 1.0, 1e-8) << c;  // chords of the steps: 1.1e-5
   }
 }
 

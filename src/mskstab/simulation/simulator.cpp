@@ -123,6 +123,20 @@ Outcome Simulator::run(const Scenario& s) {
                    dde.method == Method::Dopri5 ? kDopri5Multiples : std::numeric_limits<int>::max());
   aux_.clear();
 
+  // What the loop applied at every stored point, the left and right copies of a breakpoint where y'
+  // jumps (camera frames) included, so that aux_[k] belongs to history point k.
+  struct RecordingLoop {
+    ClosedLoop& loop;
+    std::vector<Aux>& aux;
+    void operator()(const ArmState& y, ArmState& dydt, double t) const { loop(y, dydt, t); }
+    void begin_segment(double t) { loop.begin_segment(t); }
+    void store_point(double t, const ArmState& y, const ArmState& dydt) {
+      loop.store_point(t, y, dydt);
+      const LoopOutputs& lo = loop.last_outputs();  // the last evaluation's: at this point
+      aux.push_back({lo.applied.maxCoeff(), lo.applied.minCoeff(), lo.demanded.minCoeff(), lo.clamped});
+    }
+  } system{loop, aux_};
+
   Outcome out;
   const double max_speed = s.options.max_joint_speed;
   auto observer = [&](double t, const ArmState& y, const ArmState&) {
@@ -137,12 +151,10 @@ Outcome Simulator::run(const Scenario& s) {
                                std::max(std::abs(y[2]), std::abs(y[3])), max_speed, t);
       return false;
     }
-    const LoopOutputs& lo = loop.last_outputs();  // the last evaluation's: at this point
-    aux_.push_back({lo.applied.maxCoeff(), lo.applied.minCoeff(), lo.demanded.minCoeff(), lo.clamped});
     return true;
   };
   ArmState y0{s.theta0[0], s.theta0[1], 0.0, 0.0};
-  out.stats = integrate_dde<4>(loop, history_, 0.0, y0, breakpoints_, dde, observer);
+  out.stats = integrate_dde<4>(system, history_, 0.0, y0, breakpoints_, dde, observer);
   out.t_end = out.stats.t_end;
 
   // Outcome measures over the stored points.
@@ -154,7 +166,7 @@ Outcome Simulator::run(const Scenario& s) {
   double clamped_time = 0;
   Vec2 x_prev = s.x0;
   std::size_t k_over = 0;  // the stored point furthest past the target
-  const std::size_t m = std::min(p.size(), aux_.size());
+  const std::size_t m = p.size();
   Vec2 xdot_prev = Vec2::Zero();
   for (std::size_t k = 0; k < m; ++k) {
     const model::Trig tr(Vec2(p[k].y[0], p[k].y[1]));
