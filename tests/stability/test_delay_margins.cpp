@@ -60,6 +60,23 @@ TEST(DelayMargins, FeedforwardOnlyIsDelayIndependent) {
   ASSERT_EQ(dm.stable_intervals.size(), 1u);
 }
 
+// FB+FF at the paper's gains has no crossing at all: stable for every delay, however far the scan
+// reaches (a count at T = 5e307 used to run out of evaluations and report the margin as 0).
+TEST(DelayMargins, NoCrossingMeansTheVerdictAtZeroForEveryDelay) {
+  for (double t_max : {3.0, 1e6, 1e308}) {
+    const DelayMargins dm = delay_margins(paper(kFbFf), t_max);
+    EXPECT_TRUE(dm.delay_independent) << t_max;
+    EXPECT_FALSE(dm.delay_margin.has_value()) << t_max;
+    EXPECT_TRUE(dm.margin_certified) << t_max;
+    EXPECT_EQ(dm.certified_up_to, t_max);
+    ASSERT_EQ(dm.intervals.size(), 1u) << t_max;
+    EXPECT_EQ(dm.intervals[0].verdict, Verdict::Stable) << t_max;
+    EXPECT_EQ(dm.intervals[0].unstable_count, 0) << t_max;
+    ASSERT_EQ(dm.stable_intervals.size(), 1u);
+    EXPECT_EQ(dm.stable_intervals[0].second, t_max);
+  }
+}
+
 TEST(DelayMargins, StabilitySwitchesAreReportedAsIntervals) {
   // A system that is stable, loses stability and regains it as T grows cannot come from every
   // gain; but the intervals must agree with the roots at sample delays in any case.

@@ -188,6 +188,21 @@ TEST(CertifiedRoots, ARootOnTheImaginaryAxisIsUndecided) {
   EXPECT_FALSE(unstable_root_count(y).has_value());
 }
 
+// s (s + e^{-s}) (s^2 - 1): the root at +1 proves instability although the one at 0 cannot be
+// placed, and the number of unstable roots is then unknown (1 or 2), not 1.
+TEST(CertifiedRoots, AProvenUnstableRootDecidesDespiteARootOnTheAxis) {
+  LinearDelaySystem y;
+  y.Bv = Vec2(1, 0).asDiagonal();
+  y.K = Vec2(0, -1).asDiagonal();
+  y.T = 1;
+  const Roots r = characteristic_roots(y);
+  EXPECT_EQ(r.verdict, Verdict::Unstable);
+  EXPECT_FALSE(r.unstable_count.has_value());
+  ASSERT_FALSE(r.roots.empty());
+  EXPECT_NEAR(r.roots.front().real(), 1.0, 1e-12);
+  EXPECT_FALSE(unstable_root_count(y).has_value());
+}
+
 // The three reproducers of issue 9, with default settings.
 TEST(CertifiedRoots, IssueReproducersGetTheRightCountAndVerdict) {
   {

@@ -326,7 +326,8 @@ DelayMargins delay_margins(const LinearDelaySystem& y0, double t_max, const Root
   out.certified_up_to = t_max;
   LinearDelaySystem y = y0;
   y.T = 0;
-  out.at_zero = verdict_of(count_unstable(y));
+  const std::optional<int> unstable_at_zero = count_unstable(y);
+  out.at_zero = verdict_of(unstable_at_zero);
   out.stable_at_zero = out.at_zero == Verdict::Stable;
   out.omega_bound = root_modulus_bound(y, 0.0);  // e^{-0 T} = 1: the same bound for every delay
 
@@ -392,7 +393,12 @@ DelayMargins delay_margins(const LinearDelaySystem& y0, double t_max, const Root
   auto in_window = [&](double T) {
     return std::any_of(windows.begin(), windows.end(), [&](const auto& w) { return w.first < T && T < w.second; });
   };
-  for (std::size_t i = 0; i + 1 < cuts.size(); ++i) {
+  // With no crossing for any delay, no root reaches the imaginary axis as T grows from 0: every
+  // delay has the count at T = 0 (a count at the midpoint of a huge range would only run out of
+  // evaluations).
+  const bool counted_at_zero = out.delay_independent && unstable_at_zero;
+  if (counted_at_zero) push_interval(out.intervals, {0.0, t_max, out.at_zero, *unstable_at_zero});
+  for (std::size_t i = 0; i + 1 < cuts.size() && !counted_at_zero; ++i) {
     const double length = cuts[i + 1] - cuts[i];
     if (!(length > 0)) continue;  // two cuts at the same delay
     const double mid = 0.5 * (cuts[i] + cuts[i + 1]);

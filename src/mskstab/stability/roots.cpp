@@ -214,9 +214,11 @@ Roots summarise(const CharacteristicFunction& f, const std::vector<Complex>& roo
   if (static_cast<int>(all.size()) > o.count) all.resize(o.count);
   r.roots = all;
   for (const Complex& s : r.roots) r.residuals.push_back(f.relative_residual(s));
-  if (r.complete) {
+  // A root proven right of the axis proves instability, whatever else is or is not found; a root
+  // too close to the axis to place leaves the count (and, without the former, the verdict) unknown.
+  if (r.complete && !any_marginal) {
     r.unstable_count = unstable;
-    r.verdict = any_marginal ? Verdict::Undecided : unstable > 0 ? Verdict::Unstable : Verdict::Stable;
+    r.verdict = unstable > 0 ? Verdict::Unstable : Verdict::Stable;
   } else {
     r.verdict = proven_unstable ? Verdict::Unstable : Verdict::Undecided;
   }

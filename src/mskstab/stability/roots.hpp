@@ -62,6 +62,7 @@ struct Roots {
   Verdict verdict = Verdict::Undecided;
   bool complete = false;                // every root in `region` was found (count_in_region of them)
   std::optional<int> unstable_count;    // roots with Re s > 0, with multiplicity; known when complete
+                                        // and no root is too close to the axis to place
   RootRegion region;                    // sigma and radius of the certified region
   int count_in_region = -1;             // argument principle; -1 when the count failed
   int found_in_region = 0;              // roots found there, with multiplicity
