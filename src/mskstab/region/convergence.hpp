@@ -68,7 +68,8 @@ struct RegionOptions {
     a.integer("delay_points", delay_points,
               {"", closed(0, 1000), "delays evenly spaced in delay_range; 0 = only controller.delay"});
     a.number("margin_resolution", margin_resolution,
-             {"s", positive(), "bisection resolution of the regional delay margin"});
+             {"s", closed(1e-6, 1000).with_note("each halving is a whole map"),
+              "bisection resolution of the regional delay margin"});
     a.number("region_radius", region_radius,
              {"m", non_negative(), "the regional margin's region: disc of this radius around the target; 0 = all"});
     a.integer("gain_points", gain_points,
