@@ -17,12 +17,13 @@ namespace {
 
 volatile std::sig_atomic_t g_signal = 0;
 
-// SIGINT, SIGTERM: the computation stops at its next safe point and the staged output is removed;
-// a second signal ends the process at once.
+// SIGINT, SIGTERM: the computation stops at its next safe point and the staged output is removed.
+// A second Ctrl-C ends the process at once; SIGTERM stays graceful however often it comes (timeout(1)
+// sends it to the process and to its group, twice within milliseconds).
 extern "C" void on_signal(int sig) {
   g_signal = sig;
   mskstab::request_cancel();
-  std::signal(sig, SIG_DFL);
+  if (sig == SIGINT) std::signal(sig, SIG_DFL);
 }
 
 }  // namespace

@@ -158,7 +158,7 @@ SolverSummary solve_nlopt(const Problem& p, const NloptOptions& o) {
     return b;
   };
   if (const Evaluation* b = best()) x = b->x;
-  if (!o.local_algorithm.empty()) {
+  if (!o.local_algorithm.empty() && o.local_evaluations > 0) {  // NLopt would read a budget of 0 as none
     const std::string t =
         run_stage(p, parse(o.local_algorithm, "design.local_algorithm"), o.local_evaluations, o, x, s);
     term = term.empty() ? t : term + " + " + t;

@@ -98,7 +98,7 @@ struct TuningOptions {
     a.text("local_algorithm", nlopt.local_algorithm,
            {"", {}, "NLopt local polish (LN_COBYLA, LN_BOBYQA, LD_SLSQP, ...); \"\" for none"});
     a.integer("max_evaluations", nlopt.max_evaluations, {"", closed(1, 1e7), "global stage budget"});
-    a.integer("local_evaluations", nlopt.local_evaluations, {"", closed(0, 1e7), "local stage budget"});
+    a.integer("local_evaluations", nlopt.local_evaluations, {"", closed(0, 1e7), "local stage budget; 0 = no local stage"});
     a.integer("seed", nlopt.seed, {"", closed(0, 4294967295.0), "NLopt's random seed (stochastic algorithms)"});
     a.integer("ipopt_iterations", ipopt.max_iterations, {"", closed(1, 1e6), "Ipopt iteration limit"});
     a.integer("pareto_points", pareto_points, {"", closed(2, 1000), "epsilon-constraint points of mskstab pareto"});

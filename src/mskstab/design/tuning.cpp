@@ -138,11 +138,15 @@ Tuner::Tuner(const scenario::Setup& base, TuningOptions options, stability::Root
   roots_.validate();
   base_.controller.kind = control::ControllerKind::FbFf;
   base_.solver.dde.method = o_.method;
-  base_.solver.dde.step = std::min(o_.step, base_.controller.delay > 0 ? base_.controller.delay : o_.step);
+  base_.solver.dde.step = o_.step;
   require(base.task.t_final / kSmoothSample <= simulation::kMaxSamples,
           "Invalid design: scenario.t_final = {} s is too long for the tuner's {} s sampling of the tensions; at most {:g} s.",
           base.task.t_final, kSmoothSample, simulation::kMaxSamples * kSmoothSample);
   scenarios_ = design_scenarios(base, o_);
+  for (const ResolvedScenario& sc : scenarios_)
+    require(o_.method != simulation::Method::Rk4 || sc.delay == 0 || o_.step <= sc.delay,
+            "Invalid design: design.step = {} s; it must not exceed the delay of every design scenario ({} s).",
+            o_.step, sc.delay);
 }
 
 // One scenario's simulation and linearisation, aggregated into d; returns the scenario's penalised
@@ -151,7 +155,6 @@ std::optional<double> Tuner::evaluate_scenario(const ResolvedScenario& sc, Desig
   const double tf = base_.task.t_final;
   scenario::Setup c = base_;
   c.set_gains(control::ControllerKind::FbFf, d.gains).set_delay(sc.delay).set_start(sc.x0).set_target(sc.x_d);
-  if (sc.delay > 0) c.solver.dde.step = std::min(c.solver.dde.step, sc.delay);
   simulation::Scenario s;
   try {
     s = scenario::build_scenario(c, model_);
@@ -354,7 +357,12 @@ TuneResult tune(const scenario::Setup& setup, const TuningOptions& o, const stab
   r.wall_time = elapsed();
   r.best = tuner.evaluate(r.summary.x);
   r.simulations = tuner.simulations();
-  if (r.best.valid) r.resimulated = resimulate(setup, r.best.gains);
+  if (r.best.valid) {
+    r.resimulated = resimulate(setup, r.best.gains);
+  } else {  // no evaluated gains passed: the "best" point is a rejected one, not a result
+    r.summary.status = SolverStatus::Failed;
+    r.summary.message = "no valid gains were found; the best point was rejected: " + r.best.reason;
+  }
   r.paper_gains = setup.controller.fbff;
   r.paper = resimulate(setup, r.paper_gains);
   const auto& a = r.resimulated.settling_time_1mm;

@@ -30,12 +30,14 @@ nlohmann::json tune_json(const design::TuneResult& r) {
   const design::DesignPoint& d = r.best;
   const simulation::Outcome& re = r.resimulated;
   nlohmann::json j;
+  // A rejected best point (no valid gains found) has no outcome: null, not the tuner's penalties.
+  auto valid = [&](double v) { return d.valid ? number(v) : nlohmann::json(nullptr); };
   j["gains"] = gains_json(d.gains, o.variables);
   j["settling_time_1mm"] = opt(re.settling_time_1mm);
   j["settling_time_5mm"] = opt(re.settling_time_5mm);
-  j["peak_tension"] = number(re.peak_tension);
-  j["min_demanded_tension"] = number(re.min_demanded_tension);
-  j["spectral_abscissa"] = number(d.spectral_abscissa);
+  j["peak_tension"] = valid(re.peak_tension);
+  j["min_demanded_tension"] = valid(re.min_demanded_tension);
+  j["spectral_abscissa"] = valid(d.spectral_abscissa);
   j["status"] = mskstab::to_string(r.summary.status);
   j["simulation_status"] = d.valid ? mskstab::to_string(re.status) : "invalid";
   j["evaluations"] = r.summary.evaluations;
@@ -48,8 +50,8 @@ nlohmann::json tune_json(const design::TuneResult& r) {
   j["message"] = r.summary.message;
   j["objective"] = number(r.summary.objective);
   j["max_constraint_violation"] = number(r.summary.max_violation);
-  j["in_tuner"] = {{"settling_time", d.settling_time},
-                   {"peak_tension", d.peak_tension},
+  j["in_tuner"] = {{"settling_time", valid(d.settling_time)},
+                   {"peak_tension", valid(d.peak_tension)},
                    {"method", mskstab::to_string(o.method)},
                    {"step", o.step},
                    {"settling_time_1mm", opt(d.settling_time_1mm)}};
