@@ -21,12 +21,13 @@ void add_simulate(CLI::App& app) {
   o->config.add_to(*cmd);
   cmd->add_option("--controller", o->controller, "fbff | ff | fb (default: controller.type)");
   cmd->add_option("--out", o->out, "Output directory")->capture_default_str();
-  cmd->add_option("--sample", o->sample, "Sampling interval of trajectory.csv [s] (default: solver.sample = 0.01)");
+  CLI::Option* sample =
+      cmd->add_option("--sample", o->sample, "Sampling interval of trajectory.csv [s] (default: solver.sample = 0.01)");
   cmd->add_flag("--no-figures", o->no_figures, "Skip the PNG figures");
-  cmd->callback([o] {
+  cmd->callback([o, sample] {
     io::Config c = o->config.load();
     if (!o->controller.empty()) c.setup.controller.kind = parse_enum<control::ControllerKind>(o->controller, "--controller");
-    if (o->sample != 0) c.setup.solver.sample = o->sample;
+    if (sample->count() > 0) c.setup.solver.sample = o->sample;  // then validated as solver.sample
     c.validate();
     const simulation::Scenario s = scenario::build_scenario(c.setup);
     io::OutputDirectory dir(o->out);

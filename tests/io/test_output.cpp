@@ -100,6 +100,25 @@ TEST(OutputDirectory, AFailedRunLeavesTheEarlierOutputAndNoTrace) {
   EXPECT_EQ(names(root), (std::set<std::string>{"run"}));
 }
 
+// Parents that a failed run created for its output go with it; existing ones stay.
+TEST(OutputDirectory, AFailedRunRemovesTheParentsItCreated) {
+  const auto root = scratch("parents");
+  {
+    OutputDirectory out(root / "a" / "b" / "run");
+    write_text(out.path() / "new.csv", "x\n");
+  }
+  EXPECT_TRUE(names(root).empty());
+  {
+    OutputDirectory out(root / "a" / "run");
+    out.commit();
+  }
+  EXPECT_EQ(names(root / "a"), (std::set<std::string>{"run"}));
+}
+
+TEST(OutputDirectory, RefusesAnEmptyTarget) {
+  for (const char* t : {"", ".", "./"}) EXPECT_THROW(OutputDirectory{t}, InputError) << t;
+}
+
 TEST(OutputDirectory, RefusesFilesItDidNotWrite) {
   const auto root = scratch("foreign");
   fs::create_directory(root / "theirs");

@@ -109,6 +109,8 @@ void write_text(const fs::path& file, const std::string& text) {
 
 void check_output_target(const fs::path& target) {
   std::error_code ec;
+  require(!target.empty() && target != ".", "Invalid output: --out \"{}\" names no directory; give a new directory.",
+          target.string());
   if (!fs::exists(target, ec)) return;
   require(fs::is_directory(target, ec), "Invalid output: --out {} is a file; it must be a directory (new, empty or an earlier "
                                         "mskstab output).", target.string());
@@ -135,7 +137,14 @@ OutputDirectory::OutputDirectory(fs::path target) : target_(output_path(target))
     ensure_directory(staging_);
     return;
   }
-  if (target_.has_parent_path()) fs::create_directories(target_.parent_path(), ec);
+  if (target_.has_parent_path()) {
+    // The parents this run creates go again with its staging directory unless it commits.
+    for (fs::path p = target_.parent_path(); !p.empty() && !fs::exists(p, ec); p = p.parent_path()) {
+      created_parents_.push_back(p);
+      if (!p.has_parent_path() || p.parent_path() == p) break;
+    }
+    fs::create_directories(target_.parent_path(), ec);
+  }
   remove_stale_staging(target_);
   staging_ = unique_sibling(target_, ("staging-" + host_name()).c_str());
   ensure_directory(staging_);
@@ -147,6 +156,7 @@ OutputDirectory::~OutputDirectory() {
   if (committed_) return;
   std::error_code ec;
   fs::remove_all(staging_, ec);
+  for (const fs::path& p : created_parents_) fs::remove(p, ec);  // deepest first; only while empty
 }
 
 void OutputDirectory::commit() {

@@ -45,6 +45,7 @@ class OutputDirectory {
 
  private:
   std::filesystem::path target_, staging_;
+  std::vector<std::filesystem::path> created_parents_;  // deepest first
   bool committed_ = false;
   bool discard_ = false;  // not process 0 of an MPI run: commit() removes the staging directory
 };
