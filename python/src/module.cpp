@@ -638,7 +638,7 @@ error; bad input raises mskstab.InputError. Releases the GIL; Ctrl-C raises Keyb
   py::class_<RootsResult>(m, "Roots", "Certified characteristic roots and delay margins of the linearisation at the target.")
       .def_property_readonly(
           "verdict", [](const RootsResult& r) { return to_string(r.a.roots.verdict); },
-          "'stable', 'unstable' or 'undecided' (a budget ran out; see summary['limited_by']).")
+          "'stable', 'unstable' or 'undecided' (a budget ran out; see summary['limited_by']); summary['verdict_from'] says whether the root search or the delay scan decided.")
       .def_property_readonly(
           "spectral_abscissa", [](const RootsResult& r) { return r.a.roots.spectral_abscissa; },
           "max Re s over the roots found [1/s]; exact when complete.")
@@ -653,7 +653,7 @@ error; bad input raises mskstab.InputError. Releases the GIL; Ctrl-C raises Keyb
           "Every root in the certified region was found.")
       .def_property_readonly(
           "unstable_count", [](const RootsResult& r) { return r.a.roots.unstable_count; },
-          "Roots with Re s > 0 (with multiplicity); None when not complete.")
+          "Roots with Re s > 0 (with multiplicity); None when not known (search incomplete, or a root too close to the axis to place).")
       .def_property_readonly(
           "delay_margin", [](const RootsResult& r) { return r.a.margins.delay_margin; },
           "First delay at which stability is lost [s]; None if never up to analysis.margin_t_max.")

@@ -30,6 +30,24 @@ TEST(Analyses, RootsAnalysisIsTheCertifiedRootsOfTheLinearisation) {
   EXPECT_NEAR(*a.margins.delay_margin, 0.26357, 1e-5);
 }
 
+// At T = 30 s the root search for FB+FF runs out (1,850 roots in its region), but FB+FF has no
+// crossing for any delay: stable, as at T = 0, by the delay scan. FB exactly at its margin (a
+// crossing: a root on the axis) stays undecided.
+TEST(Analyses, TheDelayScanDecidesWhereTheRootSearchCannot) {
+  const RootsAnalysis fbff = roots_analysis(test::setup_of({test::delay(30)}), coarse());
+  EXPECT_FALSE(fbff.roots.complete);
+  EXPECT_TRUE(fbff.verdict_from_delay_scan);
+  EXPECT_EQ(fbff.roots.verdict, Verdict::Stable);
+  EXPECT_EQ(fbff.roots.unstable_count, 0);
+  const RootsAnalysis fb = roots_analysis(test::setup_of({test::controller(ControllerKind::Fb)}), coarse());
+  ASSERT_TRUE(fb.margins.delay_margin.has_value());
+  const RootsAnalysis at = roots_analysis(
+      test::setup_of({test::controller(ControllerKind::Fb), test::delay(*fb.margins.delay_margin)}), coarse());
+  EXPECT_EQ(at.roots.verdict, Verdict::Undecided);
+  EXPECT_FALSE(at.verdict_from_delay_scan);
+  EXPECT_FALSE(fb.verdict_from_delay_scan);
+}
+
 TEST(Analyses, LkMapSummariesFollowFromItsPoints) {
   const LkMapAnalysis a = lk_map_analysis(scenario::paper_setup(), coarse(), {.threads = 2});
   ASSERT_EQ(a.points.size(), a.grid.size());

@@ -109,7 +109,8 @@ nlohmann::json roots_json(const RootsAnalysis& a) {
   j["controller"] = mskstab::to_string(a.kind);
   j["delay"] = lin.T;
   j["verdict"] = mskstab::to_string(r.verdict);
-  j["stable"] = r.stable();  // only when complete and every root in the region has Re s < 0
+  j["verdict_from"] = a.verdict_from_delay_scan ? "delay scan" : "roots";
+  j["stable"] = r.stable();  // proven: by a complete root search or by the delay scan
   j["complete"] = r.complete;
   j["spectral_abscissa"] = number(r.spectral_abscissa);
   j["unstable_count"] = optional_json(r.unstable_count);

@@ -69,6 +69,22 @@ RootsAnalysis roots_analysis(const scenario::Setup& setup, const AnalysisOptions
   RootsAnalysis a{sc.controller.kind, linearize(sc.model, sc.controller), {}, {}, o.margin_t_max, o.roots};
   a.roots = characteristic_roots(a.linearization, o.roots);
   a.margins = delay_margins(a.linearization, o.margin_t_max, o.roots);
+  // A root search that cannot decide at T is decided by the delay scan when no root crosses the
+  // imaginary axis between T and a delay the scan counted: with no crossing for any delay, the count
+  // at T = 0; otherwise the count of the scan's interval that holds T inside.
+  if (a.roots.verdict == Verdict::Undecided) {
+    const double T = a.linearization.T;
+    std::optional<DelayInterval> holder;
+    if (a.margins.delay_independent && a.margins.at_zero != Verdict::Undecided)
+      holder = a.margins.intervals.front();
+    for (const DelayInterval& iv : a.margins.intervals)
+      if (!holder && iv.verdict != Verdict::Undecided && iv.from < T && T < iv.to) holder = iv;
+    if (holder) {
+      a.roots.verdict = holder->verdict;
+      a.roots.unstable_count = holder->unstable_count;
+      a.verdict_from_delay_scan = true;
+    }
+  }
   return a;
 }
 

@@ -47,10 +47,11 @@ void require_lk_delay(const scenario::Setup& setup);
 struct RootsAnalysis {
   control::ControllerKind kind = control::ControllerKind::FbFf;
   LinearDelaySystem linearization;
-  Roots roots;
+  Roots roots;  // its verdict and unstable count may come from the delay scan (below)
   DelayMargins margins;
   double delay_scan_max = 0;  // [s]
   RootOptions options;
+  bool verdict_from_delay_scan = false;  // the root search was undecided at T; the delay scan decided
 };
 RootsAnalysis roots_analysis(const scenario::Setup& setup, const AnalysisOptions& options);
 
