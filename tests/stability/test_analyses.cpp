@@ -48,6 +48,15 @@ TEST(Analyses, TheDelayScanDecidesWhereTheRootSearchCannot) {
   EXPECT_FALSE(fb.verdict_from_delay_scan);
 }
 
+// Bad input as for simulate: the LK map needs a delayed feedback, the potential a v_d > 0.
+TEST(Analyses, LkMapAndPotentialRefuseWhatSimulateRefuses) {
+  test::ExpectInputError([] { lk_map_analysis(test::setup_of({test::controller(ControllerKind::Ff)}), coarse()); },
+                         {"controller.type = ff"});
+  scenario::Setup zero = test::setup_of({});
+  zero.controller.fbff.k_e = Vec6::Zero();
+  test::ExpectInputError([&] { potential_analysis(zero, coarse()); }, {"controller.fbff.k_e", "v_d"});
+}
+
 TEST(Analyses, LkMapSummariesFollowFromItsPoints) {
   const LkMapAnalysis a = lk_map_analysis(scenario::paper_setup(), coarse(), {.threads = 2});
   ASSERT_EQ(a.points.size(), a.grid.size());

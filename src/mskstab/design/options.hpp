@@ -72,7 +72,7 @@ struct TuningOptions {
     a.range("k_e_bounds", k_e_min, k_e_max, {"N", finite(), "bounds of each entry of k_e with variables = \"force\""});
     a.choice("criterion", criterion,
              {"", {}, "\"settling\" (t_s), \"peak\" (peak tension) or \"weighted\" (w_t t_s/t_f + w_p peak/100 N)"});
-    a.number("settle_eps", settle_eps, {"m", positive(), "band of the settling criterion (0.001 or 0.005)"});
+    a.number("settle_eps", settle_eps, {"m", positive(), "band of the settling criterion"});
     a.number("settle_margin", settle_margin,
              {"", half_open(0, 0.5), "the tuner demands the band shrunk by this fraction (robust to t_s jumps)"});
     a.number("peak_max", peak_max,

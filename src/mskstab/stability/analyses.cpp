@@ -26,6 +26,10 @@ void require_lk_delay(const scenario::Setup& setup) {
 LkMapAnalysis lk_map_analysis(const scenario::Setup& setup, const AnalysisOptions& o, const sweep::SweepOptions& s) {
   setup.validate();
   o.validate();
+  require(control::has_feedback(setup.controller.kind),
+          "Invalid controller: controller.type = {}; the LK conditions (26)-(27) are about the delayed feedback, "
+          "which it has not: use fbff or fb.",
+          mskstab::to_string(setup.controller.kind));
   require_lk_delay(setup);
   require_grid(setup.arm, o.grid_spacing, "analysis.grid_spacing");
   const model::ArmModel m = scenario::build_model(setup);
@@ -136,6 +140,10 @@ ChartsAnalysis charts_analysis(const scenario::Setup& setup, const AnalysisOptio
 PotentialAnalysis potential_analysis(const scenario::Setup& setup, const AnalysisOptions& o) {
   setup.validate();
   o.validate();
+  // The feedforward's own checks (reachable target, W of full rank, v_d > 0 in every muscle).
+  const control::ControllerKind kind = setup.controller.kind;
+  scenario::build_scenario(
+      scenario::Setup(setup).set_controller(control::has_feedforward(kind) ? kind : control::ControllerKind::FbFf));
   const model::ArmModel m = scenario::build_model(setup);
   const model::Branch branch = setup.task.branch;
   PotentialAnalysis a;
