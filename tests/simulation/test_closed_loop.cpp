@@ -40,19 +40,23 @@ TEST(ClosedLoop, RightHandSideIsTheArmDrivenByTheDelayedFeedback) {
 
 // The feedback history: at a stored point its a + B thetadot is u_b of that state; its rates match
 // central differences of the entry along thetadot; between points the interpolated feedback
-// agrees with u_b of the interpolated state to the interpolants' own order.
+// agrees with u_b of the interpolated state to the interpolants' own order. Here no interval is
+// refined, and the history stops at the first point past t_final - T, the last time fed back.
 TEST(ClosedLoop, DelayedFeedbackIsInterpolatedFromTheStoredFactorsAndTheirRates) {
   const Scenario s = test::scenario_of({test::dopri5(1e-5)});
   Simulator sim;
   sim.run(s);
   const auto& p = sim.history().points();
   const auto& g = sim.feedback_history().points();
-  ASSERT_EQ(g.size(), p.size());
+  const double T = s.controller.delay;
+  ASSERT_GE(g.size(), 2u);
+  ASSERT_LT(g.size(), p.size());
+  EXPECT_GE(g.back().t, s.t_final - T);
+  EXPECT_LT(g[g.size() - 2].t, s.t_final - T);
   FeedbackHistory feedback = sim.feedback_history();
   const ClosedLoop loop(s.model, s.controller, sim.history(), feedback);
-  const double T = s.controller.delay;
   double worst_point = 0, worst_rate = 0, worst_between = 0;
-  for (std::size_t k = 1; k + 1 < p.size(); ++k) {
+  for (std::size_t k = 1; k + 1 < g.size(); ++k) {
     if (p[k + 1].t == p[k].t) continue;
     EXPECT_EQ(g[k].t, p[k].t);
     const Vec6 u = feedback_of_state(s.model, s.controller, p[k].y);

@@ -47,6 +47,7 @@ void ClosedLoop::begin_segment(double t) {
 
 void ClosedLoop::store_point(double t, const ArmState& y, const ArmState&) {
   if (!interpolated_feedback()) return;
+  if (feedback_history_->size() > 0 && feedback_history_->points().back().t >= needed_until_) return;
   FeedbackPoint point{t, {}, {}};
   feedback_history_entry(*model_, *c_, y, point.y, point.f);
   const auto& p = history_->points();

@@ -65,6 +65,9 @@ class ClosedLoop {
     abs_tol_ = abs_tol;
     rel_tol_ = rel_tol;
   }
+  // The feedback history is read up to t - T for t <= t_final: once it reaches t_final - T it
+  // takes no more points (the run's last T seconds are never fed back).
+  void feedback_needed_until(double t) { needed_until_ = t; }
 
   void evaluate(const ArmState& y, ArmState& dydt, double t, LoopOutputs* out) const;
 
@@ -86,6 +89,7 @@ class ClosedLoop {
   Vec2 D_;
   Vec6 held_u_b_ = Vec6::Zero();  // camera model: u_b of the current frame
   double abs_tol_ = 0, rel_tol_ = std::numeric_limits<double>::infinity();
+  double needed_until_ = std::numeric_limits<double>::infinity();
   mutable LoopOutputs last_;
 };
 

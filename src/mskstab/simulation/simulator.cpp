@@ -119,6 +119,7 @@ Outcome Simulator::run(const Scenario& s) {
   DdeOptions dde = s.options.dde;
   if (c.delay > 0) dde.max_step = c.delay;
   if (dde.method == Method::Dopri5) loop.check_feedback_interpolant(dde.abs_tol, dde.rel_tol);
+  loop.feedback_needed_until(s.t_final - c.delay);  // the delayed time of the last stage, t_final - T
   make_breakpoints(0.0, s.t_final, c.delay, frames_, breakpoints_,
                    dde.method == Method::Dopri5 ? kDopri5Multiples : std::numeric_limits<int>::max());
   aux_.clear();
