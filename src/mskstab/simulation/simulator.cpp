@@ -31,11 +31,13 @@ namespace {
 // and at the interval midpoints (computed when first needed).
 class SettlingScan {
  public:
-  // `point` and `mid` are the caller's buffers for the errors (reused: no allocation once warm).
+  // `point` and `mid` are the caller's buffers for the errors (reused: no allocation once warm);
+  // `point` may hold the errors at the stored points already (points_known).
   SettlingScan(const model::ArmParameters& arm, const History<4>& history, const Vec2& x_d,
-               std::vector<double>& point, std::vector<double>& mid)
+               std::vector<double>& point, std::vector<double>& mid, bool points_known = false)
       : arm_(arm), p_(history.points()), t0_(history.t0()), x_d_(x_d), point_(point), mid_(mid) {
-    point_.assign(p_.size(), kUnknown);
+    if (!points_known) point_.assign(p_.size(), kUnknown);
+    MSKSTAB_DEMAND(point_.size() == p_.size());
     mid_.assign(p_.size(), kUnknown);
   }
 
@@ -169,9 +171,11 @@ Outcome Simulator::run(const Scenario& s) {
   std::size_t k_over = 0;  // the stored point furthest past the target
   const std::size_t m = p.size();
   Vec2 xdot_prev = Vec2::Zero();
+  point_error_.resize(m);  // |x - x_d| at each point, for the settling times
   for (std::size_t k = 0; k < m; ++k) {
     const model::Trig tr(Vec2(p[k].y[0], p[k].y[1]));
     const Vec2 x = model::end_point(s.model.arm, tr);
+    point_error_[k] = (x - x_d).norm();
     const Vec2 xdot = model::jacobian(s.model.arm, tr) * Vec2(p[k].y[2], p[k].y[3]);
     out.peak_tension = std::max(out.peak_tension, aux_[k].alpha_max);
     out.min_tension = std::min(out.min_tension, aux_[k].alpha_min);
@@ -189,7 +193,7 @@ Outcome Simulator::run(const Scenario& s) {
       out.path_length += h / 6 * (xdot_prev.norm() + 4 * v_mid.norm() + xdot.norm());
     }
     if (p[k].t >= out.t_end - 0.5)
-      out.max_error_last_half_second = std::max(out.max_error_last_half_second, (x - x_d).norm());
+      out.max_error_last_half_second = std::max(out.max_error_last_half_second, point_error_[k]);
     x_prev = x;
     xdot_prev = xdot;
   }
@@ -216,8 +220,8 @@ Outcome Simulator::run(const Scenario& s) {
         std::isfinite(p.back().y[0]) ? error_at(s.model.arm, p.back().y, x_d) : std::numeric_limits<double>::infinity();
     return out;
   }
-  out.final_error = error_at(s.model.arm, p.back().y, x_d);
-  SettlingScan settling(s.model.arm, history_, x_d, point_error_, mid_error_);
+  out.final_error = point_error_.back();
+  SettlingScan settling(s.model.arm, history_, x_d, point_error_, mid_error_, true);
   out.settling_time_1mm = settling(1e-3);
   out.settling_time_5mm = settling(5e-3);
   out.settling_time = s.options.settle_eps == 1e-3   ? out.settling_time_1mm
