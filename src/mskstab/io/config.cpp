@@ -30,6 +30,7 @@ std::string describe(const toml::node& n) {
   if (const auto* v = n.as_boolean()) return v->get() ? "true" : "false";
   if (n.is_table()) return "a table";
   if (const auto* a = n.as_array()) {
+    if (a->is_array_of_tables()) return fmt::format("an array of {} table{} ([[...]])", a->size(), a->size() == 1 ? "" : "s");
     std::string out = "[";
     for (std::size_t i = 0; i < a->size() && i < 8; ++i) out += (i ? ", " : "") + describe(*a->get(i));
     return out + (a->size() > 8 ? ", ...]" : "]");
