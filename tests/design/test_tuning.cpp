@@ -46,6 +46,31 @@ TEST(Design, InfeasibleProblemEndsWithAnInfeasibleStatusAndAClearMessage) {
   EXPECT_GT(s.max_violation, 0.5);  // peaks far above 1 N
 }
 
+// design.step follows solver.step's rule for every method: a step above a scenario's delay is
+// bad input, not a run cut silently to the delay.
+TEST(Design, AStepLongerThanTheDelayIsRefused) {
+  for (simulation::Method m : {simulation::Method::Rk4, simulation::Method::Dopri5}) {
+    TuningOptions o = small_budget();
+    o.method = m;
+    o.step = 1.0;
+    test::ExpectInputError([&] { Tuner(scenario::paper_setup(), o, kRoots); }, {"design.step = 1 s", "0.3 s"});
+  }
+}
+
+// When every evaluated point is rejected, the result says so and reports no outcome.
+TEST(Design, NoValidGainsEndsAsFailedWithTheReason) {
+  TuningOptions o = small_budget();
+  o.variables = Variables::Force;
+  o.k_e_min = -500;
+  o.k_e_max = -400;
+  o.nlopt.max_evaluations = 3;
+  o.nlopt.local_evaluations = 0;
+  const TuneResult r = tune(scenario::paper_setup(), o, kRoots);
+  EXPECT_FALSE(r.best.valid);
+  EXPECT_EQ(r.summary.status, SolverStatus::Failed);
+  EXPECT_NE(r.summary.message.find("v_d"), std::string::npos) << r.summary.message;
+}
+
 TEST(Design, DivergedSimulationIsAVeryBadFiniteObjective) {
   Tuner t(scenario::paper_setup(), small_budget(), kRoots);
   const Problem p = t.problem();

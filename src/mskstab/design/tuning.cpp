@@ -144,7 +144,7 @@ Tuner::Tuner(const scenario::Setup& base, TuningOptions options, stability::Root
           base.task.t_final, kSmoothSample, simulation::kMaxSamples * kSmoothSample);
   scenarios_ = design_scenarios(base, o_);
   for (const ResolvedScenario& sc : scenarios_)
-    require(o_.method != simulation::Method::Rk4 || sc.delay == 0 || o_.step <= sc.delay,
+    require(sc.delay == 0 || o_.step <= sc.delay,  // as solver.step, whatever the method
             "Invalid design: design.step = {} s; it must not exceed the delay of every design scenario ({} s).",
             o_.step, sc.delay);
 }

@@ -139,10 +139,8 @@ OutputDirectory::OutputDirectory(fs::path target) : target_(output_path(target))
   }
   if (target_.has_parent_path()) {
     // The parents this run creates go again with its staging directory unless it commits.
-    for (fs::path p = target_.parent_path(); !p.empty() && !fs::exists(p, ec); p = p.parent_path()) {
+    for (fs::path p = target_.parent_path(); !p.empty() && !fs::exists(p, ec); p = p.parent_path())
       created_parents_.push_back(p);
-      if (!p.has_parent_path() || p.parent_path() == p) break;
-    }
     fs::create_directories(target_.parent_path(), ec);
   }
   remove_stale_staging(target_);

@@ -217,7 +217,7 @@ Outcome Simulator::run(const Scenario& s) {
       out.reason =
           out.stats.stop == DdeStop::StepTooSmall ? "step size fell below solver.min_step" : "solver.max_steps reached";
     out.final_error =
-        std::isfinite(p.back().y[0]) ? error_at(s.model.arm, p.back().y, x_d) : std::numeric_limits<double>::infinity();
+        std::isfinite(p.back().y[0]) ? point_error_.back() : std::numeric_limits<double>::infinity();
     return out;
   }
   out.final_error = point_error_.back();

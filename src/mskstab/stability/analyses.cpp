@@ -142,9 +142,9 @@ PotentialAnalysis potential_analysis(const scenario::Setup& setup, const Analysi
   o.validate();
   // The feedforward's own checks (reachable target, W of full rank, v_d > 0 in every muscle).
   const control::ControllerKind kind = setup.controller.kind;
-  scenario::build_scenario(
+  const simulation::Scenario sc = scenario::build_scenario(
       scenario::Setup(setup).set_controller(control::has_feedforward(kind) ? kind : control::ControllerKind::FbFf));
-  const model::ArmModel m = scenario::build_model(setup);
+  const model::ArmModel& m = sc.model;
   const model::Branch branch = setup.task.branch;
   PotentialAnalysis a;
   a.arrangement = setup.muscles.arrangement;
