@@ -9,6 +9,7 @@
 
 #include "mskstab/region/convergence.hpp"
 #include "mskstab/scenario/setup.hpp"
+#include "mskstab/simulation/batch_simulator.hpp"
 #include "mskstab/simulation/simulator.hpp"
 #include "mskstab/stability/delay_margins.hpp"
 #include "mskstab/stability/lk_conditions.hpp"
@@ -278,6 +279,25 @@ void BM_ConvergenceOneByOne(benchmark::State& state) {
   state.counters["simulations/s"] = benchmark::Counter(double(sims), benchmark::Counter::kIsRate);
 }
 BENCHMARK(BM_ConvergenceOneByOne)->Unit(benchmark::kMillisecond)->Iterations(1)->UseRealTime();
+
+// The same runs (every 16th start) on one thread, as the map takes them: simulation::BatchSimulator,
+// eight runs in SIMD lanes, bitwise the runs above. The scenarios are built outside the timing.
+void BM_ConvergenceBatch(benchmark::State& state) {
+  const scenario::Setup setup = scenario::paper_setup();
+  const region::RegionOptions o = map_options(0.005);
+  const auto grid = stability::workspace_grid(setup.arm, 0.005, o.singular_band, setup.task.branch);
+  std::vector<simulation::Scenario> runs;
+  for (std::size_t i = 0; i < grid.size(); i += 16) runs.push_back(region::cell_scenario(setup, o, grid[i].x));
+  std::vector<simulation::Outcome> out(runs.size());
+  simulation::BatchSimulator batch;
+  std::size_t sims = 0;
+  for (auto _ : state) {
+    batch.run(runs, out);
+    sims += runs.size();
+  }
+  state.counters["simulations/s"] = benchmark::Counter(double(sims), benchmark::Counter::kIsRate);
+}
+BENCHMARK(BM_ConvergenceBatch)->Unit(benchmark::kMillisecond)->Iterations(2)->UseRealTime();
 
 // Checkpointing (issue 13): the refined map with every finished chunk written (and fdatasync'd) to
 // a checkpoint, against BM_ConvergenceMap/refined_20_to_5mm_2threads without one.

@@ -7,6 +7,7 @@ add_library(mskstab
   mskstab/control/controller.cpp
   mskstab/simulation/closed_loop.cpp
   mskstab/simulation/simulator.cpp
+  mskstab/simulation/batch_simulator.cpp
   mskstab/sweep/sweep.cpp
   mskstab/sweep/mpi.cpp
   mskstab/sweep/checkpoint.cpp
@@ -44,6 +45,14 @@ target_compile_options(mskstab PRIVATE -Wall -Wextra -Wpedantic)
 # The hot kinematics are inline in the headers; -fno-math-errno lets sqrt vectorise there, in every
 # target that includes them.
 target_compile_options(mskstab PUBLIC -fno-math-errno)
+# No fused multiply-add from contraction: code compiled for an ISA with FMA (BatchSimulator's AVX-512
+# and AVX2 clones, or a -march=native build) rounds as the baseline does, so that a run in a
+# batch is bitwise the run alone.
+target_compile_options(mskstab PUBLIC -ffp-contract=off)
+# BatchSimulator's lanes are packed doubles between inline functions, no ABI crossed: GCC's note that
+# AVX-512 would pass them differently (-Wpsabi, repeated at link time under LTO) does not apply.
+target_compile_options(mskstab PUBLIC -Wno-psabi)
+target_link_options(mskstab PUBLIC -Wno-psabi)
 target_compile_definitions(mskstab PRIVATE
   MSKSTAB_CONFIG_DIR="${MSKSTAB_CONFIG_DIR}"
   MSKSTAB_PLOT_DIR="${MSKSTAB_PLOT_DIR}"

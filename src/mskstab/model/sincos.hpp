@@ -30,7 +30,7 @@ inline constexpr double kMediumRange = 823549.6653753330;       // 2^19 pi/2
 
 // __kernel_sin(x, y, 1) and __kernel_cos(x, y) of FreeBSD msun, |x + y| <= pi/4.
 template <class D>
-inline D kernel_sin(D x, D y) {
+[[gnu::always_inline]] inline D kernel_sin(D x, D y) {
   constexpr double S1 = -1.66666666666666324348e-01, S2 = 8.33333333332248946124e-03, S3 = -1.98412698298579493134e-04,
                    S4 = 2.75573137070700676789e-06, S5 = -2.50507602534068634195e-08, S6 = 1.58969099521155010221e-10;
   const D z = x * x, w = z * z;
@@ -40,7 +40,7 @@ inline D kernel_sin(D x, D y) {
 }
 
 template <class D>
-inline D kernel_cos(D x, D y) {
+[[gnu::always_inline]] inline D kernel_cos(D x, D y) {
   constexpr double C1 = 4.16666666666666019037e-02, C2 = -1.38888888888741095749e-03, C3 = 2.48015872894767294178e-05,
                    C4 = -2.75573143513906633035e-07, C5 = 2.08757232129817482790e-09, C6 = -1.13596475577881948265e-11;
   const D z = x * x, w = z * z;
@@ -55,7 +55,7 @@ using V2u = std::uint64_t __attribute__((vector_size(16)));
 
 // |x| <= kMediumRange, per lane, without branches. D is double or V2d; U the matching uint64 type.
 template <class D, class U>
-inline void sincos_medium(D x, D& s, D& c) {
+[[gnu::always_inline]] inline void sincos_medium(D x, D& s, D& c) {
   // n = nearest integer to x 2/pi; the low bits of kd hold n in two's complement (mod 2^51).
   const D kd = x * kInvPio2 + kRoundMagic;
   const D fn = kd - kRoundMagic;

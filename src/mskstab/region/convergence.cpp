@@ -6,6 +6,7 @@
 #include <limits>
 
 #include "mskstab/error.hpp"
+#include "mskstab/simulation/batch_simulator.hpp"
 #include "mskstab/stability/linearization.hpp"
 #include "mskstab/stability/lk_conditions.hpp"
 #include "mskstab/stability/maps.hpp"
@@ -185,26 +186,43 @@ class MapBuilder {
     return true;
   }
 
-  // Runs the nodes' simulations (each into its own slot: the map does not depend on the threads).
+  // Runs the nodes' simulations, kRunsPerTask to a task, in the lanes of one BatchSimulator per
+  // thread. Each run goes into its own slot and is bitwise the run alone, so the map depends
+  // neither on the threads nor on which runs shared a batch.
+  static constexpr std::size_t kRunsPerTask = 64;
+  struct Runs {
+    Cell cells[kRunsPerTask];
+  };
   void simulate(std::vector<std::size_t> nodes) {
     std::sort(nodes.begin(), nodes.end());
     nodes.erase(std::unique(nodes.begin(), nodes.end()), nodes.end());
     if (nodes.empty()) return;
-    std::vector<simulation::Simulator> sims(sweep::thread_count(sweep_));
-    const std::vector<Cell> runs = sweep::map<Cell>(
-        nodes.size(),
+    std::vector<simulation::BatchSimulator> sims(sweep::thread_count(sweep_));
+    const std::size_t tasks = (nodes.size() + kRunsPerTask - 1) / kRunsPerTask;
+    const std::vector<Runs> runs = sweep::map<Runs>(
+        tasks,
         [&](std::size_t q, unsigned w) {
-          const std::size_t k = nodes[q];
-          const int side = lattice_.side();
-          const Vec2 x = lattice_.x(int(k % side) - lattice_.n, int(k / side) - lattice_.n);
-          return to_cell(x, sims[w].run(scenario_of(x, theta_[k])));
+          const std::size_t b = q * kRunsPerTask, e = std::min(nodes.size(), b + kRunsPerTask);
+          std::vector<simulation::Scenario> scenarios;
+          scenarios.reserve(e - b);
+          for (std::size_t i = b; i < e; ++i) scenarios.push_back(scenario_of(point(nodes[i]), theta_[nodes[i]]));
+          std::vector<simulation::Outcome> outcomes(scenarios.size());
+          sims[w].run(scenarios, outcomes);
+          Runs r;
+          for (std::size_t i = b; i < e; ++i) r.cells[i - b] = to_cell(point(nodes[i]), outcomes[i - b]);
+          return r;
         },
         sweep_);
     for (std::size_t q = 0; q < nodes.size(); ++q) {
-      cells_[nodes[q]] = runs[q];
+      cells_[nodes[q]] = runs[q / kRunsPerTask].cells[q % kRunsPerTask];
       node_[nodes[q]] = Node::Simulated;
     }
     simulations_ += nodes.size();
+  }
+  // The end point of lattice node k.
+  Vec2 point(std::size_t k) const {
+    const int side = lattice_.side();
+    return lattice_.x(int(k % side) - lattice_.n, int(k / side) - lattice_.n);
   }
 
   // A target where the feedforward of the configured gains gives v_d <= 0 (or W is rank-deficient)

@@ -90,9 +90,7 @@ Vec6 ClosedLoop::feedback(double t, const ArmState& y) const {
   return Eigen::Map<const Vec6>(f.data()) + Eigen::Map<const Mat62>(f.data() + 6) * Vec2(yd[2], yd[3]);
 }
 
-void ClosedLoop::evaluate(const ArmState& y, ArmState& dydt, double t, LoopOutputs* out) const {
-  const Vec2 theta(y[0], y[1]), w(y[2], y[3]);
-  const model::Trig tr(theta);
+Vec6 ClosedLoop::tension(double t, const ArmState& y, LoopOutputs* out) const {
   Vec6 alpha = c_->v_d;                         // u_f (12)
   if (c_->feedback()) alpha += feedback(t, y);  // + u_b (16), (11)
   if (out) out->demanded = alpha;
@@ -101,14 +99,20 @@ void ClosedLoop::evaluate(const ArmState& y, ArmState& dydt, double t, LoopOutpu
     out->applied = alpha;
     out->clamped = clamped;
   }
-  const Vec2 tau = model::muscle_jacobian(model_->muscles, tr) * alpha;                  // (6)
-  const Vec2 rhs = tau - model::coriolis_term(model_->arm, tr, w) - D_.cwiseProduct(w);  // (17)
-  const Mat2 M = model::mass_matrix(model_->arm, tr);
-  const double det = M(0, 0) * M(1, 1) - M(0, 1) * M(1, 0);
-  dydt[0] = w[0];
-  dydt[1] = w[1];
-  dydt[2] = (M(1, 1) * rhs[0] - M(0, 1) * rhs[1]) / det;
-  dydt[3] = (M(0, 0) * rhs[1] - M(1, 0) * rhs[0]) / det;
+  return alpha;
+}
+
+void ClosedLoop::evaluate(const ArmState& y, ArmState& dydt, double t, LoopOutputs* out) const {
+  const model::Trig tr(Vec2(y[0], y[1]));
+  const Vec6 alpha = tension(t, y, out);
+  if (rhs_.usable) {
+    arm_rhs<double>(rhs_, tr.s1, tr.c1, tr.s2, tr.c2, y.data(), alpha.data(), dydt.data());  // (6), (17)
+    return;
+  }
+  const Vec2 tau = model::muscle_jacobian(model_->muscles, tr) * alpha;  // (6)
+  dydt[0] = y[2];
+  dydt[1] = y[3];
+  joint_acceleration(rhs_, tr.s2, tr.c2, y[2], y[3], tau[0], tau[1], dydt[2], dydt[3]);  // (17)
 }
 
 }  // namespace mskstab::simulation

@@ -7,6 +7,7 @@
 
 #include "mskstab/control/controller.hpp"
 #include "mskstab/model/arm_model.hpp"
+#include "mskstab/simulation/arm_rhs.hpp"
 #include "mskstab/simulation/history.hpp"
 
 namespace mskstab::simulation {
@@ -24,7 +25,7 @@ struct LoopOutputs {
   bool clamped = false;
 };
 
-// An odeint System. Holds references; cheap to copy. Allocates nothing once the histories are
+// An odeint System. Holds references and the arm's constants (arm_rhs.hpp). Allocates nothing once the histories are
 // warmed up.
 //
 // The delayed feedback u_b(t) = a(theta_d) + B(theta_d) thetadot_d (16), (theta_d, thetadot_d) =
@@ -43,9 +44,7 @@ class ClosedLoop {
  public:
   ClosedLoop(const model::ArmModel& model, const control::Controller& controller, const History<4>& history,
              FeedbackHistory& feedback_history)
-      : model_(&model), c_(&controller), history_(&history), feedback_history_(&feedback_history) {
-    D_ = Vec2(model.arm.D1, model.arm.D2);
-  }
+      : model_(&model), c_(&controller), history_(&history), feedback_history_(&feedback_history), rhs_(model) {}
 
   // y' = f(t, y, y(t - T)); records what the loop applies (see last_outputs()).
   void operator()(const ArmState& y, ArmState& dydt, double t) const { evaluate(y, dydt, t, &last_); }
@@ -70,6 +69,9 @@ class ClosedLoop {
   void feedback_needed_until(double t) { needed_until_ = t; }
 
   void evaluate(const ArmState& y, ArmState& dydt, double t, LoopOutputs* out) const;
+  // The tension applied at (t, y): alpha = u_f + u_b (11) through the clamp; `out` gets the
+  // demanded and the applied tensions. The first half of evaluate(); arm_rhs is the second.
+  Vec6 tension(double t, const ArmState& y, LoopOutputs* out) const;
 
   // The feedback tension u_b (16) at time t, from the delayed (or held camera) signal.
   Vec6 feedback(double t, const ArmState& y) const;
@@ -86,7 +88,7 @@ class ClosedLoop {
   const control::Controller* c_;
   const History<4>* history_;
   FeedbackHistory* feedback_history_;
-  Vec2 D_;
+  ArmRhsConstants rhs_;
   Vec6 held_u_b_ = Vec6::Zero();  // camera model: u_b of the current frame
   double abs_tol_ = 0, rel_tol_ = std::numeric_limits<double>::infinity();
   double needed_until_ = std::numeric_limits<double>::infinity();

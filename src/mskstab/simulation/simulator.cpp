@@ -106,63 +106,52 @@ std::optional<double> settling_time(const model::ArmParameters& arm, const Histo
   return SettlingScan(arm, history, x_d, point, mid)(eps);
 }
 
-Outcome Simulator::run(const Scenario& s) {
-  const control::Controller& c = s.controller;
-  ClosedLoop loop(s.model, c, history_, feedback_history_);
+namespace detail {
 
+DdeOptions prepare_run(const Scenario& s, ClosedLoop& loop, std::vector<double>& frames,
+                       std::vector<double>& breakpoints) {
+  const control::Controller& c = s.controller;
   // Camera frames arrive at j / f_cam + T: the held feedback changes there.
-  frames_.clear();
+  frames.clear();
   if (c.feedback() && c.camera_rate > 0)
     for (int j = 0;; ++j) {
       const double b = j / c.camera_rate + c.delay;
       if (b >= s.t_final) break;
-      frames_.push_back(b);
+      frames.push_back(b);
     }
   DdeOptions dde = s.options.dde;
   if (c.delay > 0) dde.max_step = c.delay;
   if (dde.method == Method::Dopri5) loop.check_feedback_interpolant(dde.abs_tol, dde.rel_tol);
   loop.feedback_needed_until(s.t_final - c.delay);  // the delayed time of the last stage, t_final - T
-  make_breakpoints(0.0, s.t_final, c.delay, frames_, breakpoints_,
+  make_breakpoints(0.0, s.t_final, c.delay, frames, breakpoints,
                    dde.method == Method::Dopri5 ? kDopri5Multiples : std::numeric_limits<int>::max());
-  aux_.clear();
+  return dde;
+}
 
-  // What the loop applied at every stored point, the left and right copies of a breakpoint where y'
-  // jumps (camera frames) included, so that aux_[k] belongs to history point k.
-  struct RecordingLoop {
-    ClosedLoop& loop;
-    std::vector<Aux>& aux;
-    void operator()(const ArmState& y, ArmState& dydt, double t) const { loop(y, dydt, t); }
-    void begin_segment(double t) { loop.begin_segment(t); }
-    void store_point(double t, const ArmState& y, const ArmState& dydt) {
-      loop.store_point(t, y, dydt);
-      const LoopOutputs& lo = loop.last_outputs();  // the last evaluation's: at this point
-      aux.push_back({lo.applied.maxCoeff(), lo.applied.minCoeff(), lo.demanded.minCoeff(), lo.clamped});
-    }
-  } system{loop, aux_};
-
-  Outcome out;
-  const double max_speed = s.options.max_joint_speed;
-  auto observer = [&](double t, const ArmState& y, const ArmState&) {
-    if ((aux_.size() & 4095) == 4095) throw_if_cancelled();  // a long run stays interruptible
-    for (double v : y)
-      if (!std::isfinite(v)) {
-        out.reason = fmt::format("non-finite state at t = {:.6g} s", t);
-        return false;
-      }
-    if (std::abs(y[2]) > max_speed || std::abs(y[3]) > max_speed) {
-      out.reason = fmt::format("joint speed {:.4g} rad/s exceeds solver.max_joint_speed = {} rad/s at t = {:.6g} s",
-                               std::max(std::abs(y[2]), std::abs(y[3])), max_speed, t);
+bool point_is_sound(double t, const ArmState& y, std::size_t stored, double max_speed, std::string& reason) {
+  if ((stored & 4095) == 4095) throw_if_cancelled();  // a long run stays interruptible
+  for (double v : y)
+    if (!std::isfinite(v)) {
+      reason = fmt::format("non-finite state at t = {:.6g} s", t);
       return false;
     }
-    return true;
-  };
-  ArmState y0{s.theta0[0], s.theta0[1], 0.0, 0.0};
-  out.stats = integrate_dde<4>(system, history_, 0.0, y0, breakpoints_, dde, observer);
-  out.t_end = out.stats.t_end;
+  if (std::abs(y[2]) > max_speed || std::abs(y[3]) > max_speed) {
+    reason = fmt::format("joint speed {:.4g} rad/s exceeds solver.max_joint_speed = {} rad/s at t = {:.6g} s",
+                         std::max(std::abs(y[2]), std::abs(y[3])), max_speed, t);
+    return false;
+  }
+  return true;
+}
 
-  // Outcome measures over the stored points.
-  const auto& p = history_.points();
-  const Vec2 x_d = c.x_d;
+PointRecord record_of(const LoopOutputs& lo) {
+  return {lo.applied.maxCoeff(), lo.applied.minCoeff(), lo.demanded.minCoeff(), lo.clamped};
+}
+
+void measure_outcome(const Scenario& s, const History<4>& history, const std::vector<PointRecord>& aux, Outcome& out,
+                     std::vector<double>& point_error, std::vector<double>& mid_error) {
+  out.t_end = out.stats.t_end;
+  const auto& p = history.points();
+  const Vec2 x_d = s.controller.x_d;
   const Vec2 dir = (x_d - s.x0).norm() > 0 ? Vec2((x_d - s.x0).normalized()) : Vec2::Zero();
   out.peak_tension = -std::numeric_limits<double>::infinity();
   out.min_tension = out.min_demanded_tension = std::numeric_limits<double>::infinity();
@@ -171,16 +160,16 @@ Outcome Simulator::run(const Scenario& s) {
   std::size_t k_over = 0;  // the stored point furthest past the target
   const std::size_t m = p.size();
   Vec2 xdot_prev = Vec2::Zero();
-  point_error_.resize(m);  // |x - x_d| at each point, for the settling times
+  point_error.resize(m);  // |x - x_d| at each point, for the settling times
   for (std::size_t k = 0; k < m; ++k) {
     const model::Trig tr(Vec2(p[k].y[0], p[k].y[1]));
     const Vec2 x = model::end_point(s.model.arm, tr);
-    point_error_[k] = (x - x_d).norm();
+    point_error[k] = (x - x_d).norm();
     const Vec2 xdot = model::jacobian(s.model.arm, tr) * Vec2(p[k].y[2], p[k].y[3]);
-    out.peak_tension = std::max(out.peak_tension, aux_[k].alpha_max);
-    out.min_tension = std::min(out.min_tension, aux_[k].alpha_min);
-    out.min_demanded_tension = std::min(out.min_demanded_tension, aux_[k].demand_min);
-    if (aux_[k].clamped && k + 1 < m) clamped_time += p[k + 1].t - p[k].t;
+    out.peak_tension = std::max(out.peak_tension, aux[k].alpha_max);
+    out.min_tension = std::min(out.min_tension, aux[k].alpha_min);
+    out.min_demanded_tension = std::min(out.min_demanded_tension, aux[k].demand_min);
+    if (aux[k].clamped && k + 1 < m) clamped_time += p[k + 1].t - p[k].t;
     if ((x - x_d).dot(dir) > out.overshoot) {
       out.overshoot = (x - x_d).dot(dir);
       k_over = k;
@@ -193,7 +182,7 @@ Outcome Simulator::run(const Scenario& s) {
       out.path_length += h / 6 * (xdot_prev.norm() + 4 * v_mid.norm() + xdot.norm());
     }
     if (p[k].t >= out.t_end - 0.5)
-      out.max_error_last_half_second = std::max(out.max_error_last_half_second, point_error_[k]);
+      out.max_error_last_half_second = std::max(out.max_error_last_half_second, point_error[k]);
     x_prev = x;
     xdot_prev = xdot;
   }
@@ -204,7 +193,7 @@ Outcome Simulator::run(const Scenario& s) {
     const double a = p[k_over == 0 ? 0 : k_over - 1].t, b = p[std::min(k_over + 1, m - 1)].t;
     auto past = [&](double t) {
       ArmState y;
-      history_.eval(t, y);
+      history.eval(t, y);
       return (model::end_point(s.model.arm, Vec2(y[0], y[1])) - x_d).dot(dir);
     };
     const LineMinimum m = golden_section_minimize([&](double t) { return -past(t); }, a, b, 1e-12);
@@ -216,18 +205,46 @@ Outcome Simulator::run(const Scenario& s) {
     if (out.reason.empty())
       out.reason =
           out.stats.stop == DdeStop::StepTooSmall ? "step size fell below solver.min_step" : "solver.max_steps reached";
-    out.final_error =
-        std::isfinite(p.back().y[0]) ? point_error_.back() : std::numeric_limits<double>::infinity();
-    return out;
+    out.final_error = std::isfinite(p.back().y[0]) ? point_error.back() : std::numeric_limits<double>::infinity();
+    return;
   }
-  out.final_error = point_error_.back();
-  SettlingScan settling(s.model.arm, history_, x_d, point_error_, mid_error_, true);
+  out.final_error = point_error.back();
+  SettlingScan settling(s.model.arm, history, x_d, point_error, mid_error, true);
   out.settling_time_1mm = settling(1e-3);
   out.settling_time_5mm = settling(5e-3);
   out.settling_time = s.options.settle_eps == 1e-3   ? out.settling_time_1mm
                       : s.options.settle_eps == 5e-3 ? out.settling_time_5mm
                                                      : settling(s.options.settle_eps);
   out.status = out.settling_time ? Status::Settled : Status::NotSettled;
+}
+
+}  // namespace detail
+
+Outcome Simulator::run(const Scenario& s) {
+  ClosedLoop loop(s.model, s.controller, history_, feedback_history_);
+  const DdeOptions dde = detail::prepare_run(s, loop, frames_, breakpoints_);
+  aux_.clear();
+
+  // What the loop applied at every stored point, the left and right copies of a breakpoint where y'
+  // jumps (camera frames) included, so that aux_[k] belongs to history point k.
+  struct RecordingLoop {
+    ClosedLoop& loop;
+    std::vector<detail::PointRecord>& aux;
+    void operator()(const ArmState& y, ArmState& dydt, double t) const { loop(y, dydt, t); }
+    void begin_segment(double t) { loop.begin_segment(t); }
+    void store_point(double t, const ArmState& y, const ArmState& dydt) {
+      loop.store_point(t, y, dydt);
+      aux.push_back(detail::record_of(loop.last_outputs()));  // the last evaluation's: at this point
+    }
+  } system{loop, aux_};
+
+  Outcome out;
+  auto observer = [&](double t, const ArmState& y, const ArmState&) {
+    return detail::point_is_sound(t, y, aux_.size(), s.options.max_joint_speed, out.reason);
+  };
+  const ArmState y0{s.theta0[0], s.theta0[1], 0.0, 0.0};
+  out.stats = integrate_dde<4>(system, history_, 0.0, y0, breakpoints_, dde, observer);
+  detail::measure_outcome(s, history_, aux_, out, point_error_, mid_error_);
   return out;
 }
 

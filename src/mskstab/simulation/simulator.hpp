@@ -88,6 +88,27 @@ struct Sample {
 std::optional<double> settling_time(const model::ArmParameters& arm, const History<4>& history, const Vec2& x_d,
                                     double eps);
 
+namespace detail {
+// The parts of a run that Simulator and BatchSimulator share.
+// What the loop applied at one stored point (the outcome measures' tensions and clamp time).
+struct PointRecord {
+  double alpha_max, alpha_min, demand_min;
+  bool clamped;
+};
+PointRecord record_of(const LoopOutputs& applied);
+// Sets up `loop` for the run (interpolant check, how far its feedback history goes) and returns its
+// solver options; fills the camera frames and the breakpoints of the run.
+DdeOptions prepare_run(const Scenario& scenario, ClosedLoop& loop, std::vector<double>& frames,
+                       std::vector<double>& breakpoints);
+// The observer's test of each stored point (the `stored`-th): a finite state and joint speeds within
+// the bound; `reason` says why not. Polls cancellation every 4096 points.
+bool point_is_sound(double t, const ArmState& y, std::size_t stored, double max_speed, std::string& reason);
+// The outcome measures of a finished run (out.stats and out.reason set) from its history and the
+// record of each of its points; point_error and mid_error are workspaces.
+void measure_outcome(const Scenario& scenario, const History<4>& history, const std::vector<PointRecord>& records,
+                     Outcome& out, std::vector<double>& point_error, std::vector<double>& mid_error);
+}  // namespace detail
+
 // The simulator owns its workspace (history, breakpoints), so repeated runs allocate nothing once
 // warmed up. One Simulator per thread.
 class Simulator {
@@ -100,13 +121,9 @@ class Simulator {
   std::vector<Sample> sample(const Scenario& scenario, double dt);
 
  private:
-  struct Aux {
-    double alpha_max, alpha_min, demand_min;
-    bool clamped;
-  };
   History<4> history_;
   FeedbackHistory feedback_history_;
-  std::vector<Aux> aux_;
+  std::vector<detail::PointRecord> aux_;
   std::vector<double> breakpoints_;
   std::vector<double> frames_;
   std::vector<double> point_error_, mid_error_;  // settling-time scan

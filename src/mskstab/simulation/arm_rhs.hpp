@@ -1,0 +1,126 @@
+#pragma once
+// The arm's half of the closed loop's right-hand side: from the state and the applied tensions
+// alpha to y', through tau = W(theta) alpha (6) and M thetaddot = tau - C thetadot - D thetadot (17).
+//
+// Written once, for a number type D that is either double (ClosedLoop::evaluate, one run) or a
+// packed vector of doubles (BatchSimulator, one run per lane), so that a lane computes exactly
+// what the scalar loop computes: the same operations in the same order, each rounded by IEEE
+// arithmetic alone (the library is built without -ffast-math and without floating-point
+// contraction). The operation order is the one of the Eigen expressions it replaces (W alpha is
+// summed as Eigen 3.4 sums a row of six with SSE2 packets), so that it left every result bitwise
+// as it was.
+#include <bit>
+#include <cmath>
+#include <cstdint>
+#include <type_traits>
+
+#include "mskstab/model/arm_model.hpp"
+#include "mskstab/model/sincos.hpp"
+
+namespace mskstab::simulation {
+
+// Eight packed doubles (GCC/Clang vector extensions), one run per lane, and their bits.
+using Lanes8 = double __attribute__((vector_size(64)));
+using LaneBits8 = std::uint64_t __attribute__((vector_size(64)));
+
+// The constants of the arm's right-hand side: the packed muscle lines (model::PackedLines) and the
+// factors of M and C (17), as numbers of type D. The lanes take them broadcast (broadcast()):
+// a double multiplying packed doubles would be broadcast anew at every use.
+template <class D>
+struct ArmRhsCoefficients {
+  D A[6], B[3][6], C[3][6];
+  D k, two_k, m22, m11_0, D1, D2;
+};
+
+// From one ArmModel. `usable` is false for an arrangement without the packed form.
+struct ArmRhsConstants : ArmRhsCoefficients<double> {
+  explicit ArmRhsConstants(const model::ArmModel& m) {
+    const model::PackedLines& lines = m.muscles.packed();
+    usable = !lines.any_general;
+    for (int i = 0; i < 6; ++i) {
+      A[i] = lines.A[i];
+      for (int j = 0; j < 3; ++j) B[j][i] = lines.B[j][i], C[j][i] = lines.C[j][i];
+    }
+    const model::ArmParameters& a = m.arm;
+    k = a.m2 * a.L1 * a.lc2;  // the factor of cos theta2 in M and of sin theta2 in C (17)
+    two_k = 2 * k;
+    m22 = a.I2 + a.m2 * a.lc2 * a.lc2;
+    m11_0 = a.I1 + a.m1 * a.lc1 * a.lc1 + a.I2 + a.m2 * (a.L1 * a.L1 + a.lc2 * a.lc2);
+    D1 = a.D1;
+    D2 = a.D2;
+  }
+  bool usable = false;
+};
+
+// Every coefficient in every lane.
+template <class V>
+ArmRhsCoefficients<V> broadcast(const ArmRhsCoefficients<double>& c) {
+  ArmRhsCoefficients<V> v;
+  auto* out = reinterpret_cast<V*>(&v);
+  const auto* in = reinterpret_cast<const double*>(&c);
+  static_assert(sizeof(v) / sizeof(V) == sizeof(c) / sizeof(double));
+  for (std::size_t i = 0; i < sizeof(c) / sizeof(double); ++i) out[i] = V{} + in[i];
+  return v;
+}
+
+// thetaddot from (17), given sin and cos theta2 and tau.
+template <class D>
+[[gnu::always_inline]] inline void joint_acceleration(const ArmRhsCoefficients<D>& p, const D& s2, const D& c2, const D& w0, const D& w1,
+                               const D& tau0, const D& tau1, D& acc0, D& acc1) {
+  const D h = p.k * s2;
+  const D cor0 = -h * (2 * w0 * w1 + w1 * w1), cor1 = h * w0 * w0;  // C thetadot
+  const D r0 = tau0 - cor0 - p.D1 * w0, r1 = tau1 - cor1 - p.D2 * w1;
+  const D m12 = p.m22 + p.k * c2, m11 = p.m11_0 + p.two_k * c2;
+  const D det = m11 * p.m22 - m12 * m12;
+  acc0 = (p.m22 * r0 - m12 * r1) / det;
+  acc1 = (m11 * r1 - m12 * r0) / det;
+}
+
+namespace detail {
+template <class D>
+[[gnu::always_inline]] inline D lane_sqrt(const D& x) {
+  if constexpr (std::is_same_v<D, double>) {
+    return std::sqrt(x);
+  } else {
+    D r;
+    for (int l = 0; l < int(sizeof(D) / sizeof(double)); ++l) r[l] = std::sqrt(x[l]);
+    return r;
+  }
+}
+}  // namespace detail
+
+// y' of the arm for state y and applied tensions alpha, with s, c = sin, cos of theta1, theta2
+// (model::Trig's). Only for the packed form (ArmRhsConstants::usable).
+template <class D>
+[[gnu::always_inline]] inline void arm_rhs(const ArmRhsCoefficients<D>& p, const D& s1, const D& c1, const D& s2, const D& c2, const D y[4],
+                    const D alpha[6], D dydt[4]) {
+  const D s12 = s1 * c2 + c1 * s2, c12 = c1 * c2 - s1 * s2;
+  const ArmRhsCoefficients<D>& L = p;
+  D t0[6], t1[6];  // W_ri alpha_i (5), (6)
+  for (int i = 0; i < 6; ++i) {  // model::detail::eval_packed and model::muscle_jacobian
+    const D u1 = L.B[0][i] * c1 + L.C[0][i] * s1, u2 = L.B[1][i] * c2 + L.C[1][i] * s2;
+    const D u12 = L.B[2][i] * c12 + L.C[2][i] * s12;
+    const D d1 = L.C[0][i] * c1 - L.B[0][i] * s1, d2 = L.C[1][i] * c2 - L.B[1][i] * s2;
+    const D d12 = L.C[2][i] * c12 - L.B[2][i] * s12;
+    const D s = -0.5 / detail::lane_sqrt(L.A[i] + u1 + u2 + u12);
+    t0[i] = (d1 + d12) * s * alpha[i];
+    t1[i] = (d2 + d12) * s * alpha[i];
+  }
+  const D tau0 = (t0[0] + (t0[2] + t0[4])) + (t0[1] + (t0[3] + t0[5]));
+  const D tau1 = (t1[0] + (t1[2] + t1[4])) + (t1[1] + (t1[3] + t1[5]));
+  dydt[0] = y[2];
+  dydt[1] = y[3];
+  joint_acceleration(p, s2, c2, y[2], y[3], tau0, tau1, dydt[2], dydt[3]);
+}
+
+// sin and cos of every lane of x, as model::sincos1 computes them (one angle per lane).
+[[gnu::always_inline]] inline void lane_sincos(const Lanes8& x, Lanes8& s, Lanes8& c) {
+  model::detail::sincos_medium<Lanes8, LaneBits8>(x, s, c);
+  for (int l = 0; l < 8; ++l)
+    if (!(std::abs(x[l]) <= model::detail::kMediumRange)) [[unlikely]] {  // huge, infinite or NaN
+      s[l] = std::sin(x[l]);
+      c[l] = std::cos(x[l]);
+    }
+}
+
+}  // namespace mskstab::simulation

@@ -1,0 +1,425 @@
+#include "mskstab/simulation/batch_simulator.hpp"
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstring>
+#include <limits>
+#include <optional>
+
+#include "mskstab/error.hpp"
+#include "mskstab/simulation/arm_rhs.hpp"
+
+namespace mskstab::simulation {
+
+namespace {
+
+constexpr int L = BatchSimulator::kLanes;
+using V = Lanes8;
+static_assert(sizeof(V) == L * sizeof(double));
+using VState = std::array<V, 4>;
+
+// Boost.Odeint's runge_kutta_dopri5 tableau, each coefficient computed as it computes it.
+namespace tableau {
+constexpr double a2 = 1.0 / 5, a3 = 3.0 / 10, a4 = 4.0 / 5, a5 = 8.0 / 9;
+constexpr double b21 = 1.0 / 5;
+constexpr double b31 = 3.0 / 40, b32 = 9.0 / 40;
+constexpr double b41 = 44.0 / 45, b42 = -56.0 / 15, b43 = 32.0 / 9;
+constexpr double b51 = 19372.0 / 6561, b52 = -25360.0 / 2187, b53 = 64448.0 / 6561, b54 = -212.0 / 729;
+constexpr double b61 = 9017.0 / 3168, b62 = -355.0 / 33, b63 = 46732.0 / 5247, b64 = 49.0 / 176,
+                 b65 = -5103.0 / 18656;
+constexpr double c1 = 35.0 / 384, c3 = 500.0 / 1113, c4 = 125.0 / 192, c5 = -2187.0 / 6784, c6 = 11.0 / 84;
+constexpr double dc1 = c1 - 5179.0 / 57600, dc3 = c3 - 7571.0 / 16695, dc4 = c4 - 393.0 / 640,
+                 dc5 = c5 - -92097.0 / 339200, dc6 = c6 - 187.0 / 2100, dc7 = -1.0 / 40;
+}  // namespace tableau
+
+bool same_arm(const ArmRhsConstants& a, const ArmRhsConstants& b) {
+  const auto eq = [](const double* x, const double* y, int n) { return std::equal(x, x + n, y); };
+  return a.k == b.k && a.two_k == b.two_k && a.m22 == b.m22 && a.m11_0 == b.m11_0 && a.D1 == b.D1 && a.D2 == b.D2 &&
+         eq(a.A, b.A, 6) && eq(&a.B[0][0], &b.B[0][0], 18) && eq(&a.C[0][0], &b.C[0][0], 18);
+}
+
+}  // namespace
+
+// One run per lane: the state of detail::DdeIntegrator (dopri5) and of Simulator::run.
+struct detail::LaneSet {
+  struct Lane {
+    const Scenario* s = nullptr;
+    Outcome* out = nullptr;  // where the outcome goes; null: the lane is idle
+    History<4> history;
+    FeedbackHistory feedback_history;
+    std::optional<ClosedLoop> loop;
+    std::vector<detail::PointRecord> records;
+    std::vector<double> frames, breakpoints, point_error, mid_error;
+    DdeOptions dde;
+    std::size_t segment = 0;  // breakpoints[segment] ends the segment being integrated
+    double t = 0, dt = 0;     // time and the step to try next
+    ArmState y{}, dydt{};
+    LoopOutputs last;  // what the lane's last evaluation applied
+    // This attempt: the step h, whether it ends the segment, and where it ends.
+    double h = 0, t_new = 0;
+    bool last_in_segment = false;
+    // The controller, for the lanes' own evaluation of ClosedLoop::tension: u_f, the clamp's
+    // bounds (-inf, +inf without the clamp) and, for a delayed feedback from the ideal camera
+    // (interpolated), its delay.
+    double vd[6] = {}, lo = 0, hi = 0, delay = 0;
+    bool interpolated = false;
+  };
+
+  // evaluate_lanes' inputs, written lane by lane and read as vectors. Kept between calls, so that
+  // a lane that does not write them holds finite numbers of an earlier call (never a subnormal
+  // of uninitialised memory), without clearing them at every call.
+  struct Scratch {
+    alignas(64) double scalar_alpha[6][L] = {};
+    alignas(64) double td[L] = {}, vd[6][L] = {}, lo[L] = {}, hi[L] = {};
+    alignas(64) double ts[2][L] = {}, vs[2][4][L] = {};   // state interval: ends; [thetadot1, 2][ya, fa, yb, fb]
+    alignas(64) double tf[2][L] = {}, vf[18][4][L] = {};  // feedback interval
+    alignas(64) std::int64_t vector_lane[L] = {};
+  } scratch;
+  std::optional<ArmRhsConstants> rhs;  // the arm of the runs in the lanes
+  ArmRhsCoefficients<V> rhs_lanes;     // its coefficients broadcast
+  std::array<Lane, L> lane;
+
+  // --- the steps of detail::DdeIntegrator, for one lane ---------------------------------------
+
+  void evaluate(Lane& ln) {
+    ++ln.out->stats.rhs_calls;
+    ln.loop->evaluate(ln.y, ln.dydt, ln.t, &ln.last);
+  }
+  void store(Lane& ln) {
+    ln.history.push(ln.t, ln.y, ln.dydt);
+    ln.loop->store_point(ln.t, ln.y, ln.dydt);
+    ln.records.push_back(detail::record_of(ln.last));
+  }
+  bool observe(Lane& ln) {
+    if (detail::point_is_sound(ln.t, ln.y, ln.records.size(), ln.s->options.max_joint_speed, ln.out->reason))
+      return true;
+    ln.out->stats.stop = DdeStop::ObserverStopped;
+    return false;
+  }
+  // Simulator::run up to the first step. False: the run already ended.
+  bool start(Lane& ln, const Scenario& s, Outcome& out) {
+    ln.s = &s;
+    ln.out = &out;
+    out = Outcome{};
+    ln.loop.emplace(s.model, s.controller, ln.history, ln.feedback_history);
+    const control::Controller& c = s.controller;
+    for (int i = 0; i < 6; ++i) ln.vd[i] = c.v_d[i];
+    ln.lo = c.clamp ? 0.0 : -std::numeric_limits<double>::infinity();
+    ln.hi = c.clamp ? c.tension_max : std::numeric_limits<double>::infinity();
+    ln.delay = c.delay;
+    ln.interpolated = c.feedback() && c.delay > 0 && c.camera_rate <= 0;
+    ln.dde = detail::prepare_run(s, *ln.loop, ln.frames, ln.breakpoints);
+    ln.records.clear();
+    ln.dt = ln.dde.initial_step;
+    ln.y = {s.theta0[0], s.theta0[1], 0.0, 0.0};
+    ln.t = 0.0;
+    ln.segment = 0;
+    ln.history.reset(ln.t, ln.y);
+    ln.loop->begin_segment(ln.t);
+    evaluate(ln);
+    store(ln);
+    return observe(ln);
+  }
+  // Ends the lane's run: its outcome measures, as Simulator::run takes them.
+  void finish(Lane& ln) {
+    Outcome& out = *ln.out;
+    out.stats.t_end = ln.t;
+    detail::measure_outcome(*ln.s, ln.history, ln.records, out, ln.point_error, ln.mid_error);
+    ln.out = nullptr;
+  }
+  // Past the segments the lane has finished (a breakpoint: the system's held inputs may change,
+  // y' is evaluated afresh and, where it jumps, the point stored twice), then this attempt's step.
+  // False: the run is complete.
+  bool prepare(Lane& ln) {
+    while (!(ln.t < ln.breakpoints[ln.segment])) {
+      if (ln.segment + 1 == ln.breakpoints.size()) return false;
+      ln.loop->begin_segment(ln.t);
+      evaluate(ln);
+      if (ln.dydt != ln.history.points().back().f) store(ln);
+      ++ln.segment;
+    }
+    const double segment_end = ln.breakpoints[ln.segment];
+    ln.dt = std::min(ln.dt, ln.dde.max_step);
+    ln.last_in_segment = ln.dt >= segment_end - ln.t;
+    ln.h = ln.last_in_segment ? segment_end - ln.t : ln.dt;
+    ln.t_new = ln.last_in_segment ? segment_end : ln.t + ln.h;
+    return true;
+  }
+  // A rejected attempt; false when the next step would fall below the least step.
+  bool reject(Lane& ln, double dt) {
+    ++ln.out->stats.rejected;
+    ln.dt = dt;
+    if (!(ln.dt >= ln.dde.min_step)) {
+      ln.out->stats.stop = DdeStop::StepTooSmall;
+      return false;
+    }
+    return true;
+  }
+  // The outcome of this attempt for one lane: Boost's controlled try_step (default_error_checker,
+  // default_step_adjuster) and then detail::DdeIntegrator's interpolation check and acceptance.
+  // False: the run ended.
+  bool decide(Lane& ln, int l, const VState& y_new, const VState& dydt_new, const VState& xerr,
+              const VState& y_dense) {
+    const double abs_tol = ln.dde.abs_tol, rel_tol = ln.dde.rel_tol;
+    double err = 0;
+    for (int i = 0; i < 4; ++i)
+      err = std::max(err, std::abs(xerr[i][l]) /
+                              (abs_tol + rel_tol * (1.0 * std::abs(ln.y[i]) + 1.0 * std::abs(ln.h) * std::abs(ln.dydt[i]))));
+    if (err > 1.0) return reject(ln, ln.h * std::max(9.0 / 10 * std::pow(err, -1.0 / 3), 1.0 / 5));
+    double h_next = ln.h;
+    if (err < 0.5) h_next *= 9.0 / 10 * std::pow(std::max(std::pow(5.0, -5.0), err), -1.0 / 5);
+    const ArmState yn{y_new[0][l], y_new[1][l], y_new[2][l], y_new[3][l]};
+    const ArmState fn{dydt_new[0][l], dydt_new[1][l], dydt_new[2][l], dydt_new[3][l]};
+    // detail::DdeIntegrator::interpolation_error
+    const double t_mid = 0.5 * (ln.t + ln.t_new);
+    ArmState y_herm;
+    History<4>::hermite({ln.t, ln.y, ln.dydt}, {ln.t_new, yn, fn}, t_mid, y_herm);
+    double check = 0;
+    for (int i = 0; i < 4; ++i)
+      check = std::max(check, std::abs(y_herm[i] - y_dense[i][l]) /
+                                  (abs_tol + rel_tol * (std::abs(y_dense[i][l]) +
+                                                        0.5 * (ln.t_new - ln.t) * std::abs(ln.dydt[i]))));
+    if (check > 1.0) return reject(ln, (ln.t_new - ln.t) * std::max(0.2, detail::step_factor(check)));
+    const double t_prev = ln.t;
+    ln.y = yn;
+    ln.dydt = fn;
+    ln.t = ln.t_new;
+    ln.dt = ln.last_in_segment ? std::max(ln.dt, h_next) : h_next;
+    ln.dt = std::min(ln.dt, (ln.t_new - t_prev) * std::min(5.0, detail::step_factor(std::max(check, 1e-10))));
+    store(ln);
+    ++ln.out->stats.accepted;
+    if (!observe(ln)) return false;
+    if (ln.out->stats.accepted >= ln.dde.max_steps) {
+      ln.out->stats.stop = DdeStop::TooManySteps;
+      return false;
+    }
+    return true;
+  }
+
+};
+
+// --- the lanes together ----------------------------------------------------------------------
+
+namespace {
+
+using LaneSet = detail::LaneSet;
+
+// Cubic Hermite weights (History::hermite) of t in [ta, tb].
+struct HermiteWeights {
+  V h00, h10, h01, h11;
+  HermiteWeights(const V& ta, const V& tb, const V& t) {
+    const V h = tb - ta;
+    const V s = (t - ta) / h;
+    const V s2 = s * s, s3 = s2 * s;
+    h00 = 2 * s3 - 3 * s2 + 1, h10 = (s3 - 2 * s2 + s) * h;
+    h01 = -2 * s3 + 3 * s2, h11 = (s3 - s2) * h;
+  }
+  V operator()(const V& ya, const V& fa, const V& yb, const V& fb) const {
+    return h00 * ya + h10 * fa + h01 * yb + h11 * fb;
+  }
+};
+
+// Eight values written lane by lane, as one vector.
+template <class W = V, class T>
+W load(const T& lanes) {
+  static_assert(sizeof(T) == sizeof(W));
+  W v;
+  std::memcpy(&v, &lanes, sizeof v);
+  return v;
+}
+
+// k = f(x, t) in every lane (ClosedLoop::evaluate); `record`: keep what each lane applied. Inlined
+// into each ISA's clone of attempt().
+//
+// The tension of a lane whose delayed time lies inside its histories (the usual case for the
+// ideal camera) is computed here, across the lanes: the Hermite interpolation of the delayed
+// velocity and of the factors a, B of u_b = a + B thetadot (ClosedLoop::feedback), alpha = u_f +
+// u_b, and the clamp, with the operations of ClosedLoop::tension. Every other lane (no feedback,
+// a camera, no delay, a delayed time at or before the start) calls ClosedLoop::tension itself.
+[[gnu::always_inline]] inline void evaluate_lanes(LaneSet& b, const VState& x, const V& t, VState& k, bool record) {
+  LaneSet::Scratch& z = b.scratch;
+  auto& [scalar_alpha, td, vd, lo, hi, ts, vs, tf, vf, vector_lane] = z;
+  for (int l = 0; l < L; ++l) {
+    LaneSet::Lane& ln = b.lane[l];
+    vector_lane[l] = 0;
+    if (!ln.out) continue;
+    ++ln.out->stats.rhs_calls;
+    const double d = t[l] - ln.delay;
+    const auto& P = ln.history.points();
+    const auto& F = ln.feedback_history.points();
+    if (ln.interpolated && d > ln.history.t0() && !P.empty() && d < P.back().t && d > ln.feedback_history.t0() &&
+        !F.empty() && d < F.back().t) {
+      vector_lane[l] = -1;
+      td[l] = d;
+      for (int i = 0; i < 6; ++i) vd[i][l] = ln.vd[i];
+      lo[l] = ln.lo, hi[l] = ln.hi;
+      const HistoryPoint<4>& pa = P[ln.history.locate(d)];
+      const HistoryPoint<4>& pb = (&pa)[1];
+      ts[0][l] = pa.t, ts[1][l] = pb.t;
+      for (int i = 0; i < 2; ++i)
+        vs[i][0][l] = pa.y[2 + i], vs[i][1][l] = pa.f[2 + i], vs[i][2][l] = pb.y[2 + i], vs[i][3][l] = pb.f[2 + i];
+      const HistoryPoint<kFeedbackHistoryWidth>& fa = F[ln.feedback_history.locate(d)];
+      const HistoryPoint<kFeedbackHistoryWidth>& fb = (&fa)[1];
+      tf[0][l] = fa.t, tf[1][l] = fb.t;
+      for (int i = 0; i < 18; ++i)
+        vf[i][0][l] = fa.y[i], vf[i][1][l] = fa.f[i], vf[i][2][l] = fb.y[i], vf[i][3][l] = fb.f[i];
+      continue;
+    }
+    const Vec6 al = ln.loop->tension(t[l], ArmState{x[0][l], x[1][l], x[2][l], x[3][l]}, record ? &ln.last : nullptr);
+    for (int i = 0; i < 6; ++i) scalar_alpha[i][l] = al[i];
+  }
+  // History::eval of the delayed velocity and of a, B; u_b = a + B thetadot_d (16).
+  const V tdv = load(td);
+  const HermiteWeights ws(load(ts[0]), load(ts[1]), tdv), wf(load(tf[0]), load(tf[1]), tdv);
+  V w[2], f[18];
+  for (int i = 0; i < 2; ++i) w[i] = ws(load(vs[i][0]), load(vs[i][1]), load(vs[i][2]), load(vs[i][3]));
+  for (int i = 0; i < 18; ++i) f[i] = wf(load(vf[i][0]), load(vf[i][1]), load(vf[i][2]), load(vf[i][3]));
+  const auto vector = load<LaneBits8>(vector_lane) != 0;
+  const V lov = load(lo), hiv = load(hi);
+  V alpha[6];
+  alignas(64) double demanded[6][L], applied[6][L];
+  for (int i = 0; i < 6; ++i) {
+    const V a = load(vd[i]) + (f[i] + (f[6 + i] * w[0] + f[12 + i] * w[1]));  // u_f + u_b (11)
+    V c = a < lov ? V{} : a;  // control::apply_clamp
+    c = c > hiv ? hiv : c;
+    alpha[i] = vector ? c : load(scalar_alpha[i]);
+    if (record) {
+      std::memcpy(demanded[i], &a, sizeof a);
+      std::memcpy(applied[i], &c, sizeof c);
+    }
+  }
+  if (record)
+    for (int l = 0; l < L; ++l) {
+      LaneSet::Lane& ln = b.lane[l];
+      if (!ln.out || !vector_lane[l]) continue;
+      ln.last.clamped = false;
+      for (int i = 0; i < 6; ++i) {
+        ln.last.demanded[i] = demanded[i][l];
+        ln.last.applied[i] = applied[i][l];
+        ln.last.clamped = ln.last.clamped || demanded[i][l] < lo[l] || demanded[i][l] > hi[l];
+      }
+    }
+  V s1, c1, s2, c2;
+  lane_sincos(x[0], s1, c1);
+  lane_sincos(x[1], s2, c2);
+  arm_rhs<V>(b.rhs_lanes, s1, c1, s2, c2, x.data(), alpha, k.data());
+}
+
+// One Dormand-Prince attempt in every lane: runge_kutta_dopri5::do_step_impl with the error
+// estimate, then its calc_state at each lane's midpoint, in Boost's order of operations. Compiled
+// for AVX-512, AVX2 and the baseline, chosen at load time by the processor (GCC's target_clones):
+// the packed doubles of eight lanes fill one AVX-512 register, where the baseline's SSE2 would
+// split and spill them. No FMA is used (the library is built with -ffp-contract=off), so every
+// clone rounds as the scalar code does.
+__attribute__((target_clones("avx512f", "avx2", "default"))) void attempt(LaneSet& b) {
+  using namespace tableau;
+  // The lanes' state, written lane by lane, then read as vectors (idle lanes hold zeros).
+  alignas(64) double g[11][L] = {};
+  for (int l = 0; l < L; ++l) {
+    const LaneSet::Lane& ln = b.lane[l];
+    if (!ln.out) continue;
+    for (int i = 0; i < 4; ++i) g[i][l] = ln.y[i], g[4 + i][l] = ln.dydt[i];
+    g[8][l] = ln.t, g[9][l] = ln.h, g[10][l] = ln.t_new;
+  }
+  VState x, f, k2, k3, k4, k5, k6, tmp, out, f_out, xerr, dense;
+  V t, dt, t_new;
+  std::memcpy(x.data(), g[0], sizeof x);
+  std::memcpy(f.data(), g[4], sizeof f);
+  std::memcpy(&t, g[8], sizeof t);
+  std::memcpy(&dt, g[9], sizeof dt);
+  std::memcpy(&t_new, g[10], sizeof t_new);
+  for (int i = 0; i < 4; ++i) tmp[i] = 1.0 * x[i] + dt * b21 * f[i];
+  evaluate_lanes(b, tmp, t + dt * a2, k2, false);
+  for (int i = 0; i < 4; ++i) tmp[i] = 1.0 * x[i] + dt * b31 * f[i] + dt * b32 * k2[i];
+  evaluate_lanes(b, tmp, t + dt * a3, k3, false);
+  for (int i = 0; i < 4; ++i) tmp[i] = 1.0 * x[i] + dt * b41 * f[i] + dt * b42 * k2[i] + dt * b43 * k3[i];
+  evaluate_lanes(b, tmp, t + dt * a4, k4, false);
+  for (int i = 0; i < 4; ++i)
+    tmp[i] = 1.0 * x[i] + dt * b51 * f[i] + dt * b52 * k2[i] + dt * b53 * k3[i] + dt * b54 * k4[i];
+  evaluate_lanes(b, tmp, t + dt * a5, k5, false);
+  for (int i = 0; i < 4; ++i)
+    tmp[i] = 1.0 * x[i] + dt * b61 * f[i] + dt * b62 * k2[i] + dt * b63 * k3[i] + dt * b64 * k4[i] + dt * b65 * k5[i];
+  evaluate_lanes(b, tmp, t + dt, k6, false);
+  for (int i = 0; i < 4; ++i)
+    out[i] = 1.0 * x[i] + dt * c1 * f[i] + dt * c3 * k3[i] + dt * c4 * k4[i] + dt * c5 * k5[i] + dt * c6 * k6[i];
+  evaluate_lanes(b, out, t + dt, f_out, true);
+  for (int i = 0; i < 4; ++i)
+    xerr[i] = dt * dc1 * f[i] + dt * dc3 * k3[i] + dt * dc4 * k4[i] + dt * dc5 * k5[i] + dt * dc6 * k6[i] +
+              dt * dc7 * f_out[i];
+  // calc_state(t_mid, ..., x, f, t, out, f_out, t_new)
+  const V span = t_new - t;
+  const V theta = (0.5 * (t + t_new) - t) / span;
+  const V X1 = 5.0 * (2558722523.0 - 31403016.0 * theta) / 11282082432.0;
+  const V X3 = 100.0 * (882725551.0 - 15701508.0 * theta) / 32700410799.0;
+  const V X4 = 25.0 * (443332067.0 - 31403016.0 * theta) / 1880347072.0;
+  const V X5 = 32805.0 * (23143187.0 - 3489224.0 * theta) / 199316789632.0;
+  const V X6 = 55.0 * (29972135.0 - 7076736.0 * theta) / 822651844.0;
+  const V X7 = 10.0 * (7414447.0 - 829305.0 * theta) / 29380423.0;
+  const V theta_m_1 = theta - 1.0, theta_sq = theta * theta;
+  const V A = theta_sq * (3.0 - 2.0 * theta), B = theta_sq * theta_m_1, C = theta_sq * theta_m_1 * theta_m_1;
+  const V D = theta * theta_m_1 * theta_m_1;
+  const V b1t = A * c1 - C * X1 + D, b3t = A * c3 + C * X3, b4t = A * c4 - C * X4, b5t = A * c5 + C * X5,
+          b6t = A * c6 - C * X6, b7t = B + C * X7;
+  for (int i = 0; i < 4; ++i)
+    dense[i] = 1.0 * x[i] + span * b1t * f[i] + span * b3t * k3[i] + span * b4t * k4[i] + span * b5t * k5[i] +
+               span * b6t * k6[i] + span * b7t * f_out[i];
+for (int l = 0; l < L; ++l)
+  if (b.lane[l].out && !b.decide(b.lane[l], l, out, f_out, xerr, dense)) b.finish(b.lane[l]);
+}
+
+}  // namespace
+
+BatchSimulator::BatchSimulator() : lanes_(std::make_unique<detail::LaneSet>()) {}
+BatchSimulator::~BatchSimulator() = default;
+BatchSimulator::BatchSimulator(BatchSimulator&&) noexcept = default;
+BatchSimulator& BatchSimulator::operator=(BatchSimulator&&) noexcept = default;
+
+void BatchSimulator::run(std::span<const Scenario> scenarios, std::span<Outcome> outcomes) {
+  MSKSTAB_DEMAND(scenarios.size() == outcomes.size());
+  detail::LaneSet& b = *lanes_;
+  for (detail::LaneSet::Lane& ln : b.lane) ln.out = nullptr;  // a cancelled call may have left runs behind
+  // The runs the lanes take: dopri5, packed muscles, the same arm as the first of them.
+  b.rhs.reset();
+  std::vector<std::size_t> queue;
+  for (std::size_t i = 0; i < scenarios.size(); ++i) {
+    const Scenario& s = scenarios[i];
+    if (s.options.dde.method == Method::Dopri5) {
+      const ArmRhsConstants c(s.model);
+      if (c.usable && !b.rhs) {
+        b.rhs.emplace(c);
+        b.rhs_lanes = broadcast<V>(*b.rhs);
+      }
+      if (c.usable && same_arm(c, *b.rhs)) {
+        queue.push_back(i);
+        continue;
+      }
+    }
+    outcomes[i] = one_by_one_.run(s);
+  }
+  std::size_t next = 0;
+  // Gives the lane its next run (a run that ends at its first point is finished at once).
+  const auto fill = [&](detail::LaneSet::Lane& ln) {
+    while (next < queue.size()) {
+      const std::size_t i = queue[next++];
+      if (b.start(ln, scenarios[i], outcomes[i])) return;
+      b.finish(ln);
+    }
+  };
+  for (detail::LaneSet::Lane& ln : b.lane) fill(ln);
+  for (;;) {
+    bool any = false;
+    for (detail::LaneSet::Lane& ln : b.lane)
+      while (ln.out && !b.prepare(ln)) {
+        b.finish(ln);
+        fill(ln);
+      }
+    for (detail::LaneSet::Lane& ln : b.lane) any = any || ln.out;
+    if (!any) break;
+    attempt(b);
+    for (detail::LaneSet::Lane& ln : b.lane)
+      if (!ln.out) fill(ln);
+  }
+}
+
+}  // namespace mskstab::simulation

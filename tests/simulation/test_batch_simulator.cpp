@@ -1,0 +1,105 @@
+#include "mskstab/simulation/batch_simulator.hpp"
+
+#include <gtest/gtest.h>
+
+#include "mskstab/region/convergence.hpp"
+#include "mskstab/stability/maps.hpp"
+#include "setups.hpp"
+
+namespace mskstab::simulation {
+namespace {
+
+using test::ControllerKind;
+
+// Every field of two outcomes, bitwise (optional settling times included).
+void expect_bitwise_equal(const Outcome& a, const Outcome& b, const std::string& where) {
+  SCOPED_TRACE(where);
+  EXPECT_EQ(a.status, b.status);
+  EXPECT_EQ(a.reason, b.reason);
+  EXPECT_EQ(a.settling_time_1mm, b.settling_time_1mm);
+  EXPECT_EQ(a.settling_time_5mm, b.settling_time_5mm);
+  EXPECT_EQ(a.settling_time, b.settling_time);
+  EXPECT_EQ(a.peak_tension, b.peak_tension);
+  EXPECT_EQ(a.min_tension, b.min_tension);
+  EXPECT_EQ(a.min_demanded_tension, b.min_demanded_tension);
+  EXPECT_EQ(a.clamp_active_fraction, b.clamp_active_fraction);
+  EXPECT_EQ(a.final_error, b.final_error);
+  EXPECT_EQ(a.max_error_last_half_second, b.max_error_last_half_second);
+  EXPECT_EQ(a.overshoot, b.overshoot);
+  EXPECT_EQ(a.path_length, b.path_length);
+  EXPECT_EQ(a.t_end, b.t_end);
+  EXPECT_EQ(a.stats.stop, b.stats.stop);
+  EXPECT_EQ(a.stats.accepted, b.stats.accepted);
+  EXPECT_EQ(a.stats.rejected, b.stats.rejected);
+  EXPECT_EQ(a.stats.rhs_calls, b.stats.rhs_calls);
+}
+
+// The batch against Simulator::run of each scenario alone; returns how many of each status.
+std::array<int, 3> expect_batch_equals_one_by_one(const std::vector<Scenario>& scenarios) {
+  std::vector<Outcome> batch(scenarios.size());
+  BatchSimulator b;
+  b.run(scenarios, batch);
+  Simulator one;
+  std::array<int, 3> statuses{};
+  for (std::size_t i = 0; i < scenarios.size(); ++i) {
+    expect_bitwise_equal(batch[i], one.run(scenarios[i]), "run " + std::to_string(i));
+    ++statuses[static_cast<int>(batch[i].status)];
+  }
+  return statuses;
+}
+
+// The runs of a start-point map (region::cell_scenario) at every `stride`-th point of a 5 mm grid.
+std::vector<Scenario> map_runs(const scenario::Setup& setup, std::size_t stride) {
+  const region::RegionOptions o;
+  std::vector<Scenario> out;
+  const auto grid = stability::workspace_grid(setup.arm, 0.005, o.singular_band, setup.task.branch);
+  for (std::size_t i = 0; i < grid.size(); i += stride) out.push_back(region::cell_scenario(setup, o, grid[i].x));
+  return out;
+}
+
+TEST(BatchSimulator, AMapRunInABatchIsBitwiseTheRunAlone) {
+  // FB+FF at the paper's gains (T = 0.3 s), and FB at T = 0.3 and 0.7 s, where runs also fail to
+  // settle and diverge: every outcome field and solver count equal.
+  const auto fbff = expect_batch_equals_one_by_one(map_runs(test::setup_of(), 37));
+  EXPECT_GT(fbff[0], 900);
+  const auto fb = expect_batch_equals_one_by_one(map_runs(test::setup_of({test::controller(ControllerKind::Fb)}), 53));
+  const auto fb_long =
+      expect_batch_equals_one_by_one(map_runs(test::setup_of({test::controller(ControllerKind::Fb), test::delay(0.7)}), 53));
+  EXPECT_GT(fb[0] + fb_long[0], 0);
+  EXPECT_GT(fb[1] + fb[2] + fb_long[1] + fb_long[2], 0) << "no run that fails to settle: the case is not covered";
+}
+
+TEST(BatchSimulator, EveryLoopVariantIsBitwiseTheRunAlone) {
+  // A camera (held frames, breakpoints of their own), no delay, feedforward alone, an upper clamp,
+  // no clamp, and runs the lanes do not take (RK4, the printed muscles, another arm), mixed in one
+  // batch with map runs.
+  using namespace test;
+  std::vector<Scenario> s;
+  s.push_back(scenario_of({dopri5(1e-6), camera_rate(30)}));
+  s.push_back(scenario_of({dopri5(1e-6), delay(0)}));
+  s.push_back(scenario_of({dopri5(1e-6), controller(ControllerKind::Ff)}));
+  s.push_back(scenario_of({dopri5(1e-6), clamp(false), controller(ControllerKind::Fb)}));
+  s.push_back(scenario_of({dopri5(1e-6), [](scenario::Setup& x) { x.controller.tension_max = 40; }}));
+  s.push_back(scenario_of({rk4_step(1e-3)}));
+  s.push_back(scenario_of({dopri5(1e-6), [](scenario::Setup& x) { x.set_arrangement(scenario::Arrangement::PaperPrinted); }}));
+  s.push_back(scenario_of({dopri5(1e-6), [](scenario::Setup& x) { x.arm.m2 = 1.2; }}));
+  s.push_back(scenario_of({dopri5(1e-8), start(Vec2(0.1, 0.35)), t_final(3)}));
+  const std::vector<Scenario> map = map_runs(test::setup_of(), 401);
+  s.insert(s.end(), map.begin(), map.end());
+  expect_batch_equals_one_by_one(s);
+}
+
+TEST(BatchSimulator, BatchesOfAnySizeAndRepeatedCalls) {
+  const std::vector<Scenario> all = map_runs(test::setup_of({test::controller(ControllerKind::Fb)}), 301);
+  BatchSimulator b;
+  Simulator one;
+  for (std::size_t n : {std::size_t{0}, std::size_t{1}, std::size_t{3}, std::size_t{9}, all.size()}) {
+    const std::vector<Scenario> part(all.begin(), all.begin() + std::ptrdiff_t(n));
+    std::vector<Outcome> out(n);
+    b.run(part, out);  // the same BatchSimulator, reused
+    for (std::size_t i = 0; i < n; ++i) expect_bitwise_equal(out[i], one.run(part[i]), std::to_string(n));
+  }
+}
+
+}  // namespace
+}  // namespace mskstab::simulation
