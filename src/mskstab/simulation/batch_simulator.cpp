@@ -44,6 +44,7 @@ bool same_arm(const ArmRhsConstants& a, const ArmRhsConstants& b) {
 // One run per lane: the state of detail::DdeIntegrator (dopri5) and of Simulator::run.
 struct detail::LaneSet {
   struct Lane {
+    int index = 0;  // its lane
     const Scenario* s = nullptr;
     Outcome* out = nullptr;  // where the outcome goes; null: the lane is idle
     History<4> history;
@@ -75,7 +76,17 @@ struct detail::LaneSet {
     alignas(64) double ts[2][L] = {}, vs[2][4][L] = {};   // state interval: ends; [thetadot1, 2][ya, fa, yb, fb]
     alignas(64) double tf[2][L] = {}, vf[18][4][L] = {};  // feedback interval
     alignas(64) std::int64_t vector_lane[L] = {};
+    // The intervals (history indices) whose ends ts, vs and tf, vf hold; kNone: none.
+    static constexpr std::size_t kNone = std::size_t(-1);
+    std::size_t copied_state[L], copied_feedback[L];
+    Scratch() { forget(); }
+    void forget() {
+      for (int l = 0; l < L; ++l) copied_state[l] = copied_feedback[l] = kNone;
+    }
   } scratch;
+  LaneSet() {
+    for (int l = 0; l < L; ++l) lane[l].index = l;
+  }
   std::optional<ArmRhsConstants> rhs;  // the arm of the runs in the lanes
   ArmRhsCoefficients<V> rhs_lanes;     // its coefficients broadcast
   std::array<Lane, L> lane;
@@ -102,6 +113,7 @@ struct detail::LaneSet {
     ln.s = &s;
     ln.out = &out;
     out = Outcome{};
+    scratch.copied_state[ln.index] = scratch.copied_feedback[ln.index] = Scratch::kNone;
     ln.loop.emplace(s.model, s.controller, ln.history, ln.feedback_history);
     const control::Controller& c = s.controller;
     for (int i = 0; i < 6; ++i) ln.vd[i] = c.v_d[i];
@@ -239,7 +251,7 @@ W load(const T& lanes) {
 // a camera, no delay, a delayed time at or before the start) calls ClosedLoop::tension itself.
 [[gnu::always_inline]] inline void evaluate_lanes(LaneSet& b, const VState& x, const V& t, VState& k, bool record) {
   LaneSet::Scratch& z = b.scratch;
-  auto& [scalar_alpha, td, vd, lo, hi, ts, vs, tf, vf, vector_lane] = z;
+  auto& [scalar_alpha, td, vd, lo, hi, ts, vs, tf, vf, vector_lane, copied_state, copied_feedback] = z;
   for (int l = 0; l < L; ++l) {
     LaneSet::Lane& ln = b.lane[l];
     vector_lane[l] = 0;
@@ -254,16 +266,25 @@ W load(const T& lanes) {
       td[l] = d;
       for (int i = 0; i < 6; ++i) vd[i][l] = ln.vd[i];
       lo[l] = ln.lo, hi[l] = ln.hi;
-      const HistoryPoint<4>& pa = P[ln.history.locate(d)];
-      const HistoryPoint<4>& pb = (&pa)[1];
-      ts[0][l] = pa.t, ts[1][l] = pb.t;
-      for (int i = 0; i < 2; ++i)
-        vs[i][0][l] = pa.y[2 + i], vs[i][1][l] = pa.f[2 + i], vs[i][2][l] = pb.y[2 + i], vs[i][3][l] = pb.f[2 + i];
-      const HistoryPoint<kFeedbackHistoryWidth>& fa = F[ln.feedback_history.locate(d)];
-      const HistoryPoint<kFeedbackHistoryWidth>& fb = (&fa)[1];
-      tf[0][l] = fa.t, tf[1][l] = fb.t;
-      for (int i = 0; i < 18; ++i)
-        vf[i][0][l] = fa.y[i], vf[i][1][l] = fa.f[i], vf[i][2][l] = fb.y[i], vf[i][3][l] = fb.f[i];
+      // The intervals' ends, copied only when the delayed time has moved to another interval
+      // (stored points never change; a new run clears the lane's copies).
+      const std::size_t ks = ln.history.locate(d), kf = ln.feedback_history.locate(d);
+      if (ks != z.copied_state[l]) {
+        const HistoryPoint<4>& pa = P[ks];
+        const HistoryPoint<4>& pb = P[ks + 1];
+        ts[0][l] = pa.t, ts[1][l] = pb.t;
+        for (int i = 0; i < 2; ++i)
+          vs[i][0][l] = pa.y[2 + i], vs[i][1][l] = pa.f[2 + i], vs[i][2][l] = pb.y[2 + i], vs[i][3][l] = pb.f[2 + i];
+        z.copied_state[l] = ks;
+      }
+      if (kf != z.copied_feedback[l]) {
+        const HistoryPoint<kFeedbackHistoryWidth>& fa = F[kf];
+        const HistoryPoint<kFeedbackHistoryWidth>& fb = F[kf + 1];
+        tf[0][l] = fa.t, tf[1][l] = fb.t;
+        for (int i = 0; i < 18; ++i)
+          vf[i][0][l] = fa.y[i], vf[i][1][l] = fa.f[i], vf[i][2][l] = fb.y[i], vf[i][3][l] = fb.f[i];
+        z.copied_feedback[l] = kf;
+      }
       continue;
     }
     const Vec6 al = ln.loop->tension(t[l], ArmState{x[0][l], x[1][l], x[2][l], x[3][l]}, record ? &ln.last : nullptr);
