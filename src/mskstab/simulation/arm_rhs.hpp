@@ -30,6 +30,7 @@ template <class D>
 struct ArmRhsCoefficients {
   D A[6], B[3][6], C[3][6];
   D k, two_k, m22, m11_0, D1, D2;
+  D L1, L2;  // for the kinematics (1)-(2) of the lanes' feedback (BatchSimulator)
 };
 
 // From one ArmModel. `usable` is false for an arrangement without the packed form.
@@ -48,6 +49,8 @@ struct ArmRhsConstants : ArmRhsCoefficients<double> {
     m11_0 = a.I1 + a.m1 * a.lc1 * a.lc1 + a.I2 + a.m2 * (a.L1 * a.L1 + a.lc2 * a.lc2);
     D1 = a.D1;
     D2 = a.D2;
+    L1 = a.L1;
+    L2 = a.L2;
   }
   bool usable = false;
 };

@@ -35,7 +35,7 @@ constexpr double dc1 = c1 - 5179.0 / 57600, dc3 = c3 - 7571.0 / 16695, dc4 = c4 
 
 bool same_arm(const ArmRhsConstants& a, const ArmRhsConstants& b) {
   const auto eq = [](const double* x, const double* y, int n) { return std::equal(x, x + n, y); };
-  return a.k == b.k && a.two_k == b.two_k && a.m22 == b.m22 && a.m11_0 == b.m11_0 && a.D1 == b.D1 && a.D2 == b.D2 &&
+  return a.L1 == b.L1 && a.L2 == b.L2 && a.k == b.k && a.two_k == b.two_k && a.m22 == b.m22 && a.m11_0 == b.m11_0 && a.D1 == b.D1 && a.D2 == b.D2 &&
          eq(a.A, b.A, 6) && eq(&a.B[0][0], &b.B[0][0], 18) && eq(&a.C[0][0], &b.C[0][0], 18);
 }
 
@@ -65,6 +65,11 @@ struct detail::LaneSet {
     // (interpolated), its delay.
     double vd[6] = {}, lo = 0, hi = 0, delay = 0;
     bool interpolated = false;
+    double kp[2] = {}, kv[2] = {}, xd[2] = {};
+    // The feedback history's entry for this attempt's new point, computed across the lanes, and
+    // whether its interval's midpoint is within the tolerance (evaluate_entries()).
+    bool entry_ready = false, entry_ok = false;
+    ClosedLoop::FeedbackPoint entry{};
   };
 
   // evaluate_lanes' inputs, written lane by lane and read as vectors. Kept between calls, so that
@@ -84,6 +89,11 @@ struct detail::LaneSet {
       for (int l = 0; l < L; ++l) copied_state[l] = copied_feedback[l] = kNone;
     }
   } scratch;
+  // evaluate_entries' inputs, as Scratch.
+  struct EntryScratch {
+    alignas(64) double at[L] = {}, ay[18][L] = {}, af[18][L] = {};
+    alignas(64) double kp[2][L] = {}, kv[2][L] = {}, xd[2][L] = {};
+  } entry_scratch;
   LaneSet() {
     for (int l = 0; l < L; ++l) lane[l].index = l;
   }
@@ -97,9 +107,13 @@ struct detail::LaneSet {
     ++ln.out->stats.rhs_calls;
     ln.loop->evaluate(ln.y, ln.dydt, ln.t, &ln.last);
   }
-  void store(Lane& ln) {
+  // The point (t, y, y') into the histories; with the entry the lanes computed for it, if any.
+  void store(Lane& ln, bool entry_computed = false) {
     ln.history.push(ln.t, ln.y, ln.dydt);
-    ln.loop->store_point(ln.t, ln.y, ln.dydt);
+    if (!entry_computed)
+      ln.loop->store_point(ln.t, ln.y, ln.dydt);
+    else if (ln.loop->takes_point())
+      ln.loop->store_entry(ln.entry, ln.entry_ok);
     ln.records.push_back(detail::record_of(ln.last));
   }
   bool observe(Lane& ln) {
@@ -121,6 +135,7 @@ struct detail::LaneSet {
     ln.hi = c.clamp ? c.tension_max : std::numeric_limits<double>::infinity();
     ln.delay = c.delay;
     ln.interpolated = c.feedback() && c.delay > 0 && c.camera_rate <= 0;
+    for (int i = 0; i < 2; ++i) ln.kp[i] = c.kp[i], ln.kv[i] = c.kv[i], ln.xd[i] = c.x_d[i];
     ln.dde = detail::prepare_run(s, *ln.loop, ln.frames, ln.breakpoints);
     ln.records.clear();
     ln.dt = ln.dde.initial_step;
@@ -199,7 +214,7 @@ struct detail::LaneSet {
     ln.t = ln.t_new;
     ln.dt = ln.last_in_segment ? std::max(ln.dt, h_next) : h_next;
     ln.dt = std::min(ln.dt, (ln.t_new - t_prev) * std::min(5.0, detail::step_factor(std::max(check, 1e-10))));
-    store(ln);
+    store(ln, ln.entry_ready);
     ++ln.out->stats.accepted;
     if (!observe(ln)) return false;
     if (ln.out->stats.accepted >= ln.dde.max_steps) {
@@ -327,6 +342,169 @@ W load(const T& lanes) {
   arm_rhs<V>(b.rhs_lanes, s1, c1, s2, c2, x.data(), alpha, k.data());
 }
 
+// --- The feedback history across the lanes ------------------------------------------------------
+// What ClosedLoop::store_point computes at each accepted point, for every lane at once: the entry
+// (feedback_history_entry: a, B of u_b = a + B thetadot (16) and their rates) and the first check
+// of its interval (ClosedLoop::refine at depth 0). These repeat, on packed doubles, the formulas of
+// model::jacobian, jacobian_rate, end_point, muscle_jacobian(_and_rate), control::feedback_split and
+// feedback_tension, in the order in which their Eigen expressions evaluate (a sum of six terms as
+// Eigen 3.4 sums it, (0 + (2 + 4)) + (1 + (3 + 5))), so that the entry is bitwise the scalar one;
+// the tests compare whole runs.
+
+inline V sum6(const V (&t)[6]) { return (t[0] + (t[2] + t[4])) + (t[1] + (t[3] + t[5])); }
+
+// Sines, cosines, J (2) and the end point (1) at theta = (th1, th2).
+struct LaneKinematics {
+  V s1, c1, s2, c2, s12, c12, J[2][2], x[2];
+  [[gnu::always_inline]] LaneKinematics(const ArmRhsCoefficients<V>& p, const V& th1, const V& th2) {
+    lane_sincos(th1, s1, c1);
+    lane_sincos(th2, s2, c2);
+    s12 = s1 * c2 + c1 * s2, c12 = c1 * c2 - s1 * s2;
+    J[0][0] = -p.L1 * s1 - p.L2 * s12, J[0][1] = -p.L2 * s12;
+    J[1][0] = p.L1 * c1 + p.L2 * c12, J[1][1] = p.L2 * c12;
+    x[0] = p.L1 * c1 + p.L2 * c12, x[1] = p.L1 * s1 + p.L2 * s12;
+  }
+};
+
+// W (5) from the packed lines and, given Wdot, dW/dt along thetadot = (w0, w1).
+[[gnu::always_inline]] inline void lane_muscle_jacobian(const ArmRhsCoefficients<V>& p, const LaneKinematics& k,
+                                                        const V& w0, const V& w1, V (&W)[2][6], V (*Wdot)[6]) {
+  for (int i = 0; i < 6; ++i) {
+    const V u1 = p.B[0][i] * k.c1 + p.C[0][i] * k.s1, u2 = p.B[1][i] * k.c2 + p.C[1][i] * k.s2;
+    const V u12 = p.B[2][i] * k.c12 + p.C[2][i] * k.s12;
+    const V d1 = p.C[0][i] * k.c1 - p.B[0][i] * k.s1, d2 = p.C[1][i] * k.c2 - p.B[1][i] * k.s2;
+    const V d12 = p.C[2][i] * k.c12 - p.B[2][i] * k.s12;
+    const V Q = p.A[i] + u1 + u2 + u12, Q1 = d1 + d12, Q2 = d2 + d12;
+    const V s = -0.5 / detail::lane_sqrt(Q);
+    W[0][i] = Q1 * s;
+    W[1][i] = Q2 * s;
+    if (!Wdot) continue;
+    const V Q1dot = -(u1 + u12) * w0 - u12 * w1, Q2dot = -u12 * w0 - (u2 + u12) * w1;
+    const V Qdot_over_2Q = (Q1 * w0 + Q2 * w1) * (2 * s * s);
+    Wdot[0][i] = (Q1dot - Q1 * Qdot_over_2Q) * s;
+    Wdot[1][i] = (Q2dot - Q2 * Qdot_over_2Q) * s;
+  }
+}
+
+// The lanes' gains and targets.
+struct LaneGains {
+  V kp[2], kv[2], xd[2];
+};
+
+// feedback_history_entry at y: value = (a, B column-major), rate = their rates.
+[[gnu::always_inline]] inline void lane_feedback_entry(const ArmRhsCoefficients<V>& p, const LaneGains& g,
+                                                       const VState& y, V (&value)[18], V (&rate)[18]) {
+  const LaneKinematics k(p, y[0], y[1]);
+  const V w0 = y[2], w1 = y[3], w12 = w0 + w1;
+  V Jd[2][2];  // model::jacobian_rate
+  Jd[0][0] = -p.L1 * k.c1 * w0 - p.L2 * k.c12 * w12, Jd[0][1] = -p.L2 * k.c12 * w12;
+  Jd[1][0] = -p.L1 * k.s1 * w0 - p.L2 * k.s12 * w12, Jd[1][1] = -p.L2 * k.s12 * w12;
+  V W[2][6], Wd[2][6];
+  lane_muscle_jacobian(p, k, w0, w1, W, Wd);
+  // control::feedback_split: A = W W^T, Adot = Wdot W^T + W Wdot^T, Jhat = W^T (Ainv J^T) and
+  // its rate (Wdot^T - W^T (Ainv Adot)) (Ainv J^T) + W^T (Ainv Jdot^T).
+  V A[2][2], Ad[2][2];
+  for (int r = 0; r < 2; ++r)
+    for (int c = 0; c < 2; ++c) {
+      V ww[6], dw[6], wd[6];
+      for (int i = 0; i < 6; ++i) ww[i] = W[r][i] * W[c][i], dw[i] = Wd[r][i] * W[c][i], wd[i] = W[r][i] * Wd[c][i];
+      A[r][c] = sum6(ww);
+      Ad[r][c] = sum6(dw) + sum6(wd);
+    }
+  const V inv_det = 1.0 / (A[0][0] * A[1][1] - A[0][1] * A[1][0]);
+  const V Ai[2][2] = {{A[1][1] * inv_det, -A[0][1] * inv_det}, {-A[1][0] * inv_det, A[0][0] * inv_det}};
+  V M[2][2], N[2][2], T1[2][2];  // Ainv J^T, Ainv Jdot^T, Ainv Adot
+  for (int r = 0; r < 2; ++r)
+    for (int c = 0; c < 2; ++c) {
+      M[r][c] = Ai[r][0] * k.J[c][0] + Ai[r][1] * k.J[c][1];
+      N[r][c] = Ai[r][0] * Jd[c][0] + Ai[r][1] * Jd[c][1];
+      T1[r][c] = Ai[r][0] * Ad[0][c] + Ai[r][1] * Ad[1][c];
+    }
+  const V xdot[2] = {k.J[0][0] * w0 + k.J[0][1] * w1, k.J[1][0] * w0 + k.J[1][1] * w1};
+  const V pp[2] = {g.kp[0] * (k.x[0] - g.xd[0]), g.kp[1] * (k.x[1] - g.xd[1])};  // Kp (x - x_d)
+  const V q[2] = {g.kp[0] * xdot[0], g.kp[1] * xdot[1]};
+  V KvJ[2][2], KvJd[2][2];
+  for (int r = 0; r < 2; ++r)
+    for (int c = 0; c < 2; ++c) KvJ[r][c] = g.kv[r] * k.J[r][c], KvJd[r][c] = g.kv[r] * Jd[r][c];
+  for (int i = 0; i < 6; ++i) {
+    const V T3[2] = {Wd[0][i] - (W[0][i] * T1[0][0] + W[1][i] * T1[1][0]),
+                     Wd[1][i] - (W[0][i] * T1[0][1] + W[1][i] * T1[1][1])};
+    V JH[2], JR[2];  // row i of Jhat and of its rate
+    for (int c = 0; c < 2; ++c) {
+      JH[c] = W[0][i] * M[0][c] + W[1][i] * M[1][c];
+      JR[c] = (T3[0] * M[0][c] + T3[1] * M[1][c]) + (W[0][i] * N[0][c] + W[1][i] * N[1][c]);
+    }
+    value[i] = -JH[0] * pp[0] + -JH[1] * pp[1];
+    rate[i] = (-JR[0] * pp[0] + -JR[1] * pp[1]) - (JH[0] * q[0] + JH[1] * q[1]);
+    for (int c = 0; c < 2; ++c) {
+      value[6 + 6 * c + i] = -JH[0] * KvJ[0][c] + -JH[1] * KvJ[1][c];
+      rate[6 + 6 * c + i] = (-JR[0] * KvJ[0][c] + -JR[1] * KvJ[1][c]) - (JH[0] * KvJd[0][c] + JH[1] * KvJd[1][c]);
+    }
+  }
+}
+
+// feedback_of_state: u_b (16) of the state y.
+[[gnu::always_inline]] inline void lane_feedback_of_state(const ArmRhsCoefficients<V>& p, const LaneGains& g,
+                                                          const VState& y, V (&ub)[6]) {
+  const LaneKinematics k(p, y[0], y[1]);
+  const V xdot[2] = {k.J[0][0] * y[2] + k.J[0][1] * y[3], k.J[1][0] * y[2] + k.J[1][1] * y[3]};
+  const V f[2] = {g.kp[0] * (k.x[0] - g.xd[0]) + g.kv[0] * xdot[0], g.kp[1] * (k.x[1] - g.xd[1]) + g.kv[1] * xdot[1]};
+  V W[2][6];
+  lane_muscle_jacobian(p, k, y[2], y[3], W, nullptr);
+  V aa[6], ab[6], bb[6];
+  for (int i = 0; i < 6; ++i) aa[i] = W[0][i] * W[0][i], ab[i] = W[0][i] * W[1][i], bb[i] = W[1][i] * W[1][i];
+  const V a = sum6(aa), b = sum6(ab), c = sum6(bb);  // W W^T
+  const V tau0 = k.J[0][0] * f[0] + k.J[1][0] * f[1], tau1 = k.J[0][1] * f[0] + k.J[1][1] * f[1];
+  const V inv_det = 1.0 / (a * c - b * b);
+  const V y0 = (c * tau0 - b * tau1) * inv_det, y1 = (a * tau1 - b * tau0) * inv_det;
+  for (int i = 0; i < 6; ++i) ub[i] = -(W[0][i] * y0 + W[1][i] * y1);
+}
+
+// The entry at each lane's new point (t_new, y_new) and the check of its interval's midpoint, for
+// the lanes with a feedback history (ClosedLoop::takes_point decides, when storing, whether the
+// point gets its entry).
+[[gnu::always_inline]] inline void evaluate_entries(LaneSet& b, const VState& y, const VState& dydt, const V& t,
+                                                    const V& t_new, const VState& y_new, const VState& dydt_new) {
+  auto& z = b.entry_scratch;
+  bool any = false;
+  for (int l = 0; l < L; ++l) {
+    LaneSet::Lane& ln = b.lane[l];
+    ln.entry_ready = ln.out && ln.interpolated && ln.feedback_history.size() > 0;
+    if (!ln.entry_ready) continue;
+    any = true;
+    const ClosedLoop::FeedbackPoint& a = ln.feedback_history.points().back();
+    z.at[l] = a.t;
+    for (int i = 0; i < 18; ++i) z.ay[i][l] = a.y[i], z.af[i][l] = a.f[i];
+    for (int i = 0; i < 2; ++i) z.kp[i][l] = ln.kp[i], z.kv[i][l] = ln.kv[i], z.xd[i][l] = ln.xd[i];
+  }
+  if (!any) return;
+  LaneGains g;
+  for (int i = 0; i < 2; ++i) g.kp[i] = load(z.kp[i]), g.kv[i] = load(z.kv[i]), g.xd[i] = load(z.xd[i]);
+  V value[18], rate[18];
+  lane_feedback_entry(b.rhs_lanes, g, y_new, value, rate);
+  // refine(p[n - 2], p[n - 1], the last entry, the new entry) at depth 0
+  const V at = load(z.at), t_mid = 0.5 * (at + t_new);
+  const HermiteWeights ws(t, t_new, t_mid), wf(at, t_new, t_mid);
+  VState y_mid;
+  for (int i = 0; i < 4; ++i) y_mid[i] = ws(y[i], dydt[i], y_new[i], dydt_new[i]);
+  V fm[18], exact[6];
+  for (int i = 0; i < 18; ++i) fm[i] = wf(load(z.ay[i]), load(z.af[i]), value[i], rate[i]);
+  lane_feedback_of_state(b.rhs_lanes, g, y_mid, exact);
+  for (int l = 0; l < L; ++l) {
+    LaneSet::Lane& ln = b.lane[l];
+    if (!ln.entry_ready) continue;
+    ln.entry.t = t_new[l];
+    for (int i = 0; i < 18; ++i) ln.entry.y[i] = value[i][l], ln.entry.f[i] = rate[i][l];
+    Vec6 interpolated, ex;
+    for (int i = 0; i < 6; ++i) {
+      interpolated[i] = fm[i][l] + (fm[6 + i][l] * y_mid[2][l] + fm[12 + i][l] * y_mid[3][l]);
+      ex[i] = exact[i][l];
+    }
+    ln.entry_ok =
+        (interpolated - ex).cwiseAbs().maxCoeff() <= ln.dde.abs_tol + ln.dde.rel_tol * ex.cwiseAbs().maxCoeff();
+  }
+}
+
 // One Dormand-Prince attempt in every lane: runge_kutta_dopri5::do_step_impl with the error
 // estimate, then its calc_state at each lane's midpoint, in Boost's order of operations. Compiled
 // for AVX-512, AVX2 and the baseline, chosen at load time by the processor (GCC's target_clones):
@@ -385,8 +563,9 @@ __attribute__((target_clones("avx512f", "avx2", "default"))) void attempt(LaneSe
   for (int i = 0; i < 4; ++i)
     dense[i] = 1.0 * x[i] + span * b1t * f[i] + span * b3t * k3[i] + span * b4t * k4[i] + span * b5t * k5[i] +
                span * b6t * k6[i] + span * b7t * f_out[i];
-for (int l = 0; l < L; ++l)
-  if (b.lane[l].out && !b.decide(b.lane[l], l, out, f_out, xerr, dense)) b.finish(b.lane[l]);
+  evaluate_entries(b, x, f, t, t_new, out, f_out);
+  for (int l = 0; l < L; ++l)
+    if (b.lane[l].out && !b.decide(b.lane[l], l, out, f_out, xerr, dense)) b.finish(b.lane[l]);
 }
 
 }  // namespace

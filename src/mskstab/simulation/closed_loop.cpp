@@ -45,18 +45,27 @@ void ClosedLoop::begin_segment(double t) {
   held_u_b_ = control::feedback_tension(model::muscle_jacobian(model_->muscles, tr), J, force);
 }
 
+bool ClosedLoop::takes_point() const {
+  return interpolated_feedback() &&
+         !(feedback_history_->size() > 0 && feedback_history_->points().back().t >= needed_until_);
+}
+
 void ClosedLoop::store_point(double t, const ArmState& y, const ArmState&) {
-  if (!interpolated_feedback()) return;
-  if (feedback_history_->size() > 0 && feedback_history_->points().back().t >= needed_until_) return;
+  if (!takes_point()) return;
   FeedbackPoint point{t, {}, {}};
   feedback_history_entry(*model_, *c_, y, point.y, point.f);
+  store_entry(point, false);
+}
+
+void ClosedLoop::store_entry(const FeedbackPoint& point, bool midpoint_within_tolerance) {
   const auto& p = history_->points();
   const std::size_t n = p.size();
-  if (std::isfinite(rel_tol_) && n >= 2 && p[n - 2].t < t && feedback_history_->size() > 0) {
+  if (!midpoint_within_tolerance && std::isfinite(rel_tol_) && n >= 2 && p[n - 2].t < point.t &&
+      feedback_history_->size() > 0) {
     const FeedbackPoint last = feedback_history_->points().back();  // a copy: refine() appends
     refine(p[n - 2], p[n - 1], last, point, 0);
   }
-  feedback_history_->push(t, point.y, point.f);
+  feedback_history_->push(point.t, point.y, point.f);
 }
 
 void ClosedLoop::refine(const HistoryPoint<4>& ya, const HistoryPoint<4>& yb, const FeedbackPoint& a,

@@ -58,6 +58,13 @@ class ClosedLoop {
   // The integrator's hook after each point (t, y, y') it stores: appends a, B and their rates to
   // the feedback history. Only for a delayed feedback with the ideal camera.
   void store_point(double t, const ArmState& y, const ArmState& dydt);
+  using FeedbackPoint = HistoryPoint<kFeedbackHistoryWidth>;
+  // store_point in two halves, for a caller that computes the entry itself (BatchSimulator):
+  // whether the point at the end of the state history gets an entry, and the entry stored, its
+  // interval checked and refined unless the caller found its midpoint within the tolerance (the
+  // first check of refine()).
+  bool takes_point() const;
+  void store_entry(const FeedbackPoint& entry, bool midpoint_within_tolerance);
   // Checks each new interval of the feedback history to |du_b|_inf <= abs_tol + rel_tol |u_b|_inf
   // [N] (dopri5's tolerances; unchecked by default, as for RK4's fixed steps).
   void check_feedback_interpolant(double abs_tol, double rel_tol) {
@@ -78,7 +85,6 @@ class ClosedLoop {
 
  private:
   bool interpolated_feedback() const { return c_->feedback() && c_->delay > 0 && c_->camera_rate <= 0; }
-  using FeedbackPoint = HistoryPoint<kFeedbackHistoryWidth>;
   // Checks the feedback interpolant on (a.t, b.t), inside the state's interval (ya, yb), at its
   // midpoint; stores the midpoint and recurses on both halves where it fails.
   void refine(const HistoryPoint<4>& ya, const HistoryPoint<4>& yb, const FeedbackPoint& a, const FeedbackPoint& b,
