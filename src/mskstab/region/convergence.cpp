@@ -48,6 +48,35 @@ scenario::Setup map_setup(const scenario::Setup& setup, const RegionOptions& o) 
   return s;
 }
 
+// result(i, outcome of scenario(i)) for i in [0, n), on the sweep: kRunsPerTask runs to a task,
+// in the SIMD lanes of one BatchSimulator per thread. Every run is bitwise the run alone, so the
+// results depend neither on the threads nor on which runs share a batch.
+template <class R, class MakeScenario, class Result>
+std::vector<R> simulate_all(std::size_t n, MakeScenario&& scenario, Result&& result, const sweep::SweepOptions& sweep) {
+  constexpr std::size_t kRunsPerTask = 64;
+  struct Task {
+    R r[kRunsPerTask];
+  };
+  std::vector<simulation::BatchSimulator> sims(sweep::thread_count(sweep));
+  const std::vector<Task> tasks = sweep::map<Task>(
+      (n + kRunsPerTask - 1) / kRunsPerTask,
+      [&](std::size_t q, unsigned w) {
+        const std::size_t b = q * kRunsPerTask, e = std::min(n, b + kRunsPerTask);
+        std::vector<simulation::Scenario> scenarios;
+        scenarios.reserve(e - b);
+        for (std::size_t i = b; i < e; ++i) scenarios.push_back(scenario(i));
+        std::vector<simulation::Outcome> outcomes(scenarios.size());
+        sims[w].run(scenarios, outcomes);
+        Task t{};
+        for (std::size_t i = b; i < e; ++i) t.r[i - b] = result(i, outcomes[i - b]);
+        return t;
+      },
+      sweep);
+  std::vector<R> out(n);
+  for (std::size_t i = 0; i < n; ++i) out[i] = tasks[i / kRunsPerTask].r[i % kRunsPerTask];
+  return out;
+}
+
 Cell to_cell(const Vec2& x, const simulation::Outcome& out) {
   Cell c;
   c.x = x;
@@ -186,35 +215,17 @@ class MapBuilder {
     return true;
   }
 
-  // Runs the nodes' simulations, kRunsPerTask to a task, in the lanes of one BatchSimulator per
-  // thread. Each run goes into its own slot and is bitwise the run alone, so the map depends
-  // neither on the threads nor on which runs shared a batch.
-  static constexpr std::size_t kRunsPerTask = 64;
-  struct Runs {
-    Cell cells[kRunsPerTask];
-  };
+  // Runs the nodes' simulations (each into its own slot: the map does not depend on the threads
+  // or on which runs share a batch).
   void simulate(std::vector<std::size_t> nodes) {
     std::sort(nodes.begin(), nodes.end());
     nodes.erase(std::unique(nodes.begin(), nodes.end()), nodes.end());
     if (nodes.empty()) return;
-    std::vector<simulation::BatchSimulator> sims(sweep::thread_count(sweep_));
-    const std::size_t tasks = (nodes.size() + kRunsPerTask - 1) / kRunsPerTask;
-    const std::vector<Runs> runs = sweep::map<Runs>(
-        tasks,
-        [&](std::size_t q, unsigned w) {
-          const std::size_t b = q * kRunsPerTask, e = std::min(nodes.size(), b + kRunsPerTask);
-          std::vector<simulation::Scenario> scenarios;
-          scenarios.reserve(e - b);
-          for (std::size_t i = b; i < e; ++i) scenarios.push_back(scenario_of(point(nodes[i]), theta_[nodes[i]]));
-          std::vector<simulation::Outcome> outcomes(scenarios.size());
-          sims[w].run(scenarios, outcomes);
-          Runs r;
-          for (std::size_t i = b; i < e; ++i) r.cells[i - b] = to_cell(point(nodes[i]), outcomes[i - b]);
-          return r;
-        },
-        sweep_);
+    const std::vector<Cell> runs = simulate_all<Cell>(
+        nodes.size(), [&](std::size_t q) { return scenario_of(point(nodes[q]), theta_[nodes[q]]); },
+        [&](std::size_t q, const simulation::Outcome& out) { return to_cell(point(nodes[q]), out); }, sweep_);
     for (std::size_t q = 0; q < nodes.size(); ++q) {
-      cells_[nodes[q]] = runs[q / kRunsPerTask].cells[q % kRunsPerTask];
+      cells_[nodes[q]] = runs[q];
       node_[nodes[q]] = Node::Simulated;
     }
     simulations_ += nodes.size();
@@ -499,12 +510,9 @@ FailureCauses failure_causes(const Map& map, const scenario::Setup& setup, const
   RegionOptions longer = o;
   longer.t_final = f.longer_t_final;
   const scenario::Setup at_delay = scenario::Setup(setup).set_delay(map.delay);
-  const std::vector<unsigned char> settled = sweep::map<unsigned char>(
-      again.size(),
-      [&](std::size_t i, unsigned) {
-        return simulation::simulate(cell_scenario(at_delay, longer, again[i])).status == Status::Settled;
-      },
-      sweep);
+  const std::vector<unsigned char> settled = simulate_all<unsigned char>(
+      again.size(), [&](std::size_t i) { return cell_scenario(at_delay, longer, again[i]); },
+      [](std::size_t, const simulation::Outcome& out) { return out.status == Status::Settled; }, sweep);
   for (unsigned char s : settled) f.settle_later += s;
   return f;
 }
