@@ -63,8 +63,8 @@ TEST(BatchSimulator, AMapRunInABatchIsBitwiseTheRunAlone) {
   const auto fbff = expect_batch_equals_one_by_one(map_runs(test::setup_of(), 37));
   EXPECT_GT(fbff[0], 900);
   const auto fb = expect_batch_equals_one_by_one(map_runs(test::setup_of({test::controller(ControllerKind::Fb)}), 53));
-  const auto fb_long =
-      expect_batch_equals_one_by_one(map_runs(test::setup_of({test::controller(ControllerKind::Fb), test::delay(0.7)}), 53));
+  const auto fb_long = expect_batch_equals_one_by_one(
+      map_runs(test::setup_of({test::controller(ControllerKind::Fb), test::delay(0.7)}), 53));
   EXPECT_GT(fb[0] + fb_long[0], 0);
   EXPECT_GT(fb[1] + fb[2] + fb_long[1] + fb_long[2], 0) << "no run that fails to settle: the case is not covered";
 }
@@ -81,7 +81,8 @@ TEST(BatchSimulator, EveryLoopVariantIsBitwiseTheRunAlone) {
   s.push_back(scenario_of({dopri5(1e-6), clamp(false), controller(ControllerKind::Fb)}));
   s.push_back(scenario_of({dopri5(1e-6), [](scenario::Setup& x) { x.controller.tension_max = 40; }}));
   s.push_back(scenario_of({rk4_step(1e-3)}));
-  s.push_back(scenario_of({dopri5(1e-6), [](scenario::Setup& x) { x.set_arrangement(scenario::Arrangement::PaperPrinted); }}));
+  s.push_back(
+      scenario_of({dopri5(1e-6), [](scenario::Setup& x) { x.set_arrangement(scenario::Arrangement::PaperPrinted); }}));
   s.push_back(scenario_of({dopri5(1e-6), [](scenario::Setup& x) { x.arm.m2 = 1.2; }}));
   s.push_back(scenario_of({dopri5(1e-8), start(Vec2(0.1, 0.35)), t_final(3)}));
   const std::vector<Scenario> map = map_runs(test::setup_of(), 401);

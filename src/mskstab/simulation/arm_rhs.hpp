@@ -68,8 +68,9 @@ ArmRhsCoefficients<V> broadcast(const ArmRhsCoefficients<double>& c) {
 
 // thetaddot from (17), given sin and cos theta2 and tau.
 template <class D>
-[[gnu::always_inline]] inline void joint_acceleration(const ArmRhsCoefficients<D>& p, const D& s2, const D& c2, const D& w0, const D& w1,
-                               const D& tau0, const D& tau1, D& acc0, D& acc1) {
+[[gnu::always_inline]] inline void joint_acceleration(const ArmRhsCoefficients<D>& p, const D& s2, const D& c2,
+                                                      const D& w0, const D& w1, const D& tau0, const D& tau1, D& acc0,
+                                                      D& acc1) {
   const D h = p.k * s2;
   const D cor0 = -h * (2 * w0 * w1 + w1 * w1), cor1 = h * w0 * w0;  // C thetadot
   const D r0 = tau0 - cor0 - p.D1 * w0, r1 = tau1 - cor1 - p.D2 * w1;
@@ -95,11 +96,11 @@ template <class D>
 // y' of the arm for state y and applied tensions alpha, with s, c = sin, cos of theta1, theta2
 // (model::Trig's). Only for the packed form (ArmRhsConstants::usable).
 template <class D>
-[[gnu::always_inline]] inline void arm_rhs(const ArmRhsCoefficients<D>& p, const D& s1, const D& c1, const D& s2, const D& c2, const D y[4],
-                    const D alpha[6], D dydt[4]) {
+[[gnu::always_inline]] inline void arm_rhs(const ArmRhsCoefficients<D>& p, const D& s1, const D& c1, const D& s2,
+                                           const D& c2, const D y[4], const D alpha[6], D dydt[4]) {
   const D s12 = s1 * c2 + c1 * s2, c12 = c1 * c2 - s1 * s2;
   const ArmRhsCoefficients<D>& L = p;
-  D t0[6], t1[6];  // W_ri alpha_i (5), (6)
+  D t0[6], t1[6];                // W_ri alpha_i (5), (6)
   for (int i = 0; i < 6; ++i) {  // model::detail::eval_packed and model::muscle_jacobian
     const D u1 = L.B[0][i] * c1 + L.C[0][i] * s1, u2 = L.B[1][i] * c2 + L.C[1][i] * s2;
     const D u12 = L.B[2][i] * c12 + L.C[2][i] * s12;

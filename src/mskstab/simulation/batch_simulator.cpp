@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <array>
+#include <bit>
 #include <cmath>
 #include <cstring>
 #include <limits>
@@ -26,8 +27,7 @@ constexpr double b21 = 1.0 / 5;
 constexpr double b31 = 3.0 / 40, b32 = 9.0 / 40;
 constexpr double b41 = 44.0 / 45, b42 = -56.0 / 15, b43 = 32.0 / 9;
 constexpr double b51 = 19372.0 / 6561, b52 = -25360.0 / 2187, b53 = 64448.0 / 6561, b54 = -212.0 / 729;
-constexpr double b61 = 9017.0 / 3168, b62 = -355.0 / 33, b63 = 46732.0 / 5247, b64 = 49.0 / 176,
-                 b65 = -5103.0 / 18656;
+constexpr double b61 = 9017.0 / 3168, b62 = -355.0 / 33, b63 = 46732.0 / 5247, b64 = 49.0 / 176, b65 = -5103.0 / 18656;
 constexpr double c1 = 35.0 / 384, c3 = 500.0 / 1113, c4 = 125.0 / 192, c5 = -2187.0 / 6784, c6 = 11.0 / 84;
 constexpr double dc1 = c1 - 5179.0 / 57600, dc3 = c3 - 7571.0 / 16695, dc4 = c4 - 393.0 / 640,
                  dc5 = c5 - -92097.0 / 339200, dc6 = c6 - 187.0 / 2100, dc7 = -1.0 / 40;
@@ -35,8 +35,9 @@ constexpr double dc1 = c1 - 5179.0 / 57600, dc3 = c3 - 7571.0 / 16695, dc4 = c4 
 
 bool same_arm(const ArmRhsConstants& a, const ArmRhsConstants& b) {
   const auto eq = [](const double* x, const double* y, int n) { return std::equal(x, x + n, y); };
-  return a.L1 == b.L1 && a.L2 == b.L2 && a.k == b.k && a.two_k == b.two_k && a.m22 == b.m22 && a.m11_0 == b.m11_0 && a.D1 == b.D1 && a.D2 == b.D2 &&
-         eq(a.A, b.A, 6) && eq(&a.B[0][0], &b.B[0][0], 18) && eq(&a.C[0][0], &b.C[0][0], 18);
+  return a.L1 == b.L1 && a.L2 == b.L2 && a.k == b.k && a.two_k == b.two_k && a.m22 == b.m22 && a.m11_0 == b.m11_0 &&
+         a.D1 == b.D1 && a.D2 == b.D2 && eq(a.A, b.A, 6) && eq(&a.B[0][0], &b.B[0][0], 18) &&
+         eq(&a.C[0][0], &b.C[0][0], 18);
 }
 
 }  // namespace
@@ -89,6 +90,10 @@ struct detail::LaneSet {
       for (int l = 0; l < L; ++l) copied_state[l] = copied_feedback[l] = kNone;
     }
   } scratch;
+  // Each lane's tolerances (dopri5's), for the error checks.
+  struct Tolerances {
+    alignas(64) double abs[L] = {}, rel[L] = {};
+  } tol;
   // evaluate_entries' inputs, as Scratch.
   struct EntryScratch {
     alignas(64) double at[L] = {}, ay[18][L] = {}, af[18][L] = {};
@@ -137,6 +142,7 @@ struct detail::LaneSet {
     ln.interpolated = c.feedback() && c.delay > 0 && c.camera_rate <= 0;
     for (int i = 0; i < 2; ++i) ln.kp[i] = c.kp[i], ln.kv[i] = c.kv[i], ln.xd[i] = c.x_d[i];
     ln.dde = detail::prepare_run(s, *ln.loop, ln.frames, ln.breakpoints);
+    tol.abs[ln.index] = ln.dde.abs_tol, tol.rel[ln.index] = ln.dde.rel_tol;
     ln.records.clear();
     ln.dt = ln.dde.initial_step;
     ln.y = {s.theta0[0], s.theta0[1], 0.0, 0.0};
@@ -186,31 +192,21 @@ struct detail::LaneSet {
   // The outcome of this attempt for one lane: Boost's controlled try_step (default_error_checker,
   // default_step_adjuster) and then detail::DdeIntegrator's interpolation check and acceptance.
   // False: the run ended.
-  bool decide(Lane& ln, int l, const VState& y_new, const VState& dydt_new, const VState& xerr,
-              const VState& y_dense) {
-    const double abs_tol = ln.dde.abs_tol, rel_tol = ln.dde.rel_tol;
-    double err = 0;
-    for (int i = 0; i < 4; ++i)
-      err = std::max(err, std::abs(xerr[i][l]) /
-                              (abs_tol + rel_tol * (1.0 * std::abs(ln.y[i]) + 1.0 * std::abs(ln.h) * std::abs(ln.dydt[i]))));
+  // `err_part` and `check_part` hold, per component, the step's error estimate and the
+  // interpolant's error in units of the tolerance (computed across the lanes, see attempt()).
+  bool decide(Lane& ln, int l, const VState& y_new, const VState& dydt_new, const double (&err_part)[4][L],
+              const double (&check_part)[4][L]) {
+    double err = 0;  // default_error_checker: the largest component
+    for (int i = 0; i < 4; ++i) err = std::max(err, err_part[i][l]);
     if (err > 1.0) return reject(ln, ln.h * std::max(9.0 / 10 * std::pow(err, -1.0 / 3), 1.0 / 5));
     double h_next = ln.h;
     if (err < 0.5) h_next *= 9.0 / 10 * std::pow(std::max(std::pow(5.0, -5.0), err), -1.0 / 5);
-    const ArmState yn{y_new[0][l], y_new[1][l], y_new[2][l], y_new[3][l]};
-    const ArmState fn{dydt_new[0][l], dydt_new[1][l], dydt_new[2][l], dydt_new[3][l]};
-    // detail::DdeIntegrator::interpolation_error
-    const double t_mid = 0.5 * (ln.t + ln.t_new);
-    ArmState y_herm;
-    History<4>::hermite({ln.t, ln.y, ln.dydt}, {ln.t_new, yn, fn}, t_mid, y_herm);
-    double check = 0;
-    for (int i = 0; i < 4; ++i)
-      check = std::max(check, std::abs(y_herm[i] - y_dense[i][l]) /
-                                  (abs_tol + rel_tol * (std::abs(y_dense[i][l]) +
-                                                        0.5 * (ln.t_new - ln.t) * std::abs(ln.dydt[i]))));
+    double check = 0;  // detail::DdeIntegrator::interpolation_error
+    for (int i = 0; i < 4; ++i) check = std::max(check, check_part[i][l]);
     if (check > 1.0) return reject(ln, (ln.t_new - ln.t) * std::max(0.2, detail::step_factor(check)));
     const double t_prev = ln.t;
-    ln.y = yn;
-    ln.dydt = fn;
+    ln.y = {y_new[0][l], y_new[1][l], y_new[2][l], y_new[3][l]};
+    ln.dydt = {dydt_new[0][l], dydt_new[1][l], dydt_new[2][l], dydt_new[3][l]};
     ln.t = ln.t_new;
     ln.dt = ln.last_in_segment ? std::max(ln.dt, h_next) : h_next;
     ln.dt = std::min(ln.dt, (ln.t_new - t_prev) * std::min(5.0, detail::step_factor(std::max(check, 1e-10))));
@@ -223,7 +219,6 @@ struct detail::LaneSet {
     }
     return true;
   }
-
 };
 
 // --- the lanes together ----------------------------------------------------------------------
@@ -232,24 +227,33 @@ namespace {
 
 using LaneSet = detail::LaneSet;
 
+// Every function below is inlined into the ISA clones of attempt(): GCC does not inline a function
+// of the baseline ISA into a clone by itself, and a call would pass packed doubles through the
+// baseline's ABI.
+
 // Cubic Hermite weights (History::hermite) of t in [ta, tb].
 struct HermiteWeights {
   V h00, h10, h01, h11;
-  HermiteWeights(const V& ta, const V& tb, const V& t) {
+  [[gnu::always_inline]] HermiteWeights(const V& ta, const V& tb, const V& t) {
     const V h = tb - ta;
     const V s = (t - ta) / h;
     const V s2 = s * s, s3 = s2 * s;
     h00 = 2 * s3 - 3 * s2 + 1, h10 = (s3 - 2 * s2 + s) * h;
     h01 = -2 * s3 + 3 * s2, h11 = (s3 - s2) * h;
   }
-  V operator()(const V& ya, const V& fa, const V& yb, const V& fb) const {
+  [[gnu::always_inline]] V operator()(const V& ya, const V& fa, const V& yb, const V& fb) const {
     return h00 * ya + h10 * fa + h01 * yb + h11 * fb;
   }
 };
 
+// |v| in every lane, as std::abs: the sign bit cleared.
+[[gnu::always_inline]] inline V vabs(const V& v) {
+  return std::bit_cast<V>(std::bit_cast<LaneBits8>(v) & std::uint64_t{0x7fffffffffffffff});
+}
+
 // Eight values written lane by lane, as one vector.
 template <class W = V, class T>
-W load(const T& lanes) {
+[[gnu::always_inline]] inline W load(const T& lanes) {
   static_assert(sizeof(T) == sizeof(W));
   W v;
   std::memcpy(&v, &lanes, sizeof v);
@@ -264,7 +268,8 @@ W load(const T& lanes) {
 // velocity and of the factors a, B of u_b = a + B thetadot (ClosedLoop::feedback), alpha = u_f +
 // u_b, and the clamp, with the operations of ClosedLoop::tension. Every other lane (no feedback,
 // a camera, no delay, a delayed time at or before the start) calls ClosedLoop::tension itself.
-[[gnu::always_inline]] inline void evaluate_lanes(LaneSet& b, const VState& x, const V& t, VState& k, bool record) {
+[[gnu::always_inline]] inline void evaluate_lanes(LaneSet& b, const VState& x, const V& t, VState& k, bool record,
+                                                  V (*sincos)[4] = nullptr) {
   LaneSet::Scratch& z = b.scratch;
   auto& [scalar_alpha, td, vd, lo, hi, ts, vs, tf, vf, vector_lane, copied_state, copied_feedback] = z;
   for (int l = 0; l < L; ++l) {
@@ -317,7 +322,7 @@ W load(const T& lanes) {
   alignas(64) double demanded[6][L], applied[6][L];
   for (int i = 0; i < 6; ++i) {
     const V a = load(vd[i]) + (f[i] + (f[6 + i] * w[0] + f[12 + i] * w[1]));  // u_f + u_b (11)
-    V c = a < lov ? V{} : a;  // control::apply_clamp
+    V c = a < lov ? V{} : a;                                                  // control::apply_clamp
     c = c > hiv ? hiv : c;
     alpha[i] = vector ? c : load(scalar_alpha[i]);
     if (record) {
@@ -340,6 +345,7 @@ W load(const T& lanes) {
   lane_sincos(x[0], s1, c1);
   lane_sincos(x[1], s2, c2);
   arm_rhs<V>(b.rhs_lanes, s1, c1, s2, c2, x.data(), alpha, k.data());
+  if (sincos) (*sincos)[0] = s1, (*sincos)[1] = c1, (*sincos)[2] = s2, (*sincos)[3] = c2;
 }
 
 // --- The feedback history across the lanes ------------------------------------------------------
@@ -351,7 +357,7 @@ W load(const T& lanes) {
 // Eigen 3.4 sums it, (0 + (2 + 4)) + (1 + (3 + 5))), so that the entry is bitwise the scalar one;
 // the tests compare whole runs.
 
-inline V sum6(const V (&t)[6]) { return (t[0] + (t[2] + t[4])) + (t[1] + (t[3] + t[5])); }
+[[gnu::always_inline]] inline V sum6(const V (&t)[6]) { return (t[0] + (t[2] + t[4])) + (t[1] + (t[3] + t[5])); }
 
 // Sines, cosines, J (2) and the end point (1) at theta = (th1, th2).
 struct LaneKinematics {
@@ -359,6 +365,14 @@ struct LaneKinematics {
   [[gnu::always_inline]] LaneKinematics(const ArmRhsCoefficients<V>& p, const V& th1, const V& th2) {
     lane_sincos(th1, s1, c1);
     lane_sincos(th2, s2, c2);
+    finish(p);
+  }
+  // From sin and cos of theta1, theta2 already computed.
+  [[gnu::always_inline]] LaneKinematics(const ArmRhsCoefficients<V>& p, const V (&sincos)[4])
+      : s1(sincos[0]), c1(sincos[1]), s2(sincos[2]), c2(sincos[3]) {
+    finish(p);
+  }
+  [[gnu::always_inline]] void finish(const ArmRhsCoefficients<V>& p) {
     s12 = s1 * c2 + c1 * s2, c12 = c1 * c2 - s1 * s2;
     J[0][0] = -p.L1 * s1 - p.L2 * s12, J[0][1] = -p.L2 * s12;
     J[1][0] = p.L1 * c1 + p.L2 * c12, J[1][1] = p.L2 * c12;
@@ -393,8 +407,9 @@ struct LaneGains {
 
 // feedback_history_entry at y: value = (a, B column-major), rate = their rates.
 [[gnu::always_inline]] inline void lane_feedback_entry(const ArmRhsCoefficients<V>& p, const LaneGains& g,
-                                                       const VState& y, V (&value)[18], V (&rate)[18]) {
-  const LaneKinematics k(p, y[0], y[1]);
+                                                       const VState& y, const V (&sincos)[4], V (&value)[18],
+                                                       V (&rate)[18]) {
+  const LaneKinematics k(p, sincos);
   const V w0 = y[2], w1 = y[3], w12 = w0 + w1;
   V Jd[2][2];  // model::jacobian_rate
   Jd[0][0] = -p.L1 * k.c1 * w0 - p.L2 * k.c12 * w12, Jd[0][1] = -p.L2 * k.c12 * w12;
@@ -464,7 +479,8 @@ struct LaneGains {
 // the lanes with a feedback history (ClosedLoop::takes_point decides, when storing, whether the
 // point gets its entry).
 [[gnu::always_inline]] inline void evaluate_entries(LaneSet& b, const VState& y, const VState& dydt, const V& t,
-                                                    const V& t_new, const VState& y_new, const VState& dydt_new) {
+                                                    const V& t_new, const VState& y_new, const VState& dydt_new,
+                                                    const V (&sincos_new)[4]) {
   auto& z = b.entry_scratch;
   bool any = false;
   for (int l = 0; l < L; ++l) {
@@ -481,7 +497,7 @@ struct LaneGains {
   LaneGains g;
   for (int i = 0; i < 2; ++i) g.kp[i] = load(z.kp[i]), g.kv[i] = load(z.kv[i]), g.xd[i] = load(z.xd[i]);
   V value[18], rate[18];
-  lane_feedback_entry(b.rhs_lanes, g, y_new, value, rate);
+  lane_feedback_entry(b.rhs_lanes, g, y_new, sincos_new, value, rate);
   // refine(p[n - 2], p[n - 1], the last entry, the new entry) at depth 0
   const V at = load(z.at), t_mid = 0.5 * (at + t_new);
   const HermiteWeights ws(t, t_new, t_mid), wf(at, t_new, t_mid);
@@ -542,7 +558,8 @@ __attribute__((target_clones("avx512f", "avx2", "default"))) void attempt(LaneSe
   evaluate_lanes(b, tmp, t + dt, k6, false);
   for (int i = 0; i < 4; ++i)
     out[i] = 1.0 * x[i] + dt * c1 * f[i] + dt * c3 * k3[i] + dt * c4 * k4[i] + dt * c5 * k5[i] + dt * c6 * k6[i];
-  evaluate_lanes(b, out, t + dt, f_out, true);
+  V sincos_out[4];  // of theta at `out`, for its feedback-history entry
+  evaluate_lanes(b, out, t + dt, f_out, true, &sincos_out);
   for (int i = 0; i < 4; ++i)
     xerr[i] = dt * dc1 * f[i] + dt * dc3 * k3[i] + dt * dc4 * k4[i] + dt * dc5 * k5[i] + dt * dc6 * k6[i] +
               dt * dc7 * f_out[i];
@@ -563,9 +580,22 @@ __attribute__((target_clones("avx512f", "avx2", "default"))) void attempt(LaneSe
   for (int i = 0; i < 4; ++i)
     dense[i] = 1.0 * x[i] + span * b1t * f[i] + span * b3t * k3[i] + span * b4t * k4[i] + span * b5t * k5[i] +
                span * b6t * k6[i] + span * b7t * f_out[i];
-  evaluate_entries(b, x, f, t, t_new, out, f_out);
+  evaluate_entries(b, x, f, t, t_new, out, f_out, sincos_out);
+  // The divisions of the error checks (decide()): Boost's default_error_checker, |x_err| /
+  // (eps_abs + eps_rel (|x| + |dt| |x'|)), and detail::DdeIntegrator::interpolation_error, the cubic
+  // Hermite interpolant against the dense output at mid-step.
+  alignas(64) double err_part[4][L], check_part[4][L];
+  const V abs_tol = load(b.tol.abs), rel_tol = load(b.tol.rel);
+  const HermiteWeights mid(t, t_new, 0.5 * (t + t_new));
+  for (int i = 0; i < 4; ++i) {
+    const V e = vabs(xerr[i]) / (abs_tol + rel_tol * (1.0 * vabs(x[i]) + 1.0 * vabs(dt) * vabs(f[i])));
+    const V c = vabs(mid(x[i], f[i], out[i], f_out[i]) - dense[i]) /
+                (abs_tol + rel_tol * (vabs(dense[i]) + 0.5 * (t_new - t) * vabs(f[i])));
+    std::memcpy(err_part[i], &e, sizeof e);
+    std::memcpy(check_part[i], &c, sizeof c);
+  }
   for (int l = 0; l < L; ++l)
-    if (b.lane[l].out && !b.decide(b.lane[l], l, out, f_out, xerr, dense)) b.finish(b.lane[l]);
+    if (b.lane[l].out && !b.decide(b.lane[l], l, out, f_out, err_part, check_part)) b.finish(b.lane[l]);
 }
 
 }  // namespace
