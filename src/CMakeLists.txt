@@ -45,13 +45,14 @@ target_compile_options(mskstab PRIVATE -Wall -Wextra -Wpedantic)
 # The hot kinematics are inline in the headers; -fno-math-errno lets sqrt vectorise there, in every
 # target that includes them.
 target_compile_options(mskstab PUBLIC -fno-math-errno)
-# No fused multiply-add from contraction: code compiled for an ISA with FMA (BatchSimulator's AVX-512
-# and AVX2 clones, or a -march=native build) rounds as the baseline does, so that a run in a
-# batch is bitwise the run alone.
+# No fused multiply-add from contraction: BatchSimulator's AVX-512 and AVX2 clones round as the
+# baseline build does, so that a run in a batch is bitwise the run alone. (A build for an ISA with
+# FMA or AVX, -march=native, changes Eigen's own arithmetic; BatchSimulator then runs one by one.)
 target_compile_options(mskstab PUBLIC -ffp-contract=off)
 # BatchSimulator's lanes are packed doubles between inline functions, no ABI crossed: GCC's note that
-# AVX-512 would pass them differently (-Wpsabi, repeated at link time under LTO) does not apply.
-target_compile_options(mskstab PUBLIC -Wno-psabi)
+# AVX-512 would pass them differently (-Wpsabi, repeated where link-time optimisation compiles) does
+# not apply.
+target_compile_options(mskstab PRIVATE -Wno-psabi)
 target_link_options(mskstab PUBLIC -Wno-psabi)
 target_compile_definitions(mskstab PRIVATE
   MSKSTAB_CONFIG_DIR="${MSKSTAB_CONFIG_DIR}"

@@ -2,6 +2,10 @@
 
 #include <gtest/gtest.h>
 
+#include <bit>
+#include <cstdint>
+#include <optional>
+
 #include "mskstab/region/convergence.hpp"
 #include "mskstab/stability/maps.hpp"
 #include "setups.hpp"
@@ -11,23 +15,24 @@ namespace {
 
 using test::ControllerKind;
 
+// The bits of a number (EXPECT_EQ on doubles would take -0 for 0 and never match a NaN).
+std::uint64_t bits(double x) { return std::bit_cast<std::uint64_t>(x); }
+std::optional<std::uint64_t> bits(const std::optional<double>& x) {
+  return x ? std::optional<std::uint64_t>(bits(*x)) : std::nullopt;
+}
+
 // Every field of two outcomes, bitwise (optional settling times included).
 void expect_bitwise_equal(const Outcome& a, const Outcome& b, const std::string& where) {
   SCOPED_TRACE(where);
   EXPECT_EQ(a.status, b.status);
   EXPECT_EQ(a.reason, b.reason);
-  EXPECT_EQ(a.settling_time_1mm, b.settling_time_1mm);
-  EXPECT_EQ(a.settling_time_5mm, b.settling_time_5mm);
-  EXPECT_EQ(a.settling_time, b.settling_time);
-  EXPECT_EQ(a.peak_tension, b.peak_tension);
-  EXPECT_EQ(a.min_tension, b.min_tension);
-  EXPECT_EQ(a.min_demanded_tension, b.min_demanded_tension);
-  EXPECT_EQ(a.clamp_active_fraction, b.clamp_active_fraction);
-  EXPECT_EQ(a.final_error, b.final_error);
-  EXPECT_EQ(a.max_error_last_half_second, b.max_error_last_half_second);
-  EXPECT_EQ(a.overshoot, b.overshoot);
-  EXPECT_EQ(a.path_length, b.path_length);
-  EXPECT_EQ(a.t_end, b.t_end);
+  EXPECT_EQ(bits(a.settling_time_1mm), bits(b.settling_time_1mm));
+  EXPECT_EQ(bits(a.settling_time_5mm), bits(b.settling_time_5mm));
+  EXPECT_EQ(bits(a.settling_time), bits(b.settling_time));
+  for (auto field : {&Outcome::peak_tension, &Outcome::min_tension, &Outcome::min_demanded_tension,
+                     &Outcome::clamp_active_fraction, &Outcome::final_error, &Outcome::max_error_last_half_second,
+                     &Outcome::overshoot, &Outcome::path_length, &Outcome::t_end})
+    EXPECT_EQ(bits(a.*field), bits(b.*field));
   EXPECT_EQ(a.stats.stop, b.stats.stop);
   EXPECT_EQ(a.stats.accepted, b.stats.accepted);
   EXPECT_EQ(a.stats.rejected, b.stats.rejected);
@@ -85,6 +90,13 @@ TEST(BatchSimulator, EveryLoopVariantIsBitwiseTheRunAlone) {
       scenario_of({dopri5(1e-6), [](scenario::Setup& x) { x.set_arrangement(scenario::Arrangement::PaperPrinted); }}));
   s.push_back(scenario_of({dopri5(1e-6), [](scenario::Setup& x) { x.arm.m2 = 1.2; }}));
   s.push_back(scenario_of({dopri5(1e-8), start(Vec2(0.1, 0.35)), t_final(3)}));
+  // Not validated by BatchSimulator::run, and still run as Simulator::run runs them: a start angle
+  // beyond the fast sine's range (both angles of the lane then go to the C library, as in
+  // model::Trig), and a negative tolerance (Boost's error norm takes the modulus of each quotient).
+  s.push_back(scenario_of({dopri5(1e-8), t_final(0.5)}));
+  s.back().theta0[0] += 1e6;
+  s.push_back(scenario_of({dopri5(1e-8), t_final(0.5)}));
+  s.back().options.dde.abs_tol = -1e-8;
   const std::vector<Scenario> map = map_runs(test::setup_of(), 401);
   s.insert(s.end(), map.begin(), map.end());
   expect_batch_equals_one_by_one(s);

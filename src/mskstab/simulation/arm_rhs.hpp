@@ -9,7 +9,6 @@
 // contraction). The operation order is the one of the Eigen expressions it replaces (W alpha is
 // summed as Eigen 3.4 sums a row of six with SSE2 packets), so that it left every result bitwise
 // as it was.
-#include <bit>
 #include <cmath>
 #include <cstdint>
 #include <type_traits>
@@ -19,9 +18,6 @@
 
 namespace mskstab::simulation {
 
-// Eight packed doubles (GCC/Clang vector extensions), one run per lane, and their bits.
-using Lanes8 = double __attribute__((vector_size(64)));
-using LaneBits8 = std::uint64_t __attribute__((vector_size(64)));
 
 // The constants of the arm's right-hand side: the packed muscle lines (model::PackedLines) and the
 // factors of M and C (17), as numbers of type D. The lanes take them broadcast (broadcast()):
@@ -59,10 +55,12 @@ struct ArmRhsConstants : ArmRhsCoefficients<double> {
 template <class V>
 ArmRhsCoefficients<V> broadcast(const ArmRhsCoefficients<double>& c) {
   ArmRhsCoefficients<V> v;
-  auto* out = reinterpret_cast<V*>(&v);
-  const auto* in = reinterpret_cast<const double*>(&c);
-  static_assert(sizeof(v) / sizeof(V) == sizeof(c) / sizeof(double));
-  for (std::size_t i = 0; i < sizeof(c) / sizeof(double); ++i) out[i] = V{} + in[i];
+  for (int i = 0; i < 6; ++i) {
+    v.A[i] = V{} + c.A[i];
+    for (int j = 0; j < 3; ++j) v.B[j][i] = V{} + c.B[j][i], v.C[j][i] = V{} + c.C[j][i];
+  }
+  v.k = V{} + c.k, v.two_k = V{} + c.two_k, v.m22 = V{} + c.m22, v.m11_0 = V{} + c.m11_0;
+  v.D1 = V{} + c.D1, v.D2 = V{} + c.D2, v.L1 = V{} + c.L1, v.L2 = V{} + c.L2;
   return v;
 }
 
@@ -115,16 +113,6 @@ template <class D>
   dydt[0] = y[2];
   dydt[1] = y[3];
   joint_acceleration(p, s2, c2, y[2], y[3], tau0, tau1, dydt[2], dydt[3]);
-}
-
-// sin and cos of every lane of x, as model::sincos1 computes them (one angle per lane).
-[[gnu::always_inline]] inline void lane_sincos(const Lanes8& x, Lanes8& s, Lanes8& c) {
-  model::detail::sincos_medium<Lanes8, LaneBits8>(x, s, c);
-  for (int l = 0; l < 8; ++l)
-    if (!(std::abs(x[l]) <= model::detail::kMediumRange)) [[unlikely]] {  // huge, infinite or NaN
-      s[l] = std::sin(x[l]);
-      c[l] = std::cos(x[l]);
-    }
 }
 
 }  // namespace mskstab::simulation

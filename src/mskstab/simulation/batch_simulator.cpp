@@ -13,7 +13,40 @@
 
 namespace mskstab::simulation {
 
+// Where the lanes run. They repeat the order of operations of Eigen in the baseline x86-64 build
+// (SSE2 packets, no FMA); a build whose Eigen vectorises otherwise (AVX or FMA, as -march=native
+// gives, or another architecture) sums and fuses differently, so that a lane would not be bitwise
+// the run alone. And the lanes pay only where the loop is compiled for AVX-512 or AVX2 (GCC's
+// target_clones, x86-64): on SSE2 alone eight lanes are slower than one by one. Elsewhere every run
+// goes one by one through Simulator::run.
+#if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__) && defined(EIGEN_VECTORIZE_SSE2) && \
+    !defined(EIGEN_VECTORIZE_AVX) && !defined(EIGEN_VECTORIZE_FMA)
+#define MSKSTAB_LANE_CLONES __attribute__((target_clones("avx512f", "avx2", "default")))
+constexpr bool kLanesAvailable = true;
+#else
+#define MSKSTAB_LANE_CLONES
+constexpr bool kLanesAvailable = false;
+#endif
+
 namespace {
+
+// Eight packed doubles (GCC/Clang vector extensions), one run per lane, and their bits.
+using Lanes8 = double __attribute__((vector_size(64)));
+using LaneBits8 = std::uint64_t __attribute__((vector_size(64)));
+
+// sin and cos of theta1 and theta2 in every lane, as model::Trig computes them: model::sincos2's
+// algorithm, and the C library for both angles of a lane where either is huge, infinite or NaN.
+[[gnu::always_inline]] inline void lane_sincos2(const Lanes8& th1, const Lanes8& th2, Lanes8& s1, Lanes8& c1,
+                                                Lanes8& s2, Lanes8& c2) {
+  model::detail::sincos_medium<Lanes8, LaneBits8>(th1, s1, c1);
+  model::detail::sincos_medium<Lanes8, LaneBits8>(th2, s2, c2);
+  for (int l = 0; l < 8; ++l)
+    if (!(std::abs(th1[l]) <= model::detail::kMediumRange && std::abs(th2[l]) <= model::detail::kMediumRange))
+        [[unlikely]] {
+      s1[l] = std::sin(th1[l]), c1[l] = std::cos(th1[l]);
+      s2[l] = std::sin(th2[l]), c2[l] = std::cos(th2[l]);
+    }
+}
 
 constexpr int L = BatchSimulator::kLanes;
 using V = Lanes8;
@@ -197,7 +230,7 @@ struct detail::LaneSet {
   bool decide(Lane& ln, int l, const VState& y_new, const VState& dydt_new, const double (&err_part)[4][L],
               const double (&check_part)[4][L]) {
     double err = 0;  // default_error_checker: the largest component
-    for (int i = 0; i < 4; ++i) err = std::max(err, err_part[i][l]);
+    for (int i = 0; i < 4; ++i) err = std::max(err, std::abs(err_part[i][l]));  // norm_inf
     if (err > 1.0) return reject(ln, ln.h * std::max(9.0 / 10 * std::pow(err, -1.0 / 3), 1.0 / 5));
     double h_next = ln.h;
     if (err < 0.5) h_next *= 9.0 / 10 * std::pow(std::max(std::pow(5.0, -5.0), err), -1.0 / 5);
@@ -342,8 +375,7 @@ template <class W = V, class T>
       }
     }
   V s1, c1, s2, c2;
-  lane_sincos(x[0], s1, c1);
-  lane_sincos(x[1], s2, c2);
+  lane_sincos2(x[0], x[1], s1, c1, s2, c2);
   arm_rhs<V>(b.rhs_lanes, s1, c1, s2, c2, x.data(), alpha, k.data());
   if (sincos) (*sincos)[0] = s1, (*sincos)[1] = c1, (*sincos)[2] = s2, (*sincos)[3] = c2;
 }
@@ -363,8 +395,7 @@ template <class W = V, class T>
 struct LaneKinematics {
   V s1, c1, s2, c2, s12, c12, J[2][2], x[2];
   [[gnu::always_inline]] LaneKinematics(const ArmRhsCoefficients<V>& p, const V& th1, const V& th2) {
-    lane_sincos(th1, s1, c1);
-    lane_sincos(th2, s2, c2);
+    lane_sincos2(th1, th2, s1, c1, s2, c2);
     finish(p);
   }
   // From sin and cos of theta1, theta2 already computed.
@@ -527,7 +558,7 @@ struct LaneGains {
 // the packed doubles of eight lanes fill one AVX-512 register, where the baseline's SSE2 would
 // split and spill them. No FMA is used (the library is built with -ffp-contract=off), so every
 // clone rounds as the scalar code does.
-__attribute__((target_clones("avx512f", "avx2", "default"))) void attempt(LaneSet& b) {
+MSKSTAB_LANE_CLONES void attempt(LaneSet& b) {
   using namespace tableau;
   // The lanes' state, written lane by lane, then read as vectors (idle lanes hold zeros).
   alignas(64) double g[11][L] = {};
@@ -614,7 +645,7 @@ void BatchSimulator::run(std::span<const Scenario> scenarios, std::span<Outcome>
   std::vector<std::size_t> queue;
   for (std::size_t i = 0; i < scenarios.size(); ++i) {
     const Scenario& s = scenarios[i];
-    if (s.options.dde.method == Method::Dopri5) {
+    if (kLanesAvailable && s.options.dde.method == Method::Dopri5) {
       const ArmRhsConstants c(s.model);
       if (c.usable && !b.rhs) {
         b.rhs.emplace(c);

@@ -143,8 +143,8 @@ bool point_is_sound(double t, const ArmState& y, std::size_t stored, double max_
   return true;
 }
 
-PointRecord record_of(const LoopOutputs& lo) {
-  return {lo.applied.maxCoeff(), lo.applied.minCoeff(), lo.demanded.minCoeff(), lo.clamped};
+PointRecord record_of(const LoopOutputs& outputs) {
+  return {outputs.applied.maxCoeff(), outputs.applied.minCoeff(), outputs.demanded.minCoeff(), outputs.clamped};
 }
 
 void measure_outcome(const Scenario& s, const History<4>& history, const std::vector<PointRecord>& aux, Outcome& out,

@@ -95,7 +95,7 @@ struct PointRecord {
   double alpha_max, alpha_min, demand_min;
   bool clamped;
 };
-PointRecord record_of(const LoopOutputs& applied);
+PointRecord record_of(const LoopOutputs& outputs);
 // Sets up `loop` for the run (interpolant check, how far its feedback history goes) and returns its
 // solver options; fills the camera frames and the breakpoints of the run.
 DdeOptions prepare_run(const Scenario& scenario, ClosedLoop& loop, std::vector<double>& frames,
