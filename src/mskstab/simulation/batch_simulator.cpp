@@ -85,7 +85,8 @@ struct detail::LaneSet {
     FeedbackHistory feedback_history;
     std::optional<ClosedLoop> loop;
     std::vector<detail::PointRecord> records;
-    std::vector<double> frames, breakpoints, point_error, mid_error;
+    std::vector<double> frames, breakpoints, mid_error;
+    detail::PointKinematics kinematics;
     DdeOptions dde;
     std::size_t segment = 0;  // breakpoints[segment] ends the segment being integrated
     double t = 0, dt = 0;     // time and the step to try next
@@ -187,13 +188,8 @@ struct detail::LaneSet {
     store(ln);
     return observe(ln);
   }
-  // Ends the lane's run: its outcome measures, as Simulator::run takes them.
-  void finish(Lane& ln) {
-    Outcome& out = *ln.out;
-    out.stats.t_end = ln.t;
-    detail::measure_outcome(*ln.s, ln.history, ln.records, out, ln.point_error, ln.mid_error);
-    ln.out = nullptr;
-  }
+  // Ends the lane's run: its outcome measures, as Simulator::run takes them (defined below).
+  void finish(Lane& ln);
   // Past the segments the lane has finished (a breakpoint: the system's held inputs may change,
   // y' is evaluated afresh and, where it jumps, the point stored twice), then this attempt's step.
   // False: the run is complete.
@@ -410,6 +406,44 @@ struct LaneKinematics {
     x[0] = p.L1 * c1 + p.L2 * c12, x[1] = p.L1 * s1 + p.L2 * s12;
   }
 };
+
+// detail::point_kinematics, eight points at a time (the points are the lanes here): x, xdot = J
+// thetadot and |x - x_d| as model::end_point, model::jacobian and Eigen's norm compute them.
+MSKSTAB_LANE_CLONES void lane_point_kinematics(const ArmRhsCoefficients<V>& p, const History<4>& history,
+                                               const Vec2& x_d, detail::PointKinematics& k) {
+  const auto& pts = history.points();
+  const std::size_t n = pts.size();
+  k.resize(n);
+  alignas(64) double y[4][L], out[5][L];
+  for (std::size_t b = 0; b < n; b += L) {
+    const std::size_t m = std::min<std::size_t>(L, n - b);
+    for (std::size_t l = 0; l < std::size_t(L); ++l)  // the last point repeated past the end
+      for (int i = 0; i < 4; ++i) y[i][l] = pts[b + std::min(l, m - 1)].y[i];
+    const LaneKinematics kin(p, load(y[0]), load(y[1]));
+    const V w0 = load(y[2]), w1 = load(y[3]);
+    const V d0 = kin.x[0] - x_d[0], d1 = kin.x[1] - x_d[1];
+    const V v[5] = {kin.x[0], kin.x[1], kin.J[0][0] * w0 + kin.J[0][1] * w1, kin.J[1][0] * w0 + kin.J[1][1] * w1,
+                    d0 * d0 + d1 * d1};
+    for (int i = 0; i < 5; ++i) std::memcpy(out[i], &v[i], sizeof v[i]);
+    for (std::size_t l = 0; l < m; ++l) {
+      k.x[b + l] = Vec2(out[0][l], out[1][l]);
+      k.xdot[b + l] = Vec2(out[2][l], out[3][l]);
+      k.error[b + l] = std::sqrt(out[4][l]);
+    }
+  }
+}
+
+}  // namespace
+
+void detail::LaneSet::finish(Lane& ln) {
+  Outcome& out = *ln.out;
+  out.stats.t_end = ln.t;
+  lane_point_kinematics(rhs_lanes, ln.history, ln.s->controller.x_d, ln.kinematics);
+  detail::measure_outcome(*ln.s, ln.history, ln.records, ln.kinematics, out, ln.mid_error);
+  ln.out = nullptr;
+}
+
+namespace {
 
 // W (5) from the packed lines and, given Wdot, dW/dt along thetadot = (w0, w1).
 [[gnu::always_inline]] inline void lane_muscle_jacobian(const ArmRhsCoefficients<V>& p, const LaneKinematics& k,

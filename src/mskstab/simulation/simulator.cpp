@@ -147,8 +147,19 @@ PointRecord record_of(const LoopOutputs& outputs) {
   return {outputs.applied.maxCoeff(), outputs.applied.minCoeff(), outputs.demanded.minCoeff(), outputs.clamped};
 }
 
-void measure_outcome(const Scenario& s, const History<4>& history, const std::vector<PointRecord>& aux, Outcome& out,
-                     std::vector<double>& point_error, std::vector<double>& mid_error) {
+void point_kinematics(const model::ArmParameters& arm, const History<4>& history, const Vec2& x_d, PointKinematics& k) {
+  const auto& p = history.points();
+  k.resize(p.size());
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    const model::Trig tr(Vec2(p[i].y[0], p[i].y[1]));
+    k.x[i] = model::end_point(arm, tr);
+    k.error[i] = (k.x[i] - x_d).norm();
+    k.xdot[i] = model::jacobian(arm, tr) * Vec2(p[i].y[2], p[i].y[3]);
+  }
+}
+
+void measure_outcome(const Scenario& s, const History<4>& history, const std::vector<PointRecord>& aux,
+                     PointKinematics& kinematics, Outcome& out, std::vector<double>& mid_error) {
   out.t_end = out.stats.t_end;
   const auto& p = history.points();
   const Vec2 x_d = s.controller.x_d;
@@ -160,12 +171,11 @@ void measure_outcome(const Scenario& s, const History<4>& history, const std::ve
   std::size_t k_over = 0;  // the stored point furthest past the target
   const std::size_t m = p.size();
   Vec2 xdot_prev = Vec2::Zero();
-  point_error.resize(m);  // |x - x_d| at each point, for the settling times
+  MSKSTAB_DEMAND(kinematics.error.size() == m);
+  const std::vector<double>& point_error = kinematics.error;  // |x - x_d| at each point
   for (std::size_t k = 0; k < m; ++k) {
-    const model::Trig tr(Vec2(p[k].y[0], p[k].y[1]));
-    const Vec2 x = model::end_point(s.model.arm, tr);
-    point_error[k] = (x - x_d).norm();
-    const Vec2 xdot = model::jacobian(s.model.arm, tr) * Vec2(p[k].y[2], p[k].y[3]);
+    const Vec2& x = kinematics.x[k];
+    const Vec2& xdot = kinematics.xdot[k];
     out.peak_tension = std::max(out.peak_tension, aux[k].alpha_max);
     out.min_tension = std::min(out.min_tension, aux[k].alpha_min);
     out.min_demanded_tension = std::min(out.min_demanded_tension, aux[k].demand_min);
@@ -209,7 +219,7 @@ void measure_outcome(const Scenario& s, const History<4>& history, const std::ve
     return;
   }
   out.final_error = point_error.back();
-  SettlingScan settling(s.model.arm, history, x_d, point_error, mid_error, true);
+  SettlingScan settling(s.model.arm, history, x_d, kinematics.error, mid_error, true);
   out.settling_time_1mm = settling(1e-3);
   out.settling_time_5mm = settling(5e-3);
   out.settling_time = s.options.settle_eps == 1e-3   ? out.settling_time_1mm
@@ -244,7 +254,8 @@ Outcome Simulator::run(const Scenario& s) {
   };
   const ArmState y0{s.theta0[0], s.theta0[1], 0.0, 0.0};
   out.stats = integrate_dde<4>(system, history_, 0.0, y0, breakpoints_, dde, observer);
-  detail::measure_outcome(s, history_, aux_, out, point_error_, mid_error_);
+  detail::point_kinematics(s.model.arm, history_, s.controller.x_d, kinematics_);
+  detail::measure_outcome(s, history_, aux_, kinematics_, out, mid_error_);
   return out;
 }
 

@@ -103,10 +103,23 @@ DdeOptions prepare_run(const Scenario& scenario, ClosedLoop& loop, std::vector<d
 // The observer's test of each stored point (the `stored`-th): a finite state and joint speeds within
 // the bound; `reason` says why not. Polls cancellation every 4096 points.
 bool point_is_sound(double t, const ArmState& y, std::size_t stored, double max_speed, std::string& reason);
-// The outcome measures of a finished run (out.stats and out.reason set) from its history and the
-// record of each of its points; point_error and mid_error are workspaces.
+// The end point x (1), its velocity xdot = J thetadot (2) and the error |x - x_d| at each stored
+// point of a run: what the outcome measures read of the points.
+struct PointKinematics {
+  std::vector<Vec2> x, xdot;
+  std::vector<double> error;
+  void resize(std::size_t n) {
+    x.resize(n);
+    xdot.resize(n);
+    error.resize(n);
+  }
+};
+// Point by point (BatchSimulator computes the same, bitwise, eight points at a time).
+void point_kinematics(const model::ArmParameters& arm, const History<4>& history, const Vec2& x_d, PointKinematics& k);
+// The outcome measures of a finished run (out.stats and out.reason set) from its history, the
+// record of each of its points and their kinematics; mid_error is a workspace.
 void measure_outcome(const Scenario& scenario, const History<4>& history, const std::vector<PointRecord>& records,
-                     Outcome& out, std::vector<double>& point_error, std::vector<double>& mid_error);
+                     PointKinematics& kinematics, Outcome& out, std::vector<double>& mid_error);
 }  // namespace detail
 
 // The simulator owns its workspace (history, breakpoints), so repeated runs allocate nothing once
@@ -126,7 +139,8 @@ class Simulator {
   std::vector<detail::PointRecord> aux_;
   std::vector<double> breakpoints_;
   std::vector<double> frames_;
-  std::vector<double> point_error_, mid_error_;  // settling-time scan
+  detail::PointKinematics kinematics_;  // outcome measures
+  std::vector<double> mid_error_;       // settling-time scan
 };
 
 // Convenience: validates and runs one scenario.
