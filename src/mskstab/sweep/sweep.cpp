@@ -151,8 +151,10 @@ unsigned thread_count(const SweepOptions& o) {
   return o.threads == 0 ? hw : o.threads;
 }
 
-// The chunks of a sweep in this process alone: about 16 per thread.
-Deal local_deal(std::size_t n, const SweepOptions& o) { return {n, std::max<std::size_t>(1, n / (thread_count(o) * 16)), 0, 1}; }
+// The chunks of a sweep in this process alone: about 256 per thread, so that the last chunk, which
+// one thread may finish while the others wait, is short (16 per thread left the 5 mm map's second
+// core idle for about 0.1 s of its 1.6 s).
+Deal local_deal(std::size_t n, const SweepOptions& o) { return {n, std::max<std::size_t>(1, n / (thread_count(o) * 256)), 0, 1}; }
 
 void for_each(std::size_t n, const std::function<void(std::size_t, unsigned)>& f, const SweepOptions& o) {
   run_chunks(local_deal(n, o), f, o);
