@@ -100,6 +100,24 @@ TEST(OutputDirectory, AFailedRunLeavesTheEarlierOutputAndNoTrace) {
   EXPECT_EQ(names(root), (std::set<std::string>{"run"}));
 }
 
+// A file that cannot be written inside the staging directory is named under --out, where the user
+// looks, not under the staging name.
+TEST(OutputDirectory, AWriteErrorNamesThePathUnderTheTarget) {
+  const auto root = scratch("shown");
+  const fs::path target = root / "run";
+  OutputDirectory out(target);
+  try {
+    write_text(out.path() / "missing" / "a.csv", "x\n");
+    FAIL() << "no error";
+  } catch (const InputError& e) {
+    const std::string m = e.what();
+    EXPECT_NE(m.find((target / "missing" / "a.csv").string()), std::string::npos) << m;
+    EXPECT_EQ(m.find("staging"), std::string::npos) << m;
+  }
+  EXPECT_EQ(shown_path(out.path()), target.string());
+  EXPECT_EQ(shown_path(root / "elsewhere.csv"), (root / "elsewhere.csv").string());
+}
+
 // Parents that a failed run created for its output go with it; existing ones stay.
 TEST(OutputDirectory, AFailedRunRemovesTheParentsItCreated) {
   const auto root = scratch("parents");

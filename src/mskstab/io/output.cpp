@@ -7,6 +7,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <fstream>
+#include <mutex>
 #include <sstream>
 
 #include <fcntl.h>
@@ -34,10 +35,38 @@ namespace mskstab::io {
 
 namespace fs = std::filesystem;
 
+namespace {
+
+// The staging directory of each OutputDirectory of this process with the target it stands for:
+// messages name a path under the target, where the user looks, not under the staging name.
+std::mutex g_staging_mutex;
+std::vector<std::pair<fs::path, fs::path>> g_staging;
+
+void stage(const fs::path& staging, const fs::path& target) {
+  const std::lock_guard<std::mutex> lock(g_staging_mutex);
+  g_staging.emplace_back(staging, target);
+}
+void unstage(const fs::path& staging) {
+  const std::lock_guard<std::mutex> lock(g_staging_mutex);
+  std::erase_if(g_staging, [&](const auto& e) { return e.first == staging; });
+}
+
+}  // namespace
+
+std::string shown_path(const fs::path& p) {
+  const std::lock_guard<std::mutex> lock(g_staging_mutex);
+  for (const auto& [staging, target] : g_staging) {
+    const fs::path rel = p.lexically_relative(staging);
+    if (rel.empty() || *rel.begin() == "..") continue;
+    return (rel == "." ? target : target / rel).string();
+  }
+  return p.string();
+}
+
 void ensure_directory(const fs::path& dir) {
   std::error_code ec;
   fs::create_directories(dir, ec);
-  require(!ec && fs::is_directory(dir), "Invalid output: --out {}; the directory cannot be created ({}).", dir.string(),
+  require(!ec && fs::is_directory(dir), "Invalid output: --out {}; the directory cannot be created ({}).", shown_path(dir),
           ec.message());
 }
 
@@ -87,7 +116,7 @@ void remove_stale_staging(const fs::path& target) {
 
 void write_text(const fs::path& file, const std::string& text) {
   std::error_code ec;
-  require(!fs::is_directory(file, ec), "Invalid output: {} is a directory; a file is written there.", file.string());
+  require(!fs::is_directory(file, ec), "Invalid output: {} is a directory; a file is written there.", shown_path(file));
   const fs::path tmp = unique_sibling(file, "tmp");
   bool ok;
   {
@@ -103,7 +132,7 @@ void write_text(const fs::path& file, const std::string& text) {
   if (ok) fs::rename(tmp, file, ec);
   if (!ok || ec) {
     fs::remove(tmp, ec);
-    throw InputError(fmt::format("Invalid output: {} cannot be written ({}).", file.string(), std::strerror(err)));
+    throw InputError(fmt::format("Invalid output: {} cannot be written ({}).", shown_path(file), std::strerror(err)));
   }
 }
 
@@ -145,12 +174,21 @@ OutputDirectory::OutputDirectory(fs::path target) : target_(output_path(target))
   }
   remove_stale_staging(target_);
   staging_ = unique_sibling(target_, ("staging-" + host_name()).c_str());
-  ensure_directory(staging_);
-  write_text(staging_ / kMarker, fmt::format("mskstab {}: this directory is one run's output; the next run into it "
-                                             "replaces it as a whole.\n", version()));
+  stage(staging_, target_);
+  try {
+    ensure_directory(staging_);
+    write_text(staging_ / kMarker, fmt::format("mskstab {}: this directory is one run's output; the next run into "
+                                               "it replaces it as a whole.\n", version()));
+  } catch (...) {  // no destructor runs: undo here
+    unstage(staging_);
+    fs::remove_all(staging_, ec);
+    for (const fs::path& p : created_parents_) fs::remove(p, ec);
+    throw;
+  }
 }
 
 OutputDirectory::~OutputDirectory() {
+  unstage(staging_);
   if (committed_) return;
   std::error_code ec;
   fs::remove_all(staging_, ec);

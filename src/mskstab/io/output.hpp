@@ -49,6 +49,8 @@ class OutputDirectory {
   bool committed_ = false;
   bool discard_ = false;  // not process 0 of an MPI run: commit() removes the staging directory
 };
+// A path for messages: under an OutputDirectory's staging directory, the same path under its target.
+std::string shown_path(const std::filesystem::path& p);
 // The directory that --out names: lexically normal, without a trailing slash ("out/" is "out").
 std::filesystem::path output_path(const std::filesystem::path& out);
 // Throws InputError naming --out unless `target` may be replaced by an output directory.
