@@ -1,3 +1,5 @@
+#include <filesystem>
+#include <fstream>
 #include <iostream>
 #include <memory>
 
@@ -20,6 +22,20 @@ Vec2 parse_pair(const std::string& text, const char* option, const char* unit) {
   return {a, b};
 }
 
+// --out replaces only a file that an earlier `mskstab inspect` wrote (JSON with its "generator").
+void require_own_file(const std::filesystem::path& file) {
+  std::error_code ec;
+  if (!std::filesystem::exists(file, ec) || std::filesystem::is_directory(file, ec)) return;  // a directory: write_json says
+  std::ifstream in(file);
+  const nlohmann::json old = nlohmann::json::parse(in, nullptr, false);
+  const bool own = old.is_object() && old.contains("generator") && old["generator"].is_string() &&
+                   old["generator"].get<std::string>().rfind("mskstab inspect", 0) == 0;
+  require(own,
+          "Invalid output: --out {} exists and is not an earlier `mskstab inspect` output (JSON with \"generator\"); "
+          "choose a new file or remove it.",
+          file.string());
+}
+
 }  // namespace
 
 void add_inspect(CLI::App& app) {
@@ -40,8 +56,12 @@ void add_inspect(CLI::App& app) {
     std::optional<Vec2> theta;
     if (!o->theta.empty()) theta = parse_pair(o->theta, "--theta", "rad");
     if (!o->x.empty()) theta = model::inverse_kinematics(c.arm, parse_pair(o->x, "--x", "m"), c.task.branch, "--x");
-    const nlohmann::json j = io::inspect_json(c, theta);
-    if (!o->out.empty()) io::write_json(o->out, j);
+    nlohmann::json j = io::inspect_json(c, theta);
+    j["generator"] = "mskstab inspect " + io::version();
+    if (!o->out.empty()) {
+      require_own_file(o->out);
+      io::write_json(o->out, j);
+    }
     std::cout << j.dump(2) << "\n";
   });
 }

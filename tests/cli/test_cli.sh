@@ -62,6 +62,10 @@ expect_bad "kp-gamma"           basin --controller fb --set basin.gain_points=3 
 expect_bad "--over"             basin --over gains
 "$bin" inspect --out "$tmp/adir" >/dev/null 2>"$tmp/stderr"; rc=$?
 [ $rc -eq 2 ] && [ -z "$(ls -A "$tmp/adir")" ] || { echo "FAIL: inspect --out DIR -> exit $rc, left $(ls -A "$tmp/adir")"; fail=1; }
+echo "keep me" > "$tmp/notes.txt"
+"$bin" inspect --out "$tmp/notes.txt" >/dev/null 2>"$tmp/stderr"; rc=$?
+[ $rc -eq 2 ] && [ "$(cat "$tmp/notes.txt")" = "keep me" ] && grep -qF "not an earlier" "$tmp/stderr" ||
+  { echo "FAIL: inspect --out over a foreign file -> exit $rc"; cat "$tmp/stderr"; fail=1; }
 "$bin" simulate --no-figures --out "$tmp/afile" >/dev/null 2>"$tmp/stderr"; rc=$?
 [ $rc -eq 2 ] && [ -f "$tmp/afile" ] || { echo "FAIL: simulate --out FILE -> exit $rc"; fail=1; }
 echo keep > "$tmp/adir/mine.txt"
