@@ -6,6 +6,7 @@
 #include "common.hpp"
 #include "mskstab/io/output.hpp"
 #include "mskstab/io/study_output.hpp"
+#include "mskstab/model/arm.hpp"
 
 namespace mskstab::app {
 
@@ -52,7 +53,18 @@ void add_config(CLI::App& app) {
   CLI::App* cmd =
       app.add_subcommand("config", "Print the resolved configuration as TOML, every key documented with unit and rule");
   o->add_to(*cmd);
-  cmd->callback([o] { fmt::print("{}", io::documented_toml(o->load())); });
+  cmd->callback([o] {
+    const io::Config c = o->load();
+    fmt::print("{}", io::documented_toml(c));
+    // Not every command reaches both points (lk-map reaches neither, basin --over targets not
+    // x_d): an unreachable one is told, not refused.
+    for (const auto& [field, x] : {std::pair{"scenario.x0", c.setup.task.x0}, std::pair{"scenario.x_d", c.setup.task.x_d}})
+      try {
+        model::inverse_kinematics(c.setup.arm, x, c.setup.task.branch, field);
+      } catch (const InputError& e) {
+        fmt::print(stderr, "warning: {} Commands that simulate from or to it stop with exit 2.\n", e.what());
+      }
+  });
 }
 
 }  // namespace mskstab::app

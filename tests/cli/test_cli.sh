@@ -96,8 +96,13 @@ sys.exit(0 if abs(t_last - t_final) < 1e-9 else 1)
 PY
 ls -d "$tmp"/*.staging-* >/dev/null 2>&1 && { echo "FAIL: staging directories left: $(ls -d "$tmp"/*.staging-*)"; fail=1; }
 
+# config prints a configuration with an unreachable target, and says so on stderr.
+"$bin" config --set scenario.x_d=[0.9,0.1] >"$tmp/config.toml" 2>"$tmp/stderr" && grep -q "x_d = \[0.9, 0.1\]" "$tmp/config.toml" &&
+  grep -qF "warning: Unreachable target: scenario.x_d" "$tmp/stderr" ||
+  { echo "FAIL: config with an unreachable x_d"; cat "$tmp/stderr"; fail=1; }
 # Good input: inspect prints JSON with the documented keys; simulate writes its files.
 "$bin" inspect --out "$tmp/inspect.json" >"$tmp/inspect_stdout" || { echo "FAIL: inspect"; fail=1; }
+"$bin" inspect --out "$tmp/inspect.json" >/dev/null || { echo "FAIL: inspect over its own earlier output"; fail=1; }
 for key in theta_d x_d J W Jhat q_d v_d v_d_positive M K_ff K_ff_eigenvalues; do
   grep -q "\"$key\"" "$tmp/inspect.json" || { echo "FAIL: inspect lacks $key"; fail=1; }
 done

@@ -82,7 +82,7 @@ std::string algorithm_name(const TuningOptions& o) {
 }
 
 std::string tuning_progress(std::size_t simulations, double seconds) {
-  return fmt::format("{} simulations, {:.1f} s", simulations, seconds);
+  return fmt::format("{} simulation{}, {:.1f} s", simulations, simulations == 1 ? "" : "s", seconds);
 }
 
 Vector paper_start(const TuningOptions& o, const control::Gains& g) {
