@@ -143,6 +143,14 @@ inline FeedbackSplit feedback_split(const Mat26& W, const Mat26& Wdot, const Mat
   return s;
 }
 
+// The interval of apply_clamp: [0, tension_max] with the clamp, the whole line without it.
+struct ClampBounds {
+  double lo, hi;
+};
+inline ClampBounds clamp_bounds(const Controller& c) {
+  constexpr double inf = std::numeric_limits<double>::infinity();
+  return c.clamp ? ClampBounds{0.0, c.tension_max} : ClampBounds{-inf, inf};
+}
 // The tension applied to the arm: alpha clamped to [0, tension_max] when the clamp is on.
 // Returns true when any component was cut.
 inline bool apply_clamp(const Controller& c, Vec6& alpha) {

@@ -10,7 +10,6 @@
 // summed as Eigen 3.4 sums a row of six with SSE2 packets), so that it left every result bitwise
 // as it was.
 #include <cmath>
-#include <cstdint>
 #include <type_traits>
 
 #include "mskstab/model/arm_model.hpp"

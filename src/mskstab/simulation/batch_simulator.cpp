@@ -170,10 +170,10 @@ struct detail::LaneSet {
     ln.loop.emplace(s.model, s.controller, ln.history, ln.feedback_history);
     const control::Controller& c = s.controller;
     for (int i = 0; i < 6; ++i) ln.vd[i] = c.v_d[i];
-    ln.lo = c.clamp ? 0.0 : -std::numeric_limits<double>::infinity();
-    ln.hi = c.clamp ? c.tension_max : std::numeric_limits<double>::infinity();
+    const control::ClampBounds bounds = control::clamp_bounds(c);
+    ln.lo = bounds.lo, ln.hi = bounds.hi;
     ln.delay = c.delay;
-    ln.interpolated = c.feedback() && c.delay > 0 && c.camera_rate <= 0;
+    ln.interpolated = ln.loop->interpolated_feedback();
     for (int i = 0; i < 2; ++i) ln.kp[i] = c.kp[i], ln.kv[i] = c.kv[i], ln.xd[i] = c.x_d[i];
     ln.dde = detail::prepare_run(s, *ln.loop, ln.frames, ln.breakpoints);
     tol.abs[ln.index] = ln.dde.abs_tol, tol.rel[ln.index] = ln.dde.rel_tol;

@@ -82,9 +82,10 @@ class ClosedLoop {
 
   // The feedback tension u_b (16) at time t, from the delayed (or held camera) signal.
   Vec6 feedback(double t, const ArmState& y) const;
+  // u_b comes from the histories: a delayed feedback with the ideal camera.
+  bool interpolated_feedback() const { return c_->feedback() && c_->delay > 0 && c_->camera_rate <= 0; }
 
  private:
-  bool interpolated_feedback() const { return c_->feedback() && c_->delay > 0 && c_->camera_rate <= 0; }
   // Checks the feedback interpolant on (a.t, b.t), inside the state's interval (ya, yb), at its
   // midpoint; stores the midpoint and recurses on both halves where it fails.
   void refine(const HistoryPoint<4>& ya, const HistoryPoint<4>& yb, const FeedbackPoint& a, const FeedbackPoint& b,
