@@ -269,28 +269,16 @@ class MapBuilder {
       const control::Gains& g = setup_.controller.feedback_gains();
       lk_gains = stability::LkGains{g.kp, g.kv};
     }
-    std::vector<std::size_t> nodes;
-    for (std::size_t k = 0; k < node_.size(); ++k)
-      if (node_[k] == Node::Simulated || node_[k] == Node::Inferred) nodes.push_back(k);
-    std::vector<char> lk(nodes.size(), 0);  // (26) and (27) at each node, on the sweep's threads
-    if (lk_gains) {
-      sweep::SweepOptions quiet = sweep_;
-      quiet.progress = false;
-      sweep::for_each(
-          nodes.size(),
-          [&](std::size_t q, unsigned) {
-            const auto r = stability::lk_conditions_worst_case(model_, theta_[nodes[q]], 0, *lk_gains, map.delay);
-            lk[q] = r.c26 > 0 && r.c27 > 0;
-          },
-          quiet);
-    }
     std::vector<double> ts, peaks;
     const int side = lattice_.side(), S = 1 << o_.levels();  // the first grid: every S-th node
     double nearest = std::numeric_limits<double>::infinity();
-    for (std::size_t q = 0; q < nodes.size(); ++q) {
-      const std::size_t k = nodes[q];
+    for (std::size_t k = 0; k < node_.size(); ++k) {
+      if (node_[k] != Node::Simulated && node_[k] != Node::Inferred) continue;
       Cell c = cells_[k];
-      c.lk = lk[q] != 0;
+      if (lk_gains) {
+        const auto r = stability::lk_conditions_worst_case(model_, theta_[k], 0, *lk_gains, map.delay);
+        c.lk = r.c26 > 0 && r.c27 > 0;
+      }
       map.cells.push_back(c);
       switch (c.status) {
         case Status::Settled: ++map.counts.settled; break;
