@@ -37,7 +37,9 @@ class BatchSimulator {
   BatchSimulator(BatchSimulator&&) noexcept;
   BatchSimulator& operator=(BatchSimulator&&) noexcept;
 
-  // outcomes[i] = Simulator().run(scenarios[i]), bitwise; the spans have the same length. The
+  // outcomes[i] = Simulator().run(scenarios[i]), bitwise (a NaN that a run blown up to a non-finite
+  // state carries into a measure is a NaN in both, not always of the same sign and payload: the
+  // compiler may order the operands of a sum either way); the spans have the same length. The
   // scenarios must outlive the call (they are not validated here: see simulate()).
   void run(std::span<const Scenario> scenarios, std::span<Outcome> outcomes);
 
