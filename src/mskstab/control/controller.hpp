@@ -155,13 +155,14 @@ inline ClampBounds clamp_bounds(const Controller& c) {
 // Returns true when any component was cut.
 inline bool apply_clamp(const Controller& c, Vec6& alpha) {
   if (!c.clamp) return false;
+  const ClampBounds b = clamp_bounds(c);
   bool cut = false;
   for (int i = 0; i < 6; ++i) {
-    if (alpha[i] < 0) {
-      alpha[i] = 0;
+    if (alpha[i] < b.lo) {
+      alpha[i] = b.lo;
       cut = true;
-    } else if (alpha[i] > c.tension_max) {
-      alpha[i] = c.tension_max;
+    } else if (alpha[i] > b.hi) {
+      alpha[i] = b.hi;
       cut = true;
     }
   }

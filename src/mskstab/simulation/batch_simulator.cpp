@@ -674,8 +674,8 @@ void BatchSimulator::run(std::span<const Scenario> scenarios, std::span<Outcome>
   MSKSTAB_DEMAND(scenarios.size() == outcomes.size());
   // The lanes' state is allocated by the thread that runs them, on its first call. Allocated
   // back to back by the thread that made the simulators (one per worker of a sweep), the 5 mm map
-  // ran 1.85-2.0 s on 2 threads instead of 1.45-1.55 s: the same runs, the same instructions,
-  // a quarter slower in attempt() alone.
+  // ran 1.85-2.0 s on 2 threads instead of 1.45-1.55 s: the same runs and instructions, 37 %
+  // longer in attempt() alone.
   if (!lanes_) lanes_ = std::make_unique<detail::LaneSet>();
   detail::LaneSet& b = *lanes_;
   for (detail::LaneSet::Lane& ln : b.lane) ln.out = nullptr;  // a cancelled call may have left runs behind
