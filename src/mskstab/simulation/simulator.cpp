@@ -189,7 +189,9 @@ void measure_outcome(const Scenario& s, const History<4>& history, const std::ve
       // cubic Hermite through (x, xdot) at both ends: O(h^4), where chords are O(h^2).
       const double h = p[k].t - p[k - 1].t;
       const Vec2 v_mid = 1.5 * (x - x_prev) / h - 0.25 * (xdot_prev + xdot);
-      out.path_length += h / 6 * (xdot_prev.norm() + 4 * v_mid.norm() + xdot.norm());
+      const double step_length = h / 6 * (xdot_prev.norm() + 4 * v_mid.norm() + xdot.norm());
+      out.path_length += step_length;
+      if (p[k - 1].t >= out.t_end - 0.5) out.path_last_half_second += step_length;
     }
     if (p[k].t >= out.t_end - 0.5)
       out.max_error_last_half_second = std::max(out.max_error_last_half_second, point_error[k]);
@@ -219,6 +221,7 @@ void measure_outcome(const Scenario& s, const History<4>& history, const std::ve
     return;
   }
   out.final_error = point_error.back();
+  out.final_offset = kinematics.x.back() - x_d;
   SettlingScan settling(s.model.arm, history, x_d, kinematics.error, mid_error, true);
   out.settling_time_1mm = settling(1e-3);
   out.settling_time_5mm = settling(5e-3);
@@ -226,6 +229,11 @@ void measure_outcome(const Scenario& s, const History<4>& history, const std::ve
                       : s.options.settle_eps == 5e-3 ? out.settling_time_5mm
                                                      : settling(s.options.settle_eps);
   out.status = out.settling_time ? Status::Settled : Status::NotSettled;
+  if (out.settling_time) {
+    ArmState y;
+    history.eval(*out.settling_time, y);
+    out.settling_offset = model::end_point(s.model.arm, Vec2(y[0], y[1])) - x_d;
+  }
 }
 
 }  // namespace detail

@@ -68,6 +68,10 @@ struct Outcome {
   double clamp_active_fraction = 0;         // share of [0, t_f] with any clamp active
   double final_error = 0;                   // |x(t_end) - x_d| [m]
   double max_error_last_half_second = 0;    // max |x - x_d| over [t_end - 0.5, t_end] [m]
+  double path_last_half_second = 0;         // length of the end-point path over [t_end - 0.5, t_end] [m]
+  Vec2 final_offset = Vec2::Zero();         // x(t_end) - x_d [m]
+  Vec2 settling_offset = Vec2::Zero();      // x - x_d where the path last enters the settle_eps band, at
+                                            // settling_time (zero when not settled) [m]
   double overshoot = 0;                     // furthest travel past x_d along the start-target line [m]
   double path_length = 0;                   // length of the end-point path [m]
   double t_end = 0;                         // where the run ended (t_f unless diverged) [s]
