@@ -18,6 +18,7 @@ add_library(mskstab
   mskstab/stability/root_count.cpp
   mskstab/stability/roots.cpp
   mskstab/stability/delay_margins.cpp
+  mskstab/stability/clamped_target.cpp
   mskstab/stability/potential_scan.cpp
   mskstab/stability/maps.cpp
   mskstab/stability/analyses.cpp

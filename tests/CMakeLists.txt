@@ -27,7 +27,8 @@ add_test(NAME cli.fuzz
                  --inputs ${MSKSTAB_CLI_FUZZ_INPUTS})
 set_tests_properties(cli.fuzz PROPERTIES TIMEOUT 900)
 mskstab_add_test(test_stability stability/test_linearization.cpp stability/test_lk_conditions.cpp stability/test_maps.cpp stability/test_analyses.cpp
-                 stability/test_characteristic.cpp stability/test_root_count.cpp stability/test_roots.cpp stability/test_delay_margins.cpp stability/test_potential_scan.cpp)
+                 stability/test_characteristic.cpp stability/test_root_count.cpp stability/test_roots.cpp stability/test_delay_margins.cpp stability/test_potential_scan.cpp
+                 stability/test_clamped_target.cpp)
 mskstab_add_test(test_sweep sweep/test_sweep.cpp sweep/test_checkpoint.cpp)
 mskstab_add_test(test_region region/test_convergence.cpp)
 mskstab_add_test(test_cancel test_cancel.cpp)
