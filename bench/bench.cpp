@@ -256,7 +256,7 @@ void BM_ConvergenceMap(benchmark::State& state, double grid) {
   const scenario::Setup setup = scenario::paper_setup();
   std::size_t sims = 0, cells = 0;
   for (auto _ : state) {
-    const region::Map m = region::convergence_map(setup, map_options(grid), {.threads = 2});
+    const region::Map m = region::convergence_map(setup, map_options(grid), {}, {.threads = 2});
     sims += m.simulations;
     cells = m.cells.size();
   }
@@ -308,7 +308,7 @@ void BM_ConvergenceMapCheckpointEveryChunk(benchmark::State& state) {
     std::filesystem::remove_all(dir);
     sweep::Checkpoint cp({.dir = dir, .identity = "bench", .interval = 0, .resume = false});
     const sweep::CheckpointScope scope(&cp);
-    benchmark::DoNotOptimize(region::convergence_map(setup, map_options(0.02), {.threads = 2}));
+    benchmark::DoNotOptimize(region::convergence_map(setup, map_options(0.02), {}, {.threads = 2}));
     cp.finished();
   }
 }

@@ -5,7 +5,7 @@ the numbers.
     scripts/compare_outputs.py OLD_DIR NEW_DIR [--rtol 0] [--ignore KEY ...]
 
 Every JSON value and CSV cell is compared: numbers equal within --rtol (default 0: identical to the
-last digit), everything else identical. Timings (wall_time, time_per_simulation, and the keys given
+last digit), everything else identical. Timings (wall_time, time_per_simulation, runs_per_second, and the keys given
 with --ignore) are skipped. Prints each difference with its file and path, then a summary; exits 1
 when anything differs, or when a file exists on one side only.
 """
@@ -16,7 +16,7 @@ import math
 import os
 import sys
 
-TIMINGS = {"wall_time", "time_per_simulation"}
+TIMINGS = {"wall_time", "time_per_simulation", "runs_per_second"}
 
 
 def same_number(a, b, rtol):

@@ -37,8 +37,8 @@ for c in "${cases[@]}"; do
       worst[$mode]=$(awk -v t="$t" -v w="${worst[$mode]:-0}" 'BEGIN { print (t > w) ? t : w }')
     done
   done
-  "$py" "$src/scripts/compare_outputs.py" "$tmp/$name.threads1" "$tmp/$name.threads2" --ignore simulations_per_second >/dev/null &&
-    "$py" "$src/scripts/compare_outputs.py" "$tmp/$name.threads1" "$tmp/$name.np2" --ignore simulations_per_second >/dev/null &&
+  "$py" "$src/scripts/compare_outputs.py" "$tmp/$name.threads1" "$tmp/$name.threads2" >/dev/null &&
+    "$py" "$src/scripts/compare_outputs.py" "$tmp/$name.threads1" "$tmp/$name.np2" >/dev/null &&
     same="same files" || same="FILES DIFFER"
   echo "$name ($repeat runs each, $same; load $(cut -d' ' -f1 /proc/loadavg)):"
   for mode in threads1 threads2 np2; do

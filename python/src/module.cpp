@@ -370,12 +370,22 @@ py::dict chart_dict(const stability::Chart& c, const char* x, const char* y) {
 }
 
 py::dict region_map_dict(const region::Map& m) {
-  py::list status;
-  for (const auto& c : m.cells) status.append(to_string(c.status));
+  py::list status, convergence, why, evidence;
+  for (const auto& c : m.cells) {
+    status.append(c.status_known ? std::string(to_string(c.status)) : std::string("not inferred"));
+    convergence.append(to_string(c.convergence));
+    why.append(c.simulated ? std::string(to_string(c.why)) : std::string("not simulated"));
+    evidence.append(to_string(c.evidence));
+  }
+  const py::object array = py::module_::import("numpy").attr("array");
   return py::dict("delay"_a = m.delay, "fixed_end"_a = to_python(io::matrix(m.fixed_end)), "spacing"_a = m.spacing,
                   "x"_a = rows(m.cells, 2, [](const region::Cell& c, py::ssize_t k) { return c.x[k]; }),
-                  "status"_a = py::module_::import("numpy").attr("array")(status),
+                  "convergence"_a = array(convergence), "why_not_converged"_a = array(why),
+                  "evidence"_a = array(evidence),
+                  "status_at_t_final"_a = array(status),
                   "simulated"_a = flags(m.cells, [](const region::Cell& c) { return c.simulated; }),
+                  "horizon"_a = column(m.cells, [](const region::Cell& c) { return c.simulated ? c.horizon : std::nan(""); }),
+                  "settling_time"_a = column(m.cells, [](const region::Cell& c) { return value_or_nan(c.settling_time); }),
                   "settling_time_1mm"_a =
                       column(m.cells, [](const region::Cell& c) { return value_or_nan(c.settling_time_1mm); }),
                   "settling_time_5mm"_a =
@@ -383,7 +393,7 @@ py::dict region_map_dict(const region::Map& m) {
                   "peak_tension"_a = column(m.cells, [](const region::Cell& c) { return c.peak_tension; }),
                   "final_error"_a = column(m.cells, [](const region::Cell& c) { return c.final_error; }),
                   "lk"_a = flags(m.cells, [](const region::Cell& c) { return c.lk; }),
-                  "all_settled_radius"_a = m.all_settled_radius);
+                  "all_converge_radius"_a = m.all_converge_radius, "all_settled_radius"_a = m.all_settled_radius);
 }
 
 constexpr const char* kConfigArgs = R"(
@@ -899,9 +909,15 @@ over T (nx,) [s] x kp (ny,) [N/m] at the configured kv; arrays of shape (ny, nx)
   // ---- basin
   py::class_<BasinResult>(m, "Basin", R"(Convergence regions of the nonlinear delayed arm by simulation (mskstab basin).
 maps: one dict per delay of the sweep (increasing): delay [s], fixed_end (2,) [m], spacing [m],
-x (n, 2) [m] (start points, or targets with basin.over = 'targets'), status (n,) str, simulated (n,)
-bool, settling_time_1mm, settling_time_5mm (n,) [s] (nan when not settled or not simulated),
-peak_tension (n,) [N], final_error (n,) [m], lk (n,) bool, all_settled_radius [m] or None.)")
+x (n, 2) [m] (start points, or targets with basin.over = 'targets'), convergence (n,) str (the verdict:
+'converged', 'slow', 'not_converged'), why_not_converged (n,) str ('still_moving', 'at_rest_elsewhere',
+'in_band_without_evidence', 'diverged', '' when converged, 'not simulated' for inferred cells), evidence
+(n,) str ('local_decay', 'deep_in_band', 'none'), status_at_t_final (n,) str ('settled', 'not_settled',
+'diverged'; inferred cells are 'settled' or 'not_settled' where they converge, else 'not inferred'), simulated (n,) bool, horizon (n,) [s] (the run the verdict comes from), settling_time (n,)
+[s] (of that run), settling_time_1mm, settling_time_5mm (n,) [s] (of the run to t_final; nan when not
+settled or not simulated), peak_tension (n,) [N], final_error (n,) [m], lk (n,) bool,
+all_converge_radius and all_settled_radius [m] or None.
+bisection_maps: the regional margin's bisection, in the order made, as maps.)")
       .def_property_readonly(
           "maps",
           [](const BasinResult& r) {
@@ -911,8 +927,17 @@ peak_tension (n,) [N], final_error (n,) [m], lk (n,) bool, all_settled_radius [m
           },
           "The maps, one per delay.")
       .def_property_readonly(
+          "bisection_maps",
+          [](const BasinResult& r) {
+            py::list l;
+            for (const auto& mp : r.a.sweep.bisection) l.append(region_map_dict(mp));
+            return l;
+          },
+          "The maps of the regional margin's bisection, in the order made.")
+      .def_property_readonly(
           "regional_delay_margin", [](const BasinResult& r) { return r.a.sweep.regional_delay_margin; },
-          "Largest delay up to which every start of the region settles [s]; None when none.")
+          "Largest delay up to which every start of the region converges [s]; None when there is none or none was "
+          "looked for (one delay: summary['regional_delay_margin']['swept'] is False).")
       .def_property_readonly(
           "summary", [](const BasinResult& r) { return to_python(io::basin_summary(r.a)); }, "summary.json as a dict.")
       .def_readonly("config", &BasinResult::config, "The configuration (mskstab.Config).")

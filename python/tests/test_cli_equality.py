@@ -24,7 +24,12 @@ def plain(value):
 
 
 def without(d, *keys):
-    return {k: v for k, v in d.items() if k not in keys}
+    """d without `keys`, at every depth (timings sit in nested maps too)."""
+    if isinstance(d, dict):
+        return {k: without(v, *keys) for k, v in d.items() if k not in keys}
+    if isinstance(d, list):
+        return [without(v, *keys) for v in d]
+    return d
 
 
 def read_csv(path):
@@ -102,12 +107,16 @@ def test_basin_equals_cli(cli, tmp_path):
          "basin.min_spacing=0.04", "basin.t_final=3", "basin.margin_resolution=0.1"]
     run_cli(cli, "basin", "--no-figures", "--threads", "2", "--out", str(tmp_path), *sets(s))
     b = mskstab.basin(overrides=s, threads=2)
-    timing = ("wall_time", "simulations_per_second", "version")
+    timing = ("wall_time", "runs_per_second", "version")
     assert without(plain(b.summary), *timing) == without(read_json(tmp_path / "summary.json"), *timing)
     table = read_csv(tmp_path / "basin.csv")
-    x = np.concatenate([m["x"] for m in b.maps])
+    maps = b.maps + b.bisection_maps
+    assert table["map"].tolist() == sum(([role] * len(m["x"]) for role, ms in (("sweep", b.maps),
+                                         ("bisection", b.bisection_maps)) for m in ms), [])
+    x = np.concatenate([m["x"] for m in maps])
     np.testing.assert_allclose(x, np.c_[table["x [m]"], table["y [m]"]], rtol=1e-11, atol=1e-13)
-    np.testing.assert_array_equal(np.concatenate([m["status"] for m in b.maps]), table["status"])
+    np.testing.assert_array_equal(np.concatenate([m["convergence"] for m in maps]), table["convergence"])
+    np.testing.assert_array_equal(np.concatenate([m["status_at_t_final"] for m in maps]), table["status_at_t_final"])
     assert [m["delay"] for m in b.maps] == [0.2, 0.6]
 
 

@@ -68,18 +68,23 @@ study::PaperStudy small_study() {
       region::Map m;
       m.delay = T;
       m.cells.resize(4);
-      m.counts.settled = T < 0.5 ? 4 : 3;
-      m.counts.not_settled = 4 - m.counts.settled;
+      m.counts.converged = T < 0.5 ? 4 : 3;
+      m.counts.not_converged = m.counts.at_rest_elsewhere = 4 - m.counts.converged;
+      m.settled_by_t_final.settled = m.counts.converged;
+      m.settled_by_t_final.not_settled = 4 - m.counts.converged;
       if (T > 0.5) {
-        m.all_settled_radius = 0.05;
-        m.cells[3] = {Vec2(0.05, 0.2), simulation::Status::NotSettled, true, {}, {}, 200, 0.1, 0.1, 0.1, false};
+        m.all_converge_radius = m.all_settled_radius = 0.05;
+        m.cells[3].x = Vec2(0.05, 0.2);
+        m.cells[3].convergence = region::Convergence::NotConverged;
+        m.cells[3].why = region::NotConverged::AtRestElsewhere;
+        m.cells[3].simulated = true;
+        m.clamp_active_not_converging = 1;
       }
       b->sweep.maps.push_back(m);
     }
+    b->sweep.swept = true;
     b->sweep.regional_delay_margin = 0.45;
     b->sweep.first_failure_above = 1;
-    b->causes = region::FailureCauses{.delay = 0.6, .runs = 1, .at_rest_elsewhere = 1, .longer_t_final = 20,
-                                      .settle_later = 1};
     b->simulations = 7;
   }
   return st;
@@ -96,21 +101,15 @@ TEST(StudyOutput, ReportIsRenderedFromTheTypedResults) {
   EXPECT_NE(md.find("beat the paper's on both criteria at once: yes"), std::string::npos);
   EXPECT_NE(md.find("(gamma = n/a), n/a % less"), std::string::npos);  // no uniform k_e meets the constraints
   EXPECT_NE(md.find("## Nonlinear convergence regions"), std::string::npos);
-  EXPECT_NE(md.find("| none: stable for every delay | 0.450 s | 100 % (T = 0.3 s) | 7 |"), std::string::npos) << md;
-  EXPECT_NE(md.find("| 0.600 | 75.00 % | 50 | 75.00 % | 50 |"), std::string::npos);
-  EXPECT_NE(md.find("1 came to rest away from the target"), std::string::npos);
-  EXPECT_NE(md.find("Run again for 20 s, 1 of the 1 that did not diverge settle (the horizon t_f, not the dynamics, "
-                    "failed them)."),
-            std::string::npos);
+  EXPECT_NE(md.find("| none: stable for every delay | 0.45 s | 100 % | 100 % | 7 (0) |"), std::string::npos) << md;
+  EXPECT_NE(md.find("| 0.6 | 75.00 % | 50 | 75.00 % | 75.00 % | 50 | 75.00 % |"), std::string::npos) << md;
+  EXPECT_NE(md.find("1 do not, of which the simulated: 1 at rest away from the target; 1 of these had the tension clamp act"),
+            std::string::npos)
+      << md;
   EXPECT_EQ(md.find("nan"), std::string::npos);
   EXPECT_EQ(md.find("= inf"), std::string::npos);
   EXPECT_EQ(md.find("!["), std::string::npos);  // no figures linked when none were drawn
   EXPECT_EQ(md.find("Across gains"), std::string::npos);  // no gain map in this study
-  // FB's maps count starts as settled past its exact margin (0.25 s): the report says what that means.
-  EXPECT_NE(md.find("Beyond the exact local delay margin (0.2500 s) the target is an unstable equilibrium, yet at "
-                    "T = 0.300 s 100 % of the starts are within the band at t_f = 5 s"),
-            std::string::npos)
-      << md;
   study::PaperStudy with_gains = small_study();
   region::GainMap g;
   g.delay = 0.3;
@@ -118,16 +117,16 @@ TEST(StudyOutput, ReportIsRenderedFromTheTypedResults) {
   g.kps = {2, 50};
   g.seconds = {0.5, 10};
   g.cells.resize(4);
-  for (region::GainCell& c : g.cells) c.counts.settled = 5;
-  g.cells[3].counts.not_settled = 1;
+  for (region::GainCell& c : g.cells) c.counts.converged = 5;
+  g.cells[3].counts.not_converged = 1;
   g.cells[3].linear = stability::Verdict::Stable;
   g.simulations = 21;
   with_gains.basin_fbff.gains_map = g;
   EXPECT_NE(study_report(with_gains, false)
                 .find("on a 2 x 2 grid, kp in [2, 50] N/m, kv in [0.5, 10] N s/m; each point a start-point map on a "
-                      "40 mm grid, 21 simulations; `regions/fbff/gains.csv`): every start settles by t_f = 5 s at 3 of "
-                      "4 gain pairs. The linearisation is certified stable at 1, and at 1 of those some start does not "
-                      "settle"),
+                      "40 mm grid, 21 starts simulated; `regions/fbff/gains.csv`): every start converges at 3 of 4 gain "
+                      "pairs. The linearisation is certified stable at 1, and at 1 of those some start does not "
+                      "converge"),
             std::string::npos)
       << study_report(with_gains, false);
   EXPECT_NE(study_report(small_study(), true).find("![End-point position](fig3_position.png)"), std::string::npos);
@@ -144,8 +143,9 @@ TEST(StudyOutput, ANonMonotoneSweepIsReportedAtItsFailingDelay) {
   d.margin_is_lower_bound = d.non_monotone = true;
   d.regional_delay_margin = d.maps.back().delay;
   const std::string md = study_report(st, false);
-  EXPECT_EQ(md.find("every start settles at every delay swept"), std::string::npos) << md;
-  EXPECT_NE(md.find(">= 0.600 s (some starts fail at a smaller delay too). At T = 0.300 s, 75.00 %"), std::string::npos)
+  EXPECT_EQ(md.find("every start converges at every delay swept"), std::string::npos) << md;
+  EXPECT_NE(md.find(">= 0.6 s (non-monotone: some start does not converge at a smaller delay). At T = 0.3 s, 75.00 %"),
+            std::string::npos)
       << md;
 }
 

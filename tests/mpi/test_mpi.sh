@@ -18,7 +18,7 @@ same() {  # same DIR_A DIR_B: identical CSV bytes and file lists, JSON equal but
   for f in $(cd "$a" && find . -name '*.csv'); do
     cmp -s "$a/$f" "$b/$f" || { echo "FAIL: $b/$f differs from $a/$f"; fail=1; }
   done
-  "$py" "$src/scripts/compare_outputs.py" "$a" "$b" --ignore simulations_per_second >"$tmp/compare" ||
+  "$py" "$src/scripts/compare_outputs.py" "$a" "$b" >"$tmp/compare" ||
     { echo "FAIL: $a vs $b:"; cat "$tmp/compare"; fail=1; }
 }
 

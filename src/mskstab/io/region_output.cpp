@@ -10,6 +10,7 @@ using region::Map;
 namespace {
 
 double value_or_nan(const std::optional<double>& v) { return v ? *v : std::nan(""); }
+nlohmann::json value_or_null(const std::optional<double>& v) { return v ? number(*v) : nlohmann::json(nullptr); }
 
 nlohmann::json quantiles_json(const std::optional<region::Quantiles>& q) {
   if (!q) return nullptr;
@@ -18,37 +19,81 @@ nlohmann::json quantiles_json(const std::optional<region::Quantiles>& q) {
 
 double fraction(std::size_t n, std::size_t total) { return total ? double(n) / double(total) : 0.0; }
 
-nlohmann::json map_json(const Map& m) {
+nlohmann::json convergence_counts(const region::ConvergenceCounts& c) {
+  return {{"converged", c.converged},
+          {"slow", c.slow},
+          {"not_converged", c.not_converged},
+          {"simulated_not_converged",
+           {{"still_moving", c.still_moving},
+            {"at_rest_elsewhere", c.at_rest_elsewhere},
+            {"in_band_without_evidence", c.in_band},
+            {"diverged", c.diverged}}}};
+}
+nlohmann::json status_counts(const region::StatusCounts& c) {
+  return {{"settled", c.settled}, {"not_settled", c.not_settled}, {"diverged", c.diverged}, {"not_inferred", c.unknown}};
+}
+
+nlohmann::json map_json(const Map& m, const char* role) {
   const auto& c = m.counts;
-  return {{"delay", m.delay},
-          {"points", c.total()},
-          {"simulations", m.simulations},
-          {"refinement_saving", region::refinement_saving(m)},
-          {"excluded_targets", m.excluded_targets},
-          {"counts", {{"settled", c.settled}, {"not_settled", c.not_settled}, {"diverged", c.diverged}}},
-          {"fractions",
-           {{"settled", fraction(c.settled, c.total())},
-            {"not_settled", fraction(c.not_settled, c.total())},
-            {"diverged", fraction(c.diverged, c.total())}}},
-          {"all_settled", c.settled == c.total()},
-          {"all_settled_radius", m.all_settled_radius ? number(*m.all_settled_radius) : nlohmann::json(nullptr)},
-          {"settling_time_1mm", quantiles_json(m.settling_time_1mm)},
-          {"peak_tension", quantiles_json(m.peak_tension)}};
+  nlohmann::json j = {
+      {"delay", m.delay},
+      {"map", role},
+      {"points", c.total()},
+      {"simulations", m.simulations},
+      {"runs", m.runs},
+      {"wall_time", m.wall_time},
+      {"inferred", m.inferred},
+      {"refinement_saving", region::refinement_saving(m)},
+      {"inference_check",
+       {{"rounds", m.check.rounds},
+        {"samples", m.check.samples},
+        {"disagreements", m.check.disagreements},
+        {"last_round_samples", m.check.last_samples},
+        {"wrong_inferred_share_95", m.check.error_bound}}},
+      {"excluded_targets", m.excluded_targets},
+      {"convergence", convergence_counts(c)},
+      {"converging_share", fraction(c.converging(), c.total())},
+      {"all_converge", m.all_converge()},
+      {"all_converge_radius", value_or_null(m.all_converge_radius)},
+      {"settled_by_t_final", status_counts(m.settled_by_t_final)},
+      {"settled_share", fraction(m.settled_by_t_final.settled, m.settled_by_t_final.total())},
+      {"all_settled_radius", value_or_null(m.all_settled_radius)},
+      {"clamp_active_not_converging", m.clamp_active_not_converging},
+      {"settling_time_1mm", quantiles_json(m.settling_time_1mm)},
+      {"peak_tension", quantiles_json(m.peak_tension)}};
+  if (m.over == region::Over::Starts)
+    j["local_decay"] = {{"available", m.local.available},
+                        {"linearisation", mskstab::to_string(m.local.linear)},
+                        {"spectral_abscissa", number(m.local.spectral_abscissa)},
+                        {"clamp_active_at_target", m.local.clamp_at_target},
+                        {"mean_gain_linearisation", m.local.clamp_at_target ? nlohmann::json(mskstab::to_string(m.local.mean_gain))
+                                                                            : nlohmann::json(nullptr)},
+                        {"small_gain_product", number(m.local.small_gain_product)}};
+  return j;
+}
+
+void cells_rows(Csv& csv, const Map& m, const std::string& role) {
+  for (const region::Cell& c : m.cells)
+    csv.row(std::vector<CsvCell>{
+        m.delay, role, c.x[0], c.x[1], std::string(mskstab::to_string(c.convergence)),
+        std::string(c.simulated ? mskstab::to_string(c.why) : "not simulated"),
+        std::string(mskstab::to_string(c.evidence)),
+        std::string(c.status_known ? mskstab::to_string(c.status) : "not inferred"), double(c.simulated),
+        double(c.checked), c.simulated ? c.horizon : std::nan(""), value_or_nan(c.settling_time),
+        value_or_nan(c.settling_time_1mm), value_or_nan(c.settling_time_5mm),
+        c.simulated ? c.peak_tension : std::nan(""), c.simulated ? c.clamp_active_fraction : std::nan(""),
+        c.simulated ? c.final_error : std::nan(""), m.lk_defined ? double(c.lk) : std::nan("")});
 }
 
 }  // namespace
 
-Csv basin_csv(const std::vector<Map>& maps) {
-  Csv csv({"delay [s]", "x [m]", "y [m]", "status", "simulated [1]", "t_s_1mm [s]", "t_s_5mm [s]", "peak_tension [N]",
+Csv basin_csv(const region::DelaySweep& d) {
+  Csv csv({"delay [s]", "map", "x [m]", "y [m]", "convergence", "why_not_converged", "evidence", "status_at_t_final",
+           "simulated [1]",
+           "checked [1]", "horizon [s]", "t_s [s]", "t_s_1mm [s]", "t_s_5mm [s]", "peak_tension [N]",
            "clamp_active_fraction [1]", "final_error [m]", "lk [1]"});
-  for (const Map& m : maps)
-    for (const region::Cell& c : m.cells)
-      csv.row(std::vector<CsvCell>{m.delay, c.x[0], c.x[1], std::string(mskstab::to_string(c.status)),
-                                   double(c.simulated), value_or_nan(c.settling_time_1mm),
-                                   value_or_nan(c.settling_time_5mm), c.simulated ? c.peak_tension : std::nan(""),
-                                   c.simulated ? c.clamp_active_fraction : std::nan(""),
-                                   c.simulated ? c.final_error : std::nan(""),
-                                   m.lk_defined ? double(c.lk) : std::nan("")});
+  for (const Map& m : d.maps) cells_rows(csv, m, "sweep");
+  for (const Map& m : d.bisection) cells_rows(csv, m, "bisection");
   return csv;
 }
 
@@ -61,34 +106,29 @@ nlohmann::json basin_summary(const region::BasinAnalysis& a) {
   s["over"] = mskstab::to_string(o.over);
   s["x0"] = matrix(a.x0);
   s["x_d"] = matrix(a.x_d);
+  s["delay"] = a.delay;
   s["t_final"] = a.t_final;
+  s["max_horizon"] = o.max_horizon;
   s["settle_eps"] = a.settle_eps;
   s["grid_spacing"] = o.grid_spacing;
   s["min_spacing"] = o.min_spacing;
   s["tolerance"] = o.tolerance;
   s["maps"] = nlohmann::json::array();
-  for (const Map& m : d.maps) s["maps"].push_back(map_json(m));
+  for (const Map& m : d.maps) s["maps"].push_back(map_json(m, "sweep"));
+  s["bisection_maps"] = nlohmann::json::array();
+  for (const Map& m : d.bisection) s["bisection_maps"].push_back(map_json(m, "bisection"));
+  // null means one thing: no margin. Whether one was looked for is "swept".
   s["regional_delay_margin"] = {
-      {"value", d.regional_delay_margin ? number(*d.regional_delay_margin) : nlohmann::json(nullptr)},
+      {"value", value_or_null(d.regional_delay_margin)},
+      {"defined_on", "convergence (every start of the region converged or slow)"},
+      {"swept", d.swept},
       {"lower_bound_only", d.margin_is_lower_bound},
       {"non_monotone", d.non_monotone},
       {"ended_by_delay", d.first_failure_above ? nlohmann::json(d.maps[*d.first_failure_above].delay) : nlohmann::json(nullptr)},
       {"resolution", d.margin_resolution},
       {"region_radius", d.region_radius},
       {"region", d.region_radius > 0 ? "disc around the fixed end" : "whole grid"},
-      {"bisection_simulations", d.bisection_simulations},
-      {"swept", d.maps.size() > 1}};
-  if (a.causes) {
-    const region::FailureCauses& c = *a.causes;
-    s["failure_causes"] = {{"delay", c.delay},
-                           {"runs", c.runs},
-                           {"diverged", c.diverged},
-                           {"at_rest_elsewhere", c.at_rest_elsewhere},
-                           {"still_moving", c.still_moving},
-                           {"clamp_active", c.clamp_active},
-                           {"longer_t_final", c.longer_t_final},
-                           {"settle_later", c.settle_later}};
-  }
+      {"bisection_simulations", d.bisection_simulations}};
   if (a.gains_map) {
     const region::GainMap& g = *a.gains_map;
     const region::GainTally t = region::tally(g);
@@ -98,41 +138,58 @@ nlohmann::json basin_summary(const region::BasinAnalysis& a) {
                      {"with_controller", t.with_controller},
                      {"grid_spacing", g.grid_spacing},
                      {"simulations", g.simulations},
-                     {"all_settle", t.all_settle},
+                     {"runs", g.runs},
+                     {"all_converge", t.all_converge},
                      {"linear_stable", t.linear_stable},
                      {"lk_at_target", t.lk_target},
-                     {"all_settle_where_lk_fails", t.all_settle_where_lk_fails},
-                     {"linear_stable_where_some_fail", t.stable_where_some_fail}};
+                     {"all_converge_where_lk_fails", t.all_converge_where_lk_fails},
+                     {"linear_stable_where_some_do_not_converge", t.stable_where_some_fail}};
   }
   s["simulations"] = a.simulations;
-  s["wall_time"] = a.wall_time;
-  s["simulations_per_second"] = a.wall_time > 0 ? double(a.simulations) / a.wall_time : 0.0;
+  s["runs"] = a.runs;
+  s["wall_time"] = {{"sweep", a.sweep_time}, {"bisection", a.bisection_time}, {"gain_map", a.gain_map_time},
+                    {"total", a.wall_time}};
+  s["runs_per_second"] = a.wall_time > 0 ? double(a.runs) / a.wall_time : 0.0;
   return s;
 }
 
 nlohmann::json write_basin(const fs::path& dir, const region::BasinAnalysis& a, bool figures) {
   ensure_directory(dir);
-  basin_csv(a.sweep.maps).write(dir / "basin.csv");
-  Csv delays({"delay [s]", "points", "simulations", "settled", "not_settled", "diverged", "fraction_settled [1]",
+  basin_csv(a.sweep).write(dir / "basin.csv");
+  Csv delays({"delay [s]", "map", "points", "simulations", "runs", "inferred", "check_samples", "check_disagreements",
+              "converged", "slow", "not_converged", "still_moving", "at_rest_elsewhere", "in_band_without_evidence",
+              "diverged",
+              "converging_share [1]", "all_converge_radius [m]", "settled_by_t_final", "settled_share [1]",
               "all_settled_radius [m]"});
-  for (const Map& m : a.sweep.maps)
-    delays.row({m.delay, double(m.counts.total()), double(m.simulations), double(m.counts.settled),
-                double(m.counts.not_settled), double(m.counts.diverged), fraction(m.counts.settled, m.counts.total()),
-                value_or_nan(m.all_settled_radius)});
+  auto delay_row = [&](const Map& m, const char* role) {
+    const auto& c = m.counts;
+    delays.row(std::vector<CsvCell>{
+        m.delay, std::string(role), double(c.total()), double(m.simulations), double(m.runs), double(m.inferred),
+        double(m.check.samples), double(m.check.disagreements), double(c.converged), double(c.slow),
+        double(c.not_converged), double(c.still_moving), double(c.at_rest_elsewhere), double(c.in_band),
+        double(c.diverged),
+        fraction(c.converging(), c.total()), value_or_nan(m.all_converge_radius), double(m.settled_by_t_final.settled),
+        fraction(m.settled_by_t_final.settled, m.settled_by_t_final.total()), value_or_nan(m.all_settled_radius)});
+  };
+  for (const Map& m : a.sweep.maps) delay_row(m, "sweep");
+  for (const Map& m : a.sweep.bisection) delay_row(m, "bisection");
   delays.write(dir / "delays.csv");
   if (a.gains_map) {
     const region::GainMap& g = *a.gains_map;
     const bool kv = g.axes == region::GainAxes::KpKv;
-    Csv gains({"kp [N/m]", kv ? "kv [N s/m]" : "gamma [N]", "points", "settled", "not_settled", "diverged",
-               "fraction_settled [1]", "all_settled_radius [m]", "simulations", "linear_stable [1]",
-               "spectral_abscissa [1/s]", "lk_target [1]", "controller_exists [1]"});
+    Csv gains({"kp [N/m]", kv ? "kv [N s/m]" : "gamma [N]", "points", "converged", "slow", "not_converged",
+               "diverged", "converging_share [1]", "all_converge_radius [m]",
+               "settled_share [1]", "simulations", "linear_stable [1]", "spectral_abscissa [1/s]", "lk_target [1]",
+               "controller_exists [1]"});
     for (const region::GainCell& c : g.cells) {
       const double verdict = c.linear == stability::Verdict::Stable     ? 1.0
                              : c.linear == stability::Verdict::Unstable ? 0.0
                                                                         : std::nan("");
-      gains.row({c.kp, c.second, double(c.counts.total()), double(c.counts.settled), double(c.counts.not_settled),
-                 double(c.counts.diverged), fraction(c.counts.settled, c.counts.total()),
-                 value_or_nan(c.all_settled_radius), double(c.simulations),
+      const auto& n = c.counts;
+      gains.row({c.kp, c.second, double(n.total()), double(n.converged), double(n.slow), double(n.not_converged),
+                 double(n.diverged),
+                 fraction(n.converging(), n.total()), value_or_nan(c.all_converge_radius),
+                 fraction(c.settled_by_t_final.settled, c.settled_by_t_final.total()), double(c.simulations),
                  c.controller_exists ? verdict : std::nan(""), c.spectral_abscissa, double(c.lk_target),
                  double(c.controller_exists)});
     }

@@ -1,5 +1,5 @@
 #pragma once
-// Files of `mskstab basin`: basin.csv (every cell of every map), delays.csv (one row per delay),
+// Files of `mskstab basin`: basin.csv (every cell of every map), delays.csv (one row per map),
 // summary.json, and the maps as PNG.
 #include <filesystem>
 
@@ -10,7 +10,7 @@
 
 namespace mskstab::io {
 
-Csv basin_csv(const std::vector<region::Map>& maps);
+Csv basin_csv(const region::DelaySweep& sweep);  // the sweep's maps, then the bisection's
 nlohmann::json basin_summary(const region::BasinAnalysis& a);
 nlohmann::json write_basin(const std::filesystem::path& dir, const region::BasinAnalysis& a, bool figures);
 

@@ -1,5 +1,6 @@
 #include "mskstab/io/study_output.hpp"
 
+#include <algorithm>
 #include <cmath>
 
 #include <fmt/format.h>
@@ -186,25 +187,45 @@ std::string stability_section(const study::PaperStudy& st, bool figures) {
   return md;
 }
 
-// The map that ends the regional margin: the delay of the sweep after the margin; else (no delay
-// with every start settling, or a non-monotone sweep whose largest delay settles) the first delay
-// at which some start fails (nullptr: every start settles at every delay).
-const region::Map& nearest_delay(const region::BasinAnalysis& b, double T) {
-  const region::Map* best = &b.sweep.maps.front();
-  for (const region::Map& m : b.sweep.maps)
-    if (std::abs(m.delay - T) < std::abs(best->delay - T)) best = &m;
-  return *best;
-}
 
 std::string margin_text(const region::DelaySweep& d) {
+  if (!d.swept) return "not looked for (one delay)";
   if (!d.regional_delay_margin) return "none in the sweep";
-  return fmt::format("{}{:.3f} s{}", d.margin_is_lower_bound ? ">= " : "", *d.regional_delay_margin,
-                     d.non_monotone ? " (some starts fail at a smaller delay too)" : "");
+  return fmt::format("{}{:g} s{}", d.margin_is_lower_bound ? ">= " : "", *d.regional_delay_margin,
+                     d.non_monotone ? " (non-monotone: some start does not converge at a smaller delay)" : "");
 }
 
+// n of total as a percentage that never rounds up to 100 % (nor down to 0 %) unless it is.
+std::string share_text(std::size_t n, std::size_t total) {
+  if (total == 0) return "n/a";
+  if (n == total) return "100 %";
+  if (n == 0) return "0 %";
+  const double p = std::clamp(std::floor(1e4 * double(n) / double(total)) / 100, 0.01, 99.99);
+  return fmt::format("{:.2f} %", p);
+}
+std::string converging_text(const region::Map& m) { return share_text(m.counts.converging(), m.counts.total()); }
 std::string settled_text(const region::Map& m) {
-  if (m.counts.settled == m.counts.total()) return "100 %";
-  return fmt::format("{:.2f} %", 100.0 * double(m.counts.settled) / double(m.counts.total()));
+  const std::string t = share_text(m.settled_by_t_final.settled, m.settled_by_t_final.total());
+  return m.settled_by_t_final.unknown ? ">= " + t : t;  // not inferred where starts do not converge
+}
+std::string radius_text(const std::optional<double>& r) {
+  return r ? fmt::format("{:.0f}", 1e3 * *r) : std::string("everywhere");
+}
+
+// Why a map's simulated starts did not converge, in words.
+std::string failures_text(const region::Map& m) {
+  const region::ConvergenceCounts& c = m.counts;
+  std::vector<std::string> parts;
+  auto part = [&](std::size_t n, const char* what) {
+    if (n) parts.push_back(fmt::format("{} {}", n, what));
+  };
+  part(c.still_moving, "still moving at max_horizon (oscillating, or slower than that)");
+  part(c.at_rest_elsewhere, "at rest away from the target");
+  part(c.diverged, "diverged");
+  part(c.in_band, "in the band at max_horizon without evidence of decay");
+  std::string t;
+  for (std::size_t i = 0; i < parts.size(); ++i) t += (i ? (i + 1 == parts.size() ? " and " : ", ") : "") + parts[i];
+  return t.empty() ? std::string("none") : t;
 }
 
 std::string regions_section(const study::PaperStudy& st, bool figures) {
@@ -216,80 +237,92 @@ std::string regions_section(const study::PaperStudy& st, bool figures) {
   md += fmt::format(
       "Where does the delayed, clamped, nonlinear arm really reach the target? From every start point of the "
       "workspace (at rest, branch \"{}\", the LK map's grid outside the singular band), simulated with dopri5 at "
-      "tolerance {:g} for t_f = {:g} s; \"settled\" means within {:g} mm of the target at t_f. The {:g} mm grid is "
-      "refined to {:g} mm where neighbouring starts disagree, so every map has {} points. Delays: {} values in "
-      "[{:g}, {:g}] s; the regional delay margin (the largest T at which every start settles) is bisected to "
-      "{:g} s. Tables: `regions/*/delays.csv` and `summary.json`; `regions/*/basin.csv` (every cell at every delay) "
-      "is written by `make demo` and not kept in the repository.\n\n",
-      mskstab::to_string(st.config.setup.task.branch), o.tolerance, o.t_final, 1e3 * st.basin_fbff.settle_eps,
-      1e3 * o.grid_spacing, 1e3 * o.min_spacing, st.basin_fbff.sweep.maps.front().cells.size(),
-      st.basin_fbff.sweep.maps.size(), o.delay_min, o.delay_max, o.margin_resolution);
-  md += "| controller (paper's gains) | LK bound on T at the target, (26)-(27) [s] | exact local delay margin [s] | "
-        "regional delay margin, every start settles | starts settled at T = " +
-        fmt::format("{:g}", T) + " s | simulations |\n|---|---|---|---|---|---|\n";
+      "tolerance {:g}. Each start gets a verdict that does not depend on the horizon: *converged* (within {:g} mm "
+      "of the target from some time up to t_f = {:g} s on, with evidence that it goes on to the target: the "
+      "linearisation's certified decay at a target where no clamp acts, or an end within {:g} % of the band), "
+      "*slow* (the same, but in the band only after t_f), or *not converged* by max_horizon = {:g} s (still "
+      "moving, at rest elsewhere, diverged, or in the band without evidence of decay: known for the simulated "
+      "starts); a start without a verdict at t_f is run again for 2, 4, ... times t_f, up to max_horizon. \"Settled by t_f\" is the time-limited status of the run to t_f. The "
+      "{:g} mm grid is refined to {:g} mm where neighbouring starts disagree, settle near t_f, end near the band or "
+      "enter it from directions more than {:g} degrees apart, so every map has {} points; the other points are "
+      "inferred, and every map's inference is checked on seeded samples of {} inferred points until a sample finds "
+      "none wrong. Delays: {} values in [{:g}, {:g}] s; the regional delay margin (the largest T at which every start "
+      "converges) is bisected to {:g} s, and the bisection's maps are kept. Tables: `regions/*/delays.csv` and "
+      "`summary.json`; `regions/*/basin.csv` (every cell of every map) is written by `make demo` and not kept in "
+      "the repository.\n\n",
+      mskstab::to_string(st.config.setup.task.branch), o.tolerance, 1e3 * st.basin_fbff.settle_eps, o.t_final,
+      100 * region::kDeepFraction, o.max_horizon, 1e3 * o.grid_spacing, 1e3 * o.min_spacing, o.entry_angle,
+      st.basin_fbff.sweep.maps.front().cells.size(), o.check_samples, st.basin_fbff.sweep.maps.size(), o.delay_min,
+      o.delay_max, o.margin_resolution);
+  md += "| controller (paper's gains) | LK bound on T at the target, (26)-(27) [s] | exact delay margin of the "
+        "linearisation [s] | regional delay margin, every start converges | starts converging at T = " +
+        fmt::format("{:g}", T) + " s | settled by t_f | nodes simulated (runs) |\n|---|---|---|---|---|---|---|\n";
   const stability::RootsAnalysis* roots[2] = {&st.roots[0], &st.roots[2]};
   const stability::LkMapAnalysis* lk[2] = {&st.lk_fbff, &st.lk_fb};
   const char* names[2] = {"FB+FF", "FB"};
+  auto at_delay = [](const region::BasinAnalysis& a, double t) -> const region::Map* {
+    for (const region::Map& m : a.sweep.maps)
+      if (m.delay == t) return &m;
+    return nullptr;
+  };
   for (int k = 0; k < 2; ++k) {
     const auto& dm = roots[k]->margins.delay_margin;
-    const region::Map& at_T = nearest_delay(*b[k], T);
-    md += fmt::format("| {} (Kp = {:g} I, Kv = {:g} I{}) | {} | {} | {} | {} (T = {:g} s) | {} |\n", names[k],
-                      b[k]->gains.kp[0], b[k]->gains.kv[0], k == 0 ? fmt::format(", gamma = {:g} N", b[k]->gamma) : "",
-                      g4(lk[k]->at_target.max_delay), dm ? num(*dm, "{:.4f}") : std::string("none: stable for every delay"),
-                      margin_text(b[k]->sweep), settled_text(at_T), at_T.delay, b[k]->simulations);
+    const region::Map* at_T = at_delay(*b[k], T);
+    const bool unclamped = b[k]->sweep.maps.front().local.clamp_at_target;
+    md += fmt::format(
+        "| {} (Kp = {:g} I, Kv = {:g} I{}) | {} | {}{} | {} | {} | {} | {} ({}) |\n", names[k], b[k]->gains.kp[0],
+        b[k]->gains.kv[0], k == 0 ? fmt::format(", gamma = {:g} N", b[k]->gamma) : "", g4(lk[k]->at_target.max_delay),
+        dm ? num(*dm, "{:.4f}") : std::string("none: stable for every delay"),
+        unclamped ? " (of the unclamped arm: the clamp acts at the target)" : "", margin_text(b[k]->sweep),
+        at_T ? converging_text(*at_T) : std::string("(T not swept)"), at_T ? settled_text(*at_T) : std::string("-"),
+        b[k]->simulations, b[k]->runs);
   }
-  md += "\n| T [s] | FB+FF: settled | FB+FF: all settle within [mm] | FB: settled | FB: all settle within [mm] |\n"
-        "|---|---|---|---|---|\n";
-  auto radius = [](const region::Map& m) {
-    return m.all_settled_radius ? fmt::format("{:.0f}", 1e3 * *m.all_settled_radius) : std::string("everywhere");
-  };
+  md += "\n| T [s] | FB+FF: converging | FB+FF: all converge within [mm] | FB+FF: settled by t_f | FB: converging | "
+        "FB: all converge within [mm] | FB: settled by t_f |\n|---|---|---|---|---|---|---|\n";
   for (std::size_t i = 0; i < st.basin_fbff.sweep.maps.size() && i < st.basin_fb.sweep.maps.size(); ++i) {
     const region::Map &a = st.basin_fbff.sweep.maps[i], &c = st.basin_fb.sweep.maps[i];
-    md += fmt::format("| {:.3f} | {} | {} | {} | {} |\n", a.delay, settled_text(a), radius(a), settled_text(c),
-                      radius(c));
+    md += fmt::format("| {:g} | {} | {} | {} | {} | {} | {} |\n", a.delay, converging_text(a),
+                      radius_text(a.all_converge_radius), settled_text(a), converging_text(c),
+                      radius_text(c.all_converge_radius), settled_text(c));
   }
   md += "\n";
+  std::size_t inferred = 0, samples = 0, wrong = 0, maps = 0;
+  for (const region::BasinAnalysis* a : b)
+    for (const auto* list : {&a->sweep.maps, &a->sweep.bisection})
+      for (const region::Map& m : *list) {
+        inferred += m.inferred;
+        samples += m.check.samples;
+        wrong += m.check.disagreements;
+        ++maps;
+      }
+  md += fmt::format(
+      "Inference: over the {} maps (sweep and bisection, both controllers), {} points were inferred from their "
+      "neighbours; the checks simulated {} of them and found {} wrong, each followed by further refinement around it "
+      "and a new sample, until a sample of {} found none.\n\n",
+      maps, inferred, samples, wrong, o.check_samples);
   for (int k = 0; k < 2; ++k) {
     const region::Map* f = b[k]->sweep.ending_map();
     const auto& dm = roots[k]->margins.delay_margin;
-    const std::string linear = dm ? fmt::format("the linearisation loses stability at T = {:.4f} s", *dm)
-                                  : std::string("the linearisation is stable for every delay");
+    const std::string linear =
+        dm ? fmt::format("the linearisation{} loses stability at T = {:.4f} s",
+                         b[k]->sweep.maps.front().local.clamp_at_target ? " (of the unclamped arm)" : "", *dm)
+           : std::string("the linearisation is stable for every delay");
     if (!f) {
-      md += fmt::format("{}: {}; every start settles at every delay swept, up to {:g} s.\n\n", names[k], linear,
+      md += fmt::format("{}: {}; every start converges at every delay swept, up to {:g} s.\n\n", names[k], linear,
                         b[k]->sweep.maps.back().delay);
       continue;
     }
-    const region::FailureCauses& c = b[k]->causes.value();  // basin_analysis sets it with the ending map
     const auto& margin = b[k]->sweep.regional_delay_margin;
-    const std::size_t undiverged = c.runs - c.diverged;
     md += fmt::format(
-        "{}: {}; {}. At T = {:.3f} s, {} of the starts settle; of the {} runs that did not (the other cells were "
-        "inferred from them), {} diverged, {} came to rest away from the target (another equilibrium), {} were still "
-        "moving at t_f (oscillating, or slower than t_f), and {} had the tension clamp active at some time. {}The "
-        "nearest failing start is {:.0f} mm from the target.\n\n",
+        "{}: {}; {}. At T = {:g} s, {} of the starts converge ({} settle by t_f); {} do not, of which the "
+        "simulated: {}; {} of these had the tension clamp act. The nearest start that does not converge is {:.0f} mm "
+        "from the target.\n\n",
         names[k], linear,
-        margin ? fmt::format("the nonlinear arm settles from every start up to T = {}", margin_text(b[k]->sweep))
-               : std::string("at no delay of the sweep does the nonlinear arm settle from every start"),
-        f->delay, settled_text(*f), c.runs, c.diverged, c.at_rest_elsewhere, c.still_moving, c.clamp_active,
-        undiverged == 0 ? std::string()
-                        : fmt::format("Run again for {:g} s, {} of the {} that did not diverge settle{}. ",
-                                      c.longer_t_final, c.settle_later, undiverged,
-                                      c.settle_later == undiverged ? " (the horizon t_f, not the dynamics, failed them)"
-                                      : c.settle_later == 0       ? " (none: they do not converge)"
-                                                                  : ""),
-        1e3 * f->all_settled_radius.value_or(0));
-    // Past the exact local margin the equilibrium is unstable, yet a slowly growing oscillation may
-    // still be inside the band at t_f: say so where the maps count such starts as settled.
-    if (dm)
-      for (const region::Map& m : b[k]->sweep.maps)
-        if (m.delay > *dm && m.counts.settled > 0) {
-          md += fmt::format(
-              "Beyond the exact local delay margin ({:.4f} s) the target is an unstable equilibrium, yet at T = "
-              "{:.3f} s {} of the starts are within the band at t_f = {:g} s: an instability this slow does not "
-              "leave the band by t_f, so \"settled\" there is not convergence.\n\n",
-              *dm, m.delay, settled_text(m), b[k]->t_final);
-          break;
-        }
+        margin ? fmt::format("the nonlinear arm converges from every start up to T = {}", margin_text(b[k]->sweep))
+               : std::string("at no delay of the sweep does the nonlinear arm converge from every start"),
+        f->delay, converging_text(*f), settled_text(*f), f->counts.not_converged, failures_text(*f),
+        f->clamp_active_not_converging,
+        1e3 * f->all_converge_radius.value_or(0));
   }
   if (figures)
     md += "![Convergence regions FB+FF](regions/fbff/basin.png)\n\n![Over delays FB+FF](regions/fbff/delays.png) "
@@ -298,15 +331,14 @@ std::string regions_section(const study::PaperStudy& st, bool figures) {
     const region::GainTally t = region::tally(*g);
     md += fmt::format(
         "\nAcross gains (FB+FF, gamma = {:g} N, T = {:g} s; Kp = kp I, Kv = kv I on a {} x {} grid, kp in [{:g}, {:g}] "
-        "N/m, kv in [{:g}, {:g}] N s/m; each point a start-point map on a {:g} mm grid, {} simulations; "
-        "`regions/fbff/gains.csv`): every start settles by t_f = {:g} s at {} of {} gain pairs. The linearisation is "
-        "certified stable at {}, and at {} of those some start does not settle: local stability does not give the "
-        "region. (26)-(27) hold at the target at {}; at {} of the pairs where they fail every start settles all "
+        "N/m, kv in [{:g}, {:g}] N s/m; each point a start-point map on a {:g} mm grid, {} starts simulated; "
+        "`regions/fbff/gains.csv`): every start converges at {} of {} gain pairs. The linearisation is "
+        "certified stable at {}, and at {} of those some start does not converge: local stability does not give the "
+        "region. (26)-(27) hold at the target at {}; at {} of the pairs where they fail every start converges all "
         "the same.\n",
         st.basin_fbff.gamma, g->delay, g->kps.size(), g->seconds.size(), g->kps.front(), g->kps.back(),
-        g->seconds.front(), g->seconds.back(), 1e3 * g->grid_spacing, g->simulations, st.basin_fbff.t_final,
-        t.all_settle,
-        t.with_controller, t.linear_stable, t.stable_where_some_fail, t.lk_target, t.all_settle_where_lk_fails);
+        g->seconds.front(), g->seconds.back(), 1e3 * g->grid_spacing, g->simulations, t.all_converge,
+        t.with_controller, t.linear_stable, t.stable_where_some_fail, t.lk_target, t.all_converge_where_lk_fails);
     if (figures) md += "\n![Gain map FB+FF](regions/fbff/gains.png)\n";
   }
   return md;

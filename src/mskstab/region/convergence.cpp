@@ -3,7 +3,12 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdint>
 #include <limits>
+#include <numbers>
+#include <random>
+
+#include <fmt/format.h>
 
 #include "mskstab/error.hpp"
 #include "mskstab/simulation/batch_simulator.hpp"
@@ -25,6 +30,8 @@ void RegionOptions::validate() const {
           "Invalid basin: basin.grid_spacing / basin.min_spacing = {} / {} = {}; it must be a power of 2 "
           "(1, 2, 4, ..., 1024).",
           grid_spacing, min_spacing, ratio);
+  require(max_horizon >= t_final, "Invalid basin: basin.max_horizon = {} s; it must not be less than basin.t_final = {} s.",
+          max_horizon, t_final);
 }
 
 int RegionOptions::levels() const { return static_cast<int>(std::round(std::log2(grid_spacing / min_spacing))); }
@@ -33,6 +40,27 @@ std::vector<double> RegionOptions::delays(double configured) const {
   if (delay_points == 0) return {configured};
   if (delay_points == 1) return {delay_min};
   return stability::linspace(delay_min, delay_max, delay_points);
+}
+
+std::vector<double> RegionOptions::horizons() const {
+  std::vector<double> h{t_final};
+  while (h.back() < max_horizon) h.push_back(std::min(2 * h.back(), max_horizon));
+  return h;
+}
+
+void ConvergenceCounts::add(const Cell& c) {
+  switch (c.convergence) {
+    case Convergence::Converged: ++converged; break;
+    case Convergence::Slow: ++slow; break;
+    case Convergence::NotConverged: ++not_converged; break;
+  }
+  switch (c.why) {
+    case NotConverged::None: break;
+    case NotConverged::StillMoving: ++still_moving; break;
+    case NotConverged::AtRestElsewhere: ++at_rest_elsewhere; break;
+    case NotConverged::InBand: ++in_band; break;
+    case NotConverged::Diverged: ++diverged; break;
+  }
 }
 
 namespace {
@@ -51,9 +79,9 @@ scenario::Setup map_setup(const scenario::Setup& setup, const RegionOptions& o) 
 // result(i, outcome of scenario(i)) for i in [0, n), on the sweep: kRunsPerTask runs to a task,
 // in the SIMD lanes of one BatchSimulator per thread. Every run is bitwise the run alone, so the
 // results depend neither on the threads nor on which runs share a batch.
+constexpr std::size_t kRunsPerTask = 64;
 template <class R, class MakeScenario, class Result>
 std::vector<R> simulate_all(std::size_t n, MakeScenario&& scenario, Result&& result, const sweep::SweepOptions& sweep) {
-  constexpr std::size_t kRunsPerTask = 64;
   struct Task {
     R r[kRunsPerTask];
   };
@@ -77,6 +105,38 @@ std::vector<R> simulate_all(std::size_t n, MakeScenario&& scenario, Result&& res
   return out;
 }
 
+// What one run of a start (to one horizon) keeps: its verdict's inputs and the refinement's.
+struct RunRecord {
+  RunFacts facts;
+  Vec2 entry = Vec2::Zero();
+  bool clamp_active = false;
+};
+
+RunRecord record_of(const simulation::Outcome& out) {
+  return {{out.status, out.settling_time, out.final_error, out.path_last_half_second}, out.settling_offset,
+          out.clamp_active_fraction > 0};
+}
+
+}  // namespace
+
+std::optional<Verdict> verdict(const RunFacts& r, double horizon, bool last, bool local, double delay, double t_final,
+                               double eps) {
+  const auto no = [](NotConverged why) { return Verdict{Convergence::NotConverged, Evidence::None, why}; };
+  if (r.status == Status::Diverged) return no(NotConverged::Diverged);
+  if (r.settling_time) {
+    const Convergence c = *r.settling_time <= t_final ? Convergence::Converged : Convergence::Slow;
+    if (local && horizon - *r.settling_time >= delay) return Verdict{c, Evidence::LocalDecay, NotConverged::None};
+    if (r.final_error <= kDeepFraction * eps) return Verdict{c, Evidence::DeepInBand, NotConverged::None};
+    if (last) return no(NotConverged::InBand);
+    return std::nullopt;
+  }
+  if (!last) return std::nullopt;
+  return no(r.path_last_half_second <= kRestFraction * r.final_error ? NotConverged::AtRestElsewhere
+                                                                     : NotConverged::StillMoving);
+}
+
+namespace {
+
 Cell to_cell(const Vec2& x, const simulation::Outcome& out) {
   Cell c;
   c.x = x;
@@ -98,6 +158,27 @@ std::optional<Quantiles> quantiles(std::vector<double> v) {
   return Quantiles{q(0.1), q(0.5), q(0.9), v.back()};
 }
 
+// Whether the local decay at the controller's target carries a start in the band to it (LocalDecay).
+LocalDecay local_decay(const model::ArmModel& model, const control::Controller& c, const stability::RootOptions& roots) {
+  LocalDecay l;
+  const control::ClampBounds b = control::clamp_bounds(c);
+  for (int i = 0; i < 6; ++i) l.clamp_at_target = l.clamp_at_target || !(c.v_d[i] > b.lo && c.v_d[i] < b.hi);
+  const stability::Roots r = stability::characteristic_roots(stability::linearize(model, c), roots);
+  l.linear = r.verdict;
+  l.spectral_abscissa = r.complete ? r.spectral_abscissa : std::nan("");
+  l.small_gain_product = std::nan("");
+  if (!l.clamp_at_target) {
+    l.available = r.verdict == stability::Verdict::Stable;
+    return l;
+  }
+  if (!c.feedback()) return l;
+  const stability::ClampedTarget ct = stability::clamped_target_at_delay(model, c, roots);
+  l.mean_gain = ct.clamp_acts ? ct.roots.verdict : stability::Verdict::Undecided;
+  l.small_gain_product = ct.sector_gain * ct.hinf_norm;
+  l.available = ct.small_gain;
+  return l;
+}
+
 // The square lattice of the finest grid, nodes (i h, j h) for i, j in [-n, n] (the lk-map grid of
 // spacing h), with the coarse grid at every 2^levels-th node.
 struct Lattice {
@@ -111,11 +192,17 @@ struct Lattice {
 
 enum class Node : unsigned char { Outside, Unknown, Simulated, Inferred };
 
+// A square of the lattice: corners (a, b) and (a + s, b + s).
+struct Block {
+  int a, b, s;
+};
+
 class MapBuilder {
  public:
-  MapBuilder(const scenario::Setup& setup, const RegionOptions& o, const sweep::SweepOptions& sweep)
-      : setup_(map_setup(setup, o)), o_(o), sweep_(sweep), model_(scenario::build_model(setup_)),
-        base_(scenario::build_scenario(setup_, model_)) {
+  MapBuilder(const scenario::Setup& setup, const RegionOptions& o, const stability::RootOptions& roots,
+             const sweep::SweepOptions& sweep)
+      : setup_(map_setup(setup, o)), o_(o), roots_(roots), sweep_(sweep), model_(scenario::build_model(setup_)),
+        base_(scenario::build_scenario(setup_, model_)), horizons_(o.horizons()) {
     const auto& arm = setup_.arm;
     stability::require_grid(arm, o.min_spacing, "basin.min_spacing");
     lattice_ = {o.min_spacing, static_cast<int>(std::floor((arm.L1 + arm.L2) / o.min_spacing))};
@@ -123,6 +210,9 @@ class MapBuilder {
     node_.assign(size, Node::Outside);
     theta_.assign(size, Vec2::Zero());
     cells_.assign(size, Cell{});
+    owner_.assign(size, -1);
+    settled_at_t_final_.assign(size, std::nullopt);
+    clamp_active_.assign(size, 0);
     // The nodes in the workspace: the lk-map grid of the finest spacing.
     for (const stability::WorkspacePoint& p : stability::workspace_grid(arm, o.min_spacing, o.singular_band,
                                                                         setup_.task.branch)) {
@@ -135,6 +225,7 @@ class MapBuilder {
       node_[k] = Node::Unknown;
       theta_[k] = p.theta;
     }
+    if (o.over == Over::Starts) local_ = local_decay(model_, base_.controller, roots_);
   }
 
   Map build() {
@@ -148,87 +239,263 @@ class MapBuilder {
             "Invalid basin: basin.grid_spacing = {} m gives no grid point in the workspace outside the singular band "
             "basin.singular_band = {}; make it smaller.",
             o_.grid_spacing, o_.singular_band);
-    simulate(first);
-    std::vector<std::array<int, 2>> cells;
+    // The fixed end is an equilibrium (over starts) or the start itself (over targets): a node there
+    // answers unlike its neighbours where the target is unstable, and is always simulated.
+    const Vec2 end = (o_.over == Over::Starts ? setup_.task.x_d : setup_.task.x0) / o_.min_spacing;
+    const Vec2 node = end.array().round();
+    if ((end - node).norm() < 1e-9 && valid(int(node[0]), int(node[1])))
+      first.push_back(lattice_.index(int(node[0]), int(node[1])));
+    simulate(first, fmt::format("{:g} mm grid", 1e3 * o_.grid_spacing));
+    std::vector<Block> blocks;
     for (int b = -m * S; b < m * S; b += S)
-      for (int a = -m * S; a < m * S; a += S) cells.push_back({a, b});
-    struct Uniform {
-      int a, b, s;
-      Status status;
-    };
-    std::vector<Uniform> uniform;
-    for (int s = S; s >= 1 && !cells.empty(); s /= 2) {
-      std::vector<std::array<int, 2>> next;
-      std::vector<std::size_t> batch;
-      for (const auto& [a, b] : cells) {
-        if (!any_valid(a, b, s)) continue;
-        const std::array<std::array<int, 2>, 4> corners{{{a, b}, {a + s, b}, {a, b + s}, {a + s, b + s}}};
-        bool agree = all_valid(a, b, s);  // a cell cut by the edge of the workspace or the band is refined
-        for (const auto& [i, j] : corners)
-          agree = agree && cells_[lattice_.index(i, j)].status == cells_[lattice_.index(a, b)].status &&
-                  !marginal(cells_[lattice_.index(i, j)]);
-        if (agree) {
-          uniform.push_back({a, b, s, cells_[lattice_.index(a, b)].status});
-          continue;
-        }
-        if (s == 1) continue;  // every node of the cell is a corner
-        const int h = s / 2;
-        for (const auto& [i, j] : {std::array<int, 2>{a + h, b}, {a, b + h}, {a + h, b + h}, {a + s, b + h}, {a + h, b + s}})
-          if (valid(i, j) && node_[lattice_.index(i, j)] == Node::Unknown) batch.push_back(lattice_.index(i, j));
-        for (const auto& [i, j] : {std::array<int, 2>{a, b}, {a + h, b}, {a, b + h}, {a + h, b + h}}) next.push_back({i, j});
-      }
-      simulate(batch);
-      cells = std::move(next);
-    }
-    // The nodes of a uniform cell take its corners' status.
-    for (const Uniform& u : uniform)
-      for (int j = u.b; j <= u.b + u.s; ++j)
-        for (int i = u.a; i <= u.a + u.s; ++i)
-          if (valid(i, j) && node_[lattice_.index(i, j)] == Node::Unknown) {
-            const std::size_t k = lattice_.index(i, j);
-            node_[k] = Node::Inferred;
-            cells_[k].x = lattice_.x(i, j);
-            cells_[k].status = u.status;
-          }
+      for (int a = -m * S; a < m * S; a += S) blocks.push_back({a, b, S});
+    refine(std::move(blocks));
+    infer();
+    check();
     return collect();
   }
 
  private:
   bool valid(int i, int j) const { return lattice_.inside(i, j) && node_[lattice_.index(i, j)] != Node::Outside; }
-  // Status is "final error <= settle_eps" (or divergence): a corner whose final error is within a
-  // factor kMarginal of the band may have neighbours of the other status inside the cell.
+  static bool settled(const Cell& c) { return c.status == Status::Settled; }
+  Cell& cell(int i, int j) { return cells_[lattice_.index(i, j)]; }
+
+  // Status is "final error <= settle_eps" (or divergence): a corner whose final error at t_final is
+  // within a factor kMarginal of the band may have neighbours of the other status inside the cell.
   static constexpr double kMarginal = 4;
   bool marginal(const Cell& c) const {
     const double eps = setup_.solver.settle_eps;
     return c.status != Status::Diverged && c.final_error > eps / kMarginal && c.final_error < eps * kMarginal;
   }
-  bool any_valid(int a, int b, int s) const {
-    for (int j = b; j <= b + s; ++j)
-      for (int i = a; i <= a + s; ++i)
-        if (valid(i, j)) return true;
-    return false;
+  // A corner settling within late_fraction t_final of t_final (at t_final, or in the verdict's run)
+  // may have neighbours on the other side of t_final.
+  bool late(std::size_t k) const {
+    const double tf = o_.t_final, w = o_.late_fraction * tf;
+    const auto near = [&](const std::optional<double>& t) { return t && std::abs(*t - tf) < w; };
+    return near(cells_[k].settling_time) || near(settled_at_t_final_[k]);
   }
-  bool all_valid(int a, int b, int s) const {
-    for (int j = b; j <= b + s; ++j)
-      for (int i = a; i <= a + s; ++i)
+  // A cell whose nodes are all in the workspace and whose corners agree: same verdict and status,
+  // none near the band or settling near t_final, and converging corners entering the band from
+  // directions at most entry_angle apart.
+  bool uniform(const Block& c) const {
+    for (int j = c.b; j <= c.b + c.s; ++j)
+      for (int i = c.a; i <= c.a + c.s; ++i)
         if (!valid(i, j)) return false;
+    const std::array<std::size_t, 4> k{lattice_.index(c.a, c.b), lattice_.index(c.a + c.s, c.b),
+                                       lattice_.index(c.a, c.b + c.s), lattice_.index(c.a + c.s, c.b + c.s)};
+    const Cell& c0 = cells_[k[0]];
+    const double cos_max = std::cos(o_.entry_angle * std::numbers::pi / 180);
+    for (std::size_t q = 0; q < 4; ++q) {
+      const Cell& cq = cells_[k[q]];
+      if (cq.convergence != c0.convergence) return false;
+      if (!converges(cq.convergence)) continue;  // nothing else is inferred there
+      if (settled(cq) != settled(c0) || marginal(cq) || late(k[q])) return false;
+      for (std::size_t r = 0; r < q; ++r) {
+        const Vec2 &u = cq.entry, &v = cells_[k[r]].entry;
+        const double nu = u.norm(), nv = v.norm();
+        if (nu > 0 && nv > 0 && u.dot(v) < cos_max * nu * nv) return false;
+      }
+    }
     return true;
   }
 
-  // Runs the nodes' simulations (each into its own slot: the map does not depend on the threads
-  // or on which runs share a batch).
-  void simulate(std::vector<std::size_t> nodes) {
+  // Halves the blocks that are not uniform, level by level, simulating their new nodes, down to
+  // min_spacing; the uniform ones are recorded (their other nodes are inferred by infer()).
+  void refine(std::vector<Block> blocks) {
+    while (!blocks.empty()) {
+      const int s = blocks.front().s;
+      std::vector<Block> next;
+      std::vector<std::size_t> batch;
+      for (const Block& c : blocks) {
+        MSKSTAB_DEMAND(c.s == s);
+        bool any = false;
+        for (int j = c.b; j <= c.b + s && !any; ++j)
+          for (int i = c.a; i <= c.a + s && !any; ++i) any = valid(i, j);
+        if (!any) continue;
+        if (uniform(c)) {
+          uniform_.push_back(c);
+          continue;
+        }
+        if (s == 1) continue;  // every node of the cell is a corner
+        const int h = s / 2;
+        for (const auto& [i, j] :
+             {std::array<int, 2>{c.a + h, c.b}, {c.a, c.b + h}, {c.a + h, c.b + h}, {c.a + s, c.b + h}, {c.a + h, c.b + s}})
+          if (valid(i, j) && node_[lattice_.index(i, j)] != Node::Simulated) batch.push_back(lattice_.index(i, j));
+        for (const auto& [i, j] : {std::array<int, 2>{c.a, c.b}, {c.a + h, c.b}, {c.a, c.b + h}, {c.a + h, c.b + h}})
+          next.push_back({i, j, h});
+      }
+      simulate(batch, fmt::format("refinement to {:g} mm", 1e3 * o_.min_spacing * s / 2));
+      blocks = std::move(next);
+    }
+  }
+
+  // The nodes of every uniform block that are not simulated take the block's corners' answers.
+  void infer() {
+    for (std::size_t k = 0; k < node_.size(); ++k)
+      if (node_[k] == Node::Inferred) node_[k] = Node::Unknown;
+    for (std::size_t u = 0; u < uniform_.size(); ++u) {
+      const Block& c = uniform_[u];
+      if (c.s == 0) continue;  // withdrawn by the check
+      const Cell& corner = cells_[lattice_.index(c.a, c.b)];
+      for (int j = c.b; j <= c.b + c.s; ++j)
+        for (int i = c.a; i <= c.a + c.s; ++i) {
+          const std::size_t k = lattice_.index(i, j);
+          if (node_[k] != Node::Unknown) continue;
+          node_[k] = Node::Inferred;
+          owner_[k] = static_cast<int>(u);
+          Cell& n = cells_[k];
+          n = Cell{};
+          n.x = lattice_.x(i, j);
+          n.convergence = corner.convergence;
+          n.status = settled(corner) ? Status::Settled : Status::NotSettled;
+          n.status_known = converges(corner.convergence);
+        }
+    }
+  }
+
+  // Rounds of check_samples inferred nodes (seeded), simulated; a node whose inferred answers were
+  // wrong withdraws the uniform blocks within its block's size of it, which are refined again.
+  // Stops at the first round without a disagreement (or when nothing is inferred).
+  void check() {
+    if (o_.check_samples == 0) return;
+    std::mt19937_64 rng(static_cast<std::uint64_t>(o_.check_seed));
+    for (;;) {
+      std::vector<std::size_t> inferred;
+      for (std::size_t k = 0; k < node_.size(); ++k)
+        if (node_[k] == Node::Inferred) inferred.push_back(k);
+      if (inferred.empty()) return;
+      // A partial Fisher-Yates shuffle with the generator's raw output (the same sample on every
+      // platform and process).
+      const std::size_t n = std::min<std::size_t>(inferred.size(), std::size_t(o_.check_samples));
+      for (std::size_t q = 0; q < n; ++q) std::swap(inferred[q], inferred[q + rng() % (inferred.size() - q)]);
+      inferred.resize(n);
+      std::vector<std::pair<std::size_t, Cell>> guessed;
+      for (std::size_t k : inferred) guessed.emplace_back(k, cells_[k]);
+      ++check_.rounds;
+      check_.samples += n;
+      check_.last_samples = n;
+      simulate(inferred, fmt::format("inference check, round {}", check_.rounds));
+      std::vector<unsigned char> withdrawn(uniform_.size(), 0);
+      for (const auto& [k, g] : guessed) {
+        cells_[k].checked = true;
+        if (cells_[k].convergence == g.convergence && (!g.status_known || settled(cells_[k]) == settled(g))) continue;
+        ++check_.disagreements;
+        const int r = uniform_[std::size_t(owner_[k])].s;
+        const int i0 = int(k % std::size_t(lattice_.side())) - lattice_.n, j0 = int(k / std::size_t(lattice_.side())) - lattice_.n;
+        for (std::size_t u = 0; u < uniform_.size(); ++u) {
+          const Block& c = uniform_[u];
+          if (c.s > 0 && c.a <= i0 + r && c.a + c.s >= i0 - r && c.b <= j0 + r && c.b + c.s >= j0 - r) withdrawn[u] = 1;
+        }
+      }
+      std::vector<Block> again;
+      for (std::size_t u = 0; u < uniform_.size(); ++u)
+        if (withdrawn[u]) {
+          again.push_back(uniform_[u]);
+          uniform_[u].s = 0;
+        }
+      if (again.empty()) return;
+      // Withdrawn blocks are refined again from their own size down, the largest first.
+      std::sort(again.begin(), again.end(), [](const Block& p, const Block& q) { return p.s > q.s; });
+      infer();  // the withdrawn blocks' nodes are unknown again
+      for (std::size_t b = 0; b < again.size();) {
+        std::size_t e = b;
+        while (e < again.size() && again[e].s == again[b].s) ++e;
+        refine_from(std::vector<Block>(again.begin() + std::ptrdiff_t(b), again.begin() + std::ptrdiff_t(e)));
+        b = e;
+      }
+      infer();
+    }
+  }
+  // A withdrawn block is not uniform by definition: it is split at once.
+  void refine_from(std::vector<Block> blocks) {
+    std::vector<Block> halves;
+    std::vector<std::size_t> batch;
+    const int s = blocks.front().s, h = s / 2;
+    if (s == 1) return;
+    for (const Block& c : blocks) {
+      for (const auto& [i, j] :
+           {std::array<int, 2>{c.a + h, c.b}, {c.a, c.b + h}, {c.a + h, c.b + h}, {c.a + s, c.b + h}, {c.a + h, c.b + s}})
+        if (valid(i, j) && node_[lattice_.index(i, j)] != Node::Simulated) batch.push_back(lattice_.index(i, j));
+      for (const auto& [i, j] : {std::array<int, 2>{c.a, c.b}, {c.a + h, c.b}, {c.a, c.b + h}, {c.a + h, c.b + h}})
+        halves.push_back({i, j, h});
+    }
+    simulate(batch, fmt::format("check's refinement to {:g} mm", 1e3 * o_.min_spacing * h));
+    refine(std::move(halves));
+  }
+
+  // Runs the nodes (each into its own slot: the map does not depend on the threads or on which runs
+  // share a batch) to t_final, and those without a verdict again for each longer horizon.
+  void simulate(std::vector<std::size_t> nodes, const std::string& what) {
     std::sort(nodes.begin(), nodes.end());
     nodes.erase(std::unique(nodes.begin(), nodes.end()), nodes.end());
+    nodes.erase(std::remove_if(nodes.begin(), nodes.end(), [&](std::size_t k) { return node_[k] == Node::Simulated; }),
+                nodes.end());
     if (nodes.empty()) return;
-    const std::vector<Cell> runs = simulate_all<Cell>(
-        nodes.size(), [&](std::size_t q) { return scenario_of(point(nodes[q]), theta_[nodes[q]]); },
-        [&](std::size_t q, const simulation::Outcome& out) { return to_cell(point(nodes[q]), out); }, sweep_);
+    const double T = setup_.controller.delay, eps = setup_.solver.settle_eps;
+    // Over targets, each target has its own linearisation.
+    std::vector<unsigned char> local(nodes.size(), local_.available);
+    if (o_.over == Over::Targets)
+      local = sweep::map<unsigned char>(
+          nodes.size(),
+          [&](std::size_t q, unsigned) {
+            return local_decay(model_, scenario_of(nodes[q]).controller, roots_).available;
+          },
+          label(fmt::format("{}: linearisations at {} targets", what, nodes.size())));
+    struct First {
+      Cell cell;
+      RunRecord run;
+    };
+    const std::vector<First> first = simulate_all<First>(
+        nodes.size(), [&](std::size_t q) { return scenario_of(nodes[q]); },
+        [&](std::size_t q, const simulation::Outcome& out) { return First{to_cell(point(nodes[q]), out), record_of(out)}; },
+        label(fmt::format("{}: {} runs of {:g} s", what, nodes.size(), horizons_.front())));
+    runs_ += nodes.size();
+    std::vector<std::size_t> open;  // indices into nodes without a verdict yet
     for (std::size_t q = 0; q < nodes.size(); ++q) {
-      cells_[nodes[q]] = runs[q];
-      node_[nodes[q]] = Node::Simulated;
+      const std::size_t k = nodes[q];
+      cells_[k] = first[q].cell;
+      node_[k] = Node::Simulated;
+      settled_at_t_final_[k] = first[q].run.facts.settling_time;
+      if (!decide(k, first[q].run, 0, local[q], T, eps)) open.push_back(q);
     }
     simulations_ += nodes.size();
+    for (std::size_t h = 1; h < horizons_.size() && !open.empty(); ++h) {
+      const std::vector<RunRecord> again = simulate_all<RunRecord>(
+          open.size(),
+          [&](std::size_t q) {
+            simulation::Scenario sc = scenario_of(nodes[open[q]]);
+            sc.t_final = horizons_[h];
+            return sc;
+          },
+          [](std::size_t, const simulation::Outcome& out) { return record_of(out); },
+          label(fmt::format("{}: {} runs again, for {:g} s", what, open.size(), horizons_[h])));
+      runs_ += open.size();
+      std::vector<std::size_t> still;
+      for (std::size_t q = 0; q < open.size(); ++q)
+        if (!decide(nodes[open[q]], again[q], h, local[open[q]], T, eps)) still.push_back(open[q]);
+      open = std::move(still);
+    }
+    MSKSTAB_DEMAND(open.empty());
+  }
+  // Sets the verdict of node k from its run to horizons_[h]; false when it needs a longer run.
+  bool decide(std::size_t k, const RunRecord& r, std::size_t h, bool local, double T, double eps) {
+    const auto v = verdict(r.facts, horizons_[h], h + 1 == horizons_.size(), local, T, o_.t_final, eps);
+    if (!v) return false;
+    Cell& c = cells_[k];
+    c.convergence = v->convergence;
+    c.evidence = v->evidence;
+    c.why = v->why;
+    c.horizon = horizons_[h];
+    c.settling_time = r.facts.settling_time;
+    c.entry = r.entry;
+    clamp_active_[k] = c.clamp_active_fraction > 0 || r.clamp_active;
+    return true;
+  }
+  sweep::SweepOptions label(const std::string& what) const {
+    sweep::SweepOptions s = sweep_;
+    s.label = fmt::format("{}{}T = {:g} s, {} (tasks of {})", s.label, s.label.empty() ? "" : " ", setup_.controller.delay,
+                          what, kRunsPerTask);
+    return s;
   }
   // The end point of lattice node k.
   Vec2 point(std::size_t k) const {
@@ -247,11 +514,12 @@ class MapBuilder {
     }
   }
 
-  simulation::Scenario scenario_of(const Vec2& x, const Vec2& theta) const {
-    if (o_.over == Over::Targets) return scenario::build_scenario(scenario::Setup(setup_).set_target(x), model_);
+  simulation::Scenario scenario_of(std::size_t k) const {
+    if (o_.over == Over::Targets)
+      return scenario::build_scenario(scenario::Setup(setup_).set_target(point(k)), model_);
     simulation::Scenario sc = base_;
-    sc.x0 = x;
-    sc.theta0 = theta;
+    sc.x0 = point(k);
+    sc.theta0 = theta_[k];
     return sc;
   }
 
@@ -261,7 +529,12 @@ class MapBuilder {
     map.delay = setup_.controller.delay;
     map.fixed_end = o_.over == Over::Starts ? setup_.task.x_d : setup_.task.x0;
     map.spacing = o_.min_spacing;
+    map.t_final = o_.t_final;
+    map.max_horizon = o_.max_horizon;
     map.simulations = simulations_;
+    map.runs = runs_;
+    map.check = check_;
+    map.local = local_;
     map.excluded_targets = excluded_;
     map.lk_defined = setup_.controller.kind != control::ControllerKind::Ff && setup_.controller.delay > 0;
     std::optional<stability::LkGains> lk_gains;
@@ -271,7 +544,7 @@ class MapBuilder {
     }
     std::vector<double> ts, peaks;
     const int side = lattice_.side(), S = 1 << o_.levels();  // the first grid: every S-th node
-    double nearest = std::numeric_limits<double>::infinity();
+    double nearest = std::numeric_limits<double>::infinity(), nearest_unsettled = nearest;
     for (std::size_t k = 0; k < node_.size(); ++k) {
       if (node_[k] != Node::Simulated && node_[k] != Node::Inferred) continue;
       Cell c = cells_[k];
@@ -280,12 +553,20 @@ class MapBuilder {
         c.lk = r.c26 > 0 && r.c27 > 0;
       }
       map.cells.push_back(c);
-      switch (c.status) {
-        case Status::Settled: ++map.counts.settled; break;
-        case Status::NotSettled: ++map.counts.not_settled; break;
-        case Status::Diverged: ++map.counts.diverged; break;
-      }
-      if (c.status != Status::Settled) nearest = std::min(nearest, (c.x - map.fixed_end).norm());
+      map.counts.add(c);
+      map.inferred += !c.simulated;
+      if (!c.status_known)
+        ++map.settled_by_t_final.unknown;
+      else
+        switch (c.status) {
+          case Status::Settled: ++map.settled_by_t_final.settled; break;
+          case Status::NotSettled: ++map.settled_by_t_final.not_settled; break;
+          case Status::Diverged: ++map.settled_by_t_final.diverged; break;
+        }
+      const double d = (c.x - map.fixed_end).norm();
+      if (!converges(c.convergence)) nearest = std::min(nearest, d);
+      if (c.status != Status::Settled) nearest_unsettled = std::min(nearest_unsettled, d);  // unknown: not shown settled
+      if (c.simulated && !converges(c.convergence) && clamp_active_[k]) ++map.clamp_active_not_converging;
       // Quantiles over the first grid's nodes: an even sample of the region, where the refined
       // nodes crowd its boundary.
       const bool coarse = (int(k % side) - lattice_.n) % S == 0 && (int(k / side) - lattice_.n) % S == 0;
@@ -294,7 +575,11 @@ class MapBuilder {
         peaks.push_back(c.peak_tension);
       }
     }
-    if (std::isfinite(nearest)) map.all_settled_radius = nearest;
+    if (std::isfinite(nearest)) map.all_converge_radius = nearest;
+    if (std::isfinite(nearest_unsettled)) map.all_settled_radius = nearest_unsettled;
+    map.check.error_bound = map.inferred == 0              ? 0.0
+                            : map.check.last_samples == 0 ? 1.0
+                                                          : std::min(1.0, 3.0 / double(map.check.last_samples));
     map.settling_time_1mm = quantiles(ts);
     map.peak_tension = quantiles(peaks);
     return map;
@@ -302,25 +587,34 @@ class MapBuilder {
 
   scenario::Setup setup_;
   RegionOptions o_;
+  stability::RootOptions roots_;
   sweep::SweepOptions sweep_;
   model::ArmModel model_;
   simulation::Scenario base_;
+  std::vector<double> horizons_;
+  LocalDecay local_;
   Lattice lattice_{};
   std::vector<Node> node_;
   std::vector<Vec2> theta_;
   std::vector<Cell> cells_;
-  std::size_t simulations_ = 0, excluded_ = 0;
+  std::vector<int> owner_;  // the uniform block an inferred node takes its answers from
+  std::vector<std::optional<double>> settled_at_t_final_;  // t_s(settle_eps) of the run to t_final
+  std::vector<unsigned char> clamp_active_;  // a run of the node had the clamp act
+  std::vector<Block> uniform_;
+  InferenceCheck check_;
+  std::size_t simulations_ = 0, runs_ = 0, excluded_ = 0;
 };
 
 }  // namespace
 
-bool Map::all_settle_within(double radius) const {
-  if (radius <= 0) return counts.settled == counts.total();
-  return !all_settled_radius || *all_settled_radius > radius;
+bool Map::all_converge_within(double radius) const {
+  if (radius <= 0) return all_converge();
+  return !all_converge_radius || *all_converge_radius > radius;
 }
 
-simulation::Scenario cell_scenario(const scenario::Setup& setup, const RegionOptions& o, const Vec2& x) {
+simulation::Scenario cell_scenario(const scenario::Setup& setup, const RegionOptions& o, const Vec2& x, double horizon) {
   scenario::Setup s = map_setup(setup, o);
+  if (horizon > 0) s.task.t_final = horizon;
   if (o.over == Over::Starts)
     s.set_start(x);
   else
@@ -328,24 +622,34 @@ simulation::Scenario cell_scenario(const scenario::Setup& setup, const RegionOpt
   return scenario::build_scenario(s);
 }
 
-Map convergence_map(const scenario::Setup& setup, const RegionOptions& options, const sweep::SweepOptions& sweep) {
+Map convergence_map(const scenario::Setup& setup, const RegionOptions& options, const stability::RootOptions& roots,
+                    const sweep::SweepOptions& sweep) {
   options.validate();
-  return MapBuilder(setup, options, sweep).build();
+  const auto t0 = std::chrono::steady_clock::now();
+  Map m = MapBuilder(setup, options, roots, sweep).build();
+  m.wall_time = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return m;
 }
 
-DelaySweep delay_sweep(const scenario::Setup& setup, const RegionOptions& o, const sweep::SweepOptions& sweep) {
+DelaySweep delay_sweep(const scenario::Setup& setup, const RegionOptions& o, const stability::RootOptions& roots,
+                       const sweep::SweepOptions& sweep) {
   o.validate();
   DelaySweep d;
   d.region_radius = o.region_radius;
   d.margin_resolution = o.margin_resolution;
   const std::vector<double> delays = o.delays(setup.controller.delay);
-  auto map_at = [&](double T) { return convergence_map(scenario::Setup(setup).set_delay(T), o, sweep); };
+  d.swept = delays.size() > 1;
+  auto map_at = [&](double T) { return convergence_map(scenario::Setup(setup).set_delay(T), o, roots, sweep); };
+  using clock = std::chrono::steady_clock;
+  const auto t0 = clock::now();
   for (double T : delays) d.maps.push_back(map_at(T));
-  std::optional<std::size_t> lo;  // the largest delay of the sweep at which every cell settles
+  d.sweep_time = std::chrono::duration<double>(clock::now() - t0).count();
+  if (!d.swept) return d;
+  std::optional<std::size_t> lo;  // the largest delay of the sweep at which every cell converges
   for (std::size_t i = 0; i < d.maps.size(); ++i)
-    if (d.maps[i].all_settle_within(o.region_radius)) lo = i;
+    if (d.maps[i].all_converge_within(o.region_radius)) lo = i;
   if (!lo) return d;
-  for (std::size_t i = 0; i < *lo; ++i) d.non_monotone = d.non_monotone || !d.maps[i].all_settle_within(o.region_radius);
+  for (std::size_t i = 0; i < *lo; ++i) d.non_monotone = d.non_monotone || !d.maps[i].all_converge_within(o.region_radius);
   if (*lo + 1 == d.maps.size()) {
     d.regional_delay_margin = delays.back();
     d.margin_is_lower_bound = true;
@@ -353,12 +657,15 @@ DelaySweep delay_sweep(const scenario::Setup& setup, const RegionOptions& o, con
   }
   d.first_failure_above = *lo + 1;
   double a = delays[*lo], b = delays[*lo + 1];
+  const auto t1 = clock::now();
   while (b - a > o.margin_resolution) {
     const double mid = 0.5 * (a + b);
-    const Map m = map_at(mid);
+    d.bisection.push_back(map_at(mid));
+    const Map& m = d.bisection.back();
     d.bisection_simulations += m.simulations;
-    (m.all_settle_within(o.region_radius) ? a : b) = mid;
+    (m.all_converge_within(o.region_radius) ? a : b) = mid;
   }
+  d.bisection_time = std::chrono::duration<double>(clock::now() - t1).count();
   d.regional_delay_margin = a;
   return d;
 }
@@ -423,11 +730,13 @@ GainMap gain_map(const scenario::Setup& setup, const RegionOptions& o, const sta
       const stability::Roots r = stability::characteristic_roots(stability::linearize(model, sc->controller), roots);
       c.linear = r.verdict;
       c.spectral_abscissa = r.complete ? r.spectral_abscissa : std::nan("");
-      const Map m = convergence_map(s, each, sweep);
+      const Map m = convergence_map(s, each, roots, sweep);
       c.counts = m.counts;
-      c.all_settled_radius = m.all_settled_radius;
+      c.settled_by_t_final = m.settled_by_t_final;
+      c.all_converge_radius = m.all_converge_radius;
       c.simulations = m.simulations;
       g.simulations += m.simulations;
+      g.runs += m.runs;
       g.cells.push_back(c);
     }
   return g;
@@ -436,13 +745,13 @@ GainMap gain_map(const scenario::Setup& setup, const RegionOptions& o, const sta
 GainTally tally(const GainMap& map) {
   GainTally t;
   for (const GainCell& c : map.cells) {
-    const bool all = c.controller_exists && c.counts.total() > 0 && c.counts.settled == c.counts.total();
+    const bool all = c.controller_exists && c.counts.total() > 0 && c.counts.converging() == c.counts.total();
     const bool stable = c.linear == stability::Verdict::Stable;
     t.with_controller += c.controller_exists;
-    t.all_settle += all;
+    t.all_converge += all;
     t.linear_stable += stable;
     t.lk_target += c.lk_target;
-    t.all_settle_where_lk_fails += all && !c.lk_target;
+    t.all_converge_where_lk_fails += all && !c.lk_target;
     t.stable_where_some_fail += stable && !all;
   }
   return t;
@@ -450,9 +759,11 @@ GainTally tally(const GainMap& map) {
 
 BasinAnalysis basin_analysis(const scenario::Setup& setup, const RegionOptions& o, const stability::RootOptions& roots,
                              const sweep::SweepOptions& sweep) {
-  const auto t0 = std::chrono::steady_clock::now();
+  using clock = std::chrono::steady_clock;
+  const auto t0 = clock::now();
   setup.validate();
   o.validate();
+  roots.validate();
   if (o.gain_points > 0) require_gain_map(setup, o);  // before the delay sweep's work
   BasinAnalysis a;
   a.kind = setup.controller.kind;
@@ -460,61 +771,39 @@ BasinAnalysis basin_analysis(const scenario::Setup& setup, const RegionOptions& 
   a.gamma = a.kind == control::ControllerKind::Fb ? 0.0 : setup.controller.gains().gamma;
   a.x0 = setup.task.x0;
   a.x_d = setup.task.x_d;
+  a.delay = setup.controller.delay;
   a.t_final = o.t_final;
   a.settle_eps = setup.solver.settle_eps;
   a.options = o;
   sweep::SweepOptions s = sweep.label.empty() ? sweep::labelled(sweep, "basin") : sweep;
-  a.sweep = delay_sweep(setup, o, s);
-  a.simulations = a.sweep.bisection_simulations;
-  for (const Map& m : a.sweep.maps) a.simulations += m.simulations;
-  if (const Map* ending = a.sweep.ending_map()) {
-    a.causes = failure_causes(*ending, setup, o, s);
-    a.simulations += a.causes->runs - a.causes->diverged;
+  a.sweep = delay_sweep(setup, o, roots, s);
+  for (const Map& m : a.sweep.maps) {
+    a.simulations += m.simulations;
+    a.runs += m.runs;
   }
+  for (const Map& m : a.sweep.bisection) {
+    a.simulations += m.simulations;
+    a.runs += m.runs;
+  }
+  const auto t1 = clock::now();
   if (o.gain_points > 0) {
     a.gains_map = gain_map(setup, o, roots, sweep::labelled(s, s.label + " gains"));
     a.simulations += a.gains_map->simulations;
+    a.runs += a.gains_map->runs;
   }
-  a.wall_time = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  const auto t2 = clock::now();
+  a.wall_time = std::chrono::duration<double>(t2 - t0).count();
+  a.gain_map_time = std::chrono::duration<double>(t2 - t1).count();
+  a.sweep_time = a.sweep.sweep_time;
+  a.bisection_time = a.sweep.bisection_time;
   return a;
 }
 
 const Map* DelaySweep::ending_map() const {
   if (first_failure_above) return &maps[*first_failure_above];
   for (const Map& m : maps)
-    if (!m.all_settle_within(region_radius)) return &m;
+    if (!m.all_converge_within(region_radius)) return &m;
   return nullptr;
-}
-
-FailureCauses failure_causes(const Map& map, const scenario::Setup& setup, const RegionOptions& o,
-                             const sweep::SweepOptions& sweep) {
-  const double eps = setup.solver.settle_eps;
-  FailureCauses f;
-  f.delay = map.delay;
-  f.longer_t_final = kLongerHorizon * o.t_final;
-  std::vector<Vec2> again;  // the runs that neither settled nor diverged
-  for (const Cell& c : map.cells) {
-    if (!c.simulated || c.status == Status::Settled) continue;
-    ++f.runs;
-    f.clamp_active += c.clamp_active_fraction > 0;
-    if (c.status == Status::Diverged) {
-      ++f.diverged;
-      continue;
-    }
-    again.push_back(c.x);
-    if (c.final_error > 10 * eps && c.max_error_last_half_second - c.final_error < eps)
-      ++f.at_rest_elsewhere;
-    else
-      ++f.still_moving;
-  }
-  RegionOptions longer = o;
-  longer.t_final = f.longer_t_final;
-  const scenario::Setup at_delay = scenario::Setup(setup).set_delay(map.delay);
-  const std::vector<unsigned char> settled = simulate_all<unsigned char>(
-      again.size(), [&](std::size_t i) { return cell_scenario(at_delay, longer, again[i]); },
-      [](std::size_t, const simulation::Outcome& out) { return out.status == Status::Settled; }, sweep);
-  for (unsigned char s : settled) f.settle_later += s;
-  return f;
 }
 
 double refinement_saving(const Map& map) {
