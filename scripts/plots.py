@@ -51,6 +51,12 @@ def save(fig, path):
     plt.close(fig)
 
 
+def save_figure(fig, path):
+    """A figure whose layout is its own (constrained layout or a legend outside the axes)."""
+    fig.savefig(path, dpi=130, bbox_inches="tight")
+    plt.close(fig)
+
+
 def position_axes(axes, runs, xd):
     for ax, key, name in zip(axes, ("x", "y"), ("x", "y")):
         for label, (tr, _) in runs:
@@ -332,98 +338,172 @@ def pareto(d):
     save(fig, os.path.join(d, "pareto.png"))
 
 
+VERDICTS = ["converged", "slow", "not_converged"]
+VERDICT_COLORS = ["#e5f5e0", "#fee391", "#9e9e9e"]
+
+
+def basin_panels(s, maps):
+    """The maps worth a panel: the configured delay, the regional margin's delay (the largest map at
+    which every start converges) and the first delay above it at which some start does not."""
+    by_delay = {m["delay"]: m for m in maps}
+    picks = []
+    def add(T, why):
+        if T is not None and T in by_delay and all(T != p[0] for p in picks):
+            picks.append((T, why))
+    add(s.get("delay"), "configured delay")
+    rm = s["regional_delay_margin"]
+    if rm["value"] is not None:
+        add(rm["value"], "regional delay margin")
+        above = [m["delay"] for m in maps if m["delay"] > rm["value"] and not m["all_converge"]]
+        add(min(above) if above else None, "first delay above it")
+    for m in s["maps"]:  # fill up to four with the sweep's delays
+        if len(picks) >= 4:
+            break
+        add(m["delay"], "swept delay")
+    return sorted(picks)[:4]
+
+
 def basin(d):
-    """Convergence maps: status regions, settling time as colour, the LK region and the fixed end;
-    and, over a delay sweep, the settled fraction and the all-settled radius against T."""
+    """Convergence maps: each start's verdict as colour, t_s as contours, the settled-by-t_f boundary,
+    the LK region and the fixed end; over a delay sweep, the converging share and the number of starts
+    that do not converge against T, with the regional delay margin and its flags."""
     import numpy as np
     from matplotlib.colors import ListedColormap
+    import matplotlib.tri as mtri
 
     t = read_csv(os.path.join(d, "basin.csv"))
-    status = t["status"]
     with open(os.path.join(d, "summary.json")) as f:
         s = json.load(f)
     delay = np.array(t["delay"])
-    code = np.array([{"settled": 0, "not_settled": 1, "diverged": 2}[v] for v in status], dtype=float)
-    delays = sorted(set(delay))
-    shown = delays if len(delays) <= 4 else [delays[i] for i in np.linspace(0, len(delays) - 1, 4).round().astype(int)]
-    fig, axes = plt.subplots(1, len(shown), figsize=(4.6 * len(shown), 4.4), squeeze=False)
+    verdict = np.array([VERDICTS.index(v) for v in t["convergence"]], dtype=float)
+    settled = np.array([v == "settled" for v in t["status_at_t_final"]], dtype=float)
+    simulated = np.array(t["simulated"]) > 0
+    maps = s["maps"] + s.get("bisection_maps", [])
+    panels = basin_panels(s, maps)
+    n = len(panels)
+    cols = 1 if n == 1 else 2
+    rows = (n + cols - 1) // cols
+    fig, axes = plt.subplots(rows, cols, figsize=(4.2 * cols + 1.6, 4.2 * rows), squeeze=False,
+                             sharex=True, sharey=True, constrained_layout=True)
     over = s["over"]
     fixed = s["x_d"] if over == "starts" else s["x0"]
-    import matplotlib.tri as mtri
-
-    simulated = np.array(t["simulated"]) > 0
-    for ax, T in zip(axes[0], shown):
-        sel = delay == T
+    contours = None
+    for k, (T, why) in enumerate(panels):
+        ax = axes[k // cols][k % cols]
+        role = "sweep" if any(m["delay"] == T for m in s["maps"]) else "bisection"
+        sel = (delay == T) & (np.array(t["map"]) == role)
         x, y = np.array(t["x"])[sel], np.array(t["y"])[sel]
-        ux, uy, st = grid_image(x, y, code[sel])
-        # Status of every cell (run or inferred from a uniform cell of the refinement) ...
-        ax.pcolormesh(ux, uy, st, shading="nearest", cmap=ListedColormap(["#e5f5e0", "#9e9e9e", "#d62728"]),
-                      vmin=-0.5, vmax=2.5)
-        # ... and t_s(1 mm) of the runs that settled, interpolated between them inside the settled region.
-        ok = sel & simulated & (code == 0) & np.isfinite(np.array(t["t_s_1mm"]))
-        px, py, pt = np.array(t["x"])[ok], np.array(t["y"])[ok], np.array(t["t_s_1mm"])[ok]
-        m = None
+        ux, uy, img = grid_image(x, y, verdict[sel])
+        ax.pcolormesh(ux, uy, img, shading="nearest", cmap=ListedColormap(VERDICT_COLORS), vmin=-0.5,
+                      vmax=len(VERDICTS) - 0.5, rasterized=True)
+        # t_s of the simulated starts that converge, as contours inside the converging region.
+        ok = sel & simulated & (verdict <= 1) & np.isfinite(np.array(t["t_s"]))
+        px, py, pt = np.array(t["x"])[ok], np.array(t["y"])[ok], np.array(t["t_s"])[ok]
         if len(px) >= 3:
             tri = mtri.Triangulation(px, py)
             edge = 1.5 * np.sqrt(2) * s["grid_spacing"]
             xt, yt = px[tri.triangles], py[tri.triangles]
             longest = np.max(np.hypot(xt - np.roll(xt, 1, axis=1), yt - np.roll(yt, 1, axis=1)), axis=1)
             tri.set_mask(longest > edge)
-            m = ax.tricontourf(tri, pt, levels=np.linspace(0, s["t_final"], 21), cmap="viridis")
+            levels = np.arange(0.5, np.ceil(np.nanmax(pt)) + 0.5, 0.5)
+            if len(levels) >= 2:
+                contours = ax.tricontour(tri, pt, levels=levels, cmap="viridis", linewidths=0.7)
+        _, _, st = grid_image(x, y, settled[sel])
+        if np.nanmin(st) < 0.5 < np.nanmax(st):
+            ax.contour(ux, uy, np.nan_to_num(st, nan=1.0), levels=[0.5], colors="k", linewidths=0.8, linestyles=":")
         lk = np.array(t["lk"])[sel]
         if np.isfinite(lk).any() and lk[np.isfinite(lk)].max() > 0:
             _, _, lki = grid_image(x, y, lk)
             ax.contour(ux, uy, np.nan_to_num(lki), levels=[0.5], colors="k", linewidths=1.0, linestyles="--")
-        ax.plot(*fixed, "w*", ms=14, mec="k")
-        ax.set_aspect("equal")
-        ax.set_xlabel("x [m]")
-        ax.set_ylabel("y [m]")
-        mp = next(mm for mm in s["maps"] if abs(mm["delay"] - T) < 1e-12)
-        radius = mp["all_settled_radius"]
+        ax.plot(*fixed, "w*", ms=13, mec="k")
+        mp = next(m for m in maps if m["delay"] == T and m["map"] == role)
+        radius = mp["all_converge_radius"]
         if radius is not None:
-            ax.add_patch(plt.Circle(fixed, radius, fill=False, color="w", lw=1.5))
+            ax.add_patch(plt.Circle(fixed, radius, fill=False, color="k", lw=1.0))
         r = 1.02 * max(np.abs(x).max(), np.abs(y).max())
         ax.set_xlim(-r, r)
         ax.set_ylim(-r, r)
-        share = "100" if mp["all_settled"] else f"{100 * mp['fractions']['settled']:.2f}"
-        ax.set_title(f"T = {T:.3g} s: {share} % settle"
-                     + (f",\nall within {1000 * radius:.0f} mm (white circle)" if radius is not None else "\n"),
-                     fontsize=8)
-    if m is not None:
-        fig.colorbar(m, ax=axes[0].tolist(), label="t_s(1 mm) [s]", shrink=0.8)
+        ax.set_aspect("equal")
+        bad = mp["points"] - round(mp["converging_share"] * mp["points"])
+        share = "every start converges" if bad == 0 else f"{bad} of {mp['points']} starts do not converge"
+        ax.set_title(f"T = {T:g} s ({why})\n{share}" + (f"; all within {1000 * radius:.0f} mm" if radius else ""),
+                     fontsize=9)
+        if k % cols == 0:
+            ax.set_ylabel("y [m]")
+        if k // cols == rows - 1:
+            ax.set_xlabel("x [m]")
+    for k in range(n, rows * cols):
+        axes[k // cols][k % cols].set_visible(False)
+    handles = [plt.Rectangle((0, 0), 1, 1, fc=c, ec="0.5") for c in VERDICT_COLORS]
+    handles += [plt.Line2D([], [], color="k", ls=":", lw=0.8), plt.Line2D([], [], color="k", ls="--"),
+                plt.Line2D([], [], color="k", lw=1.0)]
+    labels = ["converged", f"slow (in the band only after t_f = {s['t_final']:g} s)",
+              f"not converged by {s['max_horizon']:g} s", f"edge of 'settled by t_f = {s['t_final']:g} s'",
+              "LK (26)-(27) hold inside", "every start converges inside"]
+    # Simulated starts that diverged, marked: why a start does not converge is known where it was run.
+    div = np.array([w == "diverged" for w in t["why_not_converged"]])
+    for k, (T, why) in enumerate(panels):
+        role = "sweep" if any(m["delay"] == T for m in s["maps"]) else "bisection"
+        sel = (delay == T) & (np.array(t["map"]) == role) & div
+        if sel.any():
+            axes[k // cols][k % cols].plot(np.array(t["x"])[sel], np.array(t["y"])[sel], "r.", ms=2)
+    handles.append(plt.Line2D([], [], color="r", marker=".", ls="", ms=4))
+    labels.append("diverged (simulated)")
+    fig.legend(handles, labels, loc="upper left", bbox_to_anchor=(1.0, 0.93), fontsize=8, frameon=False)
+    if contours is not None:
+        fig.colorbar(contours, ax=axes.ravel().tolist(), location="right", shrink=0.5,
+                     label="settling time t_s [s] (contours)")
     what = "start points to the target" if over == "starts" else "targets from the start"
     g = s["gains"]
-    fig.suptitle(f"{s['controller']}: {what} (Kp = {g['Kp'][0]:g} I, Kv = {g['Kv'][0]:g} I, gamma = {g['gamma']:g} N)\n"
-                 f"colour: t_s(1 mm); grey: not settled by t_f = {s['t_final']:g} s; red: diverged; "
-                 "dashed: LK (26)-(27) hold there", fontsize=9)
-    fig.savefig(os.path.join(d, "basin.png"), dpi=130, bbox_inches="tight")
-    plt.close(fig)
-    if len(delays) > 1:
-        dl = read_csv(os.path.join(d, "delays.csv"))
-        fig, ax = plt.subplots(figsize=(6.4, 4))
-        ax.plot(dl["delay"], np.array(dl["fraction_settled"]) * 100, "o-", label="starts that settle [%]")
-        ax.set_xlabel("delay T [s]")
-        ax.set_ylabel("settled [%]")
-        ax2 = ax.twinx()
-        ax2.plot(dl["delay"], np.array(dl["all_settled_radius"]) * 1000, "s--", color="tab:orange",
-                 label="all-settled radius [mm]")
-        ax2.set_ylabel("all-settled radius [mm]")
+    name = {"fbff": "FB+FF", "fb": "FB", "ff": "FF"}.get(s["controller"], s["controller"])
+    fig.suptitle(f"{name}: {what} (Kp = {g['Kp'][0]:g} I, Kv = {g['Kv'][0]:g} I"
+                 + (f", gamma = {g['gamma']:g} N" if s["controller"] != "fb" else "") + ")", fontsize=10)
+    save_figure(fig, os.path.join(d, "basin.png"))
+    sweep_maps = s["maps"]
+    if len(sweep_maps) > 1:
+        fig, (ax, axn) = plt.subplots(2, 1, figsize=(6.4, 5.6), sharex=True, constrained_layout=True)
+        T = [m["delay"] for m in sweep_maps]
+        bis = s.get("bisection_maps", [])
+        ax.plot(T, [100 * m["converging_share"] for m in sweep_maps], "o-", label="converge (verdict)")
+        ax.plot(T, [100 * m["settled_share"] for m in sweep_maps], "s--", ms=4, color="0.5",
+                label=f"settled by t_f = {s['t_final']:g} s")
+        if bis:
+            ax.plot([m["delay"] for m in bis], [100 * m["converging_share"] for m in bis], "x", color="k",
+                    label="bisection maps")
+        ax.set_ylabel("starts [%]")
+        ax.set_ylim(-3, 103)
+        notconv = lambda m: m["points"] - round(m["converging_share"] * m["points"])
+        axn.plot(T, [notconv(m) for m in sweep_maps], "o-")
+        if bis:
+            axn.plot([m["delay"] for m in bis], [notconv(m) for m in bis], "x", color="k")
+        axn.set_yscale("symlog", linthresh=1)
+        axn.set_ylim(bottom=0)
+        axn.set_ylabel("starts that do not converge")
+        axn.set_xlabel("delay T [s]")
+        axn.set_xticks(T)
+        axn.set_xticklabels([f"{v:g}" for v in T], rotation=45 if len(T) > 8 else 0, fontsize=8)
         rm = s["regional_delay_margin"]
         if rm["value"] is not None:
-            ax.axvline(rm["value"], color="k", lw=1, ls=":", label=f"regional delay margin {rm['value']:.3f} s")
-        ax.legend(loc="lower left", fontsize=8)
-        ax2.legend(loc="upper right", fontsize=8)
-        ax.grid(alpha=0.3)
-        save(fig, os.path.join(d, "delays.png"))
+            flags = [f for f, on in (("a lower bound only", rm["lower_bound_only"]),
+                                     ("non-monotone: fails at a smaller delay too", rm["non_monotone"])) if on]
+            label = f"regional delay margin {rm['value']:g} s" + (f" ({'; '.join(flags)})" if flags else "")
+            for a in (ax, axn):
+                a.axvline(rm["value"], color="k", lw=1, ls=":", label=label if a is ax else None)
+        else:
+            ax.set_title("no delay of the sweep has every start converge", fontsize=9)
+        for a in (ax, axn):
+            a.grid(alpha=0.3)
+        ax.legend(fontsize=8, loc="lower left")
+        save_figure(fig, os.path.join(d, "delays.png"))
     if os.path.exists(os.path.join(d, "gains.csv")):
         g = read_csv(os.path.join(d, "gains.csv"))
         second = "kv" if "kv" in g else "gamma"
-        ux, uy, frac = grid_image(np.array(g["kp"]), np.array(g[second]), np.array(g["fraction_settled"]) * 100)
+        ux, uy, frac = grid_image(np.array(g["kp"]), np.array(g[second]), np.array(g["converging_share"]) * 100)
         _, _, lin = grid_image(np.array(g["kp"]), np.array(g[second]), np.array(g["linear_stable"]))
         _, _, lk = grid_image(np.array(g["kp"]), np.array(g[second]), np.array(g["lk_target"]))
-        fig, ax = plt.subplots(figsize=(6.4, 5))
+        fig, ax = plt.subplots(figsize=(6.4, 5), constrained_layout=True)
         m = ax.pcolormesh(ux, uy, frac, shading="nearest", cmap="magma", vmin=0, vmax=100)
-        fig.colorbar(m, ax=ax, label="starts that settle [%]")
+        fig.colorbar(m, ax=ax, label="starts that converge [%]")
         if np.nanmax(lin) > 0 and np.nanmin(lin) < 1:
             ax.contour(ux, uy, np.nan_to_num(lin), levels=[0.5], colors="c", linewidths=1.5)
         if np.nanmax(lk) > 0 and np.nanmin(lk) < 1:
@@ -434,10 +514,10 @@ def basin(d):
         ax.plot([], [], "w--", label="LK (26)-(27) at the target inside")
         ax.set_xlabel("kp [N/m]  (Kp = kp I)")
         ax.set_ylabel("kv [N s/m]  (Kv = kv I)" if second == "kv" else "gamma [N]")
-        ax.set_title(f"{s['controller']}, T = {s['gain_map']['delay']:g} s: share of starts that settle by "
-                     f"t_f = {s['t_final']:g} s\n({s['gain_map']['grid_spacing'] * 1000:g} mm start grid)", fontsize=9)
+        ax.set_title(f"{s['controller']}, T = {s['gain_map']['delay']:g} s: share of starts that converge\n"
+                     f"({s['gain_map']['grid_spacing'] * 1000:g} mm start grid)", fontsize=9)
         ax.legend(fontsize=7, loc="upper right", facecolor="0.8")
-        save(fig, os.path.join(d, "gains.png"))
+        save_figure(fig, os.path.join(d, "gains.png"))
 
 
 def main(argv):
