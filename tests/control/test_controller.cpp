@@ -1,5 +1,7 @@
 #include "mskstab/control/controller.hpp"
 
+#include <fmt/format.h>
+
 #include "helpers.hpp"
 
 namespace mskstab::control {
@@ -80,6 +82,35 @@ TEST(Controller, ClampCutsPushesAndTheUpperLimit) {
   a << -1, 0, 50, 150, 100, 3;
   EXPECT_FALSE(apply_clamp(c, a));
   EXPECT_EQ(a[0], -1);
+}
+
+// Issue 24: FB has no internal force, so every tension is zero at the target and the clamp cuts
+// one muscle of each antagonist pair for any small error; FB+FF's v_d > 0 keeps the clamp off near
+// the target, unless the upper limit is at or below a v_d_i; without the clamp nothing is cut.
+TEST(Controller, ClampIsActiveAtTheTargetWhereAnyVdSitsOnOrOutsideTheClampInterval) {
+  ControllerOptions o;
+  const Controller fbff = make_controller(kModel, o, kTarget, model::Branch::Up);
+  EXPECT_FALSE(clamp_active_at_target(fbff));
+  EXPECT_EQ(linearisation_describes(fbff), "arm");
+  o.kind = ControllerKind::Fb;
+  const Controller fb = make_controller(kModel, o, kTarget, model::Branch::Up);
+  EXPECT_TRUE(clamp_active_at_target(fb));
+  EXPECT_EQ(muscles_clamped_at_target(fb), (std::vector<int>{0, 1, 2, 3, 4, 5}));
+  EXPECT_EQ(linearisation_describes(fb),
+            "unclamped arm (the tension clamp is active at the target: v_d_i = 0 for muscles 1, 2, 3, 4, 5, 6)");
+  Controller c = fb;
+  c.clamp = false;
+  EXPECT_FALSE(clamp_active_at_target(c));
+  c = fbff;
+  c.clamp = false;
+  EXPECT_FALSE(clamp_active_at_target(c));
+  c = fbff;  // an upper limit at the largest v_d_i: cut there however small the error
+  int top = 0;
+  c.tension_max = c.v_d.maxCoeff(&top);
+  EXPECT_EQ(muscles_clamped_at_target(c), std::vector<int>{top});
+  EXPECT_NE(linearisation_describes(c).find(fmt::format("v_d_i >= tension_max = {:g} N for muscles {}", c.tension_max,
+                                                        top + 1)),
+            std::string::npos);
 }
 
 TEST(Controller, GainsThatAreNotPositiveDefiniteAreRejected) {

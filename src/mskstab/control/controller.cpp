@@ -1,5 +1,6 @@
 #include "mskstab/control/controller.hpp"
 
+#include <algorithm>
 #include <cmath>
 
 #include <fmt/ranges.h>
@@ -55,6 +56,23 @@ Controller make_controller(const model::ArmModel& model, const ControllerOptions
               key, i + 1, c.v_d[i], fmt::join(c.v_d, ", "));
   }
   return c;
+}
+
+std::string linearisation_describes(const Controller& c) {
+  const std::vector<int> cut = muscles_clamped_at_target(c);
+  if (cut.empty()) return "arm";
+  const ClampBounds b = clamp_bounds(c);
+  std::vector<int> low, high;  // numbered from 1
+  for (int i : cut) (c.v_d[i] <= b.lo ? low : high).push_back(i + 1);
+  std::string what;
+  if (!low.empty())
+    what += fmt::format("v_d_i {} 0 for muscles {}",
+                        std::all_of(low.begin(), low.end(), [&](int i) { return c.v_d[i - 1] == 0; }) ? "=" : "<=",
+                        fmt::join(low, ", "));
+  if (!high.empty())
+    what += fmt::format("{}v_d_i >= tension_max = {:g} N for muscles {}", what.empty() ? "" : "; ", b.hi,
+                        fmt::join(high, ", "));
+  return fmt::format("unclamped arm (the tension clamp is active at the target: {})", what);
 }
 
 }  // namespace mskstab::control

@@ -5,6 +5,7 @@
 #include <limits>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include "mskstab/enum_names.hpp"
 #include "mskstab/fields.hpp"
@@ -168,6 +169,25 @@ inline bool apply_clamp(const Controller& c, Vec6& alpha) {
   }
   return cut;
 }
+
+// The muscles whose tension the clamp cuts at the target or within every neighbourhood of it: with
+// the clamp on, those with v_d_i at or outside [lo, hi] of clamp_bounds (FB has v_d = 0: every
+// muscle). Where any is, the clamp is active however small the error, the closed loop is not
+// smooth at the target, and its linearisation (stability/linearization.hpp, which omits the clamp)
+// describes the unclamped arm only.
+inline std::vector<int> muscles_clamped_at_target(const Controller& c) {
+  std::vector<int> out;
+  if (!c.clamp) return out;
+  const ClampBounds b = clamp_bounds(c);
+  for (int i = 0; i < 6; ++i)
+    if (!(c.v_d[i] > b.lo && c.v_d[i] < b.hi)) out.push_back(i);
+  return out;
+}
+inline bool clamp_active_at_target(const Controller& c) { return !muscles_clamped_at_target(c).empty(); }
+// What the linearisation at the target describes: "unclamped arm (the tension clamp is active at the
+// target: v_d_i = 0 for muscles 1, 2, 3, 4, 5, 6)" where the clamp is active there (muscles numbered
+// from 1), else "arm" (the clamp is off, or inactive near the target).
+std::string linearisation_describes(const Controller& c);
 
 }  // namespace mskstab::control
 
