@@ -263,5 +263,55 @@ TEST(DelayMargins, CrossingFrequenciesOfADecoupledCaseInClosedForm) {
   for (std::size_t i = 0; i < found.size(); ++i) EXPECT_NEAR(found[i], expected[i], 1e-12 * expected[i]);
 }
 
+// Issue 24: FB 0.1 um inside the reach. det Bp = det(J)^2 det Kp nearly vanishes (3.2e-6 against
+// terms of 6.6), so the resultant has zeros near w = 0 (one at 4.5e-7 rad/s) far below the rounding
+// of its double-precision coefficients; the isolation ran out and the margin read 0.0 ("unstable
+// without delay") beside a certified "stable at zero". Isolated again in quadruple precision: the
+// crossing at w = 5.025 rad/s, T = 0.235746 s.
+TEST(DelayMargins, ANearlySingularTargetIsIsolatedInQuadruplePrecision) {
+  const LinearDelaySystem y =
+      paper(kFb, {test::delay(0.05), test::target(Vec2(0.5489999, 0.0)), test::gains(kFb, 20.0, 2.0)});
+  const DelayMargins dm = delay_margins(y, 3.0);
+  EXPECT_TRUE(dm.frequencies_complete);
+  EXPECT_EQ(dm.limited_by, ScanLimit::None);
+  EXPECT_TRUE(dm.stable_at_zero);
+  ASSERT_TRUE(dm.delay_margin.has_value());
+  EXPECT_TRUE(dm.margin_certified);
+  EXPECT_TRUE(dm.margin_reason.empty());
+  EXPECT_NEAR(*dm.delay_margin, 0.235746, 1e-6);
+  ASSERT_FALSE(dm.crossings.empty());
+  EXPECT_NEAR(dm.crossings.front().omega, 5.02505, 1e-4);
+  LinearDelaySystem at = y;
+  for (const double T : {*dm.delay_margin - 1e-3, *dm.delay_margin + 1e-3}) {
+    at.T = T;
+    EXPECT_EQ(characteristic_roots(at).verdict, T < *dm.delay_margin ? Verdict::Stable : Verdict::Unstable) << T;
+  }
+  expect_intervals_agree_with_roots(y, dm, 2);
+}
+
+// A margin that is not proven is no number: empty, with its reason and what is proven (stable on
+// [0, stable_below)). Budgets of the counts that let the count at T = 0 through but not all later ones.
+TEST(DelayMargins, AnUncertifiedMarginIsEmptyWithItsReason) {
+  const LinearDelaySystem y = paper(kFb, {test::gains(kFb, 200, 30)});
+  int uncertified_but_stable_at_zero = 0;
+  for (const std::size_t evaluations : {100, 150, 200, 300, 400, 600, 800, 1200, 1600, 2400, 3200}) {
+    RootOptions o;
+    o.max_contour_evaluations = evaluations;
+    const DelayMargins dm = delay_margins(y, 3.0, o);
+    if (dm.margin_certified) {
+      EXPECT_TRUE(dm.delay_margin.has_value() || dm.margin_reason.rfind("none: stable", 0) == 0) << evaluations;
+      continue;
+    }
+    EXPECT_FALSE(dm.delay_margin.has_value()) << evaluations;
+    EXPECT_EQ(dm.margin_reason.rfind("not certified: ", 0), 0u) << dm.margin_reason;
+    EXPECT_EQ(dm.stable_below.has_value(), dm.stable_at_zero) << evaluations;
+    if (!dm.stable_below) continue;
+    ++uncertified_but_stable_at_zero;
+    for (const DelayInterval& iv : dm.intervals)
+      if (iv.from < *dm.stable_below) EXPECT_EQ(iv.verdict, Verdict::Stable) << iv.from;
+  }
+  EXPECT_GT(uncertified_but_stable_at_zero, 0);
+}
+
 }  // namespace
 }  // namespace mskstab::stability

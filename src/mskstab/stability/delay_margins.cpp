@@ -2,9 +2,12 @@
 
 #include <algorithm>
 #include <cmath>
+#include <complex>
 #include <limits>
+#include <type_traits>
 
 #include <Eigen/LU>
+#include <fmt/format.h>
 
 #include "mskstab/cancel.hpp"
 #include "mskstab/stability/root_count.hpp"
@@ -34,78 +37,109 @@ constexpr double kClusterWindow = 1e-8;
 constexpr std::size_t kMarginEvaluationFactor = 20;
 
 // ---- the resultant S(u), u = w / rho -----------------------------------------------------------------
+//
+// Built and isolated in double precision; where that cannot finish (a resultant whose coefficients
+// cancel, such as FB at a nearly singular target, where det Bp = det(J)^2 det Kp nearly vanishes
+// and S has a cluster of zeros near w = 0 far below the double-precision rounding of its terms),
+// again in quadruple precision (__float128, 113-bit mantissa): the same validated tests with the
+// rounding bound in units of that precision's epsilon. The majorant (a bound, not a value) stays in
+// double.
 
-using Poly = std::vector<Complex>;  // ascending coefficients
+__extension__ typedef __float128 Quad;
+template <class R>
+constexpr double epsilon_of() {
+  if constexpr (std::is_same_v<R, double>) return kEps;
+  else return 1.925929944387235853055977942584927319e-34;  // 2^-112
+}
+inline double abs_of(double x) { return std::abs(x); }
+inline Quad abs_of(Quad x) { return x < 0 ? -x : x; }
 
-Poly mul(const Poly& a, const Poly& b) {
-  Poly c(a.size() + b.size() - 1, 0.0);
+template <class R>
+using Poly = std::vector<std::complex<R>>;  // ascending coefficients
+
+template <class R>
+Poly<R> mul(const Poly<R>& a, const Poly<R>& b) {
+  Poly<R> c(a.size() + b.size() - 1, R(0));
   for (std::size_t i = 0; i < a.size(); ++i)
     for (std::size_t j = 0; j < b.size(); ++j) c[i + j] += a[i] * b[j];
   return c;
 }
-Poly combine(const Poly& a, const Poly& b, double sign) {
-  Poly c(std::max(a.size(), b.size()), 0.0);
+template <class R>
+Poly<R> combine(const Poly<R>& a, const Poly<R>& b, double sign) {
+  Poly<R> c(std::max(a.size(), b.size()), R(0));
   for (std::size_t i = 0; i < a.size(); ++i) c[i] += a[i];
-  for (std::size_t i = 0; i < b.size(); ++i) c[i] += sign * b[i];
+  for (std::size_t i = 0; i < b.size(); ++i) c[i] += R(sign) * b[i];
   return c;
 }
-Poly conj(Poly a) {
-  for (Complex& c : a) c = std::conj(c);
+template <class R>
+Poly<R> conj(Poly<R> a) {
+  for (auto& c : a) c = std::conj(c);
   return a;
 }
 
 // A real polynomial in u whose real zeros include every crossing frequency, with its majorant (the
 // same expression with absolute coefficients and every sign +), which bounds every term of the
 // computation and so its rounding.
+template <class R>
 struct Factor {
-  std::vector<double> s, sa;
+  std::vector<R> s;
+  std::vector<double> sa;
 };
 
 // The factors of S(u), u = w / rho. In general S itself; when P and Q are real for real w (D = 0 and
 // Bv = 0) S = (a2 - a0)^2 ((a2 + a0)^2 - a1^2), whose squared factor would hide its zeros in
 // rounding, so the two factors are isolated separately (a complex pair on the circle has
-// z1 z2 = a0 / a2 = 1; a real root there is z = +-1).
-std::vector<Factor> resultant_factors(const LinearDelaySystem& y, double rho) {
+// z1 z2 = a0 / a2 = 1; a real root there is z = +-1). The coefficients are computed in R from the
+// system's (double) entries, the majorant in double.
+template <class R>
+std::vector<Factor<R>> resultant_factors(const LinearDelaySystem& y, double rho) {
   const bool real_pq = y.D.isZero(0) && y.Bv.isZero(0);
-  auto build = [&](bool majorant) {
+  auto build = [&](auto zero, bool majorant) {
+    using F = decltype(zero);
+    using C = std::complex<F>;
+    using P_ = Poly<F>;
     const double sub = majorant ? 1.0 : -1.0;
-    auto c = [&](Complex v) { return majorant ? Complex(std::abs(v)) : v; };
+    const F r = F(rho);
+    auto c = [&](C v) { return majorant ? C(std::abs(std::complex<double>(double(v.real()), double(v.imag())))) : v; };
     auto P = [&](int i, int j) {
-      return Poly{c(y.K(i, j)), c(Complex(0, rho * y.D(i, j))), c(-rho * rho * y.M(i, j))};
+      return P_{c(C(F(y.K(i, j)))), c(C(0, r * F(y.D(i, j)))), c(C(-r * r * F(y.M(i, j))))};
     };
-    auto Q = [&](int i, int j) { return Poly{c(y.Bp(i, j)), c(Complex(0, rho * y.Bv(i, j)))}; };
-    const Poly a0 = combine(mul(P(0, 0), P(1, 1)), mul(P(0, 1), P(1, 0)), sub);  // det P
-    const Poly a2 = combine(mul(Q(0, 0), Q(1, 1)), mul(Q(0, 1), Q(1, 0)), sub);  // det Q
-    const Poly a1 = combine(combine(mul(P(0, 0), Q(1, 1)), mul(Q(0, 0), P(1, 1)), 1.0),
-                            combine(mul(P(0, 1), Q(1, 0)), mul(Q(0, 1), P(1, 0)), 1.0), sub);
-    std::vector<Poly> out;
+    auto Q = [&](int i, int j) { return P_{c(C(F(y.Bp(i, j)))), c(C(0, r * F(y.Bv(i, j))))}; };
+    const P_ a0 = combine(mul(P(0, 0), P(1, 1)), mul(P(0, 1), P(1, 0)), sub);  // det P
+    const P_ a2 = combine(mul(Q(0, 0), Q(1, 1)), mul(Q(0, 1), Q(1, 0)), sub);  // det Q
+    const P_ a1 = combine(combine(mul(P(0, 0), Q(1, 1)), mul(Q(0, 0), P(1, 1)), 1.0),
+                          combine(mul(P(0, 1), Q(1, 0)), mul(Q(0, 1), P(1, 0)), 1.0), sub);
+    std::vector<P_> out;
     if (real_pq) {
-      const Poly sum = combine(a2, a0, 1.0);
+      const P_ sum = combine(a2, a0, 1.0);
       out = {combine(a2, a0, sub), combine(mul(sum, sum), mul(a1, a1), sub)};
     } else {
-      const Poly u = combine(mul(a2, conj(a2)), mul(a0, conj(a0)), sub);
-      const Poly v = combine(mul(a2, conj(a1)), mul(a1, conj(a0)), sub);
+      const P_ u = combine(mul(a2, conj(a2)), mul(a0, conj(a0)), sub);
+      const P_ v = combine(mul(a2, conj(a1)), mul(a1, conj(a0)), sub);
       out = {combine(mul(u, u), mul(v, conj(v)), sub)};
     }
-    std::vector<std::vector<double>> real(out.size());
+    std::vector<std::vector<F>> real(out.size());
     for (std::size_t f = 0; f < out.size(); ++f)
-      for (const Complex& k : out[f]) real[f].push_back(k.real());  // real on the real axis
+      for (const C& k : out[f]) real[f].push_back(k.real());  // real on the real axis
     return real;
   };
-  const auto s = build(false), sa = build(true);
-  std::vector<Factor> factors;
+  const auto s = build(R(0), false);
+  const auto sa = build(0.0, true);
+  std::vector<Factor<R>> factors;
   for (std::size_t f = 0; f < s.size(); ++f) factors.push_back({s[f], sa[f]});
   return factors;
 }
 
-double horner(const std::vector<double>& c, double x) {
-  double v = 0;
+template <class R>
+R horner(const std::vector<R>& c, R x) {
+  R v = 0;
   for (std::size_t k = c.size(); k-- > 0;) v = v * x + c[k];
   return v;
 }
 
 // The Taylor coefficients S^(j)(x) / j! of the polynomial at x (repeated synthetic division).
-std::vector<double> taylor_at(std::vector<double> c, double x) {
+template <class R>
+std::vector<R> taylor_at(std::vector<R> c, R x) {
   const std::size_t n = c.size();
   for (std::size_t j = 0; j < n; ++j)
     for (std::size_t k = n - 1; k > j; --k) c[k - 1] += x * c[k];
@@ -116,19 +150,23 @@ std::vector<double> taylor_at(std::vector<double> c, double x) {
 // is finite), with the rounding of each computed coefficient bounded by the majorant's:
 //   value: |S(m)| - rounding;   change: max over the interval of |S(w) - S(m)|;
 //   slope: |S'(m)| - rounding;  slope_change: max of |S'(w) - S'(m)|.
+template <class R>
 struct LocalBounds {
-  double value, change, slope, slope_change;
+  R value, change, slope, slope_change;
 };
 
-LocalBounds local_bounds(const std::vector<double>& s, const std::vector<double>& sa, double m, double h,
-                         double rounding) {
-  const std::vector<double> t = taylor_at(s, m), ta = taylor_at(sa, m);
-  LocalBounds b{std::abs(t[0]) - rounding * ta[0], 0, t.size() > 1 ? std::abs(t[1]) - rounding * ta[1] : 0, 0};
-  double hj = 1;
+template <class R>
+LocalBounds<R> local_bounds(const std::vector<R>& s, const std::vector<double>& sa, double m, double h,
+                            double rounding) {
+  const std::vector<R> t = taylor_at(s, R(m));
+  const std::vector<double> ta = taylor_at(sa, m);
+  LocalBounds<R> b{abs_of(t[0]) - R(rounding * ta[0]), R(0),
+                   t.size() > 1 ? abs_of(t[1]) - R(rounding * ta[1]) : R(0), R(0)};
+  R hj = 1;
   for (std::size_t j = 1; j < t.size(); ++j) {
-    hj *= h;
-    b.change += (std::abs(t[j]) + rounding * ta[j]) * hj;
-    if (j + 1 < t.size()) b.slope_change += (j + 1) * (std::abs(t[j + 1]) + rounding * ta[j + 1]) * hj;
+    hj *= R(h);
+    b.change += (abs_of(t[j]) + R(rounding * ta[j])) * hj;
+    if (j + 1 < t.size()) b.slope_change += R(j + 1) * (abs_of(t[j + 1]) + R(rounding * ta[j + 1])) * hj;
   }
   return b;
 }
@@ -231,8 +269,10 @@ Verdict verdict_of(const std::optional<int>& unstable) {
 namespace {
 
 // The real zeros of one factor on [0, u_max], by the validated bisection; false when out of budget.
-bool isolate_zeros(const Factor& r, double u_max, std::size_t& evaluations, std::vector<CandidateFrequency>& zeros) {
-  auto rounding = [&](double u) { return kResultantRounding * horner(r.sa, u); };
+template <class R>
+bool isolate_zeros(const Factor<R>& r, double u_max, std::size_t& evaluations, std::vector<CandidateFrequency>& zeros) {
+  constexpr double kRounding = kResultantRounding / kEps * epsilon_of<R>();
+  auto rounding = [&](double u) { return kRounding * horner(r.sa, u); };
   struct Interval {
     double a, b;
   };
@@ -242,17 +282,17 @@ bool isolate_zeros(const Factor& r, double u_max, std::size_t& evaluations, std:
     stack.pop_back();
     if (++evaluations > kIsolationBudget) return false;
     const double m = 0.5 * (iv.a + iv.b), h = 0.5 * (iv.b - iv.a);
-    const LocalBounds lb = local_bounds(r.s, r.sa, m, h, kResultantRounding);
+    const LocalBounds<R> lb = local_bounds(r.s, r.sa, m, h, kRounding);
     if (lb.value > lb.change) continue;  // no zero on [a, b]
     if (lb.slope > lb.slope_change) {    // the slope keeps its sign: at most one zero
-      const double Sa = horner(r.s, iv.a), Sb = horner(r.s, iv.b);
-      if (std::abs(Sa) > rounding(iv.a) && std::abs(Sb) > rounding(iv.b)) {
+      const R Sa = horner(r.s, R(iv.a)), Sb = horner(r.s, R(iv.b));
+      if (abs_of(Sa) > R(rounding(iv.a)) && abs_of(Sb) > R(rounding(iv.b))) {
         if ((Sa > 0) == (Sb > 0)) continue;  // monotone without a sign change: none
         double lo = iv.a, hi = iv.b;         // exactly one: bisect it down
         const bool rising = Sb > 0;
         for (int it = 0; it < 200 && hi - lo > 4 * kEps * hi; ++it) {
           const double c = 0.5 * (lo + hi);
-          ((horner(r.s, c) > 0) == rising ? hi : lo) = c;
+          ((horner(r.s, R(c)) > 0) == rising ? hi : lo) = c;
         }
         zeros.push_back({0.5 * (lo + hi), true});
         continue;
@@ -268,6 +308,16 @@ bool isolate_zeros(const Factor& r, double u_max, std::size_t& evaluations, std:
   return true;
 }
 
+// The zeros of every factor of S in precision R; false when the isolation ran out of its budget.
+template <class R>
+bool isolate_resultant(const LinearDelaySystem& y, double rho, double u_max, std::vector<CandidateFrequency>& zeros) {
+  std::size_t evaluations = 0;
+  zeros.clear();
+  for (const Factor<R>& f : resultant_factors<R>(y, rho))
+    if (!isolate_zeros(f, u_max, evaluations, zeros)) return false;
+  return true;
+}
+
 }  // namespace
 
 std::optional<std::vector<CandidateFrequency>> crossing_frequencies(const LinearDelaySystem& y, double omega_max) {
@@ -275,9 +325,8 @@ std::optional<std::vector<CandidateFrequency>> crossing_frequencies(const Linear
   const double rho = std::max(1.0, omega_max);
   const double u_max = omega_max / rho * (1 + 1e-9);
   std::vector<CandidateFrequency> zeros;  // in u
-  std::size_t evaluations = 0;
-  for (const Factor& f : resultant_factors(y, rho))
-    if (!isolate_zeros(f, u_max, evaluations, zeros)) return std::nullopt;
+  if (!isolate_resultant<double>(y, rho, u_max, zeros) && !isolate_resultant<Quad>(y, rho, u_max, zeros))
+    return std::nullopt;
   std::sort(zeros.begin(), zeros.end(),
             [](const CandidateFrequency& a, const CandidateFrequency& b) { return a.omega < b.omega; });
   std::vector<CandidateFrequency> out;
@@ -327,6 +376,7 @@ DelayMargins delay_margins(const LinearDelaySystem& y0, double t_max, const Root
   LinearDelaySystem y = y0;
   y.T = 0;
   const std::optional<int> unstable_at_zero = count_unstable(y);
+  const bool zero_out_of_evaluations = out_of_evaluations;
   out.at_zero = verdict_of(unstable_at_zero);
   out.stable_at_zero = out.at_zero == Verdict::Stable;
   out.omega_bound = root_modulus_bound(y, 0.0);  // e^{-0 T} = 1: the same bound for every delay
@@ -423,16 +473,32 @@ DelayMargins delay_margins(const LinearDelaySystem& y0, double t_max, const Root
   for (const DelayInterval& iv : out.intervals)
     if (iv.verdict == Verdict::Stable) out.stable_intervals.emplace_back(iv.from, iv.to);
 
-  // 4. The margin: the first delay at which stability is lost, or not provably kept.
+  // 4. The margin: the first delay at which stability is lost, only where that is proven; else the
+  // reason, and what is proven (stable on [0, stable_below)).
   if (out.at_zero == Verdict::Unstable) {
     out.delay_margin = 0.0;
   } else if (out.at_zero == Verdict::Undecided) {
     out.margin_certified = false;
+    out.margin_reason = fmt::format(
+        "not certified: the count at T = 0 failed ({})",
+        zero_out_of_evaluations ? "analysis.max_contour_evaluations" : "a root on or too near the imaginary axis");
   } else {
+    out.margin_reason = fmt::format("none: stable for every delay in [0, {:g}] s", t_max);
     for (const DelayInterval& iv : out.intervals)
       if (iv.verdict != Verdict::Stable) {
-        out.delay_margin = iv.from;  // stable on [0, from)
-        out.margin_certified = iv.verdict == Verdict::Unstable;
+        out.margin_reason.clear();
+        if (iv.verdict == Verdict::Unstable) {
+          out.delay_margin = iv.from;  // stable on [0, from), unstable after
+          break;
+        }
+        out.margin_certified = false;
+        out.stable_below = iv.from;
+        const std::string why = out.limited_by != ScanLimit::None
+                                    ? mskstab::to_string(out.limited_by)
+                                    : std::string("a crossing that could not be resolved, or a count that failed");
+        out.margin_reason =
+            iv.from > 0 ? fmt::format("not certified: stable on [0, {:g}) s, undecided after ({})", iv.from, why)
+                        : fmt::format("not certified: stable at T = 0, undecided for every T > 0 ({})", why);
         break;
       }
   }

@@ -22,6 +22,14 @@
 // argument-principle count of roots in Re s >= 0 at its midpoint (root_count.hpp), so a cut that is
 // not a stability switch costs one count and changes nothing.
 //
+// Precision: the resultant is built and isolated in double; where that cannot finish (its
+// coefficients cancel, e.g. FB at a nearly singular target, det Bp ~ det(J)^2), again in quadruple
+// precision, with the same validated tests.
+//
+// Margin: a number only when proven (0 when unstable without delay); when the first interval that
+// is not stable is undecided, or the count at T = 0 fails, it is empty with margin_reason, and
+// stable_below says what is proven.
+//
 // Budgets: at most max_crossings crossing delays are examined and 20 max_contour_evaluations
 // evaluations spent on the counts; an isolation that cannot finish leaves the whole scan undecided.
 #include <optional>
@@ -61,8 +69,13 @@ struct DelayMargins {
   std::vector<DelayInterval> intervals;      // [0, t_max] cut at the crossings, each with its verdict
   // The stable intervals of `intervals` (open; from = 0 belongs to it when stable at zero).
   std::vector<std::pair<double, double>> stable_intervals;
-  std::optional<double> delay_margin;  // first T at which stability is lost; empty if never up to t_max
-  bool margin_certified = true;        // false when an undecided interval leaves the margin open
+  // The first T at which stability is lost (0: unstable without delay), only when that is proven;
+  // empty when stable up to t_max, or when an undecided interval (or the count at T = 0) leaves it
+  // open: then margin_reason says which.
+  std::optional<double> delay_margin;
+  bool margin_certified = true;  // false when an undecided interval or count leaves the margin open
+  std::string margin_reason;     // why delay_margin is empty; empty when it holds the margin
+  std::optional<double> stable_below;  // not certified but stable at 0: proven stable on [0, this)
   bool delay_independent = false;      // no crossing for any delay at all
   // Every interval below this delay got its verdict from a count; t_max unless a budget ran out.
   double certified_up_to = 0;
