@@ -293,5 +293,67 @@ TEST(CertifiedRoots, NoRootInTheRegionIsLeftOutOnRandomArmCases) {
   RecordProperty("unstable", unstable);
 }
 
+// Issue 24: the listed rightmost roots skipped -1.0046 +- 15.72i, -1.0546 +- 20.68i and
+// -1.0523 +- 25.47i, which lie right of the last one listed (-1.1947 +- 15.883i) but left of the
+// certified region (sigma = -0.1), found by no collocation at N = 12. Without certify_listed the
+// roots left of the region are labelled as found only; with it a region left of the last listed
+// root is counted and N raised until the list is complete there.
+TEST(CertifiedRoots, TheListedRootsAreTheRightmostOrLabelledAsFoundOnly) {
+  const LinearDelaySystem y = issue_case(1.32424, Vec2(0.2573, -0.2664), 23.9917, 5.4325, 233.7037);
+  const Roots plain = characteristic_roots(y);
+  ASSERT_TRUE(plain.complete);
+  ASSERT_TRUE(plain.listed_complete_down_to.has_value());
+  EXPECT_EQ(*plain.listed_complete_down_to, plain.region.sigma);
+  EXPECT_EQ(plain.listed_certified, 3);  // 3.67 and 0.377 +- 0.777i, in the region
+  RootOptions o;
+  o.certify_listed = true;
+  const Roots r = characteristic_roots(y, o);
+  ASSERT_EQ(r.roots.size(), 8u);
+  EXPECT_EQ(r.listed_certified, 8);
+  ASSERT_TRUE(r.listed_complete_down_to.has_value());
+  EXPECT_LT(*r.listed_complete_down_to, r.roots.back().real());
+  // The certificate of the verdict is the same as without the list's.
+  EXPECT_EQ(r.region.sigma, plain.region.sigma);
+  EXPECT_EQ(r.count_in_region, plain.count_in_region);
+  EXPECT_EQ(r.verdict, plain.verdict);
+  EXPECT_EQ(r.unstable_count, plain.unstable_count);
+  for (const Complex missed : {Complex(-1.0046, 15.72), Complex(-1.0546, 20.68), Complex(-1.0523, 25.47)})
+    EXPECT_TRUE(std::any_of(r.roots.begin(), r.roots.end(), [&](Complex s) { return std::abs(s - missed) < 1e-2; }))
+        << missed;
+  // Independently: no root of the full generator at N = 64 right of the last one listed is missing.
+  for (const Complex& s : test::full_generator_roots(y, 64)) {
+    if (s.real() < r.roots.back().real() + 1e-9) continue;
+    double best = 1e300;
+    for (const Complex& q : r.roots) best = std::min(best, std::abs(q - s));
+    EXPECT_LT(best, 1e-6 * (1 + std::abs(s))) << "root " << s << " left out";
+  }
+}
+
+// Issue 24: 180 roots in Re s > 0 (FB, T = 1.9536 s). At N = 192 the search finds 160 of the 200
+// in its region: incomplete, but the verdict and 160 of the unstable roots (each counted on its own
+// square) are proven. The adaptive budget raises N (288, 400) while the roots found keep
+// approaching the count, and completes it; the argument principle alone agrees.
+TEST(CertifiedRoots, ManyUnstableRootsAreBoundedFromBelowAndCountedByTheAdaptiveBudget) {
+  const LinearDelaySystem y =
+      paper(kFb, {test::delay(1.9536), test::target(Vec2(-0.2335, 0.1122)), test::gains(kFb, 125.5624, 77.0985)});
+  RootOptions fixed;
+  fixed.adaptive_collocation_points = fixed.max_collocation_points;  // as before: no adaptation
+  const Roots a = characteristic_roots(y, fixed);
+  EXPECT_FALSE(a.complete);
+  EXPECT_EQ(a.collocation_points_used, 192);
+  EXPECT_EQ(a.verdict, Verdict::Unstable);
+  EXPECT_FALSE(a.unstable_count.has_value());
+  EXPECT_GE(a.unstable_count_at_least, 100);
+  EXPECT_LE(a.unstable_count_at_least, 180);
+  EXPECT_FALSE(a.listed_complete_down_to.has_value());
+  EXPECT_EQ(a.listed_certified, 0);
+  const Roots b = characteristic_roots(y);
+  ASSERT_TRUE(b.complete);
+  EXPECT_GT(b.collocation_points_used, 192);
+  EXPECT_EQ(b.unstable_count, 180);
+  EXPECT_EQ(b.unstable_count_at_least, 180);
+  EXPECT_EQ(unstable_root_count(y), 180);
+}
+
 }  // namespace
 }  // namespace mskstab::stability

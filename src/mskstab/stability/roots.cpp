@@ -129,8 +129,7 @@ struct Certificate {
 // sigma a little left of 0 and of the rightmost root: base - delta, moved within
 // [base - 1.5 delta, base - 0.5 delta] to the line farthest from the real parts of the roots found
 // (a line through a root could not be counted on; one close to a root only costs evaluations).
-double region_edge(const std::vector<Complex>& roots) {
-  const double base = roots.empty() ? 0.0 : std::min(0.0, roots.front().real());
+double edge_below(double base, const std::vector<Complex>& roots) {
   const double delta = 0.1 * (1 + std::abs(base));
   auto clearance = [&](double sigma) {
     double d = std::numeric_limits<double>::infinity();
@@ -147,10 +146,14 @@ double region_edge(const std::vector<Complex>& roots) {
   }
   return best;
 }
+double region_edge(const std::vector<Complex>& roots) {
+  return edge_below(roots.empty() ? 0.0 : std::min(0.0, roots.front().real()), roots);
+}
 
-Certificate certify(const CharacteristicFunction& f, const std::vector<Complex>& roots, const RootOptions& o) {
+// The certificate of the region {Re s >= sigma} (moved left when its edge cannot be counted on).
+Certificate certify_at(const CharacteristicFunction& f, const std::vector<Complex>& roots, double sigma,
+                       const RootOptions& o) {
   Certificate c;
-  double sigma = region_edge(roots);
   for (int attempt = 0; attempt < 3; ++attempt) {  // a root found by no one may sit on the line
     c.region = root_region(f.system(), sigma);
     c.count = count_roots(f, c.region, o.max_contour_evaluations);
@@ -182,6 +185,10 @@ Certificate certify(const CharacteristicFunction& f, const std::vector<Complex>&
     c.found += box.count * (is_real(r) ? 1 : 2);
   }
   return c;
+}
+
+Certificate certify(const CharacteristicFunction& f, const std::vector<Complex>& roots, const RootOptions& o) {
+  return certify_at(f, roots, region_edge(roots), o);
 }
 
 Roots summarise(const CharacteristicFunction& f, const std::vector<Complex>& roots, const Certificate& c,
@@ -216,6 +223,7 @@ Roots summarise(const CharacteristicFunction& f, const std::vector<Complex>& roo
   for (const Complex& s : r.roots) r.residuals.push_back(f.relative_residual(s));
   // A root proven right of the axis proves instability, whatever else is or is not found; a root
   // too close to the axis to place leaves the count (and, without the former, the verdict) unknown.
+  r.unstable_count_at_least = unstable;
   if (r.complete && !any_marginal) {
     r.unstable_count = unstable;
     r.verdict = unstable > 0 ? Verdict::Unstable : Verdict::Stable;
@@ -244,17 +252,73 @@ double relative_residual(const LinearDelaySystem& y, Complex s) {
 Roots characteristic_roots(const LinearDelaySystem& y, const RootOptions& o) {
   o.validate();
   const CharacteristicFunction f(y);
+  const int adaptive_limit = std::max(o.max_collocation_points, o.adaptive_collocation_points);
+  // The roots of the collocation on N + 1 nodes and the certificate of their region. N doubles up to
+  // max_collocation_points; beyond it, it grows by half up to adaptive_collocation_points while each
+  // step finds more roots in the region (the best attempt is kept).
   std::vector<Complex> roots;
   Certificate c;
   int N = o.collocation_points;
+  auto search = [&] {
+    int previous_found = -1;
+    std::vector<Complex> best_roots;
+    Certificate best;
+    int best_N = N;
+    for (;;) {
+      throw_if_cancelled();
+      roots = distinct_roots(f, generator_eigenvalues(y, N), o.newton_iterations);
+      c = certify(f, roots, o);
+      if (c.complete() || y.T == 0) return;
+      if (N < o.max_collocation_points) {
+        previous_found = c.count.ok ? c.found : -1;
+        N = std::min(2 * N, o.max_collocation_points);
+        continue;
+      }
+      const bool progress = c.count.ok && c.found > previous_found;
+      if (best_roots.empty() || (c.count.ok && (!best.count.ok || c.found > best.found))) {
+        best_roots = roots;
+        best = c;
+        best_N = N;
+      }
+      if (!progress || N >= adaptive_limit) break;
+      previous_found = c.found;
+      N = std::min(N + N / 2, adaptive_limit);
+    }
+    roots = best_roots;
+    c = best;
+    N = best_N;
+  };
+  search();
+  Roots r = summarise(f, roots, c, o);
+  // Which of the listed roots are the true rightmost ones: those right of a region whose every root
+  // was found. With certify_listed, a region left of the last one listed is counted too, with N
+  // raised (as above, up to the adaptive limit) until its roots are all found; else the listed roots
+  // left of the certified region are labelled as found only.
+  std::size_t list_evaluations = 0;
   for (;;) {
-    throw_if_cancelled();
+    if (!r.complete) break;
+    r.listed_complete_down_to = r.region.sigma;
+    if (!o.certify_listed || r.roots.empty() || r.roots.back().real() >= r.region.sigma) break;
+    const Certificate list = certify_at(f, roots, edge_below(r.roots.back().real(), roots), o);
+    list_evaluations += list.evaluations;
+    if (list.complete()) {
+      const Roots listed = summarise(f, roots, list, o);  // its multiplicities left of the region too
+      r.roots = listed.roots;
+      r.residuals = listed.residuals;
+      r.listed_complete_down_to = list.region.sigma;
+      break;
+    }
+    if (y.T == 0 || N >= adaptive_limit) break;
+    N = N < o.max_collocation_points ? std::min(2 * N, o.max_collocation_points)
+                                     : std::min(N + N / 2, adaptive_limit);
     roots = distinct_roots(f, generator_eigenvalues(y, N), o.newton_iterations);
     c = certify(f, roots, o);
-    if (c.complete() || y.T == 0 || N >= o.max_collocation_points) break;
-    N = std::min(2 * N, o.max_collocation_points);
+    r = summarise(f, roots, c, o);
   }
-  Roots r = summarise(f, roots, c, o);
+  r.list_contour_evaluations = list_evaluations;
+  r.listed_certified = 0;
+  if (r.listed_complete_down_to)
+    for (const Complex& s : r.roots) r.listed_certified += s.real() >= *r.listed_complete_down_to;
   r.collocation_points_used = y.T == 0 ? 0 : N;
   return r;
 }

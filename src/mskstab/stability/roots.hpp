@@ -10,9 +10,14 @@
 // Certificate: the region {Re s >= sigma, |s| <= R(sigma)}, sigma a little left of both 0 and the
 // rightmost root found, holds every root with Re s >= sigma (root_count.hpp); the argument principle
 // counts them; the multiplicity of each root found is counted on a small square around it. When the
-// roots found in the region fall short of the count, N doubles, up to max_collocation_points; if the
-// two never agree the result is incomplete and its verdict "undecided" (or "unstable" when a root
-// with Re s > 0 was found, which proves instability on its own).
+// roots found in the region fall short of the count, N doubles, up to max_collocation_points, then
+// grows by half up to adaptive_collocation_points while each step finds more of them; if the two
+// never agree the result is incomplete and its verdict "undecided" (or "unstable" when a root with
+// Re s > 0 was found, which proves instability on its own; unstable_count_at_least says how many).
+//
+// The listed roots: those right of a complete region are the true rightmost ones; with
+// certify_listed a region left of the last one listed is counted too (N raised as above until every
+// root in it is found), else the roots left of the region are labelled as found only.
 //
 // Each count stops after max_contour_evaluations evaluations (then "undecided"). Delay margins:
 // delay_margins.hpp.
@@ -33,6 +38,13 @@ namespace mskstab::stability {
 struct RootOptions {
   int collocation_points = 12;  // N of the first attempt: Chebyshev nodes on [-T, 0] (generator of size 4(N+1)), >= 4
   int max_collocation_points = 192;  // N doubles up to this before the result is "undecided", >= collocation_points
+  // Beyond max_collocation_points N grows by half, up to this, while each step finds more roots in
+  // the region (at or below max_collocation_points: never).
+  int adaptive_collocation_points = 400;
+  // Also certify that the listed roots are the rightmost ones: count a region left of the last one
+  // listed, raising N as above until its roots are all found (Roots::listed_complete_down_to). Set
+  // by roots_analysis; off for the charts and the tuner, which use the abscissa only.
+  bool certify_listed = false;
   int count = 8;                     // rightmost roots to report (with multiplicity), >= 1
   int newton_iterations = 40;        // per root
   std::size_t max_contour_evaluations = 1'000'000;  // det Delta evaluations per argument-principle count
@@ -45,6 +57,10 @@ struct RootOptions {
     a.integer("max_collocation_points", max_collocation_points,
               {"", closed(4, 400).with_note("and >= collocation_points"),
                "N doubles up to this until the roots match the argument-principle count; then \"undecided\""});
+    a.integer("adaptive_collocation_points", adaptive_collocation_points,
+              {"", closed(4, 400),
+               "beyond max_collocation_points N grows by half up to this while each step finds more roots in the "
+               "certified region (at or below max_collocation_points: off)"});
     a.integer("max_contour_evaluations", max_contour_evaluations,
               {"", closed(100, 1e9), "det Delta evaluations per argument-principle count (x 20 for a whole delay scan)"});
     a.integer("max_crossings", max_crossings,
@@ -63,11 +79,18 @@ struct Roots {
   bool complete = false;                // every root in `region` was found (count_in_region of them)
   std::optional<int> unstable_count;    // roots with Re s > 0, with multiplicity; known when complete
                                         // and no root is too close to the axis to place
+  int unstable_count_at_least = 0;      // roots found with Re s > 0 (with multiplicity, each counted on
+                                        // its own square in Re s > 0): proven whether complete or not
+  // Every root with Re s >= this was found: the listed roots right of it (the first listed_certified)
+  // are the true rightmost ones; the others were found, not certified complete. Empty when incomplete.
+  std::optional<double> listed_complete_down_to;
+  int listed_certified = 0;
   RootRegion region;                    // sigma and radius of the certified region
   int count_in_region = -1;             // argument principle; -1 when the count failed
   int found_in_region = 0;              // roots found there, with multiplicity
   int collocation_points_used = 0;      // N of the last attempt
   std::size_t contour_evaluations = 0;  // det Delta evaluations spent on the counts
+  std::size_t list_contour_evaluations = 0;  // ... and on certifying the list (certify_listed)
   bool stable() const { return verdict == Verdict::Stable; }
   // What is proven about the spectral abscissa from above: itself when complete, sigma when the
   // region is empty (every root lies left of it), +inf when the search is incomplete.
