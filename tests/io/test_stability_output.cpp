@@ -33,6 +33,38 @@ TEST(StabilityOutput, RootsJsonCarriesTheCertificateAndIsConsistent) {
   EXPECT_DOUBLE_EQ(j["roots"][0][0].get<double>(), a.roots.roots[0].real());
   EXPECT_DOUBLE_EQ(j["delay_margin"].get<double>(), *a.margins.delay_margin);
   EXPECT_EQ(j["delay_intervals"].size(), a.margins.intervals.size());
+  EXPECT_TRUE(j["delay_margin_reason"].is_null());
+  EXPECT_TRUE(j["delay_margin_at_least"].is_null());
+  EXPECT_EQ(j["unstable_count_at_least"], *a.roots.unstable_count);
+  ASSERT_EQ(j["roots_status"].size(), a.roots.roots.size());
+  EXPECT_EQ(j["roots_status"][0], "certified");
+  EXPECT_EQ(j["roots_certified_complete_down_to"].get<double>(), *a.roots.listed_complete_down_to);
+  // FB: every tension is zero at the target, so the clamp is active there and the linearisation,
+  // its roots and its margin are the unclamped arm's; the message says so.
+  EXPECT_EQ(j["clamp_active_at_target"], true);
+  EXPECT_EQ(j["clamped_muscles"], nlohmann::json({1, 2, 3, 4, 5, 6}));
+  EXPECT_EQ(j["linearisation_describes"].get<std::string>().rfind("unclamped arm (the tension clamp is active", 0), 0u);
+  const std::string message = j["message"];
+  EXPECT_NE(message.find("exact delay margin of the unclamped linearisation: 0.2635"), std::string::npos) << message;
+  EXPECT_NE(message.find("not the clamped arm"), std::string::npos) << message;
+  const nlohmann::json fbff = roots_json(stability::roots_analysis(test::setup_of({}), coarse()));
+  EXPECT_EQ(fbff["clamp_active_at_target"], false);
+  EXPECT_EQ(fbff["linearisation_describes"], "arm");
+  EXPECT_TRUE(fbff["delay_margin"].is_null());
+  EXPECT_EQ(fbff["delay_margin_reason"], "none: stable for every delay in [0, 1] s");
+  EXPECT_EQ(fbff["message"].get<std::string>().find("unclamped"), std::string::npos);
+  const nlohmann::json unclamped = roots_json(stability::roots_analysis(test::setup_of({test::clamp(false)}), coarse()));
+  EXPECT_EQ(unclamped["clamp_active_at_target"], false);
+  // An uncertified margin: null with its reason and what is proven.
+  stability::RootsAnalysis c = a;
+  c.margins.delay_margin.reset();
+  c.margins.margin_certified = false;
+  c.margins.stable_below = 0.1;
+  c.margins.margin_reason = "not certified: stable on [0, 0.1) s, undecided after (analysis.max_crossings)";
+  const nlohmann::json m = roots_json(c);
+  EXPECT_TRUE(m["delay_margin"].is_null());
+  EXPECT_EQ(m["delay_margin_reason"], c.margins.margin_reason);
+  EXPECT_EQ(m["delay_margin_at_least"], 0.1);
   // An incomplete search: no unstable count, not stable, whatever the abscissa says.
   stability::RootsAnalysis b = a;
   b.roots.complete = false;
@@ -43,6 +75,14 @@ TEST(StabilityOutput, RootsJsonCarriesTheCertificateAndIsConsistent) {
   EXPECT_TRUE(k["unstable_count"].is_null());
   EXPECT_EQ(k["stable"], false);
   EXPECT_TRUE(k["spectral_abscissa"].is_null());
+}
+
+TEST(StabilityOutput, ChartSummarySaysWhatTheLinearisationDescribes) {
+  const nlohmann::json s = charts_summary(stability::charts_analysis(scenario::paper_setup(), coarse(), {.threads = 2}));
+  EXPECT_EQ(s["fbff"]["clamp_active_at_target"], false);
+  EXPECT_EQ(s["fbff"]["linearisation_describes"], "arm");
+  EXPECT_EQ(s["fb"]["clamp_active_at_target"], true);
+  EXPECT_EQ(s["fb"]["linearisation_describes"].get<std::string>().rfind("unclamped arm", 0), 0u);
 }
 
 TEST(StabilityOutput, ChartCsvsHoldEveryCellOfTheCharts) {

@@ -48,6 +48,27 @@ TEST(Analyses, TheDelayScanDecidesWhereTheRootSearchCannot) {
   EXPECT_FALSE(fb.verdict_from_delay_scan);
 }
 
+// Issue 24: `roots` lists the rightmost roots certified as such (N raised until a region left of
+// the last one listed holds only roots found), and says what its linearisation describes: FB has
+// every tension zero at the target, so its linearisation is the unclamped arm's.
+TEST(Analyses, RootsAnalysisCertifiesItsListAndSaysWhatTheLinearisationDescribes) {
+  const RootsAnalysis listed = roots_analysis(
+      test::setup_of({test::delay(1.32424), test::target(Vec2(0.2573, -0.2664)),
+                      test::gains(ControllerKind::FbFf, 23.9917, 5.4325, 233.7037)}),
+      coarse());
+  EXPECT_EQ(listed.roots.listed_certified, listed.options.count);
+  const RootsAnalysis fb = roots_analysis(test::setup_of({test::controller(ControllerKind::Fb)}), coarse());
+  EXPECT_TRUE(fb.clamp_active_at_target);
+  EXPECT_EQ(fb.clamped_muscles.size(), 6u);
+  EXPECT_EQ(fb.linearisation_describes.rfind("unclamped arm", 0), 0u);
+  for (const scenario::Setup& s : {test::setup_of({}), test::setup_of({test::clamp(false)}),
+                                   test::setup_of({test::controller(ControllerKind::Fb), test::clamp(false)})}) {
+    const RootsAnalysis a = roots_analysis(s, coarse());
+    EXPECT_FALSE(a.clamp_active_at_target);
+    EXPECT_EQ(a.linearisation_describes, "arm");
+  }
+}
+
 // Bad input as for simulate: the LK map needs a delayed feedback, the potential a v_d > 0.
 TEST(Analyses, LkMapAndPotentialRefuseWhatSimulateRefuses) {
   test::ExpectInputError([] { lk_map_analysis(test::setup_of({test::controller(ControllerKind::Ff)}), coarse()); },

@@ -46,7 +46,41 @@ void finish(const fs::path& dir, const std::string& figure, nlohmann::json& summ
   if (figures) plot(figure, {dir.string()});
 }
 
+constexpr const char* kCertifiedRoot = "certified";  // every root right of it was found
+constexpr const char* kFoundRoot = "found, not certified complete";
+
 }  // namespace
+
+std::string roots_message(const RootsAnalysis& a) {
+  const Roots& r = a.roots;
+  const DelayMargins& dm = a.margins;
+  std::string m = mskstab::to_string(r.verdict);
+  if (r.unstable_count)
+    m += fmt::format(", {} roots in Re s > 0", *r.unstable_count);
+  else if (r.unstable_count_at_least > 0)
+    m += fmt::format(", at least {} roots in Re s > 0", r.unstable_count_at_least);
+  if (a.verdict_from_delay_scan) m += " (by the delay scan)";
+  const std::size_t n = r.roots.size();
+  if (n == 0)
+    m += "; no root found";
+  else if (r.listed_certified == static_cast<int>(n))
+    m += fmt::format("; the {} listed roots are the rightmost (certified complete down to Re s = {:.6g})", n,
+                     *r.listed_complete_down_to);
+  else if (r.listed_certified > 0)
+    m += fmt::format("; of the {} listed roots the first {} are the rightmost (certified complete down to Re s = "
+                     "{:.6g}), the others found, not certified complete",
+                     n, r.listed_certified, *r.listed_complete_down_to);
+  else
+    m += fmt::format("; the {} listed roots were found, not certified complete", n);
+  const std::string of = a.clamp_active_at_target ? "exact delay margin of the unclamped linearisation"
+                                                  : "exact delay margin";
+  m += dm.delay_margin ? fmt::format("; {}: {:.6g} s{}", of, *dm.delay_margin,
+                                     *dm.delay_margin == 0 ? " (unstable without delay)" : "")
+                       : fmt::format("; {}: {}", of, dm.margin_reason);
+  if (a.clamp_active_at_target)
+    m += fmt::format("; the linearisation describes the {}, not the clamped arm", a.linearisation_describes);
+  return m;
+}
 
 Csv lk_map_csv(const LkMapAnalysis& a, double spacing) {
   Csv csv({"x [m]", "y [m]", "theta1 [rad]", "theta2 [rad]", "c26 [N/m]", "c27 [N/m]", "delta [N/m]", "eta [N/m]",
@@ -114,16 +148,32 @@ nlohmann::json roots_json(const RootsAnalysis& a) {
   j["complete"] = r.complete;
   j["spectral_abscissa"] = number(r.spectral_abscissa);
   j["unstable_count"] = optional_json(r.unstable_count);
+  j["unstable_count_at_least"] = r.unstable_count_at_least;
   j["region"] = {{"sigma", r.region.sigma}, {"radius", r.region.radius}};
   j["count_in_region"] = r.count_in_region >= 0 ? nlohmann::json(r.count_in_region) : nlohmann::json(nullptr);
   j["found_in_region"] = r.found_in_region;
   j["collocation_points_used"] = r.collocation_points_used;
   j["contour_evaluations"] = r.contour_evaluations;
+  j["list_contour_evaluations"] = r.list_contour_evaluations;
   j["roots"] = complex_list(r.roots);
   j["relative_residuals"] = r.residuals;
-  // null when stable for every delay up to delay_scan_max; 0 when unstable without delay.
+  j["roots_certified_complete_down_to"] =
+      r.listed_complete_down_to ? number(*r.listed_complete_down_to) : nlohmann::json(nullptr);
+  nlohmann::json status = nlohmann::json::array();
+  for (std::size_t i = 0; i < r.roots.size(); ++i)
+    status.push_back(static_cast<int>(i) < r.listed_certified ? kCertifiedRoot : kFoundRoot);
+  j["roots_status"] = status;
+  j["clamp_active_at_target"] = a.clamp_active_at_target;
+  nlohmann::json clamped = nlohmann::json::array();
+  for (int i : a.clamped_muscles) clamped.push_back(i + 1);
+  j["clamped_muscles"] = clamped;
+  j["linearisation_describes"] = a.linearisation_describes;
+  // A number only when proven (0: unstable without delay); else null with its reason (stable for
+  // every delay up to delay_scan_max, or not certified) and, when stable at zero, what is proven.
   j["delay_margin"] = dm.delay_margin ? number(*dm.delay_margin) : nlohmann::json(nullptr);
   j["delay_margin_certified"] = dm.margin_certified;
+  j["delay_margin_reason"] = dm.delay_margin ? nlohmann::json(nullptr) : nlohmann::json(dm.margin_reason);
+  j["delay_margin_at_least"] = dm.stable_below ? number(*dm.stable_below) : nlohmann::json(nullptr);
   j["delay_scan_certified_up_to"] = dm.certified_up_to;
   j["delay_scan_limited_by"] =
       dm.limited_by == ScanLimit::None ? nlohmann::json(nullptr) : nlohmann::json(mskstab::to_string(dm.limited_by));
@@ -152,6 +202,7 @@ nlohmann::json roots_json(const RootsAnalysis& a) {
                         {"Bv", matrix(lin.Bv)},
                         {"Bp", matrix(lin.Bp)}};
   j["units"] = {{"roots", "1/s"}, {"delay_margin", "s"}, {"omega", "rad/s"}, {"region", "1/s"}};
+  j["message"] = roots_message(a);
   j["version"] = version();
   return j;
 }
@@ -174,6 +225,8 @@ nlohmann::json charts_summary(const ChartsAnalysis& a) {
                                       {"lk_points_not_exactly_stable", c->lk_not_stable},
                                       {"undecided_cells", c->undecided},
                                       {"max_collocation_points_used", c->max_collocation_points},
+                                      {"clamp_active_at_target", c->clamp_active_at_target},
+                                      {"linearisation_describes", c->linearisation_describes},
                                       {"configured_gains", {{"kp", c->configured_gains[0]}, {"kv", c->configured_gains[1]}}}};
   const AnalysisOptions& o = a.options;
   s["kp_range"] = {o.kp_min, o.kp_max};

@@ -22,6 +22,10 @@ nlohmann::json write_lk_map(const std::filesystem::path& dir, const stability::L
 Csv lk_map_csv(const stability::LkMapAnalysis& a, double spacing);
 // roots.json.
 nlohmann::json roots_json(const stability::RootsAnalysis& a);
+// The one-line account of roots.json that `mskstab roots` prints (its "message"): verdict, how far
+// the listed roots are certified the rightmost, the delay margin or why there is none, and what the
+// linearisation describes when the clamp is active at the target.
+std::string roots_message(const stability::RootsAnalysis& a);
 nlohmann::json write_roots(const std::filesystem::path& dir, const stability::RootsAnalysis& a);
 // chart_{gains,delay}_{fbff,fb}.csv, PNGs, summary.json.
 nlohmann::json write_charts(const std::filesystem::path& dir, const stability::ChartsAnalysis& a, bool figures);

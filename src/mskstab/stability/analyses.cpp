@@ -71,7 +71,12 @@ RootsAnalysis roots_analysis(const scenario::Setup& setup, const AnalysisOptions
   o.validate();
   const simulation::Scenario sc = scenario::build_scenario(setup);
   RootsAnalysis a{sc.controller.kind, linearize(sc.model, sc.controller), {}, {}, o.margin_t_max, o.roots};
-  a.roots = characteristic_roots(a.linearization, o.roots);
+  a.clamped_muscles = control::muscles_clamped_at_target(sc.controller);
+  a.clamp_active_at_target = !a.clamped_muscles.empty();
+  a.linearisation_describes = control::linearisation_describes(sc.controller);
+  RootOptions listed = o.roots;  // the rightmost roots reported: certified as such where N allows
+  listed.certify_listed = true;
+  a.roots = characteristic_roots(a.linearization, listed);
   a.margins = delay_margins(a.linearization, o.margin_t_max, o.roots);
   // A root search that cannot decide at T is decided by the delay scan when no root crosses the
   // imaginary axis between T and a delay the scan counted: with no crossing for any delay, the count
@@ -118,6 +123,8 @@ ChartsAnalysis charts_analysis(const scenario::Setup& setup, const AnalysisOptio
     c.kv_of_delay_chart = sc.controller.kv[0];
     c.gamma = control::has_feedforward(c.kind) ? setup.controller.gains_of(c.kind).gamma : 0.0;
     c.configured_gains = Vec2(sc.controller.kp[0], sc.controller.kv[0]);
+    c.clamp_active_at_target = control::clamp_active_at_target(sc.controller);
+    c.linearisation_describes = control::linearisation_describes(sc.controller);
     c.gains = gain_chart(lin, J, target, worst ? std::vector<LkPoint>{*worst} : std::vector<LkPoint>{}, o, lin.T,
                          sweep::labelled(s, fmt::format("chart {} (kp, kv)", name)));
     c.delays = delay_chart(lin, J, target, c.kv_of_delay_chart, o, sweep::labelled(s, fmt::format("chart {} (T, kp)", name)));

@@ -52,6 +52,12 @@ struct RootsAnalysis {
   double delay_scan_max = 0;  // [s]
   RootOptions options;
   bool verdict_from_delay_scan = false;  // the root search was undecided at T; the delay scan decided
+  // The tension clamp is active at the target or in every neighbourhood of it (FB: v_d = 0), so the
+  // linearisation, its roots and its delay margin are those of the unclamped arm, not the arm's
+  // (control::clamp_active_at_target); clamped_muscles numbered from 0.
+  bool clamp_active_at_target = false;
+  std::vector<int> clamped_muscles{};
+  std::string linearisation_describes = "arm";  // control::linearisation_describes
 };
 RootsAnalysis roots_analysis(const scenario::Setup& setup, const AnalysisOptions& options);
 
@@ -68,6 +74,9 @@ struct ControllerCharts {
   std::size_t lk_not_stable = 0;  // gain cells where (26)-(27) hold at the target but the linearisation is not stable
   std::size_t undecided = 0;      // cells (both charts) whose certificate is incomplete
   int max_collocation_points = 0;
+  // At the target of both charts: the clamp active there makes them charts of the unclamped arm.
+  bool clamp_active_at_target = false;
+  std::string linearisation_describes = "arm";
 };
 struct ChartsAnalysis {
   ControllerCharts fbff, fb;  // FB+FF with its configured gamma; FB (K_ff = 0)
