@@ -101,6 +101,18 @@ TEST(Design, RobustCriterionIsTheWorstOrTheMeanOverScenarios) {
   EXPECT_NEAR(mean.peak_tension, 0.5 * (single[0].peak_tension + single[1].peak_tension), 1e-9);
 }
 
+// Issue 24: the decay constraint is on the linearisation, which omits the clamp; with an upper limit
+// at the largest v_d_i the clamp is active at the target and the point says so.
+TEST(Design, APointSaysWhenTheClampIsActiveAtTheTargetOfItsDecayConstraint) {
+  const Vector x{12, 2.5, 200};  // the paper's FB+FF gains
+  scenario::Setup base = scenario::paper_setup();
+  EXPECT_FALSE(Tuner(base, small_budget(), kRoots).evaluate(x).clamp_active_at_target);
+  base.controller.tension_max = scenario::build_scenario(base).controller.v_d.maxCoeff();
+  const DesignPoint d = Tuner(base, small_budget(), kRoots).evaluate(x);
+  EXPECT_TRUE(d.valid);
+  EXPECT_TRUE(d.clamp_active_at_target);
+}
+
 TEST(Design, RejectedGainsAreAnInvalidPointWithTheReason) {
   TuningOptions o = small_budget();
   o.variables = Variables::Force;

@@ -204,6 +204,7 @@ std::optional<double> Tuner::evaluate_scenario(const ResolvedScenario& sc, Desig
   const double pmax = top * std::pow(acc_max, 1 / kPNorm), smin = bottom - std::log(acc_min) / kSoftMinBeta;
   // Certified: a search that cannot prove its abscissa counts as violating any decay margin.
   const stability::LinearDelaySystem lin = stability::linearize(s.model, s.controller);
+  d.clamp_active_at_target = d.clamp_active_at_target || control::clamp_active_at_target(s.controller);
   const double sa = std::min(stability::characteristic_roots(lin, roots_).abscissa_upper_bound(), kUnprovenAbscissa);
   const stability::LkResult lk = stability::lk_conditions(stability::lk_point(s.model, s.controller.theta_d),
                                                           {d.gains.kp, d.gains.kv}, std::max(sc.delay, 1e-9));
@@ -363,6 +364,10 @@ TuneResult tune(const scenario::Setup& setup, const TuningOptions& o, const stab
     r.summary.status = SolverStatus::Failed;
     r.summary.message = "no valid gains were found; the best point was rejected: " + r.best.reason;
   }
+  if (o.stability && r.best.valid && r.best.clamp_active_at_target)
+    r.decay_constraint_note =
+        "the decay constraint bounds the spectral abscissa of the unclamped arm's linearisation: the tension clamp "
+        "is active at the target of some design scenario";
   r.paper_gains = setup.controller.fbff;
   r.paper = resimulate(setup, r.paper_gains);
   const auto& a = r.resimulated.settling_time_1mm;

@@ -27,6 +27,9 @@ struct DesignPoint {
   std::optional<double> settling_time_1mm, settling_time_5mm;     // of the first scenario [s]
   double peak_tension = 0, min_demanded_tension = 0;              // [N]
   double spectral_abscissa = 0;                                   // certified upper bound [1/s]
+  // In some scenario the tension clamp is active at the target (control::clamp_active_at_target):
+  // spectral_abscissa, and so the decay constraint, are then of the unclamped arm's linearisation.
+  bool clamp_active_at_target = false;
   double c26 = 0, c27 = 0;                                        // (26), (27) at the target [N/m]
   double itse = 0;                                                // integral of t |x - x_d|^2 [m^2 s^2]
   double smooth_peak = 0, smooth_min = 0;                         // smooth max / min of the tensions [N]
@@ -89,6 +92,9 @@ struct TuneResult {
   std::size_t simulations = 0;
   double wall_time = 0;              // [s]
   bool beats_paper_on_both = false;  // sooner t_s(1 mm) and a lower peak tension than the paper's gains
+  // Set when the decay constraint was applied with the clamp active at the best point's target: it
+  // then constrains the unclamped arm's linearisation, not the clamped arm.
+  std::string decay_constraint_note;
 };
 TuneResult tune(const scenario::Setup& setup, const TuningOptions& o, const stability::RootOptions& roots,
                 const std::function<void(std::size_t simulations, double seconds)>& progress = {});

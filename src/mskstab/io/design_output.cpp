@@ -38,6 +38,9 @@ nlohmann::json tune_json(const design::TuneResult& r) {
   j["peak_tension"] = valid(re.peak_tension);
   j["min_demanded_tension"] = valid(re.min_demanded_tension);
   j["spectral_abscissa"] = valid(d.spectral_abscissa);
+  j["clamp_active_at_target"] = d.clamp_active_at_target;  // then spectral_abscissa is the unclamped arm's
+  j["decay_constraint_note"] =
+      r.decay_constraint_note.empty() ? nlohmann::json(nullptr) : nlohmann::json(r.decay_constraint_note);
   j["status"] = mskstab::to_string(r.summary.status);
   j["simulation_status"] = d.valid ? mskstab::to_string(re.status) : "invalid";
   j["evaluations"] = r.summary.evaluations;
@@ -47,7 +50,8 @@ nlohmann::json tune_json(const design::TuneResult& r) {
   j["solver"] = mskstab::to_string(o.solver);
   j["algorithm"] = design::algorithm_name(o);
   j["termination"] = r.summary.termination;
-  j["message"] = r.summary.message;
+  j["message"] = r.decay_constraint_note.empty() ? r.summary.message
+                                                 : r.summary.message + "; " + r.decay_constraint_note;
   j["objective"] = number(r.summary.objective);
   j["max_constraint_violation"] = number(r.summary.max_violation);
   j["in_tuner"] = {{"settling_time", valid(d.settling_time)},
