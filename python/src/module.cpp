@@ -655,8 +655,32 @@ error; bad input raises mskstab.InputError. Releases the GIL; Ctrl-C raises Keyb
           "unstable_count", [](const RootsResult& r) { return r.a.roots.unstable_count; },
           "Roots with Re s > 0 (with multiplicity); None when not known (search incomplete, or a root too close to the axis to place).")
       .def_property_readonly(
+          "unstable_count_at_least", [](const RootsResult& r) { return r.a.roots.unstable_count_at_least; },
+          "Roots found with Re s > 0, each verified, with multiplicity: a proven lower bound, complete or not.")
+      .def_property_readonly(
+          "roots_status",
+          [](const RootsResult& r) { return io::roots_json(r.a)["roots_status"].get<std::vector<std::string>>(); },
+          "Per listed root: 'certified' (every root right of it was found: the true rightmost) or 'found, not "
+          "certified complete'.")
+      .def_property_readonly(
           "delay_margin", [](const RootsResult& r) { return r.a.margins.delay_margin; },
-          "First delay at which stability is lost [s]; None if never up to analysis.margin_t_max.")
+          "First delay at which stability is lost [s], only when proven (0: unstable without delay); None when "
+          "stable up to analysis.margin_t_max or not certified: delay_margin_reason says which. Of the unclamped "
+          "arm's linearisation when clamp_active_at_target.")
+      .def_property_readonly(
+          "delay_margin_reason",
+          [](const RootsResult& r) -> std::optional<std::string> {
+            if (r.a.margins.delay_margin) return std::nullopt;
+            return r.a.margins.margin_reason;
+          },
+          "Why delay_margin is None; None when it holds the margin.")
+      .def_property_readonly(
+          "clamp_active_at_target", [](const RootsResult& r) { return r.a.clamp_active_at_target; },
+          "The tension clamp is active at the target (FB: every tension is zero there): the linearisation, its "
+          "roots and its delay margin describe the unclamped arm, not the clamped one.")
+      .def_property_readonly(
+          "linearisation_describes", [](const RootsResult& r) { return r.a.linearisation_describes; },
+          "'arm', or 'unclamped arm (the tension clamp is active at the target: ...)'.")
       .def_property_readonly(
           "stable_intervals",
           [](const RootsResult& r) {
@@ -779,20 +803,25 @@ Gains: kp (nkp,) [N/m], kv (nkv,) [N s/m], lk_target, lk_workspace (nkv, nkp) bo
 Each chart is a dict: 'gains' over kp (nx,) [N/m] x kv (ny,) [N s/m] at the configured delay, 'delays'
 over T (nx,) [s] x kp (ny,) [N/m] at the configured kv; arrays of shape (ny, nx): spectral_abscissa
 [1/s] (nan where undecided), stable (1, 0, nan = undecided), lk_target and (gains only) lk_workspace
-(bool), collocation_points.)";
+(bool), collocation_points. 'clamp_active_at_target' (bool) and 'linearisation_describes' (str): with the
+clamp active at the target (FB: every tension zero there) the charts are of the unclamped arm.)";
   py::class_<ChartsResult>(m, "Charts", (std::string("Stability charts of FB+FF and FB (mskstab chart).") + chart_doc).c_str())
       .def_property_readonly(
           "fbff",
           [](const ChartsResult& r) {
             return py::dict("gains"_a = chart_dict(r.a.fbff.gains, "kp", "kv"),
-                            "delays"_a = chart_dict(r.a.fbff.delays, "T", "kp"));
+                            "delays"_a = chart_dict(r.a.fbff.delays, "T", "kp"),
+                            "clamp_active_at_target"_a = r.a.fbff.clamp_active_at_target,
+                            "linearisation_describes"_a = r.a.fbff.linearisation_describes);
           },
           "FB+FF charts (configured gamma).")
       .def_property_readonly(
           "fb",
           [](const ChartsResult& r) {
             return py::dict("gains"_a = chart_dict(r.a.fb.gains, "kp", "kv"),
-                            "delays"_a = chart_dict(r.a.fb.delays, "T", "kp"));
+                            "delays"_a = chart_dict(r.a.fb.delays, "T", "kp"),
+                            "clamp_active_at_target"_a = r.a.fb.clamp_active_at_target,
+                            "linearisation_describes"_a = r.a.fb.linearisation_describes);
           },
           "FB charts (K_ff = 0).")
       .def_property_readonly(

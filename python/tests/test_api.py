@@ -43,6 +43,20 @@ def test_charts_and_maps_shapes():
     assert d["x"].shape == (len(d["unique_minimum"]), 2)
 
 
+def test_roots_say_what_the_linearisation_describes():
+    fb = mskstab.roots(controller="fb")
+    assert fb.clamp_active_at_target and fb.linearisation_describes.startswith("unclamped arm")
+    assert fb.summary["clamp_active_at_target"] and fb.summary["clamped_muscles"] == [1, 2, 3, 4, 5, 6]
+    assert fb.delay_margin == pytest.approx(0.26357, abs=1e-5) and fb.delay_margin_reason is None
+    assert fb.unstable_count_at_least == fb.unstable_count == 2
+    assert fb.roots_status == ["certified"] * len(fb.roots)
+    fbff = mskstab.roots(controller="fbff")
+    assert not fbff.clamp_active_at_target and fbff.linearisation_describes == "arm"
+    assert fbff.delay_margin is None and fbff.delay_margin_reason.startswith("none: stable for every delay")
+    c = mskstab.chart(overrides=["analysis.chart_points=2", "analysis.grid_spacing=0.05"], threads=1)
+    assert c.fb["clamp_active_at_target"] and not c.fbff["clamp_active_at_target"]
+
+
 def test_every_function_and_field_has_a_docstring_with_units():
     doc = mskstab.simulate.__doc__
     for unit in ["[s]", "[m]", "[rad]", "[N]", "(n, 6)", "controller", "InputError", "KeyboardInterrupt"]:

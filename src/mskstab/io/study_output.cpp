@@ -150,7 +150,12 @@ std::string stability_section(const study::PaperStudy& st, bool figures) {
                       r.unstable_count ? std::to_string(*r.unstable_count) : std::string("n/a (incomplete)"),
                       r.region.sigma, r.region.radius,
                       r.count_in_region >= 0 ? std::to_string(r.count_in_region) : std::string("count failed"),
-                      r.collocation_points_used, dm ? num(*dm, "{:.4f}") : std::string("none: stable for every delay"));
+                      r.collocation_points_used,
+                      (dm ? num(*dm, "{:.4f}")
+                          : a.margins.margin_certified ? std::string("none: stable for every delay")
+                                                       : a.margins.margin_reason) +
+                          (a.clamp_active_at_target ? " (of the unclamped linearisation: the clamp is active at the target)"
+                                                    : ""));
   }
   const auto& fb_margin = st.roots[2].margins.delay_margin;
   md += fmt::format(
@@ -235,7 +240,11 @@ std::string regions_section(const study::PaperStudy& st, bool figures) {
     const region::Map& at_T = nearest_delay(*b[k], T);
     md += fmt::format("| {} (Kp = {:g} I, Kv = {:g} I{}) | {} | {} | {} | {} (T = {:g} s) | {} |\n", names[k],
                       b[k]->gains.kp[0], b[k]->gains.kv[0], k == 0 ? fmt::format(", gamma = {:g} N", b[k]->gamma) : "",
-                      g4(lk[k]->at_target.max_delay), dm ? num(*dm, "{:.4f}") : std::string("none: stable for every delay"),
+                      g4(lk[k]->at_target.max_delay),
+                      (dm ? num(*dm, "{:.4f}")
+                          : roots[k]->margins.margin_certified ? std::string("none: stable for every delay")
+                                                               : roots[k]->margins.margin_reason) +
+                          (roots[k]->clamp_active_at_target ? " (of the unclamped linearisation)" : ""),
                       margin_text(b[k]->sweep), settled_text(at_T), at_T.delay, b[k]->simulations);
   }
   md += "\n| T [s] | FB+FF: settled | FB+FF: all settle within [mm] | FB: settled | FB: all settle within [mm] |\n"
