@@ -83,6 +83,8 @@ TEST(StabilityOutput, ChartSummarySaysWhatTheLinearisationDescribes) {
   EXPECT_EQ(s["fbff"]["linearisation_describes"], "arm");
   EXPECT_EQ(s["fb"]["clamp_active_at_target"], true);
   EXPECT_EQ(s["fb"]["linearisation_describes"].get<std::string>().rfind("unclamped arm", 0), 0u);
+  EXPECT_EQ(s["message"].get<std::string>().rfind("the FB charts are of the linearisation of the unclamped arm", 0),
+            0u);
 }
 
 TEST(StabilityOutput, ChartCsvsHoldEveryCellOfTheCharts) {

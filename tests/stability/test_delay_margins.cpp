@@ -289,28 +289,45 @@ TEST(DelayMargins, ANearlySingularTargetIsIsolatedInQuadruplePrecision) {
   expect_intervals_agree_with_roots(y, dm, 2);
 }
 
-// A margin that is not proven is no number: empty, with its reason and what is proven (stable on
-// [0, stable_below)). Budgets of the counts that let the count at T = 0 through but not all later ones.
-TEST(DelayMargins, AnUncertifiedMarginIsEmptyWithItsReason) {
-  const LinearDelaySystem y = paper(kFb, {test::gains(kFb, 200, 30)});
-  int uncertified_but_stable_at_zero = 0;
-  for (const std::size_t evaluations : {100, 150, 200, 300, 400, 600, 800, 1200, 1600, 2400, 3200}) {
-    RootOptions o;
-    o.max_contour_evaluations = evaluations;
-    const DelayMargins dm = delay_margins(y, 3.0, o);
-    if (dm.margin_certified) {
-      EXPECT_TRUE(dm.delay_margin.has_value() || dm.margin_reason.rfind("none: stable", 0) == 0) << evaluations;
-      continue;
-    }
-    EXPECT_FALSE(dm.delay_margin.has_value()) << evaluations;
-    EXPECT_EQ(dm.margin_reason.rfind("not certified: ", 0), 0u) << dm.margin_reason;
-    EXPECT_EQ(dm.stable_below.has_value(), dm.stable_at_zero) << evaluations;
-    if (!dm.stable_below) continue;
-    ++uncertified_but_stable_at_zero;
-    for (const DelayInterval& iv : dm.intervals)
-      if (iv.from < *dm.stable_below) EXPECT_EQ(iv.verdict, Verdict::Stable) << iv.from;
-  }
-  EXPECT_GT(uncertified_but_stable_at_zero, 0);
+// A margin that is not proven is no number: empty, with its reason and what is proven. Two
+// identical decoupled oscillators s^2 + 0.5 s + 4 + 1.5 e^{-sT}: S = (|q|^2 - |p|^2)^4 has only
+// multiple zeros, which the isolation cannot resolve, so a window around each crossing delay stays
+// undecided: stable below it, unstable above it, the margin in between, not certified. With the
+// second oscillator too weak to cross, the same first crossing is isolated and the margin certified.
+// A root at s = 0 for every delay (K = 0, Bp singular) leaves the count at T = 0 undecided.
+TEST(DelayMargins, AnUncertifiedMarginIsEmptyWithItsReasonAndWhatIsProven) {
+  LinearDelaySystem twin;
+  twin.D = Mat2(Vec2(0.5, 0.5).asDiagonal());
+  twin.K = Mat2(Vec2(4, 4).asDiagonal());
+  twin.Bp = Mat2(Vec2(1.5, 1.5).asDiagonal());
+  LinearDelaySystem single = twin;
+  single.Bp(1, 1) = 0.1;
+  const DelayMargins certified = delay_margins(single, 6.0);
+  ASSERT_TRUE(certified.delay_margin.has_value());
+  EXPECT_TRUE(certified.margin_certified);
+  const DelayMargins dm = delay_margins(twin, 6.0);
+  EXPECT_TRUE(dm.stable_at_zero);
+  EXPECT_FALSE(dm.margin_certified);
+  EXPECT_FALSE(dm.delay_margin.has_value());
+  ASSERT_TRUE(dm.stable_below.has_value());
+  ASSERT_TRUE(dm.unstable_from.has_value());
+  EXPECT_LE(*dm.stable_below, *certified.delay_margin);
+  EXPECT_GE(*dm.unstable_from, *certified.delay_margin);
+  EXPECT_LT(*dm.unstable_from - *dm.stable_below, 1e-4);
+  EXPECT_EQ(dm.margin_reason.rfind("not certified: stable on [0, ", 0), 0u) << dm.margin_reason;
+  for (const DelayInterval& iv : dm.intervals)
+    if (iv.from < *dm.stable_below) EXPECT_EQ(iv.verdict, Verdict::Stable) << iv.from;
+  expect_intervals_agree_with_roots(twin, dm, 2);
+
+  LinearDelaySystem zero;  // det Delta(0) = det Bp = 0 whatever T is
+  zero.D = Mat2::Identity();
+  zero.Bp << 1, 1, 1, 1;
+  const DelayMargins z = delay_margins(zero, 2.0);
+  EXPECT_EQ(z.at_zero, Verdict::Undecided);
+  EXPECT_FALSE(z.margin_certified);
+  EXPECT_FALSE(z.delay_margin.has_value());
+  EXPECT_FALSE(z.stable_below.has_value());
+  EXPECT_EQ(z.margin_reason.rfind("not certified: the count at T = 0 failed", 0), 0u) << z.margin_reason;
 }
 
 }  // namespace

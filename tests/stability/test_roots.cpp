@@ -307,9 +307,14 @@ TEST(CertifiedRoots, TheListedRootsAreTheRightmostOrLabelledAsFoundOnly) {
   EXPECT_EQ(plain.listed_certified, 3);  // 3.67 and 0.377 +- 0.777i, in the region
   RootOptions o;
   o.certify_listed = true;
+  const Roots eight = characteristic_roots(y, o);
+  ASSERT_EQ(eight.roots.size(), 8u);
+  EXPECT_EQ(eight.listed_certified, 8);
+  EXPECT_LT(std::abs(eight.roots.back() - Complex(-1.0046, 15.72)), 1e-2);  // was -1.1947 + 15.883i
+  o.count = 13;  // down to the third pair the list skipped
   const Roots r = characteristic_roots(y, o);
-  ASSERT_EQ(r.roots.size(), 8u);
-  EXPECT_EQ(r.listed_certified, 8);
+  ASSERT_EQ(r.roots.size(), 13u);
+  EXPECT_EQ(r.listed_certified, 13);
   ASSERT_TRUE(r.listed_complete_down_to.has_value());
   EXPECT_LT(*r.listed_complete_down_to, r.roots.back().real());
   // The certificate of the verdict is the same as without the list's.

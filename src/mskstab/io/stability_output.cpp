@@ -174,6 +174,7 @@ nlohmann::json roots_json(const RootsAnalysis& a) {
   j["delay_margin_certified"] = dm.margin_certified;
   j["delay_margin_reason"] = dm.delay_margin ? nlohmann::json(nullptr) : nlohmann::json(dm.margin_reason);
   j["delay_margin_at_least"] = dm.stable_below ? number(*dm.stable_below) : nlohmann::json(nullptr);
+  j["delay_margin_at_most"] = dm.unstable_from ? number(*dm.unstable_from) : nlohmann::json(nullptr);
   j["delay_scan_certified_up_to"] = dm.certified_up_to;
   j["delay_scan_limited_by"] =
       dm.limited_by == ScanLimit::None ? nlohmann::json(nullptr) : nlohmann::json(mskstab::to_string(dm.limited_by));
@@ -228,6 +229,13 @@ nlohmann::json charts_summary(const ChartsAnalysis& a) {
                                       {"clamp_active_at_target", c->clamp_active_at_target},
                                       {"linearisation_describes", c->linearisation_describes},
                                       {"configured_gains", {{"kp", c->configured_gains[0]}, {"kv", c->configured_gains[1]}}}};
+  // What `mskstab chart` prints: which charts are of the unclamped arm.
+  std::string message;
+  for (const ControllerCharts* c : {&a.fbff, &a.fb})
+    if (c->clamp_active_at_target)
+      message += fmt::format("{}the {} charts are of the linearisation of the {}", message.empty() ? "" : "; ",
+                             c->kind == control::ControllerKind::Fb ? "FB" : "FB+FF", c->linearisation_describes);
+  if (!message.empty()) s["message"] = message;
   const AnalysisOptions& o = a.options;
   s["kp_range"] = {o.kp_min, o.kp_max};
   s["kv_range"] = {o.kv_min, o.kv_max};

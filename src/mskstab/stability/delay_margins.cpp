@@ -484,8 +484,8 @@ DelayMargins delay_margins(const LinearDelaySystem& y0, double t_max, const Root
         zero_out_of_evaluations ? "analysis.max_contour_evaluations" : "a root on or too near the imaginary axis");
   } else {
     out.margin_reason = fmt::format("none: stable for every delay in [0, {:g}] s", t_max);
-    for (const DelayInterval& iv : out.intervals)
-      if (iv.verdict != Verdict::Stable) {
+    for (auto it = out.intervals.begin(); it != out.intervals.end(); ++it)
+      if (const DelayInterval& iv = *it; iv.verdict != Verdict::Stable) {
         out.margin_reason.clear();
         if (iv.verdict == Verdict::Unstable) {
           out.delay_margin = iv.from;  // stable on [0, from), unstable after
@@ -493,12 +493,19 @@ DelayMargins delay_margins(const LinearDelaySystem& y0, double t_max, const Root
         }
         out.margin_certified = false;
         out.stable_below = iv.from;
+        const auto unstable = std::find_if(it, out.intervals.end(),
+                                           [](const DelayInterval& v) { return v.verdict == Verdict::Unstable; });
+        if (unstable != out.intervals.end()) out.unstable_from = unstable->from;
         const std::string why = out.limited_by != ScanLimit::None
                                     ? mskstab::to_string(out.limited_by)
                                     : std::string("a crossing that could not be resolved, or a count that failed");
+        const std::string stable = iv.from > 0 ? fmt::format("stable on [0, {:.10g}) s", iv.from)
+                                               : std::string("stable at T = 0");
         out.margin_reason =
-            iv.from > 0 ? fmt::format("not certified: stable on [0, {:g}) s, undecided after ({})", iv.from, why)
-                        : fmt::format("not certified: stable at T = 0, undecided for every T > 0 ({})", why);
+            out.unstable_from
+                ? fmt::format("not certified: {}, unstable from {:.10g} s, undecided between ({})", stable,
+                              *out.unstable_from, why)
+                : fmt::format("not certified: {}, undecided after ({})", stable, why);
         break;
       }
   }

@@ -76,6 +76,7 @@ struct DelayMargins {
   bool margin_certified = true;  // false when an undecided interval or count leaves the margin open
   std::string margin_reason;     // why delay_margin is empty; empty when it holds the margin
   std::optional<double> stable_below;  // not certified but stable at 0: proven stable on [0, this)
+  std::optional<double> unstable_from;  // ... and proven unstable just after this: the margin lies between
   bool delay_independent = false;      // no crossing for any delay at all
   // Every interval below this delay got its verdict from a count; t_max unless a budget ran out.
   double certified_up_to = 0;
