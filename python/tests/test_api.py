@@ -46,7 +46,7 @@ def test_charts_and_maps_shapes():
 def test_roots_say_what_the_linearisation_describes():
     fb = mskstab.roots(controller="fb")
     assert fb.clamp_active_at_target and fb.linearisation_describes.startswith("unclamped arm")
-    assert fb.summary["clamp_active_at_target"] and fb.summary["clamped_muscles"] == [1, 2, 3, 4, 5, 6]
+    assert fb.summary["clamp_active_at_target"] and list(fb.summary["clamped_muscles"]) == [1, 2, 3, 4, 5, 6]
     assert fb.delay_margin == pytest.approx(0.26357, abs=1e-5) and fb.delay_margin_reason is None
     assert fb.unstable_count_at_least == fb.unstable_count == 2
     assert fb.roots_status == ["certified"] * len(fb.roots)
