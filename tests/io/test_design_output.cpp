@@ -42,6 +42,21 @@ TEST(DesignOutput, TuneJsonAndHistorySerialiseTheResult) {
   EXPECT_EQ(h.at("gamma")[1], 180.0);
   EXPECT_TRUE(std::isnan(h.at("max_violation")[1]));  // written as an empty field
   EXPECT_EQ(test::read_file(dir / "history.csv").find("nan"), std::string::npos);
+  EXPECT_EQ(back["clamp_active_at_target"], false);
+  EXPECT_TRUE(back["decay_constraint_note"].is_null());
+}
+
+// Issue 24: a decay constraint taken with the clamp active at the target says so, in its field and
+// in the message `mskstab tune` prints.
+TEST(DesignOutput, TuneJsonCarriesTheNoteOfADecayConstraintOnTheUnclampedArm) {
+  design::TuneResult r = fake_tune();
+  r.summary.message = "converged";
+  r.best.clamp_active_at_target = true;
+  r.decay_constraint_note = "the decay constraint bounds the unclamped arm's linearisation";
+  const nlohmann::json j = tune_json(r);
+  EXPECT_EQ(j["clamp_active_at_target"], true);
+  EXPECT_EQ(j["decay_constraint_note"], r.decay_constraint_note);
+  EXPECT_EQ(j["message"], "converged; " + r.decay_constraint_note);
 }
 
 TEST(DesignOutput, ParetoAndForceDesignSerialiseTheirResults) {
