@@ -263,5 +263,72 @@ TEST(DelayMargins, CrossingFrequenciesOfADecoupledCaseInClosedForm) {
   for (std::size_t i = 0; i < found.size(); ++i) EXPECT_NEAR(found[i], expected[i], 1e-12 * expected[i]);
 }
 
+// Issue 24: FB 0.1 um inside the reach. det Bp = det(J)^2 det Kp nearly vanishes (3.2e-6 against
+// terms of 6.6), so the resultant has zeros near w = 0 (one at 4.5e-7 rad/s) far below the rounding
+// of its double-precision coefficients; the isolation ran out and the margin read 0.0 ("unstable
+// without delay") beside a certified "stable at zero". Isolated again in quadruple precision: the
+// crossing at w = 5.025 rad/s, T = 0.235746 s.
+TEST(DelayMargins, ANearlySingularTargetIsIsolatedInQuadruplePrecision) {
+  const LinearDelaySystem y =
+      paper(kFb, {test::delay(0.05), test::target(Vec2(0.5489999, 0.0)), test::gains(kFb, 20.0, 2.0)});
+  const DelayMargins dm = delay_margins(y, 3.0);
+  EXPECT_TRUE(dm.frequencies_complete);
+  EXPECT_EQ(dm.limited_by, ScanLimit::None);
+  EXPECT_TRUE(dm.stable_at_zero);
+  ASSERT_TRUE(dm.delay_margin.has_value());
+  EXPECT_TRUE(dm.margin_certified);
+  EXPECT_TRUE(dm.margin_reason.empty());
+  EXPECT_NEAR(*dm.delay_margin, 0.235746, 1e-6);
+  ASSERT_FALSE(dm.crossings.empty());
+  EXPECT_NEAR(dm.crossings.front().omega, 5.02505, 1e-4);
+  LinearDelaySystem at = y;
+  for (const double T : {*dm.delay_margin - 1e-3, *dm.delay_margin + 1e-3}) {
+    at.T = T;
+    EXPECT_EQ(characteristic_roots(at).verdict, T < *dm.delay_margin ? Verdict::Stable : Verdict::Unstable) << T;
+  }
+  expect_intervals_agree_with_roots(y, dm, 2);
+}
+
+// A margin that is not proven is no number: empty, with its reason and what is proven. Two
+// identical decoupled oscillators s^2 + 0.5 s + 4 + 1.5 e^{-sT}: S = (|q|^2 - |p|^2)^4 has only
+// multiple zeros, which the isolation cannot resolve, so a window around each crossing delay stays
+// undecided: stable below it, unstable above it, the margin in between, not certified. With the
+// second oscillator too weak to cross, the same first crossing is isolated and the margin certified.
+// A root at s = 0 for every delay (K = 0, Bp singular) leaves the count at T = 0 undecided.
+TEST(DelayMargins, AnUncertifiedMarginIsEmptyWithItsReasonAndWhatIsProven) {
+  LinearDelaySystem twin;
+  twin.D = Mat2(Vec2(0.5, 0.5).asDiagonal());
+  twin.K = Mat2(Vec2(4, 4).asDiagonal());
+  twin.Bp = Mat2(Vec2(1.5, 1.5).asDiagonal());
+  LinearDelaySystem single = twin;
+  single.Bp(1, 1) = 0.1;
+  const DelayMargins certified = delay_margins(single, 6.0);
+  ASSERT_TRUE(certified.delay_margin.has_value());
+  EXPECT_TRUE(certified.margin_certified);
+  const DelayMargins dm = delay_margins(twin, 6.0);
+  EXPECT_TRUE(dm.stable_at_zero);
+  EXPECT_FALSE(dm.margin_certified);
+  EXPECT_FALSE(dm.delay_margin.has_value());
+  ASSERT_TRUE(dm.stable_below.has_value());
+  ASSERT_TRUE(dm.unstable_from.has_value());
+  EXPECT_LE(*dm.stable_below, *certified.delay_margin);
+  EXPECT_GE(*dm.unstable_from, *certified.delay_margin);
+  EXPECT_LT(*dm.unstable_from - *dm.stable_below, 1e-4);
+  EXPECT_EQ(dm.margin_reason.rfind("not certified: stable on [0, ", 0), 0u) << dm.margin_reason;
+  for (const DelayInterval& iv : dm.intervals)
+    if (iv.from < *dm.stable_below) EXPECT_EQ(iv.verdict, Verdict::Stable) << iv.from;
+  expect_intervals_agree_with_roots(twin, dm, 2);
+
+  LinearDelaySystem zero;  // det Delta(0) = det Bp = 0 whatever T is
+  zero.D = Mat2::Identity();
+  zero.Bp << 1, 1, 1, 1;
+  const DelayMargins z = delay_margins(zero, 2.0);
+  EXPECT_EQ(z.at_zero, Verdict::Undecided);
+  EXPECT_FALSE(z.margin_certified);
+  EXPECT_FALSE(z.delay_margin.has_value());
+  EXPECT_FALSE(z.stable_below.has_value());
+  EXPECT_EQ(z.margin_reason.rfind("not certified: the count at T = 0 failed", 0), 0u) << z.margin_reason;
+}
+
 }  // namespace
 }  // namespace mskstab::stability

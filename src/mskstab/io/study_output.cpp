@@ -151,7 +151,12 @@ std::string stability_section(const study::PaperStudy& st, bool figures) {
                       r.unstable_count ? std::to_string(*r.unstable_count) : std::string("n/a (incomplete)"),
                       r.region.sigma, r.region.radius,
                       r.count_in_region >= 0 ? std::to_string(r.count_in_region) : std::string("count failed"),
-                      r.collocation_points_used, dm ? num(*dm, "{:.4f}") : std::string("none: stable for every delay"));
+                      r.collocation_points_used,
+                      (dm ? num(*dm, "{:.4f}")
+                          : a.margins.margin_certified ? std::string("none: stable for every delay")
+                                                       : a.margins.margin_reason) +
+                          (a.clamp_active_at_target ? " (of the unclamped linearisation: the clamp is active at the target)"
+                                                    : ""));
   }
   const auto& fb_margin = st.roots[2].margins.delay_margin;
   md += fmt::format(
@@ -162,6 +167,24 @@ std::string stability_section(const study::PaperStudy& st, bool figures) {
       "grows with Kv), and the paper claims only ultimate boundedness from them.\n\n",
       g4(st.lk_fb.at_target.max_delay), fb_margin ? g4(*fb_margin) : std::string("inf"),
       g4(st.lk_fbff.at_target.max_delay), st.config.setup.controller.delay, st.charts.fbff.lk_not_stable);
+  if (const auto& c = st.roots[2].clamped_target) {
+    const auto& cm = c->margins.delay_margin;
+    md += fmt::format(
+        "FB has no internal force, so every tension is zero at the target and the clamp at zero cuts one muscle of "
+        "each antagonist pair for any small error: the exact margin above is the unclamped arm's, not the arm's. To "
+        "first order the clamped arm is the unclamped one with half its gains (tau = -J^T f / 2 + phi(f), "
+        "`src/mskstab/stability/clamped_target.hpp`) plus a sector term phi of gain {:.4g} m. That mean-gain "
+        "linearisation is {} at T = {:g} s and loses stability at T = {} s; the small-gain test (numerical, not "
+        "certified: sector gain times the loop's H-infinity norm, {:.3g} at T) makes the clamped target locally "
+        "stable at every delay scanned up to {} s{}.\n\n",
+        c->sector_gain, mskstab::to_string(c->roots.verdict), st.config.setup.controller.delay,
+        cm ? g4(*cm) : c->margins.margin_reason, c->sector_gain * c->hinf_norm,
+        c->small_gain_delay ? g4(*c->small_gain_delay) : std::string("(none: it fails at T = 0)"),
+        c->small_gain && !st.roots[2].roots.stable()
+            ? fmt::format(": at T = {:g} s the FB arm's target is locally stable although the unclamped "
+                          "linearisation is not", st.config.setup.controller.delay)
+            : std::string());
+  }
   const auto& pd = st.potential_default.scan;
   const auto& pp = st.potential_printed.scan;
   md += "### Feedforward potential\n\n";
@@ -268,14 +291,15 @@ std::string regions_section(const study::PaperStudy& st, bool figures) {
   for (int k = 0; k < 2; ++k) {
     const auto& dm = roots[k]->margins.delay_margin;
     const region::Map* at_T = at_delay(*b[k], T);
-    const bool unclamped = b[k]->sweep.maps.front().local.clamp_at_target;
     md += fmt::format(
         "| {} (Kp = {:g} I, Kv = {:g} I{}) | {} | {}{} | {} | {} | {} | {} ({}) |\n", names[k], b[k]->gains.kp[0],
         b[k]->gains.kv[0], k == 0 ? fmt::format(", gamma = {:g} N", b[k]->gamma) : "", g4(lk[k]->at_target.max_delay),
-        dm ? num(*dm, "{:.4f}") : std::string("none: stable for every delay"),
-        unclamped ? " (of the unclamped arm: the clamp acts at the target)" : "", margin_text(b[k]->sweep),
-        at_T ? converging_text(*at_T) : std::string("(T not swept)"), at_T ? settled_text(*at_T) : std::string("-"),
-        b[k]->simulations, b[k]->runs);
+        dm ? num(*dm, "{:.4f}")
+           : roots[k]->margins.margin_certified ? std::string("none: stable for every delay")
+                                                : roots[k]->margins.margin_reason,
+        roots[k]->clamp_active_at_target ? " (of the unclamped linearisation: the clamp acts at the target)" : "",
+        margin_text(b[k]->sweep), at_T ? converging_text(*at_T) : std::string("(T not swept)"),
+        at_T ? settled_text(*at_T) : std::string("-"), b[k]->simulations, b[k]->runs);
   }
   md += "\n| T [s] | FB+FF: converging | FB+FF: all converge within [mm] | FB+FF: settled by t_f | FB: converging | "
         "FB: all converge within [mm] | FB: settled by t_f |\n|---|---|---|---|---|---|---|\n";
@@ -305,7 +329,7 @@ std::string regions_section(const study::PaperStudy& st, bool figures) {
     const auto& dm = roots[k]->margins.delay_margin;
     const std::string linear =
         dm ? fmt::format("the linearisation{} loses stability at T = {:.4f} s",
-                         b[k]->sweep.maps.front().local.clamp_at_target ? " (of the unclamped arm)" : "", *dm)
+                         roots[k]->clamp_active_at_target ? " (of the unclamped arm)" : "", *dm)
            : std::string("the linearisation is stable for every delay");
     if (!f) {
       md += fmt::format("{}: {}; every start converges at every delay swept, up to {:g} s.\n\n", names[k], linear,

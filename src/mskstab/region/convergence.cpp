@@ -161,8 +161,7 @@ std::optional<Quantiles> quantiles(std::vector<double> v) {
 // Whether the local decay at the controller's target carries a start in the band to it (LocalDecay).
 LocalDecay local_decay(const model::ArmModel& model, const control::Controller& c, const stability::RootOptions& roots) {
   LocalDecay l;
-  const control::ClampBounds b = control::clamp_bounds(c);
-  for (int i = 0; i < 6; ++i) l.clamp_at_target = l.clamp_at_target || !(c.v_d[i] > b.lo && c.v_d[i] < b.hi);
+  l.clamp_at_target = control::clamp_active_at_target(c);
   const stability::Roots r = stability::characteristic_roots(stability::linearize(model, c), roots);
   l.linear = r.verdict;
   l.spectral_abscissa = r.complete ? r.spectral_abscissa : std::nan("");

@@ -68,10 +68,10 @@ namespace {
 // Everything but the delay scans; J is the end point's Jacobian at the target.
 ClampedTarget analyse(const model::ArmModel& model, const control::Controller& c, const RootOptions& roots, Mat2& J) {
   ClampedTarget r;
-  if (!c.clamp || !c.feedback()) return r;
+  if (!c.feedback()) return r;
   const control::ClampBounds b = control::clamp_bounds(c);
-  std::vector<int> Z;
-  for (int i = 0; i < 6; ++i) {
+  std::vector<int> Z;  // the muscles cut at zero tension
+  for (int i : control::muscles_clamped_at_target(c)) {
     if (c.v_d[i] <= b.lo) Z.push_back(i);
     r.at_upper_end = r.at_upper_end || c.v_d[i] >= b.hi;
   }

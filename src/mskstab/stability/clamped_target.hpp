@@ -1,5 +1,5 @@
 #pragma once
-// The tension clamp at the target (issue 24; docs/model.md, "The clamp at the target").
+// The tension clamp at the target (issue 24; README, "Convergence regions").
 //
 // Where a feedforward tension v_d_i sits at the clamp's lower end 0 (FB: u_f = 0, so every tension
 // is zero at x_d), the clamp acts in every neighbourhood of the target, and the linearisation of
