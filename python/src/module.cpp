@@ -7,6 +7,7 @@
 // Heavy calls run on a worker thread with the GIL released; the calling thread wakes every 50 ms
 // to let Python see Ctrl-C (PyErr_CheckSignals), and on a signal asks the library to stop at its
 // next safe point (mskstab::request_cancel), waits for it, and raises KeyboardInterrupt.
+#include <algorithm>
 #include <chrono>
 #include <complex>
 #include <condition_variable>
@@ -103,9 +104,10 @@ void cancel_calls_at_exit() {
   g_calls_done.wait_for(lock, std::chrono::seconds(10), [] { return g_calls == 0; });
 }
 
-// Appends the TOML value of a Python value nested at most this deep (a self-containing list or
-// dict would recurse without end).
-constexpr int kMaxDepth = 64;
+// A Python value becomes TOML nested at most as deep as a configuration file may be (the keys and
+// list elements on its path, dotted keys counted by their parts): a self-containing list or dict
+// would recurse without end, and a deep one would reach the tables' recursion.
+constexpr int kMaxDepth = io::kMaxNesting;
 
 // ---- JSON -> Python -----------------------------------------------------------------------------
 
@@ -210,14 +212,15 @@ double verdict_value(stability::Verdict v) {
 // Appends the TOML value of a Python value to `out` (for a configuration given as a dict): dicts
 // are tables, lists and tuples arrays, bool, int, float and str their TOML kinds; numpy arrays and
 // scalars through tolist(). Keys with dots are paths ({"controller.delay": 0.2}).
+// `depth`: of the node the value is (a dict's keys lie below it, a list's elements one deeper).
 void fill_table(toml::table& t, const py::dict& d, const std::string& prefix, int depth = 0);
 void push_value(toml::array& out, py::handle v, const std::string& key, int depth, bool listed = false) {
-  require(depth <= kMaxDepth, "Invalid configuration: {}; the value is nested deeper than {} levels.", printable(key),
-          kMaxDepth);
+  require(depth <= kMaxDepth, "Invalid configuration: {}; the value is nested deeper than {} levels (nesting limit).",
+          printable(key), kMaxDepth);
   if (py::isinstance<py::bool_>(v)) return void(out.push_back(v.cast<bool>()));
   if (py::isinstance<py::dict>(v)) {
     toml::table t;
-    fill_table(t, py::reinterpret_borrow<py::dict>(v), key, depth + 1);
+    fill_table(t, py::reinterpret_borrow<py::dict>(v), key, depth);
     return void(out.push_back(std::move(t)));
   }
   if (py::isinstance<py::str>(v)) return void(out.push_back(v.cast<std::string>()));
@@ -248,6 +251,10 @@ void fill_table(toml::table& t, const py::dict& d, const std::string& prefix, in
                                    printable(py::str(py::repr(k)).cast<std::string>()),
                                    prefix.empty() ? "the dict" : prefix));
     const std::string name = k.cast<std::string>();
+    const int parts = static_cast<int>(std::count(name.begin(), name.end(), '.')) + 1;
+    require(depth + parts <= kMaxDepth,
+            "Invalid configuration: {}; the key is nested deeper than {} levels (nesting limit).",
+            printable(join_key(prefix, name)), kMaxDepth);
     toml::table* at = &t;
     std::size_t start = 0;
     for (std::size_t dot; (dot = name.find('.', start)) != std::string::npos; start = dot + 1) {
@@ -260,7 +267,7 @@ void fill_table(toml::table& t, const py::dict& d, const std::string& prefix, in
       at = next->as_table();
     }
     toml::array one;
-    push_value(one, v, join_key(prefix, name), depth);
+    push_value(one, v, join_key(prefix, name), depth + parts);
     at->insert_or_assign(name.substr(start), *one.get(0));
   }
 }

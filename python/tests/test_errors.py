@@ -131,7 +131,7 @@ def test_values_nested_without_end_are_refused():
     table = {}
     table["a"] = table
     for d in ({"scenario": {"x_d": looped}}, {"controller": table}):
-        with pytest.raises(mskstab.InputError, match="nested deeper than 64 levels"):
+        with pytest.raises(mskstab.InputError, match="nested deeper than 32 levels"):
             mskstab.Config(d)
 
     class Loops:  # tolist() returning itself: read once, then refused
@@ -162,3 +162,39 @@ def test_a_config_compares_with_anything_and_copies():
     assert c in [None, c]
     assert copy.deepcopy(c) == c and copy.copy(c) == c
     assert pickle.loads(pickle.dumps(c)) == c
+
+
+# Issue 25: deep nesting killed the interpreter ("Fatal Python error: Segmentation fault"), by every
+# path a configuration takes. Each call runs in a child interpreter, so that a crash fails the test
+# instead of ending the suite.
+DEEP_CALLS = [
+    "mskstab.simulate({'a.' * 60000 + 'b': 1})",
+    "mskstab.Config.from_toml('a.' * 100000 + 'b=1')",
+    "mskstab.simulate(overrides=['a.' * 200000 + 'b=1'])",
+    "mskstab.Config.from_toml('[' + 'a.' * 100000 + 'b]')",
+    "mskstab.Config.from_toml('x = ' + '{a = ' * 100000 + '1' + '}' * 100000)",
+    "mskstab.Config.from_toml('x = ' + '[' * 100000 + ']' * 100000)",
+    "mskstab.Config(overrides=['x=' + '[' * 100000 + ']' * 100000])",
+    "d = {}\nfor _ in range(100000): d = {'a': d}\nmskstab.Config(d)",
+    "l = []\nfor _ in range(100000): l = [l]\nmskstab.Config({'x': l})",
+    "mskstab.Config({'a': {'a.' * 20 + 'b': {'a.' * 20: 1}}})",
+]
+
+
+@pytest.mark.parametrize("call", DEEP_CALLS)
+def test_deep_nesting_raises_input_error_by_every_path(call, tmp_path):
+    import subprocess
+    import sys
+    code = ("import mskstab\ntry:\n" + "".join(f"    {line}\n" for line in call.split("\n")) +
+            "except mskstab.InputError as e:\n    print('InputError:', e)\n")
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stderr[-2000:]
+    assert "InputError:" in r.stdout and "nest" in r.stdout, r.stdout[-2000:]
+
+
+def test_deep_config_file_raises_input_error(tmp_path):
+    deep = tmp_path / "deep.toml"
+    deep.write_text("a." * 60000 + "b = 1\n")
+    with pytest.raises(mskstab.InputError, match="nested deeper than 32 levels"):
+        mskstab.Config(str(deep))
+

@@ -133,6 +133,52 @@ TEST(Config, MissingFileDirectoryAndSyntaxErrors) {
   test::ExpectInputError([] { config_from_toml_string("[arm\n"); }, {"line 1"});
 }
 
+std::string repeat(const std::string& s, std::size_t n) {
+  std::string out;
+  out.reserve(s.size() * n);
+  for (std::size_t i = 0; i < n; ++i) out += s;
+  return out;
+}
+
+// Issue 25: a dotted key 60,000 parts deep segfaulted (toml++'s tables recurse when they are
+// printed or destroyed). Every form of nesting is refused by its depth, before the parser sees it.
+TEST(Config, DeepNestingIsRefusedWhateverTheDepth) {
+  const std::string limit = fmt::format("nested deeper than {} levels", kMaxNesting);
+  for (const std::size_t n : {33u, 1000u, 60000u, 1000000u}) {
+    SCOPED_TRACE(n);
+    test::ExpectInputError([&] { config_from_toml_string(repeat("a.", n) + "b = 1\n"); }, {"<string> line 1", limit});
+    test::ExpectInputError([&] { config_from_toml_string("\n\n[" + repeat("a.", n) + "b]\n"); }, {"line 3", limit});
+    test::ExpectInputError([&] { config_from_toml_string("[[" + repeat("a.", n) + "b]]\n"); }, {limit});
+    test::ExpectInputError([&] { config_from_toml_string("x = {" + repeat("a.", n) + "b = 1}\n"); }, {limit});
+    test::ExpectInputError([&] { config_from_toml_string("x = " + repeat("{a = ", n) + "1" + repeat("}", n)); },
+                           {limit});
+    test::ExpectInputError([&] { config_from_toml_string("x = " + repeat("[", n) + repeat("]", n)); }, {limit});
+    test::ExpectInputError([&] { config_from_toml_string("x = [\n# c\n" + repeat("[1, ", n)); }, {limit});
+    test::ExpectInputError([&] { load_config(std::nullopt, {repeat("a.", n) + "b=1"}); },
+                           {"Invalid override", "parts", "nesting limit"});
+    test::ExpectInputError([&] { load_config(std::nullopt, {"x=" + repeat("[", n) + repeat("]", n)}); },
+                           {"Invalid override", "nested deeper than"});
+    test::ExpectInputError([&] { load_config(std::nullopt, {"x={" + repeat("a.", n) + "b=1}"}); },
+                           {"Invalid override", "nested deeper than"});
+  }
+  // At the limit the text is read: a 32-level key is an unknown key, not a deep one.
+  test::ExpectInputError([] { config_from_toml_string(repeat("a.", 31) + "b = 1\n"); }, {"unknown key a "});
+  test::ExpectInputError([] { config_from_toml_string("[" + repeat("a.", 30) + "b]\nc = 1\n"); }, {"unknown key a "});
+  test::ExpectInputError([] { config_from_toml_string("[" + repeat("a.", 30) + "b]\nc.d = 1\n"); }, {"line 2", limit});
+  test::ExpectInputError([] { load_config(std::nullopt, {"x=" + repeat("[", 31) + repeat("]", 31)}); },
+                         {"unknown key x"});
+  // Dots and brackets in strings and comments are not nesting.
+  test::ExpectInputError([] { config_from_toml_string("x = \"" + repeat("a.[{", 100) + "\" # " + repeat("[", 99)); },
+                         {"unknown key x"});
+  test::ExpectInputError(
+      [] { config_from_toml_string("\"" + repeat("a.", 100) + "\" = '''\n" + repeat("[.", 99) + "'''\n"); },
+      {"unknown key"});
+}
+
+TEST(Config, OversizedConfigurationIsRefused) {
+  test::ExpectInputError([] { config_from_toml_string(std::string(kMaxConfigBytes + 1, '#')); }, {"size limit"});
+}
+
 TEST(Config, ScenarioOfThePaper) {
   const simulation::Scenario s = scenario::build_scenario(paper_config().setup);
   EXPECT_EQ(s.x0, Vec2(0.2, 0.4));

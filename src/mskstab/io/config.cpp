@@ -1,5 +1,6 @@
 #include "mskstab/io/config.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <fstream>
@@ -485,6 +486,157 @@ class DocWriter {
   bool commented_;
 };
 
+// ---- nesting ------------------------------------------------------------------------------------
+
+// Finds the first place where TOML text nests a node deeper than kMaxNesting: a node's depth is the
+// number of keys and array elements on its path from the root ([a.b] then c = [[1]]: c is at 3,
+// its innermost 1 at 5; an element of [[a]] is one deeper than a). Not a parser: it only has to
+// find that depth for text the parser would accept (anything else the parser refuses), and it
+// ends on any input, moving forward at every step. Its recursion is bounded by kMaxNesting: a
+// level is checked before it is entered.
+class NestingScan {
+ public:
+  NestingScan(std::string_view s, int base) : s_(s), base_(base) {}
+  // The line of the first node deeper than kMaxNesting; 0 when there is none.
+  int run() {
+    try {
+      int table = base_;  // depth of the current [table]
+      while (i_ < s_.size()) {
+        skip_blank(true);
+        if (i_ >= s_.size()) break;
+        if (s_[i_] == '[') {  // [table] or [[array of tables]]
+          ++i_;
+          const bool array = at(i_, '[');
+          if (array) ++i_;
+          table = key(base_, ']') + base_;
+          if (array) check(++table);  // the element of the array
+        } else if (const int parts = key(table, '='); at(i_, '=')) {
+          ++i_;
+          value(table + parts);
+        }
+        skip_line();
+      }
+    } catch (const TooDeep&) {
+      return line_;
+    }
+    return 0;
+  }
+
+ private:
+  struct TooDeep {};
+  void check(int depth) const {
+    if (depth > kMaxNesting) throw TooDeep{};
+  }
+  bool at(std::size_t k, char c) const { return k < s_.size() && s_[k] == c; }
+  void skip_blank(bool newlines) {
+    while (i_ < s_.size()) {
+      const char c = s_[i_];
+      if (c == ' ' || c == '\t' || c == '\r') {
+        ++i_;
+      } else if (newlines && c == '\n') {
+        ++i_;
+        ++line_;
+      } else if (newlines && c == '#') {
+        while (i_ < s_.size() && s_[i_] != '\n') ++i_;
+      } else {
+        return;
+      }
+    }
+  }
+  void skip_line() {
+    while (i_ < s_.size() && s_[i_] != '\n') ++i_;
+    if (i_ < s_.size()) {
+      ++i_;
+      ++line_;
+    }
+  }
+  // At a quote: past the string (basic or literal, on one line or multi-line).
+  void skip_string() {
+    const char q = s_[i_];
+    const std::size_t step = q == '"' ? 2 : 1;  // an escape in a basic string skips the next character
+    if (at(i_ + 1, q) && at(i_ + 2, q)) {     // a multi-line string, which may end in up to 5 quotes
+      i_ += 3;
+      while (i_ < s_.size() && !(s_[i_] == q && at(i_ + 1, q) && at(i_ + 2, q))) {
+        if (s_[i_] == '\n') ++line_;
+        i_ += s_[i_] == '\\' ? step : 1;
+      }
+      i_ += 3;
+      for (int k = 0; k < 2 && at(i_, q); ++k) ++i_;
+    } else {
+      ++i_;
+      while (i_ < s_.size() && s_[i_] != q && s_[i_] != '\n') i_ += s_[i_] == '\\' ? step : 1;
+      if (at(i_, q)) ++i_;
+    }
+    i_ = std::min(i_, s_.size());
+  }
+  // A dotted key up to `end` ('=' or ']'), whose parts lie below `depth`; returns their number.
+  int key(int depth, char end) {
+    int parts = 1;
+    check(depth + 1);
+    while (i_ < s_.size()) {
+      const char c = s_[i_];
+      if (c == end || c == '\n' || c == '#' || (end == '=' && (c == ',' || c == '}'))) break;
+      if (c == '"' || c == '\'') {
+        skip_string();
+        continue;
+      }
+      if (c == '.') check(depth + ++parts);
+      ++i_;
+    }
+    return parts;
+  }
+  // The value of a node at `depth`.
+  void value(int depth) {
+    skip_blank(false);
+    if (i_ >= s_.size()) return;
+    const char c = s_[i_];
+    if (c == '"' || c == '\'') return skip_string();
+    if (c == '[') {  // its elements are one deeper; an array may span lines and hold comments
+      ++i_;
+      check(depth + 1);
+      while (i_ < s_.size()) {
+        skip_blank(true);
+        if (at(i_, ']')) return void(++i_);
+        const std::size_t before = i_;
+        if (at(i_, ','))
+          ++i_;
+        else
+          value(depth + 1);
+        if (i_ == before) ++i_;
+      }
+      return;
+    }
+    if (c == '{') {  // an inline table: its keys lie below this node
+      ++i_;
+      while (i_ < s_.size()) {
+        skip_blank(false);
+        if (at(i_, '}')) return void(++i_);
+        if (at(i_, '\n')) return;
+        const std::size_t before = i_;
+        if (at(i_, ',')) {
+          ++i_;
+        } else if (const int parts = key(depth, '='); at(i_, '=')) {
+          ++i_;
+          value(depth + parts);
+        }
+        if (i_ == before) ++i_;
+      }
+      return;
+    }
+    while (i_ < s_.size() && std::string_view(",]}#\n \t\r").find(s_[i_]) == std::string_view::npos) ++i_;
+  }
+
+  std::string_view s_;
+  int base_;
+  std::size_t i_ = 0;
+  int line_ = 1;
+};
+
+// The number of parts of a dotted key as --set writes it.
+std::size_t key_parts(std::string_view key) {
+  return static_cast<std::size_t>(std::count(key.begin(), key.end(), '.')) + 1;
+}
+
 // ---- overrides and reading ---------------------------------------------------------------------
 
 // Applies "a.b.c=value" to the table; the value is TOML (a bare word is taken as a string).
@@ -500,6 +652,14 @@ void apply_override(toml::table& root, const std::string& assignment) {
   };
   trim(key);
   trim(text);
+  // Nothing deeper than kMaxNesting reaches the parser or the tables: the key's parts, then the
+  // value below them.
+  const std::size_t parts = key_parts(key);
+  require(parts <= static_cast<std::size_t>(kMaxNesting),
+          "Invalid override: --set {}; the key has {} parts, at most {} (nesting limit).", shown, parts, kMaxNesting);
+  require(NestingScan("v = " + text, static_cast<int>(parts) - 1).run() == 0,
+          "Invalid override: --set {}; the value is nested deeper than {} levels (nesting limit).", shown,
+          kMaxNesting);
   toml::table parsed;
   try {
     parsed = toml::parse("v = " + text);
@@ -543,8 +703,19 @@ Config from_table(toml::table& root, const std::vector<std::string>& overrides) 
 
 }  // namespace
 
+void check_nesting(std::string_view text, const std::string& source, int base) {
+  const int line = NestingScan(text, base).run();
+  require(line == 0,
+          "Invalid configuration: {} line {}: a key or value is nested deeper than {} levels (table headers, dotted "
+          "keys, inline tables and arrays all count; nesting limit).",
+          source, line, kMaxNesting);
+}
+
 Config config_from_toml_string(const std::string& text, const std::vector<std::string>& overrides,
                                const std::string& source) {
+  require(text.size() <= kMaxConfigBytes, "Invalid configuration: {} has {} bytes; at most {} (size limit).", source,
+          text.size(), kMaxConfigBytes);
+  check_nesting(text, source);
   toml::table root;
   try {
     root = toml::parse(text, source);
@@ -563,6 +734,9 @@ Config load_config(const std::optional<std::filesystem::path>& file, const std::
   std::error_code ec;
   require(std::filesystem::is_regular_file(*file, ec),
           "Invalid configuration: --config {}; the file cannot be read (not a regular file).", file->string());
+  const std::uintmax_t bytes = std::filesystem::file_size(*file, ec);
+  require(ec || bytes <= kMaxConfigBytes, "Invalid configuration: --config {} has {} bytes; at most {} (size limit).",
+          file->string(), bytes, kMaxConfigBytes);
   std::ifstream in(*file);
   require(in.good(), "Invalid configuration: --config {}; the file cannot be read.", file->string());
   std::stringstream ss;

@@ -6,6 +6,7 @@
 #include <filesystem>
 #include <optional>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include <nlohmann/json_fwd.hpp>
@@ -16,6 +17,18 @@ namespace mskstab::io {
 
 using study::Config;
 using study::paper_config;
+
+// Input bounds of the reader (README, "Bad input and resource bounds"). A value sits at most
+// kMaxNesting tables and arrays deep (key parts of headers and dotted keys, inline tables and arrays
+// all count: configs/paper.toml needs 4), checked on the text before it is parsed, so that no
+// input, however deep, reaches the parser's or the tables' recursion. A configuration file is at
+// most kMaxConfigBytes long (the documented default is about 12 KB).
+inline constexpr int kMaxNesting = 32;
+inline constexpr std::size_t kMaxConfigBytes = std::size_t{16} << 20;
+
+// Throws InputError when the TOML text nests a value deeper than kMaxNesting levels (below
+// `base` levels it is read into), naming `source` and the line.
+void check_nesting(std::string_view text, const std::string& source, int base = 0);
 
 // Reads the file (or the built-in default when empty), applies `key=value` overrides in order, and
 // validates. Throws InputError with a message naming the key, the value and the rule.
