@@ -664,8 +664,14 @@ void apply_override(toml::table& root, const std::string& assignment) {
   try {
     parsed = toml::parse("v = " + text);
   } catch (const toml::parse_error&) {
+    require(text.find_first_of("\n\r") == std::string::npos,
+            "Invalid override: --set {}; the value must be one TOML value (or one word), on one line.", shown);
     parsed = toml::table{{"v", text}};  // e.g. controller.type=fb
   }
+  // One value: "1.68\nm2 = 300" parses as two keys, and the second would be dropped without a word.
+  require(parsed.size() == 1,
+          "Invalid override: --set {}; the value must be one TOML value, and text follows it (another key, a table).",
+          shown);
   toml::table* t = &root;
   std::size_t start = 0;
   for (;;) {
