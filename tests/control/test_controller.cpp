@@ -91,7 +91,7 @@ TEST(Controller, GainsThatAreNotPositiveDefiniteAreRejected) {
   test::ExpectInputError([&] { o.validate(); }, {"controller.fb.Kv[1]", "positive definite"});
   o = {};
   o.ff.gamma = 0;
-  test::ExpectInputError([&] { o.validate(); }, {"controller.ff.gamma", "> 0"});
+  test::ExpectInputError([&] { o.validate(); }, {"controller.ff.gamma", "in (0, 100000]"});
 }
 
 TEST(Controller, NegativeDelayIsRejected) {

@@ -80,7 +80,7 @@ TEST(Config, WrongTypeIsNamed) {
 }
 
 TEST(Config, BadValuesAreNamedWithTheRule) {
-  test::ExpectInputError([] { load_config(std::nullopt, {"arm.m2=-1"}); }, {"arm.m2 = -1", "> 0"});
+  test::ExpectInputError([] { load_config(std::nullopt, {"arm.m2=-1"}); }, {"arm.m2 = -1 kg", "in [0.001, 1000]"});
   test::ExpectInputError([] { load_config(std::nullopt, {"controller.delay=-0.3"}); }, {"controller.delay", ">= 0"});
   test::ExpectInputError([] { load_config(std::nullopt, {"controller.fbff.Kv=[1, -2]"}); },
                          {"Kv[2]", "positive definite"});

@@ -28,7 +28,7 @@ TEST(Arm, DefaultsAreTableOne) {
 TEST(Arm, ValidationNamesFieldValueAndRule) {
   ArmParameters a;
   a.m2 = -1;
-  test::ExpectInputError([&] { a.validate(); }, {"arm.m2", "-1", "> 0"});
+  test::ExpectInputError([&] { a.validate(); }, {"arm.m2", "-1", "in [0.001, 1000]"});
   a = {};
   a.L1 = 0;
   test::ExpectInputError([&] { a.validate(); }, {"arm.L1", "0", "(0, 10]"});
@@ -37,7 +37,7 @@ TEST(Arm, ValidationNamesFieldValueAndRule) {
   test::ExpectInputError([&] { a.validate(); }, {"arm.lc2", "[0, L2"});
   a = {};
   a.D1 = -0.5;
-  test::ExpectInputError([&] { a.validate(); }, {"arm.D1", ">= 0"});
+  test::ExpectInputError([&] { a.validate(); }, {"arm.D1", "in [0, 1000]"});
 }
 
 TEST(Arm, JacobianMatchesFiniteDifferences) {

@@ -55,7 +55,7 @@ TEST(Setup, BadInputIsNamedByItsConfigurationKey) {
         s.arm.m1 = -2;
         s.validate();
       },
-      {"arm.m1 = -2 kg", "> 0"});
+      {"arm.m1 = -2 kg", "in [0.001, 1000]"});
   test::ExpectInputError([] { build_scenario(scenario::Setup(paper_setup()).set_target(Vec2(0.9, 0.1))); },
                          {"scenario.x_d", "annulus"});
   test::ExpectInputError([] { build_scenario(scenario::Setup(paper_setup()).set_delay(-1)); },

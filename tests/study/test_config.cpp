@@ -1,5 +1,7 @@
 #include "mskstab/study/config.hpp"
 
+#include <cstdlib>
+#include <functional>
 #include <set>
 
 #include "helpers.hpp"
@@ -94,6 +96,25 @@ TEST(StudyConfig, ValidateChecksEverySection) {
   Config d = paper_config();
   d.force.kappa = 0;
   test::ExpectInputError([&] { d.validate(); }, {"design.force.kappa = 0"});
+}
+
+// Issue 25: arm.m2 = 1e308 ran `roots` for 96 s; physical parameters have bounds as lengths do.
+TEST(StudyConfig, PhysicalParametersAndGainsHaveBounds) {
+  for (const auto& [set, key] : std::vector<std::pair<std::function<void(Config&)>, std::string>>{
+           {[](Config& c) { c.setup.arm.m2 = 1e308; }, "arm.m2 = 1e+308 kg"},
+           {[](Config& c) { c.setup.arm.m1 = 1e-9; }, "arm.m1 = 1e-09 kg"},
+           {[](Config& c) { c.setup.arm.I1 = 1e4; }, "arm.I1 = 10000 kg m^2"},
+           {[](Config& c) { c.setup.arm.D2 = 1e6; }, "arm.D2 = 1000000 N m s/rad"},
+           {[](Config& c) { c.setup.controller.fbff.kp = Vec2(1e6, 1); }, "controller.fbff.Kp[1] = 1000000 N/m"},
+           {[](Config& c) { c.setup.controller.fb.kv = Vec2(1, 1e5); }, "controller.fb.Kv[2] = 100000 N s/m"},
+           {[](Config& c) { c.setup.controller.fbff.gamma = 1e6; }, "controller.fbff.gamma = 1000000 N"},
+           {[](Config& c) { c.design.kp_max = 1e6; }, "design.kp_bounds"},
+           {[](Config& c) { c.analysis.kv_max = 1e5; }, "analysis.kv_range"},
+           {[](Config& c) { c.basin.gamma_max = 1e6; }, "basin.gamma_range"}}) {
+    Config c = paper_config();
+    set(c);
+    test::ExpectInputError([&] { c.validate(); }, {key});
+  }
 }
 
 }  // namespace

@@ -17,6 +17,13 @@ enum class ControllerKind { FbFf, Ff, Fb };
 inline bool has_feedforward(ControllerKind k) { return k != ControllerKind::Fb; }
 inline bool has_feedback(ControllerKind k) { return k != ControllerKind::Ff; }
 
+// Bounds of the gains, as model::kMaxLength bounds lengths: a controller of this arm lies far inside
+// them (Table IV: kp <= 100 N/m, kv <= 10 N s/m, gamma <= 350 N), and beyond them a loop is too
+// stiff for any simulation or root search budget.
+inline constexpr double kMaxKp = 1e5;     // [N/m]
+inline constexpr double kMaxKv = 1e4;     // [N s/m]
+inline constexpr double kMaxForce = 1e5;  // |gamma|, |k_e,i| and internal-force bounds [N]
+
 // One controller's gains. Kp and Kv are diagonal (16); k_e, when given, replaces gamma [1..1] (13).
 struct Gains {
   Vec2 kp = Vec2::Zero();   // diagonal of Kp [N/m], > 0 where feedback is used
@@ -30,16 +37,20 @@ struct Gains {
   void describe(A& a, ControllerKind kind) {
     if (has_feedback(kind)) {
       a.numbers("Kp", kp,
-                Doc("N/m", positive().with_note("Kp positive definite"), "diagonal of Kp").one_number_sets_all());
+                Doc("N/m", open_closed(0, kMaxKp).with_note("Kp positive definite"), "diagonal of Kp")
+                    .one_number_sets_all());
       a.numbers("Kv", kv,
-                Doc("N s/m", positive().with_note("Kv positive definite"), "diagonal of Kv").one_number_sets_all());
+                Doc("N s/m", open_closed(0, kMaxKv).with_note("Kv positive definite"), "diagonal of Kv")
+                    .one_number_sets_all());
     }
     if (has_feedforward(kind)) {
-      // With k_e given gamma is unused (k_e replaces it), so any finite value is accepted.
-      a.number("gamma", gamma, {"N", k_e ? finite() : positive(), "feedforward gain of k_e = gamma [1..1] (13)"});
-      a.optional_numbers(
-          "k_e", k_e,
-          Doc("N", finite(), "any vector of (12); replaces gamma").with_example("[200, 200, 200, 200, 200, 200]"));
+      // With k_e given gamma is unused (k_e replaces it), so any value in the bounds is accepted.
+      a.number("gamma", gamma,
+               {"N", k_e ? closed(-kMaxForce, kMaxForce) : open_closed(0, kMaxForce),
+                "feedforward gain of k_e = gamma [1..1] (13)"});
+      a.optional_numbers("k_e", k_e,
+                         Doc("N", closed(-kMaxForce, kMaxForce), "any vector of (12); replaces gamma")
+                             .with_example("[200, 200, 200, 200, 200, 200]"));
     }
   }
 };

@@ -5,6 +5,7 @@
 #include <string>
 #include <vector>
 
+#include "mskstab/control/controller.hpp"
 #include "mskstab/design/problem.hpp"
 #include "mskstab/enum_names.hpp"
 #include "mskstab/fields.hpp"
@@ -66,10 +67,12 @@ struct TuningOptions {
     a.choice(
         "variables", variables,
         {"", {}, "\"uniform\" (kp, kv, gamma), \"diagonal\" (kp1, kp2, kv1, kv2, gamma), \"force\" (kp, kv, k_e[6])"});
-    a.range("kp_bounds", kp_min, kp_max, {"N/m", positive(), "bounds of kp"});
-    a.range("kv_bounds", kv_min, kv_max, {"N s/m", positive(), "bounds of kv"});
-    a.range("gamma_bounds", gamma_min, gamma_max, {"N", positive(), "bounds of gamma"});
-    a.range("k_e_bounds", k_e_min, k_e_max, {"N", finite(), "bounds of each entry of k_e with variables = \"force\""});
+    a.range("kp_bounds", kp_min, kp_max, {"N/m", open_closed(0, control::kMaxKp), "bounds of kp"});
+    a.range("kv_bounds", kv_min, kv_max, {"N s/m", open_closed(0, control::kMaxKv), "bounds of kv"});
+    a.range("gamma_bounds", gamma_min, gamma_max, {"N", open_closed(0, control::kMaxForce), "bounds of gamma"});
+    a.range("k_e_bounds", k_e_min, k_e_max,
+            {"N", closed(-control::kMaxForce, control::kMaxForce),
+             "bounds of each entry of k_e with variables = \"force\""});
     a.choice("criterion", criterion,
              {"", {}, "\"settling\" (t_s), \"peak\" (peak tension) or \"weighted\" (w_t t_s/t_f + w_p peak/100 N)"});
     a.number("settle_eps", settle_eps, {"m", positive(), "band of the settling criterion"});
@@ -124,10 +127,10 @@ struct ForceDesignOptions {
 
   template <class A>
   void describe(A& a) {
-    a.number("v_min", v_min, {"N", non_negative(), "least internal force v_d in every muscle"});
+    a.number("v_min", v_min, {"N", closed(0, control::kMaxForce), "least internal force v_d in every muscle"});
     a.number("kappa", kappa,
              {"N m/rad", positive(), "least feedforward stiffness: K_ff - kappa I positive semidefinite"});
-    a.number("k_bound", k_bound, {"N", positive(), "|k_e,i| <= this"});
+    a.number("k_bound", k_bound, {"N", open_closed(0, control::kMaxForce), "|k_e,i| <= this"});
     a.choice("solver", solver, {"", {}, "\"ipopt\" (exact derivatives and Hessian) or \"nlopt\" (LD_SLSQP)"});
     a.points(
         "targets", targets,

@@ -12,18 +12,24 @@ namespace mskstab::model {
 // Every length of the geometry (links, muscle attachments) is at most this: beyond it the input is
 // not an arm, and products of lengths would overflow into a muscle Jacobian of NaN.
 inline constexpr double kMaxLength = 10.0;  // [m]
+// The other physical parameters have bounds of the same kind: an arm of a person or a robot lies
+// far inside them, and beyond them the dynamics are too stiff or too slow for any budget (a link
+// mass of 1e308 kg made `roots` search for 96 s and `simulate` end with an infinite error).
+inline constexpr double kMinMass = 1e-3, kMaxMass = 1e3;        // link masses [kg]
+inline constexpr double kMinInertia = 1e-6, kMaxInertia = 1e3;  // link inertias [kg m^2]
+inline constexpr double kMaxViscosity = 1e3;                    // joint viscosities [N m s/rad]
 
 // Physical parameters of the arm. Defaults are the paper's Table I; the centres of mass are at
 // mid-link (spec, departure 2). Inertias are about the centre of mass.
 struct ArmParameters {
-  double m1 = 1.68;     // link 1 mass [kg], > 0
-  double m2 = 0.950;    // link 2 mass [kg], > 0
+  double m1 = 1.68;     // link 1 mass [kg], in [kMinMass, kMaxMass]
+  double m2 = 0.950;    // link 2 mass [kg], in [kMinMass, kMaxMass]
   double L1 = 0.315;    // link 1 length [m], > 0
   double L2 = 0.234;    // link 2 length [m], > 0
-  double I1 = 0.011;    // link 1 inertia about its centre of mass [kg m^2], > 0
-  double I2 = 0.004;    // link 2 inertia about its centre of mass [kg m^2], > 0
-  double D1 = 1.00;     // joint 1 viscosity [N m s/rad], >= 0
-  double D2 = 1.00;     // joint 2 viscosity [N m s/rad], >= 0
+  double I1 = 0.011;    // link 1 inertia about its centre of mass [kg m^2], in [kMinInertia, kMaxInertia]
+  double I2 = 0.004;    // link 2 inertia about its centre of mass [kg m^2], in [kMinInertia, kMaxInertia]
+  double D1 = 1.00;     // joint 1 viscosity [N m s/rad], in [0, kMaxViscosity]
+  double D2 = 1.00;     // joint 2 viscosity [N m s/rad], in [0, kMaxViscosity]
   double lc1 = 0.1575;  // joint 1 to link 1 centre of mass [m], in [0, L1]
   double lc2 = 0.117;   // joint 2 to link 2 centre of mass [m], in [0, L2]
 
@@ -31,14 +37,14 @@ struct ArmParameters {
   void validate() const;
   template <class A>
   void describe(A& a) {
-    a.number("m1", m1, {"kg", positive(), "link 1 mass"});
-    a.number("m2", m2, {"kg", positive(), "link 2 mass"});
+    a.number("m1", m1, {"kg", closed(kMinMass, kMaxMass), "link 1 mass"});
+    a.number("m2", m2, {"kg", closed(kMinMass, kMaxMass), "link 2 mass"});
     a.number("L1", L1, {"m", open_closed(0, kMaxLength), "link 1 length"});
     a.number("L2", L2, {"m", open_closed(0, kMaxLength), "link 2 length"});
-    a.number("I1", I1, {"kg m^2", positive(), "link 1 inertia about its centre of mass"});
-    a.number("I2", I2, {"kg m^2", positive(), "link 2 inertia about its centre of mass"});
-    a.number("D1", D1, {"N m s/rad", non_negative(), "joint 1 viscosity"});
-    a.number("D2", D2, {"N m s/rad", non_negative(), "joint 2 viscosity"});
+    a.number("I1", I1, {"kg m^2", closed(kMinInertia, kMaxInertia), "link 1 inertia about its centre of mass"});
+    a.number("I2", I2, {"kg m^2", closed(kMinInertia, kMaxInertia), "link 2 inertia about its centre of mass"});
+    a.number("D1", D1, {"N m s/rad", closed(0, kMaxViscosity), "joint 1 viscosity"});
+    a.number("D2", D2, {"N m s/rad", closed(0, kMaxViscosity), "joint 2 viscosity"});
     a.number("lc1", lc1,
              {"m", non_negative().with_note("and <= L1"),
               "joint 1 to link 1 centre of mass; default L1/2 (not in the paper)"});

@@ -77,9 +77,11 @@ struct RegionOptions {
     a.choice("gain_axes", gain_axes,
              {"", {}, "\"kp-kv\" (Kp = kp I, Kv = kv I) or \"kp-gamma\" (kv as configured; FB+FF only)"});
     a.number("gain_grid_spacing", gain_grid_spacing, {"m", positive(), "start grid of each map of the gain map"});
-    a.range("kp_range", kp_min, kp_max, {"N/m", positive(), "kp axis of the gain map"});
-    a.range("kv_range", kv_min, kv_max, {"N s/m", positive(), "kv axis of the gain map (gain_axes = \"kp-kv\")"});
-    a.range("gamma_range", gamma_min, gamma_max, {"N", positive(), "gamma axis of the gain map (\"kp-gamma\")"});
+    a.range("kp_range", kp_min, kp_max, {"N/m", open_closed(0, control::kMaxKp), "kp axis of the gain map"});
+    a.range("kv_range", kv_min, kv_max,
+            {"N s/m", open_closed(0, control::kMaxKv), "kv axis of the gain map (gain_axes = \"kp-kv\")"});
+    a.range("gamma_range", gamma_min, gamma_max,
+            {"N", open_closed(0, control::kMaxForce), "gamma axis of the gain map (\"kp-gamma\")"});
   }
 };
 

@@ -37,8 +37,10 @@ struct AnalysisOptions {
              {"rad", non_negative(), "B1 of (21) at delayed configurations within this joint distance; 0 = B1 = I"});
     roots.describe(a);
     a.number("margin_t_max", margin_t_max, {"s", positive(), "delays scanned for stability switches"});
-    a.range("kp_range", kp_min, kp_max, {"N/m", positive(), "kp axis of the gain charts, Kp = kp I"});
-    a.range("kv_range", kv_min, kv_max, {"N s/m", positive(), "kv axis of the gain charts, Kv = kv I"});
+    a.range("kp_range", kp_min, kp_max,
+            {"N/m", open_closed(0, control::kMaxKp), "kp axis of the gain charts, Kp = kp I"});
+    a.range("kv_range", kv_min, kv_max,
+            {"N s/m", open_closed(0, control::kMaxKv), "kv axis of the gain charts, Kv = kv I"});
     a.range("delay_range", t_min, t_max, {"s", positive(), "T axis of the delay charts"});
     a.integer("chart_points", chart_points, {"", closed(2, 2001), "points per chart axis"});
     a.number("target_grid_spacing", target_grid_spacing,
