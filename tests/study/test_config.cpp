@@ -98,6 +98,35 @@ TEST(StudyConfig, ValidateChecksEverySection) {
   test::ExpectInputError([&] { d.validate(); }, {"design.force.kappa = 0"});
 }
 
+// Issue 25: grids under the cell limit but beyond the memory passed validation and died with
+// bad_alloc; the gain map's spacing was refused after the whole delay sweep, naming
+// basin.min_spacing. Every grid is checked here, each message naming its own key.
+TEST(StudyConfig, GridsAreCheckedForCellsAndMemoryAtValidation) {
+  Config a = paper_config();
+  a.analysis.grid_spacing = 0.00011;  // 1e8 cells: about 50 GB of LK tables
+  test::ExpectInputError([&] { a.validate(); }, {"analysis.grid_spacing = 0.00011 m", "GB", "MSKSTAB_MAX_MEMORY_GB"});
+  Config b = paper_config();
+  b.basin.grid_spacing = 0.11264;
+  b.basin.min_spacing = 0.00011;
+  b.basin.delay_points = 0;
+  test::ExpectInputError([&] { b.validate(); }, {"Invalid basin: basin.min_spacing = 0.00011 m", "GB"});
+  Config g = paper_config();
+  g.basin.gain_points = 2;
+  g.basin.gain_grid_spacing = 1e-5;
+  test::ExpectInputError([&] { g.validate(); }, {"Invalid basin: basin.gain_grid_spacing = 1e-05 m", "cells"});
+  g.basin.gain_points = 0;  // no gain map: its spacing is not used
+  EXPECT_NO_THROW(g.validate());
+  // The limit comes from the environment.
+  Config d = paper_config();
+  d.analysis.grid_spacing = 0.001;  // 1.2e6 cells, 0.6 GB
+  EXPECT_NO_THROW(d.validate());
+  ::setenv("MSKSTAB_MAX_MEMORY_GB", "0.1", 1);
+  test::ExpectInputError([&] { d.validate(); }, {"at most 0.1 GB"});
+  ::setenv("MSKSTAB_MAX_MEMORY_GB", "lots", 1);
+  test::ExpectInputError([&] { d.validate(); }, {"MSKSTAB_MAX_MEMORY_GB = \"lots\""});
+  ::unsetenv("MSKSTAB_MAX_MEMORY_GB");
+}
+
 // Issue 25: arm.m2 = 1e308 ran `roots` for 96 s; physical parameters have bounds as lengths do.
 TEST(StudyConfig, PhysicalParametersAndGainsHaveBounds) {
   for (const auto& [set, key] : std::vector<std::pair<std::function<void(Config&)>, std::string>>{

@@ -31,7 +31,7 @@ LkMapAnalysis lk_map_analysis(const scenario::Setup& setup, const AnalysisOption
           "which it has not: use fbff or fb.",
           mskstab::to_string(setup.controller.kind));
   require_lk_delay(setup);
-  require_grid(setup.arm, o.grid_spacing, "analysis.grid_spacing");
+  require_grid(setup.arm, o.grid_spacing, "analysis.grid_spacing", kLkMapBytesPerCell);
   const model::ArmModel m = scenario::build_model(setup);
   const control::Gains& g = setup.controller.feedback_gains();
   const double T = setup.controller.delay;
@@ -94,7 +94,7 @@ RootsAnalysis roots_analysis(const scenario::Setup& setup, const AnalysisOptions
 
 ChartsAnalysis charts_analysis(const scenario::Setup& setup, const AnalysisOptions& o, const sweep::SweepOptions& s) {
   o.validate();
-  require_grid(setup.arm, o.grid_spacing, "analysis.grid_spacing");
+  require_grid(setup.arm, o.grid_spacing, "analysis.grid_spacing", kLkMapBytesPerCell);
   using control::ControllerKind;
   const auto variant = [&](ControllerKind kind) { return scenario::Setup(setup).set_controller(kind); };
   const simulation::Scenario scenarios[2] = {scenario::build_scenario(variant(ControllerKind::FbFf)),

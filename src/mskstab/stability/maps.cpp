@@ -1,6 +1,7 @@
 #include "mskstab/stability/maps.hpp"
 
 #include <cmath>
+#include <cstdlib>
 #include <limits>
 
 #include "mskstab/error.hpp"
@@ -13,19 +14,31 @@ void AnalysisOptions::validate() const {
   potential.validate();
 }
 
-namespace {
-
 double grid_cells(const model::ArmParameters& arm, double h) {
   const double n = 2 * std::floor((arm.L1 + arm.L2) / h) + 1;
   return n * n;
 }
 
-}  // namespace
+double grid_memory_limit() {
+  if (const char* v = std::getenv("MSKSTAB_MAX_MEMORY_GB")) {
+    char* end = nullptr;
+    const double gb = std::strtod(v, &end);
+    require(end != v && *end == 0 && std::isfinite(gb) && gb > 0,
+            "Invalid environment: MSKSTAB_MAX_MEMORY_GB = \"{}\"; it must be a number of GB > 0.", printable(v));
+    return gb * 1e9;
+  }
+  return kDefaultMaxMemoryGb * 1e9;
+}
 
-void require_grid(const model::ArmParameters& arm, double spacing, std::string_view key) {
+void require_grid(const model::ArmParameters& arm, double spacing, std::string_view key, double bytes_per_cell) {
   const double cells = grid_cells(arm, spacing);
-  require(cells <= kMaxGridCells, "Invalid analysis: {} = {} m makes a grid of {:.3g} cells; at most {:g}: raise {}.", key,
-          spacing, cells, kMaxGridCells, key);
+  require(cells <= kMaxGridCells, "Invalid {}: {} = {} m makes a grid of {:.3g} cells; at most {:g}: raise {}.",
+          section_of(key), key, spacing, cells, kMaxGridCells, key);
+  const double bytes = cells * bytes_per_cell, limit = grid_memory_limit();
+  require(bytes <= limit,
+          "Invalid {}: {} = {} m makes a grid of {:.3g} cells whose tables need about {:.3g} GB; at most {:.3g} GB "
+          "(MSKSTAB_MAX_MEMORY_GB): raise {}.",
+          section_of(key), key, spacing, cells, bytes / 1e9, limit / 1e9, key);
 }
 
 std::vector<WorkspacePoint> workspace_grid(const model::ArmParameters& arm, double h, double band,

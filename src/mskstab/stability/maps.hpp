@@ -58,8 +58,23 @@ std::vector<WorkspacePoint> workspace_grid(const model::ArmParameters& arm, doub
                                            model::Branch branch);
 // A grid of at most this many cells (of the square around the reachable disc) is built.
 inline constexpr double kMaxGridCells = 1e8;
-// Throws InputError naming `key` when `spacing` would give a larger grid.
-void require_grid(const model::ArmParameters& arm, double spacing, std::string_view key);
+// Bytes a command's tables take per cell of that square, measured (peak resident memory of the
+// command over grids of 3e5 to 1.2e6 cells, less that of a tiny grid, per cell, rounded up): an LK
+// map (lk-map: 480 B; chart's workspace points take less); a convergence map while it is built
+// (basin, and each map of its gain map, one at a time), and each map a delay sweep keeps (basin:
+// 314 B with one delay, 170 B more per further delay).
+inline constexpr double kLkMapBytesPerCell = 500;
+inline constexpr double kConvergenceMapBytesPerCell = 150;
+inline constexpr double kKeptMapBytesPerCell = 180;
+// Cells of the grid of `spacing` (the square around the reachable disc).
+double grid_cells(const model::ArmParameters& arm, double spacing);
+// The memory the tables of one grid may take [bytes]: MSKSTAB_MAX_MEMORY_GB GB from the environment
+// (a number > 0), else kDefaultMaxMemoryGb.
+inline constexpr double kDefaultMaxMemoryGb = 8;
+double grid_memory_limit();
+// Throws InputError naming `key` when `spacing` would give a larger grid, or (bytes_per_cell > 0)
+// one whose tables would need more than grid_memory_limit().
+void require_grid(const model::ArmParameters& arm, double spacing, std::string_view key, double bytes_per_cell = 0);
 
 // With B1 = I and Kp = kp I, Kv = kv I, (26) holds over the whole grid iff it holds at the point of
 // least lmin[Dx] + lmin[Mx] / (2T) ((27) does not depend on the point). Empty for an empty grid.

@@ -1,5 +1,7 @@
 #include "mskstab/study/config.hpp"
 
+#include <algorithm>
+
 namespace mskstab::study {
 
 void Config::validate() const {
@@ -8,6 +10,18 @@ void Config::validate() const {
   design.validate();
   force.validate();
   basin.validate();
+  // The grids the commands would build, in cells and memory, here and not when their work reaches
+  // them (issue 25: a basin gain map's spacing was refused after the whole delay sweep, naming
+  // basin.min_spacing; grids under the cell limit but over the memory died with bad_alloc).
+  const model::ArmParameters& arm = setup.arm;
+  stability::require_grid(arm, analysis.grid_spacing, "analysis.grid_spacing", stability::kLkMapBytesPerCell);
+  stability::require_grid(arm, analysis.target_grid_spacing, "analysis.target_grid_spacing");
+  const double kept = stability::kKeptMapBytesPerCell;  // each map of the delay sweep is kept
+  stability::require_grid(arm, basin.min_spacing, "basin.min_spacing",
+                          stability::kConvergenceMapBytesPerCell + kept * std::max(basin.delay_points, 1));
+  if (basin.gain_points > 0)
+    stability::require_grid(arm, basin.gain_grid_spacing, "basin.gain_grid_spacing",
+                            stability::kConvergenceMapBytesPerCell + kept);
 }
 
 }  // namespace mskstab::study

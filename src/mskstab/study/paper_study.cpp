@@ -1,5 +1,6 @@
 #include "mskstab/study/paper_study.hpp"
 
+#include <algorithm>
 #include <chrono>
 
 #include <fmt/format.h>
@@ -54,6 +55,19 @@ PaperStudy run_paper_study(const Config& base, const StudyOptions& options) {
   stability::require_lk_delay(base.setup);
   design::design_scenarios(base.setup, base.design);
   design::force_design_thetas(base.setup, base.force);
+  {  // the study holds two LK maps (FB+FF, FB) and two basin analyses at once
+    const model::ArmParameters& arm = base.setup.arm;
+    const double bytes =
+        2 * stability::grid_cells(arm, base.analysis.grid_spacing) * stability::kLkMapBytesPerCell +
+        2 * stability::grid_cells(arm, base.basin.min_spacing) *
+            (stability::kConvergenceMapBytesPerCell +
+             stability::kKeptMapBytesPerCell * std::max(base.basin.delay_points, 1));
+    require(bytes <= stability::grid_memory_limit(),
+            "Invalid study: analysis.grid_spacing = {} m and basin.min_spacing = {} m make grids whose tables need "
+            "about {:.3g} GB in the study (two LK maps, two basin analyses); at most {:.3g} GB "
+            "(MSKSTAB_MAX_MEMORY_GB): raise either.",
+            base.analysis.grid_spacing, base.basin.min_spacing, bytes / 1e9, stability::grid_memory_limit() / 1e9);
+  }
   for (std::size_t i = 0; i < st.runs.size(); ++i) {
     StudyRun& r = st.runs[i];
     const auto start = std::chrono::steady_clock::now();
