@@ -121,6 +121,8 @@ tension by the epsilon-constraint method, beside the paper's FB+FF and FF points
 t = mskstab.tune(overrides=budget)
 best = t.summary["gains"]
 print("best:", best)
+# What the search reached (converged_locally, budget_exhausted, ...): a local result, never a proof of optimality.
+print("solver:", t.summary["status"], "converged:", t.summary["converged"], f"({t.summary['termination']})")
 print("paper gains re-simulated:", t.paper_outcome)
 print("tuned gains re-simulated:", t.outcome)"""),
         ("code", """fig, ax = plt.subplots(figsize=(6, 3.5))

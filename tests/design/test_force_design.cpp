@@ -12,7 +12,7 @@ TEST(Design, InternalForceDesignSatisfiesItsKktConditionsAndBothBackEndsAgree) {
   o.v_min = 10;
   o.kappa = 1.0;
   const ForceDesign ip = design_force(m, {th}, o);
-  ASSERT_EQ(ip.summary.status, SolverStatus::Optimal) << ip.summary.message;
+  ASSERT_EQ(ip.summary.status, SolverStatus::ConvergedLocally) << ip.summary.message;
   const Problem p = force_problem(m, {th}, o);
   // KKT: grad f + sum lambda_i grad g_i = 0, lambda >= 0, lambda_i g_i = 0, g <= 0.
   Vector gf, g;
@@ -50,7 +50,7 @@ TEST(Design, ForceDesignAnalysisUsesTheScenarioTargetByDefault) {
   const ForceDesignResult r = force_design_analysis(scenario::paper_setup(), ForceDesignOptions{});
   ASSERT_EQ(r.targets.size(), 1u);
   EXPECT_EQ(r.targets[0], Vec2(-0.2, 0.2));
-  EXPECT_EQ(r.design.summary.status, SolverStatus::Optimal);
+  EXPECT_EQ(r.design.summary.status, SolverStatus::ConvergedLocally);
   ForceDesignOptions bad;
   bad.targets = {Vec2(0.9, 0.0)};
   test::ExpectInputError([&] { force_design_analysis(scenario::paper_setup(), bad); },

@@ -6,7 +6,7 @@ namespace {
 
 TEST(IpoptBackend, FindsTheOptimumOfAKnownQuadraticWithItsMultiplier) {
   const SolverSummary b = solve_ipopt(test::quadratic(), IpoptOptions{});
-  EXPECT_EQ(b.status, SolverStatus::Optimal) << b.message;
+  EXPECT_EQ(b.status, SolverStatus::ConvergedLocally) << b.message;
   EXPECT_EQ(b.termination, "Solve_Succeeded");
   for (int i = 0; i < 3; ++i) EXPECT_NEAR(b.x[i], test::kQuadraticOptimum[i], 1e-5 * test::kQuadraticOptimum[i]) << i;
   EXPECT_NEAR(b.objective, 0.125, 1e-8);

@@ -10,7 +10,7 @@ TEST(NloptBackend, FindsTheOptimumOfAKnownQuadratic) {
   no.local_evaluations = 2000;
   no.xtol_rel = 1e-10;
   const SolverSummary a = solve_nlopt(test::quadratic(), no);
-  EXPECT_EQ(a.status, SolverStatus::Optimal) << a.message;
+  EXPECT_EQ(a.status, SolverStatus::ConvergedLocally) << a.message;
   for (int i = 0; i < 3; ++i) EXPECT_NEAR(a.x[i], test::kQuadraticOptimum[i], 1e-3 * test::kQuadraticOptimum[i]) << i;
   EXPECT_EQ(a.evaluations, a.history.size());
   EXPECT_EQ(a.history.front().x, test::quadratic().start);  // the start is always a candidate

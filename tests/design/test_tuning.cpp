@@ -31,8 +31,27 @@ TEST(Design, TunedResultReportsWhatAFreshSimulationOfItsGainsGives) {
   // And the tuner's own (RK4, 5 ms) figures agree with the adaptive run to far below the band.
   EXPECT_NEAR(r.best.peak_tension, out.peak_tension, 1e-3);
   EXPECT_LE(r.resimulated.peak_tension, 235 * (1 + 1e-6));
-  EXPECT_EQ(r.summary.status, SolverStatus::Optimal);
+  EXPECT_EQ(r.summary.status, SolverStatus::BudgetExhausted);  // a small budget: both stages use it up
   EXPECT_GT(r.simulations, 0u);
+}
+
+// Issue 25: best.json said "optimal" after "MAXEVAL_REACHED + XTOL_REACHED", which proves nothing
+// of the kind. The status says what the last stage reached.
+TEST(Design, TheStatusSaysWhatTheSearchReached) {
+  TuningOptions o;  // the default budgets: the global stage uses its own, the local polish converges
+  Tuner polished(scenario::paper_setup(), o, kRoots);
+  const SolverSummary a = polished.solve();
+  ASSERT_EQ(a.termination, "MAXEVAL_REACHED + XTOL_REACHED");
+  EXPECT_EQ(a.status, SolverStatus::ConvergedLocally);  // the local polish converged; the global search ran out
+  EXPECT_TRUE(a.converged);
+  o = small_budget();
+  o.nlopt.local_evaluations = 0;  // the global stage alone, out of budget
+  Tuner global(scenario::paper_setup(), o, kRoots);
+  const SolverSummary b = global.solve();
+  EXPECT_EQ(b.termination, "MAXEVAL_REACHED");
+  EXPECT_EQ(b.status, SolverStatus::BudgetExhausted);
+  EXPECT_FALSE(b.converged);
+  EXPECT_EQ(mskstab::to_string(b.status), "budget_exhausted");
 }
 
 TEST(Design, InfeasibleProblemEndsWithAnInfeasibleStatusAndAClearMessage) {

@@ -10,7 +10,7 @@ design::TuneResult fake_tune() {
   r.best.gains = {Vec2(15, 15), Vec2(3, 3), 180, std::nullopt};
   r.best.settling_time = 1.6;
   r.best.peak_tension = 234;
-  r.summary.status = design::SolverStatus::Optimal;
+  r.summary.status = design::SolverStatus::ConvergedLocally;
   r.summary.x = {15, 3, 180};
   r.summary.history = {{{12, 2.5, 200}, 0.7, 0.0}, {{15, 3, 180}, 0.64, std::nan("")}};
   r.summary.evaluations = 2;
@@ -32,7 +32,7 @@ TEST(DesignOutput, TuneJsonAndHistorySerialiseTheResult) {
   const nlohmann::json back = nlohmann::json::parse(test::read_file(dir / "best.json"));
   EXPECT_EQ(back, j);
   EXPECT_EQ(back["gains"]["kp"], 15.0);
-  EXPECT_EQ(back["status"], "optimal");
+  EXPECT_EQ(back["status"], "converged_locally");
   EXPECT_EQ(back["solver"], "nlopt");
   EXPECT_DOUBLE_EQ(back["time_per_simulation"].get<double>(), 0.2);
   EXPECT_TRUE(back["settling_time_5mm"].is_null());  // not in the outcome

@@ -37,7 +37,7 @@ TEST(PaperStudy, SmallStudyComposesTheAnalyses) {
   EXPECT_DOUBLE_EQ(st.tune_nlopt.options.peak_max, st.peak_bound);
   EXPECT_EQ(st.tune_ipopt.options.solver, design::Solver::Ipopt);
   EXPECT_EQ(st.pareto.points.size(), 2u);
-  EXPECT_EQ(st.force.design.summary.status, design::SolverStatus::Optimal);
+  EXPECT_EQ(st.force.design.summary.status, design::SolverStatus::ConvergedLocally);
   EXPECT_TRUE(st.potential_default.scan.unique_minimum_at_target);
   EXPECT_FALSE(st.potential_printed.scan.unique_minimum_at_target);
   EXPECT_EQ(st.basin_fbff.sweep.maps.size(), 3u);

@@ -190,8 +190,13 @@ SolverSummary solve_ipopt(const Problem& p, const IpoptOptions& o) {
   s.evaluations = s.history.size();
   if (s.x.empty()) s.x = p.start;
   s.feasible = s.max_violation <= o.constraint_tol * 10 && rc != Ipopt::Infeasible_Problem_Detected;
-  const bool solved = rc == Ipopt::Solve_Succeeded || rc == Ipopt::Solved_To_Acceptable_Level;
-  s.status = !s.feasible ? SolverStatus::Infeasible : solved ? SolverStatus::Optimal : SolverStatus::Feasible;
+  const bool solved = rc == Ipopt::Solve_Succeeded || rc == Ipopt::Solved_To_Acceptable_Level;  // a KKT point
+  const bool budget = rc == Ipopt::Maximum_Iterations_Exceeded || rc == Ipopt::Maximum_CpuTime_Exceeded;
+  s.status = !s.feasible ? SolverStatus::Infeasible
+             : solved    ? SolverStatus::ConvergedLocally
+             : budget    ? SolverStatus::BudgetExhausted
+                         : SolverStatus::Stopped;
+  s.converged = s.status == SolverStatus::ConvergedLocally;
   s.message = s.feasible
                   ? fmt::format("objective {:.6g} after {} evaluations ({})", s.objective, s.evaluations, s.termination)
                   : fmt::format("no feasible point: constraint violation {:.4g} ({})", s.max_violation, s.termination);

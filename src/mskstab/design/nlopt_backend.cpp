@@ -144,8 +144,9 @@ SolverSummary solve_nlopt(const Problem& p, const NloptOptions& o) {
     const double f = p.objective(x);
     s.history.push_back({x, std::isfinite(f) ? f : 1e30, violation(p, x, g)});
   }
-  std::string term;
-  if (!o.algorithm.empty()) term = run_stage(p, parse(o.algorithm, "design.algorithm"), o.max_evaluations, o, x, s);
+  std::string term, last;  // every stage's code, and the last stage's
+  if (!o.algorithm.empty())
+    last = term = run_stage(p, parse(o.algorithm, "design.algorithm"), o.max_evaluations, o, x, s);
   // Polish from the best feasible point seen (stochastic global stages may end elsewhere).
   auto best = [&]() {
     const Evaluation* b = nullptr;
@@ -159,9 +160,8 @@ SolverSummary solve_nlopt(const Problem& p, const NloptOptions& o) {
   };
   if (const Evaluation* b = best()) x = b->x;
   if (!o.local_algorithm.empty() && o.local_evaluations > 0) {  // NLopt would read a budget of 0 as none
-    const std::string t =
-        run_stage(p, parse(o.local_algorithm, "design.local_algorithm"), o.local_evaluations, o, x, s);
-    term = term.empty() ? t : term + " + " + t;
+    last = run_stage(p, parse(o.local_algorithm, "design.local_algorithm"), o.local_evaluations, o, x, s);
+    term = term.empty() ? last : term + " + " + last;
   }
   const Evaluation* b = best();
   MSKSTAB_DEMAND(b != nullptr);
@@ -172,7 +172,17 @@ SolverSummary solve_nlopt(const Problem& p, const NloptOptions& o) {
   s.evaluations = s.history.size();
   s.termination = term;
   const bool failed = term.find("FAILURE") != std::string::npos;
-  s.status = !s.feasible ? SolverStatus::Infeasible : failed ? SolverStatus::Failed : SolverStatus::Optimal;
+  // What the last stage reached (a global stage that used its budget, polished by a local stage
+  // that converged, ends "MAXEVAL_REACHED + XTOL_REACHED": converged locally, not proven optimal).
+  const bool converged = last == "SUCCESS" || last == "XTOL_REACHED" || last == "FTOL_REACHED" ||
+                         last == "STOPVAL_REACHED";
+  const bool budget = last == "MAXEVAL_REACHED" || last == "MAXTIME_REACHED";
+  s.status = !s.feasible ? SolverStatus::Infeasible
+             : failed    ? SolverStatus::Failed
+             : converged ? SolverStatus::ConvergedLocally
+             : budget    ? SolverStatus::BudgetExhausted
+                         : SolverStatus::Stopped;
+  s.converged = s.status == SolverStatus::ConvergedLocally;
   s.message =
       s.feasible
           ? fmt::format("best feasible objective {:.6g} after {} evaluations ({})", s.objective, s.evaluations, term)

@@ -35,9 +35,13 @@ struct Evaluation {
   double max_violation;  // max_i max(0, g_i)
 };
 
-// How a solve ended: the best point meets every constraint and the solver converged ("optimal"),
-// meets them without convergence ("feasible"), violates some ("infeasible"), or the solver failed.
-enum class SolverStatus { Optimal, Feasible, Infeasible, Failed };
+// How a solve ended, saying what was reached and nothing more (no solver here proves a global
+// optimum): the best point meets every constraint and the last stage met its convergence test, a
+// local one ("converged_locally": NLopt's xtol/ftol, Ipopt's KKT tolerance); it meets them and the
+// last stage ran out of its evaluation or iteration budget ("budget_exhausted"); it meets them and
+// the solver stopped for another reason ("stopped": round-off, a step too small); it violates some
+// ("infeasible"); or the solver failed.
+enum class SolverStatus { ConvergedLocally, BudgetExhausted, Stopped, Infeasible, Failed };
 
 struct SolverSummary {
   Vector x;
@@ -45,6 +49,7 @@ struct SolverSummary {
   double max_violation = 0;
   bool feasible = false;  // max violation within the tolerance
   SolverStatus status = SolverStatus::Failed;
+  bool converged = false;   // status == ConvergedLocally
   std::string termination;  // the solver's own termination code, e.g. "NLOPT_XTOL_REACHED", "Solve_Succeeded"
   std::string message;      // one line for a person
   std::size_t evaluations = 0;
@@ -83,7 +88,9 @@ void finite_difference_gradient(const std::function<double(const Vector&)>& f, c
 
 }  // namespace mskstab::design
 
-MSKSTAB_ENUM_NAMES(mskstab::design::SolverStatus, {mskstab::design::SolverStatus::Optimal, "optimal"},
-                   {mskstab::design::SolverStatus::Feasible, "feasible"},
+MSKSTAB_ENUM_NAMES(mskstab::design::SolverStatus,
+                   {mskstab::design::SolverStatus::ConvergedLocally, "converged_locally"},
+                   {mskstab::design::SolverStatus::BudgetExhausted, "budget_exhausted"},
+                   {mskstab::design::SolverStatus::Stopped, "stopped"},
                    {mskstab::design::SolverStatus::Infeasible, "infeasible"},
                    {mskstab::design::SolverStatus::Failed, "failed"});

@@ -38,7 +38,8 @@ nlohmann::json tune_json(const design::TuneResult& r) {
   j["peak_tension"] = valid(re.peak_tension);
   j["min_demanded_tension"] = valid(re.min_demanded_tension);
   j["spectral_abscissa"] = valid(d.spectral_abscissa);
-  j["status"] = mskstab::to_string(r.summary.status);
+  j["status"] = mskstab::to_string(r.summary.status);  // what the solver reached: never a claim of optimality
+  j["converged"] = r.summary.converged;
   j["simulation_status"] = d.valid ? mskstab::to_string(re.status) : "invalid";
   j["evaluations"] = r.summary.evaluations;
   j["simulations"] = r.simulations;
@@ -143,6 +144,7 @@ nlohmann::json design_force_json(const design::ForceDesignResult& r) {
       {"v_min", r.options.v_min},
       {"kappa", r.options.kappa},
       {"status", mskstab::to_string(d.summary.status)},
+      {"converged", d.summary.converged},
       {"termination", d.summary.termination},
       {"message", d.summary.message},
       {"solver", mskstab::to_string(r.options.solver)},

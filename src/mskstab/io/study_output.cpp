@@ -326,15 +326,19 @@ std::string design_section(const study::PaperStudy& st, bool figures) {
                     paper.kv[0], paper.gamma, seconds4(st.tune_nlopt.paper.settling_time_1mm),
                     seconds4(st.tune_nlopt.paper.settling_time_5mm), st.tune_nlopt.paper.peak_tension);
   for (const design::TuneResult* t : {&st.tune_nlopt, &st.tune_ipopt}) {
-    md += fmt::format("| tuned ({}) | {:.3f} | {:.3f} | {:.2f} | {} | {} | {:.2f} | {}, {} simulations, {:.1f} s |\n",
+    md += fmt::format("| tuned ({}) | {:.3f} | {:.3f} | {:.2f} | {} | {} | {:.2f} | {}, {} ({}), {} simulations, "
+                      "{:.1f} s |\n",
                       mskstab::to_string(t->options.solver), t->best.gains.kp[0], t->best.gains.kv[0],
                       t->best.gains.gamma, seconds4(t->resimulated.settling_time_1mm),
                       seconds4(t->resimulated.settling_time_5mm), t->resimulated.peak_tension,
-                      design::algorithm_name(t->options), t->simulations, t->wall_time);
+                      design::algorithm_name(t->options), mskstab::to_string(t->summary.status),
+                      t->summary.termination, t->simulations, t->wall_time);
   }
   md += fmt::format(
       "\nNLopt's gains beat the paper's on both criteria at once: {}. Ipopt optimises a smooth stand-in "
-      "(time-weighted squared error, p-norm peak), so its gains are not expected to minimise t_s itself.\n\n",
+      "(time-weighted squared error, p-norm peak), so its gains are not expected to minimise t_s itself. "
+      "The solver column says what each search reached (converged_locally: its last stage met a local "
+      "convergence test, budget_exhausted: it ran out of evaluations); neither proves a global optimum.\n\n",
       yes_no(st.tune_nlopt.beats_paper_on_both));
   md += fmt::format(
       "The Pareto front (minimum t_s(1 mm) for peak tension <= P_max, {} points, {} simulations, {:.0f} s) "
