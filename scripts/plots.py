@@ -11,10 +11,18 @@ import json
 import os
 import sys
 
-import matplotlib
+# Exit statuses the C++ side reads (io::plot): 4 = matplotlib (or numpy) is missing, so the figures
+# are skipped with a warning; 3 = a figure could not be written (a full disk, a file-size limit), and
+# the line "plots.py: cannot write<TAB>FILE<TAB>REASON" names it. Any other failure is 1.
+MISSING, UNWRITABLE = 4, 3
+try:
+    import matplotlib
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+except ImportError as e:
+    print(f"plots.py: matplotlib is missing ({e})", file=sys.stderr)
+    sys.exit(MISSING)
 
 COLORS = {"FB+FF": "tab:red", "FF": "tab:blue", "FB": "tab:green"}
 
@@ -45,9 +53,18 @@ def read_run(d):
         return read_csv(os.path.join(d, "trajectory.csv")), json.load(f)
 
 
+def savefig(fig, path, **options):
+    """Writes the figure, or ends the script naming the file it could not write."""
+    try:
+        fig.savefig(path, **options)
+    except OSError as e:
+        print(f"plots.py: cannot write\t{path}\t{e.strerror or e}", file=sys.stderr)
+        sys.exit(UNWRITABLE)
+
+
 def save(fig, path):
     fig.tight_layout()
-    fig.savefig(path, dpi=130)
+    savefig(fig, path, dpi=130)
     plt.close(fig)
 
 
@@ -396,7 +413,7 @@ def basin(d):
     fig.suptitle(f"{s['controller']}: {what} (Kp = {g['Kp'][0]:g} I, Kv = {g['Kv'][0]:g} I, gamma = {g['gamma']:g} N)\n"
                  f"colour: t_s(1 mm); grey: not settled by t_f = {s['t_final']:g} s; red: diverged; "
                  "dashed: LK (26)-(27) hold there", fontsize=9)
-    fig.savefig(os.path.join(d, "basin.png"), dpi=130, bbox_inches="tight")
+    savefig(fig, os.path.join(d, "basin.png"), dpi=130, bbox_inches="tight")
     plt.close(fig)
     if len(delays) > 1:
         dl = read_csv(os.path.join(d, "delays.csv"))

@@ -1,5 +1,6 @@
 #include "mskstab/io/output.hpp"
 
+#include <cstdlib>
 #include <fstream>
 #include <limits>
 #include <set>
@@ -149,6 +150,35 @@ TEST(OutputDirectory, RefusesFilesItDidNotWrite) {
   out.commit();
   EXPECT_TRUE(fs::exists(root / "empty" / OutputDirectory::kMarker));
   EXPECT_EQ(names(root), (std::set<std::string>{"empty", "theirs"}));
+}
+
+// Issue 25: a figure that could not be written (matplotlib's "File too large") left a committed
+// output with a truncated PNG and exit 0. The failure names the file, under --out; only a missing
+// matplotlib skips the figures (with a warning).
+TEST(Output, AFigureThatCannotBeWrittenIsAnError) {
+  const auto root = scratch("figure");
+  const fs::path scripts = root / "scripts";
+  fs::create_directories(scripts);
+  const char* old = std::getenv("MSKSTAB_PLOT_DIR");
+  const std::string saved = old ? old : "";
+  ::setenv("MSKSTAB_PLOT_DIR", scripts.c_str(), 1);
+  const auto script = [&](const std::string& body) { std::ofstream(scripts / "plots.py") << "import sys\n" << body; };
+  OutputDirectory out(root / "run");
+  script("print('plots.py: cannot write\\t' + sys.argv[2] + '/position.png\\tFile too large', file=sys.stderr)\n"
+         "sys.exit(3)\n");
+  test::ExpectInputError([&] { plot("simulation", {out.path().string()}); },
+                         {(root / "run" / "position.png").string(), "File too large"});
+  script("raise RuntimeError('a bug in a figure')\n");
+  test::ExpectInputError([&] { plot("simulation", {out.path().string()}); },
+                         {"could not be drawn", "a bug in a figure"});
+  script("sys.exit(4)\n");
+  EXPECT_FALSE(plot("simulation", {out.path().string()}));
+  script("sys.exit(0)\n");
+  EXPECT_TRUE(plot("simulation", {out.path().string()}));
+  if (old)
+    ::setenv("MSKSTAB_PLOT_DIR", saved.c_str(), 1);
+  else
+    ::unsetenv("MSKSTAB_PLOT_DIR");
 }
 
 TEST(OutputDirectory, ConcurrentRunsIntoOneDirectoryNeverMix) {

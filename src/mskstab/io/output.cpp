@@ -12,6 +12,7 @@
 
 #include <fcntl.h>
 #include <signal.h>
+#include <sys/wait.h>
 #include <stdio.h>
 #include <unistd.h>
 
@@ -298,11 +299,28 @@ bool plot(const std::string& command, const std::vector<std::string>& args) {
   while (fgets(buf, sizeof buf, pipe)) output += buf;
   const int rc = pclose(pipe);
   throw_if_cancelled();  // SIGINT or SIGTERM while the figure was drawn
-  if (rc != 0) {
-    fmt::print(stderr, "warning: figures skipped ({} failed):\n{}\n", command, output);
+  if (rc == 0) return true;
+  const int status = WIFEXITED(rc) ? WEXITSTATUS(rc) : -1;
+  // No Python (the shell's 127) or no matplotlib (plots.py's 4): the figures are skipped, whole.
+  if (status == 127 || status == 4) {
+    fmt::print(stderr, "warning: figures skipped ({}):\n{}\n", status == 127 ? "no Python" : "no matplotlib", output);
     return false;
   }
-  return true;
+  // Anything else would leave a figure cut short or missing: the output is not committed.
+  static constexpr std::string_view kUnwritable = "plots.py: cannot write\t";
+  if (const auto at = output.find(kUnwritable); at != std::string::npos) {
+    const std::string line = output.substr(at + kUnwritable.size(), output.find('\n', at) - at - kUnwritable.size());
+    const auto tab = line.find('\t');
+    throw InputError(fmt::format("Invalid output: {} cannot be written ({}).", shown_path(line.substr(0, tab)),
+                                 tab == std::string::npos ? "unknown error" : line.substr(tab + 1)));
+  }
+  std::string last;  // the last line of a traceback says what failed
+  std::istringstream lines(output);
+  for (std::string l; std::getline(lines, l);)
+    if (!l.empty()) last = l;
+  throw InputError(fmt::format("Invalid output: the figures of {} could not be drawn ({} {}, exit status {}: {}).",
+                               shown_path(args.empty() ? fs::path() : fs::path(args.front())), "plots.py", command,
+                               status, printable(last, 200)));
 }
 
 std::string version() { return MSKSTAB_VERSION; }

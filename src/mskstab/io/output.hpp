@@ -95,8 +95,10 @@ class Csv {
 };
 
 // Runs scripts/plots.py <command> <args...> with the configured Python. Returns false (after a
-// warning on stderr) when Python or matplotlib is missing or the script fails: figures are an
-// extra, the numbers are in the CSV and JSON files.
+// warning on stderr) when Python or matplotlib is missing: the figures are then skipped, none is
+// written. Any other failure throws InputError, naming the file that could not be written (a full
+// disk, a file-size limit) or the script's last line, so that no output is committed with a figure
+// cut short or missing.
 bool plot(const std::string& command, const std::vector<std::string>& args);
 
 // Version string, for the record written next to results.
