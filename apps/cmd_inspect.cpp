@@ -52,6 +52,7 @@ void add_inspect(CLI::App& app) {
   cmd->add_option("--out", o->out, "Also write the JSON to this file");
   cmd->callback([o] {
     const io::Config cfg = o->config.load();
+    agree("inspect", cfg, fmt::format("theta: {}\nx: {}\nout: {}\n", o->theta, o->x, o->out));
     const scenario::Setup& c = cfg.setup;
     std::optional<Vec2> theta;
     if (!o->theta.empty()) theta = parse_pair(o->theta, "--theta", "rad");

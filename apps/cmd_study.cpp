@@ -28,6 +28,7 @@ void add_study(CLI::App& app) {
   cmd->callback([o] {
     const io::Config c = o->config.load();
     io::check_output_target(o->out);
+    agree("study", c, fmt::format("out: {}\nresume: {}\n", io::output_path(o->out).string(), o->resume.resume));
     const auto start = std::chrono::steady_clock::now();
     study::StudyOptions opts;
     opts.sweep.threads = o->threads;
@@ -55,6 +56,7 @@ void add_config(CLI::App& app) {
   o->add_to(*cmd);
   cmd->callback([o] {
     const io::Config c = o->load();
+    agree("config", c);
     fmt::print("{}", io::documented_toml(c));
     // Not every command reaches both points (lk-map reaches neither, basin --over targets not
     // x_d): an unreachable one is told, not refused.

@@ -32,6 +32,20 @@ struct ConfigOptions {
   }
 };
 
+// What a run computes: the version, the command, the options that change what it computes or
+// where it writes (one "name: value" line each), and the resolved configuration as TOML. A
+// checkpoint's manifest records it; the processes of an MPI run agree on it.
+inline std::string run_identity(const std::string& command, const io::Config& c, const std::string& options = {}) {
+  return fmt::format("mskstab {}\ncommand: {}\n{}{}", io::version(), command, options, io::to_toml_string(c));
+}
+
+// Before any work: every process of an MPI run runs the same command with the same configuration
+// and options (sweep::agree; a mismatch, or a process that failed before this point, ends every
+// process with exit 2). Alone, it does nothing.
+inline void agree(const std::string& command, const io::Config& c, const std::string& options = {}) {
+  sweep::agree(run_identity(command, c, options));
+}
+
 // A long command's sweeps are checkpointed beside its output directory (<out>.checkpoint): the
 // finished chunks are written about every --checkpoint-every seconds and when the run is stopped
 // (SIGTERM, SIGINT); --resume continues from them. The checkpoint is deleted once the output is
@@ -52,7 +66,7 @@ struct ResumeOptions {
            const std::function<void()>& body) const {
     sweep::CheckpointOptions o;
     o.dir = io::output_path(out).string() + ".checkpoint";
-    o.identity = fmt::format("mskstab {}\ncommand: {}\n{}", io::version(), command, io::to_toml_string(c));
+    o.identity = run_identity(command, c);
     o.interval = every;
     o.resume = resume;
     sweep::Checkpoint cp(o);

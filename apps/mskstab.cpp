@@ -48,25 +48,37 @@ int main(int argc, char** argv) {
   mskstab::app::add_study(app);
   mskstab::app::add_config(app);
   mskstab::app::add_runs(app);
+  // Every command, before its work, has the processes of an MPI run agree on what they run
+  // (sweep::agree). A process that fails before that point takes part with its message
+  // (sweep::agree_failed, a no-op after the agreement), so that no other waits for it in a sweep.
+  using mskstab::sweep::agree_failed;
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
-    if (e.get_exit_code() == 0) return app.exit(e);  // --help, --version
+    if (e.get_exit_code() == 0) {  // --help, --version
+      agree_failed("it was given --help or --version, not a run");
+      return app.exit(e);
+    }
     // One line, like every other refusal: what CLI11 found, and where the usage is.
     const auto used = app.get_subcommands();
-    if (root)
-      fmt::print(stderr, "error: {} (see mskstab {}--help)\n", e.what(), used.empty() ? "" : used.front()->get_name() + " ");
+    const std::string message =
+        fmt::format("{} (see mskstab {}--help)", e.what(), used.empty() ? "" : used.front()->get_name() + " ");
+    agree_failed(message);
+    if (root) fmt::print(stderr, "error: {}\n", message);
     return 2;
   } catch (const mskstab::Cancelled&) {
+    agree_failed(fmt::format("it was interrupted by signal {}", static_cast<int>(g_signal)));
     if (root) fmt::print(stderr, "mskstab: interrupted by signal {}; no output was written\n", static_cast<int>(g_signal));
     return 128 + (g_signal ? g_signal : SIGINT);
   } catch (const mskstab::InputError& e) {
+    agree_failed(e.what());
     if (root) fmt::print(stderr, "error: {}\n", e.what());  // every process refuses the same input
     return 2;
   } catch (const mskstab::sweep::GroupFailure& e) {
     if (root) fmt::print(stderr, "error: {}; no output was written\n", e.what());
     return 1;
   } catch (const std::exception& e) {
+    agree_failed(e.what());
     if (mpi.active())
       fmt::print(stderr, "error: process {} of {}: {}\n", mpi.rank(), mpi.size(), e.what());
     else

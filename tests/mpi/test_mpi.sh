@@ -49,6 +49,36 @@ run_mpi -np 2 "$bin" basin --set basin.min_spacing=0.007 --out "$tmp/bad" >"$tmp
 [ "$(grep -c '^error: .*basin.min_spacing' "$tmp/stderr")" -eq 1 ] || { echo "FAIL: bad input not reported once"; cat "$tmp/stderr"; fail=1; }
 [ -e "$tmp/bad" ] && { echo "FAIL: bad input wrote $tmp/bad"; fail=1; }
 
+# Processes given different inputs (issue 25: a different grid on the second process crashed the
+# first with signal 11; a different command, or bad input on one process, crashed or hung): they
+# agree on the command and the resolved configuration before any work, and a mismatch or a refusal
+# on any one of them ends every process with one message naming it, exit 2, nothing written.
+disagree() {  # disagree NAME "fragment" ARGS_OF_PROCESS_0 -- ARGS_OF_PROCESS_1
+  local name="$1" frag="$2"; shift 2
+  local a=() b=()
+  while [ "$1" != "--" ]; do a+=("$1"); shift; done; shift; b=("$@")
+  timeout 60 "$mpirun" --allow-run-as-root --oversubscribe --quiet -np 1 "$bin" "${a[@]}" --out "$tmp/$name" : \
+    -np 1 "$bin" "${b[@]}" --out "$tmp/$name" >"$tmp/stdout" 2>"$tmp/stderr"; local rc=$?
+  [ $rc -eq 2 ] || { echo "FAIL: $name -> exit $rc (want 2)"; cat "$tmp/stderr"; fail=1; }
+  [ "$(grep -c '^error: ' "$tmp/stderr")" -eq 1 ] && grep -qF -- "$frag" "$tmp/stderr" ||
+    { echo "FAIL: $name: not one message with '$frag'"; cat "$tmp/stderr"; fail=1; }
+  ls -d "$tmp/$name"* >/dev/null 2>&1 && { echo "FAIL: $name left $(ls -d "$tmp/$name"*)"; fail=1; }
+}
+disagree grid "in [analysis], process 0 has 'grid_spacing = 0.01', process 1 'grid_spacing = 0.02'" \
+  lk-map --no-figures --set analysis.grid_spacing=0.01 -- lk-map --no-figures --set analysis.grid_spacing=0.02
+disagree command "process 0 has 'command: lk-map', process 1 'command: chart'" \
+  lk-map --no-figures --set analysis.grid_spacing=0.02 -- chart --no-figures --set analysis.chart_points=5
+disagree bad1 "process 1 of 2: Invalid analysis: analysis.grid_spacing = -1" \
+  lk-map --no-figures -- lk-map --no-figures --set analysis.grid_spacing=-1
+disagree bad0 "Invalid analysis: analysis.grid_spacing = -1" \
+  lk-map --no-figures --set analysis.grid_spacing=-1 -- lk-map --no-figures
+disagree usage "process 1 of 2: The following argument was not expected: --bogus" \
+  basin --no-figures -- basin --no-figures --bogus
+disagree resume "process 0 has 'resume: false', process 1 'resume: true'" \
+  basin --no-figures --set basin.delay_points=0 -- basin --no-figures --set basin.delay_points=0 --resume
+disagree file "process 1 of 2: Invalid configuration: --config $tmp/none.toml" \
+  potential-map --no-figures -- potential-map --no-figures --config "$tmp/none.toml"
+
 # A failing process: the job fails naming it, and no result (nor staging) is left, only the
 # checkpoint of the work that finished.
 run_mpi -np 2 -x MSKSTAB_FAIL_RANK=1 "$bin" basin --set basin.grid_spacing=0.08 --set basin.min_spacing=0.04 \

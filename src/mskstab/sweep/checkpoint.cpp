@@ -56,21 +56,6 @@ std::string read_file(const fs::path& p) {
   return s.str();
 }
 
-// The first line where two identities differ, with the TOML table it is in.
-std::string first_difference(const std::string& theirs, const std::string& ours) {
-  std::istringstream a(theirs), b(ours);
-  std::string la, lb, table;
-  for (;;) {
-    const bool ga = static_cast<bool>(std::getline(a, la)), gb = static_cast<bool>(std::getline(b, lb));
-    if (!ga && !gb) return "none";
-    if (!ga) la = "(nothing)";
-    if (!gb) lb = "(nothing)";
-    if (la != lb || !ga || !gb)
-      return fmt::format("{}the checkpoint has '{}', this run '{}'", table.empty() ? "" : "in " + table + ", ", la, lb);
-    if (!la.empty() && la.front() == '[') table = la.substr(0, la.find(']') + 1);
-  }
-}
-
 void write_all(int fd, const std::byte* p, std::size_t n, const fs::path& file) {
   while (n > 0) {
     const ssize_t w = ::write(fd, p, n);
@@ -120,7 +105,7 @@ Checkpoint::Checkpoint(CheckpointOptions options) : options_(std::move(options))
       else if (const std::string theirs = read_file(manifest); theirs != options_.identity)
         refusal = fmt::format("Invalid resume: the checkpoint {} was written by a different run ({}); run the same "
                               "command and configuration, or delete it to start over.", options_.dir.string(),
-                              first_difference(theirs, options_.identity));
+                              detail::first_difference(theirs, options_.identity, "the checkpoint has", "this run"));
       else
         scan();
     }

@@ -51,6 +51,20 @@ const Group& group();
 void set_group(const Group* g);  // null: this process alone
 inline bool is_root() { return group().rank() == 0; }
 
+// Before the first shared sweep the processes agree that they run the same thing. Each process
+// passes its `identity` (the command, its resolved configuration and the options that change what
+// it computes or where it writes); every process returns only when all passed the same text. When
+// any process failed before it got here (agree_failed) or the texts differ, every process that
+// called agree() throws InputError, with the failing process's message and rank, or with the first
+// line where its text and process 0's differ. Only the first call of a process takes part; alone
+// (a group of one) it does nothing.
+void agree(const std::string& identity);
+// For a process that failed before it could agree (bad input, a command-line error): it takes part
+// with its message, so that the others stop too instead of waiting for it in a sweep. Returns (the
+// caller reports its own error).
+void agree_failed(const std::string& message);
+bool agreed();  // this process has taken part (or had no one to agree with)
+
 // Calls f(i, worker) for every i in [0, n) in this process; `worker` in [0, threads) identifies the
 // calling thread, for per-thread workspaces. Exceptions in f are rethrown (the first one);
 // cancellation (mskstab/cancel.hpp) is polled between chunks and throws Cancelled.
@@ -66,6 +80,10 @@ inline SweepOptions labelled(SweepOptions options, std::string label) {
 }
 
 namespace detail {
+// The first line where two identities (a command and its TOML) differ, with the TOML table it is
+// in: "in [controller], <a_has> 'delay = 0.3', <b_has> 'delay = 0.2'"; "none" when they are equal.
+std::string first_difference(const std::string& a, const std::string& b, const std::string& a_has,
+                             const std::string& b_has);
 // The chunks of [0, n) that process `rank` of `ranks` evaluates: chunk c = [c k, min(n, (c+1) k))
 // for c = rank, rank + ranks, ...
 struct Deal {
