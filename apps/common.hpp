@@ -75,7 +75,7 @@ struct ResumeOptions {
       body();
     } catch (...) {
       cp.write_pending();
-      if (sweep::is_root() && cp.on_disk())
+      if (sweep::is_root() && cp.kept())
         fmt::print(stderr, "{}: the finished work is kept in {}; run the same command with --resume to continue\n",
                    command, o.dir.string());
       throw;

@@ -1,7 +1,11 @@
 #include "mskstab/sweep/checkpoint.hpp"
 
+#include <sys/resource.h>
+#include <unistd.h>
+
 #include <atomic>
 #include <cmath>
+#include <csignal>
 #include <filesystem>
 #include <cstddef>
 #include <cstdint>
@@ -164,6 +168,55 @@ TEST_F(CheckpointTest, AnUnwritableCheckpointDoesNotStopTheRun) {
   r();
   expect_results(r);
   fs::remove(dir.string() + ".blocker");
+}
+
+// Issue 25: a run that could not write its manifest (a full disk) left an empty .manifest-<rank>-<pid>
+// that every later run refused, with or without --resume. It leaves nothing now, and a directory
+// with nothing but such leftovers is removed with a warning.
+TEST_F(CheckpointTest, ACheckpointWhoseManifestCouldNotBeWrittenLeavesNothingAndBlocksNothing) {
+  {  // the manifest exceeds the file-size limit (as a full disk refuses it)
+    const auto old_handler = std::signal(SIGXFSZ, SIG_IGN);
+    rlimit old{};
+    ::getrlimit(RLIMIT_FSIZE, &old);
+    rlimit small = old;
+    small.rlim_cur = 1000;
+    ASSERT_EQ(::setrlimit(RLIMIT_FSIZE, &small), 0);
+    Checkpoint cp(options(false, std::string(4000, 'x')));
+    const CheckpointScope scope(&cp);
+    TwoSweeps r;
+    EXPECT_THROW(r(10), std::runtime_error);
+    ::setrlimit(RLIMIT_FSIZE, &old);
+    std::signal(SIGXFSZ, old_handler);
+    EXPECT_FALSE(cp.kept());
+  }
+  EXPECT_FALSE(fs::exists(dir));
+  // What such a run left before (or one killed as it began): removed, with or without resume.
+  for (const bool resume : {false, true}) {
+    fs::create_directories(dir);
+    std::ofstream(dir / fmt::format(".manifest-0-{}", ::getpid()));
+    std::ofstream(dir / "p00001-1-2.bin");  // empty: no record
+    Checkpoint cp(options(resume));
+    EXPECT_FALSE(fs::exists(dir));
+    const CheckpointScope scope(&cp);
+    TwoSweeps r;
+    EXPECT_THROW(r(10), std::runtime_error);
+    EXPECT_TRUE(cp.kept());
+    EXPECT_TRUE(fs::exists(dir / "manifest.txt"));
+    cp.finished();
+  }
+  // Other files: not removed, refused.
+  fs::create_directories(dir);
+  std::ofstream(dir / "notes.txt") << "mine";
+  for (const bool resume : {false, true})
+    test::ExpectInputError([&] { Checkpoint cp(options(resume)); }, {"not a mskstab checkpoint", "no manifest.txt"});
+  EXPECT_TRUE(fs::exists(dir / "notes.txt"));
+}
+
+// Issue 25: manifest.txt as a directory read as an empty manifest ("the checkpoint has '(nothing)'").
+TEST_F(CheckpointTest, AManifestThatIsNotAFileIsNamed) {
+  fs::create_directories(dir / "manifest.txt");
+  for (const bool resume : {false, true})
+    test::ExpectInputError([&] { Checkpoint cp(options(resume)); }, {"damaged", "manifest.txt is not a file"});
 }
 
 // Nothing is written before the interval has passed, unless the run stops.

@@ -56,6 +56,37 @@ std::string read_file(const fs::path& p) {
   return s.str();
 }
 
+// The record file begins with a whole record (a write cut short by a full disk leaves a part).
+bool begins_with_a_record(const fs::path& file) {
+  std::error_code ec;
+  const std::uintmax_t size = fs::file_size(file, ec);
+  DiskHeader h;
+  std::ifstream in(file, std::ios::binary);
+  if (ec || size < sizeof h || !in.read(reinterpret_cast<char*>(&h), sizeof h)) return false;
+  if (std::memcmp(h.magic, kMagic, sizeof kMagic) != 0 || h.size == 0 || h.begin >= h.end) return false;
+  const std::uint64_t bytes = (h.end - h.begin) * h.size;
+  return bytes / h.size == h.end - h.begin && size - sizeof h >= bytes;
+}
+
+// What a checkpoint directory holds: only a checkpoint's own files (its manifest, the manifest's
+// temporaries .manifest-<rank>-<pid>, record files p<rank>-...bin), and whole records at all.
+struct Contents {
+  bool only_own = true, records = false;
+};
+Contents contents(const fs::path& dir) {
+  Contents c;
+  std::error_code ec;
+  for (const auto& entry : fs::directory_iterator(dir, ec)) {
+    const std::string name = entry.path().filename().string();
+    const bool file = entry.is_regular_file(ec);
+    const bool record = file && name.rfind("p", 0) == 0 && entry.path().extension() == ".bin";
+    c.only_own = c.only_own && file && (record || name == kManifest || name.rfind(".manifest-", 0) == 0);
+    c.records = c.records || (record && begins_with_a_record(entry.path()));
+  }
+  if (ec) c.only_own = false;
+  return c;
+}
+
 void write_all(int fd, const std::byte* p, std::size_t n, const fs::path& file) {
   while (n > 0) {
     const ssize_t w = ::write(fd, p, n);
@@ -89,6 +120,7 @@ Checkpoint::Checkpoint(CheckpointOptions options) : options_(std::move(options))
   // Every process judges the directory as it is before any of them writes (the all-gather below
   // holds every process until all have judged), so they all take the same decision.
   std::string refusal;
+  bool stale = false;
   std::error_code ec;
   try {
     if (fs::exists(options_.dir, ec)) {
@@ -96,12 +128,18 @@ Checkpoint::Checkpoint(CheckpointOptions options) : options_(std::move(options))
       if (!fs::is_directory(options_.dir, ec))
         refusal = fmt::format("Invalid output: {}, the place of the run's checkpoint, is a file; move or delete it.",
                               options_.dir.string());
+      else if (fs::exists(fs::symlink_status(manifest, ec)) && !fs::is_regular_file(fs::symlink_status(manifest, ec)))
+        refusal = fmt::format("Invalid resume: the checkpoint {} is damaged ({} is not a file); delete that directory "
+                              "to start over.", options_.dir.string(), kManifest);
+      else if (const Contents c = contents(options_.dir); c.only_own && !c.records)
+        stale = true;  // a run that could not write its manifest or records: nothing to resume, removed below
+      else if (!c.only_own || !fs::exists(manifest, ec))
+        refusal = fmt::format("Invalid output: {} is not a mskstab checkpoint ({}); move or delete it.",
+                              options_.dir.string(),
+                              fs::exists(manifest, ec) ? "it holds other files" : fmt::format("no {}", kManifest));
       else if (!options_.resume)
         refusal = fmt::format("Invalid output: {} holds the finished part of an interrupted run; continue it with "
                               "--resume, or delete that directory to start over.", options_.dir.string());
-      else if (!fs::exists(manifest, ec))
-        refusal = fmt::format("Invalid resume: {} is not a mskstab checkpoint (no {}); delete it to start over.",
-                              options_.dir.string(), kManifest);
       else if (const std::string theirs = read_file(manifest); theirs != options_.identity)
         refusal = fmt::format("Invalid resume: the checkpoint {} was written by a different run ({}); run the same "
                               "command and configuration, or delete it to start over.", options_.dir.string(),
@@ -118,6 +156,11 @@ Checkpoint::Checkpoint(CheckpointOptions options) : options_(std::move(options))
   for (std::size_t r = 0; r < all.size(); ++r)
     if (all[r] != std::byte{0}) throw InputError(fmt::format("Invalid resume: process {} refused the checkpoint {}.", r,
                                                              options_.dir.string()));
+  if (stale && is_root()) {  // every process has judged the directory (the all-gather above)
+    fmt::print(stderr, "warning: {} holds no finished work (a checkpoint whose run could not write it, e.g. on a full "
+                       "disk, or was killed as it began); it is removed\n", options_.dir.string());
+    fs::remove_all(options_.dir, ec);
+  }
   if (options_.resume && !records_.empty() && is_root())
     fmt::print(stderr, "resuming from {}: {} records of finished work\n", options_.dir.string(), records_.size());
 }
@@ -223,15 +266,26 @@ void Checkpoint::write_locked() {
 
 void Checkpoint::write_to_disk() {
   if (fd_ < 0) {
-    fs::create_directories(options_.dir);
+    std::error_code ec;
+    const bool made = fs::create_directories(options_.dir);
     const fs::path manifest = options_.dir / kManifest;
     if (!fs::exists(manifest)) {  // written whole (a temporary renamed), the same text by every process
       const fs::path tmp = options_.dir / fmt::format(".manifest-{}-{}", group().rank(), ::getpid());
-      std::ofstream out(tmp, std::ios::binary);
-      out << options_.identity;
-      out.close();
-      if (!out) throw std::runtime_error(fmt::format("cannot write the checkpoint {}", manifest.string()));
-      fs::rename(tmp, manifest);
+      bool ok;
+      {
+        std::ofstream out(tmp, std::ios::binary);
+        out << options_.identity;
+        out.close();
+        ok = static_cast<bool>(out);
+      }
+      const int err = errno;
+      if (ok) fs::rename(tmp, manifest, ec);
+      if (!ok || ec) {  // leave nothing that looks like a checkpoint: it would hold no work
+        fs::remove(tmp, ec);
+        if (made) fs::remove(options_.dir, ec);  // only while empty (another process may have written)
+        throw std::runtime_error(fmt::format("cannot write the checkpoint {}: {}", manifest.string(),
+                                             ok ? ec.message() : std::strerror(err)));
+      }
     }
     // A new file per process and start: a resumed run never appends behind a torn record.
     file_ = options_.dir / fmt::format("p{:05}-{}-{}.bin", group().rank(), ::getpid(),
@@ -250,9 +304,9 @@ void Checkpoint::write_to_disk() {
   injected_kill(written_records_);
 }
 
-bool Checkpoint::on_disk() const {
+bool Checkpoint::kept() const {
   std::error_code ec;
-  return fs::exists(options_.dir, ec);
+  return fs::is_regular_file(options_.dir / kManifest, ec) && contents(options_.dir).records;
 }
 
 void Checkpoint::finished() {

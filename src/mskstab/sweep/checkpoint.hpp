@@ -35,7 +35,9 @@ class Checkpoint {
  public:
   // Without resume, an existing checkpoint directory is refused (InputError: resume it or delete
   // it), so that a finished part of a long run is never thrown away by accident. With resume, a
-  // directory whose manifest differs from `identity` is refused, naming the first difference.
+  // directory whose manifest differs from `identity` is refused, naming the first difference. A
+  // directory without a manifest that holds only a checkpoint's own files (a run that could not
+  // write its manifest) holds no work: it is removed, with a warning, with or without resume.
   explicit Checkpoint(CheckpointOptions options);
   ~Checkpoint();  // writes what is pending (a run ending by an error keeps its finished chunks)
   Checkpoint(const Checkpoint&) = delete;
@@ -52,7 +54,8 @@ class Checkpoint {
   // Writes every finished chunk not yet on disk (thread-safe). A disk that refuses is not an error
   // of the run: it gives one warning, and checkpointing stops.
   void write_pending();
-  bool on_disk() const;  // the directory exists (it holds finished work)
+  // The checkpoint holds finished work of this run on disk (records under its manifest), for --resume.
+  bool kept() const;
   // The run's output is committed: the checkpoint is no longer needed (process 0 deletes it).
   void finished();
 
