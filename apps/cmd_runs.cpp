@@ -87,6 +87,7 @@ void add_run(CLI::App& app, const std::string& name, const std::string& help, Co
     if (!o->algorithm.empty()) c.design.nlopt.algorithm = o->algorithm;
     if (!o->over.empty()) c.basin.over = parse_enum<region::Over>(o->over, "--over");
     c.validate();
+    io::check_output_target(o->out);  // before any work, and before a checkpoint is made
     agree(name, c, fmt::format("out: {}\nresume: {}\n", io::output_path(o->out).string(), o->resume.resume));
     const auto compute = [&] {
       io::OutputDirectory out(o->out);  // staged; replaces --out whole on commit, removed on failure

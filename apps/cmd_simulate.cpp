@@ -29,6 +29,7 @@ void add_simulate(CLI::App& app) {
     if (!o->controller.empty()) c.setup.controller.kind = parse_enum<control::ControllerKind>(o->controller, "--controller");
     if (sample->count() > 0) c.setup.solver.sample = o->sample;  // then validated as solver.sample
     c.validate();
+    io::check_output_target(o->out);
     agree("simulate", c, fmt::format("out: {}\n", io::output_path(o->out).string()));
     const simulation::Scenario s = scenario::build_scenario(c.setup);
     io::OutputDirectory dir(o->out);

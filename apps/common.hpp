@@ -65,7 +65,7 @@ struct ResumeOptions {
   void run(const std::string& command, const io::Config& c, const std::filesystem::path& out,
            const std::function<void()>& body) const {
     sweep::CheckpointOptions o;
-    o.dir = io::output_path(out).string() + ".checkpoint";
+    o.dir = io::sibling_path(io::output_path(out), ".checkpoint");  // fits beside any --out that fits
     o.identity = run_identity(command, c);
     o.interval = every;
     o.resume = resume;

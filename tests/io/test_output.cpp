@@ -152,6 +152,48 @@ TEST(OutputDirectory, RefusesFilesItDidNotWrite) {
   EXPECT_EQ(names(root), (std::set<std::string>{"empty", "theirs"}));
 }
 
+// Issue 25: a symbolic link as --out (to a directory, an empty one, an earlier output, or nowhere)
+// passed the checks and failed only at the commit, after all the work. It is refused up front.
+TEST(OutputDirectory, RefusesASymbolicLinkBeforeAnyWork) {
+  const auto root = scratch("symlink");
+  fs::create_directory(root / "empty");
+  {
+    OutputDirectory earlier(root / "earlier");
+    earlier.commit();
+  }
+  for (const char* to : {"empty", "earlier", "nowhere"}) {
+    fs::create_directory_symlink(root / to, root / "link");
+    test::ExpectInputError([&] { check_output_target(root / "link"); }, {"symbolic link", to});
+    test::ExpectInputError([&] { OutputDirectory out(root / "link"); }, {"symbolic link"});
+    fs::remove(root / "link");
+  }
+  std::ofstream(root / "file") << "x";
+  test::ExpectInputError([&] { check_output_target(root / "file" / "sub" / "run"); }, {"is a file, not a directory"});
+  EXPECT_EQ(names(root), (std::set<std::string>{"empty", "earlier", "file"}));
+}
+
+// Issue 25: a legal 255-byte --out name was refused ("File name too long"): the staging name was
+// longer. The staging directory, the temporaries and the checkpoint shorten it to fit.
+TEST(OutputDirectory, ALongestLegalNameWorks) {
+  const auto root = scratch("longname");
+  const std::string name(kMaxName, 'n');
+  for (int run = 0; run < 2; ++run) {  // the second replaces the first
+    OutputDirectory out(root / name);
+    EXPECT_LE(out.path().filename().string().size(), kMaxName);
+    write_text(out.path() / "a.csv", fmt::format("{}\n", run));
+    out.commit();
+  }
+  EXPECT_EQ(read_file(root / name / "a.csv"), "1\n");
+  write_text(root / name / name, "file\n");  // a temporary beside a 255-byte file name
+  EXPECT_EQ(read_file(root / name / name), "file\n");
+  const fs::path checkpoint = sibling_path(root / name, ".checkpoint");
+  EXPECT_LE(checkpoint.filename().string().size(), kMaxName);
+  EXPECT_EQ(checkpoint, sibling_path(root / name, ".checkpoint"));  // the same name each time
+  EXPECT_NE(checkpoint, sibling_path(root / (name.substr(1) + "m"), ".checkpoint"));
+  EXPECT_EQ(sibling_path(root / "out", ".checkpoint"), root / "out.checkpoint");
+  test::ExpectInputError([&] { check_output_target(root / (name + "n")); }, {"256 bytes"});
+}
+
 // Issue 25: a figure that could not be written (matplotlib's "File too large") left a committed
 // output with a truncated PNG and exit 0. The failure names the file, under --out; only a missing
 // matplotlib skips the figures (with a warning).

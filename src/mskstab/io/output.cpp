@@ -1,8 +1,10 @@
 #include "mskstab/io/output.hpp"
 
+#include <algorithm>
 #include <atomic>
 #include <cerrno>
 #include <cmath>
+#include <cstdint>
 #include <cstring>
 #include <cstdio>
 #include <cstdlib>
@@ -73,13 +75,18 @@ void ensure_directory(const fs::path& dir) {
 
 namespace {
 
-// A name no other process and no other call of this one uses: <base>.<tag>-<pid>-<n>.
-fs::path unique_sibling(const fs::path& base, const char* tag) {
+// Room a unique suffix's -<pid>-<n> may take: two 20-digit numbers and their dashes.
+constexpr std::size_t kUniqueDigits = 42;
+
+// A name no other process and no other call of this one uses: <base>.<tag>-<pid>-<n> (with the
+// base's name shortened as sibling_path does when the whole would not fit a directory entry).
+fs::path unique_sibling(const fs::path& base, const std::string& tag) {
   static std::atomic<unsigned long> counter{0};
-  return fs::path(fmt::format("{}.{}-{}-{}", base.string(), tag, static_cast<long>(::getpid()), counter++));
+  const fs::path stem = sibling_path(base, "", tag.size() + 1 + kUniqueDigits);
+  return fs::path(fmt::format("{}.{}-{}-{}", stem.string(), tag, static_cast<long>(::getpid()), counter++));
 }
 
-std::string host_name() {
+std::string host_name_uncut() {
   char h[256] = {};
   if (::gethostname(h, sizeof h - 1) != 0 || h[0] == 0) return "host";
   std::string s(h);
@@ -87,6 +94,9 @@ std::string host_name() {
     if (c == '/' || c == '-') c = '_';
   return s;
 }
+
+// At most 64 bytes (a host name may be longer than a name leaves room for).
+std::string host_name() { return host_name_uncut().substr(0, 64); }
 
 // Process `pid` runs on this host: it exists and is not a zombie (a killed process whose parent,
 // e.g. an mpirun that has already returned, has not reaped it yet).
@@ -104,7 +114,9 @@ bool running(long pid) {
 void remove_stale_staging(const fs::path& target) {
   std::error_code ec;
   const fs::path parent = target.has_parent_path() ? target.parent_path() : fs::path(".");
-  const std::string prefix = target.filename().string() + ".staging-" + host_name() + "-";
+  const std::string tag = "staging-" + host_name();
+  const std::string prefix =
+      sibling_path(target, "", tag.size() + 1 + kUniqueDigits).filename().string() + "." + tag + "-";
   for (const auto& entry : fs::directory_iterator(parent, ec)) {
     const std::string name = entry.path().filename().string();
     if (name.rfind(prefix, 0) != 0) continue;
@@ -118,7 +130,7 @@ void remove_stale_staging(const fs::path& target) {
 void write_text(const fs::path& file, const std::string& text) {
   std::error_code ec;
   require(!fs::is_directory(file, ec), "Invalid output: {} is a directory; a file is written there.", shown_path(file));
-  const fs::path tmp = unique_sibling(file, "tmp");
+  const fs::path tmp = unique_sibling(file, "tmp");  // fits whenever the file's name does
   bool ok;
   {
     std::ofstream out(tmp, std::ios::binary);
@@ -137,11 +149,39 @@ void write_text(const fs::path& file, const std::string& text) {
   }
 }
 
-void check_output_target(const fs::path& target) {
+fs::path sibling_path(const fs::path& p, std::string_view suffix, std::size_t reserve) {
+  const std::string name = p.filename().string();
+  reserve = std::max(reserve, suffix.size());
+  if (name.size() + reserve <= kMaxName) return p.parent_path() / (name + std::string(suffix));
+  std::uint64_t h = 1469598103934665603ull;  // FNV-1a of the whole name
+  for (const char c : name) h = (h ^ static_cast<unsigned char>(c)) * 1099511628211ull;
+  const std::string tag = fmt::format("~{:016x}", h);
+  MSKSTAB_DEMAND(reserve + tag.size() < kMaxName);
+  return p.parent_path() / (name.substr(0, kMaxName - reserve - tag.size()) + tag + std::string(suffix));
+}
+
+void check_output_target(const fs::path& out) {
   std::error_code ec;
-  require(!target.empty() && target != ".", "Invalid output: --out \"{}\" names no directory; give a new directory.",
-          target.string());
-  if (!fs::exists(target, ec)) return;
+  require(!out.empty() && out != ".", "Invalid output: --out \"{}\" names no directory; give a new directory.",
+          out.string());
+  const fs::path target = output_path(out);
+  require(target.filename().string().size() <= kMaxName,
+          "Invalid output: --out {}; its name has {} bytes, more than a directory entry holds ({}).",
+          printable(out.string()), target.filename().string().size(), kMaxName);
+  // The directory is replaced as a whole by a rename beside it: a link would be replaced, not what it
+  // points to, so a link is refused before any work (whether it points to a directory or nowhere).
+  const fs::file_status st = fs::symlink_status(target, ec);
+  require(!fs::is_symlink(st),
+          "Invalid output: --out {} is a symbolic link (to {}); give the directory itself, since the output directory "
+          "is replaced as a whole.", target.string(), fs::read_symlink(target, ec).string());
+  if (!fs::exists(st)) {
+    // Its parents are made when the output is written: the nearest that exists must be a directory.
+    fs::path p = target.parent_path();
+    while (!p.empty() && !fs::exists(p, ec)) p = p.parent_path();
+    require(p.empty() || fs::is_directory(p, ec), "Invalid output: --out {}; {} is a file, not a directory.",
+            target.string(), p.string());
+    return;
+  }
   require(fs::is_directory(target, ec), "Invalid output: --out {} is a file; it must be a directory (new, empty or an earlier "
                                         "mskstab output).", target.string());
   const bool empty = fs::is_empty(target, ec);
@@ -163,7 +203,7 @@ OutputDirectory::OutputDirectory(fs::path target) : target_(output_path(target))
     discard_ = true;
     const fs::path base = fs::temp_directory_path() / "mskstab-output";
     remove_stale_staging(base);
-    staging_ = unique_sibling(base, ("staging-" + host_name()).c_str());
+    staging_ = unique_sibling(base, "staging-" + host_name());
     ensure_directory(staging_);
     return;
   }
@@ -174,7 +214,7 @@ OutputDirectory::OutputDirectory(fs::path target) : target_(output_path(target))
     fs::create_directories(target_.parent_path(), ec);
   }
   remove_stale_staging(target_);
-  staging_ = unique_sibling(target_, ("staging-" + host_name()).c_str());
+  staging_ = unique_sibling(target_, "staging-" + host_name());
   stage(staging_, target_);
   try {
     ensure_directory(staging_);

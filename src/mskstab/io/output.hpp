@@ -6,6 +6,7 @@
 #include <functional>
 #include <initializer_list>
 #include <string>
+#include <string_view>
 #include <variant>
 #include <vector>
 
@@ -53,8 +54,18 @@ class OutputDirectory {
 std::string shown_path(const std::filesystem::path& p);
 // The directory that --out names: lexically normal, without a trailing slash ("out/" is "out").
 std::filesystem::path output_path(const std::filesystem::path& out);
-// Throws InputError naming --out unless `target` may be replaced by an output directory.
-void check_output_target(const std::filesystem::path& target);
+// Throws InputError naming --out unless it may be replaced by an output directory: absent (with the
+// nearest existing parent a directory), empty or an earlier output (the marker), not a file, not a
+// symbolic link, its name not longer than a directory entry. Every command checks this before its
+// work; OutputDirectory checks it again.
+void check_output_target(const std::filesystem::path& out);
+// The longest name of a directory entry (NAME_MAX of Linux file systems) [bytes].
+inline constexpr std::size_t kMaxName = 255;
+// <p><suffix> beside p when that name, with `reserve` bytes after the name (at least the suffix's
+// length), fits in kMaxName; else p's name cut and ended by "~" and a 16-digit hash of the whole
+// name, then the suffix: a staging directory, a temporary file and a checkpoint fit beside any
+// name that fits, and the same name gives the same result.
+std::filesystem::path sibling_path(const std::filesystem::path& p, std::string_view suffix, std::size_t reserve = 0);
 void write_json(const std::filesystem::path& file, const nlohmann::json& j);
 
 // A number for JSON: null when not finite.
