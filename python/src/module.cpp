@@ -8,6 +8,7 @@
 // to let Python see Ctrl-C (PyErr_CheckSignals), and on a signal asks the library to stop at its
 // next safe point (mskstab::request_cancel), waits for it, and raises KeyboardInterrupt.
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <complex>
 #include <condition_variable>
@@ -17,6 +18,7 @@
 #include <optional>
 #include <sstream>
 #include <string>
+#include <thread>
 #include <tuple>
 #include <vector>
 
@@ -58,6 +60,9 @@ namespace {
 std::mutex g_calls_mutex;
 std::condition_variable g_calls_done;
 int g_calls = 0;
+// Set when the interpreter exits (cancel_calls_at_exit): a call that ends after that, cancelled in a
+// daemon thread, does not return into the interpreter that is being finalised.
+std::atomic<bool> g_exiting{false};
 struct InFlight {
   InFlight() {
     std::lock_guard<std::mutex> lock(g_calls_mutex);
@@ -75,12 +80,20 @@ struct InFlight {
 // Runs f() on a worker thread without the GIL; Ctrl-C in the calling thread cancels it.
 template <class F>
 auto run_released(F&& f) -> decltype(f()) {
-  const InFlight in_flight;
+  std::optional<InFlight> in_flight(std::in_place);
   auto done = std::async(std::launch::async, std::forward<F>(f));
   for (;;) {
     {
       py::gil_scoped_release release;
-      if (done.wait_for(std::chrono::milliseconds(50)) == std::future_status::ready) break;
+      if (done.wait_for(std::chrono::milliseconds(50)) == std::future_status::ready) {
+        if (!g_exiting) break;
+        // The interpreter is exiting and this thread (a daemon's) is still in a call, cancelled by
+        // cancel_calls_at_exit: its KeyboardInterrupt would be printed as a traceback cut off by the
+        // exit. The call is over; the thread waits, without the GIL, for the process to end, as
+        // Python's own daemon threads do when they reach a finalising interpreter.
+        in_flight.reset();
+        for (;;) std::this_thread::sleep_for(std::chrono::hours(1));
+      }
     }
     if (PyErr_CheckSignals() != 0) {  // a Python signal handler raised (KeyboardInterrupt)
       request_cancel();
@@ -100,6 +113,7 @@ void cancel_calls_at_exit() {
   py::gil_scoped_release release;
   std::unique_lock<std::mutex> lock(g_calls_mutex);
   if (g_calls == 0) return;
+  g_exiting = true;
   request_cancel();
   g_calls_done.wait_for(lock, std::chrono::seconds(10), [] { return g_calls == 0; });
 }
@@ -209,6 +223,18 @@ double verdict_value(stability::Verdict v) {
 // ---- configurations ---------------------------------------------------------------------------
 
 
+// A Python str as UTF-8; a str that has none (a lone surrogate such as '\ud800') is bad input.
+std::string utf8(py::handle s, const std::string& key) {
+  Py_ssize_t size = 0;
+  const char* data = PyUnicode_AsUTF8AndSize(s.ptr(), &size);
+  if (!data) {
+    PyErr_Clear();
+    throw InputError(fmt::format("Invalid configuration: {} = {}; it is not valid text (a lone surrogate has no UTF-8 "
+                                 "form).", printable(key), printable(py::str(py::repr(s)).cast<std::string>())));
+  }
+  return std::string(data, static_cast<std::size_t>(size));
+}
+
 // Appends the TOML value of a Python value to `out` (for a configuration given as a dict): dicts
 // are tables, lists and tuples arrays, bool, int, float and str their TOML kinds; numpy arrays and
 // scalars through tolist(). Keys with dots are paths ({"controller.delay": 0.2}).
@@ -223,7 +249,7 @@ void push_value(toml::array& out, py::handle v, const std::string& key, int dept
     fill_table(t, py::reinterpret_borrow<py::dict>(v), key, depth);
     return void(out.push_back(std::move(t)));
   }
-  if (py::isinstance<py::str>(v)) return void(out.push_back(v.cast<std::string>()));
+  if (py::isinstance<py::str>(v)) return void(out.push_back(utf8(v, key)));
   if (py::isinstance<py::float_>(v)) return void(out.push_back(v.cast<double>()));
   if (!listed && py::hasattr(v, "tolist")) return push_value(out, v.attr("tolist")(), key, depth, true);  // numpy
   if (py::isinstance<py::list>(v) || py::isinstance<py::tuple>(v)) {
@@ -250,7 +276,7 @@ void fill_table(toml::table& t, const py::dict& d, const std::string& prefix, in
       throw InputError(fmt::format("Invalid configuration: key {} in {}; keys must be strings.",
                                    printable(py::str(py::repr(k)).cast<std::string>()),
                                    prefix.empty() ? "the dict" : prefix));
-    const std::string name = k.cast<std::string>();
+    const std::string name = utf8(k, prefix.empty() ? "a key" : "a key in " + prefix);
     const int parts = static_cast<int>(std::count(name.begin(), name.end(), '.')) + 1;
     require(depth + parts <= kMaxDepth,
             "Invalid configuration: {}; the key is nested deeper than {} levels (nesting limit).",

@@ -198,3 +198,10 @@ def test_deep_config_file_raises_input_error(tmp_path):
     with pytest.raises(mskstab.InputError, match="nested deeper than 32 levels"):
         mskstab.Config(str(deep))
 
+
+# Issue 25: a lone surrogate raised RuntimeError ("Unable to cast Python instance to C++ type").
+def test_a_lone_surrogate_is_an_input_error():
+    with pytest.raises(mskstab.InputError, match=r"controller.delay = '\\ud800'; it is not valid text"):
+        mskstab.simulate({"controller": {"delay": "\ud800"}})
+    with pytest.raises(mskstab.InputError, match="not valid text"):
+        mskstab.Config({"controller": {"\udc80": 1}})

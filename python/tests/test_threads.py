@@ -85,13 +85,16 @@ def test_two_threads_may_run_ipopt_at_once():
     assert len(results) == 6 and len(set(results)) == 1
 
 
-def test_the_interpreter_exits_cleanly_while_a_daemon_thread_is_in_a_call():
+@pytest.mark.parametrize("call", ["mskstab.potential_map(threads=2)", "mskstab.basin(threads=2)"])
+def test_the_interpreter_exits_cleanly_while_a_daemon_thread_is_in_a_call(call):
+    # Issue 25: the call's KeyboardInterrupt was printed as a traceback cut off by the exit.
     import subprocess
     import sys
     code = ("import threading, time, mskstab\n"
-            "threading.Thread(target=lambda: mskstab.potential_map(threads=2), daemon=True).start()\n"
+            f"threading.Thread(target=lambda: {call}, daemon=True).start()\n"
             "time.sleep(0.5)\n")
     for _ in range(3):
         r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120,
                            env=dict(os.environ))
         assert r.returncode == 0, r.stderr
+        assert r.stderr == "", r.stderr
