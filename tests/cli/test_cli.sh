@@ -142,5 +142,82 @@ for sig in TERM INT; do
     rm -rf "$tmp/keep.checkpoint"
   fi
 done
+# The reproducers of issue 25. Each refusal comes before any work (a timeout of a few seconds
+# holds every one), with exit 2, the key named, and no output and no checkpoint left.
+expect_quick_bad() {  # expect_quick_bad "fragment" args...: as expect_bad, within 20 s, no checkpoint
+  local frag="$1"; shift
+  local out="$tmp/q_$RANDOM"
+  timeout 20 "$bin" "$@" --out "$out" >"$tmp/stdout" 2>"$tmp/stderr"; local rc=$?
+  [ $rc -eq 2 ] && grep -qF -- "$frag" "$tmp/stderr" || { echo "FAIL: $* -> exit $rc (want 2, '$frag'):"; cat "$tmp/stderr"; fail=1; }
+  ls -d "$out"* >/dev/null 2>&1 && { echo "FAIL: $* left $(ls -d "$out"*)"; fail=1; }
+}
+/usr/bin/python3 -c "print('a.' * 60000 + 'b = 1')" > "$tmp/deep.toml"
+for cmd in config inspect; do
+  "$bin" $cmd --config "$tmp/deep.toml" >/dev/null 2>"$tmp/stderr"; rc=$?
+  [ $rc -eq 2 ] && grep -qF "deep.toml line 1: a key or value is nested deeper than 32 levels" "$tmp/stderr" ||
+    { echo "FAIL: $cmd --config deep.toml -> exit $rc"; cat "$tmp/stderr"; fail=1; }
+done
+expect_quick_bad "nesting limit"      simulate --set "$(/usr/bin/python3 -c "print('a.' * 60000 + 'b=1')")"
+expect_quick_bad "nesting limit"      simulate --set "x=$(/usr/bin/python3 -c "print('[' * 60000 + ']' * 60000)")"
+expect_quick_bad "arm.m2 = 1e+308 kg" roots --set arm.m2=1e308
+expect_quick_bad "arm.m2 = 1e+308 kg" simulate --set arm.m2=1e308
+expect_quick_bad "controller.fbff.Kp[1] = 1000000000 N/m" roots --set controller.fbff.Kp=1e9
+expect_quick_bad "basin.min_spacing = 0.00011 m makes a grid of" basin --set basin.grid_spacing=0.11264 \
+  --set basin.min_spacing=0.00011 --set basin.delay_points=0
+expect_quick_bad "GB (MSKSTAB_MAX_MEMORY_GB)" lk-map --set analysis.grid_spacing=0.00011
+expect_quick_bad "basin.gain_grid_spacing = 1e-05 m" basin --set basin.gain_points=2 --set basin.gain_grid_spacing=1e-5
+expect_quick_bad "one TOML value"     simulate --set $'arm.m1=1.68\nm2 = 300'
+# A symbolic link as --out (to an empty directory, an earlier output, a foreign directory, nowhere):
+# refused before the work, no checkpoint left for the retry to trip on.
+mkdir -p "$tmp/lk_empty" "$tmp/lk_foreign" && echo mine > "$tmp/lk_foreign/notes.txt"
+"$bin" roots --no-figures --out "$tmp/lk_earlier" >/dev/null 2>&1
+for to in lk_empty lk_earlier lk_foreign lk_nowhere; do
+  ln -sfn "$tmp/$to" "$tmp/lkl"
+  timeout 20 "$bin" lk-map --no-figures --out "$tmp/lkl" >/dev/null 2>"$tmp/stderr"; rc=$?
+  [ $rc -eq 2 ] && grep -qF "is a symbolic link" "$tmp/stderr" || { echo "FAIL: --out link to $to -> exit $rc"; cat "$tmp/stderr"; fail=1; }
+  [ -e "$tmp/lkl.checkpoint" ] && { echo "FAIL: --out link to $to left a checkpoint"; fail=1; }
+  rm -f "$tmp/lkl"
+done
+# A legal 255-byte --out name works (the staging name and the checkpoint fit beside it).
+long="$tmp/$(printf 'n%.0s' $(seq 255))"
+"$bin" simulate --no-figures --out "$long" >/dev/null 2>"$tmp/stderr" && [ -s "$long/summary.json" ] ||
+  { echo "FAIL: a 255-byte --out name"; cat "$tmp/stderr"; fail=1; }
+"$bin" lk-map --no-figures --set analysis.grid_spacing=0.05 --out "$long" >/dev/null 2>"$tmp/stderr" && [ -s "$long/lk_map.csv" ] ||
+  { echo "FAIL: lk-map into a 255-byte --out name"; cat "$tmp/stderr"; fail=1; }
+# A figure that cannot be written (a file-size limit, as a full disk): exit 2 naming the figure, no
+# output committed (before: exit 0 and a truncated position.png).
+( ulimit -f 46; "$bin" simulate --out "$tmp/fs2" >/dev/null 2>"$tmp/stderr" ); rc=$?
+[ $rc -eq 2 ] && grep -qE "error: Invalid output: $tmp/fs2/[a-z]+\.png cannot be written \(File too large\)" "$tmp/stderr" ||
+  { echo "FAIL: ulimit -f during the figures -> exit $rc"; cat "$tmp/stderr"; fail=1; }
+ls -d "$tmp"/fs2* >/dev/null 2>&1 && { echo "FAIL: a failed figure left $(ls -d "$tmp"/fs2*)"; fail=1; }
+# A checkpoint that never got its manifest, or whose first record was cut short (a full disk at
+# SIGTERM: 1 KB holds no manifest, 4 KB a manifest and part of a record): not told as kept, nothing
+# left, and the next run goes on, with or without --resume (before: every rerun exited 2).
+mkdir -p "$tmp/small"
+for kb in 1 4; do
+  bash -c 'ulimit -f "$0"; exec "$@"' $kb "$bin" basin --no-figures --set basin.grid_spacing=0.01 --set basin.min_spacing=0.005 \
+    --set basin.delay_points=0 --threads 1 --checkpoint-every 0 --out "$tmp/small/b" >/dev/null 2>"$tmp/stderr" &
+  pid=$!; sleep 2; kill -TERM $pid; wait $pid; rc=$?
+  [ $rc -eq 143 ] && grep -q "cannot write the checkpoint" "$tmp/stderr" && ! grep -q "is kept" "$tmp/stderr" ||
+    { echo "FAIL: SIGTERM with an unwritable checkpoint ($kb KB) -> exit $rc"; cat "$tmp/stderr"; fail=1; }
+  [ $kb -eq 1 ] && [ -e "$tmp/small/b.checkpoint" ] && { echo "FAIL: an unwritable manifest left $(ls -A "$tmp/small/b.checkpoint")"; fail=1; }
+  "$bin" basin --no-figures --set basin.grid_spacing=0.04 --set basin.min_spacing=0.02 --set basin.delay_points=0 \
+    --out "$tmp/small/b" >/dev/null 2>"$tmp/stderr" && [ ! -e "$tmp/small/b.checkpoint" ] ||
+    { echo "FAIL: the run after an unwritable checkpoint ($kb KB)"; cat "$tmp/stderr"; fail=1; }
+done
+for resume in "" --resume; do
+  mkdir -p "$tmp/small/b.checkpoint" && : > "$tmp/small/b.checkpoint/.manifest-0-12345"
+  "$bin" lk-map --no-figures --set analysis.grid_spacing=0.05 $resume --out "$tmp/small/b" >/dev/null 2>"$tmp/stderr" &&
+    grep -q "holds no finished work" "$tmp/stderr" && [ ! -e "$tmp/small/b.checkpoint" ] ||
+    { echo "FAIL: a checkpoint without a manifest blocks a run ($resume)"; cat "$tmp/stderr"; fail=1; }
+done
+mkdir -p "$tmp/dm.checkpoint/manifest.txt"
+"$bin" lk-map --no-figures --resume --out "$tmp/dm" >/dev/null 2>"$tmp/stderr"; rc=$?
+[ $rc -eq 2 ] && grep -qF "damaged (manifest.txt is not a file)" "$tmp/stderr" ||
+  { echo "FAIL: manifest.txt as a directory -> exit $rc"; cat "$tmp/stderr"; fail=1; }
+# tune says what it reached: a global stage alone ends by its budget, not "optimal".
+"$bin" tune --no-figures --set design.max_evaluations=20 --set design.local_evaluations=0 --out "$tmp/tune" >/dev/null 2>&1
+/usr/bin/python3 -c "import json,sys; j=json.load(open(sys.argv[1])); sys.exit(0 if (j['status'], j['converged']) == ('budget_exhausted', False) else 1)" \
+  "$tmp/tune/best.json" || { echo "FAIL: tune status"; cat "$tmp/tune/best.json" | grep -E '"(status|converged|termination)"'; fail=1; }
 [ $fail -eq 0 ] && echo "cli: all checks passed"
 exit $fail
