@@ -15,6 +15,21 @@ and checks one of two outcomes:
             0.02-1.5 s; or any run still going at the wall-clock bound --bound) exits 128+signal
             leaving nothing, or exit 0 with a whole output when it committed first.
 
+Issue 25 added three kinds of input:
+
+  deep      a key or value nested 33 to 200,000 levels deep (dotted keys, [table] and [[array]]
+            headers, inline tables, arrays, and all of them at once), in a file or in --set: always
+            refused, by the nesting limit, never a crash;
+  disk full a run with its figures, or a sweep with --checkpoint-every 0 stopped by SIGTERM, under a
+            file-size limit of 4-300 KB (ulimit -f: the kernel refuses the write with EFBIG, as a
+            full disk does with ENOSPC) or, as root, on a tmpfs of 4-364 KB (a real ENOSPC): accepted with every file whole (a PNG ends with its IEND
+            chunk), refused naming the file that cannot be written, or cancelled; a checkpoint left
+            behind holds a manifest, and it is told as kept only when it holds records; and the same
+            command run again with --resume and no limit (as a Slurm requeue) is accepted;
+  mpi       two processes under mpirun given different inputs (a changed key, another command, a
+            malformed override, --resume on one, or the same arguments): refused with one message
+            and nothing written, or accepted when the inputs agree; never a crash or a hang.
+
 Exit 1, death by a signal, or a run still alive 10 s after the signal fail the test.
 
   fuzz_cli.py MSKSTAB [--inputs N] [--seed S] [--bound SECONDS] [--jobs J] [--verbose]
@@ -55,7 +70,36 @@ CHEAP = {
 WITH_FIGURES = {"simulate", "roots", "lk-map", "chart", "potential", "potential-map", "tune", "pareto",
                 "design-force", "basin", "study"}
 WITH_THREADS = {"lk-map", "chart", "potential-map", "basin", "study"}
+WITH_CHECKPOINT = {"lk-map", "chart", "potential-map", "basin", "pareto", "study"}
+# Settings under which a checkpointed command runs for a few seconds (the "disk full" inputs stop it).
+CHECKPOINTED = {
+    "lk-map": ["--set", "analysis.grid_spacing=0.002"],
+    "chart": ["--set", "analysis.chart_points=51"],
+    "potential-map": ["--set", "analysis.target_grid_spacing=0.06"],
+    "basin": ["--set", "basin.delay_points=2", "--set", "basin.margin_resolution=0.05"],
+    "pareto": ["--set", "design.pareto_warm_start=false", "--set", "design.pareto_points=4",
+               "--set", "design.max_evaluations=400", "--set", "design.local_evaluations=100"],
+}
 NONFINITE = re.compile(r"^[+-]?(nan|inf|infinity)$", re.IGNORECASE)
+KINDS = ("override", "malformed override", "config file", "option", "signal", "deep", "disk full", "mpi")
+MPIRUN = shutil.which("mpirun")
+
+
+def can_mount_tmpfs():
+    """A small tmpfs is a real full disk (ENOSPC); it needs root (mount), else only ulimit -f is used."""
+    if os.geteuid() != 0 or not shutil.which("mount"):
+        return False
+    d = tempfile.mkdtemp(prefix="fuzz-tmpfs-")
+    try:
+        if subprocess.run(["mount", "-t", "tmpfs", "-o", "size=64k", "tmpfs", d], capture_output=True).returncode:
+            return False
+        subprocess.run(["umount", d], capture_output=True)
+        return True
+    finally:
+        os.rmdir(d)
+
+
+TMPFS = can_mount_tmpfs()
 
 
 def documented_keys(binary):
@@ -162,27 +206,91 @@ def config_document(rng, keys, picked):
     return text.encode()
 
 
+def deep_input(rng):
+    """A key or value nested deeper than the limit of 32 levels: (TOML text, or None, --set text)."""
+    n = rng.choice([33, 40, 100, 1000, 60000, 200000])
+    form = rng.choice(["dotted", "header", "array header", "inline", "inline dotted", "array", "mixed"])
+    m = max(11, n // 3)
+    text = {"dotted": "a." * n + "b = 1\n",
+            "header": "[" + "a." * n + "b]\nc = 1\n",
+            "array header": "[[" + "a." * n + "b]]\n",
+            "inline": "x = " + "{a = " * n + "1" + "}" * n + "\n",
+            "inline dotted": "x = {" + "a." * n + "b = 1}\n",
+            "array": "x = [\n" + "[" * n + "]" * n + "\n]\n",
+            "mixed": "[" + "a." * m + "b]\n" + "c." * m + "d = " + "[{e = " * m + "1" + "}]" * m + "\n"}[form]
+    # One argument of the command line holds at most 128 KiB (MAX_ARG_STRLEN): 120,000 bytes here.
+    per_level = {"dotted": 2, "inline": 4, "inline dotted": 2, "array": 2}.get(form, 1)
+    k = min(n, 120000 // per_level)
+    override = {"dotted": "a." * k + "b=1", "inline": "x=" + "{a=" * k + "1" + "}" * k,
+                "inline dotted": "x={" + "a." * k + "b=1}", "array": "x=" + "[" * k + "]" * k}.get(form)
+    return text, override
+
+
 def generate(rng, keys, index):
-    """One input: (command, argv tail, config bytes or None, mutated keys, kind)."""
+    """One input: (command, argv tail, config bytes or None, mutated keys, kind, interrupt, extra)."""
     command = COMMANDS[index % len(COMMANDS)]
     names = sorted(keys)
     cheap = CHEAP.get(command, {})
     picked = [(k, mutated_value(rng, cheap.get(k, keys[k][0]), keys[k][1]))
               for k in rng.sample(names, rng.randint(1, 3))]
     argv, config, kind, interrupt = [], None, "override", None
+    base = [a for k, v in cheap.items() for a in ("--set", f"{k}={v}")]
+    if command in WITH_THREADS:
+        base += ["--threads", "2"]
     r = rng.random()
     if r < 0.06 and command != "config":
         # An interrupted run: default (not cheap) settings, SIGINT or SIGTERM after a random time.
         kind = "signal"
         interrupt = (rng.choice([signal.SIGINT, signal.SIGTERM]), rng.uniform(0.02, 1.5))
-        return command, argv, config, [], kind, interrupt
-    if r < 0.15:
+        return command, argv, config, [], kind, interrupt, {}
+    if r < 0.12:
+        text, override = deep_input(rng)
+        if override is None or rng.random() < 0.5:
+            return command, base + ["--no-figures"] * (command in WITH_FIGURES), text.encode(), [], "deep", None, {}
+        return command, base + ["--set", override], None, [], "deep", None, {}
+    if r < 0.18 and command not in ("config", "inspect", "study"):
+        # A file-size limit while the figures or the checkpoint are written; the sweeps stopped by
+        # SIGTERM after a while, their finished chunks written at once.
+        limit = rng.choice([4, 16, 46, 100, 300])
+        extra = {"fsize_kb": limit}
+        if TMPFS and rng.random() < 0.5:  # a disk of that size, full: ENOSPC
+            extra = {"tmpfs_kb": limit + rng.choice([0, 16, 64])}
+        argv = list(base)
+        if command in CHECKPOINTED and rng.random() < 0.5:
+            # A few seconds of sweeps, stopped mid-way, their chunks written as each finishes.
+            argv = CHECKPOINTED[command] + ["--threads", "2"] * (command in WITH_THREADS) + \
+                ["--checkpoint-every", "0", "--no-figures"]
+            interrupt = (signal.SIGTERM, rng.uniform(0.3, 2.0))
+        return command, argv, None, [], "disk full", interrupt, extra
+    if r < 0.23 and MPIRUN and command not in ("study",):
+        # Two processes given different inputs (or, as a control, the same).
+        other = list(base)
+        how = rng.choice(["key", "key", "command", "malformed", "resume", "same"])
+        if how == "key":
+            key, value = picked[0]
+            other += ["--set", f"{key}={value}"]
+        elif how == "command":
+            other_command = rng.choice([c for c in COMMANDS if c not in ("study", command)])
+            other = [a for k, v in CHEAP.get(other_command, {}).items() for a in ("--set", f"{k}={v}")]
+            other = [other_command] + other + ["--no-figures"] * (other_command in WITH_FIGURES)
+        elif how == "malformed":
+            other += ["--set", malformed_override(rng, picked[0][0])]
+        elif how == "resume" and command in WITH_CHECKPOINT:
+            other += ["--resume"]
+        if command in WITH_FIGURES:
+            base.append("--no-figures")
+            if how != "command":
+                other.append("--no-figures")
+        if how != "command":
+            other = [command] + other
+        return command, base, None, [k for k, _ in picked], "mpi", None, {"second": other, "how": how}
+    if r < 0.30:
         kind = "malformed override"
         argv += ["--set", malformed_override(rng, picked[0][0])]
-    elif r < 0.40:
+    elif r < 0.50:
         kind = "config file"
         config = config_document(rng, keys, picked)
-    elif r < 0.50:
+    elif r < 0.58:
         kind = "option"
         option = rng.choice([
             ["--threads", rng.choice(["40000", "-1", "1e3", "x", "99999999999999999999", "1", "3"])],
@@ -201,7 +309,7 @@ def generate(rng, keys, index):
         base.append("--no-figures")
     if command in WITH_THREADS and "--threads" not in argv:
         base += ["--threads", "2"]
-    return command, base + argv, config, [k for k, _ in picked], kind, interrupt
+    return command, base + argv, config, [k for k, _ in picked], kind, interrupt, {}
 
 
 def strict_json(path):
@@ -242,17 +350,57 @@ def leftovers(work):
     return [f for f in os.listdir(work) if ".staging-" in f or f.endswith(".tmp")]
 
 
+def cut_figures(out):
+    """PNG files of an accepted output that do not end with their IEND chunk (cut short)."""
+    cut = []
+    for d, _, fs in os.walk(out):
+        for f in fs:
+            if f.endswith(".png"):
+                with open(os.path.join(d, f), "rb") as png:
+                    data = png.read()
+                if not (data.startswith(b"\x89PNG") and data.endswith(b"IEND\xaeB`\x82")):
+                    cut.append(os.path.join(d, f))
+    return cut
+
+
+def checkpoint_problems(checkpoint, err):
+    """A checkpoint left by a run: it holds a manifest; it is told as kept only when it holds records."""
+    problems = []
+    told = f"kept in {checkpoint}" in err
+    if not os.path.exists(checkpoint):
+        return ["told as kept, but there is no checkpoint"] if told else []
+    names = os.listdir(checkpoint)
+    if "manifest.txt" not in names:
+        problems.append(f"a checkpoint without a manifest: {sorted(names)}")
+    records = [n for n in names if n.endswith(".bin") and os.path.getsize(os.path.join(checkpoint, n)) > 0]
+    if told and not records:
+        problems.append("told as kept, but it holds no records")
+    return problems
+
+
 def run_one(binary, keys, case, bound):
-    index, (command, argv, config, mutated, kind, interrupt) = case
+    index, (command, argv, config, mutated, kind, interrupt, extra) = case
     work = tempfile.mkdtemp(prefix=f"fuzz{index}-")
+    disk = None
     try:
-        out = os.path.join(work, "result.json" if command == "inspect" else "out")
+        if "tmpfs_kb" in extra:
+            disk = os.path.join(work, "disk")
+            os.mkdir(disk)
+            subprocess.run(["mount", "-t", "tmpfs", "-o", f"size={extra['tmpfs_kb']}k", "tmpfs", disk], check=True)
+        out = os.path.join(disk or work, "result.json" if command == "inspect" else "out")
         if config is not None:
             path = os.path.join(work, "input.toml")
             with open(path, "wb") as f:
                 f.write(config)
             argv = ["--config", path] + argv
-        full = [binary, command] + argv + ([] if command == "config" else ["--out", out])
+        tail = [] if command == "config" else ["--out", out]
+        full = [binary, command] + argv + tail
+        if "fsize_kb" in extra:  # bash's ulimit -f, then exec: the signal reaches mskstab itself
+            full = ["bash", "-c", f'ulimit -f {extra["fsize_kb"]}; exec "$@"', "fuzz"] + full
+        if "second" in extra:
+            second = extra["second"]
+            full = [MPIRUN, "--allow-run-as-root", "--oversubscribe", "--quiet", "-np", "1", binary, command] + argv + \
+                tail + [":", "-np", "1", binary] + second + (["--out", out] if second[0] != "config" else [])
         drawing = command in WITH_FIGURES and "--no-figures" not in argv  # matplotlib takes seconds
         proc = subprocess.Popen(full, stdout=subprocess.PIPE, stderr=subprocess.PIPE, start_new_session=True)
         sig, after = interrupt or (signal.SIGTERM, bound * (3 if drawing else 1))
@@ -282,6 +430,10 @@ def run_one(binary, keys, case, bound):
                 problems.append("the signal left the output")
         elif rc == 0:
             outcome = "accepted"
+            if kind == "deep":
+                problems.append("a value nested beyond the limit was accepted")
+            if kind == "mpi" and extra["how"] == "command":
+                problems.append("processes given different commands were accepted")
             if command == "config":
                 try:
                     tomllib.loads(stdout.decode())
@@ -291,6 +443,7 @@ def run_one(binary, keys, case, bound):
                 problems.append("exit 0 but nothing at --out")
             else:
                 problems += check_files(out)
+                problems += [f"figure cut short: {p}" for p in cut_figures(out)]
         elif rc == 2:
             outcome = "refused"
             if not lines or not lines[-1].startswith("error: "):
@@ -299,8 +452,11 @@ def run_one(binary, keys, case, bound):
                 problems.append("message longer than 600 characters")
             elif not (any(k in lines[-1] for k in keys) or re.search(r"(^|\s)--[a-z]", lines[-1])
                       or any(re.search(rf"\b{t}\b", lines[-1]) for t in {k.split(".")[0] for k in keys})
-                      or re.search(r"\.toml line \d+: |unknown key ", lines[-1])):
+                      or re.search(r"\.toml line \d+: |unknown key |<string> line \d+: ", lines[-1])
+                      or re.search(r"Invalid output: \S+ cannot be written|process \d+ (of|has|and) ", lines[-1])):
                 problems.append("message names no key, option or file line")
+            if kind == "deep" and "nest" not in lines[-1]:
+                problems.append("a deep input refused by another rule than the nesting limit")
             errors = [l for l in lines if l.startswith("error:")]
             if len(errors) != 1:
                 problems.append(f"{len(errors)} error lines")
@@ -309,7 +465,24 @@ def run_one(binary, keys, case, bound):
         else:
             outcome = "fail"
             problems.append(f"exit {rc}")
-        problems += [f"left {f}" for f in leftovers(work)]
+        if kind == "disk full":
+            problems += checkpoint_problems(out + ".checkpoint", err)
+            if command in WITH_CHECKPOINT and rc != 0:
+                # The same command again, without the limit and with --resume (a Slurm requeue):
+                # whatever the first run left, it must not block this one.
+                if disk:  # the disk freed
+                    subprocess.run(["mount", "-o", "remount,size=64m", disk], check=True)
+                again = [binary, command] + argv + ["--resume"] + tail
+                r2 = subprocess.run(again, capture_output=True, text=True, timeout=bound * 6)
+                if r2.returncode != 0:
+                    problems.append(f"the resumed run exited {r2.returncode}: {r2.stderr.strip()[-400:]}")
+                elif os.path.exists(out + ".checkpoint"):
+                    problems.append("the resumed run left its checkpoint")
+        if kind == "mpi" and cancelled:
+            problems.append(f"processes given different inputs ({extra['how']}) still ran at the bound (a hang?)")
+        elif kind == "mpi" and rc not in (0, 2):
+            problems.append(f"processes given different inputs ({extra['how']}) ended with exit {rc}")
+        problems += [f"left {f}" for f in leftovers(disk or work)]
         named = outcome == "refused" and bool(lines) and any(k in lines[-1] for k in mutated)
         detail = "; ".join(problems) or (f"cancelled at the bound: {full}" if cancelled and not interrupt else "")
         if problems:
@@ -317,6 +490,8 @@ def run_one(binary, keys, case, bound):
             outcome = "fail"
         return command, kind, outcome + (" (names a mutated key)" if named else ""), detail
     finally:
+        if disk:
+            subprocess.run(["umount", "-l", disk], capture_output=True)
         shutil.rmtree(work, ignore_errors=True)
 
 
@@ -342,11 +517,12 @@ def main():
                 failures.append(f"{command} [{kind}]: {detail}")
             elif detail and (a.verbose or outcome == "cancelled"):
                 print(detail)
-    print(f"cli fuzz: {a.inputs} inputs, seed {a.seed}, {len(keys)} documented keys")
+    print(f"cli fuzz: {a.inputs} inputs, seed {a.seed}, {len(keys)} documented keys; full disks by ulimit -f"
+          + (" and small tmpfs mounts" if TMPFS else "") + ("; MPI by " + MPIRUN if MPIRUN else "; no mpirun"))
     for command in COMMANDS:
         row = {o: counts[(command, o)] for o in ("accepted", "refused", "cancelled", "fail")}
         print(f"cli fuzz: {command:14s} " + "  ".join(f"{o} {n:3d}" for o, n in row.items()))
-    for kind in ("override", "malformed override", "config file", "option", "signal"):
+    for kind in KINDS:
         row = {o: counts[("kind", kind, o)] for o in ("accepted", "refused", "cancelled", "fail")}
         print(f"cli fuzz: {kind:18s} " + "  ".join(f"{o} {n:3d}" for o, n in row.items()))
     refused = counts[("named", "refused")] + counts[("named", "refused (names a mutated key)")]
