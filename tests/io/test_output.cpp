@@ -169,6 +169,7 @@ TEST(OutputDirectory, RefusesASymbolicLinkBeforeAnyWork) {
   }
   std::ofstream(root / "file") << "x";
   test::ExpectInputError([&] { check_output_target(root / "file" / "sub" / "run"); }, {"is a file, not a directory"});
+  for (const char* t : {"", ".", "./", ".."}) test::ExpectInputError([&] { check_output_target(t); }, {"names no directory"});
   EXPECT_EQ(names(root), (std::set<std::string>{"empty", "earlier", "file"}));
 }
 

@@ -162,9 +162,9 @@ fs::path sibling_path(const fs::path& p, std::string_view suffix, std::size_t re
 
 void check_output_target(const fs::path& out) {
   std::error_code ec;
-  require(!out.empty() && out != ".", "Invalid output: --out \"{}\" names no directory; give a new directory.",
-          out.string());
   const fs::path target = output_path(out);
+  require(!target.empty() && target != "." && target != "..",
+          "Invalid output: --out \"{}\" names no directory; give a new directory.", out.string());
   require(target.filename().string().size() <= kMaxName,
           "Invalid output: --out {}; its name has {} bytes, more than a directory entry holds ({}).",
           printable(out.string()), target.filename().string().size(), kMaxName);
