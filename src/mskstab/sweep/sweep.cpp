@@ -215,8 +215,6 @@ void agree_failed(const std::string& message) {
   if (group().size() > 1) take_part(true, message);
 }
 
-bool agreed() { return g_agreed || group().size() == 1; }
-
 void SweepOptions::validate() const {
   require(threads <= SweepOptions::kMaxThreads, "Invalid option: --threads = {}; it must lie in [0, {}] (0 = all cores).", threads,
           SweepOptions::kMaxThreads);

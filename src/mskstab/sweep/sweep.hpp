@@ -63,7 +63,6 @@ void agree(const std::string& identity);
 // with its message, so that the others stop too instead of waiting for it in a sweep. Returns (the
 // caller reports its own error).
 void agree_failed(const std::string& message);
-bool agreed();  // this process has taken part (or had no one to agree with)
 
 // Calls f(i, worker) for every i in [0, n) in this process; `worker` in [0, threads) identifies the
 // calling thread, for per-thread workspaces. Exceptions in f are rethrown (the first one);
