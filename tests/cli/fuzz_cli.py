@@ -402,7 +402,11 @@ def run_one(binary, keys, case, bound):
             full = [MPIRUN, "--allow-run-as-root", "--oversubscribe", "--quiet", "-np", "1", binary, command] + argv + \
                 tail + [":", "-np", "1", binary] + second + (["--out", out] if second[0] != "config" else [])
         drawing = command in WITH_FIGURES and "--no-figures" not in argv  # matplotlib takes seconds
-        proc = subprocess.Popen(full, stdout=subprocess.PIPE, stderr=subprocess.PIPE, start_new_session=True)
+        env = None
+        if "second" in extra:  # in a sanitizer build, Open MPI's own allocations would be reported as leaks
+            env = dict(os.environ, ASAN_OPTIONS=":".join(filter(None, [os.environ.get("ASAN_OPTIONS"),
+                                                                        "detect_leaks=0"])))
+        proc = subprocess.Popen(full, stdout=subprocess.PIPE, stderr=subprocess.PIPE, start_new_session=True, env=env)
         sig, after = interrupt or (signal.SIGTERM, bound * (3 if drawing else 1))
         cancelled = False
         try:
