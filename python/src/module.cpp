@@ -7,6 +7,8 @@
 // Heavy calls run on a worker thread with the GIL released; the calling thread wakes every 50 ms
 // to let Python see Ctrl-C (PyErr_CheckSignals), and on a signal asks the library to stop at its
 // next safe point (mskstab::request_cancel), waits for it, and raises KeyboardInterrupt.
+#include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <complex>
 #include <condition_variable>
@@ -16,6 +18,7 @@
 #include <optional>
 #include <sstream>
 #include <string>
+#include <thread>
 #include <tuple>
 #include <vector>
 
@@ -57,6 +60,9 @@ namespace {
 std::mutex g_calls_mutex;
 std::condition_variable g_calls_done;
 int g_calls = 0;
+// Set when the interpreter exits (cancel_calls_at_exit): a call that ends after that, cancelled in a
+// daemon thread, does not return into the interpreter that is being finalised.
+std::atomic<bool> g_exiting{false};
 struct InFlight {
   InFlight() {
     std::lock_guard<std::mutex> lock(g_calls_mutex);
@@ -74,12 +80,20 @@ struct InFlight {
 // Runs f() on a worker thread without the GIL; Ctrl-C in the calling thread cancels it.
 template <class F>
 auto run_released(F&& f) -> decltype(f()) {
-  const InFlight in_flight;
+  std::optional<InFlight> in_flight(std::in_place);
   auto done = std::async(std::launch::async, std::forward<F>(f));
   for (;;) {
     {
       py::gil_scoped_release release;
-      if (done.wait_for(std::chrono::milliseconds(50)) == std::future_status::ready) break;
+      if (done.wait_for(std::chrono::milliseconds(50)) == std::future_status::ready) {
+        if (!g_exiting) break;
+        // The interpreter is exiting and this thread (a daemon's) is still in a call, cancelled by
+        // cancel_calls_at_exit: its KeyboardInterrupt would be printed as a traceback cut off by the
+        // exit. The call is over; the thread waits, without the GIL, for the process to end, as
+        // Python's own daemon threads do when they reach a finalising interpreter.
+        in_flight.reset();
+        for (;;) std::this_thread::sleep_for(std::chrono::hours(1));
+      }
     }
     if (PyErr_CheckSignals() != 0) {  // a Python signal handler raised (KeyboardInterrupt)
       request_cancel();
@@ -99,13 +113,15 @@ void cancel_calls_at_exit() {
   py::gil_scoped_release release;
   std::unique_lock<std::mutex> lock(g_calls_mutex);
   if (g_calls == 0) return;
+  g_exiting = true;
   request_cancel();
   g_calls_done.wait_for(lock, std::chrono::seconds(10), [] { return g_calls == 0; });
 }
 
-// Appends the TOML value of a Python value nested at most this deep (a self-containing list or
-// dict would recurse without end).
-constexpr int kMaxDepth = 64;
+// A Python value becomes TOML nested at most as deep as a configuration file may be (the keys and
+// list elements on its path, dotted keys counted by their parts): a self-containing list or dict
+// would recurse without end, and a deep one would reach the tables' recursion.
+constexpr int kMaxDepth = io::kMaxNesting;
 
 // ---- JSON -> Python -----------------------------------------------------------------------------
 
@@ -207,20 +223,33 @@ double verdict_value(stability::Verdict v) {
 // ---- configurations ---------------------------------------------------------------------------
 
 
+// A Python str as UTF-8; a str that has none (a lone surrogate such as '\ud800') is bad input.
+std::string utf8(py::handle s, const std::string& key) {
+  Py_ssize_t size = 0;
+  const char* data = PyUnicode_AsUTF8AndSize(s.ptr(), &size);
+  if (!data) {
+    PyErr_Clear();
+    throw InputError(fmt::format("Invalid configuration: {} = {}; it is not valid text (a lone surrogate has no UTF-8 "
+                                 "form).", printable(key), printable(py::str(py::repr(s)).cast<std::string>())));
+  }
+  return std::string(data, static_cast<std::size_t>(size));
+}
+
 // Appends the TOML value of a Python value to `out` (for a configuration given as a dict): dicts
 // are tables, lists and tuples arrays, bool, int, float and str their TOML kinds; numpy arrays and
 // scalars through tolist(). Keys with dots are paths ({"controller.delay": 0.2}).
+// `depth`: of the node the value is (a dict's keys lie below it, a list's elements one deeper).
 void fill_table(toml::table& t, const py::dict& d, const std::string& prefix, int depth = 0);
 void push_value(toml::array& out, py::handle v, const std::string& key, int depth, bool listed = false) {
-  require(depth <= kMaxDepth, "Invalid configuration: {}; the value is nested deeper than {} levels.", printable(key),
-          kMaxDepth);
+  require(depth <= kMaxDepth, "Invalid configuration: {}; the value is nested deeper than {} levels (nesting limit).",
+          printable(key), kMaxDepth);
   if (py::isinstance<py::bool_>(v)) return void(out.push_back(v.cast<bool>()));
   if (py::isinstance<py::dict>(v)) {
     toml::table t;
-    fill_table(t, py::reinterpret_borrow<py::dict>(v), key, depth + 1);
+    fill_table(t, py::reinterpret_borrow<py::dict>(v), key, depth);
     return void(out.push_back(std::move(t)));
   }
-  if (py::isinstance<py::str>(v)) return void(out.push_back(v.cast<std::string>()));
+  if (py::isinstance<py::str>(v)) return void(out.push_back(utf8(v, key)));
   if (py::isinstance<py::float_>(v)) return void(out.push_back(v.cast<double>()));
   if (!listed && py::hasattr(v, "tolist")) return push_value(out, v.attr("tolist")(), key, depth, true);  // numpy
   if (py::isinstance<py::list>(v) || py::isinstance<py::tuple>(v)) {
@@ -247,7 +276,11 @@ void fill_table(toml::table& t, const py::dict& d, const std::string& prefix, in
       throw InputError(fmt::format("Invalid configuration: key {} in {}; keys must be strings.",
                                    printable(py::str(py::repr(k)).cast<std::string>()),
                                    prefix.empty() ? "the dict" : prefix));
-    const std::string name = k.cast<std::string>();
+    const std::string name = utf8(k, prefix.empty() ? "a key" : "a key in " + prefix);
+    const int parts = static_cast<int>(std::count(name.begin(), name.end(), '.')) + 1;
+    require(depth + parts <= kMaxDepth,
+            "Invalid configuration: {}; the key is nested deeper than {} levels (nesting limit).",
+            printable(join_key(prefix, name)), kMaxDepth);
     toml::table* at = &t;
     std::size_t start = 0;
     for (std::size_t dot; (dot = name.find('.', start)) != std::string::npos; start = dot + 1) {
@@ -260,7 +293,7 @@ void fill_table(toml::table& t, const py::dict& d, const std::string& prefix, in
       at = next->as_table();
     }
     toml::array one;
-    push_value(one, v, join_key(prefix, name), depth);
+    push_value(one, v, join_key(prefix, name), depth + parts);
     at->insert_or_assign(name.substr(start), *one.get(0));
   }
 }

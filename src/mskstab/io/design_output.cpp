@@ -41,7 +41,8 @@ nlohmann::json tune_json(const design::TuneResult& r) {
   j["clamp_active_at_target"] = d.clamp_active_at_target;  // then spectral_abscissa is the unclamped arm's
   j["decay_constraint_note"] =
       r.decay_constraint_note.empty() ? nlohmann::json(nullptr) : nlohmann::json(r.decay_constraint_note);
-  j["status"] = mskstab::to_string(r.summary.status);
+  j["status"] = mskstab::to_string(r.summary.status);  // what the solver reached: never a claim of optimality
+  j["converged"] = r.summary.converged;
   j["simulation_status"] = d.valid ? mskstab::to_string(re.status) : "invalid";
   j["evaluations"] = r.summary.evaluations;
   j["simulations"] = r.simulations;
@@ -147,6 +148,7 @@ nlohmann::json design_force_json(const design::ForceDesignResult& r) {
       {"v_min", r.options.v_min},
       {"kappa", r.options.kappa},
       {"status", mskstab::to_string(d.summary.status)},
+      {"converged", d.summary.converged},
       {"termination", d.summary.termination},
       {"message", d.summary.message},
       {"solver", mskstab::to_string(r.options.solver)},

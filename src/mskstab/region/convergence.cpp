@@ -42,6 +42,12 @@ std::vector<double> RegionOptions::delays(double configured) const {
   return stability::linspace(delay_min, delay_max, delay_points);
 }
 
+int RegionOptions::kept_maps() const {
+  if (delay_points <= 1) return 1;
+  const double gap = (delay_max - delay_min) / (delay_points - 1);  // the bisection halves one gap
+  return delay_points + std::max(0, static_cast<int>(std::ceil(std::log2(gap / margin_resolution))));
+}
+
 std::vector<double> RegionOptions::horizons() const {
   std::vector<double> h{t_final};
   while (h.back() < max_horizon) h.push_back(std::min(2 * h.back(), max_horizon));
