@@ -370,7 +370,7 @@ def basin_panels(s, maps):
     add(s.get("delay"), "configured delay")
     rm = s["regional_delay_margin"]
     if rm["value"] is not None:
-        add(rm["value"], "regional delay margin")
+        add(rm["value"], "regional delay margin" + (", a lower bound" if rm["lower_bound_only"] else ""))
         above = [m["delay"] for m in maps if m["delay"] > rm["value"] and not m["all_converge"]]
         add(min(above) if above else None, "first delay above it")
     for m in s["maps"]:  # fill up to four with the sweep's delays
@@ -405,16 +405,22 @@ def basin(d):
     over = s["over"]
     fixed = s["x_d"] if over == "starts" else s["x0"]
     contours = None
+    # One set of settling-time levels and one colour scale for every panel (log-spaced: t_s spans 0.5 to 40 s).
+    from matplotlib.colors import LogNorm
+    ts_all = np.array(t["t_s"])[simulated & (verdict <= 1) & (np.nan_to_num(np.array(t["t_s"])) > 0)]
+    ts_max = np.nanmax(ts_all) if np.isfinite(ts_all).any() else 1.0
+    levels = [v for v in (0.5, 1, 1.5, 2, 3, 4, 5, 7.5, 10, 15, 20, 30, 40) if v <= ts_max]
+    norm = LogNorm(vmin=0.5, vmax=max(ts_max, 1.0))
     for k, (T, why) in enumerate(panels):
         ax = axes[k // cols][k % cols]
         role = "sweep" if any(m["delay"] == T for m in s["maps"]) else "bisection"
-        sel = (delay == T) & (np.array(t["map"]) == role)
+        sel = np.isclose(delay, T, rtol=0, atol=1e-9) & (np.array(t["map"]) == role)  # the CSV rounds to 12 digits
         x, y = np.array(t["x"])[sel], np.array(t["y"])[sel]
         ux, uy, img = grid_image(x, y, verdict[sel])
         ax.pcolormesh(ux, uy, img, shading="nearest", cmap=ListedColormap(VERDICT_COLORS), vmin=-0.5,
                       vmax=len(VERDICTS) - 0.5, rasterized=True)
         # t_s of the simulated starts that converge, as contours inside the converging region.
-        ok = sel & simulated & (verdict <= 1) & np.isfinite(np.array(t["t_s"]))
+        ok = sel & simulated & (verdict <= 1) & (np.nan_to_num(np.array(t["t_s"])) > 0)
         px, py, pt = np.array(t["x"])[ok], np.array(t["y"])[ok], np.array(t["t_s"])[ok]
         if len(px) >= 3:
             tri = mtri.Triangulation(px, py)
@@ -422,9 +428,8 @@ def basin(d):
             xt, yt = px[tri.triangles], py[tri.triangles]
             longest = np.max(np.hypot(xt - np.roll(xt, 1, axis=1), yt - np.roll(yt, 1, axis=1)), axis=1)
             tri.set_mask(longest > edge)
-            levels = np.arange(0.5, np.ceil(np.nanmax(pt)) + 0.5, 0.5)
             if len(levels) >= 2:
-                contours = ax.tricontour(tri, pt, levels=levels, cmap="viridis", linewidths=0.7)
+                contours = ax.tricontour(tri, pt, levels=levels, cmap="viridis", norm=norm, linewidths=0.7)
         _, _, st = grid_image(x, y, settled[sel])
         if np.nanmin(st) < 0.5 < np.nanmax(st):
             ax.contour(ux, uy, np.nan_to_num(st, nan=1.0), levels=[0.5], colors="k", linewidths=0.8, linestyles=":")
@@ -461,15 +466,18 @@ def basin(d):
     div = np.array([w == "diverged" for w in t["why_not_converged"]])
     for k, (T, why) in enumerate(panels):
         role = "sweep" if any(m["delay"] == T for m in s["maps"]) else "bisection"
-        sel = (delay == T) & (np.array(t["map"]) == role) & div
+        sel = np.isclose(delay, T, rtol=0, atol=1e-9) & (np.array(t["map"]) == role) & div
         if sel.any():
             axes[k // cols][k % cols].plot(np.array(t["x"])[sel], np.array(t["y"])[sel], "r.", ms=2)
     handles.append(plt.Line2D([], [], color="r", marker=".", ls="", ms=4))
     labels.append("diverged (simulated)")
     fig.legend(handles, labels, loc="upper left", bbox_to_anchor=(1.0, 0.93), fontsize=8, frameon=False)
     if contours is not None:
-        fig.colorbar(contours, ax=axes.ravel().tolist(), location="right", shrink=0.5,
-                     label="settling time t_s [s] (contours)")
+        bar = fig.colorbar(contours, ax=axes.ravel().tolist(), location="right", shrink=0.5,
+                           label="settling time t_s [s] (contours)")
+        bar.set_ticks(levels)
+        bar.set_ticklabels([f"{v:g}" for v in levels])
+        bar.minorticks_off()
     what = "start points to the target" if over == "starts" else "targets from the start"
     g = s["gains"]
     name = {"fbff": "FB+FF", "fb": "FB", "ff": "FF"}.get(s["controller"], s["controller"])
