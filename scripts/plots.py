@@ -17,6 +17,7 @@ import sys
 MISSING, UNWRITABLE = 4, 3
 try:
     import matplotlib
+    import matplotlib.ticker
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -502,7 +503,9 @@ def basin(d):
         if bis:
             axn.plot([m["delay"] for m in bis], [notconv(m) for m in bis], "x", color="k")
         axn.set_yscale("symlog", linthresh=1)
-        axn.set_ylim(bottom=0)
+        worst = max(notconv(m) for m in sweep_maps + bis)
+        axn.set_ylim(0, max(10, 2 * worst))  # 0, 1, 10, ...: a sweep where all converge shows a flat 0
+        axn.yaxis.set_major_formatter(matplotlib.ticker.FuncFormatter(lambda v, _: f"{v:g}"))
         axn.set_ylabel("starts that do not converge")
         axn.set_xlabel("delay T [s]")
         axn.set_xticks(T)

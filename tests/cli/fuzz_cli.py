@@ -51,7 +51,8 @@ import tomllib
 COMMANDS = ["inspect", "simulate", "roots", "lk-map", "chart", "potential", "potential-map", "tune",
             "pareto", "design-force", "basin", "study", "config"]
 BASIN_CHEAP = {"basin.grid_spacing": "0.1", "basin.min_spacing": "0.05", "basin.delay_points": "3",
-               "basin.margin_resolution": "0.05", "basin.gain_points": "2", "basin.gain_grid_spacing": "0.1"}
+               "basin.margin_resolution": "0.05", "basin.gain_points": "2", "basin.gain_grid_spacing": "0.1",
+               "basin.max_horizon": "10", "basin.check_samples": "20"}
 # Cheap settings per command, so that a few hundred runs take minutes; a mutation of the same key wins.
 CHEAP = {
     "simulate": {"solver.step": "0.005", "scenario.t_final": "1.5"},

@@ -89,13 +89,16 @@ TEST(ConvergenceMap, DoesNotDependOnTheNumberOfThreads) {
 // the 10 mm grid refined from 40 mm, which takes this test 6 minutes).
 TEST(ConvergenceMap, TheRefinedMapEqualsTheFullGridCellForCell) {
 #if defined(__SANITIZE_ADDRESS__)
+  // Under the sanitizers two delays (12 took 750 s): the memory is exercised the same way.
   const double grid = 0.16, fine = 0.04;
+  const std::initializer_list<double> kDelays = {0.3, 0.5};
 #else
   const double grid = 0.08, fine = 0.02;
+  const std::initializer_list<double> kDelays = {0.0, 0.1, 0.3, 0.45, 0.5, 0.7};
 #endif
   std::size_t runs_refined = 0, runs_full = 0;
   for (control::ControllerKind kind : {control::ControllerKind::FbFf, control::ControllerKind::Fb})
-    for (double T : {0.0, 0.1, 0.3, 0.45, 0.5, 0.7}) {
+    for (double T : kDelays) {
       scenario::Setup setup = scenario::paper_setup();
       setup.set_controller(kind).set_delay(T);
       const Map full = convergence_map(setup, coarse(fine, fine), {}, {.threads = 2});
@@ -131,6 +134,11 @@ TEST(ConvergenceMap, TheRefinedMapEqualsTheFullGridCellForCell) {
 // 10 mm grid refined from 80 mm): a check of every inferred node finds each of them and leaves
 // nothing wrong; a partial check ends on a round without a disagreement and never makes the map worse.
 TEST(ConvergenceMap, TheInferenceCheckFindsAndRefinesWhatTheRulesMiss) {
+#if defined(__SANITIZE_ADDRESS__)
+  // About 15,000 runs of up to 40 s: over ten minutes under the sanitizers, and nothing here touches
+  // memory that the map tests above do not; the release suite runs it.
+  GTEST_SKIP() << "release suite only";
+#endif
   scenario::Setup setup = scenario::paper_setup();
   setup.set_controller(control::ControllerKind::Fb).set_delay(0.3);
   const Map full = convergence_map(setup, coarse(0.01, 0.01), {}, {.threads = 2});
