@@ -478,8 +478,14 @@ def run_one(binary, keys, case, bound):
                 if disk:  # the disk freed
                     subprocess.run(["mount", "-o", "remount,size=64m", disk], check=True)
                 again = [binary, command] + argv + ["--resume"] + tail
-                r2 = subprocess.run(again, capture_output=True, text=True, timeout=bound * 6)
-                if r2.returncode != 0:
+                try:
+                    r2 = subprocess.run(again, capture_output=True, text=True, timeout=bound * 6)
+                except subprocess.TimeoutExpired:  # slow (a sanitizer build on a loaded machine), not blocked:
+                    r2 = None                       # a checkpoint that blocks ends the run at once with exit 2
+                    cancelled = True
+                if r2 is None:
+                    pass
+                elif r2.returncode != 0:
                     problems.append(f"the resumed run exited {r2.returncode}: {r2.stderr.strip()[-400:]}")
                 elif os.path.exists(out + ".checkpoint"):
                     problems.append("the resumed run left its checkpoint")

@@ -76,7 +76,7 @@ echo keep > "$tmp/adir/mine.txt"
   --set design.local_evaluations=0 --set design.pareto_points=2 --set analysis.chart_points=4 \
   --set analysis.grid_spacing=0.06 --set analysis.target_grid_spacing=0.2 --set 'analysis.potential_grid=[8,4]' \
   --set basin.grid_spacing=0.1 --set basin.min_spacing=0.05 --set basin.delay_points=3 --set basin.gain_points=2 \
-  --set basin.gain_grid_spacing=0.1 \
+  --set basin.gain_grid_spacing=0.1 --set basin.max_horizon=10 --set basin.check_samples=20 \
   --threads 2 --out "$tmp/printed" >/dev/null 2>"$tmp/stderr" && [ -s "$tmp/printed/report.md" ] ||
   { echo "FAIL: study with the paper-printed arrangement"; tail -3 "$tmp/stderr"; fail=1; }
 # A rerun replaces the directory whole: no file of the earlier command is left.

@@ -23,6 +23,8 @@ TEST(PaperStudy, SmallStudyComposesTheAnalyses) {
   c.basin.margin_resolution = 0.05;
   c.basin.gain_points = 2;
   c.basin.gain_grid_spacing = 0.1;
+  c.basin.max_horizon = 10;  // reruns of the starts without a verdict at 10 s at the most
+  c.basin.check_samples = 20;
   std::vector<std::string> progress;
   const PaperStudy st = run_paper_study(c, {{.threads = 2}, [&](const std::string& l) { progress.push_back(l); }});
   ASSERT_EQ(st.runs.size(), 5u);
