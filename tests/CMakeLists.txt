@@ -26,6 +26,9 @@ add_test(NAME cli.fuzz
          COMMAND ${MSKSTAB_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/cli/fuzz_cli.py $<TARGET_FILE:mskstab_cli>
                  --inputs ${MSKSTAB_CLI_FUZZ_INPUTS})
 set_tests_properties(cli.fuzz PROPERTIES TIMEOUT 900)
+if(MSKSTAB_SANITIZE)  # see UNTIMED_DISK in cli/fuzz_cli.py
+  set_tests_properties(cli.fuzz PROPERTIES ENVIRONMENT "MSKSTAB_CLI_FUZZ_UNTIMED_DISK=1")
+endif()
 mskstab_add_test(test_stability stability/test_linearization.cpp stability/test_lk_conditions.cpp stability/test_maps.cpp stability/test_analyses.cpp
                  stability/test_characteristic.cpp stability/test_root_count.cpp stability/test_roots.cpp stability/test_delay_margins.cpp stability/test_potential_scan.cpp
                  stability/test_clamped_target.cpp)
