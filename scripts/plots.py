@@ -397,6 +397,13 @@ def basin(d):
     settled = np.array([v == "settled" for v in t["status_at_t_final"]], dtype=float)
     simulated = np.array(t["simulated"]) > 0
     maps = s["maps"] + s.get("bisection_maps", [])
+    role_of_row = np.array(t["map"])
+
+    def rows_of(T):
+        """The map a panel's delay T belongs to, and its rows of basin.csv (which rounds to 12 digits)."""
+        role = "sweep" if any(m["delay"] == T for m in s["maps"]) else "bisection"
+        return role, np.isclose(delay, T, rtol=0, atol=1e-9) & (role_of_row == role)
+
     panels = basin_panels(s, maps)
     n = len(panels)
     cols = 1 if n == 1 else 2
@@ -414,8 +421,7 @@ def basin(d):
     norm = LogNorm(vmin=0.5, vmax=max(ts_max, 1.0))
     for k, (T, why) in enumerate(panels):
         ax = axes[k // cols][k % cols]
-        role = "sweep" if any(m["delay"] == T for m in s["maps"]) else "bisection"
-        sel = np.isclose(delay, T, rtol=0, atol=1e-9) & (np.array(t["map"]) == role)  # the CSV rounds to 12 digits
+        role, sel = rows_of(T)
         x, y = np.array(t["x"])[sel], np.array(t["y"])[sel]
         ux, uy, img = grid_image(x, y, verdict[sel])
         ax.pcolormesh(ux, uy, img, shading="nearest", cmap=ListedColormap(VERDICT_COLORS), vmin=-0.5,
@@ -466,8 +472,7 @@ def basin(d):
     # Simulated starts that diverged, marked: why a start does not converge is known where it was run.
     div = np.array([w == "diverged" for w in t["why_not_converged"]])
     for k, (T, why) in enumerate(panels):
-        role = "sweep" if any(m["delay"] == T for m in s["maps"]) else "bisection"
-        sel = np.isclose(delay, T, rtol=0, atol=1e-9) & (np.array(t["map"]) == role) & div
+        sel = rows_of(T)[1] & div
         if sel.any():
             axes[k // cols][k % cols].plot(np.array(t["x"])[sel], np.array(t["y"])[sel], "r.", ms=2)
     handles.append(plt.Line2D([], [], color="r", marker=".", ls="", ms=4))
