@@ -728,7 +728,7 @@ error; bad input raises mskstab.InputError. Releases the GIL; Ctrl-C raises Keyb
           "clamped_target",
           [](const RootsResult& r) -> py::object {
             if (!r.a.clamped_target) return py::none();
-            return to_python(io::roots_json(r.a)["clamped_target"], false);
+            return to_python(io::clamped_target_json(*r.a.clamped_target), false);
           },
           "Where the clamp cuts muscles at zero tension at the target (FB): a dict with the clamped arm's mean-gain "
           "linearisation (mean_gain_verdict, mean_gain_delay_margin [s]), sector_gain [m], loop_hinf_norm [1/m], "

@@ -22,6 +22,8 @@ nlohmann::json write_lk_map(const std::filesystem::path& dir, const stability::L
 Csv lk_map_csv(const stability::LkMapAnalysis& a, double spacing);
 // roots.json.
 nlohmann::json roots_json(const stability::RootsAnalysis& a);
+// Its "clamped_target": the clamped arm at its target (stability/clamped_target.hpp).
+nlohmann::json clamped_target_json(const stability::ClampedTarget& c);
 // The one-line account of roots.json that `mskstab roots` prints (its "message"): verdict, how far
 // the listed roots are certified the rightmost, the delay margin or why there is none, and what the
 // linearisation describes when the clamp is active at the target.
