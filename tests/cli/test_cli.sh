@@ -195,8 +195,11 @@ ls -d "$tmp"/fs2* >/dev/null 2>&1 && { echo "FAIL: a failed figure left $(ls -d 
 # left, and the next run goes on, with or without --resume (before: every rerun exited 2).
 mkdir -p "$tmp/small"
 for kb in 1 4; do
-  bash -c 'ulimit -f "$0"; exec "$@"' $kb "$bin" basin --no-figures --set basin.grid_spacing=0.01 --set basin.min_spacing=0.005 \
-    --set basin.delay_points=0 --threads 1 --checkpoint-every 0 --out "$tmp/small/b" >/dev/null 2>"$tmp/stderr" &
+  # A map still running at the SIGTERM: the full 5 mm grid at T = 0.7 s (about 67,000 runs up to 40 s)
+  # on one thread; the refined 5 mm map at 0.3 s could end within the 2 s on a quiet machine.
+  bash -c 'ulimit -f "$0"; exec "$@"' $kb "$bin" basin --no-figures --set basin.grid_spacing=0.005 --set basin.min_spacing=0.005 \
+    --set basin.delay_points=0 --set controller.delay=0.7 --threads 1 --checkpoint-every 0 --out "$tmp/small/b" \
+    >/dev/null 2>"$tmp/stderr" &
   pid=$!; sleep 2; kill -TERM $pid; wait $pid; rc=$?
   [ $rc -eq 143 ] && grep -q "cannot write the checkpoint" "$tmp/stderr" && ! grep -q "is kept" "$tmp/stderr" ||
     { echo "FAIL: SIGTERM with an unwritable checkpoint ($kb KB) -> exit $rc"; cat "$tmp/stderr"; fail=1; }
