@@ -436,7 +436,11 @@ def run_one(binary, keys, case, bound):
             outcome = "cancelled"
             # -sig: the signal came before main() installed its handlers (process start-up); then
             # nothing may have been written either.
-            if rc not in (128 + sig, -sig):
+            # Exit 2 naming an unwritable output file: the full disk ended the run before the signal
+            # (exit 0 before the signal is accepted the same way).
+            full_disk_first = kind == "disk full" and rc == 2 and re.search(
+                r"^error: Invalid output: \S+ cannot be written", err, re.MULTILINE)
+            if rc not in (128 + sig, -sig) and not full_disk_first:
                 problems.append(f"exit {rc} after signal {sig} (want {128 + sig})")
             if os.path.exists(out):
                 problems.append("the signal left the output")
