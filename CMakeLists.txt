@@ -15,6 +15,9 @@ option(MSKSTAB_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSaniti
 # The Python module needs position-independent code in the library; a sanitized module cannot be
 # loaded into an unsanitized interpreter, so the asan preset turns it off.
 option(MSKSTAB_BUILD_PYTHON "Build the Python module mskstab (pybind11)" ON)
+# Sweeps shared between MPI processes: the separate target mskstab::mpi, linked by the command line
+# only. OFF builds and tests everything else without Open MPI.
+option(MSKSTAB_MPI "Build mskstab::mpi (Open MPI) and link it into the command line" ON)
 
 if(MSKSTAB_SANITIZE)
   # float-cast-overflow is not part of "undefined"; -O1 keeps the suite fast enough for CI.
@@ -33,7 +36,9 @@ find_package(PkgConfig REQUIRED)
 pkg_check_modules(TOMLPP REQUIRED IMPORTED_TARGET tomlplusplus)
 pkg_check_modules(IPOPT REQUIRED IMPORTED_TARGET ipopt)
 find_package(NLopt REQUIRED)
-find_package(MPI REQUIRED COMPONENTS CXX)  # Open MPI: sweeps shared between processes (sweep/mpi.hpp)
+if(MSKSTAB_MPI)
+  find_package(MPI REQUIRED COMPONENTS CXX)  # Open MPI: sweeps shared between processes (mpi/mpi.hpp)
+endif()
 
 # Where the figure scripts live and which Python draws them (Debian's own, which
 # python3-matplotlib installs into). Both can be overridden at run time with
@@ -56,6 +61,10 @@ include(CMakePackageConfigHelpers)
 set(MSKSTAB_CMAKE_DIR "${CMAKE_INSTALL_LIBDIR}/cmake/mskstab")
 install(TARGETS mskstab EXPORT mskstabTargets ARCHIVE DESTINATION "${CMAKE_INSTALL_LIBDIR}"
         INCLUDES DESTINATION "${CMAKE_INSTALL_INCLUDEDIR}")
+if(MSKSTAB_MPI)
+  install(TARGETS mskstab_mpi EXPORT mskstabMpiTargets ARCHIVE DESTINATION "${CMAKE_INSTALL_LIBDIR}")
+  install(EXPORT mskstabMpiTargets NAMESPACE mskstab:: DESTINATION "${CMAKE_INSTALL_LIBDIR}/cmake/mskstab")
+endif()
 install(DIRECTORY src/mskstab DESTINATION "${CMAKE_INSTALL_INCLUDEDIR}" FILES_MATCHING PATTERN "*.hpp")
 install(FILES configs/paper.toml DESTINATION "${CMAKE_INSTALL_DATADIR}/mskstab/configs")
 install(FILES scripts/plots.py DESTINATION "${CMAKE_INSTALL_DATADIR}/mskstab/scripts")

@@ -38,7 +38,7 @@ void require_own_file(const std::filesystem::path& file) {
 
 }  // namespace
 
-void add_inspect(CLI::App& app) {
+void add_inspect(CLI::App& app, Process& process) {
   struct Opts {
     ConfigOptions config;
     std::string theta, x, out;
@@ -50,9 +50,9 @@ void add_inspect(CLI::App& app) {
   auto* th = cmd->add_option("--theta", o->theta, "Joint angles theta1,theta2 [rad] to inspect instead of the target");
   cmd->add_option("--x", o->x, "End point x,y [m] to inspect instead of the target (configured branch)")->excludes(th);
   cmd->add_option("--out", o->out, "Also write the JSON to this file");
-  cmd->callback([o] {
+  cmd->callback([o, &process] {
     const io::Config cfg = o->config.load();
-    agree("inspect", cfg, fmt::format("theta: {}\nx: {}\nout: {}\n", o->theta, o->x, o->out));
+    agree(process, "inspect", cfg, fmt::format("theta: {}\nx: {}\nout: {}\n", o->theta, o->x, o->out));
     const scenario::Setup& c = cfg.setup;
     std::optional<Vec2> theta;
     if (!o->theta.empty()) theta = parse_pair(o->theta, "--theta", "rad");
@@ -61,7 +61,7 @@ void add_inspect(CLI::App& app) {
     j["generator"] = "mskstab inspect " + io::version();
     if (!o->out.empty()) {
       require_own_file(o->out);
-      io::write_json(o->out, j);
+      if (process.writes()) io::write_json(o->out, j);
     }
     std::cout << j.dump(2) << "\n";
   });

@@ -23,20 +23,22 @@ nlohmann::json lk_map(const io::Config& c, const RunOptions& r) {
   return io::write_lk_map(r.dir, stability::lk_map_analysis(c.setup, c.analysis, r.sweep), r.figures);
 }
 nlohmann::json roots(const io::Config& c, const RunOptions& r) {
-  return io::write_roots(r.dir, stability::roots_analysis(c.setup, c.analysis));
+  return io::write_roots(r.dir, stability::roots_analysis(c.setup, c.analysis, r.sweep.context.stop));
 }
 nlohmann::json chart(const io::Config& c, const RunOptions& r) {
   return io::write_charts(r.dir, stability::charts_analysis(c.setup, c.analysis, r.sweep), r.figures);
 }
 nlohmann::json potential(const io::Config& c, const RunOptions& r) {
-  return io::write_potential(r.dir, stability::potential_analysis(c.setup, c.analysis), r.figures);
+  return io::write_potential(r.dir, stability::potential_analysis(c.setup, c.analysis, r.sweep.context.stop),
+                             r.figures);
 }
 nlohmann::json potential_map(const io::Config& c, const RunOptions& r) {
   return io::write_potential_map(r.dir, stability::potential_map_analysis(c.setup, c.analysis, r.sweep), r.figures);
 }
 nlohmann::json tune(const io::Config& c, const RunOptions& r) {
   const auto result = design::tune(c.setup, c.design, c.analysis.roots,
-                                   [&](std::size_t n, double s) { r.progress(design::tuning_progress(n, s)); });
+                                   [&](std::size_t n, double s) { r.progress(design::tuning_progress(n, s)); },
+                                   r.sweep.context.stop);
   return io::write_tune(r.dir, result, c, r.figures);
 }
 nlohmann::json pareto(const io::Config& c, const RunOptions& r) {
@@ -54,7 +56,8 @@ nlohmann::json design_force(const io::Config& c, const RunOptions& r) {
   return io::write_design_force(r.dir, design::force_design_analysis(c.setup, c.force));
 }
 
-void add_run(CLI::App& app, const std::string& name, const std::string& help, Command command, unsigned extra) {
+void add_run(CLI::App& app, Process& process, const std::string& name, const std::string& help, Command command,
+             unsigned extra) {
   struct Opts {
     ConfigOptions config;
     ResumeOptions resume;
@@ -79,7 +82,7 @@ void add_run(CLI::App& app, const std::string& name, const std::string& help, Co
     cmd->add_option("--algorithm", o->algorithm,
                     "NLopt global algorithm by name, e.g. GN_DIRECT_L, GN_ISRES, GN_CRS2_LM");
   }
-  cmd->callback([o, command, name, extra] {
+  cmd->callback([o, command, name, extra, &process] {
     // Command options set typed fields of the loaded configuration, which is then checked again.
     io::Config c = o->config.load();
     if (!o->controller.empty()) c.setup.controller.kind = parse_enum<control::ControllerKind>(o->controller, "--controller");
@@ -88,47 +91,48 @@ void add_run(CLI::App& app, const std::string& name, const std::string& help, Co
     if (!o->over.empty()) c.basin.over = parse_enum<region::Over>(o->over, "--over");
     c.validate();
     io::check_output_target(o->out);  // before any work, and before a checkpoint is made
-    agree(name, c, fmt::format("out: {}\nresume: {}\n", io::output_path(o->out).string(), o->resume.resume));
-    const auto compute = [&] {
-      io::OutputDirectory out(o->out);  // staged; replaces --out whole on commit, removed on failure
+    agree(process, name, c, fmt::format("out: {}\nresume: {}\n", io::output_path(o->out).string(), o->resume.resume));
+    const auto compute = [&](const sweep::RunContext& context) {
+      io::OutputDirectory out(o->out, context);  // staged; replaces --out whole on commit, removed on failure
       RunOptions run;
       run.dir = out.path();
-      run.figures = !o->no_figures;
+      run.figures = {!o->no_figures && context.writes(), context.stop};
       run.sweep.threads = o->threads;
       run.sweep.progress = true;
-      run.progress = [name](const std::string& line) {
-        if (sweep::is_root()) fmt::print(stderr, "{}: {}\n", name, line);
+      run.sweep.context = context;
+      run.progress = [name, &process](const std::string& line) {
+        if (process.writes()) fmt::print(stderr, "{}: {}\n", name, line);
       };
       const nlohmann::json j = command(c, run);
       out.commit();
       fmt::print("{}: {}wrote {}\n", name, j.contains("message") ? j["message"].get<std::string>() + "; " : "", o->out);
     };
     if (extra & kSweeps)
-      o->resume.run(name, c, o->out, compute);
+      o->resume.run(name, c, o->out, process, compute);
     else
-      compute();
+      compute(process.context());
   });
 }
 
 }  // namespace
 
-void add_runs(CLI::App& app) {
-  add_run(app, "lk-map", "LK conditions (26)-(27), eta/delta and admissible delay over the workspace; admissible gains",
+void add_runs(CLI::App& app, Process& process) {
+  add_run(app, process, "lk-map", "LK conditions (26)-(27), eta/delta and admissible delay over the workspace; admissible gains",
           lk_map, kSweeps);
-  add_run(app, "roots", "Certified characteristic roots of the linearised delay system and its delay margins", roots,
+  add_run(app, process, "roots", "Certified characteristic roots of the linearised delay system and its delay margins", roots,
           kController);
-  add_run(app, "chart", "Certified stability charts over (kp, kv) and (T, kp) for FB+FF and FB, with the LK boundary",
+  add_run(app, process, "chart", "Certified stability charts over (kp, kv) and (T, kp) for FB+FF and FB, with the LK boundary",
           chart, kSweeps);
-  add_run(app, "potential", "Stationary points of the feedforward potential P in the joint box", potential, kNone);
-  add_run(app, "potential-map", "Uniqueness of P's minimum over a grid of targets, both arrangements", potential_map,
+  add_run(app, process, "potential", "Stationary points of the feedforward potential P in the joint box", potential, kNone);
+  add_run(app, process, "potential-map", "Uniqueness of P's minimum over a grid of targets, both arrangements", potential_map,
           kSweeps);
-  add_run(app, "tune", "Tune Kp, Kv, gamma against simulated settling time and peak tension (NLopt or Ipopt)", tune,
+  add_run(app, process, "tune", "Tune Kp, Kv, gamma against simulated settling time and peak tension (NLopt or Ipopt)", tune,
           kSolver);
-  add_run(app, "pareto", "Front of settling time against peak tension by the epsilon-constraint method", pareto, kSweeps);
-  add_run(app, "basin",
+  add_run(app, process, "pareto", "Front of settling time against peak tension by the epsilon-constraint method", pareto, kSweeps);
+  add_run(app, process, "basin",
           "Convergence regions of the nonlinear delayed arm by simulation: starts (or targets) that settle, over delays",
           basin, kSweeps | kController | kOver);
-  add_run(app, "design-force",
+  add_run(app, process, "design-force",
           "Internal-force design k_e with Ipopt: least total force for v_d >= v_min, K_ff >= kappa I", design_force,
           kNone);
 }

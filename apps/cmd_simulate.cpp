@@ -8,7 +8,7 @@
 
 namespace mskstab::app {
 
-void add_simulate(CLI::App& app) {
+void add_simulate(CLI::App& app, Process& process) {
   struct Opts {
     ConfigOptions config;
     std::string controller, out = "out/simulate";
@@ -24,17 +24,18 @@ void add_simulate(CLI::App& app) {
   CLI::Option* sample =
       cmd->add_option("--sample", o->sample, "Sampling interval of trajectory.csv [s] (default: solver.sample = 0.01)");
   cmd->add_flag("--no-figures", o->no_figures, "Skip the PNG figures");
-  cmd->callback([o, sample] {
+  cmd->callback([o, sample, &process] {
     io::Config c = o->config.load();
     if (!o->controller.empty()) c.setup.controller.kind = parse_enum<control::ControllerKind>(o->controller, "--controller");
     if (sample->count() > 0) c.setup.solver.sample = o->sample;  // then validated as solver.sample
     c.validate();
     io::check_output_target(o->out);
-    agree("simulate", c, fmt::format("out: {}\n", io::output_path(o->out).string()));
+    agree(process, "simulate", c, fmt::format("out: {}\n", io::output_path(o->out).string()));
     const simulation::Scenario s = scenario::build_scenario(c.setup);
-    io::OutputDirectory dir(o->out);
-    const simulation::SimulationResult r = simulation::simulate_sampled(s);
-    io::write_simulation(dir.path(), c, s, r, !o->no_figures);
+    const sweep::RunContext context = process.context();
+    io::OutputDirectory dir(o->out, context);
+    const simulation::SimulationResult r = simulation::simulate_sampled(s, context.stop);
+    io::write_simulation(dir.path(), c, s, r, {!o->no_figures && context.writes(), context.stop});
     dir.commit();
     const simulation::Outcome& out = r.outcome;
     fmt::print("{}: {}; t_s(1 mm) = {}, t_s(5 mm) = {}, peak tension {:.4g} N, final error {:.3g} m -> {}\n",

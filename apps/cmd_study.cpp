@@ -10,7 +10,7 @@
 
 namespace mskstab::app {
 
-void add_study(CLI::App& app) {
+void add_study(CLI::App& app, Process& process) {
   struct Opts {
     ConfigOptions config;
     ResumeOptions resume;
@@ -25,21 +25,22 @@ void add_study(CLI::App& app) {
   cmd->add_flag("--no-figures", o->no_figures, "Skip the PNG figures");
   cmd->add_option("--threads", o->threads, "Worker threads of the sweeps (0 = all cores)")->capture_default_str();
   o->resume.add_to(*cmd);
-  cmd->callback([o] {
+  cmd->callback([o, &process] {
     const io::Config c = o->config.load();
     io::check_output_target(o->out);
-    agree("study", c, fmt::format("out: {}\nresume: {}\n", io::output_path(o->out).string(), o->resume.resume));
+    agree(process, "study", c, fmt::format("out: {}\nresume: {}\n", io::output_path(o->out).string(), o->resume.resume));
     const auto start = std::chrono::steady_clock::now();
     study::StudyOptions opts;
     opts.sweep.threads = o->threads;
     opts.sweep.progress = true;
-    opts.progress = [](const std::string& line) {
-      if (sweep::is_root()) fmt::print(stderr, "study: {}\n", line);
+    opts.progress = [&process](const std::string& line) {
+      if (process.writes()) fmt::print(stderr, "study: {}\n", line);
     };
-    o->resume.run("study", c, o->out, [&] {
+    o->resume.run("study", c, o->out, process, [&](const sweep::RunContext& context) {
+      opts.sweep.context = context;
       const study::PaperStudy st = study::run_paper_study(c, opts);
-      io::OutputDirectory dir(o->out);
-      io::write_paper_study(dir.path(), st, !o->no_figures);
+      io::OutputDirectory dir(o->out, context);
+      io::write_paper_study(dir.path(), st, {!o->no_figures && context.writes(), context.stop});
       dir.commit();
     });
     fmt::print(stderr, "study: wrote {} in {:.1f} s\n", (std::filesystem::path(o->out) / "report.md").string(),
@@ -49,14 +50,14 @@ void add_study(CLI::App& app) {
 
 // `mskstab config`: the resolved configuration as documented TOML (configs/paper.toml is its output
 // without --config and --set).
-void add_config(CLI::App& app) {
+void add_config(CLI::App& app, Process& process) {
   auto o = std::make_shared<ConfigOptions>();
   CLI::App* cmd =
       app.add_subcommand("config", "Print the resolved configuration as TOML, every key documented with unit and rule");
   o->add_to(*cmd);
-  cmd->callback([o] {
+  cmd->callback([o, &process] {
     const io::Config c = o->load();
-    agree("config", c);
+    agree(process, "config", c);
     fmt::print("{}", io::documented_toml(c));
     // Not every command reaches both points (lk-map reaches neither, basin --over targets not
     // x_d): an unreachable one is told, not refused.

@@ -12,10 +12,23 @@
 
 #include "mskstab/io/config.hpp"
 #include "mskstab/io/output.hpp"
+#include "mskstab/stop.hpp"
 #include "mskstab/sweep/checkpoint.hpp"
 #include "mskstab/sweep/sweep.hpp"
 
 namespace mskstab::app {
+
+// What main() makes once and every command runs in: the processes of the run (MPI's, or this
+// process alone) and the request to stop that SIGINT and SIGTERM set. The commands pass it on to
+// the library in each analysis's run context (sweep::RunContext); the library keeps none.
+struct Process {
+  const sweep::Group* group = &sweep::alone();
+  StopSource stop;
+  bool agreed = false;  // this process took part in the agreement (agree or agree_failed)
+
+  sweep::RunContext context() const { return {stop.token(), group, nullptr}; }
+  bool writes() const { return group->rank() == 0; }  // process 0 writes the outputs and the messages
+};
 
 struct ConfigOptions {
   std::string file;
@@ -42,8 +55,15 @@ inline std::string run_identity(const std::string& command, const io::Config& c,
 // Before any work: every process of an MPI run runs the same command with the same configuration
 // and options (sweep::agree; a mismatch, or a process that failed before this point, ends every
 // process with exit 2). Alone, it does nothing.
-inline void agree(const std::string& command, const io::Config& c, const std::string& options = {}) {
-  sweep::agree(run_identity(command, c, options));
+inline void agree(Process& p, const std::string& command, const io::Config& c, const std::string& options = {}) {
+  p.agreed = true;
+  sweep::agree(*p.group, run_identity(command, c, options));
+}
+// For a process that failed before its command agreed (sweep::agree_failed); once agreed, nothing.
+inline void agree_failed(Process& p, const std::string& message) {
+  if (p.agreed) return;
+  p.agreed = true;
+  sweep::agree_failed(*p.group, message);
 }
 
 // A long command's sweeps are checkpointed beside its output directory (<out>.checkpoint): the
@@ -61,21 +81,23 @@ struct ResumeOptions {
     cmd.add_option("--checkpoint-every", every, "Seconds between checkpoint writes of finished work (0 = every chunk)")
         ->capture_default_str();
   }
-  // Runs `body` (which computes, writes and commits into `out`) with the run's checkpoint active.
-  void run(const std::string& command, const io::Config& c, const std::filesystem::path& out,
-           const std::function<void()>& body) const {
+  // Runs `body` (which computes, writes and commits into `out`) in the process's run context with
+  // the run's checkpoint.
+  void run(const std::string& command, const io::Config& c, const std::filesystem::path& out, const Process& p,
+           const std::function<void(const sweep::RunContext&)>& body) const {
     sweep::CheckpointOptions o;
     o.dir = io::sibling_path(io::output_path(out), ".checkpoint");  // fits beside any --out that fits
     o.identity = run_identity(command, c);
     o.interval = every;
     o.resume = resume;
-    sweep::Checkpoint cp(o);
-    const sweep::CheckpointScope scope(&cp);
+    sweep::Checkpoint cp(o, *p.group);
+    sweep::RunContext context = p.context();
+    context.checkpoint = &cp;
     try {
-      body();
+      body(context);
     } catch (...) {
       cp.write_pending();
-      if (sweep::is_root() && cp.kept())
+      if (p.writes() && cp.kept())
         fmt::print(stderr, "{}: the finished work is kept in {}; run the same command with --resume to continue\n",
                    command, o.dir.string());
       throw;
@@ -87,15 +109,16 @@ struct ResumeOptions {
 // Where and how a command writes its results.
 struct RunOptions {
   std::filesystem::path dir;                         // output directory
-  bool figures = true;                               // draw the PNG figures
-  sweep::SweepOptions sweep;                         // threads and progress of sweeps
+  io::Figures figures;                               // draw the PNG figures
+  sweep::SweepOptions sweep;                         // threads, progress and the run context of sweeps
   std::function<void(const std::string&)> progress;  // one line at a time, for long work
 };
 
-void add_inspect(CLI::App& app);
-void add_simulate(CLI::App& app);
-void add_study(CLI::App& app);
-void add_config(CLI::App& app);
-void add_runs(CLI::App& app);  // analysis and design commands
+// The subcommands; `process` outlives them.
+void add_inspect(CLI::App& app, Process& process);
+void add_simulate(CLI::App& app, Process& process);
+void add_study(CLI::App& app, Process& process);
+void add_config(CLI::App& app, Process& process);
+void add_runs(CLI::App& app, Process& process);  // analysis and design commands
 
 }  // namespace mskstab::app

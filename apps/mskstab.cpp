@@ -7,22 +7,22 @@
 #include <fmt/format.h>
 
 #include "common.hpp"
-#include "mskstab/cancel.hpp"
 #include "mskstab/error.hpp"
 #include "mskstab/io/output.hpp"
-#include "mskstab/sweep/mpi.hpp"
+#include "mskstab/mpi/mpi.hpp"
 #include "mskstab/sweep/sweep.hpp"
 
 namespace {
 
 volatile std::sig_atomic_t g_signal = 0;
+const mskstab::StopSource* g_stop = nullptr;  // the process's, for the signal handler
 
 // SIGINT, SIGTERM: the computation stops at its next safe point and the staged output is removed.
 // A second Ctrl-C ends the process at once; SIGTERM stays graceful however often it comes (timeout(1)
 // sends it to the process and to its group, twice within milliseconds).
 extern "C" void on_signal(int sig) {
   g_signal = sig;
-  mskstab::request_cancel();
+  if (g_stop) g_stop->request_stop();
   if (sig == SIGINT) std::signal(sig, SIG_DFL);
 }
 
@@ -32,8 +32,22 @@ int main(int argc, char** argv) {
   // Under mpirun every process runs the command; the sweeps are shared and process 0 alone writes
   // the output and the messages (the others' stdout is discarded; their errors, when theirs alone,
   // are printed with their rank).
-  const mskstab::sweep::MpiSession mpi(argc, argv);
-  const bool root = mskstab::sweep::is_root();
+#if MSKSTAB_WITH_MPI
+  const mskstab::mpi::MpiSession mpi(argc, argv);
+  mskstab::app::Process process;
+  process.group = &mpi.group();
+#else
+  // Built without MPI (-DMSKSTAB_MPI=OFF): under mpirun every process would run the whole command and
+  // write the same output.
+  if (mskstab::mpi::launched_by_mpi()) {
+    fmt::print(stderr, "error: this mskstab was built without MPI (-DMSKSTAB_MPI=OFF); run it without mpirun, or "
+                       "build it with MPI\n");
+    return 2;
+  }
+  mskstab::app::Process process;
+#endif
+  g_stop = &process.stop;
+  const bool root = process.writes();
   if (!root && !std::freopen("/dev/null", "w", stdout)) return 1;
   std::signal(SIGINT, on_signal);
   std::signal(SIGTERM, on_signal);
@@ -43,15 +57,15 @@ int main(int argc, char** argv) {
                "(Matsutani et al.)."};
   app.require_subcommand(1);
   app.set_version_flag("--version", mskstab::io::version());
-  mskstab::app::add_inspect(app);
-  mskstab::app::add_simulate(app);
-  mskstab::app::add_study(app);
-  mskstab::app::add_config(app);
-  mskstab::app::add_runs(app);
+  mskstab::app::add_inspect(app, process);
+  mskstab::app::add_simulate(app, process);
+  mskstab::app::add_study(app, process);
+  mskstab::app::add_config(app, process);
+  mskstab::app::add_runs(app, process);
   // Every command, before its work, has the processes of an MPI run agree on what they run
   // (sweep::agree). A process that fails before that point takes part with its message
-  // (sweep::agree_failed, a no-op after the agreement), so that no other waits for it in a sweep.
-  using mskstab::sweep::agree_failed;
+  // (app::agree_failed, a no-op after the agreement), so that no other waits for it in a sweep.
+  const auto agree_failed = [&process](const std::string& message) { mskstab::app::agree_failed(process, message); };
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -79,8 +93,8 @@ int main(int argc, char** argv) {
     return 1;
   } catch (const std::exception& e) {
     agree_failed(e.what());
-    if (mpi.active())
-      fmt::print(stderr, "error: process {} of {}: {}\n", mpi.rank(), mpi.size(), e.what());
+    if (process.group->size() > 1)
+      fmt::print(stderr, "error: process {} of {}: {}\n", process.group->rank(), process.group->size(), e.what());
     else
       fmt::print(stderr, "error: {}\n", e.what());
     return 1;

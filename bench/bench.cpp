@@ -307,8 +307,8 @@ void BM_ConvergenceMapCheckpointEveryChunk(benchmark::State& state) {
   for (auto _ : state) {
     std::filesystem::remove_all(dir);
     sweep::Checkpoint cp({.dir = dir, .identity = "bench", .interval = 0, .resume = false});
-    const sweep::CheckpointScope scope(&cp);
-    benchmark::DoNotOptimize(region::convergence_map(setup, map_options(0.02), {}, {.threads = 2}));
+    benchmark::DoNotOptimize(
+        region::convergence_map(setup, map_options(0.02), {}, {.threads = 2, .context = {.checkpoint = &cp}}));
     cp.finished();
   }
 }

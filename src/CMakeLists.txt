@@ -1,6 +1,5 @@
 add_library(mskstab
   mskstab/error.cpp
-  mskstab/cancel.cpp
   mskstab/model/arm.cpp
   mskstab/model/muscles.cpp
   mskstab/model/arm_model.cpp
@@ -8,8 +7,8 @@ add_library(mskstab
   mskstab/simulation/closed_loop.cpp
   mskstab/simulation/simulator.cpp
   mskstab/simulation/batch_simulator.cpp
+  mskstab/sweep/group.cpp
   mskstab/sweep/sweep.cpp
-  mskstab/sweep/mpi.cpp
   mskstab/sweep/checkpoint.cpp
   mskstab/scenario/setup.cpp
   mskstab/stability/linearization.cpp
@@ -62,5 +61,16 @@ target_compile_definitions(mskstab PRIVATE
   MSKSTAB_VERSION="${PROJECT_VERSION}")
 target_link_libraries(mskstab
   PUBLIC Eigen3::Eigen Boost::headers fmt::fmt nlohmann_json::nlohmann_json Threads::Threads
-  # MPI first: Ipopt's sequential MUMPS carries a stub MPI (rank 0 of 1) that must not shadow Open MPI.
-  PRIVATE MPI::MPI_CXX PkgConfig::TOMLPP PkgConfig::IPOPT NLopt::nlopt)
+  PRIVATE PkgConfig::TOMLPP PkgConfig::IPOPT NLopt::nlopt)
+
+# mskstab::mpi: MPI_COMM_WORLD as the group of a run's sweeps (mpi/mpi.hpp), for programs started
+# by mpirun. Optional (MSKSTAB_MPI); the library itself has no MPI.
+if(MSKSTAB_MPI)
+  add_library(mskstab_mpi mskstab/mpi/mpi.cpp)
+  add_library(mskstab::mpi ALIAS mskstab_mpi)
+  set_target_properties(mskstab_mpi PROPERTIES EXPORT_NAME mpi)
+  target_compile_options(mskstab_mpi PRIVATE -Wall -Wextra -Wpedantic)
+  # MPI ahead of the library: Ipopt's sequential MUMPS carries a stub MPI (rank 0 of 1) that must not
+  # shadow Open MPI in a program that links both (mpi/mpi.cpp checks at start).
+  target_link_libraries(mskstab_mpi PUBLIC MPI::MPI_CXX mskstab PRIVATE fmt::fmt)
+endif()

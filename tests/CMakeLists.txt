@@ -34,7 +34,7 @@ mskstab_add_test(test_stability stability/test_linearization.cpp stability/test_
                  stability/test_clamped_target.cpp)
 mskstab_add_test(test_sweep sweep/test_sweep.cpp sweep/test_checkpoint.cpp)
 mskstab_add_test(test_region region/test_convergence.cpp)
-mskstab_add_test(test_cancel test_cancel.cpp)
+mskstab_add_test(test_stop test_stop.cpp)
 mskstab_add_test(test_scenario scenario/test_setup.cpp)
 mskstab_add_test(test_study study/test_config.cpp study/test_paper_study.cpp)
 mskstab_add_test(test_design design/test_nlopt_backend.cpp design/test_ipopt_backend.cpp design/test_force_design.cpp
@@ -53,7 +53,7 @@ add_test(NAME example.readme_shows_the_examples
 
 # Sweeps shared between MPI processes (issue 13): mpirun -np 2 and 3 against threads, bad input,
 # a failing process. Not under the sanitizers (Open MPI's own allocations would be reported).
-if(NOT MSKSTAB_SANITIZE)
+if(MSKSTAB_MPI AND NOT MSKSTAB_SANITIZE)
   add_test(NAME mpi.shared_sweeps
            COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/mpi/test_mpi.sh $<TARGET_FILE:mskstab_cli> ${PROJECT_SOURCE_DIR}
                    ${MPIEXEC_EXECUTABLE})

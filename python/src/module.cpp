@@ -4,9 +4,9 @@
 // memory), and `save(out)` writes the command line's files through the io writers. No numerics
 // here: only conversions.
 //
-// Heavy calls run on a worker thread with the GIL released; the calling thread wakes every 50 ms
-// to let Python see Ctrl-C (PyErr_CheckSignals), and on a signal asks the library to stop at its
-// next safe point (mskstab::request_cancel), waits for it, and raises KeyboardInterrupt.
+// Heavy calls run on a worker thread with the GIL released, each with its own StopSource; the
+// calling thread wakes every 50 ms to let Python see Ctrl-C (PyErr_CheckSignals), and on a signal
+// asks that call alone to stop at its next safe point, waits for it, and raises KeyboardInterrupt.
 #include <algorithm>
 #include <atomic>
 #include <chrono>
@@ -29,7 +29,6 @@
 #include <pybind11/stl/filesystem.h>
 #include <toml++/toml.h>
 
-#include "mskstab/cancel.hpp"
 #include "mskstab/design/force_design.hpp"
 #include "mskstab/design/pareto.hpp"
 #include "mskstab/design/tuning.hpp"
@@ -44,6 +43,7 @@
 #include "mskstab/region/convergence.hpp"
 #include "mskstab/scenario/setup.hpp"
 #include "mskstab/stability/analyses.hpp"
+#include "mskstab/stop.hpp"
 
 namespace py = pybind11;
 using namespace py::literals;
@@ -54,34 +54,35 @@ namespace {
 
 // ---- running heavy calls ----------------------------------------------------------------------
 
-// Heavy calls in flight, across Python threads. Cancellation is process-wide (mskstab/cancel.hpp):
-// a Ctrl-C cancels every call in flight, and the flag is cleared when the last of them has ended,
-// so that none is left running uncancelled and the next call starts clean.
+// Heavy calls in flight, across Python threads, by their stop sources: a Ctrl-C stops the call it
+// interrupts; the interpreter's exit stops them all (cancel_calls_at_exit).
 std::mutex g_calls_mutex;
 std::condition_variable g_calls_done;
-int g_calls = 0;
+std::vector<const StopSource*> g_calls;
 // Set when the interpreter exits (cancel_calls_at_exit): a call that ends after that, cancelled in a
 // daemon thread, does not return into the interpreter that is being finalised.
 std::atomic<bool> g_exiting{false};
 struct InFlight {
-  InFlight() {
+  explicit InFlight(const StopSource& s) : source(&s) {
     std::lock_guard<std::mutex> lock(g_calls_mutex);
-    ++g_calls;
+    g_calls.push_back(source);
   }
   ~InFlight() {
     std::lock_guard<std::mutex> lock(g_calls_mutex);
-    if (--g_calls == 0) {
-      reset_cancel();
-      g_calls_done.notify_all();
-    }
+    g_calls.erase(std::find(g_calls.begin(), g_calls.end(), source));
+    g_calls_done.notify_all();
   }
+  InFlight(const InFlight&) = delete;
+  InFlight& operator=(const InFlight&) = delete;
+  const StopSource* source;
 };
 
-// Runs f() on a worker thread without the GIL; Ctrl-C in the calling thread cancels it.
+// Runs f(stop) on a worker thread without the GIL; Ctrl-C in the calling thread stops it.
 template <class F>
-auto run_released(F&& f) -> decltype(f()) {
-  std::optional<InFlight> in_flight(std::in_place);
-  auto done = std::async(std::launch::async, std::forward<F>(f));
+auto run_released(F&& f) -> decltype(f(std::declval<const StopToken&>())) {
+  const StopSource stop;
+  std::optional<InFlight> in_flight(std::in_place, stop);
+  auto done = std::async(std::launch::async, [&f, token = stop.token()] { return f(token); });
   for (;;) {
     {
       py::gil_scoped_release release;
@@ -96,7 +97,7 @@ auto run_released(F&& f) -> decltype(f()) {
       }
     }
     if (PyErr_CheckSignals() != 0) {  // a Python signal handler raised (KeyboardInterrupt)
-      request_cancel();
+      stop.request_stop();
       {
         py::gil_scoped_release release;
         done.wait();  // the work stops at its next safe point; its result or Cancelled is dropped
@@ -112,10 +113,10 @@ auto run_released(F&& f) -> decltype(f()) {
 void cancel_calls_at_exit() {
   py::gil_scoped_release release;
   std::unique_lock<std::mutex> lock(g_calls_mutex);
-  if (g_calls == 0) return;
+  if (g_calls.empty()) return;
   g_exiting = true;
-  request_cancel();
-  g_calls_done.wait_for(lock, std::chrono::seconds(10), [] { return g_calls == 0; });
+  for (const StopSource* s : g_calls) s->request_stop();
+  g_calls_done.wait_for(lock, std::chrono::seconds(10), [] { return g_calls.empty(); });
 }
 
 // A Python value becomes TOML nested at most as deep as a configuration file may be (the keys and
@@ -379,6 +380,7 @@ struct ForceDesignResult {
   design::ForceDesignResult r;
 };
 
+// The sweep options of a call; its stop is added by run_released's worker (with_stop).
 sweep::SweepOptions sweep_options(long long threads, bool progress) {
   require(threads >= 0 && threads <= sweep::SweepOptions::kMaxThreads,
           "Invalid option: threads = {}; it must lie in [0, {}] (0 = all cores).", threads,
@@ -387,6 +389,10 @@ sweep::SweepOptions sweep_options(long long threads, bool progress) {
   s.threads = static_cast<unsigned>(threads);
   s.progress = progress;
   s.validate();
+  return s;
+}
+sweep::SweepOptions with_stop(sweep::SweepOptions s, const StopToken& stop) {
+  s.context.stop = stop;
   return s;
 }
 
@@ -654,9 +660,9 @@ dense solution (the rows of trajectory.csv), its outcome, and what produced it.)
         set_enum(c.setup.controller.kind, controller, "controller");
         if (sample) c.setup.solver.sample = *sample;
         c.validate();
-        return run_released([c] {
+        return run_released([c](const StopToken& stop) {
           simulation::Scenario s = scenario::build_scenario(c.setup);
-          simulation::SimulationResult r = simulation::simulate_sampled(s);
+          simulation::SimulationResult r = simulation::simulate_sampled(s, stop);
           return Simulation{c, std::move(s), std::move(r)};
         });
       },
@@ -763,7 +769,8 @@ error; bad input raises mskstab.InputError. Releases the GIL; Ctrl-C raises Keyb
         io::Config c = make_config(config, overrides);
         set_enum(c.setup.controller.kind, controller, "controller");
         c.validate();
-        return run_released([c] { return RootsResult{c, stability::roots_analysis(c.setup, c.analysis)}; });
+        return run_released(
+            [c](const StopToken& stop) { return RootsResult{c, stability::roots_analysis(c.setup, c.analysis, stop)}; });
       },
       py::arg("config") = py::none(), py::arg("overrides") = std::vector<std::string>{}, py::kw_only(),
       py::arg("controller") = py::none(),
@@ -841,7 +848,9 @@ Gains: kp (nkp,) [N/m], kv (nkv,) [N s/m], lk_target, lk_workspace (nkv, nkp) bo
       [](const py::object& config, const std::vector<std::string>& overrides, long long threads, bool progress) {
         const io::Config c = make_config(config, overrides);
         const sweep::SweepOptions sw = sweep_options(threads, progress);
-        return run_released([c, sw] { return LkMapResult{c, stability::lk_map_analysis(c.setup, c.analysis, sw)}; });
+        return run_released([c, sw](const StopToken& stop) {
+          return LkMapResult{c, stability::lk_map_analysis(c.setup, c.analysis, with_stop(sw, stop))};
+        });
       },
       py::arg("config") = py::none(), py::arg("overrides") = std::vector<std::string>{}, py::kw_only(),
       py::arg("threads") = 0, py::arg("progress") = false,
@@ -891,7 +900,9 @@ clamp active at the target (FB: every tension zero there) the charts are of the 
       [](const py::object& config, const std::vector<std::string>& overrides, long long threads, bool progress) {
         const io::Config c = make_config(config, overrides);
         const sweep::SweepOptions sw = sweep_options(threads, progress);
-        return run_released([c, sw] { return ChartsResult{c, stability::charts_analysis(c.setup, c.analysis, sw)}; });
+        return run_released([c, sw](const StopToken& stop) {
+          return ChartsResult{c, stability::charts_analysis(c.setup, c.analysis, with_stop(sw, stop))};
+        });
       },
       py::arg("config") = py::none(), py::arg("overrides") = std::vector<std::string>{}, py::kw_only(),
       py::arg("threads") = 0, py::arg("progress") = false,
@@ -927,7 +938,9 @@ clamp active at the target (FB: every tension zero there) the charts are of the 
       "potential",
       [](const py::object& config, const std::vector<std::string>& overrides) {
         const io::Config c = make_config(config, overrides);
-        return run_released([c] { return PotentialResult{c, stability::potential_analysis(c.setup, c.analysis)}; });
+        return run_released([c](const StopToken& stop) {
+          return PotentialResult{c, stability::potential_analysis(c.setup, c.analysis, stop)};
+        });
       },
       py::arg("config") = py::none(), py::arg("overrides") = std::vector<std::string>{},
       (std::string("Every stationary point of P in the joint box, classified, and P on a grid (mskstab potential).\n"
@@ -968,7 +981,9 @@ clamp active at the target (FB: every tension zero there) the charts are of the 
         const io::Config c = make_config(config, overrides);
         const sweep::SweepOptions sw = sweep_options(threads, progress);
         return run_released(
-            [c, sw] { return PotentialMapResult{c, stability::potential_map_analysis(c.setup, c.analysis, sw)}; });
+            [c, sw](const StopToken& stop) {
+              return PotentialMapResult{c, stability::potential_map_analysis(c.setup, c.analysis, with_stop(sw, stop))};
+            });
       },
       py::arg("config") = py::none(), py::arg("overrides") = std::vector<std::string>{}, py::kw_only(),
       py::arg("threads") = 0, py::arg("progress") = false,
@@ -1030,7 +1045,9 @@ bisection_maps: the regional margin's bisection, in the order made, as maps.)")
         c.validate();
         const sweep::SweepOptions sw = sweep_options(threads, progress);
         return run_released(
-            [c, sw] { return BasinResult{c, region::basin_analysis(c.setup, c.basin, c.analysis.roots, sw)}; });
+            [c, sw](const StopToken& stop) {
+              return BasinResult{c, region::basin_analysis(c.setup, c.basin, c.analysis.roots, with_stop(sw, stop))};
+            });
       },
       py::arg("config") = py::none(), py::arg("overrides") = std::vector<std::string>{}, py::kw_only(),
       py::arg("controller") = py::none(), py::arg("over") = py::none(), py::arg("threads") = 0,
@@ -1088,11 +1105,11 @@ margin and the optional gain map. Returns a mskstab.Basin.
         set_enum(c.design.solver, solver, "solver");
         if (algorithm) c.design.nlopt.algorithm = *algorithm;
         c.validate();
-        return run_released([c, progress] {
+        return run_released([c, progress](const StopToken& stop) {
           auto report = [progress](std::size_t n, double s) {
             if (progress) fmt::print(stderr, "tune: {}\n", design::tuning_progress(n, s));
           };
-          return TuneResult{c, design::tune(c.setup, c.design, c.analysis.roots, report)};
+          return TuneResult{c, design::tune(c.setup, c.design, c.analysis.roots, report, stop)};
         });
       },
       py::arg("config") = py::none(), py::arg("overrides") = std::vector<std::string>{}, py::kw_only(),
@@ -1154,11 +1171,11 @@ settled), peak_tension [N], feasible (bool).)")
       [](const py::object& config, const std::vector<std::string>& overrides, long long threads, bool progress) {
         const io::Config c = make_config(config, overrides);
         const sweep::SweepOptions sw = sweep_options(threads, progress);
-        return run_released([c, sw, progress] {
+        return run_released([c, sw, progress](const StopToken& stop) {
           auto report = [&](std::size_t i, const design::ParetoPoint& p, double s) {
             if (progress) fmt::print(stderr, "pareto: {}\n", design::progress_line(p, i, c.design.pareto_points, s));
           };
-          return ParetoResult{c, design::pareto_front(c.setup, c.design, c.analysis.roots, report, sw)};
+          return ParetoResult{c, design::pareto_front(c.setup, c.design, c.analysis.roots, report, with_stop(sw, stop))};
         });
       },
       py::arg("config") = py::none(), py::arg("overrides") = std::vector<std::string>{}, py::kw_only(),
@@ -1188,7 +1205,8 @@ settled), peak_tension [N], feasible (bool).)")
       "design_force",
       [](const py::object& config, const std::vector<std::string>& overrides) {
         const io::Config c = make_config(config, overrides);
-        return run_released([c] { return ForceDesignResult{c, design::force_design_analysis(c.setup, c.force)}; });
+        return run_released(
+            [c](const StopToken&) { return ForceDesignResult{c, design::force_design_analysis(c.setup, c.force)}; });
       },
       py::arg("config") = py::none(), py::arg("overrides") = std::vector<std::string>{},
       (std::string("Internal-force design with Ipopt: least total internal force k_e subject to v_d >= v_min and\n"

@@ -29,11 +29,12 @@ Result f(std::size_t i) { return {std::sin(0.01 * double(i)), int(i)}; }
 // A run of two sweeps (n1 and n2 results); `fail_at` makes the second sweep fail there, as a
 // killed run stops. Counts the evaluations.
 struct TwoSweeps {
+  Checkpoint* checkpoint = nullptr;  // of the run context
   std::size_t n1 = 5000, n2 = 3001;
   std::atomic<std::size_t> calls{0};
   std::vector<Result> a, b;
   void operator()(std::size_t fail_at = SIZE_MAX) {
-    const SweepOptions o{.threads = 2};
+    const SweepOptions o{.threads = 2, .context = {.checkpoint = checkpoint}};
     a = map<Result>(n1, [&](std::size_t i, unsigned) { ++calls; return f(i); }, o);
     b = map<Result>(n2, [&](std::size_t i, unsigned) {
           if (i == fail_at) throw std::runtime_error("stopped");
@@ -53,8 +54,8 @@ class CheckpointTest : public ::testing::Test {
   // A run that stops in its second sweep at `fail_at`, leaving its checkpoint.
   void interrupted_run(std::size_t fail_at) const {
     Checkpoint cp(options(false));
-    const CheckpointScope scope(&cp);
     TwoSweeps r;
+    r.checkpoint = &cp;
     EXPECT_THROW(r(fail_at), std::runtime_error);
   }
   // The same run resumed to the end: its results checked, the number restored returned.
@@ -68,8 +69,8 @@ void expect_results(const TwoSweeps& r) {
 
 std::size_t CheckpointTest::resumed_run() const {
   Checkpoint cp(options(true));
-  const CheckpointScope scope(&cp);
   TwoSweeps r;
+  r.checkpoint = &cp;
   r();
   expect_results(r);
   return cp.restored();
@@ -79,8 +80,8 @@ TEST_F(CheckpointTest, AResumedRunComputesOnlyWhatWasNotFinishedAndGivesTheSameR
   interrupted_run(2000);  // the first sweep finished, the second in part
   ASSERT_TRUE(fs::exists(dir / "manifest.txt"));
   Checkpoint cp(options(true));
-  const CheckpointScope scope(&cp);
   TwoSweeps r;
+  r.checkpoint = &cp;
   r();
   expect_results(r);
   // The first sweep and the second's chunks finished before the failure are not computed again.
@@ -106,15 +107,16 @@ TEST_F(CheckpointTest, AnotherRunsCheckpointIsRefused) {
                          {"different run", "in [x]", "'k = 1'", "'k = 2'"});
   // The same identity but a sweep of another size (another program): refused at that sweep.
   Checkpoint cp(options(true));
-  const CheckpointScope scope(&cp);
-  test::ExpectInputError([] { map<Result>(17, [](std::size_t i, unsigned) { return f(i); }); }, {"sweep 0", "17"});
+  test::ExpectInputError(
+      [&] { map<Result>(17, [](std::size_t i, unsigned) { return f(i); }, {.context = {.checkpoint = &cp}}); },
+      {"sweep 0", "17"});
   EXPECT_TRUE(fs::exists(dir));
 }
 
 TEST_F(CheckpointTest, ResumeWithoutACheckpointStartsFromTheBeginning) {
   Checkpoint cp(options(true));
-  const CheckpointScope scope(&cp);
   TwoSweeps r;
+  r.checkpoint = &cp;
   r();
   expect_results(r);
   EXPECT_EQ(cp.restored(), 0u);
@@ -132,11 +134,10 @@ TEST_F(CheckpointTest, DamagedHeadersAndOtherRunsRecordsAreNotUsed) {
     other.resume = false;
     fs::rename(dir, dir.string() + ".keep");
     Checkpoint cp(other);
-    const CheckpointScope scope(&cp);
     EXPECT_THROW(map<Result>(5000, [](std::size_t i, unsigned) {
                    if (i == 4000) throw std::runtime_error("stopped");
                    return Result{-1.0, -1};  // wrong for run A
-                 }, {.threads = 1}),
+                 }, {.threads = 1, .context = {.checkpoint = &cp}}),
                  std::runtime_error);
   }
   for (const auto& e : fs::directory_iterator(dir))
@@ -163,8 +164,8 @@ TEST_F(CheckpointTest, AnUnwritableCheckpointDoesNotStopTheRun) {
   fs::create_directories(dir.parent_path());
   std::ofstream(dir.string() + ".blocker") << "x";
   Checkpoint cp({.dir = fs::path(dir.string() + ".blocker") / "inside", .identity = "x", .interval = 0, .resume = false});
-  const CheckpointScope scope(&cp);
   TwoSweeps r;
+  r.checkpoint = &cp;
   r();
   expect_results(r);
   fs::remove(dir.string() + ".blocker");
@@ -182,8 +183,8 @@ TEST_F(CheckpointTest, ACheckpointWhoseManifestCouldNotBeWrittenLeavesNothingAnd
     small.rlim_cur = 1000;
     ASSERT_EQ(::setrlimit(RLIMIT_FSIZE, &small), 0);
     Checkpoint cp(options(false, std::string(4000, 'x')));
-    const CheckpointScope scope(&cp);
     TwoSweeps r;
+    r.checkpoint = &cp;
     EXPECT_THROW(r(10), std::runtime_error);
     ::setrlimit(RLIMIT_FSIZE, &old);
     std::signal(SIGXFSZ, old_handler);
@@ -197,8 +198,8 @@ TEST_F(CheckpointTest, ACheckpointWhoseManifestCouldNotBeWrittenLeavesNothingAnd
     std::ofstream(dir / "p00001-1-2.bin");  // empty: no record
     Checkpoint cp(options(resume));
     EXPECT_FALSE(fs::exists(dir));
-    const CheckpointScope scope(&cp);
     TwoSweeps r;
+    r.checkpoint = &cp;
     EXPECT_THROW(r(10), std::runtime_error);
     EXPECT_TRUE(cp.kept());
     EXPECT_TRUE(fs::exists(dir / "manifest.txt"));
@@ -222,8 +223,8 @@ TEST_F(CheckpointTest, AManifestThatIsNotAFileIsNamed) {
 // Nothing is written before the interval has passed, unless the run stops.
 TEST_F(CheckpointTest, WritesWaitForTheInterval) {
   Checkpoint cp({.dir = dir, .identity = "x", .interval = 3600, .resume = false});
-  const CheckpointScope scope(&cp);
   TwoSweeps r;
+  r.checkpoint = &cp;
   r();
   EXPECT_FALSE(fs::exists(dir));
   EXPECT_THROW(r(100), std::runtime_error);

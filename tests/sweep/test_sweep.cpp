@@ -46,8 +46,9 @@ TEST(Sweep, TheDealGivesEveryIndexToOneProcess) {
 
 // Alone (no MPI run), map gives every result in index order.
 TEST(Sweep, AloneTheGroupIsThisProcess) {
-  EXPECT_EQ(group().size(), 1u);
-  EXPECT_TRUE(is_root());
+  EXPECT_EQ(alone().size(), 1u);
+  EXPECT_TRUE(RunContext{}.writes());
+  EXPECT_EQ(&RunContext{}.processes(), &alone());
   const auto v = map<int>(1000, [](std::size_t i, unsigned) { return int(i * i % 97); }, {.threads = 3});
   for (std::size_t i = 0; i < v.size(); ++i) ASSERT_EQ(v[i], int(i * i % 97));
 }

@@ -8,8 +8,8 @@
 #include <IpIpoptApplication.hpp>
 #include <IpTNLP.hpp>
 
-#include "mskstab/cancel.hpp"
 #include "mskstab/design/problem.hpp"
+#include "mskstab/stop.hpp"
 
 namespace mskstab::design {
 
@@ -145,12 +145,14 @@ class Nlp : public Ipopt::TNLP {
 
 }  // namespace
 
-SolverSummary solve_ipopt(const Problem& p, const IpoptOptions& o) {
+SolverSummary solve_ipopt(const Problem& problem, const IpoptOptions& o) {
   // Ipopt's linear solver (sequential MUMPS) keeps process-wide state: one solve at a time, whatever
   // the threads that call (Python threads, say).
   static std::mutex one_at_a_time;
   const std::lock_guard<std::mutex> lock(one_at_a_time);
   SolverSummary s;
+  bool cancelled = false;
+  const Problem p = detail::noting_cancellation(problem, cancelled);
   Ipopt::SmartPtr<Nlp> nlp = new Nlp(p, o, s);
   Ipopt::SmartPtr<Ipopt::IpoptApplication> app = IpoptApplicationFactory();
   app->Options()->SetIntegerValue("print_level", o.print_level);
@@ -168,7 +170,7 @@ SolverSummary solve_ipopt(const Problem& p, const IpoptOptions& o) {
     return s;
   }
   rc = app->OptimizeTNLP(Ipopt::SmartPtr<Ipopt::TNLP>(GetRawPtr(nlp)));
-  throw_if_cancelled();  // Ipopt catches a Cancelled thrown by a callback (NonIpopt_Exception_Thrown): raise it again
+  if (cancelled) throw Cancelled();  // Ipopt catches a Cancelled thrown by a callback (NonIpopt_Exception_Thrown)
   static const std::map<int, const char*> names = {
       {Ipopt::Solve_Succeeded, "Solve_Succeeded"},
       {Ipopt::Solved_To_Acceptable_Level, "Solved_To_Acceptable_Level"},

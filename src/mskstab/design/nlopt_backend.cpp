@@ -1,12 +1,13 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <utility>
 
 #include <fmt/format.h>
 #include <nlopt.hpp>
 
-#include "mskstab/cancel.hpp"
 #include "mskstab/design/problem.hpp"
+#include "mskstab/stop.hpp"
 #include "mskstab/error.hpp"
 
 namespace mskstab::design {
@@ -122,7 +123,6 @@ std::string run_stage(const Problem& p, nlopt::algorithm alg, int max_eval, cons
   } catch (const std::exception& e) {
     term = std::string("NLOPT_FAILURE: ") + e.what();
   }
-  throw_if_cancelled();  // NLopt turns a Cancelled thrown by the objective into a failure: raise it again
   return term;
 }
 
@@ -133,8 +133,11 @@ void NloptOptions::validate() const {
   if (!local_algorithm.empty()) parse(local_algorithm, "design.local_algorithm");
 }
 
-SolverSummary solve_nlopt(const Problem& p, const NloptOptions& o) {
+SolverSummary solve_nlopt(const Problem& problem, const NloptOptions& o) {
   o.validate();
+  // NLopt turns a Cancelled thrown by the objective into a failure: it is raised again after the stage.
+  bool cancelled = false;
+  const Problem p = detail::noting_cancellation(problem, cancelled);
   SolverSummary s;
   nlopt::srand(o.seed);
   Vector x = p.start;
@@ -147,6 +150,7 @@ SolverSummary solve_nlopt(const Problem& p, const NloptOptions& o) {
   std::string term, last;  // every stage's code, and the last stage's
   if (!o.algorithm.empty())
     last = term = run_stage(p, parse(o.algorithm, "design.algorithm"), o.max_evaluations, o, x, s);
+  if (cancelled) throw Cancelled();
   // Polish from the best feasible point seen (stochastic global stages may end elsewhere).
   auto best = [&]() {
     const Evaluation* b = nullptr;
@@ -161,6 +165,7 @@ SolverSummary solve_nlopt(const Problem& p, const NloptOptions& o) {
   if (const Evaluation* b = best()) x = b->x;
   if (!o.local_algorithm.empty() && o.local_evaluations > 0) {  // NLopt would read a budget of 0 as none
     last = run_stage(p, parse(o.local_algorithm, "design.local_algorithm"), o.local_evaluations, o, x, s);
+    if (cancelled) throw Cancelled();
     term = term.empty() ? last : term + " + " + last;
   }
   const Evaluation* b = best();
@@ -189,6 +194,27 @@ SolverSummary solve_nlopt(const Problem& p, const NloptOptions& o) {
           : fmt::format("no feasible point found in {} evaluations: least constraint violation {:.4g} ({})",
                         s.evaluations, s.max_violation, term);
   return s;
+}
+
+Problem detail::noting_cancellation(const Problem& p, bool& cancelled) {
+  const auto noting = [&cancelled]<class F>(const F& f) -> F {
+    if (!f) return f;
+    return [f, &cancelled](auto&&... args) {
+      try {
+        return f(std::forward<decltype(args)>(args)...);
+      } catch (const Cancelled&) {
+        cancelled = true;
+        throw;
+      }
+    };
+  };
+  Problem q = p;
+  q.objective = noting(p.objective);
+  q.constraints = noting(p.constraints);
+  q.objective_gradient = noting(p.objective_gradient);
+  q.constraint_jacobian = noting(p.constraint_jacobian);
+  q.lagrangian_hessian = noting(p.lagrangian_hessian);
+  return q;
 }
 
 void finite_difference_gradient(const std::function<double(const Vector&)>& f, const Vector& x, const Vector& lower,

@@ -49,17 +49,18 @@ ParetoFront pareto_front(const scenario::Setup& setup, const TuningOptions& o, c
   auto elapsed = [&] { return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(); };
   scenario::build_scenario(setup);
   o.validate();
+  const StopToken& stop = sweep.context.stop;
   ParetoFront f;
   auto add_point = [&](int i, Tuner& tuner, const Vector& x, bool feasible, std::string termination) {
     const DesignPoint d = tuner.evaluate(x);
-    ParetoPoint pt{tuner.options().peak_max, x, d.gains, feasible, std::move(termination), resimulate(setup, d.gains)};
+    ParetoPoint pt{tuner.options().peak_max, x, d.gains, feasible, std::move(termination), resimulate(setup, d.gains, stop)};
     if (progress) progress(static_cast<std::size_t>(i), pt, elapsed());
     f.points.push_back(std::move(pt));
   };
   if (o.pareto_warm_start) {  // a chain: each point starts from the previous feasible one
     Vector start;
     for (int i = 0; i < o.pareto_points; ++i) {
-      Tuner tuner(setup, point_options(o, i), roots);
+      Tuner tuner(setup, point_options(o, i), roots, stop);
       Problem p = tuner.problem();
       if (!start.empty()) p.start = start;
       const SolverSummary s = solve_nlopt(p, tuner.options().nlopt);
@@ -71,7 +72,7 @@ ParetoFront pareto_front(const scenario::Setup& setup, const TuningOptions& o, c
     const std::vector<Solved> solved = sweep::map<Solved>(
         static_cast<std::size_t>(o.pareto_points),
         [&](std::size_t i, unsigned) {
-          Tuner tuner(setup, point_options(o, static_cast<int>(i)), roots);
+          Tuner tuner(setup, point_options(o, static_cast<int>(i)), roots, stop);
           const SolverSummary s = solve_nlopt(tuner.problem(), tuner.options().nlopt);
           Solved r;
           MSKSTAB_DEMAND(s.x.size() <= Solved::kMaxVariables);
@@ -85,7 +86,7 @@ ParetoFront pareto_front(const scenario::Setup& setup, const TuningOptions& o, c
         sweep::labelled(sweep, "pareto points"));
     for (int i = 0; i < o.pareto_points; ++i) {
       const Solved& r = solved[static_cast<std::size_t>(i)];
-      Tuner tuner(setup, point_options(o, i), roots);
+      Tuner tuner(setup, point_options(o, i), roots, stop);
       f.simulations += r.simulations;
       add_point(i, tuner, Vector(r.x.begin(), r.x.begin() + std::ptrdiff_t(r.variables)), r.feasible,
                 r.termination.data());
@@ -94,8 +95,8 @@ ParetoFront pareto_front(const scenario::Setup& setup, const TuningOptions& o, c
   scenario::Setup ff = setup;
   ff.set_controller(control::ControllerKind::Ff);
   ff.solver.dde.method = simulation::Method::Dopri5;
-  f.paper_fbff = resimulate(setup, setup.controller.fbff);
-  f.paper_ff = simulation::simulate(scenario::build_scenario(ff));
+  f.paper_fbff = resimulate(setup, setup.controller.fbff, stop);
+  f.paper_ff = simulation::simulate(scenario::build_scenario(ff), stop);
   f.wall_time = elapsed();
   for (const ParetoPoint& p : f.points)
     f.at_or_below_paper =

@@ -8,7 +8,6 @@
 #include <fmt/format.h>
 #include <Eigen/Eigenvalues>
 
-#include "mskstab/cancel.hpp"
 #include "mskstab/error.hpp"
 #include "mskstab/simulation/simulator.hpp"
 #include "mskstab/stability/linearization.hpp"
@@ -132,8 +131,9 @@ void aggregate(double& acc, double v, bool larger_is_worse, bool first, Aggregat
 
 }  // namespace
 
-Tuner::Tuner(const scenario::Setup& base, TuningOptions options, stability::RootOptions roots)
-    : base_(base), model_(scenario::build_model(base)), o_(std::move(options)), roots_(roots) {
+Tuner::Tuner(const scenario::Setup& base, TuningOptions options, stability::RootOptions roots, StopToken stop)
+    : base_(base), model_(scenario::build_model(base)), o_(std::move(options)), roots_(std::move(roots)) {
+  roots_.stop = std::move(stop);
   o_.validate();
   roots_.validate();
   base_.controller.kind = control::ControllerKind::FbFf;
@@ -164,7 +164,7 @@ std::optional<double> Tuner::evaluate_scenario(const ResolvedScenario& sc, Desig
     return std::nullopt;
   }
   ++simulations_;
-  const simulation::Outcome out = sim_.run(s);
+  const simulation::Outcome out = sim_.run(s, roots_.stop);
   if (progress) {
     const double now = std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
     if (now - last_report_ > 1.0) {
@@ -225,7 +225,7 @@ std::optional<double> Tuner::evaluate_scenario(const ResolvedScenario& sc, Desig
 }
 
 DesignPoint Tuner::evaluate(const Vector& x) {
-  throw_if_cancelled();  // between evaluations: NLopt and Ipopt hand the exception back (see the back ends)
+  roots_.stop.throw_if_stopped();  // between evaluations: NLopt and Ipopt hand it back (see the back ends)
   for (const auto& [cx, p] : cache_)
     if (cx == x) return p;
   DesignPoint d;
@@ -336,21 +336,21 @@ SolverSummary Tuner::solve() {
   return o_.solver == Solver::Ipopt ? solve_ipopt(p, o_.ipopt) : solve_nlopt(p, o_.nlopt);
 }
 
-simulation::Outcome resimulate(const scenario::Setup& base, const control::Gains& gains) {
+simulation::Outcome resimulate(const scenario::Setup& base, const control::Gains& gains, const StopToken& stop) {
   scenario::Setup c = base;
   c.set_controller(control::ControllerKind::FbFf).set_gains(control::ControllerKind::FbFf, gains);
   c.solver.dde.method = simulation::Method::Dopri5;
   c.solver.dde.abs_tol = c.solver.dde.rel_tol = 1e-10;
-  return simulation::simulate(scenario::build_scenario(c));
+  return simulation::simulate(scenario::build_scenario(c), stop);
 }
 
 TuneResult tune(const scenario::Setup& setup, const TuningOptions& o, const stability::RootOptions& roots,
-                const std::function<void(std::size_t, double)>& progress) {
+                const std::function<void(std::size_t, double)>& progress, const StopToken& stop) {
   const auto t0 = std::chrono::steady_clock::now();
   auto elapsed = [&] { return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(); };
   scenario::build_scenario(
       setup);  // the scenario itself must be valid (reachable ends, v_d > 0 at the configured gains)
-  Tuner tuner(setup, o, roots);
+  Tuner tuner(setup, o, roots, stop);
   if (progress) tuner.progress = [&](std::size_t n) { progress(n, elapsed()); };
   TuneResult r;
   r.options = o;
@@ -359,7 +359,7 @@ TuneResult tune(const scenario::Setup& setup, const TuningOptions& o, const stab
   r.best = tuner.evaluate(r.summary.x);
   r.simulations = tuner.simulations();
   if (r.best.valid) {
-    r.resimulated = resimulate(setup, r.best.gains);
+    r.resimulated = resimulate(setup, r.best.gains, stop);
   } else {  // no evaluated gains passed: the "best" point is a rejected one, not a result
     r.summary.status = SolverStatus::Failed;
     r.summary.message = "no valid gains were found; the best point was rejected: " + r.best.reason;
@@ -369,7 +369,7 @@ TuneResult tune(const scenario::Setup& setup, const TuningOptions& o, const stab
         "the decay constraint bounds the spectral abscissa of the unclamped arm's linearisation: the tension clamp "
         "is active at the target of some design scenario";
   r.paper_gains = setup.controller.fbff;
-  r.paper = resimulate(setup, r.paper_gains);
+  r.paper = resimulate(setup, r.paper_gains, stop);
   const auto& a = r.resimulated.settling_time_1mm;
   const auto& b = r.paper.settling_time_1mm;
   r.beats_paper_on_both = a && b && *a < *b && r.resimulated.peak_tension < r.paper.peak_tension;

@@ -47,7 +47,8 @@ class Tuner {
  public:
   // `base` gives the arm, the scenario and the solver's options; the tuner varies the FB+FF gains
   // and simulates with o.method and o.step. `roots` are the options of the stability constraint.
-  Tuner(const scenario::Setup& base, TuningOptions options, stability::RootOptions roots);
+  // `stop` is polled between evaluations and inside each (Cancelled).
+  Tuner(const scenario::Setup& base, TuningOptions options, stability::RootOptions roots, StopToken stop = {});
   DesignPoint evaluate(const Vector& x);  // cached on x
   Problem problem();                      // the NLP for the configured solver
   SolverSummary solve();                  // problem() with the configured back end
@@ -80,7 +81,7 @@ Vector paper_start(const TuningOptions& o, const control::Gains& fbff);
 
 // FB+FF gains on the setup's scenario in the adaptive mode (dopri5, tolerance 1e-10): what the
 // tuning results report.
-simulation::Outcome resimulate(const scenario::Setup& base, const control::Gains& gains);
+simulation::Outcome resimulate(const scenario::Setup& base, const control::Gains& gains, const StopToken& stop = {});
 
 struct TuneResult {
   TuningOptions options;
@@ -97,6 +98,7 @@ struct TuneResult {
   std::string decay_constraint_note;
 };
 TuneResult tune(const scenario::Setup& setup, const TuningOptions& o, const stability::RootOptions& roots,
-                const std::function<void(std::size_t simulations, double seconds)>& progress = {});
+                const std::function<void(std::size_t simulations, double seconds)>& progress = {},
+                const StopToken& stop = {});
 
 }  // namespace mskstab::design

@@ -71,7 +71,7 @@ nlohmann::json tune_json(const design::TuneResult& r) {
 }
 
 nlohmann::json write_tune(const std::filesystem::path& dir, const design::TuneResult& r, const Config& config,
-                          bool figures) {
+                          const Figures& figures) {
   ensure_directory(dir);
   nlohmann::json j = tune_json(r);
   Config record = config;  // the configuration of this tuning: its own options
@@ -88,7 +88,7 @@ nlohmann::json write_tune(const std::filesystem::path& dir, const design::TuneRe
     h.row(row);
   }
   h.write(dir / "history.csv");
-  if (figures) plot("convergence", {dir.string()});
+  if (figures.draw) plot("convergence", {dir.string()}, figures.stop);
   return j;
 }
 
@@ -115,7 +115,7 @@ nlohmann::json pareto_json(const design::ParetoFront& f) {
       {"version", version()}};
 }
 
-nlohmann::json write_pareto(const std::filesystem::path& dir, const design::ParetoFront& f, bool figures) {
+nlohmann::json write_pareto(const std::filesystem::path& dir, const design::ParetoFront& f, const Figures& figures) {
   ensure_directory(dir);
   Csv csv({"peak_max [N]", "kp [N/m]", "kv [N s/m]", "gamma [N]", "settling_time_1mm [s]", "settling_time_5mm [s]",
            "peak_tension [N]", "feasible [1]"});
@@ -127,7 +127,7 @@ nlohmann::json write_pareto(const std::filesystem::path& dir, const design::Pare
   csv.write(dir / "pareto.csv");
   const nlohmann::json j = pareto_json(f);
   write_json(dir / "pareto.json", j);
-  if (figures) plot("pareto", {dir.string()});
+  if (figures.draw) plot("pareto", {dir.string()}, figures.stop);
   return j;
 }
 

@@ -17,12 +17,12 @@ namespace mskstab::io {
 // history.csv, convergence.png.
 nlohmann::json tune_json(const design::TuneResult& r);
 nlohmann::json write_tune(const std::filesystem::path& dir, const design::TuneResult& r, const Config& config,
-                          bool figures);
+                          const Figures& figures);
 // pareto.json and design_force.json as built in memory; the writers store them.
 nlohmann::json pareto_json(const design::ParetoFront& f);
 nlohmann::json design_force_json(const design::ForceDesignResult& r);
 // pareto.csv, pareto.json, pareto.png.
-nlohmann::json write_pareto(const std::filesystem::path& dir, const design::ParetoFront& f, bool figures);
+nlohmann::json write_pareto(const std::filesystem::path& dir, const design::ParetoFront& f, const Figures& figures);
 // design_force.json.
 nlohmann::json write_design_force(const std::filesystem::path& dir, const design::ForceDesignResult& r);
 

@@ -20,7 +20,6 @@
 
 #include <fmt/format.h>
 
-#include "mskstab/cancel.hpp"
 #include "mskstab/error.hpp"
 #include "mskstab/sweep/sweep.hpp"
 
@@ -195,10 +194,11 @@ fs::path output_path(const fs::path& out) {
   return p.filename().empty() ? p.parent_path() : p;
 }
 
-OutputDirectory::OutputDirectory(fs::path target) : target_(output_path(target)) {
+OutputDirectory::OutputDirectory(fs::path target, const sweep::RunContext& context)
+    : target_(output_path(target)), stop_(context.stop) {
   check_output_target(target_);
   std::error_code ec;
-  if (!sweep::is_root()) {
+  if (!context.writes()) {
     // Another process of an MPI run: it computes what process 0 writes, and writes nowhere that lasts.
     discard_ = true;
     const fs::path base = fs::temp_directory_path() / "mskstab-output";
@@ -238,7 +238,7 @@ OutputDirectory::~OutputDirectory() {
 
 void OutputDirectory::commit() {
   MSKSTAB_DEMAND(!committed_);
-  throw_if_cancelled();  // a signal before this point leaves nothing behind
+  stop_.throw_if_stopped();  // a signal before this point leaves nothing behind
   if (discard_) {
     committed_ = true;
     std::error_code ec;
@@ -319,8 +319,7 @@ std::string quote(const std::string& s) {
 
 }  // namespace
 
-bool plot(const std::string& command, const std::vector<std::string>& args) {
-  if (!sweep::is_root()) return true;  // the other processes of an MPI run write nothing that lasts
+bool plot(const std::string& command, const std::vector<std::string>& args, const StopToken& stop) {
   const char* py = std::getenv("MSKSTAB_PYTHON");
   const char* dir = std::getenv("MSKSTAB_PLOT_DIR");
   std::vector<std::string> words{py ? py : MSKSTAB_PYTHON,
@@ -338,7 +337,7 @@ bool plot(const std::string& command, const std::vector<std::string>& args) {
   char buf[512];
   while (fgets(buf, sizeof buf, pipe)) output += buf;
   const int rc = pclose(pipe);
-  throw_if_cancelled();  // SIGINT or SIGTERM while the figure was drawn
+  stop.throw_if_stopped();  // SIGINT or SIGTERM while the figure was drawn
   if (rc == 0) return true;
   const int status = WIFEXITED(rc) ? WEXITSTATUS(rc) : -1;
   // No Python (the shell's 127) or no matplotlib (plots.py's 4): the figures are skipped, whole.

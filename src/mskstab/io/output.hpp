@@ -12,6 +12,8 @@
 
 #include <nlohmann/json.hpp>
 
+#include "mskstab/stop.hpp"
+#include "mskstab/sweep/sweep.hpp"
 #include "mskstab/types.hpp"
 
 namespace mskstab::io {
@@ -35,7 +37,10 @@ void write_text(const std::filesystem::path& file, const std::string& text);
 // temporary directory that commit() removes.
 class OutputDirectory {
  public:
-  explicit OutputDirectory(std::filesystem::path target);
+  // `context`: a process that does not write (context.writes(): not process 0 of an MPI run) stages
+  // into a temporary directory that commit() removes; a stop requested before commit() leaves
+  // nothing behind (commit throws Cancelled).
+  explicit OutputDirectory(std::filesystem::path target, const sweep::RunContext& context = {});
   OutputDirectory(const OutputDirectory&) = delete;
   OutputDirectory& operator=(const OutputDirectory&) = delete;
   ~OutputDirectory();
@@ -49,6 +54,7 @@ class OutputDirectory {
   std::vector<std::filesystem::path> created_parents_;  // deepest first
   bool committed_ = false;
   bool discard_ = false;  // not process 0 of an MPI run: commit() removes the staging directory
+  StopToken stop_;
 };
 // A path for messages: under an OutputDirectory's staging directory, the same path under its target.
 std::string shown_path(const std::filesystem::path& p);
@@ -110,7 +116,15 @@ class Csv {
 // written. Any other failure throws InputError, naming the file that could not be written (a full
 // disk, a file-size limit) or the script's last line, so that no output is committed with a figure
 // cut short or missing.
-bool plot(const std::string& command, const std::vector<std::string>& args);
+bool plot(const std::string& command, const std::vector<std::string>& args, const StopToken& stop = {});
+
+// Whether a writer draws its figures, and the run's stop: a stop requested while a figure is drawn
+// (a Ctrl-C reaches the plotting process too) ends the write as Cancelled, not as a failed figure.
+struct Figures {
+  Figures(bool draw = true, StopToken stop = {}) : draw(draw), stop(std::move(stop)) {}  // NOLINT: from bool
+  bool draw;
+  StopToken stop;
+};
 
 // Version string, for the record written next to results.
 std::string version();

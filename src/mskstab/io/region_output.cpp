@@ -153,7 +153,7 @@ nlohmann::json basin_summary(const region::BasinAnalysis& a) {
   return s;
 }
 
-nlohmann::json write_basin(const fs::path& dir, const region::BasinAnalysis& a, bool figures) {
+nlohmann::json write_basin(const fs::path& dir, const region::BasinAnalysis& a, const Figures& figures) {
   ensure_directory(dir);
   basin_csv(a.sweep).write(dir / "basin.csv");
   Csv delays({"delay [s]", "map", "points", "simulations", "runs", "inferred", "check_samples", "check_disagreements",
@@ -198,7 +198,7 @@ nlohmann::json write_basin(const fs::path& dir, const region::BasinAnalysis& a, 
   nlohmann::json s = basin_summary(a);
   s["version"] = version();
   write_json(dir / "summary.json", s);
-  if (figures) plot("basin", {dir.string()});
+  if (figures.draw) plot("basin", {dir.string()}, figures.stop);
   return s;
 }
 

@@ -12,6 +12,6 @@ namespace mskstab::io {
 
 Csv basin_csv(const region::DelaySweep& sweep);  // the sweep's maps, then the bisection's
 nlohmann::json basin_summary(const region::BasinAnalysis& a);
-nlohmann::json write_basin(const std::filesystem::path& dir, const region::BasinAnalysis& a, bool figures);
+nlohmann::json write_basin(const std::filesystem::path& dir, const region::BasinAnalysis& a, const Figures& figures);
 
 }  // namespace mskstab::io

@@ -63,12 +63,12 @@ nlohmann::json simulation_summary(const Config& config, const simulation::Scenar
 
 nlohmann::json write_simulation(const std::filesystem::path& dir, const Config& config,
                                 const simulation::Scenario& scenario, const simulation::SimulationResult& result,
-                                bool figures) {
+                                const Figures& figures) {
   ensure_directory(dir);
   trajectory_csv(result.trajectory).write(dir / "trajectory.csv");
   const nlohmann::json summary = simulation_summary(config, scenario, result.outcome);
   write_json(dir / "summary.json", summary);
-  if (figures) plot("simulation", {dir.string()});
+  if (figures.draw) plot("simulation", {dir.string()}, figures.stop);
   return summary;
 }
 

@@ -20,6 +20,6 @@ nlohmann::json simulation_summary(const Config& config, const simulation::Scenar
 // record) into dir, and the figures when `figures` is set. Returns the summary.
 nlohmann::json write_simulation(const std::filesystem::path& dir, const Config& config,
                                 const simulation::Scenario& scenario, const simulation::SimulationResult& result,
-                                bool figures);
+                                const Figures& figures);
 
 }  // namespace mskstab::io

@@ -40,10 +40,10 @@ nlohmann::json optional_json(const std::optional<T>& v) {
   return v ? nlohmann::json(*v) : nlohmann::json(nullptr);
 }
 
-void finish(const fs::path& dir, const std::string& figure, nlohmann::json& summary, bool figures) {
+void finish(const fs::path& dir, const std::string& figure, nlohmann::json& summary, const Figures& figures) {
   summary["version"] = version();
   write_json(dir / "summary.json", summary);
-  if (figures) plot(figure, {dir.string()});
+  if (figures.draw) plot(figure, {dir.string()}, figures.stop);
 }
 
 constexpr const char* kCertifiedRoot = "certified";  // every root right of it was found
@@ -157,7 +157,7 @@ nlohmann::json lk_map_summary(const LkMapAnalysis& a) {
   return s;
 }
 
-nlohmann::json write_lk_map(const fs::path& dir, const LkMapAnalysis& a, bool figures) {
+nlohmann::json write_lk_map(const fs::path& dir, const LkMapAnalysis& a, const Figures& figures) {
   ensure_directory(dir);
   lk_map_csv(a, a.grid_spacing).write(dir / "lk_map.csv");
   Csv gains({"kp [N/m]", "kv [N s/m]", "lk_target [1]", "lk_workspace [1]"});
@@ -280,7 +280,7 @@ nlohmann::json charts_summary(const ChartsAnalysis& a) {
   return s;
 }
 
-nlohmann::json write_charts(const fs::path& dir, const ChartsAnalysis& a, bool figures) {
+nlohmann::json write_charts(const fs::path& dir, const ChartsAnalysis& a, const Figures& figures) {
   ensure_directory(dir);
   for (const ControllerCharts* c : {&a.fbff, &a.fb}) {
     const std::string kind = mskstab::to_string(c->kind);
@@ -334,7 +334,7 @@ nlohmann::json potential_json(const PotentialAnalysis& a) {
   return j;
 }
 
-nlohmann::json write_potential(const fs::path& dir, const PotentialAnalysis& a, bool figures) {
+nlohmann::json write_potential(const fs::path& dir, const PotentialAnalysis& a, const Figures& figures) {
   ensure_directory(dir);
   nlohmann::json j = potential_json(a);
   j["version"] = version();
@@ -344,7 +344,7 @@ nlohmann::json write_potential(const fs::path& dir, const PotentialAnalysis& a, 
     for (std::size_t i = 0; i < a.theta1.size(); ++i)
       grid.row({a.theta1[i], a.theta2[b], a.P[b * a.theta1.size() + i]});
   grid.write(dir / "potential_grid.csv");
-  if (figures) plot("potential", {dir.string()});
+  if (figures.draw) plot("potential", {dir.string()}, figures.stop);
   return j;
 }
 
@@ -363,7 +363,7 @@ nlohmann::json potential_map_summary(const PotentialMapAnalysis& a) {
   return s;
 }
 
-nlohmann::json write_potential_map(const fs::path& dir, const PotentialMapAnalysis& a, bool figures) {
+nlohmann::json write_potential_map(const fs::path& dir, const PotentialMapAnalysis& a, const Figures& figures) {
   ensure_directory(dir);
   for (const PotentialMap& m : a.maps) {
     Csv csv(

@@ -421,7 +421,7 @@ std::string study_report(const study::PaperStudy& st, bool figures) {
          design_section(st, figures);
 }
 
-void write_paper_study(const fs::path& dir, const study::PaperStudy& st, bool figures) {
+void write_paper_study(const fs::path& dir, const study::PaperStudy& st, const Figures& figures) {
   ensure_directory(dir);
   nlohmann::json summary;
   Csv outcomes({"run", "controller", "status", "settling_time_1mm [s]", "settling_time_5mm [s]", "peak_tension [N]",
@@ -441,10 +441,10 @@ void write_paper_study(const fs::path& dir, const study::PaperStudy& st, bool fi
   summary["version"] = version();
   summary["config"] = to_json(st.config);
   bool drawn = false;
-  if (figures) {
+  if (figures.draw) {
     std::vector<std::string> args{dir.string()};
     for (const study::StudyRun& r : st.runs) args.push_back(r.label + "=" + r.name);
-    drawn = plot("study", args);
+    drawn = plot("study", args, figures.stop);
   }
   const fs::path s = dir / "stability", d = dir / "design";
   summary["stability"] = {{"lk_fbff", write_lk_map(s / "lk_map_fbff", st.lk_fbff, figures)},
@@ -471,7 +471,7 @@ void write_paper_study(const fs::path& dir, const study::PaperStudy& st, bool fi
                        {"pareto", write_pareto(d / "pareto", st.pareto, figures)},
                        {"force", write_design_force(d / "force", st.force)}};
   write_json(dir / "summary.json", summary);
-  write_text(dir / "report.md", study_report(st, figures && drawn));
+  write_text(dir / "report.md", study_report(st, figures.draw && drawn));
 }
 
 }  // namespace mskstab::io

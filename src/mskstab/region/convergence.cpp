@@ -100,7 +100,7 @@ std::vector<R> simulate_all(std::size_t n, MakeScenario&& scenario, Result&& res
         scenarios.reserve(e - b);
         for (std::size_t i = b; i < e; ++i) scenarios.push_back(scenario(i));
         std::vector<simulation::Outcome> outcomes(scenarios.size());
-        sims[w].run(scenarios, outcomes);
+        sims[w].run(scenarios, outcomes, sweep.context.stop);
         Task t{};
         for (std::size_t i = b; i < e; ++i) t.r[i - b] = result(i, outcomes[i - b]);
         return t;
@@ -206,7 +206,7 @@ class MapBuilder {
  public:
   MapBuilder(const scenario::Setup& setup, const RegionOptions& o, const stability::RootOptions& roots,
              const sweep::SweepOptions& sweep)
-      : setup_(map_setup(setup, o)), o_(o), roots_(roots), sweep_(sweep), model_(scenario::build_model(setup_)),
+      : setup_(map_setup(setup, o)), o_(o), roots_(stability::stopping(roots, sweep.context.stop)), sweep_(sweep), model_(scenario::build_model(setup_)),
         base_(scenario::build_scenario(setup_, model_)), horizons_(o.horizons()) {
     const auto& arm = setup_.arm;
     stability::require_grid(arm, o.min_spacing, "basin.min_spacing");
@@ -732,7 +732,8 @@ GainMap gain_map(const scenario::Setup& setup, const RegionOptions& o, const sta
         g.cells.push_back(c);
         continue;
       }
-      const stability::Roots r = stability::characteristic_roots(stability::linearize(model, sc->controller), roots);
+      const stability::Roots r = stability::characteristic_roots(stability::linearize(model, sc->controller),
+                                                                 stability::stopping(roots, sweep.context.stop));
       c.linear = r.verdict;
       c.spectral_abscissa = r.complete ? r.spectral_abscissa : std::nan("");
       const Map m = convergence_map(s, each, roots, sweep);

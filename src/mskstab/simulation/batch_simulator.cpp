@@ -139,6 +139,7 @@ struct detail::LaneSet {
   std::optional<ArmRhsConstants> rhs;  // the arm of the runs in the lanes
   ArmRhsCoefficients<V> rhs_lanes;     // its coefficients broadcast
   std::array<Lane, L> lane;
+  const StopToken* stop = nullptr;  // of the current run() call
 
   // --- the steps of detail::DdeIntegrator, for one lane ---------------------------------------
 
@@ -156,7 +157,7 @@ struct detail::LaneSet {
     ln.records.push_back(detail::record_of(ln.last));
   }
   bool observe(Lane& ln) {
-    if (detail::point_is_sound(ln.t, ln.y, ln.records.size(), ln.s->options.max_joint_speed, ln.out->reason))
+    if (detail::point_is_sound(ln.t, ln.y, ln.records.size(), ln.s->options.max_joint_speed, ln.out->reason, *stop))
       return true;
     ln.out->stats.stop = DdeStop::ObserverStopped;
     return false;
@@ -670,7 +671,7 @@ BatchSimulator::~BatchSimulator() = default;
 BatchSimulator::BatchSimulator(BatchSimulator&&) noexcept = default;
 BatchSimulator& BatchSimulator::operator=(BatchSimulator&&) noexcept = default;
 
-void BatchSimulator::run(std::span<const Scenario> scenarios, std::span<Outcome> outcomes) {
+void BatchSimulator::run(std::span<const Scenario> scenarios, std::span<Outcome> outcomes, const StopToken& stop) {
   MSKSTAB_DEMAND(scenarios.size() == outcomes.size());
   // The lanes' state is allocated by the thread that runs them, on its first call. Allocated
   // back to back by the thread that made the simulators (one per worker of a sweep), the 5 mm map
@@ -678,6 +679,7 @@ void BatchSimulator::run(std::span<const Scenario> scenarios, std::span<Outcome>
   // longer in attempt() alone.
   if (!lanes_) lanes_ = std::make_unique<detail::LaneSet>();
   detail::LaneSet& b = *lanes_;
+  b.stop = &stop;
   for (detail::LaneSet::Lane& ln : b.lane) ln.out = nullptr;  // a cancelled call may have left runs behind
   // The runs the lanes take: dopri5, packed muscles, the same arm as the first of them.
   b.rhs.reset();
@@ -695,7 +697,7 @@ void BatchSimulator::run(std::span<const Scenario> scenarios, std::span<Outcome>
         continue;
       }
     }
-    outcomes[i] = one_by_one_.run(s);
+    outcomes[i] = one_by_one_.run(s, stop);
   }
   std::size_t next = 0;
   // Gives the lane its next run (a run that ends at its first point is finished at once).

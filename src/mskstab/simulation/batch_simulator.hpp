@@ -41,7 +41,8 @@ class BatchSimulator {
   // state carries into a measure is a NaN in both, not always of the same sign and payload: the
   // compiler may order the operands of a sum either way); the spans have the same length. The
   // scenarios must outlive the call (they are not validated here: see simulate()).
-  void run(std::span<const Scenario> scenarios, std::span<Outcome> outcomes);
+  // `stop` is polled every few thousand steps of each run (Cancelled).
+  void run(std::span<const Scenario> scenarios, std::span<Outcome> outcomes, const StopToken& stop = {});
 
  private:
   std::unique_ptr<detail::LaneSet> lanes_;

@@ -3,7 +3,6 @@
 #include <cmath>
 #include <limits>
 
-#include "mskstab/cancel.hpp"
 #include "mskstab/error.hpp"
 #include "mskstab/golden_section.hpp"
 
@@ -128,8 +127,9 @@ DdeOptions prepare_run(const Scenario& s, ClosedLoop& loop, std::vector<double>&
   return dde;
 }
 
-bool point_is_sound(double t, const ArmState& y, std::size_t stored, double max_speed, std::string& reason) {
-  if ((stored & 4095) == 4095) throw_if_cancelled();  // a long run stays interruptible
+bool point_is_sound(double t, const ArmState& y, std::size_t stored, double max_speed, std::string& reason,
+                    const StopToken& stop) {
+  if ((stored & 4095) == 4095) stop.throw_if_stopped();  // a long run stays interruptible
   for (double v : y)
     if (!std::isfinite(v)) {
       reason = fmt::format("non-finite state at t = {:.6g} s", t);
@@ -238,7 +238,7 @@ void measure_outcome(const Scenario& s, const History<4>& history, const std::ve
 
 }  // namespace detail
 
-Outcome Simulator::run(const Scenario& s) {
+Outcome Simulator::run(const Scenario& s, const StopToken& stop) {
   ClosedLoop loop(s.model, s.controller, history_, feedback_history_);
   const DdeOptions dde = detail::prepare_run(s, loop, frames_, breakpoints_);
   aux_.clear();
@@ -258,7 +258,7 @@ Outcome Simulator::run(const Scenario& s) {
 
   Outcome out;
   auto observer = [&](double t, const ArmState& y, const ArmState&) {
-    return detail::point_is_sound(t, y, aux_.size(), s.options.max_joint_speed, out.reason);
+    return detail::point_is_sound(t, y, aux_.size(), s.options.max_joint_speed, out.reason, stop);
   };
   const ArmState y0{s.theta0[0], s.theta0[1], 0.0, 0.0};
   out.stats = integrate_dde<4>(system, history_, 0.0, y0, breakpoints_, dde, observer);
@@ -294,21 +294,21 @@ std::vector<Sample> Simulator::sample(const Scenario& s, double dt) {
   return out;
 }
 
-Outcome simulate(const Scenario& scenario) {
+Outcome simulate(const Scenario& scenario, const StopToken& stop) {
   scenario.options.validate(scenario.controller.delay);
   Simulator sim;
-  return sim.run(scenario);
+  return sim.run(scenario, stop);
 }
 
 std::string format_seconds(const std::optional<double>& t, int decimals) {
   return t ? fmt::format("{:.{}f}", *t, decimals) : std::string("not settled");
 }
 
-SimulationResult simulate_sampled(const Scenario& scenario) {
+SimulationResult simulate_sampled(const Scenario& scenario, const StopToken& stop) {
   scenario.options.validate(scenario.controller.delay);
   Simulator sim;
   SimulationResult r;
-  r.outcome = sim.run(scenario);
+  r.outcome = sim.run(scenario, stop);
   r.trajectory = sim.sample(scenario, scenario.options.sample);
   return r;
 }

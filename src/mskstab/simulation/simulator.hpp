@@ -8,6 +8,7 @@
 #include "mskstab/model/arm_model.hpp"
 #include "mskstab/simulation/closed_loop.hpp"
 #include "mskstab/simulation/dde_solver.hpp"
+#include "mskstab/stop.hpp"
 
 namespace mskstab::simulation {
 
@@ -105,8 +106,9 @@ PointRecord record_of(const LoopOutputs& outputs);
 DdeOptions prepare_run(const Scenario& scenario, ClosedLoop& loop, std::vector<double>& frames,
                        std::vector<double>& breakpoints);
 // The observer's test of each stored point (the `stored`-th): a finite state and joint speeds within
-// the bound; `reason` says why not. Polls cancellation every 4096 points.
-bool point_is_sound(double t, const ArmState& y, std::size_t stored, double max_speed, std::string& reason);
+// the bound; `reason` says why not. Polls `stop` every 4096 points.
+bool point_is_sound(double t, const ArmState& y, std::size_t stored, double max_speed, std::string& reason,
+                    const StopToken& stop);
 // The end point x (1), its velocity xdot = J thetadot (2) and the error |x - x_d| at each stored
 // point of a run: what the outcome measures read of the points.
 struct PointKinematics {
@@ -130,7 +132,8 @@ void measure_outcome(const Scenario& scenario, const History<4>& history, const 
 // warmed up. One Simulator per thread.
 class Simulator {
  public:
-  Outcome run(const Scenario& scenario);
+  // `stop` is polled every few thousand steps (Cancelled).
+  Outcome run(const Scenario& scenario, const StopToken& stop = {});
   const History<4>& history() const { return history_; }
   // u_b (16) with its rate at the same points (empty without a delayed, continuous feedback).
   const FeedbackHistory& feedback_history() const { return feedback_history_; }
@@ -148,7 +151,7 @@ class Simulator {
 };
 
 // Convenience: validates and runs one scenario.
-Outcome simulate(const Scenario& scenario);
+Outcome simulate(const Scenario& scenario, const StopToken& stop = {});
 
 // A settling time as "1.744" (`decimals` digits), or "not settled".
 std::string format_seconds(const std::optional<double>& t, int decimals = 3);
@@ -158,7 +161,7 @@ struct SimulationResult {
   Outcome outcome;
   std::vector<Sample> trajectory;
 };
-SimulationResult simulate_sampled(const Scenario& scenario);
+SimulationResult simulate_sampled(const Scenario& scenario, const StopToken& stop = {});
 
 }  // namespace mskstab::simulation
 

@@ -67,17 +67,18 @@ LkMapAnalysis lk_map_analysis(const scenario::Setup& setup, const AnalysisOption
   return a;
 }
 
-RootsAnalysis roots_analysis(const scenario::Setup& setup, const AnalysisOptions& o) {
+RootsAnalysis roots_analysis(const scenario::Setup& setup, const AnalysisOptions& o, const StopToken& stop) {
   o.validate();
   const simulation::Scenario sc = scenario::build_scenario(setup);
+  const RootOptions roots = stopping(o.roots, stop);
   RootsAnalysis a{sc.controller.kind, linearize(sc.model, sc.controller), {}, {}, o.margin_t_max, o.roots};
   a.clamped_muscles = control::muscles_clamped_at_target(sc.controller);
   a.clamp_active_at_target = !a.clamped_muscles.empty();
   a.linearisation_describes = control::linearisation_describes(sc.controller);
-  RootOptions listed = o.roots;  // the rightmost roots reported: certified as such where N allows
+  RootOptions listed = roots;  // the rightmost roots reported: certified as such where N allows
   listed.certify_listed = true;
   a.roots = characteristic_roots(a.linearization, listed);
-  a.margins = delay_margins(a.linearization, o.margin_t_max, o.roots);
+  a.margins = delay_margins(a.linearization, o.margin_t_max, roots);
   // A root search that cannot decide at T is decided by the delay scan when no root crosses the
   // imaginary axis between T and a delay the scan counted: with no crossing for any delay, the count
   // at T = 0; otherwise the count of the scan's interval that holds T inside.
@@ -95,7 +96,7 @@ RootsAnalysis roots_analysis(const scenario::Setup& setup, const AnalysisOptions
     }
   }
   if (a.clamp_active_at_target)
-    if (ClampedTarget ct = clamped_target(sc.model, sc.controller, o.roots, o.margin_t_max); ct.clamp_acts)
+    if (ClampedTarget ct = clamped_target(sc.model, sc.controller, roots, o.margin_t_max); ct.clamp_acts)
       a.clamped_target = std::move(ct);
   return a;
 }
@@ -147,7 +148,7 @@ ChartsAnalysis charts_analysis(const scenario::Setup& setup, const AnalysisOptio
   return a;
 }
 
-PotentialAnalysis potential_analysis(const scenario::Setup& setup, const AnalysisOptions& o) {
+PotentialAnalysis potential_analysis(const scenario::Setup& setup, const AnalysisOptions& o, const StopToken& stop) {
   setup.validate();
   o.validate();
   // The feedforward's own checks (reachable target, W of full rank, v_d > 0 in every muscle).
@@ -162,7 +163,7 @@ PotentialAnalysis potential_analysis(const scenario::Setup& setup, const Analysi
   a.theta_d = model::inverse_kinematics(m.arm, a.x_d, branch, "scenario.x_d");
   a.k_e = setup.controller.feedforward_gains().feedforward_vector();
   a.v_d = model::internal_force(model::muscle_jacobian(m.muscles, a.theta_d), a.k_e);
-  a.scan = scan_potential(m, a.theta_d, a.k_e, branch, o.potential);
+  a.scan = scan_potential(m, a.theta_d, a.k_e, branch, o.potential, stop);
   const double sign = branch == model::Branch::Up ? 1 : -1, e = o.potential.edge;
   a.theta2_box = {sign * e, sign * (M_PI - e)};
   // P over the box, for the contour plot.
@@ -195,7 +196,7 @@ PotentialMapAnalysis potential_map_analysis(const scenario::Setup& setup, const 
     p.cells = sweep::map<PotentialMapCell>(
         p.targets.size(),
         [&](std::size_t i, unsigned) {
-          const PotentialScan scan = scan_potential(m, p.targets[i].theta, k_e, setup.task.branch, o.potential);
+          const PotentialScan scan = scan_potential(m, p.targets[i].theta, k_e, setup.task.branch, o.potential, s.context.stop);
           return PotentialMapCell{scan.v_d_positive, scan.hessian_pd_at_target, scan.unique_minimum_at_target};
         },
         sweep::labelled(s, fmt::format("potential map ({})", mskstab::to_string(p.arrangement))));

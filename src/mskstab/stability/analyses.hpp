@@ -63,7 +63,7 @@ struct RootsAnalysis {
   // small-gain test of the clamped arm (stability/clamped_target.hpp), delays up to delay_scan_max.
   std::optional<ClampedTarget> clamped_target{};
 };
-RootsAnalysis roots_analysis(const scenario::Setup& setup, const AnalysisOptions& options);
+RootsAnalysis roots_analysis(const scenario::Setup& setup, const AnalysisOptions& options, const StopToken& stop = {});
 
 // Gain and delay charts of one controller: spectral abscissa over (kp, kv) at the configured
 // delay and over (T, kp) at the configured kv, with the LK boundary.
@@ -100,7 +100,8 @@ struct PotentialAnalysis {
   std::vector<double> theta1, theta2;  // grid axes [rad]
   std::vector<double> P;               // on the grid, theta1 fastest [J]
 };
-PotentialAnalysis potential_analysis(const scenario::Setup& setup, const AnalysisOptions& options);
+PotentialAnalysis potential_analysis(const scenario::Setup& setup, const AnalysisOptions& options,
+                                     const StopToken& stop = {});
 
 // Uniqueness of P's minimum over a grid of targets, for the default and the paper-printed muscles.
 struct PotentialMapCell {

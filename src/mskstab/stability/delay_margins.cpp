@@ -9,7 +9,6 @@
 #include <Eigen/LU>
 #include <fmt/format.h>
 
-#include "mskstab/cancel.hpp"
 #include "mskstab/stability/root_count.hpp"
 
 namespace mskstab::stability {
@@ -361,11 +360,11 @@ DelayMargins delay_margins(const LinearDelaySystem& y0, double t_max, const Root
   std::size_t budget = kMarginEvaluationFactor * o.max_contour_evaluations;
   bool out_of_evaluations = false;  // the last count failed for want of evaluations
   auto count_unstable = [&](const LinearDelaySystem& y) -> std::optional<int> {
-    throw_if_cancelled();
+    o.stop.throw_if_stopped();
     out_of_evaluations = budget == 0;
     if (budget == 0) return std::nullopt;
     const std::size_t allowed = std::min(budget, o.max_contour_evaluations);
-    const RootCount c = count_roots(CharacteristicFunction(y), root_region(y, 0.0), allowed);
+    const RootCount c = count_roots(CharacteristicFunction(y), root_region(y, 0.0), allowed, o.stop);
     budget -= std::min(budget, c.evaluations);
     out_of_evaluations = !c.ok && c.evaluations >= allowed;
     if (!c.ok) return std::nullopt;

@@ -142,13 +142,14 @@ Chart chart_over(std::vector<double> xs, std::vector<double> ys, const LinearDel
     int collocation_points;
     bool lk_target, lk_workspace;
   };
+  const RootOptions roots = stopping(o.roots, s.context.stop);
   const std::vector<Answers> a = sweep::map<Answers>(
       n,
       [&](std::size_t k, unsigned) {
         const CellPoint p = cell(c.xs[k % nx], c.ys[k / nx]);
         LinearDelaySystem y = with_gains(base, J, p.kp, p.kv);
         y.T = p.T;
-        const Roots r = characteristic_roots(y, o.roots);
+        const Roots r = characteristic_roots(y, roots);
         Answers ans{r.complete ? r.spectral_abscissa : std::nan(""), r.verdict, r.collocation_points_used, false, false};
         const LkGains g{p.kp, p.kv};
         ans.lk_target = lk_admissible(target, g, p.T);

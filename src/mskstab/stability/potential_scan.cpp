@@ -5,7 +5,6 @@
 
 #include <Eigen/Eigenvalues>
 
-#include "mskstab/cancel.hpp"
 #include "mskstab/error.hpp"
 #include "mskstab/golden_section.hpp"
 
@@ -36,7 +35,7 @@ StationaryType classify(const Vec2& ev, double scale) {
 }  // namespace
 
 PotentialScan scan_potential(const model::ArmModel& m, const Vec2& theta_d, const Vec6& k_e, model::Branch branch,
-                             const PotentialScanOptions& o) {
+                             const PotentialScanOptions& o, const StopToken& stop) {
   o.validate();
   const model::Potential P = model::feedforward_potential(m, theta_d, k_e);
   const double sign = branch == model::Branch::Up ? 1.0 : -1.0;
@@ -59,7 +58,7 @@ PotentialScan scan_potential(const model::ArmModel& m, const Vec2& theta_d, cons
 
   for (int i = 0; i < o.grid_theta1; ++i)
     for (int j = 0; j < o.grid_theta2; ++j) {
-      if (j == 0) throw_if_cancelled();
+      if (j == 0) stop.throw_if_stopped();
       Vec2 th(-M_PI + 2 * M_PI * (i + 0.5) / o.grid_theta1, sign * (lo + (hi - lo) * (j + 0.5) / o.grid_theta2));
       bool converged = false;
       for (int it = 0; it < 50; ++it) {

@@ -8,6 +8,7 @@
 #include "mskstab/enum_names.hpp"
 #include "mskstab/fields.hpp"
 #include "mskstab/model/arm_model.hpp"
+#include "mskstab/stop.hpp"
 
 namespace mskstab::stability {
 
@@ -45,7 +46,7 @@ struct PotentialScan {
 };
 
 PotentialScan scan_potential(const model::ArmModel& model, const Vec2& theta_d, const Vec6& k_e, model::Branch branch,
-                             const PotentialScanOptions& options = {});
+                             const PotentialScanOptions& options = {}, const StopToken& stop = {});
 
 }  // namespace mskstab::stability
 

@@ -9,7 +9,6 @@
 #include <Eigen/Eigenvalues>
 #include <Eigen/LU>
 
-#include "mskstab/cancel.hpp"
 #include "mskstab/error.hpp"
 
 namespace mskstab::stability {
@@ -81,7 +80,7 @@ struct Winding {
 };
 
 Winding winding(const CharacteristicFunction& f, const std::vector<Complex>& vertices, bool closed,
-                std::size_t budget) {
+                std::size_t budget, const StopToken& stop) {
   Winding w;
   auto eval = [&](Complex s) {
     ++w.evaluations;
@@ -104,7 +103,7 @@ Winding winding(const CharacteristicFunction& f, const std::vector<Complex>& ver
       const Complex sm = 0.5 * (p.a.s + p.b.s);
       Complex fm, f1m;
       f.value_and_slope(sm, fm, f1m);
-      if ((++w.evaluations & 1023) == 0) throw_if_cancelled();
+      if ((++w.evaluations & 1023) == 0) stop.throw_if_stopped();
       const Point m{sm, fm, f.rounding_bound(sm)};
       // Taylor at m with the exact slope and a bound on f'' over the piece:
       // |f(s) - f(m)| <= |f'(m)| |s - m| + max|f''| |s - m|^2 / 2, plus the rounding of each term.
@@ -139,19 +138,21 @@ RootCount to_count(const Winding& w, double turns) {
 
 }  // namespace
 
-RootCount count_roots(const CharacteristicFunction& f, const RootRegion& region, std::size_t max_evaluations) {
+RootCount count_roots(const CharacteristicFunction& f, const RootRegion& region, std::size_t max_evaluations,
+                      const StopToken& stop) {
   const double H = 1.25 * region.radius + 1.0;  // the top and right sides lie beyond every root
   if (region.sigma >= H) return {0, true, 0};
   // Upper half of the counter-clockwise boundary, from the real axis on the right to the real axis
   // on the left; the lower half is its mirror image and turns f by the same angle.
   const std::vector<Complex> upper{{H, 0}, {H, H}, {region.sigma, H}, {region.sigma, 0}};
-  const Winding w = winding(f, upper, false, max_evaluations);
+  const Winding w = winding(f, upper, false, max_evaluations, stop);
   return to_count(w, 2 * w.turns);
 }
 
-RootCount count_roots_in_square(const CharacteristicFunction& f, Complex c, double h, std::size_t max_evaluations) {
+RootCount count_roots_in_square(const CharacteristicFunction& f, Complex c, double h, std::size_t max_evaluations,
+                                const StopToken& stop) {
   const std::vector<Complex> square{c + Complex(h, -h), c + Complex(h, h), c + Complex(-h, h), c + Complex(-h, -h)};
-  const Winding w = winding(f, square, true, max_evaluations);
+  const Winding w = winding(f, square, true, max_evaluations, stop);
   return to_count(w, w.turns);
 }
 

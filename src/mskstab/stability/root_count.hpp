@@ -26,6 +26,7 @@
 #include <cstddef>
 
 #include "mskstab/stability/characteristic.hpp"
+#include "mskstab/stop.hpp"
 
 namespace mskstab::stability {
 
@@ -49,8 +50,10 @@ struct RootCount {
 };
 
 // Roots in the region (a rectangle around it, by the conjugate symmetry of f only its upper half).
-RootCount count_roots(const CharacteristicFunction& f, const RootRegion& region, std::size_t max_evaluations);
+RootCount count_roots(const CharacteristicFunction& f, const RootRegion& region, std::size_t max_evaluations,
+                      const StopToken& stop = {});
 // Roots in the open square |Re(s - centre)| < h, |Im(s - centre)| < h.
-RootCount count_roots_in_square(const CharacteristicFunction& f, Complex centre, double h, std::size_t max_evaluations);
+RootCount count_roots_in_square(const CharacteristicFunction& f, Complex centre, double h, std::size_t max_evaluations,
+                                const StopToken& stop = {});
 
 }  // namespace mskstab::stability

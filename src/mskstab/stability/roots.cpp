@@ -8,7 +8,6 @@
 #include <Eigen/LU>
 #include <unsupported/Eigen/KroneckerProduct>
 
-#include "mskstab/cancel.hpp"
 #include "mskstab/error.hpp"
 
 namespace mskstab::stability {
@@ -156,7 +155,7 @@ Certificate certify_at(const CharacteristicFunction& f, const std::vector<Comple
   Certificate c;
   for (int attempt = 0; attempt < 3; ++attempt) {  // a root found by no one may sit on the line
     c.region = root_region(f.system(), sigma);
-    c.count = count_roots(f, c.region, o.max_contour_evaluations);
+    c.count = count_roots(f, c.region, o.max_contour_evaluations, o.stop);
     c.evaluations += c.count.evaluations;
     if (c.count.ok) break;
     sigma -= 0.0371 * (1 + std::abs(sigma));
@@ -174,7 +173,7 @@ Certificate certify_at(const CharacteristicFunction& f, const std::vector<Comple
     if (!marginal(r)) h = std::min(h, 0.5 * std::abs(r.real()));
     RootCount box;
     for (int attempt = 0; attempt < 3 && !box.ok; ++attempt, h *= 0.61) {
-      box = count_roots_in_square(f, r, h, o.max_contour_evaluations);
+      box = count_roots_in_square(f, r, h, o.max_contour_evaluations, o.stop);
       c.evaluations += box.evaluations;
     }
     if (!box.ok) {
@@ -265,7 +264,7 @@ Roots characteristic_roots(const LinearDelaySystem& y, const RootOptions& o) {
     Certificate best;
     int best_N = N;
     for (;;) {
-      throw_if_cancelled();
+      o.stop.throw_if_stopped();
       roots = distinct_roots(f, generator_eigenvalues(y, N), o.newton_iterations);
       c = certify(f, roots, o);
       if (c.complete() || y.T == 0) return;
@@ -311,7 +310,7 @@ Roots characteristic_roots(const LinearDelaySystem& y, const RootOptions& o) {
     if (y.T == 0 || N >= adaptive_limit) break;
     N = N < o.max_collocation_points ? std::min(2 * N, o.max_collocation_points)
                                      : std::min(N + N / 2, adaptive_limit);
-    throw_if_cancelled();
+    o.stop.throw_if_stopped();
     roots = distinct_roots(f, generator_eigenvalues(y, N), o.newton_iterations);
     c = certify(f, roots, o);
     r = summarise(f, roots, c, o);
@@ -326,7 +325,7 @@ Roots characteristic_roots(const LinearDelaySystem& y, const RootOptions& o) {
 
 std::optional<int> unstable_root_count(const LinearDelaySystem& y, const RootOptions& o) {
   const CharacteristicFunction f(y);
-  const RootCount c = count_roots(f, root_region(y, 0.0), o.max_contour_evaluations);
+  const RootCount c = count_roots(f, root_region(y, 0.0), o.max_contour_evaluations, o.stop);
   if (!c.ok) return std::nullopt;
   return c.count;
 }

@@ -25,6 +25,7 @@
 #include <limits>
 #include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "mskstab/enum_names.hpp"
@@ -32,6 +33,7 @@
 #include "mskstab/stability/characteristic.hpp"
 #include "mskstab/stability/linearization.hpp"
 #include "mskstab/stability/root_count.hpp"
+#include "mskstab/stop.hpp"
 
 namespace mskstab::stability {
 
@@ -49,6 +51,9 @@ struct RootOptions {
   int newton_iterations = 40;        // per root
   std::size_t max_contour_evaluations = 1'000'000;  // det Delta evaluations per argument-principle count
   int max_crossings = 10'000;  // delay margins: crossing delays examined; beyond, the scan is "undecided"
+  // The run's request to stop (not configured): polled between collocation attempts, contour
+  // evaluations and delay intervals (Cancelled).
+  StopToken stop;
   void validate() const;
   // The keys of [analysis] (newton_iterations is not configurable).
   template <class A>
@@ -68,6 +73,11 @@ struct RootOptions {
     a.integer("root_count", count, {"", closed(1, 1e6), "rightmost characteristic roots reported"});
   }
 };
+// The same options with the run's request to stop.
+inline RootOptions stopping(RootOptions o, StopToken stop) {
+  o.stop = std::move(stop);
+  return o;
+}
 
 enum class Verdict { Stable, Unstable, Undecided };
 

@@ -67,10 +67,11 @@ PaperStudy run_paper_study(const Config& base, const StudyOptions& options) {
             "(MSKSTAB_MAX_MEMORY_GB): raise either.",
             base.analysis.grid_spacing, base.basin.min_spacing, bytes / 1e9, stability::grid_memory_limit() / 1e9);
   }
+  const StopToken& stop = options.sweep.context.stop;
   for (std::size_t i = 0; i < st.runs.size(); ++i) {
     StudyRun& r = st.runs[i];
     const auto start = std::chrono::steady_clock::now();
-    r.result = simulation::simulate_sampled(r.scenario);
+    r.result = simulation::simulate_sampled(r.scenario, stop);
     const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
     report(fmt::format("[{}/{}] {:<16} {:<12} t_s(1 mm) = {:<12} peak {:.1f} N  ({:.0f} ms)", i + 1, st.runs.size(),
                        r.label, mskstab::to_string(r.result.outcome.status),
@@ -79,16 +80,16 @@ PaperStudy run_paper_study(const Config& base, const StudyOptions& options) {
 
   // Stability: LK conditions, certified roots, charts, the potential.
   const ControllerKind kinds[3] = {ControllerKind::FbFf, ControllerKind::Ff, ControllerKind::Fb};
-  for (int k = 0; k < 3; ++k) st.roots[k] = stability::roots_analysis(variant(kinds[k]).setup, base.analysis);
+  for (int k = 0; k < 3; ++k) st.roots[k] = stability::roots_analysis(variant(kinds[k]).setup, base.analysis, stop);
   st.lk_fbff = stability::lk_map_analysis(variant(ControllerKind::FbFf).setup, base.analysis, options.sweep);
   st.lk_fb = stability::lk_map_analysis(variant(ControllerKind::Fb).setup, base.analysis, options.sweep);
   report("stability: LK maps and roots done");
   st.charts = stability::charts_analysis(base.setup, base.analysis, options.sweep);
   report("stability: charts done");
   st.potential_default = stability::potential_analysis(
-      scenario::Setup(base.setup).set_arrangement(scenario::Arrangement::Default), base.analysis);
+      scenario::Setup(base.setup).set_arrangement(scenario::Arrangement::Default), base.analysis, stop);
   st.potential_printed = stability::potential_analysis(
-      scenario::Setup(base.setup).set_arrangement(scenario::Arrangement::PaperPrinted), base.analysis);
+      scenario::Setup(base.setup).set_arrangement(scenario::Arrangement::PaperPrinted), base.analysis, stop);
   st.potential_map = stability::potential_map_analysis(base.setup, base.analysis, options.sweep);
   report("stability: potential done");
   // Nonlinear convergence regions: where the delayed, clamped arm really settles, over delays.
@@ -109,10 +110,10 @@ PaperStudy run_paper_study(const Config& base, const StudyOptions& options) {
   design::TuningOptions bounded = base.design;
   bounded.peak_max = st.peak_bound;
   auto tune_progress = [&](std::size_t n, double s) { report(design::tuning_progress(n, s)); };
-  st.tune_nlopt = design::tune(base.setup, bounded, base.analysis.roots, tune_progress);
+  st.tune_nlopt = design::tune(base.setup, bounded, base.analysis.roots, tune_progress, stop);
   report("design: tune done");
   bounded.solver = design::Solver::Ipopt;
-  st.tune_ipopt = design::tune(base.setup, bounded, base.analysis.roots, tune_progress);
+  st.tune_ipopt = design::tune(base.setup, bounded, base.analysis.roots, tune_progress, stop);
   st.pareto = design::pareto_front(base.setup, base.design, base.analysis.roots,
                                    [&](std::size_t i, const design::ParetoPoint& p, double s) {
                                      report(design::progress_line(p, i, base.design.pareto_points, s));

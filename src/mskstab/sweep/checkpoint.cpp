@@ -20,7 +20,6 @@
 #include <fmt/format.h>
 
 #include "mskstab/error.hpp"
-#include "mskstab/sweep/sweep.hpp"
 
 namespace mskstab::sweep {
 
@@ -104,8 +103,6 @@ void injected_kill(std::size_t written) {
   if (v && written >= std::strtoull(v, nullptr, 10)) ::kill(::getpid(), SIGKILL);
 }
 
-Checkpoint* g_checkpoint = nullptr;
-
 }  // namespace
 
 void CheckpointOptions::validate() const {
@@ -115,7 +112,8 @@ void CheckpointOptions::validate() const {
   MSKSTAB_DEMAND(!dir.empty());
 }
 
-Checkpoint::Checkpoint(CheckpointOptions options) : options_(std::move(options)), run_(fnv1a(options_.identity)) {
+Checkpoint::Checkpoint(CheckpointOptions options, const Group& group)
+    : options_(std::move(options)), group_(&group), run_(fnv1a(options_.identity)) {
   options_.validate();
   // Every process judges the directory as it is before any of them writes (the all-gather below
   // holds every process until all have judged), so they all take the same decision.
@@ -151,17 +149,17 @@ Checkpoint::Checkpoint(CheckpointOptions options) : options_(std::move(options))
     refusal = fmt::format("Invalid resume: cannot read the checkpoint {} ({}).", options_.dir.string(), e.what());
   }
   const std::byte mine{refusal.empty() ? std::uint8_t{0} : std::uint8_t{1}};
-  const std::vector<std::byte> all = group().all_gather(std::span<const std::byte>(&mine, 1));
+  const std::vector<std::byte> all = group_->all_gather(std::span<const std::byte>(&mine, 1));
   if (!refusal.empty()) throw InputError(refusal);
   for (std::size_t r = 0; r < all.size(); ++r)
     if (all[r] != std::byte{0}) throw InputError(fmt::format("Invalid resume: process {} refused the checkpoint {}.", r,
                                                              options_.dir.string()));
-  if (stale && is_root()) {  // every process has judged the directory (the all-gather above)
+  if (stale && group_->rank() == 0) {  // every process has judged the directory (the all-gather above)
     fmt::print(stderr, "warning: {} holds no finished work (a checkpoint whose run could not write it, e.g. on a full "
                        "disk, or was killed as it began); it is removed\n", options_.dir.string());
     fs::remove_all(options_.dir, ec);
   }
-  if (options_.resume && !records_.empty() && is_root())
+  if (options_.resume && !records_.empty() && group_->rank() == 0)
     fmt::print(stderr, "resuming from {}: {} records of finished work\n", options_.dir.string(), records_.size());
 }
 
@@ -270,7 +268,7 @@ void Checkpoint::write_to_disk() {
     const bool made = fs::create_directories(options_.dir);
     const fs::path manifest = options_.dir / kManifest;
     if (!fs::exists(manifest)) {  // written whole (a temporary renamed), the same text by every process
-      const fs::path tmp = options_.dir / fmt::format(".manifest-{}-{}", group().rank(), ::getpid());
+      const fs::path tmp = options_.dir / fmt::format(".manifest-{}-{}", group_->rank(), ::getpid());
       bool ok;
       {
         std::ofstream out(tmp, std::ios::binary);
@@ -288,7 +286,7 @@ void Checkpoint::write_to_disk() {
       }
     }
     // A new file per process and start: a resumed run never appends behind a torn record.
-    file_ = options_.dir / fmt::format("p{:05}-{}-{}.bin", group().rank(), ::getpid(),
+    file_ = options_.dir / fmt::format("p{:05}-{}-{}.bin", group_->rank(), ::getpid(),
                                        std::chrono::system_clock::now().time_since_epoch().count());
     fd_ = ::open(file_.c_str(), O_WRONLY | O_CREAT | O_APPEND | O_CLOEXEC, 0644);
     if (fd_ < 0)
@@ -316,16 +314,12 @@ void Checkpoint::finished() {
   pending_records_ = 0;
   if (fd_ >= 0) ::close(fd_);
   fd_ = -1;
-  if (is_root()) {
+  if (group_->rank() == 0) {
     std::error_code ec;
     fs::remove_all(options_.dir, ec);
     if (ec) fmt::print(stderr, "warning: the checkpoint {} of the finished run cannot be deleted ({}); delete it\n",
                        options_.dir.string(), ec.message());
   }
 }
-
-Checkpoint* checkpoint() { return g_checkpoint; }
-CheckpointScope::CheckpointScope(Checkpoint* c) : previous_(g_checkpoint) { g_checkpoint = c; }
-CheckpointScope::~CheckpointScope() { g_checkpoint = previous_; }
 
 }  // namespace mskstab::sweep

@@ -20,6 +20,8 @@
 #include <string>
 #include <vector>
 
+#include "mskstab/sweep/group.hpp"
+
 namespace mskstab::sweep {
 
 struct CheckpointOptions {
@@ -38,7 +40,9 @@ class Checkpoint {
   // directory whose manifest differs from `identity` is refused, naming the first difference. A
   // directory without a manifest that holds only a checkpoint's own files (a run that could not
   // write its manifest) holds no work: it is removed, with a warning, with or without resume.
-  explicit Checkpoint(CheckpointOptions options);
+  // `group`: the processes of the run (each keeps its own files; process 0 reports and deletes). It
+  // must outlive the checkpoint.
+  explicit Checkpoint(CheckpointOptions options, const Group& group = alone());
   ~Checkpoint();  // writes what is pending (a run ending by an error keeps its finished chunks)
   Checkpoint(const Checkpoint&) = delete;
   Checkpoint& operator=(const Checkpoint&) = delete;
@@ -78,6 +82,7 @@ class Checkpoint {
   void write_to_disk();  // throws when the disk refuses
 
   CheckpointOptions options_;
+  const Group* group_;
   std::uint64_t run_;            // hash of the identity, in every record
   std::vector<Record> records_;  // this run's, read on resume  // read on resume
   std::size_t sweeps_ = 0, restored_ = 0;
@@ -88,19 +93,6 @@ class Checkpoint {
   bool finished_ = false, broken_ = false;
   int fd_ = -1;
   std::filesystem::path file_;
-};
-
-// The checkpoint of this process's sweeps (set for the duration of a run by the commands); null: none.
-Checkpoint* checkpoint();
-class CheckpointScope {
- public:
-  explicit CheckpointScope(Checkpoint* c);
-  ~CheckpointScope();
-  CheckpointScope(const CheckpointScope&) = delete;
-  CheckpointScope& operator=(const CheckpointScope&) = delete;
-
- private:
-  Checkpoint* previous_;
 };
 
 }  // namespace mskstab::sweep

@@ -17,7 +17,6 @@
 
 #include <fmt/format.h>
 
-#include "mskstab/cancel.hpp"
 #include "mskstab/error.hpp"
 #include "mskstab/sweep/checkpoint.hpp"
 
@@ -27,16 +26,6 @@ using detail::Deal;
 
 namespace {
 
-class Alone final : public Group {
- public:
-  std::size_t rank() const override { return 0; }
-  std::size_t size() const override { return 1; }
-  std::vector<std::byte> all_gather(std::span<const std::byte> mine) const override {
-    return {mine.begin(), mine.end()};
-  }
-};
-const Alone kAlone;
-const Group* g_group = &kAlone;
 
 // Set in the threads that run a sweep's chunks: a sweep started from inside one runs in this
 // process alone (the other processes are not in it, and only the main thread talks to them).
@@ -70,7 +59,7 @@ void run_chunks(const Deal& d, const std::function<void(std::size_t, unsigned)>&
   const auto start = std::chrono::steady_clock::now();
   auto last_report = start;
   std::mutex report_mutex;
-  const bool progress = o.progress && is_root();
+  const bool progress = o.progress && o.context.writes();
 
   auto work = [&](unsigned worker) {
     const InSweep in_sweep;
@@ -80,7 +69,7 @@ void run_chunks(const Deal& d, const std::function<void(std::size_t, unsigned)>&
       if (k >= mine) return;
       const auto [b, e] = d.chunk_of(d.rank, k);
       try {
-        throw_if_cancelled();
+        o.context.stop.throw_if_stopped();
         for (std::size_t i = b; i < e; ++i) f(i, worker);
         if (chunk_done) chunk_done(b, e);
       } catch (...) {
@@ -139,89 +128,11 @@ struct Header {
 
 }  // namespace
 
-// ---- agreement -------------------------------------------------------------------------------
-
-namespace {
-
-bool g_agreed = false;
-
-// FNV-1a, 64 bits, of an identity: processes compare these first and their texts only when they differ.
-std::uint64_t identity_hash(const std::string& s) {
-  std::uint64_t h = 1469598103934665603ull;
-  for (const char c : s) h = (h ^ static_cast<unsigned char>(c)) * 1099511628211ull;
-  return h;
-}
-
-// What one process brings to the agreement: its identity's hash, or its failure and message.
-struct Stance {
-  std::int32_t failed;
-  std::uint32_t message_size;
-  std::uint64_t hash, text_size;
-};
-
-// Takes part in the agreement; returns the message to throw on this process ("" when all agree).
-std::string take_part(bool failed, const std::string& text) {
-  const Group& g = group();
-  const std::string message = failed ? text : std::string();
-  Stance mine{failed ? 1 : 0, static_cast<std::uint32_t>(message.size()), failed ? 0 : identity_hash(text),
-              failed ? 0 : text.size()};
-  std::vector<std::byte> bytes(sizeof mine + message.size());
-  std::memcpy(bytes.data(), &mine, sizeof mine);
-  std::memcpy(bytes.data() + sizeof mine, message.data(), message.size());
-  const std::vector<std::byte> all = g.all_gather(bytes);
-  std::vector<Stance> stances(g.size());
-  std::optional<std::pair<std::size_t, std::string>> first_failure;
-  for (std::size_t r = 0, at = 0; r < g.size(); ++r) {
-    std::memcpy(&stances[r], all.data() + at, sizeof(Stance));
-    const std::string m(reinterpret_cast<const char*>(all.data() + at + sizeof(Stance)), stances[r].message_size);
-    at += sizeof(Stance) + stances[r].message_size;
-    if (stances[r].failed && !first_failure) first_failure = {r, m};
-  }
-  if (first_failure) {  // every process sees it: none goes on to a sweep
-    if (failed) return {};
-    return fmt::format("process {} of {}: {}", first_failure->first, g.size(), first_failure->second);
-  }
-  std::size_t differing = 0;
-  for (std::size_t r = 1; r < g.size() && !differing; ++r)
-    if (stances[r].hash != stances[0].hash) differing = r;
-  if (!differing) return {};
-  // The texts of process 0 and of the first that differs, to name the difference (every process
-  // takes part: each knows from the hashes that this exchange follows).
-  const bool sends = g.rank() == 0 || g.rank() == differing;
-  const std::vector<std::byte> texts =
-      g.all_gather(sends ? std::span<const std::byte>(reinterpret_cast<const std::byte*>(text.data()), text.size())
-                         : std::span<const std::byte>());
-  const std::size_t first = std::min<std::size_t>(stances[0].text_size, texts.size());
-  const std::string a(reinterpret_cast<const char*>(texts.data()), first);
-  const std::string b(reinterpret_cast<const char*>(texts.data()) + first, texts.size() - first);
-  return fmt::format("Invalid run: the {} processes were not given the same command and configuration; process 0 "
-                     "and process {} differ: {}. Start every process with the same arguments and files.",
-                     g.size(), differing,
-                     detail::first_difference(a, b, "process 0 has", fmt::format("process {}", differing)));
-}
-
-}  // namespace
-
-void agree(const std::string& identity) {
-  if (g_agreed) return;
-  g_agreed = true;
-  if (group().size() == 1) return;
-  if (const std::string refusal = take_part(false, identity); !refusal.empty()) throw InputError(refusal);
-}
-
-void agree_failed(const std::string& message) {
-  if (g_agreed) return;
-  g_agreed = true;
-  if (group().size() > 1) take_part(true, message);
-}
-
 void SweepOptions::validate() const {
   require(threads <= SweepOptions::kMaxThreads, "Invalid option: --threads = {}; it must lie in [0, {}] (0 = all cores).", threads,
           SweepOptions::kMaxThreads);
 }
 
-const Group& group() { return *g_group; }
-void set_group(const Group* g) { g_group = g ? g : &kAlone; }
 
 unsigned thread_count(const SweepOptions& o) {
   const unsigned hw = std::max(1u, std::thread::hardware_concurrency());
@@ -239,22 +150,6 @@ void for_each(std::size_t n, const std::function<void(std::size_t, unsigned)>& f
 
 namespace detail {
 
-std::string first_difference(const std::string& a, const std::string& b, const std::string& a_has,
-                             const std::string& b_has) {
-  std::istringstream sa(a), sb(b);
-  std::string la, lb, table;
-  for (;;) {
-    const bool ga = static_cast<bool>(std::getline(sa, la)), gb = static_cast<bool>(std::getline(sb, lb));
-    if (!ga && !gb) return "none";
-    if (!ga) la = "(nothing)";
-    if (!gb) lb = "(nothing)";
-    if (la != lb || !ga || !gb)
-      return fmt::format("{}{} '{}', {} '{}'", table.empty() ? "" : "in " + table + ", ", a_has, printable(la, 120),
-                         b_has, printable(lb, 120));
-    if (!la.empty() && la.front() == '[') table = la.substr(0, la.find(']') + 1);
-  }
-}
-
 Deal deal(std::size_t n, const Group& g) {
   if (t_in_sweep || g.size() == 1) return {n, std::max<std::size_t>(1, n), 0, 1};  // for_each chunks it for threads
   return {n, std::max<std::size_t>(1, n / (g.size() * 64)), g.rank(), g.size()};
@@ -264,7 +159,7 @@ void run_dealt(const Deal& shared, const std::function<void(std::size_t, unsigne
                const SweepOptions& o) {
   // A sweep of the run (not one nested in a cell) is checkpointed: its restored results are not
   // computed again, and its finished chunks are recorded.
-  Checkpoint* const cp = t_in_sweep ? nullptr : checkpoint();
+  Checkpoint* const cp = t_in_sweep ? nullptr : o.context.checkpoint;
   if (shared.ranks == 1 && !cp) {
     for_each(shared.n, f, o);
     return;
@@ -295,7 +190,7 @@ void run_dealt(const Deal& shared, const std::function<void(std::size_t, unsigne
     }
     return;
   }
-  const Group& g = group();
+  const Group& g = o.context.processes();
   // This process's share; a failure here is told to the others instead of leaving them waiting.
   Header h{Ended::Ok, 0, 0};
   std::string message;
@@ -361,7 +256,7 @@ void run_dealt(const Deal& shared, const std::function<void(std::size_t, unsigne
       if (r != dealt.rank) std::memcpy(bytes + b * size, results.data() + at, (e - b) * size);
       at += (e - b) * size;
     }
-  if (o.progress && is_root() && busy_max > 0)
+  if (o.progress && o.context.writes() && busy_max > 0)
     fmt::print(stderr, "{}: {} processes, work {:.2f} s to {:.2f} s each, parallel efficiency {:.0f} %\n", o.label,
                g.size(), busy_min, busy_max, 100.0 * busy_sum / (double(g.size()) * busy_max));
 }

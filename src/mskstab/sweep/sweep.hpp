@@ -10,6 +10,10 @@
 // on identically everywhere, a refinement or bisection included, and its result does not depend
 // on the number of processes or threads; only process 0 writes files. A failure or cancellation on
 // any process ends the sweep on every process, with the failing process named.
+//
+// What a sweep shares with the rest of its run (the processes, the checkpoint, the request to
+// stop) is its RunContext, passed in its options: the library keeps no process-wide state, so two
+// threads may run two analyses with two contexts at once.
 #include <algorithm>
 #include <cstddef>
 #include <functional>
@@ -20,53 +24,38 @@
 #include <utility>
 #include <vector>
 
+#include "mskstab/stop.hpp"
+#include "mskstab/sweep/group.hpp"
+
 namespace mskstab::sweep {
+
+class Checkpoint;  // sweep/checkpoint.hpp
+
+// What the sweeps of one run share, passed to every analysis in its SweepOptions: never global.
+struct RunContext {
+  StopToken stop;                    // polled between chunks (and by the analyses at their safe points)
+  const Group* group = nullptr;      // the processes sharing the sweeps; null: this process alone
+  Checkpoint* checkpoint = nullptr;  // records finished chunks and restores them on resume; null: none
+  const Group& processes() const { return group ? *group : alone(); }
+  // Whether this process writes the run's outputs (process 0 of the group; the others compute the
+  // same and write nothing that lasts).
+  bool writes() const { return processes().rank() == 0; }
+};
 
 struct SweepOptions {
   static constexpr unsigned kMaxThreads = 1024;
   unsigned threads = 0;   // 0 = all hardware threads, at most kMaxThreads
   std::string label;      // shown with the progress
   bool progress = false;  // report progress on stderr (about every second; process 0 only)
+  RunContext context;
   void validate() const;
 };
 
-// The processes that share the sweeps. The default is this process alone.
-class Group {
- public:
-  virtual ~Group() = default;
-  virtual std::size_t rank() const = 0;
-  virtual std::size_t size() const = 0;
-  // Every process passes its bytes; each receives all of them, concatenated in rank order.
-  virtual std::vector<std::byte> all_gather(std::span<const std::byte> mine) const = 0;
-};
-// A sweep failed in another process (or in this one): thrown on every process of the group, so
-// that all of them stop; `origin` is the rank that failed.
-class GroupFailure : public std::runtime_error {
- public:
-  GroupFailure(std::size_t origin, const std::string& message) : std::runtime_error(message), origin(origin) {}
-  std::size_t origin;
-};
-// The process-wide group (set once, by the program's entry point, before any sweep).
-const Group& group();
-void set_group(const Group* g);  // null: this process alone
-inline bool is_root() { return group().rank() == 0; }
-
-// Before the first shared sweep the processes agree that they run the same thing. Each process
-// passes its `identity` (the command, its resolved configuration and the options that change what
-// it computes or where it writes); every process returns only when all passed the same text. When
-// any process failed before it got here (agree_failed) or the texts differ, every process that
-// called agree() throws InputError, with the failing process's message and rank, or with the first
-// line where its text and process 0's differ. Only the first call of a process takes part; alone
-// (a group of one) it does nothing.
-void agree(const std::string& identity);
-// For a process that failed before it could agree (bad input, a command-line error): it takes part
-// with its message, so that the others stop too instead of waiting for it in a sweep. Returns (the
-// caller reports its own error).
-void agree_failed(const std::string& message);
 
 // Calls f(i, worker) for every i in [0, n) in this process; `worker` in [0, threads) identifies the
 // calling thread, for per-thread workspaces. Exceptions in f are rethrown (the first one);
-// cancellation (mskstab/cancel.hpp) is polled between chunks and throws Cancelled.
+// options.context.stop is polled between chunks and throws Cancelled. The checkpoint and the group
+// of the context are not used: for_each runs in this process alone.
 void for_each(std::size_t n, const std::function<void(std::size_t i, unsigned worker)>& f,
               const SweepOptions& options = {});
 
@@ -79,10 +68,6 @@ inline SweepOptions labelled(SweepOptions options, std::string label) {
 }
 
 namespace detail {
-// The first line where two identities (a command and its TOML) differ, with the TOML table it is
-// in: "in [controller], <a_has> 'delay = 0.3', <b_has> 'delay = 0.2'"; "none" when they are equal.
-std::string first_difference(const std::string& a, const std::string& b, const std::string& a_has,
-                             const std::string& b_has);
 // The chunks of [0, n) that process `rank` of `ranks` evaluates: chunk c = [c k, min(n, (c+1) k))
 // for c = rank, rank + ranks, ...
 struct Deal {
@@ -104,7 +89,7 @@ void run_dealt(const Deal& d, const std::function<void(std::size_t i, unsigned w
 }  // namespace detail
 
 // Evaluates f at every index into a vector of results, in index order, shared between the
-// processes of group(). R is sent between processes as bytes: a plain value (numbers, enums,
+// processes of options.context. R is sent between processes as bytes: a plain value (numbers, enums,
 // std::optional of them, fixed-size Eigen types), no pointers or containers.
 template <class R, class F>
 std::vector<R> map(std::size_t n, F&& f, const SweepOptions& options = {}) {
@@ -112,7 +97,7 @@ std::vector<R> map(std::size_t n, F&& f, const SweepOptions& options = {}) {
                 "sweep::map results are sent between processes as bytes");
   std::vector<R> out(n);
   detail::run_dealt(
-      detail::deal(n, group()), [&](std::size_t i, unsigned w) { out[i] = f(i, w); }, out.data(), sizeof(R),
+      detail::deal(n, options.context.processes()), [&](std::size_t i, unsigned w) { out[i] = f(i, w); }, out.data(), sizeof(R),
       options);
   return out;
 }

@@ -1,4 +1,4 @@
-#include "mskstab/sweep/mpi.hpp"
+#include "mskstab/mpi/mpi.hpp"
 
 #include <climits>
 #include <cstdlib>
@@ -10,9 +10,9 @@
 #include <fmt/format.h>
 #include <mpi.h>
 
-#include "mskstab/sweep/sweep.hpp"
+namespace mskstab::mpi {
 
-namespace mskstab::sweep {
+using sweep::Group;
 
 namespace {
 
@@ -49,46 +49,33 @@ class WorldGroup final : public Group {
   std::size_t rank_ = 0, size_ = 1;
 };
 
-std::unique_ptr<WorldGroup> g_world;
-
 }  // namespace
-
-bool launched_by_mpi() {
-  for (const char* v : {"OMPI_COMM_WORLD_SIZE", "PMIX_RANK", "PMI_SIZE"})
-    if (std::getenv(v)) return true;
-  return false;
-}
 
 MpiSession::MpiSession(int& argc, char**& argv) {
   if (!launched_by_mpi()) return;
   int provided = 0;
   MPI_Init_thread(&argc, &argv, MPI_THREAD_FUNNELED, &provided);
   // MPI's default error handler is kept: an MPI error ends the whole job.
-  g_world = std::make_unique<WorldGroup>();
+  auto world = std::make_unique<WorldGroup>();
   // The launcher's rank and size must be MPI's: a stub MPI linked ahead of the real one (as
   // sequential MUMPS carries) would make every process rank 0 and compute the whole sweep alone.
   for (const auto& [rank_var, size_var] : {std::pair{"OMPI_COMM_WORLD_RANK", "OMPI_COMM_WORLD_SIZE"},
                                            std::pair{"PMI_RANK", "PMI_SIZE"}}) {
     const char* r = std::getenv(rank_var);
     const char* n = std::getenv(size_var);
-    if (r && n && (std::to_string(g_world->rank()) != r || std::to_string(g_world->size()) != n)) {
+    if (r && n && (std::to_string(world->rank()) != r || std::to_string(world->size()) != n)) {
       fmt::print(stderr, "error: MPI reports rank {} of {}, the launcher {} of {}: the program is linked to a stub "
-                         "MPI ahead of Open MPI\n", g_world->rank(), g_world->size(), r, n);
+                         "MPI ahead of Open MPI\n", world->rank(), world->size(), r, n);
       MPI_Abort(MPI_COMM_WORLD, 1);
     }
   }
-  set_group(g_world.get());
-  active_ = true;
+  world_ = std::move(world);
 }
 
 MpiSession::~MpiSession() {
-  if (!active_) return;
-  set_group(nullptr);
-  g_world.reset();
+  if (!world_) return;
+  world_.reset();
   MPI_Finalize();
 }
 
-std::size_t MpiSession::rank() const { return group().rank(); }
-std::size_t MpiSession::size() const { return group().size(); }
-
-}  // namespace mskstab::sweep
+}  // namespace mskstab::mpi

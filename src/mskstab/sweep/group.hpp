@@ -1,0 +1,53 @@
+#pragma once
+// The processes that share a run's sweeps, and their agreement on what they run. The library knows
+// a group only through this interface: MPI's (mskstab/mpi/mpi.hpp, the optional mskstab::mpi
+// target) is one implementation, this process alone the default.
+#include <cstddef>
+#include <span>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+namespace mskstab::sweep {
+
+// The processes that share the sweeps (an MPI communicator, mskstab/mpi/mpi.hpp). The default is
+// this process alone.
+class Group {
+ public:
+  virtual ~Group() = default;
+  virtual std::size_t rank() const = 0;
+  virtual std::size_t size() const = 0;
+  // Every process passes its bytes; each receives all of them, concatenated in rank order.
+  virtual std::vector<std::byte> all_gather(std::span<const std::byte> mine) const = 0;
+};
+// A sweep failed in another process (or in this one): thrown on every process of the group, so
+// that all of them stop; `origin` is the rank that failed.
+class GroupFailure : public std::runtime_error {
+ public:
+  GroupFailure(std::size_t origin, const std::string& message) : std::runtime_error(message), origin(origin) {}
+  std::size_t origin;
+};
+// This process alone.
+const Group& alone();
+
+// Before the first shared sweep the processes agree that they run the same thing. Each process
+// passes its `identity` (the command, its resolved configuration and the options that change what
+// it computes or where it writes); every process returns only when all passed the same text. When
+// any process failed before it got here (agree_failed) or the texts differ, every process that
+// called agree() throws InputError, with the failing process's message and rank, or with the first
+// line where its text and process 0's differ. Every process calls one of the two once, before its
+// first shared sweep; alone (a group of one) they do nothing.
+void agree(const Group& group, const std::string& identity);
+// For a process that failed before it could agree (bad input, a command-line error): it takes part
+// with its message, so that the others stop too instead of waiting for it in a sweep. Returns (the
+// caller reports its own error).
+void agree_failed(const Group& group, const std::string& message);
+
+namespace detail {
+// The first line where two identities (a command and its TOML) differ, with the TOML table it is
+// in: "in [controller], <a_has> 'delay = 0.3', <b_has> 'delay = 0.2'"; "none" when they are equal.
+std::string first_difference(const std::string& a, const std::string& b, const std::string& a_has,
+                             const std::string& b_has);
+}  // namespace detail
+
+}  // namespace mskstab::sweep
