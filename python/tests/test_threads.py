@@ -71,6 +71,35 @@ def test_ctrl_c_interrupts_a_long_call_and_the_next_call_works():
     assert len(lk.c26) > 0
 
 
+def test_ctrl_c_stops_the_call_it_interrupts_and_no_other():
+    # Issue 26: cancellation is per call. A basin runs in a second thread while the main thread's
+    # basin is interrupted; the second finishes with the result it has alone.
+    small = ["basin.delay_points=3", "basin.grid_spacing=0.04", "basin.min_spacing=0.02", "basin.t_final=5"]
+    alone = mskstab.basin(overrides=small, threads=1).summary
+    other = {}
+    worker = threading.Thread(target=lambda: other.update(mskstab.basin(overrides=small, threads=1).summary))
+    timer = threading.Timer(0.3, os.kill, (os.getpid(), signal.SIGINT))
+    worker.start()
+    timer.start()
+    with pytest.raises(KeyboardInterrupt):
+        mskstab.basin(overrides=BASIN, threads=1)
+    timer.join()
+    worker.join()
+    timings = {"wall_time", "sweep_time", "bisection_time", "time_per_simulation", "runs_per_second"}
+
+    def without_timings(v):
+        if isinstance(v, dict):
+            return {k: without_timings(x) for k, x in v.items() if k not in timings}
+        if isinstance(v, (list, tuple)):
+            return [without_timings(x) for x in v]
+        if hasattr(v, "tolist"):  # numpy arrays (NaN compared as a string)
+            return [str(x) for x in v.ravel().tolist()]
+        return v
+
+    assert other, "the other thread's basin did not finish"
+    assert without_timings(other) == without_timings(alone)
+
+
 def test_two_threads_may_run_ipopt_at_once():
     # Ipopt's sequential MUMPS keeps process-wide state: the library runs one solve at a time.
     results = []
