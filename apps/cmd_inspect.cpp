@@ -25,7 +25,8 @@ Vec2 parse_pair(const std::string& text, const char* option, const char* unit) {
 // --out replaces only a file that an earlier `mskstab inspect` wrote (JSON with its "generator").
 void require_own_file(const std::filesystem::path& file) {
   std::error_code ec;
-  if (!std::filesystem::exists(file, ec) || std::filesystem::is_directory(file, ec)) return;  // a directory: write_json says
+  if (!std::filesystem::exists(file, ec) || std::filesystem::is_directory(file, ec))
+    return;  // a directory: write_json says
   std::ifstream in(file);
   const nlohmann::json old = nlohmann::json::parse(in, nullptr, false);
   const bool own = old.is_object() && old.contains("generator") && old["generator"].is_string() &&

@@ -36,17 +36,18 @@ nlohmann::json potential_map(const io::Config& c, const RunOptions& r) {
   return io::write_potential_map(r.dir, stability::potential_map_analysis(c.setup, c.analysis, r.sweep), r.figures);
 }
 nlohmann::json tune(const io::Config& c, const RunOptions& r) {
-  const auto result = design::tune(c.setup, c.design, c.analysis.roots,
-                                   [&](std::size_t n, double s) { r.progress(design::tuning_progress(n, s)); },
-                                   r.sweep.context.stop);
+  const auto result = design::tune(
+      c.setup, c.design, c.analysis.roots, [&](std::size_t n, double s) { r.progress(design::tuning_progress(n, s)); },
+      r.sweep.context.stop);
   return io::write_tune(r.dir, result, c, r.figures);
 }
 nlohmann::json pareto(const io::Config& c, const RunOptions& r) {
-  const auto front = design::pareto_front(c.setup, c.design, c.analysis.roots,
-                                          [&](std::size_t i, const design::ParetoPoint& p, double s) {
-                                            r.progress(design::progress_line(p, i, c.design.pareto_points, s));
-                                          },
-                                          r.sweep);
+  const auto front = design::pareto_front(
+      c.setup, c.design, c.analysis.roots,
+      [&](std::size_t i, const design::ParetoPoint& p, double s) {
+        r.progress(design::progress_line(p, i, c.design.pareto_points, s));
+      },
+      r.sweep);
   return io::write_pareto(r.dir, front, r.figures);
 }
 nlohmann::json basin(const io::Config& c, const RunOptions& r) {
@@ -85,7 +86,8 @@ void add_run(CLI::App& app, Process& process, const std::string& name, const std
   cmd->callback([o, command, name, extra, &process] {
     // Command options set typed fields of the loaded configuration, which is then checked again.
     io::Config c = o->config.load();
-    if (!o->controller.empty()) c.setup.controller.kind = parse_enum<control::ControllerKind>(o->controller, "--controller");
+    if (!o->controller.empty())
+      c.setup.controller.kind = parse_enum<control::ControllerKind>(o->controller, "--controller");
     if (!o->solver.empty()) c.design.solver = parse_enum<design::Solver>(o->solver, "--solver");
     if (!o->algorithm.empty()) c.design.nlopt.algorithm = o->algorithm;
     if (!o->over.empty()) c.basin.over = parse_enum<region::Over>(o->over, "--over");
@@ -117,21 +119,26 @@ void add_run(CLI::App& app, Process& process, const std::string& name, const std
 }  // namespace
 
 void add_runs(CLI::App& app, Process& process) {
-  add_run(app, process, "lk-map", "LK conditions (26)-(27), eta/delta and admissible delay over the workspace; admissible gains",
-          lk_map, kSweeps);
-  add_run(app, process, "roots", "Certified characteristic roots of the linearised delay system and its delay margins", roots,
-          kController);
-  add_run(app, process, "chart", "Certified stability charts over (kp, kv) and (T, kp) for FB+FF and FB, with the LK boundary",
-          chart, kSweeps);
-  add_run(app, process, "potential", "Stationary points of the feedforward potential P in the joint box", potential, kNone);
-  add_run(app, process, "potential-map", "Uniqueness of P's minimum over a grid of targets, both arrangements", potential_map,
+  add_run(app, process, "lk-map",
+          "LK conditions (26)-(27), eta/delta and admissible delay over the workspace; admissible gains", lk_map,
           kSweeps);
-  add_run(app, process, "tune", "Tune Kp, Kv, gamma against simulated settling time and peak tension (NLopt or Ipopt)", tune,
-          kSolver);
-  add_run(app, process, "pareto", "Front of settling time against peak tension by the epsilon-constraint method", pareto, kSweeps);
-  add_run(app, process, "basin",
-          "Convergence regions of the nonlinear delayed arm by simulation: starts (or targets) that settle, over delays",
-          basin, kSweeps | kController | kOver);
+  add_run(app, process, "roots", "Certified characteristic roots of the linearised delay system and its delay margins",
+          roots, kController);
+  add_run(app, process, "chart",
+          "Certified stability charts over (kp, kv) and (T, kp) for FB+FF and FB, with the LK boundary", chart,
+          kSweeps);
+  add_run(app, process, "potential", "Stationary points of the feedforward potential P in the joint box", potential,
+          kNone);
+  add_run(app, process, "potential-map", "Uniqueness of P's minimum over a grid of targets, both arrangements",
+          potential_map, kSweeps);
+  add_run(app, process, "tune", "Tune Kp, Kv, gamma against simulated settling time and peak tension (NLopt or Ipopt)",
+          tune, kSolver);
+  add_run(app, process, "pareto", "Front of settling time against peak tension by the epsilon-constraint method",
+          pareto, kSweeps);
+  add_run(
+      app, process, "basin",
+      "Convergence regions of the nonlinear delayed arm by simulation: starts (or targets) that settle, over delays",
+      basin, kSweeps | kController | kOver);
   add_run(app, process, "design-force",
           "Internal-force design k_e with Ipopt: least total force for v_d >= v_min, K_ff >= kappa I", design_force,
           kNone);

@@ -26,7 +26,8 @@ void add_simulate(CLI::App& app, Process& process) {
   cmd->add_flag("--no-figures", o->no_figures, "Skip the PNG figures");
   cmd->callback([o, sample, &process] {
     io::Config c = o->config.load();
-    if (!o->controller.empty()) c.setup.controller.kind = parse_enum<control::ControllerKind>(o->controller, "--controller");
+    if (!o->controller.empty())
+      c.setup.controller.kind = parse_enum<control::ControllerKind>(o->controller, "--controller");
     if (sample->count() > 0) c.setup.solver.sample = o->sample;  // then validated as solver.sample
     c.validate();
     io::check_output_target(o->out);

@@ -28,7 +28,8 @@ void add_study(CLI::App& app, Process& process) {
   cmd->callback([o, &process] {
     const io::Config c = o->config.load();
     io::check_output_target(o->out);
-    agree(process, "study", c, fmt::format("out: {}\nresume: {}\n", io::output_path(o->out).string(), o->resume.resume));
+    agree(process, "study", c,
+          fmt::format("out: {}\nresume: {}\n", io::output_path(o->out).string(), o->resume.resume));
     const auto start = std::chrono::steady_clock::now();
     study::StudyOptions opts;
     opts.sweep.threads = o->threads;
@@ -61,7 +62,8 @@ void add_config(CLI::App& app, Process& process) {
     fmt::print("{}", io::documented_toml(c));
     // Not every command reaches both points (lk-map reaches neither, basin --over targets not
     // x_d): an unreachable one is told, not refused.
-    for (const auto& [field, x] : {std::pair{"scenario.x0", c.setup.task.x0}, std::pair{"scenario.x_d", c.setup.task.x_d}})
+    for (const auto& [field, x] :
+         {std::pair{"scenario.x0", c.setup.task.x0}, std::pair{"scenario.x_d", c.setup.task.x_d}})
       try {
         model::inverse_kinematics(c.setup.arm, x, c.setup.task.branch, field);
       } catch (const InputError& e) {

@@ -40,8 +40,9 @@ int main(int argc, char** argv) {
   // Built without MPI (-DMSKSTAB_MPI=OFF): under mpirun every process would run the whole command and
   // write the same output.
   if (mskstab::mpi::launched_by_mpi()) {
-    fmt::print(stderr, "error: this mskstab was built without MPI (-DMSKSTAB_MPI=OFF); run it without mpirun, or "
-                       "build it with MPI\n");
+    fmt::print(stderr,
+               "error: this mskstab was built without MPI (-DMSKSTAB_MPI=OFF); run it without mpirun, or "
+               "build it with MPI\n");
     return 2;
   }
   mskstab::app::Process process;
@@ -82,7 +83,8 @@ int main(int argc, char** argv) {
     return 2;
   } catch (const mskstab::Cancelled&) {
     agree_failed(fmt::format("it was interrupted by signal {}", static_cast<int>(g_signal)));
-    if (root) fmt::print(stderr, "mskstab: interrupted by signal {}; no output was written\n", static_cast<int>(g_signal));
+    if (root)
+      fmt::print(stderr, "mskstab: interrupted by signal {}; no output was written\n", static_cast<int>(g_signal));
     return 128 + (g_signal ? g_signal : SIGINT);
   } catch (const mskstab::InputError& e) {
     agree_failed(e.what());

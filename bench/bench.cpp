@@ -263,8 +263,14 @@ void BM_ConvergenceMap(benchmark::State& state, double grid) {
   state.counters["simulations/s"] = benchmark::Counter(double(sims), benchmark::Counter::kIsRate);
   state.counters["cells"] = double(cells);
 }
-BENCHMARK_CAPTURE(BM_ConvergenceMap, uniform_5mm_2threads, 0.005)->Unit(benchmark::kMillisecond)->Iterations(2)->UseRealTime();
-BENCHMARK_CAPTURE(BM_ConvergenceMap, refined_20_to_5mm_2threads, 0.02)->Unit(benchmark::kMillisecond)->Iterations(2)->UseRealTime();
+BENCHMARK_CAPTURE(BM_ConvergenceMap, uniform_5mm_2threads, 0.005)
+    ->Unit(benchmark::kMillisecond)
+    ->Iterations(2)
+    ->UseRealTime();
+BENCHMARK_CAPTURE(BM_ConvergenceMap, refined_20_to_5mm_2threads, 0.02)
+    ->Unit(benchmark::kMillisecond)
+    ->Iterations(2)
+    ->UseRealTime();
 
 void BM_ConvergenceOneByOne(benchmark::State& state) {
   const scenario::Setup setup = scenario::paper_setup();

@@ -51,9 +51,9 @@ TEST(Stop, SimulationSweepRootsAndScansStop) {
   EXPECT_THROW(sweep::for_each(1000, [](std::size_t, unsigned) {}, {.context = {.stop = stop}}), Cancelled);
   EXPECT_THROW(stability::characteristic_roots(y, stability::stopping({}, stop)), Cancelled);
   EXPECT_THROW(stability::delay_margins(y, 3.0, stability::stopping({}, stop)), Cancelled);
-  EXPECT_THROW(stability::scan_potential(sc.model, sc.controller.theta_d, model::uniform_k_e(200), model::Branch::Up,
-                                         {}, stop),
-               Cancelled);
+  EXPECT_THROW(
+      stability::scan_potential(sc.model, sc.controller.theta_d, model::uniform_k_e(200), model::Branch::Up, {}, stop),
+      Cancelled);
   EXPECT_THROW(stability::roots_analysis(scenario::paper_setup(), {}, stop), Cancelled);
 }
 
@@ -99,11 +99,10 @@ TEST(Stop, StoppingOneOfTwoConcurrentMapsLeavesTheOther) {
   std::thread a([&] {
     try {
       region::convergence_map(setup, o, {}, {.threads = 1, .context = {.stop = first.token()}});
-    } catch (const Cancelled&) {
-      cancelled = true;
-    }
+    } catch (const Cancelled&) { cancelled = true; }
   });
-  std::thread b([&] { finished = region::convergence_map(setup, o, {}, {.threads = 1, .context = {.stop = second.token()}}); });
+  std::thread b(
+      [&] { finished = region::convergence_map(setup, o, {}, {.threads = 1, .context = {.stop = second.token()}}); });
   first.request_stop();
   a.join();
   b.join();

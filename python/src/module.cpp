@@ -148,12 +148,18 @@ void flatten(const nlohmann::json& j, double*& out) {
 // JSON as Python objects; with `arrays`, arrays of numbers become float numpy arrays (null -> nan).
 py::object to_python(const nlohmann::json& j, bool arrays = true) {
   switch (j.type()) {
-    case nlohmann::json::value_t::null: return py::none();
-    case nlohmann::json::value_t::boolean: return py::bool_(j.get<bool>());
-    case nlohmann::json::value_t::number_integer: return py::int_(j.get<std::int64_t>());
-    case nlohmann::json::value_t::number_unsigned: return py::int_(j.get<std::uint64_t>());
-    case nlohmann::json::value_t::number_float: return py::float_(j.get<double>());
-    case nlohmann::json::value_t::string: return py::str(j.get<std::string>());
+    case nlohmann::json::value_t::null:
+      return py::none();
+    case nlohmann::json::value_t::boolean:
+      return py::bool_(j.get<bool>());
+    case nlohmann::json::value_t::number_integer:
+      return py::int_(j.get<std::int64_t>());
+    case nlohmann::json::value_t::number_unsigned:
+      return py::int_(j.get<std::uint64_t>());
+    case nlohmann::json::value_t::number_float:
+      return py::float_(j.get<double>());
+    case nlohmann::json::value_t::string:
+      return py::str(j.get<std::string>());
     case nlohmann::json::value_t::object: {
       py::dict d;
       for (auto it = j.begin(); it != j.end(); ++it) d[py::str(it.key())] = to_python(it.value(), arrays);
@@ -172,7 +178,8 @@ py::object to_python(const nlohmann::json& j, bool arrays = true) {
       for (const auto& e : j) l.append(to_python(e, arrays));
       return l;
     }
-    default: return py::none();
+    default:
+      return py::none();
   }
 }
 
@@ -223,15 +230,16 @@ double verdict_value(stability::Verdict v) {
 
 // ---- configurations ---------------------------------------------------------------------------
 
-
 // A Python str as UTF-8; a str that has none (a lone surrogate such as '\ud800') is bad input.
 std::string utf8(py::handle s, const std::string& key) {
   Py_ssize_t size = 0;
   const char* data = PyUnicode_AsUTF8AndSize(s.ptr(), &size);
   if (!data) {
     PyErr_Clear();
-    throw InputError(fmt::format("Invalid configuration: {} = {}; it is not valid text (a lone surrogate has no UTF-8 "
-                                 "form).", printable(key), printable(py::str(py::repr(s)).cast<std::string>())));
+    throw InputError(
+        fmt::format("Invalid configuration: {} = {}; it is not valid text (a lone surrogate has no UTF-8 "
+                    "form).",
+                    printable(key), printable(py::str(py::repr(s)).cast<std::string>())));
   }
   return std::string(data, static_cast<std::size_t>(size));
 }
@@ -267,9 +275,9 @@ void push_value(toml::array& out, py::handle v, const std::string& key, int dept
       PyErr_Clear();
     }
   }
-  throw InputError(fmt::format(
-      "Invalid configuration: {} = {}; it must be a number, a string, true or false, a list or a dict.", key,
-      printable(py::str(py::repr(v)).cast<std::string>())));
+  throw InputError(
+      fmt::format("Invalid configuration: {} = {}; it must be a number, a string, true or false, a list or a dict.",
+                  key, printable(py::str(py::repr(v)).cast<std::string>())));
 }
 void fill_table(toml::table& t, const py::dict& d, const std::string& prefix, int depth) {
   for (auto [k, v] : d) {
@@ -401,9 +409,9 @@ py::dict chart_dict(const stability::Chart& c, const char* x, const char* y) {
   std::vector<double> stable(c.verdict.size());
   std::transform(c.verdict.begin(), c.verdict.end(), stable.begin(), verdict_value);
   auto d = py::dict(py::arg(x) = array1(c.xs), py::arg(y) = array1(c.ys),
-             "spectral_abscissa"_a = grid<double>(c.spectral_abscissa, nx, ny), "stable"_a = grid<double>(stable, nx, ny),
-             "lk_target"_a = grid<bool>(c.lk_target, nx, ny),
-             "collocation_points"_a = grid<int>(c.collocation_points, nx, ny));
+                    "spectral_abscissa"_a = grid<double>(c.spectral_abscissa, nx, ny),
+                    "stable"_a = grid<double>(stable, nx, ny), "lk_target"_a = grid<bool>(c.lk_target, nx, ny),
+                    "collocation_points"_a = grid<int>(c.collocation_points, nx, ny));
   if (!c.lk_workspace.empty()) d["lk_workspace"] = grid<bool>(c.lk_workspace, nx, ny);  // gain charts only
   return d;
 }
@@ -417,29 +425,26 @@ py::dict region_map_dict(const region::Map& m) {
     evidence.append(to_string(c.evidence));
   }
   const py::object array = py::module_::import("numpy").attr("array");
-  return py::dict("delay"_a = m.delay, "fixed_end"_a = to_python(io::matrix(m.fixed_end)), "spacing"_a = m.spacing,
-                  "x"_a = rows(m.cells, 2, [](const region::Cell& c, py::ssize_t k) { return c.x[k]; }),
-                  "convergence"_a = array(convergence), "why_not_converged"_a = array(why),
-                  "evidence"_a = array(evidence),
-                  "status_at_t_final"_a = array(status),
-                  "simulated"_a = flags(m.cells, [](const region::Cell& c) { return c.simulated; }),
-                  "horizon"_a = column(m.cells, [](const region::Cell& c) { return c.simulated ? c.horizon : std::nan(""); }),
-                  "settling_time"_a = column(m.cells, [](const region::Cell& c) { return value_or_nan(c.settling_time); }),
-                  "settling_time_1mm"_a =
-                      column(m.cells, [](const region::Cell& c) { return value_or_nan(c.settling_time_1mm); }),
-                  "settling_time_5mm"_a =
-                      column(m.cells, [](const region::Cell& c) { return value_or_nan(c.settling_time_5mm); }),
-                  "peak_tension"_a = column(m.cells, [](const region::Cell& c) { return c.peak_tension; }),
-                  "final_error"_a = column(m.cells, [](const region::Cell& c) { return c.final_error; }),
-                  "lk"_a = flags(m.cells, [](const region::Cell& c) { return c.lk; }),
-                  "all_converge_radius"_a = m.all_converge_radius, "all_settled_radius"_a = m.all_settled_radius);
+  return py::dict(
+      "delay"_a = m.delay, "fixed_end"_a = to_python(io::matrix(m.fixed_end)), "spacing"_a = m.spacing,
+      "x"_a = rows(m.cells, 2, [](const region::Cell& c, py::ssize_t k) { return c.x[k]; }),
+      "convergence"_a = array(convergence), "why_not_converged"_a = array(why), "evidence"_a = array(evidence),
+      "status_at_t_final"_a = array(status),
+      "simulated"_a = flags(m.cells, [](const region::Cell& c) { return c.simulated; }),
+      "horizon"_a = column(m.cells, [](const region::Cell& c) { return c.simulated ? c.horizon : std::nan(""); }),
+      "settling_time"_a = column(m.cells, [](const region::Cell& c) { return value_or_nan(c.settling_time); }),
+      "settling_time_1mm"_a = column(m.cells, [](const region::Cell& c) { return value_or_nan(c.settling_time_1mm); }),
+      "settling_time_5mm"_a = column(m.cells, [](const region::Cell& c) { return value_or_nan(c.settling_time_5mm); }),
+      "peak_tension"_a = column(m.cells, [](const region::Cell& c) { return c.peak_tension; }),
+      "final_error"_a = column(m.cells, [](const region::Cell& c) { return c.final_error; }),
+      "lk"_a = flags(m.cells, [](const region::Cell& c) { return c.lk; }),
+      "all_converge_radius"_a = m.all_converge_radius, "all_settled_radius"_a = m.all_settled_radius);
 }
 
 constexpr const char* kConfigArgs = R"(
     config: None (the paper's configuration), a mskstab.Config, a dict ({"controller": {"delay": 0.2}}
         or {"controller.delay": 0.2}), or the path of a TOML file (as configs/paper.toml).
     overrides: "key=value" strings applied in order, as the command line's --set.)";
-
 
 }  // namespace
 
@@ -501,7 +506,8 @@ configs/paper.toml documents every key with its meaning, unit and rule (Config()
           py::arg("text"), py::arg("overrides") = std::vector<std::string>{},
           "The configuration of a TOML document given as a string.")
       .def_static(
-          "from_dict", [](const py::dict& d, const std::vector<std::string>& overrides) { return make_config(d, overrides); },
+          "from_dict",
+          [](const py::dict& d, const std::vector<std::string>& overrides) { return make_config(d, overrides); },
           py::arg("d"), py::arg("overrides") = std::vector<std::string>{},
           "The configuration of a dict of sections ({'controller': {'delay': 0.2}}; dotted keys are paths). "
           "Missing keys keep the paper's values.")
@@ -527,11 +533,12 @@ configs/paper.toml documents every key with its meaning, unit and rule (Config()
       .def(py::pickle([](const io::Config& c) { return io::to_toml_string(c); },
                       [](const std::string& text) { return io::config_from_toml_string(text, {}, "<pickle>"); }))
       .def("__copy__", [](const io::Config& c) { return c; })
-      .def("__deepcopy__", [](const io::Config& c, const py::object&) { return c; }, py::arg("memo"))
+      .def(
+          "__deepcopy__", [](const io::Config& c, const py::object&) { return c; }, py::arg("memo"))
       .def("__repr__", [](const io::Config& c) {
-        return fmt::format("mskstab.Config(controller={}, delay={} s, x0={}, x_d={})", to_string(c.setup.controller.kind),
-                           c.setup.controller.delay, io::matrix(c.setup.task.x0).dump(),
-                           io::matrix(c.setup.task.x_d).dump());
+        return fmt::format("mskstab.Config(controller={}, delay={} s, x0={}, x_d={})",
+                           to_string(c.setup.controller.kind), c.setup.controller.delay,
+                           io::matrix(c.setup.task.x0).dump(), io::matrix(c.setup.task.x_d).dump());
       });
 
   m.def(
@@ -569,10 +576,12 @@ v_d_positive, W_singular_value_ratio, arrangement, gains, units. FB has no feedf
       .def_readonly("reason", &simulation::Outcome::reason, "Why a run diverged; empty otherwise.")
       .def_readonly("settling_time_1mm", &simulation::Outcome::settling_time_1mm,
                     "t_s(1 mm) [s]: the earliest t after which |x - x_d| <= 1 mm; None when not settled.")
-      .def_readonly("settling_time_5mm", &simulation::Outcome::settling_time_5mm, "t_s(5 mm) [s]; None when not settled.")
+      .def_readonly("settling_time_5mm", &simulation::Outcome::settling_time_5mm,
+                    "t_s(5 mm) [s]; None when not settled.")
       .def_readonly("settling_time", &simulation::Outcome::settling_time,
                     "t_s(scenario.settle_eps) [s]; None when not settled.")
-      .def_readonly("peak_tension", &simulation::Outcome::peak_tension, "Largest applied tension over muscles and time [N].")
+      .def_readonly("peak_tension", &simulation::Outcome::peak_tension,
+                    "Largest applied tension over muscles and time [N].")
       .def_readonly("min_tension", &simulation::Outcome::min_tension, "Smallest applied tension [N].")
       .def_readonly("min_demanded_tension", &simulation::Outcome::min_demanded_tension,
                     "Smallest tension demanded before the clamp [N].")
@@ -654,8 +663,8 @@ dense solution (the rows of trajectory.csv), its outcome, and what produced it.)
 
   m.def(
       "simulate",
-      [](const py::object& config, const std::vector<std::string>& overrides, const std::optional<std::string>& controller,
-         std::optional<double> sample) {
+      [](const py::object& config, const std::vector<std::string>& overrides,
+         const std::optional<std::string>& controller, std::optional<double> sample) {
         io::Config c = make_config(config, overrides);
         set_enum(c.setup.controller.kind, controller, "controller");
         if (sample) c.setup.solver.sample = *sample;
@@ -684,10 +693,12 @@ error; bad input raises mskstab.InputError. Releases the GIL; Ctrl-C raises Keyb
           .c_str());
 
   // ---- roots
-  py::class_<RootsResult>(m, "Roots", "Certified characteristic roots and delay margins of the linearisation at the target.")
+  py::class_<RootsResult>(m, "Roots",
+                          "Certified characteristic roots and delay margins of the linearisation at the target.")
       .def_property_readonly(
           "verdict", [](const RootsResult& r) { return to_string(r.a.roots.verdict); },
-          "'stable', 'unstable' or 'undecided' (a budget ran out; see summary['limited_by']); summary['verdict_from'] says whether the root search or the delay scan decided.")
+          "'stable', 'unstable' or 'undecided' (a budget ran out; see summary['limited_by']); summary['verdict_from'] "
+          "says whether the root search or the delay scan decided.")
       .def_property_readonly(
           "spectral_abscissa", [](const RootsResult& r) { return r.a.roots.spectral_abscissa; },
           "max Re s over the roots found [1/s]; exact when complete.")
@@ -702,7 +713,8 @@ error; bad input raises mskstab.InputError. Releases the GIL; Ctrl-C raises Keyb
           "Every root in the certified region was found.")
       .def_property_readonly(
           "unstable_count", [](const RootsResult& r) { return r.a.roots.unstable_count; },
-          "Roots with Re s > 0 (with multiplicity); None when not known (search incomplete, or a root too close to the axis to place).")
+          "Roots with Re s > 0 (with multiplicity); None when not known (search incomplete, or a root too close to the "
+          "axis to place).")
       .def_property_readonly(
           "unstable_count_at_least", [](const RootsResult& r) { return r.a.roots.unstable_count_at_least; },
           "Roots found with Re s > 0, each verified, with multiplicity: a proven lower bound, complete or not.")
@@ -769,8 +781,9 @@ error; bad input raises mskstab.InputError. Releases the GIL; Ctrl-C raises Keyb
         io::Config c = make_config(config, overrides);
         set_enum(c.setup.controller.kind, controller, "controller");
         c.validate();
-        return run_released(
-            [c](const StopToken& stop) { return RootsResult{c, stability::roots_analysis(c.setup, c.analysis, stop)}; });
+        return run_released([c](const StopToken& stop) {
+          return RootsResult{c, stability::roots_analysis(c.setup, c.analysis, stop)};
+        });
       },
       py::arg("config") = py::none(), py::arg("overrides") = std::vector<std::string>{}, py::kw_only(),
       py::arg("controller") = py::none(),
@@ -783,16 +796,20 @@ stable_intervals (k, 2) [s], crossings (k, 2) [s, rad/s], summary (roots.json), 
           .c_str());
 
   // ---- lk-map
-  py::class_<LkMapResult>(m, "LkMap", R"(LK conditions (26)-(27) over the workspace grid, and LK-admissible diagonal gains.
+  py::class_<LkMapResult>(m, "LkMap",
+                          R"(LK conditions (26)-(27) over the workspace grid, and LK-admissible diagonal gains.
 Per grid point, shape (n,): c26, c27, delta, eta [N/m], eta_over_delta [1] (nan where delta <= 0),
 max_delay [s] (inf where none binds); x, theta (n, 2) [m], [rad].
 Gains: kp (nkp,) [N/m], kv (nkv,) [N s/m], lk_target, lk_workspace (nkv, nkp) bool.)")
       .def_property_readonly(
-          "x", [](const LkMapResult& r) { return rows(r.a.grid, 2, [](const auto& p, py::ssize_t k) { return p.x[k]; }); },
+          "x",
+          [](const LkMapResult& r) { return rows(r.a.grid, 2, [](const auto& p, py::ssize_t k) { return p.x[k]; }); },
           "Grid points (x, y), shape (n, 2) [m].")
       .def_property_readonly(
           "theta",
-          [](const LkMapResult& r) { return rows(r.a.grid, 2, [](const auto& p, py::ssize_t k) { return p.theta[k]; }); },
+          [](const LkMapResult& r) {
+            return rows(r.a.grid, 2, [](const auto& p, py::ssize_t k) { return p.theta[k]; });
+          },
           "Joint angles of the grid points, shape (n, 2) [rad].")
       .def_property_readonly(
           "c26", [](const LkMapResult& r) { return column(r.a.points, [](const auto& p) { return p.c26; }); },
@@ -811,7 +828,8 @@ Gains: kp (nkp,) [N/m], kv (nkv,) [N s/m], lk_target, lk_workspace (nkv, nkp) bo
           [](const LkMapResult& r) { return column(r.a.points, [](const auto& p) { return p.eta_over_delta; }); },
           "eta / delta [1]; nan where delta <= 0.")
       .def_property_readonly(
-          "max_delay", [](const LkMapResult& r) { return column(r.a.points, [](const auto& p) { return p.max_delay; }); },
+          "max_delay",
+          [](const LkMapResult& r) { return column(r.a.points, [](const auto& p) { return p.max_delay; }); },
           "Largest T with (26) and (27) [s]; inf where none binds.")
       .def_property_readonly(
           "kp", [](const LkMapResult& r) { return array1(r.a.admissible.kps); }, "Gain axis kp [N/m].")
@@ -830,8 +848,7 @@ Gains: kp (nkp,) [N/m], kv (nkv,) [N s/m], lk_target, lk_workspace (nkv, nkp) bo
           },
           "(26) and (27) hold over the whole workspace grid, shape (nkv, nkp).")
       .def_property_readonly(
-          "summary", [](const LkMapResult& r) { return to_python(io::lk_map_summary(r.a)); },
-          "summary.json as a dict.")
+          "summary", [](const LkMapResult& r) { return to_python(io::lk_map_summary(r.a)); }, "summary.json as a dict.")
       .def_readonly("config", &LkMapResult::config, "The configuration (mskstab.Config).")
       .def(
           "save",
@@ -866,7 +883,8 @@ over T (nx,) [s] x kp (ny,) [N/m] at the configured kv; arrays of shape (ny, nx)
 [1/s] (nan where undecided), stable (1, 0, nan = undecided), lk_target and (gains only) lk_workspace
 (bool), collocation_points. 'clamp_active_at_target' (bool) and 'linearisation_describes' (str): with the
 clamp active at the target (FB: every tension zero there) the charts are of the unclamped arm.)";
-  py::class_<ChartsResult>(m, "Charts", (std::string("Stability charts of FB+FF and FB (mskstab chart).") + chart_doc).c_str())
+  py::class_<ChartsResult>(m, "Charts",
+                           (std::string("Stability charts of FB+FF and FB (mskstab chart).") + chart_doc).c_str())
       .def_property_readonly(
           "fbff",
           [](const ChartsResult& r) {
@@ -886,7 +904,8 @@ clamp active at the target (FB: every tension zero there) the charts are of the 
           },
           "FB charts (K_ff = 0).")
       .def_property_readonly(
-          "summary", [](const ChartsResult& r) { return to_python(io::charts_summary(r.a)); }, "summary.json as a dict.")
+          "summary", [](const ChartsResult& r) { return to_python(io::charts_summary(r.a)); },
+          "summary.json as a dict.")
       .def_readonly("config", &ChartsResult::config, "The configuration (mskstab.Config).")
       .def(
           "save",
@@ -948,19 +967,19 @@ clamp active at the target (FB: every tension zero there) the charts are of the 
        kConfigArgs)
           .c_str());
 
-  py::class_<PotentialMapResult>(m, "PotentialMap",
-                                 "Uniqueness of P's minimum over a grid of targets, both arrangements (mskstab potential-map).")
+  py::class_<PotentialMapResult>(
+      m, "PotentialMap", "Uniqueness of P's minimum over a grid of targets, both arrangements (mskstab potential-map).")
       .def_property_readonly(
           "maps",
           [](const PotentialMapResult& r) {
             py::dict d;
             for (const auto& pm : r.a.maps)
-              d[py::str(to_string(pm.arrangement))] = py::dict(
-                  "x"_a = rows(pm.targets, 2, [](const auto& p, py::ssize_t k) { return p.x[k]; }),
-                  "theta"_a = rows(pm.targets, 2, [](const auto& p, py::ssize_t k) { return p.theta[k]; }),
-                  "v_d_positive"_a = flags(pm.cells, [](const auto& c) { return c.v_d_positive; }),
-                  "hessian_pd"_a = flags(pm.cells, [](const auto& c) { return c.hessian_pd; }),
-                  "unique_minimum"_a = flags(pm.cells, [](const auto& c) { return c.unique_minimum; }));
+              d[py::str(to_string(pm.arrangement))] =
+                  py::dict("x"_a = rows(pm.targets, 2, [](const auto& p, py::ssize_t k) { return p.x[k]; }),
+                           "theta"_a = rows(pm.targets, 2, [](const auto& p, py::ssize_t k) { return p.theta[k]; }),
+                           "v_d_positive"_a = flags(pm.cells, [](const auto& c) { return c.v_d_positive; }),
+                           "hessian_pd"_a = flags(pm.cells, [](const auto& c) { return c.hessian_pd; }),
+                           "unique_minimum"_a = flags(pm.cells, [](const auto& c) { return c.unique_minimum; }));
             return d;
           },
           "{'default': ..., 'paper-printed': ...}: x, theta (n, 2) [m], [rad]; v_d_positive, hessian_pd, "
@@ -980,10 +999,9 @@ clamp active at the target (FB: every tension zero there) the charts are of the 
       [](const py::object& config, const std::vector<std::string>& overrides, long long threads, bool progress) {
         const io::Config c = make_config(config, overrides);
         const sweep::SweepOptions sw = sweep_options(threads, progress);
-        return run_released(
-            [c, sw](const StopToken& stop) {
-              return PotentialMapResult{c, stability::potential_map_analysis(c.setup, c.analysis, with_stop(sw, stop))};
-            });
+        return run_released([c, sw](const StopToken& stop) {
+          return PotentialMapResult{c, stability::potential_map_analysis(c.setup, c.analysis, with_stop(sw, stop))};
+        });
       },
       py::arg("config") = py::none(), py::arg("overrides") = std::vector<std::string>{}, py::kw_only(),
       py::arg("threads") = 0, py::arg("progress") = false,
@@ -1044,10 +1062,9 @@ bisection_maps: the regional margin's bisection, in the order made, as maps.)")
         set_enum(c.basin.over, over, "over");
         c.validate();
         const sweep::SweepOptions sw = sweep_options(threads, progress);
-        return run_released(
-            [c, sw](const StopToken& stop) {
-              return BasinResult{c, region::basin_analysis(c.setup, c.basin, c.analysis.roots, with_stop(sw, stop))};
-            });
+        return run_released([c, sw](const StopToken& stop) {
+          return BasinResult{c, region::basin_analysis(c.setup, c.basin, c.analysis.roots, with_stop(sw, stop))};
+        });
       },
       py::arg("config") = py::none(), py::arg("overrides") = std::vector<std::string>{}, py::kw_only(),
       py::arg("controller") = py::none(), py::arg("over") = py::none(), py::arg("threads") = 0,
@@ -1074,7 +1091,9 @@ margin and the optional gain map. Returns a mskstab.Basin.
           "Objective of every evaluation, in order [1].")
       .def_property_readonly(
           "history_max_violation",
-          [](const TuneResult& r) { return column(r.r.summary.history, [](const auto& e) { return e.max_violation; }); },
+          [](const TuneResult& r) {
+            return column(r.r.summary.history, [](const auto& e) { return e.max_violation; });
+          },
           "Largest constraint violation of every evaluation [1].")
       .def_property_readonly(
           "history_x",
@@ -1085,7 +1104,8 @@ margin and the optional gain map. Returns a mskstab.Basin.
           },
           "Variables of every evaluation, shape (evaluations, len(variables)) (units as named).")
       .def_property_readonly(
-          "outcome", [](const TuneResult& r) { return r.r.resimulated; }, "The best gains re-simulated (mskstab.Outcome).")
+          "outcome", [](const TuneResult& r) { return r.r.resimulated; },
+          "The best gains re-simulated (mskstab.Outcome).")
       .def_property_readonly(
           "paper_outcome", [](const TuneResult& r) { return r.r.paper; },
           "The configured FB+FF gains re-simulated the same way.")
@@ -1123,11 +1143,13 @@ tension, with the [design] constraints. Returns a mskstab.Tuning.
        kConfigArgs)
           .c_str());
 
-  py::class_<ParetoResult>(m, "Pareto", R"(Front of settling time against peak tension (mskstab pareto). Per point, shape (k,):
+  py::class_<ParetoResult>(m, "Pareto",
+                           R"(Front of settling time against peak tension (mskstab pareto). Per point, shape (k,):
 peak_max [N] (the bound), kp [N/m], kv [N s/m], gamma [N], settling_time_1mm [s] (nan when not
 settled), peak_tension [N], feasible (bool).)")
       .def_property_readonly(
-          "peak_max", [](const ParetoResult& r) { return column(r.f.points, [](const auto& p) { return p.peak_max; }); },
+          "peak_max",
+          [](const ParetoResult& r) { return column(r.f.points, [](const auto& p) { return p.peak_max; }); },
           "The bound P_max of each point [N].")
       .def_property_readonly(
           "kp", [](const ParetoResult& r) { return column(r.f.points, [](const auto& p) { return p.x[0]; }); },
@@ -1146,7 +1168,9 @@ settled), peak_tension [N], feasible (bool).)")
           "t_s(1 mm) re-simulated [s]; nan when not settled.")
       .def_property_readonly(
           "peak_tension",
-          [](const ParetoResult& r) { return column(r.f.points, [](const auto& p) { return p.outcome.peak_tension; }); },
+          [](const ParetoResult& r) {
+            return column(r.f.points, [](const auto& p) { return p.outcome.peak_tension; });
+          },
           "Peak tension re-simulated [N].")
       .def_property_readonly(
           "feasible", [](const ParetoResult& r) { return flags(r.f.points, [](const auto& p) { return p.feasible; }); },
@@ -1155,7 +1179,8 @@ settled), peak_tension [N], feasible (bool).)")
           "paper_fbff", [](const ParetoResult& r) { return r.f.paper_fbff; },
           "The configured FB+FF gains re-simulated (mskstab.Outcome).")
       .def_property_readonly(
-          "paper_ff", [](const ParetoResult& r) { return r.f.paper_ff; }, "FF at its configured gamma (mskstab.Outcome).")
+          "paper_ff", [](const ParetoResult& r) { return r.f.paper_ff; },
+          "FF at its configured gamma (mskstab.Outcome).")
       .def_property_readonly(
           "summary", [](const ParetoResult& r) { return to_python(io::pareto_json(r.f)); }, "pareto.json as a dict.")
       .def_readonly("config", &ParetoResult::config, "The configuration (mskstab.Config).")
@@ -1175,7 +1200,8 @@ settled), peak_tension [N], feasible (bool).)")
           auto report = [&](std::size_t i, const design::ParetoPoint& p, double s) {
             if (progress) fmt::print(stderr, "pareto: {}\n", design::progress_line(p, i, c.design.pareto_points, s));
           };
-          return ParetoResult{c, design::pareto_front(c.setup, c.design, c.analysis.roots, report, with_stop(sw, stop))};
+          return ParetoResult{c,
+                              design::pareto_front(c.setup, c.design, c.analysis.roots, report, with_stop(sw, stop))};
         });
       },
       py::arg("config") = py::none(), py::arg("overrides") = std::vector<std::string>{}, py::kw_only(),
@@ -1205,8 +1231,9 @@ settled), peak_tension [N], feasible (bool).)")
       "design_force",
       [](const py::object& config, const std::vector<std::string>& overrides) {
         const io::Config c = make_config(config, overrides);
-        return run_released(
-            [c](const StopToken&) { return ForceDesignResult{c, design::force_design_analysis(c.setup, c.force)}; });
+        return run_released([c](const StopToken&) {
+          return ForceDesignResult{c, design::force_design_analysis(c.setup, c.force)};
+        });
       },
       py::arg("config") = py::none(), py::arg("overrides") = std::vector<std::string>{},
       (std::string("Internal-force design with Ipopt: least total internal force k_e subject to v_d >= v_min and\n"

@@ -58,7 +58,8 @@ E parse_enum(std::string_view name, std::string_view key) {
   if (const auto v = enum_from_name<E>(name)) return *v;
   const std::string_view section = key.substr(0, key.find('.'));
   throw InputError(fmt::format("Invalid {}: {} = \"{}\"; it must be {}.",
-                               section.starts_with("--") ? "option" : section, key, printable(name), enum_choices<E>()));
+                               section.starts_with("--") ? "option" : section, key, printable(name),
+                               enum_choices<E>()));
 }
 
 }  // namespace mskstab

@@ -77,7 +77,7 @@ inline Rule non_negative() { return {0.0, std::numeric_limits<double>::infinity(
 inline Rule at_least(double lo) { return {lo, std::numeric_limits<double>::infinity(), false, false, {}, {}}; }
 inline Rule closed(double lo, double hi) { return {lo, hi, false, false, {}, {}}; }
 inline Rule open(double lo, double hi) { return {lo, hi, true, true, {}, {}}; }
-inline Rule half_open(double lo, double hi) { return {lo, hi, false, true, {}, {}}; }  // [lo, hi)
+inline Rule half_open(double lo, double hi) { return {lo, hi, false, true, {}, {}}; }    // [lo, hi)
 inline Rule open_closed(double lo, double hi) { return {lo, hi, true, false, {}, {}}; }  // (lo, hi]
 inline Rule finite() { return {}; }
 
@@ -130,7 +130,9 @@ class FieldValidator {
 
   void number(std::string_view k, const double& v, const Doc& d) { check(k, -1, v, d); }
   template <class Int>
-  void integer(std::string_view k, const Int& v, const Doc& d) { check(k, -1, static_cast<double>(v), d); }
+  void integer(std::string_view k, const Int& v, const Doc& d) {
+    check(k, -1, static_cast<double>(v), d);
+  }
   void boolean(std::string_view, const bool&, const Doc&) {}
   void text(std::string_view, const std::string&, const Doc&) {}
   template <class E>
@@ -149,8 +151,8 @@ class FieldValidator {
   void range(std::string_view k, const double& lo, const double& hi, const Doc& d) {
     if (d.rule.holds(lo) && d.rule.holds(hi) && lo < hi) return;
     const std::string key = join_key(prefix_, k);
-    throw InputError(fmt::format("Invalid {}: {} = [{}, {}]{}{}; both ends must be {} and min < max.", section_of(key), key,
-                                 lo, hi, d.unit.empty() ? "" : " ", d.unit, d.rule.text()));
+    throw InputError(fmt::format("Invalid {}: {} = [{}, {}]{}{}; both ends must be {} and min < max.", section_of(key),
+                                 key, lo, hi, d.unit.empty() ? "" : " ", d.unit, d.rule.text()));
   }
   void pair(std::string_view k, const int& a, const int& b, const Doc& d) {
     check(k, 0, a, d);
@@ -160,7 +162,8 @@ class FieldValidator {
   void points(std::string_view k, const std::vector<P>& v, const Doc& d) {
     for (std::size_t i = 0; i < v.size(); ++i)
       for (int j = 0; j < 2; ++j)
-        if (!d.rule.holds(v[i][j])) rule_broken(fmt::format("{}[{}][{}]", join_key(prefix_, k), i + 1, j + 1), v[i][j], d);
+        if (!d.rule.holds(v[i][j]))
+          rule_broken(fmt::format("{}[{}][{}]", join_key(prefix_, k), i + 1, j + 1), v[i][j], d);
   }
   template <class F>
   void table(std::string_view k, std::string_view, F&& describe) {

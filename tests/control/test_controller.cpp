@@ -108,8 +108,8 @@ TEST(Controller, ClampIsActiveAtTheTargetWhereAnyVdSitsOnOrOutsideTheClampInterv
   int top = 0;
   c.tension_max = c.v_d.maxCoeff(&top);
   EXPECT_EQ(muscles_clamped_at_target(c), std::vector<int>{top});
-  EXPECT_NE(linearisation_describes(c).find(fmt::format("v_d_i >= tension_max = {:g} N for muscles {}", c.tension_max,
-                                                        top + 1)),
+  EXPECT_NE(linearisation_describes(c).find(
+                fmt::format("v_d_i >= tension_max = {:g} N for muscles {}", c.tension_max, top + 1)),
             std::string::npos);
 }
 

@@ -63,10 +63,10 @@ inline std::vector<ConfigKey> documented_keys() {
 
 // What one generated input is.
 struct ConfigInput {
-  std::string toml;                    // the file's text
-  std::vector<std::string> overrides;  // --set key=value, in order
+  std::string toml;                       // the file's text
+  std::vector<std::string> overrides;     // --set key=value, in order
   std::vector<std::string> mutated_keys;  // the keys whose values were mutated
-  std::string kind;                    // which mutation, for the counts
+  std::string kind;                       // which mutation, for the counts
 };
 
 class ConfigInputGenerator {
@@ -76,18 +76,66 @@ class ConfigInputGenerator {
 
   // A value for `k`: its example, a variation in range, or a hostile value of some kind.
   std::string value(const ConfigKey& k) {
-    static const std::vector<std::string> hostile = {
-        "0", "-0.0", "-1", "1", "2", "1e-300", "1e300", "nan", "inf", "-inf", "+inf", "-nan", "4294967298",
-        "9223372036854775807", "-9223372036854775808", "99999999999999999999", "4.9", "1e10", "1e-19", "0.5",
-        "\"abc\"", "\"\"", "true", "false", "[]", "[1]", "[1, 2, 3]", "[\"a\", \"b\"]", "{ a = 1 }",
-        "1979-05-27T07:32:00Z", "07:32:00", "[[1, 2], [3, 4]]", "[nan, 1]", "[inf, inf]", "[1e10, 24]",
-        "[4.9, 2.9]", "[0, 0]", "[-1, 1]", "[5, 1]", "[1, -1]", "[0.3, 0.1]", "[1e300, 1e300]", "\"rk4 \"",
-        "\"RK4\"", "\"GN_NOPE\"", "\"default\"", "\"custom\"", "\"paper-printed\"", "\"\\u00e9\"", "0x10", "1_000"};
+    static const std::vector<std::string> hostile = {"0",
+                                                     "-0.0",
+                                                     "-1",
+                                                     "1",
+                                                     "2",
+                                                     "1e-300",
+                                                     "1e300",
+                                                     "nan",
+                                                     "inf",
+                                                     "-inf",
+                                                     "+inf",
+                                                     "-nan",
+                                                     "4294967298",
+                                                     "9223372036854775807",
+                                                     "-9223372036854775808",
+                                                     "99999999999999999999",
+                                                     "4.9",
+                                                     "1e10",
+                                                     "1e-19",
+                                                     "0.5",
+                                                     "\"abc\"",
+                                                     "\"\"",
+                                                     "true",
+                                                     "false",
+                                                     "[]",
+                                                     "[1]",
+                                                     "[1, 2, 3]",
+                                                     "[\"a\", \"b\"]",
+                                                     "{ a = 1 }",
+                                                     "1979-05-27T07:32:00Z",
+                                                     "07:32:00",
+                                                     "[[1, 2], [3, 4]]",
+                                                     "[nan, 1]",
+                                                     "[inf, inf]",
+                                                     "[1e10, 24]",
+                                                     "[4.9, 2.9]",
+                                                     "[0, 0]",
+                                                     "[-1, 1]",
+                                                     "[5, 1]",
+                                                     "[1, -1]",
+                                                     "[0.3, 0.1]",
+                                                     "[1e300, 1e300]",
+                                                     "\"rk4 \"",
+                                                     "\"RK4\"",
+                                                     "\"GN_NOPE\"",
+                                                     "\"default\"",
+                                                     "\"custom\"",
+                                                     "\"paper-printed\"",
+                                                     "\"\\u00e9\"",
+                                                     "0x10",
+                                                     "1_000"};
     switch (pick(6)) {
-      case 0: return k.example;
-      case 1: return scaled(k.example);
-      case 2: return element_mutated(k.example);
-      default: return hostile[pick(hostile.size())];
+      case 0:
+        return k.example;
+      case 1:
+        return scaled(k.example);
+      case 2:
+        return element_mutated(k.example);
+      default:
+        return hostile[pick(hostile.size())];
     }
   }
 
@@ -118,38 +166,37 @@ class ConfigInputGenerator {
       }
     } else if (kind == 8) {  // structure: deep nesting, long strings, unknown and misspelt keys
       in.kind = "structure";
-      static const std::vector<std::string> shapes = {
-          "a = " + std::string(5000, '[') + std::string(5000, ']') + "\n",
-          "[" + std::string(3000, 'a') + "]\n",
-          "[scenario]\nbranch = \"" + std::string(20000, 'x') + "\"\n",
-          "[arm]\nm1 = 1.0\nm1 = 2.0\n",
-          "[arm]\n[arm]\n",
-          "arm = 1\n",
-          "[arm.m1]\nx = 1\n",
-          "[controller]\nfbff = 3\n",
-          "[[arm]]\nm1 = 1\n",
-          "[[design.scenario]]\n",
-          "[[design.scenario]]\nx0 = [0.2, 0.4]\nfoo = 1\n",
-          "[[muscles.custom]]\norigin = [0, 0]\n",
-          "[design]\nscenario = 5\n",
-          "[design.force]\ntargets = [[0.9, 0.1]]\n",
-          "[design.force]\ntargets = []\n",
-          "[design.force]\ntargets = [[-0.2, 0.2], [nan, 0.2]]\n",
-          "[muscles]\narrangement = \"custom\"\n",
-          "\xef\xbb\xbf[arm]\nm1 = 1.68\n",
-          std::string("[arm]\nm1 = 1.68\0\n", 16),
-          "[arm]\r\nm1 = 1.68\r\n",
-          "[scenario]\nbranch = \"up\\ndown\"\n",
-          "[arnm]\nm1 = 1\n",
-          "[arm]\nM1 = 1\n"};
+      static const std::vector<std::string> shapes = {"a = " + std::string(5000, '[') + std::string(5000, ']') + "\n",
+                                                      "[" + std::string(3000, 'a') + "]\n",
+                                                      "[scenario]\nbranch = \"" + std::string(20000, 'x') + "\"\n",
+                                                      "[arm]\nm1 = 1.0\nm1 = 2.0\n",
+                                                      "[arm]\n[arm]\n",
+                                                      "arm = 1\n",
+                                                      "[arm.m1]\nx = 1\n",
+                                                      "[controller]\nfbff = 3\n",
+                                                      "[[arm]]\nm1 = 1\n",
+                                                      "[[design.scenario]]\n",
+                                                      "[[design.scenario]]\nx0 = [0.2, 0.4]\nfoo = 1\n",
+                                                      "[[muscles.custom]]\norigin = [0, 0]\n",
+                                                      "[design]\nscenario = 5\n",
+                                                      "[design.force]\ntargets = [[0.9, 0.1]]\n",
+                                                      "[design.force]\ntargets = []\n",
+                                                      "[design.force]\ntargets = [[-0.2, 0.2], [nan, 0.2]]\n",
+                                                      "[muscles]\narrangement = \"custom\"\n",
+                                                      "\xef\xbb\xbf[arm]\nm1 = 1.68\n",
+                                                      std::string("[arm]\nm1 = 1.68\0\n", 16),
+                                                      "[arm]\r\nm1 = 1.68\r\n",
+                                                      "[scenario]\nbranch = \"up\\ndown\"\n",
+                                                      "[arnm]\nm1 = 1\n",
+                                                      "[arm]\nM1 = 1\n"};
       in.toml = shapes[pick(shapes.size())];
     } else {  // malformed overrides
       in.kind = "malformed override";
-      static const std::vector<std::string> bad = {"x",           "=1",         "arm.m1",      "arm.m1=",
-                                                   "arm..m1=1",   "arm.m1=1=2", "arm=1",       "arm.m1.x=1",
-                                                   "[arm]=1",     ".m1=1",      "arm.=1",      " arm.m1 = 2 ",
-                                                   "arm.m1=[1,",  "arm.m1=\"",  "arm.m1=1 2",  "design.scenario=1",
-                                                   "=",           "a.b.c.d.e=1", "muscles.h=1e400"};
+      static const std::vector<std::string> bad = {"x",          "=1",          "arm.m1",         "arm.m1=",
+                                                   "arm..m1=1",  "arm.m1=1=2",  "arm=1",          "arm.m1.x=1",
+                                                   "[arm]=1",    ".m1=1",       "arm.=1",         " arm.m1 = 2 ",
+                                                   "arm.m1=[1,", "arm.m1=\"",   "arm.m1=1 2",     "design.scenario=1",
+                                                   "=",          "a.b.c.d.e=1", "muscles.h=1e400"};
       in.overrides.push_back(bad[pick(bad.size())]);
     }
     return in;
@@ -182,9 +229,15 @@ class ConfigInputGenerator {
     while (std::getline(in, item, ',')) items.push_back(item);
     static const std::vector<std::string> element = {"nan", "inf", "-1", "0", "1e300", "\"x\"", "true", "[]"};
     switch (pick(3)) {
-      case 0: items[pick(items.size())] = element[pick(element.size())]; break;
-      case 1: items.pop_back(); break;
-      default: items.push_back(items.back()); break;
+      case 0:
+        items[pick(items.size())] = element[pick(element.size())];
+        break;
+      case 1:
+        items.pop_back();
+        break;
+      default:
+        items.push_back(items.back());
+        break;
     }
     std::string out = "[";
     for (std::size_t i = 0; i < items.size(); ++i) out += (i ? "," : "") + items[i];

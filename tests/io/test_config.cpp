@@ -177,8 +177,8 @@ TEST(Config, DeepNestingIsRefusedWhateverTheDepth) {
 
 // Issue 25: --set $'arm.m1=1.68\nm2 = 300' set m1 and dropped the rest without a word.
 TEST(Config, AnOverrideIsOneValue) {
-  for (const char* bad : {"arm.m1=1.68\nm2 = 300", "arm.m1=1.68\n[arm]\nm2 = 300", "controller.type=fb\nx",
-                          "arm.m1=1.68\r\nm2=3"})
+  for (const char* bad :
+       {"arm.m1=1.68\nm2 = 300", "arm.m1=1.68\n[arm]\nm2 = 300", "controller.type=fb\nx", "arm.m1=1.68\r\nm2=3"})
     test::ExpectInputError([&] { load_config(std::nullopt, {bad}); }, {"Invalid override", "one TOML value"});
   EXPECT_DOUBLE_EQ(load_config(std::nullopt, {"arm.m1=1.68 # a comment"}).setup.arm.m1, 1.68);
   EXPECT_EQ(load_config(std::nullopt, {"controller.type=fb"}).setup.controller.kind, control::ControllerKind::Fb);

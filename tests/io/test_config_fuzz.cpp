@@ -24,7 +24,8 @@ bool names_a_key(std::string message, const std::vector<test::ConfigKey>& keys) 
   message = std::regex_replace(message, std::regex("\\[[0-9]+\\]"), "");
   if (message.find("--set") != std::string::npos || message.find("--config") != std::string::npos) return true;
   for (const auto& k : keys)
-    if (message.find(k.path()) != std::string::npos || (!k.table.empty() && message.find(k.table + " ") != std::string::npos))
+    if (message.find(k.path()) != std::string::npos ||
+        (!k.table.empty() && message.find(k.table + " ") != std::string::npos))
       return true;
   for (const char* top : {"arm", "muscles", "controller", "scenario", "solver", "analysis", "design"})
     if (message.find(std::string(": ") + top + " = ") != std::string::npos) return true;

@@ -95,8 +95,7 @@ TEST(OutputDirectory, AFailedRunLeavesTheEarlierOutputAndNoTrace) {
     OutputDirectory out(target);
     write_text(out.path() / "new.csv", "x\n");
     throw InputError("the run fails after writing a file");
-  } catch (const InputError&) {
-  }
+  } catch (const InputError&) {}
   EXPECT_EQ(names(target), (std::set<std::string>{OutputDirectory::kMarker, "old.csv"}));
   EXPECT_EQ(names(root), (std::set<std::string>{"run"}));
 }
@@ -169,7 +168,8 @@ TEST(OutputDirectory, RefusesASymbolicLinkBeforeAnyWork) {
   }
   std::ofstream(root / "file") << "x";
   test::ExpectInputError([&] { check_output_target(root / "file" / "sub" / "run"); }, {"is a file, not a directory"});
-  for (const char* t : {"", ".", "./", ".."}) test::ExpectInputError([&] { check_output_target(t); }, {"names no directory"});
+  for (const char* t : {"", ".", "./", ".."})
+    test::ExpectInputError([&] { check_output_target(t); }, {"names no directory"});
   EXPECT_EQ(names(root), (std::set<std::string>{"empty", "earlier", "file"}));
 }
 
@@ -207,8 +207,9 @@ TEST(Output, AFigureThatCannotBeWrittenIsAnError) {
   ::setenv("MSKSTAB_PLOT_DIR", scripts.c_str(), 1);
   const auto script = [&](const std::string& body) { std::ofstream(scripts / "plots.py") << "import sys\n" << body; };
   OutputDirectory out(root / "run");
-  script("print('plots.py: cannot write\\t' + sys.argv[2] + '/position.png\\tFile too large', file=sys.stderr)\n"
-         "sys.exit(3)\n");
+  script(
+      "print('plots.py: cannot write\\t' + sys.argv[2] + '/position.png\\tFile too large', file=sys.stderr)\n"
+      "sys.exit(3)\n");
   test::ExpectInputError([&] { plot("simulation", {out.path().string()}); },
                          {(root / "run" / "position.png").string(), "File too large"});
   script("raise RuntimeError('a bug in a figure')\n");

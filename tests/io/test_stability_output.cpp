@@ -59,7 +59,8 @@ TEST(StabilityOutput, RootsJsonCarriesTheCertificateAndIsConsistent) {
   EXPECT_EQ(fbff["delay_margin_reason"], "none: stable for every delay in [0, 1] s");
   EXPECT_EQ(fbff["message"].get<std::string>().find("unclamped"), std::string::npos);
   EXPECT_FALSE(fbff.contains("clamped_target"));
-  const nlohmann::json unclamped = roots_json(stability::roots_analysis(test::setup_of({test::clamp(false)}), coarse()));
+  const nlohmann::json unclamped =
+      roots_json(stability::roots_analysis(test::setup_of({test::clamp(false)}), coarse()));
   EXPECT_EQ(unclamped["clamp_active_at_target"], false);
   // An uncertified margin: null with its reason and what is proven.
   stability::RootsAnalysis c = a;
@@ -84,7 +85,8 @@ TEST(StabilityOutput, RootsJsonCarriesTheCertificateAndIsConsistent) {
 }
 
 TEST(StabilityOutput, ChartSummarySaysWhatTheLinearisationDescribes) {
-  const nlohmann::json s = charts_summary(stability::charts_analysis(scenario::paper_setup(), coarse(), {.threads = 2}));
+  const nlohmann::json s =
+      charts_summary(stability::charts_analysis(scenario::paper_setup(), coarse(), {.threads = 2}));
   EXPECT_EQ(s["fbff"]["clamp_active_at_target"], false);
   EXPECT_EQ(s["fbff"]["linearisation_describes"], "arm");
   EXPECT_EQ(s["fb"]["clamp_active_at_target"], true);

@@ -92,7 +92,9 @@ study::PaperStudy small_study() {
 
 TEST(StudyOutput, ReportIsRenderedFromTheTypedResults) {
   const std::string md = study_report(small_study(), false);
-  EXPECT_NE(md.find("| FB+FF | Kp = 12 I, Kv = 2.5 I, gamma = 200 | settled | 1.234 | 1.234 | 200.0 |"), std::string::npos) << md;
+  EXPECT_NE(md.find("| FB+FF | Kp = 12 I, Kv = 2.5 I, gamma = 200 | settled | 1.234 | 1.234 | 200.0 |"),
+            std::string::npos)
+      << md;
   EXPECT_NE(md.find("| FB | undecided | -1.5000 |"), std::string::npos);
   EXPECT_NE(md.find("n/a (incomplete)"), std::string::npos);  // no unstable count without completeness
   EXPECT_NE(md.find("| 0.2500 |"), std::string::npos);        // FB's delay margin
@@ -103,12 +105,13 @@ TEST(StudyOutput, ReportIsRenderedFromTheTypedResults) {
   EXPECT_NE(md.find("## Nonlinear convergence regions"), std::string::npos);
   EXPECT_NE(md.find("| none: stable for every delay | 0.45 s | 100 % | 100 % | 7 (0) |"), std::string::npos) << md;
   EXPECT_NE(md.find("| 0.6 | 75.00 % | 50 | 75.00 % | 75.00 % | 50 | 75.00 % |"), std::string::npos) << md;
-  EXPECT_NE(md.find("1 do not, of which the simulated: 1 at rest away from the target; 1 of these had the tension clamp act"),
-            std::string::npos)
+  EXPECT_NE(
+      md.find("1 do not, of which the simulated: 1 at rest away from the target; 1 of these had the tension clamp act"),
+      std::string::npos)
       << md;
   EXPECT_EQ(md.find("nan"), std::string::npos);
   EXPECT_EQ(md.find("= inf"), std::string::npos);
-  EXPECT_EQ(md.find("!["), std::string::npos);  // no figures linked when none were drawn
+  EXPECT_EQ(md.find("!["), std::string::npos);            // no figures linked when none were drawn
   EXPECT_EQ(md.find("Across gains"), std::string::npos);  // no gain map in this study
   study::PaperStudy with_gains = small_study();
   region::GainMap g;
@@ -122,12 +125,13 @@ TEST(StudyOutput, ReportIsRenderedFromTheTypedResults) {
   g.cells[3].linear = stability::Verdict::Stable;
   g.simulations = 21;
   with_gains.basin_fbff.gains_map = g;
-  EXPECT_NE(study_report(with_gains, false)
-                .find("on a 2 x 2 grid, kp in [2, 50] N/m, kv in [0.5, 10] N s/m; each point a start-point map on a "
-                      "40 mm grid, 21 starts simulated; `regions/fbff/gains.csv`): every start converges at 3 of 4 gain "
-                      "pairs. The linearisation is certified stable at 1, and at 1 of those some start does not "
-                      "converge"),
-            std::string::npos)
+  EXPECT_NE(
+      study_report(with_gains, false)
+          .find("on a 2 x 2 grid, kp in [2, 50] N/m, kv in [0.5, 10] N s/m; each point a start-point map on a "
+                "40 mm grid, 21 starts simulated; `regions/fbff/gains.csv`): every start converges at 3 of 4 gain "
+                "pairs. The linearisation is certified stable at 1, and at 1 of those some start does not "
+                "converge"),
+      std::string::npos)
       << study_report(with_gains, false);
   EXPECT_NE(study_report(small_study(), true).find("![End-point position](fig3_position.png)"), std::string::npos);
 }

@@ -117,11 +117,12 @@ TEST(ConvergenceMap, TheRefinedMapEqualsTheFullGridCellForCell) {
                         << (r.simulated ? " (simulated)" : " (inferred)");
         }
       }
-      std::printf("%s T = %g: %zu cells, %zu differ; not converging %zu, not settled by t_f %zu; %zu runs against "
-                  "%zu, %zu inferred, check %zu samples (%zu wrong)\n",
-                  std::string(to_string(kind)).c_str(), T, full.cells.size(), differ,
-                  full.counts.not_converged, full.cells.size() - full.settled_by_t_final.settled,
-                  refined.runs, full.runs, refined.inferred, refined.check.samples, refined.check.disagreements);
+      std::printf(
+          "%s T = %g: %zu cells, %zu differ; not converging %zu, not settled by t_f %zu; %zu runs against "
+          "%zu, %zu inferred, check %zu samples (%zu wrong)\n",
+          std::string(to_string(kind)).c_str(), T, full.cells.size(), differ, full.counts.not_converged,
+          full.cells.size() - full.settled_by_t_final.settled, refined.runs, full.runs, refined.inferred,
+          refined.check.samples, refined.check.disagreements);
       runs_refined += refined.runs;
       runs_full += full.runs;
     }
@@ -179,7 +180,9 @@ TEST(ConvergenceMap, TheInferenceCheckFindsAndRefinesWhatTheRulesMiss) {
 // Every branch of the verdict.
 TEST(Verdict, EveryBranch) {
   const double T = 0.3, tf = 5, eps = 1e-3;
-  auto v = [&](RunFacts r, double horizon, bool last, bool local) { return verdict(r, horizon, last, local, T, tf, eps); };
+  auto v = [&](RunFacts r, double horizon, bool last, bool local) {
+    return verdict(r, horizon, last, local, T, tf, eps);
+  };
   using C = Convergence;
   using E = Evidence;
   using N = NotConverged;

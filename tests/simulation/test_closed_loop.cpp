@@ -81,8 +81,9 @@ TEST(ClosedLoop, DelayedFeedbackIsInterpolatedFromTheStoredFactorsAndTheirRates)
   EXPECT_LT(worst_point, 1e-13);
   EXPECT_LT(worst_rate, 1e-7);
   EXPECT_LT(worst_between, 1e-4);
-  std::printf("at points %.3g, rates against central differences %.3g, mid-interval against u_b of the Hermite state %.3g\n",
-              worst_point, worst_rate, worst_between);
+  std::printf(
+      "at points %.3g, rates against central differences %.3g, mid-interval against u_b of the Hermite state %.3g\n",
+      worst_point, worst_rate, worst_between);
 }
 
 // Where the arm swings fast through a steep Jhat (this start of the paper's 5 mm map, theta1 near

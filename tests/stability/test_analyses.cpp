@@ -52,10 +52,10 @@ TEST(Analyses, TheDelayScanDecidesWhereTheRootSearchCannot) {
 // the last one listed holds only roots found), and says what its linearisation describes: FB has
 // every tension zero at the target, so its linearisation is the unclamped arm's.
 TEST(Analyses, RootsAnalysisCertifiesItsListAndSaysWhatTheLinearisationDescribes) {
-  const RootsAnalysis listed = roots_analysis(
-      test::setup_of({test::delay(1.32424), test::target(Vec2(0.2573, -0.2664)),
-                      test::gains(ControllerKind::FbFf, 23.9917, 5.4325, 233.7037)}),
-      coarse());
+  const RootsAnalysis listed =
+      roots_analysis(test::setup_of({test::delay(1.32424), test::target(Vec2(0.2573, -0.2664)),
+                                     test::gains(ControllerKind::FbFf, 23.9917, 5.4325, 233.7037)}),
+                     coarse());
   EXPECT_EQ(listed.roots.listed_certified, listed.options.count);
   const RootsAnalysis fb = roots_analysis(test::setup_of({test::controller(ControllerKind::Fb)}), coarse());
   EXPECT_TRUE(fb.clamp_active_at_target);

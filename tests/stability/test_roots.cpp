@@ -311,7 +311,7 @@ TEST(CertifiedRoots, TheListedRootsAreTheRightmostOrLabelledAsFoundOnly) {
   ASSERT_EQ(eight.roots.size(), 8u);
   EXPECT_EQ(eight.listed_certified, 8);
   EXPECT_LT(std::abs(eight.roots.back() - Complex(-1.0046, 15.72)), 1e-2);  // was -1.1947 + 15.883i
-  o.count = 13;  // down to the third pair the list skipped
+  o.count = 13;                                                             // down to the third pair the list skipped
   const Roots r = characteristic_roots(y, o);
   ASSERT_EQ(r.roots.size(), 13u);
   EXPECT_EQ(r.listed_certified, 13);

@@ -6,9 +6,9 @@
 #include <atomic>
 #include <cmath>
 #include <csignal>
-#include <filesystem>
 #include <cstddef>
 #include <cstdint>
+#include <filesystem>
 #include <fstream>
 #include <stdexcept>
 
@@ -35,12 +35,21 @@ struct TwoSweeps {
   std::vector<Result> a, b;
   void operator()(std::size_t fail_at = SIZE_MAX) {
     const SweepOptions o{.threads = 2, .context = {.checkpoint = checkpoint}};
-    a = map<Result>(n1, [&](std::size_t i, unsigned) { ++calls; return f(i); }, o);
-    b = map<Result>(n2, [&](std::size_t i, unsigned) {
+    a = map<Result>(
+        n1,
+        [&](std::size_t i, unsigned) {
+          ++calls;
+          return f(i);
+        },
+        o);
+    b = map<Result>(
+        n2,
+        [&](std::size_t i, unsigned) {
           if (i == fail_at) throw std::runtime_error("stopped");
           ++calls;
           return f(i + n1);
-        }, o);
+        },
+        o);
   }
 };
 
@@ -134,10 +143,12 @@ TEST_F(CheckpointTest, DamagedHeadersAndOtherRunsRecordsAreNotUsed) {
     other.resume = false;
     fs::rename(dir, dir.string() + ".keep");
     Checkpoint cp(other);
-    EXPECT_THROW(map<Result>(5000, [](std::size_t i, unsigned) {
-                   if (i == 4000) throw std::runtime_error("stopped");
-                   return Result{-1.0, -1};  // wrong for run A
-                 }, {.threads = 1, .context = {.checkpoint = &cp}}),
+    EXPECT_THROW(map<Result>(5000,
+                             [](std::size_t i, unsigned) {
+                               if (i == 4000) throw std::runtime_error("stopped");
+                               return Result{-1.0, -1};  // wrong for run A
+                             },
+                             {.threads = 1, .context = {.checkpoint = &cp}}),
                  std::runtime_error);
   }
   for (const auto& e : fs::directory_iterator(dir))
@@ -163,7 +174,8 @@ TEST_F(CheckpointTest, DamagedHeadersAndOtherRunsRecordsAreNotUsed) {
 TEST_F(CheckpointTest, AnUnwritableCheckpointDoesNotStopTheRun) {
   fs::create_directories(dir.parent_path());
   std::ofstream(dir.string() + ".blocker") << "x";
-  Checkpoint cp({.dir = fs::path(dir.string() + ".blocker") / "inside", .identity = "x", .interval = 0, .resume = false});
+  Checkpoint cp(
+      {.dir = fs::path(dir.string() + ".blocker") / "inside", .identity = "x", .interval = 0, .resume = false});
   TwoSweeps r;
   r.checkpoint = &cp;
   r();

@@ -37,9 +37,9 @@ struct Gains {
   template <class A>
   void describe(A& a, ControllerKind kind) {
     if (has_feedback(kind)) {
-      a.numbers("Kp", kp,
-                Doc("N/m", open_closed(0, kMaxKp).with_note("Kp positive definite"), "diagonal of Kp")
-                    .one_number_sets_all());
+      a.numbers(
+          "Kp", kp,
+          Doc("N/m", open_closed(0, kMaxKp).with_note("Kp positive definite"), "diagonal of Kp").one_number_sets_all());
       a.numbers("Kv", kv,
                 Doc("N s/m", open_closed(0, kMaxKv).with_note("Kv positive definite"), "diagonal of Kv")
                     .one_number_sets_all());
@@ -143,8 +143,8 @@ inline FeedbackSplit feedback_split(const Mat26& W, const Mat26& Wdot, const Mat
   Mat2 Ainv;
   Ainv << A(1, 1) * inv_det, -A(0, 1) * inv_det, -A(1, 0) * inv_det, A(0, 0) * inv_det;
   const Mat62 Jhat = W.transpose() * (Ainv * J.transpose());
-  const Mat62 Jhat_rate =
-      (Wdot.transpose() - W.transpose() * (Ainv * Adot)) * (Ainv * J.transpose()) + W.transpose() * (Ainv * Jdot.transpose());
+  const Mat62 Jhat_rate = (Wdot.transpose() - W.transpose() * (Ainv * Adot)) * (Ainv * J.transpose()) +
+                          W.transpose() * (Ainv * Jdot.transpose());
   FeedbackSplit s;
   const Vec2 p = kp.cwiseProduct(x_error);
   s.a = -Jhat * p;

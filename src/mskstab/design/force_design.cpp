@@ -155,7 +155,8 @@ ForceDesign design_force(const model::ArmModel& m, const std::vector<Vec2>& thet
 }
 
 std::vector<Vec2> force_design_thetas(const scenario::Setup& setup, const ForceDesignOptions& o) {
-  if (o.targets.empty()) return {model::inverse_kinematics(setup.arm, setup.task.x_d, setup.task.branch, "scenario.x_d")};
+  if (o.targets.empty())
+    return {model::inverse_kinematics(setup.arm, setup.task.x_d, setup.task.branch, "scenario.x_d")};
   std::vector<Vec2> thetas;
   for (std::size_t i = 0; i < o.targets.size(); ++i)
     thetas.push_back(model::inverse_kinematics(setup.arm, o.targets[i], setup.task.branch,

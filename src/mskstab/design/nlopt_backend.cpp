@@ -7,8 +7,8 @@
 #include <nlopt.hpp>
 
 #include "mskstab/design/problem.hpp"
-#include "mskstab/stop.hpp"
 #include "mskstab/error.hpp"
+#include "mskstab/stop.hpp"
 
 namespace mskstab::design {
 
@@ -116,13 +116,9 @@ std::string run_stage(const Problem& p, nlopt::algorithm alg, int max_eval, cons
   std::string term;
   try {
     term = nlopt_result_to_string(static_cast<nlopt_result>(opt.optimize(x, f)));
-  } catch (const nlopt::roundoff_limited&) {
-    term = "NLOPT_ROUNDOFF_LIMITED";
-  } catch (const nlopt::forced_stop&) {
+  } catch (const nlopt::roundoff_limited&) { term = "NLOPT_ROUNDOFF_LIMITED"; } catch (const nlopt::forced_stop&) {
     term = "NLOPT_FORCED_STOP";
-  } catch (const std::exception& e) {
-    term = std::string("NLOPT_FAILURE: ") + e.what();
-  }
+  } catch (const std::exception& e) { term = std::string("NLOPT_FAILURE: ") + e.what(); }
   return term;
 }
 
@@ -179,8 +175,8 @@ SolverSummary solve_nlopt(const Problem& problem, const NloptOptions& o) {
   const bool failed = term.find("FAILURE") != std::string::npos;
   // What the last stage reached (a global stage that used its budget, polished by a local stage
   // that converged, ends "MAXEVAL_REACHED + XTOL_REACHED": converged locally, not proven optimal).
-  const bool converged = last == "SUCCESS" || last == "XTOL_REACHED" || last == "FTOL_REACHED" ||
-                         last == "STOPVAL_REACHED";
+  const bool converged =
+      last == "SUCCESS" || last == "XTOL_REACHED" || last == "FTOL_REACHED" || last == "STOPVAL_REACHED";
   const bool budget = last == "MAXEVAL_REACHED" || last == "MAXTIME_REACHED";
   s.status = !s.feasible ? SolverStatus::Infeasible
              : failed    ? SolverStatus::Failed

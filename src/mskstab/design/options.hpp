@@ -101,15 +101,18 @@ struct TuningOptions {
     a.text("local_algorithm", nlopt.local_algorithm,
            {"", {}, "NLopt local polish (LN_COBYLA, LN_BOBYQA, LD_SLSQP, ...); \"\" for none"});
     a.integer("max_evaluations", nlopt.max_evaluations, {"", closed(1, 1e7), "global stage budget"});
-    a.integer("local_evaluations", nlopt.local_evaluations, {"", closed(0, 1e7), "local stage budget; 0 = no local stage"});
+    a.integer("local_evaluations", nlopt.local_evaluations,
+              {"", closed(0, 1e7), "local stage budget; 0 = no local stage"});
     a.integer("seed", nlopt.seed, {"", closed(0, 4294967295.0), "NLopt's random seed (stochastic algorithms)"});
     a.integer("ipopt_iterations", ipopt.max_iterations, {"", closed(1, 1e6), "Ipopt iteration limit"});
     a.integer("pareto_points", pareto_points, {"", closed(2, 1000), "epsilon-constraint points of mskstab pareto"});
     a.range("pareto_peak_range", pareto_peak_min, pareto_peak_max,
             {"N", positive(), "range of the peak-tension bound P_max"});
     a.boolean("pareto_warm_start", pareto_warm_start,
-              {"", {}, "start each point from the previous feasible one (a chain); false: every point from the "
-                       "configured gains, solved independently on every core and MPI process"});
+              {"",
+               {},
+               "start each point from the previous feasible one (a chain); false: every point from the "
+               "configured gains, solved independently on every core and MPI process"});
     a.tables("scenario", scenarios, "robust tuning: any number of start/target/delay triples (default: [scenario])",
              [](auto& t, DesignScenario& s) { s.describe(t); });
   }

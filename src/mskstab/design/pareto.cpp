@@ -13,7 +13,8 @@
 namespace mskstab::design {
 
 std::string progress_line(const ParetoPoint& p, std::size_t index, std::size_t count, double seconds) {
-  return fmt::format("[{}/{}] P_max = {:.1f} N: t_s(1 mm) = {} s, peak {:.1f} N ({:.1f} s)", index + 1, count, p.peak_max,
+  return fmt::format("[{}/{}] P_max = {:.1f} N: t_s(1 mm) = {} s, peak {:.1f} N ({:.1f} s)", index + 1, count,
+                     p.peak_max,
                      p.outcome.settling_time_1mm ? fmt::format("{:.4f}", *p.outcome.settling_time_1mm) : "-",
                      p.outcome.peak_tension, seconds);
 }
@@ -53,7 +54,8 @@ ParetoFront pareto_front(const scenario::Setup& setup, const TuningOptions& o, c
   ParetoFront f;
   auto add_point = [&](int i, Tuner& tuner, const Vector& x, bool feasible, std::string termination) {
     const DesignPoint d = tuner.evaluate(x);
-    ParetoPoint pt{tuner.options().peak_max, x, d.gains, feasible, std::move(termination), resimulate(setup, d.gains, stop)};
+    ParetoPoint pt{tuner.options().peak_max,        x, d.gains, feasible, std::move(termination),
+                   resimulate(setup, d.gains, stop)};
     if (progress) progress(static_cast<std::size_t>(i), pt, elapsed());
     f.points.push_back(std::move(pt));
   };

@@ -67,9 +67,11 @@ std::vector<ResolvedScenario> design_scenarios(const scenario::Setup& base, cons
   std::vector<ResolvedScenario> out;
   for (std::size_t i = 0; i < o.scenarios.size(); ++i) {
     const DesignScenario& s = o.scenarios[i];
-    out.push_back({s.x0.value_or(base.task.x0), s.x_d.value_or(base.task.x_d), s.delay.value_or(base.controller.delay)});
+    out.push_back(
+        {s.x0.value_or(base.task.x0), s.x_d.value_or(base.task.x_d), s.delay.value_or(base.controller.delay)});
     model::inverse_kinematics(base.arm, out.back().x0, base.task.branch, fmt::format("design.scenario[{}].x0", i + 1));
-    model::inverse_kinematics(base.arm, out.back().x_d, base.task.branch, fmt::format("design.scenario[{}].x_d", i + 1));
+    model::inverse_kinematics(base.arm, out.back().x_d, base.task.branch,
+                              fmt::format("design.scenario[{}].x_d", i + 1));
   }
   if (out.empty()) out.push_back({base.task.x0, base.task.x_d, base.controller.delay});
   return out;
@@ -140,7 +142,8 @@ Tuner::Tuner(const scenario::Setup& base, TuningOptions options, stability::Root
   base_.solver.dde.method = o_.method;
   base_.solver.dde.step = o_.step;
   require(base.task.t_final / kSmoothSample <= simulation::kMaxSamples,
-          "Invalid design: scenario.t_final = {} s is too long for the tuner's {} s sampling of the tensions; at most {:g} s.",
+          "Invalid design: scenario.t_final = {} s is too long for the tuner's {} s sampling of the tensions; at most "
+          "{:g} s.",
           base.task.t_final, kSmoothSample, simulation::kMaxSamples * kSmoothSample);
   scenarios_ = design_scenarios(base, o_);
   for (const ResolvedScenario& sc : scenarios_)

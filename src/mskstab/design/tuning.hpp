@@ -23,16 +23,16 @@ struct DesignPoint {
   control::Gains gains;
   bool valid = true;  // false when the gains are rejected (e.g. v_d not positive)
   std::string reason;
-  double settling_time = 0;                                       // t_s(settle_eps), penalised when not settled [s]
-  std::optional<double> settling_time_1mm, settling_time_5mm;     // of the first scenario [s]
-  double peak_tension = 0, min_demanded_tension = 0;              // [N]
-  double spectral_abscissa = 0;                                   // certified upper bound [1/s]
+  double settling_time = 0;                                    // t_s(settle_eps), penalised when not settled [s]
+  std::optional<double> settling_time_1mm, settling_time_5mm;  // of the first scenario [s]
+  double peak_tension = 0, min_demanded_tension = 0;           // [N]
+  double spectral_abscissa = 0;                                // certified upper bound [1/s]
   // In some scenario the tension clamp is active at the target (control::clamp_active_at_target):
   // spectral_abscissa, and so the decay constraint, are then of the unclamped arm's linearisation.
   bool clamp_active_at_target = false;
-  double c26 = 0, c27 = 0;                                        // (26), (27) at the target [N/m]
-  double itse = 0;                                                // integral of t |x - x_d|^2 [m^2 s^2]
-  double smooth_peak = 0, smooth_min = 0;                         // smooth max / min of the tensions [N]
+  double c26 = 0, c27 = 0;                 // (26), (27) at the target [N/m]
+  double itse = 0;                         // integral of t |x - x_d|^2 [m^2 s^2]
+  double smooth_peak = 0, smooth_min = 0;  // smooth max / min of the tensions [N]
 };
 
 // The design scenarios resolved against the setup (an empty field is the setup's) and checked:

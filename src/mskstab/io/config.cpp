@@ -31,7 +31,8 @@ std::string describe(const toml::node& n) {
   if (const auto* v = n.as_boolean()) return v->get() ? "true" : "false";
   if (n.is_table()) return "a table";
   if (const auto* a = n.as_array()) {
-    if (a->is_array_of_tables()) return fmt::format("an array of {} table{} ([[...]])", a->size(), a->size() == 1 ? "" : "s");
+    if (a->is_array_of_tables())
+      return fmt::format("an array of {} table{} ([[...]])", a->size(), a->size() == 1 ? "" : "s");
     std::string out = "[";
     for (std::size_t i = 0; i < a->size() && i < 8; ++i) out += (i ? ", " : "") + describe(*a->get(i));
     return out + (a->size() > 8 ? ", ...]" : "]");
@@ -516,9 +517,7 @@ class NestingScan {
         }
         skip_line();
       }
-    } catch (const TooDeep&) {
-      return line_;
-    }
+    } catch (const TooDeep&) { return line_; }
     return 0;
   }
 
@@ -554,7 +553,7 @@ class NestingScan {
   void skip_string() {
     const char q = s_[i_];
     const std::size_t step = q == '"' ? 2 : 1;  // an escape in a basic string skips the next character
-    if (at(i_ + 1, q) && at(i_ + 2, q)) {     // a multi-line string, which may end in up to 5 quotes
+    if (at(i_ + 1, q) && at(i_ + 2, q)) {       // a multi-line string, which may end in up to 5 quotes
       i_ += 3;
       while (i_ < s_.size() && !(s_[i_] == q && at(i_ + 1, q) && at(i_ + 2, q))) {
         if (s_[i_] == '\n') ++line_;
@@ -658,8 +657,7 @@ void apply_override(toml::table& root, const std::string& assignment) {
   require(parts <= static_cast<std::size_t>(kMaxNesting),
           "Invalid override: --set {}; the key has {} parts, at most {} (nesting limit).", shown, parts, kMaxNesting);
   require(NestingScan("v = " + text, static_cast<int>(parts) - 1).run() == 0,
-          "Invalid override: --set {}; the value is nested deeper than {} levels (nesting limit).", shown,
-          kMaxNesting);
+          "Invalid override: --set {}; the value is nested deeper than {} levels (nesting limit).", shown, kMaxNesting);
   toml::table parsed;
   try {
     parsed = toml::parse("v = " + text);
@@ -726,8 +724,8 @@ Config config_from_toml_string(const std::string& text, const std::vector<std::s
   try {
     root = toml::parse(text, source);
   } catch (const toml::parse_error& e) {
-    throw InputError(
-        fmt::format("Invalid configuration: {} line {}: {}", source, e.source().begin.line, printable(e.description(), 200)));
+    throw InputError(fmt::format("Invalid configuration: {} line {}: {}", source, e.source().begin.line,
+                                 printable(e.description(), 200)));
   }
   return from_table(root, overrides);
 }

@@ -51,8 +51,8 @@ nlohmann::json tune_json(const design::TuneResult& r) {
   j["solver"] = mskstab::to_string(o.solver);
   j["algorithm"] = design::algorithm_name(o);
   j["termination"] = r.summary.termination;
-  j["message"] = r.decay_constraint_note.empty() ? r.summary.message
-                                                 : r.summary.message + "; " + r.decay_constraint_note;
+  j["message"] =
+      r.decay_constraint_note.empty() ? r.summary.message : r.summary.message + "; " + r.decay_constraint_note;
   j["objective"] = number(r.summary.objective);
   j["max_constraint_violation"] = number(r.summary.max_violation);
   j["in_tuner"] = {{"settling_time", valid(d.settling_time)},
@@ -139,23 +139,22 @@ nlohmann::json design_force_json(const design::ForceDesignResult& r) {
                    {"theta_d", matrix(r.thetas[i])},
                    {"v_d", matrix(d.v_d[i])},
                    {"K_ff_eigenvalues", matrix(d.stiffness_eigenvalues[i])}});
-  nlohmann::json j{
-      {"k_e", matrix(d.k_e)},
-      {"targets", per},
-      {"total_force", number(d.total_force)},
-      {"uniform", {{"gamma", number(d.uniform_gamma)}, {"total_force", number(d.uniform_total_force)}}},
-      {"reduction", number(d.reduction())},
-      {"v_min", r.options.v_min},
-      {"kappa", r.options.kappa},
-      {"status", mskstab::to_string(d.summary.status)},
-      {"converged", d.summary.converged},
-      {"termination", d.summary.termination},
-      {"message", d.summary.message},
-      {"solver", mskstab::to_string(r.options.solver)},
-      {"evaluations", d.summary.evaluations},
-      {"wall_time", r.wall_time},
-      {"units", {{"k_e", "N"}, {"v_d", "N"}, {"total_force", "N"}, {"K_ff_eigenvalues", "N m/rad"}}},
-      {"version", version()}};
+  nlohmann::json j{{"k_e", matrix(d.k_e)},
+                   {"targets", per},
+                   {"total_force", number(d.total_force)},
+                   {"uniform", {{"gamma", number(d.uniform_gamma)}, {"total_force", number(d.uniform_total_force)}}},
+                   {"reduction", number(d.reduction())},
+                   {"v_min", r.options.v_min},
+                   {"kappa", r.options.kappa},
+                   {"status", mskstab::to_string(d.summary.status)},
+                   {"converged", d.summary.converged},
+                   {"termination", d.summary.termination},
+                   {"message", d.summary.message},
+                   {"solver", mskstab::to_string(r.options.solver)},
+                   {"evaluations", d.summary.evaluations},
+                   {"wall_time", r.wall_time},
+                   {"units", {{"k_e", "N"}, {"v_d", "N"}, {"total_force", "N"}, {"K_ff_eigenvalues", "N m/rad"}}},
+                   {"version", version()}};
   return j;
 }
 

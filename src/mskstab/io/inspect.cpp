@@ -40,7 +40,8 @@ nlohmann::json inspect_json(const scenario::Setup& c, const std::optional<Vec2>&
   nlohmann::json j =
       theta ? inspect_json(m, *theta, k_e)
             : inspect_json(m, control::make_controller(m, c.controller, c.task.x_d, c.task.branch).theta_d, k_e);
-  j["gains"] = {{"controller", mskstab::to_string(c.controller.kind)}, {"gamma", ff ? c.controller.gains().gamma : 0.0}};
+  j["gains"] = {{"controller", mskstab::to_string(c.controller.kind)},
+                {"gamma", ff ? c.controller.gains().gamma : 0.0}};
   return j;
 }
 

@@ -5,17 +5,17 @@
 #include <cerrno>
 #include <cmath>
 #include <cstdint>
-#include <cstring>
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
 #include <fstream>
 #include <mutex>
 #include <sstream>
 
 #include <fcntl.h>
 #include <signal.h>
-#include <sys/wait.h>
 #include <stdio.h>
+#include <sys/wait.h>
 #include <unistd.h>
 
 #include <fmt/format.h>
@@ -68,8 +68,8 @@ std::string shown_path(const fs::path& p) {
 void ensure_directory(const fs::path& dir) {
   std::error_code ec;
   fs::create_directories(dir, ec);
-  require(!ec && fs::is_directory(dir), "Invalid output: --out {}; the directory cannot be created ({}).", shown_path(dir),
-          ec.message());
+  require(!ec && fs::is_directory(dir), "Invalid output: --out {}; the directory cannot be created ({}).",
+          shown_path(dir), ec.message());
 }
 
 namespace {
@@ -104,7 +104,7 @@ bool running(long pid) {
   std::ifstream stat(fmt::format("/proc/{}/stat", pid));
   std::string line;
   if (!std::getline(stat, line)) return true;  // no /proc: kill's answer stands
-  const auto paren = line.rfind(')');            // "pid (comm) S ...": the state follows the name
+  const auto paren = line.rfind(')');          // "pid (comm) S ...": the state follows the name
   return paren == std::string::npos || paren + 2 >= line.size() || (line[paren + 2] != 'Z' && line[paren + 2] != 'X');
 }
 
@@ -172,7 +172,8 @@ void check_output_target(const fs::path& out) {
   const fs::file_status st = fs::symlink_status(target, ec);
   require(!fs::is_symlink(st),
           "Invalid output: --out {} is a symbolic link (to {}); give the directory itself, since the output directory "
-          "is replaced as a whole.", target.string(), fs::read_symlink(target, ec).string());
+          "is replaced as a whole.",
+          target.string(), fs::read_symlink(target, ec).string());
   if (!fs::exists(st)) {
     // Its parents are made when the output is written: the nearest that exists must be a directory.
     fs::path p = target.parent_path();
@@ -181,12 +182,16 @@ void check_output_target(const fs::path& out) {
             target.string(), p.string());
     return;
   }
-  require(fs::is_directory(target, ec), "Invalid output: --out {} is a file; it must be a directory (new, empty or an earlier "
-                                        "mskstab output).", target.string());
+  require(fs::is_directory(target, ec),
+          "Invalid output: --out {} is a file; it must be a directory (new, empty or an earlier "
+          "mskstab output).",
+          target.string());
   const bool empty = fs::is_empty(target, ec);
-  require(empty || fs::exists(target / OutputDirectory::kMarker, ec),
-          "Invalid output: --out {} holds files that mskstab did not write (no {}); choose a new or empty directory, since "
-          "the output directory is replaced as a whole.", target.string(), OutputDirectory::kMarker);
+  require(
+      empty || fs::exists(target / OutputDirectory::kMarker, ec),
+      "Invalid output: --out {} holds files that mskstab did not write (no {}); choose a new or empty directory, since "
+      "the output directory is replaced as a whole.",
+      target.string(), OutputDirectory::kMarker);
 }
 
 fs::path output_path(const fs::path& out) {
@@ -219,7 +224,8 @@ OutputDirectory::OutputDirectory(fs::path target, const sweep::RunContext& conte
   try {
     ensure_directory(staging_);
     write_text(staging_ / kMarker, fmt::format("mskstab {}: this directory is one run's output; the next run into "
-                                               "it replaces it as a whole.\n", version()));
+                                               "it replaces it as a whole.\n",
+                                               version()));
   } catch (...) {  // no destructor runs: undo here
     unstage(staging_);
     fs::remove_all(staging_, ec);
@@ -259,7 +265,8 @@ void OutputDirectory::commit() {
     }
     if (errno != ENOENT) break;  // the target vanished between the two calls (a concurrent commit): retry
   }
-  throw InputError(fmt::format("Invalid output: --out {} cannot be replaced ({}).", target_.string(), std::strerror(errno)));
+  throw InputError(
+      fmt::format("Invalid output: --out {} cannot be replaced ({}).", target_.string(), std::strerror(errno)));
 }
 
 void write_json(const fs::path& file, const nlohmann::json& j) { write_text(file, j.dump(2) + "\n"); }

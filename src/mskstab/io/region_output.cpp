@@ -30,45 +30,46 @@ nlohmann::json convergence_counts(const region::ConvergenceCounts& c) {
             {"diverged", c.diverged}}}};
 }
 nlohmann::json status_counts(const region::StatusCounts& c) {
-  return {{"settled", c.settled}, {"not_settled", c.not_settled}, {"diverged", c.diverged}, {"not_inferred", c.unknown}};
+  return {
+      {"settled", c.settled}, {"not_settled", c.not_settled}, {"diverged", c.diverged}, {"not_inferred", c.unknown}};
 }
 
 nlohmann::json map_json(const Map& m, const char* role) {
   const auto& c = m.counts;
-  nlohmann::json j = {
-      {"delay", m.delay},
-      {"map", role},
-      {"points", c.total()},
-      {"simulations", m.simulations},
-      {"runs", m.runs},
-      {"wall_time", m.wall_time},
-      {"inferred", m.inferred},
-      {"refinement_saving", region::refinement_saving(m)},
-      {"inference_check",
-       {{"rounds", m.check.rounds},
-        {"samples", m.check.samples},
-        {"disagreements", m.check.disagreements},
-        {"last_round_samples", m.check.last_samples},
-        {"wrong_inferred_share_95", m.check.error_bound}}},
-      {"excluded_targets", m.excluded_targets},
-      {"convergence", convergence_counts(c)},
-      {"converging_share", fraction(c.converging(), c.total())},
-      {"all_converge", m.all_converge()},
-      {"all_converge_radius", value_or_null(m.all_converge_radius)},
-      {"settled_by_t_final", status_counts(m.settled_by_t_final)},
-      {"settled_share", fraction(m.settled_by_t_final.settled, m.settled_by_t_final.total())},
-      {"all_settled_radius", value_or_null(m.all_settled_radius)},
-      {"clamp_active_not_converging", m.clamp_active_not_converging},
-      {"settling_time_1mm", quantiles_json(m.settling_time_1mm)},
-      {"peak_tension", quantiles_json(m.peak_tension)}};
+  nlohmann::json j = {{"delay", m.delay},
+                      {"map", role},
+                      {"points", c.total()},
+                      {"simulations", m.simulations},
+                      {"runs", m.runs},
+                      {"wall_time", m.wall_time},
+                      {"inferred", m.inferred},
+                      {"refinement_saving", region::refinement_saving(m)},
+                      {"inference_check",
+                       {{"rounds", m.check.rounds},
+                        {"samples", m.check.samples},
+                        {"disagreements", m.check.disagreements},
+                        {"last_round_samples", m.check.last_samples},
+                        {"wrong_inferred_share_95", m.check.error_bound}}},
+                      {"excluded_targets", m.excluded_targets},
+                      {"convergence", convergence_counts(c)},
+                      {"converging_share", fraction(c.converging(), c.total())},
+                      {"all_converge", m.all_converge()},
+                      {"all_converge_radius", value_or_null(m.all_converge_radius)},
+                      {"settled_by_t_final", status_counts(m.settled_by_t_final)},
+                      {"settled_share", fraction(m.settled_by_t_final.settled, m.settled_by_t_final.total())},
+                      {"all_settled_radius", value_or_null(m.all_settled_radius)},
+                      {"clamp_active_not_converging", m.clamp_active_not_converging},
+                      {"settling_time_1mm", quantiles_json(m.settling_time_1mm)},
+                      {"peak_tension", quantiles_json(m.peak_tension)}};
   if (m.over == region::Over::Starts)
-    j["local_decay"] = {{"available", m.local.available},
-                        {"linearisation", mskstab::to_string(m.local.linear)},
-                        {"spectral_abscissa", number(m.local.spectral_abscissa)},
-                        {"clamp_active_at_target", m.local.clamp_at_target},
-                        {"mean_gain_linearisation", m.local.clamp_at_target ? nlohmann::json(mskstab::to_string(m.local.mean_gain))
-                                                                            : nlohmann::json(nullptr)},
-                        {"small_gain_product", number(m.local.small_gain_product)}};
+    j["local_decay"] = {
+        {"available", m.local.available},
+        {"linearisation", mskstab::to_string(m.local.linear)},
+        {"spectral_abscissa", number(m.local.spectral_abscissa)},
+        {"clamp_active_at_target", m.local.clamp_at_target},
+        {"mean_gain_linearisation",
+         m.local.clamp_at_target ? nlohmann::json(mskstab::to_string(m.local.mean_gain)) : nlohmann::json(nullptr)},
+        {"small_gain_product", number(m.local.small_gain_product)}};
   return j;
 }
 
@@ -89,8 +90,7 @@ void cells_rows(Csv& csv, const Map& m, const std::string& role) {
 
 Csv basin_csv(const region::DelaySweep& d) {
   Csv csv({"delay [s]", "map", "x [m]", "y [m]", "convergence", "why_not_converged", "evidence", "status_at_t_final",
-           "simulated [1]",
-           "checked [1]", "horizon [s]", "t_s [s]", "t_s_1mm [s]", "t_s_5mm [s]", "peak_tension [N]",
+           "simulated [1]", "checked [1]", "horizon [s]", "t_s [s]", "t_s_1mm [s]", "t_s_5mm [s]", "peak_tension [N]",
            "clamp_active_fraction [1]", "final_error [m]", "lk [1]"});
   for (const Map& m : d.maps) cells_rows(csv, m, "sweep");
   for (const Map& m : d.bisection) cells_rows(csv, m, "bisection");
@@ -124,7 +124,8 @@ nlohmann::json basin_summary(const region::BasinAnalysis& a) {
       {"swept", d.swept},
       {"lower_bound_only", d.margin_is_lower_bound},
       {"non_monotone", d.non_monotone},
-      {"ended_by_delay", d.first_failure_above ? nlohmann::json(d.maps[*d.first_failure_above].delay) : nlohmann::json(nullptr)},
+      {"ended_by_delay",
+       d.first_failure_above ? nlohmann::json(d.maps[*d.first_failure_above].delay) : nlohmann::json(nullptr)},
       {"resolution", d.margin_resolution},
       {"region_radius", d.region_radius},
       {"region", d.region_radius > 0 ? "disc around the fixed end" : "whole grid"},
@@ -147,8 +148,8 @@ nlohmann::json basin_summary(const region::BasinAnalysis& a) {
   }
   s["simulations"] = a.simulations;
   s["runs"] = a.runs;
-  s["wall_time"] = {{"sweep", a.sweep_time}, {"bisection", a.bisection_time}, {"gain_map", a.gain_map_time},
-                    {"total", a.wall_time}};
+  s["wall_time"] = {
+      {"sweep", a.sweep_time}, {"bisection", a.bisection_time}, {"gain_map", a.gain_map_time}, {"total", a.wall_time}};
   s["runs_per_second"] = a.wall_time > 0 ? double(a.runs) / a.wall_time : 0.0;
   return s;
 }
@@ -156,20 +157,48 @@ nlohmann::json basin_summary(const region::BasinAnalysis& a) {
 nlohmann::json write_basin(const fs::path& dir, const region::BasinAnalysis& a, const Figures& figures) {
   ensure_directory(dir);
   basin_csv(a.sweep).write(dir / "basin.csv");
-  Csv delays({"delay [s]", "map", "points", "simulations", "runs", "inferred", "check_samples", "check_disagreements",
-              "converged", "slow", "not_converged", "still_moving", "at_rest_elsewhere", "in_band_without_evidence",
+  Csv delays({"delay [s]",
+              "map",
+              "points",
+              "simulations",
+              "runs",
+              "inferred",
+              "check_samples",
+              "check_disagreements",
+              "converged",
+              "slow",
+              "not_converged",
+              "still_moving",
+              "at_rest_elsewhere",
+              "in_band_without_evidence",
               "diverged",
-              "converging_share [1]", "all_converge_radius [m]", "settled_by_t_final", "settled_share [1]",
+              "converging_share [1]",
+              "all_converge_radius [m]",
+              "settled_by_t_final",
+              "settled_share [1]",
               "all_settled_radius [m]"});
   auto delay_row = [&](const Map& m, const char* role) {
     const auto& c = m.counts;
-    delays.row(std::vector<CsvCell>{
-        m.delay, std::string(role), double(c.total()), double(m.simulations), double(m.runs), double(m.inferred),
-        double(m.check.samples), double(m.check.disagreements), double(c.converged), double(c.slow),
-        double(c.not_converged), double(c.still_moving), double(c.at_rest_elsewhere), double(c.in_band),
-        double(c.diverged),
-        fraction(c.converging(), c.total()), value_or_nan(m.all_converge_radius), double(m.settled_by_t_final.settled),
-        fraction(m.settled_by_t_final.settled, m.settled_by_t_final.total()), value_or_nan(m.all_settled_radius)});
+    delays.row(std::vector<CsvCell>{m.delay,
+                                    std::string(role),
+                                    double(c.total()),
+                                    double(m.simulations),
+                                    double(m.runs),
+                                    double(m.inferred),
+                                    double(m.check.samples),
+                                    double(m.check.disagreements),
+                                    double(c.converged),
+                                    double(c.slow),
+                                    double(c.not_converged),
+                                    double(c.still_moving),
+                                    double(c.at_rest_elsewhere),
+                                    double(c.in_band),
+                                    double(c.diverged),
+                                    fraction(c.converging(), c.total()),
+                                    value_or_nan(m.all_converge_radius),
+                                    double(m.settled_by_t_final.settled),
+                                    fraction(m.settled_by_t_final.settled, m.settled_by_t_final.total()),
+                                    value_or_nan(m.all_settled_radius)});
   };
   for (const Map& m : a.sweep.maps) delay_row(m, "sweep");
   for (const Map& m : a.sweep.bisection) delay_row(m, "bisection");
@@ -177,18 +206,16 @@ nlohmann::json write_basin(const fs::path& dir, const region::BasinAnalysis& a, 
   if (a.gains_map) {
     const region::GainMap& g = *a.gains_map;
     const bool kv = g.axes == region::GainAxes::KpKv;
-    Csv gains({"kp [N/m]", kv ? "kv [N s/m]" : "gamma [N]", "points", "converged", "slow", "not_converged",
-               "diverged", "converging_share [1]", "all_converge_radius [m]",
-               "settled_share [1]", "simulations", "linear_stable [1]", "spectral_abscissa [1/s]", "lk_target [1]",
-               "controller_exists [1]"});
+    Csv gains({"kp [N/m]", kv ? "kv [N s/m]" : "gamma [N]", "points", "converged", "slow", "not_converged", "diverged",
+               "converging_share [1]", "all_converge_radius [m]", "settled_share [1]", "simulations",
+               "linear_stable [1]", "spectral_abscissa [1/s]", "lk_target [1]", "controller_exists [1]"});
     for (const region::GainCell& c : g.cells) {
       const double verdict = c.linear == stability::Verdict::Stable     ? 1.0
                              : c.linear == stability::Verdict::Unstable ? 0.0
                                                                         : std::nan("");
       const auto& n = c.counts;
       gains.row({c.kp, c.second, double(n.total()), double(n.converged), double(n.slow), double(n.not_converged),
-                 double(n.diverged),
-                 fraction(n.converging(), n.total()), value_or_nan(c.all_converge_radius),
+                 double(n.diverged), fraction(n.converging(), n.total()), value_or_nan(c.all_converge_radius),
                  fraction(c.settled_by_t_final.settled, c.settled_by_t_final.total()), double(c.simulations),
                  c.controller_exists ? verdict : std::nan(""), c.spectral_abscissa, double(c.lk_target),
                  double(c.controller_exists)});

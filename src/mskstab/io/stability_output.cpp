@@ -57,22 +57,27 @@ nlohmann::json clamped_target_json(const ClampedTarget& c) {
   const DelayMargins& dm = c.margins;
   nlohmann::json z = nlohmann::json::array();
   for (int i : c.clamped_muscles) z.push_back(i);
-  return {{"clamped_muscles", z},
-          {"mean_gain_verdict", mskstab::to_string(c.roots.verdict)},
-          {"mean_gain_spectral_abscissa", c.roots.complete ? number(c.roots.spectral_abscissa) : nlohmann::json(nullptr)},
-          {"mean_gain_delay_margin", dm.delay_margin ? number(*dm.delay_margin) : nlohmann::json(nullptr)},
-          {"mean_gain_delay_margin_certified", dm.margin_certified},
-          {"mean_gain_delay_margin_reason", dm.delay_margin ? nlohmann::json(nullptr) : nlohmann::json(dm.margin_reason)},
-          {"sector_gain", number(c.sector_gain)},
-          {"loop_hinf_norm", number(c.hinf_norm)},
-          {"small_gain_product", number(c.sector_gain * c.hinf_norm)},
-          {"small_gain", c.small_gain},
-          {"small_gain_up_to_delay", c.small_gain_delay ? number(*c.small_gain_delay) : nlohmann::json(nullptr)},
-          {"small_gain_scan_step", c.scan_step},
-          {"certified", "the mean-gain verdict and margin are; the sector gain, the H-infinity norm and so the "
-                        "small-gain test are numerical"},
-          {"units", {{"sector_gain", "m"}, {"loop_hinf_norm", "1/m"}, {"mean_gain_delay_margin", "s"},
-                     {"small_gain_up_to_delay", "s"}}}};
+  return {
+      {"clamped_muscles", z},
+      {"mean_gain_verdict", mskstab::to_string(c.roots.verdict)},
+      {"mean_gain_spectral_abscissa", c.roots.complete ? number(c.roots.spectral_abscissa) : nlohmann::json(nullptr)},
+      {"mean_gain_delay_margin", dm.delay_margin ? number(*dm.delay_margin) : nlohmann::json(nullptr)},
+      {"mean_gain_delay_margin_certified", dm.margin_certified},
+      {"mean_gain_delay_margin_reason", dm.delay_margin ? nlohmann::json(nullptr) : nlohmann::json(dm.margin_reason)},
+      {"sector_gain", number(c.sector_gain)},
+      {"loop_hinf_norm", number(c.hinf_norm)},
+      {"small_gain_product", number(c.sector_gain * c.hinf_norm)},
+      {"small_gain", c.small_gain},
+      {"small_gain_up_to_delay", c.small_gain_delay ? number(*c.small_gain_delay) : nlohmann::json(nullptr)},
+      {"small_gain_scan_step", c.scan_step},
+      {"certified",
+       "the mean-gain verdict and margin are; the sector gain, the H-infinity norm and so the "
+       "small-gain test are numerical"},
+      {"units",
+       {{"sector_gain", "m"},
+        {"loop_hinf_norm", "1/m"},
+        {"mean_gain_delay_margin", "s"},
+        {"small_gain_up_to_delay", "s"}}}};
 }
 
 std::string roots_message(const RootsAnalysis& a) {
@@ -91,13 +96,14 @@ std::string roots_message(const RootsAnalysis& a) {
     m += fmt::format("; the {} listed roots are the rightmost (certified complete down to Re s = {:.6g})", n,
                      *r.listed_complete_down_to);
   else if (r.listed_certified > 0)
-    m += fmt::format("; of the {} listed roots the first {} are the rightmost (certified complete down to Re s = "
-                     "{:.6g}), the others found, not certified complete",
-                     n, r.listed_certified, *r.listed_complete_down_to);
+    m += fmt::format(
+        "; of the {} listed roots the first {} are the rightmost (certified complete down to Re s = "
+        "{:.6g}), the others found, not certified complete",
+        n, r.listed_certified, *r.listed_complete_down_to);
   else
     m += fmt::format("; the {} listed roots were found, not certified complete", n);
-  const std::string of = a.clamp_active_at_target ? "exact delay margin of the unclamped linearisation"
-                                                  : "exact delay margin";
+  const std::string of =
+      a.clamp_active_at_target ? "exact delay margin of the unclamped linearisation" : "exact delay margin";
   m += dm.delay_margin ? fmt::format("; {}: {:.6g} s{}", of, *dm.delay_margin,
                                      *dm.delay_margin == 0 ? " (unstable without delay)" : "")
                        : fmt::format("; {}: {}", of, dm.margin_reason);
@@ -108,10 +114,11 @@ std::string roots_message(const RootsAnalysis& a) {
     m += c->margins.delay_margin ? fmt::format(", delay margin {:.6g} s", *c->margins.delay_margin)
                                  : fmt::format(", delay margin: {}", c->margins.margin_reason);
     m += c->small_gain_delay
-             ? fmt::format("; the small-gain test (sector gain {:.4g} m; numerical) makes the target locally stable "
-                           "at every delay scanned (step {:g} s) up to {:g} s{}",
-                           c->sector_gain, c->scan_step, *c->small_gain_delay,
-                           c->small_gain ? "" : ", and fails at the configured T")
+             ? fmt::format(
+                   "; the small-gain test (sector gain {:.4g} m; numerical) makes the target locally stable "
+                   "at every delay scanned (step {:g} s) up to {:g} s{}",
+                   c->sector_gain, c->scan_step, *c->small_gain_delay,
+                   c->small_gain ? "" : ", and fails at the configured T")
              : std::string("; the small-gain test fails at T = 0");
   }
   return m;
@@ -254,17 +261,18 @@ nlohmann::json write_roots(const fs::path& dir, const RootsAnalysis& a) {
 nlohmann::json charts_summary(const ChartsAnalysis& a) {
   nlohmann::json s;
   for (const ControllerCharts* c : {&a.fbff, &a.fb})
-    s[mskstab::to_string(c->kind)] = {{"delay", c->delay},
-                                      {"kv_of_delay_chart", c->kv_of_delay_chart},
-                                      {"gamma", c->gamma},
-                                      {"fraction_exactly_stable", c->fraction_stable},
-                                      {"fraction_lk_at_target", c->fraction_lk_at_target},
-                                      {"lk_points_not_exactly_stable", c->lk_not_stable},
-                                      {"undecided_cells", c->undecided},
-                                      {"max_collocation_points_used", c->max_collocation_points},
-                                      {"clamp_active_at_target", c->clamp_active_at_target},
-                                      {"linearisation_describes", c->linearisation_describes},
-                                      {"configured_gains", {{"kp", c->configured_gains[0]}, {"kv", c->configured_gains[1]}}}};
+    s[mskstab::to_string(c->kind)] = {
+        {"delay", c->delay},
+        {"kv_of_delay_chart", c->kv_of_delay_chart},
+        {"gamma", c->gamma},
+        {"fraction_exactly_stable", c->fraction_stable},
+        {"fraction_lk_at_target", c->fraction_lk_at_target},
+        {"lk_points_not_exactly_stable", c->lk_not_stable},
+        {"undecided_cells", c->undecided},
+        {"max_collocation_points_used", c->max_collocation_points},
+        {"clamp_active_at_target", c->clamp_active_at_target},
+        {"linearisation_describes", c->linearisation_describes},
+        {"configured_gains", {{"kp", c->configured_gains[0]}, {"kv", c->configured_gains[1]}}}};
   // What `mskstab chart` prints: which charts are of the unclamped arm.
   std::string message;
   for (const ControllerCharts* c : {&a.fbff, &a.fb})

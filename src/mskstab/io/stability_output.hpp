@@ -17,7 +17,8 @@ nlohmann::json charts_summary(const stability::ChartsAnalysis& a);
 nlohmann::json potential_json(const stability::PotentialAnalysis& a);
 nlohmann::json potential_map_summary(const stability::PotentialMapAnalysis& a);
 // lk_map.csv, lk_gains.csv, summary.json, heat maps.
-nlohmann::json write_lk_map(const std::filesystem::path& dir, const stability::LkMapAnalysis& a, const Figures& figures);
+nlohmann::json write_lk_map(const std::filesystem::path& dir, const stability::LkMapAnalysis& a,
+                            const Figures& figures);
 // The LK map's points whose coordinates are multiples of `spacing` (a coarser grid of the same map).
 Csv lk_map_csv(const stability::LkMapAnalysis& a, double spacing);
 // roots.json.
@@ -30,9 +31,11 @@ nlohmann::json clamped_target_json(const stability::ClampedTarget& c);
 std::string roots_message(const stability::RootsAnalysis& a);
 nlohmann::json write_roots(const std::filesystem::path& dir, const stability::RootsAnalysis& a);
 // chart_{gains,delay}_{fbff,fb}.csv, PNGs, summary.json.
-nlohmann::json write_charts(const std::filesystem::path& dir, const stability::ChartsAnalysis& a, const Figures& figures);
+nlohmann::json write_charts(const std::filesystem::path& dir, const stability::ChartsAnalysis& a,
+                            const Figures& figures);
 // potential.json, potential_grid.csv and the contour plot.
-nlohmann::json write_potential(const std::filesystem::path& dir, const stability::PotentialAnalysis& a, const Figures& figures);
+nlohmann::json write_potential(const std::filesystem::path& dir, const stability::PotentialAnalysis& a,
+                               const Figures& figures);
 // potential_map_<arrangement>.csv, PNG, summary.json.
 nlohmann::json write_potential_map(const std::filesystem::path& dir, const stability::PotentialMapAnalysis& a,
                                    const Figures& figures);

@@ -29,9 +29,15 @@ std::string gains_text(const study::StudyRun& r) {
   const control::Gains& g = c.gains();
   std::string t;
   switch (c.kind) {
-    case control::ControllerKind::FbFf: t = fmt::format("Kp = {} I, Kv = {} I, gamma = {}", g.kp[0], g.kv[0], g.gamma); break;
-    case control::ControllerKind::Ff: t = fmt::format("gamma = {}", g.gamma); break;
-    case control::ControllerKind::Fb: t = fmt::format("Kp = {} I, Kv = {} I", g.kp[0], g.kv[0]); break;
+    case control::ControllerKind::FbFf:
+      t = fmt::format("Kp = {} I, Kv = {} I, gamma = {}", g.kp[0], g.kv[0], g.gamma);
+      break;
+    case control::ControllerKind::Ff:
+      t = fmt::format("gamma = {}", g.gamma);
+      break;
+    case control::ControllerKind::Fb:
+      t = fmt::format("Kp = {} I, Kv = {} I", g.kp[0], g.kv[0]);
+      break;
   }
   return r.reconstructed ? t + " (Table V, reconstructed)" : t;
 }
@@ -59,10 +65,10 @@ std::string outcomes_section(const study::PaperStudy& st, bool figures) {
       "final error [mm] | max error, last 0.5 s [mm] |\n|---|---|---|---|---|---|---|---|---|---|\n";
   for (const study::StudyRun& r : st.runs) {
     const auto& o = r.result.outcome;
-    md += fmt::format("| {} | {} | {} | {} | {} | {:.1f} | {:.1f} | {:.1f} % | {:.3f} | {:.3f} |\n", r.label, gains_text(r),
-                      mskstab::to_string(o.status), seconds(o.settling_time_1mm), seconds(o.settling_time_5mm),
-                      o.peak_tension, o.min_tension, 100 * o.clamp_active_fraction, 1e3 * o.final_error,
-                      1e3 * o.max_error_last_half_second);
+    md += fmt::format("| {} | {} | {} | {} | {} | {:.1f} | {:.1f} | {:.1f} % | {:.3f} | {:.3f} |\n", r.label,
+                      gains_text(r), mskstab::to_string(o.status), seconds(o.settling_time_1mm),
+                      seconds(o.settling_time_5mm), o.peak_tension, o.min_tension, 100 * o.clamp_active_fraction,
+                      1e3 * o.final_error, 1e3 * o.max_error_last_half_second);
   }
   md +=
       "\nt_s(eps) is the earliest time after which the end point stays within eps of the target until t_f, "
@@ -114,10 +120,11 @@ std::string outcomes_section(const study::PaperStudy& st, bool figures) {
 
 std::string stability_section(const study::PaperStudy& st, bool figures) {
   std::string md = "\n## Stability\n\n";
-  md += fmt::format("Full-resolution tables (`stability/lk_map_*/lk_map.csv` on the {:g} mm grid, "
-                    "`stability/potential_*/potential_grid.csv`) are written by `make demo` (`mskstab study`) and not kept "
-                    "in the repository; `lk_map_coarse.csv` beside them holds the same map on the {:g} mm grid.\n\n",
-                    1e3 * st.lk_fbff.grid_spacing, 1e3 * kCoarseFactor * st.lk_fbff.grid_spacing);
+  md += fmt::format(
+      "Full-resolution tables (`stability/lk_map_*/lk_map.csv` on the {:g} mm grid, "
+      "`stability/potential_*/potential_grid.csv`) are written by `make demo` (`mskstab study`) and not kept "
+      "in the repository; `lk_map_coarse.csv` beside them holds the same map on the {:g} mm grid.\n\n",
+      1e3 * st.lk_fbff.grid_spacing, 1e3 * kCoarseFactor * st.lk_fbff.grid_spacing);
   md += "### Lyapunov-Krasovskii conditions (26)-(27), evaluated literally (B1 = I)\n\n";
   md +=
       "| gains | where | c26 [N/m] | c27 [N/m] | delta | eta | eta/delta | largest T by (26)-(27) [s] "
@@ -132,7 +139,8 @@ std::string stability_section(const study::PaperStudy& st, bool figures) {
       "\nOver the workspace ({:g} mm grid, {} points), (26) holds at {:.1f} % of the points for the FB+FF "
       "gains and {:.1f} % for the FB gains; eta/delta has median {} (FB+FF). With equal diagonal gains, "
       "(27) is T < 1 s, as the paper states.\n\n",
-      1e3 * st.lk_fbff.grid_spacing, st.lk_fbff.grid.size(), 100 * st.lk_fbff.fraction_both_positive, 100 * st.lk_fb.fraction_both_positive,
+      1e3 * st.lk_fbff.grid_spacing, st.lk_fbff.grid.size(), 100 * st.lk_fbff.fraction_both_positive,
+      100 * st.lk_fb.fraction_both_positive,
       st.lk_fbff.eta_over_delta ? g4(st.lk_fbff.eta_over_delta->median) : std::string("n/a"));
   md += "### Exact characteristic roots of the linearisation at the target\n\n";
   md +=
@@ -146,17 +154,16 @@ std::string stability_section(const study::PaperStudy& st, bool figures) {
     for (std::size_t i = 0; i < std::min<std::size_t>(4, r.roots.size()); ++i)
       rs += fmt::format("{}{:.4f}{:+.4f}i", i ? ", " : "", r.roots[i].real(), r.roots[i].imag());
     const auto& dm = a.margins.delay_margin;
-    md += fmt::format("| {} | {} | {} | {} | {} | {:.3f}, {:.1f}, {}, {} | {} |\n", st.runs[k].label,
-                      mskstab::to_string(r.verdict), num(r.spectral_abscissa, "{:.4f}"), rs,
-                      r.unstable_count ? std::to_string(*r.unstable_count) : std::string("n/a (incomplete)"),
-                      r.region.sigma, r.region.radius,
-                      r.count_in_region >= 0 ? std::to_string(r.count_in_region) : std::string("count failed"),
-                      r.collocation_points_used,
-                      (dm ? num(*dm, "{:.4f}")
-                          : a.margins.margin_certified ? std::string("none: stable for every delay")
-                                                       : a.margins.margin_reason) +
-                          (a.clamp_active_at_target ? " (of the unclamped linearisation: the clamp is active at the target)"
-                                                    : ""));
+    md += fmt::format(
+        "| {} | {} | {} | {} | {} | {:.3f}, {:.1f}, {}, {} | {} |\n", st.runs[k].label, mskstab::to_string(r.verdict),
+        num(r.spectral_abscissa, "{:.4f}"), rs,
+        r.unstable_count ? std::to_string(*r.unstable_count) : std::string("n/a (incomplete)"), r.region.sigma,
+        r.region.radius, r.count_in_region >= 0 ? std::to_string(r.count_in_region) : std::string("count failed"),
+        r.collocation_points_used,
+        (dm                           ? num(*dm, "{:.4f}")
+         : a.margins.margin_certified ? std::string("none: stable for every delay")
+                                      : a.margins.margin_reason) +
+            (a.clamp_active_at_target ? " (of the unclamped linearisation: the clamp is active at the target)" : ""));
   }
   const auto& fb_margin = st.roots[2].margins.delay_margin;
   md += fmt::format(
@@ -182,7 +189,8 @@ std::string stability_section(const study::PaperStudy& st, bool figures) {
         c->small_gain_delay ? g4(*c->small_gain_delay) : std::string("(none: it fails at T = 0)"),
         c->small_gain && !st.roots[2].roots.stable()
             ? fmt::format(": at T = {:g} s the FB arm's target is locally stable although the unclamped "
-                          "linearisation is not", st.config.setup.controller.delay)
+                          "linearisation is not",
+                          st.config.setup.controller.delay)
             : std::string());
   }
   const auto& pd = st.potential_default.scan;
@@ -209,7 +217,6 @@ std::string stability_section(const study::PaperStudy& st, bool figures) {
         "![Uniqueness map](stability/potential_map/potential_map.png)\n";
   return md;
 }
-
 
 std::string margin_text(const region::DelaySweep& d) {
   if (!d.swept) return "not looked for (one delay)";
@@ -265,7 +272,8 @@ std::string regions_section(const study::PaperStudy& st, bool figures) {
       "linearisation's certified decay at a target where no clamp acts, or an end within {:g} % of the band), "
       "*slow* (the same, but in the band only after t_f), or *not converged* by max_horizon = {:g} s (still "
       "moving, at rest elsewhere, diverged, or in the band without evidence of decay: known for the simulated "
-      "starts); a start without a verdict at t_f is run again for 2, 4, ... times t_f, up to max_horizon. \"Settled by t_f\" is the time-limited status of the run to t_f. The "
+      "starts); a start without a verdict at t_f is run again for 2, 4, ... times t_f, up to max_horizon. \"Settled by "
+      "t_f\" is the time-limited status of the run to t_f. The "
       "{:g} mm grid is refined to {:g} mm where neighbouring starts disagree, settle near t_f, end near the band or "
       "enter it from directions more than {:g} degrees apart, so every map has {} points; the other points are "
       "inferred, and every map's inference is checked on seeded samples of {} inferred points until a sample finds "
@@ -277,9 +285,10 @@ std::string regions_section(const study::PaperStudy& st, bool figures) {
       100 * region::kDeepFraction, o.max_horizon, 1e3 * o.grid_spacing, 1e3 * o.min_spacing, o.entry_angle,
       st.basin_fbff.sweep.maps.front().cells.size(), o.check_samples, st.basin_fbff.sweep.maps.size(), o.delay_min,
       o.delay_max, o.margin_resolution);
-  md += "| controller (paper's gains) | LK bound on T at the target, (26)-(27) [s] | exact delay margin of the "
-        "linearisation [s] | regional delay margin, every start converges | starts converging at T = " +
-        fmt::format("{:g}", T) + " s | settled by t_f | nodes simulated (runs) |\n|---|---|---|---|---|---|---|\n";
+  md +=
+      "| controller (paper's gains) | LK bound on T at the target, (26)-(27) [s] | exact delay margin of the "
+      "linearisation [s] | regional delay margin, every start converges | starts converging at T = " +
+      fmt::format("{:g}", T) + " s | settled by t_f | nodes simulated (runs) |\n|---|---|---|---|---|---|---|\n";
   const stability::RootsAnalysis* roots[2] = {&st.roots[0], &st.roots[2]};
   const stability::LkMapAnalysis* lk[2] = {&st.lk_fbff, &st.lk_fb};
   const char* names[2] = {"FB+FF", "FB"};
@@ -294,15 +303,16 @@ std::string regions_section(const study::PaperStudy& st, bool figures) {
     md += fmt::format(
         "| {} (Kp = {:g} I, Kv = {:g} I{}) | {} | {}{} | {} | {} | {} | {} ({}) |\n", names[k], b[k]->gains.kp[0],
         b[k]->gains.kv[0], k == 0 ? fmt::format(", gamma = {:g} N", b[k]->gamma) : "", g4(lk[k]->at_target.max_delay),
-        dm ? num(*dm, "{:.4f}")
-           : roots[k]->margins.margin_certified ? std::string("none: stable for every delay")
-                                                : roots[k]->margins.margin_reason,
+        dm                                   ? num(*dm, "{:.4f}")
+        : roots[k]->margins.margin_certified ? std::string("none: stable for every delay")
+                                             : roots[k]->margins.margin_reason,
         roots[k]->clamp_active_at_target ? " (of the unclamped linearisation: the clamp acts at the target)" : "",
         margin_text(b[k]->sweep), at_T ? converging_text(*at_T) : std::string("(T not swept)"),
         at_T ? settled_text(*at_T) : std::string("-"), b[k]->simulations, b[k]->runs);
   }
-  md += "\n| T [s] | FB+FF: converging | FB+FF: all converge within [mm] | FB+FF: settled by t_f | FB: converging | "
-        "FB: all converge within [mm] | FB: settled by t_f |\n|---|---|---|---|---|---|---|\n";
+  md +=
+      "\n| T [s] | FB+FF: converging | FB+FF: all converge within [mm] | FB+FF: settled by t_f | FB: converging | "
+      "FB: all converge within [mm] | FB: settled by t_f |\n|---|---|---|---|---|---|---|\n";
   for (std::size_t i = 0; i < st.basin_fbff.sweep.maps.size() && i < st.basin_fb.sweep.maps.size(); ++i) {
     const region::Map &a = st.basin_fbff.sweep.maps[i], &c = st.basin_fb.sweep.maps[i];
     md += fmt::format("| {:g} | {} | {} | {} | {} | {} | {} |\n", a.delay, converging_text(a),
@@ -327,10 +337,9 @@ std::string regions_section(const study::PaperStudy& st, bool figures) {
   for (int k = 0; k < 2; ++k) {
     const region::Map* f = b[k]->sweep.ending_map();
     const auto& dm = roots[k]->margins.delay_margin;
-    const std::string linear =
-        dm ? fmt::format("the linearisation{} loses stability at T = {:.4f} s",
-                         roots[k]->clamp_active_at_target ? " (of the unclamped arm)" : "", *dm)
-           : std::string("the linearisation is stable for every delay");
+    const std::string linear = dm ? fmt::format("the linearisation{} loses stability at T = {:.4f} s",
+                                                roots[k]->clamp_active_at_target ? " (of the unclamped arm)" : "", *dm)
+                                  : std::string("the linearisation is stable for every delay");
     if (!f) {
       md += fmt::format("{}: {}; every start converges at every delay swept, up to {:g} s.\n\n", names[k], linear,
                         b[k]->sweep.maps.back().delay);
@@ -345,12 +354,12 @@ std::string regions_section(const study::PaperStudy& st, bool figures) {
         margin ? fmt::format("the nonlinear arm converges from every start up to T = {}", margin_text(b[k]->sweep))
                : std::string("at no delay of the sweep does the nonlinear arm converge from every start"),
         f->delay, converging_text(*f), settled_text(*f), f->counts.not_converged, failures_text(*f),
-        f->clamp_active_not_converging,
-        1e3 * f->all_converge_radius.value_or(0));
+        f->clamp_active_not_converging, 1e3 * f->all_converge_radius.value_or(0));
   }
   if (figures)
-    md += "![Convergence regions FB+FF](regions/fbff/basin.png)\n\n![Over delays FB+FF](regions/fbff/delays.png) "
-          "![Over delays FB](regions/fb/delays.png)\n\n![Convergence regions FB](regions/fb/basin.png)\n";
+    md +=
+        "![Convergence regions FB+FF](regions/fbff/basin.png)\n\n![Over delays FB+FF](regions/fbff/delays.png) "
+        "![Over delays FB](regions/fb/delays.png)\n\n![Convergence regions FB](regions/fb/basin.png)\n";
   if (const auto& g = st.basin_fbff.gains_map) {
     const region::GainTally t = region::tally(*g);
     md += fmt::format(
@@ -361,8 +370,8 @@ std::string regions_section(const study::PaperStudy& st, bool figures) {
         "region. (26)-(27) hold at the target at {}; at {} of the pairs where they fail every start converges all "
         "the same.\n",
         st.basin_fbff.gamma, g->delay, g->kps.size(), g->seconds.size(), g->kps.front(), g->kps.back(),
-        g->seconds.front(), g->seconds.back(), 1e3 * g->grid_spacing, g->simulations, t.all_converge,
-        t.with_controller, t.linear_stable, t.stable_where_some_fail, t.lk_target, t.all_converge_where_lk_fails);
+        g->seconds.front(), g->seconds.back(), 1e3 * g->grid_spacing, g->simulations, t.all_converge, t.with_controller,
+        t.linear_stable, t.stable_where_some_fail, t.lk_target, t.all_converge_where_lk_fails);
     if (figures) md += "\n![Gain map FB+FF](regions/fbff/gains.png)\n";
   }
   return md;
@@ -382,13 +391,13 @@ std::string design_section(const study::PaperStudy& st, bool figures) {
                     paper.kv[0], paper.gamma, seconds4(st.tune_nlopt.paper.settling_time_1mm),
                     seconds4(st.tune_nlopt.paper.settling_time_5mm), st.tune_nlopt.paper.peak_tension);
   for (const design::TuneResult* t : {&st.tune_nlopt, &st.tune_ipopt}) {
-    md += fmt::format("| tuned ({}) | {:.3f} | {:.3f} | {:.2f} | {} | {} | {:.2f} | {}, {} ({}), {} simulations, "
-                      "{:.1f} s |\n",
-                      mskstab::to_string(t->options.solver), t->best.gains.kp[0], t->best.gains.kv[0],
-                      t->best.gains.gamma, seconds4(t->resimulated.settling_time_1mm),
-                      seconds4(t->resimulated.settling_time_5mm), t->resimulated.peak_tension,
-                      design::algorithm_name(t->options), mskstab::to_string(t->summary.status),
-                      t->summary.termination, t->simulations, t->wall_time);
+    md += fmt::format(
+        "| tuned ({}) | {:.3f} | {:.3f} | {:.2f} | {} | {} | {:.2f} | {}, {} ({}), {} simulations, "
+        "{:.1f} s |\n",
+        mskstab::to_string(t->options.solver), t->best.gains.kp[0], t->best.gains.kv[0], t->best.gains.gamma,
+        seconds4(t->resimulated.settling_time_1mm), seconds4(t->resimulated.settling_time_5mm),
+        t->resimulated.peak_tension, design::algorithm_name(t->options), mskstab::to_string(t->summary.status),
+        t->summary.termination, t->simulations, t->wall_time);
   }
   md += fmt::format(
       "\nNLopt's gains beat the paper's on both criteria at once: {}. Ipopt optimises a smooth stand-in "
@@ -409,8 +418,7 @@ std::string design_section(const study::PaperStudy& st, bool figures) {
       "target, the least total internal force is {} N against {} N for k_e = gamma [1..1] "
       "(gamma = {}), {} % less; v_d = [{}] N.\n",
       st.force.options.v_min, st.force.options.kappa, num(f.total_force, "{:.1f}"),
-      num(f.uniform_total_force, "{:.1f}"), num(f.uniform_gamma, "{:.1f}"),
-      num(100 * f.reduction(), "{:.0f}"), v);
+      num(f.uniform_total_force, "{:.1f}"), num(f.uniform_gamma, "{:.1f}"), num(100 * f.reduction(), "{:.0f}"), v);
   return md;
 }
 

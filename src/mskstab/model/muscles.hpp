@@ -27,7 +27,8 @@ struct MuscleAttachment {
   template <class A>
   void describe(A& a) {
     a.choice("origin_body", origin_body, {"", {}, "body of the origin point"});
-    a.numbers("origin", origin, Doc("m", closed(-kMaxLength, kMaxLength), "origin point in that body's frame").is_required());
+    a.numbers("origin", origin,
+              Doc("m", closed(-kMaxLength, kMaxLength), "origin point in that body's frame").is_required());
     a.choice("insertion_body", insertion_body, {"", {}, "body of the insertion point"});
     a.numbers("insertion", insertion,
               Doc("m", closed(-kMaxLength, kMaxLength), "insertion point in that body's frame").is_required());

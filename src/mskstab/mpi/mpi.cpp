@@ -3,9 +3,9 @@
 #include <climits>
 #include <cstdlib>
 #include <memory>
+#include <stdexcept>
 #include <string>
 #include <utility>
-#include <stdexcept>
 
 #include <fmt/format.h>
 #include <mpi.h>
@@ -31,8 +31,8 @@ class WorldGroup final : public Group {
   std::size_t size() const override { return size_; }
   std::vector<std::byte> all_gather(std::span<const std::byte> mine) const override {
     if (mine.size() > static_cast<std::size_t>(INT_MAX))
-      throw std::runtime_error(fmt::format("a sweep's share of {} bytes exceeds MPI's 2 GiB message; use more processes",
-                                           mine.size()));
+      throw std::runtime_error(
+          fmt::format("a sweep's share of {} bytes exceeds MPI's 2 GiB message; use more processes", mine.size()));
     const int n = static_cast<int>(mine.size());
     std::vector<int> sizes(size_), offsets(size_);
     MPI_Allgather(&n, 1, MPI_INT, sizes.data(), 1, MPI_INT, MPI_COMM_WORLD);
@@ -59,13 +59,15 @@ MpiSession::MpiSession(int& argc, char**& argv) {
   auto world = std::make_unique<WorldGroup>();
   // The launcher's rank and size must be MPI's: a stub MPI linked ahead of the real one (as
   // sequential MUMPS carries) would make every process rank 0 and compute the whole sweep alone.
-  for (const auto& [rank_var, size_var] : {std::pair{"OMPI_COMM_WORLD_RANK", "OMPI_COMM_WORLD_SIZE"},
-                                           std::pair{"PMI_RANK", "PMI_SIZE"}}) {
+  for (const auto& [rank_var, size_var] :
+       {std::pair{"OMPI_COMM_WORLD_RANK", "OMPI_COMM_WORLD_SIZE"}, std::pair{"PMI_RANK", "PMI_SIZE"}}) {
     const char* r = std::getenv(rank_var);
     const char* n = std::getenv(size_var);
     if (r && n && (std::to_string(world->rank()) != r || std::to_string(world->size()) != n)) {
-      fmt::print(stderr, "error: MPI reports rank {} of {}, the launcher {} of {}: the program is linked to a stub "
-                         "MPI ahead of Open MPI\n", world->rank(), world->size(), r, n);
+      fmt::print(stderr,
+                 "error: MPI reports rank {} of {}, the launcher {} of {}: the program is linked to a stub "
+                 "MPI ahead of Open MPI\n",
+                 world->rank(), world->size(), r, n);
       MPI_Abort(MPI_COMM_WORLD, 1);
     }
   }

@@ -30,8 +30,9 @@ void RegionOptions::validate() const {
           "Invalid basin: basin.grid_spacing / basin.min_spacing = {} / {} = {}; it must be a power of 2 "
           "(1, 2, 4, ..., 1024).",
           grid_spacing, min_spacing, ratio);
-  require(max_horizon >= t_final, "Invalid basin: basin.max_horizon = {} s; it must not be less than basin.t_final = {} s.",
-          max_horizon, t_final);
+  require(max_horizon >= t_final,
+          "Invalid basin: basin.max_horizon = {} s; it must not be less than basin.t_final = {} s.", max_horizon,
+          t_final);
 }
 
 int RegionOptions::levels() const { return static_cast<int>(std::round(std::log2(grid_spacing / min_spacing))); }
@@ -56,16 +57,31 @@ std::vector<double> RegionOptions::horizons() const {
 
 void ConvergenceCounts::add(const Cell& c) {
   switch (c.convergence) {
-    case Convergence::Converged: ++converged; break;
-    case Convergence::Slow: ++slow; break;
-    case Convergence::NotConverged: ++not_converged; break;
+    case Convergence::Converged:
+      ++converged;
+      break;
+    case Convergence::Slow:
+      ++slow;
+      break;
+    case Convergence::NotConverged:
+      ++not_converged;
+      break;
   }
   switch (c.why) {
-    case NotConverged::None: break;
-    case NotConverged::StillMoving: ++still_moving; break;
-    case NotConverged::AtRestElsewhere: ++at_rest_elsewhere; break;
-    case NotConverged::InBand: ++in_band; break;
-    case NotConverged::Diverged: ++diverged; break;
+    case NotConverged::None:
+      break;
+    case NotConverged::StillMoving:
+      ++still_moving;
+      break;
+    case NotConverged::AtRestElsewhere:
+      ++at_rest_elsewhere;
+      break;
+    case NotConverged::InBand:
+      ++in_band;
+      break;
+    case NotConverged::Diverged:
+      ++diverged;
+      break;
   }
 }
 
@@ -92,20 +108,22 @@ std::vector<R> simulate_all(std::size_t n, MakeScenario&& scenario, Result&& res
     R r[kRunsPerTask];
   };
   std::vector<simulation::BatchSimulator> sims(sweep::thread_count(sweep));
-  const std::vector<Task> tasks = sweep::map<Task>(
-      (n + kRunsPerTask - 1) / kRunsPerTask,
-      [&](std::size_t q, unsigned w) {
-        const std::size_t b = q * kRunsPerTask, e = std::min(n, b + kRunsPerTask);
-        std::vector<simulation::Scenario> scenarios;
-        scenarios.reserve(e - b);
-        for (std::size_t i = b; i < e; ++i) scenarios.push_back(scenario(i));
-        std::vector<simulation::Outcome> outcomes(scenarios.size());
-        sims[w].run(scenarios, outcomes, sweep.context.stop);
-        Task t{};
-        for (std::size_t i = b; i < e; ++i) t.r[i - b] = result(i, outcomes[i - b]);
-        return t;
-      },
-      sweep);
+  const std::vector<Task> tasks = sweep::map<Task>((n + kRunsPerTask - 1) / kRunsPerTask,
+                                                   [&](std::size_t q, unsigned w) {
+                                                     const std::size_t b = q * kRunsPerTask,
+                                                                       e = std::min(n, b + kRunsPerTask);
+                                                     std::vector<simulation::Scenario> scenarios;
+                                                     scenarios.reserve(e - b);
+                                                     for (std::size_t i = b; i < e; ++i)
+                                                       scenarios.push_back(scenario(i));
+                                                     std::vector<simulation::Outcome> outcomes(scenarios.size());
+                                                     sims[w].run(scenarios, outcomes, sweep.context.stop);
+                                                     Task t{};
+                                                     for (std::size_t i = b; i < e; ++i)
+                                                       t.r[i - b] = result(i, outcomes[i - b]);
+                                                     return t;
+                                                   },
+                                                   sweep);
   std::vector<R> out(n);
   for (std::size_t i = 0; i < n; ++i) out[i] = tasks[i / kRunsPerTask].r[i % kRunsPerTask];
   return out;
@@ -119,7 +137,8 @@ struct RunRecord {
 };
 
 RunRecord record_of(const simulation::Outcome& out) {
-  return {{out.status, out.settling_time, out.final_error, out.path_last_half_second}, out.settling_offset,
+  return {{out.status, out.settling_time, out.final_error, out.path_last_half_second},
+          out.settling_offset,
           out.clamp_active_fraction > 0};
 }
 
@@ -165,7 +184,8 @@ std::optional<Quantiles> quantiles(std::vector<double> v) {
 }
 
 // Whether the local decay at the controller's target carries a start in the band to it (LocalDecay).
-LocalDecay local_decay(const model::ArmModel& model, const control::Controller& c, const stability::RootOptions& roots) {
+LocalDecay local_decay(const model::ArmModel& model, const control::Controller& c,
+                       const stability::RootOptions& roots) {
   LocalDecay l;
   l.clamp_at_target = control::clamp_active_at_target(c);
   const stability::Roots r = stability::characteristic_roots(stability::linearize(model, c), roots);
@@ -206,8 +226,13 @@ class MapBuilder {
  public:
   MapBuilder(const scenario::Setup& setup, const RegionOptions& o, const stability::RootOptions& roots,
              const sweep::SweepOptions& sweep)
-      : setup_(map_setup(setup, o)), o_(o), roots_(stability::stopping(roots, sweep.context.stop)), sweep_(sweep), model_(scenario::build_model(setup_)),
-        base_(scenario::build_scenario(setup_, model_)), horizons_(o.horizons()) {
+      : setup_(map_setup(setup, o)),
+        o_(o),
+        roots_(stability::stopping(roots, sweep.context.stop)),
+        sweep_(sweep),
+        model_(scenario::build_model(setup_)),
+        base_(scenario::build_scenario(setup_, model_)),
+        horizons_(o.horizons()) {
     const auto& arm = setup_.arm;
     stability::require_grid(arm, o.min_spacing, "basin.min_spacing");
     lattice_ = {o.min_spacing, static_cast<int>(std::floor((arm.L1 + arm.L2) / o.min_spacing))};
@@ -219,8 +244,8 @@ class MapBuilder {
     settled_at_t_final_.assign(size, std::nullopt);
     clamp_active_.assign(size, 0);
     // The nodes in the workspace: the lk-map grid of the finest spacing.
-    for (const stability::WorkspacePoint& p : stability::workspace_grid(arm, o.min_spacing, o.singular_band,
-                                                                        setup_.task.branch)) {
+    for (const stability::WorkspacePoint& p :
+         stability::workspace_grid(arm, o.min_spacing, o.singular_band, setup_.task.branch)) {
       if (o.over == Over::Targets && !controller_exists(p.x)) {
         ++excluded_;
         continue;
@@ -323,8 +348,11 @@ class MapBuilder {
         }
         if (s == 1) continue;  // every node of the cell is a corner
         const int h = s / 2;
-        for (const auto& [i, j] :
-             {std::array<int, 2>{c.a + h, c.b}, {c.a, c.b + h}, {c.a + h, c.b + h}, {c.a + s, c.b + h}, {c.a + h, c.b + s}})
+        for (const auto& [i, j] : {std::array<int, 2>{c.a + h, c.b},
+                                   {c.a, c.b + h},
+                                   {c.a + h, c.b + h},
+                                   {c.a + s, c.b + h},
+                                   {c.a + h, c.b + s}})
           if (valid(i, j) && node_[lattice_.index(i, j)] != Node::Simulated) batch.push_back(lattice_.index(i, j));
         for (const auto& [i, j] : {std::array<int, 2>{c.a, c.b}, {c.a + h, c.b}, {c.a, c.b + h}, {c.a + h, c.b + h}})
           next.push_back({i, j, h});
@@ -386,7 +414,8 @@ class MapBuilder {
         if (cells_[k].convergence == g.convergence && (!g.status_known || settled(cells_[k]) == settled(g))) continue;
         ++check_.disagreements;
         const int r = uniform_[std::size_t(owner_[k])].s;
-        const int i0 = int(k % std::size_t(lattice_.side())) - lattice_.n, j0 = int(k / std::size_t(lattice_.side())) - lattice_.n;
+        const int i0 = int(k % std::size_t(lattice_.side())) - lattice_.n,
+                  j0 = int(k / std::size_t(lattice_.side())) - lattice_.n;
         for (std::size_t u = 0; u < uniform_.size(); ++u) {
           const Block& c = uniform_[u];
           if (c.s > 0 && c.a <= i0 + r && c.a + c.s >= i0 - r && c.b <= j0 + r && c.b + c.s >= j0 - r) withdrawn[u] = 1;
@@ -418,8 +447,11 @@ class MapBuilder {
     const int s = blocks.front().s, h = s / 2;
     if (s == 1) return;
     for (const Block& c : blocks) {
-      for (const auto& [i, j] :
-           {std::array<int, 2>{c.a + h, c.b}, {c.a, c.b + h}, {c.a + h, c.b + h}, {c.a + s, c.b + h}, {c.a + h, c.b + s}})
+      for (const auto& [i, j] : {std::array<int, 2>{c.a + h, c.b},
+                                 {c.a, c.b + h},
+                                 {c.a + h, c.b + h},
+                                 {c.a + s, c.b + h},
+                                 {c.a + h, c.b + s}})
         if (valid(i, j) && node_[lattice_.index(i, j)] != Node::Simulated) batch.push_back(lattice_.index(i, j));
       for (const auto& [i, j] : {std::array<int, 2>{c.a, c.b}, {c.a + h, c.b}, {c.a, c.b + h}, {c.a + h, c.b + h}})
         halves.push_back({i, j, h});
@@ -452,7 +484,9 @@ class MapBuilder {
     };
     const std::vector<First> first = simulate_all<First>(
         nodes.size(), [&](std::size_t q) { return scenario_of(nodes[q]); },
-        [&](std::size_t q, const simulation::Outcome& out) { return First{to_cell(point(nodes[q]), out), record_of(out)}; },
+        [&](std::size_t q, const simulation::Outcome& out) {
+          return First{to_cell(point(nodes[q]), out), record_of(out)};
+        },
         label(fmt::format("{}: {} runs of {:g} s", what, nodes.size(), horizons_.front())));
     runs_ += nodes.size();
     std::vector<std::size_t> open;  // indices into nodes without a verdict yet
@@ -498,8 +532,8 @@ class MapBuilder {
   }
   sweep::SweepOptions label(const std::string& what) const {
     sweep::SweepOptions s = sweep_;
-    s.label = fmt::format("{}{}T = {:g} s, {} (tasks of {})", s.label, s.label.empty() ? "" : " ", setup_.controller.delay,
-                          what, kRunsPerTask);
+    s.label = fmt::format("{}{}T = {:g} s, {} (tasks of {})", s.label, s.label.empty() ? "" : " ",
+                          setup_.controller.delay, what, kRunsPerTask);
     return s;
   }
   // The end point of lattice node k.
@@ -514,14 +548,11 @@ class MapBuilder {
     try {
       control::make_controller(model_, setup_.controller, x_d, setup_.task.branch);
       return true;
-    } catch (const InputError&) {
-      return false;
-    }
+    } catch (const InputError&) { return false; }
   }
 
   simulation::Scenario scenario_of(std::size_t k) const {
-    if (o_.over == Over::Targets)
-      return scenario::build_scenario(scenario::Setup(setup_).set_target(point(k)), model_);
+    if (o_.over == Over::Targets) return scenario::build_scenario(scenario::Setup(setup_).set_target(point(k)), model_);
     simulation::Scenario sc = base_;
     sc.x0 = point(k);
     sc.theta0 = theta_[k];
@@ -564,13 +595,20 @@ class MapBuilder {
         ++map.settled_by_t_final.unknown;
       else
         switch (c.status) {
-          case Status::Settled: ++map.settled_by_t_final.settled; break;
-          case Status::NotSettled: ++map.settled_by_t_final.not_settled; break;
-          case Status::Diverged: ++map.settled_by_t_final.diverged; break;
+          case Status::Settled:
+            ++map.settled_by_t_final.settled;
+            break;
+          case Status::NotSettled:
+            ++map.settled_by_t_final.not_settled;
+            break;
+          case Status::Diverged:
+            ++map.settled_by_t_final.diverged;
+            break;
         }
       const double d = (c.x - map.fixed_end).norm();
       if (!converges(c.convergence)) nearest = std::min(nearest, d);
-      if (c.status != Status::Settled) nearest_unsettled = std::min(nearest_unsettled, d);  // unknown: not shown settled
+      if (c.status != Status::Settled)
+        nearest_unsettled = std::min(nearest_unsettled, d);  // unknown: not shown settled
       if (c.simulated && !converges(c.convergence) && clamp_active_[k]) ++map.clamp_active_not_converging;
       // Quantiles over the first grid's nodes: an even sample of the region, where the refined
       // nodes crowd its boundary.
@@ -582,7 +620,7 @@ class MapBuilder {
     }
     if (std::isfinite(nearest)) map.all_converge_radius = nearest;
     if (std::isfinite(nearest_unsettled)) map.all_settled_radius = nearest_unsettled;
-    map.check.error_bound = map.inferred == 0              ? 0.0
+    map.check.error_bound = map.inferred == 0             ? 0.0
                             : map.check.last_samples == 0 ? 1.0
                                                           : std::min(1.0, 3.0 / double(map.check.last_samples));
     map.settling_time_1mm = quantiles(ts);
@@ -602,9 +640,9 @@ class MapBuilder {
   std::vector<Node> node_;
   std::vector<Vec2> theta_;
   std::vector<Cell> cells_;
-  std::vector<int> owner_;  // the uniform block an inferred node takes its answers from
+  std::vector<int> owner_;                                 // the uniform block an inferred node takes its answers from
   std::vector<std::optional<double>> settled_at_t_final_;  // t_s(settle_eps) of the run to t_final
-  std::vector<unsigned char> clamp_active_;  // a run of the node had the clamp act
+  std::vector<unsigned char> clamp_active_;                // a run of the node had the clamp act
   std::vector<Block> uniform_;
   InferenceCheck check_;
   std::size_t simulations_ = 0, runs_ = 0, excluded_ = 0;
@@ -617,7 +655,8 @@ bool Map::all_converge_within(double radius) const {
   return !all_converge_radius || *all_converge_radius > radius;
 }
 
-simulation::Scenario cell_scenario(const scenario::Setup& setup, const RegionOptions& o, const Vec2& x, double horizon) {
+simulation::Scenario cell_scenario(const scenario::Setup& setup, const RegionOptions& o, const Vec2& x,
+                                   double horizon) {
   scenario::Setup s = map_setup(setup, o);
   if (horizon > 0) s.task.t_final = horizon;
   if (o.over == Over::Starts)
@@ -654,7 +693,8 @@ DelaySweep delay_sweep(const scenario::Setup& setup, const RegionOptions& o, con
   for (std::size_t i = 0; i < d.maps.size(); ++i)
     if (d.maps[i].all_converge_within(o.region_radius)) lo = i;
   if (!lo) return d;
-  for (std::size_t i = 0; i < *lo; ++i) d.non_monotone = d.non_monotone || !d.maps[i].all_converge_within(o.region_radius);
+  for (std::size_t i = 0; i < *lo; ++i)
+    d.non_monotone = d.non_monotone || !d.maps[i].all_converge_within(o.region_radius);
   if (*lo + 1 == d.maps.size()) {
     d.regional_delay_margin = delays.back();
     d.margin_is_lower_bound = true;
@@ -684,7 +724,8 @@ void require_gain_map(const scenario::Setup& setup, const RegionOptions& o) {
           "controller.type = {}.",
           o.gain_points, mskstab::to_string(kind));
   require(o.gain_axes == GainAxes::KpKv || control::has_feedforward(kind),
-          "Invalid basin: basin.gain_axes = kp-gamma needs a feedforward; controller.type = {}.", mskstab::to_string(kind));
+          "Invalid basin: basin.gain_axes = kp-gamma needs a feedforward; controller.type = {}.",
+          mskstab::to_string(kind));
 }
 
 }  // namespace

@@ -46,27 +46,27 @@ enum class GainAxes { KpKv, KpGamma };
 
 // The [basin] keys.
 struct RegionOptions {
-  Over over = Over::Starts;      // a map over start points (to scenario.x_d) or over targets (from scenario.x0)
-  double grid_spacing = 0.02;    // first grid of the map [m]
-  double min_spacing = 0.005;    // refinement down to this spacing; grid_spacing / min_spacing = 2^k [m]
-  double singular_band = 0.05;   // skip points with |sin theta2| below this (as analysis.singular_band)
-  double tolerance = 1e-5;       // dopri5 absolute and relative tolerance of every run of a map
-  double t_final = 5.0;          // horizon of the status "settled by t_final" [s]
-  double max_horizon = 40.0;     // runs without a verdict at t_final are run again up to this [s], >= t_final
-  double late_fraction = 0.2;    // refine around corners settling within this fraction of t_final of t_final
-  double entry_angle = 45;       // refine where converging corners enter the band this far apart [deg]
-  int check_samples = 200;       // inferred nodes simulated per round of the inference check; 0 = no check
-  int check_seed = 1;            // seed of the check's samples
+  Over over = Over::Starts;     // a map over start points (to scenario.x_d) or over targets (from scenario.x0)
+  double grid_spacing = 0.02;   // first grid of the map [m]
+  double min_spacing = 0.005;   // refinement down to this spacing; grid_spacing / min_spacing = 2^k [m]
+  double singular_band = 0.05;  // skip points with |sin theta2| below this (as analysis.singular_band)
+  double tolerance = 1e-5;      // dopri5 absolute and relative tolerance of every run of a map
+  double t_final = 5.0;         // horizon of the status "settled by t_final" [s]
+  double max_horizon = 40.0;    // runs without a verdict at t_final are run again up to this [s], >= t_final
+  double late_fraction = 0.2;   // refine around corners settling within this fraction of t_final of t_final
+  double entry_angle = 45;      // refine where converging corners enter the band this far apart [deg]
+  int check_samples = 200;      // inferred nodes simulated per round of the inference check; 0 = no check
+  int check_seed = 1;           // seed of the check's samples
   double delay_min = 0.1, delay_max = 1.2;  // delays of the sweep [s]
-  int delay_points = 12;         // delays in [delay_min, delay_max]; 0 = only controller.delay
-  double margin_resolution = 0.005;  // bisection resolution of the regional delay margin [s]
-  double region_radius = 0;      // region of the regional margin: disc around the target; 0 = whole grid [m]
+  int delay_points = 12;                    // delays in [delay_min, delay_max]; 0 = only controller.delay
+  double margin_resolution = 0.005;         // bisection resolution of the regional delay margin [s]
+  double region_radius = 0;                 // region of the regional margin: disc around the target; 0 = whole grid [m]
   // The gain map (the nonlinear counterpart of `chart`): a start-point map at every gain pair.
-  int gain_points = 0;           // points per gain axis; 0 = no gain map
+  int gain_points = 0;  // points per gain axis; 0 = no gain map
   GainAxes gain_axes = GainAxes::KpKv;
-  double gain_grid_spacing = 0.04;  // start grid of each map of the gain map (not refined) [m]
-  double kp_min = 2, kp_max = 100;      // [N/m]
-  double kv_min = 0.5, kv_max = 20;     // [N s/m]
+  double gain_grid_spacing = 0.04;         // start grid of each map of the gain map (not refined) [m]
+  double kp_min = 2, kp_max = 100;         // [N/m]
+  double kv_min = 0.5, kv_max = 20;        // [N s/m]
   double gamma_min = 20, gamma_max = 400;  // [N]
 
   void validate() const;  // messages name the basin.* key
@@ -180,16 +180,16 @@ struct Cell {
   // the band at t_final by chance, which its neighbours do not tell (status_known = false).
   simulation::Status status = simulation::Status::NotSettled;
   bool status_known = true;
-  bool simulated = false;  // false: inferred from the corners of a uniform cell (no times then)
-  bool checked = false;    // simulated as a sample of the inference check
-  double horizon = 0;      // the run the verdict comes from ends here (t_final, 2 t_final, ...) [s]
+  bool simulated = false;               // false: inferred from the corners of a uniform cell (no times then)
+  bool checked = false;                 // simulated as a sample of the inference check
+  double horizon = 0;                   // the run the verdict comes from ends here (t_final, 2 t_final, ...) [s]
   std::optional<double> settling_time;  // t_s(settle_eps) of that run; > t_final when slow [s]
   // Of the run to t_final:
-  std::optional<double> settling_time_1mm, settling_time_5mm;  // [s]
+  std::optional<double> settling_time_1mm, settling_time_5mm;           // [s]
   double peak_tension = 0, clamp_active_fraction = 0, final_error = 0;  // [N], [1], [m]
-  double max_error_last_half_second = 0;  // max |x - x_d| over [t_f - 0.5, t_f] [m]
+  double max_error_last_half_second = 0;                                // max |x - x_d| over [t_f - 0.5, t_f] [m]
   Vec2 entry = Vec2::Zero();  // x - x_d where the verdict's run last enters the band (refinement) [m]
-  bool lk = false;  // (26) and (27) hold at this configuration (B1 = I) with the map's gains and delay
+  bool lk = false;            // (26) and (27) hold at this configuration (B1 = I) with the map's gains and delay
 };
 
 struct StatusCounts {
@@ -217,11 +217,11 @@ struct Quantiles {
 // small-gain test passed (stability/clamped_target.hpp).
 struct LocalDecay {
   bool available = false;
-  bool clamp_at_target = false;    // some v_d_i at an end of the clamp interval
-  stability::Verdict linear = stability::Verdict::Undecided;  // the (unclamped) linearisation at the map's delay
-  double spectral_abscissa = 0;    // of the linearisation [1/s]; NaN when undecided
+  bool clamp_at_target = false;                                  // some v_d_i at an end of the clamp interval
+  stability::Verdict linear = stability::Verdict::Undecided;     // the (unclamped) linearisation at the map's delay
+  double spectral_abscissa = 0;                                  // of the linearisation [1/s]; NaN when undecided
   stability::Verdict mean_gain = stability::Verdict::Undecided;  // clamp at the target: the mean-gain linearisation
-  double small_gain_product = 0;   // clamp at the target: gamma ||G||_inf (< 1 passes); NaN when not computed
+  double small_gain_product = 0;  // clamp at the target: gamma ||G||_inf (< 1 passes); NaN when not computed
 };
 
 // The inference check of a map: rounds of `samples` inferred nodes each, simulated.
@@ -238,26 +238,26 @@ struct InferenceCheck {
 // A convergence map at one delay.
 struct Map {
   Over over = Over::Starts;
-  double delay = 0;     // T [s]
-  Vec2 fixed_end = Vec2::Zero();  // the target (over starts) or the start (over targets) [m]
-  bool lk_defined = false;        // the LK column means something (a feedback controller, T > 0)
-  double spacing = 0;   // of the finest grid [m]
+  double delay = 0;                     // T [s]
+  Vec2 fixed_end = Vec2::Zero();        // the target (over starts) or the start (over targets) [m]
+  bool lk_defined = false;              // the LK column means something (a feedback controller, T > 0)
+  double spacing = 0;                   // of the finest grid [m]
   double t_final = 0, max_horizon = 0;  // [s]
-  std::vector<Cell> cells;  // every node of the finest grid in the workspace, y then x ascending
-  ConvergenceCounts counts;       // verdicts over all cells
-  StatusCounts settled_by_t_final;  // statuses at t_final over all cells
-  std::size_t simulations = 0;  // nodes simulated (cells with simulated = true)
-  std::size_t runs = 0;         // runs done: every horizon of every simulated node
-  std::size_t inferred = 0;     // cells with simulated = false
+  std::vector<Cell> cells;              // every node of the finest grid in the workspace, y then x ascending
+  ConvergenceCounts counts;             // verdicts over all cells
+  StatusCounts settled_by_t_final;      // statuses at t_final over all cells
+  std::size_t simulations = 0;          // nodes simulated (cells with simulated = true)
+  std::size_t runs = 0;                 // runs done: every horizon of every simulated node
+  std::size_t inferred = 0;             // cells with simulated = false
   InferenceCheck check;
-  LocalDecay local;             // over starts; over targets each target has its own
+  LocalDecay local;                  // over starts; over targets each target has its own
   std::size_t excluded_targets = 0;  // over targets: grid points without a controller (v_d <= 0 there)
   // Distance from the fixed end to the nearest cell that does not converge / does not settle by
   // t_final; empty: every cell does [m].
   std::optional<double> all_converge_radius, all_settled_radius;
   std::optional<Quantiles> settling_time_1mm, peak_tension;  // over the settled nodes of the first (grid_spacing) grid
-  std::size_t clamp_active_not_converging = 0;  // simulated cells that do not converge and had the clamp act
-  double wall_time = 0;  // of the map, its longer runs and its inference check included [s]
+  std::size_t clamp_active_not_converging = 0;    // simulated cells that do not converge and had the clamp act
+  double wall_time = 0;                           // of the map, its longer runs and its inference check included [s]
   bool all_converge_within(double radius) const;  // every cell with |x - fixed_end| <= radius (0: all) converges
   bool all_converge() const { return counts.converging() == counts.total(); }
 };
@@ -275,16 +275,16 @@ simulation::Scenario cell_scenario(const scenario::Setup& setup, const RegionOpt
 
 // Maps at each delay of the options, and the regional delay margin.
 struct DelaySweep {
-  std::vector<Map> maps;          // by increasing delay
-  std::vector<Map> bisection;     // the bisection's maps, in the order they were made
-  double region_radius = 0;       // 0: the whole grid [m]
+  std::vector<Map> maps;       // by increasing delay
+  std::vector<Map> bisection;  // the bisection's maps, in the order they were made
+  double region_radius = 0;    // 0: the whole grid [m]
   // The largest T at which every cell of the region converges: bisected, to margin_resolution,
   // between the largest delay of the sweep at which all converge and the next delay of the sweep.
   // Empty when no delay of the sweep has all converge, or when the sweep has one delay (`swept`
   // false); a lower bound only (`margin_is_lower_bound`) when the largest does. `non_monotone`: some
   // smaller delay of the sweep has a cell that does not converge.
   std::optional<double> regional_delay_margin;
-  bool swept = false;             // more than one delay: a margin was looked for
+  bool swept = false;  // more than one delay: a margin was looked for
   bool margin_is_lower_bound = false;
   bool non_monotone = false;
   std::optional<std::size_t> first_failure_above;  // index in maps of the delay that ends the margin
@@ -310,9 +310,9 @@ struct GainCell {
   std::optional<double> all_converge_radius;  // [m]
   std::size_t simulations = 0;
   stability::Verdict linear = stability::Verdict::Undecided;
-  double spectral_abscissa = 0;  // [1/s]; NaN when undecided
-  bool lk_target = false;        // (26) and (27) at the target
-  bool controller_exists = true; // false: v_d <= 0 at the target with this gamma (no runs)
+  double spectral_abscissa = 0;   // [1/s]; NaN when undecided
+  bool lk_target = false;         // (26) and (27) at the target
+  bool controller_exists = true;  // false: v_d <= 0 at the target with this gamma (no runs)
 };
 struct GainMap {
   GainAxes axes = GainAxes::KpKv;
@@ -338,20 +338,20 @@ GainTally tally(const GainMap& map);
 // was run with.
 struct BasinAnalysis {
   control::ControllerKind kind = control::ControllerKind::FbFf;
-  control::Gains gains;        // feedback gains of the controller (FB+FF or FB)
-  double gamma = 0;            // feedforward gain (FB+FF, FF) [N]
+  control::Gains gains;  // feedback gains of the controller (FB+FF or FB)
+  double gamma = 0;      // feedforward gain (FB+FF, FF) [N]
   Vec2 x0 = Vec2::Zero(), x_d = Vec2::Zero();
-  double delay = 0;            // controller.delay, the one map's delay when basin.delay_points = 0 [s]
+  double delay = 0;  // controller.delay, the one map's delay when basin.delay_points = 0 [s]
   double t_final = 0, settle_eps = 0;
   RegionOptions options;
   DelaySweep sweep;
   std::optional<GainMap> gains_map;  // when options.gain_points > 0
-  std::size_t simulations = 0;  // all nodes simulated, the bisection's and the gain map's included
-  std::size_t runs = 0;         // all runs (every horizon of every simulated node)
-  double sweep_time = 0;        // of the delay sweep's maps [s]
-  double bisection_time = 0;    // of the bisection's maps [s]
-  double gain_map_time = 0;     // [s]
-  double wall_time = 0;         // all of it [s]
+  std::size_t simulations = 0;       // all nodes simulated, the bisection's and the gain map's included
+  std::size_t runs = 0;              // all runs (every horizon of every simulated node)
+  double sweep_time = 0;             // of the delay sweep's maps [s]
+  double bisection_time = 0;         // of the bisection's maps [s]
+  double gain_map_time = 0;          // [s]
+  double wall_time = 0;              // all of it [s]
 };
 BasinAnalysis basin_analysis(const scenario::Setup& setup, const RegionOptions& options,
                              const stability::RootOptions& roots, const sweep::SweepOptions& sweep = {});

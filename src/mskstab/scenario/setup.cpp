@@ -14,23 +14,28 @@ void require_bounded_run(const Setup& s) {
   const double tf = s.task.t_final, T = s.controller.delay;
   const auto& d = s.solver.dde;
   const double breakpoints = (T > 0 ? tf / T : 0) + (s.controller.camera_rate > 0 ? tf * s.controller.camera_rate : 0);
-  require(T == 0 || tf / T <= simulation::kMaxBreakpoints,
-          "Invalid controller: controller.delay = {} s makes {:.3g} delay intervals over scenario.t_final = {} s; at most "
-          "{:g}: raise controller.delay or lower scenario.t_final.", T, tf / T, tf, simulation::kMaxBreakpoints);
-  require(tf * s.controller.camera_rate <= simulation::kMaxBreakpoints,
-          "Invalid controller: controller.camera_rate = {} Hz makes {:.3g} camera frames over scenario.t_final = {} s; at "
-          "most {:g}: lower controller.camera_rate or scenario.t_final.", s.controller.camera_rate,
-          tf * s.controller.camera_rate, tf, simulation::kMaxBreakpoints);
+  require(
+      T == 0 || tf / T <= simulation::kMaxBreakpoints,
+      "Invalid controller: controller.delay = {} s makes {:.3g} delay intervals over scenario.t_final = {} s; at most "
+      "{:g}: raise controller.delay or lower scenario.t_final.",
+      T, tf / T, tf, simulation::kMaxBreakpoints);
+  require(
+      tf * s.controller.camera_rate <= simulation::kMaxBreakpoints,
+      "Invalid controller: controller.camera_rate = {} Hz makes {:.3g} camera frames over scenario.t_final = {} s; at "
+      "most {:g}: lower controller.camera_rate or scenario.t_final.",
+      s.controller.camera_rate, tf * s.controller.camera_rate, tf, simulation::kMaxBreakpoints);
   if (d.method == simulation::Method::Rk4) {
     const double steps = tf / d.step + breakpoints;
     require(steps <= static_cast<double>(d.max_steps),
             "Invalid solver: solver.step = {} s makes {:.3g} RK4 steps over scenario.t_final = {} s, above "
-            "solver.max_steps = {}: raise solver.step (or solver.max_steps, at most {:g}).", d.step, steps, tf, d.max_steps,
-            simulation::kMaxStepsBound);
+            "solver.max_steps = {}: raise solver.step (or solver.max_steps, at most {:g}).",
+            d.step, steps, tf, d.max_steps, simulation::kMaxStepsBound);
   }
   require(tf / s.solver.sample <= simulation::kMaxSamples,
-          "Invalid solver: solver.sample = {} s makes {:.3g} samples of the trajectory over scenario.t_final = {} s; at most "
-          "{:g}: raise solver.sample.", s.solver.sample, tf / s.solver.sample, tf, simulation::kMaxSamples);
+          "Invalid solver: solver.sample = {} s makes {:.3g} samples of the trajectory over scenario.t_final = {} s; "
+          "at most "
+          "{:g}: raise solver.sample.",
+          s.solver.sample, tf / s.solver.sample, tf, simulation::kMaxSamples);
 }
 
 }  // namespace

@@ -17,7 +17,6 @@
 
 namespace mskstab::simulation {
 
-
 // The constants of the arm's right-hand side: the packed muscle lines (model::PackedLines) and the
 // factors of M and C (17), as numbers of type D. The lanes take them broadcast (broadcast()):
 // a double multiplying packed doubles would be broadcast anew at every use.

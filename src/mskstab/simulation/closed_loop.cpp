@@ -77,9 +77,9 @@ void ClosedLoop::refine(const HistoryPoint<4>& ya, const HistoryPoint<4>& yb, co
   State<kFeedbackHistoryWidth> f;
   FeedbackHistory::hermite(a, b, t_mid, f);
   const Vec6 exact = feedback_of_state(*model_, *c_, y);
-  const Vec6 interpolated =
-      Eigen::Map<const Vec6>(f.data()) + Eigen::Map<const Mat62>(f.data() + 6) * Vec2(y[2], y[3]);
-  if (depth >= kMaxDepth || (interpolated - exact).cwiseAbs().maxCoeff() <= abs_tol_ + rel_tol_ * exact.cwiseAbs().maxCoeff())
+  const Vec6 interpolated = Eigen::Map<const Vec6>(f.data()) + Eigen::Map<const Mat62>(f.data() + 6) * Vec2(y[2], y[3]);
+  if (depth >= kMaxDepth ||
+      (interpolated - exact).cwiseAbs().maxCoeff() <= abs_tol_ + rel_tol_ * exact.cwiseAbs().maxCoeff())
     return;
   FeedbackPoint mid{t_mid, {}, {}};
   feedback_history_entry(*model_, *c_, y, mid.y, mid.f);

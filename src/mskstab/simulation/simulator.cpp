@@ -32,8 +32,8 @@ class SettlingScan {
  public:
   // `point` and `mid` are the caller's buffers for the errors (reused: no allocation once warm);
   // `point` may hold the errors at the stored points already (points_known).
-  SettlingScan(const model::ArmParameters& arm, const History<4>& history, const Vec2& x_d,
-               std::vector<double>& point, std::vector<double>& mid, bool points_known = false)
+  SettlingScan(const model::ArmParameters& arm, const History<4>& history, const Vec2& x_d, std::vector<double>& point,
+               std::vector<double>& mid, bool points_known = false)
       : arm_(arm), p_(history.points()), t0_(history.t0()), x_d_(x_d), point_(point), mid_(mid) {
     if (!points_known) point_.assign(p_.size(), kUnknown);
     MSKSTAB_DEMAND(point_.size() == p_.size());

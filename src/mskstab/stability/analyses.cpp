@@ -85,8 +85,7 @@ RootsAnalysis roots_analysis(const scenario::Setup& setup, const AnalysisOptions
   if (a.roots.verdict == Verdict::Undecided) {
     const double T = a.linearization.T;
     std::optional<DelayInterval> holder;
-    if (a.margins.delay_independent && a.margins.at_zero != Verdict::Undecided)
-      holder = a.margins.intervals.front();
+    if (a.margins.delay_independent && a.margins.at_zero != Verdict::Undecided) holder = a.margins.intervals.front();
     for (const DelayInterval& iv : a.margins.intervals)
       if (!holder && iv.verdict != Verdict::Undecided && iv.from < T && T < iv.to) holder = iv;
     if (holder) {
@@ -131,7 +130,8 @@ ChartsAnalysis charts_analysis(const scenario::Setup& setup, const AnalysisOptio
     c.linearisation_describes = control::linearisation_describes(sc.controller);
     c.gains = gain_chart(lin, J, target, worst ? std::vector<LkPoint>{*worst} : std::vector<LkPoint>{}, o, lin.T,
                          sweep::labelled(s, fmt::format("chart {} (kp, kv)", name)));
-    c.delays = delay_chart(lin, J, target, c.kv_of_delay_chart, o, sweep::labelled(s, fmt::format("chart {} (T, kp)", name)));
+    c.delays =
+        delay_chart(lin, J, target, c.kv_of_delay_chart, o, sweep::labelled(s, fmt::format("chart {} (T, kp)", name)));
     std::size_t stable = 0, lk = 0;
     for (std::size_t i = 0; i < c.gains.verdict.size(); ++i) {
       stable += c.gains.verdict[i] == Verdict::Stable;
@@ -196,7 +196,8 @@ PotentialMapAnalysis potential_map_analysis(const scenario::Setup& setup, const 
     p.cells = sweep::map<PotentialMapCell>(
         p.targets.size(),
         [&](std::size_t i, unsigned) {
-          const PotentialScan scan = scan_potential(m, p.targets[i].theta, k_e, setup.task.branch, o.potential, s.context.stop);
+          const PotentialScan scan =
+              scan_potential(m, p.targets[i].theta, k_e, setup.task.branch, o.potential, s.context.stop);
           return PotentialMapCell{scan.v_d_positive, scan.hessian_pd_at_target, scan.unique_minimum_at_target};
         },
         sweep::labelled(s, fmt::format("potential map ({})", mskstab::to_string(p.arrangement))));

@@ -6,8 +6,8 @@
 #include <limits>
 #include <type_traits>
 
-#include <Eigen/LU>
 #include <fmt/format.h>
+#include <Eigen/LU>
 
 #include "mskstab/stability/root_count.hpp"
 
@@ -47,8 +47,10 @@ constexpr std::size_t kMarginEvaluationFactor = 20;
 __extension__ typedef __float128 Quad;
 template <class R>
 constexpr double epsilon_of() {
-  if constexpr (std::is_same_v<R, double>) return kEps;
-  else return 1.925929944387235853055977942584927319e-34;  // 2^-112
+  if constexpr (std::is_same_v<R, double>)
+    return kEps;
+  else
+    return 1.925929944387235853055977942584927319e-34;  // 2^-112
 }
 inline double abs_of(double x) { return std::abs(x); }
 inline Quad abs_of(Quad x) { return x < 0 ? -x : x; }
@@ -159,8 +161,8 @@ LocalBounds<R> local_bounds(const std::vector<R>& s, const std::vector<double>& 
                             double rounding) {
   const std::vector<R> t = taylor_at(s, R(m));
   const std::vector<double> ta = taylor_at(sa, m);
-  LocalBounds<R> b{abs_of(t[0]) - R(rounding * ta[0]), R(0),
-                   t.size() > 1 ? abs_of(t[1]) - R(rounding * ta[1]) : R(0), R(0)};
+  LocalBounds<R> b{abs_of(t[0]) - R(rounding * ta[0]), R(0), t.size() > 1 ? abs_of(t[1]) - R(rounding * ta[1]) : R(0),
+                   R(0)};
   R hj = 1;
   for (std::size_t j = 1; j < t.size(); ++j) {
     hj *= R(h);
@@ -498,13 +500,12 @@ DelayMargins delay_margins(const LinearDelaySystem& y0, double t_max, const Root
         const std::string why = out.limited_by != ScanLimit::None
                                     ? mskstab::to_string(out.limited_by)
                                     : std::string("a crossing that could not be resolved, or a count that failed");
-        const std::string stable = iv.from > 0 ? fmt::format("stable on [0, {:.10g}) s", iv.from)
-                                               : std::string("stable at T = 0");
-        out.margin_reason =
-            out.unstable_from
-                ? fmt::format("not certified: {}, unstable from {:.10g} s, undecided between ({})", stable,
-                              *out.unstable_from, why)
-                : fmt::format("not certified: {}, undecided after ({})", stable, why);
+        const std::string stable =
+            iv.from > 0 ? fmt::format("stable on [0, {:.10g}) s", iv.from) : std::string("stable at T = 0");
+        out.margin_reason = out.unstable_from
+                                ? fmt::format("not certified: {}, unstable from {:.10g} s, undecided between ({})",
+                                              stable, *out.unstable_from, why)
+                                : fmt::format("not certified: {}, undecided after ({})", stable, why);
         break;
       }
   }

@@ -73,11 +73,11 @@ struct DelayMargins {
   // empty when stable up to t_max, or when an undecided interval (or the count at T = 0) leaves it
   // open: then margin_reason says which.
   std::optional<double> delay_margin;
-  bool margin_certified = true;  // false when an undecided interval or count leaves the margin open
-  std::string margin_reason;     // why delay_margin is empty; empty when it holds the margin
-  std::optional<double> stable_below;  // not certified but stable at 0: proven stable on [0, this)
+  bool margin_certified = true;         // false when an undecided interval or count leaves the margin open
+  std::string margin_reason;            // why delay_margin is empty; empty when it holds the margin
+  std::optional<double> stable_below;   // not certified but stable at 0: proven stable on [0, this)
   std::optional<double> unstable_from;  // ... and proven unstable just after this: the margin lies between
-  bool delay_independent = false;      // no crossing for any delay at all
+  bool delay_independent = false;       // no crossing for any delay at all
   // Every interval below this delay got its verdict from a count; t_max unless a budget ran out.
   double certified_up_to = 0;
   ScanLimit limited_by = ScanLimit::None;
@@ -100,4 +100,5 @@ std::optional<std::vector<CandidateFrequency>> crossing_frequencies(const Linear
 MSKSTAB_ENUM_NAMES(mskstab::stability::ScanLimit, {mskstab::stability::ScanLimit::None, "none"},
                    {mskstab::stability::ScanLimit::MaxCrossings, "analysis.max_crossings"},
                    {mskstab::stability::ScanLimit::MaxContourEvaluations, "analysis.max_contour_evaluations"},
-                   {mskstab::stability::ScanLimit::IllConditioned, "crossing frequencies not isolated (ill-conditioned)"});
+                   {mskstab::stability::ScanLimit::IllConditioned,
+                    "crossing frequencies not isolated (ill-conditioned)"});

@@ -150,7 +150,8 @@ Chart chart_over(std::vector<double> xs, std::vector<double> ys, const LinearDel
         LinearDelaySystem y = with_gains(base, J, p.kp, p.kv);
         y.T = p.T;
         const Roots r = characteristic_roots(y, roots);
-        Answers ans{r.complete ? r.spectral_abscissa : std::nan(""), r.verdict, r.collocation_points_used, false, false};
+        Answers ans{r.complete ? r.spectral_abscissa : std::nan(""), r.verdict, r.collocation_points_used, false,
+                    false};
         const LkGains g{p.kp, p.kv};
         ans.lk_target = lk_admissible(target, g, p.T);
         if (workspace) {

@@ -12,8 +12,8 @@ namespace mskstab::stability {
 
 void PotentialScanOptions::validate() const {
   validate_fields(*this, "analysis");
-  require(grid_theta1 >= 4, "Invalid analysis: analysis.potential_grid = [{}, {}]; theta1 needs >= 4 nodes.", grid_theta1,
-          grid_theta2);
+  require(grid_theta1 >= 4, "Invalid analysis: analysis.potential_grid = [{}, {}]; theta1 needs >= 4 nodes.",
+          grid_theta1, grid_theta2);
   constexpr double kMaxStarts = 1e6;  // Newton starts of one scan (a potential map runs one per target)
   require(static_cast<double>(grid_theta1) * grid_theta2 <= kMaxStarts,
           "Invalid analysis: analysis.potential_grid = [{}, {}] is {:g} Newton starts; at most {:g}.", grid_theta1,

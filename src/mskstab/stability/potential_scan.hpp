@@ -21,7 +21,8 @@ struct PotentialScanOptions {
   template <class A>
   void describe(A& a) {
     a.pair("potential_grid", grid_theta1, grid_theta2,
-           {"", closed(2, 10000).with_note("theta1 needs >= 4"), "Newton starts of the potential scan along theta1, theta2"});
+           {"", closed(2, 10000).with_note("theta1 needs >= 4"),
+            "Newton starts of the potential scan along theta1, theta2"});
     a.number("potential_edge", edge,
              {"rad", open(0, 0.5), "joint box theta2 in [edge, pi - edge] (mirrored for branch \"down\")"});
   }

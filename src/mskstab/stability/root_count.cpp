@@ -79,8 +79,8 @@ struct Winding {
   std::size_t evaluations = 0;
 };
 
-Winding winding(const CharacteristicFunction& f, const std::vector<Complex>& vertices, bool closed,
-                std::size_t budget, const StopToken& stop) {
+Winding winding(const CharacteristicFunction& f, const std::vector<Complex>& vertices, bool closed, std::size_t budget,
+                const StopToken& stop) {
   Winding w;
   auto eval = [&](Complex s) {
     ++w.evaluations;

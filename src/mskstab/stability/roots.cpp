@@ -308,8 +308,7 @@ Roots characteristic_roots(const LinearDelaySystem& y, const RootOptions& o) {
       break;
     }
     if (y.T == 0 || N >= adaptive_limit) break;
-    N = N < o.max_collocation_points ? std::min(2 * N, o.max_collocation_points)
-                                     : std::min(N + N / 2, adaptive_limit);
+    N = N < o.max_collocation_points ? std::min(2 * N, o.max_collocation_points) : std::min(N + N / 2, adaptive_limit);
     o.stop.throw_if_stopped();
     roots = distinct_roots(f, generator_eigenvalues(y, N), o.newton_iterations);
     c = certify(f, roots, o);

@@ -47,8 +47,8 @@ struct RootOptions {
   // listed, raising N as above until its roots are all found (Roots::listed_complete_down_to). Set
   // by roots_analysis; off for the charts and the tuner, which use the abscissa only.
   bool certify_listed = false;
-  int count = 8;                     // rightmost roots to report (with multiplicity), >= 1
-  int newton_iterations = 40;        // per root
+  int count = 8;                                    // rightmost roots to report (with multiplicity), >= 1
+  int newton_iterations = 40;                       // per root
   std::size_t max_contour_evaluations = 1'000'000;  // det Delta evaluations per argument-principle count
   int max_crossings = 10'000;  // delay margins: crossing delays examined; beyond, the scan is "undecided"
   // The run's request to stop (not configured): polled between collocation attempts, contour
@@ -58,7 +58,8 @@ struct RootOptions {
   // The keys of [analysis] (newton_iterations is not configurable).
   template <class A>
   void describe(A& a) {
-    a.integer("collocation_points", collocation_points, {"", closed(4, 400), "Chebyshev nodes N of the first collocation"});
+    a.integer("collocation_points", collocation_points,
+              {"", closed(4, 400), "Chebyshev nodes N of the first collocation"});
     a.integer("max_collocation_points", max_collocation_points,
               {"", closed(4, 400).with_note("and >= collocation_points"),
                "N doubles up to this until the roots match the argument-principle count; then \"undecided\""});
@@ -66,8 +67,9 @@ struct RootOptions {
               {"", closed(4, 400),
                "beyond max_collocation_points N grows by half up to this while each step finds more roots in the "
                "certified region (at or below max_collocation_points: off)"});
-    a.integer("max_contour_evaluations", max_contour_evaluations,
-              {"", closed(100, 1e9), "det Delta evaluations per argument-principle count (x 20 for a whole delay scan)"});
+    a.integer(
+        "max_contour_evaluations", max_contour_evaluations,
+        {"", closed(100, 1e9), "det Delta evaluations per argument-principle count (x 20 for a whole delay scan)"});
     a.integer("max_crossings", max_crossings,
               {"", closed(1, 1e7), "crossing delays examined by the delay-margin scan; beyond, \"undecided\""});
     a.integer("root_count", count, {"", closed(1, 1e6), "rightmost characteristic roots reported"});
@@ -86,20 +88,20 @@ struct Roots {
   std::vector<double> residuals;   // relative residual |det Delta(s)| / |Delta|_scale^2 of each
   double spectral_abscissa = 0.0;  // max Re s over the roots found [1/s]; exact when complete
   Verdict verdict = Verdict::Undecided;
-  bool complete = false;                // every root in `region` was found (count_in_region of them)
-  std::optional<int> unstable_count;    // roots with Re s > 0, with multiplicity; known when complete
-                                        // and no root is too close to the axis to place
-  int unstable_count_at_least = 0;      // roots found with Re s > 0 (with multiplicity, each counted on
-                                        // its own square in Re s > 0): proven whether complete or not
+  bool complete = false;              // every root in `region` was found (count_in_region of them)
+  std::optional<int> unstable_count;  // roots with Re s > 0, with multiplicity; known when complete
+                                      // and no root is too close to the axis to place
+  int unstable_count_at_least = 0;    // roots found with Re s > 0 (with multiplicity, each counted on
+                                      // its own square in Re s > 0): proven whether complete or not
   // Every root with Re s >= this was found: the listed roots right of it (the first listed_certified)
   // are the true rightmost ones; the others were found, not certified complete. Empty when incomplete.
   std::optional<double> listed_complete_down_to;
   int listed_certified = 0;
-  RootRegion region;                    // sigma and radius of the certified region
-  int count_in_region = -1;             // argument principle; -1 when the count failed
-  int found_in_region = 0;              // roots found there, with multiplicity
-  int collocation_points_used = 0;      // N of the last attempt
-  std::size_t contour_evaluations = 0;  // det Delta evaluations spent on the counts
+  RootRegion region;                         // sigma and radius of the certified region
+  int count_in_region = -1;                  // argument principle; -1 when the count failed
+  int found_in_region = 0;                   // roots found there, with multiplicity
+  int collocation_points_used = 0;           // N of the last attempt
+  std::size_t contour_evaluations = 0;       // det Delta evaluations spent on the counts
   std::size_t list_contour_evaluations = 0;  // ... and on certifying the list (certify_listed)
   bool stable() const { return verdict == Verdict::Stable; }
   // What is proven about the spectral abscissa from above: itself when complete, sigma when the

@@ -45,8 +45,7 @@ PaperStudy run_paper_study(const Config& base, const StudyOptions& options) {
     return r;
   };
   st.runs = {run("fbff", "FB+FF", variant(ControllerKind::FbFf), false),
-             run("ff", "FF", variant(ControllerKind::Ff), false),
-             run("fb", "FB", variant(ControllerKind::Fb), false),
+             run("ff", "FF", variant(ControllerKind::Ff), false), run("fb", "FB", variant(ControllerKind::Fb), false),
              run("fbff_high", "FB+FF high gain", high_gain(ControllerKind::FbFf), true),
              run("fb_high", "FB high gain", high_gain(ControllerKind::Fb), true)};
   // Everything that can be checked is checked before any work.
@@ -59,8 +58,7 @@ PaperStudy run_paper_study(const Config& base, const StudyOptions& options) {
     const double bytes =
         2 * stability::grid_cells(arm, base.analysis.grid_spacing) * stability::kLkMapBytesPerCell +
         2 * stability::grid_cells(arm, base.basin.min_spacing) *
-            (stability::kConvergenceMapBytesPerCell +
-             stability::kKeptMapBytesPerCell * base.basin.kept_maps());
+            (stability::kConvergenceMapBytesPerCell + stability::kKeptMapBytesPerCell * base.basin.kept_maps());
     require(bytes <= stability::grid_memory_limit(),
             "Invalid study: analysis.grid_spacing = {} m and basin.min_spacing = {} m make grids whose tables need "
             "about {:.3g} GB in the study (two LK maps, two basin analyses); at most {:.3g} GB "
@@ -75,7 +73,8 @@ PaperStudy run_paper_study(const Config& base, const StudyOptions& options) {
     const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
     report(fmt::format("[{}/{}] {:<16} {:<12} t_s(1 mm) = {:<12} peak {:.1f} N  ({:.0f} ms)", i + 1, st.runs.size(),
                        r.label, mskstab::to_string(r.result.outcome.status),
-                       simulation::format_seconds(r.result.outcome.settling_time_1mm), r.result.outcome.peak_tension, ms));
+                       simulation::format_seconds(r.result.outcome.settling_time_1mm), r.result.outcome.peak_tension,
+                       ms));
   }
 
   // Stability: LK conditions, certified roots, charts, the potential.
@@ -114,11 +113,12 @@ PaperStudy run_paper_study(const Config& base, const StudyOptions& options) {
   report("design: tune done");
   bounded.solver = design::Solver::Ipopt;
   st.tune_ipopt = design::tune(base.setup, bounded, base.analysis.roots, tune_progress, stop);
-  st.pareto = design::pareto_front(base.setup, base.design, base.analysis.roots,
-                                   [&](std::size_t i, const design::ParetoPoint& p, double s) {
-                                     report(design::progress_line(p, i, base.design.pareto_points, s));
-                                   },
-                                   options.sweep);
+  st.pareto = design::pareto_front(
+      base.setup, base.design, base.analysis.roots,
+      [&](std::size_t i, const design::ParetoPoint& p, double s) {
+        report(design::progress_line(p, i, base.design.pareto_points, s));
+      },
+      options.sweep);
   report("design: pareto done");
   st.force = design::force_design_analysis(base.setup, base.force);
   return st;

@@ -90,7 +90,8 @@ void write_all(int fd, const std::byte* p, std::size_t n, const fs::path& file) 
   while (n > 0) {
     const ssize_t w = ::write(fd, p, n);
     if (w < 0 && errno == EINTR) continue;
-    if (w <= 0) throw std::runtime_error(fmt::format("cannot write the checkpoint {}: {}", file.string(), std::strerror(errno)));
+    if (w <= 0)
+      throw std::runtime_error(fmt::format("cannot write the checkpoint {}: {}", file.string(), std::strerror(errno)));
     p += w;
     n -= static_cast<std::size_t>(w);
   }
@@ -127,8 +128,10 @@ Checkpoint::Checkpoint(CheckpointOptions options, const Group& group)
         refusal = fmt::format("Invalid output: {}, the place of the run's checkpoint, is a file; move or delete it.",
                               options_.dir.string());
       else if (fs::exists(fs::symlink_status(manifest, ec)) && !fs::is_regular_file(fs::symlink_status(manifest, ec)))
-        refusal = fmt::format("Invalid resume: the checkpoint {} is damaged ({} is not a file); delete that directory "
-                              "to start over.", options_.dir.string(), kManifest);
+        refusal = fmt::format(
+            "Invalid resume: the checkpoint {} is damaged ({} is not a file); delete that directory "
+            "to start over.",
+            options_.dir.string(), kManifest);
       else if (const Contents c = contents(options_.dir); c.only_own && !c.records)
         stale = true;  // a run that could not write its manifest or records: nothing to resume, removed below
       else if (!c.only_own || !fs::exists(manifest, ec))
@@ -136,12 +139,16 @@ Checkpoint::Checkpoint(CheckpointOptions options, const Group& group)
                               options_.dir.string(),
                               fs::exists(manifest, ec) ? "it holds other files" : fmt::format("no {}", kManifest));
       else if (!options_.resume)
-        refusal = fmt::format("Invalid output: {} holds the finished part of an interrupted run; continue it with "
-                              "--resume, or delete that directory to start over.", options_.dir.string());
+        refusal = fmt::format(
+            "Invalid output: {} holds the finished part of an interrupted run; continue it with "
+            "--resume, or delete that directory to start over.",
+            options_.dir.string());
       else if (const std::string theirs = read_file(manifest); theirs != options_.identity)
-        refusal = fmt::format("Invalid resume: the checkpoint {} was written by a different run ({}); run the same "
-                              "command and configuration, or delete it to start over.", options_.dir.string(),
-                              detail::first_difference(theirs, options_.identity, "the checkpoint has", "this run"));
+        refusal = fmt::format(
+            "Invalid resume: the checkpoint {} was written by a different run ({}); run the same "
+            "command and configuration, or delete it to start over.",
+            options_.dir.string(),
+            detail::first_difference(theirs, options_.identity, "the checkpoint has", "this run"));
       else
         scan();
     }
@@ -152,11 +159,13 @@ Checkpoint::Checkpoint(CheckpointOptions options, const Group& group)
   const std::vector<std::byte> all = group_->all_gather(std::span<const std::byte>(&mine, 1));
   if (!refusal.empty()) throw InputError(refusal);
   for (std::size_t r = 0; r < all.size(); ++r)
-    if (all[r] != std::byte{0}) throw InputError(fmt::format("Invalid resume: process {} refused the checkpoint {}.", r,
-                                                             options_.dir.string()));
+    if (all[r] != std::byte{0})
+      throw InputError(fmt::format("Invalid resume: process {} refused the checkpoint {}.", r, options_.dir.string()));
   if (stale && group_->rank() == 0) {  // every process has judged the directory (the all-gather above)
-    fmt::print(stderr, "warning: {} holds no finished work (a checkpoint whose run could not write it, e.g. on a full "
-                       "disk, or was killed as it began); it is removed\n", options_.dir.string());
+    fmt::print(stderr,
+               "warning: {} holds no finished work (a checkpoint whose run could not write it, e.g. on a full "
+               "disk, or was killed as it began); it is removed\n",
+               options_.dir.string());
     fs::remove_all(options_.dir, ec);
   }
   if (options_.resume && !records_.empty() && group_->rank() == 0)
@@ -166,9 +175,7 @@ Checkpoint::Checkpoint(CheckpointOptions options, const Group& group)
 Checkpoint::~Checkpoint() {
   try {
     write_pending();
-  } catch (const std::exception& e) {
-    fmt::print(stderr, "warning: {}\n", e.what());
-  }
+  } catch (const std::exception& e) { fmt::print(stderr, "warning: {}\n", e.what()); }
   if (fd_ >= 0) ::close(fd_);
 }
 
@@ -212,9 +219,10 @@ std::size_t Checkpoint::begin_sweep(std::size_t n, std::size_t size, std::byte* 
       continue;  // damaged (header or results): these results are computed again
     }
     if (h.n != n || h.size != size)
-      throw InputError(fmt::format("Invalid resume: the checkpoint {} does not match this run at its sweep {} ({} results "
-                                   "of {} bytes there, {} of {} here); delete it to start over.",
-                                   options_.dir.string(), k, h.n, h.size, n, size));
+      throw InputError(
+          fmt::format("Invalid resume: the checkpoint {} does not match this run at its sweep {} ({} results "
+                      "of {} bytes there, {} of {} here); delete it to start over.",
+                      options_.dir.string(), k, h.n, h.size, n, size));
     std::memcpy(slots + h.begin * size, buffer.data(), buffer.size());
     for (std::size_t i = h.begin; i < h.end; ++i) {
       restored_ += done[i] == 0;
@@ -294,7 +302,9 @@ void Checkpoint::write_to_disk() {
   }
   write_all(fd_, pending_.data(), pending_.size(), file_);
   if (::fdatasync(fd_) != 0)
-    throw std::runtime_error(fmt::format("cannot write the checkpoint {}: {}", file_.string(), std::strerror(errno)));  // on disk before the work is counted as kept (a lost node keeps it too)
+    throw std::runtime_error(
+        fmt::format("cannot write the checkpoint {}: {}", file_.string(),
+                    std::strerror(errno)));  // on disk before the work is counted as kept (a lost node keeps it too)
   pending_.clear();
   written_records_ += pending_records_;
   pending_records_ = 0;
@@ -317,8 +327,9 @@ void Checkpoint::finished() {
   if (group_->rank() == 0) {
     std::error_code ec;
     fs::remove_all(options_.dir, ec);
-    if (ec) fmt::print(stderr, "warning: the checkpoint {} of the finished run cannot be deleted ({}); delete it\n",
-                       options_.dir.string(), ec.message());
+    if (ec)
+      fmt::print(stderr, "warning: the checkpoint {} of the finished run cannot be deleted ({}); delete it\n",
+                 options_.dir.string(), ec.message());
   }
 }
 

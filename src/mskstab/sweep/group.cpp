@@ -81,10 +81,10 @@ std::string take_part(const Group& g, bool failed, const std::string& text) {
   const std::size_t first = std::min<std::size_t>(stances[0].text_size, texts.size());
   const std::string a(reinterpret_cast<const char*>(texts.data()), first);
   const std::string b(reinterpret_cast<const char*>(texts.data()) + first, texts.size() - first);
-  return fmt::format("Invalid run: the {} processes were not given the same command and configuration; process 0 "
-                     "and process {} differ: {}. Start every process with the same arguments and files.",
-                     g.size(), differing,
-                     detail::first_difference(a, b, "process 0 has", fmt::format("process {}", differing)));
+  return fmt::format(
+      "Invalid run: the {} processes were not given the same command and configuration; process 0 "
+      "and process {} differ: {}. Start every process with the same arguments and files.",
+      g.size(), differing, detail::first_difference(a, b, "process 0 has", fmt::format("process {}", differing)));
 }
 
 }  // namespace

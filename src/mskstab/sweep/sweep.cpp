@@ -8,8 +8,8 @@
 #include <cstring>
 #include <exception>
 #include <limits>
-#include <optional>
 #include <mutex>
+#include <optional>
 #include <sstream>
 #include <stdexcept>
 #include <system_error>
@@ -25,7 +25,6 @@ namespace mskstab::sweep {
 using detail::Deal;
 
 namespace {
-
 
 // Set in the threads that run a sweep's chunks: a sweep started from inside one runs in this
 // process alone (the other processes are not in it, and only the main thread talks to them).
@@ -101,7 +100,8 @@ void run_chunks(const Deal& d, const std::function<void(std::size_t, unsigned)>&
     } catch (const std::system_error& e) {  // the system refused a thread: stop the others, report it
       failed = true;
       for (auto& t : pool) t.join();
-      throw std::runtime_error(fmt::format("cannot start {} worker threads ({}); use fewer (--threads)", threads, e.what()));
+      throw std::runtime_error(
+          fmt::format("cannot start {} worker threads ({}); use fewer (--threads)", threads, e.what()));
     }
     for (auto& t : pool) t.join();
   }
@@ -129,10 +129,10 @@ struct Header {
 }  // namespace
 
 void SweepOptions::validate() const {
-  require(threads <= SweepOptions::kMaxThreads, "Invalid option: --threads = {}; it must lie in [0, {}] (0 = all cores).", threads,
+  require(threads <= SweepOptions::kMaxThreads,
+          "Invalid option: --threads = {}; it must lie in [0, {}] (0 = all cores).", threads,
           SweepOptions::kMaxThreads);
 }
-
 
 unsigned thread_count(const SweepOptions& o) {
   const unsigned hw = std::max(1u, std::thread::hardware_concurrency());
@@ -142,7 +142,9 @@ unsigned thread_count(const SweepOptions& o) {
 // The chunks of a sweep in this process alone: about 256 per thread, so that the last chunk, which
 // one thread may finish while the others wait, is short (16 per thread left the 5 mm map's second
 // core idle for about 0.1 s of its 1.6 s).
-Deal local_deal(std::size_t n, const SweepOptions& o) { return {n, std::max<std::size_t>(1, n / (thread_count(o) * 256)), 0, 1}; }
+Deal local_deal(std::size_t n, const SweepOptions& o) {
+  return {n, std::max<std::size_t>(1, n / (thread_count(o) * 256)), 0, 1};
+}
 
 void for_each(std::size_t n, const std::function<void(std::size_t, unsigned)>& f, const SweepOptions& o) {
   run_chunks(local_deal(n, o), f, o);
@@ -174,7 +176,8 @@ void run_dealt(const Deal& shared, const std::function<void(std::size_t, unsigne
   ChunkDone chunk_done;
   if (cp)
     chunk_done = [&](std::size_t b, std::size_t e) {
-      if (std::find(done.begin() + std::ptrdiff_t(b), done.begin() + std::ptrdiff_t(e), 0) != done.begin() + std::ptrdiff_t(e))
+      if (std::find(done.begin() + std::ptrdiff_t(b), done.begin() + std::ptrdiff_t(e), 0) !=
+          done.begin() + std::ptrdiff_t(e))
         cp->completed(sweep_id, dealt.n, size, b, e, bytes);
     };
   // A sweep that fails or is cancelled keeps its finished chunks.
@@ -198,9 +201,7 @@ void run_dealt(const Deal& shared, const std::function<void(std::size_t, unsigne
   try {
     injected_failure(g);
     run_chunks(dealt, todo, o, chunk_done);
-  } catch (const Cancelled&) {
-    h.ended = Ended::Cancelled;
-  } catch (const InputError& e) {
+  } catch (const Cancelled&) { h.ended = Ended::Cancelled; } catch (const InputError& e) {
     h.ended = Ended::InputError;
     message = e.what();
   } catch (const std::exception& e) {

@@ -51,7 +51,6 @@ struct SweepOptions {
   void validate() const;
 };
 
-
 // Calls f(i, worker) for every i in [0, n) in this process; `worker` in [0, threads) identifies the
 // calling thread, for per-thread workspaces. Exceptions in f are rethrown (the first one);
 // options.context.stop is polled between chunks and throws Cancelled. The checkpoint and the group
@@ -97,8 +96,8 @@ std::vector<R> map(std::size_t n, F&& f, const SweepOptions& options = {}) {
                 "sweep::map results are sent between processes as bytes");
   std::vector<R> out(n);
   detail::run_dealt(
-      detail::deal(n, options.context.processes()), [&](std::size_t i, unsigned w) { out[i] = f(i, w); }, out.data(), sizeof(R),
-      options);
+      detail::deal(n, options.context.processes()), [&](std::size_t i, unsigned w) { out[i] = f(i, w); }, out.data(),
+      sizeof(R), options);
   return out;
 }
 
