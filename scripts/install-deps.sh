@@ -6,7 +6,8 @@ pkgs=(g++ cmake ninja-build pkg-config
       libgtest-dev libbenchmark-dev libtomlplusplus-dev nlohmann-json3-dev
       libcli11-dev libfmt-dev python3-matplotlib
       pybind11-dev python3-dev python3-numpy python3-pytest jupyter-nbconvert python3-ipykernel
-      libopenmpi-dev openmpi-bin)
+      libopenmpi-dev openmpi-bin
+      clang-format-14 clang-tidy-14)
 missing=()
 for p in "${pkgs[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")

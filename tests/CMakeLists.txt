@@ -40,6 +40,15 @@ mskstab_add_test(test_study study/test_config.cpp study/test_paper_study.cpp)
 mskstab_add_test(test_design design/test_nlopt_backend.cpp design/test_ipopt_backend.cpp design/test_force_design.cpp
                  design/test_tuning.cpp design/test_pareto.cpp)
 
+# Habits enforced (issue 26): the sources are clang-formatted (Debian 12's clang-format 14, which
+# scripts/install-deps.sh installs; the reformat commit is in .git-blame-ignore-revs).
+find_program(MSKSTAB_CLANG_FORMAT NAMES clang-format-14 clang-format)
+if(NOT MSKSTAB_SANITIZE)
+  add_test(NAME habits.clang_format
+           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/habits/check_format.sh
+                   $<IF:$<BOOL:${MSKSTAB_CLANG_FORMAT}>,${MSKSTAB_CLANG_FORMAT},clang-format-14> ${PROJECT_SOURCE_DIR})
+endif()
+
 # The README's "Library API" program, compiled and run (tests/examples/readme_examples.cmake checks
 # that the README shows this very file).
 add_executable(example_library_api examples/library_api.cpp)
