@@ -18,7 +18,13 @@ option(MSKSTAB_BUILD_PYTHON "Build the Python module mskstab (pybind11)" ON)
 # Sweeps shared between MPI processes: the separate target mskstab::mpi, linked by the command line
 # only. OFF builds and tests everything else without Open MPI.
 option(MSKSTAB_MPI "Build mskstab::mpi (Open MPI) and link it into the command line" ON)
+option(MSKSTAB_WERROR "Treat warnings as errors in the project's own targets" ON)
 
+option(MSKSTAB_TSAN "Build with ThreadSanitizer (the tsan preset: make tsan)" OFF)
+if(MSKSTAB_TSAN)
+  add_compile_options(-O1 -fsanitize=thread -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=thread)
+endif()
 if(MSKSTAB_SANITIZE)
   # float-cast-overflow is not part of "undefined"; -O1 keeps the suite fast enough for CI.
   add_compile_options(-O1 -fsanitize=address,undefined,float-cast-overflow -fno-omit-frame-pointer
@@ -47,6 +53,27 @@ set(MSKSTAB_PYTHON "/usr/bin/python3" CACHE FILEPATH "Python interpreter with ma
 set(MSKSTAB_PLOT_DIR "${CMAKE_CURRENT_SOURCE_DIR}/scripts" CACHE PATH "Directory of the plotting scripts")
 set(MSKSTAB_CONFIG_DIR "${CMAKE_CURRENT_SOURCE_DIR}/configs" CACHE PATH "Directory of the shipped configurations")
 
+# The project's own build rules, for every target of its code (library, command line, tests,
+# benchmarks, Python module) and exported with none: warnings, as errors; and the floating-point
+# options the numbers are built with. No fused multiply-add from contraction (-ffp-contract=off):
+# BatchSimulator's AVX-512 and AVX2 clones round as the baseline build does, so that a run in a batch
+# is bitwise the run alone (a build for an ISA with FMA or AVX, -march=native, changes Eigen's own
+# arithmetic; BatchSimulator then runs one by one). -fno-math-errno lets sqrt vectorise in the inline
+# kinematics. -Wno-psabi: the lanes' packed doubles pass between inline functions, no ABI crossed, so
+# GCC's note that AVX-512 would pass them differently (repeated where link-time optimisation
+# compiles) does not apply. Two of GCC 12's warnings are off: -Wmissing-field-initializers reports
+# every C++20 designated initializer that leaves members at their defaults ({.threads = 2}), the
+# idiom of the option structs; -Wrestrict reports std::string's own copies where they are inlined
+# (GCC bug 105329). A consumer of the installed library compiles its own code as it likes.
+add_library(mskstab_project_options INTERFACE)
+target_compile_options(mskstab_project_options INTERFACE -Wall -Wextra -Wpedantic $<$<BOOL:${MSKSTAB_WERROR}>:-Werror>
+                                                         -Wno-missing-field-initializers -Wno-restrict
+                                                         -fno-math-errno -ffp-contract=off -Wno-psabi)
+target_link_options(mskstab_project_options INTERFACE -Wno-psabi)
+function(mskstab_project_target target)
+  target_link_libraries(${target} PRIVATE $<BUILD_INTERFACE:mskstab_project_options>)
+endfunction()
+
 include(GNUInstallDirs)
 add_subdirectory(src)
 add_subdirectory(apps)
@@ -65,7 +92,10 @@ if(MSKSTAB_MPI)
   install(TARGETS mskstab_mpi EXPORT mskstabMpiTargets ARCHIVE DESTINATION "${CMAKE_INSTALL_LIBDIR}")
   install(EXPORT mskstabMpiTargets NAMESPACE mskstab:: DESTINATION "${CMAKE_INSTALL_LIBDIR}/cmake/mskstab")
 endif()
-install(DIRECTORY src/mskstab DESTINATION "${CMAKE_INSTALL_INCLUDEDIR}" FILES_MATCHING PATTERN "*.hpp")
+# The public headers: src/mskstab/internal (the integrator, helpers of the .cpp files) is not part
+# of the API and is not installed.
+install(DIRECTORY src/mskstab DESTINATION "${CMAKE_INSTALL_INCLUDEDIR}" FILES_MATCHING PATTERN "*.hpp"
+        PATTERN "internal" EXCLUDE)
 install(FILES configs/paper.toml DESTINATION "${CMAKE_INSTALL_DATADIR}/mskstab/configs")
 install(FILES scripts/plots.py DESTINATION "${CMAKE_INSTALL_DATADIR}/mskstab/scripts")
 install(EXPORT mskstabTargets NAMESPACE mskstab:: DESTINATION "${MSKSTAB_CMAKE_DIR}")

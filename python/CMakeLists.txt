@@ -7,7 +7,7 @@ find_package(pybind11 2.10 CONFIG REQUIRED)
 
 pybind11_add_module(mskstab_python src/module.cpp)
 set_target_properties(mskstab_python PROPERTIES OUTPUT_NAME mskstab LIBRARY_OUTPUT_DIRECTORY "${CMAKE_CURRENT_BINARY_DIR}")
-target_compile_options(mskstab_python PRIVATE -Wall -Wextra)
+mskstab_project_target(mskstab_python)
 # toml++ turns a configuration given as a dict into the TOML the io reader validates.
 target_link_libraries(mskstab_python PRIVATE mskstab::mskstab PkgConfig::TOMLPP)
 set(MSKSTAB_PYTHON_DIR "${CMAKE_CURRENT_BINARY_DIR}" PARENT_SCOPE)

@@ -41,26 +41,16 @@ add_library(mskstab
 add_library(mskstab::mskstab ALIAS mskstab)
 target_include_directories(mskstab PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}>
                                           $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
-target_compile_options(mskstab PRIVATE -Wall -Wextra -Wpedantic)
-# The hot kinematics are inline in the headers; -fno-math-errno lets sqrt vectorise there, in every
-# target that includes them.
-target_compile_options(mskstab PUBLIC -fno-math-errno)
-# No fused multiply-add from contraction: BatchSimulator's AVX-512 and AVX2 clones round as the
-# baseline build does, so that a run in a batch is bitwise the run alone. (A build for an ISA with
-# FMA or AVX, -march=native, changes Eigen's own arithmetic; BatchSimulator then runs one by one.)
-target_compile_options(mskstab PUBLIC -ffp-contract=off)
-# BatchSimulator's lanes are packed doubles between inline functions, no ABI crossed: GCC's note that
-# AVX-512 would pass them differently (-Wpsabi, repeated where link-time optimisation compiles) does
-# not apply.
-target_compile_options(mskstab PRIVATE -Wno-psabi)
-target_link_options(mskstab PUBLIC -Wno-psabi)
+mskstab_project_target(mskstab)  # warnings as errors, the floating-point options (CMakeLists.txt)
 target_compile_definitions(mskstab PRIVATE
   MSKSTAB_CONFIG_DIR="${MSKSTAB_CONFIG_DIR}"
   MSKSTAB_PLOT_DIR="${MSKSTAB_PLOT_DIR}"
   MSKSTAB_PYTHON="${MSKSTAB_PYTHON}"
   MSKSTAB_VERSION="${PROJECT_VERSION}")
 target_link_libraries(mskstab
-  PUBLIC Eigen3::Eigen Boost::headers fmt::fmt nlohmann_json::nlohmann_json Threads::Threads
+  PUBLIC Eigen3::Eigen fmt::fmt nlohmann_json::nlohmann_json Threads::Threads
+  # Boost.Odeint, header-only, in internal/dde_solver.hpp: no public header includes it.
+  PRIVATE $<BUILD_INTERFACE:Boost::headers>
   PRIVATE PkgConfig::TOMLPP PkgConfig::IPOPT NLopt::nlopt)
 
 # mskstab::mpi: MPI_COMM_WORLD as the group of a run's sweeps (mpi/mpi.hpp), for programs started
@@ -69,7 +59,7 @@ if(MSKSTAB_MPI)
   add_library(mskstab_mpi mskstab/mpi/mpi.cpp)
   add_library(mskstab::mpi ALIAS mskstab_mpi)
   set_target_properties(mskstab_mpi PROPERTIES EXPORT_NAME mpi)
-  target_compile_options(mskstab_mpi PRIVATE -Wall -Wextra -Wpedantic)
+  mskstab_project_target(mskstab_mpi)
   # MPI ahead of the library: Ipopt's sequential MUMPS carries a stub MPI (rank 0 of 1) that must not
   # shadow Open MPI in a program that links both (mpi/mpi.cpp checks at start).
   target_link_libraries(mskstab_mpi PUBLIC MPI::MPI_CXX mskstab PRIVATE fmt::fmt)

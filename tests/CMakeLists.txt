@@ -4,7 +4,8 @@ include(GoogleTest)
 # One test executable per source module, mirroring src/mskstab/<module>/.
 function(mskstab_add_test name)
   add_executable(${name} ${ARGN})
-  target_link_libraries(${name} PRIVATE mskstab::mskstab GTest::gtest GTest::gtest_main)
+  target_link_libraries(${name} PRIVATE mskstab::mskstab GTest::gtest GTest::gtest_main Boost::headers)
+  mskstab_project_target(${name})
   target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
   target_compile_definitions(${name} PRIVATE MSKSTAB_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES ENVIRONMENT "MSKSTAB_CONFIG_DIR=${PROJECT_SOURCE_DIR}/configs")
@@ -53,6 +54,7 @@ endif()
 # that the README shows this very file).
 add_executable(example_library_api examples/library_api.cpp)
 target_link_libraries(example_library_api PRIVATE mskstab::mskstab)
+mskstab_project_target(example_library_api)
 add_test(NAME example.library_api COMMAND example_library_api)
 set_tests_properties(example.library_api PROPERTIES PASS_REGULAR_EXPRESSION "^settled: t_s\\(1 mm\\) = [0-9.]+ s, peak tension [0-9.]+ N; linearisation stable")
 add_test(NAME example.readme_shows_the_examples
@@ -62,7 +64,7 @@ add_test(NAME example.readme_shows_the_examples
 
 # Sweeps shared between MPI processes (issue 13): mpirun -np 2 and 3 against threads, bad input,
 # a failing process. Not under the sanitizers (Open MPI's own allocations would be reported).
-if(MSKSTAB_MPI AND NOT MSKSTAB_SANITIZE)
+if(MSKSTAB_MPI AND NOT MSKSTAB_SANITIZE AND NOT MSKSTAB_TSAN)
   add_test(NAME mpi.shared_sweeps
            COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/mpi/test_mpi.sh $<TARGET_FILE:mskstab_cli> ${PROJECT_SOURCE_DIR}
                    ${MPIEXEC_EXECUTABLE})
@@ -72,7 +74,7 @@ endif()
 # The installable package (issue 14): an install into a temporary prefix, and a consumer project
 # built against it with find_package(mskstab). Not under the sanitizers: the consumer would need
 # their link options, which the package does not carry.
-if(NOT MSKSTAB_SANITIZE)
+if(NOT MSKSTAB_SANITIZE AND NOT MSKSTAB_TSAN)
   add_test(NAME package.find_package_consumer
            COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/package/package_test.sh ${PROJECT_BINARY_DIR}
                    ${CMAKE_CURRENT_SOURCE_DIR}/package/consumer)

@@ -1,6 +1,8 @@
 #!/usr/bin/env bash
 # Installs the build tree into a temporary prefix, then configures, builds and runs the consumer
-# project against it: find_package(mskstab) and mskstab::mskstab work from an install.
+# project against it: find_package(mskstab) and mskstab::mskstab work from an install, without MPI
+# (find_package(MPI) disabled) and without Boost: no installed header includes Boost or an internal
+# header, none of internal/ is installed, and the consumer's binary does not load Open MPI.
 # Usage: package_test.sh <build dir> <consumer source dir>
 set -euo pipefail
 build=$1
@@ -11,6 +13,14 @@ cmake --install "$build" --prefix "$tmp/prefix" >/dev/null
 test -f "$tmp/prefix/lib/cmake/mskstab/mskstabConfig.cmake"
 test -f "$tmp/prefix/include/mskstab/scenario/setup.hpp"
 test -f "$tmp/prefix/share/mskstab/configs/paper.toml"
-cmake -S "$consumer" -B "$tmp/build" -G Ninja -DCMAKE_BUILD_TYPE=Release -DCMAKE_PREFIX_PATH="$tmp/prefix" >/dev/null
+inc="$tmp/prefix/include/mskstab"
+if [ -e "$inc/internal" ]; then echo "FAIL: internal headers are installed" >&2; exit 1; fi
+if grep -rlE '#include <boost/|"mskstab/internal/' "$inc"; then echo "FAIL: installed headers include Boost or internal headers" >&2; exit 1; fi
+if grep -q -- "-ffp-contract\|-fno-math-errno\|-Wno-psabi\|-Werror" "$tmp/prefix/lib/cmake/mskstab/mskstabTargets.cmake"; then
+  echo "FAIL: the exported target carries the project's private options" >&2; exit 1
+fi
+cmake -S "$consumer" -B "$tmp/build" -G Ninja -DCMAKE_BUILD_TYPE=Release -DCMAKE_PREFIX_PATH="$tmp/prefix" \
+  -DCMAKE_DISABLE_FIND_PACKAGE_MPI=ON -DCMAKE_DISABLE_FIND_PACKAGE_Boost=ON >/dev/null
 cmake --build "$tmp/build" >/dev/null
+if ldd "$tmp/build/consumer" | grep -q libmpi; then echo "FAIL: the consumer loads Open MPI" >&2; exit 1; fi
 MSKSTAB_CONFIG_DIR="$tmp/prefix/share/mskstab/configs" "$tmp/build/consumer"

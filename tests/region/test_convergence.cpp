@@ -254,7 +254,7 @@ TEST(ConvergenceMap, VerdictsOfKnownStarts) {
     EXPECT_FALSE(unclamped.local.clamp_at_target);
     EXPECT_EQ(unclamped.local.linear, stability::Verdict::Unstable);
     for (const Cell& c : unclamped.cells)
-      if (converges(c.convergence)) EXPECT_LT((c.x - s.task.x_d).norm(), 1e-12) << c.x.transpose();
+      if (converges(c.convergence)) { EXPECT_LT((c.x - s.task.x_d).norm(), 1e-12) << c.x.transpose(); }
     // At 0.45 s the mean-gain picture is still stable (its margin is 0.472 s) but the small-gain
     // test fails: no local evidence, so converging starts must show it by going deep into the band.
     s.controller.clamp = true;
@@ -263,7 +263,7 @@ TEST(ConvergenceMap, VerdictsOfKnownStarts) {
     EXPECT_FALSE(late.local.available);
     EXPECT_EQ(late.local.mean_gain, stability::Verdict::Stable);
     for (const Cell& c : late.cells)
-      if (c.simulated && converges(c.convergence)) EXPECT_EQ(c.evidence, Evidence::DeepInBand);
+      if (c.simulated && converges(c.convergence)) { EXPECT_EQ(c.evidence, Evidence::DeepInBand); }
   }
   // FF with the paper-printed muscles: P has a saddle at the target and the arm comes to rest at
   // another equilibrium (spec, "Muscles").
@@ -343,8 +343,8 @@ TEST(DelaySweep, TheRegionalMarginSeparatesAllConvergingFromNot) {
   std::size_t sims = 0;
   for (const Map& m : d.bisection) {
     sims += m.simulations;
-    if (m.delay <= T) EXPECT_TRUE(m.all_converge_within(0)) << m.delay;
-    if (m.delay > T) EXPECT_FALSE(m.all_converge_within(0)) << m.delay;
+    if (m.delay <= T) { EXPECT_TRUE(m.all_converge_within(0)) << m.delay; }
+    if (m.delay > T) { EXPECT_FALSE(m.all_converge_within(0)) << m.delay; }
   }
   EXPECT_EQ(sims, d.bisection_simulations);
   EXPECT_TRUE(convergence_map(setup.set_delay(T), o, {}, {.threads = 2}).all_converge_within(0));

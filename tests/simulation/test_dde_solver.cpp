@@ -1,4 +1,4 @@
-#include "mskstab/simulation/dde_solver.hpp"
+#include "mskstab/internal/dde_solver.hpp"
 
 #include <cmath>
 #include <limits>

@@ -10,7 +10,10 @@
 #include "helpers.hpp"
 #include "setups.hpp"
 
-// Counts heap allocations, to check that a warmed-up simulator allocates nothing.
+// Counts heap allocations, to check that a warmed-up simulator allocates nothing. The replaced
+// global operator new takes its memory from malloc and the replaced deletes give it back with free
+// (GCC's -Wmismatched-new-delete does not see that they are replaced together).
+#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
 static std::atomic<long> g_allocations{0};
 void* operator new(std::size_t n) {
   ++g_allocations;
@@ -121,7 +124,7 @@ TEST(Simulator, OvershootAndPathLengthMatchTheDenseSolution) {
       past = std::max(past, (dense[i].x - s.controller.x_d).dot(dir));
       if (i > 0) length += (dense[i].x - dense[i - 1].x).norm();
     }
-    if (s.t_final > 1) EXPECT_GT(o.overshoot, 1e-5) << c << ": the paper scenario overshoots";
+    if (s.t_final > 1) { EXPECT_GT(o.overshoot, 1e-5) << c << ": the paper scenario overshoots"; }
     EXPECT_NEAR(o.overshoot, past, 1e-9) << c;
     EXPECT_GE(o.overshoot, past - 1e-15) << c << ": the located maximum is not below any sample";
     EXPECT_NEAR(o.path_length / length, 1.0, 1e-8) << c;  // chords of the steps: 1.1e-5

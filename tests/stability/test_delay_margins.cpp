@@ -316,7 +316,7 @@ TEST(DelayMargins, AnUncertifiedMarginIsEmptyWithItsReasonAndWhatIsProven) {
   EXPECT_LT(*dm.unstable_from - *dm.stable_below, 1e-4);
   EXPECT_EQ(dm.margin_reason.rfind("not certified: stable on [0, ", 0), 0u) << dm.margin_reason;
   for (const DelayInterval& iv : dm.intervals)
-    if (iv.from < *dm.stable_below) EXPECT_EQ(iv.verdict, Verdict::Stable) << iv.from;
+    if (iv.from < *dm.stable_below) { EXPECT_EQ(iv.verdict, Verdict::Stable) << iv.from; }
   expect_intervals_agree_with_roots(twin, dm, 2);
 
   LinearDelaySystem zero;  // det Delta(0) = det Bp = 0 whatever T is

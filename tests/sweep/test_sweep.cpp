@@ -40,7 +40,9 @@ TEST(Sweep, TheDealGivesEveryIndexToOneProcess) {
         }
       }
       for (std::size_t i = 0; i < n; ++i) ASSERT_NE(owner[i], -1) << n << " " << p;
-      if (n >= 1000 && p > 1) EXPECT_GE(detail::deal(n, Fake(0, p)).chunks(), 32 * p);  // small chunks: balance
+      if (n >= 1000 && p > 1) {  // small chunks: balance
+        EXPECT_GE(detail::deal(n, Fake(0, p)).chunks(), 32 * p);
+      }
     }
 }
 

@@ -9,7 +9,7 @@
 #include "mskstab/design/problem.hpp"
 #include "mskstab/enum_names.hpp"
 #include "mskstab/fields.hpp"
-#include "mskstab/simulation/dde_solver.hpp"
+#include "mskstab/simulation/dde_options.hpp"
 #include "mskstab/types.hpp"
 
 namespace mskstab::design {

@@ -9,6 +9,7 @@
 #include <optional>
 
 #include "mskstab/error.hpp"
+#include "mskstab/internal/dde_solver.hpp"
 #include "mskstab/simulation/arm_rhs.hpp"
 
 namespace mskstab::simulation {

@@ -4,7 +4,8 @@
 #include <limits>
 
 #include "mskstab/error.hpp"
-#include "mskstab/golden_section.hpp"
+#include "mskstab/internal/dde_solver.hpp"
+#include "mskstab/internal/golden_section.hpp"
 
 namespace mskstab::simulation {
 

@@ -7,7 +7,7 @@
 #include "mskstab/control/controller.hpp"
 #include "mskstab/model/arm_model.hpp"
 #include "mskstab/simulation/closed_loop.hpp"
-#include "mskstab/simulation/dde_solver.hpp"
+#include "mskstab/simulation/dde_options.hpp"
 #include "mskstab/stop.hpp"
 
 namespace mskstab::simulation {

@@ -6,7 +6,7 @@
 
 #include <Eigen/LU>
 
-#include "mskstab/golden_section.hpp"
+#include "mskstab/internal/golden_section.hpp"
 #include "mskstab/model/arm.hpp"
 #include "mskstab/model/muscles.hpp"
 

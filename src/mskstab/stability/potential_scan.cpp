@@ -6,7 +6,7 @@
 #include <Eigen/Eigenvalues>
 
 #include "mskstab/error.hpp"
-#include "mskstab/golden_section.hpp"
+#include "mskstab/internal/golden_section.hpp"
 
 namespace mskstab::stability {
 

@@ -34,7 +34,7 @@ double root_modulus_bound(const LinearDelaySystem& y, double sigma) {
     // M invertible but not SPD: s^2 v = -M^-1 (s D + K + e^{-sT} (s Bv + Bp)) v, operator norms.
     const Eigen::FullPivLU<Mat2> lu(y.M);
     require(lu.isInvertible(), "Invalid linear system: M is singular.");
-    const Mat2 Mi = lu.inverse();
+    const Mat2 Mi = lu.solve(Mat2::Identity());  // = lu.inverse() (GCC warns falsely in the inlined copy)
     return quadratic_bound(spectral_norm(Mi * y.D) + e * spectral_norm(Mi * y.Bv),
                            spectral_norm(Mi * y.K) + e * spectral_norm(Mi * y.Bp));
   }

@@ -1,4 +1,6 @@
 #pragma once
+// Internal (not installed): the integrator is Boost.Odeint's, which no public header includes.
+//
 // Integration of a retarded delay-differential system y'(t) = f(t, y(t), y(t - T)) with Boost.Odeint
 // steppers and our own history (odeint has no delays).
 //
@@ -30,37 +32,10 @@
 #include <boost/numeric/odeint/stepper/runge_kutta4.hpp>
 #include <boost/numeric/odeint/stepper/runge_kutta_dopri5.hpp>
 
-#include "mskstab/enum_names.hpp"
+#include "mskstab/simulation/dde_options.hpp"
 #include "mskstab/simulation/history.hpp"
 
 namespace mskstab::simulation {
-
-enum class Method { Rk4, Dopri5 };
-
-struct DdeOptions {
-  Method method = Method::Rk4;
-  double step = 1e-3;                 // RK4: largest step [s]; each segment takes equal steps no longer than this
-  double abs_tol = 1e-10;             // Dopri5: absolute error tolerance per step
-  double rel_tol = 1e-10;             // Dopri5: relative error tolerance per step
-  double initial_step = 1e-3;         // Dopri5: first trial step [s]
-  double min_step = 1e-12;            // Dopri5: a step below this ends the run as failed [s]
-  std::size_t max_steps = 5'000'000;  // accepted steps before the run ends as failed
-  // Longest step [s], set by the caller to the delay (not a configuration key).
-  double max_step = std::numeric_limits<double>::infinity();
-};
-
-// The multiples kT at which dopri5 stops (see above): y^(k+1) jumps there, up to y^(6).
-inline constexpr int kDopri5Multiples = 5;
-
-enum class DdeStop { Completed, ObserverStopped, StepTooSmall, TooManySteps };
-
-struct DdeStats {
-  DdeStop stop = DdeStop::Completed;
-  double t_end = 0.0;
-  std::size_t accepted = 0;
-  std::size_t rejected = 0;
-  std::size_t rhs_calls = 0;
-};
 
 // Merges breakpoints into a sorted list within (t0, tf], always ending at tf: the multiples kT,
 // k <= multiples, and the `extra` ones the system supplies.
@@ -258,6 +233,3 @@ DdeStats integrate_dde(System& system, History<N>& history, double t0, const Sta
 }
 
 }  // namespace mskstab::simulation
-
-MSKSTAB_ENUM_NAMES(mskstab::simulation::Method, {mskstab::simulation::Method::Rk4, "rk4"},
-                   {mskstab::simulation::Method::Dopri5, "dopri5"});
