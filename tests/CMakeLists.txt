@@ -48,6 +48,15 @@ if(NOT MSKSTAB_SANITIZE)
   add_test(NAME habits.clang_format
            COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/habits/check_format.sh
                    $<IF:$<BOOL:${MSKSTAB_CLANG_FORMAT}>,${MSKSTAB_CLANG_FORMAT},clang-format-14> ${PROJECT_SOURCE_DIR})
+  # .clang-tidy's checks over src/ and apps/ (about 5 minutes on 2 busy cores).
+  find_program(MSKSTAB_RUN_CLANG_TIDY NAMES run-clang-tidy-14 run-clang-tidy)
+  find_program(MSKSTAB_CLANG_TIDY NAMES clang-tidy-14 clang-tidy)
+  add_test(NAME habits.clang_tidy
+           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/habits/check_tidy.sh
+                   $<IF:$<BOOL:${MSKSTAB_RUN_CLANG_TIDY}>,${MSKSTAB_RUN_CLANG_TIDY},run-clang-tidy-14>
+                   $<IF:$<BOOL:${MSKSTAB_CLANG_TIDY}>,${MSKSTAB_CLANG_TIDY},clang-tidy-14> ${PROJECT_BINARY_DIR}
+                   ${PROJECT_SOURCE_DIR})
+  set_tests_properties(habits.clang_tidy PROPERTIES TIMEOUT 1500)
 endif()
 
 # The README's "Library API" program, compiled and run (tests/examples/readme_examples.cmake checks

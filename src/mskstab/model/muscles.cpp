@@ -214,7 +214,8 @@ MuscleKinematics muscle_kinematics(const MuscleArrangement& muscles, const Vec2&
     const Vec2 s1 = -(m.a.col(kPhi1) * t.c1 + m.b.col(kPhi1) * t.s1);
     const Vec2 s2 = -(m.a.col(kPhi2) * t.c2 + m.b.col(kPhi2) * t.s2);
     const Vec2 s12 = -(m.a.col(kPhi12) * t.c12 + m.b.col(kPhi12) * t.s12);
-    const Vec2 r11 = s1 + s12, r22 = s2 + s12, r12 = s12;
+    const Vec2 r11 = s1 + s12, r22 = s2 + s12;
+    const Vec2& r12 = s12;
     const Vec2 dq(e.r.dot(e.r1) / q, e.r.dot(e.r2) / q);
     k.q[i] = q;
     k.W.col(i) = -dq;
