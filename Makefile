@@ -6,7 +6,7 @@ PRESET ?= release
 BUILD  := build/$(PRESET)
 JOBS   ?= $(shell nproc)
 
-.PHONY: all deps configure build demo notebooks test check bench asan clean
+.PHONY: all deps configure build demo notebooks test check bench asan tsan clean
 
 all: build
 
@@ -41,6 +41,18 @@ bench: build
 
 asan:
 	@$(MAKE) --no-print-directory check PRESET=asan
+
+# The threaded tests under ThreadSanitizer, built without MPI: the sweep engine and its checkpoint,
+# concurrent analyses with their own stops, the region maps and the Pareto points on threads. Not
+# part of `make test` (CI's time); README.md (Development habits) gives its time.
+TSAN_TARGETS := test_sweep test_stop test_region test_design
+TSAN_TESTS ?= ^(Sweep|CheckpointTest|Stop|ConvergenceMap|DelaySweep|GainMap|Pareto)\.
+# The full-grid comparison and the inference check are the release suite's (hours under TSan).
+TSAN_EXCLUDE ?= TheRefinedMapEqualsTheFullGridCellForCell|TheInferenceCheckFindsAndRefinesWhatTheRulesMiss
+tsan: deps
+	@cmake --preset tsan >/dev/null
+	@cmake --build build/tsan -j $(JOBS) --target $(TSAN_TARGETS)
+	ctest --test-dir build/tsan --output-on-failure -j $(JOBS) -R '$(TSAN_TESTS)' -E '$(TSAN_EXCLUDE)'
 
 clean:
 	rm -rf build

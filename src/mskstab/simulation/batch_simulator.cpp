@@ -22,7 +22,13 @@ namespace mskstab::simulation {
 // goes one by one through Simulator::run.
 #if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__) && defined(EIGEN_VECTORIZE_SSE2) && \
     !defined(EIGEN_VECTORIZE_AVX) && !defined(EIGEN_VECTORIZE_FMA)
+#if defined(__SANITIZE_THREAD__)
+// ThreadSanitizer instruments the clones' load-time resolvers, which run before its runtime is up
+// (the program crashes in the dynamic loader): under TSan the lanes run on the baseline ISA alone.
+#define MSKSTAB_LANE_CLONES
+#else
 #define MSKSTAB_LANE_CLONES __attribute__((target_clones("avx512f", "avx2", "default")))
+#endif
 constexpr bool kLanesAvailable = true;
 #else
 #define MSKSTAB_LANE_CLONES
