@@ -17,6 +17,11 @@ mskstab_add_test(test_simulation simulation/test_history.cpp simulation/test_dde
                  simulation/test_simulator.cpp simulation/test_batch_simulator.cpp)
 mskstab_add_test(test_io io/test_config.cpp io/test_config_fuzz.cpp io/test_output.cpp io/test_inspect.cpp io/test_simulation_output.cpp
                  io/test_stability_output.cpp io/test_design_output.cpp io/test_study_output.cpp io/test_region_output.cpp)
+# GCC 12 under ASan at -O1 reports -Wmaybe-uninitialized inside libstdc++'s std::regex, which this
+# file uses (the sanitizers cause such false positives, GCC's manual says): a warning there, not an error.
+if(MSKSTAB_SANITIZE)
+  set_source_files_properties(io/test_config_fuzz.cpp PROPERTIES COMPILE_OPTIONS "-Wno-error=maybe-uninitialized")
+endif()
 
 add_test(NAME cli.bad_input_and_outputs
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_cli.sh $<TARGET_FILE:mskstab_cli> ${PROJECT_SOURCE_DIR})
