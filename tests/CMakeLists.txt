@@ -30,7 +30,7 @@ add_test(NAME cli.bad_input_and_outputs
 set(MSKSTAB_CLI_FUZZ_INPUTS 600 CACHE STRING "Generated inputs of the CLI fuzz test")
 add_test(NAME cli.fuzz
          COMMAND ${MSKSTAB_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/cli/fuzz_cli.py $<TARGET_FILE:mskstab_cli>
-                 --inputs ${MSKSTAB_CLI_FUZZ_INPUTS})
+                 --inputs ${MSKSTAB_CLI_FUZZ_INPUTS} $<$<NOT:$<BOOL:${MSKSTAB_MPI}>>:--no-mpi>)
 set_tests_properties(cli.fuzz PROPERTIES TIMEOUT 900)
 if(MSKSTAB_SANITIZE)  # see UNTIMED_DISK in cli/fuzz_cli.py
   set_tests_properties(cli.fuzz PROPERTIES ENVIRONMENT "MSKSTAB_CLI_FUZZ_UNTIMED_DISK=1")

@@ -525,7 +525,11 @@ def main():
     p.add_argument("--bound", type=float, default=20.0, help="wall-clock seconds before SIGTERM")
     p.add_argument("--jobs", type=int, default=2)
     p.add_argument("--verbose", action="store_true")
+    p.add_argument("--no-mpi", action="store_true", help="the binary is built without MPI: no mpi inputs")
     a = p.parse_args()
+    global MPIRUN
+    if a.no_mpi:
+        MPIRUN = None
     keys = documented_keys(a.binary)
     rng = random.Random(a.seed)
     cases = [(i, generate(rng, keys, i)) for i in range(a.inputs)]
@@ -540,7 +544,7 @@ def main():
             elif detail and (a.verbose or outcome == "cancelled"):
                 print(detail)
     print(f"cli fuzz: {a.inputs} inputs, seed {a.seed}, {len(keys)} documented keys; full disks by ulimit -f"
-          + (" and small tmpfs mounts" if TMPFS else "") + ("; MPI by " + MPIRUN if MPIRUN else "; no mpirun"))
+          + (" and small tmpfs mounts" if TMPFS else "") + ("; MPI by " + MPIRUN if MPIRUN else "; no MPI inputs"))
     for command in COMMANDS:
         row = {o: counts[(command, o)] for o in ("accepted", "refused", "cancelled", "fail")}
         print(f"cli fuzz: {command:14s} " + "  ".join(f"{o} {n:3d}" for o, n in row.items()))
