@@ -3,7 +3,7 @@
 // cores, each result written to its own slot, so the table is the same whatever the number of
 // threads.
 //
-// Across processes (MPI ranks, sweep/mpi.hpp): every process runs the same program. `map` deals
+// Across processes (MPI ranks, mpi/mpi.hpp): every process runs the same program. `map` deals
 // the indices out in chunks, chunk c to process c mod P (neighbouring cells cost alike, so a
 // cyclic deal spreads an expensive region over every process), runs this process's chunks on its
 // threads, and then every process receives every result (all-gather). The program therefore goes
