@@ -28,9 +28,13 @@ add_test(NAME cli.bad_input_and_outputs
 # Seeded trial of every command with generated inputs (issue 11); MSKSTAB_CLI_FUZZ_INPUTS and
 # MSKSTAB_CLI_FUZZ_SEED change its size and seed.
 set(MSKSTAB_CLI_FUZZ_INPUTS 600 CACHE STRING "Generated inputs of the CLI fuzz test")
+set(MSKSTAB_CLI_FUZZ_MPI "")  # a command line built without MPI refuses mpirun: no MPI inputs
+if(NOT MSKSTAB_MPI)
+  set(MSKSTAB_CLI_FUZZ_MPI --no-mpi)
+endif()
 add_test(NAME cli.fuzz
          COMMAND ${MSKSTAB_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/cli/fuzz_cli.py $<TARGET_FILE:mskstab_cli>
-                 --inputs ${MSKSTAB_CLI_FUZZ_INPUTS} $<$<NOT:$<BOOL:${MSKSTAB_MPI}>>:--no-mpi>)
+                 --inputs ${MSKSTAB_CLI_FUZZ_INPUTS} ${MSKSTAB_CLI_FUZZ_MPI})
 set_tests_properties(cli.fuzz PROPERTIES TIMEOUT 900)
 if(MSKSTAB_SANITIZE)  # see UNTIMED_DISK in cli/fuzz_cli.py
   set_tests_properties(cli.fuzz PROPERTIES ENVIRONMENT "MSKSTAB_CLI_FUZZ_UNTIMED_DISK=1")
