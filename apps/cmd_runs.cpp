@@ -98,7 +98,7 @@ void add_run(CLI::App& app, Process& process, const std::string& name, const std
       io::OutputDirectory out(o->out, context);  // staged; replaces --out whole on commit, removed on failure
       RunOptions run;
       run.dir = out.path();
-      run.figures = {!o->no_figures && context.writes(), context.stop};
+      run.figures = figures(!o->no_figures, context);
       run.sweep.threads = o->threads;
       run.sweep.progress = true;
       run.sweep.context = context;

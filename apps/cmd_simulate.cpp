@@ -36,7 +36,7 @@ void add_simulate(CLI::App& app, Process& process) {
     const sweep::RunContext context = process.context();
     io::OutputDirectory dir(o->out, context);
     const simulation::SimulationResult r = simulation::simulate_sampled(s, context.stop);
-    io::write_simulation(dir.path(), c, s, r, {!o->no_figures && context.writes(), context.stop});
+    io::write_simulation(dir.path(), c, s, r, figures(!o->no_figures, context));
     dir.commit();
     const simulation::Outcome& out = r.outcome;
     fmt::print("{}: {}; t_s(1 mm) = {}, t_s(5 mm) = {}, peak tension {:.4g} N, final error {:.3g} m -> {}\n",

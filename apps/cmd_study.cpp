@@ -41,7 +41,7 @@ void add_study(CLI::App& app, Process& process) {
       opts.sweep.context = context;
       const study::PaperStudy st = study::run_paper_study(c, opts);
       io::OutputDirectory dir(o->out, context);
-      io::write_paper_study(dir.path(), st, {!o->no_figures && context.writes(), context.stop});
+      io::write_paper_study(dir.path(), st, figures(!o->no_figures, context));
       dir.commit();
     });
     fmt::print(stderr, "study: wrote {} in {:.1f} s\n", (std::filesystem::path(o->out) / "report.md").string(),

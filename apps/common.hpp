@@ -30,6 +30,12 @@ struct Process {
   bool writes() const { return group->rank() == 0; }  // process 0 writes the outputs and the messages
 };
 
+// The figures of a command run in `context`: drawn when asked for (no --no-figures) by the process
+// that writes, stopped with the run.
+inline io::Figures figures(bool requested, const sweep::RunContext& context) {
+  return {requested && context.writes(), context.stop};
+}
+
 struct ConfigOptions {
   std::string file;
   std::vector<std::string> overrides;
