@@ -57,7 +57,7 @@ void add_inspect(CLI::App& app, Process& process) {
     const scenario::Setup& c = cfg.setup;
     std::optional<Vec2> theta;
     if (!o->theta.empty()) theta = parse_pair(o->theta, "--theta", "rad");
-    if (!o->x.empty()) theta = model::inverse_kinematics(c.arm, parse_pair(o->x, "--x", "m"), c.task.branch, "--x");
+    if (!o->x.empty()) theta = model::inverse_kinematics(c.arm, parse_pair(o->x, "--x", "m"), c.scenario.branch, "--x");
     nlohmann::json j = io::inspect_json(c, theta);
     j["generator"] = "mskstab inspect " + io::version();
     if (!o->out.empty()) {

@@ -5,56 +5,74 @@
 #include <fmt/format.h>
 
 #include "common.hpp"
+#include "mskstab/io/basin_output.hpp"
 #include "mskstab/io/design_output.hpp"
 #include "mskstab/io/output.hpp"
-#include "mskstab/io/region_output.hpp"
 #include "mskstab/io/stability_output.hpp"
 
 namespace mskstab::app {
 
 namespace {
 
-// Runs the analysis of `config` and writes it; returns the summary written.
+// Runs the analysis of `config` and writes it; returns the summary written. Each runs within its
+// section, so that an error about one of its options names the key (basin.gain_points).
 using Command = nlohmann::json (*)(const io::Config& config, const RunOptions& run);
 // kSweeps: the command runs sweeps (--threads, and a checkpoint with --resume).
 enum Extra : unsigned { kNone = 0, kSweeps = 1, kController = 2, kSolver = 4, kOver = 8 };
 
 nlohmann::json lk_map(const io::Config& c, const RunOptions& r) {
-  return io::write_lk_map(r.dir, stability::lk_map_analysis(c.setup, c.analysis, r.sweep), r.figures);
+  return within("analysis", [&] {
+    return io::write_lk_map(r.dir, stability::lk_map_analysis(c.setup, c.analysis, r.sweep), r.figures);
+  });
 }
 nlohmann::json roots(const io::Config& c, const RunOptions& r) {
-  return io::write_roots(r.dir, stability::roots_analysis(c.setup, c.analysis, r.sweep.context.stop));
+  return within("analysis", [&] {
+    return io::write_roots(r.dir, stability::roots_analysis(c.setup, c.analysis, r.sweep.context.stop));
+  });
 }
 nlohmann::json chart(const io::Config& c, const RunOptions& r) {
-  return io::write_charts(r.dir, stability::charts_analysis(c.setup, c.analysis, r.sweep), r.figures);
+  return within("analysis", [&] {
+    return io::write_charts(r.dir, stability::charts_analysis(c.setup, c.analysis, r.sweep), r.figures);
+  });
 }
 nlohmann::json potential(const io::Config& c, const RunOptions& r) {
-  return io::write_potential(r.dir, stability::potential_analysis(c.setup, c.analysis, r.sweep.context.stop),
-                             r.figures);
+  return within("analysis", [&] {
+    return io::write_potential(r.dir, stability::potential_analysis(c.setup, c.analysis, r.sweep.context.stop),
+                               r.figures);
+  });
 }
 nlohmann::json potential_map(const io::Config& c, const RunOptions& r) {
-  return io::write_potential_map(r.dir, stability::potential_map_analysis(c.setup, c.analysis, r.sweep), r.figures);
+  return within("analysis", [&] {
+    return io::write_potential_map(r.dir, stability::potential_map_analysis(c.setup, c.analysis, r.sweep), r.figures);
+  });
 }
 nlohmann::json tune(const io::Config& c, const RunOptions& r) {
-  const auto result = design::tune(
-      c.setup, c.design, c.analysis.roots, [&](std::size_t n, double s) { r.progress(design::tuning_progress(n, s)); },
-      r.sweep.context.stop);
-  return io::write_tune(r.dir, result, c, r.figures);
+  return within("design", [&] {
+    const auto result = design::tune(
+        c.setup, c.design, c.analysis.roots,
+        [&](std::size_t n, double s) { r.progress(design::tuning_progress(n, s)); }, r.sweep.context.stop);
+    return io::write_tune(r.dir, result, c, r.figures);
+  });
 }
 nlohmann::json pareto(const io::Config& c, const RunOptions& r) {
-  const auto front = design::pareto_front(
-      c.setup, c.design, c.analysis.roots,
-      [&](std::size_t i, const design::ParetoPoint& p, double s) {
-        r.progress(design::progress_line(p, i, c.design.pareto_points, s));
-      },
-      r.sweep);
-  return io::write_pareto(r.dir, front, r.figures);
+  return within("design", [&] {
+    const auto front = design::pareto_front(
+        c.setup, c.design, c.analysis.roots,
+        [&](std::size_t i, const design::ParetoPoint& p, double s) {
+          r.progress(design::progress_line(p, i, c.design.pareto_points, s));
+        },
+        r.sweep);
+    return io::write_pareto(r.dir, front, r.figures);
+  });
 }
 nlohmann::json basin(const io::Config& c, const RunOptions& r) {
-  return io::write_basin(r.dir, region::basin_analysis(c.setup, c.basin, c.analysis.roots, r.sweep), r.figures);
+  return within("basin", [&] {
+    return io::write_basin(r.dir, basin::basin_analysis(c.setup, c.basin, c.analysis.roots, r.sweep), r.figures);
+  });
 }
 nlohmann::json design_force(const io::Config& c, const RunOptions& r) {
-  return io::write_design_force(r.dir, design::force_design_analysis(c.setup, c.force));
+  return within("force_design",
+                [&] { return io::write_design_force(r.dir, design::force_design_analysis(c.setup, c.force_design)); });
 }
 
 void add_run(CLI::App& app, Process& process, const std::string& name, const std::string& help, Command command,
@@ -76,7 +94,7 @@ void add_run(CLI::App& app, Process& process, const std::string& name, const std
     cmd->add_option("--threads", o->threads, "Worker threads (0 = all cores)")->capture_default_str();
     o->resume.add_to(*cmd);
   }
-  if (extra & kController) cmd->add_option("--controller", o->controller, "fbff | ff | fb (default: controller.type)");
+  if (extra & kController) cmd->add_option("--controller", o->controller, "fbff | ff | fb (default: controller.kind)");
   if (extra & kOver) cmd->add_option("--over", o->over, "starts | targets (default: basin.over)");
   if (extra & kSolver) {
     cmd->add_option("--solver", o->solver, "nlopt | ipopt (default: design.solver)");
@@ -90,7 +108,7 @@ void add_run(CLI::App& app, Process& process, const std::string& name, const std
       c.setup.controller.kind = parse_enum<control::ControllerKind>(o->controller, "--controller");
     if (!o->solver.empty()) c.design.solver = parse_enum<design::Solver>(o->solver, "--solver");
     if (!o->algorithm.empty()) c.design.nlopt.algorithm = o->algorithm;
-    if (!o->over.empty()) c.basin.over = parse_enum<region::Over>(o->over, "--over");
+    if (!o->over.empty()) c.basin.over = parse_enum<basin::Over>(o->over, "--over");
     c.validate();
     io::check_output_target(o->out);  // before any work, and before a checkpoint is made
     agree(process, name, c, fmt::format("out: {}\nresume: {}\n", io::output_path(o->out).string(), o->resume.resume));

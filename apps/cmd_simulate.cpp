@@ -19,7 +19,7 @@ void add_simulate(CLI::App& app, Process& process) {
   CLI::App* cmd =
       app.add_subcommand("simulate", "Simulate the delayed closed loop; write trajectory.csv, summary.json, figures");
   o->config.add_to(*cmd);
-  cmd->add_option("--controller", o->controller, "fbff | ff | fb (default: controller.type)");
+  cmd->add_option("--controller", o->controller, "fbff | ff | fb (default: controller.kind)");
   cmd->add_option("--out", o->out, "Output directory")->capture_default_str();
   CLI::Option* sample =
       cmd->add_option("--sample", o->sample, "Sampling interval of trajectory.csv [s] (default: solver.sample = 0.01)");

@@ -63,9 +63,9 @@ void add_config(CLI::App& app, Process& process) {
     // Not every command reaches both points (lk-map reaches neither, basin --over targets not
     // x_d): an unreachable one is told, not refused.
     for (const auto& [field, x] :
-         {std::pair{"scenario.x0", c.setup.task.x0}, std::pair{"scenario.x_d", c.setup.task.x_d}})
+         {std::pair{"scenario.x0", c.setup.scenario.x0}, std::pair{"scenario.x_d", c.setup.scenario.x_d}})
       try {
-        model::inverse_kinematics(c.setup.arm, x, c.setup.task.branch, field);
+        model::inverse_kinematics(c.setup.arm, x, c.setup.scenario.branch, field);
       } catch (const InputError& e) {
         fmt::print(stderr, "warning: {} Commands that simulate from or to it stop with exit 2.\n", e.what());
       }

@@ -7,7 +7,7 @@
 
 #include <Eigen/LU>
 
-#include "mskstab/region/convergence.hpp"
+#include "mskstab/basin/convergence.hpp"
 #include "mskstab/scenario/setup.hpp"
 #include "mskstab/simulation/batch_simulator.hpp"
 #include "mskstab/simulation/simulator.hpp"
@@ -32,12 +32,12 @@ simulation::Scenario paper(const Change& change = {}) {
   return scenario::build_scenario(s);
 }
 Change rk4(double step) {
-  return [step](scenario::Setup& s) { s.solver.dde.step = step; };
+  return [step](scenario::Setup& s) { s.solver.step = step; };
 }
 Change dopri5(double tol) {
   return [tol](scenario::Setup& s) {
-    s.solver.dde.method = simulation::Method::Dopri5;
-    s.solver.dde.abs_tol = s.solver.dde.rel_tol = tol;
+    s.solver.method = simulation::Method::Dopri5;
+    s.solver.abs_tol = s.solver.rel_tol = tol;
   };
 }
 
@@ -246,8 +246,8 @@ BENCHMARK(BM_PotentialScan)->Unit(benchmark::kMillisecond);
 // Convergence maps (issue 12): the paper's FB+FF start-point map on the 5 mm grid (36,980 starts,
 // dopri5 1e-5, t_f = 5 s) on 2 threads, uniform and refined from 20 mm; against the same runs one by
 // one on one thread (every 16th start, through simulate(cell_scenario)), per simulation.
-region::RegionOptions map_options(double grid) {
-  region::RegionOptions o;
+basin::BasinOptions map_options(double grid) {
+  basin::BasinOptions o;
   o.grid_spacing = grid;
   o.min_spacing = 0.005;
   return o;
@@ -256,7 +256,7 @@ void BM_ConvergenceMap(benchmark::State& state, double grid) {
   const scenario::Setup setup = scenario::paper_setup();
   std::size_t sims = 0, cells = 0;
   for (auto _ : state) {
-    const region::Map m = region::convergence_map(setup, map_options(grid), {}, {.threads = 2});
+    const basin::Map m = basin::convergence_map(setup, map_options(grid), {}, {.threads = 2});
     sims += m.simulations;
     cells = m.cells.size();
   }
@@ -274,12 +274,12 @@ BENCHMARK_CAPTURE(BM_ConvergenceMap, refined_20_to_5mm_2threads, 0.02)
 
 void BM_ConvergenceOneByOne(benchmark::State& state) {
   const scenario::Setup setup = scenario::paper_setup();
-  const region::RegionOptions o = map_options(0.005);
-  const auto grid = stability::workspace_grid(setup.arm, 0.005, o.singular_band, setup.task.branch);
+  const basin::BasinOptions o = map_options(0.005);
+  const auto grid = stability::workspace_grid(setup.arm, 0.005, o.singular_band, setup.scenario.branch);
   std::size_t sims = 0;
   for (auto _ : state)
     for (std::size_t i = 0; i < grid.size(); i += 16) {
-      benchmark::DoNotOptimize(simulation::simulate(region::cell_scenario(setup, o, grid[i].x)));
+      benchmark::DoNotOptimize(simulation::simulate(basin::cell_scenario(setup, o, grid[i].x)));
       ++sims;
     }
   state.counters["simulations/s"] = benchmark::Counter(double(sims), benchmark::Counter::kIsRate);
@@ -290,10 +290,10 @@ BENCHMARK(BM_ConvergenceOneByOne)->Unit(benchmark::kMillisecond)->Iterations(1)-
 // eight runs in SIMD lanes, bitwise the runs above. The scenarios are built outside the timing.
 void BM_ConvergenceBatch(benchmark::State& state) {
   const scenario::Setup setup = scenario::paper_setup();
-  const region::RegionOptions o = map_options(0.005);
-  const auto grid = stability::workspace_grid(setup.arm, 0.005, o.singular_band, setup.task.branch);
+  const basin::BasinOptions o = map_options(0.005);
+  const auto grid = stability::workspace_grid(setup.arm, 0.005, o.singular_band, setup.scenario.branch);
   std::vector<simulation::Scenario> runs;
-  for (std::size_t i = 0; i < grid.size(); i += 16) runs.push_back(region::cell_scenario(setup, o, grid[i].x));
+  for (std::size_t i = 0; i < grid.size(); i += 16) runs.push_back(basin::cell_scenario(setup, o, grid[i].x));
   std::vector<simulation::Outcome> out(runs.size());
   simulation::BatchSimulator batch;
   std::size_t sims = 0;
@@ -314,7 +314,7 @@ void BM_ConvergenceMapCheckpointEveryChunk(benchmark::State& state) {
     std::filesystem::remove_all(dir);
     sweep::Checkpoint cp({.dir = dir, .identity = "bench", .interval = 0, .resume = false});
     benchmark::DoNotOptimize(
-        region::convergence_map(setup, map_options(0.02), {}, {.threads = 2, .context = {.checkpoint = &cp}}));
+        basin::convergence_map(setup, map_options(0.02), {}, {.threads = 2, .context = {.checkpoint = &cp}}));
     cp.finished();
   }
 }

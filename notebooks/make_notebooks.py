@@ -91,7 +91,7 @@ ax.plot(kp_point, kv_point, "y*", ms=14, mec="k", label="chosen point")
 ax.set(xlabel="kp [N/m]", ylabel="kv [N s/m]", title=f"FB+FF at T = {charts.summary['fbff']['delay']} s (black: exact boundary, green: LK)")
 ax.legend(loc="upper right")
 fig.tight_layout()"""),
-        ("code", """point = [f"controller.fbff.Kp=[{kp_point}, {kp_point}]", f"controller.fbff.Kv=[{kv_point}, {kv_point}]"]
+        ("code", """point = [f"controller.fbff.kp=[{kp_point}, {kp_point}]", f"controller.fbff.kv=[{kv_point}, {kv_point}]"]
 r = mskstab.roots(overrides=point)
 print(f"linearisation {r.verdict}, spectral abscissa {r.spectral_abscissa:.3f} 1/s, delay margin",
       "none up to the scan" if r.delay_margin is None else f"{r.delay_margin:.3f} s")
@@ -116,8 +116,8 @@ plt.xlabel("t [s]"); plt.ylabel("|x - x_d| [m]"); plt.legend(); plt.tight_layout
 the no-clamp and decay-rate constraints; `mskstab.pareto` traces the front of t_s against the peak
 tension by the epsilon-constraint method, beside the paper's FB+FF and FF points."""),
         ("code", SETUP),
-        ("code", """budget = ["design.max_evaluations=40", "design.local_evaluations=20"] if QUICK else \\
-         ["design.max_evaluations=300", "design.local_evaluations=100"]
+        ("code", """budget = ["design.nlopt.max_evaluations=40", "design.nlopt.local_evaluations=20"] if QUICK else \\
+         ["design.nlopt.max_evaluations=300", "design.nlopt.local_evaluations=100"]
 t = mskstab.tune(overrides=budget)
 best = t.summary["gains"]
 print("best:", best)
@@ -131,8 +131,8 @@ feasible = t.history_max_violation <= 1e-9
 ax.plot(np.flatnonzero(feasible) + 1, obj[feasible], ".", ms=3, label="feasible evaluations")
 ax.plot(np.arange(1, len(obj) + 1), np.minimum.accumulate(np.where(feasible, obj, np.inf)), "k-", label="best so far")
 ax.set(xlabel="evaluation", ylabel="objective [1]", title="tuning history"); ax.legend(); fig.tight_layout()"""),
-        ("code", """points = ["design.pareto_points=3", "design.max_evaluations=30", "design.local_evaluations=10"] if QUICK else \\
-         ["design.pareto_points=6", "design.max_evaluations=150", "design.local_evaluations=60"]
+        ("code", """points = ["design.pareto_points=3", "design.nlopt.max_evaluations=30", "design.nlopt.local_evaluations=10"] if QUICK else \\
+         ["design.pareto_points=6", "design.nlopt.max_evaluations=150", "design.nlopt.local_evaluations=60"]
 front = mskstab.pareto(overrides=points)
 ok = front.feasible
 fig, ax = plt.subplots(figsize=(6, 4))

@@ -21,7 +21,7 @@ add_library(mskstab
   mskstab/stability/potential_scan.cpp
   mskstab/stability/maps.cpp
   mskstab/stability/analyses.cpp
-  mskstab/region/convergence.cpp
+  mskstab/basin/convergence.cpp
   mskstab/design/nlopt_backend.cpp
   mskstab/design/ipopt_backend.cpp
   mskstab/design/tuning.cpp
@@ -36,7 +36,7 @@ add_library(mskstab
   mskstab/io/study_output.cpp
   mskstab/io/stability_output.cpp
   mskstab/io/design_output.cpp
-  mskstab/io/region_output.cpp
+  mskstab/io/basin_output.cpp
 )
 add_library(mskstab::mskstab ALIAS mskstab)
 target_include_directories(mskstab PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}>

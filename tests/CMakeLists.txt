@@ -16,7 +16,7 @@ mskstab_add_test(test_control control/test_controller.cpp)
 mskstab_add_test(test_simulation simulation/test_history.cpp simulation/test_dde_solver.cpp simulation/test_closed_loop.cpp
                  simulation/test_simulator.cpp simulation/test_batch_simulator.cpp)
 mskstab_add_test(test_io io/test_config.cpp io/test_config_fuzz.cpp io/test_output.cpp io/test_inspect.cpp io/test_simulation_output.cpp
-                 io/test_stability_output.cpp io/test_design_output.cpp io/test_study_output.cpp io/test_region_output.cpp)
+                 io/test_stability_output.cpp io/test_design_output.cpp io/test_study_output.cpp io/test_basin_output.cpp)
 # GCC 12 under ASan at -O1 reports -Wmaybe-uninitialized inside libstdc++'s std::regex, which this
 # file uses (the sanitizers cause such false positives, GCC's manual says): a warning there, not an error.
 if(MSKSTAB_SANITIZE)
@@ -43,7 +43,7 @@ mskstab_add_test(test_stability stability/test_linearization.cpp stability/test_
                  stability/test_characteristic.cpp stability/test_root_count.cpp stability/test_roots.cpp stability/test_delay_margins.cpp stability/test_potential_scan.cpp
                  stability/test_clamped_target.cpp)
 mskstab_add_test(test_sweep sweep/test_sweep.cpp sweep/test_checkpoint.cpp)
-mskstab_add_test(test_region region/test_convergence.cpp)
+mskstab_add_test(test_basin basin/test_convergence.cpp)
 mskstab_add_test(test_stop test_stop.cpp)
 mskstab_add_test(test_scenario scenario/test_setup.cpp)
 mskstab_add_test(test_study study/test_config.cpp study/test_paper_study.cpp)

@@ -40,7 +40,7 @@ inline Change start(Vec2 x) {
   return [x](scenario::Setup& s) { s.set_start(x); };
 }
 inline Change t_final(double t) {
-  return [t](scenario::Setup& s) { s.task.t_final = t; };
+  return [t](scenario::Setup& s) { s.scenario.t_final = t; };
 }
 inline Change clamp(bool on) {
   return [on](scenario::Setup& s) { s.controller.clamp = on; };
@@ -49,13 +49,13 @@ inline Change camera_rate(double f) {
   return [f](scenario::Setup& s) { s.controller.camera_rate = f; };
 }
 inline Change rk4_step(double h) {
-  return [h](scenario::Setup& s) { s.solver.dde.step = h; };
+  return [h](scenario::Setup& s) { s.solver.step = h; };
 }
 // dopri5, at the configured tolerance (1e-10) unless one is given.
 inline Change dopri5(double tol = 0) {
   return [tol](scenario::Setup& s) {
-    s.solver.dde.method = simulation::Method::Dopri5;
-    if (tol > 0) s.solver.dde.abs_tol = s.solver.dde.rel_tol = tol;
+    s.solver.method = simulation::Method::Dopri5;
+    if (tol > 0) s.solver.abs_tol = s.solver.rel_tol = tol;
   };
 }
 // Kp = kp I, Kv = kv I (and gamma, unless NaN) of controller k.

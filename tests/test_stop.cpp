@@ -8,8 +8,8 @@
 
 #include "design/quadratic_problem.hpp"
 #include "helpers.hpp"
+#include "mskstab/basin/convergence.hpp"
 #include "mskstab/design/tuning.hpp"
-#include "mskstab/region/convergence.hpp"
 #include "mskstab/simulation/simulator.hpp"
 #include "mskstab/stability/analyses.hpp"
 #include "mskstab/stability/delay_margins.hpp"
@@ -43,7 +43,7 @@ TEST(Stop, ATokenSeesItsSourceAndNoOther) {
 
 TEST(Stop, SimulationSweepRootsAndScansStop) {
   scenario::Setup s = scenario::paper_setup();
-  s.task.t_final = 100;  // long enough to reach a poll
+  s.scenario.t_final = 100;  // long enough to reach a poll
   const simulation::Scenario sc = scenario::build_scenario(s);
   const stability::LinearDelaySystem y = stability::linearize(sc.model, sc.controller);
   const StopToken stop = stopped();
@@ -89,20 +89,20 @@ TEST(Stop, ReachesTheCallerThroughNloptAndIpopt) {
 // has alone.
 TEST(Stop, StoppingOneOfTwoConcurrentMapsLeavesTheOther) {
   const scenario::Setup setup = scenario::paper_setup();
-  region::RegionOptions o;
+  basin::BasinOptions o;
   o.grid_spacing = 0.04;
   o.min_spacing = 0.02;
-  const region::Map alone = region::convergence_map(setup, o, {}, {.threads = 1});
+  const basin::Map alone = basin::convergence_map(setup, o, {}, {.threads = 1});
   const StopSource first, second;
-  std::optional<region::Map> finished;
+  std::optional<basin::Map> finished;
   bool cancelled = false;
   std::thread a([&] {
     try {
-      region::convergence_map(setup, o, {}, {.threads = 1, .context = {.stop = first.token()}});
+      basin::convergence_map(setup, o, {}, {.threads = 1, .context = {.stop = first.token()}});
     } catch (const Cancelled&) { cancelled = true; }
   });
   std::thread b(
-      [&] { finished = region::convergence_map(setup, o, {}, {.threads = 1, .context = {.stop = second.token()}}); });
+      [&] { finished = basin::convergence_map(setup, o, {}, {.threads = 1, .context = {.stop = second.token()}}); });
   first.request_stop();
   a.join();
   b.join();

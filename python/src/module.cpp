@@ -29,18 +29,18 @@
 #include <pybind11/stl/filesystem.h>
 #include <toml++/toml.h>
 
+#include "mskstab/basin/convergence.hpp"
 #include "mskstab/design/force_design.hpp"
 #include "mskstab/design/pareto.hpp"
 #include "mskstab/design/tuning.hpp"
 #include "mskstab/error.hpp"
+#include "mskstab/io/basin_output.hpp"
 #include "mskstab/io/config.hpp"
 #include "mskstab/io/design_output.hpp"
 #include "mskstab/io/inspect.hpp"
 #include "mskstab/io/output.hpp"
-#include "mskstab/io/region_output.hpp"
 #include "mskstab/io/simulation_output.hpp"
 #include "mskstab/io/stability_output.hpp"
-#include "mskstab/region/convergence.hpp"
 #include "mskstab/scenario/setup.hpp"
 #include "mskstab/stability/analyses.hpp"
 #include "mskstab/stop.hpp"
@@ -315,18 +315,26 @@ std::string dict_to_toml(const py::dict& d) {
   return os.str();
 }
 
+// An old key read under its new name (io::renamed_keys): a FutureWarning, shown by default.
+void warn_renamed(const std::string& text) {
+  if (PyErr_WarnEx(PyExc_FutureWarning, text.c_str(), 2) != 0) throw py::error_already_set();
+}
+
 // A configuration from what the caller gave: None (the paper's), a Config, a dict, or a path to a
 // TOML file; then the `key=value` overrides, as `--set` applies them.
 io::Config make_config(const py::object& source, const std::vector<std::string>& overrides) {
-  if (source.is_none()) return io::load_config(std::nullopt, overrides);
+  if (source.is_none()) return io::load_config(std::nullopt, overrides, warn_renamed);
   if (py::isinstance<io::Config>(source)) {
     const auto& c = source.cast<const io::Config&>();
-    return overrides.empty() ? c : io::config_from_toml_string(io::to_toml_string(c), overrides, "<Config>");
+    return overrides.empty() ? c
+                             : io::config_from_toml_string(io::to_toml_string(c), overrides, "<Config>", warn_renamed);
   }
   if (py::isinstance<py::dict>(source))
-    return io::config_from_toml_string(dict_to_toml(py::reinterpret_borrow<py::dict>(source)), overrides, "<dict>");
+    return io::config_from_toml_string(dict_to_toml(py::reinterpret_borrow<py::dict>(source)), overrides, "<dict>",
+                                       warn_renamed);
   if (py::isinstance<py::str>(source) || py::hasattr(source, "__fspath__"))
-    return io::load_config(fs::path(py::module_::import("os").attr("fspath")(source).cast<std::string>()), overrides);
+    return io::load_config(fs::path(py::module_::import("os").attr("fspath")(source).cast<std::string>()), overrides,
+                           warn_renamed);
   throw py::type_error("config must be None, a mskstab.Config, a dict, or a path to a TOML file");
 }
 
@@ -373,7 +381,7 @@ struct PotentialMapResult {
 };
 struct BasinResult {
   io::Config config;
-  region::BasinAnalysis a;
+  basin::BasinAnalysis a;
 };
 struct TuneResult {
   io::Config config;
@@ -416,7 +424,7 @@ py::dict chart_dict(const stability::Chart& c, const char* x, const char* y) {
   return d;
 }
 
-py::dict region_map_dict(const region::Map& m) {
+py::dict region_map_dict(const basin::Map& m) {
   py::list status, convergence, why, evidence;
   for (const auto& c : m.cells) {
     status.append(c.status_known ? std::string(to_string(c.status)) : std::string("not inferred"));
@@ -427,17 +435,17 @@ py::dict region_map_dict(const region::Map& m) {
   const py::object array = py::module_::import("numpy").attr("array");
   return py::dict(
       "delay"_a = m.delay, "fixed_end"_a = to_python(io::matrix(m.fixed_end)), "spacing"_a = m.spacing,
-      "x"_a = rows(m.cells, 2, [](const region::Cell& c, py::ssize_t k) { return c.x[k]; }),
+      "x"_a = rows(m.cells, 2, [](const basin::Cell& c, py::ssize_t k) { return c.x[k]; }),
       "convergence"_a = array(convergence), "why_not_converged"_a = array(why), "evidence"_a = array(evidence),
       "status_at_t_final"_a = array(status),
-      "simulated"_a = flags(m.cells, [](const region::Cell& c) { return c.simulated; }),
-      "horizon"_a = column(m.cells, [](const region::Cell& c) { return c.simulated ? c.horizon : std::nan(""); }),
-      "settling_time"_a = column(m.cells, [](const region::Cell& c) { return value_or_nan(c.settling_time); }),
-      "settling_time_1mm"_a = column(m.cells, [](const region::Cell& c) { return value_or_nan(c.settling_time_1mm); }),
-      "settling_time_5mm"_a = column(m.cells, [](const region::Cell& c) { return value_or_nan(c.settling_time_5mm); }),
-      "peak_tension"_a = column(m.cells, [](const region::Cell& c) { return c.peak_tension; }),
-      "final_error"_a = column(m.cells, [](const region::Cell& c) { return c.final_error; }),
-      "lk"_a = flags(m.cells, [](const region::Cell& c) { return c.lk; }),
+      "simulated"_a = flags(m.cells, [](const basin::Cell& c) { return c.simulated; }),
+      "horizon"_a = column(m.cells, [](const basin::Cell& c) { return c.simulated ? c.horizon : std::nan(""); }),
+      "settling_time"_a = column(m.cells, [](const basin::Cell& c) { return value_or_nan(c.settling_time); }),
+      "settling_time_1mm"_a = column(m.cells, [](const basin::Cell& c) { return value_or_nan(c.settling_time_1mm); }),
+      "settling_time_5mm"_a = column(m.cells, [](const basin::Cell& c) { return value_or_nan(c.settling_time_5mm); }),
+      "peak_tension"_a = column(m.cells, [](const basin::Cell& c) { return c.peak_tension; }),
+      "final_error"_a = column(m.cells, [](const basin::Cell& c) { return c.final_error; }),
+      "lk"_a = flags(m.cells, [](const basin::Cell& c) { return c.lk; }),
       "all_converge_radius"_a = m.all_converge_radius, "all_settled_radius"_a = m.all_settled_radius);
 }
 
@@ -494,7 +502,7 @@ configs/paper.toml documents every key with its meaning, unit and rule (Config()
       .def_static(
           "from_file",
           [](const fs::path& path, const std::vector<std::string>& overrides) {
-            return io::load_config(path, overrides);
+            return io::load_config(path, overrides, warn_renamed);
           },
           py::arg("path"), py::arg("overrides") = std::vector<std::string>{},
           "The configuration of a TOML file (as mskstab --config FILE --set ...).")
@@ -538,7 +546,7 @@ configs/paper.toml documents every key with its meaning, unit and rule (Config()
       .def("__repr__", [](const io::Config& c) {
         return fmt::format("mskstab.Config(controller={}, delay={} s, x0={}, x_d={})",
                            to_string(c.setup.controller.kind), c.setup.controller.delay,
-                           io::matrix(c.setup.task.x0).dump(), io::matrix(c.setup.task.x_d).dump());
+                           io::matrix(c.setup.scenario.x0).dump(), io::matrix(c.setup.scenario.x_d).dump());
       });
 
   m.def(
@@ -555,7 +563,7 @@ configs/paper.toml documents every key with its meaning, unit and rule (Config()
         for (const auto& [name, v, unit] : {std::tuple{"theta", theta, "rad"}, std::tuple{"x", x, "m"}})
           require(!v || v->allFinite(), "Invalid option: {} = [{}, {}]; it must be two finite numbers ({}).", name,
                   v ? (*v)[0] : 0.0, v ? (*v)[1] : 0.0, unit);
-        if (x) theta = model::inverse_kinematics(c.setup.arm, *x, c.setup.task.branch, "x");
+        if (x) theta = model::inverse_kinematics(c.setup.arm, *x, c.setup.scenario.branch, "x");
         return to_python(io::inspect_json(c.setup, theta));
       },
       py::arg("config") = py::none(), py::arg("overrides") = std::vector<std::string>{}, py::kw_only(),
@@ -679,7 +687,7 @@ dense solution (the rows of trajectory.csv), its outcome, and what produced it.)
       py::arg("controller") = py::none(), py::arg("sample") = py::none(),
       (std::string(R"(Simulates the delayed closed loop (mskstab simulate).
 
-    controller: 'fbff' (feedback + feedforward), 'ff' or 'fb'; default: controller.type.
+    controller: 'fbff' (feedback + feedforward), 'ff' or 'fb'; default: controller.kind.
     sample: sampling interval of the returned trajectory [s]; default: solver.sample (0.01 s).)") +
        kConfigArgs + R"(
 
@@ -782,7 +790,8 @@ error; bad input raises mskstab.InputError. Releases the GIL; Ctrl-C raises Keyb
         set_enum(c.setup.controller.kind, controller, "controller");
         c.validate();
         return run_released([c](const StopToken& stop) {
-          return RootsResult{c, stability::roots_analysis(c.setup, c.analysis, stop)};
+          return RootsResult{c,
+                             within("analysis", [&] { return stability::roots_analysis(c.setup, c.analysis, stop); })};
         });
       },
       py::arg("config") = py::none(), py::arg("overrides") = std::vector<std::string>{}, py::kw_only(),
@@ -791,7 +800,7 @@ error; bad input raises mskstab.InputError. Releases the GIL; Ctrl-C raises Keyb
 (mskstab roots): verdict, spectral_abscissa [1/s], roots (complex [1/s]), delay_margin [s],
 stable_intervals (k, 2) [s], crossings (k, 2) [s, rad/s], summary (roots.json), save(out).
 
-    controller: 'fbff', 'ff' or 'fb'; default: controller.type.)") +
+    controller: 'fbff', 'ff' or 'fb'; default: controller.kind.)") +
        kConfigArgs)
           .c_str());
 
@@ -866,7 +875,9 @@ Gains: kp (nkp,) [N/m], kv (nkv,) [N s/m], lk_target, lk_workspace (nkv, nkp) bo
         const io::Config c = make_config(config, overrides);
         const sweep::SweepOptions sw = sweep_options(threads, progress);
         return run_released([c, sw](const StopToken& stop) {
-          return LkMapResult{c, stability::lk_map_analysis(c.setup, c.analysis, with_stop(sw, stop))};
+          return LkMapResult{c, within("analysis", [&] {
+                               return stability::lk_map_analysis(c.setup, c.analysis, with_stop(sw, stop));
+                             })};
         });
       },
       py::arg("config") = py::none(), py::arg("overrides") = std::vector<std::string>{}, py::kw_only(),
@@ -920,7 +931,9 @@ clamp active at the target (FB: every tension zero there) the charts are of the 
         const io::Config c = make_config(config, overrides);
         const sweep::SweepOptions sw = sweep_options(threads, progress);
         return run_released([c, sw](const StopToken& stop) {
-          return ChartsResult{c, stability::charts_analysis(c.setup, c.analysis, with_stop(sw, stop))};
+          return ChartsResult{c, within("analysis", [&] {
+                                return stability::charts_analysis(c.setup, c.analysis, with_stop(sw, stop));
+                              })};
         });
       },
       py::arg("config") = py::none(), py::arg("overrides") = std::vector<std::string>{}, py::kw_only(),
@@ -958,7 +971,8 @@ clamp active at the target (FB: every tension zero there) the charts are of the 
       [](const py::object& config, const std::vector<std::string>& overrides) {
         const io::Config c = make_config(config, overrides);
         return run_released([c](const StopToken& stop) {
-          return PotentialResult{c, stability::potential_analysis(c.setup, c.analysis, stop)};
+          return PotentialResult{
+              c, within("analysis", [&] { return stability::potential_analysis(c.setup, c.analysis, stop); })};
         });
       },
       py::arg("config") = py::none(), py::arg("overrides") = std::vector<std::string>{},
@@ -1000,7 +1014,9 @@ clamp active at the target (FB: every tension zero there) the charts are of the 
         const io::Config c = make_config(config, overrides);
         const sweep::SweepOptions sw = sweep_options(threads, progress);
         return run_released([c, sw](const StopToken& stop) {
-          return PotentialMapResult{c, stability::potential_map_analysis(c.setup, c.analysis, with_stop(sw, stop))};
+          return PotentialMapResult{
+              c, within("analysis",
+                        [&] { return stability::potential_map_analysis(c.setup, c.analysis, with_stop(sw, stop)); })};
         });
       },
       py::arg("config") = py::none(), py::arg("overrides") = std::vector<std::string>{}, py::kw_only(),
@@ -1063,7 +1079,9 @@ bisection_maps: the regional margin's bisection, in the order made, as maps.)")
         c.validate();
         const sweep::SweepOptions sw = sweep_options(threads, progress);
         return run_released([c, sw](const StopToken& stop) {
-          return BasinResult{c, region::basin_analysis(c.setup, c.basin, c.analysis.roots, with_stop(sw, stop))};
+          return BasinResult{c, within("basin", [&] {
+                               return basin::basin_analysis(c.setup, c.basin, c.analysis.roots, with_stop(sw, stop));
+                             })};
         });
       },
       py::arg("config") = py::none(), py::arg("overrides") = std::vector<std::string>{}, py::kw_only(),
@@ -1072,7 +1090,7 @@ bisection_maps: the regional margin's bisection, in the order made, as maps.)")
       (std::string(R"(Convergence regions by simulation over a sweep of delays ([basin] keys), with the regional delay
 margin and the optional gain map. Returns a mskstab.Basin.
 
-    controller: 'fbff', 'ff' or 'fb'; default: controller.type.
+    controller: 'fbff', 'ff' or 'fb'; default: controller.kind.
     over: 'starts' or 'targets'; default: basin.over.)") +
        sweep_args + kConfigArgs)
           .c_str());
@@ -1129,7 +1147,8 @@ margin and the optional gain map. Returns a mskstab.Basin.
           auto report = [progress](std::size_t n, double s) {
             if (progress) fmt::print(stderr, "tune: {}\n", design::tuning_progress(n, s));
           };
-          return TuneResult{c, design::tune(c.setup, c.design, c.analysis.roots, report, stop)};
+          return TuneResult{
+              c, within("design", [&] { return design::tune(c.setup, c.design, c.analysis.roots, report, stop); })};
         });
       },
       py::arg("config") = py::none(), py::arg("overrides") = std::vector<std::string>{}, py::kw_only(),
@@ -1200,8 +1219,10 @@ settled), peak_tension [N], feasible (bool).)")
           auto report = [&](std::size_t i, const design::ParetoPoint& p, double s) {
             if (progress) fmt::print(stderr, "pareto: {}\n", design::progress_line(p, i, c.design.pareto_points, s));
           };
-          return ParetoResult{c,
-                              design::pareto_front(c.setup, c.design, c.analysis.roots, report, with_stop(sw, stop))};
+          return ParetoResult{c, within("design", [&] {
+                                return design::pareto_front(c.setup, c.design, c.analysis.roots, report,
+                                                            with_stop(sw, stop));
+                              })};
         });
       },
       py::arg("config") = py::none(), py::arg("overrides") = std::vector<std::string>{}, py::kw_only(),
@@ -1232,12 +1253,13 @@ settled), peak_tension [N], feasible (bool).)")
       [](const py::object& config, const std::vector<std::string>& overrides) {
         const io::Config c = make_config(config, overrides);
         return run_released([c](const StopToken&) {
-          return ForceDesignResult{c, design::force_design_analysis(c.setup, c.force)};
+          return ForceDesignResult{
+              c, within("force_design", [&] { return design::force_design_analysis(c.setup, c.force_design); })};
         });
       },
       py::arg("config") = py::none(), py::arg("overrides") = std::vector<std::string>{},
       (std::string("Internal-force design with Ipopt: least total internal force k_e subject to v_d >= v_min and\n"
-                   "K_ff >= kappa I ([design.force]). Returns a mskstab.ForceDesign.\n") +
+                   "K_ff >= kappa I ([force_design]). Returns a mskstab.ForceDesign.\n") +
        kConfigArgs)
           .c_str());
 }

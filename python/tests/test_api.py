@@ -28,7 +28,7 @@ def test_inspect_arrays():
         assert m[k].shape == shape, k
     np.testing.assert_allclose(m["x_d"], [-0.2, 0.2])
     assert m["units"]["K_ff"] == "N m/rad"
-    fb = mskstab.inspect(overrides=["controller.type=fb"])
+    fb = mskstab.inspect(overrides=["controller.kind=fb"])
     assert not fb["v_d"].any()
 
 
@@ -93,6 +93,6 @@ def test_config_round_trips():
 def test_design_calls():
     f = mskstab.design_force()
     assert f.k_e.shape == (6,) and f.summary["status"]
-    t = mskstab.tune(overrides=["design.max_evaluations=12", "design.local_evaluations=0"])
+    t = mskstab.tune(overrides=["design.nlopt.max_evaluations=12", "design.nlopt.local_evaluations=0"])
     assert t.history_x.shape == (len(t.history_objective), len(t.variables))
     assert set(t.summary["gains"]) == {"kp", "kv", "gamma"}

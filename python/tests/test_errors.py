@@ -19,7 +19,7 @@ def test_input_error_is_a_value_error():
 
 @pytest.mark.parametrize("assignment", ["controller.delay=-1", "controller.dealy=0.2", "arm.m1=nan",
                                         "scenario.x_d=[2.0, 2.0]", "solver.max_steps=4294967298",
-                                        "controller.type=pid", "analysis=3"])
+                                        "controller.kind=pid", "analysis=3"])
 def test_override_messages_equal_cli(cli, assignment):
     message = cli_error(cli, "simulate", "--no-figures", "--out", "/nonexistent/never", "--set", assignment)
     with pytest.raises(mskstab.InputError) as e:

@@ -13,9 +13,10 @@
 //   boolean(key, bool&, doc)                   text(key, std::string&, doc)
 //   choice(key, Enum&, doc)                    numbers(key, fixed-size vector&, doc)  (Vec2, Vec6, array)
 //   optional_numbers(key, std::optional<V>&, doc)  optional_number(key, std::optional<double>&, doc)
-//   range(key, double& min, double& max, doc)  pair(key, int& first, int& second, doc)
+//   range(key, Range&, doc)                    pair(key, std::array<int, 2>&, doc)
 //   points(key, std::vector<Vec2>&, doc)
 //   table(key, meaning, fn(archive&))          tables(key, std::vector<T>&, meaning, fn(archive&, T&))
+#include <array>
 #include <cmath>
 #include <limits>
 #include <optional>
@@ -28,6 +29,7 @@
 
 #include "mskstab/enum_names.hpp"
 #include "mskstab/error.hpp"
+#include "mskstab/types.hpp"
 
 namespace mskstab {
 
@@ -108,7 +110,7 @@ struct Doc {
   }
 };
 
-// "arm.m1", "controller.fbff.Kp[2]".
+// "arm.m1", "controller.fbff.kp[2]".
 inline std::string join_key(std::string_view prefix, std::string_view key) {
   return prefix.empty() ? std::string(key) : fmt::format("{}.{}", prefix, key);
 }
@@ -118,8 +120,8 @@ inline std::string_view section_of(std::string_view key) { return key.substr(0, 
 
 // Throws InputError naming the key, the value, the unit and the rule.
 [[noreturn]] inline void rule_broken(std::string_view key, double value, const Doc& doc) {
-  throw InputError(fmt::format("Invalid {}: {} = {}{}{}; it must be {}.", section_of(key), key, value,
-                               doc.unit.empty() ? "" : " ", doc.unit, doc.rule.text()));
+  throw FieldError(std::string(key), fmt::format(" = {}{}{}; it must be {}.", value, doc.unit.empty() ? "" : " ",
+                                                 doc.unit, doc.rule.text()));
 }
 
 // The validation archive: checks every numeric field against its rule. Keys are only put together
@@ -148,15 +150,16 @@ class FieldValidator {
   void optional_number(std::string_view k, const std::optional<double>& v, const Doc& d) {
     if (v) number(k, *v, d);
   }
-  void range(std::string_view k, const double& lo, const double& hi, const Doc& d) {
+  void range(std::string_view k, const Range& r, const Doc& d) {
+    const double lo = r.min, hi = r.max;
     if (d.rule.holds(lo) && d.rule.holds(hi) && lo < hi) return;
     const std::string key = join_key(prefix_, k);
-    throw InputError(fmt::format("Invalid {}: {} = [{}, {}]{}{}; both ends must be {} and min < max.", section_of(key),
-                                 key, lo, hi, d.unit.empty() ? "" : " ", d.unit, d.rule.text()));
+    throw FieldError(key, fmt::format(" = [{}, {}]{}{}; both ends must be {} and min < max.", lo, hi,
+                                      d.unit.empty() ? "" : " ", d.unit, d.rule.text()));
   }
-  void pair(std::string_view k, const int& a, const int& b, const Doc& d) {
-    check(k, 0, a, d);
-    check(k, 1, b, d);
+  void pair(std::string_view k, const std::array<int, 2>& v, const Doc& d) {
+    check(k, 0, v[0], d);
+    check(k, 1, v[1], d);
   }
   template <class P>
   void points(std::string_view k, const std::vector<P>& v, const Doc& d) {
@@ -188,11 +191,11 @@ class FieldValidator {
   std::string prefix_;
 };
 
-// Checks every field of `options` (a struct with describe(), which the validator only reads) under
-// the key prefix.
+// Checks every field of `options` (a struct with describe(), which the validator only reads); a
+// FieldError names the field as `options` has it (the caller adds its own prefix, see within()).
 template <class Options, class... Args>
-void validate_fields(const Options& options, std::string prefix, Args&&... args) {
-  FieldValidator v(std::move(prefix));
+void validate_fields(const Options& options, Args&&... args) {
+  FieldValidator v;
   const_cast<Options&>(options).describe(v, std::forward<Args>(args)...);
 }
 

@@ -13,4 +13,11 @@ using Mat26 = Eigen::Matrix<double, 2, 6, Eigen::RowMajor>;
 using Mat62 = Eigen::Matrix<double, 6, 2>;  // W+, Jhat
 using Mat6 = Eigen::Matrix<double, 6, 6>;
 
+// A closed interval [min, max] of a configured axis or of a design variable's bounds (a key
+// *_range in every section).
+struct Range {
+  double min = 0, max = 0;
+  bool operator==(const Range&) const = default;
+};
+
 }  // namespace mskstab

@@ -58,15 +58,15 @@ CHEAP = {
     "simulate": {"solver.step": "0.005", "scenario.t_final": "1.5"},
     "lk-map": {"analysis.grid_spacing": "0.05"},
     "chart": {"analysis.chart_points": "5"},
-    "potential": {"analysis.potential_grid": "[8, 4]"},
-    "potential-map": {"analysis.target_grid_spacing": "0.15", "analysis.potential_grid": "[8, 4]"},
-    "tune": {"design.max_evaluations": "4", "design.local_evaluations": "0", "scenario.t_final": "1.5"},
-    "pareto": {"design.max_evaluations": "3", "design.local_evaluations": "0", "design.pareto_points": "2",
+    "potential": {"analysis.potential.grid": "[8, 4]"},
+    "potential-map": {"analysis.target_grid_spacing": "0.15", "analysis.potential.grid": "[8, 4]"},
+    "tune": {"design.nlopt.max_evaluations": "4", "design.nlopt.local_evaluations": "0", "scenario.t_final": "1.5"},
+    "pareto": {"design.nlopt.max_evaluations": "3", "design.nlopt.local_evaluations": "0", "design.pareto_points": "2",
                "scenario.t_final": "1.5"},
     "basin": BASIN_CHEAP,
-    "study": {"design.max_evaluations": "3", "design.local_evaluations": "0", "design.pareto_points": "2",
+    "study": {"design.nlopt.max_evaluations": "3", "design.nlopt.local_evaluations": "0", "design.pareto_points": "2",
               "analysis.chart_points": "4", "analysis.grid_spacing": "0.06",
-              "analysis.target_grid_spacing": "0.2", "analysis.potential_grid": "[8, 4]", **BASIN_CHEAP},
+              "analysis.target_grid_spacing": "0.2", "analysis.potential.grid": "[8, 4]", **BASIN_CHEAP},
 }
 WITH_FIGURES = {"simulate", "roots", "lk-map", "chart", "potential", "potential-map", "tune", "pareto",
                 "design-force", "basin", "study"}
@@ -79,7 +79,7 @@ CHECKPOINTED = {
     "potential-map": ["--set", "analysis.target_grid_spacing=0.06"],
     "basin": ["--set", "basin.delay_points=2", "--set", "basin.margin_resolution=0.05"],
     "pareto": ["--set", "design.pareto_warm_start=false", "--set", "design.pareto_points=4",
-               "--set", "design.max_evaluations=400", "--set", "design.local_evaluations=100"],
+               "--set", "design.nlopt.max_evaluations=400", "--set", "design.nlopt.local_evaluations=100"],
 }
 NONFINITE = re.compile(r"^[+-]?(nan|inf|infinity)$", re.IGNORECASE)
 # A sanitizer build runs about ten times slower, so that a SIGTERM timed for the middle of a sweep

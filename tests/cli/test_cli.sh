@@ -15,7 +15,7 @@ expect_bad() {  # expect_bad "fragment of the message" args...
 }
 expect_bad "arm.m1"            inspect --set arm.m1=-2
 expect_bad "unknown key arm.foo" inspect --set arm.foo=1
-expect_bad "positive definite" simulate --set controller.fbff.Kp=[0,12]
+expect_bad "positive definite" simulate --set controller.fbff.kp=[0,12]
 expect_bad "controller.delay"  simulate --set controller.delay=-1
 expect_bad "annulus"           simulate --set scenario.x_d=[0.9,0.1]
 expect_bad "v_d["              simulate --set 'controller.fbff.k_e=[200,0,0,0,0,0]'
@@ -29,11 +29,11 @@ expect_bad "rank < 2"          inspect --config "$src/tests/cli/rank_deficient.t
 expect_bad "need T > 0"        lk-map --set controller.delay=0
 expect_bad "--controller"      roots --controller pid
 expect_bad "annulus"           chart --set scenario.x_d=[0.9,0.1]
-expect_bad "analysis.collocation_points" roots --set analysis.collocation_points=2
+expect_bad "analysis.roots.collocation_points" roots --set analysis.roots.collocation_points=2
 expect_bad "--solver"          tune --solver cplex
-expect_bad "design.algorithm"  tune --algorithm GN_NOPE --set design.max_evaluations=5
-expect_bad "design.kp_bounds"  pareto --set design.kp_bounds=[5,1]
-expect_bad "design.force.kappa" design-force --set design.force.kappa=0
+expect_bad "design.nlopt.algorithm"  tune --algorithm GN_NOPE --set design.nlopt.max_evaluations=5
+expect_bad "design.kp_range"  pareto --set design.kp_range=[5,1]
+expect_bad "force_design.kappa" design-force --set force_design.kappa=0
 expect_bad "annulus"           potential --set scenario.x_d=[0.01,0.0]
 expect_bad "annulus"           study --no-figures --set scenario.x_d=[0.9,0.1]
 # The reproducers of issue 11, one per defect class.
@@ -43,14 +43,14 @@ expect_bad "design.clamp_margin" simulate --set design.clamp_margin=nan
 expect_bad "solver.step"       simulate --set controller.delay=0 --set solver.step=1e-19
 expect_bad "analysis.grid_spacing" lk-map --set analysis.grid_spacing=1e-300
 expect_bad "analysis.chart_points = 4294967298" chart --set analysis.chart_points=4294967298
-expect_bad "design.ipopt_iterations" tune --set design.ipopt_iterations=9223372036854775807
+expect_bad "design.ipopt.max_iterations" tune --set design.ipopt.max_iterations=9223372036854775807
 expect_bad "controller.delay"  study --no-figures --set controller.delay=0
-expect_bad "design.force.v_min" design-force --set design.force.v_min=inf
+expect_bad "force_design.v_min" design-force --set force_design.v_min=inf
 expect_bad "not a regular file" simulate --config "$tmp/adir"
 expect_bad "scenario.t_final"  simulate --set scenario.t_final=1e9
 expect_bad "controller.camera_rate" simulate --set controller.camera_rate=1e12
-expect_bad "10000000000"       potential --set 'analysis.potential_grid=[1e10,24]'
-expect_bad "analysis.potential_grid" potential --set 'analysis.potential_grid=[4.9,2.9]'
+expect_bad "10000000000"       potential --set 'analysis.potential.grid=[1e10,24]'
+expect_bad "analysis.potential.grid" potential --set 'analysis.potential.grid=[4.9,2.9]'
 expect_bad "not expected"      roots --threads 2
 # basin (issue 12): a grid with no point, spacings that do not nest, a target outside the workspace.
 expect_bad "basin.grid_spacing" basin --set basin.grid_spacing=2 --set basin.min_spacing=2
@@ -72,9 +72,9 @@ echo keep > "$tmp/adir/mine.txt"
 "$bin" simulate --no-figures --out "$tmp/adir" >/dev/null 2>"$tmp/stderr"; rc=$?
 [ $rc -eq 2 ] && [ -f "$tmp/adir/mine.txt" ] || { echo "FAIL: simulate into a foreign directory -> exit $rc"; fail=1; }
 # paper-printed arrangement: K_ff is not positive definite, the force design's gamma is null; the study completes.
-"$bin" study --no-figures --set muscles.arrangement=paper-printed --set design.max_evaluations=3 \
-  --set design.local_evaluations=0 --set design.pareto_points=2 --set analysis.chart_points=4 \
-  --set analysis.grid_spacing=0.06 --set analysis.target_grid_spacing=0.2 --set 'analysis.potential_grid=[8,4]' \
+"$bin" study --no-figures --set muscles.arrangement=paper-printed --set design.nlopt.max_evaluations=3 \
+  --set design.nlopt.local_evaluations=0 --set design.pareto_points=2 --set analysis.chart_points=4 \
+  --set analysis.grid_spacing=0.06 --set analysis.target_grid_spacing=0.2 --set 'analysis.potential.grid=[8,4]' \
   --set basin.grid_spacing=0.1 --set basin.min_spacing=0.05 --set basin.delay_points=3 --set basin.gain_points=2 \
   --set basin.gain_grid_spacing=0.1 --set basin.max_horizon=10 --set basin.check_samples=20 \
   --threads 2 --out "$tmp/printed" >/dev/null 2>"$tmp/stderr" && [ -s "$tmp/printed/report.md" ] ||
@@ -98,7 +98,7 @@ ls -d "$tmp"/*.staging-* >/dev/null 2>&1 && { echo "FAIL: staging directories le
 
 # config prints a configuration with an unreachable target, and says so on stderr.
 "$bin" config --set scenario.x_d=[0.9,0.1] >"$tmp/config.toml" 2>"$tmp/stderr" && grep -q "x_d = \[0.9, 0.1\]" "$tmp/config.toml" &&
-  grep -qF "warning: Unreachable target: scenario.x_d" "$tmp/stderr" ||
+  grep -qF "warning: Invalid scenario: scenario.x_d" "$tmp/stderr" ||
   { echo "FAIL: config with an unreachable x_d"; cat "$tmp/stderr"; fail=1; }
 # Good input: inspect prints JSON with the documented keys; simulate writes its files.
 "$bin" inspect --out "$tmp/inspect.json" >"$tmp/inspect_stdout" || { echo "FAIL: inspect"; fail=1; }
@@ -116,7 +116,7 @@ for key in '"verdict": "unstable"' '"complete": true' '"count_in_region"' '"coll
   grep -qF "$key" "$tmp/roots/roots.json" || { echo "FAIL: roots.json lacks $key"; fail=1; }
 done
 # FB has no feedforward: inspect shows K_ff = 0, as the linearisation in roots.json does.
-"$bin" inspect --set controller.type=fb --out "$tmp/inspect_fb.json" >/dev/null || { echo "FAIL: inspect fb"; fail=1; }
+"$bin" inspect --set controller.kind=fb --out "$tmp/inspect_fb.json" >/dev/null || { echo "FAIL: inspect fb"; fail=1; }
 /usr/bin/python3 -c "import json,sys; j=json.load(open(sys.argv[1])); sys.exit(0 if j['K_ff']==[[0,0],[0,0]] and max(j['v_d'])==0 else 1)" \
   "$tmp/inspect_fb.json" || { echo "FAIL: inspect fb shows a feedforward stiffness"; fail=1; }
 "$bin" design-force --out "$tmp/force" >/dev/null || { echo "FAIL: design-force"; fail=1; }
@@ -161,7 +161,7 @@ expect_quick_bad "nesting limit"      simulate --set "$(/usr/bin/python3 -c "pri
 expect_quick_bad "nesting limit"      simulate --set "x=$(/usr/bin/python3 -c "print('[' * 60000 + ']' * 60000)")"
 expect_quick_bad "arm.m2 = 1e+308 kg" roots --set arm.m2=1e308
 expect_quick_bad "arm.m2 = 1e+308 kg" simulate --set arm.m2=1e308
-expect_quick_bad "controller.fbff.Kp[1] = 1000000000 N/m" roots --set controller.fbff.Kp=1e9
+expect_quick_bad "controller.fbff.kp[1] = 1000000000 N/m" roots --set controller.fbff.kp=1e9
 expect_quick_bad "basin.min_spacing = 0.00011 m makes a grid of" basin --set basin.grid_spacing=0.11264 \
   --set basin.min_spacing=0.00011 --set basin.delay_points=0
 expect_quick_bad "GB (MSKSTAB_MAX_MEMORY_GB)" lk-map --set analysis.grid_spacing=0.00011
@@ -219,7 +219,7 @@ mkdir -p "$tmp/dm.checkpoint/manifest.txt"
 [ $rc -eq 2 ] && grep -qF "damaged (manifest.txt is not a file)" "$tmp/stderr" ||
   { echo "FAIL: manifest.txt as a directory -> exit $rc"; cat "$tmp/stderr"; fail=1; }
 # tune says what it reached: a global stage alone ends by its budget, not "optimal".
-"$bin" tune --no-figures --set design.max_evaluations=20 --set design.local_evaluations=0 --out "$tmp/tune" >/dev/null 2>&1
+"$bin" tune --no-figures --set design.nlopt.max_evaluations=20 --set design.nlopt.local_evaluations=0 --out "$tmp/tune" >/dev/null 2>&1
 /usr/bin/python3 -c "import json,sys; j=json.load(open(sys.argv[1])); sys.exit(0 if (j['status'], j['converged']) == ('budget_exhausted', False) else 1)" \
   "$tmp/tune/best.json" || { echo "FAIL: tune status"; cat "$tmp/tune/best.json" | grep -E '"(status|converged|termination)"'; fail=1; }
 [ $fail -eq 0 ] && echo "cli: all checks passed"

@@ -116,19 +116,19 @@ TEST(Controller, ClampIsActiveAtTheTargetWhereAnyVdSitsOnOrOutsideTheClampInterv
 TEST(Controller, GainsThatAreNotPositiveDefiniteAreRejected) {
   ControllerOptions o;
   o.fbff.kp = Vec2(12, -1);
-  test::ExpectInputError([&] { o.validate(); }, {"controller.fbff.Kp[2]", "-1", "positive definite"});
+  test::ExpectInputError([&] { o.validate(); }, {"fbff.kp[2] = -1", "positive definite"});
   o = {};
   o.fb.kv = Vec2(0, 10);
-  test::ExpectInputError([&] { o.validate(); }, {"controller.fb.Kv[1]", "positive definite"});
+  test::ExpectInputError([&] { o.validate(); }, {"fb.kv[1] = 0", "positive definite"});
   o = {};
   o.ff.gamma = 0;
-  test::ExpectInputError([&] { o.validate(); }, {"controller.ff.gamma", "in (0, 100000]"});
+  test::ExpectInputError([&] { o.validate(); }, {"ff.gamma = 0", "in (0, 100000]"});
 }
 
 TEST(Controller, NegativeDelayIsRejected) {
   ControllerOptions o;
   o.delay = -0.1;
-  test::ExpectInputError([&] { o.validate(); }, {"controller.delay", "-0.1", ">= 0"});
+  test::ExpectInputError([&] { o.validate(); }, {"delay = -0.1", ">= 0"});
 }
 
 TEST(Controller, NonPositiveInternalForceIsRejected) {
@@ -140,7 +140,7 @@ TEST(Controller, NonPositiveInternalForceIsRejected) {
       model::muscle_jacobian(kModel.muscles, model::inverse_kinematics(kModel.arm, kTarget, model::Branch::Up)), k);
   ASSERT_LE(v.minCoeff(), 0.0);  // the premise of the test
   test::ExpectInputError([&] { make_controller(kModel, o, kTarget, model::Branch::Up); },
-                         {"controller.fbff.k_e", "v_d[", "must be > 0"});
+                         {"fbff.k_e gives v_d[", "must be > 0"});
 }
 
 TEST(Controller, RankDeficientArrangementIsRejected) {
@@ -156,7 +156,7 @@ TEST(Controller, RankDeficientArrangementIsRejected) {
 
 TEST(Controller, UnreachableTargetIsRejected) {
   test::ExpectInputError([&] { make_controller(kModel, ControllerOptions{}, Vec2(1.0, 1.0), model::Branch::Up); },
-                         {"scenario.x_d", "annulus"});
+                         {"x_d = (1, 1) m is unreachable", "annulus"});
 }
 
 }  // namespace

@@ -54,7 +54,7 @@ TEST(Design, ForceDesignAnalysisUsesTheScenarioTargetByDefault) {
   ForceDesignOptions bad;
   bad.targets = {Vec2(0.9, 0.0)};
   test::ExpectInputError([&] { force_design_analysis(scenario::paper_setup(), bad); },
-                         {"design.force.targets[1]", "annulus"});
+                         {"targets[1] = (0.9, 0) m is unreachable", "annulus"});
 }
 
 }  // namespace

@@ -46,7 +46,7 @@ TEST(NloptBackend, UnknownAlgorithmIsNamed) {
         o.algorithm = "GN_NOPE";
         solve_nlopt(test::quadratic(), o);
       },
-      {"design.algorithm", "GN_NOPE"});
+      {"algorithm = \"GN_NOPE\""});
 }
 
 }  // namespace

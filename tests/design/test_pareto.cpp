@@ -15,8 +15,8 @@ TuningOptions small_budget() {
 TEST(Pareto, FrontPointsRespectTheirPeakBound) {
   TuningOptions o = small_budget();
   o.pareto_points = 2;
-  o.pareto_peak_min = 230;
-  o.pareto_peak_max = 300;
+  o.pareto_peak_range.min = 230;
+  o.pareto_peak_range.max = 300;
   const ParetoFront f = pareto_front(scenario::paper_setup(), o, stability::RootOptions{});
   ASSERT_EQ(f.points.size(), 2u);
   EXPECT_DOUBLE_EQ(f.points[0].peak_max, 230);
@@ -37,8 +37,8 @@ TEST(Pareto, FrontPointsRespectTheirPeakBound) {
 TEST(Pareto, IndependentPointsDoNotDependOnTheThreadsAndStartFromTheConfiguredGains) {
   TuningOptions o = small_budget();
   o.pareto_points = 3;
-  o.pareto_peak_min = 230;
-  o.pareto_peak_max = 300;
+  o.pareto_peak_range.min = 230;
+  o.pareto_peak_range.max = 300;
   const ParetoFront chain = pareto_front(scenario::paper_setup(), o, stability::RootOptions{});
   o.pareto_warm_start = false;
   const ParetoFront one = pareto_front(scenario::paper_setup(), o, stability::RootOptions{}, {}, {.threads = 1});

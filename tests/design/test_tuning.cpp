@@ -23,7 +23,7 @@ TEST(Design, TunedResultReportsWhatAFreshSimulationOfItsGainsGives) {
   ASSERT_TRUE(r.best.valid);
   scenario::Setup f = base;
   f.set_gains(control::ControllerKind::FbFf, r.best.gains);
-  f.solver.dde.method = simulation::Method::Dopri5;
+  f.solver.method = simulation::Method::Dopri5;
   const simulation::Outcome out = simulation::simulate(scenario::build_scenario(f));
   ASSERT_TRUE(out.settling_time_1mm && r.resimulated.settling_time_1mm);
   EXPECT_NEAR(*r.resimulated.settling_time_1mm, *out.settling_time_1mm, 1e-9);
@@ -72,7 +72,7 @@ TEST(Design, AStepLongerThanTheDelayIsRefused) {
     TuningOptions o = small_budget();
     o.method = m;
     o.step = 1.0;
-    test::ExpectInputError([&] { Tuner(scenario::paper_setup(), o, kRoots); }, {"design.step = 1 s", "0.3 s"});
+    test::ExpectInputError([&] { Tuner(scenario::paper_setup(), o, kRoots); }, {"step = 1 s", "0.3 s"});
   }
 }
 
@@ -80,8 +80,8 @@ TEST(Design, AStepLongerThanTheDelayIsRefused) {
 TEST(Design, NoValidGainsEndsAsFailedWithTheReason) {
   TuningOptions o = small_budget();
   o.variables = Variables::Force;
-  o.k_e_min = -500;
-  o.k_e_max = -400;
+  o.k_e_range.min = -500;
+  o.k_e_range.max = -400;
   o.nlopt.max_evaluations = 3;
   o.nlopt.local_evaluations = 0;
   const TuneResult r = tune(scenario::paper_setup(), o, kRoots);
@@ -108,7 +108,7 @@ TEST(Design, RobustCriterionIsTheWorstOrTheMeanOverScenarios) {
     single.push_back(Tuner(base, o, kRoots).evaluate(x));
   }
   TuningOptions o = small_budget();
-  o.scenarios = {{std::nullopt, std::nullopt, 0.2}, {base.task.x0, base.task.x_d, 0.4}};
+  o.scenarios = {{std::nullopt, std::nullopt, 0.2}, {base.scenario.x0, base.scenario.x_d, 0.4}};
   const DesignPoint worst = Tuner(base, o, kRoots).evaluate(x);
   EXPECT_DOUBLE_EQ(worst.settling_time, std::max(single[0].settling_time, single[1].settling_time));
   EXPECT_DOUBLE_EQ(worst.peak_tension, std::max(single[0].peak_tension, single[1].peak_tension));
@@ -144,12 +144,12 @@ TEST(Design, RejectedGainsAreAnInvalidPointWithTheReason) {
 
 TEST(Design, BadOptionsAreNamed) {
   TuningOptions o;
-  o.kp_min = 5;
-  o.kp_max = 1;
-  test::ExpectInputError([&] { o.validate(); }, {"design.kp_bounds"});
+  o.kp_range.min = 5;
+  o.kp_range.max = 1;
+  test::ExpectInputError([&] { o.validate(); }, {"kp_range = [5, 1]"});
   TuningOptions w;
   w.weights = {0, 0};
-  test::ExpectInputError([&] { w.validate(); }, {"design.weights"});
+  test::ExpectInputError([&] { w.validate(); }, {"weights = [0, 0]"});
 }
 
 }  // namespace

@@ -9,7 +9,7 @@ int main() {
   using namespace mskstab;
   scenario::Setup setup = scenario::paper_setup();                 // Tables I-IV, the spec's corrections
   setup.set_delay(0.5);                                            // T = 0.5 s instead of 0.3 s
-  setup.task.t_final = 4.0;                                        // and 4 s to settle [s]
+  setup.scenario.t_final = 4.0;                                    // and 4 s to settle [s]
   const simulation::Scenario s = scenario::build_scenario(setup);  // validated, typed inputs
   const simulation::Outcome run = simulation::simulate(s);
   const stability::Roots roots = stability::characteristic_roots(stability::linearize(s.model, s.controller));

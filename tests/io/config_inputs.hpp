@@ -20,7 +20,7 @@
 namespace mskstab::test {
 
 // One documented key: its table ("" for the top), whether that table is an array of tables
-// ([[design.scenario]]), its name and its documented example value as TOML text.
+// ([[design.scenarios]]), its name and its documented example value as TOML text.
 struct ConfigKey {
   std::string table;
   bool array_of_tables = false;
@@ -175,13 +175,13 @@ class ConfigInputGenerator {
                                                       "[arm.m1]\nx = 1\n",
                                                       "[controller]\nfbff = 3\n",
                                                       "[[arm]]\nm1 = 1\n",
-                                                      "[[design.scenario]]\n",
-                                                      "[[design.scenario]]\nx0 = [0.2, 0.4]\nfoo = 1\n",
+                                                      "[[design.scenarios]]\n",
+                                                      "[[design.scenarios]]\nx0 = [0.2, 0.4]\nfoo = 1\n",
                                                       "[[muscles.custom]]\norigin = [0, 0]\n",
                                                       "[design]\nscenario = 5\n",
-                                                      "[design.force]\ntargets = [[0.9, 0.1]]\n",
-                                                      "[design.force]\ntargets = []\n",
-                                                      "[design.force]\ntargets = [[-0.2, 0.2], [nan, 0.2]]\n",
+                                                      "[force_design]\ntargets = [[0.9, 0.1]]\n",
+                                                      "[force_design]\ntargets = []\n",
+                                                      "[force_design]\ntargets = [[-0.2, 0.2], [nan, 0.2]]\n",
                                                       "[muscles]\narrangement = \"custom\"\n",
                                                       "\xef\xbb\xbf[arm]\nm1 = 1.68\n",
                                                       std::string("[arm]\nm1 = 1.68\0\n", 16),
@@ -195,7 +195,7 @@ class ConfigInputGenerator {
       static const std::vector<std::string> bad = {"x",          "=1",          "arm.m1",         "arm.m1=",
                                                    "arm..m1=1",  "arm.m1=1=2",  "arm=1",          "arm.m1.x=1",
                                                    "[arm]=1",    ".m1=1",       "arm.=1",         " arm.m1 = 2 ",
-                                                   "arm.m1=[1,", "arm.m1=\"",   "arm.m1=1 2",     "design.scenario=1",
+                                                   "arm.m1=[1,", "arm.m1=\"",   "arm.m1=1 2",     "design.scenarios=1",
                                                    "=",          "a.b.c.d.e=1", "muscles.h=1e400"};
       in.overrides.push_back(bad[pick(bad.size())]);
     }

@@ -1,6 +1,8 @@
 #include "mskstab/io/config.hpp"
 
+#include <array>
 #include <fstream>
+#include <set>
 #include <sstream>
 
 #include <nlohmann/json.hpp>
@@ -28,6 +30,78 @@ TEST(Config, ShippedPaperFileIsTheDocumentedDefault) {
   EXPECT_EQ(to_toml_string(shipped), to_toml_string(paper_config()));
 }
 
+// Issue 26: keys renamed since 0.1 (one name per concept) still read, each with a warning naming the
+// new key: mskstab 0.1's own paper.toml (every old key) is the paper's configuration.
+TEST(Config, OldKeysReadAsTheirNewNamesWithAWarningEach) {
+  std::vector<std::string> warnings;
+  const auto collect = [&](const std::string& w) { warnings.push_back(w); };
+  const Config old =
+      load_config(std::filesystem::path(MSKSTAB_SOURCE_DIR) / "tests/io/data/paper-0.1.toml", {}, collect);
+  EXPECT_EQ(to_toml_string(old), to_toml_string(paper_config()));
+  std::set<std::string> named;
+  for (const RenamedKey& r : renamed_keys())
+    if (r.old_key != "design.scenario")
+      named.insert(fmt::format("{} is an old name (mskstab 0.1) of {};", r.old_key, r.new_key));
+  ASSERT_EQ(warnings.size(), named.size());
+  for (const std::string& w : warnings) {
+    EXPECT_TRUE(named.count(w.substr(0, w.find(';') + 1))) << w;
+    EXPECT_NE(w.find("until the next release"), std::string::npos) << w;
+  }
+
+  // --set with an old key, or a key below an old table.
+  warnings.clear();
+  const Config set = load_config(std::nullopt,
+                                 {"controller.type=fb", "controller.fb.Kp=[50, 60]", "design.force.kappa=2",
+                                  "analysis.root_count=5", "design.seed=7", "analysis.potential_grid=[8, 4]"},
+                                 collect);
+  EXPECT_EQ(warnings.size(), 6u);
+  EXPECT_EQ(set.setup.controller.kind, control::ControllerKind::Fb);
+  EXPECT_EQ(set.setup.controller.fb.kp, Vec2(50, 60));
+  EXPECT_EQ(set.force_design.kappa, 2);
+  EXPECT_EQ(set.analysis.roots.count, 5);
+  EXPECT_EQ(set.design.nlopt.seed, 7u);
+  EXPECT_EQ(set.analysis.potential.grid, (std::array<int, 2>{8, 4}));
+
+  // An array of tables and a whole table move.
+  warnings.clear();
+  const Config tables = config_from_toml_string("[[design.scenario]]\nx0 = [0.1, 0.4]\n[design.force]\nv_min = 5.0\n",
+                                                {}, "<string>", collect);
+  ASSERT_EQ(tables.design.scenarios.size(), 1u);
+  EXPECT_EQ(*tables.design.scenarios[0].x0, Vec2(0.1, 0.4));
+  EXPECT_EQ(tables.force_design.v_min, 5.0);
+  EXPECT_EQ(warnings.size(), 2u);
+
+  // Both names of one key: refused, naming both; no warning without an old key.
+  test::ExpectInputError(
+      [&] { config_from_toml_string("[controller]\ntype = \"fb\"\nkind = \"ff\"\n", {}, "<string>", collect); },
+      {"controller.type", "controller.kind", "both"});
+  warnings.clear();
+  load_config(kPaperToml, {"controller.kind=fb"}, collect);
+  EXPECT_TRUE(warnings.empty());
+}
+
+// Core code names the field as its struct has it; each layer above adds its own name.
+TEST(Config, CoreErrorsNameTheFieldAndTheConfigurationAddsThePath) {
+  model::ArmParameters arm;
+  arm.lc1 = 1;
+  try {
+    arm.validate();
+    ADD_FAILURE();
+  } catch (const FieldError& e) {
+    EXPECT_EQ(e.path(), "lc1");
+    EXPECT_EQ(std::string(e.what()).rfind("Invalid value: lc1 = 1 m", 0), 0u) << e.what();
+  }
+  test::ExpectInputError([] { load_config(std::nullopt, {"arm.lc1=1"}); }, {"Invalid arm: arm.lc1 = 1 m"});
+  test::ExpectInputError([] { load_config(std::nullopt, {"design.nlopt.algorithm=XX"}); },
+                         {"Invalid design: design.nlopt.algorithm = \"XX\""});
+  test::ExpectInputError([] { load_config(std::nullopt, {"analysis.roots.max_collocation_points=8"}); },
+                         {"analysis.roots.max_collocation_points = 8", ">= collocation_points = 12"});
+  // A setup's fields are the configuration's sections: an option struct around it adds nothing.
+  test::ExpectInputError(
+      [] { within("basin", [] { scenario::target_angles(scenario::Setup().set_target(Vec2(9, 9))); }); },
+      {"Invalid scenario: scenario.x_d = (9, 9) m is unreachable"});
+}
+
 TEST(Config, DocumentedTomlReadsBackToTheSameConfiguration) {
   Config c = paper_config();
   c.setup.controller.fbff.k_e = Vec6::Constant(150);
@@ -36,20 +110,20 @@ TEST(Config, DocumentedTomlReadsBackToTheSameConfiguration) {
   const auto att = model::default_attachments(c.setup.arm);
   c.setup.muscles.custom.assign(att.begin(), att.end());
   c.design.scenarios = {{Vec2(0.1, 0.4), std::nullopt, 0.25}};
-  c.force.targets = {Vec2(-0.2, 0.2), Vec2(-0.1, 0.3)};
+  c.force_design.targets = {Vec2(-0.2, 0.2), Vec2(-0.1, 0.3)};
   EXPECT_EQ(to_json(config_from_toml_string(documented_toml(c))), to_json(c));
   EXPECT_EQ(to_json(config_from_toml_string(to_toml_string(c))), to_json(c));
 }
 
 TEST(Config, OverridesApplyInOrder) {
   const Config c =
-      load_config(std::nullopt, {"controller.delay=0.2", "controller.fbff.Kp=[20, 30]", "controller.type=fb",
-                                 "controller.fb.Kv=7", "scenario.branch=down", "controller.delay=0.25"});
+      load_config(std::nullopt, {"controller.delay=0.2", "controller.fbff.kp=[20, 30]", "controller.kind=fb",
+                                 "controller.fb.kv=7", "scenario.branch=down", "controller.delay=0.25"});
   EXPECT_DOUBLE_EQ(c.setup.controller.delay, 0.25);
   EXPECT_EQ(c.setup.controller.fbff.kp, Vec2(20, 30));
   EXPECT_EQ(c.setup.controller.kind, control::ControllerKind::Fb);
   EXPECT_EQ(c.setup.controller.fb.kv, Vec2(7, 7));
-  EXPECT_EQ(c.setup.task.branch, model::Branch::Down);
+  EXPECT_EQ(c.setup.scenario.branch, model::Branch::Down);
 }
 
 TEST(Config, ChangedLinkLengthMovesDefaultCentreOfMass) {
@@ -60,8 +134,8 @@ TEST(Config, ChangedLinkLengthMovesDefaultCentreOfMass) {
 TEST(Config, UnknownKeyIsNamed) {
   test::ExpectInputError([] { config_from_toml_string("[arm]\nmass1 = 2\n"); }, {"unknown key arm.mass1"});
   test::ExpectInputError([] { config_from_toml_string("[controler]\n"); }, {"unknown key controler"});
-  test::ExpectInputError([] { load_config(std::nullopt, {"controller.fbff.kp=3"}); },
-                         {"unknown key controller.fbff.kp"});
+  test::ExpectInputError([] { load_config(std::nullopt, {"controller.fbff.Kd=3"}); },
+                         {"unknown key controller.fbff.Kd"});
   test::ExpectInputError([] { load_config(std::nullopt, {"controller.fb.gamma=3"}); },
                          {"unknown key controller.fb.gamma"});
 }
@@ -75,20 +149,20 @@ TEST(Config, WrongTypeIsNamed) {
   test::ExpectInputError([] { config_from_toml_string("arm = 3\n"); }, {"arm", "table"});
   test::ExpectInputError([] { load_config(std::nullopt, {"analysis.chart_points=10.5"}); },
                          {"analysis.chart_points", "whole number"});
-  test::ExpectInputError([] { load_config(std::nullopt, {"analysis.potential_grid=[4.9, 2.9]"}); },
-                         {"analysis.potential_grid", "whole numbers"});
+  test::ExpectInputError([] { load_config(std::nullopt, {"analysis.potential.grid=[4.9, 2.9]"}); },
+                         {"analysis.potential.grid", "whole numbers"});
 }
 
 TEST(Config, BadValuesAreNamedWithTheRule) {
   test::ExpectInputError([] { load_config(std::nullopt, {"arm.m2=-1"}); }, {"arm.m2 = -1 kg", "in [0.001, 1000]"});
   test::ExpectInputError([] { load_config(std::nullopt, {"controller.delay=-0.3"}); }, {"controller.delay", ">= 0"});
-  test::ExpectInputError([] { load_config(std::nullopt, {"controller.fbff.Kv=[1, -2]"}); },
-                         {"Kv[2]", "positive definite"});
+  test::ExpectInputError([] { load_config(std::nullopt, {"controller.fbff.kv=[1, -2]"}); },
+                         {"controller.fbff.kv[2]", "positive definite"});
   test::ExpectInputError([] { load_config(std::nullopt, {"scenario.t_final=0"}); }, {"scenario.t_final", "> 0"});
   test::ExpectInputError([] { load_config(std::nullopt, {"solver.step=0.5"}); }, {"solver.step", "delay"});
   test::ExpectInputError([] { load_config(std::nullopt, {"solver.step=-1"}); }, {"solver.step", "> 0"});
   test::ExpectInputError([] { load_config(std::nullopt, {"solver.rel_tol=1"}); }, {"solver.rel_tol", "[1e-15, 0.01]"});
-  test::ExpectInputError([] { load_config(std::nullopt, {"controller.type=pid"}); }, {"controller.type", "\"pid\""});
+  test::ExpectInputError([] { load_config(std::nullopt, {"controller.kind=pid"}); }, {"controller.kind", "\"pid\""});
   test::ExpectInputError([] { load_config(std::nullopt, {"solver.method=euler"}); }, {"solver.method", "rk4"});
   test::ExpectInputError([] { load_config(std::nullopt, {"muscles.arrangement=crossed"}); }, {"muscles.arrangement"});
   test::ExpectInputError([] { load_config(std::nullopt, {"muscles.arrangement=custom"}); }, {"muscles.custom", "six"});
@@ -97,21 +171,21 @@ TEST(Config, BadValuesAreNamedWithTheRule) {
                          {"design.clamp_margin", "nan"});
   test::ExpectInputError([] { load_config(std::nullopt, {"analysis.kp_range=[1, inf]"}); }, {"analysis.kp_range"});
   test::ExpectInputError([] { load_config(std::nullopt, {"design.solver=cplex"}); }, {"design.solver", "cplex"});
-  test::ExpectInputError([] { load_config(std::nullopt, {"design.kp_bounds=[5, 1]"}); }, {"design.kp_bounds"});
+  test::ExpectInputError([] { load_config(std::nullopt, {"design.kp_range=[5, 1]"}); }, {"design.kp_range"});
   test::ExpectInputError([] { load_config(std::nullopt, {"design.criterion=fast"}); }, {"design.criterion"});
-  test::ExpectInputError([] { load_config(std::nullopt, {"design.scenario=[{delay=-1}]"}); },
-                         {"design.scenario[1].delay"});
+  test::ExpectInputError([] { load_config(std::nullopt, {"design.scenarios=[{delay=-1}]"}); },
+                         {"design.scenarios[1].delay"});
 }
 
 // The reader, the validation and the descriptions agree on every integer range.
 TEST(Config, IntegersAreCheckedAgainstTheirRangeBeforeNarrowing) {
   test::ExpectInputError([] { load_config(std::nullopt, {"analysis.chart_points=4294967298"}); },
                          {"analysis.chart_points = 4294967298"});
-  test::ExpectInputError([] { load_config(std::nullopt, {"design.ipopt_iterations=9223372036854775807"}); },
-                         {"design.ipopt_iterations"});
-  test::ExpectInputError([] { load_config(std::nullopt, {"design.max_evaluations=0"}); },
-                         {"design.max_evaluations = 0"});
-  EXPECT_EQ(load_config(std::nullopt, {"design.local_evaluations=0"}).design.nlopt.local_evaluations, 0);
+  test::ExpectInputError([] { load_config(std::nullopt, {"design.ipopt.max_iterations=9223372036854775807"}); },
+                         {"design.ipopt.max_iterations"});
+  test::ExpectInputError([] { load_config(std::nullopt, {"design.nlopt.max_evaluations=0"}); },
+                         {"design.nlopt.max_evaluations = 0"});
+  EXPECT_EQ(load_config(std::nullopt, {"design.nlopt.local_evaluations=0"}).design.nlopt.local_evaluations, 0);
 }
 
 TEST(Config, InfinityMeansNoLimitWhereTheRuleSaysSo) {
@@ -178,10 +252,10 @@ TEST(Config, DeepNestingIsRefusedWhateverTheDepth) {
 // Issue 25: --set $'arm.m1=1.68\nm2 = 300' set m1 and dropped the rest without a word.
 TEST(Config, AnOverrideIsOneValue) {
   for (const char* bad :
-       {"arm.m1=1.68\nm2 = 300", "arm.m1=1.68\n[arm]\nm2 = 300", "controller.type=fb\nx", "arm.m1=1.68\r\nm2=3"})
+       {"arm.m1=1.68\nm2 = 300", "arm.m1=1.68\n[arm]\nm2 = 300", "controller.kind=fb\nx", "arm.m1=1.68\r\nm2=3"})
     test::ExpectInputError([&] { load_config(std::nullopt, {bad}); }, {"Invalid override", "one TOML value"});
   EXPECT_DOUBLE_EQ(load_config(std::nullopt, {"arm.m1=1.68 # a comment"}).setup.arm.m1, 1.68);
-  EXPECT_EQ(load_config(std::nullopt, {"controller.type=fb"}).setup.controller.kind, control::ControllerKind::Fb);
+  EXPECT_EQ(load_config(std::nullopt, {"controller.kind=fb"}).setup.controller.kind, control::ControllerKind::Fb);
 }
 
 TEST(Config, OversizedConfigurationIsRefused) {

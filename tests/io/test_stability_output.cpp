@@ -67,7 +67,7 @@ TEST(StabilityOutput, RootsJsonCarriesTheCertificateAndIsConsistent) {
   c.margins.delay_margin.reset();
   c.margins.margin_certified = false;
   c.margins.stable_below = 0.1;
-  c.margins.margin_reason = "not certified: stable on [0, 0.1) s, undecided after (analysis.max_crossings)";
+  c.margins.margin_reason = "not certified: stable on [0, 0.1) s, undecided after (analysis.roots.max_crossings)";
   const nlohmann::json m = roots_json(c);
   EXPECT_TRUE(m["delay_margin"].is_null());
   EXPECT_EQ(m["delay_margin_reason"], c.margins.margin_reason);

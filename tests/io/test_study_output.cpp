@@ -55,17 +55,18 @@ study::PaperStudy small_study() {
   st.tune_nlopt.best.gains = {Vec2(15, 15), Vec2(3, 3), 180, std::nullopt};
   st.tune_nlopt.beats_paper_on_both = true;
   st.tune_ipopt.options.solver = design::Solver::Ipopt;
-  st.force.design.v_d = {Vec6::Constant(50)};
-  st.force.design.total_force = 300;
-  st.force.design.uniform_gamma = st.force.design.uniform_total_force = std::numeric_limits<double>::infinity();
-  for (region::BasinAnalysis* b : {&st.basin_fbff, &st.basin_fb}) {
+  st.force_design.design.v_d = {Vec6::Constant(50)};
+  st.force_design.design.total_force = 300;
+  st.force_design.design.uniform_gamma = st.force_design.design.uniform_total_force =
+      std::numeric_limits<double>::infinity();
+  for (basin::BasinAnalysis* b : {&st.basin_fbff, &st.basin_fb}) {
     b->options = st.config.basin;
     b->settle_eps = 1e-3;
     b->t_final = 5;
     b->gains = {Vec2(12, 12), Vec2(2.5, 2.5), 200, std::nullopt};
     b->gamma = 200;
     for (double T : {0.3, 0.6}) {
-      region::Map m;
+      basin::Map m;
       m.delay = T;
       m.cells.resize(4);
       m.counts.converged = T < 0.5 ? 4 : 3;
@@ -75,8 +76,8 @@ study::PaperStudy small_study() {
       if (T > 0.5) {
         m.all_converge_radius = m.all_settled_radius = 0.05;
         m.cells[3].x = Vec2(0.05, 0.2);
-        m.cells[3].convergence = region::Convergence::NotConverged;
-        m.cells[3].why = region::NotConverged::AtRestElsewhere;
+        m.cells[3].convergence = basin::Convergence::NotConverged;
+        m.cells[3].why = basin::NotConverged::AtRestElsewhere;
         m.cells[3].simulated = true;
         m.clamp_active_not_converging = 1;
       }
@@ -114,13 +115,13 @@ TEST(StudyOutput, ReportIsRenderedFromTheTypedResults) {
   EXPECT_EQ(md.find("!["), std::string::npos);            // no figures linked when none were drawn
   EXPECT_EQ(md.find("Across gains"), std::string::npos);  // no gain map in this study
   study::PaperStudy with_gains = small_study();
-  region::GainMap g;
+  basin::GainMap g;
   g.delay = 0.3;
   g.grid_spacing = 0.04;
   g.kps = {2, 50};
   g.seconds = {0.5, 10};
   g.cells.resize(4);
-  for (region::GainCell& c : g.cells) c.counts.converged = 5;
+  for (basin::GainCell& c : g.cells) c.counts.converged = 5;
   g.cells[3].counts.not_converged = 1;
   g.cells[3].linear = stability::Verdict::Stable;
   g.simulations = 21;
@@ -140,7 +141,7 @@ TEST(StudyOutput, ReportIsRenderedFromTheTypedResults) {
 // failing delay instead of claiming every delay settles.
 TEST(StudyOutput, ANonMonotoneSweepIsReportedAtItsFailingDelay) {
   study::PaperStudy st = small_study();
-  region::DelaySweep& d = st.basin_fb.sweep;
+  basin::DelaySweep& d = st.basin_fb.sweep;
   std::swap(d.maps[0], d.maps[1]);  // fails at the first delay, settles at the last
   std::swap(d.maps[0].delay, d.maps[1].delay);
   d.first_failure_above.reset();

@@ -28,16 +28,16 @@ TEST(Arm, DefaultsAreTableOne) {
 TEST(Arm, ValidationNamesFieldValueAndRule) {
   ArmParameters a;
   a.m2 = -1;
-  test::ExpectInputError([&] { a.validate(); }, {"arm.m2", "-1", "in [0.001, 1000]"});
+  test::ExpectInputError([&] { a.validate(); }, {"m2 = -1", "in [0.001, 1000]"});
   a = {};
   a.L1 = 0;
-  test::ExpectInputError([&] { a.validate(); }, {"arm.L1", "0", "(0, 10]"});
+  test::ExpectInputError([&] { a.validate(); }, {"L1 = 0", "(0, 10]"});
   a = {};
   a.lc2 = 1.0;
-  test::ExpectInputError([&] { a.validate(); }, {"arm.lc2", "[0, L2"});
+  test::ExpectInputError([&] { a.validate(); }, {"lc2 = 1 m", "[0, L2"});
   a = {};
   a.D1 = -0.5;
-  test::ExpectInputError([&] { a.validate(); }, {"arm.D1", "in [0, 1000]"});
+  test::ExpectInputError([&] { a.validate(); }, {"D1 = -0.5", "in [0, 1000]"});
 }
 
 TEST(Arm, JacobianMatchesFiniteDifferences) {

@@ -140,7 +140,7 @@ TEST(Muscles, MuscleOnOneBodyIsRejected) {
 TEST(Muscles, TableValidation) {
   MuscleTable t;
   t.t[2] = 0;
-  test::ExpectInputError([&] { validate_fields(t, "muscles"); }, {"muscles.t[3]", "(0, 10]"});
+  test::ExpectInputError([&] { within("muscles", [&] { validate_fields(t); }); }, {"muscles.t[3]", "(0, 10]"});
 }
 
 }  // namespace

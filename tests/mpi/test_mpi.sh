@@ -37,11 +37,11 @@ check() {  # check NAME COMMAND ARGS...: threads vs 2 and 3 processes
 
 check lk-map lk-map --set analysis.grid_spacing=0.02
 check chart chart --set analysis.chart_points=7
-check potential-map potential-map --set analysis.target_grid_spacing=0.1 --set 'analysis.potential_grid=[12,6]'
+check potential-map potential-map --set analysis.target_grid_spacing=0.1 --set 'analysis.potential.grid=[12,6]'
 check basin basin --set basin.grid_spacing=0.08 --set basin.min_spacing=0.02 --set basin.delay_points=3 \
   --set basin.margin_resolution=0.05 --set basin.gain_points=2 --set basin.gain_grid_spacing=0.1
 check pareto pareto --set design.pareto_warm_start=false --set design.pareto_points=3 \
-  --set design.max_evaluations=60 --set design.local_evaluations=20
+  --set design.nlopt.max_evaluations=60 --set design.nlopt.local_evaluations=20
 
 # Bad input: refused by every process, reported once, exit 2, nothing written.
 run_mpi -np 2 "$bin" basin --set basin.min_spacing=0.007 --out "$tmp/bad" >"$tmp/stdout" 2>"$tmp/stderr"; rc=$?

@@ -10,8 +10,8 @@ using control::ControllerKind;
 TEST(Setup, PaperSetupIsTablesOneToFour) {
   const scenario::Setup s = paper_setup();
   EXPECT_EQ(s.arm.m1, 1.68);
-  EXPECT_EQ(s.task.x0, Vec2(0.2, 0.4));
-  EXPECT_EQ(s.task.x_d, Vec2(-0.2, 0.2));
+  EXPECT_EQ(s.scenario.x0, Vec2(0.2, 0.4));
+  EXPECT_EQ(s.scenario.x_d, Vec2(-0.2, 0.2));
   EXPECT_EQ(s.controller.delay, 0.3);
   EXPECT_EQ(s.controller.fbff.kp, Vec2(12, 12));
   EXPECT_EQ(s.muscles.arrangement, Arrangement::Default);
@@ -25,8 +25,8 @@ TEST(Setup, SettersChangeWhatTheySayAndChain) {
       .set_arrangement(Arrangement::PaperPrinted);
   EXPECT_EQ(s.controller.kind, ControllerKind::Fb);
   EXPECT_EQ(s.controller.delay, 0.2);
-  EXPECT_EQ(s.task.x_d, Vec2(-0.1, 0.3));
-  EXPECT_EQ(s.task.x0, Vec2(0.1, 0.4));
+  EXPECT_EQ(s.scenario.x_d, Vec2(-0.1, 0.3));
+  EXPECT_EQ(s.scenario.x0, Vec2(0.1, 0.4));
   EXPECT_EQ(s.controller.fb.kp, Vec2(30, 40));
   EXPECT_EQ(s.muscles.arrangement, Arrangement::PaperPrinted);
   const simulation::Scenario sc = build_scenario(s);
@@ -63,7 +63,7 @@ TEST(Setup, BadInputIsNamedByItsConfigurationKey) {
   test::ExpectInputError(
       [] {
         scenario::Setup s = paper_setup();
-        s.solver.dde.step = 0.5;
+        s.solver.step = 0.5;
         s.validate();
       },
       {"solver.step", "delay"});

@@ -6,7 +6,7 @@
 #include <cstdint>
 #include <optional>
 
-#include "mskstab/region/convergence.hpp"
+#include "mskstab/basin/convergence.hpp"
 #include "mskstab/stability/maps.hpp"
 #include "setups.hpp"
 
@@ -53,12 +53,12 @@ std::array<int, 3> expect_batch_equals_one_by_one(const std::vector<Scenario>& s
   return statuses;
 }
 
-// The runs of a start-point map (region::cell_scenario) at every `stride`-th point of a 5 mm grid.
+// The runs of a start-point map (basin::cell_scenario) at every `stride`-th point of a 5 mm grid.
 std::vector<Scenario> map_runs(const scenario::Setup& setup, std::size_t stride) {
-  const region::RegionOptions o;
+  const basin::BasinOptions o;
   std::vector<Scenario> out;
-  const auto grid = stability::workspace_grid(setup.arm, 0.005, o.singular_band, setup.task.branch);
-  for (std::size_t i = 0; i < grid.size(); i += stride) out.push_back(region::cell_scenario(setup, o, grid[i].x));
+  const auto grid = stability::workspace_grid(setup.arm, 0.005, o.singular_band, setup.scenario.branch);
+  for (std::size_t i = 0; i < grid.size(); i += stride) out.push_back(basin::cell_scenario(setup, o, grid[i].x));
   return out;
 }
 
@@ -96,7 +96,7 @@ TEST(BatchSimulator, EveryLoopVariantIsBitwiseTheRunAlone) {
   s.push_back(scenario_of({dopri5(1e-8), t_final(0.5)}));
   s.back().theta0[0] += 1e6;
   s.push_back(scenario_of({dopri5(1e-8), t_final(0.5)}));
-  s.back().options.dde.abs_tol = -1e-8;
+  s.back().options.abs_tol = -1e-8;
   const std::vector<Scenario> map = map_runs(test::setup_of(), 401);
   s.insert(s.end(), map.begin(), map.end());
   expect_batch_equals_one_by_one(s);

@@ -79,7 +79,7 @@ TEST(Analyses, RootsAnalysisCertifiesItsListAndSaysWhatTheLinearisationDescribes
 // Bad input as for simulate: the LK map needs a delayed feedback, the potential a v_d > 0.
 TEST(Analyses, LkMapAndPotentialRefuseWhatSimulateRefuses) {
   test::ExpectInputError([] { lk_map_analysis(test::setup_of({test::controller(ControllerKind::Ff)}), coarse()); },
-                         {"controller.type = ff"});
+                         {"controller.kind = ff"});
   scenario::Setup zero = test::setup_of({});
   zero.controller.fbff.k_e = Vec6::Zero();
   test::ExpectInputError([&] { potential_analysis(zero, coarse()); }, {"controller.fbff.k_e", "v_d"});

@@ -4,9 +4,9 @@
 #include <random>
 
 #include "helpers.hpp"
+#include "mskstab/basin/convergence.hpp"
 #include "mskstab/model/arm.hpp"
 #include "mskstab/model/muscles.hpp"
-#include "mskstab/region/convergence.hpp"
 #include "mskstab/scenario/setup.hpp"
 
 namespace mskstab::stability {
@@ -97,10 +97,10 @@ TEST(ClampedTarget, TheHalfGainPictureAgainstSimulation) {
     scenario::Setup s = scenario::paper_setup();
     s.set_controller(control::ControllerKind::Fb).set_delay(T);
     s.controller.clamp = clamp;
-    s.set_start(s.task.x_d + Vec2(0.01, 0.0));
-    s.task.t_final = t_final;
-    s.solver.dde.method = simulation::Method::Dopri5;
-    s.solver.dde.abs_tol = s.solver.dde.rel_tol = 1e-8;
+    s.set_start(s.scenario.x_d + Vec2(0.01, 0.0));
+    s.scenario.t_final = t_final;
+    s.solver.method = simulation::Method::Dopri5;
+    s.solver.abs_tol = s.solver.rel_tol = 1e-8;
     return simulation::simulate(scenario::build_scenario(s)).final_error;
   };
   EXPECT_LT(final_error(0.3, true, 20), 1e-7);   // small gain holds (0.41 s)

@@ -90,11 +90,11 @@ TEST(Maps, LkGainGridAgreesWithTheConditionsAndTheWorstPoint) {
 
 TEST(Maps, OptionsAreValidatedWithTheirKeys) {
   AnalysisOptions o;
-  o.kp_min = 5;
-  o.kp_max = 1;
-  test::ExpectInputError([&] { o.validate(); }, {"analysis.kp_range"});
+  o.kp_range.min = 5;
+  o.kp_range.max = 1;
+  test::ExpectInputError([&] { o.validate(); }, {"kp_range = [5, 1]"});
   AnalysisOptions p;
-  p.potential.grid_theta1 = 3;
+  p.potential.grid[0] = 3;
   test::ExpectInputError([&] { p.validate(); }, {"theta1"});
 }
 

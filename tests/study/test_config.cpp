@@ -50,11 +50,11 @@ struct KeyCollector {
     add(k, d);
   }
   template <class T>
-  void range(std::string_view k, T&, T&, const Doc& d) {
+  void range(std::string_view k, T&, const Doc& d) {
     add(k, d);
   }
   template <class T>
-  void pair(std::string_view k, T&, T&, const Doc& d) {
+  void pair(std::string_view k, T&, const Doc& d) {
     add(k, d);
   }
   template <class T>
@@ -83,8 +83,9 @@ TEST(StudyConfig, EveryKeyIsDescribedOnceWithItsMeaning) {
   EXPECT_EQ(unique.size(), keys.size());
   EXPECT_GT(keys.size(), 90u);
   for (const char* key :
-       {"arm.m1", "controller.fbff.Kp", "scenario.settle_eps", "solver.max_steps", "analysis.max_crossings",
-        "design.force.kappa", "design.scenario[].delay", "muscles.custom[].origin"})
+       {"arm.m1", "controller.fbff.kp", "scenario.settle_eps", "solver.max_steps", "analysis.roots.max_crossings",
+        "analysis.potential.grid", "design.nlopt.algorithm", "design.ipopt.max_iterations", "force_design.kappa",
+        "design.scenarios[].delay", "muscles.custom[].origin"})
     EXPECT_TRUE(unique.count(key)) << key;
 }
 
@@ -94,8 +95,8 @@ TEST(StudyConfig, ValidateChecksEverySection) {
   c.analysis.chart_points = 1;
   test::ExpectInputError([&] { c.validate(); }, {"analysis.chart_points = 1"});
   Config d = paper_config();
-  d.force.kappa = 0;
-  test::ExpectInputError([&] { d.validate(); }, {"design.force.kappa = 0"});
+  d.force_design.kappa = 0;
+  test::ExpectInputError([&] { d.validate(); }, {"force_design.kappa = 0"});
 }
 
 // Issue 25: grids under the cell limit but beyond the memory passed validation and died with
@@ -134,12 +135,12 @@ TEST(StudyConfig, PhysicalParametersAndGainsHaveBounds) {
            {[](Config& c) { c.setup.arm.m1 = 1e-9; }, "arm.m1 = 1e-09 kg"},
            {[](Config& c) { c.setup.arm.I1 = 1e4; }, "arm.I1 = 10000 kg m^2"},
            {[](Config& c) { c.setup.arm.D2 = 1e6; }, "arm.D2 = 1000000 N m s/rad"},
-           {[](Config& c) { c.setup.controller.fbff.kp = Vec2(1e6, 1); }, "controller.fbff.Kp[1] = 1000000 N/m"},
-           {[](Config& c) { c.setup.controller.fb.kv = Vec2(1, 1e5); }, "controller.fb.Kv[2] = 100000 N s/m"},
+           {[](Config& c) { c.setup.controller.fbff.kp = Vec2(1e6, 1); }, "controller.fbff.kp[1] = 1000000 N/m"},
+           {[](Config& c) { c.setup.controller.fb.kv = Vec2(1, 1e5); }, "controller.fb.kv[2] = 100000 N s/m"},
            {[](Config& c) { c.setup.controller.fbff.gamma = 1e6; }, "controller.fbff.gamma = 1000000 N"},
-           {[](Config& c) { c.design.kp_max = 1e6; }, "design.kp_bounds"},
-           {[](Config& c) { c.analysis.kv_max = 1e5; }, "analysis.kv_range"},
-           {[](Config& c) { c.basin.gamma_max = 1e6; }, "basin.gamma_range"}}) {
+           {[](Config& c) { c.design.kp_range.max = 1e6; }, "design.kp_range"},
+           {[](Config& c) { c.analysis.kv_range.max = 1e5; }, "analysis.kv_range"},
+           {[](Config& c) { c.basin.gamma_range.max = 1e6; }, "basin.gamma_range"}}) {
     Config c = paper_config();
     set(c);
     test::ExpectInputError([&] { c.validate(); }, {key});

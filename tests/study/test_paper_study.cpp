@@ -16,7 +16,7 @@ TEST(PaperStudy, SmallStudyComposesTheAnalyses) {
   c.design.nlopt.local_evaluations = 4;
   c.design.ipopt.max_iterations = 2;
   c.design.pareto_points = 2;
-  c.setup.solver.dde.step = 0.005;
+  c.setup.solver.step = 0.005;
   c.basin.grid_spacing = 0.1;
   c.basin.min_spacing = 0.05;
   c.basin.delay_points = 3;
@@ -39,7 +39,7 @@ TEST(PaperStudy, SmallStudyComposesTheAnalyses) {
   EXPECT_DOUBLE_EQ(st.tune_nlopt.options.peak_max, st.peak_bound);
   EXPECT_EQ(st.tune_ipopt.options.solver, design::Solver::Ipopt);
   EXPECT_EQ(st.pareto.points.size(), 2u);
-  EXPECT_EQ(st.force.design.summary.status, design::SolverStatus::ConvergedLocally);
+  EXPECT_EQ(st.force_design.design.summary.status, design::SolverStatus::ConvergedLocally);
   EXPECT_TRUE(st.potential_default.scan.unique_minimum_at_target);
   EXPECT_FALSE(st.potential_printed.scan.unique_minimum_at_target);
   EXPECT_EQ(st.basin_fbff.sweep.maps.size(), 3u);
@@ -53,7 +53,7 @@ TEST(PaperStudy, SmallStudyComposesTheAnalyses) {
 
 TEST(PaperStudy, InvalidInputIsRejectedBeforeAnyWork) {
   Config c = paper_config();
-  c.setup.task.x_d = Vec2(0.9, 0.1);
+  c.setup.scenario.x_d = Vec2(0.9, 0.1);
   test::ExpectInputError([&] { run_paper_study(c); }, {"scenario.x_d", "annulus"});
   Config d = paper_config();
   d.setup.controller.delay = 0;  // LK conditions need T > 0

@@ -21,7 +21,7 @@ const Gains& ControllerOptions::gains_of(ControllerKind k) const {
   return fbff;
 }
 
-void ControllerOptions::validate() const { validate_fields(*this, "controller"); }
+void ControllerOptions::validate() const { validate_fields(*this); }
 
 Controller make_controller(const model::ArmModel& model, const ControllerOptions& o, const Vec2& x_d,
                            model::Branch branch) {
@@ -29,7 +29,7 @@ Controller make_controller(const model::ArmModel& model, const ControllerOptions
   Controller c;
   c.kind = o.kind;
   c.x_d = x_d;
-  c.theta_d = model::inverse_kinematics(model.arm, x_d, branch, "scenario.x_d");
+  c.theta_d = model::inverse_kinematics(model.arm, x_d, branch, "x_d");
   c.delay = o.delay;
   c.clamp = o.clamp;
   c.tension_max = o.tension_max;
@@ -48,12 +48,12 @@ Controller make_controller(const model::ArmModel& model, const ControllerOptions
   }
   if (has_feedforward(o.kind)) {
     c.v_d = model::internal_force(Wd, g.feedforward_vector());  // (12)
-    const std::string key = "controller." + mskstab::to_string(o.kind) + (g.k_e ? ".k_e" : ".gamma");
+    const std::string field = mskstab::to_string(o.kind) + (g.k_e ? ".k_e" : ".gamma");
     for (int i = 0; i < 6; ++i)
-      require(c.v_d[i] > 0,
-              "Invalid controller: {} gives v_d[{}] = {:.6g} N at the target; the internal force v_d must be > 0 "
-              "in every muscle (v_d = [{:.6g}]).",
-              key, i + 1, c.v_d[i], fmt::join(c.v_d, ", "));
+      require_field(c.v_d[i] > 0, field,
+                    " gives v_d[{}] = {:.6g} N at the target; the internal force v_d must be > 0 in every muscle "
+                    "(v_d = [{:.6g}]).",
+                    i + 1, c.v_d[i], fmt::join(c.v_d, ", "));
   }
   return c;
 }

@@ -38,9 +38,9 @@ struct Gains {
   void describe(A& a, ControllerKind kind) {
     if (has_feedback(kind)) {
       a.numbers(
-          "Kp", kp,
+          "kp", kp,
           Doc("N/m", open_closed(0, kMaxKp).with_note("Kp positive definite"), "diagonal of Kp").one_number_sets_all());
-      a.numbers("Kv", kv,
+      a.numbers("kv", kv,
                 Doc("N s/m", open_closed(0, kMaxKv).with_note("Kv positive definite"), "diagonal of Kv")
                     .one_number_sets_all());
     }
@@ -76,7 +76,7 @@ struct ControllerOptions {
   void validate() const;  // throws InputError naming the field
   template <class A>
   void describe(A& a) {
-    a.choice("type", kind, {"", {}, "\"fbff\" (FB+FF), \"ff\" (feedforward only) or \"fb\" (feedback only)"});
+    a.choice("kind", kind, {"", {}, "\"fbff\" (FB+FF), \"ff\" (feedforward only) or \"fb\" (feedback only)"});
     a.number("delay", delay, {"s", non_negative(), "T, camera delay; solver.step must not exceed it"});
     a.boolean("clamp", clamp, {"", {}, "clamp tensions to [0, tension_max] (muscles only pull)"});
     a.number(

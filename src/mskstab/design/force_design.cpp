@@ -155,12 +155,11 @@ ForceDesign design_force(const model::ArmModel& m, const std::vector<Vec2>& thet
 }
 
 std::vector<Vec2> force_design_thetas(const scenario::Setup& setup, const ForceDesignOptions& o) {
-  if (o.targets.empty())
-    return {model::inverse_kinematics(setup.arm, setup.task.x_d, setup.task.branch, "scenario.x_d")};
+  if (o.targets.empty()) return {scenario::target_angles(setup)};
   std::vector<Vec2> thetas;
   for (std::size_t i = 0; i < o.targets.size(); ++i)
-    thetas.push_back(model::inverse_kinematics(setup.arm, o.targets[i], setup.task.branch,
-                                               fmt::format("design.force.targets[{}]", i + 1)));
+    thetas.push_back(
+        model::inverse_kinematics(setup.arm, o.targets[i], setup.scenario.branch, fmt::format("targets[{}]", i + 1)));
   return thetas;
 }
 
@@ -171,7 +170,7 @@ ForceDesignResult force_design_analysis(const scenario::Setup& setup, const Forc
   const model::ArmModel m = scenario::build_model(setup);
   ForceDesignResult r;
   r.options = o;
-  r.targets = o.targets.empty() ? std::vector<Vec2>{setup.task.x_d} : o.targets;
+  r.targets = o.targets.empty() ? std::vector<Vec2>{setup.scenario.x_d} : o.targets;
   r.thetas = force_design_thetas(setup, o);
   r.design = design_force(m, r.thetas, o);
   r.wall_time = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();

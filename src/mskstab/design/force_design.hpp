@@ -29,7 +29,7 @@ struct ForceDesign {
 Problem force_problem(const model::ArmModel& model, const std::vector<Vec2>& thetas, const ForceDesignOptions& o);
 ForceDesign design_force(const model::ArmModel& model, const std::vector<Vec2>& thetas, const ForceDesignOptions& o);
 
-// The design at the configured targets (design.force.targets, or the scenario's target).
+// The design at the configured targets (force_design.targets, or the scenario's target).
 struct ForceDesignResult {
   ForceDesignOptions options;
   std::vector<Vec2> targets, thetas;  // [m], [rad]
@@ -37,7 +37,7 @@ struct ForceDesignResult {
   double wall_time = 0;  // [s]
 };
 ForceDesignResult force_design_analysis(const scenario::Setup& setup, const ForceDesignOptions& o);
-// The joint angles of the design's targets; InputError naming design.force.targets[i] when one is
+// The joint angles of the design's targets; InputError naming force_design.targets[i] when one is
 // unreachable.
 std::vector<Vec2> force_design_thetas(const scenario::Setup& setup, const ForceDesignOptions& o);
 

@@ -84,10 +84,10 @@ double constraint(unsigned n, const double* x, double* grad, void* data) {
 
 nlopt::algorithm parse(const std::string& name, const char* field) {
   const nlopt_algorithm a = nlopt_algorithm_from_string(name.c_str());
-  require(static_cast<int>(a) >= 0,
-          "Invalid design: {} = \"{}\"; it must be an NLopt algorithm name such as GN_ISRES, "
-          "GN_DIRECT_L, GN_CRS2_LM, LN_COBYLA, LN_BOBYQA or LD_SLSQP.",
-          field, printable(name));
+  require_field(static_cast<int>(a) >= 0, field,
+                " = \"{}\"; it must be an NLopt algorithm name such as GN_ISRES, GN_DIRECT_L, GN_CRS2_LM, LN_COBYLA, "
+                "LN_BOBYQA or LD_SLSQP.",
+                printable(name));
   return static_cast<nlopt::algorithm>(a);
 }
 
@@ -125,8 +125,8 @@ std::string run_stage(const Problem& p, nlopt::algorithm alg, int max_eval, cons
 }  // namespace
 
 void NloptOptions::validate() const {
-  if (!algorithm.empty()) parse(algorithm, "design.algorithm");
-  if (!local_algorithm.empty()) parse(local_algorithm, "design.local_algorithm");
+  if (!algorithm.empty()) parse(algorithm, "algorithm");
+  if (!local_algorithm.empty()) parse(local_algorithm, "local_algorithm");
 }
 
 SolverSummary solve_nlopt(const Problem& problem, const NloptOptions& o) {
@@ -144,8 +144,7 @@ SolverSummary solve_nlopt(const Problem& problem, const NloptOptions& o) {
     s.history.push_back({x, std::isfinite(f) ? f : 1e30, violation(p, x, g)});
   }
   std::string term, last;  // every stage's code, and the last stage's
-  if (!o.algorithm.empty())
-    last = term = run_stage(p, parse(o.algorithm, "design.algorithm"), o.max_evaluations, o, x, s);
+  if (!o.algorithm.empty()) last = term = run_stage(p, parse(o.algorithm, "algorithm"), o.max_evaluations, o, x, s);
   if (cancelled) throw Cancelled();
   // Polish from the best feasible point seen (stochastic global stages may end elsewhere).
   auto best = [&]() {
@@ -160,7 +159,7 @@ SolverSummary solve_nlopt(const Problem& problem, const NloptOptions& o) {
   };
   if (const Evaluation* b = best()) x = b->x;
   if (!o.local_algorithm.empty() && o.local_evaluations > 0) {  // NLopt would read a budget of 0 as none
-    last = run_stage(p, parse(o.local_algorithm, "design.local_algorithm"), o.local_evaluations, o, x, s);
+    last = run_stage(p, parse(o.local_algorithm, "local_algorithm"), o.local_evaluations, o, x, s);
     if (cancelled) throw Cancelled();
     term = term.empty() ? last : term + " + " + last;
   }

@@ -1,5 +1,5 @@
 #pragma once
-// Options of the design problems ([design] and [design.force] in the configuration).
+// Options of the design problems ([design] and [force_design] in the configuration).
 #include <limits>
 #include <optional>
 #include <string>
@@ -33,10 +33,10 @@ struct DesignScenario {
 
 struct TuningOptions {
   Variables variables = Variables::Uniform;
-  double kp_min = 1, kp_max = 100;         // [N/m]
-  double kv_min = 0.5, kv_max = 30;        // [N s/m]
-  double gamma_min = 20, gamma_max = 400;  // [N]
-  double k_e_min = 0, k_e_max = 500;       // [N], each entry (variables = "force")
+  Range kp_range{1, 100};      // bounds of kp [N/m]
+  Range kv_range{0.5, 30};     // bounds of kv [N s/m]
+  Range gamma_range{20, 400};  // bounds of gamma [N]
+  Range k_e_range{0, 500};     // bounds of each entry of k_e (variables = "force") [N]
   Criterion criterion = Criterion::Settling;
   double settle_eps = 1e-3;     // settling band of the criterion [m]: 1 mm or 5 mm
   double settle_margin = 0.01;  // the tuner demands the band shrunk by this fraction, so that a
@@ -57,9 +57,9 @@ struct TuningOptions {
   Solver solver = Solver::Nlopt;
   NloptOptions nlopt;
   IpoptOptions ipopt;
-  int pareto_points = 11;                               // epsilon-constraint points of `mskstab pareto`
-  double pareto_peak_min = 180, pareto_peak_max = 380;  // range of peak_max [N]
-  bool pareto_warm_start = true;  // each point from the previous feasible one; false: independent points
+  int pareto_points = 11;             // epsilon-constraint points of `mskstab pareto`
+  Range pareto_peak_range{180, 380};  // range of peak_max [N]
+  bool pareto_warm_start = true;      // each point from the previous feasible one; false: independent points
   void validate() const;
 
   template <class A>
@@ -67,10 +67,10 @@ struct TuningOptions {
     a.choice(
         "variables", variables,
         {"", {}, "\"uniform\" (kp, kv, gamma), \"diagonal\" (kp1, kp2, kv1, kv2, gamma), \"force\" (kp, kv, k_e[6])"});
-    a.range("kp_bounds", kp_min, kp_max, {"N/m", open_closed(0, control::kMaxKp), "bounds of kp"});
-    a.range("kv_bounds", kv_min, kv_max, {"N s/m", open_closed(0, control::kMaxKv), "bounds of kv"});
-    a.range("gamma_bounds", gamma_min, gamma_max, {"N", open_closed(0, control::kMaxForce), "bounds of gamma"});
-    a.range("k_e_bounds", k_e_min, k_e_max,
+    a.range("kp_range", kp_range, {"N/m", open_closed(0, control::kMaxKp), "bounds of kp"});
+    a.range("kv_range", kv_range, {"N s/m", open_closed(0, control::kMaxKv), "bounds of kv"});
+    a.range("gamma_range", gamma_range, {"N", open_closed(0, control::kMaxForce), "bounds of gamma"});
+    a.range("k_e_range", k_e_range,
             {"N", closed(-control::kMaxForce, control::kMaxForce),
              "bounds of each entry of k_e with variables = \"force\""});
     a.choice("criterion", criterion,
@@ -92,28 +92,20 @@ struct TuningOptions {
               {"", {}, "constraint: certified spectral abscissa of the linearisation <= -decay_margin"});
     a.number("decay_margin", decay_margin, {"1/s", non_negative(), "least decay rate of the stability constraint"});
     a.boolean("lk_at_target", lk_at_target, {"", {}, "constraint: the paper's (26) and (27) at the target"});
-    a.choice("aggregate", aggregate, {"", {}, "over [[design.scenario]]: \"worst\" or \"mean\""});
+    a.choice("aggregate", aggregate, {"", {}, "over [[design.scenarios]]: \"worst\" or \"mean\""});
     a.choice("method", method, {"", {}, "simulator inside the tuner: \"rk4\" or \"dopri5\""});
     a.number("step", step, {"s", positive(), "its RK4 step (best.json re-simulates the result with dopri5 at 1e-10)"});
     a.choice("solver", solver, {"", {}, "\"nlopt\" (global + local polish) or \"ipopt\" (smooth reformulation)"});
-    a.text("algorithm", nlopt.algorithm,
-           {"", {}, "NLopt global stage by name (GN_DIRECT_L, GN_CRS2_LM, GN_ISRES, ...); \"\" for none"});
-    a.text("local_algorithm", nlopt.local_algorithm,
-           {"", {}, "NLopt local polish (LN_COBYLA, LN_BOBYQA, LD_SLSQP, ...); \"\" for none"});
-    a.integer("max_evaluations", nlopt.max_evaluations, {"", closed(1, 1e7), "global stage budget"});
-    a.integer("local_evaluations", nlopt.local_evaluations,
-              {"", closed(0, 1e7), "local stage budget; 0 = no local stage"});
-    a.integer("seed", nlopt.seed, {"", closed(0, 4294967295.0), "NLopt's random seed (stochastic algorithms)"});
-    a.integer("ipopt_iterations", ipopt.max_iterations, {"", closed(1, 1e6), "Ipopt iteration limit"});
     a.integer("pareto_points", pareto_points, {"", closed(2, 1000), "epsilon-constraint points of mskstab pareto"});
-    a.range("pareto_peak_range", pareto_peak_min, pareto_peak_max,
-            {"N", positive(), "range of the peak-tension bound P_max"});
+    a.range("pareto_peak_range", pareto_peak_range, {"N", positive(), "range of the peak-tension bound P_max"});
     a.boolean("pareto_warm_start", pareto_warm_start,
               {"",
                {},
                "start each point from the previous feasible one (a chain); false: every point from the "
                "configured gains, solved independently on every core and MPI process"});
-    a.tables("scenario", scenarios, "robust tuning: any number of start/target/delay triples (default: [scenario])",
+    a.table("nlopt", "solver = \"nlopt\": NLopt's global stage and local polish", [&](auto& t) { nlopt.describe(t); });
+    a.table("ipopt", "solver = \"ipopt\"", [&](auto& t) { ipopt.describe(t); });
+    a.tables("scenarios", scenarios, "robust tuning: any number of start/target/delay triples (default: [scenario])",
              [](auto& t, DesignScenario& s) { s.describe(t); });
   }
 };

@@ -26,7 +26,8 @@ TuningOptions point_options(const TuningOptions& o, int i) {
   TuningOptions ti = o;
   ti.variables = Variables::Uniform;
   ti.criterion = Criterion::Settling;
-  ti.peak_max = o.pareto_peak_min + (o.pareto_peak_max - o.pareto_peak_min) * i / (o.pareto_points - 1);
+  ti.peak_max =
+      o.pareto_peak_range.min + (o.pareto_peak_range.max - o.pareto_peak_range.min) * i / (o.pareto_points - 1);
   ti.solver = Solver::Nlopt;
   return ti;
 }
@@ -96,7 +97,7 @@ ParetoFront pareto_front(const scenario::Setup& setup, const TuningOptions& o, c
   }
   scenario::Setup ff = setup;
   ff.set_controller(control::ControllerKind::Ff);
-  ff.solver.dde.method = simulation::Method::Dopri5;
+  ff.solver.method = simulation::Method::Dopri5;
   f.paper_fbff = resimulate(setup, setup.controller.fbff, stop);
   f.paper_ff = simulation::simulate(scenario::build_scenario(ff), stop);
   f.wall_time = elapsed();

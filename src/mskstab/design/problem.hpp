@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "mskstab/enum_names.hpp"
+#include "mskstab/fields.hpp"
 
 namespace mskstab::design {
 
@@ -68,6 +69,17 @@ struct NloptOptions {
   unsigned seed = 1;
   int population = 0;     // stochastic global algorithms; 0 = NLopt's default
   void validate() const;  // algorithm names known to NLopt
+  // The keys of [design.nlopt] (the tolerances, penalty and population are not configurable).
+  template <class A>
+  void describe(A& a) {
+    a.text("algorithm", algorithm,
+           {"", {}, "global stage by NLopt name (GN_DIRECT_L, GN_CRS2_LM, GN_ISRES, ...); \"\" for none"});
+    a.text("local_algorithm", local_algorithm,
+           {"", {}, "local polish (LN_COBYLA, LN_BOBYQA, LD_SLSQP, ...); \"\" for none"});
+    a.integer("max_evaluations", max_evaluations, {"", closed(1, 1e7), "global stage budget"});
+    a.integer("local_evaluations", local_evaluations, {"", closed(0, 1e7), "local stage budget; 0 = no local stage"});
+    a.integer("seed", seed, {"", closed(0, 4294967295.0), "random seed (stochastic algorithms)"});
+  }
 };
 
 struct IpoptOptions {
@@ -77,6 +89,11 @@ struct IpoptOptions {
   double fd_step = 1e-6;  // relative central-difference step where derivatives are not supplied
   int print_level = 0;
   bool exact_hessian = false;  // use Problem::lagrangian_hessian (else limited-memory quasi-Newton)
+  // The keys of [design.ipopt].
+  template <class A>
+  void describe(A& a) {
+    a.integer("max_iterations", max_iterations, {"", closed(1, 1e6), "iteration limit"});
+  }
 };
 
 SolverSummary solve_nlopt(const Problem& problem, const NloptOptions& options);

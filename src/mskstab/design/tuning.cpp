@@ -17,13 +17,13 @@
 namespace mskstab::design {
 
 void TuningOptions::validate() const {
-  validate_fields(*this, "design");
-  require(weights[0] + weights[1] > 0, "Invalid design: design.weights = [{}, {}]; they must be >= 0, not both 0.",
-          weights[0], weights[1]);
-  nlopt.validate();
+  validate_fields(*this);
+  require_field(weights[0] + weights[1] > 0, "weights", " = [{}, {}]; they must be >= 0, not both 0.", weights[0],
+                weights[1]);
+  within("nlopt", [&] { nlopt.validate(); });
 }
 
-void ForceDesignOptions::validate() const { validate_fields(*this, "design.force"); }
+void ForceDesignOptions::validate() const { validate_fields(*this); }
 
 std::vector<std::string> variable_names(const TuningOptions& o) {
   switch (o.variables) {
@@ -68,12 +68,11 @@ std::vector<ResolvedScenario> design_scenarios(const scenario::Setup& base, cons
   for (std::size_t i = 0; i < o.scenarios.size(); ++i) {
     const DesignScenario& s = o.scenarios[i];
     out.push_back(
-        {s.x0.value_or(base.task.x0), s.x_d.value_or(base.task.x_d), s.delay.value_or(base.controller.delay)});
-    model::inverse_kinematics(base.arm, out.back().x0, base.task.branch, fmt::format("design.scenario[{}].x0", i + 1));
-    model::inverse_kinematics(base.arm, out.back().x_d, base.task.branch,
-                              fmt::format("design.scenario[{}].x_d", i + 1));
+        {s.x0.value_or(base.scenario.x0), s.x_d.value_or(base.scenario.x_d), s.delay.value_or(base.controller.delay)});
+    model::inverse_kinematics(base.arm, out.back().x0, base.scenario.branch, fmt::format("scenarios[{}].x0", i + 1));
+    model::inverse_kinematics(base.arm, out.back().x_d, base.scenario.branch, fmt::format("scenarios[{}].x_d", i + 1));
   }
-  if (out.empty()) out.push_back({base.task.x0, base.task.x_d, base.controller.delay});
+  if (out.empty()) out.push_back({base.scenario.x0, base.scenario.x_d, base.controller.delay});
   return out;
 }
 
@@ -139,23 +138,22 @@ Tuner::Tuner(const scenario::Setup& base, TuningOptions options, stability::Root
   o_.validate();
   roots_.validate();
   base_.controller.kind = control::ControllerKind::FbFf;
-  base_.solver.dde.method = o_.method;
-  base_.solver.dde.step = o_.step;
-  require(base.task.t_final / kSmoothSample <= simulation::kMaxSamples,
+  base_.solver.method = o_.method;
+  base_.solver.step = o_.step;
+  require(base.scenario.t_final / kSmoothSample <= simulation::kMaxSamples,
           "Invalid design: scenario.t_final = {} s is too long for the tuner's {} s sampling of the tensions; at most "
           "{:g} s.",
-          base.task.t_final, kSmoothSample, simulation::kMaxSamples * kSmoothSample);
+          base.scenario.t_final, kSmoothSample, simulation::kMaxSamples * kSmoothSample);
   scenarios_ = design_scenarios(base, o_);
   for (const ResolvedScenario& sc : scenarios_)
-    require(sc.delay == 0 || o_.step <= sc.delay,  // as solver.step, whatever the method
-            "Invalid design: design.step = {} s; it must not exceed the delay of every design scenario ({} s).",
-            o_.step, sc.delay);
+    require_field(sc.delay == 0 || o_.step <= sc.delay, "step",  // as solver.step, whatever the method
+                  " = {} s; it must not exceed the delay of every design scenario ({} s).", o_.step, sc.delay);
 }
 
 // One scenario's simulation and linearisation, aggregated into d; returns the scenario's penalised
 // settling time, or nothing when the gains are rejected there (d.valid is then false).
 std::optional<double> Tuner::evaluate_scenario(const ResolvedScenario& sc, DesignPoint& d, bool first) {
-  const double tf = base_.task.t_final;
+  const double tf = base_.scenario.t_final;
   scenario::Setup c = base_;
   c.set_gains(control::ControllerKind::FbFf, d.gains).set_delay(sc.delay).set_start(sc.x0).set_target(sc.x_d);
   simulation::Scenario s;
@@ -241,7 +239,7 @@ DesignPoint Tuner::evaluate(const Vector& x) {
     sum_ts += *t;
   }
   if (!d.valid) {  // rejected gains: very bad, finite criteria
-    const double tf = base_.task.t_final;
+    const double tf = base_.scenario.t_final;
     d.settling_time = kInvalidSettlingFactor * tf;
     d.peak_tension = d.smooth_peak = kInvalidPeak;
     d.min_demanded_tension = d.smooth_min = kInvalidMinTension;
@@ -264,25 +262,25 @@ Problem Tuner::problem() {
   const bool smooth = o_.solver == Solver::Ipopt;
   switch (o_.variables) {
     case Variables::Uniform:
-      p.lower = {o_.kp_min, o_.kv_min, o_.gamma_min};
-      p.upper = {o_.kp_max, o_.kv_max, o_.gamma_max};
+      p.lower = {o_.kp_range.min, o_.kv_range.min, o_.gamma_range.min};
+      p.upper = {o_.kp_range.max, o_.kv_range.max, o_.gamma_range.max};
       break;
     case Variables::Diagonal:
-      p.lower = {o_.kp_min, o_.kp_min, o_.kv_min, o_.kv_min, o_.gamma_min};
-      p.upper = {o_.kp_max, o_.kp_max, o_.kv_max, o_.kv_max, o_.gamma_max};
+      p.lower = {o_.kp_range.min, o_.kp_range.min, o_.kv_range.min, o_.kv_range.min, o_.gamma_range.min};
+      p.upper = {o_.kp_range.max, o_.kp_range.max, o_.kv_range.max, o_.kv_range.max, o_.gamma_range.max};
       break;
     case Variables::Force:
-      p.lower = {o_.kp_min, o_.kv_min};
-      p.upper = {o_.kp_max, o_.kv_max};
+      p.lower = {o_.kp_range.min, o_.kv_range.min};
+      p.upper = {o_.kp_range.max, o_.kv_range.max};
       for (int i = 0; i < 6; ++i) {
-        p.lower.push_back(o_.k_e_min);
-        p.upper.push_back(o_.k_e_max);
+        p.lower.push_back(o_.k_e_range.min);
+        p.upper.push_back(o_.k_e_range.max);
       }
       break;
   }
   p.start = paper_start(o_, base_.controller.fbff);
   for (std::size_t i = 0; i < p.start.size(); ++i) p.start[i] = std::clamp(p.start[i], p.lower[i], p.upper[i]);
-  const double tf = base_.task.t_final;
+  const double tf = base_.scenario.t_final;
   // Criterion: the simulated one for NLopt, a smooth stand-in for Ipopt (ITSE for settling,
   // the p-norm maximum for peak tension).
   p.objective = [this, smooth, tf](const Vector& x) {
@@ -342,8 +340,8 @@ SolverSummary Tuner::solve() {
 simulation::Outcome resimulate(const scenario::Setup& base, const control::Gains& gains, const StopToken& stop) {
   scenario::Setup c = base;
   c.set_controller(control::ControllerKind::FbFf).set_gains(control::ControllerKind::FbFf, gains);
-  c.solver.dde.method = simulation::Method::Dopri5;
-  c.solver.dde.abs_tol = c.solver.dde.rel_tol = 1e-10;
+  c.solver.method = simulation::Method::Dopri5;
+  c.solver.abs_tol = c.solver.rel_tol = 1e-10;
   return simulation::simulate(scenario::build_scenario(c), stop);
 }
 

@@ -36,7 +36,7 @@ struct DesignPoint {
 };
 
 // The design scenarios resolved against the setup (an empty field is the setup's) and checked:
-// InputError naming design.scenario[i].x0 or .x_d when an end is unreachable.
+// InputError naming design.scenarios[i].x0 or .x_d when an end is unreachable.
 struct ResolvedScenario {
   Vec2 x0, x_d;
   double delay;

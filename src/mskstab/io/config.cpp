@@ -101,28 +101,26 @@ class TomlReader {
       out = v;
     }
   }
-  void range(std::string_view k, double& lo, double& hi, const Doc& d) {
+  void range(std::string_view k, Range& r, const Doc& d) {
     if (const toml::node* n = find(k, d)) {
       std::array<double, 2> v{};
       read_numbers(*n, key(k), v, d);
-      lo = v[0];
-      hi = v[1];
+      r = {v[0], v[1]};
     }
   }
-  void pair(std::string_view k, int& a, int& b, const Doc& d) {
+  void pair(std::string_view k, std::array<int, 2>& out, const Doc& d) {
     const toml::node* n = find(k, d);
     if (!n) return;
     const toml::array* arr = n->as_array();
     if (!arr || arr->size() != 2 || !arr->get(0)->is_integer() || !arr->get(1)->is_integer())
       throw InputError(
           fmt::format("Invalid configuration: {} = {}; it must be an array of 2 whole numbers.", key(k), describe(*n)));
-    int* out[2] = {&a, &b};
     for (int i = 0; i < 2; ++i) {
       const int64_t v = *arr->get(i)->value<int64_t>();
       if (!std::in_range<int>(v) || !d.rule.holds(static_cast<double>(v)))
         throw InputError(fmt::format("Invalid {}: {}[{}] = {}; it must be a whole number {}.", section_of(key(k)),
                                      key(k), i + 1, v, d.rule.text()));
-      *out[i] = static_cast<int>(v);
+      out[i] = static_cast<int>(v);
     }
   }
   template <class P>
@@ -259,8 +257,8 @@ class TomlWriter {
   void optional_numbers(std::string_view k, const std::optional<V>& v, const Doc&) {
     if (v) t_.insert(k, array(*v));
   }
-  void range(std::string_view k, const double& lo, const double& hi, const Doc&) { t_.insert(k, toml::array{lo, hi}); }
-  void pair(std::string_view k, const int& a, const int& b, const Doc&) { t_.insert(k, toml::array{a, b}); }
+  void range(std::string_view k, const Range& r, const Doc&) { t_.insert(k, toml::array{r.min, r.max}); }
+  void pair(std::string_view k, const std::array<int, 2>& v, const Doc&) { t_.insert(k, toml::array{v[0], v[1]}); }
   template <class P>
   void points(std::string_view k, const std::vector<P>& v, const Doc&) {
     if (v.empty()) return;
@@ -326,8 +324,8 @@ class JsonWriter {
   void optional_numbers(std::string_view k, const std::optional<V>& v, const Doc&) {
     if (v) j_[std::string(k)] = array(*v);
   }
-  void range(std::string_view k, const double& lo, const double& hi, const Doc&) { j_[std::string(k)] = {lo, hi}; }
-  void pair(std::string_view k, const int& a, const int& b, const Doc&) { j_[std::string(k)] = {a, b}; }
+  void range(std::string_view k, const Range& r, const Doc&) { j_[std::string(k)] = {r.min, r.max}; }
+  void pair(std::string_view k, const std::array<int, 2>& v, const Doc&) { j_[std::string(k)] = {v[0], v[1]}; }
   template <class P>
   void points(std::string_view k, const std::vector<P>& v, const Doc&) {
     if (v.empty()) return;
@@ -430,11 +428,11 @@ class DocWriter {
     else
       line(k, std::string(d.example), d, true);
   }
-  void range(std::string_view k, const double& lo, const double& hi, const Doc& d) {
-    line(k, toml_numbers(std::array<double, 2>{lo, hi}), d, false);
+  void range(std::string_view k, const Range& r, const Doc& d) {
+    line(k, toml_numbers(std::array<double, 2>{r.min, r.max}), d, false);
   }
-  void pair(std::string_view k, const int& a, const int& b, const Doc& d) {
-    line(k, fmt::format("[{}, {}]", a, b), d, false);
+  void pair(std::string_view k, const std::array<int, 2>& v, const Doc& d) {
+    line(k, fmt::format("[{}, {}]", v[0], v[1]), d, false);
   }
   template <class P>
   void points(std::string_view k, const std::vector<P>& v, const Doc& d) {
@@ -636,10 +634,102 @@ std::size_t key_parts(std::string_view key) {
   return static_cast<std::size_t>(std::count(key.begin(), key.end(), '.')) + 1;
 }
 
+// ---- renamed keys ------------------------------------------------------------------------------
+
+// Old keys in the order they are moved: a key below a renamed table before the table.
+constexpr RenamedKey kRenamedKeys[] = {
+    {"controller.type", "controller.kind"},
+    {"controller.fbff.Kp", "controller.fbff.kp"},
+    {"controller.fbff.Kv", "controller.fbff.kv"},
+    {"controller.fb.Kp", "controller.fb.kp"},
+    {"controller.fb.Kv", "controller.fb.kv"},
+    {"analysis.collocation_points", "analysis.roots.collocation_points"},
+    {"analysis.max_collocation_points", "analysis.roots.max_collocation_points"},
+    {"analysis.adaptive_collocation_points", "analysis.roots.adaptive_collocation_points"},
+    {"analysis.max_contour_evaluations", "analysis.roots.max_contour_evaluations"},
+    {"analysis.max_crossings", "analysis.roots.max_crossings"},
+    {"analysis.root_count", "analysis.roots.count"},
+    {"analysis.potential_grid", "analysis.potential.grid"},
+    {"analysis.potential_edge", "analysis.potential.edge"},
+    {"design.kp_bounds", "design.kp_range"},
+    {"design.kv_bounds", "design.kv_range"},
+    {"design.gamma_bounds", "design.gamma_range"},
+    {"design.k_e_bounds", "design.k_e_range"},
+    {"design.algorithm", "design.nlopt.algorithm"},
+    {"design.local_algorithm", "design.nlopt.local_algorithm"},
+    {"design.max_evaluations", "design.nlopt.max_evaluations"},
+    {"design.local_evaluations", "design.nlopt.local_evaluations"},
+    {"design.seed", "design.nlopt.seed"},
+    {"design.ipopt_iterations", "design.ipopt.max_iterations"},
+    {"design.scenario", "design.scenarios"},
+    {"design.force", "force_design"},
+};
+
+std::string deprecation(const RenamedKey& r) {
+  return fmt::format("{} is an old name (mskstab 0.1) of {}; it is read as {} until the next release: rename it.",
+                     r.old_key, r.new_key, r.new_key);
+}
+
+std::vector<std::string> split_key(std::string_view key) {
+  std::vector<std::string> parts;
+  for (std::size_t start = 0;;) {
+    const auto dot = key.find('.', start);
+    parts.emplace_back(key.substr(start, dot == std::string_view::npos ? std::string_view::npos : dot - start));
+    if (dot == std::string_view::npos) return parts;
+    start = dot + 1;
+  }
+}
+
+// The table holding the last part of `parts` (nullptr when a part on the way is missing or not a
+// table; with `create`, missing tables are made).
+toml::table* parent_table(toml::table& root, const std::vector<std::string>& parts, bool create) {
+  toml::table* t = &root;
+  for (std::size_t i = 0; i + 1 < parts.size(); ++i) {
+    toml::node* next = t->get(parts[i]);
+    if (!next && create) next = &t->insert(parts[i], toml::table{}).first->second;
+    if (!next || !next->is_table()) return nullptr;
+    t = next->as_table();
+  }
+  return t;
+}
+
+// Moves every old key of the file to its new name, with a warning each.
+void rename_old_keys(toml::table& root, const ConfigWarning& warn) {
+  for (const RenamedKey& r : kRenamedKeys) {
+    const std::vector<std::string> from = split_key(r.old_key), to = split_key(r.new_key);
+    toml::table* source = parent_table(root, from, false);
+    if (!source || !source->contains(from.back())) continue;
+    toml::table* target = parent_table(root, to, true);
+    require(target != nullptr, "Invalid configuration: {} cannot be moved to {}; a part of {} is not a table.",
+            r.old_key, r.new_key, r.new_key);
+    require(!target->contains(to.back()),
+            "Invalid configuration: both {} and {} are given; {} is the old name of {}: keep one.", r.old_key,
+            r.new_key, r.old_key, r.new_key);
+    target->insert(to.back(), std::move(*source->get(from.back())));
+    source->erase(from.back());
+    warn(deprecation(r));
+  }
+}
+
+// The new name of a --set key, with a warning when it was an old one (or lies below one).
+std::string renamed_override_key(const std::string& key, const ConfigWarning& warn) {
+  for (const RenamedKey& r : kRenamedKeys) {
+    if (key == r.old_key) {
+      warn(deprecation(r));
+      return std::string(r.new_key);
+    }
+    if (key.size() > r.old_key.size() && key.starts_with(r.old_key) && key[r.old_key.size()] == '.') {
+      warn(deprecation(r));
+      return std::string(r.new_key) + key.substr(r.old_key.size());
+    }
+  }
+  return key;
+}
+
 // ---- overrides and reading ---------------------------------------------------------------------
 
 // Applies "a.b.c=value" to the table; the value is TOML (a bare word is taken as a string).
-void apply_override(toml::table& root, const std::string& assignment) {
+void apply_override(toml::table& root, const std::string& assignment, const ConfigWarning& warn) {
   const std::string shown = printable(assignment, 80);  // as the messages show it
   const auto eq = assignment.find('=');
   require(eq != std::string::npos && eq > 0,
@@ -651,6 +741,7 @@ void apply_override(toml::table& root, const std::string& assignment) {
   };
   trim(key);
   trim(text);
+  key = renamed_override_key(key, warn);
   // Nothing deeper than kMaxNesting reaches the parser or the tables: the key's parts, then the
   // value below them.
   const std::size_t parts = key_parts(key);
@@ -664,7 +755,7 @@ void apply_override(toml::table& root, const std::string& assignment) {
   } catch (const toml::parse_error&) {
     require(text.find_first_of("\n\r") == std::string::npos,
             "Invalid override: --set {}; the value must be one TOML value (or one word), on one line.", shown);
-    parsed = toml::table{{"v", text}};  // e.g. controller.type=fb
+    parsed = toml::table{{"v", text}};  // e.g. controller.kind=fb
   }
   // One value: "1.68\nm2 = 300" parses as two keys, and the second would be dropped without a word.
   require(parsed.size() == 1,
@@ -689,8 +780,9 @@ void apply_override(toml::table& root, const std::string& assignment) {
   }
 }
 
-Config from_table(toml::table& root, const std::vector<std::string>& overrides) {
-  for (const auto& o : overrides) apply_override(root, o);
+Config from_table(toml::table& root, const std::vector<std::string>& overrides, const ConfigWarning& warn) {
+  rename_old_keys(root, warn);
+  for (const auto& o : overrides) apply_override(root, o, warn);
   Config c;
   std::set<std::string> present;
   TomlReader reader(root, "", present);
@@ -715,8 +807,12 @@ void check_nesting(std::string_view text, const std::string& source, int base) {
           source, line, kMaxNesting);
 }
 
+std::span<const RenamedKey> renamed_keys() { return kRenamedKeys; }
+
+void warn_on_stderr(const std::string& text) { fmt::print(stderr, "warning: {}\n", text); }
+
 Config config_from_toml_string(const std::string& text, const std::vector<std::string>& overrides,
-                               const std::string& source) {
+                               const std::string& source, const ConfigWarning& warn) {
   require(text.size() <= kMaxConfigBytes, "Invalid configuration: {} has {} bytes; at most {} (size limit).", source,
           text.size(), kMaxConfigBytes);
   check_nesting(text, source);
@@ -727,13 +823,14 @@ Config config_from_toml_string(const std::string& text, const std::vector<std::s
     throw InputError(fmt::format("Invalid configuration: {} line {}: {}", source, e.source().begin.line,
                                  printable(e.description(), 200)));
   }
-  return from_table(root, overrides);
+  return from_table(root, overrides, warn);
 }
 
-Config load_config(const std::optional<std::filesystem::path>& file, const std::vector<std::string>& overrides) {
+Config load_config(const std::optional<std::filesystem::path>& file, const std::vector<std::string>& overrides,
+                   const ConfigWarning& warn) {
   if (!file) {
     toml::table root;
-    return from_table(root, overrides);
+    return from_table(root, overrides, warn);
   }
   std::error_code ec;
   require(std::filesystem::is_regular_file(*file, ec),
@@ -745,7 +842,7 @@ Config load_config(const std::optional<std::filesystem::path>& file, const std::
   require(in.good(), "Invalid configuration: --config {}; the file cannot be read.", file->string());
   std::stringstream ss;
   ss << in.rdbuf();
-  return config_from_toml_string(ss.str(), overrides, file->string());
+  return config_from_toml_string(ss.str(), overrides, file->string(), warn);
 }
 
 std::string to_toml_string(const Config& config) {
@@ -771,7 +868,8 @@ std::string documented_toml(const Config& config) {
       "# shown here. SI units throughout (Table II is printed in mm in the paper; here it is in m).\n"
       "# Override any key from the shell with --set section.key=value, e.g. --set controller.delay=0.2.\n"
       "# This file is the output of `mskstab config` (generated from the option descriptions in the\n"
-      "# sources); a test checks that it equals the built-in default.\n";
+      "# sources); a test checks that it equals the built-in default. Keys renamed since mskstab 0.1\n"
+      "# (docs/glossary.md) are still read, with a warning naming the new key, until the next release.\n";
   DocWriter w(out, "");
   const_cast<Config&>(config).describe(w);
   return out;

@@ -4,7 +4,9 @@
 // and the documented configuration (configs/paper.toml is documented_toml(paper_config())) all walk
 // the one description of each options struct (mskstab/fields.hpp).
 #include <filesystem>
+#include <functional>
 #include <optional>
+#include <span>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -30,11 +32,25 @@ inline constexpr std::size_t kMaxConfigBytes = std::size_t{16} << 20;
 // `base` levels it is read into), naming `source` and the line.
 void check_nesting(std::string_view text, const std::string& source, int base = 0);
 
+// A key renamed in mskstab 0.2 (docs/glossary.md). The old key (or table) still reads, with a
+// warning naming the new one, until the next release; giving both is an error. A renamed table
+// (design.force) moves with everything below it.
+struct RenamedKey {
+  std::string_view old_key, new_key;
+};
+std::span<const RenamedKey> renamed_keys();
+
+// Where the reader's warnings go (an old key read under its new name); by default standard error,
+// "warning: <text>".
+using ConfigWarning = std::function<void(const std::string&)>;
+void warn_on_stderr(const std::string& text);
+
 // Reads the file (or the built-in default when empty), applies `key=value` overrides in order, and
 // validates. Throws InputError with a message naming the key, the value and the rule.
-Config load_config(const std::optional<std::filesystem::path>& file, const std::vector<std::string>& overrides = {});
+Config load_config(const std::optional<std::filesystem::path>& file, const std::vector<std::string>& overrides = {},
+                   const ConfigWarning& warn = warn_on_stderr);
 Config config_from_toml_string(const std::string& text, const std::vector<std::string>& overrides = {},
-                               const std::string& source = "<string>");
+                               const std::string& source = "<string>", const ConfigWarning& warn = warn_on_stderr);
 
 // The configuration as TOML (every key) and as JSON (other non-finite numbers as null); a key whose
 // +inf means "no limit" is left out of both.

@@ -38,8 +38,7 @@ nlohmann::json inspect_json(const scenario::Setup& c, const std::optional<Vec2>&
   const bool ff = control::has_feedforward(c.controller.kind);
   const Vec6 k_e = ff ? c.controller.gains().feedforward_vector() : Vec6::Zero();
   nlohmann::json j =
-      theta ? inspect_json(m, *theta, k_e)
-            : inspect_json(m, control::make_controller(m, c.controller, c.task.x_d, c.task.branch).theta_d, k_e);
+      theta ? inspect_json(m, *theta, k_e) : inspect_json(m, scenario::build_controller(c, m).theta_d, k_e);
   j["gains"] = {{"controller", mskstab::to_string(c.controller.kind)},
                 {"gamma", ff ? c.controller.gains().gamma : 0.0}};
   return j;

@@ -281,9 +281,9 @@ nlohmann::json charts_summary(const ChartsAnalysis& a) {
                              c->kind == control::ControllerKind::Fb ? "FB" : "FB+FF", c->linearisation_describes);
   if (!message.empty()) s["message"] = message;
   const AnalysisOptions& o = a.options;
-  s["kp_range"] = {o.kp_min, o.kp_max};
-  s["kv_range"] = {o.kv_min, o.kv_max};
-  s["delay_range"] = {o.t_min, o.t_max};
+  s["kp_range"] = {o.kp_range.min, o.kp_range.max};
+  s["kv_range"] = {o.kv_range.min, o.kv_range.max};
+  s["delay_range"] = {o.delay_range.min, o.delay_range.max};
   s["x0"] = matrix(a.x0);
   return s;
 }

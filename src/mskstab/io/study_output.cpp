@@ -5,9 +5,9 @@
 
 #include <fmt/format.h>
 
+#include "mskstab/io/basin_output.hpp"
 #include "mskstab/io/design_output.hpp"
 #include "mskstab/io/output.hpp"
-#include "mskstab/io/region_output.hpp"
 #include "mskstab/io/simulation_output.hpp"
 #include "mskstab/io/stability_output.hpp"
 
@@ -56,9 +56,9 @@ std::string outcomes_section(const study::PaperStudy& st, bool figures) {
       "mskstab {}; configuration: the paper's (Tables I-IV) with the spec's corrections{}. "
       "Start x0 = ({}, {}) m, target x_d = ({}, {}) m, delay T = {} s, t_f = {} s, solver {} "
       "(step {} s / tolerances {:g}). Files: `outcomes.csv`, `summary.json`, one folder per run.\n\n",
-      version(), " (muscle 5 sign corrected, centres of mass at mid-link, tension clamp on)", c.task.x0[0],
-      c.task.x0[1], c.task.x_d[0], c.task.x_d[1], c.controller.delay, c.task.t_final,
-      mskstab::to_string(c.solver.dde.method), c.solver.dde.step, c.solver.dde.rel_tol);
+      version(), " (muscle 5 sign corrected, centres of mass at mid-link, tension clamp on)", c.scenario.x0[0],
+      c.scenario.x0[1], c.scenario.x_d[0], c.scenario.x_d[1], c.controller.delay, c.scenario.t_final,
+      mskstab::to_string(c.solver.method), c.solver.step, c.solver.rel_tol);
   md += "## Outcome measures\n\n";
   md +=
       "| run | gains | status | t_s(1 mm) [s] | t_s(5 mm) [s] | peak tension [N] | min tension [N] | clamp active | "
@@ -218,7 +218,7 @@ std::string stability_section(const study::PaperStudy& st, bool figures) {
   return md;
 }
 
-std::string margin_text(const region::DelaySweep& d) {
+std::string margin_text(const basin::DelaySweep& d) {
   if (!d.swept) return "not looked for (one delay)";
   if (!d.regional_delay_margin) return "none in the sweep";
   return fmt::format("{}{:g} s{}", d.margin_is_lower_bound ? ">= " : "", *d.regional_delay_margin,
@@ -233,8 +233,8 @@ std::string share_text(std::size_t n, std::size_t total) {
   const double p = std::clamp(std::floor(1e4 * double(n) / double(total)) / 100, 0.01, 99.99);
   return fmt::format("{:.2f} %", p);
 }
-std::string converging_text(const region::Map& m) { return share_text(m.counts.converging(), m.counts.total()); }
-std::string settled_text(const region::Map& m) {
+std::string converging_text(const basin::Map& m) { return share_text(m.counts.converging(), m.counts.total()); }
+std::string settled_text(const basin::Map& m) {
   const std::string t = share_text(m.settled_by_t_final.settled, m.settled_by_t_final.total());
   return m.settled_by_t_final.unknown ? ">= " + t : t;  // not inferred where starts do not converge
 }
@@ -243,8 +243,8 @@ std::string radius_text(const std::optional<double>& r) {
 }
 
 // Why a map's simulated starts did not converge, in words.
-std::string failures_text(const region::Map& m) {
-  const region::ConvergenceCounts& c = m.counts;
+std::string failures_text(const basin::Map& m) {
+  const basin::ConvergenceCounts& c = m.counts;
   std::vector<std::string> parts;
   auto part = [&](std::size_t n, const char* what) {
     if (n) parts.push_back(fmt::format("{} {}", n, what));
@@ -260,8 +260,8 @@ std::string failures_text(const region::Map& m) {
 
 std::string regions_section(const study::PaperStudy& st, bool figures) {
   if (st.basin_fbff.sweep.maps.empty() || st.basin_fb.sweep.maps.empty()) return {};
-  const region::BasinAnalysis* b[2] = {&st.basin_fbff, &st.basin_fb};
-  const region::RegionOptions& o = st.basin_fbff.options;
+  const basin::BasinAnalysis* b[2] = {&st.basin_fbff, &st.basin_fb};
+  const basin::BasinOptions& o = st.basin_fbff.options;
   const double T = st.config.setup.controller.delay;
   std::string md = "\n## Nonlinear convergence regions\n\n";
   md += fmt::format(
@@ -281,10 +281,10 @@ std::string regions_section(const study::PaperStudy& st, bool figures) {
       "converges) is bisected to {:g} s, and the bisection's maps are kept. Tables: `regions/*/delays.csv` and "
       "`summary.json`; `regions/*/basin.csv` (every cell of every map) is written by `make demo` and not kept in "
       "the repository.\n\n",
-      mskstab::to_string(st.config.setup.task.branch), o.tolerance, 1e3 * st.basin_fbff.settle_eps, o.t_final,
-      100 * region::kDeepFraction, o.max_horizon, 1e3 * o.grid_spacing, 1e3 * o.min_spacing, o.entry_angle,
-      st.basin_fbff.sweep.maps.front().cells.size(), o.check_samples, st.basin_fbff.sweep.maps.size(), o.delay_min,
-      o.delay_max, o.margin_resolution);
+      mskstab::to_string(st.config.setup.scenario.branch), o.tolerance, 1e3 * st.basin_fbff.settle_eps, o.t_final,
+      100 * basin::kDeepFraction, o.max_horizon, 1e3 * o.grid_spacing, 1e3 * o.min_spacing, o.entry_angle,
+      st.basin_fbff.sweep.maps.front().cells.size(), o.check_samples, st.basin_fbff.sweep.maps.size(),
+      o.delay_range.min, o.delay_range.max, o.margin_resolution);
   md +=
       "| controller (paper's gains) | LK bound on T at the target, (26)-(27) [s] | exact delay margin of the "
       "linearisation [s] | regional delay margin, every start converges | starts converging at T = " +
@@ -292,14 +292,14 @@ std::string regions_section(const study::PaperStudy& st, bool figures) {
   const stability::RootsAnalysis* roots[2] = {&st.roots[0], &st.roots[2]};
   const stability::LkMapAnalysis* lk[2] = {&st.lk_fbff, &st.lk_fb};
   const char* names[2] = {"FB+FF", "FB"};
-  auto at_delay = [](const region::BasinAnalysis& a, double t) -> const region::Map* {
-    for (const region::Map& m : a.sweep.maps)
+  auto at_delay = [](const basin::BasinAnalysis& a, double t) -> const basin::Map* {
+    for (const basin::Map& m : a.sweep.maps)
       if (m.delay == t) return &m;
     return nullptr;
   };
   for (int k = 0; k < 2; ++k) {
     const auto& dm = roots[k]->margins.delay_margin;
-    const region::Map* at_T = at_delay(*b[k], T);
+    const basin::Map* at_T = at_delay(*b[k], T);
     md += fmt::format(
         "| {} (Kp = {:g} I, Kv = {:g} I{}) | {} | {}{} | {} | {} | {} | {} ({}) |\n", names[k], b[k]->gains.kp[0],
         b[k]->gains.kv[0], k == 0 ? fmt::format(", gamma = {:g} N", b[k]->gamma) : "", g4(lk[k]->at_target.max_delay),
@@ -314,16 +314,16 @@ std::string regions_section(const study::PaperStudy& st, bool figures) {
       "\n| T [s] | FB+FF: converging | FB+FF: all converge within [mm] | FB+FF: settled by t_f | FB: converging | "
       "FB: all converge within [mm] | FB: settled by t_f |\n|---|---|---|---|---|---|---|\n";
   for (std::size_t i = 0; i < st.basin_fbff.sweep.maps.size() && i < st.basin_fb.sweep.maps.size(); ++i) {
-    const region::Map &a = st.basin_fbff.sweep.maps[i], &c = st.basin_fb.sweep.maps[i];
+    const basin::Map &a = st.basin_fbff.sweep.maps[i], &c = st.basin_fb.sweep.maps[i];
     md += fmt::format("| {:g} | {} | {} | {} | {} | {} | {} |\n", a.delay, converging_text(a),
                       radius_text(a.all_converge_radius), settled_text(a), converging_text(c),
                       radius_text(c.all_converge_radius), settled_text(c));
   }
   md += "\n";
   std::size_t inferred = 0, samples = 0, wrong = 0, maps = 0;
-  for (const region::BasinAnalysis* a : b)
+  for (const basin::BasinAnalysis* a : b)
     for (const auto* list : {&a->sweep.maps, &a->sweep.bisection})
-      for (const region::Map& m : *list) {
+      for (const basin::Map& m : *list) {
         inferred += m.inferred;
         samples += m.check.samples;
         wrong += m.check.disagreements;
@@ -335,7 +335,7 @@ std::string regions_section(const study::PaperStudy& st, bool figures) {
       "and a new sample, until a sample of {} found none.\n\n",
       maps, inferred, samples, wrong, o.check_samples);
   for (int k = 0; k < 2; ++k) {
-    const region::Map* f = b[k]->sweep.ending_map();
+    const basin::Map* f = b[k]->sweep.ending_map();
     const auto& dm = roots[k]->margins.delay_margin;
     const std::string linear = dm ? fmt::format("the linearisation{} loses stability at T = {:.4f} s",
                                                 roots[k]->clamp_active_at_target ? " (of the unclamped arm)" : "", *dm)
@@ -361,7 +361,7 @@ std::string regions_section(const study::PaperStudy& st, bool figures) {
         "![Convergence regions FB+FF](regions/fbff/basin.png)\n\n![Over delays FB+FF](regions/fbff/delays.png) "
         "![Over delays FB](regions/fb/delays.png)\n\n![Convergence regions FB](regions/fb/basin.png)\n";
   if (const auto& g = st.basin_fbff.gains_map) {
-    const region::GainTally t = region::tally(*g);
+    const basin::GainTally t = basin::tally(*g);
     md += fmt::format(
         "\nAcross gains (FB+FF, gamma = {:g} N, T = {:g} s; Kp = kp I, Kv = kv I on a {} x {} grid, kp in [{:g}, {:g}] "
         "N/m, kv in [{:g}, {:g}] N s/m; each point a start-point map on a {:g} mm grid, {} starts simulated; "
@@ -410,14 +410,14 @@ std::string design_section(const study::PaperStudy& st, bool figures) {
       "passes at or below the paper's FB+FF point: {}.\n\n",
       st.pareto.points.size(), st.pareto.simulations, st.pareto.wall_time, yes_no(st.pareto.at_or_below_paper));
   if (figures) md += "![Pareto front](design/pareto/pareto.png) ![Convergence](design/tune/convergence.png)\n\n";
-  const design::ForceDesign& f = st.force.design;
+  const design::ForceDesign& f = st.force_design.design;
   std::string v;
   for (int i = 0; i < 6; ++i) v += fmt::format("{}{:.1f}", i ? ", " : "", f.v_d.at(0)[i]);
   md += fmt::format(
       "Internal-force design (Ipopt, exact derivatives): with v_d >= {} N and K_ff >= {} I N m/rad at the "
       "target, the least total internal force is {} N against {} N for k_e = gamma [1..1] "
       "(gamma = {}), {} % less; v_d = [{}] N.\n",
-      st.force.options.v_min, st.force.options.kappa, num(f.total_force, "{:.1f}"),
+      st.force_design.options.v_min, st.force_design.options.kappa, num(f.total_force, "{:.1f}"),
       num(f.uniform_total_force, "{:.1f}"), num(f.uniform_gamma, "{:.1f}"), num(100 * f.reduction(), "{:.0f}"), v);
   return md;
 }
@@ -477,7 +477,7 @@ void write_paper_study(const fs::path& dir, const study::PaperStudy& st, const F
   summary["design"] = {{"tune", tune},
                        {"tune_ipopt", tune_ipopt},
                        {"pareto", write_pareto(d / "pareto", st.pareto, figures)},
-                       {"force", write_design_force(d / "force", st.force)}};
+                       {"force", write_design_force(d / "force", st.force_design)}};
   write_json(dir / "summary.json", summary);
   write_text(dir / "report.md", study_report(st, figures.draw && drawn));
 }

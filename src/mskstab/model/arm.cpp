@@ -9,17 +9,17 @@
 namespace mskstab::model {
 
 void ArmParameters::validate() const {
-  validate_fields(*this, "arm");
-  require(lc1 <= L1, "Invalid arm: arm.lc1 = {} m; it must lie in [0, L1 = {}].", lc1, L1);
-  require(lc2 <= L2, "Invalid arm: arm.lc2 = {} m; it must lie in [0, L2 = {}].", lc2, L2);
+  validate_fields(*this);
+  require_field(lc1 <= L1, "lc1", " = {} m; it must lie in [0, L1 = {}].", lc1, L1);
+  require_field(lc2 <= L2, "lc2", " = {} m; it must lie in [0, L2 = {}].", lc2, L2);
 }
 
 Vec2 inverse_kinematics(const ArmParameters& a, const Vec2& x, Branch branch, const std::string& field) {
   const double r = x.norm();
   const double rmin = std::abs(a.L1 - a.L2), rmax = a.L1 + a.L2;
-  require(std::isfinite(r) && r > rmin && r < rmax,
-          "Unreachable target: {} = ({}, {}) m has |x| = {:.6g} m; it must lie in the annulus {:.6g} < |x| < {:.6g} m.",
-          field, x[0], x[1], r, rmin, rmax);
+  require_field(std::isfinite(r) && r > rmin && r < rmax, field,
+                " = ({}, {}) m is unreachable: |x| = {:.6g} m; it must lie in the annulus {:.6g} < |x| < {:.6g} m.",
+                x[0], x[1], r, rmin, rmax);
   const double c2 = std::clamp((r * r - a.L1 * a.L1 - a.L2 * a.L2) / (2 * a.L1 * a.L2), -1.0, 1.0);
   const double theta2 = (branch == Branch::Up ? 1.0 : -1.0) * std::acos(c2);
   const double theta1 = std::atan2(x[1], x[0]) - std::atan2(a.L2 * std::sin(theta2), a.L1 + a.L2 * std::cos(theta2));

@@ -11,8 +11,8 @@ namespace {
 // The cost of one simulation, bounded before it starts: a value that would make a count overflow or
 // exhaust memory is rejected with the key to change.
 void require_bounded_run(const Setup& s) {
-  const double tf = s.task.t_final, T = s.controller.delay;
-  const auto& d = s.solver.dde;
+  const double tf = s.scenario.t_final, T = s.controller.delay;
+  const simulation::DdeOptions& d = s.solver;
   const double breakpoints = (T > 0 ? tf / T : 0) + (s.controller.camera_rate > 0 ? tf * s.controller.camera_rate : 0);
   require(
       T == 0 || tf / T <= simulation::kMaxBreakpoints,
@@ -41,13 +41,29 @@ void require_bounded_run(const Setup& s) {
 }  // namespace
 
 void Setup::validate() const {
-  validate_fields(*this, "");
-  arm.validate();
-  require(muscles.arrangement != Arrangement::Custom || muscles.custom.size() == 6,
-          "Invalid muscles: muscles.arrangement = \"custom\" needs exactly six [[muscles.custom]] entries (found {}).",
-          muscles.custom.size());
-  solver.validate(controller.delay);
-  require_bounded_run(*this);
+  from_root([&] {
+    validate_fields(*this);
+    within("arm", [&] { arm.validate(); });
+    require(
+        muscles.arrangement != Arrangement::Custom || muscles.custom.size() == 6,
+        "Invalid muscles: muscles.arrangement = \"custom\" needs exactly six [[muscles.custom]] entries (found {}).",
+        muscles.custom.size());
+    within("solver", [&] { solver.validate(controller.delay); });
+    require_bounded_run(*this);
+  });
+}
+
+Vec2 target_angles(const Setup& s) {
+  return from_root([&] {
+    return within("scenario",
+                  [&] { return model::inverse_kinematics(s.arm, s.scenario.x_d, s.scenario.branch, "x_d"); });
+  });
+}
+
+Vec2 start_angles(const Setup& s) {
+  return from_root([&] {
+    return within("scenario", [&] { return model::inverse_kinematics(s.arm, s.scenario.x0, s.scenario.branch, "x0"); });
+  });
 }
 
 Setup paper_setup() { return Setup{}; }
@@ -75,14 +91,23 @@ model::ArmModel build_model(const Setup& s) {
 
 simulation::Scenario build_scenario(const Setup& s) { return build_scenario(s, build_model(s)); }
 
+control::Controller build_controller(const Setup& s, const model::ArmModel& model) {
+  target_angles(s);
+  return from_root([&] {
+    return within("controller",
+                  [&] { return control::make_controller(model, s.controller, s.scenario.x_d, s.scenario.branch); });
+  });
+}
+
 simulation::Scenario build_scenario(const Setup& s, const model::ArmModel& model) {
   s.validate();
   simulation::Scenario sc;
   sc.model = model;
-  sc.controller = control::make_controller(model, s.controller, s.task.x_d, s.task.branch);
-  sc.x0 = s.task.x0;
-  sc.theta0 = model::inverse_kinematics(s.arm, s.task.x0, s.task.branch, "scenario.x0");
-  sc.t_final = s.task.t_final;
+  sc.controller = build_controller(s, model);
+  sc.x0 = s.scenario.x0;
+  sc.theta0 = start_angles(s);
+  sc.t_final = s.scenario.t_final;
+  sc.settle_eps = s.scenario.settle_eps;
   sc.options = s.solver;
   return sc;
 }

@@ -38,17 +38,20 @@ struct MuscleOptions {
 };
 
 // The reaching task (Table III).
-struct Task {
+struct ScenarioOptions {
   Vec2 x0{0.2, 0.4};                         // start end point [m]
   Vec2 x_d{-0.2, 0.2};                       // target end point [m]
   double t_final = 2.5;                      // simulated time [s], > 0
   model::Branch branch = model::Branch::Up;  // elbow branch of both ends
+  double settle_eps = 1e-3;                  // error band of the status "settled" [m], > 0
   template <class A>
   void describe(A& a) {
     a.numbers("x0", x0, {"m", finite().with_note("and reachable"), "start end point"});
     a.numbers("x_d", x_d, {"m", finite().with_note("and reachable"), "target end point"});
     a.number("t_final", t_final, {"s", positive(), "simulated time"});
     a.choice("branch", branch, {"", {}, "elbow branch: \"up\" (theta2 in (0, pi)) or \"down\""});
+    a.number("settle_eps", settle_eps,
+             {"m", positive(), "error band for the status \"settled\" (1 mm and 5 mm are always reported)"});
   }
 };
 
@@ -56,7 +59,7 @@ struct Setup {
   model::ArmParameters arm;               // Table I
   MuscleOptions muscles;                  // Table II
   control::ControllerOptions controller;  // Table IV
-  Task task;                              // Table III
+  ScenarioOptions scenario;               // Table III
   simulation::SimulationOptions solver;
 
   // Every rule of every field, each message naming its configuration key.
@@ -68,11 +71,7 @@ struct Setup {
     a.table("muscles", "Table II, per j = 1..4 [m]; a single number sets all four",
             [&](auto& t) { muscles.describe(t); });
     a.table("controller", "eq. (11)-(16)", [&](auto& t) { controller.describe(t); });
-    a.table("scenario", "Table III", [&](auto& t) {
-      task.describe(t);
-      t.number("settle_eps", solver.settle_eps,
-               {"m", positive(), "error band for the status \"settled\" (1 mm and 5 mm are always reported)"});
-    });
+    a.table("scenario", "Table III", [&](auto& t) { scenario.describe(t); });
     a.table("solver", "the delay-differential solver", [&](auto& t) { solver.describe(t); });
   }
 
@@ -90,11 +89,11 @@ struct Setup {
     return *this;
   }
   Setup& set_target(const Vec2& x_d) {
-    task.x_d = x_d;
+    scenario.x_d = x_d;
     return *this;
   }
   Setup& set_start(const Vec2& x0) {
-    task.x0 = x0;
+    scenario.x0 = x0;
     return *this;
   }
   Setup& set_arrangement(Arrangement a) {
@@ -115,6 +114,13 @@ simulation::Scenario build_scenario(const Setup& setup);
 // The same with an arm model already built from the setup's arm and muscles (a tuner's or a
 // sweep's, which change gains, delays and ends, not the arm).
 simulation::Scenario build_scenario(const Setup& setup, const model::ArmModel& model);
+// The controller at the configured target; errors name the setup's field (scenario.x_d,
+// controller.fbff.gamma).
+control::Controller build_controller(const Setup& setup, const model::ArmModel& model);
+// The joint angles of the configured target and start on the configured branch; an unreachable
+// one is a FieldError naming scenario.x_d or scenario.x0.
+Vec2 target_angles(const Setup& setup);
+Vec2 start_angles(const Setup& setup);
 
 }  // namespace mskstab::scenario
 

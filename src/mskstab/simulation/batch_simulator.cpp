@@ -693,7 +693,7 @@ void BatchSimulator::run(std::span<const Scenario> scenarios, std::span<Outcome>
   std::vector<std::size_t> queue;
   for (std::size_t i = 0; i < scenarios.size(); ++i) {
     const Scenario& s = scenarios[i];
-    if (kLanesAvailable && s.options.dde.method == Method::Dopri5) {
+    if (kLanesAvailable && s.options.method == Method::Dopri5) {
       const ArmRhsConstants c(s.model);
       if (c.usable && !b.rhs) {
         b.rhs.emplace(c);

@@ -10,11 +10,8 @@
 namespace mskstab::simulation {
 
 void SimulationOptions::validate(double delay) const {
-  validate_fields(*this, "solver");
-  require(std::isfinite(settle_eps) && settle_eps > 0, "Invalid scenario: scenario.settle_eps = {} m; it must be > 0.",
-          settle_eps);
-  require(delay == 0 || dde.step <= delay,
-          "Invalid solver: solver.step = {} s; it must not exceed the delay controller.delay = {} s.", dde.step, delay);
+  validate_fields(*this);
+  require_field(delay == 0 || step <= delay, "step", " = {} s; it must not exceed the delay T = {} s.", step, delay);
 }
 
 namespace {
@@ -119,7 +116,7 @@ DdeOptions prepare_run(const Scenario& s, ClosedLoop& loop, std::vector<double>&
       if (b >= s.t_final) break;
       frames.push_back(b);
     }
-  DdeOptions dde = s.options.dde;
+  DdeOptions dde = s.options;
   if (c.delay > 0) dde.max_step = c.delay;
   if (dde.method == Method::Dopri5) loop.check_feedback_interpolant(dde.abs_tol, dde.rel_tol);
   loop.feedback_needed_until(s.t_final - c.delay);  // the delayed time of the last stage, t_final - T
@@ -226,9 +223,9 @@ void measure_outcome(const Scenario& s, const History<4>& history, const std::ve
   SettlingScan settling(s.model.arm, history, x_d, kinematics.error, mid_error, true);
   out.settling_time_1mm = settling(1e-3);
   out.settling_time_5mm = settling(5e-3);
-  out.settling_time = s.options.settle_eps == 1e-3   ? out.settling_time_1mm
-                      : s.options.settle_eps == 5e-3 ? out.settling_time_5mm
-                                                     : settling(s.options.settle_eps);
+  out.settling_time = s.settle_eps == 1e-3   ? out.settling_time_1mm
+                      : s.settle_eps == 5e-3 ? out.settling_time_5mm
+                                             : settling(s.settle_eps);
   out.status = out.settling_time ? Status::Settled : Status::NotSettled;
   if (out.settling_time) {
     ArmState y;

@@ -19,24 +19,21 @@ inline constexpr double kMaxStepsBound = 4e7;
 inline constexpr double kMaxSamples = 1e7;
 inline constexpr double kMaxBreakpoints = 1e7;
 
-struct SimulationOptions {
-  DdeOptions dde;                     // stepper, step or tolerances
-  double max_joint_speed = 50;        // a joint speed above this ends the run as "diverged" [rad/s], > 0
-  double settle_eps = 1e-3;           // error band of the status "settled" [m], > 0
-  double sample = 0.01;               // output sampling interval of trajectory.csv [s], > 0
-  void validate(double delay) const;  // throws InputError naming the field
-  // The [solver] keys (settle_eps is read with [scenario]).
+struct SimulationOptions : DdeOptions {  // stepper, step or tolerances, and:
+  double max_joint_speed = 50;           // a joint speed above this ends the run as "diverged" [rad/s], > 0
+  double sample = 0.01;                  // output sampling interval of trajectory.csv [s], > 0
+  void validate(double delay) const;     // throws InputError naming the field
+  // The [solver] keys.
   template <class A>
   void describe(A& a) {
-    a.choice("method", dde.method,
-             {"", {}, "\"rk4\" (fixed step, for sweeps) or \"dopri5\" (adaptive, error control)"});
+    a.choice("method", method, {"", {}, "\"rk4\" (fixed step, for sweeps) or \"dopri5\" (adaptive, error control)"});
     a.number(
-        "step", dde.step,
+        "step", step,
         {"s", positive().with_note("and <= controller.delay"), "rk4 step; shortened to divide each delay interval"});
-    a.number("abs_tol", dde.abs_tol, {"", closed(1e-15, 1e-2), "dopri5 absolute tolerance"});
-    a.number("rel_tol", dde.rel_tol, {"", closed(1e-15, 1e-2), "dopri5 relative tolerance"});
-    a.number("initial_step", dde.initial_step, {"s", positive(), "dopri5 first trial step"});
-    a.integer("max_steps", dde.max_steps,
+    a.number("abs_tol", abs_tol, {"", closed(1e-15, 1e-2), "dopri5 absolute tolerance"});
+    a.number("rel_tol", rel_tol, {"", closed(1e-15, 1e-2), "dopri5 relative tolerance"});
+    a.number("initial_step", initial_step, {"s", positive(), "dopri5 first trial step"});
+    a.integer("max_steps", max_steps,
               {"", closed(1, kMaxStepsBound).with_note("about 100 bytes of history each"),
                "accepted steps before a run is stopped as diverged"});
     a.number("max_joint_speed", max_joint_speed,
@@ -52,6 +49,7 @@ struct Scenario {
   Vec2 x0 = Vec2::Zero();      // start end point [m]
   Vec2 theta0 = Vec2::Zero();  // start joint angles [rad]
   double t_final = 2.5;        // [s], > 0
+  double settle_eps = 1e-3;    // error band of the status "settled" [m], > 0
   SimulationOptions options;
 };
 
@@ -62,7 +60,7 @@ struct Outcome {
   std::string reason;                       // why a run diverged, empty otherwise
   std::optional<double> settling_time_1mm;  // t_s(1 mm) [s]; empty when not settled
   std::optional<double> settling_time_5mm;  // t_s(5 mm) [s]
-  std::optional<double> settling_time;      // t_s(options.settle_eps) [s]
+  std::optional<double> settling_time;      // t_s(settle_eps) [s]
   double peak_tension = 0;                  // max_i,t applied alpha_i [N]
   double min_tension = 0;                   // min_i,t applied alpha_i [N]
   double min_demanded_tension = 0;          // min_i,t alpha_i before the clamp [N]

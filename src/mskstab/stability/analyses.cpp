@@ -27,25 +27,25 @@ LkMapAnalysis lk_map_analysis(const scenario::Setup& setup, const AnalysisOption
   setup.validate();
   o.validate();
   require(control::has_feedback(setup.controller.kind),
-          "Invalid controller: controller.type = {}; the LK conditions (26)-(27) are about the delayed feedback, "
+          "Invalid controller: controller.kind = {}; the LK conditions (26)-(27) are about the delayed feedback, "
           "which it has not: use fbff or fb.",
           mskstab::to_string(setup.controller.kind));
   require_lk_delay(setup);
-  require_grid(setup.arm, o.grid_spacing, "analysis.grid_spacing", kLkMapBytesPerCell);
+  require_grid(setup.arm, o.grid_spacing, "grid_spacing", kLkMapBytesPerCell);
   const model::ArmModel m = scenario::build_model(setup);
   const control::Gains& g = setup.controller.feedback_gains();
   const double T = setup.controller.delay;
-  const model::Branch branch = setup.task.branch;
-  const Vec2 theta_d = model::inverse_kinematics(m.arm, setup.task.x_d, branch, "scenario.x_d");
-  const Vec2 theta_0 = model::inverse_kinematics(m.arm, setup.task.x0, branch, "scenario.x0");
+  const model::Branch branch = setup.scenario.branch;
+  const Vec2 theta_d = scenario::target_angles(setup);
+  const Vec2 theta_0 = scenario::start_angles(setup);
 
   LkMapAnalysis a;
   a.gains = {g.kp, g.kv};
   a.delay = T;
   a.b1_radius = o.b1_radius;
   a.grid_spacing = o.grid_spacing;
-  a.x0 = setup.task.x0;
-  a.x_d = setup.task.x_d;
+  a.x0 = setup.scenario.x0;
+  a.x_d = setup.scenario.x_d;
   a.grid = workspace_grid(m.arm, o.grid_spacing, o.singular_band, branch);
   a.points = lk_map(m, a.grid, a.gains, T, o.b1_radius, sweep::labelled(s, "lk-map"));
   std::size_t c26 = 0, both = 0;
@@ -102,18 +102,18 @@ RootsAnalysis roots_analysis(const scenario::Setup& setup, const AnalysisOptions
 
 ChartsAnalysis charts_analysis(const scenario::Setup& setup, const AnalysisOptions& o, const sweep::SweepOptions& s) {
   o.validate();
-  require_grid(setup.arm, o.grid_spacing, "analysis.grid_spacing", kLkMapBytesPerCell);
+  require_grid(setup.arm, o.grid_spacing, "grid_spacing", kLkMapBytesPerCell);
   using control::ControllerKind;
   const auto variant = [&](ControllerKind kind) { return scenario::Setup(setup).set_controller(kind); };
   const simulation::Scenario scenarios[2] = {scenario::build_scenario(variant(ControllerKind::FbFf)),
                                              scenario::build_scenario(variant(ControllerKind::Fb))};
   // The LK workspace flag, decided at the worst grid point (B1 = I); the same for both controllers.
   const model::ArmModel& m = scenarios[0].model;
-  const auto grid = workspace_grid(m.arm, o.grid_spacing, o.singular_band, setup.task.branch);
+  const auto grid = workspace_grid(m.arm, o.grid_spacing, o.singular_band, setup.scenario.branch);
   const std::optional<LkPoint> worst = worst_lk_point(m, grid, setup.controller.delay);
   ChartsAnalysis a;
   a.options = o;
-  a.x0 = setup.task.x0;
+  a.x0 = setup.scenario.x0;
   for (int k = 0; k < 2; ++k) {
     const simulation::Scenario& sc = scenarios[k];
     ControllerCharts& c = k == 0 ? a.fbff : a.fb;
@@ -156,11 +156,11 @@ PotentialAnalysis potential_analysis(const scenario::Setup& setup, const Analysi
   const simulation::Scenario sc = scenario::build_scenario(
       scenario::Setup(setup).set_controller(control::has_feedforward(kind) ? kind : control::ControllerKind::FbFf));
   const model::ArmModel& m = sc.model;
-  const model::Branch branch = setup.task.branch;
+  const model::Branch branch = setup.scenario.branch;
   PotentialAnalysis a;
   a.arrangement = setup.muscles.arrangement;
-  a.x_d = setup.task.x_d;
-  a.theta_d = model::inverse_kinematics(m.arm, a.x_d, branch, "scenario.x_d");
+  a.x_d = setup.scenario.x_d;
+  a.theta_d = scenario::target_angles(setup);
   a.k_e = setup.controller.feedforward_gains().feedforward_vector();
   a.v_d = model::internal_force(model::muscle_jacobian(m.muscles, a.theta_d), a.k_e);
   a.scan = scan_potential(m, a.theta_d, a.k_e, branch, o.potential, stop);
@@ -180,24 +180,24 @@ PotentialMapAnalysis potential_map_analysis(const scenario::Setup& setup, const 
                                             const sweep::SweepOptions& s) {
   setup.validate();
   o.validate();
-  model::inverse_kinematics(setup.arm, setup.task.x_d, setup.task.branch, "scenario.x_d");
-  require_grid(setup.arm, o.target_grid_spacing, "analysis.target_grid_spacing");
+  scenario::target_angles(setup);
+  require_grid(setup.arm, o.target_grid_spacing, "target_grid_spacing");
   PotentialMapAnalysis a;
   a.target_grid_spacing = o.target_grid_spacing;
-  a.x0 = setup.task.x0;
-  a.x_d = setup.task.x_d;
+  a.x0 = setup.scenario.x0;
+  a.x_d = setup.scenario.x_d;
   const Vec6 k_e = setup.controller.feedforward_gains().feedforward_vector();
   const scenario::Arrangement arrangements[2] = {scenario::Arrangement::Default, scenario::Arrangement::PaperPrinted};
   for (int k = 0; k < 2; ++k) {
     PotentialMap& p = a.maps[k];
     const model::ArmModel m = scenario::build_model(scenario::Setup(setup).set_arrangement(arrangements[k]));
     p.arrangement = arrangements[k];
-    p.targets = workspace_grid(m.arm, o.target_grid_spacing, o.singular_band, setup.task.branch);
+    p.targets = workspace_grid(m.arm, o.target_grid_spacing, o.singular_band, setup.scenario.branch);
     p.cells = sweep::map<PotentialMapCell>(
         p.targets.size(),
         [&](std::size_t i, unsigned) {
           const PotentialScan scan =
-              scan_potential(m, p.targets[i].theta, k_e, setup.task.branch, o.potential, s.context.stop);
+              scan_potential(m, p.targets[i].theta, k_e, setup.scenario.branch, o.potential, s.context.stop);
           return PotentialMapCell{scan.v_d_positive, scan.hessian_pd_at_target, scan.unique_minimum_at_target};
         },
         sweep::labelled(s, fmt::format("potential map ({})", mskstab::to_string(p.arrangement))));

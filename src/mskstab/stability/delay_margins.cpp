@@ -482,7 +482,7 @@ DelayMargins delay_margins(const LinearDelaySystem& y0, double t_max, const Root
     out.margin_certified = false;
     out.margin_reason = fmt::format(
         "not certified: the count at T = 0 failed ({})",
-        zero_out_of_evaluations ? "analysis.max_contour_evaluations" : "a root on or too near the imaginary axis");
+        zero_out_of_evaluations ? "max_contour_evaluations reached" : "a root on or too near the imaginary axis");
   } else {
     out.margin_reason = fmt::format("none: stable for every delay in [0, {:g}] s", t_max);
     for (auto it = out.intervals.begin(); it != out.intervals.end(); ++it)

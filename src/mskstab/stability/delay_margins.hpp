@@ -41,8 +41,8 @@
 
 namespace mskstab::stability {
 
-// What cut a delay scan short: nothing, the crossing budget (analysis.max_crossings), the evaluation
-// budget of the counts (analysis.max_contour_evaluations), or crossing frequencies that could not be
+// What cut a delay scan short: nothing, the crossing budget (RootOptions::max_crossings), the evaluation
+// budget of the counts (RootOptions::max_contour_evaluations), or crossing frequencies that could not be
 // isolated (an ill-conditioned system).
 enum class ScanLimit { None, MaxCrossings, MaxContourEvaluations, IllConditioned };
 
@@ -98,7 +98,7 @@ std::optional<std::vector<CandidateFrequency>> crossing_frequencies(const Linear
 }  // namespace mskstab::stability
 
 MSKSTAB_ENUM_NAMES(mskstab::stability::ScanLimit, {mskstab::stability::ScanLimit::None, "none"},
-                   {mskstab::stability::ScanLimit::MaxCrossings, "analysis.max_crossings"},
-                   {mskstab::stability::ScanLimit::MaxContourEvaluations, "analysis.max_contour_evaluations"},
+                   {mskstab::stability::ScanLimit::MaxCrossings, "max_crossings"},
+                   {mskstab::stability::ScanLimit::MaxContourEvaluations, "max_contour_evaluations"},
                    {mskstab::stability::ScanLimit::IllConditioned,
                     "crossing frequencies not isolated (ill-conditioned)"});

@@ -9,9 +9,9 @@
 namespace mskstab::stability {
 
 void AnalysisOptions::validate() const {
-  validate_fields(*this, "analysis");
-  roots.validate();
-  potential.validate();
+  validate_fields(*this);
+  within("roots", [&] { roots.validate(); });
+  within("potential", [&] { potential.validate(); });
 }
 
 double grid_cells(const model::ArmParameters& arm, double h) {
@@ -32,18 +32,18 @@ double grid_memory_limit() {
 
 void require_grid(const model::ArmParameters& arm, double spacing, std::string_view key, double bytes_per_cell) {
   const double cells = grid_cells(arm, spacing);
-  require(cells <= kMaxGridCells, "Invalid {}: {} = {} m makes a grid of {:.3g} cells; at most {:g}: raise {}.",
-          section_of(key), key, spacing, cells, kMaxGridCells, key);
+  require_field(cells <= kMaxGridCells, key, " = {} m makes a grid of {:.3g} cells; at most {:g}: raise it.", spacing,
+                cells, kMaxGridCells);
   const double bytes = cells * bytes_per_cell, limit = grid_memory_limit();
-  require(bytes <= limit,
-          "Invalid {}: {} = {} m makes a grid of {:.3g} cells whose tables need about {:.3g} GB; at most {:.3g} GB "
-          "(MSKSTAB_MAX_MEMORY_GB): raise {}.",
-          section_of(key), key, spacing, cells, bytes / 1e9, limit / 1e9, key);
+  require_field(bytes <= limit, key,
+                " = {} m makes a grid of {:.3g} cells whose tables need about {:.3g} GB; at most {:.3g} GB "
+                "(MSKSTAB_MAX_MEMORY_GB): raise it.",
+                spacing, cells, bytes / 1e9, limit / 1e9);
 }
 
 std::vector<WorkspacePoint> workspace_grid(const model::ArmParameters& arm, double h, double band,
                                            model::Branch branch) {
-  require_grid(arm, h, "the grid spacing");
+  require_grid(arm, h, "spacing");
   std::vector<WorkspacePoint> out;
   const double rmax = arm.L1 + arm.L2, rmin = std::abs(arm.L1 - arm.L2);
   const int n = static_cast<int>(std::floor(rmax / h));
@@ -97,10 +97,10 @@ bool lk_admissible(const LkPoint& p, const LkGains& g, double T) {
 LkGainGrid lk_gain_grid(const LkPoint& target, const std::optional<LkPoint>& worst, const AnalysisOptions& o,
                         double T) {
   LkGainGrid g;
-  g.kp_range = {o.kp_min, o.kp_max};
-  g.kv_range = {o.kv_min, o.kv_max};
-  g.kps = linspace(o.kp_min, o.kp_max, o.chart_points);
-  g.kvs = linspace(o.kv_min, o.kv_max, o.chart_points);
+  g.kp_range = {o.kp_range.min, o.kp_range.max};
+  g.kv_range = {o.kv_range.min, o.kv_range.max};
+  g.kps = linspace(o.kp_range.min, o.kp_range.max, o.chart_points);
+  g.kvs = linspace(o.kv_range.min, o.kv_range.max, o.chart_points);
   std::size_t n_target = 0, n_ws = 0;
   for (double kv : g.kvs)
     for (double kp : g.kps) {
@@ -180,16 +180,18 @@ Chart chart_over(std::vector<double> xs, std::vector<double> ys, const LinearDel
 
 Chart gain_chart(const LinearDelaySystem& base, const Mat2& J, const LkPoint& target, const std::vector<LkPoint>& ws,
                  const AnalysisOptions& o, double T, const sweep::SweepOptions& s) {
-  return chart_over(linspace(o.kp_min, o.kp_max, o.chart_points), linspace(o.kv_min, o.kv_max, o.chart_points), base, J,
-                    target, &ws, o, s, [T](double kp, double kv) {
+  return chart_over(linspace(o.kp_range.min, o.kp_range.max, o.chart_points),
+                    linspace(o.kv_range.min, o.kv_range.max, o.chart_points), base, J, target, &ws, o, s,
+                    [T](double kp, double kv) {
                       return CellPoint{Vec2::Constant(kp), Vec2::Constant(kv), T};
                     });
 }
 
 Chart delay_chart(const LinearDelaySystem& base, const Mat2& J, const LkPoint& target, double kv,
                   const AnalysisOptions& o, const sweep::SweepOptions& s) {
-  return chart_over(linspace(o.t_min, o.t_max, o.chart_points), linspace(o.kp_min, o.kp_max, o.chart_points), base, J,
-                    target, nullptr, o, s, [kv](double T, double kp) {
+  return chart_over(linspace(o.delay_range.min, o.delay_range.max, o.chart_points),
+                    linspace(o.kp_range.min, o.kp_range.max, o.chart_points), base, J, target, nullptr, o, s,
+                    [kv](double T, double kp) {
                       return CellPoint{Vec2::Constant(kp), Vec2::Constant(kv), T};
                     });
 }

@@ -22,12 +22,12 @@ struct AnalysisOptions {
   RootOptions roots;            // collocation size and number of roots
   double margin_t_max = 3.0;    // delays scanned for stability switches [s], > 0
   // Gain-plane charts (Kp = kp I, Kv = kv I) and delay charts.
-  double kp_min = 1.0, kp_max = 200.0;  // [N/m], 0 < kp_min < kp_max
-  double kv_min = 0.5, kv_max = 40.0;   // [N s/m], 0 < kv_min < kv_max
-  double t_min = 0.01, t_max = 1.0;     // [s], 0 < t_min < t_max
-  int chart_points = 101;               // points per chart axis, >= 2
-  double target_grid_spacing = 0.02;    // grid of targets of the potential uniqueness map [m], > 0
-  PotentialScanOptions potential;       // Newton starts and box of the potential scan
+  Range kp_range{1.0, 200.0};         // [N/m], 0 < min < max
+  Range kv_range{0.5, 40.0};          // [N s/m], 0 < min < max
+  Range delay_range{0.01, 1.0};       // T [s], 0 < min < max
+  int chart_points = 101;             // points per chart axis, >= 2
+  double target_grid_spacing = 0.02;  // grid of targets of the potential uniqueness map [m], > 0
+  PotentialScanOptions potential;     // Newton starts and box of the potential scan
   void validate() const;
   template <class A>
   void describe(A& a) {
@@ -35,17 +35,17 @@ struct AnalysisOptions {
     a.number("singular_band", singular_band, {"", open(0, 1), "skip workspace points with |sin theta2| below this"});
     a.number("b1_radius", b1_radius,
              {"rad", non_negative(), "B1 of (21) at delayed configurations within this joint distance; 0 = B1 = I"});
-    roots.describe(a);
     a.number("margin_t_max", margin_t_max, {"s", positive(), "delays scanned for stability switches"});
-    a.range("kp_range", kp_min, kp_max,
-            {"N/m", open_closed(0, control::kMaxKp), "kp axis of the gain charts, Kp = kp I"});
-    a.range("kv_range", kv_min, kv_max,
-            {"N s/m", open_closed(0, control::kMaxKv), "kv axis of the gain charts, Kv = kv I"});
-    a.range("delay_range", t_min, t_max, {"s", positive(), "T axis of the delay charts"});
+    a.range("kp_range", kp_range, {"N/m", open_closed(0, control::kMaxKp), "kp axis of the gain charts, Kp = kp I"});
+    a.range("kv_range", kv_range, {"N s/m", open_closed(0, control::kMaxKv), "kv axis of the gain charts, Kv = kv I"});
+    a.range("delay_range", delay_range, {"s", positive(), "T axis of the delay charts"});
     a.integer("chart_points", chart_points, {"", closed(2, 2001), "points per chart axis"});
     a.number("target_grid_spacing", target_grid_spacing,
              {"m", positive(), "grid of targets of the potential uniqueness map"});
-    potential.describe(a);
+    a.table("roots", "characteristic roots (mskstab roots, chart, and the tuner's stability constraint)",
+            [&](auto& t) { roots.describe(t); });
+    a.table("potential", "the potential scan (mskstab potential, potential-map)",
+            [&](auto& t) { potential.describe(t); });
   }
 };
 

@@ -11,13 +11,12 @@
 namespace mskstab::stability {
 
 void PotentialScanOptions::validate() const {
-  validate_fields(*this, "analysis");
-  require(grid_theta1 >= 4, "Invalid analysis: analysis.potential_grid = [{}, {}]; theta1 needs >= 4 nodes.",
-          grid_theta1, grid_theta2);
+  validate_fields(*this);
+  require_field(grid[0] >= 4, "grid", " = [{}, {}]; theta1 needs >= 4 nodes.", grid[0], grid[1]);
   constexpr double kMaxStarts = 1e6;  // Newton starts of one scan (a potential map runs one per target)
-  require(static_cast<double>(grid_theta1) * grid_theta2 <= kMaxStarts,
-          "Invalid analysis: analysis.potential_grid = [{}, {}] is {:g} Newton starts; at most {:g}.", grid_theta1,
-          grid_theta2, static_cast<double>(grid_theta1) * grid_theta2, kMaxStarts);
+  require_field(static_cast<double>(grid[0]) * grid[1] <= kMaxStarts, "grid",
+                " = [{}, {}] is {:g} Newton starts; at most {:g}.", grid[0], grid[1],
+                static_cast<double>(grid[0]) * grid[1], kMaxStarts);
 }
 
 namespace {
@@ -56,10 +55,10 @@ PotentialScan scan_potential(const model::ArmModel& m, const Vec2& theta_d, cons
                            eig.eigenvalues()};
   };
 
-  for (int i = 0; i < o.grid_theta1; ++i)
-    for (int j = 0; j < o.grid_theta2; ++j) {
+  for (int i = 0; i < o.grid[0]; ++i)
+    for (int j = 0; j < o.grid[1]; ++j) {
       if (j == 0) stop.throw_if_stopped();
-      Vec2 th(-M_PI + 2 * M_PI * (i + 0.5) / o.grid_theta1, sign * (lo + (hi - lo) * (j + 0.5) / o.grid_theta2));
+      Vec2 th(-M_PI + 2 * M_PI * (i + 0.5) / o.grid[0], sign * (lo + (hi - lo) * (j + 0.5) / o.grid[1]));
       bool converged = false;
       for (int it = 0; it < 50; ++it) {
         const Vec2 g = P.gradient(th);
@@ -85,7 +84,7 @@ PotentialScan scan_potential(const model::ArmModel& m, const Vec2& theta_d, cons
   std::sort(out.stationary.begin(), out.stationary.end(), [](const auto& a, const auto& b) { return a.P < b.P; });
 
   // Minima on the theta2 edges: local minima of P along an edge where P grows into the box.
-  const int n = 4 * o.grid_theta1;
+  const int n = 4 * o.grid[0];
   for (double edge2 : {sign * lo, sign * hi}) {
     const double inward = (edge2 == sign * lo) == (sign > 0) ? 1.0 : -1.0;  // d theta2 pointing into the box
     auto f = [&](double t1) { return P.value(Vec2(t1, edge2)); };

@@ -5,25 +5,27 @@
 #include <string>
 #include <vector>
 
+#include <array>
 #include "mskstab/enum_names.hpp"
 #include "mskstab/fields.hpp"
+
 #include "mskstab/model/arm_model.hpp"
 #include "mskstab/stop.hpp"
 
 namespace mskstab::stability {
 
 struct PotentialScanOptions {
-  int grid_theta1 = 48;  // Newton starts along theta1 in [-pi, pi) (periodic), >= 4
-  int grid_theta2 = 24;  // Newton starts along theta2 in the box, >= 2
-  double edge = 0.05;    // the box is theta2 in [edge, pi - edge] (branch "up"; mirrored for "down") [rad]
+  // Newton starts along theta1 in [-pi, pi) (periodic, >= 4) and along theta2 in the box (>= 2).
+  std::array<int, 2> grid{48, 24};
+  double edge = 0.05;  // the box is theta2 in [edge, pi - edge] (branch "up"; mirrored for "down") [rad]
   void validate() const;
-  // The keys of [analysis].
+  // The keys of [analysis.potential].
   template <class A>
   void describe(A& a) {
-    a.pair("potential_grid", grid_theta1, grid_theta2,
+    a.pair("grid", grid,
            {"", closed(2, 10000).with_note("theta1 needs >= 4"),
             "Newton starts of the potential scan along theta1, theta2"});
-    a.number("potential_edge", edge,
+    a.number("edge", edge,
              {"rad", open(0, 0.5), "joint box theta2 in [edge, pi - edge] (mirrored for branch \"down\")"});
   }
 };

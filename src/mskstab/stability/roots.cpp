@@ -235,10 +235,9 @@ Roots summarise(const CharacteristicFunction& f, const std::vector<Complex>& roo
 }  // namespace
 
 void RootOptions::validate() const {
-  validate_fields(*this, "analysis");
-  require(max_collocation_points >= collocation_points,
-          "Invalid analysis: analysis.max_collocation_points = {}; it must be >= analysis.collocation_points = {}.",
-          max_collocation_points, collocation_points);
+  validate_fields(*this);
+  require_field(max_collocation_points >= collocation_points, "max_collocation_points",
+                " = {}; it must be >= collocation_points = {}.", max_collocation_points, collocation_points);
   MSKSTAB_DEMAND(newton_iterations >= 1);
 }
 

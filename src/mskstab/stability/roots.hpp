@@ -55,7 +55,7 @@ struct RootOptions {
   // evaluations and delay intervals (Cancelled).
   StopToken stop;
   void validate() const;
-  // The keys of [analysis] (newton_iterations is not configurable).
+  // The keys of [analysis.roots] (newton_iterations is not configurable).
   template <class A>
   void describe(A& a) {
     a.integer("collocation_points", collocation_points,
@@ -72,7 +72,7 @@ struct RootOptions {
         {"", closed(100, 1e9), "det Delta evaluations per argument-principle count (x 20 for a whole delay scan)"});
     a.integer("max_crossings", max_crossings,
               {"", closed(1, 1e7), "crossing delays examined by the delay-margin scan; beyond, \"undecided\""});
-    a.integer("root_count", count, {"", closed(1, 1e6), "rightmost characteristic roots reported"});
+    a.integer("count", count, {"", closed(1, 1e6), "rightmost characteristic roots reported"});
   }
 };
 // The same options with the run's request to stop.

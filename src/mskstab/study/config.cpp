@@ -4,22 +4,26 @@ namespace mskstab::study {
 
 void Config::validate() const {
   setup.validate();
-  analysis.validate();
-  design.validate();
-  force.validate();
-  basin.validate();
+  within("analysis", [&] { analysis.validate(); });
+  within("design", [&] { design.validate(); });
+  within("force_design", [&] { force_design.validate(); });
+  within("basin", [&] { basin.validate(); });
   // The grids the commands would build, in cells and memory, here and not when their work reaches
   // them (issue 25: a basin gain map's spacing was refused after the whole delay sweep, naming
   // basin.min_spacing; grids under the cell limit but over the memory died with bad_alloc).
   const model::ArmParameters& arm = setup.arm;
-  stability::require_grid(arm, analysis.grid_spacing, "analysis.grid_spacing", stability::kLkMapBytesPerCell);
-  stability::require_grid(arm, analysis.target_grid_spacing, "analysis.target_grid_spacing");
+  within("analysis", [&] {
+    stability::require_grid(arm, analysis.grid_spacing, "grid_spacing", stability::kLkMapBytesPerCell);
+    stability::require_grid(arm, analysis.target_grid_spacing, "target_grid_spacing");
+  });
   const double kept = stability::kKeptMapBytesPerCell;  // each map of the delay sweep and its bisection is kept
-  stability::require_grid(arm, basin.min_spacing, "basin.min_spacing",
-                          stability::kConvergenceMapBytesPerCell + kept * basin.kept_maps());
-  if (basin.gain_points > 0)
-    stability::require_grid(arm, basin.gain_grid_spacing, "basin.gain_grid_spacing",
-                            stability::kConvergenceMapBytesPerCell + kept);
+  within("basin", [&] {
+    stability::require_grid(arm, basin.min_spacing, "min_spacing",
+                            stability::kConvergenceMapBytesPerCell + kept * basin.kept_maps());
+    if (basin.gain_points > 0)
+      stability::require_grid(arm, basin.gain_grid_spacing, "gain_grid_spacing",
+                              stability::kConvergenceMapBytesPerCell + kept);
+  });
 }
 
 }  // namespace mskstab::study

@@ -52,7 +52,7 @@ PaperStudy run_paper_study(const Config& base, const StudyOptions& options) {
   for (StudyRun& r : st.runs) r.scenario = scenario::build_scenario(r.config.setup);
   stability::require_lk_delay(base.setup);
   design::design_scenarios(base.setup, base.design);
-  design::force_design_thetas(base.setup, base.force);
+  design::force_design_thetas(base.setup, base.force_design);
   {  // the study holds two LK maps (FB+FF, FB) and two basin analyses at once
     const model::ArmParameters& arm = base.setup.arm;
     const double bytes =
@@ -92,15 +92,15 @@ PaperStudy run_paper_study(const Config& base, const StudyOptions& options) {
   st.potential_map = stability::potential_map_analysis(base.setup, base.analysis, options.sweep);
   report("stability: potential done");
   // Nonlinear convergence regions: where the delayed, clamped arm really settles, over delays.
-  region::RegionOptions with_gains = base.basin;
+  basin::BasinOptions with_gains = base.basin;
   if (with_gains.gain_points == 0) with_gains.gain_points = kStudyGainPoints;
-  with_gains.gain_axes = region::GainAxes::KpKv;
-  st.basin_fbff = region::basin_analysis(variant(ControllerKind::FbFf).setup, with_gains, base.analysis.roots,
-                                         sweep::labelled(options.sweep, "regions FB+FF"));
-  region::RegionOptions no_gains = base.basin;
+  with_gains.gain_axes = basin::GainAxes::KpKv;
+  st.basin_fbff = basin::basin_analysis(variant(ControllerKind::FbFf).setup, with_gains, base.analysis.roots,
+                                        sweep::labelled(options.sweep, "regions FB+FF"));
+  basin::BasinOptions no_gains = base.basin;
   no_gains.gain_points = 0;
-  st.basin_fb = region::basin_analysis(variant(ControllerKind::Fb).setup, no_gains, base.analysis.roots,
-                                       sweep::labelled(options.sweep, "regions FB"));
+  st.basin_fb = basin::basin_analysis(variant(ControllerKind::Fb).setup, no_gains, base.analysis.roots,
+                                      sweep::labelled(options.sweep, "regions FB"));
   report(fmt::format("regions: {} simulations in {:.1f} s", st.basin_fbff.simulations + st.basin_fb.simulations,
                      st.basin_fbff.wall_time + st.basin_fb.wall_time));
 
@@ -120,7 +120,7 @@ PaperStudy run_paper_study(const Config& base, const StudyOptions& options) {
       },
       options.sweep);
   report("design: pareto done");
-  st.force = design::force_design_analysis(base.setup, base.force);
+  st.force_design = design::force_design_analysis(base.setup, base.force_design);
   return st;
 }
 

@@ -6,10 +6,10 @@
 #include <string>
 #include <vector>
 
+#include "mskstab/basin/convergence.hpp"
 #include "mskstab/design/force_design.hpp"
 #include "mskstab/design/pareto.hpp"
 #include "mskstab/design/tuning.hpp"
-#include "mskstab/region/convergence.hpp"
 #include "mskstab/stability/analyses.hpp"
 #include "mskstab/study/config.hpp"
 #include "mskstab/sweep/sweep.hpp"
@@ -38,11 +38,11 @@ struct PaperStudy {
   stability::PotentialMapAnalysis potential_map;
   // Start-point maps over the delay sweep at the paper's gains; FB+FF's with a (kp, kv) gain map at
   // controller.delay (basin.gain_points per axis, kStudyGainPoints when that is 0); FB's without.
-  region::BasinAnalysis basin_fbff, basin_fb;
+  basin::BasinAnalysis basin_fbff, basin_fb;
   double peak_bound = 0;  // the tuning's epsilon constraint: 98 % of the FB+FF run's peak tension [N]
   design::TuneResult tune_nlopt, tune_ipopt;
   design::ParetoFront pareto;
-  design::ForceDesignResult force;
+  design::ForceDesignResult force_design;
 };
 
 struct StudyOptions {

@@ -1,25 +1,25 @@
-#include "mskstab/io/region_output.hpp"
+#include "mskstab/io/basin_output.hpp"
 
 #include <cmath>
 
 namespace mskstab::io {
 
 namespace fs = std::filesystem;
-using region::Map;
+using basin::Map;
 
 namespace {
 
 double value_or_nan(const std::optional<double>& v) { return v ? *v : std::nan(""); }
 nlohmann::json value_or_null(const std::optional<double>& v) { return v ? number(*v) : nlohmann::json(nullptr); }
 
-nlohmann::json quantiles_json(const std::optional<region::Quantiles>& q) {
+nlohmann::json quantiles_json(const std::optional<basin::Quantiles>& q) {
   if (!q) return nullptr;
   return {{"q10", number(q->q10)}, {"median", number(q->median)}, {"q90", number(q->q90)}, {"max", number(q->max)}};
 }
 
 double fraction(std::size_t n, std::size_t total) { return total ? double(n) / double(total) : 0.0; }
 
-nlohmann::json convergence_counts(const region::ConvergenceCounts& c) {
+nlohmann::json convergence_counts(const basin::ConvergenceCounts& c) {
   return {{"converged", c.converged},
           {"slow", c.slow},
           {"not_converged", c.not_converged},
@@ -29,7 +29,7 @@ nlohmann::json convergence_counts(const region::ConvergenceCounts& c) {
             {"in_band_without_evidence", c.in_band},
             {"diverged", c.diverged}}}};
 }
-nlohmann::json status_counts(const region::StatusCounts& c) {
+nlohmann::json status_counts(const basin::StatusCounts& c) {
   return {
       {"settled", c.settled}, {"not_settled", c.not_settled}, {"diverged", c.diverged}, {"not_inferred", c.unknown}};
 }
@@ -43,7 +43,7 @@ nlohmann::json map_json(const Map& m, const char* role) {
                       {"runs", m.runs},
                       {"wall_time", m.wall_time},
                       {"inferred", m.inferred},
-                      {"refinement_saving", region::refinement_saving(m)},
+                      {"refinement_saving", basin::refinement_saving(m)},
                       {"inference_check",
                        {{"rounds", m.check.rounds},
                         {"samples", m.check.samples},
@@ -61,7 +61,7 @@ nlohmann::json map_json(const Map& m, const char* role) {
                       {"clamp_active_not_converging", m.clamp_active_not_converging},
                       {"settling_time_1mm", quantiles_json(m.settling_time_1mm)},
                       {"peak_tension", quantiles_json(m.peak_tension)}};
-  if (m.over == region::Over::Starts)
+  if (m.over == basin::Over::Starts)
     j["local_decay"] = {
         {"available", m.local.available},
         {"linearisation", mskstab::to_string(m.local.linear)},
@@ -74,7 +74,7 @@ nlohmann::json map_json(const Map& m, const char* role) {
 }
 
 void cells_rows(Csv& csv, const Map& m, const std::string& role) {
-  for (const region::Cell& c : m.cells)
+  for (const basin::Cell& c : m.cells)
     csv.row(std::vector<CsvCell>{
         m.delay, role, c.x[0], c.x[1], std::string(mskstab::to_string(c.convergence)),
         std::string(c.simulated ? mskstab::to_string(c.why) : "not simulated"),
@@ -88,7 +88,7 @@ void cells_rows(Csv& csv, const Map& m, const std::string& role) {
 
 }  // namespace
 
-Csv basin_csv(const region::DelaySweep& d) {
+Csv basin_csv(const basin::DelaySweep& d) {
   Csv csv({"delay [s]", "map", "x [m]", "y [m]", "convergence", "why_not_converged", "evidence", "status_at_t_final",
            "simulated [1]", "checked [1]", "horizon [s]", "t_s [s]", "t_s_1mm [s]", "t_s_5mm [s]", "peak_tension [N]",
            "clamp_active_fraction [1]", "final_error [m]", "lk [1]"});
@@ -97,9 +97,9 @@ Csv basin_csv(const region::DelaySweep& d) {
   return csv;
 }
 
-nlohmann::json basin_summary(const region::BasinAnalysis& a) {
-  const region::RegionOptions& o = a.options;
-  const region::DelaySweep& d = a.sweep;
+nlohmann::json basin_summary(const basin::BasinAnalysis& a) {
+  const basin::BasinOptions& o = a.options;
+  const basin::DelaySweep& d = a.sweep;
   nlohmann::json s;
   s["controller"] = mskstab::to_string(a.kind);
   s["gains"] = {{"Kp", matrix(a.gains.kp)}, {"Kv", matrix(a.gains.kv)}, {"gamma", a.gamma}};
@@ -131,8 +131,8 @@ nlohmann::json basin_summary(const region::BasinAnalysis& a) {
       {"region", d.region_radius > 0 ? "disc around the fixed end" : "whole grid"},
       {"bisection_simulations", d.bisection_simulations}};
   if (a.gains_map) {
-    const region::GainMap& g = *a.gains_map;
-    const region::GainTally t = region::tally(g);
+    const basin::GainMap& g = *a.gains_map;
+    const basin::GainTally t = basin::tally(g);
     s["gain_map"] = {{"axes", mskstab::to_string(g.axes)},
                      {"delay", g.delay},
                      {"points", g.cells.size()},
@@ -154,7 +154,7 @@ nlohmann::json basin_summary(const region::BasinAnalysis& a) {
   return s;
 }
 
-nlohmann::json write_basin(const fs::path& dir, const region::BasinAnalysis& a, const Figures& figures) {
+nlohmann::json write_basin(const fs::path& dir, const basin::BasinAnalysis& a, const Figures& figures) {
   ensure_directory(dir);
   basin_csv(a.sweep).write(dir / "basin.csv");
   Csv delays({"delay [s]",
@@ -204,12 +204,12 @@ nlohmann::json write_basin(const fs::path& dir, const region::BasinAnalysis& a, 
   for (const Map& m : a.sweep.bisection) delay_row(m, "bisection");
   delays.write(dir / "delays.csv");
   if (a.gains_map) {
-    const region::GainMap& g = *a.gains_map;
-    const bool kv = g.axes == region::GainAxes::KpKv;
+    const basin::GainMap& g = *a.gains_map;
+    const bool kv = g.axes == basin::GainAxes::KpKv;
     Csv gains({"kp [N/m]", kv ? "kv [N s/m]" : "gamma [N]", "points", "converged", "slow", "not_converged", "diverged",
                "converging_share [1]", "all_converge_radius [m]", "settled_share [1]", "simulations",
                "linear_stable [1]", "spectral_abscissa [1/s]", "lk_target [1]", "controller_exists [1]"});
-    for (const region::GainCell& c : g.cells) {
+    for (const basin::GainCell& c : g.cells) {
       const double verdict = c.linear == stability::Verdict::Stable     ? 1.0
                              : c.linear == stability::Verdict::Unstable ? 0.0
                                                                         : std::nan("");

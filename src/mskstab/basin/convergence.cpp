@@ -1,4 +1,4 @@
-#include "mskstab/region/convergence.hpp"
+#include "mskstab/basin/convergence.hpp"
 
 #include <algorithm>
 #include <chrono>
@@ -16,40 +16,37 @@
 #include "mskstab/stability/lk_conditions.hpp"
 #include "mskstab/stability/maps.hpp"
 
-namespace mskstab::region {
+namespace mskstab::basin {
 
 using simulation::Status;
 
-void RegionOptions::validate() const {
-  validate_fields(*this, "basin");
-  require(min_spacing <= grid_spacing,
-          "Invalid basin: basin.min_spacing = {} m; it must not exceed basin.grid_spacing = {} m.", min_spacing,
-          grid_spacing);
+void BasinOptions::validate() const {
+  validate_fields(*this);
+  require_field(min_spacing <= grid_spacing, "min_spacing", " = {} m; it must not exceed grid_spacing = {} m.",
+                min_spacing, grid_spacing);
   const double ratio = grid_spacing / min_spacing, k = std::round(std::log2(ratio));
-  require(k <= 10 && std::abs(ratio - std::exp2(k)) <= 1e-9 * ratio,
-          "Invalid basin: basin.grid_spacing / basin.min_spacing = {} / {} = {}; it must be a power of 2 "
-          "(1, 2, 4, ..., 1024).",
-          grid_spacing, min_spacing, ratio);
-  require(max_horizon >= t_final,
-          "Invalid basin: basin.max_horizon = {} s; it must not be less than basin.t_final = {} s.", max_horizon,
-          t_final);
+  require_field(k <= 10 && std::abs(ratio - std::exp2(k)) <= 1e-9 * ratio, "min_spacing",
+                " = {} m; grid_spacing / min_spacing = {} / {} = {} must be a power of 2 (1, 2, 4, ..., 1024).",
+                min_spacing, grid_spacing, min_spacing, ratio);
+  require_field(max_horizon >= t_final, "max_horizon", " = {} s; it must not be less than t_final = {} s.", max_horizon,
+                t_final);
 }
 
-int RegionOptions::levels() const { return static_cast<int>(std::round(std::log2(grid_spacing / min_spacing))); }
+int BasinOptions::levels() const { return static_cast<int>(std::round(std::log2(grid_spacing / min_spacing))); }
 
-std::vector<double> RegionOptions::delays(double configured) const {
+std::vector<double> BasinOptions::delays(double configured) const {
   if (delay_points == 0) return {configured};
-  if (delay_points == 1) return {delay_min};
-  return stability::linspace(delay_min, delay_max, delay_points);
+  if (delay_points == 1) return {delay_range.min};
+  return stability::linspace(delay_range.min, delay_range.max, delay_points);
 }
 
-int RegionOptions::kept_maps() const {
+int BasinOptions::kept_maps() const {
   if (delay_points <= 1) return 1;
-  const double gap = (delay_max - delay_min) / (delay_points - 1);  // the bisection halves one gap
+  const double gap = (delay_range.max - delay_range.min) / (delay_points - 1);  // the bisection halves one gap
   return delay_points + std::max(0, static_cast<int>(std::ceil(std::log2(gap / margin_resolution))));
 }
 
-std::vector<double> RegionOptions::horizons() const {
+std::vector<double> BasinOptions::horizons() const {
   std::vector<double> h{t_final};
   while (h.back() < max_horizon) h.push_back(std::min(2 * h.back(), max_horizon));
   return h;
@@ -89,12 +86,12 @@ namespace {
 
 // The setup a cell's run uses: the map's dopri5 tolerance, and an RK4 step that fits the delay
 // (unused by dopri5, but checked against the delay).
-scenario::Setup map_setup(const scenario::Setup& setup, const RegionOptions& o) {
+scenario::Setup map_setup(const scenario::Setup& setup, const BasinOptions& o) {
   scenario::Setup s = setup;
-  s.solver.dde.method = simulation::Method::Dopri5;
-  s.solver.dde.abs_tol = s.solver.dde.rel_tol = o.tolerance;
-  s.task.t_final = o.t_final;
-  if (s.controller.delay > 0) s.solver.dde.step = std::min(s.solver.dde.step, s.controller.delay);
+  s.solver.method = simulation::Method::Dopri5;
+  s.solver.abs_tol = s.solver.rel_tol = o.tolerance;
+  s.scenario.t_final = o.t_final;
+  if (s.controller.delay > 0) s.solver.step = std::min(s.solver.step, s.controller.delay);
   return s;
 }
 
@@ -224,7 +221,7 @@ struct Block {
 
 class MapBuilder {
  public:
-  MapBuilder(const scenario::Setup& setup, const RegionOptions& o, const stability::RootOptions& roots,
+  MapBuilder(const scenario::Setup& setup, const BasinOptions& o, const stability::RootOptions& roots,
              const sweep::SweepOptions& sweep)
       : setup_(map_setup(setup, o)),
         o_(o),
@@ -234,7 +231,7 @@ class MapBuilder {
         base_(scenario::build_scenario(setup_, model_)),
         horizons_(o.horizons()) {
     const auto& arm = setup_.arm;
-    stability::require_grid(arm, o.min_spacing, "basin.min_spacing");
+    stability::require_grid(arm, o.min_spacing, "min_spacing");
     lattice_ = {o.min_spacing, static_cast<int>(std::floor((arm.L1 + arm.L2) / o.min_spacing))};
     const std::size_t size = std::size_t(lattice_.side()) * std::size_t(lattice_.side());
     node_.assign(size, Node::Outside);
@@ -245,7 +242,7 @@ class MapBuilder {
     clamp_active_.assign(size, 0);
     // The nodes in the workspace: the lk-map grid of the finest spacing.
     for (const stability::WorkspacePoint& p :
-         stability::workspace_grid(arm, o.min_spacing, o.singular_band, setup_.task.branch)) {
+         stability::workspace_grid(arm, o.min_spacing, o.singular_band, setup_.scenario.branch)) {
       if (o.over == Over::Targets && !controller_exists(p.x)) {
         ++excluded_;
         continue;
@@ -265,13 +262,13 @@ class MapBuilder {
     for (int j = -m * S; j <= m * S; j += S)
       for (int i = -m * S; i <= m * S; i += S)
         if (valid(i, j)) first.push_back(lattice_.index(i, j));
-    require(!first.empty(),
-            "Invalid basin: basin.grid_spacing = {} m gives no grid point in the workspace outside the singular band "
-            "basin.singular_band = {}; make it smaller.",
-            o_.grid_spacing, o_.singular_band);
+    require_field(!first.empty(), "grid_spacing",
+                  " = {} m gives no grid point in the workspace outside the singular band singular_band = {}; make it "
+                  "smaller.",
+                  o_.grid_spacing, o_.singular_band);
     // The fixed end is an equilibrium (over starts) or the start itself (over targets): a node there
     // answers unlike its neighbours where the target is unstable, and is always simulated.
-    const Vec2 end = (o_.over == Over::Starts ? setup_.task.x_d : setup_.task.x0) / o_.min_spacing;
+    const Vec2 end = (o_.over == Over::Starts ? setup_.scenario.x_d : setup_.scenario.x0) / o_.min_spacing;
     const Vec2 node = end.array().round();
     if ((end - node).norm() < 1e-9 && valid(int(node[0]), int(node[1])))
       first.push_back(lattice_.index(int(node[0]), int(node[1])));
@@ -294,7 +291,7 @@ class MapBuilder {
   // within a factor kMarginal of the band may have neighbours of the other status inside the cell.
   static constexpr double kMarginal = 4;
   bool marginal(const Cell& c) const {
-    const double eps = setup_.solver.settle_eps;
+    const double eps = setup_.scenario.settle_eps;
     return c.status != Status::Diverged && c.final_error > eps / kMarginal && c.final_error < eps * kMarginal;
   }
   // A corner settling within late_fraction t_final of t_final (at t_final, or in the verdict's run)
@@ -468,7 +465,7 @@ class MapBuilder {
     nodes.erase(std::remove_if(nodes.begin(), nodes.end(), [&](std::size_t k) { return node_[k] == Node::Simulated; }),
                 nodes.end());
     if (nodes.empty()) return;
-    const double T = setup_.controller.delay, eps = setup_.solver.settle_eps;
+    const double T = setup_.controller.delay, eps = setup_.scenario.settle_eps;
     // Over targets, each target has its own linearisation.
     std::vector<unsigned char> local(nodes.size(), local_.available);
     if (o_.over == Over::Targets)
@@ -546,7 +543,7 @@ class MapBuilder {
   // has no controller (12)-(13): it is left out of a map over targets, and counted.
   bool controller_exists(const Vec2& x_d) const {
     try {
-      control::make_controller(model_, setup_.controller, x_d, setup_.task.branch);
+      control::make_controller(model_, setup_.controller, x_d, setup_.scenario.branch);
       return true;
     } catch (const InputError&) { return false; }
   }
@@ -563,7 +560,7 @@ class MapBuilder {
     Map map;
     map.over = o_.over;
     map.delay = setup_.controller.delay;
-    map.fixed_end = o_.over == Over::Starts ? setup_.task.x_d : setup_.task.x0;
+    map.fixed_end = o_.over == Over::Starts ? setup_.scenario.x_d : setup_.scenario.x0;
     map.spacing = o_.min_spacing;
     map.t_final = o_.t_final;
     map.max_horizon = o_.max_horizon;
@@ -629,7 +626,7 @@ class MapBuilder {
   }
 
   scenario::Setup setup_;
-  RegionOptions o_;
+  BasinOptions o_;
   stability::RootOptions roots_;
   sweep::SweepOptions sweep_;
   model::ArmModel model_;
@@ -655,10 +652,9 @@ bool Map::all_converge_within(double radius) const {
   return !all_converge_radius || *all_converge_radius > radius;
 }
 
-simulation::Scenario cell_scenario(const scenario::Setup& setup, const RegionOptions& o, const Vec2& x,
-                                   double horizon) {
+simulation::Scenario cell_scenario(const scenario::Setup& setup, const BasinOptions& o, const Vec2& x, double horizon) {
   scenario::Setup s = map_setup(setup, o);
-  if (horizon > 0) s.task.t_final = horizon;
+  if (horizon > 0) s.scenario.t_final = horizon;
   if (o.over == Over::Starts)
     s.set_start(x);
   else
@@ -666,7 +662,7 @@ simulation::Scenario cell_scenario(const scenario::Setup& setup, const RegionOpt
   return scenario::build_scenario(s);
 }
 
-Map convergence_map(const scenario::Setup& setup, const RegionOptions& options, const stability::RootOptions& roots,
+Map convergence_map(const scenario::Setup& setup, const BasinOptions& options, const stability::RootOptions& roots,
                     const sweep::SweepOptions& sweep) {
   options.validate();
   const auto t0 = std::chrono::steady_clock::now();
@@ -675,7 +671,7 @@ Map convergence_map(const scenario::Setup& setup, const RegionOptions& options, 
   return m;
 }
 
-DelaySweep delay_sweep(const scenario::Setup& setup, const RegionOptions& o, const stability::RootOptions& roots,
+DelaySweep delay_sweep(const scenario::Setup& setup, const BasinOptions& o, const stability::RootOptions& roots,
                        const sweep::SweepOptions& sweep) {
   o.validate();
   DelaySweep d;
@@ -717,20 +713,18 @@ DelaySweep delay_sweep(const scenario::Setup& setup, const RegionOptions& o, con
 
 namespace {
 
-void require_gain_map(const scenario::Setup& setup, const RegionOptions& o) {
+void require_gain_map(const scenario::Setup& setup, const BasinOptions& o) {
   const control::ControllerKind kind = setup.controller.kind;
-  require(control::has_feedback(kind),
-          "Invalid basin: basin.gain_points = {} asks for a gain map, which needs a feedback controller; "
-          "controller.type = {}.",
-          o.gain_points, mskstab::to_string(kind));
-  require(o.gain_axes == GainAxes::KpKv || control::has_feedforward(kind),
-          "Invalid basin: basin.gain_axes = kp-gamma needs a feedforward; controller.type = {}.",
-          mskstab::to_string(kind));
+  require_field(control::has_feedback(kind), "gain_points",
+                " = {} asks for a gain map, which needs a feedback controller; controller.kind = {}.", o.gain_points,
+                mskstab::to_string(kind));
+  require_field(o.gain_axes == GainAxes::KpKv || control::has_feedforward(kind), "gain_axes",
+                " = kp-gamma needs a feedforward; controller.kind = {}.", mskstab::to_string(kind));
 }
 
 }  // namespace
 
-GainMap gain_map(const scenario::Setup& setup, const RegionOptions& o, const stability::RootOptions& roots,
+GainMap gain_map(const scenario::Setup& setup, const BasinOptions& o, const stability::RootOptions& roots,
                  const sweep::SweepOptions& sweep) {
   setup.validate();
   o.validate();
@@ -741,14 +735,15 @@ GainMap gain_map(const scenario::Setup& setup, const RegionOptions& o, const sta
   g.axes = o.gain_axes;
   g.delay = setup.controller.delay;
   g.grid_spacing = o.gain_grid_spacing;
-  g.kps = stability::linspace(o.kp_min, o.kp_max, std::max(o.gain_points, 2));
-  g.seconds = o.gain_axes == GainAxes::KpKv ? stability::linspace(o.kv_min, o.kv_max, std::max(o.gain_points, 2))
-                                            : stability::linspace(o.gamma_min, o.gamma_max, std::max(o.gain_points, 2));
-  RegionOptions each = o;
+  g.kps = stability::linspace(o.kp_range.min, o.kp_range.max, std::max(o.gain_points, 2));
+  g.seconds = o.gain_axes == GainAxes::KpKv
+                  ? stability::linspace(o.kv_range.min, o.kv_range.max, std::max(o.gain_points, 2))
+                  : stability::linspace(o.gamma_range.min, o.gamma_range.max, std::max(o.gain_points, 2));
+  BasinOptions each = o;
   each.over = Over::Starts;
   each.grid_spacing = each.min_spacing = o.gain_grid_spacing;
   const model::ArmModel model = scenario::build_model(setup);
-  const Vec2 theta_d = model::inverse_kinematics(model.arm, setup.task.x_d, setup.task.branch, "scenario.x_d");
+  const Vec2 theta_d = scenario::target_angles(setup);
   for (double second : g.seconds)
     for (double kp : g.kps) {
       scenario::Setup s = setup;
@@ -804,7 +799,7 @@ GainTally tally(const GainMap& map) {
   return t;
 }
 
-BasinAnalysis basin_analysis(const scenario::Setup& setup, const RegionOptions& o, const stability::RootOptions& roots,
+BasinAnalysis basin_analysis(const scenario::Setup& setup, const BasinOptions& o, const stability::RootOptions& roots,
                              const sweep::SweepOptions& sweep) {
   using clock = std::chrono::steady_clock;
   const auto t0 = clock::now();
@@ -816,11 +811,11 @@ BasinAnalysis basin_analysis(const scenario::Setup& setup, const RegionOptions& 
   a.kind = setup.controller.kind;
   a.gains = setup.controller.feedback_gains();
   a.gamma = a.kind == control::ControllerKind::Fb ? 0.0 : setup.controller.gains().gamma;
-  a.x0 = setup.task.x0;
-  a.x_d = setup.task.x_d;
+  a.x0 = setup.scenario.x0;
+  a.x_d = setup.scenario.x_d;
   a.delay = setup.controller.delay;
   a.t_final = o.t_final;
-  a.settle_eps = setup.solver.settle_eps;
+  a.settle_eps = setup.scenario.settle_eps;
   a.options = o;
   sweep::SweepOptions s = sweep.label.empty() ? sweep::labelled(sweep, "basin") : sweep;
   a.sweep = delay_sweep(setup, o, roots, s);
@@ -857,4 +852,4 @@ double refinement_saving(const Map& map) {
   return map.cells.empty() ? 0.0 : 1.0 - double(map.simulations) / double(map.cells.size());
 }
 
-}  // namespace mskstab::region
+}  // namespace mskstab::basin

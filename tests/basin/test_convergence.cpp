@@ -1,4 +1,4 @@
-#include "mskstab/region/convergence.hpp"
+#include "mskstab/basin/convergence.hpp"
 
 #include <random>
 
@@ -6,23 +6,23 @@
 
 #include "../helpers.hpp"
 
-namespace mskstab::region {
+namespace mskstab::basin {
 namespace {
 
 using simulation::Status;
 
-RegionOptions coarse(double grid, double min) {
-  RegionOptions o;
+BasinOptions coarse(double grid, double min) {
+  BasinOptions o;
   o.grid_spacing = grid;
   o.min_spacing = min;
   return o;
 }
 
 // The coarse 80/40 mm map over `points` delays in [lo, hi], margin bisected to `resolution`.
-RegionOptions swept(double lo, double hi, int points, double resolution) {
-  RegionOptions o = coarse(0.08, 0.04);
-  o.delay_min = lo;
-  o.delay_max = hi;
+BasinOptions swept(double lo, double hi, int points, double resolution) {
+  BasinOptions o = coarse(0.08, 0.04);
+  o.delay_range.min = lo;
+  o.delay_range.max = hi;
   o.delay_points = points;
   o.margin_resolution = resolution;
   return o;
@@ -53,7 +53,7 @@ void expect_same_cells(const Map& a, const Map& b) {
 TEST(ConvergenceMap, ACellIsTheDirectSimulationOfItsScenario) {
   const scenario::Setup setup = scenario::paper_setup();
   for (Over over : {Over::Starts, Over::Targets}) {
-    RegionOptions o = coarse(0.08, 0.04);
+    BasinOptions o = coarse(0.08, 0.04);
     o.over = over;
     const Map m = convergence_map(setup, o, {}, {.threads = 2});
     ASSERT_GT(m.simulations, 20u);
@@ -78,7 +78,7 @@ TEST(ConvergenceMap, ACellIsTheDirectSimulationOfItsScenario) {
 // Each run writes its own slot: one thread or several give the same map, bit for bit.
 TEST(ConvergenceMap, DoesNotDependOnTheNumberOfThreads) {
   const scenario::Setup setup = scenario::paper_setup();
-  const RegionOptions o = coarse(0.04, 0.02);
+  const BasinOptions o = coarse(0.04, 0.02);
   expect_same_cells(convergence_map(setup, o, {}, {.threads = 1}), convergence_map(setup, o, {}, {.threads = 3}));
 }
 
@@ -150,7 +150,7 @@ TEST(ConvergenceMap, TheInferenceCheckFindsAndRefinesWhatTheRulesMiss) {
            (m.cells[k].status_known && settled(m.cells[k]) != settled(full.cells[k]));
     return n;
   };
-  RegionOptions plain = coarse(0.08, 0.01);
+  BasinOptions plain = coarse(0.08, 0.01);
   plain.late_fraction = 0;
   plain.entry_angle = 180;
   plain.check_samples = 0;
@@ -209,7 +209,7 @@ TEST(ConvergenceMap, VerdictsOfKnownStarts) {
   const scenario::Setup paper = scenario::paper_setup();
   // The paper's FB+FF: v_d > 0, the linearisation is certified stable, so a start in the band is
   // converged by the local decay.
-  RegionOptions o = coarse(0.04, 0.04);
+  BasinOptions o = coarse(0.04, 0.04);
   {
     const Map m = convergence_map(scenario::Setup(paper).set_delay(0.3), o, {}, {.threads = 2});
     EXPECT_TRUE(m.local.available);
@@ -254,7 +254,7 @@ TEST(ConvergenceMap, VerdictsOfKnownStarts) {
     EXPECT_FALSE(unclamped.local.clamp_at_target);
     EXPECT_EQ(unclamped.local.linear, stability::Verdict::Unstable);
     for (const Cell& c : unclamped.cells)
-      if (converges(c.convergence)) { EXPECT_LT((c.x - s.task.x_d).norm(), 1e-12) << c.x.transpose(); }
+      if (converges(c.convergence)) { EXPECT_LT((c.x - s.scenario.x_d).norm(), 1e-12) << c.x.transpose(); }
     // At 0.45 s the mean-gain picture is still stable (its margin is 0.472 s) but the small-gain
     // test fails: no local evidence, so converging starts must show it by going deep into the band.
     s.controller.clamp = true;
@@ -286,8 +286,8 @@ TEST(ConvergenceMap, VerdictsOfKnownStarts) {
 }
 
 // The horizons of a start's runs double from t_final up to max_horizon.
-TEST(RegionOptions, HorizonsDoubleUpToTheMaximum) {
-  RegionOptions o;
+TEST(BasinOptions, HorizonsDoubleUpToTheMaximum) {
+  BasinOptions o;
   EXPECT_EQ(o.horizons(), (std::vector<double>{5, 10, 20, 40}));
   o.max_horizon = 30;
   EXPECT_EQ(o.horizons(), (std::vector<double>{5, 10, 20, 30}));
@@ -299,7 +299,7 @@ TEST(RegionOptions, HorizonsDoubleUpToTheMaximum) {
 // and t_s(1 mm) to 1 ms.
 TEST(ConvergenceMap, StatusAndSettlingTimeHoldAgainstATightRun) {
   const scenario::Setup setup = scenario::paper_setup();
-  RegionOptions map = coarse(0.02, 0.02), tight = map;
+  BasinOptions map = coarse(0.02, 0.02), tight = map;
   tight.tolerance = 1e-10;
   std::mt19937 rng(7);
   std::uniform_real_distribution<double> u(-0.55, 0.55);
@@ -309,7 +309,7 @@ TEST(ConvergenceMap, StatusAndSettlingTimeHoldAgainstATightRun) {
     const Vec2 x(u(rng), u(rng));
     const double r = x.norm();
     if (!(r > 0.09 && r < 0.54)) continue;
-    const Vec2 th = model::inverse_kinematics(setup.arm, x, setup.task.branch);
+    const Vec2 th = model::inverse_kinematics(setup.arm, x, setup.scenario.branch);
     if (std::abs(std::sin(th[1])) < map.singular_band) continue;
     const auto a = simulation::simulate(cell_scenario(setup, map, x));
     const auto b = simulation::simulate(cell_scenario(setup, tight, x));
@@ -328,7 +328,7 @@ TEST(DelaySweep, TheRegionalMarginSeparatesAllConvergingFromNot) {
   // FB: every start converges at 0.3 s, none at 0.7 s (the clamped arm's half-gain margin is 0.47 s).
   scenario::Setup setup = scenario::paper_setup();
   setup.set_controller(control::ControllerKind::Fb);
-  RegionOptions o = swept(0.1, 0.7, 4, 0.05);
+  BasinOptions o = swept(0.1, 0.7, 4, 0.05);
   o.max_horizon = 20;
   const DelaySweep d = delay_sweep(setup, o, {}, {.threads = 2});
   ASSERT_EQ(d.maps.size(), 4u);
@@ -349,7 +349,7 @@ TEST(DelaySweep, TheRegionalMarginSeparatesAllConvergingFromNot) {
   EXPECT_EQ(sims, d.bisection_simulations);
   EXPECT_TRUE(convergence_map(setup.set_delay(T), o, {}, {.threads = 2}).all_converge_within(0));
   // One delay: no margin is looked for.
-  RegionOptions one = o;
+  BasinOptions one = o;
   one.delay_points = 0;
   const DelaySweep single = delay_sweep(setup, one, {}, {.threads = 2});
   EXPECT_FALSE(single.swept);
@@ -379,25 +379,26 @@ TEST(GainMap, TallyCountsTheThreeAnswersAndTheirDisagreements) {
   EXPECT_EQ(t.stable_where_some_fail, 1u);
 }
 
-TEST(RegionOptions, BadInputNamesTheKey) {
+TEST(BasinOptions, BadInputNamesTheKey) {
   const scenario::Setup setup = scenario::paper_setup();
-  test::ExpectInputError([&] { convergence_map(setup, coarse(0.01, 0.02)); }, {"basin.min_spacing", "must not exceed"});
+  test::ExpectInputError([&] { convergence_map(setup, coarse(0.01, 0.02)); },
+                         {"min_spacing = 0.02 m", "must not exceed"});
   test::ExpectInputError([&] { convergence_map(setup, coarse(0.03, 0.02)); }, {"power of 2"});
-  test::ExpectInputError([&] { convergence_map(setup, coarse(2.0, 2.0)); }, {"basin.grid_spacing", "no grid point"});
-  RegionOptions o;
-  o.delay_min = 0.5;
-  o.delay_max = 0.2;
-  test::ExpectInputError([&] { o.validate(); }, {"basin.delay_range"});
-  o = RegionOptions{};
+  test::ExpectInputError([&] { convergence_map(setup, coarse(2.0, 2.0)); }, {"grid_spacing = 2 m", "no grid point"});
+  BasinOptions o;
+  o.delay_range.min = 0.5;
+  o.delay_range.max = 0.2;
+  test::ExpectInputError([&] { o.validate(); }, {"delay_range = [0.5, 0.2]"});
+  o = BasinOptions{};
   o.tolerance = 0;
-  test::ExpectInputError([&] { o.validate(); }, {"basin.tolerance"});
-  o = RegionOptions{};
+  test::ExpectInputError([&] { o.validate(); }, {"tolerance = 0"});
+  o = BasinOptions{};
   o.max_horizon = 4;
-  test::ExpectInputError([&] { o.validate(); }, {"basin.max_horizon = 4 s", "basin.t_final = 5 s"});
-  o = RegionOptions{};
+  test::ExpectInputError([&] { o.validate(); }, {"max_horizon = 4 s", "t_final = 5 s"});
+  o = BasinOptions{};
   o.entry_angle = 200;
-  test::ExpectInputError([&] { o.validate(); }, {"basin.entry_angle"});
+  test::ExpectInputError([&] { o.validate(); }, {"entry_angle = 200"});
 }
 
 }  // namespace
-}  // namespace mskstab::region
+}  // namespace mskstab::basin

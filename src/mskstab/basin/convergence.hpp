@@ -39,35 +39,35 @@
 #include "mskstab/stability/roots.hpp"
 #include "mskstab/sweep/sweep.hpp"
 
-namespace mskstab::region {
+namespace mskstab::basin {
 
 enum class Over { Starts, Targets };
 enum class GainAxes { KpKv, KpGamma };
 
 // The [basin] keys.
-struct RegionOptions {
-  Over over = Over::Starts;     // a map over start points (to scenario.x_d) or over targets (from scenario.x0)
-  double grid_spacing = 0.02;   // first grid of the map [m]
-  double min_spacing = 0.005;   // refinement down to this spacing; grid_spacing / min_spacing = 2^k [m]
-  double singular_band = 0.05;  // skip points with |sin theta2| below this (as analysis.singular_band)
-  double tolerance = 1e-5;      // dopri5 absolute and relative tolerance of every run of a map
-  double t_final = 5.0;         // horizon of the status "settled by t_final" [s]
-  double max_horizon = 40.0;    // runs without a verdict at t_final are run again up to this [s], >= t_final
-  double late_fraction = 0.2;   // refine around corners settling within this fraction of t_final of t_final
-  double entry_angle = 45;      // refine where converging corners enter the band this far apart [deg]
-  int check_samples = 200;      // inferred nodes simulated per round of the inference check; 0 = no check
-  int check_seed = 1;           // seed of the check's samples
-  double delay_min = 0.1, delay_max = 1.2;  // delays of the sweep [s]
-  int delay_points = 12;                    // delays in [delay_min, delay_max]; 0 = only controller.delay
-  double margin_resolution = 0.005;         // bisection resolution of the regional delay margin [s]
-  double region_radius = 0;                 // region of the regional margin: disc around the target; 0 = whole grid [m]
+struct BasinOptions {
+  Over over = Over::Starts;          // a map over start points (to scenario.x_d) or over targets (from scenario.x0)
+  double grid_spacing = 0.02;        // first grid of the map [m]
+  double min_spacing = 0.005;        // refinement down to this spacing; grid_spacing / min_spacing = 2^k [m]
+  double singular_band = 0.05;       // skip points with |sin theta2| below this (as analysis.singular_band)
+  double tolerance = 1e-5;           // dopri5 absolute and relative tolerance of every run of a map
+  double t_final = 5.0;              // horizon of the status "settled by t_final" [s]
+  double max_horizon = 40.0;         // runs without a verdict at t_final are run again up to this [s], >= t_final
+  double late_fraction = 0.2;        // refine around corners settling within this fraction of t_final of t_final
+  double entry_angle = 45;           // refine where converging corners enter the band this far apart [deg]
+  int check_samples = 200;           // inferred nodes simulated per round of the inference check; 0 = no check
+  int check_seed = 1;                // seed of the check's samples
+  Range delay_range{0.1, 1.2};       // delays of the sweep [s]
+  int delay_points = 12;             // delays in delay_range; 0 = only controller.delay
+  double margin_resolution = 0.005;  // bisection resolution of the regional delay margin [s]
+  double region_radius = 0;          // region of the regional margin: disc around the target; 0 = whole grid [m]
   // The gain map (the nonlinear counterpart of `chart`): a start-point map at every gain pair.
   int gain_points = 0;  // points per gain axis; 0 = no gain map
   GainAxes gain_axes = GainAxes::KpKv;
-  double gain_grid_spacing = 0.04;         // start grid of each map of the gain map (not refined) [m]
-  double kp_min = 2, kp_max = 100;         // [N/m]
-  double kv_min = 0.5, kv_max = 20;        // [N s/m]
-  double gamma_min = 20, gamma_max = 400;  // [N]
+  double gain_grid_spacing = 0.04;  // start grid of each map of the gain map (not refined) [m]
+  Range kp_range{2, 100};           // [N/m]
+  Range kv_range{0.5, 20};          // [N s/m]
+  Range gamma_range{20, 400};       // [N]
 
   void validate() const;  // messages name the basin.* key
   int levels() const;     // k with grid_spacing = 2^k min_spacing
@@ -99,7 +99,7 @@ struct RegionOptions {
     a.integer("check_samples", check_samples,
               {"", closed(0, 1e6), "inferred nodes simulated per round of the inference check; 0 = no check"});
     a.integer("check_seed", check_seed, {"", closed(0, 2147483647), "seed of the inference check's samples"});
-    a.range("delay_range", delay_min, delay_max, {"s", non_negative(), "delays of the delay sweep"});
+    a.range("delay_range", delay_range, {"s", non_negative(), "delays of the delay sweep"});
     a.integer("delay_points", delay_points,
               {"", closed(0, 1000), "delays evenly spaced in delay_range; 0 = only controller.delay"});
     a.number("margin_resolution", margin_resolution,
@@ -112,15 +112,15 @@ struct RegionOptions {
     a.choice("gain_axes", gain_axes,
              {"", {}, "\"kp-kv\" (Kp = kp I, Kv = kv I) or \"kp-gamma\" (kv as configured; FB+FF only)"});
     a.number("gain_grid_spacing", gain_grid_spacing, {"m", positive(), "start grid of each map of the gain map"});
-    a.range("kp_range", kp_min, kp_max, {"N/m", open_closed(0, control::kMaxKp), "kp axis of the gain map"});
-    a.range("kv_range", kv_min, kv_max,
+    a.range("kp_range", kp_range, {"N/m", open_closed(0, control::kMaxKp), "kp axis of the gain map"});
+    a.range("kv_range", kv_range,
             {"N s/m", open_closed(0, control::kMaxKv), "kv axis of the gain map (gain_axes = \"kp-kv\")"});
-    a.range("gamma_range", gamma_min, gamma_max,
+    a.range("gamma_range", gamma_range,
             {"N", open_closed(0, control::kMaxForce), "gamma axis of the gain map (\"kp-gamma\")"});
   }
 };
 
-// A start's verdict, from runs up to RegionOptions::max_horizon (not from t_final alone).
+// A start's verdict, from runs up to BasinOptions::max_horizon (not from t_final alone).
 enum class Convergence {
   Converged,     // in the band (settle_eps) to stay by t_final, with evidence that it goes on to the target
   Slow,          // the same, but in the band to stay only after t_final
@@ -157,7 +157,7 @@ struct RunFacts {
   double final_error = 0;               // [m]
   double path_last_half_second = 0;     // [m]
 };
-// The verdict of a start from its run to `horizon` (the last horizon of RegionOptions::horizons()
+// The verdict of a start from its run to `horizon` (the last horizon of BasinOptions::horizons()
 // when `last`); empty when a longer run must decide. `local`: the evidence LocalDecay applies at the
 // start's target (LocalDecay::available); `delay` is the controller's.
 struct Verdict {
@@ -265,12 +265,12 @@ struct Map {
 // A map of `setup` (its controller, gains, delay, target or start) with the options' grid; `roots`
 // certifies the linearisation at the target for the evidence LocalDecay. Throws InputError naming
 // the key when the grid has no point.
-Map convergence_map(const scenario::Setup& setup, const RegionOptions& options,
-                    const stability::RootOptions& roots = {}, const sweep::SweepOptions& sweep = {});
+Map convergence_map(const scenario::Setup& setup, const BasinOptions& options, const stability::RootOptions& roots = {},
+                    const sweep::SweepOptions& sweep = {});
 
 // The simulator's scenario of one cell (as the map runs it): the setup with the cell's start or
 // target, at rest, with the map's dopri5 tolerance, run for `horizon` (0: options.t_final).
-simulation::Scenario cell_scenario(const scenario::Setup& setup, const RegionOptions& options, const Vec2& x,
+simulation::Scenario cell_scenario(const scenario::Setup& setup, const BasinOptions& options, const Vec2& x,
                                    double horizon = 0);
 
 // Maps at each delay of the options, and the regional delay margin.
@@ -295,7 +295,7 @@ struct DelaySweep {
   // with a cell of the region that does not converge; null when every map has all converge.
   const Map* ending_map() const;
 };
-DelaySweep delay_sweep(const scenario::Setup& setup, const RegionOptions& options,
+DelaySweep delay_sweep(const scenario::Setup& setup, const BasinOptions& options,
                        const stability::RootOptions& roots = {}, const sweep::SweepOptions& sweep = {});
 
 // Simulations the refinement saved: (fine-grid nodes - simulated nodes) / fine-grid nodes.
@@ -322,7 +322,7 @@ struct GainMap {
   std::vector<GainCell> cells;
   std::size_t simulations = 0, runs = 0;
 };
-GainMap gain_map(const scenario::Setup& setup, const RegionOptions& options, const stability::RootOptions& roots,
+GainMap gain_map(const scenario::Setup& setup, const BasinOptions& options, const stability::RootOptions& roots,
                  const sweep::SweepOptions& sweep = {});
 
 // How the gain map's three answers compare: gain pairs with a controller, where every start
@@ -343,7 +343,7 @@ struct BasinAnalysis {
   Vec2 x0 = Vec2::Zero(), x_d = Vec2::Zero();
   double delay = 0;  // controller.delay, the one map's delay when basin.delay_points = 0 [s]
   double t_final = 0, settle_eps = 0;
-  RegionOptions options;
+  BasinOptions options;
   DelaySweep sweep;
   std::optional<GainMap> gains_map;  // when options.gain_points > 0
   std::size_t simulations = 0;       // all nodes simulated, the bisection's and the gain map's included
@@ -353,23 +353,23 @@ struct BasinAnalysis {
   double gain_map_time = 0;          // [s]
   double wall_time = 0;              // all of it [s]
 };
-BasinAnalysis basin_analysis(const scenario::Setup& setup, const RegionOptions& options,
+BasinAnalysis basin_analysis(const scenario::Setup& setup, const BasinOptions& options,
                              const stability::RootOptions& roots, const sweep::SweepOptions& sweep = {});
 
-}  // namespace mskstab::region
+}  // namespace mskstab::basin
 
-MSKSTAB_ENUM_NAMES(mskstab::region::Over, {mskstab::region::Over::Starts, "starts"},
-                   {mskstab::region::Over::Targets, "targets"});
-MSKSTAB_ENUM_NAMES(mskstab::region::GainAxes, {mskstab::region::GainAxes::KpKv, "kp-kv"},
-                   {mskstab::region::GainAxes::KpGamma, "kp-gamma"});
-MSKSTAB_ENUM_NAMES(mskstab::region::Convergence, {mskstab::region::Convergence::Converged, "converged"},
-                   {mskstab::region::Convergence::Slow, "slow"},
-                   {mskstab::region::Convergence::NotConverged, "not_converged"});
-MSKSTAB_ENUM_NAMES(mskstab::region::NotConverged, {mskstab::region::NotConverged::None, ""},
-                   {mskstab::region::NotConverged::StillMoving, "still_moving"},
-                   {mskstab::region::NotConverged::AtRestElsewhere, "at_rest_elsewhere"},
-                   {mskstab::region::NotConverged::InBand, "in_band_without_evidence"},
-                   {mskstab::region::NotConverged::Diverged, "diverged"});
-MSKSTAB_ENUM_NAMES(mskstab::region::Evidence, {mskstab::region::Evidence::None, "none"},
-                   {mskstab::region::Evidence::LocalDecay, "local_decay"},
-                   {mskstab::region::Evidence::DeepInBand, "deep_in_band"});
+MSKSTAB_ENUM_NAMES(mskstab::basin::Over, {mskstab::basin::Over::Starts, "starts"},
+                   {mskstab::basin::Over::Targets, "targets"});
+MSKSTAB_ENUM_NAMES(mskstab::basin::GainAxes, {mskstab::basin::GainAxes::KpKv, "kp-kv"},
+                   {mskstab::basin::GainAxes::KpGamma, "kp-gamma"});
+MSKSTAB_ENUM_NAMES(mskstab::basin::Convergence, {mskstab::basin::Convergence::Converged, "converged"},
+                   {mskstab::basin::Convergence::Slow, "slow"},
+                   {mskstab::basin::Convergence::NotConverged, "not_converged"});
+MSKSTAB_ENUM_NAMES(mskstab::basin::NotConverged, {mskstab::basin::NotConverged::None, ""},
+                   {mskstab::basin::NotConverged::StillMoving, "still_moving"},
+                   {mskstab::basin::NotConverged::AtRestElsewhere, "at_rest_elsewhere"},
+                   {mskstab::basin::NotConverged::InBand, "in_band_without_evidence"},
+                   {mskstab::basin::NotConverged::Diverged, "diverged"});
+MSKSTAB_ENUM_NAMES(mskstab::basin::Evidence, {mskstab::basin::Evidence::None, "none"},
+                   {mskstab::basin::Evidence::LocalDecay, "local_decay"},
+                   {mskstab::basin::Evidence::DeepInBand, "deep_in_band"});

@@ -1,4 +1,4 @@
-#include "mskstab/io/region_output.hpp"
+#include "mskstab/io/basin_output.hpp"
 
 #include <cmath>
 
@@ -11,15 +11,15 @@ namespace {
 
 // A small delay sweep written out: one row per cell and delay, one per delay, and a summary whose
 // numbers are finite or null.
-TEST(RegionOutput, WritesTheSweepAsTablesAndASummary) {
-  region::RegionOptions o;
+TEST(BasinOutput, WritesTheSweepAsTablesAndASummary) {
+  basin::BasinOptions o;
   o.grid_spacing = 0.1;
   o.min_spacing = 0.05;
-  o.delay_min = 0.2;
-  o.delay_max = 0.9;
+  o.delay_range.min = 0.2;
+  o.delay_range.max = 0.9;
   o.delay_points = 2;
   o.margin_resolution = 0.1;
-  const region::BasinAnalysis a = region::basin_analysis(scenario::paper_setup(), o, {}, {.threads = 2});
+  const basin::BasinAnalysis a = basin::basin_analysis(scenario::paper_setup(), o, {}, {.threads = 2});
   const auto dir = test::fresh_dir("region_output");
   const nlohmann::json s = write_basin(dir, a, false);
   const auto cells = test::read_csv(dir / "basin.csv");
