@@ -32,7 +32,7 @@ nlohmann::json roots(const io::Config& c, const RunOptions& r) {
 }
 nlohmann::json chart(const io::Config& c, const RunOptions& r) {
   return within("analysis", [&] {
-    return io::write_charts(r.dir, stability::charts_analysis(c.setup, c.analysis, r.sweep), r.figures);
+    return io::write_chart(r.dir, stability::chart_analysis(c.setup, c.analysis, r.sweep), r.figures);
   });
 }
 nlohmann::json potential(const io::Config& c, const RunOptions& r) {

@@ -367,9 +367,9 @@ struct LkMapResult {
   io::Config config;
   stability::LkMapAnalysis a;
 };
-struct ChartsResult {
+struct ChartResult {
   io::Config config;
-  stability::ChartsAnalysis a;
+  stability::ChartAnalysis a;
 };
 struct PotentialResult {
   io::Config config;
@@ -522,7 +522,7 @@ configs/paper.toml documents every key with its meaning, unit and rule (Config()
       .def(
           "with_overrides",
           [](const io::Config& c, const std::vector<std::string>& overrides) {
-            return io::config_from_toml_string(io::to_toml_string(c), overrides, "<Config>");
+            return io::config_from_toml_string(io::to_toml_string(c), overrides, "<Config>", warn_renamed);
           },
           py::arg("overrides"), "A copy with the 'key=value' overrides applied (as --set), validated.")
       .def("to_toml", &io::to_toml_string, "Every key as TOML (reads back to an equal Config).")
@@ -701,7 +701,7 @@ error; bad input raises mskstab.InputError. Releases the GIL; Ctrl-C raises Keyb
           .c_str());
 
   // ---- roots
-  py::class_<RootsResult>(m, "Roots",
+  py::class_<RootsResult>(m, "RootsAnalysis",
                           "Certified characteristic roots and delay margins of the linearisation at the target.")
       .def_property_readonly(
           "verdict", [](const RootsResult& r) { return to_string(r.a.roots.verdict); },
@@ -805,7 +805,7 @@ stable_intervals (k, 2) [s], crossings (k, 2) [s, rad/s], summary (roots.json), 
           .c_str());
 
   // ---- lk-map
-  py::class_<LkMapResult>(m, "LkMap",
+  py::class_<LkMapResult>(m, "LkMapAnalysis",
                           R"(LK conditions (26)-(27) over the workspace grid, and LK-admissible diagonal gains.
 Per grid point, shape (n,): c26, c27, delta, eta [N/m], eta_over_delta [1] (nan where delta <= 0),
 max_delay [s] (inf where none binds); x, theta (n, 2) [m], [rad].
@@ -883,7 +883,7 @@ Gains: kp (nkp,) [N/m], kv (nkv,) [N s/m], lk_target, lk_workspace (nkv, nkp) bo
       py::arg("config") = py::none(), py::arg("overrides") = std::vector<std::string>{}, py::kw_only(),
       py::arg("threads") = 0, py::arg("progress") = false,
       (std::string("LK conditions (26)-(27), delta, eta and the admissible delay over the workspace grid, and the\n"
-                   "LK-admissible (kp, kv) (mskstab lk-map). Returns a mskstab.LkMap.\n") +
+                   "LK-admissible (kp, kv) (mskstab lk-map). Returns a mskstab.LkMapAnalysis.\n") +
        sweep_args + kConfigArgs)
           .c_str());
 
@@ -894,11 +894,11 @@ over T (nx,) [s] x kp (ny,) [N/m] at the configured kv; arrays of shape (ny, nx)
 [1/s] (nan where undecided), stable (1, 0, nan = undecided), lk_target and (gains only) lk_workspace
 (bool), collocation_points. 'clamp_active_at_target' (bool) and 'linearisation_describes' (str): with the
 clamp active at the target (FB: every tension zero there) the charts are of the unclamped arm.)";
-  py::class_<ChartsResult>(m, "Charts",
-                           (std::string("Stability charts of FB+FF and FB (mskstab chart).") + chart_doc).c_str())
+  py::class_<ChartResult>(m, "ChartAnalysis",
+                          (std::string("Stability charts of FB+FF and FB (mskstab chart).") + chart_doc).c_str())
       .def_property_readonly(
           "fbff",
-          [](const ChartsResult& r) {
+          [](const ChartResult& r) {
             return py::dict("gains"_a = chart_dict(r.a.fbff.gains, "kp", "kv"),
                             "delays"_a = chart_dict(r.a.fbff.delays, "T", "kp"),
                             "clamp_active_at_target"_a = r.a.fbff.clamp_active_at_target,
@@ -907,7 +907,7 @@ clamp active at the target (FB: every tension zero there) the charts are of the 
           "FB+FF charts (configured gamma).")
       .def_property_readonly(
           "fb",
-          [](const ChartsResult& r) {
+          [](const ChartResult& r) {
             return py::dict("gains"_a = chart_dict(r.a.fb.gains, "kp", "kv"),
                             "delays"_a = chart_dict(r.a.fb.delays, "T", "kp"),
                             "clamp_active_at_target"_a = r.a.fb.clamp_active_at_target,
@@ -915,13 +915,12 @@ clamp active at the target (FB: every tension zero there) the charts are of the 
           },
           "FB charts (K_ff = 0).")
       .def_property_readonly(
-          "summary", [](const ChartsResult& r) { return to_python(io::charts_summary(r.a)); },
-          "summary.json as a dict.")
-      .def_readonly("config", &ChartsResult::config, "The configuration (mskstab.Config).")
+          "summary", [](const ChartResult& r) { return to_python(io::charts_summary(r.a)); }, "summary.json as a dict.")
+      .def_readonly("config", &ChartResult::config, "The configuration (mskstab.Config).")
       .def(
           "save",
-          [](const ChartsResult& r, const fs::path& out, bool figures) {
-            save_to(out, [&](const fs::path& d) { io::write_charts(d, r.a, figures); });
+          [](const ChartResult& r, const fs::path& out, bool figures) {
+            save_to(out, [&](const fs::path& d) { io::write_chart(d, r.a, figures); });
           },
           py::arg("out"), py::arg("figures") = false,
           "Writes chart_{gains,delay}_{fbff,fb}.csv, summary.json (and PNGs) into `out`, as `mskstab chart`.");
@@ -931,20 +930,21 @@ clamp active at the target (FB: every tension zero there) the charts are of the 
         const io::Config c = make_config(config, overrides);
         const sweep::SweepOptions sw = sweep_options(threads, progress);
         return run_released([c, sw](const StopToken& stop) {
-          return ChartsResult{c, within("analysis", [&] {
-                                return stability::charts_analysis(c.setup, c.analysis, with_stop(sw, stop));
-                              })};
+          return ChartResult{c, within("analysis", [&] {
+                               return stability::chart_analysis(c.setup, c.analysis, with_stop(sw, stop));
+                             })};
         });
       },
       py::arg("config") = py::none(), py::arg("overrides") = std::vector<std::string>{}, py::kw_only(),
       py::arg("threads") = 0, py::arg("progress") = false,
       (std::string("Certified spectral abscissa over (kp, kv) and (T, kp) for FB+FF and FB, with the LK boundary\n"
-                   "(mskstab chart); analysis.chart_points per axis. Returns a mskstab.Charts.\n") +
+                   "(mskstab chart); analysis.chart_points per axis. Returns a mskstab.ChartAnalysis.\n") +
        chart_doc + "\n" + sweep_args + kConfigArgs)
           .c_str());
 
   // ---- potential
-  py::class_<PotentialResult>(m, "Potential", "Stationary points of the feedforward potential P (mskstab potential).")
+  py::class_<PotentialResult>(m, "PotentialAnalysis",
+                              "Stationary points of the feedforward potential P (mskstab potential).")
       .def_property_readonly(
           "theta1", [](const PotentialResult& r) { return array1(r.a.theta1); }, "Grid axis theta1 [rad].")
       .def_property_readonly(
@@ -977,12 +977,13 @@ clamp active at the target (FB: every tension zero there) the charts are of the 
       },
       py::arg("config") = py::none(), py::arg("overrides") = std::vector<std::string>{},
       (std::string("Every stationary point of P in the joint box, classified, and P on a grid (mskstab potential).\n"
-                   "Returns a mskstab.Potential.\n") +
+                   "Returns a mskstab.PotentialAnalysis.\n") +
        kConfigArgs)
           .c_str());
 
   py::class_<PotentialMapResult>(
-      m, "PotentialMap", "Uniqueness of P's minimum over a grid of targets, both arrangements (mskstab potential-map).")
+      m, "PotentialMapAnalysis",
+      "Uniqueness of P's minimum over a grid of targets, both arrangements (mskstab potential-map).")
       .def_property_readonly(
           "maps",
           [](const PotentialMapResult& r) {
@@ -1022,12 +1023,13 @@ clamp active at the target (FB: every tension zero there) the charts are of the 
       py::arg("config") = py::none(), py::arg("overrides") = std::vector<std::string>{}, py::kw_only(),
       py::arg("threads") = 0, py::arg("progress") = false,
       (std::string("Uniqueness of P's minimum for every target of a grid (analysis.target_grid_spacing [m]), for the\n"
-                   "default and the paper-printed arrangements. Returns a mskstab.PotentialMap.\n") +
+                   "default and the paper-printed arrangements. Returns a mskstab.PotentialMapAnalysis.\n") +
        sweep_args + kConfigArgs)
           .c_str());
 
   // ---- basin
-  py::class_<BasinResult>(m, "Basin", R"(Convergence regions of the nonlinear delayed arm by simulation (mskstab basin).
+  py::class_<BasinResult>(m, "BasinAnalysis",
+                          R"(Convergence regions of the nonlinear delayed arm by simulation (mskstab basin).
 maps: one dict per delay of the sweep (increasing): delay [s], fixed_end (2,) [m], spacing [m],
 x (n, 2) [m] (start points, or targets with basin.over = 'targets'), convergence (n,) str (the verdict:
 'converged', 'slow', 'not_converged'), why_not_converged (n,) str ('still_moving', 'at_rest_elsewhere',
@@ -1088,7 +1090,7 @@ bisection_maps: the regional margin's bisection, in the order made, as maps.)")
       py::arg("controller") = py::none(), py::arg("over") = py::none(), py::arg("threads") = 0,
       py::arg("progress") = false,
       (std::string(R"(Convergence regions by simulation over a sweep of delays ([basin] keys), with the regional delay
-margin and the optional gain map. Returns a mskstab.Basin.
+margin and the optional gain map. Returns a mskstab.BasinAnalysis.
 
     controller: 'fbff', 'ff' or 'fb'; default: controller.kind.
     over: 'starts' or 'targets'; default: basin.over.)") +
@@ -1096,7 +1098,7 @@ margin and the optional gain map. Returns a mskstab.Basin.
           .c_str());
 
   // ---- design
-  py::class_<TuneResult>(m, "Tuning", "A gain tuning (mskstab tune).")
+  py::class_<TuneResult>(m, "TuneResult", "A gain tuning (mskstab tune).")
       .def_property_readonly(
           "summary", [](const TuneResult& r) { return to_python(io::tune_json(r.r)); },
           "best.json as a dict (best gains, settling_time_1mm [s], peak_tension [N], ..., the paper's gains).")
@@ -1154,7 +1156,7 @@ margin and the optional gain map. Returns a mskstab.Basin.
       py::arg("config") = py::none(), py::arg("overrides") = std::vector<std::string>{}, py::kw_only(),
       py::arg("solver") = py::none(), py::arg("algorithm") = py::none(), py::arg("progress") = false,
       (std::string(R"(Tunes kp, kv, gamma (or the [design] variables) against the simulated settling time and peak
-tension, with the [design] constraints. Returns a mskstab.Tuning.
+tension, with the [design] constraints. Returns a mskstab.TuneResult.
 
     solver: 'nlopt' or 'ipopt'; default: design.solver.
     algorithm: NLopt global algorithm by name (e.g. 'GN_DIRECT_L'); default: design.nlopt.algorithm.
@@ -1162,7 +1164,7 @@ tension, with the [design] constraints. Returns a mskstab.Tuning.
        kConfigArgs)
           .c_str());
 
-  py::class_<ParetoResult>(m, "Pareto",
+  py::class_<ParetoResult>(m, "ParetoFront",
                            R"(Front of settling time against peak tension (mskstab pareto). Per point, shape (k,):
 peak_max [N] (the bound), kp [N/m], kv [N s/m], gamma [N], settling_time_1mm [s] (nan when not
 settled), peak_tension [N], feasible (bool).)")
@@ -1229,11 +1231,11 @@ settled), peak_tension [N], feasible (bool).)")
       py::arg("threads") = 0, py::arg("progress") = false,
       (std::string("Front of settling time against peak tension by the epsilon-constraint method, with the paper's\n"
                    "FB+FF and FF points (design.pareto_points points). With design.pareto_warm_start = false the\n"
-                   "points are solved independently, on `threads` threads. Returns a mskstab.Pareto.\n") +
+                   "points are solved independently, on `threads` threads. Returns a mskstab.ParetoFront.\n") +
        sweep_args + kConfigArgs)
           .c_str());
 
-  py::class_<ForceDesignResult>(m, "ForceDesign", "An internal-force design (mskstab design-force).")
+  py::class_<ForceDesignResult>(m, "ForceDesignResult", "An internal-force design (mskstab design-force).")
       .def_property_readonly(
           "k_e", [](const ForceDesignResult& r) { return to_python(io::matrix(r.r.design.k_e)); },
           "Designed internal-force gains, shape (6,) [N].")
@@ -1259,7 +1261,17 @@ settled), peak_tension [N], feasible (bool).)")
       },
       py::arg("config") = py::none(), py::arg("overrides") = std::vector<std::string>{},
       (std::string("Internal-force design with Ipopt: least total internal force k_e subject to v_d >= v_min and\n"
-                   "K_ff >= kappa I ([force_design]). Returns a mskstab.ForceDesign.\n") +
+                   "K_ff >= kappa I ([force_design]). Returns a mskstab.ForceDesignResult.\n") +
        kConfigArgs)
           .c_str());
+  // The 0.1 names of the result classes, for one release (docs/glossary.md).
+  m.attr("Roots") = m.attr("RootsAnalysis");
+  m.attr("LkMap") = m.attr("LkMapAnalysis");
+  m.attr("Charts") = m.attr("ChartAnalysis");
+  m.attr("Potential") = m.attr("PotentialAnalysis");
+  m.attr("PotentialMap") = m.attr("PotentialMapAnalysis");
+  m.attr("Basin") = m.attr("BasinAnalysis");
+  m.attr("Tuning") = m.attr("TuneResult");
+  m.attr("Pareto") = m.attr("ParetoFront");
+  m.attr("ForceDesign") = m.attr("ForceDesignResult");
 }

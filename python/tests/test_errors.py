@@ -205,3 +205,18 @@ def test_a_lone_surrogate_is_an_input_error():
         mskstab.simulate({"controller": {"delay": "\ud800"}})
     with pytest.raises(mskstab.InputError, match="not valid text"):
         mskstab.Config({"controller": {"\udc80": 1}})
+
+
+def test_old_keys_warn_naming_the_new_one_and_read_as_it(cli):
+    # Issue 26: a key renamed since 0.1 still reads, with a FutureWarning (Python) or a warning line
+    # on stderr (command line) that names the new key.
+    with pytest.warns(FutureWarning, match=r"controller\.type is an old name .* of controller\.kind"):
+        old = mskstab.Config(overrides=["controller.type=fb", "controller.fb.Kp=[50, 60]"])
+    assert old.to_toml() == mskstab.Config(overrides=["controller.kind=fb", "controller.fb.kp=[50, 60]"]).to_toml()
+    with pytest.warns(FutureWarning, match=r"design\.force is an old name .* of force_design"):
+        mskstab.Config({"design": {"force": {"kappa": 2.0}}})
+    r = run_cli(cli, "config", "--set", "analysis.root_count=5")
+    assert "warning: analysis.root_count is an old name (mskstab 0.1) of analysis.roots.count" in r.stderr
+    assert "\n[analysis.roots]" in r.stdout and "count = 5 " in r.stdout
+    # The result classes carry their C++ names; the 0.1 names are aliases for one release.
+    assert mskstab.Roots is mskstab.RootsAnalysis and mskstab.Basin is mskstab.BasinAnalysis

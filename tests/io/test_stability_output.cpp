@@ -85,8 +85,7 @@ TEST(StabilityOutput, RootsJsonCarriesTheCertificateAndIsConsistent) {
 }
 
 TEST(StabilityOutput, ChartSummarySaysWhatTheLinearisationDescribes) {
-  const nlohmann::json s =
-      charts_summary(stability::charts_analysis(scenario::paper_setup(), coarse(), {.threads = 2}));
+  const nlohmann::json s = charts_summary(stability::chart_analysis(scenario::paper_setup(), coarse(), {.threads = 2}));
   EXPECT_EQ(s["fbff"]["clamp_active_at_target"], false);
   EXPECT_EQ(s["fbff"]["linearisation_describes"], "arm");
   EXPECT_EQ(s["fb"]["clamp_active_at_target"], true);
@@ -96,9 +95,9 @@ TEST(StabilityOutput, ChartSummarySaysWhatTheLinearisationDescribes) {
 }
 
 TEST(StabilityOutput, ChartCsvsHoldEveryCellOfTheCharts) {
-  const stability::ChartsAnalysis a = stability::charts_analysis(scenario::paper_setup(), coarse(), {.threads = 2});
+  const stability::ChartAnalysis a = stability::chart_analysis(scenario::paper_setup(), coarse(), {.threads = 2});
   const auto dir = test::fresh_dir("charts_output");
-  const nlohmann::json s = write_charts(dir, a, false);
+  const nlohmann::json s = write_chart(dir, a, false);
   const auto g = test::read_csv(dir / "chart_gains_fbff.csv");
   ASSERT_EQ(g.at("kp").size(), 16u);
   for (std::size_t k = 0; k < 16; ++k) {

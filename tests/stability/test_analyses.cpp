@@ -103,7 +103,7 @@ TEST(Analyses, LkMapSummariesFollowFromItsPoints) {
 }
 
 TEST(Analyses, ChartsCoverBothControllersFbWithoutFeedforward) {
-  const ChartsAnalysis a = charts_analysis(scenario::paper_setup(), coarse(), {.threads = 2});
+  const ChartAnalysis a = chart_analysis(scenario::paper_setup(), coarse(), {.threads = 2});
   EXPECT_EQ(a.fbff.kind, ControllerKind::FbFf);
   EXPECT_EQ(a.fb.kind, ControllerKind::Fb);
   EXPECT_EQ(a.fbff.gamma, 200.0);

@@ -258,7 +258,7 @@ nlohmann::json write_roots(const fs::path& dir, const RootsAnalysis& a) {
   return j;
 }
 
-nlohmann::json charts_summary(const ChartsAnalysis& a) {
+nlohmann::json charts_summary(const ChartAnalysis& a) {
   nlohmann::json s;
   for (const ControllerCharts* c : {&a.fbff, &a.fb})
     s[mskstab::to_string(c->kind)] = {
@@ -288,7 +288,7 @@ nlohmann::json charts_summary(const ChartsAnalysis& a) {
   return s;
 }
 
-nlohmann::json write_charts(const fs::path& dir, const ChartsAnalysis& a, const Figures& figures) {
+nlohmann::json write_chart(const fs::path& dir, const ChartAnalysis& a, const Figures& figures) {
   ensure_directory(dir);
   for (const ControllerCharts* c : {&a.fbff, &a.fb}) {
     const std::string kind = mskstab::to_string(c->kind);

@@ -13,7 +13,7 @@ namespace mskstab::io {
 // The summaries (what summary.json, potential.json hold, without the version) are also built on
 // their own, for callers that keep results in memory (the Python module).
 nlohmann::json lk_map_summary(const stability::LkMapAnalysis& a);
-nlohmann::json charts_summary(const stability::ChartsAnalysis& a);
+nlohmann::json charts_summary(const stability::ChartAnalysis& a);
 nlohmann::json potential_json(const stability::PotentialAnalysis& a);
 nlohmann::json potential_map_summary(const stability::PotentialMapAnalysis& a);
 // lk_map.csv, lk_gains.csv, summary.json, heat maps.
@@ -31,8 +31,7 @@ nlohmann::json clamped_target_json(const stability::ClampedTarget& c);
 std::string roots_message(const stability::RootsAnalysis& a);
 nlohmann::json write_roots(const std::filesystem::path& dir, const stability::RootsAnalysis& a);
 // chart_{gains,delay}_{fbff,fb}.csv, PNGs, summary.json.
-nlohmann::json write_charts(const std::filesystem::path& dir, const stability::ChartsAnalysis& a,
-                            const Figures& figures);
+nlohmann::json write_chart(const std::filesystem::path& dir, const stability::ChartAnalysis& a, const Figures& figures);
 // potential.json, potential_grid.csv and the contour plot.
 nlohmann::json write_potential(const std::filesystem::path& dir, const stability::PotentialAnalysis& a,
                                const Figures& figures);

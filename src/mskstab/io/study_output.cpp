@@ -460,7 +460,7 @@ void write_paper_study(const fs::path& dir, const study::PaperStudy& st, const F
                           {"roots_fbff", write_roots(s / "roots_fbff", st.roots[0])},
                           {"roots_ff", write_roots(s / "roots_ff", st.roots[1])},
                           {"roots_fb", write_roots(s / "roots_fb", st.roots[2])},
-                          {"charts", write_charts(s / "charts", st.charts, figures)},
+                          {"charts", write_chart(s / "charts", st.charts, figures)},
                           {"potential_map", write_potential_map(s / "potential_map", st.potential_map, figures)}};
   // Coarse copies of the full-resolution LK maps (every fourth grid line), small enough to keep in
   // the repository.

@@ -213,8 +213,7 @@ void measure_outcome(const Scenario& s, const History<4>& history, const std::ve
   if (out.stats.stop != DdeStop::Completed) {
     out.status = Status::Diverged;
     if (out.reason.empty())
-      out.reason =
-          out.stats.stop == DdeStop::StepTooSmall ? "step size fell below solver.min_step" : "solver.max_steps reached";
+      out.reason = out.stats.stop == DdeStop::StepTooSmall ? "step size fell below min_step" : "max_steps reached";
     out.final_error = std::isfinite(p.back().y[0]) ? point_error.back() : std::numeric_limits<double>::infinity();
     return;
   }

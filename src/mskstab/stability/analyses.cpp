@@ -100,7 +100,7 @@ RootsAnalysis roots_analysis(const scenario::Setup& setup, const AnalysisOptions
   return a;
 }
 
-ChartsAnalysis charts_analysis(const scenario::Setup& setup, const AnalysisOptions& o, const sweep::SweepOptions& s) {
+ChartAnalysis chart_analysis(const scenario::Setup& setup, const AnalysisOptions& o, const sweep::SweepOptions& s) {
   o.validate();
   require_grid(setup.arm, o.grid_spacing, "grid_spacing", kLkMapBytesPerCell);
   using control::ControllerKind;
@@ -111,7 +111,7 @@ ChartsAnalysis charts_analysis(const scenario::Setup& setup, const AnalysisOptio
   const model::ArmModel& m = scenarios[0].model;
   const auto grid = workspace_grid(m.arm, o.grid_spacing, o.singular_band, setup.scenario.branch);
   const std::optional<LkPoint> worst = worst_lk_point(m, grid, setup.controller.delay);
-  ChartsAnalysis a;
+  ChartAnalysis a;
   a.options = o;
   a.x0 = setup.scenario.x0;
   for (int k = 0; k < 2; ++k) {

@@ -82,13 +82,13 @@ struct ControllerCharts {
   bool clamp_active_at_target = false;
   std::string linearisation_describes = "arm";
 };
-struct ChartsAnalysis {
+struct ChartAnalysis {
   ControllerCharts fbff, fb;  // FB+FF with its configured gamma; FB (K_ff = 0)
   AnalysisOptions options;
   Vec2 x0;
 };
-ChartsAnalysis charts_analysis(const scenario::Setup& setup, const AnalysisOptions& options,
-                               const sweep::SweepOptions& sweep = {});
+ChartAnalysis chart_analysis(const scenario::Setup& setup, const AnalysisOptions& options,
+                             const sweep::SweepOptions& sweep = {});
 
 // Every stationary point of P at the target, and P on a grid of the joint box for the contour plot.
 struct PotentialAnalysis {

@@ -83,7 +83,7 @@ PaperStudy run_paper_study(const Config& base, const StudyOptions& options) {
   st.lk_fbff = stability::lk_map_analysis(variant(ControllerKind::FbFf).setup, base.analysis, options.sweep);
   st.lk_fb = stability::lk_map_analysis(variant(ControllerKind::Fb).setup, base.analysis, options.sweep);
   report("stability: LK maps and roots done");
-  st.charts = stability::charts_analysis(base.setup, base.analysis, options.sweep);
+  st.charts = stability::chart_analysis(base.setup, base.analysis, options.sweep);
   report("stability: charts done");
   st.potential_default = stability::potential_analysis(
       scenario::Setup(base.setup).set_arrangement(scenario::Arrangement::Default), base.analysis, stop);

@@ -33,7 +33,7 @@ struct PaperStudy {
   std::vector<StudyRun> runs;  // FB+FF, FF, FB (Table IV), FB+FF and FB high gain (Table V, reconstructed)
   stability::LkMapAnalysis lk_fbff, lk_fb;
   std::array<stability::RootsAnalysis, 3> roots;  // FB+FF, FF, FB
-  stability::ChartsAnalysis charts;
+  stability::ChartAnalysis charts;
   stability::PotentialAnalysis potential_default, potential_printed;
   stability::PotentialMapAnalysis potential_map;
   // Start-point maps over the delay sweep at the paper's gains; FB+FF's with a (kp, kv) gain map at
