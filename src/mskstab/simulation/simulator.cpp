@@ -116,7 +116,7 @@ DdeOptions prepare_run(const Scenario& s, ClosedLoop& loop, std::vector<double>&
       if (b >= s.t_final) break;
       frames.push_back(b);
     }
-  DdeOptions dde = s.options;
+  DdeOptions dde = static_cast<const DdeOptions&>(s.options);  // the integrator's part
   if (c.delay > 0) dde.max_step = c.delay;
   if (dde.method == Method::Dopri5) loop.check_feedback_interpolant(dde.abs_tol, dde.rel_tol);
   loop.feedback_needed_until(s.t_final - c.delay);  // the delayed time of the last stage, t_final - T
