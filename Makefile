@@ -43,7 +43,7 @@ asan:
 	@$(MAKE) --no-print-directory check PRESET=asan
 
 # The threaded tests under ThreadSanitizer, built without MPI: the sweep engine and its checkpoint,
-# concurrent analyses with their own stops, the region maps and the Pareto points on threads. Not
+# concurrent analyses with their own stops, the basin maps and the Pareto points on threads. Not
 # part of `make test` (CI's time); README.md (Development habits) gives its time.
 TSAN_TARGETS := test_sweep test_stop test_basin test_design
 TSAN_TESTS ?= ^(Sweep|CheckpointTest|Stop|ConvergenceMap|DelaySweep|GainMap|Pareto)\.
