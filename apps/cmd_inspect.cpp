@@ -52,7 +52,7 @@ void add_inspect(CLI::App& app, Process& process) {
   cmd->add_option("--x", o->x, "End point x,y [m] to inspect instead of the target (configured branch)")->excludes(th);
   cmd->add_option("--out", o->out, "Also write the JSON to this file");
   cmd->callback([o, &process] {
-    const io::Config cfg = o->config.load();
+    const io::Config cfg = o->config.load(process);
     agree(process, "inspect", cfg, fmt::format("theta: {}\nx: {}\nout: {}\n", o->theta, o->x, o->out));
     const scenario::Setup& c = cfg.setup;
     std::optional<Vec2> theta;

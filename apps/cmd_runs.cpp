@@ -99,11 +99,11 @@ void add_run(CLI::App& app, Process& process, const std::string& name, const std
   if (extra & kSolver) {
     cmd->add_option("--solver", o->solver, "nlopt | ipopt (default: design.solver)");
     cmd->add_option("--algorithm", o->algorithm,
-                    "NLopt global algorithm by name, e.g. GN_DIRECT_L, GN_ISRES, GN_CRS2_LM");
+                    "NLopt global algorithm by name, e.g. GN_DIRECT_L, GN_ISRES (default: design.nlopt.algorithm)");
   }
   cmd->callback([o, command, name, extra, &process] {
     // Command options set typed fields of the loaded configuration, which is then checked again.
-    io::Config c = o->config.load();
+    io::Config c = o->config.load(process);
     if (!o->controller.empty())
       c.setup.controller.kind = parse_enum<control::ControllerKind>(o->controller, "--controller");
     if (!o->solver.empty()) c.design.solver = parse_enum<design::Solver>(o->solver, "--solver");

@@ -25,7 +25,7 @@ void add_simulate(CLI::App& app, Process& process) {
       cmd->add_option("--sample", o->sample, "Sampling interval of trajectory.csv [s] (default: solver.sample = 0.01)");
   cmd->add_flag("--no-figures", o->no_figures, "Skip the PNG figures");
   cmd->callback([o, sample, &process] {
-    io::Config c = o->config.load();
+    io::Config c = o->config.load(process);
     if (!o->controller.empty())
       c.setup.controller.kind = parse_enum<control::ControllerKind>(o->controller, "--controller");
     if (sample->count() > 0) c.setup.solver.sample = o->sample;  // then validated as solver.sample

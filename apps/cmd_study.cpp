@@ -26,7 +26,7 @@ void add_study(CLI::App& app, Process& process) {
   cmd->add_option("--threads", o->threads, "Worker threads of the sweeps (0 = all cores)")->capture_default_str();
   o->resume.add_to(*cmd);
   cmd->callback([o, &process] {
-    const io::Config c = o->config.load();
+    const io::Config c = o->config.load(process);
     io::check_output_target(o->out);
     agree(process, "study", c,
           fmt::format("out: {}\nresume: {}\n", io::output_path(o->out).string(), o->resume.resume));
@@ -57,7 +57,7 @@ void add_config(CLI::App& app, Process& process) {
       app.add_subcommand("config", "Print the resolved configuration as TOML, every key documented with unit and rule");
   o->add_to(*cmd);
   cmd->callback([o, &process] {
-    const io::Config c = o->load();
+    const io::Config c = o->load(process);
     agree(process, "config", c);
     fmt::print("{}", io::documented_toml(c));
     // Not every command reaches both points (lk-map reaches neither, basin --over targets not

@@ -46,8 +46,12 @@ struct ConfigOptions {
         ->take_all()
         ->allow_extra_args(false);
   }
-  io::Config load() const {
-    return io::load_config(file.empty() ? std::nullopt : std::optional<std::filesystem::path>(file), overrides);
+  // The configuration; an old key's warning is printed by process 0 only.
+  io::Config load(const Process& process) const {
+    return io::load_config(file.empty() ? std::nullopt : std::optional<std::filesystem::path>(file), overrides,
+                           [&](const std::string& w) {
+                             if (process.writes()) io::warn_on_stderr(w);
+                           });
   }
 };
 

@@ -317,7 +317,7 @@ std::string dict_to_toml(const py::dict& d) {
 
 // An old key read under its new name (io::renamed_keys): a FutureWarning, shown by default.
 void warn_renamed(const std::string& text) {
-  if (PyErr_WarnEx(PyExc_FutureWarning, text.c_str(), 2) != 0) throw py::error_already_set();
+  if (PyErr_WarnEx(PyExc_FutureWarning, text.c_str(), 1) != 0) throw py::error_already_set();
 }
 
 // A configuration from what the caller gave: None (the paper's), a Config, a dict, or a path to a
@@ -424,7 +424,7 @@ py::dict chart_dict(const stability::Chart& c, const char* x, const char* y) {
   return d;
 }
 
-py::dict region_map_dict(const basin::Map& m) {
+py::dict basin_map_dict(const basin::Map& m) {
   py::list status, convergence, why, evidence;
   for (const auto& c : m.cells) {
     status.append(c.status_known ? std::string(to_string(c.status)) : std::string("not inferred"));
@@ -509,7 +509,7 @@ configs/paper.toml documents every key with its meaning, unit and rule (Config()
       .def_static(
           "from_toml",
           [](const std::string& text, const std::vector<std::string>& overrides) {
-            return io::config_from_toml_string(text, overrides, "<string>");
+            return io::config_from_toml_string(text, overrides, "<string>", warn_renamed);
           },
           py::arg("text"), py::arg("overrides") = std::vector<std::string>{},
           "The configuration of a TOML document given as a string.")
@@ -538,8 +538,9 @@ configs/paper.toml documents every key with its meaning, unit and rule (Config()
             return py::bool_(io::to_toml_string(a) == io::to_toml_string(b.cast<const io::Config&>()));
           },
           py::is_operator(), "Equal when every key is equal.")
-      .def(py::pickle([](const io::Config& c) { return io::to_toml_string(c); },
-                      [](const std::string& text) { return io::config_from_toml_string(text, {}, "<pickle>"); }))
+      .def(py::pickle(
+          [](const io::Config& c) { return io::to_toml_string(c); },
+          [](const std::string& text) { return io::config_from_toml_string(text, {}, "<pickle>", warn_renamed); }))
       .def("__copy__", [](const io::Config& c) { return c; })
       .def(
           "__deepcopy__", [](const io::Config& c, const py::object&) { return c; }, py::arg("memo"))
@@ -915,7 +916,7 @@ clamp active at the target (FB: every tension zero there) the charts are of the 
           },
           "FB charts (K_ff = 0).")
       .def_property_readonly(
-          "summary", [](const ChartResult& r) { return to_python(io::charts_summary(r.a)); }, "summary.json as a dict.")
+          "summary", [](const ChartResult& r) { return to_python(io::chart_summary(r.a)); }, "summary.json as a dict.")
       .def_readonly("config", &ChartResult::config, "The configuration (mskstab.Config).")
       .def(
           "save",
@@ -1044,7 +1045,7 @@ bisection_maps: the regional margin's bisection, in the order made, as maps.)")
           "maps",
           [](const BasinResult& r) {
             py::list l;
-            for (const auto& mp : r.a.sweep.maps) l.append(region_map_dict(mp));
+            for (const auto& mp : r.a.sweep.maps) l.append(basin_map_dict(mp));
             return l;
           },
           "The maps, one per delay.")
@@ -1052,7 +1053,7 @@ bisection_maps: the regional margin's bisection, in the order made, as maps.)")
           "bisection_maps",
           [](const BasinResult& r) {
             py::list l;
-            for (const auto& mp : r.a.sweep.bisection) l.append(region_map_dict(mp));
+            for (const auto& mp : r.a.sweep.bisection) l.append(basin_map_dict(mp));
             return l;
           },
           "The maps of the regional margin's bisection, in the order made.")

@@ -21,8 +21,10 @@ class InputError : public std::invalid_argument {
 // it knows it ("lc1", "kp[2]"); each layer above puts its own name in front with within(), so that
 // the configuration layer's message names the key ("Invalid arm: arm.lc1 = 0.5 m; ..."). The
 // message is "Invalid <section>: <path><detail>", the section being the path's first part ("value"
-// for a bare field name). A path from the configuration's root (a scenario::Setup's fields are its
-// top-level sections: scenario.x_d) is `rooted` and no layer prefixes it.
+// for a bare field name, "option" for a command-line option such as --x). Another field of the same
+// struct named in the detail is written sibling("t_final"): it takes the same prefix. A path from
+// the configuration's root (a scenario::Setup's fields are its top-level sections: scenario.x_d) is
+// `rooted` and no layer prefixes it.
 class FieldError : public InputError {
  public:
   FieldError(std::string path, std::string detail, bool rooted = false)
@@ -38,13 +40,33 @@ class FieldError : public InputError {
   FieldError as_rooted() const { return {path_, detail_, true}; }
 
  private:
+  static constexpr char kSibling = '\x1f';  // never in a message's other text (printable() escapes it)
+  friend std::string sibling(std::string_view field);
   static std::string message(const std::string& path, const std::string& detail) {
     const std::size_t end = path.find_first_of(".[");
-    return fmt::format("Invalid {}: {}{}", end == std::string::npos ? "value" : path.substr(0, end), path, detail);
+    const std::string section = path.starts_with("--")     ? "option"
+                                : end == std::string::npos ? "value"
+                                                           : path.substr(0, end);
+    const std::size_t dot = path.rfind('.');
+    const std::string parent = dot == std::string::npos ? "" : path.substr(0, dot + 1);
+    std::string text;
+    for (std::size_t i = 0; i < detail.size(); ++i)
+      if (detail[i] == kSibling) {
+        const std::size_t close = detail.find(kSibling, i + 1);
+        text += parent + detail.substr(i + 1, close - i - 1);
+        i = close;
+      } else {
+        text += detail[i];
+      }
+    return fmt::format("Invalid {}: {}{}", section, path, text);
   }
   std::string path_, detail_;
   bool rooted_ = false;
 };
+
+inline std::string sibling(std::string_view field) {
+  return fmt::format("{}{}{}", FieldError::kSibling, field, FieldError::kSibling);
+}
 
 // Runs `f`, putting `prefix` in front of the path of a FieldError it throws.
 template <class F>

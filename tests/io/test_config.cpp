@@ -62,6 +62,14 @@ TEST(Config, OldKeysReadAsTheirNewNamesWithAWarningEach) {
   EXPECT_EQ(set.design.nlopt.seed, 7u);
   EXPECT_EQ(set.analysis.potential.grid, (std::array<int, 2>{8, 4}));
 
+  // An old key inside an override's inline table; one warning however many inputs use one old name.
+  warnings.clear();
+  const Config inline_set =
+      load_config(std::nullopt, {"controller={type=\"fb\"}", "design.force.kappa=3", "design.force.v_min=2"}, collect);
+  EXPECT_EQ(inline_set.setup.controller.kind, control::ControllerKind::Fb);
+  EXPECT_EQ(inline_set.force_design.v_min, 2);
+  EXPECT_EQ(warnings.size(), 2u);
+
   // An array of tables and a whole table move.
   warnings.clear();
   const Config tables = config_from_toml_string("[[design.scenario]]\nx0 = [0.1, 0.4]\n[design.force]\nv_min = 5.0\n",
@@ -91,11 +99,18 @@ TEST(Config, CoreErrorsNameTheFieldAndTheConfigurationAddsThePath) {
     EXPECT_EQ(e.path(), "lc1");
     EXPECT_EQ(std::string(e.what()).rfind("Invalid value: lc1 = 1 m", 0), 0u) << e.what();
   }
-  test::ExpectInputError([] { load_config(std::nullopt, {"arm.lc1=1"}); }, {"Invalid arm: arm.lc1 = 1 m"});
+  test::ExpectInputError([] { load_config(std::nullopt, {"arm.lc1=1"}); },
+                         {"Invalid arm: arm.lc1 = 1 m; it must lie in [0, arm.L1 = 0.315]"});
+  test::ExpectInputError([] { load_config(std::nullopt, {"basin.max_horizon=1"}); },
+                         {"basin.max_horizon = 1 s", "less than basin.t_final = 5 s"});
+  // A command-line option names itself as an option.
+  test::ExpectInputError(
+      [] { model::inverse_kinematics(model::ArmParameters{}, Vec2(0.9, 0.1), model::Branch::Up, "--x"); },
+      {"Invalid option: --x = (0.9, 0.1) m is unreachable"});
   test::ExpectInputError([] { load_config(std::nullopt, {"design.nlopt.algorithm=XX"}); },
                          {"Invalid design: design.nlopt.algorithm = \"XX\""});
   test::ExpectInputError([] { load_config(std::nullopt, {"analysis.roots.max_collocation_points=8"}); },
-                         {"analysis.roots.max_collocation_points = 8", ">= collocation_points = 12"});
+                         {"analysis.roots.max_collocation_points = 8", ">= analysis.roots.collocation_points = 12"});
   // A setup's fields are the configuration's sections: an option struct around it adds nothing.
   test::ExpectInputError(
       [] { within("basin", [] { scenario::target_angles(scenario::Setup().set_target(Vec2(9, 9))); }); },

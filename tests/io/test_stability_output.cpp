@@ -85,7 +85,7 @@ TEST(StabilityOutput, RootsJsonCarriesTheCertificateAndIsConsistent) {
 }
 
 TEST(StabilityOutput, ChartSummarySaysWhatTheLinearisationDescribes) {
-  const nlohmann::json s = charts_summary(stability::chart_analysis(scenario::paper_setup(), coarse(), {.threads = 2}));
+  const nlohmann::json s = chart_summary(stability::chart_analysis(scenario::paper_setup(), coarse(), {.threads = 2}));
   EXPECT_EQ(s["fbff"]["clamp_active_at_target"], false);
   EXPECT_EQ(s["fbff"]["linearisation_describes"], "arm");
   EXPECT_EQ(s["fb"]["clamp_active_at_target"], true);

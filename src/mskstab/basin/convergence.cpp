@@ -22,14 +22,15 @@ using simulation::Status;
 
 void BasinOptions::validate() const {
   validate_fields(*this);
-  require_field(min_spacing <= grid_spacing, "min_spacing", " = {} m; it must not exceed grid_spacing = {} m.",
-                min_spacing, grid_spacing);
+  const std::string grid = sibling("grid_spacing"), min = sibling("min_spacing");
+  require_field(min_spacing <= grid_spacing, "min_spacing", " = {} m; it must not exceed {} = {} m.", min_spacing, grid,
+                grid_spacing);
   const double ratio = grid_spacing / min_spacing, k = std::round(std::log2(ratio));
   require_field(k <= 10 && std::abs(ratio - std::exp2(k)) <= 1e-9 * ratio, "min_spacing",
-                " = {} m; grid_spacing / min_spacing = {} / {} = {} must be a power of 2 (1, 2, 4, ..., 1024).",
-                min_spacing, grid_spacing, min_spacing, ratio);
-  require_field(max_horizon >= t_final, "max_horizon", " = {} s; it must not be less than t_final = {} s.", max_horizon,
-                t_final);
+                " = {} m; {} / {} = {} / {} = {} must be a power of 2 (1, 2, 4, ..., 1024).", min_spacing, grid, min,
+                grid_spacing, min_spacing, ratio);
+  require_field(max_horizon >= t_final, "max_horizon", " = {} s; it must not be less than {} = {} s.", max_horizon,
+                sibling("t_final"), t_final);
 }
 
 int BasinOptions::levels() const { return static_cast<int>(std::round(std::log2(grid_spacing / min_spacing))); }
@@ -263,9 +264,8 @@ class MapBuilder {
       for (int i = -m * S; i <= m * S; i += S)
         if (valid(i, j)) first.push_back(lattice_.index(i, j));
     require_field(!first.empty(), "grid_spacing",
-                  " = {} m gives no grid point in the workspace outside the singular band singular_band = {}; make it "
-                  "smaller.",
-                  o_.grid_spacing, o_.singular_band);
+                  " = {} m gives no grid point in the workspace outside the singular band {} = {}; make it smaller.",
+                  o_.grid_spacing, sibling("singular_band"), o_.singular_band);
     // The fixed end is an equilibrium (over starts) or the start itself (over targets): a node there
     // answers unlike its neighbours where the target is unstable, and is always simulated.
     const Vec2 end = (o_.over == Over::Starts ? setup_.scenario.x_d : setup_.scenario.x0) / o_.min_spacing;
@@ -772,7 +772,14 @@ GainMap gain_map(const scenario::Setup& setup, const BasinOptions& o, const stab
                                                                  stability::stopping(roots, sweep.context.stop));
       c.linear = r.verdict;
       c.spectral_abscissa = r.complete ? r.spectral_abscissa : std::nan("");
-      const Map m = convergence_map(s, each, roots, sweep);
+      const Map m = [&] {
+        try {
+          return convergence_map(s, each, roots, sweep);
+        } catch (const FieldError& e) {  // each map's grid is gain_grid_spacing's
+          if (e.path() != "grid_spacing" && e.path() != "min_spacing") throw;
+          throw FieldError("gain_grid_spacing", e.detail());
+        }
+      }();
       c.counts = m.counts;
       c.settled_by_t_final = m.settled_by_t_final;
       c.all_converge_radius = m.all_converge_radius;

@@ -636,7 +636,7 @@ std::size_t key_parts(std::string_view key) {
 
 // ---- renamed keys ------------------------------------------------------------------------------
 
-// Old keys in the order they are moved: a key below a renamed table before the table.
+// Old key -> new key. A renamed table moves with everything below it.
 constexpr RenamedKey kRenamedKeys[] = {
     {"controller.type", "controller.kind"},
     {"controller.fbff.Kp", "controller.fbff.kp"},
@@ -781,8 +781,13 @@ void apply_override(toml::table& root, const std::string& assignment, const Conf
 }
 
 Config from_table(toml::table& root, const std::vector<std::string>& overrides, const ConfigWarning& warn) {
-  rename_old_keys(root, warn);
-  for (const auto& o : overrides) apply_override(root, o, warn);
+  std::set<std::string> said;  // each warning once, however many inputs use the old name
+  const ConfigWarning once = [&](const std::string& w) {
+    if (said.insert(w).second) warn(w);
+  };
+  rename_old_keys(root, once);
+  for (const auto& o : overrides) apply_override(root, o, once);
+  rename_old_keys(root, once);  // old keys inside an override's inline table (--set 'controller={type="fb"}')
   Config c;
   std::set<std::string> present;
   TomlReader reader(root, "", present);

@@ -258,7 +258,7 @@ nlohmann::json write_roots(const fs::path& dir, const RootsAnalysis& a) {
   return j;
 }
 
-nlohmann::json charts_summary(const ChartAnalysis& a) {
+nlohmann::json chart_summary(const ChartAnalysis& a) {
   nlohmann::json s;
   for (const ControllerCharts* c : {&a.fbff, &a.fb})
     s[mskstab::to_string(c->kind)] = {
@@ -306,7 +306,7 @@ nlohmann::json write_chart(const fs::path& dir, const ChartAnalysis& a, const Fi
              double(dc.lk_target[k]), double(dc.collocation_points[k])});
     d.write(dir / fmt::format("chart_delay_{}.csv", kind));
   }
-  nlohmann::json s = charts_summary(a);
+  nlohmann::json s = chart_summary(a);
   finish(dir, "charts", s, figures);
   return s;
 }

@@ -13,7 +13,7 @@ namespace mskstab::io {
 // The summaries (what summary.json, potential.json hold, without the version) are also built on
 // their own, for callers that keep results in memory (the Python module).
 nlohmann::json lk_map_summary(const stability::LkMapAnalysis& a);
-nlohmann::json charts_summary(const stability::ChartAnalysis& a);
+nlohmann::json chart_summary(const stability::ChartAnalysis& a);
 nlohmann::json potential_json(const stability::PotentialAnalysis& a);
 nlohmann::json potential_map_summary(const stability::PotentialMapAnalysis& a);
 // lk_map.csv, lk_gains.csv, summary.json, heat maps.

@@ -10,8 +10,8 @@ namespace mskstab::model {
 
 void ArmParameters::validate() const {
   validate_fields(*this);
-  require_field(lc1 <= L1, "lc1", " = {} m; it must lie in [0, L1 = {}].", lc1, L1);
-  require_field(lc2 <= L2, "lc2", " = {} m; it must lie in [0, L2 = {}].", lc2, L2);
+  require_field(lc1 <= L1, "lc1", " = {} m; it must lie in [0, {} = {}].", lc1, sibling("L1"), L1);
+  require_field(lc2 <= L2, "lc2", " = {} m; it must lie in [0, {} = {}].", lc2, sibling("L2"), L2);
 }
 
 Vec2 inverse_kinematics(const ArmParameters& a, const Vec2& x, Branch branch, const std::string& field) {

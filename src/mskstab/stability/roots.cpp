@@ -236,8 +236,8 @@ Roots summarise(const CharacteristicFunction& f, const std::vector<Complex>& roo
 
 void RootOptions::validate() const {
   validate_fields(*this);
-  require_field(max_collocation_points >= collocation_points, "max_collocation_points",
-                " = {}; it must be >= collocation_points = {}.", max_collocation_points, collocation_points);
+  require_field(max_collocation_points >= collocation_points, "max_collocation_points", " = {}; it must be >= {} = {}.",
+                max_collocation_points, sibling("collocation_points"), collocation_points);
   MSKSTAB_DEMAND(newton_iterations >= 1);
 }
 

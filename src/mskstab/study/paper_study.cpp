@@ -51,8 +51,13 @@ PaperStudy run_paper_study(const Config& base, const StudyOptions& options) {
   // Everything that can be checked is checked before any work.
   for (StudyRun& r : st.runs) r.scenario = scenario::build_scenario(r.config.setup);
   stability::require_lk_delay(base.setup);
-  design::design_scenarios(base.setup, base.design);
-  design::force_design_thetas(base.setup, base.force_design);
+  // Each section's errors name its keys (within), as the commands' do.
+  within("design", [&] { design::design_scenarios(base.setup, base.design); });
+  within("force_design", [&] { design::force_design_thetas(base.setup, base.force_design); });
+  within("basin", [&] {  // the study's gain map is drawn whatever basin.gain_points says
+    stability::require_grid(base.setup.arm, base.basin.gain_grid_spacing, "gain_grid_spacing",
+                            stability::kConvergenceMapBytesPerCell + stability::kKeptMapBytesPerCell);
+  });
   {  // the study holds two LK maps (FB+FF, FB) and two basin analyses at once
     const model::ArmParameters& arm = base.setup.arm;
     const double bytes =
@@ -79,28 +84,32 @@ PaperStudy run_paper_study(const Config& base, const StudyOptions& options) {
 
   // Stability: LK conditions, certified roots, charts, the potential.
   const ControllerKind kinds[3] = {ControllerKind::FbFf, ControllerKind::Ff, ControllerKind::Fb};
-  for (int k = 0; k < 3; ++k) st.roots[k] = stability::roots_analysis(variant(kinds[k]).setup, base.analysis, stop);
-  st.lk_fbff = stability::lk_map_analysis(variant(ControllerKind::FbFf).setup, base.analysis, options.sweep);
-  st.lk_fb = stability::lk_map_analysis(variant(ControllerKind::Fb).setup, base.analysis, options.sweep);
-  report("stability: LK maps and roots done");
-  st.charts = stability::chart_analysis(base.setup, base.analysis, options.sweep);
-  report("stability: charts done");
-  st.potential_default = stability::potential_analysis(
-      scenario::Setup(base.setup).set_arrangement(scenario::Arrangement::Default), base.analysis, stop);
-  st.potential_printed = stability::potential_analysis(
-      scenario::Setup(base.setup).set_arrangement(scenario::Arrangement::PaperPrinted), base.analysis, stop);
-  st.potential_map = stability::potential_map_analysis(base.setup, base.analysis, options.sweep);
-  report("stability: potential done");
+  within("analysis", [&] {
+    for (int k = 0; k < 3; ++k) st.roots[k] = stability::roots_analysis(variant(kinds[k]).setup, base.analysis, stop);
+    st.lk_fbff = stability::lk_map_analysis(variant(ControllerKind::FbFf).setup, base.analysis, options.sweep);
+    st.lk_fb = stability::lk_map_analysis(variant(ControllerKind::Fb).setup, base.analysis, options.sweep);
+    report("stability: LK maps and roots done");
+    st.charts = stability::chart_analysis(base.setup, base.analysis, options.sweep);
+    report("stability: charts done");
+    st.potential_default = stability::potential_analysis(
+        scenario::Setup(base.setup).set_arrangement(scenario::Arrangement::Default), base.analysis, stop);
+    st.potential_printed = stability::potential_analysis(
+        scenario::Setup(base.setup).set_arrangement(scenario::Arrangement::PaperPrinted), base.analysis, stop);
+    st.potential_map = stability::potential_map_analysis(base.setup, base.analysis, options.sweep);
+    report("stability: potential done");
+  });
   // Nonlinear convergence regions: where the delayed, clamped arm really settles, over delays.
   basin::BasinOptions with_gains = base.basin;
   if (with_gains.gain_points == 0) with_gains.gain_points = kStudyGainPoints;
   with_gains.gain_axes = basin::GainAxes::KpKv;
-  st.basin_fbff = basin::basin_analysis(variant(ControllerKind::FbFf).setup, with_gains, base.analysis.roots,
-                                        sweep::labelled(options.sweep, "regions FB+FF"));
   basin::BasinOptions no_gains = base.basin;
   no_gains.gain_points = 0;
-  st.basin_fb = basin::basin_analysis(variant(ControllerKind::Fb).setup, no_gains, base.analysis.roots,
-                                      sweep::labelled(options.sweep, "regions FB"));
+  within("basin", [&] {
+    st.basin_fbff = basin::basin_analysis(variant(ControllerKind::FbFf).setup, with_gains, base.analysis.roots,
+                                          sweep::labelled(options.sweep, "regions FB+FF"));
+    st.basin_fb = basin::basin_analysis(variant(ControllerKind::Fb).setup, no_gains, base.analysis.roots,
+                                        sweep::labelled(options.sweep, "regions FB"));
+  });
   report(fmt::format("regions: {} simulations in {:.1f} s", st.basin_fbff.simulations + st.basin_fb.simulations,
                      st.basin_fbff.wall_time + st.basin_fb.wall_time));
 
@@ -109,18 +118,21 @@ PaperStudy run_paper_study(const Config& base, const StudyOptions& options) {
   design::TuningOptions bounded = base.design;
   bounded.peak_max = st.peak_bound;
   auto tune_progress = [&](std::size_t n, double s) { report(design::tuning_progress(n, s)); };
-  st.tune_nlopt = design::tune(base.setup, bounded, base.analysis.roots, tune_progress, stop);
-  report("design: tune done");
-  bounded.solver = design::Solver::Ipopt;
-  st.tune_ipopt = design::tune(base.setup, bounded, base.analysis.roots, tune_progress, stop);
-  st.pareto = design::pareto_front(
-      base.setup, base.design, base.analysis.roots,
-      [&](std::size_t i, const design::ParetoPoint& p, double s) {
-        report(design::progress_line(p, i, base.design.pareto_points, s));
-      },
-      options.sweep);
-  report("design: pareto done");
-  st.force_design = design::force_design_analysis(base.setup, base.force_design);
+  within("design", [&] {
+    st.tune_nlopt = design::tune(base.setup, bounded, base.analysis.roots, tune_progress, stop);
+    report("design: tune done");
+    bounded.solver = design::Solver::Ipopt;
+    st.tune_ipopt = design::tune(base.setup, bounded, base.analysis.roots, tune_progress, stop);
+    st.pareto = design::pareto_front(
+        base.setup, base.design, base.analysis.roots,
+        [&](std::size_t i, const design::ParetoPoint& p, double s) {
+          report(design::progress_line(p, i, base.design.pareto_points, s));
+        },
+        options.sweep);
+    report("design: pareto done");
+  });
+  st.force_design =
+      within("force_design", [&] { return design::force_design_analysis(base.setup, base.force_design); });
   return st;
 }
 
