@@ -14,69 +14,53 @@ namespace mskstab::app {
 
 namespace {
 
-// Runs the analysis of `config` and writes it; returns the summary written. Each runs within its
-// section, so that an error about one of its options names the key (basin.gain_points).
+// Runs the analysis of `config` and writes it; returns the summary written.
 using Command = nlohmann::json (*)(const io::Config& config, const RunOptions& run);
 // kSweeps: the command runs sweeps (--threads, and a checkpoint with --resume).
 enum Extra : unsigned { kNone = 0, kSweeps = 1, kController = 2, kSolver = 4, kOver = 8 };
 
 nlohmann::json lk_map(const io::Config& c, const RunOptions& r) {
-  return within("analysis", [&] {
-    return io::write_lk_map(r.dir, stability::lk_map_analysis(c.setup, c.analysis, r.sweep), r.figures);
-  });
+  return io::write_lk_map(r.dir, stability::lk_map_analysis(c.setup, c.analysis, r.sweep), r.figures);
 }
 nlohmann::json roots(const io::Config& c, const RunOptions& r) {
-  return within("analysis", [&] {
-    return io::write_roots(r.dir, stability::roots_analysis(c.setup, c.analysis, r.sweep.context.stop));
-  });
+  return io::write_roots(r.dir, stability::roots_analysis(c.setup, c.analysis, r.sweep.context.stop));
 }
 nlohmann::json chart(const io::Config& c, const RunOptions& r) {
-  return within("analysis", [&] {
-    return io::write_chart(r.dir, stability::chart_analysis(c.setup, c.analysis, r.sweep), r.figures);
-  });
+  return io::write_chart(r.dir, stability::chart_analysis(c.setup, c.analysis, r.sweep), r.figures);
 }
 nlohmann::json potential(const io::Config& c, const RunOptions& r) {
-  return within("analysis", [&] {
-    return io::write_potential(r.dir, stability::potential_analysis(c.setup, c.analysis, r.sweep.context.stop),
-                               r.figures);
-  });
+  return io::write_potential(r.dir, stability::potential_analysis(c.setup, c.analysis, r.sweep.context.stop),
+                             r.figures);
 }
 nlohmann::json potential_map(const io::Config& c, const RunOptions& r) {
-  return within("analysis", [&] {
-    return io::write_potential_map(r.dir, stability::potential_map_analysis(c.setup, c.analysis, r.sweep), r.figures);
-  });
+  return io::write_potential_map(r.dir, stability::potential_map_analysis(c.setup, c.analysis, r.sweep), r.figures);
 }
 nlohmann::json tune(const io::Config& c, const RunOptions& r) {
-  return within("design", [&] {
-    const auto result = design::tune(
-        c.setup, c.design, c.analysis.roots,
-        [&](std::size_t n, double s) { r.progress(design::tuning_progress(n, s)); }, r.sweep.context.stop);
-    return io::write_tune(r.dir, result, c, r.figures);
-  });
+  const auto result = design::tune(
+      c.setup, c.design, c.analysis.roots, [&](std::size_t n, double s) { r.progress(design::tuning_progress(n, s)); },
+      r.sweep.context.stop);
+  return io::write_tune(r.dir, result, c, r.figures);
 }
 nlohmann::json pareto(const io::Config& c, const RunOptions& r) {
-  return within("design", [&] {
-    const auto front = design::pareto_front(
-        c.setup, c.design, c.analysis.roots,
-        [&](std::size_t i, const design::ParetoPoint& p, double s) {
-          r.progress(design::progress_line(p, i, c.design.pareto_points, s));
-        },
-        r.sweep);
-    return io::write_pareto(r.dir, front, r.figures);
-  });
+  const auto front = design::pareto_front(
+      c.setup, c.design, c.analysis.roots,
+      [&](std::size_t i, const design::ParetoPoint& p, double s) {
+        r.progress(design::progress_line(p, i, c.design.pareto_points, s));
+      },
+      r.sweep);
+  return io::write_pareto(r.dir, front, r.figures);
 }
 nlohmann::json basin(const io::Config& c, const RunOptions& r) {
-  return within("basin", [&] {
-    return io::write_basin(r.dir, basin::basin_analysis(c.setup, c.basin, c.analysis.roots, r.sweep), r.figures);
-  });
+  return io::write_basin(r.dir, basin::basin_analysis(c.setup, c.basin, c.analysis.roots, r.sweep), r.figures);
 }
 nlohmann::json design_force(const io::Config& c, const RunOptions& r) {
-  return within("force_design",
-                [&] { return io::write_design_force(r.dir, design::force_design_analysis(c.setup, c.force_design)); });
+  return io::write_design_force(r.dir, design::force_design_analysis(c.setup, c.force_design));
 }
 
+// A command and the configuration section of its options: it runs within the section, so that an
+// error about one of its options names the key (basin.gain_points).
 void add_run(CLI::App& app, Process& process, const std::string& name, const std::string& help, Command command,
-             unsigned extra) {
+             const char* section, unsigned extra) {
   struct Opts {
     ConfigOptions config;
     ResumeOptions resume;
@@ -101,7 +85,7 @@ void add_run(CLI::App& app, Process& process, const std::string& name, const std
     cmd->add_option("--algorithm", o->algorithm,
                     "NLopt global algorithm by name, e.g. GN_DIRECT_L, GN_ISRES (default: design.nlopt.algorithm)");
   }
-  cmd->callback([o, command, name, extra, &process] {
+  cmd->callback([o, command, section, name, extra, &process] {
     // Command options set typed fields of the loaded configuration, which is then checked again.
     io::Config c = o->config.load(process);
     if (!o->controller.empty())
@@ -123,7 +107,7 @@ void add_run(CLI::App& app, Process& process, const std::string& name, const std
       run.progress = [name, &process](const std::string& line) {
         if (process.writes()) fmt::print(stderr, "{}: {}\n", name, line);
       };
-      const nlohmann::json j = command(c, run);
+      const nlohmann::json j = within(section, [&] { return command(c, run); });
       out.commit();
       fmt::print("{}: {}wrote {}\n", name, j.contains("message") ? j["message"].get<std::string>() + "; " : "", o->out);
     };
@@ -139,27 +123,27 @@ void add_run(CLI::App& app, Process& process, const std::string& name, const std
 void add_runs(CLI::App& app, Process& process) {
   add_run(app, process, "lk-map",
           "LK conditions (26)-(27), eta/delta and admissible delay over the workspace; admissible gains", lk_map,
-          kSweeps);
+          "analysis", kSweeps);
   add_run(app, process, "roots", "Certified characteristic roots of the linearised delay system and its delay margins",
-          roots, kController);
+          roots, "analysis", kController);
   add_run(app, process, "chart",
           "Certified stability charts over (kp, kv) and (T, kp) for FB+FF and FB, with the LK boundary", chart,
-          kSweeps);
+          "analysis", kSweeps);
   add_run(app, process, "potential", "Stationary points of the feedforward potential P in the joint box", potential,
-          kNone);
+          "analysis", kNone);
   add_run(app, process, "potential-map", "Uniqueness of P's minimum over a grid of targets, both arrangements",
-          potential_map, kSweeps);
+          potential_map, "analysis", kSweeps);
   add_run(app, process, "tune", "Tune Kp, Kv, gamma against simulated settling time and peak tension (NLopt or Ipopt)",
-          tune, kSolver);
+          tune, "design", kSolver);
   add_run(app, process, "pareto", "Front of settling time against peak tension by the epsilon-constraint method",
-          pareto, kSweeps);
+          pareto, "design", kSweeps);
   add_run(
       app, process, "basin",
       "Convergence regions of the nonlinear delayed arm by simulation: starts (or targets) that settle, over delays",
-      basin, kSweeps | kController | kOver);
+      basin, "basin", kSweeps | kController | kOver);
   add_run(app, process, "design-force",
           "Internal-force design k_e with Ipopt: least total force for v_d >= v_min, K_ff >= kappa I", design_force,
-          kNone);
+          "force_design", kNone);
 }
 
 }  // namespace mskstab::app

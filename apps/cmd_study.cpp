@@ -6,7 +6,7 @@
 #include "common.hpp"
 #include "mskstab/io/output.hpp"
 #include "mskstab/io/study_output.hpp"
-#include "mskstab/model/arm.hpp"
+#include "mskstab/scenario/setup.hpp"
 
 namespace mskstab::app {
 
@@ -62,10 +62,8 @@ void add_config(CLI::App& app, Process& process) {
     fmt::print("{}", io::documented_toml(c));
     // Not every command reaches both points (lk-map reaches neither, basin --over targets not
     // x_d): an unreachable one is told, not refused.
-    for (const auto& [field, x] :
-         {std::pair{"scenario.x0", c.setup.scenario.x0}, std::pair{"scenario.x_d", c.setup.scenario.x_d}})
-      try {
-        model::inverse_kinematics(c.setup.arm, x, c.setup.scenario.branch, field);
+    for (const auto angles : {scenario::start_angles, scenario::target_angles}) try {
+        angles(c.setup);
       } catch (const InputError& e) {
         fmt::print(stderr, "warning: {} Commands that simulate from or to it stop with exit 2.\n", e.what());
       }

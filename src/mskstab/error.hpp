@@ -31,7 +31,6 @@ class FieldError : public InputError {
       : InputError(message(path, detail)), path_(std::move(path)), detail_(std::move(detail)), rooted_(rooted) {}
   const std::string& path() const { return path_; }
   const std::string& detail() const { return detail_; }
-  bool rooted() const { return rooted_; }
   // The same error seen from the struct that holds this one as `prefix`.
   FieldError within(std::string_view prefix) const {
     if (rooted_ || prefix.empty()) return *this;

@@ -53,18 +53,14 @@ void Setup::validate() const {
   });
 }
 
-Vec2 target_angles(const Setup& s) {
-  return from_root([&] {
-    return within("scenario",
-                  [&] { return model::inverse_kinematics(s.arm, s.scenario.x_d, s.scenario.branch, "x_d"); });
-  });
+namespace {
+Vec2 end_angles(const Setup& s, const Vec2& x, const std::string& key) {
+  return from_root([&] { return model::inverse_kinematics(s.arm, x, s.scenario.branch, key); });
 }
+}  // namespace
 
-Vec2 start_angles(const Setup& s) {
-  return from_root([&] {
-    return within("scenario", [&] { return model::inverse_kinematics(s.arm, s.scenario.x0, s.scenario.branch, "x0"); });
-  });
-}
+Vec2 target_angles(const Setup& s) { return end_angles(s, s.scenario.x_d, "scenario.x_d"); }
+Vec2 start_angles(const Setup& s) { return end_angles(s, s.scenario.x0, "scenario.x0"); }
 
 Setup paper_setup() { return Setup{}; }
 
