@@ -46,12 +46,12 @@ if(MSKSTAB_MPI)
   find_package(MPI REQUIRED COMPONENTS CXX)  # Open MPI: sweeps shared between processes (mpi/mpi.hpp)
 endif()
 
-# Where the figure scripts live and which Python draws them (Debian's own, which
-# python3-matplotlib installs into). Both can be overridden at run time with
-# MSKSTAB_PLOT_DIR and MSKSTAB_PYTHON.
+# Where the command line and the Python module find the figure scripts, and which Python draws
+# them (Debian's own, which python3-matplotlib installs into): compiled into those two programs,
+# never into the library (io::Figures). Both can be overridden at run time with MSKSTAB_PLOT_DIR
+# and MSKSTAB_PYTHON.
 set(MSKSTAB_PYTHON "/usr/bin/python3" CACHE FILEPATH "Python interpreter with matplotlib")
 set(MSKSTAB_PLOT_DIR "${CMAKE_CURRENT_SOURCE_DIR}/scripts" CACHE PATH "Directory of the plotting scripts")
-set(MSKSTAB_CONFIG_DIR "${CMAKE_CURRENT_SOURCE_DIR}/configs" CACHE PATH "Directory of the shipped configurations")
 
 # The project's own build rules, for every target of its code (library, command line, tests,
 # benchmarks, Python module) and exported with none: warnings, as errors; and the floating-point
@@ -64,11 +64,14 @@ set(MSKSTAB_CONFIG_DIR "${CMAKE_CURRENT_SOURCE_DIR}/configs" CACHE PATH "Directo
 # compiles) does not apply. Two of GCC 12's warnings are off: -Wmissing-field-initializers reports
 # every C++20 designated initializer that leaves members at their defaults ({.threads = 2}), the
 # idiom of the option structs; -Wrestrict reports std::string's own copies where they are inlined
-# (GCC bug 105329). A consumer of the installed library compiles its own code as it likes.
+# (GCC bug 105329). -fmacro-prefix-map: __FILE__ in the messages of MSKSTAB_DEMAND is the path in
+# the source tree (src/mskstab/...), so that no path of the build machine is compiled in. A consumer
+# of the installed library compiles its own code as it likes.
 add_library(mskstab_project_options INTERFACE)
 target_compile_options(mskstab_project_options INTERFACE -Wall -Wextra -Wpedantic $<$<BOOL:${MSKSTAB_WERROR}>:-Werror>
                                                          -Wno-missing-field-initializers -Wno-restrict
-                                                         -fno-math-errno -ffp-contract=off -Wno-psabi)
+                                                         -fno-math-errno -ffp-contract=off -Wno-psabi
+                                                         -fmacro-prefix-map=${PROJECT_SOURCE_DIR}/=)
 target_link_options(mskstab_project_options INTERFACE -Wno-psabi)
 function(mskstab_project_target target)
   target_link_libraries(${target} PRIVATE $<BUILD_INTERFACE:mskstab_project_options>)

@@ -31,9 +31,12 @@ struct Process {
 };
 
 // The figures of a command run in `context`: drawn when asked for (no --no-figures) by the process
-// that writes, stopped with the run.
+// that writes, stopped with the run, by this build's scripts/plots.py (CMakeLists.txt).
 inline io::Figures figures(bool requested, const sweep::RunContext& context) {
-  return {requested && context.writes(), context.stop};
+  io::Figures f(requested && context.writes(), context.stop);
+  f.plot_dir = MSKSTAB_PLOT_DIR;
+  f.python = MSKSTAB_PYTHON;
+  return f;
 }
 
 struct ConfigOptions {

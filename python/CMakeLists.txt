@@ -10,4 +10,5 @@ set_target_properties(mskstab_python PROPERTIES OUTPUT_NAME mskstab LIBRARY_OUTP
 mskstab_project_target(mskstab_python)
 # toml++ turns a configuration given as a dict into the TOML the io reader validates.
 target_link_libraries(mskstab_python PRIVATE mskstab::mskstab PkgConfig::TOMLPP)
+target_compile_definitions(mskstab_python PRIVATE MSKSTAB_PLOT_DIR="${MSKSTAB_PLOT_DIR}" MSKSTAB_PYTHON="${MSKSTAB_PYTHON}")
 set(MSKSTAB_PYTHON_DIR "${CMAKE_CURRENT_BINARY_DIR}" PARENT_SCOPE)

@@ -42,11 +42,8 @@ add_library(mskstab::mskstab ALIAS mskstab)
 target_include_directories(mskstab PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}>
                                           $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 mskstab_project_target(mskstab)  # warnings as errors, the floating-point options (CMakeLists.txt)
-target_compile_definitions(mskstab PRIVATE
-  MSKSTAB_CONFIG_DIR="${MSKSTAB_CONFIG_DIR}"
-  MSKSTAB_PLOT_DIR="${MSKSTAB_PLOT_DIR}"
-  MSKSTAB_PYTHON="${MSKSTAB_PYTHON}"
-  MSKSTAB_VERSION="${PROJECT_VERSION}")
+# The version, for the records beside results; the library compiles in no path (io::Figures).
+target_compile_definitions(mskstab PRIVATE MSKSTAB_VERSION="${PROJECT_VERSION}")
 target_link_libraries(mskstab
   PUBLIC Eigen3::Eigen fmt::fmt nlohmann_json::nlohmann_json Threads::Threads
   # Boost.Odeint, header-only, in internal/dde_solver.hpp: no public header includes it.

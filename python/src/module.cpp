@@ -343,6 +343,14 @@ void set_enum(E& field, const std::optional<std::string>& name, const char* key)
   if (name) field = parse_enum<E>(*name, key);
 }
 
+// Figures drawn (or not) by this build's scripts/plots.py, as the command line draws them.
+io::Figures figures_of(bool draw) {
+  io::Figures f(draw);
+  f.plot_dir = MSKSTAB_PLOT_DIR;
+  f.python = MSKSTAB_PYTHON;
+  return f;
+}
+
 // Writes into the output directory `out` as the command line does: staged, committed whole.
 template <class W>
 void save_to(const fs::path& out, W&& write) {
@@ -664,7 +672,9 @@ dense solution (the rows of trajectory.csv), its outcome, and what produced it.)
       .def(
           "save",
           [](const Simulation& s, const fs::path& out, bool figures) {
-            save_to(out, [&](const fs::path& d) { io::write_simulation(d, s.config, s.scenario, s.result, figures); });
+            save_to(out, [&](const fs::path& d) {
+              io::write_simulation(d, s.config, s.scenario, s.result, figures_of(figures));
+            });
           },
           py::arg("out"), py::arg("figures") = false,
           "Writes trajectory.csv, summary.json (and with figures=True the PNGs) into the directory `out`, as "
@@ -863,7 +873,7 @@ Gains: kp (nkp,) [N/m], kv (nkv,) [N s/m], lk_target, lk_workspace (nkv, nkp) bo
       .def(
           "save",
           [](const LkMapResult& r, const fs::path& out, bool figures) {
-            save_to(out, [&](const fs::path& d) { io::write_lk_map(d, r.a, figures); });
+            save_to(out, [&](const fs::path& d) { io::write_lk_map(d, r.a, figures_of(figures)); });
           },
           py::arg("out"), py::arg("figures") = false,
           "Writes lk_map.csv, lk_gains.csv, summary.json (and heat maps) into `out`, as `mskstab lk-map`.");
@@ -921,7 +931,7 @@ clamp active at the target (FB: every tension zero there) the charts are of the 
       .def(
           "save",
           [](const ChartResult& r, const fs::path& out, bool figures) {
-            save_to(out, [&](const fs::path& d) { io::write_chart(d, r.a, figures); });
+            save_to(out, [&](const fs::path& d) { io::write_chart(d, r.a, figures_of(figures)); });
           },
           py::arg("out"), py::arg("figures") = false,
           "Writes chart_{gains,delay}_{fbff,fb}.csv, summary.json (and PNGs) into `out`, as `mskstab chart`.");
@@ -963,7 +973,7 @@ clamp active at the target (FB: every tension zero there) the charts are of the 
       .def(
           "save",
           [](const PotentialResult& r, const fs::path& out, bool figures) {
-            save_to(out, [&](const fs::path& d) { io::write_potential(d, r.a, figures); });
+            save_to(out, [&](const fs::path& d) { io::write_potential(d, r.a, figures_of(figures)); });
           },
           py::arg("out"), py::arg("figures") = false,
           "Writes potential.json, potential_grid.csv (and the contour plot) into `out`, as `mskstab potential`.");
@@ -1007,7 +1017,7 @@ clamp active at the target (FB: every tension zero there) the charts are of the 
       .def(
           "save",
           [](const PotentialMapResult& r, const fs::path& out, bool figures) {
-            save_to(out, [&](const fs::path& d) { io::write_potential_map(d, r.a, figures); });
+            save_to(out, [&](const fs::path& d) { io::write_potential_map(d, r.a, figures_of(figures)); });
           },
           py::arg("out"), py::arg("figures") = false, "Writes the files of `mskstab potential-map` into `out`.");
   m.def(
@@ -1067,7 +1077,7 @@ bisection_maps: the regional margin's bisection, in the order made, as maps.)")
       .def(
           "save",
           [](const BasinResult& r, const fs::path& out, bool figures) {
-            save_to(out, [&](const fs::path& d) { io::write_basin(d, r.a, figures); });
+            save_to(out, [&](const fs::path& d) { io::write_basin(d, r.a, figures_of(figures)); });
           },
           py::arg("out"), py::arg("figures") = false,
           "Writes basin.csv, delays.csv, gains.csv, summary.json (and PNGs) into `out`, as `mskstab basin`.");
@@ -1134,7 +1144,7 @@ margin and the optional gain map. Returns a mskstab.BasinAnalysis.
       .def(
           "save",
           [](const TuneResult& r, const fs::path& out, bool figures) {
-            save_to(out, [&](const fs::path& d) { io::write_tune(d, r.r, r.config, figures); });
+            save_to(out, [&](const fs::path& d) { io::write_tune(d, r.r, r.config, figures_of(figures)); });
           },
           py::arg("out"), py::arg("figures") = false,
           "Writes best.json, history.csv (and convergence.png) into `out`, as `mskstab tune`.");
@@ -1209,7 +1219,7 @@ settled), peak_tension [N], feasible (bool).)")
       .def(
           "save",
           [](const ParetoResult& r, const fs::path& out, bool figures) {
-            save_to(out, [&](const fs::path& d) { io::write_pareto(d, r.f, figures); });
+            save_to(out, [&](const fs::path& d) { io::write_pareto(d, r.f, figures_of(figures)); });
           },
           py::arg("out"), py::arg("figures") = false,
           "Writes pareto.csv, pareto.json (and pareto.png) into `out`, as `mskstab pareto`.");

@@ -210,19 +210,23 @@ TEST(Output, AFigureThatCannotBeWrittenIsAnError) {
   script(
       "print('plots.py: cannot write\\t' + sys.argv[2] + '/position.png\\tFile too large', file=sys.stderr)\n"
       "sys.exit(3)\n");
-  test::ExpectInputError([&] { plot("simulation", {out.path().string()}); },
+  test::ExpectInputError([&] { plot("simulation", {out.path().string()}, Figures()); },
                          {(root / "run" / "position.png").string(), "File too large"});
   script("raise RuntimeError('a bug in a figure')\n");
-  test::ExpectInputError([&] { plot("simulation", {out.path().string()}); },
+  test::ExpectInputError([&] { plot("simulation", {out.path().string()}, Figures()); },
                          {"could not be drawn", "a bug in a figure"});
   script("sys.exit(4)\n");
-  EXPECT_FALSE(plot("simulation", {out.path().string()}));
+  EXPECT_FALSE(plot("simulation", {out.path().string()}, Figures()));
   script("sys.exit(0)\n");
-  EXPECT_TRUE(plot("simulation", {out.path().string()}));
-  if (old)
-    ::setenv("MSKSTAB_PLOT_DIR", saved.c_str(), 1);
-  else
-    ::unsetenv("MSKSTAB_PLOT_DIR");
+  EXPECT_TRUE(plot("simulation", {out.path().string()}, Figures()));
+  // The library knows no directory of its own: without one (and no MSKSTAB_PLOT_DIR) the figures are
+  // skipped; the embedding program's plot_dir is used where the environment names none.
+  ::unsetenv("MSKSTAB_PLOT_DIR");
+  EXPECT_FALSE(plot("simulation", {out.path().string()}, Figures()));
+  Figures figures;
+  figures.plot_dir = scripts;
+  EXPECT_TRUE(plot("simulation", {out.path().string()}, figures));
+  if (old) ::setenv("MSKSTAB_PLOT_DIR", saved.c_str(), 1);
 }
 
 TEST(OutputDirectory, ConcurrentRunsIntoOneDirectoryNeverMix) {

@@ -225,7 +225,7 @@ nlohmann::json write_basin(const fs::path& dir, const basin::BasinAnalysis& a, c
   nlohmann::json s = basin_summary(a);
   s["version"] = version();
   write_json(dir / "summary.json", s);
-  if (figures.draw) plot("basin", {dir.string()}, figures.stop);
+  if (figures.draw) plot("basin", {dir.string()}, figures);
   return s;
 }
 

@@ -14,10 +14,6 @@
 
 #include "mskstab/error.hpp"
 
-#ifndef MSKSTAB_CONFIG_DIR
-#define MSKSTAB_CONFIG_DIR "configs"
-#endif
-
 namespace mskstab::io {
 
 namespace {
@@ -878,11 +874,6 @@ std::string documented_toml(const Config& config) {
   DocWriter w(out, "");
   const_cast<Config&>(config).describe(w);
   return out;
-}
-
-std::filesystem::path shipped_config_dir() {
-  if (const char* env = std::getenv("MSKSTAB_CONFIG_DIR")) return env;
-  return MSKSTAB_CONFIG_DIR;
 }
 
 }  // namespace mskstab::io

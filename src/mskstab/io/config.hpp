@@ -59,7 +59,4 @@ nlohmann::json to_json(const Config& config);
 // The configuration as TOML with every key documented: meaning, unit and rule.
 std::string documented_toml(const Config& config);
 
-// The directory of the shipped configuration files.
-std::filesystem::path shipped_config_dir();
-
 }  // namespace mskstab::io

@@ -88,7 +88,7 @@ nlohmann::json write_tune(const std::filesystem::path& dir, const design::TuneRe
     h.row(row);
   }
   h.write(dir / "history.csv");
-  if (figures.draw) plot("convergence", {dir.string()}, figures.stop);
+  if (figures.draw) plot("convergence", {dir.string()}, figures);
   return j;
 }
 
@@ -127,7 +127,7 @@ nlohmann::json write_pareto(const std::filesystem::path& dir, const design::Pare
   csv.write(dir / "pareto.csv");
   const nlohmann::json j = pareto_json(f);
   write_json(dir / "pareto.json", j);
-  if (figures.draw) plot("pareto", {dir.string()}, figures.stop);
+  if (figures.draw) plot("pareto", {dir.string()}, figures);
   return j;
 }
 

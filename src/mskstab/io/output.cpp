@@ -23,12 +23,6 @@
 #include "mskstab/error.hpp"
 #include "mskstab/sweep/sweep.hpp"
 
-#ifndef MSKSTAB_PLOT_DIR
-#define MSKSTAB_PLOT_DIR "scripts"
-#endif
-#ifndef MSKSTAB_PYTHON
-#define MSKSTAB_PYTHON "/usr/bin/python3"
-#endif
 #ifndef MSKSTAB_VERSION
 #define MSKSTAB_VERSION "0.0.0"
 #endif
@@ -326,11 +320,15 @@ std::string quote(const std::string& s) {
 
 }  // namespace
 
-bool plot(const std::string& command, const std::vector<std::string>& args, const StopToken& stop) {
+bool plot(const std::string& command, const std::vector<std::string>& args, const Figures& figures) {
   const char* py = std::getenv("MSKSTAB_PYTHON");
   const char* dir = std::getenv("MSKSTAB_PLOT_DIR");
-  std::vector<std::string> words{py ? py : MSKSTAB_PYTHON,
-                                 (fs::path(dir ? dir : MSKSTAB_PLOT_DIR) / "plots.py").string(), command};
+  const fs::path plot_dir = dir ? fs::path(dir) : figures.plot_dir;
+  if (plot_dir.empty()) {
+    fmt::print(stderr, "warning: figures skipped: no directory of plots.py (set MSKSTAB_PLOT_DIR)\n");
+    return false;
+  }
+  std::vector<std::string> words{py ? py : figures.python, (plot_dir / "plots.py").string(), command};
   words.insert(words.end(), args.begin(), args.end());
   std::string cmd;
   for (const auto& w : words) cmd.append(quote(w)).append(" ");
@@ -344,7 +342,7 @@ bool plot(const std::string& command, const std::vector<std::string>& args, cons
   char buf[512];
   while (fgets(buf, sizeof buf, pipe)) output += buf;
   const int rc = pclose(pipe);
-  stop.throw_if_stopped();  // SIGINT or SIGTERM while the figure was drawn
+  figures.stop.throw_if_stopped();  // SIGINT or SIGTERM while the figure was drawn
   if (rc == 0) return true;
   const int status = WIFEXITED(rc) ? WEXITSTATUS(rc) : -1;
   // No Python (the shell's 127) or no matplotlib (plots.py's 4): the figures are skipped, whole.

@@ -111,20 +111,25 @@ class Csv {
   std::string text_;
 };
 
-// Runs scripts/plots.py <command> <args...> with the configured Python. Returns false (after a
-// warning on stderr) when Python or matplotlib is missing: the figures are then skipped, none is
-// written. Any other failure throws InputError, naming the file that could not be written (a full
-// disk, a file-size limit) or the script's last line, so that no output is committed with a figure
-// cut short or missing.
-bool plot(const std::string& command, const std::vector<std::string>& args, const StopToken& stop = {});
-
-// Whether a writer draws its figures, and the run's stop: a stop requested while a figure is drawn
-// (a Ctrl-C reaches the plotting process too) ends the write as Cancelled, not as a failed figure.
+// Whether a writer draws its figures, with what, and the run's stop: a stop requested while a figure
+// is drawn (a Ctrl-C reaches the plotting process too) ends the write as Cancelled, not as a failed
+// figure. The library knows no path of its own: the program that embeds it says where plots.py is
+// (the command line and the Python module give their build's scripts/); the environment's
+// MSKSTAB_PLOT_DIR and MSKSTAB_PYTHON, when set, replace plot_dir and python.
 struct Figures {
   Figures(bool draw = true, StopToken stop = {}) : draw(draw), stop(std::move(stop)) {}  // NOLINT: from bool
   bool draw;
   StopToken stop;
+  std::filesystem::path plot_dir;           // the directory of plots.py; none: the figures are skipped
+  std::string python = "/usr/bin/python3";  // Debian's, which python3-matplotlib installs into
 };
+
+// Runs <plot_dir>/plots.py <command> <args...> with figures.python. Returns false (after a warning
+// on stderr) when there is no plot_dir, or Python or matplotlib is missing: the figures are then
+// skipped, none is written. Any other failure throws InputError, naming the file that could not be
+// written (a full disk, a file-size limit) or the script's last line, so that no output is
+// committed with a figure cut short or missing.
+bool plot(const std::string& command, const std::vector<std::string>& args, const Figures& figures);
 
 // Version string, for the record written next to results.
 std::string version();

@@ -68,7 +68,7 @@ nlohmann::json write_simulation(const std::filesystem::path& dir, const Config& 
   trajectory_csv(result.trajectory).write(dir / "trajectory.csv");
   const nlohmann::json summary = simulation_summary(config, scenario, result.outcome);
   write_json(dir / "summary.json", summary);
-  if (figures.draw) plot("simulation", {dir.string()}, figures.stop);
+  if (figures.draw) plot("simulation", {dir.string()}, figures);
   return summary;
 }
 

@@ -43,7 +43,7 @@ nlohmann::json optional_json(const std::optional<T>& v) {
 void finish(const fs::path& dir, const std::string& figure, nlohmann::json& summary, const Figures& figures) {
   summary["version"] = version();
   write_json(dir / "summary.json", summary);
-  if (figures.draw) plot(figure, {dir.string()}, figures.stop);
+  if (figures.draw) plot(figure, {dir.string()}, figures);
 }
 
 constexpr const char* kCertifiedRoot = "certified";  // every root right of it was found
@@ -352,7 +352,7 @@ nlohmann::json write_potential(const fs::path& dir, const PotentialAnalysis& a, 
     for (std::size_t i = 0; i < a.theta1.size(); ++i)
       grid.row({a.theta1[i], a.theta2[b], a.P[b * a.theta1.size() + i]});
   grid.write(dir / "potential_grid.csv");
-  if (figures.draw) plot("potential", {dir.string()}, figures.stop);
+  if (figures.draw) plot("potential", {dir.string()}, figures);
   return j;
 }
 

@@ -452,7 +452,7 @@ void write_paper_study(const fs::path& dir, const study::PaperStudy& st, const F
   if (figures.draw) {
     std::vector<std::string> args{dir.string()};
     for (const study::StudyRun& r : st.runs) args.push_back(r.label + "=" + r.name);
-    drawn = plot("study", args, figures.stop);
+    drawn = plot("study", args, figures);
   }
   const fs::path s = dir / "stability", d = dir / "design";
   summary["stability"] = {{"lk_fbff", write_lk_map(s / "lk_map_fbff", st.lk_fbff, figures)},
