@@ -8,8 +8,11 @@
 #include <Eigen/LU>
 
 #include "mskstab/basin/convergence.hpp"
+#include "mskstab/model/internal/muscle_jacobian.hpp"
+#include "mskstab/model/internal/trig.hpp"
 #include "mskstab/scenario/setup.hpp"
 #include "mskstab/simulation/batch_simulator.hpp"
+#include "mskstab/simulation/internal/closed_loop.hpp"
 #include "mskstab/simulation/simulator.hpp"
 #include "mskstab/stability/delay_margins.hpp"
 #include "mskstab/stability/lk_conditions.hpp"
@@ -90,8 +93,8 @@ void BM_ArmDynamicsOnly(benchmark::State& state) {
   const simulation::Scenario s = paper();
   const Vec2 th(0.5, 1.2), w(0.3, -0.2);
   for (auto _ : state) {
-    const model::Trig tr(th);
-    const Vec2 tau = model::muscle_jacobian(s.model.muscles, tr) * s.controller.v_d;
+    const model::Trig tr = model::internal::trig(th);  // the inline forms, as the right-hand side's
+    const Vec2 tau = model::internal::muscle_jacobian(s.model.muscles, tr) * s.controller.v_d;
     const Vec2 acc = model::mass_matrix(s.model.arm, tr).inverse() * (tau - model::coriolis_term(s.model.arm, tr, w));
     benchmark::DoNotOptimize(acc);
   }
@@ -118,13 +121,14 @@ BENCHMARK_CAPTURE(simulate, fbff_dopri5_1e-5, dopri5(1e-5))->Unit(benchmark::kMi
 BENCHMARK_CAPTURE(simulate, fbff_dopri5_1e-10, dopri5(1e-10))->Unit(benchmark::kMicrosecond);
 // clang-format on
 
-// The kinematics on the right-hand side's path, each with what it replaced as its baseline.
-// sin and cos of two angles: the library's fdlibm kernel on two SIMD lanes ...
+// The kinematics on the right-hand side's path (the inline forms it calls, model/internal/; the
+// public model::Trig and model::muscle_jacobian call them out of line), each with what it replaced
+// as its baseline. sin and cos of two angles: the library's fdlibm kernel on two SIMD lanes ...
 void BM_Trig(benchmark::State& state) {
   Vec2 th(0.5, 1.2);
   for (auto _ : state) {
     benchmark::DoNotOptimize(th);
-    const model::Trig tr(th);
+    const model::Trig tr = model::internal::trig(th);
     benchmark::DoNotOptimize(tr);
   }
 }
@@ -150,7 +154,7 @@ void BM_MuscleJacobian(benchmark::State& state) {
   const model::Trig tr(Vec2(0.5, 1.2));
   for (auto _ : state) {
     benchmark::DoNotOptimize(tr);
-    const Mat26 W = model::muscle_jacobian(m.muscles, tr);
+    const Mat26 W = model::internal::muscle_jacobian(m.muscles, tr);
     benchmark::DoNotOptimize(W);
   }
 }

@@ -8,7 +8,7 @@ function(mskstab_add_test name)
   mskstab_project_target(${name})
   target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
   target_compile_definitions(${name} PRIVATE MSKSTAB_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
-  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES ENVIRONMENT "MSKSTAB_CONFIG_DIR=${PROJECT_SOURCE_DIR}/configs")
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60)
 endfunction()
 
 mskstab_add_test(test_model model/test_arm.cpp model/test_sincos.cpp model/test_muscles.cpp model/test_arm_model.cpp)
@@ -95,7 +95,7 @@ endif()
 if(NOT MSKSTAB_SANITIZE AND NOT MSKSTAB_TSAN)
   add_test(NAME package.find_package_consumer
            COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/package/package_test.sh ${PROJECT_BINARY_DIR}
-                   ${CMAKE_CURRENT_SOURCE_DIR}/package/consumer)
+                   ${CMAKE_CURRENT_SOURCE_DIR}/package/consumer ${PROJECT_SOURCE_DIR})
   set_tests_properties(package.find_package_consumer PROPERTIES TIMEOUT 300
                        PASS_REGULAR_EXPRESSION "^settled, peak tension [0-9.]+ N; linearisation stable, [0-9]+ stable delay interval")
 endif()
@@ -106,7 +106,7 @@ if(MSKSTAB_BUILD_PYTHON)
     add_test(NAME python.${suite}
              COMMAND ${MSKSTAB_PYTHON} -m pytest -q -p no:cacheprovider ${PROJECT_SOURCE_DIR}/python/tests/test_${suite}.py)
     set_tests_properties(python.${suite} PROPERTIES TIMEOUT 300 ENVIRONMENT
-                         "PYTHONPATH=${MSKSTAB_PYTHON_DIR};MSKSTAB_CLI=$<TARGET_FILE:mskstab_cli>;MSKSTAB_CONFIG_DIR=${PROJECT_SOURCE_DIR}/configs")
+                         "PYTHONPATH=${MSKSTAB_PYTHON_DIR};MSKSTAB_CLI=$<TARGET_FILE:mskstab_cli>")
   endforeach()
   set_tests_properties(python.threads PROPERTIES RUN_SERIAL ON)
   # The README's "From Python" example, run in a directory of its own.

@@ -1,5 +1,5 @@
 // The two-lane sine/cosine kernel of the right-hand side against long double references.
-#include "mskstab/model/sincos.hpp"
+#include "mskstab/model/internal/sincos.hpp"
 
 #include <cmath>
 #include <limits>

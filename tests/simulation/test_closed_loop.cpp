@@ -1,4 +1,4 @@
-#include "mskstab/simulation/closed_loop.hpp"
+#include "mskstab/simulation/internal/closed_loop.hpp"
 
 #include <Eigen/LU>
 

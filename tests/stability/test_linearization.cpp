@@ -3,7 +3,7 @@
 #include <Eigen/LU>
 
 #include "helpers.hpp"
-#include "mskstab/simulation/closed_loop.hpp"
+#include "mskstab/simulation/internal/closed_loop.hpp"
 #include "setups.hpp"
 
 namespace mskstab::stability {

@@ -4,6 +4,7 @@
 #include <cmath>
 
 #include "helpers.hpp"
+#include "mskstab/sweep/internal/deal.hpp"
 
 namespace mskstab::sweep {
 namespace {
@@ -28,7 +29,7 @@ TEST(Sweep, TheDealGivesEveryIndexToOneProcess) {
     for (std::size_t p : {1u, 2u, 3u, 7u}) {
       std::vector<int> owner(n, -1);
       for (std::size_t r = 0; r < p; ++r) {
-        const detail::Deal d = detail::deal(n, Fake(r, p));
+        const internal::Deal d = internal::deal(n, Fake(r, p));
         ASSERT_EQ(d.ranks, p);
         for (std::size_t k = 0; k < d.chunks_of(r); ++k) {
           const auto [b, e] = d.chunk_of(r, k);
@@ -41,7 +42,7 @@ TEST(Sweep, TheDealGivesEveryIndexToOneProcess) {
       }
       for (std::size_t i = 0; i < n; ++i) ASSERT_NE(owner[i], -1) << n << " " << p;
       if (n >= 1000 && p > 1) {  // small chunks: balance
-        EXPECT_GE(detail::deal(n, Fake(0, p)).chunks(), 32 * p);
+        EXPECT_GE(internal::deal(n, Fake(0, p)).chunks(), 32 * p);
       }
     }
 }

@@ -8,6 +8,7 @@
 #include <IpIpoptApplication.hpp>
 #include <IpTNLP.hpp>
 
+#include "mskstab/design/internal/cancellation.hpp"
 #include "mskstab/design/problem.hpp"
 #include "mskstab/stop.hpp"
 
@@ -152,7 +153,7 @@ SolverSummary solve_ipopt(const Problem& problem, const IpoptOptions& o) {
   const std::lock_guard<std::mutex> lock(one_at_a_time);
   SolverSummary s;
   bool cancelled = false;
-  const Problem p = detail::noting_cancellation(problem, cancelled);
+  const Problem p = internal::noting_cancellation(problem, cancelled);
   Ipopt::SmartPtr<Nlp> nlp = new Nlp(p, o, s);
   Ipopt::SmartPtr<Ipopt::IpoptApplication> app = IpoptApplicationFactory();
   app->Options()->SetIntegerValue("print_level", o.print_level);

@@ -6,6 +6,7 @@
 #include <fmt/format.h>
 #include <nlopt.hpp>
 
+#include "mskstab/design/internal/cancellation.hpp"
 #include "mskstab/design/problem.hpp"
 #include "mskstab/error.hpp"
 #include "mskstab/stop.hpp"
@@ -133,7 +134,7 @@ SolverSummary solve_nlopt(const Problem& problem, const NloptOptions& o) {
   o.validate();
   // NLopt turns a Cancelled thrown by the objective into a failure: it is raised again after the stage.
   bool cancelled = false;
-  const Problem p = detail::noting_cancellation(problem, cancelled);
+  const Problem p = internal::noting_cancellation(problem, cancelled);
   SolverSummary s;
   nlopt::srand(o.seed);
   Vector x = p.start;
@@ -191,7 +192,7 @@ SolverSummary solve_nlopt(const Problem& problem, const NloptOptions& o) {
   return s;
 }
 
-Problem detail::noting_cancellation(const Problem& p, bool& cancelled) {
+Problem internal::noting_cancellation(const Problem& p, bool& cancelled) {
   const auto noting = [&cancelled]<class F>(const F& f) -> F {
     if (!f) return f;
     return [f, &cancelled](auto&&... args) {

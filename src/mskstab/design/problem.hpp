@@ -99,13 +99,6 @@ struct IpoptOptions {
 SolverSummary solve_nlopt(const Problem& problem, const NloptOptions& options);
 SolverSummary solve_ipopt(const Problem& problem, const IpoptOptions& options);
 
-namespace detail {
-// The problem with every callback wrapped so that a Cancelled it throws sets `cancelled` before it
-// goes on: NLopt and Ipopt catch a callback's exception and end the solve as a failure, and the
-// back ends raise Cancelled again when the flag is set.
-Problem noting_cancellation(const Problem& p, bool& cancelled);
-}  // namespace detail
-
 // Central-difference gradient of f at x, within the bounds.
 void finite_difference_gradient(const std::function<double(const Vector&)>& f, const Vector& x, const Vector& lower,
                                 const Vector& upper, double rel_step, Vector& grad);

@@ -5,6 +5,7 @@
 #include <cmath>
 
 #include "mskstab/error.hpp"
+#include "mskstab/model/internal/trig.hpp"
 
 namespace mskstab::model {
 
@@ -25,6 +26,8 @@ Vec2 inverse_kinematics(const ArmParameters& a, const Vec2& x, Branch branch, co
   const double theta1 = std::atan2(x[1], x[0]) - std::atan2(a.L2 * std::sin(theta2), a.L1 + a.L2 * std::cos(theta2));
   return {std::remainder(theta1, 2 * M_PI), theta2};
 }
+
+Trig::Trig(const Vec2& theta) : Trig(internal::trig(theta)) {}
 
 Mat2 damping_matrix(const ArmParameters& a) { return Vec2(a.D1, a.D2).asDiagonal(); }
 

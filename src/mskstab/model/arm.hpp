@@ -4,7 +4,6 @@
 
 #include "mskstab/enum_names.hpp"
 #include "mskstab/fields.hpp"
-#include "mskstab/model/sincos.hpp"
 #include "mskstab/types.hpp"
 
 namespace mskstab::model {
@@ -59,14 +58,10 @@ enum class Branch { Up, Down };
 // Sines and cosines of theta1, theta2 and theta1 + theta2, computed once per configuration.
 struct Trig {
   double s1, c1, s2, c2, s12, c12;
-  explicit Trig(const Vec2& theta) {
-    const double th[2] = {theta[0], theta[1]};
-    double s[2], c[2];
-    sincos2(th, s, c);  // both angles in one SIMD pass, below one ulp
-    s1 = s[0], c1 = c[0], s2 = s[1], c2 = c[1];
-    s12 = s1 * c2 + c1 * s2;
-    c12 = c1 * c2 - s1 * s2;
-  }
+  // By a fast sine below one ulp (model/internal/sincos.hpp, FreeBSD msun's algorithm).
+  explicit Trig(const Vec2& theta);
+  Trig(double s1, double c1, double s2, double c2)
+      : s1(s1), c1(c1), s2(s2), c2(c2), s12(s1 * c2 + c1 * s2), c12(c1 * c2 - s1 * s2) {}
 };
 
 inline Vec2 end_point(const ArmParameters& a, const Trig& t) {  // (1)

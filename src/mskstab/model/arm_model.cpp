@@ -3,6 +3,9 @@
 #include <Eigen/LU>
 #include <Eigen/SVD>
 
+#include "mskstab/model/internal/muscle_jacobian.hpp"
+#include "mskstab/model/internal/trig.hpp"
+
 namespace mskstab::model {
 
 ArmModel paper_model() {
@@ -19,8 +22,8 @@ Mat62 pseudo_inverse(const Mat26& W) {
 Mat62 jhat(const Mat26& W, const Mat2& J) { return pseudo_inverse(W) * J.transpose(); }  // (10)
 
 Mat62 jhat(const ArmModel& model, const Vec2& theta) {
-  const Trig t(theta);
-  return jhat(muscle_jacobian(model.muscles, t), jacobian(model.arm, t));
+  const Trig t = internal::trig(theta);  // on the LK map's path (lk_conditions.cpp)
+  return jhat(internal::muscle_jacobian(model.muscles, t), jacobian(model.arm, t));
 }
 
 Vec6 internal_force(const Mat26& Wd, const Vec6& k_e) {

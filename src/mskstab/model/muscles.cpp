@@ -3,6 +3,7 @@
 #include <cmath>
 
 #include "mskstab/error.hpp"
+#include "mskstab/model/internal/muscle_jacobian.hpp"
 
 namespace mskstab::model {
 
@@ -158,8 +159,8 @@ void MuscleArrangement::set_lines(const std::array<MuscleLine, 6>& lines) {
 }
 
 Vec6 muscle_lengths(const MuscleArrangement& muscles, const Trig& t) {
-  detail::PackedEval e;
-  detail::eval_packed(muscles.packed(), t, e);
+  internal::PackedEval e;
+  internal::eval_packed(muscles.packed(), t, e);
   Vec6 q;
   for (int i = 0; i < 6; ++i) q[i] = std::sqrt(e.q2[i]);  // (4)
   if (muscles.packed().any_general)
@@ -168,7 +169,7 @@ Vec6 muscle_lengths(const MuscleArrangement& muscles, const Trig& t) {
   return q;
 }
 
-void detail::general_jacobian_columns(const MuscleArrangement& muscles, const Trig& t, Mat26& W) {
+void internal::general_jacobian_columns(const MuscleArrangement& muscles, const Trig& t, Mat26& W) {
   for (int i = 0; i < 6; ++i)
     if (muscles.packed().general[i]) {
       const LineEval l = eval_line(muscles.lines()[i], t);
@@ -177,6 +178,8 @@ void detail::general_jacobian_columns(const MuscleArrangement& muscles, const Tr
       W(1, i) = -l.r.dot(l.r2) * inv_q;
     }
 }
+
+Mat26 muscle_jacobian(const MuscleArrangement& muscles, const Trig& t) { return internal::muscle_jacobian(muscles, t); }
 
 void muscle_jacobian_and_rate(const MuscleArrangement& muscles, const Trig& t, const Vec2& w, Mat26& W, Mat26& Wdot) {
   const PackedLines& p = muscles.packed();
@@ -197,7 +200,7 @@ void muscle_jacobian_and_rate(const MuscleArrangement& muscles, const Trig& t, c
   }
   if (!p.any_general) return;
   // The muscles without the packed form: W from their lines, dW/dt = -H w from the Hessians of q.
-  detail::general_jacobian_columns(muscles, t, W);
+  internal::general_jacobian_columns(muscles, t, W);
   const MuscleKinematics k = muscle_kinematics(muscles, Vec2(std::atan2(t.s1, t.c1), std::atan2(t.s2, t.c2)));
   for (int i = 0; i < 6; ++i)
     if (p.general[i]) Wdot.col(i) = -(k.q_hessian[i] * w);

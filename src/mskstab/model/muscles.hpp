@@ -113,51 +113,14 @@ MuscleLine line_from_attachment(const ArmParameters& arm, const MuscleAttachment
 // q (4).
 Vec6 muscle_lengths(const MuscleArrangement& muscles, const Trig& tr);
 inline Vec6 muscle_lengths(const MuscleArrangement& m, const Vec2& theta) { return muscle_lengths(m, Trig(theta)); }
-namespace detail {
-
-// q^2 and its gradient for all six muscles from the packed form.
-struct PackedEval {
-  alignas(32) double q2[6], g1[6], g2[6];  // q^2, d(q^2)/dtheta1, d(q^2)/dtheta2
-};
-
-inline void eval_packed(const PackedLines& p, const Trig& t, PackedEval& e) {
-  for (int i = 0; i < 6; ++i) {
-    const double u1 = p.B[0][i] * t.c1 + p.C[0][i] * t.s1, u2 = p.B[1][i] * t.c2 + p.C[1][i] * t.s2;
-    const double u12 = p.B[2][i] * t.c12 + p.C[2][i] * t.s12;
-    const double d1 = p.C[0][i] * t.c1 - p.B[0][i] * t.s1, d2 = p.C[1][i] * t.c2 - p.B[1][i] * t.s2;
-    const double d12 = p.C[2][i] * t.c12 - p.B[2][i] * t.s12;
-    e.q2[i] = p.A[i] + u1 + u2 + u12;
-    e.g1[i] = d1 + d12;
-    e.g2[i] = d2 + d12;
-  }
-}
-
-// The columns of W for the muscles flagged general, from their MuscleLine.
-void general_jacobian_columns(const MuscleArrangement& muscles, const Trig& t, Mat26& W);
-
-}  // namespace detail
-
-// W = -(dq/dtheta)^T (5), so that qdot = -W^T thetadot and tau = W alpha (6). Inline: the
-// right-hand side calls it twice.
-inline Mat26 muscle_jacobian(const MuscleArrangement& muscles, const Trig& t) {
-  detail::PackedEval e;
-  detail::eval_packed(muscles.packed(), t, e);
-  Mat26 W;
-  double* w1 = W.data();  // row-major: row 0, then row 1
-  double* w2 = W.data() + 6;
-  for (int i = 0; i < 6; ++i) {
-    const double s = -0.5 / std::sqrt(e.q2[i]);  // (5): W = -(dq/dtheta)^T, dq = d(q^2) / (2 q)
-    w1[i] = e.g1[i] * s;
-    w2[i] = e.g2[i] * s;
-  }
-  if (muscles.packed().any_general) detail::general_jacobian_columns(muscles, t, W);
-  return W;
-}
+// W = -(dq/dtheta)^T (5), so that qdot = -W^T thetadot and tau = W alpha (6). (The simulator's
+// right-hand side inlines the same arithmetic: model/internal/muscle_jacobian.hpp.)
+Mat26 muscle_jacobian(const MuscleArrangement& muscles, const Trig& t);
 inline Mat26 muscle_jacobian(const MuscleArrangement& m, const Vec2& theta) { return muscle_jacobian(m, Trig(theta)); }
 
 // W (5) and its rate dW/dt = -(d/dt dq/dtheta)^T along thetadot = w, in one pass: the feedback
 // history stores the factors of u_b (16) with their rates at every point. On the packed form
-// (the formulas of detail::eval_packed, with the second derivatives it does not need), with
+// (the formulas of the packed lengths, with the second derivatives it does not need), with
 // Q = q^2 and s = -1/(2q), W_r = s Q_r and dW_r/dt = s (dQ_r/dt - Q_r dQ/dt / (2Q)), where the
 // second derivatives of Q are Q_11 = -(u1 + u12), Q_22 = -(u2 + u12), Q_12 = -u12.
 void muscle_jacobian_and_rate(const MuscleArrangement& muscles, const Trig& t, const Vec2& w, Mat26& W, Mat26& Wdot);

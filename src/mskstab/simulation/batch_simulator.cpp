@@ -10,7 +10,9 @@
 
 #include "mskstab/error.hpp"
 #include "mskstab/internal/dde_solver.hpp"
-#include "mskstab/simulation/arm_rhs.hpp"
+#include "mskstab/model/internal/sincos.hpp"
+#include "mskstab/simulation/internal/arm_rhs.hpp"
+#include "mskstab/simulation/internal/run.hpp"
 
 namespace mskstab::simulation {
 
@@ -83,7 +85,7 @@ bool same_arm(const ArmRhsConstants& a, const ArmRhsConstants& b) {
 }  // namespace
 
 // One run per lane: the state of detail::DdeIntegrator (dopri5) and of Simulator::run.
-struct detail::LaneSet {
+struct BatchSimulator::LaneSet {
   struct Lane {
     int index = 0;  // its lane
     const Scenario* s = nullptr;
@@ -91,9 +93,9 @@ struct detail::LaneSet {
     History<4> history;
     FeedbackHistory feedback_history;
     std::optional<ClosedLoop> loop;
-    std::vector<detail::PointRecord> records;
+    std::vector<internal::PointRecord> records;
     std::vector<double> frames, breakpoints, mid_error;
-    detail::PointKinematics kinematics;
+    internal::PointKinematics kinematics;
     DdeOptions dde;
     std::size_t segment = 0;  // breakpoints[segment] ends the segment being integrated
     double t = 0, dt = 0;     // time and the step to try next
@@ -161,10 +163,10 @@ struct detail::LaneSet {
       ln.loop->store_point(ln.t, ln.y, ln.dydt);
     else if (ln.loop->takes_point())
       ln.loop->store_entry(ln.entry, ln.entry_ok);
-    ln.records.push_back(detail::record_of(ln.last));
+    ln.records.push_back(internal::record_of(ln.last));
   }
   bool observe(Lane& ln) {
-    if (detail::point_is_sound(ln.t, ln.y, ln.records.size(), ln.s->options.max_joint_speed, ln.out->reason, *stop))
+    if (internal::point_is_sound(ln.t, ln.y, ln.records.size(), ln.s->options.max_joint_speed, ln.out->reason, *stop))
       return true;
     ln.out->stats.stop = DdeStop::ObserverStopped;
     return false;
@@ -183,7 +185,7 @@ struct detail::LaneSet {
     ln.delay = c.delay;
     ln.interpolated = ln.loop->interpolated_feedback();
     for (int i = 0; i < 2; ++i) ln.kp[i] = c.kp[i], ln.kv[i] = c.kv[i], ln.xd[i] = c.x_d[i];
-    ln.dde = detail::prepare_run(s, *ln.loop, ln.frames, ln.breakpoints);
+    ln.dde = internal::prepare_run(s, *ln.loop, ln.frames, ln.breakpoints);
     tol.abs[ln.index] = ln.dde.abs_tol, tol.rel[ln.index] = ln.dde.rel_tol;
     ln.records.clear();
     ln.dt = ln.dde.initial_step;
@@ -262,7 +264,7 @@ struct detail::LaneSet {
 
 namespace {
 
-using LaneSet = detail::LaneSet;
+using LaneSet = BatchSimulator::LaneSet;
 
 // Every function below is inlined into the ISA clones of attempt(): GCC does not inline a function
 // of the baseline ISA into a clone by itself, and a call would pass packed doubles through the
@@ -415,10 +417,10 @@ struct LaneKinematics {
   }
 };
 
-// detail::point_kinematics, eight points at a time (the points are the lanes here): x, xdot = J
+// internal::point_kinematics, eight points at a time (the points are the lanes here): x, xdot = J
 // thetadot and |x - x_d| as model::end_point, model::jacobian and Eigen's norm compute them.
 MSKSTAB_LANE_CLONES void lane_point_kinematics(const ArmRhsCoefficients<V>& p, const History<4>& history,
-                                               const Vec2& x_d, detail::PointKinematics& k) {
+                                               const Vec2& x_d, internal::PointKinematics& k) {
   const auto& pts = history.points();
   const std::size_t n = pts.size();
   k.resize(n);
@@ -443,11 +445,11 @@ MSKSTAB_LANE_CLONES void lane_point_kinematics(const ArmRhsCoefficients<V>& p, c
 
 }  // namespace
 
-void detail::LaneSet::finish(Lane& ln) {
+void BatchSimulator::LaneSet::finish(Lane& ln) {
   Outcome& out = *ln.out;
   out.stats.t_end = ln.t;
   lane_point_kinematics(rhs_lanes, ln.history, ln.s->controller.x_d, ln.kinematics);
-  detail::measure_outcome(*ln.s, ln.history, ln.records, ln.kinematics, out, ln.mid_error);
+  internal::measure_outcome(*ln.s, ln.history, ln.records, ln.kinematics, out, ln.mid_error);
   ln.out = nullptr;
 }
 
@@ -684,10 +686,10 @@ void BatchSimulator::run(std::span<const Scenario> scenarios, std::span<Outcome>
   // back to back by the thread that made the simulators (one per worker of a sweep), the 5 mm map
   // ran 1.85-2.0 s on 2 threads instead of 1.45-1.55 s: the same runs and instructions, 37 %
   // longer in attempt() alone.
-  if (!lanes_) lanes_ = std::make_unique<detail::LaneSet>();
-  detail::LaneSet& b = *lanes_;
+  if (!lanes_) lanes_ = std::make_unique<LaneSet>();
+  LaneSet& b = *lanes_;
   b.stop = &stop;
-  for (detail::LaneSet::Lane& ln : b.lane) ln.out = nullptr;  // a cancelled call may have left runs behind
+  for (LaneSet::Lane& ln : b.lane) ln.out = nullptr;  // a cancelled call may have left runs behind
   // The runs the lanes take: dopri5, packed muscles, the same arm as the first of them.
   b.rhs.reset();
   std::vector<std::size_t> queue;
@@ -708,25 +710,25 @@ void BatchSimulator::run(std::span<const Scenario> scenarios, std::span<Outcome>
   }
   std::size_t next = 0;
   // Gives the lane its next run (a run that ends at its first point is finished at once).
-  const auto fill = [&](detail::LaneSet::Lane& ln) {
+  const auto fill = [&](LaneSet::Lane& ln) {
     while (next < queue.size()) {
       const std::size_t i = queue[next++];
       if (b.start(ln, scenarios[i], outcomes[i])) return;
       b.finish(ln);
     }
   };
-  for (detail::LaneSet::Lane& ln : b.lane) fill(ln);
+  for (LaneSet::Lane& ln : b.lane) fill(ln);
   for (;;) {
     bool any = false;
-    for (detail::LaneSet::Lane& ln : b.lane)
+    for (LaneSet::Lane& ln : b.lane)
       while (ln.out && !b.prepare(ln)) {
         b.finish(ln);
         fill(ln);
       }
-    for (detail::LaneSet::Lane& ln : b.lane) any = any || ln.out;
+    for (LaneSet::Lane& ln : b.lane) any = any || ln.out;
     if (!any) break;
     attempt(b);
-    for (detail::LaneSet::Lane& ln : b.lane)
+    for (LaneSet::Lane& ln : b.lane)
       if (!ln.out) fill(ln);
   }
 }

@@ -25,13 +25,10 @@
 
 namespace mskstab::simulation {
 
-namespace detail {
-struct LaneSet;
-}
-
 class BatchSimulator {
  public:
   static constexpr int kLanes = 8;
+  struct LaneSet;  // the runs in the lanes, opaque (batch_simulator.cpp)
   BatchSimulator();
   ~BatchSimulator();
   BatchSimulator(BatchSimulator&&) noexcept;
@@ -45,7 +42,7 @@ class BatchSimulator {
   void run(std::span<const Scenario> scenarios, std::span<Outcome> outcomes, const StopToken& stop = {});
 
  private:
-  std::unique_ptr<detail::LaneSet> lanes_;
+  std::unique_ptr<LaneSet> lanes_;
   Simulator one_by_one_;
 };
 

@@ -1,17 +1,20 @@
-#include "mskstab/simulation/closed_loop.hpp"
+#include "mskstab/simulation/internal/closed_loop.hpp"
+
+#include "mskstab/model/internal/muscle_jacobian.hpp"
+#include "mskstab/model/internal/trig.hpp"
 
 namespace mskstab::simulation {
 
 Vec6 feedback_of_state(const model::ArmModel& m, const control::Controller& c, const ArmState& y) {
-  const model::Trig tr(Vec2(y[0], y[1]));
+  const model::Trig tr = model::internal::trig(Vec2(y[0], y[1]));
   const Mat2 J = model::jacobian(m.arm, tr);
   const Vec2 f = control::feedback_force(c, model::end_point(m.arm, tr), J * Vec2(y[2], y[3]));
-  return control::feedback_tension(model::muscle_jacobian(m.muscles, tr), J, f);
+  return control::feedback_tension(model::internal::muscle_jacobian(m.muscles, tr), J, f);
 }
 
 void feedback_history_entry(const model::ArmModel& m, const control::Controller& c, const ArmState& y,
                             State<kFeedbackHistoryWidth>& value, State<kFeedbackHistoryWidth>& rate) {
-  const model::Trig tr(Vec2(y[0], y[1]));
+  const model::Trig tr = model::internal::trig(Vec2(y[0], y[1]));
   const Vec2 w(y[2], y[3]);
   const Mat2 J = model::jacobian(m.arm, tr), Jdot = model::jacobian_rate(m.arm, tr, w);
   Mat26 W, Wdot;
@@ -37,12 +40,12 @@ void ClosedLoop::begin_segment(double t) {
   ArmState now{}, before{};
   history_->eval(j / f, now);
   history_->eval((j - 1) / f, before);
-  const model::Trig tr(Vec2(now[0], now[1]));
+  const model::Trig tr = model::internal::trig(Vec2(now[0], now[1]));
   const Mat2 J = model::jacobian(model_->arm, tr);
   const Vec2 x_now = model::end_point(model_->arm, tr);
   const Vec2 x_before = model::end_point(model_->arm, Vec2(before[0], before[1]));
   const Vec2 force = control::feedback_force(*c_, x_now, (x_now - x_before) * f);  // finite difference of frames
-  held_u_b_ = control::feedback_tension(model::muscle_jacobian(model_->muscles, tr), J, force);
+  held_u_b_ = control::feedback_tension(model::internal::muscle_jacobian(model_->muscles, tr), J, force);
 }
 
 bool ClosedLoop::takes_point() const {
@@ -112,13 +115,13 @@ Vec6 ClosedLoop::tension(double t, const ArmState& y, LoopOutputs* out) const {
 }
 
 void ClosedLoop::evaluate(const ArmState& y, ArmState& dydt, double t, LoopOutputs* out) const {
-  const model::Trig tr(Vec2(y[0], y[1]));
+  const model::Trig tr = model::internal::trig(Vec2(y[0], y[1]));
   const Vec6 alpha = tension(t, y, out);
   if (rhs_.usable) {
     arm_rhs<double>(rhs_, tr.s1, tr.c1, tr.s2, tr.c2, y.data(), alpha.data(), dydt.data());  // (6), (17)
     return;
   }
-  const Vec2 tau = model::muscle_jacobian(model_->muscles, tr) * alpha;  // (6)
+  const Vec2 tau = model::internal::muscle_jacobian(model_->muscles, tr) * alpha;  // (6)
   dydt[0] = y[2];
   dydt[1] = y[3];
   joint_acceleration(rhs_, tr.s2, tr.c2, y[2], y[3], tau[0], tau[1], dydt[2], dydt[3]);  // (17)

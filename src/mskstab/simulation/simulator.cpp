@@ -6,6 +6,8 @@
 #include "mskstab/error.hpp"
 #include "mskstab/internal/dde_solver.hpp"
 #include "mskstab/internal/golden_section.hpp"
+#include "mskstab/model/internal/trig.hpp"
+#include "mskstab/simulation/internal/run.hpp"
 
 namespace mskstab::simulation {
 
@@ -16,8 +18,13 @@ void SimulationOptions::validate(double delay) const {
 
 namespace {
 
+// The end point x (1) of a state, by the inline sine of the hot path (model/internal/trig.hpp).
+Vec2 end_point_of(const model::ArmParameters& arm, const ArmState& y) {
+  return model::end_point(arm, model::internal::trig(Vec2(y[0], y[1])));
+}
+
 double error_at(const model::ArmParameters& arm, const ArmState& y, const Vec2& x_d) {
-  return (model::end_point(arm, Vec2(y[0], y[1])) - x_d).norm();
+  return (end_point_of(arm, y) - x_d).norm();
 }
 
 }  // namespace
@@ -103,7 +110,7 @@ std::optional<double> settling_time(const model::ArmParameters& arm, const Histo
   return SettlingScan(arm, history, x_d, point, mid)(eps);
 }
 
-namespace detail {
+namespace internal {
 
 DdeOptions prepare_run(const Scenario& s, ClosedLoop& loop, std::vector<double>& frames,
                        std::vector<double>& breakpoints) {
@@ -149,7 +156,7 @@ void point_kinematics(const model::ArmParameters& arm, const History<4>& history
   const auto& p = history.points();
   k.resize(p.size());
   for (std::size_t i = 0; i < p.size(); ++i) {
-    const model::Trig tr(Vec2(p[i].y[0], p[i].y[1]));
+    const model::Trig tr = model::internal::trig(Vec2(p[i].y[0], p[i].y[1]));
     k.x[i] = model::end_point(arm, tr);
     k.error[i] = (k.x[i] - x_d).norm();
     k.xdot[i] = model::jacobian(arm, tr) * Vec2(p[i].y[2], p[i].y[3]);
@@ -204,7 +211,7 @@ void measure_outcome(const Scenario& s, const History<4>& history, const std::ve
     auto past = [&](double t) {
       ArmState y;
       history.eval(t, y);
-      return (model::end_point(s.model.arm, Vec2(y[0], y[1])) - x_d).dot(dir);
+      return (end_point_of(s.model.arm, y) - x_d).dot(dir);
     };
     const LineMinimum m = golden_section_minimize([&](double t) { return -past(t); }, a, b, 1e-12);
     out.overshoot = std::max(out.overshoot, -m.f);
@@ -229,38 +236,63 @@ void measure_outcome(const Scenario& s, const History<4>& history, const std::ve
   if (out.settling_time) {
     ArmState y;
     history.eval(*out.settling_time, y);
-    out.settling_offset = model::end_point(s.model.arm, Vec2(y[0], y[1])) - x_d;
+    out.settling_offset = end_point_of(s.model.arm, y) - x_d;
   }
 }
 
-}  // namespace detail
+}  // namespace internal
+
+// A run's buffers beside its histories: kept from run to run, so that a warmed-up Simulator
+// allocates nothing. Made by the first run, in the thread that runs it: the simulators of a sweep's
+// workers are made one after another by one thread, and their workspaces side by side (the vectors'
+// ends, written at every stored point) made the refined 5 mm map 19 % slower on 2 threads.
+struct Simulator::Workspace {
+  std::vector<internal::PointRecord> aux;
+  std::vector<double> breakpoints;
+  std::vector<double> frames;
+  internal::PointKinematics kinematics;  // outcome measures
+  std::vector<double> mid_error;         // settling-time scan
+};
+
+Simulator::Simulator() = default;
+Simulator::~Simulator() = default;
+Simulator::Simulator(const Simulator& other) : history_(other.history_), feedback_history_(other.feedback_history_) {}
+Simulator& Simulator::operator=(const Simulator& other) {
+  history_ = other.history_;
+  feedback_history_ = other.feedback_history_;
+  return *this;
+}
+Simulator::Simulator(Simulator&&) noexcept = default;
+Simulator& Simulator::operator=(Simulator&&) noexcept = default;
 
 Outcome Simulator::run(const Scenario& s, const StopToken& stop) {
+  if (!work_) work_ = std::make_unique<Workspace>();
+  Workspace& w = *work_;
   ClosedLoop loop(s.model, s.controller, history_, feedback_history_);
-  const DdeOptions dde = detail::prepare_run(s, loop, frames_, breakpoints_);
-  aux_.clear();
+  const DdeOptions dde = internal::prepare_run(s, loop, w.frames, w.breakpoints);
+  w.aux.clear();
 
   // What the loop applied at every stored point, the left and right copies of a breakpoint where y'
-  // jumps (camera frames) included, so that aux_[k] belongs to history point k.
+  // jumps (camera frames) included, so that aux[k] belongs to history point k.
   struct RecordingLoop {
     ClosedLoop& loop;
-    std::vector<detail::PointRecord>& aux;
+    std::vector<internal::PointRecord>& aux;
     void operator()(const ArmState& y, ArmState& dydt, double t) const { loop(y, dydt, t); }
     void begin_segment(double t) { loop.begin_segment(t); }
     void store_point(double t, const ArmState& y, const ArmState& dydt) {
       loop.store_point(t, y, dydt);
-      aux.push_back(detail::record_of(loop.last_outputs()));  // the last evaluation's: at this point
+      aux.push_back(internal::record_of(loop.last_outputs()));  // the last evaluation's: at this point
     }
-  } system{loop, aux_};
+  } system{loop, w.aux};
 
   Outcome out;
   auto observer = [&](double t, const ArmState& y, const ArmState&) {
-    return detail::point_is_sound(t, y, aux_.size(), s.options.max_joint_speed, out.reason, stop);
+    return internal::point_is_sound(t, y, w.aux.size(), s.options.max_joint_speed, out.reason, stop);
   };
   const ArmState y0{s.theta0[0], s.theta0[1], 0.0, 0.0};
-  out.stats = integrate_dde<4>(system, history_, 0.0, y0, breakpoints_, dde, observer);
-  detail::point_kinematics(s.model.arm, history_, s.controller.x_d, kinematics_);
-  detail::measure_outcome(s, history_, aux_, kinematics_, out, mid_error_);
+  out.stats = integrate_dde<4>(system, history_, 0.0, y0, w.breakpoints, dde, observer);
+  internal::point_kinematics(s.model.arm, history_, s.controller.x_d, w.kinematics);
+  internal::measure_outcome(s, history_, w.aux, w.kinematics, out, w.mid_error);
   return out;
 }
 
@@ -285,7 +317,7 @@ std::vector<Sample> Simulator::sample(const Scenario& s, double dt) {
     ArmState dydt;
     loop.evaluate(smp.y, dydt, t, &lo);
     smp.alpha = lo.applied;
-    smp.x = model::end_point(s.model.arm, Vec2(smp.y[0], smp.y[1]));
+    smp.x = end_point_of(s.model.arm, smp.y);
     out.push_back(smp);
   }
   return out;

@@ -1,16 +1,24 @@
 #pragma once
 // The delayed closed-loop simulator and its outcome measures (spec, "Outcome measures").
+#include <memory>
 #include <optional>
 #include <string>
 #include <vector>
 
 #include "mskstab/control/controller.hpp"
 #include "mskstab/model/arm_model.hpp"
-#include "mskstab/simulation/closed_loop.hpp"
 #include "mskstab/simulation/dde_options.hpp"
+#include "mskstab/simulation/history.hpp"
 #include "mskstab/stop.hpp"
 
 namespace mskstab::simulation {
+
+// The closed loop's state y = (theta1, theta2, thetadot1, thetadot2).
+using ArmState = State<4>;
+// The feedback history: at every stored point, the two theta-dependent factors of u_b (16),
+// a (6) and B (6 x 2, column-major) of u_b = a + B thetadot, and their rates.
+inline constexpr std::size_t kFeedbackHistoryWidth = 18;
+using FeedbackHistory = History<kFeedbackHistoryWidth>;
 
 // What one simulation may cost at most, checked before it starts (scenario::Setup::validate names
 // the keys): accepted steps (its history holds about 100 bytes per step), samples of the output
@@ -91,45 +99,17 @@ struct Sample {
 std::optional<double> settling_time(const model::ArmParameters& arm, const History<4>& history, const Vec2& x_d,
                                     double eps);
 
-namespace detail {
-// The parts of a run that Simulator and BatchSimulator share.
-// What the loop applied at one stored point (the outcome measures' tensions and clamp time).
-struct PointRecord {
-  double alpha_max, alpha_min, demand_min;
-  bool clamped;
-};
-PointRecord record_of(const LoopOutputs& outputs);
-// Sets up `loop` for the run (interpolant check, how far its feedback history goes) and returns its
-// solver options; fills the camera frames and the breakpoints of the run.
-DdeOptions prepare_run(const Scenario& scenario, ClosedLoop& loop, std::vector<double>& frames,
-                       std::vector<double>& breakpoints);
-// The observer's test of each stored point (the `stored`-th): a finite state and joint speeds within
-// the bound; `reason` says why not. Polls `stop` every 4096 points.
-bool point_is_sound(double t, const ArmState& y, std::size_t stored, double max_speed, std::string& reason,
-                    const StopToken& stop);
-// The end point x (1), its velocity xdot = J thetadot (2) and the error |x - x_d| at each stored
-// point of a run: what the outcome measures read of the points.
-struct PointKinematics {
-  std::vector<Vec2> x, xdot;
-  std::vector<double> error;
-  void resize(std::size_t n) {
-    x.resize(n);
-    xdot.resize(n);
-    error.resize(n);
-  }
-};
-// Point by point (BatchSimulator computes the same, bitwise, eight points at a time).
-void point_kinematics(const model::ArmParameters& arm, const History<4>& history, const Vec2& x_d, PointKinematics& k);
-// The outcome measures of a finished run (out.stats and out.reason set) from its history, the
-// record of each of its points and their kinematics; mid_error is a workspace.
-void measure_outcome(const Scenario& scenario, const History<4>& history, const std::vector<PointRecord>& records,
-                     PointKinematics& kinematics, Outcome& out, std::vector<double>& mid_error);
-}  // namespace detail
-
 // The simulator owns its workspace (history, breakpoints), so repeated runs allocate nothing once
 // warmed up. One Simulator per thread.
 class Simulator {
  public:
+  Simulator();
+  ~Simulator();
+  Simulator(const Simulator& other);  // the histories; the workspace is its own
+  Simulator& operator=(const Simulator& other);
+  Simulator(Simulator&&) noexcept;
+  Simulator& operator=(Simulator&&) noexcept;
+
   // `stop` is polled every few thousand steps (Cancelled).
   Outcome run(const Scenario& scenario, const StopToken& stop = {});
   const History<4>& history() const { return history_; }
@@ -139,13 +119,10 @@ class Simulator {
   std::vector<Sample> sample(const Scenario& scenario, double dt);
 
  private:
+  struct Workspace;  // a run's records, breakpoints and outcome measures (simulator.cpp)
   History<4> history_;
   FeedbackHistory feedback_history_;
-  std::vector<detail::PointRecord> aux_;
-  std::vector<double> breakpoints_;
-  std::vector<double> frames_;
-  detail::PointKinematics kinematics_;  // outcome measures
-  std::vector<double> mid_error_;       // settling-time scan
+  std::unique_ptr<Workspace> work_;
 };
 
 // Convenience: validates and runs one scenario.

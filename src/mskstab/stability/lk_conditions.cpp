@@ -5,6 +5,9 @@
 
 #include <Eigen/LU>
 
+#include "mskstab/model/internal/muscle_jacobian.hpp"
+#include "mskstab/model/internal/trig.hpp"
+
 namespace mskstab::stability {
 
 namespace {
@@ -49,7 +52,7 @@ std::complex<double> least_real_eigenvalue(const Mat2& A) {
 }
 
 LkPoint lk_point(const model::ArmModel& m, const Vec2& theta) {
-  const model::Trig tr(theta);
+  const model::Trig tr = model::internal::trig(theta);
   const Mat2 Jinv = model::jacobian(m.arm, tr).inverse();
   const Mat2 Mx = Jinv.transpose() * model::mass_matrix(m.arm, tr) * Jinv;  // (19)
   const Mat2 Dx = Jinv.transpose() * model::damping_matrix(m.arm) * Jinv;
@@ -62,9 +65,9 @@ LkPoint lk_point(const model::ArmModel& m, const Vec2& theta) {
 
 LkPoint lk_point(const model::ArmModel& m, const Vec2& theta, const Vec2& theta_delayed) {
   LkPoint p = lk_point(m, theta);
-  const model::Trig tr(theta);
+  const model::Trig tr = model::internal::trig(theta);
   const Mat2 Jinv_t = model::jacobian(m.arm, tr).inverse().transpose();
-  p.B1 = Jinv_t * model::muscle_jacobian(m.muscles, tr) * model::jhat(m, theta_delayed);  // (21)
+  p.B1 = Jinv_t * model::internal::muscle_jacobian(m.muscles, tr) * model::jhat(m, theta_delayed);  // (21)
   return p;
 }
 

@@ -20,6 +20,7 @@
 #include <fmt/format.h>
 
 #include "mskstab/error.hpp"
+#include "mskstab/sweep/internal/first_difference.hpp"
 
 namespace mskstab::sweep {
 
@@ -148,7 +149,7 @@ Checkpoint::Checkpoint(CheckpointOptions options, const Group& group)
             "Invalid resume: the checkpoint {} was written by a different run ({}); run the same "
             "command and configuration, or delete it to start over.",
             options_.dir.string(),
-            detail::first_difference(theirs, options_.identity, "the checkpoint has", "this run"));
+            internal::first_difference(theirs, options_.identity, "the checkpoint has", "this run"));
       else
         scan();
     }

@@ -10,6 +10,7 @@
 #include <fmt/format.h>
 
 #include "mskstab/error.hpp"
+#include "mskstab/sweep/internal/first_difference.hpp"
 
 namespace mskstab::sweep {
 
@@ -84,7 +85,7 @@ std::string take_part(const Group& g, bool failed, const std::string& text) {
   return fmt::format(
       "Invalid run: the {} processes were not given the same command and configuration; process 0 "
       "and process {} differ: {}. Start every process with the same arguments and files.",
-      g.size(), differing, detail::first_difference(a, b, "process 0 has", fmt::format("process {}", differing)));
+      g.size(), differing, internal::first_difference(a, b, "process 0 has", fmt::format("process {}", differing)));
 }
 
 }  // namespace
@@ -98,7 +99,7 @@ void agree_failed(const Group& g, const std::string& message) {
   if (g.size() > 1) take_part(g, true, message);
 }
 
-namespace detail {
+namespace internal {
 
 std::string first_difference(const std::string& a, const std::string& b, const std::string& a_has,
                              const std::string& b_has) {
@@ -116,6 +117,6 @@ std::string first_difference(const std::string& a, const std::string& b, const s
   }
 }
 
-}  // namespace detail
+}  // namespace internal
 
 }  // namespace mskstab::sweep

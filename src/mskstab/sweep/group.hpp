@@ -43,11 +43,4 @@ void agree(const Group& group, const std::string& identity);
 // caller reports its own error).
 void agree_failed(const Group& group, const std::string& message);
 
-namespace detail {
-// The first line where two identities (a command and its TOML) differ, with the TOML table it is
-// in: "in [controller], <a_has> 'delay = 0.3', <b_has> 'delay = 0.2'"; "none" when they are equal.
-std::string first_difference(const std::string& a, const std::string& b, const std::string& a_has,
-                             const std::string& b_has);
-}  // namespace detail
-
 }  // namespace mskstab::sweep

@@ -18,10 +18,11 @@
 
 #include "mskstab/error.hpp"
 #include "mskstab/sweep/checkpoint.hpp"
+#include "mskstab/sweep/internal/deal.hpp"
 
 namespace mskstab::sweep {
 
-using detail::Deal;
+using internal::Deal;
 
 namespace {
 
@@ -149,7 +150,7 @@ void for_each(std::size_t n, const std::function<void(std::size_t, unsigned)>& f
   run_chunks(local_deal(n, o), f, o);
 }
 
-namespace detail {
+namespace internal {
 
 Deal deal(std::size_t n, const Group& g) {
   if (t_in_sweep || g.size() == 1) return {n, std::max<std::size_t>(1, n), 0, 1};  // for_each chunks it for threads
@@ -261,6 +262,11 @@ void run_dealt(const Deal& shared, const std::function<void(std::size_t, unsigne
                g.size(), busy_min, busy_max, 100.0 * busy_sum / (double(g.size()) * busy_max));
 }
 
-}  // namespace detail
+}  // namespace internal
+
+void map_bytes(std::size_t n, const std::function<void(std::size_t, unsigned)>& f, void* slots, std::size_t size,
+               const SweepOptions& options) {
+  internal::run_dealt(internal::deal(n, options.context.processes()), f, slots, size, options);
+}
 
 }  // namespace mskstab::sweep

@@ -66,26 +66,12 @@ inline SweepOptions labelled(SweepOptions options, std::string label) {
   return options;
 }
 
-namespace detail {
-// The chunks of [0, n) that process `rank` of `ranks` evaluates: chunk c = [c k, min(n, (c+1) k))
-// for c = rank, rank + ranks, ...
-struct Deal {
-  std::size_t n = 0, chunk = 1, rank = 0, ranks = 1;
-  std::size_t chunks() const { return (n + chunk - 1) / chunk; }
-  std::size_t chunks_of(std::size_t r) const { return chunks() > r ? (chunks() - r + ranks - 1) / ranks : 0; }
-  // The k-th chunk of process r, as the index range [first, second).
-  std::pair<std::size_t, std::size_t> chunk_of(std::size_t r, std::size_t k) const {
-    const std::size_t b = (r + k * ranks) * chunk;
-    return {b, std::min(n, b + chunk)};
-  }
-};
-Deal deal(std::size_t n, const Group& g);
-// Runs f on this process's chunks (on its threads); then, across the group, agrees on success
-// (rethrowing a failure of any process on every process) and gathers every process's slots of
-// `slots` (n slots of `size` bytes) into every process.
-void run_dealt(const Deal& d, const std::function<void(std::size_t i, unsigned worker)>& f, void* slots,
+// The byte-level form of map: f(i, worker) for every index of this process's share of [0, n) (on its
+// threads), then, across the group of options.context, the agreement on success (a failure of any
+// process is rethrown on every process) and the gathering of the n slots of `size` bytes at
+// `slots` into every process; a checkpoint in the context restores and records finished chunks.
+void map_bytes(std::size_t n, const std::function<void(std::size_t i, unsigned worker)>& f, void* slots,
                std::size_t size, const SweepOptions& options);
-}  // namespace detail
 
 // Evaluates f at every index into a vector of results, in index order, shared between the
 // processes of options.context. R is sent between processes as bytes: a plain value (numbers, enums,
@@ -95,9 +81,8 @@ std::vector<R> map(std::size_t n, F&& f, const SweepOptions& options = {}) {
   static_assert(std::is_trivially_destructible_v<R> && std::is_standard_layout_v<R> && !std::is_pointer_v<R>,
                 "sweep::map results are sent between processes as bytes");
   std::vector<R> out(n);
-  detail::run_dealt(
-      detail::deal(n, options.context.processes()), [&](std::size_t i, unsigned w) { out[i] = f(i, w); }, out.data(),
-      sizeof(R), options);
+  map_bytes(
+      n, [&](std::size_t i, unsigned w) { out[i] = f(i, w); }, out.data(), sizeof(R), options);
   return out;
 }
 

@@ -7,16 +7,11 @@
 
 #include "mskstab/control/controller.hpp"
 #include "mskstab/model/arm_model.hpp"
-#include "mskstab/simulation/arm_rhs.hpp"
 #include "mskstab/simulation/history.hpp"
+#include "mskstab/simulation/internal/arm_rhs.hpp"
+#include "mskstab/simulation/simulator.hpp"
 
 namespace mskstab::simulation {
-
-using ArmState = State<4>;
-// The feedback history: at every stored point, the two theta-dependent factors of u_b (16),
-// a (6) and B (6 x 2, column-major) of u_b = a + B thetadot, and their rates.
-inline constexpr std::size_t kFeedbackHistoryWidth = 18;
-using FeedbackHistory = History<kFeedbackHistoryWidth>;
 
 // What the loop applies at one instant, for outcome measures and output files.
 struct LoopOutputs {
@@ -25,7 +20,7 @@ struct LoopOutputs {
   bool clamped = false;
 };
 
-// An odeint System. Holds references and the arm's constants (arm_rhs.hpp). Allocates nothing once the histories are
+// An odeint System. Holds references and the arm's constants (internal/arm_rhs.hpp). Allocates nothing once the histories are
 // warmed up.
 //
 // The delayed feedback u_b(t) = a(theta_d) + B(theta_d) thetadot_d (16), (theta_d, thetadot_d) =

@@ -13,7 +13,6 @@
 #include <type_traits>
 
 #include "mskstab/model/arm_model.hpp"
-#include "mskstab/model/sincos.hpp"
 
 namespace mskstab::simulation {
 
@@ -97,7 +96,7 @@ template <class D>
   const D s12 = s1 * c2 + c1 * s2, c12 = c1 * c2 - s1 * s2;
   const ArmRhsCoefficients<D>& L = p;
   D t0[6], t1[6];                // W_ri alpha_i (5), (6)
-  for (int i = 0; i < 6; ++i) {  // model::detail::eval_packed and model::muscle_jacobian
+  for (int i = 0; i < 6; ++i) {  // model::internal::eval_packed and muscle_jacobian
     const D u1 = L.B[0][i] * c1 + L.C[0][i] * s1, u2 = L.B[1][i] * c2 + L.C[1][i] * s2;
     const D u12 = L.B[2][i] * c12 + L.C[2][i] * s12;
     const D d1 = L.C[0][i] * c1 - L.B[0][i] * s1, d2 = L.C[1][i] * c2 - L.B[1][i] * s2;
