@@ -3,6 +3,7 @@ add_library(mskstab
   mskstab/model/arm.cpp
   mskstab/model/muscles.cpp
   mskstab/model/arm_model.cpp
+  mskstab/model/chain.cpp
   mskstab/control/controller.cpp
   mskstab/simulation/closed_loop.cpp
   mskstab/simulation/simulator.cpp

@@ -11,7 +11,8 @@ function(mskstab_add_test name)
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60)
 endfunction()
 
-mskstab_add_test(test_model model/test_arm.cpp model/test_sincos.cpp model/test_muscles.cpp model/test_arm_model.cpp)
+mskstab_add_test(test_model model/test_arm.cpp model/test_sincos.cpp model/test_muscles.cpp model/test_arm_model.cpp
+                 model/test_chain.cpp)
 mskstab_add_test(test_control control/test_controller.cpp)
 mskstab_add_test(test_simulation simulation/test_history.cpp simulation/test_dde_solver.cpp simulation/test_closed_loop.cpp
                  simulation/test_simulator.cpp simulation/test_batch_simulator.cpp)

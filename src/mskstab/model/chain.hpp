@@ -1,0 +1,294 @@
+#pragma once
+// Any planar arm (issue 27, first part): an open chain of n hinge joints about one axis, its
+// kinematics, the rigid-body dynamics (17) for n links, and muscles as paths through via points
+// with their lengths q (4), Jacobian W = -(dq/dtheta)^T (5) and second derivatives. Written once,
+// on a number type S: double, or Eigen's AutoDiffScalar for exact gradients.
+//
+// Frames. Body 0 is the base; link i (1..n) turns by theta_i relative to body i-1 about its
+// proximal joint p_i, so its absolute angle is phi_i = theta_1 + ... + theta_i. A point r given in
+// the frame of link b lies at P = p_b + R(phi_b) r; p_1 = 0 and p_{i+1} = p_i + R(phi_i) (L_i, 0).
+// A point on the base is its own position. The derivatives all follow from one fact: turning
+// joint l moves every point distal to it (on a body b >= l) by dP/dtheta_l = perp(P - p_l), with
+// perp(v) = (-v_y, v_x), and leaves the others in place.
+//
+// Dynamics. M_jk = sum_{i >= max(j,k)} m_i (c_i - p_j).(c_i - p_k) + I_i, with c_i the centre of
+// mass of link i (the kinetic energy of the links, each a point mass m_i at c_i plus its inertia
+// I_i about it: T = 1/2 thetadot^T M thetadot). The velocity-product term C thetadot is
+// sum_i m_i J_ci^T (dJ_ci/dt thetadot), the generalised force of the centres' accelerations with
+// thetaddot = 0 (the angular accelerations of planar links vanish then): the recursive
+// Newton-Euler algorithm without gravity, O(n^2) for the n <= 6 of interest. C itself, in
+// Christoffel form (dM/dt - 2C skew-symmetric), from the closed form of dM/dtheta below.
+//
+// Muscles. A path P_0 (origin), P_1, ..., P_k (insertion) of points fixed on bodies; q is the sum
+// of the segment lengths, dq/dtheta_l = sum_s u_s . (dP_{s+1}/dtheta_l - dP_s/dtheta_l) with u_s
+// the unit vector of segment s, and the second derivatives follow from
+// d^2 P / dtheta_l dtheta_r = -(P - p_{max(l, r)}) (both joints proximal to P's body).
+#include <algorithm>
+#include <cmath>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "mskstab/types.hpp"
+
+namespace mskstab::model {
+
+// One link of the chain; link i lies between joint i and joint i + 1.
+struct Link {
+  double length = 0.3;         // joint i to joint i + 1 along the link's x axis [m], > 0
+  double mass = 1.0;           // [kg], > 0
+  Vec2 com = Vec2(0.15, 0.0);  // centre of mass in the link frame [m]
+  double inertia = 0.01;       // about the centre of mass [kg m^2], > 0
+  double viscosity = 0.0;      // of joint i [N m s/rad], >= 0
+};
+
+// A point fixed on a body: body 0 is the base, body i link i (1..n); `point` in that body's frame.
+struct BodyPoint {
+  int body = 0;
+  Vec2 point = Vec2::Zero();  // [m]
+};
+
+// A muscle's path: origin, via points, insertion, straight between consecutive points.
+struct MusclePath {
+  std::vector<BodyPoint> points;
+};
+
+struct Chain {
+  std::vector<Link> links;
+  BodyPoint end_point{-1, Vec2::Zero()};  // body -1: the tip of the last link, (L_n, 0) in its frame
+  int joints() const { return static_cast<int>(links.size()); }
+  // The end point as a point on the last link.
+  BodyPoint effector() const {
+    if (end_point.body >= 0) return end_point;
+    return {joints(), Vec2(links.back().length, 0.0)};
+  }
+};
+
+// Throws InputError naming the field (links[i].mass, muscles[k].points[j].body, ...) and its rule:
+// 1 <= n <= kMaxJoints, positive lengths, masses and inertias; each muscle with at least two points
+// on bodies 0..n, ordered proximal to distal (a via point on a body outside the muscle's span
+// [origin body, insertion body] is refused), spanning at least one joint, with no zero-length
+// segment at theta = 0.
+inline constexpr int kMaxJoints = 8;
+void validate(const Chain& chain, const std::vector<MusclePath>& muscles);
+
+template <class S>
+using VecX = Eigen::Matrix<S, Eigen::Dynamic, 1>;
+template <class S>
+using MatX = Eigen::Matrix<S, Eigen::Dynamic, Eigen::Dynamic>;
+template <class S>
+using V2 = Eigen::Matrix<S, 2, 1>;
+
+template <class S>
+V2<S> perp(const V2<S>& v) {
+  return V2<S>(-v[1], v[0]);
+}
+
+// The chain's frames at theta: absolute angles (as sines and cosines) and the joint positions.
+template <class S>
+struct Frames {
+  std::vector<S> c, s;       // cos and sin of phi_i, i = 1..n (index i - 1)
+  std::vector<V2<S>> joint;  // p_i, i = 1..n (index i - 1)
+  int joints() const { return static_cast<int>(joint.size()); }
+
+  // P = p_b + R(phi_b) r, or r on the base.
+  V2<S> position(const BodyPoint& b) const {
+    if (b.body == 0) return b.point.cast<S>();
+    const int i = b.body - 1;
+    return joint[i] + V2<S>(c[i] * b.point[0] - s[i] * b.point[1], s[i] * b.point[0] + c[i] * b.point[1]);
+  }
+  // dP/dtheta (2 x n) of a point P on body b: column l (1-based) is perp(P - p_l) for l <= b.
+  Eigen::Matrix<S, 2, Eigen::Dynamic> point_jacobian(int body, const V2<S>& P) const {
+    Eigen::Matrix<S, 2, Eigen::Dynamic> Jp = Eigen::Matrix<S, 2, Eigen::Dynamic>::Zero(2, joints());
+    for (int l = 0; l < body; ++l) Jp.col(l) = perp<S>(P - joint[l]);
+    return Jp;
+  }
+};
+
+template <class S>
+Frames<S> frames(const Chain& chain, const VecX<S>& theta) {
+  using std::cos, std::sin;
+  const int n = chain.joints();
+  Frames<S> f;
+  f.c.resize(n);
+  f.s.resize(n);
+  f.joint.resize(n);
+  S phi = S(0);
+  V2<S> p = V2<S>::Zero();
+  for (int i = 0; i < n; ++i) {
+    phi = phi + theta[i];
+    f.c[i] = cos(phi);
+    f.s[i] = sin(phi);
+    f.joint[i] = p;
+    p = p + V2<S>(f.c[i], f.s[i]) * S(chain.links[i].length);
+  }
+  return f;
+}
+
+// The end point x (1) and its Jacobian J = dx/dtheta (2).
+template <class S>
+V2<S> end_point(const Chain& chain, const Frames<S>& f) {
+  return f.position(chain.effector());
+}
+template <class S>
+Eigen::Matrix<S, 2, Eigen::Dynamic> jacobian(const Chain& chain, const Frames<S>& f) {
+  const BodyPoint e = chain.effector();
+  return f.point_jacobian(e.body, f.position(e));
+}
+
+// The centres of mass c_i, i = 1..n.
+template <class S>
+std::vector<V2<S>> centres_of_mass(const Chain& chain, const Frames<S>& f) {
+  std::vector<V2<S>> c(chain.links.size());
+  for (int i = 0; i < chain.joints(); ++i) c[i] = f.position({i + 1, chain.links[i].com});
+  return c;
+}
+
+// M(theta) (17): M_jk = sum_{i >= max(j,k)} m_i (c_i - p_j).(c_i - p_k) + I_i.
+template <class S>
+MatX<S> mass_matrix(const Chain& chain, const Frames<S>& f) {
+  const int n = chain.joints();
+  const std::vector<V2<S>> c = centres_of_mass(chain, f);
+  MatX<S> M = MatX<S>::Zero(n, n);
+  for (int i = 0; i < n; ++i) {
+    const double m = chain.links[i].mass, I = chain.links[i].inertia;
+    for (int j = 0; j <= i; ++j)
+      for (int k = 0; k <= j; ++k) M(j, k) += S(m) * (c[i] - f.joint[j]).dot(c[i] - f.joint[k]) + S(I);
+  }
+  for (int j = 0; j < n; ++j)
+    for (int k = j + 1; k < n; ++k) M(j, k) = M(k, j);
+  return M;
+}
+
+// dM/dtheta_l for l = 1..n (index l - 1), from d(c_i - p_j)/dtheta_l = perp(c_i - p_{max(j,l)}) for
+// l <= i (zero for l > i).
+template <class S>
+std::vector<MatX<S>> mass_matrix_derivatives(const Chain& chain, const Frames<S>& f) {
+  const int n = chain.joints();
+  const std::vector<V2<S>> c = centres_of_mass(chain, f);
+  std::vector<MatX<S>> dM(n, MatX<S>::Zero(n, n));
+  for (int i = 0; i < n; ++i) {
+    const double m = chain.links[i].mass;
+    for (int l = 0; l <= i; ++l)
+      for (int j = 0; j <= i; ++j)
+        for (int k = 0; k <= j; ++k) {
+          const V2<S> dj = perp<S>(c[i] - f.joint[std::max(j, l)]), dk = perp<S>(c[i] - f.joint[std::max(k, l)]);
+          dM[l](j, k) += S(m) * (dj.dot(c[i] - f.joint[k]) + (c[i] - f.joint[j]).dot(dk));
+        }
+  }
+  for (auto& D : dM)
+    for (int j = 0; j < n; ++j)
+      for (int k = j + 1; k < n; ++k) D(j, k) = D(k, j);
+  return dM;
+}
+
+// C(theta, thetadot) thetadot (17): sum_i m_i J_ci^T a_ci, with a_ci the acceleration of c_i at
+// thetaddot = 0. Velocities first (v_P = sum_{l <= b} w_l perp(P - p_l), w_l the absolute angular
+// velocity of link l's proximal joint's turn), then a_P = sum_{l <= b} w_l perp(v_P - v_{p_l}).
+template <class S>
+VecX<S> coriolis_term(const Chain& chain, const Frames<S>& f, const VecX<S>& w) {
+  const int n = chain.joints();
+  const std::vector<V2<S>> c = centres_of_mass(chain, f);
+  std::vector<V2<S>> vj(n);  // velocities of the joints p_l
+  for (int l = 0; l < n; ++l) {
+    vj[l] = V2<S>::Zero();
+    for (int k = 0; k < l; ++k) vj[l] += w[k] * perp<S>(f.joint[l] - f.joint[k]);
+  }
+  VecX<S> h = VecX<S>::Zero(n);
+  for (int i = 0; i < n; ++i) {
+    V2<S> v = V2<S>::Zero();
+    for (int l = 0; l <= i; ++l) v += w[l] * perp<S>(c[i] - f.joint[l]);
+    V2<S> a = V2<S>::Zero();
+    for (int l = 0; l <= i; ++l) a += w[l] * perp<S>(v - vj[l]);
+    const double m = chain.links[i].mass;
+    for (int j = 0; j <= i; ++j) h[j] += S(m) * perp<S>(c[i] - f.joint[j]).dot(a);
+  }
+  return h;
+}
+
+// C(theta, thetadot) in Christoffel form: C_kj = sum_l Gamma_ljk w_l, Gamma_ljk = 1/2 (dM_kj/dtheta_l
+// + dM_kl/dtheta_j - dM_lj/dtheta_k); C thetadot equals coriolis_term and dM/dt - 2C is skew.
+template <class S>
+MatX<S> coriolis_matrix(const Chain& chain, const Frames<S>& f, const VecX<S>& w) {
+  const int n = chain.joints();
+  const std::vector<MatX<S>> dM = mass_matrix_derivatives(chain, f);
+  MatX<S> C = MatX<S>::Zero(n, n);
+  for (int k = 0; k < n; ++k)
+    for (int j = 0; j < n; ++j)
+      for (int l = 0; l < n; ++l) C(k, j) += S(0.5) * (dM[l](k, j) + dM[j](k, l) - dM[k](l, j)) * w[l];
+  return C;
+}
+
+// D = diag(viscosities).
+MatX<double> damping_matrix(const Chain& chain);
+
+// A muscle's length q (4), its gradient dq/dtheta (W = -(dq/dtheta)^T, (5)) and Hessian.
+template <class S>
+struct PathKinematics {
+  S q;
+  VecX<S> gradient;  // dq/dtheta
+  MatX<S> hessian;   // d^2 q / dtheta^2
+};
+
+template <class S>
+PathKinematics<S> path_kinematics(const MusclePath& path, const Frames<S>& f) {
+  using std::sqrt;
+  const int n = f.joints();
+  PathKinematics<S> k{S(0), VecX<S>::Zero(n), MatX<S>::Zero(n, n)};
+  for (std::size_t s = 0; s + 1 < path.points.size(); ++s) {
+    const BodyPoint& a = path.points[s];
+    const BodyPoint& b = path.points[s + 1];
+    const V2<S> Pa = f.position(a), Pb = f.position(b);
+    const V2<S> d = Pb - Pa;
+    const S len = sqrt(d.squaredNorm());
+    const V2<S> u = d / len;
+    // dd/dtheta_l and d^2 d / dtheta_l dtheta_r, column by column.
+    const Eigen::Matrix<S, 2, Eigen::Dynamic> Dd = f.point_jacobian(b.body, Pb) - f.point_jacobian(a.body, Pa);
+    k.q += len;
+    k.gradient += Dd.transpose() * u;
+    // d^2 q = (Dd^T (I - u u^T) Dd) / len + sum u . d^2 d.
+    const Eigen::Matrix<S, 2, Eigen::Dynamic> Dperp = Dd - u * (u.transpose() * Dd);
+    k.hessian += (Dd.transpose() * Dperp) / len;
+    for (int l = 0; l < n; ++l)
+      for (int r = 0; r < n; ++r) {
+        const int j = std::max(l, r);  // d^2 P / dtheta_l dtheta_r = -(P - p_{max(l,r)}) for l, r < body
+        S dd2 = S(0);
+        if (l < b.body && r < b.body) dd2 -= u.dot(Pb - f.joint[j]);
+        if (l < a.body && r < a.body) dd2 += u.dot(Pa - f.joint[j]);
+        k.hessian(l, r) += dd2;
+      }
+  }
+  return k;
+}
+
+// q (m), W = -(dq/dtheta)^T (n x m) and the Hessians of q, for every muscle.
+template <class S>
+struct MusclePathsKinematics {
+  VecX<S> q;
+  MatX<S> W;
+  std::vector<MatX<S>> q_hessian;
+};
+
+template <class S>
+MusclePathsKinematics<S> muscle_paths_kinematics(const std::vector<MusclePath>& muscles, const Frames<S>& f) {
+  const int n = f.joints(), m = static_cast<int>(muscles.size());
+  MusclePathsKinematics<S> k{VecX<S>(m), MatX<S>(n, m), {}};
+  k.q_hessian.reserve(m);
+  for (int i = 0; i < m; ++i) {
+    PathKinematics<S> p = path_kinematics(muscles[i], f);
+    k.q[i] = p.q;
+    k.W.col(i) = -p.gradient;  // (5)
+    k.q_hessian.push_back(std::move(p.hessian));
+  }
+  return k;
+}
+
+// dW/dt along thetadot = w: column i is -(d^2 q_i / dtheta^2) w.
+template <class S>
+MatX<S> muscle_jacobian_rate(const MusclePathsKinematics<S>& k, const VecX<S>& w) {
+  MatX<S> Wdot(k.W.rows(), k.W.cols());
+  for (int i = 0; i < static_cast<int>(k.q_hessian.size()); ++i) Wdot.col(i) = -(k.q_hessian[i] * w);
+  return Wdot;
+}
+
+}  // namespace mskstab::model

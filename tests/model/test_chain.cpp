@@ -1,0 +1,266 @@
+#include "mskstab/model/chain.hpp"
+
+#include <random>
+
+#include <Eigen/Cholesky>
+#include <unsupported/Eigen/AutoDiff>
+
+#include "helpers.hpp"
+#include "mskstab/model/arm.hpp"
+#include "mskstab/model/muscles.hpp"
+
+namespace mskstab::model {
+namespace {
+
+using test::MatricesNear;
+
+// The paper's arm (Table I) as a chain, and its six muscles (the spec's attachment table) as paths.
+Chain paper_chain(const ArmParameters& a = {}) {
+  Chain c;
+  c.links = {{a.L1, a.m1, Vec2(a.lc1, 0), a.I1, a.D1}, {a.L2, a.m2, Vec2(a.lc2, 0), a.I2, a.D2}};
+  return c;
+}
+std::vector<MusclePath> paper_paths(const ArmParameters& a = {}) {
+  std::vector<MusclePath> out;
+  for (const MuscleAttachment& m : default_attachments(a))
+    out.push_back({{{static_cast<int>(m.origin_body), m.origin}, {static_cast<int>(m.insertion_body), m.insertion}}});
+  return out;
+}
+
+VecX<double> vec(const Vec2& v) { return VecX<double>(v); }
+
+// A seeded random chain of n links, with m muscles of up to three via points each, every point
+// within 3 cm of its link's axis.
+struct RandomArm {
+  Chain chain;
+  std::vector<MusclePath> muscles;
+};
+RandomArm random_arm(int n, int m, unsigned seed) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<double> len(0.15, 0.4), mass(0.3, 2.0), side(-0.03, 0.03), unit(0, 1);
+  RandomArm r;
+  for (int i = 0; i < n; ++i) {
+    const double L = len(rng), mi = mass(rng);
+    r.chain.links.push_back({L, mi, Vec2(L * unit(rng), side(rng)), mi * L * L / 12 * (0.5 + unit(rng)), unit(rng)});
+  }
+  const auto point_on = [&](int body) {
+    const double along = body == 0 ? -0.05 + 0.1 * unit(rng) : r.chain.links[body - 1].length * unit(rng);
+    return BodyPoint{body, Vec2(along, side(rng) + (side(rng) > 0 ? 0.02 : -0.02))};
+  };
+  for (int k = 0; k < m; ++k) {
+    const int origin = std::uniform_int_distribution<int>(0, n - 1)(rng);
+    const int insertion = std::uniform_int_distribution<int>(origin + 1, n)(rng);
+    const int vias = std::uniform_int_distribution<int>(0, 3)(rng);
+    MusclePath p;
+    p.points.push_back(point_on(origin));
+    std::vector<int> bodies;
+    for (int v = 0; v < vias; ++v) bodies.push_back(std::uniform_int_distribution<int>(origin, insertion)(rng));
+    std::sort(bodies.begin(), bodies.end());
+    for (int b : bodies) p.points.push_back(point_on(b));
+    p.points.push_back(point_on(insertion));
+    r.muscles.push_back(p);
+  }
+  return r;
+}
+
+VecX<double> random_angles(int n, std::mt19937& rng) {
+  std::uniform_real_distribution<double> a(-1.2, 1.2);
+  VecX<double> t(n);
+  for (int i = 0; i < n; ++i) t[i] = a(rng);
+  return t;
+}
+
+// The two-link chain is the paper's arm: M, C thetadot, C, x and J of model/arm.hpp.
+TEST(Chain, TwoLinksAreThePapersArm) {
+  const ArmParameters a;
+  const Chain c = paper_chain(a);
+  for (const Vec2& th : test::random_configurations(50)) {
+    const Frames<double> f = frames(c, vec(th));
+    const Vec2 w(0.7, -1.3);
+    const Trig t(th);
+    EXPECT_TRUE(MatricesNear(mass_matrix(c, f), mass_matrix(a, t), 1e-15));
+    EXPECT_TRUE(MatricesNear(coriolis_term(c, f, vec(w)), coriolis_term(a, t, w), 1e-14));
+    EXPECT_TRUE(MatricesNear(coriolis_matrix(c, f, vec(w)), coriolis_matrix(a, t, w), 1e-14));
+    EXPECT_TRUE(MatricesNear(end_point(c, f), end_point(a, t), 1e-15));
+    EXPECT_TRUE(MatricesNear(jacobian(c, f), jacobian(a, t), 1e-15));
+  }
+  EXPECT_TRUE(MatricesNear(damping_matrix(c), damping_matrix(a), 0));
+}
+
+// Its six straight muscles are the spec's: q, W and the Hessians of q.
+TEST(Chain, StraightPathsAreTheSpecsMuscles) {
+  const ArmParameters a;
+  const Chain c = paper_chain(a);
+  const std::vector<MusclePath> paths = paper_paths(a);
+  const MuscleArrangement arrangement = default_arrangement(a);
+  EXPECT_NO_THROW(validate(c, paths));
+  for (const Vec2& th : test::random_configurations(50, 7)) {
+    const MusclePathsKinematics<double> k = muscle_paths_kinematics(paths, frames(c, vec(th)));
+    const MuscleKinematics ref = muscle_kinematics(arrangement, th);
+    EXPECT_TRUE(MatricesNear(k.q, ref.q, 1e-15));
+    EXPECT_TRUE(MatricesNear(k.W, ref.W, 1e-14));
+    for (int i = 0; i < 6; ++i) EXPECT_TRUE(MatricesNear(k.q_hessian[i], ref.q_hessian[i], 1e-13)) << "muscle " << i;
+  }
+}
+
+// W, dW/dt and the Hessians of q against central differences on seeded random arms with via
+// points (n = 2..5, m = n+1..12).
+TEST(Chain, MuscleDerivativesMatchFiniteDifferences) {
+  std::mt19937 rng(2026);
+  double worst_w = 0, worst_h = 0, worst_rate = 0;
+  for (int n = 2; n <= 5; ++n)
+    for (int m = n + 1; m <= 12; m += 3) {
+      const RandomArm arm = random_arm(n, m, 100 * n + m);
+      ASSERT_NO_THROW(validate(arm.chain, arm.muscles));
+      for (int trial = 0; trial < 5; ++trial) {
+        const VecX<double> th = random_angles(n, rng), w = random_angles(n, rng);
+        const auto at = [&](const VecX<double>& t) {
+          return muscle_paths_kinematics(arm.muscles, frames(arm.chain, t));
+        };
+        const MusclePathsKinematics<double> k = at(th);
+        const double h = 1e-6;
+        for (int l = 0; l < n; ++l) {
+          VecX<double> tp = th, tm = th;
+          tp[l] += h;
+          tm[l] -= h;
+          const auto kp = at(tp), km = at(tm);
+          const VecX<double> dq = (kp.q - km.q) / (2 * h);  // -W row l
+          worst_w = std::max(worst_w, (dq + k.W.row(l).transpose()).cwiseAbs().maxCoeff());
+          for (int i = 0; i < m; ++i) {
+            const VecX<double> dgrad = (-kp.W.col(i) + km.W.col(i)) / (2 * h);  // d(dq_i)/dtheta_l
+            worst_h = std::max(worst_h, (dgrad - k.q_hessian[i].col(l)).cwiseAbs().maxCoeff());
+          }
+        }
+        // dW/dt along w: the derivative of W(theta + s w) at s = 0.
+        const MatX<double> rate = (at(th + h * w).W - at(th - h * w).W) / (2 * h);
+        worst_rate = std::max(worst_rate, (rate - muscle_jacobian_rate(k, w)).cwiseAbs().maxCoeff());
+      }
+    }
+  EXPECT_LT(worst_w, 1e-8);
+  EXPECT_LT(worst_h, 1e-6);
+  EXPECT_LT(worst_rate, 1e-6);
+}
+
+// M and C against the Lagrangian: T = 1/2 sum m_i |c_i'|^2 + I_i phi_i'^2 with c_i' by differences
+// of the positions, C thetadot = dM/dt thetadot - 1/2 d(thetadot^T M thetadot)/dtheta with dM/dt by
+// differences, dM/dtheta by differences, and dM/dt - 2C skew-symmetric.
+TEST(Chain, DynamicsMatchTheLagrangian) {
+  std::mt19937 rng(99);
+  for (int n = 1; n <= 6; ++n) {
+    const Chain c = random_arm(n, 0, 7 * n).chain;
+    for (int trial = 0; trial < 5; ++trial) {
+      const VecX<double> th = random_angles(n, rng), w = random_angles(n, rng);
+      const Frames<double> f = frames(c, th);
+      const MatX<double> M = mass_matrix(c, f);
+      const double h = 1e-6;
+      // Kinetic energy from the motion of the centres of mass.
+      const auto coms = [&](const VecX<double>& t) { return centres_of_mass(c, frames(c, t)); };
+      const auto cp = coms(th + h * w), cm = coms(th - h * w);
+      double T = 0, phi_dot = 0;
+      for (int i = 0; i < n; ++i) {
+        phi_dot += w[i];
+        T += 0.5 * c.links[i].mass * ((cp[i] - cm[i]) / (2 * h)).squaredNorm() +
+             0.5 * c.links[i].inertia * phi_dot * phi_dot;
+      }
+      EXPECT_NEAR(0.5 * w.dot(M * w), T, 1e-8 * T);
+      // dM/dtheta and C.
+      const std::vector<MatX<double>> dM = mass_matrix_derivatives(c, f);
+      MatX<double> Mdot = MatX<double>::Zero(n, n);
+      VecX<double> dT(n);
+      for (int l = 0; l < n; ++l) {
+        VecX<double> tp = th, tm = th;
+        tp[l] += h;
+        tm[l] -= h;
+        const MatX<double> Mp = mass_matrix(c, frames(c, tp)), Mm = mass_matrix(c, frames(c, tm));
+        EXPECT_TRUE(MatricesNear(dM[l], (Mp - Mm) / (2 * h), 1e-8)) << "n = " << n << ", l = " << l;
+        Mdot += dM[l] * w[l];
+        dT[l] = 0.5 * w.dot((Mp - Mm) / (2 * h) * w);
+      }
+      const VecX<double> Cw = coriolis_term(c, f, w);
+      EXPECT_TRUE(MatricesNear(Cw, VecX<double>(Mdot * w - dT), 1e-7)) << "n = " << n;
+      const MatX<double> C = coriolis_matrix(c, f, w);
+      EXPECT_TRUE(MatricesNear(VecX<double>(C * w), Cw, 1e-13)) << "n = " << n;
+      const MatX<double> S = Mdot - 2 * C;
+      EXPECT_TRUE(MatricesNear(S, MatX<double>(-S.transpose()), 1e-13)) << "n = " << n;
+    }
+  }
+}
+
+// The undamped, unforced chain conserves its kinetic energy: RK4 at 0.1 ms over 10 s of a
+// three-link and a five-link chain, relative drift below 1e-9.
+TEST(Chain, TheFreeChainConservesEnergy) {
+  for (int n : {3, 5}) {
+    Chain c = random_arm(n, 0, 41 + n).chain;
+    for (Link& l : c.links) l.viscosity = 0;
+    std::mt19937 rng(n);
+    const VecX<double> th0 = random_angles(n, rng), w0 = random_angles(n, rng);
+    const auto energy = [&](const VecX<double>& th, const VecX<double>& w) {
+      return 0.5 * w.dot(mass_matrix(c, frames(c, th)) * w);
+    };
+    const auto rhs = [&](const VecX<double>& y) {
+      const VecX<double> th = y.head(n), w = y.tail(n);
+      const Frames<double> f = frames(c, th);
+      VecX<double> dy(2 * n);
+      dy.head(n) = w;
+      dy.tail(n) = mass_matrix(c, f).ldlt().solve(-coriolis_term(c, f, w));  // (17) with tau = 0, D = 0
+      return dy;
+    };
+    VecX<double> y(2 * n);
+    y << th0, w0;
+    const double E0 = energy(th0, w0), dt = 1e-4;
+    double drift = 0;
+    for (int k = 0; k < 100000; ++k) {
+      const VecX<double> k1 = rhs(y), k2 = rhs(y + dt / 2 * k1), k3 = rhs(y + dt / 2 * k2), k4 = rhs(y + dt * k3);
+      y += dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4);
+      if (k % 1000 == 999) drift = std::max(drift, std::abs(energy(y.head(n), y.tail(n)) - E0) / E0);
+    }
+    EXPECT_LT(drift, 1e-9) << "n = " << n;
+  }
+}
+
+// The same templates on Eigen's AutoDiffScalar: the exact gradient of q is -W, and of the kinetic
+// energy 1/2 w^T M w along w is dT/dtheta.
+TEST(Chain, AutoDiffGivesTheAnalyticDerivatives) {
+  using AD = Eigen::AutoDiffScalar<Eigen::VectorXd>;
+  const RandomArm arm = random_arm(3, 7, 5);
+  std::mt19937 rng(3);
+  const VecX<double> th = random_angles(3, rng), w = random_angles(3, rng);
+  VecX<AD> t(3);
+  for (int i = 0; i < 3; ++i) t[i] = AD(th[i], 3, i);
+  const Frames<AD> fa = frames(arm.chain, t);
+  const MusclePathsKinematics<double> k = muscle_paths_kinematics(arm.muscles, frames(arm.chain, th));
+  for (int i = 0; i < 7; ++i) {
+    const PathKinematics<AD> p = path_kinematics(arm.muscles[i], fa);
+    EXPECT_NEAR(p.q.value(), k.q[i], 1e-15);
+    EXPECT_TRUE(MatricesNear(p.q.derivatives(), VecX<double>(-k.W.col(i)), 1e-14)) << "muscle " << i;
+  }
+  const MatX<AD> Ma = mass_matrix(arm.chain, fa);
+  const VecX<AD> wa = w.cast<AD>();
+  const AD T = 0.5 * wa.dot(Ma * wa);
+  const std::vector<MatX<double>> dM = mass_matrix_derivatives(arm.chain, frames(arm.chain, th));
+  for (int l = 0; l < 3; ++l) EXPECT_NEAR(T.derivatives()[l], 0.5 * w.dot(dM[l] * w), 1e-14);
+}
+
+TEST(Chain, ValidationNamesTheFieldAndTheRule) {
+  const Chain c = paper_chain();
+  std::vector<MusclePath> p = paper_paths();
+  p[2].points = {{1, Vec2(0.1, 0.02)}, {1, Vec2(0.2, 0.02)}};
+  test::ExpectInputError([&] { validate(c, p); }, {"muscles[3].points", "lie on body 1", "span at least one joint"});
+  p = paper_paths();
+  p[0].points.insert(p[0].points.begin() + 1, BodyPoint{2, Vec2(0.05, 0.01)});
+  test::ExpectInputError([&] { validate(c, p); }, {"muscles[1].points[3].body", "before the body 2"});
+  p = paper_paths();
+  p[1].points.push_back(p[1].points.back());
+  test::ExpectInputError([&] { validate(c, p); }, {"muscles[2].points[3].point", "a segment needs a length"});
+  p = paper_paths();
+  p[4].points[1].body = 3;
+  test::ExpectInputError([&] { validate(c, p); }, {"muscles[5].points[2].body = 3", "0 (the base) to 2"});
+  Chain bad = c;
+  bad.links[1].mass = 0;
+  test::ExpectInputError([&] { validate(bad, paper_paths()); }, {"links[2].mass = 0 kg", "[0.001, 1000]"});
+  bad.links.clear();
+  test::ExpectInputError([&] { validate(bad, {}); }, {"links has 0 links", "1 to 8"});
+}
+
+}  // namespace
+}  // namespace mskstab::model
