@@ -7,6 +7,7 @@ pkgs=(g++ cmake ninja-build pkg-config
       libcli11-dev libfmt-dev python3-matplotlib
       pybind11-dev python3-dev python3-numpy python3-pytest jupyter-nbconvert python3-ipykernel
       libopenmpi-dev openmpi-bin
+      libpugixml-dev libmujoco-dev
       clang-format-14 clang-tidy-14)
 missing=()
 for p in "${pkgs[@]}"; do

@@ -38,6 +38,7 @@ add_library(mskstab
   mskstab/io/stability_output.cpp
   mskstab/io/design_output.cpp
   mskstab/io/basin_output.cpp
+  mskstab/io/mjcf.cpp
 )
 add_library(mskstab::mskstab ALIAS mskstab)
 target_include_directories(mskstab PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}>
@@ -49,7 +50,7 @@ target_link_libraries(mskstab
   PUBLIC Eigen3::Eigen fmt::fmt nlohmann_json::nlohmann_json Threads::Threads
   # Boost.Odeint, header-only, in internal/dde_solver.hpp: no public header includes it.
   PRIVATE $<BUILD_INTERFACE:Boost::headers>
-  PRIVATE PkgConfig::TOMLPP PkgConfig::IPOPT NLopt::nlopt)
+  PRIVATE PkgConfig::TOMLPP PkgConfig::IPOPT NLopt::nlopt pugixml::pugixml)
 
 # mskstab::mpi: MPI_COMM_WORLD as the group of a run's sweeps (mpi/mpi.hpp), for programs started
 # by mpirun. Optional (MSKSTAB_MPI); the library itself has no MPI.

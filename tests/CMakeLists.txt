@@ -11,6 +11,14 @@ function(mskstab_add_test name)
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60)
 endfunction()
 
+# MuJoCo (Debian's libmujoco-dev) is the reference for the models written as MJCF: its own test
+# executable, so that only it links MuJoCo. Found by its header and library: the package's CMake
+# config names /usr/include/libqhull_r/, which Debian 12's libmujoco-dev does not bring.
+find_path(MUJOCO_INCLUDE_DIR mujoco/mujoco.h REQUIRED)
+find_library(MUJOCO_LIBRARY mujoco REQUIRED)
+mskstab_add_test(test_mjcf io/test_mjcf.cpp)
+target_include_directories(test_mjcf SYSTEM PRIVATE ${MUJOCO_INCLUDE_DIR})
+target_link_libraries(test_mjcf PRIVATE ${MUJOCO_LIBRARY})
 mskstab_add_test(test_model model/test_arm.cpp model/test_sincos.cpp model/test_muscles.cpp model/test_arm_model.cpp
                  model/test_chain.cpp)
 mskstab_add_test(test_control control/test_controller.cpp)
