@@ -39,11 +39,13 @@ void expect_bitwise_equal(const Outcome& a, const Outcome& b, const std::string&
   EXPECT_EQ(a.stats.rhs_calls, b.stats.rhs_calls);
 }
 
-// The batch against Simulator::run of each scenario alone; returns how many of each status.
-std::array<int, 3> expect_batch_equals_one_by_one(const std::vector<Scenario>& scenarios) {
+// The batch against Simulator::run of each scenario alone; returns how many of each status. All but
+// `one_by_one` of the runs must have been run by the lanes (a build without them fails here).
+std::array<int, 3> expect_batch_equals_one_by_one(const std::vector<Scenario>& scenarios, std::size_t one_by_one = 0) {
   std::vector<Outcome> batch(scenarios.size());
   BatchSimulator b;
   b.run(scenarios, batch);
+  EXPECT_EQ(b.lane_runs(), scenarios.size() - one_by_one) << "the lanes did not take the runs they should";
   Simulator one;
   std::array<int, 3> statuses{};
   for (std::size_t i = 0; i < scenarios.size(); ++i) {
@@ -99,7 +101,7 @@ TEST(BatchSimulator, EveryLoopVariantIsBitwiseTheRunAlone) {
   s.back().options.abs_tol = -1e-8;
   const std::vector<Scenario> map = map_runs(test::setup_of(), 401);
   s.insert(s.end(), map.begin(), map.end());
-  expect_batch_equals_one_by_one(s);
+  expect_batch_equals_one_by_one(s, 3);  // RK4, the printed muscles and the other arm go one by one
 }
 
 TEST(BatchSimulator, BatchesOfAnySizeAndRepeatedCalls) {
@@ -110,6 +112,7 @@ TEST(BatchSimulator, BatchesOfAnySizeAndRepeatedCalls) {
     const std::vector<Scenario> part(all.begin(), all.begin() + std::ptrdiff_t(n));
     std::vector<Outcome> out(n);
     b.run(part, out);  // the same BatchSimulator, reused
+    EXPECT_EQ(b.lane_runs(), n);
     for (std::size_t i = 0; i < n; ++i) expect_bitwise_equal(out[i], one.run(part[i]), std::to_string(n));
   }
 }

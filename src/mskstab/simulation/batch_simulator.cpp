@@ -361,7 +361,7 @@ template <class W = V, class T>
   alignas(64) double demanded[6][L], applied[6][L];
   for (int i = 0; i < 6; ++i) {
     const V a = load(vd[i]) + (f[i] + (f[6 + i] * w[0] + f[12 + i] * w[1]));  // u_f + u_b (11)
-    V c = a < lov ? V{} : a;                                                  // control::apply_clamp
+    V c = a < lov ? lov : a;                                                  // control::apply_clamp
     c = c > hiv ? hiv : c;
     alpha[i] = vector ? c : load(scalar_alpha[i]);
     if (record) {
@@ -708,6 +708,7 @@ void BatchSimulator::run(std::span<const Scenario> scenarios, std::span<Outcome>
     }
     outcomes[i] = one_by_one_.run(s, stop);
   }
+  lane_runs_ = queue.size();
   std::size_t next = 0;
   // Gives the lane its next run (a run that ends at its first point is finished at once).
   const auto fill = [&](LaneSet::Lane& ln) {

@@ -40,10 +40,14 @@ class BatchSimulator {
   // scenarios must outlive the call (they are not validated here: see simulate()).
   // `stop` is polled every few thousand steps of each run (Cancelled).
   void run(std::span<const Scenario> scenarios, std::span<Outcome> outcomes, const StopToken& stop = {});
+  // How many runs of the last call the lanes took (the others went one by one): what the tests of
+  // bitwise equality assert, so that they cannot pass by comparing the one-by-one path with itself.
+  std::size_t lane_runs() const { return lane_runs_; }
 
  private:
   std::unique_ptr<LaneSet> lanes_;
   Simulator one_by_one_;
+  std::size_t lane_runs_ = 0;
 };
 
 }  // namespace mskstab::simulation
