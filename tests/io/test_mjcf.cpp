@@ -39,7 +39,7 @@ std::vector<MusclePath> paper_paths() {
 }
 
 // A seeded random arm: n links, m muscles with up to three via points each.
-std::pair<Chain, std::vector<MusclePath>> random_arm(int n, int m, unsigned seed) {
+std::pair<Chain, std::vector<MusclePath>> random_arm(int n, int m, unsigned seed, bool wraps = false) {
   std::mt19937 rng(seed);
   std::uniform_real_distribution<double> len(0.15, 0.4), mass(0.3, 2.0), side(0.02, 0.05), unit(0, 1);
   Chain c;
@@ -63,6 +63,18 @@ std::pair<Chain, std::vector<MusclePath>> random_arm(int n, int m, unsigned seed
     p.points.push_back(point_on(origin));
     for (int b : bodies) p.points.push_back(point_on(b));
     p.points.push_back(point_on(insertion));
+    // With `wraps`, every other muscle wraps over a circle at the distal joint of a segment that
+    // spans one (on the segment's proximal body), half of them with a side point.
+    if (wraps && k % 2 == 0)
+      for (std::size_t s = 0; s + 1 < p.points.size(); ++s) {
+        const int b0 = p.points[s].body, b1 = p.points[s + 1].body;
+        if (b1 == b0 || b0 == 0) continue;
+        const double L = c.links[b0 - 1].length;
+        model::WrapCircle w{s, b0, Vec2(L, 0), 0.005 + 0.015 * unit(rng), std::nullopt};
+        if (unit(rng) < 0.5) w.side = Vec2(L, unit(rng) < 0.5 ? 0.06 : -0.06);
+        p.wraps.push_back(w);
+        break;
+      }
     muscles.push_back(p);
   }
   return {c, muscles};
@@ -89,6 +101,7 @@ MujocoModel load(const std::string& xml, const std::string& name) {
 // tendon lengths q, moments (ten_J = dq/dtheta = -W^T) and the mass matrix (mj_fullM).
 struct Differences {
   double q = 0, W = 0, M = 0, x = 0;
+  int wrapped = 0, unwrapped = 0;  // (configuration, circle) pairs where the path wraps, and not
 };
 Differences compare(const Chain& chain, const std::vector<MusclePath>& muscles, const std::string& name,
                     int configurations = 20) {
@@ -112,6 +125,9 @@ Differences compare(const Chain& chain, const std::vector<MusclePath>& muscles, 
     const model::MusclePathsKinematics<double> k = model::muscle_paths_kinematics(muscles, f);
     const model::MatX<double> M = model::mass_matrix(chain, f);
     for (int i = 0; i < m; ++i) {
+      const int wraps = model::path_kinematics(muscles[i], f).wrapped;
+      d.wrapped += wraps;
+      d.unwrapped += static_cast<int>(muscles[i].wraps.size()) - wraps;
       d.q = std::max(d.q, std::abs(mj.d->ten_length[i] - k.q[i]));
       for (int l = 0; l < n; ++l) d.W = std::max(d.W, std::abs(mj.d->ten_J[i * n + l] + k.W(l, i)));
     }
@@ -150,6 +166,35 @@ TEST(Mjcf, RandomArmsWithViaPointsAreMujocos) {
   EXPECT_LT(worst.x, 1e-10);
   std::printf("random arms (n = 2..5, via points) vs MuJoCo: |dq| %.2g, |dW| %.2g, |dM| %.2g, |dx| %.2g\n", worst.q,
               worst.W, worst.M, worst.x);
+}
+
+// Wrapping circles at the joints, with and without side sites, on random arms: MuJoCo's wrap and
+// mskstab's agree in length and moment wherever either wraps (both decide the same way); the
+// configurations reach both states.
+TEST(Mjcf, WrappingCirclesAreMujocos) {
+  Differences worst;
+  int tried = 0;
+  for (int n = 2; n <= 4; ++n)
+    for (int m : {n + 2, 2 * n + 4}) {
+      const auto [chain, muscles] = random_arm(n, m, 97 * n + m, true);
+      try {  // only the arms whose points lie outside their circles at theta = 0
+        model::validate(chain, muscles);
+      } catch (const InputError&) { continue; }
+      ++tried;
+      const Differences d = compare(chain, muscles, fmt::format("wrap{}x{}", n, m), 50);
+      worst.q = std::max(worst.q, d.q), worst.W = std::max(worst.W, d.W);
+      worst.M = std::max(worst.M, d.M), worst.x = std::max(worst.x, d.x);
+      worst.wrapped += d.wrapped, worst.unwrapped += d.unwrapped;
+    }
+  EXPECT_GE(tried, 4);
+  EXPECT_GT(worst.wrapped, 50);
+  EXPECT_GT(worst.unwrapped, 50);
+  EXPECT_LT(worst.q, 1e-10);
+  EXPECT_LT(worst.W, 1e-10);
+  std::printf(
+      "random arms with wrapping circles vs MuJoCo (%d arms, %d wrapped and %d straight circle states): |dq| %.2g, "
+      "|dW| %.2g, |dM| %.2g\n",
+      tried, worst.wrapped, worst.unwrapped, worst.q, worst.W, worst.M);
 }
 
 // What the writer writes is validated first: an invalid chain is refused with the field.

@@ -1,5 +1,6 @@
 #include "mskstab/model/chain.hpp"
 
+#include <cstdio>
 #include <random>
 
 #include <Eigen/Cholesky>
@@ -241,6 +242,89 @@ TEST(Chain, AutoDiffGivesTheAnalyticDerivatives) {
   for (int l = 0; l < 3; ++l) EXPECT_NEAR(T.derivatives()[l], 0.5 * w.dot(dM[l] * w), 1e-14);
 }
 
+// An elbow flexor and extensor of the paper's arm over a circle at the elbow (radius 2 cm, on link
+// 1), the extensor with a side point behind the elbow, and a biarticular muscle with a via point.
+std::vector<MusclePath> elbow_wrapping_paths(const ArmParameters& a = {}) {
+  std::vector<MusclePath> m(3);
+  m[0].points = {{1, Vec2(0.05, 0.03)}, {2, Vec2(0.08, 0.01)}};
+  m[0].wraps = {{0, 1, Vec2(a.L1, 0), 0.02, std::nullopt}};
+  m[1].points = {{1, Vec2(0.05, -0.03)}, {2, Vec2(0.06, -0.01)}};
+  m[1].wraps = {{0, 1, Vec2(a.L1, 0), 0.02, Vec2(a.L1, -0.05)}};
+  m[2].points = {{0, Vec2(-0.03, -0.02)}, {1, Vec2(0.2, -0.035)}, {2, Vec2(0.05, -0.01)}};
+  m[2].wraps = {{1, 1, Vec2(a.L1, 0), 0.025, Vec2(a.L1, -0.05)}};
+  return m;
+}
+
+// Over a wrapping circle, W and the Hessians of q against central differences wherever the wrap's
+// state is the same at every point of the stencil; and the circle is used (in both states).
+TEST(Chain, WrappedPathsMatchFiniteDifferences) {
+  const Chain c = paper_chain();
+  const std::vector<MusclePath> paths = elbow_wrapping_paths();
+  ASSERT_NO_THROW(validate(c, paths));
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> t1(-1, 1), t2(-0.3, 2.6);
+  double worst_w = 0, worst_h = 0;
+  int wrapped = 0, straight = 0;
+  for (int trial = 0; trial < 400; ++trial) {
+    const VecX<double> th = vec(Vec2(t1(rng), t2(rng)));
+    const double h = 1e-6;
+    for (const MusclePath& p : paths) {
+      const PathKinematics<double> k = path_kinematics(p, frames(c, th));
+      bool same = true;
+      std::vector<PathKinematics<double>> plus, minus;
+      for (int l = 0; l < 2; ++l) {
+        VecX<double> tp = th, tm = th;
+        tp[l] += h;
+        tm[l] -= h;
+        plus.push_back(path_kinematics(p, frames(c, tp)));
+        minus.push_back(path_kinematics(p, frames(c, tm)));
+        same = same && plus.back().wrapped == k.wrapped && minus.back().wrapped == k.wrapped;
+      }
+      if (!same) continue;
+      (k.wrapped ? wrapped : straight) += 1;
+      for (int l = 0; l < 2; ++l) {
+        worst_w = std::max(worst_w, std::abs((plus[l].q - minus[l].q) / (2 * h) - k.gradient[l]));
+        worst_h = std::max(worst_h,
+                           ((plus[l].gradient - minus[l].gradient) / (2 * h) - k.hessian.col(l)).cwiseAbs().maxCoeff());
+      }
+    }
+  }
+  EXPECT_GT(wrapped, 200);
+  EXPECT_GT(straight, 100);
+  EXPECT_LT(worst_w, 1e-8);
+  EXPECT_LT(worst_h, 1e-5);
+}
+
+// Where a muscle leaves its circle, q and W are continuous: each switch between wrapped and straight
+// found along the elbow angle, bracketed by bisection to 1e-12 rad, has steps of q and W of that
+// order (the flexor without a side point, the extensor with one).
+TEST(Chain, AWrappedPathIsContinuousWhereItLeavesTheCircle) {
+  const Chain c = paper_chain();
+  const std::vector<MusclePath> paths = elbow_wrapping_paths();
+  const auto at = [&](const MusclePath& p, double t2) { return path_kinematics(p, frames(c, vec(Vec2(0.2, t2)))); };
+  int switches = 0;
+  double worst_q = 0, worst_w = 0;
+  for (int i = 0; i < 2; ++i)
+    for (double t2 = -0.3; t2 < 2.6; t2 += 1e-3) {
+      double lo = t2, hi = t2 + 1e-3;
+      const int state = at(paths[i], lo).wrapped;
+      if (at(paths[i], hi).wrapped == state) continue;
+      for (int k = 0; k < 60 && hi - lo > 1e-12; ++k) {
+        const double mid = 0.5 * (lo + hi);
+        (at(paths[i], mid).wrapped == state ? lo : hi) = mid;
+      }
+      ++switches;
+      const PathKinematics<double> a = at(paths[i], lo), b = at(paths[i], hi);
+      worst_q = std::max(worst_q, std::abs(b.q - a.q));
+      worst_w = std::max(worst_w, (b.gradient - a.gradient).cwiseAbs().maxCoeff());
+    }
+  EXPECT_GE(switches, 2);
+  EXPECT_LT(worst_q, 1e-12);
+  EXPECT_LT(worst_w, 1e-5);
+  std::printf("%d switches between wrapped and straight: |dq| %.2g m, |dW| %.2g m across them\n", switches, worst_q,
+              worst_w);
+}
+
 TEST(Chain, ValidationNamesTheFieldAndTheRule) {
   const Chain c = paper_chain();
   std::vector<MusclePath> p = paper_paths();
@@ -260,6 +344,19 @@ TEST(Chain, ValidationNamesTheFieldAndTheRule) {
   test::ExpectInputError([&] { validate(bad, paper_paths()); }, {"links[2].mass = 0 kg", "[0.001, 1000]"});
   bad.links.clear();
   test::ExpectInputError([&] { validate(bad, {}); }, {"links has 0 links", "1 to 8"});
+  p = elbow_wrapping_paths();
+  p[1].wraps[0].side = Vec2(0.315, -0.01);
+  test::ExpectInputError([&] { validate(c, p); }, {"muscles[2].wraps[1].side", "inside the circle"});
+  p = elbow_wrapping_paths();
+  p[0].wraps[0].radius = 0.2;
+  test::ExpectInputError([&] { validate(c, p); },
+                         {"muscles[1].points[2]", "inside the wrapping circle muscles[1].wraps[1]"});
+  p = elbow_wrapping_paths();
+  p[2].wraps[0].body = 0;
+  test::ExpectInputError([&] { validate(c, p); }, {"muscles[3].wraps[1].body = 0", "1 to 2"});
+  p = elbow_wrapping_paths();
+  p[2].wraps.push_back(p[2].wraps[0]);
+  test::ExpectInputError([&] { validate(c, p); }, {"muscles[3].wraps[2].segment = 1", "has a wrapping circle"});
 }
 
 }  // namespace

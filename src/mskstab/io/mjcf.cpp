@@ -66,6 +66,28 @@ std::string to_mjcf(const model::Chain& chain, const std::vector<model::MusclePa
       s.append_attribute("name") = site_name(k, j).c_str();
       s.append_attribute("pos") = vec3(p.point).c_str();
       t.append_child("site").append_attribute("site") = site_name(k, j).c_str();
+      for (std::size_t w = 0; w < muscles[k].wraps.size(); ++w) {
+        const model::WrapCircle& c = muscles[k].wraps[w];
+        if (c.segment != j) continue;
+        // A cylinder about z, collision off (mskstab's muscles touch nothing else), and its side site.
+        const std::string geom = fmt::format("{}_wrap{}", muscle, w + 1);
+        pugi::xml_node g = body[c.body].append_child("geom");
+        g.append_attribute("name") = geom.c_str();
+        g.append_attribute("type") = "cylinder";
+        g.append_attribute("pos") = vec3(c.centre).c_str();
+        g.append_attribute("size") = fmt::format("{} 0.02", c.radius).c_str();
+        g.append_attribute("contype") = "0";
+        g.append_attribute("conaffinity") = "0";
+        pugi::xml_node tg = t.append_child("geom");
+        tg.append_attribute("geom") = geom.c_str();
+        if (c.side) {
+          const std::string side = fmt::format("{}_side{}", muscle, w + 1);
+          pugi::xml_node ss = body[c.body].append_child("site");
+          ss.append_attribute("name") = side.c_str();
+          ss.append_attribute("pos") = vec3(*c.side).c_str();
+          tg.append_attribute("sidesite") = side.c_str();
+        }
+      }
     }
     pugi::xml_node a = actuators.append_child("general");
     a.append_attribute("name") = muscle.c_str();

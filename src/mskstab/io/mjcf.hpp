@@ -8,7 +8,8 @@
 // about z at the body's origin, so qpos = theta (radians). Each link's inertial element holds its
 // mass at its centre of mass with diaginertia (I, I, I): only the z component acts about z hinges.
 // Joint damping is the viscosity, gravity is off (the paper's arm moves in a horizontal plane).
-// Each muscle is a spatial tendon through sites (one per path point, on its body), driven by a
+// Each muscle is a spatial tendon through sites (one per path point, on its body) and over cylinder
+// geoms about z (a wrapping circle, collision off, its side point a sidesite), driven by a
 // general actuator of gear -1: MuJoCo's tendon moment is dL/dq = -W^T (5), so a positive control,
 // a pulling tension alpha, gives tau = W alpha (6).
 #include <string>

@@ -64,6 +64,33 @@ void validate(const Chain& chain, const std::vector<MusclePath>& muscles) {
     }
     require_field(p.back().body > p.front().body, at + ".points",
                   ": origin and insertion lie on body {}; a muscle must span at least one joint.", p.front().body);
+    const std::vector<WrapCircle>& wraps = muscles[k].wraps;
+    for (std::size_t j = 0; j < wraps.size(); ++j) {
+      const WrapCircle& w = wraps[j];
+      const std::string wt = fmt::format("{}.wraps[{}]", at, j + 1);
+      require_field(w.segment + 1 < p.size(), wt + ".segment", " = {}; the muscle's segments are 0 to {}.", w.segment,
+                    p.size() - 2);
+      for (std::size_t i = 0; i < j; ++i)
+        require_field(wraps[i].segment != w.segment, wt + ".segment", " = {} has a wrapping circle already ({}[{}]).",
+                      w.segment, at + ".wraps", i + 1);
+      const int lo = p[w.segment].body, hi = p[w.segment + 1].body;
+      require_field(w.body >= lo && w.body <= hi, wt + ".body",
+                    " = {}; the circle lies on a body of its segment's span, {} to {}.", w.body, lo, hi);
+      require_field(w.radius > 0 && w.radius <= kMaxLength, wt + ".radius", " = {} m; it must lie in (0, {}].",
+                    w.radius, kMaxLength);
+      require_field(finite(w.centre) && w.centre.cwiseAbs().maxCoeff() <= kMaxLength, wt + ".centre",
+                    " = ({}, {}) m; each coordinate must lie in [-{}, {}].", w.centre[0], w.centre[1], kMaxLength,
+                    kMaxLength);
+      if (w.side)
+        require_field(finite(*w.side) && (*w.side - w.centre).norm() > w.radius, wt + ".side",
+                      " = ({}, {}) m lies inside the circle; a side point lies outside it.", (*w.side)[0],
+                      (*w.side)[1]);
+      const Vec2 c = f.position({w.body, w.centre});
+      for (std::size_t e : {w.segment, w.segment + 1})
+        require_field((f.position(p[e]) - c).norm() > w.radius, fmt::format("{}.points[{}]", at, e + 1),
+                      " lies inside the wrapping circle {} at theta = 0; a muscle's points lie outside its circles.",
+                      wt);
+    }
   }
 }
 

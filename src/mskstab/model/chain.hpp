@@ -25,6 +25,8 @@
 // d^2 P / dtheta_l dtheta_r = -(P - p_{max(l, r)}) (both joints proximal to P's body).
 #include <algorithm>
 #include <cmath>
+#include <numbers>
+#include <optional>
 #include <vector>
 
 #include <Eigen/Core>
@@ -48,9 +50,22 @@ struct BodyPoint {
   Vec2 point = Vec2::Zero();  // [m]
 };
 
-// A muscle's path: origin, via points, insertion, straight between consecutive points.
+// A circle fixed on a body (a cylinder about the joint axis) that the segment after points[segment]
+// wraps over when it would cut through it, on the side of `side` if given (as MuJoCo's sidesite:
+// then it also wraps when the straight segment passes the circle on the other side).
+struct WrapCircle {
+  std::size_t segment = 0;  // between points[segment] and points[segment + 1]
+  int body = 0;
+  Vec2 centre = Vec2::Zero();  // in the body's frame [m]
+  double radius = 0.01;        // [m], > 0
+  std::optional<Vec2> side;    // a point outside the circle, in the body's frame [m]
+};
+
+// A muscle's path: origin, via points, insertion, straight between consecutive points or over a
+// wrapping circle.
 struct MusclePath {
   std::vector<BodyPoint> points;
+  std::vector<WrapCircle> wraps;  // at most one a segment
 };
 
 struct Chain {
@@ -228,35 +243,142 @@ struct PathKinematics {
   S q;
   VecX<S> gradient;  // dq/dtheta
   MatX<S> hessian;   // d^2 q / dtheta^2
+  int wrapped = 0;   // how many of its circles the path wraps over here
 };
+
+template <class S>
+using M2 = Eigen::Matrix<S, 2, 2>;
+
+// Adds to k a term h(v) of a muscle's length, v = P1 - P0 with P1 on body b1 and P0 on body b0,
+// given the gradient g and the Hessian H of h at v: dq += Dv^T g, d^2 q += Dv^T H Dv + g . d^2 v.
+template <class S>
+void add_length_term(PathKinematics<S>& k, const Frames<S>& f, const V2<S>& g, const M2<S>& H, int b1, const V2<S>& P1,
+                     int b0, const V2<S>& P0) {
+  const int n = f.joints();
+  const Eigen::Matrix<S, 2, Eigen::Dynamic> Dv = f.point_jacobian(b1, P1) - f.point_jacobian(b0, P0);
+  k.gradient += Dv.transpose() * g;
+  k.hessian += Dv.transpose() * (H * Dv);
+  for (int l = 0; l < n; ++l)
+    for (int r = 0; r < n; ++r) {
+      const int j = std::max(l, r);  // d^2 P / dtheta_l dtheta_r = -(P - p_{max(l,r)}) for l, r < body
+      S d2 = S(0);
+      if (l < b1 && r < b1) d2 -= g.dot(P1 - f.joint[j]);
+      if (l < b0 && r < b0) d2 += g.dot(P0 - f.joint[j]);
+      k.hessian(l, r) += d2;
+    }
+}
+
+// Whether and how the segment from A to B (a = A - C, b = B - C, relative to the circle's centre C)
+// wraps over the circle of radius R, as MuJoCo 2.2 decides it (engine_util_misc.c, wrap_circle):
+// the segment's point nearest to C lies inside the circle, or, with a side point sd (projected onto
+// the circle), on the side away from it; of the two pairs of tangent points, the one nearer sd (or,
+// without, the one with the shorter chord) whose tangents do not cross. `sgn` = +1 runs clockwise.
+template <class S>
+struct CircleWrap {
+  bool active = false;
+  int sgn = 1;
+  S arc = S(0);  // the arc's length [m]
+};
+
+template <class S>
+bool segments_cross(const V2<S>& p1, const V2<S>& p2, const V2<S>& p3, const V2<S>& p4) {
+  const S det = (p4[1] - p3[1]) * (p2[0] - p1[0]) - (p4[0] - p3[0]) * (p2[1] - p1[1]);
+  using std::abs;
+  if (abs(det) < S(1e-15)) return false;
+  const S a = ((p4[0] - p3[0]) * (p1[1] - p3[1]) - (p4[1] - p3[1]) * (p1[0] - p3[0])) / det;
+  const S b = ((p2[0] - p1[0]) * (p1[1] - p3[1]) - (p2[1] - p1[1]) * (p1[0] - p3[0])) / det;
+  return a >= S(0) && a <= S(1) && b >= S(0) && b <= S(1);
+}
+
+template <class S>
+CircleWrap<S> circle_wrap(const V2<S>& a, const V2<S>& b, const std::optional<V2<S>>& sd, double R) {
+  using std::acos, std::sqrt;
+  CircleWrap<S> w;
+  const S la = a.squaredNorm(), lb = b.squaredNorm(), R2 = S(R * R);
+  if (la < R2 || lb < R2) return w;  // an end inside the circle: straight
+  const V2<S> dif = b - a;
+  const S dd = dif.squaredNorm();
+  if (dd < S(1e-15)) return w;
+  S t = -dif.dot(a) / dd;
+  t = t < S(0) ? S(0) : (t > S(1) ? S(1) : t);
+  const V2<S> near = a + t * dif;
+  if (near.squaredNorm() > R2 && (!sd || sd->dot(near) >= S(0))) return w;
+  const S ka = sqrt(la - R2), kb = sqrt(lb - R2);
+  V2<S> ta[2], tb[2];
+  S good[2];
+  for (int i = 0; i < 2; ++i) {
+    const double sgn = i == 0 ? 1 : -1;
+    ta[i] = V2<S>(a[0] * R2 + sgn * R * a[1] * ka, a[1] * R2 - sgn * R * a[0] * ka) / la;
+    tb[i] = V2<S>(b[0] * R2 - sgn * R * b[1] * kb, b[1] * R2 + sgn * R * b[0] * kb) / lb;
+    good[i] = sd ? (ta[i] + tb[i]).normalized().dot(*sd) : -(ta[i] - tb[i]).squaredNorm();
+    if (segments_cross<S>(a, ta[i], b, tb[i])) good[i] = S(-10000);
+  }
+  const int i = good[0] > good[1] ? 0 : 1;
+  if (segments_cross<S>(a, ta[i], b, tb[i])) return w;
+  S angle = acos(ta[i].normalized().dot(tb[i].normalized()));
+  const S cross = ta[i][1] * tb[i][0] - ta[i][0] * tb[i][1];
+  if ((cross > S(0) && i == 1) || (cross < S(0) && i == 0)) angle = S(2 * std::numbers::pi) - angle;
+  w.active = true;
+  w.sgn = i == 0 ? 1 : -1;
+  w.arc = S(R) * angle;
+  return w;
+}
+
+// The wrapped length is h(a, sgn) + h(b, -sgn) + a constant multiple of 2 pi R, with
+// h(p, sigma) = sqrt(|p|^2 - R^2) - R acos(R/|p|) + sigma R atan2(p_y, p_x) (the tangent's length
+// and the arc's share of p; the frame's own angle cancels between a and b). Its gradient is the unit
+// vector from the tangent point to p, (k p + sigma R perp(p)) / rho^2 with rho = |p| and
+// k = sqrt(rho^2 - R^2), and its Hessian
+//   (k / rho^2) I + (1 / (k rho) - 2 k / rho^3) p p^T / rho + sigma R (P / rho^2 - 2 perp(p) p^T / rho^4),
+// P the matrix of perp.
+template <class S>
+void tangent_term(const V2<S>& p, double sigma, double R, V2<S>& g, M2<S>& H) {
+  using std::sqrt;
+  const S rho2 = p.squaredNorm(), rho = sqrt(rho2), k = sqrt(rho2 - S(R * R));
+  const V2<S> pp = perp<S>(p);
+  g = (k * p + S(sigma * R) * pp) / rho2;
+  M2<S> P;
+  P << S(0), S(-1), S(1), S(0);
+  H = (k / rho2) * M2<S>::Identity() + ((S(1) / (k * rho) - S(2) * k / (rho2 * rho)) / rho) * (p * p.transpose()) +
+      S(sigma * R) * (P / rho2 - (S(2) / (rho2 * rho2)) * (pp * p.transpose()));
+}
 
 template <class S>
 PathKinematics<S> path_kinematics(const MusclePath& path, const Frames<S>& f) {
   using std::sqrt;
   const int n = f.joints();
-  PathKinematics<S> k{S(0), VecX<S>::Zero(n), MatX<S>::Zero(n, n)};
+  PathKinematics<S> k{S(0), VecX<S>::Zero(n), MatX<S>::Zero(n, n), 0};
   for (std::size_t s = 0; s + 1 < path.points.size(); ++s) {
     const BodyPoint& a = path.points[s];
     const BodyPoint& b = path.points[s + 1];
     const V2<S> Pa = f.position(a), Pb = f.position(b);
+    const WrapCircle* wrap = nullptr;
+    for (const WrapCircle& w : path.wraps)
+      if (w.segment == s) wrap = &w;
+    if (wrap) {
+      const V2<S> C = f.position({wrap->body, wrap->centre});
+      std::optional<V2<S>> sd;
+      if (wrap->side) sd = (f.position({wrap->body, *wrap->side}) - C).normalized() * S(wrap->radius);
+      const CircleWrap<S> w = circle_wrap<S>(Pa - C, Pb - C, sd, wrap->radius);
+      if (w.active) {
+        const double R = wrap->radius;
+        k.q += sqrt((Pa - C).squaredNorm() - S(R * R)) + sqrt((Pb - C).squaredNorm() - S(R * R)) + w.arc;
+        V2<S> g;
+        M2<S> H;
+        tangent_term<S>(Pa - C, w.sgn, R, g, H);
+        add_length_term(k, f, g, H, a.body, Pa, wrap->body, C);
+        tangent_term<S>(Pb - C, -w.sgn, R, g, H);
+        add_length_term(k, f, g, H, b.body, Pb, wrap->body, C);
+        ++k.wrapped;
+        continue;
+      }
+    }
+    // A straight segment: h(d) = |d|, gradient u = d / |d|, Hessian (I - u u^T) / |d|.
     const V2<S> d = Pb - Pa;
     const S len = sqrt(d.squaredNorm());
     const V2<S> u = d / len;
-    // dd/dtheta_l and d^2 d / dtheta_l dtheta_r, column by column.
-    const Eigen::Matrix<S, 2, Eigen::Dynamic> Dd = f.point_jacobian(b.body, Pb) - f.point_jacobian(a.body, Pa);
     k.q += len;
-    k.gradient += Dd.transpose() * u;
-    // d^2 q = (Dd^T (I - u u^T) Dd) / len + sum u . d^2 d.
-    const Eigen::Matrix<S, 2, Eigen::Dynamic> Dperp = Dd - u * (u.transpose() * Dd);
-    k.hessian += (Dd.transpose() * Dperp) / len;
-    for (int l = 0; l < n; ++l)
-      for (int r = 0; r < n; ++r) {
-        const int j = std::max(l, r);  // d^2 P / dtheta_l dtheta_r = -(P - p_{max(l,r)}) for l, r < body
-        S dd2 = S(0);
-        if (l < b.body && r < b.body) dd2 -= u.dot(Pb - f.joint[j]);
-        if (l < a.body && r < a.body) dd2 += u.dot(Pa - f.joint[j]);
-        k.hessian(l, r) += dd2;
-      }
+    add_length_term<S>(k, f, u, (M2<S>::Identity() - u * u.transpose()) / len, b.body, Pb, a.body, Pa);
   }
   return k;
 }
