@@ -103,19 +103,27 @@ struct Differences {
   double q = 0, W = 0, M = 0, x = 0;
   int wrapped = 0, unwrapped = 0;  // (configuration, circle) pairs where the path wraps, and not
 };
-Differences compare(const Chain& chain, const std::vector<MusclePath>& muscles, const std::string& name,
-                    int configurations = 20) {
-  const MujocoModel mj = load(to_mjcf(chain, muscles, name), name);
+Differences compare(const std::string& xml, const Chain& chain, const std::vector<MusclePath>& muscles,
+                    const std::string& name, int configurations = 20, const Vec2& origin = Vec2::Zero(),
+                    std::vector<std::string> names = {}) {
+  const MujocoModel mj = load(xml, name);
   const int n = chain.joints(), m = static_cast<int>(muscles.size());
   EXPECT_EQ(mj.m->nq, n);
   EXPECT_EQ(mj.m->nv, n);
-  EXPECT_EQ(mj.m->ntendon, m);
   EXPECT_EQ(mj.m->nu, m);
+  if (names.empty())  // to_mjcf's
+    for (int i = 0; i < m; ++i) names.push_back(fmt::format("muscle{}", i + 1));
+  std::vector<int> tendon(m);  // MuJoCo's index of muscle i's tendon
+  for (int i = 0; i < m; ++i) {
+    tendon[i] = mj_name2id(mj.m.get(), mjOBJ_TENDON, names[i].c_str());
+    EXPECT_GE(tendon[i], 0) << names[i];
+  }
   std::mt19937 rng(17);
   std::uniform_real_distribution<double> angle(-1.5, 1.5);
   Differences d;
   std::vector<mjtNum> full(static_cast<std::size_t>(n) * n);
   const int tip = mj_name2id(mj.m.get(), mjOBJ_SITE, "end_point");
+  EXPECT_GE(tip, 0);
   for (int c = 0; c < configurations; ++c) {
     VecX<double> th(n);
     for (int i = 0; i < n; ++i) th[i] = mj.d->qpos[i] = angle(rng);
@@ -128,12 +136,12 @@ Differences compare(const Chain& chain, const std::vector<MusclePath>& muscles, 
       const int wraps = model::path_kinematics(muscles[i], f).wrapped;
       d.wrapped += wraps;
       d.unwrapped += static_cast<int>(muscles[i].wraps.size()) - wraps;
-      d.q = std::max(d.q, std::abs(mj.d->ten_length[i] - k.q[i]));
-      for (int l = 0; l < n; ++l) d.W = std::max(d.W, std::abs(mj.d->ten_J[i * n + l] + k.W(l, i)));
+      d.q = std::max(d.q, std::abs(mj.d->ten_length[tendon[i]] - k.q[i]));
+      for (int l = 0; l < n; ++l) d.W = std::max(d.W, std::abs(mj.d->ten_J[tendon[i] * n + l] + k.W(l, i)));
     }
     for (int r = 0; r < n; ++r)
       for (int s = 0; s < n; ++s) d.M = std::max(d.M, std::abs(full[r * n + s] - M(r, s)));
-    const Vec2 x = model::end_point(chain, f);
+    const Vec2 x = model::end_point(chain, f) + origin;  // mskstab's base frame sits at joint 1
     d.x = std::max(d.x, std::hypot(mj.d->site_xpos[3 * tip] - x[0], mj.d->site_xpos[3 * tip + 1] - x[1]));
   }
   return d;
@@ -141,7 +149,7 @@ Differences compare(const Chain& chain, const std::vector<MusclePath>& muscles, 
 
 // The paper's arm in MuJoCo: the same muscle lengths, moments, mass matrix and end point.
 TEST(Mjcf, ThePapersArmIsMujocosArm) {
-  const Differences d = compare(paper_chain(), paper_paths(), "paper");
+  const Differences d = compare(to_mjcf(paper_chain(), paper_paths()), paper_chain(), paper_paths(), "paper");
   EXPECT_LT(d.q, 1e-12);
   EXPECT_LT(d.W, 1e-12);
   EXPECT_LT(d.M, 1e-12);
@@ -156,7 +164,7 @@ TEST(Mjcf, RandomArmsWithViaPointsAreMujocos) {
   for (int n = 2; n <= 5; ++n)
     for (int m : {n + 1, 2 * n + 2}) {
       const auto [chain, muscles] = random_arm(n, m, 31 * n + m);
-      const Differences d = compare(chain, muscles, fmt::format("random{}x{}", n, m));
+      const Differences d = compare(to_mjcf(chain, muscles), chain, muscles, fmt::format("random{}x{}", n, m));
       worst.q = std::max(worst.q, d.q), worst.W = std::max(worst.W, d.W);
       worst.M = std::max(worst.M, d.M), worst.x = std::max(worst.x, d.x);
     }
@@ -181,7 +189,7 @@ TEST(Mjcf, WrappingCirclesAreMujocos) {
         model::validate(chain, muscles);
       } catch (const InputError&) { continue; }
       ++tried;
-      const Differences d = compare(chain, muscles, fmt::format("wrap{}x{}", n, m), 50);
+      const Differences d = compare(to_mjcf(chain, muscles), chain, muscles, fmt::format("wrap{}x{}", n, m), 50);
       worst.q = std::max(worst.q, d.q), worst.W = std::max(worst.W, d.W);
       worst.M = std::max(worst.M, d.M), worst.x = std::max(worst.x, d.x);
       worst.wrapped += d.wrapped, worst.unwrapped += d.unwrapped;
@@ -195,6 +203,171 @@ TEST(Mjcf, WrappingCirclesAreMujocos) {
       "random arms with wrapping circles vs MuJoCo (%d arms, %d wrapped and %d straight circle states): |dq| %.2g, "
       "|dW| %.2g, |dM| %.2g\n",
       tried, worst.wrapped, worst.unwrapped, worst.q, worst.W, worst.M);
+}
+
+// Reading what was written gives the same arm (the numbers are written in their shortest exact form).
+TEST(Mjcf, ReadingWhatWasWrittenGivesTheSameArm) {
+  std::vector<std::pair<Chain, std::vector<MusclePath>>> arms{{paper_chain(), paper_paths()}};
+  for (int n = 2; n <= 4; ++n) arms.push_back(random_arm(n, 2 * n + 4, 97 * n + 2 * n + 4, true));
+  int compared = 0;
+  for (const auto& [chain, muscles] : arms) {
+    try {
+      model::validate(chain, muscles);
+    } catch (const InputError&) { continue; }
+    const MjcfArm back = from_mjcf(to_mjcf(chain, muscles));
+    ASSERT_EQ(back.chain.joints(), chain.joints());
+    for (int i = 0; i < chain.joints(); ++i) {
+      const model::Link &a = chain.links[i], &b = back.chain.links[i];
+      if (i + 1 < chain.joints()) { EXPECT_EQ(a.length, b.length); }
+      EXPECT_EQ(a.mass, b.mass);
+      EXPECT_EQ(a.com, b.com);
+      EXPECT_EQ(a.inertia, b.inertia);
+      EXPECT_EQ(a.viscosity, b.viscosity);
+    }
+    EXPECT_EQ(back.chain.effector().body, chain.effector().body);
+    EXPECT_EQ(back.chain.effector().point, chain.effector().point);
+    ASSERT_EQ(back.muscles.size(), muscles.size());
+    for (std::size_t k = 0; k < muscles.size(); ++k) {
+      ASSERT_EQ(back.muscles[k].points.size(), muscles[k].points.size());
+      for (std::size_t j = 0; j < muscles[k].points.size(); ++j) {
+        EXPECT_EQ(back.muscles[k].points[j].body, muscles[k].points[j].body);
+        EXPECT_EQ(back.muscles[k].points[j].point, muscles[k].points[j].point);
+      }
+      ASSERT_EQ(back.muscles[k].wraps.size(), muscles[k].wraps.size());
+      for (std::size_t j = 0; j < muscles[k].wraps.size(); ++j) {
+        const model::WrapCircle &a = muscles[k].wraps[j], &b = back.muscles[k].wraps[j];
+        EXPECT_EQ(a.segment, b.segment);
+        EXPECT_EQ(a.body, b.body);
+        EXPECT_EQ(a.centre, b.centre);
+        EXPECT_EQ(a.radius, b.radius);
+        EXPECT_EQ(a.side, b.side);
+      }
+      EXPECT_EQ(back.muscle_names[k], fmt::format("muscle{}", k + 1));
+    }
+    ASSERT_EQ(back.notes.size(), 1u);  // only the <option> that sets gravity off
+    EXPECT_TRUE(back.notes[0].starts_with("<option>")) << back.notes[0];
+    ++compared;
+  }
+  EXPECT_GE(compared, 3);
+}
+
+// A model as people write it: default classes (childclass, class), degrees, the first body away
+// from the origin, a muscle actuator, an unactuated tendon, a tendon from distal to proximal, and
+// what does not change the arm (lights, options, contact, materials, visual geoms, limits). Read by
+// mskstab and compiled by MuJoCo, the two arms agree.
+constexpr const char* kHandWritten = R"(<mujoco model="two-link arm">
+  <compiler angle="degree"/>
+  <option timestep="0.002" gravity="0 0 0"/>
+  <visual><global offwidth="800"/></visual>
+  <asset><material name="bone" rgba="0.9 0.9 0.8 1"/></asset>
+  <default>
+    <joint damping="0.5" range="-90 150" limited="true"/>
+    <site size="0.005"/>
+    <default class="muscle"><site rgba="1 0 0 1"/></default>
+    <default class="arm"><joint damping="1.0"/><geom type="capsule" size="0.02" material="bone"/></default>
+  </default>
+  <worldbody>
+    <light pos="0 0 2"/>
+    <geom name="floor" type="plane" size="1 1 0.1"/>
+    <site name="chest" class="muscle" pos="0.05 0.3 0"/>
+    <site name="back" pos="-0.1 0.24 0"/>
+    <body name="upper" pos="0.1 0.25 0" childclass="arm">
+      <joint name="shoulder"/>
+      <inertial pos="0.15 0 0" mass="1.7" diaginertia="0.01 0.01 0.011"/>
+      <geom fromto="0 0 0 0.3 0 0"/>
+      <site name="biceps_origin" pos="0.05 0.03 0"/>
+      <site name="triceps_origin" pos="0.06 -0.03 0"/>
+      <geom name="elbow_wrap" type="cylinder" pos="0.3 0 0" size="0.02 0.02" contype="0" conaffinity="0"/>
+      <site name="elbow_back" pos="0.3 -0.06 0"/>
+      <body name="fore" pos="0.3 0 0">
+        <joint name="elbow" damping="0.7"/>
+        <inertial pos="0.12 0.01 0" mass="0.9" fullinertia="0.002 0.004 0.005 0 0 0"/>
+        <site name="biceps_insertion" pos="0.05 0.015 0"/>
+        <site name="triceps_insertion" pos="-0.02 -0.015 0"/>
+        <site name="end_point" pos="0.25 0 0"/>
+      </body>
+    </body>
+  </worldbody>
+  <contact><exclude body1="upper" body2="fore"/></contact>
+  <tendon>
+    <spatial name="pectoralis"><site site="chest"/><site site="biceps_origin"/></spatial>
+    <spatial name="biceps"><site site="chest"/><site site="biceps_origin"/><site site="biceps_insertion"/></spatial>
+    <spatial name="triceps"><site site="triceps_insertion"/><geom geom="elbow_wrap" sidesite="elbow_back"/><site site="triceps_origin"/></spatial>
+    <spatial name="unused"><site site="back"/><site site="triceps_origin"/></spatial>
+  </tendon>
+  <actuator>
+    <general name="biceps" tendon="biceps" gear="-1"/>
+    <motor name="triceps" tendon="triceps" gear="-1"/>
+    <muscle name="pectoralis" tendon="pectoralis"/>
+  </actuator>
+</mujoco>
+)";
+
+TEST(Mjcf, AHandWrittenModelReadsAsMujocoCompilesIt) {
+  const MjcfArm a = from_mjcf(kHandWritten, "arm.xml");
+  ASSERT_EQ(a.chain.joints(), 2);
+  EXPECT_EQ(a.chain.links[0].viscosity, 1.0);  // the childclass's, over the top default's 0.5
+  EXPECT_EQ(a.chain.links[1].viscosity, 0.7);
+  EXPECT_EQ(a.chain.links[0].inertia, 0.011);
+  EXPECT_EQ(a.chain.links[1].inertia, 0.005);
+  EXPECT_EQ(a.muscle_names, (std::vector<std::string>{"biceps", "triceps", "pectoralis"}));
+  EXPECT_EQ(a.muscles[1].points.front().body, 1);  // read from distal to proximal, turned round
+  ASSERT_EQ(a.muscles[1].wraps.size(), 1u);
+  EXPECT_TRUE(a.muscles[1].wraps[0].side.has_value());
+  const std::string notes = fmt::format("{}", fmt::join(a.notes, "\n"));
+  for (const char* n : {"<light>", "<option>", "<contact>", "<visual>", "<asset>", "joint limits", "geoms",
+                        "force-length-velocity", "\"unused\""})
+    EXPECT_NE(notes.find(n), std::string::npos) << n << " not in the notes:\n" << notes;
+  const Differences d = compare(kHandWritten, a.chain, a.muscles, "handwritten", 50, Vec2(0.1, 0.25), a.muscle_names);
+  EXPECT_LT(d.q, 1e-12);
+  EXPECT_LT(d.W, 1e-12);
+  EXPECT_LT(d.M, 1e-12);
+  EXPECT_LT(d.x, 1e-12);
+  EXPECT_GT(d.wrapped, 5);
+  std::printf("hand-written model: %d wrapped states; |dq| %.2g, |dW| %.2g, |dM| %.2g, |dx| %.2g\n", d.wrapped, d.q,
+              d.W, d.M, d.x);
+}
+
+// What is not supported is refused with the element and its line.
+TEST(Mjcf, TheUnsupportedIsRefusedWithItsElementAndLine) {
+  const std::string base = kHandWritten;
+  const auto refuse = [&](const std::string& from, const std::string& to, std::vector<std::string> parts) {
+    std::string text = base;
+    const auto at = text.find(from);
+    ASSERT_NE(at, std::string::npos) << from;
+    text.replace(at, from.size(), to);
+    try {
+      from_mjcf(text, "arm.xml");
+      ADD_FAILURE() << "accepted: " << to;
+    } catch (const InputError& e) {
+      for (const std::string& part : parts)
+        EXPECT_NE(std::string(e.what()).find(part), std::string::npos) << e.what() << "\nmissing: " << part;
+    }
+  };
+  refuse(R"(<joint name="elbow" damping="0.7"/>)", R"(<joint name="elbow" type="slide"/>)",
+         {"arm.xml:26: <joint name=\"elbow\">", "slide joint"});
+  refuse(R"(<joint name="shoulder"/>)", R"(<joint name="shoulder" axis="0 1 0"/>)",
+         {"arm.xml:18: <joint name=\"shoulder\">", "about +z"});
+  refuse(R"(<joint name="shoulder"/>)", R"(<freejoint/>)", {"arm.xml:18: <freejoint>", "frees the body"});
+  refuse(R"(<body name="fore" pos="0.3 0 0">)", R"(<body name="fore" pos="0.3 0 0" euler="0 0 30">)",
+         {"arm.xml:25: <body name=\"fore\">", "rotated"});
+  refuse(R"(<body name="fore" pos="0.3 0 0">)", R"(<body name="fore" pos="0.3 0.1 0">)", {"arm.xml:25", "+x axis"});
+  refuse(R"(<spatial name="unused"><site site="back"/><site site="triceps_origin"/></spatial>)",
+         R"(<fixed name="unused"><joint joint="elbow" coef="1"/></fixed>)",
+         {"arm.xml:39: <fixed name=\"unused\">", "fixed tendon"});
+  refuse(R"(type="cylinder" pos="0.3 0 0")", R"(type="sphere" pos="0.3 0 0")",
+         {"arm.xml:38: <geom>", "not a named cylinder"});
+  refuse(R"(<compiler angle="degree"/>)", R"(<compiler angle="degree" inertiafromgeom="true"/>)",
+         {"arm.xml:2: <compiler>", "inertia from geoms"});
+  refuse(R"(<contact>)", R"(<equality><weld body1="fore"/></equality><contact>)", {"<equality>", "not supported"});
+  refuse(R"(<joint name="elbow" damping="0.7"/>)", R"(<joint name="elbow" stiffness="3"/>)", {"stiffness"});
+  refuse(R"(<motor name="triceps" tendon="triceps" gear="-1"/>)", R"(<motor name="triceps" joint="elbow"/>)",
+         {"arm.xml:43: <motor name=\"triceps\">", "drives no tendon"});
+  refuse(R"(<site name="back" pos="-0.1 0.24 0"/>)", R"(<site name="back" pos="-0.1 0.24 0.1"/>)",
+         {"arm.xml:16: <site name=\"back\">", "plane z = 0"});
+  refuse(R"(</worldbody>)", R"(</worldbody)", {"arm.xml:3", "not well-formed"});
+  refuse(R"(<option timestep="0.002" gravity="0 0 0"/>)", R"(<option gravity="0 -9.81 0"/>)",
+         {"arm.xml:3: <option>", "gravity (0, -9.81, 0) in the arm's plane"});
 }
 
 // What the writer writes is validated first: an invalid chain is refused with the field.

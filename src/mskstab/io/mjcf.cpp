@@ -1,9 +1,17 @@
 #include "mskstab/io/mjcf.hpp"
 
+#include <algorithm>
+#include <cmath>
+#include <fstream>
+#include <map>
+#include <optional>
+#include <set>
 #include <sstream>
 
 #include <fmt/format.h>
 #include <pugixml.hpp>
+
+#include "mskstab/error.hpp"
 
 namespace mskstab::io {
 
@@ -97,6 +105,306 @@ std::string to_mjcf(const model::Chain& chain, const std::vector<model::MusclePa
   std::ostringstream out;
   doc.save(out, "  ");
   return out.str();
+}
+
+namespace {
+
+// The reader's state: the text (for line numbers), the <default> classes and the compiler's angle.
+class Reader {
+ public:
+  Reader(const std::string& text, std::string source) : text_(text), source_(std::move(source)) {}
+
+  [[noreturn]] void fail(const pugi::xml_node& e, const std::string& what) const {
+    const std::string name = e.attribute("name") ? fmt::format(" name=\"{}\"", e.attribute("name").value()) : "";
+    throw InputError(fmt::format("Invalid MJCF: {}:{}: <{}{}> {}", source_, line(e), e.name(), name, what));
+  }
+  std::size_t line(const pugi::xml_node& e) const {
+    const auto at = static_cast<std::size_t>(std::max<std::ptrdiff_t>(0, e.offset_debug()));
+    return 1 + static_cast<std::size_t>(std::count(text_.begin(), text_.begin() + std::min(at, text_.size()), '\n'));
+  }
+
+  // <default> classes: for each class its parent and, per element kind, its attributes.
+  void read_defaults(const pugi::xml_node& d, const std::string& parent) {
+    const std::string name = d.attribute("class") ? d.attribute("class").value() : "main";
+    Class& c = classes_[name];
+    c.parent = parent;
+    for (const pugi::xml_node& child : d.children()) {
+      if (std::string(child.name()) == "default") {
+        read_defaults(child, name);
+        continue;
+      }
+      for (const pugi::xml_attribute& a : child.attributes()) c.attrs[child.name()][a.name()] = a.value();
+    }
+  }
+  // An attribute of element e: its own, else its class's (the element's class, else the childclass
+  // in force), else the parents' of that class.
+  std::optional<std::string> attr(const pugi::xml_node& e, const char* key, const std::string& childclass) const {
+    if (const pugi::xml_attribute a = e.attribute(key)) return a.value();
+    std::string cls = e.attribute("class") ? e.attribute("class").value() : childclass;
+    while (!cls.empty()) {
+      const auto c = classes_.find(cls);
+      if (c == classes_.end()) fail(e, fmt::format("names the default class \"{}\", which is not defined.", cls));
+      if (const auto kind = c->second.attrs.find(e.name()); kind != c->second.attrs.end())
+        if (const auto v = kind->second.find(key); v != kind->second.end()) return v->second;
+      cls = c->second.parent;
+    }
+    return std::nullopt;
+  }
+  std::vector<double> numbers(const pugi::xml_node& e, const char* key, const std::string& cls, std::size_t count,
+                              const std::vector<double>& fallback) const {
+    const std::optional<std::string> v = attr(e, key, cls);
+    if (!v) return fallback;
+    std::istringstream in(*v);
+    std::vector<double> out;
+    for (double x; in >> x;) out.push_back(x);
+    if (!in.eof() || out.size() != count ||
+        !std::all_of(out.begin(), out.end(), [](double x) { return std::isfinite(x); }))
+      fail(e, fmt::format("has {}=\"{}\"; it must be {} finite number(s).", key, *v, count));
+    return out;
+  }
+  double number(const pugi::xml_node& e, const char* key, const std::string& cls, double fallback) const {
+    return numbers(e, key, cls, 1, {fallback})[0];
+  }
+
+ private:
+  struct Class {
+    std::string parent;
+    std::map<std::string, std::map<std::string, std::string>> attrs;
+  };
+  const std::string& text_;
+  std::string source_;
+  std::map<std::string, Class> classes_{{"main", {}}};
+};
+
+constexpr double kPlanarTol = 1e-12;
+bool zero(double x) { return std::abs(x) <= kPlanarTol; }
+
+}  // namespace
+
+MjcfArm from_mjcf(const std::string& text, const std::string& source) {
+  pugi::xml_document doc;
+  const pugi::xml_parse_result parsed = doc.load_string(text.c_str());
+  if (!parsed)
+    throw InputError(fmt::format(
+        "Invalid MJCF: {}:{}: {} (not well-formed XML).", source,
+        1 + std::count(text.begin(), text.begin() + std::min<std::size_t>(parsed.offset, text.size()), '\n'),
+        parsed.description()));
+  Reader r(text, source);
+  const pugi::xml_node root = doc.child("mujoco");
+  if (!root) throw InputError(fmt::format("Invalid MJCF: {}: the root element is not <mujoco>.", source));
+  MjcfArm arm;
+  std::set<std::string> ignored;
+
+  bool inertia_from_geoms = false;
+  for (const pugi::xml_node& e : root.children()) {
+    const std::string kind = e.name();
+    if (kind == "compiler") {
+      const std::string angle = e.attribute("angle") ? e.attribute("angle").value() : "degree";
+      if (angle != "degree" && angle != "radian")
+        r.fail(e, fmt::format("has angle=\"{}\"; it is degree or radian.", angle));
+      inertia_from_geoms = std::string(e.attribute("inertiafromgeom").value()) == "true";
+      if (e.attribute("coordinate") && std::string(e.attribute("coordinate").value()) != "local")
+        r.fail(e, "has coordinate=\"global\"; only local coordinates are supported.");
+    } else if (kind == "default") {
+      r.read_defaults(e, "");
+    } else if (kind == "option") {
+      const std::vector<double> g = r.numbers(e, "gravity", "", 3, {0, 0, -9.81});
+      if (!zero(g[0]) || !zero(g[1]))
+        r.fail(e, fmt::format("has gravity ({}, {}, {}) in the arm's plane; it would act on the arm, which mskstab "
+                              "models without gravity.",
+                              g[0], g[1], g[2]));
+      ignored.insert("<option> (solver settings; gravity along z exerts no torque about the z hinges)");
+    } else if (kind == "equality") {
+      r.fail(e, "constrains the arm; equality constraints are not supported.");
+    } else if (kind == "worldbody" || kind == "tendon" || kind == "actuator") {
+    } else {
+      ignored.insert("<" + kind + ">");
+    }
+  }
+  if (inertia_from_geoms)
+    r.fail(root.child("compiler"),
+           "has inertiafromgeom=\"true\"; inertia from geoms is not supported yet: give each body an <inertial>.");
+
+  // The chain: worldbody, then each body inside the one before.
+  std::map<std::string, model::BodyPoint> sites;       // name -> point
+  std::map<std::string, model::WrapCircle> cylinders;  // name -> circle (segment set by the tendon)
+  Vec2 origin = Vec2::Zero();                          // world position of joint 1
+  std::vector<model::BodyPoint> base_sites;
+  const auto read_planar = [&](const pugi::xml_node& e, const char* key, const std::string& cls) {
+    const std::vector<double> p = r.numbers(e, key, cls, 3, {0, 0, 0});
+    if (!zero(p[2])) r.fail(e, fmt::format("has {} z = {}; the arm lies in the plane z = 0.", key, p[2]));
+    return Vec2(p[0], p[1]);
+  };
+  const auto refuse_rotation = [&](const pugi::xml_node& e) {
+    for (const char* k : {"quat", "axisangle", "euler", "xyaxes", "zaxis"})
+      if (e.attribute(k)) r.fail(e, fmt::format("is rotated ({}); rotated frames are not supported yet.", k));
+  };
+  // Sites and geoms of body `b` (0 = base) with class `cls`.
+  const auto read_parts = [&](const pugi::xml_node& body, int b, const std::string& cls) {
+    for (const pugi::xml_node& e : body.children()) {
+      const std::string kind = e.name();
+      if (kind == "site") {
+        if (!e.attribute("name")) continue;  // a site no tendon can name
+        refuse_rotation(e);
+        sites[e.attribute("name").value()] = {b, read_planar(e, "pos", cls)};
+      } else if (kind == "geom") {
+        const std::string type = r.attr(e, "type", cls).value_or("sphere");
+        if (type == "cylinder" && e.attribute("name")) {
+          if (e.attribute("fromto")) r.fail(e, "is a cylinder given by fromto; a wrapping cylinder lies along z.");
+          refuse_rotation(e);
+          const std::vector<double> size = r.numbers(e, "size", cls, 2, {0, 0});
+          cylinders[e.attribute("name").value()] = {0, b, read_planar(e, "pos", cls), size[0], std::nullopt};
+        } else {
+          ignored.insert("geoms (visual and collision; inertia comes from <inertial>)");
+        }
+      } else if (kind == "light" || kind == "camera") {
+        ignored.insert("<" + kind + ">");
+      }
+    }
+  };
+  const pugi::xml_node world = root.child("worldbody");
+  if (!world) throw InputError(fmt::format("Invalid MJCF: {}: there is no <worldbody>.", source));
+  read_parts(world, 0, "");
+  pugi::xml_node parent = world;
+  std::string cls;
+  for (int i = 1;; ++i) {
+    std::vector<pugi::xml_node> bodies;
+    for (const pugi::xml_node& e : parent.children("body")) bodies.push_back(e);
+    if (bodies.empty()) break;
+    if (bodies.size() > 1)
+      r.fail(bodies[1], "is a second child of its parent; the arm is one chain, without branches.");
+    const pugi::xml_node body = bodies[0];
+    if (body.attribute("childclass")) cls = body.attribute("childclass").value();
+    refuse_rotation(body);
+    if (body.child("freejoint")) r.fail(body.child("freejoint"), "frees the body; the arm is a chain of hinges.");
+    std::vector<pugi::xml_node> joints;
+    for (const pugi::xml_node& j : body.children("joint")) joints.push_back(j);
+    if (joints.size() != 1)
+      r.fail(body, fmt::format("has {} joints; each body of the arm turns about one hinge.", joints.size()));
+    const pugi::xml_node j = joints[0];
+    const std::string type = r.attr(j, "type", cls).value_or("hinge");
+    if (type != "hinge") r.fail(j, fmt::format("is a {} joint; the arm's joints are hinges about z.", type));
+    const std::vector<double> axis = r.numbers(j, "axis", cls, 3, {0, 0, 1});
+    if (!(zero(axis[0]) && zero(axis[1]) && axis[2] > 0))
+      r.fail(j, fmt::format("turns about ({}, {}, {}); the arm's hinges turn about +z.", axis[0], axis[1], axis[2]));
+    const std::vector<double> jpos = r.numbers(j, "pos", cls, 3, {0, 0, 0});
+    if (!(zero(jpos[0]) && zero(jpos[1]) && zero(jpos[2])))
+      r.fail(j, "is not at its body's origin; put the body's frame at the joint.");
+    for (const char* k : {"stiffness", "armature", "frictionloss"})
+      if (r.number(j, k, cls, 0) != 0)
+        r.fail(j, fmt::format("has {}; it would change the arm's dynamics and is not supported.", k));
+    if (r.attr(j, "range", cls) || r.attr(j, "limited", cls)) ignored.insert("joint limits (range, limited)");
+    const Vec2 pos = read_planar(body, "pos", cls);
+    if (i == 1) {
+      origin = pos;
+    } else {
+      if (!zero(pos[1]) || pos[0] <= 0)
+        r.fail(body, fmt::format("lies at ({}, {}) in its parent; the next joint lies on the parent's +x axis.", pos[0],
+                                 pos[1]));
+      arm.chain.links.back().length = pos[0];
+    }
+    const pugi::xml_node in = body.child("inertial");
+    if (!in) r.fail(body, "has no <inertial>; inertia from geoms is not supported yet.");
+    refuse_rotation(in);
+    model::Link l;
+    l.mass = r.number(in, "mass", "", 0);
+    l.com = read_planar(in, "pos", "");
+    if (in.attribute("diaginertia"))
+      l.inertia = r.numbers(in, "diaginertia", "", 3, {})[2];
+    else if (in.attribute("fullinertia"))
+      l.inertia = r.numbers(in, "fullinertia", "", 6, {})[2];
+    else
+      r.fail(in, "has neither diaginertia nor fullinertia.");
+    l.viscosity = r.number(j, "damping", cls, 0);
+    l.length = 0;  // set by the next body, or by the end point
+    arm.chain.links.push_back(l);
+    read_parts(body, i, cls);
+    parent = body;
+  }
+  if (arm.chain.links.empty()) r.fail(world, "has no body with a joint; there is no arm.");
+  // The last link's length: to its site "end_point" if there is one, else to its farthest site.
+  const int n = arm.chain.joints();
+  double tip = 0;
+  for (const auto& [name, s] : sites)
+    if (s.body == n) tip = std::max(tip, s.point[0]);
+  if (const auto e = sites.find("end_point"); e != sites.end() && e->second.body == n) {
+    tip = e->second.point.norm();
+    arm.chain.end_point = e->second;
+  } else {
+    ignored.insert("the end point: the last link's farthest site along its x axis (no site \"end_point\")");
+  }
+  arm.chain.links.back().length = tip > 0 ? tip : 0.1;
+  // Base sites are in the world frame: mskstab's base frame sits at joint 1.
+  for (auto& [name, s] : sites)
+    if (s.body == 0) s.point -= origin;
+  for (auto& [name, c] : cylinders)
+    if (c.body == 0) c.centre -= origin;
+
+  // The muscles: the tendons an actuator drives.
+  std::map<std::string, pugi::xml_node> tendons;
+  for (const pugi::xml_node& e : root.child("tendon").children()) {
+    const std::string kind = e.name();
+    if (kind == "fixed") r.fail(e, "is a fixed tendon; the arm's muscles are spatial tendons.");
+    if (kind == "spatial") tendons[e.attribute("name").value()] = e;
+  }
+  for (const pugi::xml_node& a : root.child("actuator").children()) {
+    const std::string kind = a.name();
+    if (!a.attribute("tendon"))
+      r.fail(a, "drives no tendon; the arm is driven by its muscles, each a tendon with an actuator.");
+    if (kind == "muscle")
+      ignored.insert("muscle actuators' force-length-velocity models (mskstab's muscles are ideal tension sources)");
+    const std::string name = a.attribute("tendon").value();
+    const auto t = tendons.find(name);
+    if (t == tendons.end()) r.fail(a, fmt::format("drives the tendon \"{}\", which is not a spatial tendon.", name));
+    model::MusclePath path;
+    for (const pugi::xml_node& e : t->second.children()) {
+      const std::string ek = e.name();
+      if (ek == "site") {
+        const auto s = sites.find(e.attribute("site").value());
+        if (s == sites.end())
+          r.fail(e, fmt::format("names the site \"{}\", which is not on the arm.", e.attribute("site").value()));
+        path.points.push_back(s->second);
+      } else if (ek == "geom") {
+        const auto c = cylinders.find(e.attribute("geom").value());
+        if (c == cylinders.end())
+          r.fail(e, fmt::format("wraps over \"{}\", which is not a named cylinder of the arm.",
+                                e.attribute("geom").value()));
+        if (path.points.empty()) r.fail(e, "comes before the tendon's first site.");
+        model::WrapCircle w = c->second;
+        w.segment = path.points.size() - 1;
+        if (e.attribute("sidesite")) {
+          const auto s = sites.find(e.attribute("sidesite").value());
+          if (s == sites.end() || s->second.body != w.body)
+            r.fail(e, "names a side site that is not on the cylinder's body.");
+          w.side = s->second.point;
+        }
+        path.wraps.push_back(w);
+      } else {
+        r.fail(e, "is not a site or a cylinder; pulleys and other tendon elements are not supported.");
+      }
+    }
+    if (path.points.size() < 2) r.fail(t->second, "has fewer than two sites.");
+    // mskstab runs a path from its proximal to its distal end.
+    if (path.points.front().body > path.points.back().body) {
+      std::reverse(path.points.begin(), path.points.end());
+      for (model::WrapCircle& w : path.wraps) w.segment = path.points.size() - 2 - w.segment;
+    }
+    arm.muscles.push_back(path);
+    arm.muscle_names.push_back(name);
+    tendons.erase(t);
+  }
+  for (const auto& [name, t] : tendons) ignored.insert(fmt::format("the tendon \"{}\" (no actuator drives it)", name));
+  arm.notes.assign(ignored.begin(), ignored.end());
+  within("mjcf", [&] { model::validate(arm.chain, arm.muscles); });
+  return arm;
+}
+
+MjcfArm read_mjcf(const std::filesystem::path& file) {
+  std::ifstream in(file);
+  if (!in) throw InputError(fmt::format("Invalid MJCF: {} cannot be read.", file.string()));
+  std::stringstream text;
+  text << in.rdbuf();
+  return from_mjcf(text.str(), file.string());
 }
 
 }  // namespace mskstab::io

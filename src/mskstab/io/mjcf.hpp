@@ -12,6 +12,7 @@
 // geoms about z (a wrapping circle, collision off, its side point a sidesite), driven by a
 // general actuator of gear -1: MuJoCo's tendon moment is dL/dq = -W^T (5), so a positive control,
 // a pulling tension alpha, gives tau = W alpha (6).
+#include <filesystem>
 #include <string>
 #include <vector>
 
@@ -22,5 +23,30 @@ namespace mskstab::io {
 // The MJCF text of the chain and its muscles (validated first: model::validate).
 std::string to_mjcf(const model::Chain& chain, const std::vector<model::MusclePath>& muscles,
                     const std::string& name = "mskstab");
+
+// An arm read from MJCF: the chain, one muscle per actuated tendon, and what was set aside.
+struct MjcfArm {
+  model::Chain chain;
+  std::vector<model::MusclePath> muscles;
+  std::vector<std::string> muscle_names;  // the tendons'
+  std::vector<std::string> notes;         // what does not change the arm, ignored (one line each)
+};
+
+// Reads the planar subset of MJCF, as people write it: a chain of bodies under worldbody, each
+// with one hinge joint about z at its origin and the next body on its x axis, masses and inertias
+// from <inertial> (diaginertia or fullinertia: the z component acts), joint damping, <default>
+// classes (class, childclass), angles in degrees or radians (<compiler angle>), sites, and spatial
+// tendons through sites and over cylinder geoms (with sidesite), each driven by an actuator
+// (general, motor, muscle: mskstab's muscles are ideal tension sources, so a muscle actuator's
+// force-length-velocity model is set aside, with a note). The first body may sit anywhere in the
+// plane: mskstab's base frame is put at its joint. What does not change the arm's kinematics,
+// dynamics or muscle paths (lights, cameras, materials, visual and collision geoms, contact,
+// solver options, joint limits, sensors, keyframes) is ignored and listed in `notes`; what would
+// and is not supported (a joint other than a z hinge, a free or welded body, a branch, a rotated
+// body, inertia from geoms, a fixed tendon, a sphere, a pulley, a joint actuator, equality
+// constraints, joint stiffness, armature or friction) throws InputError naming the element and
+// its line ("Invalid MJCF: arm.xml:12: <joint name="shoulder"> ...").
+MjcfArm from_mjcf(const std::string& text, const std::string& source = "<string>");
+MjcfArm read_mjcf(const std::filesystem::path& file);
 
 }  // namespace mskstab::io
