@@ -1,5 +1,7 @@
 #pragma once
 // Shared test helpers: seeded random configurations and matrix comparison that prints both sides.
+#include <algorithm>
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <map>
@@ -85,6 +87,10 @@ inline std::filesystem::path fresh_dir(const std::string& name) {
   std::filesystem::remove_all(dir);
   return dir;
 }
+
+// The larger of two errors, NaN if either is (std::max drops a NaN on its right: a "worst so far"
+// must not). Matrices' errors: .cwiseAbs().maxCoeff<Eigen::PropagateNaN>().
+inline double worst(double a, double b) { return std::isnan(a) || std::isnan(b) ? std::nan("") : std::max(a, b); }
 
 // Expects `f` to throw InputError whose message contains every fragment.
 template <class F>

@@ -70,7 +70,7 @@ std::pair<Chain, std::vector<MusclePath>> random_arm(int n, int m, unsigned seed
         const int b0 = p.points[s].body, b1 = p.points[s + 1].body;
         if (b1 == b0 || b0 == 0) continue;
         const double L = c.links[b0 - 1].length;
-        model::WrapCircle w{s, b0, Vec2(L, 0), 0.005 + 0.015 * unit(rng), std::nullopt};
+        model::WrapCircle w{s + 1, b0, Vec2(L, 0), 0.005 + 0.015 * unit(rng), std::nullopt};
         if (unit(rng) < 0.5) w.side = Vec2(L, unit(rng) < 0.5 ? 0.06 : -0.06);
         p.wraps.push_back(w);
         break;
@@ -136,13 +136,13 @@ Differences compare(const std::string& xml, const Chain& chain, const std::vecto
       const int wraps = model::path_kinematics(muscles[i], f).wrapped;
       d.wrapped += wraps;
       d.unwrapped += static_cast<int>(muscles[i].wraps.size()) - wraps;
-      d.q = std::max(d.q, std::abs(mj.d->ten_length[tendon[i]] - k.q[i]));
-      for (int l = 0; l < n; ++l) d.W = std::max(d.W, std::abs(mj.d->ten_J[tendon[i] * n + l] + k.W(l, i)));
+      d.q = test::worst(d.q, std::abs(mj.d->ten_length[tendon[i]] - k.q[i]));
+      for (int l = 0; l < n; ++l) d.W = test::worst(d.W, std::abs(mj.d->ten_J[tendon[i] * n + l] + k.W(l, i)));
     }
     for (int r = 0; r < n; ++r)
-      for (int s = 0; s < n; ++s) d.M = std::max(d.M, std::abs(full[r * n + s] - M(r, s)));
+      for (int s = 0; s < n; ++s) d.M = test::worst(d.M, std::abs(full[r * n + s] - M(r, s)));
     const Vec2 x = model::end_point(chain, f) + origin;  // mskstab's base frame sits at joint 1
-    d.x = std::max(d.x, std::hypot(mj.d->site_xpos[3 * tip] - x[0], mj.d->site_xpos[3 * tip + 1] - x[1]));
+    d.x = test::worst(d.x, std::hypot(mj.d->site_xpos[3 * tip] - x[0], mj.d->site_xpos[3 * tip + 1] - x[1]));
   }
   return d;
 }
@@ -165,8 +165,8 @@ TEST(Mjcf, RandomArmsWithViaPointsAreMujocos) {
     for (int m : {n + 1, 2 * n + 2}) {
       const auto [chain, muscles] = random_arm(n, m, 31 * n + m);
       const Differences d = compare(to_mjcf(chain, muscles), chain, muscles, fmt::format("random{}x{}", n, m));
-      worst.q = std::max(worst.q, d.q), worst.W = std::max(worst.W, d.W);
-      worst.M = std::max(worst.M, d.M), worst.x = std::max(worst.x, d.x);
+      worst.q = test::worst(worst.q, d.q), worst.W = test::worst(worst.W, d.W);
+      worst.M = test::worst(worst.M, d.M), worst.x = test::worst(worst.x, d.x);
     }
   EXPECT_LT(worst.q, 1e-10);
   EXPECT_LT(worst.W, 1e-10);
@@ -190,8 +190,8 @@ TEST(Mjcf, WrappingCirclesAreMujocos) {
       } catch (const InputError&) { continue; }
       ++tried;
       const Differences d = compare(to_mjcf(chain, muscles), chain, muscles, fmt::format("wrap{}x{}", n, m), 50);
-      worst.q = std::max(worst.q, d.q), worst.W = std::max(worst.W, d.W);
-      worst.M = std::max(worst.M, d.M), worst.x = std::max(worst.x, d.x);
+      worst.q = test::worst(worst.q, d.q), worst.W = test::worst(worst.W, d.W);
+      worst.M = test::worst(worst.M, d.M), worst.x = test::worst(worst.x, d.x);
       worst.wrapped += d.wrapped, worst.unwrapped += d.unwrapped;
     }
   EXPECT_GE(tried, 4);

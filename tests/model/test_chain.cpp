@@ -71,6 +71,19 @@ VecX<double> random_angles(int n, std::mt19937& rng) {
   return t;
 }
 
+// An elbow flexor and extensor of the paper's arm over a circle at the elbow (radius 2 cm, on link
+// 1), the extensor with a side point behind the elbow, and a biarticular muscle with a via point.
+std::vector<MusclePath> elbow_wrapping_paths(const ArmParameters& a = {}) {
+  std::vector<MusclePath> m(3);
+  m[0].points = {{1, Vec2(0.05, 0.03)}, {2, Vec2(0.08, 0.01)}};
+  m[0].wraps = {{1, 1, Vec2(a.L1, 0), 0.02, std::nullopt}};
+  m[1].points = {{1, Vec2(0.05, -0.03)}, {2, Vec2(0.06, -0.01)}};
+  m[1].wraps = {{1, 1, Vec2(a.L1, 0), 0.02, Vec2(a.L1, -0.05)}};
+  m[2].points = {{0, Vec2(-0.03, -0.02)}, {1, Vec2(0.2, -0.035)}, {2, Vec2(0.05, -0.01)}};
+  m[2].wraps = {{2, 1, Vec2(a.L1, 0), 0.025, Vec2(a.L1, -0.05)}};
+  return m;
+}
+
 // The two-link chain is the paper's arm: M, C thetadot, C, x and J of model/arm.hpp.
 TEST(Chain, TwoLinksAreThePapersArm) {
   const ArmParameters a;
@@ -126,15 +139,16 @@ TEST(Chain, MuscleDerivativesMatchFiniteDifferences) {
           tm[l] -= h;
           const auto kp = at(tp), km = at(tm);
           const VecX<double> dq = (kp.q - km.q) / (2 * h);  // -W row l
-          worst_w = std::max(worst_w, (dq + k.W.row(l).transpose()).cwiseAbs().maxCoeff());
+          worst_w = test::worst(worst_w, (dq + k.W.row(l).transpose()).cwiseAbs().maxCoeff<Eigen::PropagateNaN>());
           for (int i = 0; i < m; ++i) {
             const VecX<double> dgrad = (-kp.W.col(i) + km.W.col(i)) / (2 * h);  // d(dq_i)/dtheta_l
-            worst_h = std::max(worst_h, (dgrad - k.q_hessian[i].col(l)).cwiseAbs().maxCoeff());
+            worst_h = test::worst(worst_h, (dgrad - k.q_hessian[i].col(l)).cwiseAbs().maxCoeff<Eigen::PropagateNaN>());
           }
         }
         // dW/dt along w: the derivative of W(theta + s w) at s = 0.
         const MatX<double> rate = (at(th + h * w).W - at(th - h * w).W) / (2 * h);
-        worst_rate = std::max(worst_rate, (rate - muscle_jacobian_rate(k, w)).cwiseAbs().maxCoeff());
+        worst_rate =
+            test::worst(worst_rate, (rate - muscle_jacobian_rate(k, w)).cwiseAbs().maxCoeff<Eigen::PropagateNaN>());
       }
     }
   EXPECT_LT(worst_w, 1e-8);
@@ -213,7 +227,7 @@ TEST(Chain, TheFreeChainConservesEnergy) {
     for (int k = 0; k < 100000; ++k) {
       const VecX<double> k1 = rhs(y), k2 = rhs(y + dt / 2 * k1), k3 = rhs(y + dt / 2 * k2), k4 = rhs(y + dt * k3);
       y += dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4);
-      if (k % 1000 == 999) drift = std::max(drift, std::abs(energy(y.head(n), y.tail(n)) - E0) / E0);
+      if (k % 1000 == 999) drift = test::worst(drift, std::abs(energy(y.head(n), y.tail(n)) - E0) / E0);
     }
     EXPECT_LT(drift, 1e-9) << "n = " << n;
   }
@@ -235,24 +249,26 @@ TEST(Chain, AutoDiffGivesTheAnalyticDerivatives) {
     EXPECT_NEAR(p.q.value(), k.q[i], 1e-15);
     EXPECT_TRUE(MatricesNear(p.q.derivatives(), VecX<double>(-k.W.col(i)), 1e-14)) << "muscle " << i;
   }
+  // Over wrapping circles too: the elbow muscles at configurations where they wrap.
+  const Chain c = paper_chain();
+  int wrapped = 0;
+  for (const Vec2& th2 : {Vec2(0.2, 1.2), Vec2(-0.4, 2.0), Vec2(0.5, -0.2)}) {
+    VecX<AD> t2(2);
+    for (int i = 0; i < 2; ++i) t2[i] = AD(th2[i], 2, i);
+    for (const MusclePath& p : elbow_wrapping_paths()) {
+      const PathKinematics<AD> pa = path_kinematics(p, frames(c, t2));
+      const PathKinematics<double> pd = path_kinematics(p, frames(c, vec(th2)));
+      wrapped += pd.wrapped;
+      EXPECT_NEAR(pa.q.value(), pd.q, 1e-15);
+      EXPECT_TRUE(MatricesNear(pa.q.derivatives(), pd.gradient, 1e-14));
+    }
+  }
+  EXPECT_GT(wrapped, 2);
   const MatX<AD> Ma = mass_matrix(arm.chain, fa);
   const VecX<AD> wa = w.cast<AD>();
   const AD T = 0.5 * wa.dot(Ma * wa);
   const std::vector<MatX<double>> dM = mass_matrix_derivatives(arm.chain, frames(arm.chain, th));
   for (int l = 0; l < 3; ++l) EXPECT_NEAR(T.derivatives()[l], 0.5 * w.dot(dM[l] * w), 1e-14);
-}
-
-// An elbow flexor and extensor of the paper's arm over a circle at the elbow (radius 2 cm, on link
-// 1), the extensor with a side point behind the elbow, and a biarticular muscle with a via point.
-std::vector<MusclePath> elbow_wrapping_paths(const ArmParameters& a = {}) {
-  std::vector<MusclePath> m(3);
-  m[0].points = {{1, Vec2(0.05, 0.03)}, {2, Vec2(0.08, 0.01)}};
-  m[0].wraps = {{0, 1, Vec2(a.L1, 0), 0.02, std::nullopt}};
-  m[1].points = {{1, Vec2(0.05, -0.03)}, {2, Vec2(0.06, -0.01)}};
-  m[1].wraps = {{0, 1, Vec2(a.L1, 0), 0.02, Vec2(a.L1, -0.05)}};
-  m[2].points = {{0, Vec2(-0.03, -0.02)}, {1, Vec2(0.2, -0.035)}, {2, Vec2(0.05, -0.01)}};
-  m[2].wraps = {{1, 1, Vec2(a.L1, 0), 0.025, Vec2(a.L1, -0.05)}};
-  return m;
 }
 
 // Over a wrapping circle, W and the Hessians of q against central differences wherever the wrap's
@@ -283,16 +299,19 @@ TEST(Chain, WrappedPathsMatchFiniteDifferences) {
       if (!same) continue;
       (k.wrapped ? wrapped : straight) += 1;
       for (int l = 0; l < 2; ++l) {
-        worst_w = std::max(worst_w, std::abs((plus[l].q - minus[l].q) / (2 * h) - k.gradient[l]));
-        worst_h = std::max(worst_h,
-                           ((plus[l].gradient - minus[l].gradient) / (2 * h) - k.hessian.col(l)).cwiseAbs().maxCoeff());
+        worst_w = test::worst(worst_w, std::abs((plus[l].q - minus[l].q) / (2 * h) - k.gradient[l]));
+        worst_h = test::worst(worst_h, ((plus[l].gradient - minus[l].gradient) / (2 * h) - k.hessian.col(l))
+                                           .cwiseAbs()
+                                           .maxCoeff<Eigen::PropagateNaN>());
       }
     }
   }
   EXPECT_GT(wrapped, 200);
   EXPECT_GT(straight, 100);
   EXPECT_LT(worst_w, 1e-8);
-  EXPECT_LT(worst_h, 1e-5);
+  EXPECT_LT(worst_h, 1e-8);
+  std::printf("wrapped paths against differences (%d wrapped, %d straight): |dW| %.2g m, |dH| %.2g m\n", wrapped,
+              straight, worst_w, worst_h);
 }
 
 // Where a muscle leaves its circle, q and W are continuous: each switch between wrapped and straight
@@ -314,15 +333,39 @@ TEST(Chain, AWrappedPathIsContinuousWhereItLeavesTheCircle) {
         (at(paths[i], mid).wrapped == state ? lo : hi) = mid;
       }
       ++switches;
+      // Finite at and around the switch, where the tangent points all but meet (an acos of their
+      // normalised dot product, rounded above 1, gave NaN there).
+      for (int k = -3000; k <= 3000; ++k) {
+        const PathKinematics<double> z = at(paths[i], lo + k * 4e-16);
+        ASSERT_TRUE(std::isfinite(z.q) && z.gradient.allFinite() && z.hessian.allFinite()) << "theta2 = " << lo;
+      }
       const PathKinematics<double> a = at(paths[i], lo), b = at(paths[i], hi);
-      worst_q = std::max(worst_q, std::abs(b.q - a.q));
-      worst_w = std::max(worst_w, (b.gradient - a.gradient).cwiseAbs().maxCoeff());
+      worst_q = test::worst(worst_q, std::abs(b.q - a.q));
+      worst_w = test::worst(worst_w, (b.gradient - a.gradient).cwiseAbs().maxCoeff<Eigen::PropagateNaN>());
     }
   EXPECT_GE(switches, 2);
   EXPECT_LT(worst_q, 1e-12);
-  EXPECT_LT(worst_w, 1e-5);
+  EXPECT_LT(worst_w, 1e-9);
   std::printf("%d switches between wrapped and straight: |dq| %.2g m, |dW| %.2g m across them\n", switches, worst_q,
               worst_w);
+}
+
+// With a side point the path is not continuous everywhere: where the straight segment passes the
+// circle on the side away from the side point without touching it, MuJoCo's rule (and so this one)
+// switches to wrapping round the side point's side, and q jumps. The extensor does so near
+// theta2 = -2.98 (the elbow bent far back): kept visible here, and said in docs/arms.md.
+TEST(Chain, ASidePointMakesTheWrapJumpWhereTheSegmentPassesTheOtherSide) {
+  const Chain c = paper_chain();
+  const MusclePath p = elbow_wrapping_paths()[1];
+  double jump = 0, at_theta2 = 0;
+  PathKinematics<double> last = path_kinematics(p, frames(c, vec(Vec2(0.2, -3.1))));
+  for (double t2 = -3.1; t2 < -2.5; t2 += 1e-5) {
+    const PathKinematics<double> k = path_kinematics(p, frames(c, vec(Vec2(0.2, t2))));
+    if (std::abs(k.q - last.q) > jump) jump = std::abs(k.q - last.q), at_theta2 = t2;
+    last = k;
+  }
+  EXPECT_GT(jump, 0.1);
+  EXPECT_NEAR(at_theta2, -2.98, 0.01);
 }
 
 TEST(Chain, ValidationNamesTheFieldAndTheRule) {
@@ -335,7 +378,8 @@ TEST(Chain, ValidationNamesTheFieldAndTheRule) {
   test::ExpectInputError([&] { validate(c, p); }, {"muscles[1].points[3].body", "before the body 2"});
   p = paper_paths();
   p[1].points.push_back(p[1].points.back());
-  test::ExpectInputError([&] { validate(c, p); }, {"muscles[2].points[3].point", "a segment needs a length"});
+  test::ExpectInputError([&] { validate(c, p); },
+                         {"muscles[2].points[3].point", "comes within 0 m", "a segment needs a length"});
   p = paper_paths();
   p[4].points[1].body = 3;
   test::ExpectInputError([&] { validate(c, p); }, {"muscles[5].points[2].body = 3", "0 (the base) to 2"});
@@ -349,14 +393,15 @@ TEST(Chain, ValidationNamesTheFieldAndTheRule) {
   test::ExpectInputError([&] { validate(c, p); }, {"muscles[2].wraps[1].side", "inside the circle"});
   p = elbow_wrapping_paths();
   p[0].wraps[0].radius = 0.2;
-  test::ExpectInputError([&] { validate(c, p); },
-                         {"muscles[1].points[2]", "inside the wrapping circle muscles[1].wraps[1]"});
+  test::ExpectInputError(
+      [&] { validate(c, p); },
+      {"muscles[1].points[2]", "of the centre of the wrapping circle muscles[1].wraps[1] (radius 0.2 m)"});
   p = elbow_wrapping_paths();
   p[2].wraps[0].body = 0;
   test::ExpectInputError([&] { validate(c, p); }, {"muscles[3].wraps[1].body = 0", "1 to 2"});
   p = elbow_wrapping_paths();
   p[2].wraps.push_back(p[2].wraps[0]);
-  test::ExpectInputError([&] { validate(c, p); }, {"muscles[3].wraps[2].segment = 1", "has a wrapping circle"});
+  test::ExpectInputError([&] { validate(c, p); }, {"muscles[3].wraps[2].segment = 2", "has a wrapping circle"});
 }
 
 }  // namespace

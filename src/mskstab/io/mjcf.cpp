@@ -76,7 +76,7 @@ std::string to_mjcf(const model::Chain& chain, const std::vector<model::MusclePa
       t.append_child("site").append_attribute("site") = site_name(k, j).c_str();
       for (std::size_t w = 0; w < muscles[k].wraps.size(); ++w) {
         const model::WrapCircle& c = muscles[k].wraps[w];
-        if (c.segment != j) continue;
+        if (c.segment != j + 1) continue;
         // A cylinder about z, collision off (mskstab's muscles touch nothing else), and its side site.
         const std::string geom = fmt::format("{}_wrap{}", muscle, w + 1);
         pugi::xml_node g = body[c.body].append_child("geom");
@@ -371,7 +371,7 @@ MjcfArm from_mjcf(const std::string& text, const std::string& source) {
                                 e.attribute("geom").value()));
         if (path.points.empty()) r.fail(e, "comes before the tendon's first site.");
         model::WrapCircle w = c->second;
-        w.segment = path.points.size() - 1;
+        w.segment = path.points.size();  // from the last point so far, numbered from 1
         if (e.attribute("sidesite")) {
           const auto s = sites.find(e.attribute("sidesite").value());
           if (s == sites.end() || s->second.body != w.body)
@@ -387,7 +387,7 @@ MjcfArm from_mjcf(const std::string& text, const std::string& source) {
     // mskstab runs a path from its proximal to its distal end.
     if (path.points.front().body > path.points.back().body) {
       std::reverse(path.points.begin(), path.points.end());
-      for (model::WrapCircle& w : path.wraps) w.segment = path.points.size() - 2 - w.segment;
+      for (model::WrapCircle& w : path.wraps) w.segment = path.points.size() - w.segment;
     }
     arm.muscles.push_back(path);
     arm.muscle_names.push_back(name);

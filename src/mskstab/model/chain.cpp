@@ -1,6 +1,7 @@
 #include "mskstab/model/chain.hpp"
 
 #include <cmath>
+#include <optional>
 #include <string>
 
 #include <fmt/format.h>
@@ -13,6 +14,20 @@ namespace mskstab::model {
 namespace {
 
 bool finite(const Vec2& v) { return std::isfinite(v[0]) && std::isfinite(v[1]); }
+
+// The least distance between two points fixed on bodies over every configuration, where it is
+// known in closed form: on one body it is constant; on bodies one joint apart it is
+// | |A - p| - |B - p| |, p the joint between them. Else (two or more joints apart) empty.
+std::optional<double> least_distance(const Chain& chain, const BodyPoint& a, const BodyPoint& b) {
+  if (a.body == b.body) return (a.point - b.point).norm();
+  if (std::abs(a.body - b.body) != 1) return std::nullopt;
+  const BodyPoint& prox = a.body < b.body ? a : b;
+  const BodyPoint& dist = a.body < b.body ? b : a;
+  // The joint between them is the origin of the distal body's frame; in the proximal body's frame
+  // it is at (L, 0) (joint 1 at the base's origin).
+  const Vec2 joint = prox.body == 0 ? Vec2::Zero() : Vec2(chain.links[prox.body - 1].length, 0.0);
+  return std::abs((prox.point - joint).norm() - dist.point.norm());
+}
 
 }  // namespace
 
@@ -33,9 +48,13 @@ void validate(const Chain& chain, const std::vector<MusclePath>& muscles) {
     require_field(finite(l.com) && l.com.cwiseAbs().maxCoeff() <= kMaxLength, at + ".com",
                   " = ({}, {}) m; each coordinate must lie in [-{}, {}].", l.com[0], l.com[1], kMaxLength, kMaxLength);
   }
-  if (chain.end_point.body >= 0)
-    require_field(chain.end_point.body == n && finite(chain.end_point.point), "end_point.body",
+  if (chain.end_point.body >= 0) {
+    require_field(chain.end_point.body == n, "end_point.body",
                   " = {}; the end point is a point on the last link, body {}.", chain.end_point.body, n);
+    const Vec2& e = chain.end_point.point;
+    require_field(finite(e) && e.cwiseAbs().maxCoeff() <= kMaxLength, "end_point.point",
+                  " = ({}, {}) m; each coordinate must lie in [-{}, {}].", e[0], e[1], kMaxLength, kMaxLength);
+  }
 
   const VecX<double> zero = VecX<double>::Zero(n);
   const Frames<double> f = frames(chain, zero);
@@ -57,9 +76,11 @@ void validate(const Chain& chain, const std::vector<MusclePath>& muscles) {
                       " = {} lies before the body {} of the point ahead of it; a muscle's points run from its origin's "
                       "body to its insertion's.",
                       p[j].body, p[j - 1].body);
-        const double len = (f.position(p[j]) - f.position(p[j - 1])).norm();
+        const std::optional<double> least = least_distance(chain, p[j - 1], p[j]);
+        const double len = least ? *least : (f.position(p[j]) - f.position(p[j - 1])).norm();
         require_field(len > 1e-9, pt + ".point",
-                      " is {:.3g} m from the point ahead of it at theta = 0; a segment needs a length.", len);
+                      " comes within {:.3g} m of the point before it{}; a segment needs a length.", len,
+                      least ? "" : " at theta = 0");
       }
     }
     require_field(p.back().body > p.front().body, at + ".points",
@@ -68,12 +89,12 @@ void validate(const Chain& chain, const std::vector<MusclePath>& muscles) {
     for (std::size_t j = 0; j < wraps.size(); ++j) {
       const WrapCircle& w = wraps[j];
       const std::string wt = fmt::format("{}.wraps[{}]", at, j + 1);
-      require_field(w.segment + 1 < p.size(), wt + ".segment", " = {}; the muscle's segments are 0 to {}.", w.segment,
-                    p.size() - 2);
+      require_field(w.segment >= 1 && w.segment < p.size(), wt + ".segment",
+                    " = {}; the muscle's segments are 1 to {}.", w.segment, p.size() - 1);
       for (std::size_t i = 0; i < j; ++i)
         require_field(wraps[i].segment != w.segment, wt + ".segment", " = {} has a wrapping circle already ({}[{}]).",
                       w.segment, at + ".wraps", i + 1);
-      const int lo = p[w.segment].body, hi = p[w.segment + 1].body;
+      const int lo = p[w.segment - 1].body, hi = p[w.segment].body;
       require_field(w.body >= lo && w.body <= hi, wt + ".body",
                     " = {}; the circle lies on a body of its segment's span, {} to {}.", w.body, lo, hi);
       require_field(w.radius > 0 && w.radius <= kMaxLength, wt + ".radius", " = {} m; it must lie in (0, {}].",
@@ -81,15 +102,24 @@ void validate(const Chain& chain, const std::vector<MusclePath>& muscles) {
       require_field(finite(w.centre) && w.centre.cwiseAbs().maxCoeff() <= kMaxLength, wt + ".centre",
                     " = ({}, {}) m; each coordinate must lie in [-{}, {}].", w.centre[0], w.centre[1], kMaxLength,
                     kMaxLength);
-      if (w.side)
-        require_field(finite(*w.side) && (*w.side - w.centre).norm() > w.radius, wt + ".side",
-                      " = ({}, {}) m lies inside the circle; a side point lies outside it.", (*w.side)[0],
-                      (*w.side)[1]);
-      const Vec2 c = f.position({w.body, w.centre});
-      for (std::size_t e : {w.segment, w.segment + 1})
-        require_field((f.position(p[e]) - c).norm() > w.radius, fmt::format("{}.points[{}]", at, e + 1),
-                      " lies inside the wrapping circle {} at theta = 0; a muscle's points lie outside its circles.",
-                      wt);
+      if (w.side) {
+        const Vec2& sp = *w.side;
+        require_field(finite(sp) && sp.cwiseAbs().maxCoeff() <= kMaxLength, wt + ".side",
+                      " = ({}, {}) m; each coordinate must lie in [-{}, {}].", sp[0], sp[1], kMaxLength, kMaxLength);
+        require_field((sp - w.centre).norm() > w.radius, wt + ".side",
+                      " = ({}, {}) m is {:.3g} m from the centre, inside the circle of radius {} m; a side point lies "
+                      "outside it.",
+                      sp[0], sp[1], (sp - w.centre).norm(), w.radius);
+      }
+      const BodyPoint centre{w.body, w.centre};
+      for (std::size_t e : {w.segment - 1, w.segment}) {
+        const std::optional<double> least = least_distance(chain, p[e], centre);
+        const double d = least ? *least : (f.position(p[e]) - f.position(centre)).norm();
+        require_field(d > w.radius, fmt::format("{}.points[{}]", at, e + 1),
+                      " comes within {:.3g} m of the centre of the wrapping circle {} (radius {} m){}; a muscle's "
+                      "points lie outside its circles.",
+                      d, wt, w.radius, least ? "" : " at theta = 0");
+      }
     }
   }
 }

@@ -16,7 +16,7 @@
 // I_i about it: T = 1/2 thetadot^T M thetadot). The velocity-product term C thetadot is
 // sum_i m_i J_ci^T (dJ_ci/dt thetadot), the generalised force of the centres' accelerations with
 // thetaddot = 0 (the angular accelerations of planar links vanish then): the recursive
-// Newton-Euler algorithm without gravity, O(n^2) for the n <= 6 of interest. C itself, in
+// Newton-Euler algorithm without gravity, O(n^2) for the n <= kMaxJoints of interest. C itself, in
 // Christoffel form (dM/dt - 2C skew-symmetric), from the closed form of dM/dtheta below.
 //
 // Muscles. A path P_0 (origin), P_1, ..., P_k (insertion) of points fixed on bodies; q is the sum
@@ -50,11 +50,12 @@ struct BodyPoint {
   Vec2 point = Vec2::Zero();  // [m]
 };
 
-// A circle fixed on a body (a cylinder about the joint axis) that the segment after points[segment]
-// wraps over when it would cut through it, on the side of `side` if given (as MuJoCo's sidesite:
-// then it also wraps when the straight segment passes the circle on the other side).
+// A circle fixed on a body (a cylinder about the joint axis) that a segment of the path wraps over
+// when it would cut through it, on the side of `side` if given (as MuJoCo's sidesite: then it also
+// wraps when the straight segment passes the circle on the other side, and there the path jumps to
+// the other side of the circle: q is not continuous where that switch happens).
 struct WrapCircle {
-  std::size_t segment = 0;  // between points[segment] and points[segment + 1]
+  std::size_t segment = 1;  // segment k runs from points[k] to points[k + 1], numbered from 1 like them
   int body = 0;
   Vec2 centre = Vec2::Zero();  // in the body's frame [m]
   double radius = 0.01;        // [m], > 0
@@ -82,8 +83,10 @@ struct Chain {
 // Throws InputError naming the field (links[i].mass, muscles[k].points[j].body, ...) and its rule:
 // 1 <= n <= kMaxJoints, positive lengths, masses and inertias; each muscle with at least two points
 // on bodies 0..n, ordered proximal to distal (a via point on a body outside the muscle's span
-// [origin body, insertion body] is refused), spanning at least one joint, with no zero-length
-// segment at theta = 0.
+// [origin body, insertion body] is refused), spanning at least one joint; no segment of zero length
+// and no point inside one of its circles: exactly over every configuration where the two points lie
+// on one body or on bodies one joint apart, at theta = 0 otherwise (a path that later crosses a
+// circle it spans two joints away runs straight through it, as in MuJoCo).
 inline constexpr int kMaxJoints = 8;
 void validate(const Chain& chain, const std::vector<MusclePath>& muscles);
 
@@ -198,8 +201,8 @@ std::vector<MatX<S>> mass_matrix_derivatives(const Chain& chain, const Frames<S>
 }
 
 // C(theta, thetadot) thetadot (17): sum_i m_i J_ci^T a_ci, with a_ci the acceleration of c_i at
-// thetaddot = 0. Velocities first (v_P = sum_{l <= b} w_l perp(P - p_l), w_l the absolute angular
-// velocity of link l's proximal joint's turn), then a_P = sum_{l <= b} w_l perp(v_P - v_{p_l}).
+// thetaddot = 0. Velocities first (v_P = sum_{l <= b} w_l perp(P - p_l), w_l the joint rate
+// thetadot_l), then a_P = sum_{l <= b} w_l perp(v_P - v_{p_l}).
 template <class S>
 VecX<S> coriolis_term(const Chain& chain, const Frames<S>& f, const VecX<S>& w) {
   const int n = chain.joints();
@@ -280,6 +283,10 @@ struct CircleWrap {
   S arc = S(0);  // the arc's length [m]
 };
 
+// Whether the segments p1-p2 and p3-p4 cross inside both. MuJoCo counts a meeting at the ends too;
+// near tangency the two tangents then meet at the circle (ta = tb), MuJoCo takes that for a crossing
+// and wraps the long way round (2.5 cm too long in a review's example): here a meeting within 1e-9
+// of an end is not a crossing.
 template <class S>
 bool segments_cross(const V2<S>& p1, const V2<S>& p2, const V2<S>& p3, const V2<S>& p4) {
   const S det = (p4[1] - p3[1]) * (p2[0] - p1[0]) - (p4[0] - p3[0]) * (p2[1] - p1[1]);
@@ -287,12 +294,13 @@ bool segments_cross(const V2<S>& p1, const V2<S>& p2, const V2<S>& p3, const V2<
   if (abs(det) < S(1e-15)) return false;
   const S a = ((p4[0] - p3[0]) * (p1[1] - p3[1]) - (p4[1] - p3[1]) * (p1[0] - p3[0])) / det;
   const S b = ((p2[0] - p1[0]) * (p1[1] - p3[1]) - (p2[1] - p1[1]) * (p1[0] - p3[0])) / det;
-  return a >= S(0) && a <= S(1) && b >= S(0) && b <= S(1);
+  const S lo(1e-9), hi(1 - 1e-9);
+  return a > lo && a < hi && b > lo && b < hi;
 }
 
 template <class S>
 CircleWrap<S> circle_wrap(const V2<S>& a, const V2<S>& b, const std::optional<V2<S>>& sd, double R) {
-  using std::acos, std::sqrt;
+  using std::abs, std::atan2, std::sqrt;
   CircleWrap<S> w;
   const S la = a.squaredNorm(), lb = b.squaredNorm(), R2 = S(R * R);
   if (la < R2 || lb < R2) return w;  // an end inside the circle: straight
@@ -315,8 +323,10 @@ CircleWrap<S> circle_wrap(const V2<S>& a, const V2<S>& b, const std::optional<V2
   }
   const int i = good[0] > good[1] ? 0 : 1;
   if (segments_cross<S>(a, ta[i], b, tb[i])) return w;
-  S angle = acos(ta[i].normalized().dot(tb[i].normalized()));
+  // The angle between the tangent points in [0, pi] (atan2, not MuJoCo's acos: accurate for small
+  // angles and never NaN where the two points nearly meet), then the way round.
   const S cross = ta[i][1] * tb[i][0] - ta[i][0] * tb[i][1];
+  S angle = atan2(abs(cross), ta[i].dot(tb[i]));
   if ((cross > S(0) && i == 1) || (cross < S(0) && i == 0)) angle = S(2 * std::numbers::pi) - angle;
   w.active = true;
   w.sgn = i == 0 ? 1 : -1;
@@ -354,7 +364,7 @@ PathKinematics<S> path_kinematics(const MusclePath& path, const Frames<S>& f) {
     const V2<S> Pa = f.position(a), Pb = f.position(b);
     const WrapCircle* wrap = nullptr;
     for (const WrapCircle& w : path.wraps)
-      if (w.segment == s) wrap = &w;
+      if (w.segment == s + 1) wrap = &w;
     if (wrap) {
       const V2<S> C = f.position({wrap->body, wrap->centre});
       std::optional<V2<S>> sd;
