@@ -4,8 +4,10 @@
 #include <fmt/format.h>
 
 #include "common.hpp"
+#include "mskstab/io/mjcf.hpp"
 #include "mskstab/io/output.hpp"
 #include "mskstab/io/study_output.hpp"
+#include "mskstab/model/chain.hpp"
 #include "mskstab/scenario/setup.hpp"
 
 namespace mskstab::app {
@@ -67,6 +69,21 @@ void add_config(CLI::App& app, Process& process) {
       } catch (const InputError& e) {
         fmt::print(stderr, "warning: {} Commands that simulate from or to it stop with exit 2.\n", e.what());
       }
+  });
+}
+
+// `mskstab mjcf`: the configured arm as a MuJoCo model (MJCF) on stdout, to run it in MuJoCo
+// (docs/arms.md says how frames, units and signs map).
+void add_mjcf(CLI::App& app, Process& process) {
+  auto o = std::make_shared<ConfigOptions>();
+  CLI::App* cmd = app.add_subcommand("mjcf", "Print the configured arm and its muscles as a MuJoCo model (MJCF)");
+  o->add_to(*cmd);
+  cmd->callback([o, &process] {
+    const io::Config c = o->load(process);
+    agree(process, "mjcf", c);
+    const model::ArmModel m = scenario::build_model(c.setup);
+    const std::string xml = io::to_mjcf(model::chain_of(m.arm), model::muscle_paths_of(m.muscles), "mskstab");
+    if (process.writes()) fmt::print("{}", xml);
   });
 }
 

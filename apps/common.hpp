@@ -132,6 +132,7 @@ void add_inspect(CLI::App& app, Process& process);
 void add_simulate(CLI::App& app, Process& process);
 void add_study(CLI::App& app, Process& process);
 void add_config(CLI::App& app, Process& process);
+void add_mjcf(CLI::App& app, Process& process);
 void add_runs(CLI::App& app, Process& process);  // analysis and design commands
 
 }  // namespace mskstab::app

@@ -62,6 +62,7 @@ int main(int argc, char** argv) {
   mskstab::app::add_simulate(app, process);
   mskstab::app::add_study(app, process);
   mskstab::app::add_config(app, process);
+  mskstab::app::add_mjcf(app, process);
   mskstab::app::add_runs(app, process);
   // Every command, before its work, has the processes of an MPI run agree on what they run
   // (sweep::agree). A process that fails before that point takes part with its message

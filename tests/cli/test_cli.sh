@@ -122,6 +122,12 @@ done
 "$bin" design-force --out "$tmp/force" >/dev/null || { echo "FAIL: design-force"; fail=1; }
 grep -q '"status": "converged_locally"' "$tmp/force/design_force.json" || { echo "FAIL: design-force status"; fail=1; }
 if grep -rqi nan "$tmp/roots" "$tmp/force"; then echo "FAIL: NaN in output"; fail=1; fi
+# mjcf: the paper's arm as a MuJoCo model (six tendons); the printed muscles are no paths: exit 2, no output.
+"$bin" mjcf >"$tmp/arm.xml" || { echo "FAIL: mjcf"; fail=1; }
+[ "$(grep -c '<spatial' "$tmp/arm.xml")" -eq 6 ] || { echo "FAIL: mjcf does not write six tendons"; fail=1; }
+"$bin" mjcf --set muscles.arrangement=paper-printed >"$tmp/printed.xml" 2>"$tmp/stderr"; rc=$?
+{ [ $rc -eq 2 ] && grep -q "no attachment points" "$tmp/stderr" && [ ! -s "$tmp/printed.xml" ]; } ||
+  { echo "FAIL: mjcf of the printed muscles -> exit $rc"; cat "$tmp/stderr"; fail=1; }
 # A file-size limit (ulimit -f, like a full disk): the write fails with a message, exit 2, nothing left.
 ( ulimit -f 100; "$bin" simulate --no-figures --set scenario.t_final=100 --set solver.sample=0.001 \
     --out "$tmp/big" >/dev/null 2>"$tmp/stderr" ); rc=$?

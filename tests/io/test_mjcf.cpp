@@ -12,8 +12,7 @@
 #include <mujoco/mujoco.h>
 
 #include "helpers.hpp"
-#include "mskstab/model/arm.hpp"
-#include "mskstab/model/muscles.hpp"
+#include "mskstab/model/arm_model.hpp"
 
 namespace mskstab::io {
 namespace {
@@ -25,18 +24,8 @@ using model::MusclePath;
 using model::VecX;
 
 // The paper's arm (Table I) and its six muscles (the spec's attachment table).
-Chain paper_chain() {
-  const model::ArmParameters a;
-  Chain c;
-  c.links = {{a.L1, a.m1, Vec2(a.lc1, 0), a.I1, a.D1}, {a.L2, a.m2, Vec2(a.lc2, 0), a.I2, a.D2}};
-  return c;
-}
-std::vector<MusclePath> paper_paths() {
-  std::vector<MusclePath> out;
-  for (const model::MuscleAttachment& m : model::default_attachments(model::ArmParameters{}))
-    out.push_back({{{static_cast<int>(m.origin_body), m.origin}, {static_cast<int>(m.insertion_body), m.insertion}}});
-  return out;
-}
+Chain paper_chain() { return model::chain_of(model::ArmParameters{}); }
+std::vector<MusclePath> paper_paths() { return model::muscle_paths_of(model::paper_model().muscles); }
 
 // A seeded random arm: n links, m muscles with up to three via points each.
 std::pair<Chain, std::vector<MusclePath>> random_arm(int n, int m, unsigned seed, bool wraps = false) {

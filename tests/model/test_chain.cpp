@@ -15,18 +15,8 @@ namespace {
 
 using test::MatricesNear;
 
-// The paper's arm (Table I) as a chain, and its six muscles (the spec's attachment table) as paths.
-Chain paper_chain(const ArmParameters& a = {}) {
-  Chain c;
-  c.links = {{a.L1, a.m1, Vec2(a.lc1, 0), a.I1, a.D1}, {a.L2, a.m2, Vec2(a.lc2, 0), a.I2, a.D2}};
-  return c;
-}
-std::vector<MusclePath> paper_paths(const ArmParameters& a = {}) {
-  std::vector<MusclePath> out;
-  for (const MuscleAttachment& m : default_attachments(a))
-    out.push_back({{{static_cast<int>(m.origin_body), m.origin}, {static_cast<int>(m.insertion_body), m.insertion}}});
-  return out;
-}
+Chain paper_chain(const ArmParameters& a = {}) { return chain_of(a); }
+std::vector<MusclePath> paper_paths(const ArmParameters& a = {}) { return muscle_paths_of(default_arrangement(a)); }
 
 VecX<double> vec(const Vec2& v) { return VecX<double>(v); }
 
@@ -402,6 +392,8 @@ TEST(Chain, ValidationNamesTheFieldAndTheRule) {
   p = elbow_wrapping_paths();
   p[2].wraps.push_back(p[2].wraps[0]);
   test::ExpectInputError([&] { validate(c, p); }, {"muscles[3].wraps[2].segment = 2", "has a wrapping circle"});
+  test::ExpectInputError([&] { muscle_paths_of(paper_printed_arrangement(ArmParameters{})); },
+                         {"\"paper-printed\" has no attachment points"});
 }
 
 }  // namespace

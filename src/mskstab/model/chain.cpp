@@ -7,7 +7,6 @@
 #include <fmt/format.h>
 
 #include "mskstab/error.hpp"
-#include "mskstab/model/arm.hpp"
 
 namespace mskstab::model {
 
@@ -122,6 +121,24 @@ void validate(const Chain& chain, const std::vector<MusclePath>& muscles) {
       }
     }
   }
+}
+
+Chain chain_of(const ArmParameters& a) {
+  Chain c;
+  c.links = {{a.L1, a.m1, Vec2(a.lc1, 0), a.I1, a.D1}, {a.L2, a.m2, Vec2(a.lc2, 0), a.I2, a.D2}};
+  return c;
+}
+
+std::vector<MusclePath> muscle_paths_of(const MuscleArrangement& muscles) {
+  require(muscles.attachments.has_value(),
+          "Invalid muscles: the arrangement \"{}\" has no attachment points (the paper's printed q5 is not a path "
+          "between two points); choose muscles.arrangement = \"default\" or \"custom\".",
+          muscles.name);
+  std::vector<MusclePath> out;
+  for (const MuscleAttachment& m : *muscles.attachments)
+    out.push_back(
+        {{{static_cast<int>(m.origin_body), m.origin}, {static_cast<int>(m.insertion_body), m.insertion}}, {}});
+  return out;
 }
 
 MatX<double> damping_matrix(const Chain& chain) {

@@ -31,6 +31,7 @@
 
 #include <Eigen/Core>
 
+#include "mskstab/model/muscles.hpp"
 #include "mskstab/types.hpp"
 
 namespace mskstab::model {
@@ -89,6 +90,12 @@ struct Chain {
 // circle it spans two joints away runs straight through it, as in MuJoCo).
 inline constexpr int kMaxJoints = 8;
 void validate(const Chain& chain, const std::vector<MusclePath>& muscles);
+
+// The paper's two-link arm (model/arm.hpp: Table I, centres of mass on the links' axes) as a chain,
+// and its six muscles as straight paths between their attachment points. Throws InputError for an
+// arrangement without attachment points ("paper-printed": its printed q5 is not a path).
+Chain chain_of(const ArmParameters& arm);
+std::vector<MusclePath> muscle_paths_of(const MuscleArrangement& muscles);
 
 template <class S>
 using VecX = Eigen::Matrix<S, Eigen::Dynamic, 1>;
