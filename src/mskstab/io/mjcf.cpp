@@ -109,7 +109,7 @@ std::string to_mjcf(const model::Chain& chain, const std::vector<model::MusclePa
 
 namespace {
 
-// The reader's state: the text (for line numbers), the <default> classes and the compiler's angle.
+// The reader's state: the text (for line numbers) and the <default> classes.
 class Reader {
  public:
   Reader(const std::string& text, std::string source) : text_(text), source_(std::move(source)) {}
@@ -229,7 +229,6 @@ MjcfArm from_mjcf(const std::string& text, const std::string& source) {
   std::map<std::string, model::BodyPoint> sites;       // name -> point
   std::map<std::string, model::WrapCircle> cylinders;  // name -> circle (segment set by the tendon)
   Vec2 origin = Vec2::Zero();                          // world position of joint 1
-  std::vector<model::BodyPoint> base_sites;
   const auto read_planar = [&](const pugi::xml_node& e, const char* key, const std::string& cls) {
     const std::vector<double> p = r.numbers(e, key, cls, 3, {0, 0, 0});
     if (!zero(p[2])) r.fail(e, fmt::format("has {} z = {}; the arm lies in the plane z = 0.", key, p[2]));
@@ -331,7 +330,9 @@ MjcfArm from_mjcf(const std::string& text, const std::string& source) {
     tip = e->second.point.norm();
     arm.chain.end_point = e->second;
   } else {
-    ignored.insert("the end point: the last link's farthest site along its x axis (no site \"end_point\")");
+    ignored.insert(
+        "the end point: the last link's farthest site along its x axis, or 0.1 m along it without one (no site "
+        "\"end_point\")");
   }
   arm.chain.links.back().length = tip > 0 ? tip : 0.1;
   // Base sites are in the world frame: mskstab's base frame sits at joint 1.

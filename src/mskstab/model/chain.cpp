@@ -7,6 +7,7 @@
 #include <fmt/format.h>
 
 #include "mskstab/error.hpp"
+#include "mskstab/model/muscles.hpp"
 
 namespace mskstab::model {
 

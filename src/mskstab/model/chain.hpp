@@ -31,10 +31,12 @@
 
 #include <Eigen/Core>
 
-#include "mskstab/model/muscles.hpp"
 #include "mskstab/types.hpp"
 
 namespace mskstab::model {
+
+struct ArmParameters;     // model/arm.hpp
+class MuscleArrangement;  // model/muscles.hpp
 
 // One link of the chain; link i lies between joint i and joint i + 1.
 struct Link {
