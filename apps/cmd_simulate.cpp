@@ -8,6 +8,29 @@
 
 namespace mskstab::app {
 
+namespace {
+
+void print_outcome(control::ControllerKind kind, const simulation::Outcome& out, const std::string& dir) {
+  fmt::print("{}: {}; t_s(1 mm) = {}, t_s(5 mm) = {}, peak tension {:.4g} N, final error {:.3g} m -> {}\n",
+             mskstab::to_string(kind), mskstab::to_string(out.status),
+             simulation::format_seconds(out.settling_time_1mm, 4) + (out.settling_time_1mm ? " s" : ""),
+             simulation::format_seconds(out.settling_time_5mm, 4) + (out.settling_time_5mm ? " s" : ""),
+             out.peak_tension, out.final_error, dir);
+}
+
+// An arm other than the paper's (arm.preset, arm.mjcf): the chain's closed loop.
+void simulate_planar_arm(const io::Config& c, const std::string& out_dir, bool draw, Process& process) {
+  const simulation::ChainScenario s = scenario::build_chain_scenario(c.setup);
+  const sweep::RunContext context = process.context();
+  io::OutputDirectory dir(out_dir, context);
+  const simulation::ChainSimulationResult r = simulation::simulate_chain(s, context.stop);
+  io::write_chain_simulation(dir.path(), c, s, r, figures(draw, context));
+  dir.commit();
+  print_outcome(s.controller.kind, r.outcome, out_dir);
+}
+
+}  // namespace
+
 void add_simulate(CLI::App& app, Process& process) {
   struct Opts {
     ConfigOptions config;
@@ -32,18 +55,14 @@ void add_simulate(CLI::App& app, Process& process) {
     c.validate();
     io::check_output_target(o->out);
     agree(process, "simulate", c, fmt::format("out: {}\n", io::output_path(o->out).string()));
+    if (scenario::uses_planar_arm(c.setup)) return simulate_planar_arm(c, o->out, !o->no_figures, process);
     const simulation::Scenario s = scenario::build_scenario(c.setup);
     const sweep::RunContext context = process.context();
     io::OutputDirectory dir(o->out, context);
     const simulation::SimulationResult r = simulation::simulate_sampled(s, context.stop);
     io::write_simulation(dir.path(), c, s, r, figures(!o->no_figures, context));
     dir.commit();
-    const simulation::Outcome& out = r.outcome;
-    fmt::print("{}: {}; t_s(1 mm) = {}, t_s(5 mm) = {}, peak tension {:.4g} N, final error {:.3g} m -> {}\n",
-               mskstab::to_string(s.controller.kind), mskstab::to_string(out.status),
-               simulation::format_seconds(out.settling_time_1mm, 4) + (out.settling_time_1mm ? " s" : ""),
-               simulation::format_seconds(out.settling_time_5mm, 4) + (out.settling_time_5mm ? " s" : ""),
-               out.peak_tension, out.final_error, o->out);
+    print_outcome(s.controller.kind, r.outcome, o->out);
   });
 }
 

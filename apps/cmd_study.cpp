@@ -81,8 +81,8 @@ void add_mjcf(CLI::App& app, Process& process) {
   cmd->callback([o, &process] {
     const io::Config c = o->load(process);
     agree(process, "mjcf", c);
-    const model::ArmModel m = scenario::build_model(c.setup);
-    const std::string xml = io::to_mjcf(model::chain_of(m.arm), model::muscle_paths_of(m.muscles), "mskstab");
+    const model::PlanarArm arm = scenario::build_planar_arm(c.setup);
+    const std::string xml = io::to_mjcf(arm.chain, arm.muscles, "mskstab");
     if (process.writes()) fmt::print("{}", xml);
   });
 }

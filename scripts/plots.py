@@ -99,8 +99,10 @@ def locus_axes(ax, runs, x0, xd):
 
 
 def tension_axes(ax, tr, title):
-    for i in range(1, 7):
-        ax.plot(tr["t"], tr[f"alpha{i}"], label=f"$\\alpha_{i}$")
+    i = 1
+    while f"alpha{i}" in tr:  # six muscles for the paper's arm, m for another
+        ax.plot(tr["t"], tr[f"alpha{i}"], label=f"$\\alpha_{{{i}}}$")
+        i += 1
     ax.set_xlabel("time [s]")
     ax.set_ylabel("muscle tension [N]")
     ax.set_title(title, fontsize=10)

@@ -4,9 +4,11 @@ add_library(mskstab
   mskstab/model/muscles.cpp
   mskstab/model/arm_model.cpp
   mskstab/model/chain.cpp
+  mskstab/model/planar_arm.cpp
   mskstab/control/controller.cpp
   mskstab/simulation/closed_loop.cpp
   mskstab/simulation/simulator.cpp
+  mskstab/simulation/chain_simulator.cpp
   mskstab/simulation/batch_simulator.cpp
   mskstab/sweep/group.cpp
   mskstab/sweep/sweep.cpp

@@ -169,7 +169,7 @@ TEST(Chain, DynamicsMatchTheLagrangian) {
       }
       EXPECT_NEAR(0.5 * w.dot(M * w), T, 1e-8 * T);
       // dM/dtheta and C.
-      const std::vector<MatX<double>> dM = mass_matrix_derivatives(c, f);
+      const auto dM = mass_matrix_derivatives(c, f);
       MatX<double> Mdot = MatX<double>::Zero(n, n);
       VecX<double> dT(n);
       for (int l = 0; l < n; ++l) {
@@ -257,7 +257,7 @@ TEST(Chain, AutoDiffGivesTheAnalyticDerivatives) {
   const MatX<AD> Ma = mass_matrix(arm.chain, fa);
   const VecX<AD> wa = w.cast<AD>();
   const AD T = 0.5 * wa.dot(Ma * wa);
-  const std::vector<MatX<double>> dM = mass_matrix_derivatives(arm.chain, frames(arm.chain, th));
+  const auto dM = mass_matrix_derivatives(arm.chain, frames(arm.chain, th));
   for (int l = 0; l < 3; ++l) EXPECT_NEAR(T.derivatives()[l], 0.5 * w.dot(dM[l] * w), 1e-14);
 }
 
@@ -377,7 +377,7 @@ TEST(Chain, ValidationNamesTheFieldAndTheRule) {
   bad.links[1].mass = 0;
   test::ExpectInputError([&] { validate(bad, paper_paths()); }, {"links[2].mass = 0 kg", "[0.001, 1000]"});
   bad.links.clear();
-  test::ExpectInputError([&] { validate(bad, {}); }, {"links has 0 links", "1 to 8"});
+  test::ExpectInputError([&] { validate(bad, {}); }, {"links has 0 links", "1 to 6"});
   p = elbow_wrapping_paths();
   p[1].wraps[0].side = Vec2(0.315, -0.01);
   test::ExpectInputError([&] { validate(c, p); }, {"muscles[2].wraps[1].side", "inside the circle"});

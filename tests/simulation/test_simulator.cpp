@@ -1,5 +1,7 @@
 #include "mskstab/simulation/simulator.hpp"
 
+#include "mskstab/simulation/chain_simulator.hpp"
+
 #include <atomic>
 #include <cstdlib>
 #include <new>
@@ -186,6 +188,24 @@ TEST(Simulator, CameraModelApproachesTheIdealCameraAtHighFrameRate) {
   const double d_fast = max_position_difference(ideal, fast), d_video = max_position_difference(ideal, video);
   EXPECT_LT(d_fast, 1e-3);
   EXPECT_GT(d_video, d_fast);
+}
+
+// The same for a chain of dynamic size (three links, ten muscles): the chain's vectors are bounded,
+// on the stack.
+TEST(Simulator, WarmChainSimulatorAllocatesNothing) {
+  for (Method m : {Method::Rk4, Method::Dopri5})
+    for (double camera : {0.0, 30.0}) {
+      scenario::Setup setup = test::setup_of({test::camera_rate(camera)});
+      setup.arm_preset = model::ArmPreset::ThreeLinkTen;
+      setup.solver.method = m;
+      const ChainScenario s = scenario::build_chain_scenario(setup);
+      ChainSimulator sim;
+      sim.run(s);
+      const long before = g_allocations.load();
+      const Outcome o = sim.run(s);
+      EXPECT_EQ(g_allocations.load() - before, 0) << mskstab::to_string(m) << ", camera " << camera;
+      EXPECT_NE(o.status, Status::Diverged);
+    }
 }
 
 TEST(Simulator, WarmSimulatorAllocatesNothing) {

@@ -58,6 +58,53 @@ Controller make_controller(const model::ArmModel& model, const ControllerOptions
   return c;
 }
 
+ChainController make_chain_controller(const model::PlanarArm& arm, const ControllerOptions& o, const Vec2& x_d,
+                                      const model::JointVector<double>& theta_d) {
+  o.validate();
+  ChainController c;
+  c.kind = o.kind;
+  c.x_d = x_d;
+  c.theta_d = theta_d;
+  c.delay = o.delay;
+  c.clamp = o.clamp;
+  c.tension_max = o.tension_max;
+  c.camera_rate = o.camera_rate;
+  const int m = arm.muscle_count();
+  c.v_d = model::MuscleVector<double>::Zero(m);
+  const model::Frames<double> f = model::frames(arm.chain, theta_d);
+  model::MuscleVector<double> q;
+  model::MuscleJacobianMatrix<double> Wd;
+  model::muscle_lengths(arm.muscles, f, q, Wd);
+  const double cond = model::muscle_jacobian_conditioning(Wd);
+  require(cond > 1e-8,
+          "Invalid arm: \"{}\" has W of rank < {} at the target posture theta_d = [{:.6g}] rad (singular-value ratio "
+          "{:.3g}); W must have full row rank there: change the muscles or scenario.x_d.",
+          arm.name, arm.joints(), fmt::join(theta_d, ", "), cond);
+  const Gains& g = o.gains();
+  if (has_feedback(o.kind)) {
+    c.kp = g.kp;
+    c.kv = g.kv;
+  }
+  if (has_feedforward(o.kind)) {
+    const std::string field = mskstab::to_string(o.kind) + (g.k_e ? ".k_e" : ".gamma");
+    model::MuscleVector<double> k = model::MuscleVector<double>::Constant(m, g.gamma);  // (13)
+    if (g.k_e) {
+      require_field(m == 6, field,
+                    " has 6 entries and the arm \"{}\" has {} muscles; give gamma instead (a k_e of any length is "
+                    "not configurable yet).",
+                    arm.name, m);
+      k = *g.k_e;
+    }
+    c.v_d = model::internal_force(Wd, k);  // (12)
+    for (int i = 0; i < m; ++i)
+      require_field(c.v_d[i] > 0, field,
+                    " gives v_d[{}] = {:.6g} N ({}) at the target; the internal force v_d must be > 0 in every muscle "
+                    "(v_d = [{:.6g}]).",
+                    i + 1, c.v_d[i], arm.muscle_names[i], fmt::join(c.v_d, ", "));
+  }
+  return c;
+}
+
 std::string linearisation_describes(const Controller& c) {
   const std::vector<int> cut = muscles_clamped_at_target(c);
   if (cut.empty()) return "arm";

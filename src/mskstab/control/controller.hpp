@@ -10,6 +10,7 @@
 #include "mskstab/enum_names.hpp"
 #include "mskstab/fields.hpp"
 #include "mskstab/model/arm_model.hpp"
+#include "mskstab/model/planar_arm.hpp"
 
 namespace mskstab::control {
 
@@ -112,7 +113,9 @@ Controller make_controller(const model::ArmModel& model, const ControllerOptions
                            model::Branch branch);
 
 // Task-space PD force of (16) from the (delayed) end point and velocity: Kp (x - x_d) + Kv xdot.
-inline Vec2 feedback_force(const Controller& c, const Vec2& x, const Vec2& xdot) {
+// C is Controller or ChainController (below), as for the clamp's functions.
+template <class C>
+Vec2 feedback_force(const C& c, const Vec2& x, const Vec2& xdot) {
   return c.kp.cwiseProduct(x - c.x_d) + c.kv.cwiseProduct(xdot);
 }
 
@@ -159,17 +162,19 @@ inline FeedbackSplit feedback_split(const Mat26& W, const Mat26& Wdot, const Mat
 struct ClampBounds {
   double lo, hi;
 };
-inline ClampBounds clamp_bounds(const Controller& c) {
+template <class C>
+ClampBounds clamp_bounds(const C& c) {
   constexpr double inf = std::numeric_limits<double>::infinity();
   return c.clamp ? ClampBounds{0.0, c.tension_max} : ClampBounds{-inf, inf};
 }
 // The tension applied to the arm: alpha clamped to [0, tension_max] when the clamp is on.
 // Returns true when any component was cut.
-inline bool apply_clamp(const Controller& c, Vec6& alpha) {
+template <class C, class V>
+bool apply_clamp(const C& c, V& alpha) {
   if (!c.clamp) return false;
   const ClampBounds b = clamp_bounds(c);
   bool cut = false;
-  for (int i = 0; i < 6; ++i) {
+  for (int i = 0; i < int(alpha.size()); ++i) {
     if (alpha[i] < b.lo) {
       alpha[i] = b.lo;
       cut = true;
@@ -186,19 +191,46 @@ inline bool apply_clamp(const Controller& c, Vec6& alpha) {
 // muscle). Where any is, the clamp is active however small the error, the closed loop is not
 // smooth at the target, and its linearisation (stability/linearization.hpp, which omits the clamp)
 // describes the unclamped arm only.
-inline std::vector<int> muscles_clamped_at_target(const Controller& c) {
+template <class C>
+std::vector<int> muscles_clamped_at_target(const C& c) {
   std::vector<int> out;
   if (!c.clamp) return out;
   const ClampBounds b = clamp_bounds(c);
-  for (int i = 0; i < 6; ++i)
+  for (int i = 0; i < int(c.v_d.size()); ++i)
     if (!(c.v_d[i] > b.lo && c.v_d[i] < b.hi)) out.push_back(i);
   return out;
 }
-inline bool clamp_active_at_target(const Controller& c) { return !muscles_clamped_at_target(c).empty(); }
+template <class C>
+bool clamp_active_at_target(const C& c) {
+  return !muscles_clamped_at_target(c).empty();
+}
 // What the linearisation at the target describes: "unclamped arm (the tension clamp is active at the
 // target: v_d_i = 0 for muscles 1, 2, 3, 4, 5, 6)" where the clamp is active there (muscles numbered
 // from 1), else "arm" (the clamp is off, or inactive near the target).
 std::string linearisation_describes(const Controller& c);
+
+// The controller (11)-(16) on any planar arm (model/planar_arm.hpp), resolved at a target posture:
+// u_f = v_d = (I - W+ W) k_e (8), (12) at theta_d, u_b = -W+ J^T {Kp (x - x_d) + Kv xdot} (10), (16),
+// with W+ = W^T (W W^T)^-1 (7) for any m > n and W of full row rank n at the target.
+struct ChainController {
+  ControllerKind kind = ControllerKind::FbFf;
+  Vec2 x_d = Vec2::Zero();             // desired end point [m]
+  model::JointVector<double> theta_d;  // desired posture [rad] (model::reaching_posture)
+  model::MuscleVector<double> v_d;     // [N]; zero without feedforward
+  Vec2 kp = Vec2::Zero(), kv = Vec2::Zero();
+  double delay = 0.3;
+  bool clamp = true;
+  double tension_max = std::numeric_limits<double>::infinity();
+  double camera_rate = 0.0;
+
+  bool feedback() const { return has_feedback(kind); }
+};
+
+// Resolves the options on `arm` at target x_d reached in posture theta_d. The gains' k_e, when
+// given, must have one entry per muscle (`field` names where the options sit, for the messages).
+// Throws InputError when W loses rank at theta_d or a feedforward v_d is not positive.
+ChainController make_chain_controller(const model::PlanarArm& arm, const ControllerOptions& options, const Vec2& x_d,
+                                      const model::JointVector<double>& theta_d);
 
 }  // namespace mskstab::control
 

@@ -5,6 +5,7 @@
 #include <cstdint>
 #include <fstream>
 #include <limits>
+#include <numbers>
 #include <set>
 #include <sstream>
 #include <utility>
@@ -13,6 +14,7 @@
 #include <nlohmann/json.hpp>
 
 #include "mskstab/error.hpp"
+#include "mskstab/io/mjcf.hpp"
 
 namespace mskstab::io {
 
@@ -195,6 +197,13 @@ class TomlReader {
   }
   template <class V>
   static void read_numbers(const toml::node& n, const std::string& key, V& out, const Doc& d) {
+    if constexpr (std::is_same_v<V, std::vector<double>>) {  // as many numbers as the array has
+      const toml::array* a = n.as_array();
+      if (!a)
+        throw InputError(fmt::format("Invalid configuration: {} = {}; it must be an array of numbers{}.", key,
+                                     describe(n), unit_note(d)));
+      out.resize(a->size());
+    }
     const std::size_t N = static_cast<std::size_t>(out.size());
     if (d.scalar_sets_all && is_number(n)) {
       for (std::size_t i = 0; i < N; ++i) out[i] = *n.value<double>();
@@ -798,6 +807,31 @@ Config from_table(toml::table& root, const std::vector<std::string>& overrides, 
   return c;
 }
 
+// Reads arm.mjcf (relative to the configuration file's directory) into the setup.
+void read_arm_model(Config& c, const std::optional<std::filesystem::path>& file) {
+  scenario::Setup& s = c.setup;
+  if (s.arm_mjcf.empty()) return;
+  require(s.arm_preset == model::ArmPreset::Paper,
+          "Invalid arm: arm.mjcf = \"{}\" and arm.preset = \"{}\"; give one of them.", s.arm_mjcf,
+          mskstab::to_string(s.arm_preset));
+  std::filesystem::path path(s.arm_mjcf);
+  if (path.is_relative() && file) path = file->parent_path() / path;
+  std::error_code ec;
+  require(std::filesystem::is_regular_file(path, ec),
+          "Invalid arm: arm.mjcf = \"{}\"; {} cannot be read (not a regular file).", s.arm_mjcf, path.string());
+  MjcfArm a = read_mjcf(path);
+  model::PlanarArm arm;
+  arm.name = path.stem().string();
+  arm.chain = std::move(a.chain);
+  arm.muscles = std::move(a.muscles);
+  arm.muscle_names = std::move(a.muscle_names);
+  arm.posture.assign(arm.chain.links.size(), 0.0);  // the links straight, the elbow at a right angle
+  if (arm.posture.size() > 1) arm.posture[1] = std::numbers::pi / 2;
+  from_root([&] { within("arm.mjcf", [&] { arm.validate(); }); });
+  for (const std::string& note : a.notes) warn_on_stderr(fmt::format("{}: {}", path.string(), note));
+  s.imported_arm = std::move(arm);
+}
+
 }  // namespace
 
 void check_nesting(std::string_view text, const std::string& source, int base) {
@@ -831,7 +865,9 @@ Config load_config(const std::optional<std::filesystem::path>& file, const std::
                    const ConfigWarning& warn) {
   if (!file) {
     toml::table root;
-    return from_table(root, overrides, warn);
+    Config c = from_table(root, overrides, warn);
+    read_arm_model(c, file);
+    return c;
   }
   std::error_code ec;
   require(std::filesystem::is_regular_file(*file, ec),
@@ -843,7 +879,9 @@ Config load_config(const std::optional<std::filesystem::path>& file, const std::
   require(in.good(), "Invalid configuration: --config {}; the file cannot be read.", file->string());
   std::stringstream ss;
   ss << in.rdbuf();
-  return config_from_toml_string(ss.str(), overrides, file->string(), warn);
+  Config c = config_from_toml_string(ss.str(), overrides, file->string(), warn);
+  read_arm_model(c, file);
+  return c;
 }
 
 std::string to_toml_string(const Config& config) {

@@ -72,4 +72,46 @@ nlohmann::json write_simulation(const std::filesystem::path& dir, const Config& 
   return summary;
 }
 
+Csv chain_trajectory_csv(const model::PlanarArm& arm, const std::vector<simulation::ChainSample>& samples) {
+  const int n = arm.joints(), m = arm.muscle_count();
+  std::vector<std::string> header{"t [s]", "x [m]", "y [m]"};
+  for (int i = 1; i <= n; ++i) header.push_back(fmt::format("theta{} [rad]", i));
+  for (int i = 1; i <= n; ++i) header.push_back(fmt::format("dtheta{} [rad/s]", i));
+  for (int i = 1; i <= m; ++i) header.push_back(fmt::format("alpha{} [N]", i));
+  Csv csv(header);
+  std::vector<double> row;
+  for (const auto& s : samples) {
+    row = {s.t, s.x[0], s.x[1]};
+    row.insert(row.end(), s.theta.begin(), s.theta.end());
+    row.insert(row.end(), s.thetadot.begin(), s.thetadot.end());
+    row.insert(row.end(), s.alpha.begin(), s.alpha.end());
+    csv.row(row);
+  }
+  return csv;
+}
+
+nlohmann::json write_chain_simulation(const std::filesystem::path& dir, const Config& config,
+                                      const simulation::ChainScenario& scenario,
+                                      const simulation::ChainSimulationResult& result, const Figures& figures) {
+  ensure_directory(dir);
+  chain_trajectory_csv(scenario.arm, result.trajectory).write(dir / "trajectory.csv");
+  nlohmann::json summary = outcome_json(result.outcome);
+  summary["controller"] = mskstab::to_string(scenario.controller.kind);
+  summary["arm"] = {
+      {"name", scenario.arm.name}, {"joints", scenario.arm.joints()}, {"muscles", scenario.arm.muscle_names}};
+  summary["x0"] = matrix(scenario.x0);
+  summary["x_d"] = matrix(scenario.controller.x_d);
+  summary["theta0"] = matrix(scenario.theta0);
+  summary["theta_d"] = matrix(scenario.controller.theta_d);
+  summary["v_d"] = matrix(scenario.controller.v_d);
+  summary["units"]["theta0"] = "rad";
+  summary["units"]["theta_d"] = "rad";
+  summary["units"]["v_d"] = "N";
+  summary["version"] = version();
+  summary["config"] = to_json(config);
+  write_json(dir / "summary.json", summary);
+  if (figures.draw) plot("simulation", {dir.string()}, figures);
+  return summary;
+}
+
 }  // namespace mskstab::io

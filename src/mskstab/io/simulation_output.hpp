@@ -6,6 +6,7 @@
 
 #include "mskstab/io/config.hpp"
 #include "mskstab/io/output.hpp"
+#include "mskstab/simulation/chain_simulator.hpp"
 #include "mskstab/simulation/simulator.hpp"
 
 namespace mskstab::io {
@@ -21,5 +22,13 @@ nlohmann::json simulation_summary(const Config& config, const simulation::Scenar
 nlohmann::json write_simulation(const std::filesystem::path& dir, const Config& config,
                                 const simulation::Scenario& scenario, const simulation::SimulationResult& result,
                                 const Figures& figures);
+
+// The same for a run on any planar arm (simulation/chain_simulator.hpp): trajectory.csv with
+// theta1..n, dtheta1..n and alpha1..m, summary.json with the arm's name, its muscles' names, theta_d
+// and theta0 besides the outcome.
+Csv chain_trajectory_csv(const model::PlanarArm& arm, const std::vector<simulation::ChainSample>& samples);
+nlohmann::json write_chain_simulation(const std::filesystem::path& dir, const Config& config,
+                                      const simulation::ChainScenario& scenario,
+                                      const simulation::ChainSimulationResult& result, const Figures& figures);
 
 }  // namespace mskstab::io

@@ -56,7 +56,9 @@ void validate(const Chain& chain, const std::vector<MusclePath>& muscles) {
                   " = ({}, {}) m; each coordinate must lie in [-{}, {}].", e[0], e[1], kMaxLength, kMaxLength);
   }
 
-  const VecX<double> zero = VecX<double>::Zero(n);
+  require_field(!muscles.empty() && muscles.size() <= std::size_t(kMaxMuscles), "muscles",
+                " has {} muscles; an arm has 1 to {}.", muscles.size(), kMaxMuscles);
+  const JointVector<double> zero = JointVector<double>::Zero(n);
   const Frames<double> f = frames(chain, zero);
   for (std::size_t k = 0; k < muscles.size(); ++k) {
     const std::string at = fmt::format("muscles[{}]", k + 1);
@@ -142,8 +144,8 @@ std::vector<MusclePath> muscle_paths_of(const MuscleArrangement& muscles) {
   return out;
 }
 
-MatX<double> damping_matrix(const Chain& chain) {
-  VecX<double> d(chain.joints());
+JointMatrix<double> damping_matrix(const Chain& chain) {
+  JointVector<double> d(chain.joints());
   for (int i = 0; i < chain.joints(); ++i) d[i] = chain.links[i].viscosity;
   return d.asDiagonal();
 }

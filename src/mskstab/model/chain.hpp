@@ -24,6 +24,7 @@
 // the unit vector of segment s, and the second derivatives follow from
 // d^2 P / dtheta_l dtheta_r = -(P - p_{max(l, r)}) (both joints proximal to P's body).
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <numbers>
 #include <optional>
@@ -34,6 +35,12 @@
 #include "mskstab/types.hpp"
 
 namespace mskstab::model {
+
+// The sizes the chain supports: 1 to kMaxJoints joints, 1 to kMaxMuscles muscles. Its vectors and
+// matrices are Eigen's dynamic sizes bounded by these (storage on the stack, sized at run time), so
+// that a closed loop on any chain allocates nothing in its steps.
+inline constexpr int kMaxJoints = 6;
+inline constexpr int kMaxMuscles = 32;
 
 struct ArmParameters;     // model/arm.hpp
 class MuscleArrangement;  // model/muscles.hpp
@@ -90,7 +97,6 @@ struct Chain {
 // and no point inside one of its circles: exactly over every configuration where the two points lie
 // on one body or on bodies one joint apart, at theta = 0 otherwise (a path that later crosses a
 // circle it spans two joints away runs straight through it, as in MuJoCo).
-inline constexpr int kMaxJoints = 8;
 void validate(const Chain& chain, const std::vector<MusclePath>& muscles);
 
 // The paper's two-link arm (model/arm.hpp: Table I, centres of mass on the links' axes) as a chain,
@@ -100,11 +106,22 @@ Chain chain_of(const ArmParameters& arm);
 std::vector<MusclePath> muscle_paths_of(const MuscleArrangement& muscles);
 
 template <class S>
-using VecX = Eigen::Matrix<S, Eigen::Dynamic, 1>;
+using VecX = Eigen::Matrix<S, Eigen::Dynamic, 1>;  // unbounded, for callers' own use
 template <class S>
 using MatX = Eigen::Matrix<S, Eigen::Dynamic, Eigen::Dynamic>;
 template <class S>
 using V2 = Eigen::Matrix<S, 2, 1>;
+// Joint space (n), muscle space (m) and W (n x m), bounded as above.
+template <class S>
+using JointVector = Eigen::Matrix<S, Eigen::Dynamic, 1, 0, kMaxJoints, 1>;
+template <class S>
+using JointMatrix = Eigen::Matrix<S, Eigen::Dynamic, Eigen::Dynamic, 0, kMaxJoints, kMaxJoints>;
+template <class S>
+using MuscleVector = Eigen::Matrix<S, Eigen::Dynamic, 1, 0, kMaxMuscles, 1>;
+template <class S>
+using MuscleJacobianMatrix = Eigen::Matrix<S, Eigen::Dynamic, Eigen::Dynamic, 0, kMaxJoints, kMaxMuscles>;
+template <class S>
+using PointJacobian = Eigen::Matrix<S, 2, Eigen::Dynamic, 0, 2, kMaxJoints>;
 
 template <class S>
 V2<S> perp(const V2<S>& v) {
@@ -114,9 +131,10 @@ V2<S> perp(const V2<S>& v) {
 // The chain's frames at theta: absolute angles (as sines and cosines) and the joint positions.
 template <class S>
 struct Frames {
-  std::vector<S> c, s;       // cos and sin of phi_i, i = 1..n (index i - 1)
-  std::vector<V2<S>> joint;  // p_i, i = 1..n (index i - 1)
-  int joints() const { return static_cast<int>(joint.size()); }
+  std::array<S, kMaxJoints> c, s;       // cos and sin of phi_i, i = 1..n (index i - 1)
+  std::array<V2<S>, kMaxJoints> joint;  // p_i, i = 1..n (index i - 1)
+  int n = 0;
+  int joints() const { return n; }
 
   // P = p_b + R(phi_b) r, or r on the base.
   V2<S> position(const BodyPoint& b) const {
@@ -125,21 +143,21 @@ struct Frames {
     return joint[i] + V2<S>(c[i] * b.point[0] - s[i] * b.point[1], s[i] * b.point[0] + c[i] * b.point[1]);
   }
   // dP/dtheta (2 x n) of a point P on body b: column l (1-based) is perp(P - p_l) for l <= b.
-  Eigen::Matrix<S, 2, Eigen::Dynamic> point_jacobian(int body, const V2<S>& P) const {
-    Eigen::Matrix<S, 2, Eigen::Dynamic> Jp = Eigen::Matrix<S, 2, Eigen::Dynamic>::Zero(2, joints());
+  PointJacobian<S> point_jacobian(int body, const V2<S>& P) const {
+    PointJacobian<S> Jp = PointJacobian<S>::Zero(2, joints());
     for (int l = 0; l < body; ++l) Jp.col(l) = perp<S>(P - joint[l]);
     return Jp;
   }
 };
 
-template <class S>
-Frames<S> frames(const Chain& chain, const VecX<S>& theta) {
+template <class Derived>
+Frames<typename Derived::Scalar> frames(const Chain& chain, const Eigen::MatrixBase<Derived>& theta) {
+  using S = typename Derived::Scalar;
   using std::cos, std::sin;
   const int n = chain.joints();
+  eigen_assert(n <= kMaxJoints && theta.size() == n);
   Frames<S> f;
-  f.c.resize(n);
-  f.s.resize(n);
-  f.joint.resize(n);
+  f.n = n;
   S phi = S(0);
   V2<S> p = V2<S>::Zero();
   for (int i = 0; i < n; ++i) {
@@ -158,25 +176,25 @@ V2<S> end_point(const Chain& chain, const Frames<S>& f) {
   return f.position(chain.effector());
 }
 template <class S>
-Eigen::Matrix<S, 2, Eigen::Dynamic> jacobian(const Chain& chain, const Frames<S>& f) {
+PointJacobian<S> jacobian(const Chain& chain, const Frames<S>& f) {
   const BodyPoint e = chain.effector();
   return f.point_jacobian(e.body, f.position(e));
 }
 
 // The centres of mass c_i, i = 1..n.
 template <class S>
-std::vector<V2<S>> centres_of_mass(const Chain& chain, const Frames<S>& f) {
-  std::vector<V2<S>> c(chain.links.size());
+std::array<V2<S>, kMaxJoints> centres_of_mass(const Chain& chain, const Frames<S>& f) {
+  std::array<V2<S>, kMaxJoints> c;
   for (int i = 0; i < chain.joints(); ++i) c[i] = f.position({i + 1, chain.links[i].com});
   return c;
 }
 
 // M(theta) (17): M_jk = sum_{i >= max(j,k)} m_i (c_i - p_j).(c_i - p_k) + I_i.
 template <class S>
-MatX<S> mass_matrix(const Chain& chain, const Frames<S>& f) {
+JointMatrix<S> mass_matrix(const Chain& chain, const Frames<S>& f) {
   const int n = chain.joints();
-  const std::vector<V2<S>> c = centres_of_mass(chain, f);
-  MatX<S> M = MatX<S>::Zero(n, n);
+  const auto c = centres_of_mass(chain, f);
+  JointMatrix<S> M = JointMatrix<S>::Zero(n, n);
   for (int i = 0; i < n; ++i) {
     const double m = chain.links[i].mass, I = chain.links[i].inertia;
     for (int j = 0; j <= i; ++j)
@@ -190,10 +208,10 @@ MatX<S> mass_matrix(const Chain& chain, const Frames<S>& f) {
 // dM/dtheta_l for l = 1..n (index l - 1), from d(c_i - p_j)/dtheta_l = perp(c_i - p_{max(j,l)}) for
 // l <= i (zero for l > i).
 template <class S>
-std::vector<MatX<S>> mass_matrix_derivatives(const Chain& chain, const Frames<S>& f) {
+std::vector<JointMatrix<S>> mass_matrix_derivatives(const Chain& chain, const Frames<S>& f) {
   const int n = chain.joints();
-  const std::vector<V2<S>> c = centres_of_mass(chain, f);
-  std::vector<MatX<S>> dM(n, MatX<S>::Zero(n, n));
+  const auto c = centres_of_mass(chain, f);
+  std::vector<JointMatrix<S>> dM(n, JointMatrix<S>::Zero(n, n));
   for (int i = 0; i < n; ++i) {
     const double m = chain.links[i].mass;
     for (int l = 0; l <= i; ++l)
@@ -212,16 +230,16 @@ std::vector<MatX<S>> mass_matrix_derivatives(const Chain& chain, const Frames<S>
 // C(theta, thetadot) thetadot (17): sum_i m_i J_ci^T a_ci, with a_ci the acceleration of c_i at
 // thetaddot = 0. Velocities first (v_P = sum_{l <= b} w_l perp(P - p_l), w_l the joint rate
 // thetadot_l), then a_P = sum_{l <= b} w_l perp(v_P - v_{p_l}).
-template <class S>
-VecX<S> coriolis_term(const Chain& chain, const Frames<S>& f, const VecX<S>& w) {
+template <class S, class Dw>
+JointVector<S> coriolis_term(const Chain& chain, const Frames<S>& f, const Eigen::MatrixBase<Dw>& w) {
   const int n = chain.joints();
-  const std::vector<V2<S>> c = centres_of_mass(chain, f);
-  std::vector<V2<S>> vj(n);  // velocities of the joints p_l
+  const auto c = centres_of_mass(chain, f);
+  std::array<V2<S>, kMaxJoints> vj;  // velocities of the joints p_l
   for (int l = 0; l < n; ++l) {
     vj[l] = V2<S>::Zero();
     for (int k = 0; k < l; ++k) vj[l] += w[k] * perp<S>(f.joint[l] - f.joint[k]);
   }
-  VecX<S> h = VecX<S>::Zero(n);
+  JointVector<S> h = JointVector<S>::Zero(n);
   for (int i = 0; i < n; ++i) {
     V2<S> v = V2<S>::Zero();
     for (int l = 0; l <= i; ++l) v += w[l] * perp<S>(c[i] - f.joint[l]);
@@ -235,11 +253,11 @@ VecX<S> coriolis_term(const Chain& chain, const Frames<S>& f, const VecX<S>& w) 
 
 // C(theta, thetadot) in Christoffel form: C_kj = sum_l Gamma_ljk w_l, Gamma_ljk = 1/2 (dM_kj/dtheta_l
 // + dM_kl/dtheta_j - dM_lj/dtheta_k); C thetadot equals coriolis_term and dM/dt - 2C is skew.
-template <class S>
-MatX<S> coriolis_matrix(const Chain& chain, const Frames<S>& f, const VecX<S>& w) {
+template <class S, class Dw>
+JointMatrix<S> coriolis_matrix(const Chain& chain, const Frames<S>& f, const Eigen::MatrixBase<Dw>& w) {
   const int n = chain.joints();
-  const std::vector<MatX<S>> dM = mass_matrix_derivatives(chain, f);
-  MatX<S> C = MatX<S>::Zero(n, n);
+  const std::vector<JointMatrix<S>> dM = mass_matrix_derivatives(chain, f);
+  JointMatrix<S> C = JointMatrix<S>::Zero(n, n);
   for (int k = 0; k < n; ++k)
     for (int j = 0; j < n; ++j)
       for (int l = 0; l < n; ++l) C(k, j) += S(0.5) * (dM[l](k, j) + dM[j](k, l) - dM[k](l, j)) * w[l];
@@ -247,15 +265,15 @@ MatX<S> coriolis_matrix(const Chain& chain, const Frames<S>& f, const VecX<S>& w
 }
 
 // D = diag(viscosities).
-MatX<double> damping_matrix(const Chain& chain);
+JointMatrix<double> damping_matrix(const Chain& chain);
 
 // A muscle's length q (4), its gradient dq/dtheta (W = -(dq/dtheta)^T, (5)) and Hessian.
 template <class S>
 struct PathKinematics {
   S q;
-  VecX<S> gradient;  // dq/dtheta
-  MatX<S> hessian;   // d^2 q / dtheta^2
-  int wrapped = 0;   // how many of its circles the path wraps over here
+  JointVector<S> gradient;  // dq/dtheta
+  JointMatrix<S> hessian;   // d^2 q / dtheta^2 (0 x 0 when not asked for)
+  int wrapped = 0;          // how many of its circles the path wraps over here
 };
 
 template <class S>
@@ -263,12 +281,14 @@ using M2 = Eigen::Matrix<S, 2, 2>;
 
 // Adds to k a term h(v) of a muscle's length, v = P1 - P0 with P1 on body b1 and P0 on body b0,
 // given the gradient g and the Hessian H of h at v: dq += Dv^T g, d^2 q += Dv^T H Dv + g . d^2 v.
-template <class S>
+// Without `Hessian`, H is not read and only the gradient is added.
+template <bool Hessian, class S>
 void add_length_term(PathKinematics<S>& k, const Frames<S>& f, const V2<S>& g, const M2<S>& H, int b1, const V2<S>& P1,
                      int b0, const V2<S>& P0) {
   const int n = f.joints();
-  const Eigen::Matrix<S, 2, Eigen::Dynamic> Dv = f.point_jacobian(b1, P1) - f.point_jacobian(b0, P0);
+  const PointJacobian<S> Dv = f.point_jacobian(b1, P1) - f.point_jacobian(b0, P0);
   k.gradient += Dv.transpose() * g;
+  if constexpr (!Hessian) return;
   k.hessian += Dv.transpose() * (H * Dv);
   for (int l = 0; l < n; ++l)
     for (int r = 0; r < n; ++r) {
@@ -350,23 +370,25 @@ CircleWrap<S> circle_wrap(const V2<S>& a, const V2<S>& b, const std::optional<V2
 // k = sqrt(rho^2 - R^2), and its Hessian
 //   (k / rho^2) I + (1 / (k rho) - 2 k / rho^3) p p^T / rho + sigma R (P / rho^2 - 2 perp(p) p^T / rho^4),
 // P the matrix of perp.
-template <class S>
+template <bool Hessian = true, class S>
 void tangent_term(const V2<S>& p, double sigma, double R, V2<S>& g, M2<S>& H) {
   using std::sqrt;
   const S rho2 = p.squaredNorm(), rho = sqrt(rho2), k = sqrt(rho2 - S(R * R));
   const V2<S> pp = perp<S>(p);
   g = (k * p + S(sigma * R) * pp) / rho2;
+  if constexpr (!Hessian) return;
   M2<S> P;
   P << S(0), S(-1), S(1), S(0);
   H = (k / rho2) * M2<S>::Identity() + ((S(1) / (k * rho) - S(2) * k / (rho2 * rho)) / rho) * (p * p.transpose()) +
       S(sigma * R) * (P / rho2 - (S(2) / (rho2 * rho2)) * (pp * p.transpose()));
 }
 
-template <class S>
+// With Hessian = false, q and its gradient only (what the closed loop's right-hand side needs).
+template <class S, bool Hessian = true>
 PathKinematics<S> path_kinematics(const MusclePath& path, const Frames<S>& f) {
   using std::sqrt;
   const int n = f.joints();
-  PathKinematics<S> k{S(0), VecX<S>::Zero(n), MatX<S>::Zero(n, n), 0};
+  PathKinematics<S> k{S(0), JointVector<S>::Zero(n), JointMatrix<S>::Zero(Hessian ? n : 0, Hessian ? n : 0), 0};
   for (std::size_t s = 0; s + 1 < path.points.size(); ++s) {
     const BodyPoint& a = path.points[s];
     const BodyPoint& b = path.points[s + 1];
@@ -384,10 +406,10 @@ PathKinematics<S> path_kinematics(const MusclePath& path, const Frames<S>& f) {
         k.q += sqrt((Pa - C).squaredNorm() - S(R * R)) + sqrt((Pb - C).squaredNorm() - S(R * R)) + w.arc;
         V2<S> g;
         M2<S> H;
-        tangent_term<S>(Pa - C, w.sgn, R, g, H);
-        add_length_term(k, f, g, H, a.body, Pa, wrap->body, C);
-        tangent_term<S>(Pb - C, -w.sgn, R, g, H);
-        add_length_term(k, f, g, H, b.body, Pb, wrap->body, C);
+        tangent_term<Hessian, S>(Pa - C, w.sgn, R, g, H);
+        add_length_term<Hessian, S>(k, f, g, H, a.body, Pa, wrap->body, C);
+        tangent_term<Hessian, S>(Pb - C, -w.sgn, R, g, H);
+        add_length_term<Hessian, S>(k, f, g, H, b.body, Pb, wrap->body, C);
         ++k.wrapped;
         continue;
       }
@@ -397,7 +419,9 @@ PathKinematics<S> path_kinematics(const MusclePath& path, const Frames<S>& f) {
     const S len = sqrt(d.squaredNorm());
     const V2<S> u = d / len;
     k.q += len;
-    add_length_term<S>(k, f, u, (M2<S>::Identity() - u * u.transpose()) / len, b.body, Pb, a.body, Pa);
+    M2<S> H;
+    if constexpr (Hessian) H = (M2<S>::Identity() - u * u.transpose()) / len;
+    add_length_term<Hessian, S>(k, f, u, H, b.body, Pb, a.body, Pa);
   }
   return k;
 }
@@ -405,15 +429,30 @@ PathKinematics<S> path_kinematics(const MusclePath& path, const Frames<S>& f) {
 // q (m), W = -(dq/dtheta)^T (n x m) and the Hessians of q, for every muscle.
 template <class S>
 struct MusclePathsKinematics {
-  VecX<S> q;
-  MatX<S> W;
-  std::vector<MatX<S>> q_hessian;
+  MuscleVector<S> q;
+  MuscleJacobianMatrix<S> W;
+  std::vector<JointMatrix<S>> q_hessian;
 };
+
+// q (4) and W (5) alone, allocating nothing.
+template <class S>
+void muscle_lengths(const std::vector<MusclePath>& muscles, const Frames<S>& f, MuscleVector<S>& q,
+                    MuscleJacobianMatrix<S>& W) {
+  const int n = f.joints(), m = static_cast<int>(muscles.size());
+  eigen_assert(m <= kMaxMuscles);
+  q.resize(m);
+  W.resize(n, m);
+  for (int i = 0; i < m; ++i) {
+    const PathKinematics<S> p = path_kinematics<S, false>(muscles[i], f);
+    q[i] = p.q;
+    W.col(i) = -p.gradient;  // (5)
+  }
+}
 
 template <class S>
 MusclePathsKinematics<S> muscle_paths_kinematics(const std::vector<MusclePath>& muscles, const Frames<S>& f) {
   const int n = f.joints(), m = static_cast<int>(muscles.size());
-  MusclePathsKinematics<S> k{VecX<S>(m), MatX<S>(n, m), {}};
+  MusclePathsKinematics<S> k{MuscleVector<S>(m), MuscleJacobianMatrix<S>(n, m), {}};
   k.q_hessian.reserve(m);
   for (int i = 0; i < m; ++i) {
     PathKinematics<S> p = path_kinematics(muscles[i], f);
@@ -425,9 +464,9 @@ MusclePathsKinematics<S> muscle_paths_kinematics(const std::vector<MusclePath>& 
 }
 
 // dW/dt along thetadot = w: column i is -(d^2 q_i / dtheta^2) w.
-template <class S>
-MatX<S> muscle_jacobian_rate(const MusclePathsKinematics<S>& k, const VecX<S>& w) {
-  MatX<S> Wdot(k.W.rows(), k.W.cols());
+template <class S, class Dw>
+MuscleJacobianMatrix<S> muscle_jacobian_rate(const MusclePathsKinematics<S>& k, const Eigen::MatrixBase<Dw>& w) {
+  MuscleJacobianMatrix<S> Wdot(k.W.rows(), k.W.cols());
   for (int i = 0; i < static_cast<int>(k.q_hessian.size()); ++i) Wdot.col(i) = -(k.q_hessian[i] * w);
   return Wdot;
 }

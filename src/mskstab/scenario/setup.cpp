@@ -2,6 +2,8 @@
 
 #include <array>
 
+#include <fmt/format.h>
+
 #include "mskstab/error.hpp"
 
 namespace mskstab::scenario {
@@ -64,8 +66,15 @@ Vec2 start_angles(const Setup& s) { return end_angles(s, s.scenario.x0, "scenari
 
 Setup paper_setup() { return Setup{}; }
 
+bool uses_planar_arm(const Setup& s) { return s.arm_preset != model::ArmPreset::Paper || !s.arm_mjcf.empty(); }
+
 model::ArmModel build_model(const Setup& s) {
   s.validate();
+  require(!uses_planar_arm(s),
+          "Invalid arm: {}; this analysis takes the paper's two-link six-muscle arm (arm.preset = \"paper\") only so "
+          "far: `mskstab simulate` and `mskstab mjcf` take any arm (docs/arms.md).",
+          s.arm_mjcf.empty() ? fmt::format("arm.preset = \"{}\"", mskstab::to_string(s.arm_preset))
+                             : fmt::format("arm.mjcf = \"{}\"", s.arm_mjcf));
   model::ArmModel m;
   m.arm = s.arm;
   switch (s.muscles.arrangement) {
@@ -86,6 +95,47 @@ model::ArmModel build_model(const Setup& s) {
 }
 
 simulation::Scenario build_scenario(const Setup& s) { return build_scenario(s, build_model(s)); }
+
+model::PlanarArm build_planar_arm(const Setup& s) {
+  s.validate();
+  if (!s.arm_mjcf.empty()) {
+    require(s.imported_arm.has_value(), "Invalid arm: arm.mjcf = \"{}\" has not been read.", s.arm_mjcf);
+    return *s.imported_arm;
+  }
+  if (s.arm_preset != model::ArmPreset::Paper) return model::preset_arm(s.arm_preset);
+  return from_root([&] {
+    Setup paper = s;
+    paper.arm_preset = model::ArmPreset::Paper;
+    return within("muscles", [&] { return model::planar_arm_of(build_model(paper)); });
+  });
+}
+
+simulation::ChainScenario build_chain_scenario(const Setup& s) {
+  simulation::ChainScenario sc;
+  sc.arm = build_planar_arm(s);
+  const int n = sc.arm.joints();
+  model::JointVector<double> reference(n);
+  if (s.scenario.posture) {
+    require_field(s.scenario.posture->size() == std::size_t(n), "scenario.posture",
+                  " has {} angles; the arm \"{}\" has {} joints.", s.scenario.posture->size(), sc.arm.name, n);
+    for (int i = 0; i < n; ++i) reference[i] = (*s.scenario.posture)[i];
+  } else {
+    for (int i = 0; i < n; ++i)
+      reference[i] = (i > 0 && s.scenario.branch == model::Branch::Down ? -1 : 1) * sc.arm.posture[i];
+  }
+  const model::JointVector<double> theta_d =
+      from_root([&] { return model::reaching_posture(sc.arm, s.scenario.x_d, reference, "scenario.x_d"); });
+  sc.theta0 = from_root([&] { return model::reaching_posture(sc.arm, s.scenario.x0, reference, "scenario.x0"); });
+  sc.controller = from_root([&] {
+    return within("controller",
+                  [&] { return control::make_chain_controller(sc.arm, s.controller, s.scenario.x_d, theta_d); });
+  });
+  sc.x0 = s.scenario.x0;
+  sc.t_final = s.scenario.t_final;
+  sc.settle_eps = s.scenario.settle_eps;
+  sc.options = s.solver;
+  return sc;
+}
 
 control::Controller build_controller(const Setup& s, const model::ArmModel& model) {
   target_angles(s);

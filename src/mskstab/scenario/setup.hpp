@@ -4,12 +4,16 @@
 // of a configuration file), and the typed inputs the analyses take, built from it: the arm model
 // and the simulator's Scenario (from which stability::linearize gives the linearisation). Sweeps and
 // tuners vary it through plain setters; files and `--set` strings are io's business.
+#include <optional>
+#include <string>
 #include <vector>
 
 #include "mskstab/control/controller.hpp"
 #include "mskstab/enum_names.hpp"
 #include "mskstab/fields.hpp"
 #include "mskstab/model/arm_model.hpp"
+#include "mskstab/model/planar_arm.hpp"
+#include "mskstab/simulation/chain_simulator.hpp"
 #include "mskstab/simulation/simulator.hpp"
 
 namespace mskstab::scenario {
@@ -44,6 +48,9 @@ struct ScenarioOptions {
   double t_final = 2.5;                      // simulated time [s], > 0
   model::Branch branch = model::Branch::Up;  // elbow branch of both ends
   double settle_eps = 1e-3;                  // error band of the status "settled" [m], > 0
+  // The reference posture of the posture rule (model::reaching_posture) on an arm other than the
+  // paper's [rad], one angle per joint; by default the arm's own.
+  std::optional<std::vector<double>> posture;
   template <class A>
   void describe(A& a) {
     a.numbers("x0", x0, {"m", finite().with_note("and reachable"), "start end point"});
@@ -52,14 +59,23 @@ struct ScenarioOptions {
     a.choice("branch", branch, {"", {}, "elbow branch: \"up\" (theta2 in (0, pi)) or \"down\""});
     a.number("settle_eps", settle_eps,
              {"m", positive(), "error band for the status \"settled\" (1 mm and 5 mm are always reported)"});
+    a.optional_numbers("posture", posture,
+                       Doc("rad", finite(),
+                           "reference posture of an arm other than the paper's: x0 and x_d are reached in the posture "
+                           "nearest to it (one angle per joint; default: the arm's)")
+                           .with_example("[0.0, 1.5708, 0.0]"));
   }
 };
 
 struct Setup {
-  model::ArmParameters arm;               // Table I
-  MuscleOptions muscles;                  // Table II
-  control::ControllerOptions controller;  // Table IV
-  ScenarioOptions scenario;               // Table III
+  // Which arm: the paper's (Table I below and [muscles]), another preset, or a MuJoCo model.
+  model::ArmPreset arm_preset = model::ArmPreset::Paper;  // arm.preset
+  std::string arm_mjcf;                                   // arm.mjcf: a MuJoCo model's file
+  std::optional<model::PlanarArm> imported_arm;           // read from arm.mjcf by io::load_config
+  model::ArmParameters arm;                               // Table I
+  MuscleOptions muscles;                                  // Table II
+  control::ControllerOptions controller;                  // Table IV
+  ScenarioOptions scenario;                               // Table III
   simulation::SimulationOptions solver;
 
   // Every rule of every field, each message naming its configuration key.
@@ -67,7 +83,16 @@ struct Setup {
 
   template <class A>
   void describe(A& a) {
-    a.table("arm", "Table I", [&](auto& t) { arm.describe(t); });
+    a.table("arm", "Table I", [&](auto& t) {
+      t.choice("preset", arm_preset,
+               {"",
+                {},
+                "\"paper\" (Table I with [muscles]), \"two-link-4\", \"two-link-8\" or \"three-link-10\" "
+                "(docs/arms.md); the keys below and [muscles] are the paper's arm only"});
+      t.text("mjcf", arm_mjcf,
+             {"", {}, "a MuJoCo model (MJCF) of a planar arm, relative to the configuration file; replaces preset"});
+      arm.describe(t);
+    });
     a.table("muscles", "Table II, per j = 1..4 [m]; a single number sets all four",
             [&](auto& t) { muscles.describe(t); });
     a.table("controller", "eq. (11)-(16)", [&](auto& t) { controller.describe(t); });
@@ -105,6 +130,18 @@ struct Setup {
 
 // The paper's setup: Tables I-IV with the spec's corrections (a default-constructed Setup).
 Setup paper_setup();
+
+// Whether the setup's arm is another than the paper's two-link six-muscle arm (arm.preset or
+// arm.mjcf): then only the analyses that take any arm run on it (simulate), and the others'
+// build_model throws InputError saying so.
+bool uses_planar_arm(const Setup& setup);
+// The setup's arm as a chain: the imported model, the preset, or the paper's arm (for "paper", with
+// its [arm] and [muscles]; paper-printed throws InputError).
+model::PlanarArm build_planar_arm(const Setup& setup);
+// The reaching task on that arm: the posture rule from scenario.posture (or the arm's posture, its
+// joints after the first negated for branch "down") reaches x_d and x0; the controller resolved
+// at theta_d. Errors name scenario.x_d, scenario.x0, scenario.posture or the controller's keys.
+simulation::ChainScenario build_chain_scenario(const Setup& setup);
 
 // The arm model of the setup (validated).
 model::ArmModel build_model(const Setup& setup);

@@ -166,7 +166,8 @@ struct BatchSimulator::LaneSet {
     ln.records.push_back(internal::record_of(ln.last));
   }
   bool observe(Lane& ln) {
-    if (internal::point_is_sound(ln.t, ln.y, ln.records.size(), ln.s->options.max_joint_speed, ln.out->reason, *stop))
+    if (internal::point_is_sound(ln.t, ln.y, std::span(ln.y).subspan(2), ln.records.size(),
+                                 ln.s->options.max_joint_speed, ln.out->reason, *stop))
       return true;
     ln.out->stats.stop = DdeStop::ObserverStopped;
     return false;

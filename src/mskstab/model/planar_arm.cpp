@@ -1,0 +1,163 @@
+#include "mskstab/model/planar_arm.hpp"
+
+#include <cmath>
+#include <numbers>
+
+#include <fmt/format.h>
+#include <fmt/ranges.h>
+#include <Eigen/LU>
+#include <Eigen/SVD>
+
+#include "mskstab/error.hpp"
+#include "mskstab/model/arm_model.hpp"
+#include "mskstab/model/muscles.hpp"
+
+namespace mskstab::model {
+
+void PlanarArm::validate() const {
+  model::validate(chain, muscles);
+  require_field(muscle_names.size() == muscles.size(), "muscle_names", " has {} names for {} muscles.",
+                muscle_names.size(), muscles.size());
+  require_field(posture.size() == std::size_t(joints()), "posture", " has {} angles for {} joints.", posture.size(),
+                joints());
+  for (std::size_t i = 0; i < posture.size(); ++i)
+    require_field(std::isfinite(posture[i]), fmt::format("posture[{}]", i + 1), " = {}; an angle is finite.",
+                  posture[i]);
+  require_field(muscle_count() > joints(), "muscles",
+                " has {} muscles for {} joints; muscles only pull, so an arm needs more muscles than joints (m > n) "
+                "for an internal force (12) to exist.",
+                muscle_count(), joints());
+}
+
+namespace {
+
+// Straight muscles of the paper's arm, its names, and the paper's elbow-up reference posture.
+PlanarArm paper_arm(const ArmModel& model) {
+  PlanarArm a;
+  a.name = "paper";
+  a.chain = chain_of(model.arm);
+  a.muscles = muscle_paths_of(model.muscles);
+  a.muscle_names = {"shoulder flexor (1)", "shoulder extensor (2)",  "elbow flexor (3)",
+                    "elbow extensor (4)",  "biarticular flexor (5)", "biarticular extensor (6)"};
+  a.posture = {0.0, std::numbers::pi / 2};
+  return a;
+}
+
+MusclePath straight(int b0, Vec2 p0, int b1, Vec2 p1) { return {{{b0, p0}, {b1, p1}}, {}}; }
+
+// Winter, Biomechanics and Motor Control of Human Movement (4th ed., 2009), Table 4.1: segment
+// length as a fraction of the height H, mass as a fraction of the body mass, centre of mass from
+// the proximal joint and radius of gyration about it as fractions of the segment's length.
+Link winter_segment(double length_fraction, double mass_fraction, double com_fraction, double gyration_fraction) {
+  constexpr double kHeight = 1.75, kBodyMass = 70.0;  // [m], [kg]
+  const double L = length_fraction * kHeight, m = mass_fraction * kBodyMass, rg = gyration_fraction * L;
+  return {L, m, Vec2(com_fraction * L, 0.0), m * rg * rg, 1.0};  // viscosity: the paper's D1 = D2 = 1 N m s/rad
+}
+
+PlanarArm three_link() {
+  PlanarArm a;
+  a.name = "three-link-10";
+  a.chain.links = {winter_segment(0.186, 0.028, 0.436, 0.322),   // upper arm
+                   winter_segment(0.146, 0.016, 0.430, 0.303),   // forearm
+                   winter_segment(0.108, 0.006, 0.506, 0.297)};  // hand (wrist to the middle finger's knuckle)
+  // The spec's attachment table (Table II), repeated joint by joint: across joint j (body j-1 to
+  // body j), the monoarticular pair of muscles 1-2 (3-4) with its insertion at the distal link's
+  // middle, t = L_j / 2; across joints j and j+1, the biarticular pair of muscles 5-6.
+  const MuscleTable T;
+  const auto joint_at = [&](int body) { return body == 0 ? 0.0 : a.chain.links[body - 1].length; };
+  const char* joint_names[] = {"shoulder", "elbow", "wrist"};
+  for (int j = 1; j <= 3; ++j) {
+    const double J = joint_at(j - 1), t = a.chain.links[j - 1].length / 2;
+    a.muscles.push_back(straight(j - 1, Vec2(J - T.h[0], T.d[0]), j, Vec2(t, T.s[0])));
+    a.muscles.push_back(straight(j - 1, Vec2(J + T.h[1], T.d[1]), j, Vec2(t, -T.s[1])));
+    a.muscle_names.push_back(fmt::format("{} flexor", joint_names[j - 1]));
+    a.muscle_names.push_back(fmt::format("{} extensor", joint_names[j - 1]));
+  }
+  for (int j = 1; j <= 2; ++j) {
+    const double J = joint_at(j - 1);
+    a.muscles.push_back(straight(j - 1, Vec2(J - T.u[0], T.b[0]), j + 1, Vec2(T.u[2], T.b[2])));
+    a.muscles.push_back(straight(j - 1, Vec2(J + T.u[1], T.b[1]), j + 1, Vec2(-T.u[3], T.b[3])));
+    a.muscle_names.push_back(fmt::format("{}-{} flexor", joint_names[j - 1], joint_names[j]));
+    a.muscle_names.push_back(fmt::format("{}-{} extensor", joint_names[j - 1], joint_names[j]));
+  }
+  a.posture = {0.0, std::numbers::pi / 2, 0.0};
+  return a;
+}
+
+}  // namespace
+
+PlanarArm planar_arm_of(const ArmModel& model) { return paper_arm(model); }
+
+PlanarArm preset_arm(ArmPreset preset) {
+  const ArmModel paper = paper_model();
+  PlanarArm a = paper_arm(paper);
+  switch (preset) {
+    case ArmPreset::Paper:
+      break;
+    case ArmPreset::TwoLinkFour:
+      a.name = "two-link-4";
+      a.muscles.resize(4);
+      a.muscle_names.resize(4);
+      break;
+    case ArmPreset::TwoLinkEight: {
+      a.name = "two-link-8";
+      // Muscles 5 and 6 again (Table II: u = 28 mm, b = 3 mm), each over a via point on link 1
+      // 25 mm to its side of the elbow: the elbow's moment arm grows from about 3 mm to about 25 mm.
+      const double L1 = paper.arm.L1, u = 0.028, b = 0.003, via = 0.025;
+      a.muscles.push_back({{{0, Vec2(-u, b)}, {1, Vec2(L1, via)}, {2, Vec2(u, b)}}, {}});
+      a.muscles.push_back({{{0, Vec2(u, b)}, {1, Vec2(L1, -via)}, {2, Vec2(-u, b)}}, {}});
+      a.muscle_names.push_back("biarticular flexor over a via point (7)");
+      a.muscle_names.push_back("biarticular extensor over a via point (8)");
+      break;
+    }
+    case ArmPreset::ThreeLinkTen:
+      a = three_link();
+      break;
+  }
+  a.validate();
+  return a;
+}
+
+double muscle_jacobian_conditioning(const MuscleJacobianMatrix<double>& W) {
+  const JointVector<double> sv = Eigen::JacobiSVD<MuscleJacobianMatrix<double>>(W).singularValues();
+  return sv[sv.size() - 1] / sv[0];
+}
+
+JointVector<double> reaching_posture(const PlanarArm& arm, const Vec2& x, const JointVector<double>& reference,
+                                     const std::string& field) {
+  double reach = 0;
+  for (const Link& l : arm.chain.links) reach += l.length;
+  if (arm.chain.end_point.body >= 0) reach += arm.chain.end_point.point.norm();
+  require_field(std::isfinite(x[0]) && std::isfinite(x[1]) && x.norm() < reach, field,
+                " = ({}, {}) m lies {:.4g} m from the shoulder, beyond the arm's reach of {:.4g} m.", x[0], x[1],
+                x.norm(), reach);
+  JointVector<double> theta = reference;
+  double error = 0;
+  for (int it = 0; it < 200; ++it) {
+    const Frames<double> f = frames(arm.chain, theta);
+    const Vec2 r = x - end_point(arm.chain, f);
+    const PointJacobian<double> J = jacobian(arm.chain, f);
+    const Mat2 JJt = J * J.transpose();
+    error = r.norm();
+    const double det = JJt.determinant();
+    require_field(det > 1e-14 * std::pow(JJt.trace(), 2), field,
+                  " = ({}, {}) m: the posture rule met a singular Jacobian J at theta = [{:.6g}]; choose another "
+                  "scenario.posture.",
+                  x[0], x[1], fmt::join(theta, ", "));
+    const JointVector<double> next =
+        reference + J.transpose() * JJt.ldlt().solve(r + J * (theta - reference));  // KKT Newton step
+    JointVector<double> step = next - theta;
+    if (step.norm() > 0.5) step *= 0.5 / step.norm();
+    theta += step;
+    if (error < 1e-13 && step.norm() < 1e-12) return theta;
+  }
+  const Frames<double> f = frames(arm.chain, theta);
+  error = (x - end_point(arm.chain, f)).norm();
+  require_field(error < 1e-12, field,
+                " = ({}, {}) m: no posture near scenario.posture reaches it (the posture rule ends {:.3g} m away "
+                "after 200 iterations).",
+                x[0], x[1], error);
+  return theta;
+}
+
+}  // namespace mskstab::model

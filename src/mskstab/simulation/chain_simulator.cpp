@@ -1,0 +1,236 @@
+#include "mskstab/simulation/chain_simulator.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+#include <Eigen/Cholesky>
+
+#include "mskstab/internal/dde_solver.hpp"
+#include "mskstab/simulation/internal/outcome.hpp"
+
+namespace mskstab::simulation {
+
+using model::JointVector;
+using model::MuscleJacobianMatrix;
+using model::MuscleVector;
+
+namespace {
+
+// theta and thetadot of a state.
+struct Joints {
+  JointVector<double> theta, w;
+  Joints(const ChainState& y, int n)
+      : theta(Eigen::Map<const Eigen::VectorXd>(y.data(), n)), w(Eigen::Map<const Eigen::VectorXd>(y.data() + n, n)) {}
+};
+
+// The arm's kinematics at a state: what both halves of the loop read.
+struct ChainKinematics {
+  model::Frames<double> f;
+  MuscleVector<double> q;
+  MuscleJacobianMatrix<double> W;
+  model::PointJacobian<double> J;
+  Vec2 x;
+  ChainKinematics(const model::PlanarArm& arm, const JointVector<double>& theta)
+      : f(model::frames(arm.chain, theta)), J(model::jacobian(arm.chain, f)), x(model::end_point(arm.chain, f)) {
+    model::muscle_lengths(arm.muscles, f, q, W);  // (4), (5)
+  }
+};
+
+// u_b = -W+ J^T f (10), (16) for the task-space force f.
+MuscleVector<double> feedback_tension(const ChainKinematics& k, const Vec2& force) {
+  const JointVector<double> tau = k.J.transpose() * force;
+  return -model::pseudo_inverse_times(k.W, tau);
+}
+
+// u_b (16) of a state: -W+ J^T {Kp (x - x_d) + Kv J thetadot}.
+MuscleVector<double> feedback_of_state(const ChainScenario& s, const ChainState& y) {
+  const Joints j(y, s.arm.joints());
+  const ChainKinematics k(s.arm, j.theta);
+  return feedback_tension(k, control::feedback_force(s.controller, k.x, Vec2(k.J * j.w)));
+}
+
+// What the loop applies at one instant.
+struct ChainOutputs {
+  MuscleVector<double> applied;
+  double demand_min = 0;
+  bool clamped = false;
+};
+
+// y' from y and u_b: alpha = u_f + u_b (11) through the clamp, tau = W alpha (6), and (17).
+void evaluate_with(const ChainScenario& s, const ChainState& y, const MuscleVector<double>* u_b, ChainState& dydt,
+                   ChainOutputs& out) {
+  const int n = s.arm.joints();
+  const Joints j(y, n);
+  const ChainKinematics k(s.arm, j.theta);
+  MuscleVector<double> alpha = s.controller.v_d;  // u_f (12)
+  if (u_b) alpha += *u_b;                         // + u_b (16), (11)
+  out.demand_min = alpha.minCoeff();
+  out.clamped = control::apply_clamp(s.controller, alpha);
+  out.applied = alpha;
+  const JointVector<double> tau = k.W * alpha;  // (6)
+  const model::JointMatrix<double> M = model::mass_matrix(s.arm.chain, k.f);
+  JointVector<double> r = tau - model::coriolis_term(s.arm.chain, k.f, j.w);
+  for (int i = 0; i < n; ++i) r[i] -= s.arm.chain.links[i].viscosity * j.w[i];
+  const JointVector<double> acc = M.llt().solve(r);  // (17)
+  dydt.fill(0.0);
+  for (int i = 0; i < n; ++i) {
+    dydt[i] = j.w[i];
+    dydt[n + i] = acc[i];
+  }
+}
+
+// The odeint System of the loop (internal/dde_solver.hpp).
+class ChainLoop {
+ public:
+  ChainLoop(const ChainScenario& s, const History<kChainStateWidth>& history,
+            std::vector<internal::PointRecord>& records)
+      : s_(s), history_(history), records_(records) {}
+
+  void operator()(const ChainState& y, ChainState& dydt, double t) const { evaluate(y, dydt, t, last_); }
+  void evaluate(const ChainState& y, ChainState& dydt, double t, ChainOutputs& out) const {
+    if (!s_.controller.feedback()) return evaluate_with(s_, y, nullptr, dydt, out);
+    const MuscleVector<double> u_b = feedback(t, y);
+    evaluate_with(s_, y, &u_b, dydt, out);
+  }
+
+  // With a camera: the feedback of the newest frame that arrived by t (frame j is taken at
+  // s_j = j / f_cam and arrives at s_j + T), its velocity from the frame before.
+  void begin_segment(double t) {
+    const control::ChainController& c = s_.controller;
+    if (!c.feedback() || c.camera_rate <= 0) return;
+    const double f = c.camera_rate;
+    const double j = std::floor((t - c.delay) * f + 1e-9);
+    ChainState now{}, before{};
+    history_.eval(j / f, now);
+    history_.eval((j - 1) / f, before);
+    const int n = s_.arm.joints();
+    const ChainKinematics k_now(s_.arm, Joints(now, n).theta);
+    const Vec2 x_before = model::end_point(s_.arm.chain, model::frames(s_.arm.chain, Joints(before, n).theta));
+    held_u_b_ = feedback_tension(k_now, control::feedback_force(c, k_now.x, Vec2((k_now.x - x_before) * f)));
+  }
+  void store_point(double, const ChainState&, const ChainState&) {
+    records_.push_back({last_.applied.maxCoeff(), last_.applied.minCoeff(), last_.demand_min, last_.clamped});
+  }
+
+ private:
+  MuscleVector<double> feedback(double t, const ChainState& y) const {
+    const control::ChainController& c = s_.controller;
+    if (c.camera_rate > 0) return held_u_b_;
+    if (c.delay == 0) return feedback_of_state(s_, y);
+    ChainState yd;
+    history_.eval(t - c.delay, yd);
+    return feedback_of_state(s_, yd);
+  }
+
+  const ChainScenario& s_;
+  const History<kChainStateWidth>& history_;
+  std::vector<internal::PointRecord>& records_;
+  MuscleVector<double> held_u_b_;
+  mutable ChainOutputs last_;
+};
+
+Vec2 end_point_of(const model::PlanarArm& arm, const ChainState& y) {
+  return model::end_point(arm.chain, model::frames(arm.chain, Joints(y, arm.joints()).theta));
+}
+
+ChainState initial_state(const ChainScenario& s) {
+  ChainState y0{};
+  for (int i = 0; i < s.arm.joints(); ++i) y0[i] = s.theta0[i];
+  return y0;
+}
+
+}  // namespace
+
+struct ChainSimulator::Workspace {
+  std::vector<internal::PointRecord> records;
+  std::vector<double> frames, breakpoints, mid_error;
+  internal::PointKinematics kinematics;
+};
+
+ChainSimulator::ChainSimulator() = default;
+ChainSimulator::~ChainSimulator() = default;
+ChainSimulator::ChainSimulator(ChainSimulator&&) noexcept = default;
+ChainSimulator& ChainSimulator::operator=(ChainSimulator&&) noexcept = default;
+
+Outcome ChainSimulator::run(const ChainScenario& s, const StopToken& stop) {
+  if (!work_) work_ = std::make_unique<Workspace>();
+  Workspace& w = *work_;
+  const control::ChainController& c = s.controller;
+  const int n = s.arm.joints();
+  internal::camera_frames(c.feedback() ? c.camera_rate : 0.0, c.delay, s.t_final, w.frames);
+  DdeOptions dde = static_cast<const DdeOptions&>(s.options);
+  if (c.delay > 0) dde.max_step = c.delay;
+  make_breakpoints(0.0, s.t_final, c.delay, w.frames, w.breakpoints,
+                   dde.method == Method::Dopri5 ? kDopri5Multiples : std::numeric_limits<int>::max());
+  w.records.clear();
+  ChainLoop loop(s, history_, w.records);
+  Outcome out;
+  auto observer = [&](double t, const ChainState& y, const ChainState&) {
+    return internal::point_is_sound(t, std::span(y).first(2 * n), std::span(y).subspan(n, n), w.records.size(),
+                                    s.options.max_joint_speed, out.reason, stop);
+  };
+  out.stats = integrate_dde<kChainStateWidth>(loop, history_, 0.0, initial_state(s), w.breakpoints, dde, observer);
+
+  const auto& p = history_.points();
+  w.kinematics.resize(p.size());
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    const Joints j(p[i].y, n);
+    const model::Frames<double> f = model::frames(s.arm.chain, j.theta);
+    w.kinematics.x[i] = model::end_point(s.arm.chain, f);
+    w.kinematics.xdot[i] = model::jacobian(s.arm.chain, f) * j.w;
+    w.kinematics.error[i] = (w.kinematics.x[i] - c.x_d).norm();
+  }
+  internal::measure_outcome(
+      {s.x0, c.x_d, s.t_final, s.settle_eps}, [&](const ChainState& y) { return end_point_of(s.arm, y); }, history_,
+      w.records, w.kinematics, out, w.mid_error);
+  return out;
+}
+
+std::vector<ChainSample> ChainSimulator::sample(const ChainScenario& s, double dt) const {
+  std::vector<ChainSample> out;
+  const auto& p = history_.points();
+  if (p.empty()) return out;
+  const int n = s.arm.joints();
+  std::vector<internal::PointRecord> unused;
+  ChainLoop loop(s, history_, unused);
+  const auto count = static_cast<std::size_t>(std::floor(p.back().t / dt * (1 + 1e-12)));
+  out.reserve(count + 1);
+  for (std::size_t k = 0; k <= count; ++k) {
+    const double t = static_cast<double>(k) * dt;
+    ChainState y;
+    if (k == 0)
+      y = p.front().y;
+    else
+      history_.eval(t, y);
+    loop.begin_segment(t);
+    ChainState dydt;
+    ChainOutputs o;
+    loop.evaluate(y, dydt, t, o);
+    const Joints j(y, n);
+    out.push_back({t, end_point_of(s.arm, y), j.theta, j.w, o.applied});
+  }
+  return out;
+}
+
+ChainSimulationResult simulate_chain(const ChainScenario& s, const StopToken& stop) {
+  s.options.validate(s.controller.delay);
+  ChainSimulator sim;
+  ChainSimulationResult r;
+  r.outcome = sim.run(s, stop);
+  r.trajectory = sim.sample(s, s.options.sample);
+  return r;
+}
+
+void chain_rhs(const ChainScenario& s, const ChainState& y, const ChainState& y_delayed, ChainState& dydt,
+               MuscleVector<double>& applied) {
+  ChainOutputs o;
+  if (s.controller.feedback()) {
+    const MuscleVector<double> u_b = feedback_of_state(s, y_delayed);
+    evaluate_with(s, y, &u_b, dydt, o);
+  } else {
+    evaluate_with(s, y, nullptr, dydt, o);
+  }
+  applied = o.applied;
+}
+
+}  // namespace mskstab::simulation
