@@ -55,10 +55,14 @@ void add_inspect(CLI::App& app, Process& process) {
     const io::Config cfg = o->config.load(process);
     agree(process, "inspect", cfg, fmt::format("theta: {}\nx: {}\nout: {}\n", o->theta, o->x, o->out));
     const scenario::Setup& c = cfg.setup;
+    if (scenario::uses_planar_arm(c))
+      require(o->theta.empty() && o->x.empty(),
+              "Invalid option: --theta and --x are for the paper's arm; on another arm (arm.preset, arm.mjcf) inspect "
+              "looks at the configured target scenario.x_d.");
     std::optional<Vec2> theta;
     if (!o->theta.empty()) theta = parse_pair(o->theta, "--theta", "rad");
     if (!o->x.empty()) theta = model::inverse_kinematics(c.arm, parse_pair(o->x, "--x", "m"), c.scenario.branch, "--x");
-    nlohmann::json j = io::inspect_json(c, theta);
+    nlohmann::json j = scenario::uses_planar_arm(c) ? io::inspect_planar_json(c) : io::inspect_json(c, theta);
     j["generator"] = "mskstab inspect " + io::version();
     if (!o->out.empty()) {
       require_own_file(o->out);

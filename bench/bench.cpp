@@ -12,6 +12,7 @@
 #include "mskstab/model/internal/trig.hpp"
 #include "mskstab/scenario/setup.hpp"
 #include "mskstab/simulation/batch_simulator.hpp"
+#include "mskstab/simulation/chain_simulator.hpp"
 #include "mskstab/simulation/internal/closed_loop.hpp"
 #include "mskstab/simulation/simulator.hpp"
 #include "mskstab/stability/delay_margins.hpp"
@@ -119,6 +120,51 @@ BENCHMARK_CAPTURE(simulate, fbff_rk4_1ms, rk4(0.001))->Unit(benchmark::kMicrosec
 BENCHMARK_CAPTURE(simulate, fbff_dopri5_1e-6, dopri5(1e-6))->Unit(benchmark::kMicrosecond);
 BENCHMARK_CAPTURE(simulate, fbff_dopri5_1e-5, dopri5(1e-5))->Unit(benchmark::kMicrosecond);
 BENCHMARK_CAPTURE(simulate, fbff_dopri5_1e-10, dopri5(1e-10))->Unit(benchmark::kMicrosecond);
+// clang-format on
+
+// Any planar arm (simulation/chain_simulator.hpp), per preset: one right-hand side at the state
+// of t = 1 s with the delayed state of t = 0.7 s, and one run of the paper's task (RK4 at 5 ms).
+// The paper preset through the chain's general formulas, against the paper's path above.
+simulation::ChainScenario preset_scenario(model::ArmPreset p) {
+  scenario::Setup s = scenario::paper_setup();
+  s.arm_preset = p;
+  s.solver.step = 0.005;
+  return scenario::build_chain_scenario(s);
+}
+void chain_right_hand_side(benchmark::State& state, model::ArmPreset p) {
+  const simulation::ChainScenario s = preset_scenario(p);
+  simulation::ChainSimulator sim;
+  sim.run(s);
+  simulation::ChainState y{}, yd{}, dydt{};
+  sim.history().eval(1.0, y);
+  sim.history().eval(0.7, yd);
+  model::MuscleVector<double> alpha;
+  for (auto _ : state) {
+    simulation::chain_rhs(s, y, yd, dydt, alpha);
+    benchmark::DoNotOptimize(dydt);
+    y[0] += 1e-12;
+  }
+}
+void chain_simulate(benchmark::State& state, model::ArmPreset p) {
+  const simulation::ChainScenario s = preset_scenario(p);
+  simulation::ChainSimulator sim;
+  std::size_t rhs = 0;
+  for (auto _ : state) {
+    const auto o = sim.run(s);
+    rhs = o.stats.rhs_calls;
+    benchmark::DoNotOptimize(o.peak_tension);
+  }
+  state.counters["rhs_calls"] = static_cast<double>(rhs);
+}
+// clang-format off
+BENCHMARK_CAPTURE(chain_right_hand_side, paper, model::ArmPreset::Paper);
+BENCHMARK_CAPTURE(chain_right_hand_side, two_link_4, model::ArmPreset::TwoLinkFour);
+BENCHMARK_CAPTURE(chain_right_hand_side, two_link_8, model::ArmPreset::TwoLinkEight);
+BENCHMARK_CAPTURE(chain_right_hand_side, three_link_10, model::ArmPreset::ThreeLinkTen);
+BENCHMARK_CAPTURE(chain_simulate, paper_rk4_5ms, model::ArmPreset::Paper)->Unit(benchmark::kMicrosecond);
+BENCHMARK_CAPTURE(chain_simulate, two_link_4_rk4_5ms, model::ArmPreset::TwoLinkFour)->Unit(benchmark::kMicrosecond);
+BENCHMARK_CAPTURE(chain_simulate, two_link_8_rk4_5ms, model::ArmPreset::TwoLinkEight)->Unit(benchmark::kMicrosecond);
+BENCHMARK_CAPTURE(chain_simulate, three_link_10_rk4_5ms, model::ArmPreset::ThreeLinkTen)->Unit(benchmark::kMicrosecond);
 // clang-format on
 
 // The kinematics on the right-hand side's path (the inline forms it calls, model/internal/; the

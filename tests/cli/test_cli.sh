@@ -128,6 +128,30 @@ if grep -rqi nan "$tmp/roots" "$tmp/force"; then echo "FAIL: NaN in output"; fai
 "$bin" mjcf --set muscles.arrangement=paper-printed >"$tmp/printed.xml" 2>"$tmp/stderr"; rc=$?
 { [ $rc -eq 2 ] && grep -q "no attachment points" "$tmp/stderr" && [ ! -s "$tmp/printed.xml" ]; } ||
   { echo "FAIL: mjcf of the printed muscles -> exit $rc"; cat "$tmp/stderr"; fail=1; }
+# Other arms (arm.preset, arm.mjcf): simulate and mjcf take them; the analyses of the paper's arm refuse,
+# naming the key; bad arms and postures name theirs.
+"$bin" simulate --no-figures --set 'arm.preset="three-link-10"' --out "$tmp/three" >/dev/null ||
+  { echo "FAIL: simulate three-link-10"; fail=1; }
+head -1 "$tmp/three/trajectory.csv" | grep -q 'theta3 \[rad\].*alpha10 \[N\]' ||
+  { echo "FAIL: three-link trajectory.csv header"; head -1 "$tmp/three/trajectory.csv"; fail=1; }
+grep -q '"name": "three-link-10"' "$tmp/three/summary.json" || { echo "FAIL: three-link summary"; fail=1; }
+"$bin" mjcf --set 'arm.preset="two-link-8"' >"$tmp/eight.xml" || { echo "FAIL: mjcf two-link-8"; fail=1; }
+[ "$(grep -c '<spatial' "$tmp/eight.xml")" -eq 8 ] || { echo "FAIL: mjcf two-link-8 tendons"; fail=1; }
+printf 'scenario.t_final = 0.5\narm.mjcf = "eight.xml"\n' >"$tmp/eight.toml"
+"$bin" simulate --no-figures --config "$tmp/eight.toml" --out "$tmp/eight" >/dev/null 2>"$tmp/stderr" ||
+  { echo "FAIL: simulate arm.mjcf"; cat "$tmp/stderr"; fail=1; }
+/usr/bin/python3 -c "import json,sys; j=json.load(open(sys.argv[1])); sys.exit(0 if len(j['v_d'])==8 else 1)" \
+  "$tmp/eight/summary.json" || { echo "FAIL: simulate arm.mjcf: v_d"; fail=1; }
+"$bin" inspect --set 'arm.preset="three-link-10"' >"$tmp/inspect3.json" || { echo "FAIL: inspect three-link"; fail=1; }
+grep -q K_ff_null_space_eigenvalues "$tmp/inspect3.json" || { echo "FAIL: inspect three-link null space"; fail=1; }
+expect_bad 'arm.preset = "three-link-10"' roots --set 'arm.preset="three-link-10"'
+expect_bad 'arm.preset'        basin --set 'arm.preset="two-link-4"'
+expect_bad 'arm.preset'        simulate --set 'arm.preset="three-link"'
+expect_bad 'scenario.posture'  simulate --set 'arm.preset="three-link-10"' --set 'scenario.posture=[0,1]'
+expect_bad "beyond the arm's reach" simulate --set 'arm.preset="three-link-10"' --set 'scenario.x_d=[0.9,0.1]'
+expect_bad "cannot be read"    simulate --set 'arm.mjcf="/nonexistent.xml"'
+expect_bad "give one of them"  simulate --set 'arm.mjcf="/nonexistent.xml"' --set 'arm.preset="two-link-4"'
+expect_bad "--theta and --x"   inspect --set 'arm.preset="two-link-4"' --theta 0.1,0.2
 # A file-size limit (ulimit -f, like a full disk): the write fails with a message, exit 2, nothing left.
 ( ulimit -f 100; "$bin" simulate --no-figures --set scenario.t_final=100 --set solver.sample=0.001 \
     --out "$tmp/big" >/dev/null 2>"$tmp/stderr" ); rc=$?

@@ -13,6 +13,7 @@
 
 #include "helpers.hpp"
 #include "mskstab/model/arm_model.hpp"
+#include "mskstab/model/planar_arm.hpp"
 
 namespace mskstab::io {
 namespace {
@@ -145,6 +146,22 @@ TEST(Mjcf, ThePapersArmIsMujocosArm) {
   EXPECT_LT(d.x, 1e-12);
   std::printf("paper arm vs MuJoCo %s: |dq| %.2g m, |dW| %.2g m, |dM| %.2g kg m^2, |dx| %.2g m\n", mj_versionString(),
               d.q, d.W, d.M, d.x);
+}
+
+// Every preset of model/planar_arm.hpp in MuJoCo, 20 configurations each: to 1e-12.
+TEST(Mjcf, EveryPresetIsMujocosArm) {
+  for (model::ArmPreset p : {model::ArmPreset::Paper, model::ArmPreset::TwoLinkFour, model::ArmPreset::TwoLinkEight,
+                             model::ArmPreset::ThreeLinkTen}) {
+    const model::PlanarArm a = model::preset_arm(p);
+    const std::string name = mskstab::to_string(p);
+    const Differences d = compare(to_mjcf(a.chain, a.muscles), a.chain, a.muscles, name);
+    EXPECT_LT(d.q, 1e-12) << name;
+    EXPECT_LT(d.W, 1e-12) << name;
+    EXPECT_LT(d.M, 1e-12) << name;
+    EXPECT_LT(d.x, 1e-12) << name;
+    std::printf("preset %s (%d links, %d muscles) vs MuJoCo: |dq| %.2g m, |dW| %.2g m, |dM| %.2g kg m^2, |dx| %.2g m\n",
+                name.c_str(), a.joints(), a.muscle_count(), d.q, d.W, d.M, d.x);
+  }
 }
 
 // Random chains of 2 to 5 links with via points, 20 configurations each: to 1e-10.

@@ -1,6 +1,7 @@
 #include "mskstab/io/inspect.hpp"
 
 #include <Eigen/Eigenvalues>
+#include <Eigen/SVD>
 
 #include "mskstab/io/output.hpp"
 
@@ -41,6 +42,49 @@ nlohmann::json inspect_json(const scenario::Setup& c, const std::optional<Vec2>&
       theta ? inspect_json(m, *theta, k_e) : inspect_json(m, scenario::build_controller(c, m).theta_d, k_e);
   j["gains"] = {{"controller", mskstab::to_string(c.controller.kind)},
                 {"gamma", ff ? c.controller.gains().gamma : 0.0}};
+  return j;
+}
+
+nlohmann::json inspect_planar_json(const scenario::Setup& c) {
+  const model::PlanarArm arm = scenario::build_planar_arm(c);
+  const int n = arm.joints(), m = arm.muscle_count();
+  const model::JointVector<double> theta = scenario::planar_posture(c, arm, c.scenario.x_d, "scenario.x_d");
+  const model::Frames<double> f = model::frames(arm.chain, theta);
+  const model::MusclePathsKinematics<double> k = model::muscle_paths_kinematics(arm.muscles, f);
+  const model::PointJacobian<double> J = model::jacobian(arm.chain, f);
+  const bool ff = control::has_feedforward(c.controller.kind);
+  const control::Gains& g = c.controller.gains();
+  model::MuscleVector<double> k_e = model::MuscleVector<double>::Constant(m, ff ? g.gamma : 0.0);
+  if (ff && g.k_e && m == 6) k_e = *g.k_e;
+  const model::MuscleVector<double> v_d = model::internal_force(k.W, k_e);
+  model::JointMatrix<double> K = model::JointMatrix<double>::Zero(n, n);
+  for (int i = 0; i < m; ++i) K += v_d[i] * k.q_hessian[i];
+  nlohmann::json j;
+  j["arm"] = {{"name", arm.name}, {"joints", n}, {"muscles", arm.muscle_names}};
+  j["theta_d"] = matrix(theta);
+  j["x_d"] = matrix(model::end_point(arm.chain, f));
+  j["J"] = matrix(J);
+  j["W"] = matrix(k.W);
+  j["q_d"] = matrix(k.q);
+  j["k_e"] = matrix(k_e);
+  j["v_d"] = matrix(v_d);
+  j["v_d_positive"] = (v_d.array() > 0).all();
+  j["M"] = matrix(model::mass_matrix(arm.chain, f));
+  j["K_ff"] = matrix(K);
+  j["K_ff_eigenvalues"] = matrix(Eigen::SelfAdjointEigenSolver<model::JointMatrix<double>>(K).eigenvalues());
+  if (n > 2) {  // an orthonormal basis N of the null space of J: the last n - 2 right singular vectors
+    const Eigen::JacobiSVD<Eigen::MatrixXd> svd(Eigen::MatrixXd(J), Eigen::ComputeFullV);
+    const Eigen::MatrixXd N = svd.matrixV().rightCols(n - 2);
+    const Eigen::MatrixXd KN = N.transpose() * Eigen::MatrixXd(K) * N;
+    j["K_ff_null_space_eigenvalues"] = matrix(Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(KN).eigenvalues());
+  }
+  j["W_singular_value_ratio"] = model::muscle_jacobian_conditioning(k.W);
+  j["gains"] = {{"controller", mskstab::to_string(c.controller.kind)}, {"gamma", ff ? g.gamma : 0.0}};
+  j["units"] = {{"theta_d", "rad"}, {"x_d", "m"},
+                {"J", "m"},         {"W", "m"},
+                {"q_d", "m"},       {"v_d", "N"},
+                {"M", "kg m^2"},    {"K_ff", "N m/rad"},
+                {"k_e", "N"},       {"K_ff_null_space_eigenvalues", "N m/rad"}};
   return j;
 }
 

@@ -72,7 +72,7 @@ model::ArmModel build_model(const Setup& s) {
   s.validate();
   require(!uses_planar_arm(s),
           "Invalid arm: {}; this analysis takes the paper's two-link six-muscle arm (arm.preset = \"paper\") only so "
-          "far: `mskstab simulate` and `mskstab mjcf` take any arm (docs/arms.md).",
+          "far: `mskstab simulate`, `inspect` and `mjcf` take any arm (docs/arms.md).",
           s.arm_mjcf.empty() ? fmt::format("arm.preset = \"{}\"", mskstab::to_string(s.arm_preset))
                              : fmt::format("arm.mjcf = \"{}\"", s.arm_mjcf));
   model::ArmModel m;
@@ -110,22 +110,26 @@ model::PlanarArm build_planar_arm(const Setup& s) {
   });
 }
 
-simulation::ChainScenario build_chain_scenario(const Setup& s) {
-  simulation::ChainScenario sc;
-  sc.arm = build_planar_arm(s);
-  const int n = sc.arm.joints();
+model::JointVector<double> planar_posture(const Setup& s, const model::PlanarArm& arm, const Vec2& x,
+                                          const std::string& key) {
+  const int n = arm.joints();
   model::JointVector<double> reference(n);
   if (s.scenario.posture) {
     require_field(s.scenario.posture->size() == std::size_t(n), "scenario.posture",
-                  " has {} angles; the arm \"{}\" has {} joints.", s.scenario.posture->size(), sc.arm.name, n);
+                  " has {} angles; the arm \"{}\" has {} joints.", s.scenario.posture->size(), arm.name, n);
     for (int i = 0; i < n; ++i) reference[i] = (*s.scenario.posture)[i];
   } else {
     for (int i = 0; i < n; ++i)
-      reference[i] = (i > 0 && s.scenario.branch == model::Branch::Down ? -1 : 1) * sc.arm.posture[i];
+      reference[i] = (i > 0 && s.scenario.branch == model::Branch::Down ? -1 : 1) * arm.posture[i];
   }
-  const model::JointVector<double> theta_d =
-      from_root([&] { return model::reaching_posture(sc.arm, s.scenario.x_d, reference, "scenario.x_d"); });
-  sc.theta0 = from_root([&] { return model::reaching_posture(sc.arm, s.scenario.x0, reference, "scenario.x0"); });
+  return from_root([&] { return model::reaching_posture(arm, x, reference, key); });
+}
+
+simulation::ChainScenario build_chain_scenario(const Setup& s) {
+  simulation::ChainScenario sc;
+  sc.arm = build_planar_arm(s);
+  const model::JointVector<double> theta_d = planar_posture(s, sc.arm, s.scenario.x_d, "scenario.x_d");
+  sc.theta0 = planar_posture(s, sc.arm, s.scenario.x0, "scenario.x0");
   sc.controller = from_root([&] {
     return within("controller",
                   [&] { return control::make_chain_controller(sc.arm, s.controller, s.scenario.x_d, theta_d); });

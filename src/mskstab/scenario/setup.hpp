@@ -132,12 +132,17 @@ struct Setup {
 Setup paper_setup();
 
 // Whether the setup's arm is another than the paper's two-link six-muscle arm (arm.preset or
-// arm.mjcf): then only the analyses that take any arm run on it (simulate), and the others'
+// arm.mjcf): then only what takes any arm runs on it (simulate, inspect, mjcf), and the others'
 // build_model throws InputError saying so.
 bool uses_planar_arm(const Setup& setup);
 // The setup's arm as a chain: the imported model, the preset, or the paper's arm (for "paper", with
 // its [arm] and [muscles]; paper-printed throws InputError).
 model::PlanarArm build_planar_arm(const Setup& setup);
+// The posture of that arm reaching x (the posture rule, model::reaching_posture, from
+// scenario.posture or the arm's own posture, its joints after the first negated for branch
+// "down"); errors name `key` or scenario.posture.
+model::JointVector<double> planar_posture(const Setup& setup, const model::PlanarArm& arm, const Vec2& x,
+                                          const std::string& key);
 // The reaching task on that arm: the posture rule from scenario.posture (or the arm's posture, its
 // joints after the first negated for branch "down") reaches x_d and x0; the controller resolved
 // at theta_d. Errors name scenario.x_d, scenario.x0, scenario.posture or the controller's keys.
