@@ -4,6 +4,7 @@
 
 #include "helpers.hpp"
 #include "mskstab/simulation/internal/closed_loop.hpp"
+#include "mskstab/stability/analyses.hpp"
 #include "setups.hpp"
 
 namespace mskstab::stability {
@@ -53,6 +54,38 @@ TEST(Linearization, GainsEnterLinearly) {
   EXPECT_TRUE(test::MatricesNear(b.Bv, 2 * a.Bv, 1e-12));
   EXPECT_TRUE(test::MatricesNear(a.Bp, J.transpose() * Vec2(10, 20).asDiagonal() * J, 1e-12));
   EXPECT_EQ(a.K, base.K);
+}
+
+}  // namespace
+}  // namespace mskstab::stability
+
+namespace mskstab::stability {
+namespace {
+
+// The paper's arm as a chain (model/planar_arm.hpp) linearises as the paper's closed forms do, for
+// the three controllers; and the roots analysis runs on the two-joint presets and refuses n = 3.
+TEST(Linearization, ThePaperArmAsAChainLinearisesAsThePaperArm) {
+  for (control::ControllerKind k :
+       {control::ControllerKind::FbFf, control::ControllerKind::Ff, control::ControllerKind::Fb}) {
+    const scenario::Setup setup = test::setup_of({test::controller(k)});
+    const simulation::Scenario s = scenario::build_scenario(setup);
+    const model::PlanarArm arm = model::planar_arm_of(s.model);
+    const control::ChainController c =
+        control::make_chain_controller(arm, setup.controller, s.controller.x_d, s.controller.theta_d);
+    const LinearDelaySystem a = linearize(s.model, s.controller), b = linearize(arm, c);
+    EXPECT_TRUE(test::MatricesNear(a.M, b.M, 1e-14));
+    EXPECT_TRUE(test::MatricesNear(a.D, b.D, 0));
+    EXPECT_TRUE(test::MatricesNear(a.K, b.K, 1e-11 * std::max(1.0, a.K.norm())));
+    EXPECT_TRUE(test::MatricesNear(a.Bv, b.Bv, 1e-13));
+    EXPECT_TRUE(test::MatricesNear(a.Bp, b.Bp, 1e-13));
+    EXPECT_EQ(a.T, b.T);
+  }
+  scenario::Setup setup = test::setup_of();
+  setup.arm_preset = model::ArmPreset::TwoLinkEight;
+  const RootsAnalysis r = roots_analysis(setup, AnalysisOptions{});
+  EXPECT_EQ(r.roots.verdict, Verdict::Stable);
+  setup.arm_preset = model::ArmPreset::ThreeLinkTen;
+  test::ExpectInputError([&] { roots_analysis(setup, AnalysisOptions{}); }, {"three-link-10", "3 joints"});
 }
 
 }  // namespace

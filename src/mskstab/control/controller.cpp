@@ -105,7 +105,10 @@ ChainController make_chain_controller(const model::PlanarArm& arm, const Control
   return c;
 }
 
-std::string linearisation_describes(const Controller& c) {
+namespace {
+
+template <class C>
+std::string describe_linearisation(const C& c) {
   const std::vector<int> cut = muscles_clamped_at_target(c);
   if (cut.empty()) return "arm";
   const ClampBounds b = clamp_bounds(c);
@@ -121,5 +124,10 @@ std::string linearisation_describes(const Controller& c) {
                         fmt::join(high, ", "));
   return fmt::format("unclamped arm (the tension clamp is active at the target: {})", what);
 }
+
+}  // namespace
+
+std::string linearisation_describes(const Controller& c) { return describe_linearisation(c); }
+std::string linearisation_describes(const ChainController& c) { return describe_linearisation(c); }
 
 }  // namespace mskstab::control

@@ -229,6 +229,8 @@ struct ChainController {
 // Resolves the options on `arm` at target x_d reached in posture theta_d. The gains' k_e, when
 // given, must have one entry per muscle (`field` names where the options sit, for the messages).
 // Throws InputError when W loses rank at theta_d or a feedforward v_d is not positive.
+std::string linearisation_describes(const ChainController& c);
+
 ChainController make_chain_controller(const model::PlanarArm& arm, const ControllerOptions& options, const Vec2& x_d,
                                       const model::JointVector<double>& theta_d);
 

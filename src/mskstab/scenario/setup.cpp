@@ -72,7 +72,7 @@ model::ArmModel build_model(const Setup& s) {
   s.validate();
   require(!uses_planar_arm(s),
           "Invalid arm: {}; this analysis takes the paper's two-link six-muscle arm (arm.preset = \"paper\") only so "
-          "far: `mskstab simulate`, `inspect` and `mjcf` take any arm (docs/arms.md).",
+          "far: `mskstab simulate`, `inspect` and `mjcf` take any arm, `roots` any two-joint arm (docs/arms.md).",
           s.arm_mjcf.empty() ? fmt::format("arm.preset = \"{}\"", mskstab::to_string(s.arm_preset))
                              : fmt::format("arm.mjcf = \"{}\"", s.arm_mjcf));
   model::ArmModel m;

@@ -69,12 +69,25 @@ LkMapAnalysis lk_map_analysis(const scenario::Setup& setup, const AnalysisOption
 
 RootsAnalysis roots_analysis(const scenario::Setup& setup, const AnalysisOptions& o, const StopToken& stop) {
   o.validate();
-  const simulation::Scenario sc = scenario::build_scenario(setup);
   const RootOptions roots = stopping(o.roots, stop);
-  RootsAnalysis a{sc.controller.kind, linearize(sc.model, sc.controller), {}, {}, o.margin_t_max, o.roots};
-  a.clamped_muscles = control::muscles_clamped_at_target(sc.controller);
+  RootsAnalysis a;
+  a.delay_scan_max = o.margin_t_max;
+  a.options = o.roots;
+  std::optional<simulation::Scenario> sc;  // the paper's arm
+  if (scenario::uses_planar_arm(setup)) {  // another arm, of two joints
+    const simulation::ChainScenario cs = scenario::build_chain_scenario(setup);
+    a.kind = cs.controller.kind;
+    a.linearization = from_root([&] { return linearize(cs.arm, cs.controller); });
+    a.clamped_muscles = control::muscles_clamped_at_target(cs.controller);
+    a.linearisation_describes = control::linearisation_describes(cs.controller);
+  } else {
+    sc = scenario::build_scenario(setup);
+    a.kind = sc->controller.kind;
+    a.linearization = linearize(sc->model, sc->controller);
+    a.clamped_muscles = control::muscles_clamped_at_target(sc->controller);
+    a.linearisation_describes = control::linearisation_describes(sc->controller);
+  }
   a.clamp_active_at_target = !a.clamped_muscles.empty();
-  a.linearisation_describes = control::linearisation_describes(sc.controller);
   RootOptions listed = roots;  // the rightmost roots reported: certified as such where N allows
   listed.certify_listed = true;
   a.roots = characteristic_roots(a.linearization, listed);
@@ -94,8 +107,9 @@ RootsAnalysis roots_analysis(const scenario::Setup& setup, const AnalysisOptions
       a.verdict_from_delay_scan = true;
     }
   }
-  if (a.clamp_active_at_target)
-    if (ClampedTarget ct = clamped_target(sc.model, sc.controller, roots, o.margin_t_max); ct.clamp_acts)
+  // The clamped arm's analysis is the paper's arm's only (stability/clamped_target.hpp).
+  if (a.clamp_active_at_target && sc)
+    if (ClampedTarget ct = clamped_target(sc->model, sc->controller, roots, o.margin_t_max); ct.clamp_acts)
       a.clamped_target = std::move(ct);
   return a;
 }

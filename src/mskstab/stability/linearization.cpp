@@ -1,5 +1,7 @@
 #include "mskstab/stability/linearization.hpp"
 
+#include "mskstab/error.hpp"
+
 namespace mskstab::stability {
 
 LinearDelaySystem linearize(const model::ArmModel& m, const control::Controller& c) {
@@ -12,6 +14,22 @@ LinearDelaySystem linearize(const model::ArmModel& m, const control::Controller&
   s.K = P.hessian(c.theta_d);  // K_ff: W(theta) v_d = -grad P, linearised
   s.T = c.delay;
   return with_gains(s, J, c.kp, c.kv);
+}
+
+LinearDelaySystem linearize(const model::PlanarArm& arm, const control::ChainController& c) {
+  require(arm.joints() == 2,
+          "Invalid arm: \"{}\" has {} joints; the certified roots and delay margins take two-joint arms only so far "
+          "(the characteristic function det(s^2 M + s D + K + e^(-sT) (s Bv + Bp)) is written for 2 x 2).",
+          arm.name, arm.joints());
+  const model::Frames<double> f = model::frames(arm.chain, c.theta_d);
+  const model::MusclePathsKinematics<double> k = model::muscle_paths_kinematics(arm.muscles, f);
+  LinearDelaySystem s;
+  s.M = model::mass_matrix(arm.chain, f);
+  s.D = model::damping_matrix(arm.chain);
+  s.K = Mat2::Zero();
+  for (int i = 0; i < arm.muscle_count(); ++i) s.K += c.v_d[i] * k.q_hessian[i];  // K_ff, the Hessian of P (14)
+  s.T = c.delay;
+  return with_gains(s, model::jacobian(arm.chain, f), c.kp, c.kv);
 }
 
 LinearDelaySystem with_gains(const LinearDelaySystem& base, const Mat2& J, const Vec2& kp, const Vec2& kv) {

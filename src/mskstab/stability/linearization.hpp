@@ -19,6 +19,11 @@ struct LinearDelaySystem {
 // The linearisation for a resolved controller (K_ff from its v_d; zero for FB; Bv = Bp = 0 for FF).
 LinearDelaySystem linearize(const model::ArmModel& model, const control::Controller& controller);
 
+// The same for an arm other than the paper's (model/planar_arm.hpp), with the chain's M, D, J and
+// K_ff = sum_i v_d,i d^2 q_i / dtheta^2 at theta_d. The characteristic function of this module is
+// the 2 x 2 one: throws InputError for n != 2 (naming the arm and n).
+LinearDelaySystem linearize(const model::PlanarArm& arm, const control::ChainController& controller);
+
 // The same system with other diagonal gains (the map from gains to Bv, Bp is linear).
 LinearDelaySystem with_gains(const LinearDelaySystem& base, const Mat2& J, const Vec2& kp, const Vec2& kv);
 
