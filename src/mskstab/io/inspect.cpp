@@ -1,7 +1,6 @@
 #include "mskstab/io/inspect.hpp"
 
 #include <Eigen/Eigenvalues>
-#include <Eigen/SVD>
 
 #include "mskstab/io/output.hpp"
 
@@ -57,8 +56,7 @@ nlohmann::json inspect_planar_json(const scenario::Setup& c) {
   model::MuscleVector<double> k_e = model::MuscleVector<double>::Constant(m, ff ? g.gamma : 0.0);
   if (ff && g.k_e && m == 6) k_e = *g.k_e;
   const model::MuscleVector<double> v_d = model::internal_force(k.W, k_e);
-  model::JointMatrix<double> K = model::JointMatrix<double>::Zero(n, n);
-  for (int i = 0; i < m; ++i) K += v_d[i] * k.q_hessian[i];
+  const model::JointMatrix<double> K = model::feedforward_stiffness(arm, theta, v_d);
   nlohmann::json j;
   j["arm"] = {{"name", arm.name}, {"joints", n}, {"muscles", arm.muscle_names}};
   j["theta_d"] = matrix(theta);
@@ -72,12 +70,7 @@ nlohmann::json inspect_planar_json(const scenario::Setup& c) {
   j["M"] = matrix(model::mass_matrix(arm.chain, f));
   j["K_ff"] = matrix(K);
   j["K_ff_eigenvalues"] = matrix(Eigen::SelfAdjointEigenSolver<model::JointMatrix<double>>(K).eigenvalues());
-  if (n > 2) {  // an orthonormal basis N of the null space of J: the last n - 2 right singular vectors
-    const Eigen::JacobiSVD<Eigen::MatrixXd> svd(Eigen::MatrixXd(J), Eigen::ComputeFullV);
-    const Eigen::MatrixXd N = svd.matrixV().rightCols(n - 2);
-    const Eigen::MatrixXd KN = N.transpose() * Eigen::MatrixXd(K) * N;
-    j["K_ff_null_space_eigenvalues"] = matrix(Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(KN).eigenvalues());
-  }
+  if (n > 2) j["K_ff_null_space_eigenvalues"] = matrix(model::null_space_eigenvalues(J, K));
   j["W_singular_value_ratio"] = model::muscle_jacobian_conditioning(k.W);
   j["gains"] = {{"controller", mskstab::to_string(c.controller.kind)}, {"gamma", ff ? g.gamma : 0.0}};
   j["units"] = {{"theta_d", "rad"}, {"x_d", "m"},

@@ -422,11 +422,98 @@ std::string design_section(const study::PaperStudy& st, bool figures) {
   return md;
 }
 
+std::string arm_name(model::ArmPreset p) {
+  return p == model::ArmPreset::Paper ? "paper (as a chain)" : mskstab::to_string(p);
+}
+std::string roots_text(const study::OtherArm& a) {
+  if (!a.roots) return fmt::format("not computed (n = {})", a.joints);
+  return fmt::format("{}, abscissa {}", mskstab::to_string(a.roots->roots.verdict),
+                     num(a.roots->roots.spectral_abscissa, "{:.3g}"));
+}
+std::string margin_text(const study::OtherArm& a) {
+  if (!a.roots) return "-";
+  const stability::DelayMargins& m = a.roots->margins;
+  if (m.delay_margin) return fmt::format("{:.3f}", *m.delay_margin);
+  return m.margin_reason.empty() ? "-" : m.margin_reason;
+}
+
+std::string other_arms_section(const study::PaperStudy& st) {
+  if (st.other_arms.empty()) return {};
+  std::string md = "\n## Other arms\n\n";
+  md += fmt::format(
+      "The study's FB+FF gains and delay (kp = {}, kv = {}, gamma = {}, T = {} s) on each preset of docs/arms.md, "
+      "simulated through the chain's closed loop from x0 to x_d over {} s; the roots and delay margins are "
+      "certified (two-joint arms only); the starts are a coarse grid ({} cm spacing, {} x {}) around x_d, those the "
+      "posture rule reaches, each settled or not within 1 mm by {} s (a coarse count, not the certified maps of "
+      "the regions section).\n\n",
+      st.config.setup.controller.fbff.kp[0], st.config.setup.controller.fbff.kv[0],
+      st.config.setup.controller.fbff.gamma, st.config.setup.controller.delay, study::kOtherArmsHorizon,
+      100 * study::kOtherArmsStartSpacing, 2 * study::kOtherArmsStartsPerSide + 1,
+      2 * study::kOtherArmsStartsPerSide + 1, study::kOtherArmsHorizon);
+  md +=
+      "| arm | n x m | status | t_s(1 mm) [s] | peak tension [N] | sum v_d [N] | min eig K_ff [N m/rad] | K_ff on "
+      "null(J) | roots | delay margin [s] | starts settled |\n|---|---|---|---|---|---|---|---|---|---|---|\n";
+  for (const study::OtherArm& a : st.other_arms)
+    md += fmt::format("| {} | {} x {} | {} | {} | {:.1f} | {:.1f} | {} | {} | {} | {} | {} of {} |\n",
+                      arm_name(a.preset), a.joints, a.muscles, mskstab::to_string(a.outcome.status),
+                      seconds(a.outcome.settling_time_1mm), a.outcome.peak_tension, a.internal_force,
+                      num(a.k_ff_min, "{:.3g}"), a.k_ff_null_space_min ? num(*a.k_ff_null_space_min, "{:.3g}") : "-",
+                      roots_text(a), margin_text(a), a.starts_settled, a.starts);
+  md +=
+      "\nK_ff is the feedforward stiffness (the Hessian of P, (14)) at the target; a negative eigenvalue is a "
+      "direction in which the internal force alone pushes the arm away, which the feedback must hold. On the "
+      "three-link arm the task-space feedback does not see the motion in the null space of J; only K_ff there "
+      "(its column) returns the arm to the target posture.\n";
+  return md;
+}
+
+nlohmann::json other_arms_json(const study::PaperStudy& st) {
+  nlohmann::json out = nlohmann::json::array();
+  for (const study::OtherArm& a : st.other_arms) {
+    nlohmann::json j = outcome_json(a.outcome);
+    j["arm"] = mskstab::to_string(a.preset);
+    j["joints"] = a.joints;
+    j["muscles"] = a.muscles;
+    j["internal_force"] = number(a.internal_force);
+    j["min_v_d"] = number(a.min_v_d);
+    j["k_ff_min_eigenvalue"] = number(a.k_ff_min);
+    j["k_ff_null_space_min_eigenvalue"] =
+        a.k_ff_null_space_min ? number(*a.k_ff_null_space_min) : nlohmann::json(nullptr);
+    j["roots"] = a.roots ? roots_json(*a.roots) : nlohmann::json(nullptr);
+    j["starts"] = a.starts;
+    j["starts_settled"] = a.starts_settled;
+    j["units"]["internal_force"] = "N";
+    j["units"]["min_v_d"] = "N";
+    j["units"]["k_ff_min_eigenvalue"] = "N m/rad";
+    j["units"]["k_ff_null_space_min_eigenvalue"] = "N m/rad";
+    out.push_back(j);
+  }
+  return out;
+}
+
+Csv other_arms_csv(const study::PaperStudy& st) {
+  Csv csv({"arm", "joints", "muscles", "status", "settling_time_1mm [s]", "settling_time_5mm [s]", "peak_tension [N]",
+           "internal_force [N]", "min_v_d [N]", "k_ff_min_eigenvalue [N m/rad]",
+           "k_ff_null_space_min_eigenvalue [N m/rad]", "roots_verdict", "spectral_abscissa [1/s]", "delay_margin [s]",
+           "starts", "starts_settled"});
+  const double nan = std::nan("");
+  auto t = [&](const std::optional<double>& v) { return v ? *v : nan; };
+  for (const study::OtherArm& a : st.other_arms)
+    csv.row(std::vector<CsvCell>{
+        mskstab::to_string(a.preset), static_cast<double>(a.joints), static_cast<double>(a.muscles),
+        mskstab::to_string(a.outcome.status), t(a.outcome.settling_time_1mm), t(a.outcome.settling_time_5mm),
+        a.outcome.peak_tension, a.internal_force, a.min_v_d, a.k_ff_min, t(a.k_ff_null_space_min),
+        a.roots ? mskstab::to_string(a.roots->roots.verdict) : std::string("not computed"),
+        a.roots ? a.roots->roots.spectral_abscissa : nan, a.roots ? t(a.roots->margins.delay_margin) : nan,
+        static_cast<double>(a.starts), static_cast<double>(a.starts_settled)});
+  return csv;
+}
+
 }  // namespace
 
 std::string study_report(const study::PaperStudy& st, bool figures) {
   return outcomes_section(st, figures) + stability_section(st, figures) + regions_section(st, figures) +
-         design_section(st, figures);
+         design_section(st, figures) + other_arms_section(st);
 }
 
 void write_paper_study(const fs::path& dir, const study::PaperStudy& st, const Figures& figures) {
@@ -478,6 +565,11 @@ void write_paper_study(const fs::path& dir, const study::PaperStudy& st, const F
                        {"tune_ipopt", tune_ipopt},
                        {"pareto", write_pareto(d / "pareto", st.pareto, figures)},
                        {"force", write_design_force(d / "force", st.force_design)}};
+  if (!st.other_arms.empty()) {
+    ensure_directory(dir / "other_arms");
+    other_arms_csv(st).write(dir / "other_arms" / "other_arms.csv");
+    summary["other_arms"] = other_arms_json(st);
+  }
   write_json(dir / "summary.json", summary);
   write_text(dir / "report.md", study_report(st, figures.draw && drawn));
 }

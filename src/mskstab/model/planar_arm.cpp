@@ -5,6 +5,7 @@
 
 #include <fmt/format.h>
 #include <fmt/ranges.h>
+#include <Eigen/Eigenvalues>
 #include <Eigen/LU>
 #include <Eigen/SVD>
 
@@ -116,6 +117,23 @@ PlanarArm preset_arm(ArmPreset preset) {
   }
   a.validate();
   return a;
+}
+
+JointMatrix<double> feedforward_stiffness(const PlanarArm& arm, const JointVector<double>& theta,
+                                          const MuscleVector<double>& v) {
+  const MusclePathsKinematics<double> k = muscle_paths_kinematics(arm.muscles, frames(arm.chain, theta));
+  JointMatrix<double> K = JointMatrix<double>::Zero(arm.joints(), arm.joints());
+  for (int i = 0; i < arm.muscle_count(); ++i) K += v[i] * k.q_hessian[i];
+  return K;
+}
+
+Eigen::VectorXd null_space_eigenvalues(const PointJacobian<double>& J, const JointMatrix<double>& K) {
+  const int n = static_cast<int>(J.cols());
+  if (n <= 2) return {};
+  const Eigen::JacobiSVD<Eigen::MatrixXd> svd(Eigen::MatrixXd(J), Eigen::ComputeFullV);
+  const Eigen::MatrixXd N = svd.matrixV().rightCols(n - 2);
+  const Eigen::MatrixXd KN = N.transpose() * Eigen::MatrixXd(K) * N;
+  return Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(KN).eigenvalues();
 }
 
 double muscle_jacobian_conditioning(const MuscleJacobianMatrix<double>& W) {

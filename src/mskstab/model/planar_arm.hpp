@@ -52,6 +52,17 @@ MuscleVector<S> internal_force(const MuscleJacobianMatrix<S>& W, const MuscleVec
   const JointVector<S> Wk = W * k;
   return k - pseudo_inverse_times(W, Wk);
 }
+// K_ff = sum_i v_i d^2 q_i / dtheta^2 at theta: the Hessian of the feedforward potential P (14) for
+// the internal force v, the feedforward stiffness.
+JointMatrix<double> feedforward_stiffness(const PlanarArm& arm, const JointVector<double>& theta,
+                                          const MuscleVector<double>& v);
+
+// The eigenvalues of K on the null space of J (2 x n), ascending: of N^T K N, N an orthonormal basis
+// of the null space (the last n - 2 right singular vectors of J); empty for n = 2. For K = K_ff,
+// the stiffness of the motions that leave the end point in place, which a task-space feedback does
+// not see.
+Eigen::VectorXd null_space_eigenvalues(const PointJacobian<double>& J, const JointMatrix<double>& K);
+
 // The smallest singular value of W over its largest (as muscle_jacobian_conditioning for 2 x 6).
 double muscle_jacobian_conditioning(const MuscleJacobianMatrix<double>& W);
 

@@ -22,12 +22,10 @@ LinearDelaySystem linearize(const model::PlanarArm& arm, const control::ChainCon
           "(the characteristic function det(s^2 M + s D + K + e^(-sT) (s Bv + Bp)) is written for 2 x 2).",
           arm.name, arm.joints());
   const model::Frames<double> f = model::frames(arm.chain, c.theta_d);
-  const model::MusclePathsKinematics<double> k = model::muscle_paths_kinematics(arm.muscles, f);
   LinearDelaySystem s;
   s.M = model::mass_matrix(arm.chain, f);
   s.D = model::damping_matrix(arm.chain);
-  s.K = Mat2::Zero();
-  for (int i = 0; i < arm.muscle_count(); ++i) s.K += c.v_d[i] * k.q_hessian[i];  // K_ff, the Hessian of P (14)
+  s.K = model::feedforward_stiffness(arm, c.theta_d, c.v_d);  // K_ff: W(theta) v_d = -grad P, linearised
   s.T = c.delay;
   return with_gains(s, model::jacobian(arm.chain, f), c.kp, c.kv);
 }

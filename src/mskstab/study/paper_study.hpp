@@ -28,6 +28,23 @@ struct StudyRun {
 
 inline constexpr int kStudyGainPoints = 9;
 
+// The section on other arms (model/planar_arm.hpp): each preset with the study's FB+FF gains and
+// delay on the paper's task, simulated through the chain's closed loop over kOtherArmsHorizon.
+inline constexpr double kOtherArmsHorizon = 5.0;        // [s]
+inline constexpr double kOtherArmsStartSpacing = 0.05;  // the coarse grid of starts around x_d [m]
+inline constexpr int kOtherArmsStartsPerSide = 3;       // (2 k + 1)^2 starts, the target's cell left out
+struct OtherArm {
+  model::ArmPreset preset = model::ArmPreset::Paper;
+  int joints = 0, muscles = 0;
+  simulation::Outcome outcome;                    // from the configured x0
+  double internal_force = 0;                      // sum_i v_d,i at the target [N]
+  double min_v_d = 0;                             // [N]
+  double k_ff_min = 0;                            // smallest eigenvalue of K_ff at the target [N m/rad]
+  std::optional<double> k_ff_null_space_min;      // ... on the null space of J (n > 2)
+  std::optional<stability::RootsAnalysis> roots;  // certified roots and delay margins (n = 2)
+  int starts = 0, starts_settled = 0;             // of the coarse grid: reachable starts, and those settled
+};
+
 struct PaperStudy {
   Config config;
   std::vector<StudyRun> runs;  // FB+FF, FF, FB (Table IV), FB+FF and FB high gain (Table V, reconstructed)
@@ -43,6 +60,8 @@ struct PaperStudy {
   design::TuneResult tune_nlopt, tune_ipopt;
   design::ParetoFront pareto;
   design::ForceDesignResult force_design;
+  // two-link-4, paper (as a chain; left out for the printed muscles), two-link-8, three-link-10
+  std::vector<OtherArm> other_arms;
 };
 
 struct StudyOptions {
