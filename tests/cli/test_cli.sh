@@ -152,6 +152,9 @@ expect_bad "beyond the arm's reach" simulate --set 'arm.preset="three-link-10"' 
 expect_bad "cannot be read"    simulate --set 'arm.mjcf="/nonexistent.xml"'
 expect_bad "give one of them"  simulate --set 'arm.mjcf="/nonexistent.xml"' --set 'arm.preset="two-link-4"'
 expect_bad "--theta and --x"   inspect --set 'arm.preset="two-link-4"' --theta 0.1,0.2
+expect_bad "scenario.branch"   simulate --set 'scenario.posture=[0,1]'
+expect_bad "6 entries"         inspect --set 'arm.preset="two-link-4"' --set 'controller.fbff.k_e=[1,1,1,1,1,1]'
+expect_bad "at least two"      simulate --config "$src/tests/cli/one_link.toml"
 # A file-size limit (ulimit -f, like a full disk): the write fails with a message, exit 2, nothing left.
 ( ulimit -f 100; "$bin" simulate --no-figures --set scenario.t_final=100 --set solver.sample=0.001 \
     --out "$tmp/big" >/dev/null 2>"$tmp/stderr" ); rc=$?

@@ -85,7 +85,8 @@ TEST(Linearization, ThePaperArmAsAChainLinearisesAsThePaperArm) {
   const RootsAnalysis r = roots_analysis(setup, AnalysisOptions{});
   EXPECT_EQ(r.roots.verdict, Verdict::Stable);
   setup.arm_preset = model::ArmPreset::ThreeLinkTen;
-  test::ExpectInputError([&] { roots_analysis(setup, AnalysisOptions{}); }, {"three-link-10", "3 joints"});
+  test::ExpectInputError([&] { roots_analysis(setup, AnalysisOptions{}); },
+                         {"arm.preset = \"three-link-10\"", "3 joints"});
 }
 
 }  // namespace

@@ -58,6 +58,7 @@ TEST(PaperStudy, SmallStudyComposesTheAnalyses) {
     EXPECT_EQ(a.k_ff_null_space_min.has_value(), a.joints == 3) << mskstab::to_string(a.preset);
     EXPECT_GT(a.starts, 0);
     EXPECT_GT(a.min_v_d, 0);
+    EXPECT_TRUE(a.not_run.empty()) << a.not_run;
   }
   EXPECT_EQ(st.other_arms[3].joints, 3);
   EXPECT_EQ(st.other_arms[3].muscles, 10);

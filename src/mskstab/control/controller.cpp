@@ -58,6 +58,26 @@ Controller make_controller(const model::ArmModel& model, const ControllerOptions
   return c;
 }
 
+model::MuscleVector<double> chain_feedforward_vector(const model::PlanarArm& arm, ControllerKind kind, const Gains& g) {
+  const int m = arm.muscle_count();
+  if (!has_feedforward(kind)) return model::MuscleVector<double>::Zero(m);
+  if (!g.k_e) return model::MuscleVector<double>::Constant(m, g.gamma);  // (13)
+  require_field(m == 6, mskstab::to_string(kind) + ".k_e",
+                " has 6 entries and the arm \"{}\" has {} muscles; give gamma instead (a k_e of any length is not "
+                "configurable yet).",
+                arm.name, m);
+  return *g.k_e;
+}
+
+void require_full_rank(const model::PlanarArm& arm, const model::MuscleJacobianMatrix<double>& W,
+                       const model::JointVector<double>& theta) {
+  const double cond = model::muscle_jacobian_conditioning(W);
+  require(cond > 1e-8,
+          "Invalid arm: \"{}\" has W of rank < {} at the target posture theta_d = [{:.6g}] rad (singular-value ratio "
+          "{:.3g}); W must have full row rank there: change the muscles or scenario.x_d.",
+          arm.name, arm.joints(), fmt::join(theta, ", "), cond);
+}
+
 ChainController make_chain_controller(const model::PlanarArm& arm, const ControllerOptions& o, const Vec2& x_d,
                                       const model::JointVector<double>& theta_d) {
   o.validate();
@@ -75,11 +95,7 @@ ChainController make_chain_controller(const model::PlanarArm& arm, const Control
   model::MuscleVector<double> q;
   model::MuscleJacobianMatrix<double> Wd;
   model::muscle_lengths(arm.muscles, f, q, Wd);
-  const double cond = model::muscle_jacobian_conditioning(Wd);
-  require(cond > 1e-8,
-          "Invalid arm: \"{}\" has W of rank < {} at the target posture theta_d = [{:.6g}] rad (singular-value ratio "
-          "{:.3g}); W must have full row rank there: change the muscles or scenario.x_d.",
-          arm.name, arm.joints(), fmt::join(theta_d, ", "), cond);
+  require_full_rank(arm, Wd, theta_d);
   const Gains& g = o.gains();
   if (has_feedback(o.kind)) {
     c.kp = g.kp;
@@ -87,15 +103,7 @@ ChainController make_chain_controller(const model::PlanarArm& arm, const Control
   }
   if (has_feedforward(o.kind)) {
     const std::string field = mskstab::to_string(o.kind) + (g.k_e ? ".k_e" : ".gamma");
-    model::MuscleVector<double> k = model::MuscleVector<double>::Constant(m, g.gamma);  // (13)
-    if (g.k_e) {
-      require_field(m == 6, field,
-                    " has 6 entries and the arm \"{}\" has {} muscles; give gamma instead (a k_e of any length is "
-                    "not configurable yet).",
-                    arm.name, m);
-      k = *g.k_e;
-    }
-    c.v_d = model::internal_force(Wd, k);  // (12)
+    c.v_d = model::internal_force(Wd, chain_feedforward_vector(arm, o.kind, g));  // (12)
     for (int i = 0; i < m; ++i)
       require_field(c.v_d[i] > 0, field,
                     " gives v_d[{}] = {:.6g} N ({}) at the target; the internal force v_d must be > 0 in every muscle "

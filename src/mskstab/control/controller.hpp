@@ -226,11 +226,18 @@ struct ChainController {
   bool feedback() const { return has_feedback(kind); }
 };
 
-// Resolves the options on `arm` at target x_d reached in posture theta_d. The gains' k_e, when
-// given, must have one entry per muscle (`field` names where the options sit, for the messages).
-// Throws InputError when W loses rank at theta_d or a feedforward v_d is not positive.
 std::string linearisation_describes(const ChainController& c);
 
+// The feedforward vector k_e of (12) on `arm`: gamma [1..1] (13), or the gains' k_e, which must have
+// one entry per muscle (throws InputError naming the key otherwise); zero without feedforward.
+model::MuscleVector<double> chain_feedforward_vector(const model::PlanarArm& arm, ControllerKind kind,
+                                                     const Gains& gains);
+// Throws InputError unless W (at theta) has full row rank n (singular-value ratio above 1e-8).
+void require_full_rank(const model::PlanarArm& arm, const model::MuscleJacobianMatrix<double>& W,
+                       const model::JointVector<double>& theta);
+
+// Resolves the options on `arm` at target x_d reached in posture theta_d. Throws InputError when W
+// loses rank at theta_d or a feedforward v_d is not positive in every muscle.
 ChainController make_chain_controller(const model::PlanarArm& arm, const ControllerOptions& options, const Vec2& x_d,
                                       const model::JointVector<double>& theta_d);
 

@@ -2,6 +2,7 @@
 
 #include <Eigen/Eigenvalues>
 
+#include "mskstab/error.hpp"
 #include "mskstab/io/output.hpp"
 
 namespace mskstab::io {
@@ -46,15 +47,17 @@ nlohmann::json inspect_json(const scenario::Setup& c, const std::optional<Vec2>&
 
 nlohmann::json inspect_planar_json(const scenario::Setup& c) {
   const model::PlanarArm arm = scenario::build_planar_arm(c);
-  const int n = arm.joints(), m = arm.muscle_count();
+  const int n = arm.joints();
   const model::JointVector<double> theta = scenario::planar_posture(c, arm, c.scenario.x_d, "scenario.x_d");
   const model::Frames<double> f = model::frames(arm.chain, theta);
   const model::MusclePathsKinematics<double> k = model::muscle_paths_kinematics(arm.muscles, f);
   const model::PointJacobian<double> J = model::jacobian(arm.chain, f);
   const bool ff = control::has_feedforward(c.controller.kind);
   const control::Gains& g = c.controller.gains();
-  model::MuscleVector<double> k_e = model::MuscleVector<double>::Constant(m, ff ? g.gamma : 0.0);
-  if (ff && g.k_e && m == 6) k_e = *g.k_e;
+  from_root([&] { within("controller", [&] { control::require_full_rank(arm, k.W, theta); }); });
+  const model::MuscleVector<double> k_e = from_root([&] {
+    return within("controller", [&] { return control::chain_feedforward_vector(arm, c.controller.kind, g); });
+  });
   const model::MuscleVector<double> v_d = model::internal_force(k.W, k_e);
   const model::JointMatrix<double> K = model::feedforward_stiffness(arm, theta, v_d);
   nlohmann::json j;

@@ -454,11 +454,14 @@ std::string other_arms_section(const study::PaperStudy& st) {
       "| arm | n x m | status | t_s(1 mm) [s] | peak tension [N] | sum v_d [N] | min eig K_ff [N m/rad] | K_ff on "
       "null(J) | roots | delay margin [s] | starts settled |\n|---|---|---|---|---|---|---|---|---|---|---|\n";
   for (const study::OtherArm& a : st.other_arms)
-    md += fmt::format("| {} | {} x {} | {} | {} | {:.1f} | {:.1f} | {} | {} | {} | {} | {} of {} |\n",
-                      arm_name(a.preset), a.joints, a.muscles, mskstab::to_string(a.outcome.status),
-                      seconds(a.outcome.settling_time_1mm), a.outcome.peak_tension, a.internal_force,
-                      num(a.k_ff_min, "{:.3g}"), a.k_ff_null_space_min ? num(*a.k_ff_null_space_min, "{:.3g}") : "-",
-                      roots_text(a), margin_text(a), a.starts_settled, a.starts);
+    if (!a.not_run.empty())
+      md += fmt::format("| {} | not run: {} | | | | | | | | | |\n", arm_name(a.preset), a.not_run);
+    else
+      md += fmt::format("| {} | {} x {} | {} | {} | {:.1f} | {:.1f} | {} | {} | {} | {} | {} of {} |\n",
+                        arm_name(a.preset), a.joints, a.muscles, mskstab::to_string(a.outcome.status),
+                        seconds(a.outcome.settling_time_1mm), a.outcome.peak_tension, a.internal_force,
+                        num(a.k_ff_min, "{:.3g}"), a.k_ff_null_space_min ? num(*a.k_ff_null_space_min, "{:.3g}") : "-",
+                        roots_text(a), margin_text(a), a.starts_settled, a.starts);
   md +=
       "\nK_ff is the feedforward stiffness (the Hessian of P, (14)) at the target; a negative eigenvalue is a "
       "direction in which the internal force alone pushes the arm away, which the feedback must hold. On the "
@@ -470,6 +473,10 @@ std::string other_arms_section(const study::PaperStudy& st) {
 nlohmann::json other_arms_json(const study::PaperStudy& st) {
   nlohmann::json out = nlohmann::json::array();
   for (const study::OtherArm& a : st.other_arms) {
+    if (!a.not_run.empty()) {
+      out.push_back({{"arm", mskstab::to_string(a.preset)}, {"not_run", a.not_run}});
+      continue;
+    }
     nlohmann::json j = outcome_json(a.outcome);
     j["arm"] = mskstab::to_string(a.preset);
     j["joints"] = a.joints;
@@ -498,7 +505,8 @@ Csv other_arms_csv(const study::PaperStudy& st) {
            "starts", "starts_settled"});
   const double nan = std::nan("");
   auto t = [&](const std::optional<double>& v) { return v ? *v : nan; };
-  for (const study::OtherArm& a : st.other_arms)
+  for (const study::OtherArm& a : st.other_arms) {
+    if (!a.not_run.empty()) continue;  // in report.md and summary.json, with the reason
     csv.row(std::vector<CsvCell>{
         mskstab::to_string(a.preset), static_cast<double>(a.joints), static_cast<double>(a.muscles),
         mskstab::to_string(a.outcome.status), t(a.outcome.settling_time_1mm), t(a.outcome.settling_time_5mm),
@@ -506,6 +514,7 @@ Csv other_arms_csv(const study::PaperStudy& st) {
         a.roots ? mskstab::to_string(a.roots->roots.verdict) : std::string("not computed"),
         a.roots ? a.roots->roots.spectral_abscissa : nan, a.roots ? t(a.roots->margins.delay_margin) : nan,
         static_cast<double>(a.starts), static_cast<double>(a.starts_settled)});
+  }
   return csv;
 }
 

@@ -17,6 +17,8 @@ namespace mskstab::model {
 
 void PlanarArm::validate() const {
   model::validate(chain, muscles);
+  require_field(joints() >= 2, "links",
+                " has {} link; an arm that reaches a point of the plane needs at least two (J is 2 x n).", joints());
   require_field(muscle_names.size() == muscles.size(), "muscle_names", " has {} names for {} muscles.",
                 muscle_names.size(), muscles.size());
   require_field(posture.size() == std::size_t(joints()), "posture", " has {} angles for {} joints.", posture.size(),
@@ -143,9 +145,11 @@ double muscle_jacobian_conditioning(const MuscleJacobianMatrix<double>& W) {
 
 JointVector<double> reaching_posture(const PlanarArm& arm, const Vec2& x, const JointVector<double>& reference,
                                      const std::string& field) {
-  double reach = 0;
-  for (const Link& l : arm.chain.links) reach += l.length;
-  if (arm.chain.end_point.body >= 0) reach += arm.chain.end_point.point.norm();
+  // The end point is the last link's tip, or a configured point r on the last link: the reach is
+  // L_1 + ... + L_n, or L_1 + ... + L_{n-1} + |r|.
+  const BodyPoint e = arm.chain.effector();
+  double reach = e.point.norm();
+  for (int i = 0; i + 1 < arm.joints(); ++i) reach += arm.chain.links[i].length;
   require_field(std::isfinite(x[0]) && std::isfinite(x[1]) && x.norm() < reach, field,
                 " = ({}, {}) m lies {:.4g} m from the shoulder, beyond the arm's reach of {:.4g} m.", x[0], x[1],
                 x.norm(), reach);

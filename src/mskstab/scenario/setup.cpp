@@ -51,12 +51,16 @@ void Setup::validate() const {
         "Invalid muscles: muscles.arrangement = \"custom\" needs exactly six [[muscles.custom]] entries (found {}).",
         muscles.custom.size());
     within("solver", [&] { solver.validate(controller.delay); });
+    require(!scenario.posture || uses_planar_arm(*this),
+            "Invalid scenario: scenario.posture is the reference posture of an arm other than the paper's (arm.preset, "
+            "arm.mjcf); the paper's arm takes scenario.branch.");
     require_bounded_run(*this);
   });
 }
 
 namespace {
 Vec2 end_angles(const Setup& s, const Vec2& x, const std::string& key) {
+  require_paper_arm(s);
   return from_root([&] { return model::inverse_kinematics(s.arm, x, s.scenario.branch, key); });
 }
 }  // namespace
@@ -68,13 +72,21 @@ Setup paper_setup() { return Setup{}; }
 
 bool uses_planar_arm(const Setup& s) { return s.arm_preset != model::ArmPreset::Paper || !s.arm_mjcf.empty(); }
 
-model::ArmModel build_model(const Setup& s) {
-  s.validate();
+std::string arm_key(const Setup& s) {
+  return s.arm_mjcf.empty() ? fmt::format("arm.preset = \"{}\"", mskstab::to_string(s.arm_preset))
+                            : fmt::format("arm.mjcf = \"{}\"", s.arm_mjcf);
+}
+
+void require_paper_arm(const Setup& s) {
   require(!uses_planar_arm(s),
           "Invalid arm: {}; this analysis takes the paper's two-link six-muscle arm (arm.preset = \"paper\") only so "
           "far: `mskstab simulate`, `inspect` and `mjcf` take any arm, `roots` any two-joint arm (docs/arms.md).",
-          s.arm_mjcf.empty() ? fmt::format("arm.preset = \"{}\"", mskstab::to_string(s.arm_preset))
-                             : fmt::format("arm.mjcf = \"{}\"", s.arm_mjcf));
+          arm_key(s));
+}
+
+model::ArmModel build_model(const Setup& s) {
+  s.validate();
+  require_paper_arm(s);
   model::ArmModel m;
   m.arm = s.arm;
   switch (s.muscles.arrangement) {
@@ -122,7 +134,16 @@ model::JointVector<double> planar_posture(const Setup& s, const model::PlanarArm
     for (int i = 0; i < n; ++i)
       reference[i] = (i > 0 && s.scenario.branch == model::Branch::Down ? -1 : 1) * arm.posture[i];
   }
-  return from_root([&] { return model::reaching_posture(arm, x, reference, key); });
+  const model::JointVector<double> theta = from_root([&] { return model::reaching_posture(arm, x, reference, key); });
+  // Two joints: the branch is the elbow's sign, which Newton's iteration may cross near full extension.
+  if (n == 2 && !s.scenario.posture) {
+    const bool up = s.scenario.branch == model::Branch::Up;
+    require_field(up ? theta[1] > 0 : theta[1] < 0, key,
+                  " = ({}, {}) m is reached with theta2 = {:.6g} rad, on the other elbow branch than scenario.branch = "
+                  "\"{}\"; move it or give scenario.posture.",
+                  x[0], x[1], theta[1], mskstab::to_string(s.scenario.branch));
+  }
+  return theta;
 }
 
 simulation::ChainScenario build_chain_scenario(const Setup& s) {

@@ -31,6 +31,7 @@ LkMapAnalysis lk_map_analysis(const scenario::Setup& setup, const AnalysisOption
           "which it has not: use fbff or fb.",
           mskstab::to_string(setup.controller.kind));
   require_lk_delay(setup);
+  scenario::require_paper_arm(setup);
   require_grid(setup.arm, o.grid_spacing, "grid_spacing", kLkMapBytesPerCell);
   const model::ArmModel m = scenario::build_model(setup);
   const control::Gains& g = setup.controller.feedback_gains();
@@ -76,6 +77,9 @@ RootsAnalysis roots_analysis(const scenario::Setup& setup, const AnalysisOptions
   std::optional<simulation::Scenario> sc;  // the paper's arm
   if (scenario::uses_planar_arm(setup)) {  // another arm, of two joints
     const simulation::ChainScenario cs = scenario::build_chain_scenario(setup);
+    require(cs.arm.joints() == 2,
+            "Invalid arm: {} has {} joints; the certified roots and delay margins take two-joint arms only so far.",
+            scenario::arm_key(setup), cs.arm.joints());
     a.kind = cs.controller.kind;
     a.linearization = from_root([&] { return linearize(cs.arm, cs.controller); });
     a.clamped_muscles = control::muscles_clamped_at_target(cs.controller);
@@ -116,6 +120,7 @@ RootsAnalysis roots_analysis(const scenario::Setup& setup, const AnalysisOptions
 
 ChartAnalysis chart_analysis(const scenario::Setup& setup, const AnalysisOptions& o, const sweep::SweepOptions& s) {
   o.validate();
+  scenario::require_paper_arm(setup);
   require_grid(setup.arm, o.grid_spacing, "grid_spacing", kLkMapBytesPerCell);
   using control::ControllerKind;
   const auto variant = [&](ControllerKind kind) { return scenario::Setup(setup).set_controller(kind); };

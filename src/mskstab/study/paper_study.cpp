@@ -25,6 +25,8 @@ scenario::Setup other_arm_setup(const scenario::Setup& base, model::ArmPreset pr
   setup.arm_mjcf.clear();
   setup.imported_arm.reset();
   setup.scenario.t_final = kOtherArmsHorizon;
+  setup.scenario.posture.reset();     // each arm's own
+  setup.controller.fbff.k_e.reset();  // six entries: k_e = gamma [1..1] on every arm
   return setup;
 }
 
@@ -38,39 +40,43 @@ std::vector<model::ArmPreset> other_arm_presets(const scenario::Setup& base) {
   return out;
 }
 
+// A configuration the paper's arm takes may not suit another arm (its target out of reach, v_d <= 0
+// there): that arm is then "not run", with the reason, and the study goes on.
 OtherArm other_arm(const scenario::Setup& base, model::ArmPreset preset, const stability::AnalysisOptions& analysis,
                    const StopToken& stop) {
   const scenario::Setup setup = other_arm_setup(base, preset);
   OtherArm a;
   a.preset = preset;
-  const simulation::ChainScenario sc = scenario::build_chain_scenario(setup);
-  a.joints = sc.arm.joints();
-  a.muscles = sc.arm.muscle_count();
-  simulation::ChainSimulator sim;
-  a.outcome = sim.run(sc, stop);
-  a.internal_force = sc.controller.v_d.sum();
-  a.min_v_d = sc.controller.v_d.minCoeff();
-  const model::JointMatrix<double> K = model::feedforward_stiffness(sc.arm, sc.controller.theta_d, sc.controller.v_d);
-  a.k_ff_min = Eigen::SelfAdjointEigenSolver<model::JointMatrix<double>>(K).eigenvalues()[0];
-  if (a.joints > 2) {
-    const model::Frames<double> f = model::frames(sc.arm.chain, sc.controller.theta_d);
-    a.k_ff_null_space_min = model::null_space_eigenvalues(model::jacobian(sc.arm.chain, f), K)[0];
-  } else {
-    a.roots = stability::roots_analysis(setup, analysis, stop);
-  }
-  // The coarse grid of starts: each reachable one (the posture rule finds it) simulated.
-  const int k = kOtherArmsStartsPerSide;
-  for (int i = -k; i <= k; ++i)
-    for (int j = -k; j <= k; ++j) {
-      if (i == 0 && j == 0) continue;
-      simulation::ChainScenario from = sc;
-      from.x0 = setup.scenario.x_d + kOtherArmsStartSpacing * Vec2(i, j);
-      try {
-        from.theta0 = scenario::planar_posture(setup, sc.arm, from.x0, "start");
-      } catch (const InputError&) { continue; }
-      ++a.starts;
-      if (sim.run(from, stop).status == simulation::Status::Settled) ++a.starts_settled;
+  try {
+    const simulation::ChainScenario sc = scenario::build_chain_scenario(setup);
+    a.joints = sc.arm.joints();
+    a.muscles = sc.arm.muscle_count();
+    simulation::ChainSimulator sim;
+    a.outcome = sim.run(sc, stop);
+    a.internal_force = sc.controller.v_d.sum();
+    a.min_v_d = sc.controller.v_d.minCoeff();
+    const model::JointMatrix<double> K = model::feedforward_stiffness(sc.arm, sc.controller.theta_d, sc.controller.v_d);
+    a.k_ff_min = Eigen::SelfAdjointEigenSolver<model::JointMatrix<double>>(K).eigenvalues()[0];
+    if (a.joints > 2) {
+      const model::Frames<double> f = model::frames(sc.arm.chain, sc.controller.theta_d);
+      a.k_ff_null_space_min = model::null_space_eigenvalues(model::jacobian(sc.arm.chain, f), K)[0];
+    } else {
+      a.roots = stability::roots_analysis(setup, analysis, stop);
     }
+    // The coarse grid of starts: each reachable one (the posture rule finds it) simulated.
+    const int k = kOtherArmsStartsPerSide;
+    for (int i = -k; i <= k; ++i)
+      for (int j = -k; j <= k; ++j) {
+        if (i == 0 && j == 0) continue;
+        simulation::ChainScenario from = sc;
+        from.x0 = setup.scenario.x_d + kOtherArmsStartSpacing * Vec2(i, j);
+        try {
+          from.theta0 = scenario::planar_posture(setup, sc.arm, from.x0, "start");
+        } catch (const InputError&) { continue; }
+        ++a.starts;
+        if (sim.run(from, stop).status == simulation::Status::Settled) ++a.starts_settled;
+      }
+  } catch (const InputError& e) { a.not_run = e.what(); }
   return a;
 }
 
@@ -111,8 +117,6 @@ PaperStudy run_paper_study(const Config& base, const StudyOptions& options) {
   // Everything that can be checked is checked before any work.
   for (StudyRun& r : st.runs) r.scenario = scenario::build_scenario(r.config.setup);
   stability::require_lk_delay(base.setup);
-  for (model::ArmPreset p : other_arm_presets(base.setup))  // the target and start on every arm
-    scenario::build_chain_scenario(other_arm_setup(base.setup, p));
   // Each section's errors name its keys (within), as the commands' do.
   within("design", [&] { design::design_scenarios(base.setup, base.design); });
   within("force_design", [&] { design::force_design_thetas(base.setup, base.force_design); });

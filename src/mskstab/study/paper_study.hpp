@@ -43,6 +43,7 @@ struct OtherArm {
   std::optional<double> k_ff_null_space_min;      // ... on the null space of J (n > 2)
   std::optional<stability::RootsAnalysis> roots;  // certified roots and delay margins (n = 2)
   int starts = 0, starts_settled = 0;             // of the coarse grid: reachable starts, and those settled
+  std::string not_run;  // why the arm was not run (its InputError: the study's target out of its reach, ...)
 };
 
 struct PaperStudy {
