@@ -465,8 +465,8 @@ std::string other_arms_section(const study::PaperStudy& st) {
   md +=
       "\nK_ff is the feedforward stiffness (the Hessian of P, (14)) at the target; a negative eigenvalue is a "
       "direction in which the internal force alone pushes the arm away, which the feedback must hold. On the "
-      "three-link arm the task-space feedback does not see the motion in the null space of J; only K_ff there "
-      "(its column) returns the arm to the target posture.\n";
+      "three-link arm the task-space feedback does not see the motion in the null space of J; only K_ff restricted "
+      "to that null space (its column) returns the arm to its target posture.\n";
   return md;
 }
 
