@@ -102,10 +102,10 @@ void BM_ArmDynamicsOnly(benchmark::State& state) {
 }
 BENCHMARK(BM_ArmDynamicsOnly);
 
-// One paper-scenario FB+FF simulation (t_f = 2.5 s), warm workspace.
-void simulate(benchmark::State& state, const Change& solver) {
-  const simulation::Scenario s = paper(solver);
-  simulation::Simulator sim;
+// Runs of one scenario by one simulator, warm workspace.
+template <class Simulator, class Scenario>
+void run_repeatedly(benchmark::State& state, const Scenario& s) {
+  Simulator sim;
   std::size_t rhs = 0;
   for (auto _ : state) {
     const auto o = sim.run(s);
@@ -113,6 +113,10 @@ void simulate(benchmark::State& state, const Change& solver) {
     benchmark::DoNotOptimize(o.peak_tension);
   }
   state.counters["rhs_calls"] = static_cast<double>(rhs);
+}
+// One paper-scenario FB+FF simulation (t_f = 2.5 s).
+void simulate(benchmark::State& state, const Change& solver) {
+  run_repeatedly<simulation::Simulator>(state, paper(solver));
 }
 // clang-format off
 BENCHMARK_CAPTURE(simulate, fbff_rk4_5ms, rk4(0.005))->Unit(benchmark::kMicrosecond);
@@ -146,15 +150,7 @@ void chain_right_hand_side(benchmark::State& state, model::ArmPreset p) {
   }
 }
 void chain_simulate(benchmark::State& state, model::ArmPreset p) {
-  const simulation::ChainScenario s = preset_scenario(p);
-  simulation::ChainSimulator sim;
-  std::size_t rhs = 0;
-  for (auto _ : state) {
-    const auto o = sim.run(s);
-    rhs = o.stats.rhs_calls;
-    benchmark::DoNotOptimize(o.peak_tension);
-  }
-  state.counters["rhs_calls"] = static_cast<double>(rhs);
+  run_repeatedly<simulation::ChainSimulator>(state, preset_scenario(p));
 }
 // clang-format off
 BENCHMARK_CAPTURE(chain_right_hand_side, paper, model::ArmPreset::Paper);

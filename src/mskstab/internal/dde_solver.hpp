@@ -58,6 +58,18 @@ inline void make_breakpoints(double t0, double tf, double delay, std::span<const
   out.back() = tf;
 }
 
+// A delayed run's solver options and breakpoints on (0, tf]: steps at most T long (so that each
+// stage's delayed time lies in the stored history), the multiples kT that matter to the method (every
+// one for RK4, k <= kDopri5Multiples for dopri5) and the system's `extra` ones (camera frames).
+inline DdeOptions delayed_run(const DdeOptions& options, double tf, double delay, std::span<const double> extra,
+                              std::vector<double>& breakpoints) {
+  DdeOptions dde = options;
+  if (delay > 0) dde.max_step = delay;
+  make_breakpoints(0.0, tf, delay, extra, breakpoints,
+                   dde.method == Method::Dopri5 ? kDopri5Multiples : std::numeric_limits<int>::max());
+  return dde;
+}
+
 namespace detail {
 
 // The 4th-order step-size rule shared by the controller's rejections and the interpolation check:

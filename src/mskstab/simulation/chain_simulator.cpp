@@ -158,10 +158,7 @@ Outcome ChainSimulator::run(const ChainScenario& s, const StopToken& stop) {
   const control::ChainController& c = s.controller;
   const int n = s.arm.joints();
   internal::camera_frames(c.feedback() ? c.camera_rate : 0.0, c.delay, s.t_final, w.frames);
-  DdeOptions dde = static_cast<const DdeOptions&>(s.options);
-  if (c.delay > 0) dde.max_step = c.delay;
-  make_breakpoints(0.0, s.t_final, c.delay, w.frames, w.breakpoints,
-                   dde.method == Method::Dopri5 ? kDopri5Multiples : std::numeric_limits<int>::max());
+  const DdeOptions dde = delayed_run(s.options, s.t_final, c.delay, w.frames, w.breakpoints);
   w.records.clear();
   ChainLoop loop(s, history_, w.records);
   Outcome out;

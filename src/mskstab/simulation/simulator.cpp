@@ -41,12 +41,9 @@ DdeOptions prepare_run(const Scenario& s, ClosedLoop& loop, std::vector<double>&
                        std::vector<double>& breakpoints) {
   const control::Controller& c = s.controller;
   camera_frames(c.feedback() ? c.camera_rate : 0.0, c.delay, s.t_final, frames);
-  DdeOptions dde = static_cast<const DdeOptions&>(s.options);  // the integrator's part
-  if (c.delay > 0) dde.max_step = c.delay;
+  const DdeOptions dde = delayed_run(s.options, s.t_final, c.delay, frames, breakpoints);  // the integrator's part
   if (dde.method == Method::Dopri5) loop.check_feedback_interpolant(dde.abs_tol, dde.rel_tol);
   loop.feedback_needed_until(s.t_final - c.delay);  // the delayed time of the last stage, t_final - T
-  make_breakpoints(0.0, s.t_final, c.delay, frames, breakpoints,
-                   dde.method == Method::Dopri5 ? kDopri5Multiples : std::numeric_limits<int>::max());
   return dde;
 }
 
