@@ -153,6 +153,9 @@ expect_bad "cannot be read"    simulate --set 'arm.mjcf="/nonexistent.xml"'
 expect_bad "give one of them"  simulate --set 'arm.mjcf="/nonexistent.xml"' --set 'arm.preset="two-link-4"'
 expect_bad "--theta and --x"   inspect --set 'arm.preset="two-link-4"' --theta 0.1,0.2
 expect_bad "scenario.branch"   simulate --set 'scenario.posture=[0,1]'
+"$bin" inspect --set 'arm.preset="two-link-4"' --set arm.m1=2 >/dev/null 2>"$tmp/stderr"
+grep -q 'keys of the paper.s arm (arm.m1) do not apply' "$tmp/stderr" ||
+  { echo "FAIL: no warning for arm.m1 under arm.preset"; cat "$tmp/stderr"; fail=1; }
 expect_bad "6 entries"         inspect --set 'arm.preset="two-link-4"' --set 'controller.fbff.k_e=[1,1,1,1,1,1]'
 expect_bad "at least two"      simulate --config "$src/tests/cli/one_link.toml"
 # A file-size limit (ulimit -f, like a full disk): the write fails with a message, exit 2, nothing left.

@@ -10,6 +10,7 @@
 #include <sstream>
 #include <utility>
 
+#include <fmt/ranges.h>
 #include <toml++/toml.h>
 #include <nlohmann/json.hpp>
 
@@ -803,6 +804,16 @@ Config from_table(toml::table& root, const std::vector<std::string>& overrides, 
   model::ArmParameters& arm = c.setup.arm;
   if (!present.count("arm.lc1") && arm.L1 != defaults.L1) arm.lc1 = arm.L1 / 2;
   if (!present.count("arm.lc2") && arm.L2 != defaults.L2) arm.lc2 = arm.L2 / 2;
+  // The keys of the paper's arm do not apply to another (arm.preset, arm.mjcf): say so, once.
+  if (scenario::uses_planar_arm(c.setup)) {
+    std::vector<std::string> unused;
+    for (const std::string& k : present)
+      if ((k.rfind("arm.", 0) == 0 && k != "arm.preset" && k != "arm.mjcf") || k.rfind("muscles.", 0) == 0)
+        unused.push_back(k);
+    if (!unused.empty())
+      once(fmt::format("{}: the keys of the paper's arm ({}) do not apply to this arm and are ignored.",
+                       scenario::arm_key(c.setup), fmt::join(unused, ", ")));
+  }
   c.validate();
   return c;
 }
