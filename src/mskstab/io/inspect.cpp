@@ -50,23 +50,25 @@ nlohmann::json inspect_planar_json(const scenario::Setup& c) {
   const int n = arm.joints();
   const model::JointVector<double> theta = scenario::planar_posture(c, arm, c.scenario.x_d, "scenario.x_d");
   const model::Frames<double> f = model::frames(arm.chain, theta);
-  const model::MusclePathsKinematics<double> k = model::muscle_paths_kinematics(arm.muscles, f);
+  model::MuscleVector<double> q_d;
+  model::MuscleJacobianMatrix<double> W;
+  model::muscle_lengths(arm.muscles, f, q_d, W);  // the Hessians come with feedforward_stiffness
   const model::PointJacobian<double> J = model::jacobian(arm.chain, f);
   const bool ff = control::has_feedforward(c.controller.kind);
   const control::Gains& g = c.controller.gains();
-  from_root([&] { within("controller", [&] { control::require_full_rank(arm, k.W, theta); }); });
+  from_root([&] { within("controller", [&] { control::require_full_rank(arm, W, theta); }); });
   const model::MuscleVector<double> k_e = from_root([&] {
     return within("controller", [&] { return control::chain_feedforward_vector(arm, c.controller.kind, g); });
   });
-  const model::MuscleVector<double> v_d = model::internal_force(k.W, k_e);
+  const model::MuscleVector<double> v_d = model::internal_force(W, k_e);
   const model::JointMatrix<double> K = model::feedforward_stiffness(arm, theta, v_d);
   nlohmann::json j;
   j["arm"] = {{"name", arm.name}, {"joints", n}, {"muscles", arm.muscle_names}};
   j["theta_d"] = matrix(theta);
   j["x_d"] = matrix(model::end_point(arm.chain, f));
   j["J"] = matrix(J);
-  j["W"] = matrix(k.W);
-  j["q_d"] = matrix(k.q);
+  j["W"] = matrix(W);
+  j["q_d"] = matrix(q_d);
   j["k_e"] = matrix(k_e);
   j["v_d"] = matrix(v_d);
   j["v_d_positive"] = (v_d.array() > 0).all();
@@ -74,7 +76,7 @@ nlohmann::json inspect_planar_json(const scenario::Setup& c) {
   j["K_ff"] = matrix(K);
   j["K_ff_eigenvalues"] = matrix(Eigen::SelfAdjointEigenSolver<model::JointMatrix<double>>(K).eigenvalues());
   if (n > 2) j["K_ff_null_space_eigenvalues"] = matrix(model::null_space_eigenvalues(J, K));
-  j["W_singular_value_ratio"] = model::muscle_jacobian_conditioning(k.W);
+  j["W_singular_value_ratio"] = model::muscle_jacobian_conditioning(W);
   j["gains"] = {{"controller", mskstab::to_string(c.controller.kind)}, {"gamma", ff ? g.gamma : 0.0}};
   j["units"] = {{"theta_d", "rad"}, {"x_d", "m"},
                 {"J", "m"},         {"W", "m"},

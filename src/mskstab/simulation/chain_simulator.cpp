@@ -61,15 +61,18 @@ void evaluate_with(const ChainScenario& s, const ChainState& y, const MuscleVect
                    ChainOutputs& out) {
   const int n = s.arm.joints();
   const Joints j(y, n);
-  const ChainKinematics k(s.arm, j.theta);
+  const model::Frames<double> f = model::frames(s.arm.chain, j.theta);  // the arm's half needs no J or x
+  MuscleVector<double> q;
+  MuscleJacobianMatrix<double> W;
+  model::muscle_lengths(s.arm.muscles, f, q, W);  // (4), (5)
   MuscleVector<double> alpha = s.controller.v_d;  // u_f (12)
   if (u_b) alpha += *u_b;                         // + u_b (16), (11)
   out.demand_min = alpha.minCoeff();
   out.clamped = control::apply_clamp(s.controller, alpha);
   out.applied = alpha;
-  const JointVector<double> tau = k.W * alpha;  // (6)
-  const model::JointMatrix<double> M = model::mass_matrix(s.arm.chain, k.f);
-  JointVector<double> r = tau - model::coriolis_term(s.arm.chain, k.f, j.w);
+  const JointVector<double> tau = W * alpha;  // (6)
+  const model::JointMatrix<double> M = model::mass_matrix(s.arm.chain, f);
+  JointVector<double> r = tau - model::coriolis_term(s.arm.chain, f, j.w);
   for (int i = 0; i < n; ++i) r[i] -= s.arm.chain.links[i].viscosity * j.w[i];
   const JointVector<double> acc = M.llt().solve(r);  // (17)
   dydt.fill(0.0);
