@@ -7,6 +7,7 @@
 #include <string>
 #include <vector>
 
+#include "mskstab/control/feedback_formulas.hpp"
 #include "mskstab/enum_names.hpp"
 #include "mskstab/fields.hpp"
 #include "mskstab/model/arm_model.hpp"
@@ -112,49 +113,59 @@ struct Controller {
 Controller make_controller(const model::ArmModel& model, const ControllerOptions& options, const Vec2& x_d,
                            model::Branch branch);
 
+// The Eigen faces of control/feedback_formulas.hpp, which holds the formulas.
+
 // Task-space PD force of (16) from the (delayed) end point and velocity: Kp (x - x_d) + Kv xdot.
 // C is Controller or ChainController (below), as for the clamp's functions.
 template <class C>
 Vec2 feedback_force(const C& c, const Vec2& x, const Vec2& xdot) {
-  return c.kp.cwiseProduct(x - c.x_d) + c.kv.cwiseProduct(xdot);
+  const double kp[2] = {c.kp[0], c.kp[1]}, kv[2] = {c.kv[0], c.kv[1]}, x_d[2] = {c.x_d[0], c.x_d[1]};
+  const double xx[2] = {x[0], x[1]}, xd[2] = {xdot[0], xdot[1]};
+  double f[2];
+  formulas::feedback_force(kp, kv, x_d, xx, xd, f);
+  return {f[0], f[1]};
 }
 
+namespace detail {
+// Eigen's matrices as the formulas' arrays: W[row][muscle], J[row][column].
+struct Rows26 {
+  double r[2][6];
+  explicit Rows26(const Mat26& W) {
+    for (int i = 0; i < 6; ++i) r[0][i] = W(0, i), r[1][i] = W(1, i);
+  }
+};
+struct Rows22 {
+  double r[2][2];
+  explicit Rows22(const Mat2& J) : r{{J(0, 0), J(0, 1)}, {J(1, 0), J(1, 1)}} {}
+};
+}  // namespace detail
+
 // u_b = -Jhat(theta) f (16), with Jhat = W^T (W W^T)^-1 J^T (10) evaluated at the delayed theta.
-// Written out on W's two rows: this is on the right-hand side's path.
 inline Vec6 feedback_tension(const Mat26& W, const Mat2& J, const Vec2& f) {
-  const double a = W.row(0).squaredNorm(), b = W.row(0).dot(W.row(1)), c = W.row(1).squaredNorm();  // W W^T
-  const Vec2 tau = J.transpose() * f;
-  const double inv_det = 1.0 / (a * c - b * b);
-  const double y0 = (c * tau[0] - b * tau[1]) * inv_det, y1 = (a * tau[1] - b * tau[0]) * inv_det;  // (W W^T)^-1 J^T f
-  return -(W.row(0) * y0 + W.row(1) * y1).transpose();
+  const double ff[2] = {f[0], f[1]};
+  double ub[6];
+  formulas::feedback_tension(detail::Rows26(W).r, detail::Rows22(J).r, ff, ub);
+  return Eigen::Map<const Vec6>(ub);
 }
 
 // u_b (16) split by the delayed velocity: u_b = a + B thetadot with a = -Jhat Kp (x - x_d) and
-// B = -Jhat Kv J, which depend on theta alone, so that the feedback history can interpolate them
-// and take thetadot from the state's own (checked) interpolant. With their rates along
-// thetadot = w, from dJhat/dt = (dW^T - W^T A^-1 dA) A^-1 J^T + W^T A^-1 dJ^T, A = W W^T,
-// dA = dW W^T + W dW^T, and xdot = J w.
+// B = -Jhat Kv J, and their rates along thetadot (formulas::feedback_split).
 struct FeedbackSplit {
   Vec6 a, a_rate;
   Mat62 B, B_rate;
 };
 inline FeedbackSplit feedback_split(const Mat26& W, const Mat26& Wdot, const Mat2& J, const Mat2& Jdot,
                                     const Vec2& x_error, const Vec2& xdot, const Vec2& kp, const Vec2& kv) {
-  const Mat2 A = W * W.transpose();
-  const Mat2 Adot = Wdot * W.transpose() + W * Wdot.transpose();
-  const double inv_det = 1.0 / (A(0, 0) * A(1, 1) - A(0, 1) * A(1, 0));
-  Mat2 Ainv;
-  Ainv << A(1, 1) * inv_det, -A(0, 1) * inv_det, -A(1, 0) * inv_det, A(0, 0) * inv_det;
-  const Mat62 Jhat = W.transpose() * (Ainv * J.transpose());
-  const Mat62 Jhat_rate = (Wdot.transpose() - W.transpose() * (Ainv * Adot)) * (Ainv * J.transpose()) +
-                          W.transpose() * (Ainv * Jdot.transpose());
+  const double e[2] = {x_error[0], x_error[1]}, xd[2] = {xdot[0], xdot[1]};
+  const double p[2] = {kp[0], kp[1]}, v[2] = {kv[0], kv[1]};
+  double value[18], rate[18];
+  formulas::feedback_split(detail::Rows26(W).r, detail::Rows26(Wdot).r, detail::Rows22(J).r, detail::Rows22(Jdot).r, e,
+                           xd, p, v, value, rate);
   FeedbackSplit s;
-  const Vec2 p = kp.cwiseProduct(x_error);
-  s.a = -Jhat * p;
-  s.a_rate = -Jhat_rate * p - Jhat * kp.cwiseProduct(xdot);
-  const Mat2 KvJ = kv.asDiagonal() * J, KvJdot = kv.asDiagonal() * Jdot;
-  s.B = -Jhat * KvJ;
-  s.B_rate = -Jhat_rate * KvJ - Jhat * KvJdot;
+  s.a = Eigen::Map<const Vec6>(value);
+  s.B = Eigen::Map<const Mat62>(value + 6);  // column-major, as the arrays
+  s.a_rate = Eigen::Map<const Vec6>(rate);
+  s.B_rate = Eigen::Map<const Mat62>(rate + 6);
   return s;
 }
 
@@ -175,13 +186,8 @@ bool apply_clamp(const C& c, V& alpha) {
   const ClampBounds b = clamp_bounds(c);
   bool cut = false;
   for (int i = 0; i < int(alpha.size()); ++i) {
-    if (alpha[i] < b.lo) {
-      alpha[i] = b.lo;
-      cut = true;
-    } else if (alpha[i] > b.hi) {
-      alpha[i] = b.hi;
-      cut = true;
-    }
+    cut = cut || alpha[i] < b.lo || alpha[i] > b.hi;
+    alpha[i] = formulas::clamp(double(alpha[i]), b.lo, b.hi);
   }
   return cut;
 }

@@ -4,6 +4,7 @@
 
 #include "mskstab/enum_names.hpp"
 #include "mskstab/fields.hpp"
+#include "mskstab/model/two_link_formulas.hpp"
 #include "mskstab/types.hpp"
 
 namespace mskstab::model {
@@ -56,36 +57,30 @@ struct ArmParameters {
 enum class Branch { Up, Down };
 
 // Sines and cosines of theta1, theta2 and theta1 + theta2, computed once per configuration.
-struct Trig {
-  double s1, c1, s2, c2, s12, c12;
+struct Trig : formulas::AngleTrig<double> {
   // By a fast sine below one ulp (model/internal/sincos.hpp, FreeBSD msun's algorithm).
   explicit Trig(const Vec2& theta);
-  Trig(double s1, double c1, double s2, double c2)
-      : s1(s1), c1(c1), s2(s2), c2(c2), s12(s1 * c2 + c1 * s2), c12(c1 * c2 - s1 * s2) {}
+  Trig(double s1, double c1, double s2, double c2) : AngleTrig(s1, c1, s2, c2) {}
 };
 
+// The Eigen faces of model/two_link_formulas.hpp, which holds the formulas.
 inline Vec2 end_point(const ArmParameters& a, const Trig& t) {  // (1)
-  return {a.L1 * t.c1 + a.L2 * t.c12, a.L1 * t.s1 + a.L2 * t.s12};
+  double x[2];
+  formulas::end_point(a.L1, a.L2, t, x);
+  return {x[0], x[1]};
 }
 inline Vec2 end_point(const ArmParameters& arm, const Vec2& theta) { return end_point(arm, Trig(theta)); }
 inline Mat2 jacobian(const ArmParameters& a, const Trig& t) {  // (2): xdot = J thetadot
-  Mat2 J;
-  // clang-format off
-  J << -a.L1 * t.s1 - a.L2 * t.s12, -a.L2 * t.s12,
-        a.L1 * t.c1 + a.L2 * t.c12,  a.L2 * t.c12;
-  // clang-format on
-  return J;
+  double J[2][2];
+  formulas::jacobian(a.L1, a.L2, t, J);
+  return (Mat2() << J[0][0], J[0][1], J[1][0], J[1][1]).finished();
 }
 inline Mat2 jacobian(const ArmParameters& arm, const Vec2& theta) { return jacobian(arm, Trig(theta)); }
 // dJ/dt along thetadot = w.
 inline Mat2 jacobian_rate(const ArmParameters& a, const Trig& t, const Vec2& w) {
-  const double w12 = w[0] + w[1];
-  Mat2 Jdot;
-  // clang-format off
-  Jdot << -a.L1 * t.c1 * w[0] - a.L2 * t.c12 * w12, -a.L2 * t.c12 * w12,
-          -a.L1 * t.s1 * w[0] - a.L2 * t.s12 * w12, -a.L2 * t.s12 * w12;
-  // clang-format on
-  return Jdot;
+  double Jd[2][2];
+  formulas::jacobian_rate(a.L1, a.L2, t, w[0], w[1], Jd);
+  return (Mat2() << Jd[0][0], Jd[0][1], Jd[1][0], Jd[1][1]).finished();
 }
 // dJ/dt * thetadot (18).
 inline Vec2 jacobian_dot_times_thetadot(const ArmParameters& a, const Trig& t, const Vec2& w) {

@@ -183,21 +183,10 @@ Mat26 muscle_jacobian(const MuscleArrangement& muscles, const Trig& t) { return 
 
 void muscle_jacobian_and_rate(const MuscleArrangement& muscles, const Trig& t, const Vec2& w, Mat26& W, Mat26& Wdot) {
   const PackedLines& p = muscles.packed();
-  const double w1 = w[0], w2 = w[1];
-  for (int i = 0; i < 6; ++i) {
-    const double u1 = p.B[0][i] * t.c1 + p.C[0][i] * t.s1, u2 = p.B[1][i] * t.c2 + p.C[1][i] * t.s2;
-    const double u12 = p.B[2][i] * t.c12 + p.C[2][i] * t.s12;
-    const double d1 = p.C[0][i] * t.c1 - p.B[0][i] * t.s1, d2 = p.C[1][i] * t.c2 - p.B[1][i] * t.s2;
-    const double d12 = p.C[2][i] * t.c12 - p.B[2][i] * t.s12;
-    const double Q = p.A[i] + u1 + u2 + u12, Q1 = d1 + d12, Q2 = d2 + d12;
-    const double Q1dot = -(u1 + u12) * w1 - u12 * w2, Q2dot = -u12 * w1 - (u2 + u12) * w2;
-    const double s = -0.5 / std::sqrt(Q);
-    const double Qdot_over_2Q = (Q1 * w1 + Q2 * w2) * (2 * s * s);  // 1 / (2Q) = 2 s^2
-    W(0, i) = Q1 * s;
-    W(1, i) = Q2 * s;
-    Wdot(0, i) = (Q1dot - Q1 * Qdot_over_2Q) * s;
-    Wdot(1, i) = (Q2dot - Q2 * Qdot_over_2Q) * s;
-  }
+  double w_[2][6], wd[2][6];
+  formulas::packed_muscle_jacobian(p, t, w[0], w[1], w_, wd);
+  W = Eigen::Map<const Mat26>(&w_[0][0]);  // row-major, as the arrays
+  Wdot = Eigen::Map<const Mat26>(&wd[0][0]);
   if (!p.any_general) return;
   // The muscles without the packed form: W from their lines, dW/dt = -H w from the Hessians of q.
   internal::general_jacobian_columns(muscles, t, W);

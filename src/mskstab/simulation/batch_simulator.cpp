@@ -8,6 +8,7 @@
 #include <limits>
 #include <optional>
 
+#include "mskstab/control/feedback_formulas.hpp"
 #include "mskstab/error.hpp"
 #include "mskstab/internal/dde_solver.hpp"
 #include "mskstab/model/internal/sincos.hpp"
@@ -16,10 +17,12 @@
 
 namespace mskstab::simulation {
 
-// Where the lanes run. They repeat the order of operations of Eigen in the baseline x86-64 build
-// (SSE2 packets, no FMA); a build whose Eigen vectorises otherwise (AVX or FMA, as -march=native
-// gives, or another architecture) sums and fuses differently, so that a lane would not be bitwise
-// the run alone. And the lanes pay only where the loop is compiled for AVX-512 or AVX2 (GCC's
+// Where the lanes run. The arm's formulas are one source for a lane and for a run alone
+// (model/two_link_formulas.hpp, control/feedback_formulas.hpp, arm_rhs.hpp, HermiteWeights); the
+// lanes' dopri5 step repeats Boost.Odeint's order of operations. Their bitwise equality is tested
+// in the baseline x86-64 build (SSE2, no FMA, no contraction) only, so that a build that
+// vectorises otherwise (AVX or FMA, as -march=native gives, or another architecture) runs one by
+// one. And the lanes pay only where the loop is compiled for AVX-512 or AVX2 (GCC's
 // target_clones, x86-64): on SSE2 alone eight lanes are slower than one by one. Elsewhere every run
 // goes one by one through Simulator::run.
 #if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__) && defined(EIGEN_VECTORIZE_SSE2) && \
@@ -271,20 +274,7 @@ using LaneSet = BatchSimulator::LaneSet;
 // of the baseline ISA into a clone by itself, and a call would pass packed doubles through the
 // baseline's ABI.
 
-// Cubic Hermite weights (History::hermite) of t in [ta, tb].
-struct HermiteWeights {
-  V h00, h10, h01, h11;
-  [[gnu::always_inline]] HermiteWeights(const V& ta, const V& tb, const V& t) {
-    const V h = tb - ta;
-    const V s = (t - ta) / h;
-    const V s2 = s * s, s3 = s2 * s;
-    h00 = 2 * s3 - 3 * s2 + 1, h10 = (s3 - 2 * s2 + s) * h;
-    h01 = -2 * s3 + 3 * s2, h11 = (s3 - s2) * h;
-  }
-  [[gnu::always_inline]] V operator()(const V& ya, const V& fa, const V& yb, const V& fb) const {
-    return h00 * ya + h10 * fa + h01 * yb + h11 * fb;
-  }
-};
+using LaneHermite = HermiteWeights<V>;  // History::hermite's weights
 
 // |v| in every lane, as std::abs: the sign bit cleared.
 [[gnu::always_inline]] inline V vabs(const V& v) {
@@ -352,18 +342,18 @@ template <class W = V, class T>
   }
   // History::eval of the delayed velocity and of a, B; u_b = a + B thetadot_d (16).
   const V tdv = load(td);
-  const HermiteWeights ws(load(ts[0]), load(ts[1]), tdv), wf(load(tf[0]), load(tf[1]), tdv);
+  const LaneHermite ws(load(ts[0]), load(ts[1]), tdv), wf(load(tf[0]), load(tf[1]), tdv);
   V w[2], f[18];
   for (int i = 0; i < 2; ++i) w[i] = ws(load(vs[i][0]), load(vs[i][1]), load(vs[i][2]), load(vs[i][3]));
   for (int i = 0; i < 18; ++i) f[i] = wf(load(vf[i][0]), load(vf[i][1]), load(vf[i][2]), load(vf[i][3]));
   const auto vector = load<LaneBits8>(vector_lane) != 0;
   const V lov = load(lo), hiv = load(hi);
-  V alpha[6];
+  V alpha[6], ub[6];
   alignas(64) double demanded[6][L], applied[6][L];
+  control::formulas::split_feedback(f, w[0], w[1], ub);
   for (int i = 0; i < 6; ++i) {
-    const V a = load(vd[i]) + (f[i] + (f[6 + i] * w[0] + f[12 + i] * w[1]));  // u_f + u_b (11)
-    V c = a < lov ? lov : a;                                                  // control::apply_clamp
-    c = c > hiv ? hiv : c;
+    const V a = load(vd[i]) + ub[i];                    // u_f + u_b (11)
+    const V c = control::formulas::clamp(a, lov, hiv);  // control::apply_clamp
     alpha[i] = vector ? c : load(scalar_alpha[i]);
     if (record) {
       std::memcpy(demanded[i], &a, sizeof a);
@@ -390,31 +380,28 @@ template <class W = V, class T>
 // --- The feedback history across the lanes ------------------------------------------------------
 // What ClosedLoop::store_point computes at each accepted point, for every lane at once: the entry
 // (feedback_history_entry: a, B of u_b = a + B thetadot (16) and their rates) and the first check
-// of its interval (ClosedLoop::refine at depth 0). These repeat, on packed doubles, the formulas of
-// model::jacobian, jacobian_rate, end_point, muscle_jacobian(_and_rate), control::feedback_split and
-// feedback_tension, in the order in which their Eigen expressions evaluate (a sum of six terms as
-// Eigen 3.4 sums it, (0 + (2 + 4)) + (1 + (3 + 5))), so that the entry is bitwise the scalar one;
-// the tests compare whole runs.
+// of its interval (ClosedLoop::refine at depth 0), by the formulas the scalar path runs
+// (model/two_link_formulas.hpp, control/feedback_formulas.hpp) on packed doubles.
 
-[[gnu::always_inline]] inline V sum6(const V (&t)[6]) { return (t[0] + (t[2] + t[4])) + (t[1] + (t[3] + t[5])); }
+using LaneTrig = model::formulas::AngleTrig<V>;
 
-// Sines, cosines, J (2) and the end point (1) at theta = (th1, th2).
+[[gnu::always_inline]] inline LaneTrig lane_trig(const V& th1, const V& th2) {
+  V s1, c1, s2, c2;
+  lane_sincos2(th1, th2, s1, c1, s2, c2);
+  return LaneTrig(s1, c1, s2, c2);
+}
+
+// Sines, cosines, J (2) and the end point (1).
 struct LaneKinematics {
-  V s1, c1, s2, c2, s12, c12, J[2][2], x[2];
-  [[gnu::always_inline]] LaneKinematics(const ArmRhsCoefficients<V>& p, const V& th1, const V& th2) {
-    lane_sincos2(th1, th2, s1, c1, s2, c2);
-    finish(p);
+  LaneTrig t;
+  V J[2][2], x[2];
+  [[gnu::always_inline]] LaneKinematics(const ArmRhsCoefficients<V>& p, const LaneTrig& trig) : t(trig) {
+    model::formulas::jacobian(p.L1, p.L2, t, J);
+    model::formulas::end_point(p.L1, p.L2, t, x);
   }
-  // From sin and cos of theta1, theta2 already computed.
-  [[gnu::always_inline]] LaneKinematics(const ArmRhsCoefficients<V>& p, const V (&sincos)[4])
-      : s1(sincos[0]), c1(sincos[1]), s2(sincos[2]), c2(sincos[3]) {
-    finish(p);
-  }
-  [[gnu::always_inline]] void finish(const ArmRhsCoefficients<V>& p) {
-    s12 = s1 * c2 + c1 * s2, c12 = c1 * c2 - s1 * s2;
-    J[0][0] = -p.L1 * s1 - p.L2 * s12, J[0][1] = -p.L2 * s12;
-    J[1][0] = p.L1 * c1 + p.L2 * c12, J[1][1] = p.L2 * c12;
-    x[0] = p.L1 * c1 + p.L2 * c12, x[1] = p.L1 * s1 + p.L2 * s12;
+  // xdot = J thetadot
+  [[gnu::always_inline]] void velocity(const V& w0, const V& w1, V (&xdot)[2]) const {
+    xdot[0] = J[0][0] * w0 + J[0][1] * w1, xdot[1] = J[1][0] * w0 + J[1][1] * w1;
   }
 };
 
@@ -430,11 +417,11 @@ MSKSTAB_LANE_CLONES void lane_point_kinematics(const ArmRhsCoefficients<V>& p, c
     const std::size_t m = std::min<std::size_t>(L, n - b);
     for (std::size_t l = 0; l < std::size_t(L); ++l)  // the last point repeated past the end
       for (int i = 0; i < 4; ++i) y[i][l] = pts[b + std::min(l, m - 1)].y[i];
-    const LaneKinematics kin(p, load(y[0]), load(y[1]));
-    const V w0 = load(y[2]), w1 = load(y[3]);
+    const LaneKinematics kin(p, lane_trig(load(y[0]), load(y[1])));
+    V xdot[2];
+    kin.velocity(load(y[2]), load(y[3]), xdot);
     const V d0 = kin.x[0] - x_d[0], d1 = kin.x[1] - x_d[1];
-    const V v[5] = {kin.x[0], kin.x[1], kin.J[0][0] * w0 + kin.J[0][1] * w1, kin.J[1][0] * w0 + kin.J[1][1] * w1,
-                    d0 * d0 + d1 * d1};
+    const V v[5] = {kin.x[0], kin.x[1], xdot[0], xdot[1], d0 * d0 + d1 * d1};
     for (int i = 0; i < 5; ++i) std::memcpy(out[i], &v[i], sizeof v[i]);
     for (std::size_t l = 0; l < m; ++l) {
       k.x[b + l] = Vec2(out[0][l], out[1][l]);
@@ -456,26 +443,6 @@ void BatchSimulator::LaneSet::finish(Lane& ln) {
 
 namespace {
 
-// W (5) from the packed lines and, given Wdot, dW/dt along thetadot = (w0, w1).
-[[gnu::always_inline]] inline void lane_muscle_jacobian(const ArmRhsCoefficients<V>& p, const LaneKinematics& k,
-                                                        const V& w0, const V& w1, V (&W)[2][6], V (*Wdot)[6]) {
-  for (int i = 0; i < 6; ++i) {
-    const V u1 = p.B[0][i] * k.c1 + p.C[0][i] * k.s1, u2 = p.B[1][i] * k.c2 + p.C[1][i] * k.s2;
-    const V u12 = p.B[2][i] * k.c12 + p.C[2][i] * k.s12;
-    const V d1 = p.C[0][i] * k.c1 - p.B[0][i] * k.s1, d2 = p.C[1][i] * k.c2 - p.B[1][i] * k.s2;
-    const V d12 = p.C[2][i] * k.c12 - p.B[2][i] * k.s12;
-    const V Q = p.A[i] + u1 + u2 + u12, Q1 = d1 + d12, Q2 = d2 + d12;
-    const V s = -0.5 / detail::lane_sqrt(Q);
-    W[0][i] = Q1 * s;
-    W[1][i] = Q2 * s;
-    if (!Wdot) continue;
-    const V Q1dot = -(u1 + u12) * w0 - u12 * w1, Q2dot = -u12 * w0 - (u2 + u12) * w1;
-    const V Qdot_over_2Q = (Q1 * w0 + Q2 * w1) * (2 * s * s);
-    Wdot[0][i] = (Q1dot - Q1 * Qdot_over_2Q) * s;
-    Wdot[1][i] = (Q2dot - Q2 * Qdot_over_2Q) * s;
-  }
-}
-
 // The lanes' gains and targets.
 struct LaneGains {
   V kp[2], kv[2], xd[2];
@@ -483,72 +450,27 @@ struct LaneGains {
 
 // feedback_history_entry at y: value = (a, B column-major), rate = their rates.
 [[gnu::always_inline]] inline void lane_feedback_entry(const ArmRhsCoefficients<V>& p, const LaneGains& g,
-                                                       const VState& y, const V (&sincos)[4], V (&value)[18],
+                                                       const VState& y, const LaneTrig& trig, V (&value)[18],
                                                        V (&rate)[18]) {
-  const LaneKinematics k(p, sincos);
-  const V w0 = y[2], w1 = y[3], w12 = w0 + w1;
-  V Jd[2][2];  // model::jacobian_rate
-  Jd[0][0] = -p.L1 * k.c1 * w0 - p.L2 * k.c12 * w12, Jd[0][1] = -p.L2 * k.c12 * w12;
-  Jd[1][0] = -p.L1 * k.s1 * w0 - p.L2 * k.s12 * w12, Jd[1][1] = -p.L2 * k.s12 * w12;
-  V W[2][6], Wd[2][6];
-  lane_muscle_jacobian(p, k, w0, w1, W, Wd);
-  // control::feedback_split: A = W W^T, Adot = Wdot W^T + W Wdot^T, Jhat = W^T (Ainv J^T) and
-  // its rate (Wdot^T - W^T (Ainv Adot)) (Ainv J^T) + W^T (Ainv Jdot^T).
-  V A[2][2], Ad[2][2];
-  for (int r = 0; r < 2; ++r)
-    for (int c = 0; c < 2; ++c) {
-      V ww[6], dw[6], wd[6];
-      for (int i = 0; i < 6; ++i) ww[i] = W[r][i] * W[c][i], dw[i] = Wd[r][i] * W[c][i], wd[i] = W[r][i] * Wd[c][i];
-      A[r][c] = sum6(ww);
-      Ad[r][c] = sum6(dw) + sum6(wd);
-    }
-  const V inv_det = 1.0 / (A[0][0] * A[1][1] - A[0][1] * A[1][0]);
-  const V Ai[2][2] = {{A[1][1] * inv_det, -A[0][1] * inv_det}, {-A[1][0] * inv_det, A[0][0] * inv_det}};
-  V M[2][2], N[2][2], T1[2][2];  // Ainv J^T, Ainv Jdot^T, Ainv Adot
-  for (int r = 0; r < 2; ++r)
-    for (int c = 0; c < 2; ++c) {
-      M[r][c] = Ai[r][0] * k.J[c][0] + Ai[r][1] * k.J[c][1];
-      N[r][c] = Ai[r][0] * Jd[c][0] + Ai[r][1] * Jd[c][1];
-      T1[r][c] = Ai[r][0] * Ad[0][c] + Ai[r][1] * Ad[1][c];
-    }
-  const V xdot[2] = {k.J[0][0] * w0 + k.J[0][1] * w1, k.J[1][0] * w0 + k.J[1][1] * w1};
-  const V pp[2] = {g.kp[0] * (k.x[0] - g.xd[0]), g.kp[1] * (k.x[1] - g.xd[1])};  // Kp (x - x_d)
-  const V q[2] = {g.kp[0] * xdot[0], g.kp[1] * xdot[1]};
-  V KvJ[2][2], KvJd[2][2];
-  for (int r = 0; r < 2; ++r)
-    for (int c = 0; c < 2; ++c) KvJ[r][c] = g.kv[r] * k.J[r][c], KvJd[r][c] = g.kv[r] * Jd[r][c];
-  for (int i = 0; i < 6; ++i) {
-    const V T3[2] = {Wd[0][i] - (W[0][i] * T1[0][0] + W[1][i] * T1[1][0]),
-                     Wd[1][i] - (W[0][i] * T1[0][1] + W[1][i] * T1[1][1])};
-    V JH[2], JR[2];  // row i of Jhat and of its rate
-    for (int c = 0; c < 2; ++c) {
-      JH[c] = W[0][i] * M[0][c] + W[1][i] * M[1][c];
-      JR[c] = (T3[0] * M[0][c] + T3[1] * M[1][c]) + (W[0][i] * N[0][c] + W[1][i] * N[1][c]);
-    }
-    value[i] = -JH[0] * pp[0] + -JH[1] * pp[1];
-    rate[i] = (-JR[0] * pp[0] + -JR[1] * pp[1]) - (JH[0] * q[0] + JH[1] * q[1]);
-    for (int c = 0; c < 2; ++c) {
-      value[6 + 6 * c + i] = -JH[0] * KvJ[0][c] + -JH[1] * KvJ[1][c];
-      rate[6 + 6 * c + i] = (-JR[0] * KvJ[0][c] + -JR[1] * KvJ[1][c]) - (JH[0] * KvJd[0][c] + JH[1] * KvJd[1][c]);
-    }
-  }
+  const LaneKinematics k(p, trig);
+  const V w0 = y[2], w1 = y[3];
+  V Jd[2][2], W[2][6], Wd[2][6], xdot[2];
+  model::formulas::jacobian_rate(p.L1, p.L2, k.t, w0, w1, Jd);
+  model::formulas::packed_muscle_jacobian(p, k.t, w0, w1, W, Wd);
+  k.velocity(w0, w1, xdot);
+  const V x_error[2] = {k.x[0] - g.xd[0], k.x[1] - g.xd[1]};
+  control::formulas::feedback_split(W, Wd, k.J, Jd, x_error, xdot, g.kp, g.kv, value, rate);
 }
 
 // feedback_of_state: u_b (16) of the state y.
 [[gnu::always_inline]] inline void lane_feedback_of_state(const ArmRhsCoefficients<V>& p, const LaneGains& g,
                                                           const VState& y, V (&ub)[6]) {
-  const LaneKinematics k(p, y[0], y[1]);
-  const V xdot[2] = {k.J[0][0] * y[2] + k.J[0][1] * y[3], k.J[1][0] * y[2] + k.J[1][1] * y[3]};
-  const V f[2] = {g.kp[0] * (k.x[0] - g.xd[0]) + g.kv[0] * xdot[0], g.kp[1] * (k.x[1] - g.xd[1]) + g.kv[1] * xdot[1]};
-  V W[2][6];
-  lane_muscle_jacobian(p, k, y[2], y[3], W, nullptr);
-  V aa[6], ab[6], bb[6];
-  for (int i = 0; i < 6; ++i) aa[i] = W[0][i] * W[0][i], ab[i] = W[0][i] * W[1][i], bb[i] = W[1][i] * W[1][i];
-  const V a = sum6(aa), b = sum6(ab), c = sum6(bb);  // W W^T
-  const V tau0 = k.J[0][0] * f[0] + k.J[1][0] * f[1], tau1 = k.J[0][1] * f[0] + k.J[1][1] * f[1];
-  const V inv_det = 1.0 / (a * c - b * b);
-  const V y0 = (c * tau0 - b * tau1) * inv_det, y1 = (a * tau1 - b * tau0) * inv_det;
-  for (int i = 0; i < 6; ++i) ub[i] = -(W[0][i] * y0 + W[1][i] * y1);
+  const LaneKinematics k(p, lane_trig(y[0], y[1]));
+  V xdot[2], f[2], W[2][6];
+  k.velocity(y[2], y[3], xdot);
+  control::formulas::feedback_force(g.kp, g.kv, g.xd, k.x, xdot, f);
+  model::formulas::packed_muscle_jacobian(p, k.t, y[2], y[3], W);
+  control::formulas::feedback_tension(W, k.J, f, ub);
 }
 
 // The entry at each lane's new point (t_new, y_new) and the check of its interval's midpoint, for
@@ -573,25 +495,25 @@ struct LaneGains {
   LaneGains g;
   for (int i = 0; i < 2; ++i) g.kp[i] = load(z.kp[i]), g.kv[i] = load(z.kv[i]), g.xd[i] = load(z.xd[i]);
   V value[18], rate[18];
-  lane_feedback_entry(b.rhs_lanes, g, y_new, sincos_new, value, rate);
+  lane_feedback_entry(b.rhs_lanes, g, y_new, LaneTrig(sincos_new[0], sincos_new[1], sincos_new[2], sincos_new[3]),
+                      value, rate);
   // refine(p[n - 2], p[n - 1], the last entry, the new entry) at depth 0
   const V at = load(z.at), t_mid = 0.5 * (at + t_new);
-  const HermiteWeights ws(t, t_new, t_mid), wf(at, t_new, t_mid);
+  const LaneHermite ws(t, t_new, t_mid), wf(at, t_new, t_mid);
   VState y_mid;
   for (int i = 0; i < 4; ++i) y_mid[i] = ws(y[i], dydt[i], y_new[i], dydt_new[i]);
   V fm[18], exact[6];
   for (int i = 0; i < 18; ++i) fm[i] = wf(load(z.ay[i]), load(z.af[i]), value[i], rate[i]);
   lane_feedback_of_state(b.rhs_lanes, g, y_mid, exact);
+  V fm_ub[6];
+  control::formulas::split_feedback(fm, y_mid[2], y_mid[3], fm_ub);
   for (int l = 0; l < L; ++l) {
     LaneSet::Lane& ln = b.lane[l];
     if (!ln.entry_ready) continue;
     ln.entry.t = t_new[l];
     for (int i = 0; i < 18; ++i) ln.entry.y[i] = value[i][l], ln.entry.f[i] = rate[i][l];
     Vec6 interpolated, ex;
-    for (int i = 0; i < 6; ++i) {
-      interpolated[i] = fm[i][l] + (fm[6 + i][l] * y_mid[2][l] + fm[12 + i][l] * y_mid[3][l]);
-      ex[i] = exact[i][l];
-    }
+    for (int i = 0; i < 6; ++i) interpolated[i] = fm_ub[i][l], ex[i] = exact[i][l];
     ln.entry_ok =
         (interpolated - ex).cwiseAbs().maxCoeff() <= ln.dde.abs_tol + ln.dde.rel_tol * ex.cwiseAbs().maxCoeff();
   }
@@ -662,7 +584,7 @@ MSKSTAB_LANE_CLONES void attempt(LaneSet& b) {
   // Hermite interpolant against the dense output at mid-step.
   alignas(64) double err_part[4][L], check_part[4][L];
   const V abs_tol = load(b.tol.abs), rel_tol = load(b.tol.rel);
-  const HermiteWeights mid(t, t_new, 0.5 * (t + t_new));
+  const LaneHermite mid(t, t_new, 0.5 * (t + t_new));
   for (int i = 0; i < 4; ++i) {
     const V e = vabs(xerr[i]) / (abs_tol + rel_tol * (1.0 * vabs(x[i]) + 1.0 * vabs(dt) * vabs(f[i])));
     const V c = vabs(mid(x[i], f[i], out[i], f_out[i]) - dense[i]) /

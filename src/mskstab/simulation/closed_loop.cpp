@@ -12,6 +12,15 @@ Vec6 feedback_of_state(const model::ArmModel& m, const control::Controller& c, c
   return control::feedback_tension(model::internal::muscle_jacobian(m.muscles, tr), J, f);
 }
 
+namespace {
+// u_b = a + B thetadot (16) from a feedback-history entry f and the state y.
+Vec6 split_feedback(const State<kFeedbackHistoryWidth>& f, const ArmState& y) {
+  double ub[6];
+  control::formulas::split_feedback(f, y[2], y[3], ub);
+  return Eigen::Map<const Vec6>(ub);
+}
+}  // namespace
+
 void feedback_history_entry(const model::ArmModel& m, const control::Controller& c, const ArmState& y,
                             State<kFeedbackHistoryWidth>& value, State<kFeedbackHistoryWidth>& rate) {
   const model::Trig tr = model::internal::trig(Vec2(y[0], y[1]));
@@ -80,7 +89,7 @@ void ClosedLoop::refine(const HistoryPoint<4>& ya, const HistoryPoint<4>& yb, co
   State<kFeedbackHistoryWidth> f;
   FeedbackHistory::hermite(a, b, t_mid, f);
   const Vec6 exact = feedback_of_state(*model_, *c_, y);
-  const Vec6 interpolated = Eigen::Map<const Vec6>(f.data()) + Eigen::Map<const Mat62>(f.data() + 6) * Vec2(y[2], y[3]);
+  const Vec6 interpolated = split_feedback(f, y);
   if (depth >= kMaxDepth ||
       (interpolated - exact).cwiseAbs().maxCoeff() <= abs_tol_ + rel_tol_ * exact.cwiseAbs().maxCoeff())
     return;
@@ -99,7 +108,7 @@ Vec6 ClosedLoop::feedback(double t, const ArmState& y) const {
   State<kFeedbackHistoryWidth> f;
   history_->eval(td, yd);
   feedback_history_->eval(td, f);
-  return Eigen::Map<const Vec6>(f.data()) + Eigen::Map<const Mat62>(f.data() + 6) * Vec2(yd[2], yd[3]);
+  return split_feedback(f, yd);
 }
 
 Vec6 ClosedLoop::tension(double t, const ArmState& y, LoopOutputs* out) const {

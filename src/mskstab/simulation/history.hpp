@@ -12,6 +12,23 @@ namespace mskstab::simulation {
 template <std::size_t N>
 using State = std::array<double, N>;
 
+// The cubic Hermite weights of t in [ta, tb]: y(t) = h00 ya + h10 fa + h01 yb + h11 fb. For any
+// number type D: double here, packed doubles in BatchSimulator's lanes.
+template <class D>
+struct HermiteWeights {
+  D h00, h10, h01, h11;
+  [[gnu::always_inline]] HermiteWeights(const D& ta, const D& tb, const D& t) {
+    const D h = tb - ta;
+    const D s = (t - ta) / h;
+    const D s2 = s * s, s3 = s2 * s;
+    h00 = 2 * s3 - 3 * s2 + 1, h10 = (s3 - 2 * s2 + s) * h;
+    h01 = -2 * s3 + 3 * s2, h11 = (s3 - s2) * h;
+  }
+  [[gnu::always_inline]] D operator()(const D& ya, const D& fa, const D& yb, const D& fb) const {
+    return h00 * ya + h10 * fa + h01 * yb + h11 * fb;
+  }
+};
+
 template <std::size_t N>
 struct HistoryPoint {
   double t;
@@ -68,12 +85,8 @@ class History {
   }
 
   static void hermite(const HistoryPoint<N>& a, const HistoryPoint<N>& b, double t, State<N>& y) {
-    const double h = b.t - a.t;
-    const double s = (t - a.t) / h;
-    const double s2 = s * s, s3 = s2 * s;
-    const double h00 = 2 * s3 - 3 * s2 + 1, h10 = (s3 - 2 * s2 + s) * h;
-    const double h01 = -2 * s3 + 3 * s2, h11 = (s3 - s2) * h;
-    for (std::size_t i = 0; i < N; ++i) y[i] = h00 * a.y[i] + h10 * a.f[i] + h01 * b.y[i] + h11 * b.f[i];
+    const HermiteWeights<double> w(a.t, b.t, t);
+    for (std::size_t i = 0; i < N; ++i) y[i] = w(a.y[i], a.f[i], b.y[i], b.f[i]);
   }
 
  private:

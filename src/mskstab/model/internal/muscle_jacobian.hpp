@@ -5,6 +5,7 @@
 #include <cmath>
 
 #include "mskstab/model/muscles.hpp"
+#include "mskstab/model/two_link_formulas.hpp"
 
 namespace mskstab::model::internal {
 
@@ -15,13 +16,8 @@ struct PackedEval {
 
 inline void eval_packed(const PackedLines& p, const Trig& t, PackedEval& e) {
   for (int i = 0; i < 6; ++i) {
-    const double u1 = p.B[0][i] * t.c1 + p.C[0][i] * t.s1, u2 = p.B[1][i] * t.c2 + p.C[1][i] * t.s2;
-    const double u12 = p.B[2][i] * t.c12 + p.C[2][i] * t.s12;
-    const double d1 = p.C[0][i] * t.c1 - p.B[0][i] * t.s1, d2 = p.C[1][i] * t.c2 - p.B[1][i] * t.s2;
-    const double d12 = p.C[2][i] * t.c12 - p.B[2][i] * t.s12;
-    e.q2[i] = p.A[i] + u1 + u2 + u12;
-    e.g1[i] = d1 + d12;
-    e.g2[i] = d2 + d12;
+    const formulas::PackedTerms<double> u = formulas::packed_terms<double>(p, i, t);
+    e.q2[i] = u.q2, e.g1[i] = u.g1, e.g2[i] = u.g2;
   }
 }
 
@@ -30,16 +26,9 @@ void general_jacobian_columns(const MuscleArrangement& muscles, const Trig& t, M
 
 // model::muscle_jacobian: W = -(dq/dtheta)^T (5).
 inline Mat26 muscle_jacobian(const MuscleArrangement& muscles, const Trig& t) {
-  PackedEval e;
-  eval_packed(muscles.packed(), t, e);
-  Mat26 W;
-  double* w1 = W.data();  // row-major: row 0, then row 1
-  double* w2 = W.data() + 6;
-  for (int i = 0; i < 6; ++i) {
-    const double s = -0.5 / std::sqrt(e.q2[i]);  // (5): W = -(dq/dtheta)^T, dq = d(q^2) / (2 q)
-    w1[i] = e.g1[i] * s;
-    w2[i] = e.g2[i] * s;
-  }
+  double w[2][6];
+  formulas::packed_muscle_jacobian(muscles.packed(), t, 0.0, 0.0, w);
+  Mat26 W = Eigen::Map<const Mat26>(&w[0][0]);  // row-major, as w
   if (muscles.packed().any_general) general_jacobian_columns(muscles, t, W);
   return W;
 }

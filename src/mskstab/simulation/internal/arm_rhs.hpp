@@ -3,16 +3,14 @@
 // alpha to y', through tau = W(theta) alpha (6) and M thetaddot = tau - C thetadot - D thetadot (17).
 //
 // Written once, for a number type D that is either double (ClosedLoop::evaluate, one run) or a
-// packed vector of doubles (BatchSimulator, one run per lane), so that a lane computes exactly
-// what the scalar loop computes: the same operations in the same order, each rounded by IEEE
-// arithmetic alone (the library is built without -ffast-math and without floating-point
-// contraction). The operation order is the one of the Eigen expressions it replaces (W alpha is
-// summed as Eigen 3.4 sums a row of six with SSE2 packets), so that it left every result bitwise
-// as it was.
-#include <cmath>
-#include <type_traits>
-
+// packed vector of doubles (BatchSimulator, one run per lane), on the muscle formulas of
+// model/two_link_formulas.hpp, so that a lane computes exactly what the scalar loop computes: the
+// same operations in the same order, each rounded by IEEE arithmetic alone (the library is built
+// without -ffast-math and without floating-point contraction). The operation order is the one of
+// the Eigen expressions it replaced (W alpha summed as Eigen 3.4 sums a row of six with SSE2
+// packets), so that every result stayed bitwise as it was.
 #include "mskstab/model/arm_model.hpp"
+#include "mskstab/model/two_link_formulas.hpp"
 
 namespace mskstab::simulation {
 
@@ -75,38 +73,16 @@ template <class D>
   acc1 = (m11 * r1 - m12 * r0) / det;
 }
 
-namespace detail {
-template <class D>
-[[gnu::always_inline]] inline D lane_sqrt(const D& x) {
-  if constexpr (std::is_same_v<D, double>) {
-    return std::sqrt(x);
-  } else {
-    D r;
-    for (int l = 0; l < int(sizeof(D) / sizeof(double)); ++l) r[l] = std::sqrt(x[l]);
-    return r;
-  }
-}
-}  // namespace detail
-
 // y' of the arm for state y and applied tensions alpha, with s, c = sin, cos of theta1, theta2
 // (model::Trig's). Only for the packed form (ArmRhsConstants::usable).
 template <class D>
 [[gnu::always_inline]] inline void arm_rhs(const ArmRhsCoefficients<D>& p, const D& s1, const D& c1, const D& s2,
                                            const D& c2, const D y[4], const D alpha[6], D dydt[4]) {
-  const D s12 = s1 * c2 + c1 * s2, c12 = c1 * c2 - s1 * s2;
-  const ArmRhsCoefficients<D>& L = p;
-  D t0[6], t1[6];                // W_ri alpha_i (5), (6)
-  for (int i = 0; i < 6; ++i) {  // model::internal::eval_packed and muscle_jacobian
-    const D u1 = L.B[0][i] * c1 + L.C[0][i] * s1, u2 = L.B[1][i] * c2 + L.C[1][i] * s2;
-    const D u12 = L.B[2][i] * c12 + L.C[2][i] * s12;
-    const D d1 = L.C[0][i] * c1 - L.B[0][i] * s1, d2 = L.C[1][i] * c2 - L.B[1][i] * s2;
-    const D d12 = L.C[2][i] * c12 - L.B[2][i] * s12;
-    const D s = -0.5 / detail::lane_sqrt(L.A[i] + u1 + u2 + u12);
-    t0[i] = (d1 + d12) * s * alpha[i];
-    t1[i] = (d2 + d12) * s * alpha[i];
-  }
-  const D tau0 = (t0[0] + (t0[2] + t0[4])) + (t0[1] + (t0[3] + t0[5]));
-  const D tau1 = (t1[0] + (t1[2] + t1[4])) + (t1[1] + (t1[3] + t1[5]));
+  const model::formulas::AngleTrig<D> t(s1, c1, s2, c2);
+  D W[2][6], t0[6], t1[6];  // W_ri alpha_i (5), (6)
+  model::formulas::packed_muscle_jacobian(p, t, y[2], y[3], W);
+  for (int i = 0; i < 6; ++i) t0[i] = W[0][i] * alpha[i], t1[i] = W[1][i] * alpha[i];
+  const D tau0 = model::formulas::sum6(t0), tau1 = model::formulas::sum6(t1);
   dydt[0] = y[2];
   dydt[1] = y[3];
   joint_acceleration(p, s2, c2, y[2], y[3], tau0, tau1, dydt[2], dydt[3]);
