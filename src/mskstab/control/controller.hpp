@@ -186,8 +186,11 @@ bool apply_clamp(const C& c, V& alpha) {
   const ClampBounds b = clamp_bounds(c);
   bool cut = false;
   for (int i = 0; i < int(alpha.size()); ++i) {
-    cut = cut || alpha[i] < b.lo || alpha[i] > b.hi;
-    alpha[i] = formulas::clamp(double(alpha[i]), b.lo, b.hi);
+    const double a = alpha[i];
+    if (a < b.lo || a > b.hi) [[unlikely]] {  // the branch keeps the usual, unclamped case cheap
+      alpha[i] = formulas::clamp(a, b.lo, b.hi);
+      cut = true;
+    }
   }
   return cut;
 }
