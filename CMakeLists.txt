@@ -100,7 +100,7 @@ endif()
 # of the API and is not installed.
 install(DIRECTORY src/mskstab DESTINATION "${CMAKE_INSTALL_INCLUDEDIR}" FILES_MATCHING PATTERN "*.hpp"
         PATTERN "internal" EXCLUDE)
-install(FILES configs/paper.toml DESTINATION "${CMAKE_INSTALL_DATADIR}/mskstab/configs")
+install(FILES configs/paper.toml configs/own_arm.toml DESTINATION "${CMAKE_INSTALL_DATADIR}/mskstab/configs")
 install(FILES scripts/plots.py DESTINATION "${CMAKE_INSTALL_DATADIR}/mskstab/scripts")
 install(EXPORT mskstabTargets NAMESPACE mskstab:: DESTINATION "${MSKSTAB_CMAKE_DIR}")
 configure_package_config_file(cmake/mskstabConfig.cmake.in "${CMAKE_CURRENT_BINARY_DIR}/mskstabConfig.cmake"

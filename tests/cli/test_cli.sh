@@ -158,6 +158,16 @@ grep -q 'keys of the paper.s arm (arm.m1) do not apply' "$tmp/stderr" ||
   { echo "FAIL: no warning for arm.m1 under arm.preset"; cat "$tmp/stderr"; fail=1; }
 expect_bad "6 entries"         inspect --set 'arm.preset="two-link-4"' --set 'controller.fbff.k_e=[1,1,1,1,1,1]'
 expect_bad "at least two"      simulate --config "$src/tests/cli/one_link.toml"
+# An arm of your own ([[arm.links]], [[arm.muscles]]): the shipped example runs; a bad one is named.
+"$bin" simulate --no-figures --config "$src/configs/own_arm.toml" --out "$tmp/own" >/dev/null 2>"$tmp/stderr" ||
+  { echo "FAIL: simulate configs/own_arm.toml"; cat "$tmp/stderr"; fail=1; }
+grep -q '"name": "custom"' "$tmp/own/summary.json" && grep -q '"status": "settled"' "$tmp/own/summary.json" ||
+  { echo "FAIL: own arm summary"; fail=1; }
+"$bin" mjcf --config "$src/configs/own_arm.toml" >"$tmp/own.xml" && [ "$(grep -c '<spatial' "$tmp/own.xml")" -eq 6 ] ||
+  { echo "FAIL: mjcf of the own arm"; fail=1; }
+sed 's/^mass = 1.68$/mass = -1.68/' "$src/configs/own_arm.toml" >"$tmp/bad_own.toml"
+expect_bad "arm.links[1].mass = -1.68" simulate --config "$tmp/bad_own.toml"
+expect_bad "[[arm.links]] (2 links)" basin --config "$src/configs/own_arm.toml"
 # A file-size limit (ulimit -f, like a full disk): the write fails with a message, exit 2, nothing left.
 ( ulimit -f 100; "$bin" simulate --no-figures --set scenario.t_final=100 --set solver.sample=0.001 \
     --out "$tmp/big" >/dev/null 2>"$tmp/stderr" ); rc=$?

@@ -285,5 +285,106 @@ TEST(Config, ScenarioOfThePaper) {
   EXPECT_TRUE(test::MatricesNear(model::end_point(s.model.arm, s.theta0), s.x0, 1e-12));
 }
 
+// An arm of your own in TOML ([[arm.links]], [[arm.muscles]] with their points): the preset
+// two-link-8 (two biarticular muscles over via points) written as such a configuration reads back as
+// the preset, link for link and point for point, and runs as it does, bitwise.
+TEST(Config, AnArmOfYourOwnReadsBackAsThePresetItWrites) {
+  const model::PlanarArm preset = model::preset_arm(model::ArmPreset::TwoLinkEight);
+  Config c = paper_config();
+  c.setup.arm_links = preset.chain.links;
+  for (std::size_t k = 0; k < preset.muscles.size(); ++k)
+    c.setup.arm_muscles.push_back({preset.muscle_names[k], preset.muscles[k]});
+  const std::string text = to_toml_string(c);
+  EXPECT_NE(text.find("[[arm.muscles.points]]"), std::string::npos) << text;
+  const Config back = config_from_toml_string(text);
+  const model::PlanarArm own = scenario::build_planar_arm(back.setup);
+  ASSERT_EQ(own.chain.links.size(), preset.chain.links.size());
+  for (std::size_t i = 0; i < own.chain.links.size(); ++i) {
+    const model::Link &a = own.chain.links[i], &b = preset.chain.links[i];
+    EXPECT_EQ(a.length, b.length);
+    EXPECT_EQ(a.mass, b.mass);
+    EXPECT_EQ(a.com, b.com);
+    EXPECT_EQ(a.inertia, b.inertia);
+    EXPECT_EQ(a.viscosity, b.viscosity);
+  }
+  ASSERT_EQ(own.muscles.size(), preset.muscles.size());
+  for (std::size_t k = 0; k < own.muscles.size(); ++k) {
+    EXPECT_EQ(own.muscle_names[k], preset.muscle_names[k]);
+    ASSERT_EQ(own.muscles[k].points.size(), preset.muscles[k].points.size());
+    for (std::size_t j = 0; j < own.muscles[k].points.size(); ++j) {
+      EXPECT_EQ(own.muscles[k].points[j].body, preset.muscles[k].points[j].body);
+      EXPECT_EQ(own.muscles[k].points[j].point, preset.muscles[k].points[j].point);
+    }
+  }
+  EXPECT_EQ(own.posture, model::default_posture(2));
+  EXPECT_EQ(scenario::arm_key(back.setup), "[[arm.links]] (2 links)");
+  // The same run: the preset's posture is the default one.
+  Config as_preset = paper_config();
+  as_preset.setup.arm_preset = model::ArmPreset::TwoLinkEight;
+  const simulation::Outcome a = simulation::simulate_chain(scenario::build_chain_scenario(back.setup)).outcome;
+  const simulation::Outcome b = simulation::simulate_chain(scenario::build_chain_scenario(as_preset.setup)).outcome;
+  EXPECT_EQ(a.status, b.status);
+  EXPECT_EQ(a.settling_time_1mm, b.settling_time_1mm);
+  EXPECT_EQ(a.peak_tension, b.peak_tension);
+  EXPECT_EQ(a.path_length, b.path_length);
+  // And the documented configuration shows the keys as a commented example.
+  const std::string doc = documented_toml(paper_config());
+  for (const char* k : {"# [[arm.links]]", "# [[arm.muscles]]", "# [[arm.muscles.points]]", "# [[arm.muscles.wraps]]"})
+    EXPECT_NE(doc.find(k), std::string::npos) << k;
+}
+
+// Bad arms of your own: each refused naming its key and the rule it broke.
+TEST(Config, ABadArmOfYourOwnIsNamed) {
+  const std::string link = "[[arm.links]]\nlength = 0.3\nmass = 1.5\ncom = [0.15, 0.0]\ninertia = 0.02\n";
+  auto muscle = [](const std::vector<std::pair<int, std::string>>& points) {
+    std::string m = "[[arm.muscles]]\n";
+    for (const auto& [body, at] : points) m += fmt::format("[[arm.muscles.points]]\nbody = {}\npoint = {}\n", body, at);
+    return m;
+  };
+  const std::string flexors =
+      muscle({{0, "[0.05, 0.02]"}, {1, "[0.1, 0.01]"}}) + muscle({{0, "[-0.05, 0.02]"}, {1, "[0.1, -0.01]"}}) +
+      muscle({{1, "[0.2, 0.02]"}, {2, "[0.05, 0.01]"}}) + muscle({{1, "[0.2, -0.02]"}, {2, "[0.05, -0.01]"}});
+  const struct {
+    std::string toml, expect;
+  } cases[] = {
+      {link + link + flexors + muscle({{1, "[0.1, 0.0]"}, {1, "[0.2, 0.0]"}}),
+       "arm.muscles[5].points: origin and insertion lie on body 1; a muscle must span at least one joint"},
+      {link + link + muscle({{0, "[0.05, 0.02]"}, {2, "[0.1, 0.01]"}}) +
+           muscle({{0, "[-0.05, 0.02]"}, {2, "[0.1, 0.0]"}}),
+       "arm.muscles has 2 muscles"},
+      {link + link + flexors + muscle({{1, "[0.1, 0.02]"}, {0, "[0.1, 0.0]"}, {2, "[0.1, 0.0]"}}),
+       "arm.muscles[5].points[2].body = 0 lies before the body 1"},
+      {link + link + flexors + muscle({{0, "[0.1, 0.02]"}, {0, "[0.1, 0.02]"}, {2, "[0.1, 0.0]"}}),
+       "arm.muscles[5].points[2].point comes within 0 m of the point before it"},
+      {link + link + link + link + link + link + link + flexors, "arm.links has 7 links; a chain has 1 to 6"},
+      {"[[arm.links]]\nlength = 0.3\ncom = [0.15, 0.0]\ninertia = 0.02\n" + link + flexors,
+       "arm.links[1].mass is missing"},
+      {link + link + flexors + muscle({{0, "[0.05, 0.02]"}, {9, "[0.1, 0.0]"}}),
+       "arm.muscles[5].points[2].body = 9; it must be"},
+      {link + link + flexors + "[[arm.muscles.wraps]]\nsegment = 1\nbody = 0\ncentre = [0.0, 0.0]\nradius = 0.01\n",
+       "arm.muscles[4].wraps[1].body = 0; the circle lies on a body of its segment's span, 1 to 2"},
+      {"arm.preset = \"two-link-4\"\n" + link + link + flexors,
+       "arm.preset = \"two-link-4\" another; give one of them"},
+      {flexors, "[[arm.muscles]] without [[arm.links]]"},
+  };
+  for (const auto& c : cases) {
+    try {
+      const Config cfg = config_from_toml_string(c.toml);
+      (void)scenario::build_chain_scenario(cfg.setup);
+      ADD_FAILURE() << "accepted:\n" << c.toml;
+    } catch (const InputError& e) {
+      EXPECT_NE(std::string(e.what()).find(c.expect), std::string::npos) << e.what() << "\nexpected: " << c.expect;
+    }
+  }
+  // W rank-deficient at the target: every muscle spans the first joint only.
+  const std::string shoulder_only = muscle({{0, "[0.05, 0.02]"}, {1, "[0.1, 0.01]"}}) +
+                                    muscle({{0, "[-0.05, 0.02]"}, {1, "[0.1, -0.01]"}}) +
+                                    muscle({{0, "[0.0, 0.03]"}, {1, "[0.15, 0.02]"}});
+  try {
+    (void)scenario::build_chain_scenario(config_from_toml_string(link + link + shoulder_only).setup);
+    ADD_FAILURE() << "a rank-deficient W was accepted";
+  } catch (const InputError& e) { EXPECT_NE(std::string(e.what()).find("rank"), std::string::npos) << e.what(); }
+}
+
 }  // namespace
 }  // namespace mskstab::io

@@ -12,6 +12,7 @@
 #include <mujoco/mujoco.h>
 
 #include "helpers.hpp"
+#include "mskstab/io/config.hpp"
 #include "mskstab/model/arm_model.hpp"
 #include "mskstab/model/planar_arm.hpp"
 
@@ -162,6 +163,26 @@ TEST(Mjcf, EveryPresetIsMujocosArm) {
     std::printf("preset %s (%d links, %d muscles) vs MuJoCo: |dq| %.2g m, |dW| %.2g m, |dM| %.2g kg m^2, |dx| %.2g m\n",
                 name.c_str(), a.joints(), a.muscle_count(), d.q, d.W, d.M, d.x);
   }
+}
+
+// The arm of configs/own_arm.toml ([[arm.links]], [[arm.muscles]]: a via point and a circle wrapped
+// on the side of its side site) in MuJoCo, 20 configurations: to 1e-10.
+TEST(Mjcf, TheOwnArmExampleIsMujocosArm) {
+  const Config c = load_config(std::filesystem::path(MSKSTAB_SOURCE_DIR) / "configs" / "own_arm.toml");
+  const model::PlanarArm a = scenario::build_planar_arm(c.setup);
+  ASSERT_EQ(a.muscles.size(), 6u);
+  ASSERT_EQ(a.muscles[5].wraps.size(), 1u);
+  const Differences d = compare(to_mjcf(a.chain, a.muscles), a.chain, a.muscles, "own_arm");
+  EXPECT_LT(d.q, 1e-10);
+  EXPECT_LT(d.W, 1e-10);
+  EXPECT_LT(d.M, 1e-10);
+  EXPECT_LT(d.x, 1e-10);
+  EXPECT_GT(d.wrapped, 0);
+  EXPECT_GT(d.unwrapped, 0);
+  std::printf(
+      "configs/own_arm.toml vs MuJoCo: |dq| %.2g m, |dW| %.2g m, |dM| %.2g kg m^2, |dx| %.2g m (wrapped in %d "
+      "of 20)\n",
+      d.q, d.W, d.M, d.x, d.wrapped);
 }
 
 // Random chains of 2 to 5 links with via points, 20 configurations each: to 1e-10.

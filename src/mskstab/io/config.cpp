@@ -808,7 +808,9 @@ Config from_table(toml::table& root, const std::vector<std::string>& overrides, 
   if (scenario::uses_planar_arm(c.setup)) {
     std::vector<std::string> unused;
     for (const std::string& k : present)
-      if ((k.rfind("arm.", 0) == 0 && k != "arm.preset" && k != "arm.mjcf") || k.rfind("muscles.", 0) == 0)
+      if ((k.rfind("arm.", 0) == 0 && k != "arm.preset" && k != "arm.mjcf" && k.rfind("arm.links", 0) != 0 &&
+           k.rfind("arm.muscles", 0) != 0) ||
+          k.rfind("muscles.", 0) == 0)
         unused.push_back(k);
     if (!unused.empty())
       once(fmt::format("{}: the keys of the paper's arm ({}) do not apply to this arm and are ignored.",
@@ -836,8 +838,7 @@ void read_arm_model(Config& c, const std::optional<std::filesystem::path>& file)
   arm.chain = std::move(a.chain);
   arm.muscles = std::move(a.muscles);
   arm.muscle_names = std::move(a.muscle_names);
-  arm.posture.assign(arm.chain.links.size(), 0.0);  // the links straight, the elbow at a right angle
-  if (arm.posture.size() > 1) arm.posture[1] = std::numbers::pi / 2;
+  arm.posture = model::default_posture(arm.chain.joints());
   from_root([&] { within("arm.mjcf", [&] { arm.validate(); }); });
   for (const std::string& note : a.notes) warn_on_stderr(fmt::format("{}: {}", path.string(), note));
   s.imported_arm = std::move(arm);

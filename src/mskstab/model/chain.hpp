@@ -32,6 +32,8 @@
 
 #include <Eigen/Core>
 
+#include "mskstab/fields.hpp"
+#include "mskstab/model/arm.hpp"
 #include "mskstab/types.hpp"
 
 namespace mskstab::model {
@@ -42,7 +44,6 @@ namespace mskstab::model {
 inline constexpr int kMaxJoints = 6;
 inline constexpr int kMaxMuscles = 32;
 
-struct ArmParameters;     // model/arm.hpp
 class MuscleArrangement;  // model/muscles.hpp
 
 // One link of the chain; link i lies between joint i and joint i + 1.
@@ -52,12 +53,30 @@ struct Link {
   Vec2 com = Vec2(0.15, 0.0);  // centre of mass in the link frame [m]
   double inertia = 0.01;       // about the centre of mass [kg m^2], > 0
   double viscosity = 0.0;      // of joint i [N m s/rad], >= 0
+  // The keys of [[arm.links]] (an arm of your own); the rules are validate()'s.
+  template <class A>
+  void describe(A& a) {
+    a.number("length", length,
+             Doc("m", open_closed(0, kMaxLength), "joint to joint along the link's x axis").is_required());
+    a.number("mass", mass, Doc("kg", closed(kMinMass, kMaxMass), "link mass").is_required());
+    a.numbers("com", com,
+              Doc("m", closed(-kMaxLength, kMaxLength), "centre of mass in the link's frame (x along the link)")
+                  .is_required());
+    a.number("inertia", inertia,
+             Doc("kg m^2", closed(kMinInertia, kMaxInertia), "inertia about the centre of mass").is_required());
+    a.number("viscosity", viscosity, {"N m s/rad", closed(0, kMaxViscosity), "viscosity of the link's joint"});
+  }
 };
 
 // A point fixed on a body: body 0 is the base, body i link i (1..n); `point` in that body's frame.
 struct BodyPoint {
   int body = 0;
   Vec2 point = Vec2::Zero();  // [m]
+  template <class A>
+  void describe(A& a) {
+    a.integer("body", body, Doc("", closed(0, kMaxJoints), "0: the base, i: link i").is_required());
+    a.numbers("point", point, Doc("m", closed(-kMaxLength, kMaxLength), "in that body's frame").is_required());
+  }
 };
 
 // A circle fixed on a body (a cylinder about the joint axis) that a segment of the path wraps over
@@ -70,6 +89,19 @@ struct WrapCircle {
   Vec2 centre = Vec2::Zero();  // in the body's frame [m]
   double radius = 0.01;        // [m], > 0
   std::optional<Vec2> side;    // a point outside the circle, in the body's frame [m]
+  template <class A>
+  void describe(A& a) {
+    a.integer("segment", segment,
+              Doc("", at_least(1), "the segment it wraps: from points[segment] to the next point").is_required());
+    a.integer("body", body, Doc("", closed(0, kMaxJoints), "0: the base, i: link i").is_required());
+    a.numbers("centre", centre, Doc("m", closed(-kMaxLength, kMaxLength), "in that body's frame").is_required());
+    a.number("radius", radius, Doc("m", open_closed(0, kMaxLength), "of the circle").is_required());
+    a.optional_numbers("side", side,
+                       Doc("m", closed(-kMaxLength, kMaxLength),
+                           "a point outside the circle, in its body's frame: the side the path wraps on (MuJoCo's "
+                           "sidesite); absent: it wraps only where the straight segment would cut it, the shorter way")
+                           .with_example("[0.0, 0.05]"));
+  }
 };
 
 // A muscle's path: origin, via points, insertion, straight between consecutive points or over a
@@ -77,6 +109,13 @@ struct WrapCircle {
 struct MusclePath {
   std::vector<BodyPoint> points;
   std::vector<WrapCircle> wraps;  // at most one a segment
+  template <class A>
+  void describe(A& a) {
+    a.tables("points", points, "a point of the path, origin first and insertion last; via points between",
+             [](auto& t, BodyPoint& p) { p.describe(t); });
+    a.tables("wraps", wraps, "a circle (a cylinder about the joint axis) one segment wraps over",
+             [](auto& t, WrapCircle& w) { w.describe(t); });
+  }
 };
 
 struct Chain {

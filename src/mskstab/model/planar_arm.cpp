@@ -1,5 +1,6 @@
 #include "mskstab/model/planar_arm.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <numbers>
 
@@ -141,6 +142,12 @@ Eigen::VectorXd null_space_eigenvalues(const PointJacobian<double>& J, const Joi
 double muscle_jacobian_conditioning(const MuscleJacobianMatrix<double>& W) {
   const JointVector<double> sv = Eigen::JacobiSVD<MuscleJacobianMatrix<double>>(W).singularValues();
   return sv[sv.size() - 1] / sv[0];
+}
+
+std::vector<double> default_posture(int joints) {
+  std::vector<double> p(std::max(joints, 0), 0.0);
+  if (p.size() > 1) p[1] = std::numbers::pi / 2;
+  return p;
 }
 
 JointVector<double> reaching_posture(const PlanarArm& arm, const Vec2& x, const JointVector<double>& reference,

@@ -66,6 +66,10 @@ Eigen::VectorXd null_space_eigenvalues(const PointJacobian<double>& J, const Joi
 // The smallest singular value of W over its largest (as muscle_jacobian_conditioning for 2 x 6).
 double muscle_jacobian_conditioning(const MuscleJacobianMatrix<double>& W);
 
+// The reference posture of an arm that names none (an MJCF model, [[arm.links]]): every joint
+// straight but the second, at a right angle (pi / 2), as the two-link presets bend the elbow.
+std::vector<double> default_posture(int joints);
+
 // The posture rule: the joint angles theta with x(theta) = x nearest to the reference posture
 // theta_r, min |theta - theta_r|^2 subject to x(theta) = x. The Newton iteration on its optimality
 // conditions, theta <- theta_r + J^+ (x - x(theta) + J (theta - theta_r)), J^+ = J^T (J J^T)^-1, from

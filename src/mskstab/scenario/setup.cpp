@@ -10,6 +10,9 @@ namespace mskstab::scenario {
 
 namespace {
 
+// Whether the setup describes an arm of its own ([[arm.links]], [[arm.muscles]]).
+bool own_arm(const Setup& s) { return !s.arm_links.empty() || !s.arm_muscles.empty(); }
+
 // The cost of one simulation, bounded before it starts: a value that would make a count overflow or
 // exhaust memory is rejected with the key to change.
 void require_bounded_run(const Setup& s) {
@@ -51,9 +54,17 @@ void Setup::validate() const {
         "Invalid muscles: muscles.arrangement = \"custom\" needs exactly six [[muscles.custom]] entries (found {}).",
         muscles.custom.size());
     within("solver", [&] { solver.validate(controller.delay); });
+    const bool own = own_arm(*this);
+    require(!own || (arm_preset == model::ArmPreset::Paper && arm_mjcf.empty()),
+            "Invalid arm: [[arm.links]] and [[arm.muscles]] describe an arm of your own, and {} another; give one of "
+            "them.",
+            arm_mjcf.empty() ? fmt::format("arm.preset = \"{}\"", mskstab::to_string(arm_preset))
+                             : fmt::format("arm.mjcf = \"{}\"", arm_mjcf));
+    require(!own || !arm_links.empty(),
+            "Invalid arm: [[arm.muscles]] without [[arm.links]]; an arm of your own needs both.");
     require(!scenario.posture || uses_planar_arm(*this),
             "Invalid scenario: scenario.posture is the reference posture of an arm other than the paper's (arm.preset, "
-            "arm.mjcf); the paper's arm takes scenario.branch.");
+            "arm.mjcf, [[arm.links]]); the paper's arm takes scenario.branch.");
     require_bounded_run(*this);
   });
 }
@@ -70,9 +81,12 @@ Vec2 start_angles(const Setup& s) { return end_angles(s, s.scenario.x0, "scenari
 
 Setup paper_setup() { return Setup{}; }
 
-bool uses_planar_arm(const Setup& s) { return s.arm_preset != model::ArmPreset::Paper || !s.arm_mjcf.empty(); }
+bool uses_planar_arm(const Setup& s) {
+  return s.arm_preset != model::ArmPreset::Paper || !s.arm_mjcf.empty() || own_arm(s);
+}
 
 std::string arm_key(const Setup& s) {
+  if (own_arm(s)) return fmt::format("[[arm.links]] ({} links)", s.arm_links.size());
   return s.arm_mjcf.empty() ? fmt::format("arm.preset = \"{}\"", mskstab::to_string(s.arm_preset))
                             : fmt::format("arm.mjcf = \"{}\"", s.arm_mjcf);
 }
@@ -113,6 +127,18 @@ model::PlanarArm build_planar_arm(const Setup& s) {
   if (!s.arm_mjcf.empty()) {
     require(s.imported_arm.has_value(), "Invalid arm: arm.mjcf = \"{}\" has not been read.", s.arm_mjcf);
     return *s.imported_arm;
+  }
+  if (own_arm(s)) {
+    model::PlanarArm a;
+    a.name = "custom";
+    a.chain.links = s.arm_links;
+    for (std::size_t k = 0; k < s.arm_muscles.size(); ++k) {
+      a.muscles.push_back(s.arm_muscles[k].path);
+      a.muscle_names.push_back(s.arm_muscles[k].name.empty() ? fmt::format("muscle{}", k + 1) : s.arm_muscles[k].name);
+    }
+    a.posture = model::default_posture(a.chain.joints());
+    from_root([&] { within("arm", [&] { a.validate(); }); });
+    return a;
   }
   if (s.arm_preset != model::ArmPreset::Paper) return model::preset_arm(s.arm_preset);
   return from_root([&] {

@@ -41,6 +41,17 @@ struct MuscleOptions {
   }
 };
 
+// A muscle of an arm of your own ([[arm.muscles]]): a name and its path (model::MusclePath).
+struct CustomMuscle {
+  std::string name;  // empty: "muscle<k>"
+  model::MusclePath path;
+  template <class A>
+  void describe(A& a) {
+    a.text("name", name, {"", {}, "the muscle's name (default: muscle<k>, k its place in the list)"});
+    path.describe(a);
+  }
+};
+
 // The reaching task (Table III).
 struct ScenarioOptions {
   Vec2 x0{0.2, 0.4};                         // start end point [m]
@@ -72,6 +83,8 @@ struct Setup {
   model::ArmPreset arm_preset = model::ArmPreset::Paper;  // arm.preset
   std::string arm_mjcf;                                   // arm.mjcf: a MuJoCo model's file
   std::optional<model::PlanarArm> imported_arm;           // read from arm.mjcf by io::load_config
+  std::vector<model::Link> arm_links;                     // [[arm.links]]: an arm of your own
+  std::vector<CustomMuscle> arm_muscles;                  // [[arm.muscles]]: its muscles
   model::ArmParameters arm;                               // Table I
   MuscleOptions muscles;                                  // Table II
   control::ControllerOptions controller;                  // Table IV
@@ -88,10 +101,18 @@ struct Setup {
                {"",
                 {},
                 "\"paper\" (Table I with [muscles]), \"two-link-4\", \"two-link-8\" or \"three-link-10\" "
-                "(docs/arms.md); the keys below and [muscles] are the paper's arm only"});
+                "(docs/arms.md); the Table I keys below and [muscles] are the paper's arm only"});
       t.text("mjcf", arm_mjcf,
              {"", {}, "a MuJoCo model (MJCF) of a planar arm, relative to the configuration file; replaces preset"});
       arm.describe(t);
+      t.tables("links", arm_links,
+               "a link of an arm of your own, from the base outwards; with [[arm.muscles]], replaces arm.preset "
+               "(docs/arms.md)",
+               [](auto& u, model::Link& l) { l.describe(u); });
+      t.tables("muscles", arm_muscles,
+               "a muscle of that arm: a path from its origin through via points to its insertion, each point "
+               "fixed on a body",
+               [](auto& u, CustomMuscle& m) { m.describe(u); });
     });
     a.table("muscles", "Table II, per j = 1..4 [m]; a single number sets all four",
             [&](auto& t) { muscles.describe(t); });
@@ -131,16 +152,18 @@ struct Setup {
 // The paper's setup: Tables I-IV with the spec's corrections (a default-constructed Setup).
 Setup paper_setup();
 
-// Whether the setup's arm is another than the paper's two-link six-muscle arm (arm.preset or
-// arm.mjcf): then only what takes any arm runs on it (simulate, inspect, mjcf), and the others'
+// Whether the setup's arm is another than the paper's two-link six-muscle arm (arm.preset,
+// arm.mjcf or [[arm.links]]): then only what takes any arm runs on it (simulate, inspect, mjcf), and the others'
 // build_model throws InputError saying so.
 bool uses_planar_arm(const Setup& setup);
 // Throws InputError, naming arm.preset or arm.mjcf, when the setup's arm is another than the paper's:
 // for what takes the paper's arm only (build_model, target_angles, start_angles call it).
 void require_paper_arm(const Setup& setup);
-// The key that chose the arm, for messages: arm.preset = "three-link-10", or arm.mjcf = "arm.xml".
+// The key that chose the arm, for messages: arm.preset = "three-link-10", arm.mjcf = "arm.xml" or
+// [[arm.links]] (3 links).
 std::string arm_key(const Setup& setup);
-// The setup's arm as a chain: the imported model, the preset, or the paper's arm (for "paper", with
+// The setup's arm as a chain: the imported model, the arm of [[arm.links]] and [[arm.muscles]] (named
+// "custom", its posture model::default_posture), the preset, or the paper's arm (for "paper", with
 // its [arm] and [muscles]; paper-printed throws InputError).
 model::PlanarArm build_planar_arm(const Setup& setup);
 // The posture of that arm reaching x (the posture rule, model::reaching_posture, from
