@@ -4,6 +4,7 @@
 #include <filesystem>
 #include <fstream>
 #include <memory>
+#include <numbers>
 #include <random>
 
 #include <unistd.h>
@@ -355,6 +356,100 @@ TEST(Mjcf, AHandWrittenModelReadsAsMujocoCompilesIt) {
               d.W, d.M, d.x);
 }
 
+// Inertia from geoms, as MuJoCo's compiler takes it (inertiafromgeom "auto", the default, for a body
+// without <inertial>; "true" for every body): capsules and cylinders along fromto and along z,
+// spheres with a mass, boxes, ellipsoids, the wrapping cylinder itself, a default class's density, a
+// group outside inertiagrouprange and a massless visual geom left out.
+constexpr const char* kFromGeoms = R"(<mujoco model="from geoms">
+  <compiler inertiagrouprange="0 2"/>
+  <default>
+    <geom density="1100"/>
+    <default class="bone"><geom type="capsule" size="0.025"/></default>
+  </default>
+  <worldbody>
+    <site name="chest" pos="-0.03 0.02 0"/>
+    <site name="back" pos="0.03 -0.02 0"/>
+    <body name="upper">
+      <joint name="shoulder" type="hinge" axis="0 0 1" damping="1"/>
+      <geom class="bone" fromto="0 0 0 0.3 0 0"/>
+      <geom type="sphere" pos="0.3 0 0" size="0.03" mass="0.2"/>
+      <geom type="box" pos="0.1 0.01 0" size="0.05 0.02 0.02" group="3"/>
+      <geom type="capsule" pos="0.15 0.01 0" size="0.01 0.05"/>
+      <geom name="elbow_wrap" type="cylinder" pos="0.3 0 0" size="0.04 0.02"/>
+      <site name="upper_front" pos="0.12 0.03 0"/>
+      <site name="upper_back" pos="0.12 -0.03 0"/>
+      <site name="elbow_side" pos="0.3 -0.08 0"/>
+      <body name="fore" pos="0.3 0 0">
+        <joint name="elbow" type="hinge" axis="0 0 1" damping="0.5"/>
+        <geom type="cylinder" fromto="0 0 0 0.25 0.01 0" size="0.02"/>
+        <geom type="box" pos="0.2 0.01 0" size="0.04 0.03 0.02"/>
+        <geom type="ellipsoid" pos="0.1 -0.01 0" size="0.03 0.02 0.01"/>
+        <geom type="sphere" pos="0.05 0 0" size="0.01" density="0"/>
+        <site name="fore_front" pos="0.06 0.02 0"/>
+        <site name="fore_back" pos="-0.05 -0.01 0"/>
+        <site name="end_point" pos="0.25 0 0"/>
+      </body>
+    </body>
+  </worldbody>
+  <tendon>
+    <spatial name="flexor"><site site="chest"/><site site="upper_front"/></spatial>
+    <spatial name="extensor"><site site="back"/><site site="upper_back"/></spatial>
+    <spatial name="biceps"><site site="chest"/><site site="fore_front"/></spatial>
+    <spatial name="triceps"><site site="upper_back"/><geom geom="elbow_wrap" sidesite="elbow_side"/><site site="fore_back"/></spatial>
+  </tendon>
+  <actuator>
+    <general tendon="flexor" name="flexor" gear="-1"/>
+    <general tendon="extensor" name="extensor" gear="-1"/>
+    <general tendon="biceps" name="biceps" gear="-1"/>
+    <general tendon="triceps" name="triceps" gear="-1"/>
+  </actuator>
+</mujoco>
+)";
+
+TEST(Mjcf, InertiaFromGeomsIsMujocos) {
+  const auto check = [](const std::string& xml, const std::string& name) -> MjcfArm {
+    const MjcfArm a = from_mjcf(xml, name);
+    EXPECT_EQ(a.chain.joints(), 2);
+    const Differences d = compare(xml, a.chain, a.muscles, name, 20, Vec2::Zero(), a.muscle_names);
+    EXPECT_LT(d.q, 1e-12) << name;
+    EXPECT_LT(d.W, 1e-12) << name;
+    EXPECT_LT(d.M, 1e-12) << name;
+    EXPECT_LT(d.x, 1e-12) << name;
+    std::printf(
+        "%s: link masses %.6g, %.6g kg, inertias %.6g, %.6g kg m^2; vs MuJoCo |dM| %.2g, |dq| %.2g, |dW| %.2g\n",
+        name.c_str(), a.chain.links[0].mass, a.chain.links[1].mass, a.chain.links[0].inertia, a.chain.links[1].inertia,
+        d.M, d.q, d.W);
+    return a;
+  };
+  const MjcfArm geoms = check(kFromGeoms, "from geoms");
+  // By hand: link 1's capsule of 1100 kg/m^3 (r 25 mm, 0.3 m), the sphere of 0.2 kg, the capsule along
+  // z and the wrapping cylinder; the box in group 3 is left out.
+  const double pi = std::numbers::pi, r = 0.025;
+  const double capsule = 1100 * (pi * r * r * 0.3 + 4.0 / 3 * pi * r * r * r);
+  const double along_z = 1100 * (pi * 0.01 * 0.01 * 0.1 + 4.0 / 3 * pi * 1e-6), wrap = 1100 * pi * 0.04 * 0.04 * 0.04;
+  EXPECT_NEAR(geoms.chain.links[0].mass, capsule + 0.2 + along_z + wrap, 1e-14);
+  // "auto" with an <inertial> on link 1: link 1 from it, link 2 from its geoms; "true": both from geoms.
+  std::string mixed = kFromGeoms;
+  mixed.replace(mixed.find(R"(<geom class="bone")"), 0,
+                R"(<inertial pos="0.15 0 0" mass="1.7" diaginertia="0.01 0.01 0.011"/>)");
+  const MjcfArm m = check(mixed, "inertial and geoms");
+  EXPECT_EQ(m.chain.links[0].mass, 1.7);
+  EXPECT_EQ(m.chain.links[1].mass, geoms.chain.links[1].mass);
+  std::string forced = mixed;
+  forced.replace(forced.find(R"(<compiler )"), 10, R"(<compiler inertiafromgeom="true" )");
+  const MjcfArm f = check(forced, "inertiafromgeom true");
+  EXPECT_EQ(f.chain.links[0].mass, geoms.chain.links[0].mass);
+  // A mesh geom's inertia is refused with its element and line.
+  std::string mesh = kFromGeoms;
+  mesh.replace(mesh.find(R"(<geom type="box" pos="0.2 0.01 0")"), 0, R"(<geom type="mesh" mesh="hand"/>)");
+  try {
+    from_mjcf(mesh, "mesh.xml");
+    ADD_FAILURE() << "a mesh geom's inertia was accepted";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("mesh.xml:23: <geom> is a mesh geom"), std::string::npos) << e.what();
+  }
+}
+
 // What is not supported is refused with the element and its line.
 TEST(Mjcf, TheUnsupportedIsRefusedWithItsElementAndLine) {
   const std::string base = kHandWritten;
@@ -385,7 +480,9 @@ TEST(Mjcf, TheUnsupportedIsRefusedWithItsElementAndLine) {
   refuse(R"(type="cylinder" pos="0.3 0 0")", R"(type="sphere" pos="0.3 0 0")",
          {"arm.xml:38: <geom>", "not a named cylinder"});
   refuse(R"(<compiler angle="degree"/>)", R"(<compiler angle="degree" inertiafromgeom="true"/>)",
-         {"arm.xml:2: <compiler>", "inertia from geoms"});
+         {"<body name=\"fore\">", "no geom with mass"});
+  refuse(R"(<compiler angle="degree"/>)", R"(<compiler angle="degree" inertiafromgeom="yes"/>)",
+         {"arm.xml:2: <compiler>", "auto, true or false"});
   refuse(R"(<contact>)", R"(<equality><weld body1="fore"/></equality><contact>)", {"<equality>", "not supported"});
   refuse(R"(<joint name="elbow" damping="0.7"/>)", R"(<joint name="elbow" stiffness="3"/>)", {"stiffness"});
   refuse(R"(<motor name="triceps" tendon="triceps" gear="-1"/>)", R"(<motor name="triceps" joint="elbow"/>)",

@@ -1,9 +1,11 @@
 #include "mskstab/io/mjcf.hpp"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <fstream>
 #include <map>
+#include <numbers>
 #include <optional>
 #include <set>
 #include <sstream>
@@ -137,10 +139,10 @@ class Reader {
     }
   }
   // An attribute of element e: its own, else its class's (the element's class, else the childclass
-  // in force), else the parents' of that class.
+  // in force, else the top-level default "main"), else the parents' of that class.
   std::optional<std::string> attr(const pugi::xml_node& e, const char* key, const std::string& childclass) const {
     if (const pugi::xml_attribute a = e.attribute(key)) return a.value();
-    std::string cls = e.attribute("class") ? e.attribute("class").value() : childclass;
+    std::string cls = e.attribute("class") ? e.attribute("class").value() : childclass.empty() ? "main" : childclass;
     while (!cls.empty()) {
       const auto c = classes_.find(cls);
       if (c == classes_.end()) fail(e, fmt::format("names the default class \"{}\", which is not defined.", cls));
@@ -165,6 +167,19 @@ class Reader {
   double number(const pugi::xml_node& e, const char* key, const std::string& cls, double fallback) const {
     return numbers(e, key, cls, 1, {fallback})[0];
   }
+  // 1 to `most` finite numbers (a geom's size), or the fallback when absent.
+  std::vector<double> some_numbers(const pugi::xml_node& e, const char* key, const std::string& cls, std::size_t most,
+                                   const std::vector<double>& fallback) const {
+    const std::optional<std::string> v = attr(e, key, cls);
+    if (!v) return fallback;
+    std::istringstream in(*v);
+    std::vector<double> out;
+    for (double x; in >> x;) out.push_back(x);
+    if (!in.eof() || out.empty() || out.size() > most ||
+        !std::all_of(out.begin(), out.end(), [](double x) { return std::isfinite(x); }))
+      fail(e, fmt::format("has {}=\"{}\"; it must be 1 to {} finite number(s).", key, *v, most));
+    return out;
+  }
 
  private:
   struct Class {
@@ -178,6 +193,87 @@ class Reader {
 
 constexpr double kPlanarTol = 1e-12;
 bool zero(double x) { return std::abs(x) <= kPlanarTol; }
+
+// Mass, first moment and inertia about the body's origin (z axis) summed over geoms.
+struct GeomSums {
+  double mass = 0, inertia = 0;  // [kg], [kg m^2] about the origin
+  Vec2 moment = Vec2::Zero();    // sum of m p [kg m]
+  void add(double m, const Vec2& p, double inertia_about_centre) {
+    mass += m;
+    moment += m * p;
+    inertia += inertia_about_centre + m * p.squaredNorm();
+  }
+};
+
+// One geom's part of its body's inertia, as MuJoCo's compiler computes it from geoms
+// (inertiafromgeom): a solid of uniform density (the geom's `density`, default 1000 kg/m^3, or its
+// `mass` over its volume) of its type and size; sphere, capsule and cylinder (along fromto in the
+// plane, else along z), box and ellipsoid (axes along the body's). Geoms outside the compiler's
+// inertiagrouprange [lo, hi] add nothing, nor do massless ones.
+void add_geom_inertia(const Reader& r, const pugi::xml_node& e, const std::string& cls,
+                      const std::array<int, 2>& groups, GeomSums& sums) {
+  const int group = static_cast<int>(r.number(e, "group", cls, 0));
+  if (group < groups[0] || group > groups[1]) return;
+  const std::string type = r.attr(e, "type", cls).value_or("sphere");
+  const std::vector<double> size = r.some_numbers(e, "size", cls, 3, {});
+  const auto need = [&](std::size_t k) {
+    if (size.size() < k)
+      r.fail(e, fmt::format("has {} size number(s); a {} geom needs {} for its inertia.", size.size(), type, k));
+  };
+  for (double x : size)
+    if (!(x > 0)) r.fail(e, fmt::format("has a size {} m; sizes are positive.", x));
+  Vec2 pos = Vec2::Zero();
+  std::optional<double> half;  // half-length along fromto, in the plane
+  if (const std::optional<std::string> ft = r.attr(e, "fromto", cls)) {
+    if (type != "capsule" && type != "cylinder")
+      r.fail(e, fmt::format("is a {} given by fromto; only capsules and cylinders take fromto here.", type));
+    const std::vector<double> f = r.numbers(e, "fromto", cls, 6, {});
+    if (!zero(f[2]) || !zero(f[5])) r.fail(e, "has fromto off the plane z = 0; the arm lies in that plane.");
+    pos = Vec2(0.5 * (f[0] + f[3]), 0.5 * (f[1] + f[4]));
+    half = 0.5 * std::hypot(f[3] - f[0], f[4] - f[1]);
+    if (!(*half > 0)) r.fail(e, "has fromto of zero length.");
+  } else {
+    const std::vector<double> p = r.numbers(e, "pos", cls, 3, {0, 0, 0});
+    if (!zero(p[2])) r.fail(e, fmt::format("has pos z = {}; the arm lies in the plane z = 0.", p[2]));
+    pos = Vec2(p[0], p[1]);
+  }
+  for (const char* k : {"quat", "axisangle", "euler", "xyaxes", "zaxis"})
+    if (r.attr(e, k, cls)) r.fail(e, fmt::format("is rotated ({}); rotated geoms are not supported yet.", k));
+  constexpr double pi = std::numbers::pi;
+  // Volume, and the inertia about z per unit density: of the whole geom, and for a capsule of its
+  // cylinder and of its two hemispheres, which MuJoCo adds at their centres of mass.
+  double volume = 0, izz_per_density = 0;
+  if (type == "sphere") {
+    need(1);
+    const double rr = size[0];
+    volume = 4.0 / 3 * pi * rr * rr * rr;
+    izz_per_density = volume * 2 * rr * rr / 5;
+  } else if (type == "capsule" || type == "cylinder") {
+    need(half ? 1 : 2);
+    const double rr = size[0], H = 2 * (half ? *half : size[1]);
+    const double vc = pi * rr * rr * H, vs = type == "capsule" ? 4.0 / 3 * pi * rr * rr * rr : 0.0;
+    volume = vc + vs;
+    if (half)  // the axis in the plane: z is perpendicular to it
+      izz_per_density = vc * (3 * rr * rr + H * H) / 12 + vs * (2 * rr * rr / 5 + H * H / 4 + 3 * H * rr / 8);
+    else  // the axis along z
+      izz_per_density = vc * rr * rr / 2 + vs * 2 * rr * rr / 5;
+  } else if (type == "box") {
+    need(3);
+    volume = 8 * size[0] * size[1] * size[2];
+    izz_per_density = volume * (size[0] * size[0] + size[1] * size[1]) / 3;
+  } else if (type == "ellipsoid") {
+    need(3);
+    volume = 4.0 / 3 * pi * size[0] * size[1] * size[2];
+    izz_per_density = volume * (size[0] * size[0] + size[1] * size[1]) / 5;
+  } else {
+    r.fail(e, fmt::format("is a {} geom; its inertia is not supported: give the body an <inertial>.", type));
+  }
+  double density = r.number(e, "density", cls, 1000);
+  if (r.attr(e, "mass", cls)) density = r.number(e, "mass", cls, 0) / volume;
+  if (!(density >= 0)) r.fail(e, fmt::format("has a negative mass or density ({} kg/m^3).", density));
+  if (density == 0) return;
+  sums.add(density * volume, pos, density * izz_per_density);
+}
 
 }  // namespace
 
@@ -195,14 +291,19 @@ MjcfArm from_mjcf(const std::string& text, const std::string& source) {
   MjcfArm arm;
   std::set<std::string> ignored;
 
-  bool inertia_from_geoms = false;
+  std::string inertia_from_geoms = "auto";  // MuJoCo's default: from the geoms of a body without <inertial>
+  std::array<int, 2> inertia_groups{0, 5};  // inertiagrouprange
   for (const pugi::xml_node& e : root.children()) {
     const std::string kind = e.name();
     if (kind == "compiler") {
       const std::string angle = e.attribute("angle") ? e.attribute("angle").value() : "degree";
       if (angle != "degree" && angle != "radian")
         r.fail(e, fmt::format("has angle=\"{}\"; it is degree or radian.", angle));
-      inertia_from_geoms = std::string(e.attribute("inertiafromgeom").value()) == "true";
+      if (e.attribute("inertiafromgeom")) inertia_from_geoms = e.attribute("inertiafromgeom").value();
+      if (inertia_from_geoms != "auto" && inertia_from_geoms != "true" && inertia_from_geoms != "false")
+        r.fail(e, fmt::format("has inertiafromgeom=\"{}\"; it is auto, true or false.", inertia_from_geoms));
+      const std::vector<double> g = r.numbers(e, "inertiagrouprange", "", 2, {0, 5});
+      inertia_groups = {static_cast<int>(g[0]), static_cast<int>(g[1])};
       if (e.attribute("coordinate") && std::string(e.attribute("coordinate").value()) != "local")
         r.fail(e, "has coordinate=\"global\"; only local coordinates are supported.");
     } else if (kind == "default") {
@@ -221,9 +322,6 @@ MjcfArm from_mjcf(const std::string& text, const std::string& source) {
       ignored.insert("<" + kind + ">");
     }
   }
-  if (inertia_from_geoms)
-    r.fail(root.child("compiler"),
-           "has inertiafromgeom=\"true\"; inertia from geoms is not supported yet: give each body an <inertial>.");
 
   // The chain: worldbody, then each body inside the one before.
   std::map<std::string, model::BodyPoint> sites;       // name -> point
@@ -254,7 +352,7 @@ MjcfArm from_mjcf(const std::string& text, const std::string& source) {
           const std::vector<double> size = r.numbers(e, "size", cls, 2, {0, 0});
           cylinders[e.attribute("name").value()] = {0, b, read_planar(e, "pos", cls), size[0], std::nullopt};
         } else {
-          ignored.insert("geoms (visual and collision; inertia comes from <inertial>)");
+          ignored.insert("geoms' contact and visual properties (their mass counts where inertia comes from geoms)");
         }
       } else if (kind == "light" || kind == "camera") {
         ignored.insert("<" + kind + ">");
@@ -303,17 +401,28 @@ MjcfArm from_mjcf(const std::string& text, const std::string& source) {
       arm.chain.links.back().length = pos[0];
     }
     const pugi::xml_node in = body.child("inertial");
-    if (!in) r.fail(body, "has no <inertial>; inertia from geoms is not supported yet.");
-    refuse_rotation(in);
     model::Link l;
-    l.mass = r.number(in, "mass", "", 0);
-    l.com = read_planar(in, "pos", "");
-    if (in.attribute("diaginertia"))
-      l.inertia = r.numbers(in, "diaginertia", "", 3, {})[2];
-    else if (in.attribute("fullinertia"))
-      l.inertia = r.numbers(in, "fullinertia", "", 6, {})[2];
-    else
-      r.fail(in, "has neither diaginertia nor fullinertia.");
+    if (inertia_from_geoms == "true" || (inertia_from_geoms == "auto" && !in)) {
+      GeomSums sums;
+      for (const pugi::xml_node& g : body.children("geom")) add_geom_inertia(r, g, cls, inertia_groups, sums);
+      if (!(sums.mass > 0))
+        r.fail(body, in ? "has no geom with mass, and the compiler takes its inertia from geoms (inertiafromgeom)."
+                        : "has no <inertial> and no geom with mass.");
+      l.mass = sums.mass;
+      l.com = sums.moment / sums.mass;
+      l.inertia = sums.inertia - sums.mass * l.com.squaredNorm();  // about the centre of mass
+    } else {
+      if (!in) r.fail(body, "has no <inertial>, and the compiler has inertiafromgeom=\"false\".");
+      refuse_rotation(in);
+      l.mass = r.number(in, "mass", "", 0);
+      l.com = read_planar(in, "pos", "");
+      if (in.attribute("diaginertia"))
+        l.inertia = r.numbers(in, "diaginertia", "", 3, {})[2];
+      else if (in.attribute("fullinertia"))
+        l.inertia = r.numbers(in, "fullinertia", "", 6, {})[2];
+      else
+        r.fail(in, "has neither diaginertia nor fullinertia.");
+    }
     l.viscosity = r.number(j, "damping", cls, 0);
     l.length = 0;  // set by the next body, or by the end point
     arm.chain.links.push_back(l);
