@@ -317,6 +317,15 @@ TEST(Config, AnArmOfYourOwnReadsBackAsThePresetItWrites) {
     }
   }
   EXPECT_EQ(own.posture, model::default_posture(2));
+  EXPECT_EQ(own.chain.end_point.body, -1);  // the tip
+  // A configured end point and reference posture.
+  Config placed = back;
+  placed.setup.arm_end_point = Vec2(0.2, 0.01);
+  placed.setup.arm_posture = std::vector<double>{0.3, 1.2};
+  const model::PlanarArm p = scenario::build_planar_arm(config_from_toml_string(to_toml_string(placed)).setup);
+  EXPECT_EQ(p.chain.end_point.body, 2);
+  EXPECT_EQ(p.chain.end_point.point, Vec2(0.2, 0.01));
+  EXPECT_EQ(p.posture, (std::vector<double>{0.3, 1.2}));
   EXPECT_EQ(scenario::arm_key(back.setup), "[[arm.links]] (2 links)");
   // The same run: the preset's posture is the default one.
   Config as_preset = paper_config();
@@ -366,6 +375,9 @@ TEST(Config, ABadArmOfYourOwnIsNamed) {
       {"arm.preset = \"two-link-4\"\n" + link + link + flexors,
        "arm.preset = \"two-link-4\" another; give one of them"},
       {flexors, "[[arm.muscles]] without [[arm.links]]"},
+      {"arm.end_point = [0.2, 0.0]\n", "arm.end_point without [[arm.links]]"},
+      {"arm.posture = [0.0]\n" + link + link + flexors, "arm.posture has 1 angles for 2 joints"},
+      {"arm.end_point = [0.2, nan]\n" + link + link + flexors, "arm.end_point[2] = nan"},
   };
   for (const auto& c : cases) {
     try {

@@ -807,11 +807,13 @@ Config from_table(toml::table& root, const std::vector<std::string>& overrides, 
   // The keys of the paper's arm do not apply to another (arm.preset, arm.mjcf): say so, once.
   if (scenario::uses_planar_arm(c.setup)) {
     std::vector<std::string> unused;
+    const auto of_any_arm = [](const std::string& k) {
+      for (const char* p : {"arm.preset", "arm.mjcf", "arm.links", "arm.muscles", "arm.end_point", "arm.posture"})
+        if (k.rfind(p, 0) == 0) return true;
+      return false;
+    };
     for (const std::string& k : present)
-      if ((k.rfind("arm.", 0) == 0 && k != "arm.preset" && k != "arm.mjcf" && k.rfind("arm.links", 0) != 0 &&
-           k.rfind("arm.muscles", 0) != 0) ||
-          k.rfind("muscles.", 0) == 0)
-        unused.push_back(k);
+      if ((k.rfind("arm.", 0) == 0 && !of_any_arm(k)) || k.rfind("muscles.", 0) == 0) unused.push_back(k);
     if (!unused.empty())
       once(fmt::format("{}: the keys of the paper's arm ({}) do not apply to this arm and are ignored.",
                        scenario::arm_key(c.setup), fmt::join(unused, ", ")));

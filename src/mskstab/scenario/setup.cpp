@@ -11,7 +11,9 @@ namespace mskstab::scenario {
 namespace {
 
 // Whether the setup describes an arm of its own ([[arm.links]], [[arm.muscles]]).
-bool own_arm(const Setup& s) { return !s.arm_links.empty() || !s.arm_muscles.empty(); }
+bool own_arm(const Setup& s) {
+  return !s.arm_links.empty() || !s.arm_muscles.empty() || s.arm_end_point || s.arm_posture;
+}
 
 // The cost of one simulation, bounded before it starts: a value that would make a count overflow or
 // exhaust memory is rejected with the key to change.
@@ -61,7 +63,11 @@ void Setup::validate() const {
             arm_mjcf.empty() ? fmt::format("arm.preset = \"{}\"", mskstab::to_string(arm_preset))
                              : fmt::format("arm.mjcf = \"{}\"", arm_mjcf));
     require(!own || !arm_links.empty(),
-            "Invalid arm: [[arm.muscles]] without [[arm.links]]; an arm of your own needs both.");
+            "Invalid arm: {} without [[arm.links]]; they describe an arm of your own, which needs its links and "
+            "muscles.",
+            !arm_muscles.empty() ? "[[arm.muscles]]"
+            : arm_end_point      ? "arm.end_point"
+                                 : "arm.posture");
     require(!scenario.posture || uses_planar_arm(*this),
             "Invalid scenario: scenario.posture is the reference posture of an arm other than the paper's (arm.preset, "
             "arm.mjcf, [[arm.links]]); the paper's arm takes scenario.branch.");
@@ -136,7 +142,8 @@ model::PlanarArm build_planar_arm(const Setup& s) {
       a.muscles.push_back(s.arm_muscles[k].path);
       a.muscle_names.push_back(s.arm_muscles[k].name.empty() ? fmt::format("muscle{}", k + 1) : s.arm_muscles[k].name);
     }
-    a.posture = model::default_posture(a.chain.joints());
+    a.posture = s.arm_posture ? *s.arm_posture : model::default_posture(a.chain.joints());
+    if (s.arm_end_point) a.chain.end_point = {a.chain.joints(), *s.arm_end_point};
     from_root([&] { within("arm", [&] { a.validate(); }); });
     return a;
   }

@@ -85,6 +85,8 @@ struct Setup {
   std::optional<model::PlanarArm> imported_arm;           // read from arm.mjcf by io::load_config
   std::vector<model::Link> arm_links;                     // [[arm.links]]: an arm of your own
   std::vector<CustomMuscle> arm_muscles;                  // [[arm.muscles]]: its muscles
+  std::optional<Vec2> arm_end_point;                      // arm.end_point: on its last link; default the tip
+  std::optional<std::vector<double>> arm_posture;         // arm.posture: its reference posture
   model::ArmParameters arm;                               // Table I
   MuscleOptions muscles;                                  // Table II
   control::ControllerOptions controller;                  // Table IV
@@ -113,6 +115,16 @@ struct Setup {
                "a muscle of that arm: a path from its origin through via points to its insertion, each point "
                "fixed on a body",
                [](auto& u, CustomMuscle& m) { m.describe(u); });
+      t.optional_numbers("end_point", arm_end_point,
+                         Doc("m", closed(-model::kMaxLength, model::kMaxLength),
+                             "the end point of an arm of your own, in its last link's frame (default: the tip, "
+                             "(length, 0))")
+                             .with_example("[0.25, 0.0]"));
+      t.optional_numbers("posture", arm_posture,
+                         Doc("rad", finite(),
+                             "the reference posture of an arm of your own, one angle per joint (default: 0, pi/2, "
+                             "0, ...); scenario.posture replaces it for one run")
+                             .with_example("[0.0, 1.5708, 0.0]"));
     });
     a.table("muscles", "Table II, per j = 1..4 [m]; a single number sets all four",
             [&](auto& t) { muscles.describe(t); });
