@@ -57,7 +57,8 @@ void add_inspect(CLI::App& app, Process& process) {
     const scenario::Setup& c = cfg.setup;
     if (scenario::uses_planar_arm(c))
       require(o->theta.empty() && o->x.empty(),
-              "Invalid option: --theta and --x are for the paper's arm; on another arm (arm.preset, arm.mjcf) inspect "
+              "Invalid option: --theta and --x are for the paper's arm; on another arm (arm.preset, arm.mjcf, "
+              "[[arm.links]]) inspect "
               "looks at the configured target scenario.x_d.");
     std::optional<Vec2> theta;
     if (!o->theta.empty()) theta = parse_pair(o->theta, "--theta", "rad");

@@ -345,8 +345,8 @@ TEST(Config, AnArmOfYourOwnReadsBackAsThePresetItWrites) {
 // Bad arms of your own: each refused naming its key and the rule it broke.
 TEST(Config, ABadArmOfYourOwnIsNamed) {
   const std::string link = "[[arm.links]]\nlength = 0.3\nmass = 1.5\ncom = [0.15, 0.0]\ninertia = 0.02\n";
-  auto muscle = [](const std::vector<std::pair<int, std::string>>& points) {
-    std::string m = "[[arm.muscles]]\n";
+  auto muscle = [](const std::vector<std::pair<int, std::string>>& points, const std::string& name = "") {
+    std::string m = "[[arm.muscles]]\n" + name;
     for (const auto& [body, at] : points) m += fmt::format("[[arm.muscles.points]]\nbody = {}\npoint = {}\n", body, at);
     return m;
   };
@@ -373,11 +373,20 @@ TEST(Config, ABadArmOfYourOwnIsNamed) {
       {link + link + flexors + "[[arm.muscles.wraps]]\nsegment = 1\nbody = 0\ncentre = [0.0, 0.0]\nradius = 0.01\n",
        "arm.muscles[4].wraps[1].body = 0; the circle lies on a body of its segment's span, 1 to 2"},
       {"arm.preset = \"two-link-4\"\n" + link + link + flexors,
-       "arm.preset = \"two-link-4\" another; give one of them"},
+       "and arm.preset = \"two-link-4\" describe two arms; give one of them"},
       {flexors, "[[arm.muscles]] without [[arm.links]]"},
       {"arm.end_point = [0.2, 0.0]\n", "arm.end_point without [[arm.links]]"},
       {"arm.posture = [0.0]\n" + link + link + flexors, "arm.posture has 1 angles for 2 joints"},
       {"arm.end_point = [0.2, nan]\n" + link + link + flexors, "arm.end_point[2] = nan"},
+      {link + link + flexors + muscle({{0, "[0.0, 0.03]"}, {2, "[0.1, 0.0]"}}, "name = \"evil\\nerror: a fake\"\n"),
+       "arm.muscles[5].name = \"evil\\nerror: a fake\": a name has no control characters"},
+      {link + link + flexors + muscle({{0, "[0.0, 0.03]"}, {2, "[0.1, 0.0]"}}, "name = \"twin\"\n") +
+           muscle({{0, "[0.0, -0.03]"}, {2, "[0.1, 0.0]"}}, "name = \"twin\"\n"),
+       "arm.muscles[6].name = \"twin\" names arm.muscles[5] too"},
+      // A segment across two joints of zero length at the start posture (validate() sees theta = 0 only).
+      {read(std::filesystem::path(MSKSTAB_SOURCE_DIR) / "configs" / "own_arm.toml") +
+           muscle({{0, "[0.24897838824432245, 0.22263845545048835]"}, {2, "[0.05, 0.0]"}}),
+       "arm.muscles[7].points[2] comes within 0 m of the point before it at the posture reaching scenario.x0"},
   };
   for (const auto& c : cases) {
     try {

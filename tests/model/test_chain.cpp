@@ -385,7 +385,7 @@ TEST(Chain, ValidationNamesTheFieldAndTheRule) {
   p[0].wraps[0].radius = 0.2;
   test::ExpectInputError(
       [&] { validate(c, p); },
-      {"muscles[1].points[2]", "of the centre of the wrapping circle muscles[1].wraps[1] (radius 0.2 m)"});
+      {"muscles[1].points[2]", "of the centre of the wrapping circle wraps[1] (radius 0.2 m)"});
   p = elbow_wrapping_paths();
   p[2].wraps[0].body = 0;
   test::ExpectInputError([&] { validate(c, p); }, {"muscles[3].wraps[1].body = 0", "1 to 2"});

@@ -80,7 +80,7 @@ void validate(const Chain& chain, const std::vector<MusclePath>& muscles) {
                       p[j].body, p[j - 1].body);
         const std::optional<double> least = least_distance(chain, p[j - 1], p[j]);
         const double len = least ? *least : (f.position(p[j]) - f.position(p[j - 1])).norm();
-        require_field(len > 1e-9, pt + ".point",
+        require_field(len > kMinSegment, pt + ".point",
                       " comes within {:.3g} m of the point before it{}; a segment needs a length.", len,
                       least ? "" : " at theta = 0");
       }
@@ -94,8 +94,8 @@ void validate(const Chain& chain, const std::vector<MusclePath>& muscles) {
       require_field(w.segment >= 1 && w.segment < p.size(), wt + ".segment",
                     " = {}; the muscle's segments are 1 to {}.", w.segment, p.size() - 1);
       for (std::size_t i = 0; i < j; ++i)
-        require_field(wraps[i].segment != w.segment, wt + ".segment", " = {} has a wrapping circle already ({}[{}]).",
-                      w.segment, at + ".wraps", i + 1);
+        require_field(wraps[i].segment != w.segment, wt + ".segment",
+                      " = {} has a wrapping circle already (wraps[{}]).", w.segment, i + 1);
       const int lo = p[w.segment - 1].body, hi = p[w.segment].body;
       require_field(w.body >= lo && w.body <= hi, wt + ".body",
                     " = {}; the circle lies on a body of its segment's span, {} to {}.", w.body, lo, hi);
@@ -118,9 +118,33 @@ void validate(const Chain& chain, const std::vector<MusclePath>& muscles) {
         const std::optional<double> least = least_distance(chain, p[e], centre);
         const double d = least ? *least : (f.position(p[e]) - f.position(centre)).norm();
         require_field(d > w.radius, fmt::format("{}.points[{}]", at, e + 1),
-                      " comes within {:.3g} m of the centre of the wrapping circle {} (radius {} m){}; a muscle's "
-                      "points lie outside its circles.",
-                      d, wt, w.radius, least ? "" : " at theta = 0");
+                      " comes within {:.3g} m of the centre of the wrapping circle wraps[{}] (radius {} m){}; a "
+                      "muscle's points lie outside its circles.",
+                      d, j + 1, w.radius, least ? "" : " at theta = 0");
+      }
+    }
+  }
+}
+
+void require_paths_sound(const Chain& chain, const std::vector<MusclePath>& muscles, const JointVector<double>& theta,
+                         const std::string& where) {
+  const Frames<double> f = frames(chain, theta);
+  for (std::size_t k = 0; k < muscles.size(); ++k) {
+    const std::vector<BodyPoint>& p = muscles[k].points;
+    for (std::size_t j = 1; j < p.size(); ++j) {
+      const double len = (f.position(p[j]) - f.position(p[j - 1])).norm();
+      require_field(len > kMinSegment, fmt::format("muscles[{}].points[{}]", k + 1, j + 1),
+                    " comes within {:.3g} m of the point before it {}; a segment needs a length.", len, where);
+    }
+    for (std::size_t i = 0; i < muscles[k].wraps.size(); ++i) {
+      const WrapCircle& w = muscles[k].wraps[i];
+      const V2<double> centre = f.position(BodyPoint{w.body, w.centre});
+      for (std::size_t e : {w.segment - 1, w.segment}) {
+        const double d = (f.position(p[e]) - centre).norm();
+        require_field(d > w.radius, fmt::format("muscles[{}].points[{}]", k + 1, e + 1),
+                      " comes within {:.3g} m of the centre of the wrapping circle wraps[{}] (radius {} m) {}; a "
+                      "muscle's points lie outside its circles.",
+                      d, i + 1, w.radius, where);
       }
     }
   }

@@ -138,6 +138,15 @@ struct Chain {
 // circle it spans two joints away runs straight through it, as in MuJoCo).
 void validate(const Chain& chain, const std::vector<MusclePath>& muscles);
 
+// What validate() cannot rule out for points two or more joints apart, checked at one posture:
+// throws InputError naming muscles[k].points[j] when a segment is shorter than kMinSegment there or
+// a point lies inside a wrapping circle of its segment; `where` ends the message ("at the posture
+// reaching scenario.x_d"). A zero-length segment has no direction: W is not defined there.
+inline constexpr double kMinSegment = 1e-9;  // [m]
+void require_paths_sound(const Chain& chain, const std::vector<MusclePath>& muscles,
+                         const Eigen::Matrix<double, Eigen::Dynamic, 1, 0, kMaxJoints, 1>& theta,
+                         const std::string& where);
+
 // The paper's two-link arm (model/arm.hpp: Table I, centres of mass on the links' axes) as a chain,
 // and its six muscles as straight paths between their attachment points. Throws InputError for an
 // arrangement without attachment points ("paper-printed": its printed q5 is not a path).

@@ -22,6 +22,14 @@ void PlanarArm::validate() const {
                 " has {} link; an arm that reaches a point of the plane needs at least two (J is 2 x n).", joints());
   require_field(muscle_names.size() == muscles.size(), "muscle_names", " has {} names for {} muscles.",
                 muscle_names.size(), muscles.size());
+  for (std::size_t i = 0; i < muscle_names.size(); ++i) {
+    const std::string at = fmt::format("muscle_names[{}]", i + 1);
+    const std::string problem = muscle_name_problem(muscle_names[i]);
+    require_field(problem.empty(), at, " = \"{}\": {}", printable(muscle_names[i]), problem);
+    for (std::size_t j = 0; j < i; ++j)
+      require_field(muscle_names[j] != muscle_names[i], at, " = \"{}\" names muscle {} too; names are unique.",
+                    printable(muscle_names[i]), j + 1);
+  }
   require_field(posture.size() == std::size_t(joints()), "posture", " has {} angles for {} joints.", posture.size(),
                 joints());
   for (std::size_t i = 0; i < posture.size(); ++i)
@@ -142,6 +150,13 @@ Eigen::VectorXd null_space_eigenvalues(const PointJacobian<double>& J, const Joi
 double muscle_jacobian_conditioning(const MuscleJacobianMatrix<double>& W) {
   const JointVector<double> sv = Eigen::JacobiSVD<MuscleJacobianMatrix<double>>(W).singularValues();
   return sv[sv.size() - 1] / sv[0];
+}
+
+std::string muscle_name_problem(const std::string& name) {
+  if (name.empty() || name.size() > 80) return fmt::format("a name has 1 to 80 characters (this one {})", name.size());
+  for (unsigned char c : name)
+    if (c < 0x20 || c == 0x7f) return "a name has no control characters (line breaks, tabs, escapes)";
+  return {};
 }
 
 std::vector<double> default_posture(int joints) {

@@ -66,6 +66,10 @@ Eigen::VectorXd null_space_eigenvalues(const PointJacobian<double>& J, const Joi
 // The smallest singular value of W over its largest (as muscle_jacobian_conditioning for 2 x 6).
 double muscle_jacobian_conditioning(const MuscleJacobianMatrix<double>& W);
 
+// Why a muscle's name is not one that messages, CSV headers and MJCF can carry (1 to 80 characters,
+// none a control character), or empty when it is.
+std::string muscle_name_problem(const std::string& name);
+
 // The reference posture of an arm that names none (an MJCF model, [[arm.links]]): every joint
 // straight but the second, at a right angle (pi / 2), as the two-link presets bend the elbow.
 std::vector<double> default_posture(int joints);

@@ -58,8 +58,8 @@ void Setup::validate() const {
     within("solver", [&] { solver.validate(controller.delay); });
     const bool own = own_arm(*this);
     require(!own || (arm_preset == model::ArmPreset::Paper && arm_mjcf.empty()),
-            "Invalid arm: [[arm.links]] and [[arm.muscles]] describe an arm of your own, and {} another; give one of "
-            "them.",
+            "Invalid arm: the keys of an arm of your own ([[arm.links]], [[arm.muscles]], arm.end_point, arm.posture) "
+            "and {} describe two arms; give one of them.",
             arm_mjcf.empty() ? fmt::format("arm.preset = \"{}\"", mskstab::to_string(arm_preset))
                              : fmt::format("arm.mjcf = \"{}\"", arm_mjcf));
     require(!own || !arm_links.empty(),
@@ -144,7 +144,21 @@ model::PlanarArm build_planar_arm(const Setup& s) {
     }
     a.posture = s.arm_posture ? *s.arm_posture : model::default_posture(a.chain.joints());
     if (s.arm_end_point) a.chain.end_point = {a.chain.joints(), *s.arm_end_point};
-    from_root([&] { within("arm", [&] { a.validate(); }); });
+    from_root([&] {
+      within("arm", [&] {
+        for (std::size_t k = 0; k < s.arm_muscles.size(); ++k) {  // the names by their keys
+          const std::string& name = s.arm_muscles[k].name;
+          const std::string at = fmt::format("muscles[{}].name", k + 1);
+          if (name.empty()) continue;
+          const std::string problem = model::muscle_name_problem(name);
+          require_field(problem.empty(), at, " = \"{}\": {}", printable(name), problem);
+          for (std::size_t j = 0; j < k; ++j)
+            require_field(s.arm_muscles[j].name != name, at, " = \"{}\" names arm.muscles[{}] too; names are unique.",
+                          printable(name), j + 1);
+        }
+        a.validate();
+      });
+    });
     return a;
   }
   if (s.arm_preset != model::ArmPreset::Paper) return model::preset_arm(s.arm_preset);
@@ -176,6 +190,11 @@ model::JointVector<double> planar_posture(const Setup& s, const model::PlanarArm
                   "\"{}\"; move it or give scenario.posture.",
                   x[0], x[1], theta[1], mskstab::to_string(s.scenario.branch));
   }
+  from_root([&] {
+    within("arm", [&] {
+      model::require_paths_sound(arm.chain, arm.muscles, theta, fmt::format("at the posture reaching {}", key));
+    });
+  });
   return theta;
 }
 

@@ -168,7 +168,7 @@ Setup paper_setup();
 // arm.mjcf or [[arm.links]]): then only what takes any arm runs on it (simulate, inspect, mjcf), and the others'
 // build_model throws InputError saying so.
 bool uses_planar_arm(const Setup& setup);
-// Throws InputError, naming arm.preset or arm.mjcf, when the setup's arm is another than the paper's:
+// Throws InputError, naming arm.preset, arm.mjcf or [[arm.links]], when the setup's arm is another than the paper's:
 // for what takes the paper's arm only (build_model, target_angles, start_angles call it).
 void require_paper_arm(const Setup& setup);
 // The key that chose the arm, for messages: arm.preset = "three-link-10", arm.mjcf = "arm.xml" or
