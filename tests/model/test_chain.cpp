@@ -383,9 +383,8 @@ TEST(Chain, ValidationNamesTheFieldAndTheRule) {
   test::ExpectInputError([&] { validate(c, p); }, {"muscles[2].wraps[1].side", "inside the circle"});
   p = elbow_wrapping_paths();
   p[0].wraps[0].radius = 0.2;
-  test::ExpectInputError(
-      [&] { validate(c, p); },
-      {"muscles[1].points[2]", "of the centre of the wrapping circle wraps[1] (radius 0.2 m)"});
+  test::ExpectInputError([&] { validate(c, p); },
+                         {"muscles[1].points[2]", "of the centre of the wrapping circle wraps[1] (radius 0.2 m)"});
   p = elbow_wrapping_paths();
   p[2].wraps[0].body = 0;
   test::ExpectInputError([&] { validate(c, p); }, {"muscles[3].wraps[1].body = 0", "1 to 2"});

@@ -126,25 +126,13 @@ Vec2 feedback_force(const C& c, const Vec2& x, const Vec2& xdot) {
   return {f[0], f[1]};
 }
 
-namespace detail {
-// Eigen's matrices as the formulas' arrays: W[row][muscle], J[row][column].
-struct Rows26 {
-  double r[2][6];
-  explicit Rows26(const Mat26& W) {
-    for (int i = 0; i < 6; ++i) r[0][i] = W(0, i), r[1][i] = W(1, i);
-  }
-};
-struct Rows22 {
-  double r[2][2];
-  explicit Rows22(const Mat2& J) : r{{J(0, 0), J(0, 1)}, {J(1, 0), J(1, 1)}} {}
-};
-}  // namespace detail
-
 // u_b = -Jhat(theta) f (16), with Jhat = W^T (W W^T)^-1 J^T (10) evaluated at the delayed theta.
 inline Vec6 feedback_tension(const Mat26& W, const Mat2& J, const Vec2& f) {
+  double w[2][6], j[2][2], ub[6];  // the formulas' arrays: W[row][muscle], J[row][column]
+  for (int i = 0; i < 6; ++i) w[0][i] = W(0, i), w[1][i] = W(1, i);
+  for (int r = 0; r < 2; ++r) j[r][0] = J(r, 0), j[r][1] = J(r, 1);
   const double ff[2] = {f[0], f[1]};
-  double ub[6];
-  formulas::feedback_tension(detail::Rows26(W).r, detail::Rows22(J).r, ff, ub);
+  formulas::feedback_tension(w, j, ff, ub);
   return Eigen::Map<const Vec6>(ub);
 }
 
@@ -158,9 +146,10 @@ inline FeedbackSplit feedback_split(const Mat26& W, const Mat26& Wdot, const Mat
                                     const Vec2& x_error, const Vec2& xdot, const Vec2& kp, const Vec2& kv) {
   const double e[2] = {x_error[0], x_error[1]}, xd[2] = {xdot[0], xdot[1]};
   const double p[2] = {kp[0], kp[1]}, v[2] = {kv[0], kv[1]};
-  double value[18], rate[18];
-  formulas::feedback_split(detail::Rows26(W).r, detail::Rows26(Wdot).r, detail::Rows22(J).r, detail::Rows22(Jdot).r, e,
-                           xd, p, v, value, rate);
+  double w[2][6], wd[2][6], j[2][2], jd[2][2], value[18], rate[18];
+  for (int i = 0; i < 6; ++i) w[0][i] = W(0, i), w[1][i] = W(1, i), wd[0][i] = Wdot(0, i), wd[1][i] = Wdot(1, i);
+  for (int r = 0; r < 2; ++r) j[r][0] = J(r, 0), j[r][1] = J(r, 1), jd[r][0] = Jdot(r, 0), jd[r][1] = Jdot(r, 1);
+  formulas::feedback_split(w, wd, j, jd, e, xd, p, v, value, rate);
   FeedbackSplit s;
   s.a = Eigen::Map<const Vec6>(value);
   s.B = Eigen::Map<const Mat62>(value + 6);  // column-major, as the arrays
