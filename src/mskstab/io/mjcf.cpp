@@ -152,17 +152,10 @@ class Reader {
     }
     return std::nullopt;
   }
+  // `count` finite numbers, or the fallback when absent.
   std::vector<double> numbers(const pugi::xml_node& e, const char* key, const std::string& cls, std::size_t count,
                               const std::vector<double>& fallback) const {
-    const std::optional<std::string> v = attr(e, key, cls);
-    if (!v) return fallback;
-    std::istringstream in(*v);
-    std::vector<double> out;
-    for (double x; in >> x;) out.push_back(x);
-    if (!in.eof() || out.size() != count ||
-        !std::all_of(out.begin(), out.end(), [](double x) { return std::isfinite(x); }))
-      fail(e, fmt::format("has {}=\"{}\"; it must be {} finite number(s).", key, *v, count));
-    return out;
+    return numbers_between(e, key, cls, count, count, fallback);
   }
   double number(const pugi::xml_node& e, const char* key, const std::string& cls, double fallback) const {
     return numbers(e, key, cls, 1, {fallback})[0];
@@ -170,18 +163,24 @@ class Reader {
   // 1 to `most` finite numbers (a geom's size), or the fallback when absent.
   std::vector<double> some_numbers(const pugi::xml_node& e, const char* key, const std::string& cls, std::size_t most,
                                    const std::vector<double>& fallback) const {
+    return numbers_between(e, key, cls, 1, most, fallback);
+  }
+
+ private:
+  std::vector<double> numbers_between(const pugi::xml_node& e, const char* key, const std::string& cls,
+                                      std::size_t least, std::size_t most, const std::vector<double>& fallback) const {
     const std::optional<std::string> v = attr(e, key, cls);
     if (!v) return fallback;
     std::istringstream in(*v);
     std::vector<double> out;
     for (double x; in >> x;) out.push_back(x);
-    if (!in.eof() || out.empty() || out.size() > most ||
+    if (!in.eof() || out.size() < least || out.size() > most ||
         !std::all_of(out.begin(), out.end(), [](double x) { return std::isfinite(x); }))
-      fail(e, fmt::format("has {}=\"{}\"; it must be 1 to {} finite number(s).", key, *v, most));
+      fail(e, least == most
+                  ? fmt::format("has {}=\"{}\"; it must be {} finite number(s).", key, *v, most)
+                  : fmt::format("has {}=\"{}\"; it must be {} to {} finite number(s).", key, *v, least, most));
     return out;
   }
-
- private:
   struct Class {
     std::string parent;
     std::map<std::string, std::map<std::string, std::string>> attrs;

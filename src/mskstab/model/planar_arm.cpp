@@ -22,14 +22,9 @@ void PlanarArm::validate() const {
                 " has {} link; an arm that reaches a point of the plane needs at least two (J is 2 x n).", joints());
   require_field(muscle_names.size() == muscles.size(), "muscle_names", " has {} names for {} muscles.",
                 muscle_names.size(), muscles.size());
-  for (std::size_t i = 0; i < muscle_names.size(); ++i) {
-    const std::string at = fmt::format("muscle_names[{}]", i + 1);
-    const std::string problem = muscle_name_problem(muscle_names[i]);
-    require_field(problem.empty(), at, " = \"{}\": {}", printable(muscle_names[i]), problem);
-    for (std::size_t j = 0; j < i; ++j)
-      require_field(muscle_names[j] != muscle_names[i], at, " = \"{}\" names muscle {} too; names are unique.",
-                    printable(muscle_names[i]), j + 1);
-  }
+  require_muscle_names(
+      muscle_names, [](std::size_t i) { return fmt::format("muscle_names[{}]", i + 1); },
+      [](std::size_t j) { return fmt::format("muscle {}", j + 1); });
   require_field(posture.size() == std::size_t(joints()), "posture", " has {} angles for {} joints.", posture.size(),
                 joints());
   for (std::size_t i = 0; i < posture.size(); ++i)
@@ -152,11 +147,18 @@ double muscle_jacobian_conditioning(const MuscleJacobianMatrix<double>& W) {
   return sv[sv.size() - 1] / sv[0];
 }
 
-std::string muscle_name_problem(const std::string& name) {
-  if (name.empty() || name.size() > 80) return fmt::format("a name has 1 to 80 characters (this one {})", name.size());
-  for (unsigned char c : name)
-    if (c < 0x20 || c == 0x7f) return "a name has no control characters (line breaks, tabs, escapes)";
-  return {};
+void require_muscle_names(const std::vector<std::string>& names, const std::function<std::string(std::size_t)>& field,
+                          const std::function<std::string(std::size_t)>& other) {
+  for (std::size_t i = 0; i < names.size(); ++i) {
+    const std::string& name = names[i];
+    require_field(!name.empty() && name.size() <= 80, field(i),
+                  " = \"{}\": a name has 1 to 80 characters (this one {})", printable(name), name.size());
+    for (unsigned char c : name)
+      require_field(!(c < 0x20 || c == 0x7f), field(i),
+                    " = \"{}\": a name has no control characters (line breaks, tabs, escapes)", printable(name));
+    for (std::size_t j = 0; j < i; ++j)
+      require_field(names[j] != name, field(i), " = \"{}\" names {} too; names are unique.", printable(name), other(j));
+  }
 }
 
 std::vector<double> default_posture(int joints) {

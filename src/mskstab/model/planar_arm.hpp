@@ -2,6 +2,7 @@
 // Any planar arm as one value (issue 27): the chain of model/chain.hpp, its muscles and their names,
 // and the reference posture of the posture rule; the presets; and the rule that turns a target end
 // point into joint angles on an arm with any number of joints.
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -66,9 +67,11 @@ Eigen::VectorXd null_space_eigenvalues(const PointJacobian<double>& J, const Joi
 // The smallest singular value of W over its largest (as muscle_jacobian_conditioning for 2 x 6).
 double muscle_jacobian_conditioning(const MuscleJacobianMatrix<double>& W);
 
-// Why a muscle's name is not one that messages, CSV headers and MJCF can carry (1 to 80 characters,
-// none a control character), or empty when it is.
-std::string muscle_name_problem(const std::string& name);
+// Muscle names that messages, CSV headers and MJCF can carry: 1 to 80 characters, none a control
+// character, no two alike. Throws FieldError naming field(i) for the i-th (0-based) that is not;
+// other(j) names the muscle whose name it repeats, in the message.
+void require_muscle_names(const std::vector<std::string>& names, const std::function<std::string(std::size_t)>& field,
+                          const std::function<std::string(std::size_t)>& other);
 
 // The reference posture of an arm that names none (an MJCF model, [[arm.links]]): every joint
 // straight but the second, at a right angle (pi / 2), as the two-link presets bend the elbow.

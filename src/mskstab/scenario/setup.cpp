@@ -146,16 +146,9 @@ model::PlanarArm build_planar_arm(const Setup& s) {
     if (s.arm_end_point) a.chain.end_point = {a.chain.joints(), *s.arm_end_point};
     from_root([&] {
       within("arm", [&] {
-        for (std::size_t k = 0; k < s.arm_muscles.size(); ++k) {  // the names by their keys
-          const std::string& name = s.arm_muscles[k].name;
-          const std::string at = fmt::format("muscles[{}].name", k + 1);
-          if (name.empty()) continue;
-          const std::string problem = model::muscle_name_problem(name);
-          require_field(problem.empty(), at, " = \"{}\": {}", printable(name), problem);
-          for (std::size_t j = 0; j < k; ++j)
-            require_field(s.arm_muscles[j].name != name, at, " = \"{}\" names arm.muscles[{}] too; names are unique.",
-                          printable(name), j + 1);
-        }
+        model::require_muscle_names(  // the names by their keys (the defaults, muscle<k>, included)
+            a.muscle_names, [](std::size_t k) { return fmt::format("muscles[{}].name", k + 1); },
+            [](std::size_t j) { return fmt::format("arm.muscles[{}]", j + 1); });
         a.validate();
       });
     });
