@@ -50,7 +50,7 @@ if(MSKSTAB_SANITIZE)  # see UNTIMED_DISK in cli/fuzz_cli.py
   set_tests_properties(cli.fuzz PROPERTIES ENVIRONMENT "MSKSTAB_CLI_FUZZ_UNTIMED_DISK=1")
 endif()
 mskstab_add_test(test_stability stability/test_linearization.cpp stability/test_lk_conditions.cpp stability/test_maps.cpp stability/test_analyses.cpp
-                 stability/test_characteristic.cpp stability/test_root_count.cpp stability/test_roots.cpp stability/test_delay_margins.cpp stability/test_potential_scan.cpp
+                 stability/test_characteristic.cpp stability/test_root_count.cpp stability/test_roots.cpp stability/test_roots_n.cpp stability/test_delay_margins.cpp stability/test_potential_scan.cpp
                  stability/test_clamped_target.cpp)
 mskstab_add_test(test_sweep sweep/test_sweep.cpp sweep/test_checkpoint.cpp)
 mskstab_add_test(test_basin basin/test_convergence.cpp)

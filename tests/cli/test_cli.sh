@@ -144,7 +144,11 @@ printf 'scenario.t_final = 0.5\narm.mjcf = "eight.xml"\n' >"$tmp/eight.toml"
   "$tmp/eight/summary.json" || { echo "FAIL: simulate arm.mjcf: v_d"; fail=1; }
 "$bin" inspect --set 'arm.preset="three-link-10"' >"$tmp/inspect3.json" || { echo "FAIL: inspect three-link"; fail=1; }
 grep -q K_ff_null_space_eigenvalues "$tmp/inspect3.json" || { echo "FAIL: inspect three-link null space"; fail=1; }
-expect_bad 'arm.preset = "three-link-10"' roots --set 'arm.preset="three-link-10"'
+"$bin" roots --set 'arm.preset="three-link-10"' --out "$tmp/roots3" >/dev/null 2>"$tmp/stderr" ||
+  { echo "FAIL: roots three-link"; cat "$tmp/stderr"; fail=1; }
+/usr/bin/python3 -c "import json,sys; j=json.load(open(sys.argv[1])); sys.exit(0 if len(j['linearization']['M'])==3 and j['verdict']=='stable' else 1)" \
+  "$tmp/roots3/roots.json" || { echo "FAIL: roots three-link: 3 x 3, stable"; fail=1; }
+expect_bad 'arm.preset = "three-link-10"' lk-map --set 'arm.preset="three-link-10"'
 expect_bad 'arm.preset'        basin --set 'arm.preset="two-link-4"'
 expect_bad 'arm.preset'        simulate --set 'arm.preset="three-link"'
 expect_bad 'scenario.posture'  simulate --set 'arm.preset="three-link-10"' --set 'scenario.posture=[0,1]'

@@ -63,7 +63,7 @@ namespace mskstab::stability {
 namespace {
 
 // The paper's arm as a chain (model/planar_arm.hpp) linearises as the paper's closed forms do, for
-// the three controllers; and the roots analysis runs on the two-joint presets and refuses n = 3.
+// the three controllers; and the roots analysis runs on the two-joint presets and on n = 3.
 TEST(Linearization, ThePaperArmAsAChainLinearisesAsThePaperArm) {
   for (control::ControllerKind k :
        {control::ControllerKind::FbFf, control::ControllerKind::Ff, control::ControllerKind::Fb}) {
@@ -72,7 +72,7 @@ TEST(Linearization, ThePaperArmAsAChainLinearisesAsThePaperArm) {
     const model::PlanarArm arm = model::planar_arm_of(s.model);
     const control::ChainController c =
         control::make_chain_controller(arm, setup.controller, s.controller.x_d, s.controller.theta_d);
-    const LinearDelaySystem a = linearize(s.model, s.controller), b = linearize(arm, c);
+    const LinearDelaySystem a = linearize(s.model, s.controller), b = to_fixed(linearize(arm, c));
     EXPECT_TRUE(test::MatricesNear(a.M, b.M, 1e-14));
     EXPECT_TRUE(test::MatricesNear(a.D, b.D, 0));
     EXPECT_TRUE(test::MatricesNear(a.K, b.K, 1e-11 * std::max(1.0, a.K.norm())));
@@ -84,9 +84,10 @@ TEST(Linearization, ThePaperArmAsAChainLinearisesAsThePaperArm) {
   setup.arm_preset = model::ArmPreset::TwoLinkEight;
   const RootsAnalysis r = roots_analysis(setup, AnalysisOptions{});
   EXPECT_EQ(r.roots.verdict, Verdict::Stable);
-  setup.arm_preset = model::ArmPreset::ThreeLinkTen;
-  test::ExpectInputError([&] { roots_analysis(setup, AnalysisOptions{}); },
-                         {"arm.preset = \"three-link-10\"", "3 joints"});
+  setup.arm_preset = model::ArmPreset::ThreeLinkTen;  // n x n (tests/stability/test_roots_n.cpp)
+  const RootsAnalysis r3 = roots_analysis(setup, AnalysisOptions{});
+  EXPECT_EQ(r3.linearization.joints(), 3);
+  EXPECT_TRUE(r3.roots.complete);
 }
 
 }  // namespace

@@ -49,12 +49,14 @@ TEST(PaperStudy, SmallStudyComposesTheAnalyses) {
   EXPECT_FALSE(st.basin_fb.gains_map);
   EXPECT_GT(st.basin_fb.simulations, 0u);
   EXPECT_GE(progress.size(), 10u);
-  // Other arms: the four presets, roots on the two-joint ones, the null-space stiffness on the third.
+  // Other arms: the four presets, roots on each (n x n on the third), the null-space stiffness on the third.
   ASSERT_EQ(st.other_arms.size(), 4u);
   EXPECT_EQ(st.other_arms[1].preset, model::ArmPreset::Paper);
   EXPECT_LE(st.other_arms[1].internal_force, 6 * 200.0);  // (I - W+ W) gamma [1..1]: a projection
   for (const OtherArm& a : st.other_arms) {
-    EXPECT_EQ(a.roots.has_value(), a.joints == 2) << mskstab::to_string(a.preset);
+    ASSERT_TRUE(a.roots.has_value()) << mskstab::to_string(a.preset);
+    EXPECT_EQ(a.roots->linearization.joints(), a.joints) << mskstab::to_string(a.preset);
+    EXPECT_TRUE(a.roots->roots.complete) << mskstab::to_string(a.preset);
     EXPECT_EQ(a.k_ff_null_space_min.has_value(), a.joints == 3) << mskstab::to_string(a.preset);
     EXPECT_GT(a.starts, 0);
     EXPECT_GT(a.min_v_d, 0);

@@ -180,7 +180,7 @@ nlohmann::json write_lk_map(const fs::path& dir, const LkMapAnalysis& a, const F
 nlohmann::json roots_json(const RootsAnalysis& a) {
   const Roots& r = a.roots;
   const DelayMargins& dm = a.margins;
-  const LinearDelaySystem& lin = a.linearization;
+  const LinearDelaySystemX& lin = a.linearization;
   nlohmann::json j;
   j["controller"] = mskstab::to_string(a.kind);
   j["delay"] = lin.T;

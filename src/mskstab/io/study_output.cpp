@@ -443,7 +443,8 @@ std::string other_arms_section(const study::PaperStudy& st) {
   md += fmt::format(
       "The study's FB+FF gains and delay (kp = {}, kv = {}, gamma = {}, T = {} s) on each preset of docs/arms.md, "
       "simulated through the chain's closed loop from x0 to x_d over {} s; the roots and delay margins are "
-      "certified (two-joint arms only); the starts are a coarse grid ({} cm spacing, {} x {}) around x_d, those the "
+      "certified (n x n for the three-link arm); the starts are a coarse grid ({} cm spacing, {} x {}) around x_d, "
+      "those the "
       "posture rule reaches, each settled or not within 1 mm by {} s (a coarse count, not the certified maps of "
       "the regions section).\n\n",
       st.config.setup.controller.fbff.kp[0], st.config.setup.controller.fbff.kv[0],

@@ -75,11 +75,8 @@ RootsAnalysis roots_analysis(const scenario::Setup& setup, const AnalysisOptions
   a.delay_scan_max = o.margin_t_max;
   a.options = o.roots;
   std::optional<simulation::Scenario> sc;  // the paper's arm
-  if (scenario::uses_planar_arm(setup)) {  // another arm, of two joints
+  if (scenario::uses_planar_arm(setup)) {  // another arm, of n joints
     const simulation::ChainScenario cs = scenario::build_chain_scenario(setup);
-    require(cs.arm.joints() == 2,
-            "Invalid arm: {} has {} joints; the certified roots and delay margins take two-joint arms only so far.",
-            scenario::arm_key(setup), cs.arm.joints());
     a.kind = cs.controller.kind;
     a.linearization = from_root([&] { return linearize(cs.arm, cs.controller); });
     a.clamped_muscles = control::muscles_clamped_at_target(cs.controller);
@@ -87,15 +84,22 @@ RootsAnalysis roots_analysis(const scenario::Setup& setup, const AnalysisOptions
   } else {
     sc = scenario::build_scenario(setup);
     a.kind = sc->controller.kind;
-    a.linearization = linearize(sc->model, sc->controller);
+    a.linearization = to_dynamic(linearize(sc->model, sc->controller));
     a.clamped_muscles = control::muscles_clamped_at_target(sc->controller);
     a.linearisation_describes = control::linearisation_describes(sc->controller);
   }
   a.clamp_active_at_target = !a.clamped_muscles.empty();
   RootOptions listed = roots;  // the rightmost roots reported: certified as such where N allows
   listed.certify_listed = true;
-  a.roots = characteristic_roots(a.linearization, listed);
-  a.margins = delay_margins(a.linearization, o.margin_t_max, roots);
+  // Two joints (the paper's arm among them): the closed-form 2 x 2 functions; else n x n.
+  if (a.linearization.joints() == 2) {
+    const LinearDelaySystem two = to_fixed(a.linearization);
+    a.roots = characteristic_roots(two, listed);
+    a.margins = delay_margins(two, o.margin_t_max, roots);
+  } else {
+    a.roots = characteristic_roots(a.linearization, listed);
+    a.margins = delay_margins(a.linearization, o.margin_t_max, roots);
+  }
   // A root search that cannot decide at T is decided by the delay scan when no root crosses the
   // imaginary axis between T and a delay the scan counted: with no crossing for any delay, the count
   // at T = 0; otherwise the count of the scan's interval that holds T inside.

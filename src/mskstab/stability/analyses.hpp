@@ -47,8 +47,8 @@ void require_lk_delay(const scenario::Setup& setup);
 // Certified roots and delay margins of the linearisation at the target.
 struct RootsAnalysis {
   control::ControllerKind kind = control::ControllerKind::FbFf;
-  LinearDelaySystem linearization;
-  Roots roots;  // its verdict and unstable count may come from the delay scan (below)
+  LinearDelaySystemX linearization;  // n x n for an arm of n joints
+  Roots roots;                       // its verdict and unstable count may come from the delay scan (below)
   DelayMargins margins;
   double delay_scan_max = 0;  // [s]
   RootOptions options;

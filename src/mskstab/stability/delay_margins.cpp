@@ -3,12 +3,15 @@
 #include <algorithm>
 #include <cmath>
 #include <complex>
+#include <functional>
 #include <limits>
 #include <type_traits>
 
 #include <fmt/format.h>
+#include <Eigen/Eigenvalues>
 #include <Eigen/LU>
 
+#include "mskstab/stability/internal/laplace.hpp"
 #include "mskstab/stability/root_count.hpp"
 
 namespace mskstab::stability {
@@ -21,9 +24,10 @@ constexpr double kResidualTol = 1e-10;
 // A root z of det(P + z Q) counts as on the unit circle within this; generous on purpose: a cut at
 // a candidate that is no crossing costs one count, a missed crossing would cost a wrong verdict.
 constexpr double kUnitTolerance = 1e-3;
-// Rounding of the resultant's coefficients and of their evaluation, in units of the majorant with
-// absolute coefficients (a few hundred operations deep; generous).
-constexpr double kResultantRounding = 512 * kEps;
+// Rounding of the two-joint resultant's coefficients and of their evaluation, in units of the
+// majorant with absolute coefficients and of the precision's epsilon (a few hundred operations
+// deep; generous). For n joints: schur_cohn_factor.
+constexpr double kResultantRounding = 512;
 // Evaluations of the resultant before the isolation gives up.
 constexpr std::size_t kIsolationBudget = 200'000;
 // An interval of frequencies (relative to the largest) that still cannot be resolved at this width
@@ -85,6 +89,7 @@ template <class R>
 struct Factor {
   std::vector<R> s;
   std::vector<double> sa;
+  double rounding = kResultantRounding;  // bound of the rounding, in units of sa and of R's epsilon
 };
 
 // The factors of S(u), u = w / rho. In general S itself; when P and Q are real for real w (D = 0 and
@@ -127,8 +132,96 @@ std::vector<Factor<R>> resultant_factors(const LinearDelaySystem& y, double rho)
   const auto s = build(R(0), false);
   const auto sa = build(0.0, true);
   std::vector<Factor<R>> factors;
-  for (std::size_t f = 0; f < s.size(); ++f) factors.push_back({s[f], sa[f]});
+  for (std::size_t f = 0; f < s.size(); ++f) factors.push_back({s[f], sa[f], kResultantRounding});
   return factors;
+}
+
+// n joints: det(P + z Q) = sum_k a_k(u) z^k (k <= n) and the Schur-Cohn matrix of that polynomial
+// in z, C = A^H A - B^H B, with A and B the lower triangular Toeplitz matrices of (a_0 .. a_n-1) and
+// of (conj a_n .. conj a_1): det C is the resultant of the polynomial and its reciprocal, which
+// vanishes iff a root z lies on the unit circle or two lie mirrored in it (Schur-Cohn; for n = 2 it
+// is the S above, tested). Hermitian, so det C is real on the real axis, a polynomial of degree
+// <= 4 n^2 in u. Every determinant is Laplace's expansion (internal/laplace.hpp) over polynomials,
+// the majorant the same expansion without signs over absolute coefficients.
+template <class F>
+struct Series {  // a polynomial in u, ascending
+  Poly<F> c;
+  Series& operator+=(const Series& o) {
+    c = combine(c, o.c, 1.0);
+    return *this;
+  }
+};
+template <class F>
+struct BiSeries {  // a polynomial in z whose coefficients are polynomials in u
+  std::vector<Poly<F>> c;
+  BiSeries& operator+=(const BiSeries& o) {
+    c.resize(std::max(c.size(), o.c.size()), Poly<F>{});
+    for (std::size_t k = 0; k < o.c.size(); ++k) c[k] = combine(c[k], o.c[k], 1.0);
+    return *this;
+  }
+};
+
+template <class R>
+Factor<R> schur_cohn_factor(const LinearDelaySystemX& y, double rho) {
+  const int n = y.joints();
+  auto build = [&](auto zero, bool majorant) {
+    using F = decltype(zero);
+    using C = std::complex<F>;
+    using P_ = Poly<F>;
+    const F r = F(rho);
+    auto c = [&](C v) { return majorant ? C(std::abs(std::complex<double>(double(v.real()), double(v.imag())))) : v; };
+    const F sign = majorant ? F(1) : F(-1);
+    auto neg_poly = [&](P_ a) {
+      for (auto& x : a) x *= sign;
+      return a;
+    };
+    // a_k(u): the determinant of the entries P_ij + z Q_ij.
+    const BiSeries<F> det_pq = internal::laplace_determinant(
+        n, BiSeries<F>{{P_{C(1)}}},
+        [&](int i, int j) {
+          return BiSeries<F>{{P_{c(C(F(y.K(i, j)))), c(C(0, r * F(y.D(i, j)))), c(C(-r * r * F(y.M(i, j))))},
+                              P_{c(C(F(y.Bp(i, j)))), c(C(0, r * F(y.Bv(i, j))))}}};
+        },
+        [](const BiSeries<F>& a, const BiSeries<F>& b) {
+          BiSeries<F> p{std::vector<P_>(a.c.size() + b.c.size() - 1, P_{})};
+          for (std::size_t i = 0; i < a.c.size(); ++i)
+            for (std::size_t j = 0; j < b.c.size(); ++j) p.c[i + j] = combine(p.c[i + j], mul(a.c[i], b.c[j]), 1.0);
+          return p;
+        },
+        [&](BiSeries<F> a) {
+          for (auto& k : a.c) k = neg_poly(k);
+          return a;
+        },
+        !majorant);
+    std::vector<P_> a(n + 1, P_{C(0)});
+    for (std::size_t k = 0; k < det_pq.c.size() && k <= std::size_t(n); ++k) a[k] = det_pq.c[k];
+    auto at = [&](bool conjugate, int k) { return conjugate && !majorant ? conj(a[k]) : a[k]; };
+    auto A = [&](int i, int j) { return i >= j ? at(false, i - j) : P_{C(0)}; };
+    auto B = [&](int i, int j) { return i >= j ? at(true, n - (i - j)) : P_{C(0)}; };
+    auto herm = [&](const P_& p) { return majorant ? p : conj(p); };  // conj(p(u)) for real u
+    // C_ij = sum_k conj(A_ki) A_kj - conj(B_ki) B_kj.
+    std::vector<P_> Cm(n * n, P_{C(0)});
+    for (int i = 0; i < n; ++i)
+      for (int j = 0; j < n; ++j)
+        for (int k = 0; k < n; ++k)
+          Cm[i * n + j] = combine(combine(Cm[i * n + j], mul(herm(A(k, i)), A(k, j)), 1.0), mul(herm(B(k, i)), B(k, j)),
+                                  double(sign));
+    const Series<F> det = internal::laplace_determinant(
+        n, Series<F>{P_{C(1)}}, [&](int i, int j) { return Series<F>{Cm[i * n + j]}; },
+        [](const Series<F>& x, const Series<F>& z) { return Series<F>{mul(x.c, z.c)}; },
+        [&](Series<F> x) { return Series<F>{neg_poly(x.c)}; }, !majorant);
+    std::vector<F> real;
+    for (const C& k : det.c) real.push_back(k.real());  // real on the real axis
+    return real;
+  };
+  Factor<R> f{build(R(0), false), build(0.0, true), 0};
+  // Rounding, in units of the majorant: each coefficient is a sum of products computed through at
+  // most `depth` roundings of complex operations (each at most 2 units deep): a_k through n levels
+  // of n sums of polynomial products of up to 2n + 1 terms; C's entries through 2n products of up
+  // to 2n + 1 terms; det C through n levels of n sums of products of up to 4 n^2 + 1 terms.
+  const double depth = n * (n + 2 * n + 2) + 2 * n * (2 * n + 2) + n * (n + 4 * n * n + 2);
+  f.rounding = 4 * depth;
+  return f;
 }
 
 template <class R>
@@ -202,23 +295,55 @@ std::vector<Complex> roots_of(const Quadratic& q) {
   return {};
 }
 
-// F(w, T) = det Delta(i w) at delay T, with dF/dw and dF/dT.
-void crossing_residual(const LinearDelaySystem& y, double w, double T, Complex& F, Complex& Fw, Complex& FT) {
-  LinearDelaySystem yt = y;
-  yt.T = T;
-  const Complex s(0, w), e = std::exp(-s * T);
-  Complex f1, f2;
-  CharacteristicFunction(yt).derivatives(s, F, f1, f2);
-  Fw = Complex(0, 1) * f1;
-  auto delta = [&](int i, int j) {
-    return s * s * y.M(i, j) + s * y.D(i, j) + y.K(i, j) + e * (s * y.Bv(i, j) + y.Bp(i, j));
+// n joints: every root z of p(z) = det(P + z Q), from its coefficients (p at the n + 1 roots of
+// unity, inverse DFT; Laplace's expansion at each) through the eigenvalues of its companion matrix.
+// Coefficients below 1e-12 of the largest are dropped from the top: a rank-deficient Q (Bv and Bp
+// of rank 2 for n > 2) has no roots there; the roots kept are those that can reach the circle.
+std::vector<Complex> crossing_roots(const LinearDelaySystemX& y, double w) {
+  const int n = y.joints();
+  const Complex iw(0, w);
+  auto p = [&](Complex z) {
+    return internal::laplace_determinant(
+        n, Complex(1),
+        [&](int i, int j) {
+          return (-w * w) * y.M(i, j) + iw * y.D(i, j) + y.K(i, j) + z * (iw * y.Bv(i, j) + y.Bp(i, j));
+        },
+        std::multiplies<Complex>(), std::negate<Complex>());
   };
-  auto dT = [&](int i, int j) { return -s * e * (s * y.Bv(i, j) + y.Bp(i, j)); };
-  FT = dT(0, 0) * delta(1, 1) + delta(0, 0) * dT(1, 1) - dT(0, 1) * delta(1, 0) - delta(0, 1) * dT(1, 0);
+  std::vector<Complex> values(n + 1), a(n + 1, Complex(0));
+  for (int j = 0; j <= n; ++j) values[j] = p(std::polar(1.0, 2 * M_PI * j / (n + 1)));
+  double largest = 0;
+  for (int k = 0; k <= n; ++k) {
+    for (int j = 0; j <= n; ++j) a[k] += values[j] * std::polar(1.0, -2 * M_PI * j * k / (n + 1));
+    a[k] /= double(n + 1);
+    largest = std::max(largest, std::abs(a[k]));
+  }
+  int d = n;
+  while (d > 0 && !(std::abs(a[d]) > 1e-12 * largest)) --d;
+  if (d == 0) return {};
+  Eigen::MatrixXcd companion = Eigen::MatrixXcd::Zero(d, d);
+  for (int k = 0; k < d; ++k) companion(k, d - 1) = -a[k] / a[d];
+  for (int k = 1; k < d; ++k) companion(k, k - 1) = 1.0;
+  const Eigen::VectorXcd z = Eigen::ComplexEigenSolver<Eigen::MatrixXcd>(companion, false).eigenvalues();
+  return std::vector<Complex>(z.data(), z.data() + z.size());
+}
+
+// F(w, T) = det Delta(i w) at delay T, with dF/dw and dF/dT.
+template <int N>
+void crossing_residual(const LinearDelaySystemOf<N>& y, double w, double T, Complex& F, Complex& Fw, Complex& FT) {
+  LinearDelaySystemOf<N> yt = y;
+  yt.T = T;
+  const Complex s(0, w);
+  Complex f1, f2;
+  const CharacteristicFunctionOf<N> f(yt);
+  f.derivatives(s, F, f1, f2);
+  Fw = Complex(0, 1) * f1;
+  FT = f.delay_derivative(s);
 }
 
 // Newton's method on F(w, T) = 0 (two real unknowns, one complex equation).
-bool polish_crossing(const LinearDelaySystem& y, double& w, double& T) {
+template <int N>
+bool polish_crossing(const LinearDelaySystemOf<N>& y, double& w, double& T) {
   for (int it = 0; it < 50; ++it) {
     Complex F, Fw, FT;
     crossing_residual(y, w, T, F, Fw, FT);
@@ -230,9 +355,9 @@ bool polish_crossing(const LinearDelaySystem& y, double& w, double& T) {
     T -= step[1];
     if (std::abs(step[0]) <= 1e-15 * std::abs(w) && std::abs(step[1]) <= 1e-15 * std::max(1.0, std::abs(T))) break;
   }
-  LinearDelaySystem yt = y;
+  LinearDelaySystemOf<N> yt = y;
   yt.T = T;
-  return w > 0 && std::isfinite(T) && CharacteristicFunction(yt).relative_residual(Complex(0, w)) <= kResidualTol;
+  return w > 0 && std::isfinite(T) && CharacteristicFunctionOf<N>(yt).relative_residual(Complex(0, w)) <= kResidualTol;
 }
 
 // A crossing frequency with the first of its crossing delays, T0 + 2 pi m / w (m >= 0).
@@ -242,9 +367,15 @@ struct CrossingPhase {
 };
 
 // Every (w, T0) at the candidate frequency: one per root z on the unit circle.
-std::vector<CrossingPhase> crossing_phases(const LinearDelaySystem& y, double w, bool isolated) {
+template <int N>
+std::vector<CrossingPhase> crossing_phases(const LinearDelaySystemOf<N>& y, double w, bool isolated) {
   std::vector<CrossingPhase> out;
-  for (const Complex& z : roots_of(crossing_quadratic(y, w))) {
+  std::vector<Complex> roots;
+  if constexpr (N == 2)
+    roots = roots_of(crossing_quadratic(y, w));
+  else
+    roots = crossing_roots(y, w);
+  for (const Complex& z : roots) {
     if (!(std::abs(std::abs(z) - 1) <= kUnitTolerance)) continue;
     double T0 = std::fmod(-std::arg(z), 2 * M_PI);
     if (T0 < 0) T0 += 2 * M_PI;
@@ -272,7 +403,7 @@ namespace {
 // The real zeros of one factor on [0, u_max], by the validated bisection; false when out of budget.
 template <class R>
 bool isolate_zeros(const Factor<R>& r, double u_max, std::size_t& evaluations, std::vector<CandidateFrequency>& zeros) {
-  constexpr double kRounding = kResultantRounding / kEps * epsilon_of<R>();
+  const double kRounding = r.rounding * epsilon_of<R>();
   auto rounding = [&](double u) { return kRounding * horner(r.sa, u); };
   struct Interval {
     double a, b;
@@ -310,23 +441,30 @@ bool isolate_zeros(const Factor<R>& r, double u_max, std::size_t& evaluations, s
 }
 
 // The zeros of every factor of S in precision R; false when the isolation ran out of its budget.
-template <class R>
-bool isolate_resultant(const LinearDelaySystem& y, double rho, double u_max, std::vector<CandidateFrequency>& zeros) {
+template <class R, int N>
+bool isolate_resultant(const LinearDelaySystemOf<N>& y, double rho, double u_max,
+                       std::vector<CandidateFrequency>& zeros) {
   std::size_t evaluations = 0;
   zeros.clear();
-  for (const Factor<R>& f : resultant_factors<R>(y, rho))
+  std::vector<Factor<R>> factors;
+  if constexpr (N == 2)
+    factors = resultant_factors<R>(y, rho);
+  else
+    factors = {schur_cohn_factor<R>(y, rho)};
+  for (const Factor<R>& f : factors)
     if (!isolate_zeros(f, u_max, evaluations, zeros)) return false;
   return true;
 }
 
 }  // namespace
 
-std::optional<std::vector<CandidateFrequency>> crossing_frequencies(const LinearDelaySystem& y, double omega_max) {
+template <int N>
+std::optional<std::vector<CandidateFrequency>> crossing_frequencies(const LinearDelaySystemOf<N>& y, double omega_max) {
   if (y.Bv.isZero(0) && y.Bp.isZero(0)) return std::vector<CandidateFrequency>{};  // no delayed term: nothing crosses
   const double rho = std::max(1.0, omega_max);
   const double u_max = omega_max / rho * (1 + 1e-9);
   std::vector<CandidateFrequency> zeros;  // in u
-  if (!isolate_resultant<double>(y, rho, u_max, zeros) && !isolate_resultant<Quad>(y, rho, u_max, zeros))
+  if (!isolate_resultant<double, N>(y, rho, u_max, zeros) && !isolate_resultant<Quad, N>(y, rho, u_max, zeros))
     return std::nullopt;
   std::sort(zeros.begin(), zeros.end(),
             [](const CandidateFrequency& a, const CandidateFrequency& b) { return a.omega < b.omega; });
@@ -357,16 +495,17 @@ void push_interval(std::vector<DelayInterval>& intervals, const DelayInterval& i
 
 }  // namespace
 
-DelayMargins delay_margins(const LinearDelaySystem& y0, double t_max, const RootOptions& o) {
+template <int N>
+DelayMargins delay_margins(const LinearDelaySystemOf<N>& y0, double t_max, const RootOptions& o) {
   o.validate();
   std::size_t budget = kMarginEvaluationFactor * o.max_contour_evaluations;
   bool out_of_evaluations = false;  // the last count failed for want of evaluations
-  auto count_unstable = [&](const LinearDelaySystem& y) -> std::optional<int> {
+  auto count_unstable = [&](const LinearDelaySystemOf<N>& y) -> std::optional<int> {
     o.stop.throw_if_stopped();
     out_of_evaluations = budget == 0;
     if (budget == 0) return std::nullopt;
     const std::size_t allowed = std::min(budget, o.max_contour_evaluations);
-    const RootCount c = count_roots(CharacteristicFunction(y), root_region(y, 0.0), allowed, o.stop);
+    const RootCount c = count_roots(CharacteristicFunctionOf<N>(y), root_region(y, 0.0), allowed, o.stop);
     budget -= std::min(budget, c.evaluations);
     out_of_evaluations = !c.ok && c.evaluations >= allowed;
     if (!c.ok) return std::nullopt;
@@ -374,7 +513,7 @@ DelayMargins delay_margins(const LinearDelaySystem& y0, double t_max, const Root
   };
   DelayMargins out;
   out.certified_up_to = t_max;
-  LinearDelaySystem y = y0;
+  LinearDelaySystemOf<N> y = y0;
   y.T = 0;
   const std::optional<int> unstable_at_zero = count_unstable(y);
   const bool zero_out_of_evaluations = out_of_evaluations;
@@ -457,7 +596,7 @@ DelayMargins delay_margins(const LinearDelaySystem& y0, double t_max, const Root
     out_of_evaluations = false;
     if (length > 1e-12 * std::max(1.0, cuts[i + 1]) &&
         !in_window(mid)) {  // a shorter sliver is not resolved: undecided
-      LinearDelaySystem yi = y0;
+      LinearDelaySystemOf<N> yi = y0;
       yi.T = mid;
       n = count_unstable(yi);
     }
@@ -511,5 +650,10 @@ DelayMargins delay_margins(const LinearDelaySystem& y0, double t_max, const Root
   }
   return out;
 }
+
+template std::optional<std::vector<CandidateFrequency>> crossing_frequencies(const LinearDelaySystem&, double);
+template std::optional<std::vector<CandidateFrequency>> crossing_frequencies(const LinearDelaySystemX&, double);
+template DelayMargins delay_margins(const LinearDelaySystem&, double, const RootOptions&);
+template DelayMargins delay_margins(const LinearDelaySystemX&, double, const RootOptions&);
 
 }  // namespace mskstab::stability

@@ -83,7 +83,10 @@ struct DelayMargins {
   ScanLimit limited_by = ScanLimit::None;
 };
 
-DelayMargins delay_margins(const LinearDelaySystem& sys, double t_max, const RootOptions& options = {});
+// N = 2 (two joints: the resultant above) or Eigen::Dynamic (n joints: the Schur-Cohn determinant of
+// det(P + z Q), delay_margins.cpp, whose zeros are isolated by the same validated tests).
+template <int N>
+DelayMargins delay_margins(const LinearDelaySystemOf<N>& sys, double t_max, const RootOptions& options = {});
 
 // A candidate crossing frequency: an isolated simple zero of S, or an interval of relative width
 // 1e-10 that could not be resolved further (a multiple zero, or one hidden by rounding).
@@ -93,7 +96,9 @@ struct CandidateFrequency {
 };
 // The candidate crossing frequencies in (0, omega_max], by the validated isolation of the real zeros
 // of S (above); empty optional when the isolation ran out of its budget.
-std::optional<std::vector<CandidateFrequency>> crossing_frequencies(const LinearDelaySystem& sys, double omega_max);
+template <int N>
+std::optional<std::vector<CandidateFrequency>> crossing_frequencies(const LinearDelaySystemOf<N>& sys,
+                                                                    double omega_max);
 
 }  // namespace mskstab::stability
 

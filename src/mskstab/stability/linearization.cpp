@@ -16,18 +16,40 @@ LinearDelaySystem linearize(const model::ArmModel& m, const control::Controller&
   return with_gains(s, J, c.kp, c.kv);
 }
 
-LinearDelaySystem linearize(const model::PlanarArm& arm, const control::ChainController& c) {
-  require(arm.joints() == 2,
-          "Invalid arm: \"{}\" has {} joints; the certified roots and delay margins take two-joint arms only so far "
-          "(the characteristic function det(s^2 M + s D + K + e^(-sT) (s Bv + Bp)) is written for 2 x 2).",
-          arm.name, arm.joints());
+LinearDelaySystemX linearize(const model::PlanarArm& arm, const control::ChainController& c) {
   const model::Frames<double> f = model::frames(arm.chain, c.theta_d);
-  LinearDelaySystem s;
+  const model::PointJacobian<double> J = model::jacobian(arm.chain, f);
+  LinearDelaySystemX s;
   s.M = model::mass_matrix(arm.chain, f);
   s.D = model::damping_matrix(arm.chain);
   s.K = model::feedforward_stiffness(arm, c.theta_d, c.v_d);  // K_ff: W(theta) v_d = -grad P, linearised
   s.T = c.delay;
-  return with_gains(s, model::jacobian(arm.chain, f), c.kp, c.kv);
+  s.Bv = J.transpose() * c.kv.asDiagonal() * J;  // W_d Jhat_d Kv J = J^T Kv J
+  s.Bp = J.transpose() * c.kp.asDiagonal() * J;
+  return s;
+}
+
+LinearDelaySystemX to_dynamic(const LinearDelaySystem& y) {
+  LinearDelaySystemX x;
+  x.M = y.M;
+  x.D = y.D;
+  x.K = y.K;
+  x.Bv = y.Bv;
+  x.Bp = y.Bp;
+  x.T = y.T;
+  return x;
+}
+
+LinearDelaySystem to_fixed(const LinearDelaySystemX& x) {
+  require(x.joints() == 2, "Invalid linear system: {} joints where two are needed.", x.joints());
+  LinearDelaySystem y;
+  y.M = x.M;
+  y.D = x.D;
+  y.K = x.K;
+  y.Bv = x.Bv;
+  y.Bp = x.Bp;
+  y.T = x.T;
+  return y;
 }
 
 LinearDelaySystem with_gains(const LinearDelaySystem& base, const Mat2& J, const Vec2& kp, const Vec2& kv) {

@@ -2,27 +2,48 @@
 // The closed loop linearised about the target at rest (spec, "Local exact stability"):
 //   M e'' + D e' + K e + Bv e'(t - T) + Bp e(t - T) = 0,   e = theta - theta_d,
 // with K = K_ff (Hessian of P at theta_d), Bv = J^T Kv J, Bp = J^T Kp J, all at theta_d.
+#include <type_traits>
+
 #include "mskstab/control/controller.hpp"
 #include "mskstab/model/arm_model.hpp"
+#include "mskstab/model/chain.hpp"
+#include "mskstab/model/planar_arm.hpp"
 
 namespace mskstab::stability {
 
-struct LinearDelaySystem {
-  Mat2 M = Mat2::Identity();
-  Mat2 D = Mat2::Zero();
-  Mat2 K = Mat2::Zero();
-  Mat2 Bv = Mat2::Zero();
-  Mat2 Bp = Mat2::Zero();
+// The system's matrices: 2 x 2 for the paper's arm (N = 2, fixed size), n x n for a chain of n
+// joints (N = Eigen::Dynamic, at most model::kMaxJoints: no allocation).
+template <int N>
+using DelayMatrix = std::conditional_t<N == 2, Mat2, model::JointMatrix<double>>;
+
+template <int N>
+struct LinearDelaySystemOf {
+  using Matrix = DelayMatrix<N>;
+  Matrix M = Matrix::Identity(N == 2 ? 2 : 0, N == 2 ? 2 : 0);
+  Matrix D = Matrix::Zero(M.rows(), M.cols());
+  Matrix K = Matrix::Zero(M.rows(), M.cols());
+  Matrix Bv = Matrix::Zero(M.rows(), M.cols());
+  Matrix Bp = Matrix::Zero(M.rows(), M.cols());
   double T = 0.0;  // [s]
+  int joints() const { return static_cast<int>(M.rows()); }
 };
+// Two joints, fixed size: what the paper's arm, its charts, the tuner and the basin's proof use.
+using LinearDelaySystem = LinearDelaySystemOf<2>;
+// Any number of joints (1 to model::kMaxJoints): the roots and delay margins of another arm.
+using LinearDelaySystemX = LinearDelaySystemOf<Eigen::Dynamic>;
+
+// The same system with the other size (n = 2 both ways; to the fixed size throws InputError
+// for n != 2).
+LinearDelaySystemX to_dynamic(const LinearDelaySystem& sys);
+LinearDelaySystem to_fixed(const LinearDelaySystemX& sys);
 
 // The linearisation for a resolved controller (K_ff from its v_d; zero for FB; Bv = Bp = 0 for FF).
 LinearDelaySystem linearize(const model::ArmModel& model, const control::Controller& controller);
 
-// The same for an arm other than the paper's (model/planar_arm.hpp), with the chain's M, D, J and
-// K_ff = sum_i v_d,i d^2 q_i / dtheta^2 at theta_d. The characteristic function of this module is
-// the 2 x 2 one: throws InputError for n != 2 (naming the arm and n).
-LinearDelaySystem linearize(const model::PlanarArm& arm, const control::ChainController& controller);
+// The same for an arm other than the paper's (model/planar_arm.hpp), n joints, with the chain's M,
+// D, J (2 x n) and K_ff = sum_i v_d,i d^2 q_i / dtheta^2 at theta_d; Bv = J^T Kv J and Bp = J^T Kp J
+// have rank 2 at most, so for n > 2 the task-space feedback leaves the null space of J to K_ff.
+LinearDelaySystemX linearize(const model::PlanarArm& arm, const control::ChainController& controller);
 
 // The same system with other diagonal gains (the map from gains to Bv, Bp is linear).
 LinearDelaySystem with_gains(const LinearDelaySystem& base, const Mat2& J, const Vec2& kp, const Vec2& kv);

@@ -15,8 +15,11 @@ namespace mskstab::stability {
 
 namespace {
 
-double spectral_norm(const Mat2& A) {
-  return std::sqrt(Eigen::SelfAdjointEigenSolver<Mat2>(A.transpose() * A).eigenvalues().maxCoeff());
+template <class Derived>
+double spectral_norm(const Eigen::MatrixBase<Derived>& a) {
+  using Matrix = typename Derived::PlainObject;
+  const Matrix A = a;
+  return std::sqrt(Eigen::SelfAdjointEigenSolver<Matrix>(A.transpose() * A).eigenvalues().maxCoeff());
 }
 
 // The plain bound: |s|^2 <= a1 |s| + a0  =>  |s| <= (a1 + sqrt(a1^2 + 4 a0)) / 2.
@@ -24,31 +27,34 @@ double quadratic_bound(double a1, double a0) { return 0.5 * (a1 + std::sqrt(a1 *
 
 }  // namespace
 
-double root_modulus_bound(const LinearDelaySystem& y, double sigma) {
+template <int N>
+double root_modulus_bound(const LinearDelaySystemOf<N>& y, double sigma) {
+  using Mat = DelayMatrix<N>;
+  const Mat I = Mat::Identity(y.M.rows(), y.M.cols());
   require(std::isfinite(sigma) && y.T >= 0 && std::isfinite(y.T), "Invalid root region: sigma = {}, T = {}.", sigma,
           y.T);
   const double e = std::exp(-sigma * y.T);  // >= |e^{-sT}| for Re s >= sigma
-  const Eigen::LLT<Mat2> llt(y.M);
+  const Eigen::LLT<Mat> llt(y.M);
   const bool spd = llt.info() == Eigen::Success && (y.M - y.M.transpose()).cwiseAbs().maxCoeff() <= 1e-14 * y.M.norm();
   if (!spd) {
     // M invertible but not SPD: s^2 v = -M^-1 (s D + K + e^{-sT} (s Bv + Bp)) v, operator norms.
-    const Eigen::FullPivLU<Mat2> lu(y.M);
+    const Eigen::FullPivLU<Mat> lu(y.M);
     require(lu.isInvertible(), "Invalid linear system: M is singular.");
-    const Mat2 Mi = lu.solve(Mat2::Identity());  // = lu.inverse() (GCC warns falsely in the inlined copy)
+    const Mat Mi = lu.solve(I);  // = lu.inverse() (GCC warns falsely in the inlined copy)
     return quadratic_bound(spectral_norm(Mi * y.D) + e * spectral_norm(Mi * y.Bv),
                            spectral_norm(Mi * y.K) + e * spectral_norm(Mi * y.Bp));
   }
-  const Mat2 Li = llt.matrixL().solve(Mat2::Identity());
-  auto tilde = [&](const Mat2& X) { return Mat2(Li * X * Li.transpose()); };  // L^-1 X L^-T
+  const Mat Li = llt.matrixL().solve(I);
+  auto tilde = [&](const Mat& X) { return Mat(Li * X * Li.transpose()); };  // L^-1 X L^-T
   const double nK = spectral_norm(tilde(y.K)), nBv = spectral_norm(tilde(y.Bv)), nBp = spectral_norm(tilde(y.Bp));
-  const Mat2 Dt = tilde(y.D);
+  const Mat Dt = tilde(y.D);
   const double a = nK + e * nBp, b = e * nBv;
   const double plain = quadratic_bound(spectral_norm(Dt) + b, a);
   const bool damping_symmetric = (y.D - y.D.transpose()).cwiseAbs().maxCoeff() <= 1e-14 * std::max(1.0, y.D.norm());
   if (!damping_symmetric) return plain;
-  const Eigen::Vector2d dev = Eigen::SelfAdjointEigenSolver<Mat2>(0.5 * (Dt + Dt.transpose())).eigenvalues();
-  const double d_min = dev[0], d_max = dev[1];
-  if (d_min < 0) return plain;  // negative damping: |s + d| >= |s| no longer follows
+  const auto dev = Eigen::SelfAdjointEigenSolver<Mat>(Mat(0.5 * (Dt + Dt.transpose()))).eigenvalues();
+  const double d_min = dev[0], d_max = dev[dev.size() - 1];  // ascending
+  if (d_min < 0) return plain;                               // negative damping: |s + d| >= |s| no longer follows
   // c = min over d in [d_min, d_max] of d (2 sigma + d); the parabola's vertex is at d = -sigma.
   const double d_star = std::clamp(-sigma, d_min, d_max);
   const double c = d_star * (2 * sigma + d_star);
@@ -63,6 +69,9 @@ double root_modulus_bound(const LinearDelaySystem& y, double sigma) {
   }
   return std::max(hi, std::sqrt(std::max(0.0, -c)));
 }
+
+template double root_modulus_bound<2>(const LinearDelaySystem&, double);
+template double root_modulus_bound<Eigen::Dynamic>(const LinearDelaySystemX&, double);
 
 namespace {
 
@@ -79,7 +88,8 @@ struct Winding {
   std::size_t evaluations = 0;
 };
 
-Winding winding(const CharacteristicFunction& f, const std::vector<Complex>& vertices, bool closed, std::size_t budget,
+template <class F>
+Winding winding(const F& f, const std::vector<Complex>& vertices, bool closed, std::size_t budget,
                 const StopToken& stop) {
   Winding w;
   auto eval = [&](Complex s) {
@@ -138,7 +148,8 @@ RootCount to_count(const Winding& w, double turns) {
 
 }  // namespace
 
-RootCount count_roots(const CharacteristicFunction& f, const RootRegion& region, std::size_t max_evaluations,
+template <int N>
+RootCount count_roots(const CharacteristicFunctionOf<N>& f, const RootRegion& region, std::size_t max_evaluations,
                       const StopToken& stop) {
   const double H = 1.25 * region.radius + 1.0;  // the top and right sides lie beyond every root
   if (region.sigma >= H) return {0, true, 0};
@@ -149,11 +160,18 @@ RootCount count_roots(const CharacteristicFunction& f, const RootRegion& region,
   return to_count(w, 2 * w.turns);
 }
 
-RootCount count_roots_in_square(const CharacteristicFunction& f, Complex c, double h, std::size_t max_evaluations,
+template <int N>
+RootCount count_roots_in_square(const CharacteristicFunctionOf<N>& f, Complex c, double h, std::size_t max_evaluations,
                                 const StopToken& stop) {
   const std::vector<Complex> square{c + Complex(h, -h), c + Complex(h, h), c + Complex(-h, h), c + Complex(-h, -h)};
   const Winding w = winding(f, square, true, max_evaluations, stop);
   return to_count(w, w.turns);
 }
+
+template RootCount count_roots(const CharacteristicFunction&, const RootRegion&, std::size_t, const StopToken&);
+template RootCount count_roots(const CharacteristicFunctionX&, const RootRegion&, std::size_t, const StopToken&);
+template RootCount count_roots_in_square(const CharacteristicFunction&, Complex, double, std::size_t, const StopToken&);
+template RootCount count_roots_in_square(const CharacteristicFunctionX&, Complex, double, std::size_t,
+                                         const StopToken&);
 
 }  // namespace mskstab::stability

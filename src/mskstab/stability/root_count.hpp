@@ -37,9 +37,12 @@ struct RootRegion {
 };
 
 // R(sigma): every root with Re s >= sigma has |s| <= R(sigma). Requires M invertible (symmetric
-// positive definite for the sharper form).
-double root_modulus_bound(const LinearDelaySystem& sys, double sigma);
-inline RootRegion root_region(const LinearDelaySystem& sys, double sigma) {
+// positive definite for the sharper form). N = 2 or Eigen::Dynamic (n joints), as for
+// CharacteristicFunctionOf.
+template <int N>
+double root_modulus_bound(const LinearDelaySystemOf<N>& sys, double sigma);
+template <int N>
+RootRegion root_region(const LinearDelaySystemOf<N>& sys, double sigma) {
   return {sigma, root_modulus_bound(sys, sigma)};
 }
 
@@ -50,10 +53,12 @@ struct RootCount {
 };
 
 // Roots in the region (a rectangle around it, by the conjugate symmetry of f only its upper half).
-RootCount count_roots(const CharacteristicFunction& f, const RootRegion& region, std::size_t max_evaluations,
+template <int N>
+RootCount count_roots(const CharacteristicFunctionOf<N>& f, const RootRegion& region, std::size_t max_evaluations,
                       const StopToken& stop = {});
 // Roots in the open square |Re(s - centre)| < h, |Im(s - centre)| < h.
-RootCount count_roots_in_square(const CharacteristicFunction& f, Complex centre, double h, std::size_t max_evaluations,
-                                const StopToken& stop = {});
+template <int N>
+RootCount count_roots_in_square(const CharacteristicFunctionOf<N>& f, Complex centre, double h,
+                                std::size_t max_evaluations, const StopToken& stop = {});
 
 }  // namespace mskstab::stability

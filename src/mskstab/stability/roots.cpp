@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <type_traits>
 
 #include <Eigen/Eigenvalues>
 #include <Eigen/LU>
@@ -23,7 +24,8 @@ constexpr double kClusterTol = 1e-7;
 // precision can tell: neither stable nor unstable.
 constexpr double kMarginalTol = 1e-9;
 
-Complex polish(const CharacteristicFunction& f, Complex s, int iterations) {
+template <class F>
+Complex polish(const F& f, Complex s, int iterations) {
   for (int k = 0; k < iterations; ++k) {
     Complex f0, f1, f2;
     f.derivatives(s, f0, f1, f2);
@@ -53,33 +55,39 @@ Eigen::MatrixXd cheb(int N) {
   return D;
 }
 
-// The roots themselves for T = 0 (4 x 4), else a Chebyshev collocation on N + 1 nodes.
-std::vector<Complex> generator_eigenvalues(const LinearDelaySystem& y, int N) {
-  const Mat2 Mi = y.M.inverse();
+// The roots themselves for T = 0 (2n x 2n), else a Chebyshev collocation on N + 1 nodes.
+template <int Size>
+std::vector<Complex> generator_eigenvalues(const LinearDelaySystemOf<Size>& y, int N) {
+  using Mat = DelayMatrix<Size>;
+  using Generator = std::conditional_t<
+      Size == 2, Eigen::Matrix4d,
+      Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, 2 * model::kMaxJoints, 2 * model::kMaxJoints>>;
+  const int n = y.joints();
+  const Mat Mi = y.M.inverse();
   Eigen::VectorXcd ev;
   if (y.T == 0) {  // M e'' + (D + Bv) e' + (K + Bp) e = 0 in first-order form
-    Eigen::Matrix4d A = Eigen::Matrix4d::Zero();
-    A.block<2, 2>(0, 2).setIdentity();
-    A.block<2, 2>(2, 0) = -Mi * (y.K + y.Bp);
-    A.block<2, 2>(2, 2) = -Mi * (y.D + y.Bv);
-    ev = Eigen::EigenSolver<Eigen::Matrix4d>(A, false).eigenvalues();
+    Generator A = Generator::Zero(2 * n, 2 * n);
+    A.block(0, n, n, n).setIdentity();
+    A.block(n, 0, n, n) = -Mi * (y.K + y.Bp);
+    A.block(n, n, n, n) = -Mi * (y.D + y.Bv);
+    ev = Eigen::EigenSolver<Generator>(A, false).eigenvalues();
   } else {
     // The history of e alone (its derivative, e' at theta = -T included, is that of its
-    // interpolant) and the velocity v0 = e'(0): unknowns (e_0, ..., e_N, v0), size 2N + 4.
+    // interpolant) and the velocity v0 = e'(0): unknowns (e_0, ..., e_N, v0), size n (N + 2).
     //   lambda e_0 = v0;  lambda e_i = sum_j D_ij e_j (i >= 1);
     //   lambda v0 = -M^-1 (K e_0 + D v0 + Bp e_N + Bv sum_j D_Nj e_j).
     const Eigen::MatrixXd D = cheb(N) * (2.0 / y.T);  // theta = T (x - 1) / 2 in [-T, 0]
-    const int size = 2 * (N + 1) + 2, v = 2 * (N + 1);
+    const int size = n * (N + 1) + n, v = n * (N + 1);
     Eigen::MatrixXd A = Eigen::MatrixXd::Zero(size, size);
-    A.block<2, 2>(0, v).setIdentity();
+    A.block(0, v, n, n).setIdentity();
     for (int i = 1; i <= N; ++i)
       for (int j = 0; j <= N; ++j)
-        for (int k = 0; k < 2; ++k) A(2 * i + k, 2 * j + k) = D(i, j);
-    A.block<2, 2>(v, 0) = -Mi * y.K;
-    A.block<2, 2>(v, v) = -Mi * y.D;
-    A.block<2, 2>(v, 2 * N) += -Mi * y.Bp;
-    const Mat2 MiBv = -Mi * y.Bv;
-    for (int j = 0; j <= N; ++j) A.block<2, 2>(v, 2 * j) += D(N, j) * MiBv;
+        for (int k = 0; k < n; ++k) A(n * i + k, n * j + k) = D(i, j);
+    A.block(v, 0, n, n) = -Mi * y.K;
+    A.block(v, v, n, n) = -Mi * y.D;
+    A.block(v, n * N, n, n) += -Mi * y.Bp;
+    const Mat MiBv = -Mi * y.Bv;
+    for (int j = 0; j <= N; ++j) A.block(v, n * j, n, n) += D(N, j) * MiBv;
     ev = Eigen::EigenSolver<Eigen::MatrixXd>(A, false).eigenvalues();
   }
   return std::vector<Complex>(ev.data(), ev.data() + ev.size());
@@ -95,8 +103,8 @@ bool marginal(Complex s) { return std::abs(s.real()) <= kMarginalTol * (1 + std:
 
 // The distinct roots in Im s >= 0 that the candidates polish to (a root within kMarginalTol of the
 // real axis is taken as real).
-std::vector<Complex> distinct_roots(const CharacteristicFunction& f, const std::vector<Complex>& candidates,
-                                    int iterations) {
+template <class F>
+std::vector<Complex> distinct_roots(const F& f, const std::vector<Complex>& candidates, int iterations) {
   std::vector<Complex> out;
   for (const Complex& e : candidates) {
     if (e.imag() < -kClusterTol * (1 + std::abs(e))) continue;  // the conjugate is a candidate too
@@ -150,8 +158,8 @@ double region_edge(const std::vector<Complex>& roots) {
 }
 
 // The certificate of the region {Re s >= sigma} (moved left when its edge cannot be counted on).
-Certificate certify_at(const CharacteristicFunction& f, const std::vector<Complex>& roots, double sigma,
-                       const RootOptions& o) {
+template <class F>
+Certificate certify_at(const F& f, const std::vector<Complex>& roots, double sigma, const RootOptions& o) {
   Certificate c;
   for (int attempt = 0; attempt < 3; ++attempt) {  // a root found by no one may sit on the line
     c.region = root_region(f.system(), sigma);
@@ -186,12 +194,13 @@ Certificate certify_at(const CharacteristicFunction& f, const std::vector<Comple
   return c;
 }
 
-Certificate certify(const CharacteristicFunction& f, const std::vector<Complex>& roots, const RootOptions& o) {
+template <class F>
+Certificate certify(const F& f, const std::vector<Complex>& roots, const RootOptions& o) {
   return certify_at(f, roots, region_edge(roots), o);
 }
 
-Roots summarise(const CharacteristicFunction& f, const std::vector<Complex>& roots, const Certificate& c,
-                const RootOptions& o) {
+template <class F>
+Roots summarise(const F& f, const std::vector<Complex>& roots, const Certificate& c, const RootOptions& o) {
   Roots r;
   r.region = c.region;
   r.count_in_region = c.count.ok ? c.count.count : -1;
@@ -247,9 +256,10 @@ double relative_residual(const LinearDelaySystem& y, Complex s) {
   return CharacteristicFunction(y).relative_residual(s);
 }
 
-Roots characteristic_roots(const LinearDelaySystem& y, const RootOptions& o) {
+template <int Size>
+Roots characteristic_roots(const LinearDelaySystemOf<Size>& y, const RootOptions& o) {
   o.validate();
-  const CharacteristicFunction f(y);
+  const CharacteristicFunctionOf<Size> f(y);
   const int adaptive_limit = std::max(o.max_collocation_points, o.adaptive_collocation_points);
   // The roots of the collocation on N + 1 nodes and the certificate of their region. N doubles up to
   // max_collocation_points; beyond it, it grows by half up to adaptive_collocation_points while each
@@ -327,5 +337,8 @@ std::optional<int> unstable_root_count(const LinearDelaySystem& y, const RootOpt
   if (!c.ok) return std::nullopt;
   return c.count;
 }
+
+template Roots characteristic_roots(const LinearDelaySystem&, const RootOptions&);
+template Roots characteristic_roots(const LinearDelaySystemX&, const RootOptions&);
 
 }  // namespace mskstab::stability

@@ -112,7 +112,9 @@ struct Roots {
   }
 };
 
-Roots characteristic_roots(const LinearDelaySystem& sys, const RootOptions& options = {});
+// N = 2 (two joints, in closed form) or Eigen::Dynamic (n joints): the same search and certificate.
+template <int N>
+Roots characteristic_roots(const LinearDelaySystemOf<N>& sys, const RootOptions& options = {});
 
 // det Delta(s) and its relative residual scale, exposed for tests.
 Complex characteristic_function(const LinearDelaySystem& sys, Complex s);

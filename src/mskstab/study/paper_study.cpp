@@ -60,9 +60,8 @@ OtherArm other_arm(const scenario::Setup& base, model::ArmPreset preset, const s
     if (a.joints > 2) {
       const model::Frames<double> f = model::frames(sc.arm.chain, sc.controller.theta_d);
       a.k_ff_null_space_min = model::null_space_eigenvalues(model::jacobian(sc.arm.chain, f), K)[0];
-    } else {
-      a.roots = stability::roots_analysis(setup, analysis, stop);
     }
+    a.roots = stability::roots_analysis(setup, analysis, stop);
     // The coarse grid of starts: each reachable one (the posture rule finds it) simulated.
     const int k = kOtherArmsStartsPerSide;
     for (int i = -k; i <= k; ++i)
