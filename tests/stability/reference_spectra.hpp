@@ -61,10 +61,11 @@ inline Complex det_delta(const LinearDelaySystem& y, Complex s) {
   return D.determinant();
 }
 
-// Winding number of det Delta along the closed polyline, by sampling each side at `n` points and
+// Winding number of f along the closed polyline, by sampling each side at `n` points and
 // bisecting any step where arg f turns by more than 0.25 rad (down to 2^-40 of the side). Empty
 // when a step cannot be resolved (a root on the contour).
-inline std::optional<int> winding_count(const LinearDelaySystem& y, const std::vector<Complex>& corners, int n = 256) {
+inline std::optional<int> winding_count_of(const std::function<Complex(Complex)>& f,
+                                           const std::vector<Complex>& corners, int n = 256) {
   double total = 0;
   bool ok = true;
   std::function<void(Complex, Complex, Complex, Complex, int)> step = [&](Complex a, Complex b, Complex fa, Complex fb,
@@ -78,15 +79,15 @@ inline std::optional<int> winding_count(const LinearDelaySystem& y, const std::v
       ok = false;
       return;
     }
-    const Complex m = 0.5 * (a + b), fm = det_delta(y, m);
+    const Complex m = 0.5 * (a + b), fm = f(m);
     step(a, m, fa, fm, depth + 1);
     step(m, b, fm, fb, depth + 1);
   };
   for (std::size_t e = 0; e < corners.size() && ok; ++e) {
     const Complex a = corners[e], b = corners[(e + 1) % corners.size()];
-    Complex prev = a, fprev = det_delta(y, a);
+    Complex prev = a, fprev = f(a);
     for (int k = 1; k <= n && ok; ++k) {
-      const Complex s = a + (b - a) * (double(k) / n), fs = det_delta(y, s);
+      const Complex s = a + (b - a) * (double(k) / n), fs = f(s);
       step(prev, s, fprev, fs, 0);
       prev = s;
       fprev = fs;
@@ -96,6 +97,11 @@ inline std::optional<int> winding_count(const LinearDelaySystem& y, const std::v
   const double turns = total / (2 * M_PI);
   if (std::abs(turns - std::round(turns)) > 1e-6) return std::nullopt;
   return static_cast<int>(std::round(turns));
+}
+
+// The same for det Delta of a two-joint system.
+inline std::optional<int> winding_count(const LinearDelaySystem& y, const std::vector<Complex>& corners, int n = 256) {
+  return winding_count_of([&](Complex s) { return det_delta(y, s); }, corners, n);
 }
 
 // Roots in [sigma, H] x [-H, H] by the plain winding count, with the sampling quadrupled until two

@@ -230,36 +230,10 @@ TEST(RootsN, CountsAndDelayIntervalsAgreeWithIndependentChecks) {
       if (r.complete && r.unstable_count) {
         const double H = 1.25 * root_modulus_bound(y, 0.0) + 1;
         // The plain count: sample each side, bisect where arg f jumps.
-        const std::vector<Complex> corners{{0, -H}, {H, -H}, {H, H}, {0, H}};
-        double total = 0;
-        bool ok = true;
-        for (std::size_t e = 0; e < 4 && ok; ++e) {
-          const Complex a = corners[e], b = corners[(e + 1) % 4];
-          std::function<void(Complex, Complex, Complex, Complex, int)> step = [&](Complex p, Complex q, Complex fp,
-                                                                                  Complex fq, int depth) {
-            const double d = std::arg(fq / fp);
-            if (std::abs(d) <= 0.25) {
-              total += d;
-              return;
-            }
-            if (depth > 40) {
-              ok = false;
-              return;
-            }
-            const Complex m = 0.5 * (p + q), fm = reference_det(y, m);
-            step(p, m, fp, fm, depth + 1);
-            step(m, q, fm, fq, depth + 1);
-          };
-          Complex prev = a, fprev = reference_det(y, a);
-          for (int k = 1; k <= 4096; ++k) {
-            const Complex s = a + (b - a) * (k / 4096.0), fs = reference_det(y, s);
-            step(prev, s, fprev, fs, 0);
-            prev = s;
-            fprev = fs;
-          }
-        }
-        if (ok) {
-          EXPECT_EQ(*r.unstable_count, static_cast<int>(std::lround(total / (2 * M_PI)))) << "n = " << n;
+        const std::optional<int> plain = test::winding_count_of([&](Complex s) { return reference_det(y, s); },
+                                                                {{0, -H}, {H, -H}, {H, H}, {0, H}}, 4096);
+        if (plain) {
+          EXPECT_EQ(*r.unstable_count, *plain) << "n = " << n;
           ++counted;
         }
       }

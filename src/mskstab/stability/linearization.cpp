@@ -29,8 +29,11 @@ LinearDelaySystemX linearize(const model::PlanarArm& arm, const control::ChainCo
   return s;
 }
 
-LinearDelaySystemX to_dynamic(const LinearDelaySystem& y) {
-  LinearDelaySystemX x;
+namespace {
+
+template <int To, int From>
+LinearDelaySystemOf<To> resized(const LinearDelaySystemOf<From>& y) {
+  LinearDelaySystemOf<To> x;
   x.M = y.M;
   x.D = y.D;
   x.K = y.K;
@@ -40,16 +43,13 @@ LinearDelaySystemX to_dynamic(const LinearDelaySystem& y) {
   return x;
 }
 
+}  // namespace
+
+LinearDelaySystemX to_dynamic(const LinearDelaySystem& y) { return resized<Eigen::Dynamic>(y); }
+
 LinearDelaySystem to_fixed(const LinearDelaySystemX& x) {
   require(x.joints() == 2, "Invalid linear system: {} joints where two are needed.", x.joints());
-  LinearDelaySystem y;
-  y.M = x.M;
-  y.D = x.D;
-  y.K = x.K;
-  y.Bv = x.Bv;
-  y.Bp = x.Bp;
-  y.T = x.T;
-  return y;
+  return resized<2>(x);
 }
 
 LinearDelaySystem with_gains(const LinearDelaySystem& base, const Mat2& J, const Vec2& kp, const Vec2& kv) {
