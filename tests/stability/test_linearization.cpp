@@ -87,7 +87,9 @@ TEST(Linearization, ThePaperArmAsAChainLinearisesAsThePaperArm) {
   setup.arm_preset = model::ArmPreset::ThreeLinkTen;  // n x n (tests/stability/test_roots_n.cpp)
   const RootsAnalysis r3 = roots_analysis(setup, AnalysisOptions{});
   EXPECT_EQ(r3.linearization.joints(), 3);
+  EXPECT_EQ(r3.linearization.delayed_rank, 2);
   EXPECT_TRUE(r3.roots.complete);
+  EXPECT_EQ(r3.roots.verdict, Verdict::Stable);
 }
 
 }  // namespace

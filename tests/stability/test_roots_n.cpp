@@ -29,6 +29,24 @@ LComplex reference_det(const LinearDelaySystemX& y, LComplex s) {
                 e * (s * static_cast<long double>(y.Bv(i, j)) + static_cast<long double>(y.Bp(i, j)));
   return A.partialPivLu().determinant();
 }
+// f'(s) = f(s) tr(Delta^-1 Delta') by LU in long double.
+Complex reference_slope(const LinearDelaySystemX& y, Complex s0) {
+  const int n = y.joints();
+  const LComplex s(s0.real(), s0.imag());
+  const long double T = y.T;
+  const LComplex e = std::exp(-s * T);
+  Eigen::Matrix<LComplex, Eigen::Dynamic, Eigen::Dynamic> A(n, n), A1(n, n);
+  for (int i = 0; i < n; ++i)
+    for (int j = 0; j < n; ++j) {
+      const long double m = y.M(i, j), d = y.D(i, j), k = y.K(i, j), bv = y.Bv(i, j), bp = y.Bp(i, j);
+      A(i, j) = s * s * m + s * d + k + e * (s * bv + bp);
+      A1(i, j) = 2.0L * s * m + d + e * (bv - T * (s * bv + bp));
+    }
+  const auto lu = A.partialPivLu();
+  const LComplex f1 = lu.determinant() * lu.solve(A1).trace();
+  return {static_cast<double>(f1.real()), static_cast<double>(f1.imag())};
+}
+
 Complex reference_det(const LinearDelaySystemX& y, Complex s) {
   const LComplex d = reference_det(y, LComplex(s.real(), s.imag()));
   return {static_cast<double>(d.real()), static_cast<double>(d.imag())};
@@ -63,6 +81,7 @@ LinearDelaySystemX random_system(int n, std::mt19937& rng) {
   y.Bv = J.transpose() * kv.asDiagonal() * J;
   y.Bp = J.transpose() * kp.asDiagonal() * J;
   y.T = T(rng);
+  y.delayed_rank = std::min(n, 2);  // as linearize(PlanarArm, ...) says of J^T K J
   return y;
 }
 
@@ -114,7 +133,8 @@ TEST(RootsN, TwoJointsAgreeWithTheClosedForm) {
 TEST(RootsN, TheExpansionItsDerivativesAndItsBoundsHold) {
   std::mt19937 rng(2025);
   std::uniform_real_distribution<double> re(-2, 1), im(0, 30), unit(0, 1);
-  double worst_rounding = 0;  // largest |f - reference| / rounding_bound seen
+  double worst_rounding = 0, worst_slope = 0;  // largest |f - reference| / rounding_bound seen, and of f'
+
   for (int n = 1; n <= model::kMaxJoints; ++n)
     for (int trial = 0; trial < 12; ++trial) {
       const LinearDelaySystemX y = random_system(n, rng);
@@ -128,6 +148,11 @@ TEST(RootsN, TheExpansionItsDerivativesAndItsBoundsHold) {
         EXPECT_LE(std::abs(f0 - ref), bound) << "n = " << n << ", s = " << s;
         if (bound > 0) worst_rounding = std::max(worst_rounding, std::abs(f0 - ref) / bound);
         EXPECT_EQ(f0, f(s));
+        Complex g0, g1;
+        f.value_and_slope(s, g0, g1);
+        const double slope_bound = f.slope_rounding_bound(s);
+        EXPECT_LE(std::abs(g1 - reference_slope(y, s)), slope_bound) << "n = " << n << ", s = " << s;
+        if (slope_bound > 0) worst_slope = std::max(worst_slope, std::abs(g1 - reference_slope(y, s)) / slope_bound);
         // Central differences in long double (its rounding is far below their truncation error).
         const LComplex ls(s.real(), s.imag());
         const long double h1 = 1e-6L * (1 + std::abs(s)), h2 = 1e-4L * (1 + std::abs(s));
@@ -156,7 +181,16 @@ TEST(RootsN, TheExpansionItsDerivativesAndItsBoundsHold) {
       }
     }
   RecordProperty("worst_rounding_ratio", std::to_string(worst_rounding));
+  RecordProperty("worst_slope_rounding_ratio", std::to_string(worst_slope));
   EXPECT_LT(worst_rounding, 1.0);
+  EXPECT_LT(worst_slope, 1.0);
+}
+
+TEST(RootsN, AnEmptyOrMisshapenSystemIsRefused) {
+  test::ExpectInputError([] { characteristic_roots(LinearDelaySystemX{}); }, {"0 joints"});
+  LinearDelaySystemX y;
+  y.M = Mat::Identity(3, 3);
+  test::ExpectInputError([&] { delay_margins(y, 1.0); }, {"0 x 0 matrix"});
 }
 
 // One joint: s^2 + e^{-s} has the roots of the two-joint diag(s^2 + e^{-s}, s^2 + e^{-s}), single.
@@ -214,13 +248,14 @@ TEST(RootsN, ABlockDiagonalSystemHasTheSpectrumOfItsBlocks) {
   EXPECT_EQ(compared, 10);
 }
 
-// n = 3, 4: the certified unstable count against a plain winding count of the LU determinant (no
-// derivative bounds), and every delay interval's verdict against the certified roots inside it.
+// n = 3..6: the certified unstable count against a plain winding count of the LU determinant (no
+// derivative bounds); every crossing a zero of det Delta; every delay interval's verdict against the
+// certified roots inside it. Per n: the scan completes on every case and finds crossings and margins.
 TEST(RootsN, CountsAndDelayIntervalsAgreeWithIndependentChecks) {
   std::mt19937 rng(99);
-  int counted = 0, intervals = 0, crossings = 0, margins = 0;
-  for (int n : {3, 4})
-    for (int trial = 0; trial < (n == 3 ? 8 : 4); ++trial) {
+  for (int n : {3, 4, 5, 6}) {
+    int counted = 0, intervals = 0, crossings = 0, margins = 0;
+    for (int trial = 0; trial < 6; ++trial) {
       LinearDelaySystemX y = random_system(n, rng);
       if (trial % 2) {  // lower gains: stable at small delays, so that the margin is found
         y.Bv *= 0.05;
@@ -238,6 +273,7 @@ TEST(RootsN, CountsAndDelayIntervalsAgreeWithIndependentChecks) {
         }
       }
       const DelayMargins dm = delay_margins(y, 2.0);
+      EXPECT_TRUE(dm.frequencies_complete) << "n = " << n << ", trial " << trial;
       crossings += static_cast<int>(dm.crossings.size());
       margins += dm.delay_margin && *dm.delay_margin > 0;
       for (const Crossing& c : dm.crossings) {
@@ -245,7 +281,7 @@ TEST(RootsN, CountsAndDelayIntervalsAgreeWithIndependentChecks) {
         at.T = c.delay;
         EXPECT_LE(std::abs(reference_det(at, Complex(0, c.omega))), 1e-8 * scale_of(at, Complex(0, c.omega)));
       }
-      const std::size_t stride = std::max<std::size_t>(1, dm.intervals.size() / 5);  // about five per case
+      const std::size_t stride = std::max<std::size_t>(1, dm.intervals.size() / 4);  // about four per case
       for (std::size_t k = 0; k < dm.intervals.size(); k += stride) {
         const DelayInterval& iv = dm.intervals[k];
         if (iv.verdict == Verdict::Undecided || iv.to - iv.from < 1e-6) continue;
@@ -257,14 +293,16 @@ TEST(RootsN, CountsAndDelayIntervalsAgreeWithIndependentChecks) {
         ++intervals;
       }
     }
-  EXPECT_GT(counted, 8);
-  EXPECT_GT(intervals, 30);
-  EXPECT_GT(crossings, 4);
-  EXPECT_GT(margins, 3);
+    EXPECT_GE(counted, 4) << "n = " << n;
+    EXPECT_GE(intervals, 10) << "n = " << n;
+    EXPECT_GE(crossings, 4) << "n = " << n;
+    EXPECT_GE(margins, 1) << "n = " << n;
+  }
 }
 
-// The three-link preset: its roots at T = 0.3 s, and its delay margin against the nonlinear arm is
-// in tests/study (the other-arms section); here the linearisation's shape and a complete search.
+// The three-link preset: at the paper's gains no crossing for any delay; at kp = 300 N/m and
+// kv = 30 N s/m a margin of 0.0188 s (the nonlinear arm settles at T = 0.012 s and not at 0.026 s,
+// docs/arms.md), its crossings zeros of det Delta and its intervals' verdicts the roots'.
 TEST(RootsN, TheThreeLinkPresetIsCertified) {
   scenario::Setup setup = test::setup_of();
   setup.arm_preset = model::ArmPreset::ThreeLinkTen;
@@ -277,6 +315,28 @@ TEST(RootsN, TheThreeLinkPresetIsCertified) {
     LinearDelaySystemX at = a.linearization;
     at.T = c.delay;
     EXPECT_LE(std::abs(reference_det(at, Complex(0, c.omega))), 1e-8 * scale_of(at, Complex(0, c.omega)));
+  }
+  EXPECT_TRUE(a.margins.delay_independent);
+  setup.controller.fbff.kp = Vec2::Constant(300);
+  setup.controller.fbff.kv = Vec2::Constant(30);
+  const RootsAnalysis b = roots_analysis(setup, AnalysisOptions{});
+  EXPECT_EQ(b.roots.verdict, Verdict::Unstable);
+  ASSERT_TRUE(b.margins.delay_margin);
+  EXPECT_NEAR(*b.margins.delay_margin, 0.0187771, 1e-6);
+  EXPECT_FALSE(b.margins.crossings.empty());
+  for (const Crossing& c : b.margins.crossings) {
+    LinearDelaySystemX at = b.linearization;
+    at.T = c.delay;
+    EXPECT_LE(std::abs(reference_det(at, Complex(0, c.omega))), 1e-8 * scale_of(at, Complex(0, c.omega)));
+  }
+  for (std::size_t k = 0; k < b.margins.intervals.size(); k += 4) {
+    const DelayInterval& iv = b.margins.intervals[k];
+    LinearDelaySystemX at = b.linearization;
+    at.T = 0.5 * (iv.from + iv.to);
+    const Roots r = characteristic_roots(at);
+    ASSERT_NE(r.verdict, Verdict::Undecided);
+    EXPECT_EQ(r.verdict, iv.verdict) << "T = " << at.T;
+    EXPECT_EQ(r.unstable_count, std::optional<int>(iv.unstable_count));
   }
 }
 

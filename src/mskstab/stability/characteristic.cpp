@@ -274,13 +274,16 @@ double CharacteristicFunctionOf<Eigen::Dynamic>::second_derivative_bound(double 
 template <>
 double CharacteristicFunctionOf<Eigen::Dynamic>::slope_rounding_bound(Complex s) const {
   constexpr double u = std::numeric_limits<double>::epsilon();
-  return u * (16 * sys_.joints() + 4 * std::abs(s) * sys_.T) * derivative_bound(std::abs(s), s.real());
+  // 16 units per entry as for two joints, n^2 for the expansion's products and sums, and the phase of
+  // e^{-sT} in each of a term's n factors.
+  const double n = sys_.joints();
+  return u * (16 * n + n * n + 2 * n * std::abs(s) * sys_.T) * derivative_bound(std::abs(s), s.real());
 }
 
 template <>
 double CharacteristicFunctionOf<Eigen::Dynamic>::relative_residual(Complex s) const {
-  const double n = entry_bound(std::abs(s), std::exp(-s.real() * sys_.T)).matrix().norm();
-  return std::abs((*this)(s)) / std::pow(n, sys_.joints());
+  // The permanent of the entries' moduli: the sum of the moduli of the determinant's terms.
+  return std::abs((*this)(s)) / permanent(entry_bound(std::abs(s), std::exp(-s.real() * sys_.T)));
 }
 
 template class CharacteristicFunctionOf<2>;

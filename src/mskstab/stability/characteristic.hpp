@@ -47,11 +47,13 @@ class CharacteristicFunctionOf {
   double derivative_bound(double s_max, double re_min) const;
   // The same for |f''|, with |Delta_ij''| <= 2 |M_ij| + E T (2 |Bv_ij| + T (s_max |Bv_ij| + |Bp_ij|)).
   double second_derivative_bound(double s_max, double re_min) const;
-  // A bound on the rounding error of a computed f'(s): (16 n + 4 |s| T) units of roundoff on the
-  // moduli of the terms of f' (as rounding_bound, phase error included).
+  // A bound on the rounding error of a computed f'(s): (32 + 4 |s| T) units of roundoff on the
+  // moduli of the terms of f' for two joints, (16 n + n^2 + 2 n |s| T) for n (as rounding_bound,
+  // phase error included).
   double slope_rounding_bound(Complex s) const;
 
-  // |f(s)| relative to the scale of its terms: |det Delta(s)| / ||[|Delta|](s)||_F^n.
+  // |f(s)| relative to the scale of its terms: |det Delta(s)| / ||[|Delta|](s)||_F^2 for two joints,
+  // / perm([|Delta|](s)) (the sum of the moduli of the terms) for n.
   double relative_residual(Complex s) const;
 
  private:

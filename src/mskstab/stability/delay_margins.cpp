@@ -136,13 +136,16 @@ std::vector<Factor<R>> resultant_factors(const LinearDelaySystem& y, double rho)
   return factors;
 }
 
-// n joints: det(P + z Q) = sum_k a_k(u) z^k (k <= n) and the Schur-Cohn matrix of that polynomial
-// in z, C = A^H A - B^H B, with A and B the lower triangular Toeplitz matrices of (a_0 .. a_n-1) and
-// of (conj a_n .. conj a_1): det C is the resultant of the polynomial and its reciprocal, which
+// n joints: det(P + z Q) = sum_k a_k(u) z^k (k <= d, the system's delayed_degree: 2 for an arm,
+// whose Bv and Bp are J^T K J; else n) and the Schur-Cohn matrix of that polynomial
+// in z, C = A^H A - B^H B, with A and B the lower triangular Toeplitz matrices of (a_0 .. a_d-1) and
+// of (conj a_d .. conj a_1): det C is the resultant of the polynomial and its reciprocal, which
 // vanishes iff a root z lies on the unit circle or two lie mirrored in it (Schur-Cohn; for n = 2 it
 // is the S above, tested). Hermitian, so det C is real on the real axis, a polynomial of degree
-// <= 4 n^2 in u. Every determinant is Laplace's expansion (internal/laplace.hpp) over polynomials,
-// the majorant the same expansion without signs over absolute coefficients.
+// <= 4 n d in u. (Built at the formal degree n with a_k = 0 for k > d, det C would carry the factor
+// |a_0|^{2(n - d)}: a cancellation of 1e10 to 1e40 against its majorant for n = 3..6.) Every
+// determinant is Laplace's expansion (internal/laplace.hpp) over polynomials, the majorant the same
+// expansion without signs over absolute coefficients.
 template <class F>
 struct Series {  // a polynomial in u, ascending
   Poly<F> c;
@@ -163,7 +166,7 @@ struct BiSeries {  // a polynomial in z whose coefficients are polynomials in u
 
 template <class R>
 Factor<R> schur_cohn_factor(const LinearDelaySystemX& y, double rho) {
-  const int n = y.joints();
+  const int n = y.joints(), d = y.delayed_degree();  // det(P + z Q) has degree d in z
   auto build = [&](auto zero, bool majorant) {
     using F = decltype(zero);
     using C = std::complex<F>;
@@ -193,21 +196,21 @@ Factor<R> schur_cohn_factor(const LinearDelaySystemX& y, double rho) {
           return a;
         },
         !majorant);
-    std::vector<P_> a(n + 1, P_{C(0)});
-    for (std::size_t k = 0; k < det_pq.c.size() && k <= std::size_t(n); ++k) a[k] = det_pq.c[k];
+    std::vector<P_> a(d + 1, P_{C(0)});  // a_k = 0 for k > d (delayed_rank)
+    for (std::size_t k = 0; k < det_pq.c.size() && k <= std::size_t(d); ++k) a[k] = det_pq.c[k];
     auto at = [&](bool conjugate, int k) { return conjugate && !majorant ? conj(a[k]) : a[k]; };
     auto A = [&](int i, int j) { return i >= j ? at(false, i - j) : P_{C(0)}; };
-    auto B = [&](int i, int j) { return i >= j ? at(true, n - (i - j)) : P_{C(0)}; };
+    auto B = [&](int i, int j) { return i >= j ? at(true, d - (i - j)) : P_{C(0)}; };
     auto herm = [&](const P_& p) { return majorant ? p : conj(p); };  // conj(p(u)) for real u
     // C_ij = sum_k conj(A_ki) A_kj - conj(B_ki) B_kj.
-    std::vector<P_> Cm(n * n, P_{C(0)});
-    for (int i = 0; i < n; ++i)
-      for (int j = 0; j < n; ++j)
-        for (int k = 0; k < n; ++k)
-          Cm[i * n + j] = combine(combine(Cm[i * n + j], mul(herm(A(k, i)), A(k, j)), 1.0), mul(herm(B(k, i)), B(k, j)),
+    std::vector<P_> Cm(d * d, P_{C(0)});
+    for (int i = 0; i < d; ++i)
+      for (int j = 0; j < d; ++j)
+        for (int k = 0; k < d; ++k)
+          Cm[i * d + j] = combine(combine(Cm[i * d + j], mul(herm(A(k, i)), A(k, j)), 1.0), mul(herm(B(k, i)), B(k, j)),
                                   double(sign));
     const Series<F> det = internal::laplace_determinant(
-        n, Series<F>{P_{C(1)}}, [&](int i, int j) { return Series<F>{Cm[i * n + j]}; },
+        d, Series<F>{P_{C(1)}}, [&](int i, int j) { return Series<F>{Cm[i * d + j]}; },
         [](const Series<F>& x, const Series<F>& z) { return Series<F>{mul(x.c, z.c)}; },
         [&](Series<F> x) { return Series<F>{neg_poly(x.c)}; }, !majorant);
     std::vector<F> real;
@@ -217,9 +220,9 @@ Factor<R> schur_cohn_factor(const LinearDelaySystemX& y, double rho) {
   Factor<R> f{build(R(0), false), build(0.0, true), 0};
   // Rounding, in units of the majorant: each coefficient is a sum of products computed through at
   // most `depth` roundings of complex operations (each at most 2 units deep): a_k through n levels
-  // of n sums of polynomial products of up to 2n + 1 terms; C's entries through 2n products of up
-  // to 2n + 1 terms; det C through n levels of n sums of products of up to 4 n^2 + 1 terms.
-  const double depth = n * (n + 2 * n + 2) + 2 * n * (2 * n + 2) + n * (n + 4 * n * n + 2);
+  // of n sums of polynomial products of up to 2n + 1 terms; C's entries (d x d) through 2d products
+  // of up to 2n + 1 terms; det C through d levels of d sums of products of up to 4 n d + 1 terms.
+  const double depth = n * (n + 2 * n + 2) + 2 * d * (2 * n + 2) + d * (d + 4 * n * d + 2);
   f.rounding = 4 * depth;
   return f;
 }
@@ -318,7 +321,7 @@ std::vector<Complex> crossing_roots(const LinearDelaySystemX& y, double w) {
     a[k] /= double(n + 1);
     largest = std::max(largest, std::abs(a[k]));
   }
-  int d = n;
+  int d = y.delayed_degree();  // a_k = 0 for k > d by construction; tiny leading ones: roots far out
   while (d > 0 && !(std::abs(a[d]) > 1e-12 * largest)) --d;
   if (d == 0) return {};
   Eigen::MatrixXcd companion = Eigen::MatrixXcd::Zero(d, d);
@@ -498,6 +501,7 @@ void push_interval(std::vector<DelayInterval>& intervals, const DelayInterval& i
 template <int N>
 DelayMargins delay_margins(const LinearDelaySystemOf<N>& y0, double t_max, const RootOptions& o) {
   o.validate();
+  require_sized(y0);
   std::size_t budget = kMarginEvaluationFactor * o.max_contour_evaluations;
   bool out_of_evaluations = false;  // the last count failed for want of evaluations
   auto count_unstable = [&](const LinearDelaySystemOf<N>& y) -> std::optional<int> {

@@ -26,6 +26,7 @@ LinearDelaySystemX linearize(const model::PlanarArm& arm, const control::ChainCo
   s.T = c.delay;
   s.Bv = J.transpose() * c.kv.asDiagonal() * J;  // W_d Jhat_d Kv J = J^T Kv J
   s.Bp = J.transpose() * c.kp.asDiagonal() * J;
+  s.delayed_rank = std::min(arm.joints(), 2);  // J is 2 x n
   return s;
 }
 
@@ -40,10 +41,25 @@ LinearDelaySystemOf<To> resized(const LinearDelaySystemOf<From>& y) {
   x.Bv = y.Bv;
   x.Bp = y.Bp;
   x.T = y.T;
+  x.delayed_rank = y.delayed_rank;
   return x;
 }
 
 }  // namespace
+
+template <int N>
+void require_sized(const LinearDelaySystemOf<N>& y) {
+  if constexpr (N != 2) {
+    const int n = y.joints();
+    require(n >= 1 && n <= model::kMaxJoints, "Invalid linear system: {} joints; it takes 1 to {}.", n,
+            model::kMaxJoints);
+    for (const auto* X : {&y.M, &y.D, &y.K, &y.Bv, &y.Bp})
+      require(X->rows() == n && X->cols() == n, "Invalid linear system: a {} x {} matrix beside M of {} x {}.",
+              X->rows(), X->cols(), n, n);
+  }
+}
+template void require_sized(const LinearDelaySystem&);
+template void require_sized(const LinearDelaySystemX&);
 
 LinearDelaySystemX to_dynamic(const LinearDelaySystem& y) { return resized<Eigen::Dynamic>(y); }
 

@@ -2,6 +2,7 @@
 // The closed loop linearised about the target at rest (spec, "Local exact stability"):
 //   M e'' + D e' + K e + Bv e'(t - T) + Bp e(t - T) = 0,   e = theta - theta_d,
 // with K = K_ff (Hessian of P at theta_d), Bv = J^T Kv J, Bp = J^T Kp J, all at theta_d.
+#include <algorithm>
 #include <type_traits>
 
 #include "mskstab/control/controller.hpp"
@@ -25,8 +26,21 @@ struct LinearDelaySystemOf {
   Matrix Bv = Matrix::Zero(M.rows(), M.cols());
   Matrix Bp = Matrix::Zero(M.rows(), M.cols());
   double T = 0.0;  // [s]
+  // The rank of the delayed part s Bv + Bp by construction, when it is known to be below n: an arm's
+  // Bv = J^T Kv J and Bp = J^T Kp J have rank 2 (J is 2 x n), so every minor of order 3 and more of
+  // s Bv + Bp is zero in exact arithmetic (and of the order of rounding in the computed matrices).
+  // The delay scan then takes det(P + z Q) as a polynomial of this degree in z (delay_margins.cpp);
+  // 0: not known, the full n. Not used by the roots at one delay.
+  int delayed_rank = 0;
   int joints() const { return static_cast<int>(M.rows()); }
+  // The degree in z of det(P + z Q): delayed_rank when known, else n.
+  int delayed_degree() const { return delayed_rank > 0 ? std::min(delayed_rank, joints()) : joints(); }
 };
+// Throws InputError unless the system has 1 to model::kMaxJoints joints and every matrix is n x n
+// (the fixed size always has).
+template <int N>
+void require_sized(const LinearDelaySystemOf<N>& sys);
+
 // Two joints, fixed size: what the paper's arm, its charts, the tuner and the basin's proof use.
 using LinearDelaySystem = LinearDelaySystemOf<2>;
 // Any number of joints (1 to model::kMaxJoints): the roots and delay margins of another arm.

@@ -29,6 +29,7 @@ double quadratic_bound(double a1, double a0) { return 0.5 * (a1 + std::sqrt(a1 *
 
 template <int N>
 double root_modulus_bound(const LinearDelaySystemOf<N>& y, double sigma) {
+  require_sized(y);
   using Mat = DelayMatrix<N>;
   const Mat I = Mat::Identity(y.M.rows(), y.M.cols());
   require(std::isfinite(sigma) && y.T >= 0 && std::isfinite(y.T), "Invalid root region: sigma = {}, T = {}.", sigma,

@@ -259,6 +259,7 @@ double relative_residual(const LinearDelaySystem& y, Complex s) {
 template <int Size>
 Roots characteristic_roots(const LinearDelaySystemOf<Size>& y, const RootOptions& o) {
   o.validate();
+  require_sized(y);
   const CharacteristicFunctionOf<Size> f(y);
   const int adaptive_limit = std::max(o.max_collocation_points, o.adaptive_collocation_points);
   // The roots of the collocation on N + 1 nodes and the certificate of their region. N doubles up to

@@ -13,6 +13,8 @@
 #include <bit>
 #include <cstdint>
 
+#include "mskstab/error.hpp"
+
 namespace mskstab::stability::internal {
 
 inline constexpr int kMaxLaplace = 6;
@@ -20,6 +22,7 @@ inline constexpr int kMaxLaplace = 6;
 // entry(i, j) gives the ring element (i, j); neg(x) its negative.
 template <class R, class Entry, class Mul, class Neg>
 R laplace_determinant(int n, const R& one, Entry&& entry, Mul&& mul, Neg&& neg, bool signs = true) {
+  MSKSTAB_DEMAND(n >= 1 && n <= kMaxLaplace);
   std::array<R, (1u << kMaxLaplace)> minor;  // minor[S]: rows 0..|S|-1 on the columns of S
   std::array<bool, (1u << kMaxLaplace)> set{};
   minor[0] = one;
