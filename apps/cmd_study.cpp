@@ -82,7 +82,7 @@ void add_mjcf(CLI::App& app, Process& process) {
     const io::Config c = o->load(process);
     agree(process, "mjcf", c);
     const model::PlanarArm arm = scenario::build_planar_arm(c.setup);
-    const std::string xml = io::to_mjcf(arm.chain, arm.muscles, "mskstab");
+    const std::string xml = io::to_mjcf(arm.chain, arm.muscles, "mskstab", arm.muscle_names);
     if (process.writes()) fmt::print("{}", xml);
   });
 }

@@ -173,7 +173,10 @@ TEST(Mjcf, TheOwnArmExampleIsMujocosArm) {
   const model::PlanarArm a = scenario::build_planar_arm(c.setup);
   ASSERT_EQ(a.muscles.size(), 6u);
   ASSERT_EQ(a.muscles[5].wraps.size(), 1u);
-  const Differences d = compare(to_mjcf(a.chain, a.muscles), a.chain, a.muscles, "own_arm");
+  // Written with its muscles' names (MuJoCo compiles it, below), which read back.
+  const std::string xml = to_mjcf(a.chain, a.muscles, "own_arm", a.muscle_names);
+  EXPECT_EQ(from_mjcf(xml).muscle_names, a.muscle_names);
+  const Differences d = compare(xml, a.chain, a.muscles, "own_arm", 20, Vec2::Zero(), a.muscle_names);
   EXPECT_LT(d.q, 1e-10);
   EXPECT_LT(d.W, 1e-10);
   EXPECT_LT(d.M, 1e-10);
@@ -234,6 +237,15 @@ TEST(Mjcf, WrappingCirclesAreMujocos) {
 }
 
 // Reading what was written gives the same arm (the numbers are written in their shortest exact form).
+TEST(Mjcf, MuscleNamesAreWrittenAndChecked) {
+  const std::vector<std::string> names{"delt_ant", "delt_post", "biceps", "triceps_lat", "bi_flex", "bi_ext"};
+  const MjcfArm back = from_mjcf(to_mjcf(paper_chain(), paper_paths(), "paper", names));
+  EXPECT_EQ(back.muscle_names, names);
+  std::vector<std::string> twice = names;
+  twice[3] = "biceps";
+  test::ExpectInputError([&] { to_mjcf(paper_chain(), paper_paths(), "paper", twice); }, {"muscle_names[3]"});
+}
+
 TEST(Mjcf, ReadingWhatWasWrittenGivesTheSameArm) {
   std::vector<std::pair<Chain, std::vector<MusclePath>>> arms{{paper_chain(), paper_paths()}};
   for (int n = 2; n <= 4; ++n) arms.push_back(random_arm(n, 2 * n + 4, 97 * n + 2 * n + 4, true));

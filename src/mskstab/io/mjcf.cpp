@@ -14,6 +14,7 @@
 #include <pugixml.hpp>
 
 #include "mskstab/error.hpp"
+#include "mskstab/model/planar_arm.hpp"
 
 namespace mskstab::io {
 
@@ -23,14 +24,19 @@ namespace {
 std::string num(double v) { return fmt::format("{}", v); }
 std::string vec3(const Vec2& v) { return fmt::format("{} {} 0", v[0], v[1]); }
 
-std::string site_name(std::size_t muscle, std::size_t point) {
-  return fmt::format("muscle{}_point{}", muscle + 1, point + 1);
+std::string names_field(std::size_t k) { return fmt::format("muscle_names[{}]", k); }
+
+std::string site_name(const std::string& muscle, std::size_t point) {
+  return fmt::format("{}_point{}", muscle, point + 1);
 }
 
 }  // namespace
 
-std::string to_mjcf(const model::Chain& chain, const std::vector<model::MusclePath>& muscles, const std::string& name) {
+std::string to_mjcf(const model::Chain& chain, const std::vector<model::MusclePath>& muscles, const std::string& name,
+                    const std::vector<std::string>& muscle_names) {
   model::validate(chain, muscles);
+  MSKSTAB_DEMAND(muscle_names.empty() || muscle_names.size() == muscles.size());
+  if (!muscle_names.empty()) model::require_muscle_names(muscle_names, names_field, names_field);
   pugi::xml_document doc;
   pugi::xml_node root = doc.append_child("mujoco");
   root.append_attribute("model") = name.c_str();
@@ -67,15 +73,15 @@ std::string to_mjcf(const model::Chain& chain, const std::vector<model::MusclePa
   pugi::xml_node tendons = root.append_child("tendon");
   pugi::xml_node actuators = root.append_child("actuator");
   for (std::size_t k = 0; k < muscles.size(); ++k) {
-    const std::string muscle = fmt::format("muscle{}", k + 1);
+    const std::string muscle = muscle_names.empty() ? fmt::format("muscle{}", k + 1) : muscle_names[k];
     pugi::xml_node t = tendons.append_child("spatial");
     t.append_attribute("name") = muscle.c_str();
     for (std::size_t j = 0; j < muscles[k].points.size(); ++j) {
       const model::BodyPoint& p = muscles[k].points[j];
       pugi::xml_node s = body[p.body].append_child("site");
-      s.append_attribute("name") = site_name(k, j).c_str();
+      s.append_attribute("name") = site_name(muscle, j).c_str();
       s.append_attribute("pos") = vec3(p.point).c_str();
-      t.append_child("site").append_attribute("site") = site_name(k, j).c_str();
+      t.append_child("site").append_attribute("site") = site_name(muscle, j).c_str();
       for (std::size_t w = 0; w < muscles[k].wraps.size(); ++w) {
         const model::WrapCircle& c = muscles[k].wraps[w];
         if (c.segment != j + 1) continue;

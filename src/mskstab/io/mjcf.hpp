@@ -20,9 +20,11 @@
 
 namespace mskstab::io {
 
-// The MJCF text of the chain and its muscles (validated first: model::validate).
+// The MJCF text of the chain and its muscles (validated first: model::validate), each muscle a
+// spatial tendon and a general actuator named by muscle_names (one per muscle, model's rules:
+// model::require_muscle_names), or muscle1 .. muscle m when none are given.
 std::string to_mjcf(const model::Chain& chain, const std::vector<model::MusclePath>& muscles,
-                    const std::string& name = "mskstab");
+                    const std::string& name = "mskstab", const std::vector<std::string>& muscle_names = {});
 
 // An arm read from MJCF: the chain, one muscle per actuated tendon, and what was set aside.
 struct MjcfArm {
