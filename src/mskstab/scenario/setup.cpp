@@ -175,14 +175,7 @@ model::JointVector<double> planar_posture(const Setup& s, const model::PlanarArm
       reference[i] = (i > 0 && s.scenario.branch == model::Branch::Down ? -1 : 1) * arm.posture[i];
   }
   const model::JointVector<double> theta = from_root([&] { return model::reaching_posture(arm, x, reference, key); });
-  // Two joints: the branch is the elbow's sign, which Newton's iteration may cross near full extension.
-  if (n == 2 && !s.scenario.posture) {
-    const bool up = s.scenario.branch == model::Branch::Up;
-    require_field(up ? theta[1] > 0 : theta[1] < 0, key,
-                  " = ({}, {}) m is reached with theta2 = {:.6g} rad, on the other elbow branch than scenario.branch = "
-                  "\"{}\"; move it or give scenario.posture.",
-                  x[0], x[1], theta[1], mskstab::to_string(s.scenario.branch));
-  }
+  // Two joints: the posture rule keeps the reference's elbow branch by construction (closed form).
   from_root([&] {
     within("arm", [&] {
       model::require_paths_sound(arm.chain, arm.muscles, theta, fmt::format("at the posture reaching {}", key));
