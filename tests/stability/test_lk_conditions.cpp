@@ -1,5 +1,7 @@
 #include "mskstab/stability/lk_conditions.hpp"
 
+#include "mskstab/stability/analyses.hpp"
+
 #include <Eigen/Eigenvalues>
 
 #include "helpers.hpp"
@@ -88,6 +90,55 @@ TEST(LkConditions, WorstCaseOverDelayedConfigurationsIsNoBetter) {
   EXPECT_LE(worst.c26, plain.c26);
   EXPECT_GE(worst.eta, plain.eta);
   EXPECT_DOUBLE_EQ(lk_conditions_worst_case(kModel, kTarget, 0.0, g, 0.3).c26, plain.c26);
+}
+
+}  // namespace
+}  // namespace mskstab::stability
+
+namespace mskstab::stability {
+namespace {
+
+// The paper's arm as a chain (model/planar_arm.hpp) gives the paper's LK ingredients, B1 included,
+// and the whole lk-map of the paper's setup; another two-joint arm runs, a three-joint one exits 2.
+TEST(LkConditions, AnyTwoJointArmGivesThePapersNumbersForThePapersArm) {
+  const model::PlanarArm arm = model::planar_arm_of(kModel);
+  for (const Vec2& th : test::random_configurations(40)) {
+    const Vec2 delayed = th + Vec2(0.05, -0.08);
+    const LkPoint a = lk_point(kModel, th, delayed), b = lk_point(arm, th, delayed);
+    EXPECT_NEAR(a.lmin_Mx, b.lmin_Mx, 1e-12 * a.lmax_Mx);
+    EXPECT_NEAR(a.lmax_Mx, b.lmax_Mx, 1e-12 * a.lmax_Mx);
+    EXPECT_NEAR(a.lmin_Dx, b.lmin_Dx, 1e-10 * std::abs(a.lmin_Dx) + 1e-12);
+    EXPECT_TRUE(test::MatricesNear(a.B1, b.B1, 1e-10));
+    EXPECT_TRUE(test::MatricesNear(lk_point(arm, th, th).B1, Mat2::Identity(), 1e-10));
+  }
+  scenario::Setup paper = test::setup_of();
+  scenario::Setup chain = paper;
+  chain.arm_links = arm.chain.links;  // the same arm, as [[arm.links]] and [[arm.muscles]]: through the chain
+  for (std::size_t k = 0; k < arm.muscles.size(); ++k)
+    chain.arm_muscles.push_back({arm.muscle_names[k], arm.muscles[k]});
+  AnalysisOptions o;
+  o.grid_spacing = 0.02;
+  const LkMapAnalysis p = lk_map_analysis(paper, o), c = lk_map_analysis(chain, o);
+  ASSERT_EQ(p.grid.size(), c.grid.size());
+  for (std::size_t i = 0; i < p.grid.size(); ++i) {
+    EXPECT_EQ(p.grid[i].x, c.grid[i].x);
+    EXPECT_NEAR(p.points[i].c26, c.points[i].c26, 1e-9 * (1 + std::abs(p.points[i].c26)));
+    EXPECT_NEAR(p.points[i].max_delay, c.points[i].max_delay, 1e-9 * (1 + p.points[i].max_delay));
+  }
+  EXPECT_EQ(p.fraction_both_positive, c.fraction_both_positive);
+  EXPECT_NEAR(p.at_target.c26, c.at_target.c26, 1e-9 * (1 + std::abs(p.at_target.c26)));
+  EXPECT_EQ(p.admissible.at_target, c.admissible.at_target);
+  EXPECT_EQ(p.admissible.workspace, c.admissible.workspace);
+
+  scenario::Setup eight = test::setup_of();
+  eight.arm_preset = model::ArmPreset::TwoLinkEight;
+  const LkMapAnalysis e = lk_map_analysis(eight, o);
+  EXPECT_GT(e.grid.size(), 100u);
+  EXPECT_GT(e.fraction_both_positive, 0);
+  scenario::Setup three = test::setup_of();
+  three.arm_preset = model::ArmPreset::ThreeLinkTen;
+  test::ExpectInputError([&] { lk_map_analysis(three, o); },
+                         {"arm.preset = \"three-link-10\"", "3 joints", "task space"});
 }
 
 }  // namespace

@@ -15,6 +15,47 @@ double fraction(std::size_t count, std::size_t n) {
   return n ? static_cast<double>(count) / static_cast<double>(n) : 0.0;
 }
 
+// The map's fractions and the spread of eta/delta, from its points.
+void summarise_lk_map(LkMapAnalysis& a) {
+  std::size_t c26 = 0, both = 0;
+  std::vector<double> ratio;
+  for (const LkResult& r : a.points) {
+    c26 += r.c26 > 0;
+    both += r.c26 > 0 && r.c27 > 0;
+    if (r.delta > 0) ratio.push_back(r.eta_over_delta);
+  }
+  a.fraction_c26_positive = fraction(c26, a.points.size());
+  a.fraction_both_positive = fraction(both, a.points.size());
+  if (!ratio.empty()) {
+    std::sort(ratio.begin(), ratio.end());
+    a.eta_over_delta = Spread{ratio.front(), ratio[ratio.size() / 2], ratio.back()};
+  }
+}
+
+// The map over `grid` on the paper's arm (model::ArmModel) or another two-joint arm
+// (model::PlanarArm): the LK conditions at every point, at the target and the start, and the
+// admissible gains.
+template <class Model>
+LkMapAnalysis lk_map_over(const scenario::Setup& setup, const AnalysisOptions& o, const sweep::SweepOptions& s,
+                          const Model& m, std::vector<WorkspacePoint> grid, const Vec2& theta_d, const Vec2& theta_0) {
+  const control::Gains& g = setup.controller.feedback_gains();
+  const double T = setup.controller.delay;
+  LkMapAnalysis a;
+  a.gains = {g.kp, g.kv};
+  a.delay = T;
+  a.b1_radius = o.b1_radius;
+  a.grid_spacing = o.grid_spacing;
+  a.x0 = setup.scenario.x0;
+  a.x_d = setup.scenario.x_d;
+  a.grid = std::move(grid);
+  a.points = lk_map(m, a.grid, a.gains, T, o.b1_radius, sweep::labelled(s, "lk-map"));
+  summarise_lk_map(a);
+  a.at_target = lk_conditions_worst_case(m, theta_d, o.b1_radius, a.gains, T);
+  a.at_start = lk_conditions_worst_case(m, theta_0, o.b1_radius, a.gains, T);
+  a.admissible = lk_gain_grid(lk_point(m, theta_d), worst_lk_point(m, a.grid, T), o, T);
+  return a;
+}
+
 }  // namespace
 
 void require_lk_delay(const scenario::Setup& setup) {
@@ -31,41 +72,26 @@ LkMapAnalysis lk_map_analysis(const scenario::Setup& setup, const AnalysisOption
           "which it has not: use fbff or fb.",
           mskstab::to_string(setup.controller.kind));
   require_lk_delay(setup);
-  scenario::require_paper_arm(setup);
+  if (scenario::uses_planar_arm(setup)) {  // another arm: two joints (J invertible), any m
+    const simulation::ChainScenario cs = scenario::build_chain_scenario(setup);
+    require(cs.arm.joints() == 2,
+            "Invalid arm: {} has {} joints; the LK conditions (26)-(27) and eta/delta are derived in task space "
+            "with J invertible, which takes two joints (`mskstab roots` certifies the roots and delay margins of "
+            "any n).",
+            scenario::arm_key(setup), cs.arm.joints());
+    require_grid(two_joint_reach(cs.arm), o.grid_spacing, "grid_spacing", kLkMapBytesPerCell);
+    const Vec2 theta_d(cs.controller.theta_d[0], cs.controller.theta_d[1]), theta_0(cs.theta0[0], cs.theta0[1]);
+    // The grid's postures by the posture rule with the setup's branch.
+    auto posture = [&](const Vec2& x) { return scenario::planar_posture(setup, cs.arm, x, "analysis.grid_spacing"); };
+    return lk_map_over(setup, o, s, cs.arm, workspace_grid(cs.arm, o.grid_spacing, o.singular_band, posture), theta_d,
+                       theta_0);
+  }
   require_grid(setup.arm, o.grid_spacing, "grid_spacing", kLkMapBytesPerCell);
   const model::ArmModel m = scenario::build_model(setup);
-  const control::Gains& g = setup.controller.feedback_gains();
-  const double T = setup.controller.delay;
-  const model::Branch branch = setup.scenario.branch;
   const Vec2 theta_d = scenario::target_angles(setup);
   const Vec2 theta_0 = scenario::start_angles(setup);
-
-  LkMapAnalysis a;
-  a.gains = {g.kp, g.kv};
-  a.delay = T;
-  a.b1_radius = o.b1_radius;
-  a.grid_spacing = o.grid_spacing;
-  a.x0 = setup.scenario.x0;
-  a.x_d = setup.scenario.x_d;
-  a.grid = workspace_grid(m.arm, o.grid_spacing, o.singular_band, branch);
-  a.points = lk_map(m, a.grid, a.gains, T, o.b1_radius, sweep::labelled(s, "lk-map"));
-  std::size_t c26 = 0, both = 0;
-  std::vector<double> ratio;
-  for (const LkResult& r : a.points) {
-    c26 += r.c26 > 0;
-    both += r.c26 > 0 && r.c27 > 0;
-    if (r.delta > 0) ratio.push_back(r.eta_over_delta);
-  }
-  a.fraction_c26_positive = fraction(c26, a.points.size());
-  a.fraction_both_positive = fraction(both, a.points.size());
-  if (!ratio.empty()) {
-    std::sort(ratio.begin(), ratio.end());
-    a.eta_over_delta = Spread{ratio.front(), ratio[ratio.size() / 2], ratio.back()};
-  }
-  a.at_target = lk_conditions_worst_case(m, theta_d, o.b1_radius, a.gains, T);
-  a.at_start = lk_conditions_worst_case(m, theta_0, o.b1_radius, a.gains, T);
-  a.admissible = lk_gain_grid(lk_point(m, theta_d), worst_lk_point(m, a.grid, T), o, T);
-  return a;
+  return lk_map_over(setup, o, s, m, workspace_grid(m.arm, o.grid_spacing, o.singular_band, setup.scenario.branch),
+                     theta_d, theta_0);
 }
 
 RootsAnalysis roots_analysis(const scenario::Setup& setup, const AnalysisOptions& o, const StopToken& stop) {

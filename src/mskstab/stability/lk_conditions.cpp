@@ -5,6 +5,7 @@
 
 #include <Eigen/LU>
 
+#include "mskstab/error.hpp"
 #include "mskstab/model/internal/muscle_jacobian.hpp"
 #include "mskstab/model/internal/trig.hpp"
 
@@ -51,16 +52,37 @@ std::complex<double> least_real_eigenvalue(const Mat2& A) {
   return {h, -std::sqrt(-disc)};
 }
 
-LkPoint lk_point(const model::ArmModel& m, const Vec2& theta) {
-  const model::Trig tr = model::internal::trig(theta);
-  const Mat2 Jinv = model::jacobian(m.arm, tr).inverse();
-  const Mat2 Mx = Jinv.transpose() * model::mass_matrix(m.arm, tr) * Jinv;  // (19)
-  const Mat2 Dx = Jinv.transpose() * model::damping_matrix(m.arm) * Jinv;
+namespace {
+
+// Mx and Dx (19) from J, M and D at theta; B1 = I.
+LkPoint lk_point_of(const Mat2& J, const Mat2& M, const Mat2& D) {
+  const Mat2 Jinv = J.inverse();
+  const Mat2 Mx = Jinv.transpose() * M * Jinv;  // (19)
+  const Mat2 Dx = Jinv.transpose() * D * Jinv;
   LkPoint p;
   std::tie(p.lmin_Mx, p.lmax_Mx) = sym_eig(Mx);
   p.lmin_Dx = sym_eig(Dx).first;
   p.B1 = Mat2::Identity();  // J^-T W W+ J^T = I
   return p;
+}
+
+// The chain's J, M, D (two joints) and W (2 x m) at theta.
+struct ChainAt {
+  Mat2 J, M, D;
+  model::MuscleJacobianMatrix<double> W;
+};
+ChainAt chain_at(const model::PlanarArm& arm, const Vec2& theta) {
+  MSKSTAB_DEMAND(arm.joints() == 2);
+  const model::Frames<double> f = model::frames(arm.chain, model::JointVector<double>(theta));
+  return {model::jacobian(arm.chain, f), model::mass_matrix(arm.chain, f), model::damping_matrix(arm.chain),
+          model::muscle_paths_kinematics(arm.muscles, f).W};
+}
+
+}  // namespace
+
+LkPoint lk_point(const model::ArmModel& m, const Vec2& theta) {
+  const model::Trig tr = model::internal::trig(theta);
+  return lk_point_of(model::jacobian(m.arm, tr), model::mass_matrix(m.arm, tr), model::damping_matrix(m.arm));
 }
 
 LkPoint lk_point(const model::ArmModel& m, const Vec2& theta, const Vec2& theta_delayed) {
@@ -71,13 +93,31 @@ LkPoint lk_point(const model::ArmModel& m, const Vec2& theta, const Vec2& theta_
   return p;
 }
 
+LkPoint lk_point(const model::PlanarArm& arm, const Vec2& theta) {
+  const ChainAt c = chain_at(arm, theta);
+  return lk_point_of(c.J, c.M, c.D);
+}
+
+LkPoint lk_point(const model::PlanarArm& arm, const Vec2& theta, const Vec2& theta_delayed) {
+  const ChainAt c = chain_at(arm, theta), d = chain_at(arm, theta_delayed);
+  LkPoint p = lk_point_of(c.J, c.M, c.D);
+  // Jhat = W+ J^T (10) at the delayed configuration, W+ = W^T (W W^T)^-1 (7).
+  const Mat2 A = d.W * d.W.transpose();
+  const Eigen::Matrix<double, Eigen::Dynamic, 2, 0, model::kMaxMuscles, 2> Jhat =
+      d.W.transpose() * A.ldlt().solve(Mat2(d.J.transpose()));
+  p.B1 = c.J.inverse().transpose() * c.W * Jhat;  // (21)
+  return p;
+}
+
 LkResult lk_conditions(const LkPoint& p, const LkGains& g, double T) {
   return evaluate(p, std::abs(least_real_eigenvalue(p.B1)), std::abs(least_real_eigenvalue(p.B1 * g.kv.asDiagonal())),
                   std::abs(least_real_eigenvalue(p.B1 * g.kp.asDiagonal())), g, T);
 }
 
-LkResult lk_conditions_worst_case(const model::ArmModel& m, const Vec2& theta, double radius, const LkGains& g,
-                                  double T) {
+namespace {
+
+template <class Model>
+LkResult worst_case(const Model& m, const Vec2& theta, double radius, const LkGains& g, double T) {
   const LkPoint base = lk_point(m, theta);
   if (radius <= 0) return lk_conditions(base, g, T);
   double a1 = 1.0, av = std::abs(least_real_eigenvalue(Mat2(g.kv.asDiagonal()))),
@@ -91,6 +131,17 @@ LkResult lk_conditions_worst_case(const model::ArmModel& m, const Vec2& theta, d
       ap = std::max(ap, std::abs(least_real_eigenvalue(p.B1 * g.kp.asDiagonal())));
     }
   return evaluate(base, a1, av, ap, g, T);
+}
+
+}  // namespace
+
+LkResult lk_conditions_worst_case(const model::ArmModel& m, const Vec2& theta, double radius, const LkGains& g,
+                                  double T) {
+  return worst_case(m, theta, radius, g, T);
+}
+LkResult lk_conditions_worst_case(const model::PlanarArm& arm, const Vec2& theta, double radius, const LkGains& g,
+                                  double T) {
+  return worst_case(arm, theta, radius, g, T);
 }
 
 }  // namespace mskstab::stability

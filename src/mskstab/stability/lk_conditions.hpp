@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "mskstab/model/arm_model.hpp"
+#include "mskstab/model/planar_arm.hpp"
 
 namespace mskstab::stability {
 
@@ -19,6 +20,12 @@ struct LkPoint {
 // B1 = I exactly when theta_delayed = theta (W W+ = I).
 LkPoint lk_point(const model::ArmModel& model, const Vec2& theta);
 LkPoint lk_point(const model::ArmModel& model, const Vec2& theta, const Vec2& theta_delayed);
+// The same on any two-joint arm of model/planar_arm.hpp (m muscles): J of its end point, M and D of
+// the chain, B1 = J^-T W(theta) Jhat(theta_delayed), Jhat = W+ J^T of the chain's W (2 x m). The
+// conditions are derived in task space with J invertible: two joints only (lk_map_analysis refuses
+// another n with exit 2).
+LkPoint lk_point(const model::PlanarArm& arm, const Vec2& theta);
+LkPoint lk_point(const model::PlanarArm& arm, const Vec2& theta, const Vec2& theta_delayed);
 
 struct LkGains {
   Vec2 kp, kv;  // diagonals of Kp, Kv
@@ -42,6 +49,8 @@ LkResult lk_conditions(const LkPoint& p, const LkGains& g, double T);
 // three rings of 16 points: the smallest |lmin B1| in (26) and the largest |lmin B1 Kv|,
 // |lmin B1 Kp| in eta. radius = 0 is lk_conditions(lk_point(model, theta), ...).
 LkResult lk_conditions_worst_case(const model::ArmModel& model, const Vec2& theta, double radius, const LkGains& g,
+                                  double T);
+LkResult lk_conditions_worst_case(const model::PlanarArm& arm, const Vec2& theta, double radius, const LkGains& g,
                                   double T);
 
 // Least-real-part eigenvalue of a 2x2 real matrix, as a complex number.

@@ -2,7 +2,10 @@
 
 #include <cmath>
 #include <cstdlib>
+#include <functional>
 #include <limits>
+
+#include <Eigen/LU>
 
 #include "mskstab/error.hpp"
 
@@ -14,10 +17,11 @@ void AnalysisOptions::validate() const {
   within("potential", [&] { potential.validate(); });
 }
 
-double grid_cells(const model::ArmParameters& arm, double h) {
-  const double n = 2 * std::floor((arm.L1 + arm.L2) / h) + 1;
+double grid_cells(double reach, double h) {
+  const double n = 2 * std::floor(reach / h) + 1;
   return n * n;
 }
+double grid_cells(const model::ArmParameters& arm, double h) { return grid_cells(arm.L1 + arm.L2, h); }
 
 double grid_memory_limit() {
   if (const char* v = std::getenv("MSKSTAB_MAX_MEMORY_GB")) {
@@ -31,7 +35,11 @@ double grid_memory_limit() {
 }
 
 void require_grid(const model::ArmParameters& arm, double spacing, std::string_view key, double bytes_per_cell) {
-  const double cells = grid_cells(arm, spacing);
+  require_grid(arm.L1 + arm.L2, spacing, key, bytes_per_cell);
+}
+
+void require_grid(double reach, double spacing, std::string_view key, double bytes_per_cell) {
+  const double cells = grid_cells(reach, spacing);
   require_field(cells <= kMaxGridCells, key, " = {} m makes a grid of {:.3g} cells; at most {:g}: raise it.", spacing,
                 cells, kMaxGridCells);
   const double bytes = cells * bytes_per_cell, limit = grid_memory_limit();
@@ -59,8 +67,44 @@ std::vector<WorkspacePoint> workspace_grid(const model::ArmParameters& arm, doub
   return out;
 }
 
-std::vector<LkResult> lk_map(const model::ArmModel& m, const std::vector<WorkspacePoint>& grid, const LkGains& g,
-                             double T, double radius, const sweep::SweepOptions& s) {
+std::vector<WorkspacePoint> workspace_grid(const model::PlanarArm& arm, double h, double band,
+                                           const std::function<model::JointVector<double>(const Vec2&)>& posture) {
+  MSKSTAB_DEMAND(arm.joints() == 2);
+  const double L1 = arm.chain.links[0].length, L2 = two_joint_reach(arm) - L1;  // L2: joint 2 to the end point
+  require_grid(L1 + L2, h, "spacing");
+  std::vector<WorkspacePoint> out;
+  const double rmax = L1 + L2, rmin = std::abs(L1 - L2);
+  const int n = static_cast<int>(std::floor(rmax / h));
+  for (int j = -n; j <= n; ++j)
+    for (int i = -n; i <= n; ++i) {
+      const Vec2 x(i * h, j * h);
+      const double r = x.norm();
+      if (!(r > rmin && r < rmax)) continue;
+      model::JointVector<double> th;
+      try {
+        th = posture(x);
+      } catch (const InputError&) {
+        continue;  // the posture rule does not reach it (close to the annulus's edges)
+      }
+      const model::Frames<double> f = model::frames(arm.chain, th);
+      if (std::abs(Mat2(model::jacobian(arm.chain, f)).determinant()) < band * L1 * L2) continue;  // |sin| of the elbow
+      out.push_back({x, Vec2(th[0], th[1])});
+    }
+  return out;
+}
+
+double two_joint_reach(const model::PlanarArm& arm) {
+  MSKSTAB_DEMAND(arm.joints() == 2);
+  const model::BodyPoint e = arm.chain.effector();
+  MSKSTAB_DEMAND(e.body == 2);
+  return arm.chain.links[0].length + e.point.norm();
+}
+
+namespace {
+
+template <class Model>
+std::vector<LkResult> lk_map_of(const Model& m, const std::vector<WorkspacePoint>& grid, const LkGains& g, double T,
+                                double radius, const sweep::SweepOptions& s) {
   return sweep::map<LkResult>(
       grid.size(),
       [&](std::size_t i, unsigned) {
@@ -69,7 +113,8 @@ std::vector<LkResult> lk_map(const model::ArmModel& m, const std::vector<Workspa
       s);
 }
 
-std::optional<LkPoint> worst_lk_point(const model::ArmModel& m, const std::vector<WorkspacePoint>& grid, double T) {
+template <class Model>
+std::optional<LkPoint> worst_lk_point_of(const Model& m, const std::vector<WorkspacePoint>& grid, double T) {
   std::optional<LkPoint> worst;
   double worst_a = std::numeric_limits<double>::infinity();
   for (const auto& p : grid) {
@@ -81,6 +126,23 @@ std::optional<LkPoint> worst_lk_point(const model::ArmModel& m, const std::vecto
     }
   }
   return worst;
+}
+
+}  // namespace
+
+std::vector<LkResult> lk_map(const model::ArmModel& m, const std::vector<WorkspacePoint>& grid, const LkGains& g,
+                             double T, double radius, const sweep::SweepOptions& s) {
+  return lk_map_of(m, grid, g, T, radius, s);
+}
+std::vector<LkResult> lk_map(const model::PlanarArm& arm, const std::vector<WorkspacePoint>& grid, const LkGains& g,
+                             double T, double radius, const sweep::SweepOptions& s) {
+  return lk_map_of(arm, grid, g, T, radius, s);
+}
+std::optional<LkPoint> worst_lk_point(const model::ArmModel& m, const std::vector<WorkspacePoint>& grid, double T) {
+  return worst_lk_point_of(m, grid, T);
+}
+std::optional<LkPoint> worst_lk_point(const model::PlanarArm& arm, const std::vector<WorkspacePoint>& grid, double T) {
+  return worst_lk_point_of(arm, grid, T);
 }
 
 std::vector<double> linspace(double a, double b, int n) {

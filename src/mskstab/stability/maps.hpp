@@ -1,6 +1,7 @@
 #pragma once
 // Maps over the workspace and over gain planes, all evaluated with the sweep engine.
 #include <array>
+#include <functional>
 #include <optional>
 #include <vector>
 
@@ -56,6 +57,14 @@ struct WorkspacePoint {
 // The Cartesian grid over the reachable annulus on one branch, without the singular band.
 std::vector<WorkspacePoint> workspace_grid(const model::ArmParameters& arm, double spacing, double singular_band,
                                            model::Branch branch);
+// The same grid for a two-joint arm of model/planar_arm.hpp (its end point on link 2): the annulus
+// the end point reaches, each point's posture from `posture` (the posture rule with the setup's
+// branch; a point it cannot reach is left out), without the band |det J| < singular_band L1 L2,
+// L2 the end point's distance from joint 2 (|sin| of the elbow, as above).
+std::vector<WorkspacePoint> workspace_grid(const model::PlanarArm& arm, double spacing, double singular_band,
+                                           const std::function<model::JointVector<double>(const Vec2&)>& posture);
+// The distance from the base to the end point of a two-joint arm stretched out.
+double two_joint_reach(const model::PlanarArm& arm);
 // A grid of at most this many cells (of the square around the reachable disc) is built.
 inline constexpr double kMaxGridCells = 1e8;
 // Bytes a command's tables take per cell of that square, measured (peak resident memory of the
@@ -68,6 +77,7 @@ inline constexpr double kConvergenceMapBytesPerCell = 150;
 inline constexpr double kKeptMapBytesPerCell = 200;
 // Cells of the grid of `spacing` (the square around the reachable disc).
 double grid_cells(const model::ArmParameters& arm, double spacing);
+double grid_cells(double reach, double spacing);  // the square around the disc of radius `reach`
 // The memory the tables of one grid may take [bytes]: MSKSTAB_MAX_MEMORY_GB GB from the environment
 // (a number > 0), else kDefaultMaxMemoryGb.
 inline constexpr double kDefaultMaxMemoryGb = 8;
@@ -75,14 +85,18 @@ double grid_memory_limit();
 // Throws InputError naming `key` when `spacing` would give a larger grid, or (bytes_per_cell > 0)
 // one whose tables would need more than grid_memory_limit().
 void require_grid(const model::ArmParameters& arm, double spacing, std::string_view key, double bytes_per_cell = 0);
+void require_grid(double reach, double spacing, std::string_view key, double bytes_per_cell = 0);
 
 // With B1 = I and Kp = kp I, Kv = kv I, (26) holds over the whole grid iff it holds at the point of
 // least lmin[Dx] + lmin[Mx] / (2T) ((27) does not depend on the point). Empty for an empty grid.
 std::optional<LkPoint> worst_lk_point(const model::ArmModel& model, const std::vector<WorkspacePoint>& grid, double T);
+std::optional<LkPoint> worst_lk_point(const model::PlanarArm& arm, const std::vector<WorkspacePoint>& grid, double T);
 
 // LK conditions at every point of the grid.
 std::vector<LkResult> lk_map(const model::ArmModel& model, const std::vector<WorkspacePoint>& grid,
                              const LkGains& gains, double T, double b1_radius, const sweep::SweepOptions& sweep = {});
+std::vector<LkResult> lk_map(const model::PlanarArm& arm, const std::vector<WorkspacePoint>& grid, const LkGains& gains,
+                             double T, double b1_radius, const sweep::SweepOptions& sweep = {});
 
 // A chart: values on an nx x ny grid, x fastest. For gain planes x = kp, y = kv; for delay charts
 // x = T, y = kp.
