@@ -4,6 +4,7 @@
 #include <cstdlib>
 #include <functional>
 #include <limits>
+#include <optional>
 
 #include <Eigen/LU>
 
@@ -49,22 +50,34 @@ void require_grid(double reach, double spacing, std::string_view key, double byt
                 spacing, cells, bytes / 1e9, limit / 1e9);
 }
 
-std::vector<WorkspacePoint> workspace_grid(const model::ArmParameters& arm, double h, double band,
-                                           model::Branch branch) {
-  require_grid(arm, h, "spacing");
+namespace {
+
+// The points x = (i h, j h) with rmin < |x| < rmax, each with the posture `pose` gives it (none:
+// the point is left out).
+template <class Pose>
+std::vector<WorkspacePoint> annulus_grid(double rmin, double rmax, double h, Pose&& pose) {
   std::vector<WorkspacePoint> out;
-  const double rmax = arm.L1 + arm.L2, rmin = std::abs(arm.L1 - arm.L2);
   const int n = static_cast<int>(std::floor(rmax / h));
   for (int j = -n; j <= n; ++j)
     for (int i = -n; i <= n; ++i) {
       const Vec2 x(i * h, j * h);
       const double r = x.norm();
       if (!(r > rmin && r < rmax)) continue;
-      const Vec2 th = model::inverse_kinematics(arm, x, branch);
-      if (std::abs(std::sin(th[1])) < band) continue;
-      out.push_back({x, th});
+      if (const std::optional<Vec2> th = pose(x)) out.push_back({x, *th});
     }
   return out;
+}
+
+}  // namespace
+
+std::vector<WorkspacePoint> workspace_grid(const model::ArmParameters& arm, double h, double band,
+                                           model::Branch branch) {
+  require_grid(arm, h, "spacing");
+  return annulus_grid(std::abs(arm.L1 - arm.L2), arm.L1 + arm.L2, h, [&](const Vec2& x) -> std::optional<Vec2> {
+    const Vec2 th = model::inverse_kinematics(arm, x, branch);
+    if (std::abs(std::sin(th[1])) < band) return std::nullopt;
+    return th;
+  });
 }
 
 std::vector<WorkspacePoint> workspace_grid(const model::PlanarArm& arm, double h, double band,
@@ -72,25 +85,17 @@ std::vector<WorkspacePoint> workspace_grid(const model::PlanarArm& arm, double h
   MSKSTAB_DEMAND(arm.joints() == 2);
   const double L1 = arm.chain.links[0].length, L2 = two_joint_reach(arm) - L1;  // L2: joint 2 to the end point
   require_grid(L1 + L2, h, "spacing");
-  std::vector<WorkspacePoint> out;
-  const double rmax = L1 + L2, rmin = std::abs(L1 - L2);
-  const int n = static_cast<int>(std::floor(rmax / h));
-  for (int j = -n; j <= n; ++j)
-    for (int i = -n; i <= n; ++i) {
-      const Vec2 x(i * h, j * h);
-      const double r = x.norm();
-      if (!(r > rmin && r < rmax)) continue;
-      model::JointVector<double> th;
-      try {
-        th = posture(x);
-      } catch (const InputError&) {
-        continue;  // the posture rule does not reach it (close to the annulus's edges)
-      }
-      const model::Frames<double> f = model::frames(arm.chain, th);
-      if (std::abs(Mat2(model::jacobian(arm.chain, f)).determinant()) < band * L1 * L2) continue;  // |sin| of the elbow
-      out.push_back({x, Vec2(th[0], th[1])});
+  return annulus_grid(std::abs(L1 - L2), L1 + L2, h, [&](const Vec2& x) -> std::optional<Vec2> {
+    model::JointVector<double> th;
+    try {
+      th = posture(x);
+    } catch (const InputError&) {
+      return std::nullopt;  // the posture rule does not reach it (close to the annulus's edges)
     }
-  return out;
+    const model::Frames<double> f = model::frames(arm.chain, th);
+    if (std::abs(Mat2(model::jacobian(arm.chain, f)).determinant()) < band * L1 * L2) return std::nullopt;  // |sin|
+    return Vec2(th[0], th[1]);
+  });
 }
 
 double two_joint_reach(const model::PlanarArm& arm) {
