@@ -172,28 +172,28 @@ namespace {
 // The angle congruent to a mod 2 pi nearest to b.
 double nearest_turn(double a, double b) { return a + 2 * M_PI * std::round((b - a) / (2 * M_PI)); }
 
-// Two joints: x fixes theta up to the elbow's branch, in closed form (the law of cosines for the
-// triangle of link 1 and joint 2 to the end point, L2 = |r| at the angle phi of r on link 2). The
-// branch is the reference's (the sign of sin(theta2 + phi); up when it is 0), each angle the one
+// Two joints: x fixes theta up to the elbow's branch, in closed form: the paper's inverse kinematics
+// (model::inverse_kinematics) of links L1 and L2 = |r|, r the end point on link 2 at the angle phi.
+// The branch is the reference's (the sign of sin(theta2 + phi); up when it is 0), each angle the one
 // nearest the reference's mod 2 pi. Newton's iteration from the reference could cross to the other
 // branch for targets far from it (a review of the LK map on chains found 142 of 2312 grid points).
 JointVector<double> two_joint_posture(const PlanarArm& arm, const Vec2& x, const JointVector<double>& reference,
                                       const std::string& field) {
   const BodyPoint e = arm.chain.effector();
-  const double L1 = arm.chain.links[0].length, L2 = e.point.norm(), phi = std::atan2(e.point[1], e.point[0]);
-  const double r = x.norm(), inner = std::abs(L1 - L2);
+  ArmParameters lengths;
+  lengths.L1 = arm.chain.links[0].length;
+  lengths.L2 = e.point.norm();
+  const double phi = std::atan2(e.point[1], e.point[0]), r = x.norm(), inner = std::abs(lengths.L1 - lengths.L2);
   require_field(r > inner, field,
                 " = ({}, {}) m lies {:.4g} m from the shoulder, inside the arm's inner reach of {:.4g} m.", x[0], x[1],
                 r, inner);
-  const double c = std::clamp((r * r - L1 * L1 - L2 * L2) / (2 * L1 * L2), -1.0, 1.0);
-  const double branch = std::sin(reference[1] + phi) < 0 ? -1.0 : 1.0;
-  const double q2 = branch * std::acos(c);  // the elbow as the end point sees it
-  require_field(std::abs(std::sin(q2)) > 1e-7, field,
+  const Branch branch = std::sin(reference[1] + phi) < 0 ? Branch::Down : Branch::Up;
+  const Vec2 q = inverse_kinematics(lengths, x, branch, field);  // q[1]: the elbow as the end point sees it
+  require_field(std::abs(std::sin(q[1])) > 1e-7, field,
                 " = ({}, {}) m: the arm reaches it only stretched or folded (J singular there); choose another point.",
                 x[0], x[1]);
-  const double q1 = std::atan2(x[1], x[0]) - std::atan2(L2 * std::sin(q2), L1 + L2 * std::cos(q2));
   JointVector<double> theta(2);
-  theta << nearest_turn(q1, reference[0]), nearest_turn(q2 - phi, reference[1]);
+  theta << nearest_turn(q[0], reference[0]), nearest_turn(q[1] - phi, reference[1]);
   return theta;
 }
 

@@ -82,8 +82,9 @@ std::vector<double> default_posture(int joints);
 // conditions, theta <- theta_r + J^+ (x - x(theta) + J (theta - theta_r)), J^+ = J^T (J J^T)^-1, from
 // theta_r (steps at most 0.5 rad long). For n = 2 the constraint alone fixes theta, up to the elbow
 // branch, which the reference chooses: then in closed form on the reference's branch (the sign of
-// sin of the elbow as the end point sees it), each angle nearest the reference's mod 2 pi. Throws InputError naming `field` when no posture reaches x
-// (x beyond the arm's reach, J singular, or no convergence in 200 iterations).
+// sin of the elbow as the end point sees it), each angle nearest the reference's mod 2 pi. Throws
+// InputError naming `field` when no posture reaches x (x beyond the arm's reach, J singular, or no
+// convergence in 200 iterations).
 JointVector<double> reaching_posture(const PlanarArm& arm, const Vec2& x, const JointVector<double>& reference,
                                      const std::string& field);
 

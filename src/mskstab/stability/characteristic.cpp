@@ -185,23 +185,20 @@ Entries entries(const LinearDelaySystemX& y, Complex s) {
   return E;
 }
 
+// The permanent of nonnegative bounds: every term of the determinant, unsigned.
 double permanent(const Cx::Bounds& A) {
-  return jet_determinant<double>(
-             static_cast<int>(A.rows()),
-             [&](int i, int j) {
-               return Jet<double>{A(i, j), 0, 0};
-             },
-             false)
-      .c0;
+  return internal::laplace_determinant(
+      static_cast<int>(A.rows()), 1.0, [&](int i, int j) { return A(i, j); }, std::multiplies<double>(),
+      std::negate<double>(), false);
 }
 
 }  // namespace
 
 template <>
 Complex CharacteristicFunctionOf<Eigen::Dynamic>::operator()(Complex s) const {
-  const auto E = entries(sys_, s);
+  const Complex e = std::exp(-s * sys_.T);
   return internal::laplace_determinant(
-      sys_.joints(), Complex(1), [&](int i, int j) { return E(i, j).d0; }, std::multiplies<Complex>(),
+      sys_.joints(), Complex(1), [&](int i, int j) { return entry(sys_, i, j, s, e).d0; }, std::multiplies<Complex>(),
       std::negate<Complex>());
 }
 
@@ -226,11 +223,11 @@ template <>
 Complex CharacteristicFunctionOf<Eigen::Dynamic>::delay_derivative(Complex s) const {
   const LinearDelaySystemX& y = sys_;
   const Complex e = std::exp(-s * y.T);
+  // d Delta_ij / dT = -s e^{-sT} (s Bv + Bp)_ij.
   return jet_determinant<Complex>(
              y.joints(),
              [&](int i, int j) {
-               const Complex delayed = s * y.Bv(i, j) + y.Bp(i, j);
-               return Jet<Complex>{s * s * y.M(i, j) + s * y.D(i, j) + y.K(i, j) + e * delayed, -s * e * delayed, 0.0};
+               return Jet<Complex>{entry(y, i, j, s, e).d0, -s * e * (s * y.Bv(i, j) + y.Bp(i, j)), 0.0};
              })
       .c1;
 }
