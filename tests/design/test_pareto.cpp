@@ -31,6 +31,25 @@ TEST(Pareto, FrontPointsRespectTheirPeakBound) {
   EXPECT_GT(f.simulations, 0u);
 }
 
+// Issue 27: the front of any arm, here two links with eight muscles (a via point among them).
+TEST(Pareto, AnotherArmsFrontRespectsItsBoundsAndReportsItsOwnConfiguredGains) {
+  scenario::Setup eight = scenario::paper_setup();
+  eight.arm_preset = model::ArmPreset::TwoLinkEight;
+  TuningOptions o = small_budget();
+  o.pareto_points = 2;
+  o.pareto_peak_range.min = 180;
+  o.pareto_peak_range.max = 280;
+  const ParetoFront f = pareto_front(eight, o, stability::RootOptions{});
+  ASSERT_EQ(f.points.size(), 2u);
+  for (const ParetoPoint& p : f.points) {
+    ASSERT_TRUE(p.feasible);
+    EXPECT_LE(p.outcome.peak_tension, p.peak_max * (1 + 1e-3));
+  }
+  // The configured gains re-simulated on this arm, not on the paper's.
+  EXPECT_EQ(f.paper_fbff.peak_tension, resimulate(eight, eight.controller.fbff).peak_tension);
+  EXPECT_NE(f.paper_fbff.peak_tension, resimulate(scenario::paper_setup(), eight.controller.fbff).peak_tension);
+}
+
 // Independent points (no warm start) are a sweep over the points: the front does not depend on the
 // threads, and each point is the tuning of its bound from the configured gains, as a chain's first
 // point is.

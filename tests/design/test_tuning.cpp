@@ -1,6 +1,8 @@
 #include "mskstab/design/tuning.hpp"
 
 #include "helpers.hpp"
+#include "mskstab/stability/linearization.hpp"
+#include "mskstab/stability/lk_conditions.hpp"
 #include "setups.hpp"
 
 namespace mskstab::design {
@@ -140,6 +142,79 @@ TEST(Design, RejectedGainsAreAnInvalidPointWithTheReason) {
   EXPECT_FALSE(d.valid);
   EXPECT_NE(d.reason.find("controller.fbff"), std::string::npos) << d.reason;
   EXPECT_TRUE(std::isfinite(t.problem().objective({12, 2.5, 200, 0, 0, 0, 0, 0})));
+}
+
+// Issue 27: the tuner on any arm. Its figures are those of the chain's own simulator, roots and LK
+// conditions at the same options; what needs six muscles or two joints is refused by its key.
+scenario::Setup other_arm(model::ArmPreset preset) {
+  scenario::Setup s = scenario::paper_setup();
+  s.arm_preset = preset;
+  s.scenario.t_final = 5;  // the study's horizon for other arms
+  return s;
+}
+
+TEST(Design, TheTunerMeasuresAnyArmWithTheChainsOwnSimulatorRootsAndConditions) {
+  const Vector x{12, 2.5, 200};  // the paper's FB+FF gains
+  for (model::ArmPreset preset : {model::ArmPreset::TwoLinkFour, model::ArmPreset::ThreeLinkTen}) {
+    const scenario::Setup base = other_arm(preset);
+    const DesignPoint d = Tuner(base, small_budget(), kRoots).evaluate(x);
+    ASSERT_TRUE(d.valid) << d.reason;
+    scenario::Setup c = base;
+    c.solver.method = simulation::Method::Rk4;  // the tuner's simulator
+    c.solver.step = small_budget().step;
+    const simulation::ChainScenario sc = scenario::build_chain_scenario(c);
+    simulation::ChainSimulator sim;
+    const simulation::Outcome out = sim.run(sc);
+    EXPECT_EQ(d.settling_time_1mm, out.settling_time_1mm);
+    EXPECT_EQ(d.peak_tension, out.peak_tension);
+    EXPECT_EQ(d.min_demanded_tension, out.min_demanded_tension);
+    const stability::LinearDelaySystemX lin = stability::linearize(sc.arm, sc.controller);
+    const double abscissa =
+        lin.joints() == 2 ? stability::characteristic_roots(stability::to_fixed(lin), kRoots).abscissa_upper_bound()
+                          : stability::characteristic_roots(lin, kRoots).abscissa_upper_bound();
+    EXPECT_EQ(d.spectral_abscissa, abscissa);
+    EXPECT_LT(d.spectral_abscissa, 0);  // both arms are stable at these gains (the study's other arms)
+    if (lin.joints() == 2) {
+      const Vec2 theta_d(sc.controller.theta_d[0], sc.controller.theta_d[1]);
+      const stability::LkResult lk = stability::lk_conditions(stability::lk_point(sc.arm, theta_d),
+                                                              {Vec2::Constant(12), Vec2::Constant(2.5)}, 0.3);
+      EXPECT_EQ(d.c26, lk.c26);
+      EXPECT_EQ(d.c27, lk.c27);
+      EXPECT_NE(d.c26, 0);
+    } else {
+      EXPECT_EQ(d.c26, 0);  // no (26), (27) on three joints
+    }
+  }
+}
+
+TEST(Design, TuningAnotherArmGivesGainsNoWorseThanTheConfiguredOnes) {
+  const scenario::Setup base = other_arm(model::ArmPreset::ThreeLinkTen);
+  TuningOptions o = small_budget();
+  o.nlopt.max_evaluations = 60;
+  o.nlopt.local_evaluations = 20;
+  Tuner t(base, o, kRoots);
+  const double start = t.problem().objective(t.problem().start);
+  const TuneResult r = tune(base, o, kRoots);
+  ASSERT_TRUE(r.best.valid) << r.best.reason;
+  EXPECT_LE(r.summary.objective, start);
+  ASSERT_TRUE(r.resimulated.settling_time_1mm && r.paper.settling_time_1mm);  // both settle (dopri5, 1e-10)
+  EXPECT_LT(*r.resimulated.settling_time_1mm, *r.paper.settling_time_1mm);
+}
+
+TEST(Design, WhatNeedsSixMusclesOrTwoJointsIsRefusedOnOtherArms) {
+  TuningOptions o = small_budget();
+  o.variables = Variables::Force;
+  test::ExpectInputError([&] { Tuner(other_arm(model::ArmPreset::TwoLinkFour), o, kRoots); },
+                         {"variables = \"force\"", "\"two-link-4\" has 4 muscles"});
+  o = small_budget();
+  o.lk_at_target = true;
+  test::ExpectInputError([&] { Tuner(other_arm(model::ArmPreset::ThreeLinkTen), o, kRoots); },
+                         {"lk_at_target = true", "3 joints"});
+  EXPECT_NO_THROW(Tuner(other_arm(model::ArmPreset::TwoLinkEight), o, kRoots));  // two joints, any m
+  o = small_budget();
+  o.scenarios = {{std::nullopt, Vec2(2.0, 0.0), std::nullopt}};  // out of every preset's reach
+  test::ExpectInputError([&] { (void)design_scenarios(other_arm(model::ArmPreset::ThreeLinkTen), o); },
+                         {"scenarios[1].x_d"});
 }
 
 TEST(Design, BadOptionsAreNamed) {

@@ -49,7 +49,7 @@ ParetoFront pareto_front(const scenario::Setup& setup, const TuningOptions& o, c
                          const sweep::SweepOptions& sweep) {
   const auto t0 = std::chrono::steady_clock::now();
   auto elapsed = [&] { return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(); };
-  scenario::build_scenario(setup);
+  scenario::validate_scenario(setup);
   o.validate();
   const StopToken& stop = sweep.context.stop;
   ParetoFront f;
@@ -99,7 +99,7 @@ ParetoFront pareto_front(const scenario::Setup& setup, const TuningOptions& o, c
   ff.set_controller(control::ControllerKind::Ff);
   ff.solver.method = simulation::Method::Dopri5;
   f.paper_fbff = resimulate(setup, setup.controller.fbff, stop);
-  f.paper_ff = simulation::simulate(scenario::build_scenario(ff), stop);
+  f.paper_ff = scenario::simulate(ff, stop);
   f.wall_time = elapsed();
   for (const ParetoPoint& p : f.points)
     f.at_or_below_paper =

@@ -4,11 +4,13 @@
 #include <chrono>
 #include <cmath>
 #include <optional>
+#include <variant>
 
 #include <fmt/format.h>
 #include <Eigen/Eigenvalues>
 
 #include "mskstab/error.hpp"
+#include "mskstab/simulation/chain_simulator.hpp"
 #include "mskstab/simulation/simulator.hpp"
 #include "mskstab/stability/linearization.hpp"
 #include "mskstab/stability/lk_conditions.hpp"
@@ -65,12 +67,20 @@ control::Gains decode(const TuningOptions& o, const Vector& x) {
 
 std::vector<ResolvedScenario> design_scenarios(const scenario::Setup& base, const TuningOptions& o) {
   std::vector<ResolvedScenario> out;
+  std::optional<model::PlanarArm> arm;  // another arm than the paper's: its ends are posed by the posture rule
+  if (!o.scenarios.empty() && scenario::uses_planar_arm(base)) arm = scenario::build_planar_arm(base);
+  auto check = [&](const Vec2& x, const std::string& key) {
+    if (arm)
+      scenario::planar_posture(base, *arm, x, key);
+    else
+      model::inverse_kinematics(base.arm, x, base.scenario.branch, key);
+  };
   for (std::size_t i = 0; i < o.scenarios.size(); ++i) {
     const DesignScenario& s = o.scenarios[i];
     out.push_back(
         {s.x0.value_or(base.scenario.x0), s.x_d.value_or(base.scenario.x_d), s.delay.value_or(base.controller.delay)});
-    model::inverse_kinematics(base.arm, out.back().x0, base.scenario.branch, fmt::format("scenarios[{}].x0", i + 1));
-    model::inverse_kinematics(base.arm, out.back().x_d, base.scenario.branch, fmt::format("scenarios[{}].x_d", i + 1));
+    check(out.back().x0, fmt::format("scenarios[{}].x0", i + 1));
+    check(out.back().x_d, fmt::format("scenarios[{}].x_d", i + 1));
   }
   if (out.empty()) out.push_back({base.scenario.x0, base.scenario.x_d, base.controller.delay});
   return out;
@@ -130,13 +140,81 @@ void aggregate(double& acc, double v, bool larger_is_worse, bool first, Aggregat
     acc += v;
 }
 
+// The paper's arm, or any planar arm as a chain: each with its scenario and simulator, and the
+// overloads below that measure a run on it.
+struct PaperArm {
+  model::ArmModel model;
+  simulation::Simulator sim;
+  simulation::Scenario build(const scenario::Setup& c) const { return scenario::build_scenario(c, model); }
+};
+struct ChainArm {
+  model::PlanarArm arm;
+  simulation::ChainSimulator sim;
+  simulation::ChainScenario build(const scenario::Setup& c) const { return scenario::build_chain_scenario(c, arm); }
+};
+
+Vec2 end_point_at(const simulation::Scenario& s, const simulation::ArmState& y) {
+  return model::end_point(s.model.arm, Vec2(y[0], y[1]));
+}
+Vec2 end_point_at(const simulation::ChainScenario& s, const simulation::ChainState& y) {
+  return simulation::end_point_of(s.arm, y);
+}
+std::optional<double> settling_time(PaperArm& a, const simulation::Scenario& s, const Vec2& x_d, double band) {
+  return simulation::settling_time(s.model.arm, a.sim.history(), x_d, band);
+}
+std::optional<double> settling_time(ChainArm& a, const simulation::ChainScenario& s, const Vec2& x_d, double band) {
+  return simulation::settling_time(s.arm, a.sim.history(), x_d, band);
+}
+// The certified upper bound of the spectral abscissa of the linearisation at the target.
+double abscissa_bound(const simulation::Scenario& s, const stability::RootOptions& roots) {
+  return stability::characteristic_roots(stability::linearize(s.model, s.controller), roots).abscissa_upper_bound();
+}
+double abscissa_bound(const simulation::ChainScenario& s, const stability::RootOptions& roots) {
+  const stability::LinearDelaySystemX lin = stability::linearize(s.arm, s.controller);
+  return lin.joints() == 2  // the closed-form 2 x 2 functions
+             ? stability::characteristic_roots(stability::to_fixed(lin), roots).abscissa_upper_bound()
+             : stability::characteristic_roots(lin, roots).abscissa_upper_bound();
+}
+// (26), (27) at the target: on two-joint arms only (task space, J invertible).
+std::optional<stability::LkResult> lk_at_target(const simulation::Scenario& s, const stability::LkGains& g, double T) {
+  return stability::lk_conditions(stability::lk_point(s.model, s.controller.theta_d), g, T);
+}
+std::optional<stability::LkResult> lk_at_target(const simulation::ChainScenario& s, const stability::LkGains& g,
+                                                double T) {
+  if (s.arm.joints() != 2) return std::nullopt;
+  const Vec2 theta_d(s.controller.theta_d[0], s.controller.theta_d[1]);
+  return stability::lk_conditions(stability::lk_point(s.arm, theta_d), g, T);
+}
+
 }  // namespace
 
+struct Tuner::Plant {
+  std::variant<PaperArm, ChainArm> arm;
+};
+
+Tuner::~Tuner() = default;
+Tuner::Tuner(Tuner&&) noexcept = default;
+Tuner& Tuner::operator=(Tuner&&) noexcept = default;
+
 Tuner::Tuner(const scenario::Setup& base, TuningOptions options, stability::RootOptions roots, StopToken stop)
-    : base_(base), model_(scenario::build_model(base)), o_(std::move(options)), roots_(std::move(roots)) {
+    : base_(base), plant_(std::make_unique<Plant>()), o_(std::move(options)), roots_(std::move(roots)) {
   roots_.stop = std::move(stop);
   o_.validate();
   roots_.validate();
+  if (scenario::uses_planar_arm(base)) {
+    ChainArm& a = plant_->arm.emplace<ChainArm>(ChainArm{scenario::build_planar_arm(base), {}});
+    const int m = a.arm.muscle_count(), n = a.arm.joints();
+    require_field(o_.variables != Variables::Force || m == 6, "variables",
+                  " = \"force\" tunes six entries of k_e; the arm \"{}\" has {} muscles (use \"uniform\" or "
+                  "\"diagonal\").",
+                  a.arm.name, m);
+    require_field(!o_.lk_at_target || n == 2, "lk_at_target",
+                  " = true; (26) and (27) are derived in task space with J invertible, and the arm \"{}\" has {} "
+                  "joints.",
+                  a.arm.name, n);
+  } else {
+    plant_->arm.emplace<PaperArm>(PaperArm{scenario::build_model(base), {}});
+  }
   base_.controller.kind = control::ControllerKind::FbFf;
   base_.solver.method = o_.method;
   base_.solver.step = o_.step;
@@ -153,19 +231,25 @@ Tuner::Tuner(const scenario::Setup& base, TuningOptions options, stability::Root
 // One scenario's simulation and linearisation, aggregated into d; returns the scenario's penalised
 // settling time, or nothing when the gains are rejected there (d.valid is then false).
 std::optional<double> Tuner::evaluate_scenario(const ResolvedScenario& sc, DesignPoint& d, bool first) {
-  const double tf = base_.scenario.t_final;
   scenario::Setup c = base_;
   c.set_gains(control::ControllerKind::FbFf, d.gains).set_delay(sc.delay).set_start(sc.x0).set_target(sc.x_d);
-  simulation::Scenario s;
+  return std::visit([&](auto& arm) { return evaluate_on(arm, c, sc, d, first); }, plant_->arm);
+}
+
+template <class Arm>
+std::optional<double> Tuner::evaluate_on(Arm& arm, const scenario::Setup& c, const ResolvedScenario& sc, DesignPoint& d,
+                                         bool first) {
+  const double tf = base_.scenario.t_final;
+  decltype(arm.build(c)) s;
   try {
-    s = scenario::build_scenario(c, model_);
+    s = arm.build(c);
   } catch (const InputError& e) {
     d.valid = false;
     d.reason = e.what();
     return std::nullopt;
   }
   ++simulations_;
-  const simulation::Outcome out = sim_.run(s, roots_.stop);
+  const simulation::Outcome out = arm.sim.run(s, roots_.stop);
   if (progress) {
     const double now = std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
     if (now - last_report_ > 1.0) {
@@ -177,38 +261,36 @@ std::optional<double> Tuner::evaluate_scenario(const ResolvedScenario& sc, Desig
   // Penalised settling time: t_f plus the residual error for a run that does not settle (so the
   // optimiser sees a slope), 3 t_f for a diverged one.
   const double band = o_.settle_eps * (1 - o_.settle_margin);
-  const auto ts = simulation::settling_time(s.model.arm, sim_.history(), sc.x_d, band);
+  const auto ts = settling_time(arm, s, sc.x_d, band);
   double t = ts ? *ts : tf * (1 + std::min(out.max_error_last_half_second / band, kResidualPercentCap) / 100);
   if (diverged) t = kInvalidSettlingFactor * tf;
   // Smooth criteria (for Ipopt): ITSE from the stored points, p-norm maximum and soft minimum of
   // the tensions from a 10 ms sampling.
   double itse = 0;
-  const auto& pts = sim_.history().points();
+  const auto& pts = arm.sim.history().points();
   for (std::size_t k = 1; k < pts.size(); ++k) {
     const double dt = pts[k].t - pts[k - 1].t;
     if (dt <= 0) continue;
-    const Vec2 e = model::end_point(s.model.arm, Vec2(pts[k].y[0], pts[k].y[1])) - sc.x_d;
+    const Vec2 e = end_point_at(s, pts[k].y) - sc.x_d;
     itse += pts[k].t * e.squaredNorm() * dt;
   }
   if (diverged) itse = kDivergedItse;
-  const auto samples = sim_.sample(s, kSmoothSample);
+  const auto samples = arm.sim.sample(s, kSmoothSample);
   double top = 1e-9, bottom = 1e300, acc_max = 0, acc_min = 0;
   for (const auto& smp : samples) {
     top = std::max(top, smp.alpha.maxCoeff());
     bottom = std::min(bottom, smp.alpha.minCoeff());
   }
   for (const auto& smp : samples)
-    for (int i = 0; i < 6; ++i) {
+    for (int i = 0; i < int(smp.alpha.size()); ++i) {
       acc_max += std::pow(std::max(smp.alpha[i], 0.0) / top, kPNorm);  // scaled by the maximum: no overflow
       acc_min += std::exp(-kSoftMinBeta * (smp.alpha[i] - bottom));
     }
   const double pmax = top * std::pow(acc_max, 1 / kPNorm), smin = bottom - std::log(acc_min) / kSoftMinBeta;
   // Certified: a search that cannot prove its abscissa counts as violating any decay margin.
-  const stability::LinearDelaySystem lin = stability::linearize(s.model, s.controller);
   d.clamp_active_at_target = d.clamp_active_at_target || control::clamp_active_at_target(s.controller);
-  const double sa = std::min(stability::characteristic_roots(lin, roots_).abscissa_upper_bound(), kUnprovenAbscissa);
-  const stability::LkResult lk = stability::lk_conditions(stability::lk_point(s.model, s.controller.theta_d),
-                                                          {d.gains.kp, d.gains.kv}, std::max(sc.delay, 1e-9));
+  const double sa = std::min(abscissa_bound(s, roots_), kUnprovenAbscissa);
+  const std::optional<stability::LkResult> lk = lk_at_target(s, {d.gains.kp, d.gains.kv}, std::max(sc.delay, 1e-9));
   const Aggregate how = o_.aggregate;
   aggregate(d.peak_tension, out.peak_tension, true, first, how);
   aggregate(d.min_demanded_tension, out.min_demanded_tension, false, first, how);
@@ -216,8 +298,10 @@ std::optional<double> Tuner::evaluate_scenario(const ResolvedScenario& sc, Desig
   aggregate(d.itse, itse, true, first, how);
   aggregate(d.smooth_peak, pmax, true, first, how);
   aggregate(d.smooth_min, smin, false, first, how);
-  aggregate(d.c26, lk.c26, false, first, how);
-  aggregate(d.c27, lk.c27, false, first, how);
+  if (lk) {
+    aggregate(d.c26, lk->c26, false, first, how);
+    aggregate(d.c27, lk->c27, false, first, how);
+  }
   if (first) {
     d.settling_time_1mm = out.settling_time_1mm;
     d.settling_time_5mm = out.settling_time_5mm;
@@ -342,15 +426,14 @@ simulation::Outcome resimulate(const scenario::Setup& base, const control::Gains
   c.set_controller(control::ControllerKind::FbFf).set_gains(control::ControllerKind::FbFf, gains);
   c.solver.method = simulation::Method::Dopri5;
   c.solver.abs_tol = c.solver.rel_tol = 1e-10;
-  return simulation::simulate(scenario::build_scenario(c), stop);
+  return scenario::simulate(c, stop);
 }
 
 TuneResult tune(const scenario::Setup& setup, const TuningOptions& o, const stability::RootOptions& roots,
                 const std::function<void(std::size_t, double)>& progress, const StopToken& stop) {
   const auto t0 = std::chrono::steady_clock::now();
   auto elapsed = [&] { return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(); };
-  scenario::build_scenario(
-      setup);  // the scenario itself must be valid (reachable ends, v_d > 0 at the configured gains)
+  scenario::validate_scenario(setup);  // reachable ends, v_d > 0 at the configured gains
   Tuner tuner(setup, o, roots, stop);
   if (progress) tuner.progress = [&](std::size_t n) { progress(n, elapsed()); };
   TuneResult r;

@@ -3,6 +3,7 @@
 // activity, certified local stability and optionally the paper's LK conditions; robust over
 // scenarios.
 #include <functional>
+#include <memory>
 #include <optional>
 #include <string>
 #include <vector>
@@ -30,7 +31,7 @@ struct DesignPoint {
   // In some scenario the tension clamp is active at the target (control::clamp_active_at_target):
   // spectral_abscissa, and so the decay constraint, are then of the unclamped arm's linearisation.
   bool clamp_active_at_target = false;
-  double c26 = 0, c27 = 0;                 // (26), (27) at the target [N/m]
+  double c26 = 0, c27 = 0;                 // (26), (27) at the target [N/m] (two-joint arms; else 0)
   double itse = 0;                         // integral of t |x - x_d|^2 [m^2 s^2]
   double smooth_peak = 0, smooth_min = 0;  // smooth max / min of the tensions [N]
 };
@@ -48,7 +49,12 @@ class Tuner {
   // `base` gives the arm, the scenario and the solver's options; the tuner varies the FB+FF gains
   // and simulates with o.method and o.step. `roots` are the options of the stability constraint.
   // `stop` is polled between evaluations and inside each (Cancelled).
+  // Any arm the setup names (scenario::uses_planar_arm): variables "force" takes six-muscle arms,
+  // lk_at_target two-joint ones (InputError naming the key otherwise).
   Tuner(const scenario::Setup& base, TuningOptions options, stability::RootOptions roots, StopToken stop = {});
+  ~Tuner();
+  Tuner(Tuner&&) noexcept;
+  Tuner& operator=(Tuner&&) noexcept;
   DesignPoint evaluate(const Vector& x);  // cached on x
   Problem problem();                      // the NLP for the configured solver
   SolverSummary solve();                  // problem() with the configured back end
@@ -59,15 +65,21 @@ class Tuner {
 
  private:
   std::optional<double> evaluate_scenario(const ResolvedScenario& sc, DesignPoint& d, bool first);
+  template <class Arm>
+  std::optional<double> evaluate_on(Arm& arm, const scenario::Setup& c, const ResolvedScenario& sc, DesignPoint& d,
+                                    bool first);
+
+  // The arm, built once (the tuner never changes it), with its simulator: the paper's arm or any
+  // planar arm (tuning.cpp).
+  struct Plant;
 
   scenario::Setup base_;
-  model::ArmModel model_;  // built once: the tuner never changes the arm or the muscles
+  std::unique_ptr<Plant> plant_;
   TuningOptions o_;
   stability::RootOptions roots_;
   std::vector<ResolvedScenario> scenarios_;
   std::vector<std::pair<Vector, DesignPoint>> cache_;
   std::size_t simulations_ = 0;
-  simulation::Simulator sim_;
   double last_report_ = 0;
 };
 

@@ -100,8 +100,8 @@ std::string arm_key(const Setup& s) {
 void require_paper_arm(const Setup& s) {
   require(!uses_planar_arm(s),
           "Invalid arm: {}; this analysis takes the paper's two-link six-muscle arm (arm.preset = \"paper\") only so "
-          "far; `mskstab simulate`, `inspect`, `mjcf` and `roots` take any arm, `lk-map` any two-joint arm "
-          "(docs/arms.md).",
+          "far; `mskstab simulate`, `inspect`, `mjcf`, `roots`, `tune` and `pareto` take any arm, `lk-map` any "
+          "two-joint arm (docs/arms.md).",
           arm_key(s));
 }
 
@@ -185,9 +185,12 @@ model::JointVector<double> planar_posture(const Setup& s, const model::PlanarArm
   return theta;
 }
 
-simulation::ChainScenario build_chain_scenario(const Setup& s) {
+simulation::ChainScenario build_chain_scenario(const Setup& s) { return build_chain_scenario(s, build_planar_arm(s)); }
+
+simulation::ChainScenario build_chain_scenario(const Setup& s, const model::PlanarArm& arm) {
+  s.validate();
   simulation::ChainScenario sc;
-  sc.arm = build_planar_arm(s);
+  sc.arm = arm;
   const model::JointVector<double> theta_d = planar_posture(s, sc.arm, s.scenario.x_d, "scenario.x_d");
   sc.theta0 = planar_posture(s, sc.arm, s.scenario.x0, "scenario.x0");
   sc.controller = from_root([&] {
@@ -199,6 +202,20 @@ simulation::ChainScenario build_chain_scenario(const Setup& s) {
   sc.settle_eps = s.scenario.settle_eps;
   sc.options = s.solver;
   return sc;
+}
+
+void validate_scenario(const Setup& s) {
+  if (uses_planar_arm(s))
+    build_chain_scenario(s);
+  else
+    build_scenario(s);
+}
+
+simulation::Outcome simulate(const Setup& s, const StopToken& stop) {
+  if (!uses_planar_arm(s)) return simulation::simulate(build_scenario(s), stop);
+  const simulation::ChainScenario c = build_chain_scenario(s);
+  c.options.validate(c.controller.delay);
+  return simulation::ChainSimulator().run(c, stop);
 }
 
 control::Controller build_controller(const Setup& s, const model::ArmModel& model) {

@@ -187,6 +187,16 @@ model::JointVector<double> planar_posture(const Setup& setup, const model::Plana
 // joints after the first negated for branch "down") reaches x_d and x0; the controller resolved
 // at theta_d. Errors name scenario.x_d, scenario.x0, scenario.posture or the controller's keys.
 simulation::ChainScenario build_chain_scenario(const Setup& setup);
+// The same with the arm built from the setup already (a tuner's, which changes gains, delays and ends,
+// not the arm).
+simulation::ChainScenario build_chain_scenario(const Setup& setup, const model::PlanarArm& arm);
+
+// Builds the setup's scenario on its arm, the paper's (build_scenario) or another
+// (build_chain_scenario), and throws their InputError: whether the setup can run.
+void validate_scenario(const Setup& setup);
+// The setup's scenario run once on its arm, its solver options validated (simulation::simulate or
+// the chain's simulator).
+simulation::Outcome simulate(const Setup& setup, const StopToken& stop = {});
 
 // The arm model of the setup (validated).
 model::ArmModel build_model(const Setup& setup);

@@ -132,10 +132,6 @@ class ChainLoop {
   mutable ChainOutputs last_;
 };
 
-Vec2 end_point_of(const model::PlanarArm& arm, const ChainState& y) {
-  return model::end_point(arm.chain, model::frames(arm.chain, Joints(y, arm.joints()).theta));
-}
-
 ChainState initial_state(const ChainScenario& s) {
   ChainState y0{};
   for (int i = 0; i < s.arm.joints(); ++i) y0[i] = s.theta0[i];
@@ -143,6 +139,17 @@ ChainState initial_state(const ChainScenario& s) {
 }
 
 }  // namespace
+
+Vec2 end_point_of(const model::PlanarArm& arm, const ChainState& y) {
+  return model::end_point(arm.chain, model::frames(arm.chain, Joints(y, arm.joints()).theta));
+}
+
+std::optional<double> settling_time(const model::PlanarArm& arm, const History<kChainStateWidth>& history,
+                                    const Vec2& x_d, double eps) {
+  std::vector<double> point, mid;
+  const auto end_point = [&](const ChainState& y) { return end_point_of(arm, y); };
+  return internal::SettlingScan<kChainStateWidth, decltype(end_point)>(end_point, history, x_d, point, mid)(eps);
+}
 
 struct ChainSimulator::Workspace {
   std::vector<internal::PointRecord> records;

@@ -10,6 +10,7 @@
 // at t - T, which the integrator checks; the camera option holds the feedback of the newest frame,
 // with the velocity from the difference of two frames, as for the paper's arm.
 #include <memory>
+#include <optional>
 #include <vector>
 
 #include "mskstab/control/controller.hpp"
@@ -63,6 +64,13 @@ class ChainSimulator {
   History<kChainStateWidth> history_;
   std::unique_ptr<Workspace> work_;
 };
+
+// Settling time t_s(eps) of a run of `arm` (as simulation::settling_time for the paper's arm).
+std::optional<double> settling_time(const model::PlanarArm& arm, const History<kChainStateWidth>& history,
+                                    const Vec2& x_d, double eps);
+
+// The end point of `arm` at a state.
+Vec2 end_point_of(const model::PlanarArm& arm, const ChainState& y);
 
 // Validates the options and runs the scenario, its trajectory sampled every options.sample.
 ChainSimulationResult simulate_chain(const ChainScenario& scenario, const StopToken& stop = {});
