@@ -29,6 +29,9 @@ nlohmann::json chart(const io::Config& c, const RunOptions& r) {
   return io::write_chart(r.dir, stability::chart_analysis(c.setup, c.analysis, r.sweep), r.figures);
 }
 nlohmann::json potential(const io::Config& c, const RunOptions& r) {
+  if (scenario::uses_planar_arm(c.setup))
+    return io::write_chain_potential(r.dir,
+                                     stability::chain_potential_analysis(c.setup, c.analysis, r.sweep.context.stop));
   return io::write_potential(r.dir, stability::potential_analysis(c.setup, c.analysis, r.sweep.context.stop),
                              r.figures);
 }

@@ -313,7 +313,8 @@ nlohmann::json write_chart(const fs::path& dir, const ChartAnalysis& a, const Fi
 
 namespace {
 
-nlohmann::json point_json(const StationaryPoint& p) {
+template <class Point>  // StationaryPoint or ChainStationaryPoint
+nlohmann::json point_json(const Point& p) {
   return {{"theta", matrix(p.theta)},
           {"x", matrix(p.x)},
           {"type", mskstab::to_string(p.type)},
@@ -353,6 +354,62 @@ nlohmann::json write_potential(const fs::path& dir, const PotentialAnalysis& a, 
       grid.row({a.theta1[i], a.theta2[b], a.P[b * a.theta1.size() + i]});
   grid.write(dir / "potential_grid.csv");
   if (figures.draw) plot("potential", {dir.string()}, figures);
+  return j;
+}
+
+nlohmann::json chain_potential_json(const ChainPotentialAnalysis& a) {
+  nlohmann::json j;
+  j["arm"] = a.arm;
+  j["muscles"] = a.muscle_names;
+  j["theta_d"] = matrix(a.theta_d);
+  j["x_d"] = matrix(a.x_d);
+  j["k_e"] = matrix(a.k_e);
+  j["v_d"] = matrix(a.v_d);
+  j["v_d_positive"] = a.scan.v_d_positive;
+  j["hessian_positive_definite_at_target"] = a.scan.hessian_pd_at_target;
+  j["unique_minimum_at_target"] = a.scan.unique_minimum_at_target;
+  j["stationary_points"] = nlohmann::json::array();
+  for (const auto& p : a.scan.stationary) j["stationary_points"].push_back(point_json(p));
+  j["boundary_minima"] = nlohmann::json::array();
+  for (const auto& p : a.scan.boundary_minima) j["boundary_minima"].push_back(point_json(p));
+  nlohmann::json box = {{"theta1", {-M_PI, M_PI}}};
+  for (int i = 1; i < int(a.theta_d.size()); ++i)
+    box[fmt::format("theta{}", i + 1)] = {a.scan.lower[i], a.scan.upper[i]};
+  j["box"] = box;
+  j["newton_starts"] = a.scan.starts;
+  j["coverage"] =
+      "Newton's method from every node of the grid over the box's interior and over each of its faces; a "
+      "stationary point whose basin of attraction holds no node is missed";
+  j["units"] = {{"theta", "rad"}, {"x", "m"}, {"P", "J"}, {"hessian_eigenvalues", "N m/rad"}};
+  return j;
+}
+
+nlohmann::json write_chain_potential(const fs::path& dir, const ChainPotentialAnalysis& a) {
+  ensure_directory(dir);
+  nlohmann::json j = chain_potential_json(a);
+  j["version"] = version();
+  write_json(dir / "potential.json", j);
+  const int n = int(a.theta_d.size());
+  std::vector<std::string> header{"where"};
+  for (int i = 0; i < n; ++i) header.push_back(fmt::format("theta{} [rad]", i + 1));
+  for (const char* h : {"x [m]", "y [m]", "type", "P [J]"}) header.push_back(h);
+  for (int i = 0; i < n; ++i) header.push_back(fmt::format("hessian_eigenvalue{} [N m/rad]", i + 1));
+  Csv csv(header);
+  for (const auto* list : {&a.scan.stationary, &a.scan.boundary_minima})
+    for (const ChainStationaryPoint& p : *list) {
+      // Cells built in place: GCC 12 warns of a moved-from variant otherwise (a false positive).
+      std::vector<CsvCell> row;
+      row.reserve(std::size_t(2 * n + 5));
+      row.emplace_back(std::in_place_type<std::string>, list == &a.scan.stationary ? "interior" : "face");
+      for (int i = 0; i < n; ++i) row.emplace_back(std::in_place_type<double>, p.theta[i]);
+      row.emplace_back(std::in_place_type<double>, p.x[0]);
+      row.emplace_back(std::in_place_type<double>, p.x[1]);
+      row.emplace_back(std::in_place_type<std::string>, mskstab::to_string(p.type));
+      row.emplace_back(std::in_place_type<double>, p.P);
+      for (int i = 0; i < n; ++i) row.emplace_back(std::in_place_type<double>, p.hessian_eigenvalues[i]);
+      csv.row(row);
+    }
+  csv.write(dir / "stationary_points.csv");
   return j;
 }
 

@@ -36,6 +36,10 @@ nlohmann::json write_chart(const std::filesystem::path& dir, const stability::Ch
 nlohmann::json write_potential(const std::filesystem::path& dir, const stability::PotentialAnalysis& a,
                                const Figures& figures);
 // potential_map_<arrangement>.csv, PNG, summary.json.
+// Any other arm's scan: potential.json and stationary_points.csv (interior points and face minima, n
+// angles each); no figure.
+nlohmann::json chain_potential_json(const stability::ChainPotentialAnalysis& a);
+nlohmann::json write_chain_potential(const std::filesystem::path& dir, const stability::ChainPotentialAnalysis& a);
 nlohmann::json write_potential_map(const std::filesystem::path& dir, const stability::PotentialMapAnalysis& a,
                                    const Figures& figures);
 

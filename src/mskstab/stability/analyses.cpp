@@ -225,6 +225,25 @@ PotentialAnalysis potential_analysis(const scenario::Setup& setup, const Analysi
   return a;
 }
 
+ChainPotentialAnalysis chain_potential_analysis(const scenario::Setup& setup, const AnalysisOptions& o,
+                                                const StopToken& stop) {
+  setup.validate();
+  o.validate();
+  const control::ControllerKind kind = setup.controller.kind;
+  const control::ControllerKind ff = control::has_feedforward(kind) ? kind : control::ControllerKind::FbFf;
+  // The feedforward's own checks (reachable target, W of full rank, v_d > 0 in every muscle).
+  const simulation::ChainScenario sc = scenario::build_chain_scenario(scenario::Setup(setup).set_controller(ff));
+  ChainPotentialAnalysis a;
+  a.arm = sc.arm.name;
+  a.muscle_names = sc.arm.muscle_names;
+  a.theta_d = sc.controller.theta_d;
+  a.x_d = setup.scenario.x_d;
+  a.k_e = control::chain_feedforward_vector(sc.arm, ff, setup.controller.gains_of(ff));
+  a.v_d = sc.controller.v_d;
+  a.scan = scan_potential(sc.arm, a.theta_d, a.v_d, o.potential, stop);
+  return a;
+}
+
 PotentialMapAnalysis potential_map_analysis(const scenario::Setup& setup, const AnalysisOptions& o,
                                             const sweep::SweepOptions& s) {
   setup.validate();

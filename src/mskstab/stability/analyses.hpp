@@ -103,6 +103,19 @@ struct PotentialAnalysis {
 PotentialAnalysis potential_analysis(const scenario::Setup& setup, const AnalysisOptions& options,
                                      const StopToken& stop = {});
 
+// The same on any other arm (scenario::uses_planar_arm), in n dimensions: every stationary point of P
+// at the target posture (the posture rule's) over the box of stability::scan_potential for chains.
+struct ChainPotentialAnalysis {
+  std::string arm;                        // its name
+  std::vector<std::string> muscle_names;  // of the k_e and v_d entries
+  model::JointVector<double> theta_d;     // [rad]
+  Vec2 x_d;                               // [m]
+  model::MuscleVector<double> k_e, v_d;   // [N]
+  ChainPotentialScan scan;
+};
+ChainPotentialAnalysis chain_potential_analysis(const scenario::Setup& setup, const AnalysisOptions& options,
+                                                const StopToken& stop = {});
+
 // Uniqueness of P's minimum over a grid of targets, for the default and the paper-printed muscles.
 struct PotentialMapCell {
   bool v_d_positive, hessian_pd, unique_minimum;
