@@ -61,9 +61,32 @@ TEST(PaperStudy, SmallStudyComposesTheAnalyses) {
     EXPECT_GT(a.starts, 0);
     EXPECT_GT(a.min_v_d, 0);
     EXPECT_TRUE(a.not_run.empty()) << a.not_run;
+    ASSERT_TRUE(a.potential.has_value());  // the stationary points of P at the target, on every arm
+    EXPECT_EQ(a.potential->unique_minimum_at_target, a.preset != model::ArmPreset::TwoLinkFour);
+    // Tuned on this arm, bounded by its own run's peak, re-simulated against its configured gains.
+    ASSERT_TRUE(a.tuned.has_value()) << a.tune_not_run;
+    EXPECT_DOUBLE_EQ(a.tuned->options.peak_max, kPeakBoundFraction * a.outcome.peak_tension);
+    EXPECT_EQ(a.tuned->paper_gains.gamma, c.setup.controller.fbff.gamma);
+    EXPECT_GT(a.tuned->simulations, 0u);
   }
   EXPECT_EQ(st.other_arms[3].joints, 3);
   EXPECT_EQ(st.other_arms[3].muscles, 10);
+}
+
+// What the tuning of another arm keeps of the study's [design]: all but what the arm cannot take.
+TEST(PaperStudy, OtherArmsAreTunedWithTheStudysOptionsLessWhatTheArmCannotTake) {
+  design::TuningOptions o;
+  o.variables = design::Variables::Force;
+  o.lk_at_target = true;
+  o.decay_margin = 0.7;
+  const design::TuningOptions six = other_arm_tuning_options(o, 2, 6, 200);
+  EXPECT_EQ(six.variables, design::Variables::Force);
+  EXPECT_TRUE(six.lk_at_target);
+  EXPECT_DOUBLE_EQ(six.peak_max, 196);
+  const design::TuningOptions ten = other_arm_tuning_options(o, 3, 10, 200);
+  EXPECT_EQ(ten.variables, design::Variables::Uniform);
+  EXPECT_FALSE(ten.lk_at_target);
+  EXPECT_EQ(ten.decay_margin, 0.7);
 }
 
 TEST(PaperStudy, InvalidInputIsRejectedBeforeAnyWork) {

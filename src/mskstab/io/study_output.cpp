@@ -437,6 +437,28 @@ std::string margin_text(const study::OtherArm& a) {
   return m.margin_reason.empty() ? "-" : m.margin_reason;
 }
 
+// A diagonal gain: "12.000" when both entries agree, else "12.000, 14.000".
+std::string pair_text(const Vec2& v) {
+  return v[0] == v[1] ? fmt::format("{:.3f}", v[0]) : fmt::format("{:.3f}, {:.3f}", v[0], v[1]);
+}
+
+// The stationary points of P (14) at the target: "1 minimum (at the target), 1 saddle".
+std::string potential_text(const study::OtherArm& a) {
+  if (!a.potential) return "-";
+  int minima = 0, saddles = 0, others = 0;
+  for (const stability::ChainStationaryPoint& p : a.potential->stationary)
+    (p.type == stability::StationaryType::Minimum  ? minima
+     : p.type == stability::StationaryType::Saddle ? saddles
+                                                   : others)++;
+  std::string t = fmt::format("{} {}, {} {}", minima, minima == 1 ? "minimum" : "minima", saddles,
+                              saddles == 1 ? "saddle" : "saddles");
+  if (others) t += fmt::format(", {} other", others);
+  if (!a.potential->boundary_minima.empty())
+    t += fmt::format(", {} on the box's faces", a.potential->boundary_minima.size());
+  return t + (a.potential->unique_minimum_at_target ? " (unique minimum at the target)"
+                                                    : " (**not** a unique minimum at the target)");
+}
+
 std::string other_arms_section(const study::PaperStudy& st) {
   if (st.other_arms.empty()) return {};
   std::string md = "\n## Other arms\n\n";
@@ -453,21 +475,52 @@ std::string other_arms_section(const study::PaperStudy& st) {
       2 * study::kOtherArmsStartsPerSide + 1, study::kOtherArmsHorizon);
   md +=
       "| arm | n x m | status | t_s(1 mm) [s] | peak tension [N] | sum v_d [N] | min eig K_ff [N m/rad] | K_ff on "
-      "null(J) | roots | delay margin [s] | starts settled |\n|---|---|---|---|---|---|---|---|---|---|---|\n";
+      "null(J) | P: minima, saddles | roots | delay margin [s] | starts settled |\n"
+      "|---|---|---|---|---|---|---|---|---|---|---|---|\n";
   for (const study::OtherArm& a : st.other_arms)
     if (!a.not_run.empty())
-      md += fmt::format("| {} | not run: {} | | | | | | | | | |\n", arm_name(a.preset), a.not_run);
+      md += fmt::format("| {} | not run: {} | | | | | | | | | | |\n", arm_name(a.preset), a.not_run);
     else
-      md += fmt::format("| {} | {} x {} | {} | {} | {:.1f} | {:.1f} | {} | {} | {} | {} | {} of {} |\n",
+      md += fmt::format("| {} | {} x {} | {} | {} | {:.1f} | {:.1f} | {} | {} | {} | {} | {} | {} of {} |\n",
                         arm_name(a.preset), a.joints, a.muscles, mskstab::to_string(a.outcome.status),
                         seconds(a.outcome.settling_time_1mm), a.outcome.peak_tension, a.internal_force,
                         num(a.k_ff_min, "{:.3g}"), a.k_ff_null_space_min ? num(*a.k_ff_null_space_min, "{:.3g}") : "-",
-                        roots_text(a), margin_text(a), a.starts_settled, a.starts);
+                        potential_text(a), roots_text(a), margin_text(a), a.starts_settled, a.starts);
   md +=
       "\nK_ff is the feedforward stiffness (the Hessian of P, (14)) at the target; a negative eigenvalue is a "
       "direction in which the internal force alone pushes the arm away, which the feedback must hold. On the "
       "three-link arm the task-space feedback does not see the motion in the null space of J; only K_ff restricted "
-      "to that null space (its column) returns the arm to its target posture.\n";
+      "to that null space (its column) returns the arm to its target posture. The P column counts the stationary "
+      "points of the feedforward potential (14) in the joint box (joint 1 all round, each later joint on the "
+      "target's side of straight), from Newton's method on a grid of starts over the box and its faces "
+      "(docs/arms.md).\n";
+  md += fmt::format(
+      "\nTuned FB+FF gains on each arm: the study's [design] options (variables \"uniform\" on an arm without six "
+      "muscles when they say \"force\"; the LK constraint on two-joint arms only), peak tension <= {:.0f} % of the "
+      "arm's own FB+FF run above, over the same {} s; every figure is from a re-simulation (dopri5, tolerance "
+      "1e-10).\n\n",
+      100 * study::kPeakBoundFraction, study::kOtherArmsHorizon);
+  md +=
+      "| arm | kp [N/m] | kv [N s/m] | gamma [N] | t_s(1 mm) [s]: configured, tuned | peak tension [N]: configured, "
+      "tuned | spectral abscissa [1/s] | solver | sooner and lower |\n|---|---|---|---|---|---|---|---|---|\n";
+  for (const study::OtherArm& a : st.other_arms) {
+    if (!a.not_run.empty()) continue;
+    if (!a.tuned) {
+      md += fmt::format("| {} | not tuned: {} | | | | | | | |\n", arm_name(a.preset), a.tune_not_run);
+      continue;
+    }
+    const design::TuneResult& t = *a.tuned;
+    if (!t.best.valid) {
+      md += fmt::format("| {} | no valid gains: {} | | | | | | | |\n", arm_name(a.preset), t.summary.message);
+      continue;
+    }
+    const control::Gains& g = t.best.gains;
+    md += fmt::format("| {} | {} | {} | {:.2f} | {}, {} | {:.1f}, {:.1f} | {} | {} ({}, {} simulations) | {} |\n",
+                      arm_name(a.preset), pair_text(g.kp), pair_text(g.kv), g.gamma, seconds(t.paper.settling_time_1mm),
+                      seconds(t.resimulated.settling_time_1mm), t.paper.peak_tension, t.resimulated.peak_tension,
+                      num(t.best.spectral_abscissa, "{:.3g}"), mskstab::to_string(t.summary.status),
+                      design::algorithm_name(t.options), t.simulations, yes_no(t.beats_paper_on_both));
+  }
   return md;
 }
 
@@ -490,6 +543,19 @@ nlohmann::json other_arms_json(const study::PaperStudy& st) {
     j["roots"] = a.roots ? roots_json(*a.roots) : nlohmann::json(nullptr);
     j["starts"] = a.starts;
     j["starts_settled"] = a.starts_settled;
+    if (a.potential) {
+      j["potential"] = {{"unique_minimum_at_target", a.potential->unique_minimum_at_target},
+                        {"hessian_positive_definite_at_target", a.potential->hessian_pd_at_target},
+                        {"stationary_points", a.potential->stationary.size()},
+                        {"boundary_minima", a.potential->boundary_minima.size()},
+                        {"newton_starts", a.potential->starts}};
+    }
+    if (a.tuned) {
+      j["tuned"] = tune_json(*a.tuned);
+      j["tuned"].erase("version");
+    } else {
+      j["tuned"] = {{"not_run", a.tune_not_run}};
+    }
     j["units"]["internal_force"] = "N";
     j["units"]["min_v_d"] = "N";
     j["units"]["k_ff_min_eigenvalue"] = "N m/rad";
@@ -499,11 +565,31 @@ nlohmann::json other_arms_json(const study::PaperStudy& st) {
   return out;
 }
 
+// The tuned gains of each other arm (those tuned with valid gains), with the configured gains' figures.
+Csv other_arms_tuned_csv(const study::PaperStudy& st) {
+  Csv csv({"arm", "kp1 [N/m]", "kp2 [N/m]", "kv1 [N s/m]", "kv2 [N s/m]", "gamma [N]",
+           "configured_settling_time_1mm [s]", "settling_time_1mm [s]", "settling_time_5mm [s]",
+           "configured_peak_tension [N]", "peak_tension [N]", "spectral_abscissa [1/s]", "status", "simulations"});
+  const double nan = std::nan("");
+  auto t = [&](const std::optional<double>& v) { return v ? *v : nan; };
+  for (const study::OtherArm& a : st.other_arms) {
+    if (!a.not_run.empty() || !a.tuned || !a.tuned->best.valid) continue;  // in report.md, with the reason
+    const design::TuneResult& r = *a.tuned;
+    const control::Gains& g = r.best.gains;
+    csv.row(std::vector<CsvCell>{mskstab::to_string(a.preset), g.kp[0], g.kp[1], g.kv[0], g.kv[1], g.gamma,
+                                 t(r.paper.settling_time_1mm), t(r.resimulated.settling_time_1mm),
+                                 t(r.resimulated.settling_time_5mm), r.paper.peak_tension, r.resimulated.peak_tension,
+                                 r.best.spectral_abscissa, mskstab::to_string(r.summary.status),
+                                 static_cast<double>(r.simulations)});
+  }
+  return csv;
+}
+
 Csv other_arms_csv(const study::PaperStudy& st) {
   Csv csv({"arm", "joints", "muscles", "status", "settling_time_1mm [s]", "settling_time_5mm [s]", "peak_tension [N]",
            "internal_force [N]", "min_v_d [N]", "k_ff_min_eigenvalue [N m/rad]",
-           "k_ff_null_space_min_eigenvalue [N m/rad]", "roots_verdict", "spectral_abscissa [1/s]", "delay_margin [s]",
-           "starts", "starts_settled"});
+           "k_ff_null_space_min_eigenvalue [N m/rad]", "unique_minimum_of_P [1]", "roots_verdict",
+           "spectral_abscissa [1/s]", "delay_margin [s]", "starts", "starts_settled"});
   const double nan = std::nan("");
   auto t = [&](const std::optional<double>& v) { return v ? *v : nan; };
   for (const study::OtherArm& a : st.other_arms) {
@@ -512,6 +598,7 @@ Csv other_arms_csv(const study::PaperStudy& st) {
         mskstab::to_string(a.preset), static_cast<double>(a.joints), static_cast<double>(a.muscles),
         mskstab::to_string(a.outcome.status), t(a.outcome.settling_time_1mm), t(a.outcome.settling_time_5mm),
         a.outcome.peak_tension, a.internal_force, a.min_v_d, a.k_ff_min, t(a.k_ff_null_space_min),
+        a.potential ? double(a.potential->unique_minimum_at_target) : nan,
         a.roots ? mskstab::to_string(a.roots->roots.verdict) : std::string("not computed"),
         a.roots ? a.roots->roots.spectral_abscissa : nan, a.roots ? t(a.roots->margins.delay_margin) : nan,
         static_cast<double>(a.starts), static_cast<double>(a.starts_settled)});
@@ -578,6 +665,7 @@ void write_paper_study(const fs::path& dir, const study::PaperStudy& st, const F
   if (!st.other_arms.empty()) {
     ensure_directory(dir / "other_arms");
     other_arms_csv(st).write(dir / "other_arms" / "other_arms.csv");
+    other_arms_tuned_csv(st).write(dir / "other_arms" / "tuned_gains.csv");
     summary["other_arms"] = other_arms_json(st);
   }
   write_json(dir / "summary.json", summary);

@@ -13,10 +13,6 @@ namespace {
 
 using control::ControllerKind;
 
-// The tuning of the study bounds the peak tension 2 % below the paper's own FB+FF peak: settle
-// sooner with less tension.
-constexpr double kPeakBoundFraction = 0.98;
-
 // One preset of the section on other arms: the study's FB+FF setup on that arm.
 scenario::Setup other_arm_setup(const scenario::Setup& base, model::ArmPreset preset) {
   scenario::Setup setup = base;
@@ -43,7 +39,7 @@ std::vector<model::ArmPreset> other_arm_presets(const scenario::Setup& base) {
 // A configuration the paper's arm takes may not suit another arm (its target out of reach, v_d <= 0
 // there): that arm is then "not run", with the reason, and the study goes on.
 OtherArm other_arm(const scenario::Setup& base, model::ArmPreset preset, const stability::AnalysisOptions& analysis,
-                   const StopToken& stop) {
+                   const design::TuningOptions& design, const StopToken& stop) {
   const scenario::Setup setup = other_arm_setup(base, preset);
   OtherArm a;
   a.preset = preset;
@@ -62,6 +58,7 @@ OtherArm other_arm(const scenario::Setup& base, model::ArmPreset preset, const s
       a.k_ff_null_space_min = model::null_space_eigenvalues(model::jacobian(sc.arm.chain, f), K)[0];
     }
     a.roots = stability::roots_analysis(setup, analysis, stop);
+    a.potential = stability::scan_potential(sc.arm, sc.controller.theta_d, sc.controller.v_d, analysis.potential, stop);
     // The coarse grid of starts: each reachable one (the posture rule finds it) simulated.
     const int k = kOtherArmsStartsPerSide;
     for (int i = -k; i <= k; ++i)
@@ -75,11 +72,25 @@ OtherArm other_arm(const scenario::Setup& base, model::ArmPreset preset, const s
         ++a.starts;
         if (sim.run(from, stop).status == simulation::Status::Settled) ++a.starts_settled;
       }
+    // Tuned gains on this arm: sooner settling with less tension than its configured gains.
+    try {
+      a.tuned = design::tune(setup, other_arm_tuning_options(design, a.joints, a.muscles, a.outcome.peak_tension),
+                             analysis.roots, {}, stop);
+    } catch (const InputError& e) { a.tune_not_run = e.what(); }
   } catch (const InputError& e) { a.not_run = e.what(); }
   return a;
 }
 
 }  // namespace
+
+design::TuningOptions other_arm_tuning_options(const design::TuningOptions& base, int joints, int muscles,
+                                               double peak) {
+  design::TuningOptions o = base;
+  o.peak_max = kPeakBoundFraction * peak;
+  if (o.variables == design::Variables::Force && muscles != 6) o.variables = design::Variables::Uniform;
+  if (joints != 2) o.lk_at_target = false;
+  return o;
+}
 
 PaperStudy run_paper_study(const Config& base, const StudyOptions& options) {
   base.validate();
@@ -200,9 +211,13 @@ PaperStudy run_paper_study(const Config& base, const StudyOptions& options) {
       within("force_design", [&] { return design::force_design_analysis(base.setup, base.force_design); });
 
   // Other arms: what the number of muscles, the biarticular pairs and a via point change.
-  for (model::ArmPreset p : other_arm_presets(base.setup))
-    st.other_arms.push_back(other_arm(base.setup, p, base.analysis, stop));
-  report("other arms done");
+  for (model::ArmPreset p : other_arm_presets(base.setup)) {
+    st.other_arms.push_back(other_arm(base.setup, p, base.analysis, base.design, stop));
+    const OtherArm& a = st.other_arms.back();
+    report(fmt::format(
+        "other arms: {} done{}", mskstab::to_string(p),
+        a.tuned ? fmt::format(" ({} tuning simulations, {:.1f} s)", a.tuned->simulations, a.tuned->wall_time) : ""));
+  }
   return st;
 }
 

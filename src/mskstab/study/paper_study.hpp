@@ -27,6 +27,9 @@ struct StudyRun {
 };
 
 inline constexpr int kStudyGainPoints = 9;
+// The tuning of the study bounds the peak tension 2 % below the FB+FF run's own peak (the paper's, and
+// each other arm's): settle sooner with less tension.
+inline constexpr double kPeakBoundFraction = 0.98;
 
 // The section on other arms (model/planar_arm.hpp): each preset with the study's FB+FF gains and
 // delay on the paper's task, simulated through the chain's closed loop over kOtherArmsHorizon.
@@ -36,15 +39,25 @@ inline constexpr int kOtherArmsStartsPerSide = 3;       // (2 k + 1)^2 starts, t
 struct OtherArm {
   model::ArmPreset preset = model::ArmPreset::Paper;
   int joints = 0, muscles = 0;
-  simulation::Outcome outcome;                    // from the configured x0
-  double internal_force = 0;                      // sum_i v_d,i at the target [N]
-  double min_v_d = 0;                             // [N]
-  double k_ff_min = 0;                            // smallest eigenvalue of K_ff at the target [N m/rad]
-  std::optional<double> k_ff_null_space_min;      // ... on the null space of J (n > 2)
-  std::optional<stability::RootsAnalysis> roots;  // certified roots and delay margins (n = 2)
-  int starts = 0, starts_settled = 0;             // of the coarse grid: reachable starts, and those settled
+  simulation::Outcome outcome;                             // from the configured x0
+  double internal_force = 0;                               // sum_i v_d,i at the target [N]
+  double min_v_d = 0;                                      // [N]
+  double k_ff_min = 0;                                     // smallest eigenvalue of K_ff at the target [N m/rad]
+  std::optional<double> k_ff_null_space_min;               // ... on the null space of J (n > 2)
+  std::optional<stability::RootsAnalysis> roots;           // certified roots and delay margins (n x n)
+  int starts = 0, starts_settled = 0;                      // of the coarse grid: reachable starts, and those settled
+  std::optional<stability::ChainPotentialScan> potential;  // stationary points of P at the target (14)
+  // FB+FF gains tuned on this arm (other_arm_tuning_options), against its configured gains re-simulated the
+  // same way (tuned->paper); empty with tune_not_run saying why (a design scenario out of its reach, ...).
+  std::optional<design::TuneResult> tuned;
+  std::string tune_not_run;
   std::string not_run;  // why the arm was not run (its InputError: the study's target out of its reach, ...)
 };
+
+// The study's design options for one other arm: its peak bound kPeakBoundFraction of the arm's own
+// FB+FF peak tension `peak`; "force" variables become "uniform" where the arm has m != 6 muscles
+// and the LK constraint is dropped where it has n != 2 joints (neither applies there).
+design::TuningOptions other_arm_tuning_options(const design::TuningOptions& base, int joints, int muscles, double peak);
 
 struct PaperStudy {
   Config config;
