@@ -1,6 +1,7 @@
 #include "mskstab/design/force_design.hpp"
 
 #include "helpers.hpp"
+#include "mskstab/scenario/setup.hpp"
 
 namespace mskstab::design {
 namespace {
@@ -55,6 +56,72 @@ TEST(Design, ForceDesignAnalysisUsesTheScenarioTargetByDefault) {
   bad.targets = {Vec2(0.9, 0.0)};
   test::ExpectInputError([&] { force_design_analysis(scenario::paper_setup(), bad); },
                          {"targets[1] = (0.9, 0) m is unreachable", "annulus"});
+}
+
+// Issue 27: the design on any arm, k_e of m entries.
+scenario::Setup preset_setup(model::ArmPreset preset) {
+  scenario::Setup s = scenario::paper_setup();
+  s.arm_preset = preset;
+  return s;
+}
+
+TEST(Design, ThePapersArmAsAChainHasThePaperDesign) {
+  const model::ArmModel m = model::paper_model();
+  const Vec2 th = model::inverse_kinematics(m.arm, Vec2(-0.2, 0.2), model::Branch::Up);
+  const ForceDesign paper = design_force(m, {th}, ForceDesignOptions{});
+  const ForceDesign chain =
+      design_force(model::planar_arm_of(m), {model::JointVector<double>(Eigen::Vector2d(th))}, ForceDesignOptions{});
+  ASSERT_EQ(chain.summary.status, SolverStatus::ConvergedLocally) << chain.summary.message;
+  EXPECT_NEAR(chain.total_force, paper.total_force, 1e-8 * paper.total_force);
+  EXPECT_TRUE(test::MatricesNear(chain.v_d[0], paper.v_d[0], 1e-6));
+  EXPECT_TRUE(test::MatricesNear(chain.stiffness_eigenvalues[0], paper.stiffness_eigenvalues[0], 1e-8));
+  EXPECT_NEAR(chain.uniform_gamma, paper.uniform_gamma, 1e-9 * paper.uniform_gamma);
+}
+
+// Three joints: K_ff - kappa I >= 0 as its seven principal minors, with exact gradients (against
+// central differences); the design meets v_min and kappa, and needs less than the uniform k_e.
+TEST(Design, AThreeJointDesignMeetsItsConstraintsWithExactGradients) {
+  const scenario::Setup s = preset_setup(model::ArmPreset::ThreeLinkTen);
+  const ForceDesignResult r = force_design_analysis(s, ForceDesignOptions{});
+  const ForceDesign& d = r.design;
+  ASSERT_EQ(d.summary.status, SolverStatus::ConvergedLocally) << d.summary.message;
+  ASSERT_EQ(d.k_e.size(), 10);
+  EXPECT_EQ(r.arm, "three-link-10");
+  EXPECT_GE(d.v_d[0].minCoeff(), 10 - 1e-6);
+  ASSERT_EQ(d.stiffness_eigenvalues[0].size(), 3);
+  EXPECT_GE(d.stiffness_eigenvalues[0].minCoeff(), 1 - 1e-6);
+  EXPECT_NEAR(d.stiffness_eigenvalues[0].minCoeff(), 1, 1e-5);  // the stiffness bound is active
+  EXPECT_LT(d.total_force, d.uniform_total_force);
+  const Problem p = force_problem(scenario::build_planar_arm(s), r.thetas, ForceDesignOptions{});
+  ASSERT_EQ(p.m(), 10u + 7u);  // v_d >= v_min per muscle, 2^3 - 1 minors
+  EXPECT_FALSE(p.lagrangian_hessian);
+  std::vector<Vector> J;
+  Vector x = d.summary.x;
+  p.constraint_jacobian(x, J);
+  for (std::size_t j = 0; j < x.size(); ++j) {
+    const double h = 1e-4 * std::max(1.0, std::abs(x[j]));
+    Vector up = x, down = x, gu, gd;
+    up[j] += h;
+    down[j] -= h;
+    p.constraints(up, gu);
+    p.constraints(down, gd);
+    for (std::size_t i = 0; i < gu.size(); ++i) {
+      const double fd = (gu[i] - gd[i]) / (2 * h);
+      EXPECT_NEAR(J[i][j], fd, 1e-6 * std::max(1.0, std::abs(fd))) << p.constraint_names[i] << ", k_e" << j + 1;
+    }
+  }
+}
+
+// Four monoarticular muscles cannot make K_ff positive definite at the study's target (the shoulder's
+// pair stiffens it negatively): the design says infeasible, and no uniform gamma exists.
+TEST(Design, FourMonoarticularMusclesCannotStiffenTheTarget) {
+  const ForceDesignResult r = force_design_analysis(preset_setup(model::ArmPreset::TwoLinkFour), ForceDesignOptions{});
+  EXPECT_EQ(r.design.summary.status, SolverStatus::Infeasible);
+  EXPECT_FALSE(std::isfinite(r.design.uniform_total_force));
+  ForceDesignOptions bad;
+  bad.targets = {Vec2(2.0, 0.0)};
+  test::ExpectInputError([&] { force_design_analysis(preset_setup(model::ArmPreset::ThreeLinkTen), bad); },
+                         {"targets[1]"});
 }
 
 }  // namespace

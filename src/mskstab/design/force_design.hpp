@@ -4,6 +4,7 @@
 // derivatives (v_d and K_ff are linear in k_e; det(K_ff - kappa I) is quadratic), against the
 // uniform k_e = gamma [1..1] of (13).
 #include <cmath>
+#include <string>
 #include <vector>
 
 #include "mskstab/design/options.hpp"
@@ -12,12 +13,13 @@
 
 namespace mskstab::design {
 
+// k_e, v_d and the eigenvalues of K_ff of any arm: m and n entries (six and two on the paper's arm).
 struct ForceDesign {
-  Vec6 k_e;
-  std::vector<Vec6> v_d;                    // per target
-  std::vector<Vec2> stiffness_eigenvalues;  // per target
-  double total_force = 0;                   // sum over targets of sum_i v_d,i [N]
-  double uniform_gamma = 0;                 // least gamma of k_e = gamma [1..1] meeting the same constraints
+  model::MuscleVector<double> k_e;
+  std::vector<model::MuscleVector<double>> v_d;                   // per target
+  std::vector<model::JointVector<double>> stiffness_eigenvalues;  // per target, ascending
+  double total_force = 0;                                         // sum over targets of sum_i v_d,i [N]
+  double uniform_gamma = 0;  // least gamma of k_e = gamma [1..1] meeting the same constraints
   double uniform_total_force = 0;
   SolverSummary summary;
   // The share of total force saved against the uniform k_e; NaN when no uniform k_e meets the constraints.
@@ -26,19 +28,30 @@ struct ForceDesign {
   }
 };
 
+// The paper's arm: K_ff - kappa I >= 0 as trace >= 0 and det >= 0, with the exact Hessian.
 Problem force_problem(const model::ArmModel& model, const std::vector<Vec2>& thetas, const ForceDesignOptions& o);
 ForceDesign design_force(const model::ArmModel& model, const std::vector<Vec2>& thetas, const ForceDesignOptions& o);
+// Any arm, k_e of m entries: the same for two joints; for n != 2, K_ff - kappa I >= 0 as every one of
+// its 2^n - 1 principal minors >= 0 (exact gradients, Ipopt's limited-memory Hessian).
+Problem force_problem(const model::PlanarArm& arm, const std::vector<model::JointVector<double>>& thetas,
+                      const ForceDesignOptions& o);
+ForceDesign design_force(const model::PlanarArm& arm, const std::vector<model::JointVector<double>>& thetas,
+                         const ForceDesignOptions& o);
 
-// The design at the configured targets (force_design.targets, or the scenario's target).
+// The design at the configured targets (force_design.targets, or the scenario's target), on the
+// setup's arm.
 struct ForceDesignResult {
   ForceDesignOptions options;
-  std::vector<Vec2> targets, thetas;  // [m], [rad]
+  std::vector<Vec2> targets;                       // [m]
+  std::vector<model::JointVector<double>> thetas;  // [rad]
+  std::string arm = "paper";                       // the arm's name
+  std::vector<std::string> muscle_names;           // of another arm (empty: the paper's six)
   ForceDesign design;
   double wall_time = 0;  // [s]
 };
 ForceDesignResult force_design_analysis(const scenario::Setup& setup, const ForceDesignOptions& o);
-// The joint angles of the design's targets; InputError naming force_design.targets[i] when one is
-// unreachable.
-std::vector<Vec2> force_design_thetas(const scenario::Setup& setup, const ForceDesignOptions& o);
+// The joint angles of the design's targets (the posture rule on another arm); InputError naming
+// force_design.targets[i] when one is unreachable.
+std::vector<model::JointVector<double>> force_design_thetas(const scenario::Setup& setup, const ForceDesignOptions& o);
 
 }  // namespace mskstab::design

@@ -140,6 +140,7 @@ nlohmann::json design_force_json(const design::ForceDesignResult& r) {
                    {"v_d", matrix(d.v_d[i])},
                    {"K_ff_eigenvalues", matrix(d.stiffness_eigenvalues[i])}});
   nlohmann::json j{{"k_e", matrix(d.k_e)},
+                   {"arm", r.arm},
                    {"targets", per},
                    {"total_force", number(d.total_force)},
                    {"uniform", {{"gamma", number(d.uniform_gamma)}, {"total_force", number(d.uniform_total_force)}}},
@@ -155,6 +156,7 @@ nlohmann::json design_force_json(const design::ForceDesignResult& r) {
                    {"wall_time", r.wall_time},
                    {"units", {{"k_e", "N"}, {"v_d", "N"}, {"total_force", "N"}, {"K_ff_eigenvalues", "N m/rad"}}},
                    {"version", version()}};
+  if (!r.muscle_names.empty()) j["muscles"] = r.muscle_names;
   return j;
 }
 
