@@ -96,7 +96,7 @@ TEST(PotentialScan, AThreeJointScanFindsStationaryPointsOnlyAndCountsItsStarts) 
       if (list == &scan.stationary)
         EXPECT_LT(g.norm(), 1e-9 * scale);
       else
-        EXPECT_LT(g[0], 1e-9 * scale);  // joint 1 is free on every face
+        EXPECT_LT(std::abs(g[0]), 1e-9 * scale);  // joint 1 is free on every face
     }
   EXPECT_TRUE(scan.hessian_pd_at_target);
   EXPECT_TRUE(scan.unique_minimum_at_target);

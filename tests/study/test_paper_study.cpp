@@ -63,6 +63,10 @@ TEST(PaperStudy, SmallStudyComposesTheAnalyses) {
     EXPECT_TRUE(a.not_run.empty()) << a.not_run;
     ASSERT_TRUE(a.potential.has_value());  // the stationary points of P at the target, on every arm
     EXPECT_EQ(a.potential->unique_minimum_at_target, a.preset != model::ArmPreset::TwoLinkFour);
+    ASSERT_TRUE(a.force.has_value()) << a.force_not_run;  // the internal force it needs
+    EXPECT_EQ(a.force->design.k_e.size(), a.muscles);
+    EXPECT_EQ(a.force->design.summary.status == design::SolverStatus::Infeasible,
+              a.preset == model::ArmPreset::TwoLinkFour);
     // Tuned on this arm, bounded by its own run's peak, re-simulated against its configured gains.
     ASSERT_TRUE(a.tuned.has_value()) << a.tune_not_run;
     EXPECT_DOUBLE_EQ(a.tuned->options.peak_max, kPeakBoundFraction * a.outcome.peak_tension);

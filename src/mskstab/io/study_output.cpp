@@ -412,7 +412,7 @@ std::string design_section(const study::PaperStudy& st, bool figures) {
   if (figures) md += "![Pareto front](design/pareto/pareto.png) ![Convergence](design/tune/convergence.png)\n\n";
   const design::ForceDesign& f = st.force_design.design;
   std::string v;
-  for (int i = 0; i < 6; ++i) v += fmt::format("{}{:.1f}", i ? ", " : "", f.v_d.at(0)[i]);
+  for (int i = 0; i < int(f.v_d.at(0).size()); ++i) v += fmt::format("{}{:.1f}", i ? ", " : "", f.v_d.at(0)[i]);
   md += fmt::format(
       "Internal-force design (Ipopt, exact derivatives): with v_d >= {} N and K_ff >= {} I N m/rad at the "
       "target, the least total internal force is {} N against {} N for k_e = gamma [1..1] "
@@ -437,6 +437,14 @@ std::string margin_text(const study::OtherArm& a) {
   return m.margin_reason.empty() ? "-" : m.margin_reason;
 }
 
+// gamma, or the tuned k_e when the variables were "force": "k_e = [180.0, 175.2, ...]".
+std::string feedforward_text(const control::Gains& g) {
+  if (!g.k_e) return fmt::format("{:.2f}", g.gamma);
+  std::string t;
+  for (int i = 0; i < int(g.k_e->size()); ++i) t += fmt::format("{}{:.1f}", i ? ", " : "", (*g.k_e)[i]);
+  return "k_e = [" + t + "]";
+}
+
 // A diagonal gain: "12.000" when both entries agree, else "12.000, 14.000".
 std::string pair_text(const Vec2& v) {
   return v[0] == v[1] ? fmt::format("{:.3f}", v[0]) : fmt::format("{:.3f}, {:.3f}", v[0], v[1]);
@@ -444,7 +452,7 @@ std::string pair_text(const Vec2& v) {
 
 // The stationary points of P (14) at the target: "1 minimum (at the target), 1 saddle".
 std::string potential_text(const study::OtherArm& a) {
-  if (!a.potential) return "-";
+  if (!a.potential) return "not scanned: " + a.potential_not_run;
   int minima = 0, saddles = 0, others = 0;
   for (const stability::ChainStationaryPoint& p : a.potential->stationary)
     (p.type == stability::StationaryType::Minimum  ? minima
@@ -497,8 +505,8 @@ std::string other_arms_section(const study::PaperStudy& st) {
   md += fmt::format(
       "\nTuned FB+FF gains on each arm: the study's [design] options (variables \"uniform\" on an arm without six "
       "muscles when they say \"force\"; the LK constraint on two-joint arms only), peak tension <= {:.0f} % of the "
-      "arm's own FB+FF run above, over the same {} s; every figure is from a re-simulation (dopri5, tolerance "
-      "1e-10).\n\n",
+      "arm's own FB+FF run above, over the same {} s; the settling times and peaks are from re-simulations (dopri5, "
+      "tolerance 1e-10), the abscissa is the tuner's certified bound at the tuned gains.\n\n",
       100 * study::kPeakBoundFraction, study::kOtherArmsHorizon);
   md +=
       "| arm | kp [N/m] | kv [N s/m] | gamma [N] | t_s(1 mm) [s]: configured, tuned | peak tension [N]: configured, "
@@ -515,11 +523,41 @@ std::string other_arms_section(const study::PaperStudy& st) {
       continue;
     }
     const control::Gains& g = t.best.gains;
-    md += fmt::format("| {} | {} | {} | {:.2f} | {}, {} | {:.1f}, {:.1f} | {} | {} ({}, {} simulations) | {} |\n",
-                      arm_name(a.preset), pair_text(g.kp), pair_text(g.kv), g.gamma, seconds(t.paper.settling_time_1mm),
-                      seconds(t.resimulated.settling_time_1mm), t.paper.peak_tension, t.resimulated.peak_tension,
-                      num(t.best.spectral_abscissa, "{:.3g}"), mskstab::to_string(t.summary.status),
-                      design::algorithm_name(t.options), t.simulations, yes_no(t.beats_paper_on_both));
+    md += fmt::format("| {} | {} | {} | {} | {}, {} | {:.1f}, {:.1f} | {} | {} ({}, {} simulations) | {} |\n",
+                      arm_name(a.preset), pair_text(g.kp), pair_text(g.kv), feedforward_text(g),
+                      seconds(t.paper.settling_time_1mm), seconds(t.resimulated.settling_time_1mm),
+                      t.paper.peak_tension, t.resimulated.peak_tension, num(t.best.spectral_abscissa, "{:.3g}"),
+                      mskstab::to_string(t.summary.status), design::algorithm_name(t.options), t.simulations,
+                      yes_no(t.beats_paper_on_both));
+  }
+  md += fmt::format(
+      "\nThe internal force each arm needs: the least sum of v_d at the target with v_d >= {} N in every muscle and "
+      "K_ff >= {} I N m/rad ([force_design], Ipopt on exact derivatives; for n != 2 every principal minor of K_ff - "
+      "kappa I >= 0), against the least uniform k_e = gamma [1..1] meeting the same bounds.\n\n",
+      st.config.force_design.v_min, st.config.force_design.kappa);
+  md +=
+      "| arm | least sum v_d [N] | uniform: gamma [N], sum v_d [N] | saved | K_ff eigenvalues [N m/rad] | status |\n"
+      "|---|---|---|---|---|---|\n";
+  for (const study::OtherArm& a : st.other_arms) {
+    if (!a.not_run.empty()) continue;
+    if (!a.force) {
+      md += fmt::format("| {} | not designed: {} | | | | |\n", arm_name(a.preset), a.force_not_run);
+      continue;
+    }
+    const design::ForceDesign& f = a.force->design;
+    const bool met = f.summary.status == design::SolverStatus::ConvergedLocally ||
+                     f.summary.status == design::SolverStatus::BudgetExhausted ||
+                     f.summary.status == design::SolverStatus::Stopped;
+    std::string ev;
+    for (int i = 0; i < int(f.stiffness_eigenvalues.at(0).size()); ++i)
+      ev += fmt::format("{}{:.3g}", i ? ", " : "", f.stiffness_eigenvalues[0][i]);
+    md += fmt::format("| {} | {} | {} | {} | {} | {} |\n", arm_name(a.preset),
+                      met ? num(f.total_force, "{:.1f}") : "none meets the bounds",
+                      std::isfinite(f.uniform_total_force)
+                          ? fmt::format("{:.1f}, {:.1f}", f.uniform_gamma, f.uniform_total_force)
+                          : "none meets the bounds",
+                      met && std::isfinite(f.uniform_total_force) ? num(100 * f.reduction(), "{:.0f} %") : "-",
+                      met ? ev : "-", mskstab::to_string(f.summary.status));
   }
   return md;
 }
@@ -550,6 +588,12 @@ nlohmann::json other_arms_json(const study::PaperStudy& st) {
                         {"boundary_minima", a.potential->boundary_minima.size()},
                         {"newton_starts", a.potential->starts}};
     }
+    if (a.force) {
+      j["force_design"] = design_force_json(*a.force);
+      j["force_design"].erase("version");
+    } else {
+      j["force_design"] = {{"not_run", a.force_not_run}};
+    }
     if (a.tuned) {
       j["tuned"] = tune_json(*a.tuned);
       j["tuned"].erase("version");
@@ -567,7 +611,7 @@ nlohmann::json other_arms_json(const study::PaperStudy& st) {
 
 // The tuned gains of each other arm (those tuned with valid gains), with the configured gains' figures.
 Csv other_arms_tuned_csv(const study::PaperStudy& st) {
-  Csv csv({"arm", "kp1 [N/m]", "kp2 [N/m]", "kv1 [N s/m]", "kv2 [N s/m]", "gamma [N]",
+  Csv csv({"arm", "kp1 [N/m]", "kp2 [N/m]", "kv1 [N s/m]", "kv2 [N s/m]", "gamma [N]", "k_e [N]",
            "configured_settling_time_1mm [s]", "settling_time_1mm [s]", "settling_time_5mm [s]",
            "configured_peak_tension [N]", "peak_tension [N]", "spectral_abscissa [1/s]", "status", "simulations"});
   const double nan = std::nan("");
@@ -576,7 +620,10 @@ Csv other_arms_tuned_csv(const study::PaperStudy& st) {
     if (!a.not_run.empty() || !a.tuned || !a.tuned->best.valid) continue;  // in report.md, with the reason
     const design::TuneResult& r = *a.tuned;
     const control::Gains& g = r.best.gains;
-    csv.row(std::vector<CsvCell>{mskstab::to_string(a.preset), g.kp[0], g.kp[1], g.kv[0], g.kv[1], g.gamma,
+    std::string k_e;  // "k1 k2 ... k6" with variables = "force" (gamma is then their mean), else empty
+    if (g.k_e)
+      for (int i = 0; i < int(g.k_e->size()); ++i) k_e += fmt::format("{}{}", i ? " " : "", (*g.k_e)[i]);
+    csv.row(std::vector<CsvCell>{mskstab::to_string(a.preset), g.kp[0], g.kp[1], g.kv[0], g.kv[1], g.gamma, k_e,
                                  t(r.paper.settling_time_1mm), t(r.resimulated.settling_time_1mm),
                                  t(r.resimulated.settling_time_5mm), r.paper.peak_tension, r.resimulated.peak_tension,
                                  r.best.spectral_abscissa, mskstab::to_string(r.summary.status),

@@ -39,7 +39,8 @@ std::vector<model::ArmPreset> other_arm_presets(const scenario::Setup& base) {
 // A configuration the paper's arm takes may not suit another arm (its target out of reach, v_d <= 0
 // there): that arm is then "not run", with the reason, and the study goes on.
 OtherArm other_arm(const scenario::Setup& base, model::ArmPreset preset, const stability::AnalysisOptions& analysis,
-                   const design::TuningOptions& design, const StopToken& stop) {
+                   const design::TuningOptions& design, const design::ForceDesignOptions& force,
+                   const StopToken& stop) {
   const scenario::Setup setup = other_arm_setup(base, preset);
   OtherArm a;
   a.preset = preset;
@@ -58,7 +59,11 @@ OtherArm other_arm(const scenario::Setup& base, model::ArmPreset preset, const s
       a.k_ff_null_space_min = model::null_space_eigenvalues(model::jacobian(sc.arm.chain, f), K)[0];
     }
     a.roots = stability::roots_analysis(setup, analysis, stop);
-    a.potential = stability::scan_potential(sc.arm, sc.controller.theta_d, sc.controller.v_d, analysis.potential, stop);
+    try {  // a grid the paper's arm takes may be too many starts in n dimensions: that column alone is "-"
+      a.potential = within("analysis", [&] {
+        return stability::scan_potential(sc.arm, sc.controller.theta_d, sc.controller.v_d, analysis.potential, stop);
+      });
+    } catch (const InputError& e) { a.potential_not_run = e.what(); }
     // The coarse grid of starts: each reachable one (the posture rule finds it) simulated.
     const int k = kOtherArmsStartsPerSide;
     for (int i = -k; i <= k; ++i)
@@ -72,6 +77,9 @@ OtherArm other_arm(const scenario::Setup& base, model::ArmPreset preset, const s
         ++a.starts;
         if (sim.run(from, stop).status == simulation::Status::Settled) ++a.starts_settled;
       }
+    try {
+      a.force = within("force_design", [&] { return design::force_design_analysis(setup, force); });
+    } catch (const InputError& e) { a.force_not_run = e.what(); }
     // Tuned gains on this arm: sooner settling with less tension than its configured gains.
     try {
       a.tuned = design::tune(setup, other_arm_tuning_options(design, a.joints, a.muscles, a.outcome.peak_tension),
@@ -212,7 +220,7 @@ PaperStudy run_paper_study(const Config& base, const StudyOptions& options) {
 
   // Other arms: what the number of muscles, the biarticular pairs and a via point change.
   for (model::ArmPreset p : other_arm_presets(base.setup)) {
-    st.other_arms.push_back(other_arm(base.setup, p, base.analysis, base.design, stop));
+    st.other_arms.push_back(other_arm(base.setup, p, base.analysis, base.design, base.force_design, stop));
     const OtherArm& a = st.other_arms.back();
     report(fmt::format(
         "other arms: {} done{}", mskstab::to_string(p),

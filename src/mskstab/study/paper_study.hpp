@@ -47,10 +47,14 @@ struct OtherArm {
   std::optional<stability::RootsAnalysis> roots;           // certified roots and delay margins (n x n)
   int starts = 0, starts_settled = 0;                      // of the coarse grid: reachable starts, and those settled
   std::optional<stability::ChainPotentialScan> potential;  // stationary points of P at the target (14)
+  std::string potential_not_run;                           // why not (too many Newton starts in n dimensions)
   // FB+FF gains tuned on this arm (other_arm_tuning_options), against its configured gains re-simulated the
   // same way (tuned->paper); empty with tune_not_run saying why (a design scenario out of its reach, ...).
   std::optional<design::TuneResult> tuned;
   std::string tune_not_run;
+  // The internal force this arm needs ([force_design]: v_d >= v_min, K_ff >= kappa I at the targets).
+  std::optional<design::ForceDesignResult> force;
+  std::string force_not_run;
   std::string not_run;  // why the arm was not run (its InputError: the study's target out of its reach, ...)
 };
 
