@@ -322,11 +322,10 @@ nlohmann::json point_json(const Point& p) {
           {"hessian_eigenvalues", matrix(p.hessian_eigenvalues)}};
 }
 
-}  // namespace
-
-nlohmann::json potential_json(const PotentialAnalysis& a) {
-  nlohmann::json j;
-  j["arrangement"] = mskstab::to_string(a.arrangement);
+// What the paper arm's and any arm's potential analyses share: the target, the forces, the verdicts
+// and the points.
+template <class Analysis>
+void scan_json(const Analysis& a, nlohmann::json& j) {
   j["theta_d"] = matrix(a.theta_d);
   j["x_d"] = matrix(a.x_d);
   j["k_e"] = matrix(a.k_e);
@@ -338,6 +337,14 @@ nlohmann::json potential_json(const PotentialAnalysis& a) {
   for (const auto& p : a.scan.stationary) j["stationary_points"].push_back(point_json(p));
   j["boundary_minima"] = nlohmann::json::array();
   for (const auto& p : a.scan.boundary_minima) j["boundary_minima"].push_back(point_json(p));
+}
+
+}  // namespace
+
+nlohmann::json potential_json(const PotentialAnalysis& a) {
+  nlohmann::json j;
+  j["arrangement"] = mskstab::to_string(a.arrangement);
+  scan_json(a, j);
   j["box"] = {{"theta1", {-M_PI, M_PI}}, {"theta2", {a.theta2_box[0], a.theta2_box[1]}}};
   j["units"] = {{"theta", "rad"}, {"x", "m"}, {"P", "J"}, {"hessian_eigenvalues", "N m/rad"}};
   return j;
@@ -361,17 +368,7 @@ nlohmann::json chain_potential_json(const ChainPotentialAnalysis& a) {
   nlohmann::json j;
   j["arm"] = a.arm;
   j["muscles"] = a.muscle_names;
-  j["theta_d"] = matrix(a.theta_d);
-  j["x_d"] = matrix(a.x_d);
-  j["k_e"] = matrix(a.k_e);
-  j["v_d"] = matrix(a.v_d);
-  j["v_d_positive"] = a.scan.v_d_positive;
-  j["hessian_positive_definite_at_target"] = a.scan.hessian_pd_at_target;
-  j["unique_minimum_at_target"] = a.scan.unique_minimum_at_target;
-  j["stationary_points"] = nlohmann::json::array();
-  for (const auto& p : a.scan.stationary) j["stationary_points"].push_back(point_json(p));
-  j["boundary_minima"] = nlohmann::json::array();
-  for (const auto& p : a.scan.boundary_minima) j["boundary_minima"].push_back(point_json(p));
+  scan_json(a, j);
   nlohmann::json box = {{"theta1", {-M_PI, M_PI}}};
   for (int i = 1; i < int(a.theta_d.size()); ++i)
     box[fmt::format("theta{}", i + 1)] = {a.scan.lower[i], a.scan.upper[i]};
