@@ -1114,7 +1114,7 @@ margin and the optional gain map. Returns a mskstab.BasinAnalysis.
           "summary", [](const TuneResult& r) { return to_python(io::tune_json(r.r)); },
           "best.json as a dict (best gains, settling_time_1mm [s], peak_tension [N], ..., the paper's gains).")
       .def_property_readonly(
-          "variables", [](const TuneResult& r) { return design::variable_names(r.r.options); },
+          "variables", [](const TuneResult& r) { return design::variable_names(r.r.options, r.r.muscles); },
           "Names of the tuned variables (columns of history_x).")
       .def_property_readonly(
           "history_objective",
@@ -1129,7 +1129,7 @@ margin and the optional gain map. Returns a mskstab.BasinAnalysis.
       .def_property_readonly(
           "history_x",
           [](const TuneResult& r) {
-            const auto n = static_cast<py::ssize_t>(design::variable_names(r.r.options).size());
+            const auto n = static_cast<py::ssize_t>(design::variable_names(r.r.options, r.r.muscles).size());
             return rows(r.r.summary.history, n,
                         [](const auto& e, py::ssize_t k) { return e.x[static_cast<std::size_t>(k)]; });
           },

@@ -135,7 +135,7 @@ TEST(Controller, NonPositiveInternalForceIsRejected) {
   ControllerOptions o;
   Vec6 k = Vec6::Zero();
   k[0] = 200;
-  o.fbff.k_e = k;
+  o.fbff.k_e = std::vector<double>(k.data(), k.data() + 6);
   const Vec6 v = model::internal_force(
       model::muscle_jacobian(kModel.muscles, model::inverse_kinematics(kModel.arm, kTarget, model::Branch::Up)), k);
   ASSERT_LE(v.minCoeff(), 0.0);  // the premise of the test

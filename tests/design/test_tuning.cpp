@@ -201,11 +201,26 @@ TEST(Design, TuningAnotherArmGivesGainsNoWorseThanTheConfiguredOnes) {
   EXPECT_LT(*r.resimulated.settling_time_1mm, *r.paper.settling_time_1mm);
 }
 
-TEST(Design, WhatNeedsSixMusclesOrTwoJointsIsRefusedOnOtherArms) {
+// Variables "force" tune one entry of k_e per muscle; (26)-(27) need two joints.
+TEST(Design, ForceVariablesTuneTheArmsMusclesAndTheLkConstraintNeedsTwoJoints) {
   TuningOptions o = small_budget();
   o.variables = Variables::Force;
-  test::ExpectInputError([&] { Tuner(other_arm(model::ArmPreset::TwoLinkFour), o, kRoots); },
-                         {"variables = \"force\"", "\"two-link-4\" has 4 muscles"});
+  Tuner four(other_arm(model::ArmPreset::TwoLinkFour), o, kRoots);
+  const Problem p = four.problem();
+  EXPECT_EQ(p.names, (std::vector<std::string>{"kp", "kv", "k_e1", "k_e2", "k_e3", "k_e4"}));
+  EXPECT_EQ(p.start, (Vector{12, 2.5, 200, 200, 200, 200}));  // the configured gamma in every muscle
+  const DesignPoint d = four.evaluate(p.start);
+  ASSERT_TRUE(d.valid) << d.reason;
+  ASSERT_TRUE(d.gains.k_e.has_value());
+  EXPECT_EQ(d.gains.k_e->size(), 4u);
+  // The same point through gamma: the same run.
+  EXPECT_EQ(d.peak_tension, Tuner(other_arm(model::ArmPreset::TwoLinkFour), small_budget(), kRoots)
+                                .evaluate({12, 2.5, 200})
+                                .peak_tension);
+  scenario::Setup six_entries = other_arm(model::ArmPreset::TwoLinkFour);
+  six_entries.controller.fbff.k_e = std::vector<double>(6, 200.0);
+  test::ExpectInputError([&] { tune(six_entries, small_budget(), kRoots); },
+                         {"fbff.k_e has 6 entries", "\"two-link-4\" has 4 muscles"});
   o = small_budget();
   o.lk_at_target = true;
   test::ExpectInputError([&] { Tuner(other_arm(model::ArmPreset::ThreeLinkTen), o, kRoots); },

@@ -119,7 +119,7 @@ TEST(Config, CoreErrorsNameTheFieldAndTheConfigurationAddsThePath) {
 
 TEST(Config, DocumentedTomlReadsBackToTheSameConfiguration) {
   Config c = paper_config();
-  c.setup.controller.fbff.k_e = Vec6::Constant(150);
+  c.setup.controller.fbff.k_e = std::vector<double>(6, 150.0);
   c.setup.controller.tension_max = 400;
   c.setup.muscles.arrangement = scenario::Arrangement::Custom;
   const auto att = model::default_attachments(c.setup.arm);

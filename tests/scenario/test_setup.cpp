@@ -72,10 +72,33 @@ TEST(Setup, BadInputIsNamedByItsConfigurationKey) {
   test::ExpectInputError(
       [] {
         scenario::Setup s = paper_setup();
-        s.controller.fbff.k_e = Vec6(200, 0, 0, 0, 0, 0);
+        s.controller.fbff.k_e = std::vector<double>{200, 0, 0, 0, 0, 0};
         build_scenario(s);
       },
       {"v_d["});
+}
+
+// Issue 27: k_e has one entry per muscle of the setup's arm: ten on the three-link arm, where it gives
+// v_d = (I - W+ W) k_e (8), (12); six on the paper's.
+TEST(Setup, KeHasOneEntryPerMuscleOfTheArm) {
+  scenario::Setup s = paper_setup();
+  s.arm_preset = model::ArmPreset::ThreeLinkTen;
+  std::vector<double> k(10);
+  for (int i = 0; i < 10; ++i) k[i] = 150 + 10 * i;
+  s.controller.fbff.k_e = k;
+  const simulation::ChainScenario sc = build_chain_scenario(s);
+  model::MuscleVector<double> q;
+  model::MuscleJacobianMatrix<double> W;
+  model::muscle_lengths(sc.arm.muscles, model::frames(sc.arm.chain, sc.controller.theta_d), q, W);
+  const model::MuscleVector<double> v = model::internal_force(W, model::MuscleVector<double>(
+                                                                     Eigen::Map<const Eigen::VectorXd>(k.data(), 10)));
+  EXPECT_TRUE(test::MatricesNear(sc.controller.v_d, v, 1e-12));
+  s.controller.fbff.k_e = std::vector<double>(6, 200.0);
+  test::ExpectInputError([&] { build_chain_scenario(s); },
+                         {"controller.fbff.k_e has 6 entries", "\"three-link-10\" has 10 muscles"});
+  scenario::Setup paper = paper_setup();
+  paper.controller.ff.k_e = std::vector<double>(10, 200.0);
+  test::ExpectInputError([&] { paper.validate(); }, {"controller.ff.k_e has 10 entries", "six muscles"});
 }
 
 TEST(Setup, CustomArrangementFromTheDefaultAttachmentsIsTheDefault) {

@@ -81,7 +81,7 @@ TEST(Analyses, LkMapAndPotentialRefuseWhatSimulateRefuses) {
   test::ExpectInputError([] { lk_map_analysis(test::setup_of({test::controller(ControllerKind::Ff)}), coarse()); },
                          {"controller.kind = ff"});
   scenario::Setup zero = test::setup_of({});
-  zero.controller.fbff.k_e = Vec6::Zero();
+  zero.controller.fbff.k_e = std::vector<double>(6, 0.0);
   test::ExpectInputError([&] { potential_analysis(zero, coarse()); }, {"controller.fbff.k_e", "v_d"});
 }
 

@@ -83,14 +83,14 @@ TEST(PaperStudy, OtherArmsAreTunedWithTheStudysOptionsLessWhatTheArmCannotTake) 
   o.variables = design::Variables::Force;
   o.lk_at_target = true;
   o.decay_margin = 0.7;
-  const design::TuningOptions six = other_arm_tuning_options(o, 2, 6, 200);
-  EXPECT_EQ(six.variables, design::Variables::Force);
-  EXPECT_TRUE(six.lk_at_target);
-  EXPECT_DOUBLE_EQ(six.peak_max, 196);
-  const design::TuningOptions ten = other_arm_tuning_options(o, 3, 10, 200);
-  EXPECT_EQ(ten.variables, design::Variables::Uniform);
-  EXPECT_FALSE(ten.lk_at_target);
-  EXPECT_EQ(ten.decay_margin, 0.7);
+  const design::TuningOptions two = other_arm_tuning_options(o, 2, 200);
+  EXPECT_EQ(two.variables, design::Variables::Force);
+  EXPECT_TRUE(two.lk_at_target);
+  EXPECT_DOUBLE_EQ(two.peak_max, 196);
+  const design::TuningOptions three = other_arm_tuning_options(o, 3, 200);
+  EXPECT_EQ(three.variables, design::Variables::Force);  // k_e of its ten entries
+  EXPECT_FALSE(three.lk_at_target);
+  EXPECT_EQ(three.decay_margin, 0.7);
 }
 
 TEST(PaperStudy, InvalidInputIsRejectedBeforeAnyWork) {

@@ -62,11 +62,10 @@ model::MuscleVector<double> chain_feedforward_vector(const model::PlanarArm& arm
   const int m = arm.muscle_count();
   if (!has_feedforward(kind)) return model::MuscleVector<double>::Zero(m);
   if (!g.k_e) return model::MuscleVector<double>::Constant(m, g.gamma);  // (13)
-  require_field(m == 6, mskstab::to_string(kind) + ".k_e",
-                " has 6 entries and the arm \"{}\" has {} muscles; give gamma instead (a k_e of any length is not "
-                "configurable yet).",
-                arm.name, m);
-  return *g.k_e;
+  require_field(int(g.k_e->size()) == m, mskstab::to_string(kind) + ".k_e",
+                " has {} entries and the arm \"{}\" has {} muscles; give one entry per muscle, or gamma.",
+                g.k_e->size(), arm.name, m);
+  return Eigen::Map<const Eigen::VectorXd>(g.k_e->data(), m);
 }
 
 void require_full_rank(const model::PlanarArm& arm, const model::MuscleJacobianMatrix<double>& W,

@@ -14,7 +14,7 @@
 
 namespace mskstab::design {
 
-enum class Variables { Uniform, Diagonal, Force };  // (kp, kv, gamma) | (kp1, kp2, kv1, kv2, gamma) | (kp, kv, k_e[6])
+enum class Variables { Uniform, Diagonal, Force };  // (kp, kv, gamma) | (kp1, kp2, kv1, kv2, gamma) | (kp, kv, k_e[m])
 enum class Criterion { Settling, Peak, Weighted };
 enum class Aggregate { Worst, Mean };  // of the criterion and constraints over the design scenarios
 enum class Solver { Nlopt, Ipopt };
@@ -64,9 +64,11 @@ struct TuningOptions {
 
   template <class A>
   void describe(A& a) {
-    a.choice(
-        "variables", variables,
-        {"", {}, "\"uniform\" (kp, kv, gamma), \"diagonal\" (kp1, kp2, kv1, kv2, gamma), \"force\" (kp, kv, k_e[6])"});
+    a.choice("variables", variables,
+             {"",
+              {},
+              "\"uniform\" (kp, kv, gamma), \"diagonal\" (kp1, kp2, kv1, kv2, gamma), \"force\" (kp, kv, k_e: one "
+              "entry per muscle)"});
     a.range("kp_range", kp_range, {"N/m", open_closed(0, control::kMaxKp), "bounds of kp"});
     a.range("kv_range", kv_range, {"N s/m", open_closed(0, control::kMaxKv), "bounds of kv"});
     a.range("gamma_range", gamma_range, {"N", open_closed(0, control::kMaxForce), "bounds of gamma"});

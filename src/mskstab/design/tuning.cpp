@@ -27,14 +27,17 @@ void TuningOptions::validate() const {
 
 void ForceDesignOptions::validate() const { validate_fields(*this); }
 
-std::vector<std::string> variable_names(const TuningOptions& o) {
+std::vector<std::string> variable_names(const TuningOptions& o, int muscles) {
   switch (o.variables) {
     case Variables::Uniform:
       return {"kp", "kv", "gamma"};
     case Variables::Diagonal:
       return {"kp1", "kp2", "kv1", "kv2", "gamma"};
-    case Variables::Force:
-      return {"kp", "kv", "k_e1", "k_e2", "k_e3", "k_e4", "k_e5", "k_e6"};
+    case Variables::Force: {
+      std::vector<std::string> names{"kp", "kv"};
+      for (int i = 0; i < muscles; ++i) names.push_back(fmt::format("k_e{}", i + 1));
+      return names;
+    }
   }
   return {};
 }
@@ -52,13 +55,11 @@ control::Gains decode(const TuningOptions& o, const Vector& x) {
       g.kv = Vec2(x[2], x[3]);
       g.gamma = x[4];
       break;
-    case Variables::Force: {
+    case Variables::Force: {  // k_e: one entry per muscle, the rest of x
       g.kp = Vec2::Constant(x[0]);
       g.kv = Vec2::Constant(x[1]);
-      Vec6 k;
-      for (int i = 0; i < 6; ++i) k[i] = x[2 + i];
-      g.k_e = k;
-      g.gamma = k.mean();
+      g.k_e = std::vector<double>(x.begin() + 2, x.end());
+      g.gamma = Eigen::Map<const Eigen::VectorXd>(g.k_e->data(), Eigen::Index(g.k_e->size())).mean();
       break;
     }
   }
@@ -95,7 +96,7 @@ std::string tuning_progress(std::size_t simulations, double seconds) {
   return fmt::format("{} simulation{}, {:.1f} s", simulations, simulations == 1 ? "" : "s", seconds);
 }
 
-Vector paper_start(const TuningOptions& o, const control::Gains& g) {
+Vector paper_start(const TuningOptions& o, const control::Gains& g, int muscles) {
   Vector x;
   switch (o.variables) {
     case Variables::Uniform:
@@ -104,10 +105,10 @@ Vector paper_start(const TuningOptions& o, const control::Gains& g) {
     case Variables::Diagonal:
       x = {g.kp[0], g.kp[1], g.kv[0], g.kv[1], g.gamma};
       break;
-    case Variables::Force: {
+    case Variables::Force: {  // the configured k_e, or gamma in every muscle
       x = {g.kp[0], g.kv[0]};
-      const Vec6 k = g.feedforward_vector();
-      for (int i = 0; i < 6; ++i) x.push_back(k[i]);
+      const std::vector<double> k = g.k_e ? *g.k_e : std::vector<double>(std::size_t(muscles), g.gamma);
+      x.insert(x.end(), k.begin(), k.end());
       break;
     }
   }
@@ -203,11 +204,8 @@ Tuner::Tuner(const scenario::Setup& base, TuningOptions options, stability::Root
   roots_.validate();
   if (scenario::uses_planar_arm(base)) {
     ChainArm& a = plant_->arm.emplace<ChainArm>(ChainArm{scenario::build_planar_arm(base), {}});
-    const int m = a.arm.muscle_count(), n = a.arm.joints();
-    require_field(o_.variables != Variables::Force || m == 6, "variables",
-                  " = \"force\" tunes six entries of k_e; the arm \"{}\" has {} muscles (use \"uniform\" or "
-                  "\"diagonal\").",
-                  a.arm.name, m);
+    const int n = a.arm.joints();
+    muscles_ = a.arm.muscle_count();
     require_field(!o_.lk_at_target || n == 2, "lk_at_target",
                   " = true; (26) and (27) are derived in task space with J invertible, and the arm \"{}\" has {} "
                   "joints.",
@@ -342,7 +340,7 @@ DesignPoint Tuner::evaluate(const Vector& x) {
 
 Problem Tuner::problem() {
   Problem p;
-  p.names = variable_names(o_);
+  p.names = variable_names(o_, muscles_);
   const bool smooth = o_.solver == Solver::Ipopt;
   switch (o_.variables) {
     case Variables::Uniform:
@@ -356,13 +354,13 @@ Problem Tuner::problem() {
     case Variables::Force:
       p.lower = {o_.kp_range.min, o_.kv_range.min};
       p.upper = {o_.kp_range.max, o_.kv_range.max};
-      for (int i = 0; i < 6; ++i) {
+      for (int i = 0; i < muscles_; ++i) {
         p.lower.push_back(o_.k_e_range.min);
         p.upper.push_back(o_.k_e_range.max);
       }
       break;
   }
-  p.start = paper_start(o_, base_.controller.fbff);
+  p.start = paper_start(o_, base_.controller.fbff, muscles_);
   for (std::size_t i = 0; i < p.start.size(); ++i) p.start[i] = std::clamp(p.start[i], p.lower[i], p.upper[i]);
   const double tf = base_.scenario.t_final;
   // Criterion: the simulated one for NLopt, a smooth stand-in for Ipopt (ITSE for settling,
@@ -438,6 +436,7 @@ TuneResult tune(const scenario::Setup& setup, const TuningOptions& o, const stab
   if (progress) tuner.progress = [&](std::size_t n) { progress(n, elapsed()); };
   TuneResult r;
   r.options = o;
+  r.muscles = tuner.muscles();
   r.summary = tuner.solve();
   r.wall_time = elapsed();
   r.best = tuner.evaluate(r.summary.x);

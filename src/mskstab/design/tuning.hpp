@@ -15,9 +15,10 @@
 
 namespace mskstab::design {
 
-// The gains a decision vector stands for.
+// The gains a decision vector stands for (variables "force": k_e of x.size() - 2 entries).
 control::Gains decode(const TuningOptions& o, const Vector& x);
-std::vector<std::string> variable_names(const TuningOptions& o);
+// The names of the variables on an arm of `muscles` muscles (k_e1..k_em with variables "force").
+std::vector<std::string> variable_names(const TuningOptions& o, int muscles = 6);
 
 // What one decision vector does, aggregated over the scenarios.
 struct DesignPoint {
@@ -49,8 +50,8 @@ class Tuner {
   // `base` gives the arm, the scenario and the solver's options; the tuner varies the FB+FF gains
   // and simulates with o.method and o.step. `roots` are the options of the stability constraint.
   // `stop` is polled between evaluations and inside each (Cancelled).
-  // Any arm the setup names (scenario::uses_planar_arm): variables "force" takes six-muscle arms,
-  // lk_at_target two-joint ones (InputError naming the key otherwise).
+  // Any arm the setup names (scenario::uses_planar_arm): variables "force" tunes its m entries of
+  // k_e; lk_at_target takes two-joint arms only (InputError naming the key otherwise).
   Tuner(const scenario::Setup& base, TuningOptions options, stability::RootOptions roots, StopToken stop = {});
   ~Tuner();
   Tuner(Tuner&&) noexcept;
@@ -60,6 +61,7 @@ class Tuner {
   SolverSummary solve();                  // problem() with the configured back end
   const TuningOptions& options() const { return o_; }
   std::size_t simulations() const { return simulations_; }
+  int muscles() const { return muscles_; }  // of the arm (the entries of k_e with variables "force")
   // Called about once a second during evaluate(), with the number of simulations so far.
   std::function<void(std::size_t)> progress;
 
@@ -80,6 +82,7 @@ class Tuner {
   std::vector<ResolvedScenario> scenarios_;
   std::vector<std::pair<Vector, DesignPoint>> cache_;
   std::size_t simulations_ = 0;
+  int muscles_ = 6;
   double last_report_ = 0;
 };
 
@@ -89,7 +92,7 @@ std::string algorithm_name(const TuningOptions& o);
 std::string tuning_progress(std::size_t simulations, double seconds);
 
 // The start vector for the configured FB+FF gains (clamped into the bounds by problem()).
-Vector paper_start(const TuningOptions& o, const control::Gains& fbff);
+Vector paper_start(const TuningOptions& o, const control::Gains& fbff, int muscles = 6);
 
 // FB+FF gains on the setup's scenario in the adaptive mode (dopri5, tolerance 1e-10): what the
 // tuning results report.
@@ -97,6 +100,7 @@ simulation::Outcome resimulate(const scenario::Setup& base, const control::Gains
 
 struct TuneResult {
   TuningOptions options;
+  int muscles = 6;  // of the arm tuned (the k_e entries of variables "force")
   SolverSummary summary;
   DesignPoint best;                 // the best point, in the tuner's own simulator
   simulation::Outcome resimulated;  // the best gains re-simulated (resimulate); default when invalid

@@ -17,7 +17,7 @@ nlohmann::json gains_json(const control::Gains& g, design::Variables v) {
   if (v == design::Variables::Uniform) return {{"kp", g.kp[0]}, {"kv", g.kv[0]}, {"gamma", g.gamma}};
   nlohmann::json j{{"Kp", matrix(g.kp)}, {"Kv", matrix(g.kv)}};
   if (g.k_e)
-    j["k_e"] = matrix(*g.k_e);
+    j["k_e"] = *g.k_e;
   else
     j["gamma"] = g.gamma;
   return j;
@@ -79,7 +79,7 @@ nlohmann::json write_tune(const std::filesystem::path& dir, const design::TuneRe
   j["config"] = to_json(record);
   write_json(dir / "best.json", j);
   std::vector<std::string> header{"evaluation", "objective [1]", "max_violation [1]"};
-  for (const auto& n : design::variable_names(r.options)) header.push_back(n);
+  for (const auto& n : design::variable_names(r.options, r.muscles)) header.push_back(n);
   Csv h(header);
   const auto& hist = r.summary.history;
   for (std::size_t k = 0; k < hist.size(); ++k) {

@@ -503,8 +503,8 @@ std::string other_arms_section(const study::PaperStudy& st) {
       "target's side of straight), from Newton's method on a grid of starts over the box and its faces "
       "(docs/arms.md).\n";
   md += fmt::format(
-      "\nTuned FB+FF gains on each arm: the study's [design] options (variables \"uniform\" on an arm without six "
-      "muscles when they say \"force\"; the LK constraint on two-joint arms only), peak tension <= {:.0f} % of the "
+      "\nTuned FB+FF gains on each arm: the study's [design] options (the LK constraint on two-joint arms only; "
+      "variables \"force\" tune the arm's m entries of k_e), peak tension <= {:.0f} % of the "
       "arm's own FB+FF run above, over the same {} s; the settling times and peaks are from re-simulations (dopri5, "
       "tolerance 1e-10), the abscissa is the tuner's certified bound at the tuned gains.\n\n",
       100 * study::kPeakBoundFraction, study::kOtherArmsHorizon);

@@ -71,6 +71,14 @@ void Setup::validate() const {
     require(!scenario.posture || uses_planar_arm(*this),
             "Invalid scenario: scenario.posture is the reference posture of an arm other than the paper's (arm.preset, "
             "arm.mjcf, [[arm.links]]); the paper's arm takes scenario.branch.");
+    if (!uses_planar_arm(*this))  // another arm checks k_e against its muscles (control::chain_feedforward_vector)
+      for (control::ControllerKind kind : {control::ControllerKind::FbFf, control::ControllerKind::Ff}) {
+        const auto& k_e = controller.gains_of(kind).k_e;
+        require(!k_e || k_e->size() == 6,
+                "Invalid controller: controller.{}.k_e has {} entries; the paper's arm has six muscles (one entry per "
+                "muscle).",
+                mskstab::to_string(kind), k_e ? k_e->size() : 0);
+      }
     require_bounded_run(*this);
   });
 }

@@ -22,7 +22,7 @@ scenario::Setup other_arm_setup(const scenario::Setup& base, model::ArmPreset pr
   setup.imported_arm.reset();
   setup.scenario.t_final = kOtherArmsHorizon;
   setup.scenario.posture.reset();     // each arm's own
-  setup.controller.fbff.k_e.reset();  // six entries: k_e = gamma [1..1] on every arm
+  setup.controller.fbff.k_e.reset();  // the paper's six entries: k_e = gamma [1..1] on every arm
   return setup;
 }
 
@@ -82,7 +82,7 @@ OtherArm other_arm(const scenario::Setup& base, model::ArmPreset preset, const s
     } catch (const InputError& e) { a.force_not_run = e.what(); }
     // Tuned gains on this arm: sooner settling with less tension than its configured gains.
     try {
-      a.tuned = design::tune(setup, other_arm_tuning_options(design, a.joints, a.muscles, a.outcome.peak_tension),
+      a.tuned = design::tune(setup, other_arm_tuning_options(design, a.joints, a.outcome.peak_tension),
                              analysis.roots, {}, stop);
     } catch (const InputError& e) { a.tune_not_run = e.what(); }
   } catch (const InputError& e) { a.not_run = e.what(); }
@@ -91,11 +91,9 @@ OtherArm other_arm(const scenario::Setup& base, model::ArmPreset preset, const s
 
 }  // namespace
 
-design::TuningOptions other_arm_tuning_options(const design::TuningOptions& base, int joints, int muscles,
-                                               double peak) {
+design::TuningOptions other_arm_tuning_options(const design::TuningOptions& base, int joints, double peak) {
   design::TuningOptions o = base;
   o.peak_max = kPeakBoundFraction * peak;
-  if (o.variables == design::Variables::Force && muscles != 6) o.variables = design::Variables::Uniform;
   if (joints != 2) o.lk_at_target = false;
   return o;
 }

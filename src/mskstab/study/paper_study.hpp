@@ -59,9 +59,9 @@ struct OtherArm {
 };
 
 // The study's design options for one other arm: its peak bound kPeakBoundFraction of the arm's own
-// FB+FF peak tension `peak`; "force" variables become "uniform" where the arm has m != 6 muscles
-// and the LK constraint is dropped where it has n != 2 joints (neither applies there).
-design::TuningOptions other_arm_tuning_options(const design::TuningOptions& base, int joints, int muscles, double peak);
+// FB+FF peak tension `peak`; the LK constraint is dropped where it has n != 2 joints (it does not
+// apply there).
+design::TuningOptions other_arm_tuning_options(const design::TuningOptions& base, int joints, double peak);
 
 struct PaperStudy {
   Config config;
