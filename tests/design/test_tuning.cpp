@@ -214,9 +214,9 @@ TEST(Design, ForceVariablesTuneTheArmsMusclesAndTheLkConstraintNeedsTwoJoints) {
   ASSERT_TRUE(d.gains.k_e.has_value());
   EXPECT_EQ(d.gains.k_e->size(), 4u);
   // The same point through gamma: the same run.
-  EXPECT_EQ(d.peak_tension, Tuner(other_arm(model::ArmPreset::TwoLinkFour), small_budget(), kRoots)
-                                .evaluate({12, 2.5, 200})
-                                .peak_tension);
+  EXPECT_EQ(
+      d.peak_tension,
+      Tuner(other_arm(model::ArmPreset::TwoLinkFour), small_budget(), kRoots).evaluate({12, 2.5, 200}).peak_tension);
   scenario::Setup six_entries = other_arm(model::ArmPreset::TwoLinkFour);
   six_entries.controller.fbff.k_e = std::vector<double>(6, 200.0);
   test::ExpectInputError([&] { tune(six_entries, small_budget(), kRoots); },

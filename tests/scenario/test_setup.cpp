@@ -90,8 +90,8 @@ TEST(Setup, KeHasOneEntryPerMuscleOfTheArm) {
   model::MuscleVector<double> q;
   model::MuscleJacobianMatrix<double> W;
   model::muscle_lengths(sc.arm.muscles, model::frames(sc.arm.chain, sc.controller.theta_d), q, W);
-  const model::MuscleVector<double> v = model::internal_force(W, model::MuscleVector<double>(
-                                                                     Eigen::Map<const Eigen::VectorXd>(k.data(), 10)));
+  const model::MuscleVector<double> v =
+      model::internal_force(W, model::MuscleVector<double>(Eigen::Map<const Eigen::VectorXd>(k.data(), 10)));
   EXPECT_TRUE(test::MatricesNear(sc.controller.v_d, v, 1e-12));
   s.controller.fbff.k_e = std::vector<double>(6, 200.0);
   test::ExpectInputError([&] { build_chain_scenario(s); },

@@ -29,16 +29,15 @@ inline constexpr double kMaxForce = 1e5;  // |gamma|, |k_e,i| and internal-force
 
 // One controller's gains. Kp and Kv are diagonal (16); k_e, when given, replaces gamma [1..1] (13).
 struct Gains {
-  Vec2 kp = Vec2::Zero();   // diagonal of Kp [N/m], > 0 where feedback is used
-  Vec2 kv = Vec2::Zero();   // diagonal of Kv [N s/m], > 0 where feedback is used
-  double gamma = 0.0;       // feedforward gain (13) [N], > 0 where feedforward is used
+  Vec2 kp = Vec2::Zero();                  // diagonal of Kp [N/m], > 0 where feedback is used
+  Vec2 kv = Vec2::Zero();                  // diagonal of Kv [N s/m], > 0 where feedback is used
+  double gamma = 0.0;                      // feedforward gain (13) [N], > 0 where feedforward is used
   std::optional<std::vector<double>> k_e;  // any vector of (12), one entry per muscle [N]; overrides gamma
 
   // k_e on the paper's six muscles: gamma [1..1] (13), or k_e (six entries: Setup::validate checks it).
   Vec6 feedforward_vector() const {
     if (!k_e) return model::uniform_k_e(gamma);
-    require(k_e->size() == 6, "Invalid controller: k_e has {} entries; the paper's arm has six muscles.",
-            k_e->size());
+    require(k_e->size() == 6, "Invalid controller: k_e has {} entries; the paper's arm has six muscles.", k_e->size());
     return Eigen::Map<const Vec6>(k_e->data());
   }
   // The fields the controller `kind` uses: Kp, Kv with feedback; gamma, k_e with feedforward.
@@ -57,9 +56,10 @@ struct Gains {
       a.number("gamma", gamma,
                {"N", k_e ? closed(-kMaxForce, kMaxForce) : open_closed(0, kMaxForce),
                 "feedforward gain of k_e = gamma [1..1] (13)"});
-      a.optional_numbers("k_e", k_e,
-                         Doc("N", closed(-kMaxForce, kMaxForce), "any vector of (12), one entry per muscle; replaces gamma")
-                             .with_example("[200, 200, 200, 200, 200, 200]"));
+      a.optional_numbers(
+          "k_e", k_e,
+          Doc("N", closed(-kMaxForce, kMaxForce), "any vector of (12), one entry per muscle; replaces gamma")
+              .with_example("[200, 200, 200, 200, 200, 200]"));
     }
   }
 };

@@ -62,6 +62,7 @@ std::vector<ChainTarget> force_targets(const model::PlanarArm& arm,
     ChainTarget t;
     const model::MusclePathsKinematics<double> k =
         model::muscle_paths_kinematics(arm.muscles, model::frames(arm.chain, th));
+    control::require_full_rank(arm, k.W, th);  // W+ needs W of full row rank (7)
     const Eigen::MatrixXd W = k.W;
     t.N_ = Eigen::MatrixXd::Identity(m, m) - W.transpose() * (W * W.transpose()).ldlt().solve(W);  // I - W+ W (7), (8)
     fill_stiffness_basis(t, k.q_hessian, m, n);
@@ -203,7 +204,8 @@ Problem force_problem_over(std::vector<T> targets, int m, int n, const ForceDesi
   };
   if (two)
     p.lagrangian_hessian = [T_, m](const Vector&, double, const Vector& lambda, Vector& H) {
-      H.assign(std::size_t(m * m), 0.0);  // objective and v, trace constraints are linear; -det is quadratic
+      H.assign(static_cast<std::size_t>(m) * static_cast<std::size_t>(m),
+               0.0);  // objective and v, trace constraints are linear; -det is quadratic
       for (std::size_t t = 0; t < T_->size(); ++t) {
         const double l = lambda[t * std::size_t(m + 2) + std::size_t(m) + 1];
         for (int a = 0; a < m; ++a)

@@ -59,7 +59,10 @@ control::Gains decode(const TuningOptions& o, const Vector& x) {
       g.kp = Vec2::Constant(x[0]);
       g.kv = Vec2::Constant(x[1]);
       g.k_e = std::vector<double>(x.begin() + 2, x.end());
-      g.gamma = Eigen::Map<const Eigen::VectorXd>(g.k_e->data(), Eigen::Index(g.k_e->size())).mean();
+      // Their mean; six entries summed as the fixed-size vector always was (Eigen's order of sums).
+      g.gamma = g.k_e->size() == 6
+                    ? Eigen::Map<const Vec6>(g.k_e->data()).mean()
+                    : Eigen::Map<const Eigen::VectorXd>(g.k_e->data(), Eigen::Index(g.k_e->size())).mean();
       break;
     }
   }
@@ -107,6 +110,9 @@ Vector paper_start(const TuningOptions& o, const control::Gains& g, int muscles)
       break;
     case Variables::Force: {  // the configured k_e, or gamma in every muscle
       x = {g.kp[0], g.kv[0]};
+      require_field(!g.k_e || int(g.k_e->size()) == muscles, "controller.fbff.k_e",
+                    " has {} entries and the arm has {} muscles; variables = \"force\" starts from it.",
+                    g.k_e ? g.k_e->size() : 0, muscles);
       const std::vector<double> k = g.k_e ? *g.k_e : std::vector<double>(std::size_t(muscles), g.gamma);
       x.insert(x.end(), k.begin(), k.end());
       break;

@@ -620,7 +620,7 @@ Csv other_arms_tuned_csv(const study::PaperStudy& st) {
     if (!a.not_run.empty() || !a.tuned || !a.tuned->best.valid) continue;  // in report.md, with the reason
     const design::TuneResult& r = *a.tuned;
     const control::Gains& g = r.best.gains;
-    std::string k_e;  // "k1 k2 ... k6" with variables = "force" (gamma is then their mean), else empty
+    std::string k_e;  // "k1 k2 ... km" with variables = "force" (gamma is then their mean), else empty
     if (g.k_e)
       for (int i = 0; i < int(g.k_e->size()); ++i) k_e += fmt::format("{}{}", i ? " " : "", (*g.k_e)[i]);
     csv.row(std::vector<CsvCell>{mskstab::to_string(a.preset), g.kp[0], g.kp[1], g.kv[0], g.kv[1], g.gamma, k_e,

@@ -82,8 +82,8 @@ OtherArm other_arm(const scenario::Setup& base, model::ArmPreset preset, const s
     } catch (const InputError& e) { a.force_not_run = e.what(); }
     // Tuned gains on this arm: sooner settling with less tension than its configured gains.
     try {
-      a.tuned = design::tune(setup, other_arm_tuning_options(design, a.joints, a.outcome.peak_tension),
-                             analysis.roots, {}, stop);
+      a.tuned = design::tune(setup, other_arm_tuning_options(design, a.joints, a.outcome.peak_tension), analysis.roots,
+                             {}, stop);
     } catch (const InputError& e) { a.tune_not_run = e.what(); }
   } catch (const InputError& e) { a.not_run = e.what(); }
   return a;
