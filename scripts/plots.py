@@ -233,7 +233,8 @@ def charts(d):
             keys = list(t.keys())
             xs, ys = np.array(t[keys[0]]), np.array(t[keys[1]])
             ux, uy, sa = grid_image(xs, ys, np.array(t["spectral_abscissa"]))
-            _, _, lk = grid_image(xs, ys, np.array(t["lk_target"]))
+            # No LK columns on an arm of n != 2 joints ((26)-(27) are derived for two).
+            lk = grid_image(xs, ys, np.array(t["lk_target"]))[2] if "lk_target" in t else None
             fig, ax = plt.subplots(figsize=(6.4, 5))
             lim = np.nanmax(np.abs(np.clip(sa, -10, 10)))
             m = ax.pcolormesh(ux, uy, np.clip(sa, -lim, lim), shading="nearest", cmap="RdBu_r", vmin=-lim, vmax=lim)
@@ -245,16 +246,17 @@ def charts(d):
                 if undecided.any():  # the certified search could not decide: grey
                     ax.pcolormesh(ux, uy, np.where(undecided, 1.0, np.nan), shading="nearest", cmap="Greys", vmin=0, vmax=2)
                     ax.plot([], [], "s", color="0.5", label="undecided (certificate incomplete)")
-            if np.nanmax(lk) > 0 and np.nanmin(lk) < 1:
+            if lk is not None and np.nanmax(lk) > 0 and np.nanmin(lk) < 1:
                 ax.contour(ux, uy, lk, levels=[0.5], colors="g", linestyles="--", linewidths=1.4)
             ax.plot([], [], "k-", label="exact boundary")
-            ax.plot([], [], "g--", label="LK (26)-(27) boundary at target")
+            if lk is not None:
+                ax.plot([], [], "g--", label="LK (26)-(27) boundary at target")
             cg = info["configured_gains"]
             if chart == "gains":
-                ax.plot(cg["kp"], cg["kv"], "y*", ms=13, mec="k", label="Table IV gains")
+                ax.plot(cg["kp"], cg["kv"], "y*", ms=13, mec="k", label="configured gains")
                 title = f"{label}: T = {info['delay']:g} s"
             else:
-                ax.plot(info["delay"], cg["kp"], "y*", ms=13, mec="k", label="Table IV")
+                ax.plot(info["delay"], cg["kp"], "y*", ms=13, mec="k", label="configured gains")
                 title = f"{label}: kv = {info['kv_of_delay_chart']:g} N s/m"
             ax.set_xlabel(xl)
             ax.set_ylabel(yl)

@@ -426,8 +426,10 @@ py::dict chart_dict(const stability::Chart& c, const char* x, const char* y) {
   std::transform(c.verdict.begin(), c.verdict.end(), stable.begin(), verdict_value);
   auto d = py::dict(py::arg(x) = array1(c.xs), py::arg(y) = array1(c.ys),
                     "spectral_abscissa"_a = grid<double>(c.spectral_abscissa, nx, ny),
-                    "stable"_a = grid<double>(stable, nx, ny), "lk_target"_a = grid<bool>(c.lk_target, nx, ny),
+                    "stable"_a = grid<double>(stable, nx, ny),
                     "collocation_points"_a = grid<int>(c.collocation_points, nx, ny));
+  // No LK columns on an arm of n != 2 joints ((26)-(27) are derived for two).
+  if (!c.lk_target.empty()) d["lk_target"] = grid<bool>(c.lk_target, nx, ny);
   if (!c.lk_workspace.empty()) d["lk_workspace"] = grid<bool>(c.lk_workspace, nx, ny);  // gain charts only
   return d;
 }
@@ -902,7 +904,7 @@ Gains: kp (nkp,) [N/m], kv (nkv,) [N s/m], lk_target, lk_workspace (nkv, nkp) bo
   const char* chart_doc = R"(
 Each chart is a dict: 'gains' over kp (nx,) [N/m] x kv (ny,) [N s/m] at the configured delay, 'delays'
 over T (nx,) [s] x kp (ny,) [N/m] at the configured kv; arrays of shape (ny, nx): spectral_abscissa
-[1/s] (nan where undecided), stable (1, 0, nan = undecided), lk_target and (gains only) lk_workspace
+[1/s] (nan where undecided), stable (1, 0, nan = undecided), lk_target and (gains only) lk_workspace (two-joint arms only)
 (bool), collocation_points. 'clamp_active_at_target' (bool) and 'linearisation_describes' (str): with the
 clamp active at the target (FB: every tension zero there) the charts are of the unclamped arm.)";
   py::class_<ChartResult>(m, "ChartAnalysis",
@@ -1249,7 +1251,7 @@ settled), peak_tension [N], feasible (bool).)")
   py::class_<ForceDesignResult>(m, "ForceDesignResult", "An internal-force design (mskstab design-force).")
       .def_property_readonly(
           "k_e", [](const ForceDesignResult& r) { return to_python(io::matrix(r.r.design.k_e)); },
-          "Designed internal-force gains, shape (6,) [N].")
+          "Designed internal-force gains, one per muscle of the arm, shape (m,) [N].")
       .def_property_readonly(
           "summary", [](const ForceDesignResult& r) { return to_python(io::design_force_json(r.r)); },
           "design_force.json as a dict (k_e [N], per-target v_d [N] and K_ff eigenvalues [N m/rad], total_force [N], "

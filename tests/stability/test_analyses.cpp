@@ -1,6 +1,8 @@
 #include "mskstab/stability/analyses.hpp"
 
 #include "helpers.hpp"
+#include "mskstab/stability/linearization.hpp"
+#include "mskstab/stability/lk_conditions.hpp"
 #include "setups.hpp"
 
 namespace mskstab::stability {
@@ -112,6 +114,39 @@ TEST(Analyses, ChartsCoverBothControllersFbWithoutFeedforward) {
   EXPECT_EQ(a.fbff.gains.spectral_abscissa.size(), 25u);
   EXPECT_EQ(a.fbff.undecided, 0u);
   EXPECT_GE(a.fbff.fraction_stable, a.fb.fraction_stable);  // the feedforward stiffness does not hurt
+}
+
+// Issue 27: the charts of any arm are its certified roots cell by cell: n x n for three joints (no
+// LK columns there), the closed forms and the LK boundary for two.
+TEST(Analyses, AnotherArmsChartsAreItsCertifiedRootsCellByCell) {
+  for (model::ArmPreset preset : {model::ArmPreset::TwoLinkEight, model::ArmPreset::ThreeLinkTen}) {
+    scenario::Setup s = scenario::paper_setup();
+    s.arm_preset = preset;
+    AnalysisOptions o = coarse();
+    o.chart_points = 3;
+    const ChartAnalysis a = chart_analysis(s, o, {.threads = 2});
+    const simulation::ChainScenario sc = scenario::build_chain_scenario(s);
+    const LinearDelaySystemX lin = linearize(sc.arm, sc.controller);
+    const model::PointJacobian<double> J =
+        model::jacobian(sc.arm.chain, model::frames(sc.arm.chain, sc.controller.theta_d));
+    const bool two = sc.arm.joints() == 2;
+    EXPECT_EQ(a.fbff.lk, two);
+    ASSERT_EQ(a.fbff.gains.spectral_abscissa.size(), 9u);
+    EXPECT_EQ(a.fbff.gains.lk_target.size(), two ? 9u : 0u);
+    EXPECT_EQ(a.fbff.gains.lk_workspace.size(), two ? 9u : 0u);
+    for (std::size_t k = 0; k < 9; ++k) {
+      const Vec2 kp = Vec2::Constant(a.fbff.gains.xs[k % 3]), kv = Vec2::Constant(a.fbff.gains.ys[k / 3]);
+      LinearDelaySystemX y = with_gains(lin, J, kp, kv);
+      const Roots r = two ? characteristic_roots(to_fixed(y), o.roots) : characteristic_roots(y, o.roots);
+      ASSERT_TRUE(r.complete);
+      EXPECT_EQ(a.fbff.gains.spectral_abscissa[k], r.spectral_abscissa) << mskstab::to_string(preset) << " cell " << k;
+      EXPECT_EQ(a.fbff.gains.verdict[k], r.verdict);
+      if (two) {
+        const Vec2 theta_d(sc.controller.theta_d[0], sc.controller.theta_d[1]);
+        EXPECT_EQ(bool(a.fbff.gains.lk_target[k]), lk_admissible(lk_point(sc.arm, theta_d), {kp, kv}, 0.3));
+      }
+    }
+  }
 }
 
 TEST(Analyses, PotentialAtThePaperTargetAndItsMap) {

@@ -273,6 +273,13 @@ nlohmann::json chart_summary(const ChartAnalysis& a) {
         {"clamp_active_at_target", c->clamp_active_at_target},
         {"linearisation_describes", c->linearisation_describes},
         {"configured_gains", {{"kp", c->configured_gains[0]}, {"kv", c->configured_gains[1]}}}};
+  for (const ControllerCharts* c : {&a.fbff, &a.fb})
+    if (!c->lk) {  // n != 2 joints: no (26)-(27), so no LK figures at all
+      auto& j = s[mskstab::to_string(c->kind)];
+      j["fraction_lk_at_target"] = nullptr;
+      j["lk_points_not_exactly_stable"] = nullptr;
+      j["lk"] = "not derived for n != 2 joints (docs/arms.md)";
+    }
   // What `mskstab chart` prints: which charts are of the unclamped arm.
   std::string message;
   for (const ControllerCharts* c : {&a.fbff, &a.fb})
@@ -292,19 +299,26 @@ nlohmann::json write_chart(const fs::path& dir, const ChartAnalysis& a, const Fi
   ensure_directory(dir);
   for (const ControllerCharts* c : {&a.fbff, &a.fb}) {
     const std::string kind = mskstab::to_string(c->kind);
-    const Chart& gc = c->gains;
-    Csv g({"kp [N/m]", "kv [N s/m]", "spectral_abscissa [1/s]", "stable [1]", "lk_target [1]", "lk_workspace [1]",
-           "collocation_points [1]"});
-    for (std::size_t k = 0; k < gc.spectral_abscissa.size(); ++k)
-      g.row({gc.xs[k % gc.xs.size()], gc.ys[k / gc.xs.size()], gc.spectral_abscissa[k], verdict_value(gc.verdict[k]),
-             double(gc.lk_target[k]), double(gc.lk_workspace[k]), double(gc.collocation_points[k])});
-    g.write(dir / fmt::format("chart_gains_{}.csv", kind));
-    const Chart& dc = c->delays;
-    Csv d({"T [s]", "kp [N/m]", "spectral_abscissa [1/s]", "stable [1]", "lk_target [1]", "collocation_points [1]"});
-    for (std::size_t k = 0; k < dc.spectral_abscissa.size(); ++k)
-      d.row({dc.xs[k % dc.xs.size()], dc.ys[k / dc.xs.size()], dc.spectral_abscissa[k], verdict_value(dc.verdict[k]),
-             double(dc.lk_target[k]), double(dc.collocation_points[k])});
-    d.write(dir / fmt::format("chart_delay_{}.csv", kind));
+    // Each chart's columns: the LK ones only where (26)-(27) are derived (two joints).
+    auto write = [&](const Chart& ch, std::vector<std::string> axes, bool workspace, const std::string& file) {
+      std::vector<std::string> header = std::move(axes);
+      for (const char* h : {"spectral_abscissa [1/s]", "stable [1]"}) header.push_back(h);
+      if (c->lk) header.push_back("lk_target [1]");
+      if (c->lk && workspace) header.push_back("lk_workspace [1]");
+      header.push_back("collocation_points [1]");
+      Csv csv(header);
+      for (std::size_t k = 0; k < ch.spectral_abscissa.size(); ++k) {
+        std::vector<double> row{ch.xs[k % ch.xs.size()], ch.ys[k / ch.xs.size()], ch.spectral_abscissa[k],
+                                verdict_value(ch.verdict[k])};
+        if (c->lk) row.push_back(double(ch.lk_target[k]));
+        if (c->lk && workspace) row.push_back(double(ch.lk_workspace[k]));
+        row.push_back(double(ch.collocation_points[k]));
+        csv.row(row);
+      }
+      csv.write(dir / file);
+    };
+    write(c->gains, {"kp [N/m]", "kv [N s/m]"}, true, fmt::format("chart_gains_{}.csv", kind));
+    write(c->delays, {"T [s]", "kp [N/m]"}, false, fmt::format("chart_delay_{}.csv", kind));
   }
   nlohmann::json s = chart_summary(a);
   finish(dir, "charts", s, figures);
@@ -396,7 +410,7 @@ nlohmann::json write_chain_potential(const fs::path& dir, const ChainPotentialAn
     for (const ChainStationaryPoint& p : *list) {
       // Cells built in place: GCC 12 warns of a moved-from variant otherwise (a false positive).
       std::vector<CsvCell> row;
-      row.reserve(std::size_t(2 * n + 5));
+      row.reserve(2 * static_cast<std::size_t>(n) + 5);
       row.emplace_back(std::in_place_type<std::string>, list == &a.scan.stationary ? "interior" : "face");
       for (int i = 0; i < n; ++i) row.emplace_back(std::in_place_type<double>, p.theta[i]);
       row.emplace_back(std::in_place_type<double>, p.x[0]);

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <type_traits>
 
 #include <fmt/format.h>
 
@@ -148,9 +149,89 @@ RootsAnalysis roots_analysis(const scenario::Setup& setup, const AnalysisOptions
   return a;
 }
 
+namespace {
+
+// One controller's charts, from its linearisation at the target `lin` (fixed 2 x 2 or n x n), the
+// Jacobian J there and, for two joints, the LK ingredients (target null: no LK columns).
+template <class System, class Jacobian, class C>
+void fill_charts(ControllerCharts& c, const scenario::Setup& setup, const C& controller, const System& lin,
+                 const Jacobian& J, const LkPoint* target, const std::optional<LkPoint>& worst,
+                 const AnalysisOptions& o, const sweep::SweepOptions& s) {
+  const std::string name = mskstab::to_string(controller.kind);
+  c.kind = controller.kind;
+  c.delay = lin.T;
+  c.kv_of_delay_chart = controller.kv[0];
+  c.gamma = control::has_feedforward(c.kind) ? setup.controller.gains_of(c.kind).gamma : 0.0;
+  c.configured_gains = Vec2(controller.kp[0], controller.kv[0]);
+  c.clamp_active_at_target = control::clamp_active_at_target(controller);
+  c.linearisation_describes = control::linearisation_describes(controller);
+  c.lk = target != nullptr;
+  const auto gains = sweep::labelled(s, fmt::format("chart {} (kp, kv)", name));
+  const auto delays = sweep::labelled(s, fmt::format("chart {} (T, kp)", name));
+  if constexpr (std::is_same_v<System, LinearDelaySystem>) {
+    c.gains =
+        gain_chart(lin, J, *target, worst ? std::vector<LkPoint>{*worst} : std::vector<LkPoint>{}, o, lin.T, gains);
+    c.delays = delay_chart(lin, J, *target, c.kv_of_delay_chart, o, delays);
+  } else {
+    c.gains = gain_chart(lin, J, o, lin.T, gains);
+    c.delays = delay_chart(lin, J, c.kv_of_delay_chart, o, delays);
+  }
+  std::size_t stable = 0, lk = 0;
+  for (std::size_t i = 0; i < c.gains.verdict.size(); ++i) {
+    stable += c.gains.verdict[i] == Verdict::Stable;
+    if (!c.lk) continue;
+    lk += c.gains.lk_target[i];
+    c.lk_not_stable += c.gains.lk_target[i] && c.gains.verdict[i] != Verdict::Stable;
+  }
+  for (const Chart* ch : {&c.gains, &c.delays}) {
+    c.undecided += std::count(ch->verdict.begin(), ch->verdict.end(), Verdict::Undecided);
+    for (int n : ch->collocation_points) c.max_collocation_points = std::max(c.max_collocation_points, n);
+  }
+  c.fraction_stable = fraction(stable, c.gains.verdict.size());
+  c.fraction_lk_at_target = fraction(lk, c.gains.verdict.size());
+}
+
+// Another arm's charts: two joints as the paper's (the closed forms, the LK boundary over the
+// annulus the posture rule reaches); n joints n x n, without the LK columns.
+ChartAnalysis chain_chart_analysis(const scenario::Setup& setup, const AnalysisOptions& o,
+                                   const sweep::SweepOptions& s) {
+  using control::ControllerKind;
+  const auto variant = [&](ControllerKind kind) { return scenario::Setup(setup).set_controller(kind); };
+  const simulation::ChainScenario scenarios[2] = {scenario::build_chain_scenario(variant(ControllerKind::FbFf)),
+                                                  scenario::build_chain_scenario(variant(ControllerKind::Fb))};
+  const model::PlanarArm& arm = scenarios[0].arm;
+  const bool two = arm.joints() == 2;
+  std::optional<LkPoint> worst;
+  if (two) {
+    require_grid(two_joint_reach(arm), o.grid_spacing, "grid_spacing", kLkMapBytesPerCell);
+    auto posture = [&](const Vec2& x) { return scenario::planar_posture(setup, arm, x, "analysis.grid_spacing"); };
+    worst = worst_lk_point(arm, workspace_grid(arm, o.grid_spacing, o.singular_band, posture), setup.controller.delay);
+  }
+  ChartAnalysis a;
+  a.options = o;
+  a.x0 = setup.scenario.x0;
+  for (int k = 0; k < 2; ++k) {
+    const simulation::ChainScenario& sc = scenarios[k];
+    ControllerCharts& c = k == 0 ? a.fbff : a.fb;
+    const LinearDelaySystemX lin = linearize(sc.arm, sc.controller);
+    const model::PointJacobian<double> J =
+        model::jacobian(sc.arm.chain, model::frames(sc.arm.chain, sc.controller.theta_d));
+    if (two) {
+      const Vec2 theta_d(sc.controller.theta_d[0], sc.controller.theta_d[1]);
+      const LkPoint target = lk_point(sc.arm, theta_d);
+      fill_charts(c, setup, sc.controller, to_fixed(lin), Mat2(J), &target, worst, o, s);
+    } else {
+      fill_charts(c, setup, sc.controller, lin, J, nullptr, std::nullopt, o, s);
+    }
+  }
+  return a;
+}
+
+}  // namespace
+
 ChartAnalysis chart_analysis(const scenario::Setup& setup, const AnalysisOptions& o, const sweep::SweepOptions& s) {
   o.validate();
-  scenario::require_paper_arm(setup);
+  if (scenario::uses_planar_arm(setup)) return chain_chart_analysis(setup, o, s);
   require_grid(setup.arm, o.grid_spacing, "grid_spacing", kLkMapBytesPerCell);
   using control::ControllerKind;
   const auto variant = [&](ControllerKind kind) { return scenario::Setup(setup).set_controller(kind); };
@@ -165,34 +246,9 @@ ChartAnalysis chart_analysis(const scenario::Setup& setup, const AnalysisOptions
   a.x0 = setup.scenario.x0;
   for (int k = 0; k < 2; ++k) {
     const simulation::Scenario& sc = scenarios[k];
-    ControllerCharts& c = k == 0 ? a.fbff : a.fb;
-    const std::string name = mskstab::to_string(sc.controller.kind);
-    const LinearDelaySystem lin = linearize(sc.model, sc.controller);
-    const Mat2 J = model::jacobian(sc.model.arm, sc.controller.theta_d);
     const LkPoint target = lk_point(sc.model, sc.controller.theta_d);
-    c.kind = sc.controller.kind;
-    c.delay = lin.T;
-    c.kv_of_delay_chart = sc.controller.kv[0];
-    c.gamma = control::has_feedforward(c.kind) ? setup.controller.gains_of(c.kind).gamma : 0.0;
-    c.configured_gains = Vec2(sc.controller.kp[0], sc.controller.kv[0]);
-    c.clamp_active_at_target = control::clamp_active_at_target(sc.controller);
-    c.linearisation_describes = control::linearisation_describes(sc.controller);
-    c.gains = gain_chart(lin, J, target, worst ? std::vector<LkPoint>{*worst} : std::vector<LkPoint>{}, o, lin.T,
-                         sweep::labelled(s, fmt::format("chart {} (kp, kv)", name)));
-    c.delays =
-        delay_chart(lin, J, target, c.kv_of_delay_chart, o, sweep::labelled(s, fmt::format("chart {} (T, kp)", name)));
-    std::size_t stable = 0, lk = 0;
-    for (std::size_t i = 0; i < c.gains.verdict.size(); ++i) {
-      stable += c.gains.verdict[i] == Verdict::Stable;
-      lk += c.gains.lk_target[i];
-      c.lk_not_stable += c.gains.lk_target[i] && c.gains.verdict[i] != Verdict::Stable;
-    }
-    for (const Chart* ch : {&c.gains, &c.delays}) {
-      c.undecided += std::count(ch->verdict.begin(), ch->verdict.end(), Verdict::Undecided);
-      for (int n : ch->collocation_points) c.max_collocation_points = std::max(c.max_collocation_points, n);
-    }
-    c.fraction_stable = fraction(stable, c.gains.verdict.size());
-    c.fraction_lk_at_target = fraction(lk, c.gains.verdict.size());
+    fill_charts(k == 0 ? a.fbff : a.fb, setup, sc.controller, linearize(sc.model, sc.controller),
+                model::jacobian(sc.model.arm, sc.controller.theta_d), &target, worst, o, s);
   }
   return a;
 }

@@ -81,6 +81,8 @@ struct ControllerCharts {
   // At the target of both charts: the clamp active there makes them charts of the unclamped arm.
   bool clamp_active_at_target = false;
   std::string linearisation_describes = "arm";
+  // The LK columns are there (two joints); false on an arm of n != 2 joints, whose charts have none.
+  bool lk = true;
 };
 struct ChartAnalysis {
   ControllerCharts fbff, fb;  // FB+FF with its configured gamma; FB (K_ff = 0)

@@ -75,4 +75,12 @@ LinearDelaySystem with_gains(const LinearDelaySystem& base, const Mat2& J, const
   return s;
 }
 
+LinearDelaySystemX with_gains(const LinearDelaySystemX& base, const model::PointJacobian<double>& J, const Vec2& kp,
+                              const Vec2& kv) {
+  LinearDelaySystemX s = base;  // delayed_rank kept: J^T K J has rank 2 at most
+  s.Bv = J.transpose() * kv.asDiagonal() * J;
+  s.Bp = J.transpose() * kp.asDiagonal() * J;
+  return s;
+}
+
 }  // namespace mskstab::stability

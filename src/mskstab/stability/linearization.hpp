@@ -61,5 +61,8 @@ LinearDelaySystemX linearize(const model::PlanarArm& arm, const control::ChainCo
 
 // The same system with other diagonal gains (the map from gains to Bv, Bp is linear).
 LinearDelaySystem with_gains(const LinearDelaySystem& base, const Mat2& J, const Vec2& kp, const Vec2& kv);
+// ... for n joints, J the 2 x n Jacobian of the end point at the target.
+LinearDelaySystemX with_gains(const LinearDelaySystemX& base, const model::PointJacobian<double>& J, const Vec2& kp,
+                              const Vec2& kv);
 
 }  // namespace mskstab::stability

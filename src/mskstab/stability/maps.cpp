@@ -194,9 +194,10 @@ struct CellPoint {
 
 // Spectral abscissa and the LK conditions at the target (and, when `workspace` is not null, over
 // the workspace) on the grid xs x ys; `cell` maps a grid point to its gains and delay.
-template <class Cell>
-Chart chart_over(std::vector<double> xs, std::vector<double> ys, const LinearDelaySystem& base, const Mat2& J,
-                 const LkPoint& target, const std::vector<LkPoint>* workspace, const AnalysisOptions& o,
+// `target` null: no LK columns (an arm of n != 2 joints, where (26)-(27) are not derived).
+template <class System, class Jacobian, class Cell>
+Chart chart_over(std::vector<double> xs, std::vector<double> ys, const System& base, const Jacobian& J,
+                 const LkPoint* target, const std::vector<LkPoint>* workspace, const AnalysisOptions& o,
                  const sweep::SweepOptions& s, Cell cell) {
   Chart c;
   c.xs = std::move(xs);
@@ -214,13 +215,14 @@ Chart chart_over(std::vector<double> xs, std::vector<double> ys, const LinearDel
       n,
       [&](std::size_t k, unsigned) {
         const CellPoint p = cell(c.xs[k % nx], c.ys[k / nx]);
-        LinearDelaySystem y = with_gains(base, J, p.kp, p.kv);
+        System y = with_gains(base, J, p.kp, p.kv);
         y.T = p.T;
         const Roots r = characteristic_roots(y, roots);
         Answers ans{r.complete ? r.spectral_abscissa : std::nan(""), r.verdict, r.collocation_points_used, false,
                     false};
+        if (!target) return ans;
         const LkGains g{p.kp, p.kv};
-        ans.lk_target = lk_admissible(target, g, p.T);
+        ans.lk_target = lk_admissible(*target, g, p.T);
         if (workspace) {
           bool all = !workspace->empty();
           for (const LkPoint& q : *workspace)
@@ -237,30 +239,52 @@ Chart chart_over(std::vector<double> xs, std::vector<double> ys, const LinearDel
     c.spectral_abscissa.push_back(x.spectral_abscissa);
     c.verdict.push_back(x.verdict);
     c.collocation_points.push_back(x.collocation_points);
-    c.lk_target.push_back(x.lk_target);
-    if (workspace) c.lk_workspace.push_back(x.lk_workspace);
+    if (target) c.lk_target.push_back(x.lk_target);
+    if (target && workspace) c.lk_workspace.push_back(x.lk_workspace);
   }
   return c;
+}
+
+// The two charts' grids and cells, for any system and Jacobian.
+template <class System, class Jacobian>
+Chart gain_chart_of(const System& base, const Jacobian& J, const LkPoint* target, const std::vector<LkPoint>* ws,
+                    const AnalysisOptions& o, double T, const sweep::SweepOptions& s) {
+  return chart_over(linspace(o.kp_range.min, o.kp_range.max, o.chart_points),
+                    linspace(o.kv_range.min, o.kv_range.max, o.chart_points), base, J, target, ws, o, s,
+                    [T](double kp, double kv) {
+                      return CellPoint{Vec2::Constant(kp), Vec2::Constant(kv), T};
+                    });
+}
+template <class System, class Jacobian>
+Chart delay_chart_of(const System& base, const Jacobian& J, const LkPoint* target, double kv, const AnalysisOptions& o,
+                     const sweep::SweepOptions& s) {
+  return chart_over(linspace(o.delay_range.min, o.delay_range.max, o.chart_points),
+                    linspace(o.kp_range.min, o.kp_range.max, o.chart_points), base, J, target, nullptr, o, s,
+                    [kv](double T, double kp) {
+                      return CellPoint{Vec2::Constant(kp), Vec2::Constant(kv), T};
+                    });
 }
 
 }  // namespace
 
 Chart gain_chart(const LinearDelaySystem& base, const Mat2& J, const LkPoint& target, const std::vector<LkPoint>& ws,
                  const AnalysisOptions& o, double T, const sweep::SweepOptions& s) {
-  return chart_over(linspace(o.kp_range.min, o.kp_range.max, o.chart_points),
-                    linspace(o.kv_range.min, o.kv_range.max, o.chart_points), base, J, target, &ws, o, s,
-                    [T](double kp, double kv) {
-                      return CellPoint{Vec2::Constant(kp), Vec2::Constant(kv), T};
-                    });
+  return gain_chart_of(base, J, &target, &ws, o, T, s);
 }
 
 Chart delay_chart(const LinearDelaySystem& base, const Mat2& J, const LkPoint& target, double kv,
                   const AnalysisOptions& o, const sweep::SweepOptions& s) {
-  return chart_over(linspace(o.delay_range.min, o.delay_range.max, o.chart_points),
-                    linspace(o.kp_range.min, o.kp_range.max, o.chart_points), base, J, target, nullptr, o, s,
-                    [kv](double T, double kp) {
-                      return CellPoint{Vec2::Constant(kp), Vec2::Constant(kv), T};
-                    });
+  return delay_chart_of(base, J, &target, kv, o, s);
+}
+
+Chart gain_chart(const LinearDelaySystemX& base, const model::PointJacobian<double>& J, const AnalysisOptions& o,
+                 double T, const sweep::SweepOptions& s) {
+  return gain_chart_of(base, J, nullptr, nullptr, o, T, s);
+}
+
+Chart delay_chart(const LinearDelaySystemX& base, const model::PointJacobian<double>& J, double kv,
+                  const AnalysisOptions& o, const sweep::SweepOptions& s) {
+  return delay_chart_of(base, J, nullptr, kv, o, s);
 }
 
 }  // namespace mskstab::stability

@@ -135,5 +135,11 @@ Chart gain_chart(const LinearDelaySystem& base, const Mat2& J, const LkPoint& ta
 // Spectral abscissa over (T, kp) at fixed kv.
 Chart delay_chart(const LinearDelaySystem& base, const Mat2& J, const LkPoint& target, double kv,
                   const AnalysisOptions& o, const sweep::SweepOptions& sweep = {});
+// The same two charts for n joints (J the 2 x n Jacobian at the target), without the LK columns
+// (lk_target and lk_workspace empty): (26)-(27) are derived for two joints only.
+Chart gain_chart(const LinearDelaySystemX& base, const model::PointJacobian<double>& J, const AnalysisOptions& o,
+                 double T, const sweep::SweepOptions& sweep = {});
+Chart delay_chart(const LinearDelaySystemX& base, const model::PointJacobian<double>& J, double kv,
+                  const AnalysisOptions& o, const sweep::SweepOptions& sweep = {});
 
 }  // namespace mskstab::stability
