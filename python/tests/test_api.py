@@ -96,3 +96,18 @@ def test_design_calls():
     t = mskstab.tune(overrides=["design.nlopt.max_evaluations=12", "design.nlopt.local_evaluations=0"])
     assert t.history_x.shape == (len(t.history_objective), len(t.variables))
     assert set(t.summary["gains"]) == {"kp", "kv", "gamma"}
+
+
+def test_analyses_of_another_arm():
+    """Issue 27: roots, chart and design_force take any arm (here three joints, ten muscles)."""
+    arm = ['arm.preset="three-link-10"']
+    c = mskstab.chart(overrides=arm + ["analysis.chart_points=3"])
+    g = c.fbff["gains"]
+    assert g["spectral_abscissa"].shape == (3, 3)
+    assert "lk_target" not in g and "lk_workspace" not in g  # (26)-(27) are derived for two joints
+    assert c.summary["fbff"]["lk"].startswith("not derived")
+    f = mskstab.design_force(overrides=arm)
+    assert f.k_e.shape == (10,) and f.summary["status"] == "converged_locally"
+    assert min(f.summary["targets"][0]["v_d"]) >= 10 - 1e-6
+    r = mskstab.roots(overrides=arm)
+    assert r.complete
