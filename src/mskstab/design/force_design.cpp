@@ -124,6 +124,22 @@ struct Minors {
   }
 };
 
+// The least gamma of the uniform k_e = gamma [1..1] (13) meeting the design's bounds at every target:
+// v = gamma N 1 >= v_min and gamma lmin(K(1)) >= kappa; infinity where no gamma does.
+template <class T>
+double least_uniform_gamma(const std::vector<T>& targets, int m, const ForceDesignOptions& o) {
+  using MuscleVec = typename T::MuscleVec;
+  double gamma = 0;
+  for (const auto& t : targets) {
+    const MuscleVec v1 = t.N_ * MuscleVec::Ones(m);
+    const double lmin =
+        Eigen::SelfAdjointEigenSolver<typename T::JointMat>(stiffness(t, MuscleVec::Ones(m))).eigenvalues()[0];
+    gamma =
+        std::max({gamma, v1.minCoeff() > 0 ? o.v_min / v1.minCoeff() : INFINITY, lmin > 0 ? o.kappa / lmin : INFINITY});
+  }
+  return gamma;
+}
+
 // The force problem over any targets: minimise sum_t 1^T N_t k subject to N_t k >= v_min and K_ff,t -
 // kappa I >= 0, the latter as trace >= 0 and det >= 0 for two joints (with the exact Hessian), and
 // as every principal minor >= 0 otherwise (exact gradients; Ipopt's limited-memory Hessian).
@@ -212,13 +228,7 @@ Problem force_problem_over(std::vector<T> targets, int m, int n, const ForceDesi
           for (int b = 0; b < m; ++b) H[a * m + b] += -l * det2((*T_)[t].G[a], (*T_)[t].G[b]);
       }
     };
-  // Least uniform gamma: v = gamma N 1 >= v_min and gamma lmin(K(1)) >= kappa.
-  double gamma = 0;
-  for (const auto& t : *T_) {
-    const MuscleVec v1 = t.N_ * MuscleVec::Ones(m);
-    const double lmin = Eigen::SelfAdjointEigenSolver<JointMat>(stiffness(t, MuscleVec::Ones(m))).eigenvalues()[0];
-    gamma = std::max({gamma, v1.minCoeff() > 0 ? vmin / v1.minCoeff() : 1e300, lmin > 0 ? kappa / lmin : 1e300});
-  }
+  const double gamma = least_uniform_gamma(*T_, m, o);
   if (gamma < 1e300) p.start.assign(std::size_t(m), 1.2 * gamma);
   return p;
 }
@@ -245,20 +255,17 @@ ForceDesign design_force_over(const std::vector<T>& targets, int m, int n, const
   }
   const MuscleVec k_e = to_vector<T>(d.summary.x);
   d.k_e = k_e;
-  double gamma = 0, uniform_sum = 0;
+  double uniform_sum = 0;
   for (const auto& t : targets) {
     const MuscleVec v = t.N_ * k_e;
     d.v_d.push_back(v);
     d.total_force += v.sum();
     d.stiffness_eigenvalues.push_back(Eigen::SelfAdjointEigenSolver<JointMat>(stiffness(t, k_e)).eigenvalues());
     const MuscleVec v1 = t.N_ * MuscleVec::Ones(m);
-    const double lmin = Eigen::SelfAdjointEigenSolver<JointMat>(stiffness(t, MuscleVec::Ones(m))).eigenvalues()[0];
-    gamma =
-        std::max({gamma, v1.minCoeff() > 0 ? o.v_min / v1.minCoeff() : INFINITY, lmin > 0 ? o.kappa / lmin : INFINITY});
     uniform_sum += v1.sum();
   }
-  d.uniform_gamma = gamma;
-  d.uniform_total_force = gamma * uniform_sum;
+  d.uniform_gamma = least_uniform_gamma(targets, m, o);
+  d.uniform_total_force = d.uniform_gamma * uniform_sum;
   return d;
 }
 
