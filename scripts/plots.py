@@ -300,7 +300,7 @@ def potential_map(d):
 
     with open(os.path.join(d, "summary.json")) as f:
         s = json.load(f)
-    names = [n for n in ("default", "paper-printed") if n in s]
+    names = s.get("maps", [n for n in ("default", "paper-printed") if n in s])
     fig, axes = plt.subplots(1, len(names), figsize=(6 * len(names), 5.2))
     cmap = ListedColormap(["#d62728", "#ff9896", "#9edae5", "#2ca02c"])
     for ax, n in zip(np.atleast_1d(axes), names):
@@ -473,6 +473,8 @@ def basin(d):
     labels = ["converged", f"slow (in the band only after t_f = {s['t_final']:g} s)",
               f"not converged by {s['max_horizon']:g} s", f"edge of 'settled by t_f = {s['t_final']:g} s'",
               "LK (26)-(27) hold inside", "every start converges inside"]
+    if not s.get("lk_derived", True):  # n joints: (26)-(27) are derived with J invertible only
+        del handles[len(VERDICT_COLORS) + 1], labels[len(VERDICT_COLORS) + 1]
     # Simulated starts that diverged, marked: why a start does not converge is known where it was run.
     div = np.array([w == "diverged" for w in t["why_not_converged"]])
     for k, (T, why) in enumerate(panels):
@@ -491,7 +493,8 @@ def basin(d):
     what = "start points to the target" if over == "starts" else "targets from the start"
     g = s["gains"]
     name = {"fbff": "FB+FF", "fb": "FB", "ff": "FF"}.get(s["controller"], s["controller"])
-    fig.suptitle(f"{name}: {what} (Kp = {g['Kp'][0]:g} I, Kv = {g['Kv'][0]:g} I"
+    arm = f"arm '{s['arm']}', " if s.get("arm", "paper") != "paper" else ""
+    fig.suptitle(f"{arm}{name}: {what} (Kp = {g['Kp'][0]:g} I, Kv = {g['Kv'][0]:g} I"
                  + (f", gamma = {g['gamma']:g} N" if s["controller"] != "fb" else "") + ")", fontsize=10)
     save_figure(fig, os.path.join(d, "basin.png"))
     sweep_maps = s["maps"]

@@ -1001,17 +1001,19 @@ clamp active at the target (FB: every tension zero there) the charts are of the 
           "maps",
           [](const PotentialMapResult& r) {
             py::dict d;
-            for (const auto& pm : r.a.maps)
-              d[py::str(to_string(pm.arrangement))] =
-                  py::dict("x"_a = rows(pm.targets, 2, [](const auto& p, py::ssize_t k) { return p.x[k]; }),
-                           "theta"_a = rows(pm.targets, 2, [](const auto& p, py::ssize_t k) { return p.theta[k]; }),
-                           "v_d_positive"_a = flags(pm.cells, [](const auto& c) { return c.v_d_positive; }),
-                           "hessian_pd"_a = flags(pm.cells, [](const auto& c) { return c.hessian_pd; }),
-                           "unique_minimum"_a = flags(pm.cells, [](const auto& c) { return c.unique_minimum; }));
+            for (const auto& pm : r.a.maps) {
+              const py::ssize_t joints = pm.targets.empty() ? 2 : pm.targets.front().theta.size();
+              d[py::str(pm.name)] = py::dict(
+                  "x"_a = rows(pm.targets, 2, [](const auto& p, py::ssize_t k) { return p.x[k]; }),
+                  "theta"_a = rows(pm.targets, joints, [](const auto& p, py::ssize_t k) { return p.theta[k]; }),
+                  "v_d_positive"_a = flags(pm.cells, [](const auto& c) { return c.v_d_positive; }),
+                  "hessian_pd"_a = flags(pm.cells, [](const auto& c) { return c.hessian_pd; }),
+                  "unique_minimum"_a = flags(pm.cells, [](const auto& c) { return c.unique_minimum; }));
+            }
             return d;
           },
-          "{'default': ..., 'paper-printed': ...}: x, theta (n, 2) [m], [rad]; v_d_positive, hessian_pd, "
-          "unique_minimum (n,) bool.")
+          "{'default': ..., 'paper-printed': ...} (another arm: {its name: ...}): x (n, 2) [m], theta (n, joints) "
+          "[rad]; v_d_positive, hessian_pd, unique_minimum (n,) bool.")
       .def_property_readonly(
           "summary", [](const PotentialMapResult& r) { return to_python(io::potential_map_summary(r.a)); },
           "summary.json as a dict.")
@@ -1036,7 +1038,8 @@ clamp active at the target (FB: every tension zero there) the charts are of the 
       py::arg("config") = py::none(), py::arg("overrides") = std::vector<std::string>{}, py::kw_only(),
       py::arg("threads") = 0, py::arg("progress") = false,
       (std::string("Uniqueness of P's minimum for every target of a grid (analysis.target_grid_spacing [m]), for the\n"
-                   "default and the paper-printed arrangements. Returns a mskstab.PotentialMapAnalysis.\n") +
+                   "default and the paper-printed arrangements (another arm: its own muscles). Returns a\n"
+                   "mskstab.PotentialMapAnalysis.\n") +
        sweep_args + kConfigArgs)
           .c_str());
 

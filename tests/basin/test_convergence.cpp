@@ -48,31 +48,66 @@ void expect_same_cells(const Map& a, const Map& b) {
   }
 }
 
-// A cell of the map is the direct simulation of its scenario, bit for bit: its run to t_final gives
-// its status and measures, and its run to `horizon` its verdict.
+// Every 7th simulated cell of the map of `setup` is the direct simulation of its scenario, bit for
+// bit: its run to t_final gives its status and measures, and its run to `horizon` its verdict.
+void expect_cells_are_their_runs(const scenario::Setup& setup, const BasinOptions& o) {
+  const Map m = convergence_map(setup, o, {}, {.threads = 2});
+  ASSERT_GT(m.simulations, 20u);
+  std::size_t checked = 0;
+  for (std::size_t k = 0; k < m.cells.size(); k += 7) {
+    const Cell& c = m.cells[k];
+    if (!c.simulated) continue;
+    const simulation::Outcome d = cell_outcome(setup, o, c.x);
+    EXPECT_EQ(c.status, d.status) << c.x.transpose();
+    EXPECT_EQ(c.settling_time_1mm, d.settling_time_1mm);
+    EXPECT_EQ(c.settling_time_5mm, d.settling_time_5mm);
+    EXPECT_EQ(c.peak_tension, d.peak_tension);
+    EXPECT_EQ(c.final_error, d.final_error);
+    const simulation::Outcome v = cell_outcome(setup, o, c.x, c.horizon);
+    EXPECT_EQ(c.settling_time, v.settling_time) << c.x.transpose();
+    ++checked;
+  }
+  EXPECT_GT(checked, 5u);
+}
+
 TEST(ConvergenceMap, ACellIsTheDirectSimulationOfItsScenario) {
-  const scenario::Setup setup = scenario::paper_setup();
   for (Over over : {Over::Starts, Over::Targets}) {
     BasinOptions o = coarse(0.08, 0.04);
     o.over = over;
-    const Map m = convergence_map(setup, o, {}, {.threads = 2});
-    ASSERT_GT(m.simulations, 20u);
-    std::size_t checked = 0;
-    for (std::size_t k = 0; k < m.cells.size(); k += 7) {
-      const Cell& c = m.cells[k];
-      if (!c.simulated) continue;
-      const simulation::Outcome d = simulation::simulate(cell_scenario(setup, o, c.x));
-      EXPECT_EQ(c.status, d.status) << c.x.transpose();
-      EXPECT_EQ(c.settling_time_1mm, d.settling_time_1mm);
-      EXPECT_EQ(c.settling_time_5mm, d.settling_time_5mm);
-      EXPECT_EQ(c.peak_tension, d.peak_tension);
-      EXPECT_EQ(c.final_error, d.final_error);
-      const simulation::Outcome v = simulation::simulate(cell_scenario(setup, o, c.x, c.horizon));
-      EXPECT_EQ(c.settling_time, v.settling_time) << c.x.transpose();
-      ++checked;
-    }
-    EXPECT_GT(checked, 5u);
+    expect_cells_are_their_runs(scenario::paper_setup(), o);
   }
+}
+
+scenario::Setup preset(model::ArmPreset p) {
+  scenario::Setup s = scenario::paper_setup();
+  s.arm_preset = p;
+  return s;
+}
+
+// On any other arm the map runs the chain (ChainSimulator), each start in the posture the posture
+// rule gives it: the same runs as `mskstab simulate` from that start.
+TEST(ConvergenceMapOnAnyArm, ACellIsTheDirectRunOfTheChain) {
+  for (model::ArmPreset p : {model::ArmPreset::TwoLinkEight, model::ArmPreset::ThreeLinkTen})
+    for (Over over : {Over::Starts, Over::Targets}) {
+      SCOPED_TRACE(mskstab::to_string(p));
+      BasinOptions o = coarse(0.16, 0.08);
+      o.over = over;
+      expect_cells_are_their_runs(preset(p), o);
+    }
+}
+
+TEST(ConvergenceMapOnAnyArm, DoesNotDependOnTheNumberOfThreadsAndKeepsLkToTwoJoints) {
+  BasinOptions o = coarse(0.16, 0.08);
+  const Map three = convergence_map(preset(model::ArmPreset::ThreeLinkTen), o, {}, {.threads = 1});
+  expect_same_cells(three, convergence_map(preset(model::ArmPreset::ThreeLinkTen), o, {}, {.threads = 3}));
+  EXPECT_FALSE(three.lk_defined);  // (26)-(27) are derived with J invertible
+  EXPECT_GT(three.counts.converging(), 0u);
+  EXPECT_TRUE(three.local.available);  // no clamp at the target: the certified linearisation
+  const Map two = convergence_map(preset(model::ArmPreset::TwoLinkEight), o, {}, {.threads = 2});
+  EXPECT_TRUE(two.lk_defined);
+  std::size_t lk = 0;
+  for (const Cell& c : two.cells) lk += c.lk;
+  EXPECT_GT(lk, 0u);
 }
 
 // Each run writes its own slot: one thread or several give the same map, bit for bit.

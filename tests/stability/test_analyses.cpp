@@ -155,10 +155,46 @@ TEST(Analyses, PotentialAtThePaperTargetAndItsMap) {
   EXPECT_EQ(p.P.size(), p.theta1.size() * p.theta2.size());
   EXPECT_EQ(p.arrangement, scenario::Arrangement::Default);
   const PotentialMapAnalysis m = potential_map_analysis(scenario::paper_setup(), coarse(), {.threads = 2});
-  EXPECT_EQ(m.maps[0].arrangement, scenario::Arrangement::Default);
-  EXPECT_EQ(m.maps[1].arrangement, scenario::Arrangement::PaperPrinted);
+  ASSERT_EQ(m.maps.size(), 2u);
+  EXPECT_EQ(m.maps[0].name, "default");
+  EXPECT_EQ(m.maps[1].name, "paper-printed");
   EXPECT_GT(m.maps[0].fraction_positive_and_unique, m.maps[1].fraction_positive_and_unique);
   for (const PotentialMap& map : m.maps) EXPECT_EQ(map.cells.size(), map.targets.size());
+}
+
+// On another arm the map is one, of its own muscles: each cell is the scan of `mskstab potential`
+// at that target, in the posture the posture rule gives it.
+TEST(Analyses, PotentialMapOfAnotherArmIsItsScanAtEachTarget) {
+  for (model::ArmPreset preset : {model::ArmPreset::TwoLinkFour, model::ArmPreset::ThreeLinkTen}) {
+    SCOPED_TRACE(mskstab::to_string(preset));
+    scenario::Setup s = scenario::paper_setup();
+    s.arm_preset = preset;
+    AnalysisOptions o = coarse();
+    o.target_grid_spacing = 0.15;
+    o.potential.grid = {8, 4};  // 8 x 4 x 4 starts for three joints
+    const PotentialMapAnalysis m = potential_map_analysis(s, o, {.threads = 2});
+    ASSERT_EQ(m.maps.size(), 1u);
+    const PotentialMap& map = m.maps[0];
+    EXPECT_EQ(map.name, mskstab::to_string(preset));
+    ASSERT_EQ(map.cells.size(), map.targets.size());
+    ASSERT_GT(map.targets.size(), 10u);
+    const int joints = preset == model::ArmPreset::ThreeLinkTen ? 3 : 2;
+    std::size_t compared = 0;
+    for (std::size_t i = 0; i < map.targets.size(); i += 5) {
+      ASSERT_EQ(map.targets[i].theta.size(), joints);
+      const scenario::Setup there = scenario::Setup(s).set_target(map.targets[i].x);
+      if (!map.cells[i].v_d_positive) {  // `potential` refuses such a target, naming the gain
+        EXPECT_THROW(chain_potential_analysis(there, o), FieldError);
+        continue;
+      }
+      const ChainPotentialAnalysis at = chain_potential_analysis(there, o);
+      EXPECT_EQ(at.theta_d, map.targets[i].theta);
+      EXPECT_EQ(map.cells[i].unique_minimum, at.scan.unique_minimum_at_target) << map.targets[i].x.transpose();
+      EXPECT_EQ(map.cells[i].hessian_pd, at.scan.hessian_pd_at_target);
+      ++compared;
+    }
+    EXPECT_GT(compared, 2u);
+  }
 }
 
 }  // namespace

@@ -4,9 +4,12 @@
 #include <chrono>
 #include <cmath>
 #include <cstdint>
+#include <functional>
 #include <limits>
+#include <memory>
 #include <numbers>
 #include <random>
+#include <span>
 
 #include <fmt/format.h>
 
@@ -96,26 +99,57 @@ scenario::Setup map_setup(const scenario::Setup& setup, const BasinOptions& o) {
   return s;
 }
 
-// result(i, outcome of scenario(i)) for i in [0, n), on the sweep: kRunsPerTask runs to a task,
-// in the SIMD lanes of one BatchSimulator per thread. Every run is bitwise the run alone, so the
-// results depend neither on the threads nor on which runs share a batch.
+// A run of a map: a node's start (over starts, at rest in `theta`) or target (over targets), to
+// `horizon`.
+struct CellRun {
+  Vec2 x = Vec2::Zero();
+  model::JointVector<double> theta;
+  double horizon = 0;
+};
+
+// What a map needs of its arm: the paper's (its model, runs in the SIMD lanes of BatchSimulator) or
+// any other (model/planar_arm.hpp, runs by ChainSimulator). Every run is bitwise the run alone.
+class MapArm {
+ public:
+  virtual ~MapArm() = default;
+  // The radius of the disc the end point reaches [m].
+  virtual double reach() const = 0;
+  // The grid of `spacing` in the workspace, outside the singular band, with each node's posture.
+  virtual std::vector<stability::ChainWorkspacePoint> workspace(double spacing, double band) const = 0;
+  // Whether the controller (12)-(13) exists at target x_d (v_d > 0, W of full rank there).
+  virtual bool controller_exists(const Vec2& x_d) const = 0;
+  // The local decay at the configured target, or at x_d (over targets).
+  virtual LocalDecay local_decay(const std::optional<Vec2>& x_d) const = 0;
+  // Whether (26)-(27) are derived on the arm (in task space, J invertible: two joints).
+  virtual bool lk_derived() const = 0;
+  // (26) and (27) at a posture with B1 = I (where derived).
+  virtual bool lk(const model::JointVector<double>& theta, const stability::LkGains& g, double T) const = 0;
+  // outcomes[i] of runs[i], on the simulators of `worker` (in [0, workers)).
+  virtual void run(unsigned worker, std::span<const CellRun> runs, std::span<simulation::Outcome> outcomes,
+                   const StopToken& stop) = 0;
+  virtual void set_workers(unsigned workers) = 0;
+};
+
+// result(i, outcome of run(i)) for i in [0, n), on the sweep: kRunsPerTask runs to a task, on the
+// arm's simulators of the task's thread. Every run is bitwise the run alone, so the results depend
+// neither on the threads nor on which runs share a batch.
 constexpr std::size_t kRunsPerTask = 64;
-template <class R, class MakeScenario, class Result>
-std::vector<R> simulate_all(std::size_t n, MakeScenario&& scenario, Result&& result, const sweep::SweepOptions& sweep) {
+template <class R, class MakeRun, class Result>
+std::vector<R> simulate_all(MapArm& arm, std::size_t n, MakeRun&& make_run, Result&& result,
+                            const sweep::SweepOptions& sweep) {
   struct Task {
     R r[kRunsPerTask];
   };
-  std::vector<simulation::BatchSimulator> sims(sweep::thread_count(sweep));
+  arm.set_workers(sweep::thread_count(sweep));
   const std::vector<Task> tasks = sweep::map<Task>((n + kRunsPerTask - 1) / kRunsPerTask,
                                                    [&](std::size_t q, unsigned w) {
                                                      const std::size_t b = q * kRunsPerTask,
                                                                        e = std::min(n, b + kRunsPerTask);
-                                                     std::vector<simulation::Scenario> scenarios;
-                                                     scenarios.reserve(e - b);
-                                                     for (std::size_t i = b; i < e; ++i)
-                                                       scenarios.push_back(scenario(i));
-                                                     std::vector<simulation::Outcome> outcomes(scenarios.size());
-                                                     sims[w].run(scenarios, outcomes, sweep.context.stop);
+                                                     std::vector<CellRun> runs;
+                                                     runs.reserve(e - b);
+                                                     for (std::size_t i = b; i < e; ++i) runs.push_back(make_run(i));
+                                                     std::vector<simulation::Outcome> outcomes(runs.size());
+                                                     arm.run(w, runs, outcomes, sweep.context.stop);
                                                      Task t{};
                                                      for (std::size_t i = b; i < e; ++i)
                                                        t.r[i - b] = result(i, outcomes[i - b]);
@@ -202,6 +236,153 @@ LocalDecay local_decay(const model::ArmModel& model, const control::Controller& 
   return l;
 }
 
+// Where the clamp acts at a chain's target, the clamped arm's mean-gain linearisation and small-gain
+// test (stability/clamped_target.hpp) are not derived for n joints: the evidence LocalDecay is not
+// available there, and a start in the band converges on the evidence DeepInBand only.
+LocalDecay local_decay(const model::PlanarArm& arm, const control::ChainController& c,
+                       const stability::RootOptions& roots) {
+  LocalDecay l;
+  l.clamp_at_target = control::clamp_active_at_target(c);
+  const stability::Roots r = stability::arm_roots(stability::linearize(arm, c), roots);
+  l.linear = r.verdict;
+  l.spectral_abscissa = r.complete ? r.spectral_abscissa : std::nan("");
+  l.small_gain_product = std::nan("");
+  l.available = !l.clamp_at_target && r.verdict == stability::Verdict::Stable;
+  return l;
+}
+
+// The paper's arm: its closed forms, the runs in the SIMD lanes of one BatchSimulator per thread.
+class PaperMapArm final : public MapArm {
+ public:
+  PaperMapArm(const scenario::Setup& setup, Over over, const stability::RootOptions& roots)
+      : setup_(setup),
+        over_(over),
+        roots_(roots),
+        model_(scenario::build_model(setup)),
+        base_(scenario::build_scenario(setup, model_)) {}
+  double reach() const override { return setup_.arm.L1 + setup_.arm.L2; }
+  std::vector<stability::ChainWorkspacePoint> workspace(double h, double band) const override {
+    return stability::to_chain_points(stability::workspace_grid(setup_.arm, h, band, setup_.scenario.branch));
+  }
+  bool controller_exists(const Vec2& x_d) const override {
+    try {
+      control::make_controller(model_, setup_.controller, x_d, setup_.scenario.branch);
+      return true;
+    } catch (const InputError&) { return false; }
+  }
+  LocalDecay local_decay(const std::optional<Vec2>& x_d) const override {
+    return basin::local_decay(model_, x_d ? scenario_at(*x_d).controller : base_.controller, roots_);
+  }
+  bool lk_derived() const override { return true; }
+  bool lk(const model::JointVector<double>& theta, const stability::LkGains& g, double T) const override {
+    const auto r = stability::lk_conditions_worst_case(model_, Vec2(theta[0], theta[1]), 0, g, T);
+    return r.c26 > 0 && r.c27 > 0;
+  }
+  void set_workers(unsigned n) override {
+    if (sims_.size() < n) sims_.resize(n);
+  }
+  void run(unsigned w, std::span<const CellRun> runs, std::span<simulation::Outcome> outcomes,
+           const StopToken& stop) override {
+    std::vector<simulation::Scenario> scenarios;
+    scenarios.reserve(runs.size());
+    for (const CellRun& r : runs) {
+      if (over_ == Over::Targets) {
+        scenarios.push_back(scenario_at(r.x));
+      } else {
+        scenarios.push_back(base_);
+        scenarios.back().x0 = r.x;
+        scenarios.back().theta0 = Vec2(r.theta[0], r.theta[1]);
+      }
+      scenarios.back().t_final = r.horizon;
+    }
+    sims_[w].run(scenarios, outcomes, stop);
+  }
+
+ private:
+  simulation::Scenario scenario_at(const Vec2& x_d) const {
+    return scenario::build_scenario(scenario::Setup(setup_).set_target(x_d), model_);
+  }
+  scenario::Setup setup_;
+  Over over_;
+  stability::RootOptions roots_;
+  model::ArmModel model_;
+  simulation::Scenario base_;
+  std::vector<simulation::BatchSimulator> sims_;
+};
+
+// Any other arm (scenario::uses_planar_arm): its nodes' postures by the posture rule, one
+// ChainSimulator per thread.
+class ChainMapArm final : public MapArm {
+ public:
+  ChainMapArm(const scenario::Setup& setup, Over over, const stability::RootOptions& roots)
+      : setup_(setup), over_(over), roots_(roots), base_(scenario::build_chain_scenario(setup)) {
+    require(base_.arm.joints() >= 2,
+            "Invalid arm: {} has one joint; a convergence map is drawn over the plane the end point reaches, which "
+            "takes at least two.",
+            scenario::arm_key(setup));
+  }
+  double reach() const override { return stability::chain_reach(base_.arm).max; }
+  std::vector<stability::ChainWorkspacePoint> workspace(double h, double band) const override {
+    return stability::workspace_grid_n(base_.arm, h, band, [&](const Vec2& x) {
+      return scenario::planar_posture(setup_, base_.arm, x, "basin.min_spacing");
+    });
+  }
+  bool controller_exists(const Vec2& x_d) const override {
+    try {
+      scenario_at(x_d);
+      return true;
+    } catch (const InputError&) { return false; }
+  }
+  LocalDecay local_decay(const std::optional<Vec2>& x_d) const override {
+    return basin::local_decay(base_.arm, x_d ? scenario_at(*x_d).controller : base_.controller, roots_);
+  }
+  bool lk_derived() const override { return base_.arm.joints() == 2; }
+  bool lk(const model::JointVector<double>& theta, const stability::LkGains& g, double T) const override {
+    MSKSTAB_DEMAND(lk_derived());
+    const auto r = stability::lk_conditions_worst_case(base_.arm, Vec2(theta[0], theta[1]), 0, g, T);
+    return r.c26 > 0 && r.c27 > 0;
+  }
+  void set_workers(unsigned n) override {
+    if (sims_.size() < n) {
+      sims_.resize(n);
+      starts_.resize(n, base_);
+    }
+  }
+  void run(unsigned w, std::span<const CellRun> runs, std::span<simulation::Outcome> outcomes,
+           const StopToken& stop) override {
+    for (std::size_t i = 0; i < runs.size(); ++i) {
+      const CellRun& r = runs[i];
+      if (over_ == Over::Targets) {
+        simulation::ChainScenario sc = scenario_at(r.x);
+        sc.t_final = r.horizon;
+        outcomes[i] = sims_[w].run(sc, stop);
+      } else {  // the worker's own copy of the scenario: no arm copied per run
+        simulation::ChainScenario& sc = starts_[w];
+        sc.x0 = r.x;
+        sc.theta0 = r.theta;
+        sc.t_final = r.horizon;
+        outcomes[i] = sims_[w].run(sc, stop);
+      }
+    }
+  }
+
+ private:
+  simulation::ChainScenario scenario_at(const Vec2& x_d) const {
+    return scenario::build_chain_scenario(scenario::Setup(setup_).set_target(x_d), base_.arm);
+  }
+  scenario::Setup setup_;
+  Over over_;
+  stability::RootOptions roots_;
+  simulation::ChainScenario base_;
+  std::vector<simulation::ChainSimulator> sims_;
+  std::vector<simulation::ChainScenario> starts_;
+};
+
+std::unique_ptr<MapArm> map_arm(const scenario::Setup& setup, Over over, const stability::RootOptions& roots) {
+  if (scenario::uses_planar_arm(setup)) return std::make_unique<ChainMapArm>(setup, over, roots);
+  return std::make_unique<PaperMapArm>(setup, over, roots);
+}
+
 // The square lattice of the finest grid, nodes (i h, j h) for i, j in [-n, n] (the lk-map grid of
 // spacing h), with the coarse grid at every 2^levels-th node.
 struct Lattice {
@@ -228,23 +409,20 @@ class MapBuilder {
         o_(o),
         roots_(stability::stopping(roots, sweep.context.stop)),
         sweep_(sweep),
-        model_(scenario::build_model(setup_)),
-        base_(scenario::build_scenario(setup_, model_)),
+        arm_(map_arm(setup_, o.over, roots_)),
         horizons_(o.horizons()) {
-    const auto& arm = setup_.arm;
-    stability::require_grid(arm, o.min_spacing, "min_spacing");
-    lattice_ = {o.min_spacing, static_cast<int>(std::floor((arm.L1 + arm.L2) / o.min_spacing))};
+    stability::require_grid(arm_->reach(), o.min_spacing, "min_spacing");
+    lattice_ = {o.min_spacing, static_cast<int>(std::floor(arm_->reach() / o.min_spacing))};
     const std::size_t size = std::size_t(lattice_.side()) * std::size_t(lattice_.side());
     node_.assign(size, Node::Outside);
-    theta_.assign(size, Vec2::Zero());
+    theta_.assign(size, model::JointVector<double>());
     cells_.assign(size, Cell{});
     owner_.assign(size, -1);
     settled_at_t_final_.assign(size, std::nullopt);
     clamp_active_.assign(size, 0);
     // The nodes in the workspace: the lk-map grid of the finest spacing.
-    for (const stability::WorkspacePoint& p :
-         stability::workspace_grid(arm, o.min_spacing, o.singular_band, setup_.scenario.branch)) {
-      if (o.over == Over::Targets && !controller_exists(p.x)) {
+    for (const stability::ChainWorkspacePoint& p : arm_->workspace(o.min_spacing, o.singular_band)) {
+      if (o.over == Over::Targets && !arm_->controller_exists(p.x)) {
         ++excluded_;
         continue;
       }
@@ -253,7 +431,7 @@ class MapBuilder {
       node_[k] = Node::Unknown;
       theta_[k] = p.theta;
     }
-    if (o.over == Over::Starts) local_ = local_decay(model_, base_.controller, roots_);
+    if (o.over == Over::Starts) local_ = arm_->local_decay(std::nullopt);
   }
 
   Map build() {
@@ -470,17 +648,14 @@ class MapBuilder {
     std::vector<unsigned char> local(nodes.size(), local_.available);
     if (o_.over == Over::Targets)
       local = sweep::map<unsigned char>(
-          nodes.size(),
-          [&](std::size_t q, unsigned) {
-            return local_decay(model_, scenario_of(nodes[q]).controller, roots_).available;
-          },
+          nodes.size(), [&](std::size_t q, unsigned) { return arm_->local_decay(point(nodes[q])).available; },
           label(fmt::format("{}: linearisations at {} targets", what, nodes.size())));
     struct First {
       Cell cell;
       RunRecord run;
     };
     const std::vector<First> first = simulate_all<First>(
-        nodes.size(), [&](std::size_t q) { return scenario_of(nodes[q]); },
+        *arm_, nodes.size(), [&](std::size_t q) { return run_of(nodes[q], horizons_.front()); },
         [&](std::size_t q, const simulation::Outcome& out) {
           return First{to_cell(point(nodes[q]), out), record_of(out)};
         },
@@ -497,12 +672,7 @@ class MapBuilder {
     simulations_ += nodes.size();
     for (std::size_t h = 1; h < horizons_.size() && !open.empty(); ++h) {
       const std::vector<RunRecord> again = simulate_all<RunRecord>(
-          open.size(),
-          [&](std::size_t q) {
-            simulation::Scenario sc = scenario_of(nodes[open[q]]);
-            sc.t_final = horizons_[h];
-            return sc;
-          },
+          *arm_, open.size(), [&](std::size_t q) { return run_of(nodes[open[q]], horizons_[h]); },
           [](std::size_t, const simulation::Outcome& out) { return record_of(out); },
           label(fmt::format("{}: {} runs again, for {:g} s", what, open.size(), horizons_[h])));
       runs_ += open.size();
@@ -539,22 +709,7 @@ class MapBuilder {
     return lattice_.x(int(k % side) - lattice_.n, int(k / side) - lattice_.n);
   }
 
-  // A target where the feedforward of the configured gains gives v_d <= 0 (or W is rank-deficient)
-  // has no controller (12)-(13): it is left out of a map over targets, and counted.
-  bool controller_exists(const Vec2& x_d) const {
-    try {
-      control::make_controller(model_, setup_.controller, x_d, setup_.scenario.branch);
-      return true;
-    } catch (const InputError&) { return false; }
-  }
-
-  simulation::Scenario scenario_of(std::size_t k) const {
-    if (o_.over == Over::Targets) return scenario::build_scenario(scenario::Setup(setup_).set_target(point(k)), model_);
-    simulation::Scenario sc = base_;
-    sc.x0 = point(k);
-    sc.theta0 = theta_[k];
-    return sc;
-  }
+  CellRun run_of(std::size_t k, double horizon) const { return {point(k), theta_[k], horizon}; }
 
   Map collect() const {
     Map map;
@@ -569,7 +724,8 @@ class MapBuilder {
     map.check = check_;
     map.local = local_;
     map.excluded_targets = excluded_;
-    map.lk_defined = setup_.controller.kind != control::ControllerKind::Ff && setup_.controller.delay > 0;
+    map.lk_defined =
+        setup_.controller.kind != control::ControllerKind::Ff && setup_.controller.delay > 0 && arm_->lk_derived();
     std::optional<stability::LkGains> lk_gains;
     if (map.lk_defined) {
       const control::Gains& g = setup_.controller.feedback_gains();
@@ -581,10 +737,7 @@ class MapBuilder {
     for (std::size_t k = 0; k < node_.size(); ++k) {
       if (node_[k] != Node::Simulated && node_[k] != Node::Inferred) continue;
       Cell c = cells_[k];
-      if (lk_gains) {
-        const auto r = stability::lk_conditions_worst_case(model_, theta_[k], 0, *lk_gains, map.delay);
-        c.lk = r.c26 > 0 && r.c27 > 0;
-      }
+      if (lk_gains) c.lk = arm_->lk(theta_[k], *lk_gains, map.delay);
       map.cells.push_back(c);
       map.counts.add(c);
       map.inferred += !c.simulated;
@@ -629,13 +782,12 @@ class MapBuilder {
   BasinOptions o_;
   stability::RootOptions roots_;
   sweep::SweepOptions sweep_;
-  model::ArmModel model_;
-  simulation::Scenario base_;
+  std::unique_ptr<MapArm> arm_;
   std::vector<double> horizons_;
   LocalDecay local_;
   Lattice lattice_{};
   std::vector<Node> node_;
-  std::vector<Vec2> theta_;
+  std::vector<model::JointVector<double>> theta_;
   std::vector<Cell> cells_;
   std::vector<int> owner_;                                 // the uniform block an inferred node takes its answers from
   std::vector<std::optional<double>> settled_at_t_final_;  // t_s(settle_eps) of the run to t_final
@@ -652,14 +804,26 @@ bool Map::all_converge_within(double radius) const {
   return !all_converge_radius || *all_converge_radius > radius;
 }
 
-simulation::Scenario cell_scenario(const scenario::Setup& setup, const BasinOptions& o, const Vec2& x, double horizon) {
+namespace {
+
+scenario::Setup cell_setup(const scenario::Setup& setup, const BasinOptions& o, const Vec2& x, double horizon) {
   scenario::Setup s = map_setup(setup, o);
   if (horizon > 0) s.scenario.t_final = horizon;
   if (o.over == Over::Starts)
     s.set_start(x);
   else
     s.set_target(x);
-  return scenario::build_scenario(s);
+  return s;
+}
+
+}  // namespace
+
+simulation::Scenario cell_scenario(const scenario::Setup& setup, const BasinOptions& o, const Vec2& x, double horizon) {
+  return scenario::build_scenario(cell_setup(setup, o, x, horizon));
+}
+
+simulation::Outcome cell_outcome(const scenario::Setup& setup, const BasinOptions& o, const Vec2& x, double horizon) {
+  return scenario::simulate(cell_setup(setup, o, x, horizon));
 }
 
 Map convergence_map(const scenario::Setup& setup, const BasinOptions& options, const stability::RootOptions& roots,
@@ -742,8 +906,23 @@ GainMap gain_map(const scenario::Setup& setup, const BasinOptions& o, const stab
   BasinOptions each = o;
   each.over = Over::Starts;
   each.grid_spacing = each.min_spacing = o.gain_grid_spacing;
-  const model::ArmModel model = scenario::build_model(setup);
-  const Vec2 theta_d = scenario::target_angles(setup);
+  // (26)-(27) at the target, where they are derived (the paper's arm, and any two-joint arm).
+  std::function<bool(const stability::LkGains&)> lk_at_target;
+  if (!scenario::uses_planar_arm(setup)) {
+    const model::ArmModel model = scenario::build_model(setup);
+    const Vec2 theta_d = scenario::target_angles(setup);
+    lk_at_target = [model, theta_d, T = g.delay](const stability::LkGains& gains) {
+      const auto lk = stability::lk_conditions_worst_case(model, theta_d, 0, gains, T);
+      return lk.c26 > 0 && lk.c27 > 0;
+    };
+  } else if (const simulation::ChainScenario cs = scenario::build_chain_scenario(setup); cs.arm.joints() == 2) {
+    const Vec2 theta_d(cs.controller.theta_d[0], cs.controller.theta_d[1]);
+    lk_at_target = [arm = cs.arm, theta_d, T = g.delay](const stability::LkGains& gains) {
+      const auto lk = stability::lk_conditions_worst_case(arm, theta_d, 0, gains, T);
+      return lk.c26 > 0 && lk.c27 > 0;
+    };
+  }
+  g.lk_defined = g.delay > 0 && lk_at_target;
   for (double second : g.seconds)
     for (double kp : g.kps) {
       scenario::Setup s = setup;
@@ -758,20 +937,18 @@ GainMap gain_map(const scenario::Setup& setup, const BasinOptions& o, const stab
       GainCell c;
       c.kp = kp;
       c.second = second;
-      const auto lk = stability::lk_conditions_worst_case(model, theta_d, 0, {gains.kp, gains.kv}, g.delay);
-      c.lk_target = g.delay > 0 && lk.c26 > 0 && lk.c27 > 0;
-      std::optional<simulation::Scenario> sc;
+      c.lk_target = g.lk_defined && lk_at_target({gains.kp, gains.kv});
+      std::unique_ptr<MapArm> arm;
       try {
-        sc = scenario::build_scenario(s, model);
+        arm = map_arm(s, Over::Starts, stability::stopping(roots, sweep.context.stop));
       } catch (const InputError&) {  // v_d <= 0 at the target with this gamma: no controller (12)-(13)
         c.controller_exists = false;
         g.cells.push_back(c);
         continue;
       }
-      const stability::Roots r = stability::characteristic_roots(stability::linearize(model, sc->controller),
-                                                                 stability::stopping(roots, sweep.context.stop));
-      c.linear = r.verdict;
-      c.spectral_abscissa = r.complete ? r.spectral_abscissa : std::nan("");
+      const LocalDecay at_target = arm->local_decay(std::nullopt);
+      c.linear = at_target.linear;
+      c.spectral_abscissa = at_target.spectral_abscissa;
       const Map m = [&] {
         try {
           return convergence_map(s, each, roots, sweep);
@@ -815,6 +992,11 @@ BasinAnalysis basin_analysis(const scenario::Setup& setup, const BasinOptions& o
   roots.validate();
   if (o.gain_points > 0) require_gain_map(setup, o);  // before the delay sweep's work
   BasinAnalysis a;
+  if (scenario::uses_planar_arm(setup)) {
+    const model::PlanarArm arm = scenario::build_planar_arm(setup);
+    a.arm = arm.name;
+    a.lk_derived = arm.joints() == 2;
+  }
   a.kind = setup.controller.kind;
   a.gains = setup.controller.feedback_gains();
   a.gamma = a.kind == control::ControllerKind::Fb ? 0.0 : setup.controller.gains().gamma;

@@ -28,6 +28,7 @@
 // and the regional delay margin (the largest T at which every start of a region converges, by
 // bisection; the bisection's maps are kept).
 #include <optional>
+#include <string>
 #include <utility>
 #include <vector>
 
@@ -268,8 +269,12 @@ struct Map {
 Map convergence_map(const scenario::Setup& setup, const BasinOptions& options, const stability::RootOptions& roots = {},
                     const sweep::SweepOptions& sweep = {});
 
-// The simulator's scenario of one cell (as the map runs it): the setup with the cell's start or
-// target, at rest, with the map's dopri5 tolerance, run for `horizon` (0: options.t_final).
+// The outcome of one cell's run alone, on the setup's arm (as the map runs it): the setup with the
+// cell's start or target, at rest, with the map's dopri5 tolerance, run for `horizon` (0:
+// options.t_final).
+simulation::Outcome cell_outcome(const scenario::Setup& setup, const BasinOptions& options, const Vec2& x,
+                                 double horizon = 0);
+// The same run's scenario on the paper's arm (for a BatchSimulator of one's own).
 simulation::Scenario cell_scenario(const scenario::Setup& setup, const BasinOptions& options, const Vec2& x,
                                    double horizon = 0);
 
@@ -318,6 +323,7 @@ struct GainMap {
   GainAxes axes = GainAxes::KpKv;
   double delay = 0;
   double grid_spacing = 0;
+  bool lk_defined = false;           // lk_target means something (T > 0; two joints: J invertible)
   std::vector<double> kps, seconds;  // axes; cells kp fastest
   std::vector<GainCell> cells;
   std::size_t simulations = 0, runs = 0;
@@ -337,6 +343,8 @@ GainTally tally(const GainMap& map);
 // The whole analysis of `mskstab basin`: the delay sweep of the configured controller, with what it
 // was run with.
 struct BasinAnalysis {
+  std::string arm = "paper";  // the arm's name ("paper": the paper's arm, its closed forms)
+  bool lk_derived = true;     // (26)-(27) are derived on it (task space, J invertible: two joints)
   control::ControllerKind kind = control::ControllerKind::FbFf;
   control::Gains gains;  // feedback gains of the controller (FB+FF or FB)
   double gamma = 0;      // feedforward gain (FB+FF, FF) [N]

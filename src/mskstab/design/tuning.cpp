@@ -177,10 +177,7 @@ double abscissa_bound(const simulation::Scenario& s, const stability::RootOption
   return stability::characteristic_roots(stability::linearize(s.model, s.controller), roots).abscissa_upper_bound();
 }
 double abscissa_bound(const simulation::ChainScenario& s, const stability::RootOptions& roots) {
-  const stability::LinearDelaySystemX lin = stability::linearize(s.arm, s.controller);
-  return lin.joints() == 2  // the closed-form 2 x 2 functions
-             ? stability::characteristic_roots(stability::to_fixed(lin), roots).abscissa_upper_bound()
-             : stability::characteristic_roots(lin, roots).abscissa_upper_bound();
+  return stability::arm_roots(stability::linearize(s.arm, s.controller), roots).abscissa_upper_bound();
 }
 // (26), (27) at the target: on two-joint arms only (task space, J invertible).
 std::optional<stability::LkResult> lk_at_target(const simulation::Scenario& s, const stability::LkGains& g, double T) {

@@ -101,6 +101,8 @@ nlohmann::json basin_summary(const basin::BasinAnalysis& a) {
   const basin::BasinOptions& o = a.options;
   const basin::DelaySweep& d = a.sweep;
   nlohmann::json s;
+  s["arm"] = a.arm;
+  s["lk_derived"] = a.lk_derived;
   s["controller"] = mskstab::to_string(a.kind);
   s["gains"] = {{"Kp", matrix(a.gains.kp)}, {"Kv", matrix(a.gains.kv)}, {"gamma", a.gamma}};
   s["over"] = mskstab::to_string(o.over);
@@ -142,8 +144,9 @@ nlohmann::json basin_summary(const basin::BasinAnalysis& a) {
                      {"runs", g.runs},
                      {"all_converge", t.all_converge},
                      {"linear_stable", t.linear_stable},
-                     {"lk_at_target", t.lk_target},
-                     {"all_converge_where_lk_fails", t.all_converge_where_lk_fails},
+                     {"lk_at_target", g.lk_defined ? nlohmann::json(t.lk_target) : nlohmann::json(nullptr)},
+                     {"all_converge_where_lk_fails",
+                      g.lk_defined ? nlohmann::json(t.all_converge_where_lk_fails) : nlohmann::json(nullptr)},
                      {"linear_stable_where_some_do_not_converge", t.stable_where_some_fail}};
   }
   s["simulations"] = a.simulations;
@@ -217,8 +220,8 @@ nlohmann::json write_basin(const fs::path& dir, const basin::BasinAnalysis& a, c
       gains.row({c.kp, c.second, double(n.total()), double(n.converged), double(n.slow), double(n.not_converged),
                  double(n.diverged), fraction(n.converging(), n.total()), value_or_nan(c.all_converge_radius),
                  fraction(c.settled_by_t_final.settled, c.settled_by_t_final.total()), double(c.simulations),
-                 c.controller_exists ? verdict : std::nan(""), c.spectral_abscissa, double(c.lk_target),
-                 double(c.controller_exists)});
+                 c.controller_exists ? verdict : std::nan(""), c.spectral_abscissa,
+                 g.lk_defined ? double(c.lk_target) : std::nan(""), double(c.controller_exists)});
     }
     gains.write(dir / "gains.csv");
   }

@@ -426,12 +426,15 @@ nlohmann::json write_chain_potential(const fs::path& dir, const ChainPotentialAn
 
 nlohmann::json potential_map_summary(const PotentialMapAnalysis& a) {
   nlohmann::json s;
-  for (const PotentialMap& m : a.maps)
-    s[mskstab::to_string(m.arrangement)] = {{"targets", m.targets.size()},
-                                            {"fraction_v_d_positive", m.fraction_v_d_positive},
-                                            {"fraction_hessian_pd", m.fraction_hessian_pd},
-                                            {"fraction_unique_minimum", m.fraction_unique},
-                                            {"fraction_v_d_positive_and_unique", m.fraction_positive_and_unique}};
+  s["maps"] = nlohmann::json::array();
+  for (const PotentialMap& m : a.maps) {
+    s["maps"].push_back(m.name);
+    s[m.name] = {{"targets", m.targets.size()},
+                 {"fraction_v_d_positive", m.fraction_v_d_positive},
+                 {"fraction_hessian_pd", m.fraction_hessian_pd},
+                 {"fraction_unique_minimum", m.fraction_unique},
+                 {"fraction_v_d_positive_and_unique", m.fraction_positive_and_unique}};
+  }
   s["gamma_or_k_e"] = "as configured (k_e = gamma [1..1] scales P without changing its shape)";
   s["target_grid_spacing"] = a.target_grid_spacing;
   s["x0"] = matrix(a.x0);
@@ -442,16 +445,20 @@ nlohmann::json potential_map_summary(const PotentialMapAnalysis& a) {
 nlohmann::json write_potential_map(const fs::path& dir, const PotentialMapAnalysis& a, const Figures& figures) {
   ensure_directory(dir);
   for (const PotentialMap& m : a.maps) {
-    Csv csv(
-        {"x [m]", "y [m]", "theta1 [rad]", "theta2 [rad]", "v_d_positive [1]", "hessian_pd [1]", "unique_minimum [1]"});
+    const int n = m.targets.empty() ? 2 : int(m.targets.front().theta.size());
+    std::vector<std::string> header{"x [m]", "y [m]"};
+    for (int i = 0; i < n; ++i) header.push_back(fmt::format("theta{} [rad]", i + 1));
+    for (const char* h : {"v_d_positive [1]", "hessian_pd [1]", "unique_minimum [1]"}) header.emplace_back(h);
+    Csv csv(header);
     for (std::size_t i = 0; i < m.targets.size(); ++i) {
       const auto& t = m.targets[i];
       const auto& k = m.cells[i];
-      csv.row({t.x[0], t.x[1], t.theta[0], t.theta[1], double(k.v_d_positive), double(k.hessian_pd),
-               double(k.unique_minimum)});
+      std::vector<CsvCell> row{t.x[0], t.x[1]};
+      for (int j = 0; j < n; ++j) row.emplace_back(std::in_place_type<double>, t.theta[j]);
+      for (bool b : {k.v_d_positive, k.hessian_pd, k.unique_minimum}) row.emplace_back(std::in_place_type<double>, b);
+      csv.row(row);
     }
-    const std::string name = mskstab::to_string(m.arrangement);
-    csv.write(dir / ("potential_map_" + name + ".csv"));
+    csv.write(dir / ("potential_map_" + m.name + ".csv"));
   }
   nlohmann::json s = potential_map_summary(a);
   finish(dir, "potential_map", s, figures);

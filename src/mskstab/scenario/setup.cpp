@@ -108,8 +108,8 @@ std::string arm_key(const Setup& s) {
 void require_paper_arm(const Setup& s) {
   require(!uses_planar_arm(s),
           "Invalid arm: {}; this analysis takes the paper's two-link six-muscle arm (arm.preset = \"paper\") only so "
-          "far; `mskstab simulate`, `inspect`, `mjcf`, `roots`, `chart`, `potential`, `tune`, `pareto` and "
-          "`design-force` take any arm, `lk-map` any two-joint arm (docs/arms.md).",
+          "far; `mskstab simulate`, `inspect`, `mjcf`, `roots`, `chart`, `potential`, `basin`, `tune`, `pareto` "
+          "and `design-force` take any arm, `lk-map` any two-joint arm (docs/arms.md).",
           arm_key(s));
 }
 

@@ -166,7 +166,7 @@ Setup paper_setup();
 
 // Whether the setup's arm is another than the paper's two-link six-muscle arm (arm.preset,
 // arm.mjcf or [[arm.links]]): then only what takes any arm runs on it (simulate, inspect, mjcf, roots, chart,
-// potential, tune, pareto, design-force; lk-map on two joints), and the others' build_model throws InputError saying so.
+// potential, basin, tune, pareto, design-force; lk-map on two joints), and the others' build_model throws InputError saying so.
 bool uses_planar_arm(const Setup& setup);
 // Throws InputError, naming arm.preset, arm.mjcf or [[arm.links]], when the setup's arm is another than the paper's:
 // for what takes the paper's arm only (build_model, target_angles, start_angles call it).

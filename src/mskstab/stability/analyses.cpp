@@ -300,43 +300,90 @@ ChainPotentialAnalysis chain_potential_analysis(const scenario::Setup& setup, co
   return a;
 }
 
+namespace {
+
+// The shares of a map's targets, from its cells.
+void tally_potential_map(PotentialMap& p) {
+  std::size_t nv = 0, nh = 0, nu = 0, all = 0;
+  for (const PotentialMapCell& c : p.cells) {
+    nv += c.v_d_positive;
+    nh += c.hessian_pd;
+    nu += c.unique_minimum;
+    all += c.v_d_positive && c.unique_minimum;
+  }
+  const std::size_t n = std::max<std::size_t>(p.targets.size(), 1);
+  p.fraction_v_d_positive = fraction(nv, n);
+  p.fraction_hessian_pd = fraction(nh, n);
+  p.fraction_unique = fraction(nu, n);
+  p.fraction_positive_and_unique = fraction(all, n);
+}
+
+// Another arm: k_e of the configured feedforward (FB+FF's for FB), v_d (12) at each target's posture.
+PotentialMap chain_potential_map(const scenario::Setup& setup, const AnalysisOptions& o, const sweep::SweepOptions& s) {
+  const control::ControllerKind kind = setup.controller.kind;
+  const control::ControllerKind ff = control::has_feedforward(kind) ? kind : control::ControllerKind::FbFf;
+  const simulation::ChainScenario sc = scenario::build_chain_scenario(scenario::Setup(setup).set_controller(ff));
+  const model::PlanarArm& arm = sc.arm;
+  require(arm.joints() >= 2,
+          "Invalid arm: {} has one joint; the potential map is drawn over the plane the end point reaches, which "
+          "takes at least two.",
+          scenario::arm_key(setup));
+  require_grid(chain_reach(arm).max, o.target_grid_spacing, "target_grid_spacing");
+  const model::MuscleVector<double> k_e = control::chain_feedforward_vector(arm, ff, setup.controller.gains_of(ff));
+  PotentialMap p;
+  p.name = arm.name;
+  p.targets = workspace_grid_n(arm, o.target_grid_spacing, o.singular_band, [&](const Vec2& x) {
+    return scenario::planar_posture(setup, arm, x, "analysis.target_grid_spacing");
+  });
+  p.cells = sweep::map<PotentialMapCell>(
+      p.targets.size(),
+      [&](std::size_t i, unsigned) {
+        const model::JointVector<double>& theta = p.targets[i].theta;
+        model::MuscleVector<double> q;
+        model::MuscleJacobianMatrix<double> W;
+        model::muscle_lengths(arm.muscles, model::frames(arm.chain, theta), q, W);
+        const ChainPotentialScan scan =
+            scan_potential(arm, theta, model::internal_force(W, k_e), o.potential, s.context.stop);
+        return PotentialMapCell{scan.v_d_positive, scan.hessian_pd_at_target, scan.unique_minimum_at_target};
+      },
+      sweep::labelled(s, fmt::format("potential map ({})", arm.name)));
+  tally_potential_map(p);
+  return p;
+}
+
+}  // namespace
+
 PotentialMapAnalysis potential_map_analysis(const scenario::Setup& setup, const AnalysisOptions& o,
                                             const sweep::SweepOptions& s) {
   setup.validate();
   o.validate();
-  scenario::target_angles(setup);
-  require_grid(setup.arm, o.target_grid_spacing, "target_grid_spacing");
   PotentialMapAnalysis a;
   a.target_grid_spacing = o.target_grid_spacing;
   a.x0 = setup.scenario.x0;
   a.x_d = setup.scenario.x_d;
+  if (scenario::uses_planar_arm(setup)) {
+    a.maps.push_back(chain_potential_map(setup, o, s));
+    return a;
+  }
+  scenario::target_angles(setup);
+  require_grid(setup.arm, o.target_grid_spacing, "target_grid_spacing");
   const Vec6 k_e = setup.controller.feedforward_gains().feedforward_vector();
-  const scenario::Arrangement arrangements[2] = {scenario::Arrangement::Default, scenario::Arrangement::PaperPrinted};
-  for (int k = 0; k < 2; ++k) {
-    PotentialMap& p = a.maps[k];
-    const model::ArmModel m = scenario::build_model(scenario::Setup(setup).set_arrangement(arrangements[k]));
-    p.arrangement = arrangements[k];
-    p.targets = workspace_grid(m.arm, o.target_grid_spacing, o.singular_band, setup.scenario.branch);
+  for (scenario::Arrangement arrangement : {scenario::Arrangement::Default, scenario::Arrangement::PaperPrinted}) {
+    PotentialMap& p = a.maps.emplace_back();
+    const model::ArmModel m = scenario::build_model(scenario::Setup(setup).set_arrangement(arrangement));
+    p.name = mskstab::to_string(arrangement);
+    const std::vector<WorkspacePoint> targets =
+        workspace_grid(m.arm, o.target_grid_spacing, o.singular_band, setup.scenario.branch);
+    p.targets = to_chain_points(targets);
     p.cells = sweep::map<PotentialMapCell>(
-        p.targets.size(),
+        targets.size(),
         [&](std::size_t i, unsigned) {
           const PotentialScan scan =
-              scan_potential(m, p.targets[i].theta, k_e, setup.scenario.branch, o.potential, s.context.stop);
+              scan_potential(m, targets[i].theta, k_e, setup.scenario.branch, o.potential, s.context.stop);
           return PotentialMapCell{scan.v_d_positive, scan.hessian_pd_at_target, scan.unique_minimum_at_target};
         },
-        sweep::labelled(s, fmt::format("potential map ({})", mskstab::to_string(p.arrangement))));
-    std::size_t nv = 0, nh = 0, nu = 0, all = 0;
-    for (const PotentialMapCell& c : p.cells) {
-      nv += c.v_d_positive;
-      nh += c.hessian_pd;
-      nu += c.unique_minimum;
-      all += c.v_d_positive && c.unique_minimum;
-    }
-    const std::size_t n = std::max<std::size_t>(p.targets.size(), 1);
-    p.fraction_v_d_positive = fraction(nv, n);
-    p.fraction_hessian_pd = fraction(nh, n);
-    p.fraction_unique = fraction(nu, n);
-    p.fraction_positive_and_unique = fraction(all, n);
+        sweep::labelled(s, fmt::format("potential map ({})", p.name)));
+    tally_potential_map(p);
   }
   return a;
 }

@@ -118,18 +118,19 @@ struct ChainPotentialAnalysis {
 ChainPotentialAnalysis chain_potential_analysis(const scenario::Setup& setup, const AnalysisOptions& options,
                                                 const StopToken& stop = {});
 
-// Uniqueness of P's minimum over a grid of targets, for the default and the paper-printed muscles.
+// Uniqueness of P's minimum over a grid of targets: on the paper's arm for the default and the
+// paper-printed muscles, on any other arm for its own (each target in the posture rule's posture).
 struct PotentialMapCell {
   bool v_d_positive, hessian_pd, unique_minimum;
 };
 struct PotentialMap {
-  scenario::Arrangement arrangement = scenario::Arrangement::Default;
-  std::vector<WorkspacePoint> targets;
+  std::string name;  // the arrangement ("default", "paper-printed") or the arm's name
+  std::vector<ChainWorkspacePoint> targets;
   std::vector<PotentialMapCell> cells;
   double fraction_v_d_positive = 0, fraction_hessian_pd = 0, fraction_unique = 0, fraction_positive_and_unique = 0;
 };
 struct PotentialMapAnalysis {
-  std::array<PotentialMap, 2> maps;  // default, paper-printed
+  std::vector<PotentialMap> maps;  // paper's arm: default, paper-printed; another arm: its own
   double target_grid_spacing = 0;
   Vec2 x0, x_d;
 };

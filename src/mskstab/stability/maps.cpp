@@ -1,5 +1,7 @@
 #include "mskstab/stability/maps.hpp"
 
+#include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdlib>
 #include <functional>
@@ -54,18 +56,29 @@ namespace {
 
 // The points x = (i h, j h) with rmin < |x| < rmax, each with the posture `pose` gives it (none:
 // the point is left out).
-template <class Pose>
-std::vector<WorkspacePoint> annulus_grid(double rmin, double rmax, double h, Pose&& pose) {
-  std::vector<WorkspacePoint> out;
+template <class Point, class Pose>
+std::vector<Point> annulus_grid(double rmin, double rmax, double h, Pose&& pose) {
+  std::vector<Point> out;
   const int n = static_cast<int>(std::floor(rmax / h));
   for (int j = -n; j <= n; ++j)
     for (int i = -n; i <= n; ++i) {
       const Vec2 x(i * h, j * h);
       const double r = x.norm();
       if (!(r > rmin && r < rmax)) continue;
-      if (const std::optional<Vec2> th = pose(x)) out.push_back({x, *th});
+      if (auto th = pose(x)) out.push_back({x, *th});
     }
   return out;
+}
+
+// The links' lengths of the chain, the last one's to the end point.
+std::vector<double> reach_lengths(const model::PlanarArm& arm) {
+  const int n = arm.joints();
+  const model::BodyPoint e = arm.chain.effector();
+  MSKSTAB_DEMAND(e.body == n);
+  std::vector<double> l;
+  for (int i = 0; i + 1 < n; ++i) l.push_back(arm.chain.links[std::size_t(i)].length);
+  l.push_back(e.point.norm());
+  return l;
 }
 
 }  // namespace
@@ -73,29 +86,88 @@ std::vector<WorkspacePoint> annulus_grid(double rmin, double rmax, double h, Pos
 std::vector<WorkspacePoint> workspace_grid(const model::ArmParameters& arm, double h, double band,
                                            model::Branch branch) {
   require_grid(arm, h, "spacing");
-  return annulus_grid(std::abs(arm.L1 - arm.L2), arm.L1 + arm.L2, h, [&](const Vec2& x) -> std::optional<Vec2> {
-    const Vec2 th = model::inverse_kinematics(arm, x, branch);
-    if (std::abs(std::sin(th[1])) < band) return std::nullopt;
-    return th;
-  });
+  return annulus_grid<WorkspacePoint>(std::abs(arm.L1 - arm.L2), arm.L1 + arm.L2, h,
+                                      [&](const Vec2& x) -> std::optional<Vec2> {
+                                        const Vec2 th = model::inverse_kinematics(arm, x, branch);
+                                        if (std::abs(std::sin(th[1])) < band) return std::nullopt;
+                                        return th;
+                                      });
+}
+
+namespace {
+
+// Two joints: L1 and L2 = two_joint_reach - L1 as lk-map has always taken them.
+std::array<double, 2> two_joint_lengths(const model::PlanarArm& arm) {
+  const double L1 = arm.chain.links[0].length;
+  return {L1, two_joint_reach(arm) - L1};
+}
+
+}  // namespace
+
+Reach chain_reach(const model::PlanarArm& arm) {
+  if (arm.joints() == 2) {
+    const auto [L1, L2] = two_joint_lengths(arm);
+    return {std::abs(L1 - L2), L1 + L2};
+  }
+  const std::vector<double> l = reach_lengths(arm);  // one joint: the circle of radius l[0]
+  double sum = 0, longest = 0;
+  for (double v : l) {
+    sum += v;
+    longest = std::max(longest, v);
+  }
+  return {std::max(0.0, 2 * longest - sum), sum};
+}
+
+std::vector<ChainWorkspacePoint> workspace_grid_n(
+    const model::PlanarArm& arm, double h, double band,
+    const std::function<model::JointVector<double>(const Vec2&)>& posture) {
+  const Reach r = chain_reach(arm);
+  require_grid(r.max, h, "spacing");
+  // The band's scale: L1 L2 for two joints, else the two longest lengths.
+  double scale = 0;
+  if (arm.joints() == 2) {
+    const auto [L1, L2] = two_joint_lengths(arm);
+    scale = band * L1 * L2;
+  } else {
+    std::vector<double> l = reach_lengths(arm);
+    std::sort(l.begin(), l.end(), std::greater<>());
+    scale = band * l[0] * l[1];
+  }
+  return annulus_grid<ChainWorkspacePoint>(
+      r.min, r.max, h, [&](const Vec2& x) -> std::optional<model::JointVector<double>> {
+        model::JointVector<double> th;
+        try {
+          th = posture(x);
+        } catch (const InputError&) {
+          return std::nullopt;  // the posture rule does not reach it (close to the annulus's edges)
+        }
+        const model::Frames<double> f = model::frames(arm.chain, th);
+        const model::PointJacobian<double> J = model::jacobian(arm.chain, f);
+        const double measure = arm.joints() == 2 ? std::abs(Mat2(J).determinant())
+                                                 : std::sqrt(std::max(0.0, (J * J.transpose()).determinant()));
+        if (measure < scale) return std::nullopt;
+        return th;
+      });
+}
+
+std::vector<ChainWorkspacePoint> to_chain_points(const std::vector<WorkspacePoint>& grid) {
+  std::vector<ChainWorkspacePoint> out;
+  out.reserve(grid.size());
+  for (const WorkspacePoint& p : grid) {
+    model::JointVector<double> theta(2);
+    theta << p.theta[0], p.theta[1];
+    out.push_back({p.x, theta});
+  }
+  return out;
 }
 
 std::vector<WorkspacePoint> workspace_grid(const model::PlanarArm& arm, double h, double band,
                                            const std::function<model::JointVector<double>(const Vec2&)>& posture) {
   MSKSTAB_DEMAND(arm.joints() == 2);
-  const double L1 = arm.chain.links[0].length, L2 = two_joint_reach(arm) - L1;  // L2: joint 2 to the end point
-  require_grid(L1 + L2, h, "spacing");
-  return annulus_grid(std::abs(L1 - L2), L1 + L2, h, [&](const Vec2& x) -> std::optional<Vec2> {
-    model::JointVector<double> th;
-    try {
-      th = posture(x);
-    } catch (const InputError&) {
-      return std::nullopt;  // the posture rule does not reach it (close to the annulus's edges)
-    }
-    const model::Frames<double> f = model::frames(arm.chain, th);
-    if (std::abs(Mat2(model::jacobian(arm.chain, f)).determinant()) < band * L1 * L2) return std::nullopt;  // |sin|
-    return Vec2(th[0], th[1]);
-  });
+  std::vector<WorkspacePoint> out;
+  for (const ChainWorkspacePoint& p : workspace_grid_n(arm, h, band, posture))
+    out.push_back({p.x, Vec2(p.theta[0], p.theta[1])});
+  return out;
 }
 
 double two_joint_reach(const model::PlanarArm& arm) {

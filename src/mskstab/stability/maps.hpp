@@ -57,12 +57,31 @@ struct WorkspacePoint {
 // The Cartesian grid over the reachable annulus on one branch, without the singular band.
 std::vector<WorkspacePoint> workspace_grid(const model::ArmParameters& arm, double spacing, double singular_band,
                                            model::Branch branch);
-// The same grid for a two-joint arm of model/planar_arm.hpp (its end point on link 2): the annulus
-// the end point reaches, each point's posture from `posture` (the posture rule with the setup's
-// branch; a point it cannot reach is left out), without the band |det J| < singular_band L1 L2,
-// L2 the end point's distance from joint 2 (|sin| of the elbow, as above).
+// A point of the grid of an arm of n joints: its end point and the posture reaching it.
+struct ChainWorkspacePoint {
+  Vec2 x;
+  model::JointVector<double> theta;
+};
+// The same grid for an arm of n >= 2 joints of model/planar_arm.hpp (its end point on link n): the
+// annulus the end point reaches (chain_reach), each point's posture from `posture` (the posture rule
+// with the setup's branch; a point it cannot reach is left out), without the singular band: for two
+// joints |det J| < singular_band L1 L2, L2 the end point's distance from joint 2 (|sin| of the elbow,
+// as above); for n joints sqrt(det J J^T) < singular_band l_a l_b, l_a and l_b the two longest of
+// the links' lengths (the last one's to the end point), which is the same measure for n = 2.
+std::vector<ChainWorkspacePoint> workspace_grid_n(
+    const model::PlanarArm& arm, double spacing, double singular_band,
+    const std::function<model::JointVector<double>(const Vec2&)>& posture);
+// The points with their postures as JointVectors.
+std::vector<ChainWorkspacePoint> to_chain_points(const std::vector<WorkspacePoint>& grid);
+// workspace_grid_n of a two-joint arm, its postures as Vec2 (for the LK conditions).
 std::vector<WorkspacePoint> workspace_grid(const model::PlanarArm& arm, double spacing, double singular_band,
                                            const std::function<model::JointVector<double>(const Vec2&)>& posture);
+// The radii of the annulus the end point of an arm of n >= 2 joints reaches: the sum of the links'
+// lengths (the last one's to the end point), and the most the longest exceeds the others' sum (or 0).
+struct Reach {
+  double min = 0, max = 0;
+};
+Reach chain_reach(const model::PlanarArm& arm);
 // The distance from the base to the end point of a two-joint arm stretched out.
 double two_joint_reach(const model::PlanarArm& arm);
 // A grid of at most this many cells (of the square around the reachable disc) is built.

@@ -342,4 +342,8 @@ std::optional<int> unstable_root_count(const LinearDelaySystem& y, const RootOpt
 template Roots characteristic_roots(const LinearDelaySystem&, const RootOptions&);
 template Roots characteristic_roots(const LinearDelaySystemX&, const RootOptions&);
 
+Roots arm_roots(const LinearDelaySystemX& sys, const RootOptions& options) {
+  return sys.joints() == 2 ? characteristic_roots(to_fixed(sys), options) : characteristic_roots(sys, options);
+}
+
 }  // namespace mskstab::stability

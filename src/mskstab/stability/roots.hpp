@@ -115,6 +115,9 @@ struct Roots {
 // N = 2 (two joints, in closed form) or Eigen::Dynamic (n joints): the same search and certificate.
 template <int N>
 Roots characteristic_roots(const LinearDelaySystemOf<N>& sys, const RootOptions& options = {});
+// The roots of the linearisation of an arm of n joints: the closed-form 2 x 2 functions for two
+// joints (to_fixed: the paper's numbers on every two-joint arm), the n x n ones otherwise.
+Roots arm_roots(const LinearDelaySystemX& sys, const RootOptions& options = {});
 
 // det Delta(s) and its relative residual scale, exposed for tests.
 Complex characteristic_function(const LinearDelaySystem& sys, Complex s);
