@@ -58,7 +58,13 @@ TEST(PaperStudy, SmallStudyComposesTheAnalyses) {
     EXPECT_EQ(a.roots->linearization.joints(), a.joints) << mskstab::to_string(a.preset);
     EXPECT_TRUE(a.roots->roots.complete) << mskstab::to_string(a.preset);
     EXPECT_EQ(a.k_ff_null_space_min.has_value(), a.joints == 3) << mskstab::to_string(a.preset);
-    EXPECT_GT(a.starts, 0);
+    // Its convergence maps over the study's delays, on the coarse unrefined grid, LK on two joints only.
+    ASSERT_TRUE(a.region.has_value()) << a.region_not_run;
+    EXPECT_EQ(a.region->sweep.maps.size(), 3u);
+    EXPECT_EQ(a.region->lk_derived, a.joints == 2);
+    EXPECT_EQ(a.region->sweep.maps[0].spacing, kOtherArmsMapSpacing);
+    EXPECT_EQ(a.region->sweep.maps[0].inferred, 0u);
+    EXPECT_GT(a.region->sweep.maps[0].counts.total(), 50u);
     EXPECT_GT(a.min_v_d, 0);
     EXPECT_TRUE(a.not_run.empty()) << a.not_run;
     ASSERT_TRUE(a.potential.has_value());  // the stationary points of P at the target, on every arm
@@ -91,6 +97,22 @@ TEST(PaperStudy, OtherArmsAreTunedWithTheStudysOptionsLessWhatTheArmCannotTake) 
   EXPECT_EQ(three.variables, design::Variables::Force);  // k_e of its ten entries
   EXPECT_FALSE(three.lk_at_target);
   EXPECT_EQ(three.decay_margin, 0.7);
+}
+
+TEST(PaperStudy, OtherArmsMapsKeepTheStudysDelaysOnACoarseGrid) {
+  basin::BasinOptions o;
+  o.over = basin::Over::Targets;
+  o.delay_points = 5;
+  o.gain_points = 3;
+  o.max_horizon = 20;
+  const basin::BasinOptions arm = other_arm_basin_options(o);
+  EXPECT_EQ(arm.over, basin::Over::Starts);
+  EXPECT_EQ(arm.grid_spacing, kOtherArmsMapSpacing);
+  EXPECT_EQ(arm.min_spacing, kOtherArmsMapSpacing);
+  EXPECT_EQ(arm.gain_points, 0);
+  EXPECT_EQ(arm.delay_points, 5);
+  EXPECT_EQ(arm.max_horizon, 20);
+  arm.validate();
 }
 
 TEST(PaperStudy, InvalidInputIsRejectedBeforeAnyWork) {

@@ -234,6 +234,12 @@ std::string share_text(std::size_t n, std::size_t total) {
   return fmt::format("{:.2f} %", p);
 }
 std::string converging_text(const basin::Map& m) { return share_text(m.counts.converging(), m.counts.total()); }
+// The sweep's map at delay T, or null when T was not swept.
+const basin::Map* map_at_delay(const basin::BasinAnalysis& a, double T) {
+  for (const basin::Map& m : a.sweep.maps)
+    if (m.delay == T) return &m;
+  return nullptr;
+}
 std::string settled_text(const basin::Map& m) {
   const std::string t = share_text(m.settled_by_t_final.settled, m.settled_by_t_final.total());
   return m.settled_by_t_final.unknown ? ">= " + t : t;  // not inferred where starts do not converge
@@ -292,14 +298,9 @@ std::string regions_section(const study::PaperStudy& st, bool figures) {
   const stability::RootsAnalysis* roots[2] = {&st.roots[0], &st.roots[2]};
   const stability::LkMapAnalysis* lk[2] = {&st.lk_fbff, &st.lk_fb};
   const char* names[2] = {"FB+FF", "FB"};
-  auto at_delay = [](const basin::BasinAnalysis& a, double t) -> const basin::Map* {
-    for (const basin::Map& m : a.sweep.maps)
-      if (m.delay == t) return &m;
-    return nullptr;
-  };
   for (int k = 0; k < 2; ++k) {
     const auto& dm = roots[k]->margins.delay_margin;
-    const basin::Map* at_T = at_delay(*b[k], T);
+    const basin::Map* at_T = map_at_delay(*b[k], T);
     md += fmt::format(
         "| {} (Kp = {:g} I, Kv = {:g} I{}) | {} | {}{} | {} | {} | {} | {} ({}) |\n", names[k], b[k]->gains.kp[0],
         b[k]->gains.kv[0], k == 0 ? fmt::format(", gamma = {:g} N", b[k]->gamma) : "", g4(lk[k]->at_target.max_delay),
@@ -470,30 +471,39 @@ std::string potential_text(const study::OtherArm& a) {
 std::string other_arms_section(const study::PaperStudy& st) {
   if (st.other_arms.empty()) return {};
   std::string md = "\n## Other arms\n\n";
+  const basin::BasinOptions maps = study::other_arm_basin_options(st.config.basin);
+  const double T = st.config.setup.controller.delay;
   md += fmt::format(
       "The study's FB+FF gains and delay (kp = {}, kv = {}, gamma = {}, T = {} s) on each preset of docs/arms.md, "
       "simulated through the chain's closed loop from x0 to x_d over {} s; the roots and delay margins are "
-      "certified (n x n for the three-link arm); the starts are a coarse grid ({} cm spacing, {} x {}) around x_d, "
-      "those the "
-      "posture rule reaches, each settled or not within 1 mm by {} s (a coarse count, not the certified maps of "
-      "the regions section).\n\n",
+      "certified (n x n for the three-link arm). The regional delay margin is that of the regions section on a "
+      "coarser grid: every start of a {:g} cm grid the posture rule reaches (outside the band sqrt(det J J^T) < {:g} "
+      "l_a l_b, the two longest links), not refined, converges, at {} delays in [{:g}, {:g}] s, bisected to {:g} s "
+      "(`other_arms/regions/<arm>/`).\n\n",
       st.config.setup.controller.fbff.kp[0], st.config.setup.controller.fbff.kv[0],
-      st.config.setup.controller.fbff.gamma, st.config.setup.controller.delay, study::kOtherArmsHorizon,
-      100 * study::kOtherArmsStartSpacing, 2 * study::kOtherArmsStartsPerSide + 1,
-      2 * study::kOtherArmsStartsPerSide + 1, study::kOtherArmsHorizon);
-  md +=
+      st.config.setup.controller.fbff.gamma, T, study::kOtherArmsHorizon, 100 * maps.grid_spacing, maps.singular_band,
+      maps.delay_points, maps.delay_range.min, maps.delay_range.max, maps.margin_resolution);
+  md += fmt::format(
       "| arm | n x m | status | t_s(1 mm) [s] | peak tension [N] | sum v_d [N] | min eig K_ff [N m/rad] | K_ff on "
-      "null(J) | P: minima, saddles | roots | delay margin [s] | starts settled |\n"
-      "|---|---|---|---|---|---|---|---|---|---|---|---|\n";
-  for (const study::OtherArm& a : st.other_arms)
-    if (!a.not_run.empty())
-      md += fmt::format("| {} | not run: {} | | | | | | | | | | |\n", arm_name(a.preset), a.not_run);
-    else
-      md += fmt::format("| {} | {} x {} | {} | {} | {:.1f} | {:.1f} | {} | {} | {} | {} | {} | {} of {} |\n",
-                        arm_name(a.preset), a.joints, a.muscles, mskstab::to_string(a.outcome.status),
-                        seconds(a.outcome.settling_time_1mm), a.outcome.peak_tension, a.internal_force,
-                        num(a.k_ff_min, "{:.3g}"), a.k_ff_null_space_min ? num(*a.k_ff_null_space_min, "{:.3g}") : "-",
-                        potential_text(a), roots_text(a), margin_text(a), a.starts_settled, a.starts);
+      "null(J) | P: minima, saddles | roots | delay margin [s] | regional delay margin | starts converging at T = "
+      "{:g} s |\n"
+      "|---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
+      T);
+  for (const study::OtherArm& a : st.other_arms) {
+    if (!a.not_run.empty()) {
+      md += fmt::format("| {} | not run: {} | | | | | | | | | | | |\n", arm_name(a.preset), a.not_run);
+      continue;
+    }
+    const basin::Map* at_T = a.region ? map_at_delay(*a.region, T) : nullptr;
+    md += fmt::format("| {} | {} x {} | {} | {} | {:.1f} | {:.1f} | {} | {} | {} | {} | {} | {} | {} |\n",
+                      arm_name(a.preset), a.joints, a.muscles, mskstab::to_string(a.outcome.status),
+                      seconds(a.outcome.settling_time_1mm), a.outcome.peak_tension, a.internal_force,
+                      num(a.k_ff_min, "{:.3g}"), a.k_ff_null_space_min ? num(*a.k_ff_null_space_min, "{:.3g}") : "-",
+                      potential_text(a), roots_text(a), margin_text(a),
+                      a.region ? margin_text(a.region->sweep) : "not run: " + a.region_not_run,
+                      at_T ? fmt::format("{} of {}", converging_text(*at_T), at_T->counts.total())
+                           : std::string(a.region ? "(T not swept)" : "-"));
+  }
   md +=
       "\nK_ff is the feedforward stiffness (the Hessian of P, (14)) at the target; a negative eigenvalue is a "
       "direction in which the internal force alone pushes the arm away, which the feedback must hold. On the "
@@ -579,8 +589,7 @@ nlohmann::json other_arms_json(const study::PaperStudy& st) {
     j["k_ff_null_space_min_eigenvalue"] =
         a.k_ff_null_space_min ? number(*a.k_ff_null_space_min) : nlohmann::json(nullptr);
     j["roots"] = a.roots ? roots_json(*a.roots) : nlohmann::json(nullptr);
-    j["starts"] = a.starts;
-    j["starts_settled"] = a.starts_settled;
+    if (!a.region) j["region"] = {{"not_run", a.region_not_run}};  // else write_paper_study adds its summary
     if (a.potential) {
       j["potential"] = {{"unique_minimum_at_target", a.potential->unique_minimum_at_target},
                         {"hessian_positive_definite_at_target", a.potential->hessian_pd_at_target},
@@ -636,11 +645,13 @@ Csv other_arms_csv(const study::PaperStudy& st) {
   Csv csv({"arm", "joints", "muscles", "status", "settling_time_1mm [s]", "settling_time_5mm [s]", "peak_tension [N]",
            "internal_force [N]", "min_v_d [N]", "k_ff_min_eigenvalue [N m/rad]",
            "k_ff_null_space_min_eigenvalue [N m/rad]", "unique_minimum_of_P [1]", "roots_verdict",
-           "spectral_abscissa [1/s]", "delay_margin [s]", "starts", "starts_settled"});
+           "spectral_abscissa [1/s]", "delay_margin [s]", "regional_delay_margin [s]",
+           "regional_delay_margin_lower_bound_only [1]", "starts", "converging_share_at_T [1]"});
   const double nan = std::nan("");
   auto t = [&](const std::optional<double>& v) { return v ? *v : nan; };
   for (const study::OtherArm& a : st.other_arms) {
     if (!a.not_run.empty()) continue;  // in report.md and summary.json, with the reason
+    const basin::Map* at_T = a.region ? map_at_delay(*a.region, st.config.setup.controller.delay) : nullptr;
     csv.row(std::vector<CsvCell>{
         mskstab::to_string(a.preset), static_cast<double>(a.joints), static_cast<double>(a.muscles),
         mskstab::to_string(a.outcome.status), t(a.outcome.settling_time_1mm), t(a.outcome.settling_time_5mm),
@@ -648,7 +659,10 @@ Csv other_arms_csv(const study::PaperStudy& st) {
         a.potential ? double(a.potential->unique_minimum_at_target) : nan,
         a.roots ? mskstab::to_string(a.roots->roots.verdict) : std::string("not computed"),
         a.roots ? a.roots->roots.spectral_abscissa : nan, a.roots ? t(a.roots->margins.delay_margin) : nan,
-        static_cast<double>(a.starts), static_cast<double>(a.starts_settled)});
+        a.region ? t(a.region->sweep.regional_delay_margin) : nan,
+        a.region ? double(a.region->sweep.margin_is_lower_bound) : nan,
+        at_T ? static_cast<double>(at_T->counts.total()) : nan,
+        at_T ? double(at_T->counts.converging()) / double(at_T->counts.total()) : nan});  // a map has a cell
   }
   return csv;
 }
@@ -714,6 +728,13 @@ void write_paper_study(const fs::path& dir, const study::PaperStudy& st, const F
     other_arms_csv(st).write(dir / "other_arms" / "other_arms.csv");
     other_arms_tuned_csv(st).write(dir / "other_arms" / "tuned_gains.csv");
     summary["other_arms"] = other_arms_json(st);
+    for (std::size_t i = 0; i < st.other_arms.size(); ++i) {
+      const study::OtherArm& a = st.other_arms[i];
+      if (!a.region) continue;
+      const std::string name = mskstab::to_string(a.preset);
+      summary["other_arms"][i]["region"] = write_basin(dir / "other_arms" / "regions" / name, *a.region, figures);
+      summary["other_arms"][i]["region"].erase("version");
+    }
   }
   write_json(dir / "summary.json", summary);
   write_text(dir / "report.md", study_report(st, figures.draw && drawn));

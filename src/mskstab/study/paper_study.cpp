@@ -38,9 +38,10 @@ std::vector<model::ArmPreset> other_arm_presets(const scenario::Setup& base) {
 
 // A configuration the paper's arm takes may not suit another arm (its target out of reach, v_d <= 0
 // there): that arm is then "not run", with the reason, and the study goes on.
-OtherArm other_arm(const scenario::Setup& base, model::ArmPreset preset, const stability::AnalysisOptions& analysis,
-                   const design::TuningOptions& design, const design::ForceDesignOptions& force,
-                   const StopToken& stop) {
+OtherArm other_arm(const Config& config, model::ArmPreset preset, const sweep::SweepOptions& sweep) {
+  const scenario::Setup& base = config.setup;
+  const stability::AnalysisOptions& analysis = config.analysis;
+  const StopToken& stop = sweep.context.stop;
   const scenario::Setup setup = other_arm_setup(base, preset);
   OtherArm a;
   a.preset = preset;
@@ -64,26 +65,19 @@ OtherArm other_arm(const scenario::Setup& base, model::ArmPreset preset, const s
         return stability::scan_potential(sc.arm, sc.controller.theta_d, sc.controller.v_d, analysis.potential, stop);
       });
     } catch (const InputError& e) { a.potential_not_run = e.what(); }
-    // The coarse grid of starts: each reachable one (the posture rule finds it) simulated.
-    const int k = kOtherArmsStartsPerSide;
-    for (int i = -k; i <= k; ++i)
-      for (int j = -k; j <= k; ++j) {
-        if (i == 0 && j == 0) continue;
-        simulation::ChainScenario from = sc;
-        from.x0 = setup.scenario.x_d + kOtherArmsStartSpacing * Vec2(i, j);
-        try {
-          from.theta0 = scenario::planar_posture(setup, sc.arm, from.x0, "start");
-        } catch (const InputError&) { continue; }
-        ++a.starts;
-        if (sim.run(from, stop).status == simulation::Status::Settled) ++a.starts_settled;
-      }
+    try {  // where every start converges, over the study's delays
+      a.region = within("basin", [&] {
+        return basin::basin_analysis(setup, other_arm_basin_options(config.basin), analysis.roots,
+                                     sweep::labelled(sweep, fmt::format("other arms: {}", mskstab::to_string(preset))));
+      });
+    } catch (const InputError& e) { a.region_not_run = e.what(); }
     try {
-      a.force = within("force_design", [&] { return design::force_design_analysis(setup, force); });
+      a.force = within("force_design", [&] { return design::force_design_analysis(setup, config.force_design); });
     } catch (const InputError& e) { a.force_not_run = e.what(); }
     // Tuned gains on this arm: sooner settling with less tension than its configured gains.
     try {
-      a.tuned = design::tune(setup, other_arm_tuning_options(design, a.joints, a.outcome.peak_tension), analysis.roots,
-                             {}, stop);
+      a.tuned = design::tune(setup, other_arm_tuning_options(config.design, a.joints, a.outcome.peak_tension),
+                             analysis.roots, {}, stop);
     } catch (const InputError& e) { a.tune_not_run = e.what(); }
   } catch (const InputError& e) { a.not_run = e.what(); }
   return a;
@@ -95,6 +89,14 @@ design::TuningOptions other_arm_tuning_options(const design::TuningOptions& base
   design::TuningOptions o = base;
   o.peak_max = kPeakBoundFraction * peak;
   if (joints != 2) o.lk_at_target = false;
+  return o;
+}
+
+basin::BasinOptions other_arm_basin_options(const basin::BasinOptions& base) {
+  basin::BasinOptions o = base;
+  o.over = basin::Over::Starts;
+  o.grid_spacing = o.min_spacing = kOtherArmsMapSpacing;
+  o.gain_points = 0;
   return o;
 }
 
@@ -218,7 +220,7 @@ PaperStudy run_paper_study(const Config& base, const StudyOptions& options) {
 
   // Other arms: what the number of muscles, the biarticular pairs and a via point change.
   for (model::ArmPreset p : other_arm_presets(base.setup)) {
-    st.other_arms.push_back(other_arm(base.setup, p, base.analysis, base.design, base.force_design, stop));
+    st.other_arms.push_back(other_arm(base, p, options.sweep));
     const OtherArm& a = st.other_arms.back();
     report(fmt::format(
         "other arms: {} done{}", mskstab::to_string(p),

@@ -33,19 +33,23 @@ inline constexpr double kPeakBoundFraction = 0.98;
 
 // The section on other arms (model/planar_arm.hpp): each preset with the study's FB+FF gains and
 // delay on the paper's task, simulated through the chain's closed loop over kOtherArmsHorizon.
-inline constexpr double kOtherArmsHorizon = 5.0;        // [s]
-inline constexpr double kOtherArmsStartSpacing = 0.05;  // the coarse grid of starts around x_d [m]
-inline constexpr int kOtherArmsStartsPerSide = 3;       // (2 k + 1)^2 starts, the target's cell left out
+// Each arm's convergence maps over the study's delays: a start grid of kOtherArmsMapSpacing, not
+// refined (other_arm_basin_options).
+inline constexpr double kOtherArmsHorizon = 5.0;      // [s]
+inline constexpr double kOtherArmsMapSpacing = 0.08;  // [m]
 struct OtherArm {
   model::ArmPreset preset = model::ArmPreset::Paper;
   int joints = 0, muscles = 0;
-  simulation::Outcome outcome;                             // from the configured x0
-  double internal_force = 0;                               // sum_i v_d,i at the target [N]
-  double min_v_d = 0;                                      // [N]
-  double k_ff_min = 0;                                     // smallest eigenvalue of K_ff at the target [N m/rad]
-  std::optional<double> k_ff_null_space_min;               // ... on the null space of J (n > 2)
-  std::optional<stability::RootsAnalysis> roots;           // certified roots and delay margins (n x n)
-  int starts = 0, starts_settled = 0;                      // of the coarse grid: reachable starts, and those settled
+  simulation::Outcome outcome;                    // from the configured x0
+  double internal_force = 0;                      // sum_i v_d,i at the target [N]
+  double min_v_d = 0;                             // [N]
+  double k_ff_min = 0;                            // smallest eigenvalue of K_ff at the target [N m/rad]
+  std::optional<double> k_ff_null_space_min;      // ... on the null space of J (n > 2)
+  std::optional<stability::RootsAnalysis> roots;  // certified roots and delay margins (n x n)
+  // Convergence maps over the study's delays (other_arm_basin_options) and the regional delay margin;
+  // empty with region_not_run saying why.
+  std::optional<basin::BasinAnalysis> region;
+  std::string region_not_run;
   std::optional<stability::ChainPotentialScan> potential;  // stationary points of P at the target (14)
   std::string potential_not_run;                           // why not (too many Newton starts in n dimensions)
   // FB+FF gains tuned on this arm (other_arm_tuning_options), against its configured gains re-simulated the
@@ -62,6 +66,9 @@ struct OtherArm {
 // FB+FF peak tension `peak`; the LK constraint is dropped where it has n != 2 joints (it does not
 // apply there).
 design::TuningOptions other_arm_tuning_options(const design::TuningOptions& base, int joints, double peak);
+// The study's [basin] options for one other arm's maps: its delays, horizons and band, on a start grid
+// of kOtherArmsMapSpacing not refined, without a gain map.
+basin::BasinOptions other_arm_basin_options(const basin::BasinOptions& base);
 
 struct PaperStudy {
   Config config;
