@@ -20,6 +20,8 @@
 #include <string>
 #include <thread>
 #include <tuple>
+#include <type_traits>
+#include <variant>
 #include <vector>
 
 #include <pybind11/eigen.h>
@@ -362,11 +364,26 @@ void save_to(const fs::path& out, W&& write) {
 
 // ---- results ----------------------------------------------------------------------------------
 
-struct Simulation {
-  io::Config config;
+// One run, on the paper's arm or on any other (scenario::uses_planar_arm).
+struct PaperRun {
   simulation::Scenario scenario;
   simulation::SimulationResult result;
 };
+struct ChainRun {
+  simulation::ChainScenario scenario;
+  simulation::ChainSimulationResult result;
+};
+struct Simulation {
+  io::Config config;
+  std::variant<PaperRun, ChainRun> run;
+  // f(run) on whichever arm it ran.
+  template <class F>
+  auto visit(F&& f) const {
+    return std::visit(std::forward<F>(f), run);
+  }
+};
+template <class R>
+constexpr bool is_chain = std::is_same_v<std::decay_t<R>, ChainRun>;
 struct RootsResult {
   io::Config config;
   stability::RootsAnalysis a;
@@ -574,6 +591,13 @@ configs/paper.toml documents every key with its meaning, unit and rule (Config()
         for (const auto& [name, v, unit] : {std::tuple{"theta", theta, "rad"}, std::tuple{"x", x, "m"}})
           require(!v || v->allFinite(), "Invalid option: {} = [{}, {}]; it must be two finite numbers ({}).", name,
                   v ? (*v)[0] : 0.0, v ? (*v)[1] : 0.0, unit);
+        if (scenario::uses_planar_arm(c.setup)) {
+          require(!theta && !x,
+                  "Invalid option: theta and x are for the paper's arm; on another arm ({}) inspect looks at the "
+                  "configured target scenario.x_d.",
+                  scenario::arm_key(c.setup));
+          return to_python(io::inspect_planar_json(c.setup));
+        }
         if (x) theta = model::inverse_kinematics(c.setup.arm, *x, c.setup.scenario.branch, "x");
         return to_python(io::inspect_json(c.setup, theta));
       },
@@ -584,6 +608,9 @@ configured branch), as `mskstab inspect` prints it. Returns a dict of numpy arra
 theta_d (2,) [rad], x_d (2,) [m], J (2,2) [m], W (2,6) [m], Jhat (6,2) [1], q_d (6,) [m], k_e (6,) [N],
 v_d (6,) [N], M (2,2) [kg m^2], K_ff (2,2) [N m/rad], K_ff_eigenvalues (2,) [N m/rad], and
 v_d_positive, W_singular_value_ratio, arrangement, gains, units. FB has no feedforward: k_e = v_d = 0.
+On another arm (arm.preset, arm.mjcf, [[arm.links]]) at the configured target only: arm (name, joints,
+muscles), theta_d (n,), J (2, n), W (n, m), q_d, k_e, v_d (m,), M, K_ff (n, n), K_ff_eigenvalues, and
+for n > 2 K_ff_null_space_eigenvalues.
 )") + kConfigArgs)
           .c_str());
 
@@ -629,53 +656,108 @@ v_d_positive, W_singular_value_ratio, arrangement, gains, units. FB has no feedf
   py::class_<Simulation>(m, "Simulation", R"(One simulated run: its trajectory sampled every solver.sample [s] from the
 dense solution (the rows of trajectory.csv), its outcome, and what produced it.)")
       .def_property_readonly(
-          "t", [](const Simulation& s) { return column(s.result.trajectory, [](const auto& p) { return p.t; }); },
+          "t",
+          [](const Simulation& s) {
+            return s.visit(
+                [](const auto& r) { return column(r.result.trajectory, [](const auto& p) { return p.t; }); });
+          },
           "Sample times, shape (n,) [s].")
       .def_property_readonly(
           "x",
           [](const Simulation& s) {
-            return rows(s.result.trajectory, 2, [](const auto& p, py::ssize_t k) { return p.x[k]; });
+            return s.visit([](const auto& r) {
+              return rows(r.result.trajectory, 2, [](const auto& p, py::ssize_t k) { return p.x[k]; });
+            });
           },
           "End point (x, y), shape (n, 2) [m].")
       .def_property_readonly(
           "theta",
           [](const Simulation& s) {
-            return rows(s.result.trajectory, 2, [](const auto& p, py::ssize_t k) { return p.y[k]; });
+            return s.visit([](const auto& r) {
+              if constexpr (is_chain<decltype(r)>)
+                return rows(r.result.trajectory, r.scenario.arm.joints(),
+                            [](const auto& p, py::ssize_t k) { return p.theta[k]; });
+              else
+                return rows(r.result.trajectory, 2, [](const auto& p, py::ssize_t k) { return p.y[k]; });
+            });
           },
-          "Joint angles (theta1, theta2), shape (n, 2) [rad].")
+          "Joint angles theta1..n, shape (n_samples, joints) [rad].")
       .def_property_readonly(
           "thetadot",
           [](const Simulation& s) {
-            return rows(s.result.trajectory, 2, [](const auto& p, py::ssize_t k) { return p.y[2 + k]; });
+            return s.visit([](const auto& r) {
+              if constexpr (is_chain<decltype(r)>)
+                return rows(r.result.trajectory, r.scenario.arm.joints(),
+                            [](const auto& p, py::ssize_t k) { return p.thetadot[k]; });
+              else
+                return rows(r.result.trajectory, 2, [](const auto& p, py::ssize_t k) { return p.y[2 + k]; });
+            });
           },
-          "Joint velocities, shape (n, 2) [rad/s].")
+          "Joint velocities, shape (n_samples, joints) [rad/s].")
       .def_property_readonly(
           "alpha",
           [](const Simulation& s) {
-            return rows(s.result.trajectory, 6, [](const auto& p, py::ssize_t k) { return p.alpha[k]; });
+            return s.visit([](const auto& r) {
+              py::ssize_t m = 6;
+              if constexpr (is_chain<decltype(r)>) m = r.scenario.arm.muscle_count();
+              return rows(r.result.trajectory, m, [](const auto& p, py::ssize_t k) { return p.alpha[k]; });
+            });
           },
-          "Applied muscle tensions alpha1..alpha6 (after the clamp), shape (n, 6) [N].")
+          "Applied muscle tensions alpha1..m (after the clamp), shape (n_samples, muscles) [N].")
       .def_property_readonly(
-          "outcome", [](const Simulation& s) { return s.result.outcome; }, "The outcome measures (mskstab.Outcome).")
+          "arm",
+          [](const Simulation& s) {
+            return s.visit([](const auto& r) -> std::string {
+              if constexpr (is_chain<decltype(r)>)
+                return r.scenario.arm.name;
+              else
+                return "paper";
+            });
+          },
+          "The arm's name: 'paper' (the paper's arm, its closed forms), a preset's, or an imported model's.")
       .def_property_readonly(
-          "controller", [](const Simulation& s) { return to_string(s.scenario.controller.kind); },
+          "outcome", [](const Simulation& s) { return s.visit([](const auto& r) { return r.result.outcome; }); },
+          "The outcome measures (mskstab.Outcome).")
+      .def_property_readonly(
+          "controller",
+          [](const Simulation& s) {
+            return s.visit([](const auto& r) { return std::string(to_string(r.scenario.controller.kind)); });
+          },
           "'fbff', 'ff' or 'fb'.")
       .def_property_readonly(
-          "x_d", [](const Simulation& s) { return to_python(io::matrix(s.scenario.controller.x_d)); },
+          "x_d",
+          [](const Simulation& s) {
+            return s.visit([](const auto& r) { return to_python(io::matrix(r.scenario.controller.x_d)); });
+          },
           "Target end point, shape (2,) [m].")
       .def_property_readonly(
-          "v_d", [](const Simulation& s) { return to_python(io::matrix(s.scenario.controller.v_d)); },
-          "Feedforward internal force, shape (6,) [N] (zero for FB).")
+          "v_d",
+          [](const Simulation& s) {
+            return s.visit([](const auto& r) { return to_python(io::matrix(r.scenario.controller.v_d)); });
+          },
+          "Feedforward internal force, shape (muscles,) [N] (zero for FB).")
       .def_readonly("config", &Simulation::config, "The configuration of the run (mskstab.Config).")
       .def_property_readonly(
           "summary",
-          [](const Simulation& s) { return to_python(io::simulation_summary(s.config, s.scenario, s.result.outcome)); },
-          "summary.json as a dict (outcome, x0, x_d, v_d, config).")
+          [](const Simulation& s) {
+            return s.visit([&](const auto& r) {
+              if constexpr (is_chain<decltype(r)>)
+                return to_python(io::chain_simulation_summary(s.config, r.scenario, r.result.outcome));
+              else
+                return to_python(io::simulation_summary(s.config, r.scenario, r.result.outcome));
+            });
+          },
+          "summary.json as a dict (outcome, x0, x_d, v_d, config; on another arm also its name, theta0, theta_d).")
       .def(
           "save",
           [](const Simulation& s, const fs::path& out, bool figures) {
             save_to(out, [&](const fs::path& d) {
-              io::write_simulation(d, s.config, s.scenario, s.result, figures_of(figures));
+              s.visit([&](const auto& r) {
+                if constexpr (is_chain<decltype(r)>)
+                  io::write_chain_simulation(d, s.config, r.scenario, r.result, figures_of(figures));
+                else
+                  io::write_simulation(d, s.config, r.scenario, r.result, figures_of(figures));
+              });
             });
           },
           py::arg("out"), py::arg("figures") = false,
@@ -691,9 +773,14 @@ dense solution (the rows of trajectory.csv), its outcome, and what produced it.)
         if (sample) c.setup.solver.sample = *sample;
         c.validate();
         return run_released([c](const StopToken& stop) {
+          if (scenario::uses_planar_arm(c.setup)) {
+            simulation::ChainScenario s = scenario::build_chain_scenario(c.setup);
+            simulation::ChainSimulationResult r = simulation::simulate_chain(s, stop);
+            return Simulation{c, ChainRun{std::move(s), std::move(r)}};
+          }
           simulation::Scenario s = scenario::build_scenario(c.setup);
           simulation::SimulationResult r = simulation::simulate_sampled(s, stop);
-          return Simulation{c, std::move(s), std::move(r)};
+          return Simulation{c, PaperRun{std::move(s), std::move(r)}};
         });
       },
       py::arg("config") = py::none(), py::arg("overrides") = std::vector<std::string>{}, py::kw_only(),
@@ -704,9 +791,10 @@ dense solution (the rows of trajectory.csv), its outcome, and what produced it.)
     sample: sampling interval of the returned trajectory [s]; default: solver.sample (0.01 s).)") +
        kConfigArgs + R"(
 
-Returns a mskstab.Simulation: t (n,) [s], x (n, 2) [m], theta (n, 2) [rad], thetadot (n, 2) [rad/s],
-alpha (n, 6) [N], outcome (status, settling_time_1mm [s], peak_tension [N], final_error [m], ...),
-summary (summary.json as a dict), save(out). An unstable run is a result (status 'diverged'), not an
+Returns a mskstab.Simulation: t (n,) [s], x (n, 2) [m], theta (n, joints) [rad], thetadot (n, joints)
+[rad/s], alpha (n, muscles) [N], outcome (status, settling_time_1mm [s], peak_tension [N], final_error
+[m], ...), arm, summary (summary.json as a dict), save(out). Any arm: on the paper's, joints = 2 and
+muscles = 6. An unstable run is a result (status 'diverged'), not an
 error; bad input raises mskstab.InputError. Releases the GIL; Ctrl-C raises KeyboardInterrupt.
 
     run = mskstab.simulate(overrides=["controller.delay=0.5"], controller="fbff")

@@ -111,3 +111,25 @@ def test_analyses_of_another_arm():
     assert min(f.summary["targets"][0]["v_d"]) >= 10 - 1e-6
     r = mskstab.roots(overrides=arm)
     assert r.complete
+
+
+def test_simulate_inspect_and_maps_of_another_arm(tmp_path):
+    """Issue 27: simulate, inspect, potential_map and basin on three joints and ten muscles."""
+    arm = ['arm.preset="three-link-10"']
+    run = mskstab.simulate(overrides=arm + ["scenario.t_final=1"])
+    assert run.arm == "three-link-10"
+    n = len(run.t)
+    assert run.theta.shape == (n, 3) and run.thetadot.shape == (n, 3) and run.alpha.shape == (n, 10)
+    assert run.v_d.shape == (10,) and run.summary["arm"]["joints"] == 3
+    run.save(tmp_path / "sim")
+    header = (tmp_path / "sim" / "trajectory.csv").read_text().splitlines()[0]
+    assert "theta3 [rad]" in header and "alpha10 [N]" in header
+    i = mskstab.inspect(overrides=arm)
+    assert i["J"].shape == (2, 3) and i["K_ff"].shape == (3, 3) and "K_ff_null_space_eigenvalues" in i
+    with pytest.raises(mskstab.InputError, match="theta and x are for the paper's arm"):
+        mskstab.inspect(overrides=arm, theta=[0.1, 1.0])
+    pm = mskstab.potential_map(overrides=arm + ["analysis.target_grid_spacing=0.2", "analysis.potential.grid=[8,4]"])
+    (name, m), = pm.maps.items()
+    assert name == "three-link-10" and m["theta"].shape == (len(m["x"]), 3)
+    b = mskstab.basin(overrides=arm + ["basin.grid_spacing=0.16", "basin.min_spacing=0.16", "basin.delay_points=0"])
+    assert b.summary["arm"] == "three-link-10" and b.summary["lk_derived"] is False

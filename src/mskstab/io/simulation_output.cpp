@@ -90,12 +90,9 @@ Csv chain_trajectory_csv(const model::PlanarArm& arm, const std::vector<simulati
   return csv;
 }
 
-nlohmann::json write_chain_simulation(const std::filesystem::path& dir, const Config& config,
-                                      const simulation::ChainScenario& scenario,
-                                      const simulation::ChainSimulationResult& result, const Figures& figures) {
-  ensure_directory(dir);
-  chain_trajectory_csv(scenario.arm, result.trajectory).write(dir / "trajectory.csv");
-  nlohmann::json summary = outcome_json(result.outcome);
+nlohmann::json chain_simulation_summary(const Config& config, const simulation::ChainScenario& scenario,
+                                        const simulation::Outcome& outcome) {
+  nlohmann::json summary = outcome_json(outcome);
   summary["controller"] = mskstab::to_string(scenario.controller.kind);
   summary["arm"] = {
       {"name", scenario.arm.name}, {"joints", scenario.arm.joints()}, {"muscles", scenario.arm.muscle_names}};
@@ -109,6 +106,15 @@ nlohmann::json write_chain_simulation(const std::filesystem::path& dir, const Co
   summary["units"]["v_d"] = "N";
   summary["version"] = version();
   summary["config"] = to_json(config);
+  return summary;
+}
+
+nlohmann::json write_chain_simulation(const std::filesystem::path& dir, const Config& config,
+                                      const simulation::ChainScenario& scenario,
+                                      const simulation::ChainSimulationResult& result, const Figures& figures) {
+  ensure_directory(dir);
+  chain_trajectory_csv(scenario.arm, result.trajectory).write(dir / "trajectory.csv");
+  const nlohmann::json summary = chain_simulation_summary(config, scenario, result.outcome);
   write_json(dir / "summary.json", summary);
   if (figures.draw) plot("simulation", {dir.string()}, figures);
   return summary;

@@ -27,6 +27,8 @@ nlohmann::json write_simulation(const std::filesystem::path& dir, const Config& 
 // theta1..n, dtheta1..n and alpha1..m, summary.json with the arm's name, its muscles' names, theta_d
 // and theta0 besides the outcome.
 Csv chain_trajectory_csv(const model::PlanarArm& arm, const std::vector<simulation::ChainSample>& samples);
+nlohmann::json chain_simulation_summary(const Config& config, const simulation::ChainScenario& scenario,
+                                        const simulation::Outcome& outcome);
 nlohmann::json write_chain_simulation(const std::filesystem::path& dir, const Config& config,
                                       const simulation::ChainScenario& scenario,
                                       const simulation::ChainSimulationResult& result, const Figures& figures);
