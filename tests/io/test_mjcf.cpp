@@ -1,16 +1,20 @@
 #include "mskstab/io/mjcf.hpp"
 
+#include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <memory>
 #include <numbers>
 #include <random>
+#include <sstream>
 
 #include <unistd.h>
 
 #include <fmt/format.h>
 #include <mujoco/mujoco.h>
+#include <pugixml.hpp>
 
 #include "helpers.hpp"
 #include "mskstab/io/config.hpp"
@@ -95,9 +99,10 @@ struct Differences {
   double q = 0, W = 0, M = 0, x = 0;
   int wrapped = 0, unwrapped = 0;  // (configuration, circle) pairs where the path wraps, and not
 };
+// MuJoCo's qpos = theta - offsets (MjcfArm::joint_offsets; empty: none).
 Differences compare(const std::string& xml, const Chain& chain, const std::vector<MusclePath>& muscles,
                     const std::string& name, int configurations = 20, const Vec2& origin = Vec2::Zero(),
-                    std::vector<std::string> names = {}) {
+                    std::vector<std::string> names = {}, const std::vector<double>& offsets = {}) {
   const MujocoModel mj = load(xml, name);
   const int n = chain.joints(), m = static_cast<int>(muscles.size());
   EXPECT_EQ(mj.m->nq, n);
@@ -118,7 +123,10 @@ Differences compare(const std::string& xml, const Chain& chain, const std::vecto
   EXPECT_GE(tip, 0);
   for (int c = 0; c < configurations; ++c) {
     VecX<double> th(n);
-    for (int i = 0; i < n; ++i) th[i] = mj.d->qpos[i] = angle(rng);
+    for (int i = 0; i < n; ++i) {
+      th[i] = mj.d->qpos[i] = angle(rng);
+      if (!offsets.empty()) th[i] += offsets[std::size_t(i)];
+    }
     mj_forward(mj.m.get(), mj.d.get());
     mj_fullM(mj.m.get(), full.data(), mj.d->qM);
     const model::Frames<double> f = model::frames(chain, th);
@@ -462,6 +470,88 @@ TEST(Mjcf, InertiaFromGeomsIsMujocos) {
   }
 }
 
+// The arm of `xml` (to_mjcf's) with each body's frame turned about z by `turn` in its parent and
+// its contents (points, geoms, inertial, the next body) given in a frame turned by `along` from
+// the link's, each rotation written another way (quat, euler in degrees, axisangle, xyaxes): the
+// same arm, whose joint angles are mskstab's less turn_i + along_i - along_{i-1}.
+std::string turned(const std::string& xml, const std::vector<double>& turn, const std::vector<double>& along) {
+  pugi::xml_document doc;
+  EXPECT_TRUE(doc.load_string(xml.c_str()));
+  pugi::xml_node mujoco = doc.child("mujoco");
+  mujoco.child("compiler").attribute("angle") = "degree";
+  const auto rotate = [](pugi::xml_node e, double a) {
+    if (!e.attribute("pos")) return;
+    std::istringstream in(e.attribute("pos").value());
+    double x = 0, y = 0, z = 0;
+    in >> x >> y >> z;
+    e.attribute("pos") =
+        fmt::format("{} {} {}", std::cos(a) * x - std::sin(a) * y, std::sin(a) * x + std::cos(a) * y, z).c_str();
+  };
+  pugi::xml_node body = mujoco.child("worldbody").child("body");
+  for (std::size_t i = 0; body; ++i, body = body.child("body")) {
+    const double t = turn[i], deg = t * 180 / std::numbers::pi;
+    switch (i % 4) {
+      case 0:
+        body.append_attribute("quat") = fmt::format("{} 0 0 {}", std::cos(t / 2), std::sin(t / 2)).c_str();
+        break;
+      case 1:
+        body.append_attribute("euler") = fmt::format("0 0 {}", deg).c_str();
+        break;
+      case 2:
+        body.append_attribute("axisangle") = fmt::format("0 0 -2 {}", -deg).c_str();
+        break;
+      default:
+        body.append_attribute("xyaxes") =
+            fmt::format("{} {} 0 {} {} 0", std::cos(t), std::sin(t), -std::sin(t), std::cos(t)).c_str();
+    }
+    for (pugi::xml_node e : body.children())
+      if (std::string(e.name()) != "joint") rotate(e, along[i]);
+  }
+  std::ostringstream out;
+  doc.save(out);
+  return out.str();
+}
+
+// Frames turned about z, and next joints off the bodies' x axes, as MuJoCo models are often written:
+// mskstab reads the same arm (its link frames along the links) and says how the joint angles map;
+// MuJoCo compiles the turned model and agrees at qpos = theta - offsets, to 1e-10.
+TEST(Mjcf, TurnedFramesAreMujocos) {
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<double> angle(-2.5, 2.5);
+  for (const auto& [chain, muscles] :
+       {random_arm(3, 8, 301, true), random_arm(4, 9, 402), random_arm(2, 5, 11, true)}) {
+    try {
+      model::validate(chain, muscles);
+    } catch (const InputError&) { continue; }
+    const int n = chain.joints();
+    std::vector<double> turn(n), along(n, 0.0), offsets(n);
+    for (int i = 0; i < n; ++i) turn[i] = angle(rng);
+    for (int i = 0; i + 1 < n; ++i) along[i] = angle(rng);  // the last link's x axis is its end point's
+    for (int i = 0; i < n; ++i) offsets[i] = turn[i] + along[i] - (i > 0 ? along[i - 1] : 0.0);
+    const std::string xml = turned(to_mjcf(chain, muscles), turn, along);
+    const MjcfArm back = from_mjcf(xml);
+    ASSERT_EQ(back.joint_offsets.size(), std::size_t(n));
+    for (int i = 0; i < n; ++i) {
+      EXPECT_NEAR(std::remainder(back.joint_offsets[i] - offsets[i], 2 * std::numbers::pi), 0, 1e-12) << i;
+      EXPECT_NEAR(back.chain.links[i].length, chain.links[i].length, 1e-12);
+      EXPECT_NEAR((back.chain.links[i].com - chain.links[i].com).norm(), 0, 1e-12);
+    }
+    for (std::size_t k = 0; k < muscles.size(); ++k)
+      for (std::size_t j = 0; j < muscles[k].points.size(); ++j)
+        EXPECT_NEAR((back.muscles[k].points[j].point - muscles[k].points[j].point).norm(), 0, 1e-12);
+    EXPECT_TRUE(std::any_of(back.notes.begin(), back.notes.end(),
+                            [](const std::string& s) { return s.starts_with("joint angles: mskstab's theta_i"); }));
+    const Differences d =
+        compare(xml, back.chain, back.muscles, fmt::format("turned{}", n), 20, Vec2::Zero(), {}, back.joint_offsets);
+    EXPECT_LT(d.q, 1e-10);
+    EXPECT_LT(d.W, 1e-10);
+    EXPECT_LT(d.M, 1e-10);
+    EXPECT_LT(d.x, 1e-10);
+    std::printf("turned frames, %d links vs MuJoCo: |dq| %.2g m, |dW| %.2g m, |dM| %.2g kg m^2, |dx| %.2g m\n", n, d.q,
+                d.W, d.M, d.x);
+  }
+}
+
 // What is not supported is refused with the element and its line.
 TEST(Mjcf, TheUnsupportedIsRefusedWithItsElementAndLine) {
   const std::string base = kHandWritten;
@@ -483,9 +573,13 @@ TEST(Mjcf, TheUnsupportedIsRefusedWithItsElementAndLine) {
   refuse(R"(<joint name="shoulder"/>)", R"(<joint name="shoulder" axis="0 1 0"/>)",
          {"arm.xml:18: <joint name=\"shoulder\">", "about +z"});
   refuse(R"(<joint name="shoulder"/>)", R"(<freejoint/>)", {"arm.xml:18: <freejoint>", "frees the body"});
-  refuse(R"(<body name="fore" pos="0.3 0 0">)", R"(<body name="fore" pos="0.3 0 0" euler="0 0 30">)",
-         {"arm.xml:25: <body name=\"fore\">", "rotated"});
-  refuse(R"(<body name="fore" pos="0.3 0 0">)", R"(<body name="fore" pos="0.3 0.1 0">)", {"arm.xml:25", "+x axis"});
+  refuse(R"(<body name="fore" pos="0.3 0 0">)", R"(<body name="fore" pos="0.3 0 0" euler="10 0 30">)",
+         {"arm.xml:25: <body name=\"fore\">", "rotated (euler) out of the plane"});
+  refuse(R"(<body name="fore" pos="0.3 0 0">)", R"(<body name="fore" pos="0.3 0 0" quat="1 0.1 0 0">)",
+         {"arm.xml:25: <body name=\"fore\">", "rotated (quat) out of the plane"});
+  refuse(R"(<body name="fore" pos="0.3 0 0">)", R"(<body name="fore" pos="0 0 0">)",
+         {"arm.xml:25", "lies at its parent's joint"});
+  refuse(R"(<compiler angle="degree"/>)", R"(<compiler angle="degree" eulerseq="xyw"/>)", {"arm.xml:2", "eulerseq"});
   refuse(R"(<spatial name="unused"><site site="back"/><site site="triceps_origin"/></spatial>)",
          R"(<fixed name="unused"><joint joint="elbow" coef="1"/></fixed>)",
          {"arm.xml:39: <fixed name=\"unused\">", "fixed tendon"});

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <array>
+#include <cctype>
 #include <cmath>
 #include <fstream>
 #include <map>
@@ -199,6 +200,62 @@ class Reader {
 constexpr double kPlanarTol = 1e-12;
 bool zero(double x) { return std::abs(x) <= kPlanarTol; }
 
+// How <compiler> writes orientations: angles in degrees or radians, and the axes of euler.
+struct Orientation {
+  bool degrees = true;           // angle="degree" (MuJoCo's default)
+  std::string eulerseq = "xyz";  // three of x, y, z (X, Y, Z: extrinsic)
+};
+
+// The rotation about +z of element e's frame [rad] (quat, axisangle, euler, xyaxes or zaxis; 0
+// without one). A rotation that tilts the frame out of the plane fails, naming the element.
+double z_rotation(const Reader& r, const pugi::xml_node& e, const std::string& cls, const Orientation& o) {
+  const double unit = o.degrees ? std::numbers::pi / 180 : 1.0;
+  const auto tilted = [&](const char* key) {
+    r.fail(e, fmt::format("is rotated ({}) out of the plane; a planar arm's frames turn about z only.", key));
+  };
+  if (r.attr(e, "quat", cls)) {
+    const std::vector<double> q = r.numbers(e, "quat", cls, 4, {});
+    const double norm = std::sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]);
+    if (!(norm > 0)) r.fail(e, "has quat=\"0 0 0 0\"; a rotation's quaternion is not zero.");
+    if (!zero(q[1] / norm) || !zero(q[2] / norm)) tilted("quat");
+    return 2 * std::atan2(q[3], q[0]);
+  }
+  if (r.attr(e, "axisangle", cls)) {
+    const std::vector<double> a = r.numbers(e, "axisangle", cls, 4, {});
+    const double norm = std::sqrt(a[0] * a[0] + a[1] * a[1] + a[2] * a[2]);
+    if (!(norm > 0)) r.fail(e, "has axisangle with a zero axis.");
+    if (!zero(a[0] / norm) || !zero(a[1] / norm)) tilted("axisangle");
+    return (a[2] > 0 ? 1 : -1) * a[3] * unit;
+  }
+  if (r.attr(e, "euler", cls)) {
+    const std::vector<double> a = r.numbers(e, "euler", cls, 3, {});
+    double angle = 0;
+    for (std::size_t k = 0; k < 3; ++k) {
+      const char axis = static_cast<char>(std::tolower(static_cast<unsigned char>(o.eulerseq[k])));
+      if (axis == 'z')
+        angle += a[k];
+      else if (!zero(a[k]))
+        tilted("euler");
+    }
+    return angle * unit;
+  }
+  if (r.attr(e, "xyaxes", cls)) {
+    const std::vector<double> a = r.numbers(e, "xyaxes", cls, 6, {});
+    const double nx = std::hypot(a[0], a[1], a[2]);
+    if (!(nx > 0) || !zero(a[2] / nx) || !zero(a[5] / std::max(nx, std::hypot(a[3], a[4], a[5]))) ||
+        !(a[0] * a[4] - a[1] * a[3] > 0))
+      tilted("xyaxes");
+    return std::atan2(a[1], a[0]);
+  }
+  if (r.attr(e, "zaxis", cls)) {
+    const std::vector<double> a = r.numbers(e, "zaxis", cls, 3, {});
+    const double norm = std::hypot(a[0], a[1], a[2]);
+    if (!(norm > 0) || !zero(a[0] / norm) || !zero(a[1] / norm) || !(a[2] > 0)) tilted("zaxis");
+    return 0;  // the least rotation taking z to +z
+  }
+  return 0;
+}
+
 // Mass, first moment and inertia about the body's origin (z axis) summed over geoms.
 struct GeomSums {
   double mass = 0, inertia = 0;  // [kg], [kg m^2] about the origin
@@ -213,10 +270,10 @@ struct GeomSums {
 // One geom's part of its body's inertia, as MuJoCo's compiler computes it from geoms
 // (inertiafromgeom): a solid of uniform density (the geom's `density`, default 1000 kg/m^3, or its
 // `mass` over its volume) of its type and size; sphere, capsule and cylinder (along fromto in the
-// plane, else along z), box and ellipsoid (axes along the body's). Geoms outside the compiler's
+// plane, else along z), box and ellipsoid (axes along the body's, or turned about z). Geoms outside the compiler's
 // inertiagrouprange [lo, hi] add nothing, nor do massless ones.
 void add_geom_inertia(const Reader& r, const pugi::xml_node& e, const std::string& cls,
-                      const std::array<int, 2>& groups, GeomSums& sums) {
+                      const std::array<int, 2>& groups, const Orientation& orientation, GeomSums& sums) {
   const int group = static_cast<int>(r.number(e, "group", cls, 0));
   if (group < groups[0] || group > groups[1]) return;
   const std::string type = r.attr(e, "type", cls).value_or("sphere");
@@ -242,8 +299,9 @@ void add_geom_inertia(const Reader& r, const pugi::xml_node& e, const std::strin
     if (!zero(p[2])) r.fail(e, fmt::format("has pos z = {}; the arm lies in the plane z = 0.", p[2]));
     pos = Vec2(p[0], p[1]);
   }
-  for (const char* k : {"quat", "axisangle", "euler", "xyaxes", "zaxis"})
-    if (r.attr(e, k, cls)) r.fail(e, fmt::format("is rotated ({}); rotated geoms are not supported yet.", k));
+  // A turn about z leaves the inertia about z of every shape here as it is (a capsule or cylinder
+  // along z, or in the plane along fromto, which overrides the orientation; a box or ellipsoid).
+  if (!r.attr(e, "fromto", cls)) z_rotation(r, e, cls, orientation);
   constexpr double pi = std::numbers::pi;
   // Volume, and the inertia about z per unit density: of the whole geom, and for a capsule of its
   // cylinder and of its two hemispheres, which MuJoCo adds at their centres of mass.
@@ -298,12 +356,19 @@ MjcfArm from_mjcf(const std::string& text, const std::string& source) {
 
   std::string inertia_from_geoms = "auto";  // MuJoCo's default: from the geoms of a body without <inertial>
   std::array<int, 2> inertia_groups{0, 5};  // inertiagrouprange
+  Orientation orientation;
   for (const pugi::xml_node& e : root.children()) {
     const std::string kind = e.name();
     if (kind == "compiler") {
       const std::string angle = e.attribute("angle") ? e.attribute("angle").value() : "degree";
       if (angle != "degree" && angle != "radian")
         r.fail(e, fmt::format("has angle=\"{}\"; it is degree or radian.", angle));
+      orientation.degrees = angle == "degree";
+      if (e.attribute("eulerseq")) {
+        orientation.eulerseq = e.attribute("eulerseq").value();
+        if (orientation.eulerseq.size() != 3 || orientation.eulerseq.find_first_not_of("xyzXYZ") != std::string::npos)
+          r.fail(e, fmt::format("has eulerseq=\"{}\"; it is three of x, y, z, X, Y, Z.", orientation.eulerseq));
+      }
       if (e.attribute("inertiafromgeom")) inertia_from_geoms = e.attribute("inertiafromgeom").value();
       if (inertia_from_geoms != "auto" && inertia_from_geoms != "true" && inertia_from_geoms != "false")
         r.fail(e, fmt::format("has inertiafromgeom=\"{}\"; it is auto, true or false.", inertia_from_geoms));
@@ -332,28 +397,26 @@ MjcfArm from_mjcf(const std::string& text, const std::string& source) {
   std::map<std::string, model::BodyPoint> sites;       // name -> point
   std::map<std::string, model::WrapCircle> cylinders;  // name -> circle (segment set by the tendon)
   Vec2 origin = Vec2::Zero();                          // world position of joint 1
+  // Per body 1..n (index i - 1): its frame's turn about z in its parent, and the direction of the
+  // next joint in its frame (mskstab's link i has its x axis that way; 0 for the last link).
+  std::vector<double> turn, along;
   const auto read_planar = [&](const pugi::xml_node& e, const char* key, const std::string& cls) {
     const std::vector<double> p = r.numbers(e, key, cls, 3, {0, 0, 0});
     if (!zero(p[2])) r.fail(e, fmt::format("has {} z = {}; the arm lies in the plane z = 0.", key, p[2]));
     return Vec2(p[0], p[1]);
-  };
-  const auto refuse_rotation = [&](const pugi::xml_node& e) {
-    for (const char* k : {"quat", "axisangle", "euler", "xyaxes", "zaxis"})
-      if (e.attribute(k)) r.fail(e, fmt::format("is rotated ({}); rotated frames are not supported yet.", k));
   };
   // Sites and geoms of body `b` (0 = base) with class `cls`.
   const auto read_parts = [&](const pugi::xml_node& body, int b, const std::string& cls) {
     for (const pugi::xml_node& e : body.children()) {
       const std::string kind = e.name();
       if (kind == "site") {
-        if (!e.attribute("name")) continue;  // a site no tendon can name
-        refuse_rotation(e);
+        if (!e.attribute("name")) continue;  // a site no tendon can name; a site's own orientation moves no point
         sites[e.attribute("name").value()] = {b, read_planar(e, "pos", cls)};
       } else if (kind == "geom") {
         const std::string type = r.attr(e, "type", cls).value_or("sphere");
         if (type == "cylinder" && e.attribute("name")) {
           if (e.attribute("fromto")) r.fail(e, "is a cylinder given by fromto; a wrapping cylinder lies along z.");
-          refuse_rotation(e);
+          z_rotation(r, e, cls, orientation);  // along z, turned about z or not
           const std::vector<double> size = r.numbers(e, "size", cls, 2, {0, 0});
           cylinders[e.attribute("name").value()] = {0, b, read_planar(e, "pos", cls), size[0], std::nullopt};
         } else {
@@ -377,7 +440,7 @@ MjcfArm from_mjcf(const std::string& text, const std::string& source) {
       r.fail(bodies[1], "is a second child of its parent; the arm is one chain, without branches.");
     const pugi::xml_node body = bodies[0];
     if (body.attribute("childclass")) cls = body.attribute("childclass").value();
-    refuse_rotation(body);
+    turn.push_back(z_rotation(r, body, "", orientation));
     if (body.child("freejoint")) r.fail(body.child("freejoint"), "frees the body; the arm is a chain of hinges.");
     std::vector<pugi::xml_node> joints;
     for (const pugi::xml_node& j : body.children("joint")) joints.push_back(j);
@@ -400,16 +463,18 @@ MjcfArm from_mjcf(const std::string& text, const std::string& source) {
     if (i == 1) {
       origin = pos;
     } else {
-      if (!zero(pos[1]) || pos[0] <= 0)
-        r.fail(body, fmt::format("lies at ({}, {}) in its parent; the next joint lies on the parent's +x axis.", pos[0],
-                                 pos[1]));
-      arm.chain.links.back().length = pos[0];
+      if (!(pos.norm() > kPlanarTol))
+        r.fail(body, "lies at its parent's joint; a link from one joint to the next has a length.");
+      arm.chain.links.back().length = pos.norm();
+      along.back() = std::atan2(pos[1], pos[0]);  // mskstab's link frame: x towards this joint
     }
+    along.push_back(0);  // the last link's: its body's own x axis
     const pugi::xml_node in = body.child("inertial");
     model::Link l;
     if (inertia_from_geoms == "true" || (inertia_from_geoms == "auto" && !in)) {
       GeomSums sums;
-      for (const pugi::xml_node& g : body.children("geom")) add_geom_inertia(r, g, cls, inertia_groups, sums);
+      for (const pugi::xml_node& g : body.children("geom"))
+        add_geom_inertia(r, g, cls, inertia_groups, orientation, sums);
       if (!(sums.mass > 0))
         r.fail(body, in ? "has no geom with mass, and the compiler takes its inertia from geoms (inertiafromgeom)."
                         : "has no <inertial> and no geom with mass.");
@@ -418,7 +483,7 @@ MjcfArm from_mjcf(const std::string& text, const std::string& source) {
       l.inertia = sums.inertia - sums.mass * l.com.squaredNorm();  // about the centre of mass
     } else {
       if (!in) r.fail(body, "has no <inertial>, and the compiler has inertiafromgeom=\"false\".");
-      refuse_rotation(in);
+      z_rotation(r, in, "", orientation);  // a turn about z keeps the inertia about z
       l.mass = r.number(in, "mass", "", 0);
       l.com = read_planar(in, "pos", "");
       if (in.attribute("diaginertia"))
@@ -435,8 +500,30 @@ MjcfArm from_mjcf(const std::string& text, const std::string& source) {
     parent = body;
   }
   if (arm.chain.links.empty()) r.fail(world, "has no body with a joint; there is no arm.");
-  // The last link's length: to its site "end_point" if there is one, else to its farthest site.
   const int n = arm.chain.joints();
+  // MuJoCo's body frames to mskstab's link frames: body i's points turned by -along_i; the joint
+  // angles theta_i = qpos_i + turn_i + along_i - along_{i-1} (along_0 = 0).
+  const auto to_link = [&](int body, const Vec2& p) -> Vec2 {
+    if (body == 0) return p;
+    const double a = -along[std::size_t(body - 1)];
+    return Vec2(std::cos(a) * p[0] - std::sin(a) * p[1], std::sin(a) * p[0] + std::cos(a) * p[1]);
+  };
+  bool offset = false;
+  for (int i = 0; i < n; ++i) {
+    const double o = turn[std::size_t(i)] + along[std::size_t(i)] - (i > 0 ? along[std::size_t(i - 1)] : 0.0);
+    arm.joint_offsets.push_back(o);
+    offset = offset || o != 0;
+    if (along[std::size_t(i)] != 0)
+      arm.chain.links[std::size_t(i)].com = to_link(i + 1, arm.chain.links[std::size_t(i)].com);
+  }
+  for (auto& [name, site] : sites) site.point = to_link(site.body, site.point);
+  for (auto& [name, c] : cylinders) c.centre = to_link(c.body, c.centre);
+  if (offset)
+    ignored.insert(fmt::format(
+        "joint angles: mskstab's theta_i = qpos_i + [{:.6g}] rad (a body's frame turned about z, or the next joint off "
+        "its x axis: mskstab's link frames have x along the link)",
+        fmt::join(arm.joint_offsets, ", ")));
+  // The last link's length: to its site "end_point" if there is one, else to its farthest site.
   double tip = 0;
   for (const auto& [name, s] : sites)
     if (s.body == n) tip = std::max(tip, s.point[0]);

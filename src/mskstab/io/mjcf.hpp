@@ -32,11 +32,16 @@ struct MjcfArm {
   std::vector<model::MusclePath> muscles;
   std::vector<std::string> muscle_names;  // the tendons'
   std::vector<std::string> notes;         // what does not change the arm, ignored (one line each)
+  // theta_i = qpos_i + joint_offsets[i] [rad]: zero unless a body's frame is turned about z or the
+  // next joint is off its x axis (mskstab's link frames have x from joint to joint).
+  std::vector<double> joint_offsets;
 };
 
 // Reads the planar subset of MJCF, as people write it: a chain of bodies under worldbody, each
-// with one hinge joint about z at its origin and the next body on its x axis, masses and inertias
-// from <inertial> (diaginertia or fullinertia: the z component acts), joint damping, <default>
+// with one hinge joint about z at its origin, its frame turned about z or not (quat, axisangle,
+// euler, xyaxes, zaxis) and the next body anywhere in its plane (mskstab's link frames have x along
+// the link: joint_offsets say how the joint angles map), masses and inertias from <inertial>
+// (diaginertia or fullinertia: the z component acts) or from the geoms, joint damping, <default>
 // classes (class, childclass), angles in degrees or radians (<compiler angle>), sites, and spatial
 // tendons through sites and over cylinder geoms (with sidesite), each driven by an actuator
 // (general, motor, muscle: mskstab's muscles are ideal tension sources, so a muscle actuator's
@@ -44,8 +49,8 @@ struct MjcfArm {
 // plane: mskstab's base frame is put at its joint. What does not change the arm's kinematics,
 // dynamics or muscle paths (lights, cameras, materials, visual and collision geoms, contact,
 // solver options, joint limits, sensors, keyframes) is ignored and listed in `notes`; what would
-// and is not supported (a joint other than a z hinge, a free or welded body, a branch, a rotated
-// body, inertia from geoms, a fixed tendon, a sphere, a pulley, a joint actuator, equality
+// and is not supported (a joint other than a z hinge, a free or welded body, a branch, a frame
+// tilted out of the plane, a fixed tendon, a sphere, a pulley, a joint actuator, equality
 // constraints, joint stiffness, armature or friction) throws InputError naming the element and
 // its line ("Invalid MJCF: arm.xml:12: <joint name="shoulder"> ...").
 MjcfArm from_mjcf(const std::string& text, const std::string& source = "<string>");
