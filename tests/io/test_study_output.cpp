@@ -50,6 +50,9 @@ study::PaperStudy small_study() {
   st.charts.fbff.lk_not_stable = 17;
   st.charts.fb.kind = control::ControllerKind::Fb;
   st.potential_default.scan.unique_minimum_at_target = true;
+  st.potential_map.maps.resize(2);  // default, paper-printed
+  st.potential_map.maps[0].name = "default";
+  st.potential_map.maps[1].name = "paper-printed";
   st.potential_map.maps[0].fraction_positive_and_unique = 0.5;
   st.tune_nlopt.paper_gains = st.tune_ipopt.paper_gains = st.config.setup.controller.fbff;
   st.tune_nlopt.best.gains = {Vec2(15, 15), Vec2(3, 3), 180, std::nullopt};

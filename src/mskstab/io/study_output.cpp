@@ -202,8 +202,8 @@ std::string stability_section(const study::PaperStudy& st, bool figures) {
       "at the target with v_d > 0 for {:.1f} % of targets (default) and {:.1f} % (paper-printed).\n\n",
       pd.unique_minimum_at_target ? "unique minimum at the target" : "NOT a unique minimum", pd.stationary.size(),
       pp.unique_minimum_at_target ? "unique minimum" : "not a unique minimum", pp.stationary.size(),
-      st.potential_map.target_grid_spacing, 100 * st.potential_map.maps[0].fraction_positive_and_unique,
-      100 * st.potential_map.maps[1].fraction_positive_and_unique);
+      st.potential_map.target_grid_spacing, 100 * st.potential_map.maps.at(0).fraction_positive_and_unique,
+      100 * st.potential_map.maps.at(1).fraction_positive_and_unique);
   if (figures)
     md +=
         "![Exact chart FB+FF](stability/charts/chart_gains_fbff.png) ![Exact chart "
