@@ -292,10 +292,10 @@ BENCHMARK(BM_PotentialScan)->Unit(benchmark::kMillisecond);
 // Convergence maps (issue 12): the paper's FB+FF start-point map on the 5 mm grid (36,980 starts,
 // dopri5 1e-5, t_f = 5 s) on 2 threads, uniform and refined from 20 mm; against the same runs one by
 // one on one thread (every 16th start, through simulate(cell_scenario)), per simulation.
-basin::BasinOptions map_options(double grid) {
+basin::BasinOptions map_options(double grid, double min = 0.005) {
   basin::BasinOptions o;
   o.grid_spacing = grid;
-  o.min_spacing = 0.005;
+  o.min_spacing = min;
   return o;
 }
 void BM_ConvergenceMap(benchmark::State& state, double grid) {
@@ -317,6 +317,22 @@ BENCHMARK_CAPTURE(BM_ConvergenceMap, refined_20_to_5mm_2threads, 0.02)
     ->Unit(benchmark::kMillisecond)
     ->Iterations(2)
     ->UseRealTime();
+
+// Another arm's map (the chain, one ChainSimulator per thread, no SIMD lanes): three-link-10 on a
+// uniform 40 mm grid.
+void BM_ConvergenceMapThreeLink(benchmark::State& state) {
+  scenario::Setup setup = scenario::paper_setup();
+  setup.arm_preset = model::ArmPreset::ThreeLinkTen;
+  std::size_t sims = 0, cells = 0;
+  for (auto _ : state) {
+    const basin::Map m = basin::convergence_map(setup, map_options(0.04, 0.04), {}, {.threads = 2});
+    sims += m.simulations;
+    cells = m.cells.size();
+  }
+  state.counters["simulations/s"] = benchmark::Counter(double(sims), benchmark::Counter::kIsRate);
+  state.counters["cells"] = double(cells);
+}
+BENCHMARK(BM_ConvergenceMapThreeLink)->Unit(benchmark::kMillisecond)->Iterations(1)->UseRealTime();
 
 void BM_ConvergenceOneByOne(benchmark::State& state) {
   const scenario::Setup setup = scenario::paper_setup();

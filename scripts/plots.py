@@ -493,7 +493,7 @@ def basin(d):
     what = "start points to the target" if over == "starts" else "targets from the start"
     g = s["gains"]
     name = {"fbff": "FB+FF", "fb": "FB", "ff": "FF"}.get(s["controller"], s["controller"])
-    arm = f"arm '{s['arm']}', " if s.get("arm", "paper") != "paper" else ""
+    arm = f"arm '{s['arm']}'{' (chain)' if s['arm'] == 'paper' else ''}, " if s.get("arm_model") == "chain" else ""
     fig.suptitle(f"{arm}{name}: {what} (Kp = {g['Kp'][0]:g} I, Kv = {g['Kv'][0]:g} I"
                  + (f", gamma = {g['gamma']:g} N" if s["controller"] != "fb" else "") + ")", fontsize=10)
     save_figure(fig, os.path.join(d, "basin.png"))

@@ -62,7 +62,7 @@ def test_roots_say_what_the_linearisation_describes():
 
 def test_every_function_and_field_has_a_docstring_with_units():
     doc = mskstab.simulate.__doc__
-    for unit in ["[s]", "[m]", "[rad]", "[N]", "(n, 6)", "controller", "InputError", "KeyboardInterrupt"]:
+    for unit in ["[s]", "[m]", "[rad]", "[N]", "(n, muscles)", "controller", "InputError", "KeyboardInterrupt"]:
         assert unit in doc, unit
     for name, obj in vars(mskstab).items():
         if name.startswith("_"):

@@ -474,11 +474,14 @@ TEST(Mjcf, InertiaFromGeomsIsMujocos) {
 // its contents (points, geoms, inertial, the next body) given in a frame turned by `along` from
 // the link's, each rotation written another way (quat, euler in degrees, axisangle, xyaxes): the
 // same arm, whose joint angles are mskstab's less turn_i + along_i - along_{i-1}.
-std::string turned(const std::string& xml, const std::vector<double>& turn, const std::vector<double>& along) {
+// With `radians`, angles in radians and eulerseq "ZYX" (the z angle first), and each inertial turned too.
+std::string turned(const std::string& xml, const std::vector<double>& turn, const std::vector<double>& along,
+                   bool radians = false) {
   pugi::xml_document doc;
   EXPECT_TRUE(doc.load_string(xml.c_str()));
   pugi::xml_node mujoco = doc.child("mujoco");
-  mujoco.child("compiler").attribute("angle") = "degree";
+  mujoco.child("compiler").attribute("angle") = radians ? "radian" : "degree";
+  if (radians) mujoco.child("compiler").append_attribute("eulerseq") = "ZYX";
   const auto rotate = [](pugi::xml_node e, double a) {
     if (!e.attribute("pos")) return;
     std::istringstream in(e.attribute("pos").value());
@@ -489,13 +492,13 @@ std::string turned(const std::string& xml, const std::vector<double>& turn, cons
   };
   pugi::xml_node body = mujoco.child("worldbody").child("body");
   for (std::size_t i = 0; body; ++i, body = body.child("body")) {
-    const double t = turn[i], deg = t * 180 / std::numbers::pi;
+    const double t = turn[i], deg = radians ? t : t * 180 / std::numbers::pi;
     switch (i % 4) {
       case 0:
         body.append_attribute("quat") = fmt::format("{} 0 0 {}", std::cos(t / 2), std::sin(t / 2)).c_str();
         break;
       case 1:
-        body.append_attribute("euler") = fmt::format("0 0 {}", deg).c_str();
+        body.append_attribute("euler") = (radians ? fmt::format("{} 0 0", deg) : fmt::format("0 0 {}", deg)).c_str();
         break;
       case 2:
         body.append_attribute("axisangle") = fmt::format("0 0 -2 {}", -deg).c_str();
@@ -506,6 +509,7 @@ std::string turned(const std::string& xml, const std::vector<double>& turn, cons
     }
     for (pugi::xml_node e : body.children())
       if (std::string(e.name()) != "joint") rotate(e, along[i]);
+    if (radians) body.child("inertial").append_attribute("quat") = "0.8 0 0 0.6";  // Izz stays
   }
   std::ostringstream out;
   doc.save(out);
@@ -518,17 +522,18 @@ std::string turned(const std::string& xml, const std::vector<double>& turn, cons
 TEST(Mjcf, TurnedFramesAreMujocos) {
   std::mt19937 rng(5);
   std::uniform_real_distribution<double> angle(-2.5, 2.5);
+  int compared = 0;
   for (const auto& [chain, muscles] :
-       {random_arm(3, 8, 301, true), random_arm(4, 9, 402), random_arm(2, 5, 11, true)}) {
-    try {
-      model::validate(chain, muscles);
-    } catch (const InputError&) { continue; }
+       {random_arm(3, 8, 301, true), random_arm(4, 9, 402), random_arm(2, 5, 11, true), random_arm(4, 10, 403, true)}) {
+    model::validate(chain, muscles);
     const int n = chain.joints();
+    const bool radians = compared % 2 == 1;
+    ++compared;
     std::vector<double> turn(n), along(n, 0.0), offsets(n);
     for (int i = 0; i < n; ++i) turn[i] = angle(rng);
     for (int i = 0; i + 1 < n; ++i) along[i] = angle(rng);  // the last link's x axis is its end point's
     for (int i = 0; i < n; ++i) offsets[i] = turn[i] + along[i] - (i > 0 ? along[i - 1] : 0.0);
-    const std::string xml = turned(to_mjcf(chain, muscles), turn, along);
+    const std::string xml = turned(to_mjcf(chain, muscles), turn, along, radians);
     const MjcfArm back = from_mjcf(xml);
     ASSERT_EQ(back.joint_offsets.size(), std::size_t(n));
     for (int i = 0; i < n; ++i) {
@@ -547,9 +552,20 @@ TEST(Mjcf, TurnedFramesAreMujocos) {
     EXPECT_LT(d.W, 1e-10);
     EXPECT_LT(d.M, 1e-10);
     EXPECT_LT(d.x, 1e-10);
-    std::printf("turned frames, %d links vs MuJoCo: |dq| %.2g m, |dW| %.2g m, |dM| %.2g kg m^2, |dx| %.2g m\n", n, d.q,
-                d.W, d.M, d.x);
+    std::printf("turned frames, %d links (%s) vs MuJoCo: |dq| %.2g m, |dW| %.2g m, |dM| %.2g kg m^2, |dx| %.2g m\n", n,
+                radians ? "radians, eulerseq ZYX, inertials turned" : "degrees", d.q, d.W, d.M, d.x);
   }
+  EXPECT_EQ(compared, 4);
+  // One orientation per element, as MuJoCo requires; a zero turn about any axis is no turn.
+  const std::string base = to_mjcf(paper_chain(), paper_paths());
+  const std::string link2 = R"(<body name="link2")";
+  std::string two = base, none = base, z = base;
+  two.replace(two.find(link2), link2.size(), R"(<body name="link2" quat="1 0 0 0" euler="0 0 1")");
+  test::ExpectInputError([&] { from_mjcf(two, "two.xml"); }, {"<body name=\"link2\">", "2 orientations"});
+  none.replace(none.find(link2), link2.size(), R"(<body name="link2" axisangle="1 0 0 0")");
+  EXPECT_EQ(from_mjcf(none).joint_offsets, std::vector<double>(2, 0.0));
+  z.replace(z.find(link2), link2.size(), R"(<body name="link2" zaxis="0 0 2")");
+  EXPECT_EQ(from_mjcf(z).joint_offsets, std::vector<double>(2, 0.0));
 }
 
 // What is not supported is refused with the element and its line.

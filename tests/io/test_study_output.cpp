@@ -157,6 +157,42 @@ TEST(StudyOutput, ANonMonotoneSweepIsReportedAtItsFailingDelay) {
       << md;
 }
 
+// Another arm's row: its regional delay margin with what ended it, and the share converging at the
+// configured T, found to rounding (linspace gives 0.7999999999999999 for 0.8).
+TEST(StudyOutput, AnOtherArmsRegionIsReportedWithWhatEndedIt) {
+  study::PaperStudy st = small_study();
+  st.config.setup.controller.delay = 0.8;
+  study::OtherArm a;
+  a.preset = model::ArmPreset::ThreeLinkTen;
+  a.joints = 3;
+  a.muscles = 10;
+  a.region = st.basin_fbff;
+  a.region->sweep.maps[0].delay = 0.7999999999999999;
+  a.region->arm = "three-link-10";
+  a.region->chain = true;
+  st.other_arms.push_back(a);
+  study::OtherArm b = a;
+  b.preset = model::ArmPreset::TwoLinkFour;
+  b.region.reset();
+  b.region_not_run = "Invalid basin: the reason";
+  st.other_arms.push_back(b);
+  const std::string md = study_report(st, false);
+  EXPECT_NE(md.find("| 0.45 s (at T = 0.6 s: 1 at rest away from the target) | 100 % of 4 |"), std::string::npos) << md;
+  EXPECT_NE(md.find("| not run: Invalid basin: the reason | - |"), std::string::npos) << md;
+  const auto dir = test::fresh_dir("study_output_other_arms");
+  write_paper_study(dir, st, false);
+  const auto csv = test::read_csv(dir / "other_arms" / "other_arms.csv");
+  EXPECT_EQ(csv.at("regional_delay_margin")[0], 0.45);
+  EXPECT_EQ(csv.at("converging_share_at_T")[0], 1.0);
+  EXPECT_EQ(csv.at("starts")[0], 4.0);
+  EXPECT_TRUE(std::isnan(csv.at("regional_delay_margin")[1]));
+  const nlohmann::json s = nlohmann::json::parse(test::read_file(dir / "summary.json"));
+  EXPECT_EQ(s["other_arms"][0]["region"]["arm"], "three-link-10");
+  EXPECT_EQ(s["other_arms"][0]["region"]["arm_model"], "chain");
+  EXPECT_EQ(s["other_arms"][1]["region"]["not_run"], "Invalid basin: the reason");
+  EXPECT_TRUE(std::filesystem::exists(dir / "other_arms" / "regions" / "three-link-10" / "delays.csv"));
+}
+
 TEST(StudyOutput, WritesEveryFileOfTheStudy) {
   const auto dir = test::fresh_dir("study_output");
   write_paper_study(dir, small_study(), false);

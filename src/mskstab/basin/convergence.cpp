@@ -415,7 +415,7 @@ class MapBuilder {
     lattice_ = {o.min_spacing, static_cast<int>(std::floor(arm_->reach() / o.min_spacing))};
     const std::size_t size = std::size_t(lattice_.side()) * std::size_t(lattice_.side());
     node_.assign(size, Node::Outside);
-    theta_.assign(size, model::JointVector<double>());
+    joints_ = 0;
     cells_.assign(size, Cell{});
     owner_.assign(size, -1);
     settled_at_t_final_.assign(size, std::nullopt);
@@ -429,7 +429,11 @@ class MapBuilder {
       const std::size_t k = lattice_.index(static_cast<int>(std::lround(p.x[0] / o.min_spacing)),
                                            static_cast<int>(std::lround(p.x[1] / o.min_spacing)));
       node_[k] = Node::Unknown;
-      theta_[k] = p.theta;
+      if (joints_ == 0) {
+        joints_ = int(p.theta.size());
+        theta_.assign(size * std::size_t(joints_), 0.0);
+      }
+      std::copy(p.theta.begin(), p.theta.end(), theta_.begin() + std::ptrdiff_t(k * std::size_t(joints_)));
     }
     if (o.over == Over::Starts) local_ = arm_->local_decay(std::nullopt);
   }
@@ -709,7 +713,13 @@ class MapBuilder {
     return lattice_.x(int(k % side) - lattice_.n, int(k / side) - lattice_.n);
   }
 
-  CellRun run_of(std::size_t k, double horizon) const { return {point(k), theta_[k], horizon}; }
+  CellRun run_of(std::size_t k, double horizon) const { return {point(k), theta(k), horizon}; }
+  // The posture of workspace node k.
+  model::JointVector<double> theta(std::size_t k) const {
+    model::JointVector<double> t(joints_);
+    for (int i = 0; i < joints_; ++i) t[i] = theta_[k * std::size_t(joints_) + std::size_t(i)];
+    return t;
+  }
 
   Map collect() const {
     Map map;
@@ -737,7 +747,7 @@ class MapBuilder {
     for (std::size_t k = 0; k < node_.size(); ++k) {
       if (node_[k] != Node::Simulated && node_[k] != Node::Inferred) continue;
       Cell c = cells_[k];
-      if (lk_gains) c.lk = arm_->lk(theta_[k], *lk_gains, map.delay);
+      if (lk_gains) c.lk = arm_->lk(theta(k), *lk_gains, map.delay);
       map.cells.push_back(c);
       map.counts.add(c);
       map.inferred += !c.simulated;
@@ -787,7 +797,8 @@ class MapBuilder {
   LocalDecay local_;
   Lattice lattice_{};
   std::vector<Node> node_;
-  std::vector<model::JointVector<double>> theta_;
+  int joints_ = 0;
+  std::vector<double> theta_;  // joints_ angles per lattice node (those of the workspace set) [rad]
   std::vector<Cell> cells_;
   std::vector<int> owner_;                                 // the uniform block an inferred node takes its answers from
   std::vector<std::optional<double>> settled_at_t_final_;  // t_s(settle_eps) of the run to t_final
@@ -938,17 +949,13 @@ GainMap gain_map(const scenario::Setup& setup, const BasinOptions& o, const stab
       c.kp = kp;
       c.second = second;
       c.lk_target = g.lk_defined && lk_at_target({gains.kp, gains.kv});
-      std::unique_ptr<MapArm> arm;
       try {
-        arm = map_arm(s, Over::Starts, stability::stopping(roots, sweep.context.stop));
+        scenario::validate_scenario(s);
       } catch (const InputError&) {  // v_d <= 0 at the target with this gamma: no controller (12)-(13)
         c.controller_exists = false;
         g.cells.push_back(c);
         continue;
       }
-      const LocalDecay at_target = arm->local_decay(std::nullopt);
-      c.linear = at_target.linear;
-      c.spectral_abscissa = at_target.spectral_abscissa;
       const Map m = [&] {
         try {
           return convergence_map(s, each, roots, sweep);
@@ -957,6 +964,8 @@ GainMap gain_map(const scenario::Setup& setup, const BasinOptions& o, const stab
           throw FieldError("gain_grid_spacing", e.detail());
         }
       }();
+      c.linear = m.local.linear;  // the map's certified linearisation at its target
+      c.spectral_abscissa = m.local.spectral_abscissa;
       c.counts = m.counts;
       c.settled_by_t_final = m.settled_by_t_final;
       c.all_converge_radius = m.all_converge_radius;
@@ -995,6 +1004,7 @@ BasinAnalysis basin_analysis(const scenario::Setup& setup, const BasinOptions& o
   if (scenario::uses_planar_arm(setup)) {
     const model::PlanarArm arm = scenario::build_planar_arm(setup);
     a.arm = arm.name;
+    a.chain = true;
     a.lk_derived = arm.joints() == 2;
   }
   a.kind = setup.controller.kind;

@@ -343,7 +343,8 @@ GainTally tally(const GainMap& map);
 // The whole analysis of `mskstab basin`: the delay sweep of the configured controller, with what it
 // was run with.
 struct BasinAnalysis {
-  std::string arm = "paper";  // the arm's name ("paper": the paper's arm, its closed forms)
+  std::string arm = "paper";  // the arm's name
+  bool chain = false;         // run as a chain (model/planar_arm.hpp), not by the paper arm's closed forms
   bool lk_derived = true;     // (26)-(27) are derived on it (task space, J invertible: two joints)
   control::ControllerKind kind = control::ControllerKind::FbFf;
   control::Gains gains;  // feedback gains of the controller (FB+FF or FB)

@@ -102,6 +102,7 @@ nlohmann::json basin_summary(const basin::BasinAnalysis& a) {
   const basin::DelaySweep& d = a.sweep;
   nlohmann::json s;
   s["arm"] = a.arm;
+  s["arm_model"] = a.chain ? "chain" : "paper's closed forms";
   s["lk_derived"] = a.lk_derived;
   s["controller"] = mskstab::to_string(a.kind);
   s["gains"] = {{"Kp", matrix(a.gains.kp)}, {"Kv", matrix(a.gains.kv)}, {"gamma", a.gamma}};

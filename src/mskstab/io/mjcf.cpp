@@ -213,6 +213,11 @@ double z_rotation(const Reader& r, const pugi::xml_node& e, const std::string& c
   const auto tilted = [&](const char* key) {
     r.fail(e, fmt::format("is rotated ({}) out of the plane; a planar arm's frames turn about z only.", key));
   };
+  std::vector<std::string> given;  // MuJoCo takes one orientation per element
+  for (const char* k : {"quat", "axisangle", "euler", "xyaxes", "zaxis"})
+    if (e.attribute(k)) given.emplace_back(k);
+  if (given.size() > 1)
+    r.fail(e, fmt::format("has {} orientations ({}); give one.", given.size(), fmt::join(given, ", ")));
   if (r.attr(e, "quat", cls)) {
     const std::vector<double> q = r.numbers(e, "quat", cls, 4, {});
     const double norm = std::sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]);
@@ -224,6 +229,7 @@ double z_rotation(const Reader& r, const pugi::xml_node& e, const std::string& c
     const std::vector<double> a = r.numbers(e, "axisangle", cls, 4, {});
     const double norm = std::sqrt(a[0] * a[0] + a[1] * a[1] + a[2] * a[2]);
     if (!(norm > 0)) r.fail(e, "has axisangle with a zero axis.");
+    if (a[3] == 0) return 0;  // no turn, whatever the axis
     if (!zero(a[0] / norm) || !zero(a[1] / norm)) tilted("axisangle");
     return (a[2] > 0 ? 1 : -1) * a[3] * unit;
   }

@@ -234,10 +234,11 @@ std::string share_text(std::size_t n, std::size_t total) {
   return fmt::format("{:.2f} %", p);
 }
 std::string converging_text(const basin::Map& m) { return share_text(m.counts.converging(), m.counts.total()); }
-// The sweep's map at delay T, or null when T was not swept.
+// The sweep's map at delay T (to rounding: linspace's 0.7999999999999999 is 0.8), or null when T was
+// not swept.
 const basin::Map* map_at_delay(const basin::BasinAnalysis& a, double T) {
   for (const basin::Map& m : a.sweep.maps)
-    if (m.delay == T) return &m;
+    if (std::abs(m.delay - T) <= 1e-9 * std::max(1.0, std::abs(T))) return &m;
   return nullptr;
 }
 std::string settled_text(const basin::Map& m) {
@@ -262,6 +263,13 @@ std::string failures_text(const basin::Map& m) {
   std::string t;
   for (std::size_t i = 0; i < parts.size(); ++i) t += (i ? (i + 1 == parts.size() ? " and " : ", ") : "") + parts[i];
   return t.empty() ? std::string("none") : t;
+}
+
+// The regional delay margin and, where a map ends it, what its starts that do not converge did.
+std::string region_margin_text(const basin::BasinAnalysis& a) {
+  const basin::Map* f = a.sweep.ending_map();
+  if (!f) return margin_text(a.sweep);
+  return fmt::format("{} (at T = {:g} s: {})", margin_text(a.sweep), f->delay, failures_text(*f));
 }
 
 std::string regions_section(const study::PaperStudy& st, bool figures) {
@@ -500,7 +508,7 @@ std::string other_arms_section(const study::PaperStudy& st) {
                       seconds(a.outcome.settling_time_1mm), a.outcome.peak_tension, a.internal_force,
                       num(a.k_ff_min, "{:.3g}"), a.k_ff_null_space_min ? num(*a.k_ff_null_space_min, "{:.3g}") : "-",
                       potential_text(a), roots_text(a), margin_text(a),
-                      a.region ? margin_text(a.region->sweep) : "not run: " + a.region_not_run,
+                      a.region ? region_margin_text(*a.region) : "not run: " + a.region_not_run,
                       at_T ? fmt::format("{} of {}", converging_text(*at_T), at_T->counts.total())
                            : std::string(a.region ? "(T not swept)" : "-"));
   }

@@ -331,7 +331,10 @@ PotentialMap chain_potential_map(const scenario::Setup& setup, const AnalysisOpt
   require_grid(chain_reach(arm).max, o.target_grid_spacing, "target_grid_spacing");
   const model::MuscleVector<double> k_e = control::chain_feedforward_vector(arm, ff, setup.controller.gains_of(ff));
   PotentialMap p;
+  // The map's name keys summary.json beside its own keys: an arm named like one of them is renamed.
   p.name = arm.name;
+  for (const char* key : {"maps", "gamma_or_k_e", "target_grid_spacing", "x0", "x_d", "version", "config"})
+    if (p.name == key) p.name = "arm " + p.name;
   p.targets = workspace_grid_n(arm, o.target_grid_spacing, o.singular_band, [&](const Vec2& x) {
     return scenario::planar_posture(setup, arm, x, "analysis.target_grid_spacing");
   });

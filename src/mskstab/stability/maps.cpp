@@ -121,6 +121,7 @@ Reach chain_reach(const model::PlanarArm& arm) {
 std::vector<ChainWorkspacePoint> workspace_grid_n(
     const model::PlanarArm& arm, double h, double band,
     const std::function<model::JointVector<double>(const Vec2&)>& posture) {
+  MSKSTAB_DEMAND(arm.joints() >= 2);  // the plane the end point reaches (callers refuse one joint)
   const Reach r = chain_reach(arm);
   require_grid(r.max, h, "spacing");
   // The band's scale: L1 L2 for two joints, else the two longest lengths.
