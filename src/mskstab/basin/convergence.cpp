@@ -215,20 +215,24 @@ std::optional<Quantiles> quantiles(std::vector<double> v) {
   return Quantiles{q(0.1), q(0.5), q(0.9), v.back()};
 }
 
-// Whether the local decay at the controller's target carries a start in the band to it (LocalDecay).
-LocalDecay local_decay(const model::ArmModel& model, const control::Controller& c,
-                       const stability::RootOptions& roots) {
+// What the certified roots of the linearisation at the target say (any arm): LocalDecay holds where
+// no clamp acts there and they are stable.
+LocalDecay linear_decay(bool clamp_at_target, const stability::Roots& r) {
   LocalDecay l;
-  l.clamp_at_target = control::clamp_active_at_target(c);
-  const stability::Roots r = stability::characteristic_roots(stability::linearize(model, c), roots);
+  l.clamp_at_target = clamp_at_target;
   l.linear = r.verdict;
   l.spectral_abscissa = r.complete ? r.spectral_abscissa : std::nan("");
   l.small_gain_product = std::nan("");
-  if (!l.clamp_at_target) {
-    l.available = r.verdict == stability::Verdict::Stable;
-    return l;
-  }
-  if (!c.feedback()) return l;
+  l.available = !clamp_at_target && r.verdict == stability::Verdict::Stable;
+  return l;
+}
+
+// Whether the local decay at the controller's target carries a start in the band to it (LocalDecay).
+LocalDecay local_decay(const model::ArmModel& model, const control::Controller& c,
+                       const stability::RootOptions& roots) {
+  LocalDecay l = linear_decay(control::clamp_active_at_target(c),
+                              stability::characteristic_roots(stability::linearize(model, c), roots));
+  if (!l.clamp_at_target || !c.feedback()) return l;
   const stability::ClampedTarget ct = stability::clamped_target_at_delay(model, c, roots);
   l.mean_gain = ct.clamp_acts ? ct.roots.verdict : stability::Verdict::Undecided;
   l.small_gain_product = ct.sector_gain * ct.hinf_norm;
@@ -241,14 +245,7 @@ LocalDecay local_decay(const model::ArmModel& model, const control::Controller& 
 // available there, and a start in the band converges on the evidence DeepInBand only.
 LocalDecay local_decay(const model::PlanarArm& arm, const control::ChainController& c,
                        const stability::RootOptions& roots) {
-  LocalDecay l;
-  l.clamp_at_target = control::clamp_active_at_target(c);
-  const stability::Roots r = stability::arm_roots(stability::linearize(arm, c), roots);
-  l.linear = r.verdict;
-  l.spectral_abscissa = r.complete ? r.spectral_abscissa : std::nan("");
-  l.small_gain_product = std::nan("");
-  l.available = !l.clamp_at_target && r.verdict == stability::Verdict::Stable;
-  return l;
+  return linear_decay(control::clamp_active_at_target(c), stability::arm_roots(stability::linearize(arm, c), roots));
 }
 
 // The paper's arm: its closed forms, the runs in the SIMD lanes of one BatchSimulator per thread.
