@@ -128,8 +128,8 @@ if grep -rqi nan "$tmp/roots" "$tmp/force"; then echo "FAIL: NaN in output"; fai
 "$bin" mjcf --set muscles.arrangement=paper-printed >"$tmp/printed.xml" 2>"$tmp/stderr"; rc=$?
 { [ $rc -eq 2 ] && grep -q "no attachment points" "$tmp/stderr" && [ ! -s "$tmp/printed.xml" ]; } ||
   { echo "FAIL: mjcf of the printed muscles -> exit $rc"; cat "$tmp/stderr"; fail=1; }
-# Other arms (arm.preset, arm.mjcf): simulate and mjcf take them; the analyses of the paper's arm refuse,
-# naming the key; bad arms and postures name theirs.
+# Other arms (arm.preset, arm.mjcf): every command takes them (lk-map on two joints only, naming the
+# key); bad arms and postures name theirs.
 "$bin" simulate --no-figures --set 'arm.preset="three-link-10"' --out "$tmp/three" >/dev/null ||
   { echo "FAIL: simulate three-link-10"; fail=1; }
 head -1 "$tmp/three/trajectory.csv" | grep -q 'theta3 \[rad\].*alpha10 \[N\]' ||
@@ -149,7 +149,11 @@ grep -q K_ff_null_space_eigenvalues "$tmp/inspect3.json" || { echo "FAIL: inspec
 /usr/bin/python3 -c "import json,sys; j=json.load(open(sys.argv[1])); sys.exit(0 if len(j['linearization']['M'])==3 and j['verdict']=='stable' else 1)" \
   "$tmp/roots3/roots.json" || { echo "FAIL: roots three-link: 3 x 3, stable"; fail=1; }
 expect_bad 'arm.preset = "three-link-10"' lk-map --set 'arm.preset="three-link-10"'
-expect_bad 'arm.preset'        basin --set 'arm.preset="two-link-4"'
+"$bin" basin --no-figures --set 'arm.preset="two-link-4"' --set basin.grid_spacing=0.16 --set basin.min_spacing=0.16 \
+  --set basin.delay_points=0 --out "$tmp/basin4" >/dev/null 2>"$tmp/stderr" ||
+  { echo "FAIL: basin two-link-4"; cat "$tmp/stderr"; fail=1; }
+grep -q '"arm": "two-link-4"' "$tmp/basin4/summary.json" && grep -q '"arm_model": "chain"' "$tmp/basin4/summary.json" ||
+  { echo "FAIL: basin two-link-4 summary"; fail=1; }
 expect_bad 'arm.preset'        simulate --set 'arm.preset="three-link"'
 expect_bad 'scenario.posture'  simulate --set 'arm.preset="three-link-10"' --set 'scenario.posture=[0,1]'
 expect_bad "beyond the arm's reach" simulate --set 'arm.preset="three-link-10"' --set 'scenario.x_d=[0.9,0.1]'
@@ -171,7 +175,8 @@ grep -q '"name": "custom"' "$tmp/own/summary.json" && grep -q '"status": "settle
   { echo "FAIL: mjcf of the own arm"; fail=1; }
 sed 's/^mass = 1.68$/mass = -1.68/' "$src/configs/own_arm.toml" >"$tmp/bad_own.toml"
 expect_bad "arm.links[1].mass = -1.68" simulate --config "$tmp/bad_own.toml"
-expect_bad "[[arm.links]] (2 links)" basin --config "$src/configs/own_arm.toml"
+expect_bad "at least two"      basin --config "$src/tests/cli/one_link.toml"
+expect_bad "at least two"      potential-map --config "$src/tests/cli/one_link.toml"
 # A file-size limit (ulimit -f, like a full disk): the write fails with a message, exit 2, nothing left.
 ( ulimit -f 100; "$bin" simulate --no-figures --set scenario.t_final=100 --set solver.sample=0.001 \
     --out "$tmp/big" >/dev/null 2>"$tmp/stderr" ); rc=$?

@@ -844,6 +844,7 @@ void read_arm_model(Config& c, const std::optional<std::filesystem::path>& file)
   from_root([&] { within("arm.mjcf", [&] { arm.validate(); }); });
   for (const std::string& note : a.notes) warn_on_stderr(fmt::format("{}: {}", path.string(), note));
   s.imported_arm = std::move(arm);
+  c.validate();  // what depends on the arm (the grids it reaches) with the arm read
 }
 
 }  // namespace

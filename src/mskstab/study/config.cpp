@@ -11,7 +11,9 @@ void Config::validate() const {
   // The grids the commands would build, in cells and memory, here and not when their work reaches
   // them (issue 25: a basin gain map's spacing was refused after the whole delay sweep, naming
   // basin.min_spacing; grids under the cell limit but over the memory died with bad_alloc).
-  // The disc the arm's end point reaches.
+  // The disc the arm's end point reaches. An MJCF arm not read yet is checked when it is
+  // (io::load_config validates again after reading it).
+  if (!setup.arm_mjcf.empty() && !setup.imported_arm) return;
   const double arm = scenario::uses_planar_arm(setup) ? stability::chain_reach(scenario::build_planar_arm(setup)).max
                                                       : setup.arm.L1 + setup.arm.L2;
   within("analysis", [&] {
