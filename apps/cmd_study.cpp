@@ -52,16 +52,25 @@ void add_study(CLI::App& app, Process& process) {
 }
 
 // `mskstab config`: the resolved configuration as documented TOML (configs/paper.toml is its output
-// without --config and --set).
+// without --config and --set), or as the Markdown reference (docs/configuration.md likewise).
 void add_config(CLI::App& app, Process& process) {
-  auto o = std::make_shared<ConfigOptions>();
+  struct Opts {
+    ConfigOptions config;
+    std::string format = "toml";
+  };
+  auto o = std::make_shared<Opts>();
   CLI::App* cmd =
       app.add_subcommand("config", "Print the resolved configuration as TOML, every key documented with unit and rule");
-  o->add_to(*cmd);
+  o->config.add_to(*cmd);
+  cmd->add_option("--format", o->format,
+                  "toml (a configuration file) | markdown (the reference, docs/configuration.md)")
+      ->check(CLI::IsMember({"toml", "markdown"}))
+      ->capture_default_str();
   cmd->callback([o, &process] {
-    const io::Config c = o->load(process);
-    agree(process, "config", c);
-    fmt::print("{}", io::documented_toml(c));
+    const io::Config c = o->config.load(process);
+    agree(process, "config", c, fmt::format("format: {}\n", o->format));
+    if (process.writes())
+      fmt::print("{}", o->format == "markdown" ? io::configuration_reference(c) : io::documented_toml(c));
     // Not every command reaches both points (lk-map reaches neither, basin --over targets not
     // x_d): an unreachable one is told, not refused.
     for (const auto angles : {scenario::start_angles, scenario::target_angles}) try {

@@ -30,6 +30,29 @@ TEST(Config, ShippedPaperFileIsTheDocumentedDefault) {
   EXPECT_EQ(to_toml_string(shipped), to_toml_string(paper_config()));
 }
 
+// docs/configuration.md is the reference generated from the same descriptions (regenerate with
+// `mskstab config --format markdown > docs/configuration.md`); every key of the TOML is in it.
+TEST(Config, DocsConfigurationIsTheGeneratedReference) {
+  const std::string reference = configuration_reference(paper_config());
+  EXPECT_EQ(read(std::filesystem::path(MSKSTAB_SOURCE_DIR) / "docs" / "configuration.md"), reference);
+  for (const char* key : {"| `delay` | `0.3` | s |", "## `[controller.fbff]`", "## `[[arm.links]]`", "| `kp` |"})
+    EXPECT_NE(reference.find(key), std::string::npos) << key;
+}
+
+// An unknown key's message names the key it most likely meant: the same key up to case, a small
+// typo, or the keys with the same last part.
+TEST(Config, UnknownKeysSuggestTheKeyMeant) {
+  EXPECT_EQ(suggest_key("controller.fbff.Kp"), "controller.fbff.kp");
+  EXPECT_EQ(suggest_key("controler"), "controller");
+  EXPECT_EQ(suggest_key("solver.metod"), "solver.method");
+  EXPECT_EQ(suggest_key("controller.Kp"), "controller.fbff.kp or controller.fb.kp");
+  EXPECT_EQ(suggest_key("zzz.qqqqqq"), "");
+  test::ExpectInputError([] { config_from_toml_string("[controller]\nKp = 3\n"); },
+                         {"unknown key controller.Kp (= 3); did you mean controller.fbff.kp or controller.fb.kp?"});
+  test::ExpectInputError([] { load_config(std::nullopt, {"scenario.t_fnal=3"}); },
+                         {"unknown key scenario.t_fnal (= 3); did you mean scenario.t_final?"});
+}
+
 // Issue 26: keys renamed since 0.1 (one name per concept) still read, each with a warning naming the
 // new key: mskstab 0.1's own paper.toml (every old key) is the paper's configuration.
 TEST(Config, OldKeysReadAsTheirNewNamesWithAWarningEach) {

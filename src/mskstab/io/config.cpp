@@ -47,6 +47,13 @@ bool is_number(const toml::node& n) { return n.is_floating_point() || n.is_integ
 
 // ---- reading -----------------------------------------------------------------------------------
 
+// What an unknown key's message adds: the key it most likely meant, and where the keys are listed.
+std::string did_you_mean(const std::string& key) {
+  const std::string s = suggest_key(key);
+  return s.empty() ? "the keys are listed in docs/configuration.md and configs/paper.toml."
+                   : fmt::format("did you mean {}? The keys are listed in docs/configuration.md.", s);
+}
+
 // Reads one TOML table through a description, remembering which keys were used (an unknown key is
 // an error) and which were present (for defaults that follow other fields).
 class TomlReader {
@@ -169,9 +176,8 @@ class TomlReader {
     for (auto&& [k, v] : t_) {
       const std::string name(k.str());
       if (!used_.count(name))
-        throw InputError(
-            fmt::format("Invalid configuration: unknown key {} (= {}); see configs/paper.toml for the keys.",
-                        printable(key(name), 80), describe(v)));
+        throw InputError(fmt::format("Invalid configuration: unknown key {} (= {}); {}", printable(key(name), 80),
+                                     describe(v), did_you_mean(key(name))));
     }
   }
 
@@ -394,11 +400,24 @@ std::string toml_numbers(const V& v) {
   return t + "]";
 }
 
-// Writes `key = value  # meaning [unit], rule` lines and [section] headers; fields absent by default
-// are written as commented examples.
-class DocWriter {
+// Lists every section and field of a configuration in order, with its value and description: the
+// one walk behind the documented TOML (configs/paper.toml), the Markdown reference
+// (docs/configuration.md) and the keys an unknown key is compared with. Fields absent by default
+// carry their description's example; the element of an empty array of tables is listed as a
+// commented example.
+struct DocLine {
+  bool header = false;  // a [section] or [[section]] line
+  bool array = false;   // header: [[...]]
+  std::string key;      // the whole dotted key: "controller.delay", "arm.links"
+  std::string value;    // field: as TOML (an absent field: its example)
+  std::string unit, rule, meaning;
+  bool commented = false;  // inside a commented example
+  bool absent = false, required = false;
+};
+
+class DocLister {
  public:
-  DocWriter(std::string& out, std::string path, bool commented = false)
+  DocLister(std::vector<DocLine>& out, std::string path, bool commented = false)
       : out_(out), path_(std::move(path)), commented_(commented) {}
 
   void number(std::string_view k, const double& v, const Doc& d) {
@@ -450,46 +469,65 @@ class DocWriter {
   template <class F>
   void table(std::string_view k, std::string_view meaning, F&& describe_fn) {
     const std::string path = join_key(path_, k);
-    header(fmt::format("[{}]", path), meaning, commented_);
-    DocWriter sub(out_, path, commented_);
+    header(path, false, meaning, commented_);
+    DocLister sub(out_, path, commented_);
     describe_fn(sub);
   }
   template <class T, class F>
   void tables(std::string_view k, std::vector<T>& list, std::string_view meaning, F&& describe_fn) {
     const std::string path = join_key(path_, k);
     if (list.empty()) {  // the keys of one element, as a commented example
-      header(fmt::format("[[{}]]", path), meaning, true);
+      header(path, true, meaning, true);
       T element{};
-      DocWriter sub(out_, path, true);
+      DocLister sub(out_, path, true);
       describe_fn(sub, element);
       return;
     }
     for (T& e : list) {
-      header(fmt::format("[[{}]]", path), meaning, commented_);
-      DocWriter sub(out_, path, commented_);
+      header(path, true, meaning, commented_);
+      DocLister sub(out_, path, commented_);
       describe_fn(sub, e);
     }
   }
 
  private:
-  void header(const std::string& name, std::string_view meaning, bool commented) {
-    out_ += fmt::format("\n{}{:<26}  # {}\n", commented ? "# " : "", name, meaning);
+  void header(const std::string& path, bool array, std::string_view meaning, bool commented) {
+    DocLine h;
+    h.header = true;
+    h.array = array;
+    h.key = path;
+    h.meaning = meaning;
+    h.commented = commented;
+    out_.push_back(std::move(h));
   }
   void line(std::string_view k, const std::string& value, const Doc& d, bool absent) {
-    std::string comment(d.meaning);
-    if (!d.unit.empty()) comment += fmt::format(" [{}]", d.unit);
-    const std::string rule = d.rule.text();
-    if (rule != "finite" || std::isfinite(d.rule.lo) || std::isfinite(d.rule.hi)) comment += ", " + rule;
-    if (absent) comment += "; absent by default";
-    if (d.required) comment += "; required";
     MSKSTAB_DEMAND(!absent || !value.empty());  // an optional field's description gives an example
-    out_ +=
-        fmt::format("{}{:<26}  # {}\n", commented_ || absent ? "# " : "", fmt::format("{} = {}", k, value), comment);
+    DocLine l;
+    l.key = join_key(path_, k);
+    l.value = value;
+    l.unit = d.unit;
+    const std::string rule = d.rule.text();
+    if (rule != "finite" || std::isfinite(d.rule.lo) || std::isfinite(d.rule.hi)) l.rule = rule;
+    l.meaning = d.meaning;
+    l.commented = commented_;
+    l.absent = absent;
+    l.required = d.required;
+    out_.push_back(std::move(l));
   }
-  std::string& out_;
+  std::vector<DocLine>& out_;
   std::string path_;
   bool commented_;
 };
+
+std::vector<DocLine> doc_lines(const Config& config) {
+  std::vector<DocLine> lines;
+  DocLister w(lines, "");
+  const_cast<Config&>(config).describe(w);
+  return lines;
+}
+
+// The last part of a dotted key: "kp" of "controller.fbff.kp".
+std::string_view last_part(std::string_view key) { return key.substr(key.rfind('.') + 1); }
 
 // ---- nesting ------------------------------------------------------------------------------------
 
@@ -924,9 +962,110 @@ std::string documented_toml(const Config& config) {
       "# This file is the output of `mskstab config` (generated from the option descriptions in the\n"
       "# sources); a test checks that it equals the built-in default. Keys renamed since mskstab 0.1\n"
       "# (docs/glossary.md) are still read, with a warning naming the new key, until the next release.\n";
-  DocWriter w(out, "");
-  const_cast<Config&>(config).describe(w);
+  for (const DocLine& l : doc_lines(config)) {
+    if (l.header) {
+      const std::string name = l.array ? fmt::format("[[{}]]", l.key) : fmt::format("[{}]", l.key);
+      out += fmt::format("\n{}{:<26}  # {}\n", l.commented ? "# " : "", name, l.meaning);
+      continue;
+    }
+    std::string comment = l.meaning;
+    if (!l.unit.empty()) comment += fmt::format(" [{}]", l.unit);
+    if (!l.rule.empty()) comment += ", " + l.rule;
+    if (l.absent) comment += "; absent by default";
+    if (l.required) comment += "; required";
+    out += fmt::format("{}{:<26}  # {}\n", l.commented || l.absent ? "# " : "",
+                       fmt::format("{} = {}", last_part(l.key), l.value), comment);
+  }
   return out;
+}
+
+std::string configuration_reference(const Config& config) {
+  const auto cell = [](std::string_view text) {  // a Markdown table cell: | escaped
+    std::string out;
+    for (const char ch : text) out += ch == '|' ? std::string("\\|") : std::string(1, ch);
+    return out;
+  };
+  std::string out =
+      "# Configuration reference\n\n"
+      "Every key of a configuration file (TOML) and of `--set key=value`, section by section, with its\n"
+      "default (the paper's scenario), unit, rule and meaning. Every key is optional; a missing key keeps\n"
+      "its default. This page is generated from the option descriptions in the sources\n"
+      "(`mskstab config --format markdown > docs/configuration.md`); a test checks that it is current.\n"
+      "The same descriptions give the documented TOML file `configs/paper.toml` (`mskstab config`).\n"
+      "SI units throughout.\n";
+  bool open_table = false;
+  for (const DocLine& l : doc_lines(config)) {
+    if (l.header) {
+      std::string meaning = l.meaning;
+      if (!meaning.empty()) meaning[0] = static_cast<char>(std::toupper(static_cast<unsigned char>(meaning[0])));
+      if (!meaning.ends_with('.')) meaning += '.';
+      if (l.array)
+        meaning += l.commented
+                       ? " An array of tables, empty by default: one block per element; the values below are an "
+                         "example of one."
+                       : " An array of tables: one block per element.";
+      out += fmt::format("\n## `{}`\n\n{}\n", l.array ? fmt::format("[[{}]]", l.key) : fmt::format("[{}]", l.key),
+                         meaning);
+      open_table = false;
+      continue;
+    }
+    if (!open_table) {
+      out += "\n| key | default | unit | rule | meaning |\n|---|---|---|---|---|\n";
+      open_table = true;
+    }
+    std::string meaning = l.meaning;
+    if (l.absent) meaning += "; absent by default (example shown)";
+    if (l.required) meaning += "; required";
+    out += fmt::format("| `{}` | `{}` | {} | {} | {} |\n", last_part(l.key), cell(l.value), cell(l.unit), cell(l.rule),
+                       cell(meaning));
+  }
+  return out;
+}
+
+std::string suggest_key(std::string_view unknown) {
+  // Candidates: every key and section of the configuration (elements of arrays of tables as their
+  // [[...]] path). The unknown key matches one whose last part is the same up to case, or one within
+  // a small edit distance (at most a fifth of its length, and 2 at least), case ignored.
+  std::vector<std::string> keys;
+  for (const DocLine& l : doc_lines(paper_config()))
+    if (std::find(keys.begin(), keys.end(), l.key) == keys.end()) keys.push_back(l.key);
+  const auto lower = [](std::string_view t) {
+    std::string out(t);
+    for (char& ch : out) ch = static_cast<char>(std::tolower(static_cast<unsigned char>(ch)));
+    return out;
+  };
+  const auto distance = [](const std::string& a, const std::string& b) {  // Levenshtein
+    std::vector<std::size_t> row(b.size() + 1);
+    for (std::size_t j = 0; j <= b.size(); ++j) row[j] = j;
+    for (std::size_t i = 1; i <= a.size(); ++i) {
+      std::size_t diagonal = row[0];
+      row[0] = i;
+      for (std::size_t j = 1; j <= b.size(); ++j) {
+        const std::size_t up = row[j];
+        row[j] = std::min({row[j] + 1, row[j - 1] + 1, diagonal + (a[i - 1] == b[j - 1] ? 0 : 1)});
+        diagonal = up;
+      }
+    }
+    return row[b.size()];
+  };
+  const std::string u = lower(unknown), tail(lower(last_part(u)));
+  std::vector<std::string> same_tail;
+  std::string best;
+  std::size_t best_distance = std::max<std::size_t>(2, u.size() / 5) + 1;
+  for (const std::string& k : keys) {
+    const std::string lk = lower(k);
+    if (lk == u) return k;
+    if (lower(last_part(lk)) == tail) same_tail.push_back(k);
+    if (const std::size_t d = distance(u, lk); d < best_distance) {
+      best_distance = d;
+      best = k;
+    }
+  }
+  // A one-letter slip first, then the keys with the same last part, then a larger slip.
+  if (!best.empty() && best_distance <= 1) return best;
+  if (same_tail.size() > 3) same_tail.resize(3);
+  if (!same_tail.empty()) return fmt::format("{}", fmt::join(same_tail, " or "));
+  return best;
 }
 
 }  // namespace mskstab::io

@@ -58,5 +58,10 @@ std::string to_toml_string(const Config& config);
 nlohmann::json to_json(const Config& config);
 // The configuration as TOML with every key documented: meaning, unit and rule.
 std::string documented_toml(const Config& config);
+// The configuration reference in Markdown, section by section: key, default, unit, rule, meaning
+// (docs/configuration.md is its output for the default configuration).
+std::string configuration_reference(const Config& config);
+// The known key (or keys, "a or b") that an unknown key most likely meant; empty when none is close.
+std::string suggest_key(std::string_view unknown);
 
 }  // namespace mskstab::io
