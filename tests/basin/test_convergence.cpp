@@ -301,7 +301,7 @@ TEST(ConvergenceMap, VerdictsOfKnownStarts) {
       if (c.simulated && converges(c.convergence)) { EXPECT_EQ(c.evidence, Evidence::DeepInBand); }
   }
   // FF with the paper-printed muscles: P has a saddle at the target and the arm comes to rest at
-  // another equilibrium (spec, "Muscles").
+  // another equilibrium (docs/model.md, "Muscles").
   {
     scenario::Setup s = paper;
     s.set_controller(control::ControllerKind::Ff).set_arrangement(scenario::Arrangement::PaperPrinted);

@@ -7,7 +7,7 @@
 
 int main() {
   using namespace mskstab;
-  scenario::Setup setup = scenario::paper_setup();                 // Tables I-IV, the spec's corrections
+  scenario::Setup setup = scenario::paper_setup();                 // Tables I-IV, docs/model.md's corrections
   setup.set_delay(0.5);                                            // T = 0.5 s instead of 0.3 s
   setup.scenario.t_final = 4.0;                                    // and 4 s to settle [s]
   const simulation::Scenario s = scenario::build_scenario(setup);  // validated, typed inputs

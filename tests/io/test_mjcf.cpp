@@ -30,7 +30,7 @@ using model::Chain;
 using model::MusclePath;
 using model::VecX;
 
-// The paper's arm (Table I) and its six muscles (the spec's attachment table).
+// The paper's arm (Table I) and its six muscles (docs/model.md's attachment table).
 Chain paper_chain() { return model::chain_of(model::ArmParameters{}); }
 std::vector<MusclePath> paper_paths() { return model::muscle_paths_of(model::paper_model().muscles); }
 

@@ -91,7 +91,7 @@ TEST(Chain, TwoLinksAreThePapersArm) {
   EXPECT_TRUE(MatricesNear(damping_matrix(c), damping_matrix(a), 0));
 }
 
-// Its six straight muscles are the spec's: q, W and the Hessians of q.
+// Its six straight muscles are those of docs/model.md: q, W and the Hessians of q.
 TEST(Chain, StraightPathsAreTheSpecsMuscles) {
   const ArmParameters a;
   const Chain c = paper_chain(a);

@@ -30,7 +30,7 @@ Vec6 printed_eq4(const Vec2& th) {
   return q;
 }
 
-// The corrected q5 of the spec: +L1 C1 in the first bracket.
+// The corrected q5 of docs/model.md: +L1 C1 in the first bracket.
 double corrected_q5(const Vec2& th) {
   const double C1 = std::cos(th[0]), S1 = std::sin(th[0]);
   const double C12 = std::cos(th[0] + th[1]), S12 = std::sin(th[0] + th[1]), L1 = kArm.L1;

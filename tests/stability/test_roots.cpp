@@ -95,7 +95,7 @@ TEST(Roots, FbIsUnstableAndFbFfStableAtThePaperDelay) {
   EXPECT_TRUE(fb.complete && fbff.complete);
 }
 
-TEST(Roots, HighGainReconstructionIsUnstableForBoth) {  // the spec's warning about Table V
+TEST(Roots, HighGainReconstructionIsUnstableForBoth) {  // docs/model.md's warning about Table V
   EXPECT_GT(characteristic_roots(paper(kFbFf, {test::gains(kFbFf, 100, 10)})).spectral_abscissa, 0.0);
   EXPECT_GT(characteristic_roots(paper(kFb, {test::gains(kFb, 100, 10)})).spectral_abscissa, 0.0);
 }

@@ -1,7 +1,7 @@
 #pragma once
 // The paper's controller (11)-(16): alpha = u_f + u_b, with the feedforward internal force
 // u_f = v_d (12)-(13) and the delayed task-space PD visual feedback u_b (16), then the tension
-// clamp of the spec (muscles only pull).
+// clamp of docs/model.md (muscles only pull).
 #include <limits>
 #include <optional>
 #include <string>
@@ -70,7 +70,7 @@ struct ControllerOptions {
   Gains ff{Vec2::Zero(), Vec2::Zero(), 350.0, std::nullopt};      // Table IV, FF
   Gains fb{Vec2(80, 80), Vec2(10, 10), 0.0, std::nullopt};        // Table IV, FB
   double delay = 0.3;                                             // T, delay of the camera signal [s], >= 0
-  bool clamp = true;  // clamp tensions to [0, tension_max] (spec, departure 3)
+  bool clamp = true;  // clamp tensions to [0, tension_max] (docs/model.md, departure 3)
   double tension_max = std::numeric_limits<double>::infinity();  // upper clamp [N], > 0
   double camera_rate = 0.0;  // frame rate [Hz]; 0 = ideal (continuous) camera, else > 0
 

@@ -53,7 +53,7 @@ std::string outcomes_section(const study::PaperStudy& st, bool figures) {
   const auto& c = st.config.setup;
   std::string md = "# The paper's scenario, reproduced\n\n";
   md += fmt::format(
-      "mskstab {}; configuration: the paper's (Tables I-IV) with the spec's corrections{}. "
+      "mskstab {}; configuration: the paper's (Tables I-IV) with docs/model.md's corrections{}. "
       "Start x0 = ({}, {}) m, target x_d = ({}, {}) m, delay T = {} s, t_f = {} s, solver {} "
       "(step {} s / tolerances {:g}). Files: `outcomes.csv`, `summary.json`, one folder per run.\n\n",
       version(), " (muscle 5 sign corrected, centres of mass at mid-link, tension clamp on)", c.scenario.x0[0],
@@ -111,10 +111,12 @@ std::string outcomes_section(const study::PaperStudy& st, bool figures) {
       mskstab::to_string(fb_h.status), mskstab::to_string(fbff_h.status), 1e3 * fbff_h.max_error_last_half_second);
   md +=
       "Notes. The paper's gains were hand-tuned on its own simulation, whose muscle-5 length has a sign error "
-      "(spec, departure 1); with the corrected geometry the FF/FB+FF tension ratio comes out below the paper's "
-      "\"almost twice\". Table V is illegible beyond Kp = 100 I; with the spec's reconstruction "
+      "(docs/model.md, departure 1); with the corrected geometry the FF/FB+FF tension ratio comes out below the "
+      "paper's "
+      "\"almost twice\". Table V is illegible beyond Kp = 100 I; with docs/model.md's reconstruction "
       "(Kv = 10 I, gamma = 200) the linearisation at the target has roots in the right half plane for FB+FF as "
-      "well as FB, so the high-gain claim is not asserted for these gains (spec, \"Scenario of the paper\").\n";
+      "well as FB, so the high-gain claim is not asserted for these gains (docs/model.md, \"Scenario of the "
+      "paper\").\n";
   return md;
 }
 

@@ -20,7 +20,7 @@ inline constexpr double kMinInertia = 1e-6, kMaxInertia = 1e3;  // link inertias
 inline constexpr double kMaxViscosity = 1e3;                    // joint viscosities [N m s/rad]
 
 // Physical parameters of the arm. Defaults are the paper's Table I; the centres of mass are at
-// mid-link (spec, departure 2). Inertias are about the centre of mass.
+// mid-link (docs/model.md, departure 2). Inertias are about the centre of mass.
 struct ArmParameters {
   double m1 = 1.68;     // link 1 mass [kg], in [kMinMass, kMaxMass]
   double m2 = 0.950;    // link 2 mass [kg], in [kMinMass, kMaxMass]

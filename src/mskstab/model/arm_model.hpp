@@ -13,7 +13,7 @@ struct ArmModel {
   MuscleArrangement muscles;
 };
 
-ArmModel paper_model();  // Table I + the spec's default arrangement
+ArmModel paper_model();  // Table I + docs/model.md's default arrangement
 
 // W+ = W^T (W W^T)^-1 (7). Requires W of full row rank.
 Mat62 pseudo_inverse(const Mat26& W);

@@ -1,5 +1,5 @@
 #pragma once
-// Muscle arrangements (Table II and the spec's attachment table), lengths q (4) and the muscle
+// Muscle arrangements (Table II and docs/model.md's attachment table), lengths q (4) and the muscle
 // Jacobian W = -(dq/dtheta)^T (5), with the second derivatives of q for the potential's Hessian.
 #include <array>
 #include <cmath>
@@ -16,7 +16,7 @@ namespace mskstab::model {
 
 enum class Body { Base = 0, Link1 = 1, Link2 = 2 };
 
-// A straight, massless muscle from a point on one body to a point on another (spec, "Muscles").
+// A straight, massless muscle from a point on one body to a point on another (docs/model.md, "Muscles").
 // Points are in the frame of their body: the base frame, or a link frame whose x axis runs along
 // the link from its proximal joint.
 struct MuscleAttachment {
@@ -100,10 +100,10 @@ class MuscleArrangement {
   PackedLines packed_;
 };
 
-// The spec's attachment table built from Table II (muscle 5 with the corrected sign of L1 C1).
+// The attachment table of docs/model.md built from Table II (muscle 5 with the corrected sign of L1 C1).
 std::array<MuscleAttachment, 6> default_attachments(const ArmParameters& arm, const MuscleTable& table = {});
 MuscleArrangement default_arrangement(const ArmParameters& arm, const MuscleTable& table = {});
-// Eq. (4) exactly as printed, including the printed -L1 C1 in q5 (spec, departure 1).
+// Eq. (4) exactly as printed, including the printed -L1 C1 in q5 (docs/model.md, departure 1).
 MuscleArrangement paper_printed_arrangement(const ArmParameters& arm, const MuscleTable& table = {});
 // Any six straight muscles. Throws InputError when a muscle joins a body to itself.
 MuscleArrangement arrangement_from_attachments(const std::string& name, const ArmParameters& arm,

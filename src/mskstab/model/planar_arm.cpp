@@ -67,7 +67,7 @@ PlanarArm three_link() {
   a.chain.links = {winter_segment(0.186, 0.028, 0.436, 0.322),   // upper arm
                    winter_segment(0.146, 0.016, 0.430, 0.303),   // forearm
                    winter_segment(0.108, 0.006, 0.506, 0.297)};  // hand (wrist to the middle finger's knuckle)
-  // The spec's attachment table (Table II), repeated joint by joint: across joint j (body j-1 to
+  // The attachment table of docs/model.md (Table II), repeated joint by joint: across joint j (body j-1 to
   // body j), the monoarticular pair of muscles 1-2 (3-4) with its insertion at the distal link's
   // middle, t = L_j / 2; across joints j and j+1, the biarticular pair of muscles 5-6.
   const MuscleTable T;

@@ -30,7 +30,7 @@ struct PlanarArm {
 };
 
 // The presets (docs/arms.md gives the source of every number).
-//   paper          the paper's arm (Table I, the spec's six straight muscles), as a chain
+//   paper          the paper's arm (Table I, docs/model.md's six straight muscles), as a chain
 //   two-link-4     the paper's links with its four monoarticular muscles (muscles 1-4)
 //   two-link-8     the paper's six muscles and two biarticular ones over a via point on link 1
 //   three-link-10  shoulder, elbow, wrist (Winter's anthropometric table, a 70 kg, 1.75 m adult)

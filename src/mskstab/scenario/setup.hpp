@@ -18,7 +18,7 @@
 
 namespace mskstab::scenario {
 
-// Which muscles: the spec's attachment table (q5 corrected), eq. (4) exactly as printed, or six
+// Which muscles: docs/model.md's attachment table (q5 corrected), eq. (4) exactly as printed, or six
 // attachment points of the user's.
 enum class Arrangement { Default, PaperPrinted, Custom };
 
@@ -31,7 +31,7 @@ struct MuscleOptions {
     a.choice("arrangement", arrangement,
              {"",
               {},
-              "\"default\" (spec's attachment table, q5 corrected), "
+              "\"default\" (docs/model.md's attachment table, q5 corrected), "
               "\"paper-printed\" (eq. (4) as printed) or \"custom\" (six [[muscles.custom]])"});
     table.describe(a);
     a.tables("custom", custom,
@@ -161,7 +161,7 @@ struct Setup {
   control::Gains& gains(control::ControllerKind kind) { return const_cast<control::Gains&>(controller.gains_of(kind)); }
 };
 
-// The paper's setup: Tables I-IV with the spec's corrections (a default-constructed Setup).
+// The paper's setup: Tables I-IV with docs/model.md's corrections (a default-constructed Setup).
 Setup paper_setup();
 
 // Whether the setup's arm is another than the paper's two-link six-muscle arm (arm.preset,

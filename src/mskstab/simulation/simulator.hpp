@@ -1,5 +1,5 @@
 #pragma once
-// The delayed closed-loop simulator and its outcome measures (spec, "Outcome measures").
+// The delayed closed-loop simulator and its outcome measures (docs/model.md, "Outcome measures").
 #include <memory>
 #include <optional>
 #include <string>

@@ -24,7 +24,7 @@ struct Spread {
   double min, median, max;
 };
 
-// (26)-(27), delta, eta and the admissible delay at every point of the workspace grid (spec,
+// (26)-(27), delta, eta and the admissible delay at every point of the workspace grid (docs/model.md,
 // "Lyapunov-Krasovskii conditions"), with the configured controller's feedback gains and delay.
 struct LkMapAnalysis {
   LkGains gains;

@@ -1,5 +1,5 @@
 #pragma once
-// The characteristic function of the linearised delay system (spec, "Local exact stability"),
+// The characteristic function of the linearised delay system (docs/model.md, "Local exact stability"),
 //   f(s) = det Delta(s),   Delta(s) = s^2 M + s D + K + e^{-sT} (s Bv + Bp),
 // with what a certified root search needs beside its value: the first two derivatives (Newton),
 // a bound on the rounding error of a computed value, and a bound on |f'| over a set (argument

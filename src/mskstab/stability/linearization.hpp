@@ -1,5 +1,5 @@
 #pragma once
-// The closed loop linearised about the target at rest (spec, "Local exact stability"):
+// The closed loop linearised about the target at rest (docs/model.md, "Local exact stability"):
 //   M e'' + D e' + K e + Bv e'(t - T) + Bp e(t - T) = 0,   e = theta - theta_d,
 // with K = K_ff (Hessian of P at theta_d), Bv = J^T Kv J, Bp = J^T Kp J, all at theta_d.
 #include <algorithm>

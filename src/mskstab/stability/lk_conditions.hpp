@@ -1,6 +1,6 @@
 #pragma once
 // The paper's Lyapunov-Krasovskii conditions (26)-(27) and the ultimate-bound ratio eta/delta of
-// (28)-(29), evaluated literally (spec, "Lyapunov-Krasovskii conditions").
+// (28)-(29), evaluated literally (docs/model.md, "Lyapunov-Krasovskii conditions").
 #include <complex>
 #include <limits>
 #include <vector>

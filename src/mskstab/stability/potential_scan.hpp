@@ -1,6 +1,6 @@
 #pragma once
 // All stationary points of the feedforward potential P (14) in the joint box, by Newton's method on
-// grad P = -W v_d = 0 from every node of a grid, each classified by its Hessian (spec,
+// grad P = -W v_d = 0 from every node of a grid, each classified by its Hessian (docs/model.md,
 // "Feedforward potential"); and the uniqueness of the minimum at the target.
 #include <string>
 #include <vector>

@@ -1,5 +1,5 @@
 #pragma once
-// Exact local stability of the linearised delay system (spec, "Local exact stability"):
+// Exact local stability of the linearised delay system (docs/model.md, "Local exact stability"):
 //   det Delta(s) = 0,  Delta(s) = s^2 M + s D + K + e^{-sT} (s Bv + Bp),
 // with a certificate of completeness (after DDE-BIFTOOL's dde_stst_eig_cheb, which doubles the
 // Chebyshev nodes until the roots meet a residual target, and QPmR's argument-principle check).

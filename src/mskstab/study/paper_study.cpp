@@ -110,14 +110,15 @@ PaperStudy run_paper_study(const Config& base, const StudyOptions& options) {
     c.setup.set_controller(kind);
     return c;
   };
-  auto high_gain = [&](ControllerKind kind) {  // Table V is illegible beyond "Kp = 100 I": the spec's reconstruction
-    Config c = variant(kind);
-    control::Gains& g = c.setup.gains(kind);
-    g.kp = Vec2::Constant(100);
-    g.kv = Vec2::Constant(10);
-    if (kind == ControllerKind::FbFf) g.gamma = 200;
-    return c;
-  };
+  auto high_gain =
+      [&](ControllerKind kind) {  // Table V is illegible beyond "Kp = 100 I": docs/model.md's reconstruction
+        Config c = variant(kind);
+        control::Gains& g = c.setup.gains(kind);
+        g.kp = Vec2::Constant(100);
+        g.kv = Vec2::Constant(10);
+        if (kind == ControllerKind::FbFf) g.gamma = 200;
+        return c;
+      };
   PaperStudy st;
   st.config = base;
   auto run = [](std::string name, std::string label, Config c, bool reconstructed) {

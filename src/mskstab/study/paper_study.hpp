@@ -21,7 +21,7 @@ struct StudyRun {
   std::string name;            // its folder
   std::string label;           // its name in the paper
   Config config;               // the study's configuration with this run's controller and gains
-  bool reconstructed = false;  // Table V (high gains), illegible in the source: the spec's reconstruction
+  bool reconstructed = false;  // Table V (high gains), illegible in the source: docs/model.md's reconstruction
   simulation::Scenario scenario;
   simulation::SimulationResult result;
 };

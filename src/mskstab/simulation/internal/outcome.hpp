@@ -1,5 +1,5 @@
 #pragma once
-// The outcome measures of a run (spec, "Outcome measures") and the checks of its points, for any
+// The outcome measures of a run (docs/model.md, "Outcome measures") and the checks of its points, for any
 // arm: the paper's (Simulator, BatchSimulator, state (theta, thetadot) of 4) and any planar chain
 // (ChainSimulator, a state of 2 kMaxJoints), each passing its end point x(y) (1).
 #include <algorithm>
