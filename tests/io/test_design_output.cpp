@@ -68,15 +68,29 @@ TEST(DesignOutput, ParetoAndForceDesignSerialiseTheirResults) {
   p.gains = {Vec2(10, 10), Vec2(2, 2), 150, std::nullopt};
   p.feasible = true;
   p.outcome.peak_tension = 199;
-  f.points = {p};
+  p.status = design::SolverStatus::BudgetExhausted;
+  design::ParetoPoint low = p;  // converged, far below its bound
+  low.peak_max = 220;
+  low.status = design::SolverStatus::ConvergedLocally;
+  low.converged = true;
+  f.points = {p, low};
   f.paper_fbff.peak_tension = 239.2;
   f.simulations = 5;
   const nlohmann::json j = write_pareto(dir / "pareto", f, false);
   EXPECT_EQ(j["points"][0]["peak_max"], 200.0);
   EXPECT_TRUE(j["points"][0]["settling_time_1mm"].is_null());
+  // Each point says what its solver reached and whether its bound binds (199 N of 200 N: within 1 %).
+  EXPECT_EQ(j["points"][0]["status"], "budget_exhausted");
+  EXPECT_EQ(j["points"][0]["converged"], false);
+  EXPECT_EQ(j["points"][0]["bound_active"], true);
+  EXPECT_EQ(j["points"][1]["status"], "converged_locally");
+  EXPECT_EQ(j["points"][1]["converged"], true);
+  EXPECT_EQ(j["points"][1]["bound_active"], false);
   const auto csv = test::read_csv(dir / "pareto" / "pareto.csv");
   EXPECT_EQ(csv.at("kv")[0], 2.0);
   EXPECT_TRUE(std::isnan(csv.at("settling_time_1mm")[0]));
+  EXPECT_EQ(csv.at("converged")[1], 1.0);
+  EXPECT_EQ(csv.at("bound_active")[1], 0.0);
   design::ForceDesignResult r;
   r.targets = {Vec2(-0.2, 0.2)};
   r.thetas = {Vec2(1.5, 2.1)};

@@ -39,6 +39,7 @@ struct Solved {
   std::array<double, kMaxVariables> x{};
   std::size_t variables = 0, simulations = 0;
   bool feasible = false;
+  SolverStatus status = SolverStatus::Failed;
   std::array<char, 64> termination{};  // NLopt's code, e.g. "NLOPT_XTOL_REACHED"
 };
 
@@ -53,9 +54,16 @@ ParetoFront pareto_front(const scenario::Setup& setup, const TuningOptions& o, c
   o.validate();
   const StopToken& stop = sweep.context.stop;
   ParetoFront f;
-  auto add_point = [&](int i, Tuner& tuner, const Vector& x, bool feasible, std::string termination) {
+  auto add_point = [&](int i, Tuner& tuner, const Vector& x, bool feasible, SolverStatus status,
+                       std::string termination) {
     const DesignPoint d = tuner.evaluate(x);
-    ParetoPoint pt{tuner.options().peak_max,        x, d.gains, feasible, std::move(termination),
+    ParetoPoint pt{tuner.options().peak_max,
+                   x,
+                   d.gains,
+                   feasible,
+                   status,
+                   status == SolverStatus::ConvergedLocally,
+                   std::move(termination),
                    resimulate(setup, d.gains, stop)};
     if (progress) progress(static_cast<std::size_t>(i), pt, elapsed());
     f.points.push_back(std::move(pt));
@@ -69,7 +77,7 @@ ParetoFront pareto_front(const scenario::Setup& setup, const TuningOptions& o, c
       const SolverSummary s = solve_nlopt(p, tuner.options().nlopt);
       f.simulations += tuner.simulations();
       if (s.feasible) start = s.x;
-      add_point(i, tuner, s.x, s.feasible, s.termination);
+      add_point(i, tuner, s.x, s.feasible, s.status, s.termination);
     }
   } else {  // independent points, each from the configured gains: shared between threads and processes
     const std::vector<Solved> solved = sweep::map<Solved>(
@@ -83,6 +91,7 @@ ParetoFront pareto_front(const scenario::Setup& setup, const TuningOptions& o, c
           r.variables = s.x.size();
           r.simulations = tuner.simulations();
           r.feasible = s.feasible;
+          r.status = s.status;
           std::snprintf(r.termination.data(), r.termination.size(), "%s", s.termination.c_str());
           return r;
         },
@@ -91,7 +100,7 @@ ParetoFront pareto_front(const scenario::Setup& setup, const TuningOptions& o, c
       const Solved& r = solved[static_cast<std::size_t>(i)];
       Tuner tuner(setup, point_options(o, i), roots, stop);
       f.simulations += r.simulations;
-      add_point(i, tuner, Vector(r.x.begin(), r.x.begin() + std::ptrdiff_t(r.variables)), r.feasible,
+      add_point(i, tuner, Vector(r.x.begin(), r.x.begin() + std::ptrdiff_t(r.variables)), r.feasible, r.status,
                 r.termination.data());
     }
   }

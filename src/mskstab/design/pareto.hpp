@@ -18,8 +18,14 @@ struct ParetoPoint {
   Vector x;             // (kp, kv, gamma)
   control::Gains gains;
   bool feasible = false;
-  std::string termination;      // the solver's own code
-  simulation::Outcome outcome;  // the gains re-simulated (resimulate)
+  SolverStatus status = SolverStatus::Failed;  // what the solver reached (problem.hpp): never a claim of optimality
+  bool converged = false;                      // status == ConvergedLocally
+  std::string termination;                     // the solver's own code
+  simulation::Outcome outcome;                 // the gains re-simulated (resimulate)
+  // The bound binds: the re-simulated peak tension is within kBoundSlack of P_max. A point far below
+  // its bound is the front's only if a lower bound gives the same point.
+  static constexpr double kBoundSlack = 0.01;  // relative
+  bool bound_active() const { return outcome.peak_tension >= (1 - kBoundSlack) * peak_max; }
 };
 
 // "[i/n] P_max = ... N: t_s(1 mm) = ... s, peak ... N (... s)": one progress line.

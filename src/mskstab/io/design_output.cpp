@@ -101,6 +101,9 @@ nlohmann::json pareto_json(const design::ParetoFront& f) {
                    {"settling_time_1mm", opt(re.settling_time_1mm)},
                    {"peak_tension", number(re.peak_tension)},
                    {"feasible", p.feasible},
+                   {"status", mskstab::to_string(p.status)},
+                   {"converged", p.converged},
+                   {"bound_active", p.bound_active()},
                    {"termination", p.termination}});
   }
   return nlohmann::json{
@@ -112,17 +115,22 @@ nlohmann::json pareto_json(const design::ParetoFront& f) {
       {"simulations", f.simulations},
       {"wall_time", f.wall_time},
       {"front_at_or_below_paper_fbff", f.at_or_below_paper},
+      {"bound_slack", design::ParetoPoint::kBoundSlack},
+      {"notes",
+       "status: what the solver reached (converged_locally, budget_exhausted, stopped, infeasible, failed; "
+       "never a proof of optimality); bound_active: the re-simulated peak tension is within bound_slack "
+       "(relative) of peak_max"},
       {"version", version()}};
 }
 
 nlohmann::json write_pareto(const std::filesystem::path& dir, const design::ParetoFront& f, const Figures& figures) {
   ensure_directory(dir);
   Csv csv({"peak_max [N]", "kp [N/m]", "kv [N s/m]", "gamma [N]", "settling_time_1mm [s]", "settling_time_5mm [s]",
-           "peak_tension [N]", "feasible [1]"});
+           "peak_tension [N]", "feasible [1]", "converged [1]", "bound_active [1]"});
   for (const design::ParetoPoint& p : f.points) {
     const simulation::Outcome& re = p.outcome;
     csv.row({p.peak_max, p.x[0], p.x[1], p.x[2], opt_nan(re.settling_time_1mm), opt_nan(re.settling_time_5mm),
-             re.peak_tension, double(p.feasible)});
+             re.peak_tension, double(p.feasible), double(p.converged), double(p.bound_active())});
   }
   csv.write(dir / "pareto.csv");
   const nlohmann::json j = pareto_json(f);
