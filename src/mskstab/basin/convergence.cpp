@@ -700,7 +700,7 @@ class MapBuilder {
   }
   sweep::SweepOptions label(const std::string& what) const {
     sweep::SweepOptions s = sweep_;
-    s.label = fmt::format("{}{}T = {:g} s, {} (tasks of {})", s.label, s.label.empty() ? "" : " ",
+    s.label = fmt::format("{}{}T = {:g} s, {}, counted in tasks of {} runs", s.label, s.label.empty() ? "" : " ",
                           setup_.controller.delay, what, kRunsPerTask);
     return s;
   }
@@ -851,10 +851,15 @@ DelaySweep delay_sweep(const scenario::Setup& setup, const BasinOptions& o, cons
   d.margin_resolution = o.margin_resolution;
   const std::vector<double> delays = o.delays(setup.controller.delay);
   d.swept = delays.size() > 1;
-  auto map_at = [&](double T) { return convergence_map(scenario::Setup(setup).set_delay(T), o, roots, sweep); };
+  // Each map's progress names its step: "delay 3/12", "bisection 2".
+  auto map_at = [&](double T, const std::string& step) {
+    return convergence_map(scenario::Setup(setup).set_delay(T), o, roots,
+                           d.swept ? sweep::labelled(sweep, fmt::format("{} {}", sweep.label, step)) : sweep);
+  };
   using clock = std::chrono::steady_clock;
   const auto t0 = clock::now();
-  for (double T : delays) d.maps.push_back(map_at(T));
+  for (std::size_t i = 0; i < delays.size(); ++i)
+    d.maps.push_back(map_at(delays[i], fmt::format("delay {}/{}", i + 1, delays.size())));
   d.sweep_time = std::chrono::duration<double>(clock::now() - t0).count();
   if (!d.swept) return d;
   std::optional<std::size_t> lo;  // the largest delay of the sweep at which every cell converges
@@ -873,7 +878,7 @@ DelaySweep delay_sweep(const scenario::Setup& setup, const BasinOptions& o, cons
   const auto t1 = clock::now();
   while (b - a > o.margin_resolution) {
     const double mid = 0.5 * (a + b);
-    d.bisection.push_back(map_at(mid));
+    d.bisection.push_back(map_at(mid, fmt::format("margin bisection {}", d.bisection.size() + 1)));
     const Map& m = d.bisection.back();
     d.bisection_simulations += m.simulations;
     (m.all_converge_within(o.region_radius) ? a : b) = mid;

@@ -1,5 +1,6 @@
 #include "mskstab/mpi/mpi.hpp"
 
+#include <algorithm>
 #include <climits>
 #include <cstdlib>
 #include <memory>
@@ -26,9 +27,16 @@ class WorldGroup final : public Group {
     MPI_Comm_size(MPI_COMM_WORLD, &s);
     rank_ = static_cast<std::size_t>(r);
     size_ = static_cast<std::size_t>(s);
+    MPI_Comm node = MPI_COMM_NULL;  // the processes that share this node's memory, and so its cores
+    MPI_Comm_split_type(MPI_COMM_WORLD, MPI_COMM_TYPE_SHARED, r, MPI_INFO_NULL, &node);
+    int local = 1;
+    MPI_Comm_size(node, &local);
+    MPI_Comm_free(&node);
+    local_size_ = static_cast<std::size_t>(std::max(local, 1));
   }
   std::size_t rank() const override { return rank_; }
   std::size_t size() const override { return size_; }
+  std::size_t local_size() const override { return local_size_; }
   std::vector<std::byte> all_gather(std::span<const std::byte> mine) const override {
     if (mine.size() > static_cast<std::size_t>(INT_MAX))
       throw std::runtime_error(
@@ -46,7 +54,7 @@ class WorldGroup final : public Group {
   }
 
  private:
-  std::size_t rank_ = 0, size_ = 1;
+  std::size_t rank_ = 0, size_ = 1, local_size_ = 1;
 };
 
 }  // namespace

@@ -17,6 +17,8 @@ class Group {
   virtual ~Group() = default;
   virtual std::size_t rank() const = 0;
   virtual std::size_t size() const = 0;
+  // The processes of the group on this process's node, which share its cores (1 alone).
+  virtual std::size_t local_size() const { return 1; }
   // Every process passes its bytes; each receives all of them, concatenated in rank order.
   virtual std::vector<std::byte> all_gather(std::span<const std::byte> mine) const = 0;
 };

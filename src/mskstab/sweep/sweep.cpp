@@ -1,5 +1,7 @@
 #include "mskstab/sweep/sweep.hpp"
 
+#include <sched.h>
+
 #include <algorithm>
 #include <atomic>
 #include <chrono>
@@ -59,6 +61,10 @@ void run_chunks(const Deal& d, const std::function<void(std::size_t, unsigned)>&
   auto last_report = start;
   std::mutex report_mutex;
   const bool progress = o.progress && o.context.writes();
+  // Under MPI the count is this process's share (process 0 prints); the deal is round robin in
+  // chunks, so its fraction is the run's to within a chunk per process.
+  const std::string share =
+      d.ranks > 1 ? fmt::format(" of process {}'s share of {} on {} processes", d.rank, d.n, d.ranks) : std::string();
 
   auto work = [&](unsigned worker) {
     const InSweep in_sweep;
@@ -84,7 +90,7 @@ void run_chunks(const Deal& d, const std::function<void(std::size_t, unsigned)>&
         if (lock.owns_lock() && now - last_report > std::chrono::seconds(1) && dn < count) {
           last_report = now;
           const double el = std::chrono::duration<double>(now - start).count();
-          fmt::print(stderr, "\r{}: {}/{} ({:.0f} %), {:.1f} s elapsed, ~{:.1f} s left   ", o.label, dn, count,
+          fmt::print(stderr, "\r{}: {}/{}{} ({:.0f} %), {:.1f} s elapsed, ~{:.1f} s left   ", o.label, dn, count, share,
                      100.0 * static_cast<double>(dn) / static_cast<double>(count), el,
                      el * static_cast<double>(count - dn) / static_cast<double>(std::max<std::size_t>(dn, 1)));
         }
@@ -107,7 +113,7 @@ void run_chunks(const Deal& d, const std::function<void(std::size_t, unsigned)>&
   }
   if (error) std::rethrow_exception(error);
   if (progress)
-    fmt::print(stderr, "\r{}: {}/{} done in {:.2f} s{:20}\n", o.label, count, count,
+    fmt::print(stderr, "\r{}: {}/{}{} done in {:.2f} s{:20}\n", o.label, count, count, share,
                std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(), "");
 }
 
@@ -134,9 +140,20 @@ void SweepOptions::validate() const {
           SweepOptions::kMaxThreads);
 }
 
+// threads = 0: the cores this process may run on. A launcher that bound the process to some cores
+// (srun -c, mpirun's binding) gave it its share already; otherwise the node's cores are shared
+// evenly between the group's processes on the node, so that `mpirun -np 2` on 2 cores runs 2 x 1
+// threads, not 2 x 2.
 unsigned thread_count(const SweepOptions& o) {
+  if (o.threads != 0) return o.threads;
   const unsigned hw = std::max(1u, std::thread::hardware_concurrency());
-  return o.threads == 0 ? hw : o.threads;
+  cpu_set_t set;
+  CPU_ZERO(&set);
+  const unsigned allowed =
+      sched_getaffinity(0, sizeof(set), &set) == 0 ? static_cast<unsigned>(std::max(CPU_COUNT(&set), 1)) : hw;
+  if (allowed < hw) return allowed;
+  const std::size_t local = o.context.group ? std::max<std::size_t>(o.context.group->local_size(), 1) : 1;
+  return std::max(1u, static_cast<unsigned>(hw / std::min<std::size_t>(local, hw)));
 }
 
 // The chunks of a sweep in this process alone: about 256 per thread, so that the last chunk, which

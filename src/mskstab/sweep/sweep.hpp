@@ -44,7 +44,7 @@ struct RunContext {
 
 struct SweepOptions {
   static constexpr unsigned kMaxThreads = 1024;
-  unsigned threads = 0;   // 0 = all hardware threads, at most kMaxThreads
+  unsigned threads = 0;   // 0 = the cores this process may use (thread_count), at most kMaxThreads
   std::string label;      // shown with the progress
   bool progress = false;  // report progress on stderr (about every second; process 0 only)
   RunContext context;
@@ -58,6 +58,9 @@ struct SweepOptions {
 void for_each(std::size_t n, const std::function<void(std::size_t i, unsigned worker)>& f,
               const SweepOptions& options = {});
 
+// The threads of a sweep: options.threads, or for 0 the cores this process may run on: those its
+// affinity mask allows when a launcher bound it (srun -c, mpirun's binding), else the node's cores
+// shared evenly between the group's processes on the node (Group::local_size).
 unsigned thread_count(const SweepOptions& options);
 
 // The same options with another progress label.
