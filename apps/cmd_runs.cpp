@@ -67,43 +67,43 @@ void add_run(CLI::App& app, Process& process, const std::string& name, const std
   struct Opts {
     ConfigOptions config;
     ResumeOptions resume;
-    std::string out, controller, solver, algorithm, over;
+    std::string out;
+    io::CommandOptions options;
     unsigned threads = 0;
-    bool no_figures = false;
+    FigureOptions figures;
   };
   auto o = std::make_shared<Opts>();
   o->out = "out/" + name;
   CLI::App* cmd = app.add_subcommand(name, help);
   o->config.add_to(*cmd);
   cmd->add_option("--out", o->out, "Output directory")->capture_default_str();
-  cmd->add_flag("--no-figures", o->no_figures, "Skip the PNG figures");
+  o->figures.add_to(*cmd);
   if (extra & kSweeps) {
-    cmd->add_option("--threads", o->threads, "Worker threads (0 = all cores)")->capture_default_str();
+    cmd->add_option("--threads", o->threads,
+                    "Worker threads (0 = the cores this process may use: its share of the node under MPI)")
+        ->capture_default_str();
     o->resume.add_to(*cmd);
   }
-  if (extra & kController) cmd->add_option("--controller", o->controller, "fbff | ff | fb (default: controller.kind)");
-  if (extra & kOver) cmd->add_option("--over", o->over, "starts | targets (default: basin.over)");
+  if (extra & kController)
+    cmd->add_option("--controller", o->options.controller, "fbff | ff | fb (default: controller.kind)");
+  if (extra & kOver) cmd->add_option("--over", o->options.over, "starts | targets (default: basin.over)");
   if (extra & kSolver) {
-    cmd->add_option("--solver", o->solver, "nlopt | ipopt (default: design.solver)");
-    cmd->add_option("--algorithm", o->algorithm,
+    cmd->add_option("--solver", o->options.solver, "nlopt | ipopt (default: design.solver)");
+    cmd->add_option("--algorithm", o->options.algorithm,
                     "NLopt global algorithm by name, e.g. GN_DIRECT_L, GN_ISRES (default: design.nlopt.algorithm)");
   }
   cmd->callback([o, command, section, name, extra, &process] {
     // Command options set typed fields of the loaded configuration, which is then checked again.
     io::Config c = o->config.load(process);
-    if (!o->controller.empty())
-      c.setup.controller.kind = parse_enum<control::ControllerKind>(o->controller, "--controller");
-    if (!o->solver.empty()) c.design.solver = parse_enum<design::Solver>(o->solver, "--solver");
-    if (!o->algorithm.empty()) c.design.nlopt.algorithm = o->algorithm;
-    if (!o->over.empty()) c.basin.over = parse_enum<basin::Over>(o->over, "--over");
-    c.validate();
+    io::apply_command_options(c, o->options);
+    o->figures.check();
     io::check_output_target(o->out);  // before any work, and before a checkpoint is made
     agree(process, name, c, fmt::format("out: {}\nresume: {}\n", io::output_path(o->out).string(), o->resume.resume));
     const auto compute = [&](const sweep::RunContext& context) {
       io::OutputDirectory out(o->out, context);  // staged; replaces --out whole on commit, removed on failure
       RunOptions run;
       run.dir = out.path();
-      run.figures = figures(!o->no_figures, context);
+      run.figures = o->figures.make(context);
       run.sweep.threads = o->threads;
       run.sweep.progress = true;
       run.sweep.context = context;

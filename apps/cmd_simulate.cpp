@@ -19,12 +19,13 @@ void print_outcome(control::ControllerKind kind, const simulation::Outcome& out,
 }
 
 // An arm other than the paper's (arm.preset, arm.mjcf): the chain's closed loop.
-void simulate_planar_arm(const io::Config& c, const std::string& out_dir, bool draw, Process& process) {
+void simulate_planar_arm(const io::Config& c, const std::string& out_dir, const FigureOptions& figures,
+                         Process& process) {
   const simulation::ChainScenario s = scenario::build_chain_scenario(c.setup);
   const sweep::RunContext context = process.context();
   io::OutputDirectory dir(out_dir, context);
   const simulation::ChainSimulationResult r = simulation::simulate_chain(s, context.stop);
-  io::write_chain_simulation(dir.path(), c, s, r, figures(draw, context));
+  io::write_chain_simulation(dir.path(), c, s, r, figures.make(context));
   dir.commit();
   print_outcome(s.controller.kind, r.outcome, out_dir);
 }
@@ -34,33 +35,31 @@ void simulate_planar_arm(const io::Config& c, const std::string& out_dir, bool d
 void add_simulate(CLI::App& app, Process& process) {
   struct Opts {
     ConfigOptions config;
-    std::string controller, out = "out/simulate";
-    double sample = 0;
-    bool no_figures = false;
+    std::string out = "out/simulate";
+    io::CommandOptions options;
+    FigureOptions figures;
   };
   auto o = std::make_shared<Opts>();
   CLI::App* cmd =
       app.add_subcommand("simulate", "Simulate the delayed closed loop; write trajectory.csv, summary.json, figures");
   o->config.add_to(*cmd);
-  cmd->add_option("--controller", o->controller, "fbff | ff | fb (default: controller.kind)");
+  cmd->add_option("--controller", o->options.controller, "fbff | ff | fb (default: controller.kind)");
   cmd->add_option("--out", o->out, "Output directory")->capture_default_str();
-  CLI::Option* sample =
-      cmd->add_option("--sample", o->sample, "Sampling interval of trajectory.csv [s] (default: solver.sample = 0.01)");
-  cmd->add_flag("--no-figures", o->no_figures, "Skip the PNG figures");
-  cmd->callback([o, sample, &process] {
+  cmd->add_option("--sample", o->options.sample,
+                  "Sampling interval of trajectory.csv [s] (default: solver.sample = 0.01)");
+  o->figures.add_to(*cmd);
+  cmd->callback([o, &process] {
     io::Config c = o->config.load(process);
-    if (!o->controller.empty())
-      c.setup.controller.kind = parse_enum<control::ControllerKind>(o->controller, "--controller");
-    if (sample->count() > 0) c.setup.solver.sample = o->sample;  // then validated as solver.sample
-    c.validate();
+    io::apply_command_options(c, o->options);
+    o->figures.check();
     io::check_output_target(o->out);
     agree(process, "simulate", c, fmt::format("out: {}\n", io::output_path(o->out).string()));
-    if (scenario::uses_planar_arm(c.setup)) return simulate_planar_arm(c, o->out, !o->no_figures, process);
+    if (scenario::uses_planar_arm(c.setup)) return simulate_planar_arm(c, o->out, o->figures, process);
     const simulation::Scenario s = scenario::build_scenario(c.setup);
     const sweep::RunContext context = process.context();
     io::OutputDirectory dir(o->out, context);
     const simulation::SimulationResult r = simulation::simulate_sampled(s, context.stop);
-    io::write_simulation(dir.path(), c, s, r, figures(!o->no_figures, context));
+    io::write_simulation(dir.path(), c, s, r, o->figures.make(context));
     dir.commit();
     print_outcome(s.controller.kind, r.outcome, o->out);
   });

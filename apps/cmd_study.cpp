@@ -17,18 +17,21 @@ void add_study(CLI::App& app, Process& process) {
     ConfigOptions config;
     ResumeOptions resume;
     std::string out = "notebooks_out/paper";
-    bool no_figures = false;
+    FigureOptions figures;
     unsigned threads = 0;
   };
   auto o = std::make_shared<Opts>();
   CLI::App* cmd = app.add_subcommand("study", "The main study: the paper's scenario end to end, with report.md");
   o->config.add_to(*cmd);
   cmd->add_option("--out", o->out, "Output directory")->capture_default_str();
-  cmd->add_flag("--no-figures", o->no_figures, "Skip the PNG figures");
-  cmd->add_option("--threads", o->threads, "Worker threads of the sweeps (0 = all cores)")->capture_default_str();
+  o->figures.add_to(*cmd);
+  cmd->add_option("--threads", o->threads,
+                  "Worker threads of the sweeps (0 = the cores this process may use: its share of the node under MPI)")
+      ->capture_default_str();
   o->resume.add_to(*cmd);
   cmd->callback([o, &process] {
     const io::Config c = o->config.load(process);
+    o->figures.check();
     io::check_output_target(o->out);
     agree(process, "study", c,
           fmt::format("out: {}\nresume: {}\n", io::output_path(o->out).string(), o->resume.resume));
@@ -43,7 +46,7 @@ void add_study(CLI::App& app, Process& process) {
       opts.sweep.context = context;
       const study::PaperStudy st = study::run_paper_study(c, opts);
       io::OutputDirectory dir(o->out, context);
-      io::write_paper_study(dir.path(), st, figures(!o->no_figures, context));
+      io::write_paper_study(dir.path(), st, o->figures.make(context));
       dir.commit();
     });
     fmt::print(stderr, "study: wrote {} in {:.1f} s\n", (std::filesystem::path(o->out) / "report.md").string(),

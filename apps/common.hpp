@@ -30,14 +30,38 @@ struct Process {
   bool writes() const { return group->rank() == 0; }  // process 0 writes the outputs and the messages
 };
 
-// The figures of a command run in `context`: drawn when asked for (no --no-figures) by the process
-// that writes, stopped with the run, by this build's scripts/plots.py (CMakeLists.txt).
-inline io::Figures figures(bool requested, const sweep::RunContext& context) {
-  io::Figures f(requested && context.writes(), context.stop);
-  f.plot_dir = MSKSTAB_PLOT_DIR;
-  f.python = MSKSTAB_PYTHON;
-  return f;
-}
+// --no-figures, --format and --dpi: the figures of a command run in `context`, drawn when asked for by
+// the process that writes, stopped with the run, by the installed plots.py
+// (<prefix>/share/mskstab/scripts, beside an installed <prefix>/bin/mskstab) or else this build's
+// scripts/plots.py (CMakeLists.txt).
+struct FigureOptions {
+  bool none = false;
+  std::string formats = "png";
+  int dpi = 130;
+
+  void add_to(CLI::App& cmd) {
+    cmd.add_flag("--no-figures", none, "Skip the figures");
+    cmd.add_option("--format", formats, "Figure formats, comma-separated: png, pdf, svg (e.g. png,pdf)")
+        ->capture_default_str();
+    cmd.add_option("--dpi", dpi, "Resolution of the PNG figures [dots per inch]")->capture_default_str();
+  }
+  // The figures; checked before any work (exit 2 on a bad --format or --dpi).
+  io::Figures make(const sweep::RunContext& context) const {
+    io::Figures f(!none && context.writes(), context.stop);
+    f.formats = io::split_formats(formats);
+    f.dpi = dpi;
+    f.validate();
+    std::error_code ec;
+    const std::filesystem::path installed =
+        std::filesystem::read_symlink("/proc/self/exe", ec).parent_path().parent_path() / "share/mskstab/scripts";
+    f.plot_dir = !ec && std::filesystem::is_regular_file(installed / "plots.py", ec)
+                     ? installed
+                     : std::filesystem::path(MSKSTAB_PLOT_DIR);
+    f.python = MSKSTAB_PYTHON;
+    return f;
+  }
+  void check() const { make({}); }
+};
 
 struct ConfigOptions {
   std::string file;

@@ -1,10 +1,13 @@
 #!/usr/bin/env python3
 """Figures of mskstab, drawn from the CSV/JSON files the C++ tool writes (never from its memory).
 
-Usage: plots.py simulation DIR                 trajectory figures of one run in DIR
+Usage: plots.py [--formats png,pdf,svg] [--dpi N] COMMAND ...
+       plots.py simulation DIR                 trajectory figures of one run in DIR
        plots.py study DIR LABEL=SUBDIR ...      overlays like the paper's Figs. 3-6
        plots.py lk_map|charts|potential|potential_map|convergence|pareto|basin DIR
-Run with Debian's /usr/bin/python3 (python3-matplotlib).
+Every figure is written in each of the formats (default png) at the resolution given (default
+130 dpi, which PDF and SVG use for their raster parts only). Run with Debian's /usr/bin/python3
+(python3-matplotlib).
 """
 import csv
 import json
@@ -54,24 +57,33 @@ def read_run(d):
         return read_csv(os.path.join(d, "trajectory.csv")), json.load(f)
 
 
+# The formats and resolution of every figure (main() sets them from --formats and --dpi).
+OUTPUT = {"formats": ["png"], "dpi": 130}
+FORMATS = ("png", "pdf", "svg")
+
+
 def savefig(fig, path, **options):
-    """Writes the figure, or ends the script naming the file it could not write."""
-    try:
-        fig.savefig(path, **options)
-    except OSError as e:
-        print(f"plots.py: cannot write\t{path}\t{e.strerror or e}", file=sys.stderr)
-        sys.exit(UNWRITABLE)
+    """Writes the figure in each format (path's extension replaced), or ends the script naming the
+    file it could not write."""
+    stem = os.path.splitext(path)[0]
+    for fmt in OUTPUT["formats"]:
+        target = f"{stem}.{fmt}"
+        try:
+            fig.savefig(target, dpi=OUTPUT["dpi"], **options)
+        except OSError as e:
+            print(f"plots.py: cannot write\t{target}\t{e.strerror or e}", file=sys.stderr)
+            sys.exit(UNWRITABLE)
 
 
 def save(fig, path):
     fig.tight_layout()
-    savefig(fig, path, dpi=130)
+    savefig(fig, path)
     plt.close(fig)
 
 
 def save_figure(fig, path):
     """A figure whose layout is its own (constrained layout or a legend outside the axes)."""
-    savefig(fig, path, dpi=130, bbox_inches="tight")
+    savefig(fig, path, bbox_inches="tight")
     plt.close(fig)
 
 
@@ -110,13 +122,27 @@ def tension_axes(ax, tr, title):
     ax.legend(fontsize=7, ncol=3)
 
 
+def outcome_text(s):
+    """A run's status in words: 'settled to 1 mm in 1.94 s', 'not settled by t = 2.5 s', 'diverged at 0.8 s'."""
+    if s["status"] == "diverged":
+        return f"diverged at t = {s.get('t_end', float('nan')):.2f} s"
+    t1 = s.get("settling_time_1mm")
+    if s["status"] == "settled" and t1 is not None:
+        return f"settled to 1 mm in {t1:.2f} s"
+    t_f = s.get("config", {}).get("scenario", {}).get("t_final")
+    return "not settled" + (f" by t = {t_f:g} s" if t_f is not None else "")
+
+
+CONTROLLERS = {"fbff": "FB+FF", "ff": "FF", "fb": "FB"}
+
+
 def simulation(d):
     tr, s = read_run(d)
-    label = {"fbff": "FB+FF", "ff": "FF", "fb": "FB"}[s["controller"]]
+    label = CONTROLLERS[s["controller"]]
     runs = [(label, (tr, s))]
     fig, axes = plt.subplots(1, 2, figsize=(10, 3.6))
     position_axes(axes, runs, s["x_d"])
-    fig.suptitle(f"{label}: {s['status']}", fontsize=10)
+    fig.suptitle(f"{label}: {outcome_text(s)}", fontsize=10)
     save(fig, os.path.join(d, "position.png"))
     fig, ax = plt.subplots(figsize=(5, 4.5))
     locus_axes(ax, runs, s["x0"], s["x_d"])
@@ -136,7 +162,7 @@ def study(d, pairs):
     s0 = runs[0][1][1]
     fig, axes = plt.subplots(1, 2, figsize=(11, 3.8))
     position_axes(axes, table4, s0["x_d"])
-    fig.suptitle("End-point position, Table IV gains (cf. Fig. 3)", fontsize=10)
+    fig.suptitle("End-point position over time, Table IV gains (cf. Fig. 3)", fontsize=10)
     save(fig, os.path.join(d, "fig3_position.png"))
     fig, ax = plt.subplots(figsize=(5.5, 5))
     locus_axes(ax, table4, s0["x0"], s0["x_d"])
@@ -152,8 +178,8 @@ def study(d, pairs):
         axes = axes if len(high) > 1 else [axes]
         for ax, run in zip(axes, high):
             locus_axes(ax, [run], s0["x0"], s0["x_d"])
-            ax.set_title(f"{run[0]}: {run[1][1]['status']}", fontsize=10)
-        fig.suptitle("High feedback gains (cf. Fig. 6)", fontsize=10)
+            ax.set_title(f"{run[0]}: {outcome_text(run[1][1])}", fontsize=10)
+        fig.suptitle("End-point loci with high feedback gains (cf. Fig. 6)", fontsize=10)
         save(fig, os.path.join(d, "fig6_high_gain.png"))
 
 
@@ -194,12 +220,14 @@ def lk_map(d):
         else:
             m = ax.pcolormesh(ux, uy, data, shading="nearest", cmap="viridis")
         cb = fig.colorbar(m, ax=ax)
-        if log:
-            cb.set_label("log10")
-        if key in ("c26",):
+        cb.set_label({"c26": "$c_{26}$ [N/m]", "eta_over_delta": r"$\log_{10}(\eta/\delta)$",
+                      "max_delay": "largest admissible T [s]"}[key])
+        if key in ("c26",):  # the boundary of (26): c26 > 0 holds on the blue side
             ax.contour(ux, uy, img, levels=[0], colors="k", linewidths=1.2)
+            ax.plot([], [], "k-", lw=1.2, label="$c_{26} = 0$: (26) holds on the blue side")
         if key == "max_delay":
             ax.contour(ux, uy, img, levels=[s["delay"]], colors="r", linewidths=1.2)
+            ax.plot([], [], "r-", lw=1.2, label=f"admissible T = configured T = {s['delay']:g} s")
         mark_ends(ax, s)
         ax.set_aspect("equal")
         ax.set_xlabel("x [m]")
@@ -336,7 +364,7 @@ def convergence(d):
     ax.set_yscale("log")
     ax.set_xlabel("evaluation")
     ax.set_ylabel("objective")
-    ax.set_title(f"{s['solver']} ({s['algorithm']}): {s['status']}", fontsize=9)
+    ax.set_title(f"{s['solver']} ({s['algorithm']}): {s['status'].replace('_', ' ')}, {'converged' if s.get('converged') else 'not converged'}", fontsize=9)
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
     save(fig, os.path.join(d, "convergence.png"))
@@ -346,18 +374,31 @@ def pareto(d):
     with open(os.path.join(d, "pareto.json")) as f:
         s = json.load(f)
     pts = [p for p in s["points"] if p["feasible"] and p["settling_time_1mm"] is not None]
-    fig, ax = plt.subplots(figsize=(6.4, 4.6))
-    ax.plot([p["peak_tension"] for p in pts], [p["settling_time_1mm"] for p in pts], "o-", color="tab:purple", label="tuned front (kp, kv, gamma)")
+    fig, ax = plt.subplots(figsize=(6.4, 4.6), layout="constrained")
+    ax.plot([p["peak_tension"] for p in pts], [p["settling_time_1mm"] for p in pts], "-", color="tab:purple", lw=1)
+    # Filled: the solver converged locally and the bound binds; hollow: it stopped at its budget (or
+    # otherwise short of convergence); a cross over a point whose peak stays far below its bound.
+    groups = (("converged locally", lambda p: p.get("converged", True), dict(mfc="tab:purple")),
+              ("evaluation budget exhausted", lambda p: not p.get("converged", True), dict(mfc="white")))
+    for label, keep, style in groups:
+        g = [p for p in pts if keep(p)]
+        if g:
+            ax.plot([p["peak_tension"] for p in g], [p["settling_time_1mm"] for p in g], "o", color="tab:purple",
+                    mec="tab:purple", label=f"tuned front (kp, kv, gamma): {label}", **style)
+    below = [p for p in pts if not p.get("bound_active", True)]
+    if below:
+        ax.plot([p["peak_tension"] for p in below], [p["settling_time_1mm"] for p in below], "x", color="k", ms=9,
+                label="peak tension far below its bound")
     for key, mk, lab in (("paper_fbff", "r*", "paper FB+FF (Table IV)"), ("paper_ff", "bs", "paper FF (Table IV)")):
         q = s[key]
         if q["settling_time_1mm"] is not None:
             ax.plot(q["peak_tension"], q["settling_time_1mm"], mk, ms=12, mec="k", label=lab)
     ax.set_xlabel("peak tension [N]")
     ax.set_ylabel("settling time to 1 mm [s]")
-    ax.set_title("Settling time against peak tension (epsilon-constraint)", fontsize=9)
+    ax.set_title("Least settling time at each bound on the peak tension", fontsize=9)
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
-    save(fig, os.path.join(d, "pareto.png"))
+    save_figure(fig, os.path.join(d, "pareto.png"))
 
 
 VERDICTS = ["converged", "slow", "not_converged"]
@@ -483,9 +524,11 @@ def basin(d):
             axes[k // cols][k % cols].plot(np.array(t["x"])[sel], np.array(t["y"])[sel], "r.", ms=2)
     handles.append(plt.Line2D([], [], color="r", marker=".", ls="", ms=4))
     labels.append("diverged (simulated)")
-    fig.legend(handles, labels, loc="upper left", bbox_to_anchor=(1.0, 0.93), fontsize=8, frameon=False)
+    # The key below the panels, the colour bar beside them: nothing sits far from what it explains.
+    fig.legend(handles, labels, loc="upper center", bbox_to_anchor=(0.5, 0.0), ncol=3 if cols > 1 else 2,
+               fontsize=8, frameon=False)
     if contours is not None:
-        bar = fig.colorbar(contours, ax=axes.ravel().tolist(), location="right", shrink=0.5,
+        bar = fig.colorbar(contours, ax=axes.ravel().tolist(), location="right", shrink=0.6, pad=0.02, aspect=30,
                            label="settling time t_s [s] (contours)")
         bar.set_ticks(levels)
         bar.set_ticklabels([f"{v:g}" for v in levels])
@@ -554,13 +597,25 @@ def basin(d):
         ax.plot([], [], "w--", label="LK (26)-(27) at the target inside")
         ax.set_xlabel("kp [N/m]  (Kp = kp I)")
         ax.set_ylabel("kv [N s/m]  (Kv = kv I)" if second == "kv" else "gamma [N]")
-        ax.set_title(f"{s['controller']}, T = {s['gain_map']['delay']:g} s: share of starts that converge\n"
+        ax.set_title(f"{CONTROLLERS.get(s['controller'], s['controller'])}, T = {s['gain_map']['delay']:g} s: share of starts that converge\n"
                      f"({s['gain_map']['grid_spacing'] * 1000:g} mm start grid)", fontsize=9)
         ax.legend(fontsize=7, loc="upper right", facecolor="0.8")
         save_figure(fig, os.path.join(d, "gains.png"))
 
 
 def main(argv):
+    argv = list(argv)
+    while len(argv) > 2 and argv[1] in ("--formats", "--dpi"):
+        if argv[1] == "--formats":
+            formats = [f for f in argv[2].split(",") if f]
+            bad = [f for f in formats if f not in FORMATS]
+            if bad or not formats:
+                print(f"plots.py: --formats {argv[2]}: each must be one of {', '.join(FORMATS)}", file=sys.stderr)
+                return 2
+            OUTPUT["formats"] = formats
+        else:
+            OUTPUT["dpi"] = int(argv[2])
+        del argv[1:3]
     if len(argv) < 2:
         print(__doc__)
         return 2

@@ -208,7 +208,7 @@ TEST(Output, AFigureThatCannotBeWrittenIsAnError) {
   const auto script = [&](const std::string& body) { std::ofstream(scripts / "plots.py") << "import sys\n" << body; };
   OutputDirectory out(root / "run");
   script(
-      "print('plots.py: cannot write\\t' + sys.argv[2] + '/position.png\\tFile too large', file=sys.stderr)\n"
+      "print('plots.py: cannot write\\t' + sys.argv[-1] + '/position.png\\tFile too large', file=sys.stderr)\n"
       "sys.exit(3)\n");
   test::ExpectInputError([&] { plot("simulation", {out.path().string()}, Figures()); },
                          {(root / "run" / "position.png").string(), "File too large"});
@@ -226,6 +226,17 @@ TEST(Output, AFigureThatCannotBeWrittenIsAnError) {
   Figures figures;
   figures.plot_dir = scripts;
   EXPECT_TRUE(plot("simulation", {out.path().string()}, figures));
+  // The formats and the resolution reach plots.py before the command; bad ones never start it.
+  script("assert sys.argv[1:6] == ['--formats', 'png,pdf,svg', '--dpi', '300', 'simulation'], sys.argv\n");
+  figures.formats = split_formats("png,pdf,,svg");
+  figures.dpi = 300;
+  EXPECT_TRUE(plot("simulation", {out.path().string()}, figures));
+  figures.formats = {"jpg"};
+  test::ExpectInputError([&] { plot("simulation", {out.path().string()}, figures); },
+                         {"--format = \"jpg\"", "png, pdf or svg"});
+  figures.formats = {"png"};
+  figures.dpi = 20;
+  test::ExpectInputError([&] { plot("simulation", {out.path().string()}, figures); }, {"--dpi = 20", "[50, 1200]"});
   if (old) ::setenv("MSKSTAB_PLOT_DIR", saved.c_str(), 1);
 }
 

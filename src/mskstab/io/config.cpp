@@ -979,6 +979,15 @@ std::string documented_toml(const Config& config) {
   return out;
 }
 
+void apply_command_options(Config& c, const CommandOptions& o, const std::string& prefix) {
+  if (o.controller) c.setup.controller.kind = parse_enum<control::ControllerKind>(*o.controller, prefix + "controller");
+  if (o.over) c.basin.over = parse_enum<basin::Over>(*o.over, prefix + "over");
+  if (o.solver) c.design.solver = parse_enum<design::Solver>(*o.solver, prefix + "solver");
+  if (o.algorithm) c.design.nlopt.algorithm = *o.algorithm;
+  if (o.sample) c.setup.solver.sample = *o.sample;  // validated as solver.sample
+  c.validate();
+}
+
 std::string configuration_reference(const Config& config) {
   const auto cell = [](std::string_view text) {  // a Markdown table cell: | escaped
     std::string out;

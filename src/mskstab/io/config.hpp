@@ -58,6 +58,18 @@ std::string to_toml_string(const Config& config);
 nlohmann::json to_json(const Config& config);
 // The configuration as TOML with every key documented: meaning, unit and rule.
 std::string documented_toml(const Config& config);
+// The options a command takes beside --config and --set, each of which sets one field: --controller
+// (controller.kind), --over (basin.over), --solver (design.solver), --algorithm
+// (design.nlopt.algorithm), --sample (solver.sample). Python's keyword arguments of the same names
+// are these too: one table for both.
+struct CommandOptions {
+  std::optional<std::string> controller, over, solver, algorithm;
+  std::optional<double> sample;
+};
+// Sets the fields the options give and validates the configuration again. A bad name throws
+// InputError naming the option as `prefix` + its name spells it ("--controller", or "controller").
+void apply_command_options(Config& c, const CommandOptions& o, const std::string& prefix = "--");
+
 // The configuration reference in Markdown, section by section: key, default, unit, rule, meaning
 // (docs/configuration.md is its output for the default configuration).
 std::string configuration_reference(const Config& config);

@@ -19,6 +19,7 @@
 #include <unistd.h>
 
 #include <fmt/format.h>
+#include <fmt/ranges.h>
 
 #include "mskstab/error.hpp"
 #include "mskstab/sweep/sweep.hpp"
@@ -320,6 +321,26 @@ std::string quote(const std::string& s) {
 
 }  // namespace
 
+void Figures::validate(std::string_view key, std::string_view dpi_key) const {
+  require(!formats.empty(), "Invalid option: {} is empty; give one or more of png, pdf, svg.", key);
+  for (const std::string& f : formats)
+    require(f == "png" || f == "pdf" || f == "svg", "Invalid option: {} = \"{}\"; each format must be png, pdf or svg.",
+            key, printable(f, 40));
+  require(dpi >= kMinDpi && dpi <= kMaxDpi, "Invalid option: {} = {}; it must be a whole number in [{}, {}].", dpi_key,
+          dpi, kMinDpi, kMaxDpi);
+}
+
+std::vector<std::string> split_formats(const std::string& list) {
+  std::vector<std::string> out;
+  std::size_t start = 0;
+  while (start <= list.size()) {
+    const std::size_t comma = std::min(list.find(',', start), list.size());
+    if (comma > start) out.push_back(list.substr(start, comma - start));
+    start = comma + 1;
+  }
+  return out;
+}
+
 bool plot(const std::string& command, const std::vector<std::string>& args, const Figures& figures) {
   const char* py = std::getenv("MSKSTAB_PYTHON");
   const char* dir = std::getenv("MSKSTAB_PLOT_DIR");
@@ -328,7 +349,14 @@ bool plot(const std::string& command, const std::vector<std::string>& args, cons
     fmt::print(stderr, "warning: figures skipped: no directory of plots.py (set MSKSTAB_PLOT_DIR)\n");
     return false;
   }
-  std::vector<std::string> words{py ? py : figures.python, (plot_dir / "plots.py").string(), command};
+  figures.validate();
+  std::vector<std::string> words{py ? py : figures.python,
+                                 (plot_dir / "plots.py").string(),
+                                 "--formats",
+                                 fmt::format("{}", fmt::join(figures.formats, ",")),
+                                 "--dpi",
+                                 std::to_string(figures.dpi),
+                                 command};
   words.insert(words.end(), args.begin(), args.end());
   std::string cmd;
   for (const auto& w : words) cmd.append(quote(w)).append(" ");

@@ -122,7 +122,15 @@ struct Figures {
   StopToken stop;
   std::filesystem::path plot_dir;           // the directory of plots.py; none: the figures are skipped
   std::string python = "/usr/bin/python3";  // Debian's, which python3-matplotlib installs into
+  std::vector<std::string> formats{"png"};  // each figure in each: "png", "pdf", "svg"
+  int dpi = 130;                            // resolution of raster output [dots per inch]
+  static constexpr int kMinDpi = 50, kMaxDpi = 1200;
+  // Throws InputError naming `key` (--format, formats) or `dpi_key` for a format or resolution
+  // outside the choices.
+  void validate(std::string_view key = "--format", std::string_view dpi_key = "--dpi") const;
 };
+// "png,pdf" -> {"png", "pdf"} (empty entries dropped).
+std::vector<std::string> split_formats(const std::string& list);
 
 // Runs <plot_dir>/plots.py <command> <args...> with figures.python. Returns false (after a warning
 // on stderr) when there is no plot_dir, or Python or matplotlib is missing: the figures are then

@@ -117,6 +117,9 @@ PaperStudy run_paper_study(const Config& base, const StudyOptions& options) {
         g.kp = Vec2::Constant(100);
         g.kv = Vec2::Constant(10);
         if (kind == ControllerKind::FbFf) g.gamma = 200;
+        // Fig. 6 draws these loci, which swing fast: sampled every 1 ms, not 10 ms, so that the figure
+        // shows the path, not chords of it (the outcome comes from the dense solution either way).
+        c.setup.solver.sample = 0.001;
         return c;
       };
   PaperStudy st;
