@@ -102,6 +102,7 @@ install(DIRECTORY src/mskstab DESTINATION "${CMAKE_INSTALL_INCLUDEDIR}" FILES_MA
         PATTERN "internal" EXCLUDE)
 install(FILES configs/paper.toml configs/own_arm.toml DESTINATION "${CMAKE_INSTALL_DATADIR}/mskstab/configs")
 install(FILES scripts/plots.py DESTINATION "${CMAKE_INSTALL_DATADIR}/mskstab/scripts")
+install(TARGETS mskstab_cli RUNTIME DESTINATION "${CMAKE_INSTALL_BINDIR}")
 install(EXPORT mskstabTargets NAMESPACE mskstab:: DESTINATION "${MSKSTAB_CMAKE_DIR}")
 configure_package_config_file(cmake/mskstabConfig.cmake.in "${CMAKE_CURRENT_BINARY_DIR}/mskstabConfig.cmake"
                               INSTALL_DESTINATION "${MSKSTAB_CMAKE_DIR}" PATH_VARS CMAKE_INSTALL_DATADIR)

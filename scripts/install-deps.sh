@@ -5,7 +5,8 @@ pkgs=(g++ cmake ninja-build pkg-config
       libeigen3-dev libboost-dev libnlopt-cxx-dev coinor-libipopt-dev
       libgtest-dev libbenchmark-dev libtomlplusplus-dev nlohmann-json3-dev
       libcli11-dev libfmt-dev python3-matplotlib
-      pybind11-dev python3-dev python3-numpy python3-pytest jupyter-nbconvert python3-ipykernel
+      pybind11-dev python3-dev python3-numpy python3-pandas python3-pytest
+      python3-setuptools python3-wheel python3-pip python3-venv jupyter-nbconvert python3-ipykernel
       libopenmpi-dev openmpi-bin
       libpugixml-dev libmujoco-dev
       clang-format-14 clang-tidy-14)

@@ -4,18 +4,43 @@
 # (find_package(MPI) disabled) and without Boost: no installed header includes Boost or an internal
 # header, none of the internal/ directories is installed, no installed header has a detail::
 # namespace, the library holds no path of the source tree, every installed header compiles against
-# the install alone (all_headers.cpp), and the consumer's binary does not load Open MPI.
-# Usage: package_test.sh <build dir> <consumer source dir> <source dir>
+# the install alone (all_headers.cpp), and the consumer's binary does not load Open MPI. The
+# install also holds the command line (bin/mskstab, drawing figures with the installed plots.py)
+# and, when the build has it, the Python package (lib/python3.X/site-packages/mskstab), which
+# imports from there and whose `python3 -m mskstab` runs the installed command line.
+# Usage: package_test.sh <build dir> <consumer source dir> <source dir> [python]
 set -euo pipefail
 build=$1
 consumer=$2
 source=$3
+python=${4:-}
 tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
 cmake --install "$build" --prefix "$tmp/prefix" >/dev/null
 test -f "$tmp/prefix/lib/cmake/mskstab/mskstabConfig.cmake"
 test -f "$tmp/prefix/include/mskstab/scenario/setup.hpp"
 test -f "$tmp/prefix/share/mskstab/configs/paper.toml"
+test -x "$tmp/prefix/bin/mskstab"
+env -u MSKSTAB_PLOT_DIR "$tmp/prefix/bin/mskstab" simulate --out "$tmp/run" >/dev/null
+test -s "$tmp/run/position.png"
+if [ -n "$python" ]; then
+  site=$(dirname "$(find "$tmp/prefix/lib" -path '*-packages/mskstab/__init__.py' | head -1)")
+  test -f "$site/_core"*.so && test -f "$site/plots.py"
+  (cd "$tmp" && PYTHONPATH=$(dirname "$site") MSKSTAB_CLI= "$python" - "$tmp" <<'PY' >/dev/null
+import os, subprocess, sys
+import mskstab
+assert mskstab.__file__.startswith(sys.argv[1]), mskstab.__file__
+run = mskstab.simulate(delay=0.2)
+assert run.outcome.status == "settled", run.outcome
+run.save(os.path.join(sys.argv[1], "py_run"), figures=True)
+assert os.path.getsize(os.path.join(sys.argv[1], "py_run", "position.png")) > 0
+import mskstab.__main__ as cli
+assert cli.executable() == os.path.join(sys.argv[1], "prefix", "bin", "mskstab"), cli.executable()
+out = subprocess.run([sys.executable, "-m", "mskstab", "config"], capture_output=True, text=True, check=True)
+assert "delay = 0.3" in out.stdout
+PY
+  )
+fi
 inc="$tmp/prefix/include/mskstab"
 if find "$inc" -name internal | grep .; then echo "FAIL: internal headers are installed" >&2; exit 1; fi
 if grep -rlE '#include <boost/|"mskstab/([a-z_]+/)?internal/' "$inc"; then

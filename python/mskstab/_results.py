@@ -1,0 +1,250 @@
+"""What the package adds to the bound result types: readable reprs, grid-shaped maps for
+``pcolormesh`` and ``contour``, integer status codes, and ``to_dataframe()`` where pandas is
+installed. The arrays themselves come from the library through ``mskstab._core``."""
+from __future__ import annotations
+
+from typing import Any, Dict, List, NamedTuple, Optional, Sequence
+
+import numpy as np
+
+from . import _core
+
+
+class Grid(NamedTuple):
+    """A workspace map on its grid: ``values[j, i]`` is at ``(x[i], y[j])``; NaN where the map has
+    no point (outside the workspace, in the singular band). Ready for
+    ``ax.pcolormesh(g.x, g.y, g.values)`` and ``ax.contour(g.x, g.y, g.values)``."""
+    x: np.ndarray       # (nx,) [m]
+    y: np.ndarray       # (ny,) [m]
+    values: np.ndarray  # (ny, nx)
+    name: str = ""
+
+
+def to_grid(points: np.ndarray, values: np.ndarray, name: str = "", spacing: Optional[float] = None) -> Grid:
+    """The values at `points` (n, 2) [m] of a regular grid, as a (ny, nx) array with NaN elsewhere.
+    The spacing is the grid's finest (found from the points unless given); bool values become 0/1."""
+    p = np.asarray(points, dtype=float).reshape(-1, 2)
+    v = np.asarray(values)
+    if v.shape[0] != p.shape[0]:
+        raise ValueError(f"{name or 'values'} has {v.shape[0]} entries for {p.shape[0]} points")
+    if v.dtype.kind not in "biuf":
+        raise TypeError(f"{name or 'values'} is not numeric (dtype {v.dtype}); use {name}_code where there is one")
+    if p.shape[0] == 0:
+        return Grid(np.empty(0), np.empty(0), np.empty((0, 0)), name)
+    if spacing is None:
+        steps = [np.diff(np.unique(np.round(p[:, k], 12))) for k in (0, 1)]
+        steps = np.concatenate([s[s > 1e-12] for s in steps])
+        spacing = float(steps.min()) if steps.size else 1.0
+    lo = p.min(axis=0)
+    idx = np.rint((p - lo) / spacing).astype(int)
+    nx, ny = idx[:, 0].max() + 1, idx[:, 1].max() + 1
+    out = np.full((ny, nx), np.nan)
+    out[idx[:, 1], idx[:, 0]] = v.astype(float)
+    return Grid(lo[0] + spacing * np.arange(nx), lo[1] + spacing * np.arange(ny), out, name)
+
+
+def _map_grid(m: Dict[str, Any], name: str) -> Grid:
+    return to_grid(m["x"], m[name], name)
+
+
+def _number(v: Any, unit: str = "", digits: int = 4) -> str:
+    if v is None or (isinstance(v, float) and np.isnan(v)):
+        return "None"
+    return f"{v:.{digits}g}{' ' + unit if unit else ''}"
+
+
+def _reprs() -> None:
+    def simulation(s):
+        o = s.outcome
+        return (f"mskstab.Simulation({s.controller}, {len(s.t)} samples to t = {_number(s.t[-1], 's')}: {o.status}, "
+                f"t_s(1 mm) = {_number(o.settling_time_1mm, 's')}, peak tension {_number(o.peak_tension, 'N')})")
+
+    def roots(r):
+        return (f"mskstab.RootsAnalysis({r.verdict}, spectral abscissa {_number(r.spectral_abscissa, '1/s')}, "
+                f"delay margin {_number(r.delay_margin, 's')}, {len(r.roots)} roots)")
+
+    def lk_map(r):
+        finite = np.isfinite(r.max_delay)
+        return (f"mskstab.LkMapAnalysis({len(r.c26)} points, delta > 0 at {int(np.sum(r.delta > 0))}, "
+                f"largest admissible T {_number(np.max(r.max_delay[finite]) if finite.any() else None, 's')})")
+
+    def chart(r):
+        return f"mskstab.ChartAnalysis(fbff and fb charts: {', '.join(sorted(r.fbff))})"
+
+    def potential(r):
+        return f"mskstab.PotentialAnalysis(unique minimum at the target: {r.unique_minimum})"
+
+    def potential_map(r):
+        return f"mskstab.PotentialMapAnalysis({', '.join(m['name'] for m in r.maps)})"
+
+    def basin(r):
+        d = r.regional_delay_margin
+        return (f"mskstab.BasinAnalysis({len(r.maps)} map(s) at T = "
+                f"{', '.join(_number(m['delay'], digits=3) for m in r.maps)} s; regional delay margin "
+                f"{_number(d, 's') if d is not None else 'none' if r.summary['regional_delay_margin']['swept'] else 'not swept'})")
+
+    def tune(r):
+        s = r.summary
+        return (f"mskstab.TuneResult({s['status']}, converged={s['converged']}, gains {s['gains']}, "
+                f"t_s(1 mm) = {_number(s['settling_time_1mm'], 's')}, peak tension {_number(s['peak_tension'], 'N')})")
+
+    def pareto(r):
+        return (f"mskstab.ParetoFront({len(r.peak_max)} points: {int(np.sum(r.feasible))} feasible, "
+                f"{int(np.sum(r.converged))} converged locally, {int(np.sum(r.bound_active))} at their bound)")
+
+    def force(r):
+        return f"mskstab.ForceDesignResult(k_e = {np.array2string(np.asarray(r.k_e), precision=4)} N)"
+
+    for cls, fn in ((_core.Simulation, simulation), (_core.RootsAnalysis, roots), (_core.LkMapAnalysis, lk_map),
+                    (_core.ChartAnalysis, chart), (_core.PotentialAnalysis, potential),
+                    (_core.PotentialMapAnalysis, potential_map), (_core.BasinAnalysis, basin),
+                    (_core.TuneResult, tune), (_core.ParetoFront, pareto), (_core.ForceDesignResult, force)):
+        cls.__repr__ = fn
+
+
+def _grids() -> None:
+    def lk_grid(self, name: str = "eta_over_delta") -> Grid:
+        """A per-point array of the LK map (c26, c27, delta, eta, eta_over_delta, max_delay) as a Grid
+        over the end point: values (ny, nx), NaN outside the workspace grid."""
+        return to_grid(self.x, getattr(self, name), name)
+
+    def basin_grid(self, name: str = "convergence_code", map: int = 0) -> Grid:
+        """A per-cell array of map number `map` (by increasing delay) as a Grid over the start points
+        (or targets): convergence_code (see convergence_names), settling_time_1mm [s], peak_tension
+        [N], final_error [m], lk, ...; NaN where the map has no cell."""
+        return _map_grid(self.maps[map], name)
+
+    def potential_grid(self, name: str = "unique_minimum", map: int = 0) -> Grid:
+        """A per-target array of map number `map` (summary['maps'] names them) as a Grid."""
+        return _map_grid(self.maps[map], name)
+
+    _core.LkMapAnalysis.grid = lk_grid
+    _core.BasinAnalysis.grid = basin_grid
+    _core.PotentialMapAnalysis.grid = potential_grid
+
+
+def _dataframes() -> None:
+    def frame(columns: Dict[str, Any]):
+        try:
+            import pandas as pd
+        except ImportError as e:  # pandas is optional (Debian's python3-pandas)
+            raise ImportError("to_dataframe() needs pandas (Debian: apt-get install python3-pandas)") from e
+        return pd.DataFrame(columns)
+
+    def simulation_frame(self):
+        """The trajectory as a pandas DataFrame with the columns of trajectory.csv: t [s], x, y [m],
+        theta<i> [rad], dtheta<i> [rad/s] (the array thetadot), alpha<i> [N]."""
+        cols: Dict[str, Any] = {"t": self.t, "x": self.x[:, 0], "y": self.x[:, 1]}
+        for name, a in (("theta", self.theta), ("dtheta", self.thetadot), ("alpha", self.alpha)):
+            for i in range(a.shape[1]):
+                cols[f"{name}{i + 1}"] = a[:, i]
+        return frame(cols)
+
+    def cells(m: Dict[str, Any]) -> Dict[str, Any]:
+        cols: Dict[str, Any] = {"x": m["x"][:, 0], "y": m["x"][:, 1]}
+        for k, v in m.items():
+            if isinstance(v, np.ndarray) and v.ndim == 1 and v.shape[0] == cols["x"].shape[0]:
+                cols[k] = v
+        return cols
+
+    def basin_frame(self):
+        """Every cell of every map of the sweep, one row each, with its map's delay [s]."""
+        import pandas as pd  # noqa: F401 (frame() says what to install)
+        parts = []
+        for m in self.maps:
+            c = cells(m)
+            c["delay"] = np.full(c["x"].shape[0], m["delay"])
+            parts.append(frame(c))
+        return pd.concat(parts, ignore_index=True) if parts else frame({})
+
+    def lk_frame(self):
+        """Every point of the LK map: x, y [m], theta1, theta2 [rad], c26, c27, delta, eta [N/m],
+        eta_over_delta [1], max_delay [s]."""
+        return frame({"x": self.x[:, 0], "y": self.x[:, 1], "theta1": self.theta[:, 0], "theta2": self.theta[:, 1],
+                      "c26": self.c26, "c27": self.c27, "delta": self.delta, "eta": self.eta,
+                      "eta_over_delta": self.eta_over_delta, "max_delay": self.max_delay})
+
+    def pareto_frame(self):
+        """The front's points: peak_max [N], kp, kv, gamma, settling_time_1mm [s], peak_tension [N],
+        feasible, converged, bound_active, status."""
+        return frame({k: getattr(self, k) for k in ("peak_max", "kp", "kv", "gamma", "settling_time_1mm",
+                                                     "peak_tension", "feasible", "converged", "bound_active",
+                                                     "status")})
+
+    _core.Simulation.to_dataframe = simulation_frame
+    _core.BasinAnalysis.to_dataframe = basin_frame
+    _core.LkMapAnalysis.to_dataframe = lk_frame
+    _core.ParetoFront.to_dataframe = pareto_frame
+
+
+class Section:
+    """One section of a Config, by attribute: ``c.controller.delay`` reads a key (a nested section
+    is another Section), ``c.controller.delay = 0.5`` sets it through the reader, as ``--set
+    controller.delay=0.5`` does (validated; bad input raises InputError and changes nothing)."""
+
+    __slots__ = ("_config", "_path")
+
+    def __init__(self, config: Any, path: Sequence[str]):
+        object.__setattr__(self, "_config", config)
+        object.__setattr__(self, "_path", tuple(path))
+
+    def _table(self) -> Dict[str, Any]:
+        d = self._config.to_dict()
+        for p in self._path:
+            d = d[p]
+        return d
+
+    def __getattr__(self, name: str) -> Any:
+        d = self._table()
+        if name not in d:
+            raise AttributeError(_unknown(".".join(self._path + (name,)), list(d)))
+        v = d[name]
+        return Section(self._config, self._path + (name,)) if isinstance(v, dict) else v
+
+    def __setattr__(self, name: str, value: Any) -> None:
+        from ._calls import toml_value
+        key = ".".join(self._path + (name,))
+        if name not in self._table():
+            raise AttributeError(_unknown(key, list(self._table())))
+        self._config.apply([f"{key}={toml_value(value, key)}"])
+
+    def __dir__(self) -> List[str]:
+        return list(self._table())
+
+    def to_dict(self) -> Dict[str, Any]:
+        return self._table()
+
+    def __repr__(self) -> str:
+        return f"mskstab.Config section [{'.'.join(self._path)}]: {self._table()}"
+
+
+def _unknown(key: str, known: List[str]) -> str:
+    import difflib
+    near = difflib.get_close_matches(key.rsplit(".", 1)[-1], known, n=1)
+    return f"no key {key}" + (f"; did you mean {key.rsplit('.', 1)[0] + '.' if '.' in key else ''}{near[0]}?" if near else "")
+
+
+def _config_attributes() -> None:
+    def getattr_(self, name: str) -> Any:
+        if name.startswith("__"):
+            raise AttributeError(name)
+        d = self.to_dict()
+        if name not in d:
+            raise AttributeError(_unknown(name, list(d)))
+        return Section(self, (name,)) if isinstance(d[name], dict) else d[name]
+
+    def setattr_(self, name: str, value: Any) -> None:
+        if name in self.to_dict():
+            raise AttributeError(f"{name} is a section; set its keys (c.{name}.key = value)")
+        object.__setattr__(self, name, value)
+
+    _core.Config.__getattr__ = getattr_
+    _core.Config.__setattr__ = setattr_
+    _core.Config.__dir__ = lambda self: sorted(set(object.__dir__(self)) | set(self.to_dict()))
+
+
+def install() -> None:
+    _config_attributes()
+    _reprs()
+    _grids()
+    _dataframes()

@@ -1,0 +1,130 @@
+"""The Python package's own layer (issue 28): keyword shortcuts, suggestions for unknown names,
+signatures, reprs, grid-shaped maps, integer codes, data frames, python -m mskstab."""
+import inspect
+import os
+import pickle
+import re
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+import mskstab
+
+
+def test_shortcuts_are_the_overrides_they_stand_for():
+    a = mskstab.simulate(delay=0.4, kp=20, t_final=3)
+    b = mskstab.simulate(overrides=["controller.delay=0.4", "controller.fbff.kp=20", "scenario.t_final=3"])
+    assert np.array_equal(a.x, b.x) and np.array_equal(a.alpha, b.alpha)
+    # kp of the controller that runs: FB's gains with controller='fb'
+    c = mskstab.simulate(controller="fb", kp=30, kv=5)
+    d = mskstab.simulate(overrides=["controller.fb.kp=30", "controller.fb.kv=5"], controller="fb")
+    assert np.array_equal(c.x, d.x)
+    # a list and a string
+    e = mskstab.simulate(x0=[0.1, 0.4], method="dopri5")
+    assert e.config.to_dict()["scenario"]["x0"] == [0.1, 0.4]
+    assert e.config.to_dict()["solver"]["method"] == "dopri5"
+
+
+def test_unknown_names_get_the_closest_one():
+    with pytest.raises(TypeError, match="did you mean 'delay'"):
+        mskstab.simulate(dela=0.4)
+    with pytest.raises(mskstab.InputError, match=r"did you mean controller\.fbff\.kp or controller\.fb\.kp\?"):
+        mskstab.simulate(overrides=["controller.Kp=3"])
+    with pytest.raises(mskstab.InputError, match=r"controller\.delay = -1 s"):
+        mskstab.simulate(delay=-1)
+    with pytest.raises(mskstab.InputError, match="nan"):
+        mskstab.simulate(delay=float("nan"))
+
+
+def test_signatures_and_reprs():
+    sig = inspect.signature(mskstab.simulate)
+    assert list(sig.parameters)[:4] == ["config", "overrides", "controller", "sample"]
+    assert "delay" in sig.parameters and sig.return_annotation == "mskstab.Simulation"
+    assert "threads" in inspect.signature(mskstab.lk_map).parameters
+    run = mskstab.simulate()
+    assert repr(run).startswith("mskstab.Simulation(fbff, 251 samples to t = 2.5 s: settled")
+    assert repr(mskstab.roots()).startswith("mskstab.RootsAnalysis(stable, spectral abscissa")
+    assert type(run).__module__ == "mskstab" and repr(mskstab.Config()).startswith("mskstab.Config(")
+    assert pickle.loads(pickle.dumps(run.config)) == run.config
+
+
+def test_maps_come_back_on_their_grid():
+    lk = mskstab.lk_map(overrides=["analysis.grid_spacing=0.02"])
+    g = lk.grid("c26")
+    assert g.values.shape == (g.y.size, g.x.size)
+    inside = ~np.isnan(g.values)
+    assert inside.sum() == lk.c26.size  # every point once, NaN elsewhere
+    i = np.rint((lk.x[:, 0] - g.x[0]) / 0.02).astype(int)
+    j = np.rint((lk.x[:, 1] - g.y[0]) / 0.02).astype(int)
+    assert np.array_equal(g.values[j, i], lk.c26)
+    assert np.allclose(np.diff(g.x), 0.02) and np.allclose(np.diff(g.y), 0.02)
+    b = mskstab.basin(overrides=["basin.grid_spacing=0.08", "basin.min_spacing=0.08", "basin.delay_points=1"])
+    m = b.maps[0]
+    names = m["convergence_names"]
+    assert names == ["converged", "slow", "not_converged"]
+    assert [names[k] for k in m["convergence_code"]] == list(m["convergence"])
+    gb = b.grid("convergence_code")
+    assert (~np.isnan(gb.values)).sum() == len(m["convergence"])
+    with pytest.raises(TypeError, match="convergence_code"):
+        b.grid("convergence")
+
+
+def test_data_frames():
+    pd = pytest.importorskip("pandas")
+    run = mskstab.simulate()
+    df = run.to_dataframe()
+    assert list(df.columns[:5]) == ["t", "x", "y", "theta1", "theta2"] and len(df) == run.t.size
+    assert isinstance(df, pd.DataFrame) and "alpha6" in df.columns
+
+
+def test_python_m_mskstab_runs_the_command_line(tmp_path):
+    out = subprocess.run([sys.executable, "-m", "mskstab", "config", "--set", "controller.delay=0.2"],
+                         capture_output=True, text=True, check=True, env={**os.environ, "MSKSTAB_CLI": ""})
+    assert "delay = 0.2" in out.stdout
+    bad = subprocess.run([sys.executable, "-m", "mskstab", "simulate", "--set", "controller.Kp=1"],
+                         capture_output=True, text=True, env={**os.environ, "MSKSTAB_CLI": ""})
+    assert bad.returncode == 2 and "did you mean" in bad.stderr
+
+
+def test_config_by_attribute():
+    c = mskstab.Config()
+    assert c.controller.delay == 0.3 and c.controller.fbff.kp == [12.0, 12.0]
+    c.controller.delay = 0.5
+    c.controller.fbff.kp = 20
+    assert c.controller.delay == 0.5 and c.controller.fbff.kp == [20.0, 20.0]
+    assert c == mskstab.Config(overrides=["controller.delay=0.5", "controller.fbff.kp=20"])
+    with pytest.raises(mskstab.InputError, match="controller.delay = -1 s"):
+        c.controller.delay = -1
+    assert c.controller.delay == 0.5  # unchanged by the refused value
+    with pytest.raises(AttributeError, match="did you mean controller.delay"):
+        c.controller.dealy
+    with pytest.raises(AttributeError, match="did you mean"):
+        c.controler
+    assert "delay" in dir(c.controller) and "controller" in dir(c)
+    assert mskstab.simulate(c).outcome.status in ("settled", "not_settled")
+
+
+def test_names_match_the_files(tmp_path):
+    pd = pytest.importorskip("pandas")
+    run = mskstab.simulate()
+    run.save(tmp_path / "run")
+    on_disk = pd.read_csv(tmp_path / "run" / "trajectory.csv")
+    assert [c.split(" [")[0] for c in on_disk.columns] == list(run.to_dataframe().columns)
+    assert run.outcome.max_error_last_0_5s == run.summary["max_error_last_0_5s"]
+
+
+def test_stubs_are_current():
+    import ast
+    import pathlib
+    root = pathlib.Path(__file__).resolve().parents[2]
+    generated = subprocess.run([sys.executable, str(root / "python" / "tools" / "stubgen.py")], capture_output=True,
+                               text=True, check=True).stdout
+    ast.parse(generated)
+    checked_in = (root / "python" / "mskstab" / "__init__.pyi").read_text()
+    assert checked_in == generated, ("python/mskstab/__init__.pyi is stale: regenerate it with "
+                                     "python/tools/stubgen.py > python/mskstab/__init__.pyi")
+    for name in mskstab.__all__:
+        if not name.startswith("__"):
+            assert re.search(rf"^(class |def ){name}\b|^{name}\b|import {name} as", generated, re.M), name
