@@ -6,7 +6,7 @@ PRESET ?= release
 BUILD  := build/$(PRESET)
 JOBS   ?= $(shell nproc)
 
-.PHONY: all deps configure build demo notebooks test check bench asan tsan clean
+.PHONY: all deps configure build build-demo demo notebooks test check bench asan tsan clean
 
 all: build
 
@@ -19,12 +19,16 @@ configure: deps
 build: configure
 	@cmake --build $(BUILD) -j $(JOBS)
 
-demo: build
+# What the study and the notebooks need: the command line and the Python package (not the tests).
+build-demo: configure
+	@cmake --build $(BUILD) -j $(JOBS) --target mskstab_cli mskstab_python
+
+demo: build-demo
 	$(BUILD)/apps/mskstab study --out notebooks_out/paper
 	bash scripts/run_notebooks.sh $(BUILD)/python notebooks_out/notebooks
 
-# Only the notebooks (executed with the built Python module).
-notebooks: build
+# Only the notebooks (executed with the built Python package).
+notebooks: build-demo
 	bash scripts/run_notebooks.sh $(BUILD)/python notebooks_out/notebooks
 
 # The test command: the suite in the release build, then again under ASan + UBSan.

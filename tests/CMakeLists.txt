@@ -87,8 +87,11 @@ add_test(NAME example.library_api COMMAND example_library_api)
 set_tests_properties(example.library_api PROPERTIES PASS_REGULAR_EXPRESSION "^settled: t_s\\(1 mm\\) = [0-9.]+ s, peak tension [0-9.]+ N; linearisation stable")
 add_test(NAME example.readme_shows_the_examples
          COMMAND ${CMAKE_COMMAND} -DREADME=${PROJECT_SOURCE_DIR}/README.md -DEXAMPLES=${CMAKE_CURRENT_SOURCE_DIR}/examples
-                 "-DEXTRA=${CMAKE_CURRENT_SOURCE_DIR}/package/consumer/CMakeLists.txt,${CMAKE_CURRENT_SOURCE_DIR}/package/consumer/main.cpp"
+                 "-DEXTRA=${CMAKE_CURRENT_SOURCE_DIR}/package/consumer/CMakeLists.txt,${CMAKE_CURRENT_SOURCE_DIR}/package/consumer/main.cpp,${PROJECT_SOURCE_DIR}/scripts/slurm/basin.sbatch"
                  -P ${CMAKE_CURRENT_SOURCE_DIR}/examples/readme_examples.cmake)
+
+# The Slurm example parses (docs/hpc.md: sbatch --test-only needs a Slurm controller).
+add_test(NAME example.slurm_script_syntax COMMAND bash -n ${PROJECT_SOURCE_DIR}/scripts/slurm/basin.sbatch)
 
 # Sweeps shared between MPI processes (issue 13): mpirun -np 2 and 3 against threads, bad input,
 # a failing process. Not under the sanitizers (Open MPI's own allocations would be reported).
@@ -105,14 +108,22 @@ endif()
 if(NOT MSKSTAB_SANITIZE AND NOT MSKSTAB_TSAN)
   add_test(NAME package.find_package_consumer
            COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/package/package_test.sh ${PROJECT_BINARY_DIR}
-                   ${CMAKE_CURRENT_SOURCE_DIR}/package/consumer ${PROJECT_SOURCE_DIR})
+                   ${CMAKE_CURRENT_SOURCE_DIR}/package/consumer ${PROJECT_SOURCE_DIR}
+                   $<$<BOOL:${MSKSTAB_BUILD_PYTHON}>:${MSKSTAB_PYTHON}>)
   set_tests_properties(package.find_package_consumer PROPERTIES TIMEOUT 300
                        PASS_REGULAR_EXPRESSION "^settled, peak tension [0-9.]+ N; linearisation stable, [0-9]+ stable delay interval")
 endif()
 
+# pip install --no-build-isolation . into a virtual environment, reusing this build (issue 28).
+if(MSKSTAB_BUILD_PYTHON AND NOT MSKSTAB_SANITIZE AND NOT MSKSTAB_TSAN)
+  add_test(NAME package.pip_install COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/package/pip_test.sh ${MSKSTAB_PYTHON}
+                                            ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR})
+  set_tests_properties(package.pip_install PROPERTIES TIMEOUT 600 PASS_REGULAR_EXPRESSION "pip install: mskstab")
+endif()
+
 # The Python module's pytest suite (python/tests), one ctest per file; the timing test runs alone.
 if(MSKSTAB_BUILD_PYTHON)
-  foreach(suite cli_equality errors api threads)
+  foreach(suite cli_equality errors api threads package)
     add_test(NAME python.${suite}
              COMMAND ${MSKSTAB_PYTHON} -m pytest -q -p no:cacheprovider ${PROJECT_SOURCE_DIR}/python/tests/test_${suite}.py)
     set_tests_properties(python.${suite} PROPERTIES TIMEOUT 300 ENVIRONMENT
@@ -124,7 +135,7 @@ if(MSKSTAB_BUILD_PYTHON)
   add_test(NAME example.readme_python COMMAND ${MSKSTAB_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/examples/readme_python.py
            WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR}/readme_python)
   set_tests_properties(example.readme_python PROPERTIES ENVIRONMENT "PYTHONPATH=${MSKSTAB_PYTHON_DIR};MPLBACKEND=Agg"
-                       PASS_REGULAR_EXPRESSION "mskstab.Outcome\\(settled.*linearisation stable.*Invalid controller: controller.delay = -1 s")
+                       PASS_REGULAR_EXPRESSION "mskstab.Outcome\\(settled.*mskstab.RootsAnalysis\\(stable.*Invalid controller: controller.delay = -1 s")
 endif()
 
 # The notebooks (issue 14) run without error, with coarse grids (MSKSTAB_NOTEBOOK_QUICK=1); make demo

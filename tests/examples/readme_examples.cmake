@@ -1,14 +1,20 @@
-# Every file in tests/examples/*.cpp and *.py, and every file of EXTRA (;-separated), must appear
-# verbatim in README.md (inside a code block), so that the examples the README shows are the ones
-# the test suite compiles and runs.
+# Every file in tests/examples/*.cpp and *.py, and every file of EXTRA (,-separated), must appear
+# verbatim in README.md or a page of docs/ (inside a code block), so that the examples the
+# documentation shows are the ones the test suite compiles and runs.
 file(READ "${README}" readme)
+get_filename_component(root "${README}" DIRECTORY)
+file(GLOB pages "${root}/docs/*.md")
+foreach(page IN LISTS pages)
+  file(READ "${page}" text)
+  string(APPEND readme "${text}")
+endforeach()
 file(GLOB examples "${EXAMPLES}/*.cpp" "${EXAMPLES}/*.py")
 string(REPLACE "," ";" extra "${EXTRA}")
 foreach(example IN LISTS examples extra)
   file(READ "${example}" code)
   string(FIND "${readme}" "${code}" at)
   if(at EQUAL -1)
-    message(FATAL_ERROR "README.md does not show ${example} verbatim")
+    message(FATAL_ERROR "neither README.md nor docs/ shows ${example} verbatim")
   endif()
 endforeach()
-message(STATUS "README shows every example")
+message(STATUS "README.md and docs/ show every example")
