@@ -78,8 +78,11 @@ def chart(charts: Any, controller: str = "fbff", which: str = "gains", ax: Any =
     mesh = ax.pcolormesh(xs, ys, a, cmap="RdBu_r", vmin=-limit, vmax=limit, shading="nearest")
     ax.figure.colorbar(mesh, ax=ax, label=f"spectral abscissa [1/s] (clipped to ±{limit:g})")
     ax.contour(xs, ys, c["spectral_abscissa"], levels=[0], colors="k", linewidths=1.2)
-    if "lk_target" in c:
+    ax.plot([], [], "k-", label="exact stability boundary")
+    if "lk_target" in c and c["lk_target"].any():
         ax.contour(xs, ys, c["lk_target"].astype(float), levels=[0.5], colors="g", linestyles="--")
+        ax.plot([], [], "g--", label="edge of where (26)-(27) hold at the target")
+    ax.legend(fontsize=8, loc="upper right")
     info = charts.summary[controller]
     name = CONTROLLERS.get(controller, controller)
     if which == "gains":
@@ -101,7 +104,8 @@ def lk_map(lk: Any, name: str = "delta", ax: Any = None):
     if name in ("c26", "c27", "delta"):
         lim = np.nanmax(np.abs(values))
         mesh = ax.pcolormesh(g.x, g.y, values, cmap="RdBu", vmin=-lim, vmax=lim, shading="nearest")
-        ax.contour(g.x, g.y, values, levels=[0], colors="k", linewidths=1.0)
+        if np.nanmin(values) < 0 < np.nanmax(values):  # the condition's boundary, where it has one
+            ax.contour(g.x, g.y, values, levels=[0], colors="k", linewidths=1.0)
     else:
         mesh = ax.pcolormesh(g.x, g.y, values, cmap="viridis", shading="nearest")
     ax.figure.colorbar(mesh, ax=ax, label=f"{name} {units.get(name, '')}")
@@ -136,12 +140,14 @@ def delay_sweep(basin: Any, ax: Any = None):
     regional delay margin (dotted) and whether it is only a lower bound."""
     ax = _axes(ax)
     T = [m["delay"] for m in basin.maps]
-    share = [100 * float(np.mean(m["convergence_code"] <= 1)) for m in basin.maps]
-    ax.plot(T, share, "o-", label="starts that converge")
+    ax.plot(T, [100 * float(np.mean(m["convergence_code"] <= 1)) for m in basin.maps], "o-",
+            label="converge (converged or slow)")
+    ax.plot(T, [100 * float(np.mean(m["convergence_code"] == 0)) for m in basin.maps], "s--", ms=4, color="0.4",
+            label="converged within t_f")
     rm = basin.summary["regional_delay_margin"]
     if rm["value"] is not None:
         ax.axvline(rm["value"], color="k", ls=":",
-                   label=f"regional delay margin {rm['value']:g} s" + (" (a lower bound)" if rm["lower_bound_only"] else ""))
+                   label=f"regional delay margin {rm['value']:.3f} s" + (" (a lower bound)" if rm["lower_bound_only"] else ""))
     ax.set(xlabel="delay T [s]", ylabel="starts [%]", ylim=(-3, 103))
     ax.legend(fontsize=8)
     return ax

@@ -128,3 +128,19 @@ def test_stubs_are_current():
     for name in mskstab.__all__:
         if not name.startswith("__"):
             assert re.search(rf"^(class |def ){name}\b|^{name}\b|import {name} as", generated, re.M), name
+
+
+def test_pareto_points_say_what_was_reached_and_figures_in_formats(tmp_path):
+    front = mskstab.pareto(overrides=["design.pareto_points=2", "design.nlopt.max_evaluations=10",
+                                      "design.nlopt.local_evaluations=5"])
+    assert front.converged.dtype == bool and len(front.status) == 2
+    assert all(s in ("converged_locally", "budget_exhausted", "stopped", "infeasible", "failed") for s in front.status)
+    assert list(front.converged) == [s == "converged_locally" for s in front.status]
+    assert [p["bound_active"] for p in front.summary["points"]] == list(front.bound_active)
+    assert "converged locally" in repr(front)
+    run = mskstab.simulate()
+    run.save(tmp_path / "run", figures=True, format="png,svg", dpi=200)
+    assert (tmp_path / "run" / "locus.svg").stat().st_size > 0 and (tmp_path / "run" / "locus.png").exists()
+    with pytest.raises(mskstab.InputError, match='format = "gif"'):
+        run.save(tmp_path / "bad", figures=True, format="gif")
+    assert not (tmp_path / "bad").exists()
