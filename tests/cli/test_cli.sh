@@ -36,6 +36,11 @@ expect_bad "design.kp_range"  pareto --set design.kp_range=[5,1]
 expect_bad "force_design.kappa" design-force --set force_design.kappa=0
 expect_bad "annulus"           potential --set scenario.x_d=[0.01,0.0]
 expect_bad "annulus"           study --no-figures --set scenario.x_d=[0.9,0.1]
+# Issue 28: figure formats and resolution; the key an unknown key most likely meant.
+expect_bad '--format = "jpg"'  simulate --format jpg
+expect_bad "--dpi = 5"         basin --dpi 5
+expect_bad "did you mean controller.fbff.kp or controller.fb.kp?" simulate --set controller.Kp=3
+expect_bad "did you mean scenario.t_final?" simulate --set scenario.t_fnal=3
 # The reproducers of issue 11, one per defect class.
 mkdir -p "$tmp/adir" && touch "$tmp/afile"
 expect_bad "--threads"         lk-map --threads 40000

@@ -960,7 +960,11 @@ GainMap gain_map(const scenario::Setup& setup, const BasinOptions& o, const stab
       }
       const Map m = [&] {
         try {
-          return convergence_map(s, each, roots, sweep);
+          const std::size_t pair = g.cells.size() + 1, pairs = g.kps.size() * g.seconds.size();
+          return convergence_map(
+              s, each, roots,
+              sweep::labelled(sweep, fmt::format("{} pair {}/{} (kp = {:g}, {} = {:g})", sweep.label, pair, pairs, kp,
+                                                 o.gain_axes == GainAxes::KpKv ? "kv" : "gamma", second)));
         } catch (const FieldError& e) {  // each map's grid is gain_grid_spacing's
           if (e.path() != "grid_spacing" && e.path() != "min_spacing") throw;
           throw FieldError("gain_grid_spacing", e.detail());

@@ -605,10 +605,9 @@ BatchSimulator& BatchSimulator::operator=(BatchSimulator&&) noexcept = default;
 
 void BatchSimulator::run(std::span<const Scenario> scenarios, std::span<Outcome> outcomes, const StopToken& stop) {
   MSKSTAB_DEMAND(scenarios.size() == outcomes.size());
-  // The lanes' state is allocated by the thread that runs them, on its first call. Allocated
-  // back to back by the thread that made the simulators (one per worker of a sweep), the 5 mm map
-  // ran 1.85-2.0 s on 2 threads instead of 1.45-1.55 s: the same runs and instructions, 37 %
-  // longer in attempt() alone.
+  // The lanes' state is allocated by the thread that runs them, on its first call: allocated back
+  // to back by the thread that made the simulators (one per worker of a sweep), the workers' states
+  // share cache lines and the same runs take longer (docs/performance.md, "Design choices").
   if (!lanes_) lanes_ = std::make_unique<LaneSet>();
   LaneSet& b = *lanes_;
   b.stop = &stop;

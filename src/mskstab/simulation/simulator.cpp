@@ -75,7 +75,7 @@ void measure_outcome(const Scenario& s, const History<4>& history, const std::ve
 // A run's buffers beside its histories: kept from run to run, so that a warmed-up Simulator
 // allocates nothing. Made by the first run, in the thread that runs it: the simulators of a sweep's
 // workers are made one after another by one thread, and their workspaces side by side (the vectors'
-// ends, written at every stored point) made the refined 5 mm map 19 % slower on 2 threads.
+// ends, written at every stored point) would share cache lines (docs/performance.md, "Design choices").
 struct Simulator::Workspace {
   std::vector<internal::PointRecord> aux;
   std::vector<double> breakpoints;

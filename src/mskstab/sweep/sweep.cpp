@@ -157,8 +157,7 @@ unsigned thread_count(const SweepOptions& o) {
 }
 
 // The chunks of a sweep in this process alone: about 256 per thread, so that the last chunk, which
-// one thread may finish while the others wait, is short (16 per thread left the 5 mm map's second
-// core idle for about 0.1 s of its 1.6 s).
+// one thread may finish while the others wait, is short (docs/performance.md, "Design choices").
 Deal local_deal(std::size_t n, const SweepOptions& o) {
   return {n, std::max<std::size_t>(1, n / (thread_count(o) * 256)), 0, 1};
 }
