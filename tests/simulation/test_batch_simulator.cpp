@@ -3,11 +3,14 @@
 #include <gtest/gtest.h>
 
 #include <bit>
+#include <chrono>
 #include <cstdint>
 #include <optional>
+#include <thread>
 
 #include "mskstab/basin/convergence.hpp"
 #include "mskstab/stability/maps.hpp"
+#include "mskstab/stop.hpp"
 #include "setups.hpp"
 
 namespace mskstab::simulation {
@@ -115,6 +118,29 @@ TEST(BatchSimulator, BatchesOfAnySizeAndRepeatedCalls) {
     EXPECT_EQ(b.lane_runs(), n);
     for (std::size_t i = 0; i < n; ++i) expect_bitwise_equal(out[i], one.run(part[i]), std::to_string(n));
   }
+}
+
+// A stop asked for while the lanes run ends the call with Cancelled, caught by the caller, and the
+// simulator runs again afterwards. It once was thrown inside the lanes' ISA clones, whose unwinding
+// ended the process (std::terminate) when a sweep was stopped by SIGTERM or Ctrl-C.
+TEST(BatchSimulator, AStopDuringTheLanesIsCancelledNotACrash) {
+  std::vector<Scenario> runs = map_runs(test::setup_of({test::controller(ControllerKind::Fb)}), 301);
+  for (Scenario& s : runs) s.t_final = 400;  // long enough that the stop comes while the lanes run
+  const StopSource source;
+  BatchSimulator b;
+  std::vector<Outcome> out(runs.size());
+  std::thread stopper([&] {
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    source.request_stop();
+  });
+  EXPECT_THROW(b.run(runs, out, source.token()), Cancelled);
+  stopper.join();
+  std::vector<Scenario> again(runs.begin(), runs.begin() + 3);
+  for (Scenario& s : again) s.t_final = 2.5;
+  std::vector<Outcome> out2(3);
+  b.run(again, out2);
+  Simulator one;
+  for (std::size_t i = 0; i < again.size(); ++i) expect_bitwise_equal(out2[i], one.run(again[i]), std::to_string(i));
 }
 
 }  // namespace

@@ -151,7 +151,6 @@ struct BatchSimulator::LaneSet {
   std::optional<ArmRhsConstants> rhs;  // the arm of the runs in the lanes
   ArmRhsCoefficients<V> rhs_lanes;     // its coefficients broadcast
   std::array<Lane, L> lane;
-  const StopToken* stop = nullptr;  // of the current run() call
 
   // --- the steps of detail::DdeIntegrator, for one lane ---------------------------------------
 
@@ -168,9 +167,13 @@ struct BatchSimulator::LaneSet {
       ln.loop->store_entry(ln.entry, ln.entry_ok);
     ln.records.push_back(internal::record_of(ln.last));
   }
+  // The stop is not polled here: observe() runs inside attempt(), whose ISA clones an exception
+  // must not leave (GCC's target_clones functions end the process on one: std::terminate). run()
+  // polls it between attempts instead.
   bool observe(Lane& ln) {
+    static const StopToken kNever;
     if (internal::point_is_sound(ln.t, ln.y, std::span(ln.y).subspan(2), ln.records.size(),
-                                 ln.s->options.max_joint_speed, ln.out->reason, *stop))
+                                 ln.s->options.max_joint_speed, ln.out->reason, kNever))
       return true;
     ln.out->stats.stop = DdeStop::ObserverStopped;
     return false;
@@ -610,7 +613,7 @@ void BatchSimulator::run(std::span<const Scenario> scenarios, std::span<Outcome>
   // share cache lines and the same runs take longer (docs/performance.md, "Design choices").
   if (!lanes_) lanes_ = std::make_unique<LaneSet>();
   LaneSet& b = *lanes_;
-  b.stop = &stop;
+
   for (LaneSet::Lane& ln : b.lane) ln.out = nullptr;  // a cancelled call may have left runs behind
   // The runs the lanes take: dopri5, packed muscles, the same arm as the first of them.
   b.rhs.reset();
@@ -650,6 +653,7 @@ void BatchSimulator::run(std::span<const Scenario> scenarios, std::span<Outcome>
       }
     for (LaneSet::Lane& ln : b.lane) any = any || ln.out;
     if (!any) break;
+    stop.throw_if_stopped();  // a long run stays interruptible: one relaxed load an attempt of the lanes
     attempt(b);
     for (LaneSet::Lane& ln : b.lane)
       if (!ln.out) fill(ln);
