@@ -103,6 +103,9 @@ install(DIRECTORY src/mskstab DESTINATION "${CMAKE_INSTALL_INCLUDEDIR}" FILES_MA
 install(FILES configs/paper.toml configs/own_arm.toml DESTINATION "${CMAKE_INSTALL_DATADIR}/mskstab/configs")
 install(FILES scripts/plots.py DESTINATION "${CMAKE_INSTALL_DATADIR}/mskstab/scripts")
 install(TARGETS mskstab_cli RUNTIME DESTINATION "${CMAKE_INSTALL_BINDIR}")
+# The documentation (messages cite docs/configuration.md) under share/doc/mskstab.
+install(FILES README.md DESTINATION "${CMAKE_INSTALL_DOCDIR}")
+install(DIRECTORY docs/ DESTINATION "${CMAKE_INSTALL_DOCDIR}/docs" FILES_MATCHING PATTERN "*.md")
 install(EXPORT mskstabTargets NAMESPACE mskstab:: DESTINATION "${MSKSTAB_CMAKE_DIR}")
 configure_package_config_file(cmake/mskstabConfig.cmake.in "${CMAKE_CURRENT_BINARY_DIR}/mskstabConfig.cmake"
                               INSTALL_DESTINATION "${MSKSTAB_CMAKE_DIR}" PATH_VARS CMAKE_INSTALL_DATADIR)

@@ -1,3 +1,4 @@
+#include <algorithm>
 #include <chrono>
 #include <memory>
 
@@ -46,7 +47,11 @@ void add_study(CLI::App& app, Process& process) {
       opts.sweep.context = context;
       const study::PaperStudy st = study::run_paper_study(c, opts);
       io::OutputDirectory dir(o->out, context);
-      io::write_paper_study(dir.path(), st, o->figures.make(context));
+      io::Figures figures = o->figures.make(context);
+      // report.md shows the PNGs: they are drawn whatever other formats are asked for.
+      if (std::find(figures.formats.begin(), figures.formats.end(), "png") == figures.formats.end())
+        figures.formats.insert(figures.formats.begin(), "png");
+      io::write_paper_study(dir.path(), st, figures);
       dir.commit();
     });
     fmt::print(stderr, "study: wrote {} in {:.1f} s\n", (std::filesystem::path(o->out) / "report.md").string(),

@@ -31,8 +31,7 @@ struct Process {
 };
 
 // --no-figures, --format and --dpi: the figures of a command run in `context`, drawn when asked for by
-// the process that writes, stopped with the run, by the installed plots.py
-// (<prefix>/share/mskstab/scripts, beside an installed <prefix>/bin/mskstab) or else this build's
+// the process that writes, stopped with the run, by the installed plots.py or else this build's
 // scripts/plots.py (CMakeLists.txt).
 struct FigureOptions {
   bool none = false;
@@ -51,12 +50,17 @@ struct FigureOptions {
     f.formats = io::split_formats(formats);
     f.dpi = dpi;
     f.validate();
+    // Installed: <prefix>/bin/mskstab beside <prefix>/share/mskstab/scripts/plots.py, or inside the
+    // Python package of a wheel, mskstab/bin/mskstab beside mskstab/plots.py. Else this build's.
     std::error_code ec;
-    const std::filesystem::path installed =
-        std::filesystem::read_symlink("/proc/self/exe", ec).parent_path().parent_path() / "share/mskstab/scripts";
-    f.plot_dir = !ec && std::filesystem::is_regular_file(installed / "plots.py", ec)
-                     ? installed
-                     : std::filesystem::path(MSKSTAB_PLOT_DIR);
+    const std::filesystem::path up = std::filesystem::read_symlink("/proc/self/exe", ec).parent_path().parent_path();
+    f.plot_dir = MSKSTAB_PLOT_DIR;
+    if (!ec)
+      for (const std::filesystem::path& dir : {up / "share/mskstab/scripts", up})
+        if (std::filesystem::is_regular_file(dir / "plots.py", ec)) {
+          f.plot_dir = dir;
+          break;
+        }
     f.python = MSKSTAB_PYTHON;
     return f;
   }

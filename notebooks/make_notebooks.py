@@ -282,7 +282,7 @@ ax.legend();"""),
         ("md", """## The Pareto front
 
 One tuning per bound P_max on the peak tension (the epsilon-constraint method). Each point says what
-its solver reached: filled points converged locally, hollow ones stopped at their evaluation budget,
+its solver reached: filled points converged locally, hollow ones stopped short of it (budget, round-off),
 and a cross marks a point whose peak tension stays far below its bound (that bound does not bind,
 so the point is the front's only if a lower bound gives it too)."""),
         ("code", """front = mskstab.pareto(overrides=[f"design.pareto_points={size['points']}",

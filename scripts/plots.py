@@ -379,7 +379,8 @@ def pareto(d):
     # Filled: the solver converged locally and the bound binds; hollow: it stopped at its budget (or
     # otherwise short of convergence); a cross over a point whose peak stays far below its bound.
     groups = (("converged locally", lambda p: p.get("converged", True), dict(mfc="tab:purple")),
-              ("evaluation budget exhausted", lambda p: not p.get("converged", True), dict(mfc="white")))
+              ("stopped short of convergence (budget, round-off)", lambda p: not p.get("converged", True),
+               dict(mfc="white")))
     for label, keep, style in groups:
         g = [p for p in pts if keep(p)]
         if g:

@@ -112,7 +112,7 @@ class LkMapAnalysis:
     delta: numpy.ndarray
     eta: numpy.ndarray
     eta_over_delta: numpy.ndarray
-    def grid(self, name: str = eta_over_delta) -> Grid: ...
+    def grid(self, name: str = ...) -> Grid: ...
     kp: numpy.ndarray
     kv: numpy.ndarray
     lk_target: numpy.ndarray
@@ -148,7 +148,7 @@ class PotentialAnalysis:
 class PotentialMapAnalysis:
     """Uniqueness of P's minimum over a grid of targets, both arrangements (mskstab potential-map)."""
     config: Config
-    def grid(self, name: str = unique_minimum, map: int = 0) -> Grid: ...
+    def grid(self, name: str = ..., map: Any = ...) -> Grid: ...
     maps: dict
     def save(self, out: os.PathLike, figures: bool = ..., format: str = ..., dpi: int = ...) -> None: ...
     summary: object
@@ -158,7 +158,7 @@ class BasinAnalysis:
     """Convergence regions of the nonlinear delayed arm by simulation (mskstab basin). maps: one dict per delay of the sweep (increasing): delay [s], fixed_end (2,) [m], spacing [m], x (n, 2) [m] (start points, or targets with basin.over = 'targets'), convergence (n,) str (the verdict: 'converged', 'slow', 'not_converged'), convergence_code (n,) int8 (the index of the verdict in convergence_names, for maps: BasinAnalysis.grid('convergence_code')), why_not_converged (n,) str ('still_moving', 'at_rest_elsewhere', 'in_band_without_evidence', 'diverged', '' when converged, 'not simulated' for inferred cells), evidence (n,) str ('local_decay', 'deep_in_band', 'none'), status_at_t_final (n,) str ('settled', 'not_settled', 'diverged'; inferred cells are 'settled' or 'not_settled' where they converge, else 'not inferred'), simulated (n,) bool, horizon (n,) [s] (the run the verdict comes from), settling_time (n,) [s] (of that run), settling_time_1mm, settling_time_5mm (n,) [s] (of the run to t_final; nan when not settled or not simulated), peak_tension (n,) [N], final_error (n,) [m], lk (n,) bool, all_converge_radius and all_settled_radius [m] or None. bisection_maps: the regional margin's bisection, in the order made, as maps."""
     bisection_maps: list
     config: Config
-    def grid(self, name: str = convergence_code, map: int = 0) -> Grid: ...
+    def grid(self, name: str = ..., map: int = ...) -> Grid: ...
     maps: list
     regional_delay_margin: Optional[float]
     def save(self, out: os.PathLike, figures: bool = ..., format: str = ..., dpi: int = ...) -> None: ...

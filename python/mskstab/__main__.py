@@ -17,8 +17,13 @@ def _is_program(path: str) -> bool:
 
 
 def executable() -> str:
+    given = os.environ.get("MSKSTAB_CLI", "")
+    if given:  # named: it must be a program, else this says so rather than running another
+        if not (os.path.isfile(given) and os.access(given, os.X_OK)):
+            sys.exit(f"error: MSKSTAB_CLI = {given}: not an executable file")
+        return given
     here = os.path.dirname(os.path.abspath(__file__))
-    candidates = [os.environ.get("MSKSTAB_CLI", ""), os.path.join(here, "bin", "mskstab"),
+    candidates = [os.path.join(here, "bin", "mskstab"),
                   os.path.normpath(os.path.join(here, "..", "..", "..", "..", "bin", "mskstab")), _core._cli_path,
                   shutil.which("mskstab") or ""]
     for c in candidates:

@@ -35,21 +35,26 @@ SHORTCUTS: Dict[str, str] = {
 
 
 def toml_value(value: Any, key: str) -> str:
-    """One Python value as the TOML text of a ``--set key=value``."""
+    """One Python value as the TOML text of a ``--set key=value``: numbers (numpy's too), bools,
+    strings, lists and arrays of them, and dicts as inline tables (an element of [[arm.links]])."""
+    if type(value).__module__ == "numpy" and hasattr(value, "tolist"):
+        value = value.tolist()  # numpy scalars and arrays (0-d too) as Python values
     if isinstance(value, bool):
         return "true" if value else "false"
     if isinstance(value, str):
-        return json.dumps(value)
-    if isinstance(value, (int, float)) or hasattr(value, "__float__") and not hasattr(value, "__len__"):
+        return json.dumps(value, ensure_ascii=False)
+    if isinstance(value, (int, float)):
         v = float(value)
         if math.isnan(v):
             raise _core.InputError(f"Invalid option: {key} = nan; it must be a number.")
         if math.isinf(v):
             return "inf" if v > 0 else "-inf"
-        return repr(int(value)) if isinstance(value, int) else repr(v)
-    if hasattr(value, "__iter__"):
+        return repr(value) if isinstance(value, int) else repr(v)
+    if isinstance(value, dict):
+        return "{" + ", ".join(f"{k} = {toml_value(v, f'{key}.{k}')}" for k, v in value.items()) + "}"
+    if isinstance(value, (list, tuple)):
         return "[" + ", ".join(toml_value(v, key) for v in value) + "]"
-    raise TypeError(f"{key}: {value!r} is not a number, a string, a bool or a list of them")
+    raise TypeError(f"{key}: {value!r} is not a number, a bool, a string, a dict or a list of them")
 
 
 def _kind(config: Any, overrides: Sequence[str], controller: str | None) -> str:

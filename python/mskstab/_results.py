@@ -28,7 +28,8 @@ def to_grid(points: np.ndarray, values: np.ndarray, name: str = "", spacing: Opt
     if v.shape[0] != p.shape[0]:
         raise ValueError(f"{name or 'values'} has {v.shape[0]} entries for {p.shape[0]} points")
     if v.dtype.kind not in "biuf":
-        raise TypeError(f"{name or 'values'} is not numeric (dtype {v.dtype}); use {name}_code where there is one")
+        raise TypeError(f"{name or 'values'} is not numeric (dtype {v.dtype}); give a numeric array (a basin map's "
+                        "verdicts are numeric as convergence_code)")
     if p.shape[0] == 0:
         return Grid(np.empty(0), np.empty(0), np.empty((0, 0)), name)
     if spacing is None:
@@ -53,6 +54,15 @@ def _number(v: Any, unit: str = "", digits: int = 4) -> str:
     return f"{v:.{digits}g}{' ' + unit if unit else ''}"
 
 
+def _margin_text(rm: Dict[str, Any]) -> str:
+    if not rm["swept"]:
+        return "not swept"
+    if rm["value"] is None:
+        return "none (no delay of the sweep has every start converge)"
+    return f"{_number(rm['value'], 's')}" + (" (a lower bound: every delay of the sweep converges)"
+                                             if rm["lower_bound_only"] else "")
+
+
 def _reprs() -> None:
     def simulation(s):
         o = s.outcome
@@ -75,13 +85,15 @@ def _reprs() -> None:
         return f"mskstab.PotentialAnalysis(unique minimum at the target: {r.unique_minimum})"
 
     def potential_map(r):
-        return f"mskstab.PotentialMapAnalysis({', '.join(m['name'] for m in r.maps)})"
+        return (f"mskstab.PotentialMapAnalysis({len(r.maps)} map(s): "
+                + "; ".join(f"{name}: unique minimum at {int(np.sum(m['unique_minimum']))} of {len(m['unique_minimum'])} targets"
+                            for name, m in r.maps.items()) + ")")
 
     def basin(r):
         d = r.regional_delay_margin
         return (f"mskstab.BasinAnalysis({len(r.maps)} map(s) at T = "
                 f"{', '.join(_number(m['delay'], digits=3) for m in r.maps)} s; regional delay margin "
-                f"{_number(d, 's') if d is not None else 'none' if r.summary['regional_delay_margin']['swept'] else 'not swept'})")
+                f"{_margin_text(r.summary['regional_delay_margin'])})")
 
     def tune(r):
         s = r.summary
@@ -114,9 +126,11 @@ def _grids() -> None:
         [N], final_error [m], lk, ...; NaN where the map has no cell."""
         return _map_grid(self.maps[map], name)
 
-    def potential_grid(self, name: str = "unique_minimum", map: int = 0) -> Grid:
-        """A per-target array of map number `map` (summary['maps'] names them) as a Grid."""
-        return _map_grid(self.maps[map], name)
+    def potential_grid(self, name: str = "unique_minimum", map: Any = 0) -> Grid:
+        """A per-target array (unique_minimum, v_d_positive, hessian_pd) of one map, by its name
+        ('default', 'paper-printed', or another arm's name) or its index in `maps`, as a Grid."""
+        m = self.maps[map] if isinstance(map, str) else list(self.maps.values())[map]
+        return _map_grid(m, name)
 
     _core.LkMapAnalysis.grid = lk_grid
     _core.BasinAnalysis.grid = basin_grid
@@ -177,10 +191,36 @@ def _dataframes() -> None:
     _core.ParetoFront.to_dataframe = pareto_frame
 
 
+_LAYOUT: Dict[str, str] = {}
+
+
+def _kind(key: str) -> str:
+    """'section', 'array' (of tables), 'field' or '' (unknown), from the configuration's own list."""
+    if not _LAYOUT:
+        _LAYOUT.update(dict(_core._configuration_keys()))
+    return _LAYOUT.get(key, "")
+
+
+def _children(path: Sequence[str]) -> List[str]:
+    """The names directly below a section path (keys absent by default, such as controller.ff.k_e,
+    included); none below an array of tables, which is read and set whole."""
+    _kind("")
+    prefix = ".".join(path) + "." if path else ""
+    out: List[str] = []
+    for k in _LAYOUT:
+        if k.startswith(prefix):
+            name = k[len(prefix):].split(".", 1)[0]
+            if name not in out:
+                out.append(name)
+    return out
+
+
 class Section:
     """One section of a Config, by attribute: ``c.controller.delay`` reads a key (a nested section
-    is another Section), ``c.controller.delay = 0.5`` sets it through the reader, as ``--set
-    controller.delay=0.5`` does (validated; bad input raises InputError and changes nothing)."""
+    is another Section; a key absent by default reads None; an array of tables such as arm.links
+    reads as a list of dicts, a copy), and ``c.controller.delay = 0.5`` sets it through the reader,
+    as ``--set controller.delay=0.5`` does (validated; bad input raises InputError and changes
+    nothing). An array of tables is set whole: ``c.arm.links = [{"length": 0.3, ...}, ...]``."""
 
     __slots__ = ("_config", "_path")
 
@@ -191,25 +231,36 @@ class Section:
     def _table(self) -> Dict[str, Any]:
         d = self._config.to_dict()
         for p in self._path:
-            d = d[p]
+            d = d.get(p, {})
         return d
 
+    def _key(self, name: str) -> str:
+        if name.startswith("_"):
+            raise AttributeError(name)
+        key = ".".join(self._path + (name,))
+        if _kind(key) == "":
+            raise AttributeError(_unknown(key, _children(self._path)))
+        return key
+
     def __getattr__(self, name: str) -> Any:
-        d = self._table()
-        if name not in d:
-            raise AttributeError(_unknown(".".join(self._path + (name,)), list(d)))
-        v = d[name]
-        return Section(self._config, self._path + (name,)) if isinstance(v, dict) else v
+        key = self._key(name)
+        if _kind(key) == "section":
+            return Section(self._config, self._path + (name,))
+        v = self._table().get(name)
+        return ([] if v is None else v) if _kind(key) == "array" else v
 
     def __setattr__(self, name: str, value: Any) -> None:
         from ._calls import toml_value
-        key = ".".join(self._path + (name,))
-        if name not in self._table():
-            raise AttributeError(_unknown(key, list(self._table())))
+        key = self._key(name)
+        if _kind(key) == "section":
+            raise AttributeError(f"{key} is a section; set its keys ({key}.<key> = value)")
         self._config.apply([f"{key}={toml_value(value, key)}"])
 
     def __dir__(self) -> List[str]:
-        return list(self._table())
+        return _children(self._path)
+
+    def __reduce__(self):  # copies and pickles as a view of the same (copied) configuration
+        return (Section, (self._config, self._path))
 
     def to_dict(self) -> Dict[str, Any]:
         return self._table()
@@ -221,26 +272,22 @@ class Section:
 def _unknown(key: str, known: List[str]) -> str:
     import difflib
     near = difflib.get_close_matches(key.rsplit(".", 1)[-1], known, n=1)
-    return f"no key {key}" + (f"; did you mean {key.rsplit('.', 1)[0] + '.' if '.' in key else ''}{near[0]}?" if near else "")
+    parent = key.rsplit(".", 1)[0] + "." if "." in key else ""
+    return f"no key {key}" + (f"; did you mean {parent}{near[0]}?" if near else "")
 
 
 def _config_attributes() -> None:
-    def getattr_(self, name: str) -> Any:
-        if name.startswith("__"):
-            raise AttributeError(name)
-        d = self.to_dict()
-        if name not in d:
-            raise AttributeError(_unknown(name, list(d)))
-        return Section(self, (name,)) if isinstance(d[name], dict) else d[name]
+    root = lambda self: Section(self, ())  # noqa: E731
+    _core.Config.__getattr__ = lambda self, name: root(self).__getattr__(name)
 
     def setattr_(self, name: str, value: Any) -> None:
-        if name in self.to_dict():
-            raise AttributeError(f"{name} is a section; set its keys (c.{name}.key = value)")
-        object.__setattr__(self, name, value)
+        if _kind(name):
+            root(self).__setattr__(name, value)
+        else:
+            object.__setattr__(self, name, value)
 
-    _core.Config.__getattr__ = getattr_
     _core.Config.__setattr__ = setattr_
-    _core.Config.__dir__ = lambda self: sorted(set(object.__dir__(self)) | set(self.to_dict()))
+    _core.Config.__dir__ = lambda self: sorted(set(object.__dir__(self)) | set(_children(())))
 
 
 def install() -> None:

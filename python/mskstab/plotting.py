@@ -155,13 +155,13 @@ def delay_sweep(basin: Any, ax: Any = None):
 
 def pareto(front: Any, ax: Any = None):
     """A ParetoFront: least settling time against peak tension; filled points converged locally,
-    hollow ones stopped at the evaluation budget, crossed ones stay far below their bound; with the
+    hollow ones stopped short of convergence (budget, round-off), crossed ones stay far below their bound; with the
     paper's FB+FF and FF gains."""
     ax = _axes(ax)
     ok = front.feasible & np.isfinite(front.settling_time_1mm)
     ax.plot(front.peak_tension[ok], front.settling_time_1mm[ok], "-", color="tab:purple", lw=1)
     for keep, face, label in ((front.converged, "tab:purple", "converged locally"),
-                              (~front.converged, "white", "evaluation budget exhausted")):
+                              (~front.converged, "white", "stopped short of convergence (budget, round-off)")):
         sel = ok & keep
         if sel.any():
             ax.plot(front.peak_tension[sel], front.settling_time_1mm[sel], "o", color="tab:purple", mfc=face,

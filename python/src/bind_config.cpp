@@ -76,6 +76,18 @@ configs/paper.toml documents every key with its meaning, unit and rule (Config()
       });
 
   m.def(
+      "_configuration_keys",
+      [] {
+        py::list out;
+        for (const io::ConfigKey& k : io::configuration_keys())
+          out.append(py::make_tuple(k.key, k.kind == io::ConfigKey::Field           ? "field"
+                                           : k.kind == io::ConfigKey::ArrayOfTables ? "array"
+                                                                                    : "section"));
+        return out;
+      },
+      "Every key and section of a configuration, dotted, with its kind: 'section', 'array' (of tables) or "
+      "'field' (for Config's attribute access).");
+  m.def(
       "paper_config", [] { return io::paper_config(); },
       "The paper's configuration (Tables I-IV with the specification's corrections; configs/paper.toml).");
 }

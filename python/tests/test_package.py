@@ -144,3 +144,35 @@ def test_pareto_points_say_what_was_reached_and_figures_in_formats(tmp_path):
     with pytest.raises(mskstab.InputError, match='format = "gif"'):
         run.save(tmp_path / "bad", figures=True, format="gif")
     assert not (tmp_path / "bad").exists()
+
+
+def test_review_cases():
+    # keys absent by default, arrays of tables, private names, copies
+    import copy
+    c = mskstab.Config()
+    assert c.controller.ff.k_e is None and c.arm.links == []
+    c.controller.ff.k_e = [200.0] * 6
+    assert c.controller.ff.k_e == [200.0] * 6
+    with pytest.raises(AttributeError):
+        c.controller._secret
+    s = copy.copy(c.controller)
+    assert s.delay == 0.3
+    links = [{"length": 0.3, "mass": 1.5, "com": [0.15, 0.0], "inertia": 0.011},
+             {"length": 0.25, "mass": 1.0, "com": [0.12, 0.0], "inertia": 0.005}]
+    d = mskstab.Config(overrides=["arm.preset=two-link-4"])
+    assert d.arm.preset == "two-link-4"
+    with pytest.raises(mskstab.InputError):  # links without muscles: refused, with the reader's message
+        d.arm.links = links
+    # numpy values and unicode in shortcuts
+    assert mskstab.simulate(clamp=np.bool_(True), delay=np.array(0.3)).outcome.status == "settled"
+    with pytest.raises(mskstab.InputError, match="😀"):
+        mskstab.simulate(arm="😀")
+    # potential maps by name or index
+    pm = mskstab.potential_map(overrides=["analysis.target_grid_spacing=0.1"])
+    assert "default" in repr(pm)
+    g1, g2 = pm.grid("unique_minimum", "default"), pm.grid("unique_minimum", 0)
+    assert np.array_equal(g1.values, g2.values, equal_nan=True)
+    # a wrong MSKSTAB_CLI is an error, not another program
+    bad = subprocess.run([sys.executable, "-m", "mskstab", "config"], capture_output=True, text=True,
+                         env={**os.environ, "MSKSTAB_CLI": "/nonexistent/mskstab"})
+    assert bad.returncode != 0 and "MSKSTAB_CLI" in bad.stderr

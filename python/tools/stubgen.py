@@ -126,7 +126,11 @@ def class_stub(name: str, cls) -> list:
             if sig is None:  # a Python-layer method (grid, to_dataframe) or an overload
                 try:
                     s = inspect.signature(fn)
-                    lines.append(f"    def {attr}{s}: ...".replace("'", ""))
+                    params = [str(p.replace(default=inspect.Parameter.empty, annotation=p.annotation))
+                              + (" = ..." if p.default is not inspect.Parameter.empty else "")
+                              for p in s.parameters.values()]
+                    ret = "" if s.return_annotation is inspect.Signature.empty else f" -> {s.return_annotation}"
+                    lines.append(f"    def {attr}({', '.join(params)}){ret}: ...".replace("'", ""))
                 except (TypeError, ValueError):
                     lines.append(f"    def {attr}(self, *args: Any, **kwargs: Any) -> Any: ...")
                 continue

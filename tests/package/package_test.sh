@@ -20,6 +20,7 @@ cmake --install "$build" --prefix "$tmp/prefix" >/dev/null
 test -f "$tmp/prefix/lib/cmake/mskstab/mskstabConfig.cmake"
 test -f "$tmp/prefix/include/mskstab/scenario/setup.hpp"
 test -f "$tmp/prefix/share/mskstab/configs/paper.toml"
+test -f "$tmp/prefix/share/doc/mskstab/docs/configuration.md"
 test -x "$tmp/prefix/bin/mskstab"
 env -u MSKSTAB_PLOT_DIR "$tmp/prefix/bin/mskstab" simulate --out "$tmp/run" >/dev/null
 test -s "$tmp/run/position.png"

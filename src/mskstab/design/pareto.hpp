@@ -4,6 +4,7 @@
 // from the previous feasible one (pareto_warm_start, a chain that runs in one thread) or every point
 // from the configured gains (independent: a sweep over the points, shared between threads and MPI
 // processes); with the configured FB+FF and FF points for comparison.
+#include <cmath>
 #include <functional>
 #include <string>
 #include <vector>
@@ -22,10 +23,11 @@ struct ParetoPoint {
   bool converged = false;                      // status == ConvergedLocally
   std::string termination;                     // the solver's own code
   simulation::Outcome outcome;                 // the gains re-simulated (resimulate)
-  // The bound binds: the re-simulated peak tension is within kBoundSlack of P_max. A point far below
-  // its bound is the front's only if a lower bound gives the same point.
+  // The bound binds: the re-simulated peak tension is within kBoundSlack of P_max (on either side:
+  // a point above it is infeasible, not bound). A point far below its bound is the front's only if
+  // a lower bound gives the same point.
   static constexpr double kBoundSlack = 0.01;  // relative
-  bool bound_active() const { return outcome.peak_tension >= (1 - kBoundSlack) * peak_max; }
+  bool bound_active() const { return std::abs(outcome.peak_tension - peak_max) <= kBoundSlack * peak_max; }
 };
 
 // "[i/n] P_max = ... N: t_s(1 mm) = ... s, peak ... N (... s)": one progress line.

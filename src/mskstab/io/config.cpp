@@ -1003,8 +1003,18 @@ std::string configuration_reference(const Config& config) {
       "The same descriptions give the documented TOML file `configs/paper.toml` (`mskstab config`).\n"
       "SI units throughout.\n";
   bool open_table = false;
+  std::string section;  // the key of the last header
   for (const DocLine& l : doc_lines(config)) {
+    if (!l.header) {  // a field after a nested section's fields belongs to an outer one: say which
+      const std::string parent = l.key.substr(0, std::min(l.key.size(), l.key.rfind('.')));
+      if (parent != section) {
+        out += fmt::format("\n## `[{}]` (continued)\n", parent);
+        section = parent;
+        open_table = false;
+      }
+    }
     if (l.header) {
+      section = l.key;
       std::string meaning = l.meaning;
       if (!meaning.empty()) meaning[0] = static_cast<char>(std::toupper(static_cast<unsigned char>(meaning[0])));
       if (!meaning.ends_with('.')) meaning += '.';
@@ -1031,13 +1041,20 @@ std::string configuration_reference(const Config& config) {
   return out;
 }
 
+std::vector<ConfigKey> configuration_keys() {
+  std::vector<ConfigKey> keys;
+  for (const DocLine& l : doc_lines(paper_config()))
+    if (std::none_of(keys.begin(), keys.end(), [&](const ConfigKey& k) { return k.key == l.key; }))
+      keys.push_back({l.key, !l.header ? ConfigKey::Field : l.array ? ConfigKey::ArrayOfTables : ConfigKey::Section});
+  return keys;
+}
+
 std::string suggest_key(std::string_view unknown) {
   // Candidates: every key and section of the configuration (elements of arrays of tables as their
   // [[...]] path). The unknown key matches one whose last part is the same up to case, or one within
   // a small edit distance (at most a fifth of its length, and 2 at least), case ignored.
   std::vector<std::string> keys;
-  for (const DocLine& l : doc_lines(paper_config()))
-    if (std::find(keys.begin(), keys.end(), l.key) == keys.end()) keys.push_back(l.key);
+  for (const ConfigKey& k : configuration_keys()) keys.push_back(k.key);
   const auto lower = [](std::string_view t) {
     std::string out(t);
     for (char& ch : out) ch = static_cast<char>(std::tolower(static_cast<unsigned char>(ch)));

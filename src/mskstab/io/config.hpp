@@ -73,6 +73,14 @@ void apply_command_options(Config& c, const CommandOptions& o, const std::string
 // The configuration reference in Markdown, section by section: key, default, unit, rule, meaning
 // (docs/configuration.md is its output for the default configuration).
 std::string configuration_reference(const Config& config);
+// Every key and section of a configuration, dotted ("controller.fbff.kp", "arm.links"), in the
+// order of the reference; an array of tables' element keys under its own path ("arm.links.length").
+struct ConfigKey {
+  enum Kind { Section, ArrayOfTables, Field };
+  std::string key;
+  Kind kind = Field;
+};
+std::vector<ConfigKey> configuration_keys();
 // The known key (or keys, "a or b") that an unknown key most likely meant; empty when none is close.
 std::string suggest_key(std::string_view unknown);
 

@@ -140,10 +140,11 @@ void SweepOptions::validate() const {
           SweepOptions::kMaxThreads);
 }
 
-// threads = 0: the cores this process may run on. A launcher that bound the process to some cores
-// (srun -c, mpirun's binding) gave it its share already; otherwise the node's cores are shared
-// evenly between the group's processes on the node, so that `mpirun -np 2` on 2 cores runs 2 x 1
-// threads, not 2 x 2.
+// threads = 0: the cores this process may run on, and at most its share of the node: the cores of
+// its affinity mask (a launcher's binding: srun -c, mpirun's core, socket or NUMA binding) and the
+// node's cores divided evenly between the group's processes on the node, whichever is fewer, so
+// that `mpirun -np 2` on 2 cores runs 2 x 1 threads, not 2 x 2, and processes bound to one socket
+// do not each take all of its cores.
 unsigned thread_count(const SweepOptions& o) {
   if (o.threads != 0) return o.threads;
   const unsigned hw = std::max(1u, std::thread::hardware_concurrency());
@@ -151,9 +152,9 @@ unsigned thread_count(const SweepOptions& o) {
   CPU_ZERO(&set);
   const unsigned allowed =
       sched_getaffinity(0, sizeof(set), &set) == 0 ? static_cast<unsigned>(std::max(CPU_COUNT(&set), 1)) : hw;
-  if (allowed < hw) return allowed;
   const std::size_t local = o.context.group ? std::max<std::size_t>(o.context.group->local_size(), 1) : 1;
-  return std::max(1u, static_cast<unsigned>(hw / std::min<std::size_t>(local, hw)));
+  const unsigned share = std::max(1u, static_cast<unsigned>(hw / std::min<std::size_t>(local, hw)));
+  return std::min(allowed, share);
 }
 
 // The chunks of a sweep in this process alone: about 256 per thread, so that the last chunk, which

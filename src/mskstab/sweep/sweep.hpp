@@ -58,9 +58,9 @@ struct SweepOptions {
 void for_each(std::size_t n, const std::function<void(std::size_t i, unsigned worker)>& f,
               const SweepOptions& options = {});
 
-// The threads of a sweep: options.threads, or for 0 the cores this process may run on: those its
-// affinity mask allows when a launcher bound it (srun -c, mpirun's binding), else the node's cores
-// shared evenly between the group's processes on the node (Group::local_size).
+// The threads of a sweep: options.threads, or for 0 the fewer of the cores its affinity mask allows
+// (a launcher's binding) and its even share of the node's cores among the group's processes there
+// (Group::local_size).
 unsigned thread_count(const SweepOptions& options);
 
 // The same options with another progress label.
