@@ -70,8 +70,9 @@ def _reprs() -> None:
                 f"t_s(1 mm) = {_number(o.settling_time_1mm, 's')}, peak tension {_number(o.peak_tension, 'N')})")
 
     def roots(r):
+        margin = _number(r.delay_margin, "s") if r.delay_margin is not None else (r.delay_margin_reason or "None")
         return (f"mskstab.RootsAnalysis({r.verdict}, spectral abscissa {_number(r.spectral_abscissa, '1/s')}, "
-                f"delay margin {_number(r.delay_margin, 's')}, {len(r.roots)} roots)")
+                f"delay margin {margin}, {len(r.roots)} roots)")
 
     def lk_map(r):
         finite = np.isfinite(r.max_delay)

@@ -106,6 +106,8 @@ def lk_map(lk: Any, name: str = "delta", ax: Any = None):
         mesh = ax.pcolormesh(g.x, g.y, values, cmap="RdBu", vmin=-lim, vmax=lim, shading="nearest")
         if np.nanmin(values) < 0 < np.nanmax(values):  # the condition's boundary, where it has one
             ax.contour(g.x, g.y, values, levels=[0], colors="k", linewidths=1.0)
+            ax.plot([], [], "k-", lw=1.0, label=f"{name} = 0 (the condition holds on the blue side)")
+            ax.legend(fontsize=8, loc="lower left")
     else:
         mesh = ax.pcolormesh(g.x, g.y, values, cmap="viridis", shading="nearest")
     ax.figure.colorbar(mesh, ax=ax, label=f"{name} {units.get(name, '')}")
