@@ -51,6 +51,10 @@ TEST(Config, UnknownKeysSuggestTheKeyMeant) {
                          {"unknown key controller.Kp (= 3); did you mean controller.fbff.kp or controller.fb.kp?"});
   test::ExpectInputError([] { load_config(std::nullopt, {"scenario.t_fnal=3"}); },
                          {"unknown key scenario.t_fnal (= 3); did you mean scenario.t_final?"});
+  // A required key given with a slip, in an element of an array of tables.
+  test::ExpectInputError(
+      [] { config_from_toml_string("[[arm.links]]\nlenght = 0.3\nmass = 1.0\ncom = [0.15, 0.0]\ninertia = 0.01\n"); },
+      {"length is missing", "the table has", "lenght: did you mean", "length?"});
 }
 
 // Issue 26: keys renamed since 0.1 (one name per concept) still read, each with a warning naming the

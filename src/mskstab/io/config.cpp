@@ -47,6 +47,22 @@ bool is_number(const toml::node& n) { return n.is_floating_point() || n.is_integ
 
 // ---- reading -----------------------------------------------------------------------------------
 
+// The Levenshtein distance of two keys (insertions, deletions and substitutions).
+std::size_t edit_distance(std::string_view a, std::string_view b) {
+  std::vector<std::size_t> row(b.size() + 1);
+  for (std::size_t j = 0; j <= b.size(); ++j) row[j] = j;
+  for (std::size_t i = 1; i <= a.size(); ++i) {
+    std::size_t diagonal = row[0];
+    row[0] = i;
+    for (std::size_t j = 1; j <= b.size(); ++j) {
+      const std::size_t up = row[j];
+      row[j] = std::min({row[j] + 1, row[j - 1] + 1, diagonal + (a[i - 1] == b[j - 1] ? 0 : 1)});
+      diagonal = up;
+    }
+  }
+  return row[b.size()];
+}
+
 // What an unknown key's message adds: the key it most likely meant, and where the keys are listed.
 std::string did_you_mean(const std::string& key) {
   const std::string s = suggest_key(key);
@@ -189,8 +205,16 @@ class TomlReader {
     const toml::node* n = t_.get(k);
     if (n)
       present_.insert(key(k));
-    else if (d.required)
-      throw InputError(fmt::format("Invalid configuration: {} is missing; it is required ({}).", key(k), d.meaning));
+    else if (d.required) {
+      // A required key that is missing is often one given with a slip (lenght for length): say so.
+      std::string slip;
+      for (auto&& [given, v] : t_)
+        if (given.str() != k && edit_distance(given.str(), k) <= 2) slip = std::string(given.str());
+      throw InputError(fmt::format(
+          "Invalid configuration: {} is missing; it is required ({}){}.", key(k), d.meaning,
+          slip.empty() ? std::string()
+                       : fmt::format("; the table has {}: did you mean {}?", printable(key(slip), 80), key(k))));
+    }
     return n;
   }
   static double as_number(const toml::node& n, const std::string& key, const Doc& d) {
@@ -1060,20 +1084,6 @@ std::string suggest_key(std::string_view unknown) {
     for (char& ch : out) ch = static_cast<char>(std::tolower(static_cast<unsigned char>(ch)));
     return out;
   };
-  const auto distance = [](const std::string& a, const std::string& b) {  // Levenshtein
-    std::vector<std::size_t> row(b.size() + 1);
-    for (std::size_t j = 0; j <= b.size(); ++j) row[j] = j;
-    for (std::size_t i = 1; i <= a.size(); ++i) {
-      std::size_t diagonal = row[0];
-      row[0] = i;
-      for (std::size_t j = 1; j <= b.size(); ++j) {
-        const std::size_t up = row[j];
-        row[j] = std::min({row[j] + 1, row[j - 1] + 1, diagonal + (a[i - 1] == b[j - 1] ? 0 : 1)});
-        diagonal = up;
-      }
-    }
-    return row[b.size()];
-  };
   const std::string u = lower(unknown), tail(lower(last_part(u)));
   std::vector<std::string> same_tail;
   std::string best;
@@ -1082,7 +1092,7 @@ std::string suggest_key(std::string_view unknown) {
     const std::string lk = lower(k);
     if (lk == u) return k;
     if (lower(last_part(lk)) == tail) same_tail.push_back(k);
-    if (const std::size_t d = distance(u, lk); d < best_distance) {
+    if (const std::size_t d = edit_distance(u, lk); d < best_distance) {
       best_distance = d;
       best = k;
     }
