@@ -67,7 +67,7 @@ void bind_design(py::module_& m) {
         io::apply_command_options(c, {.solver = solver, .algorithm = algorithm}, "");
         return run_released([c, progress](const StopToken& stop) {
           auto report = [progress](std::size_t n, double s) {
-            if (progress) fmt::print(stderr, "tune: {}\n", design::tuning_progress(n, s));
+            if (progress) progress_to_python(fmt::format("tune: {}\n", design::tuning_progress(n, s)));
           };
           return Tuned{
               c, within("design", [&] { return design::tune(c.setup, c.design, c.analysis.roots, report, stop); })};
@@ -80,7 +80,7 @@ tension, with the [design] constraints. Returns a mskstab.TuneResult.
 
     solver: 'nlopt' or 'ipopt'; default: design.solver.
     algorithm: NLopt global algorithm by name (e.g. 'GN_DIRECT_L'); default: design.nlopt.algorithm.
-    progress: report progress on stderr.)") +
+    progress: report progress on sys.stderr (a notebook shows it).)") +
        kConfigArgs)
           .c_str());
 
@@ -157,7 +157,8 @@ settled), peak_tension [N], feasible (bool).)")
         const sweep::SweepOptions sw = sweep_options(threads, progress);
         return run_released([c, sw, progress](const StopToken& stop) {
           auto report = [&](std::size_t i, const design::ParetoPoint& p, double s) {
-            if (progress) fmt::print(stderr, "pareto: {}\n", design::progress_line(p, i, c.design.pareto_points, s));
+            if (progress)
+              progress_to_python(fmt::format("pareto: {}\n", design::progress_line(p, i, c.design.pareto_points, s)));
           };
           return ParetoResult{c, within("design", [&] {
                                 return design::pareto_front(c.setup, c.design, c.analysis.roots, report,

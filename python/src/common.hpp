@@ -75,6 +75,32 @@ struct InFlight {
   const StopSource* source;
 };
 
+// Progress text of the calls in flight (their sweeps' threads append to it), written to Python's
+// sys.stderr by the waiting thread, with the GIL: a notebook shows it, as it does not the
+// process's own stderr.
+inline std::mutex g_progress_mutex;
+inline std::string g_progress;
+inline void progress_to_python(const std::string& text) {
+  std::lock_guard<std::mutex> lock(g_progress_mutex);
+  g_progress += text;
+}
+// Writes what is pending; the caller holds the GIL.
+inline void flush_progress() {
+  std::string text;
+  {
+    std::lock_guard<std::mutex> lock(g_progress_mutex);
+    text.swap(g_progress);
+  }
+  if (text.empty()) return;
+  try {
+    const py::object err = py::module_::import("sys").attr("stderr");
+    if (err.is_none()) return;
+    err.attr("write")(text);
+    err.attr("flush")();
+  } catch (const py::error_already_set&) {  // a closed or odd sys.stderr: the progress is dropped
+  }
+}
+
 // Runs f(stop) on a worker thread without the GIL; Ctrl-C in the calling thread stops it.
 template <class F>
 auto run_released(F&& f) -> decltype(f(std::declval<const StopToken&>())) {
@@ -94,6 +120,7 @@ auto run_released(F&& f) -> decltype(f(std::declval<const StopToken&>())) {
         for (;;) std::this_thread::sleep_for(std::chrono::hours(1));
       }
     }
+    flush_progress();
     if (PyErr_CheckSignals() != 0) {  // a Python signal handler raised (KeyboardInterrupt)
       stop.request_stop();
       {
@@ -103,6 +130,7 @@ auto run_released(F&& f) -> decltype(f(std::declval<const StopToken&>())) {
       throw py::error_already_set();
     }
   }
+  flush_progress();
   return done.get();
 }
 
@@ -398,6 +426,7 @@ inline sweep::SweepOptions sweep_options(long long threads, bool progress) {
   sweep::SweepOptions s;
   s.threads = static_cast<unsigned>(threads);
   s.progress = progress;
+  if (progress) s.progress_sink = progress_to_python;
   s.validate();
   return s;
 }
@@ -408,7 +437,7 @@ inline sweep::SweepOptions with_stop(sweep::SweepOptions s, const StopToken& sto
 
 inline constexpr const char* kSweepArgs = R"(
     threads: worker threads (0 = the cores this process may use); the result does not depend on it.
-    progress: report progress on stderr.)";
+    progress: report progress on sys.stderr (a notebook shows it).)";
 inline constexpr const char* kConfigArgs = R"(
     config: None (the paper's configuration), a mskstab.Config, a dict ({"controller": {"delay": 0.2}}
         or {"controller.delay": 0.2}), or the path of a TOML file (as configs/paper.toml).

@@ -176,3 +176,11 @@ def test_review_cases():
     bad = subprocess.run([sys.executable, "-m", "mskstab", "config"], capture_output=True, text=True,
                          env={**os.environ, "MSKSTAB_CLI": "/nonexistent/mskstab"})
     assert bad.returncode != 0 and "MSKSTAB_CLI" in bad.stderr
+
+
+def test_progress_reaches_sys_stderr(capsys):
+    mskstab.lk_map(overrides=["analysis.grid_spacing=0.02"], progress=True)
+    err = capsys.readouterr().err
+    assert "lk-map: " in err and "done in" in err  # written through sys.stderr, which notebooks show
+    mskstab.lk_map(overrides=["analysis.grid_spacing=0.02"])
+    assert capsys.readouterr().err == ""

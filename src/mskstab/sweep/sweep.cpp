@@ -41,6 +41,14 @@ struct InSweep {
 // Called with each chunk [b, e) that this process finished (from the thread that ran it).
 using ChunkDone = std::function<void(std::size_t b, std::size_t e)>;
 
+// Progress text to the sweep's sink, or stderr.
+void report(const SweepOptions& o, const std::string& text) {
+  if (o.progress_sink)
+    o.progress_sink(text);
+  else
+    fmt::print(stderr, "{}", text);
+}
+
 // Runs f on the chunks of d that belong to d.rank, on the threads of o.
 void run_chunks(const Deal& d, const std::function<void(std::size_t, unsigned)>& f, const SweepOptions& o,
                 const ChunkDone& chunk_done = {}) {
@@ -90,9 +98,10 @@ void run_chunks(const Deal& d, const std::function<void(std::size_t, unsigned)>&
         if (lock.owns_lock() && now - last_report > std::chrono::seconds(1) && dn < count) {
           last_report = now;
           const double el = std::chrono::duration<double>(now - start).count();
-          fmt::print(stderr, "\r{}: {}/{}{} ({:.0f} %), {:.1f} s elapsed, ~{:.1f} s left   ", o.label, dn, count, share,
-                     100.0 * static_cast<double>(dn) / static_cast<double>(count), el,
-                     el * static_cast<double>(count - dn) / static_cast<double>(std::max<std::size_t>(dn, 1)));
+          report(o,
+                 fmt::format("\r{}: {}/{}{} ({:.0f} %), {:.1f} s elapsed, ~{:.1f} s left   ", o.label, dn, count, share,
+                             100.0 * static_cast<double>(dn) / static_cast<double>(count), el,
+                             el * static_cast<double>(count - dn) / static_cast<double>(std::max<std::size_t>(dn, 1))));
         }
       }
     }
@@ -113,8 +122,8 @@ void run_chunks(const Deal& d, const std::function<void(std::size_t, unsigned)>&
   }
   if (error) std::rethrow_exception(error);
   if (progress)
-    fmt::print(stderr, "\r{}: {}/{}{} done in {:.2f} s{:20}\n", o.label, count, count, share,
-               std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(), "");
+    report(o, fmt::format("\r{}: {}/{}{} done in {:.2f} s{:20}\n", o.label, count, count, share,
+                          std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(), ""));
 }
 
 // MSKSTAB_FAIL_RANK = r makes process r fail in every shared sweep (fault injection for tests).
@@ -275,8 +284,8 @@ void run_dealt(const Deal& shared, const std::function<void(std::size_t, unsigne
       at += (e - b) * size;
     }
   if (o.progress && o.context.writes() && busy_max > 0)
-    fmt::print(stderr, "{}: {} processes, work {:.2f} s to {:.2f} s each, parallel efficiency {:.0f} %\n", o.label,
-               g.size(), busy_min, busy_max, 100.0 * busy_sum / (double(g.size()) * busy_max));
+    report(o, fmt::format("{}: {} processes, work {:.2f} s to {:.2f} s each, parallel efficiency {:.0f} %\n", o.label,
+                          g.size(), busy_min, busy_max, 100.0 * busy_sum / (double(g.size()) * busy_max)));
 }
 
 }  // namespace internal

@@ -47,6 +47,10 @@ struct SweepOptions {
   unsigned threads = 0;   // 0 = the cores this process may use (thread_count), at most kMaxThreads
   std::string label;      // shown with the progress
   bool progress = false;  // report progress on stderr (about every second; process 0 only)
+  // Where the progress text goes instead of stderr, when set: pieces of lines, "\r"-started updates
+  // and "\n"-ended lines (the Python package sends them to sys.stderr, which notebooks show). Called
+  // from the sweep's threads.
+  std::function<void(const std::string&)> progress_sink;
   RunContext context;
   void validate() const;
 };
