@@ -37,15 +37,10 @@ configs/paper.toml documents every key with its meaning, unit and rule (Config()
           "Missing keys keep the paper's values.")
       .def(
           "with_overrides",
-          [](const io::Config& c, const std::vector<std::string>& overrides) {
-            return io::config_from_toml_string(io::to_toml_string(c), overrides, "<Config>", warn_renamed);
-          },
+          [](const io::Config& c, const std::vector<std::string>& overrides) { return with_overrides(c, overrides); },
           py::arg("overrides"), "A copy with the 'key=value' overrides applied (as --set), validated.")
       .def(
-          "apply",
-          [](io::Config& c, const std::vector<std::string>& overrides) {
-            c = io::config_from_toml_string(io::to_toml_string(c), overrides, "<Config>", warn_renamed);
-          },
+          "apply", [](io::Config& c, const std::vector<std::string>& overrides) { c = with_overrides(c, overrides); },
           py::arg("overrides"),
           "Applies the 'key=value' overrides to this configuration in place (as --set), validated; on bad input "
           "it raises mskstab.InputError and stays as it was. Attribute assignment (c.controller.delay = 0.5) "

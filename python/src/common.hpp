@@ -369,14 +369,18 @@ inline void warn_renamed(const std::string& text) {
   if (PyErr_WarnEx(PyExc_FutureWarning, text.c_str(), 1) != 0) throw py::error_already_set();
 }
 
+// A copy of `c` with the `key=value` overrides applied, as --set applies them (validated).
+inline io::Config with_overrides(const io::Config& c, const std::vector<std::string>& overrides) {
+  return io::config_from_toml_string(io::to_toml_string(c), overrides, "<Config>", warn_renamed);
+}
+
 // A configuration from what the caller gave: None (the paper's), a Config, a dict, or a path to a
 // TOML file; then the `key=value` overrides, as `--set` applies them.
 inline io::Config make_config(const py::object& source, const std::vector<std::string>& overrides) {
   if (source.is_none()) return io::load_config(std::nullopt, overrides, warn_renamed);
   if (py::isinstance<io::Config>(source)) {
     const auto& c = source.cast<const io::Config&>();
-    return overrides.empty() ? c
-                             : io::config_from_toml_string(io::to_toml_string(c), overrides, "<Config>", warn_renamed);
+    return overrides.empty() ? c : with_overrides(c, overrides);
   }
   if (py::isinstance<py::dict>(source))
     return io::config_from_toml_string(dict_to_toml(py::reinterpret_borrow<py::dict>(source)), overrides, "<dict>",
