@@ -23,7 +23,7 @@ from ._core import (  # noqa: F401  (the bound types, re-exported)
     PotentialAnalysis, PotentialMapAnalysis, RootsAnalysis, Simulation, TuneResult, __version__, paper_config)
 from ._core import Basin, Charts, ForceDesign, LkMap, Pareto, Potential, PotentialMap, Roots, Tuning  # noqa: F401
 from . import plotting  # noqa: F401  (figures of results: mskstab.plotting.path(run, ax=...))
-from ._results import Grid, install as _install, to_grid
+from ._results import Detached, Grid, install as _install, to_grid
 
 _install()
 
@@ -46,7 +46,7 @@ for _name in ("BasinAnalysis", "ChartAnalysis", "Config", "ForceDesignResult", "
     getattr(_core, _name).__module__ = "mskstab"
 del _name
 
-__all__ = ["Config", "InputError", "Grid", "to_grid", "plotting", "SHORTCUTS", "paper_config", "__version__",
+__all__ = ["Config", "InputError", "Detached", "Grid", "to_grid", "plotting", "SHORTCUTS", "paper_config", "__version__",
            "Outcome", "Simulation", "RootsAnalysis", "LkMapAnalysis", "ChartAnalysis", "PotentialAnalysis",
            "PotentialMapAnalysis", "BasinAnalysis", "TuneResult", "ParetoFront", "ForceDesignResult",
            *ANALYSES]

@@ -3,6 +3,10 @@
 installed. The arrays themselves come from the library through ``mskstab._core``."""
 from __future__ import annotations
 
+import copy
+import os
+import tempfile
+import types
 from typing import Any, Dict, List, NamedTuple, Optional, Sequence
 
 import numpy as np
@@ -192,6 +196,110 @@ def _dataframes() -> None:
     _core.ParetoFront.to_dataframe = pareto_frame
 
 
+# The plots.py command that draws each result's figures from its files ("": it draws none).
+_FIGURES: Dict[str, str] = {
+    "Simulation": "simulation", "RootsAnalysis": "", "LkMapAnalysis": "lk_map", "ChartAnalysis": "charts",
+    "PotentialAnalysis": "potential", "PotentialMapAnalysis": "potential_map", "BasinAnalysis": "basin",
+    "TuneResult": "convergence", "ParetoFront": "pareto", "ForceDesignResult": "",
+}
+
+
+def _bound_classes() -> List[type]:
+    return [getattr(_core, name) for name in list(_FIGURES) + ["Outcome"]]
+
+
+def _snapshot(value: Any) -> Any:
+    """`value` with every bound result object in it replaced by its Detached copy."""
+    if type(value) in _bound_classes():
+        return Detached._of(value)
+    if isinstance(value, dict):
+        return {k: _snapshot(v) for k, v in value.items()}
+    if isinstance(value, list):
+        return [_snapshot(v) for v in value]
+    return value
+
+
+class Detached:
+    """A result restored from a pickle (or made by ``copy.deepcopy``): the data of the result it was
+    made from, without the library object behind it. It has the same attributes (numpy arrays,
+    dicts, outcome, config), repr, ``grid()``, ``to_dataframe()`` and plotting functions, and
+    ``save(out)`` writes the files the result wrote when it was pickled, byte for byte (figures
+    are drawn from them). ``type(r).__name__`` is the result's class name; ``isinstance(r,
+    mskstab.Detached)`` tells a restored result from a live one."""
+
+    _classes: Dict[str, type] = {}
+
+    def __init__(self, attributes: Dict[str, Any], files: Dict[str, bytes]):
+        self.__dict__.update(attributes)
+        self._files = files
+
+    @classmethod
+    def _class(cls, name: str) -> type:
+        """The Detached class standing for the bound class `name`: its Python-level methods (repr,
+        grid, to_dataframe) are the live class's own, so they cannot drift apart; its repr is the live
+        object's."""
+        if name not in cls._classes:
+            live = getattr(_core, name)
+            methods = {k: v for k, v in vars(live).items()
+                       if isinstance(v, types.FunctionType) and k not in ("__reduce__", "__repr__")}
+            if hasattr(live, "to_dict"):  # Outcome: its dict is kept as data
+                methods["to_dict"] = lambda self: copy.deepcopy(self._dict)
+            methods["__doc__"] = f"A {name} restored from a pickle (see mskstab.Detached).\n\n{live.__doc__}"
+            methods["__module__"] = "mskstab"
+            cls._classes[name] = type(name, (cls,), methods)
+        return cls._classes[name]
+
+    @classmethod
+    def _of(cls, live: Any) -> "Detached":
+        name = type(live).__name__
+        attributes = {k: _snapshot(getattr(live, k)) for k in dir(type(live))
+                      if isinstance(getattr(type(live), k), property)}
+        attributes["_repr"] = repr(live)
+        if hasattr(live, "to_dict"):
+            attributes["_dict"] = live.to_dict()
+        files: Dict[str, bytes] = {}
+        if hasattr(live, "save"):
+            with tempfile.TemporaryDirectory(prefix="mskstab-pickle-") as tmp:
+                out = os.path.join(tmp, "out")
+                live.save(out)
+                for root, _, names in os.walk(out):
+                    for f in names:
+                        path = os.path.join(root, f)
+                        rel = os.path.relpath(path, out)
+                        if rel != ".mskstab-output":
+                            with open(path, "rb") as fh:
+                                files[rel] = fh.read()
+        return cls._class(name)(attributes, files)
+
+    def __repr__(self) -> str:
+        return self._repr
+
+    def __reduce__(self):
+        state = {k: v for k, v in self.__dict__.items() if k != "_files"}
+        return (_restore, (type(self).__name__, state, self._files))
+
+    def save(self, out: Any, figures: bool = False, format: str = "png", dpi: int = 130) -> None:
+        """Writes the files of the result this was pickled from into the directory `out` (whole or
+        not at all), and with figures=True its figures in `format` at `dpi`, as its save() does."""
+        if type(self) is Detached or not self._files:
+            raise TypeError(f"{type(self).__name__} has no files to save")
+        _core._write_output(os.fspath(out), self._files, _FIGURES[type(self).__name__], figures, format, dpi)
+
+
+def _restore(name: str, attributes: Dict[str, Any], files: Dict[str, bytes]) -> Detached:
+    return Detached._class(name)(attributes, files)
+
+
+def _pickling() -> None:
+    """Every bound result pickles (and deep-copies) as its Detached copy: multiprocessing and joblib
+    can return results from worker processes."""
+    def reduce(self):
+        return Detached._of(self).__reduce__()
+
+    for cls in _bound_classes():
+        cls.__reduce__ = reduce
+
+
 _LAYOUT: Dict[str, str] = {}
 
 
@@ -296,3 +404,4 @@ def install() -> None:
     _reprs()
     _grids()
     _dataframes()
+    _pickling()

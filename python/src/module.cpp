@@ -44,6 +44,29 @@ SI units throughout: m, rad, s, N, kg.
   });
 
   m.attr("_cli_path") = MSKSTAB_CLI_PATH;  // this build's command line, for python -m mskstab
+  // A result restored from a pickle (mskstab._results.Detached) writes the files its live object wrote
+  // when pickled, as save(out) does: staged and committed whole, figures drawn by plots.py `command`.
+  m.def(
+      "_write_output",
+      [](const fs::path& out, const std::map<std::string, py::bytes>& files, const std::string& command, bool figures,
+         const std::string& format, int dpi) {
+        std::vector<std::pair<fs::path, std::string>> contents;
+        for (const auto& [name, bytes] : files) {
+          const fs::path rel = fs::path(name).lexically_normal();
+          require(rel.is_relative() && !rel.empty() && *rel.begin() != "..",
+                  "Invalid output: file name {} leaves the output directory.", name);
+          contents.emplace_back(rel, std::string(bytes));
+        }
+        const io::Figures f = figures_of(figures && !command.empty(), format, dpi);
+        save_to(out, [&](const fs::path& d) {
+          for (const auto& [rel, text] : contents) {
+            io::ensure_directory((d / rel).parent_path());
+            io::write_text(d / rel, text);
+          }
+          if (f.draw) io::plot(command, {d.string()}, f);
+        });
+      },
+      py::arg("out"), py::arg("files"), py::arg("command"), py::arg("figures"), py::arg("format"), py::arg("dpi"));
   bind_config(m);
   bind_model(m);
   bind_simulation(m);

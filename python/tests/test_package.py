@@ -184,3 +184,68 @@ def test_progress_reaches_sys_stderr(capsys):
     assert "lk-map: " in err and "done in" in err  # written through sys.stderr, which notebooks show
     mskstab.lk_map(overrides=["analysis.grid_spacing=0.02"])
     assert capsys.readouterr().err == ""
+
+
+def _same(a, b, where="result"):
+    """a (live) and b (restored) hold equal data: arrays bitwise (NaN where NaN), dicts, lists."""
+    if isinstance(b, mskstab.Detached):
+        assert type(b).__name__ == type(a).__name__ and repr(b) == repr(a), where
+        for k in dir(type(a)):
+            if isinstance(getattr(type(a), k), property):
+                _same(getattr(a, k), getattr(b, k), f"{where}.{k}")
+    elif isinstance(a, np.ndarray):
+        assert a.dtype == b.dtype and np.array_equal(a, b, equal_nan=a.dtype.kind in "fc"), where
+    elif isinstance(a, dict):
+        assert a.keys() == b.keys(), where
+        for k in a:
+            _same(a[k], b[k], f"{where}[{k!r}]")
+    elif isinstance(a, (list, tuple)):
+        assert len(a) == len(b), where
+        for i, (x, y) in enumerate(zip(a, b)):
+            _same(x, y, f"{where}[{i}]")
+    elif isinstance(a, float) and np.isnan(a):
+        assert np.isnan(b), where
+    else:
+        assert a == b, where
+
+
+def _files(d):
+    return {p.relative_to(d): p.read_bytes() for p in sorted(d.rglob("*")) if p.is_file()}
+
+
+def test_every_result_pickles_with_its_data_and_files(tmp_path):
+    small = {"basin": ["basin.grid_spacing=0.08", "basin.min_spacing=0.08", "basin.delay_points=1"],
+             "tune": ["design.nlopt.max_evaluations=12", "design.nlopt.local_evaluations=0"],
+             "pareto": ["design.pareto_points=2", "design.nlopt.max_evaluations=10",
+                        "design.nlopt.local_evaluations=0"],
+             "chart": ["analysis.chart_points=5"], "potential_map": ["analysis.target_grid_spacing=0.1"]}
+    for name in mskstab.ANALYSES:
+        if name == "inspect":
+            continue
+        live = getattr(mskstab, name)(overrides=small.get(name, []))
+        back = pickle.loads(pickle.dumps(live))
+        assert isinstance(back, mskstab.Detached) and not isinstance(live, mskstab.Detached), name
+        _same(live, back, name)
+        live.save(tmp_path / name / "live")
+        back.save(tmp_path / name / "back")
+        assert _files(tmp_path / name / "live") == _files(tmp_path / name / "back"), name
+        assert pickle.loads(pickle.dumps(back)).__dict__.keys() == back.__dict__.keys()
+    lk = mskstab.lk_map()
+    assert np.array_equal(lk.grid("delta").values, pickle.loads(pickle.dumps(lk)).grid("delta").values, equal_nan=True)
+    run = mskstab.simulate()
+    back = pickle.loads(pickle.dumps(run))
+    assert back.outcome.to_dict() == run.outcome.to_dict()
+    back.save(tmp_path / "figures", figures=True, format="svg")
+    assert (tmp_path / "figures" / "locus.svg").stat().st_size > 0
+
+
+def _delayed_run(delay):
+    return mskstab.simulate(delay=delay)
+
+
+def test_results_come_back_from_worker_processes():
+    import multiprocessing
+    with multiprocessing.get_context("spawn").Pool(2) as pool:
+        runs = pool.map(_delayed_run, [0.1, 0.3])
+    for d, r in zip([0.1, 0.3], runs):
+        assert np.array_equal(r.x, mskstab.simulate(delay=d).x) and r.config.controller.delay == d
