@@ -101,7 +101,7 @@ endif()
 install(DIRECTORY src/mskstab DESTINATION "${CMAKE_INSTALL_INCLUDEDIR}" FILES_MATCHING PATTERN "*.hpp"
         PATTERN "internal" EXCLUDE)
 install(FILES configs/paper.toml configs/own_arm.toml DESTINATION "${CMAKE_INSTALL_DATADIR}/mskstab/configs")
-install(FILES scripts/plots.py DESTINATION "${CMAKE_INSTALL_DATADIR}/mskstab/scripts")
+install(FILES scripts/plots.py scripts/figure_style.py DESTINATION "${CMAKE_INSTALL_DATADIR}/mskstab/scripts")
 install(TARGETS mskstab_cli RUNTIME DESTINATION "${CMAKE_INSTALL_BINDIR}")
 # The documentation (messages cite docs/configuration.md) under share/doc/mskstab.
 install(FILES README.md DESTINATION "${CMAKE_INSTALL_DOCDIR}")

@@ -36,7 +36,8 @@ class CMakeBuild(build_ext):
         shutil.copy2(built, target)
         (package / "bin").mkdir(exist_ok=True)
         shutil.copy2(build / "apps" / "mskstab", package / "bin" / "mskstab")
-        shutil.copy2(ROOT / "scripts" / "plots.py", package / "plots.py")
+        for script in ("plots.py", "figure_style.py"):  # the figures' script and what it shares with plotting
+            shutil.copy2(ROOT / "scripts" / script, package / script)
 
 
 setup(version=VERSION, ext_modules=[Extension("mskstab._core", sources=[])], cmdclass={"build_ext": CMakeBuild})

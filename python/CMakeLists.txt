@@ -20,7 +20,8 @@ target_compile_definitions(mskstab_python PRIVATE MSKSTAB_PLOT_DIR="${MSKSTAB_PL
 # The Python layer, copied beside _core at every build.
 file(GLOB python_sources CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/mskstab/*.py" "${CMAKE_CURRENT_SOURCE_DIR}/mskstab/*.pyi"
      "${CMAKE_CURRENT_SOURCE_DIR}/mskstab/py.typed")
-list(APPEND python_sources "${PROJECT_SOURCE_DIR}/scripts/plots.py")  # the figures' script, beside _core
+# The figures' script and what it shares with mskstab.plotting, beside _core.
+list(APPEND python_sources "${PROJECT_SOURCE_DIR}/scripts/plots.py" "${PROJECT_SOURCE_DIR}/scripts/figure_style.py")
 set(copied "")
 foreach(f IN LISTS python_sources)
   get_filename_component(name "${f}" NAME)

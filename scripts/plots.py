@@ -28,7 +28,8 @@ except ImportError as e:
     print(f"plots.py: matplotlib is missing ({e})", file=sys.stderr)
     sys.exit(MISSING)
 
-COLORS = {"FB+FF": "tab:red", "FF": "tab:blue", "FB": "tab:green"}
+import figure_style as style  # beside this script: what mskstab.plotting's figures share with these
+from figure_style import COLORS, CONTROLLERS, VERDICT_COLORS, VERDICTS
 
 
 def number(v):
@@ -123,17 +124,9 @@ def tension_axes(ax, tr, title):
 
 
 def outcome_text(s):
-    """A run's status in words: 'settled to 1 mm in 1.94 s', 'not settled by t = 2.5 s', 'diverged at 0.8 s'."""
-    if s["status"] == "diverged":
-        return f"diverged at t = {s.get('t_end', float('nan')):.2f} s"
-    t1 = s.get("settling_time_1mm")
-    if s["status"] == "settled" and t1 is not None:
-        return f"settled to 1 mm in {t1:.2f} s"
-    t_f = s.get("config", {}).get("scenario", {}).get("t_final")
-    return "not settled" + (f" by t = {t_f:g} s" if t_f is not None else "")
-
-
-CONTROLLERS = {"fbff": "FB+FF", "ff": "FF", "fb": "FB"}
+    """A run's status in words, from its summary.json."""
+    return style.outcome_text(s["status"], s.get("settling_time_1mm"), s.get("t_end"),
+                              s.get("config", {}).get("scenario", {}).get("t_final"))
 
 
 def simulation(d):
@@ -373,37 +366,12 @@ def convergence(d):
 def pareto(d):
     with open(os.path.join(d, "pareto.json")) as f:
         s = json.load(f)
-    pts = [p for p in s["points"] if p["feasible"] and p["settling_time_1mm"] is not None]
     fig, ax = plt.subplots(figsize=(6.4, 4.6), layout="constrained")
-    ax.plot([p["peak_tension"] for p in pts], [p["settling_time_1mm"] for p in pts], "-", color="tab:purple", lw=1)
-    # Filled: the solver converged locally and the bound binds; hollow: it stopped at its budget (or
-    # otherwise short of convergence); a cross over a point whose peak stays far below its bound.
-    groups = (("converged locally", lambda p: p.get("converged", True), dict(mfc="tab:purple")),
-              ("stopped short of convergence (budget, round-off)", lambda p: not p.get("converged", True),
-               dict(mfc="white")))
-    for label, keep, style in groups:
-        g = [p for p in pts if keep(p)]
-        if g:
-            ax.plot([p["peak_tension"] for p in g], [p["settling_time_1mm"] for p in g], "o", color="tab:purple",
-                    mec="tab:purple", label=f"tuned front (kp, kv, gamma): {label}", **style)
-    below = [p for p in pts if not p.get("bound_active", True)]
-    if below:
-        ax.plot([p["peak_tension"] for p in below], [p["settling_time_1mm"] for p in below], "x", color="k", ms=9,
-                label="peak tension far below its bound")
-    for key, mk, lab in (("paper_fbff", "r*", "paper FB+FF (Table IV)"), ("paper_ff", "bs", "paper FF (Table IV)")):
-        q = s[key]
-        if q["settling_time_1mm"] is not None:
-            ax.plot(q["peak_tension"], q["settling_time_1mm"], mk, ms=12, mec="k", label=lab)
-    ax.set_xlabel("peak tension [N]")
-    ax.set_ylabel("settling time to 1 mm [s]")
-    ax.set_title("Least settling time at each bound on the peak tension", fontsize=9)
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
+    style.pareto_front(ax, s["points"], {"paper FB+FF (Table IV)": (s["paper_fbff"]["peak_tension"],
+                                                                   s["paper_fbff"]["settling_time_1mm"]),
+                                         "paper FF (Table IV)": (s["paper_ff"]["peak_tension"],
+                                                                 s["paper_ff"]["settling_time_1mm"])})
     save_figure(fig, os.path.join(d, "pareto.png"))
-
-
-VERDICTS = ["converged", "slow", "not_converged"]
-VERDICT_COLORS = ["#e5f5e0", "#fee391", "#9e9e9e"]
 
 
 def basin_panels(s, maps):
@@ -536,7 +504,7 @@ def basin(d):
         bar.minorticks_off()
     what = "start points to the target" if over == "starts" else "targets from the start"
     g = s["gains"]
-    name = {"fbff": "FB+FF", "fb": "FB", "ff": "FF"}.get(s["controller"], s["controller"])
+    name = style.controller_name(s["controller"])
     arm = f"arm '{s['arm']}'{' (chain)' if s['arm'] == 'paper' else ''}, " if s.get("arm_model") == "chain" else ""
     fig.suptitle(f"{arm}{name}: {what} (Kp = {g['Kp'][0]:g} I, Kv = {g['Kv'][0]:g} I"
                  + (f", gamma = {g['gamma']:g} N" if s["controller"] != "fb" else "") + ")", fontsize=10)
@@ -598,7 +566,7 @@ def basin(d):
         ax.plot([], [], "w--", label="LK (26)-(27) at the target inside")
         ax.set_xlabel("kp [N/m]  (Kp = kp I)")
         ax.set_ylabel("kv [N s/m]  (Kv = kv I)" if second == "kv" else "gamma [N]")
-        ax.set_title(f"{CONTROLLERS.get(s['controller'], s['controller'])}, T = {s['gain_map']['delay']:g} s: share of starts that converge\n"
+        ax.set_title(f"{style.controller_name(s['controller'])}, T = {s['gain_map']['delay']:g} s: share of starts that converge\n"
                      f"({s['gain_map']['grid_spacing'] * 1000:g} mm start grid)", fontsize=9)
         ax.legend(fontsize=7, loc="upper right", facecolor="0.8")
         save_figure(fig, os.path.join(d, "gains.png"))

@@ -13,8 +13,8 @@ from typing import Any, Optional
 
 import numpy as np
 
-CONTROLLERS = {"fbff": "FB+FF", "ff": "FF", "fb": "FB"}
-VERDICT_COLORS = ["#e5f5e0", "#fee391", "#9e9e9e"]  # converged, slow, not converged
+from . import figure_style as _style  # shared with plots.py, the command line's figures
+from .figure_style import COLORS, CONTROLLERS, VERDICT_COLORS, VERDICT_LABELS  # noqa: F401
 
 
 def _axes(ax: Any = None, **subplots: Any):
@@ -25,18 +25,14 @@ def _axes(ax: Any = None, **subplots: Any):
 
 
 def outcome_text(outcome: Any) -> str:
-    """A run's status in words: 'settled to 1 mm in 1.94 s', 'not settled', 'diverged at t = 0.8 s'."""
-    if outcome.status == "diverged":
-        return f"diverged at t = {outcome.t_end:.2f} s"
-    if outcome.status == "settled" and outcome.settling_time_1mm is not None:
-        return f"settled to 1 mm in {outcome.settling_time_1mm:.2f} s"
-    return f"not settled by t = {outcome.t_end:g} s"
+    """A run's status in words: 'settled to 1 mm in 1.94 s', 'not settled by t = 2.5 s', 'diverged at t = 0.80 s'."""
+    return _style.outcome_text(outcome.status, outcome.settling_time_1mm, outcome.t_end)
 
 
 def path(run: Any, ax: Any = None, label: Optional[str] = None, **style: Any):
     """The end-point path of a Simulation in the plane (like the paper's Fig. 4), with start and target."""
     ax = _axes(ax)
-    ax.plot(run.x[:, 0], run.x[:, 1], label=label or CONTROLLERS.get(run.controller, run.controller), **style)
+    ax.plot(run.x[:, 0], run.x[:, 1], label=label or _style.controller_name(run.controller), **style)
     ax.plot(*run.x[0], "ko", ms=5)
     ax.plot(*run.x_d, "k*", ms=11)
     ax.set(xlabel="x [m]", ylabel="y [m]")
@@ -50,7 +46,7 @@ def position(run: Any, axes: Any = None, label: Optional[str] = None, **style: A
         import matplotlib.pyplot as plt
         axes = plt.subplots(1, 2, figsize=(9, 3.4), layout="constrained")[1]
     for k, (a, name) in enumerate(zip(axes, ("x", "y"))):
-        a.plot(run.t, run.x[:, k], label=label or CONTROLLERS.get(run.controller, run.controller), **style)
+        a.plot(run.t, run.x[:, k], label=label or _style.controller_name(run.controller), **style)
         a.axhline(run.x_d[k], color="k", ls="--", lw=0.8)
         a.set(xlabel="time [s]", ylabel=f"{name} [m]")
     return axes
@@ -62,7 +58,7 @@ def tensions(run: Any, ax: Any = None):
     for i in range(run.alpha.shape[1]):
         ax.plot(run.t, run.alpha[:, i], label=fr"$\alpha_{{{i + 1}}}$")
     ax.set(xlabel="time [s]", ylabel="muscle tension [N]",
-           title=f"{CONTROLLERS.get(run.controller, run.controller)}: {outcome_text(run.outcome)}")
+           title=f"{_style.controller_name(run.controller)}: {outcome_text(run.outcome)}")
     ax.legend(ncol=3, fontsize=8)
     return ax
 
@@ -84,7 +80,7 @@ def chart(charts: Any, controller: str = "fbff", which: str = "gains", ax: Any =
         ax.plot([], [], "g--", label="edge of where (26)-(27) hold at the target")
     ax.legend(fontsize=8, loc="upper right")
     info = charts.summary[controller]
-    name = CONTROLLERS.get(controller, controller)
+    name = _style.controller_name(controller)
     if which == "gains":
         ax.set(xlabel="kp [N/m]", ylabel="kv [N s/m]", title=f"{name} at T = {info['delay']:g} s")
     else:
@@ -132,7 +128,7 @@ def basin_map(basin: Any, map: int = 0, ax: Any = None):
     ax.set(xlabel="x [m]", ylabel="y [m]", aspect="equal",
            title=f"T = {m['delay']:g} s: " + ("every start converges" if bad == 0 else
                                             f"{bad} of {len(m['convergence'])} starts do not converge"))
-    ax.legend([Patch(fc=c, ec="0.5") for c in VERDICT_COLORS], ["converged", "slow", "not converged"],
+    ax.legend([Patch(fc=c, ec="0.5") for c in VERDICT_COLORS], VERDICT_LABELS,
               fontsize=8, loc="lower left")
     return ax
 
@@ -157,24 +153,13 @@ def delay_sweep(basin: Any, ax: Any = None):
 
 def pareto(front: Any, ax: Any = None):
     """A ParetoFront: least settling time against peak tension; filled points converged locally,
-    hollow ones stopped short of convergence (budget, round-off), crossed ones stay far below their bound; with the
-    paper's FB+FF and FF gains."""
+    hollow ones stopped short of convergence (budget, round-off), crossed ones stay far below their
+    bound; with the paper's FB+FF and FF gains. The same figure as `mskstab pareto` draws."""
     ax = _axes(ax)
-    ok = front.feasible & np.isfinite(front.settling_time_1mm)
-    ax.plot(front.peak_tension[ok], front.settling_time_1mm[ok], "-", color="tab:purple", lw=1)
-    for keep, face, label in ((front.converged, "tab:purple", "converged locally"),
-                              (~front.converged, "white", "stopped short of convergence (budget, round-off)")):
-        sel = ok & keep
-        if sel.any():
-            ax.plot(front.peak_tension[sel], front.settling_time_1mm[sel], "o", color="tab:purple", mfc=face,
-                    label=f"front: {label}")
-    below = ok & ~front.bound_active
-    if below.any():
-        ax.plot(front.peak_tension[below], front.settling_time_1mm[below], "kx", ms=9, label="far below its bound")
-    for name, o, mk in (("paper FB+FF", front.paper_fbff, "r*"), ("paper FF", front.paper_ff, "bs")):
-        if o.settling_time_1mm is not None:
-            ax.plot(o.peak_tension, o.settling_time_1mm, mk, ms=11, mec="k", label=name)
-    ax.set(xlabel="peak tension [N]", ylabel="settling time to 1 mm [s]",
-           title="Least settling time at each bound on the peak tension")
-    ax.legend(fontsize=8)
+    keys = ("peak_tension", "settling_time_1mm", "feasible", "converged", "bound_active")
+    points = [{k: v for k, v in zip(keys, row)} for row in zip(*(getattr(front, k) for k in keys))]
+    for p in points:
+        p["settling_time_1mm"] = None if not np.isfinite(p["settling_time_1mm"]) else float(p["settling_time_1mm"])
+    _style.pareto_front(ax, points, {name: (o.peak_tension, o.settling_time_1mm) for name, o in
+                                     (("paper FB+FF (Table IV)", front.paper_fbff), ("paper FF (Table IV)", front.paper_ff))})
     return ax

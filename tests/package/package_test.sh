@@ -26,7 +26,7 @@ env -u MSKSTAB_PLOT_DIR "$tmp/prefix/bin/mskstab" simulate --out "$tmp/run" >/de
 test -s "$tmp/run/position.png"
 if [ -n "$python" ]; then
   site=$(dirname "$(find "$tmp/prefix/lib" -path '*-packages/mskstab/__init__.py' | head -1)")
-  test -f "$site/_core"*.so && test -f "$site/plots.py"
+  test -f "$site/_core"*.so && test -f "$site/plots.py" && test -f "$site/figure_style.py"
   (cd "$tmp" && PYTHONPATH=$(dirname "$site") MSKSTAB_CLI= "$python" - "$tmp" <<'PY' >/dev/null
 import os, subprocess, sys
 import mskstab
