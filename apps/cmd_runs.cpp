@@ -23,7 +23,7 @@ nlohmann::json lk_map(const io::Config& c, const RunOptions& r) {
   return io::write_lk_map(r.dir, stability::lk_map_analysis(c.setup, c.analysis, r.sweep), r.figures);
 }
 nlohmann::json roots(const io::Config& c, const RunOptions& r) {
-  return io::write_roots(r.dir, stability::roots_analysis(c.setup, c.analysis, r.sweep.context.stop));
+  return io::write_roots(r.dir, stability::roots_analysis(c.setup, c.analysis, r.sweep.context.stop), r.figures);
 }
 nlohmann::json chart(const io::Config& c, const RunOptions& r) {
   return io::write_chart(r.dir, stability::chart_analysis(c.setup, c.analysis, r.sweep), r.figures);
@@ -57,7 +57,7 @@ nlohmann::json basin(const io::Config& c, const RunOptions& r) {
   return io::write_basin(r.dir, basin::basin_analysis(c.setup, c.basin, c.analysis.roots, r.sweep), r.figures);
 }
 nlohmann::json design_force(const io::Config& c, const RunOptions& r) {
-  return io::write_design_force(r.dir, design::force_design_analysis(c.setup, c.force_design));
+  return io::write_design_force(r.dir, design::force_design_analysis(c.setup, c.force_design), r.figures);
 }
 
 // A command and the configuration section of its options: it runs within the section, so that an

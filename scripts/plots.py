@@ -4,7 +4,7 @@
 Usage: plots.py [--formats png,pdf,svg] [--dpi N] COMMAND ...
        plots.py simulation DIR                 trajectory figures of one run in DIR
        plots.py study DIR LABEL=SUBDIR ...      overlays like the paper's Figs. 3-6
-       plots.py lk_map|charts|potential|potential_map|convergence|pareto|basin DIR
+       plots.py lk_map|charts|roots|potential|potential_map|convergence|pareto|basin|design_force DIR
 Every figure is written in each of the formats (default png) at the resolution given (default
 130 dpi, which PDF and SVG use for their raster parts only). Run with Debian's /usr/bin/python3
 (python3-matplotlib).
@@ -374,6 +374,88 @@ def pareto(d):
     save_figure(fig, os.path.join(d, "pareto.png"))
 
 
+def roots(d):
+    """The certified rightmost characteristic roots in the complex plane, and the roots in the right
+    half-plane over the delay (the delay scan's intervals and crossings), with the delay margin."""
+    with open(os.path.join(d, "roots.json")) as f:
+        s = json.load(f)
+    fig, (ax, bx) = plt.subplots(1, 2, figsize=(10.5, 4.2), layout="constrained", width_ratios=(1, 1.25))
+    certified = [st == "certified" for st in s["roots_status"]]
+    for keep, face, label in ((True, "tab:blue", "certified (every root right of it found)"),
+                              (False, "white", "found, not certified complete")):
+        z = [r for r, c in zip(s["roots"], certified) if c == keep]
+        if z:
+            ax.plot([r[0] for r in z], [r[1] for r in z], "o", color="tab:blue", mfc=face, label=label)
+    ax.axvline(0, color="k", lw=1.0)
+    if s.get("roots_certified_complete_down_to") is not None:
+        ax.axvline(s["roots_certified_complete_down_to"], color="0.4", ls="--", lw=0.8,
+                   label=f"no other root right of Re s = {s['roots_certified_complete_down_to']:.3g}")
+    ax.set_xlabel("Re s [1/s]")
+    ax.set_ylabel("Im s [rad/s]")
+    ax.set_title(f"{style.controller_name(s['controller'])} at T = {s['delay']:g} s: {s['verdict']}, "
+                 f"{s['unstable_count'] if s['unstable_count'] is not None else '?'} root(s) in Re s > 0"
+                 + (" (unclamped arm)" if s.get("clamp_active_at_target") else ""), fontsize=9)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7, loc="best")
+    colors = {"stable": "#a1d99b", "unstable": "#fc9272"}
+    for iv in s["delay_intervals"]:
+        n = iv["unstable_count"] if iv["unstable_count"] is not None else 0
+        # the verdict as a band below the axis, the count of unstable roots as the step above it
+        bx.fill_between([iv["from"], iv["to"]], -0.5, -0.1, color=colors.get(iv["verdict"], "0.8"), lw=0)
+        bx.plot([iv["from"], iv["to"]], [n, n], color="k", lw=1.2)
+    for c in s["crossings"]:
+        bx.axvline(c["delay"], color="0.5", lw=0.6, ls=":")
+    if s["delay_margin"] is not None:
+        bx.axvline(s["delay_margin"], color="k", ls="--", label=f"delay margin {s['delay_margin']:.4g} s")
+    bx.axvline(s["delay"], color="tab:blue", lw=1.0, label=f"T = {s['delay']:g} s")
+    top = max([iv["unstable_count"] or 0 for iv in s["delay_intervals"]] + [1])
+    bx.set_ylim(-0.5, top + 0.5)
+    bx.set_xlim(0, s["delay_scan_max"])
+    bx.yaxis.set_major_locator(matplotlib.ticker.MaxNLocator(integer=True))
+    bx.set_xlabel("delay T [s]")
+    bx.set_ylabel("roots in Re s > 0")
+    bx.plot([], [], "s", color=colors["stable"], label="stable (band)")
+    bx.plot([], [], "s", color=colors["unstable"], label="unstable (band)")
+    if any(iv["verdict"] not in colors for iv in s["delay_intervals"]):
+        bx.plot([], [], "s", color="0.8", label="undecided (band)")
+    if s["crossings"]:
+        bx.plot([], [], color="0.5", lw=0.6, ls=":", label="a root pair crosses the axis")
+    bx.set_title("Roots in the right half-plane over the delay"
+                 + ("" if s.get("delay_margin_certified", True) else " (not certified)"), fontsize=9)
+    bx.legend(fontsize=7, loc="upper left")
+    save_figure(fig, os.path.join(d, "roots.png"))
+
+
+def design_force(d):
+    """The designed internal force k_e per muscle beside the uniform design, and v_d at each target."""
+    import numpy as np
+
+    with open(os.path.join(d, "design_force.json")) as f:
+        s = json.load(f)
+    k = np.array(s["k_e"])
+    names = s.get("muscles", [f"{i + 1}" for i in range(len(k))])
+    targets = s["targets"]
+    width = 0.8 / (1 + len(targets))
+    fig, ax = plt.subplots(figsize=(max(6.0, 0.9 * len(k) + 2), 4.2), layout="constrained")
+    pos = np.arange(len(k))
+    ax.bar(pos, k, width, color="tab:purple", label="k_e (designed)")
+    for j, t in enumerate(targets):
+        ax.bar(pos + (j + 1) * width, t["v_d"], width, color=matplotlib.cm.Greys(0.35 + 0.5 * j / max(1, len(targets))),
+               label=f"v_d at x_d = ({t['x_d'][0]:g}, {t['x_d'][1]:g}) m")
+    ax.axhline(s["v_min"], color="k", ls="--", lw=0.8, label=f"v_min = {s['v_min']:g} N")
+    ax.set_xticks(pos + 0.4 - width / 2, names)
+    ax.set_xlabel("muscle")
+    ax.set_ylabel("force [N]")
+    u = s.get("uniform", {})
+    extra = (f" against {u['total_force']:.4g} N uniform (-{100 * s['reduction']:.0f} %)"
+             if u.get("total_force") is not None and s.get("reduction") is not None else "")
+    ax.set_title(f"Internal-force design ({s['solver']}, {s['status'].replace('_', ' ')}): total "
+                 f"{s['total_force']:.4g} N{extra}", fontsize=9)
+    ax.grid(alpha=0.3, axis="y")
+    ax.legend(fontsize=7)
+    save_figure(fig, os.path.join(d, "design_force.png"))
+
+
 def basin_panels(s, maps):
     """The maps worth a panel: the configured delay, the regional margin's delay (the largest map at
     which every start converges) and the first delay above it at which some start does not."""
@@ -593,7 +675,8 @@ def main(argv):
         simulation(args[0])
     elif cmd == "study":
         study(args[0], args[1:])
-    elif cmd in ("lk_map", "charts", "potential", "potential_map", "convergence", "pareto", "basin"):
+    elif cmd in ("lk_map", "charts", "potential", "potential_map", "convergence", "pareto", "basin", "roots",
+                 "design_force"):
         globals()[cmd](args[0])
     else:
         print(f"unknown figure command {cmd}", file=sys.stderr)

@@ -101,7 +101,7 @@ class RootsAnalysis:
     residuals: numpy.ndarray
     roots: numpy.ndarray
     roots_status: List[str]
-    def save(self, out: os.PathLike) -> None: ...
+    def save(self, out: os.PathLike, figures: bool = ..., format: str = ..., dpi: int = ...) -> None: ...
     spectral_abscissa: float
     stable_intervals: numpy.ndarray
     summary: object
@@ -209,7 +209,7 @@ class ForceDesignResult:
     """An internal-force design (mskstab design-force)."""
     config: Config
     k_e: object
-    def save(self, out: os.PathLike) -> None: ...
+    def save(self, out: os.PathLike, figures: bool = ..., format: str = ..., dpi: int = ...) -> None: ...
     summary: object
 
 

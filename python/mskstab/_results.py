@@ -198,9 +198,9 @@ def _dataframes() -> None:
 
 # The plots.py command that draws each result's figures from its files ("": it draws none).
 _FIGURES: Dict[str, str] = {
-    "Simulation": "simulation", "RootsAnalysis": "", "LkMapAnalysis": "lk_map", "ChartAnalysis": "charts",
+    "Simulation": "simulation", "RootsAnalysis": "roots", "LkMapAnalysis": "lk_map", "ChartAnalysis": "charts",
     "PotentialAnalysis": "potential", "PotentialMapAnalysis": "potential_map", "BasinAnalysis": "basin",
-    "TuneResult": "convergence", "ParetoFront": "pareto", "ForceDesignResult": "",
+    "TuneResult": "convergence", "ParetoFront": "pareto", "ForceDesignResult": "design_force",
 }
 
 

@@ -185,10 +185,12 @@ settled), peak_tension [N], feasible (bool).)")
       .def_readonly("config", &ForceDesigned::config, "The configuration (mskstab.Config).")
       .def(
           "save",
-          [](const ForceDesigned& r, const fs::path& out) {
-            save_to(out, [&](const fs::path& d) { io::write_design_force(d, r.r); });
+          [](const ForceDesigned& r, const fs::path& out, bool figures, const std::string& format, int dpi) {
+            save_to(out,
+                    [&](const fs::path& d) { io::write_design_force(d, r.r, figures_of(figures, format, dpi)); });
           },
-          py::arg("out"), "Writes design_force.json into `out`, as `mskstab design-force`.");
+          py::arg("out"), py::arg("figures") = false, py::arg("format") = "png", py::arg("dpi") = 130,
+          "Writes design_force.json (and the force figure) into `out`, as `mskstab design-force`.");
   m.def(
       "design_force",
       [](const py::object& config, const std::vector<std::string>& overrides) {

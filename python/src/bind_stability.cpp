@@ -122,10 +122,12 @@ void bind_stability(py::module_& m) {
       .def_readonly("config", &RootsResult::config, "The configuration (mskstab.Config).")
       .def(
           "save",
-          [](const RootsResult& r, const fs::path& out) {
-            save_to(out, [&](const fs::path& d) { io::write_roots(d, r.a); });
+          [](const RootsResult& r, const fs::path& out, bool figures, const std::string& format, int dpi) {
+            save_to(out, [&](const fs::path& d) { io::write_roots(d, r.a, figures_of(figures, format, dpi)); });
           },
-          py::arg("out"), "Writes roots.json into the directory `out`, as `mskstab roots --out` does.");
+          py::arg("out"), py::arg("figures") = false, py::arg("format") = "png", py::arg("dpi") = 130,
+          "Writes roots.json (and the roots and delay-scan figure) into the directory `out`, as `mskstab roots "
+          "--out` does.");
   m.def(
       "roots",
       [](const py::object& config, const std::vector<std::string>& overrides,

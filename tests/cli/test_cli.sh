@@ -115,7 +115,8 @@ done
 for f in trajectory.csv summary.json; do [ -s "$tmp/sim/$f" ] || { echo "FAIL: simulate did not write $f"; fail=1; }; done
 head -1 "$tmp/sim/trajectory.csv" | grep -q "t \[s\],x \[m\]" || { echo "FAIL: trajectory header"; fail=1; }
 if grep -qi nan "$tmp/sim/trajectory.csv" "$tmp/sim/summary.json"; then echo "FAIL: NaN in output"; fail=1; fi
-"$bin" roots --controller fb --out "$tmp/roots" >/dev/null || { echo "FAIL: roots"; fail=1; }
+"$bin" roots --controller fb --format png,svg --out "$tmp/roots" >/dev/null || { echo "FAIL: roots"; fail=1; }
+[ -s "$tmp/roots/roots.png" ] && [ -s "$tmp/roots/roots.svg" ] || { echo "FAIL: roots drew no figure"; fail=1; }
 grep -q '"unstable_count": 2' "$tmp/roots/roots.json" || { echo "FAIL: roots of FB"; fail=1; }
 for key in '"verdict": "unstable"' '"complete": true' '"count_in_region"' '"collocation_points_used"' '"region"'; do
   grep -qF "$key" "$tmp/roots/roots.json" || { echo "FAIL: roots.json lacks $key"; fail=1; }
@@ -125,6 +126,7 @@ done
 /usr/bin/python3 -c "import json,sys; j=json.load(open(sys.argv[1])); sys.exit(0 if j['K_ff']==[[0,0],[0,0]] and max(j['v_d'])==0 else 1)" \
   "$tmp/inspect_fb.json" || { echo "FAIL: inspect fb shows a feedforward stiffness"; fail=1; }
 "$bin" design-force --out "$tmp/force" >/dev/null || { echo "FAIL: design-force"; fail=1; }
+[ -s "$tmp/force/design_force.png" ] || { echo "FAIL: design-force drew no figure"; fail=1; }
 grep -q '"status": "converged_locally"' "$tmp/force/design_force.json" || { echo "FAIL: design-force status"; fail=1; }
 if grep -rqi nan "$tmp/roots" "$tmp/force"; then echo "FAIL: NaN in output"; fail=1; fi
 # mjcf: the paper's arm as a MuJoCo model (six tendons); the printed muscles are no paths: exit 2, no output.

@@ -168,10 +168,12 @@ nlohmann::json design_force_json(const design::ForceDesignResult& r) {
   return j;
 }
 
-nlohmann::json write_design_force(const std::filesystem::path& dir, const design::ForceDesignResult& r) {
+nlohmann::json write_design_force(const std::filesystem::path& dir, const design::ForceDesignResult& r,
+                                  const Figures& figures) {
   ensure_directory(dir);
   const nlohmann::json j = design_force_json(r);
   write_json(dir / "design_force.json", j);
+  if (figures.draw) plot("design_force", {dir.string()}, figures);
   return j;
 }
 

@@ -24,6 +24,7 @@ nlohmann::json design_force_json(const design::ForceDesignResult& r);
 // pareto.csv, pareto.json, pareto.png.
 nlohmann::json write_pareto(const std::filesystem::path& dir, const design::ParetoFront& f, const Figures& figures);
 // design_force.json.
-nlohmann::json write_design_force(const std::filesystem::path& dir, const design::ForceDesignResult& r);
+nlohmann::json write_design_force(const std::filesystem::path& dir, const design::ForceDesignResult& r,
+                                  const Figures& figures = Figures(false));
 
 }  // namespace mskstab::io

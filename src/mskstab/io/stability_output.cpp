@@ -251,10 +251,11 @@ nlohmann::json roots_json(const RootsAnalysis& a) {
   return j;
 }
 
-nlohmann::json write_roots(const fs::path& dir, const RootsAnalysis& a) {
+nlohmann::json write_roots(const fs::path& dir, const RootsAnalysis& a, const Figures& figures) {
   ensure_directory(dir);
   const nlohmann::json j = roots_json(a);
   write_json(dir / "roots.json", j);
+  if (figures.draw) plot("roots", {dir.string()}, figures);
   return j;
 }
 

@@ -29,7 +29,8 @@ nlohmann::json clamped_target_json(const stability::ClampedTarget& c);
 // the listed roots are certified the rightmost, the delay margin or why there is none, and what the
 // linearisation describes when the clamp is active at the target.
 std::string roots_message(const stability::RootsAnalysis& a);
-nlohmann::json write_roots(const std::filesystem::path& dir, const stability::RootsAnalysis& a);
+nlohmann::json write_roots(const std::filesystem::path& dir, const stability::RootsAnalysis& a,
+                           const Figures& figures = Figures(false));
 // chart_{gains,delay}_{fbff,fb}.csv, PNGs, summary.json.
 nlohmann::json write_chart(const std::filesystem::path& dir, const stability::ChartAnalysis& a, const Figures& figures);
 // potential.json, potential_grid.csv and the contour plot.
