@@ -186,8 +186,7 @@ settled), peak_tension [N], feasible (bool).)")
       .def(
           "save",
           [](const ForceDesigned& r, const fs::path& out, bool figures, const std::string& format, int dpi) {
-            save_to(out,
-                    [&](const fs::path& d) { io::write_design_force(d, r.r, figures_of(figures, format, dpi)); });
+            save_to(out, [&](const fs::path& d) { io::write_design_force(d, r.r, figures_of(figures, format, dpi)); });
           },
           py::arg("out"), py::arg("figures") = false, py::arg("format") = "png", py::arg("dpi") = 130,
           "Writes design_force.json (and the force figure) into `out`, as `mskstab design-force`.");
