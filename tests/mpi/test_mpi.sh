@@ -32,6 +32,10 @@ check() {  # check NAME COMMAND ARGS...: threads vs 2 and 3 processes
     grep -q "$np processes" "$tmp/stderr" || { echo "FAIL: $name -np $np did not share its sweeps"; cat "$tmp/stderr"; fail=1; }
     [ "$(grep -c wrote "$tmp/stdout")" -eq 1 ] || { echo "FAIL: $name -np $np: not one 'wrote' line"; cat "$tmp/stdout"; fail=1; }
     same "$tmp/$name.threads" "$tmp/$name.np$np"
+    # progress counts over every process: each sweep's last line reaches its whole count k/k
+    tr '\r' '\n' <"$tmp/stderr" | grep -E " on $np processes in " >"$tmp/ends"
+    [ -s "$tmp/ends" ] && ! grep -vE ": ([0-9]+)/\1 on $np processes in " "$tmp/ends" >/dev/null ||
+      { echo "FAIL: $name -np $np: progress does not count over the processes"; cat "$tmp/ends"; fail=1; }
   done
 }
 

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <climits>
+#include <cstdint>
 #include <cstdlib>
 #include <memory>
 #include <stdexcept>
@@ -16,6 +17,42 @@ namespace mskstab::mpi {
 using sweep::Group;
 
 namespace {
+
+// Two counters {done, finished} in an MPI window on process 0, which every process adds to with
+// MPI_Accumulate and reads with MPI_Get_accumulate (MPI_NO_OP), in a passive-target epoch that lasts
+// as long as the count: no process waits for another to add or read. Accumulates of one datatype
+// are atomic, so a reading sees each addition whole.
+class WindowCount final : public sweep::SharedCount {
+ public:
+  explicit WindowCount(int rank) {
+    const MPI_Aint bytes = rank == 0 ? static_cast<MPI_Aint>(2 * sizeof(std::uint64_t)) : 0;
+    MPI_Win_allocate(bytes, sizeof(std::uint64_t), MPI_INFO_NULL, MPI_COMM_WORLD, &base_, &window_);
+    if (rank == 0) base_[0] = base_[1] = 0;
+    MPI_Barrier(MPI_COMM_WORLD);  // zeroed before anyone adds
+    MPI_Win_lock_all(0, window_);
+  }
+  WindowCount(const WindowCount&) = delete;
+  WindowCount& operator=(const WindowCount&) = delete;
+  ~WindowCount() override {
+    MPI_Win_unlock_all(window_);
+    MPI_Win_free(&window_);  // collective: every process has ended its share
+  }
+  void add(std::uint64_t done, bool finished) override {
+    std::uint64_t v[2] = {done, finished ? 1u : 0u};
+    MPI_Accumulate(v, 2, MPI_UINT64_T, 0, 0, 2, MPI_UINT64_T, MPI_SUM, window_);
+    MPI_Win_flush(0, window_);
+  }
+  Total total() override {
+    std::uint64_t v[2] = {0, 0};
+    MPI_Get_accumulate(nullptr, 0, MPI_UINT64_T, v, 2, MPI_UINT64_T, 0, 0, 2, MPI_UINT64_T, MPI_NO_OP, window_);
+    MPI_Win_flush(0, window_);
+    return {v[0], v[1]};
+  }
+
+ private:
+  std::uint64_t* base_ = nullptr;
+  MPI_Win window_ = MPI_WIN_NULL;
+};
 
 // MPI_COMM_WORLD as a sweep group. Collectives run on the thread that initialised MPI (the main
 // thread: sweeps started from worker threads run locally, see sweep.cpp).
@@ -37,6 +74,9 @@ class WorldGroup final : public Group {
   std::size_t rank() const override { return rank_; }
   std::size_t size() const override { return size_; }
   std::size_t local_size() const override { return local_size_; }
+  std::unique_ptr<sweep::SharedCount> shared_count() const override {
+    return std::make_unique<WindowCount>(static_cast<int>(rank_));
+  }
   std::vector<std::byte> all_gather(std::span<const std::byte> mine) const override {
     if (mine.size() > static_cast<std::size_t>(INT_MAX))
       throw std::runtime_error(

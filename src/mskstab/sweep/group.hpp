@@ -3,12 +3,30 @@
 // a group only through this interface: MPI's (mskstab/mpi/mpi.hpp, the optional mskstab::mpi
 // target) is one implementation, this process alone the default.
 #include <cstddef>
+#include <cstdint>
+#include <memory>
 #include <span>
 #include <stdexcept>
 #include <string>
 #include <vector>
 
 namespace mskstab::sweep {
+
+// A count that every process of a group adds to and each can read: the progress of a shared sweep
+// over all its processes. Made by all the group's processes together (Group::shared_count is a
+// collective, and so is the destructor); each process calls it on the thread that made it.
+class SharedCount {
+ public:
+  virtual ~SharedCount() = default;
+  // Adds `done` items to the count; `finished`: this process has ended its share (once).
+  virtual void add(std::uint64_t done, bool finished) = 0;
+  struct Total {
+    std::uint64_t done = 0;      // items, over the processes
+    std::uint64_t finished = 0;  // processes that have ended their share
+  };
+  // What the processes have added so far (each addition whole).
+  virtual Total total() = 0;
+};
 
 // The processes that share the sweeps (an MPI communicator, mskstab/mpi/mpi.hpp). The default is
 // this process alone.
@@ -21,6 +39,9 @@ class Group {
   virtual std::size_t local_size() const { return 1; }
   // Every process passes its bytes; each receives all of them, concatenated in rank order.
   virtual std::vector<std::byte> all_gather(std::span<const std::byte> mine) const = 0;
+  // A count over the group's processes (a collective: every process calls it, in the same sweep);
+  // null when the group has none, and each process then counts its own share.
+  virtual std::unique_ptr<SharedCount> shared_count() const { return nullptr; }
 };
 // A sweep failed in another process (or in this one): thrown on every process of the group, so
 // that all of them stop; `origin` is the rank that failed.

@@ -5,11 +5,13 @@
 #include <algorithm>
 #include <atomic>
 #include <chrono>
+#include <condition_variable>
 #include <cstdint>
 #include <cstdlib>
 #include <cstring>
 #include <exception>
 #include <limits>
+#include <memory>
 #include <mutex>
 #include <optional>
 #include <stdexcept>
@@ -49,9 +51,21 @@ void report(const SweepOptions& o, const std::string& text) {
     fmt::print(stderr, "{}", text);
 }
 
-// Runs f on the chunks of d that belong to d.rank, on the threads of o.
+// A progress line of a sweep shared between processes: the count over all of them.
+void show_total(const SweepOptions& o, const Deal& d, const SharedCount::Total& t,
+                std::chrono::steady_clock::time_point start) {
+  const double el = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  const double done = static_cast<double>(t.done), n = static_cast<double>(d.n);
+  report(o, fmt::format("\r{}: {}/{} on {} processes ({:.0f} %), {:.1f} s elapsed, ~{:.1f} s left   ", o.label, t.done,
+                        d.n, d.ranks, 100.0 * done / n, el, el * (n - done) / std::max(done, 1.0)));
+}
+
+// Runs f on the chunks of d that belong to d.rank, on the threads of o. With `shared` (the count of
+// a sweep shared between processes, made when it shows progress), the calling thread adds this
+// process's count to it about every second while the threads work, and process 0 shows the count
+// over all processes; this process's own count is not shown.
 void run_chunks(const Deal& d, const std::function<void(std::size_t, unsigned)>& f, const SweepOptions& o,
-                const ChunkDone& chunk_done = {}) {
+                const ChunkDone& chunk_done = {}, SharedCount* shared = nullptr) {
   o.validate();
   const std::size_t mine = d.chunks_of(d.rank);
   if (mine == 0) return;
@@ -68,9 +82,9 @@ void run_chunks(const Deal& d, const std::function<void(std::size_t, unsigned)>&
   const auto start = std::chrono::steady_clock::now();
   auto last_report = start;
   std::mutex report_mutex;
-  const bool progress = o.progress && o.context.writes();
-  // Under MPI the count is this process's share (process 0 prints); the deal is round robin in
-  // chunks, so its fraction is the run's to within a chunk per process.
+  const bool progress = o.progress && o.context.writes() && !shared;
+  // Under MPI without a shared count the count is this process's share (process 0 prints); the deal
+  // is round robin in chunks, so its fraction is the run's to within a chunk per process.
   const std::string share =
       d.ranks > 1 ? fmt::format(" of process {}'s share of {} on {} processes", d.rank, d.n, d.ranks) : std::string();
 
@@ -106,19 +120,43 @@ void run_chunks(const Deal& d, const std::function<void(std::size_t, unsigned)>&
       }
     }
   };
-  if (threads == 1) {
+  if (threads == 1 && !shared) {
     work(0);
   } else {
     std::vector<std::thread> pool;
+    unsigned running = threads;  // workers not yet ended, under ended_mutex
+    std::mutex ended_mutex;
+    std::condition_variable ended;
     try {
-      for (unsigned w = 0; w < threads; ++w) pool.emplace_back(work, w);
+      for (unsigned w = 0; w < threads; ++w)
+        pool.emplace_back([&, w] {
+          work(w);
+          const std::lock_guard<std::mutex> lock(ended_mutex);
+          if (--running == 0) ended.notify_all();
+        });
     } catch (const std::system_error& e) {  // the system refused a thread: stop the others, report it
       failed = true;
       for (auto& t : pool) t.join();
       throw std::runtime_error(
           fmt::format("cannot start {} worker threads ({}); use fewer (--threads)", threads, e.what()));
     }
-    for (auto& t : pool) t.join();
+    if (shared) {  // this (the calling) thread talks to the other processes
+      std::size_t sent = 0;
+      for (;;) {
+        {
+          std::unique_lock<std::mutex> lock(ended_mutex);
+          if (ended.wait_for(lock, std::chrono::seconds(1), [&] { return running == 0; })) break;
+        }
+        const std::size_t dn = done.load();
+        shared->add(dn - sent, false);
+        sent = dn;
+        if (o.context.writes()) show_total(o, d, shared->total(), start);
+      }
+      for (auto& t : pool) t.join();
+      shared->add(done.load() - sent, false);
+    } else {
+      for (auto& t : pool) t.join();
+    }
   }
   if (error) std::rethrow_exception(error);
   if (progress)
@@ -224,9 +262,12 @@ void run_dealt(const Deal& shared, const std::function<void(std::size_t, unsigne
   Header h{Ended::Ok, 0, 0};
   std::string message;
   const auto start = std::chrono::steady_clock::now();
+  // With progress, the count over every process (a collective; the progress option is the same on
+  // every process, as the agreement checked).
+  const std::unique_ptr<SharedCount> count = o.progress ? g.shared_count() : nullptr;
   try {
     injected_failure(g);
-    run_chunks(dealt, todo, o, chunk_done);
+    run_chunks(dealt, todo, o, chunk_done, count.get());
   } catch (const Cancelled&) { h.ended = Ended::Cancelled; } catch (const InputError& e) {
     h.ended = Ended::InputError;
     message = e.what();
@@ -235,6 +276,23 @@ void run_dealt(const Deal& shared, const std::function<void(std::size_t, unsigne
     message = e.what();
   }
   h.busy = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  if (count) {
+    count->add(0, true);  // this process's share has ended, however it ended
+    // Process 0 shows the count until every process has ended its share.
+    for (auto last = start; o.context.writes();) {
+      const SharedCount::Total t = count->total();
+      if (t.finished >= g.size()) {
+        report(o, fmt::format("\r{}: {}/{} on {} processes in {:.2f} s{:30}\n", o.label, t.done, dealt.n, g.size(),
+                              std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(), ""));
+        break;
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(2));
+      if (std::chrono::steady_clock::now() - last >= std::chrono::seconds(1)) {
+        last = std::chrono::steady_clock::now();
+        show_total(o, dealt, t, start);
+      }
+    }
+  }
   h.message_size = static_cast<std::uint32_t>(message.size());
   std::vector<std::byte> status(sizeof(Header) + message.size());
   std::memcpy(status.data(), &h, sizeof(Header));
