@@ -20,13 +20,15 @@ from . import _core
 from ._calls import ANALYSES, SHORTCUTS, with_shortcuts
 from ._core import (  # noqa: F401  (the bound types, re-exported)
     BasinAnalysis, ChartAnalysis, Config, ForceDesignResult, InputError, LkMapAnalysis, Outcome, ParetoFront,
-    PotentialAnalysis, PotentialMapAnalysis, RootsAnalysis, Simulation, TuneResult, __version__, paper_config)
+    PlanarArm, PotentialAnalysis, PotentialMapAnalysis, RootsAnalysis, Simulation, TuneResult, __version__,
+    paper_config)
 from ._core import Basin, Charts, ForceDesign, LkMap, Pareto, Potential, PotentialMap, Roots, Tuning  # noqa: F401
 from . import plotting  # noqa: F401  (figures of results: mskstab.plotting.path(run, ax=...))
 from ._results import Detached, Grid, install as _install, to_grid
 
 _install()
 
+planar_arm = _core.planar_arm  # the arm alone: no scenario, so no shortcuts
 inspect = with_shortcuts(_core.inspect)
 simulate = with_shortcuts(_core.simulate)
 roots = with_shortcuts(_core.roots)
@@ -41,12 +43,12 @@ design_force = with_shortcuts(_core.design_force)
 
 # The bound types print and pickle as mskstab.<name>.
 for _name in ("BasinAnalysis", "ChartAnalysis", "Config", "ForceDesignResult", "InputError", "LkMapAnalysis",
-              "Outcome", "ParetoFront", "PotentialAnalysis", "PotentialMapAnalysis", "RootsAnalysis", "Simulation",
+              "Outcome", "ParetoFront", "PlanarArm", "PotentialAnalysis", "PotentialMapAnalysis", "RootsAnalysis", "Simulation",
               "TuneResult"):
     getattr(_core, _name).__module__ = "mskstab"
 del _name
 
 __all__ = ["Config", "InputError", "Detached", "Grid", "to_grid", "plotting", "SHORTCUTS", "paper_config", "__version__",
-           "Outcome", "Simulation", "RootsAnalysis", "LkMapAnalysis", "ChartAnalysis", "PotentialAnalysis",
+           "PlanarArm", "planar_arm", "Outcome", "Simulation", "RootsAnalysis", "LkMapAnalysis", "ChartAnalysis", "PotentialAnalysis",
            "PotentialMapAnalysis", "BasinAnalysis", "TuneResult", "ParetoFront", "ForceDesignResult",
            *ANALYSES]

@@ -213,6 +213,23 @@ class ForceDesignResult:
     summary: object
 
 
+class PlanarArm:
+    """A planar arm (model::PlanarArm): its chain of n links, m muscles over their paths, their names and the posture rule's reference posture. Evaluates the model's own formulas at any joint angles theta, shape (n,) [rad]; the paper's arm is its chain of Table I with the six straight muscles of docs/model.md."""
+    config: Config
+    def end_point(self, theta: numpy.ndarray) -> numpy.ndarray: ...
+    def jacobian(self, theta: numpy.ndarray) -> numpy.ndarray: ...
+    joints: int
+    links: list
+    def mass_matrix(self, theta: numpy.ndarray) -> numpy.ndarray: ...
+    muscle_count: int
+    def muscle_jacobian(self, theta: numpy.ndarray) -> numpy.ndarray: ...
+    def muscle_lengths(self, theta: numpy.ndarray) -> numpy.ndarray: ...
+    muscle_names: List[str]
+    name: str
+    posture: numpy.ndarray
+    def reaching_posture(self, x: numpy.ndarray, reference: Optional[numpy.ndarray] = ...) -> numpy.ndarray: ...
+
+
 Roots = RootsAnalysis  # the 0.1 name, for one release
 LkMap = LkMapAnalysis  # the 0.1 name, for one release
 Charts = ChartAnalysis  # the 0.1 name, for one release
@@ -222,6 +239,9 @@ Basin = BasinAnalysis  # the 0.1 name, for one release
 Tuning = TuneResult  # the 0.1 name, for one release
 Pareto = ParetoFront  # the 0.1 name, for one release
 ForceDesign = ForceDesignResult  # the 0.1 name, for one release
+
+def planar_arm(config: Any = ..., overrides: Sequence[str] = ...) -> PlanarArm:
+    """The configured arm as a mskstab.PlanarArm (scenario::build_planar_arm): the imported model (arm.mjcf), the arm of [[arm.links]], a preset (arm.preset) or the paper's arm as a chain."""
 
 def inspect(config: Any = ..., overrides: Sequence[str] = ..., *, theta: Optional[numpy.ndarray] = ..., x: Optional[numpy.ndarray] = ..., delay: Any = ..., kp: Any = ..., kv: Any = ..., gamma: Any = ..., clamp: Any = ..., tension_max: Any = ..., x0: Any = ..., x_d: Any = ..., t_final: Any = ..., method: Any = ..., arm: Any = ...) -> object:
     """The model at the configured target (or at joint angles `theta` [rad], or end point `x` [m] on the configured branch), as `mskstab inspect` prints it. Returns a dict of numpy arrays: theta_d (2,) [rad], x_d (2,) [m], J (2,2) [m], W (2,6) [m], Jhat (6,2) [1], q_d (6,) [m], k_e (6,) [N], v_d (6,) [N], M (2,2) [kg m^2], K_ff (2,2) [N m/rad], K_ff_eigenvalues (2,) [N m/rad], and v_d_positive, W_singular_value_ratio, arrangement, gains, units. FB has no feedforward: k_e = v_d = 0. On another arm (arm.preset, arm.mjcf, [[arm.links]]) at the configured target only: arm (name, joints, muscles), theta_d (n,), J (2, n), W (n, m), q_d, k_e, v_d (m,), M, K_ff (n, n), K_ff_eigenvalues, and for n > 2 K_ff_null_space_eigenvalues."""

@@ -290,14 +290,20 @@ def _restore(name: str, attributes: Dict[str, Any], files: Dict[str, bytes]) -> 
     return Detached._class(name)(attributes, files)
 
 
+def _planar_arm(config: Any) -> Any:
+    return _core.planar_arm(config)
+
+
 def _pickling() -> None:
     """Every bound result pickles (and deep-copies) as its Detached copy: multiprocessing and joblib
-    can return results from worker processes."""
+    can return results from worker processes. A PlanarArm pickles as its configuration, from which
+    it is rebuilt (the same arm: building it is cheap and deterministic)."""
     def reduce(self):
         return Detached._of(self).__reduce__()
 
     for cls in _bound_classes():
         cls.__reduce__ = reduce
+    _core.PlanarArm.__reduce__ = lambda self: (_planar_arm, (self.config,))
 
 
 _LAYOUT: Dict[str, str] = {}

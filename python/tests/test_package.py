@@ -249,3 +249,31 @@ def test_results_come_back_from_worker_processes():
         runs = pool.map(_delayed_run, [0.1, 0.3])
     for d, r in zip([0.1, 0.3], runs):
         assert np.array_equal(r.x, mskstab.simulate(delay=d).x) and r.config.controller.delay == d
+
+
+def test_planar_arm_evaluates_the_models_formulas():
+    paper = mskstab.planar_arm()
+    ins = mskstab.inspect()
+    th = ins["theta_d"]
+    for key, f in (("J", "jacobian"), ("W", "muscle_jacobian"), ("M", "mass_matrix"), ("x_d", "end_point"),
+                   ("q_d", "muscle_lengths")):  # the chain against the paper's closed forms
+        assert np.allclose(getattr(paper, f)(th), ins[key], rtol=0, atol=1e-14), key
+    assert np.allclose(paper.reaching_posture(ins["x_d"]), th, rtol=0, atol=1e-12)
+    arm = mskstab.planar_arm(overrides=['arm.preset="three-link-10"'])
+    assert (arm.joints, arm.muscle_count, len(arm.muscle_names), len(arm.links)) == (3, 10, 10, 3)
+    t = arm.reaching_posture([0.3, 0.4])
+    assert np.allclose(arm.end_point(t), [0.3, 0.4], rtol=0, atol=1e-12)
+    h = 1e-6  # J = dx/dtheta and W = -(dq/dtheta)^T against central differences
+    fd_x = np.column_stack([(arm.end_point(t + h * e) - arm.end_point(t - h * e)) / (2 * h) for e in np.eye(3)])
+    fd_q = np.column_stack([(arm.muscle_lengths(t + h * e) - arm.muscle_lengths(t - h * e)) / (2 * h)
+                            for e in np.eye(3)])
+    assert np.allclose(arm.jacobian(t), fd_x, rtol=0, atol=1e-8)
+    assert np.allclose(arm.muscle_jacobian(t), -fd_q.T, rtol=0, atol=1e-8)
+    M = arm.mass_matrix(t)
+    assert np.allclose(M, M.T) and np.all(np.linalg.eigvalsh(M) > 0)
+    back = pickle.loads(pickle.dumps(arm))
+    assert repr(back) == repr(arm) and np.array_equal(back.muscle_jacobian(t), arm.muscle_jacobian(t))
+    with pytest.raises(mskstab.InputError, match=r"theta has 2 entries \(1, 2\); it must be 3 finite joint angles"):
+        arm.jacobian([1, 2])
+    with pytest.raises(mskstab.InputError, match="beyond the arm's reach"):
+        arm.reaching_posture([3, 3])

@@ -164,7 +164,7 @@ def main() -> str:
     out = [HEADER, ""]
     names = ["Config", "Outcome", "Simulation", "RootsAnalysis", "LkMapAnalysis", "ChartAnalysis",
              "PotentialAnalysis", "PotentialMapAnalysis", "BasinAnalysis", "TuneResult", "ParetoFront",
-             "ForceDesignResult"]
+             "ForceDesignResult", "PlanarArm"]
     for n in names:
         out += class_stub(n, getattr(_core, n))
     for old, new in (("Roots", "RootsAnalysis"), ("LkMap", "LkMapAnalysis"), ("Charts", "ChartAnalysis"),
@@ -173,6 +173,8 @@ def main() -> str:
                      ("ForceDesign", "ForceDesignResult")):
         out.append(f"{old} = {new}  # the 0.1 name, for one release")
     out.append("")
+    out += ["def planar_arm(config: Any = ..., overrides: Sequence[str] = ...) -> PlanarArm:",
+            f'    """{first_doc_line(_core.planar_arm)}"""', ""]
     for n in mskstab._calls.ANALYSES:
         out += function_stub(n, getattr(mskstab, n))
     return "\n".join(out).rstrip() + "\n"
