@@ -6,6 +6,7 @@ add_library(mskstab
   mskstab/model/chain.cpp
   mskstab/model/planar_arm.cpp
   mskstab/control/controller.cpp
+  mskstab/control/schedule.cpp
   mskstab/simulation/closed_loop.cpp
   mskstab/simulation/simulator.cpp
   mskstab/simulation/chain_simulator.cpp

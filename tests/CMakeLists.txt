@@ -21,7 +21,7 @@ target_include_directories(test_mjcf SYSTEM PRIVATE ${MUJOCO_INCLUDE_DIR})
 target_link_libraries(test_mjcf PRIVATE ${MUJOCO_LIBRARY})
 mskstab_add_test(test_model model/test_arm.cpp model/test_sincos.cpp model/test_muscles.cpp model/test_arm_model.cpp
                  model/test_chain.cpp model/test_planar_arm.cpp)
-mskstab_add_test(test_control control/test_controller.cpp control/test_feedback_formulas.cpp)
+mskstab_add_test(test_control control/test_controller.cpp control/test_feedback_formulas.cpp control/test_schedule.cpp)
 mskstab_add_test(test_simulation simulation/test_history.cpp simulation/test_dde_solver.cpp simulation/test_closed_loop.cpp
                  simulation/test_simulator.cpp simulation/test_batch_simulator.cpp
                  simulation/test_chain_simulator.cpp)

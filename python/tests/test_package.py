@@ -30,7 +30,7 @@ def test_shortcuts_are_the_overrides_they_stand_for():
 def test_unknown_names_get_the_closest_one():
     with pytest.raises(TypeError, match="did you mean 'delay'"):
         mskstab.simulate(dela=0.4)
-    with pytest.raises(mskstab.InputError, match=r"did you mean controller\.fbff\.kp or controller\.fb\.kp\?"):
+    with pytest.raises(mskstab.InputError, match=r"did you mean controller\.fbff\.kp or controller\.fb\.kp or controller\.schedule\.kp\?"):
         mskstab.simulate(overrides=["controller.Kp=3"])
     with pytest.raises(mskstab.InputError, match=r"controller\.delay = -1 s"):
         mskstab.simulate(delay=-1)

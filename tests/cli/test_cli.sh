@@ -36,10 +36,16 @@ expect_bad "design.kp_range"  pareto --set design.kp_range=[5,1]
 expect_bad "force_design.kappa" design-force --set force_design.kappa=0
 expect_bad "annulus"           potential --set scenario.x_d=[0.01,0.0]
 expect_bad "annulus"           study --no-figures --set scenario.x_d=[0.9,0.1]
+# Issue 29: gain schedules (knots out of order, no knots, a negative gamma or kp, values per knot).
+expect_bad "controller.schedule.knots[2] = 0.2 s is not after" simulate --set controller.schedule.knots=[0.5,0.2] --set controller.schedule.kp=[4,12]
+expect_bad "controller.schedule.knots = [] has 0 knots"        simulate --set controller.schedule.knots=[] --set controller.schedule.kp=[]
+expect_bad "controller.schedule.gamma[1] = -5 N"               simulate --set controller.schedule.knots=[0,1] --set controller.schedule.gamma=[-5,200]
+expect_bad "controller.schedule.kp[1] = 0 N/m"                 basin --set controller.schedule.knots=[0,1] --set controller.schedule.kp=[0,12]
+expect_bad "controller.schedule.kv has 1 values for 2 knots"    tune --set controller.schedule.knots=[0,1] --set controller.schedule.kv=[2.5]
 # Issue 28: figure formats and resolution; the key an unknown key most likely meant.
 expect_bad '--format = "jpg"'  simulate --format jpg
 expect_bad "--dpi = 5"         basin --dpi 5
-expect_bad "did you mean controller.fbff.kp or controller.fb.kp?" simulate --set controller.Kp=3
+expect_bad "did you mean controller.fbff.kp or controller.fb.kp or controller.schedule.kp?" simulate --set controller.Kp=3
 expect_bad "did you mean scenario.t_final?" simulate --set scenario.t_fnal=3
 # The reproducers of issue 11, one per defect class.
 mkdir -p "$tmp/adir" && touch "$tmp/afile"

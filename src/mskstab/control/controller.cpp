@@ -21,7 +21,10 @@ const Gains& ControllerOptions::gains_of(ControllerKind k) const {
   return fbff;
 }
 
-void ControllerOptions::validate() const { validate_fields(*this); }
+void ControllerOptions::validate() const {
+  validate_fields(*this);
+  schedule.validate(kind, gains(), camera_rate);
+}
 
 Controller make_controller(const model::ArmModel& model, const ControllerOptions& o, const Vec2& x_d,
                            model::Branch branch) {
@@ -35,6 +38,7 @@ Controller make_controller(const model::ArmModel& model, const ControllerOptions
   c.tension_max = o.tension_max;
   c.camera_rate = o.camera_rate;
   const Gains& g = o.gains();
+  c.schedule = resolve_schedule(o.schedule, g);
   const Mat26 Wd = model::muscle_jacobian(model.muscles, c.theta_d);
   const double cond = model::muscle_jacobian_conditioning(Wd);
   require(cond > 1e-8,
@@ -96,6 +100,7 @@ ChainController make_chain_controller(const model::PlanarArm& arm, const Control
   model::muscle_lengths(arm.muscles, f, q, Wd);
   require_full_rank(arm, Wd, theta_d);
   const Gains& g = o.gains();
+  c.schedule = resolve_schedule(o.schedule, g);
   if (has_feedback(o.kind)) {
     c.kp = g.kp;
     c.kv = g.kv;

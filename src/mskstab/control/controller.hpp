@@ -8,6 +8,8 @@
 #include <vector>
 
 #include "mskstab/control/feedback_formulas.hpp"
+#include "mskstab/control/gain_limits.hpp"
+#include "mskstab/control/schedule.hpp"
 #include "mskstab/enum_names.hpp"
 #include "mskstab/fields.hpp"
 #include "mskstab/model/arm_model.hpp"
@@ -19,13 +21,6 @@ namespace mskstab::control {
 enum class ControllerKind { FbFf, Ff, Fb };
 inline bool has_feedforward(ControllerKind k) { return k != ControllerKind::Fb; }
 inline bool has_feedback(ControllerKind k) { return k != ControllerKind::Ff; }
-
-// Bounds of the gains, as model::kMaxLength bounds lengths: a controller of this arm lies far inside
-// them (Table IV: kp <= 100 N/m, kv <= 10 N s/m, gamma <= 350 N), and beyond them a loop is too
-// stiff for any simulation or root search budget.
-inline constexpr double kMaxKp = 1e5;     // [N/m]
-inline constexpr double kMaxKv = 1e4;     // [N s/m]
-inline constexpr double kMaxForce = 1e5;  // |gamma|, |k_e,i| and internal-force bounds [N]
 
 // One controller's gains. Kp and Kv are diagonal (16); k_e, when given, replaces gamma [1..1] (13).
 struct Gains {
@@ -73,6 +68,7 @@ struct ControllerOptions {
   bool clamp = true;  // clamp tensions to [0, tension_max] (docs/model.md, departure 3)
   double tension_max = std::numeric_limits<double>::infinity();  // upper clamp [N], > 0
   double camera_rate = 0.0;  // frame rate [Hz]; 0 = ideal (continuous) camera, else > 0
+  ScheduleOptions schedule;  // gains as functions of time (control/schedule.hpp); none by default
 
   const Gains& gains() const { return gains_of(kind); }
   Gains& gains() { return const_cast<Gains&>(gains_of(kind)); }
@@ -95,6 +91,8 @@ struct ControllerOptions {
     a.table("fbff", "Table IV, FB+FF", [&](auto& t) { fbff.describe(t, ControllerKind::FbFf); });
     a.table("ff", "Table IV, FF", [&](auto& t) { ff.describe(t, ControllerKind::Ff); });
     a.table("fb", "Table IV, FB", [&](auto& t) { fb.describe(t, ControllerKind::Fb); });
+    a.table("schedule", "gains of controller.kind as functions of time since the start (issue 29); none by default",
+            [&](auto& t) { schedule.describe(t); });
   }
 };
 
@@ -110,6 +108,7 @@ struct Controller {
   bool clamp = true;
   double tension_max = std::numeric_limits<double>::infinity();
   double camera_rate = 0.0;
+  std::optional<Schedule> schedule;  // gains of time (control/schedule.hpp); none: the gains above
 
   bool feedback() const { return has_feedback(kind); }
 };
@@ -123,13 +122,17 @@ Controller make_controller(const model::ArmModel& model, const ControllerOptions
 
 // Task-space PD force of (16) from the (delayed) end point and velocity: Kp (x - x_d) + Kv xdot.
 // C is Controller or ChainController (below), as for the clamp's functions.
-template <class C>
-Vec2 feedback_force(const C& c, const Vec2& x, const Vec2& xdot) {
-  const double kp[2] = {c.kp[0], c.kp[1]}, kv[2] = {c.kv[0], c.kv[1]}, x_d[2] = {c.x_d[0], c.x_d[1]};
+// The same with the gains given (a schedule's at the present time).
+inline Vec2 feedback_force(const Vec2& kp_, const Vec2& kv_, const Vec2& x_d_, const Vec2& x, const Vec2& xdot) {
+  const double kp[2] = {kp_[0], kp_[1]}, kv[2] = {kv_[0], kv_[1]}, x_d[2] = {x_d_[0], x_d_[1]};
   const double xx[2] = {x[0], x[1]}, xd[2] = {xdot[0], xdot[1]};
   double f[2];
   formulas::feedback_force(kp, kv, x_d, xx, xd, f);
   return {f[0], f[1]};
+}
+template <class C>
+Vec2 feedback_force(const C& c, const Vec2& x, const Vec2& xdot) {
+  return feedback_force(c.kp, c.kv, c.x_d, x, xdot);
 }
 
 // u_b = -Jhat(theta) f (16), with Jhat = W^T (W W^T)^-1 J^T (10) evaluated at the delayed theta.
@@ -226,6 +229,7 @@ struct ChainController {
   bool clamp = true;
   double tension_max = std::numeric_limits<double>::infinity();
   double camera_rate = 0.0;
+  std::optional<Schedule> schedule;  // gains of time (control/schedule.hpp); none: the gains above
 
   bool feedback() const { return has_feedback(kind); }
 };

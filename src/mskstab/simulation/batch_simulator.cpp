@@ -615,12 +615,13 @@ void BatchSimulator::run(std::span<const Scenario> scenarios, std::span<Outcome>
   LaneSet& b = *lanes_;
 
   for (LaneSet::Lane& ln : b.lane) ln.out = nullptr;  // a cancelled call may have left runs behind
-  // The runs the lanes take: dopri5, packed muscles, the same arm as the first of them.
+  // The runs the lanes take: dopri5, packed muscles, the same arm as the first of them, constant
+  // gains (a gain schedule runs one by one: its feedback is recomputed from the delayed state).
   b.rhs.reset();
   std::vector<std::size_t> queue;
   for (std::size_t i = 0; i < scenarios.size(); ++i) {
     const Scenario& s = scenarios[i];
-    if (kLanesAvailable && s.options.method == Method::Dopri5) {
+    if (kLanesAvailable && s.options.method == Method::Dopri5 && !s.controller.schedule) {
       const ArmRhsConstants c(s.model);
       if (c.usable && !b.rhs) {
         b.rhs.emplace(c);

@@ -42,11 +42,16 @@ MuscleVector<double> feedback_tension(const ChainKinematics& k, const Vec2& forc
   return -model::pseudo_inverse_times(k.W, tau);
 }
 
-// u_b (16) of a state: -W+ J^T {Kp (x - x_d) + Kv J thetadot}.
-MuscleVector<double> feedback_of_state(const ChainScenario& s, const ChainState& y) {
+// u_b (16) of a state: -W+ J^T {Kp (x - x_d) + Kv J thetadot}, with the gains of time t (a
+// schedule's, or the controller's own).
+MuscleVector<double> feedback_of_state(const ChainScenario& s, const ChainState& y, double t) {
   const Joints j(y, s.arm.joints());
   const ChainKinematics k(s.arm, j.theta);
-  return feedback_tension(k, control::feedback_force(s.controller, k.x, Vec2(k.J * j.w)));
+  const control::ChainController& c = s.controller;
+  if (c.schedule)
+    return feedback_tension(k, control::feedback_force(c.schedule->kp_at(t, c.kp), c.schedule->kv_at(t, c.kv), c.x_d,
+                                                       k.x, Vec2(k.J * j.w)));
+  return feedback_tension(k, control::feedback_force(c, k.x, Vec2(k.J * j.w)));
 }
 
 // What the loop applies at one instant.
@@ -57,16 +62,17 @@ struct ChainOutputs {
 };
 
 // y' from y and u_b: alpha = u_f + u_b (11) through the clamp, tau = W alpha (6), and (17).
-void evaluate_with(const ChainScenario& s, const ChainState& y, const MuscleVector<double>* u_b, ChainState& dydt,
-                   ChainOutputs& out) {
+void evaluate_with(const ChainScenario& s, double t, const ChainState& y, const MuscleVector<double>* u_b,
+                   ChainState& dydt, ChainOutputs& out) {
   const int n = s.arm.joints();
   const Joints j(y, n);
   const model::Frames<double> f = model::frames(s.arm.chain, j.theta);  // the arm's half needs no J or x
   MuscleVector<double> q;
   MuscleJacobianMatrix<double> W;
-  model::muscle_lengths(s.arm.muscles, f, q, W);  // (4), (5)
-  MuscleVector<double> alpha = s.controller.v_d;  // u_f (12)
-  if (u_b) alpha += *u_b;                         // + u_b (16), (11)
+  model::muscle_lengths(s.arm.muscles, f, q, W);                                    // (4), (5)
+  MuscleVector<double> alpha = s.controller.v_d;                                    // u_f (12)
+  if (s.controller.schedule) alpha *= s.controller.schedule->feedforward_scale(t);  // gamma(t) / gamma (13)
+  if (u_b) alpha += *u_b;                                                           // + u_b (16), (11)
   out.demand_min = alpha.minCoeff();
   out.clamped = control::apply_clamp(s.controller, alpha);
   out.applied = alpha;
@@ -91,9 +97,9 @@ class ChainLoop {
 
   void operator()(const ChainState& y, ChainState& dydt, double t) const { evaluate(y, dydt, t, last_); }
   void evaluate(const ChainState& y, ChainState& dydt, double t, ChainOutputs& out) const {
-    if (!s_.controller.feedback()) return evaluate_with(s_, y, nullptr, dydt, out);
+    if (!s_.controller.feedback()) return evaluate_with(s_, t, y, nullptr, dydt, out);
     const MuscleVector<double> u_b = feedback(t, y);
-    evaluate_with(s_, y, &u_b, dydt, out);
+    evaluate_with(s_, t, y, &u_b, dydt, out);
   }
 
   // With a camera: the feedback of the newest frame that arrived by t (frame j is taken at
@@ -119,10 +125,10 @@ class ChainLoop {
   MuscleVector<double> feedback(double t, const ChainState& y) const {
     const control::ChainController& c = s_.controller;
     if (c.camera_rate > 0) return held_u_b_;
-    if (c.delay == 0) return feedback_of_state(s_, y);
+    if (c.delay == 0) return feedback_of_state(s_, y, t);
     ChainState yd;
     history_.eval(t - c.delay, yd);
-    return feedback_of_state(s_, yd);
+    return feedback_of_state(s_, yd, t);
   }
 
   const ChainScenario& s_;
@@ -168,6 +174,7 @@ Outcome ChainSimulator::run(const ChainScenario& s, const StopToken& stop) {
   const control::ChainController& c = s.controller;
   const int n = s.arm.joints();
   internal::camera_frames(c.feedback() ? c.camera_rate : 0.0, c.delay, s.t_final, w.frames);
+  if (c.schedule) w.frames.insert(w.frames.end(), c.schedule->t.begin(), c.schedule->t.end());  // the gains' kinks
   const DdeOptions dde = delayed_run(s.options, s.t_final, c.delay, w.frames, w.breakpoints);
   w.records.clear();
   ChainLoop loop(s, history_, w.records);
@@ -229,13 +236,13 @@ ChainSimulationResult simulate_chain(const ChainScenario& s, const StopToken& st
 }
 
 void chain_rhs(const ChainScenario& s, const ChainState& y, const ChainState& y_delayed, ChainState& dydt,
-               MuscleVector<double>& applied) {
+               MuscleVector<double>& applied, double t) {
   ChainOutputs o;
   if (s.controller.feedback()) {
-    const MuscleVector<double> u_b = feedback_of_state(s, y_delayed);
-    evaluate_with(s, y, &u_b, dydt, o);
+    const MuscleVector<double> u_b = feedback_of_state(s, y_delayed, t);
+    evaluate_with(s, t, y, &u_b, dydt, o);
   } else {
-    evaluate_with(s, y, nullptr, dydt, o);
+    evaluate_with(s, t, y, nullptr, dydt, o);
   }
   applied = o.applied;
 }

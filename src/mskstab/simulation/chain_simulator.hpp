@@ -77,8 +77,8 @@ ChainSimulationResult simulate_chain(const ChainScenario& scenario, const StopTo
 
 // The closed loop's right-hand side at (t, y) with the delayed state y_d = y(t - T) given (for the
 // benchmark and the tests; the simulator evaluates it through its history): y' and the applied
-// tensions.
+// tensions. `t` matters to a gain schedule only (its gains at t).
 void chain_rhs(const ChainScenario& scenario, const ChainState& y, const ChainState& y_delayed, ChainState& dydt,
-               model::MuscleVector<double>& applied);
+               model::MuscleVector<double>& applied, double t = 0.0);
 
 }  // namespace mskstab::simulation

@@ -6,9 +6,14 @@
 namespace mskstab::simulation {
 
 Vec6 feedback_of_state(const model::ArmModel& m, const control::Controller& c, const ArmState& y) {
+  return feedback_of_state(m, c, c.kp, c.kv, y);
+}
+
+Vec6 feedback_of_state(const model::ArmModel& m, const control::Controller& c, const Vec2& kp, const Vec2& kv,
+                       const ArmState& y) {
   const model::Trig tr = model::internal::trig(Vec2(y[0], y[1]));
   const Mat2 J = model::jacobian(m.arm, tr);
-  const Vec2 f = control::feedback_force(c, model::end_point(m.arm, tr), J * Vec2(y[2], y[3]));
+  const Vec2 f = control::feedback_force(kp, kv, c.x_d, model::end_point(m.arm, tr), J * Vec2(y[2], y[3]));
   return control::feedback_tension(model::internal::muscle_jacobian(m.muscles, tr), J, f);
 }
 
@@ -102,6 +107,11 @@ void ClosedLoop::refine(const HistoryPoint<4>& ya, const HistoryPoint<4>& yb, co
 
 Vec6 ClosedLoop::feedback(double t, const ArmState& y) const {
   if (c_->camera_rate > 0) return held_u_b_;
+  if (c_->schedule) {  // the gains of the present time on the delayed state, recomputed at every stage
+    ArmState yd = y;
+    if (c_->delay > 0) history_->eval(t - c_->delay, yd);
+    return feedback_of_state(*model_, *c_, c_->schedule->kp_at(t, c_->kp), c_->schedule->kv_at(t, c_->kv), yd);
+  }
   if (c_->delay == 0) return feedback_of_state(*model_, *c_, y);
   const double td = t - c_->delay;
   ArmState yd;
@@ -112,8 +122,9 @@ Vec6 ClosedLoop::feedback(double t, const ArmState& y) const {
 }
 
 Vec6 ClosedLoop::tension(double t, const ArmState& y, LoopOutputs* out) const {
-  Vec6 alpha = c_->v_d;                         // u_f (12)
-  if (c_->feedback()) alpha += feedback(t, y);  // + u_b (16), (11)
+  Vec6 alpha = c_->v_d;                                           // u_f (12)
+  if (c_->schedule) alpha *= c_->schedule->feedforward_scale(t);  // gamma(t) / gamma (13)
+  if (c_->feedback()) alpha += feedback(t, y);                    // + u_b (16), (11)
   if (out) out->demanded = alpha;
   const bool clamped = control::apply_clamp(*c_, alpha);
   if (out) {

@@ -78,7 +78,10 @@ class ClosedLoop {
   // The feedback tension u_b (16) at time t, from the delayed (or held camera) signal.
   Vec6 feedback(double t, const ArmState& y) const;
   // u_b comes from the histories: a delayed feedback with the ideal camera.
-  bool interpolated_feedback() const { return c_->feedback() && c_->delay > 0 && c_->camera_rate <= 0; }
+  // With a gain schedule u_b is recomputed from the delayed state at every stage instead.
+  bool interpolated_feedback() const {
+    return c_->feedback() && c_->delay > 0 && c_->camera_rate <= 0 && !c_->schedule;
+  }
 
  private:
   // Checks the feedback interpolant on (a.t, b.t), inside the state's interval (ya, yb), at its
@@ -97,8 +100,10 @@ class ClosedLoop {
   mutable LoopOutputs last_;
 };
 
-// u_b (16) of a state: -Jhat(theta) {Kp (x - x_d) + Kv xdot}.
+// u_b (16) of a state: -Jhat(theta) {Kp (x - x_d) + Kv xdot}; with the gains given (a schedule's).
 Vec6 feedback_of_state(const model::ArmModel& model, const control::Controller& c, const ArmState& y);
+Vec6 feedback_of_state(const model::ArmModel& model, const control::Controller& c, const Vec2& kp, const Vec2& kv,
+                       const ArmState& y);
 // The feedback history's entry for a state: a, B and their rates along thetadot (see above).
 void feedback_history_entry(const model::ArmModel& model, const control::Controller& c, const ArmState& y,
                             State<kFeedbackHistoryWidth>& value, State<kFeedbackHistoryWidth>& rate);

@@ -1,0 +1,173 @@
+// Gain schedules (control/schedule.hpp, issue 29): the piecewise-linear formula, its rules, one knot
+// as today's constant gains bitwise, the scheduled feedforward in the null space of W at the target,
+// and scheduled runs on the paper's arm, on another arm and in the batch simulator.
+#include "mskstab/control/schedule.hpp"
+
+#include <unsupported/Eigen/AutoDiff>
+
+#include "helpers.hpp"
+#include "mskstab/error.hpp"
+#include "mskstab/scenario/setup.hpp"
+#include "mskstab/simulation/batch_simulator.hpp"
+#include "mskstab/simulation/chain_simulator.hpp"
+#include "mskstab/simulation/simulator.hpp"
+
+namespace mskstab::control {
+namespace {
+
+// The paper's setup, FB+FF, with gamma and kp scheduled from the start to Table IV's gains.
+scenario::Setup scheduled_setup() {
+  scenario::Setup s = scenario::paper_setup();
+  s.controller.schedule.knots = std::vector<double>{0.0, 0.5, 1.5};
+  s.controller.schedule.gamma = std::vector<double>{350.0, 250.0, 200.0};
+  s.controller.schedule.kp = std::vector<double>{4.0, 8.0, 12.0};
+  return s;
+}
+
+TEST(Schedule, IsPiecewiseLinearAndConstantOutsideTheKnots) {
+  const double t[] = {0.2, 0.5, 1.5};
+  const double v[] = {4.0, 10.0, 12.0};
+  EXPECT_EQ(formulas::schedule_value(t, v, 3, 0.0), 4.0);
+  EXPECT_EQ(formulas::schedule_value(t, v, 3, 0.2), 4.0);
+  EXPECT_DOUBLE_EQ(formulas::schedule_value(t, v, 3, 0.35), 7.0);
+  EXPECT_EQ(formulas::schedule_value(t, v, 3, 0.5), 10.0);
+  EXPECT_DOUBLE_EQ(formulas::schedule_value(t, v, 3, 1.0), 11.0);
+  EXPECT_EQ(formulas::schedule_value(t, v, 3, 1.5), 12.0);
+  EXPECT_EQ(formulas::schedule_value(t, v, 3, 9.0), 12.0);
+  EXPECT_EQ(formulas::schedule_value(t, v, 1, 9.0), 4.0);
+  // The same formula on AutoDiffScalar: d value / d v_k are the interpolation weights.
+  using AD = Eigen::AutoDiffScalar<Eigen::Vector3d>;
+  const AD a[] = {AD(4.0, 3, 0), AD(10.0, 3, 1), AD(12.0, 3, 2)};
+  const AD r = formulas::schedule_value(t, a, 3, 1.0);
+  EXPECT_DOUBLE_EQ(r.value(), 11.0);
+  EXPECT_DOUBLE_EQ(r.derivatives()[0], 0.0);
+  EXPECT_DOUBLE_EQ(r.derivatives()[1], 0.5);
+  EXPECT_DOUBLE_EQ(r.derivatives()[2], 0.5);
+}
+
+TEST(Schedule, BadSchedulesNameTheFieldAndTheRule) {
+  struct Case {
+    const char* what;
+    void (*change)(ScheduleOptions&);
+    const char* message;
+  };
+  const Case cases[] = {
+      {"knots out of order",
+       [](ScheduleOptions& o) {
+         o.knots = std::vector<double>{0.0, 1.0, 0.5};
+       },
+       "controller.schedule.knots[3] = 0.5 s is not after knots[2] = 1 s; the knots must increase."},
+      {"no knots", [](ScheduleOptions& o) { o.knots = std::vector<double>{}; },
+       "controller.schedule.knots = [] has 0 knots; it must hold 1 to 64."},
+      {"negative gamma", [](ScheduleOptions& o) { (*o.gamma)[0] = -5; },
+       "controller.schedule.gamma[1] = -5 N; it must be in (0, 100000]."},
+      {"negative kp", [](ScheduleOptions& o) { (*o.kp)[1] = -1; }, "controller.schedule.kp[2] = -1 N/m"},
+      {"a knot at a negative time", [](ScheduleOptions& o) { (*o.knots)[0] = -0.1; },
+       "controller.schedule.knots[1] = -0.1 s; it must be >= 0."},
+      {"values for fewer knots",
+       [](ScheduleOptions& o) {
+         o.kp = std::vector<double>{4.0, 12.0};
+       },
+       "controller.schedule.kp has 2 values for 3 knots; give one value per knot."},
+      {"an end off the controller's gains", [](ScheduleOptions& o) { o.gamma->back() = 250.0; },
+       "controller.schedule.gamma ends at 250 N and controller.fbff.gamma = 200 N"},
+      {"values without knots", [](ScheduleOptions& o) { o.knots.reset(); },
+       "controller.schedule.gamma is given without controller.schedule.knots"},
+  };
+  for (const Case& k : cases) {
+    SCOPED_TRACE(k.what);
+    scenario::Setup s = scheduled_setup();
+    k.change(s.controller.schedule);
+    test::ExpectInputError([&] { scenario::validate_scenario(s); }, {k.message});
+  }
+  scenario::Setup fb = scheduled_setup();
+  fb.controller.kind = ControllerKind::Fb;
+  test::ExpectInputError([&] { scenario::validate_scenario(fb); },
+                         {"controller.schedule.gamma is given, but controller.kind = \"fb\" has no feedforward."});
+}
+
+// One knot is constant gains: the run is today's, bitwise, on the paper's arm and on another.
+TEST(Schedule, OneKnotIsTodaysConstantGainsBitwise) {
+  scenario::Setup constant = scenario::paper_setup();
+  scenario::Setup one = constant;
+  one.controller.schedule.knots = std::vector<double>{0.7};
+  one.controller.schedule.gamma = std::vector<double>{200.0};
+  one.controller.schedule.kp = std::vector<double>{12.0};
+  one.controller.schedule.kv = std::vector<double>{2.5};
+  EXPECT_FALSE(scenario::build_scenario(one).controller.schedule);
+  const auto a = simulation::simulate_sampled(scenario::build_scenario(constant));
+  const auto b = simulation::simulate_sampled(scenario::build_scenario(one));
+  ASSERT_EQ(a.trajectory.size(), b.trajectory.size());
+  for (std::size_t i = 0; i < a.trajectory.size(); ++i) ASSERT_EQ(a.trajectory[i].y, b.trajectory[i].y) << i;
+  EXPECT_EQ(a.outcome.settling_time_1mm, b.outcome.settling_time_1mm);
+  EXPECT_EQ(a.outcome.peak_tension, b.outcome.peak_tension);
+  constant.arm_preset = one.arm_preset = model::ArmPreset::TwoLinkEight;
+  const auto c = simulation::simulate_chain(scenario::build_chain_scenario(constant));
+  const auto d = simulation::simulate_chain(scenario::build_chain_scenario(one));
+  ASSERT_EQ(c.trajectory.size(), d.trajectory.size());
+  for (std::size_t i = 0; i < c.trajectory.size(); ++i) ASSERT_EQ(c.trajectory[i].theta, d.trajectory[i].theta) << i;
+  EXPECT_EQ(c.outcome.peak_tension, d.outcome.peak_tension);
+}
+
+// u_f(t) = v_d gamma(t) / gamma stays in the null space of W at the target (8), (12), on the paper's
+// arm and on a three-link arm, at every time of the schedule.
+TEST(Schedule, ScheduledFeedforwardStaysInTheNullSpaceOfW) {
+  const scenario::Setup s = scheduled_setup();
+  const simulation::Scenario paper = scenario::build_scenario(s);
+  ASSERT_TRUE(paper.controller.schedule);
+  const Mat26 W = model::muscle_jacobian(paper.model.muscles, paper.controller.theta_d);
+  scenario::Setup three = s;
+  three.arm_preset = model::ArmPreset::ThreeLinkTen;
+  const simulation::ChainScenario chain = scenario::build_chain_scenario(three);
+  model::MuscleVector<double> q;
+  model::MuscleJacobianMatrix<double> Wc;
+  model::muscle_lengths(chain.arm.muscles, model::frames(chain.arm.chain, chain.controller.theta_d), q, Wc);
+  for (double t = 0.0; t <= 2.0; t += 0.05) {
+    const double scale = paper.controller.schedule->feedforward_scale(t);
+    const Vec6 u_f = paper.controller.v_d * scale;
+    EXPECT_LT((W * u_f).norm(), 1e-12 * u_f.norm()) << t;
+    EXPECT_GT(u_f.minCoeff(), 0.0) << t;
+    const model::MuscleVector<double> uc = chain.controller.v_d * chain.controller.schedule->feedforward_scale(t);
+    EXPECT_LT((Wc * uc).norm(), 1e-12 * uc.norm()) << t;
+  }
+  EXPECT_DOUBLE_EQ(paper.controller.schedule->feedforward_scale(0.0), 350.0 / 200.0);
+  EXPECT_EQ(paper.controller.schedule->feedforward_scale(3.0), 1.0);
+}
+
+// A scheduled run: the feedforward of the start (gamma(0) = 350 N) shows in the peak tension; with
+// the feedback recomputed from the delayed state, the run converges to the tight run as the
+// tolerance shrinks; the batch simulator runs it one by one, bitwise the Simulator's.
+TEST(Schedule, ScheduledRunsConvergeAndTheBatchRunsThemAlone) {
+  scenario::Setup s = scheduled_setup();
+  s.solver.method = simulation::Method::Dopri5;
+  s.solver.abs_tol = s.solver.rel_tol = 1e-12;
+  const auto tight = simulation::simulate_sampled(scenario::build_scenario(s));
+  EXPECT_EQ(tight.outcome.status, simulation::Status::Settled);
+  EXPECT_GT(tight.outcome.peak_tension, 300.0);  // 350 N of feedforward at the start
+  double previous = 1.0;
+  for (double tol : {1e-6, 1e-8, 1e-10}) {
+    s.solver.abs_tol = s.solver.rel_tol = tol;
+    const auto r = simulation::simulate_sampled(scenario::build_scenario(s));
+    double err = 0;
+    for (std::size_t i = 0; i < r.trajectory.size(); ++i)
+      for (int k = 0; k < 4; ++k) err = std::max(err, std::abs(r.trajectory[i].y[k] - tight.trajectory[i].y[k]));
+    EXPECT_LT(err, 100 * tol) << tol;
+    EXPECT_LT(err, previous) << tol;
+    previous = err;
+  }
+  s.solver.abs_tol = s.solver.rel_tol = 1e-8;
+  const simulation::Scenario sc = scenario::build_scenario(s);
+  std::vector<simulation::Scenario> batch(3, sc);
+  std::vector<simulation::Outcome> out(3);
+  simulation::BatchSimulator b;
+  b.run(batch, out);
+  EXPECT_EQ(b.lane_runs(), 0u);
+  const simulation::Outcome alone = simulation::Simulator().run(sc);
+  for (const simulation::Outcome& o : out) {
+    EXPECT_EQ(o.settling_time_1mm, alone.settling_time_1mm);
+    EXPECT_EQ(o.peak_tension, alone.peak_tension);
+  }
+}
+
+}  // namespace
+}  // namespace mskstab::control
