@@ -48,7 +48,8 @@ TEST(Config, UnknownKeysSuggestTheKeyMeant) {
   EXPECT_EQ(suggest_key("controller.Kp"), "controller.fbff.kp or controller.fb.kp or controller.schedule.kp");
   EXPECT_EQ(suggest_key("zzz.qqqqqq"), "");
   test::ExpectInputError([] { config_from_toml_string("[controller]\nKp = 3\n"); },
-                         {"unknown key controller.Kp (= 3); did you mean controller.fbff.kp or controller.fb.kp or controller.schedule.kp?"});
+                         {"unknown key controller.Kp (= 3); did you mean controller.fbff.kp or controller.fb.kp or "
+                          "controller.schedule.kp?"});
   test::ExpectInputError([] { load_config(std::nullopt, {"scenario.t_fnal=3"}); },
                          {"unknown key scenario.t_fnal (= 3); did you mean scenario.t_final?"});
   // A required key given with a slip, in an element of an array of tables.
