@@ -399,10 +399,11 @@ def roots(d):
     ax.legend(fontsize=7, loc="best")
     colors = {"stable": "#a1d99b", "unstable": "#fc9272"}
     for iv in s["delay_intervals"]:
-        n = iv["unstable_count"] if iv["unstable_count"] is not None else 0
-        # the verdict as a band below the axis, the count of unstable roots as the step above it
+        # the verdict as a band below the axis, the count of unstable roots as the step above it (none
+        # where the count is not known)
         bx.fill_between([iv["from"], iv["to"]], -0.5, -0.1, color=colors.get(iv["verdict"], "0.8"), lw=0)
-        bx.plot([iv["from"], iv["to"]], [n, n], color="k", lw=1.2)
+        if iv["unstable_count"] is not None:
+            bx.plot([iv["from"], iv["to"]], [iv["unstable_count"]] * 2, color="k", lw=1.2)
     for c in s["crossings"]:
         bx.axvline(c["delay"], color="0.5", lw=0.6, ls=":")
     if s["delay_margin"] is not None:
@@ -410,19 +411,19 @@ def roots(d):
     bx.axvline(s["delay"], color="tab:blue", lw=1.0, label=f"T = {s['delay']:g} s")
     top = max([iv["unstable_count"] or 0 for iv in s["delay_intervals"]] + [1])
     bx.set_ylim(-0.5, top + 0.5)
-    bx.set_xlim(0, s["delay_scan_max"])
+    bx.set_xlim(0, max(s["delay_scan_max"], 1.05 * s["delay"]))
     bx.yaxis.set_major_locator(matplotlib.ticker.MaxNLocator(integer=True))
     bx.set_xlabel("delay T [s]")
     bx.set_ylabel("roots in Re s > 0")
     bx.plot([], [], "s", color=colors["stable"], label="stable (band)")
     bx.plot([], [], "s", color=colors["unstable"], label="unstable (band)")
     if any(iv["verdict"] not in colors for iv in s["delay_intervals"]):
-        bx.plot([], [], "s", color="0.8", label="undecided (band)")
+        bx.plot([], [], "s", color="0.8", label="undecided (band; no count)")
     if s["crossings"]:
         bx.plot([], [], color="0.5", lw=0.6, ls=":", label="a root pair crosses the axis")
     bx.set_title("Roots in the right half-plane over the delay"
                  + ("" if s.get("delay_margin_certified", True) else " (not certified)"), fontsize=9)
-    bx.legend(fontsize=7, loc="upper left")
+    bx.legend(fontsize=7, loc="best")
     save_figure(fig, os.path.join(d, "roots.png"))
 
 
@@ -432,25 +433,28 @@ def design_force(d):
 
     with open(os.path.join(d, "design_force.json")) as f:
         s = json.load(f)
-    k = np.array(s["k_e"])
+    k = np.array([np.nan if v is None else v for v in s["k_e"]], dtype=float)
     names = s.get("muscles", [f"{i + 1}" for i in range(len(k))])
-    targets = s["targets"]
+    targets = [t for t in s["targets"] if t.get("v_d") is not None]
     width = 0.8 / (1 + len(targets))
     fig, ax = plt.subplots(figsize=(max(6.0, 0.9 * len(k) + 2), 4.2), layout="constrained")
     pos = np.arange(len(k))
     ax.bar(pos, k, width, color="tab:purple", label="k_e (designed)")
     for j, t in enumerate(targets):
-        ax.bar(pos + (j + 1) * width, t["v_d"], width, color=matplotlib.cm.Greys(0.35 + 0.5 * j / max(1, len(targets))),
+        ax.bar(pos + (j + 1) * width, [np.nan if v is None else v for v in t["v_d"]], width, color=matplotlib.cm.Greys(0.35 + 0.5 * j / max(1, len(targets))),
                label=f"v_d at x_d = ({t['x_d'][0]:g}, {t['x_d'][1]:g}) m")
     ax.axhline(s["v_min"], color="k", ls="--", lw=0.8, label=f"v_min = {s['v_min']:g} N")
-    ax.set_xticks(pos + 0.4 - width / 2, names)
+    ax.set_xticks(pos + 0.4 - width / 2, names, rotation=30 if len(k) > 6 else 0, ha="right" if len(k) > 6 else "center",
+                  fontsize=8 if len(k) > 6 else None)
     ax.set_xlabel("muscle")
     ax.set_ylabel("force [N]")
     u = s.get("uniform", {})
-    extra = (f" against {u['total_force']:.4g} N uniform (-{100 * s['reduction']:.0f} %)"
-             if u.get("total_force") is not None and s.get("reduction") is not None else "")
-    ax.set_title(f"Internal-force design ({s['solver']}, {s['status'].replace('_', ' ')}): total "
-                 f"{s['total_force']:.4g} N{extra}", fontsize=9)
+    # The comparison with the uniform design only for a design that converged (an infeasible one's
+    # total is no design's).
+    extra = (f" against {u['total_force']:.4g} N uniform ({-100 * s['reduction']:+.0f} %)"
+             if s.get("converged") and u.get("total_force") is not None and s.get("reduction") is not None else "")
+    total = f"total {s['total_force']:.4g} N" if s.get("total_force") is not None else "no total"
+    ax.set_title(f"Internal-force design ({s['solver']}, {s['status'].replace('_', ' ')}): {total}{extra}", fontsize=9)
     ax.grid(alpha=0.3, axis="y")
     ax.legend(fontsize=7)
     save_figure(fig, os.path.join(d, "design_force.png"))

@@ -294,16 +294,24 @@ def _planar_arm(config: Any) -> Any:
     return _core.planar_arm(config)
 
 
+def _reduce_planar_arm(self):
+    if self.config.arm.mjcf:  # the configuration's TOML names the file, without the model read from it
+        raise TypeError(f"a PlanarArm imported from arm.mjcf ({self.config.arm.mjcf!r}) does not pickle yet; "
+                        "send the configuration's path and build it with mskstab.planar_arm there")
+    return (_planar_arm, (self.config,))
+
+
 def _pickling() -> None:
     """Every bound result pickles (and deep-copies) as its Detached copy: multiprocessing and joblib
     can return results from worker processes. A PlanarArm pickles as its configuration, from which
-    it is rebuilt (the same arm: building it is cheap and deterministic)."""
+    it is rebuilt (the same arm: building it is cheap and deterministic); an imported one does not
+    pickle yet."""
     def reduce(self):
         return Detached._of(self).__reduce__()
 
     for cls in _bound_classes():
         cls.__reduce__ = reduce
-    _core.PlanarArm.__reduce__ = lambda self: (_planar_arm, (self.config,))
+    _core.PlanarArm.__reduce__ = _reduce_planar_arm
 
 
 _LAYOUT: Dict[str, str] = {}

@@ -16,9 +16,9 @@ struct Arm {
 };
 
 // theta as the arm's joint vector; a wrong length or a non-finite angle is an InputError naming it.
-model::JointVector<double> joint_angles(const Arm& a, const Eigen::VectorXd& theta) {
+model::JointVector<double> joint_angles(const Arm& a, const Eigen::VectorXd& theta, const char* name = "theta") {
   require(theta.size() == a.arm.joints() && theta.allFinite(),
-          "Invalid option: theta has {} entries ({}); it must be {} finite joint angles [rad] for arm '{}'.",
+          "Invalid option: {} has {} entries ({}); it must be {} finite joint angles [rad] for arm '{}'.", name,
           theta.size(), fmt::join(theta.data(), theta.data() + theta.size(), ", "), a.arm.joints(), a.arm.name);
   return theta;
 }
@@ -101,7 +101,7 @@ straight muscles of docs/model.md.)")
           [](const Arm& a, const Vec2& x, const std::optional<Eigen::VectorXd>& reference) {
             require(x.allFinite(), "Invalid option: x = [{}, {}]; it must be two finite numbers (m).", x[0], x[1]);
             const model::JointVector<double> ref = reference
-                                                       ? joint_angles(a, *reference)
+                                                       ? joint_angles(a, *reference, "reference")
                                                        : model::JointVector<double>(Eigen::Map<const Eigen::VectorXd>(
                                                              a.arm.posture.data(), a.arm.joints()));
             return vector(model::reaching_posture(a.arm, x, ref, "x"));

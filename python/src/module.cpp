@@ -53,8 +53,9 @@ SI units throughout: m, rad, s, N, kg.
         std::vector<std::pair<fs::path, std::string>> contents;
         for (const auto& [name, bytes] : files) {
           const fs::path rel = fs::path(name).lexically_normal();
-          require(rel.is_relative() && !rel.empty() && *rel.begin() != "..",
-                  "Invalid output: file name {} leaves the output directory.", name);
+          require(rel.is_relative() && !rel.empty() && *rel.begin() != ".." && name.find('\0') == std::string::npos &&
+                      rel != fs::path(io::OutputDirectory::kMarker),
+                  "Invalid output: file name {} leaves the output directory or is its marker.", name);
           contents.emplace_back(rel, std::string(bytes));
         }
         const io::Figures f = figures_of(figures && !command.empty(), format, dpi);

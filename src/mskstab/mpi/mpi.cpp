@@ -1,13 +1,16 @@
 #include "mskstab/mpi/mpi.hpp"
 
 #include <algorithm>
+#include <array>
 #include <climits>
 #include <cstdint>
 #include <cstdlib>
+#include <deque>
 #include <memory>
 #include <stdexcept>
 #include <string>
 #include <utility>
+#include <vector>
 
 #include <fmt/format.h>
 #include <mpi.h>
@@ -18,40 +21,66 @@ using sweep::Group;
 
 namespace {
 
-// Two counters {done, finished} in an MPI window on process 0, which every process adds to with
-// MPI_Accumulate and reads with MPI_Get_accumulate (MPI_NO_OP), in a passive-target epoch that lasts
-// as long as the count: no process waits for another to add or read. Accumulates of one datatype
-// are atomic, so a reading sees each addition whole.
-class WindowCount final : public sweep::SharedCount {
+// The progress of a shared sweep, sent point to point to process 0 on a communicator of its own:
+// each process sends its running count {done, finished} (MPI_Isend, about once a second while its
+// threads work, and once when its share ends, the last message), and process 0 takes the newest of
+// each process's messages as they come (MPI_Iprobe). Messages of one sender arrive in order, so
+// once process 0 has each one's last, it has all of them; a process cannot start the next sweep
+// before process 0 has (the sweep's all-gathers come after). Point-to-point messages and no
+// one-sided window: Open MPI 4.1's osc/ucx, the default on UCX clusters, loses accumulates.
+class MessageCount final : public sweep::SharedCount {
  public:
-  explicit WindowCount(int rank) {
-    const MPI_Aint bytes = rank == 0 ? static_cast<MPI_Aint>(2 * sizeof(std::uint64_t)) : 0;
-    MPI_Win_allocate(bytes, sizeof(std::uint64_t), MPI_INFO_NULL, MPI_COMM_WORLD, &base_, &window_);
-    if (rank == 0) base_[0] = base_[1] = 0;
-    MPI_Barrier(MPI_COMM_WORLD);  // zeroed before anyone adds
-    MPI_Win_lock_all(0, window_);
-  }
-  WindowCount(const WindowCount&) = delete;
-  WindowCount& operator=(const WindowCount&) = delete;
-  ~WindowCount() override {
-    MPI_Win_unlock_all(window_);
-    MPI_Win_free(&window_);  // collective: every process has ended its share
+  MessageCount(MPI_Comm comm, int rank, int size) : comm_(comm), rank_(rank), latest_(rank == 0 ? size : 0) {}
+  MessageCount(const MessageCount&) = delete;
+  MessageCount& operator=(const MessageCount&) = delete;
+  ~MessageCount() override {  // every send completes: process 0 received them before the sweep ended
+    for (Sent& m : sent_) MPI_Wait(&m.request, MPI_STATUS_IGNORE);
   }
   void add(std::uint64_t done, bool finished) override {
-    std::uint64_t v[2] = {done, finished ? 1u : 0u};
-    MPI_Accumulate(v, 2, MPI_UINT64_T, 0, 0, 2, MPI_UINT64_T, MPI_SUM, window_);
-    MPI_Win_flush(0, window_);
+    done_ += done;
+    finished_ = finished_ || finished;
+    if (rank_ == 0) {
+      latest_[0] = {done_, finished_ ? 1u : 0u};
+      return;
+    }
+    while (!sent_.empty()) {  // the sends that completed are dropped
+      int complete = 0;
+      MPI_Test(&sent_.front().request, &complete, MPI_STATUS_IGNORE);
+      if (complete == 0) break;
+      sent_.pop_front();
+    }
+    Sent& m = sent_.emplace_back();
+    m.value = {done_, finished_ ? 1u : 0u};
+    MPI_Isend(m.value.data(), 2, MPI_UINT64_T, 0, kTag, comm_, &m.request);
   }
   Total total() override {
-    std::uint64_t v[2] = {0, 0};
-    MPI_Get_accumulate(nullptr, 0, MPI_UINT64_T, v, 2, MPI_UINT64_T, 0, 0, 2, MPI_UINT64_T, MPI_NO_OP, window_);
-    MPI_Win_flush(0, window_);
-    return {v[0], v[1]};
+    if (rank_ != 0) return {done_, finished_ ? 1u : 0u};
+    for (;;) {
+      int waiting = 0;
+      MPI_Status status;
+      MPI_Iprobe(MPI_ANY_SOURCE, kTag, comm_, &waiting, &status);
+      if (waiting == 0) break;
+      std::array<std::uint64_t, 2> v{};
+      MPI_Recv(v.data(), 2, MPI_UINT64_T, status.MPI_SOURCE, kTag, comm_, MPI_STATUS_IGNORE);
+      latest_[static_cast<std::size_t>(status.MPI_SOURCE)] = v;
+    }
+    Total t;
+    for (const auto& [done, finished] : latest_) t.done += done, t.finished += finished;
+    return t;
   }
 
  private:
-  std::uint64_t* base_ = nullptr;
-  MPI_Win window_ = MPI_WIN_NULL;
+  static constexpr int kTag = 1;
+  struct Sent {
+    std::array<std::uint64_t, 2> value{};  // the send's buffer, alive until it completes
+    MPI_Request request = MPI_REQUEST_NULL;
+  };
+  MPI_Comm comm_;
+  int rank_;
+  std::uint64_t done_ = 0;
+  bool finished_ = false;
+  std::deque<Sent> sent_;                             // stable addresses
+  std::vector<std::array<std::uint64_t, 2>> latest_;  // process 0: each process's newest {done, finished}
 };
 
 // MPI_COMM_WORLD as a sweep group. Collectives run on the thread that initialised MPI (the main
@@ -70,12 +99,16 @@ class WorldGroup final : public Group {
     MPI_Comm_size(node, &local);
     MPI_Comm_free(&node);
     local_size_ = static_cast<std::size_t>(std::max(local, 1));
+    MPI_Comm_dup(MPI_COMM_WORLD, &progress_);  // the progress messages, apart from everything else
   }
+  WorldGroup(const WorldGroup&) = delete;
+  WorldGroup& operator=(const WorldGroup&) = delete;
+  ~WorldGroup() override { MPI_Comm_free(&progress_); }
   std::size_t rank() const override { return rank_; }
   std::size_t size() const override { return size_; }
   std::size_t local_size() const override { return local_size_; }
   std::unique_ptr<sweep::SharedCount> shared_count() const override {
-    return std::make_unique<WindowCount>(static_cast<int>(rank_));
+    return std::make_unique<MessageCount>(progress_, static_cast<int>(rank_), static_cast<int>(size_));
   }
   std::vector<std::byte> all_gather(std::span<const std::byte> mine) const override {
     if (mine.size() > static_cast<std::size_t>(INT_MAX))
@@ -95,6 +128,7 @@ class WorldGroup final : public Group {
 
  private:
   std::size_t rank_ = 0, size_ = 1, local_size_ = 1;
+  MPI_Comm progress_ = MPI_COMM_NULL;
 };
 
 }  // namespace

@@ -12,9 +12,10 @@
 
 namespace mskstab::sweep {
 
-// A count that every process of a group adds to and each can read: the progress of a shared sweep
-// over all its processes. Made by all the group's processes together (Group::shared_count is a
-// collective, and so is the destructor); each process calls it on the thread that made it.
+// A count that every process of a group adds to and process 0 reads: the progress of a shared
+// sweep over all its processes. Every process makes one in each shared sweep (not a collective: no
+// process waits for another to make it) and calls it on the thread that made it; each adds
+// finished = true once, last, and process 0's total() counts them.
 class SharedCount {
  public:
   virtual ~SharedCount() = default;
@@ -24,7 +25,7 @@ class SharedCount {
     std::uint64_t done = 0;      // items, over the processes
     std::uint64_t finished = 0;  // processes that have ended their share
   };
-  // What the processes have added so far (each addition whole).
+  // On process 0, what every process has added so far (on another, its own count).
   virtual Total total() = 0;
 };
 
@@ -39,8 +40,8 @@ class Group {
   virtual std::size_t local_size() const { return 1; }
   // Every process passes its bytes; each receives all of them, concatenated in rank order.
   virtual std::vector<std::byte> all_gather(std::span<const std::byte> mine) const = 0;
-  // A count over the group's processes (a collective: every process calls it, in the same sweep);
-  // null when the group has none, and each process then counts its own share.
+  // A count over the group's processes, made by every process in each shared sweep; null when the
+  // group has none, and each process then shows its own share.
   virtual std::unique_ptr<SharedCount> shared_count() const { return nullptr; }
 };
 // A sweep failed in another process (or in this one): thrown on every process of the group, so

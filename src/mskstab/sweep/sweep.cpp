@@ -56,14 +56,15 @@ void show_total(const SweepOptions& o, const Deal& d, const SharedCount::Total& 
                 std::chrono::steady_clock::time_point start) {
   const double el = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   const double done = static_cast<double>(t.done), n = static_cast<double>(d.n);
-  report(o, fmt::format("\r{}: {}/{} on {} processes ({:.0f} %), {:.1f} s elapsed, ~{:.1f} s left   ", o.label, t.done,
-                        d.n, d.ranks, 100.0 * done / n, el, el * (n - done) / std::max(done, 1.0)));
+  const std::string left = done > 0 ? fmt::format("~{:.1f} s left", el * (n - done) / done) : "time left unknown";
+  report(o, fmt::format("\r{}: {}/{} on {} processes ({:.0f} %), {:.1f} s elapsed, {}   ", o.label, t.done, d.n,
+                        d.ranks, 100.0 * done / n, el, left));
 }
 
 // Runs f on the chunks of d that belong to d.rank, on the threads of o. With `shared` (the count of
-// a sweep shared between processes, made when it shows progress), the calling thread adds this
-// process's count to it about every second while the threads work, and process 0 shows the count
-// over all processes; this process's own count is not shown.
+// a sweep shared between processes), the calling thread adds this process's count to it about every
+// second while the threads work, and process 0 shows the count over all processes (with progress);
+// this process's own count is not shown.
 void run_chunks(const Deal& d, const std::function<void(std::size_t, unsigned)>& f, const SweepOptions& o,
                 const ChunkDone& chunk_done = {}, SharedCount* shared = nullptr) {
   o.validate();
@@ -150,7 +151,7 @@ void run_chunks(const Deal& d, const std::function<void(std::size_t, unsigned)>&
         const std::size_t dn = done.load();
         shared->add(dn - sent, false);
         sent = dn;
-        if (o.context.writes()) show_total(o, d, shared->total(), start);
+        if (o.progress && o.context.writes()) show_total(o, d, shared->total(), start);
       }
       for (auto& t : pool) t.join();
       shared->add(done.load() - sent, false);
@@ -262,9 +263,9 @@ void run_dealt(const Deal& shared, const std::function<void(std::size_t, unsigne
   Header h{Ended::Ok, 0, 0};
   std::string message;
   const auto start = std::chrono::steady_clock::now();
-  // With progress, the count over every process (a collective; the progress option is the same on
-  // every process, as the agreement checked).
-  const std::unique_ptr<SharedCount> count = o.progress ? g.shared_count() : nullptr;
+  // The count over every process: process 0 shows it with progress, and waits for every process's
+  // last message in any case (so that no message of this sweep is left for the next).
+  const std::unique_ptr<SharedCount> count = g.shared_count();
   try {
     injected_failure(g);
     run_chunks(dealt, todo, o, chunk_done, count.get());
@@ -278,16 +279,17 @@ void run_dealt(const Deal& shared, const std::function<void(std::size_t, unsigne
   h.busy = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   if (count) {
     count->add(0, true);  // this process's share has ended, however it ended
-    // Process 0 shows the count until every process has ended its share.
+    // Process 0 takes the count until every process has ended its share, and shows it.
     for (auto last = start; o.context.writes();) {
       const SharedCount::Total t = count->total();
       if (t.finished >= g.size()) {
-        report(o, fmt::format("\r{}: {}/{} on {} processes in {:.2f} s{:30}\n", o.label, t.done, dealt.n, g.size(),
-                              std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(), ""));
+        if (o.progress)
+          report(o, fmt::format("\r{}: {}/{} on {} processes in {:.2f} s{:30}\n", o.label, t.done, dealt.n, g.size(),
+                                std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(), ""));
         break;
       }
       std::this_thread::sleep_for(std::chrono::milliseconds(2));
-      if (std::chrono::steady_clock::now() - last >= std::chrono::seconds(1)) {
+      if (o.progress && std::chrono::steady_clock::now() - last >= std::chrono::seconds(1)) {
         last = std::chrono::steady_clock::now();
         show_total(o, dealt, t, start);
       }
