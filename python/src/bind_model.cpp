@@ -1,8 +1,10 @@
 // Python bindings of the model: any planar arm (model::PlanarArm) evaluated at any posture, and the
 // model at the target (mskstab inspect).
-#include <fmt/ranges.h>
-#include "common.hpp"
+#include <utility>
 
+#include <fmt/ranges.h>
+
+#include "common.hpp"
 #include "mskstab/model/planar_arm.hpp"
 
 namespace mskstab::python {
@@ -24,6 +26,13 @@ model::JointVector<double> joint_angles(const Arm& a, const Eigen::VectorXd& the
 }
 model::Frames<double> frames_at(const Arm& a, const Eigen::VectorXd& theta) {
   return model::frames(a.arm.chain, joint_angles(a, theta));
+}
+// q (4) and W (5) at theta.
+std::pair<model::MuscleVector<double>, model::MuscleJacobianMatrix<double>> muscles_at(const Arm& a,
+                                                                                       const Eigen::VectorXd& theta) {
+  std::pair<model::MuscleVector<double>, model::MuscleJacobianMatrix<double>> qw;
+  model::muscle_lengths(a.arm.muscles, frames_at(a, theta), qw.first, qw.second);
+  return qw;
 }
 Eigen::VectorXd vector(const auto& v) { return Eigen::VectorXd(v); }  // numpy (k,)
 Eigen::MatrixXd matrix(const auto& m) { return Eigen::MatrixXd(m); }  // numpy (r, c)
@@ -80,21 +89,11 @@ straight muscles of docs/model.md.)")
           py::arg("theta"), "M(theta) (17), shape (n, n) [kg m^2].")
       .def(
           "muscle_lengths",
-          [](const Arm& a, const Eigen::VectorXd& theta) {
-            model::MuscleVector<double> q;
-            model::MuscleJacobianMatrix<double> W;
-            model::muscle_lengths(a.arm.muscles, frames_at(a, theta), q, W);
-            return vector(q);
-          },
+          [](const Arm& a, const Eigen::VectorXd& theta) { return vector(muscles_at(a, theta).first); },
           py::arg("theta"), "The muscle lengths q(theta) (4), shape (m,) [m].")
       .def(
           "muscle_jacobian",
-          [](const Arm& a, const Eigen::VectorXd& theta) {
-            model::MuscleVector<double> q;
-            model::MuscleJacobianMatrix<double> W;
-            model::muscle_lengths(a.arm.muscles, frames_at(a, theta), q, W);
-            return matrix(W);
-          },
+          [](const Arm& a, const Eigen::VectorXd& theta) { return matrix(muscles_at(a, theta).second); },
           py::arg("theta"), "W(theta) = -(dq/dtheta)^T (5), shape (n, m) [m]: joint torques are W alpha.")
       .def(
           "reaching_posture",
