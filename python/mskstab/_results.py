@@ -204,13 +204,13 @@ _FIGURES: Dict[str, str] = {
 }
 
 
-def _bound_classes() -> List[type]:
-    return [getattr(_core, name) for name in list(_FIGURES) + ["Outcome"]]
+# The bound classes that pickle as Detached copies: the results and their Outcome.
+_BOUND = tuple(getattr(_core, name) for name in list(_FIGURES) + ["Outcome"])
 
 
 def _snapshot(value: Any) -> Any:
     """`value` with every bound result object in it replaced by its Detached copy."""
-    if type(value) in _bound_classes():
+    if type(value) in _BOUND:
         return Detached._of(value)
     if isinstance(value, dict):
         return {k: _snapshot(v) for k, v in value.items()}
@@ -309,7 +309,7 @@ def _pickling() -> None:
     def reduce(self):
         return Detached._of(self).__reduce__()
 
-    for cls in _bound_classes():
+    for cls in _BOUND:
         cls.__reduce__ = reduce
     _core.PlanarArm.__reduce__ = _reduce_planar_arm
 

@@ -13,9 +13,9 @@
 // alone (tests/simulation/test_batch_simulator.cpp). A lane that finishes takes the next run.
 //
 // Runs with RK4, or whose muscles lack the packed form, or whose arm differs from the batch's
-// first, or with a gain schedule (control/schedule.hpp), are run one by one by a Simulator; so is every run of a build where the lanes would not
-// repeat the scalar arithmetic or would not pay (other than GCC on x86-64 with Eigen's baseline
-// SSE2 code: see batch_simulator.cpp).
+// first, or with a gain schedule (control/schedule.hpp), are run one by one by a Simulator; so is
+// every run of a build where the lanes would not repeat the scalar arithmetic or would not pay
+// (other than GCC on x86-64 with Eigen's baseline SSE2 code: see batch_simulator.cpp).
 #include <cstddef>
 #include <memory>
 #include <span>

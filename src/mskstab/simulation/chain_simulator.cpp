@@ -48,10 +48,8 @@ MuscleVector<double> feedback_of_state(const ChainScenario& s, const ChainState&
   const Joints j(y, s.arm.joints());
   const ChainKinematics k(s.arm, j.theta);
   const control::ChainController& c = s.controller;
-  if (c.schedule)
-    return feedback_tension(k, control::feedback_force(c.schedule->kp_at(t, c.kp), c.schedule->kv_at(t, c.kv), c.x_d,
-                                                       k.x, Vec2(k.J * j.w)));
-  return feedback_tension(k, control::feedback_force(c, k.x, Vec2(k.J * j.w)));
+  const Vec2 kp = c.schedule ? c.schedule->kp_at(t, c.kp) : c.kp, kv = c.schedule ? c.schedule->kv_at(t, c.kv) : c.kv;
+  return feedback_tension(k, control::feedback_force(kp, kv, c.x_d, k.x, Vec2(k.J * j.w)));
 }
 
 // What the loop applies at one instant.
@@ -173,8 +171,7 @@ Outcome ChainSimulator::run(const ChainScenario& s, const StopToken& stop) {
   Workspace& w = *work_;
   const control::ChainController& c = s.controller;
   const int n = s.arm.joints();
-  internal::camera_frames(c.feedback() ? c.camera_rate : 0.0, c.delay, s.t_final, w.frames);
-  if (c.schedule) w.frames.insert(w.frames.end(), c.schedule->t.begin(), c.schedule->t.end());  // the gains' kinks
+  internal::loop_breakpoints(c, s.t_final, w.frames);
   const DdeOptions dde = delayed_run(s.options, s.t_final, c.delay, w.frames, w.breakpoints);
   w.records.clear();
   ChainLoop loop(s, history_, w.records);

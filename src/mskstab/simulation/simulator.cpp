@@ -40,9 +40,8 @@ namespace internal {
 DdeOptions prepare_run(const Scenario& s, ClosedLoop& loop, std::vector<double>& frames,
                        std::vector<double>& breakpoints) {
   const control::Controller& c = s.controller;
-  camera_frames(c.feedback() ? c.camera_rate : 0.0, c.delay, s.t_final, frames);
-  if (c.schedule) frames.insert(frames.end(), c.schedule->t.begin(), c.schedule->t.end());  // the gains' kinks
-  const DdeOptions dde = delayed_run(s.options, s.t_final, c.delay, frames, breakpoints);   // the integrator's part
+  loop_breakpoints(c, s.t_final, frames);
+  const DdeOptions dde = delayed_run(s.options, s.t_final, c.delay, frames, breakpoints);  // the integrator's part
   if (dde.method == Method::Dopri5) loop.check_feedback_interpolant(dde.abs_tol, dde.rel_tol);
   loop.feedback_needed_until(s.t_final - c.delay);  // the delayed time of the last stage, t_final - T
   return dde;

@@ -56,6 +56,13 @@ inline void camera_frames(double camera_rate, double delay, double t_final, std:
       out.push_back(b);
     }
 }
+// The breakpoints the loop of controller c (Controller or ChainController) adds to a run: its
+// camera's frames and its gain schedule's knots, where the gains' slopes change.
+template <class C>
+void loop_breakpoints(const C& c, double t_final, std::vector<double>& out) {
+  camera_frames(c.feedback() ? c.camera_rate : 0.0, c.delay, t_final, out);
+  if (c.schedule) out.insert(out.end(), c.schedule->t.begin(), c.schedule->t.end());
+}
 
 // The observer's test of each stored point (the `stored`-th): a finite state y and joint speeds
 // within the bound; `reason` says why not. Polls `stop` every 4096 points.
