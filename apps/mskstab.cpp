@@ -1,5 +1,6 @@
 // mskstab: stability analysis and gain design of a musculoskeletal arm under delayed feedback.
 // Thin front end: parse, call the library, write. Bad input -> message on stderr, exit status 2.
+#include <atomic>
 #include <csignal>
 #include <cstdio>
 #include <exception>
@@ -15,14 +16,27 @@
 namespace {
 
 volatile std::sig_atomic_t g_signal = 0;
-const mskstab::StopSource* g_stop = nullptr;  // the process's, for the signal handler
+// The process's stop request, for the signal handler: set while main()'s Process lives. A signal may
+// still come after main() returned (during exit, e.g. while a sanitizer checks for leaks), when the
+// Process is gone; then the handler finds null and only records the signal.
+std::atomic<const mskstab::StopSource*> g_stop{nullptr};
+static_assert(std::atomic<const mskstab::StopSource*>::is_always_lock_free);  // async-signal-safe
+
+struct SignalsStop {
+  explicit SignalsStop(const mskstab::StopSource& stop) { g_stop.store(&stop); }
+  ~SignalsStop() { g_stop.store(nullptr); }
+  SignalsStop(const SignalsStop&) = delete;
+  SignalsStop& operator=(const SignalsStop&) = delete;
+  SignalsStop(SignalsStop&&) = delete;
+  SignalsStop& operator=(SignalsStop&&) = delete;
+};
 
 // SIGINT, SIGTERM: the computation stops at its next safe point and the staged output is removed.
 // A second Ctrl-C ends the process at once; SIGTERM stays graceful however often it comes (timeout(1)
 // sends it to the process and to its group, twice within milliseconds).
 extern "C" void on_signal(int sig) {
   g_signal = sig;
-  if (g_stop) g_stop->request_stop();
+  if (const mskstab::StopSource* stop = g_stop.load()) stop->request_stop();
   if (sig == SIGINT) std::signal(sig, SIG_DFL);
 }
 
@@ -47,7 +61,7 @@ int main(int argc, char** argv) {
   }
   mskstab::app::Process process;
 #endif
-  g_stop = &process.stop;
+  const SignalsStop signals_stop(process.stop);  // cleared before `process` is destroyed
   const bool root = process.writes();
   if (!root && !std::freopen("/dev/null", "w", stdout)) return 1;
   std::signal(SIGINT, on_signal);
