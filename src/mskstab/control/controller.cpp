@@ -108,6 +108,7 @@ ChainController make_chain_controller(const model::PlanarArm& arm, const Control
   if (has_feedforward(o.kind)) {
     const std::string field = mskstab::to_string(o.kind) + (g.k_e ? ".k_e" : ".gamma");
     c.v_d = model::internal_force(Wd, chain_feedforward_vector(arm, o.kind, g));  // (12)
+    if (!g.k_e) c.gamma = g.gamma;
     for (int i = 0; i < m; ++i)
       require_field(c.v_d[i] > 0, field,
                     " gives v_d[{}] = {:.6g} N ({}) at the target; the internal force v_d must be > 0 in every muscle "

@@ -5,6 +5,7 @@
 #include <limits>
 #include <optional>
 #include <string>
+#include <type_traits>
 #include <vector>
 
 #include "mskstab/control/feedback_formulas.hpp"
@@ -183,10 +184,11 @@ bool apply_clamp(const C& c, V& alpha) {
   if (!c.clamp) return false;
   const ClampBounds b = clamp_bounds(c);
   bool cut = false;
+  using D = std::remove_cvref_t<decltype(alpha[0])>;  // double, or an AutoDiffScalar (sensitivities)
   for (int i = 0; i < int(alpha.size()); ++i) {
-    const double a = alpha[i];
+    const D a = alpha[i];
     if (a < b.lo || a > b.hi) [[unlikely]] {  // the branch keeps the usual, unclamped case cheap
-      alpha[i] = formulas::clamp(a, b.lo, b.hi);
+      alpha[i] = formulas::clamp(a, D(b.lo), D(b.hi));
       cut = true;
     }
   }
@@ -224,6 +226,7 @@ struct ChainController {
   Vec2 x_d = Vec2::Zero();             // desired end point [m]
   model::JointVector<double> theta_d;  // desired posture [rad] (model::reaching_posture)
   model::MuscleVector<double> v_d;     // [N]; zero without feedforward
+  double gamma = 0.0;                  // [N] of v_d = (I - W+ W) gamma [1..1]; 0 with k_e or no feedforward
   Vec2 kp = Vec2::Zero(), kv = Vec2::Zero();
   double delay = 0.3;
   bool clamp = true;

@@ -3,87 +3,31 @@
 #include <algorithm>
 #include <cmath>
 
-#include <Eigen/Cholesky>
-
 #include "mskstab/internal/dde_solver.hpp"
+#include "mskstab/simulation/internal/chain_loop.hpp"
 #include "mskstab/simulation/internal/outcome.hpp"
 
 namespace mskstab::simulation {
 
 using model::JointVector;
-using model::MuscleJacobianMatrix;
 using model::MuscleVector;
 
 namespace {
 
-// theta and thetadot of a state.
-struct Joints {
-  JointVector<double> theta, w;
-  Joints(const ChainState& y, int n)
-      : theta(Eigen::Map<const Eigen::VectorXd>(y.data(), n)), w(Eigen::Map<const Eigen::VectorXd>(y.data() + n, n)) {}
-};
+using Joints = internal::JointsOf<double>;
+using ChainKinematics = internal::KinematicsOf<double>;
+using ChainOutputs = internal::LoopOutputs<double>;
 
-// The arm's kinematics at a state: what both halves of the loop read.
-struct ChainKinematics {
-  model::Frames<double> f;
-  MuscleVector<double> q;
-  MuscleJacobianMatrix<double> W;
-  model::PointJacobian<double> J;
-  Vec2 x;
-  ChainKinematics(const model::PlanarArm& arm, const JointVector<double>& theta)
-      : f(model::frames(arm.chain, theta)), J(model::jacobian(arm.chain, f)), x(model::end_point(arm.chain, f)) {
-    model::muscle_lengths(arm.muscles, f, q, W);  // (4), (5)
-  }
-};
-
-// u_b = -W+ J^T f (10), (16) for the task-space force f.
-MuscleVector<double> feedback_tension(const ChainKinematics& k, const Vec2& force) {
-  const JointVector<double> tau = k.J.transpose() * force;
-  return -model::pseudo_inverse_times(k.W, tau);
-}
-
-// u_b (16) of a state: -W+ J^T {Kp (x - x_d) + Kv J thetadot}, with the gains of time t (a
-// schedule's, or the controller's own).
-MuscleVector<double> feedback_of_state(const ChainScenario& s, const ChainState& y, double t) {
-  const Joints j(y, s.arm.joints());
-  const ChainKinematics k(s.arm, j.theta);
-  const control::ChainController& c = s.controller;
-  const Vec2 kp = c.schedule ? c.schedule->kp_at(t, c.kp) : c.kp, kv = c.schedule ? c.schedule->kv_at(t, c.kv) : c.kv;
-  return feedback_tension(k, control::feedback_force(kp, kv, c.x_d, k.x, Vec2(k.J * j.w)));
-}
-
-// What the loop applies at one instant.
-struct ChainOutputs {
-  MuscleVector<double> applied;
-  double demand_min = 0;
-  bool clamped = false;
-};
-
-// y' from y and u_b: alpha = u_f + u_b (11) through the clamp, tau = W alpha (6), and (17).
+// y' from y and u_b (internal/chain_loop.hpp) with the feedforward of time t.
 void evaluate_with(const ChainScenario& s, double t, const ChainState& y, const MuscleVector<double>* u_b,
                    ChainState& dydt, ChainOutputs& out) {
-  const int n = s.arm.joints();
-  const Joints j(y, n);
-  const model::Frames<double> f = model::frames(s.arm.chain, j.theta);  // the arm's half needs no J or x
-  MuscleVector<double> q;
-  MuscleJacobianMatrix<double> W;
-  model::muscle_lengths(s.arm.muscles, f, q, W);                                    // (4), (5)
-  MuscleVector<double> alpha = s.controller.v_d;                                    // u_f (12)
-  if (s.controller.schedule) alpha *= s.controller.schedule->feedforward_scale(t);  // gamma(t) / gamma (13)
-  if (u_b) alpha += *u_b;                                                           // + u_b (16), (11)
-  out.demand_min = alpha.minCoeff();
-  out.clamped = control::apply_clamp(s.controller, alpha);
-  out.applied = alpha;
-  const JointVector<double> tau = W * alpha;  // (6)
-  const model::JointMatrix<double> M = model::mass_matrix(s.arm.chain, f);
-  JointVector<double> r = tau - model::coriolis_term(s.arm.chain, f, j.w);
-  for (int i = 0; i < n; ++i) r[i] -= s.arm.chain.links[i].viscosity * j.w[i];
-  const JointVector<double> acc = M.llt().solve(r);  // (17)
-  dydt.fill(0.0);
-  for (int i = 0; i < n; ++i) {
-    dydt[i] = j.w[i];
-    dydt[n + i] = acc[i];
-  }
+  const double ff_scale = s.controller.schedule ? s.controller.schedule->feedforward_scale(t) : 1.0;
+  internal::loop_derivative(s.arm, s.controller, ff_scale, y, u_b, dydt, out);
+}
+
+// u_b (16) of a state with the gains of time t (a schedule's, or the controller's own).
+MuscleVector<double> feedback_of_state(const ChainScenario& s, const ChainState& y, double t) {
+  return internal::feedback_of_state(s.arm, s.controller.x_d, internal::gains_at(s.controller, t), y);
 }
 
 // The odeint System of the loop (internal/dde_solver.hpp).
@@ -113,10 +57,10 @@ class ChainLoop {
     const int n = s_.arm.joints();
     const ChainKinematics k_now(s_.arm, Joints(now, n).theta);
     const Vec2 x_before = model::end_point(s_.arm.chain, model::frames(s_.arm.chain, Joints(before, n).theta));
-    held_u_b_ = feedback_tension(k_now, control::feedback_force(c, k_now.x, Vec2((k_now.x - x_before) * f)));
+    held_u_b_ = internal::feedback_tension(k_now, control::feedback_force(c, k_now.x, Vec2((k_now.x - x_before) * f)));
   }
   void store_point(double, const ChainState&, const ChainState&) {
-    records_.push_back({last_.applied.maxCoeff(), last_.applied.minCoeff(), last_.demand_min, last_.clamped});
+    records_.push_back({last_.applied.maxCoeff(), last_.applied.minCoeff(), last_.demand.minCoeff(), last_.clamped});
   }
 
  private:
