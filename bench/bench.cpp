@@ -14,6 +14,7 @@
 #include "mskstab/simulation/batch_simulator.hpp"
 #include "mskstab/simulation/chain_simulator.hpp"
 #include "mskstab/simulation/internal/closed_loop.hpp"
+#include "mskstab/simulation/sensitivity.hpp"
 #include "mskstab/simulation/simulator.hpp"
 #include "mskstab/stability/delay_margins.hpp"
 #include "mskstab/stability/lk_conditions.hpp"
@@ -161,6 +162,38 @@ BENCHMARK_CAPTURE(chain_simulate, paper_rk4_5ms, model::ArmPreset::Paper)->Unit(
 BENCHMARK_CAPTURE(chain_simulate, two_link_4_rk4_5ms, model::ArmPreset::TwoLinkFour)->Unit(benchmark::kMicrosecond);
 BENCHMARK_CAPTURE(chain_simulate, two_link_8_rk4_5ms, model::ArmPreset::TwoLinkEight)->Unit(benchmark::kMicrosecond);
 BENCHMARK_CAPTURE(chain_simulate, three_link_10_rk4_5ms, model::ArmPreset::ThreeLinkTen)->Unit(benchmark::kMicrosecond);
+// clang-format on
+
+// A run with forward sensitivities (simulation/sensitivity.hpp) against the same run without them,
+// in doubles, and against the simulator's own run: the paper's task on the paper's arm as a chain,
+// RK4 at 5 ms, gamma, kp and kv scheduled on three knots (9 parameters) or constant (3).
+simulation::ChainScenario sensitivity_scenario(bool scheduled) {
+  scenario::Setup s = scenario::paper_setup();
+  s.arm_preset = model::ArmPreset::Paper;
+  s.solver.step = 0.005;
+  if (scheduled) {
+    s.controller.schedule.knots = std::vector<double>{0.0, 0.5, 1.5};
+    s.controller.schedule.gamma = std::vector<double>{350.0, 250.0, 200.0};
+    s.controller.schedule.kp = std::vector<double>{4.0, 8.0, 12.0};
+    s.controller.schedule.kv = std::vector<double>{1.0, 2.0, 2.5};
+  }
+  return scenario::build_chain_scenario(s);
+}
+void sensitivity_run(benchmark::State& state, bool scheduled, int what) {
+  const simulation::ChainScenario s = sensitivity_scenario(scheduled);
+  simulation::ChainSimulator sim;
+  for (auto _ : state) {
+    if (what == 0) benchmark::DoNotOptimize(sim.run(s));
+    if (what == 1) benchmark::DoNotOptimize(simulation::simulate_smooth(s));
+    if (what == 2) benchmark::DoNotOptimize(simulation::simulate_sensitivities(s));
+  }
+}
+// clang-format off
+BENCHMARK_CAPTURE(sensitivity_run, scheduled_simulator, true, 0)->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(sensitivity_run, scheduled_without_sensitivities, true, 1)->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(sensitivity_run, scheduled_with_9_sensitivities, true, 2)->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(sensitivity_run, constant_without_sensitivities, false, 1)->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(sensitivity_run, constant_with_3_sensitivities, false, 2)->Unit(benchmark::kMillisecond);
 // clang-format on
 
 // The kinematics on the right-hand side's path (the inline forms it calls, model/internal/; the

@@ -10,6 +10,7 @@ add_library(mskstab
   mskstab/simulation/closed_loop.cpp
   mskstab/simulation/simulator.cpp
   mskstab/simulation/chain_simulator.cpp
+  mskstab/simulation/sensitivity.cpp
   mskstab/simulation/batch_simulator.cpp
   mskstab/sweep/group.cpp
   mskstab/sweep/sweep.cpp

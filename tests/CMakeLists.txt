@@ -24,7 +24,7 @@ mskstab_add_test(test_model model/test_arm.cpp model/test_sincos.cpp model/test_
 mskstab_add_test(test_control control/test_controller.cpp control/test_feedback_formulas.cpp control/test_schedule.cpp)
 mskstab_add_test(test_simulation simulation/test_history.cpp simulation/test_dde_solver.cpp simulation/test_closed_loop.cpp
                  simulation/test_simulator.cpp simulation/test_batch_simulator.cpp
-                 simulation/test_chain_simulator.cpp)
+                 simulation/test_chain_simulator.cpp simulation/test_sensitivity.cpp)
 mskstab_add_test(test_io io/test_config.cpp io/test_config_fuzz.cpp io/test_output.cpp io/test_inspect.cpp io/test_simulation_output.cpp
                  io/test_stability_output.cpp io/test_design_output.cpp io/test_study_output.cpp io/test_basin_output.cpp)
 # GCC 12 under ASan at -O1 reports -Wmaybe-uninitialized inside libstdc++'s std::regex, which this

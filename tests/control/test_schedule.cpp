@@ -109,6 +109,36 @@ TEST(Schedule, OneKnotIsTodaysConstantGainsBitwise) {
   EXPECT_EQ(c.outcome.peak_tension, d.outcome.peak_tension);
 }
 
+// A schedule that holds the gains constant runs through the scheduled path (the feedback recomputed
+// from the delayed state at every stage) and the constant path (the interpolated feedback factors of
+// closed_loop.cpp): the same solution, to the tolerance, at three delays, with and without
+// feedforward.
+TEST(Schedule, AConstantScheduleRunsAsConstantGains) {
+  for (const ControllerKind kind : {ControllerKind::FbFf, ControllerKind::Fb})
+    for (const double T : {0.1, 0.3, 0.5}) {
+      SCOPED_TRACE(::testing::Message() << mskstab::to_string(kind) << ", T = " << T);
+      scenario::Setup constant = scenario::paper_setup();
+      constant.controller.kind = kind;
+      constant.controller.delay = T;
+      constant.solver.method = simulation::Method::Dopri5;
+      const Gains& g = constant.controller.gains();
+      scenario::Setup held = constant;
+      held.controller.schedule.knots = std::vector<double>{0.0, 0.8};
+      held.controller.schedule.kp = std::vector<double>{g.kp[0], g.kp[0]};
+      held.controller.schedule.kv = std::vector<double>{g.kv[0], g.kv[0]};
+      if (kind == ControllerKind::FbFf) held.controller.schedule.gamma = std::vector<double>{g.gamma, g.gamma};
+      ASSERT_TRUE(scenario::build_scenario(held).controller.schedule);
+      const auto a = simulation::simulate_sampled(scenario::build_scenario(constant));
+      const auto b = simulation::simulate_sampled(scenario::build_scenario(held));
+      ASSERT_EQ(a.trajectory.size(), b.trajectory.size());
+      double dx = 0;
+      for (std::size_t i = 0; i < a.trajectory.size(); ++i)
+        dx = std::max(dx, (a.trajectory[i].x - b.trajectory[i].x).norm());
+      EXPECT_LT(dx, 1e-9);  // 1.0e-10 m at most, measured
+      EXPECT_EQ(a.outcome.status, b.outcome.status);
+    }
+}
+
 // u_f(t) = v_d gamma(t) / gamma stays in the null space of W at the target (8), (12), on the paper's
 // arm and on a three-link arm, at every time of the schedule.
 TEST(Schedule, ScheduledFeedforwardStaysInTheNullSpaceOfW) {
