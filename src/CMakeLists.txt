@@ -31,6 +31,7 @@ add_library(mskstab
   mskstab/design/ipopt_backend.cpp
   mskstab/design/tuning.cpp
   mskstab/design/pareto.cpp
+  mskstab/design/schedule_design.cpp
   mskstab/design/force_design.cpp
   mskstab/study/config.cpp
   mskstab/study/paper_study.cpp

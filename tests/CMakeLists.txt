@@ -57,7 +57,7 @@ mskstab_add_test(test_basin basin/test_convergence.cpp)
 mskstab_add_test(test_stop test_stop.cpp)
 mskstab_add_test(test_scenario scenario/test_setup.cpp)
 mskstab_add_test(test_study study/test_config.cpp study/test_paper_study.cpp)
-mskstab_add_test(test_design design/test_nlopt_backend.cpp design/test_ipopt_backend.cpp design/test_force_design.cpp
+mskstab_add_test(test_design design/test_schedule_design.cpp design/test_nlopt_backend.cpp design/test_ipopt_backend.cpp design/test_force_design.cpp
                  design/test_tuning.cpp design/test_pareto.cpp)
 
 # Habits enforced (issue 26): the sources are clang-formatted (Debian 12's clang-format 14, which

@@ -31,7 +31,7 @@ scenario::Setup random_schedule(std::mt19937& rng, model::ArmPreset arm, double 
 struct Differences {
   Eigen::MatrixXd objectives, final_state;
 };
-Differences central_differences(const ChainScenario& s, double rel) {
+Differences central_differences(const ChainScenario& s, double rel, const SensitivityOptions& o = {}) {
   const ScheduleParameters p = schedule_parameters(s.controller);
   Differences d{Eigen::MatrixXd(SmoothObjectives::kCount, p.size()), Eigen::MatrixXd(2 * s.arm.joints(), p.size())};
   for (int i = 0; i < p.size(); ++i) {
@@ -42,7 +42,7 @@ Differences central_differences(const ChainScenario& s, double rel) {
       v[i] += side == 0 ? h : -h;
       ChainScenario sp = s;
       sp.controller = with_parameters(s.controller, p, v);
-      r[side] = simulate_smooth(sp);
+      r[side] = simulate_smooth(sp, o);
     }
     for (int k = 0; k < SmoothObjectives::kCount; ++k)
       d.objectives(k, i) = (r[0].objectives[k] - r[1].objectives[k]) / (2 * h);
@@ -93,15 +93,20 @@ TEST(Sensitivity, GradientsMatchCentralDifferencesOnRandomSchedules) {
   struct Case {
     model::ArmPreset arm;
     unsigned seed;
+    SensitivityOptions options;
   };
-  for (const Case& k :
-       {Case{model::ArmPreset::Paper, 2}, Case{model::ArmPreset::Paper, 3}, Case{model::ArmPreset::ThreeLinkTen, 4}}) {
+  SensitivityOptions banded;  // the schedule design's objective: t^3 and the excess over a 1 mm band
+  banded.time_power = 3;
+  banded.band = 1e-3;
+  banded.soft_scale = 2;
+  for (const Case& k : {Case{model::ArmPreset::Paper, 2, {}}, Case{model::ArmPreset::Paper, 3, banded},
+                        Case{model::ArmPreset::ThreeLinkTen, 4, {}}, Case{model::ArmPreset::ThreeLinkTen, 5, banded}}) {
     SCOPED_TRACE(::testing::Message() << "arm " << mskstab::to_string(k.arm) << ", seed " << k.seed);
     std::mt19937 rng(k.seed);
     const ChainScenario s = scenario::build_chain_scenario(random_schedule(rng, k.arm, 1.2));
-    const Sensitivities a = simulate_sensitivities(s);
+    const Sensitivities a = simulate_sensitivities(s, k.options);
     ASSERT_TRUE(a.diverged.empty()) << a.diverged;
-    const Differences d = central_differences(s, 1e-5);
+    const Differences d = central_differences(s, 1e-5, k.options);
     for (int row = 0; row < SmoothObjectives::kCount; ++row)
       EXPECT_LT(relative_error(a.gradient, d.objectives, row), 1e-6) << SmoothObjectives::name(row);
     for (int row = 0; row < a.final_state_sensitivity.rows(); ++row)

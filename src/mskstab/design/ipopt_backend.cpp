@@ -126,6 +126,14 @@ class Nlp : public Ipopt::TNLP {
       for (Index c = 0; c <= r; ++c, ++k) values[k] = H[r * n + c];
     return true;
   }
+  bool get_scaling_parameters(Number& obj_scaling, bool& use_x_scaling, Index n, Number* x_scaling, bool& use_g_scaling,
+                              Index, Number*) override {
+    obj_scaling = 1.0;
+    use_g_scaling = false;
+    use_x_scaling = !p_.scale.empty();
+    for (Index i = 0; use_x_scaling && i < n; ++i) x_scaling[i] = 1.0 / p_.scale[i];
+    return true;
+  }
   void finalize_solution(Ipopt::SolverReturn status, Index n, const Number* x, const Number*, const Number*, Index m,
                          const Number* g, const Number* lambda, Number f, const Ipopt::IpoptData*,
                          Ipopt::IpoptCalculatedQuantities*) override {
@@ -163,6 +171,7 @@ SolverSummary solve_ipopt(const Problem& problem, const IpoptOptions& o) {
   app->Options()->SetNumericValue("constr_viol_tol", o.constraint_tol);
   app->Options()->SetStringValue("hessian_approximation",
                                  o.exact_hessian && p.lagrangian_hessian ? "exact" : "limited-memory");
+  if (!p.scale.empty()) app->Options()->SetStringValue("nlp_scaling_method", "user-scaling");
   Ipopt::ApplicationReturnStatus rc = app->Initialize();
   if (rc != Ipopt::Solve_Succeeded) {
     s.status = SolverStatus::Failed;

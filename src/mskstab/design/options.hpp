@@ -31,6 +31,28 @@ struct DesignScenario {
   }
 };
 
+// [design.schedule]: the knots of `mskstab tune-schedule` (design/schedule_design.hpp).
+struct ScheduleDesignOptions {
+  std::vector<double> knots{0.0, 0.4, 0.8};  // [s]
+  double soft_scale = 2.0;                   // [N]
+  double time_power = 3;                     // q of the ipopt objective (simulation::SensitivityOptions)
+  template <class A>
+  void describe(A& a) {
+    a.numbers("knots", knots,
+              Doc("s", non_negative(),
+                  "times of the designed schedule's knots, increasing, 1 to 10; the values at the last are the final "
+                  "gains, certified by the stability constraint")
+                  .with_example("[0.0, 0.3, 0.6, 1.0]"));
+    a.number("soft_scale", soft_scale,
+             {"N", closed(1e-3, 100), "solver = \"ipopt\": scale of the soft maximum and minimum of the tensions"});
+    a.number("time_power", time_power,
+             {"", closed(0, 8),
+              "solver = \"ipopt\": q of its objective int t^q phi(|x - x_d|) dt, phi the smooth excess over the "
+              "settling band (docs/numerics.md); larger weighs the late error, as the settling time does"});
+  }
+  void validate() const;  // the knots' count and order
+};
+
 struct TuningOptions {
   Variables variables = Variables::Uniform;
   Range kp_range{1, 100};      // bounds of kp [N/m]
@@ -60,6 +82,7 @@ struct TuningOptions {
   int pareto_points = 11;             // epsilon-constraint points of `mskstab pareto`
   Range pareto_peak_range{180, 380};  // range of peak_max [N]
   bool pareto_warm_start = true;      // each point from the previous feasible one; false: independent points
+  ScheduleDesignOptions schedule;
   void validate() const;
 
   template <class A>
@@ -107,6 +130,8 @@ struct TuningOptions {
                "configured gains, solved independently on every core and MPI process"});
     a.table("nlopt", "solver = \"nlopt\": NLopt's global stage and local polish", [&](auto& t) { nlopt.describe(t); });
     a.table("ipopt", "solver = \"ipopt\"", [&](auto& t) { ipopt.describe(t); });
+    a.table("schedule", "mskstab tune-schedule: the knots of the designed gain schedule",
+            [&](auto& t) { schedule.describe(t); });
     a.tables("scenarios", scenarios, "robust tuning: any number of start/target/delay triples (default: [scenario])",
              [](auto& t, DesignScenario& s) { s.describe(t); });
   }

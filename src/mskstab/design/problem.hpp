@@ -17,6 +17,7 @@ using Vector = std::vector<double>;
 struct Problem {
   std::vector<std::string> names;  // one per variable
   Vector lower, upper, start;
+  Vector scale;  // optional typical size of each variable: Ipopt works on x / scale (empty: x)
   std::function<double(const Vector&)> objective;
   std::vector<std::string> constraint_names;
   std::function<void(const Vector&, Vector&)> constraints;  // g(x), size constraint_names.size()

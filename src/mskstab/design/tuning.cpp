@@ -7,6 +7,7 @@
 #include <variant>
 
 #include <fmt/format.h>
+#include <fmt/ranges.h>
 #include <Eigen/Eigenvalues>
 
 #include "mskstab/error.hpp"
@@ -23,6 +24,16 @@ void TuningOptions::validate() const {
   require_field(weights[0] + weights[1] > 0, "weights", " = [{}, {}]; they must be >= 0, not both 0.", weights[0],
                 weights[1]);
   within("nlopt", [&] { nlopt.validate(); });
+  within("schedule", [&] { schedule.validate(); });
+}
+
+void ScheduleDesignOptions::validate() const {
+  const int n = static_cast<int>(knots.size());
+  require_field(n >= 1 && n <= 10, "knots", " = [{}] has {} knots; the design takes 1 to 10 (3 values each).",
+                fmt::join(knots, ", "), n);
+  for (int k = 1; k < n; ++k)
+    require_field(knots[k] > knots[k - 1], fmt::format("knots[{}]", k + 1),
+                  " = {} s is not after knots[{}] = {} s; the knots must increase.", knots[k], k, knots[k - 1]);
 }
 
 void ForceDesignOptions::validate() const { validate_fields(*this); }

@@ -83,6 +83,19 @@ struct SoftExtreme {
   }
 };
 
+// The tracking integrand's measure of the squared error e2: e2 itself, or with a band b > 0 the
+// softplus ln(1 + exp(k (e2 / b^2 - 1))) / k, k = 4: about e2 / b^2 far outside the band, and
+// vanishing (as exp(-k (1 - e2 / b^2))) inside it, as the settling time ignores the error there.
+template <class S>
+S band_measure(const S& e2, double band) {
+  if (band <= 0) return e2;
+  using std::exp, std::log;
+  constexpr double k = 4;
+  const S z = k * (e2 / (band * band) - 1.0);
+  if (z > 30.0) return S(z / k);  // ln(1 + e^z) = z to double precision
+  return S(log(1.0 + exp(z)) / k);
+}
+
 // The objectives' sums over the steps' points.
 template <class S>
 struct Integrals {
@@ -92,12 +105,12 @@ struct Integrals {
   S g_last = S(0);
   bool first = true;
 
-  void add(const model::PlanarArm& arm, const control::ChainController& c, double soft, double t,
-           const internal::ChainStateOf<S>& y, const internal::LoopOutputs<S>& out) {
+  void add(const model::PlanarArm& arm, const control::ChainController& c, double soft, double power, double band,
+           double t, const internal::ChainStateOf<S>& y, const internal::LoopOutputs<S>& out) {
     const internal::JointsOf<S> j(y, arm.joints());
     const model::V2<S> e = model::end_point(arm.chain, model::frames(arm.chain, j.theta)) - c.x_d.cast<S>();
     error2 = e.squaredNorm();
-    const S g = t * error2;
+    const S g = std::pow(t, power) * band_measure(error2, band);
     if (!first) tracking += 0.5 * (t - t_last) * (g_last + g);
     first = false;
     t_last = t, g_last = g;
@@ -146,7 +159,7 @@ Run<S> integrate(const ChainScenario& s, const GainsOf<S>& gains, const Sensitiv
   double t = 0.0;
   rhs(r.y, dydt, t);
   history.push(t, r.y, dydt);
-  r.sums.add(s.arm, c, o.soft_scale, t, r.y, out);
+  r.sums.add(s.arm, c, o.soft_scale, o.time_power, o.band, t, r.y, out);
   boost::numeric::odeint::runge_kutta4<State> rk4;
   const double step = s.options.step;
   for (double segment_end : breakpoints) {
@@ -158,7 +171,7 @@ Run<S> integrate(const ChainScenario& s, const GainsOf<S>& gains, const Sensitiv
       t = (k == count) ? segment_end : t_start + static_cast<double>(k) * h;
       rhs(r.y, dydt, t);
       history.push(t, r.y, dydt);
-      r.sums.add(s.arm, c, o.soft_scale, t, r.y, out);
+      r.sums.add(s.arm, c, o.soft_scale, o.time_power, o.band, t, r.y, out);
       if ((++r.smooth.steps & 255) == 0) stop.throw_if_stopped();
       double fastest = 0;
       bool finite = true;
@@ -309,6 +322,9 @@ double SmoothObjectives::operator[](int i) const {
 void SensitivityOptions::validate() const {
   require_field(soft_scale >= 1e-3 && soft_scale <= 100, "soft_scale",
                 " = {} N; it must be in [0.001, 100] (the scale of the soft maximum and minimum).", soft_scale);
+  require_field(time_power >= 0 && time_power <= 8, "time_power",
+                " = {}; it must be in [0, 8] (the power q of t in the tracking integral).", time_power);
+  require_field(band >= 0 && band <= 1, "band", " = {} m; it must be in [0, 1] (0: the squared error itself).", band);
 }
 
 SmoothRun simulate_smooth(const ChainScenario& s, const SensitivityOptions& o, const StopToken& stop) {

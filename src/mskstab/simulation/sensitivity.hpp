@@ -17,7 +17,10 @@
 // those of the delay equation with the step as the states do.
 //
 // Objectives, over the steps' points (the trapezoidal rule for the integral):
-//   tracking      int_0^t_f t |x - x_d|^2 dt   [m^2 s^2], the time-weighted squared error (ITSE)
+//   tracking      int_0^t_f t^q phi(|x - x_d|^2) dt, the time-weighted squared error: phi(e2) = e2 [m^2]
+//                 (ITSE at q = 1), or with a band b > 0 the smooth phi(e2) = ln(1 + exp(4 (e2 / b^2 - 1))) / 4
+//                 [1], which counts the error outside the band and forgets it inside, as the settling
+//                 time t_s(b) does; a larger q weighs the late error more
 //   peak_tension  soft maximum of the applied tensions alpha_i(t_k), s ln sum exp((alpha - max) / s) + max
 //                 [N]: at least their maximum and at most s ln(count) above it (s = soft_scale)
 //   least_demand  soft minimum of the demanded tensions u_f + u_b before the clamp [N]: at most their
@@ -62,7 +65,7 @@ control::ChainController with_parameters(const control::ChainController& c, cons
 
 struct SmoothObjectives {
   static constexpr int kCount = 4;
-  double tracking = 0;      // [m^2 s^2]
+  double tracking = 0;      // [m^2 s^(q+1)], with a band [s^(q+1)]
   double peak_tension = 0;  // [N]
   double least_demand = 0;  // [N]
   double final_error = 0;   // [m]
@@ -72,6 +75,8 @@ struct SmoothObjectives {
 
 struct SensitivityOptions {
   double soft_scale = 0.5;  // s of the soft extremes [N], in [1e-3, 100]
+  double time_power = 1;    // q of tracking, in [0, 8]
+  double band = 0;          // b of tracking [m], in [0, 1]; 0: the squared error itself
   void validate() const;    // throws InputError
 };
 

@@ -1,0 +1,380 @@
+#include "mskstab/design/schedule_design.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <limits>
+
+#include <fmt/format.h>
+
+#include "mskstab/design/tuning.hpp"
+#include "mskstab/error.hpp"
+#include "mskstab/simulation/chain_simulator.hpp"
+#include "mskstab/stability/linearization.hpp"
+
+namespace mskstab::design {
+
+namespace {
+
+// Penalties of rejected or diverged schedules, as the constant-gain tuner's (tuning.cpp).
+constexpr double kInvalidSettlingFactor = 3;
+constexpr double kResidualPercentCap = 100;
+constexpr double kInvalidPeak = 1e4;         // [N]
+constexpr double kInvalidMinTension = -1e3;  // [N]
+constexpr double kUnprovenAbscissa = 10;     // [1/s]
+constexpr double kAbscissaStep = 1e-4;       // relative central-difference step of the abscissa
+
+std::vector<double> slice(const Vector& x, int from, int count) { return {x.begin() + from, x.begin() + from + count}; }
+
+void aggregate(double& acc, double v, bool larger_is_worse, bool first, Aggregate how) {
+  if (first)
+    acc = v;
+  else if (how == Aggregate::Worst)
+    acc = larger_is_worse ? std::max(acc, v) : std::min(acc, v);
+  else
+    acc += v;
+}
+
+}  // namespace
+
+control::ScheduleOptions decode_schedule(const std::vector<double>& knots, const Vector& x) {
+  const int k = static_cast<int>(knots.size());
+  control::ScheduleOptions s;
+  s.knots = knots;
+  s.gamma = slice(x, 0, k);
+  s.kp = slice(x, k, k);
+  s.kv = slice(x, 2 * k, k);
+  return s;
+}
+
+control::Gains final_gains(const control::ScheduleOptions& s) {
+  control::Gains g;
+  g.gamma = s.gamma->back();
+  g.kp = Vec2::Constant(s.kp->back());
+  g.kv = Vec2::Constant(s.kv->back());
+  return g;
+}
+
+std::vector<std::string> schedule_variable_names(const std::vector<double>& knots) {
+  std::vector<std::string> names;
+  for (const char* gain : {"gamma", "kp", "kv"})
+    for (std::size_t i = 1; i <= knots.size(); ++i) names.push_back(fmt::format("{}[{}]", gain, i));
+  return names;
+}
+
+struct ScheduleTuner::Plant {
+  model::PlanarArm arm;
+  simulation::ChainSimulator sim;
+};
+
+ScheduleTuner::~ScheduleTuner() = default;
+ScheduleTuner::ScheduleTuner(ScheduleTuner&&) noexcept = default;
+ScheduleTuner& ScheduleTuner::operator=(ScheduleTuner&&) noexcept = default;
+
+ScheduleTuner::ScheduleTuner(const scenario::Setup& base, TuningOptions options, stability::RootOptions roots,
+                             StopToken stop)
+    : base_(base), plant_(std::make_unique<Plant>()), o_(std::move(options)), roots_(std::move(roots)) {
+  roots_.stop = std::move(stop);
+  o_.validate();
+  roots_.validate();
+  require_field(o_.variables == Variables::Uniform, "variables",
+                " = \"{}\"; a schedule takes one kp, kv and gamma per knot (variables = \"uniform\").",
+                mskstab::to_string(o_.variables));
+  require_field(!o_.lk_at_target, "lk_at_target", " = true; tune-schedule certifies its final gains by the roots.");
+  require_field(o_.criterion == Criterion::Settling, "criterion",
+                " = \"{}\"; tune-schedule minimises the settling time (criterion = \"settling\").",
+                mskstab::to_string(o_.criterion));
+  require_field(base.controller.camera_rate <= 0, "controller.camera_rate",
+                " = {} Hz; scheduled feedback gains run with the ideal camera (camera_rate = 0) only.",
+                base.controller.camera_rate);
+  plant_->arm = scenario::build_planar_arm(base);
+  base_.controller.kind = control::ControllerKind::FbFf;
+  base_.controller.fbff.k_e.reset();
+  base_.solver.method = simulation::Method::Rk4;
+  base_.solver.step = o_.step;
+  scenarios_ = design_scenarios(base, o_);
+  for (const ResolvedScenario& sc : scenarios_)
+    require_field(sc.delay == 0 || o_.step <= sc.delay, "step",
+                  " = {} s; it must not exceed the delay of every design scenario ({} s).", o_.step, sc.delay);
+}
+
+Vector ScheduleTuner::start() const {
+  const control::Gains& g = base_.controller.fbff;
+  const std::size_t k = o_.schedule.knots.size();
+  Vector x;
+  for (auto [value, range] :
+       {std::pair{g.gamma, o_.gamma_range}, std::pair{g.kp[0], o_.kp_range}, std::pair{g.kv[0], o_.kv_range}})
+    x.insert(x.end(), k, std::clamp(value, range.min, range.max));
+  return x;
+}
+
+double ScheduleTuner::abscissa(const control::Gains& final) {
+  // The worst over the scenarios (their delays and targets differ); capped, so that a search that
+  // cannot prove its abscissa counts as violating any decay margin.
+  double worst = -std::numeric_limits<double>::infinity();
+  for (const ResolvedScenario& sc : scenarios_) {
+    scenario::Setup c = base_;
+    c.set_gains(control::ControllerKind::FbFf, final).set_delay(sc.delay).set_start(sc.x0).set_target(sc.x_d);
+    const simulation::ChainScenario s = scenario::build_chain_scenario(c, plant_->arm);
+    const double a = stability::arm_roots(stability::linearize(s.arm, s.controller), roots_).abscissa_upper_bound();
+    worst = std::max(worst, std::min(a, kUnprovenAbscissa));
+  }
+  return worst;
+}
+
+SchedulePoint ScheduleTuner::evaluate(const Vector& x) {
+  roots_.stop.throw_if_stopped();
+  for (const auto& [cx, p] : cache_)
+    if (cx == x) return p;
+  const bool smooth = o_.solver == Solver::Ipopt;
+  const double tf = base_.scenario.t_final;
+  SchedulePoint d;
+  d.schedule = decode_schedule(o_.schedule.knots, x);
+  d.gradient = Eigen::MatrixXd::Zero(simulation::SmoothObjectives::kCount, static_cast<Eigen::Index>(x.size()));
+  const control::Gains final = final_gains(d.schedule);
+  const Aggregate how = o_.aggregate;
+  double sum_ts = 0;
+  int worst_tracking = -1;  // the scenario whose tracking is the worst (its gradient is the aggregate's)
+  for (std::size_t i = 0; i < scenarios_.size() && d.valid; ++i) {
+    const ResolvedScenario& sc = scenarios_[i];
+    const bool first = i == 0;
+    scenario::Setup c = base_;
+    c.set_gains(control::ControllerKind::FbFf, final).set_delay(sc.delay).set_start(sc.x0).set_target(sc.x_d);
+    c.controller.schedule = d.schedule;
+    simulation::ChainScenario s;
+    try {
+      s = scenario::build_chain_scenario(c, plant_->arm);
+    } catch (const InputError& e) {
+      d.valid = false;
+      d.reason = e.what();
+      break;
+    }
+    ++simulations_;
+    if (progress) {
+      const double now = std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
+      if (now - last_report_ > 1.0) {
+        last_report_ = now;
+        progress(simulations_);
+      }
+    }
+    if (smooth) {
+      simulation::SensitivityOptions so;
+      so.soft_scale = o_.schedule.soft_scale;
+      so.time_power = o_.schedule.time_power;
+      so.band = o_.settle_eps * (1 - o_.settle_margin);
+      const simulation::Sensitivities r = simulation::simulate_sensitivities(s, so, roots_.stop);
+      const simulation::SmoothObjectives& m = r.objectives;
+      if (first || m.tracking > d.smooth.tracking) worst_tracking = static_cast<int>(i);
+      aggregate(d.smooth.tracking, m.tracking, true, first, how);
+      aggregate(d.smooth.peak_tension, m.peak_tension, true, first, how);
+      aggregate(d.smooth.least_demand, m.least_demand, false, first, how);
+      aggregate(d.smooth.final_error, m.final_error, true, first, how);
+      if (how == Aggregate::Mean)
+        d.gradient += r.gradient;
+      else if (worst_tracking == static_cast<int>(i))
+        d.gradient = r.gradient;  // (the worst tracking's; the peak and demand rows of their worst below)
+      if (how == Aggregate::Worst && m.peak_tension >= d.smooth.peak_tension) d.gradient.row(1) = r.gradient.row(1);
+      if (how == Aggregate::Worst && m.least_demand <= d.smooth.least_demand) d.gradient.row(2) = r.gradient.row(2);
+    } else {
+      const simulation::Outcome out = plant_->sim.run(s, roots_.stop);
+      const double band = o_.settle_eps * (1 - o_.settle_margin);
+      const auto ts = simulation::settling_time(s.arm, plant_->sim.history(), sc.x_d, band);
+      double t = ts ? *ts : tf * (1 + std::min(out.max_error_last_half_second / band, kResidualPercentCap) / 100);
+      if (out.status == simulation::Status::Diverged) t = kInvalidSettlingFactor * tf;
+      d.settling_time = first ? t : std::max(d.settling_time, t);
+      sum_ts += t;
+      aggregate(d.peak_tension, out.peak_tension, true, first, how);
+      aggregate(d.min_demanded_tension, out.min_demanded_tension, false, first, how);
+    }
+  }
+  if (d.valid) d.spectral_abscissa = abscissa(final);
+  const double n = static_cast<double>(scenarios_.size());
+  if (!d.valid) {
+    d.settling_time = kInvalidSettlingFactor * tf;
+    d.peak_tension = d.smooth.peak_tension = kInvalidPeak;
+    d.min_demanded_tension = d.smooth.least_demand = kInvalidMinTension;
+    d.smooth.tracking = d.smooth.final_error = std::numeric_limits<double>::infinity();
+    d.spectral_abscissa = kUnprovenAbscissa;
+  } else if (how == Aggregate::Mean) {
+    d.settling_time = sum_ts / n;
+    for (double* v : {&d.peak_tension, &d.min_demanded_tension, &d.smooth.tracking, &d.smooth.peak_tension,
+                      &d.smooth.least_demand, &d.smooth.final_error})
+      *v /= n;
+    d.gradient /= n;
+  }
+  cache_.emplace_back(x, d);
+  if (cache_.size() > 64) cache_.erase(cache_.begin());
+  return d;
+}
+
+Problem ScheduleTuner::problem() {
+  Problem p;
+  const std::vector<double>& knots = o_.schedule.knots;
+  const int k = static_cast<int>(knots.size());
+  p.names = schedule_variable_names(knots);
+  for (const Range& r : {o_.gamma_range, o_.kp_range, o_.kv_range}) {
+    p.lower.insert(p.lower.end(), static_cast<std::size_t>(k), r.min);
+    p.upper.insert(p.upper.end(), static_cast<std::size_t>(k), r.max);
+  }
+  p.start = start();
+  for (std::size_t i = 0; i < p.lower.size(); ++i) p.scale.push_back(p.upper[i] - p.lower[i]);  // Ipopt on [0, 1]
+  const bool smooth = o_.solver == Solver::Ipopt;
+  const double tf = base_.scenario.t_final;
+  // The smooth objective in units of its value at the start (of order 1 for Ipopt).
+  const double tracking_scale = smooth ? std::max(evaluate(p.start).smooth.tracking, 1e-300) : 1.0;
+  p.objective = [this, smooth, tf, tracking_scale](const Vector& x) {
+    const SchedulePoint d = evaluate(x);
+    return smooth ? d.smooth.tracking / tracking_scale : d.settling_time / tf;
+  };
+  // g(x) <= 0, each with its row of exact derivatives (the smooth ones) or none (the abscissa).
+  struct Constraint {
+    std::function<double(const SchedulePoint&)> g;
+    std::function<Eigen::RowVectorXd(const SchedulePoint&)> row;  // null: the abscissa's differences
+  };
+  std::vector<Constraint> cs;
+  if (std::isfinite(o_.peak_max)) {
+    p.constraint_names.push_back("peak_tension <= peak_max");
+    cs.push_back({[this, smooth](const SchedulePoint& d) {
+                    return ((smooth ? d.smooth.peak_tension : d.peak_tension) - o_.peak_max) / o_.peak_max;
+                  },
+                  [this](const SchedulePoint& d) { return Eigen::RowVectorXd(d.gradient.row(1) / o_.peak_max); }});
+  }
+  if (o_.no_clamp) {
+    p.constraint_names.push_back("demanded tension >= clamp_margin");
+    cs.push_back({[this, smooth](const SchedulePoint& d) {
+                    return (o_.clamp_margin - (smooth ? d.smooth.least_demand : d.min_demanded_tension)) / 100.0;
+                  },
+                  [](const SchedulePoint& d) { return Eigen::RowVectorXd(-d.gradient.row(2) / 100.0); }});
+  }
+  if (o_.stability) {
+    p.constraint_names.push_back("spectral_abscissa <= -decay_margin");
+    cs.push_back({[this](const SchedulePoint& d) { return d.spectral_abscissa + o_.decay_margin; }, nullptr});
+  }
+  p.constraints = [this, cs](const Vector& x, Vector& out) {
+    const SchedulePoint d = evaluate(x);
+    out.resize(cs.size());
+    for (std::size_t i = 0; i < cs.size(); ++i) out[i] = cs[i].g(d);
+  };
+  if (smooth) {
+    p.objective_gradient = [this, tracking_scale](const Vector& x, Vector& grad) {
+      const SchedulePoint d = evaluate(x);
+      grad.resize(x.size());
+      for (std::size_t j = 0; j < x.size(); ++j) grad[j] = d.gradient(0, static_cast<Eigen::Index>(j)) / tracking_scale;
+    };
+    // The abscissa depends on the final gains alone: central differences over the last value of each
+    // gain, by root searches (no simulation).
+    p.constraint_jacobian = [this, cs, k](const Vector& x, std::vector<Vector>& jac) {
+      const SchedulePoint d = evaluate(x);
+      jac.assign(cs.size(), Vector(x.size(), 0.0));
+      for (std::size_t i = 0; i < cs.size(); ++i) {
+        if (cs[i].row) {
+          const Eigen::RowVectorXd r = cs[i].row(d);
+          for (std::size_t j = 0; j < x.size(); ++j) jac[i][j] = r[static_cast<Eigen::Index>(j)];
+          continue;
+        }
+        for (int gain = 0; gain < 3; ++gain) {
+          const std::size_t j = static_cast<std::size_t>(gain * k + k - 1);
+          const double h = kAbscissaStep * std::max(1.0, std::abs(x[j]));
+          Vector xp = x, xm = x;
+          xp[j] += h;
+          xm[j] -= h;
+          const auto at = [&](const Vector& v) { return abscissa(final_gains(decode_schedule(o_.schedule.knots, v))); };
+          jac[i][j] = (at(xp) - at(xm)) / (2 * h);
+        }
+      }
+    };
+  }
+  return p;
+}
+
+SolverSummary ScheduleTuner::solve() {
+  const Problem p = problem();
+  return o_.solver == Solver::Ipopt ? solve_ipopt(p, o_.ipopt) : solve_nlopt(p, o_.nlopt);
+}
+
+GradientCheck check_gradients(const simulation::ChainScenario& s, const std::vector<double>& steps,
+                              const simulation::SensitivityOptions& o, const StopToken& stop) {
+  GradientCheck c;
+  c.steps = steps;
+  const simulation::Sensitivities exact = simulation::simulate_sensitivities(s, o, stop);
+  c.parameters = exact.parameters.names();
+  c.exact = exact.gradient;
+  const simulation::ScheduleParameters& p = exact.parameters;
+  const int rows = simulation::SmoothObjectives::kCount;
+  double least = std::numeric_limits<double>::infinity();
+  for (double rel : steps) {
+    Eigen::MatrixXd err = Eigen::MatrixXd::Zero(rows, p.size());
+    for (int j = 0; j < p.size(); ++j) {
+      const double h = rel * std::max(1.0, std::abs(p.values[j]));
+      simulation::SmoothObjectives side[2];
+      for (int k = 0; k < 2; ++k) {
+        Eigen::VectorXd v = p.values;
+        v[j] += k == 0 ? h : -h;
+        simulation::ChainScenario sp = s;
+        sp.controller = simulation::with_parameters(s.controller, p, v);
+        side[k] = simulation::simulate_smooth(sp, o, stop).objectives;
+      }
+      for (int i = 0; i < rows; ++i) {
+        const double scale = std::max(exact.gradient.row(i).cwiseAbs().maxCoeff(), 1e-300);
+        err(i, j) = std::abs((side[0][i] - side[1][i]) / (2 * h) - exact.gradient(i, j)) / scale;
+      }
+    }
+    const double worst = err.maxCoeff();
+    if (worst < least) least = worst, c.best_step = rel;
+    c.error.push_back(std::move(err));
+  }
+  c.worst_at_best_step = least;
+  return c;
+}
+
+ScheduleTuneResult tune_schedule(const scenario::Setup& setup, const TuningOptions& o,
+                                 const stability::RootOptions& roots,
+                                 const std::function<void(std::size_t, double)>& progress, const StopToken& stop) {
+  const auto t0 = std::chrono::steady_clock::now();
+  auto elapsed = [&] { return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(); };
+  scenario::validate_scenario(setup);
+  ScheduleTuner tuner(setup, o, roots, stop);
+  if (progress) tuner.progress = [&](std::size_t n) { progress(n, elapsed()); };
+  ScheduleTuneResult r;
+  r.options = o;
+  r.constant_gains = setup.controller.fbff;
+  // The gradients of the start, against central differences (ipopt, which relies on them).
+  scenario::Setup start = setup;
+  start.set_controller(control::ControllerKind::FbFf);
+  start.controller.schedule = decode_schedule(o.schedule.knots, tuner.start());
+  start.set_gains(control::ControllerKind::FbFf, final_gains(start.controller.schedule));
+  start.solver.method = simulation::Method::Rk4;
+  start.solver.step = o.step;
+  if (o.solver == Solver::Ipopt) {
+    simulation::SensitivityOptions so;
+    so.soft_scale = o.schedule.soft_scale;
+    so.time_power = o.schedule.time_power;
+    so.band = o.settle_eps * (1 - o.settle_margin);
+    r.gradient_check =
+        check_gradients(scenario::build_chain_scenario(start), {1e-2, 1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8}, so, stop);
+  }
+  r.summary = tuner.solve();
+  r.wall_time = elapsed();
+  r.best = tuner.evaluate(r.summary.x);
+  r.simulations = tuner.simulations();
+  r.schedule = r.best.schedule;
+  r.final_gains = final_gains(r.schedule);
+  const auto resimulate = [&](const control::Gains& g, const std::optional<control::ScheduleOptions>& s) {
+    scenario::Setup c = setup;
+    c.set_controller(control::ControllerKind::FbFf).set_gains(control::ControllerKind::FbFf, g);
+    c.controller.schedule = s.value_or(control::ScheduleOptions{});
+    c.solver.method = simulation::Method::Dopri5;
+    c.solver.abs_tol = c.solver.rel_tol = 1e-10;
+    return scenario::simulate(c, stop);
+  };
+  if (r.best.valid) {
+    r.resimulated = resimulate(r.final_gains, r.schedule);
+  } else {
+    r.summary.status = SolverStatus::Failed;
+    r.summary.message = "no valid schedule was found; the best point was rejected: " + r.best.reason;
+  }
+  r.constant = resimulate(r.constant_gains, std::nullopt);
+  return r;
+}
+
+}  // namespace mskstab::design

@@ -1,0 +1,105 @@
+// Schedule design (design/schedule_design.hpp): the decision vector's layout, NLopt on the true
+// settling time (feasible, no worse than the constant gains it starts from, final gains certified,
+// on the paper's arm and another), Ipopt on the smooth objective with gradients that agree with
+// central differences, and the options it refuses.
+#include "mskstab/design/schedule_design.hpp"
+
+#include "helpers.hpp"
+#include "mskstab/error.hpp"
+#include "setups.hpp"
+
+namespace mskstab::design {
+namespace {
+
+const stability::RootOptions kRoots;
+
+TuningOptions small_budget(Solver solver) {
+  TuningOptions o;
+  o.solver = solver;
+  o.peak_max = 240;
+  o.nlopt.max_evaluations = 150;
+  o.nlopt.local_evaluations = 50;
+  o.ipopt.max_iterations = 15;
+  return o;
+}
+
+TEST(ScheduleDesign, TheDecisionVectorIsTheValuesAtTheKnots) {
+  const std::vector<double> knots{0.0, 0.5};
+  const control::ScheduleOptions s = decode_schedule(knots, {150, 200, 8, 12, 1.5, 2.5});
+  EXPECT_EQ(*s.knots, knots);
+  EXPECT_EQ(*s.gamma, (std::vector<double>{150, 200}));
+  EXPECT_EQ(*s.kp, (std::vector<double>{8, 12}));
+  EXPECT_EQ(*s.kv, (std::vector<double>{1.5, 2.5}));
+  const control::Gains g = final_gains(s);
+  EXPECT_EQ(g.gamma, 200);
+  EXPECT_EQ(g.kp, Vec2(12, 12));
+  EXPECT_EQ(g.kv, Vec2(2.5, 2.5));
+  EXPECT_EQ(schedule_variable_names(knots),
+            (std::vector<std::string>{"gamma[1]", "gamma[2]", "kp[1]", "kp[2]", "kv[1]", "kv[2]"}));
+}
+
+// NLopt on the true settling time: a feasible schedule no slower than the constant gains on every
+// knot (its start), whose re-simulation (dopri5, 1e-10) meets the peak bound, and whose final gains
+// are certified stable with the decay margin.
+TEST(ScheduleDesign, NloptFindsAFeasibleScheduleNoSlowerThanTheConstantGains) {
+  const TuningOptions o = small_budget(Solver::Nlopt);
+  const scenario::Setup base = scenario::paper_setup();
+  const ScheduleTuneResult r = tune_schedule(base, o, kRoots);
+  ASSERT_TRUE(r.best.valid) << r.best.reason;
+  EXPECT_TRUE(r.summary.feasible) << r.summary.message;
+  ASSERT_TRUE(r.resimulated.settling_time_1mm && r.constant.settling_time_1mm);
+  EXPECT_LE(*r.resimulated.settling_time_1mm, *r.constant.settling_time_1mm + 0.01);
+  EXPECT_LE(r.resimulated.peak_tension, 240 * (1 + 1e-3));
+  EXPECT_GE(r.resimulated.min_demanded_tension, 0.0);
+  EXPECT_LE(r.best.spectral_abscissa, -o.decay_margin);
+  EXPECT_EQ(r.final_gains.gamma, r.schedule.gamma->back());
+  EXPECT_EQ(r.summary.evaluations, r.simulations);
+  EXPECT_TRUE(r.gradient_check.steps.empty());  // nlopt uses no gradients
+}
+
+// Any arm: the two-link arm with eight muscles (two biarticular over a via point).
+TEST(ScheduleDesign, RunsOnAnotherArm) {
+  TuningOptions o = small_budget(Solver::Nlopt);
+  o.nlopt.max_evaluations = 40;
+  o.nlopt.local_evaluations = 0;
+  o.peak_max = std::numeric_limits<double>::infinity();
+  scenario::Setup base = scenario::paper_setup();
+  base.arm_preset = model::ArmPreset::TwoLinkEight;
+  const ScheduleTuneResult r = tune_schedule(base, o, kRoots);
+  ASSERT_TRUE(r.best.valid) << r.best.reason;
+  EXPECT_TRUE(r.summary.feasible) << r.summary.message;
+  ASSERT_TRUE(r.resimulated.settling_time_1mm.has_value());
+}
+
+// Ipopt on the smooth objective: its exact gradients at the start agree with central differences
+// (the least error over the steps below 1e-6), and what it returns is re-simulated.
+TEST(ScheduleDesign, IpoptUsesGradientsThatAgreeWithCentralDifferences) {
+  const TuningOptions o = small_budget(Solver::Ipopt);
+  const ScheduleTuneResult r = tune_schedule(scenario::paper_setup(), o, kRoots);
+  ASSERT_FALSE(r.gradient_check.steps.empty());
+  EXPECT_EQ(r.gradient_check.parameters.size(), 9u);
+  EXPECT_LT(r.gradient_check.worst_at_best_step, 1e-6);
+  ASSERT_TRUE(r.best.valid) << r.best.reason;
+  EXPECT_GT(r.summary.evaluations, 0u);
+  EXPECT_TRUE(r.resimulated.settling_time_1mm.has_value());
+}
+
+TEST(ScheduleDesign, OptionsItCannotDesignWithAreRefused) {
+  const scenario::Setup base = scenario::paper_setup();
+  TuningOptions o = small_budget(Solver::Nlopt);
+  o.schedule.knots = {0.0, 0.6, 0.3};
+  test::ExpectInputError([&] { tune_schedule(base, o, kRoots); },
+                         {"knots[3] = 0.3 s is not after knots[2] = 0.6 s; the knots must increase."});
+  o.schedule.knots = {};
+  test::ExpectInputError([&] { tune_schedule(base, o, kRoots); }, {"knots = [] has 0 knots; the design takes 1 to 10"});
+  o = small_budget(Solver::Nlopt);
+  o.variables = Variables::Diagonal;
+  test::ExpectInputError([&] { tune_schedule(base, o, kRoots); }, {"variables = \"diagonal\"; a schedule takes one"});
+  scenario::Setup camera = base;
+  camera.controller.camera_rate = 30;
+  test::ExpectInputError([&] { tune_schedule(camera, small_budget(Solver::Nlopt), kRoots); },
+                         {"controller.camera_rate = 30 Hz; scheduled feedback gains run with the ideal camera"});
+}
+
+}  // namespace
+}  // namespace mskstab::design
