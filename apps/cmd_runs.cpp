@@ -44,6 +44,12 @@ nlohmann::json tune(const io::Config& c, const RunOptions& r) {
       r.sweep.context.stop);
   return io::write_tune(r.dir, result, c, r.figures);
 }
+nlohmann::json tune_schedule(const io::Config& c, const RunOptions& r) {
+  const auto result = design::tune_schedule(
+      c.setup, c.design, c.analysis.roots, [&](std::size_t n, double s) { r.progress(design::tuning_progress(n, s)); },
+      r.sweep.context.stop);
+  return io::write_tune_schedule(r.dir, result, c, r.figures);
+}
 nlohmann::json pareto(const io::Config& c, const RunOptions& r) {
   const auto front = design::pareto_front(
       c.setup, c.design, c.analysis.roots,
@@ -138,6 +144,10 @@ void add_runs(CLI::App& app, Process& process) {
           potential_map, "analysis", kSweeps);
   add_run(app, process, "tune", "Tune Kp, Kv, gamma against simulated settling time and peak tension (NLopt or Ipopt)",
           tune, "design", kSolver);
+  add_run(app, process, "tune-schedule",
+          "Design gamma(t), kp(t), kv(t) on [design.schedule] knots: true settling time (NLopt) or a smooth "
+          "objective with exact gradients (Ipopt)",
+          tune_schedule, "design", kSolver);
   add_run(app, process, "pareto", "Front of settling time against peak tension by the epsilon-constraint method",
           pareto, "design", kSweeps);
   add_run(

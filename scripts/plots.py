@@ -363,6 +363,61 @@ def convergence(d):
     save(fig, os.path.join(d, "convergence.png"))
 
 
+def schedule(d):
+    """The designed gamma(t), kp(t), kv(t) (knots marked) beside the constant gains they replace, and
+    the outcome of each, re-simulated."""
+    t = read_csv(os.path.join(d, "schedule.csv"))
+    with open(os.path.join(d, "best.json")) as f:
+        s = json.load(f)
+    knots = s["schedule"]["knots"]
+    fig, axes = plt.subplots(3, 1, figsize=(6.4, 6.4), sharex=True, layout="constrained")
+    for ax, key, unit in zip(axes, ("gamma", "kp", "kv"), ("N", "N/m", "N s/m")):
+        ax.plot(t["t"], t[key], "C0-", lw=1.6, label="schedule")
+        ax.plot(knots, s["schedule"][key], "C0o", ms=4)
+        ax.plot(t["t"], t["constant_" + key], "k--", lw=1, label="constant gains")
+        ax.set_ylabel(f"{key} [{unit}]")
+        ax.grid(alpha=0.3)
+    axes[-1].set_xlabel("t [s]")
+    axes[0].legend(fontsize=8, loc="best")
+    ts = lambda v: "not settled" if v is None else f"{v:.3f} s"
+    c = s["constant"]
+    axes[0].set_title(f"schedule: t_s(1 mm) {ts(s['settling_time_1mm'])}, peak {s['peak_tension']:.1f} N;  "
+                      f"constant: {ts(c['settling_time_1mm'])}, {c['peak_tension']:.1f} N\n"
+                      f"({s['solver']}, {s['status'].replace('_', ' ')}; dopri5 1e-10)", fontsize=9)
+    save_figure(fig, os.path.join(d, "schedule.png"))
+
+
+def gradient_check(d):
+    """Relative error of the exact gradients against central differences, over the difference step:
+    truncation error falls as h^2, rounding rises as 1/h; the exact gradients are right where the V
+    bottoms out near the rounding floor."""
+    rows = {}
+    with open(os.path.join(d, "gradient_check.csv")) as f:
+        for r in csv.DictReader(f):
+            key = r["objective"]
+            h = float(r["relative_step [1]"])
+            rows.setdefault(key, {}).setdefault(h, 0.0)
+            rows[key][h] = max(rows[key][h], float(r["relative_error [1]"]))
+    fig, ax = plt.subplots(figsize=(6.4, 4.2), layout="constrained")
+    for i, (key, per) in enumerate(rows.items()):
+        hs = sorted(per)
+        ax.loglog(hs, [max(per[h], 1e-17) for h in hs], "o-", color=f"C{i}", label=key.replace("_", " "))
+    ax.set_xlabel("relative step of the central differences")
+    ax.set_ylabel("max relative error over the parameters")
+    ax.set_title("exact gradients (forward sensitivities) against central differences", fontsize=9)
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(fontsize=8)
+    save_figure(fig, os.path.join(d, "gradient_check.png"))
+
+
+def schedule_design(d):
+    """The figures of mskstab tune-schedule: convergence, the schedule, and the gradient check (ipopt)."""
+    convergence(d)
+    schedule(d)
+    if os.path.exists(os.path.join(d, "gradient_check.csv")):
+        gradient_check(d)
+
+
 def pareto(d):
     with open(os.path.join(d, "pareto.json")) as f:
         s = json.load(f)
@@ -680,7 +735,7 @@ def main(argv):
     elif cmd == "study":
         study(args[0], args[1:])
     elif cmd in ("lk_map", "charts", "potential", "potential_map", "convergence", "pareto", "basin", "roots",
-                 "design_force"):
+                 "design_force", "schedule", "gradient_check", "schedule_design"):
         globals()[cmd](args[0])
     else:
         print(f"unknown figure command {cmd}", file=sys.stderr)

@@ -20,8 +20,8 @@ from . import _core
 from ._calls import ANALYSES, SHORTCUTS, with_shortcuts
 from ._core import (  # noqa: F401  (the bound types, re-exported)
     BasinAnalysis, ChartAnalysis, Config, ForceDesignResult, InputError, LkMapAnalysis, Outcome, ParetoFront,
-    PlanarArm, PotentialAnalysis, PotentialMapAnalysis, RootsAnalysis, Simulation, TuneResult, __version__,
-    paper_config)
+    PlanarArm, PotentialAnalysis, PotentialMapAnalysis, RootsAnalysis, ScheduleTuneResult, Simulation, TuneResult,
+    __version__, paper_config)
 from ._core import Basin, Charts, ForceDesign, LkMap, Pareto, Potential, PotentialMap, Roots, Tuning  # noqa: F401
 from . import plotting  # noqa: F401  (figures of results: mskstab.plotting.path(run, ax=...))
 from ._results import Detached, Grid, install as _install, to_grid
@@ -38,17 +38,18 @@ potential = with_shortcuts(_core.potential)
 potential_map = with_shortcuts(_core.potential_map)
 basin = with_shortcuts(_core.basin)
 tune = with_shortcuts(_core.tune)
+tune_schedule = with_shortcuts(_core.tune_schedule)
 pareto = with_shortcuts(_core.pareto)
 design_force = with_shortcuts(_core.design_force)
 
 # The bound types print and pickle as mskstab.<name>.
 for _name in ("BasinAnalysis", "ChartAnalysis", "Config", "ForceDesignResult", "InputError", "LkMapAnalysis",
-              "Outcome", "ParetoFront", "PlanarArm", "PotentialAnalysis", "PotentialMapAnalysis", "RootsAnalysis", "Simulation",
-              "TuneResult"):
+              "Outcome", "ParetoFront", "PlanarArm", "PotentialAnalysis", "PotentialMapAnalysis", "RootsAnalysis",
+              "ScheduleTuneResult", "Simulation", "TuneResult"):
     getattr(_core, _name).__module__ = "mskstab"
 del _name
 
 __all__ = ["Config", "InputError", "Detached", "Grid", "to_grid", "plotting", "SHORTCUTS", "paper_config", "__version__",
            "PlanarArm", "planar_arm", "Outcome", "Simulation", "RootsAnalysis", "LkMapAnalysis", "ChartAnalysis", "PotentialAnalysis",
-           "PotentialMapAnalysis", "BasinAnalysis", "TuneResult", "ParetoFront", "ForceDesignResult",
+           "PotentialMapAnalysis", "BasinAnalysis", "TuneResult", "ScheduleTuneResult", "ParetoFront", "ForceDesignResult",
            *ANALYSES]

@@ -185,6 +185,19 @@ class TuneResult:
     variables: List[str]
 
 
+class ScheduleTuneResult:
+    """A gain-schedule design (mskstab tune-schedule)."""
+    config: Config
+    constant_outcome: Outcome
+    history_max_violation: numpy.ndarray
+    history_objective: numpy.ndarray
+    history_x: numpy.ndarray
+    outcome: Outcome
+    def save(self, out: os.PathLike, figures: bool = ..., format: str = ..., dpi: int = ...) -> None: ...
+    summary: object
+    variables: List[str]
+
+
 class ParetoFront:
     """Front of settling time against peak tension (mskstab pareto). Per point, shape (k,): peak_max [N] (the bound), kp [N/m], kv [N s/m], gamma [N], settling_time_1mm [s] (nan when not settled), peak_tension [N], feasible (bool)."""
     bound_active: numpy.ndarray
@@ -269,6 +282,9 @@ def basin(config: Any = ..., overrides: Sequence[str] = ..., *, controller: Opti
 
 def tune(config: Any = ..., overrides: Sequence[str] = ..., *, solver: Optional[str] = ..., algorithm: Optional[str] = ..., progress: bool = ..., delay: Any = ..., kp: Any = ..., kv: Any = ..., gamma: Any = ..., clamp: Any = ..., tension_max: Any = ..., x0: Any = ..., x_d: Any = ..., t_final: Any = ..., method: Any = ..., arm: Any = ...) -> TuneResult:
     """Tunes kp, kv, gamma (or the [design] variables) against the simulated settling time and peak tension, with the [design] constraints. Returns a mskstab.TuneResult."""
+
+def tune_schedule(config: Any = ..., overrides: Sequence[str] = ..., *, solver: Optional[str] = ..., algorithm: Optional[str] = ..., progress: bool = ..., delay: Any = ..., kp: Any = ..., kv: Any = ..., gamma: Any = ..., clamp: Any = ..., tension_max: Any = ..., x0: Any = ..., x_d: Any = ..., t_final: Any = ..., method: Any = ..., arm: Any = ...) -> ScheduleTuneResult:
+    """Designs gamma(t), kp(t), kv(t) on the [design.schedule] knots: NLopt on the true settling time, or Ipopt on a smooth objective with exact gradients, with the [design] constraints and scenarios. Returns a mskstab.ScheduleTuneResult."""
 
 def pareto(config: Any = ..., overrides: Sequence[str] = ..., *, threads: int = ..., progress: bool = ..., delay: Any = ..., kp: Any = ..., kv: Any = ..., gamma: Any = ..., clamp: Any = ..., tension_max: Any = ..., x0: Any = ..., x_d: Any = ..., t_final: Any = ..., method: Any = ..., arm: Any = ...) -> ParetoFront:
     """Front of settling time against peak tension by the epsilon-constraint method, with the paper's FB+FF and FF points (design.pareto_points points). With design.pareto_warm_start = false the points are solved independently, on `threads` threads. Returns a mskstab.ParetoFront."""

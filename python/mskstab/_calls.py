@@ -129,4 +129,4 @@ def with_shortcuts(fn: Callable) -> Callable:
 
 
 ANALYSES = ("inspect", "simulate", "roots", "lk_map", "chart", "potential", "potential_map", "basin", "tune",
-            "pareto", "design_force")
+            "tune_schedule", "pareto", "design_force")

@@ -105,6 +105,14 @@ def _reprs() -> None:
         return (f"mskstab.TuneResult({s['status']}, converged={s['converged']}, gains {s['gains']}, "
                 f"t_s(1 mm) = {_number(s['settling_time_1mm'], 's')}, peak tension {_number(s['peak_tension'], 'N')})")
 
+    def tune_schedule(r):
+        s = r.summary
+        c = s["constant"]
+        return (f"mskstab.ScheduleTuneResult({s['status']}, converged={s['converged']}, "
+                f"{len(s['schedule']['knots'])} knots, t_s(1 mm) = {_number(s['settling_time_1mm'], 's')}, "
+                f"peak tension {_number(s['peak_tension'], 'N')}; constant gains "
+                f"{_number(c['settling_time_1mm'], 's')}, {_number(c['peak_tension'], 'N')})")
+
     def pareto(r):
         return (f"mskstab.ParetoFront({len(r.peak_max)} points: {int(np.sum(r.feasible))} feasible, "
                 f"{int(np.sum(r.converged))} converged locally, {int(np.sum(r.bound_active))} at their bound)")
@@ -115,7 +123,8 @@ def _reprs() -> None:
     for cls, fn in ((_core.Simulation, simulation), (_core.RootsAnalysis, roots), (_core.LkMapAnalysis, lk_map),
                     (_core.ChartAnalysis, chart), (_core.PotentialAnalysis, potential),
                     (_core.PotentialMapAnalysis, potential_map), (_core.BasinAnalysis, basin),
-                    (_core.TuneResult, tune), (_core.ParetoFront, pareto), (_core.ForceDesignResult, force)):
+                    (_core.TuneResult, tune), (_core.ScheduleTuneResult, tune_schedule), (_core.ParetoFront, pareto),
+                    (_core.ForceDesignResult, force)):
         cls.__repr__ = fn
 
 
@@ -200,7 +209,8 @@ def _dataframes() -> None:
 _FIGURES: Dict[str, str] = {
     "Simulation": "simulation", "RootsAnalysis": "roots", "LkMapAnalysis": "lk_map", "ChartAnalysis": "charts",
     "PotentialAnalysis": "potential", "PotentialMapAnalysis": "potential_map", "BasinAnalysis": "basin",
-    "TuneResult": "convergence", "ParetoFront": "pareto", "ForceDesignResult": "design_force",
+    "TuneResult": "convergence", "ScheduleTuneResult": "schedule_design", "ParetoFront": "pareto",
+    "ForceDesignResult": "design_force",
 }
 
 

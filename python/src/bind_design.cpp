@@ -9,6 +9,10 @@ struct Tuned {
   io::Config config;
   design::TuneResult r;
 };
+struct ScheduleTuned {
+  io::Config config;
+  design::ScheduleTuneResult r;
+};
 struct ParetoResult {
   io::Config config;
   design::ParetoFront f;
@@ -77,6 +81,77 @@ void bind_design(py::module_& m) {
       py::arg("solver") = py::none(), py::arg("algorithm") = py::none(), py::arg("progress") = false,
       (std::string(R"(Tunes kp, kv, gamma (or the [design] variables) against the simulated settling time and peak
 tension, with the [design] constraints. Returns a mskstab.TuneResult.
+
+    solver: 'nlopt' or 'ipopt'; default: design.solver.
+    algorithm: NLopt global algorithm by name (e.g. 'GN_DIRECT_L'); default: design.nlopt.algorithm.
+    progress: report progress on sys.stderr (a notebook shows it).)") +
+       kConfigArgs)
+          .c_str());
+
+  py::class_<ScheduleTuned>(m, "ScheduleTuneResult", "A gain-schedule design (mskstab tune-schedule).")
+      .def_property_readonly(
+          "summary", [](const ScheduleTuned& r) { return to_python(io::tune_schedule_json(r.r)); },
+          "best.json as a dict (schedule: knots [s], gamma [N], kp [N/m], kv [N s/m]; settling_time_1mm [s], "
+          "peak_tension [N], ..., the constant gains it replaces, gradient_check).")
+      .def_property_readonly(
+          "variables",
+          [](const ScheduleTuned& r) { return design::schedule_variable_names(r.r.options.schedule.knots); },
+          "Names of the designed values, gamma[1..K], kp[1..K], kv[1..K] (columns of history_x).")
+      .def_property_readonly(
+          "history_objective",
+          [](const ScheduleTuned& r) { return column(r.r.summary.history, [](const auto& e) { return e.objective; }); },
+          "Objective of every evaluation, in order [1].")
+      .def_property_readonly(
+          "history_max_violation",
+          [](const ScheduleTuned& r) {
+            return column(r.r.summary.history, [](const auto& e) { return e.max_violation; });
+          },
+          "Largest constraint violation of every evaluation [1].")
+      .def_property_readonly(
+          "history_x",
+          [](const ScheduleTuned& r) {
+            const auto n = static_cast<py::ssize_t>(3 * r.r.options.schedule.knots.size());
+            return rows(r.r.summary.history, n,
+                        [](const auto& e, py::ssize_t k) { return e.x[static_cast<std::size_t>(k)]; });
+          },
+          "Values of every evaluation, shape (evaluations, len(variables)) (units as named).")
+      .def_property_readonly(
+          "outcome", [](const ScheduleTuned& r) { return r.r.resimulated; },
+          "The best schedule re-simulated, dopri5 at 1e-10 (mskstab.Outcome).")
+      .def_property_readonly(
+          "constant_outcome", [](const ScheduleTuned& r) { return r.r.constant; },
+          "The configured constant FB+FF gains re-simulated the same way.")
+      .def_readonly("config", &ScheduleTuned::config, "The configuration (mskstab.Config).")
+      .def(
+          "save",
+          [](const ScheduleTuned& r, const fs::path& out, bool figures, const std::string& format, int dpi) {
+            save_to(out, [&](const fs::path& d) {
+              io::write_tune_schedule(d, r.r, r.config, figures_of(figures, format, dpi));
+            });
+          },
+          py::arg("out"), py::arg("figures") = false, py::arg("format") = "png", py::arg("dpi") = 130,
+          "Writes best.json, history.csv, schedule.csv, gradient_check.csv (and the figures) into `out`, as "
+          "`mskstab tune-schedule`.");
+  m.def(
+      "tune_schedule",
+      [](const py::object& config, const std::vector<std::string>& overrides, const std::optional<std::string>& solver,
+         const std::optional<std::string>& algorithm, bool progress) {
+        io::Config c = make_config(config, overrides);
+        io::apply_command_options(c, {.solver = solver, .algorithm = algorithm}, "");
+        return run_released([c, progress](const StopToken& stop) {
+          auto report = [progress](std::size_t n, double s) {
+            if (progress) progress_to_python(fmt::format("tune-schedule: {}\n", design::tuning_progress(n, s)));
+          };
+          return ScheduleTuned{c, within("design", [&] {
+                                 return design::tune_schedule(c.setup, c.design, c.analysis.roots, report, stop);
+                               })};
+        });
+      },
+      py::arg("config") = py::none(), py::arg("overrides") = std::vector<std::string>{}, py::kw_only(),
+      py::arg("solver") = py::none(), py::arg("algorithm") = py::none(), py::arg("progress") = false,
+      (std::string(R"(Designs gamma(t), kp(t), kv(t) on the [design.schedule] knots: NLopt on the true settling
+time, or Ipopt on a smooth objective with exact gradients, with the [design] constraints and
+scenarios. Returns a mskstab.ScheduleTuneResult.
 
     solver: 'nlopt' or 'ipopt'; default: design.solver.
     algorithm: NLopt global algorithm by name (e.g. 'GN_DIRECT_L'); default: design.nlopt.algorithm.

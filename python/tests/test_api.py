@@ -133,3 +133,18 @@ def test_simulate_inspect_and_maps_of_another_arm(tmp_path):
     assert name == "three-link-10" and m["theta"].shape == (len(m["x"]), 3)
     b = mskstab.basin(overrides=arm + ["basin.grid_spacing=0.16", "basin.min_spacing=0.16", "basin.delay_points=0"])
     assert b.summary["arm"] == "three-link-10" and b.summary["lk_derived"] is False
+
+
+def test_tune_schedule_designs_a_schedule_with_checked_gradients(tmp_path):
+    """Issue 29: the schedule design, with Ipopt on exact gradients checked against central
+    differences at its start; the result saves as the command's files."""
+    r = mskstab.tune_schedule(solver="ipopt", overrides=["design.ipopt.max_iterations=3", "design.peak_max=240"])
+    s = r.summary
+    assert r.variables == [f"{g}[{k}]" for g in ("gamma", "kp", "kv") for k in (1, 2, 3)]
+    assert r.history_x.shape == (len(r.history_objective), 9)
+    assert s["gradient_check"]["worst_relative_error"] < 1e-6
+    assert list(s["schedule"]["knots"]) == [0.0, 0.4, 0.8]
+    assert s["final_gains"]["gamma"] == s["schedule"]["gamma"][-1]
+    assert r.constant_outcome.settling_time_1mm > 1.7  # the paper's FB+FF gains: 1.744 s
+    r.save(tmp_path / "s")
+    assert {"best.json", "history.csv", "schedule.csv", "gradient_check.csv"} <= {p.name for p in (tmp_path / "s").iterdir()}

@@ -216,6 +216,7 @@ def _files(d):
 def test_every_result_pickles_with_its_data_and_files(tmp_path):
     small = {"basin": ["basin.grid_spacing=0.08", "basin.min_spacing=0.08", "basin.delay_points=1"],
              "tune": ["design.nlopt.max_evaluations=12", "design.nlopt.local_evaluations=0"],
+             "tune_schedule": ["design.nlopt.max_evaluations=12", "design.nlopt.local_evaluations=0"],
              "pareto": ["design.pareto_points=2", "design.nlopt.max_evaluations=10",
                         "design.nlopt.local_evaluations=0"],
              "chart": ["analysis.chart_points=5"], "potential_map": ["analysis.target_grid_spacing=0.1"]}

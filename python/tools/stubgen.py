@@ -163,7 +163,7 @@ def function_stub(name: str, fn) -> list:
 def main() -> str:
     out = [HEADER, ""]
     names = ["Config", "Outcome", "Simulation", "RootsAnalysis", "LkMapAnalysis", "ChartAnalysis",
-             "PotentialAnalysis", "PotentialMapAnalysis", "BasinAnalysis", "TuneResult", "ParetoFront",
+             "PotentialAnalysis", "PotentialMapAnalysis", "BasinAnalysis", "TuneResult", "ScheduleTuneResult", "ParetoFront",
              "ForceDesignResult", "PlanarArm"]
     for n in names:
         out += class_stub(n, getattr(_core, n))

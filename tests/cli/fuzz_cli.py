@@ -49,7 +49,7 @@ import tempfile
 import tomllib
 
 COMMANDS = ["inspect", "simulate", "roots", "lk-map", "chart", "potential", "potential-map", "tune",
-            "pareto", "design-force", "basin", "study", "config"]
+            "tune-schedule", "pareto", "design-force", "basin", "study", "config"]
 BASIN_CHEAP = {"basin.grid_spacing": "0.1", "basin.min_spacing": "0.05", "basin.delay_points": "3",
                "basin.margin_resolution": "0.05", "basin.gain_points": "2", "basin.gain_grid_spacing": "0.1",
                "basin.max_horizon": "10", "basin.check_samples": "20"}
@@ -61,6 +61,8 @@ CHEAP = {
     "potential": {"analysis.potential.grid": "[8, 4]"},
     "potential-map": {"analysis.target_grid_spacing": "0.15", "analysis.potential.grid": "[8, 4]"},
     "tune": {"design.nlopt.max_evaluations": "4", "design.nlopt.local_evaluations": "0", "scenario.t_final": "1.5"},
+    "tune-schedule": {"design.nlopt.max_evaluations": "4", "design.nlopt.local_evaluations": "0",
+                      "design.ipopt.max_iterations": "2", "scenario.t_final": "1.5"},
     "pareto": {"design.nlopt.max_evaluations": "3", "design.nlopt.local_evaluations": "0", "design.pareto_points": "2",
                "scenario.t_final": "1.5"},
     "basin": BASIN_CHEAP,
@@ -68,8 +70,8 @@ CHEAP = {
               "analysis.chart_points": "4", "analysis.grid_spacing": "0.06",
               "analysis.target_grid_spacing": "0.2", "analysis.potential.grid": "[8, 4]", **BASIN_CHEAP},
 }
-WITH_FIGURES = {"simulate", "roots", "lk-map", "chart", "potential", "potential-map", "tune", "pareto",
-                "design-force", "basin", "study"}
+WITH_FIGURES = {"simulate", "roots", "lk-map", "chart", "potential", "potential-map", "tune", "tune-schedule",
+                "pareto", "design-force", "basin", "study"}
 WITH_THREADS = {"lk-map", "chart", "potential-map", "basin", "study"}
 WITH_CHECKPOINT = {"lk-map", "chart", "potential-map", "basin", "pareto", "study"}
 # Settings under which a checkpointed command runs for a few seconds (the "disk full" inputs stop it).

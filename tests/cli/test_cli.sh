@@ -45,6 +45,9 @@ expect_bad "controller.schedule.kv has 1 values for 2 knots"    tune --set contr
 # Issue 28: figure formats and resolution; the key an unknown key most likely meant.
 expect_bad '--format = "jpg"'  simulate --format jpg
 expect_bad "--dpi = 5"         basin --dpi 5
+expect_bad "design.schedule.knots[3] = 0.3 s is not after knots[2] = 0.6 s" tune-schedule --set design.schedule.knots=[0,0.6,0.3]
+expect_bad "design.schedule.knots = [] has 0 knots"          tune-schedule --set design.schedule.knots=[]
+expect_bad "design.gamma_range"                              tune-schedule --set design.gamma_range=[-5,200]
 expect_bad "did you mean controller.fbff.kp or controller.fb.kp or controller.schedule.kp?" simulate --set controller.Kp=3
 expect_bad "did you mean scenario.t_final?" simulate --set scenario.t_fnal=3
 # The reproducers of issue 11, one per defect class.
@@ -131,6 +134,11 @@ done
 "$bin" inspect --set controller.kind=fb --out "$tmp/inspect_fb.json" >/dev/null || { echo "FAIL: inspect fb"; fail=1; }
 /usr/bin/python3 -c "import json,sys; j=json.load(open(sys.argv[1])); sys.exit(0 if j['K_ff']==[[0,0],[0,0]] and max(j['v_d'])==0 else 1)" \
   "$tmp/inspect_fb.json" || { echo "FAIL: inspect fb shows a feedforward stiffness"; fail=1; }
+"$bin" tune-schedule --solver ipopt --set design.ipopt.max_iterations=3 --out "$tmp/schedule" >/dev/null 2>&1 ||
+  { echo "FAIL: tune-schedule"; fail=1; }
+for f in best.json history.csv schedule.csv gradient_check.csv schedule.png gradient_check.png convergence.png; do
+  [ -s "$tmp/schedule/$f" ] || { echo "FAIL: tune-schedule wrote no $f"; fail=1; }
+done
 "$bin" design-force --out "$tmp/force" >/dev/null || { echo "FAIL: design-force"; fail=1; }
 [ -s "$tmp/force/design_force.png" ] || { echo "FAIL: design-force drew no figure"; fail=1; }
 grep -q '"status": "converged_locally"' "$tmp/force/design_force.json" || { echo "FAIL: design-force status"; fail=1; }

@@ -92,6 +92,121 @@ nlohmann::json write_tune(const std::filesystem::path& dir, const design::TuneRe
   return j;
 }
 
+nlohmann::json tune_schedule_json(const design::ScheduleTuneResult& r) {
+  const design::TuningOptions& o = r.options;
+  const design::SchedulePoint& d = r.best;
+  const simulation::Outcome& re = r.resimulated;
+  auto valid = [&](double v) { return d.valid ? number(v) : nlohmann::json(nullptr); };
+  const bool smooth = o.solver == design::Solver::Ipopt;
+  nlohmann::json j;
+  j["schedule"] = {
+      {"knots", *r.schedule.knots}, {"gamma", *r.schedule.gamma}, {"kp", *r.schedule.kp}, {"kv", *r.schedule.kv}};
+  j["final_gains"] = gains_json(r.final_gains, design::Variables::Uniform);
+  j["settling_time_1mm"] = opt(re.settling_time_1mm);
+  j["settling_time_5mm"] = opt(re.settling_time_5mm);
+  j["peak_tension"] = valid(re.peak_tension);
+  j["min_demanded_tension"] = valid(re.min_demanded_tension);
+  j["simulation_status"] = d.valid ? mskstab::to_string(re.status) : "invalid";
+  j["resimulated"] = "the best schedule on the configured scenario, dopri5 at 1e-10";
+  j["spectral_abscissa"] = valid(d.spectral_abscissa);
+  j["status"] = mskstab::to_string(r.summary.status);  // what the solver reached: never a claim of optimality
+  j["converged"] = r.summary.converged;
+  j["evaluations"] = r.summary.evaluations;
+  j["simulations"] = r.simulations;
+  j["wall_time"] = r.wall_time;
+  j["solver"] = mskstab::to_string(o.solver);
+  j["algorithm"] = smooth ? "ipopt (smooth objective, exact gradients by forward sensitivities)"
+                          : o.nlopt.algorithm + " + " + o.nlopt.local_algorithm;
+  j["termination"] = r.summary.termination;
+  j["message"] = r.summary.message;
+  j["objective"] = number(r.summary.objective);
+  j["max_constraint_violation"] = number(r.summary.max_violation);
+  nlohmann::json in{{"method", "rk4"}, {"step", o.step}, {"spectral_abscissa", valid(d.spectral_abscissa)}};
+  if (smooth) {
+    in["tracking"] = valid(d.smooth.tracking);
+    in["soft_peak_tension"] = valid(d.smooth.peak_tension);
+    in["soft_least_demand"] = valid(d.smooth.least_demand);
+  } else {
+    in["settling_time"] = valid(d.settling_time);
+    in["peak_tension"] = valid(d.peak_tension);
+    in["min_demanded_tension"] = valid(d.min_demanded_tension);
+  }
+  j["in_tuner"] = in;
+  j["constant"] = {{"gains", gains_json(r.constant_gains, design::Variables::Uniform)},
+                   {"settling_time_1mm", opt(r.constant.settling_time_1mm)},
+                   {"settling_time_5mm", opt(r.constant.settling_time_5mm)},
+                   {"peak_tension", number(r.constant.peak_tension)}};
+  if (smooth && !r.gradient_check.steps.empty())
+    j["gradient_check"] = {{"worst_relative_error", number(r.gradient_check.worst_at_best_step)},
+                           {"at_relative_step", r.gradient_check.best_step},
+                           {"what",
+                            "exact gradients of the smooth objectives at the start against central "
+                            "differences of the same run (gradient_check.csv)"}};
+  j["units"] = {{"knots", "s"},
+                {"gamma", "N"},
+                {"kp", "N/m"},
+                {"kv", "N s/m"},
+                {"settling_time_1mm", "s"},
+                {"peak_tension", "N"},
+                {"spectral_abscissa", "1/s"},
+                {"wall_time", "s"}};
+  j["version"] = version();
+  return j;
+}
+
+nlohmann::json write_tune_schedule(const std::filesystem::path& dir, const design::ScheduleTuneResult& r,
+                                   const Config& config, const Figures& figures) {
+  ensure_directory(dir);
+  nlohmann::json j = tune_schedule_json(r);
+  Config record = config;  // runs the best schedule: `mskstab simulate --config` of this config
+  record.design = r.options;
+  if (r.best.valid) {
+    record.setup.controller.kind = control::ControllerKind::FbFf;
+    record.setup.controller.fbff = r.final_gains;
+    record.setup.controller.schedule = r.schedule;
+  }
+  j["config"] = to_json(record);
+  write_json(dir / "best.json", j);
+  std::vector<std::string> header{"evaluation", "objective [1]", "max_violation [1]"};
+  for (const auto& n : design::schedule_variable_names(r.options.schedule.knots)) header.push_back(n);
+  Csv h(header);
+  const auto& hist = r.summary.history;
+  for (std::size_t k = 0; k < hist.size(); ++k) {
+    std::vector<double> row{static_cast<double>(k + 1), hist[k].objective, hist[k].max_violation};
+    row.insert(row.end(), hist[k].x.begin(), hist[k].x.end());
+    h.row(row);
+  }
+  h.write(dir / "history.csv");
+  // The schedule every 10 ms over the run, with the constant gains it replaces.
+  const std::vector<double>& t = *r.schedule.knots;
+  Csv sch({"t [s]", "gamma [N]", "kp [N/m]", "kv [N s/m]", "constant_gamma [N]", "constant_kp [N/m]",
+           "constant_kv [N s/m]"});
+  const double tf = config.setup.scenario.t_final;
+  const int n = static_cast<int>(t.size());
+  for (int k = 0; k <= static_cast<int>(std::round(tf / 0.01)); ++k) {
+    const double time = 0.01 * k;
+    sch.row({time, control::formulas::schedule_value(t.data(), r.schedule.gamma->data(), n, time),
+             control::formulas::schedule_value(t.data(), r.schedule.kp->data(), n, time),
+             control::formulas::schedule_value(t.data(), r.schedule.kv->data(), n, time), r.constant_gains.gamma,
+             r.constant_gains.kp[0], r.constant_gains.kv[0]});
+  }
+  sch.write(dir / "schedule.csv");
+  const design::GradientCheck& g = r.gradient_check;
+  if (!g.steps.empty()) {
+    Csv gc({"relative_step [1]", "objective", "parameter", "exact [objective/parameter]", "relative_error [1]"});
+    for (std::size_t k = 0; k < g.steps.size(); ++k)
+      for (int i = 0; i < simulation::SmoothObjectives::kCount; ++i)
+        for (std::size_t p = 0; p < g.parameters.size(); ++p) {
+          const auto col = static_cast<Eigen::Index>(p);
+          gc.row(std::vector<CsvCell>{g.steps[k], std::string(simulation::SmoothObjectives::name(i)), g.parameters[p],
+                                      g.exact(i, col), g.error[k](i, col)});
+        }
+    gc.write(dir / "gradient_check.csv");
+  }
+  if (figures.draw) plot("schedule_design", {dir.string()}, figures);  // convergence, schedule, gradient check
+  return j;
+}
+
 nlohmann::json pareto_json(const design::ParetoFront& f) {
   nlohmann::json pts = nlohmann::json::array();
   for (const design::ParetoPoint& p : f.points) {

@@ -7,6 +7,7 @@
 
 #include "mskstab/design/force_design.hpp"
 #include "mskstab/design/pareto.hpp"
+#include "mskstab/design/schedule_design.hpp"
 #include "mskstab/design/tuning.hpp"
 #include "mskstab/io/config.hpp"
 #include "mskstab/io/output.hpp"
@@ -18,6 +19,12 @@ namespace mskstab::io {
 nlohmann::json tune_json(const design::TuneResult& r);
 nlohmann::json write_tune(const std::filesystem::path& dir, const design::TuneResult& r, const Config& config,
                           const Figures& figures);
+// tune-schedule: best.json (its `config` runs the best schedule: controller.schedule and the final
+// gains), history.csv, schedule.csv, gradient_check.csv (ipopt); convergence.png, schedule.png,
+// gradient_check.png.
+nlohmann::json tune_schedule_json(const design::ScheduleTuneResult& r);
+nlohmann::json write_tune_schedule(const std::filesystem::path& dir, const design::ScheduleTuneResult& r,
+                                   const Config& config, const Figures& figures);
 // pareto.json and design_force.json as built in memory; the writers store them.
 nlohmann::json pareto_json(const design::ParetoFront& f);
 nlohmann::json design_force_json(const design::ForceDesignResult& r);
