@@ -7,6 +7,7 @@
 
 #include <fmt/format.h>
 
+#include "mskstab/design/internal/criteria.hpp"
 #include "mskstab/design/tuning.hpp"
 #include "mskstab/error.hpp"
 #include "mskstab/simulation/chain_simulator.hpp"
@@ -16,24 +17,11 @@ namespace mskstab::design {
 
 namespace {
 
-// Penalties of rejected or diverged schedules, as the constant-gain tuner's (tuning.cpp).
-constexpr double kInvalidSettlingFactor = 3;
-constexpr double kResidualPercentCap = 100;
-constexpr double kInvalidPeak = 1e4;         // [N]
-constexpr double kInvalidMinTension = -1e3;  // [N]
-constexpr double kUnprovenAbscissa = 10;     // [1/s]
-constexpr double kAbscissaStep = 1e-4;       // relative central-difference step of the abscissa
+using internal::aggregate, internal::kInvalidSettlingFactor, internal::kInvalidPeak, internal::kInvalidMinTension,
+    internal::kUnprovenAbscissa;
+constexpr double kAbscissaStep = 1e-4;  // relative central-difference step of the abscissa
 
 std::vector<double> slice(const Vector& x, int from, int count) { return {x.begin() + from, x.begin() + from + count}; }
-
-void aggregate(double& acc, double v, bool larger_is_worse, bool first, Aggregate how) {
-  if (first)
-    acc = v;
-  else if (how == Aggregate::Worst)
-    acc = larger_is_worse ? std::max(acc, v) : std::min(acc, v);
-  else
-    acc += v;
-}
 
 }  // namespace
 
@@ -178,9 +166,8 @@ SchedulePoint ScheduleTuner::evaluate(const Vector& x) {
     } else {
       const simulation::Outcome out = plant_->sim.run(s, roots_.stop);
       const double band = o_.settle_eps * (1 - o_.settle_margin);
-      const auto ts = simulation::settling_time(s.arm, plant_->sim.history(), sc.x_d, band);
-      double t = ts ? *ts : tf * (1 + std::min(out.max_error_last_half_second / band, kResidualPercentCap) / 100);
-      if (out.status == simulation::Status::Diverged) t = kInvalidSettlingFactor * tf;
+      const double t = internal::penalised_settling_time(
+          simulation::settling_time(s.arm, plant_->sim.history(), sc.x_d, band), out, band, tf);
       d.settling_time = first ? t : std::max(d.settling_time, t);
       sum_ts += t;
       aggregate(d.peak_tension, out.peak_tension, true, first, how);
@@ -375,6 +362,66 @@ ScheduleTuneResult tune_schedule(const scenario::Setup& setup, const TuningOptio
   }
   r.constant = resimulate(r.constant_gains, std::nullopt);
   return r;
+}
+
+std::vector<double> spread_bounds(const ParetoFront& front, std::size_t count) {
+  std::vector<double> feasible;
+  for (const ParetoPoint& p : front.points)
+    if (p.feasible && p.outcome.settling_time_1mm) feasible.push_back(p.peak_max);
+  if (feasible.size() <= count || count < 2) return feasible;
+  std::vector<double> out;
+  for (std::size_t i = 0; i < count; ++i)
+    out.push_back(feasible[(i * (feasible.size() - 1) + (count - 1) / 2) / (count - 1)]);
+  out.erase(std::unique(out.begin(), out.end()), out.end());
+  return out;
+}
+
+ScheduledFront scheduled_front(const scenario::Setup& setup, const TuningOptions& o,
+                               const stability::RootOptions& roots, const ParetoFront& constant,
+                               const std::vector<double>& bounds,
+                               const std::function<void(std::size_t, const ScheduledFrontPoint&)>& progress,
+                               const StopToken& stop) {
+  const auto t0 = std::chrono::steady_clock::now();
+  ScheduledFront f;
+  for (std::size_t i = 0; i < bounds.size(); ++i) {
+    const auto at = std::find_if(constant.points.begin(), constant.points.end(),
+                                 [&](const ParetoPoint& p) { return p.peak_max == bounds[i]; });
+    require(at != constant.points.end() && at->feasible,
+            "Invalid scheduled front: P_max = {} N is not the bound of a feasible point of the constant front.",
+            bounds[i]);
+    scenario::Setup start = setup;
+    start.set_controller(control::ControllerKind::FbFf).set_gains(control::ControllerKind::FbFf, at->gains);
+    TuningOptions bounded = o;
+    bounded.peak_max = bounds[i];
+    ScheduledFrontPoint p{bounds[i], tune_schedule(start, bounded, roots, {}, stop), bounds[i]};
+    f.simulations += p.result.simulations;
+    f.points.push_back(std::move(p));
+    if (progress) progress(i, f.points.back());
+  }
+  // Carry a sooner schedule found at a lower bound (it meets the higher one: its re-simulated peak is
+  // within the bound) up the front.
+  const auto settles = [](const ScheduleTuneResult& r) {
+    return r.best.valid && r.resimulated.settling_time_1mm ? *r.resimulated.settling_time_1mm
+                                                           : std::numeric_limits<double>::infinity();
+  };
+  for (std::size_t i = 0; i < f.points.size(); ++i)
+    for (std::size_t j = 0; j < f.points.size(); ++j) {
+      ScheduledFrontPoint& p = f.points[i];
+      const ScheduledFrontPoint& q = f.points[j];
+      if (q.found_at != q.peak_max || q.peak_max >= p.peak_max) continue;  // q: a lower bound's own result
+      if (q.result.resimulated.peak_tension <= p.peak_max && settles(q.result) < settles(p.result)) {
+        const simulation::Outcome constant = p.result.constant;
+        const control::Gains constant_gains = p.result.constant_gains;
+        const TuningOptions options = p.result.options;
+        p.result = q.result;
+        p.result.constant = constant;
+        p.result.constant_gains = constant_gains;
+        p.result.options = options;
+        p.found_at = q.peak_max;
+      }
+    }
+  f.wall_time = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return f;
 }
 
 }  // namespace mskstab::design

@@ -22,6 +22,7 @@
 #include <Eigen/Core>
 
 #include "mskstab/design/options.hpp"
+#include "mskstab/design/pareto.hpp"
 #include "mskstab/design/problem.hpp"
 #include "mskstab/design/tuning.hpp"
 #include "mskstab/scenario/setup.hpp"
@@ -107,5 +108,31 @@ ScheduleTuneResult tune_schedule(const scenario::Setup& setup, const TuningOptio
                                  const stability::RootOptions& roots,
                                  const std::function<void(std::size_t simulations, double seconds)>& progress = {},
                                  const StopToken& stop = {});
+
+// The scheduled front beside a constant-gain one: at each bound P_max of `bounds` (the bounds of
+// feasible points of `constant`), tune_schedule with peak_max = P_max starting from that point's
+// gains on every knot, so that each scheduled point is compared with the constant front's point at
+// the same bound (its result's `constant`).
+// A budgeted search at one bound can miss a schedule that the search at a lower bound found (and
+// that meets this bound too): the front then carries the better one, with the bound whose search
+// found it (found_at), and the constant gains of its own bound.
+struct ScheduledFrontPoint {
+  double peak_max = 0;  // [N]
+  ScheduleTuneResult result;
+  double found_at = 0;  // the bound whose search found the schedule [N]
+};
+struct ScheduledFront {
+  std::vector<ScheduledFrontPoint> points;
+  std::size_t simulations = 0;
+  double wall_time = 0;  // [s]
+};
+// The feasible points of `front` spread over it: at most `count` of them, the first and the last
+// among them (their bounds P_max).
+std::vector<double> spread_bounds(const ParetoFront& front, std::size_t count);
+ScheduledFront scheduled_front(
+    const scenario::Setup& setup, const TuningOptions& o, const stability::RootOptions& roots,
+    const ParetoFront& constant, const std::vector<double>& bounds,
+    const std::function<void(std::size_t index, const ScheduledFrontPoint& point)>& progress = {},
+    const StopToken& stop = {});
 
 }  // namespace mskstab::design

@@ -10,6 +10,7 @@
 #include <fmt/ranges.h>
 #include <Eigen/Eigenvalues>
 
+#include "mskstab/design/internal/criteria.hpp"
 #include "mskstab/error.hpp"
 #include "mskstab/simulation/chain_simulator.hpp"
 #include "mskstab/simulation/simulator.hpp"
@@ -134,29 +135,16 @@ Vector paper_start(const TuningOptions& o, const control::Gains& g, int muscles)
 
 namespace {
 
-// Penalties and smoothing constants of the tuner's criteria (in units of the criteria).
-constexpr double kInvalidSettlingFactor = 3;  // rejected or diverged gains: t_s = 3 t_f
-constexpr double kInvalidPeak = 1e4;          // rejected gains: peak tension [N]
-constexpr double kInvalidMinTension = -1e3;   // rejected gains: least demanded tension [N]
-constexpr double kUnprovenAbscissa = 10;  // rejected gains, or a stability search that cannot prove its abscissa [1/s]
-constexpr double kResidualPercentCap =
-    100;  // not settled: t_f (1 + min(residual / band, 100) / 100), a slope for the optimiser
+using internal::aggregate, internal::kInvalidSettlingFactor, internal::kInvalidPeak, internal::kInvalidMinTension,
+    internal::kUnprovenAbscissa;
+
+// Smoothing constants of the tuner's smooth criteria (Ipopt).
 constexpr double kDivergedItse = 1e3;   // [m^2 s^2]
 constexpr double kSmoothSample = 0.01;  // tensions of the smooth criteria sampled every 10 ms [s]
 // The p-norm of the samples bounds their maximum from above (by at most count^(1/p), 1.8 % here),
 // the soft minimum exp(-beta alpha) bounds the minimum from below.
 constexpr double kPNorm = 400;
 constexpr double kSoftMinBeta = 0.5;  // [1/N]
-
-// Worst-case (or mean) aggregation of one criterion over the scenarios.
-void aggregate(double& acc, double v, bool larger_is_worse, bool first, Aggregate how) {
-  if (first)
-    acc = v;
-  else if (how == Aggregate::Worst)
-    acc = larger_is_worse ? std::max(acc, v) : std::min(acc, v);
-  else
-    acc += v;
-}
 
 // The paper's arm, or any planar arm as a chain: each with its scenario and simulator, and the
 // overloads below that measure a run on it.
@@ -273,9 +261,7 @@ std::optional<double> Tuner::evaluate_on(Arm& arm, const scenario::Setup& c, con
   // Penalised settling time: t_f plus the residual error for a run that does not settle (so the
   // optimiser sees a slope), 3 t_f for a diverged one.
   const double band = o_.settle_eps * (1 - o_.settle_margin);
-  const auto ts = settling_time(arm, s, sc.x_d, band);
-  double t = ts ? *ts : tf * (1 + std::min(out.max_error_last_half_second / band, kResidualPercentCap) / 100);
-  if (diverged) t = kInvalidSettlingFactor * tf;
+  const double t = internal::penalised_settling_time(settling_time(arm, s, sc.x_d, band), out, band, tf);
   // Smooth criteria (for Ipopt): ITSE from the stored points, p-norm maximum and soft minimum of
   // the tensions from a 10 ms sampling.
   double itse = 0;
