@@ -418,6 +418,51 @@ def schedule_design(d):
         gradient_check(d)
 
 
+def scheduled_front(d, pareto_dir):
+    """The scheduled front beside the constant-gain front (each scheduled point linked to the constant
+    point at its bound), and the schedules gamma(t), kp(t), kv(t) at every bound."""
+    front = read_csv(os.path.join(d, "front.csv"))
+    const = read_csv(os.path.join(pareto_dir, "pareto.csv"))
+    ok = [bool(f) and t == t for f, t in zip(const["feasible"], const["settling_time_1mm"])]
+    fig, ax = plt.subplots(figsize=(6.4, 4.6), layout="constrained")
+    cp = [p for p, k in zip(const["peak_tension"], ok) if k]
+    ct = [t for t, k in zip(const["settling_time_1mm"], ok) if k]
+    order = sorted(range(len(cp)), key=lambda i: cp[i])
+    ax.plot([cp[i] for i in order], [ct[i] for i in order], "o-", color="0.45", ms=4, label="constant gains (front)")
+    for i, (p0, t0, p1, t1) in enumerate(zip(front["constant_peak_tension"], front["constant_settling_time_1mm"],
+                                             front["scheduled_peak_tension"], front["scheduled_settling_time_1mm"])):
+        if t1 != t1:
+            continue
+        ax.annotate("", xy=(p1, t1), xytext=(p0, t0), arrowprops=dict(arrowstyle="->", color="C0", lw=1))
+        ax.plot(p1, t1, "D", color="C0", ms=6, label="gain schedule, same bound" if i == 0 else None)
+    ax.set_xlabel("peak tension [N]")
+    ax.set_ylabel("t_s(1 mm) [s]")
+    ax.set_title("settling time against peak tension: constant gains and schedules\n"
+                 "(each schedule designed at the bound of the constant point its arrow leaves; dopri5 1e-10)",
+                 fontsize=9)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    save_figure(fig, os.path.join(d, "scheduled_front.png"))
+
+    fig, axes = plt.subplots(3, 1, figsize=(6.4, 6.8), sharex=True, layout="constrained")
+    for i, name in enumerate(front["dir"]):
+        name = str(name).split(".")[0] if not isinstance(name, str) else name
+        sub = os.path.join(d, name)
+        t = read_csv(os.path.join(sub, "schedule.csv"))
+        with open(os.path.join(sub, "best.json")) as f:
+            s = json.load(f)
+        for ax, key, unit in zip(axes, ("gamma", "kp", "kv"), ("N", "N/m", "N s/m")):
+            ax.plot(t["t"], t[key], "-", color=f"C{i}", lw=1.5, label=f"P_max = {front['peak_max'][i]:.0f} N")
+            ax.plot(s["schedule"]["knots"], s["schedule"][key], "o", color=f"C{i}", ms=3)
+            ax.plot(t["t"], t["constant_" + key], ":", color=f"C{i}", lw=1)
+            ax.set_ylabel(f"{key} [{unit}]")
+            ax.grid(alpha=0.3)
+    axes[-1].set_xlabel("t [s]")
+    axes[0].legend(fontsize=7, ncol=2, loc="best")
+    axes[0].set_title("gain schedules at each bound (dotted: the constant front's gains at that bound)", fontsize=9)
+    save_figure(fig, os.path.join(d, "schedules.png"))
+
+
 def pareto(d):
     with open(os.path.join(d, "pareto.json")) as f:
         s = json.load(f)
@@ -734,6 +779,8 @@ def main(argv):
         simulation(args[0])
     elif cmd == "study":
         study(args[0], args[1:])
+    elif cmd == "scheduled_front":
+        scheduled_front(args[0], args[1])
     elif cmd in ("lk_map", "charts", "potential", "potential_map", "convergence", "pareto", "basin", "roots",
                  "design_force", "schedule", "gradient_check", "schedule_design"):
         globals()[cmd](args[0])

@@ -84,6 +84,42 @@ TEST(ScheduleDesign, IpoptUsesGradientsThatAgreeWithCentralDifferences) {
   EXPECT_TRUE(r.resimulated.settling_time_1mm.has_value());
 }
 
+TEST(ScheduleDesign, SpreadBoundsTakeTheEndsAndFeasiblePointsBetween) {
+  ParetoFront f;
+  for (double b : {180.0, 200.0, 220.0, 240.0, 260.0, 280.0, 300.0}) {
+    ParetoPoint p;
+    p.peak_max = b;
+    p.feasible = b != 200.0;
+    p.outcome.settling_time_1mm = 1.5;
+    f.points.push_back(p);
+  }
+  EXPECT_EQ(spread_bounds(f, 3), (std::vector<double>{180, 260, 300}));  // of 180, 220, ..., 300: the middle rounds up
+  EXPECT_EQ(spread_bounds(f, 10).size(), 6u);                            // the feasible ones
+}
+
+// The scheduled front: at each bound, a schedule from the constant front's gains there, feasible and
+// no slower than those gains (its start).
+TEST(ScheduleDesign, TheScheduledFrontIsNoSlowerThanTheConstantFrontAtEachBound) {
+  TuningOptions o = small_budget(Solver::Nlopt);
+  o.pareto_points = 2;
+  o.pareto_peak_range = {220, 260};
+  const scenario::Setup base = scenario::paper_setup();
+  const ParetoFront constant = pareto_front(base, o, kRoots);
+  const std::vector<double> bounds = spread_bounds(constant, 2);
+  ASSERT_EQ(bounds.size(), 2u);
+  const ScheduledFront f = scheduled_front(base, o, kRoots, constant, bounds);
+  ASSERT_EQ(f.points.size(), 2u);
+  for (const ScheduledFrontPoint& p : f.points) {
+    SCOPED_TRACE(p.peak_max);
+    const ScheduleTuneResult& r = p.result;
+    ASSERT_TRUE(r.resimulated.settling_time_1mm && r.constant.settling_time_1mm);
+    EXPECT_LE(*r.resimulated.settling_time_1mm, *r.constant.settling_time_1mm + 0.01);
+    EXPECT_LE(r.resimulated.peak_tension, p.peak_max * (1 + 1e-3));
+    EXPECT_EQ(r.options.peak_max, p.peak_max);
+  }
+  EXPECT_GT(f.simulations, 0u);
+}
+
 TEST(ScheduleDesign, OptionsItCannotDesignWithAreRefused) {
   const scenario::Setup base = scenario::paper_setup();
   TuningOptions o = small_budget(Solver::Nlopt);

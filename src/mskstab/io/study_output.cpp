@@ -4,6 +4,7 @@
 #include <cmath>
 
 #include <fmt/format.h>
+#include <fmt/ranges.h>
 
 #include "mskstab/io/basin_output.hpp"
 #include "mskstab/io/design_output.hpp"
@@ -388,6 +389,68 @@ std::string regions_section(const study::PaperStudy& st, bool figures) {
   return md;
 }
 
+// The peak tension the constant front needs to settle by t [N]: linear between its feasible points
+// (sorted by settling time), nothing outside them.
+std::optional<double> constant_peak_for(const design::ParetoFront& front, double t) {
+  std::vector<std::pair<double, double>> pts;  // (t_s, peak)
+  for (const design::ParetoPoint& p : front.points)
+    if (p.feasible && p.outcome.settling_time_1mm)
+      pts.emplace_back(*p.outcome.settling_time_1mm, p.outcome.peak_tension);
+  std::sort(pts.begin(), pts.end());
+  for (std::size_t i = 1; i < pts.size(); ++i)
+    if (pts[i - 1].first <= t && t <= pts[i].first) {
+      const double w = pts[i].first > pts[i - 1].first ? (t - pts[i - 1].first) / (pts[i].first - pts[i - 1].first) : 0;
+      return pts[i - 1].second + w * (pts[i].second - pts[i - 1].second);
+    }
+  return std::nullopt;
+}
+
+std::string scheduled_section(const study::PaperStudy& st, bool figures) {
+  const design::ScheduledFront& f = st.scheduled;
+  if (f.points.empty()) return {};
+  const auto& knots = f.points.front().result.options.schedule.knots;
+  std::string md = "### Gain schedules (the paper's future work)\n\n";
+  md += fmt::format(
+      "The paper's conclusion proposes optimising the mix of feedforward and feedback during the movement. Here "
+      "gamma(t), kp(t) and kv(t) are piecewise linear on the knots [{}] s (the last knot's values the final gains, "
+      "certified stable with the decay margin by the characteristic roots), designed by NLopt on the true t_s(1 mm) "
+      "at {} bounds of the constant-gain front, each starting from the front's gains at its bound, with the same "
+      "constraints ({} simulations, {:.0f} s). Every figure is a re-simulation in the adaptive mode (dopri5, "
+      "1e-10).\n\n",
+      fmt::join(knots, ", "), f.points.size(), f.simulations, f.wall_time);
+  md +=
+      "| P_max [N] | constant: t_s(1 mm) [s] | peak [N] | scheduled: t_s(1 mm) [s] | peak [N] | sooner by [s] | "
+      "constant gains' peak for the scheduled t_s [N] | gamma at the knots [N] | kp [N/m] | kv [N s/m] | status | "
+      "found at P_max [N] |\n|---|---|---|---|---|---|---|---|---|---|---|---|\n";
+  const auto list = [](const std::vector<double>& v) {
+    std::string t;
+    for (std::size_t i = 0; i < v.size(); ++i) t += fmt::format("{}{:.1f}", i ? ", " : "", v[i]);
+    return t;
+  };
+  for (const design::ScheduledFrontPoint& p : f.points) {
+    const design::ScheduleTuneResult& r = p.result;
+    const auto& a = r.constant.settling_time_1mm;
+    const auto& b = r.resimulated.settling_time_1mm;
+    const std::optional<double> need = b ? constant_peak_for(st.pareto, *b) : std::nullopt;
+    md += fmt::format("| {:.0f} | {} | {:.1f} | {} | {:.1f} | {} | {} | {} | {} | {} | {} | {:.0f} |\n", p.peak_max,
+                      seconds4(a), r.constant.peak_tension, seconds4(b), r.resimulated.peak_tension,
+                      a && b ? fmt::format("{:.3f}", *a - *b) : "-",
+                      need ? fmt::format("{:.1f}", *need) : "beyond the front", list(*r.schedule.gamma),
+                      list(*r.schedule.kp), list(*r.schedule.kv), mskstab::to_string(r.summary.status), p.found_at);
+  }
+  md +=
+      "\nThe column \"constant gains' peak for the scheduled t_s\" says what constant gains would need: the peak "
+      "tension of the constant front "
+      "where it settles as soon as the schedule does (linear between its points; \"beyond the front\" when the "
+      "schedule settles sooner than any constant point). A search at one bound can miss a schedule that the search "
+      "at a lower bound found; the front then carries that one up (\"found at P_max\"), as it meets the higher "
+      "bound too. The schedules' values are in "
+      "design/schedules/<P_max>/best.json, and the front's in design/schedules/front.csv.\n\n";
+  if (figures)
+    md += "![Scheduled front](design/schedules/scheduled_front.png) ![Schedules](design/schedules/schedules.png)\n\n";
+  return md;
+}
+
 std::string design_section(const study::PaperStudy& st, bool figures) {
   std::string md = "\n## Gain design\n\n";
   md +=
@@ -421,6 +484,7 @@ std::string design_section(const study::PaperStudy& st, bool figures) {
       "passes at or below the paper's FB+FF point: {}.\n\n",
       st.pareto.points.size(), st.pareto.simulations, st.pareto.wall_time, yes_no(st.pareto.at_or_below_paper));
   if (figures) md += "![Pareto front](design/pareto/pareto.png) ![Convergence](design/tune/convergence.png)\n\n";
+  md += scheduled_section(st, figures);
   const design::ForceDesign& f = st.force_design.design;
   std::string v;
   for (int i = 0; i < int(f.v_d.at(0).size()); ++i) v += fmt::format("{}{:.1f}", i ? ", " : "", f.v_d.at(0)[i]);
@@ -431,6 +495,35 @@ std::string design_section(const study::PaperStudy& st, bool figures) {
       st.force_design.options.v_min, st.force_design.options.kappa, num(f.total_force, "{:.1f}"),
       num(f.uniform_total_force, "{:.1f}"), num(f.uniform_gamma, "{:.1f}"), num(100 * f.reduction(), "{:.0f}"), v);
   return md;
+}
+
+// design/schedules: front.csv, each bound's tune-schedule files in <P_max>/ (no figures of their own),
+// scheduled_front.png (both fronts) and schedules.png (gamma, kp, kv of time at every bound).
+nlohmann::json write_scheduled_front(const fs::path& dir, const study::PaperStudy& st, const Figures& figures) {
+  ensure_directory(dir);
+  Csv csv({"peak_max [N]", "constant_settling_time_1mm [s]", "constant_peak_tension [N]",
+           "scheduled_settling_time_1mm [s]", "scheduled_peak_tension [N]", "constant_peak_for_scheduled_t_s [N]",
+           "status", "found_at_peak_max [N]", "dir"});
+  nlohmann::json pts = nlohmann::json::array();
+  for (const design::ScheduledFrontPoint& p : st.scheduled.points) {
+    const design::ScheduleTuneResult& r = p.result;
+    const std::string name = fmt::format("{:.0f}", p.peak_max);
+    nlohmann::json j = write_tune_schedule(dir / name, r, st.config, Figures(false));
+    j.erase("config");
+    const auto& b = r.resimulated.settling_time_1mm;
+    const std::optional<double> need = b ? constant_peak_for(st.pareto, *b) : std::nullopt;
+    const auto cell = [](const std::optional<double>& v) { return v ? CsvCell(*v) : CsvCell(std::nan("")); };
+    csv.row(std::vector<CsvCell>{p.peak_max, cell(r.constant.settling_time_1mm), r.constant.peak_tension, cell(b),
+                                 r.resimulated.peak_tension, cell(need), mskstab::to_string(r.summary.status),
+                                 p.found_at, name});
+    j["peak_max"] = p.peak_max;
+    j["found_at_peak_max"] = p.found_at;
+    pts.push_back(j);
+  }
+  csv.write(dir / "front.csv");
+  nlohmann::json out{{"points", pts}, {"simulations", st.scheduled.simulations}, {"wall_time", st.scheduled.wall_time}};
+  if (figures.draw) plot("scheduled_front", {dir.string(), (dir.parent_path() / "pareto").string()}, figures);
+  return out;
 }
 
 std::string arm_name(model::ArmPreset p) {
@@ -732,6 +825,7 @@ void write_paper_study(const fs::path& dir, const study::PaperStudy& st, const F
   summary["design"] = {{"tune", tune},
                        {"tune_ipopt", tune_ipopt},
                        {"pareto", write_pareto(d / "pareto", st.pareto, figures)},
+                       {"scheduled", write_scheduled_front(d / "schedules", st, figures)},
                        {"force", write_design_force(d / "force", st.force_design)}};
   if (!st.other_arms.empty()) {
     ensure_directory(dir / "other_arms");

@@ -218,6 +218,16 @@ PaperStudy run_paper_study(const Config& base, const StudyOptions& options) {
         },
         options.sweep);
     report("design: pareto done");
+    design::TuningOptions scheduled = base.design;
+    scheduled.solver = design::Solver::Nlopt;  // the true settling time
+    st.scheduled = design::scheduled_front(
+        base.setup, scheduled, base.analysis.roots, st.pareto, design::spread_bounds(st.pareto, kScheduledBounds),
+        [&](std::size_t i, const design::ScheduledFrontPoint& p) {
+          report(fmt::format("design: schedule {} (P_max = {:.0f} N): t_s(1 mm) = {} (constant gains: {}) [s]", i + 1,
+                             p.peak_max, simulation::format_seconds(p.result.resimulated.settling_time_1mm, 4),
+                             simulation::format_seconds(p.result.constant.settling_time_1mm, 4)));
+        },
+        stop);
   });
   st.force_design =
       within("force_design", [&] { return design::force_design_analysis(base.setup, base.force_design); });

@@ -9,6 +9,7 @@
 #include "mskstab/basin/convergence.hpp"
 #include "mskstab/design/force_design.hpp"
 #include "mskstab/design/pareto.hpp"
+#include "mskstab/design/schedule_design.hpp"
 #include "mskstab/design/tuning.hpp"
 #include "mskstab/stability/analyses.hpp"
 #include "mskstab/study/config.hpp"
@@ -70,6 +71,8 @@ design::TuningOptions other_arm_tuning_options(const design::TuningOptions& base
 // of kOtherArmsMapSpacing not refined, without a gain map.
 basin::BasinOptions other_arm_basin_options(const basin::BasinOptions& base);
 
+inline constexpr std::size_t kScheduledBounds = 4;  // points of the scheduled front
+
 struct PaperStudy {
   Config config;
   std::vector<StudyRun> runs;  // FB+FF, FF, FB (Table IV), FB+FF and FB high gain (Table V, reconstructed)
@@ -84,6 +87,9 @@ struct PaperStudy {
   double peak_bound = 0;  // the tuning's epsilon constraint: 98 % of the FB+FF run's peak tension [N]
   design::TuneResult tune_nlopt, tune_ipopt;
   design::ParetoFront pareto;
+  // Gain schedules at kScheduledBounds bounds of the constant front (design::spread_bounds), each from
+  // the front's gains at its bound, by NLopt on the true settling time (design::scheduled_front).
+  design::ScheduledFront scheduled;
   design::ForceDesignResult force_design;
   // two-link-4, paper (as a chain; left out for the printed muscles), two-link-8, three-link-10
   std::vector<OtherArm> other_arms;
