@@ -380,9 +380,10 @@ def schedule(d):
     axes[-1].set_xlabel("t [s]")
     axes[0].legend(fontsize=8, loc="best")
     ts = lambda v: "not settled" if v is None else f"{v:.3f} s"
+    peak = lambda v: "-" if v is None else f"{v:.1f} N"
     c = s["constant"]
-    axes[0].set_title(f"schedule: t_s(1 mm) {ts(s['settling_time_1mm'])}, peak {s['peak_tension']:.1f} N;  "
-                      f"constant: {ts(c['settling_time_1mm'])}, {c['peak_tension']:.1f} N\n"
+    axes[0].set_title(f"schedule: t_s(1 mm) {ts(s['settling_time_1mm'])}, peak {peak(s['peak_tension'])};  "
+                      f"constant: {ts(c['settling_time_1mm'])}, {peak(c['peak_tension'])}\n"
                       f"({s['solver']}, {s['status'].replace('_', ' ')}; dopri5 1e-10)", fontsize=9)
     save_figure(fig, os.path.join(d, "schedule.png"))
 
@@ -395,12 +396,14 @@ def gradient_check(d):
     with open(os.path.join(d, "gradient_check.csv")) as f:
         for r in csv.DictReader(f):
             key = r["objective"]
-            h = float(r["relative_step [1]"])
-            rows.setdefault(key, {}).setdefault(h, 0.0)
-            rows[key][h] = max(rows[key][h], float(r["relative_error [1]"]))
+            h = number(r["relative_step [1]"])
+            e = number(r["relative_error [1]"])  # empty (no finite difference: a side diverged) is NaN
+            rows.setdefault(key, {}).setdefault(h, float("nan"))
+            if e == e:
+                rows[key][h] = e if rows[key][h] != rows[key][h] else max(rows[key][h], e)
     fig, ax = plt.subplots(figsize=(6.4, 4.2), layout="constrained")
     for i, (key, per) in enumerate(rows.items()):
-        hs = sorted(per)
+        hs = [h for h in sorted(per) if per[h] == per[h]]
         ax.loglog(hs, [max(per[h], 1e-17) for h in hs], "o-", color=f"C{i}", label=key.replace("_", " "))
     ax.set_xlabel("relative step of the central differences")
     ax.set_ylabel("max relative error over the parameters")
@@ -446,7 +449,7 @@ def scheduled_front(d, pareto_dir):
 
     fig, axes = plt.subplots(3, 1, figsize=(6.4, 6.8), sharex=True, layout="constrained")
     for i, name in enumerate(front["dir"]):
-        name = str(name).split(".")[0] if not isinstance(name, str) else name
+        name = name if isinstance(name, str) else f"{name:.6g}"  # as the study names it ({:.6g} of P_max)
         sub = os.path.join(d, name)
         t = read_csv(os.path.join(sub, "schedule.csv"))
         with open(os.path.join(sub, "best.json")) as f:

@@ -21,7 +21,39 @@ using internal::aggregate, internal::kInvalidSettlingFactor, internal::kInvalidP
     internal::kUnprovenAbscissa;
 constexpr double kAbscissaStep = 1e-4;  // relative central-difference step of the abscissa
 
+// The smooth measures of the ipopt back end ([design.schedule], and the design's settling band).
+simulation::SensitivityOptions sensitivity_options(const TuningOptions& o) {
+  simulation::SensitivityOptions so;
+  so.soft_scale = o.schedule.soft_scale;
+  so.time_power = o.schedule.time_power;
+  so.band = internal::settling_band(o);
+  return so;
+}
+
 std::vector<double> slice(const Vector& x, int from, int count) { return {x.begin() + from, x.begin() + from + count}; }
+
+// Ipopt's answer is its last iterate, which on this nonconvex problem may be infeasible, or worse
+// than an iterate it passed: two runs whose difference quotients differed in the 11th digit ended at
+// violations of 1e-4 and 0.4, and both had passed the same feasible point (objective 0.2966 and
+// 0.2968). The result is the best evaluation that met every constraint, when it beats the last
+// iterate; the message says so.
+void take_best_feasible(SolverSummary& s, double tol) {
+  const Evaluation* best = nullptr;
+  for (const Evaluation& e : s.history)
+    if (e.max_violation <= tol && std::isfinite(e.objective) && (!best || e.objective < best->objective)) best = &e;
+  if (!best || (s.feasible && s.objective <= best->objective)) return;
+  const std::size_t index = static_cast<std::size_t>(best - s.history.data()) + 1;
+  s.message = fmt::format("the best feasible evaluation, {} of {} (objective {:.6g}); the last iterate: {}", index,
+                          s.history.size(), best->objective, s.message);
+  s.x = best->x;
+  s.objective = best->objective;
+  s.max_violation = best->max_violation;
+  s.feasible = true;
+  s.converged = false;
+  s.status = s.termination == "Maximum_Iterations_Exceeded" || s.termination == "Maximum_CpuTime_Exceeded"
+                 ? SolverStatus::BudgetExhausted
+                 : SolverStatus::Stopped;
+}
 
 }  // namespace
 
@@ -78,6 +110,7 @@ ScheduleTuner::ScheduleTuner(const scenario::Setup& base, TuningOptions options,
   plant_->arm = scenario::build_planar_arm(base);
   base_.controller.kind = control::ControllerKind::FbFf;
   base_.controller.fbff.k_e.reset();
+  base_.controller.schedule = {};  // the designed schedule replaces any configured one
   base_.solver.method = simulation::Method::Rk4;
   base_.solver.step = o_.step;
   scenarios_ = design_scenarios(base, o_);
@@ -122,7 +155,6 @@ SchedulePoint ScheduleTuner::evaluate(const Vector& x) {
   const control::Gains final = final_gains(d.schedule);
   const Aggregate how = o_.aggregate;
   double sum_ts = 0;
-  int worst_tracking = -1;  // the scenario whose tracking is the worst (its gradient is the aggregate's)
   for (std::size_t i = 0; i < scenarios_.size() && d.valid; ++i) {
     const ResolvedScenario& sc = scenarios_[i];
     const bool first = i == 0;
@@ -146,26 +178,23 @@ SchedulePoint ScheduleTuner::evaluate(const Vector& x) {
       }
     }
     if (smooth) {
-      simulation::SensitivityOptions so;
-      so.soft_scale = o_.schedule.soft_scale;
-      so.time_power = o_.schedule.time_power;
-      so.band = o_.settle_eps * (1 - o_.settle_margin);
-      const simulation::Sensitivities r = simulation::simulate_sensitivities(s, so, roots_.stop);
+      const simulation::Sensitivities r = simulation::simulate_sensitivities(s, sensitivity_options(o_), roots_.stop);
       const simulation::SmoothObjectives& m = r.objectives;
-      if (first || m.tracking > d.smooth.tracking) worst_tracking = static_cast<int>(i);
-      aggregate(d.smooth.tracking, m.tracking, true, first, how);
-      aggregate(d.smooth.peak_tension, m.peak_tension, true, first, how);
-      aggregate(d.smooth.least_demand, m.least_demand, false, first, how);
-      aggregate(d.smooth.final_error, m.final_error, true, first, how);
-      if (how == Aggregate::Mean)
-        d.gradient += r.gradient;
-      else if (worst_tracking == static_cast<int>(i))
-        d.gradient = r.gradient;  // (the worst tracking's; the peak and demand rows of their worst below)
-      if (how == Aggregate::Worst && m.peak_tension >= d.smooth.peak_tension) d.gradient.row(1) = r.gradient.row(1);
-      if (how == Aggregate::Worst && m.least_demand <= d.smooth.least_demand) d.gradient.row(2) = r.gradient.row(2);
+      // Each objective's aggregate and its gradient row: the sum (mean), or the worst scenario's own
+      // row (worst: larger is worse but for the least demand).
+      double* values[] = {&d.smooth.tracking, &d.smooth.peak_tension, &d.smooth.least_demand, &d.smooth.final_error};
+      for (int row = 0; row < simulation::SmoothObjectives::kCount; ++row) {
+        const bool larger_is_worse = row != 2;
+        const bool worse = first || (larger_is_worse ? m[row] > *values[row] : m[row] < *values[row]);
+        if (how == Aggregate::Mean)
+          d.gradient.row(row) += r.gradient.row(row);
+        else if (worse)
+          d.gradient.row(row) = r.gradient.row(row);
+        aggregate(*values[row], m[row], larger_is_worse, first, how);
+      }
     } else {
       const simulation::Outcome out = plant_->sim.run(s, roots_.stop);
-      const double band = o_.settle_eps * (1 - o_.settle_margin);
+      const double band = internal::settling_band(o_);
       const double t = internal::penalised_settling_time(
           simulation::settling_time(s.arm, plant_->sim.history(), sc.x_d, band), out, band, tf);
       d.settling_time = first ? t : std::max(d.settling_time, t);
@@ -208,7 +237,8 @@ Problem ScheduleTuner::problem() {
   const bool smooth = o_.solver == Solver::Ipopt;
   const double tf = base_.scenario.t_final;
   // The smooth objective in units of its value at the start (of order 1 for Ipopt).
-  const double tracking_scale = smooth ? std::max(evaluate(p.start).smooth.tracking, 1e-300) : 1.0;
+  const double start_tracking = smooth ? evaluate(p.start).smooth.tracking : 1.0;
+  const double tracking_scale = std::isfinite(start_tracking) && start_tracking > 0 ? start_tracking : 1.0;
   p.objective = [this, smooth, tf, tracking_scale](const Vector& x) {
     const SchedulePoint d = evaluate(x);
     return smooth ? d.smooth.tracking / tracking_scale : d.settling_time / tf;
@@ -250,7 +280,7 @@ Problem ScheduleTuner::problem() {
     };
     // The abscissa depends on the final gains alone: central differences over the last value of each
     // gain, by root searches (no simulation).
-    p.constraint_jacobian = [this, cs, k](const Vector& x, std::vector<Vector>& jac) {
+    p.constraint_jacobian = [this, cs, k, lower = p.lower, upper = p.upper](const Vector& x, std::vector<Vector>& jac) {
       const SchedulePoint d = evaluate(x);
       jac.assign(cs.size(), Vector(x.size(), 0.0));
       for (std::size_t i = 0; i < cs.size(); ++i) {
@@ -262,11 +292,11 @@ Problem ScheduleTuner::problem() {
         for (int gain = 0; gain < 3; ++gain) {
           const std::size_t j = static_cast<std::size_t>(gain * k + k - 1);
           const double h = kAbscissaStep * std::max(1.0, std::abs(x[j]));
-          Vector xp = x, xm = x;
-          xp[j] += h;
-          xm[j] -= h;
+          Vector xp = x, xm = x;  // within the bounds: one-sided at an active one
+          xp[j] = std::min(x[j] + h, upper[j]);
+          xm[j] = std::max(x[j] - h, lower[j]);
           const auto at = [&](const Vector& v) { return abscissa(final_gains(decode_schedule(o_.schedule.knots, v))); };
-          jac[i][j] = (at(xp) - at(xm)) / (2 * h);
+          jac[i][j] = xp[j] > xm[j] ? (at(xp) - at(xm)) / (xp[j] - xm[j]) : 0.0;
         }
       }
     };
@@ -302,8 +332,12 @@ GradientCheck check_gradients(const simulation::ChainScenario& s, const std::vec
         side[k] = simulation::simulate_smooth(sp, o, stop).objectives;
       }
       for (int i = 0; i < rows; ++i) {
-        const double scale = std::max(exact.gradient.row(i).cwiseAbs().maxCoeff(), 1e-300);
-        err(i, j) = std::abs((side[0][i] - side[1][i]) / (2 * h) - exact.gradient(i, j)) / scale;
+        // Relative to the row's size; a row of zeros (an objective that does not depend on the
+        // parameters) compares absolutely. A diverged side gives no finite difference: +inf.
+        const double scale = exact.gradient.row(i).cwiseAbs().maxCoeff();
+        const double e =
+            std::abs((side[0][i] - side[1][i]) / (2 * h) - exact.gradient(i, j)) / (scale > 0 ? scale : 1.0);
+        err(i, j) = std::isfinite(e) ? e : std::numeric_limits<double>::infinity();
       }
     }
     const double worst = err.maxCoeff();
@@ -332,15 +366,11 @@ ScheduleTuneResult tune_schedule(const scenario::Setup& setup, const TuningOptio
   start.set_gains(control::ControllerKind::FbFf, final_gains(start.controller.schedule));
   start.solver.method = simulation::Method::Rk4;
   start.solver.step = o.step;
-  if (o.solver == Solver::Ipopt) {
-    simulation::SensitivityOptions so;
-    so.soft_scale = o.schedule.soft_scale;
-    so.time_power = o.schedule.time_power;
-    so.band = o.settle_eps * (1 - o.settle_margin);
-    r.gradient_check =
-        check_gradients(scenario::build_chain_scenario(start), {1e-2, 1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8}, so, stop);
-  }
+  if (o.solver == Solver::Ipopt)
+    r.gradient_check = check_gradients(scenario::build_chain_scenario(start),
+                                       {1e-2, 1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8}, sensitivity_options(o), stop);
   r.summary = tuner.solve();
+  if (o.solver == Solver::Ipopt) take_best_feasible(r.summary, o.ipopt.constraint_tol);
   r.wall_time = elapsed();
   r.best = tuner.evaluate(r.summary.x);
   r.simulations = tuner.simulations();
@@ -368,7 +398,8 @@ std::vector<double> spread_bounds(const ParetoFront& front, std::size_t count) {
   std::vector<double> feasible;
   for (const ParetoPoint& p : front.points)
     if (p.feasible && p.outcome.settling_time_1mm) feasible.push_back(p.peak_max);
-  if (feasible.size() <= count || count < 2) return feasible;
+  if (feasible.size() <= count) return feasible;
+  if (count < 2) return std::vector<double>(feasible.begin(), feasible.begin() + static_cast<std::ptrdiff_t>(count));
   std::vector<double> out;
   for (std::size_t i = 0; i < count; ++i)
     out.push_back(feasible[(i * (feasible.size() - 1) + (count - 1) / 2) / (count - 1)]);
@@ -400,16 +431,21 @@ ScheduledFront scheduled_front(const scenario::Setup& setup, const TuningOptions
   }
   // Carry a sooner schedule found at a lower bound (it meets the higher one: its re-simulated peak is
   // within the bound) up the front.
+  // Only a feasible schedule is carried: its search met every constraint (the tuner's peak over the
+  // scenarios, the demand, the final gains' decay margin) and its re-simulation settles.
   const auto settles = [](const ScheduleTuneResult& r) {
-    return r.best.valid && r.resimulated.settling_time_1mm ? *r.resimulated.settling_time_1mm
-                                                           : std::numeric_limits<double>::infinity();
+    const bool sound = r.best.valid && r.summary.feasible && r.summary.status != SolverStatus::Failed &&
+                       (!r.options.stability || r.best.spectral_abscissa <= -r.options.decay_margin);
+    return sound && r.resimulated.settling_time_1mm ? *r.resimulated.settling_time_1mm
+                                                    : std::numeric_limits<double>::infinity();
   };
   for (std::size_t i = 0; i < f.points.size(); ++i)
     for (std::size_t j = 0; j < f.points.size(); ++j) {
       ScheduledFrontPoint& p = f.points[i];
       const ScheduledFrontPoint& q = f.points[j];
       if (q.found_at != q.peak_max || q.peak_max >= p.peak_max) continue;  // q: a lower bound's own result
-      if (q.result.resimulated.peak_tension <= p.peak_max && settles(q.result) < settles(p.result)) {
+      if (q.result.resimulated.peak_tension <= p.peak_max && q.result.best.peak_tension <= p.peak_max &&
+          settles(q.result) < settles(p.result)) {
         const simulation::Outcome constant = p.result.constant;
         const control::Gains constant_gains = p.result.constant_gains;
         const TuningOptions options = p.result.options;

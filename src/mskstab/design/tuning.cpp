@@ -260,7 +260,7 @@ std::optional<double> Tuner::evaluate_on(Arm& arm, const scenario::Setup& c, con
   const bool diverged = out.status == simulation::Status::Diverged;
   // Penalised settling time: t_f plus the residual error for a run that does not settle (so the
   // optimiser sees a slope), 3 t_f for a diverged one.
-  const double band = o_.settle_eps * (1 - o_.settle_margin);
+  const double band = internal::settling_band(o_);
   const double t = internal::penalised_settling_time(settling_time(arm, s, sc.x_d, band), out, band, tf);
   // Smooth criteria (for Ipopt): ITSE from the stored points, p-norm maximum and soft minimum of
   // the tensions from a 10 ms sampling.

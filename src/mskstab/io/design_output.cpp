@@ -4,6 +4,7 @@
 
 #include <fmt/format.h>
 
+#include "mskstab/design/internal/criteria.hpp"
 #include "mskstab/io/simulation_output.hpp"
 
 namespace mskstab::io {
@@ -108,7 +109,9 @@ nlohmann::json tune_schedule_json(const design::ScheduleTuneResult& r) {
   j["min_demanded_tension"] = valid(re.min_demanded_tension);
   j["simulation_status"] = d.valid ? mskstab::to_string(re.status) : "invalid";
   j["resimulated"] = "the best schedule on the configured scenario, dopri5 at 1e-10";
-  j["spectral_abscissa"] = valid(d.spectral_abscissa);
+  // The certified bound, or null where the root search could not prove one (the tuner's cap).
+  const bool proven = d.valid && d.spectral_abscissa < design::internal::kUnprovenAbscissa;
+  j["spectral_abscissa"] = proven ? number(d.spectral_abscissa) : nlohmann::json(nullptr);
   j["status"] = mskstab::to_string(r.summary.status);  // what the solver reached: never a claim of optimality
   j["converged"] = r.summary.converged;
   j["evaluations"] = r.summary.evaluations;
@@ -121,7 +124,7 @@ nlohmann::json tune_schedule_json(const design::ScheduleTuneResult& r) {
   j["message"] = r.summary.message;
   j["objective"] = number(r.summary.objective);
   j["max_constraint_violation"] = number(r.summary.max_violation);
-  nlohmann::json in{{"method", "rk4"}, {"step", o.step}, {"spectral_abscissa", valid(d.spectral_abscissa)}};
+  nlohmann::json in{{"method", "rk4"}, {"step", o.step}};
   if (smooth) {
     in["tracking"] = valid(d.smooth.tracking);
     in["soft_peak_tension"] = valid(d.smooth.peak_tension);

@@ -408,16 +408,19 @@ std::optional<double> constant_peak_for(const design::ParetoFront& front, double
 std::string scheduled_section(const study::PaperStudy& st, bool figures) {
   const design::ScheduledFront& f = st.scheduled;
   if (f.points.empty()) return {};
-  const auto& knots = f.points.front().result.options.schedule.knots;
+  const design::TuningOptions& o = f.points.front().result.options;
+  const auto& knots = o.schedule.knots;
   std::string md = "### Gain schedules (the paper's future work)\n\n";
   md += fmt::format(
       "The paper's conclusion proposes optimising the mix of feedforward and feedback during the movement. Here "
-      "gamma(t), kp(t) and kv(t) are piecewise linear on the knots [{}] s (the last knot's values the final gains, "
-      "certified stable with the decay margin by the characteristic roots), designed by NLopt on the true t_s(1 mm) "
-      "at {} bounds of the constant-gain front, each starting from the front's gains at its bound, with the same "
-      "constraints ({} simulations, {:.0f} s). Every figure is a re-simulation in the adaptive mode (dopri5, "
-      "1e-10).\n\n",
-      fmt::join(knots, ", "), f.points.size(), f.simulations, f.wall_time);
+      "gamma(t), kp(t) and kv(t) are piecewise linear on the knots [{}] s (the last knot's values the final gains{}), "
+      "designed by NLopt on the true t_s({:g} mm) at {} bounds of the constant-gain front, each starting from the "
+      "front's gains at its bound, with the same constraints ({} simulations, {:.0f} s); the status column says "
+      "what each search reached. Every figure is a re-simulation in the adaptive mode (dopri5, 1e-10).\n\n",
+      fmt::join(knots, ", "),
+      o.stability ? fmt::format(", constrained by the characteristic roots to decay at {} 1/s at least", o.decay_margin)
+                  : "",
+      1e3 * o.settle_eps, f.points.size(), f.simulations, f.wall_time);
   md +=
       "| P_max [N] | constant: t_s(1 mm) [s] | peak [N] | scheduled: t_s(1 mm) [s] | peak [N] | sooner by [s] | "
       "constant gains' peak for the scheduled t_s [N] | gamma at the knots [N] | kp [N/m] | kv [N s/m] | status | "
@@ -507,7 +510,7 @@ nlohmann::json write_scheduled_front(const fs::path& dir, const study::PaperStud
   nlohmann::json pts = nlohmann::json::array();
   for (const design::ScheduledFrontPoint& p : st.scheduled.points) {
     const design::ScheduleTuneResult& r = p.result;
-    const std::string name = fmt::format("{:.0f}", p.peak_max);
+    const std::string name = fmt::format("{:.6g}", p.peak_max);
     nlohmann::json j = write_tune_schedule(dir / name, r, st.config, Figures(false));
     j.erase("config");
     const auto& b = r.resimulated.settling_time_1mm;

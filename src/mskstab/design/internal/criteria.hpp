@@ -18,6 +18,10 @@ constexpr double kUnprovenAbscissa = 10;  // rejected gains, or a stability sear
 constexpr double kResidualPercentCap =
     100;  // not settled: t_f (1 + min(residual / band, 100) / 100), a slope for the optimiser
 
+// The band the tuners settle into: settle_eps shrunk by settle_margin, so that a trajectory grazing
+// the band's edge (where t_s jumps) is not chosen on the strength of the tuner's integration error.
+inline double settling_band(const TuningOptions& o) { return o.settle_eps * (1 - o.settle_margin); }
+
 // The settling time the optimiser sees: t_s(band) when the run settles; t_f plus the residual error
 // (a slope) when it does not; 3 t_f when it diverged.
 inline double penalised_settling_time(const std::optional<double>& ts, const simulation::Outcome& out, double band,
