@@ -24,6 +24,19 @@ nlohmann::json gains_json(const control::Gains& g, design::Variables v) {
   return j;
 }
 
+// history.csv of a solve: every evaluation's objective, largest violation and variables.
+Csv history_csv(const design::SolverSummary& s, const std::vector<std::string>& names) {
+  std::vector<std::string> header{"evaluation", "objective [1]", "max_violation [1]"};
+  header.insert(header.end(), names.begin(), names.end());
+  Csv h(header);
+  for (std::size_t k = 0; k < s.history.size(); ++k) {
+    std::vector<double> row{static_cast<double>(k + 1), s.history[k].objective, s.history[k].max_violation};
+    row.insert(row.end(), s.history[k].x.begin(), s.history[k].x.end());
+    h.row(row);
+  }
+  return h;
+}
+
 }  // namespace
 
 nlohmann::json tune_json(const design::TuneResult& r) {
@@ -79,16 +92,7 @@ nlohmann::json write_tune(const std::filesystem::path& dir, const design::TuneRe
   record.design = r.options;
   j["config"] = to_json(record);
   write_json(dir / "best.json", j);
-  std::vector<std::string> header{"evaluation", "objective [1]", "max_violation [1]"};
-  for (const auto& n : design::variable_names(r.options, r.muscles)) header.push_back(n);
-  Csv h(header);
-  const auto& hist = r.summary.history;
-  for (std::size_t k = 0; k < hist.size(); ++k) {
-    std::vector<double> row{static_cast<double>(k + 1), hist[k].objective, hist[k].max_violation};
-    row.insert(row.end(), hist[k].x.begin(), hist[k].x.end());
-    h.row(row);
-  }
-  h.write(dir / "history.csv");
+  history_csv(r.summary, design::variable_names(r.options, r.muscles)).write(dir / "history.csv");
   if (figures.draw) plot("convergence", {dir.string()}, figures);
   return j;
 }
@@ -170,16 +174,7 @@ nlohmann::json write_tune_schedule(const std::filesystem::path& dir, const desig
   }
   j["config"] = to_json(record);
   write_json(dir / "best.json", j);
-  std::vector<std::string> header{"evaluation", "objective [1]", "max_violation [1]"};
-  for (const auto& n : design::schedule_variable_names(r.options.schedule.knots)) header.push_back(n);
-  Csv h(header);
-  const auto& hist = r.summary.history;
-  for (std::size_t k = 0; k < hist.size(); ++k) {
-    std::vector<double> row{static_cast<double>(k + 1), hist[k].objective, hist[k].max_violation};
-    row.insert(row.end(), hist[k].x.begin(), hist[k].x.end());
-    h.row(row);
-  }
-  h.write(dir / "history.csv");
+  history_csv(r.summary, design::schedule_variable_names(r.options.schedule.knots)).write(dir / "history.csv");
   // The schedule every 10 ms over the run, with the constant gains it replaces.
   const std::vector<double>& t = *r.schedule.knots;
   Csv sch({"t [s]", "gamma [N]", "kp [N/m]", "kv [N s/m]", "constant_gamma [N]", "constant_kp [N/m]",
