@@ -129,14 +129,18 @@ Vector ScheduleTuner::start() const {
   return x;
 }
 
+scenario::Setup ScheduleTuner::setup_of(const ResolvedScenario& sc, const control::Gains& final) const {
+  scenario::Setup c = base_;
+  c.set_gains(control::ControllerKind::FbFf, final).set_delay(sc.delay).set_start(sc.x0).set_target(sc.x_d);
+  return c;
+}
+
 double ScheduleTuner::abscissa(const control::Gains& final) {
   // The worst over the scenarios (their delays and targets differ); capped, so that a search that
   // cannot prove its abscissa counts as violating any decay margin.
   double worst = -std::numeric_limits<double>::infinity();
   for (const ResolvedScenario& sc : scenarios_) {
-    scenario::Setup c = base_;
-    c.set_gains(control::ControllerKind::FbFf, final).set_delay(sc.delay).set_start(sc.x0).set_target(sc.x_d);
-    const simulation::ChainScenario s = scenario::build_chain_scenario(c, plant_->arm);
+    const simulation::ChainScenario s = scenario::build_chain_scenario(setup_of(sc, final), plant_->arm);
     const double a = stability::arm_roots(stability::linearize(s.arm, s.controller), roots_).abscissa_upper_bound();
     worst = std::max(worst, std::min(a, kUnprovenAbscissa));
   }
@@ -158,8 +162,7 @@ SchedulePoint ScheduleTuner::evaluate(const Vector& x) {
   for (std::size_t i = 0; i < scenarios_.size() && d.valid; ++i) {
     const ResolvedScenario& sc = scenarios_[i];
     const bool first = i == 0;
-    scenario::Setup c = base_;
-    c.set_gains(control::ControllerKind::FbFf, final).set_delay(sc.delay).set_start(sc.x0).set_target(sc.x_d);
+    scenario::Setup c = setup_of(sc, final);
     c.controller.schedule = d.schedule;
     simulation::ChainScenario s;
     try {

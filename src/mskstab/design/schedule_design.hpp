@@ -65,6 +65,8 @@ class ScheduleTuner {
   std::function<void(std::size_t)> progress;  // about once a second, with the simulations so far
 
  private:
+  // The base setup on scenario sc with the final gains (no schedule).
+  scenario::Setup setup_of(const ResolvedScenario& sc, const control::Gains& final) const;
   double abscissa(const control::Gains& final);  // certified, worst over the scenarios, capped
   struct Plant;
   scenario::Setup base_;
