@@ -365,19 +365,24 @@ def convergence(d):
 
 def schedule(d):
     """The designed gamma(t), kp(t), kv(t) (knots marked) beside the constant gains they replace, and
-    the outcome of each, re-simulated."""
+    the outcome of each, re-simulated; for the error blend, the gains against the measured error (its
+    scale marked)."""
     t = read_csv(os.path.join(d, "schedule.csv"))
     with open(os.path.join(d, "best.json")) as f:
         s = json.load(f)
-    knots = s["schedule"]["knots"]
+    by_error = "error" in t
+    x = [1e3 * e for e in t["error"]] if by_error else t["t"]
     fig, axes = plt.subplots(3, 1, figsize=(6.4, 6.4), sharex=True, layout="constrained")
     for ax, key, unit in zip(axes, ("gamma", "kp", "kv"), ("N", "N/m", "N s/m")):
-        ax.plot(t["t"], t[key], "C0-", lw=1.6, label="schedule")
-        ax.plot(knots, s["schedule"][key], "C0o", ms=4)
-        ax.plot(t["t"], t["constant_" + key], "k--", lw=1, label="constant gains")
+        ax.plot(x, t[key], "C0-", lw=1.6, label="error blend" if by_error else "schedule")
+        if by_error:
+            ax.axvline(1e3 * s["schedule"]["error_scale"], color="0.6", lw=0.8, ls=":")
+        else:
+            ax.plot(s["schedule"]["knots"], s["schedule"][key], "C0o", ms=4)
+        ax.plot(x, t["constant_" + key], "k--", lw=1, label="constant gains")
         ax.set_ylabel(f"{key} [{unit}]")
         ax.grid(alpha=0.3)
-    axes[-1].set_xlabel("t [s]")
+    axes[-1].set_xlabel("measured error |x(t - T) - x_d| [mm] (dotted: error_scale)" if by_error else "t [s]")
     axes[0].legend(fontsize=8, loc="best")
     ts = lambda v: "not settled" if v is None else f"{v:.3f} s"
     peak = lambda v: "-" if v is None else f"{v:.1f} N"
@@ -454,13 +459,16 @@ def scheduled_front(d, pareto_dir):
         t = read_csv(os.path.join(sub, "schedule.csv"))
         with open(os.path.join(sub, "best.json")) as f:
             s = json.load(f)
+        by_error = "error" in t
+        x = [1e3 * e for e in t["error"]] if by_error else t["t"]
         for ax, key, unit in zip(axes, ("gamma", "kp", "kv"), ("N", "N/m", "N s/m")):
-            ax.plot(t["t"], t[key], "-", color=f"C{i}", lw=1.5, label=f"P_max = {front['peak_max'][i]:.0f} N")
-            ax.plot(s["schedule"]["knots"], s["schedule"][key], "o", color=f"C{i}", ms=3)
-            ax.plot(t["t"], t["constant_" + key], ":", color=f"C{i}", lw=1)
+            ax.plot(x, t[key], "-", color=f"C{i}", lw=1.5, label=f"P_max = {front['peak_max'][i]:.0f} N")
+            if not by_error:
+                ax.plot(s["schedule"]["knots"], s["schedule"][key], "o", color=f"C{i}", ms=3)
+            ax.plot(x, t["constant_" + key], ":", color=f"C{i}", lw=1)
             ax.set_ylabel(f"{key} [{unit}]")
             ax.grid(alpha=0.3)
-    axes[-1].set_xlabel("t [s]")
+    axes[-1].set_xlabel("measured error |x(t - T) - x_d| [mm]" if by_error else "t [s]")
     axes[0].legend(fontsize=7, ncol=2, loc="best")
     axes[0].set_title("gain schedules at each bound (dotted: the constant front's gains at that bound)", fontsize=9)
     save_figure(fig, os.path.join(d, "schedules.png"))

@@ -94,9 +94,9 @@ tension, with the [design] constraints. Returns a mskstab.TuneResult.
           "best.json as a dict (schedule: knots [s], gamma [N], kp [N/m], kv [N s/m]; settling_time_1mm [s], "
           "peak_tension [N], ..., the constant gains it replaces, gradient_check).")
       .def_property_readonly(
-          "variables",
-          [](const ScheduleTuned& r) { return design::schedule_variable_names(r.r.options.schedule.knots); },
-          "Names of the designed values, gamma[1..K], kp[1..K], kv[1..K] (columns of history_x).")
+          "variables", [](const ScheduleTuned& r) { return design::schedule_variable_names(r.r.options.schedule); },
+          "Names of the designed values, gamma[1..K], kp[1..K], kv[1..K] (or gamma[far], gamma[near], ...: the "
+          "error blend), the columns of history_x.")
       .def_property_readonly(
           "history_objective",
           [](const ScheduleTuned& r) { return column(r.r.summary.history, [](const auto& e) { return e.objective; }); },
@@ -110,7 +110,7 @@ tension, with the [design] constraints. Returns a mskstab.TuneResult.
       .def_property_readonly(
           "history_x",
           [](const ScheduleTuned& r) {
-            const auto n = static_cast<py::ssize_t>(3 * r.r.options.schedule.knots.size());
+            const auto n = static_cast<py::ssize_t>(3 * r.r.options.schedule.levels().size());
             return rows(r.r.summary.history, n,
                         [](const auto& e, py::ssize_t k) { return e.x[static_cast<std::size_t>(k)]; });
           },

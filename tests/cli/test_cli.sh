@@ -45,6 +45,12 @@ expect_bad "controller.schedule.kv has 1 values for 2 knots"    tune --set contr
 # Issue 28: figure formats and resolution; the key an unknown key most likely meant.
 expect_bad '--format = "jpg"'  simulate --format jpg
 expect_bad "--dpi = 5"         basin --dpi 5
+# The error blend: three values, a zero error scale, knots beside it, no camera feedback.
+expect_bad "controller.schedule.kp has 3 values; driven_by = \"error\" takes two" simulate --set controller.schedule.driven_by=\"error\" --set controller.schedule.error_scale=0.05 --set controller.schedule.kp=[20,16,12]
+expect_bad "controller.schedule.error_scale = 0 m"             simulate --set controller.schedule.driven_by=\"error\" --set controller.schedule.error_scale=0 --set controller.schedule.kp=[20,12]
+expect_bad "controller.schedule.knots is given with controller.schedule.driven_by = \"error\"" simulate --set controller.schedule.driven_by=\"error\" --set controller.schedule.error_scale=0.05 --set controller.schedule.knots=[0,1] --set controller.schedule.kp=[20,12]
+expect_bad "controller.schedule.gamma[1] = -100 N"             simulate --set controller.schedule.driven_by=\"error\" --set controller.schedule.error_scale=0.05 --set controller.schedule.gamma=[-100,200]
+expect_bad "design.schedule.error_scale = 0 m"                 tune-schedule --set design.schedule.driven_by=\"error\" --set design.schedule.error_scale=0
 expect_bad "design.schedule.knots[3] = 0.3 s is not after knots[2] = 0.6 s" tune-schedule --set design.schedule.knots=[0,0.6,0.3]
 expect_bad "design.schedule.knots = [] has 0 knots"          tune-schedule --set design.schedule.knots=[]
 expect_bad "design.gamma_range"                              tune-schedule --set design.gamma_range=[-5,200]

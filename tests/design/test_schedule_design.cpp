@@ -25,7 +25,9 @@ TuningOptions small_budget(Solver solver) {
 
 TEST(ScheduleDesign, TheDecisionVectorIsTheValuesAtTheKnots) {
   const std::vector<double> knots{0.0, 0.5};
-  const control::ScheduleOptions s = decode_schedule(knots, {150, 200, 8, 12, 1.5, 2.5});
+  ScheduleDesignOptions o;
+  o.knots = knots;
+  const control::ScheduleOptions s = decode_schedule(o, {150, 200, 8, 12, 1.5, 2.5});
   EXPECT_EQ(*s.knots, knots);
   EXPECT_EQ(*s.gamma, (std::vector<double>{150, 200}));
   EXPECT_EQ(*s.kp, (std::vector<double>{8, 12}));
@@ -34,8 +36,18 @@ TEST(ScheduleDesign, TheDecisionVectorIsTheValuesAtTheKnots) {
   EXPECT_EQ(g.gamma, 200);
   EXPECT_EQ(g.kp, Vec2(12, 12));
   EXPECT_EQ(g.kv, Vec2(2.5, 2.5));
-  EXPECT_EQ(schedule_variable_names(knots),
+  EXPECT_EQ(schedule_variable_names(o),
             (std::vector<std::string>{"gamma[1]", "gamma[2]", "kp[1]", "kp[2]", "kv[1]", "kv[2]"}));
+  // The error blend: far and near values, the near ones the final gains, no knots.
+  o.driven_by = control::ScheduleDriver::Error;
+  o.error_scale = 0.03;
+  const control::ScheduleOptions b = decode_schedule(o, {150, 200, 8, 12, 1.5, 2.5});
+  EXPECT_FALSE(b.knots);
+  EXPECT_EQ(b.error_scale, 0.03);
+  EXPECT_EQ(*b.kp, (std::vector<double>{8, 12}));
+  EXPECT_EQ(final_gains(b).kv, Vec2(2.5, 2.5));
+  EXPECT_EQ(schedule_variable_names(o),
+            (std::vector<std::string>{"gamma[far]", "gamma[near]", "kp[far]", "kp[near]", "kv[far]", "kv[near]"}));
 }
 
 // NLopt on the true settling time: a feasible schedule no slower than the constant gains on every

@@ -27,6 +27,22 @@ scenario::Setup random_schedule(std::mt19937& rng, model::ArmPreset arm, double 
   return s;
 }
 
+// A random error blend of gamma, kp and kv (far values random, near the setup's gains) at a random
+// error scale of 2 to 12 cm.
+scenario::Setup random_blend(std::mt19937& rng, model::ArmPreset arm, double t_final) {
+  scenario::Setup s = test::setup_of({test::t_final(t_final)});
+  s.arm_preset = arm;
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  const control::Gains& g = s.controller.gains();
+  control::ScheduleOptions& b = s.controller.schedule;
+  b.driven_by = control::ScheduleDriver::Error;
+  b.error_scale = 0.02 + 0.1 * u(rng);
+  b.gamma = std::vector<double>{g.gamma * (0.4 + u(rng)), g.gamma};
+  b.kp = std::vector<double>{g.kp[0] * (0.3 + u(rng)), g.kp[0]};
+  b.kv = std::vector<double>{g.kv[0] * (0.5 + u(rng)), g.kv[0]};
+  return s;
+}
+
 // Central differences of the objectives and of y(t_f) over the double run, step h_i = rel |p_i|.
 struct Differences {
   Eigen::MatrixXd objectives, final_state;
@@ -102,16 +118,35 @@ TEST(Sensitivity, GradientsMatchCentralDifferencesOnRandomSchedules) {
   for (const Case& k : {Case{model::ArmPreset::Paper, 2, {}}, Case{model::ArmPreset::Paper, 3, banded},
                         Case{model::ArmPreset::ThreeLinkTen, 4, {}}, Case{model::ArmPreset::ThreeLinkTen, 5, banded}}) {
     SCOPED_TRACE(::testing::Message() << "arm " << mskstab::to_string(k.arm) << ", seed " << k.seed);
-    std::mt19937 rng(k.seed);
-    const ChainScenario s = scenario::build_chain_scenario(random_schedule(rng, k.arm, 1.2));
-    const Sensitivities a = simulate_sensitivities(s, k.options);
-    ASSERT_TRUE(a.diverged.empty()) << a.diverged;
-    const Differences d = central_differences(s, 1e-5, k.options);
-    for (int row = 0; row < SmoothObjectives::kCount; ++row)
-      EXPECT_LT(relative_error(a.gradient, d.objectives, row), 1e-6) << SmoothObjectives::name(row);
-    for (int row = 0; row < a.final_state_sensitivity.rows(); ++row)
-      EXPECT_LT(relative_error(a.final_state_sensitivity, d.final_state, row), 1e-6) << "y[" << row << "]";
+    for (const bool blend : {false, true}) {
+      SCOPED_TRACE(blend ? "error blend" : "time schedule");
+      std::mt19937 rng(k.seed);
+      const ChainScenario s =
+          scenario::build_chain_scenario(blend ? random_blend(rng, k.arm, 1.2) : random_schedule(rng, k.arm, 1.2));
+      const Sensitivities a = simulate_sensitivities(s, k.options);
+      ASSERT_TRUE(a.diverged.empty()) << a.diverged;
+      const Differences d = central_differences(s, 1e-5, k.options);
+      for (int row = 0; row < SmoothObjectives::kCount; ++row)
+        EXPECT_LT(relative_error(a.gradient, d.objectives, row), 1e-6) << SmoothObjectives::name(row);
+      for (int row = 0; row < a.final_state_sensitivity.rows(); ++row)
+        EXPECT_LT(relative_error(a.final_state_sensitivity, d.final_state, row), 1e-6) << "y[" << row << "]";
+    }
   }
+}
+
+// The error blend's run is the simulator's RK4 run too, and its parameters are named far and near.
+TEST(Sensitivity, ErrorBlendValuesAreTheSimulatorsRk4Run) {
+  std::mt19937 rng(6);
+  const ChainScenario s = scenario::build_chain_scenario(random_blend(rng, model::ArmPreset::Paper, 1.5));
+  ASSERT_TRUE(s.controller.schedule && s.controller.schedule->by_error());
+  ChainSimulator sim;
+  sim.run(s);
+  const ChainState& y = sim.history().points().back().y;
+  const Sensitivities a = simulate_sensitivities(s);
+  ASSERT_TRUE(a.diverged.empty()) << a.diverged;
+  for (int i = 0; i < 4; ++i) EXPECT_NEAR(a.final_state[i], y[i], 1e-12 * (1 + std::abs(y[i]))) << i;
+  EXPECT_EQ(a.parameters.names(),
+            (std::vector<std::string>{"gamma[far]", "gamma[near]", "kp[far]", "kp[near]", "kv[far]", "kv[near]"}));
 }
 
 // Constant gains are the parameters without a schedule, with and without the clamp acting (fb: v_d

@@ -31,18 +31,32 @@ struct DesignScenario {
   }
 };
 
-// [design.schedule]: the knots of `mskstab tune-schedule` (design/schedule_design.hpp).
+// [design.schedule]: the family and knots of `mskstab tune-schedule` (design/schedule_design.hpp).
 struct ScheduleDesignOptions {
-  std::vector<double> knots{0.0, 0.4, 0.8};  // [s]
-  double soft_scale = 2.0;                   // [N]
-  double time_power = 3;                     // q of the ipopt objective (simulation::SensitivityOptions)
+  control::ScheduleDriver driven_by = control::ScheduleDriver::Time;  // control/schedule.hpp
+  std::vector<double> knots{0.0, 0.4, 0.8};                           // [s] (time)
+  double error_scale = 0.05;                                          // e0 [m] (error)
+  double soft_scale = 2.0;                                            // [N]
+  double time_power = 3;  // q of the ipopt objective (simulation::SensitivityOptions)
+
+  bool by_error() const { return driven_by == control::ScheduleDriver::Error; }
+  // The abscissa's knots of the designed values: the times, or {0, 1} (far, near) of the blend.
+  std::vector<double> levels() const { return by_error() ? std::vector<double>{0.0, 1.0} : knots; }
   template <class A>
   void describe(A& a) {
+    a.choice("driven_by", driven_by,
+             {"",
+              {},
+              "the designed family: \"time\" (values at the knots) or \"error\" (far and near values of the "
+              "error blend at error_scale)"});
     a.numbers("knots", knots,
               Doc("s", non_negative(),
-                  "times of the designed schedule's knots, increasing, 1 to 10; the values at the last are the final "
-                  "gains, certified by the stability constraint")
+                  "driven_by = \"time\": times of the designed schedule's knots, increasing, 1 to 10; the values at "
+                  "the last are the final gains, certified by the stability constraint")
                   .with_example("[0.0, 0.3, 0.6, 1.0]"));
+    a.number("error_scale", error_scale,
+             {"m", open_closed(0, 1),
+              "driven_by = \"error\": e0 of the blend (fixed); the near values are the final gains"});
     a.number("soft_scale", soft_scale,
              {"N", closed(1e-3, 100), "solver = \"ipopt\": scale of the soft maximum and minimum of the tensions"});
     a.number("time_power", time_power,

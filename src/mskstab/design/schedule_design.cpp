@@ -57,10 +57,14 @@ void take_best_feasible(SolverSummary& s, double tol) {
 
 }  // namespace
 
-control::ScheduleOptions decode_schedule(const std::vector<double>& knots, const Vector& x) {
-  const int k = static_cast<int>(knots.size());
+control::ScheduleOptions decode_schedule(const ScheduleDesignOptions& o, const Vector& x) {
+  const int k = static_cast<int>(o.levels().size());
   control::ScheduleOptions s;
-  s.knots = knots;
+  s.driven_by = o.driven_by;
+  if (o.by_error())
+    s.error_scale = o.error_scale;
+  else
+    s.knots = o.knots;
   s.gamma = slice(x, 0, k);
   s.kp = slice(x, k, k);
   s.kv = slice(x, 2 * k, k);
@@ -75,10 +79,13 @@ control::Gains final_gains(const control::ScheduleOptions& s) {
   return g;
 }
 
-std::vector<std::string> schedule_variable_names(const std::vector<double>& knots) {
+std::vector<std::string> schedule_variable_names(const ScheduleDesignOptions& o) {
   std::vector<std::string> names;
   for (const char* gain : {"gamma", "kp", "kv"})
-    for (std::size_t i = 1; i <= knots.size(); ++i) names.push_back(fmt::format("{}[{}]", gain, i));
+    if (o.by_error())
+      for (const char* level : {"far", "near"}) names.push_back(fmt::format("{}[{}]", gain, level));
+    else
+      for (std::size_t i = 1; i <= o.knots.size(); ++i) names.push_back(fmt::format("{}[{}]", gain, i));
   return names;
 }
 
@@ -121,7 +128,7 @@ ScheduleTuner::ScheduleTuner(const scenario::Setup& base, TuningOptions options,
 
 Vector ScheduleTuner::start() const {
   const control::Gains& g = base_.controller.fbff;
-  const std::size_t k = o_.schedule.knots.size();
+  const std::size_t k = o_.schedule.levels().size();
   Vector x;
   for (auto [value, range] :
        {std::pair{g.gamma, o_.gamma_range}, std::pair{g.kp[0], o_.kp_range}, std::pair{g.kv[0], o_.kv_range}})
@@ -154,7 +161,7 @@ SchedulePoint ScheduleTuner::evaluate(const Vector& x) {
   const bool smooth = o_.solver == Solver::Ipopt;
   const double tf = base_.scenario.t_final;
   SchedulePoint d;
-  d.schedule = decode_schedule(o_.schedule.knots, x);
+  d.schedule = decode_schedule(o_.schedule, x);
   d.gradient = Eigen::MatrixXd::Zero(simulation::SmoothObjectives::kCount, static_cast<Eigen::Index>(x.size()));
   const control::Gains final = final_gains(d.schedule);
   const Aggregate how = o_.aggregate;
@@ -228,9 +235,8 @@ SchedulePoint ScheduleTuner::evaluate(const Vector& x) {
 
 Problem ScheduleTuner::problem() {
   Problem p;
-  const std::vector<double>& knots = o_.schedule.knots;
-  const int k = static_cast<int>(knots.size());
-  p.names = schedule_variable_names(knots);
+  const int k = static_cast<int>(o_.schedule.levels().size());
+  p.names = schedule_variable_names(o_.schedule);
   for (const Range& r : {o_.gamma_range, o_.kp_range, o_.kv_range}) {
     p.lower.insert(p.lower.end(), static_cast<std::size_t>(k), r.min);
     p.upper.insert(p.upper.end(), static_cast<std::size_t>(k), r.max);
@@ -298,7 +304,7 @@ Problem ScheduleTuner::problem() {
           Vector xp = x, xm = x;  // within the bounds: one-sided at an active one
           xp[j] = std::min(x[j] + h, upper[j]);
           xm[j] = std::max(x[j] - h, lower[j]);
-          const auto at = [&](const Vector& v) { return abscissa(final_gains(decode_schedule(o_.schedule.knots, v))); };
+          const auto at = [&](const Vector& v) { return abscissa(final_gains(decode_schedule(o_.schedule, v))); };
           jac[i][j] = xp[j] > xm[j] ? (at(xp) - at(xm)) / (xp[j] - xm[j]) : 0.0;
         }
       }
@@ -365,7 +371,7 @@ ScheduleTuneResult tune_schedule(const scenario::Setup& setup, const TuningOptio
   // The gradients of the start, against central differences (ipopt, which relies on them).
   scenario::Setup start = setup;
   start.set_controller(control::ControllerKind::FbFf);
-  start.controller.schedule = decode_schedule(o.schedule.knots, tuner.start());
+  start.controller.schedule = decode_schedule(o.schedule, tuner.start());
   start.set_gains(control::ControllerKind::FbFf, final_gains(start.controller.schedule));
   start.solver.method = simulation::Method::Rk4;
   start.solver.step = o.step;

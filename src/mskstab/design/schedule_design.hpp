@@ -32,10 +32,12 @@
 namespace mskstab::design {
 
 // The schedule a decision vector stands for: x = (gamma at the knots, kp at the knots, kv at the
-// knots); the controller's final gains are the last of each.
-control::ScheduleOptions decode_schedule(const std::vector<double>& knots, const Vector& x);
+// knots), or for the error blend (gamma far and near, kp far and near, kv far and near); the
+// controller's final gains are the last of each.
+control::ScheduleOptions decode_schedule(const ScheduleDesignOptions& o, const Vector& x);
 control::Gains final_gains(const control::ScheduleOptions& s);
-std::vector<std::string> schedule_variable_names(const std::vector<double>& knots);
+// "gamma[1]", ..., "kv[K]", or "gamma[far]", "gamma[near]", ..., "kv[near]".
+std::vector<std::string> schedule_variable_names(const ScheduleDesignOptions& o);
 
 // What one decision vector does, aggregated over the scenarios.
 struct SchedulePoint {

@@ -29,6 +29,7 @@ void TuningOptions::validate() const {
 }
 
 void ScheduleDesignOptions::validate() const {
+  if (by_error()) return;  // two values per gain, far and near; error_scale's rule is its field's
   const int n = static_cast<int>(knots.size());
   require_field(n >= 1 && n <= 10, "knots", " = [{}] has {} knots; the design takes 1 to 10 (3 values each).",
                 fmt::join(knots, ", "), n);

@@ -104,8 +104,14 @@ nlohmann::json tune_schedule_json(const design::ScheduleTuneResult& r) {
   auto valid = [&](double v) { return d.valid ? number(v) : nlohmann::json(nullptr); };
   const bool smooth = o.solver == design::Solver::Ipopt;
   nlohmann::json j;
-  j["schedule"] = {
-      {"knots", *r.schedule.knots}, {"gamma", *r.schedule.gamma}, {"kp", *r.schedule.kp}, {"kv", *r.schedule.kv}};
+  j["schedule"] = {{"driven_by", mskstab::to_string(r.schedule.driven_by)},
+                   {"gamma", *r.schedule.gamma},
+                   {"kp", *r.schedule.kp},
+                   {"kv", *r.schedule.kv}};
+  if (r.schedule.by_error())
+    j["schedule"]["error_scale"] = *r.schedule.error_scale;
+  else
+    j["schedule"]["knots"] = *r.schedule.knots;
   j["final_gains"] = gains_json(r.final_gains, design::Variables::Uniform);
   j["settling_time_1mm"] = opt(re.settling_time_1mm);
   j["settling_time_5mm"] = opt(re.settling_time_5mm);
@@ -149,13 +155,8 @@ nlohmann::json tune_schedule_json(const design::ScheduleTuneResult& r) {
                            {"what",
                             "exact gradients of the smooth objectives at the start against central "
                             "differences of the same run (gradient_check.csv)"}};
-  j["units"] = {{"knots", "s"},
-                {"gamma", "N"},
-                {"kp", "N/m"},
-                {"kv", "N s/m"},
-                {"settling_time_1mm", "s"},
-                {"peak_tension", "N"},
-                {"spectral_abscissa", "1/s"},
+  j["units"] = {{"knots", "s"},    {"error_scale", "m"},       {"gamma", "N"},        {"kp", "N/m"},
+                {"kv", "N s/m"},   {"settling_time_1mm", "s"}, {"peak_tension", "N"}, {"spectral_abscissa", "1/s"},
                 {"wall_time", "s"}};
   j["version"] = version();
   return j;
@@ -174,18 +175,23 @@ nlohmann::json write_tune_schedule(const std::filesystem::path& dir, const desig
   }
   j["config"] = to_json(record);
   write_json(dir / "best.json", j);
-  history_csv(r.summary, design::schedule_variable_names(r.options.schedule.knots)).write(dir / "history.csv");
-  // The schedule every 10 ms over the run, with the constant gains it replaces.
-  const std::vector<double>& t = *r.schedule.knots;
-  Csv sch({"t [s]", "gamma [N]", "kp [N/m]", "kv [N s/m]", "constant_gamma [N]", "constant_kp [N/m]",
-           "constant_kv [N s/m]"});
-  const double tf = config.setup.scenario.t_final;
+  history_csv(r.summary, design::schedule_variable_names(r.options.schedule)).write(dir / "history.csv");
+  // The schedule every 10 ms over the run (or, for the error blend, every mm of the measured error up
+  // to the start's), with the constant gains it replaces.
+  const bool by_error = r.schedule.by_error();
+  const std::vector<double> t = r.options.schedule.levels();
+  Csv sch({by_error ? "error [m]" : "t [s]", "gamma [N]", "kp [N/m]", "kv [N s/m]", "constant_gamma [N]",
+           "constant_kp [N/m]", "constant_kv [N s/m]"});
+  const double span =
+      by_error ? (config.setup.scenario.x0 - config.setup.scenario.x_d).norm() : config.setup.scenario.t_final;
+  const double step = by_error ? 1e-3 : 0.01;
   const int n = static_cast<int>(t.size());
-  for (int k = 0; k <= static_cast<int>(std::round(tf / 0.01)); ++k) {
-    const double time = 0.01 * k;
-    sch.row({time, control::formulas::schedule_value(t.data(), r.schedule.gamma->data(), n, time),
-             control::formulas::schedule_value(t.data(), r.schedule.kp->data(), n, time),
-             control::formulas::schedule_value(t.data(), r.schedule.kv->data(), n, time), r.constant_gains.gamma,
+  for (int k = 0; k <= static_cast<int>(std::round(span / step)); ++k) {
+    const double at = step * k;
+    const double x = by_error ? control::formulas::closeness(at * at, *r.schedule.error_scale) : at;
+    sch.row({at, control::formulas::schedule_value(t.data(), r.schedule.gamma->data(), n, x),
+             control::formulas::schedule_value(t.data(), r.schedule.kp->data(), n, x),
+             control::formulas::schedule_value(t.data(), r.schedule.kv->data(), n, x), r.constant_gains.gamma,
              r.constant_gains.kp[0], r.constant_gains.kv[0]});
   }
   sch.write(dir / "schedule.csv");

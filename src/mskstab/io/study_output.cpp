@@ -413,18 +413,22 @@ std::string scheduled_section(const study::PaperStudy& st, bool figures) {
   std::string md = "### Gain schedules (the paper's future work)\n\n";
   md += fmt::format(
       "The paper's conclusion proposes optimising the mix of feedforward and feedback during the movement. Here "
-      "gamma(t), kp(t) and kv(t) are piecewise linear on the knots [{}] s (the last knot's values the final gains{}), "
+      "{} (the last values the final gains{}), "
       "designed by NLopt on the true t_s({:g} mm) at {} bounds of the constant-gain front, each starting from the "
       "front's gains at its bound, with the same constraints ({} simulations, {:.0f} s); the status column says "
       "what each search reached. Every figure is a re-simulation in the adaptive mode (dopri5, 1e-10).\n\n",
-      fmt::join(knots, ", "),
+      o.schedule.by_error()
+          ? fmt::format("gamma, kp and kv blend far and near values by the measured error at the scale {:g} mm",
+                        1e3 * o.schedule.error_scale)
+          : fmt::format("gamma(t), kp(t) and kv(t) are piecewise linear on the knots [{}] s", fmt::join(knots, ", ")),
       o.stability ? fmt::format(", constrained by the characteristic roots to decay at {} 1/s at least", o.decay_margin)
                   : "",
       1e3 * o.settle_eps, f.points.size(), f.simulations, f.wall_time);
-  md +=
+  md += fmt::format(
       "| P_max [N] | constant: t_s(1 mm) [s] | peak [N] | scheduled: t_s(1 mm) [s] | peak [N] | sooner by [s] | "
-      "constant gains' peak for the scheduled t_s [N] | gamma at the knots [N] | kp [N/m] | kv [N s/m] | status | "
-      "found at P_max [N] |\n|---|---|---|---|---|---|---|---|---|---|---|---|\n";
+      "constant gains' peak for the scheduled t_s [N] | gamma {} [N] | kp [N/m] | kv [N s/m] | status | "
+      "found at P_max [N] |\n|---|---|---|---|---|---|---|---|---|---|---|---|\n",
+      o.schedule.by_error() ? "far, near" : "at the knots");
   const auto list = [](const std::vector<double>& v) {
     std::string t;
     for (std::size_t i = 0; i < v.size(); ++i) t += fmt::format("{}{:.1f}", i ? ", " : "", v[i]);

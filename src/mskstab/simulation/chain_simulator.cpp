@@ -18,16 +18,15 @@ using Joints = internal::JointsOf<double>;
 using ChainKinematics = internal::KinematicsOf<double>;
 using ChainOutputs = internal::LoopOutputs<double>;
 
-// y' from y and u_b (internal/chain_loop.hpp) with the feedforward of time t.
-void evaluate_with(const ChainScenario& s, double t, const ChainState& y, const MuscleVector<double>* u_b,
+// y' from y and u_b (internal/chain_loop.hpp) with the feedforward scale ff_scale.
+void evaluate_with(const ChainScenario& s, double ff_scale, const ChainState& y, const MuscleVector<double>* u_b,
                    ChainState& dydt, ChainOutputs& out) {
-  const double ff_scale = s.controller.schedule ? s.controller.schedule->feedforward_scale(t) : 1.0;
   internal::loop_derivative(s.arm, s.controller, ff_scale, y, u_b, dydt, out);
 }
-
-// u_b (16) of a state with the gains of time t (a schedule's, or the controller's own).
-MuscleVector<double> feedback_of_state(const ChainScenario& s, const ChainState& y, double t) {
-  return internal::feedback_of_state(s.arm, s.controller.x_d, internal::gains_at(s.controller, t), y);
+// The feedforward scale of time t without a measured error (no feedback, or the camera's frames: a
+// time schedule only).
+double feedforward_scale(const control::ChainController& c, double t) {
+  return c.schedule ? c.schedule->feedforward_scale(t) : 1.0;
 }
 
 // The odeint System of the loop (internal/dde_solver.hpp).
@@ -39,9 +38,15 @@ class ChainLoop {
 
   void operator()(const ChainState& y, ChainState& dydt, double t) const { evaluate(y, dydt, t, last_); }
   void evaluate(const ChainState& y, ChainState& dydt, double t, ChainOutputs& out) const {
-    if (!s_.controller.feedback()) return evaluate_with(s_, t, y, nullptr, dydt, out);
-    const MuscleVector<double> u_b = feedback(t, y);
-    evaluate_with(s_, t, y, &u_b, dydt, out);
+    const control::ChainController& c = s_.controller;
+    if (!c.feedback()) return evaluate_with(s_, feedforward_scale(c, t), y, nullptr, dydt, out);
+    if (c.camera_rate > 0) return evaluate_with(s_, feedforward_scale(c, t), y, &held_u_b_, dydt, out);
+    // The gains of the present time (or of the measured error) on the delayed state.
+    ChainState yd = y;
+    if (c.delay > 0) history_.eval(t - c.delay, yd);
+    const internal::LoopGains<double> g = internal::gains_at(s_.arm, c, t, yd);
+    const MuscleVector<double> u_b = internal::feedback_of_state(s_.arm, c.x_d, g, yd);
+    evaluate_with(s_, g.ff_scale, y, &u_b, dydt, out);
   }
 
   // With a camera: the feedback of the newest frame that arrived by t (frame j is taken at
@@ -64,15 +69,6 @@ class ChainLoop {
   }
 
  private:
-  MuscleVector<double> feedback(double t, const ChainState& y) const {
-    const control::ChainController& c = s_.controller;
-    if (c.camera_rate > 0) return held_u_b_;
-    if (c.delay == 0) return feedback_of_state(s_, y, t);
-    ChainState yd;
-    history_.eval(t - c.delay, yd);
-    return feedback_of_state(s_, yd, t);
-  }
-
   const ChainScenario& s_;
   const History<kChainStateWidth>& history_;
   std::vector<internal::PointRecord>& records_;
@@ -180,10 +176,11 @@ void chain_rhs(const ChainScenario& s, const ChainState& y, const ChainState& y_
                MuscleVector<double>& applied, double t) {
   ChainOutputs o;
   if (s.controller.feedback()) {
-    const MuscleVector<double> u_b = feedback_of_state(s, y_delayed, t);
-    evaluate_with(s, t, y, &u_b, dydt, o);
+    const internal::LoopGains<double> g = internal::gains_at(s.arm, s.controller, t, y_delayed);
+    const MuscleVector<double> u_b = internal::feedback_of_state(s.arm, s.controller.x_d, g, y_delayed);
+    evaluate_with(s, g.ff_scale, y, &u_b, dydt, o);
   } else {
-    evaluate_with(s, t, y, nullptr, dydt, o);
+    evaluate_with(s, feedforward_scale(s.controller, t), y, nullptr, dydt, o);
   }
   applied = o.applied;
 }

@@ -107,11 +107,6 @@ void ClosedLoop::refine(const HistoryPoint<4>& ya, const HistoryPoint<4>& yb, co
 
 Vec6 ClosedLoop::feedback(double t, const ArmState& y) const {
   if (c_->camera_rate > 0) return held_u_b_;
-  if (c_->schedule) {  // the gains of the present time on the delayed state, recomputed at every stage
-    ArmState yd = y;
-    if (c_->delay > 0) history_->eval(t - c_->delay, yd);
-    return feedback_of_state(*model_, *c_, c_->schedule->kp_at(t, c_->kp), c_->schedule->kv_at(t, c_->kv), yd);
-  }
   if (c_->delay == 0) return feedback_of_state(*model_, *c_, y);
   const double td = t - c_->delay;
   ArmState yd;
@@ -122,9 +117,23 @@ Vec6 ClosedLoop::feedback(double t, const ArmState& y) const {
 }
 
 Vec6 ClosedLoop::tension(double t, const ArmState& y, LoopOutputs* out) const {
-  Vec6 alpha = c_->v_d;                                           // u_f (12)
-  if (c_->schedule) alpha *= c_->schedule->feedforward_scale(t);  // gamma(t) / gamma (13)
-  if (c_->feedback()) alpha += feedback(t, y);                    // + u_b (16), (11)
+  Vec6 alpha = c_->v_d;  // u_f (12)
+  if (!c_->schedule) {
+    if (c_->feedback()) alpha += feedback(t, y);  // + u_b (16), (11)
+  } else if (!c_->feedback() || c_->camera_rate > 0) {
+    alpha *= c_->schedule->feedforward_scale(t);  // gamma(t) / gamma (13): a time schedule
+    if (c_->feedback()) alpha += held_u_b_;
+  } else {
+    // The gains of the present time (or of the measured error) on the delayed state, recomputed at
+    // every stage: u_f = v_d gamma(.) / gamma (13), u_b (16) with Kp(.), Kv(.).
+    const control::Schedule& s = *c_->schedule;
+    ArmState yd = y;
+    if (c_->delay > 0) history_->eval(t - c_->delay, yd);
+    const double e2 = s.by_error() ? (model::end_point(model_->arm, Vec2(yd[0], yd[1])) - c_->x_d).squaredNorm() : 0.0;
+    const double x = s.abscissa(t, e2);
+    alpha *= s.feedforward_scale(x);
+    alpha += feedback_of_state(*model_, *c_, s.kp_at(x, c_->kp), s.kv_at(x, c_->kv), yd);
+  }
   if (out) out->demanded = alpha;
   const bool clamped = control::apply_clamp(*c_, alpha);
   if (out) {

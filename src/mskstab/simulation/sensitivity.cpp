@@ -31,7 +31,8 @@ double value_of(const AD<N>& v) {
   return v.value();
 }
 
-// The gains of time t from the parameters, of number type S (control/schedule.hpp's formula).
+// The gains from the parameters, of number type S (control/schedule.hpp's formula), at time t
+// with the delayed state yd (which drives the error blend and carries its derivatives).
 template <class S>
 struct GainsOf {
   const control::ChainController& c;
@@ -48,15 +49,22 @@ struct GainsOf {
         at += k;
       }
   }
-  S value(const std::vector<S>& v, double t) const {
-    return control::formulas::schedule_value(p.knots.data(), v.data(), p.knot_count(), t);
-  }
-  internal::LoopGains<S> operator()(double t) const {
+  // At the abscissa x: the time (a double), or the closeness of the measured error (an S).
+  template <class A>
+  internal::LoopGains<S> at(const A& x) const {
+    const auto value = [&](const std::vector<S>& v) {
+      return control::formulas::schedule_value(p.knots.data(), v.data(), p.knot_count(), x);
+    };
     internal::LoopGains<S> g{S(1), c.kp.cast<S>(), c.kv.cast<S>()};
-    if (!gamma.empty()) g.ff_scale = value(gamma, t) / c.gamma;  // u_f = v_d gamma(t) / gamma (13)
-    if (!kp.empty()) g.kp = model::V2<S>::Constant(value(kp, t));
-    if (!kv.empty()) g.kv = model::V2<S>::Constant(value(kv, t));
+    if (!gamma.empty()) g.ff_scale = value(gamma) / c.gamma;  // u_f = v_d gamma(.) / gamma (13)
+    if (!kp.empty()) g.kp = model::V2<S>::Constant(value(kp));
+    if (!kv.empty()) g.kv = model::V2<S>::Constant(value(kv));
     return g;
+  }
+  internal::LoopGains<S> operator()(const model::PlanarArm& arm, double t, const internal::ChainStateOf<S>& yd) const {
+    if (p.error_scale > 0)
+      return at(control::formulas::closeness(internal::measured_error2(arm, c.x_d, yd), p.error_scale));
+    return at(t);
   }
 };
 
@@ -140,13 +148,13 @@ Run<S> integrate(const ChainScenario& s, const GainsOf<S>& gains, const Sensitiv
   History<kChainStateWidth, S> history;
   internal::LoopOutputs<S> out;
   const auto rhs = [&](const State& y, State& dydt, double t) {
-    const internal::LoopGains<S> g = gains(t);
     if (!c.feedback()) {
-      internal::loop_derivative<S>(s.arm, c, g.ff_scale, y, nullptr, dydt, out);
+      internal::loop_derivative<S>(s.arm, c, gains.at(t).ff_scale, y, nullptr, dydt, out);
       return;
     }
     State yd = y;
     if (c.delay > 0) history.eval(t - c.delay, yd);
+    const internal::LoopGains<S> g = gains(s.arm, t, yd);
     const model::MuscleVector<S> u_b = internal::feedback_of_state(s.arm, c.x_d, g, yd);
     internal::loop_derivative(s.arm, c, g.ff_scale, y, &u_b, dydt, out);
   };
@@ -237,7 +245,9 @@ std::vector<std::string> ScheduleParameters::names() const {
   std::vector<std::string> out;
   for (auto [on, name] : {std::pair{gamma, "gamma"}, std::pair{kp, "kp"}, std::pair{kv, "kv"}})
     if (on)
-      for (int k = 1; k <= knot_count(); ++k) out.push_back(fmt::format("{}[{}]", name, k));
+      for (int k = 1; k <= knot_count(); ++k)
+        out.push_back(error_scale > 0 ? fmt::format("{}[{}]", name, k == 1 ? "far" : "near")
+                                      : fmt::format("{}[{}]", name, k));
   return out;
 }
 
@@ -252,6 +262,7 @@ ScheduleParameters schedule_parameters(const control::ChainController& c) {
   if (c.schedule) {
     const control::Schedule& s = *c.schedule;
     p.knots = s.t;
+    if (s.by_error()) p.error_scale = s.error_scale;
     p.gamma = !s.ff_scale.empty(), p.kp = !s.kp.empty(), p.kv = !s.kv.empty();
     for (double v : s.ff_scale) values.push_back(v * c.gamma);
     values.insert(values.end(), s.kp.begin(), s.kp.end());

@@ -40,18 +40,20 @@
 
 namespace mskstab::simulation {
 
-// The parameters p: the schedule's values at its knots, those of gamma [N], then kp [N/m], then kv
-// [N s/m] (of the gains it schedules); without a schedule, the controller's constant gamma, kp and kv
-// (those its kind has), as one knot at t = 0.
+// The parameters p: the schedule's values at its knots (or far and near, for the error blend),
+// those of gamma [N], then kp [N/m], then kv [N s/m] (of the gains it schedules); without a schedule,
+// the controller's constant gamma, kp and kv (those its kind has), as one knot at t = 0.
 struct ScheduleParameters {
   static constexpr int kMax = 32;  // the most parameters one run follows
-  std::vector<double> knots;       // [s]
+  std::vector<double> knots;       // [s], or {0, 1} of the blend's closeness
+  double error_scale = 0;          // e0 [m] of the error blend; 0: a time schedule
   bool gamma = false, kp = false, kv = false;
   Eigen::VectorXd values;  // p
 
   int knot_count() const { return static_cast<int>(knots.size()); }
   int size() const { return static_cast<int>(values.size()); }
-  std::vector<std::string> names() const;  // "gamma[1]", ..., "kv[K]" (knots from 1)
+  // "gamma[1]", ..., "kv[K]" (knots from 1), or "gamma[far]", "gamma[near]", ... (the blend)
+  std::vector<std::string> names() const;
 };
 
 // The parameters of a controller. Throws InputError when it has none (kind ff with k_e), when kp or

@@ -42,10 +42,20 @@ struct LoopGains {
   S ff_scale;
   model::V2<S> kp, kv;
 };
-// A controller's gains at time t: its schedule's, or its own.
-inline LoopGains<double> gains_at(const control::ChainController& c, double t) {
+// The measured squared error |x(y) - x_d|^2 [m^2] of the (delayed) state y, which drives the error
+// blend (control/schedule.hpp).
+template <class S>
+S measured_error2(const model::PlanarArm& arm, const Vec2& x_d, const ChainStateOf<S>& y) {
+  const JointsOf<S> j(y, arm.joints());
+  return (model::end_point(arm.chain, model::frames(arm.chain, j.theta)) - x_d.cast<S>()).squaredNorm();
+}
+// A controller's gains at time t with the delayed state yd: its schedule's, or its own.
+inline LoopGains<double> gains_at(const model::PlanarArm& arm, const control::ChainController& c, double t,
+                                  const ChainStateOf<double>& yd) {
   if (!c.schedule) return {1.0, c.kp, c.kv};
-  return {c.schedule->feedforward_scale(t), c.schedule->kp_at(t, c.kp), c.schedule->kv_at(t, c.kv)};
+  const control::Schedule& s = *c.schedule;
+  const double x = s.by_error() ? s.abscissa(t, measured_error2(arm, c.x_d, yd)) : t;
+  return {s.feedforward_scale(x), s.kp_at(x, c.kp), s.kv_at(x, c.kv)};
 }
 
 // u_b = -W+ J^T f (10), (16) for the task-space force f.

@@ -75,7 +75,8 @@ class ClosedLoop {
   // demanded and the applied tensions. The first half of evaluate(); arm_rhs is the second.
   Vec6 tension(double t, const ArmState& y, LoopOutputs* out) const;
 
-  // The feedback tension u_b (16) at time t, from the delayed (or held camera) signal.
+  // The feedback tension u_b (16) of the controller's constant gains at time t, from the delayed (or
+  // held camera) signal; tension() computes a schedule's.
   Vec6 feedback(double t, const ArmState& y) const;
   // u_b comes from the histories: a delayed feedback with the ideal camera.
   // With a gain schedule u_b is recomputed from the delayed state at every stage instead.

@@ -57,11 +57,12 @@ inline void camera_frames(double camera_rate, double delay, double t_final, std:
     }
 }
 // The breakpoints the loop of controller c (Controller or ChainController) adds to a run: its
-// camera's frames and its gain schedule's knots, where the gains' slopes change.
+// camera's frames and its time schedule's knots, where the gains' slopes change (the error blend is
+// smooth in the state and adds none).
 template <class C>
 void loop_breakpoints(const C& c, double t_final, std::vector<double>& out) {
   camera_frames(c.feedback() ? c.camera_rate : 0.0, c.delay, t_final, out);
-  if (c.schedule) out.insert(out.end(), c.schedule->t.begin(), c.schedule->t.end());
+  if (c.schedule && !c.schedule->by_error()) out.insert(out.end(), c.schedule->t.begin(), c.schedule->t.end());
 }
 
 // The observer's test of each stored point (the `stored`-th): a finite state y and joint speeds
