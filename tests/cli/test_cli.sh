@@ -48,6 +48,8 @@ expect_bad "--dpi = 5"         basin --dpi 5
 expect_bad "design.schedule.knots[3] = 0.3 s is not after knots[2] = 0.6 s" tune-schedule --set design.schedule.knots=[0,0.6,0.3]
 expect_bad "design.schedule.knots = [] has 0 knots"          tune-schedule --set design.schedule.knots=[]
 expect_bad "design.gamma_range"                              tune-schedule --set design.gamma_range=[-5,200]
+expect_bad "design.perturbation.fraction = 0.7; it must be in [0, 0.5]" tune-schedule --set design.perturbation.fraction=0.7
+expect_bad "design.perturbation.draws"                       tune --set design.perturbation.draws=0
 expect_bad "did you mean controller.fbff.kp or controller.fb.kp or controller.schedule.kp?" simulate --set controller.Kp=3
 expect_bad "did you mean scenario.t_final?" simulate --set scenario.t_fnal=3
 # The reproducers of issue 11, one per defect class.

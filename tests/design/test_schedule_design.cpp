@@ -84,6 +84,44 @@ TEST(ScheduleDesign, IpoptUsesGradientsThatAgreeWithCentralDifferences) {
   EXPECT_TRUE(r.resimulated.settling_time_1mm.has_value());
 }
 
+// [design.perturbation]: each scenario also runs on the perturbed arms, so the worst criteria and
+// the worst abscissa over them are no better than the nominal arm's; fraction = 0 is the nominal
+// design, to the last digit.
+TEST(ScheduleDesign, PerturbedArmsMakeTheWorstNoBetterThanTheNominal) {
+  const scenario::Setup base = scenario::paper_setup();
+  TuningOptions o = small_budget(Solver::Nlopt);
+  ScheduleTuner nominal(base, o, kRoots);
+  const Vector x = nominal.start();
+  const SchedulePoint a = nominal.evaluate(x);
+  o.perturbation = {0.0, 4, 9};
+  ScheduleTuner zero(base, o, kRoots);
+  const SchedulePoint z = zero.evaluate(x);
+  o.perturbation = {0.1, 3, 1};
+  ScheduleTuner robust(base, o, kRoots);
+  const SchedulePoint b = robust.evaluate(x);
+  ASSERT_TRUE(a.valid && b.valid) << a.reason << b.reason;
+  EXPECT_EQ(z.settling_time, a.settling_time);
+  EXPECT_EQ(z.peak_tension, a.peak_tension);
+  EXPECT_EQ(z.min_demanded_tension, a.min_demanded_tension);
+  EXPECT_EQ(z.spectral_abscissa, a.spectral_abscissa);
+  EXPECT_EQ(zero.simulations(), nominal.simulations());
+  EXPECT_EQ(robust.simulations(), 4 * nominal.simulations());  // the nominal arm and three perturbed ones
+  // The peak here is at the start, at rest, where the tensions are the controller's alone (the same
+  // on every arm); the settling time differs.
+  EXPECT_GT(b.settling_time, a.settling_time);
+  EXPECT_GE(b.peak_tension, a.peak_tension);
+  EXPECT_LE(b.min_demanded_tension, a.min_demanded_tension);
+  EXPECT_GT(b.spectral_abscissa, a.spectral_abscissa);  // the stability constraint sees the perturbed arms
+  // The same with the smooth criteria (ipopt's), whose worst carries the worst arm's gradient row.
+  o.solver = Solver::Ipopt;
+  const SchedulePoint sb = ScheduleTuner(base, o, kRoots).evaluate(x);
+  o.perturbation.fraction = 0;
+  const SchedulePoint sa = ScheduleTuner(base, o, kRoots).evaluate(x);
+  EXPECT_GE(sb.smooth.tracking, sa.smooth.tracking);
+  EXPECT_GT(sb.smooth.peak_tension, sa.smooth.peak_tension);
+  EXPECT_LE(sb.smooth.least_demand, sa.smooth.least_demand);
+}
+
 TEST(ScheduleDesign, SpreadBoundsTakeTheEndsAndFeasiblePointsBetween) {
   ParetoFront f;
   for (double b : {180.0, 200.0, 220.0, 240.0, 260.0, 280.0, 300.0}) {

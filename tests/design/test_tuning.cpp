@@ -232,6 +232,98 @@ TEST(Design, ForceVariablesTuneTheArmsMusclesAndTheLkConstraintNeedsTwoJoints) {
                          {"scenarios[1].x_d"});
 }
 
+// [design.perturbation]: draw 1 every factor 1 + f, draw 2 every factor 1 - f, the others within
+// the box and the same for the same seed.
+TEST(Design, PerturbedArmsAreTheBoxCornersThenSeededDraws) {
+  EXPECT_TRUE(perturbed_arms({}, 3).empty());  // fraction 0: the nominal arm only
+  const PerturbationOptions p{0.1, 5, 7};
+  const std::vector<std::vector<LinkScale>> arms = perturbed_arms(p, 3);
+  ASSERT_EQ(arms.size(), 5u);
+  EXPECT_EQ(arms[0], std::vector<LinkScale>(3, {1.1, 1.1, 1.1}));
+  EXPECT_EQ(arms[1], std::vector<LinkScale>(3, {0.9, 0.9, 0.9}));
+  for (std::size_t k = 2; k < arms.size(); ++k) {
+    ASSERT_EQ(arms[k].size(), 3u);
+    for (const LinkScale& l : arms[k])
+      for (double v : {l.mass, l.inertia, l.viscosity}) {
+        EXPECT_GE(v, 0.9);
+        EXPECT_LT(v, 1.1);
+      }
+  }
+  EXPECT_NE(arms[2], arms[3]);
+  EXPECT_NE(arms[2][0].mass, arms[2][0].inertia);
+  EXPECT_EQ(perturbed_arms(p, 3), arms);                  // reproducible with the seed ...
+  EXPECT_NE(perturbed_arms({0.1, 5, 8}, 3)[2], arms[2]);  // ... and another seed draws others
+  EXPECT_EQ(perturbed_arms({0.1, 1, 7}, 3).size(), 1u);   // draws = 1: the upper corner alone
+}
+
+// Each design scenario on the nominal arm, then on each perturbed one; the factors scale the
+// dynamics alone.
+TEST(Design, DesignScenariosRunOnTheNominalAndThePerturbedArms) {
+  TuningOptions o;
+  o.scenarios = {{std::nullopt, std::nullopt, 0.2}, {std::nullopt, Vec2(-0.1, 0.3), std::nullopt}};
+  o.perturbation = {0.2, 3, 1};
+  for (const model::ArmPreset preset : {model::ArmPreset::Paper, model::ArmPreset::ThreeLinkTen}) {
+    const scenario::Setup base = other_arm(preset);
+    const int links = preset == model::ArmPreset::Paper ? 2 : 3;
+    const std::vector<std::vector<LinkScale>> arms = perturbed_arms(o.perturbation, links);
+    const std::vector<ResolvedScenario> all = design_scenarios(base, o);
+    ASSERT_EQ(all.size(), 2u * (1 + arms.size()));
+    for (std::size_t i = 0; i < all.size(); ++i) {
+      const std::size_t scenario = i / 4, arm = i % 4;
+      EXPECT_EQ(all[i].scales, arm == 0 ? std::vector<LinkScale>{} : arms[arm - 1]);
+      EXPECT_EQ(all[i].delay, scenario == 0 ? 0.2 : base.controller.delay);
+      EXPECT_EQ(all[i].x_d, scenario == 0 ? base.scenario.x_d : Vec2(-0.1, 0.3));
+    }
+  }
+  model::Chain chain = model::chain_of(model::ArmParameters{});
+  const model::Chain nominal = chain;
+  scale_dynamics(chain, {{1.1, 0.9, 1.2}, {0.8, 1.0, 1.0}});
+  EXPECT_DOUBLE_EQ(chain.links[0].mass, 1.1 * nominal.links[0].mass);
+  EXPECT_DOUBLE_EQ(chain.links[0].inertia, 0.9 * nominal.links[0].inertia);
+  EXPECT_DOUBLE_EQ(chain.links[0].viscosity, 1.2 * nominal.links[0].viscosity);
+  EXPECT_DOUBLE_EQ(chain.links[1].mass, 0.8 * nominal.links[1].mass);
+  for (int i = 0; i < 2; ++i) {  // the geometry stays
+    EXPECT_EQ(chain.links[i].length, nominal.links[i].length);
+    EXPECT_EQ(chain.links[i].com, nominal.links[i].com);
+  }
+  model::ArmParameters paper;
+  scale_dynamics(paper, {{1.1, 0.9, 1.2}, {0.8, 1.0, 1.0}});  // the paper's two links alike
+  EXPECT_DOUBLE_EQ(paper.m1, chain.links[0].mass);
+  EXPECT_DOUBLE_EQ(paper.I1, chain.links[0].inertia);
+  EXPECT_DOUBLE_EQ(paper.D1, chain.links[0].viscosity);
+  EXPECT_DOUBLE_EQ(paper.m2, chain.links[1].mass);
+  EXPECT_EQ(paper.L1, model::ArmParameters{}.L1);
+  EXPECT_EQ(paper.lc2, model::ArmParameters{}.lc2);
+}
+
+// The constant-gain tuner follows the perturbed arms too, on the paper's arm and on a chain: the
+// worst over them is no better than the nominal arm alone, and fraction = 0 is the nominal tuner.
+TEST(Design, TheWorstOverPerturbedArmsIsNoBetterThanTheNominal) {
+  for (const model::ArmPreset preset : {model::ArmPreset::Paper, model::ArmPreset::TwoLinkEight}) {
+    SCOPED_TRACE(mskstab::to_string(preset));
+    const scenario::Setup base = other_arm(preset);
+    TuningOptions o = small_budget();
+    const Vector x{12, 2.5, 200};
+    Tuner nominal(base, o, kRoots);
+    const DesignPoint a = nominal.evaluate(x);
+    o.perturbation = {0.0, 5, 3};
+    const DesignPoint zero = Tuner(base, o, kRoots).evaluate(x);
+    o.perturbation = {0.2, 3, 1};
+    Tuner robust(base, o, kRoots);
+    const DesignPoint b = robust.evaluate(x);
+    ASSERT_TRUE(a.valid && b.valid) << a.reason << b.reason;
+    EXPECT_EQ(zero.settling_time, a.settling_time);
+    EXPECT_EQ(zero.peak_tension, a.peak_tension);
+    EXPECT_EQ(zero.spectral_abscissa, a.spectral_abscissa);
+    EXPECT_EQ(robust.simulations(), 4 * nominal.simulations());
+    EXPECT_GT(b.settling_time, a.settling_time);  // the perturbed arms do differ
+    EXPECT_GE(b.peak_tension, a.peak_tension);    // at the start, at rest: the controller's alone, as nominal
+    EXPECT_LE(b.min_demanded_tension, a.min_demanded_tension);
+    EXPECT_GE(b.spectral_abscissa, a.spectral_abscissa);
+    EXPECT_EQ(b.settling_time_1mm, a.settling_time_1mm);  // of the first scenario: the nominal arm
+  }
+}
+
 TEST(Design, BadOptionsAreNamed) {
   TuningOptions o;
   o.kp_range.min = 5;
@@ -240,6 +332,9 @@ TEST(Design, BadOptionsAreNamed) {
   TuningOptions w;
   w.weights = {0, 0};
   test::ExpectInputError([&] { w.validate(); }, {"weights = [0, 0]"});
+  TuningOptions f;
+  f.perturbation.fraction = 0.6;
+  test::ExpectInputError([&] { f.validate(); }, {"perturbation.fraction = 0.6", "[0, 0.5]"});
 }
 
 }  // namespace

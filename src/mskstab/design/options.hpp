@@ -53,6 +53,29 @@ struct ScheduleDesignOptions {
   void validate() const;  // the knots' count and order
 };
 
+// [design.perturbation]: the perturbed arms the design is robust over (design_scenarios in
+// design/tuning.hpp). Only the arm's dynamics are perturbed (each link's mass, inertia and joint
+// viscosity); its geometry, and so the controller built on it (v_d, W, J, W+ J^T), stay nominal:
+// the designed gains meet a plant whose inertial parameters are off.
+struct PerturbationOptions {
+  double fraction = 0.0;  // factors in [1 - fraction, 1 + fraction]; 0: the nominal arm only
+  int draws = 2;          // perturbed arms beside the nominal one
+  unsigned seed = 1;      // of the drawn factors (draws 3 on)
+  template <class A>
+  void describe(A& a) {
+    a.number("fraction", fraction,
+             {"", closed(0, 0.5),
+              "each link's mass, inertia and joint viscosity scaled by factors in [1 - fraction, 1 + fraction] "
+              "(the geometry, and so the controller, stay nominal); every design scenario runs on the nominal arm "
+              "and on each perturbed one; 0: the nominal arm only"});
+    a.integer("draws", draws,
+              {"", closed(1, 100),
+               "perturbed arms: the first with every factor 1 + fraction, the second with every factor 1 - "
+               "fraction, the others with independent factors drawn with the seed"});
+    a.integer("seed", seed, {"", closed(0, 4294967295.0), "seed of the drawn factors (std::mt19937_64)"});
+  }
+};
+
 struct TuningOptions {
   Variables variables = Variables::Uniform;
   Range kp_range{1, 100};      // bounds of kp [N/m]
@@ -74,6 +97,7 @@ struct TuningOptions {
   bool lk_at_target = false;               // constraint: (26) and (27) at the target
   Aggregate aggregate = Aggregate::Worst;  // robust criterion over scenarios
   std::vector<DesignScenario> scenarios;   // empty: the configured scenario
+  PerturbationOptions perturbation;        // perturbed arms each scenario also runs on
   simulation::Method method = simulation::Method::Rk4;  // simulator used inside the tuner
   double step = 0.005;  // its RK4 step [s] (4.3e-7 m from a 1e-13 run on the paper scenario)
   Solver solver = Solver::Nlopt;
@@ -132,6 +156,8 @@ struct TuningOptions {
     a.table("ipopt", "solver = \"ipopt\"", [&](auto& t) { ipopt.describe(t); });
     a.table("schedule", "mskstab tune-schedule: the knots of the designed gain schedule",
             [&](auto& t) { schedule.describe(t); });
+    a.table("perturbation", "robust tuning: the arm's dynamics perturbed (mass, inertia and viscosity of each link)",
+            [&](auto& t) { perturbation.describe(t); });
     a.tables("scenarios", scenarios, "robust tuning: any number of start/target/delay triples (default: [scenario])",
              [](auto& t, DesignScenario& s) { s.describe(t); });
   }

@@ -135,12 +135,18 @@ scenario::Setup ScheduleTuner::setup_of(const ResolvedScenario& sc, const contro
   return c;
 }
 
+simulation::ChainScenario ScheduleTuner::chain_scenario(const scenario::Setup& c, const ResolvedScenario& sc) const {
+  simulation::ChainScenario s = scenario::build_chain_scenario(c, plant_->arm);  // the controller: nominal
+  scale_dynamics(s.arm.chain, sc.scales);                                        // the plant: perturbed
+  return s;
+}
+
 double ScheduleTuner::abscissa(const control::Gains& final) {
-  // The worst over the scenarios (their delays and targets differ); capped, so that a search that
-  // cannot prove its abscissa counts as violating any decay margin.
+  // The worst over the scenarios (their delays, targets and perturbed arms differ); capped, so that a
+  // search that cannot prove its abscissa counts as violating any decay margin.
   double worst = -std::numeric_limits<double>::infinity();
   for (const ResolvedScenario& sc : scenarios_) {
-    const simulation::ChainScenario s = scenario::build_chain_scenario(setup_of(sc, final), plant_->arm);
+    const simulation::ChainScenario s = chain_scenario(setup_of(sc, final), sc);
     const double a = stability::arm_roots(stability::linearize(s.arm, s.controller), roots_).abscissa_upper_bound();
     worst = std::max(worst, std::min(a, kUnprovenAbscissa));
   }
@@ -166,7 +172,7 @@ SchedulePoint ScheduleTuner::evaluate(const Vector& x) {
     c.controller.schedule = d.schedule;
     simulation::ChainScenario s;
     try {
-      s = scenario::build_chain_scenario(c, plant_->arm);
+      s = chain_scenario(c, sc);
     } catch (const InputError& e) {
       d.valid = false;
       d.reason = e.what();

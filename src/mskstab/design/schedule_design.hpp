@@ -13,7 +13,9 @@
 //          sensitivities): ITSE, s.t. the soft maximum of the tensions <= peak_max and the soft minimum
 //          of the demand >= clamp_margin; the abscissa by central differences over the final gains
 //          (root searches, no simulation).
-// Robust over [[design.scenarios]] with the worst or mean criterion.
+// Robust over [[design.scenarios]] and the perturbed arms of [design.perturbation] (each scenario on
+// the nominal arm and on each perturbed one) with the worst or mean criterion; the stability
+// constraint is the worst abscissa over all of them.
 #include <functional>
 #include <memory>
 #include <string>
@@ -67,6 +69,9 @@ class ScheduleTuner {
  private:
   // The base setup on scenario sc with the final gains (no schedule).
   scenario::Setup setup_of(const ResolvedScenario& sc, const control::Gains& final) const;
+  // Setup c on the arm: the controller built on the nominal arm, the plant's dynamics scaled by sc's
+  // factors (design.perturbation).
+  simulation::ChainScenario chain_scenario(const scenario::Setup& c, const ResolvedScenario& sc) const;
   double abscissa(const control::Gains& final);  // certified, worst over the scenarios, capped
   struct Plant;
   scenario::Setup base_;

@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cmath>
 #include <optional>
+#include <random>
 #include <variant>
 
 #include <fmt/format.h>
@@ -81,6 +82,46 @@ control::Gains decode(const TuningOptions& o, const Vector& x) {
   return g;
 }
 
+std::vector<std::vector<LinkScale>> perturbed_arms(const PerturbationOptions& p, int links) {
+  std::vector<std::vector<LinkScale>> arms;
+  if (p.fraction == 0) return arms;
+  const double f = p.fraction;
+  const auto n = static_cast<std::size_t>(links);
+  arms.emplace_back(n, LinkScale{1 + f, 1 + f, 1 + f});
+  if (p.draws >= 2) arms.emplace_back(n, LinkScale{1 - f, 1 - f, 1 - f});
+  std::mt19937_64 g(p.seed);
+  const auto factor = [&] { return 1 + f * (2 * static_cast<double>(g() >> 11) * 0x1.0p-53 - 1); };
+  for (int k = 2; k < p.draws; ++k) {
+    std::vector<LinkScale>& arm = arms.emplace_back(n);
+    for (LinkScale& l : arm) {  // each factor its own statement: the order of the draws is fixed
+      l.mass = factor();
+      l.inertia = factor();
+      l.viscosity = factor();
+    }
+  }
+  return arms;
+}
+
+void scale_dynamics(model::Chain& chain, const std::vector<LinkScale>& scales) {
+  for (std::size_t i = 0; i < scales.size(); ++i) {
+    model::Link& l = chain.links.at(i);
+    l.mass *= scales[i].mass;
+    l.inertia *= scales[i].inertia;
+    l.viscosity *= scales[i].viscosity;
+  }
+}
+
+void scale_dynamics(model::ArmParameters& arm, const std::vector<LinkScale>& scales) {
+  model::Chain chain = model::chain_of(arm);  // its two links, scaled as any chain's
+  scale_dynamics(chain, scales);
+  arm.m1 = chain.links[0].mass;
+  arm.I1 = chain.links[0].inertia;
+  arm.D1 = chain.links[0].viscosity;
+  arm.m2 = chain.links[1].mass;
+  arm.I2 = chain.links[1].inertia;
+  arm.D2 = chain.links[1].viscosity;
+}
+
 std::vector<ResolvedScenario> design_scenarios(const scenario::Setup& base, const TuningOptions& o) {
   std::vector<ResolvedScenario> out;
   std::optional<model::PlanarArm> arm;  // another arm than the paper's: its ends are posed by the posture rule
@@ -93,13 +134,23 @@ std::vector<ResolvedScenario> design_scenarios(const scenario::Setup& base, cons
   };
   for (std::size_t i = 0; i < o.scenarios.size(); ++i) {
     const DesignScenario& s = o.scenarios[i];
-    out.push_back(
-        {s.x0.value_or(base.scenario.x0), s.x_d.value_or(base.scenario.x_d), s.delay.value_or(base.controller.delay)});
+    out.push_back({s.x0.value_or(base.scenario.x0),
+                   s.x_d.value_or(base.scenario.x_d),
+                   s.delay.value_or(base.controller.delay),
+                   {}});
     check(out.back().x0, fmt::format("scenarios[{}].x0", i + 1));
     check(out.back().x_d, fmt::format("scenarios[{}].x_d", i + 1));
   }
-  if (out.empty()) out.push_back({base.scenario.x0, base.scenario.x_d, base.controller.delay});
-  return out;
+  if (out.empty()) out.push_back({base.scenario.x0, base.scenario.x_d, base.controller.delay, {}});
+  const int links = scenario::uses_planar_arm(base) ? scenario::build_planar_arm(base).joints() : 2;
+  const std::vector<std::vector<LinkScale>> arms = perturbed_arms(o.perturbation, links);
+  if (arms.empty()) return out;
+  std::vector<ResolvedScenario> all;  // each scenario on the nominal arm, then on each perturbed one
+  for (const ResolvedScenario& sc : out) {
+    all.push_back(sc);
+    for (const std::vector<LinkScale>& arm : arms) all.push_back({sc.x0, sc.x_d, sc.delay, arm});
+  }
+  return all;
 }
 
 std::string algorithm_name(const TuningOptions& o) {
@@ -147,16 +198,25 @@ constexpr double kPNorm = 400;
 constexpr double kSoftMinBeta = 0.5;  // [1/N]
 
 // The paper's arm, or any planar arm as a chain: each with its scenario and simulator, and the
-// overloads below that measure a run on it.
+// overloads below that measure a run on it. build() makes the controller on the nominal arm, then
+// scales the plant's dynamics by the scenario's factors (design.perturbation).
 struct PaperArm {
   model::ArmModel model;
   simulation::Simulator sim;
-  simulation::Scenario build(const scenario::Setup& c) const { return scenario::build_scenario(c, model); }
+  simulation::Scenario build(const scenario::Setup& c, const std::vector<LinkScale>& scales) const {
+    simulation::Scenario s = scenario::build_scenario(c, model);
+    scale_dynamics(s.model.arm, scales);
+    return s;
+  }
 };
 struct ChainArm {
   model::PlanarArm arm;
   simulation::ChainSimulator sim;
-  simulation::ChainScenario build(const scenario::Setup& c) const { return scenario::build_chain_scenario(c, arm); }
+  simulation::ChainScenario build(const scenario::Setup& c, const std::vector<LinkScale>& scales) const {
+    simulation::ChainScenario s = scenario::build_chain_scenario(c, arm);
+    scale_dynamics(s.arm.chain, scales);
+    return s;
+  }
 };
 
 Vec2 end_point_at(const simulation::Scenario& s, const simulation::ArmState& y) {
@@ -240,9 +300,9 @@ template <class Arm>
 std::optional<double> Tuner::evaluate_on(Arm& arm, const scenario::Setup& c, const ResolvedScenario& sc, DesignPoint& d,
                                          bool first) {
   const double tf = base_.scenario.t_final;
-  decltype(arm.build(c)) s;
+  decltype(arm.build(c, sc.scales)) s;
   try {
-    s = arm.build(c);
+    s = arm.build(c, sc.scales);
   } catch (const InputError& e) {
     d.valid = false;
     d.reason = e.what();

@@ -37,11 +37,31 @@ struct DesignPoint {
   double smooth_peak = 0, smooth_min = 0;  // smooth max / min of the tensions [N]
 };
 
+// Factors on one link's dynamics ([design.perturbation]): its mass, its inertia about the centre of
+// mass and its joint's viscosity.
+struct LinkScale {
+  double mass = 1, inertia = 1, viscosity = 1;
+  bool operator==(const LinkScale&) const = default;
+};
+// The perturbed arms of [design.perturbation] on an arm of `links` links, one factor list each (one
+// LinkScale a link): draw 1 every factor 1 + fraction, draw 2 every factor 1 - fraction, draws 3 on
+// independent factors 1 + fraction (2 u - 1), u = (g() >> 11) 2^-53 in [0, 1) from std::mt19937_64
+// seeded with `seed` (mass, inertia, viscosity, link by link, draw by draw: the same numbers on
+// every standard library). Empty when fraction = 0.
+std::vector<std::vector<LinkScale>> perturbed_arms(const PerturbationOptions& p, int links);
+// The one place the factors meet an arm: each link's mass, inertia and viscosity times its factors,
+// the geometry (lengths, centres of mass, muscle paths) untouched; `scales` empty: unchanged.
+void scale_dynamics(model::Chain& chain, const std::vector<LinkScale>& scales);
+void scale_dynamics(model::ArmParameters& arm, const std::vector<LinkScale>& scales);  // the paper's two links
+
 // The design scenarios resolved against the setup (an empty field is the setup's) and checked:
-// InputError naming design.scenarios[i].x0 or .x_d when an end is unreachable.
+// InputError naming design.scenarios[i].x0 or .x_d when an end is unreachable. With
+// design.perturbation.fraction > 0, each is followed by its copies on the perturbed arms
+// (perturbed_arms): the nominal arm's scenario first.
 struct ResolvedScenario {
   Vec2 x0, x_d;
   double delay;
+  std::vector<LinkScale> scales;  // the plant's dynamics scaled link by link (scale_dynamics); empty: nominal
 };
 std::vector<ResolvedScenario> design_scenarios(const scenario::Setup& setup, const TuningOptions& o);
 
