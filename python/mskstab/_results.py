@@ -108,8 +108,11 @@ def _reprs() -> None:
     def tune_schedule(r):
         s = r.summary
         c = s["constant"]
+        sch = s["schedule"]
+        family = (f"error blend at e0 = {_number(1e3 * sch['error_scale'], 'mm')}" if sch["driven_by"] == "error"
+                  else f"{len(sch['knots'])} knots")
         return (f"mskstab.ScheduleTuneResult({s['status']}, converged={s['converged']}, "
-                f"{len(s['schedule']['knots'])} knots, t_s(1 mm) = {_number(s['settling_time_1mm'], 's')}, "
+                f"{family}, t_s(1 mm) = {_number(s['settling_time_1mm'], 's')}, "
                 f"peak tension {_number(s['peak_tension'], 'N')}; constant gains "
                 f"{_number(c['settling_time_1mm'], 's')}, {_number(c['peak_tension'], 'N')})")
 

@@ -91,7 +91,8 @@ tension, with the [design] constraints. Returns a mskstab.TuneResult.
   py::class_<ScheduleTuned>(m, "ScheduleTuneResult", "A gain-schedule design (mskstab tune-schedule).")
       .def_property_readonly(
           "summary", [](const ScheduleTuned& r) { return to_python(io::tune_schedule_json(r.r)); },
-          "best.json as a dict (schedule: knots [s], gamma [N], kp [N/m], kv [N s/m]; settling_time_1mm [s], "
+          "best.json as a dict (schedule: driven_by, knots [s] or error_scale [m], gamma [N], kp [N/m], kv [N s/m]; "
+          "settling_time_1mm [s], "
           "peak_tension [N], ..., the constant gains it replaces, gradient_check).")
       .def_property_readonly(
           "variables", [](const ScheduleTuned& r) { return design::schedule_variable_names(r.r.options.schedule); },

@@ -148,3 +148,20 @@ def test_tune_schedule_designs_a_schedule_with_checked_gradients(tmp_path):
     assert r.constant_outcome.settling_time_1mm > 1.7  # the paper's FB+FF gains: 1.744 s
     r.save(tmp_path / "s")
     assert {"best.json", "history.csv", "schedule.csv", "gradient_check.csv"} <= {p.name for p in (tmp_path / "s").iterdir()}
+
+
+def test_tune_schedule_designs_the_error_blend(tmp_path):
+    """Issue 29's second family: the far and near values of the error blend, the near ones the
+    final gains; its schedule.csv runs over the measured error."""
+    r = mskstab.tune_schedule(overrides=['design.schedule.driven_by="error"', "design.nlopt.max_evaluations=20",
+                                         "design.nlopt.local_evaluations=5"])
+    s = r.summary
+    assert r.variables == [f"{g}[{k}]" for g in ("gamma", "kp", "kv") for k in ("far", "near")]
+    assert r.history_x.shape == (len(r.history_objective), 6)
+    assert s["schedule"]["driven_by"] == "error" and "knots" not in s["schedule"]
+    assert s["schedule"]["error_scale"] == 0.05
+    assert s["final_gains"]["kp"] == s["schedule"]["kp"][1]
+    assert "error blend at e0 = 50 mm" in repr(r)
+    r.save(tmp_path / "b")
+    with open(tmp_path / "b" / "schedule.csv") as f:
+        assert f.readline().startswith("error [m],gamma [N]")

@@ -50,6 +50,7 @@ expect_bad "controller.schedule.kp has 3 values; driven_by = \"error\" takes two
 expect_bad "controller.schedule.error_scale = 0 m"             simulate --set controller.schedule.driven_by=\"error\" --set controller.schedule.error_scale=0 --set controller.schedule.kp=[20,12]
 expect_bad "controller.schedule.knots is given with controller.schedule.driven_by = \"error\"" simulate --set controller.schedule.driven_by=\"error\" --set controller.schedule.error_scale=0.05 --set controller.schedule.knots=[0,1] --set controller.schedule.kp=[20,12]
 expect_bad "controller.schedule.gamma[1] = -100 N"             simulate --set controller.schedule.driven_by=\"error\" --set controller.schedule.error_scale=0.05 --set controller.schedule.gamma=[-100,200]
+expect_bad "basin.gain_points = 3 asks for a gain map over the gains that controller.schedule schedules" basin --set basin.gain_points=3 --set controller.schedule.knots=[0,1] --set controller.schedule.kp=[4,12]
 expect_bad "design.schedule.error_scale = 0 m"                 tune-schedule --set design.schedule.driven_by=\"error\" --set design.schedule.error_scale=0
 expect_bad "design.schedule.knots[3] = 0.3 s is not after knots[2] = 0.6 s" tune-schedule --set design.schedule.knots=[0,0.6,0.3]
 expect_bad "design.schedule.knots = [] has 0 knots"          tune-schedule --set design.schedule.knots=[]

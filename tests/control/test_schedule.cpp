@@ -36,6 +36,21 @@ scenario::Setup blended_setup() {
   return s;
 }
 
+// Runs of `s` at tolerances 1e-6, 1e-8, 1e-10 approach the tight run, each within 100 tol of it.
+void expect_convergence_to(const simulation::SimulationResult& tight, scenario::Setup s) {
+  double previous = 1.0;
+  for (double tol : {1e-6, 1e-8, 1e-10}) {
+    s.solver.abs_tol = s.solver.rel_tol = tol;
+    const auto r = simulation::simulate_sampled(scenario::build_scenario(s));
+    double err = 0;
+    for (std::size_t i = 0; i < r.trajectory.size(); ++i)
+      for (int k = 0; k < 4; ++k) err = std::max(err, std::abs(r.trajectory[i].y[k] - tight.trajectory[i].y[k]));
+    EXPECT_LT(err, 100 * tol) << tol;
+    EXPECT_LT(err, previous) << tol;
+    previous = err;
+  }
+}
+
 TEST(Schedule, IsPiecewiseLinearAndConstantOutsideTheKnots) {
   const double t[] = {0.2, 0.5, 1.5};
   const double v[] = {4.0, 10.0, 12.0};
@@ -254,17 +269,7 @@ TEST(Schedule, ErrorBlendedRunsConverge) {
   EXPECT_EQ(tight.outcome.status, simulation::Status::Settled);
   const auto constant = simulation::simulate_sampled(scenario::build_scenario(scenario::paper_setup()));
   EXPECT_LT(tight.trajectory.front().alpha.sum(), constant.trajectory.front().alpha.sum());
-  double previous = 1.0;
-  for (double tol : {1e-6, 1e-8, 1e-10}) {
-    s.solver.abs_tol = s.solver.rel_tol = tol;
-    const auto r = simulation::simulate_sampled(scenario::build_scenario(s));
-    double err = 0;
-    for (std::size_t i = 0; i < r.trajectory.size(); ++i)
-      for (int k = 0; k < 4; ++k) err = std::max(err, std::abs(r.trajectory[i].y[k] - tight.trajectory[i].y[k]));
-    EXPECT_LT(err, 100 * tol) << tol;
-    EXPECT_LT(err, previous) << tol;
-    previous = err;
-  }
+  expect_convergence_to(tight, s);
 }
 
 // One knot is constant gains: the run is today's, bitwise, on the paper's arm and on another.
@@ -355,17 +360,7 @@ TEST(Schedule, ScheduledRunsConvergeAndTheBatchRunsThemAlone) {
   const auto tight = simulation::simulate_sampled(scenario::build_scenario(s));
   EXPECT_EQ(tight.outcome.status, simulation::Status::Settled);
   EXPECT_GT(tight.outcome.peak_tension, 300.0);  // 350 N of feedforward at the start
-  double previous = 1.0;
-  for (double tol : {1e-6, 1e-8, 1e-10}) {
-    s.solver.abs_tol = s.solver.rel_tol = tol;
-    const auto r = simulation::simulate_sampled(scenario::build_scenario(s));
-    double err = 0;
-    for (std::size_t i = 0; i < r.trajectory.size(); ++i)
-      for (int k = 0; k < 4; ++k) err = std::max(err, std::abs(r.trajectory[i].y[k] - tight.trajectory[i].y[k]));
-    EXPECT_LT(err, 100 * tol) << tol;
-    EXPECT_LT(err, previous) << tol;
-    previous = err;
-  }
+  expect_convergence_to(tight, s);
   s.solver.abs_tol = s.solver.rel_tol = 1e-8;
   const simulation::Scenario sc = scenario::build_scenario(s);
   std::vector<simulation::Scenario> batch(3, sc);

@@ -134,6 +134,26 @@ TEST(ScheduleDesign, PerturbedArmsMakeTheWorstNoBetterThanTheNominal) {
   EXPECT_LE(sb.smooth.least_demand, sa.smooth.least_demand);
 }
 
+// With design.perturbation the result re-simulates the best schedule and the constant gains on each
+// perturbed arm; the heavier arm (every factor 1.1) settles the constant gains later than the
+// nominal one, and a re-simulation without factors is the nominal one, bitwise.
+TEST(ScheduleDesign, ResultsReSimulateOnEveryPerturbedArm) {
+  TuningOptions o = small_budget(Solver::Nlopt);
+  o.perturbation.fraction = 0.1;
+  const scenario::Setup base = scenario::paper_setup();
+  const ScheduleTuneResult r = tune_schedule(base, o, kRoots);
+  ASSERT_EQ(r.perturbed_arms.size(), 2u);
+  ASSERT_EQ(r.perturbed.size(), 2u);
+  ASSERT_EQ(r.constant_perturbed.size(), 2u);
+  EXPECT_EQ(r.perturbed_arms[0][0].mass, 1.1);
+  ASSERT_TRUE(r.constant.settling_time_1mm && r.constant_perturbed[0].settling_time_1mm);
+  EXPECT_GT(*r.constant_perturbed[0].settling_time_1mm, *r.constant.settling_time_1mm);
+  const simulation::Outcome again = resimulate(base, r.final_gains, r.schedule, {}, {});
+  EXPECT_EQ(again.settling_time_1mm, r.resimulated.settling_time_1mm);
+  EXPECT_EQ(again.peak_tension, r.resimulated.peak_tension);
+  EXPECT_NE(r.perturbed[0].settling_time_1mm, r.resimulated.settling_time_1mm);
+}
+
 TEST(ScheduleDesign, SpreadBoundsTakeTheEndsAndFeasiblePointsBetween) {
   ParetoFront f;
   for (double b : {180.0, 200.0, 220.0, 240.0, 260.0, 280.0, 300.0}) {

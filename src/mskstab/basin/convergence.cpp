@@ -897,6 +897,13 @@ void require_gain_map(const scenario::Setup& setup, const BasinOptions& o) {
                 mskstab::to_string(kind));
   require_field(o.gain_axes == GainAxes::KpKv || control::has_feedforward(kind), "gain_axes",
                 " = kp-gamma needs a feedforward; controller.kind = {}.", mskstab::to_string(kind));
+  // The map varies the controller's constant gains, which a schedule of them must end at.
+  const control::ScheduleOptions& s = setup.controller.schedule;
+  const bool mapped = s.kp || (o.gain_axes == GainAxes::KpKv ? s.kv.has_value() : s.gamma.has_value());
+  require_field(!s.active() || !mapped, "gain_points",
+                " = {} asks for a gain map over the gains that controller.schedule schedules; the map varies constant "
+                "gains: remove the schedule of the mapped gains or set basin.gain_points = 0.",
+                o.gain_points);
 }
 
 }  // namespace

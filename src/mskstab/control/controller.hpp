@@ -92,7 +92,9 @@ struct ControllerOptions {
     a.table("fbff", "Table IV, FB+FF", [&](auto& t) { fbff.describe(t, ControllerKind::FbFf); });
     a.table("ff", "Table IV, FF", [&](auto& t) { ff.describe(t, ControllerKind::Ff); });
     a.table("fb", "Table IV, FB", [&](auto& t) { fb.describe(t, ControllerKind::Fb); });
-    a.table("schedule", "gains of controller.kind as functions of time since the start (issue 29); none by default",
+    a.table("schedule",
+            "gains of controller.kind as functions of the time since the start or of the measured error (issue 29); "
+            "none by default",
             [&](auto& t) { schedule.describe(t); });
   }
 };

@@ -82,20 +82,22 @@ void ScheduleOptions::validate(ControllerKind kind, const Gains& gains, double c
                   camera_rate);
   }
   // After the last knot the gains are the controller's own, which every analysis at the target uses.
+  // The blend's near values likewise: they are the gains at the target.
   const std::string kind_key = mskstab::to_string(kind);
+  const char* where = by_error() ? "near the target (the second value)" : "after the last knot";
   if (gamma)
     require_field(gamma->back() == gains.gamma, "schedule.gamma",
-                  " ends at {} N and controller.{}.gamma = {} N; after the last knot the gains are the controller's: "
+                  " ends at {} N and controller.{}.gamma = {} N; {} the gains are the controller's: "
                   "end the schedule at {} N or set controller.{}.gamma = {}.",
-                  gamma->back(), kind_key, gains.gamma, gains.gamma, kind_key, gamma->back());
+                  gamma->back(), kind_key, gains.gamma, where, gains.gamma, kind_key, gamma->back());
   for (const auto& [key, values, fixed, unit] :
        {std::tuple{"kp", &kp, gains.kp, "N/m"}, std::tuple{"kv", &kv, gains.kv, "N s/m"}}) {
     if (!*values) continue;
     const double last = (*values)->back();
     require_field(fixed[0] == last && fixed[1] == last, fmt::format("schedule.{}", key),
-                  " ends at {} {} and controller.{}.{} = [{}, {}] {}; after the last knot the gains are the "
-                  "controller's: end the schedule there or set controller.{}.{} = {}.",
-                  last, unit, kind_key, key, fixed[0], fixed[1], unit, kind_key, key, last);
+                  " ends at {} {} and controller.{}.{} = [{}, {}] {}; {} the gains are the controller's: end the "
+                  "schedule there or set controller.{}.{} = {}.",
+                  last, unit, kind_key, key, fixed[0], fixed[1], unit, where, kind_key, key, last);
   }
 }
 
@@ -103,7 +105,7 @@ std::optional<Schedule> resolve_schedule(const ScheduleOptions& o, const Gains& 
   Schedule s;
   if (o.by_error()) {
     s.driven_by = ScheduleDriver::Error;
-    s.t = {0.0, 1.0};  // the closeness of far and near
+    s.t = blend_knots();
     s.error_scale = *o.error_scale;
   } else {
     if (!o.knots || o.knots->size() < 2) return std::nullopt;

@@ -24,7 +24,10 @@
 // Kv(.) xdot(t - T)}.
 #include <optional>
 #include <string>
+#include <string_view>
 #include <vector>
+
+#include <fmt/format.h>
 
 #include "mskstab/control/gain_limits.hpp"
 #include "mskstab/enum_names.hpp"
@@ -61,6 +64,15 @@ S closeness(const S& e2, double e0) {
   return S(e0 * e0) / (e2 + e0 * e0);
 }
 }  // namespace formulas
+
+// The blend's knots on the closeness: far (0) and near (1).
+inline std::vector<double> blend_knots() { return {0.0, 1.0}; }
+// The name of a scheduled gain's k-th value (from 0) of K: "kp[2]" (knots from 1), or "kp[far]",
+// "kp[near]" (the blend).
+inline std::string schedule_value_name(std::string_view gain, int k, ScheduleDriver by) {
+  return by == ScheduleDriver::Error ? fmt::format("{}[{}]", gain, k == 0 ? "far" : "near")
+                                     : fmt::format("{}[{}]", gain, k + 1);
+}
 
 // [controller.schedule]: the family, its knots (time) or error scale (error), and the values of the
 // scheduled gains of the configured controller (controller.kind).

@@ -41,7 +41,7 @@ struct ScheduleDesignOptions {
 
   bool by_error() const { return driven_by == control::ScheduleDriver::Error; }
   // The abscissa's knots of the designed values: the times, or {0, 1} (far, near) of the blend.
-  std::vector<double> levels() const { return by_error() ? std::vector<double>{0.0, 1.0} : knots; }
+  std::vector<double> levels() const { return by_error() ? control::blend_knots() : knots; }
   template <class A>
   void describe(A& a) {
     a.choice("driven_by", driven_by,

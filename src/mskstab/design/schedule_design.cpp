@@ -81,11 +81,9 @@ control::Gains final_gains(const control::ScheduleOptions& s) {
 
 std::vector<std::string> schedule_variable_names(const ScheduleDesignOptions& o) {
   std::vector<std::string> names;
+  const int k = static_cast<int>(o.levels().size());
   for (const char* gain : {"gamma", "kp", "kv"})
-    if (o.by_error())
-      for (const char* level : {"far", "near"}) names.push_back(fmt::format("{}[{}]", gain, level));
-    else
-      for (std::size_t i = 1; i <= o.knots.size(); ++i) names.push_back(fmt::format("{}[{}]", gain, i));
+    for (int i = 0; i < k; ++i) names.push_back(control::schedule_value_name(gain, i, o.driven_by));
   return names;
 }
 
@@ -111,9 +109,11 @@ ScheduleTuner::ScheduleTuner(const scenario::Setup& base, TuningOptions options,
   require_field(o_.criterion == Criterion::Settling, "criterion",
                 " = \"{}\"; tune-schedule minimises the settling time (criterion = \"settling\").",
                 mskstab::to_string(o_.criterion));
-  require_field(base.controller.camera_rate <= 0, "controller.camera_rate",
-                " = {} Hz; scheduled feedback gains run with the ideal camera (camera_rate = 0) only.",
-                base.controller.camera_rate);
+  from_root([&] {  // a field of the controller, not of [design]
+    require_field(base.controller.camera_rate <= 0, "controller.camera_rate",
+                  " = {} Hz; scheduled feedback gains run with the ideal camera (camera_rate = 0) only.",
+                  base.controller.camera_rate);
+  });
   plant_->arm = scenario::build_planar_arm(base);
   base_.controller.kind = control::ControllerKind::FbFf;
   base_.controller.fbff.k_e.reset();
@@ -391,21 +391,19 @@ ScheduleTuneResult tune_schedule(const scenario::Setup& setup, const TuningOptio
   r.simulations = tuner.simulations();
   r.schedule = r.best.schedule;
   r.final_gains = final_gains(r.schedule);
-  const auto resimulate = [&](const control::Gains& g, const std::optional<control::ScheduleOptions>& s) {
-    scenario::Setup c = setup;
-    c.set_controller(control::ControllerKind::FbFf).set_gains(control::ControllerKind::FbFf, g);
-    c.controller.schedule = s.value_or(control::ScheduleOptions{});
-    c.solver.method = simulation::Method::Dopri5;
-    c.solver.abs_tol = c.solver.rel_tol = 1e-10;
-    return scenario::simulate(c, stop);
-  };
   if (r.best.valid) {
-    r.resimulated = resimulate(r.final_gains, r.schedule);
+    r.resimulated = resimulate(setup, r.final_gains, r.schedule, {}, stop);
   } else {
     r.summary.status = SolverStatus::Failed;
     r.summary.message = "no valid schedule was found; the best point was rejected: " + r.best.reason;
   }
-  r.constant = resimulate(r.constant_gains, std::nullopt);
+  r.constant = resimulate(setup, r.constant_gains, stop);
+  // The perturbed arms the design was robust over, each re-simulated the same way.
+  r.perturbed_arms = perturbed_arms(o.perturbation, scenario::build_planar_arm(setup).joints());
+  for (const std::vector<LinkScale>& scales : r.perturbed_arms) {
+    if (r.best.valid) r.perturbed.push_back(resimulate(setup, r.final_gains, r.schedule, scales, stop));
+    r.constant_perturbed.push_back(resimulate(setup, r.constant_gains, {}, scales, stop));
+  }
   return r;
 }
 

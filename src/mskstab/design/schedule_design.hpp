@@ -109,7 +109,11 @@ struct ScheduleTuneResult {
   simulation::Outcome resimulated;    // the best schedule on the setup's scenario, dopri5 at 1e-10
   control::Gains constant_gains;      // the configured FB+FF gains ...
   simulation::Outcome constant;       // ... re-simulated the same way
-  GradientCheck gradient_check;       // at the start, with the ipopt back end
+  // design.perturbation's arms (perturbed_arms) and, on each, the best schedule (when valid) and the
+  // constant gains re-simulated the same way
+  std::vector<std::vector<LinkScale>> perturbed_arms;
+  std::vector<simulation::Outcome> perturbed, constant_perturbed;
+  GradientCheck gradient_check;  // at the start, with the ipopt back end
   std::size_t simulations = 0;
   double wall_time = 0;  // [s]
 };

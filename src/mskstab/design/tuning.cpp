@@ -277,6 +277,10 @@ Tuner::Tuner(const scenario::Setup& base, TuningOptions options, stability::Root
     plant_->arm.emplace<PaperArm>(PaperArm{scenario::build_model(base), {}});
   }
   base_.controller.kind = control::ControllerKind::FbFf;
+  // tune and pareto design constant gains (tune-schedule designs schedules): a configured schedule,
+  // whose last values would have to follow every candidate's gains, is not used, here or in the
+  // re-simulations (resimulate).
+  base_.controller.schedule = {};
   base_.solver.method = o_.method;
   base_.solver.step = o_.step;
   require(base.scenario.t_final / kSmoothSample <= simulation::kMaxSamples,
@@ -481,11 +485,26 @@ SolverSummary Tuner::solve() {
 }
 
 simulation::Outcome resimulate(const scenario::Setup& base, const control::Gains& gains, const StopToken& stop) {
+  return resimulate(base, gains, {}, {}, stop);
+}
+
+simulation::Outcome resimulate(const scenario::Setup& base, const control::Gains& gains,
+                               const control::ScheduleOptions& schedule, const std::vector<LinkScale>& scales,
+                               const StopToken& stop) {
   scenario::Setup c = base;
   c.set_controller(control::ControllerKind::FbFf).set_gains(control::ControllerKind::FbFf, gains);
+  c.controller.schedule = schedule;
   c.solver.method = simulation::Method::Dopri5;
   c.solver.abs_tol = c.solver.rel_tol = 1e-10;
-  return scenario::simulate(c, stop);
+  if (scales.empty()) return scenario::simulate(c, stop);
+  if (scenario::uses_planar_arm(c)) {
+    const ChainArm arm{scenario::build_planar_arm(c), {}};
+    const simulation::ChainScenario s = arm.build(c, scales);
+    s.options.validate(s.controller.delay);
+    return simulation::ChainSimulator().run(s, stop);
+  }
+  const PaperArm arm{scenario::build_model(c), {}};
+  return simulation::simulate(arm.build(c, scales), stop);
 }
 
 TuneResult tune(const scenario::Setup& setup, const TuningOptions& o, const stability::RootOptions& roots,

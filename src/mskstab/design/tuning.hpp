@@ -114,9 +114,13 @@ std::string tuning_progress(std::size_t simulations, double seconds);
 // The start vector for the configured FB+FF gains (clamped into the bounds by problem()).
 Vector paper_start(const TuningOptions& o, const control::Gains& fbff, int muscles = 6);
 
-// FB+FF gains on the setup's scenario in the adaptive mode (dopri5, tolerance 1e-10): what the
-// tuning results report.
+// FB+FF gains on the setup's scenario in the adaptive mode (dopri5, tolerance 1e-10), constant (any
+// configured controller.schedule is not used, as in the Tuner): what the tuning results report. With a schedule (controller.schedule; none: constant gains) and the plant's
+// dynamics scaled by `scales` (scale_dynamics; the controller nominal), as the robust designs meet it.
 simulation::Outcome resimulate(const scenario::Setup& base, const control::Gains& gains, const StopToken& stop = {});
+simulation::Outcome resimulate(const scenario::Setup& base, const control::Gains& gains,
+                               const control::ScheduleOptions& schedule, const std::vector<LinkScale>& scales,
+                               const StopToken& stop = {});
 
 struct TuneResult {
   TuningOptions options;

@@ -149,6 +149,29 @@ nlohmann::json tune_schedule_json(const design::ScheduleTuneResult& r) {
                    {"settling_time_1mm", opt(r.constant.settling_time_1mm)},
                    {"settling_time_5mm", opt(r.constant.settling_time_5mm)},
                    {"peak_tension", number(r.constant.peak_tension)}};
+  if (!r.perturbed_arms.empty()) {
+    // The arms of design.perturbation, each with the best schedule and the constant gains on it.
+    nlohmann::json arms = nlohmann::json::array();
+    for (std::size_t i = 0; i < r.perturbed_arms.size(); ++i) {
+      nlohmann::json links = nlohmann::json::array();
+      for (const design::LinkScale& l : r.perturbed_arms[i])
+        links.push_back({{"mass", l.mass}, {"inertia", l.inertia}, {"viscosity", l.viscosity}});
+      nlohmann::json a{{"factors", links}};
+      if (i < r.perturbed.size()) {
+        a["settling_time_1mm"] = opt(r.perturbed[i].settling_time_1mm);
+        a["peak_tension"] = number(r.perturbed[i].peak_tension);
+        a["simulation_status"] = mskstab::to_string(r.perturbed[i].status);
+      }
+      a["constant"] = {{"settling_time_1mm", opt(r.constant_perturbed[i].settling_time_1mm)},
+                       {"peak_tension", number(r.constant_perturbed[i].peak_tension)}};
+      arms.push_back(a);
+    }
+    j["perturbed"] = {{"arms", arms},
+                      {"what",
+                       "the best schedule and the constant gains on each perturbed arm of design.perturbation (each "
+                       "link's mass, inertia and viscosity times the factors; the controller nominal), dopri5 at "
+                       "1e-10"}};
+  }
   if (smooth && !r.gradient_check.steps.empty())
     j["gradient_check"] = {{"worst_relative_error", number(r.gradient_check.worst_at_best_step)},
                            {"at_relative_step", r.gradient_check.best_step},

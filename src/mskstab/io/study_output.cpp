@@ -458,6 +458,102 @@ std::string scheduled_section(const study::PaperStudy& st, bool figures) {
   return md;
 }
 
+// A perturbed arm's label: "x1.1" when every factor is the same, else "draw k" (from 1).
+std::string arm_label(const std::vector<design::LinkScale>& arm, std::size_t k) {
+  bool uniform = true;
+  for (const design::LinkScale& l : arm)
+    uniform = uniform && l.mass == arm[0].mass && l.inertia == arm[0].mass && l.viscosity == arm[0].mass;
+  return uniform && !arm.empty() ? fmt::format("x{:g}", arm[0].mass) : fmt::format("draw {}", k + 1);
+}
+
+// One row of the variants: a design's re-simulated outcomes on the nominal arm and each perturbed one.
+struct VariantRow {
+  std::string design;
+  const simulation::Outcome* nominal;
+  const std::vector<simulation::Outcome>* perturbed;
+  std::size_t simulations;
+  std::string key;  // variants.csv's name of the design, and its directory design/schedules/variants/<key>
+};
+std::vector<VariantRow> variant_rows(const study::ScheduleVariants& v) {
+  return {
+      {"constant gains (the front's at this bound)", &v.robust.constant, &v.robust.constant_perturbed, 0, "constant"},
+      {"time schedule, designed on the nominal arm", &v.nominal.resimulated, &v.nominal_perturbed,
+       v.nominal.simulations, "nominal"},
+      {"time schedule, robust over the perturbed arms (worst)", &v.robust.resimulated, &v.robust.perturbed,
+       v.robust.simulations, "robust"},
+      {fmt::format("error blend (e0 = {:g} mm), designed on the nominal arm",
+                   1e3 * v.blend.options.schedule.error_scale),
+       &v.blend.resimulated, &v.blend_perturbed, v.blend.simulations, "blend"}};
+}
+// The worst settling time over the nominal and the perturbed arms (nothing when any does not settle).
+std::optional<double> worst_settling(const VariantRow& r) {
+  std::optional<double> w = r.nominal->settling_time_1mm;
+  for (const simulation::Outcome& o : *r.perturbed)
+    w = w && o.settling_time_1mm ? std::optional(std::max(*w, *o.settling_time_1mm)) : std::nullopt;
+  return w;
+}
+
+std::string schedule_variants_section(const study::PaperStudy& st, bool figures) {
+  const study::ScheduleVariants& v = st.schedule_variants;
+  if (v.peak_max <= 0) return {};
+  const double f = v.robust.options.perturbation.fraction;
+  std::string md = fmt::format("#### Robust and error-driven schedules at P_max = {:.0f} N\n\n", v.peak_max);
+  md += fmt::format(
+      "From the constant front's gains at this bound, NLopt designs three schedules on the true t_s(1 mm): the "
+      "time schedule on the nominal arm (as the front), the same robust over {} perturbed arms (each link's mass, "
+      "inertia and joint viscosity scaled by factors in [{:g}, {:g}]; the geometry, and so the controller, nominal; "
+      "the worst over the nominal and the perturbed arms), and the error blend, whose gains move from far values "
+      "to near ones (the final gains) as the measured error shrinks. Each is re-simulated on every arm (dopri5, "
+      "1e-10).\n\n",
+      v.arms.size(), 1 - f, 1 + f);
+  md += "| design | t_s(1 mm), nominal arm [s]";
+  for (std::size_t k = 0; k < v.arms.size(); ++k) md += fmt::format(" | arm {} [s]", arm_label(v.arms[k], k));
+  md += " | worst [s] | peak, nominal arm [N] | simulations |\n|---|---";
+  for (std::size_t k = 0; k < v.arms.size(); ++k) md += "|---";
+  md += "|---|---|---|\n";
+  for (const VariantRow& r : variant_rows(v)) {
+    md += fmt::format("| {} | {}", r.design, seconds4(r.nominal->settling_time_1mm));
+    for (std::size_t k = 0; k < v.arms.size(); ++k)
+      md += " | " + (k < r.perturbed->size() ? seconds4((*r.perturbed)[k].settling_time_1mm) : std::string("-"));
+    md += fmt::format(" | {} | {:.1f} | {} |\n", seconds4(worst_settling(r)), r.nominal->peak_tension,
+                      r.simulations ? fmt::format("{}", r.simulations) : std::string("-"));
+  }
+  md +=
+      "\nThe schedules are in design/schedules/variants/<nominal, robust, blend>/best.json (the blend's gains "
+      "against the measured error in its schedule.csv), the table in design/schedules/variants/variants.csv.\n\n";
+  if (figures) md += "![Error blend](design/schedules/variants/blend/schedule.png)\n\n";
+  return md;
+}
+
+// design/schedules/variants: variants.csv (one row a design and arm) and each design's tune-schedule
+// files.
+nlohmann::json write_schedule_variants(const fs::path& dir, const study::PaperStudy& st, const Figures& figures) {
+  const study::ScheduleVariants& v = st.schedule_variants;
+  nlohmann::json out;
+  if (v.peak_max <= 0) return out;
+  ensure_directory(dir);
+  Csv csv({"design", "arm", "mass_factor [1]", "settling_time_1mm [s]", "peak_tension [N]", "status"});
+  for (const VariantRow& r : variant_rows(v)) {
+    const auto row = [&](const std::string& arm, double factor, const simulation::Outcome& o) {
+      csv.row(std::vector<CsvCell>{r.key, arm, factor,
+                                   o.settling_time_1mm ? CsvCell(*o.settling_time_1mm) : CsvCell(std::nan("")),
+                                   o.peak_tension, mskstab::to_string(o.status)});
+    };
+    row("nominal", 1.0, *r.nominal);
+    for (std::size_t k = 0; k < r.perturbed->size(); ++k)
+      row(arm_label(v.arms[k], k), v.arms[k].empty() ? 1.0 : v.arms[k][0].mass, (*r.perturbed)[k]);
+  }
+  csv.write(dir / "variants.csv");
+  out["peak_max"] = v.peak_max;
+  for (auto [name, r] :
+       {std::pair{"nominal", &v.nominal}, std::pair{"robust", &v.robust}, std::pair{"blend", &v.blend}}) {
+    nlohmann::json j = write_tune_schedule(dir / name, *r, st.config, Figures(figures.draw && r == &v.blend));
+    j.erase("config");
+    out[name] = j;
+  }
+  return out;
+}
+
 std::string design_section(const study::PaperStudy& st, bool figures) {
   std::string md = "\n## Gain design\n\n";
   md +=
@@ -492,6 +588,7 @@ std::string design_section(const study::PaperStudy& st, bool figures) {
       st.pareto.points.size(), st.pareto.simulations, st.pareto.wall_time, yes_no(st.pareto.at_or_below_paper));
   if (figures) md += "![Pareto front](design/pareto/pareto.png) ![Convergence](design/tune/convergence.png)\n\n";
   md += scheduled_section(st, figures);
+  md += schedule_variants_section(st, figures);
   const design::ForceDesign& f = st.force_design.design;
   std::string v;
   for (int i = 0; i < int(f.v_d.at(0).size()); ++i) v += fmt::format("{}{:.1f}", i ? ", " : "", f.v_d.at(0)[i]);
@@ -833,6 +930,7 @@ void write_paper_study(const fs::path& dir, const study::PaperStudy& st, const F
                        {"tune_ipopt", tune_ipopt},
                        {"pareto", write_pareto(d / "pareto", st.pareto, figures)},
                        {"scheduled", write_scheduled_front(d / "schedules", st, figures)},
+                       {"schedule_variants", write_schedule_variants(d / "schedules" / "variants", st, figures)},
                        {"force", write_design_force(d / "force", st.force_design)}};
   if (!st.other_arms.empty()) {
     ensure_directory(dir / "other_arms");

@@ -245,9 +245,9 @@ std::vector<std::string> ScheduleParameters::names() const {
   std::vector<std::string> out;
   for (auto [on, name] : {std::pair{gamma, "gamma"}, std::pair{kp, "kp"}, std::pair{kv, "kv"}})
     if (on)
-      for (int k = 1; k <= knot_count(); ++k)
-        out.push_back(error_scale > 0 ? fmt::format("{}[{}]", name, k == 1 ? "far" : "near")
-                                      : fmt::format("{}[{}]", name, k));
+      for (int k = 0; k < knot_count(); ++k)
+        out.push_back(control::schedule_value_name(
+            name, k, error_scale > 0 ? control::ScheduleDriver::Error : control::ScheduleDriver::Time));
   return out;
 }
 

@@ -83,6 +83,36 @@ OtherArm other_arm(const Config& config, model::ArmPreset preset, const sweep::S
   return a;
 }
 
+// ScheduleVariants (paper_study.hpp) at the feasible bound of `front` nearest `near`.
+ScheduleVariants schedule_variants(const Config& base, const design::ParetoFront& front, double near,
+                                   const StopToken& stop) {
+  ScheduleVariants v;
+  const design::ParetoPoint* at = nullptr;
+  for (const design::ParetoPoint& p : front.points)
+    if (p.feasible && (!at || std::abs(p.peak_max - near) < std::abs(at->peak_max - near))) at = &p;
+  if (!at) return v;
+  v.peak_max = at->peak_max;
+  scenario::Setup start = base.setup;
+  start.set_controller(ControllerKind::FbFf).set_gains(ControllerKind::FbFf, at->gains);
+  design::TuningOptions o = base.design;
+  o.solver = design::Solver::Nlopt;  // the true settling time
+  o.peak_max = at->peak_max;
+  o.perturbation.fraction = 0;
+  design::TuningOptions robust = o, blend = o;
+  robust.perturbation = base.design.perturbation;
+  if (robust.perturbation.fraction == 0) robust.perturbation.fraction = kStudyPerturbation;
+  blend.schedule.driven_by = control::ScheduleDriver::Error;
+  const stability::RootOptions& roots = base.analysis.roots;
+  v.nominal = design::tune_schedule(start, o, roots, {}, stop);
+  v.robust = design::tune_schedule(start, robust, roots, {}, stop);
+  v.blend = design::tune_schedule(start, blend, roots, {}, stop);
+  v.arms = v.robust.perturbed_arms;
+  for (const std::vector<design::LinkScale>& scales : v.arms)
+    for (auto [r, out] : {std::pair{&v.nominal, &v.nominal_perturbed}, std::pair{&v.blend, &v.blend_perturbed}})
+      if (r->best.valid) out->push_back(design::resimulate(start, r->final_gains, r->schedule, scales, stop));
+  return v;
+}
+
 }  // namespace
 
 design::TuningOptions other_arm_tuning_options(const design::TuningOptions& base, int joints, double peak) {
@@ -228,6 +258,9 @@ PaperStudy run_paper_study(const Config& base, const StudyOptions& options) {
                              simulation::format_seconds(p.result.constant.settling_time_1mm, 4)));
         },
         stop);
+    st.schedule_variants = schedule_variants(base, st.pareto, st.peak_bound, stop);
+    report(fmt::format("design: robust and error-driven schedules at P_max = {:.0f} N done",
+                       st.schedule_variants.peak_max));
   });
   st.force_design =
       within("force_design", [&] { return design::force_design_analysis(base.setup, base.force_design); });

@@ -72,6 +72,19 @@ design::TuningOptions other_arm_tuning_options(const design::TuningOptions& base
 basin::BasinOptions other_arm_basin_options(const basin::BasinOptions& base);
 
 inline constexpr std::size_t kScheduledBounds = 4;  // points of the scheduled front
+inline constexpr double kStudyPerturbation = 0.1;   // design.perturbation.fraction of the robust schedule, when 0
+
+// Gain schedules beside the scheduled front, at one of its bounds and from that bound's constant
+// gains (as the front's own search): the time schedule designed on the nominal arm, the same robust
+// over perturbed arms (design.perturbation, or kStudyPerturbation of each link's mass, inertia and
+// viscosity when it is off), and the error blend (design.schedule.driven_by = "error") on the nominal
+// arm. Each is re-simulated (dopri5, 1e-10) on the nominal arm and on every perturbed one (arms).
+struct ScheduleVariants {
+  double peak_max = 0;  // [N]
+  design::ScheduleTuneResult nominal, robust, blend;
+  std::vector<std::vector<design::LinkScale>> arms;                     // robust's perturbed arms
+  std::vector<simulation::Outcome> nominal_perturbed, blend_perturbed;  // on each of `arms`
+};
 
 struct PaperStudy {
   Config config;
@@ -90,6 +103,7 @@ struct PaperStudy {
   // Gain schedules at kScheduledBounds bounds of the constant front (design::spread_bounds), each from
   // the front's gains at its bound, by NLopt on the true settling time (design::scheduled_front).
   design::ScheduledFront scheduled;
+  ScheduleVariants schedule_variants;  // at the front's bound nearest peak_bound
   design::ForceDesignResult force_design;
   // two-link-4, paper (as a chain; left out for the printed muscles), two-link-8, three-link-10
   std::vector<OtherArm> other_arms;
