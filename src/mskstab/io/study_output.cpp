@@ -547,7 +547,9 @@ nlohmann::json write_schedule_variants(const fs::path& dir, const study::PaperSt
   out["peak_max"] = v.peak_max;
   for (auto [name, r] :
        {std::pair{"nominal", &v.nominal}, std::pair{"robust", &v.robust}, std::pair{"blend", &v.blend}}) {
-    nlohmann::json j = write_tune_schedule(dir / name, *r, st.config, Figures(figures.draw && r == &v.blend));
+    Figures only_blend = figures;  // the blend's figures (its gains against the error); the others are the front's kind
+    only_blend.draw = figures.draw && r == &v.blend;
+    nlohmann::json j = write_tune_schedule(dir / name, *r, st.config, only_blend);
     j.erase("config");
     out[name] = j;
   }
