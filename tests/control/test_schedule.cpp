@@ -36,6 +36,21 @@ scenario::Setup blended_setup() {
   return s;
 }
 
+// Two chain runs are the same, bitwise: their sampled postures and peak tension.
+void expect_bitwise_equal(const simulation::ChainSimulationResult& c, const simulation::ChainSimulationResult& d) {
+  ASSERT_EQ(c.trajectory.size(), d.trajectory.size());
+  for (std::size_t i = 0; i < c.trajectory.size(); ++i) ASSERT_EQ(c.trajectory[i].theta, d.trajectory[i].theta) << i;
+  EXPECT_EQ(c.outcome.peak_tension, d.outcome.peak_tension);
+}
+
+// The largest distance between the end points of two runs sampled at the same times [m].
+double end_point_gap(const simulation::SimulationResult& a, const simulation::SimulationResult& b) {
+  double dx = 0;
+  for (std::size_t i = 0; i < std::min(a.trajectory.size(), b.trajectory.size()); ++i)
+    dx = std::max(dx, (a.trajectory[i].x - b.trajectory[i].x).norm());
+  return dx;
+}
+
 // Runs of `s` at tolerances 1e-6, 1e-8, 1e-10 approach the tight run, each within 100 tol of it.
 void expect_convergence_to(const simulation::SimulationResult& tight, scenario::Setup s) {
   double previous = 1.0;
@@ -199,18 +214,13 @@ TEST(Schedule, AFlatErrorBlendRunsAsConstantGains) {
   const auto c = simulation::simulate_chain(scenario::build_chain_scenario(constant));
   const auto d = simulation::simulate_chain(scenario::build_chain_scenario(flat));
   ASSERT_TRUE(scenario::build_chain_scenario(flat).controller.schedule);
-  ASSERT_EQ(c.trajectory.size(), d.trajectory.size());
-  for (std::size_t i = 0; i < c.trajectory.size(); ++i) ASSERT_EQ(c.trajectory[i].theta, d.trajectory[i].theta) << i;
-  EXPECT_EQ(c.outcome.peak_tension, d.outcome.peak_tension);
+  ASSERT_NO_FATAL_FAILURE(expect_bitwise_equal(c, d));
   constant.arm_preset = flat.arm_preset = model::ArmPreset::Paper;
   constant.solver.method = flat.solver.method = simulation::Method::Dopri5;
   const auto a = simulation::simulate_sampled(scenario::build_scenario(constant));
   const auto b = simulation::simulate_sampled(scenario::build_scenario(flat));
   ASSERT_EQ(a.trajectory.size(), b.trajectory.size());
-  double dx = 0;
-  for (std::size_t i = 0; i < a.trajectory.size(); ++i)
-    dx = std::max(dx, (a.trajectory[i].x - b.trajectory[i].x).norm());
-  EXPECT_LT(dx, 1e-9);
+  EXPECT_LT(end_point_gap(a, b), 1e-9);
 }
 
 // At the target the blended loop is the near gains' loop to first order: the right-hand side's
@@ -290,9 +300,7 @@ TEST(Schedule, OneKnotIsTodaysConstantGainsBitwise) {
   constant.arm_preset = one.arm_preset = model::ArmPreset::TwoLinkEight;
   const auto c = simulation::simulate_chain(scenario::build_chain_scenario(constant));
   const auto d = simulation::simulate_chain(scenario::build_chain_scenario(one));
-  ASSERT_EQ(c.trajectory.size(), d.trajectory.size());
-  for (std::size_t i = 0; i < c.trajectory.size(); ++i) ASSERT_EQ(c.trajectory[i].theta, d.trajectory[i].theta) << i;
-  EXPECT_EQ(c.outcome.peak_tension, d.outcome.peak_tension);
+  ASSERT_NO_FATAL_FAILURE(expect_bitwise_equal(c, d));
 }
 
 // A schedule that holds the gains constant runs through the scheduled path (the feedback recomputed
@@ -317,10 +325,7 @@ TEST(Schedule, AConstantScheduleRunsAsConstantGains) {
       const auto a = simulation::simulate_sampled(scenario::build_scenario(constant));
       const auto b = simulation::simulate_sampled(scenario::build_scenario(held));
       ASSERT_EQ(a.trajectory.size(), b.trajectory.size());
-      double dx = 0;
-      for (std::size_t i = 0; i < a.trajectory.size(); ++i)
-        dx = std::max(dx, (a.trajectory[i].x - b.trajectory[i].x).norm());
-      EXPECT_LT(dx, 1e-9);  // 1.0e-10 m at most, measured
+      EXPECT_LT(end_point_gap(a, b), 1e-9);  // 1.0e-10 m at most, measured
       EXPECT_EQ(a.outcome.status, b.outcome.status);
     }
 }

@@ -399,11 +399,9 @@ ScheduleTuneResult tune_schedule(const scenario::Setup& setup, const TuningOptio
   }
   r.constant = resimulate(setup, r.constant_gains, stop);
   // The perturbed arms the design was robust over, each re-simulated the same way.
-  r.perturbed_arms = perturbed_arms(o.perturbation, scenario::build_planar_arm(setup).joints());
-  for (const std::vector<LinkScale>& scales : r.perturbed_arms) {
-    if (r.best.valid) r.perturbed.push_back(resimulate(setup, r.final_gains, r.schedule, scales, stop));
-    r.constant_perturbed.push_back(resimulate(setup, r.constant_gains, {}, scales, stop));
-  }
+  r.perturbed_arms = perturbed_arms(o.perturbation, setup);
+  if (r.best.valid) r.perturbed = resimulate_on_arms(setup, r.final_gains, r.schedule, r.perturbed_arms, stop);
+  r.constant_perturbed = resimulate_on_arms(setup, r.constant_gains, {}, r.perturbed_arms, stop);
   return r;
 }
 

@@ -103,6 +103,11 @@ std::vector<std::vector<LinkScale>> perturbed_arms(const PerturbationOptions& p,
   return arms;
 }
 
+std::vector<std::vector<LinkScale>> perturbed_arms(const PerturbationOptions& p, const scenario::Setup& setup) {
+  if (p.fraction == 0) return {};
+  return perturbed_arms(p, scenario::uses_planar_arm(setup) ? scenario::build_planar_arm(setup).joints() : 2);
+}
+
 void scale_dynamics(model::Chain& chain, const std::vector<LinkScale>& scales) {
   for (std::size_t i = 0; i < scales.size(); ++i) {
     model::Link& l = chain.links.at(i);
@@ -143,8 +148,7 @@ std::vector<ResolvedScenario> design_scenarios(const scenario::Setup& base, cons
     check(out.back().x_d, fmt::format("scenarios[{}].x_d", i + 1));
   }
   if (out.empty()) out.push_back({base.scenario.x0, base.scenario.x_d, base.controller.delay, {}});
-  const int links = scenario::uses_planar_arm(base) ? scenario::build_planar_arm(base).joints() : 2;
-  const std::vector<std::vector<LinkScale>> arms = perturbed_arms(o.perturbation, links);
+  const std::vector<std::vector<LinkScale>> arms = perturbed_arms(o.perturbation, base);
   if (arms.empty()) return out;
   std::vector<ResolvedScenario> all;  // each scenario on the nominal arm, then on each perturbed one
   for (const ResolvedScenario& sc : out) {
@@ -505,6 +509,15 @@ simulation::Outcome resimulate(const scenario::Setup& base, const control::Gains
   }
   const PaperArm arm{scenario::build_model(c), {}};
   return simulation::simulate(arm.build(c, scales), stop);
+}
+
+std::vector<simulation::Outcome> resimulate_on_arms(const scenario::Setup& base, const control::Gains& gains,
+                                                    const control::ScheduleOptions& schedule,
+                                                    const std::vector<std::vector<LinkScale>>& arms,
+                                                    const StopToken& stop) {
+  std::vector<simulation::Outcome> out;
+  for (const std::vector<LinkScale>& scales : arms) out.push_back(resimulate(base, gains, schedule, scales, stop));
+  return out;
 }
 
 TuneResult tune(const scenario::Setup& setup, const TuningOptions& o, const stability::RootOptions& roots,

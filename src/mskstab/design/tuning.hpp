@@ -49,6 +49,8 @@ struct LinkScale {
 // seeded with `seed` (mass, inertia, viscosity, link by link, draw by draw: the same numbers on
 // every standard library). Empty when fraction = 0.
 std::vector<std::vector<LinkScale>> perturbed_arms(const PerturbationOptions& p, int links);
+// The same on the arm `setup` names (the paper's two links, or its planar arm's).
+std::vector<std::vector<LinkScale>> perturbed_arms(const PerturbationOptions& p, const scenario::Setup& setup);
 // The one place the factors meet an arm: each link's mass, inertia and viscosity times its factors,
 // the geometry (lengths, centres of mass, muscle paths) untouched; `scales` empty: unchanged.
 void scale_dynamics(model::Chain& chain, const std::vector<LinkScale>& scales);
@@ -114,13 +116,19 @@ std::string tuning_progress(std::size_t simulations, double seconds);
 // The start vector for the configured FB+FF gains (clamped into the bounds by problem()).
 Vector paper_start(const TuningOptions& o, const control::Gains& fbff, int muscles = 6);
 
-// FB+FF gains on the setup's scenario in the adaptive mode (dopri5, tolerance 1e-10), constant (any
-// configured controller.schedule is not used, as in the Tuner): what the tuning results report. With a schedule (controller.schedule; none: constant gains) and the plant's
-// dynamics scaled by `scales` (scale_dynamics; the controller nominal), as the robust designs meet it.
+// FB+FF gains on the setup's scenario in the adaptive mode (dopri5, tolerance 1e-10), constant (a
+// configured controller.schedule is not used, as in the Tuner): what the tuning results report.
 simulation::Outcome resimulate(const scenario::Setup& base, const control::Gains& gains, const StopToken& stop = {});
+// The same with the schedule `schedule` (none: constant gains) and the plant's dynamics scaled by
+// `scales` (scale_dynamics; the controller nominal), as the robust designs meet it; and on each of
+// `arms` (perturbed_arms).
 simulation::Outcome resimulate(const scenario::Setup& base, const control::Gains& gains,
                                const control::ScheduleOptions& schedule, const std::vector<LinkScale>& scales,
                                const StopToken& stop = {});
+std::vector<simulation::Outcome> resimulate_on_arms(const scenario::Setup& base, const control::Gains& gains,
+                                                    const control::ScheduleOptions& schedule,
+                                                    const std::vector<std::vector<LinkScale>>& arms,
+                                                    const StopToken& stop = {});
 
 struct TuneResult {
   TuningOptions options;

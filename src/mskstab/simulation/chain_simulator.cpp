@@ -18,15 +18,22 @@ using Joints = internal::JointsOf<double>;
 using ChainKinematics = internal::KinematicsOf<double>;
 using ChainOutputs = internal::LoopOutputs<double>;
 
-// y' from y and u_b (internal/chain_loop.hpp) with the feedforward scale ff_scale.
-void evaluate_with(const ChainScenario& s, double ff_scale, const ChainState& y, const MuscleVector<double>* u_b,
-                   ChainState& dydt, ChainOutputs& out) {
-  internal::loop_derivative(s.arm, s.controller, ff_scale, y, u_b, dydt, out);
-}
 // The feedforward scale of time t without a measured error (no feedback, or the camera's frames: a
 // time schedule only).
 double feedforward_scale(const control::ChainController& c, double t) {
   return c.schedule ? c.schedule->feedforward_scale(t) : 1.0;
+}
+
+// y' from y and the delayed state yd (internal/chain_loop.hpp) with the ideal camera: u_b (16) from
+// yd with the gains of the present time (or of the measured error), and the feedforward; yd is unused
+// without feedback.
+void evaluate_delayed(const ChainScenario& s, double t, const ChainState& y, const ChainState& yd, ChainState& dydt,
+                      ChainOutputs& out) {
+  const control::ChainController& c = s.controller;
+  if (!c.feedback()) return internal::loop_derivative<double>(s.arm, c, feedforward_scale(c, t), y, nullptr, dydt, out);
+  const internal::LoopGains<double> g = internal::gains_at(s.arm, c, t, yd);
+  const MuscleVector<double> u_b = internal::feedback_of_state(s.arm, c.x_d, g, yd);
+  internal::loop_derivative(s.arm, c, g.ff_scale, y, &u_b, dydt, out);
 }
 
 // The odeint System of the loop (internal/dde_solver.hpp).
@@ -39,14 +46,11 @@ class ChainLoop {
   void operator()(const ChainState& y, ChainState& dydt, double t) const { evaluate(y, dydt, t, last_); }
   void evaluate(const ChainState& y, ChainState& dydt, double t, ChainOutputs& out) const {
     const control::ChainController& c = s_.controller;
-    if (!c.feedback()) return evaluate_with(s_, feedforward_scale(c, t), y, nullptr, dydt, out);
-    if (c.camera_rate > 0) return evaluate_with(s_, feedforward_scale(c, t), y, &held_u_b_, dydt, out);
-    // The gains of the present time (or of the measured error) on the delayed state.
+    if (c.feedback() && c.camera_rate > 0)
+      return internal::loop_derivative(s_.arm, c, feedforward_scale(c, t), y, &held_u_b_, dydt, out);
     ChainState yd = y;
-    if (c.delay > 0) history_.eval(t - c.delay, yd);
-    const internal::LoopGains<double> g = internal::gains_at(s_.arm, c, t, yd);
-    const MuscleVector<double> u_b = internal::feedback_of_state(s_.arm, c.x_d, g, yd);
-    evaluate_with(s_, g.ff_scale, y, &u_b, dydt, out);
+    if (c.feedback() && c.delay > 0) history_.eval(t - c.delay, yd);
+    evaluate_delayed(s_, t, y, yd, dydt, out);
   }
 
   // With a camera: the feedback of the newest frame that arrived by t (frame j is taken at
@@ -175,13 +179,7 @@ ChainSimulationResult simulate_chain(const ChainScenario& s, const StopToken& st
 void chain_rhs(const ChainScenario& s, const ChainState& y, const ChainState& y_delayed, ChainState& dydt,
                MuscleVector<double>& applied, double t) {
   ChainOutputs o;
-  if (s.controller.feedback()) {
-    const internal::LoopGains<double> g = internal::gains_at(s.arm, s.controller, t, y_delayed);
-    const MuscleVector<double> u_b = internal::feedback_of_state(s.arm, s.controller.x_d, g, y_delayed);
-    evaluate_with(s, g.ff_scale, y, &u_b, dydt, o);
-  } else {
-    evaluate_with(s, feedforward_scale(s.controller, t), y, nullptr, dydt, o);
-  }
+  evaluate_delayed(s, t, y, y_delayed, dydt, o);
   applied = o.applied;
 }
 

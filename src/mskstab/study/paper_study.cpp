@@ -107,9 +107,8 @@ ScheduleVariants schedule_variants(const Config& base, const design::ParetoFront
   v.robust = design::tune_schedule(start, robust, roots, {}, stop);
   v.blend = design::tune_schedule(start, blend, roots, {}, stop);
   v.arms = v.robust.perturbed_arms;
-  for (const std::vector<design::LinkScale>& scales : v.arms)
-    for (auto [r, out] : {std::pair{&v.nominal, &v.nominal_perturbed}, std::pair{&v.blend, &v.blend_perturbed}})
-      if (r->best.valid) out->push_back(design::resimulate(start, r->final_gains, r->schedule, scales, stop));
+  for (auto [r, out] : {std::pair{&v.nominal, &v.nominal_perturbed}, std::pair{&v.blend, &v.blend_perturbed}})
+    if (r->best.valid) *out = design::resimulate_on_arms(start, r->final_gains, r->schedule, v.arms, stop);
   return v;
 }
 
